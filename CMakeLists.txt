@@ -1,0 +1,37 @@
+cmake_minimum_required(VERSION 3.25)
+project(mrtb VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+add_compile_options(-Wall -Wextra)
+
+# Where the shared study fixtures live (the oracle for the tests); overridable.
+set(MRTB_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "Folder with spec/ and data/ fixtures")
+
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(GTest REQUIRED)
+find_package(CycloneDDS REQUIRED)
+
+execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
+                OUTPUT_VARIABLE MRTB_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT MRTB_GIT_COMMIT)
+  set(MRTB_GIT_COMMIT "unknown")
+endif()
+
+enable_testing()
+
+add_subdirectory(world)
+add_subdirectory(netem)
+add_subdirectory(agents)
+add_subdirectory(idl)
+add_subdirectory(orchestrator)
+add_subdirectory(tests)

@@ -1,0 +1,45 @@
+#pragma once
+// The allocator interface of spec 6. One instance per robot; state lives in the instance.
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mrtb/agents/message.hpp"
+#include "mrtb/agents/robot_state.hpp"
+
+namespace mrtb {
+
+// Which HIPC stall recovery (spec 9.9): mark peers unpredictable (HEAD, 1c47f4a) or only reset the
+// plan state (87b9005).
+enum class HipcStallRecovery { MarkPeers, ResetOnly };
+
+struct AllocatorConfig {
+  std::string name = "acbba";          // acbba | pi | hipc | nearest
+  int bundle_length = 3;               // B >= 1
+  std::optional<int> max_candidate_cells;  // none = all valid task cells
+  HipcStallRecovery hipc_stall_recovery = HipcStallRecovery::MarkPeers;
+};
+
+class Allocator {
+ public:
+  virtual ~Allocator() = default;
+  // Name written in the tables' `algorithm` column: "ACBBA", "PI", "HIPC", "NEAREST".
+  virtual std::string name() const = 0;
+  // spec 3.3 step 3: the current goal is none or inactive. Returns the new goal (an active task) or none.
+  virtual std::optional<Cell> choose_goal(RobotState& robot) = 0;
+  // Outbound hook: called right after every choose_goal round and right after every move. Appends the
+  // payloads to publish, in order.
+  virtual void outbound(RobotState& robot, std::vector<Payload>& out) = 0;
+  // An allocation payload from a peer that passed the shell's receive filter (spec 6).
+  virtual void receive(RobotState& robot, int sender, const Payload& payload) = 0;
+  // spec 3.10. Returns true if the allocator reset itself (the shell then calls choose_goal again).
+  virtual bool recover_stalled(RobotState& robot) = 0;
+};
+
+// Builds the allocator named in the config; throws std::invalid_argument for an unknown name or B < 1.
+std::unique_ptr<Allocator> make_allocator(const AllocatorConfig& cfg);
+// Names accepted by make_allocator.
+std::vector<std::string> allocator_names();
+
+}  // namespace mrtb

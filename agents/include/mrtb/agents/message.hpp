@@ -1,0 +1,95 @@
+#pragma once
+// Robot-to-robot message payloads (spec 5.1, 11). Plain structs; the DDS adapters map them to IDL.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "mrtb/world/cell.hpp"
+
+namespace mrtb {
+
+enum class Category : uint8_t { State = 0, CollisionIntent, AcbbaEntry, PiEntry, PiClearPath, HipcEntry };
+inline constexpr int kCategoryCount = 6;
+
+const char* category_name(Category c);           // "state", "collision_intent", "acbba_entry", ...
+std::optional<Category> category_from_name(const std::string& s);
+inline bool is_allocation(Category c) { return c != Category::State && c != Category::CollisionIntent; }
+
+// Sentinels shared by the allocators (spec 7, 8, 9).
+inline constexpr double kNoBid = -1e18;
+inline constexpr double kNoTime = -1e18;
+inline constexpr double kInf = 1e18;
+inline constexpr double kEps = 1e-9;
+
+struct StateMsg {
+  Cell loc;
+};
+
+struct IntentMsg {
+  Cell loc;
+  std::optional<Cell> intent;  // none = "no intent"
+};
+
+// acbba_entry: own claims, releases and rebroadcasts (spec 7.1, 11).
+struct AcbbaEntry {
+  int sender = -1;
+  Cell cell;
+  std::optional<int> winner;  // none => bid NO_BID, timestamp NO_TIME
+  double bid = kNoBid;
+  double timestamp = kNoTime;
+  bool has_bundle = false;  // order / bundle_cells / bundle_size present
+  int order = -1;
+  std::vector<Cell> bundle_cells;
+};
+
+// pi_entry (spec 8.6).
+struct PiEntry {
+  int sender = -1;
+  Cell cell;
+  std::optional<int> owner;
+  double significance = kInf;
+  double timestamp = kNoTime;
+  int order = -1;
+  bool has_path = true;
+  std::vector<Cell> path_cells;
+};
+
+// pi_clear_path (spec 8.6): no x/y, passes the shell's receive filter.
+struct PiClearPath {
+  int sender = -1;
+  double timestamp = kNoTime;
+};
+
+// hipc_entry claim or release (spec 9.7).
+struct HipcEntry {
+  int sender = -1;
+  Cell cell;
+  std::optional<int> winner;
+  double bid = kNoBid;
+  double timestamp = kNoTime;
+  int order = -1;
+  bool has_bundle = true;
+  std::vector<Cell> bundle_cells;
+  bool removed = false;
+};
+
+using Payload = std::variant<StateMsg, IntentMsg, AcbbaEntry, PiEntry, PiClearPath, HipcEntry>;
+
+inline Category category_of(const Payload& p) { return static_cast<Category>(p.index()); }
+
+// A published message: sender, per-sender sequence number (1, 2, ...), payload.
+struct Message {
+  int sender = -1;
+  uint32_t seq = 0;
+  double sent_at = 0.0;
+  Payload payload;
+  Category category() const { return category_of(payload); }
+};
+
+// The cell an allocation payload is about, if it has one (used by the shell's receive filter).
+std::optional<Cell> payload_cell(const Payload& p);
+bool payload_removed(const Payload& p);
+
+}  // namespace mrtb

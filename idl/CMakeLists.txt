@@ -1,0 +1,1 @@
+# DDS types (filled in by the DDS testbed).

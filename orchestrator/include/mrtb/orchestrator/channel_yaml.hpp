@@ -1,0 +1,16 @@
+#pragma once
+// The `channel:` section of a config: a loss model chosen by `model:` plus delay and protection.
+#include <yaml-cpp/yaml.h>
+
+#include "mrtb/netem/channel.hpp"
+#include "mrtb/orchestrator/yaml_util.hpp"
+
+namespace mrtb {
+
+netem::ChannelConfig parse_channel(const yamlx::Ctx& ctx, const YAML::Node& n, const std::string& path,
+                                   int robot_count);
+void emit_channel(YAML::Emitter& out, const netem::ChannelConfig& c);
+// Short label used in campaign factor columns and run ids: "ideal", "bernoulli_0.25", ...
+std::string channel_label(const netem::ChannelConfig& c);
+
+}  // namespace mrtb

@@ -1,0 +1,70 @@
+#pragma once
+// The typed run configuration, loaded strictly from YAML (unknown keys and bad values are errors that
+// name the file, the key and the reason).
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mrtb/agents/allocator.hpp"
+#include "mrtb/agents/shell.hpp"
+#include "mrtb/netem/channel.hpp"
+#include "mrtb/sim/trial.hpp"
+#include "mrtb/world/scenario.hpp"
+
+namespace mrtb {
+
+struct MissionConfig {
+  int grid_size = 19;
+  int robots = 4;
+  std::string layout = "edge_even";
+  std::string scenario_file;           // as written in the config
+  std::string scenario_path;           // resolved against the config file's folder
+  int first_trial = 0;                 // index into the file's rows (0-based)
+  std::optional<int> num_trials;       // none = to the end of the file
+};
+
+enum class SeedMode { PerTrial, RunTrials };  // seed + trial_id (horizon study) | seed + 1009 trial_id
+
+struct SeedConfig {
+  uint64_t base = 0;
+  SeedMode mode = SeedMode::PerTrial;
+};
+
+struct TestbedConfig {
+  std::string transport = "dds";       // dds | inproc
+  double wall_clock_limit_s = 120.0;   // per run, DDS transport
+  double teardown_grace_s = 2.0;       // SIGTERM -> SIGKILL
+  std::string clock = "virtual";       // virtual | realtime
+  double realtime_scale = 1.0;         // realtime: wall seconds per simulated second
+  int domain_base = 0;                 // DDS domain ids are taken from [domain_base, domain_base + 100)
+};
+
+struct RunConfig {
+  std::string source_file;
+  MissionConfig mission;
+  AllocatorConfig allocator;
+  netem::ChannelConfig channel;
+  ShellConfig shell;
+  SchedulerConfig scheduler;
+  CapsConfig caps;
+  SeedConfig seed;
+  TestbedConfig testbed;
+  std::string output_dir = "runs/default";
+};
+
+// Parses a config; throws InputError naming file/key/reason.
+RunConfig load_run_config(const std::string& path);
+RunConfig parse_run_config(const YAML::Node& root, const std::string& source_name, const std::string& base_dir);
+// The fully resolved config as YAML (every default written out).
+std::string dump_run_config(const RunConfig& c);
+
+std::vector<Cell> mission_starts(const MissionConfig& m);
+// The scenarios the config selects (validated; throws InputError).
+std::vector<Scenario> load_selected_scenarios(const RunConfig& c);
+uint64_t trial_seed(const SeedConfig& s, int trial_id);
+TrialSpec make_trial_spec(const RunConfig& c, const Scenario& sc);
+
+}  // namespace mrtb

@@ -1,0 +1,43 @@
+#pragma once
+// Running the trials of a config with a chosen transport, and writing a run folder.
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/sim/trial.hpp"
+
+namespace mrtb {
+
+// One trial, however it is executed. `work_dir` is a folder the runner may use for per-process logs
+// and exit statuses (the DDS runner writes them there; the in-process runner writes nothing).
+class TrialRunner {
+ public:
+  virtual ~TrialRunner() = default;
+  virtual std::string transport() const = 0;
+  virtual TrialOutcome run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) = 0;
+};
+
+class InprocRunner final : public TrialRunner {
+ public:
+  std::string transport() const override { return "inproc"; }
+  TrialOutcome run(const RunConfig&, const TrialSpec& spec, const std::string&) override {
+    return run_trial_inproc(spec);
+  }
+};
+
+// Factory for a transport name ("inproc", "dds"); the DDS one exists when the project was built with it.
+using RunnerFactory = std::function<std::unique_ptr<TrialRunner>()>;
+void register_runner(const std::string& transport, RunnerFactory f);
+std::unique_ptr<TrialRunner> make_runner(const std::string& transport);
+
+RunMeta run_meta(const RunConfig& c);
+
+// Version strings recorded with every run.
+std::string mrtb_version();
+std::string mrtb_git_commit();
+std::string cyclonedds_version();
+
+}  // namespace mrtb

@@ -1,0 +1,97 @@
+// `mrtb run CONFIG.yaml`: every selected trial of a config, with the configured transport.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/orchestrator/commands.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/orchestrator/run_folder.hpp"
+#include "mrtb/orchestrator/runner.hpp"
+
+namespace mrtb::cli {
+
+int& exit_status() {
+  static int code = 0;
+  return code;
+}
+
+void add_run_command(CLI::App& app) {
+  struct Opts {
+    std::string config;
+    std::string transport;
+    std::string out;
+    int first_trial = -1;
+    int num_trials = -1;
+    bool quiet = false;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* sub = app.add_subcommand("run", "Run every selected trial of a config and write its run folder");
+  sub->add_option("config", o->config, "Config YAML file")->required();
+  sub->add_option("--transport", o->transport, "dds (default from the config) or inproc");
+  sub->add_option("--out", o->out, "Output folder (overrides output.dir)");
+  sub->add_option("--first-trial", o->first_trial, "Index of the first scenario row to run (overrides mission.first_trial)");
+  sub->add_option("--num-trials", o->num_trials, "Number of scenario rows to run (overrides mission.num_trials)");
+  sub->add_flag("--quiet", o->quiet, "Print only the summary line");
+  sub->callback([o] {
+    RunConfig cfg = load_run_config(o->config);
+    if (!o->transport.empty()) {
+      if (o->transport != "dds" && o->transport != "inproc")
+        throw InputError("--transport: must be dds or inproc (got '" + o->transport + "')");
+      cfg.testbed.transport = o->transport;
+    }
+    if (!o->out.empty()) cfg.output_dir = o->out;
+    if (o->first_trial >= 0) cfg.mission.first_trial = o->first_trial;
+    if (o->num_trials > 0) cfg.mission.num_trials = o->num_trials;
+    auto scenarios = load_selected_scenarios(cfg);
+    auto runner = make_runner(cfg.testbed.transport);
+    RunFolder folder(cfg.output_dir);
+    TrialTables tables;
+    RunMeta meta = run_meta(cfg);
+    RunRecord rec;
+    rec.started = now_iso8601();
+    std::ostringstream summary;
+    char line[256];
+    std::snprintf(line, sizeof line, "%-6s %-10s %6s %6s %8s %8s %8s\n", "trial", "status", "J_sum", "J_max", "events",
+                  "sent", "dropped");
+    summary << line;
+    int failed = 0;
+    double sum_jsum = 0, sum_jmax = 0, sum_sent = 0, sum_drop = 0;
+    int ok = 0;
+    for (auto& sc : scenarios) {
+      TrialSpec spec = make_trial_spec(cfg, sc);
+      std::string work = folder.trial_work_dir(sc.trial_id);
+      TrialOutcome out = runner->run(cfg, spec, work);
+      append_trial(tables, spec, out, meta);
+      long jsum = 0, jmax = 0;
+      for (auto& c : out.truth->credit()) { jsum += c.steps_total; jmax = std::max<long>(jmax, c.steps_total); }
+      std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id, status_name(out.status),
+                    jsum, jmax, out.events, out.bus.sent_total, out.bus.dropped_total);
+      summary << line;
+      if (!o->quiet) std::cout << line << std::flush;
+      rec.trials.push_back({sc.trial_id, spec.seed, status_name(out.status), out.error});
+      if (out.status != TrialStatus::Completed) ++failed;
+      else { ++ok; sum_jsum += double(jsum); sum_jmax += double(jmax); sum_sent += double(out.bus.sent_total); sum_drop += double(out.bus.dropped_total); }
+    }
+    rec.finished = now_iso8601();
+    rec.transport = runner->transport();
+    folder.commit(cfg, tables, rec);
+    if (ok > 0) {
+      std::snprintf(line, sizeof line, "%-6s %-10s %6.2f %6.2f %8s %8.1f %8.1f\n", "mean", "", sum_jsum / ok,
+                    sum_jmax / ok, "", sum_sent / ok, sum_drop / ok);
+      if (!o->quiet) std::cout << line;
+    }
+    std::cout << scenarios.size() << " trials (" << ok << " ok, " << failed << " failed) with "
+              << cfg.allocator.name << " B=" << cfg.allocator.bundle_length << " over "
+              << channel_label(cfg.channel) << " [" << runner->transport() << "] -> " << folder.path() << "\n";
+    if (failed) exit_status() = 3;
+  });
+}
+
+}  // namespace mrtb::cli

@@ -1,0 +1,64 @@
+// `mrtb scenarios generate|check`: the scenario generator (spec 1.5) and validator (spec 1.4).
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "mrtb/orchestrator/commands.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/world/errors.hpp"
+#include "mrtb/world/scenario.hpp"
+
+namespace mrtb::cli {
+
+void add_scenarios_command(CLI::App& app) {
+  auto* sub = app.add_subcommand("scenarios", "Generate or check scenario files");
+  sub->require_subcommand(1);
+  struct Gen {
+    int grid = 19, robots = 4, targets = 10, count = 300;
+    uint64_t seed = 0;
+    std::string out;
+    bool comment = false;
+  };
+  auto g = std::make_shared<Gen>();
+  auto* gen = sub->add_subcommand("generate", "Generate paired scenarios (reference generator, Python-compatible RNG)");
+  gen->add_option("--grid", g->grid, "Grid side")->capture_default_str();
+  gen->add_option("--robots", g->robots, "Robots (edge_even starts are excluded)")->capture_default_str();
+  gen->add_option("--targets", g->targets, "Targets per scenario")->capture_default_str();
+  gen->add_option("--count", g->count, "Number of scenarios")->capture_default_str();
+  gen->add_option("--seed", g->seed, "Generator seed")->capture_default_str();
+  gen->add_option("--out", g->out, "Output CSV (default: standard output)");
+  gen->add_flag("--comment", g->comment, "Write the '# grid_size=...' metadata line");
+  gen->callback([g] {
+    if (g->grid < 2) throw InputError("--grid: must be >= 2");
+    if (g->robots < 1 || g->robots > g->grid) throw InputError("--robots: must be in [1, grid side]");
+    if (g->targets < 1) throw InputError("--targets: must be >= 1");
+    if (g->count < 1) throw InputError("--count: must be >= 1");
+    auto sc = generate_scenarios(g->grid, g->count, g->targets, g->robots, g->seed);
+    std::ostringstream ss;
+    std::string comment;
+    if (g->comment)
+      comment = "grid_size=" + std::to_string(g->grid) + ", num_targets=" + std::to_string(g->targets) +
+                ", num_robots=" + std::to_string(g->robots) + ", layout=edge_even, seed=" + std::to_string(g->seed);
+    write_scenarios_csv(ss, sc, comment);
+    if (g->out.empty()) std::cout << ss.str();
+    else {
+      write_file_atomic(g->out, ss.str());
+      std::cerr << "wrote " << sc.size() << " scenarios to " << g->out << "\n";
+    }
+  });
+  struct Chk {
+    std::string file;
+    int grid = 19, robots = 4;
+  };
+  auto c = std::make_shared<Chk>();
+  auto* chk = sub->add_subcommand("check", "Validate a scenario file");
+  chk->add_option("file", c->file, "Scenario CSV")->required();
+  chk->add_option("--grid", c->grid, "Grid side")->capture_default_str();
+  chk->add_option("--robots", c->robots, "Robots")->capture_default_str();
+  chk->callback([c] {
+    auto sc = load_scenarios(c->file, c->grid, edge_even_starts(c->grid, c->robots));
+    std::cout << c->file << ": " << sc.size() << " valid scenarios\n";
+  });
+}
+
+}  // namespace mrtb::cli

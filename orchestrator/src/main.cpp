@@ -1,0 +1,48 @@
+// mrtb: the testbed's command-line tool.
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "mrtb/orchestrator/commands.hpp"
+#include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/world/errors.hpp"
+#ifdef MRTB_HAVE_ANALYSIS
+#include "mrtb/analysis/cli.hpp"
+#endif
+#ifdef MRTB_HAVE_DDS
+#include "mrtb/dds/cli.hpp"
+#endif
+#ifdef MRTB_HAVE_CAMPAIGN
+#include "mrtb/campaign/cli.hpp"
+#endif
+
+int main(int argc, char** argv) {
+  CLI::App app{"mrtb: a DDS multi-robot task-allocation testbed (version " + mrtb::mrtb_version() + ", " +
+               mrtb::mrtb_git_commit() + ")"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", mrtb::mrtb_version() + " (" + mrtb::mrtb_git_commit() + ")");
+  mrtb::cli::add_run_command(app);
+  mrtb::cli::add_scenarios_command(app);
+  mrtb::cli::add_oracle_command(app);
+#ifdef MRTB_HAVE_ANALYSIS
+  mrtb::analysis::add_analyze_command(app);
+#endif
+#ifdef MRTB_HAVE_DDS
+  mrtb::dds::add_dds_commands(app);
+#endif
+#ifdef MRTB_HAVE_CAMPAIGN
+  mrtb::campaign::add_campaign_commands(app);
+#endif
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const mrtb::InputError& e) {
+    std::cerr << "mrtb: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "mrtb: error: " << e.what() << "\n";
+    return 1;
+  }
+  return mrtb::cli::exit_status();
+}

@@ -1,0 +1,52 @@
+#include "mrtb/orchestrator/runner.hpp"
+
+#include <map>
+#include <stdexcept>
+
+#include "mrtb/orchestrator/channel_yaml.hpp"
+
+#ifndef MRTB_GIT_COMMIT
+#define MRTB_GIT_COMMIT "unknown"
+#endif
+#ifndef MRTB_VERSION
+#define MRTB_VERSION "0.0.0"
+#endif
+
+namespace mrtb {
+
+namespace {
+std::map<std::string, RunnerFactory>& registry() {
+  static std::map<std::string, RunnerFactory> r{{"inproc", [] { return std::make_unique<InprocRunner>(); }}};
+  return r;
+}
+}  // namespace
+
+void register_runner(const std::string& transport, RunnerFactory f) { registry()[transport] = std::move(f); }
+
+std::unique_ptr<TrialRunner> make_runner(const std::string& transport) {
+  auto it = registry().find(transport);
+  if (it == registry().end())
+    throw std::invalid_argument("transport '" + transport + "' is not available in this build");
+  return it->second();
+}
+
+RunMeta run_meta(const RunConfig& c) {
+  RunMeta m;
+  m.comm_model = netem::model_name(c.channel.loss);
+  m.comm_level = netem::level_label(c.channel.loss);
+  m.condition_id = c.allocator.name + "_h" + std::to_string(c.allocator.bundle_length) + "_" + channel_label(c.channel);
+  m.scenario_file = c.mission.scenario_file;
+  return m;
+}
+
+std::string mrtb_version() { return MRTB_VERSION; }
+std::string mrtb_git_commit() { return MRTB_GIT_COMMIT; }
+std::string cyclonedds_version() {
+#ifdef MRTB_CYCLONEDDS_VERSION
+  return MRTB_CYCLONEDDS_VERSION;
+#else
+  return "0.10.2 (Debian cyclonedds-dev)";
+#endif
+}
+
+}  // namespace mrtb

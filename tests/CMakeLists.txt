@@ -1,0 +1,45 @@
+include(GoogleTest)
+
+# One GoogleTest executable per folder; every *.cpp in the folder belongs to it.
+# Tests that need the shared fixtures get MRTB_SHARED_DIR and MRTB_SOURCE_DIR.
+function(mrtb_test_folder folder)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
+  if(NOT srcs)
+    return()
+  endif()
+  set(exe test_${folder})
+  add_executable(${exe} ${srcs})
+  target_link_libraries(${exe} PRIVATE mrtb_all GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(${exe} PRIVATE MRTB_SHARED_DIR="${MRTB_SHARED_DIR}"
+                             MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "unit;${folder}")
+endfunction()
+
+add_library(mrtb_all INTERFACE)
+target_link_libraries(mrtb_all INTERFACE mrtb_orchestrator)
+if(TARGET mrtb_analysis)
+  target_link_libraries(mrtb_all INTERFACE mrtb_analysis)
+endif()
+if(TARGET mrtb_dds_orchestrator)
+  target_link_libraries(mrtb_all INTERFACE mrtb_dds_orchestrator)
+endif()
+
+foreach(folder world agents acbba pi hipc netem orchestrator analysis)
+  mrtb_test_folder(${folder})
+endforeach()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
+  add_subdirectory(integration)
+endif()
+
+# Benchmarks: programs that print figures (never run as tests).
+file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)
+foreach(src ${bench_srcs})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(mrtb-${name} ${src})
+  string(REPLACE "_" "-" pretty mrtb-${name})
+  set_target_properties(mrtb-${name} PROPERTIES OUTPUT_NAME ${pretty})
+  target_link_libraries(mrtb-${name} PRIVATE mrtb_all)
+  target_compile_definitions(mrtb-${name} PRIVATE MRTB_SHARED_DIR="${MRTB_SHARED_DIR}"
+                             MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+endforeach()

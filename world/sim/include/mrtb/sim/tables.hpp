@@ -1,0 +1,58 @@
+#pragma once
+// The four output tables (spec 10) with the reference's column names and definitions, plus the Gini
+// of steps per robot and the run's status and seed.
+#include <iosfwd>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "mrtb/sim/trial.hpp"
+
+namespace mrtb {
+
+using Row = std::vector<std::pair<std::string, std::string>>;
+
+// A CSV table whose header is the union of row keys in first-seen order (spec 10).
+class Table {
+ public:
+  void add_row(const Row& row);
+  void append(const Table& other);
+  const std::vector<std::string>& columns() const { return columns_; }
+  const std::vector<std::vector<std::string>>& rows() const { return rows_; }
+  size_t size() const { return rows_.size(); }
+  void write_csv(std::ostream& out) const;
+  // Value of column `col` in row i ("" if absent).
+  std::string get(size_t i, const std::string& col) const;
+  static Table read_csv(const std::string& path);  // throws InputError
+
+ private:
+  std::vector<std::string> columns_;
+  std::vector<std::vector<std::string>> rows_;  // aligned with columns_ (padded when read)
+};
+
+struct RunMeta {
+  std::string comm_model;       // "ideal", "bernoulli", ...
+  std::string comm_level;       // reference label: "1.0", "0.25", ...
+  std::string condition_id;
+  std::string scenario_file;
+  Row extra;                    // appended to every row of all four tables (e.g. campaign factors)
+};
+
+struct TrialTables {
+  Table trial_summary, system_performance, robot_performance, target_performance;
+  void append(const TrialTables& o);
+};
+
+// Appends one trial's rows to the four tables.
+void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta);
+
+// Writes trial_summary.csv, system_performance.csv, robot_performance.csv, target_performance.csv into
+// `dir` (each through a temporary file renamed into place).
+void write_tables(const TrialTables& t, const std::string& dir);
+
+// Writes `text` to `path` through a temporary file in the same folder, renamed into place.
+void write_file_atomic(const std::string& path, const std::string& text);
+
+double steps_gini(const TrialOutcome& out);
+
+}  // namespace mrtb

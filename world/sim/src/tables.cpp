@@ -1,0 +1,320 @@
+#include "mrtb/sim/tables.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "mrtb/world/errors.hpp"
+#include "mrtb/world/format.hpp"
+
+namespace mrtb {
+
+void Table::add_row(const Row& row) {
+  std::vector<std::string> vals(columns_.size());
+  for (auto& [k, v] : row) {
+    auto it = std::find(columns_.begin(), columns_.end(), k);
+    size_t idx;
+    if (it == columns_.end()) {
+      columns_.push_back(k);
+      for (auto& r : rows_) r.emplace_back();
+      vals.emplace_back();
+      idx = columns_.size() - 1;
+    } else {
+      idx = size_t(it - columns_.begin());
+    }
+    vals[idx] = v;
+  }
+  rows_.push_back(std::move(vals));
+}
+
+void Table::append(const Table& o) {
+  for (size_t i = 0; i < o.rows_.size(); ++i) {
+    Row r;
+    for (size_t c = 0; c < o.columns_.size(); ++c) r.emplace_back(o.columns_[c], o.rows_[i][c]);
+    add_row(r);
+  }
+}
+
+std::string Table::get(size_t i, const std::string& col) const {
+  auto it = std::find(columns_.begin(), columns_.end(), col);
+  if (it == columns_.end()) return "";
+  return rows_[i][size_t(it - columns_.begin())];
+}
+
+namespace {
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  bool quoted = false;
+  for (size_t i = 0; i < line.size(); ++i) {
+    char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') { cur += '"'; ++i; }
+      else if (c == '"') quoted = false;
+      else cur += c;
+    } else if (c == '"') quoted = true;
+    else if (c == ',') { out.push_back(cur); cur.clear(); }
+    else if (c != '\r') cur += c;
+  }
+  out.push_back(cur);
+  return out;
+}
+}  // namespace
+
+void Table::write_csv(std::ostream& out) const {
+  for (size_t c = 0; c < columns_.size(); ++c) out << (c ? "," : "") << csv_field(columns_[c]);
+  out << "\n";
+  for (auto& r : rows_) {
+    for (size_t c = 0; c < r.size(); ++c) out << (c ? "," : "") << csv_field(r[c]);
+    out << "\n";
+  }
+}
+
+Table Table::read_csv(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw InputError(path + ": cannot open table");
+  Table t;
+  std::string line;
+  if (!std::getline(f, line)) throw InputError(path + ": empty table (no header)");
+  t.columns_ = split_csv_line(line);
+  int lineno = 1;
+  while (std::getline(f, line)) {
+    ++lineno;
+    if (line.empty()) continue;
+    auto v = split_csv_line(line);
+    if (v.size() > t.columns_.size())
+      throw InputError(path + ":" + std::to_string(lineno) + ": more fields than header columns");
+    v.resize(t.columns_.size());
+    t.rows_.push_back(std::move(v));
+  }
+  return t;
+}
+
+void TrialTables::append(const TrialTables& o) {
+  trial_summary.append(o.trial_summary);
+  system_performance.append(o.system_performance);
+  robot_performance.append(o.robot_performance);
+  target_performance.append(o.target_performance);
+}
+
+double steps_gini(const TrialOutcome& out) {
+  std::vector<double> v;
+  for (auto& c : out.truth->credit()) v.push_back(double(c.steps_total));
+  return gini(v);
+}
+
+namespace {
+std::string b(bool v) { return v ? "True" : "False"; }
+std::string i(long v) { return std::to_string(v); }
+std::string f(double v) { return py_repr(v); }
+std::string cell(Cell c) { return to_string(c); }
+}  // namespace
+
+void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta) {
+  const WorldTruth& w = *out.truth;
+  const int n = spec.robots;
+  const bool head = spec.shell.blocked_goal_rule == BlockedGoalRule::Schedule;
+  Row common{{"trial_id", i(spec.scenario.trial_id)},
+             {"trial_mode", "known_visit"},
+             {"algorithm", out.algorithm},
+             {"comm_model", meta.comm_model},
+             {"comm_level", meta.comm_level},
+             {"grid_size", i(spec.grid_side)},
+             {"grid_cells", i(long(spec.grid_side) * spec.grid_side)},
+             {"robot_count", i(n)},
+             {"target_count", i(long(spec.scenario.targets.size()))},
+             {"condition_id", meta.condition_id},
+             {"scenario_file", meta.scenario_file}};
+  Row tail{{"bundle_length", i(spec.allocator.bundle_length)},
+           {"seed", std::to_string(spec.seed)},
+           {"status", status_name(out.status)},
+           {"error", out.error}};
+  for (auto& kv : meta.extra) tail.push_back(kv);
+
+  std::optional<double> final_time;
+  for (auto& tr : w.targets())
+    if (tr.completed()) final_time = std::max(final_time.value_or(*tr.first_completion_time), *tr.first_completion_time);
+  const std::string ft = final_time ? f(*final_time) : "";
+  const int completed = w.completed_count();
+  const bool all = w.all_completed();
+  long stall_total = 0, tcr = 0, pr = 0, cpe = 0, bq = 0, mql = 0;
+  double bqt = 0;
+  for (auto& c : out.shell) {
+    stall_total += c.stall_recovery_count;
+    tcr += c.task_cell_replans;
+    pr += c.path_replans;
+    cpe += c.collision_prevention_events;
+    bq += c.blocked_task_quarantines;
+    bqt += c.blocked_task_quarantine_time_s;
+    mql = std::max<long>(mql, c.maximum_quarantine_level);
+  }
+  std::string locs, starts, ends, found, steps_by, targets_by;
+  for (auto& tr : w.targets()) locs += (locs.empty() ? "" : ";") + cell(tr.cell);
+  long jsum = 0, jmax = 0, revisits_total = 0, dup = 0;
+  std::vector<double> tf, ucc;
+  for (int r = 0; r < n; ++r) {
+    const auto& cr = w.credit()[size_t(r)];
+    starts += (r ? ";" : "") + cell(w.starts()[size_t(r)]);
+    ends += (r ? ";" : "") + cell(w.position(r));
+    found += (r ? ";" : "") + robot_name(r) + ":" + i(cr.targets_found);
+    steps_by += (r ? "/" : "") + i(cr.steps_total);
+    targets_by += (r ? "/" : "") + i(cr.targets_found);
+    jsum += cr.steps_total;
+    jmax = std::max<long>(jmax, cr.steps_total);
+    revisits_total += cr.task_cell_revisits;
+    tf.push_back(cr.targets_found);
+    ucc.push_back(cr.unique_cells_contributed);
+  }
+  for (auto& tr : w.targets()) dup += tr.duplicate_visits();
+
+  Row ts = common;
+  ts.insert(ts.end(), {{"target_locations", locs},
+                       {"completed_target_count", i(completed)},
+                       {"all_targets_visited", b(all)},
+                       {"final_target_completion_time_s", ft},
+                       {"final_target_completion_sim_time_s", ft},
+                       {"targets_found_by_robot", found},
+                       {"robot_start_locations", starts},
+                       {"robot_end_locations", ends},
+                       {"events_processed", i(out.events)},
+                       {"stall_recoveries_total", i(stall_total)}});
+  ts.insert(ts.end(), tail.begin(), tail.end());
+  t.trial_summary.add_row(ts);
+
+  const auto& bus = out.bus;
+  const long denom = bus.unprotected_delivered + bus.dropped_total;
+  std::string by_topic;
+  {
+    std::vector<std::pair<std::string, long>> topics;
+    for (int c = 0; c < kCategoryCount; ++c)
+      if (bus.sent_by_category[size_t(c)] > 0) topics.push_back({category_name(Category(c)), bus.sent_by_category[size_t(c)]});
+    std::sort(topics.begin(), topics.end());
+    for (auto& [k, v] : topics) by_topic += (by_topic.empty() ? "" : ";") + k + ":" + i(v);
+  }
+  Row sp = common;
+  sp.insert(sp.end(), {{"completed_target_count", i(completed)},
+                       {"all_targets_visited", b(all)},
+                       {"final_target_completion_time_s", ft},
+                       {"final_target_completion_sim_time_s", ft},
+                       {"duplicate_target_visits", i(dup)},
+                       {"target_conflicts", i(dup)},
+                       {"task_cell_revisits_total", i(revisits_total)},
+                       {"total_team_steps", i(jsum)},
+                       {"max_robot_steps", i(jmax)},
+                       {"unique_cells_visited", i(w.unique_cells_visited())},
+                       {"system_revisits", i(w.system_revisits())},
+                       {"task_cell_replans_total", i(tcr)},
+                       {"path_replans_total", i(pr)},
+                       {"collision_prevention_events", i(cpe)}});
+  if (head)
+    sp.insert(sp.end(), {{"blocked_task_quarantines_total", i(bq)},
+                         {"blocked_task_quarantine_time_s_total", f(bqt)},
+                         {"maximum_quarantine_level", i(mql)}});
+  sp.insert(sp.end(), {{"events_processed", i(out.events)},
+                       {"stall_recoveries_total", i(stall_total)},
+                       {"messages_sent_total", i(bus.sent_total)},
+                       {"messages_delivered_total", i(bus.delivered_total)},
+                       {"messages_dropped_total", i(bus.dropped_total)},
+                       {"protected_messages_sent_total", i(bus.protected_sent)},
+                       {"unprotected_messages_sent_total", i(bus.unprotected_sent)},
+                       {"core_messages_sent_total", i(bus.core_sent)},
+                       {"allocation_messages_sent_total", i(bus.allocation_sent)},
+                       {"message_drop_fraction", f(denom ? double(bus.dropped_total) / double(denom) : 0.0)},
+                       {"messages_per_completed_target", f(completed ? double(bus.sent_total) / completed : 0.0)},
+                       {"allocation_messages_per_completed_target",
+                        f(completed ? double(bus.allocation_sent) / completed : 0.0)},
+                       {"messages_sent_by_topic", by_topic},
+                       {"workload_gini_targets_found", f(gini(tf))},
+                       {"workload_gini_unique_cells_contributed", f(gini(ucc))},
+                       {"workload_gini_steps", f(steps_gini(out))},
+                       {"steps_by_robot", steps_by},
+                       {"targets_by_robot", targets_by}});
+  sp.insert(sp.end(), tail.begin(), tail.end());
+  t.system_performance.add_row(sp);
+
+  for (int r = 0; r < n; ++r) {
+    const auto& cr = w.credit()[size_t(r)];
+    const ShellCounters sc = r < int(out.shell.size()) ? out.shell[size_t(r)] : ShellCounters{};
+    Row rp = common;
+    rp.insert(rp.end(), {{"robot_id", robot_name(r)},
+                         {"steps_total", i(cr.steps_total)},
+                         {"targets_found", i(cr.targets_found)},
+                         {"task_cell_revisits", i(cr.task_cell_revisits)},
+                         {"unique_cells_contributed", i(cr.unique_cells_contributed)},
+                         {"system_revisits_by_robot", i(cr.system_revisits_by_robot)},
+                         {"task_cell_replans", i(sc.task_cell_replans)},
+                         {"path_replans", i(sc.path_replans)},
+                         {"collision_prevention_events", i(sc.collision_prevention_events)}});
+    if (head)
+      rp.insert(rp.end(), {{"blocked_task_quarantines", i(sc.blocked_task_quarantines)},
+                           {"blocked_task_quarantine_time_s", f(sc.blocked_task_quarantine_time_s)},
+                           {"maximum_quarantine_level", i(sc.maximum_quarantine_level)}});
+    rp.insert(rp.end(), {{"stall_recoveries", i(sc.stall_recovery_count)},
+                         {"messages_sent", i(bus.sent_by_robot[size_t(r)])},
+                         {"core_messages_sent", i(bus.core_sent_by_robot[size_t(r)])},
+                         {"allocation_messages_sent", i(bus.allocation_sent_by_robot[size_t(r)])},
+                         {"messages_delivered_to_robot", i(bus.delivered_to[size_t(r)])},
+                         {"messages_dropped_to_robot", i(bus.dropped_to[size_t(r)])}});
+    rp.insert(rp.end(), tail.begin(), tail.end());
+    t.robot_performance.add_row(rp);
+  }
+
+  for (auto& tr : w.targets()) {
+    Row tp = common;
+    std::string when = tr.completed() ? f(*tr.first_completion_time) : "";
+    std::string who = tr.first_finder >= 0 ? robot_name(tr.first_finder) : "";
+    tp.insert(tp.end(), {{"target_index", i(tr.index)},
+                         {"target_x", i(tr.cell.x)},
+                         {"target_y", i(tr.cell.y)},
+                         {"first_completion_time_s", when},
+                         {"first_completion_sim_time_s", when},
+                         {"first_found_by_robot", who},
+                         {"first_finder_robot_id", who},
+                         {"total_visits", i(tr.total_visits)},
+                         {"duplicate_visits", i(tr.duplicate_visits())},
+                         {"completed", b(tr.completed())}});
+    tp.insert(tp.end(), tail.begin(), tail.end());
+    t.target_performance.add_row(tp);
+  }
+}
+
+void write_file_atomic(const std::string& path, const std::string& text) {
+  namespace fs = std::filesystem;
+  fs::path p(path);
+  if (p.has_parent_path()) fs::create_directories(p.parent_path());
+  fs::path tmp = p;
+  tmp += ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream o(tmp, std::ios::binary | std::ios::trunc);
+    if (!o) throw std::runtime_error("cannot write " + tmp.string());
+    o << text;
+    o.flush();
+    if (!o) throw std::runtime_error("write failed: " + tmp.string());
+  }
+  fs::rename(tmp, p);
+}
+
+void write_tables(const TrialTables& t, const std::string& dir) {
+  auto one = [&](const Table& tab, const char* name) {
+    std::ostringstream ss;
+    tab.write_csv(ss);
+    write_file_atomic((std::filesystem::path(dir) / name).string(), ss.str());
+  };
+  one(t.trial_summary, "trial_summary.csv");
+  one(t.system_performance, "system_performance.csv");
+  one(t.robot_performance, "robot_performance.csv");
+  one(t.target_performance, "target_performance.csv");
+}
+
+}  // namespace mrtb

@@ -1,0 +1,212 @@
+#include "mrtb/sim/trial.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace mrtb {
+
+const char* status_name(TrialStatus s) {
+  switch (s) {
+    case TrialStatus::Completed: return "ok";
+    case TrialStatus::EventCap: return "event_cap";
+    case TrialStatus::Stagnation: return "stagnation";
+    case TrialStatus::Error: return "error";
+  }
+  return "?";
+}
+
+BusCounters::BusCounters(int n)
+    : robots(n), sent_by_robot(size_t(n)), core_sent_by_robot(size_t(n)), allocation_sent_by_robot(size_t(n)),
+      delivered_to(size_t(n)), dropped_to(size_t(n)), sent_by_category(size_t(kCategoryCount)),
+      link_sent(size_t(n * n)), link_delivered(size_t(n * n)), link_dropped(size_t(n * n)) {}
+
+TrialEngine::TrialEngine(const TrialSpec& spec)
+    : spec_(spec), rng_(spec.seed), channel_(spec.channel, spec.robots),
+      truth_(Grid{spec.grid_side}, spec.scenario.targets, spec.starts), bus_(spec.robots),
+      inboxes_(size_t(spec.robots)), last_positions_(spec.starts) {
+  if (int(spec.starts.size()) != spec.robots) throw std::invalid_argument("one start cell per robot needed");
+  last_completed_ = truth_.completed_count();
+}
+
+void TrialEngine::on_publish(const Message& m) {
+  Envelope e{m.sender, m.seq, m.category(), std::make_shared<const Message>(m)};
+  publish(std::move(e));
+}
+
+void TrialEngine::on_publish_meta(int sender, uint32_t seq, Category c) {
+  publish(Envelope{sender, seq, c, nullptr});
+}
+
+// spec 5.2: count, then per receiver in ID order (sender skipped): drop decision unless protected,
+// then the delay draw if delivered.
+void TrialEngine::publish(Envelope env) {
+  const int s = env.sender, n = spec_.robots;
+  const int cat = int(env.category);
+  const bool prot = channel_.is_protected(cat);
+  bus_.sent_total += 1;
+  bus_.sent_by_robot[size_t(s)] += 1;
+  bus_.sent_by_category[size_t(cat)] += 1;
+  if (prot) bus_.protected_sent += 1;
+  else bus_.unprotected_sent += 1;
+  if (is_allocation(env.category)) {
+    bus_.allocation_sent += 1;
+    bus_.allocation_sent_by_robot[size_t(s)] += 1;
+  } else {
+    bus_.core_sent += 1;
+    bus_.core_sent_by_robot[size_t(s)] += 1;
+  }
+  for (int r = 0; r < n; ++r) {
+    if (r == s) continue;
+    netem::LinkEvent ev{s, r, truth_.position(s), truth_.position(r), clock_, cat, env.seq};
+    bus_.link_sent[size_t(s * n + r)] += 1;
+    const bool delivered = prot || channel_.deliver(ev, rng_);
+    if (!delivered) {
+      bus_.dropped_total += 1;
+      bus_.dropped_to[size_t(r)] += 1;
+      bus_.link_dropped[size_t(s * n + r)] += 1;
+      continue;
+    }
+    double delay = channel_.delay(ev, rng_);
+    deliveries_.push(Pending{clock_ + delay, ++delivery_seq_, r, env});
+  }
+}
+
+void TrialEngine::on_move(int rid, Cell pos, double now) { truth_.apply_move(rid, pos, now); }
+
+double TrialEngine::backoff_draw(double hi) { return rng_.uniform(0.0, hi); }
+
+void TrialEngine::schedule_initial_wakes() {
+  const auto& sc = spec_.scheduler;
+  const double span = sc.async_step_mean_s * std::max(0.0, sc.async_initial_spread_s);
+  for (int i = 0; i < spec_.robots; ++i) {
+    double t = span != 0.0 ? rng_.uniform(0.0, span) : 0.0;
+    wakes_.push(Wake{t, long(i), i});
+  }
+  wake_seq_ = spec_.robots;
+}
+
+bool TrialEngine::next_event(int& rid, double& clock) {
+  if (ended_ || wakes_.empty()) return false;
+  Wake w = wakes_.top();
+  wakes_.pop();
+  clock_ = w.time;
+  while (!deliveries_.empty() && deliveries_.top().time <= clock_ + 1e-12) {
+    const Pending& p = deliveries_.top();
+    const int r = p.receiver;
+    bus_.delivered_total += 1;
+    bus_.delivered_to[size_t(r)] += 1;
+    bus_.link_delivered[size_t(p.env.sender * spec_.robots + r)] += 1;
+    if (channel_.is_protected(int(p.env.category))) bus_.protected_delivered += 1;
+    else bus_.unprotected_delivered += 1;
+    inboxes_[size_t(r)].push_back(p.env);
+    deliveries_.pop();
+  }
+  rid = w.rid;
+  clock = clock_;
+  return true;
+}
+
+double TrialEngine::interval_for(const StepResult& r) {
+  const auto& sh = spec_.shell;
+  const auto& sc = spec_.scheduler;
+  switch (r.reason) {
+    case StepReason::Turn: return std::max(sh.turn_quarter_s, 1e-3);
+    case StepReason::IntentSync: return std::max(sh.collision_intent_settle_s, 1e-3);
+    case StepReason::PathFailed: return std::max(sh.replan_delay_s, 1e-3);
+    case StepReason::NoGoal:
+    case StepReason::Idle: return std::max(sh.no_goal_delay_s, 1e-3);
+    default: break;
+  }
+  if (r.moved) {
+    double jitter = rng_.uniform(-sc.async_step_jitter_s, sc.async_step_jitter_s);
+    return std::max(1e-3, std::min(sc.async_max_delay_s, std::max(sc.async_min_delay_s, sc.async_step_mean_s + jitter)));
+  }
+  return std::max(r.time_cost_s, 1e-3);
+}
+
+void TrialEngine::fail(TrialStatus s, const std::string& why) {
+  ended_ = true;
+  status_ = s;
+  error_ = why;
+}
+
+bool TrialEngine::finish_step(int rid, const StepResult& r) {
+  events_ += 1;
+  if (truth_.all_completed()) {
+    ended_ = true;
+    status_ = TrialStatus::Completed;
+    return false;
+  }
+  // Stagnation: (completed targets, every robot's position) unchanged after an event.
+  const auto& pos = truth_.positions();
+  if (truth_.completed_count() == last_completed_ && pos == last_positions_) {
+    stagnant_ += 1;
+  } else {
+    stagnant_ = 0;
+    last_completed_ = truth_.completed_count();
+    last_positions_ = pos;
+  }
+  if (stagnant_ >= spec_.caps.max_stagnant_events) {
+    fail(TrialStatus::Stagnation, "no progress for " + std::to_string(stagnant_) + " events");
+    return false;
+  }
+  if (events_ >= spec_.caps.max_events) {
+    fail(TrialStatus::EventCap, "event cap " + std::to_string(spec_.caps.max_events) + " reached");
+    return false;
+  }
+  wakes_.push(Wake{clock_ + interval_for(r), ++wake_seq_, rid});
+  return true;
+}
+
+namespace {
+class InprocHost final : public ShellHost {
+ public:
+  explicit InprocHost(TrialEngine& e) : e_(e) {}
+  void publish(const Message& m) override { e_.on_publish(m); }
+  void moved(int rid, Cell pos, double now) override { e_.on_move(rid, pos, now); }
+  double backoff_draw(double hi) override { return e_.backoff_draw(hi); }
+
+ private:
+  TrialEngine& e_;
+};
+}  // namespace
+
+TrialOutcome run_trial_inproc(const TrialSpec& spec) {
+  TrialOutcome out;
+  TrialEngine engine(spec);
+  InprocHost host(engine);
+  std::vector<std::unique_ptr<RobotShell>> robots;
+  try {
+    for (int i = 0; i < spec.robots; ++i)
+      robots.push_back(std::make_unique<RobotShell>(i, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(i)],
+                                                    spec.heading, spec.scenario.targets, spec.shell,
+                                                    make_allocator(spec.allocator), &host));
+    out.algorithm = robots.empty() ? "" : robots[0]->allocator().name();
+    for (auto& r : robots) r->start();
+    engine.schedule_initial_wakes();
+    int rid;
+    double clock;
+    while (engine.next_event(rid, clock)) {
+      auto& robot = *robots[size_t(rid)];
+      auto& box = engine.inbox(rid);
+      for (auto& env : box) robot.deliver(*env.msg);
+      box.clear();
+      StepResult res = robot.step(clock);
+      if (!engine.finish_step(rid, res)) break;
+    }
+    if (!engine.done()) engine.fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
+  } catch (const std::exception& ex) {
+    engine.fail(TrialStatus::Error, ex.what());
+  }
+  out.status = engine.status();
+  out.error = engine.error();
+  out.events = engine.events();
+  out.clock = engine.clock();
+  out.truth = engine.truth();
+  out.bus = engine.bus();
+  out.rng_draws = engine.rng_draws();
+  for (auto& r : robots) out.shell.push_back(r->counters());
+  return out;
+}
+
+}  // namespace mrtb

@@ -1,0 +1,196 @@
+#include "mrtb/world/scenario.hpp"
+
+#include <algorithm>
+#include <cfenv>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "mrtb/world/errors.hpp"
+#include "mrtb/world/pyrandom.hpp"
+
+namespace mrtb {
+
+std::vector<Cell> edge_even_starts(int G, int N) {
+  std::vector<Cell> starts;
+  if (N == 1) {
+    starts.push_back({0, (G - 1) / 2});
+    return starts;
+  }
+  for (int i = 0; i < N; ++i) {
+    double v = double(i) * double(G - 1) / double(N - 1);
+    starts.push_back({0, int(std::nearbyint(v))});  // default rounding mode: half to even
+  }
+  return starts;
+}
+
+namespace {
+std::string trim(const std::string& s) {
+  size_t a = s.find_first_not_of(" \t\r\n");
+  if (a == std::string::npos) return "";
+  size_t b = s.find_last_not_of(" \t\r\n");
+  return s.substr(a, b - a + 1);
+}
+
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  bool quoted = false;
+  for (size_t i = 0; i < line.size(); ++i) {
+    char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') { cur += '"'; ++i; }
+      else if (c == '"') quoted = false;
+      else cur += c;
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else if (c != '\r') {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+// Python int(): optional sign, digits, surrounding whitespace allowed.
+bool parse_int(const std::string& raw, int& out) {
+  std::string s = trim(raw);
+  if (s.empty()) return false;
+  size_t i = (s[0] == '+' || s[0] == '-') ? 1 : 0;
+  if (i == s.size()) return false;
+  for (size_t j = i; j < s.size(); ++j)
+    if (!std::isdigit(static_cast<unsigned char>(s[j])) && s[j] != '_') return false;
+  try {
+    std::string digits;
+    for (char c : s)
+      if (c != '_') digits += c;
+    long v = std::stol(digits);
+    if (v < -2147483647L || v > 2147483647L) return false;
+    out = int(v);
+  } catch (...) {
+    return false;
+  }
+  return true;
+}
+}  // namespace
+
+std::vector<Scenario> parse_scenarios(const std::string& text, const std::string& name, int G,
+                                      const std::vector<Cell>& starts, std::optional<int> max_trials) {
+  auto fail = [&](int line, const std::string& why) -> InputError {
+    return InputError(name + ":" + std::to_string(line) + ": " + why);
+  };
+  std::istringstream in(text);
+  std::string raw;
+  int lineno = 0;
+  std::vector<std::string> header;
+  int header_line = 0;
+  std::vector<Scenario> out;
+  int row_index = 0;
+  std::set<Cell> start_set(starts.begin(), starts.end());
+  while (std::getline(in, raw)) {
+    ++lineno;
+    std::string t = trim(raw);
+    if (t.empty() || t[0] == '#') continue;
+    auto fields = split_csv(raw);
+    if (header.empty()) {
+      header = fields;
+      for (auto& h : header) h = trim(h);
+      header_line = lineno;
+      if (std::find(header.begin(), header.end(), "target1_x") == header.end())
+        throw fail(lineno, "header has no target1_x column");
+      continue;
+    }
+    if (max_trials && int(out.size()) >= *max_trials) break;
+    std::map<std::string, std::string> row;
+    for (size_t i = 0; i < header.size(); ++i) row[header[i]] = i < fields.size() ? fields[i] : "";
+    if (fields.size() > header.size())
+      throw fail(lineno, "row has " + std::to_string(fields.size()) + " fields, header has " +
+                             std::to_string(header.size()));
+    Scenario sc;
+    std::string id_col = row.count("trial_id") ? "trial_id" : (row.count("episode") ? "episode" : "");
+    if (!id_col.empty()) {
+      if (!parse_int(row[id_col], sc.trial_id))
+        throw fail(lineno, id_col + " '" + row[id_col] + "' is not an integer");
+    } else {
+      sc.trial_id = row_index;
+    }
+    for (int k = 1;; ++k) {
+      std::string cx = "target" + std::to_string(k) + "_x", cy = "target" + std::to_string(k) + "_y";
+      auto itx = row.find(cx);
+      if (itx == row.end() || trim(itx->second).empty()) break;
+      Cell c;
+      if (!parse_int(itx->second, c.x)) throw fail(lineno, cx + " '" + itx->second + "' is not an integer");
+      auto ity = row.find(cy);
+      if (ity == row.end()) throw fail(lineno, "column " + cy + " is missing");
+      if (!parse_int(ity->second, c.y)) throw fail(lineno, cy + " '" + ity->second + "' is not an integer");
+      if (c.x < 0 || c.y < 0 || c.x >= G || c.y >= G)
+        throw fail(lineno, "target " + std::to_string(k) + " " + to_string(c) + " is out of bounds for grid " +
+                               std::to_string(G));
+      if (std::find(sc.targets.begin(), sc.targets.end(), c) != sc.targets.end())
+        throw fail(lineno, "target " + std::to_string(k) + " " + to_string(c) + " is a duplicate");
+      if (start_set.count(c))
+        throw fail(lineno, "target " + std::to_string(k) + " " + to_string(c) + " is on a robot start cell");
+      sc.targets.push_back(c);
+    }
+    if (sc.targets.empty()) throw fail(lineno, "trial " + std::to_string(sc.trial_id) + " has no target");
+    out.push_back(std::move(sc));
+    ++row_index;
+  }
+  if (header.empty()) throw fail(lineno, "no header row");
+  (void)header_line;
+  if (out.empty()) throw fail(lineno, "no scenario rows");
+  return out;
+}
+
+std::vector<Scenario> load_scenarios(const std::string& path, int G, const std::vector<Cell>& starts,
+                                     std::optional<int> max_trials) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path + ": cannot open scenario file");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parse_scenarios(ss.str(), path, G, starts, max_trials);
+}
+
+std::vector<Scenario> generate_scenarios(int G, int count, int K, int N, uint64_t seed) {
+  auto starts = edge_even_starts(G, N);
+  std::set<Cell> start_set(starts.begin(), starts.end());
+  std::vector<Cell> eligible;
+  for (int y = 0; y < G; ++y)
+    for (int x = 0; x < G; ++x)
+      if (!start_set.count({x, y})) eligible.push_back({x, y});
+  if (K > int(eligible.size())) throw InputError("generator: more targets than eligible cells");
+  PyRandom rng(seed);
+  std::vector<Scenario> out;
+  for (int t = 0; t < count; ++t) {
+    Scenario sc;
+    sc.trial_id = t;
+    for (int j : rng.sample_indices(int(eligible.size()), K)) sc.targets.push_back(eligible[size_t(j)]);
+    out.push_back(std::move(sc));
+  }
+  return out;
+}
+
+void write_scenarios_csv(std::ostream& out, const std::vector<Scenario>& scenarios,
+                         const std::string& comment) {
+  if (!comment.empty()) out << "# " << comment << "\n";
+  size_t K = 0;
+  for (auto& s : scenarios) K = std::max(K, s.targets.size());
+  out << "trial_id";
+  for (size_t k = 1; k <= K; ++k) out << ",target" << k << "_x,target" << k << "_y";
+  out << "\n";
+  for (auto& s : scenarios) {
+    out << s.trial_id;
+    for (size_t k = 0; k < K; ++k) {
+      if (k < s.targets.size()) out << "," << s.targets[k].x << "," << s.targets[k].y;
+      else out << ",,";
+    }
+    out << "\n";
+  }
+}
+
+}  // namespace mrtb
