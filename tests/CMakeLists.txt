@@ -23,8 +23,11 @@ endif()
 if(TARGET mrtb_dds_orchestrator)
   target_link_libraries(mrtb_all INTERFACE mrtb_dds_orchestrator)
 endif()
+if(TARGET mrtb_campaign)
+  target_link_libraries(mrtb_all INTERFACE mrtb_campaign)
+endif()
 
-foreach(folder world agents acbba pi hipc netem orchestrator analysis)
+foreach(folder world agents acbba pi hipc netem orchestrator analysis campaign)
   mrtb_test_folder(${folder})
 endforeach()
 

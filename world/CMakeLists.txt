@@ -8,3 +8,8 @@ file(GLOB MRTB_SIM_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sim/src/*.c
 add_library(mrtb_sim STATIC ${MRTB_SIM_SRC})
 target_include_directories(mrtb_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sim/include)
 target_link_libraries(mrtb_sim PUBLIC mrtb_agents mrtb_netem mrtb_world)
+
+# DDS adapter and process (the only place here that includes DDS headers).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dds/CMakeLists.txt)
+  add_subdirectory(dds)
+endif()
