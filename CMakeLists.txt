@@ -27,6 +27,8 @@ if(NOT MRTB_GIT_COMMIT)
   set(MRTB_GIT_COMMIT "unknown")
 endif()
 
+set(MRTB_SKIP_MODULES "" CACHE STRING "Optional modules to leave out of a developer build (analysis;dds;campaign)")
+
 enable_testing()
 
 add_subdirectory(world)

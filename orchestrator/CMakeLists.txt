@@ -8,13 +8,13 @@ target_compile_definitions(mrtb_orchestrator PRIVATE MRTB_GIT_COMMIT="${MRTB_GIT
                            MRTB_VERSION="${PROJECT_VERSION}" MRTB_CYCLONEDDS_VERSION="${CycloneDDS_VERSION}"
                            MRTB_DEFAULT_SHARED_DIR="${MRTB_SHARED_DIR}")
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/analysis/CMakeLists.txt)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/analysis/CMakeLists.txt AND NOT "analysis" IN_LIST MRTB_SKIP_MODULES)
   add_subdirectory(analysis)
 endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dds/CMakeLists.txt)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dds/CMakeLists.txt AND NOT "dds" IN_LIST MRTB_SKIP_MODULES)
   add_subdirectory(dds)
 endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/campaign/CMakeLists.txt)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/campaign/CMakeLists.txt AND NOT "campaign" IN_LIST MRTB_SKIP_MODULES)
   add_subdirectory(campaign)
 endif()
 

@@ -1,0 +1,116 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "mrtb/world/errors.hpp"
+#include "mrtb/world/scenario.hpp"
+
+using namespace mrtb;
+
+namespace {
+std::string slurp(const std::string& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+const std::vector<Cell> kStarts = edge_even_starts(19, 4);
+
+std::string error_of(const std::string& text) {
+  try {
+    parse_scenarios(text, "s.csv", 19, kStarts);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(EdgeEven, StartsFor19x4AndHalfEvenRounding) {
+  EXPECT_EQ(edge_even_starts(19, 4), (std::vector<Cell>{{0, 0}, {0, 6}, {0, 12}, {0, 18}}));
+  EXPECT_EQ(edge_even_starts(19, 1), (std::vector<Cell>{{0, 9}}));
+  // G=6, N=3: i*5/2 = 2.5 rounds half to even -> 2 (std::round would give 3).
+  EXPECT_EQ(edge_even_starts(6, 3), (std::vector<Cell>{{0, 0}, {0, 2}, {0, 5}}));
+}
+
+TEST(ScenarioGenerator, ReproducesTheStudyFileByteForByte) {
+  auto sc = generate_scenarios(19, 300, 10, 4, 0);
+  std::ostringstream out;
+  write_scenarios_csv(out, sc);
+  EXPECT_EQ(out.str(), slurp(std::string(MRTB_SHARED_DIR) + "/data/known_visit_10target_300.csv"));
+}
+
+TEST(ScenarioGenerator, ProjectCopyEqualsGeneratorOutput) {
+  auto sc = generate_scenarios(19, 300, 10, 4, 0);
+  std::ostringstream out;
+  write_scenarios_csv(out, sc);
+  EXPECT_EQ(out.str(), slurp(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv"));
+}
+
+TEST(ScenarioLoader, LoadsTheStudyFile) {
+  auto sc = load_scenarios(std::string(MRTB_SHARED_DIR) + "/data/known_visit_10target_300.csv", 19, kStarts);
+  ASSERT_EQ(sc.size(), 300u);
+  EXPECT_EQ(sc[0].trial_id, 0);
+  EXPECT_EQ(sc[0].targets.size(), 10u);
+  EXPECT_EQ(sc[0].targets[0], (Cell{9, 10}));
+  EXPECT_EQ(sc[299].trial_id, 299);
+}
+
+TEST(ScenarioLoader, SkipsCommentsAndBlankLinesAndHonoursMaxTrials) {
+  std::string t = "# meta\n\ntrial_id,target1_x,target1_y,target2_x,target2_y\n  # c\n5,1,1,2,2\n6,3,3,,\n7,4,4,5,5\n";
+  auto sc = parse_scenarios(t, "x.csv", 19, kStarts, 2);
+  ASSERT_EQ(sc.size(), 2u);
+  EXPECT_EQ(sc[0].trial_id, 5);
+  EXPECT_EQ(sc[1].targets.size(), 1u);  // empty target2 ends the list
+}
+
+TEST(ScenarioLoader, TrialIdFallsBackToEpisodeThenRowIndex) {
+  auto a = parse_scenarios("episode,target1_x,target1_y\n9,1,1\n", "e.csv", 19, kStarts);
+  EXPECT_EQ(a[0].trial_id, 9);
+  auto b = parse_scenarios("target1_x,target1_y\n1,1\n2,2\n", "r.csv", 19, kStarts);
+  EXPECT_EQ(b[1].trial_id, 1);
+}
+
+TEST(ScenarioLoader, TargetOnStartCellIsAnError) {
+  auto e = error_of("trial_id,target1_x,target1_y\n0,0,6\n");
+  EXPECT_NE(e.find("s.csv:2:"), std::string::npos) << e;
+  EXPECT_NE(e.find("start cell"), std::string::npos) << e;
+}
+
+TEST(ScenarioLoader, OutOfBoundsIsAnError) {
+  auto e = error_of("trial_id,target1_x,target1_y\n0,19,3\n");
+  EXPECT_NE(e.find("s.csv:2:"), std::string::npos) << e;
+  EXPECT_NE(e.find("out of bounds"), std::string::npos) << e;
+}
+
+TEST(ScenarioLoader, DuplicateTargetIsAnError) {
+  auto e = error_of("trial_id,target1_x,target1_y,target2_x,target2_y\n0,3,3,3,3\n");
+  EXPECT_NE(e.find("duplicate"), std::string::npos) << e;
+}
+
+TEST(ScenarioLoader, NonIntegerFieldIsAnError) {
+  auto e = error_of("trial_id,target1_x,target1_y\n0,3.5,3\n");
+  EXPECT_NE(e.find("target1_x '3.5' is not an integer"), std::string::npos) << e;
+  auto e2 = error_of("trial_id,target1_x,target1_y\nx,3,3\n");
+  EXPECT_NE(e2.find("trial_id 'x' is not an integer"), std::string::npos) << e2;
+}
+
+TEST(ScenarioLoader, RowWithoutTargetsIsAnError) {
+  auto e = error_of("trial_id,target1_x,target1_y\n0,,\n");
+  EXPECT_NE(e.find("has no target"), std::string::npos) << e;
+}
+
+TEST(ScenarioLoader, MissingFileIsAnError) {
+  try {
+    load_scenarios("/nonexistent/file.csv", 19, kStarts);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/file.csv: cannot open"), std::string::npos);
+  }
+}
+
+TEST(ScenarioLoader, MissingHeaderColumnIsAnError) {
+  auto e = error_of("trial_id,x,y\n0,1,1\n");
+  EXPECT_NE(e.find("no target1_x"), std::string::npos) << e;
+}
