@@ -46,3 +46,8 @@ foreach(src ${bench_srcs})
   target_compile_definitions(mrtb-${name} PRIVATE MRTB_SHARED_DIR="${MRTB_SHARED_DIR}"
                              MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 endforeach()
+
+# The whole stored study (10,800 trials, ~15 s): `ctest -L oracle_full`.
+add_test(NAME oracle_full_10800 COMMAND mrtb oracle --shared ${MRTB_SHARED_DIR} --show 5)
+set_tests_properties(oracle_full_10800 PROPERTIES LABELS "oracle_full" TIMEOUT 900
+                     PASS_REGULAR_EXPRESSION "total: 10800/10800 trials match")
