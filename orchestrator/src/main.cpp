@@ -36,11 +36,19 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    int rc = app.exit(e);  // prints help or the parse error
+    return rc == 0 ? 0 : 2;
   } catch (const mrtb::InputError& e) {
     std::cerr << "mrtb: error: " << e.what() << "\n";
     return 2;
-  } catch (const std::exception& e) {
+  }
+#ifdef MRTB_HAVE_ANALYSIS
+  catch (const mrtb::analysis::AnalysisInputError& e) {
+    std::cerr << "mrtb analyze: error: " << e.what() << "\n";
+    return 2;
+  }
+#endif
+  catch (const std::exception& e) {
     std::cerr << "mrtb: error: " << e.what() << "\n";
     return 1;
   }
