@@ -12,7 +12,7 @@ function(mrtb_test_folder folder)
   target_link_libraries(${exe} PRIVATE mrtb_all GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${exe} PRIVATE MRTB_SHARED_DIR="${MRTB_SHARED_DIR}"
                              MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "unit;${folder}")
+  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
 endfunction()
 
 add_library(mrtb_all INTERFACE)

@@ -1,0 +1,168 @@
+// Analysis of a horizon-study result set (issue 7): data model, statistics and outputs.
+// Definitions and procedures: docs/analysis.md.
+#pragma once
+
+#include "mrtb/analysis/error.hpp"
+
+#include <Eigen/Dense>
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <iosfwd>
+#include <limits>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace mrtb::analysis {
+
+struct Options {
+  std::filesystem::path results_dir;  ///< folder holding system_performance.csv
+  std::filesystem::path out_dir;      ///< empty: results_dir / "analysis"
+  std::uint64_t seed = 20261213;
+  int resamples = 20000;
+  int reps = 50;
+  int folds = 10;
+  std::string primary_set = "t10";
+  /// Sensitivity sets expected in the study; an absent one is skipped with a warning. Sets present
+  /// in the table but not listed here are analysed as sensitivity sets too.
+  std::vector<std::string> sensitivity_sets = {"t5", "t20"};
+  std::string ideal_channel = "ideal";
+  std::string loss_channel = "bernoulli_0.25";
+  bool figures = true;
+  std::string gnuplot = "/usr/bin/gnuplot";
+  bool quiet = false;  ///< no spdlog info lines
+};
+
+enum Metric : int { kJSum = 0, kJMax = 1, kGiniTargets = 2, kGiniSteps = 3 };
+inline constexpr int kMetrics = 4;
+enum Channel : int { kIdeal = 0, kLoss = 1 };
+
+const char* metric_name(int m);  // "J_sum", "J_max", "gini_targets", "gini_steps"
+
+/// One scenario set as a dense scenario x condition matrix.
+struct SetData {
+  std::string name;
+  std::vector<long long> ids;  ///< scenario ids, ascending; row i of y is scenario ids[i]
+  Eigen::MatrixXd y;           ///< n x (allocators * 2 channels * 4 metrics * |B|), see Dataset::col
+  std::size_t n() const { return ids.size(); }
+};
+
+struct InputStats {
+  std::size_t rows_total = 0;  ///< data rows in the file
+  std::size_t rows_used = 0;
+  std::map<std::string, std::size_t> excluded_status;  ///< status value -> rows dropped
+  std::map<std::string, std::size_t> ignored_channel;  ///< channel label -> rows ignored
+};
+
+struct Dataset {
+  std::string source;                   ///< file name used in messages
+  std::vector<std::string> allocators;  ///< report order (ACBBA, PI, HIPC first, then others)
+  std::vector<int> bs;                  ///< tested B values, ascending (includes 1)
+  std::string ideal_label, loss_label;
+  std::vector<SetData> sets;            ///< primary set first, then sensitivity sets
+  std::vector<std::string> warnings;
+  InputStats stats;
+
+  std::size_t nb() const { return bs.size(); }
+  /// Column of (allocator a, channel c, metric m, B index b) in SetData::y.
+  std::size_t col(std::size_t a, int c, int m, std::size_t b) const {
+    return ((a * 2 + static_cast<std::size_t>(c)) * kMetrics + static_cast<std::size_t>(m)) * bs.size() + b;
+  }
+  std::size_t ncols() const { return allocators.size() * 2 * kMetrics * bs.size(); }
+};
+
+/// Parses a system_performance table (see docs/analysis.md, "Input"). Throws AnalysisInputError.
+Dataset parse_dataset(std::istream& in, const std::string& source, const Options& opt);
+/// Reads opt.results_dir / "system_performance.csv".
+Dataset load_dataset(const Options& opt);
+
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct Interval {
+  double est = kNaN, lo = kNaN, hi = kNaN;
+};
+
+struct QRow {
+  std::string set, allocator;
+  int objective = kJSum, channel = kIdeal, b = 1;
+  std::size_t n = 0;
+  double mean = kNaN;
+  Interval q;  ///< Q(B) in percent with its 95 % paired-bootstrap interval
+};
+
+struct GiniRow {
+  std::string set, allocator;
+  int measure = kGiniTargets, channel = kIdeal, b = 1;
+  std::size_t n = 0;
+  Interval mean;  ///< mean with its 95 % bootstrap interval
+};
+
+struct ReferenceRow {
+  std::string set, allocator;
+  int objective = kJSum, channel = kIdeal;
+  int b_ref = 0;
+  double mean_at_ref = kNaN;
+  std::vector<int> tied;      ///< other B with exactly the same mean (lost the tie)
+  double stability = kNaN;    ///< fraction of bootstrap resamples selecting the same B
+  bool primary = true;        ///< this is the primary set
+  int primary_b_ref = 0;      ///< reference of the primary set (sensitivity rows)
+  bool moved = false;         ///< b_ref != primary_b_ref (sensitivity rows)
+};
+
+struct ObjectiveTransferRow {
+  std::string set, allocator;
+  bool excl_b1 = false;
+  int b_jsum = 0, b_jmax = 0;  ///< B_ref(a, J_sum, ideal), B_ref(a, J_max, ideal)
+  double jmax_at_jsum_ref = kNaN, jmax_at_jmax_ref = kNaN;
+  Interval t;                  ///< T in percent
+};
+
+struct CommTransferRow {
+  std::string set, allocator;
+  int objective = kJSum;
+  int b_ideal = 0, b_loss = 0;
+  double loss_at_b_ideal = kNaN, loss_at_b_loss = kNaN;  ///< mean under loss of the objective
+  Interval r;                                            ///< R(a, o) in percent
+  double jmax_at_b_ideal = kNaN, jmax_at_b_loss = kNaN;  ///< mean J_max under loss
+  Interval jmax_consequence;                             ///< percent
+};
+
+struct CrossfitRow {
+  std::string set, allocator;
+  std::string analysis;  ///< "communication", "objective", "objective_excl_B1"
+  int objective = -1;    ///< communication: the objective; objective transfer: -1
+  int reps = 0, folds = 0;
+  /// (first, second) -> count over reps*folds selections; communication: (B_ideal, B_loss),
+  /// objective: (B_ref J_sum, B_ref J_max).
+  std::map<std::pair<int, int>, int> selections;
+  std::vector<double> rep_penalty;  ///< per repetition: mean of the held-out values, percent
+  double mean = kNaN, lo = kNaN, hi = kNaN;  ///< of rep_penalty (2.5 / 97.5 percentiles)
+  double full_sample = kNaN;                 ///< the full-sample statistic, for comparison
+};
+
+struct Results {
+  std::vector<QRow> q;
+  std::vector<GiniRow> gini;
+  std::vector<ReferenceRow> references;
+  std::vector<ObjectiveTransferRow> objective_transfer;
+  std::vector<CommTransferRow> comm_transfer;
+  std::vector<CrossfitRow> crossfit;
+  std::vector<std::string> warnings;  ///< dataset warnings plus analysis warnings
+  double analysis_seconds = 0.0;
+};
+
+/// All statistics (no I/O). Resamples: one count matrix per scenario set, shared by every
+/// statistic of that set (and hence of each (a, o, c)).
+Results analyze(const Dataset& data, const Options& opt);
+
+/// Writes CSVs, report.md and figures into a temporary folder beside the target, then renames it
+/// into place. Returns the output folder. Adds warnings (e.g. gnuplot missing) to `res`.
+std::filesystem::path write_outputs(const Dataset& data, Results& res, const Options& opt);
+
+/// load_dataset + analyze + write_outputs.
+Results run_analysis(const Options& opt);
+
+}  // namespace mrtb::analysis

@@ -1,0 +1,52 @@
+// Deterministic resampling primitives of `mrtb analyze` (see docs/analysis.md).
+#pragma once
+
+#include <Eigen/Dense>
+
+#include <cstddef>
+#include <cstdint>
+#include <random>
+#include <string_view>
+#include <vector>
+
+namespace mrtb::analysis {
+
+/// 64-bit FNV-1a hash of a string (used to name PRNG streams).
+std::uint64_t fnv1a64(std::string_view s) noexcept;
+/// One step of the SplitMix64 output function (a bijective 64-bit mixer).
+std::uint64_t splitmix64(std::uint64_t x) noexcept;
+/// Seed of the named stream: splitmix64(seed ^ splitmix64(fnv1a64(stream))).
+std::uint64_t derive_seed(std::uint64_t seed, std::string_view stream) noexcept;
+
+/// std::mt19937_64 with a library-independent unbiased integer mapping.
+class Rng {
+public:
+  explicit Rng(std::uint64_t seed) : eng_(seed) {}
+  /// Uniform integer in [0, n), n >= 1: draw x = eng() until x >= (2^64 mod n), return x mod n.
+  std::uint64_t below(std::uint64_t n);
+  std::uint64_t next() { return eng_(); }
+
+private:
+  std::mt19937_64 eng_;
+};
+
+/// Bootstrap count matrix (rows = resamples, columns = scenario rows 0..n-1) for resamples
+/// [first, first + count) of the stream: resample r draws n indices with Rng::below(n) and counts
+/// them. Generating resamples in chunks gives the same values as generating them all at once,
+/// provided the same Rng is used for consecutive chunks.
+Eigen::MatrixXd bootstrap_counts(Rng& rng, std::size_t n, std::size_t count);
+
+/// Percentile p in [0,1] of the finite values of v (Hyndman-Fan type 7, linear interpolation
+/// between order statistics: h = (m-1) p). NaN if there is no finite value.
+double percentile(std::vector<double> v, double p);
+
+/// Index of the smallest value of `means` among the allowed positions (allowed[i] != 0); exact ties
+/// go to the smaller index (the B values are sorted ascending, so to the smaller B). -1 if none.
+int argmin_first(const Eigen::Ref<const Eigen::VectorXd>& means, const std::vector<char>& allowed);
+
+/// Fold structure of one cross-fitting repetition: a seeded Fisher-Yates permutation of the row
+/// positions 0..n-1 (Rng seeded with `seed`; for i = n-1 down to 1 swap p[i], p[below(i+1)]),
+/// split into `folds` contiguous near-equal parts: fold k holds p[floor(k n / K) .. floor((k+1) n / K)).
+std::vector<std::vector<std::size_t>> make_folds(std::size_t n, int folds, std::uint64_t seed);
+
+}  // namespace mrtb::analysis

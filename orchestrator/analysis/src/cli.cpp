@@ -1,0 +1,46 @@
+#include "mrtb/analysis/cli.hpp"
+
+#include "mrtb/analysis/analysis.hpp"
+
+#include <memory>
+
+namespace mrtb::analysis {
+
+void add_analyze_command(CLI::App& app) {
+  auto opt = std::make_shared<Options>();
+  auto results_dir = std::make_shared<std::string>();
+  auto out_dir = std::make_shared<std::string>();
+  auto no_figures = std::make_shared<bool>(false);
+  auto* sub = app.add_subcommand(
+      "analyze",
+      "Analyse a horizon-study result set (RESULTS_DIR/system_performance.csv): Q(B) with paired-bootstrap "
+      "intervals, lowest-mean references, objective and communication transfer, cross-fitting, workload Gini, "
+      "sensitivity sets; writes CSVs, report.md and figures");
+  sub->add_option("RESULTS_DIR", *results_dir, "folder holding system_performance.csv")->required();
+  sub->add_option("--out", *out_dir, "output folder (default RESULTS_DIR/analysis); replaced atomically");
+  sub->add_option("--seed", opt->seed, "analysis seed of every resampling stream")->capture_default_str();
+  sub->add_option("--resamples", opt->resamples, "bootstrap resamples of scenario ids")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--reps", opt->reps, "cross-fitting repetitions")->capture_default_str()->check(CLI::PositiveNumber);
+  sub->add_option("--folds", opt->folds, "cross-fitting folds")->capture_default_str()->check(CLI::Range(2, 1000000));
+  sub->add_option("--primary-set", opt->primary_set, "primary scenario set")->capture_default_str();
+  sub->add_option("--sensitivity-sets", opt->sensitivity_sets,
+                  "expected sensitivity scenario sets (absent ones are skipped with a warning)")
+      ->delimiter(',')
+      ->capture_default_str();
+  sub->add_option("--ideal-channel", opt->ideal_channel, "channel label of the ideal channel")->capture_default_str();
+  sub->add_option("--loss-channel", opt->loss_channel, "channel label of the lossy channel")->capture_default_str();
+  sub->add_flag("--no-figures", *no_figures, "do not write or draw the figures");
+  sub->add_option("--gnuplot", opt->gnuplot, "gnuplot executable")->capture_default_str();
+  sub->add_flag("--quiet", opt->quiet, "no progress messages");
+  sub->callback([opt, results_dir, out_dir, no_figures]() {
+    Options o = *opt;
+    o.results_dir = *results_dir;
+    o.out_dir = *out_dir;
+    o.figures = !*no_figures;
+    run_analysis(o);
+  });
+}
+
+}  // namespace mrtb::analysis

@@ -1,0 +1,603 @@
+// Output of `mrtb analyze`: tidy CSVs, report.md, gnuplot figures; written atomically.
+#include "mrtb/analysis/analysis.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <fstream>
+#include <sstream>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace mrtb::analysis {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string num(double x, const char* f = "%.10g") {
+  if (!std::isfinite(x)) return "NA";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, x);
+  return buf;
+}
+std::string fx(double x, int prec) {
+  if (!std::isfinite(x)) return "NA";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, x);
+  return buf;
+}
+std::string pct(double x, int prec = 2) {
+  if (!std::isfinite(x)) return "NA";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%+.*f", prec, x);
+  return buf;
+}
+std::string pct_ci(const Interval& i, int prec = 2) {
+  return pct(i.est, prec) + " [" + pct(i.lo, prec) + ", " + pct(i.hi, prec) + "]";
+}
+std::string val_ci(const Interval& i, int prec) {
+  return fx(i.est, prec) + " [" + fx(i.lo, prec) + ", " + fx(i.hi, prec) + "]";
+}
+const char* chan_name(int c) { return c == kIdeal ? "ideal" : "loss"; }
+
+void write_file(const fs::path& p, const std::string& content) {
+  std::ofstream f(p, std::ios::binary);
+  f << content;
+  f.close();
+  if (!f) throw std::runtime_error("cannot write " + p.string());
+}
+
+std::string csv_escape(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+// --- CSV tables ------------------------------------------------------------------------------
+std::string csv_q(const Dataset& d, const Results& r, const Options& opt) {
+  std::ostringstream o;
+  o << "set,allocator,objective,channel,channel_label,B,n,mean,Q_pct,Q_lo,Q_hi,resamples\n";
+  for (const auto& q : r.q)
+    o << q.set << ',' << q.allocator << ',' << metric_name(q.objective) << ',' << chan_name(q.channel) << ','
+      << (q.channel == kIdeal ? d.ideal_label : d.loss_label) << ',' << q.b << ',' << q.n << ',' << num(q.mean) << ','
+      << num(q.q.est) << ',' << num(q.q.lo) << ',' << num(q.q.hi) << ',' << opt.resamples << '\n';
+  return o.str();
+}
+std::string csv_refs(const Results& r) {
+  std::ostringstream o;
+  o << "set,allocator,objective,channel,B_ref,mean_at_ref,tied_B,bootstrap_stability,primary_set_B_ref,moved\n";
+  for (const auto& x : r.references) {
+    std::string tied;
+    for (std::size_t i = 0; i < x.tied.size(); ++i) {
+      if (i) tied += ';';
+      tied += std::to_string(x.tied[i]);
+    }
+    o << x.set << ',' << x.allocator << ',' << metric_name(x.objective) << ',' << chan_name(x.channel) << ','
+      << x.b_ref << ',' << num(x.mean_at_ref) << ',' << tied << ',' << num(x.stability) << ',' << x.primary_b_ref
+      << ',' << (x.primary ? "NA" : (x.moved ? "yes" : "no")) << '\n';
+  }
+  return o.str();
+}
+std::string csv_ot(const Results& r) {
+  std::ostringstream o;
+  o << "set,allocator,variant,B_ref_J_sum,B_ref_J_max,mean_J_max_at_J_sum_ref,mean_J_max_at_J_max_ref,T_pct,T_lo,T_hi\n";
+  for (const auto& x : r.objective_transfer)
+    o << x.set << ',' << x.allocator << ',' << (x.excl_b1 ? "excl_B1" : "all_B") << ',' << x.b_jsum << ',' << x.b_jmax
+      << ',' << num(x.jmax_at_jsum_ref) << ',' << num(x.jmax_at_jmax_ref) << ',' << num(x.t.est) << ','
+      << num(x.t.lo) << ',' << num(x.t.hi) << '\n';
+  return o.str();
+}
+std::string csv_ct(const Results& r) {
+  std::ostringstream o;
+  o << "set,allocator,objective,B_ideal,B_loss,mean_loss_at_B_ideal,mean_loss_at_B_loss,R_pct,R_lo,R_hi,"
+       "mean_loss_J_max_at_B_ideal,mean_loss_J_max_at_B_loss,J_max_consequence_pct,J_max_consequence_lo,"
+       "J_max_consequence_hi\n";
+  for (const auto& x : r.comm_transfer)
+    o << x.set << ',' << x.allocator << ',' << metric_name(x.objective) << ',' << x.b_ideal << ',' << x.b_loss << ','
+      << num(x.loss_at_b_ideal) << ',' << num(x.loss_at_b_loss) << ',' << num(x.r.est) << ',' << num(x.r.lo) << ','
+      << num(x.r.hi) << ',' << num(x.jmax_at_b_ideal) << ',' << num(x.jmax_at_b_loss) << ','
+      << num(x.jmax_consequence.est) << ',' << num(x.jmax_consequence.lo) << ',' << num(x.jmax_consequence.hi) << '\n';
+  return o.str();
+}
+std::string cf_obj(const CrossfitRow& x) { return x.objective < 0 ? "J_max" : metric_name(x.objective); }
+std::string csv_cf_summary(const Results& r) {
+  std::ostringstream o;
+  o << "set,allocator,analysis,objective,reps,folds,full_sample_pct,mean_penalty_pct,penalty_p2_5,penalty_p97_5\n";
+  for (const auto& x : r.crossfit)
+    o << x.set << ',' << x.allocator << ',' << x.analysis << ',' << cf_obj(x) << ',' << x.reps << ',' << x.folds << ','
+      << num(x.full_sample) << ',' << num(x.mean) << ',' << num(x.lo) << ',' << num(x.hi) << '\n';
+  return o.str();
+}
+std::string csv_cf_sel(const Results& r) {
+  std::ostringstream o;
+  o << "set,allocator,analysis,objective,first_role,second_role,B_first,B_second,count,selections,fraction\n";
+  for (const auto& x : r.crossfit) {
+    const int total = x.reps * x.folds;
+    const bool comm = x.analysis == "communication";
+    for (const auto& [pr, cnt] : x.selections)
+      o << x.set << ',' << x.allocator << ',' << x.analysis << ',' << cf_obj(x) << ','
+        << (comm ? "B_ideal" : "B_ref_J_sum") << ',' << (comm ? "B_loss" : "B_ref_J_max") << ',' << pr.first << ','
+        << pr.second << ',' << cnt << ',' << total << ',' << num(static_cast<double>(cnt) / total) << '\n';
+  }
+  return o.str();
+}
+std::string csv_cf_pen(const Results& r) {
+  std::ostringstream o;
+  o << "set,allocator,analysis,objective,rep,penalty_pct\n";
+  for (const auto& x : r.crossfit)
+    for (std::size_t i = 0; i < x.rep_penalty.size(); ++i)
+      o << x.set << ',' << x.allocator << ',' << x.analysis << ',' << cf_obj(x) << ',' << (i + 1) << ','
+        << num(x.rep_penalty[i]) << '\n';
+  return o.str();
+}
+std::string csv_gini(const Results& r) {
+  std::ostringstream o;
+  o << "set,allocator,measure,channel,B,n,mean,lo,hi\n";
+  for (const auto& x : r.gini)
+    o << x.set << ',' << x.allocator << ',' << (x.measure == kGiniTargets ? "targets_completed" : "steps") << ','
+      << chan_name(x.channel) << ',' << x.b << ',' << x.n << ',' << num(x.mean.est) << ',' << num(x.mean.lo) << ','
+      << num(x.mean.hi) << '\n';
+  return o.str();
+}
+std::string csv_info(const Dataset& d, const Results& r, const Options& opt) {
+  std::ostringstream o;
+  o << "key,value\n";
+  o << "source," << csv_escape(d.source) << '\n';
+  o << "seed," << opt.seed << '\n' << "resamples," << opt.resamples << '\n' << "reps," << opt.reps << '\n';
+  o << "folds," << opt.folds << '\n' << "prng,std::mt19937_64 (streams seeded by splitmix64/FNV-1a derivation)\n";
+  o << "primary_set," << d.sets.front().name << '\n';
+  o << "ideal_channel," << csv_escape(d.ideal_label) << '\n' << "loss_channel," << csv_escape(d.loss_label) << '\n';
+  std::string bs, al;
+  for (std::size_t i = 0; i < d.bs.size(); ++i) {
+    if (i) bs += ';';
+    bs += std::to_string(d.bs[i]);
+  }
+  for (std::size_t i = 0; i < d.allocators.size(); ++i) {
+    if (i) al += ';';
+    al += d.allocators[i];
+  }
+  o << "tested_B," << bs << '\n' << "allocators," << al << '\n';
+  for (const auto& s : d.sets) o << "scenarios_" << s.name << ',' << s.n() << '\n';
+  o << "rows_total," << d.stats.rows_total << '\n' << "rows_used," << d.stats.rows_used << '\n';
+  o << "analysis_seconds," << num(r.analysis_seconds, "%.3f") << '\n';
+  o << "warnings," << r.warnings.size() << '\n';
+  return o.str();
+}
+
+// --- figures -------------------------------------------------------------------------------------
+const char* kTermSelect =
+    "if (strstrt(GPVAL_TERMINALS, \"pngcairo\") > 0) { pngterm = \"pngcairo\" } else { pngterm = \"png\" }\n";
+
+struct Figure {
+  std::string name, data, script;
+};
+
+std::string gp_header(const std::string& name, const std::string& what) {
+  return "# " + name + ".gp -- generated by `mrtb analyze`; re-run in this folder with: gnuplot " + name +
+         ".gp\n# " + what + "\n" + kTermSelect;
+}
+
+Figure fig_q(const Dataset& d, const Results& r) {
+  Figure f;
+  f.name = "fig_q_curves";
+  const std::string& set = d.sets.front().name;
+  const std::size_t na = d.allocators.size();
+  std::ostringstream dat;
+  dat << "# Q(B) = 100 (mean(B)/mean(1) - 1) in percent, scenario set " << set << "\n"
+      << "# one block per (allocator a, objective o, channel c); gnuplot index = (a*2 + o)*2 + c\n"
+      << "# columns: B Q_pct Q_lo Q_hi mean\n";
+  for (std::size_t a = 0; a < na; ++a)
+    for (int o : {kJSum, kJMax})
+      for (int c : {kIdeal, kLoss}) {
+        dat << "# " << d.allocators[a] << ' ' << metric_name(o) << ' ' << chan_name(c) << '\n';
+        for (const auto& q : r.q)
+          if (q.set == set && q.allocator == d.allocators[a] && q.objective == o && q.channel == c)
+            dat << q.b << ' ' << num(q.q.est) << ' ' << num(q.q.lo) << ' ' << num(q.q.hi) << ' ' << num(q.mean)
+                << '\n';
+        dat << "\n\n";
+      }
+  f.data = dat.str();
+  std::string xt;
+  for (std::size_t i = 0; i < d.bs.size(); ++i) {
+    if (i) xt += ',';
+    xt += std::to_string(d.bs[i]);
+  }
+  const int height = 120 + 420 * static_cast<int>(na);
+  std::ostringstream gp;
+  gp << gp_header(f.name, "Q(B) against B, rows allocators, columns objectives; solid ideal, dashed loss");
+  gp << "set datafile missing \"NA\"\n";
+  gp << "do for [fmt = 1:2] {\n"
+     << "  if (fmt == 1) {\n"
+     << "    eval(\"set terminal \".pngterm.\" noenhanced size 1200," << height << " background rgb 'white'\")\n"
+     << "    set output \"" << f.name << ".png\"\n"
+     << "  } else {\n"
+     << "    set terminal svg noenhanced size 1200," << height << " dynamic background rgb 'white'\n"
+     << "    set output \"" << f.name << ".svg\"\n"
+     << "  }\n"
+     << "  set multiplot layout " << na << ",2 title \"Q(B) = 100 (mean(B)/mean(B=1) - 1), scenario set " << set
+     << ", 95% paired-bootstrap intervals; solid blue: ideal (" << d.ideal_label << "), dashed red: loss ("
+     << d.loss_label << ")\"\n"
+     << "  set logscale x\n  set xrange [" << 0.85 * d.bs.front() << ":" << 1.2 * d.bs.back() << "]\n"
+     << "  set xtics (" << xt << ")\n  set grid ytics\n  unset key\n"
+     << "  set xlabel \"bundle length B\"\n  set ylabel \"Q(B) [%]\"\n";
+  for (std::size_t a = 0; a < na; ++a)
+    for (int o : {kJSum, kJMax}) {
+      const std::size_t base = (a * 2 + static_cast<std::size_t>(o)) * 2;
+      gp << "  set title \"" << d.allocators[a] << ", " << metric_name(o) << "\"\n"
+         << "  plot \"" << f.name << ".dat\" index " << base
+         << " using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title \"ideal (" << d.ideal_label
+         << ")\", \\\n       \"\" index " << base + 1
+         << " using ($1*1.04):2:3:4 with yerrorlines lw 2 dt 2 pt 5 lc rgb '#d62728' title \"loss (" << d.loss_label
+         << ")\", \\\n       0 with lines lc rgb 'gray' notitle\n";
+    }
+  gp << "  unset multiplot\n  set output\n}\n";
+  f.script = gp.str();
+  return f;
+}
+
+Figure fig_refs(const Dataset& d, const Results& r) {
+  Figure f;
+  f.name = "fig_references";
+  const std::string& set = d.sets.front().name;
+  std::ostringstream dat;
+  dat << "# references (lowest-mean B) under each channel and the communication transfer R(a,o), set " << set
+      << "\n# columns: x label B_ref_ideal B_ref_loss R_pct R_lo R_hi J_max_consequence_pct lo hi\n";
+  int x = 0;
+  for (const auto& t : r.comm_transfer) {
+    if (t.set != set) continue;
+    dat << x++ << " \"" << t.allocator << " " << metric_name(t.objective) << "\" " << t.b_ideal << ' ' << t.b_loss
+        << ' ' << num(t.r.est) << ' ' << num(t.r.lo) << ' ' << num(t.r.hi) << ' ' << num(t.jmax_consequence.est)
+        << ' ' << num(t.jmax_consequence.lo) << ' ' << num(t.jmax_consequence.hi) << '\n';
+  }
+  f.data = dat.str();
+  std::string yt;
+  for (std::size_t i = 0; i < d.bs.size(); ++i) {
+    if (i) yt += ',';
+    yt += std::to_string(d.bs[i]);
+  }
+  std::ostringstream gp;
+  gp << gp_header(f.name, "left: reference B per channel; right: cost under loss of keeping the ideal reference");
+  gp << "set datafile missing \"NA\"\n";
+  gp << "do for [fmt = 1:2] {\n"
+     << "  if (fmt == 1) {\n"
+     << "    eval(\"set terminal \".pngterm.\" noenhanced size 1400,600 background rgb 'white'\")\n"
+     << "    set output \"" << f.name << ".png\"\n"
+     << "  } else {\n"
+     << "    set terminal svg noenhanced size 1400,600 dynamic background rgb 'white'\n"
+     << "    set output \"" << f.name << ".svg\"\n"
+     << "  }\n"
+     << "  set multiplot layout 1,2 title \"Scenario set " << set << ": references and communication transfer\"\n"
+     << "  set xrange [-0.6:" << x - 0.4 << "]\n  set xtics rotate by -30 nomirror\n  set grid ytics\n"
+     << "  set key bmargin center horizontal\n"
+     << "  set title \"lowest-mean reference B under each channel\"\n"
+     << "  set logscale y\n  set yrange [" << 0.8 * d.bs.front() << ":" << 1.25 * d.bs.back() << "]\n"
+     << "  set ytics (" << yt << ")\n  set ylabel \"reference B\"\n  set xlabel \"\"\n"
+     << "  plot \"" << f.name << ".dat\" using ($1-0.12):3:xtic(2) with points pt 7 ps 2 lc rgb '#1f77b4' title \"ideal ("
+     << d.ideal_label << ")\", \\\n       \"\" using ($1+0.12):4 with points pt 5 ps 2 lc rgb '#d62728' title \"loss ("
+     << d.loss_label << ")\"\n"
+     << "  unset logscale y\n  set yrange [*:*]\n  set ytics autofreq\n"
+     << "  set title \"cost under loss of keeping the ideal reference (95% bootstrap intervals)\"\n"
+     << "  set ylabel \"percent vs the loss reference\"\n"
+     << "  set style fill solid 0.5 border -1\n  set boxwidth 0.34\n"
+     << "  plot \"" << f.name << ".dat\" using ($1-0.18):5:xtic(2) with boxes lc rgb '#9467bd' title \"R(a,o): objective o\", \\\n"
+     << "       \"\" using ($1-0.18):5:6:7 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
+     << "       \"\" using ($1+0.18):8 with boxes lc rgb '#ff7f0e' title \"J_max consequence\", \\\n"
+     << "       \"\" using ($1+0.18):8:9:10 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
+     << "       0 with lines lc rgb 'gray' notitle\n"
+     << "  unset multiplot\n  set output\n}\n";
+  f.script = gp.str();
+  return f;
+}
+
+// Runs `gnuplot script` with the working directory `dir`; returns "" on success, else a message.
+std::string run_gnuplot(const std::string& gnuplot, const fs::path& dir, const std::string& script) {
+  const std::string log = (dir / "gnuplot.log").string();
+  const std::string dirs = dir.string();
+  const pid_t pid = fork();
+  if (pid < 0) return std::string("fork failed: ") + std::strerror(errno);
+  if (pid == 0) {
+    if (chdir(dirs.c_str()) != 0) _exit(126);
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (fd >= 0) {
+      dup2(fd, 1);
+      dup2(fd, 2);
+      close(fd);
+    }
+    const int devnull = open("/dev/null", O_RDONLY);
+    if (devnull >= 0) {
+      dup2(devnull, 0);
+      close(devnull);
+    }
+    execl(gnuplot.c_str(), gnuplot.c_str(), script.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return std::string("waitpid failed: ") + std::strerror(errno);
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return {};
+  if (WIFEXITED(status))
+    return "gnuplot exited with status " + std::to_string(WEXITSTATUS(status)) + " on " + script +
+           " (see gnuplot.log)";
+  return "gnuplot was killed by signal " + std::to_string(WTERMSIG(status)) + " on " + script;
+}
+
+// --- report ----------------------------------------------------------------------------------------
+std::string report(const Dataset& d, const Results& r, const Options& opt, const std::vector<std::string>& figures) {
+  const std::string& P = d.sets.front().name;
+  const std::size_t na = d.allocators.size();
+  std::ostringstream o;
+  o << "# Horizon-study analysis\n\n";
+  o << "Generated by `mrtb analyze` from `" << d.source << "`. Definitions and procedures: `docs/analysis.md`.\n\n";
+  o << "## Settings and input\n\n| item | value |\n|---|---|\n";
+  o << "| primary scenario set | " << P << " (" << d.sets.front().n() << " scenarios) |\n";
+  o << "| sensitivity sets analysed | ";
+  if (d.sets.size() == 1) o << "none";
+  for (std::size_t i = 1; i < d.sets.size(); ++i) o << (i > 1 ? ", " : "") << d.sets[i].name << " (" << d.sets[i].n() << " scenarios)";
+  o << " |\n| allocators | ";
+  for (std::size_t a = 0; a < na; ++a) o << (a ? ", " : "") << d.allocators[a];
+  o << " |\n| tested B | ";
+  for (std::size_t i = 0; i < d.bs.size(); ++i) o << (i ? ", " : "") << d.bs[i];
+  o << " |\n| ideal channel | `" << d.ideal_label << "` |\n| loss channel | `" << d.loss_label << "` |\n";
+  o << "| data rows read / used | " << d.stats.rows_total << " / " << d.stats.rows_used << " |\n";
+  std::size_t excl = 0, ign = 0;
+  for (auto& [_, c] : d.stats.excluded_status) excl += c;
+  for (auto& [_, c] : d.stats.ignored_channel) ign += c;
+  o << "| rows excluded by status (not `ok`) | " << excl << " |\n| rows with other channel labels (ignored) | " << ign << " |\n";
+  o << "| analysis seed | " << opt.seed << " |\n| bootstrap resamples | " << opt.resamples << " |\n";
+  o << "| cross-fitting | " << opt.reps << " repetitions x " << opt.folds << " folds |\n\n";
+  o << "Resampling: the PRNG is `std::mt19937_64`, one stream per purpose seeded explicitly from the analysis seed "
+       "(`derive_seed`, docs/analysis.md), with an unbiased rejection mapping to integers that does not use the "
+       "standard library's distributions. A bootstrap resample draws n scenario ids with replacement. **The same "
+    << opt.resamples
+    << " resamples (the same resampled scenario ids) are shared by every statistic of a scenario set**, hence "
+       "by all statistics of each (allocator, objective, channel): every condition's mean under a resample comes "
+       "from one matrix product of the count vectors with the scenario x condition matrix, so each B keeps its "
+       "pairing with the B = 1 baseline and with the other channel. Intervals are 2.5/97.5 percentiles (type 7). "
+       "In transfer statistics the references are held fixed at their full-sample values. Exact ties in a mean "
+       "go to the smaller B.\n\n";
+  o << "## Warnings\n\n";
+  if (r.warnings.empty()) o << "None.\n\n";
+  for (const auto& w : r.warnings) o << "- " << w << "\n";
+  if (!r.warnings.empty()) o << "\n";
+
+  auto find_q = [&](const std::string& set, const std::string& a, int ob, int c, int b) -> const QRow* {
+    for (const auto& q : r.q)
+      if (q.set == set && q.allocator == a && q.objective == ob && q.channel == c && q.b == b) return &q;
+    return nullptr;
+  };
+  o << "## 1. Mean cost and Q(B) = 100 (mean(B)/mean(1) - 1), set " << P << "\n\n"
+    << "Means in steps; Q in percent with 95% paired-bootstrap intervals. Under each channel the baseline is B = 1 "
+       "of the same channel.\n\n";
+  for (const auto& a : d.allocators) {
+    o << "### " << a << "\n\n| B | J_sum ideal | Q | J_sum loss | Q | J_max ideal | Q | J_max loss | Q |\n"
+      << "|---:|---:|---|---:|---|---:|---|---:|---|\n";
+    for (int b : d.bs) {
+      o << "| " << b;
+      for (int ob : {kJSum, kJMax})
+        for (int c : {kIdeal, kLoss}) {
+          const QRow* q = find_q(P, a, ob, c, b);
+          o << " | " << fx(q->mean, 2) << " | " << (b == d.bs.front() ? std::string("(baseline)") : pct_ci(q->q));
+        }
+      o << " |\n";
+    }
+    o << "\n";
+  }
+  auto find_ref = [&](const std::string& set, const std::string& a, int ob, int c) -> const ReferenceRow* {
+    for (const auto& x : r.references)
+      if (x.set == set && x.allocator == a && x.objective == ob && x.channel == c) return &x;
+    return nullptr;
+  };
+  auto tie_note = [](const ReferenceRow* x) {
+    if (x->tied.empty()) return std::string();
+    std::string s = " (tie with B =";
+    for (int b : x->tied) {
+      s += ' ';
+      s += std::to_string(b);
+    }
+    return s + ")";
+  };
+  o << "## 2. Reference bundle length (lowest mean over the tested B), set " << P << "\n\n"
+    << "Stability = share of the bootstrap resamples whose lowest mean is at the same B.\n\n"
+    << "| allocator | objective | ideal B_ref | mean | stability | loss B_ref | mean | stability | moved under loss |\n"
+    << "|---|---|---:|---:|---:|---:|---:|---:|---|\n";
+  for (const auto& a : d.allocators)
+    for (int ob : {kJSum, kJMax}) {
+      const auto* ri = find_ref(P, a, ob, kIdeal);
+      const auto* rl = find_ref(P, a, ob, kLoss);
+      o << "| " << a << " | " << metric_name(ob) << " | " << ri->b_ref << tie_note(ri) << " | " << fx(ri->mean_at_ref, 2)
+        << " | " << fx(ri->stability, 3) << " | " << rl->b_ref << tie_note(rl) << " | " << fx(rl->mean_at_ref, 2)
+        << " | " << fx(rl->stability, 3) << " | " << (ri->b_ref != rl->b_ref ? "yes" : "no") << " |\n";
+    }
+  o << "\n## 3. Objective transfer under the ideal channel, set " << P << "\n\n"
+    << "T = 100 (mean J_max at B_ref(J_sum) / mean J_max at B_ref(J_max) - 1), ideal channel; references fixed at "
+       "their full-sample values; 95% paired-bootstrap ratio-of-means interval.\n\n"
+    << "| allocator | references over | B_ref(J_sum) | B_ref(J_max) | J_max at B_ref(J_sum) | J_max at B_ref(J_max) | T % [95% CI] |\n"
+    << "|---|---|---:|---:|---:|---:|---|\n";
+  for (const auto& t : r.objective_transfer)
+    if (t.set == P)
+      o << "| " << t.allocator << " | " << (t.excl_b1 ? "B != 1" : "all B") << " | " << t.b_jsum << " | " << t.b_jmax
+        << " | " << fx(t.jmax_at_jsum_ref, 2) << " | " << fx(t.jmax_at_jmax_ref, 2) << " | " << pct_ci(t.t) << " |\n";
+  o << "\n## 4. Communication transfer, set " << P << "\n\n"
+    << "R(a,o) = 100 (mean_loss o at B_ideal / mean_loss o at B_loss - 1) with B_ideal = B_ref(a,o,ideal), B_loss = "
+       "B_ref(a,o,loss): the cost under loss of keeping the ideal reference. J_max consequence: the same ratio on "
+       "J_max under loss with the same two B.\n\n"
+    << "| allocator | objective | B_ideal | B_loss | loss mean at B_ideal | loss mean at B_loss | R % [95% CI] | J_max consequence % [95% CI] |\n"
+    << "|---|---|---:|---:|---:|---:|---|---|\n";
+  for (const auto& t : r.comm_transfer)
+    if (t.set == P)
+      o << "| " << t.allocator << " | " << metric_name(t.objective) << " | " << t.b_ideal << " | " << t.b_loss << " | "
+        << fx(t.loss_at_b_ideal, 2) << " | " << fx(t.loss_at_b_loss, 2) << " | " << pct_ci(t.r) << " | "
+        << pct_ci(t.jmax_consequence) << " |\n";
+  o << "\n## 5. Cross-fitting, set " << P << "\n\n";
+  if (r.crossfit.empty()) o << "Not run (see warnings).\n\n";
+  else {
+    o << opt.reps << " repetitions of " << opt.folds
+      << "-fold cross-fitting over scenario ids (all B and both channels of a scenario in the same fold). In each "
+         "fold the other folds select the references (same tie rule) and the held-out fold evaluates the "
+         "statistic; the out-of-fold penalty of a repetition is the mean of its "
+      << opt.folds << " held-out values. Communication: R(a,o); objective: T (ideal channel).\n\n"
+      << "| allocator | analysis | objective | full sample % | mean out-of-fold penalty % | 2.5% | 97.5% |\n"
+      << "|---|---|---|---:|---:|---:|---:|\n";
+    for (const auto& x : r.crossfit)
+      o << "| " << x.allocator << " | " << x.analysis << " | " << cf_obj(x) << " | " << pct(x.full_sample) << " | "
+        << pct(x.mean) << " | " << pct(x.lo) << " | " << pct(x.hi) << " |\n";
+    o << "\nSelection frequencies over the " << opt.reps * opt.folds
+      << " fold selections: communication (B_ideal, B_loss); objective (B_ref(J_sum), B_ref(J_max)).\n\n"
+      << "| allocator | analysis | objective | selected pairs: count (share) |\n|---|---|---|---|\n";
+    for (const auto& x : r.crossfit) {
+      std::vector<std::pair<int, std::pair<int, int>>> v;
+      for (const auto& [p, c] : x.selections) v.push_back({c, p});
+      std::stable_sort(v.begin(), v.end(), [](const auto& l, const auto& rr) { return l.first > rr.first; });
+      o << "| " << x.allocator << " | " << x.analysis << " | " << cf_obj(x) << " | ";
+      for (std::size_t i = 0; i < v.size(); ++i)
+        o << (i ? "; " : "") << "(" << v[i].second.first << ", " << v[i].second.second << "): " << v[i].first << " ("
+          << fx(100.0 * v[i].first / (x.reps * x.folds), 1) << "%)";
+      o << " |\n";
+    }
+    o << "\n";
+  }
+  o << "## 6. Workload Gini, set " << P << "\n\n"
+    << "Mean per-run Gini of targets completed and of steps per robot, 95% bootstrap intervals.\n\n";
+  auto find_g = [&](const std::string& a, int g, int c, int b) -> const GiniRow* {
+    for (const auto& x : r.gini)
+      if (x.set == P && x.allocator == a && x.measure == g && x.channel == c && x.b == b) return &x;
+    return nullptr;
+  };
+  for (const auto& a : d.allocators) {
+    o << "### " << a << "\n\n| B | Gini targets ideal | Gini targets loss | Gini steps ideal | Gini steps loss |\n"
+      << "|---:|---|---|---|---|\n";
+    for (int b : d.bs) {
+      o << "| " << b;
+      for (int g : {kGiniTargets, kGiniSteps})
+        for (int c : {kIdeal, kLoss}) o << " | " << val_ci(find_g(a, g, c, b)->mean, 4);
+      o << " |\n";
+    }
+    o << "\n";
+  }
+  o << "## 7. Sensitivity sets: reference per (allocator, objective, channel)\n\n";
+  if (d.sets.size() == 1) o << "No sensitivity set present (see warnings).\n\n";
+  else {
+    o << "| set | n | allocator | objective | channel | B_ref | mean | stability | B_ref in " << P << " | moved |\n"
+      << "|---|---:|---|---|---|---:|---:|---:|---:|---|\n";
+    for (std::size_t si = 1; si < d.sets.size(); ++si)
+      for (const auto& a : d.allocators)
+        for (int ob : {kJSum, kJMax})
+          for (int c : {kIdeal, kLoss}) {
+            const auto* x = find_ref(d.sets[si].name, a, ob, c);
+            o << "| " << x->set << " | " << d.sets[si].n() << " | " << a << " | " << metric_name(ob) << " | "
+              << chan_name(c) << " | " << x->b_ref << tie_note(x) << " | " << fx(x->mean_at_ref, 2) << " | "
+              << fx(x->stability, 3) << " | " << x->primary_b_ref << " | " << (x->moved ? "**yes**" : "no") << " |\n";
+          }
+    o << "\nQ(B), Gini, objective and communication transfer of the sensitivity sets are in the CSV files (column "
+         "`set`).\n\n";
+  }
+  o << "## Figures\n\n";
+  if (figures.empty()) o << "No figures were drawn (see warnings).\n\n";
+  for (const auto& fname : figures) {
+    if (fname == "fig_q_curves")
+      o << "Figure 1. Q(B) against B (rows allocators, columns objectives), solid ideal, dashed loss, 95% intervals.\n\n"
+        << "![Q(B)](fig_q_curves.png)\n\n";
+    else
+      o << "Figure 2. Left: reference B under each channel. Right: cost under loss of keeping the ideal reference "
+           "R(a,o) and its J_max consequence, 95% intervals.\n\n![references](fig_references.png)\n\n";
+  }
+  o << "## Files\n\n"
+    << "| file | content |\n|---|---|\n"
+    << "| `q_values.csv` | mean and Q(B) with interval per set, allocator, objective, channel, B |\n"
+    << "| `references.csv` | lowest-mean reference B per set, allocator, objective, channel; moved vs primary |\n"
+    << "| `objective_transfer.csv` | T with interval, all B and excluding B = 1 |\n"
+    << "| `communication_transfer.csv` | R(a,o) and the J_max consequence with intervals |\n"
+    << "| `crossfit_summary.csv` | out-of-fold penalties (mean, 2.5/97.5 percentiles over repetitions) |\n"
+    << "| `crossfit_selections.csv` | selection frequencies of reference pairs |\n"
+    << "| `crossfit_penalties.csv` | out-of-fold penalty per repetition |\n"
+    << "| `workload_gini.csv` | mean Gini of targets completed and of steps, with intervals |\n"
+    << "| `run_info.csv` | settings and input counts |\n"
+    << "| `fig_*.{png,svg,gp,dat}` | figures, their gnuplot scripts and data |\n";
+  return o.str();
+}
+
+}  // namespace
+
+fs::path write_outputs(const Dataset& d, Results& r, const Options& opt) {
+  fs::path out = opt.out_dir.empty() ? opt.results_dir / "analysis" : opt.out_dir;
+  out = out.lexically_normal();
+  if (out.filename().empty()) out = out.parent_path();
+  fs::path parent = out.parent_path();
+  if (parent.empty()) parent = ".";
+  fs::create_directories(parent);
+  const std::string tag = std::to_string(static_cast<long>(getpid()));
+  const fs::path tmp = parent / ("." + out.filename().string() + ".tmp-" + tag);
+  fs::remove_all(tmp);
+  fs::create_directory(tmp);
+  try {
+    std::vector<std::string> figures;
+    if (opt.figures) {
+      const Figure figs[] = {fig_q(d, r), fig_refs(d, r)};
+      for (const auto& f : figs) {
+        write_file(tmp / (f.name + ".dat"), f.data);
+        write_file(tmp / (f.name + ".gp"), f.script);
+      }
+      if (access(opt.gnuplot.c_str(), X_OK) != 0) {
+        r.warnings.push_back("gnuplot not found at " + opt.gnuplot +
+                             ": figures not drawn (their .gp scripts and .dat files are written; run `gnuplot "
+                             "fig_q_curves.gp` in the output folder)");
+      } else {
+        for (const auto& f : figs) {
+          const std::string err = run_gnuplot(opt.gnuplot, tmp, f.name + ".gp");
+          if (err.empty() && fs::exists(tmp / (f.name + ".png")) && fs::exists(tmp / (f.name + ".svg")))
+            figures.push_back(f.name);
+          else
+            r.warnings.push_back("figure " + f.name + " not drawn: " + (err.empty() ? "no output produced" : err));
+        }
+        std::error_code ec;
+        if (fs::exists(tmp / "gnuplot.log", ec) && fs::file_size(tmp / "gnuplot.log", ec) == 0)
+          fs::remove(tmp / "gnuplot.log", ec);
+      }
+    }
+    for (const auto& w : r.warnings)
+      if (!opt.quiet) spdlog::warn("mrtb analyze: {}", w);
+    write_file(tmp / "q_values.csv", csv_q(d, r, opt));
+    write_file(tmp / "references.csv", csv_refs(r));
+    write_file(tmp / "objective_transfer.csv", csv_ot(r));
+    write_file(tmp / "communication_transfer.csv", csv_ct(r));
+    write_file(tmp / "crossfit_summary.csv", csv_cf_summary(r));
+    write_file(tmp / "crossfit_selections.csv", csv_cf_sel(r));
+    write_file(tmp / "crossfit_penalties.csv", csv_cf_pen(r));
+    write_file(tmp / "workload_gini.csv", csv_gini(r));
+    write_file(tmp / "run_info.csv", csv_info(d, r, opt));
+    write_file(tmp / "report.md", report(d, r, opt, figures));
+    if (fs::exists(out)) {
+      const fs::path old = parent / ("." + out.filename().string() + ".old-" + tag);
+      fs::remove_all(old);
+      fs::rename(out, old);
+      fs::rename(tmp, out);
+      fs::remove_all(old);
+    } else {
+      fs::rename(tmp, out);
+    }
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  return out;
+}
+
+Results run_analysis(const Options& opt) {
+  const Dataset d = load_dataset(opt);
+  Results r = analyze(d, opt);
+  const fs::path out = write_outputs(d, r, opt);
+  if (!opt.quiet)
+    spdlog::info("mrtb analyze: {} rows, {} scenario set(s), analysis {:.2f} s; wrote {}", d.stats.rows_used,
+                 d.sets.size(), r.analysis_seconds, out.string());
+  return r;
+}
+
+}  // namespace mrtb::analysis

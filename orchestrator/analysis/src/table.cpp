@@ -1,0 +1,338 @@
+// Reading system_performance.csv into the scenario x condition matrices of each scenario set.
+#include "mrtb/analysis/analysis.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <tuple>
+#include <unordered_map>
+
+namespace mrtb::analysis {
+
+const char* metric_name(int m) {
+  switch (m) {
+    case kJSum: return "J_sum";
+    case kJMax: return "J_max";
+    case kGiniTargets: return "gini_targets";
+    case kGiniSteps: return "gini_steps";
+    default: return "?";
+  }
+}
+
+namespace {
+
+// Reads one CSV record (RFC 4180 quoting: "..." with "" for a quote; newlines inside quotes kept).
+// Returns false at end of input. `line` is advanced by the number of physical lines consumed.
+bool read_record(std::istream& in, std::vector<std::string>& fields, std::size_t& line) {
+  fields.clear();
+  std::string cur;
+  bool quoted = false, any = false, was_quoted = false;
+  int ch;
+  while ((ch = in.get()) != EOF) {
+    any = true;
+    const char c = static_cast<char>(ch);
+    if (quoted) {
+      if (c == '"') {
+        if (in.peek() == '"') {
+          in.get();
+          cur.push_back('"');
+        } else {
+          quoted = false;
+        }
+      } else {
+        if (c == '\n') ++line;
+        cur.push_back(c);
+      }
+      continue;
+    }
+    if (c == '"' && (cur.empty() || std::all_of(cur.begin(), cur.end(), [](char x) { return x == ' '; }))) {
+      cur.clear();
+      quoted = was_quoted = true;
+    } else if (c == ',') {
+      fields.push_back(std::move(cur));
+      cur.clear();
+      was_quoted = false;
+    } else if (c == '\n') {
+      ++line;
+      break;
+    } else if (c != '\r') {
+      cur.push_back(c);
+    }
+  }
+  if (!any) return false;
+  (void)was_quoted;
+  fields.push_back(std::move(cur));
+  return true;
+}
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t");
+  if (b == std::string::npos) return {};
+  const auto e = s.find_last_not_of(" \t");
+  return s.substr(b, e - b + 1);
+}
+
+struct Key {
+  std::string set, alg;
+  int b;
+  int channel;
+  bool operator<(const Key& o) const {
+    return std::tie(set, alg, b, channel) < std::tie(o.set, o.alg, o.b, o.channel);
+  }
+};
+
+using Values = std::array<double, kMetrics>;
+
+template <class T>
+T parse_number(const std::string& raw, const std::string& source, std::size_t line, const std::string& column) {
+  const std::string s = trim(raw);
+  T v{};
+  const char* b = s.data();
+  const char* e = s.data() + s.size();
+  auto [p, ec] = std::from_chars(b, e, v);
+  if (s.empty() || ec != std::errc() || p != e)
+    throw AnalysisInputError(source + ": line " + std::to_string(line) + ": column '" + column + "': '" + s +
+                             "' is not " + (std::is_integral_v<T> ? "an integer" : "a number"));
+  return v;
+}
+
+std::string join(const std::vector<std::string>& v, const std::string& sep = ", ") {
+  std::string out;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (i) out += sep;
+    out += v[i];
+  }
+  return out;
+}
+
+}  // namespace
+
+Dataset parse_dataset(std::istream& in, const std::string& source, const Options& opt) {
+  if (opt.ideal_channel == opt.loss_channel)
+    throw AnalysisInputError("the ideal and loss channel labels are the same ('" + opt.ideal_channel + "')");
+  Dataset d;
+  d.source = source;
+  d.ideal_label = opt.ideal_channel;
+  d.loss_label = opt.loss_channel;
+
+  std::vector<std::string> fields;
+  std::size_t line = 0;
+  if (!read_record(in, fields, line))
+    throw AnalysisInputError(source + ": empty file (no header row)");
+  std::unordered_map<std::string, std::size_t> colpos;
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    std::string name = trim(fields[i]);
+    if (i == 0 && name.size() >= 3 && name.compare(0, 3, "\xEF\xBB\xBF") == 0) name = name.substr(3);  // BOM
+    colpos.emplace(name, i);
+  }
+  const std::vector<std::string> required = {"scenario_set",    "algorithm",       "bundle_length",
+                                             "channel",         "trial_id",        "total_team_steps",
+                                             "max_robot_steps", "workload_gini_targets_found",
+                                             "workload_gini_steps"};
+  std::vector<std::string> missing;
+  for (const auto& r : required)
+    if (!colpos.count(r)) missing.push_back(r);
+  if (!missing.empty())
+    throw AnalysisInputError(source + ": missing required column(s): " + join(missing));
+  const std::size_t c_set = colpos["scenario_set"], c_alg = colpos["algorithm"], c_b = colpos["bundle_length"],
+                    c_ch = colpos["channel"], c_id = colpos["trial_id"], c_js = colpos["total_team_steps"],
+                    c_jm = colpos["max_robot_steps"], c_gt = colpos["workload_gini_targets_found"],
+                    c_gs = colpos["workload_gini_steps"];
+  const bool has_status = colpos.count("status") > 0;
+  const std::size_t c_status = has_status ? colpos["status"] : 0;
+  const std::size_t ncol = fields.size();
+
+  std::map<Key, std::map<long long, Values>> cond;
+  std::set<std::tuple<std::string, std::string, int, int, long long>> excluded_keys;
+  std::vector<std::string> alg_order, set_order;
+  std::set<int> bset;
+
+  while (true) {
+    const std::size_t start_line = line + 1;
+    if (!read_record(in, fields, line)) break;
+    if (fields.size() == 1 && trim(fields[0]).empty()) continue;  // blank line
+    ++d.stats.rows_total;
+    if (fields.size() != ncol)
+      throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": " + std::to_string(fields.size()) +
+                               " fields, header has " + std::to_string(ncol));
+    const std::string ch = trim(fields[c_ch]);
+    int channel;
+    if (ch == opt.ideal_channel) channel = kIdeal;
+    else if (ch == opt.loss_channel) channel = kLoss;
+    else {
+      ++d.stats.ignored_channel[ch];
+      continue;
+    }
+    Key k{trim(fields[c_set]), trim(fields[c_alg]), parse_number<int>(fields[c_b], source, start_line, "bundle_length"),
+          channel};
+    const auto id = parse_number<long long>(fields[c_id], source, start_line, "trial_id");
+    if (k.set.empty()) throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty scenario_set");
+    if (k.alg.empty()) throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty algorithm");
+    if (k.b < 1)
+      throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": bundle_length " +
+                               std::to_string(k.b) + " < 1");
+    if (has_status) {
+      const std::string st = trim(fields[c_status]);
+      if (st != "ok") {
+        ++d.stats.excluded_status[st];
+        excluded_keys.emplace(k.set, k.alg, k.b, k.channel, id);
+        continue;
+      }
+    }
+    Values v{};
+    v[kJSum] = static_cast<double>(parse_number<long long>(fields[c_js], source, start_line, "total_team_steps"));
+    v[kJMax] = static_cast<double>(parse_number<long long>(fields[c_jm], source, start_line, "max_robot_steps"));
+    v[kGiniTargets] = parse_number<double>(fields[c_gt], source, start_line, "workload_gini_targets_found");
+    v[kGiniSteps] = parse_number<double>(fields[c_gs], source, start_line, "workload_gini_steps");
+    auto& m = cond[k];
+    if (!m.emplace(id, v).second)
+      throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": duplicate row for scenario set " +
+                               k.set + ", allocator " + k.alg + ", B = " + std::to_string(k.b) + ", channel " + ch +
+                               ", trial_id " + std::to_string(id));
+    if (std::find(alg_order.begin(), alg_order.end(), k.alg) == alg_order.end()) alg_order.push_back(k.alg);
+    if (std::find(set_order.begin(), set_order.end(), k.set) == set_order.end()) set_order.push_back(k.set);
+    bset.insert(k.b);
+    ++d.stats.rows_used;
+  }
+
+  for (const auto& [label, count] : d.stats.ignored_channel)
+    d.warnings.push_back("ignored " + std::to_string(count) + " row(s) with channel '" + label +
+                         "' (neither the ideal channel '" + opt.ideal_channel + "' nor the loss channel '" +
+                         opt.loss_channel + "')");
+  for (const auto& [st, count] : d.stats.excluded_status)
+    d.warnings.push_back("excluded " + std::to_string(count) + " row(s) with status '" + st + "' (only 'ok' is used)");
+
+  if (d.stats.rows_used == 0) {
+    std::string why = source + ": no usable rows (" + std::to_string(d.stats.rows_total) + " data rows";
+    std::size_t st = 0, chn = 0;
+    for (auto& [_, c] : d.stats.excluded_status) st += c;
+    for (auto& [_, c] : d.stats.ignored_channel) chn += c;
+    why += ", " + std::to_string(st) + " excluded by status, " + std::to_string(chn) + " with other channels)";
+    throw AnalysisInputError(why);
+  }
+  // Channels present at all?
+  for (int c = 0; c < 2; ++c) {
+    bool any = false;
+    for (const auto& [k, _] : cond) any = any || k.channel == c;
+    if (!any) {
+      std::vector<std::string> seen;
+      for (const auto& [label, _] : d.stats.ignored_channel) seen.push_back("'" + label + "'");
+      throw AnalysisInputError(source + ": no usable rows with channel '" +
+                               (c == kIdeal ? opt.ideal_channel : opt.loss_channel) + "'" +
+                               (seen.empty() ? std::string() : " (other channel labels present: " + join(seen) + ")"));
+    }
+  }
+  if (!bset.count(1)) {
+    std::vector<std::string> bs;
+    for (int b : bset) bs.push_back(std::to_string(b));
+    throw AnalysisInputError(source + ": missing the B = 1 baseline: no rows with bundle_length 1 (B present: " +
+                             join(bs) + ")");
+  }
+  d.bs.assign(bset.begin(), bset.end());
+  for (const char* known : {"ACBBA", "PI", "HIPC"})
+    if (std::find(alg_order.begin(), alg_order.end(), known) != alg_order.end()) d.allocators.push_back(known);
+  for (const auto& a : alg_order)
+    if (std::find(d.allocators.begin(), d.allocators.end(), a) == d.allocators.end()) d.allocators.push_back(a);
+
+  // Set order: primary, listed sensitivity sets, other sets.
+  if (std::find(set_order.begin(), set_order.end(), opt.primary_set) == set_order.end())
+    throw AnalysisInputError(source + ": the primary scenario set '" + opt.primary_set +
+                             "' is absent (sets present: " + join(set_order) + ")");
+  std::vector<std::string> sets = {opt.primary_set};
+  for (const auto& s : opt.sensitivity_sets) {
+    if (s == opt.primary_set || std::find(sets.begin(), sets.end(), s) != sets.end()) continue;
+    if (std::find(set_order.begin(), set_order.end(), s) == set_order.end())
+      d.warnings.push_back("sensitivity scenario set '" + s + "' is absent from " + source + "; skipped");
+    else
+      sets.push_back(s);
+  }
+  for (const auto& s : set_order)
+    if (std::find(sets.begin(), sets.end(), s) == sets.end()) sets.push_back(s);
+
+  auto chan_label = [&](int c) { return c == kIdeal ? opt.ideal_channel : opt.loss_channel; };
+  for (const auto& s : sets) {
+    // Every (allocator, B, channel) must be present.
+    std::vector<std::string> missing_conds;
+    std::set<long long> ids;
+    for (const auto& a : d.allocators)
+      for (int b : d.bs)
+        for (int c = 0; c < 2; ++c) {
+          auto it = cond.find(Key{s, a, b, c});
+          if (it == cond.end())
+            missing_conds.push_back("allocator " + a + ", B = " + std::to_string(b) + ", channel " + chan_label(c));
+          else
+            for (const auto& [id, _] : it->second) ids.insert(id);
+        }
+    if (!missing_conds.empty()) {
+      std::string msg = source + ": scenario set '" + s + "': " + std::to_string(missing_conds.size()) +
+                        " condition(s) missing (no usable rows): ";
+      for (std::size_t i = 0; i < missing_conds.size() && i < 12; ++i) {
+        if (i) msg += "; ";
+        msg += missing_conds[i];
+      }
+      if (missing_conds.size() > 12) msg += "; ...";
+      throw AnalysisInputError(msg);
+    }
+    // Pairing: every condition has the same scenario ids.
+    std::vector<std::string> unpaired;
+    std::size_t unpaired_count = 0;
+    for (const auto& a : d.allocators)
+      for (int b : d.bs)
+        for (int c = 0; c < 2; ++c) {
+          const auto& m = cond.at(Key{s, a, b, c});
+          if (m.size() == ids.size()) continue;
+          for (long long id : ids) {
+            if (m.count(id)) continue;
+            ++unpaired_count;
+            if (unpaired.size() < 8) {
+              std::string e = "scenario id " + std::to_string(id) + " absent from allocator " + a + ", B = " +
+                              std::to_string(b) + ", channel " + chan_label(c);
+              if (excluded_keys.count({s, a, b, c, id})) e += " (its row was excluded by status)";
+              unpaired.push_back(e);
+            }
+          }
+        }
+    if (unpaired_count) {
+      std::string msg = source + ": scenario set '" + s + "': unpaired scenarios (" + std::to_string(unpaired_count) +
+                        " missing scenario row(s); every condition must have the same scenario ids): " +
+                        join(unpaired, "; ");
+      if (unpaired_count > unpaired.size()) msg += "; ...";
+      throw AnalysisInputError(msg);
+    }
+    SetData sd;
+    sd.name = s;
+    sd.ids.assign(ids.begin(), ids.end());
+    sd.y.resize(static_cast<Eigen::Index>(sd.ids.size()), static_cast<Eigen::Index>(d.ncols()));
+    for (std::size_t a = 0; a < d.allocators.size(); ++a)
+      for (std::size_t bi = 0; bi < d.bs.size(); ++bi)
+        for (int c = 0; c < 2; ++c) {
+          const auto& m = cond.at(Key{s, d.allocators[a], d.bs[bi], c});
+          Eigen::Index row = 0;
+          for (const auto& [id, v] : m) {  // ascending id == sd.ids order
+            for (int mm = 0; mm < kMetrics; ++mm)
+              sd.y(row, static_cast<Eigen::Index>(d.col(a, c, mm, bi))) = v[static_cast<std::size_t>(mm)];
+            ++row;
+          }
+        }
+    if (sd.n() < 2)
+      d.warnings.push_back("scenario set '" + s + "' has only " + std::to_string(sd.n()) +
+                           " scenario; its intervals are degenerate");
+    d.sets.push_back(std::move(sd));
+  }
+  return d;
+}
+
+Dataset load_dataset(const Options& opt) {
+  const auto file = opt.results_dir / "system_performance.csv";
+  if (!std::filesystem::is_directory(opt.results_dir))
+    throw AnalysisInputError("results directory " + opt.results_dir.string() + " does not exist");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw AnalysisInputError("cannot open " + file.string() + " (missing system_performance.csv?)");
+  return parse_dataset(in, file.string(), opt);
+}
+
+}  // namespace mrtb::analysis
