@@ -106,6 +106,8 @@ void TrialTables::append(const TrialTables& o) {
   system_performance.append(o.system_performance);
   robot_performance.append(o.robot_performance);
   target_performance.append(o.target_performance);
+  link_performance.append(o.link_performance);
+  drop_trace.append(o.drop_trace);
 }
 
 double steps_gini(const TrialOutcome& out) {
@@ -287,6 +289,37 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
     tp.insert(tp.end(), tail.begin(), tail.end());
     t.target_performance.add_row(tp);
   }
+
+  // Per directed link (netem): sent counts every publish of s (one per receiver r), delivered counts the
+  // deliveries pumped before the trial ended, dropped the channel's drops.
+  for (int s = 0; s < n; ++s)
+    for (int r = 0; r < n; ++r) {
+      if (s == r) continue;
+      const size_t li = size_t(s * n + r);
+      Row lp = common;
+      lp.insert(lp.end(), {{"sender_id", robot_name(s)},
+                           {"receiver_id", robot_name(r)},
+                           {"messages_sent", i(li < bus.link_sent.size() ? bus.link_sent[li] : 0)},
+                           {"messages_delivered", i(li < bus.link_delivered.size() ? bus.link_delivered[li] : 0)},
+                           {"messages_dropped", i(li < bus.link_dropped.size() ? bus.link_dropped[li] : 0)}});
+      lp.insert(lp.end(), tail.begin(), tail.end());
+      t.link_performance.add_row(lp);
+    }
+
+  for (auto& e : out.channel_trace)
+    t.drop_trace.add_row({{"trial_id", i(spec.scenario.trial_id)},
+                          {"algorithm", out.algorithm},
+                          {"condition_id", meta.condition_id},
+                          {"seed", std::to_string(spec.seed)},
+                          {"time_s", f(e.time)},
+                          {"sender_id", robot_name(e.sender)},
+                          {"receiver_id", robot_name(e.receiver)},
+                          {"msg_seq", i(long(e.msg_seq))},
+                          {"category", netem::category_label(e.category)},
+                          {"protected", b(e.is_protected)},
+                          {"fate", e.delivered ? "delivered" : "dropped"},
+                          {"delay_s", f(e.delivered ? e.delay : 0.0)},
+                          {"stream_draws", i(long(e.stream_draws))}});
 }
 
 void write_file_atomic(const std::string& path, const std::string& text) {
@@ -315,6 +348,8 @@ void write_tables(const TrialTables& t, const std::string& dir) {
   one(t.system_performance, "system_performance.csv");
   one(t.robot_performance, "robot_performance.csv");
   one(t.target_performance, "target_performance.csv");
+  one(t.link_performance, "link_performance.csv");
+  if (t.drop_trace.size() > 0) one(t.drop_trace, "drop_trace.csv");
 }
 
 }  // namespace mrtb

@@ -21,9 +21,9 @@ BusCounters::BusCounters(int n)
       link_sent(size_t(n * n)), link_delivered(size_t(n * n)), link_dropped(size_t(n * n)) {}
 
 TrialEngine::TrialEngine(const TrialSpec& spec)
-    : spec_(spec), rng_(spec.seed), channel_(spec.channel, spec.robots),
+    : spec_(spec), rng_(spec.seed), channel_(spec.channel, spec.robots, spec.seed, spec.scenario.trial_id),
       truth_(Grid{spec.grid_side}, spec.scenario.targets, spec.starts), bus_(spec.robots),
-      inboxes_(size_t(spec.robots)), last_positions_(spec.starts) {
+      inboxes_(size_t(spec.robots)), dropped_(size_t(spec.robots)), last_positions_(spec.starts) {
   if (int(spec.starts.size()) != spec.robots) throw std::invalid_argument("one start cell per robot needed");
   last_completed_ = truth_.completed_count();
 }
@@ -64,6 +64,7 @@ void TrialEngine::publish(Envelope env) {
       bus_.dropped_total += 1;
       bus_.dropped_to[size_t(r)] += 1;
       bus_.link_dropped[size_t(s * n + r)] += 1;
+      if (record_drops_) dropped_[size_t(r)].push_back(env);
       continue;
     }
     double delay = channel_.delay(ev, rng_);
@@ -205,6 +206,7 @@ TrialOutcome run_trial_inproc(const TrialSpec& spec) {
   out.truth = engine.truth();
   out.bus = engine.bus();
   out.rng_draws = engine.rng_draws();
+  out.channel_trace = engine.channel().take_trace();
   for (auto& r : robots) out.shell.push_back(r->counters());
   return out;
 }

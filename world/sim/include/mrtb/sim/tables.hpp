@@ -40,14 +40,17 @@ struct RunMeta {
 
 struct TrialTables {
   Table trial_summary, system_performance, robot_performance, target_performance;
+  Table link_performance;  // one row per (trial, sender, receiver), sender != receiver
+  Table drop_trace;        // one row per (message, receiver) fate; empty unless channel.trace is on
   void append(const TrialTables& o);
 };
 
 // Appends one trial's rows to the four tables.
 void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta);
 
-// Writes trial_summary.csv, system_performance.csv, robot_performance.csv, target_performance.csv into
-// `dir` (each through a temporary file renamed into place).
+// Writes trial_summary.csv, system_performance.csv, robot_performance.csv, target_performance.csv,
+// link_performance.csv and (when it has rows) drop_trace.csv into `dir` (each through a temporary file
+// renamed into place).
 void write_tables(const TrialTables& t, const std::string& dir);
 
 // Writes `text` to `path` through a temporary file in the same folder, renamed into place.

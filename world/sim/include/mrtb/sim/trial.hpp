@@ -81,6 +81,7 @@ struct TrialOutcome {
   BusCounters bus;
   std::string algorithm;             // allocator's table name, e.g. "ACBBA"
   uint64_t rng_draws = 0;
+  std::vector<netem::TraceRecord> channel_trace;  // per (message, receiver) fates when channel.trace is on
 };
 
 class TrialEngine {
@@ -111,7 +112,12 @@ class TrialEngine {
   const BusCounters& bus() const { return bus_; }
   uint64_t rng_draws() const { return rng_.draws(); }
   const TrialSpec& spec() const { return spec_; }
+  netem::Channel& channel() { return channel_; }
   void fail(TrialStatus s, const std::string& why);
+  // DDS world: record, per receiver, the messages the channel dropped (off by default; the receiver's
+  // netem shim discards them). The list is the caller's to clear.
+  void set_record_drops(bool on) { record_drops_ = on; }
+  std::vector<Envelope>& dropped(int rid) { return dropped_[size_t(rid)]; }
 
  private:
   struct Wake {
@@ -146,6 +152,8 @@ class TrialEngine {
   std::priority_queue<Wake, std::vector<Wake>, WakeLater> wakes_;
   std::priority_queue<Pending, std::vector<Pending>, PendingLater> deliveries_;
   std::vector<std::vector<Envelope>> inboxes_;
+  bool record_drops_ = false;
+  std::vector<std::vector<Envelope>> dropped_;
   long wake_seq_ = 0;
   long delivery_seq_ = 0;
   double clock_ = 0.0;
