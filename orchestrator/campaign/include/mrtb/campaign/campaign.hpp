@@ -1,0 +1,79 @@
+#pragma once
+// A campaign file: a `base:` run config plus `factors:` that expand into a run matrix with stable ids.
+//
+// Matrix order (the order of rows in the combined tables): scenario set, seed base, allocator, B,
+// channel, then scenario (trial) — the trial index varies fastest. Run index = position in that order.
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/sim/tables.hpp"
+
+namespace mrtb::campaign {
+
+struct ScenarioSet {
+  std::string name;
+  std::string file;          // as written in the campaign file (empty for a generated set)
+  std::string path;          // resolved against the campaign file's folder
+  bool generated = false;
+  int grid = 19, robots = 4, targets = 0, count = 0;  // generator spec (generated sets)
+  uint64_t gen_seed = 0;
+  std::string source;        // the scenario_file column: the file as written or "generate(...)"
+  RunConfig cfg;             // base config resolved for this set (mission fields filled in)
+  std::vector<Scenario> scenarios;
+};
+
+struct ChannelLevel {
+  std::string name;          // used in run ids
+  std::string label;         // channel_label(): the `channel` column
+  netem::ChannelConfig cfg;
+};
+
+struct Run {
+  size_t index = 0;
+  uint32_t set = 0, seed = 0, alloc = 0, b = 0, channel = 0, scenario = 0;  // level indices
+  size_t condition = 0;      // index into Campaign::conditions
+  std::string id;            // e.g. t10/acbba/B3/bernoulli_0.25/s0/trial0042
+};
+
+struct Campaign {
+  std::string name;
+  std::string source_file;
+  std::vector<ScenarioSet> sets;
+  std::vector<std::string> allocators;
+  std::vector<int> bundle_lengths;
+  std::vector<ChannelLevel> channels;
+  std::vector<uint64_t> seeds;
+  int retries = 2;
+  std::string transport = "dds";
+  int jobs = 0;              // 0 = number of cores
+  std::string output_dir;
+  std::string resolved;      // resolved campaign definition (YAML text, every default written out)
+  std::string fingerprint;   // 16 hex digits: hash of the resolved definition and the scenario contents
+
+  // One RunConfig per (set, seed, allocator, B, channel), in matrix order.
+  std::vector<RunConfig> conditions;
+  std::vector<Run> runs;
+  size_t size() const { return runs.size(); }
+};
+
+// Loads and validates a campaign file (InputError naming the file, key and reason on any problem).
+Campaign load_campaign(const std::string& path);
+Campaign parse_campaign(const YAML::Node& root, const std::string& source_name, const std::string& base_dir);
+
+// The RunConfig of one run (its condition) and its TrialSpec.
+const RunConfig& run_config(const Campaign& c, const Run& r);
+TrialSpec run_spec(const Campaign& c, const Run& r);
+// Factor columns appended to every table row: campaign, run_id, scenario_set, channel, seed_base.
+RunMeta run_meta_for(const Campaign& c, const Run& r);
+
+// Shard I of N (1-based): runs whose index mod N == I - 1.
+bool in_shard(size_t index, int shard_i, int shard_n);
+
+uint64_t fnv1a64(const void* data, size_t n, uint64_t h = 1469598103934665603ULL);
+std::string hex16(uint64_t v);
+
+}  // namespace mrtb::campaign

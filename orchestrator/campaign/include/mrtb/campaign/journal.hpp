@@ -1,0 +1,80 @@
+#pragma once
+// The campaign journal: one append-only file per output folder.
+//
+//   line 1: MRTB-CAMPAIGN-JOURNAL 1 fingerprint=<hex16> total=<runs in matrix> shard=<I>/<N> campaign=<name>
+//   then framed records:  '#' <payload bytes> ' ' <checksum64 of payload, 16 hex>  '\n' <payload> '\n'
+//
+// A payload is a list of length-prefixed fields ("<len>:<bytes>"). Kinds:
+//   S  schema:  S, table index (0..kTables-1), schema id, header line of that table (CSV)
+//   R  run:     R, run index, attempt, status, error, run id, seconds, then for each table
+//               schema id (-1 = no rows) and the rows as CSV text (already quoted, newline-terminated)
+// A record is written before any record that refers to it (schemas before runs). Reading stops at the
+// first record that is incomplete or fails its checksum (a torn tail); the writer truncates it away.
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace mrtb::campaign {
+
+// trial_summary, system_performance, robot_performance, target_performance, link_performance, drop_trace
+// (the tables of TrialTables, in write_tables' order; drop_trace.csv is written only when it has rows).
+constexpr int kTables = 6;
+extern const char* const kTableFiles[kTables];
+
+struct JournalHeader {
+  std::string fingerprint;
+  size_t total = 0;
+  int shard_i = 1, shard_n = 1;
+  std::string campaign;
+  std::string line() const;
+  static bool parse(const std::string& line, JournalHeader& h);
+};
+
+struct RunRecord {
+  size_t index = 0;
+  int attempt = 1;
+  std::string status;   // ok | event_cap | stagnation | error
+  std::string error;
+  std::string run_id;
+  double seconds = 0;
+  std::array<int, kTables> schema{-1, -1, -1, -1, -1, -1};
+  std::array<std::string, kTables> rows;
+};
+
+struct JournalContents {
+  JournalHeader header;
+  bool has_header = false;
+  std::map<std::pair<int, int>, std::string> schemas;  // (table, id) -> header line
+  std::vector<RunRecord> records;                       // in file order
+  uint64_t valid_end = 0;                               // bytes up to the last good record
+  uint64_t file_size = 0;
+};
+
+// Reads a journal (throws InputError if it cannot be opened or the header is not a journal header).
+JournalContents read_journal(const std::string& path);
+
+std::string encode_schema(int table, int id, const std::string& header_line);
+std::string encode_run(const RunRecord& r);
+std::string frame(const std::string& payload);
+
+// Append side: opens (creating with `header` if absent), checks the header, truncates a torn tail and
+// holds an exclusive lock for the life of the object.
+class JournalWriter {
+ public:
+  // Throws InputError when the file belongs to another campaign / shard, or is locked by another process.
+  JournalWriter(const std::string& path, const JournalHeader& header, JournalContents& existing);
+  ~JournalWriter();
+  JournalWriter(const JournalWriter&) = delete;
+  JournalWriter& operator=(const JournalWriter&) = delete;
+  // Writes the bytes and makes them durable (write + fdatasync).
+  void append_sync(const std::string& bytes);
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
+}  // namespace mrtb::campaign

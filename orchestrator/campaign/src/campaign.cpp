@@ -1,0 +1,414 @@
+#include "mrtb/campaign/campaign.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/orchestrator/yaml_util.hpp"
+#include "mrtb/sim/tables.hpp"
+
+namespace mrtb::campaign {
+
+namespace fs = std::filesystem;
+using yamlx::Ctx;
+
+uint64_t fnv1a64(const void* data, size_t n, uint64_t h) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (size_t i = 0; i < n; ++i) {
+    h ^= p[i];
+    h *= 1099511628211ULL;
+  }
+  return h;
+}
+
+std::string hex16(uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+bool in_shard(size_t index, int shard_i, int shard_n) {
+  return shard_n <= 1 || index % size_t(shard_n) == size_t(shard_i - 1);
+}
+
+namespace {
+
+bool valid_level_name(const std::string& s) {
+  if (s.empty()) return false;
+  for (char ch : s)
+    if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.')) return false;
+  return true;
+}
+
+// A factor list: present, a sequence, not empty.
+YAML::Node factor_list(const Ctx& ctx, const YAML::Node& factors, const std::string& key, bool required) {
+  YAML::Node n = factors[key];
+  const std::string p = "factors." + key;
+  if (!n || n.IsNull()) {
+    if (required) ctx.fail(p, "is required (a non-empty list)");
+    return YAML::Node();
+  }
+  if (!n.IsSequence()) ctx.fail(p, "must be a list");
+  if (n.size() == 0) ctx.fail(p, "must not be empty");
+  return n;
+}
+
+std::string scenarios_text(const std::vector<Scenario>& sc) {
+  std::ostringstream ss;
+  write_scenarios_csv(ss, sc);
+  return ss.str();
+}
+
+// parse_run_config needs a scenario file; a generated set is written to a private temporary file
+// for the duration of the parse.
+RunConfig parse_set_config(const YAML::Node& base, const ScenarioSet& s, const std::string& file,
+                           const std::string& base_dir) {
+  YAML::Node root = YAML::Clone(base);
+  if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root["mission"] || root["mission"].IsNull()) root["mission"] = YAML::Node(YAML::NodeType::Map);
+  YAML::Node m = root["mission"];
+  std::string tmp;
+  if (s.generated) {
+    static std::atomic<int> counter{0};
+    tmp = (fs::temp_directory_path() /
+           ("mrtb-campaign-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".csv"))
+              .string();
+    write_file_atomic(tmp, scenarios_text(s.scenarios));
+    m["scenario_file"] = tmp;
+    m["grid_size"] = s.grid;
+    m["robots"] = s.robots;
+  } else {
+    m["scenario_file"] = s.file;
+  }
+  try {
+    RunConfig c = parse_run_config(root, file, base_dir);
+    if (!tmp.empty()) fs::remove(tmp);
+    return c;
+  } catch (...) {
+    if (!tmp.empty()) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+    }
+    throw;
+  }
+}
+
+}  // namespace
+
+Campaign load_campaign(const std::string& path) {
+  YAML::Node root = yamlx::load_file(path);
+  fs::path base = fs::path(path).parent_path();
+  return parse_campaign(root, path, base.empty() ? "." : base.string());
+}
+
+Campaign parse_campaign(const YAML::Node& root, const std::string& file, const std::string& base_dir) {
+  Ctx ctx(file);
+  Campaign c;
+  c.source_file = file;
+  if (!root || root.IsNull()) throw InputError(file + ": empty campaign file");
+  ctx.only_keys(root, "", {"campaign", "description", "base", "factors", "retries", "transport", "jobs", "output"});
+  {
+    std::string stem = fs::path(file).stem().string();
+    c.name = ctx.get<std::string>(root, "", "campaign", stem.empty() ? "campaign" : stem);
+    if (!valid_level_name(c.name)) ctx.fail("campaign", "must be a name of letters, digits, '_', '-', '.'");
+  }
+  c.retries = ctx.get<int>(root, "", "retries", 2);
+  if (c.retries < 0) ctx.fail("retries", "must be >= 0 (got " + std::to_string(c.retries) + ")");
+  c.transport = ctx.get<std::string>(root, "", "transport", "dds");
+  if (c.transport != "dds" && c.transport != "inproc")
+    ctx.fail("transport", "must be dds or inproc (got '" + c.transport + "')");
+  c.jobs = ctx.get<int>(root, "", "jobs", 0);
+  if (c.jobs < 0) ctx.fail("jobs", "must be >= 0 (0 = number of cores)");
+  c.output_dir = "runs/" + c.name;
+  if (auto o = root["output"]) {
+    ctx.only_keys(o, "output", {"dir"});
+    c.output_dir = ctx.get<std::string>(o, "output", "dir", c.output_dir);
+  }
+
+  // base: the run-config schema, minus what the factors and the campaign's top level own.
+  YAML::Node base = root["base"];
+  if (base && !base.IsNull() && !base.IsMap()) ctx.fail("base", "must be a mapping (a run config)");
+  if (base && base.IsMap()) {
+    if (base["channel"]) ctx.fail("base.channel", "is a campaign factor: list channels under factors.channels");
+    if (base["output"]) ctx.fail("base.output", "set the campaign's output folder with the top-level output.dir");
+    if (base["allocator"] && base["allocator"].IsMap()) {
+      if (base["allocator"]["name"]) ctx.fail("base.allocator.name", "is a campaign factor: use factors.allocators");
+      if (base["allocator"]["bundle_length"])
+        ctx.fail("base.allocator.bundle_length", "is a campaign factor: use factors.bundle_lengths");
+    }
+    if (base["mission"] && base["mission"].IsMap()) {
+      for (const char* k : {"scenario_file", "first_trial", "num_trials"})
+        if (base["mission"][k])
+          ctx.fail(std::string("base.mission.") + k, "belongs to a scenario set: use factors.scenario_sets");
+    }
+    if (base["testbed"] && base["testbed"].IsMap() && base["testbed"]["transport"])
+      ctx.fail("base.testbed.transport", "set the transport with the top-level transport: key (or --transport)");
+  }
+  int base_grid = 19, base_robots = 4;
+  if (base && base.IsMap() && base["mission"] && base["mission"].IsMap()) {
+    base_grid = ctx.get<int>(base["mission"], "base.mission", "grid_size", base_grid);
+    base_robots = ctx.get<int>(base["mission"], "base.mission", "robots", base_robots);
+  }
+
+  YAML::Node factors = root["factors"];
+  if (!factors || factors.IsNull()) ctx.fail("factors", "is required");
+  if (!factors.IsMap()) ctx.fail("factors", "must be a mapping");
+  static const std::set<std::string> known_factors{"allocators", "bundle_lengths", "channels", "scenario_sets", "seeds"};
+  for (auto it = factors.begin(); it != factors.end(); ++it) {
+    std::string k = it->first.as<std::string>();
+    if (!known_factors.count(k))
+      ctx.fail("factors." + k, "unknown factor (known: allocators, bundle_lengths, channels, scenario_sets, seeds)");
+  }
+
+  // allocators
+  {
+    auto n = factor_list(ctx, factors, "allocators", true);
+    auto names = allocator_names();
+    std::string known;
+    for (auto& s : names) known += (known.empty() ? "" : ", ") + s;
+    for (auto e : n) {
+      std::string a = ctx.as<std::string>(e, "factors.allocators");
+      if (std::find(names.begin(), names.end(), a) == names.end())
+        ctx.fail("factors.allocators", "unknown allocator '" + a + "' (known: " + known + ")");
+      if (std::find(c.allocators.begin(), c.allocators.end(), a) != c.allocators.end())
+        ctx.fail("factors.allocators", "duplicate level '" + a + "'");
+      c.allocators.push_back(a);
+    }
+  }
+  // bundle lengths
+  {
+    auto n = factor_list(ctx, factors, "bundle_lengths", true);
+    for (auto e : n) {
+      int b = ctx.as<int>(e, "factors.bundle_lengths");
+      if (b < 1) ctx.fail("factors.bundle_lengths", "must be >= 1 (got " + std::to_string(b) + ")");
+      if (std::find(c.bundle_lengths.begin(), c.bundle_lengths.end(), b) != c.bundle_lengths.end())
+        ctx.fail("factors.bundle_lengths", "duplicate level " + std::to_string(b));
+      c.bundle_lengths.push_back(b);
+    }
+  }
+  // channels
+  {
+    auto n = factor_list(ctx, factors, "channels", true);
+    std::set<std::string> dumped;
+    for (size_t i = 0; i < n.size(); ++i) {
+      const std::string p = "factors.channels[" + std::to_string(i) + "]";
+      YAML::Node e = n[i];
+      ChannelLevel lv;
+      std::string name;
+      if (e.IsScalar()) {
+        std::string s = e.as<std::string>();
+        if (s != "ideal") ctx.fail(p, "a channel must be a mapping such as {name: bernoulli_0.25, model: bernoulli, p: 0.25} (only 'ideal' may be written alone)");
+        lv.cfg = netem::ChannelConfig{};
+      } else if (e.IsMap()) {
+        YAML::Node copy = YAML::Clone(e);
+        if (copy["name"]) {
+          name = ctx.as<std::string>(copy["name"], p + ".name");
+          copy.remove("name");
+        }
+        lv.cfg = parse_channel(ctx, copy, p, base_robots);
+      } else {
+        ctx.fail(p, "must be a mapping");
+      }
+      lv.label = channel_label(lv.cfg);
+      lv.name = name.empty() ? lv.label : name;
+      if (!valid_level_name(lv.name)) ctx.fail(p + ".name", "must be letters, digits, '_', '-', '.' (got '" + lv.name + "')");
+      for (auto& o : c.channels)
+        if (o.name == lv.name) ctx.fail(p, "duplicate level '" + lv.name + "'");
+      YAML::Emitter em;
+      emit_channel(em, lv.cfg);
+      if (!dumped.insert(em.c_str()).second) ctx.fail(p, "duplicate level: the same channel as an earlier entry");
+      c.channels.push_back(lv);
+    }
+  }
+  // seeds
+  if (auto n = factor_list(ctx, factors, "seeds", false)) {
+    for (auto e : n) {
+      long s = ctx.as<long>(e, "factors.seeds");
+      if (s < 0) ctx.fail("factors.seeds", "must be >= 0");
+      if (std::find(c.seeds.begin(), c.seeds.end(), uint64_t(s)) != c.seeds.end())
+        ctx.fail("factors.seeds", "duplicate level " + std::to_string(s));
+      c.seeds.push_back(uint64_t(s));
+    }
+  }
+  // scenario sets
+  {
+    auto n = factor_list(ctx, factors, "scenario_sets", true);
+    for (size_t i = 0; i < n.size(); ++i) {
+      const std::string p = "factors.scenario_sets[" + std::to_string(i) + "]";
+      YAML::Node e = n[i];
+      if (!e.IsMap()) ctx.fail(p, "must be a mapping {name, file} or {name, generate: {...}}");
+      ctx.only_keys(e, p, {"name", "file", "generate", "first_trial", "num_trials"});
+      ScenarioSet s;
+      s.name = ctx.require<std::string>(e, p, "name");
+      if (!valid_level_name(s.name)) ctx.fail(p + ".name", "must be letters, digits, '_', '-', '.' (got '" + s.name + "')");
+      for (auto& o : c.sets)
+        if (o.name == s.name) ctx.fail(p + ".name", "duplicate level '" + s.name + "'");
+      const bool has_file = bool(e["file"]), has_gen = bool(e["generate"]);
+      if (has_file == has_gen) ctx.fail(p, "needs exactly one of 'file' or 'generate'");
+      YAML::Node set_base = base ? YAML::Clone(base) : YAML::Node(YAML::NodeType::Map);
+      if (has_file) {
+        s.file = ctx.as<std::string>(e["file"], p + ".file");
+        fs::path fp(s.file);
+        s.path = fp.is_absolute() ? fp.string() : (fs::path(base_dir) / fp).lexically_normal().string();
+        s.source = s.file;
+        if (!set_base["mission"] || set_base["mission"].IsNull()) set_base["mission"] = YAML::Node(YAML::NodeType::Map);
+        if (e["first_trial"]) set_base["mission"]["first_trial"] = e["first_trial"];
+        if (e["num_trials"]) set_base["mission"]["num_trials"] = e["num_trials"];
+      } else {
+        if (e["first_trial"] || e["num_trials"])
+          ctx.fail(p, "first_trial/num_trials apply to a file; a generated set has 'count'");
+        YAML::Node g = e["generate"];
+        const std::string gp = p + ".generate";
+        ctx.only_keys(g, gp, {"grid", "robots", "targets", "count", "seed"});
+        s.generated = true;
+        s.grid = ctx.get<int>(g, gp, "grid", base_grid);
+        s.robots = ctx.get<int>(g, gp, "robots", base_robots);
+        s.targets = ctx.require<int>(g, gp, "targets");
+        s.count = ctx.require<int>(g, gp, "count");
+        long sd = ctx.require<long>(g, gp, "seed");
+        if (s.grid < 2) ctx.fail(gp + ".grid", "must be >= 2");
+        if (s.robots < 1 || s.robots > s.grid) ctx.fail(gp + ".robots", "must be in [1, grid]");
+        if (s.targets < 1) ctx.fail(gp + ".targets", "must be >= 1");
+        if (s.targets > s.grid * s.grid - s.robots) ctx.fail(gp + ".targets", "more targets than free cells");
+        if (s.count < 1) ctx.fail(gp + ".count", "must be >= 1");
+        if (sd < 0) ctx.fail(gp + ".seed", "must be >= 0");
+        s.gen_seed = uint64_t(sd);
+        s.scenarios = generate_scenarios(s.grid, s.count, s.targets, s.robots, s.gen_seed);
+        s.source = "generate(grid=" + std::to_string(s.grid) + " robots=" + std::to_string(s.robots) +
+                   " targets=" + std::to_string(s.targets) + " count=" + std::to_string(s.count) +
+                   " seed=" + std::to_string(s.gen_seed) + ")";
+      }
+      try {
+        s.cfg = parse_set_config(set_base, s, file, base_dir);
+        if (!s.generated) s.scenarios = load_selected_scenarios(s.cfg);
+      } catch (const InputError& err) {
+        throw InputError(file + ": scenario set '" + s.name + "' does not load: " + err.what());
+      }
+      s.cfg.mission.scenario_file = s.source;
+      if (s.generated) s.cfg.mission.scenario_path = s.source;  // no file: the generator spec
+      if (s.scenarios.empty()) ctx.fail(p, "selects no scenarios");
+      c.sets.push_back(std::move(s));
+    }
+  }
+  if (c.seeds.empty()) c.seeds.push_back(c.sets.front().cfg.seed.base);
+
+  // Resolved definition and fingerprint (transport, jobs, retries and output folder do not change results
+  // and are left out of the fingerprint; absolute paths are left out so shards on other machines match).
+  {
+    YAML::Emitter o;
+    o << YAML::BeginMap;
+    o << YAML::Key << "campaign" << YAML::Value << c.name;
+    o << YAML::Key << "factors" << YAML::Value << YAML::BeginMap;
+    o << YAML::Key << "scenario_sets" << YAML::Value << YAML::BeginSeq;
+    uint64_t content = 1469598103934665603ULL;
+    for (auto& s : c.sets) {
+      std::string text = scenarios_text(s.scenarios);
+      uint64_t h = fnv1a64(text.data(), text.size());
+      content = fnv1a64(&h, sizeof h, content);
+      o << YAML::BeginMap << YAML::Key << "name" << YAML::Value << s.name;
+      o << YAML::Key << "source" << YAML::Value << s.source;
+      o << YAML::Key << "scenarios" << YAML::Value << s.scenarios.size();
+      o << YAML::Key << "first_trial_id" << YAML::Value << s.scenarios.front().trial_id;
+      o << YAML::Key << "last_trial_id" << YAML::Value << s.scenarios.back().trial_id;
+      o << YAML::Key << "scenarios_hash" << YAML::Value << hex16(h);
+      YAML::Node cfg = YAML::Load(dump_run_config(s.cfg));
+      cfg["mission"]["scenario_file"] = s.source;
+      cfg["testbed"].remove("transport");
+      cfg.remove("output");
+      cfg.remove("allocator");
+      cfg.remove("channel");
+      if (cfg["mission"]) {
+        YAML::Node mm = cfg["mission"];
+        mm.remove("first_trial");
+        mm.remove("num_trials");
+      }
+      o << YAML::Key << "config" << YAML::Value << cfg;
+      o << YAML::EndMap;
+    }
+    o << YAML::EndSeq;
+    o << YAML::Key << "seeds" << YAML::Value << YAML::Flow << c.seeds;
+    o << YAML::Key << "allocators" << YAML::Value << YAML::Flow << c.allocators;
+    o << YAML::Key << "allocator_options" << YAML::Value;
+    {
+      YAML::Node a = YAML::Load(dump_run_config(c.sets.front().cfg))["allocator"];
+      a.remove("name");
+      a.remove("bundle_length");
+      o << a;
+    }
+    o << YAML::Key << "bundle_lengths" << YAML::Value << YAML::Flow << c.bundle_lengths;
+    o << YAML::Key << "channels" << YAML::Value << YAML::BeginSeq;
+    for (auto& ch : c.channels) {
+      o << YAML::BeginMap << YAML::Key << "name" << YAML::Value << ch.name;
+      o << YAML::Key << "label" << YAML::Value << ch.label << YAML::Key << "config" << YAML::Value;
+      emit_channel(o, ch.cfg);
+      o << YAML::EndMap;
+    }
+    o << YAML::EndSeq;
+    o << YAML::EndMap;
+    o << YAML::Key << "matrix_order" << YAML::Value << "scenario_set, seed, allocator, bundle_length, channel, trial";
+    o << YAML::EndMap;
+    std::string def = std::string(o.c_str()) + "\n";
+    uint64_t h = fnv1a64(def.data(), def.size());
+    h = fnv1a64(&content, sizeof content, h);
+    c.fingerprint = hex16(h);
+    c.resolved = def;
+  }
+
+  // Conditions and runs, in matrix order.
+  for (uint32_t si = 0; si < c.sets.size(); ++si) {
+    const auto& s = c.sets[si];
+    for (uint32_t ei = 0; ei < c.seeds.size(); ++ei)
+      for (uint32_t ai = 0; ai < c.allocators.size(); ++ai)
+        for (uint32_t bi = 0; bi < c.bundle_lengths.size(); ++bi)
+          for (uint32_t ci = 0; ci < c.channels.size(); ++ci) {
+            RunConfig rc = s.cfg;
+            rc.seed.base = c.seeds[ei];
+            rc.allocator.name = c.allocators[ai];
+            rc.allocator.bundle_length = c.bundle_lengths[bi];
+            rc.channel = c.channels[ci].cfg;
+            rc.testbed.transport = c.transport;
+            rc.output_dir = c.output_dir;
+            const size_t cond = c.conditions.size();
+            c.conditions.push_back(std::move(rc));
+            const std::string prefix = s.name + "/" + c.allocators[ai] + "/B" + std::to_string(c.bundle_lengths[bi]) +
+                                       "/" + c.channels[ci].name + "/s" + std::to_string(c.seeds[ei]) + "/trial";
+            for (uint32_t ti = 0; ti < s.scenarios.size(); ++ti) {
+              Run r;
+              r.index = c.runs.size();
+              r.set = si, r.seed = ei, r.alloc = ai, r.b = bi, r.channel = ci, r.scenario = ti;
+              r.condition = cond;
+              char num[16];
+              std::snprintf(num, sizeof num, "%04d", s.scenarios[ti].trial_id);
+              r.id = prefix + num;
+              c.runs.push_back(std::move(r));
+            }
+          }
+  }
+  return c;
+}
+
+const RunConfig& run_config(const Campaign& c, const Run& r) { return c.conditions[r.condition]; }
+
+TrialSpec run_spec(const Campaign& c, const Run& r) {
+  return make_trial_spec(c.conditions[r.condition], c.sets[r.set].scenarios[r.scenario]);
+}
+
+RunMeta run_meta_for(const Campaign& c, const Run& r) {
+  RunMeta m = run_meta(c.conditions[r.condition]);
+  m.extra = {{"scenario_set", c.sets[r.set].name},
+             {"channel", c.channels[r.channel].label},
+             {"seed_base", std::to_string(c.seeds[r.seed])},
+             {"run_id", r.id},
+             {"campaign", c.name}};
+  return m;
+}
+
+}  // namespace mrtb::campaign

@@ -1,0 +1,155 @@
+// `mrtb campaign CAMPAIGN.yaml` and `mrtb merge SHARD_DIR... --out DIR`.
+#include "mrtb/campaign/cli.hpp"
+
+#include <signal.h>
+
+#include <atomic>
+#include <iostream>
+#include <regex>
+
+#include "mrtb/campaign/campaign.hpp"
+#include "mrtb/campaign/execute.hpp"
+#include "mrtb/orchestrator/commands.hpp"
+#include "mrtb/world/errors.hpp"
+
+namespace mrtb::campaign {
+
+namespace {
+
+std::atomic<int> g_signals{0};  // lock-free: safe in a signal handler
+
+void on_signal(int signo) {
+  if (g_signals.fetch_add(1) > 0) {
+    // Second Ctrl-C: stop now. The journal only ever holds whole synced records (a torn tail is ignored).
+    ::signal(signo, SIG_DFL);
+    ::raise(signo);
+    return;
+  }
+  request_stop(signo);
+  static const char msg[] = "\nmrtb campaign: stopping (finishing the runs in flight; Ctrl-C again to abort)\n";
+  ssize_t w = ::write(2, msg, sizeof msg - 1);
+  (void)w;
+}
+
+struct SignalGuard {
+  struct sigaction old_int{}, old_term{};
+  SignalGuard() {
+    g_signals.store(0);
+    reset_stop();
+    struct sigaction sa{};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = 0;
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+  }
+  ~SignalGuard() {
+    sigaction(SIGINT, &old_int, nullptr);
+    sigaction(SIGTERM, &old_term, nullptr);
+  }
+};
+
+void parse_shard(const std::string& s, int& i, int& n) {
+  std::smatch m;
+  static const std::regex re("^([0-9]+)/([0-9]+)$");
+  if (!std::regex_match(s, m, re)) throw InputError("--shard: must be I/N, e.g. 2/8 (got '" + s + "')");
+  i = std::stoi(m[1]);
+  n = std::stoi(m[2]);
+  if (n < 1 || i < 1 || i > n) throw InputError("--shard: need 1 <= I <= N (got '" + s + "')");
+}
+
+}  // namespace
+
+void add_campaign_commands(CLI::App& app) {
+  struct Opts {
+    std::string file, transport, out, shard, progress = "auto";
+    int jobs = 0, retries = -1;
+    bool status = false, list = false, keep_work = false;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* sub = app.add_subcommand("campaign", "Run (or resume) a campaign: every run of its factor matrix, K at a time");
+  sub->add_option("campaign", o->file, "Campaign YAML file")->required();
+  sub->add_option("--jobs,-j", o->jobs, "Runs at a time (default: the file's jobs:, else the number of cores)");
+  sub->add_option("--transport", o->transport, "dds or inproc (default: the file's transport:, else dds)");
+  sub->add_option("--shard", o->shard, "Run only shard I of N (runs whose index mod N == I-1), e.g. 2/8");
+  sub->add_option("--out", o->out, "Output folder (default: output.dir, plus shard-I-of-N when sharded)");
+  sub->add_option("--retries", o->retries, "Retries of a failed run (default: the file's retries:, else 2)");
+  sub->add_option("--progress", o->progress, "auto | bar | lines | none (auto: a bar on a terminal, lines otherwise)");
+  sub->add_flag("--status", o->status, "Print the progress recorded in the output folder's journal and exit");
+  sub->add_flag("--list", o->list, "Print the run matrix (index and run id) and exit");
+  sub->add_flag("--keep-work", o->keep_work, "Keep the per-run work folders (DDS process logs) of successful runs");
+  sub->callback([o] {
+    Campaign c = load_campaign(o->file);
+    Options opt;
+    if (!o->shard.empty()) parse_shard(o->shard, opt.shard_i, opt.shard_n);
+    opt.out_dir = o->out;
+    opt.transport = o->transport;
+    if (o->jobs < 0) throw InputError("--jobs: must be >= 1");
+    opt.jobs = o->jobs;
+    opt.retries = o->retries;
+    opt.keep_work_dirs = o->keep_work;
+    if (o->progress == "auto") opt.progress = ProgressMode::Auto;
+    else if (o->progress == "bar") opt.progress = ProgressMode::Bar;
+    else if (o->progress == "lines") opt.progress = ProgressMode::Lines;
+    else if (o->progress == "none") opt.progress = ProgressMode::None;
+    else throw InputError("--progress: must be auto, bar, lines or none (got '" + o->progress + "')");
+    if (o->list) {
+      for (auto& r : c.runs)
+        if (in_shard(r.index, opt.shard_i, opt.shard_n)) std::cout << r.index << " " << r.id << "\n";
+      return;
+    }
+    const std::string out = output_dir_for(c, opt);
+    if (o->status) {
+      Status s = journal_status(out);
+      size_t total = 0;
+      for (size_t i = 0; i < s.header.total; ++i) total += in_shard(i, s.header.shard_i, s.header.shard_n);
+      std::cout << "campaign " << s.header.campaign << " (" << out << ", shard " << s.header.shard_i << "/"
+                << s.header.shard_n << "): " << s.finished << "/" << total << " runs recorded, " << s.ok
+                << " ok, " << s.failed_attempts << " failed attempts"
+                << (s.header.fingerprint != c.fingerprint ? " [WARNING: journal of a different campaign]" : "")
+                << "\n";
+      return;
+    }
+    std::cerr << "campaign " << c.name << ": " << c.size() << " runs in the matrix ("
+              << c.sets.size() << " scenario sets x " << c.seeds.size() << " seeds x " << c.allocators.size()
+              << " allocators x " << c.bundle_lengths.size() << " B x " << c.channels.size() << " channels)"
+              << (opt.shard_n > 1 ? ", shard " + o->shard : std::string()) << " -> " << out << "\n";
+    Result r;
+    {
+      SignalGuard guard;
+      r = run_campaign(c, opt);
+    }
+    if (r.interrupted) {
+      std::cerr << "campaign " << c.name << ": interrupted after " << (r.done_before + r.ran) << "/" << r.total
+                << " runs (journal synced); run the same command again to resume\n";
+      cli::exit_status() = r.exit_code();
+      return;
+    }
+    std::cout << "campaign " << c.name << ": " << r.total << " runs (" << r.ok << " ok, " << r.failed
+              << " failed; " << r.done_before << " from earlier sessions, " << r.ran << " run now in "
+              << r.seconds << " s) -> " << r.out_dir << "\n";
+    if (!r.failures.empty()) {
+      std::cout << "failed runs:\n";
+      for (auto& f : r.failures)
+        std::cout << "  " << f.run_id << ": " << f.status << " after " << f.attempts << " attempt(s)"
+                  << (f.error.empty() ? "" : ": " + f.error) << "\n";
+    }
+    cli::exit_status() = r.exit_code();
+  });
+
+  struct MergeOpts {
+    std::vector<std::string> dirs;
+    std::string out;
+  };
+  auto mo = std::make_shared<MergeOpts>();
+  auto* merge = app.add_subcommand("merge", "Combine the output folders of a campaign's shards into one set of tables");
+  merge->add_option("shards", mo->dirs, "Shard output folders")->required();
+  merge->add_option("--out", mo->out, "Output folder for the combined tables")->required();
+  merge->callback([mo] {
+    std::string summary;
+    merge_shards(mo->dirs, mo->out, &summary);
+    std::cout << summary << "\n";
+  });
+}
+
+}  // namespace mrtb::campaign

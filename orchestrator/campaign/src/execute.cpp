@@ -1,0 +1,736 @@
+#include "mrtb/campaign/execute.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+#include <unordered_map>
+
+#include "mrtb/agents/allocator.hpp"
+#include "mrtb/orchestrator/run_folder.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/world/errors.hpp"
+
+namespace mrtb::campaign {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+std::atomic<int> g_stop{0};
+
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string hms(double s) {
+  if (!(s >= 0) || s > 1e8) return "--:--:--";
+  long v = long(s + 0.5);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", v / 3600, (v / 60) % 60, v % 60);
+  return buf;
+}
+
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char ch : s) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+  return q + "\"";
+}
+
+// Splits CSV text into records of raw (still quoted) field tokens.
+std::vector<std::vector<std::string>> raw_records(const std::string& text) {
+  std::vector<std::vector<std::string>> out;
+  std::vector<std::string> rec;
+  std::string cur;
+  bool quoted = false, any = false;
+  for (char ch : text) {
+    if (quoted) {
+      cur += ch;
+      if (ch == '"') quoted = false;  // a doubled quote re-enters on the next '"'
+      continue;
+    }
+    if (ch == '"') { quoted = true; cur += ch; any = true; }
+    else if (ch == ',') { rec.push_back(std::move(cur)); cur.clear(); any = true; }
+    else if (ch == '\n') {
+      rec.push_back(std::move(cur));
+      cur.clear();
+      out.push_back(std::move(rec));
+      rec.clear();
+      any = false;
+    } else { cur += ch; any = true; }
+  }
+  if (any) { rec.push_back(std::move(cur)); out.push_back(std::move(rec)); }
+  return out;
+}
+
+std::vector<std::string> unquoted_fields(const std::string& line) {
+  auto recs = raw_records(line + "\n");
+  std::vector<std::string> out;
+  if (recs.empty()) return out;
+  for (auto& tok : recs[0]) {
+    if (tok.size() >= 2 && tok.front() == '"') {
+      std::string v;
+      for (size_t i = 1; i + 1 < tok.size(); ++i) {
+        v += tok[i];
+        if (tok[i] == '"') ++i;
+      }
+      out.push_back(v);
+    } else {
+      out.push_back(tok);
+    }
+  }
+  return out;
+}
+
+struct QueueItem {
+  std::string bytes;
+  bool is_run = false;
+  size_t index = 0;
+  bool final = false;
+  bool ok = false;
+};
+
+void write_text_atomic(const std::string& path, const std::string& text) { write_file_atomic(path, text); }
+
+
+}  // namespace
+
+void request_stop(int signo) noexcept { g_stop.store(signo ? signo : 2); }
+void reset_stop() noexcept { g_stop.store(0); }
+bool stop_requested() noexcept { return g_stop.load() != 0; }
+
+std::string output_dir_for(const Campaign& c, const Options& o) {
+  if (!o.out_dir.empty()) return o.out_dir;
+  if (o.shard_n > 1)
+    return (fs::path(c.output_dir) / ("shard-" + std::to_string(o.shard_i) + "-of-" + std::to_string(o.shard_n))).string();
+  return c.output_dir;
+}
+
+TableTexts build_tables(const std::vector<FinalRecord>& recs) {
+  TableTexts out;
+  for (int t = 0; t < kTables; ++t) {
+    // Distinct schemas in order of first use.
+    std::vector<const std::string*> order;
+    std::unordered_map<std::string, size_t> pos;
+    std::vector<size_t> sch_of(recs.size(), size_t(-1));
+    size_t bytes = 0;
+    for (size_t i = 0; i < recs.size(); ++i) {
+      int sid = recs[i].rec->schema[size_t(t)];
+      if (sid < 0) continue;
+      const std::string& line = recs[i].schemas->at({t, sid});
+      auto it = pos.find(line);
+      if (it == pos.end()) {
+        it = pos.emplace(line, order.size()).first;
+        order.push_back(&it->first);
+      }
+      sch_of[i] = it->second;
+      bytes += recs[i].rec->rows[size_t(t)].size();
+    }
+    std::string& csv = out.csv[size_t(t)];
+    if (order.empty()) {
+      csv = "\n";
+      continue;
+    }
+    if (order.size() == 1) {
+      csv.reserve(order[0]->size() + 1 + bytes);
+      csv += *order[0];
+      csv += '\n';
+      for (size_t i = 0; i < recs.size(); ++i)
+        if (sch_of[i] != size_t(-1)) csv += recs[i].rec->rows[size_t(t)];
+      continue;
+    }
+    // Union of columns in first-seen order (what Table::add_row does), rows padded with empty fields.
+    std::vector<std::string> cols;
+    std::vector<std::vector<size_t>> map(order.size());
+    for (size_t s = 0; s < order.size(); ++s) {
+      for (auto& col : unquoted_fields(*order[s])) {
+        auto it = std::find(cols.begin(), cols.end(), col);
+        size_t k = size_t(it - cols.begin());
+        if (it == cols.end()) cols.push_back(col);
+        map[s].push_back(k);
+      }
+    }
+    for (size_t k = 0; k < cols.size(); ++k) csv += (k ? "," : "") + csv_field(cols[k]);
+    csv += '\n';
+    for (size_t i = 0; i < recs.size(); ++i) {
+      if (sch_of[i] == size_t(-1)) continue;
+      const auto& m = map[sch_of[i]];
+      for (auto& rec : raw_records(recs[i].rec->rows[size_t(t)])) {
+        std::vector<std::string> vals(cols.size());
+        for (size_t f = 0; f < rec.size() && f < m.size(); ++f) vals[m[f]] = std::move(rec[f]);
+        for (size_t k = 0; k < vals.size(); ++k) {
+          if (k) csv += ',';
+          csv += vals[k];
+        }
+        csv += '\n';
+      }
+    }
+  }
+  return out;
+}
+
+namespace {
+
+// Final record per run index: the last record of that index.
+std::vector<const RunRecord*> last_records(const JournalContents& jc, size_t total) {
+  std::vector<const RunRecord*> last(total, nullptr);
+  for (auto& r : jc.records)
+    if (r.index < total) last[r.index] = &r;
+  return last;
+}
+
+void emit_failures(YAML::Emitter& m, const std::vector<Failure>& failures) {
+  m << YAML::Key << "failures" << YAML::Value << YAML::BeginSeq;
+  for (auto& f : failures) {
+    m << YAML::BeginMap << YAML::Key << "run_id" << YAML::Value << f.run_id << YAML::Key << "status" << YAML::Value
+      << f.status << YAML::Key << "attempts" << YAML::Value << f.attempts << YAML::Key << "error" << YAML::Value
+      << f.error << YAML::EndMap;
+  }
+  m << YAML::EndSeq;
+}
+
+// As write_tables: every table, except drop_trace.csv when it has no rows.
+std::vector<std::string> write_tables_texts(const TableTexts& tt, const std::string& dir) {
+  std::vector<std::string> names;
+  for (int t = 0; t < kTables; ++t) {
+    if (t == kTables - 1 && tt.csv[size_t(t)] == "\n") continue;  // drop_trace without rows
+    write_text_atomic((fs::path(dir) / kTableFiles[t]).string(), tt.csv[size_t(t)]);
+    names.push_back(kTableFiles[t]);
+  }
+  return names;
+}
+
+}  // namespace
+
+Result run_campaign(const Campaign& c, const Options& o) {
+  const auto t_start = Clock::now();
+  const std::string started_at = now_iso8601();
+  Result res;
+  if (o.shard_n < 1 || o.shard_i < 1 || o.shard_i > o.shard_n)
+    throw InputError("--shard: must be I/N with 1 <= I <= N (got " + std::to_string(o.shard_i) + "/" +
+                     std::to_string(o.shard_n) + ")");
+  const std::string transport = o.transport.empty() ? c.transport : o.transport;
+  if (transport != "dds" && transport != "inproc")
+    throw InputError("--transport: must be dds or inproc (got '" + transport + "')");
+  int jobs = o.jobs > 0 ? o.jobs : (c.jobs > 0 ? c.jobs : int(std::max(1u, std::thread::hardware_concurrency())));
+  const int retries = o.retries >= 0 ? o.retries : c.retries;
+  const std::string out = fs::absolute(output_dir_for(c, o)).lexically_normal().string();
+  res.out_dir = out;
+
+  // One runner per worker, built before anything is written (an unavailable transport fails here).
+  std::vector<std::unique_ptr<TrialRunner>> runners;
+  for (int w = 0; w < jobs; ++w) {
+    try {
+      runners.push_back(o.runner_factory ? o.runner_factory() : make_runner(transport));
+    } catch (const std::invalid_argument& e) {
+      throw InputError(std::string(e.what()) + (transport == "dds" ? " (use --transport inproc)" : ""));
+    }
+  }
+
+  fs::create_directories(out);
+  JournalHeader hdr{c.fingerprint, c.size(), o.shard_i, o.shard_n, c.name};
+  JournalContents existing;
+  JournalWriter journal((fs::path(out) / kJournalFile).string(), hdr, existing);
+  write_text_atomic((fs::path(out) / kResolvedFile).string(), c.resolved);
+
+  // What the journal already holds.
+  std::vector<int> attempts(c.size(), 0);
+  std::vector<char> done(c.size(), 0);
+  for (auto& r : existing.records) {
+    if (r.index >= c.size()) continue;
+    ++attempts[r.index];
+    if (r.status == "ok" || attempts[r.index] >= retries + 1) done[r.index] = 1;
+    else done[r.index] = 0;
+  }
+  std::vector<size_t> pending;
+  size_t in_shard_total = 0;
+  for (size_t i = 0; i < c.size(); ++i) {
+    if (!in_shard(i, o.shard_i, o.shard_n)) continue;
+    ++in_shard_total;
+    if (done[i]) ++res.done_before;
+    else pending.push_back(i);
+  }
+  res.total = in_shard_total;
+
+  // Schema registry (seeded from the journal).
+  std::mutex qmu;
+  std::condition_variable qcv;
+  std::vector<QueueItem> queue;
+  std::array<std::unordered_map<std::string, int>, kTables> schema_ids;
+  std::array<int, kTables> next_schema{};
+  for (auto& [k, line] : existing.schemas) {
+    schema_ids[size_t(k.first)].emplace(line, k.second);
+    next_schema[size_t(k.first)] = std::max(next_schema[size_t(k.first)], k.second + 1);
+  }
+  existing.records.clear();
+
+  std::atomic<size_t> next{0}, synced_final{0}, synced_attempts{0}, failed_final{0}, in_flight_workers{0};
+  std::atomic<bool> writer_quit{false};
+  std::exception_ptr writer_error, worker_error;
+  std::mutex err_mu;
+
+  std::thread writer([&] {
+    std::vector<QueueItem> batch;
+    std::string buf;
+    auto last_sync = Clock::now();
+    for (;;) {
+      {
+        std::unique_lock<std::mutex> lk(qmu);
+        qcv.wait_for(lk, std::chrono::duration<double>(o.commit_interval_s),
+                     [&] { return writer_quit.load() || queue.size() >= o.commit_max_records; });
+        const bool due = since(last_sync) >= o.commit_interval_s || queue.size() >= o.commit_max_records ||
+                         writer_quit.load();
+        if (!due) continue;
+        batch.swap(queue);
+      }
+      if (!batch.empty()) {
+        buf.clear();
+        for (auto& it : batch) buf += it.bytes;
+        try {
+          journal.append_sync(buf);
+        } catch (...) {
+          std::lock_guard<std::mutex> g(err_mu);
+          writer_error = std::current_exception();
+          request_stop(0);
+          return;
+        }
+        for (auto& it : batch) {
+          if (!it.is_run) continue;
+          synced_attempts.fetch_add(1);
+          if (it.final) {
+            synced_final.fetch_add(1);
+            if (!it.ok) failed_final.fetch_add(1);
+          }
+        }
+        batch.clear();
+      }
+      last_sync = Clock::now();
+      if (writer_quit.load()) {
+        std::lock_guard<std::mutex> lk(qmu);
+        if (queue.empty()) return;
+      }
+    }
+  });
+
+  auto worker = [&](int w) {
+    TrialRunner& runner = *runners[size_t(w)];
+    std::ostringstream ss;
+    try {
+      for (;;) {
+        if (stop_requested()) break;
+        const size_t k = next.fetch_add(1);
+        if (k >= pending.size()) break;
+        const size_t idx = pending[k];
+        const Run& run = c.runs[idx];
+        const RunConfig& cfg = run_config(c, run);
+        const TrialSpec spec = run_spec(c, run);
+        const RunMeta meta = run_meta_for(c, run);
+        for (int attempt = attempts[idx] + 1;; ++attempt) {
+          std::string work;
+          if (transport != "inproc") {
+            work = (fs::path(out) / "work" / (std::to_string(idx) + "-a" + std::to_string(attempt))).string();
+            fs::create_directories(work);
+          }
+          const auto t0 = Clock::now();
+          TrialOutcome outc;
+          try {
+            outc = runner.run(cfg, spec, work);
+          } catch (const std::exception& e) {
+            outc = TrialOutcome();
+            outc.status = TrialStatus::Error;
+            outc.error = std::string("runner threw: ") + e.what();
+          }
+          const double secs = since(t0);
+          const bool ok = outc.status == TrialStatus::Completed;
+          if (!ok && stop_requested()) break;  // interrupted: not a failure; re-run on resume
+          if (!outc.truth) {
+            outc.truth.emplace(Grid{spec.grid_side}, spec.scenario.targets, spec.starts);
+            outc.bus = BusCounters(spec.robots);
+            if (outc.status == TrialStatus::Completed) {
+              outc.status = TrialStatus::Error;
+              outc.error = "runner returned no world truth";
+            }
+          }
+          if (outc.bus.sent_by_robot.size() < size_t(spec.robots)) outc.bus = BusCounters(spec.robots);
+          if (outc.algorithm.empty()) {
+            try {
+              outc.algorithm = make_allocator(spec.allocator)->name();
+            } catch (...) {
+              outc.algorithm = spec.allocator.name;
+            }
+          }
+          TrialTables tabs;
+          append_trial(tabs, spec, outc, meta);
+          RunRecord rec;
+          rec.index = idx;
+          rec.attempt = attempt;
+          rec.status = status_name(outc.status);
+          rec.error = outc.error;
+          rec.run_id = run.id;
+          rec.seconds = secs;
+          std::array<std::string, kTables> headers;
+          const Table* tl[kTables] = {&tabs.trial_summary,      &tabs.system_performance, &tabs.robot_performance,
+                                      &tabs.target_performance, &tabs.link_performance,   &tabs.drop_trace};
+          static_assert(kTables == 6, "one entry per table of TrialTables");
+          for (int t = 0; t < kTables; ++t) {
+            if (tl[t]->size() == 0) continue;
+            ss.str("");
+            ss.clear();
+            tl[t]->write_csv(ss);
+            std::string text = ss.str();
+            auto nl = text.find('\n');
+            headers[size_t(t)] = text.substr(0, nl);
+            rec.rows[size_t(t)] = text.substr(nl + 1);
+          }
+          const bool final = ok || attempt >= retries + 1;
+          {
+            std::lock_guard<std::mutex> lk(qmu);
+            for (int t = 0; t < kTables; ++t) {
+              if (tl[t]->size() == 0) continue;
+              auto& ids = schema_ids[size_t(t)];
+              auto it = ids.find(headers[size_t(t)]);
+              if (it == ids.end()) {
+                int id = next_schema[size_t(t)]++;
+                it = ids.emplace(headers[size_t(t)], id).first;
+                queue.push_back({encode_schema(t, id, headers[size_t(t)]), false, 0, false, false});
+              }
+              rec.schema[size_t(t)] = it->second;
+            }
+          }
+          QueueItem qi{encode_run(rec), true, idx, final, ok};
+          bool wake;
+          {
+            std::lock_guard<std::mutex> lk(qmu);
+            queue.push_back(std::move(qi));
+            wake = queue.size() >= o.commit_max_records;
+          }
+          if (wake) qcv.notify_one();
+          if (!work.empty() && (ok || final) && ok && !o.keep_work_dirs) {
+            std::error_code ec;
+            fs::remove_all(work, ec);
+          }
+          if (final) break;
+        }
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> g(err_mu);
+      if (!worker_error) worker_error = std::current_exception();
+      request_stop(0);
+    }
+    in_flight_workers.fetch_sub(1);
+  };
+
+  // Progress.
+  ProgressMode pm = o.progress;
+  if (pm == ProgressMode::Auto) pm = ::isatty(STDERR_FILENO) ? ProgressMode::Bar : ProgressMode::Lines;
+  const auto t_run = Clock::now();
+  auto last_line = Clock::now();
+  int last_decile = -1;
+  size_t last_printed = size_t(-1);
+  auto print_progress = [&](bool final_line) {
+    if (pm == ProgressMode::None) return;
+    const size_t d = res.done_before + synced_final.load();
+    const size_t ran = synced_final.load();
+    const double el = since(t_run);
+    const double rate = el > 0 ? double(ran) / el : 0;
+    const size_t left = res.total > d ? res.total - d : 0;
+    const double eta = rate > 0 ? double(left) / rate : -1;
+    const double pct = res.total ? 100.0 * double(d) / double(res.total) : 100.0;
+    char line[256];
+    if (pm == ProgressMode::Bar) {
+      const int width = 30;
+      int fill = int(pct / 100.0 * width + 1e-9);
+      std::string bar(size_t(fill), '#');
+      bar += std::string(size_t(width - fill), '.');
+      std::snprintf(line, sizeof line, "\r\033[K[%s] %zu/%zu (%.1f%%) %.1f runs/s ETA %s%s%s", bar.c_str(), d,
+                    res.total, pct, rate, hms(eta).c_str(),
+                    failed_final.load() ? (" failed " + std::to_string(failed_final.load())).c_str() : "",
+                    final_line ? "\n" : "");
+      std::cerr << line << std::flush;
+    } else {
+      const int decile = int(pct / 10.0);
+      if (final_line ? d == last_printed : (since(last_line) < o.progress_interval_s && decile == last_decile)) return;
+      last_line = Clock::now();
+      last_decile = decile;
+      last_printed = d;
+      std::snprintf(line, sizeof line, "campaign %s: %zu/%zu runs (%.1f%%), %.1f runs/s, ETA %s, %zu failed\n",
+                    c.name.c_str(), d, res.total, pct, rate, hms(eta).c_str(), failed_final.load());
+      std::cerr << line << std::flush;
+    }
+  };
+  if (pm == ProgressMode::Lines) {
+    last_decile = res.total ? int(100.0 * double(res.done_before) / double(res.total) / 10.0) : 10;
+    if (res.done_before)
+      std::cerr << "campaign " << c.name << ": resuming, " << res.done_before << "/" << res.total
+                << " runs already in the journal\n";
+  }
+
+  const int nworkers = int(std::min<size_t>(size_t(jobs), std::max<size_t>(pending.size(), 1)));
+  in_flight_workers.store(size_t(nworkers));
+  std::vector<std::thread> workers;
+  for (int w = 0; w < nworkers; ++w) workers.emplace_back(worker, w);
+  while (in_flight_workers.load() > 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(pm == ProgressMode::Bar ? 200 : 100));
+    print_progress(false);
+  }
+  for (auto& t : workers) t.join();
+  {
+    std::lock_guard<std::mutex> lk(qmu);
+    writer_quit.store(true);
+  }
+  qcv.notify_one();
+  writer.join();
+  print_progress(true);
+  if (writer_error) std::rethrow_exception(writer_error);
+  if (worker_error) std::rethrow_exception(worker_error);
+  res.ran = synced_final.load();
+  res.attempts = synced_attempts.load();
+  res.signal = g_stop.load();
+  res.interrupted = res.signal != 0;
+
+  // From the journal alone: final records, tables and manifest.
+  JournalContents jc = read_journal((fs::path(out) / kJournalFile).string());
+  std::vector<int> natt(c.size(), 0);
+  for (auto& r : jc.records)
+    if (r.index < c.size()) ++natt[r.index];
+  auto last = last_records(jc, c.size());
+  std::vector<FinalRecord> order;
+  bool complete = true;
+  for (size_t i = 0; i < c.size(); ++i) {
+    if (!in_shard(i, o.shard_i, o.shard_n)) continue;
+    const RunRecord* r = last[i];
+    if (!r || (r->status != "ok" && natt[i] < retries + 1)) {
+      complete = false;
+      continue;
+    }
+    order.push_back({r, &jc.schemas});
+    if (r->status == "ok") ++res.ok;
+    else {
+      ++res.failed;
+      res.failures.push_back({r->run_id, r->status, r->error, natt[i]});
+    }
+  }
+  res.complete = complete;
+  if (complete) res.interrupted = false;
+  res.seconds = since(t_start);
+  if (!complete) return res;
+
+  TableTexts tt = build_tables(order);
+  const std::vector<std::string> table_names = write_tables_texts(tt, out);
+  size_t total_attempts = 0;
+  for (size_t i = 0; i < c.size(); ++i) total_attempts += size_t(natt[i]);
+  YAML::Emitter m;
+  m << YAML::BeginMap;
+  m << YAML::Key << "campaign" << YAML::Value << c.name;
+  m << YAML::Key << "campaign_file" << YAML::Value << fs::absolute(c.source_file).lexically_normal().string();
+  m << YAML::Key << "fingerprint" << YAML::Value << c.fingerprint;
+  m << YAML::Key << "complete" << YAML::Value << true;
+  m << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
+  m << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
+  m << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
+  m << YAML::Key << "host" << YAML::Value << host_name();
+  m << YAML::Key << "transport" << YAML::Value << transport;
+  m << YAML::Key << "jobs" << YAML::Value << jobs;
+  m << YAML::Key << "retries" << YAML::Value << retries;
+  m << YAML::Key << "shard" << YAML::Value << (std::to_string(o.shard_i) + "/" + std::to_string(o.shard_n));
+  m << YAML::Key << "started" << YAML::Value
+    << started_at;
+  m << YAML::Key << "finished" << YAML::Value << now_iso8601();
+  m << YAML::Key << "seeds" << YAML::Value << YAML::BeginMap;
+  m << YAML::Key << "bases" << YAML::Value << YAML::Flow << c.seeds;
+  m << YAML::Key << "mode" << YAML::Value
+    << (c.sets.front().cfg.seed.mode == SeedMode::PerTrial ? "per_trial (seed = base + trial_id)"
+                                                           : "run_trials (seed = base + 1009 trial_id)");
+  m << YAML::EndMap;
+  m << YAML::Key << "counts" << YAML::Value << YAML::BeginMap;
+  m << YAML::Key << "runs" << YAML::Value << res.total;
+  m << YAML::Key << "ok" << YAML::Value << res.ok;
+  m << YAML::Key << "failed" << YAML::Value << res.failed;
+  m << YAML::Key << "attempts" << YAML::Value << total_attempts;
+  m << YAML::Key << "from_earlier_sessions" << YAML::Value << res.done_before;
+  m << YAML::Key << "ran_this_session" << YAML::Value << res.ran;
+  m << YAML::Key << "attempts_this_session" << YAML::Value << res.attempts;
+  m << YAML::EndMap;
+  m << YAML::Key << "session_seconds" << YAML::Value << res.seconds;
+  emit_failures(m, res.failures);
+  m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
+  m << YAML::Key << "resolved" << YAML::Value << YAML::Load(c.resolved);
+  m << YAML::EndMap;
+  write_text_atomic((fs::path(out) / kManifestFile).string(), std::string(m.c_str()) + "\n");
+  if (transport != "inproc" && res.failed == 0 && !o.keep_work_dirs) {
+    std::error_code ec;
+    fs::remove(fs::path(out) / "work", ec);  // only when empty
+  }
+  return res;
+}
+
+Status journal_status(const std::string& out_dir) {
+  fs::path p = fs::path(out_dir) / kJournalFile;
+  if (!fs::exists(p)) throw InputError(out_dir + ": no " + kJournalFile + " (not a campaign output folder, or not started)");
+  JournalContents jc = read_journal(p.string());
+  Status s;
+  s.header = jc.header;
+  std::vector<char> ok(jc.header.total, 0), seen(jc.header.total, 0);
+  for (auto& r : jc.records) {
+    if (r.index >= jc.header.total) continue;
+    seen[r.index] = 1;
+    if (r.status == "ok") ok[r.index] = 1;
+    else ++s.failed_attempts;
+  }
+  for (size_t i = 0; i < ok.size(); ++i) {
+    s.finished += seen[i];
+    s.ok += ok[i];
+  }
+  return s;
+}
+
+void merge_shards(const std::vector<std::string>& dirs, const std::string& out_dir, std::string* summary) {
+  if (dirs.empty()) throw InputError("merge: no shard folders given");
+  struct Shard {
+    std::string dir;
+    JournalContents jc;
+    YAML::Node manifest;
+  };
+  std::vector<Shard> shards;
+  std::set<std::string> seen_dirs;
+  for (auto& d : dirs) {
+    std::string abs = fs::absolute(d).lexically_normal().string();
+    if (!seen_dirs.insert(abs).second) throw InputError("merge: shard folder " + d + " is given twice");
+    fs::path jp = fs::path(d) / kJournalFile, mp = fs::path(d) / kManifestFile;
+    if (!fs::exists(jp)) throw InputError("merge: " + d + ": no " + kJournalFile + " (not a campaign output folder)");
+    Shard s{d, read_journal(jp.string()), {}};
+    if (!fs::exists(mp))
+      throw InputError("merge: " + d + ": the shard is not finished (no " + kManifestFile +
+                       "); run it to completion first (running the same command again resumes it)");
+    try {
+      s.manifest = YAML::LoadFile(mp.string());
+    } catch (const YAML::Exception& e) {
+      throw InputError("merge: " + mp.string() + ": " + e.what());
+    }
+    if (!s.manifest["complete"] || !s.manifest["complete"].as<bool>())
+      throw InputError("merge: " + d + ": the shard is not finished");
+    shards.push_back(std::move(s));
+  }
+  const auto& h0 = shards[0].jc.header;
+  for (auto& s : shards) {
+    const auto& h = s.jc.header;
+    if (h.fingerprint != h0.fingerprint || h.total != h0.total)
+      throw InputError("merge: " + s.dir + " belongs to a different campaign ('" + h.campaign + "', fingerprint " +
+                       h.fingerprint + ") than " + shards[0].dir + " ('" + h0.campaign + "', fingerprint " +
+                       h0.fingerprint + "); refusing to mix them");
+  }
+  const size_t total = h0.total;
+  std::vector<const RunRecord*> final(total, nullptr);
+  std::vector<const Shard*> owner(total, nullptr);
+  std::vector<int> natt(total, 0);
+  for (auto& s : shards) {
+    auto last = last_records(s.jc, total);
+    std::vector<int> n(total, 0);
+    for (auto& r : s.jc.records)
+      if (r.index < total) ++n[r.index];
+    for (size_t i = 0; i < total; ++i) {
+      if (!last[i]) continue;
+      if (owner[i])
+        throw InputError("merge: run " + last[i]->run_id + " (index " + std::to_string(i) + ") is in both " +
+                         owner[i]->dir + " and " + s.dir + ": overlapping shards");
+      owner[i] = &s;
+      final[i] = last[i];
+      natt[i] = n[i];
+    }
+  }
+  std::vector<size_t> missing;
+  for (size_t i = 0; i < total; ++i)
+    if (!final[i]) missing.push_back(i);
+  if (!missing.empty()) {
+    std::ostringstream msg;
+    msg << "merge: " << missing.size() << " of " << total << " runs of campaign '" << h0.campaign
+        << "' are in none of the given shards (run index";
+    for (size_t k = 0; k < missing.size() && k < 5; ++k) {
+      msg << (k ? ", " : " ") << missing[k];
+      if (h0.shard_n > 1) msg << " [shard " << (missing[k] % size_t(h0.shard_n) + 1) << "/" << h0.shard_n << "]";
+    }
+    if (missing.size() > 5) msg << ", ...";
+    msg << "); pass every shard's output folder";
+    throw InputError(msg.str());
+  }
+  std::vector<FinalRecord> order;
+  order.reserve(total);
+  Result res;
+  for (size_t i = 0; i < total; ++i) {
+    order.push_back({final[i], &owner[i]->jc.schemas});
+    if (final[i]->status == "ok") ++res.ok;
+    else {
+      ++res.failed;
+      res.failures.push_back({final[i]->run_id, final[i]->status, final[i]->error, natt[i]});
+    }
+  }
+  TableTexts tt = build_tables(order);
+  fs::create_directories(out_dir);
+  const std::vector<std::string> table_names = write_tables_texts(tt, out_dir);
+  std::string resolved;
+  {
+    std::ifstream f(fs::path(shards[0].dir) / kResolvedFile, std::ios::binary);
+    resolved.assign((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    if (!resolved.empty()) write_text_atomic((fs::path(out_dir) / kResolvedFile).string(), resolved);
+  }
+  std::string started, finished;
+  std::set<std::string> hosts;
+  size_t attempts = 0;
+  for (int v : natt) attempts += size_t(v);
+  YAML::Emitter m;
+  m << YAML::BeginMap;
+  m << YAML::Key << "campaign" << YAML::Value << h0.campaign;
+  auto s0 = shards[0].manifest;
+  if (s0["campaign_file"]) m << YAML::Key << "campaign_file" << YAML::Value << s0["campaign_file"].as<std::string>();
+  m << YAML::Key << "fingerprint" << YAML::Value << h0.fingerprint;
+  m << YAML::Key << "complete" << YAML::Value << true;
+  m << YAML::Key << "merged_at" << YAML::Value << now_iso8601();
+  m << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
+  m << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
+  m << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
+  m << YAML::Key << "host" << YAML::Value << host_name();
+  m << YAML::Key << "shards" << YAML::Value << YAML::BeginSeq;
+  for (auto& s : shards) {
+    m << YAML::BeginMap << YAML::Key << "dir" << YAML::Value << fs::absolute(s.dir).lexically_normal().string();
+    for (const char* k : {"shard", "host", "transport", "git_commit", "started", "finished"})
+      if (s.manifest[k]) m << YAML::Key << k << YAML::Value << s.manifest[k].as<std::string>();
+    m << YAML::EndMap;
+    if (s.manifest["started"]) {
+      auto v = s.manifest["started"].as<std::string>();
+      if (started.empty() || v < started) started = v;
+    }
+    if (s.manifest["finished"]) {
+      auto v = s.manifest["finished"].as<std::string>();
+      if (finished.empty() || v > finished) finished = v;
+    }
+  }
+  m << YAML::EndSeq;
+  m << YAML::Key << "started" << YAML::Value << started;
+  m << YAML::Key << "finished" << YAML::Value << finished;
+  if (s0["seeds"]) m << YAML::Key << "seeds" << YAML::Value << s0["seeds"];
+  m << YAML::Key << "counts" << YAML::Value << YAML::BeginMap;
+  m << YAML::Key << "runs" << YAML::Value << total << YAML::Key << "ok" << YAML::Value << res.ok;
+  m << YAML::Key << "failed" << YAML::Value << res.failed << YAML::Key << "attempts" << YAML::Value << attempts;
+  m << YAML::EndMap;
+  emit_failures(m, res.failures);
+  m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
+  if (!resolved.empty()) m << YAML::Key << "resolved" << YAML::Value << YAML::Load(resolved);
+  m << YAML::EndMap;
+  write_text_atomic((fs::path(out_dir) / kManifestFile).string(), std::string(m.c_str()) + "\n");
+  if (summary) {
+    std::ostringstream ss;
+    ss << "merged " << shards.size() << " shards of campaign '" << h0.campaign << "': " << total << " runs ("
+       << res.ok << " ok, " << res.failed << " failed) -> " << fs::absolute(out_dir).lexically_normal().string();
+    *summary = ss.str();
+  }
+}
+
+}  // namespace mrtb::campaign

@@ -1,0 +1,615 @@
+// Campaigns (issue 6): matrix expansion, journal/resume, retries, shards and merge, bad input.
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "mrtb/agents/allocator.hpp"
+#include "mrtb/campaign/campaign.hpp"
+#include "mrtb/campaign/execute.hpp"
+#include "mrtb/campaign/journal.hpp"
+#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/world/errors.hpp"
+
+namespace fs = std::filesystem;
+using namespace mrtb;
+using namespace mrtb::campaign;
+
+namespace {
+
+std::string scen_file() { return std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv"; }
+std::string mrtb_bin() { return std::string(MRTB_BIN_DIR) + "/mrtb"; }
+
+struct TempDir {
+  fs::path p;
+  TempDir() {
+    char tmpl[] = "/tmp/mrtb-campaign-test-XXXXXX";
+    p = ::mkdtemp(tmpl);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(p, ec);
+  }
+  std::string operator/(const std::string& s) const { return (p / s).string(); }
+};
+
+std::string read(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+void write(const std::string& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary);
+  f << text;
+}
+
+// Up to three of the project's allocators (the study's ACBBA, PI, HIPC once they exist).
+std::string alloc_list(int n = 3) {
+  std::vector<std::string> names;
+  for (auto& a : allocator_names())
+    if (a != "nearest") names.push_back(a);
+  if (names.empty()) names.push_back("nearest");
+  std::string s = "[";
+  for (int i = 0; i < n && i < int(names.size()); ++i) s += (i ? ", " : "") + names[size_t(i)];
+  return s + "]";
+}
+
+std::string campaign_yaml(int trials, const std::string& extra_factors = "", const std::string& bls = "[1, 3]",
+                          const std::string& name = "test-small") {
+  std::ostringstream y;
+  y << "campaign: " << name << "\n"
+    << "base:\n  mission: {grid_size: 19, robots: 4}\n  shell: {blocked_goal_rule: legacy}\n"
+    << "  caps: {max_events: 20000, max_stagnant_events: 2000}\n  seed: {base: 0, mode: per_trial}\n"
+    << "factors:\n"
+    << "  scenario_sets:\n    - {name: t10, file: " << scen_file() << ", num_trials: " << trials << "}\n"
+    << "  allocators: " << alloc_list() << "\n"
+    << "  bundle_lengths: " << bls << "\n"
+    << "  channels:\n    - {name: ideal, model: ideal}\n    - {name: bernoulli_0.25, model: bernoulli, p: 0.25}\n"
+    << extra_factors << "retries: 2\ntransport: inproc\n";
+  return y.str();
+}
+
+Campaign parse_text(const std::string& text, const std::string& name = "c.yaml") {
+  return parse_campaign(YAML::Load(text), name, ".");
+}
+
+Options quiet(const std::string& out, int jobs = 2) {
+  Options o;
+  o.out_dir = out;
+  o.jobs = jobs;
+  o.progress = ProgressMode::None;
+  o.transport = "inproc";
+  return o;
+}
+
+std::map<std::string, std::string> tables_of(const std::string& dir) {
+  std::map<std::string, std::string> m;
+  for (auto* f : kTableFiles) m[f] = read((fs::path(dir) / f).string());
+  return m;
+}
+
+// Fails (status error, no truth) the first `times` attempts of the runs whose id matches.
+class FlakyRunner final : public TrialRunner {
+ public:
+  FlakyRunner(const Campaign& c, std::set<std::string> ids, int times, std::shared_ptr<std::atomic<int>> fails)
+      : c_(c), ids_(std::move(ids)), times_(times), fails_(std::move(fails)) {}
+  std::string transport() const override { return "inproc"; }
+  TrialOutcome run(const RunConfig& cfg, const TrialSpec& spec, const std::string& w) override {
+    for (auto& r : c_.runs) {
+      const RunConfig& rc = run_config(c_, r);
+      if (rc.allocator.name == cfg.allocator.name && rc.allocator.bundle_length == cfg.allocator.bundle_length &&
+          channel_eq(rc, cfg) && c_.sets[r.set].scenarios[r.scenario].trial_id == spec.scenario.trial_id &&
+          ids_.count(r.id)) {
+        int& n = seen_[r.id];
+        if (n++ < times_) {
+          fails_->fetch_add(1);
+          TrialOutcome o;
+          o.status = TrialStatus::Error;
+          o.error = "injected agent crash (agent_01 exited with signal 6)";
+          return o;
+        }
+      }
+    }
+    return inner_.run(cfg, spec, w);
+  }
+
+ private:
+  static bool channel_eq(const RunConfig& a, const RunConfig& b) {
+    return netem::model_name(a.channel.loss) == netem::model_name(b.channel.loss) &&
+           netem::level_label(a.channel.loss) == netem::level_label(b.channel.loss);
+  }
+  const Campaign& c_;
+  std::set<std::string> ids_;
+  int times_;
+  std::shared_ptr<std::atomic<int>> fails_;
+  std::map<std::string, int> seen_;  // per runner (one per worker thread): no shared mutable state
+  InprocRunner inner_;
+};
+
+pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+  pid_t pid = ::fork();
+  if (pid == 0) {
+    int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+int wait_exit(pid_t pid) {
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  if (WIFEXITED(st)) return WEXITSTATUS(st);
+  if (WIFSIGNALED(st)) return 128 + WTERMSIG(st);
+  return -1;
+}
+
+}  // namespace
+
+TEST(CampaignMatrix, ExpansionOrderAndStableIds) {
+  std::string y = campaign_yaml(3, "  seeds: [0, 7]\n");
+  // plus a generated set
+  y.replace(y.find("  allocators"), 0,
+            "    - {name: t5, generate: {grid: 19, robots: 4, targets: 5, count: 2, seed: 5}}\n");
+  Campaign c = parse_text(y);
+  const size_t na = c.allocators.size();
+  ASSERT_EQ(c.sets.size(), 2u);
+  EXPECT_EQ(c.sets[1].scenarios.size(), 2u);
+  EXPECT_EQ(c.sets[1].scenarios[0].targets.size(), 5u);
+  EXPECT_EQ(c.size(), (3u + 2u) * 2 * na * 2 * 2);
+  // Trial fastest, then channel, B, allocator, seed, set.
+  EXPECT_EQ(c.runs[0].id, "t10/" + c.allocators[0] + "/B1/ideal/s0/trial0000");
+  EXPECT_EQ(c.runs[1].id, "t10/" + c.allocators[0] + "/B1/ideal/s0/trial0001");
+  EXPECT_EQ(c.runs[3].id, "t10/" + c.allocators[0] + "/B1/bernoulli_0.25/s0/trial0000");
+  EXPECT_EQ(c.runs[6].id, "t10/" + c.allocators[0] + "/B3/ideal/s0/trial0000");
+  EXPECT_EQ(c.runs[3 * 2 * 2 * na].id, "t10/" + c.allocators[0] + "/B1/ideal/s7/trial0000");
+  EXPECT_EQ(c.runs.back().id, "t5/" + c.allocators.back() + "/B3/bernoulli_0.25/s7/trial0001");
+  std::set<std::string> ids;
+  for (size_t i = 0; i < c.size(); ++i) {
+    EXPECT_EQ(c.runs[i].index, i);
+    ids.insert(c.runs[i].id);
+  }
+  EXPECT_EQ(ids.size(), c.size());
+  // The run's config and spec.
+  const mrtb::campaign::Run& r = c.runs[3 * 2 * 2 * na + 3 + 6 + 2];  // s7, B3, bernoulli, trial 2
+  EXPECT_EQ(r.id, "t10/" + c.allocators[0] + "/B3/bernoulli_0.25/s7/trial0002");
+  TrialSpec s = run_spec(c, r);
+  EXPECT_EQ(s.seed, 7u + 2u);
+  EXPECT_EQ(s.allocator.bundle_length, 3);
+  EXPECT_EQ(channel_label(s.channel), "bernoulli_0.25");
+  RunMeta m = run_meta_for(c, r);
+  std::map<std::string, std::string> extra(m.extra.begin(), m.extra.end());
+  EXPECT_EQ(extra["scenario_set"], "t10");
+  EXPECT_EQ(extra["channel"], "bernoulli_0.25");
+  EXPECT_EQ(extra["run_id"], r.id);
+  EXPECT_EQ(extra["campaign"], "test-small");
+  // Parsing twice gives the same fingerprint; transport/jobs/retries/output do not change it.
+  EXPECT_EQ(parse_text(y).fingerprint, c.fingerprint);
+  std::string y2 = y;
+  y2.replace(y2.find("retries: 2"), 10, "retries: 5\njobs: 3\noutput: {dir: elsewhere}");
+  y2.replace(y2.find("transport: inproc"), 17, "transport: dds");
+  EXPECT_EQ(parse_text(y2).fingerprint, c.fingerprint);
+  std::string y3 = y;
+  y3.replace(y3.find("[1, 3]"), 6, "[1, 2]");
+  EXPECT_NE(parse_text(y3).fingerprint, c.fingerprint);
+}
+
+TEST(CampaignMatrix, ShippedCampaignFilesLoad) {
+  const std::string dir = std::string(MRTB_SOURCE_DIR) + "/configs/campaigns/";
+  if (allocator_names().size() < 4) GTEST_SKIP() << "ACBBA/PI/HIPC not all built yet";
+  Campaign study = load_campaign(dir + "bundle-length-study.yaml");
+  EXPECT_EQ(study.size(), 10800u + 1800u);
+  EXPECT_EQ(study.runs[0].id, "t10/acbba/B1/ideal/s0/trial0000");
+  EXPECT_EQ(study.conditions[0].caps.max_events, 20000);
+  EXPECT_EQ(study.conditions[0].caps.max_stagnant_events, 2000);
+  EXPECT_EQ(study.conditions[0].shell.blocked_goal_rule, BlockedGoalRule::Legacy);
+  EXPECT_EQ(study.sets[1].name, "t5");
+  EXPECT_EQ(study.sets[2].name, "t20");
+  EXPECT_EQ(study.sets[2].scenarios[0].targets.size(), 20u);
+  Campaign ci = load_campaign(dir + "ci-small.yaml");
+  EXPECT_LE(ci.size(), 100u);
+  Campaign q = load_campaign(dir + "quick-slice.yaml");
+  EXPECT_EQ(q.size(), 10u * 3 * 3 * 2);
+}
+
+TEST(CampaignBadInput, ClearErrorsBeforeAnyRun) {
+  const std::string good = campaign_yaml(2);
+  auto expect_err = [&](std::string text, const std::string& needle) {
+    try {
+      parse_text(text);
+      ADD_FAILURE() << "no error for: " << needle;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  auto sub = [&](const std::string& from, const std::string& to) {
+    std::string t = good;
+    auto p = t.find(from);
+    EXPECT_NE(p, std::string::npos) << from;
+    t.replace(p, from.size(), to);
+    return t;
+  };
+  expect_err(sub("  bundle_lengths:", "  robots_count: [4]\n  bundle_lengths:"), "unknown factor");
+  expect_err(sub("retries: 2", "retries: 2\nbogus: 1"), "unknown key");
+  expect_err(sub("base:\n  mission: {grid_size: 19, robots: 4}", "base:\n  mission: {grid_size: 19, robots: 4, colour: red}"), "unknown key");
+  expect_err(sub("[1, 3]", "[]"), "must not be empty");
+  expect_err(sub("[1, 3]", "[1, 3, 3]"), "duplicate level");
+  expect_err(sub("  allocators: " + alloc_list(), "  allocators: [nearest, nearest]"), "duplicate level");
+  expect_err(sub("  allocators: " + alloc_list(), "  allocators: [auction9]"), "unknown allocator");
+  expect_err(sub("    - {name: ideal, model: ideal}\n", "    - {name: ideal, model: ideal}\n    - {name: ideal2, model: ideal}\n"), "duplicate level");
+  expect_err(sub("model: bernoulli, p: 0.25", "model: gilbert, p: 0.25"), "unknown loss model");
+  expect_err(sub(scen_file(), "/nonexistent/scenarios.csv"), "does not load");
+  expect_err(sub("retries: 2", "retries: -1"), "retries");
+  expect_err(sub("  shell:", "  allocator: {name: pi}\n  shell:"), "campaign factor");
+  expect_err(sub("  scenario_sets:\n    - {name: t10, file: " + scen_file() + ", num_trials: 2}\n", "  scenario_sets: []\n"),
+             "must not be empty");
+  // A scenario file with a bad row names the file and line.
+  TempDir d;
+  write(d / "bad.csv", read(scen_file()).substr(0, 200) + "\n7,notanumber\n");
+  expect_err(sub(scen_file(), d / "bad.csv"), "does not load");
+  // Through the tool: exit status 2 and no output folder.
+  if (fs::exists(mrtb_bin())) {
+    write(d / "bad.yaml", sub("[1, 3]", "[1, 1]") + "output: {dir: " + (d / "out") + "}\n");
+    pid_t pid = spawn({mrtb_bin(), "campaign", d / "bad.yaml"}, d / "log.txt");
+    EXPECT_EQ(wait_exit(pid), 2);
+    EXPECT_NE(read(d / "log.txt").find("duplicate level"), std::string::npos) << read(d / "log.txt");
+    EXPECT_FALSE(fs::exists(d / "out"));
+  }
+}
+
+TEST(CampaignRun, TablesEqualDirectAppendAndContract) {
+  TempDir d;
+  Campaign c = parse_text(campaign_yaml(3));
+  Result r = run_campaign(c, quiet(d / "out"));
+  ASSERT_TRUE(r.complete);
+  EXPECT_EQ(r.ok, c.size());
+  EXPECT_EQ(r.exit_code(), 0);
+  // Same bytes as appending every run's trial to one TrialTables in matrix order.
+  TrialTables direct;
+  InprocRunner ir;
+  for (auto& run : c.runs) {
+    TrialSpec s = run_spec(c, run);
+    append_trial(direct, s, ir.run(run_config(c, run), s, ""), run_meta_for(c, run));
+  }
+  write_tables(direct, d / "direct");
+  EXPECT_EQ(tables_of(d / "out"), tables_of(d / "direct"));
+  // The analysis contract.
+  Table sp = Table::read_csv(d / "out/system_performance.csv");
+  for (const char* col : {"scenario_set", "algorithm", "bundle_length", "channel", "trial_id", "total_team_steps",
+                          "max_robot_steps", "workload_gini_targets_found", "workload_gini_steps", "status", "run_id",
+                          "campaign"})
+    EXPECT_NE(std::find(sp.columns().begin(), sp.columns().end(), col), sp.columns().end()) << col;
+  ASSERT_EQ(sp.size(), c.size());
+  EXPECT_EQ(sp.get(0, "scenario_set"), "t10");
+  EXPECT_EQ(sp.get(0, "channel"), "ideal");
+  EXPECT_EQ(sp.get(3, "channel"), "bernoulli_0.25");
+  EXPECT_EQ(sp.get(0, "status"), "ok");
+  EXPECT_EQ(sp.get(5, "run_id"), c.runs[5].id);
+  // Manifest.
+  YAML::Node m = YAML::LoadFile(d / "out/manifest.yaml");
+  EXPECT_EQ(m["fingerprint"].as<std::string>(), c.fingerprint);
+  EXPECT_EQ(m["counts"]["runs"].as<size_t>(), c.size());
+  EXPECT_TRUE(m["git_commit"] && m["cyclonedds_version"] && m["host"] && m["started"] && m["finished"]);
+  // Running again repeats nothing.
+  Result again = run_campaign(c, quiet(d / "out"));
+  EXPECT_EQ(again.ran, 0u);
+  EXPECT_EQ(again.done_before, c.size());
+  EXPECT_EQ(tables_of(d / "out"), tables_of(d / "direct"));
+}
+
+// Every table of TrialTables (link_performance, and drop_trace when the channel traces) comes through.
+TEST(CampaignRun, AllTablesIncludingLinkAndDropTrace) {
+  TempDir d;
+  std::string y = campaign_yaml(2, "", "[2]");
+  y.replace(y.find("model: bernoulli, p: 0.25}"), 26, "model: bernoulli, p: 0.25, trace: true}");
+  Campaign c = parse_text(y);
+  Result r = run_campaign(c, quiet(d / "out"));
+  ASSERT_TRUE(r.complete);
+  TrialTables direct;
+  InprocRunner ir;
+  for (auto& run : c.runs) {
+    TrialSpec s = run_spec(c, run);
+    append_trial(direct, s, ir.run(run_config(c, run), s, ""), run_meta_for(c, run));
+  }
+  write_tables(direct, d / "direct");
+  EXPECT_TRUE(fs::exists(d / "out/link_performance.csv"));
+  EXPECT_EQ(fs::exists(d / "out/drop_trace.csv"), fs::exists(d / "direct/drop_trace.csv"));
+  EXPECT_EQ(tables_of(d / "out"), tables_of(d / "direct"));
+}
+
+TEST(CampaignRun, JournalOfAnotherCampaignIsRefused) {
+  TempDir d;
+  Campaign a = parse_text(campaign_yaml(2));
+  run_campaign(a, quiet(d / "out"));
+  Campaign b = parse_text(campaign_yaml(2, "", "[1, 2]"));
+  try {
+    run_campaign(b, quiet(d / "out"));
+    FAIL() << "mixed two campaigns";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("different campaign"), std::string::npos) << e.what();
+  }
+  // A shard's folder is not the unsharded campaign's.
+  Options o = quiet(d / "out");
+  o.shard_i = 1, o.shard_n = 2;
+  EXPECT_THROW(run_campaign(a, o), InputError);
+}
+
+TEST(CampaignRun, InjectedCrashIsRecordedAndRetried) {
+  TempDir d;
+  Campaign c = parse_text(campaign_yaml(3));
+  run_campaign(c, quiet(d / "ref"));
+  const std::string flaky = c.runs[4].id, dead = c.runs[7].id;
+  auto fails = std::make_shared<std::atomic<int>>(0);
+  Options o = quiet(d / "out");
+  // run 4 crashes once (retried, then ok); run 7 crashes every time (3 attempts, listed as failed).
+  std::map<std::string, int> times{{flaky, 1}, {dead, 99}};
+  o.runner_factory = [&]() -> std::unique_ptr<TrialRunner> {
+    struct Two final : TrialRunner {
+      FlakyRunner a, b;
+      Two(const Campaign& c, const std::string& f, const std::string& x, std::shared_ptr<std::atomic<int>> n)
+          : a(c, {f}, 1, n), b(c, {x}, 99, n) {}
+      std::string transport() const override { return "inproc"; }
+      TrialOutcome run(const RunConfig& cfg, const TrialSpec& s, const std::string& w) override {
+        TrialOutcome o = a.run(cfg, s, w);
+        if (o.status != TrialStatus::Completed) return o;
+        return b.run(cfg, s, w);
+      }
+    };
+    return std::make_unique<Two>(c, flaky, dead, fails);
+  };
+  Result r = run_campaign(c, o);
+  ASSERT_TRUE(r.complete);
+  EXPECT_EQ(r.failed, 1u);
+  EXPECT_EQ(r.exit_code(), 3);
+  ASSERT_EQ(r.failures.size(), 1u);
+  EXPECT_EQ(r.failures[0].run_id, dead);
+  EXPECT_EQ(r.failures[0].attempts, 3);
+  EXPECT_NE(r.failures[0].error.find("injected agent crash"), std::string::npos);
+  EXPECT_EQ(fails->load(), 1 + 3);
+  JournalContents jc = read_journal(d / "out/journal.mrtbj");
+  std::map<size_t, std::vector<std::string>> by;
+  for (auto& rec : jc.records) by[rec.index].push_back(rec.status);
+  EXPECT_EQ(by[4], (std::vector<std::string>{"error", "ok"}));
+  EXPECT_EQ(by[7], (std::vector<std::string>{"error", "error", "error"}));
+  // Every other row equals the reference; the dead run's row says error.
+  Table sp = Table::read_csv(d / "out/system_performance.csv"), ref = Table::read_csv(d / "ref/system_performance.csv");
+  ASSERT_EQ(sp.size(), ref.size());
+  for (size_t i = 0; i < sp.size(); ++i) {
+    if (i == 7) {
+      EXPECT_EQ(sp.get(i, "status"), "error");
+      EXPECT_EQ(sp.get(i, "run_id"), dead);
+      continue;
+    }
+    EXPECT_EQ(sp.rows()[i], ref.rows()[i]) << i;
+  }
+  YAML::Node m = YAML::LoadFile(d / "out/manifest.yaml");
+  ASSERT_EQ(m["failures"].size(), 1u);
+  EXPECT_EQ(m["failures"][0]["run_id"].as<std::string>(), dead);
+  // Raising retries on resume gives the dead run more attempts (and they fail again, recorded).
+  o.retries = 3;
+  Result r2 = run_campaign(c, o);
+  EXPECT_EQ(r2.ran, 1u);
+}
+
+TEST(CampaignRun, TornJournalTailIsIgnored) {
+  TempDir d;
+  Campaign c = parse_text(campaign_yaml(2));
+  run_campaign(c, quiet(d / "ref"));
+  // Half a campaign, then a torn record at the end.
+  Options o = quiet(d / "out", 1);
+  fs::create_directories(d / "out");
+  std::string full = read(d / "ref/journal.mrtbj");
+  // Keep the header and roughly half the records, cut one in the middle.
+  size_t cut = full.size() / 2;
+  write(d / "out/journal.mrtbj", full.substr(0, cut));
+  JournalContents part = read_journal(d / "out/journal.mrtbj");
+  EXPECT_LT(part.valid_end, cut);
+  EXPECT_GT(part.records.size(), 0u);
+  Result r = run_campaign(c, o);
+  ASSERT_TRUE(r.complete);
+  EXPECT_EQ(r.done_before + r.ran, c.size());
+  EXPECT_EQ(r.done_before, part.records.size());
+  EXPECT_EQ(tables_of(d / "out"), tables_of(d / "ref"));
+  JournalContents jc = read_journal(d / "out/journal.mrtbj");
+  EXPECT_EQ(jc.records.size(), c.size());
+  EXPECT_EQ(jc.valid_end, jc.file_size);
+}
+
+TEST(CampaignShards, ThreeShardsMergeToTheUnshardedTables) {
+  TempDir d;
+  Campaign c = parse_text(campaign_yaml(4));
+  run_campaign(c, quiet(d / "all"));
+  std::vector<std::string> dirs;
+  for (int i = 1; i <= 3; ++i) {
+    Options o = quiet(d / ("shard" + std::to_string(i)), 1);
+    o.shard_i = i, o.shard_n = 3;
+    Result r = run_campaign(c, o);
+    ASSERT_TRUE(r.complete);
+    EXPECT_EQ(r.total, (c.size() + 3 - size_t(i)) / 3);
+    dirs.push_back(o.out_dir);
+  }
+  merge_shards(dirs, d / "merged");
+  EXPECT_EQ(tables_of(d / "merged"), tables_of(d / "all"));
+  EXPECT_TRUE(fs::exists(d / "merged/manifest.yaml"));
+  // Missing shard.
+  try {
+    merge_shards({dirs[0], dirs[2]}, d / "bad");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("in none of the given shards"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("[shard 2/3]"), std::string::npos) << e.what();
+  }
+  // Overlap (the unsharded folder plus a shard).
+  try {
+    merge_shards({d / "all", dirs[1]}, d / "bad");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("overlapping"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(merge_shards({dirs[0], dirs[0]}, d / "bad"), InputError);
+  // A shard of another campaign.
+  Campaign other = parse_text(campaign_yaml(4, "", "[1, 3]", "other"));
+  Options o = quiet(d / "other", 1);
+  o.shard_i = 2, o.shard_n = 3;
+  run_campaign(other, o);
+  try {
+    merge_shards({dirs[0], d / "other", dirs[2]}, d / "bad");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("different campaign"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(d / "bad/system_performance.csv"));
+}
+
+// SIGKILL the tool mid-campaign, restart it: every run exactly once, same tables as uninterrupted.
+TEST(CampaignKill, SigkillMidwayThenResume) {
+  if (!fs::exists(mrtb_bin())) GTEST_SKIP() << "build the mrtb tool first";
+  TempDir d;
+  const std::string y = campaign_yaml(150);
+  write(d / "c.yaml", y);
+  Campaign c = load_campaign(d / "c.yaml");
+  run_campaign(c, quiet(d / "ref"));
+  const std::string journal = d / "out/journal.mrtbj";
+  int kills = 0;
+  for (int round = 0; round < 3; ++round) {
+    pid_t pid = spawn({mrtb_bin(), "campaign", d / "c.yaml", "--out", d / "out", "--jobs", "2", "--progress", "lines"},
+                      d / ("log" + std::to_string(round) + ".txt"));
+    // Wait until some records are durable (and more than in the previous round), then kill.
+    const size_t before = fs::exists(journal) ? fs::file_size(journal) : 0;
+    bool exited = false;
+    for (int i = 0; i < 4000; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      if (fs::exists(journal) && fs::file_size(journal) > before + 20000) break;
+      int st;
+      if (::waitpid(pid, &st, WNOHANG) == pid) { exited = true; break; }
+    }
+    if (exited) break;
+    ::kill(pid, SIGKILL);
+    EXPECT_EQ(wait_exit(pid), 128 + SIGKILL);
+    ++kills;
+  }
+  EXPECT_GE(kills, 1) << "the campaign finished before it could be killed";
+  JournalContents mid = read_journal(journal);
+  EXPECT_LT(mid.records.size(), c.size());
+  pid_t pid = spawn({mrtb_bin(), "campaign", d / "c.yaml", "--out", d / "out", "--progress", "lines"}, d / "final.txt");
+  ASSERT_EQ(wait_exit(pid), 0) << read(d / "final.txt");
+  EXPECT_NE(read(d / "final.txt").find("from earlier sessions"), std::string::npos);
+  EXPECT_EQ(tables_of(d / "out"), tables_of(d / "ref"));
+  JournalContents jc = read_journal(journal);
+  std::map<size_t, int> n;
+  for (auto& r : jc.records) ++n[r.index];
+  EXPECT_EQ(n.size(), c.size());
+  for (auto& [i, k] : n) EXPECT_EQ(k, 1) << "run " << i << " recorded " << k << " times";
+  Table sp = Table::read_csv(d / "out/system_performance.csv");
+  std::set<std::string> ids;
+  for (size_t i = 0; i < sp.size(); ++i) ids.insert(sp.get(i, "run_id"));
+  EXPECT_EQ(ids.size(), c.size());
+  EXPECT_EQ(sp.size(), c.size());
+}
+
+// SIGINT: stops cleanly (non-zero exit, journal synced), a restart resumes.
+TEST(CampaignKill, SigintStopsCleanlyAndResumes) {
+  if (!fs::exists(mrtb_bin())) GTEST_SKIP() << "build the mrtb tool first";
+  TempDir d;
+  write(d / "c.yaml", campaign_yaml(150));
+  Campaign c = load_campaign(d / "c.yaml");
+  const std::string journal = d / "out/journal.mrtbj";
+  pid_t pid = spawn({mrtb_bin(), "campaign", d / "c.yaml", "--out", d / "out", "--jobs", "2", "--progress", "lines"},
+                    d / "log.txt");
+  bool exited = false;
+  for (int i = 0; i < 4000; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (fs::exists(journal) && fs::file_size(journal) > 20000) break;
+    int st;
+    if (::waitpid(pid, &st, WNOHANG) == pid) { exited = true; break; }
+  }
+  if (exited) GTEST_SKIP() << "finished before the signal";
+  ::kill(pid, SIGINT);
+  EXPECT_EQ(wait_exit(pid), 130) << read(d / "log.txt");
+  EXPECT_NE(read(d / "log.txt").find("resume"), std::string::npos) << read(d / "log.txt");
+  JournalContents mid = read_journal(journal);
+  EXPECT_EQ(mid.valid_end, mid.file_size);  // clean stop: nothing torn
+  EXPECT_FALSE(fs::exists(d / "out/system_performance.csv"));
+  Options o = quiet(d / "out");
+  Result r = run_campaign(c, o);
+  ASSERT_TRUE(r.complete);
+  EXPECT_EQ(r.done_before, mid.records.size());
+  EXPECT_EQ(r.done_before + r.ran, c.size());
+}
+
+#if __has_include("mrtb/dds/runner.hpp")
+#include "mrtb/dds/runner.hpp"
+// Over DDS: an agent process really crashes (the DDS runner's hidden crash flag) on the first attempt
+// of one run; the campaign records it, retries, and ends with the in-process results.
+TEST(CampaignDds, AgentCrashIsRecordedAndRetried) {
+  if (!fs::exists(std::string(MRTB_BIN_DIR) + "/mrtb-agent")) GTEST_SKIP() << "build mrtb-world / mrtb-agent first";
+  TempDir d;
+  std::string y = campaign_yaml(2, "", "[3]");
+  y.replace(y.find("  allocators: " + alloc_list()), ("  allocators: " + alloc_list()).size(), "  allocators: " + alloc_list(1));
+  Campaign c = parse_text(y);
+  ASSERT_EQ(c.size(), 4u);
+  run_campaign(c, quiet(d / "ref"));
+  const std::string victim = c.runs[1].id;
+  auto attempts = std::make_shared<std::atomic<int>>(0);
+  Options o = quiet(d / "out", 2);
+  o.transport = "dds";
+  o.runner_factory = [&]() -> std::unique_ptr<TrialRunner> {
+    struct Crashy final : TrialRunner {
+      std::shared_ptr<std::atomic<int>> n;
+      mrtb::dds::DdsRunner normal;
+      explicit Crashy(std::shared_ptr<std::atomic<int>> n_) : n(std::move(n_)) {}
+      std::string transport() const override { return "dds"; }
+      TrialOutcome run(const RunConfig& cfg, const TrialSpec& s, const std::string& w) override {
+        const bool is_victim = s.scenario.trial_id == 1 && netem::model_name(cfg.channel.loss) == "ideal";
+        if (is_victim && n->fetch_add(1) == 0) {
+          // agent_01 aborts at its first wake among the first events (the event number it gets first
+          // depends on the scenario, so try the first few).
+          for (long e = 0; e < 12; ++e) {
+            mrtb::dds::DdsRunnerOptions x;
+            x.crash_agent = 1;
+            x.crash_at_event = e;
+            mrtb::dds::DdsRunner crash(x);
+            TrialOutcome o = crash.run(cfg, s, w);
+            if (o.status != TrialStatus::Completed) return o;
+          }
+          ADD_FAILURE() << "could not make agent_01 crash";
+        }
+        return normal.run(cfg, s, w);
+      }
+    };
+    return std::make_unique<Crashy>(attempts);
+  };
+  Result r = run_campaign(c, o);
+  ASSERT_TRUE(r.complete);
+  EXPECT_EQ(r.failed, 0u);
+  EXPECT_EQ(r.ok, 4u);
+  JournalContents jc = read_journal(d / "out/journal.mrtbj");
+  std::vector<std::string> st;
+  std::string err;
+  for (auto& rec : jc.records)
+    if (rec.run_id == victim) {
+      st.push_back(rec.status);
+      if (rec.status != "ok") err = rec.error;
+    }
+  EXPECT_EQ(st, (std::vector<std::string>{"error", "ok"}));
+  EXPECT_FALSE(err.empty());
+  std::cout << "recorded crash reason: " << err << "\n";
+  EXPECT_EQ(tables_of(d / "out"), tables_of(d / "ref"));
+  EXPECT_TRUE(fs::exists(d / ("out/work/1-a1")));   // the failed attempt's process logs are kept
+  EXPECT_FALSE(fs::exists(d / ("out/work/1-a2")));  // a successful attempt's are removed
+}
+#endif
