@@ -1,0 +1,79 @@
+#pragma once
+// Thin Cyclone DDS (C API) adapters shared by mrtb-world, mrtb-agent and the orchestrator's DDS runner:
+// topics and QoS of the data and control planes, endpoint identity (USER_DATA "<run>:<name>"), the
+// who-matched check of the ready barrier, payload <-> IDL conversion, and the trial files the
+// orchestrator hands to its processes. No simulation logic lives here.
+#include <dds/dds.h>
+
+#include <cstdint>
+#include <optional>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "mrtb/agents/message.hpp"
+#include "mrtb/agents/shell.hpp"
+#include "mrtb_types.h"
+
+namespace mrtb::dds {
+
+// Topic names.
+inline constexpr const char* kDataTopic = "mrtb_data";
+inline constexpr const char* kCmdTopic = "mrtb_cmd";
+inline constexpr const char* kReportTopic = "mrtb_report";
+inline constexpr const char* kOutcomeTopic = "mrtb_outcome";
+
+struct DdsError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+// Throws DdsError("what: dds_strretcode(rc)") when rc < 0; returns rc otherwise.
+dds_return_t check(dds_return_t rc, const char* what);
+
+int64_t mono_ns();  // CLOCK_MONOTONIC (comparable across processes of the host)
+
+std::string run_id_hex(uint64_t id);     // 16 hex digits
+uint64_t parse_run_id(const std::string& s);  // throws std::invalid_argument
+// Endpoint identity carried in USER_DATA: "<run id hex>:<name>", name = "world" or "agent/NN".
+std::string endpoint_tag(uint64_t run_id, const std::string& name);
+std::string agent_name(int rid);  // "agent/03"
+// Partition of robot r's command stream ("a03"): the world has one command writer per robot.
+std::string cmd_partition(int rid);
+
+// QoS (explicit on both sides): data plane reliable keep-all volatile (ignore local); control plane
+// reliable keep-all volatile. `tag` goes into USER_DATA.
+dds_qos_t* data_qos(const std::string& tag);
+dds_qos_t* control_qos(const std::string& tag);
+
+// Tags of the peers a writer / reader currently matches (USER_DATA of the remote endpoints).
+std::set<std::string> matched_tags_of_writer(dds_entity_t writer);
+std::set<std::string> matched_tags_of_reader(dds_entity_t reader);
+// True if `have` contains every element of `want`.
+bool covers(const std::set<std::string>& have, const std::set<std::string>& want);
+
+// The ready barrier's local half: blocks (on a waitset over the endpoints' matched statuses, no
+// polling) until every writer / reader matches exactly the wanted peer tags; false on timeout.
+struct MatchWant {
+  dds_entity_t entity;
+  bool is_writer;
+  std::set<std::string> peers;
+};
+bool wait_matched(dds_entity_t participant, const std::vector<MatchWant>& wants, double timeout_s);
+
+// ---- payload conversion (exact: doubles travel as doubles) ----
+// Fills `out` from `m`; sequences point into `scratch` (valid while scratch lives, unchanged).
+void to_idl(const Message& m, uint64_t run_id, mrtb_dds_DataMsg& out, std::vector<mrtb_dds_CellT>& scratch);
+// Converts a received sample; std::nullopt (with `why`) if malformed: unknown discriminator, sender out
+// of range, sequence number 0, cell off the grid.
+std::optional<Message> from_idl(const mrtb_dds_DataMsg& s, int robots, int grid_side, std::string& why);
+
+// ---- counters <-> IDL ----
+void to_idl(const ShellCounters& c, mrtb_dds_CountersT& out);
+ShellCounters from_idl(const mrtb_dds_CountersT& c);
+
+// ---- the files a trial's processes are started with ----
+// The Cyclone configuration of one run (loopback only, unicast 127.0.0.1, per-run domain id and tag,
+// the fast settings of the machine note). `max_participants` bounds ParticipantIndex auto.
+std::string cyclone_xml(int domain_id, const std::string& discovery_tag, int max_participants);
+
+}  // namespace mrtb::dds

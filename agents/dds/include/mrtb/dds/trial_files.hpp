@@ -1,0 +1,21 @@
+#pragma once
+// The files a trial's processes are started with: the resolved config (dump_run_config of the run's
+// config with the trial spec's sections written back) and a trial file (trial id, seed, grid, starts,
+// heading, targets). Both runners therefore build the same TrialSpec.
+#include <string>
+
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/sim/trial.hpp"
+
+namespace mrtb::dds {
+
+// Writes DIR/config.yaml and DIR/trial.yaml.
+void write_trial_files(const RunConfig& cfg, const TrialSpec& spec, const std::string& dir);
+// Reads them back (throws InputError / std::runtime_error). `cfg_out` may be null.
+TrialSpec read_trial_spec(const std::string& config_path, const std::string& trial_path, RunConfig* cfg_out);
+
+// Exact text form of a double (hex float, "%a"), and its parse.
+std::string hexd(double v);
+double parse_hexd(const std::string& s);
+
+}  // namespace mrtb::dds

@@ -1,0 +1,399 @@
+// mrtb-agent: one robot as its own process. The robot shell and its allocator (unchanged simulation
+// code) behind a ShellHost that publishes the real payloads on the data plane and records the step's
+// actions for the world; a netem shim between the DDS data reader and RobotShell::deliver that holds
+// received samples and releases / discards each as the world's channel decided, in delivery order.
+//
+//   mrtb-agent --config C --trial T --robot R --run-id HEX --domain D --log FILE
+//              [--sample-timeout S] [--idle-timeout S] [--crash-at-event N] [--hang-at-event N]
+// (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdlib>
+#include <deque>
+#include <thread>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "mrtb/agents/allocator.hpp"
+#include "mrtb/agents/shell.hpp"
+#include "mrtb/dds/common.hpp"
+#include "mrtb/dds/trial_files.hpp"
+
+using namespace mrtb;
+using namespace mrtb::dds;
+
+namespace {
+
+struct Cmd {
+  uint8_t kind = 0;
+  int robot = -1;
+  long long event = 0;
+  double clock = 0, value = 0;
+  std::vector<std::pair<int, uint32_t>> deliver, drop;
+};
+
+uint64_t key_of(int s, uint32_t q) { return (uint64_t(uint32_t(s)) << 32) | q; }
+
+struct Fatal : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+class Agent final : public ShellHost {
+ public:
+  Agent(const TrialSpec& spec, int rid, uint64_t run_id, int domain, std::shared_ptr<spdlog::logger> log,
+        double sample_timeout_s, double idle_timeout_s)
+      : spec_(spec), rid_(rid), run_id_(run_id), log_(std::move(log)),
+        sample_timeout_ns_(int64_t(sample_timeout_s * 1e9)), idle_timeout_ns_(int64_t(idle_timeout_s * 1e9)) {
+    t_start_ = mono_ns();
+    pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
+    t_participant_ = mono_ns();
+    const std::string me = endpoint_tag(run_id_, agent_name(rid_));
+    t_data_ = check(dds_create_topic(pp_, &mrtb_dds_DataMsg_desc, kDataTopic, nullptr, nullptr), "data topic");
+    t_cmd_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdTopic, nullptr, nullptr), "cmd topic");
+    t_rep_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportTopic, nullptr, nullptr), "report topic");
+    dds_qos_t* dq = data_qos(me);
+    w_data_ = check(dds_create_writer(pp_, t_data_, dq, nullptr), "data writer");
+    r_data_ = check(dds_create_reader(pp_, t_data_, dq, nullptr), "data reader");
+    dds_delete_qos(dq);
+    dds_qos_t* cq = control_qos(me);
+    dds_qos_t* sq = dds_create_qos();
+    dds_qset_partition1(sq, cmd_partition(rid_).c_str());
+    dds_entity_t sub = check(dds_create_subscriber(pp_, sq, nullptr), "cmd subscriber");
+    dds_delete_qos(sq);
+    r_cmd_ = check(dds_create_reader(sub, t_cmd_, cq, nullptr), "cmd reader");
+    w_rep_ = check(dds_create_writer(pp_, t_rep_, cq, nullptr), "report writer");
+    dds_delete_qos(cq);
+    // Idle, the agent waits on commands only (data samples pile up in the keep-all reader and are taken
+    // at the next wake); waiting for an announced sample, it waits on the data reader.
+    ws_cmd_ = check(dds_create_waitset(pp_), "waitset");
+    ws_data_ = check(dds_create_waitset(pp_), "waitset");
+    rc_data_ = check(dds_create_readcondition(r_data_, DDS_ANY_STATE), "data readcondition");
+    rc_cmd_ = check(dds_create_readcondition(r_cmd_, DDS_ANY_STATE), "cmd readcondition");
+    check(dds_waitset_attach(ws_data_, rc_data_, 1), "attach");
+    check(dds_waitset_attach(ws_cmd_, rc_cmd_, 2), "attach");
+    shell_ = std::make_unique<RobotShell>(rid_, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(rid_)],
+                                          spec.heading, spec.scenario.targets, spec.shell,
+                                          make_allocator(spec.allocator), this);
+  }
+  ~Agent() override {
+    if (pp_ > 0) dds_delete(pp_);
+  }
+
+  // Ready barrier: every endpoint matched with exactly the expected peers (checked by USER_DATA tag).
+  void wait_matched(double timeout_s) {
+    std::set<std::string> peers, world{endpoint_tag(run_id_, "world")};
+    for (int j = 0; j < spec_.robots; ++j)
+      if (j != rid_) peers.insert(endpoint_tag(run_id_, agent_name(j)));
+    if (!dds::wait_matched(pp_, {{w_data_, true, peers}, {r_data_, false, peers}, {r_cmd_, false, world}, {w_rep_, true, world}},
+                           timeout_s))
+      throw Fatal("ready barrier: peers not matched within " + std::to_string(timeout_s) + " s");
+    t_matched_ = mono_ns();
+    log_->info("matched every peer in {:.1f} ms after start", (t_matched_ - t_start_) / 1e6);
+    report(mrtb_dds_REP_READY, 0);
+  }
+
+  void run(long crash_at, long hang_at) {
+    for (;;) {
+      Cmd c = next_cmd();
+      switch (c.kind) {
+        case mrtb_dds_CMD_START:
+          shell_->start();
+          report(mrtb_dds_REP_STARTED, 0);
+          break;
+        case mrtb_dds_CMD_WAKE: {
+          if (c.event == crash_at) {
+            log_->error("--crash-at-event {}: aborting", crash_at);
+            log_->flush();
+            std::abort();
+          }
+          if (c.event == hang_at) {
+            log_->error("--hang-at-event {}: hanging", hang_at);
+            log_->flush();
+            for (;;) pause();
+          }
+          event_ = c.event;
+          try {
+            for (auto [s, q] : c.deliver) shell_->deliver(take_sample(s, q));
+            for (auto [s, q] : c.drop) {
+              if (held_.erase(key_of(s, q))) ++discarded_;
+              else to_drop_.insert(key_of(s, q));
+            }
+            StepResult r = shell_->step(c.clock);
+            report(mrtb_dds_REP_STEP, c.event, &r);
+          } catch (const Fatal&) {
+            throw;
+          } catch (const std::exception& e) {  // a simulation error: the world fails the trial with it
+            log_->error("event {}: {}", c.event, e.what());
+            actions_.clear();
+            report(mrtb_dds_REP_ERROR, c.event, nullptr, e.what());
+          }
+          break;
+        }
+        case mrtb_dds_CMD_STOP:
+          report(mrtb_dds_REP_COUNTERS, c.event);
+          log_->info("stop: {} samples held at the end, {} discarded, {} foreign, {} malformed", held_.size(),
+                     discarded_, foreign_, malformed_);
+          stopped_ = true;
+          idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
+          break;
+        case mrtb_dds_CMD_QUIT:
+          return;
+        default:
+          log_->warn("unexpected command kind {} (event {}) ignored", int(c.kind), c.event);
+      }
+    }
+  }
+
+  // ---- ShellHost ----
+  void publish(const Message& m) override {
+    to_idl(m, run_id_, out_, scratch_);
+    check(dds_write(w_data_, &out_), "write data");
+    mrtb_dds_Action a{};
+    a.kind = mrtb_dds_ACT_PUBLISH;
+    a.seq = m.seq;
+    a.category = uint8_t(m.category());
+    actions_.push_back(a);
+  }
+  void moved(int, Cell pos, double now) override {
+    mrtb_dds_Action a{};
+    a.kind = mrtb_dds_ACT_MOVE;
+    a.x = pos.x;
+    a.y = pos.y;
+    a.t = now;
+    actions_.push_back(a);
+  }
+  double backoff_draw(double hi) override {
+    report(mrtb_dds_REP_DRAW, event_, nullptr, "", hi);
+    Cmd c = next_cmd();
+    if (c.kind != mrtb_dds_CMD_DRAW_REPLY || c.event != event_)
+      throw Fatal("expected a draw reply for event " + std::to_string(event_) + ", got command kind " +
+                  std::to_string(int(c.kind)));
+    return c.value;
+  }
+
+  bool stopped() const { return stopped_; }
+
+  void report_fatal(const std::string& why) {
+    actions_.clear();
+    try {
+      report(mrtb_dds_REP_ERROR, event_, nullptr, why);
+    } catch (...) {
+    }
+  }
+
+ private:
+  void report(uint8_t kind, long long event, const StepResult* r = nullptr, const std::string& error = "",
+              double draw_hi = 0) {
+    mrtb_dds_Report rep{};
+    rep.run_id = run_id_;
+    rep.robot = rid_;
+    rep.kind = kind;
+    rep.event = event;
+    rep.actions._buffer = actions_.data();
+    rep.actions._length = rep.actions._maximum = uint32_t(actions_.size());
+    rep.actions._release = false;
+    if (r) {
+      rep.reason = uint8_t(r->reason);
+      rep.moved = r->moved;
+      rep.time_cost_s = r->time_cost_s;
+    }
+    rep.draw_hi = draw_hi;
+    to_idl(shell_->counters(), rep.counters);
+    rep.foreign_samples = foreign_;
+    rep.discarded_samples = discarded_;
+    rep.malformed_samples = malformed_;
+    rep.t_participant_ns = t_participant_;
+    rep.t_matched_ns = t_matched_;
+    std::string alg = kind == mrtb_dds_REP_COUNTERS ? shell_->allocator().name() : std::string();
+    rep.algorithm = alg.data();
+    std::string err = error;
+    rep.error = err.data();
+    check(dds_write(w_rep_, &rep), "write report");
+    actions_.clear();
+  }
+
+  // Takes everything the readers hold: data into the shim, commands into the queue.
+  void take_all() {
+    void* buf[32];
+    dds_sample_info_t info[32];
+    for (;;) {
+      buf[0] = nullptr;
+      dds_return_t n = dds_take(r_data_, buf, info, 32, 32);
+      if (n <= 0) break;
+      for (dds_return_t i = 0; i < n; ++i)
+        if (info[i].valid_data) on_data(*static_cast<const mrtb_dds_DataMsg*>(buf[i]));
+      dds_return_loan(r_data_, buf, n);
+      if (n < 32) break;
+    }
+    for (;;) {
+      buf[0] = nullptr;
+      dds_return_t n = dds_take(r_cmd_, buf, info, 32, 32);
+      if (n <= 0) break;
+      for (dds_return_t i = 0; i < n; ++i) {
+        if (!info[i].valid_data) continue;
+        const auto& s = *static_cast<const mrtb_dds_Command*>(buf[i]);
+        if (s.run_id != run_id_) {
+          if (foreign_++ < 10) log_->warn("command of another run ({}) ignored", run_id_hex(s.run_id));
+          continue;
+        }
+        if (s.robot != rid_ && s.robot != -1) continue;
+        Cmd c;
+        c.kind = s.kind;
+        c.robot = s.robot;
+        c.event = s.event;
+        c.clock = s.clock;
+        c.value = s.value;
+        for (uint32_t k = 0; k < s.deliver._length; ++k) c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
+        for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
+        cmds_.push_back(std::move(c));
+      }
+      dds_return_loan(r_cmd_, buf, n);
+      if (n < 32) break;
+    }
+  }
+
+  void on_data(const mrtb_dds_DataMsg& s) {
+    if (s.run_id != run_id_) {
+      if (foreign_++ < 10) log_->warn("data sample of another run ({}) ignored", run_id_hex(s.run_id));
+      return;
+    }
+    std::string why;
+    auto m = from_idl(s, spec_.robots, spec_.grid_side, why);
+    if (!m) {
+      if (malformed_++ < 10) log_->warn("malformed data sample dropped: {}", why);
+      return;
+    }
+    if (m->sender == rid_) return;
+    const uint64_t k = key_of(m->sender, m->seq);
+    if (to_drop_.erase(k)) {
+      ++discarded_;
+      return;
+    }
+    if (!held_.emplace(k, std::move(*m)).second) {
+      if (malformed_++ < 10) log_->warn("duplicate sample ({}, {}) dropped", s.sender, s.seq);
+    }
+  }
+
+  void wait(dds_entity_t ws, int64_t deadline) {
+    const int64_t now = mono_ns();
+    if (deadline <= now) return;
+    dds_waitset_wait(ws, nullptr, 0, deadline - now);
+  }
+
+  Cmd next_cmd() {
+    const int64_t deadline = mono_ns() + idle_timeout_ns_;
+    for (;;) {
+      take_all();
+      if (!cmds_.empty()) {
+        Cmd c = std::move(cmds_.front());
+        cmds_.pop_front();
+        return c;
+      }
+      if (mono_ns() >= deadline) throw Fatal("no command from the world for " + std::to_string(idle_timeout_ns_ / 1000000000) + " s");
+      wait(ws_cmd_, deadline);
+    }
+  }
+
+  // The sample (s, q) the world says is delivered now; waits for DDS to hand it over.
+  Message take_sample(int s, uint32_t q) {
+    const uint64_t k = key_of(s, q);
+    int64_t deadline = 0;
+    for (;;) {
+      auto it = held_.find(k);
+      if (it != held_.end()) {
+        Message m = std::move(it->second);
+        held_.erase(it);
+        return m;
+      }
+      take_all();
+      if (held_.count(k)) continue;
+      if (!deadline) deadline = mono_ns() + sample_timeout_ns_;
+      else if (mono_ns() >= deadline)
+        throw Fatal("sample (" + std::to_string(s) + ", " + std::to_string(q) + ") announced by the world did not arrive within " +
+                    std::to_string(sample_timeout_ns_ / 1000000000) + " s");
+      wait(ws_data_, deadline);
+    }
+  }
+
+  TrialSpec spec_;
+  int rid_;
+  uint64_t run_id_;
+  std::shared_ptr<spdlog::logger> log_;
+  int64_t sample_timeout_ns_, idle_timeout_ns_;
+  int64_t t_start_ = 0, t_participant_ = 0, t_matched_ = 0;
+  dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0, w_rep_ = 0;
+  dds_entity_t ws_cmd_ = 0, ws_data_ = 0, rc_data_ = 0, rc_cmd_ = 0;
+  std::unique_ptr<RobotShell> shell_;
+  std::unordered_map<uint64_t, Message> held_;
+  std::unordered_set<uint64_t> to_drop_;
+  std::deque<Cmd> cmds_;
+  std::vector<mrtb_dds_Action> actions_;
+  mrtb_dds_DataMsg out_{};
+  std::vector<mrtb_dds_CellT> scratch_;
+  long long event_ = 0;
+  bool stopped_ = false;
+  long long foreign_ = 0, discarded_ = 0, malformed_ = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"mrtb-agent: one robot of a DDS testbed run (started by mrtb run)"};
+  std::string config, trial, log_path, run_id_s;
+  int robot = -1, domain = 0;
+  double sample_timeout = 10, idle_timeout = 300, match_timeout = 20;
+  long crash_at = -1, hang_at = -1;
+  app.add_option("--config", config)->required();
+  app.add_option("--trial", trial)->required();
+  app.add_option("--robot", robot)->required();
+  app.add_option("--run-id", run_id_s)->required();
+  app.add_option("--domain", domain)->required();
+  app.add_option("--log", log_path)->required();
+  app.add_option("--sample-timeout", sample_timeout);
+  app.add_option("--idle-timeout", idle_timeout);
+  app.add_option("--match-timeout", match_timeout);
+  app.add_option("--crash-at-event", crash_at)->group("");
+  app.add_option("--hang-at-event", hang_at)->group("");
+  CLI11_PARSE(app, argc, argv);
+
+  auto log = spdlog::basic_logger_mt("agent", log_path, false);
+  log->set_pattern("%H:%M:%S.%f %l agent_" + std::string(robot < 10 ? "0" : "") + std::to_string(robot) + ": %v");
+  log->flush_on(spdlog::level::warn);
+  if (const char* lv = std::getenv("MRTB_DDS_LOG_LEVEL")) log->set_level(spdlog::level::from_str(lv));
+  int rc = 0;
+  std::unique_ptr<Agent> agent;
+  log->debug("started");
+  try {
+    uint64_t run_id = parse_run_id(run_id_s);
+    TrialSpec spec = read_trial_spec(config, trial, nullptr);
+    if (robot < 0 || robot >= spec.robots) throw std::invalid_argument("--robot out of range");
+    log->info("pid {} run {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
+              spec.robots, spec.allocator.name);
+    agent = std::make_unique<Agent>(spec, robot, run_id, domain, log, sample_timeout, idle_timeout);
+    log->debug("participant and endpoints created");
+    agent->wait_matched(match_timeout);
+    agent->run(crash_at, hang_at);
+    // The world holds our counters and has told us to go: nothing of ours is needed any more, so skip
+    // the participant's orderly deletion (tens of ms of lingering for acks on a loaded 2-core machine).
+    log->info("quit: exit 0");
+    log->flush();
+    std::fflush(nullptr);
+    ::_exit(0);
+  } catch (const std::exception& e) {
+    if (agent && agent->stopped()) {  // counters delivered; the world's QUIT did not come
+      log->warn("after stop: {}; exit 0", e.what());
+      log->flush();
+      ::_exit(0);
+    }
+    log->error("fatal: {}", e.what());
+    if (agent) agent->report_fatal(e.what());
+    rc = 3;
+  }
+  agent.reset();
+  log->info("exit {}", rc);
+  log->flush();
+  return rc;
+}

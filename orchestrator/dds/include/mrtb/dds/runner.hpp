@@ -1,0 +1,70 @@
+#pragma once
+// The DDS transport: every trial is one mrtb-world process plus one mrtb-agent process per robot on a
+// Cyclone DDS domain of their own (loopback only), launched, watched and torn down by the orchestrator
+// (which is not a DDS participant itself).
+#include <sys/types.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mrtb/orchestrator/runner.hpp"
+
+namespace mrtb::dds {
+
+struct DdsRunnerOptions {
+  std::string bin_dir;        // folder of mrtb-world / mrtb-agent; "" = $MRTB_BIN_DIR or this program's folder
+  std::string pin;            // "" = $MRTB_DDS_PIN or "auto"; auto | off | <cpu>: every process of a run on one CPU
+  // Test hooks (hidden agent flags): agent `crash_agent` aborts / `hang_agent` hangs at that event.
+  int crash_agent = -1;
+  long crash_at_event = -1;
+  int hang_agent = -1;
+  long hang_at_event = -1;
+};
+
+struct ProcessRecord {
+  std::string name;           // world, agent_00, ...
+  pid_t pid = -1;
+  bool exited = false;        // exited normally (exit_code valid)
+  int exit_code = -1;
+  int signal = 0;             // terminating signal, if any
+  bool terminated_by_us = false;
+  long maxrss_kb = 0;         // wait4 rusage ru_maxrss (peak RSS)
+  double cpu_ms = 0;          // user + system CPU time
+  double wall_ms = 0;
+};
+
+// Wall-clock figures of the last run (ms), from the processes' CLOCK_MONOTONIC stamps.
+struct DdsRunStats {
+  uint64_t run_id = 0;
+  int domain = -1;
+  int cpu = -1;
+  double spawn_ms = 0;        // first fork -> last participant created
+  double discovery_ms = 0;    // last participant created -> every endpoint matched, every agent ready
+  double mission_ms = 0;      // ready -> mission ended (start broadcasts + every event)
+  double teardown_ms = 0;     // mission ended -> counters collected, outcome written, every process reaped
+  double total_ms = 0;
+  long events = 0;
+  double event_rtt_us_p50 = 0;  // wake written -> step report received, as the world measured it
+  std::vector<ProcessRecord> procs;
+};
+
+class DdsRunner final : public TrialRunner {
+ public:
+  explicit DdsRunner(DdsRunnerOptions o = {});
+  std::string transport() const override { return "dds"; }
+  TrialOutcome run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) override;
+  const DdsRunStats& last_stats() const { return stats_; }
+
+ private:
+  DdsRunnerOptions opt_;
+  DdsRunStats stats_;
+};
+
+void register_dds_runner();
+
+// Live processes whose executable is mrtb-world / mrtb-agent and whose arguments carry `run_id_hex`
+// (every testbed process when empty): "pid name args".
+std::vector<std::string> find_testbed_processes(const std::string& run_id_hex = "");
+
+}  // namespace mrtb::dds

@@ -1,0 +1,208 @@
+// Round trips the DDS testbed relies on: outcome.yaml, the resolved config + trial file, the payload
+// <-> IDL conversion.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "mrtb/dds/common.hpp"
+#include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/dds/trial_files.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/sim/tables.hpp"
+
+using namespace mrtb;
+namespace fs = std::filesystem;
+
+namespace {
+std::string tmpdir(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("mrtb-dds-unit-" + std::to_string(::getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+std::string write_config(const std::string& dir, const std::string& extra) {
+  std::string path = dir + "/cfg.yaml";
+  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SHARED_DIR
+                      << "/data/known_visit_10target_300.csv\n  num_trials: 3\n"
+                      << extra;
+  return path;
+}
+}  // namespace
+
+TEST(OutcomeIo, RoundTripsExactly) {
+  std::mt19937_64 g(7);
+  std::vector<Cell> targets{{3, 4}, {10, 10}, {18, 2}}, starts{{0, 0}, {0, 6}, {0, 12}, {0, 18}};
+  dds::TruthLog log{19, targets, starts, {}};
+  WorldTruth w(Grid{19}, targets, starts);
+  std::uniform_int_distribution<int> c(0, 18), r(0, 3);
+  std::uniform_real_distribution<double> t(0, 1000);
+  for (int i = 0; i < 500; ++i) {
+    dds::MoveRecord m{r(g), Cell{c(g), c(g)}, t(g) / 3.0};
+    w.apply_move(m.rid, m.cell, m.t);
+    log.moves.push_back(m);
+  }
+  w.apply_move(1, Cell{10, 10}, 0.1 + 0.2);
+  log.moves.push_back({1, Cell{10, 10}, 0.1 + 0.2});
+  TrialOutcome o;
+  o.status = TrialStatus::Stagnation;
+  o.error = "no progress for 2000 events: \"quoted\"\n";
+  o.events = 12345;
+  o.clock = 1234.5678901234567;
+  o.algorithm = "HIPC";
+  o.rng_draws = 987654321012ULL;
+  o.truth = w;
+  o.bus = BusCounters(4);
+  o.bus.sent_total = 77;
+  o.bus.link_dropped[5] = 3;
+  o.bus.sent_by_category[2] = 11;
+  ShellCounters s;
+  s.steps_total = 4;
+  s.blocked_task_quarantine_time_s = 1.0 / 3.0;
+  s.messages_ignored = 9;
+  o.shell = {s, ShellCounters{}, s, ShellCounters{}};
+  netem::TraceRecord tr;
+  tr.trial_id = 3;
+  tr.time = 0.1 + 0.2;
+  tr.sender = 1;
+  tr.receiver = 2;
+  tr.msg_seq = 17;
+  tr.category = 2;
+  tr.delivered = false;
+  tr.delay = 0.041;
+  tr.stream_draws = 2;
+  o.channel_trace = {tr, netem::TraceRecord{}};
+  std::string text = dds::outcome_to_yaml(o, log);
+  TrialOutcome back = dds::outcome_from_yaml(text);
+  std::string why;
+  EXPECT_TRUE(dds::outcomes_equal(o, back, &why)) << why;
+  EXPECT_EQ(dds::outcome_to_yaml(back, log), text);
+  // the tables agree too
+  TrialSpec spec;
+  spec.robots = 4;
+  spec.starts = starts;
+  spec.scenario.targets = targets;
+  TrialTables a, b;
+  append_trial(a, spec, o, RunMeta{});
+  append_trial(b, spec, back, RunMeta{});
+  std::ostringstream sa, sb;
+  a.system_performance.write_csv(sa);
+  b.system_performance.write_csv(sb);
+  EXPECT_EQ(sa.str(), sb.str());
+}
+
+TEST(OutcomeIo, RejectsGarbage) {
+  EXPECT_THROW(dds::outcome_from_yaml("status: [\n"), std::runtime_error);
+  EXPECT_THROW(dds::outcome_from_yaml("status: weird\n"), std::runtime_error);
+}
+
+TEST(TrialFiles, ConfigAndSpecRoundTrip) {
+  for (std::string ch : {"channel: {model: ideal}\n", "channel: {model: bernoulli, p: 0.25}\n"}) {
+    std::string d = tmpdir("rt");
+    RunConfig cfg = load_run_config(write_config(d, "allocator: {name: nearest, bundle_length: 2}\n" + ch +
+                                                        "timing: {turn_quarter_s: 0.1, async_step_jitter_s: 0.30000000000000004}\n"));
+    // dump -> load -> dump is a fixed point
+    std::string d1 = dump_run_config(cfg);
+    std::ofstream(d + "/dump.yaml") << d1;
+    EXPECT_EQ(dump_run_config(load_run_config(d + "/dump.yaml")), d1);
+    auto scs = load_selected_scenarios(cfg);
+    TrialSpec spec = make_trial_spec(cfg, scs[1]);
+    dds::write_trial_files(cfg, spec, d + "/work");
+    TrialSpec back = dds::read_trial_spec(d + "/work/config.yaml", d + "/work/trial.yaml", nullptr);
+    EXPECT_EQ(back.seed, spec.seed);
+    EXPECT_EQ(back.starts, spec.starts);
+    EXPECT_EQ(back.heading, spec.heading);
+    EXPECT_EQ(back.scenario.targets, spec.scenario.targets);
+    EXPECT_EQ(back.scenario.trial_id, spec.scenario.trial_id);
+    EXPECT_EQ(back.scheduler.async_step_jitter_s, spec.scheduler.async_step_jitter_s);
+    EXPECT_EQ(back.shell.turn_quarter_s, spec.shell.turn_quarter_s);
+    EXPECT_EQ(back.allocator.name, spec.allocator.name);
+    EXPECT_EQ(back.allocator.bundle_length, spec.allocator.bundle_length);
+    // the same outcome from both specs (in-process)
+    std::string why;
+    EXPECT_TRUE(dds::outcomes_equal(run_trial_inproc(spec), run_trial_inproc(back), &why)) << why;
+  }
+}
+
+TEST(Payload, ConversionRoundTrips) {
+  std::vector<Payload> ps;
+  ps.push_back(StateMsg{{3, 4}});
+  ps.push_back(IntentMsg{{1, 2}, std::nullopt});
+  ps.push_back(IntentMsg{{1, 2}, Cell{1, 3}});
+  AcbbaEntry a;
+  a.sender = 2;
+  a.cell = {5, 6};
+  a.winner = 1;
+  a.bid = 0.1 + 0.2;
+  a.timestamp = 12.75;
+  a.has_bundle = true;
+  a.order = 1;
+  a.bundle_cells = {{5, 6}, {7, 8}};
+  ps.push_back(a);
+  ps.push_back(AcbbaEntry{});
+  PiEntry p;
+  p.sender = 1;
+  p.cell = {2, 2};
+  p.owner = 3;
+  p.significance = -1.5e-7;
+  p.path_cells = {{1, 1}};
+  ps.push_back(p);
+  ps.push_back(PiClearPath{3, 99.0});
+  HipcEntry h;
+  h.sender = 0;
+  h.cell = {9, 9};
+  h.removed = true;
+  h.bundle_cells = {{9, 9}, {10, 9}, {11, 9}};
+  ps.push_back(h);
+  uint32_t seq = 1;
+  for (auto& pl : ps) {
+    Message m{1, seq++, 3.25, pl};
+    mrtb_dds_DataMsg s;
+    std::vector<mrtb_dds_CellT> scratch;
+    dds::to_idl(m, 42, s, scratch);
+    EXPECT_EQ(s.run_id, 42u);
+    std::string why;
+    auto back = dds::from_idl(s, 4, 19, why);
+    ASSERT_TRUE(back) << why;
+    EXPECT_EQ(back->sender, m.sender);
+    EXPECT_EQ(back->seq, m.seq);
+    EXPECT_EQ(back->sent_at, m.sent_at);
+    EXPECT_EQ(back->payload.index(), m.payload.index());
+    // re-encode and compare field by field through a second conversion
+    mrtb_dds_DataMsg s2;
+    std::vector<mrtb_dds_CellT> scratch2;
+    dds::to_idl(*back, 42, s2, scratch2);
+    ASSERT_EQ(scratch.size(), scratch2.size());
+    for (size_t k = 0; k < scratch.size(); ++k) {
+      EXPECT_EQ(scratch[k].x, scratch2[k].x);
+      EXPECT_EQ(scratch[k].y, scratch2[k].y);
+    }
+    EXPECT_EQ(s.payload._d, s2.payload._d);
+    EXPECT_FALSE(dds::outcome_to_yaml(TrialOutcome(), dds::TruthLog()).empty());
+  }
+  // malformed samples are refused with a reason
+  Message m{7, 1, 0, StateMsg{{1, 1}}};
+  mrtb_dds_DataMsg s;
+  std::vector<mrtb_dds_CellT> scratch;
+  dds::to_idl(m, 1, s, scratch);
+  std::string why;
+  EXPECT_FALSE(dds::from_idl(s, 4, 19, why));
+  EXPECT_NE(why.find("out of range"), std::string::npos);
+  s.sender = 1;
+  s.payload._d = 9;
+  EXPECT_FALSE(dds::from_idl(s, 4, 19, why));
+  s.payload._d = 0;
+  s.payload._u.state.loc.x = 40;
+  EXPECT_FALSE(dds::from_idl(s, 4, 19, why));
+}
+
+TEST(CycloneXml, LoopbackOnly) {
+  std::string x = dds::cyclone_xml(17, "mrtb-abc", 7);
+  EXPECT_NE(x.find("<Domain id=\"17\">"), std::string::npos);
+  EXPECT_NE(x.find("<AllowMulticast>false</AllowMulticast>"), std::string::npos);
+  EXPECT_NE(x.find("<Peer address=\"127.0.0.1\" />"), std::string::npos);
+  EXPECT_NE(x.find("<Tag>mrtb-abc</Tag>"), std::string::npos);
+  EXPECT_NE(x.find("name=\"lo\""), std::string::npos);
+}

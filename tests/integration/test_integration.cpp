@@ -1,0 +1,185 @@
+// The DDS testbed against the in-process runner (identical tables for the same config and seed), and
+// its failure handling: a crashed or hung agent fails the run with a reason, leaving no process behind.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "mrtb/dds/common.hpp"
+#include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/dds/runner.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/world/errors.hpp"
+#include "mrtb/world/scenario.hpp"
+
+using namespace mrtb;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string tmpdir(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("mrtb-dds-it-" + std::to_string(::getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+// The study's scenario file, without the rows that put a target on one of this layout's start cells.
+std::string scenarios_for(const std::string& dir, int robots) {
+  auto starts = edge_even_starts(19, robots);
+  std::ifstream in(std::string(MRTB_SHARED_DIR) + "/data/known_visit_10target_300.csv");
+  std::string out_path = dir + "/scenarios.csv", line;
+  std::ofstream out(out_path);
+  std::getline(in, line);
+  out << line << "\n";
+  while (std::getline(in, line)) {
+    std::vector<int> v;
+    std::stringstream ss(line);
+    std::string f;
+    while (std::getline(ss, f, ',')) v.push_back(std::stoi(f));
+    bool ok = true;
+    for (size_t i = 1; i + 1 < v.size(); i += 2)
+      for (auto c : starts) ok = ok && !(c.x == v[i] && c.y == v[i + 1]);
+    if (ok) out << line << "\n";
+  }
+  return out_path;
+}
+
+RunConfig config(const std::string& dir, int robots, const std::string& alloc, const std::string& channel,
+                 const std::string& extra = "") {
+  std::string path = dir + "/cfg.yaml";
+  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: " << robots << "\n  scenario_file: "
+                      << scenarios_for(dir, robots) << "\n"
+                      << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
+                      << "channel: " << channel << "\n"
+                      << "testbed: {wall_clock_limit_s: 60, teardown_grace_s: 1}\n"
+                      << extra;
+  return load_run_config(path);
+}
+
+std::string tables_text(const TrialSpec& spec, const TrialOutcome& out) {
+  TrialTables t;
+  append_trial(t, spec, out, RunMeta{"m", "l", "c", "s", {}});
+  std::ostringstream s;
+  t.trial_summary.write_csv(s);
+  t.system_performance.write_csv(s);
+  t.robot_performance.write_csv(s);
+  t.target_performance.write_csv(s);
+  t.link_performance.write_csv(s);
+  t.drop_trace.write_csv(s);
+  return s.str();
+}
+
+bool has_allocator(const std::string& a) {
+  auto v = allocator_names();
+  return std::find(v.begin(), v.end(), a) != v.end();
+}
+
+dds::DdsRunnerOptions opts() {
+  dds::DdsRunnerOptions o;
+  o.bin_dir = MRTB_BIN_DIR;
+  return o;
+}
+
+void expect_equivalent(int robots, const std::string& alloc, const std::string& channel, std::vector<int> trials) {
+  if (!has_allocator(alloc)) GTEST_SKIP() << alloc << " not in this build";
+  std::string d = tmpdir(alloc + std::to_string(robots) + (channel.find("bern") != std::string::npos ? "b" : "i"));
+  RunConfig cfg = config(d, robots, alloc, channel);
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  for (int t : trials) {
+    TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
+    TrialOutcome ref = run_trial_inproc(spec);
+    TrialOutcome got = runner.run(cfg, spec, d + "/trial_" + std::to_string(t));
+    ASSERT_NE(got.status, TrialStatus::Error) << "trial " << t << ": " << got.error;
+    std::string why;
+    EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << alloc << " trial " << t << ": first difference: " << why;
+    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << alloc << " trial " << t;
+    EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().run_id)).empty());
+    for (auto f : {"world.log", "agent_00.log", "processes.yaml", "outcome.yaml", "cyclonedds.xml"})
+      EXPECT_TRUE(fs::exists(d + "/trial_" + std::to_string(t) + "/" + f)) << f;
+  }
+}
+
+}  // namespace
+
+TEST(DdsEquivalence, AcbbaIdeal) { expect_equivalent(4, "acbba", "{model: ideal}", {0, 1}); }
+TEST(DdsEquivalence, AcbbaBernoulli) { expect_equivalent(4, "acbba", "{model: bernoulli, p: 0.25}", {0, 2}); }
+TEST(DdsEquivalence, PiIdeal) { expect_equivalent(4, "pi", "{model: ideal}", {0}); }
+TEST(DdsEquivalence, PiBernoulli) { expect_equivalent(4, "pi", "{model: bernoulli, p: 0.25}", {1, 3}); }
+TEST(DdsEquivalence, HipcIdeal) { expect_equivalent(4, "hipc", "{model: ideal}", {0}); }
+TEST(DdsEquivalence, HipcBernoulli) { expect_equivalent(4, "hipc", "{model: bernoulli, p: 0.25}", {2, 4}); }
+TEST(DdsEquivalence, ChannelTraceTravels) {
+  expect_equivalent(4, "acbba", "{model: bernoulli, p: 0.25, trace: true}", {7});
+}
+TEST(DdsEquivalence, TwoAndThreeRobots) {
+  expect_equivalent(2, "acbba", "{model: bernoulli, p: 0.25}", {5});
+  expect_equivalent(3, "hipc", "{model: bernoulli, p: 0.25}", {6});
+}
+
+TEST(DdsFailure, CrashedAgentFailsTheRunWithoutOrphans) {
+  std::string d = tmpdir("crash");
+  RunConfig cfg = config(d, 3, "nearest", "{model: ideal}");
+  auto scs = load_selected_scenarios(cfg);
+  auto o = opts();
+  o.crash_agent = 1;
+  o.crash_at_event = 5;
+  dds::DdsRunner runner(o);
+  TrialSpec spec = make_trial_spec(cfg, scs[0]);
+  TrialOutcome out = runner.run(cfg, spec, d + "/w");
+  EXPECT_EQ(out.status, TrialStatus::Error);
+  EXPECT_NE(out.error.find("agent 01 exited with signal 6"), std::string::npos) << out.error;
+  ASSERT_TRUE(out.truth.has_value());
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().run_id)).empty());
+  std::ifstream f(d + "/w/processes.yaml");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  EXPECT_NE(ss.str().find("name: agent_01"), std::string::npos);
+  EXPECT_NE(ss.str().find("signal: 6"), std::string::npos);
+  // the tables can still be written for a failed trial
+  EXPECT_FALSE(tables_text(spec, out).empty());
+}
+
+TEST(DdsFailure, HungAgentHitsTheWallClockLimitWithoutOrphans) {
+  std::string d = tmpdir("hang");
+  RunConfig cfg = config(d, 2, "nearest", "{model: ideal}");
+  cfg.testbed.wall_clock_limit_s = 2;
+  cfg.testbed.teardown_grace_s = 0.3;
+  auto scs = load_selected_scenarios(cfg);
+  auto o = opts();
+  o.hang_agent = 0;
+  o.hang_at_event = 3;
+  dds::DdsRunner runner(o);
+  TrialOutcome out = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w");
+  EXPECT_EQ(out.status, TrialStatus::Error);
+  EXPECT_EQ(out.error, "wall-clock limit 2 s reached");
+  EXPECT_LT(runner.last_stats().total_ms, 4000);
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().run_id)).empty());
+}
+
+TEST(DdsFailure, RealtimeClockIsRejectedBeforeAnyProcessStarts) {
+  std::string d = tmpdir("rt");
+  RunConfig cfg = config(d, 2, "nearest", "{model: ideal}");
+  cfg.testbed.clock = "realtime";
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  EXPECT_THROW(runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w"), InputError);
+  EXPECT_FALSE(fs::exists(d + "/w/world.log"));
+}
+
+TEST(DdsFailure, BadInputIsAnErrorBeforeAnyProcess) {
+  std::string d = tmpdir("bad");
+  EXPECT_THROW(config(d, 2, "nosuch", "{model: ideal}"), InputError);
+  EXPECT_THROW(config(d, 2, "acbba", "{model: nosuch}"), InputError);
+  EXPECT_THROW(config(d, 20, "acbba", "{model: ideal}"), InputError);
+}
+
+TEST(DdsRunner, RegisteredAsTransport) {
+  dds::register_dds_runner();
+  auto r = make_runner("dds");
+  EXPECT_EQ(r->transport(), "dds");
+}
