@@ -21,11 +21,13 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(GTest REQUIRED)
 find_package(CycloneDDS REQUIRED)
 
-execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
-                OUTPUT_VARIABLE MRTB_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT MRTB_GIT_COMMIT)
-  set(MRTB_GIT_COMMIT "unknown")
-endif()
+# The git commit recorded with every run is read at build time (not configure time).
+set(MRTB_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
+add_custom_target(mrtb_git_version ALL
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${MRTB_GENERATED_DIR}/mrtb_git.h
+          -P ${CMAKE_SOURCE_DIR}/cmake/git_version.cmake
+  BYPRODUCTS ${MRTB_GENERATED_DIR}/mrtb_git.h
+  COMMENT "Recording the git commit")
 
 set(MRTB_SKIP_MODULES "" CACHE STRING "Optional modules to leave out of a developer build (analysis;dds;campaign)")
 

@@ -4,8 +4,9 @@ list(FILTER MRTB_ORCH_SRC EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(mrtb_orchestrator STATIC ${MRTB_ORCH_SRC})
 target_include_directories(mrtb_orchestrator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_orchestrator PUBLIC mrtb_sim yaml-cpp spdlog::spdlog CLI11::CLI11)
-target_compile_definitions(mrtb_orchestrator PRIVATE MRTB_GIT_COMMIT="${MRTB_GIT_COMMIT}"
-                           MRTB_VERSION="${PROJECT_VERSION}" MRTB_CYCLONEDDS_VERSION="${CycloneDDS_VERSION}"
+target_include_directories(mrtb_orchestrator PRIVATE ${MRTB_GENERATED_DIR})
+add_dependencies(mrtb_orchestrator mrtb_git_version)
+target_compile_definitions(mrtb_orchestrator PRIVATE MRTB_VERSION="${PROJECT_VERSION}" MRTB_CYCLONEDDS_VERSION="${CycloneDDS_VERSION}"
                            MRTB_DEFAULT_SHARED_DIR="${MRTB_SHARED_DIR}")
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/analysis/CMakeLists.txt AND NOT "analysis" IN_LIST MRTB_SKIP_MODULES)

@@ -1,7 +1,15 @@
 #!/usr/bin/env bash
-# Set-up, build, then the main job on its default config. Extra arguments go to `mrtb run`.
+# Set-up, build, then the main job:
+#   1. `mrtb run configs/default.yaml`: the study's mission on the DDS testbed (every robot its own
+#      process), 10 trials, with a summary table of J_sum, J_max, messages sent and dropped;
+#   2. `mrtb campaign configs/campaigns/quick-slice.yaml`: a quick slice of the bundle-length study
+#      (180 runs over DDS);
+#   3. `mrtb analyze runs/quick-slice`: its report, CSVs and figures.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
-BUILD_DIR=${MRTB_BUILD_DIR:-build}
-"$BUILD_DIR/bin/mrtb" run configs/default.yaml "$@"
+BIN=${MRTB_BUILD_DIR:-build}/bin
+"$BIN/mrtb" run configs/default.yaml
+"$BIN/mrtb" campaign configs/campaigns/quick-slice.yaml
+"$BIN/mrtb" analyze runs/quick-slice
+echo "report: runs/quick-slice/analysis/report.md"

@@ -5,9 +5,7 @@
 
 #include "mrtb/orchestrator/channel_yaml.hpp"
 
-#ifndef MRTB_GIT_COMMIT
-#define MRTB_GIT_COMMIT "unknown"
-#endif
+#include "mrtb_git.h"  // MRTB_GIT_COMMIT, written at build time
 #ifndef MRTB_VERSION
 #define MRTB_VERSION "0.0.0"
 #endif
