@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "mrtb/world/csv.hpp"
 #include "mrtb/world/errors.hpp"
 #include "mrtb/world/pyrandom.hpp"
 
@@ -32,29 +33,6 @@ std::string trim(const std::string& s) {
   if (a == std::string::npos) return "";
   size_t b = s.find_last_not_of(" \t\r\n");
   return s.substr(a, b - a + 1);
-}
-
-std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cur;
-  bool quoted = false;
-  for (size_t i = 0; i < line.size(); ++i) {
-    char c = line[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') { cur += '"'; ++i; }
-      else if (c == '"') quoted = false;
-      else cur += c;
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else if (c != '\r') {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
 }
 
 // Python int(): optional sign, digits, surrounding whitespace allowed.
@@ -96,7 +74,7 @@ std::vector<Scenario> parse_scenarios(const std::string& text, const std::string
     ++lineno;
     std::string t = trim(raw);
     if (t.empty() || t[0] == '#') continue;
-    auto fields = split_csv(raw);
+    auto fields = split_csv_line(raw);
     if (header.empty()) {
       header = fields;
       for (auto& h : header) h = trim(h);

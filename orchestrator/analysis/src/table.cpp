@@ -11,6 +11,8 @@
 #include <tuple>
 #include <unordered_map>
 
+#include "mrtb/world/csv.hpp"
+
 namespace mrtb::analysis {
 
 const char* metric_name(int m) {
@@ -24,50 +26,6 @@ const char* metric_name(int m) {
 }
 
 namespace {
-
-// Reads one CSV record (RFC 4180 quoting: "..." with "" for a quote; newlines inside quotes kept).
-// Returns false at end of input. `line` is advanced by the number of physical lines consumed.
-bool read_record(std::istream& in, std::vector<std::string>& fields, std::size_t& line) {
-  fields.clear();
-  std::string cur;
-  bool quoted = false, any = false, was_quoted = false;
-  int ch;
-  while ((ch = in.get()) != EOF) {
-    any = true;
-    const char c = static_cast<char>(ch);
-    if (quoted) {
-      if (c == '"') {
-        if (in.peek() == '"') {
-          in.get();
-          cur.push_back('"');
-        } else {
-          quoted = false;
-        }
-      } else {
-        if (c == '\n') ++line;
-        cur.push_back(c);
-      }
-      continue;
-    }
-    if (c == '"' && (cur.empty() || std::all_of(cur.begin(), cur.end(), [](char x) { return x == ' '; }))) {
-      cur.clear();
-      quoted = was_quoted = true;
-    } else if (c == ',') {
-      fields.push_back(std::move(cur));
-      cur.clear();
-      was_quoted = false;
-    } else if (c == '\n') {
-      ++line;
-      break;
-    } else if (c != '\r') {
-      cur.push_back(c);
-    }
-  }
-  if (!any) return false;
-  (void)was_quoted;
-  fields.push_back(std::move(cur));
-  return true;
-}
 
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t");
@@ -121,7 +79,7 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
 
   std::vector<std::string> fields;
   std::size_t line = 0;
-  if (!read_record(in, fields, line))
+  if (!mrtb::read_csv_record(in, fields, line))
     throw AnalysisInputError(source + ": empty file (no header row)");
   std::unordered_map<std::string, std::size_t> colpos;
   for (std::size_t i = 0; i < fields.size(); ++i) {
@@ -153,7 +111,7 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
 
   while (true) {
     const std::size_t start_line = line + 1;
-    if (!read_record(in, fields, line)) break;
+    if (!mrtb::read_csv_record(in, fields, line)) break;
     if (fields.size() == 1 && trim(fields[0]).empty()) continue;  // blank line
     ++d.stats.rows_total;
     if (fields.size() != ncol)

@@ -1,5 +1,7 @@
 #include "mrtb/campaign/execute.hpp"
 
+#include "mrtb/world/csv.hpp"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -38,13 +40,6 @@ std::string hms(double s) {
   return buf;
 }
 
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char ch : s) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
-  return q + "\"";
-}
-
 // Splits CSV text into records of raw (still quoted) field tokens.
 std::vector<std::vector<std::string>> raw_records(const std::string& text) {
   std::vector<std::vector<std::string>> out;
@@ -71,24 +66,6 @@ std::vector<std::vector<std::string>> raw_records(const std::string& text) {
   return out;
 }
 
-std::vector<std::string> unquoted_fields(const std::string& line) {
-  auto recs = raw_records(line + "\n");
-  std::vector<std::string> out;
-  if (recs.empty()) return out;
-  for (auto& tok : recs[0]) {
-    if (tok.size() >= 2 && tok.front() == '"') {
-      std::string v;
-      for (size_t i = 1; i + 1 < tok.size(); ++i) {
-        v += tok[i];
-        if (tok[i] == '"') ++i;
-      }
-      out.push_back(v);
-    } else {
-      out.push_back(tok);
-    }
-  }
-  return out;
-}
 
 struct QueueItem {
   std::string bytes;
@@ -151,14 +128,14 @@ TableTexts build_tables(const std::vector<FinalRecord>& recs) {
     std::vector<std::string> cols;
     std::vector<std::vector<size_t>> map(order.size());
     for (size_t s = 0; s < order.size(); ++s) {
-      for (auto& col : unquoted_fields(*order[s])) {
+      for (auto& col : split_csv_line(*order[s])) {
         auto it = std::find(cols.begin(), cols.end(), col);
         size_t k = size_t(it - cols.begin());
         if (it == cols.end()) cols.push_back(col);
         map[s].push_back(k);
       }
     }
-    for (size_t k = 0; k < cols.size(); ++k) csv += (k ? "," : "") + csv_field(cols[k]);
+    for (size_t k = 0; k < cols.size(); ++k) csv += (k ? "," : "") + csv_quote(cols[k]);
     csv += '\n';
     for (size_t i = 0; i < recs.size(); ++i) {
       if (sch_of[i] == size_t(-1)) continue;

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "mrtb/world/csv.hpp"
 #include "mrtb/world/errors.hpp"
 #include "mrtb/world/format.hpp"
 
@@ -45,58 +46,28 @@ std::string Table::get(size_t i, const std::string& col) const {
   return rows_[i][size_t(it - columns_.begin())];
 }
 
-namespace {
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
-
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cur;
-  bool quoted = false;
-  for (size_t i = 0; i < line.size(); ++i) {
-    char c = line[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') { cur += '"'; ++i; }
-      else if (c == '"') quoted = false;
-      else cur += c;
-    } else if (c == '"') quoted = true;
-    else if (c == ',') { out.push_back(cur); cur.clear(); }
-    else if (c != '\r') cur += c;
-  }
-  out.push_back(cur);
-  return out;
-}
-}  // namespace
-
 void Table::write_csv(std::ostream& out) const {
-  for (size_t c = 0; c < columns_.size(); ++c) out << (c ? "," : "") << csv_field(columns_[c]);
+  for (size_t c = 0; c < columns_.size(); ++c) out << (c ? "," : "") << csv_quote(columns_[c]);
   out << "\n";
   for (auto& r : rows_) {
-    for (size_t c = 0; c < r.size(); ++c) out << (c ? "," : "") << csv_field(r[c]);
+    for (size_t c = 0; c < r.size(); ++c) out << (c ? "," : "") << csv_quote(r[c]);
     out << "\n";
   }
 }
 
 Table Table::read_csv(const std::string& path) {
-  std::ifstream f(path);
+  std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path + ": cannot open table");
   Table t;
-  std::string line;
-  if (!std::getline(f, line)) throw InputError(path + ": empty table (no header)");
-  t.columns_ = split_csv_line(line);
-  int lineno = 1;
-  while (std::getline(f, line)) {
-    ++lineno;
-    if (line.empty()) continue;
-    auto v = split_csv_line(line);
+  std::size_t line = 0;
+  if (!read_csv_record(f, t.columns_, line)) throw InputError(path + ": empty table (no header)");
+  std::vector<std::string> v;
+  while (read_csv_record(f, v, line)) {
+    if (v.size() == 1 && v[0].empty()) continue;  // blank line
     if (v.size() > t.columns_.size())
-      throw InputError(path + ":" + std::to_string(lineno) + ": more fields than header columns");
+      throw InputError(path + ":" + std::to_string(line) + ": more fields than header columns");
     v.resize(t.columns_.size());
-    t.rows_.push_back(std::move(v));
+    t.rows_.push_back(v);
   }
   return t;
 }
