@@ -347,25 +347,30 @@ bool AcbbaAllocator::decide(RobotState& robot, Cell c, int s, std::optional<int>
   const double tl = time_[i];
   const int r = robot.rid;
 
-  if (w_in && *w_in == s) {
-    if (wl == r) {  // A1
-      if (bid_gt(b_in, bl)) return act_update_rb(robot, c, w_in, b_in, t_in);
-      if (bid_eq(b_in, bl) && id_less(*w_in, wl)) return act_update_rb(robot, c, w_in, b_in, t_in);
-      if (bid_lt(b_in, bl)) return act_update_time_rb(robot, c);
-      return act_leave_rb(robot, c);
-    }
-    if (wl == s) {  // A2
-      if (t_gt(t_in, tl)) return act_update(robot, c, w_in, b_in, t_in);
-      return false;
-    }
-    if (wl < 0) return act_update_rb(robot, c, w_in, b_in, t_in);  // A3
-    // A4: local winner m
+  // Rows shared by two winners: A1 = C1 (the incoming winner against my own claim) and A4 = C5
+  // (the incoming winner against a third party's claim).
+  auto against_my_claim = [&]() {
+    if (bid_gt(b_in, bl) || (bid_eq(b_in, bl) && id_less(*w_in, wl))) return act_update_rb(robot, c, w_in, b_in, t_in);
+    if (bid_lt(b_in, bl)) return act_update_time_rb(robot, c);
+    return act_leave_rb(robot, c);
+  };
+  auto against_third_party = [&]() {
     if (bid_gt(b_in, bl) && t_ge(t_in, tl)) return act_update_rb(robot, c, w_in, b_in, t_in);
     if (bid_lt(b_in, bl) && t_le(t_in, tl)) return act_leave_rb(robot, c);
     if (bid_eq(b_in, bl)) return act_leave_rb(robot, c);
     if (bid_lt(b_in, bl) && t_gt(t_in, tl)) return act_reset_rb(robot, c, w_in, b_in, t_in);
     if (bid_gt(b_in, bl) && t_lt(t_in, tl)) return act_reset_rb(robot, c, w_in, b_in, t_in);
     return act_leave_rb(robot, c);
+  };
+
+  if (w_in && *w_in == s) {
+    if (wl == r) return against_my_claim();  // A1
+    if (wl == s) {  // A2
+      if (t_gt(t_in, tl)) return act_update(robot, c, w_in, b_in, t_in);
+      return false;
+    }
+    if (wl < 0) return act_update_rb(robot, c, w_in, b_in, t_in);  // A3
+    return against_third_party();  // A4: local winner m
   }
 
   if (w_in && *w_in == r) {
@@ -379,12 +384,7 @@ bool AcbbaAllocator::decide(RobotState& robot, Cell c, int s, std::optional<int>
 
   if (w_in) {
     const int m = *w_in;
-    if (wl == r) {  // C1
-      if (bid_gt(b_in, bl)) return act_update_rb(robot, c, w_in, b_in, t_in);
-      if (bid_eq(b_in, bl) && id_less(m, wl)) return act_update_rb(robot, c, w_in, b_in, t_in);
-      if (bid_lt(b_in, bl)) return act_update_time_rb(robot, c);
-      return act_leave_rb(robot, c);
-    }
+    if (wl == r) return against_my_claim();  // C1
     if (wl == s) {  // C2
       if (t_ge(t_in, tl)) return act_update_rb(robot, c, w_in, b_in, t_in);
       if (t_lt(t_in, tl)) return act_reset_rb(robot, c, w_in, b_in, t_in);
@@ -395,13 +395,7 @@ bool AcbbaAllocator::decide(RobotState& robot, Cell c, int s, std::optional<int>
       return false;
     }
     if (wl < 0) return act_update_rb(robot, c, w_in, b_in, t_in);  // C4
-    // C5: local winner n
-    if (bid_gt(b_in, bl) && t_ge(t_in, tl)) return act_update_rb(robot, c, w_in, b_in, t_in);
-    if (bid_lt(b_in, bl) && t_le(t_in, tl)) return act_leave_rb(robot, c);
-    if (bid_eq(b_in, bl)) return act_leave_rb(robot, c);
-    if (bid_lt(b_in, bl) && t_gt(t_in, tl)) return act_reset_rb(robot, c, w_in, b_in, t_in);
-    if (bid_gt(b_in, bl) && t_lt(t_in, tl)) return act_reset_rb(robot, c, w_in, b_in, t_in);
-    return act_leave_rb(robot, c);
+    return against_third_party();  // C5: local winner n
   }
 
   // D: received winner none
