@@ -164,7 +164,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
   {
     auto n = root["testbed"];
     const std::string p = "testbed";
-    ctx.only_keys(n, p, {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "domain_base"});
+    ctx.only_keys(n, p, {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "domain_base",
+                        "reuse_processes"});
     auto& t = c.testbed;
     t.transport = ctx.get<std::string>(n, p, "transport", t.transport);
     if (t.transport != "dds" && t.transport != "inproc")
@@ -180,6 +181,7 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     if (t.realtime_scale <= 0) ctx.fail("testbed.realtime_scale", "must be > 0");
     t.domain_base = ctx.get<int>(n, p, "domain_base", t.domain_base);
     ctx.check_range(t.domain_base, 0, 132, "testbed.domain_base");
+    t.reuse_processes = ctx.get<bool>(n, p, "reuse_processes", t.reuse_processes);
   }
   // output
   if (auto n = root["output"]) {
@@ -288,6 +290,7 @@ std::string dump_run_config(const RunConfig& c) {
   o << YAML::Key << "clock" << YAML::Value << c.testbed.clock;
   o << YAML::Key << "realtime_scale" << YAML::Value << num(c.testbed.realtime_scale);
   o << YAML::Key << "domain_base" << YAML::Value << c.testbed.domain_base;
+  o << YAML::Key << "reuse_processes" << YAML::Value << c.testbed.reuse_processes;
   o << YAML::EndMap;
   o << YAML::Key << "output" << YAML::Value << YAML::BeginMap;
   o << YAML::Key << "dir" << YAML::Value << c.output_dir;

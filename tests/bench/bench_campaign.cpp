@@ -3,7 +3,8 @@
 // B in {1, 2, 3, 5, 8, 12} x {ideal, Bernoulli 0.25}. Wall clock from start to the combined tables and
 // manifest written (journal with group commit included).
 //
-//   mrtb-bench-campaign [--scenarios S] [--dds-scenarios S] [--jobs K] [--no-dds]
+//   mrtb-bench-campaign [--scenarios S] [--dds-scenarios S] [--jobs K] [--no-dds] [--dds-compare]
+// (DDS runs with testbed.reuse_processes: true; --dds-compare also measures one process set per run)
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -29,13 +30,14 @@ namespace fs = std::filesystem;
 using namespace mrtb;
 using namespace mrtb::campaign;
 
-static std::string yaml_for(int scenarios, const std::string& bls) {
+static std::string yaml_for(int scenarios, const std::string& bls, const char* reuse = "true") {
   std::string allocs;
   for (auto& a : allocator_names())
     if (a != "nearest") allocs += (allocs.empty() ? "" : ", ") + a;
   if (allocs.empty()) allocs = "nearest";
   std::ostringstream y;
   y << "campaign: bench\nbase:\n  mission: {grid_size: 19, robots: 4}\n  shell: {blocked_goal_rule: legacy}\n"
+    << "  testbed: {reuse_processes: " << reuse << "}\n"
     << "  caps: {max_events: 20000, max_stagnant_events: 2000}\n  seed: {base: 0, mode: per_trial}\n"
     << "factors:\n  scenario_sets:\n    - {name: t10, file: " << MRTB_SOURCE_DIR
     << "/configs/scenarios/known_visit_10target_300.csv, num_trials: " << scenarios << "}\n"
@@ -68,15 +70,16 @@ static double measure(const Campaign& c, const std::string& transport, int jobs,
 
 int main(int argc, char** argv) {
   int scenarios = 50, dds_scenarios = 5, jobs = int(std::max(1u, std::thread::hardware_concurrency()));
-  bool dds = true;
+  bool dds = true, dds_compare = false;  // --dds-compare: also DDS without process reuse
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--scenarios" && i + 1 < argc) scenarios = std::atoi(argv[++i]);
     else if (a == "--dds-scenarios" && i + 1 < argc) dds_scenarios = std::atoi(argv[++i]);
     else if (a == "--jobs" && i + 1 < argc) jobs = std::atoi(argv[++i]);
     else if (a == "--no-dds") dds = false;
+    else if (a == "--dds-compare") dds_compare = true;
     else {
-      std::cerr << "usage: mrtb-bench-campaign [--scenarios S] [--dds-scenarios S] [--jobs K] [--no-dds]\n";
+      std::cerr << "usage: mrtb-bench-campaign [--scenarios S] [--dds-scenarios S] [--jobs K] [--no-dds] [--dds-compare]\n";
       return 2;
     }
   }
@@ -110,12 +113,15 @@ int main(int argc, char** argv) {
 #ifdef BENCH_HAVE_DDS
   if (dds) {
     mrtb::dds::register_dds_runner();
-    Campaign c = parse_campaign(YAML::Load(yaml_for(dds_scenarios, "[1, 3, 12]")), "bench.yaml", ".");
-    Result r;
-    double s = measure(c, "dds", jobs, r);
-    std::printf("dds:    slice t10[0:%d] x %zu allocators x B {1,3,12} x 2 channels = %zu runs in %.2f s: %.1f runs/s "
-                "(%zu ok, %zu failed)\n",
-                dds_scenarios, c.allocators.size(), c.size(), s, double(c.size()) / s, r.ok, r.failed);
+    for (const char* reuse : {"true", "false"}) {
+      if (std::string(reuse) == "false" && !dds_compare) continue;
+      Campaign c = parse_campaign(YAML::Load(yaml_for(dds_scenarios, "[1, 3, 12]", reuse)), "bench.yaml", ".");
+      Result r;
+      double s = measure(c, "dds", jobs, r);
+      std::printf("dds:    slice t10[0:%d] x %zu allocators x B {1,3,12} x 2 channels = %zu runs in %.2f s: %.1f runs/s "
+                  "(%zu ok, %zu failed; reuse_processes: %s)\n",
+                  dds_scenarios, c.allocators.size(), c.size(), s, double(c.size()) / s, r.ok, r.failed, reuse);
+    }
   }
 #else
   (void)dds;

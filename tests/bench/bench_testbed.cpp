@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -184,6 +185,7 @@ int main(int argc, char** argv) {
                         << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
                         << "channel: {model: bernoulli, p: 0.25}\n";
     RunConfig cfg = load_run_config(cfgp);
+    cfg.testbed.reuse_processes = false;  // this table: one process set per run (spawn .. teardown)
     auto scs = load_selected_scenarios(cfg);
     dds::DdsRunner runner(o);
     std::vector<double> sp, di, mi, te, nm, rt, ev;
@@ -215,6 +217,51 @@ int main(int argc, char** argv) {
                 median(cpu_w), median(cpu_a));
     if (n == 4) rtt4 = median(rt);
   }
+  // Sessions (testbed.reuse_processes: true): consecutive trials on one set of processes.
+  std::printf("\nwith process reuse (one session, %d consecutive trials after the first; medians over the reused trials):\n",
+              runs);
+  std::printf("%-7s %12s %12s %12s %9s %12s %10s %14s\n", "robots", "first_total", "pre_ms", "post_ms", "mission",
+              "event_rtt_us", "runs/s", "overhead/trial");
+  for (int n : {2, 4}) {
+    const std::string cfgp = (base / ("cfgs" + std::to_string(n) + ".yaml")).string();
+    std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << MRTB_SHARED_DIR
+                        << "/data/known_visit_10target_300.csv, num_trials: " << runs + 1 << "}\n"
+                        << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
+                        << "channel: {model: bernoulli, p: 0.25}\n"
+                        << "testbed: {reuse_processes: true}\n";
+    RunConfig cfg = load_run_config(cfgp);
+    auto scs = load_selected_scenarios(cfg);
+    dds::DdsRunner runner(o);
+    std::vector<double> pre, post, mi, rt, ov;
+    double first = 0, wall = 0;
+    int ok = 0;
+    for (int r = 0; r <= runs && r < int(scs.size()); ++r) {
+      TrialSpec spec = make_trial_spec(cfg, scs[size_t(r)]);
+      const auto t0 = std::chrono::steady_clock::now();
+      TrialOutcome out = runner.run(cfg, spec, (base / ("s" + std::to_string(n)) / std::to_string(r)).string());
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      const auto& s = runner.last_stats();
+      if (out.status == TrialStatus::Error) {
+        std::printf("  run %d failed: %s\n", r, out.error.c_str());
+        continue;
+      }
+      if (!s.reused) {
+        first = ms;
+        continue;
+      }
+      wall += ms;
+      ++ok;
+      pre.push_back(s.pre_ms);
+      post.push_back(s.post_ms);
+      mi.push_back(s.mission_ms);
+      rt.push_back(s.event_rtt_us_p50);
+      ov.push_back(s.pre_ms + s.post_ms);
+    }
+    std::printf("%-7d %10.1fms %12.2f %12.2f %9.1f %12.1f %10.1f %12.2fms\n", n, first, median(pre), median(post), median(mi),
+                median(rt), ok ? 1e3 * ok / wall : 0.0, median(ov));
+  }
+  std::printf("(pre = run() called -> the world's time 0; post = mission ended -> run() returns; runs/s = reused trials\n"
+              " back to back on one session, single thread)\n\n");
   auto pp = ping_pong(cpu, 2000);
   const double ppm = median(pp);
   std::printf("raw DDS ping-pong (2 processes, control-plane QoS, %s): median %.1f us over %zu round trips\n",

@@ -99,10 +99,14 @@ void expect_equivalent(int robots, const std::string& alloc, const std::string& 
     std::string why;
     EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << alloc << " trial " << t << ": first difference: " << why;
     EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << alloc << " trial " << t;
-    EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().run_id)).empty());
     for (auto f : {"world.log", "agent_00.log", "processes.yaml", "outcome.yaml", "cyclonedds.xml"})
       EXPECT_TRUE(fs::exists(d + "/trial_" + std::to_string(t) + "/" + f)) << f;
   }
+  // The processes (of the session, or of the last trial without reuse) are gone once the runner ends.
+  const uint64_t sid = runner.last_stats().session_id;
+  ASSERT_NE(sid, 0u);
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
 }
 
 }  // namespace
@@ -134,7 +138,7 @@ TEST(DdsFailure, CrashedAgentFailsTheRunWithoutOrphans) {
   EXPECT_EQ(out.status, TrialStatus::Error);
   EXPECT_NE(out.error.find("agent 01 exited with signal 6"), std::string::npos) << out.error;
   ASSERT_TRUE(out.truth.has_value());
-  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().run_id)).empty());
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().session_id)).empty());
   std::ifstream f(d + "/w/processes.yaml");
   std::stringstream ss;
   ss << f.rdbuf();
@@ -158,7 +162,7 @@ TEST(DdsFailure, HungAgentHitsTheWallClockLimitWithoutOrphans) {
   EXPECT_EQ(out.status, TrialStatus::Error);
   EXPECT_EQ(out.error, "wall-clock limit 2 s reached");
   EXPECT_LT(runner.last_stats().total_ms, 4000);
-  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().run_id)).empty());
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().session_id)).empty());
 }
 
 TEST(DdsFailure, RealtimeClockIsRejectedBeforeAnyProcessStarts) {
@@ -182,4 +186,140 @@ TEST(DdsRunner, RegisteredAsTransport) {
   dds::register_dds_runner();
   auto r = make_runner("dds");
   EXPECT_EQ(r->transport(), "dds");
+}
+
+// ---------------- sessions (testbed.reuse_processes) ----------------
+namespace {
+std::string read_all(const std::string& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+}  // namespace
+
+// Consecutive trials through one session give the in-process tables; a config switch (allocator or
+// channel) starts a new session and leaves no process of the old one behind.
+TEST(DdsSession, ConsecutiveTrialsAndConfigSwitchesEqualInproc) {
+  dds::DdsRunner runner(opts());
+  uint64_t prev_session = 0;
+  int k = 0;
+  for (std::string alloc : {"acbba", "pi", "hipc"}) {
+    if (!has_allocator(alloc)) continue;
+    for (std::string channel : {"{model: ideal}", "{model: bernoulli, p: 0.25}"}) {
+      std::string d = tmpdir("sess-" + alloc + std::to_string(k++));
+      RunConfig cfg = config(d, 4, alloc, channel);
+      ASSERT_TRUE(cfg.testbed.reuse_processes);  // the default
+      auto scs = load_selected_scenarios(cfg);
+      uint64_t sid = 0;
+      for (int t : {0, 1, 2}) {
+        TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
+        TrialOutcome ref = run_trial_inproc(spec);
+        const std::string w = d + "/trial_" + std::to_string(t);
+        TrialOutcome got = runner.run(cfg, spec, w);
+        ASSERT_NE(got.status, TrialStatus::Error) << alloc << " " << channel << " trial " << t << ": " << got.error;
+        std::string why;
+        EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << alloc << " " << channel << " trial " << t << ": " << why;
+        EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << alloc << " " << channel << " trial " << t;
+        const auto& st = runner.last_stats();
+        EXPECT_EQ(st.session_trial, t + 1);
+        EXPECT_EQ(st.reused, t > 0);
+        if (t == 0) {
+          sid = st.session_id;
+          EXPECT_NE(sid, prev_session);
+          if (prev_session) {
+            EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(prev_session)).empty());
+          }
+        } else {
+          EXPECT_EQ(st.session_id, sid);
+        }
+        EXPECT_NE(st.run_id, sid);  // a fresh run id per trial
+        EXPECT_EQ(dds::find_testbed_processes(dds::run_id_hex(sid)).size(), 5u);
+        for (auto f : {"world.log", "agent_00.log", "agent_03.log", "processes.yaml", "outcome.yaml", "cyclonedds.xml"})
+          EXPECT_TRUE(fs::exists(w + "/" + f)) << f;
+        EXPECT_NE(read_all(w + "/world.log").find(dds::run_id_hex(st.run_id)), std::string::npos);
+        EXPECT_NE(read_all(w + "/agent_03.log").find(dds::run_id_hex(st.run_id)), std::string::npos);
+        EXPECT_NE(read_all(w + "/processes.yaml").find("state: alive"), std::string::npos);
+      }
+      prev_session = sid;
+    }
+  }
+  const uint64_t last = runner.session_id();
+  EXPECT_EQ(last, prev_session);
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(last)).empty());
+}
+
+// A crash in the middle of a session fails only that trial (reason recorded), tears the session down,
+// and the next trial succeeds in a fresh session.
+TEST(DdsSession, CrashMidSessionFailsOnlyThatTrial) {
+  std::string d = tmpdir("sess-crash");
+  RunConfig cfg = config(d, 3, "nearest", "{model: ideal}");
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  auto ok_trial = [&](int t, const std::string& w) {
+    TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
+    TrialOutcome got = runner.run(cfg, spec, w);
+    ASSERT_EQ(got.status, run_trial_inproc(spec).status) << got.error;
+    EXPECT_EQ(tables_text(spec, run_trial_inproc(spec)), tables_text(spec, got));
+  };
+  ok_trial(1, d + "/a");
+  ok_trial(2, d + "/b");
+  const uint64_t sid = runner.session_id();
+  ASSERT_NE(sid, 0u);
+  runner.options().crash_agent = 1;
+  runner.options().crash_at_event = 5;
+  TrialSpec spec = make_trial_spec(cfg, scs[0]);
+  TrialOutcome out = runner.run(cfg, spec, d + "/c");
+  EXPECT_EQ(out.status, TrialStatus::Error);
+  EXPECT_NE(out.error.find("agent 01 exited with signal 6"), std::string::npos) << out.error;
+  EXPECT_EQ(runner.last_stats().session_trial, 3);
+  EXPECT_FALSE(runner.has_session());
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+  const std::string py = read_all(d + "/c/processes.yaml");
+  EXPECT_NE(py.find("signal: 6"), std::string::npos) << py;
+  EXPECT_NE(py.find("terminated_by_orchestrator: true"), std::string::npos) << py;
+  EXPECT_NE(read_all(d + "/c/agent_01.log").find("--crash-at-event 5"), std::string::npos);
+  EXPECT_FALSE(tables_text(spec, out).empty());
+  runner.options().crash_agent = -1;
+  ok_trial(0, d + "/d");
+  EXPECT_EQ(runner.last_stats().session_trial, 1);
+  EXPECT_NE(runner.session_id(), sid);
+}
+
+// No process of a session outlives its runner; reuse_processes: false keeps the one-run-per-trial mode.
+TEST(DdsSession, NoOrphansAfterTheRunnerIsDestroyed) {
+  std::string d = tmpdir("sess-orphans");
+  RunConfig cfg = config(d, 2, "acbba", "{model: bernoulli, p: 0.25}");
+  auto scs = load_selected_scenarios(cfg);
+  uint64_t sid = 0;
+  {
+    dds::DdsRunner runner(opts());
+    for (int t : {0, 1}) EXPECT_NE(runner.run(cfg, make_trial_spec(cfg, scs[size_t(t)]), d + "/w" + std::to_string(t)).status, TrialStatus::Error);
+    sid = runner.session_id();
+    EXPECT_EQ(dds::find_testbed_processes(dds::run_id_hex(sid)).size(), 3u);
+  }
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+  RunConfig single = config(d, 2, "acbba", "{model: bernoulli, p: 0.25}", "");
+  single.testbed.reuse_processes = false;
+  dds::DdsRunner runner(opts());
+  TrialSpec spec = make_trial_spec(single, scs[3]);
+  TrialOutcome got = runner.run(single, spec, d + "/single");
+  EXPECT_EQ(tables_text(spec, run_trial_inproc(spec)), tables_text(spec, got));
+  EXPECT_FALSE(runner.has_session());
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().session_id)).empty());
+}
+
+TEST(DdsSession, ReuseProcessesIsParsedStrictly) {
+  std::string d = tmpdir("sess-cfg");
+  EXPECT_FALSE(config(d, 2, "acbba", "{model: ideal}", "").testbed.reuse_processes == false);
+  std::string p = d + "/x.yaml";
+  std::ofstream(p) << "mission: {grid_size: 19, robots: 2, scenario_file: " << scenarios_for(d, 2) << "}\n"
+                   << "testbed: {reuse_processes: false}\n";
+  RunConfig c = load_run_config(p);
+  EXPECT_FALSE(c.testbed.reuse_processes);
+  EXPECT_NE(dump_run_config(c).find("reuse_processes: false"), std::string::npos);
+  std::ofstream(p) << "mission: {grid_size: 19, robots: 2, scenario_file: " << scenarios_for(d, 2) << "}\n"
+                   << "testbed: {reuse_processes: maybe}\n";
+  EXPECT_THROW(load_run_config(p), InputError);
 }

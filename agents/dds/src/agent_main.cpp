@@ -8,6 +8,8 @@
 // (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
+#include <fcntl.h>
+#include <spdlog/sinks/stdout_sinks.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -28,6 +30,8 @@ using namespace mrtb::dds;
 namespace {
 
 struct Cmd {
+  uint64_t run_id = 0;
+  std::string text;
   uint8_t kind = 0;
   int robot = -1;
   long long event = 0;
@@ -43,14 +47,16 @@ struct Fatal : std::runtime_error {
 
 class Agent final : public ShellHost {
  public:
-  Agent(const TrialSpec& spec, int rid, uint64_t run_id, int domain, std::shared_ptr<spdlog::logger> log,
+  // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
+  Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log,
         double sample_timeout_s, double idle_timeout_s)
-      : spec_(spec), rid_(rid), run_id_(run_id), log_(std::move(log)),
-        sample_timeout_ns_(int64_t(sample_timeout_s * 1e9)), idle_timeout_ns_(int64_t(idle_timeout_s * 1e9)) {
+      : robots_(robots), rid_(rid), session_id_(session_id), run_id_(session_id), log_(std::move(log)),
+        sample_timeout_ns_(int64_t(sample_timeout_s * 1e9)), idle_timeout_s_(idle_timeout_s),
+        idle_timeout_ns_(int64_t(idle_timeout_s * 1e9)) {
     t_start_ = mono_ns();
     pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
     t_participant_ = mono_ns();
-    const std::string me = endpoint_tag(run_id_, agent_name(rid_));
+    const std::string me = endpoint_tag(session_id_, agent_name(rid_));
     t_data_ = check(dds_create_topic(pp_, &mrtb_dds_DataMsg_desc, kDataTopic, nullptr, nullptr), "data topic");
     t_cmd_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdTopic, nullptr, nullptr), "cmd topic");
     t_rep_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportTopic, nullptr, nullptr), "report topic");
@@ -74,9 +80,33 @@ class Agent final : public ShellHost {
     rc_cmd_ = check(dds_create_readcondition(r_cmd_, DDS_ANY_STATE), "cmd readcondition");
     check(dds_waitset_attach(ws_data_, rc_data_, 1), "attach");
     check(dds_waitset_attach(ws_cmd_, rc_cmd_, 2), "attach");
+  }
+
+  // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
+  void begin_trial(const TrialSpec& spec, uint64_t run_id) {
+    if (spec.robots != robots_) throw Fatal("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(robots_));
+    if (run_id_ != session_id_) past_runs_.insert(run_id_);
+    spec_ = spec;
+    run_id_ = run_id;
+    shell_.reset();
     shell_ = std::make_unique<RobotShell>(rid_, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(rid_)],
                                           spec.heading, spec.scenario.targets, spec.shell,
                                           make_allocator(spec.allocator), this);
+    held_.clear();
+    to_drop_.clear();
+    actions_.clear();
+    event_ = 0;
+    stopped_ = false;
+    foreign_ = discarded_ = malformed_ = stale_ = 0;
+    idle_timeout_ns_ = int64_t(idle_timeout_s_ * 1e9);
+  }
+
+  // Session mode: trials arrive as BEGIN commands; between trials the agent idles without a deadline
+  // (the orchestrator watches the session; the agent dies with it: PDEATHSIG).
+  void set_session(const RunConfig* cfg, std::string log_name) {
+    session_cfg_ = cfg;
+    log_name_ = std::move(log_name);
+    idle_timeout_ns_ = kForever;
   }
   ~Agent() override {
     if (pp_ > 0) dds_delete(pp_);
@@ -84,9 +114,9 @@ class Agent final : public ShellHost {
 
   // Ready barrier: every endpoint matched with exactly the expected peers (checked by USER_DATA tag).
   void wait_matched(double timeout_s) {
-    std::set<std::string> peers, world{endpoint_tag(run_id_, "world")};
-    for (int j = 0; j < spec_.robots; ++j)
-      if (j != rid_) peers.insert(endpoint_tag(run_id_, agent_name(j)));
+    std::set<std::string> peers, world{endpoint_tag(session_id_, "world")};
+    for (int j = 0; j < robots_; ++j)
+      if (j != rid_) peers.insert(endpoint_tag(session_id_, agent_name(j)));
     if (!dds::wait_matched(pp_, {{w_data_, true, peers}, {r_data_, false, peers}, {r_cmd_, false, world}, {w_rep_, true, world}},
                            timeout_s))
       throw Fatal("ready barrier: peers not matched within " + std::to_string(timeout_s) + " s");
@@ -132,12 +162,27 @@ class Agent final : public ShellHost {
           }
           break;
         }
+        case mrtb_dds_CMD_BEGIN: {
+          if (!session_cfg_) {
+            log_->warn("BEGIN outside a session ignored");
+            break;
+          }
+          redirect_output(c.text + "/" + log_name_ + ".log");
+          begin_trial(trial_spec_from(*session_cfg_, c.text + "/trial.yaml"), c.run_id);
+          crash_at = long(c.event);
+          hang_at = long(c.value);
+          log_->info("trial of run {}: trial {} seed {}", run_id_hex(run_id_), spec_.scenario.trial_id, spec_.seed);
+          report(mrtb_dds_REP_BEGUN, 0);
+          break;
+        }
         case mrtb_dds_CMD_STOP:
           report(mrtb_dds_REP_COUNTERS, c.event);
-          log_->info("stop: {} samples held at the end, {} discarded, {} foreign, {} malformed", held_.size(),
-                     discarded_, foreign_, malformed_);
+          log_->info("stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials",
+                     held_.size(), discarded_, foreign_, malformed_, stale_);
+          log_->flush();
           stopped_ = true;
-          idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
+          if (session_cfg_) idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
+          else idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
           break;
         case mrtb_dds_CMD_QUIT:
           return;
@@ -201,16 +246,16 @@ class Agent final : public ShellHost {
       rep.time_cost_s = r->time_cost_s;
     }
     rep.draw_hi = draw_hi;
-    to_idl(shell_->counters(), rep.counters);
+    if (shell_) to_idl(shell_->counters(), rep.counters);
     rep.foreign_samples = foreign_;
     rep.discarded_samples = discarded_;
     rep.malformed_samples = malformed_;
     rep.t_participant_ns = t_participant_;
     rep.t_matched_ns = t_matched_;
-    std::string alg = kind == mrtb_dds_REP_COUNTERS ? shell_->allocator().name() : std::string();
-    rep.algorithm = alg.data();
-    std::string err = error;
-    rep.error = err.data();
+    static char empty[1] = "";
+    std::string alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
+    rep.algorithm = alg.empty() ? empty : alg.data();
+    rep.error = error.empty() ? empty : const_cast<char*>(error.c_str());
     check(dds_write(w_rep_, &rep), "write report");
     actions_.clear();
   }
@@ -235,12 +280,16 @@ class Agent final : public ShellHost {
       for (dds_return_t i = 0; i < n; ++i) {
         if (!info[i].valid_data) continue;
         const auto& s = *static_cast<const mrtb_dds_Command*>(buf[i]);
-        if (s.run_id != run_id_) {
+        if (s.kind == mrtb_dds_CMD_BEGIN && session_cfg_) pending_run_ = s.run_id;
+        else if (s.run_id != run_id_ && s.run_id != pending_run_) {
+          if (past_runs_.count(s.run_id)) continue;
           if (foreign_++ < 10) log_->warn("command of another run ({}) ignored", run_id_hex(s.run_id));
           continue;
         }
         if (s.robot != rid_ && s.robot != -1) continue;
         Cmd c;
+        c.run_id = s.run_id;
+        if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;
         c.kind = s.kind;
         c.robot = s.robot;
         c.event = s.event;
@@ -257,9 +306,14 @@ class Agent final : public ShellHost {
 
   void on_data(const mrtb_dds_DataMsg& s) {
     if (s.run_id != run_id_) {
+      if (past_runs_.count(s.run_id)) {  // an earlier trial of this session: expected, not an anomaly
+        ++stale_;
+        return;
+      }
       if (foreign_++ < 10) log_->warn("data sample of another run ({}) ignored", run_id_hex(s.run_id));
       return;
     }
+    if (!shell_) return;
     std::string why;
     auto m = from_idl(s, spec_.robots, spec_.grid_side, why);
     if (!m) {
@@ -292,7 +346,7 @@ class Agent final : public ShellHost {
         cmds_.pop_front();
         return c;
       }
-      if (mono_ns() >= deadline) throw Fatal("no command from the world for " + std::to_string(idle_timeout_ns_ / 1000000000) + " s");
+      if (idle_timeout_ns_ < kForever && mono_ns() >= deadline) throw Fatal("no command from the world for " + std::to_string(idle_timeout_ns_ / 1000000000) + " s");
       wait(ws_cmd_, deadline);
     }
   }
@@ -318,11 +372,18 @@ class Agent final : public ShellHost {
     }
   }
 
+  static constexpr int64_t kForever = int64_t(1e18);
   TrialSpec spec_;
+  int robots_;
   int rid_;
-  uint64_t run_id_;
+  uint64_t session_id_, run_id_, pending_run_ = 0;
+  std::unordered_set<uint64_t> past_runs_;
   std::shared_ptr<spdlog::logger> log_;
-  int64_t sample_timeout_ns_, idle_timeout_ns_;
+  int64_t sample_timeout_ns_;
+  double idle_timeout_s_;
+  int64_t idle_timeout_ns_;
+  const RunConfig* session_cfg_ = nullptr;
+  std::string log_name_;
   int64_t t_start_ = 0, t_participant_ = 0, t_matched_ = 0;
   dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0, w_rep_ = 0;
   dds_entity_t ws_cmd_ = 0, ws_data_ = 0, rc_data_ = 0, rc_cmd_ = 0;
@@ -335,7 +396,7 @@ class Agent final : public ShellHost {
   std::vector<mrtb_dds_CellT> scratch_;
   long long event_ = 0;
   bool stopped_ = false;
-  long long foreign_ = 0, discarded_ = 0, malformed_ = 0;
+  long long foreign_ = 0, discarded_ = 0, malformed_ = 0, stale_ = 0;
 };
 
 }  // namespace
@@ -346,8 +407,10 @@ int main(int argc, char** argv) {
   int robot = -1, domain = 0;
   double sample_timeout = 10, idle_timeout = 300, match_timeout = 20;
   long crash_at = -1, hang_at = -1;
+  bool session = false;
   app.add_option("--config", config)->required();
-  app.add_option("--trial", trial)->required();
+  app.add_option("--trial", trial);
+  app.add_flag("--session", session, "session mode: trials come as BEGIN commands from the world");
   app.add_option("--robot", robot)->required();
   app.add_option("--run-id", run_id_s)->required();
   app.add_option("--domain", domain)->required();
@@ -359,7 +422,7 @@ int main(int argc, char** argv) {
   app.add_option("--hang-at-event", hang_at)->group("");
   CLI11_PARSE(app, argc, argv);
 
-  auto log = spdlog::basic_logger_mt("agent", log_path, false);
+  auto log = session ? spdlog::stderr_logger_mt("agent") : spdlog::basic_logger_mt("agent", log_path, false);
   log->set_pattern("%H:%M:%S.%f %l agent_" + std::string(robot < 10 ? "0" : "") + std::to_string(robot) + ": %v");
   log->flush_on(spdlog::level::warn);
   if (const char* lv = std::getenv("MRTB_DDS_LOG_LEVEL")) log->set_level(spdlog::level::from_str(lv));
@@ -368,11 +431,25 @@ int main(int argc, char** argv) {
   log->debug("started");
   try {
     uint64_t run_id = parse_run_id(run_id_s);
-    TrialSpec spec = read_trial_spec(config, trial, nullptr);
-    if (robot < 0 || robot >= spec.robots) throw std::invalid_argument("--robot out of range");
-    log->info("pid {} run {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
-              spec.robots, spec.allocator.name);
-    agent = std::make_unique<Agent>(spec, robot, run_id, domain, log, sample_timeout, idle_timeout);
+    RunConfig session_cfg;
+    if (session) {
+      session_cfg = load_run_config(config);
+      if (robot < 0 || robot >= session_cfg.mission.robots) throw std::invalid_argument("--robot out of range");
+      log->info("pid {} session {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
+                session_cfg.mission.robots, session_cfg.allocator.name);
+      agent = std::make_unique<Agent>(session_cfg.mission.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
+      char nm[32];
+      std::snprintf(nm, sizeof nm, "agent_%02d", robot);
+      agent->set_session(&session_cfg, nm);
+    } else {
+      if (trial.empty()) throw std::invalid_argument("--trial is required without --session");
+      TrialSpec spec = read_trial_spec(config, trial, nullptr);
+      if (robot < 0 || robot >= spec.robots) throw std::invalid_argument("--robot out of range");
+      log->info("pid {} run {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
+                spec.robots, spec.allocator.name);
+      agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
+      agent->begin_trial(spec, run_id);
+    }
     log->debug("participant and endpoints created");
     agent->wait_matched(match_timeout);
     agent->run(crash_at, hang_at);
@@ -383,7 +460,7 @@ int main(int argc, char** argv) {
     std::fflush(nullptr);
     ::_exit(0);
   } catch (const std::exception& e) {
-    if (agent && agent->stopped()) {  // counters delivered; the world's QUIT did not come
+    if (agent && agent->stopped() && !session) {  // counters delivered; the world's QUIT did not come
       log->warn("after stop: {}; exit 0", e.what());
       log->flush();
       ::_exit(0);

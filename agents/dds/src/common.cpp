@@ -1,6 +1,8 @@
 #include "mrtb/dds/common.hpp"
 
+#include <fcntl.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <algorithm>
@@ -367,6 +369,15 @@ std::string cyclone_xml(int domain_id, const std::string& tag, int max_participa
                 "</CycloneDDS>\n",
                 domain_id, max_participants, tag.c_str());
   return b;
+}
+
+void redirect_output(const std::string& path) {
+  std::fflush(nullptr);
+  int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  ::dup2(fd, 1);
+  ::dup2(fd, 2);
+  ::close(fd);
 }
 
 }  // namespace mrtb::dds

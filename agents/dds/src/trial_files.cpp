@@ -41,7 +41,8 @@ std::vector<Cell> read_cells(const YAML::Node& n) {
 }
 }  // namespace
 
-void write_trial_files(const RunConfig& cfg0, const TrialSpec& spec, const std::string& dir) {
+namespace {
+RunConfig trial_run_config(const RunConfig& cfg0, const TrialSpec& spec) {
   RunConfig cfg = cfg0;
   cfg.mission.grid_size = spec.grid_side;
   cfg.mission.robots = spec.robots;
@@ -50,6 +51,21 @@ void write_trial_files(const RunConfig& cfg0, const TrialSpec& spec, const std::
   cfg.shell = spec.shell;
   cfg.scheduler = spec.scheduler;
   cfg.caps = spec.caps;
+  return cfg;
+}
+}  // namespace
+
+std::string session_key(const RunConfig& cfg0, const TrialSpec& spec) {
+  RunConfig cfg = trial_run_config(cfg0, spec);
+  cfg.mission.scenario_file = cfg.mission.scenario_path = "/session-scenario.csv";
+  cfg.mission.first_trial = 0;
+  cfg.mission.num_trials = 1;
+  cfg.source_file.clear();
+  return dump_run_config(cfg);
+}
+
+void write_trial_files(const RunConfig& cfg0, const TrialSpec& spec, const std::string& dir) {
+  RunConfig cfg = trial_run_config(cfg0, spec);
   std::filesystem::create_directories(dir);
   // The processes read a one-row scenario file of this trial only (faster, and independent of the
   // run's scenario file); trial.yaml is the authority for targets, starts and seed.
@@ -80,6 +96,12 @@ void write_trial_files(const RunConfig& cfg0, const TrialSpec& spec, const std::
 
 TrialSpec read_trial_spec(const std::string& config_path, const std::string& trial_path, RunConfig* cfg_out) {
   RunConfig cfg = load_run_config(config_path);
+  TrialSpec spec = trial_spec_from(cfg, trial_path);
+  if (cfg_out) *cfg_out = cfg;
+  return spec;
+}
+
+TrialSpec trial_spec_from(const RunConfig& cfg, const std::string& trial_path) {
   YAML::Node t;
   try {
     t = YAML::LoadFile(trial_path);
@@ -96,7 +118,6 @@ TrialSpec read_trial_spec(const std::string& config_path, const std::string& tri
   spec.heading = Cell{t["heading"][0].as<int>(), t["heading"][1].as<int>()};
   spec.starts = read_cells(t["starts"]);
   if (int(spec.starts.size()) != spec.robots) throw InputError(trial_path + ": one start per robot needed");
-  if (cfg_out) *cfg_out = cfg;
   return spec;
 }
 

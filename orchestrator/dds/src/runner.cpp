@@ -7,6 +7,7 @@
 #include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
@@ -152,7 +153,7 @@ struct Child {
 };
 
 Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
-            const std::vector<std::string>& env, const std::string& log_path, int cpu) {
+            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1) {
   std::vector<char*> argv, envp;
   argv.push_back(const_cast<char*>(exe.c_str()));
   for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -186,6 +187,10 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
     if (nul >= 0) ::dup2(nul, 0);
     ::dup2(logfd, 1);
     ::dup2(logfd, 2);
+    if (ctl_fd >= 0) {  // the session's control socket becomes fd 3
+      if (ctl_fd == 3) ::fcntl(3, F_SETFD, 0);
+      else ::dup2(ctl_fd, 3);
+    }
     ::execve(exe.c_str(), argv.data(), envp.data());
     const char msg[] = "exec failed\n";
     (void)!::write(2, msg, sizeof msg - 1);
@@ -228,8 +233,9 @@ std::string how(const ProcessRecord& r) {
 }
 
 // Waits (poll on pidfds) until a child changes state or `deadline_ns`.
-void wait_any(std::vector<Child>& cs, int64_t deadline_ns) {
+void wait_any(std::vector<Child>& cs, int64_t deadline_ns, int extra_fd = -1) {
   std::vector<pollfd> fds;
+  if (extra_fd >= 0) fds.push_back(pollfd{extra_fd, POLLIN, 0});
   bool no_pidfd = false;
   for (auto& c : cs)
     if (!c.done) {
@@ -274,17 +280,22 @@ void teardown(std::vector<Child>& cs, double grace_s) {
   }
 }
 
-std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu) {
+std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu,
+                           uint64_t session_id = 0, long session_trial = 0) {
   std::ostringstream o;
-  o << "run_id: \"" << run_id_hex(run_id) << "\"\n"
-    << "domain_id: " << domain << "\n"
+  o << "run_id: \"" << run_id_hex(run_id) << "\"\n";
+  if (session_id)
+    o << "session_id: \"" << run_id_hex(session_id) << "\"   # the processes' --run-id\n"
+      << "session_trial: " << session_trial << "   # 1 = the processes were spawned for this trial\n";
+  o << "domain_id: " << domain << "\n"
     << "cpu: " << cpu << "\n"
     << "processes:\n";
   for (auto& c : cs) {
     const auto& r = c.rec;
     o << "  - name: " << r.name << "\n"
       << "    pid: " << r.pid << "\n";
-    if (r.exited) o << "    exit_status: " << r.exit_code << "\n";
+    if (r.alive) o << "    state: alive   # kept for the session's next trial; cpu / rss / wall so far\n";
+    else if (r.exited) o << "    exit_status: " << r.exit_code << "\n";
     else o << "    signal: " << r.signal << " (" << strsignal(r.signal) << ")\n";
     o << "    terminated_by_orchestrator: " << (r.terminated_by_us ? "true" : "false") << "\n"
       << "    peak_rss_kb: " << r.maxrss_kb << "\n";
@@ -356,6 +367,7 @@ DdsRunner::DdsRunner(DdsRunnerOptions o) : opt_(std::move(o)) {
 }
 
 TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) {
+  const int64_t t_call = now_ns();
   if (cfg.testbed.clock != "virtual")
     throw InputError(cfg.source_file + ": key 'testbed.clock': '" + cfg.testbed.clock +
                      "' is not implemented yet for the DDS transport (only 'virtual')");
@@ -368,14 +380,21 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
   write_trial_files(cfg, spec, wd);
   fs::remove(wd + "/outcome.yaml");
   fs::remove(wd + "/timing.yaml");
+  if (cfg.testbed.reuse_processes) return run_in_session(cfg, spec, wd, t_call);
+  end_session();
+  return run_single(cfg, spec, wd);
+}
 
+TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd) {
+  const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   SignalGuard sig;
   DomainLease lease;
   lease.acquire(cfg.testbed.domain_base, 30.0);
   const uint64_t run_id = fresh_run_id();
   const std::string rid = run_id_hex(run_id);
   const int cpu = choose_cpu(opt_.pin, lease.domain);
-  stats_.run_id = run_id;
+  stats_.run_id = stats_.session_id = run_id;
+  stats_.session_trial = 1;
   stats_.domain = lease.domain;
   stats_.cpu = cpu;
   const std::string xml_path = wd + "/cyclonedds.xml";
@@ -485,10 +504,281 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
       stats_.teardown_ms = double(t_reaped - end) / 1e6;
       stats_.events = t["events"].as<long>();
       stats_.event_rtt_us_p50 = t["event_rtt_us_p50"].as<double>();
+      stats_.pre_ms = double(ready - t0) / 1e6;
+      stats_.post_ms = stats_.teardown_ms;
     }
   } catch (...) {
   }
   stats_.total_ms = double(t_reaped - t0) / 1e6;
+  return out;
+}
+
+// ---------------- sessions: one set of processes for consecutive compatible trials ----------------
+
+namespace {
+
+// CPU time (ms) and peak RSS (kB) of a live process so far, from /proc.
+void snapshot(Child& c) {
+  c.rec.alive = !c.done;
+  if (c.done) return;
+  c.rec.wall_ms = double(now_ns() - c.t_spawn) / 1e6;
+  std::ifstream st("/proc/" + std::to_string(c.rec.pid) + "/stat");
+  std::string all((std::istreambuf_iterator<char>(st)), std::istreambuf_iterator<char>());
+  auto rp = all.rfind(')');
+  if (rp != std::string::npos) {
+    std::istringstream in(all.substr(rp + 2));
+    std::string f;
+    unsigned long long ut = 0, stt = 0;
+    for (int i = 3; i <= 15 && (in >> f); ++i) {
+      if (i == 14) ut = std::stoull(f);
+      if (i == 15) stt = std::stoull(f);
+    }
+    c.rec.cpu_ms = double(ut + stt) * 1000.0 / double(::sysconf(_SC_CLK_TCK));
+  }
+  std::ifstream ss("/proc/" + std::to_string(c.rec.pid) + "/status");
+  std::string line;
+  while (std::getline(ss, line))
+    if (line.rfind("VmHWM:", 0) == 0) c.rec.maxrss_kb = std::atol(line.c_str() + 6);
+}
+
+}  // namespace
+
+struct DdsRunner::Session {
+  SignalGuard sig;
+  DomainLease lease;
+  uint64_t id = 0;
+  std::string key;
+  int robots = 0;
+  int cpu = -1;
+  double grace_s = 1.0;
+  std::string xml;
+  std::vector<Child> cs;
+  int ctl = -1;  // our end of the world's control socket
+  std::string rbuf;
+  long trials = 0;
+  bool broken = false;
+
+  ~Session() { kill_all(); }
+
+  bool send_line(const std::string& l) {
+    std::string t = l + "\n";
+    size_t off = 0;
+    while (off < t.size()) {
+      ssize_t n = ::send(ctl, t.data() + off, t.size() - off, MSG_NOSIGNAL);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return false;
+      off += size_t(n);
+    }
+    return true;
+  }
+  // Reads what the socket has (non-blocking); false on EOF / error.
+  bool pump() {
+    for (;;) {
+      char b[1024];
+      ssize_t n = ::recv(ctl, b, sizeof b, MSG_DONTWAIT);
+      if (n > 0) {
+        rbuf.append(b, size_t(n));
+        continue;
+      }
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) return true;
+      return false;
+    }
+  }
+  bool take_line(std::string& l) {
+    auto nl = rbuf.find('\n');
+    if (nl == std::string::npos) return false;
+    l = rbuf.substr(0, nl);
+    rbuf.erase(0, nl + 1);
+    return true;
+  }
+  void close_ctl() {
+    if (ctl >= 0) ::close(ctl);
+    ctl = -1;
+  }
+  // Orderly end: the world sends QUIT to the agents and exits; SIGTERM / SIGKILL whatever is left.
+  void quit() {
+    if (ctl >= 0 && !broken) {
+      send_line("quit");
+      const int64_t deadline = now_ns() + int64_t(std::min(grace_s, 1.0) * 1e9);
+      for (;;) {
+        bool all = true;
+        for (auto& c : cs) all = reap(c, false) && all;
+        if (all || now_ns() >= deadline) break;
+        wait_any(cs, deadline);
+      }
+    }
+    kill_all();
+  }
+  void kill_all() {
+    close_ctl();
+    if (!cs.empty()) teardown(cs, grace_s);
+  }
+};
+
+DdsRunner::~DdsRunner() { end_session(); }
+
+uint64_t DdsRunner::session_id() const { return session_ ? session_->id : 0; }
+
+void DdsRunner::end_session() {
+  if (!session_) return;
+  session_->quit();
+  session_.reset();
+}
+
+TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call) {
+  const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
+  const std::string key = session_key(cfg, spec);
+  if (session_ && (session_->key != key || session_->robots != spec.robots)) end_session();
+  const double limit = cfg.testbed.wall_clock_limit_s;
+  const int64_t deadline = t_call + int64_t(limit * 1e9);
+  std::string failure;
+  const bool fresh = !session_;
+  int64_t t0 = now_ns();
+  try {
+    if (fresh) {
+      auto s = std::make_unique<Session>();
+      s->lease.acquire(cfg.testbed.domain_base, 30.0);
+      s->id = fresh_run_id();
+      s->key = key;
+      s->robots = spec.robots;
+      s->grace_s = cfg.testbed.teardown_grace_s;
+      s->cpu = choose_cpu(opt_.pin, s->lease.domain);
+      const std::string sid = run_id_hex(s->id);
+      s->xml = cyclone_xml(s->lease.domain, "mrtb-" + sid, spec.robots + 3);
+      const std::string xml_path = wd + "/cyclonedds.xml";  // read once, at participant creation
+      write_file_atomic(xml_path, s->xml);
+      std::vector<std::string> env;
+      for (char** e = environ; e && *e; ++e)
+        if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0) env.push_back(*e);
+      env.push_back("CYCLONEDDS_URI=file://" + xml_path);
+      env.push_back("MRTB_RUN_ID=" + sid);
+      int sp[2];
+      if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sp) != 0)
+        throw std::runtime_error(std::string("socketpair: ") + std::strerror(errno));
+      s->ctl = sp[0];
+      const std::string timeout = fmt_s(limit + 10);
+      const std::vector<std::string> common{"--config", wd + "/config.yaml", "--run-id", sid, "--domain",
+                                            std::to_string(s->lease.domain)};
+      std::vector<std::string> wa = common;
+      wa.insert(wa.end(), {"--log", wd + "/world.log", "--session-ctl-fd", "3", "--report-timeout", timeout,
+                           "--match-timeout", timeout});
+      session_ = std::move(s);  // from here on, ~Session tears down whatever was started
+      try {
+        session_->cs.push_back(spawn("world", world_exe, wa, env, wd + "/world.log", session_->cpu, sp[1]));
+      } catch (...) {
+        ::close(sp[1]);
+        throw;
+      }
+      ::close(sp[1]);
+      for (int r = 0; r < spec.robots; ++r) {
+        char name[32];
+        std::snprintf(name, sizeof name, "agent_%02d", r);
+        std::vector<std::string> aa = common;
+        aa.insert(aa.end(), {"--session", "--robot", std::to_string(r), "--log", wd + "/" + name + ".log",
+                             "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
+        session_->cs.push_back(spawn(name, agent_exe, aa, env, wd + "/" + name + ".log", session_->cpu));
+      }
+    } else {
+      write_file_atomic(wd + "/cyclonedds.xml", session_->xml);  // the session's, for the record
+    }
+  } catch (const std::exception& e) {
+    failure = std::string("launch failed: ") + e.what();
+  }
+  Session* S = session_.get();
+  const uint64_t run_id = fresh_run_id();
+  const std::string rid = run_id_hex(run_id);
+  stats_.run_id = run_id;
+  if (S) {
+    stats_.session_id = S->id;
+    stats_.domain = S->lease.domain;
+    stats_.cpu = S->cpu;
+    stats_.session_trial = ++S->trials;
+    stats_.reused = !fresh;
+  }
+  if (failure.empty()) {
+    char line[128];
+    std::snprintf(line, sizeof line, "trial %s %d %ld %d %ld ", rid.c_str(), opt_.crash_agent, opt_.crash_at_event,
+                  opt_.hang_agent, opt_.hang_at_event);
+    if (!S->send_line(line + wd)) failure = "world's control socket closed";
+  }
+  // Watch: "done RID" from the world ends the trial; any process exiting, the socket closing or the
+  // wall-clock limit fails it (and ends the session).
+  while (failure.empty()) {
+    if (!S->pump()) {
+      failure = "world closed its control socket";
+    }
+    std::string l;
+    bool done = false;
+    while (S->take_line(l))
+      if (l == "done " + rid) done = true;
+    if (done) break;
+    for (size_t i = 0; i < S->cs.size() && failure.empty(); ++i) {
+      Child& c = S->cs[i];
+      if (!reap(c, false)) continue;
+      if (i == 0) failure = "world " + how(c.rec) + " (see world.log)";
+      else {
+        char b[32];
+        std::snprintf(b, sizeof b, "agent %02d ", int(i - 1));
+        failure = b + how(c.rec) + " (see " + c.rec.name + ".log)";
+      }
+    }
+    if (!failure.empty()) break;
+    if (failure.empty() && now_ns() >= deadline) {
+      failure = "wall-clock limit " + fmt_s(limit) + " s reached";
+      break;
+    }
+    if (!failure.empty()) break;
+    wait_any(S->cs, deadline, S->ctl);
+  }
+  // A world process that died shows as a closed socket first: name the process that exited instead.
+  if (S && failure.rfind("world closed", 0) == 0) {
+    const int64_t until = now_ns() + 200000000;
+    while (!reap(S->cs[0], false) && now_ns() < until) wait_any(S->cs, until);
+    if (S->cs[0].done) failure = "world " + how(S->cs[0].rec) + " (see world.log)";
+  }
+  TrialOutcome out;
+  if (failure.empty()) {
+    try {
+      out = outcome_from_yaml(read_text(wd + "/outcome.yaml"));
+    } catch (const std::exception& e) {
+      failure = std::string("world reported the trial done but its outcome is unreadable: ") + e.what();
+    }
+  }
+  const bool end = !failure.empty() || out.status == TrialStatus::Error;
+  if (S) {
+    if (end) {
+      S->broken = !failure.empty();
+      S->quit();  // a failed trial: teardown (SIGTERM / SIGKILL); an Error outcome: orderly
+    }
+    for (auto& c : S->cs) {
+      snapshot(c);
+      stats_.procs.push_back(c.rec);
+    }
+    write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials));
+    if (end) session_.reset();
+  }
+  if (!failure.empty()) out = failed_outcome(spec, failure);
+  const int64_t t_ret = now_ns();
+  try {
+    if (fs::exists(wd + "/timing.yaml")) {
+      YAML::Node t = YAML::LoadFile(wd + "/timing.yaml");
+      const int64_t ready = t["t_ready_ns"].as<int64_t>(), end_ns = t["t_end_ns"].as<int64_t>();
+      if (fresh) {
+        int64_t last_pp = t["t_participant_ns"].as<int64_t>();
+        for (auto v : t["agent_t_participant_ns"]) last_pp = std::max(last_pp, v.as<int64_t>());
+        stats_.spawn_ms = double(last_pp - t0) / 1e6;
+        stats_.discovery_ms = double(ready - last_pp) / 1e6;
+      }
+      stats_.mission_ms = double(end_ns - ready) / 1e6;
+      stats_.teardown_ms = stats_.post_ms = double(t_ret - end_ns) / 1e6;
+      stats_.pre_ms = double(ready - t_call) / 1e6;
+      stats_.events = t["events"].as<long>();
+      stats_.event_rtt_us_p50 = t["event_rtt_us_p50"].as<double>();
+    }
+  } catch (...) {
+  }
+  stats_.total_ms = double(t_ret - t_call) / 1e6;
   return out;
 }
 

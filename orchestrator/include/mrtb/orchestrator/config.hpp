@@ -40,6 +40,7 @@ struct TestbedConfig {
   std::string clock = "virtual";       // virtual | realtime
   double realtime_scale = 1.0;         // realtime: wall seconds per simulated second
   int domain_base = 0;                 // DDS domain ids are taken from [domain_base, domain_base + 100)
+  bool reuse_processes = true;         // DDS: consecutive compatible trials share one set of processes
 };
 
 struct RunConfig {

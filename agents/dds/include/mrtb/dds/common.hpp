@@ -76,4 +76,8 @@ ShellCounters from_idl(const mrtb_dds_CountersT& c);
 // the fast settings of the machine note). `max_participants` bounds ParticipantIndex auto.
 std::string cyclone_xml(int domain_id, const std::string& discovery_tag, int max_participants);
 
+// Per-trial logs in session mode: the logger writes to stderr, and stdout / stderr are re-pointed at
+// the trial's log file (so a crash message also lands in the trial's folder).
+void redirect_output(const std::string& path);
+
 }  // namespace mrtb::dds

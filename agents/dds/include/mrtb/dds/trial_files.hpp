@@ -14,6 +14,13 @@ void write_trial_files(const RunConfig& cfg, const TrialSpec& spec, const std::s
 // Reads them back (throws InputError / std::runtime_error). `cfg_out` may be null.
 TrialSpec read_trial_spec(const std::string& config_path, const std::string& trial_path, RunConfig* cfg_out);
 
+// The trial of `trial_path` under an already loaded config (a session's processes load the config once;
+// read_trial_spec = load_run_config + this).
+TrialSpec trial_spec_from(const RunConfig& cfg, const std::string& trial_path);
+// What must be equal for two trials to share a session: the resolved config with the spec's sections
+// written back, minus the scenario file / trial selection (the per-trial part lives in trial.yaml).
+std::string session_key(const RunConfig& cfg, const TrialSpec& spec);
+
 // Exact text form of a double (hex float, "%a"), and its parse.
 std::string hexd(double v);
 double parse_hexd(const std::string& s);

@@ -5,6 +5,7 @@
 #include <sys/types.h>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,7 @@ struct ProcessRecord {
   int exit_code = -1;
   int signal = 0;             // terminating signal, if any
   bool terminated_by_us = false;
+  bool alive = false;         // still running (a session process after a trial it served); cpu / rss so far
   long maxrss_kb = 0;         // wait4 rusage ru_maxrss (peak RSS)
   double cpu_ms = 0;          // user + system CPU time
   double wall_ms = 0;
@@ -36,29 +38,50 @@ struct ProcessRecord {
 
 // Wall-clock figures of the last run (ms), from the processes' CLOCK_MONOTONIC stamps.
 struct DdsRunStats {
-  uint64_t run_id = 0;
+  uint64_t run_id = 0;        // the trial's (fresh per trial)
+  uint64_t session_id = 0;    // the processes' (their --run-id; == run_id without reuse)
+  long session_trial = 0;     // 1 = the session's first trial (processes spawned for it)
+  bool reused = false;        // the trial ran on processes an earlier trial started
+  double pre_ms = 0;          // run() called -> the world's time 0 (START about to go out)
+  double post_ms = 0;         // mission ended -> run() returns (counters, outcome written and read, [teardown])
   int domain = -1;
   int cpu = -1;
   double spawn_ms = 0;        // first fork -> last participant created
   double discovery_ms = 0;    // last participant created -> every endpoint matched, every agent ready
   double mission_ms = 0;      // ready -> mission ended (start broadcasts + every event)
-  double teardown_ms = 0;     // mission ended -> counters collected, outcome written, every process reaped
+  double teardown_ms = 0;     // mission ended -> counters collected, outcome written, every process reaped (reuse: run() returns)
   double total_ms = 0;
   long events = 0;
   double event_rtt_us_p50 = 0;  // wake written -> step report received, as the world measured it
   std::vector<ProcessRecord> procs;
 };
 
+// With testbed.reuse_processes, the runner keeps its processes (a "session": one world and N agents on
+// one domain) between run() calls whose session_key() is equal and hands them the next trial; the
+// session ends when the runner is destroyed, at an incompatible config, after any failed trial (its
+// processes are torn down; the next run starts a fresh session) and when end_session() is called.
 class DdsRunner final : public TrialRunner {
  public:
   explicit DdsRunner(DdsRunnerOptions o = {});
+  ~DdsRunner() override;
+  DdsRunner(const DdsRunner&) = delete;
+  DdsRunner& operator=(const DdsRunner&) = delete;
   std::string transport() const override { return "dds"; }
   TrialOutcome run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) override;
   const DdsRunStats& last_stats() const { return stats_; }
+  DdsRunnerOptions& options() { return opt_; }  // test hooks apply from the next run() (also in a session)
+  bool has_session() const { return session_ != nullptr; }
+  uint64_t session_id() const;   // 0 without a live session
+  void end_session();            // orderly: the world quits the agents; SIGTERM / SIGKILL after the grace
+
+  struct Session;
 
  private:
+  TrialOutcome run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd);
+  TrialOutcome run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call);
   DdsRunnerOptions opt_;
   DdsRunStats stats_;
+  std::unique_ptr<Session> session_;
 };
 
 void register_dds_runner();
