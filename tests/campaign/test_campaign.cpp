@@ -613,3 +613,24 @@ TEST(CampaignDds, AgentCrashIsRecordedAndRetried) {
   EXPECT_FALSE(fs::exists(d / ("out/work/1-a2")));  // a successful attempt's are removed
 }
 #endif
+
+// Operational testbed settings may change between a campaign and its resumption; what changes results
+// may not.
+TEST(CampaignMatrix, FingerprintIgnoresOperationalSettingsOnly) {
+  const std::string dir = std::string(MRTB_SOURCE_DIR) + "/configs/campaigns/";
+  YAML::Node root = YAML::LoadFile(dir + "ci-small.yaml");
+  const std::string fp = parse_campaign(root, "ci-small.yaml", dir).fingerprint;
+  YAML::Node ops = YAML::Clone(root);
+  ops["base"]["testbed"]["wall_clock_limit_s"] = 33;
+  ops["base"]["testbed"]["reuse_processes"] = false;
+  ops["base"]["testbed"]["teardown_grace_s"] = 1;
+  ops["jobs"] = 1;
+  ops["transport"] = "inproc";
+  EXPECT_EQ(parse_campaign(ops, "ci-small.yaml", dir).fingerprint, fp);
+  YAML::Node caps = YAML::Clone(root);
+  caps["base"]["caps"]["max_events"] = 1234;
+  EXPECT_NE(parse_campaign(caps, "ci-small.yaml", dir).fingerprint, fp);
+  YAML::Node clock = YAML::Clone(root);
+  clock["base"]["timing"]["turn_quarter_s"] = 0.31;
+  EXPECT_NE(parse_campaign(clock, "ci-small.yaml", dir).fingerprint, fp);
+}

@@ -300,7 +300,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   }
   if (c.seeds.empty()) c.seeds.push_back(c.sets.front().cfg.seed.base);
 
-  // Resolved definition and fingerprint (transport, jobs, retries and output folder do not change results
+  // Resolved definition and fingerprint (transport, jobs, retries, output folder and the testbed's
+  // operational settings do not change results
   // and are left out of the fingerprint; absolute paths are left out so shards on other machines match).
   {
     YAML::Emitter o;
@@ -321,7 +322,13 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
       o << YAML::Key << "scenarios_hash" << YAML::Value << hex16(h);
       YAML::Node cfg = YAML::Load(dump_run_config(s.cfg));
       cfg["mission"]["scenario_file"] = s.source;
-      cfg["testbed"].remove("transport");
+      // Of the testbed section only the clock can change results; limits, grace, domains and process
+      // reuse are operational and may differ between a campaign and its resumption.
+      {
+        YAML::Node tb;
+        tb["clock"] = cfg["testbed"]["clock"];
+        cfg["testbed"] = tb;
+      }
       cfg.remove("output");
       cfg.remove("allocator");
       cfg.remove("channel");
