@@ -505,7 +505,7 @@ TEST(AnalysisEndToEnd, WritesOutputsAtomicallyAndDeterministically) {
 }
 
 TEST(AnalysisEndToEnd, DrawsFiguresWithGnuplot) {
-  if (access("/usr/bin/gnuplot", X_OK) != 0) GTEST_SKIP() << "no /usr/bin/gnuplot";
+  ASSERT_EQ(access("/usr/bin/gnuplot", X_OK), 0) << "no /usr/bin/gnuplot (scripts/install-deps.sh installs gnuplot-nox)";
   TempDir tmp;
   {
     std::ofstream f(tmp.path / "system_performance.csv");
@@ -559,7 +559,7 @@ TEST(AnalysisCli, ParsesOptionsAndThrowsOnBadInput) {
 
 TEST(AnalysisOracle, StoredStudyRowsGiveTheStudyMeansAndReferences) {
   const fs::path src = fs::path(MRTB_SHARED_DIR) / "data" / "reference_horizon_trials.csv";
-  if (!fs::exists(src)) GTEST_SKIP() << "no " << src;
+  ASSERT_TRUE(fs::exists(src)) << "no " << src;
   // Convert the reference runner's table (comm_model column, no scenario_set) to system_performance.
   std::ifstream in(src);
   std::string line;

@@ -210,7 +210,7 @@ TEST(CampaignMatrix, ExpansionOrderAndStableIds) {
 
 TEST(CampaignMatrix, ShippedCampaignFilesLoad) {
   const std::string dir = std::string(MRTB_SOURCE_DIR) + "/configs/campaigns/";
-  if (allocator_names().size() < 4) GTEST_SKIP() << "ACBBA/PI/HIPC not all built yet";
+  ASSERT_EQ(allocator_names().size(), 4u) << "ACBBA, PI, HIPC and the baseline are all built";
   Campaign study = load_campaign(dir + "bundle-length-study.yaml");
   EXPECT_EQ(study.size(), 10800u + 1800u);
   EXPECT_EQ(study.runs[0].id, "t10/acbba/B1/ideal/s0/trial0000");
@@ -477,7 +477,7 @@ TEST(CampaignShards, ThreeShardsMergeToTheUnshardedTables) {
 
 // SIGKILL the tool mid-campaign, restart it: every run exactly once, same tables as uninterrupted.
 TEST(CampaignKill, SigkillMidwayThenResume) {
-  if (!fs::exists(mrtb_bin())) GTEST_SKIP() << "build the mrtb tool first";
+  ASSERT_TRUE(fs::exists(mrtb_bin())) << "build the mrtb tool first";
   TempDir d;
   const std::string y = campaign_yaml(150);
   write(d / "c.yaml", y);
@@ -523,7 +523,7 @@ TEST(CampaignKill, SigkillMidwayThenResume) {
 
 // SIGINT: stops cleanly (non-zero exit, journal synced), a restart resumes.
 TEST(CampaignKill, SigintStopsCleanlyAndResumes) {
-  if (!fs::exists(mrtb_bin())) GTEST_SKIP() << "build the mrtb tool first";
+  ASSERT_TRUE(fs::exists(mrtb_bin())) << "build the mrtb tool first";
   TempDir d;
   write(d / "c.yaml", campaign_yaml(150));
   Campaign c = load_campaign(d / "c.yaml");
@@ -537,7 +537,7 @@ TEST(CampaignKill, SigintStopsCleanlyAndResumes) {
     int st;
     if (::waitpid(pid, &st, WNOHANG) == pid) { exited = true; break; }
   }
-  if (exited) GTEST_SKIP() << "finished before the signal";
+  ASSERT_FALSE(exited) << "the campaign finished before the signal could be sent";
   ::kill(pid, SIGINT);
   EXPECT_EQ(wait_exit(pid), 130) << read(d / "log.txt");
   EXPECT_NE(read(d / "log.txt").find("resume"), std::string::npos) << read(d / "log.txt");
@@ -556,7 +556,7 @@ TEST(CampaignKill, SigintStopsCleanlyAndResumes) {
 // Over DDS: an agent process really crashes (the DDS runner's hidden crash flag) on the first attempt
 // of one run; the campaign records it, retries, and ends with the in-process results.
 TEST(CampaignDds, AgentCrashIsRecordedAndRetried) {
-  if (!fs::exists(std::string(MRTB_BIN_DIR) + "/mrtb-agent")) GTEST_SKIP() << "build mrtb-world / mrtb-agent first";
+  ASSERT_TRUE(fs::exists(std::string(MRTB_BIN_DIR) + "/mrtb-agent")) << "build mrtb-world / mrtb-agent first";
   TempDir d;
   std::string y = campaign_yaml(2, "", "[3]");
   y.replace(y.find("  allocators: " + alloc_list()), ("  allocators: " + alloc_list()).size(), "  allocators: " + alloc_list(1));

@@ -86,7 +86,7 @@ dds::DdsRunnerOptions opts() {
 }
 
 void expect_equivalent(int robots, const std::string& alloc, const std::string& channel, std::vector<int> trials) {
-  if (!has_allocator(alloc)) GTEST_SKIP() << alloc << " not in this build";
+  ASSERT_TRUE(has_allocator(alloc)) << alloc << " not in this build";
   std::string d = tmpdir(alloc + std::to_string(robots) + (channel.find("bern") != std::string::npos ? "b" : "i"));
   RunConfig cfg = config(d, robots, alloc, channel);
   auto scs = load_selected_scenarios(cfg);
@@ -322,4 +322,32 @@ TEST(DdsSession, ReuseProcessesIsParsedStrictly) {
   std::ofstream(p) << "mission: {grid_size: 19, robots: 2, scenario_file: " << scenarios_for(d, 2) << "}\n"
                    << "testbed: {reuse_processes: maybe}\n";
   EXPECT_THROW(load_run_config(p), InputError);
+}
+
+// Every shipped loss model runs end to end from its YAML over DDS, with the in-process runner's outcome
+// (issue 5: "a whole run under each model completes over DDS").
+TEST(DdsLossModels, EveryShippedLossConfigRunsOverDdsLikeInproc) {
+  const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "configs/loss";
+  int files = 0;
+  dds::DdsRunner runner(opts());
+  for (auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() != ".yaml") continue;
+    ++files;
+    RunConfig cfg = load_run_config(e.path().string());
+    auto scs = load_selected_scenarios(cfg);
+    ASSERT_FALSE(scs.empty()) << e.path();
+    TrialSpec spec = make_trial_spec(cfg, scs[0]);
+    TrialOutcome ref = run_trial_inproc(spec);
+    ASSERT_EQ(ref.status, TrialStatus::Completed) << e.path() << ": " << ref.error;
+    std::string d = tmpdir("loss-" + e.path().stem().string());
+    TrialOutcome got = runner.run(cfg, spec, d + "/w");
+    ASSERT_EQ(got.status, TrialStatus::Completed) << e.path() << ": " << got.error;
+    std::string why;
+    EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << e.path() << ": first difference: " << why;
+    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << e.path();
+  }
+  EXPECT_GE(files, 9);
+  const uint64_t sid = runner.last_stats().session_id;
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
 }
