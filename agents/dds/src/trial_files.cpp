@@ -28,18 +28,17 @@ double parse_hexd(const std::string& s) {
   return v;
 }
 
-namespace {
 void emit_cells(YAML::Emitter& o, const std::vector<Cell>& v) {
   o << YAML::Flow << YAML::BeginSeq;
   for (auto c : v) o << YAML::Flow << YAML::BeginSeq << c.x << c.y << YAML::EndSeq;
   o << YAML::EndSeq;
 }
+
 std::vector<Cell> read_cells(const YAML::Node& n) {
   std::vector<Cell> v;
   for (auto e : n) v.push_back(Cell{e[0].as<int>(), e[1].as<int>()});
   return v;
 }
-}  // namespace
 
 namespace {
 RunConfig trial_run_config(const RunConfig& cfg0, const TrialSpec& spec) {

@@ -15,16 +15,6 @@ TrialStatus status_from(const std::string& s) {
     if (s == status_name(st)) return st;
   throw std::runtime_error("outcome: unknown status '" + s + "'");
 }
-void cells(YAML::Emitter& o, const std::vector<Cell>& v) {
-  o << YAML::Flow << YAML::BeginSeq;
-  for (auto c : v) o << YAML::Flow << YAML::BeginSeq << c.x << c.y << YAML::EndSeq;
-  o << YAML::EndSeq;
-}
-std::vector<Cell> read_cells(const YAML::Node& n) {
-  std::vector<Cell> v;
-  for (auto e : n) v.push_back(Cell{e[0].as<int>(), e[1].as<int>()});
-  return v;
-}
 void longs(YAML::Emitter& o, const char* k, const std::vector<long>& v) {
   o << YAML::Key << k << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (long x : v) o << x;
@@ -85,9 +75,9 @@ std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {
   e << YAML::Key << "present" << YAML::Value << o.truth.has_value();
   e << YAML::Key << "grid_side" << YAML::Value << log.grid_side;
   e << YAML::Key << "starts" << YAML::Value;
-  cells(e, log.starts);
+  emit_cells(e, log.starts);
   e << YAML::Key << "targets" << YAML::Value;
-  cells(e, log.targets);
+  emit_cells(e, log.targets);
   e << YAML::Key << "moves" << YAML::Value << YAML::BeginSeq;
   for (auto& m : log.moves)
     e << YAML::Flow << YAML::BeginSeq << m.rid << m.cell.x << m.cell.y << hexd(m.t) << YAML::EndSeq;

@@ -2,6 +2,8 @@
 // The files a trial's processes are started with: the resolved config (dump_run_config of the run's
 // config with the trial spec's sections written back) and a trial file (trial id, seed, grid, starts,
 // heading, targets). Both runners therefore build the same TrialSpec.
+#include <yaml-cpp/yaml.h>
+
 #include <string>
 
 #include "mrtb/orchestrator/config.hpp"
@@ -24,5 +26,9 @@ std::string session_key(const RunConfig& cfg, const TrialSpec& spec);
 // Exact text form of a double (hex float, "%a"), and its parse.
 std::string hexd(double v);
 double parse_hexd(const std::string& s);
+
+// Cell lists as YAML flow sequences of [x, y] (trial files and outcome files).
+void emit_cells(YAML::Emitter& o, const std::vector<Cell>& v);
+std::vector<Cell> read_cells(const YAML::Node& n);
 
 }  // namespace mrtb::dds
