@@ -1,6 +1,9 @@
 #include "mrtb/orchestrator/run_folder.hpp"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <ctime>
 #include <filesystem>
@@ -29,7 +32,17 @@ RunFolder::RunFolder(std::string final_dir) : final_(std::move(final_dir)) {
   if (p.filename().empty()) p = p.parent_path();
   final_ = p.string();
   fs::create_directories(p.parent_path());
-  tmp_ = (p.parent_path() / ("." + p.filename().string() + ".tmp-" + std::to_string(::getpid()))).string();
+  const std::string prefix = "." + p.filename().string() + ".tmp-";
+  // Staging folders left by an earlier run of this folder that was killed (its pid is gone) are removed.
+  std::error_code ec;
+  for (auto& e : fs::directory_iterator(p.parent_path(), ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind(prefix, 0) != 0) continue;
+    const std::string pid = n.substr(prefix.size());
+    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    if (::kill(pid_t(std::stol(pid)), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), ec);
+  }
+  tmp_ = (p.parent_path() / (prefix + std::to_string(::getpid()))).string();
   fs::remove_all(tmp_);
   fs::create_directories(tmp_);
 }

@@ -158,3 +158,17 @@ TEST(RunCommand, InprocRunWritesTheRunFolder) {
   EXPECT_EQ(c.allocator.name, "nearest");
   EXPECT_EQ(c.testbed.transport, "inproc");
 }
+
+TEST(RunFolder, StagingFolderOfAKilledRunIsRemovedByTheNextRun) {
+  TempDir d;
+  const fs::path stale = d.p / ".out.tmp-999999999";  // no such pid
+  fs::create_directories(stale / "trials");
+  const fs::path live = d.p / (".out.tmp-" + std::to_string(::getppid()));  // a live process's
+  fs::create_directories(live);
+  std::string out = (d.p / "out").string();
+  std::string cfg = d.write("ok.yaml", kBase + "output:\n  dir: " + out + "\n");
+  ASSERT_EQ(std::system((std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --transport inproc --quiet >/dev/null").c_str()), 0);
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_TRUE(fs::exists(live));  // another live run's staging folder is left alone
+  EXPECT_TRUE(fs::exists(fs::path(out) / "system_performance.csv"));
+}
