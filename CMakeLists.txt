@@ -29,8 +29,6 @@ add_custom_target(mrtb_git_version ALL
   BYPRODUCTS ${MRTB_GENERATED_DIR}/mrtb_git.h
   COMMENT "Recording the git commit")
 
-set(MRTB_SKIP_MODULES "" CACHE STRING "Optional modules to leave out of a developer build (analysis;dds;campaign)")
-
 enable_testing()
 
 add_subdirectory(world)

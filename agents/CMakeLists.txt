@@ -5,6 +5,4 @@ target_include_directories(mrtb_agents PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 target_link_libraries(mrtb_agents PUBLIC mrtb_world)
 
 # DDS adapter and process (the only place here that includes DDS headers).
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dds/CMakeLists.txt)
-  add_subdirectory(dds)
-endif()
+add_subdirectory(dds)

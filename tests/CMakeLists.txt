@@ -16,24 +16,13 @@ function(mrtb_test_folder folder)
 endfunction()
 
 add_library(mrtb_all INTERFACE)
-target_link_libraries(mrtb_all INTERFACE mrtb_orchestrator)
-if(TARGET mrtb_analysis)
-  target_link_libraries(mrtb_all INTERFACE mrtb_analysis)
-endif()
-if(TARGET mrtb_dds_orchestrator)
-  target_link_libraries(mrtb_all INTERFACE mrtb_dds_orchestrator)
-endif()
-if(TARGET mrtb_campaign)
-  target_link_libraries(mrtb_all INTERFACE mrtb_campaign)
-endif()
+target_link_libraries(mrtb_all INTERFACE mrtb_orchestrator mrtb_analysis mrtb_dds_orchestrator mrtb_campaign)
 
 foreach(folder world agents acbba pi hipc netem orchestrator analysis campaign)
   mrtb_test_folder(${folder})
 endforeach()
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
-  add_subdirectory(integration)
-endif()
+add_subdirectory(integration)
 
 # Benchmarks: programs that print figures (never run as tests).
 file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)

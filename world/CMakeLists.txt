@@ -10,6 +10,4 @@ target_include_directories(mrtb_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sim/inclu
 target_link_libraries(mrtb_sim PUBLIC mrtb_agents mrtb_netem mrtb_world)
 
 # DDS adapter and process (the only place here that includes DDS headers).
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dds/CMakeLists.txt)
-  add_subdirectory(dds)
-endif()
+add_subdirectory(dds)

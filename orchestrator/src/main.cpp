@@ -6,15 +6,9 @@
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/world/errors.hpp"
-#ifdef MRTB_HAVE_ANALYSIS
 #include "mrtb/analysis/cli.hpp"
-#endif
-#ifdef MRTB_HAVE_DDS
 #include "mrtb/dds/cli.hpp"
-#endif
-#ifdef MRTB_HAVE_CAMPAIGN
 #include "mrtb/campaign/cli.hpp"
-#endif
 
 int main(int argc, char** argv) {
   CLI::App app{"mrtb: a DDS multi-robot task-allocation testbed (version " + mrtb::mrtb_version() + ", " +
@@ -24,15 +18,9 @@ int main(int argc, char** argv) {
   mrtb::cli::add_run_command(app);
   mrtb::cli::add_scenarios_command(app);
   mrtb::cli::add_oracle_command(app);
-#ifdef MRTB_HAVE_ANALYSIS
   mrtb::analysis::add_analyze_command(app);
-#endif
-#ifdef MRTB_HAVE_DDS
   mrtb::dds::add_dds_commands(app);
-#endif
-#ifdef MRTB_HAVE_CAMPAIGN
   mrtb::campaign::add_campaign_commands(app);
-#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -41,14 +29,7 @@ int main(int argc, char** argv) {
   } catch (const mrtb::InputError& e) {
     std::cerr << "mrtb: error: " << e.what() << "\n";
     return 2;
-  }
-#ifdef MRTB_HAVE_ANALYSIS
-  catch (const mrtb::analysis::AnalysisInputError& e) {
-    std::cerr << "mrtb analyze: error: " << e.what() << "\n";
-    return 2;
-  }
-#endif
-  catch (const std::exception& e) {
+  } catch (const std::exception& e) {
     std::cerr << "mrtb: error: " << e.what() << "\n";
     return 1;
   }

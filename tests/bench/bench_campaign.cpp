@@ -21,10 +21,7 @@
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/orchestrator/runner.hpp"
-#if __has_include("mrtb/dds/runner.hpp")
 #include "mrtb/dds/runner.hpp"
-#define BENCH_HAVE_DDS 1
-#endif
 
 namespace fs = std::filesystem;
 using namespace mrtb;
@@ -110,7 +107,6 @@ int main(int argc, char** argv) {
                 1e3 * (camp_cpu / double(c.size()) - raw_cpu / double(n)), jobs,
                 double(jobs) * double(c.size()) / camp_cpu);
   }
-#ifdef BENCH_HAVE_DDS
   if (dds) {
     mrtb::dds::register_dds_runner();
     for (const char* reuse : {"true", "false"}) {
@@ -123,10 +119,5 @@ int main(int argc, char** argv) {
                   dds_scenarios, c.allocators.size(), c.size(), s, double(c.size()) / s, r.ok, r.failed, reuse);
     }
   }
-#else
-  (void)dds;
-  (void)dds_scenarios;
-  std::printf("dds:    not available in this build\n");
-#endif
   return 0;
 }

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "mrtb/agents/allocator.hpp"
+#include "mrtb/dds/runner.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
@@ -551,8 +552,6 @@ TEST(CampaignKill, SigintStopsCleanlyAndResumes) {
   EXPECT_EQ(r.done_before + r.ran, c.size());
 }
 
-#if __has_include("mrtb/dds/runner.hpp")
-#include "mrtb/dds/runner.hpp"
 // Over DDS: an agent process really crashes (the DDS runner's hidden crash flag) on the first attempt
 // of one run; the campaign records it, retries, and ends with the in-process results.
 TEST(CampaignDds, AgentCrashIsRecordedAndRetried) {
@@ -612,7 +611,6 @@ TEST(CampaignDds, AgentCrashIsRecordedAndRetried) {
   EXPECT_TRUE(fs::exists(d / ("out/work/1-a1")));   // the failed attempt's process logs are kept
   EXPECT_FALSE(fs::exists(d / ("out/work/1-a2")));  // a successful attempt's are removed
 }
-#endif
 
 // Operational testbed settings may change between a campaign and its resumption; what changes results
 // may not.

@@ -1,12 +1,8 @@
 # DDS testbed tests. test_dds_unit: serialisation / conversion round trips (label unit).
 # test_integration: DDS runs against the in-process runner, crash / hang teardown (label integration).
 # test_smoke: `mrtb run configs/smoke-2robots.yaml` with two robot processes (labels smoke, integration).
-if(NOT TARGET mrtb_dds_orchestrator)
-  return()
-endif()
 foreach(t dds_unit integration smoke)
   add_executable(test_${t} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.cpp)
-  # only what they use (not mrtb_all), so a module under construction elsewhere cannot break them
   target_link_libraries(test_${t} PRIVATE mrtb_dds_orchestrator GTest::gtest GTest::gtest_main)
   target_compile_definitions(test_${t} PRIVATE MRTB_SHARED_DIR="${MRTB_SHARED_DIR}"
                              MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
