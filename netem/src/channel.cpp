@@ -1,5 +1,7 @@
 #include "mrtb/netem/channel.hpp"
 
+#include "mrtb/world/format.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -14,20 +16,6 @@ namespace {
 const char* const kCategoryNames[] = {"state", "collision_intent", "acbba_entry",
                                       "pi_entry", "pi_clear_path", "hipc_entry"};
 constexpr int kCategories = 6;
-
-std::string py_float(double v) {
-  // Python's repr for the simple levels used as labels (shortest round trip).
-  char buf[64];
-  for (int prec = 1; prec <= 17; ++prec) {
-    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-    if (std::strtod(buf, nullptr) == v) break;
-  }
-  std::string s = buf;
-  if (s.find_first_of(".eE") == std::string::npos && s.find("inf") == std::string::npos &&
-      s.find("nan") == std::string::npos)
-    s += ".0";
-  return s;
-}
 
 class Ideal final : public LossModel {
  public:
@@ -282,16 +270,16 @@ std::string base_name(const BaseLossConfig& c) {
 std::string base_level(const BaseLossConfig& c) {
   return std::visit(
       overloaded{[](const IdealLoss&) -> std::string { return "1.0"; },
-                 [](const BernoulliLoss& m) { return py_float(m.p); },
+                 [](const BernoulliLoss& m) { return py_repr(m.p); },
                  [](const GilbertElliottLoss& m) {
-                   if (m.form == GeForm::Reference) return py_float(m.p_gg);
+                   if (m.form == GeForm::Reference) return py_repr(m.p_gg);
                    std::string out = "netem";
-                   for (double v : {m.p, m.r, m.one_minus_h, m.one_minus_k}) out.append("_").append(py_float(v));
+                   for (double v : {m.p, m.r, m.one_minus_h, m.one_minus_k}) out.append("_").append(py_repr(v));
                    return out;
                  },
-                 [](const RayleighLoss& m) { return py_float(m.sensitivity_dbm); },
+                 [](const RayleighLoss& m) { return py_repr(m.sensitivity_dbm); },
                  [](const LinkMatrixLoss& m) {
-                   std::string out = py_float(m.default_p);
+                   std::string out = py_repr(m.default_p);
                    if (!m.links.empty()) out.append("_").append(std::to_string(m.links.size())).append("links");
                    return out;
                  }},

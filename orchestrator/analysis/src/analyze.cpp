@@ -15,7 +15,8 @@ namespace {
 constexpr std::size_t kChunk = 1000;  // resamples per count-matrix chunk
 
 Interval interval_of(double est, const std::vector<double>& boot) {
-  return Interval{est, percentile(boot, 0.025), percentile(boot, 0.975)};
+  const auto [lo, hi] = percentiles(boot, 0.025, 0.975);
+  return Interval{est, lo, hi};
 }
 
 double pct_ratio(double num, double den) {
@@ -73,7 +74,6 @@ Results analyze(const Dataset& d, const Options& opt) {
     const SetData& s = d.sets[si];
     const bool is_primary = si == 0;
     const std::size_t n = s.n();
-    const auto ni = static_cast<Eigen::Index>(n);
     SetContext ctx{d, s, (s.y.colwise().sum().transpose() / static_cast<double>(n)).eval(), {}};
 
     // One shared set of resamples for every statistic of this scenario set.
@@ -86,7 +86,6 @@ Results analyze(const Dataset& d, const Options& opt) {
       ctx.m.middleRows(static_cast<Eigen::Index>(r0), static_cast<Eigen::Index>(len)).noalias() =
           (w * s.y) / static_cast<double>(n);
     }
-    (void)ni;
 
     // Means and Q(B).
     for (std::size_t a = 0; a < na; ++a)
@@ -139,8 +138,9 @@ Results analyze(const Dataset& d, const Options& opt) {
             if (static_cast<int>(j) != b && mv(static_cast<Eigen::Index>(j)) == mv(b)) rr.tied.push_back(d.bs[j]);
           std::size_t same = 0;
           const auto c0 = static_cast<Eigen::Index>(ctx.col(a, c, o, 0));
+          Eigen::VectorXd row(static_cast<Eigen::Index>(nb));
           for (Eigen::Index r = 0; r < ctx.m.rows(); ++r) {
-            const Eigen::VectorXd row = ctx.m.row(r).segment(c0, static_cast<Eigen::Index>(nb)).transpose();
+            row = ctx.m.row(r).segment(c0, static_cast<Eigen::Index>(nb)).transpose();
             if (argmin_first(row, all_b) == b) ++same;
           }
           rr.stability = static_cast<double>(same) / static_cast<double>(ctx.m.rows());
@@ -274,8 +274,7 @@ Results analyze(const Dataset& d, const Options& opt) {
       double sum = 0.0;
       for (double x : r.rep_penalty) sum += x;
       r.mean = sum / static_cast<double>(r.rep_penalty.size());
-      r.lo = percentile(r.rep_penalty, 0.025);
-      r.hi = percentile(r.rep_penalty, 0.975);
+      std::tie(r.lo, r.hi) = percentiles(r.rep_penalty, 0.025, 0.975);
     }
   }
   res.analysis_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -13,6 +13,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "mrtb/world/csv.hpp"
+
 namespace mrtb::analysis {
 
 namespace fs = std::filesystem;
@@ -52,12 +54,6 @@ void write_file(const fs::path& p, const std::string& content) {
   if (!f) throw std::runtime_error("cannot write " + p.string());
 }
 
-std::string csv_escape(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
-}
 
 // --- CSV tables ------------------------------------------------------------------------------
 std::string csv_q(const Dataset& d, const Results& r, const Options& opt) {
@@ -148,11 +144,11 @@ std::string csv_gini(const Results& r) {
 std::string csv_info(const Dataset& d, const Results& r, const Options& opt) {
   std::ostringstream o;
   o << "key,value\n";
-  o << "source," << csv_escape(d.source) << '\n';
+  o << "source," << mrtb::csv_quote(d.source) << '\n';
   o << "seed," << opt.seed << '\n' << "resamples," << opt.resamples << '\n' << "reps," << opt.reps << '\n';
   o << "folds," << opt.folds << '\n' << "prng,std::mt19937_64 (streams seeded by splitmix64/FNV-1a derivation)\n";
   o << "primary_set," << d.sets.front().name << '\n';
-  o << "ideal_channel," << csv_escape(d.ideal_label) << '\n' << "loss_channel," << csv_escape(d.loss_label) << '\n';
+  o << "ideal_channel," << mrtb::csv_quote(d.ideal_label) << '\n' << "loss_channel," << mrtb::csv_quote(d.loss_label) << '\n';
   std::string bs, al;
   for (std::size_t i = 0; i < d.bs.size(); ++i) {
     if (i) bs += ';';

@@ -44,14 +44,26 @@ Eigen::MatrixXd bootstrap_counts(Rng& rng, std::size_t n, std::size_t count) {
   return w;
 }
 
-double percentile(std::vector<double> v, double p) {
+namespace {
+std::vector<double> finite_sorted(std::vector<double> v) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::sort(v.begin(), v.end());
+  return v;
+}
+double quantile_of_sorted(const std::vector<double>& v, double p) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   const double h = (static_cast<double>(v.size()) - 1.0) * p;
   const auto lo = static_cast<std::size_t>(std::floor(h));
   const std::size_t hi = std::min(lo + 1, v.size() - 1);
   return v[lo] + (h - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+}  // namespace
+
+double percentile(std::vector<double> v, double p) { return quantile_of_sorted(finite_sorted(std::move(v)), p); }
+
+std::pair<double, double> percentiles(std::vector<double> v, double p_lo, double p_hi) {
+  const auto s = finite_sorted(std::move(v));
+  return {quantile_of_sorted(s, p_lo), quantile_of_sorted(s, p_hi)};
 }
 
 int argmin_first(const Eigen::Ref<const Eigen::VectorXd>& means, const std::vector<char>& allowed) {

@@ -40,33 +40,6 @@ std::string hms(double s) {
   return buf;
 }
 
-// Splits CSV text into records of raw (still quoted) field tokens.
-std::vector<std::vector<std::string>> raw_records(const std::string& text) {
-  std::vector<std::vector<std::string>> out;
-  std::vector<std::string> rec;
-  std::string cur;
-  bool quoted = false, any = false;
-  for (char ch : text) {
-    if (quoted) {
-      cur += ch;
-      if (ch == '"') quoted = false;  // a doubled quote re-enters on the next '"'
-      continue;
-    }
-    if (ch == '"') { quoted = true; cur += ch; any = true; }
-    else if (ch == ',') { rec.push_back(std::move(cur)); cur.clear(); any = true; }
-    else if (ch == '\n') {
-      rec.push_back(std::move(cur));
-      cur.clear();
-      out.push_back(std::move(rec));
-      rec.clear();
-      any = false;
-    } else { cur += ch; any = true; }
-  }
-  if (any) { rec.push_back(std::move(cur)); out.push_back(std::move(rec)); }
-  return out;
-}
-
-
 struct QueueItem {
   std::string bytes;
   bool is_run = false;
@@ -74,8 +47,6 @@ struct QueueItem {
   bool final = false;
   bool ok = false;
 };
-
-void write_text_atomic(const std::string& path, const std::string& text) { write_file_atomic(path, text); }
 
 
 }  // namespace
@@ -140,12 +111,15 @@ TableTexts build_tables(const std::vector<FinalRecord>& recs) {
     for (size_t i = 0; i < recs.size(); ++i) {
       if (sch_of[i] == size_t(-1)) continue;
       const auto& m = map[sch_of[i]];
-      for (auto& rec : raw_records(recs[i].rec->rows[size_t(t)])) {
+      std::istringstream rows(recs[i].rec->rows[size_t(t)]);
+      std::vector<std::string> rec;
+      std::size_t line = 0;
+      while (read_csv_record(rows, rec, line)) {
         std::vector<std::string> vals(cols.size());
         for (size_t f = 0; f < rec.size() && f < m.size(); ++f) vals[m[f]] = std::move(rec[f]);
         for (size_t k = 0; k < vals.size(); ++k) {
           if (k) csv += ',';
-          csv += vals[k];
+          csv += csv_quote(vals[k]);
         }
         csv += '\n';
       }
@@ -179,7 +153,7 @@ std::vector<std::string> write_tables_texts(const TableTexts& tt, const std::str
   std::vector<std::string> names;
   for (int t = 0; t < kTables; ++t) {
     if (t == kTables - 1 && tt.csv[size_t(t)] == "\n") continue;  // drop_trace without rows
-    write_text_atomic((fs::path(dir) / kTableFiles[t]).string(), tt.csv[size_t(t)]);
+    write_file_atomic((fs::path(dir) / kTableFiles[t]).string(), tt.csv[size_t(t)]);
     names.push_back(kTableFiles[t]);
   }
   return names;
@@ -216,7 +190,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
   JournalHeader hdr{c.fingerprint, c.size(), o.shard_i, o.shard_n, c.name};
   JournalContents existing;
   JournalWriter journal((fs::path(out) / kJournalFile).string(), hdr, existing);
-  write_text_atomic((fs::path(out) / kResolvedFile).string(), c.resolved);
+  write_file_atomic((fs::path(out) / kResolvedFile).string(), c.resolved);
 
   // What the journal already holds.
   std::vector<int> attempts(c.size(), 0);
@@ -390,7 +364,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
             wake = queue.size() >= o.commit_max_records;
           }
           if (wake) qcv.notify_one();
-          if (!work.empty() && (ok || final) && ok && !o.keep_work_dirs) {
+          if (!work.empty() && ok && !o.keep_work_dirs) {
             std::error_code ec;
             fs::remove_all(work, ec);
           }
@@ -541,7 +515,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
   m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
   m << YAML::Key << "resolved" << YAML::Value << YAML::Load(c.resolved);
   m << YAML::EndMap;
-  write_text_atomic((fs::path(out) / kManifestFile).string(), std::string(m.c_str()) + "\n");
+  write_file_atomic((fs::path(out) / kManifestFile).string(), std::string(m.c_str()) + "\n");
   if (transport != "inproc" && res.failed == 0 && !o.keep_work_dirs) {
     std::error_code ec;
     fs::remove(fs::path(out) / "work", ec);  // only when empty
@@ -656,10 +630,9 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   {
     std::ifstream f(fs::path(shards[0].dir) / kResolvedFile, std::ios::binary);
     resolved.assign((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    if (!resolved.empty()) write_text_atomic((fs::path(out_dir) / kResolvedFile).string(), resolved);
+    if (!resolved.empty()) write_file_atomic((fs::path(out_dir) / kResolvedFile).string(), resolved);
   }
   std::string started, finished;
-  std::set<std::string> hosts;
   size_t attempts = 0;
   for (int v : natt) attempts += size_t(v);
   YAML::Emitter m;
@@ -701,7 +674,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
   if (!resolved.empty()) m << YAML::Key << "resolved" << YAML::Value << YAML::Load(resolved);
   m << YAML::EndMap;
-  write_text_atomic((fs::path(out_dir) / kManifestFile).string(), std::string(m.c_str()) + "\n");
+  write_file_atomic((fs::path(out_dir) / kManifestFile).string(), std::string(m.c_str()) + "\n");
   if (summary) {
     std::ostringstream ss;
     ss << "merged " << shards.size() << " shards of campaign '" << h0.campaign << "': " << total << " runs ("

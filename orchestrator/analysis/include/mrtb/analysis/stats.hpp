@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <random>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace mrtb::analysis {
@@ -39,6 +40,8 @@ Eigen::MatrixXd bootstrap_counts(Rng& rng, std::size_t n, std::size_t count);
 /// Percentile p in [0,1] of the finite values of v (Hyndman-Fan type 7, linear interpolation
 /// between order statistics: h = (m-1) p). NaN if there is no finite value.
 double percentile(std::vector<double> v, double p);
+// Two percentiles of the same values (one sort), e.g. the ends of a 95% interval.
+std::pair<double, double> percentiles(std::vector<double> v, double p_lo, double p_hi);
 
 /// Index of the smallest value of `means` among the allowed positions (allowed[i] != 0); exact ties
 /// go to the smaller index (the B values are sorted ascending, so to the smaller B). -1 if none.
