@@ -423,7 +423,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   auto log = session ? spdlog::stderr_logger_mt("agent") : spdlog::basic_logger_mt("agent", log_path, false);
-  log->set_pattern("%H:%M:%S.%f %l agent_" + std::string(robot < 10 ? "0" : "") + std::to_string(robot) + ": %v");
+  log->set_pattern("%H:%M:%S.%f %l " + agent_process_name(robot) + ": %v");
   log->flush_on(spdlog::level::warn);
   if (const char* lv = std::getenv("MRTB_DDS_LOG_LEVEL")) log->set_level(spdlog::level::from_str(lv));
   int rc = 0;
@@ -438,9 +438,7 @@ int main(int argc, char** argv) {
       log->info("pid {} session {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
                 session_cfg.mission.robots, session_cfg.allocator.name);
       agent = std::make_unique<Agent>(session_cfg.mission.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
-      char nm[32];
-      std::snprintf(nm, sizeof nm, "agent_%02d", robot);
-      agent->set_session(&session_cfg, nm);
+      agent->set_session(&session_cfg, agent_process_name(robot));
     } else {
       if (trial.empty()) throw std::invalid_argument("--trial is required without --session");
       TrialSpec spec = read_trial_spec(config, trial, nullptr);

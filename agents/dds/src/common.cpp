@@ -37,11 +37,9 @@ uint64_t parse_run_id(const std::string& s) {
 
 std::string endpoint_tag(uint64_t run_id, const std::string& name) { return run_id_hex(run_id) + ":" + name; }
 
-std::string agent_name(int rid) {
-  char b[32];
-  std::snprintf(b, sizeof b, "agent/%02d", rid);
-  return b;
-}
+std::string agent_name(int rid) { return "agent/" + robot_name(rid); }
+
+std::string agent_process_name(int rid) { return "agent_" + robot_name(rid); }
 
 std::string cmd_partition(int rid) {
   char b[32];

@@ -15,6 +15,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <atomic>
+#include <charconv>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -330,10 +331,17 @@ TrialOutcome failed_outcome(const TrialSpec& spec, const std::string& why) {
   return o;
 }
 
+// Seconds as the shortest text that reads back to the same double ("2", "0.5", "1234567").
 std::string fmt_s(double v) {
   char b[64];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
+  auto r = std::to_chars(b, b + sizeof b, v);
+  return std::string(b, r.ptr);
+}
+
+// Why a child's exit fails the trial: "world exited with ..." / "agent 01 killed by signal 6 ...".
+std::string child_failure(size_t i, const Child& c) {
+  if (i == 0) return "world " + how(c.rec) + " (see world.log)";
+  return "agent " + robot_name(int(i - 1)) + " " + how(c.rec) + " (see " + c.rec.name + ".log)";
 }
 
 int choose_cpu(const std::string& pin, int domain) {
@@ -420,8 +428,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
                          "--report-timeout", timeout, "--match-timeout", timeout});
     cs.push_back(spawn("world", world_exe, wa, env, wd + "/world.log", cpu));
     for (int r = 0; r < spec.robots; ++r) {
-      char name[32];
-      std::snprintf(name, sizeof name, "agent_%02d", r);
+      const std::string name = agent_process_name(r);
       std::vector<std::string> aa = common;
       aa.insert(aa.end(), {"--robot", std::to_string(r), "--log", wd + "/" + name + ".log", "--idle-timeout", timeout,
                            "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
@@ -437,7 +444,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
       if (w.done && !world_ok_at) {
         if (w.rec.exited && w.rec.exit_code == 0) world_ok_at = now_ns();
         else {
-          failure = "world " + how(w.rec) + " (see world.log)";
+          failure = child_failure(0, w);
           break;
         }
       }
@@ -450,9 +457,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
         }
         if (world_ok_at) continue;
         if (!(a.rec.exited && a.rec.exit_code == 0)) {
-          char b[32];
-          std::snprintf(b, sizeof b, "agent %02d ", int(i - 1));
-          failure = b + how(a.rec) + " (see " + a.rec.name + ".log)";
+          failure = child_failure(i, a);
           break;
         }
         if (!agent_gone_at) agent_gone_at = now_ns();
@@ -672,8 +677,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       }
       ::close(sp[1]);
       for (int r = 0; r < spec.robots; ++r) {
-        char name[32];
-        std::snprintf(name, sizeof name, "agent_%02d", r);
+        const std::string name = agent_process_name(r);
         std::vector<std::string> aa = common;
         aa.insert(aa.end(), {"--session", "--robot", std::to_string(r), "--log", wd + "/" + name + ".log",
                              "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
@@ -704,8 +708,10 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
   }
   // Watch: "done RID" from the world ends the trial; any process exiting, the socket closing or the
   // wall-clock limit fails it (and ends the session).
+  bool ctl_closed = false;
   while (failure.empty()) {
     if (!S->pump()) {
+      ctl_closed = true;
       failure = "world closed its control socket";
     }
     std::string l;
@@ -715,27 +721,20 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
     if (done) break;
     for (size_t i = 0; i < S->cs.size() && failure.empty(); ++i) {
       Child& c = S->cs[i];
-      if (!reap(c, false)) continue;
-      if (i == 0) failure = "world " + how(c.rec) + " (see world.log)";
-      else {
-        char b[32];
-        std::snprintf(b, sizeof b, "agent %02d ", int(i - 1));
-        failure = b + how(c.rec) + " (see " + c.rec.name + ".log)";
-      }
+      if (reap(c, false)) failure = child_failure(i, c);
     }
     if (!failure.empty()) break;
-    if (failure.empty() && now_ns() >= deadline) {
+    if (now_ns() >= deadline) {
       failure = "wall-clock limit " + fmt_s(limit) + " s reached";
       break;
     }
-    if (!failure.empty()) break;
     wait_any(S->cs, deadline, S->ctl);
   }
   // A world process that died shows as a closed socket first: name the process that exited instead.
-  if (S && failure.rfind("world closed", 0) == 0) {
+  if (S && ctl_closed) {
     const int64_t until = now_ns() + 200000000;
     while (!reap(S->cs[0], false) && now_ns() < until) wait_any(S->cs, until);
-    if (S->cs[0].done) failure = "world " + how(S->cs[0].rec) + " (see world.log)";
+    if (S->cs[0].done) failure = child_failure(0, S->cs[0]);
   }
   TrialOutcome out;
   if (failure.empty()) {

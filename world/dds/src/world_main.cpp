@@ -131,7 +131,7 @@ class World {
     agent_t_matched_.assign(size_t(n_), 0);
     for (int r = 0; r < n_; ++r) {
       Rep rep = wait_report(r, int64_t(match_timeout_s * 1e9));
-      if (rep.kind != mrtb_dds_REP_READY) throw Failure("agent " + two(r) + ": expected READY");
+      if (rep.kind != mrtb_dds_REP_READY) throw Failure("agent " + robot_name(r) + ": expected READY");
       agent_t_participant_[size_t(r)] = rep.t_participant;
       agent_t_matched_[size_t(r)] = rep.t_matched;
     }
@@ -167,7 +167,7 @@ class World {
             continue;
           }
           if (rep.kind == mrtb_dds_REP_ERROR) throw Failure(rep.error);  // the shell's own exception text
-          if (rep.kind != mrtb_dds_REP_STEP) throw Failure("agent " + two(rid) + ": unexpected report kind " + std::to_string(rep.kind));
+          if (rep.kind != mrtb_dds_REP_STEP) throw Failure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
           apply(rep);
           res = rep.result;
           break;
@@ -194,12 +194,12 @@ class World {
       for (;;) {
         rep = wait_report(r, int64_t(10e9));
         if (rep.kind == mrtb_dds_REP_COUNTERS) break;
-        if (rep.kind == mrtb_dds_REP_ERROR) throw Failure("agent " + two(r) + " failed at stop: " + rep.error);
+        if (rep.kind == mrtb_dds_REP_ERROR) throw Failure("agent " + robot_name(r) + " failed at stop: " + rep.error);
       }
       out.shell.push_back(rep.counters);
       if (r == 0) out.algorithm = rep.algorithm;
       if (rep.foreign || rep.malformed)
-        log_->warn("agent {}: {} samples of another run, {} malformed samples ignored", two(r), rep.foreign, rep.malformed);
+        log_->warn("agent {}: {} samples of another run, {} malformed samples ignored", robot_name(r), rep.foreign, rep.malformed);
       discarded_ += rep.discarded;
     }
     t_stopped_ = mono_ns();
@@ -258,7 +258,6 @@ class World {
   }
 
  private:
-  static std::string two(int r) { return (r < 10 ? "0" : "") + std::to_string(r); }
 
   void command(int r, uint8_t kind, long long event, double clock, double value,
                const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
@@ -320,7 +319,7 @@ class World {
         r.t_matched = s.t_matched_ns;
         r.algorithm = s.algorithm ? s.algorithm : "";
         r.error = s.error ? s.error : "";
-        if (r.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", two(r.robot), r.error);
+        if (r.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(r.robot), r.error);
         reps_by_robot_[size_t(s.robot)].push_back(std::move(r));
       }
       dds_return_loan(r_rep_, buf, n);
@@ -340,7 +339,7 @@ class World {
       take_all();
       if (!q.empty()) continue;
       const int64_t now = mono_ns();
-      if (now >= deadline) throw Failure("no report from agent " + two(r) + " within " + std::to_string(timeout_ns / 1000000000) + " s");
+      if (now >= deadline) throw Failure("no report from agent " + robot_name(r) + " within " + std::to_string(timeout_ns / 1000000000) + " s");
       dds_waitset_wait(ws_, nullptr, 0, deadline - now);
     }
   }
@@ -348,14 +347,14 @@ class World {
   Rep expect(int r, uint8_t kind, long long ev) {
     Rep rep = wait_report(r, timeout_ns_);
     if (rep.kind == mrtb_dds_REP_ERROR) throw Failure(rep.error);
-    if (rep.kind != kind) throw Failure("agent " + two(r) + ": unexpected report kind " + std::to_string(rep.kind));
+    if (rep.kind != kind) throw Failure("agent " + robot_name(r) + ": unexpected report kind " + std::to_string(rep.kind));
     check_event(rep, ev);
     return rep;
   }
 
   void check_event(const Rep& rep, long long ev) {
     if (rep.event != ev)
-      throw Failure("agent " + two(rep.robot) + ": report for event " + std::to_string(rep.event) + ", expected " +
+      throw Failure("agent " + robot_name(rep.robot) + ": report for event " + std::to_string(rep.event) + ", expected " +
                     std::to_string(ev));
   }
 
@@ -364,19 +363,19 @@ class World {
     const int rid = rep.robot;
     for (auto& a : rep.actions) {
       if (a.kind == mrtb_dds_ACT_PUBLISH) {
-        if (a.category >= kCategoryCount) throw Failure("agent " + two(rid) + ": malformed publish action (category)");
+        if (a.category >= kCategoryCount) throw Failure("agent " + robot_name(rid) + ": malformed publish action (category)");
         if (a.seq != next_seq_[size_t(rid)])
-          throw Failure("agent " + two(rid) + ": publish seq " + std::to_string(a.seq) + ", expected " +
+          throw Failure("agent " + robot_name(rid) + ": publish seq " + std::to_string(a.seq) + ", expected " +
                         std::to_string(next_seq_[size_t(rid)]));
         ++next_seq_[size_t(rid)];
         engine_->on_publish_meta(rid, a.seq, Category(a.category));
       } else if (a.kind == mrtb_dds_ACT_MOVE) {
         Cell c{a.x, a.y};
-        if (!Grid{spec_.grid_side}.in_bounds(c)) throw Failure("agent " + two(rid) + ": move off the grid");
+        if (!Grid{spec_.grid_side}.in_bounds(c)) throw Failure("agent " + robot_name(rid) + ": move off the grid");
         engine_->on_move(rid, c, a.t);
         log_truth_.moves.push_back(MoveRecord{rid, c, a.t});
       } else {
-        throw Failure("agent " + two(rid) + ": unknown action kind " + std::to_string(a.kind));
+        throw Failure("agent " + robot_name(rid) + ": unknown action kind " + std::to_string(a.kind));
       }
     }
   }

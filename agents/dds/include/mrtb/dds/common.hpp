@@ -37,6 +37,7 @@ uint64_t parse_run_id(const std::string& s);  // throws std::invalid_argument
 // Endpoint identity carried in USER_DATA: "<run id hex>:<name>", name = "world" or "agent/NN".
 std::string endpoint_tag(uint64_t run_id, const std::string& name);
 std::string agent_name(int rid);  // "agent/03"
+std::string agent_process_name(int rid);  // "agent_03": its log file and processes.yaml entry
 // Partition of robot r's command stream ("a03"): the world has one command writer per robot.
 std::string cmd_partition(int rid);
 
