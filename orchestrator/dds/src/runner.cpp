@@ -331,6 +331,31 @@ TrialOutcome failed_outcome(const TrialSpec& spec, const std::string& why) {
   return o;
 }
 
+// Fills the timing figures of `st` from the world's timing.yaml (monotonic stamps): spawn and discovery
+// when the trial started processes (t_spawn != 0), mission, post (= teardown: mission end to run()
+// returning), pre (run() call to time 0) and total (run() call to return).
+void read_timing(const std::string& wd, int64_t t_call, int64_t t_spawn, int64_t t_ret, DdsRunStats& st) {
+  st.total_ms = double(t_ret - t_call) / 1e6;
+  try {
+    if (!fs::exists(wd + "/timing.yaml")) return;
+    YAML::Node t = YAML::LoadFile(wd + "/timing.yaml");
+    const int64_t ready = t["t_ready_ns"].as<int64_t>(), end = t["t_end_ns"].as<int64_t>();
+    if (t_spawn) {
+      int64_t last_pp = t["t_participant_ns"].as<int64_t>();
+      for (auto v : t["agent_t_participant_ns"]) last_pp = std::max(last_pp, v.as<int64_t>());
+      st.spawn_ms = double(last_pp - t_spawn) / 1e6;
+      st.discovery_ms = double(ready - last_pp) / 1e6;
+    }
+    st.mission_ms = double(end - ready) / 1e6;
+    st.teardown_ms = st.post_ms = double(t_ret - end) / 1e6;
+    st.pre_ms = double(ready - t_call) / 1e6;
+    st.events = t["events"].as<long>();
+    st.event_rtt_us_p50 = t["event_rtt_us_p50"].as<double>();
+  } catch (const std::exception&) {
+    // timing is informational; an unreadable file leaves the figures at zero
+  }
+}
+
 // Seconds as the shortest text that reads back to the same double ("2", "0.5", "1234567").
 std::string fmt_s(double v) {
   char b[64];
@@ -390,10 +415,10 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
   fs::remove(wd + "/timing.yaml");
   if (cfg.testbed.reuse_processes) return run_in_session(cfg, spec, wd, t_call);
   end_session();
-  return run_single(cfg, spec, wd);
+  return run_single(cfg, spec, wd, t_call);
 }
 
-TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd) {
+TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call) {
   const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   SignalGuard sig;
   DomainLease lease;
@@ -496,25 +521,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
   }
   if (!failure.empty()) out = failed_outcome(spec, failure);
 
-  // Timing (the processes' monotonic stamps).
-  try {
-    if (fs::exists(wd + "/timing.yaml")) {
-      YAML::Node t = YAML::LoadFile(wd + "/timing.yaml");
-      int64_t last_pp = t["t_participant_ns"].as<int64_t>();
-      for (auto v : t["agent_t_participant_ns"]) last_pp = std::max(last_pp, v.as<int64_t>());
-      const int64_t ready = t["t_ready_ns"].as<int64_t>(), end = t["t_end_ns"].as<int64_t>();
-      stats_.spawn_ms = double(last_pp - t0) / 1e6;
-      stats_.discovery_ms = double(ready - last_pp) / 1e6;
-      stats_.mission_ms = double(end - ready) / 1e6;
-      stats_.teardown_ms = double(t_reaped - end) / 1e6;
-      stats_.events = t["events"].as<long>();
-      stats_.event_rtt_us_p50 = t["event_rtt_us_p50"].as<double>();
-      stats_.pre_ms = double(ready - t0) / 1e6;
-      stats_.post_ms = stats_.teardown_ms;
-    }
-  } catch (...) {
-  }
-  stats_.total_ms = double(t_reaped - t0) / 1e6;
+  read_timing(wd, t_call, t0, t_reaped, stats_);
   return out;
 }
 
@@ -759,25 +766,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
   }
   if (!failure.empty()) out = failed_outcome(spec, failure);
   const int64_t t_ret = now_ns();
-  try {
-    if (fs::exists(wd + "/timing.yaml")) {
-      YAML::Node t = YAML::LoadFile(wd + "/timing.yaml");
-      const int64_t ready = t["t_ready_ns"].as<int64_t>(), end_ns = t["t_end_ns"].as<int64_t>();
-      if (fresh) {
-        int64_t last_pp = t["t_participant_ns"].as<int64_t>();
-        for (auto v : t["agent_t_participant_ns"]) last_pp = std::max(last_pp, v.as<int64_t>());
-        stats_.spawn_ms = double(last_pp - t0) / 1e6;
-        stats_.discovery_ms = double(ready - last_pp) / 1e6;
-      }
-      stats_.mission_ms = double(end_ns - ready) / 1e6;
-      stats_.teardown_ms = stats_.post_ms = double(t_ret - end_ns) / 1e6;
-      stats_.pre_ms = double(ready - t_call) / 1e6;
-      stats_.events = t["events"].as<long>();
-      stats_.event_rtt_us_p50 = t["event_rtt_us_p50"].as<double>();
-    }
-  } catch (...) {
-  }
-  stats_.total_ms = double(t_ret - t_call) / 1e6;
+  read_timing(wd, t_call, fresh ? t0 : 0, t_ret, stats_);
   return out;
 }
 

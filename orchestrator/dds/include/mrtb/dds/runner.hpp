@@ -77,7 +77,7 @@ class DdsRunner final : public TrialRunner {
   struct Session;
 
  private:
-  TrialOutcome run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd);
+  TrialOutcome run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call);
   TrialOutcome run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call);
   DdsRunnerOptions opt_;
   DdsRunStats stats_;
