@@ -33,7 +33,6 @@ struct Cmd {
   uint64_t run_id = 0;
   std::string text;
   uint8_t kind = 0;
-  int robot = -1;
   long long event = 0;
   double clock = 0, value = 0;
   std::vector<std::pair<int, uint32_t>> deliver, drop;
@@ -291,11 +290,12 @@ class Agent final : public ShellHost {
         c.run_id = s.run_id;
         if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;
         c.kind = s.kind;
-        c.robot = s.robot;
         c.event = s.event;
         c.clock = s.clock;
         c.value = s.value;
+        c.deliver.reserve(s.deliver._length);
         for (uint32_t k = 0; k < s.deliver._length; ++k) c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
+        c.drop.reserve(s.drop._length);
         for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
         cmds_.push_back(std::move(c));
       }

@@ -81,7 +81,6 @@ class World {
     if (pp_ > 0) dds_delete(pp_);
   }
 
-  void set_logger(std::shared_ptr<spdlog::logger> l) { log_ = std::move(l); }
 
   // A fresh trial: fresh engine and per-trial state, nothing carried over from an earlier trial.
   void begin_trial(const TrialSpec& spec, uint64_t run_id) {
@@ -222,8 +221,7 @@ class World {
     mrtb_dds_Outcome s{};
     s.run_id = run_id_;
     s.status = int32_t(o.status);
-    std::string t = text;
-    s.text = t.data();
+    s.text = const_cast<char*>(text.c_str());  // dds_write copies; the sample does not outlive the call
     dds_write(w_out_, &s);
   }
 
