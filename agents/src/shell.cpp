@@ -345,10 +345,7 @@ StepResult RobotShell::plan_next() {
   blocked.clear();
   for (auto& p : view_peers_)
     if (p) blocked.insert(*p);
-  // prior temp-blocked cells join the blocked set
-  for (int y = 0; y < st_.grid.side && !prior_tbn_.empty(); ++y)
-    for (int x = 0; x < st_.grid.side; ++x)
-      if (prior_tbn_.contains({x, y})) blocked.insert({x, y});
+  if (!prior_tbn_.empty()) blocked.merge(prior_tbn_);
   temp_blocked_next_.clear();
   blocked.erase(st_.pos);
 

@@ -92,6 +92,11 @@ std::string b(bool v) { return v ? "True" : "False"; }
 std::string i(long v) { return std::to_string(v); }
 std::string f(double v) { return py_repr(v); }
 std::string cell(Cell c) { return to_string(c); }
+// Joins list items: `sep` before every item but the first (items are never empty).
+void append_item(std::string& list, const char* sep, const std::string& item) {
+  if (!list.empty()) list += sep;
+  list += item;
+}
 }  // namespace
 
 void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta) {
@@ -133,16 +138,16 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
     mql = std::max<long>(mql, c.maximum_quarantine_level);
   }
   std::string locs, starts, ends, found, steps_by, targets_by;
-  for (auto& tr : w.targets()) locs += (locs.empty() ? "" : ";") + cell(tr.cell);
+  for (auto& tr : w.targets()) append_item(locs, ";", cell(tr.cell));
   long jsum = 0, jmax = 0, revisits_total = 0, dup = 0;
   std::vector<double> tf, ucc;
   for (int r = 0; r < n; ++r) {
     const auto& cr = w.credit()[size_t(r)];
-    starts += (r ? ";" : "") + cell(w.starts()[size_t(r)]);
-    ends += (r ? ";" : "") + cell(w.position(r));
-    found += (r ? ";" : "") + robot_name(r) + ":" + i(cr.targets_found);
-    steps_by += (r ? "/" : "") + i(cr.steps_total);
-    targets_by += (r ? "/" : "") + i(cr.targets_found);
+    append_item(starts, ";", cell(w.starts()[size_t(r)]));
+    append_item(ends, ";", cell(w.position(r)));
+    append_item(found, ";", robot_name(r) + ":" + i(cr.targets_found));
+    append_item(steps_by, "/", i(cr.steps_total));
+    append_item(targets_by, "/", i(cr.targets_found));
     jsum += cr.steps_total;
     jmax = std::max<long>(jmax, cr.steps_total);
     revisits_total += cr.task_cell_revisits;
@@ -173,7 +178,7 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
     for (int c = 0; c < kCategoryCount; ++c)
       if (bus.sent_by_category[size_t(c)] > 0) topics.push_back({category_name(Category(c)), bus.sent_by_category[size_t(c)]});
     std::sort(topics.begin(), topics.end());
-    for (auto& [k, v] : topics) by_topic += (by_topic.empty() ? "" : ";") + k + ":" + i(v);
+    for (auto& [k, v] : topics) append_item(by_topic, ";", k + ":" + i(v));
   }
   Row sp = common;
   sp.insert(sp.end(), {{"completed_target_count", i(completed)},

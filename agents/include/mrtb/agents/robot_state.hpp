@@ -29,6 +29,14 @@ class CellSet {
     return true;
   }
   void clear() { std::fill(bits_.begin(), bits_.end(), 0); count_ = 0; }
+  // Adds every cell of `o` (a set over the same grid).
+  void merge(const CellSet& o) {
+    for (size_t i = 0; i < bits_.size(); ++i)
+      if (o.bits_[i] && !bits_[i]) {
+        bits_[i] = 1;
+        ++count_;
+      }
+  }
   int size() const { return count_; }
   bool empty() const { return count_ == 0; }
 
