@@ -10,9 +10,18 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 add_compile_options(-Wall -Wextra)
+option(MRTB_WERROR "Treat compiler warnings as errors (CI)" OFF)
+if(MRTB_WERROR)
+  add_compile_options(-Werror)
+endif()
+# Sanitizers for the whole build, e.g. -DMRTB_SANITIZE="address;undefined" (CMakePresets.json: asan-ubsan).
+set(MRTB_SANITIZE "" CACHE STRING "Sanitizers to build with (address, undefined, thread)")
+if(MRTB_SANITIZE)
+  list(JOIN MRTB_SANITIZE "," _mrtb_san)
+  add_compile_options(-fsanitize=${_mrtb_san} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${_mrtb_san})
+endif()
 
-# Where the shared study fixtures live (the oracle for the tests); overridable.
-set(MRTB_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "Folder with spec/ and data/ fixtures")
 
 find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
@@ -37,3 +46,8 @@ add_subdirectory(agents)
 add_subdirectory(idl)
 add_subdirectory(orchestrator)
 add_subdirectory(tests)
+
+# Shipped data: the stored reference trials (`mrtb oracle`'s default) and the configs, scenarios included.
+include(GNUInstallDirs)
+install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mrtb/data)
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mrtb/configs)

@@ -7,7 +7,7 @@ target_link_libraries(mrtb_orchestrator PUBLIC mrtb_sim yaml-cpp spdlog::spdlog 
 target_include_directories(mrtb_orchestrator PRIVATE ${MRTB_GENERATED_DIR})
 add_dependencies(mrtb_orchestrator mrtb_git_version)
 target_compile_definitions(mrtb_orchestrator PRIVATE MRTB_VERSION="${PROJECT_VERSION}" MRTB_CYCLONEDDS_VERSION="${CycloneDDS_VERSION}"
-                           MRTB_DEFAULT_SHARED_DIR="${MRTB_SHARED_DIR}")
+                           MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_subdirectory(analysis)
 add_subdirectory(dds)

@@ -1,7 +1,7 @@
 include(GoogleTest)
 
 # One GoogleTest executable per folder; every *.cpp in the folder belongs to it.
-# Tests that need the shared fixtures get MRTB_SHARED_DIR and MRTB_SOURCE_DIR.
+# Tests find the fixtures (data/reference, configs/scenarios) through MRTB_SOURCE_DIR.
 function(mrtb_test_folder folder)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
   if(NOT srcs)
@@ -10,8 +10,7 @@ function(mrtb_test_folder folder)
   set(exe test_${folder})
   add_executable(${exe} ${srcs})
   target_link_libraries(${exe} PRIVATE mrtb_all GTest::gtest GTest::gmock GTest::gtest_main)
-  target_compile_definitions(${exe} PRIVATE MRTB_SHARED_DIR="${MRTB_SHARED_DIR}"
-                             MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  target_compile_definitions(${exe} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
 endfunction()
 
@@ -32,11 +31,10 @@ foreach(src ${bench_srcs})
   string(REPLACE "_" "-" pretty mrtb-${name})
   set_target_properties(mrtb-${name} PROPERTIES OUTPUT_NAME ${pretty})
   target_link_libraries(mrtb-${name} PRIVATE mrtb_all)
-  target_compile_definitions(mrtb-${name} PRIVATE MRTB_SHARED_DIR="${MRTB_SHARED_DIR}"
-                             MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  target_compile_definitions(mrtb-${name} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 endforeach()
 
 # The whole stored study (10,800 trials, ~15 s): `ctest -L oracle_full`.
-add_test(NAME oracle_full_10800 COMMAND mrtb oracle --shared ${MRTB_SHARED_DIR} --show 5)
+add_test(NAME oracle_full_10800 COMMAND mrtb oracle --show 5)
 set_tests_properties(oracle_full_10800 PROPERTIES LABELS "oracle_full" TIMEOUT 900
                      PASS_REGULAR_EXPRESSION "total: 10800/10800 trials match")

@@ -1,20 +1,46 @@
 // `mrtb oracle`: replay the stored reference trials and print the match count per condition.
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/oracle.hpp"
 #include "mrtb/world/errors.hpp"
 
-#ifndef MRTB_DEFAULT_SHARED_DIR
-#define MRTB_DEFAULT_SHARED_DIR "../shared"
-#endif
-
 namespace mrtb::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A data file shipped with mrtb (REL is relative to the source tree, e.g. "data/reference/x.csv"):
+// the installed copy beside the executable (PREFIX/bin/mrtb -> PREFIX/share/mrtb/REL) first, then the
+// source tree the executable was built from. Empty when neither exists.
+std::string shipped_file(const std::string& rel) {
+  std::vector<fs::path> candidates;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) candidates.push_back(exe.parent_path().parent_path() / "share" / "mrtb" / rel);
+#ifdef MRTB_SOURCE_DIR
+  candidates.push_back(fs::path(MRTB_SOURCE_DIR) / rel);
+#endif
+  for (const auto& c : candidates)
+    if (fs::is_regular_file(c, ec)) return c.string();
+  return {};
+}
+
+std::string require_file(const std::string& given, const std::string& rel, const char* option) {
+  if (!given.empty()) return given;
+  std::string f = shipped_file(rel);
+  if (f.empty())
+    throw InputError(std::string(option) + ": the shipped " + rel + " was found neither under PREFIX/share/mrtb nor in the source tree; name the file");
+  return f;
+}
+
+}  // namespace
 
 void add_oracle_command(CLI::App& app) {
   struct O {
-    std::string shared = MRTB_DEFAULT_SHARED_DIR;
+    std::string reference, scenarios;
     std::vector<std::string> allocators{"acbba", "pi", "hipc"};
     std::vector<int> bundles{1, 2, 3, 5, 8, 12};
     std::vector<std::string> channels{"ideal", "bernoulli"};
@@ -24,7 +50,10 @@ void add_oracle_command(CLI::App& app) {
   };
   auto o = std::make_shared<O>();
   auto* sub = app.add_subcommand("oracle", "Compare in-process runs with the stored reference trials (spec 13, 14)");
-  sub->add_option("--shared", o->shared, "Folder holding data/reference_horizon_trials.csv and data/known_visit_10target_300.csv")->capture_default_str();
+  sub->add_option("--reference", o->reference,
+                  "Stored reference trials CSV (default: the shipped data/reference/reference_horizon_trials.csv)");
+  sub->add_option("--scenarios", o->scenarios,
+                  "Study scenario CSV (default: the shipped configs/scenarios/known_visit_10target_300.csv)");
   sub->add_option("--allocator", o->allocators, "Allocators (acbba pi hipc)")->capture_default_str();
   sub->add_option("--bundle", o->bundles, "Bundle lengths B")->capture_default_str();
   sub->add_option("--channel", o->channels, "Channels (ideal bernoulli)")->capture_default_str();
@@ -33,8 +62,8 @@ void add_oracle_command(CLI::App& app) {
   sub->add_option("--show", o->show, "Mismatching trials to show per condition")->capture_default_str();
   sub->callback([o] {
     OracleOptions opt;
-    opt.reference_csv = o->shared + "/data/reference_horizon_trials.csv";
-    opt.scenario_csv = o->shared + "/data/known_visit_10target_300.csv";
+    opt.reference_csv = require_file(o->reference, "data/reference/reference_horizon_trials.csv", "--reference");
+    opt.scenario_csv = require_file(o->scenarios, "configs/scenarios/known_visit_10target_300.csv", "--scenarios");
     opt.allocators = o->allocators;
     opt.bundles = o->bundles;
     opt.channels = o->channels;

@@ -32,7 +32,7 @@ RunFolder::RunFolder(std::string final_dir) : final_(std::move(final_dir)) {
   if (p.filename().empty()) p = p.parent_path();
   final_ = p.string();
   fs::create_directories(p.parent_path());
-  const std::string prefix = "." + p.filename().string() + ".tmp-";
+  const std::string prefix = std::string(".").append(p.filename().string()).append(".tmp-");
   // Staging folders left by an earlier run of this folder that was killed (its pid is gone) are removed.
   std::error_code ec;
   for (auto& e : fs::directory_iterator(p.parent_path(), ec)) {

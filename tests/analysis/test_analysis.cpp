@@ -558,7 +558,7 @@ TEST(AnalysisCli, ParsesOptionsAndThrowsOnBadInput) {
 // --- the shared study data (oracle): the stored per-trial rows reproduce the section 14.1 means -------
 
 TEST(AnalysisOracle, StoredStudyRowsGiveTheStudyMeansAndReferences) {
-  const fs::path src = fs::path(MRTB_SHARED_DIR) / "data" / "reference_horizon_trials.csv";
+  const fs::path src = fs::path(MRTB_SOURCE_DIR) / "data" / "reference" / "reference_horizon_trials.csv";
   ASSERT_TRUE(fs::exists(src)) << "no " << src;
   // Convert the reference runner's table (comm_model column, no scenario_set) to system_performance.
   std::ifstream in(src);

@@ -180,8 +180,8 @@ int main(int argc, char** argv) {
   double rtt4 = 0;
   for (int n : {2, 4}) {
     const std::string cfgp = (base / ("cfg" + std::to_string(n) + ".yaml")).string();
-    std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << MRTB_SHARED_DIR
-                        << "/data/known_visit_10target_300.csv, num_trials: " << runs << "}\n"
+    std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << MRTB_SOURCE_DIR
+                        << "/configs/scenarios/known_visit_10target_300.csv, num_trials: " << runs << "}\n"
                         << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
                         << "channel: {model: bernoulli, p: 0.25}\n";
     RunConfig cfg = load_run_config(cfgp);
@@ -224,8 +224,8 @@ int main(int argc, char** argv) {
               "event_rtt_us", "runs/s", "overhead/trial");
   for (int n : {2, 4}) {
     const std::string cfgp = (base / ("cfgs" + std::to_string(n) + ".yaml")).string();
-    std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << MRTB_SHARED_DIR
-                        << "/data/known_visit_10target_300.csv, num_trials: " << runs + 1 << "}\n"
+    std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << MRTB_SOURCE_DIR
+                        << "/configs/scenarios/known_visit_10target_300.csv, num_trials: " << runs + 1 << "}\n"
                         << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
                         << "channel: {model: bernoulli, p: 0.25}\n"
                         << "testbed: {reuse_processes: true}\n";

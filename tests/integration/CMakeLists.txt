@@ -4,8 +4,7 @@
 foreach(t dds_unit integration smoke)
   add_executable(test_${t} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.cpp)
   target_link_libraries(test_${t} PRIVATE mrtb_dds_orchestrator GTest::gtest GTest::gtest_main)
-  target_compile_definitions(test_${t} PRIVATE MRTB_SHARED_DIR="${MRTB_SHARED_DIR}"
-                             MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  target_compile_definitions(test_${t} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 endforeach()
 add_dependencies(test_smoke mrtb)
 gtest_discover_tests(test_dds_unit DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)

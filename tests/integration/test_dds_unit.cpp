@@ -25,8 +25,8 @@ std::string tmpdir(const std::string& name) {
 
 std::string write_config(const std::string& dir, const std::string& extra) {
   std::string path = dir + "/cfg.yaml";
-  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SHARED_DIR
-                      << "/data/known_visit_10target_300.csv\n  num_trials: 3\n"
+  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SOURCE_DIR
+                      << "/configs/scenarios/known_visit_10target_300.csv\n  num_trials: 3\n"
                       << extra;
   return path;
 }

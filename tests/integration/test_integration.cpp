@@ -31,7 +31,7 @@ std::string tmpdir(const std::string& name) {
 // The study's scenario file, without the rows that put a target on one of this layout's start cells.
 std::string scenarios_for(const std::string& dir, int robots) {
   auto starts = edge_even_starts(19, robots);
-  std::ifstream in(std::string(MRTB_SHARED_DIR) + "/data/known_visit_10target_300.csv");
+  std::ifstream in(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv");
   std::string out_path = dir + "/scenarios.csv", line;
   std::ofstream out(out_path);
   std::getline(in, line);

@@ -17,7 +17,7 @@ struct TempDir {
   TempDir() {
     p = fs::temp_directory_path() / ("mrtb-cfg-" + std::to_string(::getpid()) + "-" + std::to_string(rand()));
     fs::create_directories(p);
-    fs::copy_file(std::string(MRTB_SHARED_DIR) + "/data/known_visit_10target_300.csv", p / "s.csv");
+    fs::copy_file(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", p / "s.csv");
   }
   ~TempDir() { fs::remove_all(p); }
   std::string write(const std::string& name, const std::string& text) {

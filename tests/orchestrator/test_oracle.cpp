@@ -9,7 +9,7 @@ using namespace mrtb;
 
 TEST(Oracle, First20TrialsOfEveryConditionMatchTheStoredStudy) {
   OracleOptions o;
-  o.reference_csv = std::string(MRTB_SHARED_DIR) + "/data/reference_horizon_trials.csv";
+  o.reference_csv = std::string(MRTB_SOURCE_DIR) + "/data/reference/reference_horizon_trials.csv";
   o.scenario_csv = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
   o.first_trial = 0;
   o.last_trial = 19;

@@ -163,7 +163,7 @@ TEST(Scheduler, ProtectedMessagesAreNeverDroppedAndMakeNoModelDraw) {
 class BaselineAll300 : public ::testing::TestWithParam<bool> {};
 
 TEST_P(BaselineAll300, EveryRunCompletesWithInvariants) {
-  auto scenarios = load_scenarios(std::string(MRTB_SHARED_DIR) + "/data/known_visit_10target_300.csv", 19,
+  auto scenarios = load_scenarios(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", 19,
                                   edge_even_starts(19, 4));
   ASSERT_EQ(scenarios.size(), 300u);
   for (auto& sc : scenarios) {
@@ -188,7 +188,9 @@ TEST_P(BaselineAll300, EveryRunCompletesWithInvariants) {
       EXPECT_FALSE(t.target_performance.get(i, "first_completion_time_s").empty());
     }
     EXPECT_EQ(t.system_performance.get(0, "all_targets_visited"), "True");
-    if (!GetParam()) EXPECT_EQ(out.bus.dropped_total, 0);
+    if (!GetParam()) {
+      EXPECT_EQ(out.bus.dropped_total, 0);
+    }
   }
 }
 INSTANTIATE_TEST_SUITE_P(Channels, BaselineAll300, ::testing::Values(false, true),

@@ -38,18 +38,11 @@ TEST(ScenarioGenerator, ReproducesTheStudyFileByteForByte) {
   auto sc = generate_scenarios(19, 300, 10, 4, 0);
   std::ostringstream out;
   write_scenarios_csv(out, sc);
-  EXPECT_EQ(out.str(), slurp(std::string(MRTB_SHARED_DIR) + "/data/known_visit_10target_300.csv"));
-}
-
-TEST(ScenarioGenerator, ProjectCopyEqualsGeneratorOutput) {
-  auto sc = generate_scenarios(19, 300, 10, 4, 0);
-  std::ostringstream out;
-  write_scenarios_csv(out, sc);
   EXPECT_EQ(out.str(), slurp(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv"));
 }
 
 TEST(ScenarioLoader, LoadsTheStudyFile) {
-  auto sc = load_scenarios(std::string(MRTB_SHARED_DIR) + "/data/known_visit_10target_300.csv", 19, kStarts);
+  auto sc = load_scenarios(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", 19, kStarts);
   ASSERT_EQ(sc.size(), 300u);
   EXPECT_EQ(sc[0].trial_id, 0);
   EXPECT_EQ(sc[0].targets.size(), 10u);
