@@ -140,14 +140,18 @@ void add_campaign_commands(CLI::App& app) {
   struct MergeOpts {
     std::vector<std::string> dirs;
     std::string out;
+    bool partial = false;
   };
   auto mo = std::make_shared<MergeOpts>();
   auto* merge = app.add_subcommand("merge", "Combine the output folders of a campaign's shards into one set of tables");
-  merge->add_option("shards", mo->dirs, "Shard output folders")->required();
+  merge->add_option("shards", mo->dirs, "Shard output folders (or earlier merged folders)")->required();
   merge->add_option("--out", mo->out, "Output folder for the combined tables")->required();
+  merge->add_flag("--partial", mo->partial,
+                  "Allow runs to be missing: merge some shards now, merge the result with the rest later "
+                  "(or resume it with `mrtb campaign ... --out`)");
   merge->callback([mo] {
     std::string summary;
-    merge_shards(mo->dirs, mo->out, &summary);
+    merge_shards(mo->dirs, mo->out, &summary, mo->partial);
     std::cout << summary << "\n";
   });
 }

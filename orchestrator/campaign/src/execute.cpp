@@ -2,6 +2,8 @@
 
 #include "mrtb/world/csv.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -157,6 +159,35 @@ std::vector<std::string> write_tables_texts(const TableTexts& tt, const std::str
     names.push_back(kTableFiles[t]);
   }
   return names;
+}
+
+size_t attempts_of(const std::vector<int>& natt) {
+  size_t n = 0;
+  for (int v : natt) n += size_t(v);
+  return n;
+}
+
+// A whole journal: the header, then for each record (in the given order) the schemas it uses (renumbered
+// per table in order of first use, one record per distinct header line) and the record itself.
+std::string journal_text_of(const JournalHeader& h, const std::vector<FinalRecord>& recs) {
+  std::string out = h.line();
+  std::array<std::unordered_map<std::string, int>, kTables> ids;
+  for (auto& fr : recs) {
+    RunRecord r = *fr.rec;
+    for (int t = 0; t < kTables; ++t) {
+      int& sid = r.schema[size_t(t)];
+      if (sid < 0) continue;
+      const std::string& line = fr.schemas->at({t, sid});
+      auto it = ids[size_t(t)].find(line);
+      if (it == ids[size_t(t)].end()) {
+        it = ids[size_t(t)].emplace(line, int(ids[size_t(t)].size())).first;
+        out += encode_schema(t, it->second, line);
+      }
+      sid = it->second;
+    }
+    out += encode_run(r);
+  }
+  return out;
 }
 
 }  // namespace
@@ -543,7 +574,8 @@ Status journal_status(const std::string& out_dir) {
   return s;
 }
 
-void merge_shards(const std::vector<std::string>& dirs, const std::string& out_dir, std::string* summary) {
+void merge_shards(const std::vector<std::string>& dirs, const std::string& out_dir, std::string* summary,
+                  bool allow_partial) {
   if (dirs.empty()) throw InputError("merge: no shard folders given");
   struct Shard {
     std::string dir;
@@ -556,7 +588,12 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     std::string abs = fs::absolute(d).lexically_normal().string();
     if (!seen_dirs.insert(abs).second) throw InputError("merge: shard folder " + d + " is given twice");
     fs::path jp = fs::path(d) / kJournalFile, mp = fs::path(d) / kManifestFile;
-    if (!fs::exists(jp)) throw InputError("merge: " + d + ": no " + kJournalFile + " (not a campaign output folder)");
+    if (!fs::exists(jp))
+      throw InputError("merge: " + d + ": no " + kJournalFile + " (not a campaign output folder" +
+                       (fs::exists(mp) ? std::string(", or merged by an mrtb older than merge journals: merge its "
+                                                     "shards again")
+                                       : std::string()) +
+                       ")");
     Shard s{d, read_journal(jp.string()), {}};
     if (!fs::exists(mp))
       throw InputError("merge: " + d + ": the shard is not finished (no " + kManifestFile +
@@ -566,8 +603,31 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     } catch (const YAML::Exception& e) {
       throw InputError("merge: " + mp.string() + ": " + e.what());
     }
-    if (!s.manifest["complete"] || !s.manifest["complete"].as<bool>())
-      throw InputError("merge: " + d + ": the shard is not finished");
+    auto flag = [&](const char* k) {
+      try {
+        return s.manifest[k] && s.manifest[k].as<bool>();
+      } catch (const YAML::Exception&) {
+        return false;
+      }
+    };
+    // A finished shard or campaign (complete), or a partial merge (every run it holds is final).
+    if (!flag("complete") && !flag("partial")) throw InputError("merge: " + d + ": the shard is not finished");
+    // The manifest is written when the folder is finished; a journal that has grown since (the folder
+    // was resumed, e.g. with more retries, and has not finished again) may hold non-final attempts.
+    size_t recs = 0;
+    for (auto& r : s.jc.records) recs += r.index < s.jc.header.total;
+    size_t counted = size_t(-1);
+    try {
+      if (s.manifest["counts"] && s.manifest["counts"]["attempts"])
+        counted = s.manifest["counts"]["attempts"].as<size_t>();
+    } catch (const YAML::Exception&) {
+    }
+    if (counted != recs)
+      throw InputError("merge: " + d + ": the journal holds " + std::to_string(recs) + " attempts but " +
+                       kManifestFile + " counts " +
+                       (counted == size_t(-1) ? std::string("none") : std::to_string(counted)) +
+                       ": the folder was resumed after it finished and is not finished again; run it to completion "
+                       "first");
     shards.push_back(std::move(s));
   }
   const auto& h0 = shards[0].jc.header;
@@ -600,7 +660,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   std::vector<size_t> missing;
   for (size_t i = 0; i < total; ++i)
     if (!final[i]) missing.push_back(i);
-  if (!missing.empty()) {
+  if (!missing.empty() && !allow_partial) {
     std::ostringstream msg;
     msg << "merge: " << missing.size() << " of " << total << " runs of campaign '" << h0.campaign
         << "' are in none of the given shards (run index";
@@ -609,13 +669,16 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
       if (h0.shard_n > 1) msg << " [shard " << (missing[k] % size_t(h0.shard_n) + 1) << "/" << h0.shard_n << "]";
     }
     if (missing.size() > 5) msg << ", ...";
-    msg << "); pass every shard's output folder";
+    msg << "); pass every shard's output folder (or --partial for a merge of some of them)";
     throw InputError(msg.str());
   }
+  const bool complete = missing.empty();
+  const size_t covered = total - missing.size();
   std::vector<FinalRecord> order;
-  order.reserve(total);
+  order.reserve(covered);
   Result res;
   for (size_t i = 0; i < total; ++i) {
+    if (!final[i]) continue;
     order.push_back({final[i], &owner[i]->jc.schemas});
     if (final[i]->status == "ok") ++res.ok;
     else {
@@ -623,9 +686,62 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
       res.failures.push_back({final[i]->run_id, final[i]->status, final[i]->error, natt[i]});
     }
   }
-  TableTexts tt = build_tables(order);
+  // The merged folder's own journal: an unsharded (1/1) journal of the same campaign holding every
+  // attempt of every covered run, so that the folder can be merged again, resumed by `mrtb campaign`
+  // (a partial merge then runs the missing runs) and watched with --status.
+  JournalHeader mh{h0.fingerprint, total, 1, 1, h0.campaign};
+  std::vector<FinalRecord> every;
+  every.reserve(attempts_of(natt));
+  for (size_t i = 0; i < total; ++i) {
+    if (!owner[i]) continue;
+    for (auto& r : owner[i]->jc.records)
+      if (r.index == i) every.push_back({&r, &owner[i]->jc.schemas});
+  }
+  const std::string journal_text = journal_text_of(mh, every);
   fs::create_directories(out_dir);
-  const std::vector<std::string> table_names = write_tables_texts(tt, out_dir);
+  const fs::path out_journal = fs::path(out_dir) / kJournalFile;
+  const std::string out_abs = fs::absolute(out_dir).lexically_normal().string();
+  int lock_fd = -1;
+  if (fs::exists(out_journal)) {
+    // Replacing a journal must not lose runs: it must be one of the inputs, or hold only runs the inputs
+    // hold too (a merge run again), and no campaign process may be writing it.
+    lock_fd = ::open(out_journal.c_str(), O_RDONLY | O_CLOEXEC);
+    if (lock_fd >= 0 && ::flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
+      ::close(lock_fd);
+      throw InputError("merge: " + out_journal.string() + " is in use by a running campaign process");
+    }
+    if (!seen_dirs.count(out_abs)) {
+      JournalContents old;
+      try {
+        old = read_journal(out_journal.string());
+      } catch (const InputError&) {
+        if (lock_fd >= 0) ::close(lock_fd);
+        throw InputError("merge: " + out_dir + " holds a " + kJournalFile +
+                         " that is not a campaign journal; use an empty output folder");
+      }
+      std::string lost;
+      if (old.header.fingerprint != h0.fingerprint) lost = "it belongs to campaign '" + old.header.campaign + "'";
+      else
+        for (auto& r : old.records)
+          if (r.index >= total || !owner[r.index]) {
+            lost = "run " + r.run_id + " is in it and in none of the given folders";
+            break;
+          }
+      if (!lost.empty()) {
+        if (lock_fd >= 0) ::close(lock_fd);
+        throw InputError("merge: " + out_dir + " already holds a campaign journal that this merge would replace (" +
+                         lost + "); use another output folder, or pass " + out_dir + " as an input too");
+      }
+    }
+  }
+  TableTexts tt = build_tables(order);
+  std::vector<std::string> table_names;
+  try {
+    table_names = write_tables_texts(tt, out_dir);
+  } catch (...) {
+    if (lock_fd >= 0) ::close(lock_fd);
+    throw;
+  }
   std::string resolved;
   {
     std::ifstream f(fs::path(shards[0].dir) / kResolvedFile, std::ios::binary);
@@ -633,26 +749,39 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     if (!resolved.empty()) write_file_atomic((fs::path(out_dir) / kResolvedFile).string(), resolved);
   }
   std::string started, finished;
-  size_t attempts = 0;
-  for (int v : natt) attempts += size_t(v);
+  const size_t attempts = attempts_of(natt);
   YAML::Emitter m;
   m << YAML::BeginMap;
   m << YAML::Key << "campaign" << YAML::Value << h0.campaign;
   auto s0 = shards[0].manifest;
   if (s0["campaign_file"]) m << YAML::Key << "campaign_file" << YAML::Value << s0["campaign_file"].as<std::string>();
   m << YAML::Key << "fingerprint" << YAML::Value << h0.fingerprint;
-  m << YAML::Key << "complete" << YAML::Value << true;
+  m << YAML::Key << "complete" << YAML::Value << complete;
+  if (!complete) {
+    m << YAML::Key << "partial" << YAML::Value << true;
+    m << YAML::Key << "missing_runs" << YAML::Value << missing.size();
+  }
   m << YAML::Key << "merged_at" << YAML::Value << now_iso8601();
   m << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
   m << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
   m << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
   m << YAML::Key << "host" << YAML::Value << host_name();
+  // Provenance: the shards behind each input (a merged input contributes its own shard list).
   m << YAML::Key << "shards" << YAML::Value << YAML::BeginSeq;
-  for (auto& s : shards) {
-    m << YAML::BeginMap << YAML::Key << "dir" << YAML::Value << fs::absolute(s.dir).lexically_normal().string();
+  auto emit_shard = [&](const YAML::Node& man, const std::string& dir) {
+    m << YAML::BeginMap << YAML::Key << "dir" << YAML::Value << dir;
     for (const char* k : {"shard", "host", "transport", "git_commit", "started", "finished"})
-      if (s.manifest[k]) m << YAML::Key << k << YAML::Value << s.manifest[k].as<std::string>();
+      if (man[k]) m << YAML::Key << k << YAML::Value << man[k].as<std::string>();
     m << YAML::EndMap;
+  };
+  for (auto& s : shards) {
+    const std::string dir = fs::absolute(s.dir).lexically_normal().string();
+    if (s.manifest["merged_at"] && s.manifest["shards"] && s.manifest["shards"].IsSequence()) {
+      for (const auto& sub : s.manifest["shards"])
+        emit_shard(sub, sub["dir"] ? sub["dir"].as<std::string>() : dir);
+    } else {
+      emit_shard(s.manifest, dir);
+    }
     if (s.manifest["started"]) {
       auto v = s.manifest["started"].as<std::string>();
       if (started.empty() || v < started) started = v;
@@ -667,18 +796,28 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   m << YAML::Key << "finished" << YAML::Value << finished;
   if (s0["seeds"]) m << YAML::Key << "seeds" << YAML::Value << s0["seeds"];
   m << YAML::Key << "counts" << YAML::Value << YAML::BeginMap;
-  m << YAML::Key << "runs" << YAML::Value << total << YAML::Key << "ok" << YAML::Value << res.ok;
+  m << YAML::Key << "runs" << YAML::Value << covered << YAML::Key << "ok" << YAML::Value << res.ok;
   m << YAML::Key << "failed" << YAML::Value << res.failed << YAML::Key << "attempts" << YAML::Value << attempts;
   m << YAML::EndMap;
   emit_failures(m, res.failures);
   m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
   if (!resolved.empty()) m << YAML::Key << "resolved" << YAML::Value << YAML::Load(resolved);
   m << YAML::EndMap;
-  write_file_atomic((fs::path(out_dir) / kManifestFile).string(), std::string(m.c_str()) + "\n");
+  // Journal before manifest: a folder with a manifest always has the journal the manifest counts.
+  try {
+    write_file_atomic(out_journal.string(), journal_text);
+    write_file_atomic((fs::path(out_dir) / kManifestFile).string(), std::string(m.c_str()) + "\n");
+  } catch (...) {
+    if (lock_fd >= 0) ::close(lock_fd);
+    throw;
+  }
+  if (lock_fd >= 0) ::close(lock_fd);
   if (summary) {
     std::ostringstream ss;
-    ss << "merged " << shards.size() << " shards of campaign '" << h0.campaign << "': " << total << " runs ("
-       << res.ok << " ok, " << res.failed << " failed) -> " << fs::absolute(out_dir).lexically_normal().string();
+    ss << "merged " << shards.size() << " folders of campaign '" << h0.campaign << "': " << covered;
+    if (!complete) ss << " of " << total;
+    ss << " runs (" << res.ok << " ok, " << res.failed << " failed)" << (complete ? "" : ", partial") << " -> "
+       << out_abs;
     *summary = ss.str();
   }
 }

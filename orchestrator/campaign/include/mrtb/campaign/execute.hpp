@@ -78,9 +78,13 @@ struct Status {
 };
 Status journal_status(const std::string& out_dir);
 
-// `mrtb merge`: checks that the shards belong to one campaign and cover its runs exactly once, then
-// writes the combined tables and a manifest into out_dir. Throws InputError with a clear message.
-void merge_shards(const std::vector<std::string>& shard_dirs, const std::string& out_dir, std::string* summary = nullptr);
+// `mrtb merge`: checks that the folders (finished shards, campaigns or earlier merges) belong to one
+// campaign and cover its runs exactly once (with allow_partial: at most once), then writes the combined
+// tables, a manifest and a journal (unsharded, every attempt of every covered run) into out_dir, so that
+// the merged folder can itself be merged again or resumed with `mrtb campaign ... --out out_dir`.
+// Throws InputError with a clear message.
+void merge_shards(const std::vector<std::string>& shard_dirs, const std::string& out_dir, std::string* summary = nullptr,
+                  bool allow_partial = false);
 
 constexpr const char* kJournalFile = "journal.mrtbj";
 constexpr const char* kResolvedFile = "campaign_resolved.yaml";
