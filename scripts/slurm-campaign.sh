@@ -8,8 +8,11 @@
 # Inside the array (SLURM_ARRAY_TASK_ID set) the same script is the shard worker. A shard that was
 # killed, pre-empted or timed out resumes where it stopped when the task is run again
 # (`scontrol requeue JOBID_I`, or resubmit with --array=I): finished runs are never repeated.
+# Resubmit only some tasks with TASKS (an sbatch --array list, e.g. TASKS=3,7): they resume, and a new
+# merge job (after them) merges all N shard folders.
 # Environment: MRTB (path to the mrtb tool, default: mrtb on PATH), SBATCH_EXTRA (more sbatch options,
-# e.g. "--partition=short --account=xyz"), CPUS (cores per shard, default 4), TIME (per shard, default 04:00:00).
+# e.g. "--partition=short --account=xyz"), CPUS (cores per shard, default 4), TIME (per shard, default
+# 04:00:00), MEM (memory per shard, default: the cluster's default), TASKS (default 1-N).
 set -euo pipefail
 
 MRTB=${MRTB:-mrtb}
@@ -25,7 +28,7 @@ fi
 
 # ---- submit ----
 if [[ $# -lt 2 ]]; then
-  sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 fi
 CAMPAIGN=$(realpath "$1"); N=$2; shift 2
@@ -38,11 +41,14 @@ mkdir -p "$OUT/logs"
 # Fail early (exit 2) on a bad campaign file, before anything is queued.
 "$MRTB" campaign "$CAMPAIGN" --list > /dev/null
 
-ARRAY_JOB=$(sbatch --parsable --job-name="mrtb-$(basename "$CAMPAIGN" .yaml)" --array="1-$N" \
-  --cpus-per-task="${CPUS:-4}" --time="${TIME:-04:00:00}" --output="$OUT/logs/shard-%a.out" \
-  ${SBATCH_EXTRA:-} "$0" "$CAMPAIGN" "$N" "$OUT" -- "$@")
+TASKS=${TASKS:-1-$N}
+MEM_OPT=()
+[[ -n "${MEM:-}" ]] && MEM_OPT=(--mem="$MEM")
+ARRAY_JOB=$(sbatch --parsable --job-name="mrtb-$(basename "$CAMPAIGN" .yaml)" --array="$TASKS" \
+  --cpus-per-task="${CPUS:-4}" --time="${TIME:-04:00:00}" "${MEM_OPT[@]}" --open-mode=append \
+  --output="$OUT/logs/shard-%a.out" ${SBATCH_EXTRA:-} "$0" "$CAMPAIGN" "$N" "$OUT" -- "$@")
 MERGE_JOB=$(sbatch --parsable --job-name="mrtb-merge" --dependency="afterok:$ARRAY_JOB" \
   --cpus-per-task=1 --time=00:30:00 --output="$OUT/logs/merge.out" ${SBATCH_EXTRA:-} \
   --wrap "\"$MRTB\" merge \"$OUT\"/shard-*-of-$N --out \"$OUT/merged\"")
-echo "submitted shards: job array $ARRAY_JOB (1-$N), merge: job $MERGE_JOB -> $OUT/merged"
+echo "submitted shards: job array $ARRAY_JOB ($TASKS of 1-$N), merge: job $MERGE_JOB -> $OUT/merged"
 echo "watch: squeue -j $ARRAY_JOB,$MERGE_JOB;  per shard: $MRTB campaign $CAMPAIGN --shard I/$N --out $OUT/shard-I-of-$N --status"

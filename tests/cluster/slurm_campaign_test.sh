@@ -1,0 +1,259 @@
+#!/usr/bin/env bash
+# The `cluster` test (issue 15): scripts/slurm-campaign.sh against a real, private, single-node Slurm
+# cluster on this machine.
+#
+#   tests/cluster/slurm_campaign_test.sh MRTB_BIN SOURCE_DIR
+#
+# 1. installs slurm-wlm and munge (scripts/install-slurm.sh), needs root;
+# 2. starts munged (generated key; socket, pid, log and seed files in a temporary folder), slurmctld and
+#    slurmd (generated slurm.conf in that folder; 127.0.0.1 only, ports chosen free, state and spool in
+#    the folder); nothing of the system's own munge/slurm configuration is used or changed;
+# 3. submits configs/campaigns/ci-small.yaml as a job array of 4 shards with scripts/slurm-campaign.sh,
+#    cancels shard 1 mid-run (scancel) and the merge job that then waits for ever, resubmits shard 1
+#    (TASKS=1 scripts/slurm-campaign.sh ...), waits for the new merge job (bounded), checks that the
+#    resumed shard lost and repeated nothing (journal counts) and that the merged tables are
+#    byte-identical to `mrtb campaign` of the same file on this machine, then analyses the merged folder
+#    (same results as the reference's analysis);
+# 4. stops every daemon it started, by pid, on exit (also on failure or Ctrl-C), and removes the folder.
+# Exit 0 pass, 1 fail, 77 skipped (not root, no sudo).
+set -euo pipefail
+MRTB=$(realpath "$1")
+SRC=$(realpath "$2")
+CAMPAIGN=$SRC/configs/campaigns/ci-small.yaml
+N=4
+STEP_TIMEOUT=${SLURM_TEST_TIMEOUT:-240}   # seconds, per wait
+
+say() { echo "[slurm-test $(date +%T)] $*"; }
+fail() { echo "[slurm-test] FAIL: $*" >&2; exit 1; }
+
+if [[ $(id -u) -ne 0 ]]; then
+  # slurmd must run as root to start jobs as the submitting user; munged's key must be owned by it.
+  echo "[slurm-test] SKIP: needs root (slurmd runs jobs as root here)" >&2
+  exit 77
+fi
+
+bash "$SRC/scripts/install-slurm.sh"
+for b in munged slurmctld slurmd sbatch squeue scancel scontrol sinfo; do
+  command -v "$b" >/dev/null || fail "$b not found after scripts/install-slurm.sh"
+done
+
+T=$(mktemp -d /tmp/mrtb-slurm-test-XXXXXX)
+chmod 755 "$T"                       # jobs (run as root here) and daemons read it
+DAEMON_PIDS=()
+cleanup() {
+  local rc=$?
+  set +e
+  # Jobs first (their processes belong to slurmd), then the daemons in reverse start order.
+  if [[ -n "${SLURM_CONF:-}" && -f "$SLURM_CONF" ]] && ((${#DAEMON_PIDS[@]} >= 2)); then
+    scancel --quiet --full "--user=$(id -un)" >/dev/null 2>&1
+    for _ in $(seq 1 50); do [[ -z "$(squeue -h 2>/dev/null)" ]] && break; sleep 0.2; done
+  fi
+  local i pid
+  for ((i = ${#DAEMON_PIDS[@]} - 1; i >= 0; i--)); do
+    pid=${DAEMON_PIDS[$i]}
+    kill -TERM "$pid" 2>/dev/null || continue
+    for _ in $(seq 1 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$pid" 2>/dev/null && echo "[slurm-test] daemon $pid needed SIGKILL" >&2
+    wait "$pid" 2>/dev/null
+  done
+  if [[ $rc -ne 0 && $rc -ne 77 ]]; then
+    echo "---- logs ($T) ----" >&2
+    for f in "$T"/munged.log "$T"/slurmctld.log "$T"/slurmd.log "$T"/out/logs/*.out "$T"/*.txt; do
+      [[ -f "$f" ]] && { echo "== $f" >&2; tail -n 40 "$f" >&2; }
+    done
+  fi
+  if [[ -n "${KEEP_SLURM_TEST_DIR:-}" ]]; then echo "[slurm-test] kept $T" >&2; else rm -rf "$T"; fi
+  exit $rc
+}
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+# ---- free TCP ports (not listening on any address), from /proc/net/tcp{,6} ----
+listening_ports() {
+  local hex
+  for hex in $(cat /proc/net/tcp /proc/net/tcp6 2>/dev/null | awk '$4 == "0A" { n = split($2, a, ":"); print a[n] }'); do
+    echo $((16#$hex))
+  done
+}
+pick_port() {
+  local used p
+  used=" $(listening_ports | tr '\n' ' ') $* "
+  for _ in $(seq 1 200); do
+    p=$((20000 + RANDOM % 12000))
+    [[ "$used" != *" $p "* ]] && { echo "$p"; return; }
+  done
+  fail "no free port found"
+}
+CTLD_PORT=$(pick_port)
+SLURMD_PORT=$(pick_port "$CTLD_PORT")
+[[ "$SLURMD_PORT" != "$CTLD_PORT" ]] || SLURMD_PORT=$((CTLD_PORT + 1))
+
+wait_for() {  # wait_for SECONDS DESCRIPTION COMMAND...: polls every 0.2 s
+  local limit=$1 what=$2; shift 2
+  local t0=$SECONDS
+  until "$@" >/dev/null 2>&1; do
+    ((SECONDS - t0 < limit)) || fail "timed out after ${limit}s waiting for $what"
+    sleep 0.2
+  done
+}
+
+# ---- munge: own key, socket, pid, log and seed files ----
+mkdir -p "$T/munge"
+chmod 700 "$T/munge"
+dd if=/dev/urandom of="$T/munge/munge.key" bs=1024 count=1 status=none
+chmod 400 "$T/munge/munge.key"
+MUNGE_SOCKET=$T/munge/munge.socket
+munged --foreground --force --key-file="$T/munge/munge.key" --socket="$MUNGE_SOCKET" \
+  --pid-file="$T/munge/munged.pid" --log-file="$T/munged.log" --seed-file="$T/munge/munge.seed" \
+  --num-threads=2 > "$T/munged.stdout.txt" 2>&1 &
+DAEMON_PIDS+=($!)
+wait_for 30 "munged's socket" test -S "$MUNGE_SOCKET"
+echo hello | munge --socket="$MUNGE_SOCKET" | unmunge --socket="$MUNGE_SOCKET" >/dev/null \
+  || fail "munge round trip through $MUNGE_SOCKET failed"
+
+# ---- slurm.conf: one node (this machine) on 127.0.0.1, 4 CPUs so all 4 shards run at once ----
+mkdir -p "$T/state" "$T/spool" "$T/out"
+export SLURM_CONF=$T/slurm.conf
+cat > "$SLURM_CONF" <<EOF
+ClusterName=mrtbtest
+SlurmctldHost=localhost(127.0.0.1)
+SlurmctldPort=$CTLD_PORT
+SlurmdPort=$SLURMD_PORT
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+CredType=cred/munge
+AuthInfo=socket=$MUNGE_SOCKET
+StateSaveLocation=$T/state
+SlurmdSpoolDir=$T/spool
+SlurmctldPidFile=$T/slurmctld.pid
+SlurmdPidFile=$T/slurmd.pid
+SlurmctldLogFile=$T/slurmctld.log
+SlurmdLogFile=$T/slurmd.log
+SlurmctldDebug=info
+SlurmdDebug=info
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_CPU
+SchedulerType=sched/backfill
+SlurmdParameters=config_overrides
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+JobCompType=jobcomp/none
+MpiDefault=none
+CommunicationParameters=NoCtldInAddrAny,NoInAddrAny
+ReturnToService=2
+SlurmctldTimeout=30
+SlurmdTimeout=60
+MessageTimeout=30
+InactiveLimit=0
+KillWait=5
+MinJobAge=600
+NodeName=mrtbnode NodeHostname=localhost NodeAddr=127.0.0.1 CPUs=4 RealMemory=1000 State=UNKNOWN
+PartitionName=mrtb Nodes=mrtbnode Default=YES MaxTime=INFINITE State=UP OverSubscribe=NO
+EOF
+
+slurmctld -D -i -f "$SLURM_CONF" > "$T/slurmctld.stdout.txt" 2>&1 &
+DAEMON_PIDS+=($!)
+wait_for 60 "slurmctld to answer" scontrol ping
+slurmd -D -N mrtbnode -f "$SLURM_CONF" > "$T/slurmd.stdout.txt" 2>&1 &
+DAEMON_PIDS+=($!)
+node_idle() { sinfo -h -n mrtbnode -o '%T' | grep -Eq '^(idle|mixed|allocated)'; }
+wait_for 90 "node mrtbnode to be idle" node_idle
+say "cluster up: munged, slurmctld (port $CTLD_PORT), slurmd (port $SLURMD_PORT), pids ${DAEMON_PIDS[*]}"
+
+# ---- the reference: the same campaign file on this machine, outside Slurm ----
+say "reference: mrtb campaign ci-small.yaml (single machine)"
+"$MRTB" campaign "$CAMPAIGN" --out "$T/ref" --progress none > "$T/ref.txt" 2>&1 || fail "reference campaign failed"
+
+# ---- submit the array of 4 shards (and its merge job) ----
+OUT=$T/out
+export MRTB CPUS=1 TIME=00:20:00
+SUB=$(bash "$SRC/scripts/slurm-campaign.sh" "$CAMPAIGN" "$N" "$OUT") || fail "slurm-campaign.sh failed: $SUB"
+echo "$SUB"
+ARRAY_JOB=$(sed -n 's/^submitted shards: job array \([0-9]*\) .*merge: job \([0-9]*\) .*/\1/p' <<< "$SUB")
+MERGE_JOB=$(sed -n 's/^submitted shards: job array \([0-9]*\) .*merge: job \([0-9]*\) .*/\2/p' <<< "$SUB")
+[[ -n "$ARRAY_JOB" && -n "$MERGE_JOB" ]] || fail "cannot read the job ids from: $SUB"
+
+# ---- cancel shard 1 once it has recorded a run, before it finishes ----
+S1=$OUT/shard-1-of-$N
+recorded() {  # runs recorded in a shard's journal (0 before it exists)
+  "$MRTB" campaign "$CAMPAIGN" --shard "$1/$N" --out "$OUT/shard-$1-of-$N" --status 2>/dev/null \
+    | sed -n 's/.*): \([0-9]*\)\/[0-9]* runs recorded.*/\1/p' || true
+}
+S1_TOTAL=$("$MRTB" campaign "$CAMPAIGN" --shard "1/$N" --list | wc -l)
+has_one_record() { local n; n=$(recorded 1); [[ -n "$n" && "$n" -ge 1 ]]; }
+wait_for "$STEP_TIMEOUT" "shard 1 to record its first run" has_one_record
+[[ ! -f "$S1/manifest.yaml" ]] || fail "shard 1 finished before it could be cancelled"
+scancel "${ARRAY_JOB}_1"
+task_gone() { [[ -z "$(squeue -h -j "${ARRAY_JOB}_1" -o %i 2>/dev/null)" ]]; }
+wait_for 60 "the cancelled task to leave the queue" task_gone
+[[ ! -f "$S1/manifest.yaml" ]] || fail "shard 1 finished although it was cancelled"
+K=$(recorded 1)
+((K >= 1 && K < S1_TOTAL)) || fail "cancelled shard 1 holds $K of $S1_TOTAL runs (want 1..$((S1_TOTAL - 1)))"
+cp "$S1/journal.mrtbj" "$T/shard1-journal-at-cancel"
+say "cancelled shard 1 after $K/$S1_TOTAL runs"
+
+# The merge job depends on every task (afterok): with task 1 cancelled it must not run; once the other
+# tasks are done it waits for ever (DependencyNeverSatisfied) and is cancelled, as on a real cluster.
+others_done() { [[ -z "$(squeue -h -j "$ARRAY_JOB" -o %i 2>/dev/null)" ]]; }
+wait_for "$STEP_TIMEOUT" "shards 2-$N to finish" others_done
+sleep 2
+MSTATE=$(squeue -h -j "$MERGE_JOB" -o '%T %r' 2>/dev/null || true)
+say "first merge job $MERGE_JOB: ${MSTATE:-gone}"
+[[ ! -d "$OUT/merged" ]] || fail "a merge ran although shard 1 was cancelled"
+[[ -z "$MSTATE" || "$MSTATE" == PENDING* ]] || fail "first merge job is $MSTATE, expected it pending"
+scancel "$MERGE_JOB" 2>/dev/null || true
+merge_gone() { [[ -z "$(squeue -h -j "$MERGE_JOB" -o %i 2>/dev/null)" ]]; }
+wait_for 60 "the first merge job to leave the queue" merge_gone
+
+# ---- resubmit shard 1 only (and a new merge job) ----
+SUB2=$(TASKS=1 bash "$SRC/scripts/slurm-campaign.sh" "$CAMPAIGN" "$N" "$OUT") || fail "resubmission failed: $SUB2"
+echo "$SUB2"
+MERGE2=$(sed -n 's/^submitted shards: job array \([0-9]*\) .*merge: job \([0-9]*\) .*/\2/p' <<< "$SUB2")
+[[ -n "$MERGE2" ]] || fail "cannot read the merge job id from: $SUB2"
+all_done() { [[ -z "$(squeue -h -o %i 2>/dev/null)" ]]; }
+wait_for "$STEP_TIMEOUT" "the shards and the merge job to finish" all_done
+[[ -f "$OUT/merged/manifest.yaml" ]] || fail "no merged manifest (merge job failed?)"
+
+# ---- no loss, no repetition ----
+for I in $(seq 1 $N); do
+  [[ -f "$OUT/shard-$I-of-$N/manifest.yaml" ]] || fail "shard $I not finished"
+done
+grep -q "resuming, $K/$S1_TOTAL runs already in the journal" "$OUT/logs/shard-1.out" \
+  || fail "the resubmitted shard 1 did not resume from $K runs"
+# What was recorded before the cancel is still there, byte for byte (the journal only grew) ...
+SIZE_AT_CANCEL=$(stat -c %s "$T/shard1-journal-at-cancel")
+cmp -n "$SIZE_AT_CANCEL" "$T/shard1-journal-at-cancel" "$S1/journal.mrtbj" >/dev/null 2>&1 \
+  || fail "shard 1's journal lost or rewrote records recorded before the cancel"
+# ... and every run of the shard is in it exactly once (no run repeated, none lost).
+STATUS=$("$MRTB" campaign "$CAMPAIGN" --shard "1/$N" --out "$S1" --status)
+echo "$STATUS"
+grep -q "): $S1_TOTAL/$S1_TOTAL runs recorded, $S1_TOTAL ok, 0 failed attempts" <<< "$STATUS" \
+  || fail "shard 1's journal: $STATUS"
+ATTEMPTS=$(sed -n 's/^  attempts: \([0-9]*\)$/\1/p' "$S1/manifest.yaml")
+[[ "$ATTEMPTS" == "$S1_TOTAL" ]] || fail "shard 1 made $ATTEMPTS attempts for $S1_TOTAL runs (repetition)"
+grep -q "^  from_earlier_sessions: $K$" "$S1/manifest.yaml" || fail "manifest: not $K runs from the cancelled session"
+grep -q "^  runs: 36$" "$OUT/merged/manifest.yaml" || fail "merged manifest does not count 36 runs"
+
+# ---- the merged tables are the single-machine campaign's, byte for byte ----
+for f in trial_summary.csv system_performance.csv robot_performance.csv target_performance.csv link_performance.csv; do
+  cmp "$T/ref/$f" "$OUT/merged/$f" || fail "$f differs between the Slurm merge and the single-machine campaign"
+done
+if [[ -f "$T/ref/drop_trace.csv" || -f "$OUT/merged/drop_trace.csv" ]]; then
+  cmp "$T/ref/drop_trace.csv" "$OUT/merged/drop_trace.csv" || fail "drop_trace.csv differs"
+fi
+say "merged tables byte-identical to the single-machine campaign"
+
+# ---- analysis of the merged folder: the same results as the reference's ----
+"$MRTB" analyze "$OUT/merged" --out "$T/analysis-merged" > "$T/analyze-merged.txt" 2>&1 || fail "mrtb analyze failed"
+"$MRTB" analyze "$T/ref" --out "$T/analysis-ref" > "$T/analyze-ref.txt" 2>&1 || fail "mrtb analyze (reference) failed"
+[[ -f "$T/analysis-merged/report.md" ]] || fail "no report.md from mrtb analyze"
+# Every analysis output but the two that name the source folder and the time taken.
+for f in "$T"/analysis-ref/*; do
+  case $(basename "$f") in run_info.csv | report.md) continue ;; esac
+  cmp "$f" "$T/analysis-merged/$(basename "$f")" || fail "analysis output $(basename "$f") differs"
+done
+say "PASS"
