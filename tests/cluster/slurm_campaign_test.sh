@@ -39,10 +39,33 @@ done
 
 T=$(mktemp -d /tmp/mrtb-slurm-test-XXXXXX)
 chmod 755 "$T"                       # jobs (run as root here) and daemons read it
+# Every process this test starts (daemons, and through sbatch's exported environment every job process)
+# carries this mark in its environment (slurmstepd: files of the folder open): the final sweep and the
+# watchdog find them by it.
+export MRTB_SLURM_TEST_DIR=$T
+MARK="MRTB_SLURM_TEST_DIR=$T"
+DEADLINE=$((SECONDS + ${SLURM_TEST_BUDGET:-480}))  # every wait ends before this (ctest's TIMEOUT is 600)
 DAEMON_PIDS=()
+WATCHDOG=
+our_pids() {  # pids carrying the mark, except this shell (and the watchdog); bash builtins only
+  local d p e env
+  for d in /proc/[0-9]*; do
+    p=${d#/proc/}
+    [[ $p == "$$" || $p == "$BASHPID" || $p == "${WATCHDOG:-x}" ]] && continue
+    mapfile -d '' -t env 2>/dev/null < "$d/environ" || continue
+    for e in "${env[@]}"; do [[ "$e" == "$MARK" ]] && { echo "$p"; continue 2; }; done
+    # slurmd starts slurmstepd with a clean environment; ours hold the folder's log files open.
+    read -r e 2>/dev/null < "$d/comm" || continue
+    if [[ "$e" == slurmstepd ]]; then
+      for e in "$d"/fd/*; do [[ "$(readlink "$e" 2>/dev/null)" == "$T/"* ]] && { echo "$p"; continue 2; }; done
+    fi
+  done
+  return 0
+}
 cleanup() {
   local rc=$?
   set +e
+  if [[ -n "$WATCHDOG" ]]; then kill -KILL "$WATCHDOG" 2>/dev/null; wait "$WATCHDOG" 2>/dev/null; WATCHDOG=; fi
   # Jobs first (their processes belong to slurmd), then the daemons in reverse start order.
   if [[ -n "${SLURM_CONF:-}" && -f "$SLURM_CONF" ]] && ((${#DAEMON_PIDS[@]} >= 2)); then
     scancel --quiet --full "--user=$(id -un)" >/dev/null 2>&1
@@ -56,6 +79,16 @@ cleanup() {
     kill -KILL "$pid" 2>/dev/null && echo "[slurm-test] daemon $pid needed SIGKILL" >&2
     wait "$pid" 2>/dev/null
   done
+  # Nothing of ours may be left (a job process slurmd did not reap, a slurmstepd): kill it and fail.
+  local left
+  left=$(our_pids)
+  left=${left//$'\n'/ }
+  if [[ -n "${left// /}" ]]; then
+    echo "[slurm-test] FAIL: processes left after stopping the cluster: $left" >&2
+    ps -o pid,ppid,args -p "$(echo $left | tr " " ",")" >&2
+    kill -KILL $left 2>/dev/null
+    [[ $rc -eq 0 ]] && rc=1
+  fi
   if [[ $rc -ne 0 && $rc -ne 77 ]]; then
     echo "---- logs ($T) ----" >&2
     for f in "$T"/munged.log "$T"/slurmctld.log "$T"/slurmd.log "$T"/out/logs/*.out "$T"/*.txt; do
@@ -68,6 +101,22 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
+# Watchdog, in its own process group: if this script is killed outright (SIGKILL, e.g. by a harness),
+# it kills what the script started (found by the mark) and removes the folder.
+SCRIPT_PID=$$
+mkfifo "$T/watchdog.fifo"
+set -m
+(
+  trap '' INT TERM HUP
+  set +e
+  WATCHDOG=$BASHPID
+  exec 3<> "$T/watchdog.fifo"   # read -t on it: a one-second pause without a child process
+  while kill -0 "$SCRIPT_PID" 2>/dev/null; do read -r -t 1 -u 3 _ || true; done
+  for p in $(our_pids); do kill -KILL "$p" 2>/dev/null; done
+  [[ -n "${KEEP_SLURM_TEST_DIR:-}" ]] || rm -rf "$T"
+) </dev/null >/dev/null 2>&1 &
+WATCHDOG=$!
+set +m
 
 # ---- free TCP ports (not listening on any address), from /proc/net/tcp{,6} ----
 listening_ports() {
@@ -94,6 +143,7 @@ wait_for() {  # wait_for SECONDS DESCRIPTION COMMAND...: polls every 0.2 s
   local t0=$SECONDS
   until "$@" >/dev/null 2>&1; do
     ((SECONDS - t0 < limit)) || fail "timed out after ${limit}s waiting for $what"
+    ((SECONDS < DEADLINE)) || fail "the test's time budget ran out waiting for $what"
     sleep 0.2
   done
 }
