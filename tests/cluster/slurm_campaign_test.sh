@@ -244,7 +244,13 @@ wait_for 60 "the cancelled task to leave the queue" task_gone
 K=$(recorded 1)
 ((K >= 1 && K < S1_TOTAL)) || fail "cancelled shard 1 holds $K of $S1_TOTAL runs (want 1..$((S1_TOTAL - 1)))"
 cp "$S1/journal.mrtbj" "$T/shard1-journal-at-cancel"
-say "cancelled shard 1 after $K/$S1_TOTAL runs"
+# The journal as the cancel left it (a run in flight whose processes died first may have been recorded
+# as a failed attempt before the campaign process itself was killed: F0 such attempts).
+mkdir -p "$T/at-cancel" && cp "$S1/journal.mrtbj" "$T/at-cancel/"
+AT_CANCEL=$("$MRTB" campaign "$CAMPAIGN" --shard "1/$N" --out "$T/at-cancel" --status)
+F0=$(sed -n 's/.* runs recorded, [0-9]* ok, \([0-9]*\) failed attempts.*/\1/p' <<< "$AT_CANCEL")
+[[ -n "$F0" ]] || fail "cannot read the cancelled journal's status: $AT_CANCEL"
+say "cancelled shard 1 after $K/$S1_TOTAL runs ($F0 failed attempts recorded)"
 
 # The merge job depends on every task (afterok): with task 1 cancelled it must not run; once the other
 # tasks are done it waits for ever (DependencyNeverSatisfied) and is cancelled, as on a real cluster.
@@ -281,10 +287,11 @@ cmp -n "$SIZE_AT_CANCEL" "$T/shard1-journal-at-cancel" "$S1/journal.mrtbj" >/dev
 # ... and every run of the shard is in it exactly once (no run repeated, none lost).
 STATUS=$("$MRTB" campaign "$CAMPAIGN" --shard "1/$N" --out "$S1" --status)
 echo "$STATUS"
-grep -q "): $S1_TOTAL/$S1_TOTAL runs recorded, $S1_TOTAL ok, 0 failed attempts" <<< "$STATUS" \
-  || fail "shard 1's journal: $STATUS"
+grep -q "): $S1_TOTAL/$S1_TOTAL runs recorded, $S1_TOTAL ok, $F0 failed attempts" <<< "$STATUS" \
+  || fail "shard 1's journal: $STATUS (want $S1_TOTAL ok and only the $F0 failed attempts of the cancel)"
 ATTEMPTS=$(sed -n 's/^  attempts: \([0-9]*\)$/\1/p' "$S1/manifest.yaml")
-[[ "$ATTEMPTS" == "$S1_TOTAL" ]] || fail "shard 1 made $ATTEMPTS attempts for $S1_TOTAL runs (repetition)"
+[[ "$ATTEMPTS" == "$((S1_TOTAL + F0))" ]] \
+  || fail "shard 1 made $ATTEMPTS attempts for $S1_TOTAL runs and $F0 failed attempts (repetition)"
 grep -q "^  from_earlier_sessions: $K$" "$S1/manifest.yaml" || fail "manifest: not $K runs from the cancelled session"
 grep -q "^  runs: 36$" "$OUT/merged/manifest.yaml" || fail "merged manifest does not count 36 runs"
 
