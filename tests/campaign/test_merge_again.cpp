@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -234,4 +235,41 @@ TEST(MergeAgain, StaleManifestAndForeignOutputJournalAreRefused) {
     EXPECT_NE(std::string(e.what()).find("would replace"), std::string::npos) << e.what();
   }
   EXPECT_EQ(read_journal(d / "merged/journal.mrtbj").records.size(), c.size() + 1);
+}
+
+// The same through the tool: `mrtb merge --partial`, `mrtb merge merged-a merged-b`, and
+// `mrtb campaign FILE --out merged` running nothing.
+TEST(MergeAgain, ThroughTheCommandLine) {
+  const std::string mrtb = std::string(MRTB_BIN_DIR) + "/mrtb";
+  ASSERT_TRUE(fs::exists(mrtb)) << "build the mrtb tool first";
+  Tmp d;
+  std::ofstream(d / "c.yaml") << "campaign: cli-merge\n"
+                              << "base:\n  mission: {grid_size: 19, robots: 4}\n  shell: {blocked_goal_rule: legacy}\n"
+                              << "  seed: {base: 0, mode: per_trial}\n"
+                              << "factors:\n  scenario_sets:\n    - {name: t10, file: " << MRTB_SOURCE_DIR
+                              << "/configs/scenarios/known_visit_10target_300.csv, num_trials: 3}\n"
+                              << "  allocators: [nearest]\n  bundle_lengths: [1, 2]\n"
+                              << "  channels:\n    - {name: ideal, model: ideal}\n"
+                              << "transport: inproc\n";
+  auto sh = [&](const std::string& args, const std::string& log) {
+    return std::system((mrtb + " " + args + " > " + d / log + " 2>&1").c_str());
+  };
+  ASSERT_EQ(sh("campaign " + d / "c.yaml" + " --out " + d / "all" + " --progress none", "all.txt"), 0);
+  for (int i = 1; i <= 3; ++i) {
+    const std::string s = std::to_string(i);
+    ASSERT_EQ(sh("campaign " + d / "c.yaml" + " --shard " + s + "/3 --out " + d / ("s" + s) + " --progress none",
+                 "s" + s + ".txt"),
+              0);
+  }
+  EXPECT_NE(sh("merge " + d / "s1" + " --out " + d / "a", "a0.txt"), 0);  // two shards missing
+  EXPECT_NE(slurp(d / "a0.txt").find("--partial"), std::string::npos) << slurp(d / "a0.txt");
+  ASSERT_EQ(sh("merge " + d / "s1" + " --out " + d / "a --partial", "a.txt"), 0) << slurp(d / "a.txt");
+  ASSERT_EQ(sh("merge " + d / "s2 " + d / "s3" + " --out " + d / "b --partial", "b.txt"), 0) << slurp(d / "b.txt");
+  ASSERT_EQ(sh("merge " + d / "a " + d / "b" + " --out " + d / "merged", "m.txt"), 0) << slurp(d / "m.txt");
+  EXPECT_EQ(tables(d / "merged"), tables(d / "all"));
+  ASSERT_EQ(sh("campaign " + d / "c.yaml" + " --out " + d / "merged" + " --progress none", "r.txt"), 0)
+      << slurp(d / "r.txt");
+  EXPECT_NE(slurp(d / "r.txt").find("(6 ok, 0 failed; 6 from earlier sessions, 0 run now"), std::string::npos)
+      << slurp(d / "r.txt");
+  EXPECT_EQ(tables(d / "merged"), tables(d / "all"));
 }

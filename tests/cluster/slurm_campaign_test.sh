@@ -303,6 +303,13 @@ if [[ -f "$T/ref/drop_trace.csv" || -f "$OUT/merged/drop_trace.csv" ]]; then
   cmp "$T/ref/drop_trace.csv" "$OUT/merged/drop_trace.csv" || fail "drop_trace.csv differs"
 fi
 say "merged tables byte-identical to the single-machine campaign"
+# The merged folder resumes like a campaign folder: nothing is run again, the tables stay the same.
+cp "$OUT/merged/system_performance.csv" "$T/merged-system_performance.csv"
+"$MRTB" campaign "$CAMPAIGN" --out "$OUT/merged" --progress none > "$T/resume-merged.txt" 2>&1 \
+  || fail "mrtb campaign --out merged failed: $(cat "$T/resume-merged.txt")"
+grep -q "36 from earlier sessions, 0 run now" "$T/resume-merged.txt" \
+  || fail "resuming the merged folder ran something: $(cat "$T/resume-merged.txt")"
+cmp "$T/merged-system_performance.csv" "$OUT/merged/system_performance.csv" || fail "resume changed the merged tables"
 
 # ---- analysis of the merged folder: the same results as the reference's ----
 "$MRTB" analyze "$OUT/merged" --out "$T/analysis-merged" > "$T/analyze-merged.txt" 2>&1 || fail "mrtb analyze failed"
