@@ -701,21 +701,23 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   fs::create_directories(out_dir);
   const fs::path out_journal = fs::path(out_dir) / kJournalFile;
   const std::string out_abs = fs::absolute(out_dir).lexically_normal().string();
-  int lock_fd = -1;
+  struct Fd {
+    int fd = -1;
+    ~Fd() {
+      if (fd >= 0) ::close(fd);
+    }
+  } lock;  // held (flock) on the journal being replaced until the new one is in place
   if (fs::exists(out_journal)) {
     // Replacing a journal must not lose runs: it must be one of the inputs, or hold only runs the inputs
     // hold too (a merge run again), and no campaign process may be writing it.
-    lock_fd = ::open(out_journal.c_str(), O_RDONLY | O_CLOEXEC);
-    if (lock_fd >= 0 && ::flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
-      ::close(lock_fd);
+    lock.fd = ::open(out_journal.c_str(), O_RDONLY | O_CLOEXEC);
+    if (lock.fd >= 0 && ::flock(lock.fd, LOCK_EX | LOCK_NB) != 0)
       throw InputError("merge: " + out_journal.string() + " is in use by a running campaign process");
-    }
     if (!seen_dirs.count(out_abs)) {
       JournalContents old;
       try {
         old = read_journal(out_journal.string());
       } catch (const InputError&) {
-        if (lock_fd >= 0) ::close(lock_fd);
         throw InputError("merge: " + out_dir + " holds a " + kJournalFile +
                          " that is not a campaign journal; use an empty output folder");
       }
@@ -727,21 +729,13 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
             lost = "run " + r.run_id + " is in it and in none of the given folders";
             break;
           }
-      if (!lost.empty()) {
-        if (lock_fd >= 0) ::close(lock_fd);
+      if (!lost.empty())
         throw InputError("merge: " + out_dir + " already holds a campaign journal that this merge would replace (" +
                          lost + "); use another output folder, or pass " + out_dir + " as an input too");
-      }
     }
   }
   TableTexts tt = build_tables(order);
-  std::vector<std::string> table_names;
-  try {
-    table_names = write_tables_texts(tt, out_dir);
-  } catch (...) {
-    if (lock_fd >= 0) ::close(lock_fd);
-    throw;
-  }
+  const std::vector<std::string> table_names = write_tables_texts(tt, out_dir);
   std::string resolved;
   {
     std::ifstream f(fs::path(shards[0].dir) / kResolvedFile, std::ios::binary);
@@ -804,14 +798,8 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   if (!resolved.empty()) m << YAML::Key << "resolved" << YAML::Value << YAML::Load(resolved);
   m << YAML::EndMap;
   // Journal before manifest: a folder with a manifest always has the journal the manifest counts.
-  try {
-    write_file_atomic(out_journal.string(), journal_text);
-    write_file_atomic((fs::path(out_dir) / kManifestFile).string(), std::string(m.c_str()) + "\n");
-  } catch (...) {
-    if (lock_fd >= 0) ::close(lock_fd);
-    throw;
-  }
-  if (lock_fd >= 0) ::close(lock_fd);
+  write_file_atomic(out_journal.string(), journal_text);
+  write_file_atomic((fs::path(out_dir) / kManifestFile).string(), std::string(m.c_str()) + "\n");
   if (summary) {
     std::ostringstream ss;
     ss << "merged " << shards.size() << " folders of campaign '" << h0.campaign << "': " << covered;
