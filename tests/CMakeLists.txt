@@ -23,6 +23,7 @@ foreach(folder world agents acbba pi hipc netem orchestrator analysis campaign)
 endforeach()
 
 add_subdirectory(integration)
+add_subdirectory(plugin)
 
 # Benchmarks: programs that print figures (never run as tests).
 file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)

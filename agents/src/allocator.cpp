@@ -6,6 +6,7 @@
 #include "mrtb/agents/hipc.hpp"
 #include "mrtb/agents/nearest.hpp"
 #include "mrtb/agents/pi.hpp"
+#include "mrtb/agents/plugin_allocator.hpp"
 
 namespace mrtb {
 
@@ -34,8 +35,10 @@ std::unique_ptr<Allocator> make_allocator(const AllocatorConfig& cfg) {
     throw std::invalid_argument("bundle_length must be >= 1 (got " + std::to_string(cfg.bundle_length) + ")");
   for (auto& e : kAllocators)
     if (cfg.name == e.name) return e.make(cfg);
+  if (cfg.name == kPluginAllocatorName) return make_plugin_allocator(cfg);
   std::string known;
   for (auto& n : allocator_names()) known += (known.empty() ? "" : ", ") + n;
+  known += std::string(", ") + kPluginAllocatorName;
   throw std::invalid_argument("unknown allocator '" + cfg.name + "' (known: " + known + ")");
 }
 

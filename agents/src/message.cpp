@@ -10,12 +10,13 @@ const char* category_name(Category c) {
     case Category::PiEntry: return "pi_entry";
     case Category::PiClearPath: return "pi_clear_path";
     case Category::HipcEntry: return "hipc_entry";
+    default: break;
   }
-  return "?";
+  return is_plugin(c) ? "plugin" : "?";
 }
 
 std::optional<Category> category_from_name(const std::string& s) {
-  for (int i = 0; i < kCategoryCount; ++i)
+  for (int i = 0; i <= int(Category::Plugin); ++i)
     if (s == category_name(static_cast<Category>(i))) return static_cast<Category>(i);
   return std::nullopt;
 }

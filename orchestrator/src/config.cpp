@@ -2,6 +2,7 @@
 
 #include <filesystem>
 
+#include "mrtb/agents/plugin_allocator.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/yaml_util.hpp"
 #include "mrtb/world/format.hpp"
@@ -54,14 +55,56 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
   {
     auto n = root["allocator"];
     const std::string p = "allocator";
-    ctx.only_keys(n, p, {"name", "bundle_length", "max_candidate_cells", "hipc_stall_recovery"});
+    ctx.only_keys(n, p, {"name", "bundle_length", "max_candidate_cells", "hipc_stall_recovery", "plugin",
+                         "plugin_path", "params"});
     auto& a = c.allocator;
     a.name = ctx.get<std::string>(n, p, "name", "acbba");
     auto names = allocator_names();
+    names.push_back(kPluginAllocatorName);
     if (std::find(names.begin(), names.end(), a.name) == names.end()) {
       std::string known;
       for (auto& s : names) known += (known.empty() ? "" : ", ") + s;
       ctx.fail("allocator.name", "unknown allocator '" + a.name + "' (known: " + known + ")");
+    }
+    // plugin (docs/writing-an-allocator.md): found, loaded, version-checked and its params validated
+    // here, so a bad plugin is a config error before any process starts.
+    std::vector<std::string> search;
+    if (n && n["plugin_path"]) {
+      auto sp = n["plugin_path"];
+      if (!sp.IsSequence()) ctx.fail("allocator.plugin_path", "must be a list of folders");
+      for (auto e : sp) {
+        fs::path d(ctx.as<std::string>(e, "allocator.plugin_path"));
+        search.push_back((d.is_absolute() ? d : fs::path(base_dir) / d).lexically_normal().string());
+      }
+    }
+    std::map<std::string, std::string> given;
+    if (n && n["params"] && !n["params"].IsNull()) {
+      auto pm = n["params"];
+      if (!pm.IsMap()) ctx.fail("allocator.params", "must be a mapping of names to scalars");
+      for (auto it = pm.begin(); it != pm.end(); ++it) {
+        std::string k = ctx.as<std::string>(it->first, "allocator.params");
+        if (!it->second.IsScalar()) ctx.fail("allocator.params." + k, "must be a scalar (number, string or bool)");
+        given[k] = it->second.Scalar();
+      }
+    }
+    std::string plugin_spec = ctx.get<std::string>(n, p, "plugin", "");
+    if (a.name == kPluginAllocatorName && plugin_spec.empty())
+      ctx.fail("allocator.plugin", "is required with allocator.name: plugin (the plugin library's file)");
+    if (plugin_spec.empty()) {
+      if (!given.empty()) ctx.fail("allocator.params", "only with allocator.plugin");
+      if (!search.empty()) ctx.fail("allocator.plugin_path", "only with allocator.plugin");
+    } else {
+      try {
+        a.plugin = find_allocator_plugin(plugin_spec, base_dir, search);
+        const LoadedPlugin& lp = load_allocator_plugin(a.plugin);
+        try {
+          a.params = resolve_plugin_params(lp, given);
+        } catch (const PluginError& e) {
+          ctx.fail("allocator.params", e.what());
+        }
+      } catch (const PluginError& e) {
+        ctx.fail("allocator.plugin", e.what());
+      }
     }
     a.bundle_length = ctx.get<int>(n, p, "bundle_length", 3);
     if (a.bundle_length < 1)
@@ -218,6 +261,7 @@ TrialSpec make_trial_spec(const RunConfig& c, const Scenario& sc) {
   t.scenario = sc;
   t.seed = trial_seed(c.seed, sc.trial_id);
   t.allocator = c.allocator;
+  t.allocator.trial_seed = t.seed;
   t.channel = c.channel;
   t.shell = c.shell;
   t.scheduler = c.scheduler;
@@ -244,6 +288,12 @@ std::string dump_run_config(const RunConfig& c) {
     o << YAML::Key << "max_candidate_cells" << YAML::Value << *c.allocator.max_candidate_cells;
   o << YAML::Key << "hipc_stall_recovery" << YAML::Value
     << (c.allocator.hipc_stall_recovery == HipcStallRecovery::MarkPeers ? "mark_peers" : "reset_only");
+  if (!c.allocator.plugin.empty()) {
+    o << YAML::Key << "plugin" << YAML::Value << c.allocator.plugin;
+    o << YAML::Key << "params" << YAML::Value << YAML::BeginMap;
+    for (auto& [k, v] : c.allocator.params) o << YAML::Key << k << YAML::Value << v;
+    o << YAML::EndMap;
+  }
   o << YAML::EndMap;
   o << YAML::Key << "channel" << YAML::Value;
   emit_channel(o, c.channel);

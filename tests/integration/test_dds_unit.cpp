@@ -156,6 +156,10 @@ TEST(Payload, ConversionRoundTrips) {
   h.removed = true;
   h.bundle_cells = {{9, 9}, {10, 9}, {11, 9}};
   ps.push_back(h);
+  PluginMsg pm;
+  pm.channel_category = 1;
+  pm.data = {0, 1, 2, 250, 255};
+  ps.push_back(pm);
   uint32_t seq = 1;
   for (auto& pl : ps) {
     Message m{1, seq++, 3.25, pl};
@@ -180,6 +184,12 @@ TEST(Payload, ConversionRoundTrips) {
       EXPECT_EQ(scratch[k].y, scratch2[k].y);
     }
     EXPECT_EQ(s.payload._d, s2.payload._d);
+    EXPECT_EQ(back->category(), m.category());
+    if (auto* q = std::get_if<PluginMsg>(&back->payload)) {  // bytes and channel category travel unchanged
+      EXPECT_EQ(s.payload._d, 7);
+      EXPECT_EQ(q->channel_category, 1);
+      EXPECT_EQ(q->data, pm.data);
+    }
     EXPECT_FALSE(dds::outcome_to_yaml(TrialOutcome(), dds::TruthLog()).empty());
   }
   // malformed samples are refused with a reason
@@ -191,10 +201,23 @@ TEST(Payload, ConversionRoundTrips) {
   EXPECT_FALSE(dds::from_idl(s, 4, 19, why));
   EXPECT_NE(why.find("out of range"), std::string::npos);
   s.sender = 1;
-  s.payload._d = 9;
+  s.payload._d = 12;  // 6..11 are plugin messages
   EXPECT_FALSE(dds::from_idl(s, 4, 19, why));
+  EXPECT_NE(why.find("unknown payload discriminator 12"), std::string::npos) << why;
   s.payload._d = 0;
   s.payload._u.state.loc.x = 40;
+  EXPECT_FALSE(dds::from_idl(s, 4, 19, why));
+  // a plugin message over the size bound, or with a length but no bytes, is malformed
+  std::vector<uint8_t> big(kPluginMsgMaxBytes + 1, 7);
+  s.payload._d = 6;
+  s.payload._u.plugin.data._buffer = big.data();
+  s.payload._u.plugin.data._length = s.payload._u.plugin.data._maximum = uint32_t(big.size());
+  s.payload._u.plugin.data._release = false;
+  EXPECT_FALSE(dds::from_idl(s, 4, 19, why));
+  EXPECT_NE(why.find("plugin message of 1025 bytes"), std::string::npos) << why;
+  s.payload._u.plugin.data._length = 3;
+  EXPECT_TRUE(dds::from_idl(s, 4, 19, why)) << why;
+  s.payload._u.plugin.data._buffer = nullptr;
   EXPECT_FALSE(dds::from_idl(s, 4, 19, why));
 }
 

@@ -224,6 +224,11 @@ void to_idl(const Message& m, uint64_t run_id, mrtb_dds_DataMsg& out, std::vecto
           for (auto c : p.bundle_cells) scratch.push_back(c2i(c));
           set_seq(a.bundle_cells, scratch, 0, scratch.size());
           a.removed = p.removed;
+        } else if constexpr (std::is_same_v<T, PluginMsg>) {
+          auto& d = u._u.plugin.data;  // points into the message (valid while `m` lives)
+          d._maximum = d._length = uint32_t(p.data.size());
+          d._buffer = p.data.empty() ? nullptr : const_cast<uint8_t*>(p.data.data());
+          d._release = false;
         }
       },
       m.payload);
@@ -304,6 +309,22 @@ std::optional<Message> from_idl(const mrtb_dds_DataMsg& s, int robots, int grid_
       p.has_bundle = a.has_bundle;
       p.bundle_cells = get_seq(a.bundle_cells);
       p.removed = a.removed;
+      m.payload = std::move(p);
+      break;
+    }
+    case 6: case 7: case 8: case 9: case 10: case 11: {
+      const auto& d = u.plugin.data;
+      if (d._length > kPluginMsgMaxBytes) {
+        why = "plugin message of " + std::to_string(d._length) + " bytes (at most " + std::to_string(kPluginMsgMaxBytes) + ")";
+        return std::nullopt;
+      }
+      if (d._length && !d._buffer) {
+        why = "plugin message without bytes";
+        return std::nullopt;
+      }
+      PluginMsg p;
+      p.channel_category = uint8_t(s.payload._d - uint8_t(Category::Plugin));
+      if (d._length) p.data.assign(d._buffer, d._buffer + d._length);
       m.payload = std::move(p);
       break;
     }

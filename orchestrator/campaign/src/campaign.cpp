@@ -172,10 +172,16 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   {
     auto n = factor_list(ctx, factors, "allocators", true);
     auto names = allocator_names();
+    // The `plugin` level runs the plugin that base.allocator.plugin names (with base.allocator.params).
+    const bool has_plugin = base && base.IsMap() && base["allocator"] && base["allocator"].IsMap() &&
+                            base["allocator"]["plugin"];
+    if (has_plugin) names.push_back(kPluginAllocatorName);
     std::string known;
     for (auto& s : names) known += (known.empty() ? "" : ", ") + s;
     for (auto e : n) {
       std::string a = ctx.as<std::string>(e, "factors.allocators");
+      if (a == kPluginAllocatorName && !has_plugin)
+        ctx.fail("factors.allocators", "level 'plugin' needs base.allocator.plugin (the plugin library)");
       if (std::find(names.begin(), names.end(), a) == names.end())
         ctx.fail("factors.allocators", "unknown allocator '" + a + "' (known: " + known + ")");
       if (std::find(c.allocators.begin(), c.allocators.end(), a) != c.allocators.end())
@@ -348,6 +354,7 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
       YAML::Node a = YAML::Load(dump_run_config(c.sets.front().cfg))["allocator"];
       a.remove("name");
       a.remove("bundle_length");
+      if (a["plugin"]) a["plugin"] = fs::path(a["plugin"].as<std::string>()).filename().string();  // no absolute path
       o << a;
     }
     o << YAML::Key << "bundle_lengths" << YAML::Value << YAML::Flow << c.bundle_lengths;

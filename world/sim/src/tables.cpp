@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <map>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -174,10 +175,9 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
   const long denom = bus.unprotected_delivered + bus.dropped_total;
   std::string by_topic;
   {
-    std::vector<std::pair<std::string, long>> topics;
-    for (int c = 0; c < kCategoryCount; ++c)
-      if (bus.sent_by_category[size_t(c)] > 0) topics.push_back({category_name(Category(c)), bus.sent_by_category[size_t(c)]});
-    std::sort(topics.begin(), topics.end());
+    std::map<std::string, long> topics;  // by name: every plugin category counts as "plugin"
+    for (int c = 0; c < kCategoryCount && c < int(bus.sent_by_category.size()); ++c)
+      if (bus.sent_by_category[size_t(c)] > 0) topics[category_name(Category(c))] += bus.sent_by_category[size_t(c)];
     for (auto& [k, v] : topics) append_item(by_topic, ";", k + ":" + i(v));
   }
   Row sp = common;

@@ -42,7 +42,8 @@ void TrialEngine::on_publish_meta(int sender, uint32_t seq, Category c) {
 void TrialEngine::publish(Envelope env) {
   const int s = env.sender, n = spec_.robots;
   const int cat = int(env.category);
-  const bool prot = channel_.is_protected(cat);
+  const int ccat = channel_category(env.category);  // the channel sees a plugin message as its chosen category
+  const bool prot = channel_.is_protected(ccat);
   bus_.sent_total += 1;
   bus_.sent_by_robot[size_t(s)] += 1;
   bus_.sent_by_category[size_t(cat)] += 1;
@@ -57,7 +58,7 @@ void TrialEngine::publish(Envelope env) {
   }
   for (int r = 0; r < n; ++r) {
     if (r == s) continue;
-    netem::LinkEvent ev{s, r, truth_.position(s), truth_.position(r), clock_, cat, env.seq};
+    netem::LinkEvent ev{s, r, truth_.position(s), truth_.position(r), clock_, ccat, env.seq};
     bus_.link_sent[size_t(s * n + r)] += 1;
     const bool delivered = prot || channel_.deliver(ev, rng_);
     if (!delivered) {
@@ -97,7 +98,7 @@ bool TrialEngine::next_event(int& rid, double& clock) {
     bus_.delivered_total += 1;
     bus_.delivered_to[size_t(r)] += 1;
     bus_.link_delivered[size_t(p.env.sender * spec_.robots + r)] += 1;
-    if (channel_.is_protected(int(p.env.category))) bus_.protected_delivered += 1;
+    if (channel_.is_protected(channel_category(p.env.category))) bus_.protected_delivered += 1;
     else bus_.unprotected_delivered += 1;
     inboxes_[size_t(r)].push_back(p.env);
     deliveries_.pop();
@@ -177,11 +178,13 @@ TrialOutcome run_trial_inproc(const TrialSpec& spec) {
   TrialEngine engine(spec);
   InprocHost host(engine);
   std::vector<std::unique_ptr<RobotShell>> robots;
+  AllocatorConfig alloc = spec.allocator;
+  alloc.trial_seed = spec.seed;
   try {
     for (int i = 0; i < spec.robots; ++i)
       robots.push_back(std::make_unique<RobotShell>(i, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(i)],
                                                     spec.heading, spec.scenario.targets, spec.shell,
-                                                    make_allocator(spec.allocator), &host));
+                                                    make_allocator(alloc), &host));
     out.algorithm = robots.empty() ? "" : robots[0]->allocator().name();
     for (auto& r : robots) r->start();
     engine.schedule_initial_wakes();

@@ -1,5 +1,7 @@
 #pragma once
 // The allocator interface of spec 6. One instance per robot; state lives in the instance.
+#include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -15,11 +17,21 @@ namespace mrtb {
 enum class HipcStallRecovery { MarkPeers, ResetOnly };
 
 struct AllocatorConfig {
-  std::string name = "acbba";          // acbba | pi | hipc | nearest
+  std::string name = "acbba";          // acbba | pi | hipc | nearest | plugin
   int bundle_length = 3;               // B >= 1
   std::optional<int> max_candidate_cells;  // none = all valid task cells
   HipcStallRecovery hipc_stall_recovery = HipcStallRecovery::MarkPeers;
+  // name == "plugin" (docs/writing-an-allocator.md): the plugin library's absolute path and the
+  // parameters as the plugin resolved them (defaults filled in). A campaign's base may set them with a
+  // built-in name (its `plugin` level uses them); a built-in allocator never reads them.
+  std::string plugin;
+  std::map<std::string, std::string> params;
+  // The trial's seed (TrialSpec::seed), set per trial: seeds a plugin's own random stream.
+  uint64_t trial_seed = 0;
 };
+
+// The allocator name that loads `AllocatorConfig::plugin`.
+inline constexpr const char* kPluginAllocatorName = "plugin";
 
 class Allocator {
  public:
@@ -37,9 +49,11 @@ class Allocator {
   virtual bool recover_stalled(RobotState& robot) = 0;
 };
 
-// Builds the allocator named in the config; throws std::invalid_argument for an unknown name or B < 1.
+// Builds the allocator named in the config (the one factory both runners call); throws
+// std::invalid_argument for an unknown name or B < 1, and for a plugin that does not load or refuses to
+// create an instance.
 std::unique_ptr<Allocator> make_allocator(const AllocatorConfig& cfg);
-// Names accepted by make_allocator.
+// The built-in allocators' names (make_allocator also accepts kPluginAllocatorName).
 std::vector<std::string> allocator_names();
 
 }  // namespace mrtb

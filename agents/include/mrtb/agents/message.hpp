@@ -10,10 +10,18 @@
 
 namespace mrtb {
 
-enum class Category : uint8_t { State = 0, CollisionIntent, AcbbaEntry, PiEntry, PiClearPath, HipcEntry };
-inline constexpr int kCategoryCount = 6;
+enum class Category : uint8_t { State = 0, CollisionIntent, AcbbaEntry, PiEntry, PiClearPath, HipcEntry, Plugin };
+// The channel's categories (what channel.protected names and the loss models see) are the first six. A
+// plugin message (PluginMsg) travels as Category(Plugin + k), k = the channel category its plugin chose
+// for it, so the world, which sees only (sender, seq, category), applies that category's protection.
+inline constexpr int kChannelCategoryCount = 6;
+inline constexpr int kCategoryCount = kChannelCategoryCount * 2;
+inline constexpr uint32_t kPluginMsgMaxBytes = 1024;  // = MRTB_PLUGIN_MSG_MAX_BYTES
+inline bool is_plugin(Category c) { return uint8_t(c) >= uint8_t(Category::Plugin); }
+// The channel category of a message category (identity for the built-in payloads).
+inline int channel_category(Category c) { return is_plugin(c) ? int(c) - int(Category::Plugin) : int(c); }
 
-const char* category_name(Category c);           // "state", "collision_intent", "acbba_entry", ...
+const char* category_name(Category c);           // "state", "collision_intent", "acbba_entry", ..., "plugin"
 std::optional<Category> category_from_name(const std::string& s);
 inline bool is_allocation(Category c) { return c != Category::State && c != Category::CollisionIntent; }
 
@@ -75,9 +83,19 @@ struct HipcEntry {
   bool removed = false;
 };
 
-using Payload = std::variant<StateMsg, IntentMsg, AcbbaEntry, PiEntry, PiClearPath, HipcEntry>;
+// An allocator plugin's message: opaque bytes (at most kPluginMsgMaxBytes) and the channel category
+// (0 .. kChannelCategoryCount-1) whose protection rule and loss decisions apply to it.
+struct PluginMsg {
+  uint8_t channel_category = uint8_t(Category::AcbbaEntry);
+  std::vector<uint8_t> data;
+};
 
-inline Category category_of(const Payload& p) { return static_cast<Category>(p.index()); }
+using Payload = std::variant<StateMsg, IntentMsg, AcbbaEntry, PiEntry, PiClearPath, HipcEntry, PluginMsg>;
+
+inline Category category_of(const Payload& p) {
+  if (auto* m = std::get_if<PluginMsg>(&p)) return static_cast<Category>(int(Category::Plugin) + m->channel_category);
+  return static_cast<Category>(p.index());
+}
 
 // A published message: sender, per-sender sequence number (1, 2, ...), payload.
 struct Message {

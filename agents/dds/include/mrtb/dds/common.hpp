@@ -62,7 +62,8 @@ struct MatchWant {
 bool wait_matched(dds_entity_t participant, const std::vector<MatchWant>& wants, double timeout_s);
 
 // ---- payload conversion (exact: doubles travel as doubles) ----
-// Fills `out` from `m`; sequences point into `scratch` (valid while scratch lives, unchanged).
+// Fills `out` from `m`; sequences point into `scratch` (valid while scratch lives, unchanged), a plugin
+// message's bytes into `m` itself (valid while `m` lives, unchanged).
 void to_idl(const Message& m, uint64_t run_id, mrtb_dds_DataMsg& out, std::vector<mrtb_dds_CellT>& scratch);
 // Converts a received sample; std::nullopt (with `why`) if malformed: unknown discriminator, sender out
 // of range, sequence number 0, cell off the grid.

@@ -1,0 +1,27 @@
+# Allocator plugins: the example plugin built in-tree, plugins for every error class, and the tests
+# (label plugin; the DDS ones also integration). test_plugin_install (label install) installs mrtb into a
+# temporary prefix, builds examples/allocator-plugin against it with find_package(mrtb) and runs its tests.
+add_library(mrtb_test_greedy MODULE ${CMAKE_SOURCE_DIR}/examples/allocator-plugin/src/greedy_claim.cpp)
+target_link_libraries(mrtb_test_greedy PRIVATE mrtb_allocator_plugin)
+set_target_properties(mrtb_test_greedy PROPERTIES CXX_VISIBILITY_PRESET hidden)
+foreach(p bad_abi no_symbol throwing)
+  add_library(mrtb_test_${p} MODULE ${CMAKE_CURRENT_SOURCE_DIR}/plugins/${p}.cpp)
+  target_link_libraries(mrtb_test_${p} PRIVATE mrtb_allocator_plugin)
+  set_target_properties(mrtb_test_${p} PROPERTIES CXX_VISIBILITY_PRESET hidden)
+endforeach()
+
+add_executable(test_plugin ${CMAKE_CURRENT_SOURCE_DIR}/test_plugin.cpp)
+target_link_libraries(test_plugin PRIVATE mrtb_dds_orchestrator GTest::gtest GTest::gtest_main)
+add_dependencies(test_plugin mrtb mrtb-world mrtb-agent mrtb_test_greedy mrtb_test_bad_abi mrtb_test_no_symbol
+                 mrtb_test_throwing)
+target_compile_definitions(test_plugin PRIVATE
+  MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin" MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  GREEDY_PLUGIN="$<TARGET_FILE:mrtb_test_greedy>" BAD_ABI_PLUGIN="$<TARGET_FILE:mrtb_test_bad_abi>"
+  NO_SYMBOL_PLUGIN="$<TARGET_FILE:mrtb_test_no_symbol>" THROWING_PLUGIN="$<TARGET_FILE:mrtb_test_throwing>")
+gtest_discover_tests(test_plugin DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "plugin" TIMEOUT 600)
+
+add_test(NAME plugin_install_example
+         COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DBUILD=${CMAKE_BINARY_DIR}
+                 -DWORK=${CMAKE_BINARY_DIR}/plugin-install-test -DGENERATOR=${CMAKE_GENERATOR}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_example.cmake)
+set_tests_properties(plugin_install_example PROPERTIES LABELS "plugin;install;integration" TIMEOUT 1500)
