@@ -34,7 +34,8 @@ install(EXPORT mrtbTargets NAMESPACE mrtb:: DESTINATION ${MRTB_INSTALL_CMAKEDIR}
 install(DIRECTORY DESTINATION ${CMAKE_INSTALL_LIBDIR}/mrtb/plugins)
 
 configure_package_config_file(${CMAKE_SOURCE_DIR}/cmake/mrtbConfig.cmake.in ${CMAKE_BINARY_DIR}/mrtbConfig.cmake
-                              INSTALL_DESTINATION ${MRTB_INSTALL_CMAKEDIR})
+                              INSTALL_DESTINATION ${MRTB_INSTALL_CMAKEDIR}
+                              PATH_VARS CMAKE_INSTALL_BINDIR CMAKE_INSTALL_LIBDIR)
 # 0.x: a minor version bump may break the API.
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/mrtbConfigVersion.cmake VERSION ${PROJECT_VERSION}
                                  COMPATIBILITY SameMinorVersion)
