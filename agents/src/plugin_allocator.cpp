@@ -146,11 +146,10 @@ namespace {
 // (the plugin never holds host memory between calls).
 class PluginAllocator final : public Allocator {
  public:
-  PluginAllocator(const LoadedPlugin& p, const AllocatorConfig& cfg) : p_(p), trial_seed_(cfg.trial_seed) {
-    ParamArray a(cfg.params);
-    char err[MRTB_PLUGIN_ERR_CAP] = "";
-    self_ = p_.api->create(a.data(), a.size(), cfg.bundle_length, err, sizeof err);
-    if (!self_) throw PluginError(p_.name + " (" + p_.path + "): create failed: " + one_line(err));
+  // The plugin's instance is created at the first call (inside a step), so that a refusal fails the
+  // trial with the plugin's reason in both runners (an agent reports errors of a step to the world).
+  PluginAllocator(const LoadedPlugin& p, const AllocatorConfig& cfg)
+      : p_(p), params_(cfg.params), bundle_length_(cfg.bundle_length), trial_seed_(cfg.trial_seed) {
     host_.ctx = this;
     host_.publish = [](void* c, uint32_t cat, const uint8_t* d, uint32_t n) {
       return static_cast<PluginAllocator*>(c)->on_publish(cat, d, n);
@@ -218,6 +217,12 @@ class PluginAllocator final : public Allocator {
   };
 
   void begin(RobotState& r, Phase ph) {
+    if (!self_) {
+      ParamArray a(params_);
+      char err[MRTB_PLUGIN_ERR_CAP] = "";
+      self_ = p_.api->create(a.data(), a.size(), bundle_length_, err, sizeof err);
+      if (!self_) throw std::runtime_error("allocator plugin " + p_.name + ": create failed: " + one_line(err));
+    }
     phase_ = ph;
     robot_ = &r;
     err_[0] = '\0';
@@ -283,6 +288,8 @@ class PluginAllocator final : public Allocator {
   [[noreturn]] void fail(const char* call) { throw std::runtime_error(where(call) + one_line(err_)); }
 
   const LoadedPlugin& p_;
+  std::map<std::string, std::string> params_;
+  int bundle_length_;
   uint64_t trial_seed_;
   void* self_ = nullptr;
   mrtb_host host_{};

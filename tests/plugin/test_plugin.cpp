@@ -206,7 +206,7 @@ TEST(PluginFailure, ThrowInStepFailsTheTrialInProcess) {
   c.allocator.params["throw_in"] = "create";
   o = run_trial_inproc(make_trial_spec(c, scs[0]));
   EXPECT_EQ(o.status, TrialStatus::Error);
-  EXPECT_NE(o.error.find("create failed: refusing to create (test)"), std::string::npos) << o.error;
+  EXPECT_EQ(o.error, "allocator plugin THROWING: create failed: refusing to create (test)");
   // without throwing, the same plugin completes the mission
   c.allocator.params["throw_in"] = "none";
   o = run_trial_inproc(make_trial_spec(c, scs[0]));
@@ -232,7 +232,8 @@ TEST(PluginFailure, ThrowInStepFailsTheTrialOverDdsWithoutOrphans) {
   dds::DdsRunner r2(opts());
   o = r2.run(c, make_trial_spec(c, scs[0]), d + "/w2");
   EXPECT_EQ(o.status, TrialStatus::Error);
-  EXPECT_FALSE(o.error.empty());
+  EXPECT_NE(o.error.find("allocator plugin THROWING: create failed: refusing to create (test)"), std::string::npos)
+      << o.error;
   const uint64_t sid2 = r2.last_stats().session_id;
   r2.end_session();
   if (sid2) {

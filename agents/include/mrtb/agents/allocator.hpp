@@ -50,8 +50,8 @@ class Allocator {
 };
 
 // Builds the allocator named in the config (the one factory both runners call); throws
-// std::invalid_argument for an unknown name or B < 1, and for a plugin that does not load or refuses to
-// create an instance.
+// std::invalid_argument for an unknown name or B < 1, and for a plugin that does not load (a plugin that
+// refuses to create its instance makes the robot's first allocator call throw, failing the trial).
 std::unique_ptr<Allocator> make_allocator(const AllocatorConfig& cfg);
 // The built-in allocators' names (make_allocator also accepts kPluginAllocatorName).
 std::vector<std::string> allocator_names();

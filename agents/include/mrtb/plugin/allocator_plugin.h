@@ -115,7 +115,8 @@ typedef struct mrtb_allocator_plugin {
    * with a one-line reason in err (err_cap bytes). Called when a config is loaded, in every process. */
   int (*resolve_params)(const mrtb_param* params, uint32_t n, mrtb_param_sink sink, void* sink_ctx, char* err,
                         uint32_t err_cap);
-  /* A fresh instance for one robot of one trial with the resolved params; NULL with a reason in err. */
+  /* A fresh instance for one robot of one trial with the resolved params (created just before the
+   * robot's first call); NULL with a reason in err (the trial fails with it). */
   void* (*create)(const mrtb_param* params, uint32_t n, int32_t bundle_length, char* err, uint32_t err_cap);
   void (*destroy)(void* self);
   /* 1: *goal is the new goal (must be an active task); 0: no goal; -1: error (reason in err). */
