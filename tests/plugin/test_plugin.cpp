@@ -207,6 +207,11 @@ TEST(PluginFailure, ThrowInStepFailsTheTrialInProcess) {
   o = run_trial_inproc(make_trial_spec(c, scs[0]));
   EXPECT_EQ(o.status, TrialStatus::Error);
   EXPECT_EQ(o.error, "allocator plugin THROWING: create failed: refusing to create (test)");
+  // a message over the size bound is refused by the host: the trial fails, naming the size
+  c.allocator.params["throw_in"] = "oversize";
+  o = run_trial_inproc(make_trial_spec(c, scs[0]));
+  EXPECT_EQ(o.status, TrialStatus::Error);
+  EXPECT_EQ(o.error, "allocator plugin THROWING: outbound: host refused a plugin message (1025 bytes, channel category 2)");
   // without throwing, the same plugin completes the mission
   c.allocator.params["throw_in"] = "none";
   o = run_trial_inproc(make_trial_spec(c, scs[0]));

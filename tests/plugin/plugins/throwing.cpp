@@ -1,5 +1,6 @@
 // Test plugin: the nearest valid task, throwing from `throw_in` (choose_goal | outbound | create | none) at
-// its `throw_at`-th call (1-based) to test that a plugin's exception fails the trial with its reason.
+// its `throw_at`-th call (1-based) to test that a plugin's exception fails the trial with its reason;
+// `oversize` publishes a message over the size bound in outbound (the host refuses it).
 #include "mrtb/plugin/allocator_plugin.hpp"
 
 #include <set>
@@ -13,7 +14,7 @@ Params resolve(const Params& given) {
     if (k != "throw_in" && k != "throw_at") throw std::invalid_argument("params." + k + ": unknown");
   Params p{{"throw_in", param_string(given, "throw_in", "none")},
            {"throw_at", param_string(given, "throw_at", "1")}};
-  static const std::set<std::string> where{"choose_goal", "outbound", "create", "none"};
+  static const std::set<std::string> where{"choose_goal", "outbound", "create", "oversize", "none"};
   if (!where.count(p["throw_in"])) throw std::invalid_argument("params.throw_in: bad value");
   (void)param_double(p, "throw_at", 1);
   return p;
@@ -31,7 +32,10 @@ class Throwing final : public Allocator {
       if (!best || manhattan(r.pos(), c) < manhattan(r.pos(), *best)) best = c;
     return best;
   }
-  void outbound(Robot&) override { tick("outbound"); }
+  void outbound(Robot& r) override {
+    tick("outbound");
+    if (in_ == "oversize") r.publish(MRTB_CHANNEL_ACBBA_ENTRY, std::vector<uint8_t>(MRTB_PLUGIN_MSG_MAX_BYTES + 1, 0));
+  }
 
  private:
   void tick(const std::string& where) {
