@@ -46,8 +46,4 @@ add_subdirectory(agents)
 add_subdirectory(idl)
 add_subdirectory(orchestrator)
 add_subdirectory(tests)
-
-# Shipped data: the stored reference trials (`mrtb oracle`'s default) and the configs, scenarios included.
-include(GNUInstallDirs)
-install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mrtb/data)
-install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mrtb/configs)
+include(cmake/install.cmake)

@@ -23,6 +23,7 @@ endforeach()
 
 add_subdirectory(integration)
 add_subdirectory(cluster)
+add_subdirectory(plugin)
 
 # Benchmarks: programs that print figures (never run as tests).
 file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)
