@@ -1,6 +1,7 @@
 #include "mrtb/agents/hipc.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <stdexcept>
 
@@ -185,10 +186,12 @@ void HipcAllocator::build(const RobotState& robot) {
   }
 
   // greedy team allocation (spec 9.5)
-  const int max_assign = std::max(1, team_size * B_);
+  // team_size * B in 64 bits (no signed overflow for a huge B): each step assigns a distinct candidate,
+  // so at most candidates_.size() steps run whatever the bound, and the reservation is capped by it.
+  const int64_t max_assign = std::max<int64_t>(1, int64_t(team_size) * int64_t(B_));
   std::vector<int> assigned_idx;
-  assigned_idx.reserve(size_t(max_assign));
-  for (int step = 0; step < max_assign; ++step) {
+  assigned_idx.reserve(size_t(std::min<int64_t>(max_assign, int64_t(candidates_.size()))));
+  for (int64_t step = 0; step < max_assign; ++step) {
     int best_r = kNone;
     Cell best_c{};
     double best_s = kNoBid;

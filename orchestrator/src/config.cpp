@@ -34,12 +34,17 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     auto& m = c.mission;
     m.grid_size = ctx.get<int>(n, p, "grid_size", m.grid_size);
     if (m.grid_size < 2) ctx.fail("mission.grid_size", "must be >= 2 (got " + std::to_string(m.grid_size) + ")");
+    if (m.grid_size > kMaxGridSide)
+      ctx.fail("mission.grid_size", "must be <= " + std::to_string(kMaxGridSide) + " (got " +
+                                        std::to_string(m.grid_size) + ")");
     m.robots = ctx.get<int>(n, p, "robots", m.robots);
     if (m.robots < 1) ctx.fail("mission.robots", "must be >= 1 (got " + std::to_string(m.robots) + ")");
     if (m.robots > m.grid_size)
       ctx.fail("mission.robots", "more robots (" + std::to_string(m.robots) + ") than the grid side (" +
                                      std::to_string(m.grid_size) + ")");
-    if (m.robots > 99) ctx.fail("mission.robots", "at most 99 robots (two-digit ids)");
+    if (m.robots > kMaxRobots)
+      ctx.fail("mission.robots", "at most " + std::to_string(kMaxRobots) + " robots (two-digit ids; got " +
+                                     std::to_string(m.robots) + ")");
     m.layout = ctx.get<std::string>(n, p, "layout", m.layout);
     if (m.layout != "edge_even") ctx.fail("mission.layout", "only 'edge_even' is supported (got '" + m.layout + "')");
     m.scenario_file = ctx.require<std::string>(n, p, "scenario_file");
@@ -49,6 +54,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     if (m.first_trial < 0) ctx.fail("mission.first_trial", "must be >= 0");
     m.num_trials = ctx.get_opt<int>(n, p, "num_trials");
     if (m.num_trials && *m.num_trials < 1) ctx.fail("mission.num_trials", "must be >= 1");
+    if (m.num_trials && *m.num_trials > kMaxScenarioRows)
+      ctx.fail("mission.num_trials", "must be <= " + std::to_string(kMaxScenarioRows));
   }
   // allocator
   {
@@ -66,6 +73,9 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     a.bundle_length = ctx.get<int>(n, p, "bundle_length", 3);
     if (a.bundle_length < 1)
       ctx.fail("allocator.bundle_length", "must be >= 1 (got " + std::to_string(a.bundle_length) + ")");
+    if (a.bundle_length > kMaxBundleLength)
+      ctx.fail("allocator.bundle_length", "must be <= " + std::to_string(kMaxBundleLength) + " (got " +
+                                              std::to_string(a.bundle_length) + ")");
     a.max_candidate_cells = ctx.get_opt<int>(n, p, "max_candidate_cells");
     if (a.max_candidate_cells && *a.max_candidate_cells < 1) ctx.fail("allocator.max_candidate_cells", "must be >= 1");
     std::string hs = ctx.get<std::string>(n, p, "hipc_stall_recovery", "mark_peers");
@@ -142,6 +152,9 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     c.caps.max_stagnant_events = ctx.get<long>(n, "caps", "max_stagnant_events", c.caps.max_stagnant_events);
     if (c.caps.max_events < 1) ctx.fail("caps.max_events", "must be >= 1");
     if (c.caps.max_stagnant_events < 1) ctx.fail("caps.max_stagnant_events", "must be >= 1");
+    for (auto [key, v] : {std::pair<const char*, long>{"caps.max_events", c.caps.max_events},
+                          {"caps.max_stagnant_events", c.caps.max_stagnant_events}})
+      if (v > kMaxCapEvents) ctx.fail(key, "must be <= " + std::to_string(kMaxCapEvents) + " (got " + std::to_string(v) + ")");
   }
   // seed
   if (auto n = root["seed"]) {
@@ -172,8 +185,9 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
       ctx.fail("testbed.transport", "must be dds or inproc (got '" + t.transport + "')");
     t.wall_clock_limit_s = ctx.get<double>(n, p, "wall_clock_limit_s", t.wall_clock_limit_s);
     if (t.wall_clock_limit_s <= 0) ctx.fail("testbed.wall_clock_limit_s", "must be > 0");
+    ctx.check_range(t.wall_clock_limit_s, 0, kMaxSeconds, "testbed.wall_clock_limit_s");
     t.teardown_grace_s = ctx.get<double>(n, p, "teardown_grace_s", t.teardown_grace_s);
-    ctx.check_min(t.teardown_grace_s, 0.0, "testbed.teardown_grace_s");
+    ctx.check_range(t.teardown_grace_s, 0.0, kMaxSeconds, "testbed.teardown_grace_s");
     t.clock = ctx.get<std::string>(n, p, "clock", t.clock);
     if (t.clock != "virtual" && t.clock != "realtime")
       ctx.fail("testbed.clock", "must be virtual or realtime (got '" + t.clock + "')");
@@ -197,7 +211,13 @@ std::vector<Cell> mission_starts(const MissionConfig& m) { return edge_even_star
 
 std::vector<Scenario> load_selected_scenarios(const RunConfig& c) {
   const auto& m = c.mission;
-  auto all = load_scenarios(m.scenario_path, m.grid_size, mission_starts(m));
+  std::vector<Scenario> all;
+  try {
+    all = load_scenarios(m.scenario_path, m.grid_size, mission_starts(m));
+  } catch (const InputError& e) {
+    // Name the config file and the key, then what is wrong with the file.
+    throw InputError(c.source_file + ": key 'mission.scenario_file' ('" + m.scenario_file + "'): " + e.what());
+  }
   if (m.first_trial >= int(all.size()))
     throw InputError(c.source_file + ": key 'mission.first_trial': " + std::to_string(m.first_trial) +
                      " is past the last row of " + m.scenario_path + " (" + std::to_string(all.size()) + " rows)");

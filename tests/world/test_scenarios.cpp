@@ -106,11 +106,46 @@ TEST(ScenarioLoader, MissingFileIsAnError) {
     load_scenarios("/nonexistent/file.csv", 19, kStarts);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/file.csv: cannot open"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("cannot open /nonexistent/file.csv: No such file"), std::string::npos) << e.what();
   }
 }
 
 TEST(ScenarioLoader, MissingHeaderColumnIsAnError) {
   auto e = error_of("trial_id,x,y\n0,1,1\n");
   EXPECT_NE(e.find("no target1_x"), std::string::npos) << e;
+}
+
+// Issue 11 (5): rows the loader used to accept. Each case is a scenario file and the error it must give.
+TEST(ScenarioLoader, BadRowsAreErrorsTable) {
+  struct Case {
+    const char* name;
+    const char* text;
+    const char* error;
+  };
+  const Case cases[] = {
+      {"duplicate trial_id", "trial_id,target1_x,target1_y\n0,3,3\n1,4,4\n0,5,5\n",
+       "s.csv:4: trial_id 0 is a duplicate (first on line 2)"},
+      {"duplicate episode", "episode,target1_x,target1_y\n7,3,3\n7,4,4\n", "s.csv:3: episode 7 is a duplicate"},
+      {"short row", "trial_id,target1_x,target1_y,target2_x,target2_y,target3_x,target3_y\n0,3,3,4,4,5,5\n1,3,3\n",
+       "s.csv:3: row has 3 fields, header has 7 (a short row"},
+      {"long row", "trial_id,target1_x,target1_y\n0,3,3,4,4\n", "s.csv:2: row has 5 fields, header has 3"},
+      {"negative trial_id", "trial_id,target1_x,target1_y\n-1,3,3\n", "s.csv:2: trial_id -1 is negative"},
+  };
+  for (auto& c : cases) EXPECT_NE(error_of(c.text).find(c.error), std::string::npos) << c.name << ": " << error_of(c.text);
+}
+
+TEST(ScenarioLoader, PaddedShortTargetListsStillLoad) {
+  // What write_scenarios_csv writes for rows with fewer targets: empty fields, same field count.
+  auto sc = parse_scenarios("trial_id,target1_x,target1_y,target2_x,target2_y\n0,3,3,4,4\n1,5,5,,\n", "s.csv", 19, kStarts);
+  ASSERT_EQ(sc.size(), 2u);
+  EXPECT_EQ(sc[1].targets.size(), 1u);
+}
+
+TEST(ScenarioLoader, FolderIsNotAScenarioFile) {
+  try {
+    load_scenarios("/tmp", 19, kStarts);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot open /tmp: it is a folder"), std::string::npos) << e.what();
+  }
 }

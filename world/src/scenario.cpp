@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cfenv>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
@@ -68,6 +71,7 @@ std::vector<Scenario> parse_scenarios(const std::string& text, const std::string
   std::vector<std::string> header;
   int header_line = 0;
   std::vector<Scenario> out;
+  std::map<int, int> id_line;  // trial_id -> line of its row
   int row_index = 0;
   std::set<Cell> start_set(starts.begin(), starts.end());
   while (std::getline(in, raw)) {
@@ -86,14 +90,18 @@ std::vector<Scenario> parse_scenarios(const std::string& text, const std::string
     if (max_trials && int(out.size()) >= *max_trials) break;
     std::map<std::string, std::string> row;
     for (size_t i = 0; i < header.size(); ++i) row[header[i]] = i < fields.size() ? fields[i] : "";
-    if (fields.size() > header.size())
+    if (fields.size() != header.size())
       throw fail(lineno, "row has " + std::to_string(fields.size()) + " fields, header has " +
-                             std::to_string(header.size()));
+                             std::to_string(header.size()) +
+                             (fields.size() < header.size() ? " (a short row: pad missing targets with empty fields)" : ""));
+    if (int(out.size()) >= kMaxScenarioFileRows)
+      throw fail(lineno, "more than " + std::to_string(kMaxScenarioFileRows) + " scenario rows");
     Scenario sc;
     std::string id_col = row.count("trial_id") ? "trial_id" : (row.count("episode") ? "episode" : "");
     if (!id_col.empty()) {
       if (!parse_int(row[id_col], sc.trial_id))
         throw fail(lineno, id_col + " '" + row[id_col] + "' is not an integer");
+      if (sc.trial_id < 0) throw fail(lineno, id_col + " " + std::to_string(sc.trial_id) + " is negative");
     } else {
       sc.trial_id = row_index;
     }
@@ -116,6 +124,11 @@ std::vector<Scenario> parse_scenarios(const std::string& text, const std::string
       sc.targets.push_back(c);
     }
     if (sc.targets.empty()) throw fail(lineno, "trial " + std::to_string(sc.trial_id) + " has no target");
+    auto [it, fresh] = id_line.emplace(sc.trial_id, lineno);
+    if (!fresh)
+      throw fail(lineno, (id_col.empty() ? std::string("trial_id") : id_col) + " " + std::to_string(sc.trial_id) +
+                             " is a duplicate (first on line " + std::to_string(it->second) +
+                             "); every row needs its own id");
     out.push_back(std::move(sc));
     ++row_index;
   }
@@ -127,8 +140,10 @@ std::vector<Scenario> parse_scenarios(const std::string& text, const std::string
 
 std::vector<Scenario> load_scenarios(const std::string& path, int G, const std::vector<Cell>& starts,
                                      std::optional<int> max_trials) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError("cannot open " + path + ": it is a folder, not a scenario file");
   std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path + ": cannot open scenario file");
+  if (!f) throw InputError("cannot open " + path + ": " + std::strerror(errno));
   std::stringstream ss;
   ss << f.rdbuf();
   return parse_scenarios(ss.str(), path, G, starts, max_trials);

@@ -1,12 +1,24 @@
 #include "mrtb/world/truth.hpp"
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 
 namespace mrtb {
 
+namespace {
+// G * G must not overflow (the config loader refuses such sides first, with a message naming the key).
+Grid checked(Grid g) {
+  if (g.side < 1 || g.side > kMaxGridSide)
+    throw std::invalid_argument("grid side " + std::to_string(g.side) + " is outside [1, " +
+                                std::to_string(kMaxGridSide) + "]");
+  return g;
+}
+}  // namespace
+
 WorldTruth::WorldTruth(Grid grid, const std::vector<Cell>& targets, const std::vector<Cell>& starts)
-    : grid_(grid), starts_(starts), positions_(starts), entries_(size_t(grid.cells()), 0),
-      target_at_(size_t(grid.cells()), -1), credit_(starts.size()) {
+    : grid_(checked(grid)), starts_(starts), positions_(starts), entries_(size_t(checked(grid).cells()), 0),
+      target_at_(size_t(checked(grid).cells()), -1), credit_(starts.size()) {
   for (size_t i = 0; i < targets.size(); ++i) {
     TargetRecord r;
     r.index = int(i) + 1;

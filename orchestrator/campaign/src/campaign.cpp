@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -189,6 +191,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
     for (auto e : n) {
       int b = ctx.as<int>(e, "factors.bundle_lengths");
       if (b < 1) ctx.fail("factors.bundle_lengths", "must be >= 1 (got " + std::to_string(b) + ")");
+      if (b > kMaxBundleLength)
+        ctx.fail("factors.bundle_lengths", "must be <= " + std::to_string(kMaxBundleLength) + " (got " + std::to_string(b) + ")");
       if (std::find(c.bundle_lengths.begin(), c.bundle_lengths.end(), b) != c.bundle_lengths.end())
         ctx.fail("factors.bundle_lengths", "duplicate level " + std::to_string(b));
       c.bundle_lengths.push_back(b);
@@ -259,6 +263,12 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
         fs::path fp(s.file);
         s.path = fp.is_absolute() ? fp.string() : (fs::path(base_dir) / fp).lexically_normal().string();
         s.source = s.file;
+        {
+          std::error_code ec;
+          if (fs::is_directory(s.path, ec)) ctx.fail(p + ".file", "cannot open '" + s.file + "' (" + s.path + "): it is a folder");
+          std::ifstream probe(s.path);
+          if (!probe) ctx.fail(p + ".file", "cannot open '" + s.file + "' (" + s.path + "): " + std::strerror(errno));
+        }
         if (!set_base["mission"] || set_base["mission"].IsNull()) set_base["mission"] = YAML::Node(YAML::NodeType::Map);
         if (e["first_trial"]) set_base["mission"]["first_trial"] = e["first_trial"];
         if (e["num_trials"]) set_base["mission"]["num_trials"] = e["num_trials"];
@@ -275,10 +285,13 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
         s.count = ctx.require<int>(g, gp, "count");
         long sd = ctx.require<long>(g, gp, "seed");
         if (s.grid < 2) ctx.fail(gp + ".grid", "must be >= 2");
+        if (s.grid > kMaxGridSide) ctx.fail(gp + ".grid", "must be <= " + std::to_string(kMaxGridSide) + " (got " + std::to_string(s.grid) + ")");
         if (s.robots < 1 || s.robots > s.grid) ctx.fail(gp + ".robots", "must be in [1, grid]");
+        if (s.robots > kMaxRobots) ctx.fail(gp + ".robots", "must be <= " + std::to_string(kMaxRobots));
         if (s.targets < 1) ctx.fail(gp + ".targets", "must be >= 1");
         if (s.targets > s.grid * s.grid - s.robots) ctx.fail(gp + ".targets", "more targets than free cells");
         if (s.count < 1) ctx.fail(gp + ".count", "must be >= 1");
+        if (s.count > kMaxScenarioRows) ctx.fail(gp + ".count", "must be <= " + std::to_string(kMaxScenarioRows));
         if (sd < 0) ctx.fail(gp + ".seed", "must be >= 0");
         s.gen_seed = uint64_t(sd);
         s.scenarios = generate_scenarios(s.grid, s.count, s.targets, s.robots, s.gen_seed);

@@ -16,6 +16,14 @@
 
 namespace mrtb {
 
+// Upper bounds of sizes (documented in docs/configuration.md); larger values are refused by the loader.
+inline constexpr int kMaxRobots = 99;                 // two-digit robot ids
+inline constexpr int kMaxBundleLength = 1000;         // allocator.bundle_length, factors.bundle_lengths
+inline constexpr long kMaxCapEvents = 1000000000L;    // caps.max_events, caps.max_stagnant_events
+inline constexpr int kMaxScenarioRows = kMaxScenarioFileRows;  // num_trials, a generated set's count
+inline constexpr double kMaxSeconds = 86400.0 * 7;    // testbed.wall_clock_limit_s, teardown_grace_s
+// (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/world/cell.hpp)
+
 struct MissionConfig {
   int grid_size = 19;
   int robots = 4;

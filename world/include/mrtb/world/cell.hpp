@@ -2,6 +2,7 @@
 // Grid cells and headings (spec 0.2). Plain value types shared by every layer.
 #include <array>
 #include <cstdint>
+#include <climits>
 #include <cstdlib>
 #include <functional>
 #include <string>
@@ -27,7 +28,13 @@ inline int dir_index(Cell d) {
   return -1;
 }
 
+// Largest grid side the testbed accepts (mission.grid_size, generated scenario sets): G * G and every
+// dense index below stay far inside int, and a trial's memory stays bounded (docs/configuration.md).
+inline constexpr int kMaxGridSide = 1000;
+static_assert(int64_t(kMaxGridSide) * kMaxGridSide * 4 < int64_t(INT32_MAX), "dense grid indices must fit in int");
+
 // Dense index of a cell on a G x G grid (x-major; only used for storage, never for ordering).
+// Valid for 1 <= side <= kMaxGridSide (WorldTruth and the config loader refuse other sides).
 struct Grid {
   int side = 19;
   bool in_bounds(Cell c) const { return c.x >= 0 && c.y >= 0 && c.x < side && c.y < side; }

@@ -10,6 +10,9 @@
 
 namespace mrtb {
 
+// Most rows a scenario file may hold.
+inline constexpr int kMaxScenarioFileRows = 1000000;
+
 struct Scenario {
   int trial_id = 0;
   std::vector<Cell> targets;  // scenario order = target index order
@@ -19,7 +22,8 @@ struct Scenario {
 std::vector<Cell> edge_even_starts(int grid_side, int robots);
 
 // Loads and validates a scenario CSV. Throws InputError "FILE:LINE: reason" on any problem: missing
-// file, bad header, non-integer field, no target, duplicate target, out of bounds, target on a start.
+// file, bad header, a row with more or fewer fields than the header, non-integer field, negative or
+// duplicate trial_id, no target, duplicate target, out of bounds, target on a start.
 std::vector<Scenario> load_scenarios(const std::string& path, int grid_side,
                                      const std::vector<Cell>& starts,
                                      std::optional<int> max_trials = std::nullopt);
