@@ -30,6 +30,7 @@ void add_run_command(CLI::App& app) {
     int first_trial = -1;
     int num_trials = -1;
     bool quiet = false;
+    bool force = false;
   };
   auto o = std::make_shared<Opts>();
   auto* sub = app.add_subcommand("run", "Run every selected trial of a config and write its run folder");
@@ -39,6 +40,8 @@ void add_run_command(CLI::App& app) {
   sub->add_option("--first-trial", o->first_trial, "Index of the first scenario row to run (overrides mission.first_trial)");
   sub->add_option("--num-trials", o->num_trials, "Number of scenario rows to run (overrides mission.num_trials)");
   sub->add_flag("--quiet", o->quiet, "Print only the summary line");
+  sub->add_flag("--force", o->force,
+                "Replace an earlier run folder even if it holds files mrtb did not write (never anything else)");
   sub->callback([o] {
     RunConfig cfg = load_run_config(o->config);
     if (!o->transport.empty()) {
@@ -50,8 +53,13 @@ void add_run_command(CLI::App& app) {
     if (o->first_trial >= 0) cfg.mission.first_trial = o->first_trial;
     if (o->num_trials > 0) cfg.mission.num_trials = o->num_trials;
     auto scenarios = load_selected_scenarios(cfg);
+    try {
+      check_run_folder_target(cfg.output_dir, o->force);
+    } catch (const InputError& e) {
+      throw InputError((o->out.empty() ? cfg.source_file + ": key 'output.dir': " : std::string("--out: ")) + e.what());
+    }
     auto runner = make_runner(cfg.testbed.transport);
-    RunFolder folder(cfg.output_dir);
+    RunFolder folder(cfg.output_dir, o->force);
     TrialTables tables;
     RunMeta meta = run_meta(cfg);
     RunRecord rec;

@@ -4,6 +4,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
 
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/world/errors.hpp"
@@ -117,7 +120,9 @@ TEST(Config, MissingScenarioFileIsRejected) {
   std::string y = kBase;
   y.replace(y.find("s.csv"), 5, "nope.csv");
   auto e = error_of(d, y);
-  EXPECT_NE(e.find("nope.csv: cannot open scenario file"), std::string::npos) << e;
+  // Names the config file, the key and the file as written (issue 11, 7).
+  EXPECT_NE(e.find("c.yaml: key 'mission.scenario_file' ('nope.csv'): cannot open "), std::string::npos) << e;
+  EXPECT_NE(e.find("nope.csv: No such file or directory"), std::string::npos) << e;
 }
 
 TEST(Config, YamlSyntaxErrorNamesTheFileAndLine) {
@@ -171,4 +176,188 @@ TEST(RunFolder, StagingFolderOfAKilledRunIsRemovedByTheNextRun) {
   EXPECT_FALSE(fs::exists(stale));
   EXPECT_TRUE(fs::exists(live));  // another live run's staging folder is left alone
   EXPECT_TRUE(fs::exists(fs::path(out) / "system_performance.csv"));
+}
+
+// Issue 11 (5): inputs that used to be accepted. Each case is a change to the base config and the
+// message it must give (file and key named).
+TEST(Config, BadInputsTable) {
+  struct Case {
+    const char* name;
+    std::string from, to;  // replace `from` in kBase with `to` ("" from = append `to`)
+    std::string error;
+  };
+  const std::vector<Case> cases = {
+      {"duplicate key", "robots: 4\n", "robots: 4\n  robots: 3\n", "c.yaml:4: key 'mission.robots' appears twice (first on line 3)"},
+      {"duplicate top-level key", "", "allocator:\n  name: pi\n", "key 'allocator' appears twice (first on line 6)"},
+      {"duplicate nested key", "p: 0.25\n", "p: 0.25\n  p: 0.5\n", "key 'channel.p' appears twice"},
+      {"grid too large", "grid_size: 19", "grid_size: 100000", "key 'mission.grid_size': must be <= 1000 (got 100000)"},
+      {"grid just too large", "grid_size: 19", "grid_size: 1001", "key 'mission.grid_size': must be <= 1000 (got 1001)"},
+      {"grid at G*G overflow", "grid_size: 19", "grid_size: 46341", "key 'mission.grid_size': must be <= 1000"},
+      {"bundle too long", "bundle_length: 3", "bundle_length: 2000000000",
+       "key 'allocator.bundle_length': must be <= 1000 (got 2000000000)"},
+      {"event cap too large", "", "caps:\n  max_events: 5000000000\n", "key 'caps.max_events': must be <= 1000000000"},
+      {"stagnation cap too large", "", "caps:\n  max_stagnant_events: 2000000000\n", "key 'caps.max_stagnant_events': must be <= 1000000000"},
+      {"num_trials too large", "num_trials: 2", "num_trials: 2000000000", "key 'mission.num_trials': must be <= 1000000"},
+      {"wall clock limit too large", "", "testbed:\n  wall_clock_limit_s: 1e300\n", "key 'testbed.wall_clock_limit_s': must be in [0, 604800]"},
+      {"robots too many", "  grid_size: 19\n  robots: 4\n", "  grid_size: 200\n  robots: 150\n",
+       "key 'mission.robots': at most 99 robots"},
+  };
+  for (auto& c : cases) {
+    TempDir d;
+    std::string y = kBase;
+    if (c.from.empty()) y += c.to;
+    else {
+      ASSERT_NE(y.find(c.from), std::string::npos) << c.name;
+      y.replace(y.find(c.from), c.from.size(), c.to);
+    }
+    auto e = error_of(d, y);
+    EXPECT_NE(e.find(c.error), std::string::npos) << c.name << ": got '" << e << "'";
+  }
+}
+
+TEST(Config, ScenarioRowDefectsNameTheConfigKeyAndRow) {
+  TempDir d;
+  d.write("dup.csv", "trial_id,target1_x,target1_y\n0,3,3\n0,4,4\n");
+  std::string y = kBase;
+  y.replace(y.find("s.csv"), 5, "dup.csv");
+  auto e = error_of(d, y);
+  EXPECT_NE(e.find("c.yaml: key 'mission.scenario_file' ('dup.csv'): "), std::string::npos) << e;
+  EXPECT_NE(e.find("dup.csv:3: trial_id 0 is a duplicate"), std::string::npos) << e;
+}
+
+namespace {
+struct RunResult {
+  int rc = -1;
+  std::string err;
+};
+RunResult run_mrtb(TempDir& d, const std::string& args) {
+  std::string cmd = std::string(MRTB_BIN_DIR) + "/mrtb run " + args + " --transport inproc --quiet >/dev/null 2>" +
+                    (d.p / "err.txt").string();
+  int rc = std::system(cmd.c_str());
+  std::ifstream ef(d.p / "err.txt");
+  RunResult r;
+  r.err.assign((std::istreambuf_iterator<char>(ef)), {});
+  r.rc = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  return r;
+}
+// Every file under `root` with its contents (a snapshot to prove nothing was touched).
+std::map<std::string, std::string> snapshot(const fs::path& root) {
+  std::map<std::string, std::string> m;
+  std::error_code ec;
+  if (fs::is_regular_file(root)) {
+    std::ifstream f(root);
+    m[""].assign((std::istreambuf_iterator<char>(f)), {});
+    return m;
+  }
+  if (!fs::is_directory(root)) return m;
+  for (auto& e : fs::recursive_directory_iterator(root, ec)) {
+    std::string rel = fs::relative(e.path(), root).string();
+    if (e.is_regular_file()) {
+      std::ifstream f(e.path());
+      m[rel].assign((std::istreambuf_iterator<char>(f)), {});
+    } else {
+      m[rel] = "<dir>";
+    }
+  }
+  return m;
+}
+}  // namespace
+
+// Issue 11 (1): `mrtb run --out P` never deletes a user's file or folder. Each case prepares P, runs
+// with --out P (and with --force), and checks the exit status and that a refused P is untouched.
+TEST(RunCommand, OutputFolderSafetyTable) {
+  enum class Want { Written, Refused };
+  struct Case {
+    const char* name;
+    std::function<void(const fs::path&)> prepare;
+    Want plain, forced;
+    const char* message;  // part of the refusal message
+  };
+  auto earlier_run = [](const fs::path& p) {
+    fs::create_directories(p / "trials");
+    std::ofstream(p / "run.yaml") << "mrtb_version: 0.1.0\nexit_status: 0\n";
+    std::ofstream(p / "trial_summary.csv") << "old\n";
+  };
+  const std::vector<Case> cases = {
+      {"absent", [](const fs::path&) {}, Want::Written, Want::Written, ""},
+      {"empty folder", [](const fs::path& p) { fs::create_directories(p); }, Want::Written, Want::Written, ""},
+      {"earlier run folder", earlier_run, Want::Written, Want::Written, ""},
+      {"earlier run folder with a user's file",
+       [&](const fs::path& p) {
+         earlier_run(p);
+         std::ofstream(p / "notes.txt") << "keep\n";
+       },
+       Want::Refused, Want::Written, "holds 'notes.txt', which mrtb did not write"},
+      {"foreign folder",
+       [](const fs::path& p) {
+         fs::create_directories(p);
+         std::ofstream(p / "d.txt") << "keep\n";
+       },
+       Want::Refused, Want::Refused, "not an mrtb run folder"},
+      {"foreign folder with a run.yaml of its own",
+       [](const fs::path& p) {
+         fs::create_directories(p);
+         std::ofstream(p / "run.yaml") << "jobs: [build]\n";
+       },
+       Want::Refused, Want::Refused, "not an mrtb run folder"},
+      {"regular file", [](const fs::path& p) { std::ofstream(p) << "keep\n"; }, Want::Refused, Want::Refused,
+       "it is a file, not a folder"},
+      {"symbolic link to a folder",
+       [](const fs::path& p) {
+         fs::create_directories(p.string() + "-target");
+         fs::create_directory_symlink(p.string() + "-target", p);
+       },
+       Want::Refused, Want::Refused, "symbolic link"},
+  };
+  for (bool force : {false, true}) {
+    for (auto& c : cases) {
+      TempDir d;
+      const fs::path out = d.p / "out";
+      c.prepare(out);
+      const auto before = snapshot(out);
+      const bool was_link = fs::is_symlink(out);
+      std::string cfg = d.write("ok.yaml", kBase);
+      RunResult r = run_mrtb(d, cfg + " --out " + out.string() + (force ? " --force" : ""));
+      const Want want = force ? c.forced : c.plain;
+      const std::string label = std::string(c.name) + (force ? " (--force)" : "");
+      if (want == Want::Written) {
+        EXPECT_EQ(r.rc, 0) << label << ": " << r.err;
+        EXPECT_TRUE(fs::exists(out / "system_performance.csv")) << label;
+        EXPECT_FALSE(fs::exists(out / "notes.txt")) << label;
+      } else {
+        EXPECT_EQ(r.rc, 2) << label << ": " << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << label << ": " << r.err;  // one line
+        EXPECT_NE(r.err.find("--out: output folder " + out.string() + ": "), std::string::npos) << label << ": " << r.err;
+        EXPECT_NE(r.err.find(c.message), std::string::npos) << label << ": " << r.err;
+        EXPECT_EQ(fs::is_symlink(out), was_link) << label;
+        EXPECT_EQ(snapshot(out), before) << label << ": touched";
+        for (auto& e : fs::directory_iterator(d.p))  // no staging or .old folder left behind
+          EXPECT_EQ(e.path().filename().string().find(".out"), std::string::npos) << label << ": " << e.path();
+      }
+    }
+  }
+}
+
+TEST(RunCommand, OutputDirKeyIsNamedAndAFileUnderAFileIsRefused) {
+  TempDir d;
+  std::ofstream(d.p / "plain") << "keep\n";
+  std::string cfg = d.write("ok.yaml", kBase + "output:\n  dir: " + (d.p / "plain").string() + "\n");
+  RunResult r = run_mrtb(d, cfg);
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("ok.yaml: key 'output.dir': output folder "), std::string::npos) << r.err;
+  RunResult r2 = run_mrtb(d, cfg + " --out " + (d.p / "plain/sub").string());
+  EXPECT_EQ(r2.rc, 2) << r2.err;
+  EXPECT_NE(r2.err.find("is not a folder"), std::string::npos) << r2.err;
+  std::ifstream f(d.p / "plain");
+  std::string text((std::istreambuf_iterator<char>(f)), {});
+  EXPECT_EQ(text, "keep\n");
+}
+
+TEST(RunCommand, RerunIntoItsOwnRunFolderReplacesIt) {
+  TempDir d;
+  const fs::path out = d.p / "out";
+  std::string cfg = d.write("ok.yaml", kBase);
+  ASSERT_EQ(run_mrtb(d, cfg + " --out " + out.string()).rc, 0);
+  ASSERT_EQ(run_mrtb(d, cfg + " --out " + out.string()).rc, 0) << "a second run into the same folder";
+  EXPECT_TRUE(fs::exists(out / "run.yaml"));
 }

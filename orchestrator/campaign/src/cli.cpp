@@ -64,7 +64,7 @@ void add_campaign_commands(CLI::App& app) {
   struct Opts {
     std::string file, transport, out, shard, progress = "auto";
     int jobs = 0, retries = -1;
-    bool status = false, list = false, keep_work = false;
+    bool status = false, list = false, keep_work = false, repair = false;
   };
   auto o = std::make_shared<Opts>();
   auto* sub = app.add_subcommand("campaign", "Run (or resume) a campaign: every run of its factor matrix, K at a time");
@@ -78,6 +78,9 @@ void add_campaign_commands(CLI::App& app) {
   sub->add_flag("--status", o->status, "Print the progress recorded in the output folder's journal and exit");
   sub->add_flag("--list", o->list, "Print the run matrix (index and run id) and exit");
   sub->add_flag("--keep-work", o->keep_work, "Keep the per-run work folders (DDS process logs) of successful runs");
+  sub->add_flag("--repair", o->repair,
+                "Go on with a damaged journal: keep every record that verifies, drop the damaged bytes (their "
+                "runs are run again; the original is kept as journal.mrtbj.damaged)");
   sub->callback([o] {
     Campaign c = load_campaign(o->file);
     Options opt;
@@ -88,6 +91,7 @@ void add_campaign_commands(CLI::App& app) {
     opt.jobs = o->jobs;
     opt.retries = o->retries;
     opt.keep_work_dirs = o->keep_work;
+    opt.repair_journal = o->repair;
     if (o->progress == "auto") opt.progress = ProgressMode::Auto;
     else if (o->progress == "bar") opt.progress = ProgressMode::Bar;
     else if (o->progress == "lines") opt.progress = ProgressMode::Lines;
@@ -108,6 +112,7 @@ void add_campaign_commands(CLI::App& app) {
                 << " ok, " << s.failed_attempts << " failed attempts"
                 << (s.header.fingerprint != c.fingerprint ? " [WARNING: journal of a different campaign]" : "")
                 << "\n";
+      if (!s.damage.empty()) std::cout << "WARNING: " << s.damage << "\n";
       return;
     }
     std::cerr << "campaign " << c.name << ": " << c.size() << " runs in the matrix ("

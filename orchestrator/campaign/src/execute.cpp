@@ -186,10 +186,11 @@ Result run_campaign(const Campaign& c, const Options& o) {
     }
   }
 
+  check_output_folder(out, "campaign output folder", {kJournalFile});
   fs::create_directories(out);
   JournalHeader hdr{c.fingerprint, c.size(), o.shard_i, o.shard_n, c.name};
   JournalContents existing;
-  JournalWriter journal((fs::path(out) / kJournalFile).string(), hdr, existing);
+  JournalWriter journal((fs::path(out) / kJournalFile).string(), hdr, existing, o.repair_journal);
   write_file_atomic((fs::path(out) / kResolvedFile).string(), c.resolved);
 
   // What the journal already holds.
@@ -529,6 +530,7 @@ Status journal_status(const std::string& out_dir) {
   JournalContents jc = read_journal(p.string());
   Status s;
   s.header = jc.header;
+  s.damage = describe_damage(p.string(), jc);
   std::vector<char> ok(jc.header.total, 0), seen(jc.header.total, 0);
   for (auto& r : jc.records) {
     if (r.index >= jc.header.total) continue;
@@ -558,6 +560,8 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     fs::path jp = fs::path(d) / kJournalFile, mp = fs::path(d) / kManifestFile;
     if (!fs::exists(jp)) throw InputError("merge: " + d + ": no " + kJournalFile + " (not a campaign output folder)");
     Shard s{d, read_journal(jp.string()), {}};
+    if (!s.jc.damage.empty())
+      throw InputError("merge: " + describe_damage(jp.string(), s.jc) + " (repair it in the shard's folder first)");
     if (!fs::exists(mp))
       throw InputError("merge: " + d + ": the shard is not finished (no " + kManifestFile +
                        "); run it to completion first (running the same command again resumes it)");
@@ -624,6 +628,10 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     }
   }
   TableTexts tt = build_tables(order);
+  if (fs::exists(fs::path(out_dir) / kJournalFile))
+    throw InputError("merge: --out " + out_dir + " is a campaign's own output folder (it has a " + kJournalFile +
+                     "); merge into another folder");
+  check_output_folder(out_dir, "merge output folder", {kManifestFile});
   fs::create_directories(out_dir);
   const std::vector<std::string> table_names = write_tables_texts(tt, out_dir);
   std::string resolved;

@@ -29,30 +29,50 @@ std::string JournalHeader::line() const {
          " shard=" + std::to_string(shard_i) + "/" + std::to_string(shard_n) + " campaign=" + campaign + "\n";
 }
 
-bool JournalHeader::parse(const std::string& line, JournalHeader& h) {
-  if (line.rfind(kMagic, 0) != 0) return false;
+bool JournalHeader::parse(const std::string& line, JournalHeader& h, std::string* why) {
+  auto bad = [&](const std::string& w) {
+    if (why) *why = w;
+    return false;
+  };
+  if (line.rfind(kMagic, 0) != 0)
+    return bad(std::string("the first line does not start with '") + kMagic + "'");
   std::istringstream ss(line.substr(std::strlen(kMagic)));
   std::string tok;
   bool fp = false, tot = false, sh = false;
   while (ss >> tok) {
     auto eq = tok.find('=');
-    if (eq == std::string::npos) return false;
+    if (eq == std::string::npos) return bad("header field '" + tok + "' is not key=value");
     std::string k = tok.substr(0, eq), v = tok.substr(eq + 1);
-    try {
-      if (k == "fingerprint") h.fingerprint = v, fp = true;
-      else if (k == "total") h.total = std::stoull(v), tot = true;
-      else if (k == "shard") {
-        auto sl = v.find('/');
-        if (sl == std::string::npos) return false;
-        h.shard_i = std::stoi(v.substr(0, sl));
-        h.shard_n = std::stoi(v.substr(sl + 1));
-        sh = true;
-      } else if (k == "campaign") h.campaign = v;
-    } catch (...) {
-      return false;
+    auto digits = [](const std::string& x) {
+      return !x.empty() && x.size() <= 18 && x.find_first_not_of("0123456789") == std::string::npos;
+    };
+    if (k == "fingerprint") {
+      if (v.size() != 16 || v.find_first_not_of("0123456789abcdef") != std::string::npos)
+        return bad("header field fingerprint='" + v + "' is not 16 hex digits");
+      h.fingerprint = v, fp = true;
+    } else if (k == "total") {
+      if (!digits(v)) return bad("header field total='" + v + "' is not a run count");
+      h.total = std::stoull(v), tot = true;
+    } else if (k == "shard") {
+      auto sl = v.find('/');
+      std::string a = sl == std::string::npos ? "" : v.substr(0, sl), b = sl == std::string::npos ? "" : v.substr(sl + 1);
+      if (!digits(a) || !digits(b) || a.size() > 9 || b.size() > 9)
+        return bad("header field shard='" + v + "' is not I/N");
+      h.shard_i = std::stoi(a);
+      h.shard_n = std::stoi(b);
+      if (h.shard_n < 1 || h.shard_i < 1 || h.shard_i > h.shard_n)
+        return bad("header field shard='" + v + "' needs 1 <= I <= N");
+      sh = true;
+    } else if (k == "campaign") {
+      h.campaign = v;
+    } else {
+      return bad("unknown header field '" + k + "'");
     }
   }
-  return fp && tot && sh;
+  if (!fp) return bad("the header has no fingerprint= field");
+  if (!tot) return bad("the header has no total= field");
+  if (!sh) return bad("the header has no shard= field");
+  return true;
 }
 
 namespace {
@@ -147,13 +167,81 @@ std::string frame(const std::string& payload) {
   return out;
 }
 
+namespace {
+
+// Checks the frame that starts at `pos`: '#' len ' ' hex16 '\n' payload '\n' with a matching checksum.
+// On success sets [body, body + len) and `next`; else says why.
+bool check_frame(const char* base, size_t n, size_t pos, size_t& body, size_t& len, size_t& next, std::string& why) {
+  if (base[pos] != '#') return why = "no frame starts here", false;
+  size_t q = pos + 1;
+  len = 0;
+  while (q < n && q < pos + 20 && base[q] >= '0' && base[q] <= '9') len = len * 10 + size_t(base[q++] - '0');
+  if (q == pos + 1 || q + 18 > n || base[q] != ' ' || base[q + 17] != '\n') return why = "malformed frame header", false;
+  body = q + 18;
+  if (len > n - body || n - body - len < 1) return why = "frame runs past the end of the file", false;
+  if (base[body + len] != '\n') return why = "frame is not terminated where its length says", false;
+  if (hex16(checksum64(base + body, len)) != std::string(base + q + 1, 16)) return why = "checksum mismatch", false;
+  next = body + len + 1;
+  return true;
+}
+
+const char* table_name(long long t) { return t >= 0 && t < kTables ? kTableFiles[t] : "?"; }
+
+// Decodes a verified payload into `jc`; false (with why) if it does not make sense.
+bool apply_payload(const char* p, const char* end, JournalContents& jc, std::string& why) {
+  std::string kind;
+  if (!get(p, end, kind)) return why = "record has no kind field", false;
+  if (kind == "S") {
+    std::string t, id, line;
+    long long tv = 0, iv = 0;
+    if (!(get(p, end, t) && get(p, end, id) && get(p, end, line) && to_long(t, tv) && to_long(id, iv)))
+      return why = "malformed schema record", false;
+    if (tv < 0 || tv >= kTables) return why = "schema record for unknown table " + t, false;
+    if (iv < 0 || iv > 1000000) return why = "schema record with bad schema id " + id, false;
+    jc.schemas[{int(tv), int(iv)}] = line;
+    return true;
+  }
+  if (kind == "R") {
+    RunRecord r;
+    std::string idx, att, sec;
+    long long iv = 0, av = 0;
+    if (!(get(p, end, idx) && get(p, end, att) && get(p, end, r.status) && get(p, end, r.error) &&
+          get(p, end, r.run_id) && get(p, end, sec) && to_long(idx, iv) && to_long(att, av) && iv >= 0))
+      return why = "malformed run record", false;
+    for (int t = 0; t < kTables; ++t) {
+      std::string sid;
+      long long sv = 0;
+      if (!(get(p, end, sid) && to_long(sid, sv) && get(p, end, r.rows[size_t(t)])))
+        return why = "malformed run record (run index " + idx + ")", false;
+      if (sv < -1 || sv > 1000000 || (sv >= 0 && !jc.schemas.count({t, int(sv)})))
+        return why = "run record (run index " + idx + ", " + r.run_id + ") refers to schema id " + sid + " of " +
+                     table_name(t) + ", which no earlier schema record defines",
+               false;
+      r.schema[size_t(t)] = int(sv);
+    }
+    r.index = size_t(iv);
+    r.attempt = int(av);
+    r.seconds = std::atof(sec.c_str());
+    jc.records.push_back(std::move(r));
+    return true;
+  }
+  return why = "unknown record kind '" + kind.substr(0, 16) + "'", false;
+}
+
+}  // namespace
+
 JournalContents read_journal(const std::string& path) {
   JournalContents jc;
+  std::error_code ec;
+  if (fs::is_directory(path, ec))
+    throw InputError(path + ": is a folder, not a campaign journal file (move it away to start afresh)");
   std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path + ": cannot open journal");
+  if (!f) throw InputError(path + ": cannot open journal: " + std::strerror(errno));
   std::string data;
   f.seekg(0, std::ios::end);
-  data.resize(size_t(f.tellg()));
+  const auto size = f.tellg();
+  if (size < 0) throw InputError(path + ": cannot read journal");
+  data.resize(size_t(size));
   f.seekg(0, std::ios::beg);
   f.read(data.data(), std::streamsize(data.size()));
   data.resize(size_t(f.gcount()));
@@ -163,91 +251,122 @@ JournalContents read_journal(const std::string& path) {
     // A header torn during creation cannot happen (it is written by rename); treat as not a journal.
     throw InputError(path + ": not a campaign journal (no header line)");
   }
-  if (!JournalHeader::parse(data.substr(0, nl), jc.header))
-    throw InputError(path + ": not a campaign journal (bad header line)");
+  std::string why;
+  if (!JournalHeader::parse(data.substr(0, nl), jc.header, &why))
+    throw InputError(path + ": not a campaign journal (bad header line: " + why + ")");
   jc.has_header = true;
+  jc.header_bytes = nl + 1;
   size_t pos = nl + 1;
   jc.valid_end = pos;
   const char* base = data.data();
   const size_t n = data.size();
   while (pos < n) {
-    // '#' len ' ' hex16 '\n'
-    if (base[pos] != '#') break;
-    size_t q = pos + 1, len = 0;
-    while (q < n && base[q] >= '0' && base[q] <= '9') len = len * 10 + size_t(base[q++] - '0');
-    if (q == pos + 1 || q + 18 > n || base[q] != ' ' || base[q + 17] != '\n') break;
-    std::string sum(base + q + 1, 16);
-    size_t body = q + 18;
-    if (body + len + 1 > n || base[body + len] != '\n') break;
-    if (hex16(checksum64(base + body, len)) != sum) break;
-    const char* p = base + body;
-    const char* end = p + len;
-    std::string kind;
-    if (!get(p, end, kind)) break;
-    bool ok = true;
-    if (kind == "S") {
-      std::string t, id, line;
-      long long tv = 0, iv = 0;
-      ok = get(p, end, t) && get(p, end, id) && get(p, end, line) && to_long(t, tv) && to_long(id, iv) && tv >= 0 &&
-           tv < kTables;
-      if (ok) jc.schemas[{int(tv), int(iv)}] = line;
-    } else if (kind == "R") {
-      RunRecord r;
-      std::string idx, att, sec;
-      long long iv = 0, av = 0;
-      ok = get(p, end, idx) && get(p, end, att) && get(p, end, r.status) && get(p, end, r.error) &&
-           get(p, end, r.run_id) && get(p, end, sec) && to_long(idx, iv) && to_long(att, av) && iv >= 0;
-      for (int t = 0; ok && t < kTables; ++t) {
-        std::string sid;
-        long long sv = 0;
-        ok = get(p, end, sid) && to_long(sid, sv) && get(p, end, r.rows[size_t(t)]);
-        r.schema[size_t(t)] = int(sv);
-        if (ok && sv >= 0 && !jc.schemas.count({t, int(sv)})) ok = false;
+    size_t body = 0, len = 0, next = 0;
+    if (check_frame(base, n, pos, body, len, next, why)) {
+      if (apply_payload(base + body, base + body + len, jc, why)) {
+        jc.frames.emplace_back(pos, next - pos);
+        if (!jc.damage.empty()) ++jc.records_after_damage;
+        jc.valid_end = next;
+      } else {
+        // Intact but meaningless (hand-edited, or from another format): damage, even at the end.
+        jc.damage.push_back({pos, next - pos, why});
       }
-      if (ok) {
-        r.index = size_t(iv);
-        r.attempt = int(av);
-        r.seconds = std::atof(sec.c_str());
-        jc.records.push_back(std::move(r));
-      }
-    } else {
-      ok = false;
+      pos = next;
+      continue;
     }
-    if (!ok) break;
-    pos = body + len + 1;
-    jc.valid_end = pos;
+    // Resync: the next frame start ("\n#") whose frame verifies.
+    size_t resync = n;
+    for (size_t q = pos + 1; q < n; ++q) {
+      if (base[q] != '#' || base[q - 1] != '\n') continue;
+      size_t b2, l2, n2;
+      std::string w2;
+      if (check_frame(base, n, q, b2, l2, n2, w2)) {
+        resync = q;
+        break;
+      }
+    }
+    if (resync == n) break;  // a torn tail: nothing good follows
+    jc.damage.push_back({pos, resync - pos, why});
+    pos = resync;
   }
   return jc;
 }
 
-JournalWriter::JournalWriter(const std::string& path, const JournalHeader& header, JournalContents& existing)
+std::string describe_damage(const std::string& path, const JournalContents& jc) {
+  if (jc.damage.empty()) return "";
+  const auto& d = jc.damage.front();
+  uint64_t bytes = 0;
+  for (auto& x : jc.damage) bytes += x.length;
+  std::string s = path + ": damaged journal: bad record at byte offset " + std::to_string(d.offset) + " (" +
+                  d.what + ")";
+  if (jc.damage.size() > 1) s += " and " + std::to_string(jc.damage.size() - 1) + " more bad stretch(es)";
+  s += ", " + std::to_string(bytes) + " byte(s) in all; " + std::to_string(jc.records_after_damage) +
+       " later record(s) verify and are kept. Nothing was run: run the same command with --repair to drop the "
+       "damaged bytes (the runs they held are run again; the original is kept as " +
+       fs::path(path).filename().string() + ".damaged)";
+  return s;
+}
+
+JournalWriter::JournalWriter(const std::string& path, const JournalHeader& header, JournalContents& existing,
+                             bool repair)
     : path_(path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec))
+    throw InputError(path + ": is a folder, not a campaign journal file (move it away to start afresh)");
   if (!fs::exists(path)) {
     write_file_atomic(path, header.line());
   }
-  fd_ = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
-  if (fd_ < 0) throw std::runtime_error(path + ": cannot open journal: " + std::strerror(errno));
-  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+  auto open_locked = [&] {
+    fd_ = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+    if (fd_ < 0) throw std::runtime_error(path + ": cannot open journal: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      fd_ = -1;
+      throw InputError(path + ": the journal is in use by another running campaign process");
+    }
+  };
+  auto refuse = [&](const std::string& msg) {
     ::close(fd_);
     fd_ = -1;
-    throw InputError(path + ": the journal is in use by another running campaign process");
-  }
+    throw InputError(msg);
+  };
+  open_locked();
   existing = read_journal(path);
   const auto& h = existing.header;
   if (h.fingerprint != header.fingerprint) {
-    ::close(fd_);
-    fd_ = -1;
-    throw InputError(path + ": this journal was written by a different campaign (campaign '" + h.campaign +
-                     "', fingerprint " + h.fingerprint + "; this campaign '" + header.campaign + "' has fingerprint " +
-                     header.fingerprint + "). Refusing to mix results: use another output folder (--out) or "
-                     "remove the old one");
+    refuse(path + ": this journal was written by a different campaign (campaign '" + h.campaign +
+           "', fingerprint " + h.fingerprint + "; this campaign '" + header.campaign + "' has fingerprint " +
+           header.fingerprint + "). Refusing to mix results: use another output folder (--out) or "
+           "remove the old one");
   }
-  if (h.shard_i != header.shard_i || h.shard_n != header.shard_n || h.total != header.total) {
-    ::close(fd_);
-    fd_ = -1;
-    throw InputError(path + ": this journal belongs to shard " + std::to_string(h.shard_i) + "/" +
-                     std::to_string(h.shard_n) + ", not shard " + std::to_string(header.shard_i) + "/" +
-                     std::to_string(header.shard_n) + "; use the shard's own output folder");
+  if (h.shard_i != header.shard_i || h.shard_n != header.shard_n) {
+    refuse(path + ": this journal belongs to shard " + std::to_string(h.shard_i) + "/" + std::to_string(h.shard_n) +
+           ", not shard " + std::to_string(header.shard_i) + "/" + std::to_string(header.shard_n) +
+           "; use the shard's own output folder");
+  }
+  if (h.total != header.total || h.campaign != header.campaign) {
+    // Same fingerprint, so the same campaign: the header line was edited by hand.
+    std::string what = h.total != header.total
+                           ? "total=" + std::to_string(h.total) + " runs, but this campaign's matrix has " +
+                                 std::to_string(header.total)
+                           : "campaign=" + h.campaign + ", but this campaign is '" + header.campaign + "'";
+    refuse(path + ": the journal header says " + what + " (same fingerprint " + h.fingerprint +
+           ": the header line was edited?); restore it to: " + header.line().substr(0, header.line().size() - 1));
+  }
+  if (!existing.damage.empty()) {
+    if (!repair) refuse(describe_damage(path, existing));
+    // Rewrite with the header and the good frames only; keep the original beside it.
+    std::ifstream f(path, std::ios::binary);
+    std::string data((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    std::string out = data.substr(0, existing.header_bytes);
+    for (auto& [off, len] : existing.frames) out.append(data, size_t(off), size_t(len));
+    fs::copy_file(path, path + ".damaged", fs::copy_options::overwrite_existing);
+    write_file_atomic(path, out);
+    const int old_fd = fd_;
+    open_locked();
+    ::close(old_fd);
+    existing = read_journal(path);
+    if (!existing.damage.empty()) refuse(path + ": repair failed: " + describe_damage(path, existing));
   }
   if (existing.valid_end < existing.file_size) {
     // A torn last record (the process died mid-write): cut it off so new records follow a good one.

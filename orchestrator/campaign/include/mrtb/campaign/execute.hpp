@@ -25,6 +25,7 @@ struct Options {
   double commit_interval_s = 0.05;  // group commit: sync at least this often ...
   size_t commit_max_records = 512;  // ... or when this many records are waiting
   bool keep_work_dirs = false;      // keep per-run work folders of successful runs (DDS logs)
+  bool repair_journal = false;      // a damaged journal: keep its good records and go on (else refuse)
   // Test hook / alternative runners: builds one runner per worker thread (default: make_runner(transport)).
   std::function<std::unique_ptr<TrialRunner>()> runner_factory;
 };
@@ -75,6 +76,7 @@ TableTexts build_tables(const std::vector<FinalRecord>& in_order);
 struct Status {
   JournalHeader header;
   size_t finished = 0, ok = 0, failed_attempts = 0;
+  std::string damage;  // describe_damage() of the journal; empty when it is sound
 };
 Status journal_status(const std::string& out_dir);
 

@@ -8,8 +8,15 @@
 //   S  schema:  S, table index (0..kTables-1), schema id, header line of that table (CSV)
 //   R  run:     R, run index, attempt, status, error, run id, seconds, then for each table
 //               schema id (-1 = no rows) and the rows as CSV text (already quoted, newline-terminated)
-// A record is written before any record that refers to it (schemas before runs). Reading stops at the
-// first record that is incomplete or fails its checksum (a torn tail); the writer truncates it away.
+// A record is written before any record that refers to it (schemas before runs).
+//
+// Damage. A bad stretch (a frame that is incomplete, fails its checksum, or verifies but does not make
+// sense: unknown kind, a run referring to a schema id no earlier record defines) is skipped up to the
+// next frame that verifies (resync), so every later good record is still read. A bad stretch with no
+// good frame after it is a torn tail (a kill mid-write): the writer truncates it away silently. Any
+// other bad stretch is damage: it is listed with its byte offset, and the writer refuses to append
+// unless asked to repair (rewrite the journal with only the good records; the original is kept as
+// <journal>.damaged).
 #include <array>
 #include <cstdint>
 #include <map>
@@ -29,7 +36,15 @@ struct JournalHeader {
   int shard_i = 1, shard_n = 1;
   std::string campaign;
   std::string line() const;
-  static bool parse(const std::string& line, JournalHeader& h);
+  // False if the line is not a journal header; `why` (if given) then says what is wrong with it.
+  static bool parse(const std::string& line, JournalHeader& h, std::string* why = nullptr);
+};
+
+// A stretch of a journal that was skipped while reading (see "Damage" above).
+struct JournalDamage {
+  uint64_t offset = 0;   // byte offset of its first byte (where a frame should start)
+  uint64_t length = 0;   // bytes up to the next frame that verifies
+  std::string what;      // why the frame at `offset` was not accepted
 };
 
 struct RunRecord {
@@ -50,7 +65,14 @@ struct JournalContents {
   std::vector<RunRecord> records;                       // in file order
   uint64_t valid_end = 0;                               // bytes up to the last good record
   uint64_t file_size = 0;
+  size_t header_bytes = 0;                              // the header line, with its newline
+  std::vector<std::pair<uint64_t, uint64_t>> frames;    // (offset, length) of every accepted frame
+  std::vector<JournalDamage> damage;                    // bad stretches followed by good frames
+  size_t records_after_damage = 0;                      // accepted frames after the first damage
 };
+
+// One line: where the damage is, what is wrong, what was kept and what to do (`--repair`).
+std::string describe_damage(const std::string& path, const JournalContents& jc);
 
 // Reads a journal (throws InputError if it cannot be opened or the header is not a journal header).
 JournalContents read_journal(const std::string& path);
@@ -63,8 +85,12 @@ std::string frame(const std::string& payload);
 // holds an exclusive lock for the life of the object.
 class JournalWriter {
  public:
-  // Throws InputError when the file belongs to another campaign / shard, or is locked by another process.
-  JournalWriter(const std::string& path, const JournalHeader& header, JournalContents& existing);
+  // Throws InputError when the file belongs to another campaign / shard, is locked by another process,
+  // is a folder, or is damaged (see above) and `repair` is false. With `repair`, a damaged journal is
+  // rewritten with only its good records (the original is kept as <path>.damaged) and `existing`
+  // describes the repaired file.
+  JournalWriter(const std::string& path, const JournalHeader& header, JournalContents& existing,
+                bool repair = false);
   ~JournalWriter();
   JournalWriter(const JournalWriter&) = delete;
   JournalWriter& operator=(const JournalWriter&) = delete;

@@ -1,0 +1,239 @@
+// Fault injection (issue 11; ctest label `faults`): a campaign over DDS whose processes are killed with
+// SIGKILL at random points: world processes, agent processes, and the `mrtb campaign` orchestrator itself
+// (then resumed). Checks 0 runs lost (the tables equal the in-process campaign's byte for byte), 0 runs
+// repeated (each run has exactly one "ok" record in the journal), 0 orphans (no testbed process of the
+// test outlives its orchestrator). Bounded: one small campaign, a few kills, deadlines everywhere.
+// The random points come from MRTB_FAULT_SEED (printed; default: the time).
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "mrtb/campaign/campaign.hpp"
+#include "mrtb/campaign/execute.hpp"
+#include "mrtb/campaign/journal.hpp"
+
+namespace fs = std::filesystem;
+using namespace mrtb;
+using namespace mrtb::campaign;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::string bin(const std::string& name) { return std::string(MRTB_BIN_DIR) + "/" + name; }
+
+std::string read(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+struct TempDir {
+  fs::path p;
+  TempDir() {
+    char tmpl[] = "/tmp/mrtb-faults-XXXXXX";
+    p = ::mkdtemp(tmpl);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(p, ec);
+  }
+  std::string operator/(const std::string& s) const { return (p / s).string(); }
+};
+
+pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+  pid_t pid = ::fork();
+  if (pid == 0) {
+    int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// Exit status (128 + signal if signalled); -1 if still running after `limit` (then it is killed).
+int wait_exit(pid_t pid, std::chrono::seconds limit) {
+  const auto end = Clock::now() + limit;
+  int st = 0;
+  while (::waitpid(pid, &st, WNOHANG) == 0) {
+    if (Clock::now() > end) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &st, 0);
+      return -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (WIFEXITED(st)) return WEXITSTATUS(st);
+  if (WIFSIGNALED(st)) return 128 + WTERMSIG(st);
+  return -1;
+}
+
+// Live processes whose command line mentions `tag` (the test's folder), by program name.
+std::multimap<std::string, pid_t> processes_of(const std::string& tag) {
+  std::multimap<std::string, pid_t> out;
+  std::error_code ec;
+  for (auto& e : fs::directory_iterator("/proc", ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = pid_t(std::stol(n));
+    if (pid == ::getpid()) continue;
+    std::string cmd = read((e.path() / "cmdline").string());
+    if (cmd.empty() || cmd.find(tag) == std::string::npos) continue;
+    std::string argv0 = cmd.substr(0, cmd.find('\0'));
+    out.emplace(fs::path(argv0).filename().string(), pid);
+  }
+  return out;
+}
+
+// Waits (up to 20 s) until no process of the test is left; returns those still there.
+std::multimap<std::string, pid_t> orphans_after(const std::string& tag) {
+  std::multimap<std::string, pid_t> left;
+  for (int i = 0; i < 1000; ++i) {
+    left = processes_of(tag);
+    if (left.empty()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  for (auto& [name, pid] : left) ::kill(pid, SIGKILL);  // do not leave them to other tests
+  return left;
+}
+
+std::string campaign_yaml(const std::string& scen, int trials) {
+  std::ostringstream y;
+  y << "campaign: faults\n"
+    << "base:\n  mission: {grid_size: 19, robots: 4}\n  shell: {blocked_goal_rule: legacy}\n"
+    << "  caps: {max_events: 20000, max_stagnant_events: 2000}\n  seed: {base: 0, mode: per_trial}\n"
+    << "  testbed: {wall_clock_limit_s: 30, teardown_grace_s: 1}\n"
+    << "factors:\n  scenario_sets:\n    - {name: t10, file: " << scen << ", num_trials: " << trials << "}\n"
+    << "  allocators: [hipc]\n  bundle_lengths: [3]\n"
+    << "  channels:\n    - {name: ideal, model: ideal}\n    - {name: bernoulli_0.25, model: bernoulli, p: 0.25}\n"
+    << "retries: 8\ntransport: dds\n";
+  return y.str();
+}
+
+}  // namespace
+
+TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNothing) {
+  for (auto* b : {"mrtb", "mrtb-world", "mrtb-agent"}) ASSERT_TRUE(fs::exists(bin(b))) << "build " << b << " first";
+  unsigned seed = unsigned(std::chrono::system_clock::now().time_since_epoch().count());
+  if (const char* s = std::getenv("MRTB_FAULT_SEED")) seed = unsigned(std::stoul(s));
+  std::cout << "MRTB_FAULT_SEED=" << seed << "\n";
+  std::mt19937 rng(seed);
+  auto uniform_ms = [&](int lo, int hi) { return std::chrono::milliseconds(std::uniform_int_distribution<int>(lo, hi)(rng)); };
+
+  TempDir d;
+  const std::string tag = d.p.string();
+  const std::string scen = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
+  {
+    std::ofstream f(d / "c.yaml");
+    f << campaign_yaml(scen, 20);
+  }
+  Campaign c = load_campaign(d / "c.yaml");
+  ASSERT_EQ(c.size(), 40u);
+  Options ref;
+  ref.out_dir = d / "ref";
+  ref.transport = "inproc";
+  ref.jobs = 2;
+  ref.progress = ProgressMode::None;
+  run_campaign(c, ref);
+
+  const std::vector<std::string> cmd = {bin("mrtb"), "campaign", d / "c.yaml", "--out", d / "out", "--transport", "dds",
+                                        "--jobs", "2", "--progress", "lines"};
+  const std::string journal = d / "out/journal.mrtbj";
+  const std::string log = d / "log.txt";
+  auto records = [&]() -> size_t {
+    try {
+      return fs::exists(journal) ? read_journal(journal).records.size() : 0;
+    } catch (...) {
+      return 0;
+    }
+  };
+  int killed_world = 0, killed_agent = 0, killed_orchestrator = 0;
+
+  // Session 1: kill worlds and agents at random points, then the orchestrator itself.
+  // Sessions 2-3: kill the orchestrator at a random point after it recorded something new.
+  for (int session = 0; session < 3; ++session) {
+    const size_t before = records();
+    if (before >= c.size()) break;
+    pid_t pid = spawn(cmd, log);
+    bool exited = false;
+    auto alive = [&] {
+      int st;
+      if (!exited && ::waitpid(pid, &st, WNOHANG) == pid) exited = true;
+      return !exited;
+    };
+    if (session == 0) {
+      for (int k = 0; k < 4 && alive(); ++k) {
+        const std::string kind = (k % 2 == 0) ? "mrtb-world" : "mrtb-agent";
+        std::this_thread::sleep_for(uniform_ms(100, 600));
+        // The victim: a random live process of that kind (wait up to 10 s for one to exist).
+        for (int i = 0; i < 500 && alive(); ++i) {
+          auto ps = processes_of(tag);
+          auto [a, b] = ps.equal_range(kind);
+          std::vector<pid_t> v;
+          for (auto it = a; it != b; ++it) v.push_back(it->second);
+          if (!v.empty()) {
+            ::kill(v[std::uniform_int_distribution<size_t>(0, v.size() - 1)(rng)], SIGKILL);
+            ++(kind == "mrtb-world" ? killed_world : killed_agent);
+            break;
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+      }
+    }
+    // The orchestrator: once it has recorded something new, after a random extra delay.
+    for (int i = 0; i < 3000 && alive() && records() <= before; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::this_thread::sleep_for(uniform_ms(0, 400));
+    if (alive()) {
+      ::kill(pid, SIGKILL);
+      EXPECT_EQ(wait_exit(pid, std::chrono::seconds(30)), 128 + SIGKILL);
+      ++killed_orchestrator;
+    }
+    auto left = orphans_after(tag);
+    EXPECT_TRUE(left.empty()) << left.size() << " orphan(s) after session " << session << ", e.g. "
+                              << (left.empty() ? "" : left.begin()->first);
+  }
+  std::cout << "killed: " << killed_world << " world, " << killed_agent << " agent, " << killed_orchestrator
+            << " orchestrator process(es); " << records() << " records before the final session\n";
+  EXPECT_GE(killed_world, 1);
+  EXPECT_GE(killed_agent, 1);
+  EXPECT_GE(killed_orchestrator, 1);
+
+  // The final session runs to the end.
+  pid_t pid = spawn(cmd, log);
+  ASSERT_EQ(wait_exit(pid, std::chrono::seconds(240)), 0) << read(log);
+  auto left = orphans_after(tag);
+  EXPECT_TRUE(left.empty()) << left.size() << " orphan(s) at the end";
+
+  // 0 lost: every table equals the in-process campaign's.
+  for (auto* f : kTableFiles) EXPECT_EQ(read(d / ("out/" + std::string(f))), read(d / ("ref/" + std::string(f)))) << f;
+  // 0 repeated: each run has exactly one "ok" record; failed attempts (the killed ones) name a reason.
+  JournalContents jc = read_journal(journal);
+  EXPECT_TRUE(jc.damage.empty());
+  std::map<size_t, int> ok;
+  size_t failed_attempts = 0;
+  for (auto& r : jc.records) {
+    if (r.status == "ok") ++ok[r.index];
+    else {
+      ++failed_attempts;
+      EXPECT_FALSE(r.error.empty()) << r.run_id;
+    }
+  }
+  EXPECT_EQ(ok.size(), c.size());
+  for (auto& [i, n] : ok) EXPECT_EQ(n, 1) << "run " << i << " recorded ok " << n << " times";
+  std::cout << failed_attempts << " failed attempt(s) recorded and retried\n";
+}
