@@ -164,9 +164,9 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
   };
   int killed_world = 0, killed_agent = 0, killed_orchestrator = 0;
 
-  // Session 1: kill worlds and agents at random points, then the orchestrator itself.
-  // Sessions 2-3: kill the orchestrator at a random point after it recorded something new.
-  for (int session = 0; session < 3; ++session) {
+  // Sessions 1-2: kill worlds and agents at random points, then the orchestrator itself.
+  // Sessions 3-4: kill the orchestrator at a random point after it recorded something new.
+  for (int session = 0; session < 4; ++session) {
     const size_t before = records();
     if (before >= c.size()) break;
     pid_t pid = spawn(cmd, log);
@@ -176,7 +176,7 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
       if (!exited && ::waitpid(pid, &st, WNOHANG) == pid) exited = true;
       return !exited;
     };
-    if (session == 0) {
+    if (session < 2) {
       for (int k = 0; k < 4 && alive(); ++k) {
         const std::string kind = (k % 2 == 0) ? "mrtb-world" : "mrtb-agent";
         std::this_thread::sleep_for(uniform_ms(100, 600));
