@@ -253,7 +253,8 @@ TEST(CampaignBadInput, ClearErrorsBeforeAnyRun) {
   expect_err(sub("  allocators: " + alloc_list(), "  allocators: [auction9]"), "unknown allocator");
   expect_err(sub("    - {name: ideal, model: ideal}\n", "    - {name: ideal, model: ideal}\n    - {name: ideal2, model: ideal}\n"), "duplicate level");
   expect_err(sub("model: bernoulli, p: 0.25", "model: gilbert, p: 0.25"), "unknown loss model");
-  expect_err(sub(scen_file(), "/nonexistent/scenarios.csv"), "does not load");
+  expect_err(sub(scen_file(), "/nonexistent/scenarios.csv"),
+             "key 'factors.scenario_sets[0].file': cannot open '/nonexistent/scenarios.csv'");
   expect_err(sub("retries: 2", "retries: -1"), "retries");
   expect_err(sub("  shell:", "  allocator: {name: pi}\n  shell:"), "campaign factor");
   expect_err(sub("  scenario_sets:\n    - {name: t10, file: " + scen_file() + ", num_trials: 2}\n", "  scenario_sets: []\n"),
@@ -799,4 +800,49 @@ TEST(CampaignOutput, ForeignFolderOrFileIsRefusedUntouched) {
   merge_shards({d / "empty"}, d / "merged");
   merge_shards({d / "empty"}, d / "merged");  // again into its own merge folder
   EXPECT_EQ(read(d / "merged/system_performance.csv"), read(d / "empty/system_performance.csv"));
+}
+
+// Issue 11 (5, 7) for campaign files: a repeated key and a missing scenario file name file and key.
+TEST(CampaignBadInput, DuplicateKeyAndMissingScenarioFileNameTheKey) {
+  TempDir d;
+  std::string y = campaign_yaml(1);
+  y.replace(y.find("retries: 2\n"), 11, "retries: 2\nretries: 5\n");
+  write(d / "dup.yaml", y);
+  try {
+    load_campaign(d / "dup.yaml");
+    FAIL() << "accepted a repeated key";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("dup.yaml:" ), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("key 'retries' appears twice"), std::string::npos) << e.what();
+  }
+  std::string y2 = campaign_yaml(1);
+  y2.replace(y2.find(scen_file()), scen_file().size(), "does_not_exist.csv");
+  write(d / "miss.yaml", y2);
+  try {
+    load_campaign(d / "miss.yaml");
+    FAIL() << "accepted a missing scenario file";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("miss.yaml: key 'factors.scenario_sets[0].file': cannot open "
+                                         "'does_not_exist.csv'"),
+              std::string::npos) << e.what();
+  }
+}
+
+TEST(CampaignBadInput, SizeBoundsAreEnforced) {
+  std::string y = campaign_yaml(1, "", "[1, 5000]");
+  try {
+    parse_text(y);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'factors.bundle_lengths': must be <= 1000 (got 5000)"), std::string::npos)
+        << e.what();
+  }
+  std::string y2 = campaign_yaml(1);
+  y2.replace(y2.find("  allocators"), 0, "    - {name: big, generate: {grid: 50000, robots: 4, targets: 5, count: 2, seed: 5}}\n");
+  try {
+    parse_text(y2);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("generate.grid': must be <= 1000 (got 50000)"), std::string::npos) << e.what();
+  }
 }

@@ -711,5 +711,16 @@ TEST(HipcStall, ResetOnlyResetsPlanStateButKeepsPendingReleases) {
   EXPECT_TRUE(a.path().empty());
 }
 
+// Issue 11 (5): team_size * B used to overflow int for a huge B (UB; in practice one greedy step, so a
+// different plan). The product is 64-bit now: a huge B plans exactly like any B longer than the targets.
+TEST(HipcBasics, HugeBundleLengthDoesNotOverflowTheTeamProduct) {
+  auto s = make_state(0, 2, {0, 0}, {{0, 2}, {0, 4}, {18, 16}, {18, 14}});
+  s.peer_positions[1] = Cell{18, 18};
+  HipcAllocator a(cfg_b(1500000000));  // 2 * 1.5e9 > INT_MAX
+  a.choose_goal(s);
+  EXPECT_EQ(a.path(), (Cells{{0, 2}, {0, 4}}));
+  EXPECT_EQ(a.team_plan()[1], (Cells{{18, 16}, {18, 14}}));
+}
+
 }  // namespace
 }  // namespace mrtb
