@@ -698,6 +698,23 @@ TEST(CampaignJournal, CorruptRecordMidJournalIsReportedAndRepairKeepsEveryLaterR
   EXPECT_EQ(jc.records.size(), c.size());
 }
 
+TEST(CampaignJournal, DamagedFrameTerminatorLosesOnlyThatRecord) {
+  TempDir d;
+  Campaign c = parse_text(campaign_yaml(2));
+  run_campaign(c, quiet(d / "ref"));
+  std::string j = read(d / "ref/journal.mrtbj");
+  auto starts = frame_starts(j);
+  const size_t k = starts.size() / 2;
+  j[starts[k + 1] - 1] = 'x';  // the newline that ends frame k
+  fs::create_directories(d / "out");
+  write(d / "out/journal.mrtbj", j);
+  JournalContents jc = read_journal(d / "out/journal.mrtbj");
+  ASSERT_EQ(jc.damage.size(), 1u);
+  EXPECT_EQ(jc.damage[0].offset, starts[k]);
+  EXPECT_EQ(jc.damage[0].length, starts[k + 1] - starts[k]);
+  EXPECT_EQ(jc.frames.size(), starts.size() - 1);
+}
+
 TEST(CampaignJournal, UnknownSchemaIdIsAnErrorNotASilentRerun) {
   TempDir d;
   Campaign c = parse_text(campaign_yaml(2));

@@ -274,10 +274,11 @@ JournalContents read_journal(const std::string& path) {
       pos = next;
       continue;
     }
-    // Resync: the next frame start ("\n#") whose frame verifies.
+    // Resync: the next '#' that starts a frame that verifies (not required to follow a newline, so a
+    // damaged terminator of one frame does not take the next good frame with it).
     size_t resync = n;
     for (size_t q = pos + 1; q < n; ++q) {
-      if (base[q] != '#' || base[q - 1] != '\n') continue;
+      if (base[q] != '#') continue;
       size_t b2, l2, n2;
       std::string w2;
       if (check_frame(base, n, q, b2, l2, n2, w2)) {
