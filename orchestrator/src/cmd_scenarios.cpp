@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "mrtb/orchestrator/commands.hpp"
+#include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 #include "mrtb/world/scenario.hpp"
@@ -29,10 +30,14 @@ void add_scenarios_command(CLI::App& app) {
   gen->add_option("--out", g->out, "Output CSV (default: standard output)");
   gen->add_flag("--comment", g->comment, "Write the '# grid_size=...' metadata line");
   gen->callback([g] {
-    if (g->grid < 2) throw InputError("--grid: must be >= 2");
-    if (g->robots < 1 || g->robots > g->grid) throw InputError("--robots: must be in [1, grid side]");
+    if (g->grid < 2 || g->grid > kMaxGridSide)
+      throw InputError("--grid: must be in [2, " + std::to_string(kMaxGridSide) + "] (got " + std::to_string(g->grid) + ")");
+    if (g->robots < 1 || g->robots > g->grid || g->robots > kMaxRobots)
+      throw InputError("--robots: must be in [1, min(grid side, " + std::to_string(kMaxRobots) + ")]");
     if (g->targets < 1) throw InputError("--targets: must be >= 1");
-    if (g->count < 1) throw InputError("--count: must be >= 1");
+    if (g->targets > g->grid * g->grid - g->robots) throw InputError("--targets: more targets than free cells");
+    if (g->count < 1 || g->count > kMaxScenarioRows)
+      throw InputError("--count: must be in [1, " + std::to_string(kMaxScenarioRows) + "]");
     auto sc = generate_scenarios(g->grid, g->count, g->targets, g->robots, g->seed);
     std::ostringstream ss;
     std::string comment;
@@ -56,6 +61,10 @@ void add_scenarios_command(CLI::App& app) {
   chk->add_option("--grid", c->grid, "Grid side")->capture_default_str();
   chk->add_option("--robots", c->robots, "Robots")->capture_default_str();
   chk->callback([c] {
+    if (c->grid < 2 || c->grid > kMaxGridSide)
+      throw InputError("--grid: must be in [2, " + std::to_string(kMaxGridSide) + "] (got " + std::to_string(c->grid) + ")");
+    if (c->robots < 1 || c->robots > c->grid || c->robots > kMaxRobots)
+      throw InputError("--robots: must be in [1, min(grid side, " + std::to_string(kMaxRobots) + ")]");
     auto sc = load_scenarios(c->file, c->grid, edge_even_starts(c->grid, c->robots));
     std::cout << c->file << ": " << sc.size() << " valid scenarios\n";
   });

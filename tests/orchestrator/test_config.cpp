@@ -361,3 +361,26 @@ TEST(RunCommand, RerunIntoItsOwnRunFolderReplacesIt) {
   ASSERT_EQ(run_mrtb(d, cfg + " --out " + out.string()).rc, 0) << "a second run into the same folder";
   EXPECT_TRUE(fs::exists(out / "run.yaml"));
 }
+
+// Issue 11 (5): `mrtb scenarios generate --grid 100000` ended in std::bad_alloc (exit 1).
+TEST(ScenariosCommand, SizeBoundsAreInputErrors) {
+  TempDir d;
+  struct Case {
+    std::string args, error;
+  };
+  const std::vector<Case> cases = {
+      {"generate --grid 100000", "--grid: must be in [2, 1000] (got 100000)"},
+      {"generate --grid 19 --targets 400", "--targets: more targets than free cells"},
+      {"generate --count 2000000000", "--count: must be in [1, 1000000]"},
+      {"check x.csv --grid 50000", "--grid: must be in [2, 1000] (got 50000)"},
+  };
+  for (auto& c : cases) {
+    std::string cmd = std::string(MRTB_BIN_DIR) + "/mrtb scenarios " + c.args + " >/dev/null 2>" + (d.p / "err.txt").string();
+    int rc = std::system(cmd.c_str());
+    std::ifstream ef(d.p / "err.txt");
+    std::string err((std::istreambuf_iterator<char>(ef)), {});
+    ASSERT_TRUE(WIFEXITED(rc)) << c.args;
+    EXPECT_EQ(WEXITSTATUS(rc), 2) << c.args << ": " << err;
+    EXPECT_NE(err.find(c.error), std::string::npos) << c.args << ": " << err;
+  }
+}
