@@ -302,8 +302,8 @@ std::string describe_damage(const std::string& path, const JournalContents& jc) 
                   d.what + ")";
   if (jc.damage.size() > 1) s += " and " + std::to_string(jc.damage.size() - 1) + " more bad stretch(es)";
   s += ", " + std::to_string(bytes) + " byte(s) in all; " + std::to_string(jc.records_after_damage) +
-       " later record(s) verify and are kept. Nothing was run: run the same command with --repair to drop the "
-       "damaged bytes (the runs they held are run again; the original is kept as " +
+       " later record(s) verify and are kept; the campaign with --repair drops the damaged bytes (the runs "
+       "they held are run again; the original is kept as " +
        fs::path(path).filename().string() + ".damaged)";
   return s;
 }
@@ -355,7 +355,7 @@ JournalWriter::JournalWriter(const std::string& path, const JournalHeader& heade
            ": the header line was edited?); restore it to: " + header.line().substr(0, header.line().size() - 1));
   }
   if (!existing.damage.empty()) {
-    if (!repair) refuse(describe_damage(path, existing));
+    if (!repair) refuse(describe_damage(path, existing) + ". Nothing was run");
     // Rewrite with the header and the good frames only; keep the original beside it.
     std::ifstream f(path, std::ios::binary);
     std::string data((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
