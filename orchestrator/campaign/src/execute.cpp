@@ -217,10 +217,11 @@ Result run_campaign(const Campaign& c, const Options& o) {
     }
   }
 
+  check_output_folder(out, "campaign output folder", {kJournalFile});
   fs::create_directories(out);
   JournalHeader hdr{c.fingerprint, c.size(), o.shard_i, o.shard_n, c.name};
   JournalContents existing;
-  JournalWriter journal((fs::path(out) / kJournalFile).string(), hdr, existing);
+  JournalWriter journal((fs::path(out) / kJournalFile).string(), hdr, existing, o.repair_journal);
   write_file_atomic((fs::path(out) / kResolvedFile).string(), c.resolved);
 
   // What the journal already holds.
@@ -560,6 +561,7 @@ Status journal_status(const std::string& out_dir) {
   JournalContents jc = read_journal(p.string());
   Status s;
   s.header = jc.header;
+  s.damage = describe_damage(p.string(), jc);
   std::vector<char> ok(jc.header.total, 0), seen(jc.header.total, 0);
   for (auto& r : jc.records) {
     if (r.index >= jc.header.total) continue;
@@ -595,6 +597,8 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
                                        : std::string()) +
                        ")");
     Shard s{d, read_journal(jp.string()), {}};
+    if (!s.jc.damage.empty())
+      throw InputError("merge: " + describe_damage(jp.string(), s.jc) + " (repair it in the shard's folder first)");
     if (!fs::exists(mp))
       throw InputError("merge: " + d + ": the shard is not finished (no " + kManifestFile +
                        "); run it to completion first (running the same command again resumes it)");
@@ -698,9 +702,14 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
       if (r.index == i) every.push_back({&r, &owner[i]->jc.schemas});
   }
   const std::string journal_text = journal_text_of(mh, every);
+  // Never into a foreign folder (absent, empty, or an earlier merge or campaign folder, whose journal the
+  // checks below protect), nor into one of the folders being merged (a shard would lose its shard journal).
+  const std::string out_abs = fs::absolute(out_dir).lexically_normal().string();
+  if (seen_dirs.count(out_abs))
+    throw InputError("merge: --out " + out_dir + " is one of the folders being merged; merge into another folder");
+  check_output_folder(out_dir, "merge output folder", {kManifestFile, kJournalFile});
   fs::create_directories(out_dir);
   const fs::path out_journal = fs::path(out_dir) / kJournalFile;
-  const std::string out_abs = fs::absolute(out_dir).lexically_normal().string();
   struct Fd {
     int fd = -1;
     ~Fd() {
@@ -708,31 +717,29 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     }
   } lock;  // held (flock) on the journal being replaced until the new one is in place
   if (fs::exists(out_journal)) {
-    // Replacing a journal must not lose runs: it must be one of the inputs, or hold only runs the inputs
-    // hold too (a merge run again), and no campaign process may be writing it.
+    // Replacing a journal must not lose runs: it must hold only runs the inputs hold too (a merge run
+    // again), and no campaign process may be writing it.
     lock.fd = ::open(out_journal.c_str(), O_RDONLY | O_CLOEXEC);
     if (lock.fd >= 0 && ::flock(lock.fd, LOCK_EX | LOCK_NB) != 0)
       throw InputError("merge: " + out_journal.string() + " is in use by a running campaign process");
-    if (!seen_dirs.count(out_abs)) {
-      JournalContents old;
-      try {
-        old = read_journal(out_journal.string());
-      } catch (const InputError&) {
-        throw InputError("merge: " + out_dir + " holds a " + kJournalFile +
-                         " that is not a campaign journal; use an empty output folder");
-      }
-      std::string lost;
-      if (old.header.fingerprint != h0.fingerprint) lost = "it belongs to campaign '" + old.header.campaign + "'";
-      else
-        for (auto& r : old.records)
-          if (r.index >= total || !owner[r.index]) {
-            lost = "run " + r.run_id + " is in it and in none of the given folders";
-            break;
-          }
-      if (!lost.empty())
-        throw InputError("merge: " + out_dir + " already holds a campaign journal that this merge would replace (" +
-                         lost + "); use another output folder, or pass " + out_dir + " as an input too");
+    JournalContents old;
+    try {
+      old = read_journal(out_journal.string());
+    } catch (const InputError&) {
+      throw InputError("merge: " + out_dir + " holds a " + kJournalFile +
+                       " that is not a campaign journal; use an empty output folder");
     }
+    std::string lost;
+    if (old.header.fingerprint != h0.fingerprint) lost = "it belongs to campaign '" + old.header.campaign + "'";
+    else
+      for (auto& r : old.records)
+        if (r.index >= total || !owner[r.index]) {
+          lost = "run " + r.run_id + " is in it and in none of the given folders";
+          break;
+        }
+    if (!lost.empty())
+      throw InputError("merge: " + out_dir + " already holds a campaign journal that this merge would replace (" +
+                       lost + "); use another output folder");
   }
   TableTexts tt = build_tables(order);
   const std::vector<std::string> table_names = write_tables_texts(tt, out_dir);
