@@ -1,7 +1,8 @@
 # DDS testbed tests. test_dds_unit: serialisation / conversion round trips (label unit).
+# test_dds_classes: dds::World and dds::Agent in one process over loopback DDS (label unit).
 # test_integration: DDS runs against the in-process runner, crash / hang teardown (label integration).
 # test_smoke: `mrtb run configs/smoke-2robots.yaml` with two robot processes (labels smoke, integration).
-foreach(t dds_unit integration smoke)
+foreach(t dds_unit dds_classes integration smoke)
   add_executable(test_${t} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.cpp)
   target_link_libraries(test_${t} PRIVATE mrtb_dds_orchestrator GTest::gtest GTest::gtest_main)
   target_compile_definitions(test_${t} PRIVATE MRTB_SHARED_DIR="${MRTB_SHARED_DIR}"
@@ -9,6 +10,7 @@ foreach(t dds_unit integration smoke)
 endforeach()
 add_dependencies(test_smoke mrtb)
 gtest_discover_tests(test_dds_unit DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+gtest_discover_tests(test_dds_classes DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit TIMEOUT 120)
 gtest_discover_tests(test_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)
 # one ctest test (several labels; gtest_discover_tests flattens a label list)
 add_test(NAME dds_smoke COMMAND test_smoke)

@@ -1,7 +1,7 @@
-# DDS world process (mrtb-world) and the exact outcome (de)serialisation shared with the orchestrator.
-add_library(mrtb_dds_world STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/outcome_io.cpp)
+# The DDS world (dds::World), its process mrtb-world, and the exact outcome (de)serialisation shared with the orchestrator.
+add_library(mrtb_dds_world STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/outcome_io.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/world.cpp)
 target_include_directories(mrtb_dds_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(mrtb_dds_world PUBLIC mrtb_dds mrtb_sim yaml-cpp)
+target_link_libraries(mrtb_dds_world PUBLIC mrtb_dds mrtb_sim yaml-cpp spdlog::spdlog)
 
 add_executable(mrtb-world ${CMAKE_CURRENT_SOURCE_DIR}/src/world_main.cpp)
 target_link_libraries(mrtb-world PRIVATE mrtb_dds_world spdlog::spdlog CLI11::CLI11)

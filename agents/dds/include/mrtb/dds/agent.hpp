@@ -1,0 +1,110 @@
+#pragma once
+// One robot of the DDS testbed (the body of mrtb-agent): the robot shell and its allocator (unchanged
+// simulation code) behind a ShellHost that publishes the real payloads on the data plane and records
+// the step's actions for the world; a netem shim between the DDS data reader and RobotShell::deliver
+// that holds received samples and releases / discards each as the world's channel decided, in
+// delivery order. It reads no config file: a session's trials come through the loader it is given.
+#include <spdlog/spdlog.h>
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "mrtb/agents/shell.hpp"
+#include "mrtb/dds/common.hpp"
+#include "mrtb/sim/trial.hpp"
+
+namespace mrtb::dds {
+
+// An error that ends the agent process (the world learns of it by an ERROR report or the exit).
+struct AgentFatal : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+class Agent final : public ShellHost {
+ public:
+  // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
+  Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log,
+        double sample_timeout_s, double idle_timeout_s);
+  ~Agent() override;
+  Agent(const Agent&) = delete;
+  Agent& operator=(const Agent&) = delete;
+
+  // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
+  void begin_trial(const TrialSpec& spec, uint64_t run_id);
+
+  // Session mode: trials arrive as BEGIN commands naming a trial folder; `load` turns the folder's
+  // trial.yaml into the trial's spec. Between trials the agent idles without a deadline (the
+  // orchestrator watches the session; the agent dies with it: PDEATHSIG).
+  using TrialLoader = std::function<TrialSpec(const std::string& trial_yaml)>;
+  void set_session(TrialLoader load, std::string log_name);
+
+  // Ready barrier: every endpoint matched with exactly the expected peers (checked by USER_DATA tag),
+  // then READY to the world.
+  void wait_matched(double timeout_s);
+
+  // Serves the world's commands until QUIT. `crash_at` / `hang_at`: the teardown tests' faults.
+  void run(long crash_at, long hang_at);
+
+  // ---- ShellHost ----
+  void publish(const Message& m) override;
+  void moved(int, Cell pos, double now) override;
+  double backoff_draw(double hi) override;
+
+  bool stopped() const { return stopped_; }
+  void report_fatal(const std::string& why);
+
+  // The report writer's DDS liveliness lease: a stopped or stuck agent process loses liveliness
+  // within it, and the world names it.
+  static constexpr int64_t kLivelinessLeaseNs = 2000000000;
+
+ private:
+  struct Cmd {
+    uint64_t run_id = 0;
+    std::string text;
+    uint8_t kind = 0;
+    long long event = 0;
+    double clock = 0, value = 0;
+    std::vector<std::pair<int, uint32_t>> deliver, drop;
+  };
+  void report(uint8_t kind, long long event, const StepResult* r = nullptr, const std::string& error = "",
+              double draw_hi = 0);
+  void take_all();
+  void on_data(const mrtb_dds_DataMsg& s);
+  void wait(dds_entity_t ws, int64_t deadline);
+  Cmd next_cmd();
+  Message take_sample(int s, uint32_t q);
+
+  static constexpr int64_t kForever = int64_t(1e18);
+  TrialSpec spec_;
+  int robots_;
+  int rid_;
+  uint64_t session_id_, run_id_, pending_run_ = 0;
+  std::unordered_set<uint64_t> past_runs_;
+  std::shared_ptr<spdlog::logger> log_;
+  int64_t sample_timeout_ns_;
+  double idle_timeout_s_;
+  int64_t idle_timeout_ns_;
+  TrialLoader session_load_;
+  std::string log_name_;
+  int64_t t_start_ = 0, t_participant_ = 0, t_matched_ = 0;
+  dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0, w_rep_ = 0;
+  dds_entity_t ws_cmd_ = 0, ws_data_ = 0, rc_data_ = 0, rc_cmd_ = 0;
+  std::unique_ptr<RobotShell> shell_;
+  std::unordered_map<uint64_t, Message> held_;
+  std::unordered_set<uint64_t> to_drop_;
+  std::deque<Cmd> cmds_;
+  std::vector<mrtb_dds_Action> actions_;
+  mrtb_dds_DataMsg out_{};
+  std::vector<mrtb_dds_CellT> scratch_;
+  long long event_ = 0;
+  bool stopped_ = false;
+  long long foreign_ = 0, discarded_ = 0, malformed_ = 0, stale_ = 0;
+};
+
+}  // namespace mrtb::dds

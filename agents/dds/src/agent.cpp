@@ -1,0 +1,337 @@
+#include "mrtb/dds/agent.hpp"
+
+#include <unistd.h>
+
+#include <cstdlib>
+
+#include "mrtb/agents/allocator.hpp"
+
+namespace mrtb::dds {
+
+namespace {
+uint64_t key_of(int s, uint32_t q) { return (uint64_t(uint32_t(s)) << 32) | q; }
+}  // namespace
+
+// `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
+Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log,
+      double sample_timeout_s, double idle_timeout_s)
+    : robots_(robots), rid_(rid), session_id_(session_id), run_id_(session_id), log_(std::move(log)),
+      sample_timeout_ns_(int64_t(sample_timeout_s * 1e9)), idle_timeout_s_(idle_timeout_s),
+      idle_timeout_ns_(int64_t(idle_timeout_s * 1e9)) {
+  t_start_ = mono_ns();
+  pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
+  t_participant_ = mono_ns();
+  const std::string me = endpoint_tag(session_id_, agent_name(rid_));
+  t_data_ = check(dds_create_topic(pp_, &mrtb_dds_DataMsg_desc, kDataTopic, nullptr, nullptr), "data topic");
+  t_cmd_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdTopic, nullptr, nullptr), "cmd topic");
+  t_rep_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportTopic, nullptr, nullptr), "report topic");
+  dds_qos_t* dq = data_qos(me);
+  w_data_ = check(dds_create_writer(pp_, t_data_, dq, nullptr), "data writer");
+  r_data_ = check(dds_create_reader(pp_, t_data_, dq, nullptr), "data reader");
+  dds_delete_qos(dq);
+  dds_qos_t* cq = control_qos(me);
+  dds_qos_t* sq = dds_create_qos();
+  dds_qset_partition1(sq, cmd_partition(rid_).c_str());
+  dds_entity_t sub = check(dds_create_subscriber(pp_, sq, nullptr), "cmd subscriber");
+  dds_delete_qos(sq);
+  r_cmd_ = check(dds_create_reader(sub, t_cmd_, cq, nullptr), "cmd reader");
+  w_rep_ = check(dds_create_writer(pp_, t_rep_, cq, nullptr), "report writer");
+  dds_delete_qos(cq);
+  // Idle, the agent waits on commands only (data samples pile up in the keep-all reader and are taken
+  // at the next wake); waiting for an announced sample, it waits on the data reader.
+  ws_cmd_ = check(dds_create_waitset(pp_), "waitset");
+  ws_data_ = check(dds_create_waitset(pp_), "waitset");
+  rc_data_ = check(dds_create_readcondition(r_data_, DDS_ANY_STATE), "data readcondition");
+  rc_cmd_ = check(dds_create_readcondition(r_cmd_, DDS_ANY_STATE), "cmd readcondition");
+  check(dds_waitset_attach(ws_data_, rc_data_, 1), "attach");
+  check(dds_waitset_attach(ws_cmd_, rc_cmd_, 2), "attach");
+}
+
+// A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
+void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
+  if (spec.robots != robots_) throw AgentFatal("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(robots_));
+  if (run_id_ != session_id_) past_runs_.insert(run_id_);
+  spec_ = spec;
+  run_id_ = run_id;
+  shell_.reset();
+  shell_ = std::make_unique<RobotShell>(rid_, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(rid_)],
+                                        spec.heading, spec.scenario.targets, spec.shell,
+                                        make_allocator(spec.allocator), this);
+  held_.clear();
+  to_drop_.clear();
+  actions_.clear();
+  event_ = 0;
+  stopped_ = false;
+  foreign_ = discarded_ = malformed_ = stale_ = 0;
+  idle_timeout_ns_ = int64_t(idle_timeout_s_ * 1e9);
+}
+
+// Session mode: trials arrive as BEGIN commands; between trials the agent idles without a deadline
+// (the orchestrator watches the session; the agent dies with it: PDEATHSIG).
+void Agent::set_session(TrialLoader load, std::string log_name) {
+  session_load_ = std::move(load);
+  log_name_ = std::move(log_name);
+  idle_timeout_ns_ = kForever;
+}
+Agent::~Agent() {
+  if (pp_ > 0) dds_delete(pp_);
+}
+
+// Ready barrier: every endpoint matched with exactly the expected peers (checked by USER_DATA tag).
+void Agent::wait_matched(double timeout_s) {
+  std::set<std::string> peers, world{endpoint_tag(session_id_, "world")};
+  for (int j = 0; j < robots_; ++j)
+    if (j != rid_) peers.insert(endpoint_tag(session_id_, agent_name(j)));
+  if (!dds::wait_matched(pp_, {{w_data_, true, peers}, {r_data_, false, peers}, {r_cmd_, false, world}, {w_rep_, true, world}},
+                         timeout_s))
+    throw AgentFatal("ready barrier: peers not matched within " + std::to_string(timeout_s) + " s");
+  t_matched_ = mono_ns();
+  log_->info("matched every peer in {:.1f} ms after start", (t_matched_ - t_start_) / 1e6);
+  report(mrtb_dds_REP_READY, 0);
+}
+
+void Agent::run(long crash_at, long hang_at) {
+  for (;;) {
+    Cmd c = next_cmd();
+    switch (c.kind) {
+      case mrtb_dds_CMD_START:
+        shell_->start();
+        report(mrtb_dds_REP_STARTED, 0);
+        break;
+      case mrtb_dds_CMD_WAKE: {
+        if (c.event == crash_at) {
+          log_->error("--crash-at-event {}: aborting", crash_at);
+          log_->flush();
+          std::abort();
+        }
+        if (c.event == hang_at) {
+          log_->error("--hang-at-event {}: hanging", hang_at);
+          log_->flush();
+          for (;;) pause();
+        }
+        event_ = c.event;
+        try {
+          for (auto [s, q] : c.deliver) shell_->deliver(take_sample(s, q));
+          for (auto [s, q] : c.drop) {
+            if (held_.erase(key_of(s, q))) ++discarded_;
+            else to_drop_.insert(key_of(s, q));
+          }
+          StepResult r = shell_->step(c.clock);
+          report(mrtb_dds_REP_STEP, c.event, &r);
+        } catch (const AgentFatal&) {
+          throw;
+        } catch (const std::exception& e) {  // a simulation error: the world fails the trial with it
+          log_->error("event {}: {}", c.event, e.what());
+          actions_.clear();
+          report(mrtb_dds_REP_ERROR, c.event, nullptr, e.what());
+        }
+        break;
+      }
+      case mrtb_dds_CMD_BEGIN: {
+        if (!session_load_) {
+          log_->warn("BEGIN outside a session ignored");
+          break;
+        }
+        redirect_output(c.text + "/" + log_name_ + ".log");
+        begin_trial(session_load_(c.text + "/trial.yaml"), c.run_id);
+        crash_at = long(c.event);
+        hang_at = long(c.value);
+        log_->info("trial of run {}: trial {} seed {}", run_id_hex(run_id_), spec_.scenario.trial_id, spec_.seed);
+        report(mrtb_dds_REP_BEGUN, 0);
+        break;
+      }
+      case mrtb_dds_CMD_STOP:
+        report(mrtb_dds_REP_COUNTERS, c.event);
+        log_->info("stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials",
+                   held_.size(), discarded_, foreign_, malformed_, stale_);
+        log_->flush();
+        stopped_ = true;
+        if (session_load_) idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
+        else idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
+        break;
+      case mrtb_dds_CMD_QUIT:
+        return;
+      default:
+        log_->warn("unexpected command kind {} (event {}) ignored", int(c.kind), c.event);
+    }
+  }
+}
+
+// ---- ShellHost ----
+void Agent::publish(const Message& m) {
+  to_idl(m, run_id_, out_, scratch_);
+  check(dds_write(w_data_, &out_), "write data");
+  mrtb_dds_Action a{};
+  a.kind = mrtb_dds_ACT_PUBLISH;
+  a.seq = m.seq;
+  a.category = uint8_t(m.category());
+  actions_.push_back(a);
+}
+void Agent::moved(int, Cell pos, double now) {
+  mrtb_dds_Action a{};
+  a.kind = mrtb_dds_ACT_MOVE;
+  a.x = pos.x;
+  a.y = pos.y;
+  a.t = now;
+  actions_.push_back(a);
+}
+double Agent::backoff_draw(double hi) {
+  report(mrtb_dds_REP_DRAW, event_, nullptr, "", hi);
+  Cmd c = next_cmd();
+  if (c.kind != mrtb_dds_CMD_DRAW_REPLY || c.event != event_)
+    throw AgentFatal("expected a draw reply for event " + std::to_string(event_) + ", got command kind " +
+                std::to_string(int(c.kind)));
+  return c.value;
+}
+
+void Agent::report_fatal(const std::string& why) {
+  actions_.clear();
+  try {
+    report(mrtb_dds_REP_ERROR, event_, nullptr, why);
+  } catch (...) {
+  }
+}
+
+void Agent::report(uint8_t kind, long long event, const StepResult* r, const std::string& error, double draw_hi) {
+  mrtb_dds_Report rep{};
+  rep.run_id = run_id_;
+  rep.robot = rid_;
+  rep.kind = kind;
+  rep.event = event;
+  rep.actions._buffer = actions_.data();
+  rep.actions._length = rep.actions._maximum = uint32_t(actions_.size());
+  rep.actions._release = false;
+  if (r) {
+    rep.reason = uint8_t(r->reason);
+    rep.moved = r->moved;
+    rep.time_cost_s = r->time_cost_s;
+  }
+  rep.draw_hi = draw_hi;
+  if (shell_) to_idl(shell_->counters(), rep.counters);
+  rep.foreign_samples = foreign_;
+  rep.discarded_samples = discarded_;
+  rep.malformed_samples = malformed_;
+  rep.t_participant_ns = t_participant_;
+  rep.t_matched_ns = t_matched_;
+  static char empty[1] = "";
+  std::string alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
+  rep.algorithm = alg.empty() ? empty : alg.data();
+  rep.error = error.empty() ? empty : const_cast<char*>(error.c_str());
+  check(dds_write(w_rep_, &rep), "write report");
+  actions_.clear();
+}
+
+// Takes everything the readers hold: data into the shim, commands into the queue.
+void Agent::take_all() {
+  void* buf[32];
+  dds_sample_info_t info[32];
+  for (;;) {
+    buf[0] = nullptr;
+    dds_return_t n = dds_take(r_data_, buf, info, 32, 32);
+    if (n <= 0) break;
+    for (dds_return_t i = 0; i < n; ++i)
+      if (info[i].valid_data) on_data(*static_cast<const mrtb_dds_DataMsg*>(buf[i]));
+    dds_return_loan(r_data_, buf, n);
+    if (n < 32) break;
+  }
+  for (;;) {
+    buf[0] = nullptr;
+    dds_return_t n = dds_take(r_cmd_, buf, info, 32, 32);
+    if (n <= 0) break;
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;
+      const auto& s = *static_cast<const mrtb_dds_Command*>(buf[i]);
+      if (s.kind == mrtb_dds_CMD_BEGIN && session_load_) pending_run_ = s.run_id;
+      else if (s.run_id != run_id_ && s.run_id != pending_run_) {
+        if (past_runs_.count(s.run_id)) continue;
+        if (foreign_++ < 10) log_->warn("command of another run ({}) ignored", run_id_hex(s.run_id));
+        continue;
+      }
+      if (s.robot != rid_ && s.robot != -1) continue;
+      Cmd c;
+      c.run_id = s.run_id;
+      if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;
+      c.kind = s.kind;
+      c.event = s.event;
+      c.clock = s.clock;
+      c.value = s.value;
+      c.deliver.reserve(s.deliver._length);
+      for (uint32_t k = 0; k < s.deliver._length; ++k) c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
+      c.drop.reserve(s.drop._length);
+      for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
+      cmds_.push_back(std::move(c));
+    }
+    dds_return_loan(r_cmd_, buf, n);
+    if (n < 32) break;
+  }
+}
+
+void Agent::on_data(const mrtb_dds_DataMsg& s) {
+  if (s.run_id != run_id_) {
+    if (past_runs_.count(s.run_id)) {  // an earlier trial of this session: expected, not an anomaly
+      ++stale_;
+      return;
+    }
+    if (foreign_++ < 10) log_->warn("data sample of another run ({}) ignored", run_id_hex(s.run_id));
+    return;
+  }
+  if (!shell_) return;
+  std::string why;
+  auto m = from_idl(s, spec_.robots, spec_.grid_side, why);
+  if (!m) {
+    if (malformed_++ < 10) log_->warn("malformed data sample dropped: {}", why);
+    return;
+  }
+  if (m->sender == rid_) return;
+  const uint64_t k = key_of(m->sender, m->seq);
+  if (to_drop_.erase(k)) {
+    ++discarded_;
+    return;
+  }
+  if (!held_.emplace(k, std::move(*m)).second) {
+    if (malformed_++ < 10) log_->warn("duplicate sample ({}, {}) dropped", s.sender, s.seq);
+  }
+}
+
+void Agent::wait(dds_entity_t ws, int64_t deadline) {
+  const int64_t now = mono_ns();
+  if (deadline <= now) return;
+  dds_waitset_wait(ws, nullptr, 0, deadline - now);
+}
+
+Agent::Cmd Agent::next_cmd() {
+  const int64_t deadline = mono_ns() + idle_timeout_ns_;
+  for (;;) {
+    take_all();
+    if (!cmds_.empty()) {
+      Cmd c = std::move(cmds_.front());
+      cmds_.pop_front();
+      return c;
+    }
+    if (idle_timeout_ns_ < kForever && mono_ns() >= deadline) throw AgentFatal("no command from the world for " + std::to_string(idle_timeout_ns_ / 1000000000) + " s");
+    wait(ws_cmd_, deadline);
+  }
+}
+
+// The sample (s, q) the world says is delivered now; waits for DDS to hand it over.
+Message Agent::take_sample(int s, uint32_t q) {
+  const uint64_t k = key_of(s, q);
+  int64_t deadline = 0;
+  for (;;) {
+    auto it = held_.find(k);
+    if (it != held_.end()) {
+      Message m = std::move(it->second);
+      held_.erase(it);
+      return m;
+    }
+    take_all();
+    if (held_.count(k)) continue;
+    if (!deadline) deadline = mono_ns() + sample_timeout_ns_;
+    else if (mono_ns() >= deadline)
+      throw AgentFatal("sample (" + std::to_string(s) + ", " + std::to_string(q) + ") announced by the world did not arrive within " +
+                  std::to_string(sample_timeout_ns_ / 1000000000) + " s");
+    wait(ws_data_, deadline);
+  }
+}
+
+}  // namespace mrtb::dds

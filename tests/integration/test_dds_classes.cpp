@@ -1,0 +1,144 @@
+// dds::World and dds::Agent as library classes, in one process: N agents on threads and the world on
+// the test's thread, over Cyclone DDS on loopback (a domain id of the testbed's lock files), give the
+// in-process runner's outcome; either alone times out at the ready barrier with its own error.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "mrtb/dds/agent.hpp"
+#include "mrtb/dds/common.hpp"
+#include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/dds/world.hpp"
+#include "mrtb/orchestrator/config.hpp"
+
+using namespace mrtb;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string tmpdir(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("mrtb-dds-classes-" + std::to_string(::getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+// One DDS domain for the whole test process (Cyclone reads CYCLONEDDS_URI when it creates a domain):
+// a free id of /tmp/mrtb-domains (flock, as the DDS runner does) and the testbed's loopback config.
+struct TestDomain {
+  int fd = -1, id = -1;
+  TestDomain() {
+    ::mkdir("/tmp/mrtb-domains", 01777);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (id < 0 && std::chrono::steady_clock::now() < deadline) {
+      for (int d = 215; d <= 232 && id < 0; ++d) {
+        int f = ::open(("/tmp/mrtb-domains/" + std::to_string(d) + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+        if (f >= 0 && ::flock(f, LOCK_EX | LOCK_NB) == 0) {
+          fd = f;
+          id = d;
+        } else if (f >= 0) {
+          ::close(f);
+        }
+      }
+      if (id < 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    const std::string dir = tmpdir("domain");
+    std::ofstream(dir + "/cyclonedds.xml") << dds::cyclone_xml(id, "mrtb-classes-" + std::to_string(::getpid()), 16);
+    ::setenv("CYCLONEDDS_URI", ("file://" + dir + "/cyclonedds.xml").c_str(), 1);
+  }
+  ~TestDomain() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+TestDomain& domain() {
+  static TestDomain d;
+  return d;
+}
+
+std::shared_ptr<spdlog::logger> quiet_log(const std::string& name) {
+  return std::make_shared<spdlog::logger>(name, std::make_shared<spdlog::sinks::null_sink_mt>());
+}
+
+TrialSpec spec_of(const std::string& dir, const std::string& alloc, const std::string& channel, int trial) {
+  std::string path = dir + "/cfg.yaml";
+  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SHARED_DIR
+                      << "/data/known_visit_10target_300.csv\n  num_trials: 5\n"
+                      << "allocator: {name: " << alloc << ", bundle_length: 3}\nchannel: " << channel << "\n";
+  RunConfig cfg = load_run_config(path);
+  return make_trial_spec(cfg, load_selected_scenarios(cfg)[size_t(trial)]);
+}
+
+}  // namespace
+
+TEST(DdsWorldAgent, OneProcessTrialEqualsTheInprocessRunner) {
+  const int dom = domain().id;
+  ASSERT_GE(dom, 0) << "no free DDS domain id";
+  const std::string d = tmpdir("trial");
+  const TrialSpec spec = spec_of(d, "hipc", "{model: bernoulli, p: 0.25}", 1);
+  const uint64_t run_id = 0x5eed0000u + uint64_t(::getpid());
+  std::vector<std::unique_ptr<dds::Agent>> agents;
+  for (int r = 0; r < spec.robots; ++r) {
+    agents.push_back(std::make_unique<dds::Agent>(spec.robots, r, run_id, dom, quiet_log("agent"), 10.0, 60.0));
+    agents.back()->begin_trial(spec, run_id);
+  }
+  std::vector<std::string> agent_errors(size_t(spec.robots));
+  std::vector<std::thread> threads;
+  for (int r = 0; r < spec.robots; ++r)
+    threads.emplace_back([&, r] {
+      try {
+        agents[size_t(r)]->wait_matched(30.0);
+        agents[size_t(r)]->run(-1, -1);
+      } catch (const std::exception& e) {
+        agent_errors[size_t(r)] = e.what();
+      }
+    });
+  TrialOutcome got;
+  {
+    dds::World w(spec.robots, run_id, dom, quiet_log("world"), 60.0);
+    w.begin_trial(spec, run_id);
+    w.ready(30.0);
+    w.run();
+    got = w.finish();  // STOP, counters, QUIT
+  }
+  for (auto& t : threads) t.join();
+  for (int r = 0; r < spec.robots; ++r) EXPECT_EQ(agent_errors[size_t(r)], "") << "agent " << r;
+  EXPECT_EQ(got.status, TrialStatus::Completed) << got.error;
+  std::string why;
+  EXPECT_TRUE(dds::outcomes_equal(run_trial_inproc(spec), got, &why)) << why;
+}
+
+TEST(DdsWorldAgent, WorldAloneFailsAtTheReadyBarrier) {
+  const int dom = domain().id;
+  ASSERT_GE(dom, 0);
+  dds::World w(2, 0xabc0000u + uint64_t(::getpid()), dom, quiet_log("world"), 5.0);
+  try {
+    w.ready(0.3);
+    FAIL() << "ready barrier passed without agents";
+  } catch (const dds::WorldFailure& e) {
+    EXPECT_NE(std::string(e.what()).find("ready barrier: agents not matched"), std::string::npos) << e.what();
+  }
+}
+
+TEST(DdsWorldAgent, AgentAloneFailsAtTheReadyBarrier) {
+  const int dom = domain().id;
+  ASSERT_GE(dom, 0);
+  const std::string d = tmpdir("alone");
+  const TrialSpec spec = spec_of(d, "nearest", "{model: ideal}", 0);
+  dds::Agent a(spec.robots, 1, 0xdef0000u + uint64_t(::getpid()), dom, quiet_log("agent"), 1.0, 1.0);
+  a.begin_trial(spec, 0xdef0000u + uint64_t(::getpid()));
+  try {
+    a.wait_matched(0.3);
+    FAIL() << "ready barrier passed without the world";
+  } catch (const dds::AgentFatal& e) {
+    EXPECT_NE(std::string(e.what()).find("ready barrier: peers not matched"), std::string::npos) << e.what();
+  }
+}

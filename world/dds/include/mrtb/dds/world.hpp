@@ -1,0 +1,94 @@
+#pragma once
+// The world of the DDS testbed (the body of mrtb-world): world truth, the virtual clock and the channel
+// decisions of one trial (a TrialEngine, the same code the in-process runner drives). In virtual time
+// it is the sequencer: it wakes one robot at a time in the scheduler's order, applies the step report's
+// actions (publish metadata, moves, backoff draws) to the engine in the order the shell made them, and
+// tells each receiver which samples to deliver / discard at its next wake. At the end it stops the
+// agents, collects their counters and assembles the outcome.
+#include <spdlog/spdlog.h>
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mrtb/dds/common.hpp"
+#include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/sim/trial.hpp"
+
+namespace mrtb::dds {
+
+// An error that fails the trial (or, outside a trial, ends the world process).
+struct WorldFailure : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+class World {
+ public:
+  // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
+  // `timeout_s` bounds every wait for an agent's report outside the mission's events (the ready
+  // barrier's reports; the events have the progress timeout, see progress_timeout_ns()).
+  World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log, double timeout_s);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  // A fresh trial: fresh engine and per-trial state, nothing carried over from an earlier trial.
+  void begin_trial(const TrialSpec& spec, uint64_t run_id);
+  // Session: every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
+  void begin_agents(const std::string& work_dir, int crash_agent, long crash_at, int hang_agent, long hang_at);
+  void quit_agents();
+  // Ready barrier: our endpoints matched every agent's, and every agent reported READY (i.e. its own
+  // endpoints matched ours and every peer's).
+  void ready(double match_timeout_s);
+  // The trial (spec 2.1, 2.3), in the in-process runner's order.
+  void run();
+  // Stop every agent, collect its counters, assemble the outcome.
+  TrialOutcome finish(bool quit = true);
+  void publish_outcome(const TrialOutcome& o, const std::string& text);
+
+  const TruthLog& truth_log() const { return log_truth_; }
+  std::string timing_yaml(int64_t t_outcome) const;
+
+ private:
+  struct Rep {
+    int robot = -1;
+    uint8_t kind = 0;
+    long long event = 0;
+    std::vector<mrtb_dds_Action> actions;
+    StepResult result;
+    double draw_hi = 0;
+    ShellCounters counters;
+    long long foreign = 0, discarded = 0, malformed = 0, t_participant = 0, t_matched = 0;
+    std::string algorithm, error;
+  };
+  void command(int r, uint8_t kind, long long event, double clock, double value,
+               const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
+               const char* text = "");
+  void take_all();
+  Rep wait_report(int r, int64_t timeout_ns);
+  Rep expect(int r, uint8_t kind, long long ev);
+  void check_event(const Rep& rep, long long ev);
+  void apply(const Rep& rep);
+
+  TrialSpec spec_;
+  int n_;
+  uint64_t session_id_, run_id_;
+  std::shared_ptr<spdlog::logger> log_;
+  int64_t timeout_ns_;
+  std::optional<TrialEngine> engine_;
+  std::vector<std::deque<Rep>> reps_by_robot_;
+  std::vector<uint32_t> next_seq_;
+  TruthLog log_truth_;
+  dds_entity_t pp_ = 0, t_cmd_ = 0, t_rep_ = 0, t_out_ = 0, r_rep_ = 0, w_out_ = 0, ws_ = 0, rc_rep_ = 0;
+  std::vector<dds_entity_t> w_cmd_;
+  std::vector<mrtb_dds_Ref> refs_a_, refs_b_;
+  std::vector<int64_t> rtt_ns_;
+  std::vector<int64_t> agent_t_participant_, agent_t_matched_;
+  int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0, t_stopped_ = 0;
+  long long foreign_ = 0, discarded_ = 0;
+};
+
+}  // namespace mrtb::dds

@@ -1,0 +1,332 @@
+#include "mrtb/dds/world.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <set>
+
+namespace mrtb::dds {
+
+// `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
+World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log, double timeout_s)
+    : n_(robots), session_id_(session_id), run_id_(session_id), log_(std::move(log)),
+      timeout_ns_(int64_t(timeout_s * 1e9)), reps_by_robot_(size_t(robots)) {
+  t_start_ = mono_ns();
+  pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
+  t_participant_ = mono_ns();
+  const std::string me = endpoint_tag(session_id_, "world");
+  t_cmd_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdTopic, nullptr, nullptr), "cmd topic");
+  t_rep_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportTopic, nullptr, nullptr), "report topic");
+  t_out_ = check(dds_create_topic(pp_, &mrtb_dds_Outcome_desc, kOutcomeTopic, nullptr, nullptr), "outcome topic");
+  dds_qos_t* cq = control_qos(me);
+  for (int r = 0; r < n_; ++r) {
+    dds_qos_t* pq = dds_create_qos();
+    dds_qset_partition1(pq, cmd_partition(r).c_str());
+    dds_entity_t pub = check(dds_create_publisher(pp_, pq, nullptr), "cmd publisher");
+    dds_delete_qos(pq);
+    w_cmd_.push_back(check(dds_create_writer(pub, t_cmd_, cq, nullptr), "cmd writer"));
+  }
+  r_rep_ = check(dds_create_reader(pp_, t_rep_, cq, nullptr), "report reader");
+  w_out_ = check(dds_create_writer(pp_, t_out_, cq, nullptr), "outcome writer");
+  dds_delete_qos(cq);
+  ws_ = check(dds_create_waitset(pp_), "waitset");
+  rc_rep_ = check(dds_create_readcondition(r_rep_, DDS_ANY_STATE), "readcondition");
+  check(dds_waitset_attach(ws_, rc_rep_, 1), "attach");
+}
+World::~World() {
+  if (pp_ > 0) dds_delete(pp_);
+}
+
+
+// A fresh trial: fresh engine and per-trial state, nothing carried over from an earlier trial.
+void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
+  if (spec.robots != n_) throw WorldFailure("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(n_));
+  spec_ = spec;
+  run_id_ = run_id;
+  engine_.emplace(spec_);
+  engine_->set_record_drops(true);
+  for (auto& q : reps_by_robot_) q.clear();
+  next_seq_.assign(size_t(n_), 1);
+  log_truth_ = TruthLog{};
+  log_truth_.grid_side = spec.grid_side;
+  log_truth_.targets = spec.scenario.targets;
+  log_truth_.starts = spec.starts;
+  rtt_ns_.clear();
+  rtt_ns_.reserve(1024);
+  discarded_ = 0;
+  foreign_ = 0;
+  t_started_ = t_end_ = t_stopped_ = 0;
+}
+
+// Session: every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
+void World::begin_agents(const std::string& work_dir, int crash_agent, long crash_at, int hang_agent, long hang_at) {
+  t_begin_ = mono_ns();
+  for (int r = 0; r < n_; ++r)
+    command(r, mrtb_dds_CMD_BEGIN, r == crash_agent ? crash_at : -1, 0.0, r == hang_agent ? double(hang_at) : -1.0,
+            nullptr, nullptr, work_dir.c_str());
+  for (int r = 0; r < n_; ++r) expect(r, mrtb_dds_REP_BEGUN, 0);
+  t_ready_ = mono_ns();
+}
+
+void World::quit_agents() {
+  for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_QUIT, 0, 0.0, 0.0);
+}
+
+// Ready barrier: our endpoints matched every agent's, and every agent reported READY (i.e. its own
+// endpoints matched ours and every peer's).
+void World::ready(double match_timeout_s) {
+  std::set<std::string> all;
+  for (int r = 0; r < n_; ++r) all.insert(endpoint_tag(session_id_, agent_name(r)));
+  std::vector<MatchWant> wants{{r_rep_, false, all}};
+  for (int r = 0; r < n_; ++r) wants.push_back({w_cmd_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+  if (!dds::wait_matched(pp_, wants, match_timeout_s))
+    throw WorldFailure("ready barrier: agents not matched within " + std::to_string(match_timeout_s) + " s");
+  t_matched_ = mono_ns();
+  agent_t_participant_.assign(size_t(n_), 0);
+  agent_t_matched_.assign(size_t(n_), 0);
+  for (int r = 0; r < n_; ++r) {
+    Rep rep = wait_report(r, int64_t(match_timeout_s * 1e9));
+    if (rep.kind != mrtb_dds_REP_READY) throw WorldFailure("agent " + robot_name(r) + ": expected READY");
+    agent_t_participant_[size_t(r)] = rep.t_participant;
+    agent_t_matched_[size_t(r)] = rep.t_matched;
+  }
+  t_ready_ = t_begin_ = mono_ns();
+  log_->info("all {} agents ready {:.1f} ms after start", n_, (t_ready_ - t_start_) / 1e6);
+}
+
+// The trial (spec 2.1, 2.3), in the in-process runner's order.
+void World::run() {
+  try {
+    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, 0, 0.0, 0.0);
+    std::vector<Rep> started;
+    for (int r = 0; r < n_; ++r) started.push_back(expect(r, mrtb_dds_REP_STARTED, 0));
+    for (int r = 0; r < n_; ++r) apply(started[size_t(r)]);  // robot ID order
+    engine_->schedule_initial_wakes();
+    t_started_ = mono_ns();
+    int rid;
+    double clock;
+    while (engine_->next_event(rid, clock)) {
+      const long long ev = engine_->events() + 1;
+      const int64_t t0 = mono_ns();
+      command(rid, mrtb_dds_CMD_WAKE, ev, clock, 0.0, &engine_->inbox(rid), &engine_->dropped(rid));
+      engine_->inbox(rid).clear();
+      engine_->dropped(rid).clear();
+      StepResult res;
+      for (;;) {
+        Rep rep = wait_report(rid, timeout_ns_);
+        check_event(rep, ev);
+        if (rep.kind == mrtb_dds_REP_DRAW) {
+          apply(rep);
+          double v = engine_->backoff_draw(rep.draw_hi);
+          command(rid, mrtb_dds_CMD_DRAW_REPLY, ev, clock, v);
+          continue;
+        }
+        if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);  // the shell's own exception text
+        if (rep.kind != mrtb_dds_REP_STEP) throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
+        apply(rep);
+        res = rep.result;
+        break;
+      }
+      rtt_ns_.push_back(mono_ns() - t0);
+      if (!engine_->finish_step(rid, res)) break;
+    }
+    if (!engine_->done()) engine_->fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
+  } catch (const WorldFailure& e) {
+    log_->error("trial failed: {}", e.what());
+    engine_->fail(TrialStatus::Error, e.what());
+  }
+  t_end_ = mono_ns();
+  log_->info("mission ended: {} after {} events, clock {}, {:.1f} ms", status_name(engine_->status()), engine_->events(),
+             engine_->clock(), (t_end_ - t_started_) / 1e6);
+}
+
+// Stop every agent, collect its counters, assemble the outcome.
+TrialOutcome World::finish(bool quit) {
+  for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
+  TrialOutcome out;
+  for (int r = 0; r < n_; ++r) {
+    Rep rep;
+    for (;;) {
+      rep = wait_report(r, int64_t(10e9));
+      if (rep.kind == mrtb_dds_REP_COUNTERS) break;
+      if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure("agent " + robot_name(r) + " failed at stop: " + rep.error);
+    }
+    out.shell.push_back(rep.counters);
+    if (r == 0) out.algorithm = rep.algorithm;
+    if (rep.foreign || rep.malformed)
+      log_->warn("agent {}: {} samples of another run, {} malformed samples ignored", robot_name(r), rep.foreign, rep.malformed);
+    discarded_ += rep.discarded;
+  }
+  t_stopped_ = mono_ns();
+  if (quit)
+    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_QUIT, engine_->events(), engine_->clock(), 0.0);
+  out.status = engine_->status();
+  out.error = engine_->error();
+  out.events = engine_->events();
+  out.clock = engine_->clock();
+  out.truth = engine_->truth();
+  out.bus = engine_->bus();
+  out.rng_draws = engine_->rng_draws();
+  out.channel_trace = engine_->channel().take_trace();
+  log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,
+             out.bus.dropped_total);
+  return out;
+}
+
+void World::publish_outcome(const TrialOutcome& o, const std::string& text) {
+  mrtb_dds_Outcome s{};
+  s.run_id = run_id_;
+  s.status = int32_t(o.status);
+  s.text = const_cast<char*>(text.c_str());  // dds_write copies; the sample does not outlive the call
+  dds_write(w_out_, &s);
+}
+
+std::string World::timing_yaml(int64_t t_outcome) const {
+  std::vector<int64_t> r = rtt_ns_;
+  std::sort(r.begin(), r.end());
+  auto q = [&](double p) { return r.empty() ? 0.0 : r[size_t(p * double(r.size() - 1))] / 1e3; };
+  std::string s;
+  auto kv = [&](const std::string& k, long long v) { s += k + ": " + std::to_string(v) + "\n"; };
+  kv("t_start_ns", t_start_);
+  kv("t_begin_ns", t_begin_);
+  kv("t_participant_ns", t_participant_);
+  kv("t_matched_ns", t_matched_);
+  kv("t_ready_ns", t_ready_);
+  kv("t_started_ns", t_started_);
+  kv("t_end_ns", t_end_);
+  kv("t_stopped_ns", t_stopped_);
+  kv("t_outcome_ns", t_outcome);
+  std::string a = "agent_t_participant_ns: [", b = "agent_t_matched_ns: [";
+  for (int i = 0; i < n_; ++i) {
+    a += (i ? ", " : "") + std::to_string(agent_t_participant_[size_t(i)]);
+    b += (i ? ", " : "") + std::to_string(agent_t_matched_[size_t(i)]);
+  }
+  s += a + "]\n" + b + "]\n";
+  kv("events", (long long)rtt_ns_.size());
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "event_rtt_us_p50: %.2f\nevent_rtt_us_p90: %.2f\n", q(0.5), q(0.9));
+  s += buf;
+  return s;
+}
+
+
+void World::command(int r, uint8_t kind, long long event, double clock, double value,
+                    const std::vector<Envelope>* deliver, const std::vector<Envelope>* drop, const char* text) {
+  mrtb_dds_Command c{};
+  c.run_id = run_id_;
+  c.robot = r;
+  c.kind = kind;
+  c.event = event;
+  c.clock = clock;
+  c.value = value;
+  refs_a_.clear();
+  refs_b_.clear();
+  if (deliver)
+    for (auto& e : *deliver) refs_a_.push_back(mrtb_dds_Ref{e.sender, e.seq});
+  if (drop)
+    for (auto& e : *drop) refs_b_.push_back(mrtb_dds_Ref{e.sender, e.seq});
+  c.deliver._buffer = refs_a_.data();
+  c.deliver._length = c.deliver._maximum = uint32_t(refs_a_.size());
+  c.drop._buffer = refs_b_.data();
+  c.drop._length = c.drop._maximum = uint32_t(refs_b_.size());
+  c.text = const_cast<char*>(text);
+  check(dds_write(w_cmd_[size_t(r)], &c), "write command");
+}
+
+void World::take_all() {
+  void* buf[16];
+  dds_sample_info_t info[16];
+  for (;;) {
+    buf[0] = nullptr;
+    dds_return_t n = dds_take(r_rep_, buf, info, 16, 16);
+    if (n <= 0) break;
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;
+      const auto& s = *static_cast<const mrtb_dds_Report*>(buf[i]);
+      if (s.run_id != run_id_) {
+        if (foreign_++ < 10) log_->warn("report of another run ({}) ignored", run_id_hex(s.run_id));
+        continue;
+      }
+      if (s.robot < 0 || s.robot >= n_) {
+        log_->warn("report with robot id {} out of range ignored", s.robot);
+        continue;
+      }
+      Rep r;
+      r.robot = s.robot;
+      r.actions.reserve(s.actions._length);
+      r.kind = s.kind;
+      r.event = s.event;
+      r.actions.assign(s.actions._buffer, s.actions._buffer + s.actions._length);
+      r.result.reason = StepReason(s.reason);
+      r.result.moved = s.moved;
+      r.result.time_cost_s = s.time_cost_s;
+      r.draw_hi = s.draw_hi;
+      r.counters = from_idl(s.counters);
+      r.foreign = s.foreign_samples;
+      r.discarded = s.discarded_samples;
+      r.malformed = s.malformed_samples;
+      r.t_participant = s.t_participant_ns;
+      r.t_matched = s.t_matched_ns;
+      r.algorithm = s.algorithm ? s.algorithm : "";
+      r.error = s.error ? s.error : "";
+      if (r.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(r.robot), r.error);
+      reps_by_robot_[size_t(s.robot)].push_back(std::move(r));
+    }
+    dds_return_loan(r_rep_, buf, n);
+    if (n < 16) break;
+  }
+}
+
+World::Rep World::wait_report(int r, int64_t timeout_ns) {
+  const int64_t deadline = mono_ns() + timeout_ns;
+  auto& q = reps_by_robot_[size_t(r)];
+  for (;;) {
+    if (!q.empty()) {
+      Rep x = std::move(q.front());
+      q.pop_front();
+      return x;
+    }
+    take_all();
+    if (!q.empty()) continue;
+    const int64_t now = mono_ns();
+    if (now >= deadline) throw WorldFailure("no report from agent " + robot_name(r) + " within " + std::to_string(timeout_ns / 1000000000) + " s");
+    dds_waitset_wait(ws_, nullptr, 0, deadline - now);
+  }
+}
+
+World::Rep World::expect(int r, uint8_t kind, long long ev) {
+  Rep rep = wait_report(r, timeout_ns_);
+  if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);
+  if (rep.kind != kind) throw WorldFailure("agent " + robot_name(r) + ": unexpected report kind " + std::to_string(rep.kind));
+  check_event(rep, ev);
+  return rep;
+}
+
+void World::check_event(const Rep& rep, long long ev) {
+  if (rep.event != ev)
+    throw WorldFailure("agent " + robot_name(rep.robot) + ": report for event " + std::to_string(rep.event) + ", expected " +
+                  std::to_string(ev));
+}
+
+// The step's actions, in the order the shell made them.
+void World::apply(const Rep& rep) {
+  const int rid = rep.robot;
+  for (auto& a : rep.actions) {
+    if (a.kind == mrtb_dds_ACT_PUBLISH) {
+      if (a.category >= kCategoryCount) throw WorldFailure("agent " + robot_name(rid) + ": malformed publish action (category)");
+      if (a.seq != next_seq_[size_t(rid)])
+        throw WorldFailure("agent " + robot_name(rid) + ": publish seq " + std::to_string(a.seq) + ", expected " +
+                      std::to_string(next_seq_[size_t(rid)]));
+      ++next_seq_[size_t(rid)];
+      engine_->on_publish_meta(rid, a.seq, Category(a.category));
+    } else if (a.kind == mrtb_dds_ACT_MOVE) {
+      Cell c{a.x, a.y};
+      if (!Grid{spec_.grid_side}.in_bounds(c)) throw WorldFailure("agent " + robot_name(rid) + ": move off the grid");
+      engine_->on_move(rid, c, a.t);
+      log_truth_.moves.push_back(MoveRecord{rid, c, a.t});
+    } else {
+      throw WorldFailure("agent " + robot_name(rid) + ": unknown action kind " + std::to_string(a.kind));
+    }
+  }
+}
+
+}  // namespace mrtb::dds
