@@ -172,33 +172,20 @@ class InprocHost final : public ShellHost {
 };
 }  // namespace
 
-TrialOutcome run_trial_inproc(const TrialSpec& spec) {
-  TrialOutcome out;
-  TrialEngine engine(spec);
-  InprocHost host(engine);
-  std::vector<std::unique_ptr<RobotShell>> robots;
-  try {
-    for (int i = 0; i < spec.robots; ++i)
-      robots.push_back(std::make_unique<RobotShell>(i, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(i)],
-                                                    spec.heading, spec.scenario.targets, spec.shell,
-                                                    make_allocator(spec.allocator), &host));
-    out.algorithm = robots.empty() ? "" : robots[0]->allocator().name();
-    for (auto& r : robots) r->start();
-    engine.schedule_initial_wakes();
-    int rid;
-    double clock;
-    while (engine.next_event(rid, clock)) {
-      auto& robot = *robots[size_t(rid)];
-      auto& box = engine.inbox(rid);
-      for (auto& env : box) robot.deliver(*env.msg);
-      box.clear();
-      StepResult res = robot.step(clock);
-      if (!engine.finish_step(rid, res)) break;
-    }
-    if (!engine.done()) engine.fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
-  } catch (const std::exception& ex) {
-    engine.fail(TrialStatus::Error, ex.what());
+void run_event_loop(TrialEngine& engine, const StepFn& step) {
+  int rid;
+  double clock;
+  while (engine.next_event(rid, clock)) {
+    StepResult res = step(rid, clock, engine.inbox(rid));
+    engine.inbox(rid).clear();
+    engine.dropped(rid).clear();
+    if (!engine.finish_step(rid, res)) break;
   }
+  if (!engine.done()) engine.fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
+}
+
+TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> shell, std::string algorithm) {
+  TrialOutcome out;
   out.status = engine.status();
   out.error = engine.error();
   out.events = engine.events();
@@ -207,8 +194,35 @@ TrialOutcome run_trial_inproc(const TrialSpec& spec) {
   out.bus = engine.bus();
   out.rng_draws = engine.rng_draws();
   out.channel_trace = engine.channel().take_trace();
-  for (auto& r : robots) out.shell.push_back(r->counters());
+  out.shell = std::move(shell);
+  out.algorithm = std::move(algorithm);
   return out;
+}
+
+TrialOutcome run_trial_inproc(const TrialSpec& spec) {
+  TrialEngine engine(spec);
+  InprocHost host(engine);
+  std::vector<std::unique_ptr<RobotShell>> robots;
+  std::string algorithm;
+  try {
+    for (int i = 0; i < spec.robots; ++i)
+      robots.push_back(std::make_unique<RobotShell>(i, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(i)],
+                                                    spec.heading, spec.scenario.targets, spec.shell,
+                                                    make_allocator(spec.allocator), &host));
+    algorithm = robots.empty() ? "" : robots[0]->allocator().name();
+    for (auto& r : robots) r->start();
+    engine.schedule_initial_wakes();
+    run_event_loop(engine, [&](int rid, double clock, std::vector<Envelope>& inbox) {
+      auto& robot = *robots[size_t(rid)];
+      for (auto& env : inbox) robot.deliver(*env.msg);
+      return robot.step(clock);
+    });
+  } catch (const std::exception& ex) {
+    engine.fail(TrialStatus::Error, ex.what());
+  }
+  std::vector<ShellCounters> shell;
+  for (auto& r : robots) shell.push_back(r->counters());
+  return assemble_outcome(engine, std::move(shell), std::move(algorithm));
 }
 
 }  // namespace mrtb

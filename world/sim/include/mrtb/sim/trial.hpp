@@ -4,6 +4,7 @@
 // through the publish / moved / backoff-draw calls, so the in-process runner and the DDS world process
 // drive the same code.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <queue>
@@ -165,6 +166,18 @@ class TrialEngine {
   TrialStatus status_ = TrialStatus::Completed;
   std::string error_;
 };
+
+// The trial loop both runners drive (spec 2.3), written once: pops the wakes in order (due deliveries
+// go into the receivers' inboxes), has `step` run the woken robot's step at that clock with its inbox
+// (the robot's actions reach the engine through the driver while it runs), empties the inbox (and the
+// DDS world's dropped list) and accounts the step, until the trial ends; a queue that runs empty
+// before the mission ends fails the trial. Exceptions from `step` propagate to the caller.
+using StepFn = std::function<StepResult(int rid, double clock, std::vector<Envelope>& inbox)>;
+void run_event_loop(TrialEngine& engine, const StepFn& step);
+
+// The outcome of an ended trial: the engine's status, truth, bus, draws and channel trace, and the
+// robots' own counters and allocator name.
+TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> shell, std::string algorithm);
 
 // The in-process runner: the engine plus N robot shells in this process.
 TrialOutcome run_trial_inproc(const TrialSpec& spec);
