@@ -1,6 +1,9 @@
 // The DDS testbed against the in-process runner (identical tables for the same config and seed), and
 // its failure handling: a crashed or hung agent fails the run with a reason, leaving no process behind.
 #include <gtest/gtest.h>
+
+#include <chrono>
+#include <signal.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -148,10 +151,12 @@ TEST(DdsFailure, CrashedAgentFailsTheRunWithoutOrphans) {
   EXPECT_FALSE(tables_text(spec, out).empty());
 }
 
-TEST(DdsFailure, HungAgentHitsTheWallClockLimitWithoutOrphans) {
+// A hung agent (its main thread stops; its DDS threads still run) is noticed by the world's per-event
+// progress timeout, well before the wall-clock limit, and named.
+TEST(DdsFailure, HungAgentIsNoticedByTheProgressTimeoutAndNamed) {
   std::string d = tmpdir("hang");
   RunConfig cfg = config(d, 2, "nearest", "{model: ideal}");
-  cfg.testbed.wall_clock_limit_s = 2;
+  cfg.testbed.wall_clock_limit_s = 120;
   cfg.testbed.teardown_grace_s = 0.3;
   auto scs = load_selected_scenarios(cfg);
   auto o = opts();
@@ -160,9 +165,55 @@ TEST(DdsFailure, HungAgentHitsTheWallClockLimitWithoutOrphans) {
   dds::DdsRunner runner(o);
   TrialOutcome out = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w");
   EXPECT_EQ(out.status, TrialStatus::Error);
-  EXPECT_EQ(out.error, "wall-clock limit 2 s reached");
-  EXPECT_LT(runner.last_stats().total_ms, 4000);
+  EXPECT_NE(out.error.find("agent 00 (process agent_00) is silent: no report for event 3"), std::string::npos) << out.error;
+  std::cout << "hung agent noticed after " << runner.last_stats().total_ms << " ms: " << out.error << "\n";
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().session_id)).empty());
+}
+
+// The wall-clock limit still ends a trial that takes too long (here shorter than the progress timeout).
+TEST(DdsFailure, HungAgentHitsTheWallClockLimitWithoutOrphans) {
+  std::string d = tmpdir("hang-wall");
+  RunConfig cfg = config(d, 2, "nearest", "{model: ideal}");
+  cfg.testbed.wall_clock_limit_s = 1;
+  cfg.testbed.teardown_grace_s = 0.3;
+  auto scs = load_selected_scenarios(cfg);
+  auto o = opts();
+  o.hang_agent = 0;
+  o.hang_at_event = 3;
+  dds::DdsRunner runner(o);
+  TrialOutcome out = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w");
+  EXPECT_EQ(out.status, TrialStatus::Error);
+  EXPECT_EQ(out.error, "wall-clock limit 1 s reached");
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().session_id)).empty());
+}
+
+// SIGSTOP of one agent of a session (every thread stopped: no reports, no DDS liveliness): the next
+// trial fails within seconds, not at the wall-clock limit, with a reason naming the agent; no orphans.
+TEST(DdsFailure, StoppedAgentFailsTheTrialWithinSecondsNamingIt) {
+  std::string d = tmpdir("sigstop");
+  RunConfig cfg = config(d, 3, "nearest", "{model: ideal}");
+  cfg.testbed.wall_clock_limit_s = 120;
+  cfg.testbed.teardown_grace_s = 0.5;
+  ASSERT_TRUE(cfg.testbed.reuse_processes);
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  TrialOutcome first = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w0");
+  ASSERT_EQ(first.status, TrialStatus::Completed) << first.error;
+  const std::string sid = dds::run_id_hex(runner.session_id());
+  pid_t victim = 0;
+  for (auto& p : dds::find_testbed_processes(sid))
+    if (p.find(" mrtb-agent ") != std::string::npos && p.find("--robot 1 ") != std::string::npos) victim = pid_t(std::stol(p));
+  ASSERT_GT(victim, 0) << "agent_01 of session " << sid << " not found";
+  ASSERT_EQ(::kill(victim, SIGSTOP), 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  TrialOutcome out = runner.run(cfg, make_trial_spec(cfg, scs[1]), d + "/w1");
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ::kill(victim, SIGCONT);  // harmless if it is gone (it should be)
+  EXPECT_EQ(out.status, TrialStatus::Error);
+  EXPECT_NE(out.error.find("agent 01 (process agent_01) is silent"), std::string::npos) << out.error;
+  EXPECT_LT(secs, 60.0) << out.error;  // generous: detection takes about 2 s, the wall-clock limit is 120 s
+  std::cout << "stopped agent noticed after " << secs << " s: " << out.error << "\n";
+  EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
 }
 
 TEST(DdsFailure, RealtimeClockIsRejectedBeforeAnyProcessStarts) {

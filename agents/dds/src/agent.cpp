@@ -35,7 +35,11 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   dds_entity_t sub = check(dds_create_subscriber(pp_, sq, nullptr), "cmd subscriber");
   dds_delete_qos(sq);
   r_cmd_ = check(dds_create_reader(sub, t_cmd_, cq, nullptr), "cmd reader");
-  w_rep_ = check(dds_create_writer(pp_, t_rep_, cq, nullptr), "report writer");
+  dds_qos_t* rq = dds_create_qos();  // the report writer announces our liveliness to the world
+  dds_copy_qos(rq, cq);
+  dds_qset_liveliness(rq, DDS_LIVELINESS_AUTOMATIC, kLivelinessLeaseNs);
+  w_rep_ = check(dds_create_writer(pp_, t_rep_, rq, nullptr), "report writer");
+  dds_delete_qos(rq);
   dds_delete_qos(cq);
   // Idle, the agent waits on commands only (data samples pile up in the keep-all reader and are taken
   // at the next wake); waiting for an announced sample, it waits on the data reader.

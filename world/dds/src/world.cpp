@@ -4,12 +4,15 @@
 #include <cstdio>
 #include <set>
 
+#include <yaml-cpp/yaml.h>
+
 namespace mrtb::dds {
 
-// `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
-World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log, double timeout_s)
+World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log, double timeout_s,
+             double progress_floor_s)
     : n_(robots), session_id_(session_id), run_id_(session_id), log_(std::move(log)),
-      timeout_ns_(int64_t(timeout_s * 1e9)), reps_by_robot_(size_t(robots)) {
+      timeout_ns_(int64_t(timeout_s * 1e9)), progress_floor_ns_(int64_t(progress_floor_s * 1e9)),
+      reps_by_robot_(size_t(robots)) {
   t_start_ = mono_ns();
   pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
   t_participant_ = mono_ns();
@@ -52,6 +55,8 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   log_truth_.starts = spec.starts;
   rtt_ns_.clear();
   rtt_ns_.reserve(1024);
+  median_event_ns_ = 0;
+  silent_ = -1;
   discarded_ = 0;
   foreign_ = 0;
   t_started_ = t_end_ = t_stopped_ = 0;
@@ -63,7 +68,12 @@ void World::begin_agents(const std::string& work_dir, int crash_agent, long cras
   for (int r = 0; r < n_; ++r)
     command(r, mrtb_dds_CMD_BEGIN, r == crash_agent ? crash_at : -1, 0.0, r == hang_agent ? double(hang_at) : -1.0,
             nullptr, nullptr, work_dir.c_str());
-  for (int r = 0; r < n_; ++r) expect(r, mrtb_dds_REP_BEGUN, 0);
+  try {
+    for (int r = 0; r < n_; ++r) expect(r, mrtb_dds_REP_BEGUN, 0, progress_timeout_ns());
+  } catch (const WorldFailure& e) {  // e.g. a silent agent: the trial fails, run() does nothing
+    log_->error("trial failed: {}", e.what());
+    engine_->fail(TrialStatus::Error, e.what());
+  }
   t_ready_ = mono_ns();
 }
 
@@ -84,35 +94,32 @@ void World::ready(double match_timeout_s) {
   agent_t_participant_.assign(size_t(n_), 0);
   agent_t_matched_.assign(size_t(n_), 0);
   for (int r = 0; r < n_; ++r) {
-    Rep rep = wait_report(r, int64_t(match_timeout_s * 1e9));
+    Rep rep = wait_report(r, int64_t(match_timeout_s * 1e9), -1);
     if (rep.kind != mrtb_dds_REP_READY) throw WorldFailure("agent " + robot_name(r) + ": expected READY");
     agent_t_participant_[size_t(r)] = rep.t_participant;
     agent_t_matched_[size_t(r)] = rep.t_matched;
   }
+  map_report_writers();
   t_ready_ = t_begin_ = mono_ns();
   log_->info("all {} agents ready {:.1f} ms after start", n_, (t_ready_ - t_start_) / 1e6);
 }
 
-// The trial (spec 2.1, 2.3), in the in-process runner's order.
+// The trial (spec 2.1, 2.3): the shared trial loop, each step a WAKE command and the agent's reports.
 void World::run() {
+  if (engine_->done()) return;  // failed before its start (begin_agents)
   try {
     for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, 0, 0.0, 0.0);
     std::vector<Rep> started;
-    for (int r = 0; r < n_; ++r) started.push_back(expect(r, mrtb_dds_REP_STARTED, 0));
+    for (int r = 0; r < n_; ++r) started.push_back(expect(r, mrtb_dds_REP_STARTED, 0, progress_timeout_ns()));
     for (int r = 0; r < n_; ++r) apply(started[size_t(r)]);  // robot ID order
     engine_->schedule_initial_wakes();
     t_started_ = mono_ns();
-    int rid;
-    double clock;
-    while (engine_->next_event(rid, clock)) {
+    run_event_loop(*engine_, [&](int rid, double clock, std::vector<Envelope>& inbox) {
       const long long ev = engine_->events() + 1;
       const int64_t t0 = mono_ns();
-      command(rid, mrtb_dds_CMD_WAKE, ev, clock, 0.0, &engine_->inbox(rid), &engine_->dropped(rid));
-      engine_->inbox(rid).clear();
-      engine_->dropped(rid).clear();
-      StepResult res;
+      command(rid, mrtb_dds_CMD_WAKE, ev, clock, 0.0, &inbox, &engine_->dropped(rid));
       for (;;) {
-        Rep rep = wait_report(rid, timeout_ns_);
+        Rep rep = wait_report(rid, progress_timeout_ns(), ev);
         check_event(rep, ev);
         if (rep.kind == mrtb_dds_REP_DRAW) {
           apply(rep);
@@ -123,13 +130,10 @@ void World::run() {
         if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);  // the shell's own exception text
         if (rep.kind != mrtb_dds_REP_STEP) throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
         apply(rep);
-        res = rep.result;
-        break;
+        note_event_time(mono_ns() - t0);
+        return rep.result;
       }
-      rtt_ns_.push_back(mono_ns() - t0);
-      if (!engine_->finish_step(rid, res)) break;
-    }
-    if (!engine_->done()) engine_->fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
+    });
   } catch (const WorldFailure& e) {
     log_->error("trial failed: {}", e.what());
     engine_->fail(TrialStatus::Error, e.what());
@@ -139,19 +143,22 @@ void World::run() {
              engine_->clock(), (t_end_ - t_started_) / 1e6);
 }
 
-// Stop every agent, collect its counters, assemble the outcome.
+// Stop every agent, collect its counters, assemble the outcome. A silent agent (the trial failed
+// waiting for it) is not waited for again: its counters stay zero.
 TrialOutcome World::finish(bool quit) {
   for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
-  TrialOutcome out;
+  std::vector<ShellCounters> shell(static_cast<size_t>(n_));
+  std::string algorithm;
   for (int r = 0; r < n_; ++r) {
+    if (r == silent_) continue;
     Rep rep;
     for (;;) {
-      rep = wait_report(r, int64_t(10e9));
+      rep = wait_report(r, int64_t(10e9), -1);
       if (rep.kind == mrtb_dds_REP_COUNTERS) break;
       if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure("agent " + robot_name(r) + " failed at stop: " + rep.error);
     }
-    out.shell.push_back(rep.counters);
-    if (r == 0) out.algorithm = rep.algorithm;
+    shell[size_t(r)] = rep.counters;
+    if (algorithm.empty()) algorithm = rep.algorithm;
     if (rep.foreign || rep.malformed)
       log_->warn("agent {}: {} samples of another run, {} malformed samples ignored", robot_name(r), rep.foreign, rep.malformed);
     discarded_ += rep.discarded;
@@ -159,17 +166,61 @@ TrialOutcome World::finish(bool quit) {
   t_stopped_ = mono_ns();
   if (quit)
     for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_QUIT, engine_->events(), engine_->clock(), 0.0);
-  out.status = engine_->status();
-  out.error = engine_->error();
-  out.events = engine_->events();
-  out.clock = engine_->clock();
-  out.truth = engine_->truth();
-  out.bus = engine_->bus();
-  out.rng_draws = engine_->rng_draws();
-  out.channel_trace = engine_->channel().take_trace();
+  TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
   log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,
              out.bus.dropped_total);
   return out;
+}
+
+int64_t World::progress_timeout_ns() const {
+  return std::min(timeout_ns_, std::max(progress_floor_ns_, 100 * median_event_ns_));
+}
+
+void World::note_event_time(int64_t ns) {
+  rtt_ns_.push_back(ns);
+  const size_t n = rtt_ns_.size();
+  if ((n & (n - 1)) == 0 || n % 1024 == 0) {  // 1, 2, 4, ... then every 1024 events
+    std::vector<int64_t> v = rtt_ns_;
+    std::nth_element(v.begin(), v.begin() + long(n / 2), v.end());
+    median_event_ns_ = v[n / 2];
+  }
+}
+
+// Robot of each matched report writer (USER_DATA "<session>:agent/NN"), for naming a silent agent.
+void World::map_report_writers() {
+  writer_robot_.clear();
+  std::vector<dds_instance_handle_t> hs(size_t(4 * n_ + 16));
+  const dds_return_t k = dds_get_matched_publications(r_rep_, hs.data(), hs.size());
+  for (dds_return_t i = 0; i < k && size_t(i) < hs.size(); ++i) {
+    dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(r_rep_, hs[size_t(i)]);
+    if (!ep) continue;
+    void* ud = nullptr;
+    size_t sz = 0;
+    if (ep->qos && dds_qget_userdata(ep->qos, &ud, &sz) && ud) {
+      const std::string tag(static_cast<const char*>(ud), sz);
+      dds_free(ud);
+      for (int r = 0; r < n_; ++r)
+        if (tag == endpoint_tag(session_id_, agent_name(r))) writer_robot_.emplace_back(hs[size_t(i)], r);
+    }
+    dds_builtintopic_free_endpoint(ep);
+  }
+  dds_liveliness_changed_status_t st;
+  dds_get_liveliness_changed_status(r_rep_, &st);  // resets the change counts
+}
+
+// DDS liveliness of the agents' report writers: a stopped, stuck or vanished agent process loses it
+// within its lease (Agent::kLivelinessLeaseNs, the participant lease of the Cyclone config). `r` is
+// the agent the world waits for, named when the lost writer is not known.
+void World::check_liveliness(int r) {
+  dds_liveliness_changed_status_t st;
+  if (dds_get_liveliness_changed_status(r_rep_, &st) != DDS_RETCODE_OK) return;
+  if (st.alive_count_change >= 0 && st.not_alive_count_change <= 0) return;
+  int who = r;
+  for (auto& [h, robot] : writer_robot_)
+    if (h == st.last_publication_handle) who = robot;
+  silent_ = who;
+  throw WorldFailure("agent " + robot_name(who) + " (process " + agent_process_name(who) +
+                     ") is silent: its DDS report writer lost liveliness (process stopped, hung or gone)");
 }
 
 void World::publish_outcome(const TrialOutcome& o, const std::string& text) {
@@ -183,9 +234,14 @@ void World::publish_outcome(const TrialOutcome& o, const std::string& text) {
 std::string World::timing_yaml(int64_t t_outcome) const {
   std::vector<int64_t> r = rtt_ns_;
   std::sort(r.begin(), r.end());
-  auto q = [&](double p) { return r.empty() ? 0.0 : r[size_t(p * double(r.size() - 1))] / 1e3; };
-  std::string s;
-  auto kv = [&](const std::string& k, long long v) { s += k + ": " + std::to_string(v) + "\n"; };
+  auto q = [&](double p) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.2f", r.empty() ? 0.0 : double(r[size_t(p * double(r.size() - 1))]) / 1e3);
+    return std::string(b);
+  };
+  YAML::Emitter o;
+  o << YAML::BeginMap;
+  auto kv = [&](const char* k, long long v) { o << YAML::Key << k << YAML::Value << v; };
   kv("t_start_ns", t_start_);
   kv("t_begin_ns", t_begin_);
   kv("t_participant_ns", t_participant_);
@@ -195,19 +251,14 @@ std::string World::timing_yaml(int64_t t_outcome) const {
   kv("t_end_ns", t_end_);
   kv("t_stopped_ns", t_stopped_);
   kv("t_outcome_ns", t_outcome);
-  std::string a = "agent_t_participant_ns: [", b = "agent_t_matched_ns: [";
-  for (int i = 0; i < n_; ++i) {
-    a += (i ? ", " : "") + std::to_string(agent_t_participant_[size_t(i)]);
-    b += (i ? ", " : "") + std::to_string(agent_t_matched_[size_t(i)]);
-  }
-  s += a + "]\n" + b + "]\n";
+  o << YAML::Key << "agent_t_participant_ns" << YAML::Value << YAML::Flow << agent_t_participant_;
+  o << YAML::Key << "agent_t_matched_ns" << YAML::Value << YAML::Flow << agent_t_matched_;
   kv("events", (long long)rtt_ns_.size());
-  char buf[128];
-  std::snprintf(buf, sizeof buf, "event_rtt_us_p50: %.2f\nevent_rtt_us_p90: %.2f\n", q(0.5), q(0.9));
-  s += buf;
-  return s;
+  o << YAML::Key << "event_rtt_us_p50" << YAML::Value << q(0.5);
+  o << YAML::Key << "event_rtt_us_p90" << YAML::Value << q(0.9);
+  o << YAML::EndMap;
+  return std::string(o.c_str()) + "\n";
 }
-
 
 void World::command(int r, uint8_t kind, long long event, double clock, double value,
                     const std::vector<Envelope>* deliver, const std::vector<Envelope>* drop, const char* text) {
@@ -276,7 +327,9 @@ void World::take_all() {
   }
 }
 
-World::Rep World::wait_report(int r, int64_t timeout_ns) {
+// `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the
+// trial with a reason naming it (the timeout, or its writer's lost DDS liveliness).
+World::Rep World::wait_report(int r, int64_t timeout_ns, long long event) {
   const int64_t deadline = mono_ns() + timeout_ns;
   auto& q = reps_by_robot_[size_t(r)];
   for (;;) {
@@ -287,14 +340,24 @@ World::Rep World::wait_report(int r, int64_t timeout_ns) {
     }
     take_all();
     if (!q.empty()) continue;
+    if (event >= 0) check_liveliness(r);
     const int64_t now = mono_ns();
-    if (now >= deadline) throw WorldFailure("no report from agent " + robot_name(r) + " within " + std::to_string(timeout_ns / 1000000000) + " s");
-    dds_waitset_wait(ws_, nullptr, 0, deadline - now);
+    if (now >= deadline) {
+      if (event < 0)
+        throw WorldFailure("no report from agent " + robot_name(r) + " within " + std::to_string(timeout_ns / 1000000000) + " s");
+      silent_ = r;
+      char b[160];
+      std::snprintf(b, sizeof b, " within %.3g s (progress timeout: max(%.3g s, 100 x the median event time %.3g ms))",
+                    double(timeout_ns) / 1e9, double(progress_floor_ns_) / 1e9, double(median_event_ns_) / 1e6);
+      throw WorldFailure("agent " + robot_name(r) + " (process " + agent_process_name(r) + ") is silent: no report for " +
+                         (event > 0 ? "event " + std::to_string(event) : std::string("the trial's start")) + b);
+    }
+    dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>(deadline - now, 100000000));
   }
 }
 
-World::Rep World::expect(int r, uint8_t kind, long long ev) {
-  Rep rep = wait_report(r, timeout_ns_);
+World::Rep World::expect(int r, uint8_t kind, long long ev, int64_t timeout_ns) {
+  Rep rep = wait_report(r, timeout_ns, ev);
   if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);
   if (rep.kind != kind) throw WorldFailure("agent " + robot_name(r) + ": unexpected report kind " + std::to_string(rep.kind));
   check_event(rep, ev);

@@ -28,9 +28,12 @@ struct WorldFailure : std::runtime_error {
 class World {
  public:
   // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
-  // `timeout_s` bounds every wait for an agent's report outside the mission's events (the ready
-  // barrier's reports; the events have the progress timeout, see progress_timeout_ns()).
-  World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log, double timeout_s);
+  // `timeout_s` bounds every wait for an agent's report. Within a trial (BEGIN, START, every event)
+  // the progress timeout applies instead: max(progress_floor_s, 100 x the median event time measured
+  // so far), capped by timeout_s; with the agents' DDS liveliness it fails the trial within seconds
+  // when an agent falls silent, naming it.
+  World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log, double timeout_s,
+        double progress_floor_s = kProgressFloorS);
   ~World();
   World(const World&) = delete;
   World& operator=(const World&) = delete;
@@ -50,6 +53,8 @@ class World {
   void publish_outcome(const TrialOutcome& o, const std::string& text);
 
   const TruthLog& truth_log() const { return log_truth_; }
+  int64_t progress_timeout_ns() const;
+  static constexpr double kProgressFloorS = 2.0;
   std::string timing_yaml(int64_t t_outcome) const;
 
  private:
@@ -68,8 +73,11 @@ class World {
                const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
                const char* text = "");
   void take_all();
-  Rep wait_report(int r, int64_t timeout_ns);
-  Rep expect(int r, uint8_t kind, long long ev);
+  Rep wait_report(int r, int64_t timeout_ns, long long event);
+  Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);
+  void note_event_time(int64_t ns);
+  void map_report_writers();
+  void check_liveliness(int r);
   void check_event(const Rep& rep, long long ev);
   void apply(const Rep& rep);
 
@@ -78,6 +86,10 @@ class World {
   uint64_t session_id_, run_id_;
   std::shared_ptr<spdlog::logger> log_;
   int64_t timeout_ns_;
+  int64_t progress_floor_ns_;
+  int64_t median_event_ns_ = 0;
+  int silent_ = -1;  // the agent the trial failed waiting for
+  std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;
   std::optional<TrialEngine> engine_;
   std::vector<std::deque<Rep>> reps_by_robot_;
   std::vector<uint32_t> next_seq_;
