@@ -1,4 +1,5 @@
 #include "mrtb/orchestrator/config.hpp"
+#include "mrtb/orchestrator/runner.hpp"
 
 #include <filesystem>
 
@@ -168,8 +169,7 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
                         "reuse_processes"});
     auto& t = c.testbed;
     t.transport = ctx.get<std::string>(n, p, "transport", t.transport);
-    if (t.transport != "dds" && t.transport != "inproc")
-      ctx.fail("testbed.transport", "must be dds or inproc (got '" + t.transport + "')");
+    if (const std::string e = transport_error(t.transport); !e.empty()) ctx.fail("testbed.transport", e);
     t.wall_clock_limit_s = ctx.get<double>(n, p, "wall_clock_limit_s", t.wall_clock_limit_s);
     if (t.wall_clock_limit_s <= 0) ctx.fail("testbed.wall_clock_limit_s", "must be > 0");
     t.teardown_grace_s = ctx.get<double>(n, p, "teardown_grace_s", t.teardown_grace_s);

@@ -3,6 +3,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "mrtb/agents/allocator.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 
 #include "mrtb_git.h"  // MRTB_GIT_COMMIT, written at build time
@@ -35,6 +36,39 @@ RunMeta run_meta(const RunConfig& c) {
   m.condition_id = c.allocator.name + "_h" + std::to_string(c.allocator.bundle_length) + "_" + channel_label(c.channel);
   m.scenario_file = c.mission.scenario_file;
   return m;
+}
+
+std::string transport_error(const std::string& t) {
+  if (t == "dds" || t == "inproc") return "";
+  return "must be dds or inproc (got '" + t + "')";
+}
+
+TrialOutcome failed_outcome(const TrialSpec& spec, const std::string& why) {
+  TrialOutcome o;
+  o.status = TrialStatus::Error;
+  o.error = why;
+  o.shell.assign(size_t(spec.robots), ShellCounters{});
+  complete_outcome(o, spec);
+  return o;
+}
+
+void complete_outcome(TrialOutcome& o, const TrialSpec& spec) {
+  if (!o.truth) {
+    o.truth.emplace(Grid{spec.grid_side}, spec.scenario.targets, spec.starts);
+    o.bus = BusCounters(spec.robots);
+    if (o.status == TrialStatus::Completed) {
+      o.status = TrialStatus::Error;
+      o.error = "runner returned no world truth";
+    }
+  }
+  if (o.bus.sent_by_robot.size() < size_t(spec.robots)) o.bus = BusCounters(spec.robots);
+  if (o.algorithm.empty()) {
+    try {
+      o.algorithm = make_allocator(spec.allocator)->name();
+    } catch (...) {
+      o.algorithm = spec.allocator.name;
+    }
+  }
 }
 
 std::string mrtb_version() { return MRTB_VERSION; }

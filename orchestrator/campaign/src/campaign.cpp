@@ -123,8 +123,7 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   c.retries = ctx.get<int>(root, "", "retries", 2);
   if (c.retries < 0) ctx.fail("retries", "must be >= 0 (got " + std::to_string(c.retries) + ")");
   c.transport = ctx.get<std::string>(root, "", "transport", "dds");
-  if (c.transport != "dds" && c.transport != "inproc")
-    ctx.fail("transport", "must be dds or inproc (got '" + c.transport + "')");
+  if (const std::string e = transport_error(c.transport); !e.empty()) ctx.fail("transport", e);
   c.jobs = ctx.get<int>(root, "", "jobs", 0);
   if (c.jobs < 0) ctx.fail("jobs", "must be >= 0 (0 = number of cores)");
   c.output_dir = "runs/" + c.name;

@@ -35,6 +35,17 @@ std::unique_ptr<TrialRunner> make_runner(const std::string& transport);
 
 RunMeta run_meta(const RunConfig& c);
 
+// The transports a config or command line may name: "" when `t` is one, else the reason
+// ("must be dds or inproc (got 'x')") for the caller's one-line error.
+std::string transport_error(const std::string& t);
+
+// The Error outcome of a trial that produced none (a failed process, a runner exception): truth and
+// counters of the trial's shape, the allocator's table name.
+TrialOutcome failed_outcome(const TrialSpec& spec, const std::string& why);
+// Makes a runner's outcome complete enough for the tables: a missing truth (an Error, if the runner
+// claimed success), bus counters of the trial's size, the allocator's name.
+void complete_outcome(TrialOutcome& o, const TrialSpec& spec);
+
 // Version strings recorded with every run.
 std::string mrtb_version();
 std::string mrtb_git_commit();
