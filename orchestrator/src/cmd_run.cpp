@@ -14,6 +14,7 @@
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/orchestrator/signals.hpp"
 
 namespace mrtb::cli {
 
@@ -42,8 +43,7 @@ void add_run_command(CLI::App& app) {
   sub->callback([o] {
     RunConfig cfg = load_run_config(o->config);
     if (!o->transport.empty()) {
-      if (o->transport != "dds" && o->transport != "inproc")
-        throw InputError("--transport: must be dds or inproc (got '" + o->transport + "')");
+      if (const std::string e = transport_error(o->transport); !e.empty()) throw InputError("--transport: " + e);
       cfg.testbed.transport = o->transport;
     }
     if (!o->out.empty()) cfg.output_dir = o->out;
@@ -56,28 +56,40 @@ void add_run_command(CLI::App& app) {
     RunMeta meta = run_meta(cfg);
     RunRecord rec;
     rec.started = now_iso8601();
-    std::ostringstream summary;
+    StopSignals stop_guard("mrtb run");
     char line[256];
     std::snprintf(line, sizeof line, "%-6s %-10s %6s %6s %8s %8s %8s\n", "trial", "status", "J_sum", "J_max", "events",
                   "sent", "dropped");
-    summary << line;
+    if (!o->quiet) std::cout << line << std::flush;
     int failed = 0;
     double sum_jsum = 0, sum_jmax = 0, sum_sent = 0, sum_drop = 0;
     int ok = 0;
+    size_t done = 0;
     for (auto& sc : scenarios) {
+      if (stop_requested()) break;
       TrialSpec spec = make_trial_spec(cfg, sc);
       std::string work = folder.trial_work_dir(sc.trial_id);
       TrialOutcome out = runner->run(cfg, spec, work);
+      if (stop_requested() && out.status != TrialStatus::Completed) break;  // interrupted, not a result
+      ++done;
       append_trial(tables, spec, out, meta);
       long jsum = 0, jmax = 0;
       for (auto& c : out.truth->credit()) { jsum += c.steps_total; jmax = std::max<long>(jmax, c.steps_total); }
       std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id, status_name(out.status),
                     jsum, jmax, out.events, out.bus.sent_total, out.bus.dropped_total);
-      summary << line;
       if (!o->quiet) std::cout << line << std::flush;
       rec.trials.push_back({sc.trial_id, spec.seed, status_name(out.status), out.error});
       if (out.status != TrialStatus::Completed) ++failed;
       else { ++ok; sum_jsum += double(jsum); sum_jmax += double(jmax); sum_sent += double(out.bus.sent_total); sum_drop += double(out.bus.dropped_total); }
+    }
+    if (stop_requested()) {
+      // Ctrl-C: the runner has torn its processes down; no run folder is written (the staging folder
+      // goes with `folder`), exit 128 + signal.
+      runner.reset();
+      std::cerr << "mrtb run: interrupted after " << done << " of " << scenarios.size()
+                << " trials; no run folder written\n";
+      exit_status() = 128 + stop_signal();
+      return;
     }
     rec.finished = now_iso8601();
     rec.transport = runner->transport();

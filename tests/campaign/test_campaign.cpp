@@ -159,6 +159,20 @@ int wait_exit(pid_t pid) {
   return -1;
 }
 
+// Waits (polling every 20 ms, for at most `timeout_s`) until the journal is larger than `min_size`
+// bytes; false if `pid` exited first (then it is reaped).
+bool wait_for_journal(pid_t pid, const std::string& journal, size_t min_size, double timeout_s = 300) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::error_code ec;
+    if (fs::exists(journal, ec) && fs::file_size(journal, ec) > min_size) return true;
+    int st;
+    if (::waitpid(pid, &st, WNOHANG) == pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;  // not there yet, but the campaign is still running: go on with it
+}
+
 }  // namespace
 
 TEST(CampaignMatrix, ExpansionOrderAndStableIds) {
@@ -263,7 +277,8 @@ TEST(CampaignBadInput, ClearErrorsBeforeAnyRun) {
   write(d / "bad.csv", read(scen_file()).substr(0, 200) + "\n7,notanumber\n");
   expect_err(sub(scen_file(), d / "bad.csv"), "does not load");
   // Through the tool: exit status 2 and no output folder.
-  if (fs::exists(mrtb_bin())) {
+  ASSERT_TRUE(fs::exists(mrtb_bin())) << "build the mrtb tool first";
+  {
     write(d / "bad.yaml", sub("[1, 3]", "[1, 1]") + "output: {dir: " + (d / "out") + "}\n");
     pid_t pid = spawn({mrtb_bin(), "campaign", d / "bad.yaml"}, d / "log.txt");
     EXPECT_EQ(wait_exit(pid), 2);
@@ -491,14 +506,7 @@ TEST(CampaignKill, SigkillMidwayThenResume) {
                       d / ("log" + std::to_string(round) + ".txt"));
     // Wait until some records are durable (and more than in the previous round), then kill.
     const size_t before = fs::exists(journal) ? fs::file_size(journal) : 0;
-    bool exited = false;
-    for (int i = 0; i < 4000; ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-      if (fs::exists(journal) && fs::file_size(journal) > before + 20000) break;
-      int st;
-      if (::waitpid(pid, &st, WNOHANG) == pid) { exited = true; break; }
-    }
-    if (exited) break;
+    if (!wait_for_journal(pid, journal, before + 20000)) break;  // finished on its own
     ::kill(pid, SIGKILL);
     EXPECT_EQ(wait_exit(pid), 128 + SIGKILL);
     ++kills;
@@ -531,14 +539,7 @@ TEST(CampaignKill, SigintStopsCleanlyAndResumes) {
   const std::string journal = d / "out/journal.mrtbj";
   pid_t pid = spawn({mrtb_bin(), "campaign", d / "c.yaml", "--out", d / "out", "--jobs", "2", "--progress", "lines"},
                     d / "log.txt");
-  bool exited = false;
-  for (int i = 0; i < 4000; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    if (fs::exists(journal) && fs::file_size(journal) > 20000) break;
-    int st;
-    if (::waitpid(pid, &st, WNOHANG) == pid) { exited = true; break; }
-  }
-  ASSERT_FALSE(exited) << "the campaign finished before the signal could be sent";
+  ASSERT_TRUE(wait_for_journal(pid, journal, 20000)) << "the campaign finished before the signal could be sent";
   ::kill(pid, SIGINT);
   EXPECT_EQ(wait_exit(pid), 130) << read(d / "log.txt");
   EXPECT_NE(read(d / "log.txt").find("resume"), std::string::npos) << read(d / "log.txt");
@@ -550,6 +551,80 @@ TEST(CampaignKill, SigintStopsCleanlyAndResumes) {
   ASSERT_TRUE(r.complete);
   EXPECT_EQ(r.done_before, mid.records.size());
   EXPECT_EQ(r.done_before + r.ran, c.size());
+}
+
+// Testbed processes (mrtb-world / mrtb-agent) whose arguments name a path under `dir`.
+std::vector<std::string> testbed_processes_under(const std::string& dir) {
+  return mrtb::dds::find_testbed_processes(fs::absolute(dir).lexically_normal().string());
+}
+
+// SIGINT over DDS (one signal design for every transport): the runs in flight are aborted and their
+// processes torn down, the journal is synced, exit 130; a second session completes the campaign with
+// every run recorded once and the in-process tables.
+TEST(CampaignKill, SigintOverDdsStopsCleanlyWithoutOrphansAndResumes) {
+  ASSERT_TRUE(fs::exists(mrtb_bin())) << "build the mrtb tool first";
+  ASSERT_TRUE(fs::exists(std::string(MRTB_BIN_DIR) + "/mrtb-agent")) << "build mrtb-world / mrtb-agent first";
+  TempDir d;
+  std::string y = campaign_yaml(20, "", "[3]");
+  write(d / "c.yaml", y);
+  Campaign c = load_campaign(d / "c.yaml");
+  run_campaign(c, quiet(d / "ref"));
+  const std::string journal = d / "out/journal.mrtbj";
+  pid_t pid = spawn({mrtb_bin(), "campaign", d / "c.yaml", "--out", d / "out", "--transport", "dds", "--jobs", "2",
+                     "--progress", "lines"},
+                    d / "log.txt");
+  // A few runs recorded (one record is some hundred bytes), runs in flight: interrupt.
+  ASSERT_TRUE(wait_for_journal(pid, journal, 3000)) << "the campaign finished before the signal: " << read(d / "log.txt");
+  ::kill(pid, SIGINT);
+  EXPECT_EQ(wait_exit(pid), 130) << read(d / "log.txt");
+  EXPECT_NE(read(d / "log.txt").find("resume"), std::string::npos) << read(d / "log.txt");
+  EXPECT_TRUE(testbed_processes_under(d.p.string()).empty()) << testbed_processes_under(d.p.string()).front();
+  JournalContents mid = read_journal(journal);
+  EXPECT_EQ(mid.valid_end, mid.file_size);  // synced, nothing torn
+  EXPECT_GT(mid.records.size(), 0u);
+  EXPECT_LT(mid.records.size(), c.size());
+  for (auto& r : mid.records) EXPECT_EQ(r.status, "ok") << r.run_id << ": " << r.error;  // aborted runs are not failures
+  Options o = quiet(d / "out");
+  Result r = run_campaign(c, o);
+  ASSERT_TRUE(r.complete);
+  EXPECT_EQ(r.done_before, mid.records.size());
+  JournalContents jc = read_journal(journal);
+  std::map<size_t, int> n;
+  for (auto& rec : jc.records) ++n[rec.index];
+  EXPECT_EQ(n.size(), c.size());
+  for (auto& [i, k] : n) EXPECT_EQ(k, 1) << "run " << i << " recorded " << k << " times";
+  EXPECT_EQ(tables_of(d / "out"), tables_of(d / "ref"));
+}
+
+// SIGINT to `mrtb run` over DDS: the trial in flight is aborted, its processes end, no run folder (and
+// no staging folder) is left, exit 130.
+TEST(RunKill, SigintOverDdsExits130WithoutOrphansOrFolders) {
+  ASSERT_TRUE(fs::exists(mrtb_bin())) << "build the mrtb tool first";
+  TempDir d;
+  pid_t pid = spawn({mrtb_bin(), "run", std::string(MRTB_SOURCE_DIR) + "/configs/default.yaml", "--transport", "dds",
+                     "--num-trials", "300", "--out", d / "run"},
+                    d / "log.txt");
+  // Two trials printed: the testbed is running trials.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+  bool exited = false;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::string log = read(d / "log.txt");
+    size_t lines = size_t(std::count(log.begin(), log.end(), '\n'));
+    if (lines >= 3) break;  // the header and two trials
+    int st;
+    if (::waitpid(pid, &st, WNOHANG) == pid) {
+      exited = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_FALSE(exited) << read(d / "log.txt");
+  ::kill(pid, SIGINT);
+  EXPECT_EQ(wait_exit(pid), 130) << read(d / "log.txt");
+  EXPECT_NE(read(d / "log.txt").find("interrupted"), std::string::npos) << read(d / "log.txt");
+  EXPECT_TRUE(testbed_processes_under(d.p.string()).empty()) << testbed_processes_under(d.p.string()).front();
+  EXPECT_FALSE(fs::exists(d / "run"));
+  for (auto& e : fs::directory_iterator(d.p)) EXPECT_EQ(e.path().filename().string().find(".run.tmp-"), std::string::npos) << e.path();
 }
 
 // Over DDS: an agent process really crashes (the DDS runner's hidden crash flag) on the first attempt

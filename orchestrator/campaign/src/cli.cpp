@@ -1,8 +1,6 @@
 // `mrtb campaign CAMPAIGN.yaml` and `mrtb merge SHARD_DIR... --out DIR`.
 #include "mrtb/campaign/cli.hpp"
 
-#include <signal.h>
-
 #include <atomic>
 #include <iostream>
 #include <regex>
@@ -10,44 +8,12 @@
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/orchestrator/commands.hpp"
+#include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/world/errors.hpp"
 
 namespace mrtb::campaign {
 
 namespace {
-
-std::atomic<int> g_signals{0};  // lock-free: safe in a signal handler
-
-void on_signal(int signo) {
-  if (g_signals.fetch_add(1) > 0) {
-    // Second Ctrl-C: stop now. The journal only ever holds whole synced records (a torn tail is ignored).
-    ::signal(signo, SIG_DFL);
-    ::raise(signo);
-    return;
-  }
-  request_stop(signo);
-  static const char msg[] = "\nmrtb campaign: stopping (finishing the runs in flight; Ctrl-C again to abort)\n";
-  ssize_t w = ::write(2, msg, sizeof msg - 1);
-  (void)w;
-}
-
-struct SignalGuard {
-  struct sigaction old_int{}, old_term{};
-  SignalGuard() {
-    g_signals.store(0);
-    reset_stop();
-    struct sigaction sa{};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sa.sa_flags = 0;
-    sigaction(SIGINT, &sa, &old_int);
-    sigaction(SIGTERM, &sa, &old_term);
-  }
-  ~SignalGuard() {
-    sigaction(SIGINT, &old_int, nullptr);
-    sigaction(SIGTERM, &old_term, nullptr);
-  }
-};
 
 void parse_shard(const std::string& s, int& i, int& n) {
   std::smatch m;
@@ -116,7 +82,7 @@ void add_campaign_commands(CLI::App& app) {
               << (opt.shard_n > 1 ? ", shard " + o->shard : std::string()) << " -> " << out << "\n";
     Result r;
     {
-      SignalGuard guard;
+      StopSignals guard("mrtb campaign");
       r = run_campaign(c, opt);
     }
     if (r.interrupted) {

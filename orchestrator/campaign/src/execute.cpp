@@ -28,8 +28,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-std::atomic<int> g_stop{0};
-
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 std::string hms(double s) {
@@ -50,10 +48,6 @@ struct QueueItem {
 
 
 }  // namespace
-
-void request_stop(int signo) noexcept { g_stop.store(signo ? signo : 2); }
-void reset_stop() noexcept { g_stop.store(0); }
-bool stop_requested() noexcept { return g_stop.load() != 0; }
 
 std::string output_dir_for(const Campaign& c, const Options& o) {
   if (!o.out_dir.empty()) return o.out_dir;
@@ -169,8 +163,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
     throw InputError("--shard: must be I/N with 1 <= I <= N (got " + std::to_string(o.shard_i) + "/" +
                      std::to_string(o.shard_n) + ")");
   const std::string transport = o.transport.empty() ? c.transport : o.transport;
-  if (transport != "dds" && transport != "inproc")
-    throw InputError("--transport: must be dds or inproc (got '" + transport + "')");
+  if (const std::string e = transport_error(transport); !e.empty()) throw InputError("--transport: " + e);
   int jobs = o.jobs > 0 ? o.jobs : (c.jobs > 0 ? c.jobs : int(std::max(1u, std::thread::hardware_concurrency())));
   const int retries = o.retries >= 0 ? o.retries : c.retries;
   const std::string out = fs::absolute(output_dir_for(c, o)).lexically_normal().string();
@@ -295,29 +288,12 @@ Result run_campaign(const Campaign& c, const Options& o) {
           try {
             outc = runner.run(cfg, spec, work);
           } catch (const std::exception& e) {
-            outc = TrialOutcome();
-            outc.status = TrialStatus::Error;
-            outc.error = std::string("runner threw: ") + e.what();
+            outc = failed_outcome(spec, std::string("runner threw: ") + e.what());
           }
           const double secs = since(t0);
           const bool ok = outc.status == TrialStatus::Completed;
           if (!ok && stop_requested()) break;  // interrupted: not a failure; re-run on resume
-          if (!outc.truth) {
-            outc.truth.emplace(Grid{spec.grid_side}, spec.scenario.targets, spec.starts);
-            outc.bus = BusCounters(spec.robots);
-            if (outc.status == TrialStatus::Completed) {
-              outc.status = TrialStatus::Error;
-              outc.error = "runner returned no world truth";
-            }
-          }
-          if (outc.bus.sent_by_robot.size() < size_t(spec.robots)) outc.bus = BusCounters(spec.robots);
-          if (outc.algorithm.empty()) {
-            try {
-              outc.algorithm = make_allocator(spec.allocator)->name();
-            } catch (...) {
-              outc.algorithm = spec.allocator.name;
-            }
-          }
+          complete_outcome(outc, spec);
           TrialTables tabs;
           append_trial(tabs, spec, outc, meta);
           RunRecord rec;
@@ -444,7 +420,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
   if (worker_error) std::rethrow_exception(worker_error);
   res.ran = synced_final.load();
   res.attempts = synced_attempts.load();
-  res.signal = g_stop.load();
+  res.signal = stop_signal();
   res.interrupted = res.signal != 0;
 
   // From the journal alone: final records, tables and manifest.

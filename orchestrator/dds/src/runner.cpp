@@ -31,6 +31,7 @@
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/sim/tables.hpp"
+#include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/world/errors.hpp"
 
 extern char** environ;
@@ -41,56 +42,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// ---------------- children registry for SIGINT / SIGTERM ----------------
-constexpr int kMaxChildren = 512;
-std::atomic<pid_t> g_children[kMaxChildren];
-std::atomic<int> g_active_runs{0};
-std::mutex g_sig_mu;
-struct sigaction g_old_int, g_old_term;
-
-void on_signal(int sig) {
-  for (auto& c : g_children) {
-    pid_t p = c.load();
-    if (p > 0) ::kill(-p, SIGKILL);
-  }
-  ::signal(sig, SIG_DFL);
-  ::raise(sig);
-}
-
-void register_child(pid_t p) {
-  for (auto& c : g_children) {
-    pid_t z = 0;
-    if (c.compare_exchange_strong(z, p)) return;
-  }
-}
-void unregister_child(pid_t p) {
-  for (auto& c : g_children) {
-    pid_t x = p;
-    if (c.compare_exchange_strong(x, 0)) return;
-  }
-}
-
-struct SignalGuard {
-  SignalGuard() {
-    std::lock_guard<std::mutex> l(g_sig_mu);
-    if (g_active_runs++ == 0) {
-      struct sigaction sa {};
-      sa.sa_handler = on_signal;
-      sigemptyset(&sa.sa_mask);
-      sigaction(SIGINT, &sa, &g_old_int);
-      sigaction(SIGTERM, &sa, &g_old_term);
-    }
-  }
-  ~SignalGuard() {
-    std::lock_guard<std::mutex> l(g_sig_mu);
-    if (--g_active_runs == 0) {
-      sigaction(SIGINT, &g_old_int, nullptr);
-      sigaction(SIGTERM, &g_old_term, nullptr);
-    }
-  }
-};
-
 int64_t now_ns() { return mono_ns(); }
+
+// A stop request (first SIGINT / SIGTERM) aborts the trial in flight; its processes are torn down.
+std::string interrupted_text() { return "interrupted by signal " + std::to_string(stop_signal()); }
 
 // ---------------- domain ids ----------------
 // One lock file per domain id, flock'ed for the run (children inherit the descriptor, so a straggler
@@ -128,6 +83,7 @@ struct DomainLease {
         ::close(f);
       }
       if (now_ns() > deadline) throw std::runtime_error("no free DDS domain id (all of /tmp/mrtb-domains locked)");
+      if (stop_requested()) throw std::runtime_error(interrupted_text());
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
   }
@@ -245,9 +201,9 @@ void wait_any(std::vector<Child>& cs, int64_t deadline_ns, int extra_fd = -1) {
     }
   int64_t left = deadline_ns - now_ns();
   if (left <= 0) return;
-  int ms = int(std::min<int64_t>(left / 1000000 + 1, no_pidfd ? 2 : 1000));
+  int ms = int(std::min<int64_t>(left / 1000000 + 1, no_pidfd ? 10 : 100));
   if (fds.empty()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(std::min(ms, 2)));
+    std::this_thread::sleep_for(std::chrono::milliseconds(std::min(ms, 10)));
     return;
   }
   ::poll(fds.data(), fds.size(), ms);
@@ -283,30 +239,45 @@ void teardown(std::vector<Child>& cs, double grace_s) {
 
 std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu,
                            uint64_t session_id = 0, long session_trial = 0) {
-  std::ostringstream o;
-  o << "run_id: \"" << run_id_hex(run_id) << "\"\n";
-  if (session_id)
-    o << "session_id: \"" << run_id_hex(session_id) << "\"   # the processes' --run-id\n"
-      << "session_trial: " << session_trial << "   # 1 = the processes were spawned for this trial\n";
-  o << "domain_id: " << domain << "\n"
-    << "cpu: " << cpu << "\n"
-    << "processes:\n";
+  auto fixed3 = [](double v) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.3f", v);
+    return std::string(b);
+  };
+  YAML::Emitter o;
+  o << YAML::BeginMap;
+  o << YAML::Key << "run_id" << YAML::Value << YAML::DoubleQuoted << run_id_hex(run_id);
+  if (session_id) {
+    o << YAML::Key << "session_id" << YAML::Value << YAML::DoubleQuoted << run_id_hex(session_id)
+      << YAML::Comment("the processes' --run-id");
+    o << YAML::Key << "session_trial" << YAML::Value << session_trial
+      << YAML::Comment("1 = the processes were spawned for this trial");
+  }
+  o << YAML::Key << "domain_id" << YAML::Value << domain;
+  o << YAML::Key << "cpu" << YAML::Value << cpu;
+  o << YAML::Key << "processes" << YAML::Value << YAML::BeginSeq;
   for (auto& c : cs) {
     const auto& r = c.rec;
-    o << "  - name: " << r.name << "\n"
-      << "    pid: " << r.pid << "\n";
-    if (r.alive) o << "    state: alive   # kept for the session's next trial; cpu / rss / wall so far\n";
-    else if (r.exited) o << "    exit_status: " << r.exit_code << "\n";
-    else o << "    signal: " << r.signal << " (" << strsignal(r.signal) << ")\n";
-    o << "    terminated_by_orchestrator: " << (r.terminated_by_us ? "true" : "false") << "\n"
-      << "    peak_rss_kb: " << r.maxrss_kb << "\n";
-    char b[64];
-    std::snprintf(b, sizeof b, "%.3f", r.wall_ms);
-    o << "    wall_ms: " << b << "\n";
-    std::snprintf(b, sizeof b, "%.3f", r.cpu_ms);
-    o << "    cpu_ms: " << b << "\n";
+    o << YAML::BeginMap;
+    o << YAML::Key << "name" << YAML::Value << r.name;
+    o << YAML::Key << "pid" << YAML::Value << r.pid;
+    if (r.alive) {
+      o << YAML::Key << "state" << YAML::Value << "alive"
+        << YAML::Comment("kept for the session's next trial; cpu / rss / wall so far");
+    } else if (r.exited) {
+      o << YAML::Key << "exit_status" << YAML::Value << r.exit_code;
+    } else {
+      o << YAML::Key << "signal" << YAML::Value << r.signal;
+      o << YAML::Key << "signal_name" << YAML::Value << strsignal(r.signal);
+    }
+    o << YAML::Key << "terminated_by_orchestrator" << YAML::Value << r.terminated_by_us;
+    o << YAML::Key << "peak_rss_kb" << YAML::Value << r.maxrss_kb;
+    o << YAML::Key << "wall_ms" << YAML::Value << fixed3(r.wall_ms);
+    o << YAML::Key << "cpu_ms" << YAML::Value << fixed3(r.cpu_ms);
+    o << YAML::EndMap;
   }
-  return o.str();
+  o << YAML::EndSeq << YAML::EndMap;
+  return std::string(o.c_str()) + "\n";
 }
 
 std::string read_text(const std::string& p) {
@@ -315,20 +286,6 @@ std::string read_text(const std::string& p) {
   std::ostringstream s;
   s << f.rdbuf();
   return s.str();
-}
-
-TrialOutcome failed_outcome(const TrialSpec& spec, const std::string& why) {
-  TrialOutcome o;
-  o.status = TrialStatus::Error;
-  o.error = why;
-  o.truth = WorldTruth(Grid{spec.grid_side}, spec.scenario.targets, spec.starts);
-  o.bus = BusCounters(spec.robots);
-  o.shell.assign(size_t(spec.robots), ShellCounters{});
-  try {
-    o.algorithm = make_allocator(spec.allocator)->name();
-  } catch (...) {
-  }
-  return o;
 }
 
 // Fills the timing figures of `st` from the world's timing.yaml (monotonic stamps): spawn and discovery
@@ -420,7 +377,6 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
 
 TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call) {
   const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
-  SignalGuard sig;
   DomainLease lease;
   lease.acquire(cfg.testbed.domain_base, 30.0);
   const uint64_t run_id = fresh_run_id();
@@ -498,6 +454,10 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
         failure = "wall-clock limit " + fmt_s(limit) + " s reached";
         break;
       }
+      if (stop_requested()) {
+        failure = interrupted_text();
+        break;
+      }
       int64_t until = deadline;
       if (world_ok_at) until = std::min(until, world_ok_at + int64_t(cfg.testbed.teardown_grace_s * 1e9));
       if (agent_gone_at) until = std::min(until, agent_gone_at + int64_t(std::max(1.0, cfg.testbed.teardown_grace_s) * 1e9));
@@ -556,7 +516,6 @@ void snapshot(Child& c) {
 }  // namespace
 
 struct DdsRunner::Session {
-  SignalGuard sig;
   DomainLease lease;
   uint64_t id = 0;
   std::string key;
@@ -733,6 +692,10 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
     if (!failure.empty()) break;
     if (now_ns() >= deadline) {
       failure = "wall-clock limit " + fmt_s(limit) + " s reached";
+      break;
+    }
+    if (stop_requested()) {
+      failure = interrupted_text();
       break;
     }
     wait_any(S->cs, deadline, S->ctl);

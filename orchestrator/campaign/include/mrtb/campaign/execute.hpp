@@ -9,6 +9,7 @@
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/journal.hpp"
 #include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/orchestrator/signals.hpp"
 
 namespace mrtb::campaign {
 
@@ -55,10 +56,8 @@ std::string output_dir_for(const Campaign& c, const Options& o);
 // Runs (or resumes) the campaign. Throws InputError for bad options or a journal of another campaign.
 Result run_campaign(const Campaign& c, const Options& o);
 
-// Cooperative stop (the CLI's SIGINT/SIGTERM handler calls it; async-signal-safe).
-void request_stop(int signo = 2) noexcept;
-void reset_stop() noexcept;
-bool stop_requested() noexcept;
+// Cooperative stop: mrtb::request_stop / stop_requested (mrtb/orchestrator/signals.hpp), the one
+// signal design of the program; a stop ends the runs in flight and leaves the journal synced.
 
 // The combined tables from records (one final record per run, in matrix order) and the schemas
 // they refer to. Byte-identical for the same runs whatever journal(s) they came from.
