@@ -11,6 +11,8 @@
 
 #include "mrtb/orchestrator/runner.hpp"
 
+#include <yaml-cpp/yaml.h>
+
 namespace mrtb {
 namespace fs = std::filesystem;
 
@@ -25,6 +27,32 @@ std::string host_name() {
   char buf[256] = {0};
   if (::gethostname(buf, sizeof buf - 1) != 0) return "unknown";
   return buf;
+}
+
+std::string run_yaml(const RunConfig& cfg, const RunRecord& rec) {
+  YAML::Emitter r;
+  r << YAML::BeginMap;
+  r << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
+  r << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
+  r << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
+  r << YAML::Key << "host" << YAML::Value << host_name();
+  r << YAML::Key << "config_file" << YAML::Value << fs::absolute(cfg.source_file).lexically_normal().string();
+  r << YAML::Key << "transport" << YAML::Value << rec.transport;
+  r << YAML::Key << "started" << YAML::Value << rec.started;
+  r << YAML::Key << "finished" << YAML::Value << rec.finished;
+  r << YAML::Key << "trials" << YAML::Value << YAML::BeginSeq;
+  int failed = 0;
+  for (auto& t : rec.trials) {
+    r << YAML::Flow << YAML::BeginMap << YAML::Key << "trial_id" << YAML::Value << t.trial_id << YAML::Key << "seed"
+      << YAML::Value << t.seed << YAML::Key << "status" << YAML::Value << t.status;
+    if (!t.error.empty()) r << YAML::Key << "error" << YAML::Value << YAML::DoubleQuoted << t.error;
+    r << YAML::EndMap;
+    if (t.status != "ok") ++failed;
+  }
+  r << YAML::EndSeq;
+  r << YAML::Key << "exit_status" << YAML::Value << (failed ? 3 : 0);
+  r << YAML::EndMap;
+  return std::string(r.c_str()) + "\n";
 }
 
 RunFolder::RunFolder(std::string final_dir) : final_(std::move(final_dir)) {
@@ -62,29 +90,7 @@ std::string RunFolder::trial_work_dir(int trial_id) {
 void RunFolder::commit(const RunConfig& cfg, const TrialTables& tables, const RunRecord& rec) {
   write_file_atomic((fs::path(tmp_) / "config_used.yaml").string(), dump_run_config(cfg));
   write_tables(tables, tmp_);
-  std::ostringstream r;
-  r << "mrtb_version: " << mrtb_version() << "\n"
-    << "git_commit: " << mrtb_git_commit() << "\n"
-    << "cyclonedds_version: \"" << cyclonedds_version() << "\"\n"
-    << "host: " << host_name() << "\n"
-    << "config_file: " << fs::absolute(cfg.source_file).lexically_normal().string() << "\n"
-    << "transport: " << rec.transport << "\n"
-    << "started: " << rec.started << "\n"
-    << "finished: " << rec.finished << "\n"
-    << "trials:\n";
-  int failed = 0;
-  for (auto& t : rec.trials) {
-    r << "  - {trial_id: " << t.trial_id << ", seed: " << t.seed << ", status: " << t.status;
-    if (!t.error.empty()) {
-      std::string e = t.error;
-      for (auto& c : e) if (c == '"' || c == '\n') c = '\'';
-      r << ", error: \"" << e << "\"";
-    }
-    r << "}\n";
-    if (t.status != "ok") ++failed;
-  }
-  r << "exit_status: " << (failed ? 3 : 0) << "\n";
-  write_file_atomic((fs::path(tmp_) / "run.yaml").string(), r.str());
+  write_file_atomic((fs::path(tmp_) / "run.yaml").string(), run_yaml(cfg, rec));
   std::error_code ec;
   if (fs::exists(final_)) {
     std::string old = final_ + ".old-" + std::to_string(::getpid());

@@ -5,7 +5,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include <yaml-cpp/yaml.h>
+
 #include "mrtb/orchestrator/config.hpp"
+#include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/world/errors.hpp"
 
 using namespace mrtb;
@@ -171,4 +174,28 @@ TEST(RunFolder, StagingFolderOfAKilledRunIsRemovedByTheNextRun) {
   EXPECT_FALSE(fs::exists(stale));
   EXPECT_TRUE(fs::exists(live));  // another live run's staging folder is left alone
   EXPECT_TRUE(fs::exists(fs::path(out) / "system_performance.csv"));
+}
+
+// run.yaml comes from yaml-cpp's emitter: a config path with a colon and an error text with quotes,
+// a colon and a newline read back exactly as written.
+TEST(RunFolder, RunYamlRoundTripsAwkwardPathsAndErrors) {
+  RunConfig cfg;
+  cfg.source_file = "/tmp/odd: dir/it's \"here\"/cfg.yaml";
+  RunRecord rec;
+  rec.started = "2026-01-01T00:00:00Z";
+  rec.finished = "2026-01-01T00:00:01Z";
+  rec.transport = "dds";
+  rec.trials.push_back({0, 42, "ok", ""});
+  rec.trials.push_back({7, 18446744073709551615ULL, "error", "agent 01 said \"no\": it's broken\nsecond line: {x}"});
+  const YAML::Node y = YAML::Load(run_yaml(cfg, rec));
+  EXPECT_EQ(y["config_file"].as<std::string>(), cfg.source_file);
+  EXPECT_EQ(y["transport"].as<std::string>(), "dds");
+  ASSERT_EQ(y["trials"].size(), 2u);
+  EXPECT_EQ(y["trials"][0]["seed"].as<uint64_t>(), 42u);
+  EXPECT_FALSE(y["trials"][0]["error"]);
+  EXPECT_EQ(y["trials"][1]["trial_id"].as<int>(), 7);
+  EXPECT_EQ(y["trials"][1]["seed"].as<uint64_t>(), 18446744073709551615ULL);
+  EXPECT_EQ(y["trials"][1]["status"].as<std::string>(), "error");
+  EXPECT_EQ(y["trials"][1]["error"].as<std::string>(), rec.trials[1].error);
+  EXPECT_EQ(y["exit_status"].as<int>(), 3);
 }

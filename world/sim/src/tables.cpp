@@ -1,6 +1,10 @@
 #include "mrtb/sim/tables.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <algorithm>
 #include <cstdio>
@@ -298,20 +302,35 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
                           {"stream_draws", i(long(e.stream_draws))}});
 }
 
+// Written to a temporary sibling, fsync'ed, renamed over the target, then the folder fsync'ed: after
+// a crash the file is either the old one or the whole new one.
 void write_file_atomic(const std::string& path, const std::string& text) {
   namespace fs = std::filesystem;
   fs::path p(path);
   if (p.has_parent_path()) fs::create_directories(p.parent_path());
   fs::path tmp = p;
   tmp += ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream o(tmp, std::ios::binary | std::ios::trunc);
-    if (!o) throw std::runtime_error("cannot write " + tmp.string());
-    o << text;
-    o.flush();
-    if (!o) throw std::runtime_error("write failed: " + tmp.string());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
+  size_t off = 0;
+  while (off < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + off, text.size() - off);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int e = errno;
+      ::close(fd);
+      throw std::runtime_error("write failed: " + tmp.string() + ": " + std::strerror(e));
+    }
+    off += size_t(n);
   }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) throw std::runtime_error("write failed: " + tmp.string() + ": " + std::strerror(errno));
   fs::rename(tmp, p);
+  const std::string dir = p.has_parent_path() ? p.parent_path().string() : std::string(".");
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
 }
 
 void write_tables(const TrialTables& t, const std::string& dir) {

@@ -22,6 +22,8 @@ struct RunRecord {
 
 std::string now_iso8601();
 std::string host_name();
+// run.yaml of a run folder (yaml-cpp's emitter: any path or error text reads back as written).
+std::string run_yaml(const RunConfig& cfg, const RunRecord& rec);
 
 class RunFolder {
  public:
