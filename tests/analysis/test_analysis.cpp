@@ -496,12 +496,40 @@ TEST(AnalysisEndToEnd, WritesOutputsAtomicallyAndDeterministically) {
   for (const auto& e : fs::directory_iterator(tmp.path))
     EXPECT_TRUE(e.path().filename() == "analysis" || e.path().filename() == "system_performance.csv")
         << e.path();
-  // another seed gives other intervals
+  // the designed data is degenerate (every resample gives the estimate): another seed keeps q_values
   opt.seed = 1;
   opt.out_dir = tmp.path / "other";
   run_analysis(opt);
-  EXPECT_TRUE(q1 == slurp(tmp.path / "other" / "q_values.csv"));  // degenerate design: intervals = estimate
+  EXPECT_TRUE(q1 == slurp(tmp.path / "other" / "q_values.csv"));
   EXPECT_FALSE(g1 == slurp(tmp.path / "other" / "workload_gini.csv"));
+}
+
+// Bootstrap intervals depend on the seed when the data vary between scenarios: another seed gives
+// other intervals, the same seed the same ones.
+TEST(AnalysisEndToEnd, AnotherSeedGivesOtherIntervals) {
+  TempDir tmp;
+  auto noisy = [](const std::string& set, const std::string& a, int b, bool loss, int id) {
+    Value v = designed(set, a, b, loss, id);
+    const long long wobble = (id * 7919 + b * 104729 + (loss ? 31 : 0)) % 23;  // deterministic, uneven
+    return Value{v.jsum + wobble * 3, v.jmax + wobble};
+  };
+  {
+    std::ofstream f(tmp.path / "system_performance.csv");
+    f << make_csv({{"t10", 30}}, noisy);
+  }
+  Options opt = fast_options();
+  opt.results_dir = tmp.path;
+  opt.gnuplot = "/nonexistent/gnuplot";
+  auto q_of = [&](uint64_t seed, const char* dir) {
+    opt.seed = seed;
+    opt.out_dir = tmp.path / dir;
+    run_analysis(opt);
+    return slurp(tmp.path / dir / "q_values.csv");
+  };
+  const std::string a = q_of(0, "a"), again = q_of(0, "again"), other = q_of(1, "other");
+  ASSERT_FALSE(a.empty());
+  EXPECT_EQ(a, again);
+  EXPECT_NE(a, other);
 }
 
 TEST(AnalysisEndToEnd, DrawsFiguresWithGnuplot) {
