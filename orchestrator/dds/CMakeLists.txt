@@ -1,5 +1,9 @@
 # The DDS transport of `mrtb run`: launches / watches / tears down mrtb-world and mrtb-agent processes.
-add_library(mrtb_dds_orchestrator STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/runner.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/cli.cpp)
+# The DDS runner by role: runner.cpp (the runner, its files), supervision.cpp (spawn / reap / wait /
+# teardown), session.cpp (process sessions), domain_lease.cpp (DDS domain ids); internal.hpp joins them.
+add_library(mrtb_dds_orchestrator STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/runner.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/supervision.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/src/session.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/domain_lease.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/src/cli.cpp)
 target_include_directories(mrtb_dds_orchestrator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_dds_orchestrator PUBLIC mrtb_orchestrator mrtb_dds_world mrtb_dds CLI11::CLI11)
 # Building the tool (or anything linking the runner) builds the processes it starts.

@@ -1,5 +1,7 @@
 #include "mrtb/dds/runner.hpp"
 
+#include "internal.hpp"
+
 #include <fcntl.h>
 #include <poll.h>
 #include <sched.h>
@@ -40,54 +42,10 @@ namespace mrtb::dds {
 
 namespace fs = std::filesystem;
 
-namespace {
-
 int64_t now_ns() { return mono_ns(); }
 
 // A stop request (first SIGINT / SIGTERM) aborts the trial in flight; its processes are torn down.
 std::string interrupted_text() { return "interrupted by signal " + std::to_string(stop_signal()); }
-
-// ---------------- domain ids ----------------
-// One lock file per domain id, flock'ed for the run (children inherit the descriptor, so a straggler
-// keeps its domain reserved). Ids avoid Linux's ephemeral port range (102-214, machine note pitfall 8).
-struct DomainLease {
-  int fd = -1;
-  int domain = -1;
-  DomainLease() = default;
-  DomainLease(const DomainLease&) = delete;
-  ~DomainLease() {
-    if (fd >= 0) ::close(fd);
-  }
-  void acquire(int base, double timeout_s) {
-    std::vector<int> cand;
-    for (int d = base; d < base + 100 && d <= 232; ++d)
-      if (d <= 101 || d >= 215) cand.push_back(d);
-    if (cand.empty()) throw InputError("testbed.domain_base: no usable DDS domain id in [" + std::to_string(base) + ", " + std::to_string(base + 100) + ")");
-    const char* dir = "/tmp/mrtb-domains";
-    ::mkdir(dir, 01777);
-    ::chmod(dir, 01777);
-    static std::atomic<unsigned> counter{0};
-    const unsigned start = unsigned(::getpid()) * 7u + counter++;
-    const int64_t deadline = now_ns() + int64_t(timeout_s * 1e9);
-    for (;;) {
-      for (size_t k = 0; k < cand.size(); ++k) {
-        int d = cand[(start + k) % cand.size()];
-        std::string path = std::string(dir) + "/" + std::to_string(d) + ".lock";
-        int f = ::open(path.c_str(), O_RDWR | O_CREAT, 0666);  // deliberately inherited by the run's children
-        if (f < 0) continue;
-        if (::flock(f, LOCK_EX | LOCK_NB) == 0) {
-          fd = f;
-          domain = d;
-          return;
-        }
-        ::close(f);
-      }
-      if (now_ns() > deadline) throw std::runtime_error("no free DDS domain id (all of /tmp/mrtb-domains locked)");
-      if (stop_requested()) throw std::runtime_error(interrupted_text());
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-  }
-};
 
 uint64_t fresh_run_id() {
   std::random_device rd;
@@ -101,144 +59,9 @@ std::string self_dir() {
   return ec ? std::string(".") : p.parent_path().string();
 }
 
-// ---------------- processes ----------------
-struct Child {
-  ProcessRecord rec;
-  int pidfd = -1;
-  bool done = false;
-  int64_t t_spawn = 0, t_exit = 0;
-};
-
-Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
-            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1) {
-  std::vector<char*> argv, envp;
-  argv.push_back(const_cast<char*>(exe.c_str()));
-  for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  for (auto& e : env) envp.push_back(const_cast<char*>(e.c_str()));
-  envp.push_back(nullptr);
-  int logfd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
-  if (logfd < 0) throw std::runtime_error("cannot create " + log_path + ": " + std::strerror(errno));
-  const pid_t parent = ::getpid();
-  Child c;
-  c.rec.name = name;
-  c.t_spawn = now_ns();
-  pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(logfd);
-    throw std::runtime_error("fork failed: " + std::string(std::strerror(errno)));
-  }
-  if (pid == 0) {
-    ::setpgid(0, 0);
-    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-    if (::getppid() != parent) ::_exit(127);
-    ::signal(SIGINT, SIG_DFL);
-    ::signal(SIGTERM, SIG_DFL);
-    if (cpu >= 0) {
-      cpu_set_t set;
-      CPU_ZERO(&set);
-      CPU_SET(cpu, &set);
-      ::sched_setaffinity(0, sizeof set, &set);
-    }
-    int nul = ::open("/dev/null", O_RDONLY);
-    if (nul >= 0) ::dup2(nul, 0);
-    ::dup2(logfd, 1);
-    ::dup2(logfd, 2);
-    if (ctl_fd >= 0) {  // the session's control socket becomes fd 3
-      if (ctl_fd == 3) ::fcntl(3, F_SETFD, 0);
-      else ::dup2(ctl_fd, 3);
-    }
-    ::execve(exe.c_str(), argv.data(), envp.data());
-    const char msg[] = "exec failed\n";
-    (void)!::write(2, msg, sizeof msg - 1);
-    ::_exit(127);
-  }
-  ::setpgid(pid, pid);
-  ::close(logfd);
-  register_child(pid);
-  c.rec.pid = pid;
-  c.pidfd = int(::syscall(SYS_pidfd_open, pid, 0));
-  return c;
-}
-
-bool reap(Child& c, bool block) {
-  if (c.done) return true;
-  int st = 0;
-  rusage ru{};
-  pid_t r = ::wait4(c.rec.pid, &st, block ? 0 : WNOHANG, &ru);
-  if (r != c.rec.pid) return false;
-  c.done = true;
-  c.t_exit = now_ns();
-  c.rec.wall_ms = double(c.t_exit - c.t_spawn) / 1e6;
-  c.rec.maxrss_kb = ru.ru_maxrss;
-  c.rec.cpu_ms = double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 + double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e3;
-  if (WIFEXITED(st)) {
-    c.rec.exited = true;
-    c.rec.exit_code = WEXITSTATUS(st);
-  } else if (WIFSIGNALED(st)) {
-    c.rec.signal = WTERMSIG(st);
-  }
-  if (c.pidfd >= 0) ::close(c.pidfd);
-  c.pidfd = -1;
-  unregister_child(c.rec.pid);
-  return true;
-}
-
-std::string how(const ProcessRecord& r) {
-  if (r.exited) return "exited with status " + std::to_string(r.exit_code);
-  return "exited with signal " + std::to_string(r.signal);
-}
-
-// Waits (poll on pidfds) until a child changes state or `deadline_ns`.
-void wait_any(std::vector<Child>& cs, int64_t deadline_ns, int extra_fd = -1) {
-  std::vector<pollfd> fds;
-  if (extra_fd >= 0) fds.push_back(pollfd{extra_fd, POLLIN, 0});
-  bool no_pidfd = false;
-  for (auto& c : cs)
-    if (!c.done) {
-      if (c.pidfd >= 0) fds.push_back(pollfd{c.pidfd, POLLIN, 0});
-      else no_pidfd = true;
-    }
-  int64_t left = deadline_ns - now_ns();
-  if (left <= 0) return;
-  int ms = int(std::min<int64_t>(left / 1000000 + 1, no_pidfd ? 10 : 100));
-  if (fds.empty()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(std::min(ms, 10)));
-    return;
-  }
-  ::poll(fds.data(), fds.size(), ms);
-}
-
-void teardown(std::vector<Child>& cs, double grace_s) {
-  bool any = false;
-  for (auto& c : cs) {
-    reap(c, false);
-    if (!c.done) {
-      ::kill(-c.rec.pid, SIGTERM);
-      c.rec.terminated_by_us = true;
-      any = true;
-    }
-  }
-  if (any) {
-    const int64_t deadline = now_ns() + int64_t(grace_s * 1e9);
-    for (;;) {
-      bool all = true;
-      for (auto& c : cs) all = reap(c, false) && all;
-      if (all || now_ns() >= deadline) break;
-      wait_any(cs, deadline);
-    }
-  }
-  for (auto& c : cs) {
-    if (!c.done) {
-      ::kill(-c.rec.pid, SIGKILL);
-      reap(c, true);
-    }
-    ::kill(-c.rec.pid, SIGKILL);  // anything left in its process group
-  }
-}
 
 std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu,
-                           uint64_t session_id = 0, long session_trial = 0) {
+                           uint64_t session_id, long session_trial) {
   auto fixed3 = [](double v) {
     char b[64];
     std::snprintf(b, sizeof b, "%.3f", v);
@@ -320,12 +143,6 @@ std::string fmt_s(double v) {
   return std::string(b, r.ptr);
 }
 
-// Why a child's exit fails the trial: "world exited with ..." / "agent 01 killed by signal 6 ...".
-std::string child_failure(size_t i, const Child& c) {
-  if (i == 0) return "world " + how(c.rec) + " (see world.log)";
-  return "agent " + robot_name(int(i - 1)) + " " + how(c.rec) + " (see " + c.rec.name + ".log)";
-}
-
 int choose_cpu(const std::string& pin, int domain) {
   if (pin == "off") return -1;
   cpu_set_t set;
@@ -342,8 +159,6 @@ int choose_cpu(const std::string& pin, int domain) {
     throw InputError("MRTB_DDS_PIN: must be auto, off or a CPU number (got '" + pin + "')");
   }
 }
-
-}  // namespace
 
 DdsRunner::DdsRunner(DdsRunnerOptions o) : opt_(std::move(o)) {
   if (opt_.bin_dir.empty()) {
@@ -486,252 +301,6 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
 }
 
 // ---------------- sessions: one set of processes for consecutive compatible trials ----------------
-
-namespace {
-
-// CPU time (ms) and peak RSS (kB) of a live process so far, from /proc.
-void snapshot(Child& c) {
-  c.rec.alive = !c.done;
-  if (c.done) return;
-  c.rec.wall_ms = double(now_ns() - c.t_spawn) / 1e6;
-  std::ifstream st("/proc/" + std::to_string(c.rec.pid) + "/stat");
-  std::string all((std::istreambuf_iterator<char>(st)), std::istreambuf_iterator<char>());
-  auto rp = all.rfind(')');
-  if (rp != std::string::npos) {
-    std::istringstream in(all.substr(rp + 2));
-    std::string f;
-    unsigned long long ut = 0, stt = 0;
-    for (int i = 3; i <= 15 && (in >> f); ++i) {
-      if (i == 14) ut = std::stoull(f);
-      if (i == 15) stt = std::stoull(f);
-    }
-    c.rec.cpu_ms = double(ut + stt) * 1000.0 / double(::sysconf(_SC_CLK_TCK));
-  }
-  std::ifstream ss("/proc/" + std::to_string(c.rec.pid) + "/status");
-  std::string line;
-  while (std::getline(ss, line))
-    if (line.rfind("VmHWM:", 0) == 0) c.rec.maxrss_kb = std::atol(line.c_str() + 6);
-}
-
-}  // namespace
-
-struct DdsRunner::Session {
-  DomainLease lease;
-  uint64_t id = 0;
-  std::string key;
-  int robots = 0;
-  int cpu = -1;
-  double grace_s = 1.0;
-  std::string xml;
-  std::vector<Child> cs;
-  int ctl = -1;  // our end of the world's control socket
-  std::string rbuf;
-  long trials = 0;
-  bool broken = false;
-
-  ~Session() { kill_all(); }
-
-  bool send_line(const std::string& l) {
-    std::string t = l + "\n";
-    size_t off = 0;
-    while (off < t.size()) {
-      ssize_t n = ::send(ctl, t.data() + off, t.size() - off, MSG_NOSIGNAL);
-      if (n < 0 && errno == EINTR) continue;
-      if (n <= 0) return false;
-      off += size_t(n);
-    }
-    return true;
-  }
-  // Reads what the socket has (non-blocking); false on EOF / error.
-  bool pump() {
-    for (;;) {
-      char b[1024];
-      ssize_t n = ::recv(ctl, b, sizeof b, MSG_DONTWAIT);
-      if (n > 0) {
-        rbuf.append(b, size_t(n));
-        continue;
-      }
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) return true;
-      return false;
-    }
-  }
-  bool take_line(std::string& l) {
-    auto nl = rbuf.find('\n');
-    if (nl == std::string::npos) return false;
-    l = rbuf.substr(0, nl);
-    rbuf.erase(0, nl + 1);
-    return true;
-  }
-  void close_ctl() {
-    if (ctl >= 0) ::close(ctl);
-    ctl = -1;
-  }
-  // Orderly end: the world sends QUIT to the agents and exits; SIGTERM / SIGKILL whatever is left.
-  void quit() {
-    if (ctl >= 0 && !broken) {
-      send_line("quit");
-      const int64_t deadline = now_ns() + int64_t(std::min(grace_s, 1.0) * 1e9);
-      for (;;) {
-        bool all = true;
-        for (auto& c : cs) all = reap(c, false) && all;
-        if (all || now_ns() >= deadline) break;
-        wait_any(cs, deadline);
-      }
-    }
-    kill_all();
-  }
-  void kill_all() {
-    close_ctl();
-    if (!cs.empty()) teardown(cs, grace_s);
-  }
-};
-
-DdsRunner::~DdsRunner() { end_session(); }
-
-uint64_t DdsRunner::session_id() const { return session_ ? session_->id : 0; }
-
-void DdsRunner::end_session() {
-  if (!session_) return;
-  session_->quit();
-  session_.reset();
-}
-
-TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call) {
-  const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
-  const std::string key = session_key(cfg, spec);
-  if (session_ && (session_->key != key || session_->robots != spec.robots)) end_session();
-  const double limit = cfg.testbed.wall_clock_limit_s;
-  const int64_t deadline = t_call + int64_t(limit * 1e9);
-  std::string failure;
-  const bool fresh = !session_;
-  int64_t t0 = now_ns();
-  try {
-    if (fresh) {
-      auto s = std::make_unique<Session>();
-      s->lease.acquire(cfg.testbed.domain_base, 30.0);
-      s->id = fresh_run_id();
-      s->key = key;
-      s->robots = spec.robots;
-      s->grace_s = cfg.testbed.teardown_grace_s;
-      s->cpu = choose_cpu(opt_.pin, s->lease.domain);
-      const std::string sid = run_id_hex(s->id);
-      s->xml = cyclone_xml(s->lease.domain, "mrtb-" + sid, spec.robots + 3);
-      const std::string xml_path = wd + "/cyclonedds.xml";  // read once, at participant creation
-      write_file_atomic(xml_path, s->xml);
-      std::vector<std::string> env;
-      for (char** e = environ; e && *e; ++e)
-        if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0) env.push_back(*e);
-      env.push_back("CYCLONEDDS_URI=file://" + xml_path);
-      env.push_back("MRTB_RUN_ID=" + sid);
-      int sp[2];
-      if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sp) != 0)
-        throw std::runtime_error(std::string("socketpair: ") + std::strerror(errno));
-      s->ctl = sp[0];
-      const std::string timeout = fmt_s(limit + 10);
-      const std::vector<std::string> common{"--config", wd + "/config.yaml", "--run-id", sid, "--domain",
-                                            std::to_string(s->lease.domain)};
-      std::vector<std::string> wa = common;
-      wa.insert(wa.end(), {"--log", wd + "/world.log", "--session-ctl-fd", "3", "--report-timeout", timeout,
-                           "--match-timeout", timeout});
-      session_ = std::move(s);  // from here on, ~Session tears down whatever was started
-      try {
-        session_->cs.push_back(spawn("world", world_exe, wa, env, wd + "/world.log", session_->cpu, sp[1]));
-      } catch (...) {
-        ::close(sp[1]);
-        throw;
-      }
-      ::close(sp[1]);
-      for (int r = 0; r < spec.robots; ++r) {
-        const std::string name = agent_process_name(r);
-        std::vector<std::string> aa = common;
-        aa.insert(aa.end(), {"--session", "--robot", std::to_string(r), "--log", wd + "/" + name + ".log",
-                             "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
-        session_->cs.push_back(spawn(name, agent_exe, aa, env, wd + "/" + name + ".log", session_->cpu));
-      }
-    } else {
-      write_file_atomic(wd + "/cyclonedds.xml", session_->xml);  // the session's, for the record
-    }
-  } catch (const std::exception& e) {
-    failure = std::string("launch failed: ") + e.what();
-  }
-  Session* S = session_.get();
-  const uint64_t run_id = fresh_run_id();
-  const std::string rid = run_id_hex(run_id);
-  stats_.run_id = run_id;
-  if (S) {
-    stats_.session_id = S->id;
-    stats_.domain = S->lease.domain;
-    stats_.cpu = S->cpu;
-    stats_.session_trial = ++S->trials;
-    stats_.reused = !fresh;
-  }
-  if (failure.empty()) {
-    char line[128];
-    std::snprintf(line, sizeof line, "trial %s %d %ld %d %ld ", rid.c_str(), opt_.crash_agent, opt_.crash_at_event,
-                  opt_.hang_agent, opt_.hang_at_event);
-    if (!S->send_line(line + wd)) failure = "world's control socket closed";
-  }
-  // Watch: "done RID" from the world ends the trial; any process exiting, the socket closing or the
-  // wall-clock limit fails it (and ends the session).
-  bool ctl_closed = false;
-  while (failure.empty()) {
-    if (!S->pump()) {
-      ctl_closed = true;
-      failure = "world closed its control socket";
-    }
-    std::string l;
-    bool done = false;
-    while (S->take_line(l))
-      if (l == "done " + rid) done = true;
-    if (done) break;
-    for (size_t i = 0; i < S->cs.size() && failure.empty(); ++i) {
-      Child& c = S->cs[i];
-      if (reap(c, false)) failure = child_failure(i, c);
-    }
-    if (!failure.empty()) break;
-    if (now_ns() >= deadline) {
-      failure = "wall-clock limit " + fmt_s(limit) + " s reached";
-      break;
-    }
-    if (stop_requested()) {
-      failure = interrupted_text();
-      break;
-    }
-    wait_any(S->cs, deadline, S->ctl);
-  }
-  // A world process that died shows as a closed socket first: name the process that exited instead.
-  if (S && ctl_closed) {
-    const int64_t until = now_ns() + 200000000;
-    while (!reap(S->cs[0], false) && now_ns() < until) wait_any(S->cs, until);
-    if (S->cs[0].done) failure = child_failure(0, S->cs[0]);
-  }
-  TrialOutcome out;
-  if (failure.empty()) {
-    try {
-      out = outcome_from_yaml(read_text(wd + "/outcome.yaml"));
-    } catch (const std::exception& e) {
-      failure = std::string("world reported the trial done but its outcome is unreadable: ") + e.what();
-    }
-  }
-  const bool end = !failure.empty() || out.status == TrialStatus::Error;
-  if (S) {
-    if (end) {
-      S->broken = !failure.empty();
-      S->quit();  // a failed trial: teardown (SIGTERM / SIGKILL); an Error outcome: orderly
-    }
-    for (auto& c : S->cs) {
-      snapshot(c);
-      stats_.procs.push_back(c.rec);
-    }
-    write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials));
-    if (end) session_.reset();
-  }
-  if (!failure.empty()) out = failed_outcome(spec, failure);
-  const int64_t t_ret = now_ns();
-  read_timing(wd, t_call, fresh ? t0 : 0, t_ret, stats_);
-  return out;
-}
 
 void register_dds_runner() {
   register_runner("dds", [] { return std::make_unique<DdsRunner>(); });
