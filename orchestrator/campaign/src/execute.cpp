@@ -1,5 +1,7 @@
 #include "mrtb/campaign/execute.hpp"
 
+#include "progress.hpp"
+
 #include "mrtb/world/csv.hpp"
 
 #include <unistd.h>
@@ -29,14 +31,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-std::string hms(double s) {
-  if (!(s >= 0) || s > 1e8) return "--:--:--";
-  long v = long(s + 0.5);
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", v / 3600, (v / 60) % 60, v % 60);
-  return buf;
-}
 
 struct QueueItem {
   std::string bytes;
@@ -151,6 +145,62 @@ std::vector<std::string> write_tables_texts(const TableTexts& tt, const std::str
     names.push_back(kTableFiles[t]);
   }
   return names;
+}
+
+// The manifest of a complete campaign (or shard) folder: provenance, counts, failures, tables.
+struct ManifestRun {
+  const std::string& transport;
+  int jobs, retries;
+  const std::string& started_at;
+  size_t total_attempts;
+  const std::vector<std::string>& table_names;
+};
+
+void write_manifest(const Campaign& c, const Options& o, const Result& res, const ManifestRun& run,
+                    const std::string& out) {
+  const std::string& transport = run.transport;
+  const int jobs = run.jobs, retries = run.retries;
+  const std::string& started_at = run.started_at;
+  const size_t total_attempts = run.total_attempts;
+  const std::vector<std::string>& table_names = run.table_names;
+  YAML::Emitter m;
+  m << YAML::BeginMap;
+  m << YAML::Key << "campaign" << YAML::Value << c.name;
+  m << YAML::Key << "campaign_file" << YAML::Value << fs::absolute(c.source_file).lexically_normal().string();
+  m << YAML::Key << "fingerprint" << YAML::Value << c.fingerprint;
+  m << YAML::Key << "complete" << YAML::Value << true;
+  m << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
+  m << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
+  m << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
+  m << YAML::Key << "host" << YAML::Value << host_name();
+  m << YAML::Key << "transport" << YAML::Value << transport;
+  m << YAML::Key << "jobs" << YAML::Value << jobs;
+  m << YAML::Key << "retries" << YAML::Value << retries;
+  m << YAML::Key << "shard" << YAML::Value << (std::to_string(o.shard_i) + "/" + std::to_string(o.shard_n));
+  m << YAML::Key << "started" << YAML::Value
+    << started_at;
+  m << YAML::Key << "finished" << YAML::Value << now_iso8601();
+  m << YAML::Key << "seeds" << YAML::Value << YAML::BeginMap;
+  m << YAML::Key << "bases" << YAML::Value << YAML::Flow << c.seeds;
+  m << YAML::Key << "mode" << YAML::Value
+    << (c.sets.front().cfg.seed.mode == SeedMode::PerTrial ? "per_trial (seed = base + trial_id)"
+                                                           : "run_trials (seed = base + 1009 trial_id)");
+  m << YAML::EndMap;
+  m << YAML::Key << "counts" << YAML::Value << YAML::BeginMap;
+  m << YAML::Key << "runs" << YAML::Value << res.total;
+  m << YAML::Key << "ok" << YAML::Value << res.ok;
+  m << YAML::Key << "failed" << YAML::Value << res.failed;
+  m << YAML::Key << "attempts" << YAML::Value << total_attempts;
+  m << YAML::Key << "from_earlier_sessions" << YAML::Value << res.done_before;
+  m << YAML::Key << "ran_this_session" << YAML::Value << res.ran;
+  m << YAML::Key << "attempts_this_session" << YAML::Value << res.attempts;
+  m << YAML::EndMap;
+  m << YAML::Key << "session_seconds" << YAML::Value << res.seconds;
+  emit_failures(m, res.failures);
+  m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
+  m << YAML::Key << "resolved" << YAML::Value << YAML::Load(c.resolved);
+  m << YAML::EndMap;
+  write_file_atomic((fs::path(out) / kManifestFile).string(), std::string(m.c_str()) + "\n");
 }
 
 }  // namespace
@@ -355,58 +405,15 @@ Result run_campaign(const Campaign& c, const Options& o) {
     in_flight_workers.fetch_sub(1);
   };
 
-  // Progress.
-  ProgressMode pm = o.progress;
-  if (pm == ProgressMode::Auto) pm = ::isatty(STDERR_FILENO) ? ProgressMode::Bar : ProgressMode::Lines;
-  const auto t_run = Clock::now();
-  auto last_line = Clock::now();
-  int last_decile = -1;
-  size_t last_printed = size_t(-1);
-  auto print_progress = [&](bool final_line) {
-    if (pm == ProgressMode::None) return;
-    const size_t d = res.done_before + synced_final.load();
-    const size_t ran = synced_final.load();
-    const double el = since(t_run);
-    const double rate = el > 0 ? double(ran) / el : 0;
-    const size_t left = res.total > d ? res.total - d : 0;
-    const double eta = rate > 0 ? double(left) / rate : -1;
-    const double pct = res.total ? 100.0 * double(d) / double(res.total) : 100.0;
-    char line[256];
-    if (pm == ProgressMode::Bar) {
-      const int width = 30;
-      int fill = int(pct / 100.0 * width + 1e-9);
-      std::string bar(size_t(fill), '#');
-      bar += std::string(size_t(width - fill), '.');
-      std::snprintf(line, sizeof line, "\r\033[K[%s] %zu/%zu (%.1f%%) %.1f runs/s ETA %s%s%s", bar.c_str(), d,
-                    res.total, pct, rate, hms(eta).c_str(),
-                    failed_final.load() ? (" failed " + std::to_string(failed_final.load())).c_str() : "",
-                    final_line ? "\n" : "");
-      std::cerr << line << std::flush;
-    } else {
-      const int decile = int(pct / 10.0);
-      if (final_line ? d == last_printed : (since(last_line) < o.progress_interval_s && decile == last_decile)) return;
-      last_line = Clock::now();
-      last_decile = decile;
-      last_printed = d;
-      std::snprintf(line, sizeof line, "campaign %s: %zu/%zu runs (%.1f%%), %.1f runs/s, ETA %s, %zu failed\n",
-                    c.name.c_str(), d, res.total, pct, rate, hms(eta).c_str(), failed_final.load());
-      std::cerr << line << std::flush;
-    }
-  };
-  if (pm == ProgressMode::Lines) {
-    last_decile = res.total ? int(100.0 * double(res.done_before) / double(res.total) / 10.0) : 10;
-    if (res.done_before)
-      std::cerr << "campaign " << c.name << ": resuming, " << res.done_before << "/" << res.total
-                << " runs already in the journal\n";
-  }
+  ProgressDisplay progress(o.progress, c.name, res.total, res.done_before, o.progress_interval_s);
 
   const int nworkers = int(std::min<size_t>(size_t(jobs), std::max<size_t>(pending.size(), 1)));
   in_flight_workers.store(size_t(nworkers));
   std::vector<std::thread> workers;
   for (int w = 0; w < nworkers; ++w) workers.emplace_back(worker, w);
   while (in_flight_workers.load() > 0) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(pm == ProgressMode::Bar ? 200 : 100));
-    print_progress(false);
+    std::this_thread::sleep_for(std::chrono::milliseconds(progress.mode() == ProgressMode::Bar ? 200 : 100));
+    progress.update(synced_final.load(), failed_final.load(), false);
   }
   for (auto& t : workers) t.join();
   {
@@ -415,7 +422,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
   }
   qcv.notify_one();
   writer.join();
-  print_progress(true);
+  progress.update(synced_final.load(), failed_final.load(), true);
   if (writer_error) std::rethrow_exception(writer_error);
   if (worker_error) std::rethrow_exception(worker_error);
   res.ran = synced_final.load();
@@ -454,44 +461,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
   const std::vector<std::string> table_names = write_tables_texts(tt, out);
   size_t total_attempts = 0;
   for (size_t i = 0; i < c.size(); ++i) total_attempts += size_t(natt[i]);
-  YAML::Emitter m;
-  m << YAML::BeginMap;
-  m << YAML::Key << "campaign" << YAML::Value << c.name;
-  m << YAML::Key << "campaign_file" << YAML::Value << fs::absolute(c.source_file).lexically_normal().string();
-  m << YAML::Key << "fingerprint" << YAML::Value << c.fingerprint;
-  m << YAML::Key << "complete" << YAML::Value << true;
-  m << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
-  m << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
-  m << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
-  m << YAML::Key << "host" << YAML::Value << host_name();
-  m << YAML::Key << "transport" << YAML::Value << transport;
-  m << YAML::Key << "jobs" << YAML::Value << jobs;
-  m << YAML::Key << "retries" << YAML::Value << retries;
-  m << YAML::Key << "shard" << YAML::Value << (std::to_string(o.shard_i) + "/" + std::to_string(o.shard_n));
-  m << YAML::Key << "started" << YAML::Value
-    << started_at;
-  m << YAML::Key << "finished" << YAML::Value << now_iso8601();
-  m << YAML::Key << "seeds" << YAML::Value << YAML::BeginMap;
-  m << YAML::Key << "bases" << YAML::Value << YAML::Flow << c.seeds;
-  m << YAML::Key << "mode" << YAML::Value
-    << (c.sets.front().cfg.seed.mode == SeedMode::PerTrial ? "per_trial (seed = base + trial_id)"
-                                                           : "run_trials (seed = base + 1009 trial_id)");
-  m << YAML::EndMap;
-  m << YAML::Key << "counts" << YAML::Value << YAML::BeginMap;
-  m << YAML::Key << "runs" << YAML::Value << res.total;
-  m << YAML::Key << "ok" << YAML::Value << res.ok;
-  m << YAML::Key << "failed" << YAML::Value << res.failed;
-  m << YAML::Key << "attempts" << YAML::Value << total_attempts;
-  m << YAML::Key << "from_earlier_sessions" << YAML::Value << res.done_before;
-  m << YAML::Key << "ran_this_session" << YAML::Value << res.ran;
-  m << YAML::Key << "attempts_this_session" << YAML::Value << res.attempts;
-  m << YAML::EndMap;
-  m << YAML::Key << "session_seconds" << YAML::Value << res.seconds;
-  emit_failures(m, res.failures);
-  m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
-  m << YAML::Key << "resolved" << YAML::Value << YAML::Load(c.resolved);
-  m << YAML::EndMap;
-  write_file_atomic((fs::path(out) / kManifestFile).string(), std::string(m.c_str()) + "\n");
+  write_manifest(c, o, res, ManifestRun{transport, jobs, retries, started_at, total_attempts, table_names}, out);
   if (transport != "inproc" && res.failed == 0 && !o.keep_work_dirs) {
     std::error_code ec;
     fs::remove(fs::path(out) / "work", ec);  // only when empty
