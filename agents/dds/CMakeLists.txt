@@ -1,9 +1,9 @@
-# DDS adapters shared by the testbed processes (topics, QoS, matching, payload <-> IDL, trial files),
+# DDS adapters shared by the testbed processes (topics, QoS, matching, payload <-> IDL, exact text forms),
 # the robot (dds::Agent), and the robot process mrtb-agent.
 add_library(mrtb_dds STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/common.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/trial_files.cpp
             ${CMAKE_CURRENT_SOURCE_DIR}/src/agent.cpp)
 target_include_directories(mrtb_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(mrtb_dds PUBLIC mrtb_idl mrtb_orchestrator CycloneDDS::ddsc yaml-cpp spdlog::spdlog)
+target_link_libraries(mrtb_dds PUBLIC mrtb_idl mrtb_sim CycloneDDS::ddsc yaml-cpp spdlog::spdlog)
 
 add_executable(mrtb-agent ${CMAKE_CURRENT_SOURCE_DIR}/src/agent_main.cpp)
-target_link_libraries(mrtb-agent PRIVATE mrtb_dds spdlog::spdlog CLI11::CLI11)
+target_link_libraries(mrtb-agent PRIVATE mrtb_dds mrtb_dds_run_files spdlog::spdlog CLI11::CLI11)

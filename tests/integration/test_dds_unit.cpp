@@ -8,6 +8,7 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"

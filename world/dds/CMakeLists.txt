@@ -4,4 +4,4 @@ target_include_directories(mrtb_dds_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inc
 target_link_libraries(mrtb_dds_world PUBLIC mrtb_dds mrtb_sim yaml-cpp spdlog::spdlog)
 
 add_executable(mrtb-world ${CMAKE_CURRENT_SOURCE_DIR}/src/world_main.cpp)
-target_link_libraries(mrtb-world PRIVATE mrtb_dds_world spdlog::spdlog CLI11::CLI11)
+target_link_libraries(mrtb-world PRIVATE mrtb_dds_world mrtb_dds_run_files spdlog::spdlog CLI11::CLI11)

@@ -21,6 +21,7 @@
 #include "mrtb/agents/shell.hpp"
 #include "mrtb/dds/agent.hpp"
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
 
 using namespace mrtb;

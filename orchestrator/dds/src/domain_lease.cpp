@@ -29,7 +29,6 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
-#include "mrtb/dds/trial_files.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/world/errors.hpp"

@@ -21,6 +21,7 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/dds/world.hpp"
 #include "mrtb/sim/tables.hpp"
