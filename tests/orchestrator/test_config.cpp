@@ -199,3 +199,18 @@ TEST(RunFolder, RunYamlRoundTripsAwkwardPathsAndErrors) {
   EXPECT_EQ(y["trials"][1]["error"].as<std::string>(), rec.trials[1].error);
   EXPECT_EQ(y["exit_status"].as<int>(), 3);
 }
+
+// `mrtb run` prints its summary table's header line before the trials' rows (it was built, never printed).
+TEST(RunCommand, PrintsTheSummaryTableHeader) {
+  TempDir d;
+  std::string out = (d.p / "out").string();
+  std::string cfg = d.write("ok.yaml", kBase + "output:\n  dir: " + out + "\n");
+  const std::string txt = (d.p / "stdout.txt").string();
+  ASSERT_EQ(std::system((std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --transport inproc > " + txt).c_str()), 0);
+  std::ifstream f(txt);
+  std::string first;
+  std::getline(f, first);
+  EXPECT_EQ(first.rfind("trial  status", 0), 0u) << first;
+  EXPECT_NE(first.find("J_sum"), std::string::npos) << first;
+  EXPECT_NE(first.find("dropped"), std::string::npos) << first;
+}
