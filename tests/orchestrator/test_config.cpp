@@ -8,7 +8,10 @@
 #include <map>
 #include <sstream>
 
+#include <yaml-cpp/yaml.h>
+
 #include "mrtb/orchestrator/config.hpp"
+#include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/world/errors.hpp"
 
 using namespace mrtb;
@@ -383,4 +386,42 @@ TEST(ScenariosCommand, SizeBoundsAreInputErrors) {
     EXPECT_EQ(WEXITSTATUS(rc), 2) << c.args << ": " << err;
     EXPECT_NE(err.find(c.error), std::string::npos) << c.args << ": " << err;
   }
+
+// run.yaml comes from yaml-cpp's emitter: a config path with a colon and an error text with quotes,
+// a colon and a newline read back exactly as written.
+TEST(RunFolder, RunYamlRoundTripsAwkwardPathsAndErrors) {
+  RunConfig cfg;
+  cfg.source_file = "/tmp/odd: dir/it's \"here\"/cfg.yaml";
+  RunRecord rec;
+  rec.started = "2026-01-01T00:00:00Z";
+  rec.finished = "2026-01-01T00:00:01Z";
+  rec.transport = "dds";
+  rec.trials.push_back({0, 42, "ok", ""});
+  rec.trials.push_back({7, 18446744073709551615ULL, "error", "agent 01 said \"no\": it's broken\nsecond line: {x}"});
+  const YAML::Node y = YAML::Load(run_yaml(cfg, rec));
+  EXPECT_EQ(y["config_file"].as<std::string>(), cfg.source_file);
+  EXPECT_EQ(y["transport"].as<std::string>(), "dds");
+  ASSERT_EQ(y["trials"].size(), 2u);
+  EXPECT_EQ(y["trials"][0]["seed"].as<uint64_t>(), 42u);
+  EXPECT_FALSE(y["trials"][0]["error"]);
+  EXPECT_EQ(y["trials"][1]["trial_id"].as<int>(), 7);
+  EXPECT_EQ(y["trials"][1]["seed"].as<uint64_t>(), 18446744073709551615ULL);
+  EXPECT_EQ(y["trials"][1]["status"].as<std::string>(), "error");
+  EXPECT_EQ(y["trials"][1]["error"].as<std::string>(), rec.trials[1].error);
+  EXPECT_EQ(y["exit_status"].as<int>(), 3);
+}
+
+// `mrtb run` prints its summary table's header line before the trials' rows (it was built, never printed).
+TEST(RunCommand, PrintsTheSummaryTableHeader) {
+  TempDir d;
+  std::string out = (d.p / "out").string();
+  std::string cfg = d.write("ok.yaml", kBase + "output:\n  dir: " + out + "\n");
+  const std::string txt = (d.p / "stdout.txt").string();
+  ASSERT_EQ(std::system((std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --transport inproc > " + txt).c_str()), 0);
+  std::ifstream f(txt);
+  std::string first;
+  std::getline(f, first);
+  EXPECT_EQ(first.rfind("trial  status", 0), 0u) << first;
+  EXPECT_NE(first.find("J_sum"), std::string::npos) << first;
+  EXPECT_NE(first.find("dropped"), std::string::npos) << first;
 }

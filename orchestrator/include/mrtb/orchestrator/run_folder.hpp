@@ -22,6 +22,8 @@ struct RunRecord {
 
 std::string now_iso8601();
 std::string host_name();
+// run.yaml of a run folder (yaml-cpp's emitter: any path or error text reads back as written).
+std::string run_yaml(const RunConfig& cfg, const RunRecord& rec);
 
 // Output-folder safety: mrtb never deletes or writes into a regular file or a folder it did not make.
 // Throws InputError (exit 2) unless `dir` is absent, an empty folder, or an earlier run folder (a
