@@ -64,6 +64,8 @@ Results analyze(const Dataset& d, const Options& opt) {
   Results res;
   res.warnings = d.warnings;
   const std::size_t nb = d.nb(), na = d.allocators.size();
+  const int nch = d.nch();
+  const auto nl = static_cast<std::size_t>(nch - 1);  // lossy channels per allocator and objective
   const std::vector<char> all_b(nb, 1);
   std::vector<char> no_b1(nb, 1);
   no_b1[0] = 0;
@@ -90,7 +92,7 @@ Results analyze(const Dataset& d, const Options& opt) {
     // Means and Q(B).
     for (std::size_t a = 0; a < na; ++a)
       for (int o : {kJSum, kJMax})
-        for (int c : {kIdeal, kLoss})
+        for (int c = 0; c < nch; ++c)
           for (std::size_t b = 0; b < nb; ++b) {
             QRow q;
             q.set = s.name;
@@ -106,7 +108,7 @@ Results analyze(const Dataset& d, const Options& opt) {
     // Workload Gini.
     for (std::size_t a = 0; a < na; ++a)
       for (int g : {kGiniTargets, kGiniSteps})
-        for (int c : {kIdeal, kLoss})
+        for (int c = 0; c < nch; ++c)
           for (std::size_t b = 0; b < nb; ++b) {
             GiniRow gr;
             gr.set = s.name;
@@ -124,7 +126,7 @@ Results analyze(const Dataset& d, const Options& opt) {
     };
     for (std::size_t a = 0; a < na; ++a)
       for (int o : {kJSum, kJMax})
-        for (int c : {kIdeal, kLoss}) {
+        for (int c = 0; c < nch; ++c) {
           const Eigen::VectorXd mv = ctx.means(a, c, o);
           const int b = argmin_first(mv, all_b);
           ReferenceRow rr;
@@ -176,25 +178,95 @@ Results analyze(const Dataset& d, const Options& opt) {
         t.t = ctx.ratio(num, den);
         res.objective_transfer.push_back(t);
       }
-    // Communication transfer.
+    // Communication transfer: per allocator, objective and lossy channel l (order a, o, l).
     for (std::size_t a = 0; a < na; ++a)
-      for (int o : {kJSum, kJMax}) {
-        const int bi = ref_of(a, o, kIdeal, all_b), bl = ref_of(a, o, kLoss, all_b);
-        CommTransferRow t;
-        t.set = s.name;
-        t.allocator = d.allocators[a];
-        t.objective = o;
-        t.b_ideal = d.bs[static_cast<std::size_t>(bi)];
-        t.b_loss = d.bs[static_cast<std::size_t>(bl)];
-        const auto ubi = static_cast<std::size_t>(bi), ubl = static_cast<std::size_t>(bl);
-        t.loss_at_b_ideal = ctx.mu(static_cast<Eigen::Index>(ctx.col(a, kLoss, o, ubi)));
-        t.loss_at_b_loss = ctx.mu(static_cast<Eigen::Index>(ctx.col(a, kLoss, o, ubl)));
-        t.r = ctx.ratio(ctx.col(a, kLoss, o, ubi), ctx.col(a, kLoss, o, ubl));
-        t.jmax_at_b_ideal = ctx.mu(static_cast<Eigen::Index>(ctx.col(a, kLoss, kJMax, ubi)));
-        t.jmax_at_b_loss = ctx.mu(static_cast<Eigen::Index>(ctx.col(a, kLoss, kJMax, ubl)));
-        t.jmax_consequence = ctx.ratio(ctx.col(a, kLoss, kJMax, ubi), ctx.col(a, kLoss, kJMax, ubl));
-        res.comm_transfer.push_back(t);
-      }
+      for (int o : {kJSum, kJMax})
+        for (int l = 1; l < nch; ++l) {
+          const int bi = ref_of(a, o, kIdeal, all_b), bl = ref_of(a, o, l, all_b);
+          CommTransferRow t;
+          t.set = s.name;
+          t.allocator = d.allocators[a];
+          t.objective = o;
+          t.channel = l;
+          t.b_ideal = d.bs[static_cast<std::size_t>(bi)];
+          t.b_loss = d.bs[static_cast<std::size_t>(bl)];
+          const auto ubi = static_cast<std::size_t>(bi), ubl = static_cast<std::size_t>(bl);
+          t.loss_at_b_ideal = ctx.mu(static_cast<Eigen::Index>(ctx.col(a, l, o, ubi)));
+          t.loss_at_b_loss = ctx.mu(static_cast<Eigen::Index>(ctx.col(a, l, o, ubl)));
+          t.r = ctx.ratio(ctx.col(a, l, o, ubi), ctx.col(a, l, o, ubl));
+          t.jmax_at_b_ideal = ctx.mu(static_cast<Eigen::Index>(ctx.col(a, l, kJMax, ubi)));
+          t.jmax_at_b_loss = ctx.mu(static_cast<Eigen::Index>(ctx.col(a, l, kJMax, ubl)));
+          t.jmax_consequence = ctx.ratio(ctx.col(a, l, kJMax, ubi), ctx.col(a, l, kJMax, ubl));
+          res.comm_transfer.push_back(t);
+        }
+
+    // Crossover (channel sweep, primary set): per (a, o), the first channel (in severity order) at which
+    // the reference leaves the reference channel's, and at which R exceeds the threshold; in every
+    // resample the references are re-selected from the resampled means.
+    if (is_primary && d.sweep()) {
+      const double thr = opt.crossover_threshold_pct;
+      const auto R_ = static_cast<std::size_t>(ctx.m.rows());
+      for (std::size_t a = 0; a < na; ++a)
+        for (int o : {kJSum, kJMax}) {
+          // first channel index (or nch = not reached) of both events for a vector of means per column
+          auto first_events = [&](auto&& mean_at) {
+            std::pair<int, int> ev{nch, nch};
+            Eigen::VectorXd mv(static_cast<Eigen::Index>(nb));
+            auto ref_in = [&](int c) {
+              for (std::size_t b = 0; b < nb; ++b) mv(static_cast<Eigen::Index>(b)) = mean_at(ctx.col(a, c, o, b));
+              return argmin_first(mv, all_b);
+            };
+            const int b0 = ref_in(kIdeal);
+            for (int c = 1; c < nch && (ev.first == nch || ev.second == nch); ++c) {
+              const int bc = ref_in(c);
+              if (ev.first == nch && bc != b0) ev.first = c;
+              const double rr = pct_ratio(mean_at(ctx.col(a, c, o, static_cast<std::size_t>(b0))),
+                                          mean_at(ctx.col(a, c, o, static_cast<std::size_t>(bc))));
+              if (ev.second == nch && std::isfinite(rr) && rr > thr) ev.second = c;
+            }
+            return ev;
+          };
+          const auto full = first_events([&](std::size_t col) { return ctx.mu(static_cast<Eigen::Index>(col)); });
+          std::vector<int> boot_first(R_), boot_second(R_);
+          for (std::size_t r = 0; r < R_; ++r) {
+            const auto ev = first_events(
+                [&](std::size_t col) { return ctx.m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(col)); });
+            boot_first[r] = ev.first;
+            boot_second[r] = ev.second;
+          }
+          for (int kind = 0; kind < 2; ++kind) {
+            CrossoverRow x;
+            x.set = s.name;
+            x.allocator = d.allocators[a];
+            x.objective = o;
+            x.kind = kind == 0 ? "reference_moves" : "R_above_threshold";
+            if (kind == 1) x.threshold_pct = thr;
+            const int c_full = kind == 0 ? full.first : full.second;
+            x.channel = c_full < nch ? c_full : -1;
+            x.level = c_full < nch ? d.severity[static_cast<std::size_t>(c_full)] : kNaN;
+            std::vector<int> v = kind == 0 ? boot_first : boot_second;
+            x.level_share.assign(static_cast<std::size_t>(nch), 0.0);
+            std::size_t reached = 0;
+            for (int c : v)
+              if (c < nch) {
+                ++reached;
+                x.level_share[static_cast<std::size_t>(c)] += 1.0 / static_cast<double>(R_);
+              }
+            x.reached_share = static_cast<double>(reached) / static_cast<double>(R_);
+            std::sort(v.begin(), v.end());
+            // type-1 quantile (inverse empirical distribution): the smallest value with F >= p
+            auto q1 = [&](double p) {
+              std::size_t k = static_cast<std::size_t>(std::ceil(p * static_cast<double>(R_)));
+              k = k == 0 ? 0 : k - 1;
+              const int c = v[std::min(k, R_ - 1)];
+              return c < nch ? d.severity[static_cast<std::size_t>(c)] : kNaN;
+            };
+            x.lo = q1(0.025);
+            x.hi = q1(0.975);
+            res.crossover.push_back(x);
+          }
+        }
+    }
 
     // Cross-fitting (primary set only).
     if (!is_primary) continue;
@@ -215,16 +287,24 @@ Results analyze(const Dataset& d, const Options& opt) {
       r.full_sample = full;
       return r;
     };
-    // Row layout per allocator: comm J_sum, comm J_max, objective, objective_excl_B1 (if nb >= 2).
-    const std::size_t per_alloc = nb >= 2 ? 4 : 3;
+    // Row layout per allocator: comm (J_sum, l = 1..), comm (J_max, l = 1..), objective,
+    // objective_excl_B1 (if nb >= 2).
+    const std::size_t n_comm = 2 * nl;
+    const std::size_t per_alloc = n_comm + (nb >= 2 ? 2 : 1);
     for (std::size_t a = 0; a < na; ++a) {
-      const auto* ct = &res.comm_transfer[res.comm_transfer.size() - 2 * na + 2 * a];
-      res.crossfit.push_back(cf_row(a, "communication", kJSum, ct[0].r.est));
-      res.crossfit.push_back(cf_row(a, "communication", kJMax, ct[1].r.est));
+      const auto* ct = &res.comm_transfer[res.comm_transfer.size() - n_comm * na + n_comm * a];
+      for (std::size_t k = 0; k < n_comm; ++k) {
+        res.crossfit.push_back(cf_row(a, "communication", ct[k].objective, ct[k].r.est));
+        res.crossfit.back().channel = ct[k].channel;
+      }
       const std::size_t per_ot = nb >= 2 ? 2 : 1;
       const auto* ot = &res.objective_transfer[res.objective_transfer.size() - per_ot * na + per_ot * a];
       res.crossfit.push_back(cf_row(a, "objective", -1, ot[0].t.est));
-      if (nb >= 2) res.crossfit.push_back(cf_row(a, "objective_excl_B1", -1, ot[1].t.est));
+      res.crossfit.back().channel = kIdeal;
+      if (nb >= 2) {
+        res.crossfit.push_back(cf_row(a, "objective_excl_B1", -1, ot[1].t.est));
+        res.crossfit.back().channel = kIdeal;
+      }
     }
     const auto K = static_cast<std::size_t>(opt.folds);
     Eigen::MatrixXd fold_sum(static_cast<Eigen::Index>(K), s.y.cols());
@@ -248,18 +328,21 @@ Results analyze(const Dataset& d, const Options& opt) {
           const std::size_t base = first_cf + a * per_alloc;
           for (int o : {kJSum, kJMax}) {
             const int bi = argmin_first(seg(train, a, kIdeal, o), all_b);
-            const int bl = argmin_first(seg(train, a, kLoss, o), all_b);
-            auto& row = res.crossfit[base + static_cast<std::size_t>(o)];
-            ++row.selections[{d.bs[static_cast<std::size_t>(bi)], d.bs[static_cast<std::size_t>(bl)]}];
-            held[base - first_cf + static_cast<std::size_t>(o)].push_back(pct_ratio(hv(a, kLoss, o, bi), hv(a, kLoss, o, bl)));
+            for (int l = 1; l < nch; ++l) {
+              const int bl = argmin_first(seg(train, a, l, o), all_b);
+              const std::size_t k = static_cast<std::size_t>(o) * nl + static_cast<std::size_t>(l - 1);
+              auto& row = res.crossfit[base + k];
+              ++row.selections[{d.bs[static_cast<std::size_t>(bi)], d.bs[static_cast<std::size_t>(bl)]}];
+              held[base - first_cf + k].push_back(pct_ratio(hv(a, l, o, bi), hv(a, l, o, bl)));
+            }
           }
-          for (std::size_t v = 0; v + 2 < per_alloc; ++v) {
+          for (std::size_t v = 0; v + n_comm < per_alloc; ++v) {
             const auto& allowed = v == 0 ? all_b : no_b1;
             const int bs_ = argmin_first(seg(train, a, kIdeal, kJSum), allowed);
             const int bm = argmin_first(seg(train, a, kIdeal, kJMax), allowed);
-            auto& row = res.crossfit[base + 2 + v];
+            auto& row = res.crossfit[base + n_comm + v];
             ++row.selections[{d.bs[static_cast<std::size_t>(bs_)], d.bs[static_cast<std::size_t>(bm)]}];
-            held[base - first_cf + 2 + v].push_back(pct_ratio(hv(a, kIdeal, kJMax, bs_), hv(a, kIdeal, kJMax, bm)));
+            held[base - first_cf + n_comm + v].push_back(pct_ratio(hv(a, kIdeal, kJMax, bs_), hv(a, kIdeal, kJMax, bm)));
           }
         }
       }

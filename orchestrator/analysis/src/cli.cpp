@@ -31,6 +31,14 @@ void add_analyze_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--ideal-channel", opt->ideal_channel, "channel label of the ideal channel")->capture_default_str();
   sub->add_option("--loss-channel", opt->loss_channel, "channel label of the lossy channel")->capture_default_str();
+  sub->add_option("--channels", opt->channels,
+                  "channel sweep: LABEL[=SEVERITY],... in increasing severity, the reference channel first "
+                  "(overrides --ideal-channel/--loss-channel; two channels = the two-channel study analysis)")
+      ->delimiter(',');
+  sub->add_option("--crossover-threshold", opt->crossover_threshold_pct,
+                  "channel sweep: R threshold (percent) of the second crossover")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   sub->add_flag("--no-figures", *no_figures, "do not write or draw the figures");
   sub->add_option("--gnuplot", opt->gnuplot, "gnuplot executable")->capture_default_str();
   sub->add_flag("--quiet", opt->quiet, "no progress messages");

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <set>
@@ -69,13 +70,56 @@ std::string join(const std::vector<std::string>& v, const std::string& sep = ", 
 
 }  // namespace
 
+static void resolve_channels(const Options& opt, std::vector<std::string>& labels, std::vector<double>& severity) {
+  labels.clear();
+  severity.clear();
+  if (opt.channels.empty()) {
+    if (opt.ideal_channel == opt.loss_channel)
+      throw AnalysisInputError("the ideal and loss channel labels are the same ('" + opt.ideal_channel + "')");
+    labels = {opt.ideal_channel, opt.loss_channel};
+    severity = {0.0, 1.0};
+    return;
+  }
+  if (opt.channels.size() < 2)
+    throw AnalysisInputError("--channels: give at least two channels (the reference channel first)");
+  bool any_declared = false, all_declared = true;
+  for (const auto& raw : opt.channels) {
+    const std::string e = trim(raw);
+    const auto eq = e.rfind('=');
+    std::string label = eq == std::string::npos ? e : trim(e.substr(0, eq));
+    if (label.empty()) throw AnalysisInputError("--channels: empty channel label in '" + raw + "'");
+    if (std::find(labels.begin(), labels.end(), label) != labels.end())
+      throw AnalysisInputError("--channels: channel '" + label + "' listed twice");
+    double sev = static_cast<double>(labels.size());
+    if (eq != std::string::npos) {
+      const std::string v = trim(e.substr(eq + 1));
+      const char* b = v.data();
+      auto [p, ec] = std::from_chars(b, b + v.size(), sev);
+      if (v.empty() || ec != std::errc() || p != b + v.size() || !std::isfinite(sev))
+        throw AnalysisInputError("--channels: severity of '" + label + "': '" + v + "' is not a number");
+      any_declared = true;
+    } else {
+      all_declared = false;
+    }
+    labels.push_back(label);
+    severity.push_back(sev);
+  }
+  if (any_declared && !all_declared)
+    throw AnalysisInputError("--channels: declare a severity for every channel (LABEL=SEVERITY) or for none");
+  for (std::size_t i = 1; i < severity.size(); ++i)
+    if (!(severity[i] > severity[i - 1]))
+      throw AnalysisInputError("--channels: severities must increase along the list ('" + labels[i] + "' has " +
+                               std::to_string(severity[i]) + " after '" + labels[i - 1] + "' with " +
+                               std::to_string(severity[i - 1]) + ")");
+}
+
 Dataset parse_dataset(std::istream& in, const std::string& source, const Options& opt) {
-  if (opt.ideal_channel == opt.loss_channel)
-    throw AnalysisInputError("the ideal and loss channel labels are the same ('" + opt.ideal_channel + "')");
   Dataset d;
+  resolve_channels(opt, d.channel_labels, d.severity);
   d.source = source;
-  d.ideal_label = opt.ideal_channel;
-  d.loss_label = opt.loss_channel;
+  d.ideal_label = d.channel_labels[0];
+  d.loss_label = d.channel_labels[1];
+  const int nch = d.nch();
 
   std::vector<std::string> fields;
   std::size_t line = 0;
@@ -118,13 +162,12 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
       throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": " + std::to_string(fields.size()) +
                                " fields, header has " + std::to_string(ncol));
     const std::string ch = trim(fields[c_ch]);
-    int channel;
-    if (ch == opt.ideal_channel) channel = kIdeal;
-    else if (ch == opt.loss_channel) channel = kLoss;
-    else {
+    const auto chit = std::find(d.channel_labels.begin(), d.channel_labels.end(), ch);
+    if (chit == d.channel_labels.end()) {
       ++d.stats.ignored_channel[ch];
       continue;
     }
+    const int channel = static_cast<int>(chit - d.channel_labels.begin());
     Key k{trim(fields[c_set]), trim(fields[c_alg]), parse_number<int>(fields[c_b], source, start_line, "bundle_length"),
           channel};
     const auto id = parse_number<long long>(fields[c_id], source, start_line, "trial_id");
@@ -158,9 +201,10 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
   }
 
   for (const auto& [label, count] : d.stats.ignored_channel)
-    d.warnings.push_back("ignored " + std::to_string(count) + " row(s) with channel '" + label +
-                         "' (neither the ideal channel '" + opt.ideal_channel + "' nor the loss channel '" +
-                         opt.loss_channel + "')");
+    d.warnings.push_back("ignored " + std::to_string(count) + " row(s) with channel '" + label + "' " +
+                         (nch == 2 ? "(neither the ideal channel '" + d.channel_labels[0] + "' nor the loss channel '" +
+                                         d.channel_labels[1] + "')"
+                                   : std::string("(not among the channels of --channels)")));
   for (const auto& [st, count] : d.stats.excluded_status)
     d.warnings.push_back("excluded " + std::to_string(count) + " row(s) with status '" + st + "' (only 'ok' is used)");
 
@@ -173,14 +217,14 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
     throw AnalysisInputError(why);
   }
   // Channels present at all?
-  for (int c = 0; c < 2; ++c) {
+  for (int c = 0; c < nch; ++c) {
     bool any = false;
     for (const auto& [k, _] : cond) any = any || k.channel == c;
     if (!any) {
       std::vector<std::string> seen;
       for (const auto& [label, _] : d.stats.ignored_channel) seen.push_back("'" + label + "'");
       throw AnalysisInputError(source + ": no usable rows with channel '" +
-                               (c == kIdeal ? opt.ideal_channel : opt.loss_channel) + "'" +
+                               d.channel_labels[static_cast<std::size_t>(c)] + "'" +
                                (seen.empty() ? std::string() : " (other channel labels present: " + join(seen) + ")"));
     }
   }
@@ -211,14 +255,14 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
   for (const auto& s : set_order)
     if (std::find(sets.begin(), sets.end(), s) == sets.end()) sets.push_back(s);
 
-  auto chan_label = [&](int c) { return c == kIdeal ? opt.ideal_channel : opt.loss_channel; };
+  auto chan_label = [&](int c) { return d.channel_labels[static_cast<std::size_t>(c)]; };
   for (const auto& s : sets) {
     // Every (allocator, B, channel) must be present.
     std::vector<std::string> missing_conds;
     std::set<long long> ids;
     for (const auto& a : d.allocators)
       for (int b : d.bs)
-        for (int c = 0; c < 2; ++c) {
+        for (int c = 0; c < nch; ++c) {
           auto it = cond.find(Key{s, a, b, c});
           if (it == cond.end())
             missing_conds.push_back("allocator " + a + ", B = " + std::to_string(b) + ", channel " + chan_label(c));
@@ -240,7 +284,7 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
     std::size_t unpaired_count = 0;
     for (const auto& a : d.allocators)
       for (int b : d.bs)
-        for (int c = 0; c < 2; ++c) {
+        for (int c = 0; c < nch; ++c) {
           const auto& m = cond.at(Key{s, a, b, c});
           if (m.size() == ids.size()) continue;
           for (long long id : ids) {
@@ -267,7 +311,7 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
     sd.y.resize(static_cast<Eigen::Index>(sd.ids.size()), static_cast<Eigen::Index>(d.ncols()));
     for (std::size_t a = 0; a < d.allocators.size(); ++a)
       for (std::size_t bi = 0; bi < d.bs.size(); ++bi)
-        for (int c = 0; c < 2; ++c) {
+        for (int c = 0; c < nch; ++c) {
           const auto& m = cond.at(Key{s, d.allocators[a], d.bs[bi], c});
           Eigen::Index row = 0;
           for (const auto& [id, v] : m) {  // ascending id == sd.ids order

@@ -31,6 +31,13 @@ struct Options {
   std::vector<std::string> sensitivity_sets = {"t5", "t20"};
   std::string ideal_channel = "ideal";
   std::string loss_channel = "bernoulli_0.25";
+  /// Channel sweep (docs/analysis.md, section 8): channel labels in increasing severity, each
+  /// "LABEL" or "LABEL=SEVERITY" (numeric). The first is the reference (ideal) channel. Empty: the
+  /// two channels ideal_channel, loss_channel. With exactly two channels the analysis is the
+  /// two-channel study analysis (same outputs); with three or more, the sweep outputs are added.
+  std::vector<std::string> channels;
+  /// Crossover threshold on R(a, o), percent.
+  double crossover_threshold_pct = 5.0;
   bool figures = true;
   std::string gnuplot = "/usr/bin/gnuplot";
   bool quiet = false;  ///< no spdlog info lines
@@ -38,6 +45,7 @@ struct Options {
 
 enum Metric : int { kJSum = 0, kJMax = 1, kGiniTargets = 2, kGiniSteps = 3 };
 inline constexpr int kMetrics = 4;
+/// Channel indices: 0 is the reference (ideal) channel; in the two-channel study 1 is the loss channel.
 enum Channel : int { kIdeal = 0, kLoss = 1 };
 
 const char* metric_name(int m);  // "J_sum", "J_max", "gini_targets", "gini_steps"
@@ -46,7 +54,7 @@ const char* metric_name(int m);  // "J_sum", "J_max", "gini_targets", "gini_step
 struct SetData {
   std::string name;
   std::vector<long long> ids;  ///< scenario ids, ascending; row i of y is scenario ids[i]
-  Eigen::MatrixXd y;           ///< n x (allocators * 2 channels * 4 metrics * |B|), see Dataset::col
+  Eigen::MatrixXd y;           ///< n x (allocators * channels * 4 metrics * |B|), see Dataset::col
   std::size_t n() const { return ids.size(); }
 };
 
@@ -61,17 +69,24 @@ struct Dataset {
   std::string source;                   ///< file name used in messages
   std::vector<std::string> allocators;  ///< report order (ACBBA, PI, HIPC first, then others)
   std::vector<int> bs;                  ///< tested B values, ascending (includes 1)
-  std::string ideal_label, loss_label;
+  std::string ideal_label, loss_label;  ///< channel_labels[0], channel_labels[1]
+  std::vector<std::string> channel_labels;  ///< analysed channels in increasing severity
+  std::vector<double> severity;             ///< declared severity per channel (strictly increasing)
   std::vector<SetData> sets;            ///< primary set first, then sensitivity sets
   std::vector<std::string> warnings;
   InputStats stats;
 
   std::size_t nb() const { return bs.size(); }
+  int nch() const { return static_cast<int>(channel_labels.size()); }
+  /// Three or more channels: a channel sweep (section 8 of docs/analysis.md).
+  bool sweep() const { return channel_labels.size() > 2; }
   /// Column of (allocator a, channel c, metric m, B index b) in SetData::y.
   std::size_t col(std::size_t a, int c, int m, std::size_t b) const {
-    return ((a * 2 + static_cast<std::size_t>(c)) * kMetrics + static_cast<std::size_t>(m)) * bs.size() + b;
+    return ((a * channel_labels.size() + static_cast<std::size_t>(c)) * kMetrics + static_cast<std::size_t>(m)) *
+               bs.size() +
+           b;
   }
-  std::size_t ncols() const { return allocators.size() * 2 * kMetrics * bs.size(); }
+  std::size_t ncols() const { return allocators.size() * channel_labels.size() * kMetrics * bs.size(); }
 };
 
 /// Parses a system_performance table (see docs/analysis.md, "Input"). Throws AnalysisInputError.
@@ -123,6 +138,7 @@ struct ObjectiveTransferRow {
 struct CommTransferRow {
   std::string set, allocator;
   int objective = kJSum;
+  int channel = kLoss;  ///< the lossy channel (>= 1); B_ideal is the reference channel's
   int b_ideal = 0, b_loss = 0;
   double loss_at_b_ideal = kNaN, loss_at_b_loss = kNaN;  ///< mean under loss of the objective
   Interval r;                                            ///< R(a, o) in percent
@@ -134,6 +150,7 @@ struct CrossfitRow {
   std::string set, allocator;
   std::string analysis;  ///< "communication", "objective", "objective_excl_B1"
   int objective = -1;    ///< communication: the objective; objective transfer: -1
+  int channel = kLoss;   ///< communication: the lossy channel; objective transfer: kIdeal
   int reps = 0, folds = 0;
   /// (first, second) -> count over reps*folds selections; communication: (B_ideal, B_loss),
   /// objective: (B_ref J_sum, B_ref J_max).
@@ -143,6 +160,20 @@ struct CrossfitRow {
   double full_sample = kNaN;                 ///< the full-sample statistic, for comparison
 };
 
+/// Channel sweep: the lowest severity at which a selection event happens, per (set, allocator,
+/// objective), with its bootstrap distribution (references re-selected in every resample).
+struct CrossoverRow {
+  std::string set, allocator;
+  int objective = kJSum;
+  std::string kind;             ///< "reference_moves" or "R_above_threshold"
+  double threshold_pct = kNaN;  ///< R_above_threshold: the threshold
+  int channel = -1;             ///< full sample: first channel where it happens; -1 = not reached
+  double level = kNaN;          ///< its severity (NaN = not reached)
+  double lo = kNaN, hi = kNaN;  ///< 2.5 / 97.5 % quantiles (type 1) of the resampled level; NaN = not reached
+  double reached_share = kNaN;  ///< share of resamples in which it happens at some tested level
+  std::vector<double> level_share;  ///< per channel: share of resamples whose first level is that channel
+};
+
 struct Results {
   std::vector<QRow> q;
   std::vector<GiniRow> gini;
@@ -150,6 +181,7 @@ struct Results {
   std::vector<ObjectiveTransferRow> objective_transfer;
   std::vector<CommTransferRow> comm_transfer;
   std::vector<CrossfitRow> crossfit;
+  std::vector<CrossoverRow> crossover;  ///< channel sweep only (primary set)
   std::vector<std::string> warnings;  ///< dataset warnings plus analysis warnings
   double analysis_seconds = 0.0;
 };
