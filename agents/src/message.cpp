@@ -27,6 +27,27 @@ std::optional<Cell> payload_cell(const Payload& p) {
   return std::nullopt;
 }
 
+uint32_t payload_bytes(const Message& m) {
+  constexpr uint32_t kHeader = 4 + 8 + 4 + 8 + 1, kCell = 8, kBool = 1, kInt = 4, kDouble = 8, kSeqLen = 4;
+  auto cells = [](const std::vector<Cell>& v) { return kSeqLen + kCell * uint32_t(v.size()); };
+  struct Size {
+    decltype(cells) seq;
+    uint32_t operator()(const StateMsg&) const { return kCell; }
+    uint32_t operator()(const IntentMsg&) const { return kCell + kBool + kCell; }
+    uint32_t operator()(const AcbbaEntry& e) const {
+      return kInt + kCell + kBool + kInt + kDouble + kDouble + kBool + kInt + seq(e.bundle_cells);
+    }
+    uint32_t operator()(const PiEntry& e) const {
+      return kInt + kCell + kBool + kInt + kDouble + kDouble + kInt + kBool + seq(e.path_cells);
+    }
+    uint32_t operator()(const PiClearPath&) const { return kInt + kDouble; }
+    uint32_t operator()(const HipcEntry& e) const {
+      return kInt + kCell + kBool + kInt + kDouble + kDouble + kInt + kBool + seq(e.bundle_cells) + kBool;
+    }
+  };
+  return kHeader + std::visit(Size{cells}, m.payload);
+}
+
 bool payload_removed(const Payload& p) {
   if (auto* h = std::get_if<HipcEntry>(&p)) return h->removed;
   return false;

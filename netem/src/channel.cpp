@@ -433,7 +433,26 @@ Channel::Channel(const ChannelConfig& cfg, int robot_count, uint64_t seed, int t
       re_ = v.data() + (hi - v.begin());
     }
   }
+  if (cfg.rate.enabled()) rate_.emplace(cfg.rate, robot_count);
   plain_ = decisions_ == DecisionSource::Sequenced && !tracing_ && !replay_;
+}
+
+std::optional<double> RateQueues::admit(int sender, double time, uint32_t bytes, bool is_protected) {
+  const size_t b = backlog(sender, time);
+  auto& q = finish_[size_t(sender)];
+  if (!is_protected && b >= size_t(std::max(0, c_.queue_limit))) return std::nullopt;
+  const double start = q.empty() ? time : std::max(time, q.back());
+  const double finish = start + double(bytes) / c_.bytes_per_s;
+  q.push_back(finish);
+  return finish - time;
+}
+
+size_t RateQueues::backlog(int sender, double time) {
+  auto& q = finish_[size_t(sender)];
+  // finish times are ascending: drop the transmitted prefix
+  const auto done = std::upper_bound(q.begin(), q.end(), time);
+  q.erase(q.begin(), done);
+  return q.size();
 }
 
 const TraceRecord* Channel::replay_find(const LinkEvent& ev) const {

@@ -1,5 +1,6 @@
 #include "mrtb/orchestrator/channel_yaml.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <set>
 
@@ -280,7 +281,7 @@ netem::ChannelConfig parse_channel(const yamlx::Ctx& ctx, const YAML::Node& n, c
   if (!n) return c;
   if (!n.IsMap()) ctx.fail(path, "must be a mapping {model: NAME, ...}");
   const std::string model = ctx.get<std::string>(n, path, "model", "ideal");
-  std::set<std::string> keys{"model", "delay", "protected", "decisions", "trace"};
+  std::set<std::string> keys{"model", "delay", "protected", "decisions", "trace", "rate"};
   if (model == "schedule") {
     keys.insert({"base", "events"});
     c.loss = parse_schedule(ctx, n, path, robot_count);
@@ -325,6 +326,16 @@ netem::ChannelConfig parse_channel(const yamlx::Ctx& ctx, const YAML::Node& n, c
     c.delay.jitter_s = ctx.get<double>(d, dp, "jitter_s", c.delay.jitter_s);
     ctx.check_min(c.delay.mean_s, 0.0, yamlx::Ctx::join(dp, "mean_s"));
     ctx.check_min(c.delay.jitter_s, 0.0, yamlx::Ctx::join(dp, "jitter_s"));
+  }
+  if (auto r = n["rate"]) {
+    const std::string rp = yamlx::Ctx::join(path, "rate");
+    if (!r.IsMap()) ctx.fail(rp, "must be a mapping {bytes_per_s: RATE, queue_limit: MESSAGES}");
+    ctx.only_keys(r, rp, {"bytes_per_s", "queue_limit"});
+    c.rate.bytes_per_s = ctx.require<double>(r, rp, "bytes_per_s");
+    if (!(c.rate.bytes_per_s > 0.0) || !std::isfinite(c.rate.bytes_per_s))
+      ctx.fail(yamlx::Ctx::join(rp, "bytes_per_s"), "must be a positive number of bytes per second");
+    c.rate.queue_limit = ctx.get<int>(r, rp, "queue_limit", c.rate.queue_limit);
+    if (c.rate.queue_limit < 1) ctx.fail(yamlx::Ctx::join(rp, "queue_limit"), "must be >= 1 (messages)");
   }
   if (auto p = n["protected"]) {
     const std::string pp = yamlx::Ctx::join(path, "protected");
@@ -390,12 +401,19 @@ void emit_channel(YAML::Emitter& out, const netem::ChannelConfig& c) {
   out << YAML::Key << "jitter_s" << YAML::Value << py_repr(c.delay.jitter_s);
   out << YAML::EndMap;
   out << YAML::Key << "protected" << YAML::Value << YAML::Flow << c.protected_categories;
+  if (c.rate.enabled())  // written only when configured: configs without it dump as before
+    out << YAML::Key << "rate" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "bytes_per_s"
+        << YAML::Value << py_repr(c.rate.bytes_per_s) << YAML::Key << "queue_limit" << YAML::Value
+        << c.rate.queue_limit << YAML::EndMap;
   out << YAML::EndMap;
 }
 
 std::string channel_label(const netem::ChannelConfig& c) {
-  if (std::holds_alternative<netem::IdealLoss>(c.loss)) return "ideal";
-  return netem::model_name(c.loss) + "_" + netem::level_label(c.loss);
+  std::string out = std::holds_alternative<netem::IdealLoss>(c.loss)
+                        ? std::string("ideal")
+                        : netem::model_name(c.loss) + "_" + netem::level_label(c.loss);
+  if (c.rate.enabled()) out.append("_rate_").append(py_repr(c.rate.bytes_per_s));
+  return out;
 }
 
 }  // namespace mrtb

@@ -199,6 +199,7 @@ class Agent final : public ShellHost {
     a.kind = mrtb_dds_ACT_PUBLISH;
     a.seq = m.seq;
     a.category = uint8_t(m.category());
+    a.x = int32_t(payload_bytes(m));  // the message's size for the channel's rate model
     actions_.push_back(a);
   }
   void moved(int, Cell pos, double now) override {

@@ -366,7 +366,8 @@ class World {
           throw Failure("agent " + robot_name(rid) + ": publish seq " + std::to_string(a.seq) + ", expected " +
                         std::to_string(next_seq_[size_t(rid)]));
         ++next_seq_[size_t(rid)];
-        engine_->on_publish_meta(rid, a.seq, Category(a.category));
+        if (a.x <= 0) throw Failure("agent " + robot_name(rid) + ": malformed publish action (size)");
+        engine_->on_publish_meta(rid, a.seq, Category(a.category), uint32_t(a.x));
       } else if (a.kind == mrtb_dds_ACT_MOVE) {
         Cell c{a.x, a.y};
         if (!Grid{spec_.grid_side}.in_bounds(c)) throw Failure("agent " + robot_name(rid) + ": move off the grid");

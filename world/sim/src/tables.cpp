@@ -277,7 +277,12 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
                            {"receiver_id", robot_name(r)},
                            {"messages_sent", i(li < bus.link_sent.size() ? bus.link_sent[li] : 0)},
                            {"messages_delivered", i(li < bus.link_delivered.size() ? bus.link_delivered[li] : 0)},
-                           {"messages_dropped", i(li < bus.link_dropped.size() ? bus.link_dropped[li] : 0)}});
+                           {"messages_dropped", i(li < bus.link_dropped.size() ? bus.link_dropped[li] : 0)},
+                           {"bytes_sent", i(li < bus.link_bytes.size() ? bus.link_bytes[li] : 0)},
+                           {"messages_queue_dropped",
+                            i(li < bus.link_queue_dropped.size() ? bus.link_queue_dropped[li] : 0)},
+                           {"rate_delay_s_total",
+                            f(li < bus.link_rate_delay_us.size() ? double(bus.link_rate_delay_us[li]) * 1e-6 : 0.0)}});
       lp.insert(lp.end(), tail.begin(), tail.end());
       t.link_performance.add_row(lp);
     }

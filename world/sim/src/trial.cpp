@@ -1,6 +1,7 @@
 #include "mrtb/sim/trial.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace mrtb {
@@ -18,7 +19,8 @@ const char* status_name(TrialStatus s) {
 BusCounters::BusCounters(int n)
     : robots(n), sent_by_robot(size_t(n)), core_sent_by_robot(size_t(n)), allocation_sent_by_robot(size_t(n)),
       delivered_to(size_t(n)), dropped_to(size_t(n)), sent_by_category(size_t(kCategoryCount)),
-      link_sent(size_t(n * n)), link_delivered(size_t(n * n)), link_dropped(size_t(n * n)) {}
+      link_sent(size_t(n * n)), link_delivered(size_t(n * n)), link_dropped(size_t(n * n)),
+      link_bytes(size_t(n * n)), link_queue_dropped(size_t(n * n)), link_rate_delay_us(size_t(n * n)) {}
 
 TrialEngine::TrialEngine(const TrialSpec& spec)
     : spec_(spec), rng_(spec.seed), channel_(spec.channel, spec.robots, spec.seed, spec.scenario.trial_id),
@@ -29,12 +31,12 @@ TrialEngine::TrialEngine(const TrialSpec& spec)
 }
 
 void TrialEngine::on_publish(const Message& m) {
-  Envelope e{m.sender, m.seq, m.category(), std::make_shared<const Message>(m)};
+  Envelope e{m.sender, m.seq, m.category(), std::make_shared<const Message>(m), payload_bytes(m)};
   publish(std::move(e));
 }
 
-void TrialEngine::on_publish_meta(int sender, uint32_t seq, Category c) {
-  publish(Envelope{sender, seq, c, nullptr});
+void TrialEngine::on_publish_meta(int sender, uint32_t seq, Category c, uint32_t bytes) {
+  publish(Envelope{sender, seq, c, nullptr, bytes});
 }
 
 // spec 5.2: count, then per receiver in ID order (sender skipped): drop decision unless protected,
@@ -55,8 +57,28 @@ void TrialEngine::publish(Envelope env) {
     bus_.core_sent += 1;
     bus_.core_sent_by_robot[size_t(s)] += 1;
   }
+  // Bandwidth (only when configured): the sender's queue admits the message once, for every receiver,
+  // before any loss decision; a tail drop takes no draw.
+  double rate_delay = 0.0;
+  bool queue_dropped = false;
+  if (channel_.rate_limited()) {
+    const auto d = channel_.rate_admit(s, clock_, env.bytes, prot);
+    if (d) rate_delay = *d;
+    else queue_dropped = true;
+  }
   for (int r = 0; r < n; ++r) {
     if (r == s) continue;
+    bus_.link_bytes[size_t(s * n + r)] += long(env.bytes);
+    if (queue_dropped) {
+      bus_.link_sent[size_t(s * n + r)] += 1;
+      bus_.dropped_total += 1;
+      bus_.dropped_to[size_t(r)] += 1;
+      bus_.link_dropped[size_t(s * n + r)] += 1;
+      bus_.link_queue_dropped[size_t(s * n + r)] += 1;
+      if (record_drops_) dropped_[size_t(r)].push_back(env);
+      continue;
+    }
+    if (rate_delay > 0.0) bus_.link_rate_delay_us[size_t(s * n + r)] += std::lround(rate_delay * 1e6);
     netem::LinkEvent ev{s, r, truth_.position(s), truth_.position(r), clock_, cat, env.seq};
     bus_.link_sent[size_t(s * n + r)] += 1;
     const bool delivered = prot || channel_.deliver(ev, rng_);
@@ -67,7 +89,7 @@ void TrialEngine::publish(Envelope env) {
       if (record_drops_) dropped_[size_t(r)].push_back(env);
       continue;
     }
-    double delay = channel_.delay(ev, rng_);
+    double delay = rate_delay + channel_.delay(ev, rng_);
     deliveries_.push(Pending{clock_ + delay, ++delivery_seq_, r, env});
   }
 }

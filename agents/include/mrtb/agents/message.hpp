@@ -88,6 +88,13 @@ struct Message {
   Category category() const { return category_of(payload); }
 };
 
+// Size of a message on the wire in bytes, used by the channel's rate model (docs/netem.md, "Rate"):
+// the fields of the IDL DataMsg packed without alignment padding. Header: sender 4 + run id 8 +
+// seq 4 + sent_at 8 + payload discriminator 1 = 25; then per field: cell 8 (two int32), bool 1,
+// int 4, double 8, a cell sequence 4 + 8 per cell. Every field of the payload struct counts, present
+// or not (the IDL struct always carries it). One definition for in-process and DDS runs.
+uint32_t payload_bytes(const Message& m);
+
 // The cell an allocation payload is about, if it has one (used by the shell's receive filter).
 std::optional<Cell> payload_cell(const Payload& p);
 bool payload_removed(const Payload& p);

@@ -172,12 +172,39 @@ struct DelayConfig {
 
 enum class DecisionSource { Sequenced, Local };
 
+// Bandwidth (tc-netem `rate` with a `limit`): one FIFO transmit queue per sender, drained at
+// bytes_per_s. A message of S bytes published at time t starts transmitting when the sender's
+// earlier messages have left (or at t) and has left at finish = max(t, previous finish) + S /
+// bytes_per_s; every receiver gets it finish - t later than without the rate (before the delay
+// model's own delay). The backlog at t is the number of the sender's messages with finish > t; a
+// non-protected message arriving at a backlog >= queue_limit is dropped for every receiver (tail
+// drop, no draw); a protected message is always queued. Off (bytes_per_s == 0) by default.
+struct RateConfig {
+  double bytes_per_s = 0.0;  // 0 = no rate limit
+  int queue_limit = 1000;    // messages, as netem's default `limit`
+  bool enabled() const { return bytes_per_s > 0.0; }
+};
+
+// The per-sender queues of one trial (a pure function of the publish sequence; no draws).
+class RateQueues {
+ public:
+  RateQueues(const RateConfig& c, int robot_count) : c_(c), finish_(size_t(robot_count)) {}
+  // nullopt: dropped at the full queue; else the added delay (waiting + transmission time), >= 0.
+  std::optional<double> admit(int sender, double time, uint32_t bytes, bool is_protected);
+  size_t backlog(int sender, double time);  // messages of the sender not yet transmitted at `time`
+
+ private:
+  RateConfig c_;
+  std::vector<std::vector<double>> finish_;  // per sender: finish times, ascending (a FIFO)
+};
+
 struct ChannelConfig {
   LossConfig loss = IdealLoss{};
   DelayConfig delay{};
   std::vector<std::string> protected_categories{"collision_intent"};
   DecisionSource decisions = DecisionSource::Sequenced;
   bool trace = false;  // record every (message, receiver) fate (drop_trace.csv)
+  RateConfig rate{};   // bandwidth limit per sender (off by default)
 };
 
 std::string model_name(const LossConfig& c);    // "ideal", "bernoulli", "gilbert_elliott", ...
@@ -232,6 +259,11 @@ class Channel {
     return delay_slow(ev, rng);
   }
   DecisionSource decisions() const { return decisions_; }
+  // Bandwidth (RateConfig): consulted once per publish, before the per-receiver decisions.
+  bool rate_limited() const { return rate_.has_value(); }
+  std::optional<double> rate_admit(int sender, double time, uint32_t bytes, bool is_protected) {
+    return rate_->admit(sender, time, bytes, is_protected);
+  }
   bool tracing() const { return tracing_; }
   const std::vector<TraceRecord>& trace() const { return trace_; }
   std::vector<TraceRecord> take_trace() { return std::move(trace_); }
@@ -257,6 +289,7 @@ class Channel {
   std::unique_ptr<LossModel> loss_;
   std::unique_ptr<DelayModel> delay_;
   std::vector<uint64_t> keys_;              // local: link_key per [s * N + r]
+  std::optional<RateQueues> rate_;          // bandwidth model, when configured
   // replay
   bool replay_ = false;
   ReplayMissing missing_ = ReplayMissing::Error;

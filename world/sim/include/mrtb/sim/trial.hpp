@@ -60,6 +60,10 @@ struct BusCounters {
   std::vector<long> delivered_to, dropped_to;
   std::vector<long> sent_by_category;          // index = Category
   std::vector<long> link_sent, link_delivered, link_dropped;  // [s * N + r]
+  // Bandwidth model (netem RateConfig), [s * N + r]: bytes of the sender's messages offered on the link,
+  // messages dropped by the sender's full queue (also in link_dropped), total added rate delay of the
+  // messages that passed the queue, in microseconds (rounded per message).
+  std::vector<long> link_bytes, link_queue_dropped, link_rate_delay_us;
   explicit BusCounters(int n = 0);
 };
 
@@ -69,6 +73,7 @@ struct Envelope {
   uint32_t seq = 0;
   Category category = Category::State;
   std::shared_ptr<const Message> msg;
+  uint32_t bytes = 0;  // payload_bytes of the message
 };
 
 struct TrialOutcome {
@@ -90,7 +95,7 @@ class TrialEngine {
 
   // ---- calls made on behalf of robots (in publish order) ----
   void on_publish(const Message& m);                       // in-process: payload travels with it
-  void on_publish_meta(int sender, uint32_t seq, Category c);  // DDS world: meta only
+  void on_publish_meta(int sender, uint32_t seq, Category c, uint32_t bytes);  // DDS world: meta + size
   void on_move(int rid, Cell pos, double now);
   double backoff_draw(double hi);
 
