@@ -5,7 +5,7 @@
 # takes the same draws as the others, so it is not the `ideal` model's trial stream).
 #
 #   mrtb campaign configs/campaigns/loss-sweep.yaml --transport inproc
-#   mrtb analyze runs/loss-sweep --channels bernoulli_0=0,bernoulli_0.05=0.05,bernoulli_0.1=0.1,bernoulli_0.15=0.15,bernoulli_0.25=0.25,bernoulli_0.35=0.35,bernoulli_0.5=0.5
+#   mrtb analyze runs/loss-sweep --drop-unpaired --channels bernoulli_0.0=0,bernoulli_0.05=0.05,bernoulli_0.1=0.1,bernoulli_0.15=0.15,bernoulli_0.25=0.25,bernoulli_0.35=0.35,bernoulli_0.5=0.5
 campaign: loss-sweep
 base:
   mission: {grid_size: 19, robots: 4, layout: edge_even}
@@ -19,7 +19,7 @@ factors:
   allocators: [acbba, pi, hipc]
   bundle_lengths: [1, 2, 3, 5, 8, 12]
   channels:
-    - {name: bernoulli_0, model: bernoulli, p: 0.0}
+    - {name: bernoulli_0.0, model: bernoulli, p: 0.0}
     - {name: bernoulli_0.05, model: bernoulli, p: 0.05}
     - {name: bernoulli_0.1, model: bernoulli, p: 0.1}
     - {name: bernoulli_0.15, model: bernoulli, p: 0.15}

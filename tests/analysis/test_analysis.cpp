@@ -610,3 +610,209 @@ TEST(AnalysisOracle, StoredStudyRowsGiveTheStudyMeansAndReferences) {
   EXPECT_EQ(ref(r, "t10", "PI", kJSum, kLoss).b_ref, 2);
   EXPECT_EQ(ref(r, "t10", "HIPC", kJSum, kLoss).b_ref, 12);
 }
+
+// --- channel sweeps (issue 17) ----------------------------------------------------------------------
+
+namespace {
+
+// Four channels of increasing severity; J_sum = J_max = base(c, B) x scenario effect (+ noise).
+// Lowest means: c0 B = 12, c1 B = 12 (R = 0), c2 B = 5 (R = 100 (81/79 - 1) = 2.5 %), c3 B = 2
+// (R = 100 (110/70 - 1) = 57 %): the reference moves at severity 0.2, R exceeds 5 % at 0.3.
+const double kSweepMean[4][6] = {{100, 90, 85, 80, 75, 70},
+                                 {100, 90, 85, 80, 75, 72},
+                                 {100, 85, 80, 79, 80, 81},
+                                 {100, 70, 75, 85, 95, 110}};
+const char* kSweepLabel[4] = {"clean", "lossy_a", "lossy_b", "lossy_c"};
+
+std::string sweep_csv(int n, bool noise, int channels = 4) {
+  std::ostringstream o;
+  o << "scenario_set,algorithm,bundle_length,channel,trial_id,total_team_steps,max_robot_steps,"
+       "workload_gini_targets_found,workload_gini_steps\n";
+  std::mt19937 gen(5);
+  for (const auto& a : kAlgs)
+    for (std::size_t bi = 0; bi < kB.size(); ++bi)
+      for (int c = 0; c < channels; ++c)
+        for (int id = 0; id < n; ++id) {
+          const long long scen = 5 + id % 5 - 2;
+          long long v = static_cast<long long>(kSweepMean[c][bi]) * scen;
+          if (noise) v += static_cast<long long>(gen() % 5) - 2;
+          o << "t10," << a << ',' << kB[bi] << ',' << kSweepLabel[c] << ',' << id << ',' << v << ',' << v << ",0.1,0.2\n";
+        }
+  return o.str();
+}
+
+Options sweep_options(int channels = 4) {
+  Options o = fast_options();
+  o.channels.clear();
+  const char* sev[] = {"0", "0.1", "0.2", "0.3"};
+  for (int c = 0; c < channels; ++c) o.channels.push_back(std::string(kSweepLabel[c]) + "=" + sev[c]);
+  return o;
+}
+
+const CrossoverRow& crossover(const Results& r, const std::string& a, int o, const std::string& kind) {
+  for (const auto& x : r.crossover)
+    if (x.allocator == a && x.objective == o && x.kind == kind) return x;
+  throw std::runtime_error("no crossover row");
+}
+
+}  // namespace
+
+TEST(AnalysisSweep, DesignedCrossoverIsRecovered) {
+  for (bool noise : {false, true}) {
+    SCOPED_TRACE(noise ? "with noise" : "exact");
+    const Options opt = sweep_options();
+    const Dataset d = parse(sweep_csv(100, noise), opt);
+    ASSERT_EQ(d.nch(), 4);
+    ASSERT_TRUE(d.sweep());
+    const Results r = analyze(d, opt);
+    for (const auto& a : kAlgs)
+      for (int o : {kJSum, kJMax}) {
+        EXPECT_EQ(ref(r, "t10", a, o, 0).b_ref, 12);
+        EXPECT_EQ(ref(r, "t10", a, o, 1).b_ref, 12);
+        EXPECT_EQ(ref(r, "t10", a, o, 2).b_ref, 5);
+        EXPECT_EQ(ref(r, "t10", a, o, 3).b_ref, 2);
+        const auto& mv = crossover(r, a, o, "reference_moves");
+        EXPECT_EQ(mv.channel, 2);
+        EXPECT_DOUBLE_EQ(mv.level, 0.2);
+        EXPECT_LE(mv.lo, 0.2);
+        EXPECT_GE(mv.hi, 0.2);
+        const auto& rt = crossover(r, a, o, "R_above_threshold");
+        EXPECT_EQ(rt.channel, 3);
+        EXPECT_DOUBLE_EQ(rt.level, 0.3);
+        EXPECT_DOUBLE_EQ(rt.threshold_pct, 5.0);
+        if (!noise) {  // multiplicative scenario effect: every resample selects the same references
+          EXPECT_DOUBLE_EQ(mv.lo, 0.2);
+          EXPECT_DOUBLE_EQ(mv.hi, 0.2);
+          EXPECT_DOUBLE_EQ(mv.reached_share, 1.0);
+          EXPECT_DOUBLE_EQ(mv.level_share[2], 1.0);
+          EXPECT_DOUBLE_EQ(rt.lo, 0.3);
+          EXPECT_DOUBLE_EQ(rt.hi, 0.3);
+        }
+      }
+    // R per lossy channel, with the reference channel's B = 12
+    for (const auto& t : r.comm_transfer) {
+      EXPECT_EQ(t.b_ideal, 12);
+      if (noise) continue;
+      const double expect = t.channel == 1 ? 0.0 : t.channel == 2 ? 100.0 * (81.0 / 79.0 - 1.0) : 100.0 * (110.0 / 70.0 - 1.0);
+      EXPECT_NEAR(t.r.est, expect, 1e-9) << t.channel;
+    }
+    EXPECT_EQ(r.comm_transfer.size(), kAlgs.size() * 2 * 3);
+    // cross-fitting: one communication row per (objective, lossy channel) and allocator
+    std::size_t comm = 0;
+    for (const auto& x : r.crossfit) comm += x.analysis == "communication";
+    EXPECT_EQ(comm, kAlgs.size() * 2 * 3);
+  }
+  // Without the most severe channel the 5 % threshold is never crossed.
+  const Options opt3 = sweep_options(3);
+  const Results r3 = analyze(parse(sweep_csv(40, false, 3), opt3), opt3);
+  const auto& rt = crossover(r3, "PI", kJSum, "R_above_threshold");
+  EXPECT_EQ(rt.channel, -1);
+  EXPECT_TRUE(std::isnan(rt.level));
+  EXPECT_TRUE(std::isnan(rt.lo));
+  EXPECT_DOUBLE_EQ(rt.reached_share, 0.0);
+  // A higher threshold moves the second crossover away; a lower one (2 %) brings it to 0.2.
+  Options low = sweep_options();
+  low.crossover_threshold_pct = 2.0;
+  const Results rl = analyze(parse(sweep_csv(40, false), low), low);
+  EXPECT_DOUBLE_EQ(crossover(rl, "HIPC", kJMax, "R_above_threshold").level, 0.2);
+}
+
+TEST(AnalysisSweep, ChannelListIsValidated) {
+  Options o = sweep_options();
+  o.channels = {"clean=0", "lossy_a"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("declare a severity for every channel"));
+  o.channels = {"clean=0", "lossy_a=0.2", "lossy_b=0.1"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("severities must increase"));
+  o.channels = {"clean=0", "lossy_a=x"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("is not a number"));
+  o.channels = {"clean", "clean"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("listed twice"));
+  o.channels = {"clean", "lossy_a", "nowhere"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("no usable rows with channel 'nowhere'"));
+  // severity defaults to the position
+  o.channels = {"clean", "lossy_a", "lossy_b"};
+  const Dataset d = parse(sweep_csv(10, false), o);
+  EXPECT_EQ(d.severity, (std::vector<double>{0, 1, 2}));
+  bool ignored = false;  // lossy_c rows are ignored with a warning
+  for (const auto& w : d.warnings) ignored = ignored || w.find("channel 'lossy_c'") != std::string::npos;
+  EXPECT_TRUE(ignored);
+}
+
+TEST(AnalysisSweep, WritesSweepFilesAndFigures) {
+  ASSERT_EQ(access("/usr/bin/gnuplot", X_OK), 0) << "no /usr/bin/gnuplot";
+  TempDir tmp;
+  {
+    std::ofstream f(tmp.path / "system_performance.csv");
+    f << sweep_csv(30, true);
+  }
+  Options opt = sweep_options();
+  opt.results_dir = tmp.path;
+  opt.out_dir = tmp.path / "out";
+  opt.figures = true;
+  const Results r = run_analysis(opt);
+  for (const char* f : {"channel_sweep.csv", "crossover.csv", "report.md", "q_values.csv", "references.csv",
+                        "fig_sweep_references.png", "fig_sweep_cost.png", "fig_sweep_q_curves.png",
+                        "fig_sweep_references.svg", "fig_sweep_cost.svg", "fig_sweep_q_curves.svg"})
+    EXPECT_TRUE(fs::exists(opt.out_dir / f)) << f;
+  for (const auto& w : r.warnings) EXPECT_THAT(w, ::testing::Not(HasSubstr("figure"))) << w;
+  const std::string rep = slurp(opt.out_dir / "report.md");
+  EXPECT_THAT(rep, HasSubstr("## 2. Crossover"));
+  EXPECT_THAT(rep, HasSubstr("| ACBBA | J_sum | reference_moves | 0.2 (`lossy_b`) |"));
+  const std::string sw = slurp(opt.out_dir / "channel_sweep.csv");
+  EXPECT_THAT(sw, HasSubstr("t10,PI,J_sum,lossy_c,0.3,2,"));
+  EXPECT_THAT(slurp(opt.out_dir / "crossover.csv"), HasSubstr("t10,HIPC,J_max,R_above_threshold,5,lossy_c,0.3,"));
+  EXPECT_THAT(slurp(opt.out_dir / "communication_transfer.csv"), HasSubstr("set,allocator,objective,channel,B_ideal"));
+}
+
+// The two-channel outputs equal, byte for byte, those of the build before channel sweeps existed
+// (tests/analysis/data/two_channel/expected, written by that build's `mrtb analyze . --out expected
+// --resamples 300 --reps 3 --folds 4 --gnuplot /nonexistent/gnuplot`; analysis_seconds masked).
+TEST(AnalysisSweep, TwoChannelOutputsAreByteIdenticalToThePreSweepBuild) {
+  const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "tests/analysis/data/two_channel";
+  TempDir tmp;
+  Options opt = fast_options();
+  opt.resamples = 300;
+  opt.reps = 3;
+  opt.folds = 4;
+  opt.figures = true;
+  opt.gnuplot = "/nonexistent/gnuplot";
+  opt.results_dir = ".";
+  opt.out_dir = tmp.path / "out";
+  for (const bool explicit_channels : {false, true}) {
+    SCOPED_TRACE(explicit_channels ? "--channels ideal,bernoulli_0.25" : "default channels");
+    if (explicit_channels) opt.channels = {"ideal", "bernoulli_0.25"};
+    std::ifstream in(dir / "system_performance.csv");
+    const Dataset d = parse_dataset(in, "./system_performance.csv", opt);
+    Results r = analyze(d, opt);
+    write_outputs(d, r, opt);
+    std::set<std::string> want, got;
+    for (const auto& e : fs::directory_iterator(dir / "expected")) want.insert(e.path().filename().string());
+    for (const auto& e : fs::directory_iterator(opt.out_dir)) got.insert(e.path().filename().string());
+    EXPECT_EQ(want, got);
+    for (const auto& f : want) {
+      std::string a = slurp(dir / "expected" / f), b = slurp(opt.out_dir / f);
+      if (f == "run_info.csv") {
+        const auto p = b.find("analysis_seconds,");
+        ASSERT_NE(p, std::string::npos);
+        b = b.substr(0, p) + "analysis_seconds,IGNORED" + b.substr(b.find('\n', p));
+      }
+      EXPECT_TRUE(a == b) << f << " differs from the pre-sweep build's output";
+    }
+  }
+}
+
+TEST(AnalysisInput, DropUnpairedRemovesTheScenarioFromEveryCondition) {
+  Options opt = fast_options();
+  const auto skip = [](const std::string&, const std::string& a, int b, bool loss, int id) {
+    return a == "PI" && b == 3 && loss && id == 7;  // e.g. a run that failed
+  };
+  const std::string csv = make_csv({{"t10", 20}}, designed, skip);
+  EXPECT_THAT(error_of(csv, opt), HasSubstr("unpaired scenarios"));
+  opt.drop_unpaired = true;
+  const Dataset d = parse(csv, opt);
+  ASSERT_EQ(d.sets[0].n(), 19u);
+  EXPECT_EQ(std::count(d.sets[0].ids.begin(), d.sets[0].ids.end(), 7LL), 0);
+  bool warned = false;
+  for (const auto& w : d.warnings) warned = warned || w.find("dropped 1 scenario(s)") != std::string::npos;
+  EXPECT_TRUE(warned);
+}

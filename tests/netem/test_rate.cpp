@@ -61,11 +61,12 @@ TEST(NetemRate, SenderAtTwiceItsRateSeesTheExpectedQueueingDelay) {
 }
 
 TEST(NetemRate, AtItsRateThereIsNoQueueingAndNoDrop) {
-  netem::RateQueues q(rate(1000.0, 1), 4);
+  // 128 bytes at 1024 B/s = 0.125 s, binary-exact: each message has left exactly when the next arrives
+  netem::RateQueues q(rate(1024.0, 1), 4);
   for (int k = 0; k < 100; ++k) {
-    const auto d = q.admit(0, 0.1 * k, 100, false);  // each message has left when the next arrives
+    const auto d = q.admit(0, 0.125 * k, 128, false);
     ASSERT_TRUE(d.has_value()) << k;
-    EXPECT_NEAR(*d, 0.1, 1e-9);
+    EXPECT_EQ(*d, 0.125);
   }
 }
 
@@ -164,7 +165,9 @@ TEST(NetemRate, PerLinkCountersInTheTables) {
         const size_t li = size_t(s * n + r);
         // ideal loss: every drop is a queue drop; one queue per sender: every receiver sees the same drops
         EXPECT_EQ(out.bus.link_dropped[li], out.bus.link_queue_dropped[li]);
-        if (qd >= 0) EXPECT_EQ(out.bus.link_queue_dropped[li], qd);
+        if (qd >= 0) {
+          EXPECT_EQ(out.bus.link_queue_dropped[li], qd);
+        }
         qd = out.bus.link_queue_dropped[li];
         EXPECT_GT(out.bus.link_rate_delay_us[li], 0);
         bytes_expected += out.bus.link_bytes[li];

@@ -245,13 +245,16 @@ Results analyze(const Dataset& d, const Options& opt) {
             x.channel = c_full < nch ? c_full : -1;
             x.level = c_full < nch ? d.severity[static_cast<std::size_t>(c_full)] : kNaN;
             std::vector<int> v = kind == 0 ? boot_first : boot_second;
-            x.level_share.assign(static_cast<std::size_t>(nch), 0.0);
+            std::vector<std::size_t> count(static_cast<std::size_t>(nch), 0);
             std::size_t reached = 0;
             for (int c : v)
               if (c < nch) {
                 ++reached;
-                x.level_share[static_cast<std::size_t>(c)] += 1.0 / static_cast<double>(R_);
+                ++count[static_cast<std::size_t>(c)];
               }
+            x.level_share.assign(static_cast<std::size_t>(nch), 0.0);
+            for (std::size_t c = 0; c < count.size(); ++c)
+              x.level_share[c] = static_cast<double>(count[c]) / static_cast<double>(R_);
             x.reached_share = static_cast<double>(reached) / static_cast<double>(R_);
             std::sort(v.begin(), v.end());
             // type-1 quantile (inverse empirical distribution): the smallest value with F >= p

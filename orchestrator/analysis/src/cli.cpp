@@ -39,6 +39,8 @@ void add_analyze_command(CLI::App& app) {
                   "channel sweep: R threshold (percent) of the second crossover")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  sub->add_flag("--drop-unpaired", opt->drop_unpaired,
+                "drop scenarios missing from some condition (e.g. failed runs) from their whole set, with a warning");
   sub->add_flag("--no-figures", *no_figures, "do not write or draw the figures");
   sub->add_option("--gnuplot", opt->gnuplot, "gnuplot executable")->capture_default_str();
   sub->add_flag("--quiet", opt->quiet, "no progress messages");

@@ -298,6 +298,30 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
             }
           }
         }
+    if (unpaired_count && opt.drop_unpaired) {
+      // Keep only the scenarios present in every condition of the set.
+      std::set<long long> keep = ids, dropped;
+      for (const auto& a : d.allocators)
+        for (int b : d.bs)
+          for (int c = 0; c < nch; ++c) {
+            const auto& m = cond.at(Key{s, a, b, c});
+            for (long long id : ids)
+              if (!m.count(id) && keep.erase(id)) dropped.insert(id);
+          }
+      std::string list;
+      for (long long id : dropped) list += (list.empty() ? "" : ", ") + std::to_string(id);
+      d.warnings.push_back("--drop-unpaired: scenario set '" + s + "': dropped " + std::to_string(dropped.size()) +
+                           " scenario(s) missing from some condition (" + std::to_string(unpaired_count) +
+                           " missing row(s), e.g. " + unpaired.front() + "): ids " + list);
+      for (const auto& a : d.allocators)
+        for (int b : d.bs)
+          for (int c = 0; c < nch; ++c) {
+            auto& m = cond.at(Key{s, a, b, c});
+            for (long long id : dropped) m.erase(id);
+          }
+      ids = std::move(keep);
+      unpaired_count = 0;
+    }
     if (unpaired_count) {
       std::string msg = source + ": scenario set '" + s + "': unpaired scenarios (" + std::to_string(unpaired_count) +
                         " missing scenario row(s); every condition must have the same scenario ids): " +

@@ -411,7 +411,7 @@ TrialSpec run_spec(const Campaign& c, const Run& r) {
 RunMeta run_meta_for(const Campaign& c, const Run& r) {
   RunMeta m = run_meta(c.conditions[r.condition]);
   m.extra = {{"scenario_set", c.sets[r.set].name},
-             {"channel", c.channels[r.channel].label},
+             {"channel", c.channels[r.channel].name},  // the level's name (default: the channel label)
              {"seed_base", std::to_string(c.seeds[r.seed])},
              {"run_id", r.id},
              {"campaign", c.name}};

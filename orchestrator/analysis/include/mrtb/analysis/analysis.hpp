@@ -36,6 +36,9 @@ struct Options {
   /// two channels ideal_channel, loss_channel. With exactly two channels the analysis is the
   /// two-channel study analysis (same outputs); with three or more, the sweep outputs are added.
   std::vector<std::string> channels;
+  /// Drop the scenarios missing from some condition (e.g. a failed run) from the whole set, with a
+  /// warning, instead of failing on unpaired scenarios.
+  bool drop_unpaired = false;
   /// Crossover threshold on R(a, o), percent.
   double crossover_threshold_pct = 5.0;
   bool figures = true;
