@@ -632,3 +632,20 @@ TEST(CampaignMatrix, FingerprintIgnoresOperationalSettingsOnly) {
   clock["base"]["timing"]["turn_quarter_s"] = 0.31;
   EXPECT_NE(parse_campaign(clock, "ci-small.yaml", dir).fingerprint, fp);
 }
+
+// Channels that share a label (e.g. two delays of the ideal model) are told apart by their names: the
+// tables' channel column is the level's name (which defaults to the label).
+TEST(CampaignDefinition, ChannelColumnIsTheLevelName) {
+  std::string text = campaign_yaml(1);
+  const std::string from = "    - {name: bernoulli_0.25, model: bernoulli, p: 0.25}\n";
+  text.replace(text.find(from), from.size(),
+               "    - {name: slow, model: ideal, delay: {kind: fixed, mean_s: 1.0}}\n    - {model: bernoulli, p: 0.25}\n");
+  const Campaign c = parse_text(text);
+  std::set<std::string> seen;
+  for (const auto& r : c.runs) {
+    RunMeta m = run_meta_for(c, r);
+    std::map<std::string, std::string> extra(m.extra.begin(), m.extra.end());
+    seen.insert(extra["channel"]);
+  }
+  EXPECT_EQ(seen, (std::set<std::string>{"ideal", "slow", "bernoulli_0.25"}));
+}

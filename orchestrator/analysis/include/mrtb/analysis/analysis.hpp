@@ -80,16 +80,17 @@ struct Dataset {
   InputStats stats;
 
   std::size_t nb() const { return bs.size(); }
-  int nch() const { return static_cast<int>(channel_labels.size()); }
+  /// Channels analysed; a Dataset built by hand without channel_labels has the two study channels.
+  int nch() const { return channel_labels.empty() ? 2 : static_cast<int>(channel_labels.size()); }
   /// Three or more channels: a channel sweep (section 8 of docs/analysis.md).
   bool sweep() const { return channel_labels.size() > 2; }
   /// Column of (allocator a, channel c, metric m, B index b) in SetData::y.
   std::size_t col(std::size_t a, int c, int m, std::size_t b) const {
-    return ((a * channel_labels.size() + static_cast<std::size_t>(c)) * kMetrics + static_cast<std::size_t>(m)) *
+    return ((a * static_cast<std::size_t>(nch()) + static_cast<std::size_t>(c)) * kMetrics + static_cast<std::size_t>(m)) *
                bs.size() +
            b;
   }
-  std::size_t ncols() const { return allocators.size() * channel_labels.size() * kMetrics * bs.size(); }
+  std::size_t ncols() const { return allocators.size() * static_cast<std::size_t>(nch()) * kMetrics * bs.size(); }
 };
 
 /// Parses a system_performance table (see docs/analysis.md, "Input"). Throws AnalysisInputError.
