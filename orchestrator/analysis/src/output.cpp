@@ -558,7 +558,10 @@ Figure fig_sweep_q(const Dataset& d, const Results& r) {
     const double pad = 0.05 * (ymax - ymin + 1e-9);
     gp << "  set yrange [" << num(ymin - pad) << ":" << num(ymax + pad) << "]\n";
     for (std::size_t c = 0; c < nc; ++c) {
-      gp << "  set title \"" << metric_name(ob) << ", " << d.channel_labels[c] << "\"\n";
+      // long labels (e.g. Gilbert-Elliott parameter strings) would overlap: show the severity instead
+      const std::string& lab = d.channel_labels[c];
+      gp << "  set title \"" << metric_name(ob) << ", "
+         << (lab.size() <= 24 ? lab : "severity " + num(d.severity[c], "%g")) << "\"\n";
       gp << "  set ylabel \"" << (c == 0 ? "Q(B) [%]" : "") << "\"\n";
       gp << "  " << (ob == kJSum && c == 0 ? "set key bottom left" : "unset key") << "\n  plot ";
       for (std::size_t a = 0; a < na; ++a) {
