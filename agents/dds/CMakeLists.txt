@@ -1,6 +1,7 @@
 # DDS adapters shared by the testbed processes (topics, QoS, matching, payload <-> IDL, trial files),
 # and the robot process mrtb-agent.
-add_library(mrtb_dds STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/common.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/trial_files.cpp)
+add_library(mrtb_dds STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/common.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/cyclone_xml.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/src/trial_files.cpp)
 target_include_directories(mrtb_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_dds PUBLIC mrtb_idl mrtb_orchestrator CycloneDDS::ddsc yaml-cpp)
 

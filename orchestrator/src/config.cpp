@@ -1,5 +1,8 @@
 #include "mrtb/orchestrator/config.hpp"
 
+#include <arpa/inet.h>
+
+#include <cctype>
 #include <filesystem>
 
 #include "mrtb/orchestrator/channel_yaml.hpp"
@@ -16,6 +19,193 @@ RunConfig load_run_config(const std::string& path) {
   fs::path base = fs::path(path).parent_path();
   return parse_run_config(root, path, base.empty() ? "." : base.string());
 }
+
+namespace {
+
+// Why `x` is not a usable fragment of Cyclone XML (children of <Domain>): "" when it is. Checks what
+// Cyclone would reject or misread: balanced and matching tags, quoted attributes, entities, no
+// declaration, no <CycloneDDS> / <Domain> wrapper, no stray text between elements.
+std::string xml_fragment_problem(const std::string& x) {
+  auto name_ok = [](const std::string& nm) {
+    if (nm.empty() || !(std::isalpha((unsigned char)nm[0]) || nm[0] == '_')) return false;
+    for (char c : nm)
+      if (!(std::isalnum((unsigned char)c) || c == '_' || c == '-' || c == '.' || c == ':')) return false;
+    return true;
+  };
+  auto entity_ok = [&](size_t i, size_t end) {  // x[i] == '&'
+    size_t semi = x.find(';', i);
+    if (semi == std::string::npos || semi >= end) return false;
+    std::string e = x.substr(i + 1, semi - i - 1);
+    if (e == "lt" || e == "gt" || e == "amp" || e == "quot" || e == "apos") return true;
+    if (e.size() >= 2 && e[0] == '#') return e.find_first_not_of("0123456789xXabcdefABCDEF", 1) == std::string::npos;
+    return false;
+  };
+  std::vector<std::string> open;
+  size_t i = 0;
+  while (i < x.size()) {
+    if (x[i] != '<') {
+      size_t lt = x.find('<', i);
+      if (lt == std::string::npos) lt = x.size();
+      for (size_t k = i; k < lt; ++k) {
+        if (x[k] == '&' && !entity_ok(k, lt)) return "bad '&' (write &amp;)";
+        if (open.empty() && !std::isspace((unsigned char)x[k])) return "text outside any element";
+      }
+      i = lt;
+      continue;
+    }
+    if (x.compare(i, 4, "<!--") == 0) {
+      size_t e = x.find("-->", i + 4);
+      if (e == std::string::npos) return "unterminated comment";
+      i = e + 3;
+      continue;
+    }
+    if (x.compare(i, 9, "<![CDATA[") == 0) {
+      if (open.empty()) return "CDATA outside any element";
+      size_t e = x.find("]]>", i + 9);
+      if (e == std::string::npos) return "unterminated CDATA section";
+      i = e + 3;
+      continue;
+    }
+    if (x.compare(i, 2, "<?") == 0 || x.compare(i, 2, "<!") == 0)
+      return "no declarations here: give the children of <Domain>, e.g. <Internal>...</Internal>";
+    const bool closing = x.compare(i, 2, "</") == 0;
+    size_t j = i + (closing ? 2 : 1), k = j;
+    while (k < x.size() && !std::isspace((unsigned char)x[k]) && x[k] != '>' && x[k] != '/') ++k;
+    const std::string nm = x.substr(j, k - j);
+    if (!name_ok(nm)) return "bad element name '" + nm + "'";
+    if (closing) {
+      while (k < x.size() && std::isspace((unsigned char)x[k])) ++k;
+      if (k >= x.size() || x[k] != '>') return "unterminated </" + nm + ">";
+      if (open.empty()) return "</" + nm + "> closes nothing";
+      if (open.back() != nm) return "</" + nm + "> closes <" + open.back() + ">";
+      open.pop_back();
+      i = k + 1;
+      continue;
+    }
+    if (open.empty() && (nm == "CycloneDDS" || nm == "Domain"))
+      return "give the children of <Domain> (e.g. <Internal>...</Internal>), not <" + nm + ">";
+    // attributes
+    bool self_close = false;
+    for (;;) {
+      while (k < x.size() && std::isspace((unsigned char)x[k])) ++k;
+      if (k >= x.size()) return "unterminated <" + nm + ">";
+      if (x[k] == '>') break;
+      if (x[k] == '/') {
+        if (k + 1 < x.size() && x[k + 1] == '>') {
+          self_close = true;
+          ++k;
+          break;
+        }
+        return "bad '/' in <" + nm + ">";
+      }
+      size_t a = k;
+      while (k < x.size() && x[k] != '=' && x[k] != '>' && !std::isspace((unsigned char)x[k])) ++k;
+      const std::string an = x.substr(a, k - a);
+      if (!name_ok(an)) return "bad attribute name '" + an + "' in <" + nm + ">";
+      while (k < x.size() && std::isspace((unsigned char)x[k])) ++k;
+      if (k >= x.size() || x[k] != '=') return "attribute '" + an + "' of <" + nm + "> has no value";
+      ++k;
+      while (k < x.size() && std::isspace((unsigned char)x[k])) ++k;
+      if (k >= x.size() || (x[k] != '"' && x[k] != '\'')) return "attribute '" + an + "' of <" + nm + "> is not quoted";
+      size_t q = x.find(x[k], k + 1);
+      if (q == std::string::npos) return "unterminated value of attribute '" + an + "' of <" + nm + ">";
+      if (x.find('<', k + 1) < q) return "'<' in attribute '" + an + "' of <" + nm + ">";
+      for (size_t m = k + 1; m < q; ++m)
+        if (x[m] == '&' && !entity_ok(m, q)) return "bad '&' in attribute '" + an + "' (write &amp;)";
+      k = q + 1;
+    }
+    if (!self_close) open.push_back(nm);
+    i = k + 1;
+  }
+  if (!open.empty()) return "<" + open.back() + "> is not closed";
+  return "";
+}
+
+bool host_word_ok(const std::string& s) {
+  if (s.empty() || s[0] == '-') return false;
+  for (char c : s)
+    if (!(std::isalnum((unsigned char)c) || c == '_' || c == '-' || c == '.' || c == '@' || c == ':')) return false;
+  return true;
+}
+
+// testbed.hosts / world_host / agent_hosts (docs/testbed.md, "Hosts").
+void parse_hosts(const Ctx& ctx, const YAML::Node& n, TestbedConfig& t) {
+  if (!n) return;
+  if (auto hs = n["hosts"]) {
+    if (!hs.IsSequence()) ctx.fail("testbed.hosts", "must be a list of {name, launcher, interface, address}");
+    for (size_t i = 0; i < hs.size(); ++i) {
+      const std::string p = "testbed.hosts[" + std::to_string(i) + "]";
+      auto h = hs[i];
+      ctx.only_keys(h, p, {"name", "launcher", "interface", "address", "bin_dir"});
+      TestbedConfig::Host host;
+      host.name = ctx.require<std::string>(h, p, "name");
+      if (!host_word_ok(host.name) || host.name.find_first_of("@:") != std::string::npos)
+        ctx.fail(p + ".name", "must be letters, digits, '_', '-', '.' (got '" + host.name + "')");
+      for (auto& o : t.hosts)
+        if (o.name == host.name) ctx.fail(p + ".name", "duplicate host name '" + host.name + "'");
+      host.launcher = ctx.get<std::string>(h, p, "launcher", host.launcher);
+      {
+        const auto sp = host.launcher.find(' ');
+        const std::string kind = host.launcher.substr(0, sp);
+        const std::string arg = sp == std::string::npos ? "" : host.launcher.substr(sp + 1);
+        if (kind == "local") {
+          if (!arg.empty()) ctx.fail(p + ".launcher", "'local' takes no argument (got '" + host.launcher + "')");
+        } else if (kind == "ssh" || kind == "netns") {
+          if (!host_word_ok(arg) || (kind == "netns" && arg.find_first_of("@:") != std::string::npos))
+            ctx.fail(p + ".launcher", "'" + kind + "' needs one " + (kind == "ssh" ? "[user@]host" : "namespace name") +
+                                          " of letters, digits, '_', '-', '.' (got '" + host.launcher + "')");
+        } else {
+          ctx.fail(p + ".launcher", "must be 'local', 'ssh HOST' or 'netns NAME' (got '" + host.launcher + "')");
+        }
+      }
+      host.interface = ctx.require<std::string>(h, p, "interface");
+      if (!host_word_ok(host.interface)) ctx.fail(p + ".interface", "bad interface '" + host.interface + "'");
+      host.address = ctx.require<std::string>(h, p, "address");
+      {
+        unsigned char b[16];
+        if (inet_pton(AF_INET, host.address.c_str(), b) == 1) {
+          if (b[0] == 127) ctx.fail(p + ".address", "a loopback address (" + host.address + ") cannot reach other hosts");
+          if (b[0] >= 224) ctx.fail(p + ".address", "must be a unicast address (got " + host.address + ")");
+        } else if (inet_pton(AF_INET6, host.address.c_str(), b) == 1) {
+          if (host.address == "::1") ctx.fail(p + ".address", "a loopback address (::1) cannot reach other hosts");
+          if (b[0] == 0xff) ctx.fail(p + ".address", "must be a unicast address (got " + host.address + ")");
+        } else {
+          ctx.fail(p + ".address", "must be an IPv4 or IPv6 address (got '" + host.address + "')");
+        }
+      }
+      host.bin_dir = ctx.get<std::string>(h, p, "bin_dir", "");
+      if (!host.bin_dir.empty() && (host.bin_dir[0] != '/' || host.bin_dir.find_first_of("'\n") != std::string::npos))
+        ctx.fail(p + ".bin_dir", "must be an absolute path without quotes (got '" + host.bin_dir + "')");
+      t.hosts.push_back(host);
+    }
+  }
+  auto known = [&](const std::string& nm) -> const TestbedConfig::Host* {
+    for (auto& h : t.hosts)
+      if (h.name == nm) return &h;
+    return nullptr;
+  };
+  t.world_host = ctx.get<std::string>(n, "testbed", "world_host", "");
+  if (auto a = n["agent_hosts"]) {
+    if (!a.IsSequence() || a.size() == 0) ctx.fail("testbed.agent_hosts", "must be a non-empty list of host names");
+    for (size_t i = 0; i < a.size(); ++i) t.agent_hosts.push_back(ctx.as<std::string>(a[i], "testbed.agent_hosts"));
+  }
+  if (t.hosts.empty()) {
+    if (!t.world_host.empty()) ctx.fail("testbed.world_host", "needs testbed.hosts");
+    if (!t.agent_hosts.empty()) ctx.fail("testbed.agent_hosts", "needs testbed.hosts");
+    return;
+  }
+  if (t.world_host.empty()) ctx.fail("testbed.world_host", "is required with testbed.hosts");
+  const auto* w = known(t.world_host);
+  if (!w) ctx.fail("testbed.world_host", "unknown host '" + t.world_host + "'");
+  if (t.agent_hosts.empty()) ctx.fail("testbed.agent_hosts", "is required with testbed.hosts");
+  for (auto& a : t.agent_hosts)
+    if (!known(a)) ctx.fail("testbed.agent_hosts", "unknown host '" + a + "'");
+  if (w->launcher.rfind("ssh ", 0) == 0 && t.reuse_processes)
+    ctx.fail("testbed.world_host", "a world on an ssh host needs testbed.reuse_processes: false (the session's control "
+                                   "socket is local)");
+}
+
+}  // namespace
 
 RunConfig parse_run_config(const YAML::Node& root, const std::string& file, const std::string& base_dir) {
   Ctx ctx(file);
@@ -165,7 +355,7 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     auto n = root["testbed"];
     const std::string p = "testbed";
     ctx.only_keys(n, p, {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "domain_base",
-                        "reuse_processes"});
+                        "reuse_processes", "cyclonedds_xml", "hosts", "world_host", "agent_hosts"});
     auto& t = c.testbed;
     t.transport = ctx.get<std::string>(n, p, "transport", t.transport);
     if (t.transport != "dds" && t.transport != "inproc")
@@ -182,6 +372,9 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     t.domain_base = ctx.get<int>(n, p, "domain_base", t.domain_base);
     ctx.check_range(t.domain_base, 0, 132, "testbed.domain_base");
     t.reuse_processes = ctx.get<bool>(n, p, "reuse_processes", t.reuse_processes);
+    t.cyclonedds_xml = ctx.get<std::string>(n, p, "cyclonedds_xml", t.cyclonedds_xml);
+    if (std::string why = xml_fragment_problem(t.cyclonedds_xml); !why.empty()) ctx.fail("testbed.cyclonedds_xml", why);
+    parse_hosts(ctx, n, t);
   }
   // output
   if (auto n = root["output"]) {
@@ -291,6 +484,20 @@ std::string dump_run_config(const RunConfig& c) {
   o << YAML::Key << "realtime_scale" << YAML::Value << num(c.testbed.realtime_scale);
   o << YAML::Key << "domain_base" << YAML::Value << c.testbed.domain_base;
   o << YAML::Key << "reuse_processes" << YAML::Value << c.testbed.reuse_processes;
+  o << YAML::Key << "cyclonedds_xml" << YAML::Value << YAML::DoubleQuoted << c.testbed.cyclonedds_xml;
+  if (!c.testbed.hosts.empty()) {
+    o << YAML::Key << "hosts" << YAML::Value << YAML::BeginSeq;
+    for (auto& h : c.testbed.hosts) {
+      o << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << h.name << YAML::Key << "launcher"
+        << YAML::Value << h.launcher << YAML::Key << "interface" << YAML::Value << h.interface << YAML::Key << "address"
+        << YAML::Value << h.address;
+      if (!h.bin_dir.empty()) o << YAML::Key << "bin_dir" << YAML::Value << h.bin_dir;
+      o << YAML::EndMap;
+    }
+    o << YAML::EndSeq;
+    o << YAML::Key << "world_host" << YAML::Value << c.testbed.world_host;
+    o << YAML::Key << "agent_hosts" << YAML::Value << YAML::Flow << c.testbed.agent_hosts;
+  }
   o << YAML::EndMap;
   o << YAML::Key << "output" << YAML::Value << YAML::BeginMap;
   o << YAML::Key << "dir" << YAML::Value << c.output_dir;

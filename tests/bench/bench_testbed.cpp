@@ -3,7 +3,10 @@
 //   the round trip of one virtual-time event (wake -> step report, as the world measures it) next to a
 //   raw DDS ping-pong (same QoS, same loopback XML, same CPU placement) measured in this program; peak
 //   RSS per process (wait4 ru_maxrss).
-//   mrtb-bench-testbed [--runs R] [--allocator NAME] [--pin auto|off|CPU]
+//   Transport loss: the same R-trial run (4 robots, the allocator, one session) with Cyclone's own
+//   packet loss (Internal/Test/XmitLossiness, via testbed.cyclonedds_xml) at 0, 10 % and 30 %: wall
+//   time, its ratio to no loss, retransmissions, and whether every outcome equals the in-process one.
+//   mrtb-bench-testbed [--runs R] [--allocator NAME] [--pin auto|off|CPU] [--loss-only 1] [--xml FRAGMENT]
 #include <fcntl.h>
 #include <sched.h>
 #include <signal.h>
@@ -24,6 +27,7 @@
 #include <vector>
 
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
 
@@ -158,14 +162,54 @@ std::vector<double> ping_pong(int cpu, int iters) {
 
 }  // namespace
 
+// R trials of one config through one runner (a session) with `permille` transport loss; prints a row.
+double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std::string& alloc, int runs, int permille,
+                const std::string& extra_xml, double base_ms) {
+  const std::string cfgp = (base / ("loss" + std::to_string(permille) + ".yaml")).string();
+  std::ofstream(cfgp) << "mission: {grid_size: 19, robots: 4, scenario_file: " << MRTB_SHARED_DIR
+                      << "/data/known_visit_10target_300.csv, num_trials: " << runs << "}\n"
+                      << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
+                      << "channel: {model: bernoulli, p: 0.25}\n";
+  RunConfig cfg = load_run_config(cfgp);
+  cfg.testbed.cyclonedds_xml = extra_xml;
+  if (permille > 0)
+    cfg.testbed.cyclonedds_xml += "<Internal><Test><XmitLossiness>" + std::to_string(permille) + "</XmitLossiness></Test></Internal>";
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(o);
+  long rexmit = 0;
+  int equal = 0, ok = 0;
+  std::vector<double> mission;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int r = 0; r < runs && r < int(scs.size()); ++r) {
+    TrialSpec spec = make_trial_spec(cfg, scs[size_t(r)]);
+    TrialOutcome out = runner.run(cfg, spec, (base / ("l" + std::to_string(permille)) / std::to_string(r)).string());
+    if (out.status == TrialStatus::Error) {
+      std::printf("  run %d failed: %s\n", r, out.error.c_str());
+      continue;
+    }
+    ++ok;
+    mission.push_back(runner.last_stats().mission_ms);
+    for (auto& p : runner.last_stats().procs) rexmit += std::max(0L, p.rexmit_bytes);
+    equal += dds::outcomes_equal(run_trial_inproc(spec), out, nullptr) ? 1 : 0;
+  }
+  runner.end_session();
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("%-9.1f %10.0f %8.2f %12.1f %10ld %8d/%d\n", permille / 10.0, ms, base_ms > 0 ? ms / base_ms : 1.0,
+              median(mission), rexmit, equal, ok);
+  return ms;
+}
+
 int main(int argc, char** argv) {
   int runs = 10;
-  std::string alloc = "acbba", pin = "";
+  bool loss_only = false;
+  std::string alloc = "acbba", pin = "", extra_xml;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i];
     if (k == "--runs") runs = std::atoi(argv[i + 1]);
     else if (k == "--allocator") alloc = argv[i + 1];
     else if (k == "--pin") pin = argv[i + 1];
+    else if (k == "--loss-only") loss_only = std::atoi(argv[i + 1]) != 0;
+    else if (k == "--xml") extra_xml = argv[i + 1];
   }
   const fs::path base = fs::temp_directory_path() / ("mrtb-bench-testbed-" + std::to_string(::getpid()));
   fs::create_directories(base);
@@ -173,6 +217,18 @@ int main(int argc, char** argv) {
   o.bin_dir = MRTB_BIN_DIR;
   o.pin = pin;
   int cpu = -1;
+  {
+    std::printf("transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
+                "one session, each outcome checked against in-process):\n", runs, alloc.c_str());
+    std::printf("%-9s %10s %8s %12s %10s %10s\n", "loss_%", "wall_ms", "x_no_loss", "mission_ms", "rexmit_B", "equal");
+    const double b0 = loss_row(base, o, alloc, runs, 0, extra_xml, 0);
+    for (int pm : {100, 300}) loss_row(base, o, alloc, runs, pm, extra_xml, b0);
+    std::printf("\n");
+    if (loss_only) {
+      fs::remove_all(base);
+      return 0;
+    }
+  }
   std::printf("mrtb-bench-testbed: %d runs per size, allocator %s, bernoulli 0.25, trial 0..%d of the study file\n", runs,
               alloc.c_str(), runs - 1);
   std::printf("%-7s %9s %10s %9s %10s %12s %8s %12s %10s %10s %10s %10s\n", "robots", "spawn_ms", "discov_ms", "mission",

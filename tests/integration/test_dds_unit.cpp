@@ -2,11 +2,14 @@
 // <-> IDL conversion.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <random>
 
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/cyclone_xml.hpp"
+#include "mrtb/dds/launcher.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/orchestrator/config.hpp"
@@ -205,4 +208,108 @@ TEST(CycloneXml, LoopbackOnly) {
   EXPECT_NE(x.find("<Peer address=\"127.0.0.1\" />"), std::string::npos);
   EXPECT_NE(x.find("<Tag>mrtb-abc</Tag>"), std::string::npos);
   EXPECT_NE(x.find("name=\"lo\""), std::string::npos);
+}
+
+TEST(CycloneXml, ExtraSettingsFollowAsASecondDomainElement) {
+  dds::CycloneXmlOptions o;
+  o.domain_id = 5;
+  o.tag = "t";
+  o.extra_xml = "<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>";
+  const std::string x = dds::cyclone_xml(o);
+  const auto first = x.find("<Domain id=\"5\">"), second = x.find("<Domain id=\"5\">", first + 1);
+  ASSERT_NE(second, std::string::npos) << x;
+  EXPECT_GT(x.find("<XmitLossiness>100</XmitLossiness>"), second);
+  EXPECT_GT(second, x.find("</Domain>"));  // after the generated settings: Cyclone lets the later one win
+  EXPECT_EQ(dds::cyclone_xml(5, "t", 8), [] {
+    dds::CycloneXmlOptions p;
+    p.domain_id = 5;
+    p.tag = "t";
+    return dds::cyclone_xml(p);
+  }());
+}
+
+TEST(Launcher, ParsesTheThreeKinds) {
+  EXPECT_EQ(dds::Launcher::parse("local").kind, dds::Launcher::Kind::Local);
+  auto n = dds::Launcher::parse("netns mrtb-a");
+  EXPECT_EQ(n.kind, dds::Launcher::Kind::Netns);
+  EXPECT_EQ(n.target, "mrtb-a");
+  auto s = dds::Launcher::parse("ssh robot@lab-1");
+  EXPECT_EQ(s.kind, dds::Launcher::Kind::Ssh);
+  EXPECT_EQ(s.target, "robot@lab-1");
+  EXPECT_THROW(dds::Launcher::parse("ssh"), std::invalid_argument);
+  EXPECT_THROW(dds::Launcher::parse("local x"), std::invalid_argument);
+  EXPECT_THROW(dds::Launcher::parse("rsh h"), std::invalid_argument);
+}
+
+TEST(Launcher, CommandLines) {
+  EXPECT_EQ(dds::shell_quote("a b"), "'a b'");
+  EXPECT_EQ(dds::shell_quote("it's"), "'it'\\''s'");
+  EXPECT_EQ(dds::netns_argv("/usr/sbin/ip", "ns1", "/b/mrtb-agent", {"--robot", "2"}),
+            (std::vector<std::string>{"/usr/sbin/ip", "netns", "exec", "ns1", "/b/mrtb-agent", "--robot", "2"}));
+  const std::string run = dds::ssh_run_command({"CYCLONEDDS_URI=file:///r/x.xml", "MRTB_RUN_ID=ab"}, "/opt/b/mrtb-agent",
+                                               {"--log", "/r/agent 00.log"}, "/r/.h-1.pgid");
+  EXPECT_EQ(run,
+            "exec setsid sh -c 'echo $$ > '\\''/r/.h-1.pgid'\\'' && exec env '\\''CYCLONEDDS_URI=file:///r/x.xml'\\'' "
+            "'\\''MRTB_RUN_ID=ab'\\'' '\\''/opt/b/mrtb-agent'\\'' '\\''--log'\\'' '\\''/r/agent 00.log'\\'''");
+  auto argv = dds::ssh_argv("robot@h", run);
+  ASSERT_GE(argv.size(), 4u);
+  EXPECT_EQ(argv[0], "ssh");
+  EXPECT_NE(std::find(argv.begin(), argv.end(), "BatchMode=yes"), argv.end());
+  EXPECT_EQ(argv[argv.size() - 3], "robot@h");
+  EXPECT_EQ(argv[argv.size() - 2], "--");
+  EXPECT_EQ(argv.back(), run);
+  EXPECT_EQ(dds::ssh_signal_command("/r/.h-1.pgid", 15),
+            "test -r '/r/.h-1.pgid' && kill -15 -- -\"$(cat '/r/.h-1.pgid')\" 2>/dev/null; true");
+  EXPECT_EQ(dds::ssh_check_command("/opt/b", "/r/t"),
+            "'/opt/b/mrtb-world' --version && '/opt/b/mrtb-agent' --version && test -r '/r/t/config.yaml' && echo work-dir-ok");
+}
+
+// Per host: its own interface, every used host's address as a unicast peer, no loopback, no multicast;
+// the processes' commands go through their host's launcher and point at that host's file.
+TEST(Launcher, PlacementPerHost) {
+  TestbedConfig tb;
+  tb.hosts = {{"w", "netns ns-w", "veth-w", "10.213.0.1", ""},
+              {"a", "ssh robot@a", "eth0", "10.213.0.2", "/opt/b"},
+              {"unused", "local", "eth9", "10.213.0.9", ""}};
+  tb.world_host = "w";
+  tb.agent_hosts = {"w", "a"};
+  tb.cyclonedds_xml = "<Internal><NackDelay>1ms</NackDelay></Internal>";
+  dds::Placement pl(tb, 3, 17, "mrtb-x", "/local/bin");
+  EXPECT_EQ(pl.host_of(0), "w");
+  EXPECT_EQ(pl.host_of(1), "w");
+  EXPECT_EQ(pl.host_of(2), "a");
+  EXPECT_EQ(pl.host_of(3), "w");
+  const std::string xw = pl.xml_for_host("w"), xa = pl.xml_for_host("a");
+  EXPECT_NE(xw.find("<NetworkInterface name=\"veth-w\" />"), std::string::npos) << xw;
+  EXPECT_NE(xa.find("<NetworkInterface name=\"eth0\" />"), std::string::npos);
+  for (const auto& x : {xw, xa}) {
+    EXPECT_NE(x.find("<Peers><Peer address=\"10.213.0.1\" /><Peer address=\"10.213.0.2\" /></Peers>"), std::string::npos) << x;
+    EXPECT_EQ(x.find("127.0.0.1"), std::string::npos);
+    EXPECT_EQ(x.find("\"lo\""), std::string::npos);
+    EXPECT_EQ(x.find("10.213.0.9"), std::string::npos);
+    EXPECT_NE(x.find("<AllowMulticast>false</AllowMulticast>"), std::string::npos);
+    EXPECT_NE(x.find("<Tag>mrtb-x</Tag>"), std::string::npos);
+    EXPECT_NE(x.find("<NackDelay>1ms</NackDelay>"), std::string::npos);
+  }
+  const std::vector<std::string> env{"PATH=/usr/bin", "CYCLONEDDS_URI=file:///r/cyclonedds.xml", "MRTB_RUN_ID=ab"};
+  auto w = pl.command(0, "mrtb-world", {"--x"}, env, "/r", 1);
+  EXPECT_EQ(fs::path(w.exe).filename(), "ip");
+  EXPECT_EQ(w.args, (std::vector<std::string>{"netns", "exec", "ns-w", "/local/bin/mrtb-world", "--x"}));
+  EXPECT_EQ(w.cpu, 1);
+  EXPECT_NE(std::find(w.env.begin(), w.env.end(), "CYCLONEDDS_URI=file:///r/cyclonedds-w.xml"), w.env.end());
+  EXPECT_TRUE(w.ssh_target.empty());
+  auto a = pl.command(2, "mrtb-agent", {"--robot", "1"}, env, "/r", 1);
+  EXPECT_EQ(fs::path(a.exe).filename(), "ssh");
+  EXPECT_EQ(a.cpu, -1);
+  EXPECT_EQ(a.ssh_target, "robot@a");
+  EXPECT_EQ(a.remote_pidfile, "/r/.a-2.pgid");
+  EXPECT_EQ(a.args.back(), dds::ssh_run_command({"CYCLONEDDS_URI=file:///r/cyclonedds-a.xml", "MRTB_RUN_ID=ab"},
+                                                "/opt/b/mrtb-agent", {"--robot", "1"}, "/r/.a-2.pgid"));
+  // without hosts: local, loopback, the single cyclonedds.xml
+  dds::Placement one(TestbedConfig{}, 2, 3, "t", "/local/bin");
+  auto l = one.command(1, "mrtb-agent", {"--robot", "0"}, env, "/r", -1);
+  EXPECT_EQ(l.exe, "/local/bin/mrtb-agent");
+  EXPECT_EQ(l.args, (std::vector<std::string>{"--robot", "0"}));
+  EXPECT_EQ(l.env, env);
+  EXPECT_EQ(one.xml_for_host(""), dds::cyclone_xml(3, "t", 5));
 }

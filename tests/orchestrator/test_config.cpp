@@ -172,3 +172,71 @@ TEST(RunFolder, StagingFolderOfAKilledRunIsRemovedByTheNextRun) {
   EXPECT_TRUE(fs::exists(live));  // another live run's staging folder is left alone
   EXPECT_TRUE(fs::exists(fs::path(out) / "system_performance.csv"));
 }
+
+// testbed.cyclonedds_xml: a fragment of <Domain> children, checked for well-formedness at load time.
+TEST(Config, CycloneXmlFragmentIsCheckedAndDumped) {
+  TempDir d;
+  auto c = load_run_config(d.write(
+      "c.yaml", kBase + "testbed:\n  cyclonedds_xml: '<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>'\n"));
+  EXPECT_EQ(c.testbed.cyclonedds_xml, "<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>");
+  auto c2 = load_run_config(d.write("again.yaml", dump_run_config(c)));
+  EXPECT_EQ(c2.testbed.cyclonedds_xml, c.testbed.cyclonedds_xml);
+  EXPECT_EQ(dump_run_config(c2), dump_run_config(c));
+  // comments, attributes, self-closing elements, entities are fine
+  EXPECT_EQ(error_of(d, kBase + "testbed:\n  cyclonedds_xml: |\n    <!-- x -->\n    <Internal><HeartbeatInterval min=\"1ms\">2ms</HeartbeatInterval></Internal>\n    <General><Interfaces><NetworkInterface name='lo' /></Interfaces></General>\n"),
+            "");
+  struct Bad {
+    std::string xml, why;
+  };
+  for (const Bad& b : std::vector<Bad>{
+           {"<Internal><NackDelay>1ms</Internal>", "</Internal> closes <NackDelay>"},
+           {"<Internal>", "<Internal> is not closed"},
+           {"</Internal>", "</Internal> closes nothing"},
+           {"<Internal><HeartbeatInterval min=1ms>2ms</HeartbeatInterval></Internal>", "attribute 'min' of <HeartbeatInterval> is not quoted"},
+           {"<Internal>a & b</Internal>", "bad '&'"},
+           {"hello", "text outside any element"},
+           {"<?xml version=\"1.0\"?><Internal/>", "no declarations here"},
+           {"<Domain id=\"1\"><Internal/></Domain>", "give the children of <Domain>"},
+           {"<1bad/>", "bad element name '1bad'"},
+       }) {
+    const auto e = error_of(d, kBase + "testbed:\n  cyclonedds_xml: '" + b.xml + "'\n");
+    EXPECT_NE(e.find("c.yaml: key 'testbed.cyclonedds_xml': " + b.why), std::string::npos) << b.xml << " -> " << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << "one line: " << e;
+  }
+}
+
+TEST(Config, HostsPlaceTheProcessesAndAreCheckedStrictly) {
+  TempDir d;
+  const std::string hosts = "testbed:\n  hosts:\n"
+                            "    - {name: w, launcher: netns mrtb-w, interface: veth-w, address: 10.213.0.1}\n"
+                            "    - {name: a, launcher: ssh robot@lab-a, interface: eth0, address: 10.213.0.2, bin_dir: /opt/mrtb/bin}\n"
+                            "    - {name: l, launcher: local, interface: eth1, address: 10.213.0.3}\n"
+                            "  world_host: w\n  agent_hosts: [a, l]\n";
+  auto c = load_run_config(d.write("c.yaml", kBase + hosts));
+  ASSERT_EQ(c.testbed.hosts.size(), 3u);
+  EXPECT_EQ(c.testbed.hosts[1].launcher, "ssh robot@lab-a");
+  EXPECT_EQ(c.testbed.hosts[1].bin_dir, "/opt/mrtb/bin");
+  EXPECT_EQ(c.testbed.world_host, "w");
+  EXPECT_EQ(c.testbed.agent_hosts, (std::vector<std::string>{"a", "l"}));
+  auto c2 = load_run_config(d.write("again.yaml", dump_run_config(c)));
+  EXPECT_EQ(dump_run_config(c2), dump_run_config(c));
+  EXPECT_EQ(c2.testbed.hosts[2].address, "10.213.0.3");
+  auto bad = [&](const std::string& from, const std::string& to) {
+    std::string y = kBase + hosts;
+    y.replace(y.find(from), from.size(), to);
+    return error_of(d, y);
+  };
+  EXPECT_NE(bad("netns mrtb-w", "telnet x").find("key 'testbed.hosts[0].launcher': must be 'local', 'ssh HOST' or 'netns NAME'"), std::string::npos);
+  EXPECT_NE(bad("netns mrtb-w", "netns a;rm").find("key 'testbed.hosts[0].launcher': 'netns' needs one namespace name"), std::string::npos);
+  EXPECT_NE(bad("ssh robot@lab-a", "ssh -oProxyCommand=x").find("key 'testbed.hosts[1].launcher'"), std::string::npos);
+  EXPECT_NE(bad("10.213.0.1", "127.0.0.1").find("key 'testbed.hosts[0].address': a loopback address"), std::string::npos);
+  EXPECT_NE(bad("10.213.0.1", "239.1.2.3").find("key 'testbed.hosts[0].address': must be a unicast address"), std::string::npos);
+  EXPECT_NE(bad("10.213.0.1", "my-host").find("key 'testbed.hosts[0].address': must be an IPv4 or IPv6 address"), std::string::npos);
+  EXPECT_NE(bad("name: l,", "name: w,").find("key 'testbed.hosts[2].name': duplicate host name 'w'"), std::string::npos);
+  EXPECT_NE(bad("world_host: w", "world_host: x").find("key 'testbed.world_host': unknown host 'x'"), std::string::npos);
+  EXPECT_NE(bad("[a, l]", "[a, q]").find("key 'testbed.agent_hosts': unknown host 'q'"), std::string::npos);
+  EXPECT_NE(bad("world_host: w", "world_host: a").find("key 'testbed.world_host': a world on an ssh host needs testbed.reuse_processes: false"), std::string::npos);
+  EXPECT_EQ(bad("world_host: w", "reuse_processes: false\n  world_host: a"), "");
+  EXPECT_NE(bad(", address: 10.213.0.3", "").find("key 'testbed.hosts[2].address': is required"), std::string::npos);
+  EXPECT_NE(error_of(d, kBase + "testbed:\n  world_host: w\n").find("key 'testbed.world_host': needs testbed.hosts"), std::string::npos);
+}

@@ -6,6 +6,7 @@
 //   mrtb-agent --config C --trial T --robot R --run-id HEX --domain D --log FILE
 //              [--sample-timeout S] [--idle-timeout S] [--crash-at-event N] [--hang-at-event N]
 // (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
+#include <filesystem>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 #include <fcntl.h>
@@ -23,6 +24,7 @@
 #include "mrtb/agents/shell.hpp"
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/trial_files.hpp"
+#include "mrtb/sim/tables.hpp"
 
 using namespace mrtb;
 using namespace mrtb::dds;
@@ -70,6 +72,8 @@ class Agent final : public ShellHost {
     dds_delete_qos(sq);
     r_cmd_ = check(dds_create_reader(sub, t_cmd_, cq, nullptr), "cmd reader");
     w_rep_ = check(dds_create_writer(pp_, t_rep_, cq, nullptr), "report writer");
+    rexmit_.add_writer(w_data_);
+    rexmit_.add_writer(w_rep_);
     dds_delete_qos(cq);
     // Idle, the agent waits on commands only (data samples pile up in the keep-all reader and are taken
     // at the next wake); waiting for an announced sample, it waits on the data reader.
@@ -106,6 +110,11 @@ class Agent final : public ShellHost {
     session_cfg_ = cfg;
     log_name_ = std::move(log_name);
     idle_timeout_ns_ = kForever;
+  }
+  // Where the per-trial transport statistics go without a session (the trial's work dir).
+  void set_stats_dir(std::string dir, std::string log_name) {
+    stats_dir_ = std::move(dir);
+    log_name_ = std::move(log_name);
   }
   ~Agent() override {
     if (pp_ > 0) dds_delete(pp_);
@@ -167,6 +176,7 @@ class Agent final : public ShellHost {
             break;
           }
           redirect_output(c.text + "/" + log_name_ + ".log");
+          stats_dir_ = c.text;
           begin_trial(trial_spec_from(*session_cfg_, c.text + "/trial.yaml"), c.run_id);
           crash_at = long(c.event);
           hang_at = long(c.value);
@@ -176,6 +186,7 @@ class Agent final : public ShellHost {
         }
         case mrtb_dds_CMD_STOP:
           report(mrtb_dds_REP_COUNTERS, c.event);
+          if (!stats_dir_.empty()) write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml());
           log_->info("stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials",
                      held_.size(), discarded_, foreign_, malformed_, stale_);
           log_->flush();
@@ -384,6 +395,8 @@ class Agent final : public ShellHost {
   int64_t idle_timeout_ns_;
   const RunConfig* session_cfg_ = nullptr;
   std::string log_name_;
+  std::string stats_dir_;
+  RexmitStats rexmit_;
   int64_t t_start_ = 0, t_participant_ = 0, t_matched_ = 0;
   dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0, w_rep_ = 0;
   dds_entity_t ws_cmd_ = 0, ws_data_ = 0, rc_data_ = 0, rc_cmd_ = 0;
@@ -403,6 +416,7 @@ class Agent final : public ShellHost {
 
 int main(int argc, char** argv) {
   CLI::App app{"mrtb-agent: one robot of a DDS testbed run (started by mrtb run)"};
+  app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s;
   int robot = -1, domain = 0;
   double sample_timeout = 10, idle_timeout = 300, match_timeout = 20;
@@ -447,6 +461,7 @@ int main(int argc, char** argv) {
                 spec.robots, spec.allocator.name);
       agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
       agent->begin_trial(spec, run_id);
+      agent->set_stats_dir(std::filesystem::path(log_path).parent_path().string(), agent_process_name(robot));
     }
     log->debug("participant and endpoints created");
     agent->wait_matched(match_timeout);

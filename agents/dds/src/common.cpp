@@ -1,5 +1,8 @@
 #include "mrtb/dds/common.hpp"
 
+#include "mrtb/orchestrator/runner.hpp"
+
+#include <dds/ddsc/dds_statistics.h>
 #include <fcntl.h>
 #include <time.h>
 #include <unistd.h>
@@ -340,34 +343,30 @@ ShellCounters from_idl(const mrtb_dds_CountersT& o) {
   return c;
 }
 
-std::string cyclone_xml(int domain_id, const std::string& tag, int max_participants) {
-  char b[2048];
-  std::snprintf(b, sizeof b,
-                "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n"
-                "<CycloneDDS xmlns=\"https://cdds.io/config\">\n"
-                "  <Domain id=\"%d\">\n"
-                "    <General>\n"
-                "      <Interfaces><NetworkInterface name=\"lo\" /></Interfaces>\n"
-                "      <AllowMulticast>false</AllowMulticast>\n"
-                "    </General>\n"
-                "    <Discovery>\n"
-                "      <ParticipantIndex>auto</ParticipantIndex>\n"
-                "      <MaxAutoParticipantIndex>%d</MaxAutoParticipantIndex>\n"
-                "      <Peers><Peer address=\"127.0.0.1\" /></Peers>\n"
-                "      <Tag>%s</Tag>\n"
-                "      <LeaseDuration>2s</LeaseDuration>\n"
-                "    </Discovery>\n"
-                "    <Internal>\n"
-                "      <HeartbeatInterval min=\"1ms\" minsched=\"5ms\" max=\"1s\">10ms</HeartbeatInterval>\n"
-                "      <NackDelay>0ms</NackDelay>\n"
-                "      <PreEmptiveAckDelay>3ms</PreEmptiveAckDelay>\n"
-                "    </Internal>\n"
-                "    <Tracing><Verbosity>none</Verbosity></Tracing>\n"
-                "  </Domain>\n"
-                "</CycloneDDS>\n",
-                domain_id, max_participants, tag.c_str());
-  return b;
+std::string RexmitStats::take_yaml() {
+  uint64_t bytes = 0, time_ns = 0;
+  for (dds_entity_t w : writers_) {
+    dds_statistics* st = dds_create_statistics(w);
+    if (!st) continue;
+    auto val = [&](const char* k) -> uint64_t {
+      const dds_stat_keyvalue* kv = dds_lookup_statistic(st, k);
+      if (!kv) return 0;
+      if (kv->kind == DDS_STAT_KIND_UINT32) return kv->u.u32;
+      return kv->kind == DDS_STAT_KIND_UINT64 ? kv->u.u64 : kv->u.lengthtime;
+    };
+    bytes += val("rexmit_bytes");
+    time_ns += val("time_rexmit");
+    dds_delete_statistics(st);
+  }
+  char ms[32];
+  std::snprintf(ms, sizeof ms, "%.3f", double(time_ns - time_ns_) / 1e6);
+  std::string y = "rexmit_bytes: " + std::to_string(bytes - bytes_) + "\nrexmit_ms: " + ms + "\n";
+  bytes_ = bytes;
+  time_ns_ = time_ns;
+  return y;
 }
+
+std::string testbed_version_line() { return "mrtb " + mrtb_version() + " (" + mrtb_git_commit() + ")"; }
 
 void redirect_output(const std::string& path) {
   std::fflush(nullptr);

@@ -28,6 +28,7 @@
 #include <thread>
 
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/launcher.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/sim/tables.hpp"
@@ -205,6 +206,16 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
   return c;
 }
 
+// Process k of a Placement (0 = world, r + 1 = agent r) on its host (testbed.hosts; local by default).
+Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
+                   const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
+                   int cpu, int ctl_fd = -1) {
+  const LaunchCmd lc = pl.command(k, exe_name, args, env, wd, cpu);
+  Child c = spawn(name, lc.exe, lc.args, lc.env, wd + "/" + name + ".log", lc.cpu, ctl_fd);
+  note_remote(c.rec.pid, lc);
+  return c;
+}
+
 bool reap(Child& c, bool block) {
   if (c.done) return true;
   int st = 0;
@@ -225,6 +236,8 @@ bool reap(Child& c, bool block) {
   if (c.pidfd >= 0) ::close(c.pidfd);
   c.pidfd = -1;
   unregister_child(c.rec.pid);
+  if (c.rec.terminated_by_us) signal_remote(c.rec.pid, SIGKILL);  // an ssh client we ended: its process on the host too
+  forget_remote(c.rec.pid);
   return true;
 }
 
@@ -258,6 +271,7 @@ void teardown(std::vector<Child>& cs, double grace_s) {
   for (auto& c : cs) {
     reap(c, false);
     if (!c.done) {
+      signal_remote(c.rec.pid, SIGTERM);
       ::kill(-c.rec.pid, SIGTERM);
       c.rec.terminated_by_us = true;
       any = true;
@@ -305,6 +319,11 @@ std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int do
     o << "    wall_ms: " << b << "\n";
     std::snprintf(b, sizeof b, "%.3f", r.cpu_ms);
     o << "    cpu_ms: " << b << "\n";
+    if (r.rexmit_bytes >= 0) {
+      std::snprintf(b, sizeof b, "%.3f", r.rexmit_ms);
+      o << "    rexmit_bytes: " << r.rexmit_bytes << "   # Cyclone: bytes its writers retransmitted in this trial\n"
+        << "    rexmit_ms: " << b << "\n";
+    }
   }
   return o.str();
 }
@@ -431,7 +450,9 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
   stats_.domain = lease.domain;
   stats_.cpu = cpu;
   const std::string xml_path = wd + "/cyclonedds.xml";
-  write_file_atomic(xml_path, cyclone_xml(lease.domain, "mrtb-" + rid, spec.robots + 3));
+  const Placement place(cfg.testbed, spec.robots, lease.domain, "mrtb-" + rid, opt_.bin_dir);
+  place.write_xml(wd);
+  place.check(wd);
 
   std::vector<std::string> env;
   for (char** e = environ; e && *e; ++e)
@@ -451,7 +472,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
     std::vector<std::string> wa = common;
     wa.insert(wa.end(), {"--log", wd + "/world.log", "--outcome", wd + "/outcome.yaml", "--timing", wd + "/timing.yaml",
                          "--report-timeout", timeout, "--match-timeout", timeout});
-    cs.push_back(spawn("world", world_exe, wa, env, wd + "/world.log", cpu));
+    cs.push_back(spawn_placed(place, 0, "world", "mrtb-world", wa, env, wd, cpu));
     for (int r = 0; r < spec.robots; ++r) {
       const std::string name = agent_process_name(r);
       std::vector<std::string> aa = common;
@@ -459,7 +480,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
                            "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
       if (r == opt_.crash_agent) aa.insert(aa.end(), {"--crash-at-event", std::to_string(opt_.crash_at_event)});
       if (r == opt_.hang_agent) aa.insert(aa.end(), {"--hang-at-event", std::to_string(opt_.hang_at_event)});
-      cs.push_back(spawn(name, agent_exe, aa, env, wd + "/" + name + ".log", cpu));
+      cs.push_back(spawn_placed(place, r + 1, name, "mrtb-agent", aa, env, wd, cpu));
     }
     // Watch: the world exiting 0 (outcome written) ends the run; anything else failing fails it.
     int64_t world_ok_at = 0, agent_gone_at = 0;
@@ -508,7 +529,10 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
   }
   teardown(cs, cfg.testbed.teardown_grace_s);
   const int64_t t_reaped = now_ns();
-  for (auto& c : cs) stats_.procs.push_back(c.rec);
+  for (auto& c : cs) {
+    read_transport_stats(wd, c.rec);
+    stats_.procs.push_back(c.rec);
+  }
   write_file_atomic(wd + "/processes.yaml", processes_yaml(cs, run_id, lease.domain, cpu));
 
   TrialOutcome out;
@@ -563,7 +587,7 @@ struct DdsRunner::Session {
   int robots = 0;
   int cpu = -1;
   double grace_s = 1.0;
-  std::string xml;
+  Placement place;
   std::vector<Child> cs;
   int ctl = -1;  // our end of the world's control socket
   std::string rbuf;
@@ -657,9 +681,10 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       s->grace_s = cfg.testbed.teardown_grace_s;
       s->cpu = choose_cpu(opt_.pin, s->lease.domain);
       const std::string sid = run_id_hex(s->id);
-      s->xml = cyclone_xml(s->lease.domain, "mrtb-" + sid, spec.robots + 3);
+      s->place = Placement(cfg.testbed, spec.robots, s->lease.domain, "mrtb-" + sid, opt_.bin_dir);
       const std::string xml_path = wd + "/cyclonedds.xml";  // read once, at participant creation
-      write_file_atomic(xml_path, s->xml);
+      s->place.write_xml(wd);
+      s->place.check(wd);
       std::vector<std::string> env;
       for (char** e = environ; e && *e; ++e)
         if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0) env.push_back(*e);
@@ -677,7 +702,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
                            "--match-timeout", timeout});
       session_ = std::move(s);  // from here on, ~Session tears down whatever was started
       try {
-        session_->cs.push_back(spawn("world", world_exe, wa, env, wd + "/world.log", session_->cpu, sp[1]));
+        session_->cs.push_back(spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu, sp[1]));
       } catch (...) {
         ::close(sp[1]);
         throw;
@@ -688,10 +713,10 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
         std::vector<std::string> aa = common;
         aa.insert(aa.end(), {"--session", "--robot", std::to_string(r), "--log", wd + "/" + name + ".log",
                              "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
-        session_->cs.push_back(spawn(name, agent_exe, aa, env, wd + "/" + name + ".log", session_->cpu));
+        session_->cs.push_back(spawn_placed(session_->place, r + 1, name, "mrtb-agent", aa, env, wd, session_->cpu));
       }
     } else {
-      write_file_atomic(wd + "/cyclonedds.xml", session_->xml);  // the session's, for the record
+      session_->place.write_xml(wd);  // the session's, for the record
     }
   } catch (const std::exception& e) {
     failure = std::string("launch failed: ") + e.what();
@@ -759,6 +784,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
     }
     for (auto& c : S->cs) {
       snapshot(c);
+      read_transport_stats(wd, c.rec);
       stats_.procs.push_back(c.rec);
     }
     write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials));

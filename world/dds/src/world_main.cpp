@@ -6,6 +6,7 @@
 // writes the outcome (outcome.yaml, atomically) and timing.yaml; it also publishes the outcome.
 //
 //   mrtb-world --config C --trial T --run-id HEX --domain D --log FILE --outcome FILE [--timing FILE]
+#include <filesystem>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -72,6 +73,8 @@ class World {
     }
     r_rep_ = check(dds_create_reader(pp_, t_rep_, cq, nullptr), "report reader");
     w_out_ = check(dds_create_writer(pp_, t_out_, cq, nullptr), "outcome writer");
+    for (auto w : w_cmd_) rexmit_.add_writer(w);
+    rexmit_.add_writer(w_out_);
     dds_delete_qos(cq);
     ws_ = check(dds_create_waitset(pp_), "waitset");
     rc_rep_ = check(dds_create_readcondition(r_rep_, DDS_ANY_STATE), "readcondition");
@@ -226,6 +229,7 @@ class World {
   }
 
   const TruthLog& truth_log() const { return log_truth_; }
+  std::string take_rexmit_yaml() { return rexmit_.take_yaml(); }
 
   std::string timing_yaml(int64_t t_outcome) const {
     std::vector<int64_t> r = rtt_ns_;
@@ -389,6 +393,7 @@ class World {
   TruthLog log_truth_;
   dds_entity_t pp_ = 0, t_cmd_ = 0, t_rep_ = 0, t_out_ = 0, r_rep_ = 0, w_out_ = 0, ws_ = 0, rc_rep_ = 0;
   std::vector<dds_entity_t> w_cmd_;
+  RexmitStats rexmit_;
   std::vector<mrtb_dds_Ref> refs_a_, refs_b_;
   std::vector<int64_t> rtt_ns_;
   std::vector<int64_t> agent_t_participant_, agent_t_matched_;
@@ -468,6 +473,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
     write_file_atomic(wd + "/outcome.yaml", text);
     const int64_t t_outcome = mono_ns();
     write_file_atomic(wd + "/timing.yaml", w.timing_yaml(t_outcome));
+    write_file_atomic(wd + "/world.transport.yaml", w.take_rexmit_yaml());
     log->info("outcome written: {}", status_name(out.status));
     log->flush();
     ctl.write_line("done " + rid);
@@ -483,6 +489,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
 
 int main(int argc, char** argv) {
   CLI::App app{"mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)"};
+  app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s, outcome_path, timing_path;
   int domain = 0;
   double timeout = 300, match_timeout = 20;
@@ -521,6 +528,8 @@ int main(int argc, char** argv) {
     const int64_t t_outcome = mono_ns();
     w.publish_outcome(out, text);
     if (!timing_path.empty()) write_file_atomic(timing_path, w.timing_yaml(t_outcome));
+    write_file_atomic(std::filesystem::path(outcome_path).parent_path().string() + "/world.transport.yaml",
+                      w.take_rexmit_yaml());
     log->info("outcome written: {}", status_name(out.status));
     log->flush();
     // Everything is on disk and the agents have been told to quit: skip the participant's orderly

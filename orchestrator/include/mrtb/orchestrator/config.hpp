@@ -41,6 +41,18 @@ struct TestbedConfig {
   double realtime_scale = 1.0;         // realtime: wall seconds per simulated second
   int domain_base = 0;                 // DDS domain ids are taken from [domain_base, domain_base + 100)
   bool reuse_processes = true;         // DDS: consecutive compatible trials share one set of processes
+  std::string cyclonedds_xml;          // DDS: extra Cyclone settings (children of <Domain>), merged into the generated config
+  // DDS: where the processes run (empty = every process local, over loopback). See docs/testbed.md.
+  struct Host {
+    std::string name;
+    std::string launcher = "local";    // local | ssh HOST | netns NAME
+    std::string interface;             // Cyclone's NetworkInterface on that host (name or address)
+    std::string address;               // that host's unicast address (a discovery peer of every process)
+    std::string bin_dir;               // ssh: folder of mrtb-world / mrtb-agent there ("" = the local one)
+  };
+  std::vector<Host> hosts;
+  std::string world_host;              // a hosts[].name
+  std::vector<std::string> agent_hosts;  // agent r runs on agent_hosts[r % size]
 };
 
 struct RunConfig {

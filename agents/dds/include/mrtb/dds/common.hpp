@@ -73,9 +73,25 @@ void to_idl(const ShellCounters& c, mrtb_dds_CountersT& out);
 ShellCounters from_idl(const mrtb_dds_CountersT& c);
 
 // ---- the files a trial's processes are started with ----
-// The Cyclone configuration of one run (loopback only, unicast 127.0.0.1, per-run domain id and tag,
-// the fast settings of the machine note). `max_participants` bounds ParticipantIndex auto.
+// The Cyclone configuration of one run: see mrtb/dds/cyclone_xml.hpp.
 std::string cyclone_xml(int domain_id, const std::string& discovery_tag, int max_participants);
+
+// Cyclone's retransmission statistics of a process's reliable writers (dds_create_statistics; 0.10
+// has `rexmit_bytes` and `time_rexmit` per writer), since the previous take. Each process writes them per trial to WORKDIR/<name>.transport.yaml; the orchestrator copies
+// them into processes.yaml.
+class RexmitStats {
+ public:
+  void add_writer(dds_entity_t w) { writers_.push_back(w); }
+  // "rexmit_bytes: N\nrexmit_ms: X\n" for the time since the last call (or process start).
+  std::string take_yaml();
+
+ private:
+  std::vector<dds_entity_t> writers_;
+  uint64_t bytes_ = 0, time_ns_ = 0;
+};
+
+// What `mrtb-world --version` / `mrtb-agent --version` print (the ssh launcher compares it).
+std::string testbed_version_line();
 
 // Per-trial logs in session mode: the logger writes to stderr, and stdout / stderr are re-pointed at
 // the trial's log file (so a crash message also lands in the trial's folder).

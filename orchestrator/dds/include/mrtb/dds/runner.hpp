@@ -34,6 +34,8 @@ struct ProcessRecord {
   long maxrss_kb = 0;         // wait4 rusage ru_maxrss (peak RSS)
   double cpu_ms = 0;          // user + system CPU time
   double wall_ms = 0;
+  long rexmit_bytes = -1;     // Cyclone: bytes its writers retransmitted during the trial (-1: not reported)
+  double rexmit_ms = 0;       // Cyclone: time its writers spent retransmitting (time_rexmit) during the trial
 };
 
 // Wall-clock figures of the last run (ms), from the processes' CLOCK_MONOTONIC stamps.

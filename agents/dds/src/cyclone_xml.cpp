@@ -1,0 +1,73 @@
+#include "mrtb/dds/cyclone_xml.hpp"
+
+#include <arpa/inet.h>
+
+#include <string>
+
+#include "mrtb/dds/common.hpp"
+
+namespace mrtb::dds {
+
+namespace {
+bool is_ip_address(const std::string& s) {
+  unsigned char buf[16];
+  return inet_pton(AF_INET, s.c_str(), buf) == 1 || inet_pton(AF_INET6, s.c_str(), buf) == 1;
+}
+std::string attr_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '&') o += "&amp;";
+    else if (c == '<') o += "&lt;";
+    else if (c == '"') o += "&quot;";
+    else o += c;
+  }
+  return o;
+}
+}  // namespace
+
+std::string cyclone_xml(const CycloneXmlOptions& o) {
+  const std::string d = std::to_string(o.domain_id);
+  std::string x;
+  x += "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n";
+  x += "<CycloneDDS xmlns=\"https://cdds.io/config\">\n";
+  x += "  <Domain id=\"" + d + "\">\n";
+  x += "    <General>\n";
+  x += "      <Interfaces><NetworkInterface " + std::string(is_ip_address(o.interface) ? "address" : "name") + "=\"" +
+       attr_escape(o.interface) + "\" /></Interfaces>\n";
+  x += "      <AllowMulticast>false</AllowMulticast>\n";
+  x += "    </General>\n";
+  x += "    <Discovery>\n";
+  x += "      <ParticipantIndex>auto</ParticipantIndex>\n";
+  x += "      <MaxAutoParticipantIndex>" + std::to_string(o.max_participants) + "</MaxAutoParticipantIndex>\n";
+  x += "      <Peers>";
+  for (auto& p : o.peers) x += "<Peer address=\"" + attr_escape(p) + "\" />";
+  x += "</Peers>\n";
+  x += "      <Tag>" + attr_escape(o.tag) + "</Tag>\n";
+  x += "      <LeaseDuration>2s</LeaseDuration>\n";
+  x += "    </Discovery>\n";
+  x += "    <Internal>\n";
+  x += "      <HeartbeatInterval min=\"1ms\" minsched=\"5ms\" max=\"1s\">10ms</HeartbeatInterval>\n";
+  x += "      <NackDelay>0ms</NackDelay>\n";
+  x += "      <PreEmptiveAckDelay>3ms</PreEmptiveAckDelay>\n";
+  x += "    </Internal>\n";
+  x += "    <Tracing><Verbosity>none</Verbosity></Tracing>\n";
+  x += "  </Domain>\n";
+  if (!o.extra_xml.empty()) {
+    x += "  <Domain id=\"" + d + "\">  <!-- testbed.cyclonedds_xml -->\n";
+    x += o.extra_xml;
+    if (o.extra_xml.back() != '\n') x += "\n";
+    x += "  </Domain>\n";
+  }
+  x += "</CycloneDDS>\n";
+  return x;
+}
+
+std::string cyclone_xml(int domain_id, const std::string& tag, int max_participants) {
+  CycloneXmlOptions o;
+  o.domain_id = domain_id;
+  o.tag = tag;
+  o.max_participants = max_participants;
+  return cyclone_xml(o);
+}
+
+}  // namespace mrtb::dds

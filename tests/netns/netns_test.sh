@@ -1,0 +1,145 @@
+#!/usr/bin/env bash
+# Multi-host test (ctest label `netns`, needs root): three network namespaces (world host, two agent
+# hosts), each joined by a veth pair to a bridge in a fourth (switch) namespace, addresses from
+# 10.213.0.0/24 only inside them. Runs a config (default: configs/default.yaml) with the world in one
+# namespace and the agents spread over the other two, over their veth interfaces with unicast peers,
+# and compares the tables with the in-process runner's. Case `netem` adds delay and loss on one agent
+# host's veth (Linux tc netem): reliable DDS still delivers, the outcome is unchanged, and the
+# retransmissions show in processes.yaml. Every namespace (and with it every interface), process and
+# file it made is removed on exit, also on failure or Ctrl-C; names are unique per test run.
+#   netns_test.sh MRTB_EXE SOURCE_DIR [plain|netem] [CONFIG]
+set -euo pipefail
+MRTB=${1:?mrtb executable}
+SRC=${2:?source dir}
+CASE=${3:-plain}
+CONFIG=${4:-$SRC/configs/default.yaml}
+
+if [ "$(id -u)" -ne 0 ]; then echo "SKIP: needs root (network namespaces)"; exit 77; fi
+if ! command -v ip >/dev/null || ! command -v tc >/dev/null; then echo "SKIP: needs iproute2 (ip, tc)"; exit 77; fi
+
+T=$(printf '%x%02x' $$ $((RANDOM % 256)))   # unique per run; keeps interface names <= 15 characters
+NS_SW=mrtb-$T-sw
+HOSTS=(w a b)
+WORK=$(mktemp -d /tmp/mrtb-netns-XXXXXX)
+made_ns=()
+
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+cleanup() {
+  local rc=$?
+  trap - EXIT INT TERM
+  for ns in "${made_ns[@]}"; do
+    # every process still inside one of our namespaces (a straggler of a failed run) goes first
+    local pids
+    pids=$(ip netns pids "$ns" 2>/dev/null || true)
+    if [ -n "$pids" ]; then kill -9 $pids 2>/dev/null || true; fi
+  done
+  for ns in "${made_ns[@]}"; do
+    ip netns del "$ns" 2>/dev/null || true   # removes its veth ends, bridge and qdiscs with it
+  done
+  local left
+  left=$(ip netns list 2>/dev/null | grep -c "mrtb-$T-" || true)
+  if [ "$left" != "0" ]; then echo "cleanup: $left namespaces of this run remain" >&2; rc=1; fi
+  if ip -o link show 2>/dev/null | grep -q "v$T"; then echo "cleanup: an interface of this run remains" >&2; rc=1; fi
+  if [ "$rc" -ne 0 ] && [ -d "$WORK" ]; then
+    echo "--- logs of the failed run (from $WORK) ---" >&2
+    find "$WORK" -name '*.log' -path '*trial_0*' | head -6 | while read -r f; do echo "== $f" >&2; tail -5 "$f" >&2; done
+  fi
+  rm -rf "$WORK"
+  exit "$rc"
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+# ---- the network: switch namespace with a bridge; one namespace per host, veth to the bridge ----
+ip netns add "$NS_SW"; made_ns+=("$NS_SW")
+ip -n "$NS_SW" link set lo up
+ip -n "$NS_SW" link add br0 type bridge
+ip -n "$NS_SW" link set br0 up
+i=0
+for h in "${HOSTS[@]}"; do
+  i=$((i + 1))
+  ns=mrtb-$T-$h
+  ip netns add "$ns"; made_ns+=("$ns")
+  ip -n "$ns" link set lo up   # the kernel delivers to a host's own address through lo; Cyclone does not use it
+  ip link add "v$T$h" netns "$ns" type veth peer name "s$T$h" netns "$NS_SW"
+  ip -n "$NS_SW" link set "s$T$h" master br0 up
+  ip -n "$ns" addr add "10.213.0.$i/24" dev "v$T$h"
+  ip -n "$ns" link set "v$T$h" up
+done
+# every host reaches the world host over the bridge (when ping is installed)
+if command -v ping >/dev/null; then
+  for h in "${HOSTS[@]}"; do
+    ip netns exec "mrtb-$T-$h" ping -c1 -W2 10.213.0.1 >/dev/null || fail "host $h cannot reach 10.213.0.1"
+  done
+fi
+
+if [ "$CASE" = netem ]; then
+  # agent host a: every packet it sends waits 2 ms, and 10 % of them are lost (the kernel's netem) ...
+  if ! ip netns exec "mrtb-$T-a" tc qdisc add dev "v${T}a" root netem delay 2ms loss 10% 2>"$WORK/tc.err"; then
+    # ... or, on a kernel built without sch_netem ("Specified qdisc kind is unknown"), a token bucket
+    # that delays host a's packets behind a slow link and drops what overflows its short queue
+    echo "netem unavailable ($(head -1 "$WORK/tc.err")): tbf rate 1mbit, 16 kB burst, 4 kB queue instead"
+    ip netns exec "mrtb-$T-a" tc qdisc add dev "v${T}a" root tbf rate 1mbit burst 16kb limit 4kb ||
+      fail "neither netem nor tbf can be set on v${T}a"
+  fi
+fi
+
+# ---- the config: the given one, placed on the three hosts ----
+cfg=$WORK/net.yaml
+scen=$(sed -n 's/^  scenario_file: *\([^ #]*\).*/\1/p' "$CONFIG")
+case "$scen" in /*) ;; *) scen=$(cd "$(dirname "$CONFIG")" && realpath "$scen") ;; esac
+sed -e "s#^  scenario_file: .*#  scenario_file: $scen#" -e '/^testbed:/,$ { /^  wall_clock_limit_s:/d; /^  output:/d }' \
+    -e '/^output:/,$d' "$CONFIG" > "$cfg"
+grep -q '^testbed:' "$cfg" || echo "testbed:" >> "$cfg"
+hosts_block="  wall_clock_limit_s: 300\n  hosts:\n"
+i=0
+for h in "${HOSTS[@]}"; do
+  i=$((i + 1))
+  hosts_block+="    - {name: $h, launcher: netns mrtb-$T-$h, interface: v$T$h, address: 10.213.0.$i}\n"
+done
+hosts_block+="  world_host: w\n  agent_hosts: [a, b]"
+sed -i "/^testbed:/a\\$hosts_block" "$cfg"
+
+"$MRTB" run "$cfg" --out "$WORK/dds" --quiet > "$WORK/dds.txt" 2>&1 || { cat "$WORK/dds.txt" >&2; fail "DDS run over namespaces failed"; }
+"$MRTB" run "$cfg" --transport inproc --out "$WORK/inproc" --quiet > "$WORK/inproc.txt" 2>&1 || { cat "$WORK/inproc.txt" >&2; fail "in-process run failed"; }
+
+# ---- the same tables ----
+for t in trial_summary system_performance robot_performance target_performance link_performance; do
+  [ -s "$WORK/dds/$t.csv" ] || fail "$t.csv missing"
+  cmp -s "$WORK/dds/$t.csv" "$WORK/inproc/$t.csv" || { diff "$WORK/dds/$t.csv" "$WORK/inproc/$t.csv" | head -5 >&2; fail "$t.csv differs from in-process"; }
+done
+grep -q ',ok,' "$WORK/dds/trial_summary.csv" || fail "no trial ok"
+grep -q ',error,' "$WORK/dds/trial_summary.csv" && fail "a trial failed"
+
+# ---- it really ran on the three hosts, over their veth interfaces ----
+t0=$WORK/dds/trials/trial_0
+for h in "${HOSTS[@]}"; do
+  x=$t0/cyclonedds-$h.xml
+  [ -f "$x" ] || fail "no $x"
+  grep -q "<NetworkInterface name=\"v$T$h\" />" "$x" || fail "$x: not on v$T$h"
+  grep -q '127.0.0.1' "$x" && fail "$x: loopback peer"
+  grep -q '<AllowMulticast>false</AllowMulticast>' "$x" || fail "$x: multicast allowed"
+  # the namespace's own UDP counters: it sent and received testbed traffic
+  out=$(ip netns exec "mrtb-$T-$h" awk '/^Udp:/ { n++; if (n == 2) print $2, $5 }' /proc/net/snmp)
+  set -- $out
+  [ "${1:-0}" -gt 100 ] && [ "${2:-0}" -gt 100 ] || fail "host $h: too little UDP traffic (in ${1:-0}, out ${2:-0})"
+  echo "host $h: UDP datagrams in $1, out $2"
+done
+
+# ---- no process left in any of our namespaces ----
+for ns in "${made_ns[@]}"; do
+  [ -z "$(ip netns pids "$ns")" ] || fail "processes left in $ns: $(ip netns pids "$ns")"
+done
+
+# ---- netem: the kernel dropped packets, Cyclone retransmitted them, the outcome did not change ----
+if [ "$CASE" = netem ]; then
+  drops=$(ip netns exec "mrtb-$T-a" tc -s qdisc show dev "v${T}a" | sed -n 's/.*dropped \([0-9]*\).*/\1/p' | head -1)
+  echo "netem on host a: ${drops:-0} packets dropped by the kernel"
+  [ "${drops:-0}" -gt 0 ] || fail "netem dropped nothing"
+  # processes.yaml per trial: rexmit_bytes per process; the agents on host a (agent_00, agent_02) resend
+  rex=$(cat "$WORK"/dds/trials/trial_*/processes.yaml | awk '/name: agent_0[02]/ { a = 1 } /name: (world|agent_0[13])/ { a = 0 } a && /rexmit_bytes:/ { s += $2 } END { print s + 0 }')
+  echo "bytes retransmitted by the processes on host a (Cyclone's statistics, processes.yaml): $rex"
+  [ "$rex" -gt 0 ] || fail "no retransmission counted in processes.yaml"
+fi
+echo "PASS ($CASE): $(grep -c ',ok,' "$WORK/dds/trial_summary.csv") trials over 3 namespaces equal to in-process"
