@@ -7,6 +7,7 @@
 //   packet loss (Internal/Test/XmitLossiness, via testbed.cyclonedds_xml) at 0, 10 % and 30 %: wall
 //   time, its ratio to no loss, retransmissions, and whether every outcome equals the in-process one.
 //   mrtb-bench-testbed [--runs R] [--allocator NAME] [--pin auto|off|CPU] [--loss-only 1] [--xml FRAGMENT]
+//                      [--loss-levels 0,100,300]
 #include <fcntl.h>
 #include <sched.h>
 #include <signal.h>
@@ -203,6 +204,7 @@ int main(int argc, char** argv) {
   int runs = 10;
   bool loss_only = false;
   std::string alloc = "acbba", pin = "", extra_xml;
+  std::vector<int> levels{0, 100, 300};
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i];
     if (k == "--runs") runs = std::atoi(argv[i + 1]);
@@ -210,6 +212,15 @@ int main(int argc, char** argv) {
     else if (k == "--pin") pin = argv[i + 1];
     else if (k == "--loss-only") loss_only = std::atoi(argv[i + 1]) != 0;
     else if (k == "--xml") extra_xml = argv[i + 1];
+    else if (k == "--loss-levels") {  // per mille, comma-separated; the first is the reference
+      levels.clear();
+      for (const char* p = argv[i + 1]; *p;) {
+        char* e = nullptr;
+        levels.push_back(int(std::strtol(p, &e, 10)));
+        p = *e == ',' ? e + 1 : e;
+        if (e == p && *p) break;
+      }
+    }
   }
   const fs::path base = fs::temp_directory_path() / ("mrtb-bench-testbed-" + std::to_string(::getpid()));
   fs::create_directories(base);
@@ -221,8 +232,11 @@ int main(int argc, char** argv) {
     std::printf("transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
                 "one session, each outcome checked against in-process):\n", runs, alloc.c_str());
     std::printf("%-9s %10s %8s %12s %10s %10s\n", "loss_%", "wall_ms", "x_no_loss", "mission_ms", "rexmit_B", "equal");
-    const double b0 = loss_row(base, o, alloc, runs, 0, extra_xml, 0);
-    for (int pm : {100, 300}) loss_row(base, o, alloc, runs, pm, extra_xml, b0);
+    double b0 = 0;
+    for (size_t i = 0; i < levels.size(); ++i) {
+      const double ms = loss_row(base, o, alloc, runs, levels[i], extra_xml, b0);
+      if (i == 0) b0 = ms;
+    }
     std::printf("\n");
     if (loss_only) {
       fs::remove_all(base);

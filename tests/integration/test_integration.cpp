@@ -351,3 +351,33 @@ TEST(DdsLossModels, EveryShippedLossConfigRunsOverDdsLikeInproc) {
   runner.end_session();
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
 }
+
+// Cyclone's own transport loss (Internal/Test/XmitLossiness through testbed.cyclonedds_xml): reliable
+// DDS retransmits what the transport lost, so the outcomes are the in-process ones; the processes'
+// retransmissions show in processes.yaml.
+TEST(DdsTransportLoss, LossyTransportGivesInprocOutcomes) {
+  std::string d = tmpdir("xmitloss");
+  RunConfig cfg = config(d, 4, "acbba", "{model: bernoulli, p: 0.25}");
+  cfg.testbed.cyclonedds_xml = "<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>";
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  long rexmit = 0;
+  for (int t : {0, 1}) {
+    TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
+    const std::string wd = d + "/trial_" + std::to_string(t);
+    TrialOutcome got = runner.run(cfg, spec, wd);
+    ASSERT_NE(got.status, TrialStatus::Error) << "trial " << t << ": " << got.error;
+    TrialOutcome ref = run_trial_inproc(spec);
+    std::string why;
+    EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << "trial " << t << ": first difference: " << why;
+    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << "trial " << t;
+    EXPECT_NE(read_all(wd + "/cyclonedds.xml").find("<XmitLossiness>100</XmitLossiness>"), std::string::npos);
+    for (auto& p : runner.last_stats().procs) {
+      EXPECT_GE(p.rexmit_bytes, 0) << p.name << " reported no transport statistics";
+      rexmit += std::max(0L, p.rexmit_bytes);
+    }
+    EXPECT_NE(read_all(wd + "/processes.yaml").find("rexmit_bytes:"), std::string::npos);
+  }
+  EXPECT_GT(rexmit, 0) << "10 % of the packets were lost: something must have been retransmitted";
+  runner.end_session();
+}
