@@ -71,11 +71,19 @@ std::vector<std::string> ssh_argv(const std::string& target, const std::string& 
 std::string ssh_run_command(const std::vector<std::string>& env, const std::string& exe,
                             const std::vector<std::string>& args, const std::string& pidfile) {
   // setsid: a process group of its own on the host; the inner shell records it, then becomes the process.
-  std::string inner = "echo $$ > " + shell_quote(pidfile) + " && exec env";
-  for (auto& e : env) inner += " " + shell_quote(e);
-  inner += " " + shell_quote(exe);
-  for (auto& a : args) inner += " " + shell_quote(a);
-  return "exec setsid sh -c " + shell_quote(inner);
+  std::string inner = "echo $$ > ";
+  inner += shell_quote(pidfile);
+  inner += " && exec env";
+  auto word = [&](const std::string& w) {
+    inner += ' ';
+    inner += shell_quote(w);
+  };
+  for (auto& e : env) word(e);
+  word(exe);
+  for (auto& a : args) word(a);
+  std::string cmd = "exec setsid sh -c ";
+  cmd += shell_quote(inner);
+  return cmd;
 }
 
 std::string ssh_signal_command(const std::string& pidfile, int sig) {
