@@ -313,3 +313,20 @@ TEST(Launcher, PlacementPerHost) {
   EXPECT_EQ(l.env, env);
   EXPECT_EQ(one.xml_for_host(""), dds::cyclone_xml(3, "t", 5));
 }
+
+// Pre-flight: a netns host whose namespace does not exist is a one-line error before any spawn.
+TEST(Launcher, MissingNamespaceIsReportedBeforeAnySpawn) {
+  TestbedConfig tb;
+  tb.hosts = {{"w", "netns mrtb-no-such-namespace-" + std::to_string(::getpid()), "veth-w", "10.213.0.1", ""}};
+  tb.world_host = "w";
+  tb.agent_hosts = {"w"};
+  dds::Placement pl(tb, 2, 3, "t", "/local/bin");
+  try {
+    pl.check("/tmp");
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("host w: network namespace 'mrtb-no-such-namespace-"), std::string::npos) << e.what();
+  }
+  dds::Placement local(TestbedConfig{}, 2, 3, "t", "/local/bin");
+  EXPECT_NO_THROW(local.check("/tmp"));
+}
