@@ -41,6 +41,8 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   w_rep_ = check(dds_create_writer(pp_, t_rep_, rq, nullptr), "report writer");
   dds_delete_qos(rq);
   dds_delete_qos(cq);
+  rexmit_.add_writer(w_data_);
+  rexmit_.add_writer(w_rep_);
   // Idle, the agent waits on commands only (data samples pile up in the keep-all reader and are taken
   // at the next wake); waiting for an announced sample, it waits on the data reader.
   ws_cmd_ = check(dds_create_waitset(pp_), "waitset");
@@ -76,6 +78,11 @@ void Agent::set_session(TrialLoader load, std::string log_name) {
   session_load_ = std::move(load);
   log_name_ = std::move(log_name);
   idle_timeout_ns_ = kForever;
+}
+
+void Agent::set_stats_dir(std::string dir, std::string log_name) {
+  stats_dir_ = std::move(dir);
+  log_name_ = std::move(log_name);
 }
 Agent::~Agent() {
   if (pp_ > 0) dds_delete(pp_);
@@ -137,6 +144,7 @@ void Agent::run(long crash_at, long hang_at) {
           break;
         }
         redirect_output(c.text + "/" + log_name_ + ".log");
+        stats_dir_ = c.text;
         begin_trial(session_load_(c.text + "/trial.yaml"), c.run_id);
         crash_at = long(c.event);
         hang_at = long(c.value);
@@ -146,6 +154,8 @@ void Agent::run(long crash_at, long hang_at) {
       }
       case mrtb_dds_CMD_STOP:
         report(mrtb_dds_REP_COUNTERS, c.event);
+        if (!stats_dir_.empty())
+          write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml());
         log_->info("stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials",
                    held_.size(), discarded_, foreign_, malformed_, stale_);
         log_->flush();

@@ -4,6 +4,7 @@
 //   mrtb-agent --config C --trial T --robot R --run-id HEX --domain D --log FILE
 //              [--sample-timeout S] [--idle-timeout S] [--crash-at-event N] [--hang-at-event N]
 // (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
+#include <filesystem>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 #include <fcntl.h>
@@ -23,12 +24,14 @@
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
+#include "mrtb/sim/tables.hpp"
 
 using namespace mrtb;
 using namespace mrtb::dds;
 
 int main(int argc, char** argv) {
   CLI::App app{"mrtb-agent: one robot of a DDS testbed run (started by mrtb run)"};
+  app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s;
   int robot = -1, domain = 0;
   double sample_timeout = 10, idle_timeout = 300, match_timeout = 20;
@@ -74,6 +77,7 @@ int main(int argc, char** argv) {
                 spec.robots, spec.allocator.name);
       agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
       agent->begin_trial(spec, run_id);
+      agent->set_stats_dir(std::filesystem::path(log_path).parent_path().string(), agent_process_name(robot));
     }
     log->debug("participant and endpoints created");
     agent->wait_matched(match_timeout);

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/dds/launcher.hpp"
 #include "mrtb/dds/runner.hpp"
 
 namespace mrtb::dds {
@@ -44,6 +45,10 @@ struct Child {
 // not pinned); `ctl_fd` becomes the child's fd 3.
 Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
             const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1);
+// Process k of a Placement (0 = world, r + 1 = agent r) on its host (testbed.hosts; local by default).
+Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
+                   const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
+                   int cpu, int ctl_fd = -1);
 bool reap(Child& c, bool block);
 std::string how(const ProcessRecord& r);
 // Waits (poll on pidfds, at most 100 ms) until a child changes state or `deadline_ns`.
@@ -71,7 +76,7 @@ struct DdsRunner::Session {
   int robots = 0;
   int cpu = -1;
   double grace_s = 1.0;
-  std::string xml;
+  Placement place;
   std::vector<Child> cs;
   int ctl = -1;  // our end of the world's control socket
   std::string rbuf;

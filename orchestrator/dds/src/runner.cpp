@@ -30,6 +30,7 @@
 #include <thread>
 
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/launcher.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
@@ -98,6 +99,10 @@ std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int do
     o << YAML::Key << "peak_rss_kb" << YAML::Value << r.maxrss_kb;
     o << YAML::Key << "wall_ms" << YAML::Value << fixed3(r.wall_ms);
     o << YAML::Key << "cpu_ms" << YAML::Value << fixed3(r.cpu_ms);
+    if (r.rexmit_bytes >= 0) {  // Cyclone: what its writers retransmitted in this trial
+      o << YAML::Key << "rexmit_bytes" << YAML::Value << r.rexmit_bytes;
+      o << YAML::Key << "rexmit_ms" << YAML::Value << fixed3(r.rexmit_ms);
+    }
     o << YAML::EndMap;
   }
   o << YAML::EndSeq << YAML::EndMap;
@@ -192,7 +197,6 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
 }
 
 TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call) {
-  const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   DomainLease lease;
   lease.acquire(cfg.testbed.domain_base, 30.0);
   const uint64_t run_id = fresh_run_id();
@@ -203,7 +207,9 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
   stats_.domain = lease.domain;
   stats_.cpu = cpu;
   const std::string xml_path = wd + "/cyclonedds.xml";
-  write_file_atomic(xml_path, cyclone_xml(lease.domain, "mrtb-" + rid, spec.robots + 3));
+  const Placement place(cfg.testbed, spec.robots, lease.domain, "mrtb-" + rid, opt_.bin_dir);
+  place.write_xml(wd);
+  place.check(wd);
 
   std::vector<std::string> env;
   for (char** e = environ; e && *e; ++e)
@@ -223,7 +229,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
     std::vector<std::string> wa = common;
     wa.insert(wa.end(), {"--log", wd + "/world.log", "--outcome", wd + "/outcome.yaml", "--timing", wd + "/timing.yaml",
                          "--report-timeout", timeout, "--match-timeout", timeout});
-    cs.push_back(spawn("world", world_exe, wa, env, wd + "/world.log", cpu));
+    cs.push_back(spawn_placed(place, 0, "world", "mrtb-world", wa, env, wd, cpu));
     for (int r = 0; r < spec.robots; ++r) {
       const std::string name = agent_process_name(r);
       std::vector<std::string> aa = common;
@@ -231,7 +237,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
                            "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
       if (r == opt_.crash_agent) aa.insert(aa.end(), {"--crash-at-event", std::to_string(opt_.crash_at_event)});
       if (r == opt_.hang_agent) aa.insert(aa.end(), {"--hang-at-event", std::to_string(opt_.hang_at_event)});
-      cs.push_back(spawn(name, agent_exe, aa, env, wd + "/" + name + ".log", cpu));
+      cs.push_back(spawn_placed(place, r + 1, name, "mrtb-agent", aa, env, wd, cpu));
     }
     // Watch: the world exiting 0 (outcome written) ends the run; anything else failing fails it.
     int64_t world_ok_at = 0, agent_gone_at = 0;
@@ -284,7 +290,10 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
   }
   teardown(cs, cfg.testbed.teardown_grace_s);
   const int64_t t_reaped = now_ns();
-  for (auto& c : cs) stats_.procs.push_back(c.rec);
+  for (auto& c : cs) {
+    read_transport_stats(wd, c.rec);
+    stats_.procs.push_back(c.rec);
+  }
   write_file_atomic(wd + "/processes.yaml", processes_yaml(cs, run_id, lease.domain, cpu));
 
   TrialOutcome out;

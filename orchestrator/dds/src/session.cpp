@@ -55,7 +55,6 @@ void DdsRunner::end_session() {
 }
 
 TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call) {
-  const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   const std::string key = session_key(cfg, spec);
   if (session_ && (session_->key != key || session_->robots != spec.robots)) end_session();
   const double limit = cfg.testbed.wall_clock_limit_s;
@@ -73,9 +72,10 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       s->grace_s = cfg.testbed.teardown_grace_s;
       s->cpu = choose_cpu(opt_.pin, s->lease.domain);
       const std::string sid = run_id_hex(s->id);
-      s->xml = cyclone_xml(s->lease.domain, "mrtb-" + sid, spec.robots + 3);
+      s->place = Placement(cfg.testbed, spec.robots, s->lease.domain, "mrtb-" + sid, opt_.bin_dir);
       const std::string xml_path = wd + "/cyclonedds.xml";  // read once, at participant creation
-      write_file_atomic(xml_path, s->xml);
+      s->place.write_xml(wd);
+      s->place.check(wd);
       std::vector<std::string> env;
       for (char** e = environ; e && *e; ++e)
         if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0) env.push_back(*e);
@@ -93,7 +93,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
                            "--match-timeout", timeout});
       session_ = std::move(s);  // from here on, ~Session tears down whatever was started
       try {
-        session_->cs.push_back(spawn("world", world_exe, wa, env, wd + "/world.log", session_->cpu, sp[1]));
+        session_->cs.push_back(spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu, sp[1]));
       } catch (...) {
         ::close(sp[1]);
         throw;
@@ -104,10 +104,10 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
         std::vector<std::string> aa = common;
         aa.insert(aa.end(), {"--session", "--robot", std::to_string(r), "--log", wd + "/" + name + ".log",
                              "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
-        session_->cs.push_back(spawn(name, agent_exe, aa, env, wd + "/" + name + ".log", session_->cpu));
+        session_->cs.push_back(spawn_placed(session_->place, r + 1, name, "mrtb-agent", aa, env, wd, session_->cpu));
       }
     } else {
-      write_file_atomic(wd + "/cyclonedds.xml", session_->xml);  // the session's, for the record
+      session_->place.write_xml(wd);  // the session's, for the record
     }
   } catch (const std::exception& e) {
     failure = std::string("launch failed: ") + e.what();
@@ -179,6 +179,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
     }
     for (auto& c : S->cs) {
       snapshot(c);
+      read_transport_stats(wd, c.rec);
       stats_.procs.push_back(c.rec);
     }
     write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials));

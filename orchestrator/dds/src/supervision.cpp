@@ -112,7 +112,18 @@ bool reap(Child& c, bool block) {
   if (c.pidfd >= 0) ::close(c.pidfd);
   c.pidfd = -1;
   unregister_child(c.rec.pid);
+  if (c.rec.terminated_by_us) signal_remote(c.rec.pid, SIGKILL);  // an ssh client we ended: its process on the host too
+  forget_remote(c.rec.pid);
   return true;
+}
+
+Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
+                   const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
+                   int cpu, int ctl_fd) {
+  const LaunchCmd lc = pl.command(k, exe_name, args, env, wd, cpu);
+  Child c = spawn(name, lc.exe, lc.args, lc.env, wd + "/" + name + ".log", lc.cpu, ctl_fd);
+  note_remote(c.rec.pid, lc);
+  return c;
 }
 
 std::string how(const ProcessRecord& r) {
@@ -145,6 +156,7 @@ void teardown(std::vector<Child>& cs, double grace_s) {
   for (auto& c : cs) {
     reap(c, false);
     if (!c.done) {
+      signal_remote(c.rec.pid, SIGTERM);
       ::kill(-c.rec.pid, SIGTERM);
       c.rec.terminated_by_us = true;
       any = true;

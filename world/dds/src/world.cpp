@@ -31,6 +31,8 @@ World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog
   r_rep_ = check(dds_create_reader(pp_, t_rep_, cq, nullptr), "report reader");
   w_out_ = check(dds_create_writer(pp_, t_out_, cq, nullptr), "outcome writer");
   dds_delete_qos(cq);
+  for (auto w : w_cmd_) rexmit_.add_writer(w);
+  rexmit_.add_writer(w_out_);
   ws_ = check(dds_create_waitset(pp_), "waitset");
   rc_rep_ = check(dds_create_readcondition(r_rep_, DDS_ANY_STATE), "readcondition");
   check(dds_waitset_attach(ws_, rc_rep_, 1), "attach");

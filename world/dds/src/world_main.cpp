@@ -3,6 +3,7 @@
 // the outcome (outcome.yaml, atomically) and timing.yaml; it also publishes the outcome.
 //
 //   mrtb-world --config C --trial T --run-id HEX --domain D --log FILE --outcome FILE [--timing FILE]
+#include <filesystem>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -100,6 +101,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
     write_file_atomic(wd + "/outcome.yaml", text);
     const int64_t t_outcome = mono_ns();
     write_file_atomic(wd + "/timing.yaml", w.timing_yaml(t_outcome));
+    write_file_atomic(wd + "/world.transport.yaml", w.take_rexmit_yaml());
     log->info("outcome written: {}", status_name(out.status));
     log->flush();
     ctl.write_line("done " + rid);
@@ -115,6 +117,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
 
 int main(int argc, char** argv) {
   CLI::App app{"mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)"};
+  app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s, outcome_path, timing_path;
   int domain = 0;
   double timeout = 300, match_timeout = 20;
@@ -153,6 +156,8 @@ int main(int argc, char** argv) {
     const int64_t t_outcome = mono_ns();
     w.publish_outcome(out, text);
     if (!timing_path.empty()) write_file_atomic(timing_path, w.timing_yaml(t_outcome));
+    write_file_atomic(std::filesystem::path(outcome_path).parent_path().string() + "/world.transport.yaml",
+                      w.take_rexmit_yaml());
     log->info("outcome written: {}", status_name(out.status));
     log->flush();
     // Everything is on disk and the agents have been told to quit: skip the participant's orderly

@@ -43,6 +43,8 @@ class Agent final : public ShellHost {
   // orchestrator watches the session; the agent dies with it: PDEATHSIG).
   using TrialLoader = std::function<TrialSpec(const std::string& trial_yaml)>;
   void set_session(TrialLoader load, std::string log_name);
+  // Without a session: where the trial's transport statistics (LOG_NAME.transport.yaml) go.
+  void set_stats_dir(std::string dir, std::string log_name);
 
   // Ready barrier: every endpoint matched with exactly the expected peers (checked by USER_DATA tag),
   // then READY to the world.
@@ -92,6 +94,8 @@ class Agent final : public ShellHost {
   int64_t idle_timeout_ns_;
   TrialLoader session_load_;
   std::string log_name_;
+  std::string stats_dir_;
+  RexmitStats rexmit_;
   int64_t t_start_ = 0, t_participant_ = 0, t_matched_ = 0;
   dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0, w_rep_ = 0;
   dds_entity_t ws_cmd_ = 0, ws_data_ = 0, rc_data_ = 0, rc_cmd_ = 0;

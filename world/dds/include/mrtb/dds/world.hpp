@@ -56,8 +56,11 @@ class World {
   int64_t progress_timeout_ns() const;
   static constexpr double kProgressFloorS = 2.0;
   std::string timing_yaml(int64_t t_outcome) const;
+  // The writers' retransmission statistics since the last call (world.transport.yaml).
+  std::string take_rexmit_yaml() { return rexmit_.take_yaml(); }
 
  private:
+  RexmitStats rexmit_;
   struct Rep {
     int robot = -1;
     uint8_t kind = 0;
