@@ -88,7 +88,7 @@ std::string why_not_usable(const fs::path& p, const std::function<std::string(co
     for (fs::path a = p.parent_path(); !a.empty(); a = a.parent_path()) {
       auto as = fs::status(a, ec);
       if (fs::exists(as)) {
-        if (!fs::is_directory(as)) return "'" + a.string() + "' is not a folder";
+        if (!fs::is_directory(as)) return std::string("'").append(a.string()).append("' is not a folder");
         break;
       }
       if (a == a.root_path()) break;

@@ -167,8 +167,8 @@ std::vector<double> ping_pong(int cpu, int iters) {
 double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std::string& alloc, int runs, int permille,
                 const std::string& extra_xml, double base_ms) {
   const std::string cfgp = (base / ("loss" + std::to_string(permille) + ".yaml")).string();
-  std::ofstream(cfgp) << "mission: {grid_size: 19, robots: 4, scenario_file: " << MRTB_SHARED_DIR
-                      << "/data/known_visit_10target_300.csv, num_trials: " << runs << "}\n"
+  std::ofstream(cfgp) << "mission: {grid_size: 19, robots: 4, scenario_file: " << MRTB_SOURCE_DIR
+                      << "/configs/scenarios/known_visit_10target_300.csv, num_trials: " << runs << "}\n"
                       << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
                       << "channel: {model: bernoulli, p: 0.25}\n";
   RunConfig cfg = load_run_config(cfgp);

@@ -937,6 +937,7 @@ TEST(CampaignBadInput, SizeBoundsAreEnforced) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("generate.grid': must be <= 1000 (got 50000)"), std::string::npos) << e.what();
   }
+}
 
 // Channels that share a label (e.g. two delays of the ideal model) are told apart by their names: the
 // tables' channel column is the level's name (which defaults to the label).

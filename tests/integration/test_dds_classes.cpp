@@ -70,8 +70,8 @@ std::shared_ptr<spdlog::logger> quiet_log(const std::string& name) {
 
 TrialSpec spec_of(const std::string& dir, const std::string& alloc, const std::string& channel, int trial) {
   std::string path = dir + "/cfg.yaml";
-  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SHARED_DIR
-                      << "/data/known_visit_10target_300.csv\n  num_trials: 5\n"
+  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SOURCE_DIR
+                      << "/configs/scenarios/known_visit_10target_300.csv\n  num_trials: 5\n"
                       << "allocator: {name: " << alloc << ", bundle_length: 3}\nchannel: " << channel << "\n";
   RunConfig cfg = load_run_config(path);
   return make_trial_spec(cfg, load_selected_scenarios(cfg)[size_t(trial)]);

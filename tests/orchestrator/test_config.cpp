@@ -386,6 +386,7 @@ TEST(ScenariosCommand, SizeBoundsAreInputErrors) {
     EXPECT_EQ(WEXITSTATUS(rc), 2) << c.args << ": " << err;
     EXPECT_NE(err.find(c.error), std::string::npos) << c.args << ": " << err;
   }
+}
 
 // run.yaml comes from yaml-cpp's emitter: a config path with a colon and an error text with quotes,
 // a colon and a newline read back exactly as written.
@@ -424,6 +425,7 @@ TEST(RunCommand, PrintsTheSummaryTableHeader) {
   EXPECT_EQ(first.rfind("trial  status", 0), 0u) << first;
   EXPECT_NE(first.find("J_sum"), std::string::npos) << first;
   EXPECT_NE(first.find("dropped"), std::string::npos) << first;
+}
 
 // testbed.cyclonedds_xml: a fragment of <Domain> children, checked for well-formedness at load time.
 TEST(Config, CycloneXmlFragmentIsCheckedAndDumped) {

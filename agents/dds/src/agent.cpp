@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "mrtb/agents/allocator.hpp"
+#include "mrtb/sim/tables.hpp"
 
 namespace mrtb::dds {
 

@@ -1,7 +1,5 @@
 #include "mrtb/dds/common.hpp"
 
-#include "mrtb/orchestrator/runner.hpp"
-
 #include <dds/ddsc/dds_statistics.h>
 #include <fcntl.h>
 #include <time.h>
@@ -387,7 +385,6 @@ std::string RexmitStats::take_yaml() {
   return y;
 }
 
-std::string testbed_version_line() { return "mrtb " + mrtb_version() + " (" + mrtb_git_commit() + ")"; }
 
 void redirect_output(const std::string& path) {
   std::fflush(nullptr);

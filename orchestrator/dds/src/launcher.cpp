@@ -17,6 +17,7 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/cyclone_xml.hpp"
+#include "mrtb/dds/run_files.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"

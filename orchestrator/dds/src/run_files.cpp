@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "mrtb/dds/trial_files.hpp"
+#include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 #include "mrtb/world/scenario.hpp"
@@ -92,5 +93,7 @@ TrialSpec trial_spec_from(const RunConfig& cfg, const std::string& trial_path) {
   if (int(spec.starts.size()) != spec.robots) throw InputError(trial_path + ": one start per robot needed");
   return spec;
 }
+
+std::string testbed_version_line() { return "mrtb " + mrtb_version() + " (" + mrtb_git_commit() + ")"; }
 
 }  // namespace mrtb::dds

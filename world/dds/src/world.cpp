@@ -382,7 +382,7 @@ void World::apply(const Rep& rep) {
         throw WorldFailure("agent " + robot_name(rid) + ": publish seq " + std::to_string(a.seq) + ", expected " +
                       std::to_string(next_seq_[size_t(rid)]));
       ++next_seq_[size_t(rid)];
-      if (a.x <= 0) throw Failure("agent " + robot_name(rid) + ": malformed publish action (size)");
+      if (a.x <= 0) throw WorldFailure("agent " + robot_name(rid) + ": malformed publish action (size)");
       engine_->on_publish_meta(rid, a.seq, Category(a.category), uint32_t(a.x));
     } else if (a.kind == mrtb_dds_ACT_MOVE) {
       Cell c{a.x, a.y};

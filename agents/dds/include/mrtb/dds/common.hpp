@@ -91,9 +91,6 @@ class RexmitStats {
   uint64_t bytes_ = 0, time_ns_ = 0;
 };
 
-// What `mrtb-world --version` / `mrtb-agent --version` print (the ssh launcher compares it).
-std::string testbed_version_line();
-
 // Per-trial logs in session mode: the logger writes to stderr, and stdout / stderr are re-pointed at
 // the trial's log file (so a crash message also lands in the trial's folder).
 void redirect_output(const std::string& path);

@@ -22,4 +22,7 @@ TrialSpec trial_spec_from(const RunConfig& cfg, const std::string& trial_path);
 // written back, minus the scenario file / trial selection (the per-trial part lives in trial.yaml).
 std::string session_key(const RunConfig& cfg, const TrialSpec& spec);
 
+// What `mrtb-world --version` / `mrtb-agent --version` print (the ssh launcher compares it).
+std::string testbed_version_line();
+
 }  // namespace mrtb::dds
