@@ -66,7 +66,7 @@ bool AcbbaAllocator::in_path(Cell c) const {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Table writes and the outbound queue (spec 7.1)
+// Table writes and the outbound queue (model.md §9)
 
 bool AcbbaAllocator::set_entry(RobotState& robot, Cell c, std::optional<int> w, double b, double t, bool queue) {
   ensure(robot);
@@ -168,7 +168,7 @@ void AcbbaAllocator::outbound(RobotState& robot, std::vector<Payload>& out) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Repair (spec 7.3)
+// Repair (model.md §9)
 
 void AcbbaAllocator::truncate_from(RobotState& robot, size_t i) {
   if (i >= path_.size()) return;
@@ -205,7 +205,7 @@ void AcbbaAllocator::sync_goal(RobotState& robot) const {
 }
 
 // ---------------------------------------------------------------------------------------------
-// choose_goal and the bundle build (spec 7.2, 7.4, 7.5)
+// choose_goal and the bundle build (model.md §9, 7.4, 7.5)
 
 void AcbbaAllocator::candidates(const RobotState& robot, std::vector<Cell>& out) const {
   out.clear();
@@ -299,12 +299,12 @@ bool AcbbaAllocator::recover_stalled(RobotState& robot) {
   }
   pend_list_.clear();
   std::fill(last_sent_.begin(), last_sent_.end(), Sig{});
-  // last_collision_active_ is deliberately kept (spec 7.9).
+  // last_collision_active_ is deliberately kept (model.md §9).
   return true;
 }
 
 // ---------------------------------------------------------------------------------------------
-// Receive (spec 7.7, 7.8)
+// Receive (model.md §9, 7.8)
 
 bool AcbbaAllocator::act_update_rb(RobotState& robot, Cell c, std::optional<int> w, double b, double t) {
   const bool changed = set_entry(robot, c, w, b, t, false);

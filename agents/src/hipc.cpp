@@ -88,7 +88,7 @@ void HipcAllocator::add_release(Cell c) {
   }
 }
 
-// spec 9.3: suffix release from the first invalid / not-won-by-me path cell.
+// model.md §11: suffix release from the first invalid / not-won-by-me path cell.
 void HipcAllocator::repair(const RobotState& robot) {
   for (size_t i = 0; i < path_.size(); ++i) {
     const Cell c = path_[i];
@@ -123,7 +123,7 @@ void HipcAllocator::sync_goal(RobotState& robot) const {
   if (robot.current_goal && path_.empty()) robot.current_goal.reset();
 }
 
-// ---------------------------------------------------------------- choose_goal (spec 9.2)
+// ---------------------------------------------------------------- choose_goal (model.md §11)
 
 std::optional<Cell> HipcAllocator::choose_goal(RobotState& robot) {
   ensure(robot);
@@ -151,7 +151,7 @@ std::optional<Cell> HipcAllocator::choose_goal(RobotState& robot) {
   return path_.front();
 }
 
-// spec 9.4-9.6
+// model.md §11-9.6
 void HipcAllocator::build(const RobotState& robot) {
   // candidates: valid task cells sorted by (-p, |c - pos|, cell), optionally truncated
   candidates_.clear();
@@ -185,7 +185,7 @@ void HipcAllocator::build(const RobotState& robot) {
     team_size += in_team_[size_t(r)];
   }
 
-  // greedy team allocation (spec 9.5)
+  // greedy team allocation (model.md §11)
   // team_size * B in 64 bits (no signed overflow for a huge B): each step assigns a distinct candidate,
   // so at most candidates_.size() steps run whatever the bound, and the reservation is capped by it.
   const int64_t max_assign = std::max<int64_t>(1, int64_t(team_size) * int64_t(B_));
@@ -264,7 +264,7 @@ void HipcAllocator::replace_if_changed(const RobotState& robot, const std::vecto
   pending_snapshot_ = true;
 }
 
-// ---------------------------------------------------------------- outbound (spec 9.7)
+// ---------------------------------------------------------------- outbound (model.md §11)
 
 void HipcAllocator::outbound(RobotState& robot, std::vector<Payload>& out) {
   ensure(robot);
@@ -313,7 +313,7 @@ void HipcAllocator::outbound(RobotState& robot, std::vector<Payload>& out) {
   }
 }
 
-// ---------------------------------------------------------------- receive (spec 9.8)
+// ---------------------------------------------------------------- receive (model.md §11)
 
 void HipcAllocator::update_prediction_quality(int sender, const HipcEntry& m) {
   if (sender == rid_ || sender < 0 || sender >= n_) return;
@@ -390,7 +390,7 @@ void HipcAllocator::receive(RobotState& robot, int sender, const Payload& payloa
   sync_goal(robot);
 }
 
-// ---------------------------------------------------------------- stall recovery (spec 9.9)
+// ---------------------------------------------------------------- stall recovery (model.md §11)
 
 void HipcAllocator::reset_plan_state() {
   std::fill(winner_.begin(), winner_.end(), kNone);

@@ -73,7 +73,7 @@ void PiAllocator::set_entry(const RobotState& robot, Cell c, std::optional<int> 
 }
 
 // ---------------------------------------------------------------------------------------------
-// Cost measures (spec 8.2)
+// Cost measures (model.md §10)
 
 void PiAllocator::refresh_normalizer(const RobotState& robot) {
   double max_p = 0.0;
@@ -255,7 +255,7 @@ void PiAllocator::sync_goal(RobotState& robot) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Build (spec 8.5)
+// Build (model.md §10)
 
 void PiAllocator::collect_candidates(const RobotState& robot) {
   cand_.clear();
@@ -485,7 +485,7 @@ bool PiAllocator::recover_stalled(RobotState& robot) {
   pending_ = false;
   last_sent_.reset();
   normalizer_ = 1.0;
-  // last_collision_active_ is kept (spec 8.8)
+  // last_collision_active_ is kept (model.md §10)
   return true;
 }
 

@@ -278,7 +278,7 @@ StepResult RobotShell::complete_move(const Action& a) {
 }
 
 StepResult RobotShell::plan_next() {
-  // Promote perception (spec 3.7).
+  // Promote perception (model.md §5.7).
   if (!snap_initialized_ && !snap_pending_) capture_perception();
   if (snap_pending_) {
     view_peers_ = snap_peers_;

@@ -49,7 +49,7 @@ void add_oracle_command(CLI::App& app) {
     int show = 3;
   };
   auto o = std::make_shared<O>();
-  auto* sub = app.add_subcommand("oracle", "Compare in-process runs with the stored reference trials (spec 13, 14)");
+  auto* sub = app.add_subcommand("oracle", "Compare in-process runs with the stored reference trials (model.md §15, 14)");
   sub->add_option("--reference", o->reference,
                   "Stored reference trials CSV (default: the shipped data/reference/reference_horizon_trials.csv)");
   sub->add_option("--scenarios", o->scenarios,

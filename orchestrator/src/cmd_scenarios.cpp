@@ -1,4 +1,4 @@
-// `mrtb scenarios generate|check`: the scenario generator (spec 1.5) and validator (spec 1.4).
+// `mrtb scenarios generate|check`: the scenario generator (model.md §3) and validator (model.md §3).
 #include <fstream>
 #include <iostream>
 #include <sstream>

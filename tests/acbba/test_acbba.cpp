@@ -1,4 +1,4 @@
-// Unit tests of the ACBBA allocator's decision rules (spec 7, 6, 12). Robot states are built by hand;
+// Unit tests of the ACBBA allocator's decision rules (model.md §9, 6, 12). Robot states are built by hand;
 // the allocator's hooks are called directly with crafted payloads.
 #include <gtest/gtest.h>
 

@@ -169,7 +169,7 @@ TEST(Shell, PeerStateOnAnUnrelatedTargetAlsoClearsTheGoal) {
   f.shell->step(0.1);
   ASSERT_EQ(f.shell->state().current_goal, (Cell{3, 0}));
   f.shell->deliver(msg_from(1, StateMsg{{9, 9}}));
-  EXPECT_FALSE(f.shell->state().current_goal);  // spec 3.8 step 3
+  EXPECT_FALSE(f.shell->state().current_goal);  // model.md §5.8 step 3
   f.shell->step(0.2);
   EXPECT_EQ(f.shell->state().current_goal, (Cell{3, 0}));
 }

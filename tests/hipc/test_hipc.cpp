@@ -1,4 +1,4 @@
-// Unit tests of the HIPC decision rules (spec 9, 6, 12). Every test builds a RobotState by hand and
+// Unit tests of the HIPC decision rules (model.md §11, 6, 12). Every test builds a RobotState by hand and
 // calls the allocator's hooks directly.
 #include <gtest/gtest.h>
 

@@ -217,7 +217,7 @@ TEST(NetemModels, RayleighRateAndReferenceFormula) {
         } else {
           Draws dr(a);
           ok = m->deliver(e, dr);
-          // the reference, spelled out (spec 5.3)
+          // the reference, spelled out (model.md §7.3)
           const double dm = std::max(1.0, std::max(1e-6, d) * 1.0);
           const double PL = 40 + 30 * std::log10(dm);
           const double gain = std::max(1e-12, b.expovariate(1.0));

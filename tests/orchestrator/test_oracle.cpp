@@ -32,7 +32,7 @@ TEST(Oracle, HipcProvenanceMapFollowsTheFirstFailingTrials) {
   EXPECT_EQ(study_hipc_variant(12, "ideal", 299), HipcStallRecovery::ResetOnly);
 }
 
-// The regression trials of spec 14.3 with the schedule (HEAD) rule: ACBBA B=3 Bernoulli trial 0
+// The regression trials of model.md §16 with the schedule (HEAD) rule: ACBBA B=3 Bernoulli trial 0
 // quarantines twice and gives J_sum 89 instead of the legacy 84.
 TEST(Oracle, BlockedGoalRuleSwitchChangesTheKnownTrial) {
   auto sc = load_scenarios(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", 19,

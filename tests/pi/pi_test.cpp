@@ -1,4 +1,4 @@
-// Unit tests of the PI allocator's decision rules (spec 8, 6, 12). Every test builds a RobotState by
+// Unit tests of the PI allocator's decision rules (model.md §10, 6, 12). Every test builds a RobotState by
 // hand and calls the allocator's hooks directly.
 #include <gtest/gtest.h>
 
@@ -213,7 +213,7 @@ TEST(PiBuild, EqualSignificanceTieGoesToLowerId) {
 }
 
 TEST(PiBuild, ZeroSignificanceTaskTakenByLowerIdWhenFree) {
-  // spec 8.8: robot 00 takes a 0-significance task from a higher id when it costs it nothing.
+  // model.md §10: robot 00 takes a 0-significance task from a higher id when it costs it nothing.
   auto s = make_state(0, {0, 0}, {{4, 0}, {2, 0}});
   PiAllocator a(cfg_b(2));
   a.set_entry(s, {2, 0}, 3, 0.0, 4.0);
@@ -733,7 +733,7 @@ TEST(PiLostGoal, ClearPathFromPeerSyncsGoalOnlyWhenPathEmpty) {
   EXPECT_EQ(s.current_goal, (Cell{2, 0}));
 }
 
-// ------------------------------------------------------------------ collision trigger (spec 6)
+// ------------------------------------------------------------------ collision trigger (model.md §8)
 
 TEST(PiCollision, RisingEdgeReleasesWholePathAndRebuilds) {
   auto s = make_state(0, {0, 0}, {{2, 0}, {4, 0}});

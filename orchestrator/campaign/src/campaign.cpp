@@ -22,15 +22,6 @@ namespace mrtb::campaign {
 namespace fs = std::filesystem;
 using yamlx::Ctx;
 
-uint64_t fnv1a64(const void* data, size_t n, uint64_t h) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (size_t i = 0; i < n; ++i) {
-    h ^= p[i];
-    h *= 1099511628211ULL;
-  }
-  return h;
-}
-
 std::string hex16(uint64_t v) {
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
@@ -327,7 +318,7 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
     o << YAML::Key << "campaign" << YAML::Value << c.name;
     o << YAML::Key << "factors" << YAML::Value << YAML::BeginMap;
     o << YAML::Key << "scenario_sets" << YAML::Value << YAML::BeginSeq;
-    uint64_t content = 1469598103934665603ULL;
+    uint64_t content = kFingerprintBasis;
     for (auto& s : c.sets) {
       std::string text = scenarios_text(s.scenarios);
       uint64_t h = fnv1a64(text.data(), text.size());

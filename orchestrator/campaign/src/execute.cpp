@@ -128,6 +128,14 @@ std::vector<const RunRecord*> last_records(const JournalContents& jc, size_t tot
   return last;
 }
 
+// What built and ran a manifest's folder: mrtb version, git commit, Cyclone DDS version, host.
+void emit_provenance(YAML::Emitter& m) {
+  m << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
+  m << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
+  m << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
+  m << YAML::Key << "host" << YAML::Value << host_name();
+}
+
 void emit_failures(YAML::Emitter& m, const std::vector<Failure>& failures) {
   m << YAML::Key << "failures" << YAML::Value << YAML::BeginSeq;
   for (auto& f : failures) {
@@ -200,10 +208,7 @@ void write_manifest(const Campaign& c, const Options& o, const Result& res, cons
   m << YAML::Key << "campaign_file" << YAML::Value << fs::absolute(c.source_file).lexically_normal().string();
   m << YAML::Key << "fingerprint" << YAML::Value << c.fingerprint;
   m << YAML::Key << "complete" << YAML::Value << true;
-  m << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
-  m << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
-  m << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
-  m << YAML::Key << "host" << YAML::Value << host_name();
+  emit_provenance(m);
   m << YAML::Key << "transport" << YAML::Value << transport;
   m << YAML::Key << "jobs" << YAML::Value << jobs;
   m << YAML::Key << "retries" << YAML::Value << retries;
@@ -709,10 +714,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     m << YAML::Key << "missing_runs" << YAML::Value << missing.size();
   }
   m << YAML::Key << "merged_at" << YAML::Value << now_iso8601();
-  m << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
-  m << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
-  m << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
-  m << YAML::Key << "host" << YAML::Value << host_name();
+  emit_provenance(m);
   // Provenance: the shards behind each input (a merged input contributes its own shard list).
   m << YAML::Key << "shards" << YAML::Value << YAML::BeginSeq;
   auto emit_shard = [&](const YAML::Node& man, const std::string& dir) {

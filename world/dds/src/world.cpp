@@ -106,7 +106,7 @@ void World::ready(double match_timeout_s) {
   log_->info("all {} agents ready {:.1f} ms after start", n_, (t_ready_ - t_start_) / 1e6);
 }
 
-// The trial (spec 2.1, 2.3): the shared trial loop, each step a WAKE command and the agent's reports.
+// The trial (model.md §4.1, 2.3): the shared trial loop, each step a WAKE command and the agent's reports.
 void World::run() {
   if (engine_->done()) return;  // failed before its start (begin_agents)
   try {

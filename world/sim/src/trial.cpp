@@ -39,7 +39,7 @@ void TrialEngine::on_publish_meta(int sender, uint32_t seq, Category c, uint32_t
   publish(Envelope{sender, seq, c, nullptr, bytes});
 }
 
-// spec 5.2: count, then per receiver in ID order (sender skipped): drop decision unless protected,
+// model.md §7.2: count, then per receiver in ID order (sender skipped): drop decision unless protected,
 // then the delay draw if delivered.
 void TrialEngine::publish(Envelope env) {
   const int s = env.sender, n = spec_.robots;

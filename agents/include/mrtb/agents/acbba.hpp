@@ -1,5 +1,5 @@
 #pragma once
-// ACBBA: asynchronous consensus-based bundle allocation as implemented by the reference (spec 7).
+// ACBBA: asynchronous consensus-based bundle allocation as implemented by the reference (model.md §9).
 // One instance per robot. Per-cell tables are flat vectors indexed by Grid::index(cell); they are sized
 // lazily from the robot's grid on the first call.
 #include <optional>
@@ -14,7 +14,7 @@ class AcbbaAllocator final : public Allocator {
  public:
   static constexpr double kRewardFactor = 5.0;
 
-  // One consensus-table entry (spec 7.1). winner none <=> bid NO_BID and time NO_TIME.
+  // One consensus-table entry (model.md §9). winner none <=> bid NO_BID and time NO_TIME.
   struct Entry {
     std::optional<int> winner;
     double bid = kNoBid;
@@ -39,7 +39,7 @@ class AcbbaAllocator final : public Allocator {
   // Cells with a queued outbound entry (unordered).
   std::vector<Cell> pending_cells() const;
 
-  // spec 7.1 set_entry: normalise, write, and queue a delta (no bundle metadata) if queue && changed.
+  // model.md §9 set_entry: normalise, write, and queue a delta (no bundle metadata) if queue && changed.
   // Returns `changed`. Public so tests can prepare a local table directly.
   bool set_entry(RobotState& robot, Cell c, std::optional<int> w, double b, double t, bool queue);
 
@@ -64,7 +64,7 @@ class AcbbaAllocator final : public Allocator {
   bool decide(RobotState& robot, Cell c, int s, std::optional<int> w_in, double b_in, double t_in);
   void candidates(const RobotState& robot, std::vector<Cell>& out) const;
 
-  // decision-table actions (spec 7.8); each returns `changed`
+  // decision-table actions (model.md §9); each returns `changed`
   bool act_update_rb(RobotState& robot, Cell c, std::optional<int> w, double b, double t);
   bool act_update(RobotState& robot, Cell c, std::optional<int> w, double b, double t);
   bool act_leave_rb(RobotState& robot, Cell c);

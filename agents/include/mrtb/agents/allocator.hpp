@@ -1,5 +1,5 @@
 #pragma once
-// The allocator interface of spec 6. One instance per robot; state lives in the instance.
+// The allocator interface of model.md §8. One instance per robot; state lives in the instance.
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -12,7 +12,7 @@
 
 namespace mrtb {
 
-// Which HIPC stall recovery (spec 9.9): mark peers unpredictable (HEAD, 1c47f4a) or only reset the
+// Which HIPC stall recovery (model.md §11): mark peers unpredictable (HEAD, 1c47f4a) or only reset the
 // plan state (87b9005).
 enum class HipcStallRecovery { MarkPeers, ResetOnly };
 
@@ -38,14 +38,14 @@ class Allocator {
   virtual ~Allocator() = default;
   // Name written in the tables' `algorithm` column: "ACBBA", "PI", "HIPC", "NEAREST".
   virtual std::string name() const = 0;
-  // spec 3.3 step 3: the current goal is none or inactive. Returns the new goal (an active task) or none.
+  // model.md §5.3 step 3: the current goal is none or inactive. Returns the new goal (an active task) or none.
   virtual std::optional<Cell> choose_goal(RobotState& robot) = 0;
   // Outbound hook: called right after every choose_goal round and right after every move. Appends the
   // payloads to publish, in order.
   virtual void outbound(RobotState& robot, std::vector<Payload>& out) = 0;
-  // An allocation payload from a peer that passed the shell's receive filter (spec 6).
+  // An allocation payload from a peer that passed the shell's receive filter (model.md §8).
   virtual void receive(RobotState& robot, int sender, const Payload& payload) = 0;
-  // spec 3.10. Returns true if the allocator reset itself (the shell then calls choose_goal again).
+  // model.md §5.10. Returns true if the allocator reset itself (the shell then calls choose_goal again).
   virtual bool recover_stalled(RobotState& robot) = 0;
 };
 

@@ -1,10 +1,10 @@
 #pragma once
-// HIPC: implicit coordination through local team prediction (spec 9, with 6 and 12).
+// HIPC: implicit coordination through local team prediction (model.md §11, with 6 and 12).
 //
 // Each robot runs a greedy team-level task allocation over itself and its predictable peers (those
 // whose `state` arrived and whose first-task predictions were not wrong 3+ times), keeps only its
 // own portion (at most B cells) and claims it in a winner/bid/time table shared through
-// `hipc_entry` snapshots. Stall recovery has two versions (spec 9.9), chosen by
+// `hipc_entry` snapshots. Stall recovery has two versions (model.md §11), chosen by
 // AllocatorConfig::hipc_stall_recovery.
 #include <optional>
 #include <string>
@@ -48,7 +48,7 @@ class HipcAllocator final : public Allocator {
   void set_bad_count(int peer, int n);
 
  private:
-  struct Signature {  // a peer's last seen bundle (spec 9.8 step 1)
+  struct Signature {  // a peer's last seen bundle (model.md §11 step 1)
     bool set = false;
     bool cells_form = false;   // tuple of bundle cells, else ((x, y), order)
     std::vector<Cell> cells;

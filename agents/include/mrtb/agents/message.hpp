@@ -1,5 +1,5 @@
 #pragma once
-// Robot-to-robot message payloads (spec 5.1, 11). Plain structs; the DDS adapters map them to IDL.
+// Robot-to-robot message payloads (model.md §7.1, 11). Plain structs; the DDS adapters map them to IDL.
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -25,7 +25,7 @@ const char* category_name(Category c);           // "state", "collision_intent",
 std::optional<Category> category_from_name(const std::string& s);
 inline bool is_allocation(Category c) { return c != Category::State && c != Category::CollisionIntent; }
 
-// Sentinels shared by the allocators (spec 7, 8, 9).
+// Sentinels shared by the allocators (model.md §9, 8, 9).
 inline constexpr double kNoBid = -1e18;
 inline constexpr double kNoTime = -1e18;
 inline constexpr double kInf = 1e18;
@@ -40,7 +40,7 @@ struct IntentMsg {
   std::optional<Cell> intent;  // none = "no intent"
 };
 
-// acbba_entry: own claims, releases and rebroadcasts (spec 7.1, 11).
+// acbba_entry: own claims, releases and rebroadcasts (model.md §9, 11).
 struct AcbbaEntry {
   int sender = -1;
   Cell cell;
@@ -52,7 +52,7 @@ struct AcbbaEntry {
   std::vector<Cell> bundle_cells;
 };
 
-// pi_entry (spec 8.6).
+// pi_entry (model.md §10).
 struct PiEntry {
   int sender = -1;
   Cell cell;
@@ -64,13 +64,13 @@ struct PiEntry {
   std::vector<Cell> path_cells;
 };
 
-// pi_clear_path (spec 8.6): no x/y, passes the shell's receive filter.
+// pi_clear_path (model.md §10): no x/y, passes the shell's receive filter.
 struct PiClearPath {
   int sender = -1;
   double timestamp = kNoTime;
 };
 
-// hipc_entry claim or release (spec 9.7).
+// hipc_entry claim or release (model.md §11).
 struct HipcEntry {
   int sender = -1;
   Cell cell;

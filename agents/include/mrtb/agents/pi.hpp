@@ -1,5 +1,5 @@
 #pragma once
-// PI (performance impact) allocator, spec 8 (with the interface of spec 6 and the checklist of 12).
+// PI (performance impact) allocator, model.md §10 (with the interface of model.md §8 and the checklist of 12).
 //
 // Per robot: a consensus table owner/significance/timestamp per cell, an ordered path of at most B
 // task cells, a per-robot timestamp counter, a "pending snapshot" flag and the signature of the last
@@ -25,7 +25,7 @@ class PiAllocator final : public Allocator {
   void receive(RobotState& robot, int sender, const Payload& payload) override;
   bool recover_stalled(RobotState& robot) override;
 
-  // ---- Cost measures (spec 8.2); public so the unit tests can check them directly ----
+  // ---- Cost measures (model.md §10); public so the unit tests can check them directly ----
   // Effective cost of the leg a -> b: |a-b|_1 / (1 + PROB_GAIN * p_hat(b)); 0 for a zero-length leg.
   double leg_cost(const RobotState& robot, Cell a, Cell b) const;
   // C(L): the legs pos -> L[0] -> ... summed in order, clamped to [0, INF].

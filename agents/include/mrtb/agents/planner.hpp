@@ -1,5 +1,5 @@
 #pragma once
-// The reference A* (spec 4), with its exact expansion order, stale-entry handling and FIFO ties.
+// The reference A* (model.md §6), with its exact expansion order, stale-entry handling and FIFO ties.
 #include <vector>
 
 #include "mrtb/agents/robot_state.hpp"

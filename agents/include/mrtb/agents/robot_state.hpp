@@ -1,5 +1,5 @@
 #pragma once
-// What an allocator may see of its robot (spec 6, "everything an allocator needs"). The shell owns
+// What an allocator may see of its robot (model.md §8, "everything an allocator needs"). The shell owns
 // the object; allocators read it and may clear current_goal from a message handler.
 #include <algorithm>
 #include <optional>
@@ -74,7 +74,7 @@ struct RobotState {
     return false;
   }
   double target_p(Cell c) const { return is_active(c) ? 1.0 : 0.0; }
-  // Valid task cell (spec 6): active, in bounds, not searched by me, not quarantined.
+  // Valid task cell (model.md §8): active, in bounds, not searched by me, not quarantined.
   bool valid_task(Cell c) const {
     return grid.in_bounds(c) && is_active(c) && !searched.contains(c) && !is_quarantined(c);
   }

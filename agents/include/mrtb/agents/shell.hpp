@@ -1,5 +1,5 @@
 #pragma once
-// The robot shell (spec 3): movement, turns, intent sync, protected collision intents, perception
+// The robot shell (model.md §5): movement, turns, intent sync, protected collision intents, perception
 // snapshot, local completion, blocked-goal rules, stall recovery and counters. It talks to the world
 // only through ShellHost, so the same code runs in-process and inside an agent process.
 #include <deque>
@@ -67,9 +67,9 @@ class RobotShell {
              const std::vector<Cell>& targets, const ShellConfig& cfg,
              std::unique_ptr<Allocator> allocator, ShellHost* host);
 
-  void start();                          // initial `state` broadcast (spec 2.1 step 3)
-  void deliver(const Message& msg);      // a delivered message (spec 3.7, 3.6, 6 filter)
-  StepResult step(double now);           // one wake (spec 3.2)
+  void start();                          // initial `state` broadcast (model.md §4.1 step 3)
+  void deliver(const Message& msg);      // a delivered message (model.md §5.7, 3.6, 6 filter)
+  StepResult step(double now);           // one wake (model.md §5.2)
 
   const RobotState& state() const { return st_; }
   const ShellCounters& counters() const { return ctr_; }

@@ -6,7 +6,7 @@
  * and struct_size before it reads any other field. A mismatch is a one-line configuration error.
  *
  * One allocator instance (create) per robot per trial. The robot shell calls, always on one thread:
- *   choose_goal      when the robot has no goal or its goal became inactive (spec 3.3 step 3);
+ *   choose_goal      when the robot has no goal or its goal became inactive (model.md §5.3 step 3);
  *   outbound         right after every choose_goal round and right after every move: the only place
  *                    where host->publish may be called; messages go out in the order published;
  *   receive          for every plugin message of a peer that the channel delivered (never one's own);

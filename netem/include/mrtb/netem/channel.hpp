@@ -1,10 +1,10 @@
 #pragma once
-// The channel model decides (spec 5.2, 5.3): per (message, receiver) delivery decision and delay.
+// The channel model decides (model.md §7.2, 5.3): per (message, receiver) delivery decision and delay.
 // No DDS, no threads, no YAML: a decision is a function of the link, the message and a draw source.
 //
 // Two decision sources (docs/netem.md):
 //  * sequenced: every draw comes from the trial stream (PyRandom), in publish order, in the reference's
-//    exact draw pattern (spec 2.6, 5.3). The default; reproduces the Python reference bit for bit.
+//    exact draw pattern (model.md §4.5, 5.3). The default; reproduces the Python reference bit for bit.
 //  * local: every draw is a counter-based hash of (seed, sender, receiver, msg_seq, draw index), so a
 //    decision does not depend on the order in which (message, receiver) pairs are decided, and the trial
 //    stream is never touched by the channel.
@@ -16,6 +16,7 @@
 #include <variant>
 #include <vector>
 
+#include "mrtb/world/hash.hpp"
 #include "mrtb/world/cell.hpp"
 #include "mrtb/world/pyrandom.hpp"
 
@@ -33,15 +34,10 @@ struct LinkEvent {
 };
 
 // ---- counter-based uniform draws (local decisions) ----
-// splitmix64 finaliser.
-inline uint64_t mix64(uint64_t z) {
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
-}
+using mrtb::mix64;  // the splitmix64 finaliser (mrtb/world/hash.hpp)
 // Key of a directed link under a trial seed (well mixed; computed once per link).
 inline uint64_t link_key(uint64_t seed, int sender, int receiver) {
-  uint64_t k = mix64(seed + 0x9E3779B97F4A7C15ULL);
+  uint64_t k = splitmix64(seed);
   k = mix64(k ^ ((uint64_t(uint32_t(sender)) << 32) | uint32_t(receiver)));
   return k;
 }
@@ -49,7 +45,7 @@ inline uint64_t link_key(uint64_t seed, int sender, int receiver) {
 // splitmix64 output at counter position (seq << 16 | idx) of the link's stream (53 bits).
 inline double counter_u01(uint64_t key, uint32_t seq, uint32_t idx) {
   const uint64_t ctr = (uint64_t(seq) << 16) | (idx & 0xFFFFu);
-  return double(mix64(key + (ctr + 1) * 0x9E3779B97F4A7C15ULL) >> 11) * 0x1.0p-53;
+  return double(mix64(key + (ctr + 1) * kSplitmixGamma) >> 11) * 0x1.0p-53;
 }
 // Draw indices used by the local source (fixed; part of the reproducibility contract).
 enum LocalDraw : uint32_t { kDrawLoss = 0, kDrawGeInit = 1, kDrawGeTransition = 2, kDrawDelay = 8 };
@@ -80,7 +76,7 @@ struct BernoulliLoss {
 };
 enum class GeForm { Reference, Netem };
 // Gilbert-Elliott: one two-state chain per directed link.
-//  Reference form (spec 5.3): initial state GOOD iff random() < initial_good (first use of the link);
+//  Reference form (model.md §7.3): initial state GOOD iff random() < initial_good (first use of the link);
 //  per message: deliver iff GOOD (no loss draw), then transition: GOOD stays GOOD iff random() < p_gg,
 //  BAD stays BAD iff random() < p_bb. Draws: 2 on a link's first message, then 1.
 //  Netem form (tc-netem "loss gemodel p r 1-h 1-k"): the chain starts GOOD; per message: transition
@@ -94,7 +90,7 @@ struct GilbertElliottLoss {
   double stationary_loss() const;
   double mean_bad_burst() const;
 };
-// Distance, path loss and Rayleigh fading against a sensitivity (spec 5.3, appendix B).
+// Distance, path loss and Rayleigh fading against a sensitivity (model.md §7.3, appendix B).
 struct RayleighLoss {
   double sensitivity_dbm = -65.0;
   double tx_dbm = 30.0;

@@ -1,6 +1,6 @@
 #pragma once
 // The oracle: re-runs stored reference trials with the study's settings (legacy blocked-goal rule,
-// seed = trial id, event cap 20 000, stagnation cap 2 000; spec 13) and compares every stored field.
+// seed = trial id, event cap 20 000, stagnation cap 2 000; model.md §15) and compares every stored field.
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,7 +37,7 @@ struct OracleCondition {
   std::vector<OracleMismatch> mismatches;  // all of them
 };
 
-// The stall-recovery variant the stored HIPC rows of (B, channel, trial) came from (spec 9.9).
+// The stall-recovery variant the stored HIPC rows of (B, channel, trial) came from (model.md §11).
 HipcStallRecovery study_hipc_variant(int bundle, const std::string& channel, int trial_id);
 
 std::vector<OracleCondition> run_oracle(const OracleOptions& opt);

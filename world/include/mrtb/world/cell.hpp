@@ -1,5 +1,5 @@
 #pragma once
-// Grid cells and headings (spec 0.2). Plain value types shared by every layer.
+// Grid cells and headings (model.md §2). Plain value types shared by every layer.
 #include <array>
 #include <cstdint>
 #include <climits>

@@ -1,5 +1,5 @@
 #pragma once
-// A generator whose stream equals CPython's random.Random(seed) (spec 2.6, appendix A):
+// A generator whose stream equals CPython's random.Random(seed) (model.md §4.5, appendix A):
 // MT19937 seeded by init_by_array, random(), uniform(), expovariate(), getrandbits(), randbelow(),
 // sample().
 #include <cstdint>

@@ -1,5 +1,5 @@
 #pragma once
-// Scenario files (spec 1.4) and the generator (spec 1.5).
+// Scenario files (model.md §3) and the generator (model.md §3).
 #include <cstdint>
 #include <iosfwd>
 #include <optional>
@@ -18,7 +18,7 @@ struct Scenario {
   std::vector<Cell> targets;  // scenario order = target index order
 };
 
-// Starts of the `edge_even` layout (spec 1.2): robot i at (0, round_half_even(i (G-1)/(N-1))).
+// Starts of the `edge_even` layout (model.md §3): robot i at (0, round_half_even(i (G-1)/(N-1))).
 std::vector<Cell> edge_even_starts(int grid_side, int robots);
 
 // Loads and validates a scenario CSV. Throws InputError "FILE:LINE: reason" on any problem: missing

@@ -1,5 +1,5 @@
 #pragma once
-// World truth (spec 1.3): cell visit records, target records and the per-robot credit that depends on
+// World truth (model.md §3): cell visit records, target records and the per-robot credit that depends on
 // them. Independent of what any robot believes.
 #include <optional>
 #include <vector>
@@ -18,7 +18,7 @@ struct TargetRecord {
   int duplicate_visits() const { return total_visits > 1 ? total_visits - 1 : 0; }
 };
 
-// Counters credited by world truth on a robot's move (spec 3.5 steps 6-7, 3.11).
+// Counters credited by world truth on a robot's move (model.md §5.5 steps 6-7, 3.11).
 struct RobotCredit {
   int steps_total = 0;
   int unique_cells_contributed = 0;
@@ -59,7 +59,7 @@ class WorldTruth {
   int unique_cells_ = 0;
 };
 
-// The reference's Gini (spec 10.3) over non-negative values.
+// The reference's Gini (model.md §12) over non-negative values.
 double gini(std::vector<double> values);
 
 }  // namespace mrtb

@@ -10,12 +10,13 @@
 #include <utility>
 #include <vector>
 
+#include "mrtb/world/hash.hpp"
+
 namespace mrtb::analysis {
 
-/// 64-bit FNV-1a hash of a string (used to name PRNG streams).
-std::uint64_t fnv1a64(std::string_view s) noexcept;
-/// One step of the SplitMix64 output function (a bijective 64-bit mixer).
-std::uint64_t splitmix64(std::uint64_t x) noexcept;
+/// Stream names are hashed with FNV-1a and mixed with splitmix64 (mrtb/world/hash.hpp).
+using mrtb::fnv1a64;
+using mrtb::splitmix64;
 /// Seed of the named stream: splitmix64(seed ^ splitmix64(fnv1a64(stream))).
 std::uint64_t derive_seed(std::uint64_t seed, std::string_view stream) noexcept;
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/world/hash.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
 
@@ -73,7 +74,10 @@ RunMeta run_meta_for(const Campaign& c, const Run& r);
 // Shard I of N (1-based): runs whose index mod N == I - 1.
 bool in_shard(size_t index, int shard_i, int shard_n);
 
-uint64_t fnv1a64(const void* data, size_t n, uint64_t h = 1469598103934665603ULL);
+// The fingerprint's FNV-1a basis: FNV's standard offset basis with its last digit dropped, as in the
+// first release; kept so that existing journals keep resuming (changing it changes every fingerprint).
+inline constexpr uint64_t kFingerprintBasis = 1469598103934665603ULL;
+inline uint64_t fnv1a64(const void* data, size_t n, uint64_t h = kFingerprintBasis) { return mrtb::fnv1a64(data, n, h); }
 std::string hex16(uint64_t v);
 
 }  // namespace mrtb::campaign

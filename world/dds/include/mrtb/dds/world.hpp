@@ -46,7 +46,7 @@ class World {
   // Ready barrier: our endpoints matched every agent's, and every agent reported READY (i.e. its own
   // endpoints matched ours and every peer's).
   void ready(double match_timeout_s);
-  // The trial (spec 2.1, 2.3), in the in-process runner's order.
+  // The trial (model.md §4.1, 2.3), in the in-process runner's order.
   void run();
   // Stop every agent, collect its counters, assemble the outcome.
   TrialOutcome finish(bool quit = true);

@@ -1,5 +1,5 @@
 #pragma once
-// The four output tables (spec 10) with the reference's column names and definitions, plus the Gini
+// The four output tables (model.md §12) with the reference's column names and definitions, plus the Gini
 // of steps per robot and the run's status and seed.
 #include <iosfwd>
 #include <string>
@@ -12,7 +12,7 @@ namespace mrtb {
 
 using Row = std::vector<std::pair<std::string, std::string>>;
 
-// A CSV table whose header is the union of row keys in first-seen order (spec 10).
+// A CSV table whose header is the union of row keys in first-seen order (model.md §12).
 class Table {
  public:
   void add_row(const Row& row);

@@ -1,5 +1,5 @@
 #pragma once
-// One trial: its full specification, the engine that is the clock and sequencer (spec 2), and its
+// One trial: its full specification, the engine that is the clock and sequencer (model.md §4), and its
 // outcome. The engine owns world truth, the trial RNG, the bus and the wake queue; robots reach it only
 // through the publish / moved / backoff-draw calls, so the in-process runner and the DDS world process
 // drive the same code.
@@ -51,7 +51,7 @@ struct TrialSpec {
 enum class TrialStatus { Completed, EventCap, Stagnation, Error };
 const char* status_name(TrialStatus s);  // ok | event_cap | stagnation | error
 
-// Bus-wide message counters of one trial (spec 5.4), plus per-link counts.
+// Bus-wide message counters of one trial (model.md §7.4), plus per-link counts.
 struct BusCounters {
   int robots = 0;
   long sent_total = 0, delivered_total = 0, dropped_total = 0;
@@ -100,7 +100,7 @@ class TrialEngine {
   void on_move(int rid, Cell pos, double now);
   double backoff_draw(double hi);
 
-  // ---- the loop (spec 2.3) ----
+  // ---- the loop (model.md §4.2) ----
   void schedule_initial_wakes();                 // after every robot's initial state publish
   // Pops the next wake, sets the clock and pumps due deliveries into the receivers' inboxes.
   // False when the queue is empty.
@@ -172,7 +172,7 @@ class TrialEngine {
   std::string error_;
 };
 
-// The trial loop both runners drive (spec 2.3), written once: pops the wakes in order (due deliveries
+// The trial loop both runners drive (model.md §4.2), written once: pops the wakes in order (due deliveries
 // go into the receivers' inboxes), has `step` run the woken robot's step at that clock with its inbox
 // (the robot's actions reach the engine through the driver while it runs), empties the inbox (and the
 // DDS world's dropped list) and accounts the step, until the trial ends; a queue that runs empty
