@@ -61,9 +61,7 @@ std::vector<Cell> AcbbaAllocator::pending_cells() const {
 
 bool AcbbaAllocator::mine(const RobotState& robot, Cell c) const { return winner_[size_t(idx(c))] == robot.rid; }
 
-bool AcbbaAllocator::in_path(Cell c) const {
-  return std::find(path_.begin(), path_.end(), c) != path_.end();
-}
+bool AcbbaAllocator::in_path(Cell c) const { return std::find(path_.begin(), path_.end(), c) != path_.end(); }
 
 // ---------------------------------------------------------------------------------------------
 // Table writes and the outbound queue (model.md §9)
@@ -365,12 +363,12 @@ bool AcbbaAllocator::decide(RobotState& robot, Cell c, int s, std::optional<int>
 
   if (w_in && *w_in == s) {
     if (wl == r) return against_my_claim();  // A1
-    if (wl == s) {  // A2
+    if (wl == s) {                           // A2
       if (t_gt(t_in, tl)) return act_update(robot, c, w_in, b_in, t_in);
       return false;
     }
     if (wl < 0) return act_update_rb(robot, c, w_in, b_in, t_in);  // A3
-    return against_third_party();  // A4: local winner m
+    return against_third_party();                                  // A4: local winner m
   }
 
   if (w_in && *w_in == r) {
@@ -385,7 +383,7 @@ bool AcbbaAllocator::decide(RobotState& robot, Cell c, int s, std::optional<int>
   if (w_in) {
     const int m = *w_in;
     if (wl == r) return against_my_claim();  // C1
-    if (wl == s) {  // C2
+    if (wl == s) {                           // C2
       if (t_ge(t_in, tl)) return act_update_rb(robot, c, w_in, b_in, t_in);
       if (t_lt(t_in, tl)) return act_reset_rb(robot, c, w_in, b_in, t_in);
       return act_leave_rb(robot, c);
@@ -395,13 +393,13 @@ bool AcbbaAllocator::decide(RobotState& robot, Cell c, int s, std::optional<int>
       return false;
     }
     if (wl < 0) return act_update_rb(robot, c, w_in, b_in, t_in);  // C4
-    return against_third_party();  // C5: local winner n
+    return against_third_party();                                  // C5: local winner n
   }
 
   // D: received winner none
-  if (wl == r) return act_leave_rb(robot, c);                          // D1
-  if (wl == s) return act_update_rb(robot, c, w_in, b_in, t_in);       // D2
-  if (wl < 0) return false;                                            // D3
+  if (wl == r) return act_leave_rb(robot, c);                            // D1
+  if (wl == s) return act_update_rb(robot, c, w_in, b_in, t_in);         // D2
+  if (wl < 0) return false;                                              // D3
   if (t_gt(t_in, tl)) return act_update_rb(robot, c, w_in, b_in, t_in);  // D4
   return act_leave_rb(robot, c);
 }

@@ -17,10 +17,12 @@ struct Entry {
 };
 // Implementations chosen by name in the config.
 const Entry kAllocators[] = {
-    {"acbba", [](const AllocatorConfig& c) -> std::unique_ptr<Allocator> { return std::make_unique<AcbbaAllocator>(c); }},
+    {"acbba",
+     [](const AllocatorConfig& c) -> std::unique_ptr<Allocator> { return std::make_unique<AcbbaAllocator>(c); }},
     {"pi", [](const AllocatorConfig& c) -> std::unique_ptr<Allocator> { return std::make_unique<PiAllocator>(c); }},
     {"hipc", [](const AllocatorConfig& c) -> std::unique_ptr<Allocator> { return std::make_unique<HipcAllocator>(c); }},
-    {"nearest", [](const AllocatorConfig&) -> std::unique_ptr<Allocator> { return std::make_unique<NearestAllocator>(); }},
+    {"nearest",
+     [](const AllocatorConfig&) -> std::unique_ptr<Allocator> { return std::make_unique<NearestAllocator>(); }},
 };
 }  // namespace
 

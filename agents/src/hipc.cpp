@@ -1,8 +1,8 @@
 #include "mrtb/agents/hipc.hpp"
 
 #include <algorithm>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
 namespace mrtb {
@@ -206,11 +206,14 @@ void HipcAllocator::build(const RobotState& robot) {
         const double score = robot.target_p(c) * kRewardFactor - double(manhattan(c, ref));
         if (w != kNone && w != r && score < bid_[ci] - kEps) continue;  // stronger known bidder
         bool better;
-        if (best_r == kNone) better = true;
-        else if (score > best_s + kEps) better = true;
+        if (best_r == kNone)
+          better = true;
+        else if (score > best_s + kEps)
+          better = true;
         else if (std::abs(score - best_s) <= kEps)
           better = (r != best_r) ? id_less(r, best_r) : (c < best_c);
-        else better = false;
+        else
+          better = false;
         if (better) {
           best_r = r;
           best_c = c;
@@ -319,9 +322,12 @@ void HipcAllocator::update_prediction_quality(int sender, const HipcEntry& m) {
   if (sender == rid_ || sender < 0 || sender >= n_) return;
   const bool list_nonempty = m.has_bundle && !m.bundle_cells.empty();
   Cell actual;
-  if (list_nonempty) actual = m.bundle_cells.front();
-  else if (m.order == 0) actual = m.cell;
-  else return;
+  if (list_nonempty)
+    actual = m.bundle_cells.front();
+  else if (m.order == 0)
+    actual = m.cell;
+  else
+    return;
 
   Signature& seen = seen_[size_t(sender)];
   const bool same = seen.set && (list_nonempty ? (seen.cells_form && seen.cells == m.bundle_cells)
@@ -340,8 +346,10 @@ void HipcAllocator::update_prediction_quality(int sender, const HipcEntry& m) {
   const auto& pred = predicted_first_[size_t(sender)];
   if (!pred) return;
   int& bad = bad_count_[size_t(sender)];
-  if (manhattan(*pred, actual) <= kPredictionToleranceCells) bad = std::max(0, bad - 1);
-  else bad += 1;
+  if (manhattan(*pred, actual) <= kPredictionToleranceCells)
+    bad = std::max(0, bad - 1);
+  else
+    bad += 1;
 }
 
 void HipcAllocator::receive(RobotState& robot, int sender, const Payload& payload) {

@@ -19,9 +19,7 @@ std::vector<Cell> AStarPlanner::plan(Cell start, Cell heading, Cell goal, const 
   parent_[size_t(sidx)] = -1;
   heap_.clear();
   // Min-heap on (prio, tie); ties are unique so the order is total.
-  auto greater = [](const Entry& a, const Entry& b) {
-    return a.prio != b.prio ? a.prio > b.prio : a.tie > b.tie;
-  };
+  auto greater = [](const Entry& a, const Entry& b) { return a.prio != b.prio ? a.prio > b.prio : a.tie > b.tie; };
   long tie = 0;
   heap_.push_back({0.0, 0, sidx, dir_index(heading)});
   while (!heap_.empty()) {
@@ -39,10 +37,14 @@ std::vector<Cell> AStarPlanner::plan(Cell start, Cell heading, Cell goal, const 
       const int nidx = nx * G + ny;
       if (nidx != gidx && blocked.contains(nc)) continue;
       int turns;
-      if (e.dir < 0) turns = 1;  // unknown heading: treat as a quarter turn (never happens)
-      else if (s == e.dir) turns = 0;
-      else if ((s + 2) % 4 == e.dir) turns = 2;
-      else turns = 1;
+      if (e.dir < 0)
+        turns = 1;  // unknown heading: treat as a quarter turn (never happens)
+      else if (s == e.dir)
+        turns = 0;
+      else if ((s + 2) % 4 == e.dir)
+        turns = 2;
+      else
+        turns = 1;
       double base = cfg_.move_cost + cfg_.turn_cost * turns;
       if (searched.contains(nc)) base += cfg_.visited_step_penalty;
       double bonus = cfg_.reward_factor * (active.contains(nc) ? 1.0 : 0.0);

@@ -96,8 +96,8 @@ const LoadedPlugin& load_allocator_plugin(const std::string& path) {
     return fail("descriptor of " + std::to_string(api->struct_size) + " bytes, expected " +
                 std::to_string(sizeof(mrtb_allocator_plugin)));
   if (!api->name || !*api->name) return fail("descriptor has no name");
-  if (!api->resolve_params || !api->create || !api->destroy || !api->choose_goal || !api->outbound ||
-      !api->receive || !api->recover_stalled)
+  if (!api->resolve_params || !api->create || !api->destroy || !api->choose_goal || !api->outbound || !api->receive ||
+      !api->recover_stalled)
     return fail("descriptor lacks a function");
   auto lp = std::make_unique<LoadedPlugin>();
   lp->path = path;
@@ -206,9 +206,7 @@ class PluginAllocator final : public Allocator {
 
   // Fills the view for one call and clears the call state afterwards.
   struct Call {
-    Call(PluginAllocator& a, RobotState& r, Phase ph) : a_(a) {
-      a_.begin(r, ph);
-    }
+    Call(PluginAllocator& a, RobotState& r, Phase ph) : a_(a) { a_.begin(r, ph); }
     ~Call() {
       a_.phase_ = Phase::None;
       a_.robot_ = nullptr;

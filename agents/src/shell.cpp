@@ -19,12 +19,17 @@ const char* reason_name(StepReason r) {
   return "?";
 }
 
-RobotShell::RobotShell(int rid, int robot_count, Grid grid, Cell start, Cell heading,
-                       const std::vector<Cell>& targets, const ShellConfig& cfg,
-                       std::unique_ptr<Allocator> allocator, ShellHost* host)
-    : cfg_(cfg), alloc_(std::move(allocator)), host_(host), planner_(grid, cfg.planner),
-      coll_pos_(size_t(robot_count)), coll_intent_(size_t(robot_count)),
-      temp_blocked_next_(grid), blocked_scratch_(grid), prior_tbn_(grid) {
+RobotShell::RobotShell(int rid, int robot_count, Grid grid, Cell start, Cell heading, const std::vector<Cell>& targets,
+                       const ShellConfig& cfg, std::unique_ptr<Allocator> allocator, ShellHost* host)
+    : cfg_(cfg),
+      alloc_(std::move(allocator)),
+      host_(host),
+      planner_(grid, cfg.planner),
+      coll_pos_(size_t(robot_count)),
+      coll_intent_(size_t(robot_count)),
+      temp_blocked_next_(grid),
+      blocked_scratch_(grid),
+      prior_tbn_(grid) {
   if (!alloc_) throw std::invalid_argument("robot shell needs an allocator");
   st_.rid = rid;
   st_.robot_count = robot_count;
@@ -121,9 +126,9 @@ void RobotShell::expire_quarantines() {
 void RobotShell::complete_locally(Cell c) {
   if (!st_.active.contains(c)) return;
   st_.active.erase(c);
-  quarantine_level_.erase(std::remove_if(quarantine_level_.begin(), quarantine_level_.end(),
-                                         [&](auto& e) { return e.first == c; }),
-                          quarantine_level_.end());
+  quarantine_level_.erase(
+      std::remove_if(quarantine_level_.begin(), quarantine_level_.end(), [&](auto& e) { return e.first == c; }),
+      quarantine_level_.end());
   auto& q = st_.temp_invalid_until;
   q.erase(std::remove_if(q.begin(), q.end(), [&](auto& e) { return e.first == c; }), q.end());
   st_.current_goal.reset();
@@ -144,8 +149,7 @@ StepResult RobotShell::step(double now) {
   return plan_next();
 }
 
-bool RobotShell::collision_blocked_by(Cell c, const std::vector<std::optional<Cell>>& cp,
-                                      const IntentMap& ci) const {
+bool RobotShell::collision_blocked_by(Cell c, const std::vector<std::optional<Cell>>& cp, const IntentMap& ci) const {
   for (auto& v : cp)
     if (v && *v == c) return true;
   for (auto& v : ci)
@@ -166,8 +170,8 @@ void RobotShell::record_collision_prevention(Cell c) {
 std::optional<StepResult> RobotShell::blocked_goal_rule() {
   if (!st_.current_goal) return std::nullopt;
   const Cell g = *st_.current_goal;
-  auto it = std::find_if(blocked_goal_failures_.begin(), blocked_goal_failures_.end(),
-                         [&](auto& e) { return e.first == g; });
+  auto it =
+      std::find_if(blocked_goal_failures_.begin(), blocked_goal_failures_.end(), [&](auto& e) { return e.first == g; });
   if (it == blocked_goal_failures_.end()) {
     blocked_goal_failures_.push_back({g, 1});
     it = blocked_goal_failures_.end() - 1;
@@ -180,19 +184,23 @@ std::optional<StepResult> RobotShell::blocked_goal_rule() {
   auto& q = st_.temp_invalid_until;
   auto set_until = [&](double until) {
     for (auto& e : q)
-      if (e.first == g) { e.second = until; return; }
+      if (e.first == g) {
+        e.second = until;
+        return;
+      }
     q.push_back({g, until});
   };
   if (cfg_.blocked_goal_rule == BlockedGoalRule::Schedule) {
-    auto lit = std::find_if(quarantine_level_.begin(), quarantine_level_.end(),
-                            [&](auto& e) { return e.first == g; });
+    auto lit = std::find_if(quarantine_level_.begin(), quarantine_level_.end(), [&](auto& e) { return e.first == g; });
     const int top = int(cfg_.quarantine_schedule_s.size()) - 1;
     int prior = lit == quarantine_level_.end() ? 0 : lit->second;
     int level = std::min(prior, top);
     double d = cfg_.quarantine_schedule_s[size_t(level)];
     int next_level = std::min(level + 1, top);
-    if (lit == quarantine_level_.end()) quarantine_level_.push_back({g, next_level});
-    else lit->second = next_level;
+    if (lit == quarantine_level_.end())
+      quarantine_level_.push_back({g, next_level});
+    else
+      lit->second = next_level;
     set_until(st_.now + d);
     ctr_.blocked_task_quarantines += 1;
     ctr_.blocked_task_quarantine_time_s += d;
@@ -235,13 +243,9 @@ StepResult RobotShell::execute_pending() {
   Action a = pending_.front();
   pending_.pop_front();
   switch (a.kind) {
-    case Action::Turn:
-      st_.heading = a.heading;
-      return {StepReason::Turn, false, cfg_.turn_quarter_s};
-    case Action::IntentSync:
-      return {StepReason::IntentSync, false, cfg_.collision_intent_settle_s};
-    case Action::Move:
-      return complete_move(a);
+    case Action::Turn: st_.heading = a.heading; return {StepReason::Turn, false, cfg_.turn_quarter_s};
+    case Action::IntentSync: return {StepReason::IntentSync, false, cfg_.collision_intent_settle_s};
+    case Action::Move: return complete_move(a);
   }
   return {StepReason::PathFailed, false, cfg_.replan_delay_s};
 }
@@ -294,8 +298,7 @@ StepResult RobotShell::plan_next() {
 
   const std::optional<Cell> prev = st_.current_goal;
   const bool prev_completed = prev && !st_.is_active(*prev);
-  const bool prev_invalidated =
-      (prev && !prev_completed) || (!prev && st_.last_goal && st_.is_active(*st_.last_goal));
+  const bool prev_invalidated = (prev && !prev_completed) || (!prev && st_.last_goal && st_.is_active(*st_.last_goal));
 
   if (!st_.current_goal || !st_.is_active(*st_.current_goal)) {
     st_.current_goal.reset();

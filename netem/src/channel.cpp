@@ -13,8 +13,8 @@ namespace mrtb::netem {
 
 namespace {
 // Category names in mrtb::Category order (netem does not depend on the agents library).
-const char* const kCategoryNames[] = {"state", "collision_intent", "acbba_entry",
-                                      "pi_entry", "pi_clear_path", "hipc_entry"};
+const char* const kCategoryNames[] = {"state",    "collision_intent", "acbba_entry",
+                                      "pi_entry", "pi_clear_path",    "hipc_entry"};
 constexpr int kCategories = 6;
 
 class Ideal final : public LossModel {
@@ -46,8 +46,10 @@ class GilbertElliott final : public LossModel {
     if (c_.form == GeForm::Reference) {
       if (s < 0) s = d.random() < c_.initial_good ? 0 : 1;
       const bool good = s == 0;
-      if (good) s = d.random() < c_.p_gg ? 0 : 1;
-      else s = d.random() < c_.p_bb ? 1 : 0;
+      if (good)
+        s = d.random() < c_.p_gg ? 0 : 1;
+      else
+        s = d.random() < c_.p_bb ? 1 : 0;
       return good;
     }
     // netem (sch_netem.c loss_gilb_ell): transition draw, then loss draw with the entry state's rate.
@@ -116,7 +118,9 @@ class LinkMatrix final : public LossModel {
       p_[size_t(e.from * n + e.to)] = e.p;
     }
   }
-  bool deliver(const LinkEvent& ev, Draws& d) override { return d.random() >= p_[size_t(ev.sender * n_ + ev.receiver)]; }
+  bool deliver(const LinkEvent& ev, Draws& d) override {
+    return d.random() >= p_[size_t(ev.sender * n_ + ev.receiver)];
+  }
 
  private:
   int n_;
@@ -201,7 +205,7 @@ class Schedule final : public LossModel {
     if (it == starts_.begin()) return base_->deliver(ev, d);
     const size_t k = size_t(it - starts_.begin() - 1);
     const size_t li = k * size_t(n_ * n_) + size_t(ev.sender * n_ + ev.receiver);
-    if (cut_[li]) return false;                 // cut: dropped, no draw
+    if (cut_[li]) return false;  // cut: dropped, no draw
     if (pov_[li] >= 0.0) return d.random() >= pov_[li];
     return base_->deliver(ev, d);
   }
@@ -268,22 +272,23 @@ std::string base_name(const BaseLossConfig& c) {
                     c);
 }
 std::string base_level(const BaseLossConfig& c) {
-  return std::visit(
-      overloaded{[](const IdealLoss&) -> std::string { return "1.0"; },
-                 [](const BernoulliLoss& m) { return py_repr(m.p); },
-                 [](const GilbertElliottLoss& m) {
-                   if (m.form == GeForm::Reference) return py_repr(m.p_gg);
-                   std::string out = "netem";
-                   for (double v : {m.p, m.r, m.one_minus_h, m.one_minus_k}) out.append("_").append(py_repr(v));
-                   return out;
-                 },
-                 [](const RayleighLoss& m) { return py_repr(m.sensitivity_dbm); },
-                 [](const LinkMatrixLoss& m) {
-                   std::string out = py_repr(m.default_p);
-                   if (!m.links.empty()) out.append("_").append(std::to_string(m.links.size())).append("links");
-                   return out;
-                 }},
-      c);
+  return std::visit(overloaded{[](const IdealLoss&) -> std::string { return "1.0"; },
+                               [](const BernoulliLoss& m) { return py_repr(m.p); },
+                               [](const GilbertElliottLoss& m) {
+                                 if (m.form == GeForm::Reference) return py_repr(m.p_gg);
+                                 std::string out = "netem";
+                                 for (double v : {m.p, m.r, m.one_minus_h, m.one_minus_k})
+                                   out.append("_").append(py_repr(v));
+                                 return out;
+                               },
+                               [](const RayleighLoss& m) { return py_repr(m.sensitivity_dbm); },
+                               [](const LinkMatrixLoss& m) {
+                                 std::string out = py_repr(m.default_p);
+                                 if (!m.links.empty())
+                                   out.append("_").append(std::to_string(m.links.size())).append("links");
+                                 return out;
+                               }},
+                    c);
 }
 }  // namespace
 
@@ -307,12 +312,13 @@ double RayleighLoss::delivery_probability(double d_cells) const {
   const double dm = std::max(d_ref_m, dist * cell_m);
   const double pl = pl_ref_db + 10.0 * exponent * std::log10(dm / d_ref_m);
   const double margin = tx_dbm - pl - sensitivity_dbm;  // deliver iff fade <= margin
-  return std::exp(-std::pow(10.0, -margin / 10.0));      // P(gain >= 10^(-margin/10)), gain ~ Exp(1)
+  return std::exp(-std::pow(10.0, -margin / 10.0));     // P(gain >= 10^(-margin/10)), gain ~ Exp(1)
 }
 
 void ReplayTrace::sort() {
   std::stable_sort(records.begin(), records.end(), [](const TraceRecord& a, const TraceRecord& b) {
-    return std::tie(a.trial_id, a.sender, a.receiver, a.msg_seq) < std::tie(b.trial_id, b.sender, b.receiver, b.msg_seq);
+    return std::tie(a.trial_id, a.sender, a.receiver, a.msg_seq) <
+           std::tie(b.trial_id, b.sender, b.receiver, b.msg_seq);
   });
 }
 
@@ -322,8 +328,8 @@ void ReplayTrace::check_unique() const {
     const auto& b = records[i];
     if (std::tie(a.trial_id, a.sender, a.receiver, a.msg_seq) == std::tie(b.trial_id, b.sender, b.receiver, b.msg_seq))
       throw std::invalid_argument("duplicate entry for trial " + std::to_string(a.trial_id) + ", sender " +
-                                  std::to_string(a.sender) + ", receiver " + std::to_string(a.receiver) +
-                                  ", msg_seq " + std::to_string(a.msg_seq));
+                                  std::to_string(a.sender) + ", receiver " + std::to_string(a.receiver) + ", msg_seq " +
+                                  std::to_string(a.msg_seq));
   }
 }
 
@@ -370,32 +376,27 @@ std::string level_label(const LossConfig& c) {
 }
 
 std::unique_ptr<LossModel> make_loss_model(const BaseLossConfig& cfg, int n) {
-  return std::visit(overloaded{[](const IdealLoss&) -> std::unique_ptr<LossModel> { return std::make_unique<Ideal>(); },
-                               [](const BernoulliLoss& m) -> std::unique_ptr<LossModel> {
-                                 return std::make_unique<Bernoulli>(m.p);
-                               },
-                               [n](const GilbertElliottLoss& m) -> std::unique_ptr<LossModel> {
-                                 return std::make_unique<GilbertElliott>(m, n);
-                               },
-                               [](const RayleighLoss& m) -> std::unique_ptr<LossModel> {
-                                 return std::make_unique<Rayleigh>(m);
-                               },
-                               [n](const LinkMatrixLoss& m) -> std::unique_ptr<LossModel> {
-                                 return std::make_unique<LinkMatrix>(m, n);
-                               }},
-                    cfg);
+  return std::visit(
+      overloaded{
+          [](const IdealLoss&) -> std::unique_ptr<LossModel> { return std::make_unique<Ideal>(); },
+          [](const BernoulliLoss& m) -> std::unique_ptr<LossModel> { return std::make_unique<Bernoulli>(m.p); },
+          [n](const GilbertElliottLoss& m) -> std::unique_ptr<LossModel> {
+            return std::make_unique<GilbertElliott>(m, n);
+          },
+          [](const RayleighLoss& m) -> std::unique_ptr<LossModel> { return std::make_unique<Rayleigh>(m); },
+          [n](const LinkMatrixLoss& m) -> std::unique_ptr<LossModel> { return std::make_unique<LinkMatrix>(m, n); }},
+      cfg);
 }
 
 std::unique_ptr<LossModel> make_loss_model(const LossConfig& cfg, int n) {
-  return std::visit(overloaded{[n](const ScheduleLoss& m) -> std::unique_ptr<LossModel> {
-                                 return std::make_unique<Schedule>(m, n);
-                               },
-                               [](const ReplayLoss&) -> std::unique_ptr<LossModel> {
-                                 // The Channel answers from the trace; the model only serves `missing: deliver`.
-                                 return std::make_unique<Ideal>();
-                               },
-                               [n](const auto& m) { return make_loss_model(BaseLossConfig(m), n); }},
-                    cfg);
+  return std::visit(
+      overloaded{[n](const ScheduleLoss& m) -> std::unique_ptr<LossModel> { return std::make_unique<Schedule>(m, n); },
+                 [](const ReplayLoss&) -> std::unique_ptr<LossModel> {
+                   // The Channel answers from the trace; the model only serves `missing: deliver`.
+                   return std::make_unique<Ideal>();
+                 },
+                 [n](const auto& m) { return make_loss_model(BaseLossConfig(m), n); }},
+      cfg);
 }
 
 std::unique_ptr<DelayModel> make_delay_model(const DelayConfig& cfg) {
@@ -408,8 +409,12 @@ std::unique_ptr<DelayModel> make_delay_model(const DelayConfig& cfg) {
 }
 
 Channel::Channel(const ChannelConfig& cfg, int robot_count, uint64_t seed, int trial_id)
-    : n_(robot_count), trial_id_(trial_id), decisions_(cfg.decisions), tracing_(cfg.trace),
-      protected_(kCategories, false), loss_(make_loss_model(cfg.loss, robot_count)),
+    : n_(robot_count),
+      trial_id_(trial_id),
+      decisions_(cfg.decisions),
+      tracing_(cfg.trace),
+      protected_(kCategories, false),
+      loss_(make_loss_model(cfg.loss, robot_count)),
       delay_(make_delay_model(cfg.delay)) {
   for (auto& name : cfg.protected_categories) {
     int i = category_index(name);
@@ -427,7 +432,8 @@ Channel::Channel(const ChannelConfig& cfg, int robot_count, uint64_t seed, int t
     replay_trace_ = rp->trace;
     if (replay_trace_) {
       const auto& v = replay_trace_->records;
-      auto lo = std::lower_bound(v.begin(), v.end(), trial_id, [](const TraceRecord& a, int t) { return a.trial_id < t; });
+      auto lo =
+          std::lower_bound(v.begin(), v.end(), trial_id, [](const TraceRecord& a, int t) { return a.trial_id < t; });
       auto hi = std::upper_bound(lo, v.end(), trial_id, [](int t, const TraceRecord& a) { return t < a.trial_id; });
       rb_ = v.data() + (lo - v.begin());
       re_ = v.data() + (hi - v.begin());
@@ -457,9 +463,8 @@ size_t RateQueues::backlog(int sender, double time) {
 
 const TraceRecord* Channel::replay_find(const LinkEvent& ev) const {
   auto key = std::make_tuple(ev.sender, ev.receiver, ev.msg_seq);
-  auto it = std::lower_bound(rb_, re_, key, [](const TraceRecord& a, const auto& k) {
-    return std::tie(a.sender, a.receiver, a.msg_seq) < k;
-  });
+  auto it = std::lower_bound(
+      rb_, re_, key, [](const TraceRecord& a, const auto& k) { return std::tie(a.sender, a.receiver, a.msg_seq) < k; });
   if (it == re_ || std::tie(it->sender, it->receiver, it->msg_seq) != key) return nullptr;
   return &*it;
 }
@@ -508,8 +513,10 @@ double Channel::delay_slow(const LinkEvent& ev, PyRandom& rng) {
     pending_ = nullptr;
     if (replay_) {
       pending_ = replay_find(ev);
-      if (pending_) discard(rng, pending_->stream_draws);
-      else if (missing_ == ReplayMissing::Error) replay_missing(trial_id_, ev, " (protected message)");
+      if (pending_)
+        discard(rng, pending_->stream_draws);
+      else if (missing_ == ReplayMissing::Error)
+        replay_missing(trial_id_, ev, " (protected message)");
     }
   }
   double v;
@@ -526,7 +533,8 @@ double Channel::delay_slow(const LinkEvent& ev, PyRandom& rng) {
       trace_.back().delay = v;
       trace_.back().stream_draws = used;
     } else {
-      trace_.push_back(TraceRecord{trial_id_, ev.time, ev.sender, ev.receiver, ev.msg_seq, ev.category, true, true, v, used});
+      trace_.push_back(
+          TraceRecord{trial_id_, ev.time, ev.sender, ev.receiver, ev.msg_seq, ev.category, true, true, v, used});
     }
   }
   return v;

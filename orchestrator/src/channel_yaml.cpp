@@ -13,8 +13,9 @@ namespace {
 namespace fs = std::filesystem;
 using yamlx::Ctx;
 
-const char* const kModels = "ideal, bernoulli, gilbert_elliott (alias gilbert_elliot), rayleigh_style, link_matrix, "
-                            "schedule, replay";
+const char* const kModels =
+    "ideal, bernoulli, gilbert_elliott (alias gilbert_elliot), rayleigh_style, link_matrix, "
+    "schedule, replay";
 
 double prob(const Ctx& ctx, const YAML::Node& n, const std::string& path, const std::string& key, double def,
             bool required = false) {
@@ -218,9 +219,12 @@ std::shared_ptr<const netem::ReplayTrace> load_trace(const Ctx& ctx, const std::
       ctx.fail(key, where + "bad number");
     }
     const std::string fate = tab.get(i, "fate");
-    if (fate == "delivered") r.delivered = true;
-    else if (fate == "dropped") r.delivered = false;
-    else ctx.fail(key, where + "fate must be delivered or dropped (got '" + fate + "')");
+    if (fate == "delivered")
+      r.delivered = true;
+    else if (fate == "dropped")
+      r.delivered = false;
+    else
+      ctx.fail(key, where + "fate must be delivered or dropped (got '" + fate + "')");
     r.is_protected = tab.get(i, "protected") == "True";
     r.category = netem::category_index(tab.get(i, "category"));
     if (r.sender < 0 || r.sender >= robots || r.receiver < 0 || r.receiver >= robots || r.sender == r.receiver)
@@ -296,10 +300,14 @@ netem::ChannelConfig parse_channel(const yamlx::Ctx& ctx, const YAML::Node& n, c
     tp = tp.lexically_normal();
     netem::ReplayLoss r;
     const std::string miss = ctx.get<std::string>(n, path, "missing", "error");
-    if (miss == "error") r.missing = netem::ReplayMissing::Error;
-    else if (miss == "deliver") r.missing = netem::ReplayMissing::Deliver;
-    else if (miss == "drop") r.missing = netem::ReplayMissing::Drop;
-    else ctx.fail(Ctx::join(path, "missing"), "must be error, deliver or drop (got '" + miss + "')");
+    if (miss == "error")
+      r.missing = netem::ReplayMissing::Error;
+    else if (miss == "deliver")
+      r.missing = netem::ReplayMissing::Deliver;
+    else if (miss == "drop")
+      r.missing = netem::ReplayMissing::Drop;
+    else
+      ctx.fail(Ctx::join(path, "missing"), "must be error, deliver or drop (got '" + miss + "')");
     if (!fs::exists(tp)) ctx.fail(Ctx::join(path, "trace_file"), "file not found: " + tp.string());
     r.trace = load_trace(ctx, Ctx::join(path, "trace_file"), tp.string(), robot_count);
     c.loss = r;
@@ -309,19 +317,26 @@ netem::ChannelConfig parse_channel(const yamlx::Ctx& ctx, const YAML::Node& n, c
   ctx.only_keys(n, path, keys);
   {
     const std::string d = ctx.get<std::string>(n, path, "decisions", "sequenced");
-    if (d == "sequenced") c.decisions = netem::DecisionSource::Sequenced;
-    else if (d == "local") c.decisions = netem::DecisionSource::Local;
-    else ctx.fail(Ctx::join(path, "decisions"), "must be sequenced or local (got '" + d + "')");
+    if (d == "sequenced")
+      c.decisions = netem::DecisionSource::Sequenced;
+    else if (d == "local")
+      c.decisions = netem::DecisionSource::Local;
+    else
+      ctx.fail(Ctx::join(path, "decisions"), "must be sequenced or local (got '" + d + "')");
   }
   c.trace = ctx.get<bool>(n, path, "trace", false);
   if (auto d = n["delay"]) {
     const std::string dp = yamlx::Ctx::join(path, "delay");
     ctx.only_keys(d, dp, {"kind", "mean_s", "jitter_s"});
     std::string kind = ctx.get<std::string>(d, dp, "kind", "uniform");
-    if (kind == "fixed") c.delay.kind = netem::DelayKind::Fixed;
-    else if (kind == "uniform") c.delay.kind = netem::DelayKind::Uniform;
-    else if (kind == "normal") c.delay.kind = netem::DelayKind::Normal;
-    else ctx.fail(yamlx::Ctx::join(dp, "kind"), "must be fixed, uniform or normal (got '" + kind + "')");
+    if (kind == "fixed")
+      c.delay.kind = netem::DelayKind::Fixed;
+    else if (kind == "uniform")
+      c.delay.kind = netem::DelayKind::Uniform;
+    else if (kind == "normal")
+      c.delay.kind = netem::DelayKind::Normal;
+    else
+      ctx.fail(yamlx::Ctx::join(dp, "kind"), "must be fixed, uniform or normal (got '" + kind + "')");
     c.delay.mean_s = ctx.get<double>(d, dp, "mean_s", c.delay.mean_s);
     c.delay.jitter_s = ctx.get<double>(d, dp, "jitter_s", c.delay.jitter_s);
     ctx.check_min(c.delay.mean_s, 0.0, yamlx::Ctx::join(dp, "mean_s"));
@@ -386,16 +401,18 @@ void emit_channel(YAML::Emitter& out, const netem::ChannelConfig& c) {
     out << YAML::Key << "trace_file" << YAML::Value
         << (r->trace ? fs::absolute(r->trace->file).lexically_normal().string() : std::string());
     out << YAML::Key << "missing" << YAML::Value
-        << (r->missing == netem::ReplayMissing::Error ? "error"
-            : r->missing == netem::ReplayMissing::Deliver ? "deliver" : "drop");
+        << (r->missing == netem::ReplayMissing::Error     ? "error"
+            : r->missing == netem::ReplayMissing::Deliver ? "deliver"
+                                                          : "drop");
   } else {
     emit_base(out, netem::to_base(c.loss));
   }
   out << YAML::Key << "decisions" << YAML::Value << netem::decisions_name(c.decisions);
   out << YAML::Key << "trace" << YAML::Value << c.trace;
   out << YAML::Key << "delay" << YAML::Value << YAML::BeginMap;
-  const char* kind = c.delay.kind == netem::DelayKind::Fixed ? "fixed"
-                     : c.delay.kind == netem::DelayKind::Uniform ? "uniform" : "normal";
+  const char* kind = c.delay.kind == netem::DelayKind::Fixed     ? "fixed"
+                     : c.delay.kind == netem::DelayKind::Uniform ? "uniform"
+                                                                 : "normal";
   out << YAML::Key << "kind" << YAML::Value << kind;
   out << YAML::Key << "mean_s" << YAML::Value << py_repr(c.delay.mean_s);
   out << YAML::Key << "jitter_s" << YAML::Value << py_repr(c.delay.jitter_s);
@@ -403,8 +420,8 @@ void emit_channel(YAML::Emitter& out, const netem::ChannelConfig& c) {
   out << YAML::Key << "protected" << YAML::Value << YAML::Flow << c.protected_categories;
   if (c.rate.enabled())  // written only when configured: configs without it dump as before
     out << YAML::Key << "rate" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "bytes_per_s"
-        << YAML::Value << py_repr(c.rate.bytes_per_s) << YAML::Key << "queue_limit" << YAML::Value
-        << c.rate.queue_limit << YAML::EndMap;
+        << YAML::Value << py_repr(c.rate.bytes_per_s) << YAML::Key << "queue_limit" << YAML::Value << c.rate.queue_limit
+        << YAML::EndMap;
   out << YAML::EndMap;
 }
 

@@ -32,7 +32,8 @@ std::string require_file(const std::string& given, const std::string& rel, const
   if (!given.empty()) return given;
   std::string f = shipped_file(rel);
   if (f.empty())
-    throw InputError(std::string(option) + ": the shipped " + rel + " was found neither under PREFIX/share/mrtb nor in the source tree; name the file");
+    throw InputError(std::string(option) + ": the shipped " + rel +
+                     " was found neither under PREFIX/share/mrtb nor in the source tree; name the file");
   return f;
 }
 
@@ -49,7 +50,8 @@ void add_oracle_command(CLI::App& app) {
     int show = 3;
   };
   auto o = std::make_shared<O>();
-  auto* sub = app.add_subcommand("oracle", "Compare in-process runs with the stored reference trials (model.md §15, 14)");
+  auto* sub =
+      app.add_subcommand("oracle", "Compare in-process runs with the stored reference trials (model.md §15, 14)");
   sub->add_option("--reference", o->reference,
                   "Stored reference trials CSV (default: the shipped data/reference/reference_horizon_trials.csv)");
   sub->add_option("--scenarios", o->scenarios,
@@ -58,7 +60,8 @@ void add_oracle_command(CLI::App& app) {
   sub->add_option("--bundle", o->bundles, "Bundle lengths B")->capture_default_str();
   sub->add_option("--channel", o->channels, "Channels (ideal bernoulli)")->capture_default_str();
   sub->add_option("--trials", o->trials, "Trial range FIRST-LAST (inclusive)")->capture_default_str();
-  sub->add_option("--hipc-stall", o->hipc, "HIPC stall recovery: study (per-trial provenance), mark_peers, reset_only")->capture_default_str();
+  sub->add_option("--hipc-stall", o->hipc, "HIPC stall recovery: study (per-trial provenance), mark_peers, reset_only")
+      ->capture_default_str();
   sub->add_option("--show", o->show, "Mismatching trials to show per condition")->capture_default_str();
   sub->callback([o] {
     OracleOptions opt;
@@ -69,21 +72,29 @@ void add_oracle_command(CLI::App& app) {
     opt.channels = o->channels;
     auto dash = o->trials.find('-');
     try {
-      if (dash == std::string::npos) opt.first_trial = opt.last_trial = std::stoi(o->trials);
-      else { opt.first_trial = std::stoi(o->trials.substr(0, dash)); opt.last_trial = std::stoi(o->trials.substr(dash + 1)); }
+      if (dash == std::string::npos)
+        opt.first_trial = opt.last_trial = std::stoi(o->trials);
+      else {
+        opt.first_trial = std::stoi(o->trials.substr(0, dash));
+        opt.last_trial = std::stoi(o->trials.substr(dash + 1));
+      }
     } catch (...) {
       throw InputError("--trials: expected FIRST-LAST (got '" + o->trials + "')");
     }
-    if (o->hipc == "study") opt.hipc_stall = HipcStallMode::Study;
-    else if (o->hipc == "mark_peers") opt.hipc_stall = HipcStallMode::MarkPeers;
-    else if (o->hipc == "reset_only") opt.hipc_stall = HipcStallMode::ResetOnly;
-    else throw InputError("--hipc-stall: must be study, mark_peers or reset_only");
+    if (o->hipc == "study")
+      opt.hipc_stall = HipcStallMode::Study;
+    else if (o->hipc == "mark_peers")
+      opt.hipc_stall = HipcStallMode::MarkPeers;
+    else if (o->hipc == "reset_only")
+      opt.hipc_stall = HipcStallMode::ResetOnly;
+    else
+      throw InputError("--hipc-stall: must be study, mark_peers or reset_only");
     auto res = run_oracle(opt);
     int total = 0, matched = 0;
     std::printf("%-6s %3s %-10s %9s\n", "alg", "B", "channel", "matched");
     for (auto& c : res) {
-      std::printf("%-6s %3d %-10s %4d/%-4d%s\n", c.allocator.c_str(), c.bundle, c.channel.c_str(), c.matched, c.compared,
-                  c.matched == c.compared ? "" : "  MISMATCH");
+      std::printf("%-6s %3d %-10s %4d/%-4d%s\n", c.allocator.c_str(), c.bundle, c.channel.c_str(), c.matched,
+                  c.compared, c.matched == c.compared ? "" : "  MISMATCH");
       int shown = 0;
       for (auto& m : c.mismatches) {
         if (shown++ >= o->show) break;

@@ -38,7 +38,8 @@ void add_run_command(CLI::App& app) {
   sub->add_option("config", o->config, "Config YAML file")->required();
   sub->add_option("--transport", o->transport, "dds (default from the config) or inproc");
   sub->add_option("--out", o->out, "Output folder (overrides output.dir)");
-  sub->add_option("--first-trial", o->first_trial, "Index of the first scenario row to run (overrides mission.first_trial)");
+  sub->add_option("--first-trial", o->first_trial,
+                  "Index of the first scenario row to run (overrides mission.first_trial)");
   sub->add_option("--num-trials", o->num_trials, "Number of scenario rows to run (overrides mission.num_trials)");
   sub->add_flag("--quiet", o->quiet, "Print only the summary line");
   sub->add_flag("--force", o->force,
@@ -82,13 +83,23 @@ void add_run_command(CLI::App& app) {
       ++done;
       append_trial(tables, spec, out, meta);
       long jsum = 0, jmax = 0;
-      for (auto& c : out.truth->credit()) { jsum += c.steps_total; jmax = std::max<long>(jmax, c.steps_total); }
+      for (auto& c : out.truth->credit()) {
+        jsum += c.steps_total;
+        jmax = std::max<long>(jmax, c.steps_total);
+      }
       std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id, status_name(out.status),
                     jsum, jmax, out.events, out.bus.sent_total, out.bus.dropped_total);
       if (!o->quiet) std::cout << line << std::flush;
       rec.trials.push_back({sc.trial_id, spec.seed, status_name(out.status), out.error});
-      if (out.status != TrialStatus::Completed) ++failed;
-      else { ++ok; sum_jsum += double(jsum); sum_jmax += double(jmax); sum_sent += double(out.bus.sent_total); sum_drop += double(out.bus.dropped_total); }
+      if (out.status != TrialStatus::Completed)
+        ++failed;
+      else {
+        ++ok;
+        sum_jsum += double(jsum);
+        sum_jmax += double(jmax);
+        sum_sent += double(out.bus.sent_total);
+        sum_drop += double(out.bus.dropped_total);
+      }
     }
     if (stop_requested()) {
       // Ctrl-C: the runner has torn its processes down; no run folder is written (the staging folder
@@ -107,9 +118,9 @@ void add_run_command(CLI::App& app) {
                     sum_jmax / ok, "", sum_sent / ok, sum_drop / ok);
       if (!o->quiet) std::cout << line;
     }
-    std::cout << scenarios.size() << " trials (" << ok << " ok, " << failed << " failed) with "
-              << cfg.allocator.name << " B=" << cfg.allocator.bundle_length << " over "
-              << channel_label(cfg.channel) << " [" << runner->transport() << "] -> " << folder.path() << "\n";
+    std::cout << scenarios.size() << " trials (" << ok << " ok, " << failed << " failed) with " << cfg.allocator.name
+              << " B=" << cfg.allocator.bundle_length << " over " << channel_label(cfg.channel) << " ["
+              << runner->transport() << "] -> " << folder.path() << "\n";
     if (failed) exit_status() = 3;
   });
 }

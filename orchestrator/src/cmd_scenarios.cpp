@@ -31,7 +31,8 @@ void add_scenarios_command(CLI::App& app) {
   gen->add_flag("--comment", g->comment, "Write the '# grid_size=...' metadata line");
   gen->callback([g] {
     if (g->grid < 2 || g->grid > kMaxGridSide)
-      throw InputError("--grid: must be in [2, " + std::to_string(kMaxGridSide) + "] (got " + std::to_string(g->grid) + ")");
+      throw InputError("--grid: must be in [2, " + std::to_string(kMaxGridSide) + "] (got " + std::to_string(g->grid) +
+                       ")");
     if (g->robots < 1 || g->robots > g->grid || g->robots > kMaxRobots)
       throw InputError("--robots: must be in [1, min(grid side, " + std::to_string(kMaxRobots) + ")]");
     if (g->targets < 1) throw InputError("--targets: must be >= 1");
@@ -45,7 +46,8 @@ void add_scenarios_command(CLI::App& app) {
       comment = "grid_size=" + std::to_string(g->grid) + ", num_targets=" + std::to_string(g->targets) +
                 ", num_robots=" + std::to_string(g->robots) + ", layout=edge_even, seed=" + std::to_string(g->seed);
     write_scenarios_csv(ss, sc, comment);
-    if (g->out.empty()) std::cout << ss.str();
+    if (g->out.empty())
+      std::cout << ss.str();
     else {
       write_file_atomic(g->out, ss.str());
       std::cerr << "wrote " << sc.size() << " scenarios to " << g->out << "\n";
@@ -62,7 +64,8 @@ void add_scenarios_command(CLI::App& app) {
   chk->add_option("--robots", c->robots, "Robots")->capture_default_str();
   chk->callback([c] {
     if (c->grid < 2 || c->grid > kMaxGridSide)
-      throw InputError("--grid: must be in [2, " + std::to_string(kMaxGridSide) + "] (got " + std::to_string(c->grid) + ")");
+      throw InputError("--grid: must be in [2, " + std::to_string(kMaxGridSide) + "] (got " + std::to_string(c->grid) +
+                       ")");
     if (c->robots < 1 || c->robots > c->grid || c->robots > kMaxRobots)
       throw InputError("--robots: must be in [1, min(grid side, " + std::to_string(kMaxRobots) + ")]");
     auto sc = load_scenarios(c->file, c->grid, edge_even_starts(c->grid, c->robots));

@@ -166,7 +166,8 @@ void parse_hosts(const Ctx& ctx, const YAML::Node& n, TestbedConfig& t) {
       {
         unsigned char b[16];
         if (inet_pton(AF_INET, host.address.c_str(), b) == 1) {
-          if (b[0] == 127) ctx.fail(p + ".address", "a loopback address (" + host.address + ") cannot reach other hosts");
+          if (b[0] == 127)
+            ctx.fail(p + ".address", "a loopback address (" + host.address + ") cannot reach other hosts");
           if (b[0] >= 224) ctx.fail(p + ".address", "must be a unicast address (got " + host.address + ")");
         } else if (inet_pton(AF_INET6, host.address.c_str(), b) == 1) {
           if (host.address == "::1") ctx.fail(p + ".address", "a loopback address (::1) cannot reach other hosts");
@@ -203,8 +204,9 @@ void parse_hosts(const Ctx& ctx, const YAML::Node& n, TestbedConfig& t) {
   for (auto& a : t.agent_hosts)
     if (!known(a)) ctx.fail("testbed.agent_hosts", "unknown host '" + a + "'");
   if (w->launcher.rfind("ssh ", 0) == 0 && t.reuse_processes)
-    ctx.fail("testbed.world_host", "a world on an ssh host needs testbed.reuse_processes: false (the session's control "
-                                   "socket is local)");
+    ctx.fail("testbed.world_host",
+             "a world on an ssh host needs testbed.reuse_processes: false (the session's control "
+             "socket is local)");
 }
 
 }  // namespace
@@ -214,8 +216,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
   RunConfig c;
   c.source_file = file;
   if (!root || root.IsNull()) throw InputError(file + ": empty config");
-  ctx.only_keys(root, "", {"mission", "allocator", "channel", "timing", "planner", "shell", "caps", "seed",
-                           "testbed", "output"});
+  ctx.only_keys(root, "",
+                {"mission", "allocator", "channel", "timing", "planner", "shell", "caps", "seed", "testbed", "output"});
 
   // mission
   {
@@ -227,8 +229,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     m.grid_size = ctx.get<int>(n, p, "grid_size", m.grid_size);
     if (m.grid_size < 2) ctx.fail("mission.grid_size", "must be >= 2 (got " + std::to_string(m.grid_size) + ")");
     if (m.grid_size > kMaxGridSide)
-      ctx.fail("mission.grid_size", "must be <= " + std::to_string(kMaxGridSide) + " (got " +
-                                        std::to_string(m.grid_size) + ")");
+      ctx.fail("mission.grid_size",
+               "must be <= " + std::to_string(kMaxGridSide) + " (got " + std::to_string(m.grid_size) + ")");
     m.robots = ctx.get<int>(n, p, "robots", m.robots);
     if (m.robots < 1) ctx.fail("mission.robots", "must be >= 1 (got " + std::to_string(m.robots) + ")");
     if (m.robots > m.grid_size)
@@ -253,8 +255,9 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
   {
     auto n = root["allocator"];
     const std::string p = "allocator";
-    ctx.only_keys(n, p, {"name", "bundle_length", "max_candidate_cells", "hipc_stall_recovery", "plugin",
-                         "plugin_path", "params"});
+    ctx.only_keys(
+        n, p,
+        {"name", "bundle_length", "max_candidate_cells", "hipc_stall_recovery", "plugin", "plugin_path", "params"});
     auto& a = c.allocator;
     a.name = ctx.get<std::string>(n, p, "name", "acbba");
     auto names = allocator_names();
@@ -308,24 +311,28 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     if (a.bundle_length < 1)
       ctx.fail("allocator.bundle_length", "must be >= 1 (got " + std::to_string(a.bundle_length) + ")");
     if (a.bundle_length > kMaxBundleLength)
-      ctx.fail("allocator.bundle_length", "must be <= " + std::to_string(kMaxBundleLength) + " (got " +
-                                              std::to_string(a.bundle_length) + ")");
+      ctx.fail("allocator.bundle_length",
+               "must be <= " + std::to_string(kMaxBundleLength) + " (got " + std::to_string(a.bundle_length) + ")");
     a.max_candidate_cells = ctx.get_opt<int>(n, p, "max_candidate_cells");
     if (a.max_candidate_cells && *a.max_candidate_cells < 1) ctx.fail("allocator.max_candidate_cells", "must be >= 1");
     std::string hs = ctx.get<std::string>(n, p, "hipc_stall_recovery", "mark_peers");
-    if (hs == "mark_peers") a.hipc_stall_recovery = HipcStallRecovery::MarkPeers;
-    else if (hs == "reset_only") a.hipc_stall_recovery = HipcStallRecovery::ResetOnly;
-    else ctx.fail("allocator.hipc_stall_recovery", "must be mark_peers or reset_only (got '" + hs + "')");
+    if (hs == "mark_peers")
+      a.hipc_stall_recovery = HipcStallRecovery::MarkPeers;
+    else if (hs == "reset_only")
+      a.hipc_stall_recovery = HipcStallRecovery::ResetOnly;
+    else
+      ctx.fail("allocator.hipc_stall_recovery", "must be mark_peers or reset_only (got '" + hs + "')");
   }
   c.channel = parse_channel(ctx, root["channel"], "channel", c.mission.robots);
   // timing
   {
     auto n = root["timing"];
     const std::string p = "timing";
-    ctx.only_keys(n, p, {"turn_quarter_s", "replan_delay_s", "no_goal_delay_s", "collision_intent_settle_s",
-                         "collision_goal_backoff_max_s", "quarantine_schedule_s", "stalled_allocation_recovery_s",
-                         "async_step_mean_s", "async_step_jitter_s", "async_min_delay_s", "async_max_delay_s",
-                         "async_initial_spread_s"});
+    ctx.only_keys(
+        n, p,
+        {"turn_quarter_s", "replan_delay_s", "no_goal_delay_s", "collision_intent_settle_s",
+         "collision_goal_backoff_max_s", "quarantine_schedule_s", "stalled_allocation_recovery_s", "async_step_mean_s",
+         "async_step_jitter_s", "async_min_delay_s", "async_max_delay_s", "async_initial_spread_s"});
     auto nonneg = [&](const char* key, double& v) {
       v = ctx.get<double>(n, p, key, v);
       ctx.check_min(v, 0.0, Ctx::join(p, key));
@@ -347,7 +354,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
       ctx.fail("timing.async_min_delay_s", "must not exceed timing.async_max_delay_s");
     if (n && n["quarantine_schedule_s"]) {
       auto q = n["quarantine_schedule_s"];
-      if (!q.IsSequence() || q.size() == 0) ctx.fail("timing.quarantine_schedule_s", "must be a non-empty list of seconds");
+      if (!q.IsSequence() || q.size() == 0)
+        ctx.fail("timing.quarantine_schedule_s", "must be a non-empty list of seconds");
       s.quarantine_schedule_s.clear();
       for (auto e : q) {
         double v = ctx.as<double>(e, "timing.quarantine_schedule_s");
@@ -374,9 +382,12 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     auto n = root["shell"];
     ctx.only_keys(n, "shell", {"blocked_goal_rule"});
     std::string r = ctx.get<std::string>(n, "shell", "blocked_goal_rule", "legacy");
-    if (r == "legacy") c.shell.blocked_goal_rule = BlockedGoalRule::Legacy;
-    else if (r == "schedule") c.shell.blocked_goal_rule = BlockedGoalRule::Schedule;
-    else ctx.fail("shell.blocked_goal_rule", "must be legacy or schedule (got '" + r + "')");
+    if (r == "legacy")
+      c.shell.blocked_goal_rule = BlockedGoalRule::Legacy;
+    else if (r == "schedule")
+      c.shell.blocked_goal_rule = BlockedGoalRule::Schedule;
+    else
+      ctx.fail("shell.blocked_goal_rule", "must be legacy or schedule (got '" + r + "')");
   }
   // caps
   {
@@ -388,7 +399,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     if (c.caps.max_stagnant_events < 1) ctx.fail("caps.max_stagnant_events", "must be >= 1");
     for (auto [key, v] : {std::pair<const char*, long>{"caps.max_events", c.caps.max_events},
                           {"caps.max_stagnant_events", c.caps.max_stagnant_events}})
-      if (v > kMaxCapEvents) ctx.fail(key, "must be <= " + std::to_string(kMaxCapEvents) + " (got " + std::to_string(v) + ")");
+      if (v > kMaxCapEvents)
+        ctx.fail(key, "must be <= " + std::to_string(kMaxCapEvents) + " (got " + std::to_string(v) + ")");
   }
   // seed
   if (auto n = root["seed"]) {
@@ -402,17 +414,21 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
       if (v < 0) ctx.fail("seed.base", "must be >= 0");
       c.seed.base = uint64_t(v);
       std::string m = ctx.get<std::string>(n, "seed", "mode", "per_trial");
-      if (m == "per_trial") c.seed.mode = SeedMode::PerTrial;
-      else if (m == "run_trials") c.seed.mode = SeedMode::RunTrials;
-      else ctx.fail("seed.mode", "must be per_trial or run_trials (got '" + m + "')");
+      if (m == "per_trial")
+        c.seed.mode = SeedMode::PerTrial;
+      else if (m == "run_trials")
+        c.seed.mode = SeedMode::RunTrials;
+      else
+        ctx.fail("seed.mode", "must be per_trial or run_trials (got '" + m + "')");
     }
   }
   // testbed
   {
     auto n = root["testbed"];
     const std::string p = "testbed";
-    ctx.only_keys(n, p, {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "domain_base",
-                        "reuse_processes", "cyclonedds_xml", "hosts", "world_host", "agent_hosts"});
+    ctx.only_keys(n, p,
+                  {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "domain_base",
+                   "reuse_processes", "cyclonedds_xml", "hosts", "world_host", "agent_hosts"});
     auto& t = c.testbed;
     t.transport = ctx.get<std::string>(n, p, "transport", t.transport);
     if (const std::string e = transport_error(t.transport); !e.empty()) ctx.fail("testbed.transport", e);

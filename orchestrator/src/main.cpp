@@ -3,12 +3,12 @@
 
 #include <iostream>
 
+#include "mrtb/analysis/cli.hpp"
+#include "mrtb/campaign/cli.hpp"
+#include "mrtb/dds/cli.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/world/errors.hpp"
-#include "mrtb/analysis/cli.hpp"
-#include "mrtb/dds/cli.hpp"
-#include "mrtb/campaign/cli.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"mrtb: a DDS multi-robot task-allocation testbed (version " + mrtb::mrtb_version() + ", " +

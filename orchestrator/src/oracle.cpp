@@ -39,11 +39,18 @@ std::vector<OracleCondition> run_oracle(const OracleOptions& opt) {
     index[{ref.get(i, "algorithm"), std::stoi(ref.get(i, "bundle_length")), ref.get(i, "comm_model"),
            std::stoi(ref.get(i, "trial_id"))}] = i;
 
-  static const std::vector<std::string> fields{
-      "total_team_steps", "max_robot_steps", "events_processed", "messages_sent_total",
-      "messages_delivered_total", "messages_dropped_total", "allocation_messages_sent_total",
-      "duplicate_target_visits", "stall_recoveries_total", "final_target_completion_time_s",
-      "steps_by_robot", "targets_by_robot"};
+  static const std::vector<std::string> fields{"total_team_steps",
+                                               "max_robot_steps",
+                                               "events_processed",
+                                               "messages_sent_total",
+                                               "messages_delivered_total",
+                                               "messages_dropped_total",
+                                               "allocation_messages_sent_total",
+                                               "duplicate_target_visits",
+                                               "stall_recoveries_total",
+                                               "final_target_completion_time_s",
+                                               "steps_by_robot",
+                                               "targets_by_robot"};
 
   std::vector<OracleCondition> result;
   for (auto& alg : opt.allocators)
@@ -61,12 +68,18 @@ std::vector<OracleCondition> run_oracle(const OracleOptions& opt) {
           spec.seed = uint64_t(t);
           spec.allocator.name = alg;
           spec.allocator.bundle_length = B;
-          if (opt.hipc_stall == HipcStallMode::Study) spec.allocator.hipc_stall_recovery = study_hipc_variant(B, ch, t);
-          else spec.allocator.hipc_stall_recovery = opt.hipc_stall == HipcStallMode::MarkPeers
-                                                        ? HipcStallRecovery::MarkPeers : HipcStallRecovery::ResetOnly;
-          if (ch == "bernoulli") spec.channel.loss = netem::BernoulliLoss{0.25};
-          else if (ch == "ideal") spec.channel.loss = netem::IdealLoss{};
-          else throw InputError("oracle: unknown channel '" + ch + "' (ideal, bernoulli)");
+          if (opt.hipc_stall == HipcStallMode::Study)
+            spec.allocator.hipc_stall_recovery = study_hipc_variant(B, ch, t);
+          else
+            spec.allocator.hipc_stall_recovery = opt.hipc_stall == HipcStallMode::MarkPeers
+                                                     ? HipcStallRecovery::MarkPeers
+                                                     : HipcStallRecovery::ResetOnly;
+          if (ch == "bernoulli")
+            spec.channel.loss = netem::BernoulliLoss{0.25};
+          else if (ch == "ideal")
+            spec.channel.loss = netem::IdealLoss{};
+          else
+            throw InputError("oracle: unknown channel '" + ch + "' (ideal, bernoulli)");
           spec.shell.blocked_goal_rule = BlockedGoalRule::Legacy;
           spec.caps.max_events = 20000;
           spec.caps.max_stagnant_events = 2000;
@@ -82,8 +95,10 @@ std::vector<OracleCondition> run_oracle(const OracleOptions& opt) {
             if (ours != stored) mm.diffs.push_back(f + ": ours " + ours + ", stored " + stored);
           }
           cond.compared += 1;
-          if (mm.diffs.empty()) cond.matched += 1;
-          else cond.mismatches.push_back(std::move(mm));
+          if (mm.diffs.empty())
+            cond.matched += 1;
+          else
+            cond.mismatches.push_back(std::move(mm));
         }
         result.push_back(std::move(cond));
       }

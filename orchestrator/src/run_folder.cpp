@@ -110,10 +110,14 @@ void check_run_folder_target(const std::string& dir, bool force) {
       return "it is a folder that is not empty and not an mrtb run folder (no run.yaml written by mrtb); "
              "refusing to replace it (choose another folder, or empty it)";
     if (force) return "";
-    static const std::set<std::string> ours = {"config_used.yaml",       "run.yaml",
-                                               "trial_summary.csv",      "system_performance.csv",
-                                               "robot_performance.csv",  "target_performance.csv",
-                                               "link_performance.csv",   "drop_trace.csv",
+    static const std::set<std::string> ours = {"config_used.yaml",
+                                               "run.yaml",
+                                               "trial_summary.csv",
+                                               "system_performance.csv",
+                                               "robot_performance.csv",
+                                               "target_performance.csv",
+                                               "link_performance.csv",
+                                               "drop_trace.csv",
                                                "trials"};
     std::error_code ec;
     for (auto& e : fs::directory_iterator(f, ec)) {

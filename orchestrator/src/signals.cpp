@@ -40,9 +40,10 @@ StopSignals::StopSignals(const char* what) {
   std::lock_guard<std::mutex> l(g_mu);
   g_signals.store(0);
   g_stop.store(0);
-  std::snprintf(g_message, sizeof g_message, "\n%s: stopping (ending the runs in flight; Ctrl-C again to abort)\n", what);
+  std::snprintf(g_message, sizeof g_message, "\n%s: stopping (ending the runs in flight; Ctrl-C again to abort)\n",
+                what);
   if (g_installed++ == 0) {
-    struct sigaction sa{};
+    struct sigaction sa {};
     sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);
     sa.sa_flags = 0;

@@ -115,10 +115,10 @@ TEST(Shell, SecondBlockForTheSameGoalTriggersTheLegacyBackoff) {
   ASSERT_EQ(r.reason, StepReason::BlockedGoalBackoff);
   ASSERT_EQ(f.host.draws_requested.size(), 1u);
   EXPECT_EQ(f.host.draws_requested[0], 5.0);
-  EXPECT_EQ(r.time_cost_s, 2.5);                    // sleeps the drawn wait
-  EXPECT_FALSE(f.shell->state().current_goal);      // goal dropped
+  EXPECT_EQ(r.time_cost_s, 2.5);                // sleeps the drawn wait
+  EXPECT_FALSE(f.shell->state().current_goal);  // goal dropped
   EXPECT_TRUE(f.shell->state().is_quarantined({3, 0}));
-  EXPECT_FALSE(f.host.last_intent()->intent);       // intent cleared
+  EXPECT_FALSE(f.host.last_intent()->intent);                  // intent cleared
   EXPECT_EQ(f.shell->counters().blocked_task_quarantines, 0);  // legacy has no quarantine counters
 }
 

@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -13,7 +14,6 @@
 #include <random>
 #include <set>
 #include <sstream>
-#include <unistd.h>
 
 namespace fs = std::filesystem;
 using namespace mrtb::analysis;
@@ -45,7 +45,8 @@ std::string make_csv(const std::vector<std::pair<std::string, int>>& sets, const
             const Value v = f(set, a, b, loss, id);
             o << set << ',' << a << ',' << b << ',' << (loss ? "bernoulli_0.25" : "ideal") << ','
               << (loss ? "0.25" : "1.0") << ',' << id << ',' << v.jsum << ',' << v.jmax << ','
-              << "\"alloc:3;pos:7, quoted\"" << ',' << 0.01 * ((id + b) % 7) << ',' << 0.02 * ((id * 3 + b) % 5) << ",ok\n";
+              << "\"alloc:3;pos:7, quoted\"" << ',' << 0.01 * ((id + b) % 7) << ',' << 0.02 * ((id * 3 + b) % 5)
+              << ",ok\n";
           }
   return o.str();
 }
@@ -476,10 +477,10 @@ TEST(AnalysisEndToEnd, WritesOutputsAtomicallyAndDeterministically) {
   opt.figures = true;
   run_analysis(opt);
   const fs::path out = tmp.path / "analysis";
-  for (const char* f : {"report.md", "q_values.csv", "references.csv", "objective_transfer.csv",
-                        "communication_transfer.csv", "crossfit_summary.csv", "crossfit_selections.csv",
-                        "crossfit_penalties.csv", "workload_gini.csv", "run_info.csv", "fig_q_curves.gp",
-                        "fig_q_curves.dat", "fig_references.gp", "fig_references.dat"})
+  for (const char* f :
+       {"report.md", "q_values.csv", "references.csv", "objective_transfer.csv", "communication_transfer.csv",
+        "crossfit_summary.csv", "crossfit_selections.csv", "crossfit_penalties.csv", "workload_gini.csv",
+        "run_info.csv", "fig_q_curves.gp", "fig_q_curves.dat", "fig_references.gp", "fig_references.dat"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   EXPECT_FALSE(fs::exists(out / "fig_q_curves.png"));
   const std::string rep = slurp(out / "report.md");
@@ -494,8 +495,7 @@ TEST(AnalysisEndToEnd, WritesOutputsAtomicallyAndDeterministically) {
   EXPECT_EQ(c1, slurp(out / "crossfit_penalties.csv"));
   EXPECT_TRUE(g1 == slurp(out / "workload_gini.csv"));
   for (const auto& e : fs::directory_iterator(tmp.path))
-    EXPECT_TRUE(e.path().filename() == "analysis" || e.path().filename() == "system_performance.csv")
-        << e.path();
+    EXPECT_TRUE(e.path().filename() == "analysis" || e.path().filename() == "system_performance.csv") << e.path();
   // the designed data is degenerate (every resample gives the estimate): another seed keeps q_values
   opt.seed = 1;
   opt.out_dir = tmp.path / "other";
@@ -533,7 +533,8 @@ TEST(AnalysisEndToEnd, AnotherSeedGivesOtherIntervals) {
 }
 
 TEST(AnalysisEndToEnd, DrawsFiguresWithGnuplot) {
-  ASSERT_EQ(access("/usr/bin/gnuplot", X_OK), 0) << "no /usr/bin/gnuplot (scripts/install-deps.sh installs gnuplot-nox)";
+  ASSERT_EQ(access("/usr/bin/gnuplot", X_OK), 0)
+      << "no /usr/bin/gnuplot (scripts/install-deps.sh installs gnuplot-nox)";
   TempDir tmp;
   {
     std::ofstream f(tmp.path / "system_performance.csv");
@@ -646,10 +647,8 @@ namespace {
 // Four channels of increasing severity; J_sum = J_max = base(c, B) x scenario effect (+ noise).
 // Lowest means: c0 B = 12, c1 B = 12 (R = 0), c2 B = 5 (R = 100 (81/79 - 1) = 2.5 %), c3 B = 2
 // (R = 100 (110/70 - 1) = 57 %): the reference moves at severity 0.2, R exceeds 5 % at 0.3.
-const double kSweepMean[4][6] = {{100, 90, 85, 80, 75, 70},
-                                 {100, 90, 85, 80, 75, 72},
-                                 {100, 85, 80, 79, 80, 81},
-                                 {100, 70, 75, 85, 95, 110}};
+const double kSweepMean[4][6] = {
+    {100, 90, 85, 80, 75, 70}, {100, 90, 85, 80, 75, 72}, {100, 85, 80, 79, 80, 81}, {100, 70, 75, 85, 95, 110}};
 const char* kSweepLabel[4] = {"clean", "lossy_a", "lossy_b", "lossy_c"};
 
 std::string sweep_csv(int n, bool noise, int channels = 4) {
@@ -664,7 +663,8 @@ std::string sweep_csv(int n, bool noise, int channels = 4) {
           const long long scen = 5 + id % 5 - 2;
           long long v = static_cast<long long>(kSweepMean[c][bi]) * scen;
           if (noise) v += static_cast<long long>(gen() % 5) - 2;
-          o << "t10," << a << ',' << kB[bi] << ',' << kSweepLabel[c] << ',' << id << ',' << v << ',' << v << ",0.1,0.2\n";
+          o << "t10," << a << ',' << kB[bi] << ',' << kSweepLabel[c] << ',' << id << ',' << v << ',' << v
+            << ",0.1,0.2\n";
         }
   return o.str();
 }
@@ -721,7 +721,9 @@ TEST(AnalysisSweep, DesignedCrossoverIsRecovered) {
     for (const auto& t : r.comm_transfer) {
       EXPECT_EQ(t.b_ideal, 12);
       if (noise) continue;
-      const double expect = t.channel == 1 ? 0.0 : t.channel == 2 ? 100.0 * (81.0 / 79.0 - 1.0) : 100.0 * (110.0 / 70.0 - 1.0);
+      const double expect = t.channel == 1   ? 0.0
+                            : t.channel == 2 ? 100.0 * (81.0 / 79.0 - 1.0)
+                                             : 100.0 * (110.0 / 70.0 - 1.0);
       EXPECT_NEAR(t.r.est, expect, 1e-9) << t.channel;
     }
     EXPECT_EQ(r.comm_transfer.size(), kAlgs.size() * 2 * 3);

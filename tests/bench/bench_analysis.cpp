@@ -6,6 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <unistd.h>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -15,7 +16,6 @@
 #include <map>
 #include <random>
 #include <string>
-#include <unistd.h>
 
 namespace fs = std::filesystem;
 using namespace mrtb::analysis;
@@ -26,19 +26,27 @@ namespace {
 struct Means {
   double jsum_ideal, jsum_loss, jmax_ideal, jmax_loss, gs_ideal, gs_loss;
 };
-const std::map<std::string, std::vector<Means>> kMeans = {
-    {"ACBBA",
-     {{81.06, 96.75, 23.49, 25.98, 0.064, 0.037}, {72.69, 94.04, 23.88, 26.48, 0.126, 0.065},
-      {70.71, 99.09, 24.63, 29.38, 0.158, 0.089}, {68.70, 103.47, 27.59, 31.39, 0.232, 0.098},
-      {67.80, 106.15, 30.19, 32.40, 0.273, 0.101}, {66.41, 108.33, 32.26, 33.07, 0.314, 0.095}}},
-    {"PI",
-     {{80.13, 102.99, 23.55, 27.15, 0.071, 0.030}, {72.04, 102.70, 25.74, 29.51, 0.171, 0.076},
-      {66.73, 106.80, 27.50, 33.48, 0.264, 0.115}, {63.03, 104.61, 33.35, 35.76, 0.414, 0.159},
-      {63.01, 106.82, 36.79, 38.90, 0.467, 0.189}, {61.29, 108.81, 45.39, 40.72, 0.579, 0.204}}},
-    {"HIPC",
-     {{75.20, 84.93, 22.78, 24.33, 0.088, 0.066}, {65.71, 75.34, 24.14, 24.79, 0.194, 0.146},
-      {59.57, 67.52, 26.41, 26.62, 0.318, 0.253}, {54.37, 63.98, 32.12, 31.47, 0.497, 0.392},
-      {52.95, 62.58, 36.36, 35.07, 0.560, 0.451}, {52.49, 62.16, 38.12, 36.90, 0.583, 0.477}}}};
+const std::map<std::string, std::vector<Means>> kMeans = {{"ACBBA",
+                                                           {{81.06, 96.75, 23.49, 25.98, 0.064, 0.037},
+                                                            {72.69, 94.04, 23.88, 26.48, 0.126, 0.065},
+                                                            {70.71, 99.09, 24.63, 29.38, 0.158, 0.089},
+                                                            {68.70, 103.47, 27.59, 31.39, 0.232, 0.098},
+                                                            {67.80, 106.15, 30.19, 32.40, 0.273, 0.101},
+                                                            {66.41, 108.33, 32.26, 33.07, 0.314, 0.095}}},
+                                                          {"PI",
+                                                           {{80.13, 102.99, 23.55, 27.15, 0.071, 0.030},
+                                                            {72.04, 102.70, 25.74, 29.51, 0.171, 0.076},
+                                                            {66.73, 106.80, 27.50, 33.48, 0.264, 0.115},
+                                                            {63.03, 104.61, 33.35, 35.76, 0.414, 0.159},
+                                                            {63.01, 106.82, 36.79, 38.90, 0.467, 0.189},
+                                                            {61.29, 108.81, 45.39, 40.72, 0.579, 0.204}}},
+                                                          {"HIPC",
+                                                           {{75.20, 84.93, 22.78, 24.33, 0.088, 0.066},
+                                                            {65.71, 75.34, 24.14, 24.79, 0.194, 0.146},
+                                                            {59.57, 67.52, 26.41, 26.62, 0.318, 0.253},
+                                                            {54.37, 63.98, 32.12, 31.47, 0.497, 0.392},
+                                                            {52.95, 62.58, 36.36, 35.07, 0.560, 0.451},
+                                                            {52.49, 62.16, 38.12, 36.90, 0.583, 0.477}}}};
 const int kB[] = {1, 2, 3, 5, 8, 12};
 
 std::size_t synthesise(const fs::path& csv) {
@@ -85,15 +93,17 @@ int main(int argc, char** argv) {
   std::string keep;
   bool figures = true;
   for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--keep") == 0 && i + 1 < argc) keep = argv[++i];
-    else if (std::strcmp(argv[i], "--no-figures") == 0) figures = false;
+    if (std::strcmp(argv[i], "--keep") == 0 && i + 1 < argc)
+      keep = argv[++i];
+    else if (std::strcmp(argv[i], "--no-figures") == 0)
+      figures = false;
     else {
       std::fprintf(stderr, "usage: %s [--keep DIR] [--no-figures]\n", argv[0]);
       return 2;
     }
   }
-  const fs::path dir = keep.empty() ? fs::temp_directory_path() / ("mrtb_bench_analysis_" + std::to_string(getpid()))
-                                    : fs::path(keep);
+  const fs::path dir =
+      keep.empty() ? fs::temp_directory_path() / ("mrtb_bench_analysis_" + std::to_string(getpid())) : fs::path(keep);
   fs::create_directories(dir);
   const std::size_t rows = synthesise(dir / "system_performance.csv");
 

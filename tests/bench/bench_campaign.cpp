@@ -20,8 +20,8 @@
 #include "mrtb/agents/allocator.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
-#include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/dds/runner.hpp"
+#include "mrtb/orchestrator/runner.hpp"
 
 namespace fs = std::filesystem;
 using namespace mrtb;
@@ -70,13 +70,19 @@ int main(int argc, char** argv) {
   bool dds = true, dds_compare = false;  // --dds-compare: also DDS without process reuse
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
-    if (a == "--scenarios" && i + 1 < argc) scenarios = std::atoi(argv[++i]);
-    else if (a == "--dds-scenarios" && i + 1 < argc) dds_scenarios = std::atoi(argv[++i]);
-    else if (a == "--jobs" && i + 1 < argc) jobs = std::atoi(argv[++i]);
-    else if (a == "--no-dds") dds = false;
-    else if (a == "--dds-compare") dds_compare = true;
+    if (a == "--scenarios" && i + 1 < argc)
+      scenarios = std::atoi(argv[++i]);
+    else if (a == "--dds-scenarios" && i + 1 < argc)
+      dds_scenarios = std::atoi(argv[++i]);
+    else if (a == "--jobs" && i + 1 < argc)
+      jobs = std::atoi(argv[++i]);
+    else if (a == "--no-dds")
+      dds = false;
+    else if (a == "--dds-compare")
+      dds_compare = true;
     else {
-      std::cerr << "usage: mrtb-bench-campaign [--scenarios S] [--dds-scenarios S] [--jobs K] [--no-dds] [--dds-compare]\n";
+      std::cerr
+          << "usage: mrtb-bench-campaign [--scenarios S] [--dds-scenarios S] [--jobs K] [--no-dds] [--dds-compare]\n";
       return 2;
     }
   }
@@ -98,14 +104,15 @@ int main(int argc, char** argv) {
     const double c1 = cpu_s();
     double s = measure(c, "inproc", jobs, r);
     const double camp_cpu = cpu_s() - c1;
-    std::printf("inproc: slice t10[0:%d] x %zu allocators x 6 B x 2 channels = %zu runs in %.2f s: %.0f runs/s "
-                "(%zu ok, %zu failed; bare trial %.3f ms single-threaded)\n",
-                scenarios, c.allocators.size(), c.size(), s, double(c.size()) / s, r.ok, r.failed, 1e3 * raw / double(n));
-    std::printf("inproc: CPU per run %.3f ms in the campaign vs %.3f ms per bare trial (campaign overhead %.3f ms/run); "
-                "CPU-bound ceiling on %d cores: %.0f runs/s\n",
-                1e3 * camp_cpu / double(c.size()), 1e3 * raw_cpu / double(n),
-                1e3 * (camp_cpu / double(c.size()) - raw_cpu / double(n)), jobs,
-                double(jobs) * double(c.size()) / camp_cpu);
+    std::printf(
+        "inproc: slice t10[0:%d] x %zu allocators x 6 B x 2 channels = %zu runs in %.2f s: %.0f runs/s "
+        "(%zu ok, %zu failed; bare trial %.3f ms single-threaded)\n",
+        scenarios, c.allocators.size(), c.size(), s, double(c.size()) / s, r.ok, r.failed, 1e3 * raw / double(n));
+    std::printf(
+        "inproc: CPU per run %.3f ms in the campaign vs %.3f ms per bare trial (campaign overhead %.3f ms/run); "
+        "CPU-bound ceiling on %d cores: %.0f runs/s\n",
+        1e3 * camp_cpu / double(c.size()), 1e3 * raw_cpu / double(n),
+        1e3 * (camp_cpu / double(c.size()) - raw_cpu / double(n)), jobs, double(jobs) * double(c.size()) / camp_cpu);
   }
   if (dds) {
     mrtb::dds::register_dds_runner();
@@ -114,9 +121,10 @@ int main(int argc, char** argv) {
       Campaign c = parse_campaign(YAML::Load(yaml_for(dds_scenarios, "[1, 3, 12]", reuse)), "bench.yaml", ".");
       Result r;
       double s = measure(c, "dds", jobs, r);
-      std::printf("dds:    slice t10[0:%d] x %zu allocators x B {1,3,12} x 2 channels = %zu runs in %.2f s: %.1f runs/s "
-                  "(%zu ok, %zu failed; reuse_processes: %s)\n",
-                  dds_scenarios, c.allocators.size(), c.size(), s, double(c.size()) / s, r.ok, r.failed, reuse);
+      std::printf(
+          "dds:    slice t10[0:%d] x %zu allocators x B {1,3,12} x 2 channels = %zu runs in %.2f s: %.1f runs/s "
+          "(%zu ok, %zu failed; reuse_processes: %s)\n",
+          dds_scenarios, c.allocators.size(), c.size(), s, double(c.size()) / s, r.ok, r.failed, reuse);
     }
   }
   return 0;

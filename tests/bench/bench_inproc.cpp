@@ -25,9 +25,11 @@ static TrialSpec spec_of(const Scenario& sc, const std::string& alg, int B, bool
 }
 
 int main(int argc, char** argv) {
-  std::string file = argc > 1 ? argv[1] : std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
+  std::string file =
+      argc > 1 ? argv[1] : std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
   auto scenarios = load_scenarios(file, 19, edge_even_starts(19, 4));
-  std::printf("in-process trials per second over %zu scenarios (one thread, ideal + bernoulli 0.25)\n", scenarios.size());
+  std::printf("in-process trials per second over %zu scenarios (one thread, ideal + bernoulli 0.25)\n",
+              scenarios.size());
   std::printf("%-8s %4s %12s %12s %10s\n", "alloc", "B", "trials/s", "ms/trial", "events/s");
   for (std::string alg : {"nearest", "acbba", "pi", "hipc"}) {
     for (int B : {1, 3, 12}) {

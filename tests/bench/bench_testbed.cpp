@@ -18,10 +18,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -174,7 +174,8 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
   RunConfig cfg = load_run_config(cfgp);
   cfg.testbed.cyclonedds_xml = extra_xml;
   if (permille > 0)
-    cfg.testbed.cyclonedds_xml += "<Internal><Test><XmitLossiness>" + std::to_string(permille) + "</XmitLossiness></Test></Internal>";
+    cfg.testbed.cyclonedds_xml +=
+        "<Internal><Test><XmitLossiness>" + std::to_string(permille) + "</XmitLossiness></Test></Internal>";
   auto scs = load_selected_scenarios(cfg);
   dds::DdsRunner runner(o);
   long rexmit = 0;
@@ -207,11 +208,16 @@ int main(int argc, char** argv) {
   std::vector<int> levels{0, 100, 300};
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i];
-    if (k == "--runs") runs = std::atoi(argv[i + 1]);
-    else if (k == "--allocator") alloc = argv[i + 1];
-    else if (k == "--pin") pin = argv[i + 1];
-    else if (k == "--loss-only") loss_only = std::atoi(argv[i + 1]) != 0;
-    else if (k == "--xml") extra_xml = argv[i + 1];
+    if (k == "--runs")
+      runs = std::atoi(argv[i + 1]);
+    else if (k == "--allocator")
+      alloc = argv[i + 1];
+    else if (k == "--pin")
+      pin = argv[i + 1];
+    else if (k == "--loss-only")
+      loss_only = std::atoi(argv[i + 1]) != 0;
+    else if (k == "--xml")
+      extra_xml = argv[i + 1];
     else if (k == "--loss-levels") {  // per mille, comma-separated; the first is the reference
       levels.clear();
       for (const char* p = argv[i + 1]; *p;) {
@@ -229,8 +235,10 @@ int main(int argc, char** argv) {
   o.pin = pin;
   int cpu = -1;
   {
-    std::printf("transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
-                "one session, each outcome checked against in-process):\n", runs, alloc.c_str());
+    std::printf(
+        "transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
+        "one session, each outcome checked against in-process):\n",
+        runs, alloc.c_str());
     std::printf("%-9s %10s %8s %12s %10s %10s\n", "loss_%", "wall_ms", "x_no_loss", "mission_ms", "rexmit_B", "equal");
     double b0 = 0;
     for (size_t i = 0; i < levels.size(); ++i) {
@@ -243,10 +251,11 @@ int main(int argc, char** argv) {
       return 0;
     }
   }
-  std::printf("mrtb-bench-testbed: %d runs per size, allocator %s, bernoulli 0.25, trial 0..%d of the study file\n", runs,
-              alloc.c_str(), runs - 1);
-  std::printf("%-7s %9s %10s %9s %10s %12s %8s %12s %10s %10s %10s %10s\n", "robots", "spawn_ms", "discov_ms", "mission",
-              "teardown", "non-mission", "events", "event_rtt_us", "rss_world", "rss_agent", "cpu_world", "cpu_agent");
+  std::printf("mrtb-bench-testbed: %d runs per size, allocator %s, bernoulli 0.25, trial 0..%d of the study file\n",
+              runs, alloc.c_str(), runs - 1);
+  std::printf("%-7s %9s %10s %9s %10s %12s %8s %12s %10s %10s %10s %10s\n", "robots", "spawn_ms", "discov_ms",
+              "mission", "teardown", "non-mission", "events", "event_rtt_us", "rss_world", "rss_agent", "cpu_world",
+              "cpu_agent");
   double rtt4 = 0;
   for (int n : {2, 4}) {
     const std::string cfgp = (base / ("cfg" + std::to_string(n) + ".yaml")).string();
@@ -288,8 +297,9 @@ int main(int argc, char** argv) {
     if (n == 4) rtt4 = median(rt);
   }
   // Sessions (testbed.reuse_processes: true): consecutive trials on one set of processes.
-  std::printf("\nwith process reuse (one session, %d consecutive trials after the first; medians over the reused trials):\n",
-              runs);
+  std::printf(
+      "\nwith process reuse (one session, %d consecutive trials after the first; medians over the reused trials):\n",
+      runs);
   std::printf("%-7s %12s %12s %12s %9s %12s %10s %14s\n", "robots", "first_total", "pre_ms", "post_ms", "mission",
               "event_rtt_us", "runs/s", "overhead/trial");
   for (int n : {2, 4}) {
@@ -327,18 +337,20 @@ int main(int argc, char** argv) {
       rt.push_back(s.event_rtt_us_p50);
       ov.push_back(s.pre_ms + s.post_ms);
     }
-    std::printf("%-7d %10.1fms %12.2f %12.2f %9.1f %12.1f %10.1f %12.2fms\n", n, first, median(pre), median(post), median(mi),
-                median(rt), ok ? 1e3 * ok / wall : 0.0, median(ov));
+    std::printf("%-7d %10.1fms %12.2f %12.2f %9.1f %12.1f %10.1f %12.2fms\n", n, first, median(pre), median(post),
+                median(mi), median(rt), ok ? 1e3 * ok / wall : 0.0, median(ov));
   }
-  std::printf("(pre = run() called -> the world's time 0; post = mission ended -> run() returns; runs/s = reused trials\n"
-              " back to back on one session, single thread)\n\n");
+  std::printf(
+      "(pre = run() called -> the world's time 0; post = mission ended -> run() returns; runs/s = reused trials\n"
+      " back to back on one session, single thread)\n\n");
   auto pp = ping_pong(cpu, 2000);
   const double ppm = median(pp);
   std::printf("raw DDS ping-pong (2 processes, control-plane QoS, %s): median %.1f us over %zu round trips\n",
               cpu >= 0 ? ("both on CPU " + std::to_string(cpu)).c_str() : "unpinned", ppm, pp.size());
   std::printf("event round trip (4 robots) / raw ping-pong = %.2f\n", ppm > 0 ? rtt4 / ppm : 0.0);
-  std::printf("(non-mission = spawn + discovery + teardown; rss_agent = the largest agent peak RSS over all runs;\n"
-              " cpu_* = median user+system CPU time of a process over its whole life)\n");
+  std::printf(
+      "(non-mission = spawn + discovery + teardown; rss_agent = the largest agent peak RSS over all runs;\n"
+      " cpu_* = median user+system CPU time of a process over its whole life)\n");
   double la[3] = {0, 0, 0};
   if (getloadavg(la, 3) > 0) std::printf("load average during the benchmark: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
   fs::remove_all(base);

@@ -1,6 +1,6 @@
 // Campaigns (issue 6): matrix expansion, journal/resume, retries, shards and merge, bad input.
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -14,10 +14,10 @@
 #include <thread>
 
 #include "mrtb/agents/allocator.hpp"
-#include "mrtb/dds/runner.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
+#include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
@@ -260,19 +260,24 @@ TEST(CampaignBadInput, ClearErrorsBeforeAnyRun) {
   };
   expect_err(sub("  bundle_lengths:", "  robots_count: [4]\n  bundle_lengths:"), "unknown factor");
   expect_err(sub("retries: 2", "retries: 2\nbogus: 1"), "unknown key");
-  expect_err(sub("base:\n  mission: {grid_size: 19, robots: 4}", "base:\n  mission: {grid_size: 19, robots: 4, colour: red}"), "unknown key");
+  expect_err(
+      sub("base:\n  mission: {grid_size: 19, robots: 4}", "base:\n  mission: {grid_size: 19, robots: 4, colour: red}"),
+      "unknown key");
   expect_err(sub("[1, 3]", "[]"), "must not be empty");
   expect_err(sub("[1, 3]", "[1, 3, 3]"), "duplicate level");
   expect_err(sub("  allocators: " + alloc_list(), "  allocators: [nearest, nearest]"), "duplicate level");
   expect_err(sub("  allocators: " + alloc_list(), "  allocators: [auction9]"), "unknown allocator");
-  expect_err(sub("    - {name: ideal, model: ideal}\n", "    - {name: ideal, model: ideal}\n    - {name: ideal2, model: ideal}\n"), "duplicate level");
+  expect_err(sub("    - {name: ideal, model: ideal}\n",
+                 "    - {name: ideal, model: ideal}\n    - {name: ideal2, model: ideal}\n"),
+             "duplicate level");
   expect_err(sub("model: bernoulli, p: 0.25", "model: gilbert, p: 0.25"), "unknown loss model");
   expect_err(sub(scen_file(), "/nonexistent/scenarios.csv"),
              "key 'factors.scenario_sets[0].file': cannot open '/nonexistent/scenarios.csv'");
   expect_err(sub("retries: 2", "retries: -1"), "retries");
   expect_err(sub("  shell:", "  allocator: {name: pi}\n  shell:"), "campaign factor");
-  expect_err(sub("  scenario_sets:\n    - {name: t10, file: " + scen_file() + ", num_trials: 2}\n", "  scenario_sets: []\n"),
-             "must not be empty");
+  expect_err(
+      sub("  scenario_sets:\n    - {name: t10, file: " + scen_file() + ", num_trials: 2}\n", "  scenario_sets: []\n"),
+      "must not be empty");
   // A scenario file with a bad row names the file and line.
   TempDir d;
   write(d / "bad.csv", read(scen_file()).substr(0, 200) + "\n7,notanumber\n");
@@ -306,9 +311,9 @@ TEST(CampaignRun, TablesEqualDirectAppendAndContract) {
   EXPECT_EQ(tables_of(d / "out"), tables_of(d / "direct"));
   // The analysis contract.
   Table sp = Table::read_csv(d / "out/system_performance.csv");
-  for (const char* col : {"scenario_set", "algorithm", "bundle_length", "channel", "trial_id", "total_team_steps",
-                          "max_robot_steps", "workload_gini_targets_found", "workload_gini_steps", "status", "run_id",
-                          "campaign"})
+  for (const char* col :
+       {"scenario_set", "algorithm", "bundle_length", "channel", "trial_id", "total_team_steps", "max_robot_steps",
+        "workload_gini_targets_found", "workload_gini_steps", "status", "run_id", "campaign"})
     EXPECT_NE(std::find(sp.columns().begin(), sp.columns().end(), col), sp.columns().end()) << col;
   ASSERT_EQ(sp.size(), c.size());
   EXPECT_EQ(sp.get(0, "scenario_set"), "t10");
@@ -575,7 +580,8 @@ TEST(CampaignKill, SigintOverDdsStopsCleanlyWithoutOrphansAndResumes) {
                      "--progress", "lines"},
                     d / "log.txt");
   // A few runs recorded (one record is some hundred bytes), runs in flight: interrupt.
-  ASSERT_TRUE(wait_for_journal(pid, journal, 3000)) << "the campaign finished before the signal: " << read(d / "log.txt");
+  ASSERT_TRUE(wait_for_journal(pid, journal, 3000))
+      << "the campaign finished before the signal: " << read(d / "log.txt");
   ::kill(pid, SIGINT);
   EXPECT_EQ(wait_exit(pid), 130) << read(d / "log.txt");
   EXPECT_NE(read(d / "log.txt").find("resume"), std::string::npos) << read(d / "log.txt");
@@ -584,7 +590,8 @@ TEST(CampaignKill, SigintOverDdsStopsCleanlyWithoutOrphansAndResumes) {
   EXPECT_EQ(mid.valid_end, mid.file_size);  // synced, nothing torn
   EXPECT_GT(mid.records.size(), 0u);
   EXPECT_LT(mid.records.size(), c.size());
-  for (auto& r : mid.records) EXPECT_EQ(r.status, "ok") << r.run_id << ": " << r.error;  // aborted runs are not failures
+  for (auto& r : mid.records)
+    EXPECT_EQ(r.status, "ok") << r.run_id << ": " << r.error;  // aborted runs are not failures
   Options o = quiet(d / "out");
   Result r = run_campaign(c, o);
   ASSERT_TRUE(r.complete);
@@ -625,7 +632,8 @@ TEST(RunKill, SigintOverDdsExits130WithoutOrphansOrFolders) {
   EXPECT_NE(read(d / "log.txt").find("interrupted"), std::string::npos) << read(d / "log.txt");
   EXPECT_TRUE(testbed_processes_under(d.p.string()).empty()) << testbed_processes_under(d.p.string()).front();
   EXPECT_FALSE(fs::exists(d / "run"));
-  for (auto& e : fs::directory_iterator(d.p)) EXPECT_EQ(e.path().filename().string().find(".run.tmp-"), std::string::npos) << e.path();
+  for (auto& e : fs::directory_iterator(d.p))
+    EXPECT_EQ(e.path().filename().string().find(".run.tmp-"), std::string::npos) << e.path();
 }
 
 // Over DDS: an agent process really crashes (the DDS runner's hidden crash flag) on the first attempt
@@ -634,7 +642,8 @@ TEST(CampaignDds, AgentCrashIsRecordedAndRetried) {
   ASSERT_TRUE(fs::exists(std::string(MRTB_BIN_DIR) + "/mrtb-agent")) << "build mrtb-world / mrtb-agent first";
   TempDir d;
   std::string y = campaign_yaml(2, "", "[3]");
-  y.replace(y.find("  allocators: " + alloc_list()), ("  allocators: " + alloc_list()).size(), "  allocators: " + alloc_list(1));
+  y.replace(y.find("  allocators: " + alloc_list()), ("  allocators: " + alloc_list()).size(),
+            "  allocators: " + alloc_list(1));
   Campaign c = parse_text(y);
   ASSERT_EQ(c.size(), 4u);
   run_campaign(c, quiet(d / "ref"));
@@ -752,7 +761,8 @@ TEST(CampaignJournal, CorruptRecordMidJournalIsReportedAndRepairKeepsEveryLaterR
   // Refused, with the offset and what is kept; nothing run, nothing written.
   std::string e = error_of_run(c, quiet(d / "out"));
   EXPECT_NE(e.find("damaged journal: bad record at byte offset " + std::to_string(victim) + " (checksum mismatch)"),
-            std::string::npos) << e;
+            std::string::npos)
+      << e;
   EXPECT_NE(e.find(std::to_string(later) + " later record(s) verify and are kept"), std::string::npos) << e;
   EXPECT_NE(e.find("--repair"), std::string::npos) << e;
   EXPECT_EQ(read(d / "out/journal.mrtbj"), j);
@@ -804,7 +814,8 @@ TEST(CampaignJournal, UnknownSchemaIdIsAnErrorNotASilentRerun) {
   write(d / "out/journal.mrtbj", bad);
   std::string e = error_of_run(c, quiet(d / "out"));
   EXPECT_NE(e.find("refers to schema id 0 of trial_summary.csv, which no earlier schema record defines"),
-            std::string::npos) << e;
+            std::string::npos)
+      << e;
   EXPECT_EQ(read(d / "out/journal.mrtbj"), bad);
 }
 
@@ -862,9 +873,11 @@ TEST(CampaignOutput, ForeignFolderOrFileIsRefusedUntouched) {
   fs::create_directories(d / "foreign");
   write(d / "foreign/trial_summary.csv", "mine\n");
   std::string e = error_of_run(c, quiet(d / "foreign"));
-  EXPECT_NE(e.find("campaign output folder " + (d / "foreign") + ": it is a folder that is not empty and not "
+  EXPECT_NE(e.find("campaign output folder " + (d / "foreign") +
+                   ": it is a folder that is not empty and not "
                    "a campaign output folder (no journal.mrtbj)"),
-            std::string::npos) << e;
+            std::string::npos)
+      << e;
   EXPECT_EQ(read(d / "foreign/trial_summary.csv"), "mine\n");
   EXPECT_EQ(std::distance(fs::directory_iterator(d / "foreign"), fs::directory_iterator{}), 1);
   write(d / "file", "mine\n");
@@ -904,7 +917,7 @@ TEST(CampaignBadInput, DuplicateKeyAndMissingScenarioFileNameTheKey) {
     load_campaign(d / "dup.yaml");
     FAIL() << "accepted a repeated key";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("dup.yaml:" ), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("dup.yaml:"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("key 'retries' appears twice"), std::string::npos) << e.what();
   }
   std::string y2 = campaign_yaml(1);
@@ -916,7 +929,8 @@ TEST(CampaignBadInput, DuplicateKeyAndMissingScenarioFileNameTheKey) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("miss.yaml: key 'factors.scenario_sets[0].file': cannot open "
                                          "'does_not_exist.csv'"),
-              std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
   }
 }
 
@@ -930,7 +944,8 @@ TEST(CampaignBadInput, SizeBoundsAreEnforced) {
         << e.what();
   }
   std::string y2 = campaign_yaml(1);
-  y2.replace(y2.find("  allocators"), 0, "    - {name: big, generate: {grid: 50000, robots: 4, targets: 5, count: 2, seed: 5}}\n");
+  y2.replace(y2.find("  allocators"), 0,
+             "    - {name: big, generate: {grid: 50000, robots: 4, targets: 5, count: 2, seed: 5}}\n");
   try {
     parse_text(y2);
     FAIL();
@@ -944,8 +959,9 @@ TEST(CampaignBadInput, SizeBoundsAreEnforced) {
 TEST(CampaignDefinition, ChannelColumnIsTheLevelName) {
   std::string text = campaign_yaml(1);
   const std::string from = "    - {name: bernoulli_0.25, model: bernoulli, p: 0.25}\n";
-  text.replace(text.find(from), from.size(),
-               "    - {name: slow, model: ideal, delay: {kind: fixed, mean_s: 1.0}}\n    - {model: bernoulli, p: 0.25}\n");
+  text.replace(
+      text.find(from), from.size(),
+      "    - {name: slow, model: ideal, delay: {kind: fixed, mean_s: 1.0}}\n    - {model: bernoulli, p: 0.25}\n");
   const Campaign c = parse_text(text);
   std::set<std::string> seen;
   for (const auto& r : c.runs) {

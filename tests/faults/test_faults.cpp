@@ -4,8 +4,8 @@
 // repeated (each run has exactly one "ok" record in the journal), 0 orphans (no testbed process of the
 // test outlives its orchestrator). Bounded: one small campaign, a few kills, deadlines everywhere.
 // The random points come from MRTB_FAULT_SEED (printed; default: the time).
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -133,7 +133,9 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
   if (const char* s = std::getenv("MRTB_FAULT_SEED")) seed = unsigned(std::stoul(s));
   std::cout << "MRTB_FAULT_SEED=" << seed << "\n";
   std::mt19937 rng(seed);
-  auto uniform_ms = [&](int lo, int hi) { return std::chrono::milliseconds(std::uniform_int_distribution<int>(lo, hi)(rng)); };
+  auto uniform_ms = [&](int lo, int hi) {
+    return std::chrono::milliseconds(std::uniform_int_distribution<int>(lo, hi)(rng));
+  };
 
   TempDir d;
   const std::string tag = d.p.string();
@@ -151,8 +153,8 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
   ref.progress = ProgressMode::None;
   run_campaign(c, ref);
 
-  const std::vector<std::string> cmd = {bin("mrtb"), "campaign", d / "c.yaml", "--out", d / "out", "--transport", "dds",
-                                        "--jobs", "2", "--progress", "lines"};
+  const std::vector<std::string> cmd = {bin("mrtb"), "campaign", d / "c.yaml", "--out",      d / "out", "--transport",
+                                        "dds",       "--jobs",   "2",          "--progress", "lines"};
   const std::string journal = d / "out/journal.mrtbj";
   const std::string log = d / "log.txt";
   auto records = [&]() -> size_t {
@@ -196,7 +198,8 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
       }
     }
     // The orchestrator: once it has recorded something new, after a random extra delay.
-    for (int i = 0; i < 3000 && alive() && records() <= before; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    for (int i = 0; i < 3000 && alive() && records() <= before; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     std::this_thread::sleep_for(uniform_ms(0, 400));
     if (alive()) {
       ::kill(pid, SIGKILL);
@@ -227,7 +230,8 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
   std::map<size_t, int> ok;
   size_t failed_attempts = 0;
   for (auto& r : jc.records) {
-    if (r.status == "ok") ++ok[r.index];
+    if (r.status == "ok")
+      ++ok[r.index];
     else {
       ++failed_attempts;
       EXPECT_FALSE(r.error.empty()) << r.run_id;

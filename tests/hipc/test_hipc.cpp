@@ -650,8 +650,8 @@ TEST(HipcStall, MarkPeersMarksLivePeersAndResetsPlanState) {
   auto releases = a.pending_releases();
   a.set_bad_count(1, 1);
   EXPECT_TRUE(a.recover_stalled(s));
-  EXPECT_EQ(a.bad_count(1), 3);  // live peer marked
-  EXPECT_EQ(a.bad_count(2), 0);  // peer 2 has no live position
+  EXPECT_EQ(a.bad_count(1), 3);               // live peer marked
+  EXPECT_EQ(a.bad_count(2), 0);               // peer 2 has no live position
   EXPECT_EQ(a.pending_releases(), releases);  // survive
   EXPECT_TRUE(a.path().empty());
   EXPECT_EQ(a.bid_counter(), 0);
@@ -690,7 +690,7 @@ TEST(HipcStall, ResetOnlyKeepsPeersPredictable) {
   EXPECT_FALSE(a.choose_goal(s));
   a.set_bad_count(0, 1);
   EXPECT_TRUE(a.recover_stalled(s));
-  EXPECT_EQ(a.bad_count(0), 1);  // not marked, but kept
+  EXPECT_EQ(a.bad_count(0), 1);    // not marked, but kept
   EXPECT_FALSE(a.choose_goal(s));  // peer 0 still predicted to take the target
   EXPECT_EQ(a.predicted_first(0), (Cell{5, 5}));
 }

@@ -41,7 +41,8 @@ struct TestDomain {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
     while (id < 0 && std::chrono::steady_clock::now() < deadline) {
       for (int d = 215; d <= 232 && id < 0; ++d) {
-        int f = ::open(("/tmp/mrtb-domains/" + std::to_string(d) + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+        int f =
+            ::open(("/tmp/mrtb-domains/" + std::to_string(d) + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
         if (f >= 0 && ::flock(f, LOCK_EX | LOCK_NB) == 0) {
           fd = f;
           id = d;

@@ -105,8 +105,9 @@ TEST(OutcomeIo, RejectsGarbage) {
 TEST(TrialFiles, ConfigAndSpecRoundTrip) {
   for (std::string ch : {"channel: {model: ideal}\n", "channel: {model: bernoulli, p: 0.25}\n"}) {
     std::string d = tmpdir("rt");
-    RunConfig cfg = load_run_config(write_config(d, "allocator: {name: nearest, bundle_length: 2}\n" + ch +
-                                                        "timing: {turn_quarter_s: 0.1, async_step_jitter_s: 0.30000000000000004}\n"));
+    RunConfig cfg = load_run_config(
+        write_config(d, "allocator: {name: nearest, bundle_length: 2}\n" + ch +
+                            "timing: {turn_quarter_s: 0.1, async_step_jitter_s: 0.30000000000000004}\n"));
     // dump -> load -> dump is a fixed point
     std::string d1 = dump_run_config(cfg);
     std::ofstream(d + "/dump.yaml") << d1;
@@ -270,8 +271,8 @@ TEST(Launcher, CommandLines) {
   EXPECT_EQ(dds::shell_quote("it's"), "'it'\\''s'");
   EXPECT_EQ(dds::netns_argv("/usr/sbin/ip", "ns1", "/b/mrtb-agent", {"--robot", "2"}),
             (std::vector<std::string>{"/usr/sbin/ip", "netns", "exec", "ns1", "/b/mrtb-agent", "--robot", "2"}));
-  const std::string run = dds::ssh_run_command({"CYCLONEDDS_URI=file:///r/x.xml", "MRTB_RUN_ID=ab"}, "/opt/b/mrtb-agent",
-                                               {"--log", "/r/agent 00.log"}, "/r/.h-1.pgid");
+  const std::string run = dds::ssh_run_command({"CYCLONEDDS_URI=file:///r/x.xml", "MRTB_RUN_ID=ab"},
+                                               "/opt/b/mrtb-agent", {"--log", "/r/agent 00.log"}, "/r/.h-1.pgid");
   EXPECT_EQ(run,
             "exec setsid sh -c 'echo $$ > '\\''/r/.h-1.pgid'\\'' && exec env '\\''CYCLONEDDS_URI=file:///r/x.xml'\\'' "
             "'\\''MRTB_RUN_ID=ab'\\'' '\\''/opt/b/mrtb-agent'\\'' '\\''--log'\\'' '\\''/r/agent 00.log'\\'''");
@@ -285,7 +286,8 @@ TEST(Launcher, CommandLines) {
   EXPECT_EQ(dds::ssh_signal_command("/r/.h-1.pgid", 15),
             "test -r '/r/.h-1.pgid' && kill -15 -- -\"$(cat '/r/.h-1.pgid')\" 2>/dev/null; true");
   EXPECT_EQ(dds::ssh_check_command("/opt/b", "/r/t"),
-            "'/opt/b/mrtb-world' --version && '/opt/b/mrtb-agent' --version && test -r '/r/t/config.yaml' && echo work-dir-ok");
+            "'/opt/b/mrtb-world' --version && '/opt/b/mrtb-agent' --version && test -r '/r/t/config.yaml' && echo "
+            "work-dir-ok");
 }
 
 // Per host: its own interface, every used host's address as a unicast peer, no loopback, no multicast;
@@ -307,7 +309,9 @@ TEST(Launcher, PlacementPerHost) {
   EXPECT_NE(xw.find("<NetworkInterface name=\"veth-w\" />"), std::string::npos) << xw;
   EXPECT_NE(xa.find("<NetworkInterface name=\"eth0\" />"), std::string::npos);
   for (const auto& x : {xw, xa}) {
-    EXPECT_NE(x.find("<Peers><Peer address=\"10.213.0.1\" /><Peer address=\"10.213.0.2\" /></Peers>"), std::string::npos) << x;
+    EXPECT_NE(x.find("<Peers><Peer address=\"10.213.0.1\" /><Peer address=\"10.213.0.2\" /></Peers>"),
+              std::string::npos)
+        << x;
     EXPECT_EQ(x.find("127.0.0.1"), std::string::npos);
     EXPECT_EQ(x.find("\"lo\""), std::string::npos);
     EXPECT_EQ(x.find("10.213.0.9"), std::string::npos);
@@ -349,7 +353,8 @@ TEST(Launcher, MissingNamespaceIsReportedBeforeAnySpawn) {
     pl.check("/tmp");
     FAIL() << "no error";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("host w: network namespace 'mrtb-no-such-namespace-"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("host w: network namespace 'mrtb-no-such-namespace-"), std::string::npos)
+        << e.what();
   }
   dds::Placement local(TestbedConfig{}, 2, 3, "t", "/local/bin");
   EXPECT_NO_THROW(local.check("/tmp"));

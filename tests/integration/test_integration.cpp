@@ -2,9 +2,9 @@
 // its failure handling: a crashed or hung agent fails the run with a reason, leaving no process behind.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <signal.h>
 #include <unistd.h>
+#include <chrono>
 
 #include <filesystem>
 #include <fstream>
@@ -55,8 +55,8 @@ std::string scenarios_for(const std::string& dir, int robots) {
 RunConfig config(const std::string& dir, int robots, const std::string& alloc, const std::string& channel,
                  const std::string& extra = "") {
   std::string path = dir + "/cfg.yaml";
-  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: " << robots << "\n  scenario_file: "
-                      << scenarios_for(dir, robots) << "\n"
+  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: " << robots
+                      << "\n  scenario_file: " << scenarios_for(dir, robots) << "\n"
                       << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
                       << "channel: " << channel << "\n"
                       << "testbed: {wall_clock_limit_s: 60, teardown_grace_s: 1}\n"
@@ -165,7 +165,8 @@ TEST(DdsFailure, HungAgentIsNoticedByTheProgressTimeoutAndNamed) {
   dds::DdsRunner runner(o);
   TrialOutcome out = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w");
   EXPECT_EQ(out.status, TrialStatus::Error);
-  EXPECT_NE(out.error.find("agent 00 (process agent_00) is silent: no report for event 3"), std::string::npos) << out.error;
+  EXPECT_NE(out.error.find("agent 00 (process agent_00) is silent: no report for event 3"), std::string::npos)
+      << out.error;
   std::cout << "hung agent noticed after " << runner.last_stats().total_ms << " ms: " << out.error << "\n";
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().session_id)).empty());
 }
@@ -202,7 +203,8 @@ TEST(DdsFailure, StoppedAgentFailsTheTrialWithinSecondsNamingIt) {
   const std::string sid = dds::run_id_hex(runner.session_id());
   pid_t victim = 0;
   for (auto& p : dds::find_testbed_processes(sid))
-    if (p.find(" mrtb-agent ") != std::string::npos && p.find("--robot 1 ") != std::string::npos) victim = pid_t(std::stol(p));
+    if (p.find(" mrtb-agent ") != std::string::npos && p.find("--robot 1 ") != std::string::npos)
+      victim = pid_t(std::stol(p));
   ASSERT_GT(victim, 0) << "agent_01 of session " << sid << " not found";
   ASSERT_EQ(::kill(victim, SIGSTOP), 0);
   const auto t0 = std::chrono::steady_clock::now();
@@ -346,7 +348,9 @@ TEST(DdsSession, NoOrphansAfterTheRunnerIsDestroyed) {
   uint64_t sid = 0;
   {
     dds::DdsRunner runner(opts());
-    for (int t : {0, 1}) EXPECT_NE(runner.run(cfg, make_trial_spec(cfg, scs[size_t(t)]), d + "/w" + std::to_string(t)).status, TrialStatus::Error);
+    for (int t : {0, 1})
+      EXPECT_NE(runner.run(cfg, make_trial_spec(cfg, scs[size_t(t)]), d + "/w" + std::to_string(t)).status,
+                TrialStatus::Error);
     sid = runner.session_id();
     EXPECT_EQ(dds::find_testbed_processes(dds::run_id_hex(sid)).size(), 3u);
   }

@@ -33,7 +33,8 @@ TEST(Smoke, TwoRobotsOverDdsMatchInproc) {
   const std::string mrtb = std::string(MRTB_BIN_DIR) + "/mrtb";
   const std::string cfg = std::string(MRTB_SOURCE_DIR) + "/configs/smoke-2robots.yaml";
   const fs::path dds = base / "smoke_dds", inproc = base / "smoke_inproc";
-  ASSERT_EQ(run(mrtb + " run " + cfg + " --quiet --out " + dds.string() + " > " + (base / "dds.txt").string() + " 2>&1"), 0)
+  ASSERT_EQ(
+      run(mrtb + " run " + cfg + " --quiet --out " + dds.string() + " > " + (base / "dds.txt").string() + " 2>&1"), 0)
       << slurp(base / "dds.txt");
   ASSERT_EQ(run(mrtb + " run " + cfg + " --quiet --transport inproc --out " + inproc.string() + " > " +
                 (base / "inproc.txt").string() + " 2>&1"),
@@ -52,7 +53,8 @@ TEST(Smoke, TwoRobotsOverDdsMatchInproc) {
   for (auto& e : fs::directory_iterator(dds / "trials")) {
     for (auto f : {"world.log", "agent_00.log", "agent_01.log", "processes.yaml"})
       EXPECT_TRUE(fs::exists(e.path() / f)) << e.path() << "/" << f;
-    EXPECT_EQ(slurp(e.path() / "processes.yaml").find("signal:"), std::string::npos) << "every process exited by itself";
+    EXPECT_EQ(slurp(e.path() / "processes.yaml").find("signal:"), std::string::npos)
+        << "every process exited by itself";
   }
   // no testbed process of this run left (their arguments name the run folder)
   for (auto& p : mrtb::dds::find_testbed_processes())

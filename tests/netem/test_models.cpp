@@ -112,8 +112,10 @@ TEST(NetemModels, GilbertElliottReferenceDrawPatternAndChain) {
     const bool first = !state.count(key);
     if (first) state[key] = b.random() < 0.90 ? 0 : 1;
     const bool good = state[key] == 0;
-    if (good) state[key] = b.random() < 0.75 ? 0 : 1;
-    else state[key] = b.random() < 0.25 ? 1 : 0;
+    if (good)
+      state[key] = b.random() < 0.75 ? 0 : 1;
+    else
+      state[key] = b.random() < 0.25 ? 1 : 0;
     EXPECT_EQ(ok, good);
     EXPECT_EQ(a.draws() - before, first ? 4u : 2u) << "2 random() on a link's first message, then 1";
   }
@@ -126,7 +128,7 @@ TEST(NetemModels, GilbertElliottReferenceStationaryLossAndBursts) {
     GilbertElliottLoss g;
     g.p_gg = pgg;
     g.p_bb = pbb;
-    const double rho = pgg + pbb - 1.0;           // second eigenvalue of the chain
+    const double rho = pgg + pbb - 1.0;            // second eigenvalue of the chain
     const double inflate = (1 + rho) / (1 - rho);  // asymptotic variance factor of the state indicator
     for (bool local : {false, true}) {
       auto m = make_loss_model(LossConfig{g}, 4);
@@ -189,8 +191,11 @@ TEST(NetemModels, GilbertElliottNetemDrawPattern) {
     bool ok = m->deliver(ev(1, 2, uint32_t(i)), d);
     // sch_netem.c loss_gilb_ell: transition draw, then loss draw at the entry state's rate.
     const int entry = st;
-    if (entry == 0) { if (b.random() < 0.2) st = 1; }
-    else { if (b.random() < 0.4) st = 0; }
+    if (entry == 0) {
+      if (b.random() < 0.2) st = 1;
+    } else {
+      if (b.random() < 0.4) st = 0;
+    }
     const bool lost = b.random() < (entry == 0 ? 0.1 : 0.8);
     EXPECT_EQ(ok, !lost);
   }

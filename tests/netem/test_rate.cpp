@@ -141,8 +141,9 @@ TEST(NetemRate, YamlKeysAreCheckedAndDumpedOnlyWhenSet) {
             std::string::npos);
   EXPECT_NE(error_of("channel: {model: ideal, rate: {queue_limit: 3}}\n").find("channel.rate.bytes_per_s"),
             std::string::npos);
-  EXPECT_NE(error_of("channel: {model: ideal, rate: {bytes_per_s: 100, queue_limit: 0}}\n").find("channel.rate.queue_limit"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of("channel: {model: ideal, rate: {bytes_per_s: 100, queue_limit: 0}}\n").find("channel.rate.queue_limit"),
+      std::string::npos);
   EXPECT_NE(error_of("channel: {model: ideal, rate: {bytes_per_s: 100, burst: 3}}\n").find("burst"), std::string::npos);
 }
 

@@ -106,7 +106,8 @@ TEST(NetemConfigs, SwitchingTheChannelIsAYamlEdit) {
   EXPECT_DOUBLE_EQ(g->p_bb, 0.25);
   EXPECT_EQ(channel_label(ge.channel), "gilbert_elliott_0.75");
   RunConfig part = parse(
-      "channel: {model: schedule, base: {model: bernoulli, p: 0.25}, events: [{at: 30, action: partition, robots: [0, 1]}]}\n");
+      "channel: {model: schedule, base: {model: bernoulli, p: 0.25}, events: [{at: 30, action: partition, robots: [0, "
+      "1]}]}\n");
   EXPECT_TRUE(std::holds_alternative<netem::ScheduleLoss>(part.channel.loss));
   RunConfig net = parse("channel: {model: gilbert_elliott, form: netem, p: 0.1}\n");
   auto* n = std::get_if<netem::GilbertElliottLoss>(&net.channel.loss);
@@ -147,10 +148,10 @@ TEST(NetemConfigs, BadInputNamesTheFileAndTheKey) {
        "robot 7 does not exist"},
       {"channel: {model: link_matrix, links: [{from: 1, to: 1, p: 0.5}]}\n", "channel.links[0].to", "two different"},
       {"channel: {model: link_matrix, default_p: 3}\n", "channel.default_p", "[0, 1]"},
-      {"channel: {model: schedule, events: [{at: 5, action: heal}, {at: 4, action: heal}]}\n",
-       "channel.events[1].at", "out of time order"},
-      {"channel: {model: schedule, events: [{at: 1, action: partition, robots: [0, 4]}]}\n",
-       "channel.events[0].robots", "robot 4 does not exist"},
+      {"channel: {model: schedule, events: [{at: 5, action: heal}, {at: 4, action: heal}]}\n", "channel.events[1].at",
+       "out of time order"},
+      {"channel: {model: schedule, events: [{at: 1, action: partition, robots: [0, 4]}]}\n", "channel.events[0].robots",
+       "robot 4 does not exist"},
       {"channel: {model: schedule, events: [{at: 1, action: partition, robots: [0, 1, 2, 3]}]}\n",
        "channel.events[0].robots", "every robot"},
       {"channel: {model: schedule, events: [{at: 1, action: blackout, robot: 9, until: 3}]}\n",
@@ -224,8 +225,8 @@ TEST(NetemTables, TracingDoesNotChangeTheRun) {
 // Replay guarantee: a run replayed from its own drop trace (same config apart from the channel model,
 // same seeds and trials) reproduces every table, whatever the decision source.
 TEST(NetemReplay, ReplayingARunsOwnTraceReproducesItsTables) {
-  for (const char* file : {"bernoulli.yaml", "bernoulli_local.yaml", "gilbert_elliott.yaml", "rayleigh_style.yaml",
-                           "schedule.yaml"}) {
+  for (const char* file :
+       {"bernoulli.yaml", "bernoulli_local.yaml", "gilbert_elliott.yaml", "rayleigh_style.yaml", "schedule.yaml"}) {
     SCOPED_TRACE(file);
     RunConfig cfg = load_run_config(kLossDir + "/" + file);
     cfg.mission.num_trials = 3;

@@ -114,8 +114,9 @@ TEST(Config, BadValuesAreRejectedWithTheReason) {
   std::string y3 = kBase;
   y3.replace(y3.find("model: bernoulli"), 16, "model: carrier_pigeon");
   EXPECT_NE(error_of(d, y3).find("key 'channel.model': unknown loss model 'carrier_pigeon'"), std::string::npos);
-  EXPECT_NE(error_of(d, kBase + "timing:\n  turn_quarter_s: fast\n").find("key 'timing.turn_quarter_s': must be a number"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of(d, kBase + "timing:\n  turn_quarter_s: fast\n").find("key 'timing.turn_quarter_s': must be a number"),
+      std::string::npos);
 }
 
 TEST(Config, MissingScenarioFileIsRejected) {
@@ -140,8 +141,8 @@ TEST(RunCommand, BadConfigExitsTwoAndWritesNothing) {
   std::string y = kBase + "output:\n  dir: " + out + "\n";
   y.replace(y.find("robots: 4"), 9, "robots: 40");
   std::string cfg = d.write("bad.yaml", y);
-  std::string cmd = std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --transport inproc >/dev/null 2>" +
-                    (d.p / "err.txt").string();
+  std::string cmd =
+      std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --transport inproc >/dev/null 2>" + (d.p / "err.txt").string();
   int rc = std::system(cmd.c_str());
   ASSERT_TRUE(WIFEXITED(rc));
   EXPECT_EQ(WEXITSTATUS(rc), 2);
@@ -158,8 +159,8 @@ TEST(RunCommand, InprocRunWritesTheRunFolder) {
   std::string cfg = d.write("ok.yaml", kBase + "output:\n  dir: " + out + "\n");
   std::string cmd = std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --transport inproc --quiet >/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
-  for (auto f : {"config_used.yaml", "run.yaml", "trial_summary.csv", "system_performance.csv",
-                 "robot_performance.csv", "target_performance.csv"})
+  for (auto f : {"config_used.yaml", "run.yaml", "trial_summary.csv", "system_performance.csv", "robot_performance.csv",
+                 "target_performance.csv"})
     EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
   // config_used.yaml is a loadable, fully resolved config
   auto c = load_run_config((fs::path(out) / "config_used.yaml").string());
@@ -175,7 +176,9 @@ TEST(RunFolder, StagingFolderOfAKilledRunIsRemovedByTheNextRun) {
   fs::create_directories(live);
   std::string out = (d.p / "out").string();
   std::string cfg = d.write("ok.yaml", kBase + "output:\n  dir: " + out + "\n");
-  ASSERT_EQ(std::system((std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --transport inproc --quiet >/dev/null").c_str()), 0);
+  ASSERT_EQ(
+      std::system((std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --transport inproc --quiet >/dev/null").c_str()),
+      0);
   EXPECT_FALSE(fs::exists(stale));
   EXPECT_TRUE(fs::exists(live));  // another live run's staging folder is left alone
   EXPECT_TRUE(fs::exists(fs::path(out) / "system_performance.csv"));
@@ -190,25 +193,31 @@ TEST(Config, BadInputsTable) {
     std::string error;
   };
   const std::vector<Case> cases = {
-      {"duplicate key", "robots: 4\n", "robots: 4\n  robots: 3\n", "c.yaml:4: key 'mission.robots' appears twice (first on line 3)"},
+      {"duplicate key", "robots: 4\n", "robots: 4\n  robots: 3\n",
+       "c.yaml:4: key 'mission.robots' appears twice (first on line 3)"},
       {"duplicate top-level key", "", "allocator:\n  name: pi\n", "key 'allocator' appears twice (first on line 6)"},
       {"duplicate nested key", "p: 0.25\n", "p: 0.25\n  p: 0.5\n", "key 'channel.p' appears twice"},
       {"grid too large", "grid_size: 19", "grid_size: 100000", "key 'mission.grid_size': must be <= 1000 (got 100000)"},
-      {"grid just too large", "grid_size: 19", "grid_size: 1001", "key 'mission.grid_size': must be <= 1000 (got 1001)"},
+      {"grid just too large", "grid_size: 19", "grid_size: 1001",
+       "key 'mission.grid_size': must be <= 1000 (got 1001)"},
       {"grid at G*G overflow", "grid_size: 19", "grid_size: 46341", "key 'mission.grid_size': must be <= 1000"},
       {"bundle too long", "bundle_length: 3", "bundle_length: 2000000000",
        "key 'allocator.bundle_length': must be <= 1000 (got 2000000000)"},
       {"event cap too large", "", "caps:\n  max_events: 5000000000\n", "key 'caps.max_events': must be <= 1000000000"},
-      {"stagnation cap too large", "", "caps:\n  max_stagnant_events: 2000000000\n", "key 'caps.max_stagnant_events': must be <= 1000000000"},
-      {"num_trials too large", "num_trials: 2", "num_trials: 2000000000", "key 'mission.num_trials': must be <= 1000000"},
-      {"wall clock limit too large", "", "testbed:\n  wall_clock_limit_s: 1e300\n", "key 'testbed.wall_clock_limit_s': must be in [0, 604800]"},
+      {"stagnation cap too large", "", "caps:\n  max_stagnant_events: 2000000000\n",
+       "key 'caps.max_stagnant_events': must be <= 1000000000"},
+      {"num_trials too large", "num_trials: 2", "num_trials: 2000000000",
+       "key 'mission.num_trials': must be <= 1000000"},
+      {"wall clock limit too large", "", "testbed:\n  wall_clock_limit_s: 1e300\n",
+       "key 'testbed.wall_clock_limit_s': must be in [0, 604800]"},
       {"robots too many", "  grid_size: 19\n  robots: 4\n", "  grid_size: 200\n  robots: 150\n",
        "key 'mission.robots': at most 99 robots"},
   };
   for (auto& c : cases) {
     TempDir d;
     std::string y = kBase;
-    if (c.from.empty()) y += c.to;
+    if (c.from.empty())
+      y += c.to;
     else {
       ASSERT_NE(y.find(c.from), std::string::npos) << c.name;
       y.replace(y.find(c.from), c.from.size(), c.to);
@@ -330,7 +339,8 @@ TEST(RunCommand, OutputFolderSafetyTable) {
       } else {
         EXPECT_EQ(r.rc, 2) << label << ": " << r.err;
         EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << label << ": " << r.err;  // one line
-        EXPECT_NE(r.err.find("--out: output folder " + out.string() + ": "), std::string::npos) << label << ": " << r.err;
+        EXPECT_NE(r.err.find("--out: output folder " + out.string() + ": "), std::string::npos)
+            << label << ": " << r.err;
         EXPECT_NE(r.err.find(c.message), std::string::npos) << label << ": " << r.err;
         EXPECT_EQ(fs::is_symlink(out), was_link) << label;
         EXPECT_EQ(snapshot(out), before) << label << ": touched";
@@ -378,7 +388,8 @@ TEST(ScenariosCommand, SizeBoundsAreInputErrors) {
       {"check x.csv --grid 50000", "--grid: must be in [2, 1000] (got 50000)"},
   };
   for (auto& c : cases) {
-    std::string cmd = std::string(MRTB_BIN_DIR) + "/mrtb scenarios " + c.args + " >/dev/null 2>" + (d.p / "err.txt").string();
+    std::string cmd =
+        std::string(MRTB_BIN_DIR) + "/mrtb scenarios " + c.args + " >/dev/null 2>" + (d.p / "err.txt").string();
     int rc = std::system(cmd.c_str());
     std::ifstream ef(d.p / "err.txt");
     std::string err((std::istreambuf_iterator<char>(ef)), {});
@@ -431,13 +442,16 @@ TEST(RunCommand, PrintsTheSummaryTableHeader) {
 TEST(Config, CycloneXmlFragmentIsCheckedAndDumped) {
   TempDir d;
   auto c = load_run_config(d.write(
-      "c.yaml", kBase + "testbed:\n  cyclonedds_xml: '<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>'\n"));
+      "c.yaml",
+      kBase + "testbed:\n  cyclonedds_xml: '<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>'\n"));
   EXPECT_EQ(c.testbed.cyclonedds_xml, "<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>");
   auto c2 = load_run_config(d.write("again.yaml", dump_run_config(c)));
   EXPECT_EQ(c2.testbed.cyclonedds_xml, c.testbed.cyclonedds_xml);
   EXPECT_EQ(dump_run_config(c2), dump_run_config(c));
   // comments, attributes, self-closing elements, entities are fine
-  EXPECT_EQ(error_of(d, kBase + "testbed:\n  cyclonedds_xml: |\n    <!-- x -->\n    <Internal><HeartbeatInterval min=\"1ms\">2ms</HeartbeatInterval></Internal>\n    <General><Interfaces><NetworkInterface name='lo' /></Interfaces></General>\n"),
+  EXPECT_EQ(error_of(d, kBase + "testbed:\n  cyclonedds_xml: |\n    <!-- x -->\n    <Internal><HeartbeatInterval "
+                                "min=\"1ms\">2ms</HeartbeatInterval></Internal>\n    "
+                                "<General><Interfaces><NetworkInterface name='lo' /></Interfaces></General>\n"),
             "");
   struct Bad {
     std::string xml, why;
@@ -446,7 +460,8 @@ TEST(Config, CycloneXmlFragmentIsCheckedAndDumped) {
            {"<Internal><NackDelay>1ms</Internal>", "</Internal> closes <NackDelay>"},
            {"<Internal>", "<Internal> is not closed"},
            {"</Internal>", "</Internal> closes nothing"},
-           {"<Internal><HeartbeatInterval min=1ms>2ms</HeartbeatInterval></Internal>", "attribute 'min' of <HeartbeatInterval> is not quoted"},
+           {"<Internal><HeartbeatInterval min=1ms>2ms</HeartbeatInterval></Internal>",
+            "attribute 'min' of <HeartbeatInterval> is not quoted"},
            {"<Internal>a & b</Internal>", "bad '&'"},
            {"hello", "text outside any element"},
            {"<?xml version=\"1.0\"?><Internal/>", "no declarations here"},
@@ -461,11 +476,12 @@ TEST(Config, CycloneXmlFragmentIsCheckedAndDumped) {
 
 TEST(Config, HostsPlaceTheProcessesAndAreCheckedStrictly) {
   TempDir d;
-  const std::string hosts = "testbed:\n  hosts:\n"
-                            "    - {name: w, launcher: netns mrtb-w, interface: veth-w, address: 10.213.0.1}\n"
-                            "    - {name: a, launcher: ssh robot@lab-a, interface: eth0, address: 10.213.0.2, bin_dir: /opt/mrtb/bin}\n"
-                            "    - {name: l, launcher: local, interface: eth1, address: 10.213.0.3}\n"
-                            "  world_host: w\n  agent_hosts: [a, l]\n";
+  const std::string hosts =
+      "testbed:\n  hosts:\n"
+      "    - {name: w, launcher: netns mrtb-w, interface: veth-w, address: 10.213.0.1}\n"
+      "    - {name: a, launcher: ssh robot@lab-a, interface: eth0, address: 10.213.0.2, bin_dir: /opt/mrtb/bin}\n"
+      "    - {name: l, launcher: local, interface: eth1, address: 10.213.0.3}\n"
+      "  world_host: w\n  agent_hosts: [a, l]\n";
   auto c = load_run_config(d.write("c.yaml", kBase + hosts));
   ASSERT_EQ(c.testbed.hosts.size(), 3u);
   EXPECT_EQ(c.testbed.hosts[1].launcher, "ssh robot@lab-a");
@@ -480,17 +496,28 @@ TEST(Config, HostsPlaceTheProcessesAndAreCheckedStrictly) {
     y.replace(y.find(from), from.size(), to);
     return error_of(d, y);
   };
-  EXPECT_NE(bad("netns mrtb-w", "telnet x").find("key 'testbed.hosts[0].launcher': must be 'local', 'ssh HOST' or 'netns NAME'"), std::string::npos);
-  EXPECT_NE(bad("netns mrtb-w", "netns a;rm").find("key 'testbed.hosts[0].launcher': 'netns' needs one namespace name"), std::string::npos);
+  EXPECT_NE(bad("netns mrtb-w", "telnet x")
+                .find("key 'testbed.hosts[0].launcher': must be 'local', 'ssh HOST' or 'netns NAME'"),
+            std::string::npos);
+  EXPECT_NE(bad("netns mrtb-w", "netns a;rm").find("key 'testbed.hosts[0].launcher': 'netns' needs one namespace name"),
+            std::string::npos);
   EXPECT_NE(bad("ssh robot@lab-a", "ssh -oProxyCommand=x").find("key 'testbed.hosts[1].launcher'"), std::string::npos);
-  EXPECT_NE(bad("10.213.0.1", "127.0.0.1").find("key 'testbed.hosts[0].address': a loopback address"), std::string::npos);
-  EXPECT_NE(bad("10.213.0.1", "239.1.2.3").find("key 'testbed.hosts[0].address': must be a unicast address"), std::string::npos);
-  EXPECT_NE(bad("10.213.0.1", "my-host").find("key 'testbed.hosts[0].address': must be an IPv4 or IPv6 address"), std::string::npos);
-  EXPECT_NE(bad("name: l,", "name: w,").find("key 'testbed.hosts[2].name': duplicate host name 'w'"), std::string::npos);
-  EXPECT_NE(bad("world_host: w", "world_host: x").find("key 'testbed.world_host': unknown host 'x'"), std::string::npos);
+  EXPECT_NE(bad("10.213.0.1", "127.0.0.1").find("key 'testbed.hosts[0].address': a loopback address"),
+            std::string::npos);
+  EXPECT_NE(bad("10.213.0.1", "239.1.2.3").find("key 'testbed.hosts[0].address': must be a unicast address"),
+            std::string::npos);
+  EXPECT_NE(bad("10.213.0.1", "my-host").find("key 'testbed.hosts[0].address': must be an IPv4 or IPv6 address"),
+            std::string::npos);
+  EXPECT_NE(bad("name: l,", "name: w,").find("key 'testbed.hosts[2].name': duplicate host name 'w'"),
+            std::string::npos);
+  EXPECT_NE(bad("world_host: w", "world_host: x").find("key 'testbed.world_host': unknown host 'x'"),
+            std::string::npos);
   EXPECT_NE(bad("[a, l]", "[a, q]").find("key 'testbed.agent_hosts': unknown host 'q'"), std::string::npos);
-  EXPECT_NE(bad("world_host: w", "world_host: a").find("key 'testbed.world_host': a world on an ssh host needs testbed.reuse_processes: false"), std::string::npos);
+  EXPECT_NE(bad("world_host: w", "world_host: a")
+                .find("key 'testbed.world_host': a world on an ssh host needs testbed.reuse_processes: false"),
+            std::string::npos);
   EXPECT_EQ(bad("world_host: w", "reuse_processes: false\n  world_host: a"), "");
   EXPECT_NE(bad(", address: 10.213.0.3", "").find("key 'testbed.hosts[2].address': is required"), std::string::npos);
-  EXPECT_NE(error_of(d, kBase + "testbed:\n  world_host: w\n").find("key 'testbed.world_host': needs testbed.hosts"), std::string::npos);
+  EXPECT_NE(error_of(d, kBase + "testbed:\n  world_host: w\n").find("key 'testbed.world_host': needs testbed.hosts"),
+            std::string::npos);
 }

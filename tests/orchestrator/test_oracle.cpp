@@ -17,10 +17,12 @@ TEST(Oracle, First20TrialsOfEveryConditionMatchTheStoredStudy) {
   ASSERT_EQ(res.size(), 36u);
   for (auto& c : res) {
     EXPECT_EQ(c.compared, 20) << c.allocator << " B=" << c.bundle << " " << c.channel;
-    EXPECT_EQ(c.matched, c.compared) << c.allocator << " B=" << c.bundle << " " << c.channel << " first mismatch: trial "
+    EXPECT_EQ(c.matched, c.compared) << c.allocator << " B=" << c.bundle << " " << c.channel
+                                     << " first mismatch: trial "
                                      << (c.mismatches.empty() ? -1 : c.mismatches[0].trial_id) << " "
-                                     << (c.mismatches.empty() || c.mismatches[0].diffs.empty() ? ""
-                                                                                                : c.mismatches[0].diffs[0]);
+                                     << (c.mismatches.empty() || c.mismatches[0].diffs.empty()
+                                             ? ""
+                                             : c.mismatches[0].diffs[0]);
   }
 }
 

@@ -39,8 +39,8 @@ std::string read_all(const std::string& p) {
 }
 
 // A config in `dir` with the given allocator section (YAML flow or block text after "allocator:").
-std::string write_config(const std::string& dir, const std::string& allocator, const std::string& channel = "{model: ideal}",
-                         int trials = 2) {
+std::string write_config(const std::string& dir, const std::string& allocator,
+                         const std::string& channel = "{model: ideal}", int trials = 2) {
   {
     std::ofstream csv(dir + "/scenarios.csv");
     write_scenarios_csv(csv, generate_scenarios(19, trials, 10, 4, 11));
@@ -135,25 +135,30 @@ TEST(PluginConfig, VersionMismatch) {
 TEST(PluginConfig, NotASharedLibrary) {
   std::string d = tmpdir("notlib");
   std::ofstream(d + "/libfake.so") << "not an ELF file\n";
-  expect_one_line_error(write_config(d, "{name: plugin, plugin: ./libfake.so}"), "allocator.plugin", "cannot be loaded");
+  expect_one_line_error(write_config(d, "{name: plugin, plugin: ./libfake.so}"), "allocator.plugin",
+                        "cannot be loaded");
 }
 
 TEST(PluginConfig, BadParamsAreThePluginsReason) {
   std::string d = tmpdir("params");
   expect_one_line_error(write_config(d, greedy("{tie_break: coin}")), "allocator.params",
-                        "GREEDY (" + std::string(GREEDY_PLUGIN) + ") rejected its params: params.tie_break: must be lower_cell or random (got 'coin')");
+                        "GREEDY (" + std::string(GREEDY_PLUGIN) +
+                            ") rejected its params: params.tie_break: must be lower_cell or random (got 'coin')");
   expect_one_line_error(write_config(d, greedy("{colour: red}")), "allocator.params", "params.colour: unknown");
   expect_one_line_error(write_config(d, greedy("{claim_timeout_s: [1, 2]}")), "allocator.params.claim_timeout_s",
                         "must be a scalar");
-  expect_one_line_error(write_config(d, "{name: acbba, params: {x: 1}}"), "allocator.params", "only with allocator.plugin");
-  expect_one_line_error(write_config(d, "{name: plugin}"), "allocator.plugin", "is required with allocator.name: plugin");
+  expect_one_line_error(write_config(d, "{name: acbba, params: {x: 1}}"), "allocator.params",
+                        "only with allocator.plugin");
+  expect_one_line_error(write_config(d, "{name: plugin}"), "allocator.plugin",
+                        "is required with allocator.name: plugin");
 }
 
 TEST(PluginConfig, SearchPathAndResolvedParamsWrittenBack) {
   std::string d = tmpdir("search");
   fs::create_directories(d + "/plugins");
   fs::copy_file(GREEDY_PLUGIN, d + "/plugins/libgreedy.so");
-  std::string path = write_config(d, "{name: plugin, plugin: greedy, plugin_path: [plugins], params: {claim_timeout_s: 30}}");
+  std::string path =
+      write_config(d, "{name: plugin, plugin: greedy, plugin_path: [plugins], params: {claim_timeout_s: 30}}");
   RunConfig c = load_run_config(path);
   EXPECT_EQ(c.allocator.plugin, d + "/plugins/libgreedy.so");
   EXPECT_EQ(c.allocator.params.at("claim_timeout_s"), "30");
@@ -191,8 +196,8 @@ TEST(PluginCli, BadPluginExitsTwoBeforeAnyProcessStarts) {
 
 TEST(PluginFailure, ThrowInStepFailsTheTrialInProcess) {
   std::string d = tmpdir("throw-inproc");
-  RunConfig c = load_run_config(write_config(d, std::string("{name: plugin, plugin: ") + THROWING_PLUGIN +
-                                                    ", params: {throw_in: choose_goal, throw_at: 3}}"));
+  RunConfig c = load_run_config(write_config(
+      d, std::string("{name: plugin, plugin: ") + THROWING_PLUGIN + ", params: {throw_in: choose_goal, throw_at: 3}}"));
   auto scs = load_selected_scenarios(c);
   TrialOutcome o = run_trial_inproc(make_trial_spec(c, scs[0]));
   EXPECT_EQ(o.status, TrialStatus::Error);
@@ -211,7 +216,8 @@ TEST(PluginFailure, ThrowInStepFailsTheTrialInProcess) {
   c.allocator.params["throw_in"] = "oversize";
   o = run_trial_inproc(make_trial_spec(c, scs[0]));
   EXPECT_EQ(o.status, TrialStatus::Error);
-  EXPECT_EQ(o.error, "allocator plugin THROWING: outbound: host refused a plugin message (1025 bytes, channel category 2)");
+  EXPECT_EQ(o.error,
+            "allocator plugin THROWING: outbound: host refused a plugin message (1025 bytes, channel category 2)");
   // without throwing, the same plugin completes the mission
   c.allocator.params["throw_in"] = "none";
   o = run_trial_inproc(make_trial_spec(c, scs[0]));
@@ -220,8 +226,8 @@ TEST(PluginFailure, ThrowInStepFailsTheTrialInProcess) {
 
 TEST(PluginFailure, ThrowInStepFailsTheTrialOverDdsWithoutOrphans) {
   std::string d = tmpdir("throw-dds");
-  RunConfig c = load_run_config(write_config(d, std::string("{name: plugin, plugin: ") + THROWING_PLUGIN +
-                                                    ", params: {throw_in: choose_goal, throw_at: 3}}"));
+  RunConfig c = load_run_config(write_config(
+      d, std::string("{name: plugin, plugin: ") + THROWING_PLUGIN + ", params: {throw_in: choose_goal, throw_at: 3}}"));
   auto scs = load_selected_scenarios(c);
   dds::DdsRunner runner(opts());
   TrialOutcome o = runner.run(c, make_trial_spec(c, scs[0]), d + "/w");
@@ -285,8 +291,12 @@ TEST(PluginCampaign, MixedWithBuiltinsRunsOverDdsEqualsInProcessAndAnalyses) {
       << "retries: 0\njobs: 2\n";
   const std::string mrtb = std::string(MRTB_BIN_DIR) + "/mrtb";
   std::string out;
-  ASSERT_EQ(run_cmd(mrtb + " campaign " + d + "/mixed.yaml --transport dds --progress none --out " + d + "/dds", &out), 0) << out;
-  ASSERT_EQ(run_cmd(mrtb + " campaign " + d + "/mixed.yaml --transport inproc --progress none --out " + d + "/inproc", &out), 0)
+  ASSERT_EQ(run_cmd(mrtb + " campaign " + d + "/mixed.yaml --transport dds --progress none --out " + d + "/dds", &out),
+            0)
+      << out;
+  ASSERT_EQ(
+      run_cmd(mrtb + " campaign " + d + "/mixed.yaml --transport inproc --progress none --out " + d + "/inproc", &out),
+      0)
       << out;
   for (auto t : {"trial_summary.csv", "system_performance.csv", "robot_performance.csv", "target_performance.csv",
                  "link_performance.csv"})
@@ -297,9 +307,12 @@ TEST(PluginCampaign, MixedWithBuiltinsRunsOverDdsEqualsInProcessAndAnalyses) {
   const std::string report = read_all(d + "/dds/analysis/report.md");
   EXPECT_NE(report.find("GREEDY"), std::string::npos) << report.substr(0, 2000);
   // a `plugin` level without base.allocator.plugin is a config error
-  std::ofstream(d + "/bad.yaml") << "campaign: bad\nfactors:\n  scenario_sets:\n    - {name: t, generate: {targets: 5, count: 1, seed: 1}}\n"
-                                 << "  allocators: [plugin]\n  bundle_lengths: [1]\n  channels: [ideal]\n";
-  EXPECT_EQ(run_cmd(mrtb + " campaign " + d + "/bad.yaml --transport inproc --progress none --out " + d + "/bad", &out), 2) << out;
+  std::ofstream(d + "/bad.yaml")
+      << "campaign: bad\nfactors:\n  scenario_sets:\n    - {name: t, generate: {targets: 5, count: 1, seed: 1}}\n"
+      << "  allocators: [plugin]\n  bundle_lengths: [1]\n  channels: [ideal]\n";
+  EXPECT_EQ(run_cmd(mrtb + " campaign " + d + "/bad.yaml --transport inproc --progress none --out " + d + "/bad", &out),
+            2)
+      << out;
   EXPECT_NE(out.find("needs base.allocator.plugin"), std::string::npos) << out;
 }
 

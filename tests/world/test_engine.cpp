@@ -131,7 +131,7 @@ TEST(Scheduler, DeliveriesArePumpedAtTheFirstWakeAfterTheirDelay) {
   ASSERT_TRUE(e.next_event(rid, t));  // robot 0 at t = 0
   e.on_publish(state_msg(0, {0, 1}));
   e.finish_step(rid, {StepReason::IntentSync, false, 0});  // robot 0 again at 0.1
-  for (int r = 1; r < 4; ++r) {  // robots 1..3 at t = 0: nothing due yet
+  for (int r = 1; r < 4; ++r) {                            // robots 1..3 at t = 0: nothing due yet
     ASSERT_TRUE(e.next_event(rid, t));
     EXPECT_TRUE(e.inbox(rid).empty());
     e.finish_step(rid, {StepReason::NoGoal, false, 0});
@@ -205,9 +205,9 @@ TEST(Tables, CommonColumnsAndStepsGini) {
   append_trial(t, spec, out, meta);
   const auto& cols = t.system_performance.columns();
   std::vector<std::string> first(cols.begin(), cols.begin() + 11);
-  EXPECT_EQ(first, (std::vector<std::string>{"trial_id", "trial_mode", "algorithm", "comm_model", "comm_level",
-                                             "grid_size", "grid_cells", "robot_count", "target_count", "condition_id",
-                                             "scenario_file"}));
+  EXPECT_EQ(first,
+            (std::vector<std::string>{"trial_id", "trial_mode", "algorithm", "comm_model", "comm_level", "grid_size",
+                                      "grid_cells", "robot_count", "target_count", "condition_id", "scenario_file"}));
   EXPECT_EQ(t.system_performance.get(0, "algorithm"), "NEAREST");
   EXPECT_EQ(t.system_performance.get(0, "scenario_set"), "t2");
   std::vector<double> steps;

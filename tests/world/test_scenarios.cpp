@@ -42,7 +42,8 @@ TEST(ScenarioGenerator, ReproducesTheStudyFileByteForByte) {
 }
 
 TEST(ScenarioLoader, LoadsTheStudyFile) {
-  auto sc = load_scenarios(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", 19, kStarts);
+  auto sc =
+      load_scenarios(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", 19, kStarts);
   ASSERT_EQ(sc.size(), 300u);
   EXPECT_EQ(sc[0].trial_id, 0);
   EXPECT_EQ(sc[0].targets.size(), 10u);
@@ -99,7 +100,8 @@ TEST(ScenarioLoader, MissingFileIsAnError) {
     load_scenarios("/nonexistent/file.csv", 19, kStarts);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot open /nonexistent/file.csv: No such file"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("cannot open /nonexistent/file.csv: No such file"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -124,12 +126,14 @@ TEST(ScenarioLoader, BadRowsAreErrorsTable) {
       {"long row", "trial_id,target1_x,target1_y\n0,3,3,4,4\n", "s.csv:2: row has 5 fields, header has 3"},
       {"negative trial_id", "trial_id,target1_x,target1_y\n-1,3,3\n", "s.csv:2: trial_id -1 is negative"},
   };
-  for (auto& c : cases) EXPECT_NE(error_of(c.text).find(c.error), std::string::npos) << c.name << ": " << error_of(c.text);
+  for (auto& c : cases)
+    EXPECT_NE(error_of(c.text).find(c.error), std::string::npos) << c.name << ": " << error_of(c.text);
 }
 
 TEST(ScenarioLoader, PaddedShortTargetListsStillLoad) {
   // What write_scenarios_csv writes for rows with fewer targets: empty fields, same field count.
-  auto sc = parse_scenarios("trial_id,target1_x,target1_y,target2_x,target2_y\n0,3,3,4,4\n1,5,5,,\n", "s.csv", 19, kStarts);
+  auto sc =
+      parse_scenarios("trial_id,target1_x,target1_y,target2_x,target2_y\n0,3,3,4,4\n1,5,5,,\n", "s.csv", 19, kStarts);
   ASSERT_EQ(sc.size(), 2u);
   EXPECT_EQ(sc[1].targets.size(), 1u);
 }

@@ -21,8 +21,11 @@ bool read_csv_record(std::istream& in, std::vector<std::string>& fields, std::si
     const char c = char(ch);
     if (quoted) {
       if (c == '"') {
-        if (in.peek() == '"') { in.get(); cur += '"'; }
-        else quoted = false;
+        if (in.peek() == '"') {
+          in.get();
+          cur += '"';
+        } else
+          quoted = false;
       } else {
         if (c == '\n') ++line;
         cur += c;

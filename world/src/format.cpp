@@ -14,7 +14,10 @@ std::string py_repr(double v) {
   auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::scientific);
   std::string s(buf, res.ptr);
   std::string sign;
-  if (s[0] == '-') { sign = "-"; s.erase(0, 1); }
+  if (s[0] == '-') {
+    sign = "-";
+    s.erase(0, 1);
+  }
   auto epos = s.find('e');
   std::string mant = s.substr(0, epos);
   int exp = std::atoi(s.c_str() + epos + 1);

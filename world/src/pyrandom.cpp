@@ -8,8 +8,7 @@ namespace mrtb {
 
 void PyRandom::init_genrand(uint32_t s) {
   mt_[0] = s;
-  for (mti_ = 1; mti_ < 624; mti_++)
-    mt_[mti_] = 1812433253U * (mt_[mti_ - 1] ^ (mt_[mti_ - 1] >> 30)) + uint32_t(mti_);
+  for (mti_ = 1; mti_ < 624; mti_++) mt_[mti_] = 1812433253U * (mt_[mti_ - 1] ^ (mt_[mti_ - 1] >> 30)) + uint32_t(mti_);
 }
 
 void PyRandom::init_by_array(const std::vector<uint32_t>& key) {
@@ -22,13 +21,19 @@ void PyRandom::init_by_array(const std::vector<uint32_t>& key) {
     mt_[i] = (mt_[i] ^ ((mt_[i - 1] ^ (mt_[i - 1] >> 30)) * 1664525U)) + key[j] + uint32_t(j);
     i++;
     j++;
-    if (i >= n) { mt_[0] = mt_[n - 1]; i = 1; }
+    if (i >= n) {
+      mt_[0] = mt_[n - 1];
+      i = 1;
+    }
     if (j >= key_length) j = 0;
   }
   for (k = n - 1; k; k--) {
     mt_[i] = (mt_[i] ^ ((mt_[i - 1] ^ (mt_[i - 1] >> 30)) * 1566083941U)) - uint32_t(i);
     i++;
-    if (i >= n) { mt_[0] = mt_[n - 1]; i = 1; }
+    if (i >= n) {
+      mt_[0] = mt_[n - 1];
+      i = 1;
+    }
   }
   mt_[0] = 0x80000000U;
 }
@@ -36,7 +41,10 @@ void PyRandom::init_by_array(const std::vector<uint32_t>& key) {
 void PyRandom::seed_int(uint64_t seed) {
   std::vector<uint32_t> key;
   if (seed == 0) key.push_back(0);
-  while (seed) { key.push_back(uint32_t(seed & 0xffffffffU)); seed >>= 32; }
+  while (seed) {
+    key.push_back(uint32_t(seed & 0xffffffffU));
+    seed >>= 32;
+  }
   init_by_array(key);
   draws_ = 0;
 }

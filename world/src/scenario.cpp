@@ -1,8 +1,8 @@
 #include "mrtb/world/scenario.hpp"
 
 #include <algorithm>
-#include <cfenv>
 #include <cerrno>
+#include <cfenv>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -91,16 +91,15 @@ std::vector<Scenario> parse_scenarios(const std::string& text, const std::string
     std::map<std::string, std::string> row;
     for (size_t i = 0; i < header.size(); ++i) row[header[i]] = i < fields.size() ? fields[i] : "";
     if (fields.size() != header.size())
-      throw fail(lineno, "row has " + std::to_string(fields.size()) + " fields, header has " +
-                             std::to_string(header.size()) +
-                             (fields.size() < header.size() ? " (a short row: pad missing targets with empty fields)" : ""));
+      throw fail(lineno,
+                 "row has " + std::to_string(fields.size()) + " fields, header has " + std::to_string(header.size()) +
+                     (fields.size() < header.size() ? " (a short row: pad missing targets with empty fields)" : ""));
     if (int(out.size()) >= kMaxScenarioFileRows)
       throw fail(lineno, "more than " + std::to_string(kMaxScenarioFileRows) + " scenario rows");
     Scenario sc;
     std::string id_col = row.count("trial_id") ? "trial_id" : (row.count("episode") ? "episode" : "");
     if (!id_col.empty()) {
-      if (!parse_int(row[id_col], sc.trial_id))
-        throw fail(lineno, id_col + " '" + row[id_col] + "' is not an integer");
+      if (!parse_int(row[id_col], sc.trial_id)) throw fail(lineno, id_col + " '" + row[id_col] + "' is not an integer");
       if (sc.trial_id < 0) throw fail(lineno, id_col + " " + std::to_string(sc.trial_id) + " is negative");
     } else {
       sc.trial_id = row_index;
@@ -141,7 +140,8 @@ std::vector<Scenario> parse_scenarios(const std::string& text, const std::string
 std::vector<Scenario> load_scenarios(const std::string& path, int G, const std::vector<Cell>& starts,
                                      std::optional<int> max_trials) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError("cannot open " + path + ": it is a folder, not a scenario file");
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError("cannot open " + path + ": it is a folder, not a scenario file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError("cannot open " + path + ": " + std::strerror(errno));
   std::stringstream ss;
@@ -168,8 +168,7 @@ std::vector<Scenario> generate_scenarios(int G, int count, int K, int N, uint64_
   return out;
 }
 
-void write_scenarios_csv(std::ostream& out, const std::vector<Scenario>& scenarios,
-                         const std::string& comment) {
+void write_scenarios_csv(std::ostream& out, const std::vector<Scenario>& scenarios, const std::string& comment) {
   if (!comment.empty()) out << "# " << comment << "\n";
   size_t K = 0;
   for (auto& s : scenarios) K = std::max(K, s.targets.size());
@@ -179,8 +178,10 @@ void write_scenarios_csv(std::ostream& out, const std::vector<Scenario>& scenari
   for (auto& s : scenarios) {
     out << s.trial_id;
     for (size_t k = 0; k < K; ++k) {
-      if (k < s.targets.size()) out << "," << s.targets[k].x << "," << s.targets[k].y;
-      else out << ",,";
+      if (k < s.targets.size())
+        out << "," << s.targets[k].x << "," << s.targets[k].y;
+      else
+        out << ",,";
     }
     out << "\n";
   }

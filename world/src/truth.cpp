@@ -17,8 +17,12 @@ Grid checked(Grid g) {
 }  // namespace
 
 WorldTruth::WorldTruth(Grid grid, const std::vector<Cell>& targets, const std::vector<Cell>& starts)
-    : grid_(checked(grid)), starts_(starts), positions_(starts), entries_(size_t(checked(grid).cells()), 0),
-      target_at_(size_t(checked(grid).cells()), -1), credit_(starts.size()) {
+    : grid_(checked(grid)),
+      starts_(starts),
+      positions_(starts),
+      entries_(size_t(checked(grid).cells()), 0),
+      target_at_(size_t(checked(grid).cells()), -1),
+      credit_(starts.size()) {
   for (size_t i = 0; i < targets.size(); ++i) {
     TargetRecord r;
     r.index = int(i) + 1;
@@ -43,8 +47,10 @@ bool WorldTruth::apply_move(int rid, Cell cell, double now) {
   auto& cr = credit_[size_t(rid)];
   positions_[size_t(rid)] = cell;
   cr.steps_total += 1;
-  if (record_visit(rid, cell)) cr.system_revisits_by_robot += 1;
-  else cr.unique_cells_contributed += 1;
+  if (record_visit(rid, cell))
+    cr.system_revisits_by_robot += 1;
+  else
+    cr.unique_cells_contributed += 1;
   int t = target_at_[size_t(grid_.index(cell))];
   if (t < 0) return false;
   auto& rec = targets_[size_t(t)];

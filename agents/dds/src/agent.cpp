@@ -15,9 +15,14 @@ uint64_t key_of(int s, uint32_t q) { return (uint64_t(uint32_t(s)) << 32) | q; }
 
 // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
 Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log,
-      double sample_timeout_s, double idle_timeout_s)
-    : robots_(robots), rid_(rid), session_id_(session_id), run_id_(session_id), log_(std::move(log)),
-      sample_timeout_ns_(int64_t(sample_timeout_s * 1e9)), idle_timeout_s_(idle_timeout_s),
+             double sample_timeout_s, double idle_timeout_s)
+    : robots_(robots),
+      rid_(rid),
+      session_id_(session_id),
+      run_id_(session_id),
+      log_(std::move(log)),
+      sample_timeout_ns_(int64_t(sample_timeout_s * 1e9)),
+      idle_timeout_s_(idle_timeout_s),
       idle_timeout_ns_(int64_t(idle_timeout_s * 1e9)) {
   t_start_ = mono_ns();
   pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
@@ -56,14 +61,15 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
 
 // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
 void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
-  if (spec.robots != robots_) throw AgentFatal("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(robots_));
+  if (spec.robots != robots_)
+    throw AgentFatal("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(robots_));
   if (run_id_ != session_id_) past_runs_.insert(run_id_);
   spec_ = spec;
   run_id_ = run_id;
   shell_.reset();
-  shell_ = std::make_unique<RobotShell>(rid_, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(rid_)],
-                                        spec.heading, spec.scenario.targets, spec.shell,
-                                        make_allocator(spec.allocator), this);
+  shell_ =
+      std::make_unique<RobotShell>(rid_, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(rid_)], spec.heading,
+                                   spec.scenario.targets, spec.shell, make_allocator(spec.allocator), this);
   held_.clear();
   to_drop_.clear();
   actions_.clear();
@@ -94,8 +100,9 @@ void Agent::wait_matched(double timeout_s) {
   std::set<std::string> peers, world{endpoint_tag(session_id_, "world")};
   for (int j = 0; j < robots_; ++j)
     if (j != rid_) peers.insert(endpoint_tag(session_id_, agent_name(j)));
-  if (!dds::wait_matched(pp_, {{w_data_, true, peers}, {r_data_, false, peers}, {r_cmd_, false, world}, {w_rep_, true, world}},
-                         timeout_s))
+  if (!dds::wait_matched(
+          pp_, {{w_data_, true, peers}, {r_data_, false, peers}, {r_cmd_, false, world}, {w_rep_, true, world}},
+          timeout_s))
     throw AgentFatal("ready barrier: peers not matched within " + std::to_string(timeout_s) + " s");
   t_matched_ = mono_ns();
   log_->info("matched every peer in {:.1f} ms after start", (t_matched_ - t_start_) / 1e6);
@@ -125,8 +132,10 @@ void Agent::run(long crash_at, long hang_at) {
         try {
           for (auto [s, q] : c.deliver) shell_->deliver(take_sample(s, q));
           for (auto [s, q] : c.drop) {
-            if (held_.erase(key_of(s, q))) ++discarded_;
-            else to_drop_.insert(key_of(s, q));
+            if (held_.erase(key_of(s, q)))
+              ++discarded_;
+            else
+              to_drop_.insert(key_of(s, q));
           }
           StepResult r = shell_->step(c.clock);
           report(mrtb_dds_REP_STEP, c.event, &r);
@@ -161,13 +170,13 @@ void Agent::run(long crash_at, long hang_at) {
                    held_.size(), discarded_, foreign_, malformed_, stale_);
         log_->flush();
         stopped_ = true;
-        if (session_load_) idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
-        else idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
+        if (session_load_)
+          idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
+        else
+          idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
         break;
-      case mrtb_dds_CMD_QUIT:
-        return;
-      default:
-        log_->warn("unexpected command kind {} (event {}) ignored", int(c.kind), c.event);
+      case mrtb_dds_CMD_QUIT: return;
+      default: log_->warn("unexpected command kind {} (event {}) ignored", int(c.kind), c.event);
     }
   }
 }
@@ -196,7 +205,7 @@ double Agent::backoff_draw(double hi) {
   Cmd c = next_cmd();
   if (c.kind != mrtb_dds_CMD_DRAW_REPLY || c.event != event_)
     throw AgentFatal("expected a draw reply for event " + std::to_string(event_) + ", got command kind " +
-                std::to_string(int(c.kind)));
+                     std::to_string(int(c.kind)));
   return c.value;
 }
 
@@ -204,8 +213,7 @@ void Agent::report_fatal(const std::string& why) {
   actions_.clear();
   try {
     report(mrtb_dds_REP_ERROR, event_, nullptr, why);
-  } catch (...) {
-  }
+  } catch (...) {}
 }
 
 void Agent::report(uint8_t kind, long long event, const StepResult* r, const std::string& error, double draw_hi) {
@@ -257,7 +265,8 @@ void Agent::take_all() {
     for (dds_return_t i = 0; i < n; ++i) {
       if (!info[i].valid_data) continue;
       const auto& s = *static_cast<const mrtb_dds_Command*>(buf[i]);
-      if (s.kind == mrtb_dds_CMD_BEGIN && session_load_) pending_run_ = s.run_id;
+      if (s.kind == mrtb_dds_CMD_BEGIN && session_load_)
+        pending_run_ = s.run_id;
       else if (s.run_id != run_id_ && s.run_id != pending_run_) {
         if (past_runs_.count(s.run_id)) continue;
         if (foreign_++ < 10) log_->warn("command of another run ({}) ignored", run_id_hex(s.run_id));
@@ -272,7 +281,8 @@ void Agent::take_all() {
       c.clock = s.clock;
       c.value = s.value;
       c.deliver.reserve(s.deliver._length);
-      for (uint32_t k = 0; k < s.deliver._length; ++k) c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
+      for (uint32_t k = 0; k < s.deliver._length; ++k)
+        c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
       c.drop.reserve(s.drop._length);
       for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
       cmds_.push_back(std::move(c));
@@ -324,7 +334,8 @@ Agent::Cmd Agent::next_cmd() {
       cmds_.pop_front();
       return c;
     }
-    if (idle_timeout_ns_ < kForever && mono_ns() >= deadline) throw AgentFatal("no command from the world for " + std::to_string(idle_timeout_ns_ / 1000000000) + " s");
+    if (idle_timeout_ns_ < kForever && mono_ns() >= deadline)
+      throw AgentFatal("no command from the world for " + std::to_string(idle_timeout_ns_ / 1000000000) + " s");
     wait(ws_cmd_, deadline);
   }
 }
@@ -342,10 +353,12 @@ Message Agent::take_sample(int s, uint32_t q) {
     }
     take_all();
     if (held_.count(k)) continue;
-    if (!deadline) deadline = mono_ns() + sample_timeout_ns_;
+    if (!deadline)
+      deadline = mono_ns() + sample_timeout_ns_;
     else if (mono_ns() >= deadline)
-      throw AgentFatal("sample (" + std::to_string(s) + ", " + std::to_string(q) + ") announced by the world did not arrive within " +
-                  std::to_string(sample_timeout_ns_ / 1000000000) + " s");
+      throw AgentFatal("sample (" + std::to_string(s) + ", " + std::to_string(q) +
+                       ") announced by the world did not arrive within " +
+                       std::to_string(sample_timeout_ns_ / 1000000000) + " s");
     wait(ws_data_, deadline);
   }
 }

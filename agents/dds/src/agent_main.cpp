@@ -4,12 +4,12 @@
 //   mrtb-agent --config C --trial T --robot R --run-id HEX --domain D --log FILE
 //              [--sample-timeout S] [--idle-timeout S] [--crash-at-event N] [--hang-at-event N]
 // (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
-#include <filesystem>
-#include <spdlog/sinks/basic_file_sink.h>
-#include <spdlog/spdlog.h>
 #include <fcntl.h>
+#include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
+#include <filesystem>
 
 #include <CLI/CLI.hpp>
 #include <cstdlib>
@@ -66,7 +66,8 @@ int main(int argc, char** argv) {
       if (robot < 0 || robot >= session_cfg.mission.robots) throw std::invalid_argument("--robot out of range");
       log->info("pid {} session {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
                 session_cfg.mission.robots, session_cfg.allocator.name);
-      agent = std::make_unique<Agent>(session_cfg.mission.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
+      agent =
+          std::make_unique<Agent>(session_cfg.mission.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
       agent->set_session([&session_cfg](const std::string& p) { return trial_spec_from(session_cfg, p); },
                          agent_process_name(robot));
     } else {

@@ -5,8 +5,8 @@
 #include <time.h>
 #include <unistd.h>
 
-#include <cstdio>
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 
 namespace mrtb::dds {
@@ -253,11 +253,17 @@ std::optional<Message> from_idl(const mrtb_dds_DataMsg& s, int robots, int grid_
   const auto& u = s.payload._u;
   switch (s.payload._d) {
     case 0:
-      if (bad_cell(u.state.loc)) { why = "state cell off the grid"; return std::nullopt; }
+      if (bad_cell(u.state.loc)) {
+        why = "state cell off the grid";
+        return std::nullopt;
+      }
       m.payload = StateMsg{i2c(u.state.loc)};
       break;
     case 1: {
-      if (bad_cell(u.intent.loc)) { why = "intent cell off the grid"; return std::nullopt; }
+      if (bad_cell(u.intent.loc)) {
+        why = "intent cell off the grid";
+        return std::nullopt;
+      }
       IntentMsg p{i2c(u.intent.loc), std::nullopt};
       if (u.intent.has_intent) p.intent = i2c(u.intent.intent);
       m.payload = p;
@@ -313,10 +319,16 @@ std::optional<Message> from_idl(const mrtb_dds_DataMsg& s, int robots, int grid_
       m.payload = std::move(p);
       break;
     }
-    case 6: case 7: case 8: case 9: case 10: case 11: {
+    case 6:
+    case 7:
+    case 8:
+    case 9:
+    case 10:
+    case 11: {
       const auto& d = u.plugin.data;
       if (d._length > kPluginMsgMaxBytes) {
-        why = "plugin message of " + std::to_string(d._length) + " bytes (at most " + std::to_string(kPluginMsgMaxBytes) + ")";
+        why = "plugin message of " + std::to_string(d._length) + " bytes (at most " +
+              std::to_string(kPluginMsgMaxBytes) + ")";
         return std::nullopt;
       }
       if (d._length && !d._buffer) {
@@ -329,9 +341,7 @@ std::optional<Message> from_idl(const mrtb_dds_DataMsg& s, int robots, int grid_
       m.payload = std::move(p);
       break;
     }
-    default:
-      why = "unknown payload discriminator " + std::to_string(int(s.payload._d));
-      return std::nullopt;
+    default: why = "unknown payload discriminator " + std::to_string(int(s.payload._d)); return std::nullopt;
   }
   return m;
 }
@@ -384,7 +394,6 @@ std::string RexmitStats::take_yaml() {
   time_ns_ = time_ns;
   return y;
 }
-
 
 void redirect_output(const std::string& path) {
   std::fflush(nullptr);

@@ -9,7 +9,6 @@
 #include <sstream>
 #include <stdexcept>
 
-
 namespace mrtb::dds {
 
 std::string hexd(double v) {

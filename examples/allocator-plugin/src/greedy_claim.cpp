@@ -27,7 +27,8 @@ using namespace mrtb::plugin;
 Params resolve(const Params& given) {
   static const std::set<std::string> known{"claim_timeout_s", "tie_break", "protect_claims"};
   for (auto& [k, v] : given)
-    if (!known.count(k)) throw std::invalid_argument("params." + k + ": unknown (known: claim_timeout_s, tie_break, protect_claims)");
+    if (!known.count(k))
+      throw std::invalid_argument("params." + k + ": unknown (known: claim_timeout_s, tie_break, protect_claims)");
   Params out;
   const double t = param_double(given, "claim_timeout_s", 60.0);
   if (!(t > 0)) throw std::invalid_argument("params.claim_timeout_s: must be > 0");
@@ -37,7 +38,8 @@ Params resolve(const Params& given) {
     throw std::invalid_argument("params.tie_break: must be lower_cell or random (got '" + tb + "')");
   out["tie_break"] = tb;
   const std::string pc = param_string(given, "protect_claims", "false");
-  if (pc != "true" && pc != "false") throw std::invalid_argument("params.protect_claims: must be true or false (got '" + pc + "')");
+  if (pc != "true" && pc != "false")
+    throw std::invalid_argument("params.protect_claims: must be true or false (got '" + pc + "')");
   out["protect_claims"] = pc;
   return out;
 }
@@ -54,7 +56,7 @@ class GreedyClaim final : public Allocator {
       : timeout_(param_double(p, "claim_timeout_s", 60.0)),
         random_tie_(param_string(p, "tie_break", "lower_cell") == "random"),
         category_(param_string(p, "protect_claims", "false") == "true" ? MRTB_CHANNEL_COLLISION_INTENT
-                                                                      : MRTB_CHANNEL_ACBBA_ENTRY) {}
+                                                                       : MRTB_CHANNEL_ACBBA_ENTRY) {}
 
   std::optional<Cell> choose_goal(Robot& r) override {
     if (peers_.empty()) peers_.resize(size_t(r.robot_count()));

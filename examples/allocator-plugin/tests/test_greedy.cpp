@@ -12,12 +12,12 @@ using namespace mrtb;
 
 namespace {
 int failures = 0;
-#define CHECK(cond)                                                             \
-  do {                                                                          \
-    if (!(cond)) {                                                              \
+#define CHECK(cond)                                                                 \
+  do {                                                                              \
+    if (!(cond)) {                                                                  \
       std::fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
-      ++failures;                                                               \
-    }                                                                           \
+      ++failures;                                                                   \
+    }                                                                               \
   } while (0)
 
 AllocatorConfig greedy(std::map<std::string, std::string> params = {}) {
@@ -113,7 +113,9 @@ int main() {
       CHECK(o1.events == o2.events && o1.clock == o2.clock);
     }
   }
-  if (failures) std::fprintf(stderr, "%d check(s) failed\n", failures);
-  else std::printf("test_greedy: all checks passed\n");
+  if (failures)
+    std::fprintf(stderr, "%d check(s) failed\n", failures);
+  else
+    std::printf("test_greedy: all checks passed\n");
   return failures ? 1 : 0;
 }

@@ -313,10 +313,12 @@ Results analyze(const Dataset& d, const Options& opt) {
     Eigen::MatrixXd fold_sum(static_cast<Eigen::Index>(K), s.y.cols());
     std::vector<std::vector<double>> held(res.crossfit.size() - first_cf);
     for (int rep = 1; rep <= opt.reps; ++rep) {
-      const auto folds = make_folds(n, opt.folds, derive_seed(opt.seed, "crossfit/" + s.name + "/" + std::to_string(rep)));
+      const auto folds =
+          make_folds(n, opt.folds, derive_seed(opt.seed, "crossfit/" + s.name + "/" + std::to_string(rep)));
       for (std::size_t k = 0; k < K; ++k) {
         fold_sum.row(static_cast<Eigen::Index>(k)).setZero();
-        for (std::size_t i : folds[k]) fold_sum.row(static_cast<Eigen::Index>(k)) += s.y.row(static_cast<Eigen::Index>(i));
+        for (std::size_t i : folds[k])
+          fold_sum.row(static_cast<Eigen::Index>(k)) += s.y.row(static_cast<Eigen::Index>(i));
       }
       const Eigen::RowVectorXd total = fold_sum.colwise().sum();
       for (auto& h : held) h.clear();
@@ -326,7 +328,9 @@ Results analyze(const Dataset& d, const Options& opt) {
           return v.segment(static_cast<Eigen::Index>(d.col(a, c, o, 0)), static_cast<Eigen::Index>(nb)).transpose();
         };
         const Eigen::RowVectorXd hk = fold_sum.row(static_cast<Eigen::Index>(k));
-        auto hv = [&](std::size_t a, int c, int o, int b) { return hk(static_cast<Eigen::Index>(d.col(a, c, o, static_cast<std::size_t>(b)))); };
+        auto hv = [&](std::size_t a, int c, int o, int b) {
+          return hk(static_cast<Eigen::Index>(d.col(a, c, o, static_cast<std::size_t>(b))));
+        };
         for (std::size_t a = 0; a < na; ++a) {
           const std::size_t base = first_cf + a * per_alloc;
           for (int o : {kJSum, kJMax}) {
@@ -345,7 +349,8 @@ Results analyze(const Dataset& d, const Options& opt) {
             const int bm = argmin_first(seg(train, a, kIdeal, kJMax), allowed);
             auto& row = res.crossfit[base + n_comm + v];
             ++row.selections[{d.bs[static_cast<std::size_t>(bs_)], d.bs[static_cast<std::size_t>(bm)]}];
-            held[base - first_cf + n_comm + v].push_back(pct_ratio(hv(a, kIdeal, kJMax, bs_), hv(a, kIdeal, kJMax, bm)));
+            held[base - first_cf + n_comm + v].push_back(
+                pct_ratio(hv(a, kIdeal, kJMax, bs_), hv(a, kIdeal, kJMax, bm)));
           }
         }
       }

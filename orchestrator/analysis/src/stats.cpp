@@ -23,8 +23,7 @@ std::uint64_t Rng::below(std::uint64_t n) {
 Eigen::MatrixXd bootstrap_counts(Rng& rng, std::size_t n, std::size_t count) {
   Eigen::MatrixXd w = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(count), static_cast<Eigen::Index>(n));
   for (std::size_t r = 0; r < count; ++r)
-    for (std::size_t j = 0; j < n; ++j)
-      w(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(rng.below(n))) += 1.0;
+    for (std::size_t j = 0; j < n; ++j) w(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(rng.below(n))) += 1.0;
   return w;
 }
 
@@ -60,8 +59,7 @@ int argmin_first(const Eigen::Ref<const Eigen::VectorXd>& means, const std::vect
 }
 
 std::vector<std::vector<std::size_t>> make_folds(std::size_t n, int folds, std::uint64_t seed) {
-  if (folds < 2 || static_cast<std::size_t>(folds) > n)
-    throw std::invalid_argument("make_folds: need 2 <= folds <= n");
+  if (folds < 2 || static_cast<std::size_t>(folds) > n) throw std::invalid_argument("make_folds: need 2 <= folds <= n");
   std::vector<std::size_t> p(n);
   std::iota(p.begin(), p.end(), std::size_t{0});
   Rng rng(seed);

@@ -39,9 +39,7 @@ struct Key {
   std::string set, alg;
   int b;
   int channel;
-  bool operator<(const Key& o) const {
-    return std::tie(set, alg, b, channel) < std::tie(o.set, o.alg, o.b, o.channel);
-  }
+  bool operator<(const Key& o) const { return std::tie(set, alg, b, channel) < std::tie(o.set, o.alg, o.b, o.channel); }
 };
 
 using Values = std::array<double, kMetrics>;
@@ -123,23 +121,21 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
 
   std::vector<std::string> fields;
   std::size_t line = 0;
-  if (!mrtb::read_csv_record(in, fields, line))
-    throw AnalysisInputError(source + ": empty file (no header row)");
+  if (!mrtb::read_csv_record(in, fields, line)) throw AnalysisInputError(source + ": empty file (no header row)");
   std::unordered_map<std::string, std::size_t> colpos;
   for (std::size_t i = 0; i < fields.size(); ++i) {
     std::string name = trim(fields[i]);
     if (i == 0 && name.size() >= 3 && name.compare(0, 3, "\xEF\xBB\xBF") == 0) name = name.substr(3);  // BOM
     colpos.emplace(name, i);
   }
-  const std::vector<std::string> required = {"scenario_set",    "algorithm",       "bundle_length",
-                                             "channel",         "trial_id",        "total_team_steps",
-                                             "max_robot_steps", "workload_gini_targets_found",
-                                             "workload_gini_steps"};
+  const std::vector<std::string> required = {
+      "scenario_set",       "algorithm",        "bundle_length",   "channel",
+      "trial_id",           "total_team_steps", "max_robot_steps", "workload_gini_targets_found",
+      "workload_gini_steps"};
   std::vector<std::string> missing;
   for (const auto& r : required)
     if (!colpos.count(r)) missing.push_back(r);
-  if (!missing.empty())
-    throw AnalysisInputError(source + ": missing required column(s): " + join(missing));
+  if (!missing.empty()) throw AnalysisInputError(source + ": missing required column(s): " + join(missing));
   const std::size_t c_set = colpos["scenario_set"], c_alg = colpos["algorithm"], c_b = colpos["bundle_length"],
                     c_ch = colpos["channel"], c_id = colpos["trial_id"], c_js = colpos["total_team_steps"],
                     c_jm = colpos["max_robot_steps"], c_gt = colpos["workload_gini_targets_found"],
@@ -171,7 +167,8 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
     Key k{trim(fields[c_set]), trim(fields[c_alg]), parse_number<int>(fields[c_b], source, start_line, "bundle_length"),
           channel};
     const auto id = parse_number<long long>(fields[c_id], source, start_line, "trial_id");
-    if (k.set.empty()) throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty scenario_set");
+    if (k.set.empty())
+      throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty scenario_set");
     if (k.alg.empty()) throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty algorithm");
     if (k.b < 1)
       throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": bundle_length " +
@@ -231,8 +228,8 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
   if (!bset.count(1)) {
     std::vector<std::string> bs;
     for (int b : bset) bs.push_back(std::to_string(b));
-    throw AnalysisInputError(source + ": missing the B = 1 baseline: no rows with bundle_length 1 (B present: " +
-                             join(bs) + ")");
+    throw AnalysisInputError(
+        source + ": missing the B = 1 baseline: no rows with bundle_length 1 (B present: " + join(bs) + ")");
   }
   d.bs.assign(bset.begin(), bset.end());
   for (const char* known : {"ACBBA", "PI", "HIPC"})
@@ -291,8 +288,8 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
             if (m.count(id)) continue;
             ++unpaired_count;
             if (unpaired.size() < 8) {
-              std::string e = "scenario id " + std::to_string(id) + " absent from allocator " + a + ", B = " +
-                              std::to_string(b) + ", channel " + chan_label(c);
+              std::string e = "scenario id " + std::to_string(id) + " absent from allocator " + a +
+                              ", B = " + std::to_string(b) + ", channel " + chan_label(c);
               if (excluded_keys.count({s, a, b, c, id})) e += " (its row was excluded by status)";
               unpaired.push_back(e);
             }
@@ -323,9 +320,9 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
       unpaired_count = 0;
     }
     if (unpaired_count) {
-      std::string msg = source + ": scenario set '" + s + "': unpaired scenarios (" + std::to_string(unpaired_count) +
-                        " missing scenario row(s); every condition must have the same scenario ids): " +
-                        join(unpaired, "; ");
+      std::string msg =
+          source + ": scenario set '" + s + "': unpaired scenarios (" + std::to_string(unpaired_count) +
+          " missing scenario row(s); every condition must have the same scenario ids): " + join(unpaired, "; ");
       if (unpaired_count > unpaired.size()) msg += "; ...";
       throw AnalysisInputError(msg);
     }

@@ -153,7 +153,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   YAML::Node factors = root["factors"];
   if (!factors || factors.IsNull()) ctx.fail("factors", "is required");
   if (!factors.IsMap()) ctx.fail("factors", "must be a mapping");
-  static const std::set<std::string> known_factors{"allocators", "bundle_lengths", "channels", "scenario_sets", "seeds"};
+  static const std::set<std::string> known_factors{"allocators", "bundle_lengths", "channels", "scenario_sets",
+                                                   "seeds"};
   for (auto it = factors.begin(); it != factors.end(); ++it) {
     std::string k = it->first.as<std::string>();
     if (!known_factors.count(k))
@@ -165,8 +166,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
     auto n = factor_list(ctx, factors, "allocators", true);
     auto names = allocator_names();
     // The `plugin` level runs the plugin that base.allocator.plugin names (with base.allocator.params).
-    const bool has_plugin = base && base.IsMap() && base["allocator"] && base["allocator"].IsMap() &&
-                            base["allocator"]["plugin"];
+    const bool has_plugin =
+        base && base.IsMap() && base["allocator"] && base["allocator"].IsMap() && base["allocator"]["plugin"];
     if (has_plugin) names.push_back(kPluginAllocatorName);
     std::string known;
     for (auto& s : names) known += (known.empty() ? "" : ", ") + s;
@@ -188,7 +189,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
       int b = ctx.as<int>(e, "factors.bundle_lengths");
       if (b < 1) ctx.fail("factors.bundle_lengths", "must be >= 1 (got " + std::to_string(b) + ")");
       if (b > kMaxBundleLength)
-        ctx.fail("factors.bundle_lengths", "must be <= " + std::to_string(kMaxBundleLength) + " (got " + std::to_string(b) + ")");
+        ctx.fail("factors.bundle_lengths",
+                 "must be <= " + std::to_string(kMaxBundleLength) + " (got " + std::to_string(b) + ")");
       if (std::find(c.bundle_lengths.begin(), c.bundle_lengths.end(), b) != c.bundle_lengths.end())
         ctx.fail("factors.bundle_lengths", "duplicate level " + std::to_string(b));
       c.bundle_lengths.push_back(b);
@@ -205,7 +207,10 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
       std::string name;
       if (e.IsScalar()) {
         std::string s = e.as<std::string>();
-        if (s != "ideal") ctx.fail(p, "a channel must be a mapping such as {name: bernoulli_0.25, model: bernoulli, p: 0.25} (only 'ideal' may be written alone)");
+        if (s != "ideal")
+          ctx.fail(p,
+                   "a channel must be a mapping such as {name: bernoulli_0.25, model: bernoulli, p: 0.25} (only "
+                   "'ideal' may be written alone)");
         lv.cfg = netem::ChannelConfig{};
       } else if (e.IsMap()) {
         YAML::Node copy = YAML::Clone(e);
@@ -219,7 +224,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
       }
       lv.label = channel_label(lv.cfg);
       lv.name = name.empty() ? lv.label : name;
-      if (!valid_level_name(lv.name)) ctx.fail(p + ".name", "must be letters, digits, '_', '-', '.' (got '" + lv.name + "')");
+      if (!valid_level_name(lv.name))
+        ctx.fail(p + ".name", "must be letters, digits, '_', '-', '.' (got '" + lv.name + "')");
       for (auto& o : c.channels)
         if (o.name == lv.name) ctx.fail(p, "duplicate level '" + lv.name + "'");
       YAML::Emitter em;
@@ -248,7 +254,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
       ctx.only_keys(e, p, {"name", "file", "generate", "first_trial", "num_trials"});
       ScenarioSet s;
       s.name = ctx.require<std::string>(e, p, "name");
-      if (!valid_level_name(s.name)) ctx.fail(p + ".name", "must be letters, digits, '_', '-', '.' (got '" + s.name + "')");
+      if (!valid_level_name(s.name))
+        ctx.fail(p + ".name", "must be letters, digits, '_', '-', '.' (got '" + s.name + "')");
       for (auto& o : c.sets)
         if (o.name == s.name) ctx.fail(p + ".name", "duplicate level '" + s.name + "'");
       const bool has_file = bool(e["file"]), has_gen = bool(e["generate"]);
@@ -261,7 +268,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
         s.source = s.file;
         {
           std::error_code ec;
-          if (fs::is_directory(s.path, ec)) ctx.fail(p + ".file", "cannot open '" + s.file + "' (" + s.path + "): it is a folder");
+          if (fs::is_directory(s.path, ec))
+            ctx.fail(p + ".file", "cannot open '" + s.file + "' (" + s.path + "): it is a folder");
           std::ifstream probe(s.path);
           if (!probe) ctx.fail(p + ".file", "cannot open '" + s.file + "' (" + s.path + "): " + std::strerror(errno));
         }
@@ -281,7 +289,9 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
         s.count = ctx.require<int>(g, gp, "count");
         long sd = ctx.require<long>(g, gp, "seed");
         if (s.grid < 2) ctx.fail(gp + ".grid", "must be >= 2");
-        if (s.grid > kMaxGridSide) ctx.fail(gp + ".grid", "must be <= " + std::to_string(kMaxGridSide) + " (got " + std::to_string(s.grid) + ")");
+        if (s.grid > kMaxGridSide)
+          ctx.fail(gp + ".grid",
+                   "must be <= " + std::to_string(kMaxGridSide) + " (got " + std::to_string(s.grid) + ")");
         if (s.robots < 1 || s.robots > s.grid) ctx.fail(gp + ".robots", "must be in [1, grid]");
         if (s.robots > kMaxRobots) ctx.fail(gp + ".robots", "must be <= " + std::to_string(kMaxRobots));
         if (s.targets < 1) ctx.fail(gp + ".targets", "must be >= 1");

@@ -58,11 +58,16 @@ void add_campaign_commands(CLI::App& app) {
     opt.retries = o->retries;
     opt.keep_work_dirs = o->keep_work;
     opt.repair_journal = o->repair;
-    if (o->progress == "auto") opt.progress = ProgressMode::Auto;
-    else if (o->progress == "bar") opt.progress = ProgressMode::Bar;
-    else if (o->progress == "lines") opt.progress = ProgressMode::Lines;
-    else if (o->progress == "none") opt.progress = ProgressMode::None;
-    else throw InputError("--progress: must be auto, bar, lines or none (got '" + o->progress + "')");
+    if (o->progress == "auto")
+      opt.progress = ProgressMode::Auto;
+    else if (o->progress == "bar")
+      opt.progress = ProgressMode::Bar;
+    else if (o->progress == "lines")
+      opt.progress = ProgressMode::Lines;
+    else if (o->progress == "none")
+      opt.progress = ProgressMode::None;
+    else
+      throw InputError("--progress: must be auto, bar, lines or none (got '" + o->progress + "')");
     if (o->list) {
       for (auto& r : c.runs)
         if (in_shard(r.index, opt.shard_i, opt.shard_n)) std::cout << r.index << " " << r.id << "\n";
@@ -74,16 +79,15 @@ void add_campaign_commands(CLI::App& app) {
       size_t total = 0;
       for (size_t i = 0; i < s.header.total; ++i) total += in_shard(i, s.header.shard_i, s.header.shard_n);
       std::cout << "campaign " << s.header.campaign << " (" << out << ", shard " << s.header.shard_i << "/"
-                << s.header.shard_n << "): " << s.finished << "/" << total << " runs recorded, " << s.ok
-                << " ok, " << s.failed_attempts << " failed attempts"
-                << (s.header.fingerprint != c.fingerprint ? " [WARNING: journal of a different campaign]" : "")
-                << "\n";
+                << s.header.shard_n << "): " << s.finished << "/" << total << " runs recorded, " << s.ok << " ok, "
+                << s.failed_attempts << " failed attempts"
+                << (s.header.fingerprint != c.fingerprint ? " [WARNING: journal of a different campaign]" : "") << "\n";
       if (!s.damage.empty()) std::cout << "WARNING: " << s.damage << "\n";
       return;
     }
-    std::cerr << "campaign " << c.name << ": " << c.size() << " runs in the matrix ("
-              << c.sets.size() << " scenario sets x " << c.seeds.size() << " seeds x " << c.allocators.size()
-              << " allocators x " << c.bundle_lengths.size() << " B x " << c.channels.size() << " channels)"
+    std::cerr << "campaign " << c.name << ": " << c.size() << " runs in the matrix (" << c.sets.size()
+              << " scenario sets x " << c.seeds.size() << " seeds x " << c.allocators.size() << " allocators x "
+              << c.bundle_lengths.size() << " B x " << c.channels.size() << " channels)"
               << (opt.shard_n > 1 ? ", shard " + o->shard : std::string()) << " -> " << out << "\n";
     Result r;
     {
@@ -96,9 +100,9 @@ void add_campaign_commands(CLI::App& app) {
       cli::exit_status() = r.exit_code();
       return;
     }
-    std::cout << "campaign " << c.name << ": " << r.total << " runs (" << r.ok << " ok, " << r.failed
-              << " failed; " << r.done_before << " from earlier sessions, " << r.ran << " run now in "
-              << r.seconds << " s) -> " << r.out_dir << "\n";
+    std::cout << "campaign " << c.name << ": " << r.total << " runs (" << r.ok << " ok, " << r.failed << " failed; "
+              << r.done_before << " from earlier sessions, " << r.ran << " run now in " << r.seconds << " s) -> "
+              << r.out_dir << "\n";
     if (!r.failures.empty()) {
       std::cout << "failed runs:\n";
       for (auto& f : r.failures)

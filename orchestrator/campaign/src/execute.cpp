@@ -42,13 +42,13 @@ struct QueueItem {
   bool ok = false;
 };
 
-
 }  // namespace
 
 std::string output_dir_for(const Campaign& c, const Options& o) {
   if (!o.out_dir.empty()) return o.out_dir;
   if (o.shard_n > 1)
-    return (fs::path(c.output_dir) / ("shard-" + std::to_string(o.shard_i) + "-of-" + std::to_string(o.shard_n))).string();
+    return (fs::path(c.output_dir) / ("shard-" + std::to_string(o.shard_i) + "-of-" + std::to_string(o.shard_n)))
+        .string();
   return c.output_dir;
 }
 
@@ -213,8 +213,7 @@ void write_manifest(const Campaign& c, const Options& o, const Result& res, cons
   m << YAML::Key << "jobs" << YAML::Value << jobs;
   m << YAML::Key << "retries" << YAML::Value << retries;
   m << YAML::Key << "shard" << YAML::Value << (std::to_string(o.shard_i) + "/" + std::to_string(o.shard_n));
-  m << YAML::Key << "started" << YAML::Value
-    << started_at;
+  m << YAML::Key << "started" << YAML::Value << started_at;
   m << YAML::Key << "finished" << YAML::Value << now_iso8601();
   m << YAML::Key << "seeds" << YAML::Value << YAML::BeginMap;
   m << YAML::Key << "bases" << YAML::Value << YAML::Flow << c.seeds;
@@ -278,16 +277,20 @@ Result run_campaign(const Campaign& c, const Options& o) {
   for (auto& r : existing.records) {
     if (r.index >= c.size()) continue;
     ++attempts[r.index];
-    if (r.status == "ok" || attempts[r.index] >= retries + 1) done[r.index] = 1;
-    else done[r.index] = 0;
+    if (r.status == "ok" || attempts[r.index] >= retries + 1)
+      done[r.index] = 1;
+    else
+      done[r.index] = 0;
   }
   std::vector<size_t> pending;
   size_t in_shard_total = 0;
   for (size_t i = 0; i < c.size(); ++i) {
     if (!in_shard(i, o.shard_i, o.shard_n)) continue;
     ++in_shard_total;
-    if (done[i]) ++res.done_before;
-    else pending.push_back(i);
+    if (done[i])
+      ++res.done_before;
+    else
+      pending.push_back(i);
   }
   res.total = in_shard_total;
 
@@ -317,8 +320,8 @@ Result run_campaign(const Campaign& c, const Options& o) {
         std::unique_lock<std::mutex> lk(qmu);
         qcv.wait_for(lk, std::chrono::duration<double>(o.commit_interval_s),
                      [&] { return writer_quit.load() || queue.size() >= o.commit_max_records; });
-        const bool due = since(last_sync) >= o.commit_interval_s || queue.size() >= o.commit_max_records ||
-                         writer_quit.load();
+        const bool due =
+            since(last_sync) >= o.commit_interval_s || queue.size() >= o.commit_max_records || writer_quit.load();
         if (!due) continue;
         batch.swap(queue);
       }
@@ -483,7 +486,8 @@ Result run_campaign(const Campaign& c, const Options& o) {
       continue;
     }
     order.push_back({r, &jc.schemas});
-    if (r->status == "ok") ++res.ok;
+    if (r->status == "ok")
+      ++res.ok;
     else {
       ++res.failed;
       res.failures.push_back({r->run_id, r->status, r->error, natt[i]});
@@ -508,7 +512,8 @@ Result run_campaign(const Campaign& c, const Options& o) {
 
 Status journal_status(const std::string& out_dir) {
   fs::path p = fs::path(out_dir) / kJournalFile;
-  if (!fs::exists(p)) throw InputError(out_dir + ": no " + kJournalFile + " (not a campaign output folder, or not started)");
+  if (!fs::exists(p))
+    throw InputError(out_dir + ": no " + kJournalFile + " (not a campaign output folder, or not started)");
   JournalContents jc = read_journal(p.string());
   Status s;
   s.header = jc.header;
@@ -517,8 +522,10 @@ Status journal_status(const std::string& out_dir) {
   for (auto& r : jc.records) {
     if (r.index >= jc.header.total) continue;
     seen[r.index] = 1;
-    if (r.status == "ok") ok[r.index] = 1;
-    else ++s.failed_attempts;
+    if (r.status == "ok")
+      ok[r.index] = 1;
+    else
+      ++s.failed_attempts;
   }
   for (size_t i = 0; i < ok.size(); ++i) {
     s.finished += seen[i];
@@ -575,8 +582,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     try {
       if (s.manifest["counts"] && s.manifest["counts"]["attempts"])
         counted = s.manifest["counts"]["attempts"].as<size_t>();
-    } catch (const YAML::Exception&) {
-    }
+    } catch (const YAML::Exception&) {}
     if (counted != recs)
       throw InputError("merge: " + d + ": the journal holds " + std::to_string(recs) + " attempts but " +
                        kManifestFile + " counts " +
@@ -635,7 +641,8 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   for (size_t i = 0; i < total; ++i) {
     if (!final[i]) continue;
     order.push_back({final[i], &owner[i]->jc.schemas});
-    if (final[i]->status == "ok") ++res.ok;
+    if (final[i]->status == "ok")
+      ++res.ok;
     else {
       ++res.failed;
       res.failures.push_back({final[i]->run_id, final[i]->status, final[i]->error, natt[i]});
@@ -681,7 +688,8 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
                        " that is not a campaign journal; use an empty output folder");
     }
     std::string lost;
-    if (old.header.fingerprint != h0.fingerprint) lost = "it belongs to campaign '" + old.header.campaign + "'";
+    if (old.header.fingerprint != h0.fingerprint)
+      lost = "it belongs to campaign '" + old.header.campaign + "'";
     else
       for (auto& r : old.records)
         if (r.index >= total || !owner[r.index]) {
@@ -726,8 +734,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   for (auto& s : shards) {
     const std::string dir = fs::absolute(s.dir).lexically_normal().string();
     if (s.manifest["merged_at"] && s.manifest["shards"] && s.manifest["shards"].IsSequence()) {
-      for (const auto& sub : s.manifest["shards"])
-        emit_shard(sub, sub["dir"] ? sub["dir"].as<std::string>() : dir);
+      for (const auto& sub : s.manifest["shards"]) emit_shard(sub, sub["dir"] ? sub["dir"].as<std::string>() : dir);
     } else {
       emit_shard(s.manifest, dir);
     }

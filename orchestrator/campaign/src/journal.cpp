@@ -34,8 +34,7 @@ bool JournalHeader::parse(const std::string& line, JournalHeader& h, std::string
     if (why) *why = w;
     return false;
   };
-  if (line.rfind(kMagic, 0) != 0)
-    return bad(std::string("the first line does not start with '") + kMagic + "'");
+  if (line.rfind(kMagic, 0) != 0) return bad(std::string("the first line does not start with '") + kMagic + "'");
   std::istringstream ss(line.substr(std::strlen(kMagic)));
   std::string tok;
   bool fp = false, tot = false, sh = false;
@@ -55,7 +54,8 @@ bool JournalHeader::parse(const std::string& line, JournalHeader& h, std::string
       h.total = std::stoull(v), tot = true;
     } else if (k == "shard") {
       auto sl = v.find('/');
-      std::string a = sl == std::string::npos ? "" : v.substr(0, sl), b = sl == std::string::npos ? "" : v.substr(sl + 1);
+      std::string a = sl == std::string::npos ? "" : v.substr(0, sl),
+                  b = sl == std::string::npos ? "" : v.substr(sl + 1);
       if (!digits(a) || !digits(b) || a.size() > 9 || b.size() > 9)
         return bad("header field shard='" + v + "' is not I/N");
       h.shard_i = std::stoi(a);
@@ -176,7 +176,8 @@ bool check_frame(const char* base, size_t n, size_t pos, size_t& body, size_t& l
   size_t q = pos + 1;
   len = 0;
   while (q < n && q < pos + 20 && base[q] >= '0' && base[q] <= '9') len = len * 10 + size_t(base[q++] - '0');
-  if (q == pos + 1 || q + 18 > n || base[q] != ' ' || base[q + 17] != '\n') return why = "malformed frame header", false;
+  if (q == pos + 1 || q + 18 > n || base[q] != ' ' || base[q + 17] != '\n')
+    return why = "malformed frame header", false;
   body = q + 18;
   if (len > n - body || n - body - len < 1) return why = "frame runs past the end of the file", false;
   if (base[body + len] != '\n') return why = "frame is not terminated where its length says", false;
@@ -298,8 +299,8 @@ std::string describe_damage(const std::string& path, const JournalContents& jc) 
   const auto& d = jc.damage.front();
   uint64_t bytes = 0;
   for (auto& x : jc.damage) bytes += x.length;
-  std::string s = path + ": damaged journal: bad record at byte offset " + std::to_string(d.offset) + " (" +
-                  d.what + ")";
+  std::string s =
+      path + ": damaged journal: bad record at byte offset " + std::to_string(d.offset) + " (" + d.what + ")";
   if (jc.damage.size() > 1) s += " and " + std::to_string(jc.damage.size() - 1) + " more bad stretch(es)";
   s += ", " + std::to_string(bytes) + " byte(s) in all; " + std::to_string(jc.records_after_damage) +
        " later record(s) verify and are kept; the campaign with --repair drops the damaged bytes (the runs "
@@ -335,9 +336,9 @@ JournalWriter::JournalWriter(const std::string& path, const JournalHeader& heade
   existing = read_journal(path);
   const auto& h = existing.header;
   if (h.fingerprint != header.fingerprint) {
-    refuse(path + ": this journal was written by a different campaign (campaign '" + h.campaign +
-           "', fingerprint " + h.fingerprint + "; this campaign '" + header.campaign + "' has fingerprint " +
-           header.fingerprint + "). Refusing to mix results: use another output folder (--out) or "
+    refuse(path + ": this journal was written by a different campaign (campaign '" + h.campaign + "', fingerprint " +
+           h.fingerprint + "; this campaign '" + header.campaign + "' has fingerprint " + header.fingerprint +
+           "). Refusing to mix results: use another output folder (--out) or "
            "remove the old one");
   }
   if (h.shard_i != header.shard_i || h.shard_n != header.shard_n) {

@@ -23,8 +23,13 @@ std::string hms(double s) {
 
 ProgressDisplay::ProgressDisplay(ProgressMode mode, std::string campaign, size_t total, size_t done_before,
                                  double interval_s)
-    : mode_(mode), name_(std::move(campaign)), total_(total), done_before_(done_before), interval_s_(interval_s),
-      t_run_(Clock::now()), last_line_(Clock::now()) {
+    : mode_(mode),
+      name_(std::move(campaign)),
+      total_(total),
+      done_before_(done_before),
+      interval_s_(interval_s),
+      t_run_(Clock::now()),
+      last_line_(Clock::now()) {
   if (mode_ == ProgressMode::Auto) mode_ = ::isatty(STDERR_FILENO) ? ProgressMode::Bar : ProgressMode::Lines;
   if (mode_ == ProgressMode::Lines) {
     last_decile_ = total_ ? int(100.0 * double(done_before_) / double(total_) / 10.0) : 10;

@@ -15,8 +15,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <atomic>
-#include <charconv>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -29,12 +29,11 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
-#include "mrtb/sim/tables.hpp"
 #include "mrtb/orchestrator/signals.hpp"
+#include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 
 extern char** environ;
-
 
 namespace mrtb::dds {
 
@@ -48,7 +47,9 @@ void DomainLease::acquire(int base, double timeout_s) {
   std::vector<int> cand;
   for (int d = base; d < base + 100 && d <= 232; ++d)
     if (d <= 101 || d >= 215) cand.push_back(d);
-  if (cand.empty()) throw InputError("testbed.domain_base: no usable DDS domain id in [" + std::to_string(base) + ", " + std::to_string(base + 100) + ")");
+  if (cand.empty())
+    throw InputError("testbed.domain_base: no usable DDS domain id in [" + std::to_string(base) + ", " +
+                     std::to_string(base + 100) + ")");
   const char* dir = "/tmp/mrtb-domains";
   ::mkdir(dir, 01777);
   ::chmod(dir, 01777);

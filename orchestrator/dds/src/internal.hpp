@@ -61,8 +61,8 @@ void snapshot(Child& c);
 std::string child_failure(size_t i, const Child& c);
 
 // ---------------- the runner's files ----------------
-std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu,
-                           uint64_t session_id = 0, long session_trial = 0);
+std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu, uint64_t session_id = 0,
+                           long session_trial = 0);
 std::string read_text(const std::string& p);
 void read_timing(const std::string& wd, int64_t t_call, int64_t t_spawn, int64_t t_ret, DdsRunStats& st);
 std::string fmt_s(double v);

@@ -44,8 +44,10 @@ Launcher Launcher::parse(const std::string& spec) {
 std::string shell_quote(const std::string& s) {
   std::string o = "'";
   for (char c : s) {
-    if (c == '\'') o += "'\\''";
-    else o += c;
+    if (c == '\'')
+      o += "'\\''";
+    else
+      o += c;
   }
   return o + "'";
 }
@@ -58,8 +60,8 @@ std::vector<std::string> netns_argv(const std::string& ip_exe, const std::string
 }
 
 std::vector<std::string> ssh_options() {
-  return {"-o", "BatchMode=yes", "-o", "ConnectTimeout=10", "-o", "ServerAliveInterval=5", "-o",
-          "ServerAliveCountMax=3", "-T"};
+  return {"-o", "BatchMode=yes",         "-o", "ConnectTimeout=10", "-o", "ServerAliveInterval=5",
+          "-o", "ServerAliveCountMax=3", "-T"};
 }
 
 std::vector<std::string> ssh_argv(const std::string& target, const std::string& remote_command) {
@@ -96,7 +98,6 @@ std::string ssh_check_command(const std::string& bin_dir, const std::string& wor
   return shell_quote(bin_dir + "/mrtb-world") + " --version && " + shell_quote(bin_dir + "/mrtb-agent") +
          " --version && test -r " + shell_quote(work_dir + "/config.yaml") + " && echo work-dir-ok";
 }
-
 
 namespace {
 
@@ -166,14 +167,15 @@ int run_capture(const std::vector<std::string>& argv, double timeout_s, std::str
     if (r <= 0) continue;
     char b[512];
     ssize_t n = ::read(p[0], b, sizeof b);
-    if (n > 0) out.append(b, size_t(n));
-    else if (n == 0 || errno != EINTR) break;
+    if (n > 0)
+      out.append(b, size_t(n));
+    else if (n == 0 || errno != EINTR)
+      break;
   }
   ::close(p[0]);
   if (timed_out) ::kill(-pid, SIGKILL);
   int st = 0;
-  while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
-  }
+  while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {}
   if (timed_out || !WIFEXITED(st)) return -1;
   return WEXITSTATUS(st);
 }
@@ -329,8 +331,10 @@ void read_transport_stats(const std::string& wd, ProcessRecord& r) {
   std::string k;
   double v = 0;
   while (f >> k >> v) {
-    if (k == "rexmit_bytes:") r.rexmit_bytes = long(v);
-    else if (k == "rexmit_ms:") r.rexmit_ms = v;
+    if (k == "rexmit_bytes:")
+      r.rexmit_bytes = long(v);
+    else if (k == "rexmit_ms:")
+      r.rexmit_ms = v;
   }
 }
 

@@ -17,8 +17,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <atomic>
-#include <charconv>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -34,8 +34,8 @@
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
-#include "mrtb/sim/tables.hpp"
 #include "mrtb/orchestrator/signals.hpp"
+#include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 
 extern char** environ;
@@ -61,9 +61,8 @@ std::string self_dir() {
   return ec ? std::string(".") : p.parent_path().string();
 }
 
-
-std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu,
-                           uint64_t session_id, long session_trial) {
+std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu, uint64_t session_id,
+                           long session_trial) {
   auto fixed3 = [](double v) {
     char b[64];
     std::snprintf(b, sizeof b, "%.3f", v);
@@ -184,7 +183,8 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
                      "' is not implemented yet for the DDS transport (only 'virtual')");
   const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   for (auto& e : {world_exe, agent_exe})
-    if (::access(e.c_str(), X_OK) != 0) throw std::runtime_error("DDS transport: " + e + " not found (build mrtb-world and mrtb-agent)");
+    if (::access(e.c_str(), X_OK) != 0)
+      throw std::runtime_error("DDS transport: " + e + " not found (build mrtb-world and mrtb-agent)");
   stats_ = DdsRunStats{};
   fs::create_directories(work_dir);
   const std::string wd = fs::absolute(work_dir).lexically_normal().string();
@@ -219,8 +219,9 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
 
   const double limit = cfg.testbed.wall_clock_limit_s;
   const std::string timeout = fmt_s(limit + 10);
-  const std::vector<std::string> common{"--config", wd + "/config.yaml", "--trial", wd + "/trial.yaml",
-                                        "--run-id", rid, "--domain", std::to_string(lease.domain)};
+  const std::vector<std::string> common{
+      "--config", wd + "/config.yaml",         "--trial", wd + "/trial.yaml", "--run-id", rid,
+      "--domain", std::to_string(lease.domain)};
   std::vector<Child> cs;
   std::string failure;
   const int64_t t0 = now_ns();
@@ -245,7 +246,8 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
       for (auto& c : cs) reap(c, false);
       const Child& w = cs[0];
       if (w.done && !world_ok_at) {
-        if (w.rec.exited && w.rec.exit_code == 0) world_ok_at = now_ns();
+        if (w.rec.exited && w.rec.exit_code == 0)
+          world_ok_at = now_ns();
         else {
           failure = child_failure(0, w);
           break;
@@ -268,7 +270,8 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
       if (!failure.empty()) break;
       const int64_t t = now_ns();
       if (world_ok_at && (agents_done || t - world_ok_at > int64_t(cfg.testbed.teardown_grace_s * 1e9))) break;
-      if (!world_ok_at && agent_gone_at && t - agent_gone_at > int64_t(std::max(1.0, cfg.testbed.teardown_grace_s) * 1e9)) {
+      if (!world_ok_at && agent_gone_at &&
+          t - agent_gone_at > int64_t(std::max(1.0, cfg.testbed.teardown_grace_s) * 1e9)) {
         failure = "an agent exited before the world finished";
         break;
       }
@@ -282,7 +285,8 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
       }
       int64_t until = deadline;
       if (world_ok_at) until = std::min(until, world_ok_at + int64_t(cfg.testbed.teardown_grace_s * 1e9));
-      if (agent_gone_at) until = std::min(until, agent_gone_at + int64_t(std::max(1.0, cfg.testbed.teardown_grace_s) * 1e9));
+      if (agent_gone_at)
+        until = std::min(until, agent_gone_at + int64_t(std::max(1.0, cfg.testbed.teardown_grace_s) * 1e9));
       wait_any(cs, until);
     }
   } catch (const std::exception& e) {

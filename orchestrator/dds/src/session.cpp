@@ -15,8 +15,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <atomic>
-#include <charconv>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -31,12 +31,11 @@
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
-#include "mrtb/sim/tables.hpp"
 #include "mrtb/orchestrator/signals.hpp"
+#include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 
 extern char** environ;
-
 
 extern char** environ;
 
@@ -54,7 +53,8 @@ void DdsRunner::end_session() {
   session_.reset();
 }
 
-TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call) {
+TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd,
+                                       int64_t t_call) {
   const std::string key = session_key(cfg, spec);
   if (session_ && (session_->key != key || session_->robots != spec.robots)) end_session();
   const double limit = cfg.testbed.wall_clock_limit_s;
@@ -78,7 +78,8 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       s->place.check(wd);
       std::vector<std::string> env;
       for (char** e = environ; e && *e; ++e)
-        if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0) env.push_back(*e);
+        if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0)
+          env.push_back(*e);
       env.push_back("CYCLONEDDS_URI=file://" + xml_path);
       env.push_back("MRTB_RUN_ID=" + sid);
       int sp[2];
@@ -86,14 +87,15 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
         throw std::runtime_error(std::string("socketpair: ") + std::strerror(errno));
       s->ctl = sp[0];
       const std::string timeout = fmt_s(limit + 10);
-      const std::vector<std::string> common{"--config", wd + "/config.yaml", "--run-id", sid, "--domain",
-                                            std::to_string(s->lease.domain)};
+      const std::vector<std::string> common{"--config", wd + "/config.yaml", "--run-id",
+                                            sid,        "--domain",          std::to_string(s->lease.domain)};
       std::vector<std::string> wa = common;
       wa.insert(wa.end(), {"--log", wd + "/world.log", "--session-ctl-fd", "3", "--report-timeout", timeout,
                            "--match-timeout", timeout});
       session_ = std::move(s);  // from here on, ~Session tears down whatever was started
       try {
-        session_->cs.push_back(spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu, sp[1]));
+        session_->cs.push_back(
+            spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu, sp[1]));
       } catch (...) {
         ::close(sp[1]);
         throw;

@@ -15,8 +15,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <atomic>
-#include <charconv>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -29,12 +29,11 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
-#include "mrtb/sim/tables.hpp"
 #include "mrtb/orchestrator/signals.hpp"
+#include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 
 extern char** environ;
-
 
 namespace mrtb::dds {
 
@@ -76,8 +75,10 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
     ::dup2(logfd, 1);
     ::dup2(logfd, 2);
     if (ctl_fd >= 0) {  // the session's control socket becomes fd 3
-      if (ctl_fd == 3) ::fcntl(3, F_SETFD, 0);
-      else ::dup2(ctl_fd, 3);
+      if (ctl_fd == 3)
+        ::fcntl(3, F_SETFD, 0);
+      else
+        ::dup2(ctl_fd, 3);
     }
     ::execve(exe.c_str(), argv.data(), envp.data());
     const char msg[] = "exec failed\n";
@@ -102,7 +103,8 @@ bool reap(Child& c, bool block) {
   c.t_exit = now_ns();
   c.rec.wall_ms = double(c.t_exit - c.t_spawn) / 1e6;
   c.rec.maxrss_kb = ru.ru_maxrss;
-  c.rec.cpu_ms = double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 + double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e3;
+  c.rec.cpu_ms =
+      double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 + double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e3;
   if (WIFEXITED(st)) {
     c.rec.exited = true;
     c.rec.exit_code = WEXITSTATUS(st);
@@ -138,8 +140,10 @@ void wait_any(std::vector<Child>& cs, int64_t deadline_ns, int extra_fd) {
   bool no_pidfd = false;
   for (auto& c : cs)
     if (!c.done) {
-      if (c.pidfd >= 0) fds.push_back(pollfd{c.pidfd, POLLIN, 0});
-      else no_pidfd = true;
+      if (c.pidfd >= 0)
+        fds.push_back(pollfd{c.pidfd, POLLIN, 0});
+      else
+        no_pidfd = true;
     }
   int64_t left = deadline_ns - now_ns();
   if (left <= 0) return;

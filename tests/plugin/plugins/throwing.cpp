@@ -12,8 +12,7 @@ using namespace mrtb::plugin;
 Params resolve(const Params& given) {
   for (auto& [k, v] : given)
     if (k != "throw_in" && k != "throw_at") throw std::invalid_argument("params." + k + ": unknown");
-  Params p{{"throw_in", param_string(given, "throw_in", "none")},
-           {"throw_at", param_string(given, "throw_at", "1")}};
+  Params p{{"throw_in", param_string(given, "throw_in", "none")}, {"throw_at", param_string(given, "throw_at", "1")}};
   static const std::set<std::string> where{"choose_goal", "outbound", "create", "oversize", "none"};
   if (!where.count(p["throw_in"])) throw std::invalid_argument("params.throw_in: bad value");
   (void)param_double(p, "throw_at", 1);
@@ -39,7 +38,8 @@ class Throwing final : public Allocator {
 
  private:
   void tick(const std::string& where) {
-    if (where == in_ && ++calls_ == at_) throw std::runtime_error("test plugin throws in " + where + " at call " + std::to_string(at_));
+    if (where == in_ && ++calls_ == at_)
+      throw std::runtime_error("test plugin throws in " + where + " at call " + std::to_string(at_));
   }
   std::string in_;
   long at_;

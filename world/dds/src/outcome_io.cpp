@@ -25,16 +25,18 @@ std::vector<long> read_longs(const YAML::Node& n, const char* k) {
   return n[k].as<std::vector<long>>();
 }
 
-#define MRTB_BUS_SCALARS(X)                                                                                   \
-  X(sent_total) X(delivered_total) X(dropped_total) X(protected_sent) X(unprotected_sent) X(core_sent)        \
-  X(allocation_sent) X(protected_delivered) X(unprotected_delivered)
-#define MRTB_BUS_VECTORS(X)                                                                                   \
-  X(sent_by_robot) X(core_sent_by_robot) X(allocation_sent_by_robot) X(delivered_to) X(dropped_to)            \
-  X(sent_by_category) X(link_sent) X(link_delivered) X(link_dropped) X(link_bytes) X(link_queue_dropped)         \
-  X(link_rate_delay_us)
-#define MRTB_SHELL_INTS(X)                                                                                    \
-  X(steps_total) X(task_cell_replans) X(path_replans) X(collision_prevention_events)                          \
-  X(blocked_task_quarantines) X(maximum_quarantine_level) X(stall_recovery_count) X(messages_ignored)
+#define MRTB_BUS_SCALARS(X)                                                                                 \
+  X(sent_total)                                                                                             \
+  X(delivered_total) X(dropped_total) X(protected_sent) X(unprotected_sent) X(core_sent) X(allocation_sent) \
+      X(protected_delivered) X(unprotected_delivered)
+#define MRTB_BUS_VECTORS(X)                                                                                        \
+  X(sent_by_robot)                                                                                                 \
+  X(core_sent_by_robot) X(allocation_sent_by_robot) X(delivered_to) X(dropped_to) X(sent_by_category) X(link_sent) \
+      X(link_delivered) X(link_dropped) X(link_bytes) X(link_queue_dropped) X(link_rate_delay_us)
+#define MRTB_SHELL_INTS(X)                                                                        \
+  X(steps_total)                                                                                  \
+  X(task_cell_replans) X(path_replans) X(collision_prevention_events) X(blocked_task_quarantines) \
+      X(maximum_quarantine_level) X(stall_recovery_count) X(messages_ignored)
 }  // namespace
 
 std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {

@@ -10,8 +10,12 @@ namespace mrtb::dds {
 
 World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log, double timeout_s,
              double progress_floor_s)
-    : n_(robots), session_id_(session_id), run_id_(session_id), log_(std::move(log)),
-      timeout_ns_(int64_t(timeout_s * 1e9)), progress_floor_ns_(int64_t(progress_floor_s * 1e9)),
+    : n_(robots),
+      session_id_(session_id),
+      run_id_(session_id),
+      log_(std::move(log)),
+      timeout_ns_(int64_t(timeout_s * 1e9)),
+      progress_floor_ns_(int64_t(progress_floor_s * 1e9)),
       reps_by_robot_(size_t(robots)) {
   t_start_ = mono_ns();
   pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
@@ -41,10 +45,10 @@ World::~World() {
   if (pp_ > 0) dds_delete(pp_);
 }
 
-
 // A fresh trial: fresh engine and per-trial state, nothing carried over from an earlier trial.
 void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
-  if (spec.robots != n_) throw WorldFailure("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(n_));
+  if (spec.robots != n_)
+    throw WorldFailure("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(n_));
   spec_ = spec;
   run_id_ = run_id;
   engine_.emplace(spec_);
@@ -130,7 +134,8 @@ void World::run() {
           continue;
         }
         if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);  // the shell's own exception text
-        if (rep.kind != mrtb_dds_REP_STEP) throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
+        if (rep.kind != mrtb_dds_REP_STEP)
+          throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
         apply(rep);
         note_event_time(mono_ns() - t0);
         return rep.result;
@@ -141,8 +146,8 @@ void World::run() {
     engine_->fail(TrialStatus::Error, e.what());
   }
   t_end_ = mono_ns();
-  log_->info("mission ended: {} after {} events, clock {}, {:.1f} ms", status_name(engine_->status()), engine_->events(),
-             engine_->clock(), (t_end_ - t_started_) / 1e6);
+  log_->info("mission ended: {} after {} events, clock {}, {:.1f} ms", status_name(engine_->status()),
+             engine_->events(), engine_->clock(), (t_end_ - t_started_) / 1e6);
 }
 
 // Stop every agent, collect its counters, assemble the outcome. A silent agent (the trial failed
@@ -157,12 +162,14 @@ TrialOutcome World::finish(bool quit) {
     for (;;) {
       rep = wait_report(r, int64_t(10e9), -1);
       if (rep.kind == mrtb_dds_REP_COUNTERS) break;
-      if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure("agent " + robot_name(r) + " failed at stop: " + rep.error);
+      if (rep.kind == mrtb_dds_REP_ERROR)
+        throw WorldFailure("agent " + robot_name(r) + " failed at stop: " + rep.error);
     }
     shell[size_t(r)] = rep.counters;
     if (algorithm.empty()) algorithm = rep.algorithm;
     if (rep.foreign || rep.malformed)
-      log_->warn("agent {}: {} samples of another run, {} malformed samples ignored", robot_name(r), rep.foreign, rep.malformed);
+      log_->warn("agent {}: {} samples of another run, {} malformed samples ignored", robot_name(r), rep.foreign,
+                 rep.malformed);
     discarded_ += rep.discarded;
   }
   t_stopped_ = mono_ns();
@@ -346,12 +353,14 @@ World::Rep World::wait_report(int r, int64_t timeout_ns, long long event) {
     const int64_t now = mono_ns();
     if (now >= deadline) {
       if (event < 0)
-        throw WorldFailure("no report from agent " + robot_name(r) + " within " + std::to_string(timeout_ns / 1000000000) + " s");
+        throw WorldFailure("no report from agent " + robot_name(r) + " within " +
+                           std::to_string(timeout_ns / 1000000000) + " s");
       silent_ = r;
       char b[160];
       std::snprintf(b, sizeof b, " within %.3g s (progress timeout: max(%.3g s, 100 x the median event time %.3g ms))",
                     double(timeout_ns) / 1e9, double(progress_floor_ns_) / 1e9, double(median_event_ns_) / 1e6);
-      throw WorldFailure("agent " + robot_name(r) + " (process " + agent_process_name(r) + ") is silent: no report for " +
+      throw WorldFailure("agent " + robot_name(r) + " (process " + agent_process_name(r) +
+                         ") is silent: no report for " +
                          (event > 0 ? "event " + std::to_string(event) : std::string("the trial's start")) + b);
     }
     dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>(deadline - now, 100000000));
@@ -361,15 +370,16 @@ World::Rep World::wait_report(int r, int64_t timeout_ns, long long event) {
 World::Rep World::expect(int r, uint8_t kind, long long ev, int64_t timeout_ns) {
   Rep rep = wait_report(r, timeout_ns, ev);
   if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);
-  if (rep.kind != kind) throw WorldFailure("agent " + robot_name(r) + ": unexpected report kind " + std::to_string(rep.kind));
+  if (rep.kind != kind)
+    throw WorldFailure("agent " + robot_name(r) + ": unexpected report kind " + std::to_string(rep.kind));
   check_event(rep, ev);
   return rep;
 }
 
 void World::check_event(const Rep& rep, long long ev) {
   if (rep.event != ev)
-    throw WorldFailure("agent " + robot_name(rep.robot) + ": report for event " + std::to_string(rep.event) + ", expected " +
-                  std::to_string(ev));
+    throw WorldFailure("agent " + robot_name(rep.robot) + ": report for event " + std::to_string(rep.event) +
+                       ", expected " + std::to_string(ev));
 }
 
 // The step's actions, in the order the shell made them.
@@ -377,10 +387,11 @@ void World::apply(const Rep& rep) {
   const int rid = rep.robot;
   for (auto& a : rep.actions) {
     if (a.kind == mrtb_dds_ACT_PUBLISH) {
-      if (a.category >= kCategoryCount) throw WorldFailure("agent " + robot_name(rid) + ": malformed publish action (category)");
+      if (a.category >= kCategoryCount)
+        throw WorldFailure("agent " + robot_name(rid) + ": malformed publish action (category)");
       if (a.seq != next_seq_[size_t(rid)])
         throw WorldFailure("agent " + robot_name(rid) + ": publish seq " + std::to_string(a.seq) + ", expected " +
-                      std::to_string(next_seq_[size_t(rid)]));
+                           std::to_string(next_seq_[size_t(rid)]));
       ++next_seq_[size_t(rid)];
       if (a.x <= 0) throw WorldFailure("agent " + robot_name(rid) + ": malformed publish action (size)");
       engine_->on_publish_meta(rid, a.seq, Category(a.category), uint32_t(a.x));

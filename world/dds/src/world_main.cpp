@@ -3,21 +3,21 @@
 // the outcome (outcome.yaml, atomically) and timing.yaml; it also publishes the outcome.
 //
 //   mrtb-world --config C --trial T --run-id HEX --domain D --log FILE --outcome FILE [--timing FILE]
-#include <filesystem>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
+#include <filesystem>
 
-#include <CLI/CLI.hpp>
-#include <algorithm>
-#include <deque>
-#include <optional>
+#include <fcntl.h>
 #include <spdlog/sinks/stdout_sinks.h>
 #include <sys/socket.h>
-#include <fcntl.h>
-#include <sstream>
+#include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cerrno>
+#include <deque>
 #include <fstream>
+#include <optional>
+#include <sstream>
 #include <thread>
 
 #include "mrtb/dds/common.hpp"
@@ -64,7 +64,6 @@ struct CtlLine {
     }
   }
 };
-
 
 int run_session(const std::string& config, uint64_t session_id, int domain, int ctl_fd, double timeout,
                 double match_timeout, std::shared_ptr<spdlog::logger> log) {

@@ -7,10 +7,10 @@
 #include <cstring>
 
 #include <algorithm>
-#include <map>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "mrtb/world/csv.hpp"
@@ -127,7 +127,8 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
 
   std::optional<double> final_time;
   for (auto& tr : w.targets())
-    if (tr.completed()) final_time = std::max(final_time.value_or(*tr.first_completion_time), *tr.first_completion_time);
+    if (tr.completed())
+      final_time = std::max(final_time.value_or(*tr.first_completion_time), *tr.first_completion_time);
   const std::string ft = final_time ? f(*final_time) : "";
   const int completed = w.completed_count();
   const bool all = w.all_completed();
@@ -203,25 +204,25 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
     sp.insert(sp.end(), {{"blocked_task_quarantines_total", i(bq)},
                          {"blocked_task_quarantine_time_s_total", f(bqt)},
                          {"maximum_quarantine_level", i(mql)}});
-  sp.insert(sp.end(), {{"events_processed", i(out.events)},
-                       {"stall_recoveries_total", i(stall_total)},
-                       {"messages_sent_total", i(bus.sent_total)},
-                       {"messages_delivered_total", i(bus.delivered_total)},
-                       {"messages_dropped_total", i(bus.dropped_total)},
-                       {"protected_messages_sent_total", i(bus.protected_sent)},
-                       {"unprotected_messages_sent_total", i(bus.unprotected_sent)},
-                       {"core_messages_sent_total", i(bus.core_sent)},
-                       {"allocation_messages_sent_total", i(bus.allocation_sent)},
-                       {"message_drop_fraction", f(denom ? double(bus.dropped_total) / double(denom) : 0.0)},
-                       {"messages_per_completed_target", f(completed ? double(bus.sent_total) / completed : 0.0)},
-                       {"allocation_messages_per_completed_target",
-                        f(completed ? double(bus.allocation_sent) / completed : 0.0)},
-                       {"messages_sent_by_topic", by_topic},
-                       {"workload_gini_targets_found", f(gini(tf))},
-                       {"workload_gini_unique_cells_contributed", f(gini(ucc))},
-                       {"workload_gini_steps", f(steps_gini(out))},
-                       {"steps_by_robot", steps_by},
-                       {"targets_by_robot", targets_by}});
+  sp.insert(sp.end(),
+            {{"events_processed", i(out.events)},
+             {"stall_recoveries_total", i(stall_total)},
+             {"messages_sent_total", i(bus.sent_total)},
+             {"messages_delivered_total", i(bus.delivered_total)},
+             {"messages_dropped_total", i(bus.dropped_total)},
+             {"protected_messages_sent_total", i(bus.protected_sent)},
+             {"unprotected_messages_sent_total", i(bus.unprotected_sent)},
+             {"core_messages_sent_total", i(bus.core_sent)},
+             {"allocation_messages_sent_total", i(bus.allocation_sent)},
+             {"message_drop_fraction", f(denom ? double(bus.dropped_total) / double(denom) : 0.0)},
+             {"messages_per_completed_target", f(completed ? double(bus.sent_total) / completed : 0.0)},
+             {"allocation_messages_per_completed_target", f(completed ? double(bus.allocation_sent) / completed : 0.0)},
+             {"messages_sent_by_topic", by_topic},
+             {"workload_gini_targets_found", f(gini(tf))},
+             {"workload_gini_unique_cells_contributed", f(gini(ucc))},
+             {"workload_gini_steps", f(steps_gini(out))},
+             {"steps_by_robot", steps_by},
+             {"targets_by_robot", targets_by}});
   sp.insert(sp.end(), tail.begin(), tail.end());
   t.system_performance.add_row(sp);
 
@@ -277,16 +278,16 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
       if (s == r) continue;
       const size_t li = size_t(s * n + r);
       Row lp = common;
-      lp.insert(lp.end(), {{"sender_id", robot_name(s)},
-                           {"receiver_id", robot_name(r)},
-                           {"messages_sent", i(li < bus.link_sent.size() ? bus.link_sent[li] : 0)},
-                           {"messages_delivered", i(li < bus.link_delivered.size() ? bus.link_delivered[li] : 0)},
-                           {"messages_dropped", i(li < bus.link_dropped.size() ? bus.link_dropped[li] : 0)},
-                           {"bytes_sent", i(li < bus.link_bytes.size() ? bus.link_bytes[li] : 0)},
-                           {"messages_queue_dropped",
-                            i(li < bus.link_queue_dropped.size() ? bus.link_queue_dropped[li] : 0)},
-                           {"rate_delay_s_total",
-                            f(li < bus.link_rate_delay_us.size() ? double(bus.link_rate_delay_us[li]) * 1e-6 : 0.0)}});
+      lp.insert(lp.end(),
+                {{"sender_id", robot_name(s)},
+                 {"receiver_id", robot_name(r)},
+                 {"messages_sent", i(li < bus.link_sent.size() ? bus.link_sent[li] : 0)},
+                 {"messages_delivered", i(li < bus.link_delivered.size() ? bus.link_delivered[li] : 0)},
+                 {"messages_dropped", i(li < bus.link_dropped.size() ? bus.link_dropped[li] : 0)},
+                 {"bytes_sent", i(li < bus.link_bytes.size() ? bus.link_bytes[li] : 0)},
+                 {"messages_queue_dropped", i(li < bus.link_queue_dropped.size() ? bus.link_queue_dropped[li] : 0)},
+                 {"rate_delay_s_total",
+                  f(li < bus.link_rate_delay_us.size() ? double(bus.link_rate_delay_us[li]) * 1e-6 : 0.0)}});
       lp.insert(lp.end(), tail.begin(), tail.end());
       t.link_performance.add_row(lp);
     }
@@ -328,7 +329,8 @@ void write_file_atomic(const std::string& path, const std::string& text) {
     }
     off += size_t(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) throw std::runtime_error("write failed: " + tmp.string() + ": " + std::strerror(errno));
+  if (::fsync(fd) != 0 || ::close(fd) != 0)
+    throw std::runtime_error("write failed: " + tmp.string() + ": " + std::strerror(errno));
   fs::rename(tmp, p);
   const std::string dir = p.has_parent_path() ? p.parent_path().string() : std::string(".");
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);

@@ -17,15 +17,29 @@ const char* status_name(TrialStatus s) {
 }
 
 BusCounters::BusCounters(int n)
-    : robots(n), sent_by_robot(size_t(n)), core_sent_by_robot(size_t(n)), allocation_sent_by_robot(size_t(n)),
-      delivered_to(size_t(n)), dropped_to(size_t(n)), sent_by_category(size_t(kCategoryCount)),
-      link_sent(size_t(n * n)), link_delivered(size_t(n * n)), link_dropped(size_t(n * n)),
-      link_bytes(size_t(n * n)), link_queue_dropped(size_t(n * n)), link_rate_delay_us(size_t(n * n)) {}
+    : robots(n),
+      sent_by_robot(size_t(n)),
+      core_sent_by_robot(size_t(n)),
+      allocation_sent_by_robot(size_t(n)),
+      delivered_to(size_t(n)),
+      dropped_to(size_t(n)),
+      sent_by_category(size_t(kCategoryCount)),
+      link_sent(size_t(n * n)),
+      link_delivered(size_t(n * n)),
+      link_dropped(size_t(n * n)),
+      link_bytes(size_t(n * n)),
+      link_queue_dropped(size_t(n * n)),
+      link_rate_delay_us(size_t(n * n)) {}
 
 TrialEngine::TrialEngine(const TrialSpec& spec)
-    : spec_(spec), rng_(spec.seed), channel_(spec.channel, spec.robots, spec.seed, spec.scenario.trial_id),
-      truth_(Grid{spec.grid_side}, spec.scenario.targets, spec.starts), bus_(spec.robots),
-      inboxes_(size_t(spec.robots)), dropped_(size_t(spec.robots)), last_positions_(spec.starts) {
+    : spec_(spec),
+      rng_(spec.seed),
+      channel_(spec.channel, spec.robots, spec.seed, spec.scenario.trial_id),
+      truth_(Grid{spec.grid_side}, spec.scenario.targets, spec.starts),
+      bus_(spec.robots),
+      inboxes_(size_t(spec.robots)),
+      dropped_(size_t(spec.robots)),
+      last_positions_(spec.starts) {
   if (int(spec.starts.size()) != spec.robots) throw std::invalid_argument("one start cell per robot needed");
   last_completed_ = truth_.completed_count();
 }
@@ -49,8 +63,10 @@ void TrialEngine::publish(Envelope env) {
   bus_.sent_total += 1;
   bus_.sent_by_robot[size_t(s)] += 1;
   bus_.sent_by_category[size_t(cat)] += 1;
-  if (prot) bus_.protected_sent += 1;
-  else bus_.unprotected_sent += 1;
+  if (prot)
+    bus_.protected_sent += 1;
+  else
+    bus_.unprotected_sent += 1;
   if (is_allocation(env.category)) {
     bus_.allocation_sent += 1;
     bus_.allocation_sent_by_robot[size_t(s)] += 1;
@@ -64,8 +80,10 @@ void TrialEngine::publish(Envelope env) {
   bool queue_dropped = false;
   if (channel_.rate_limited()) {
     const auto d = channel_.rate_admit(s, clock_, env.bytes, prot);
-    if (d) rate_delay = *d;
-    else queue_dropped = true;
+    if (d)
+      rate_delay = *d;
+    else
+      queue_dropped = true;
   }
   for (int r = 0; r < n; ++r) {
     if (r == s) continue;
@@ -120,8 +138,10 @@ bool TrialEngine::next_event(int& rid, double& clock) {
     bus_.delivered_total += 1;
     bus_.delivered_to[size_t(r)] += 1;
     bus_.link_delivered[size_t(p.env.sender * spec_.robots + r)] += 1;
-    if (channel_.is_protected(channel_category(p.env.category))) bus_.protected_delivered += 1;
-    else bus_.unprotected_delivered += 1;
+    if (channel_.is_protected(channel_category(p.env.category)))
+      bus_.protected_delivered += 1;
+    else
+      bus_.unprotected_delivered += 1;
     inboxes_[size_t(r)].push_back(p.env);
     deliveries_.pop();
   }
@@ -143,7 +163,8 @@ double TrialEngine::interval_for(const StepResult& r) {
   }
   if (r.moved) {
     double jitter = rng_.uniform(-sc.async_step_jitter_s, sc.async_step_jitter_s);
-    return std::max(1e-3, std::min(sc.async_max_delay_s, std::max(sc.async_min_delay_s, sc.async_step_mean_s + jitter)));
+    return std::max(1e-3,
+                    std::min(sc.async_max_delay_s, std::max(sc.async_min_delay_s, sc.async_step_mean_s + jitter)));
   }
   return std::max(r.time_cost_s, 1e-3);
 }

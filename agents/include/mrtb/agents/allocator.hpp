@@ -17,8 +17,8 @@ namespace mrtb {
 enum class HipcStallRecovery { MarkPeers, ResetOnly };
 
 struct AllocatorConfig {
-  std::string name = "acbba";          // acbba | pi | hipc | nearest | plugin
-  int bundle_length = 3;               // B >= 1
+  std::string name = "acbba";              // acbba | pi | hipc | nearest | plugin
+  int bundle_length = 3;                   // B >= 1
   std::optional<int> max_candidate_cells;  // none = all valid task cells
   HipcStallRecovery hipc_stall_recovery = HipcStallRecovery::MarkPeers;
   // name == "plugin" (docs/writing-an-allocator.md): the plugin library's absolute path and the

@@ -50,7 +50,7 @@ class HipcAllocator final : public Allocator {
  private:
   struct Signature {  // a peer's last seen bundle (model.md §11 step 1)
     bool set = false;
-    bool cells_form = false;   // tuple of bundle cells, else ((x, y), order)
+    bool cells_form = false;  // tuple of bundle cells, else ((x, y), order)
     std::vector<Cell> cells;
     Cell cell{};
     int order = -1;

@@ -21,7 +21,7 @@ inline bool is_plugin(Category c) { return uint8_t(c) >= uint8_t(Category::Plugi
 // The channel category of a message category (identity for the built-in payloads).
 inline int channel_category(Category c) { return is_plugin(c) ? int(c) - int(Category::Plugin) : int(c); }
 
-const char* category_name(Category c);           // "state", "collision_intent", "acbba_entry", ..., "plugin"
+const char* category_name(Category c);  // "state", "collision_intent", "acbba_entry", ..., "plugin"
 std::optional<Category> category_from_name(const std::string& s);
 inline bool is_allocation(Category c) { return c != Category::State && c != Category::CollisionIntent; }
 

@@ -73,10 +73,10 @@ class PiAllocator final : public Allocator {
   AllocatorConfig cfg_;
   int B_ = 3;
 
-  int cells_ = 0;               // grid cells the tables are sized for
-  std::vector<int> owner_;      // -1 = none
-  std::vector<double> sig_;     // kInf = missing
-  std::vector<double> time_;    // kNoTime = missing
+  int cells_ = 0;             // grid cells the tables are sized for
+  std::vector<int> owner_;    // -1 = none
+  std::vector<double> sig_;   // kInf = missing
+  std::vector<double> time_;  // kNoTime = missing
   std::vector<Cell> path_;
   long time_counter_ = 0;
   bool pending_ = false;

@@ -20,8 +20,8 @@ class AStarPlanner {
   AStarPlanner(Grid grid, PlannerConfig cfg);
   // Path start..goal inclusive; [start] if start == goal; [] on failure.
   // `target_p(c)` is 1 for cells in `active`, else 0.
-  std::vector<Cell> plan(Cell start, Cell heading, Cell goal, const CellSet& active,
-                         const CellSet& searched, const CellSet& blocked);
+  std::vector<Cell> plan(Cell start, Cell heading, Cell goal, const CellSet& active, const CellSet& searched,
+                         const CellSet& blocked);
   long expansions() const { return expansions_; }
 
  private:
@@ -34,7 +34,7 @@ class AStarPlanner {
   Grid grid_;
   PlannerConfig cfg_;
   std::vector<double> g_;
-  std::vector<int> parent_;   // -1 = start (none), -2 = unset
+  std::vector<int> parent_;  // -1 = start (none), -2 = unset
   std::vector<Entry> heap_;
   long expansions_ = 0;
 };

@@ -20,10 +20,10 @@ struct PluginError : std::invalid_argument {
 };
 
 struct LoadedPlugin {
-  std::string path;                        // absolute
+  std::string path;  // absolute
   const mrtb_allocator_plugin* api = nullptr;
-  std::string name;                        // the `algorithm` column
-  std::string version;                     // the plugin's own version string
+  std::string name;     // the `algorithm` column
+  std::string version;  // the plugin's own version string
 };
 
 // Where `spec` (allocator.plugin as written) is: an absolute path as is; a relative path with a '/'

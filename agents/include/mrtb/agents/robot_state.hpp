@@ -28,7 +28,10 @@ class CellSet {
     --count_;
     return true;
   }
-  void clear() { std::fill(bits_.begin(), bits_.end(), 0); count_ = 0; }
+  void clear() {
+    std::fill(bits_.begin(), bits_.end(), 0);
+    count_ = 0;
+  }
   // Adds every cell of `o` (a set over the same grid).
   void merge(const CellSet& o) {
     for (size_t i = 0; i < bits_.size(); ++i)
@@ -54,15 +57,15 @@ struct RobotState {
   Grid grid{};
   Cell pos{};
   Cell heading{1, 0};
-  CellSet searched;               // cells this robot itself occupied (start included)
-  CellSet active;                 // tasks believed still to need a visit
-  std::vector<Cell> targets;      // every scenario target, scenario order
+  CellSet searched;           // cells this robot itself occupied (start included)
+  CellSet active;             // tasks believed still to need a visit
+  std::vector<Cell> targets;  // every scenario target, scenario order
   std::optional<Cell> current_goal;
   std::optional<Cell> last_goal;
   bool collision_avoidance_active = false;
   double now = 0.0;
-  PeerMap peer_positions;                  // live knowledge from `state` messages
-  const PeerMap* peer_view = nullptr;      // the planning view P while choose_goal runs
+  PeerMap peer_positions;                                   // live knowledge from `state` messages
+  const PeerMap* peer_view = nullptr;                       // the planning view P while choose_goal runs
   std::vector<std::pair<Cell, double>> temp_invalid_until;  // quarantined cell -> expiry
 
   // The allocator's peer_positions: the view P during choose_goal, live otherwise.

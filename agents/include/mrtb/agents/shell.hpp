@@ -44,9 +44,9 @@ struct StepResult {
 class ShellHost {
  public:
   virtual ~ShellHost() = default;
-  virtual void publish(const Message& msg) = 0;            // in publish order
-  virtual void moved(int rid, Cell pos, double now) = 0;   // position changed (before `state` publish)
-  virtual double backoff_draw(double hi) = 0;              // U(0, hi) from the trial stream
+  virtual void publish(const Message& msg) = 0;           // in publish order
+  virtual void moved(int rid, Cell pos, double now) = 0;  // position changed (before `state` publish)
+  virtual double backoff_draw(double hi) = 0;             // U(0, hi) from the trial stream
 };
 
 struct ShellCounters {
@@ -63,13 +63,12 @@ struct ShellCounters {
 
 class RobotShell {
  public:
-  RobotShell(int rid, int robot_count, Grid grid, Cell start, Cell heading,
-             const std::vector<Cell>& targets, const ShellConfig& cfg,
-             std::unique_ptr<Allocator> allocator, ShellHost* host);
+  RobotShell(int rid, int robot_count, Grid grid, Cell start, Cell heading, const std::vector<Cell>& targets,
+             const ShellConfig& cfg, std::unique_ptr<Allocator> allocator, ShellHost* host);
 
-  void start();                          // initial `state` broadcast (model.md §4.1 step 3)
-  void deliver(const Message& msg);      // a delivered message (model.md §5.7, 3.6, 6 filter)
-  StepResult step(double now);           // one wake (model.md §5.2)
+  void start();                      // initial `state` broadcast (model.md §4.1 step 3)
+  void deliver(const Message& msg);  // a delivered message (model.md §5.7, 3.6, 6 filter)
+  StepResult step(double now);       // one wake (model.md §5.2)
 
   const RobotState& state() const { return st_; }
   const ShellCounters& counters() const { return ctr_; }

@@ -66,18 +66,18 @@ typedef struct mrtb_cell {
 /* What the allocator may see of its robot, valid for the duration of one call (read only). Bitmaps
  * have grid_side * grid_side entries indexed [y * grid_side + x]. */
 typedef struct mrtb_robot_view {
-  int32_t rid;         /* this robot, 0 .. robot_count-1 */
+  int32_t rid; /* this robot, 0 .. robot_count-1 */
   int32_t robot_count;
   int32_t grid_side;
   mrtb_cell pos;
-  mrtb_cell heading;   /* unit vector */
-  double now;          /* virtual time of the current step, seconds: the only clock */
-  const uint8_t* active;    /* 1 = task believed still to need a visit */
-  const uint8_t* valid;     /* 1 = valid task: active, in bounds, not searched by me, not quarantined */
-  const uint8_t* searched;  /* 1 = this robot has occupied the cell */
-  const mrtb_cell* peers;   /* robot_count entries: last heard position (the planning view in choose_goal) */
-  const uint8_t* peer_known;/* robot_count entries: 1 = peers[i] is known (0: never heard, and me) */
-  const mrtb_cell* targets; /* every scenario target, scenario order */
+  mrtb_cell heading;         /* unit vector */
+  double now;                /* virtual time of the current step, seconds: the only clock */
+  const uint8_t* active;     /* 1 = task believed still to need a visit */
+  const uint8_t* valid;      /* 1 = valid task: active, in bounds, not searched by me, not quarantined */
+  const uint8_t* searched;   /* 1 = this robot has occupied the cell */
+  const mrtb_cell* peers;    /* robot_count entries: last heard position (the planning view in choose_goal) */
+  const uint8_t* peer_known; /* robot_count entries: 1 = peers[i] is known (0: never heard, and me) */
+  const mrtb_cell* targets;  /* every scenario target, scenario order */
   int32_t target_count;
   int32_t has_current_goal;
   mrtb_cell current_goal;
@@ -128,8 +128,7 @@ typedef struct mrtb_allocator_plugin {
   int (*receive)(void* self, const mrtb_robot_view* view, const mrtb_host* host, int32_t sender,
                  uint32_t channel_category, const uint8_t* data, uint32_t size, char* err, uint32_t err_cap);
   /* 1: reset (choose_goal is called again), 0: nothing to reset, -1: error. */
-  int (*recover_stalled)(void* self, const mrtb_robot_view* view, const mrtb_host* host, char* err,
-                         uint32_t err_cap);
+  int (*recover_stalled)(void* self, const mrtb_robot_view* view, const mrtb_host* host, char* err, uint32_t err_cap);
 } mrtb_allocator_plugin;
 
 /* The one symbol a plugin exports. */

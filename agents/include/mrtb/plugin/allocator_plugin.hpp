@@ -29,7 +29,9 @@ struct Cell {
   friend bool operator==(const Cell& a, const Cell& b) { return a.x == b.x && a.y == b.y; }
   friend bool operator<(const Cell& a, const Cell& b) { return a.y != b.y ? a.y < b.y : a.x < b.x; }  // y-major
 };
-inline int manhattan(Cell a, Cell b) { return (a.x > b.x ? a.x - b.x : b.x - a.x) + (a.y > b.y ? a.y - b.y : b.y - a.y); }
+inline int manhattan(Cell a, Cell b) {
+  return (a.x > b.x ? a.x - b.x : b.x - a.x) + (a.y > b.y ? a.y - b.y : b.y - a.y);
+}
 
 // The robot as the allocator sees it during one call (a view; do not keep it).
 class Robot {
@@ -76,7 +78,7 @@ class Robot {
       throw std::runtime_error("host refused a plugin message (" + std::to_string(bytes.size()) +
                                " bytes, channel category " + std::to_string(channel_category) + ")");
   }
-  double random() const { return h_->random(h_->ctx); }  // U[0, 1) from this robot's stream
+  double random() const { return h_->random(h_->ctx); }                 // U[0, 1) from this robot's stream
   void clear_current_goal() const { h_->clear_current_goal(h_->ctx); }  // receive only
 
  private:
@@ -105,7 +107,10 @@ class Allocator {
 // ---- byte helpers for message payloads (little-endian, fixed width: identical on every host) ----
 class Writer {
  public:
-  Writer& u8(uint8_t v) { b_.push_back(v); return *this; }
+  Writer& u8(uint8_t v) {
+    b_.push_back(v);
+    return *this;
+  }
   Writer& i32(int32_t v) { return raw(uint64_t(uint32_t(v)), 4); }
   Writer& f64(double v) {
     uint64_t u;
@@ -125,7 +130,10 @@ class Writer {
 class Reader {
  public:
   Reader(const uint8_t* d, uint32_t n) : d_(d), n_(n) {}
-  uint8_t u8() { need(1); return d_[p_++]; }
+  uint8_t u8() {
+    need(1);
+    return d_[p_++];
+  }
   int32_t i32() { return int32_t(uint32_t(raw(4))); }
   double f64() {
     uint64_t u = raw(8);
@@ -158,8 +166,7 @@ inline double param_double(const Params& p, const std::string& key, double def) 
     size_t used = 0;
     double v = std::stod(it->second, &used);
     if (used == it->second.size()) return v;
-  } catch (const std::exception&) {
-  }
+  } catch (const std::exception&) {}
   throw std::invalid_argument("params." + key + ": must be a number (got '" + it->second + "')");
 }
 
@@ -196,70 +203,70 @@ int guarded(char* err, uint32_t cap, F&& f) {
 
 // Defines the plugin's exported entry point. CLASS: derived from mrtb::plugin::Allocator, constructible
 // from (const Params&, int). NAME: the `algorithm` column. RESOLVE: Params(const Params&).
-#define MRTB_ALLOCATOR_PLUGIN(CLASS, NAME, VERSION, RESOLVE)                                                  \
-  namespace {                                                                                                  \
-  namespace mrtb_plugin_impl {                                                                                 \
-  using namespace ::mrtb::plugin;                                                                              \
-  int mrtb_resolve_(const mrtb_param* p, uint32_t n, mrtb_param_sink sink, void* sc, char* err, uint32_t cap) {     \
-    return detail::guarded(err, cap, [&] {                                                                     \
-      Params r = RESOLVE(detail::to_params(p, n));                                                             \
-      for (auto& kv : r) sink(sc, kv.first.c_str(), kv.second.c_str());                                       \
-      return 0;                                                                                                \
-    });                                                                                                        \
-  }                                                                                                            \
-  void* mrtb_create_(const mrtb_param* p, uint32_t n, int32_t b, char* err, uint32_t cap) {                         \
-    void* out = nullptr;                                                                                       \
-    detail::guarded(err, cap, [&] {                                                                            \
-      out = static_cast<Allocator*>(new CLASS(detail::to_params(p, n), int(b)));                               \
-      return 0;                                                                                                \
-    });                                                                                                        \
-    return out;                                                                                                \
-  }                                                                                                            \
-  void mrtb_destroy_(void* s) { delete static_cast<Allocator*>(s); }                                                 \
-  int mrtb_choose_(void* s, const mrtb_robot_view* v, const mrtb_host* h, mrtb_cell* g, char* err, uint32_t cap) {  \
-    return detail::guarded(err, cap, [&] {                                                                     \
-      Robot r(v, h);                                                                                           \
-      auto c = static_cast<Allocator*>(s)->choose_goal(r);                                                     \
-      if (!c) return 0;                                                                                        \
-      g->x = c->x;                                                                                             \
-      g->y = c->y;                                                                                             \
-      return 1;                                                                                                \
-    });                                                                                                        \
-  }                                                                                                            \
-  int mrtb_outbound_(void* s, const mrtb_robot_view* v, const mrtb_host* h, char* err, uint32_t cap) {              \
-    return detail::guarded(err, cap, [&] {                                                                     \
-      Robot r(v, h);                                                                                           \
-      static_cast<Allocator*>(s)->outbound(r);                                                                 \
-      return 0;                                                                                                \
-    });                                                                                                        \
-  }                                                                                                            \
-  int mrtb_receive_(void* s, const mrtb_robot_view* v, const mrtb_host* h, int32_t sender, uint32_t cat,            \
-              const uint8_t* d, uint32_t size, char* err, uint32_t cap) {                                      \
-    return detail::guarded(err, cap, [&] {                                                                     \
-      Robot r(v, h);                                                                                           \
-      static_cast<Allocator*>(s)->receive(r, Message{int(sender), cat, d, size});                              \
-      return 0;                                                                                                \
-    });                                                                                                        \
-  }                                                                                                            \
-  int mrtb_recover_(void* s, const mrtb_robot_view* v, const mrtb_host* h, char* err, uint32_t cap) {               \
-    return detail::guarded(err, cap, [&] {                                                                     \
-      Robot r(v, h);                                                                                           \
-      return static_cast<Allocator*>(s)->recover_stalled(r) ? 1 : 0;                                           \
-    });                                                                                                        \
-  }                                                                                                            \
-  const mrtb_allocator_plugin kPlugin = {MRTB_ALLOCATOR_ABI_VERSION,                                          \
-                                         uint32_t(sizeof(mrtb_allocator_plugin)),                              \
-                                         NAME,                                                                 \
-                                         VERSION,                                                              \
-                                         mrtb_resolve_,                                                              \
-                                         mrtb_create_,                                                               \
-                                         mrtb_destroy_,                                                              \
-                                         mrtb_choose_,                                                               \
-                                         mrtb_outbound_,                                                             \
-                                         mrtb_receive_,                                                              \
-                                         mrtb_recover_};                                                             \
-  }                                                                                                            \
-  }                                                                                                            \
-  extern "C" MRTB_PLUGIN_EXPORT const mrtb_allocator_plugin* mrtb_allocator_plugin_entry(void) {              \
-    return &mrtb_plugin_impl::kPlugin;                                                                         \
+#define MRTB_ALLOCATOR_PLUGIN(CLASS, NAME, VERSION, RESOLVE)                                                       \
+  namespace {                                                                                                      \
+  namespace mrtb_plugin_impl {                                                                                     \
+  using namespace ::mrtb::plugin;                                                                                  \
+  int mrtb_resolve_(const mrtb_param* p, uint32_t n, mrtb_param_sink sink, void* sc, char* err, uint32_t cap) {    \
+    return detail::guarded(err, cap, [&] {                                                                         \
+      Params r = RESOLVE(detail::to_params(p, n));                                                                 \
+      for (auto& kv : r) sink(sc, kv.first.c_str(), kv.second.c_str());                                            \
+      return 0;                                                                                                    \
+    });                                                                                                            \
+  }                                                                                                                \
+  void* mrtb_create_(const mrtb_param* p, uint32_t n, int32_t b, char* err, uint32_t cap) {                        \
+    void* out = nullptr;                                                                                           \
+    detail::guarded(err, cap, [&] {                                                                                \
+      out = static_cast<Allocator*>(new CLASS(detail::to_params(p, n), int(b)));                                   \
+      return 0;                                                                                                    \
+    });                                                                                                            \
+    return out;                                                                                                    \
+  }                                                                                                                \
+  void mrtb_destroy_(void* s) { delete static_cast<Allocator*>(s); }                                               \
+  int mrtb_choose_(void* s, const mrtb_robot_view* v, const mrtb_host* h, mrtb_cell* g, char* err, uint32_t cap) { \
+    return detail::guarded(err, cap, [&] {                                                                         \
+      Robot r(v, h);                                                                                               \
+      auto c = static_cast<Allocator*>(s)->choose_goal(r);                                                         \
+      if (!c) return 0;                                                                                            \
+      g->x = c->x;                                                                                                 \
+      g->y = c->y;                                                                                                 \
+      return 1;                                                                                                    \
+    });                                                                                                            \
+  }                                                                                                                \
+  int mrtb_outbound_(void* s, const mrtb_robot_view* v, const mrtb_host* h, char* err, uint32_t cap) {             \
+    return detail::guarded(err, cap, [&] {                                                                         \
+      Robot r(v, h);                                                                                               \
+      static_cast<Allocator*>(s)->outbound(r);                                                                     \
+      return 0;                                                                                                    \
+    });                                                                                                            \
+  }                                                                                                                \
+  int mrtb_receive_(void* s, const mrtb_robot_view* v, const mrtb_host* h, int32_t sender, uint32_t cat,           \
+                    const uint8_t* d, uint32_t size, char* err, uint32_t cap) {                                    \
+    return detail::guarded(err, cap, [&] {                                                                         \
+      Robot r(v, h);                                                                                               \
+      static_cast<Allocator*>(s)->receive(r, Message{int(sender), cat, d, size});                                  \
+      return 0;                                                                                                    \
+    });                                                                                                            \
+  }                                                                                                                \
+  int mrtb_recover_(void* s, const mrtb_robot_view* v, const mrtb_host* h, char* err, uint32_t cap) {              \
+    return detail::guarded(err, cap, [&] {                                                                         \
+      Robot r(v, h);                                                                                               \
+      return static_cast<Allocator*>(s)->recover_stalled(r) ? 1 : 0;                                               \
+    });                                                                                                            \
+  }                                                                                                                \
+  const mrtb_allocator_plugin kPlugin = {MRTB_ALLOCATOR_ABI_VERSION,                                               \
+                                         uint32_t(sizeof(mrtb_allocator_plugin)),                                  \
+                                         NAME,                                                                     \
+                                         VERSION,                                                                  \
+                                         mrtb_resolve_,                                                            \
+                                         mrtb_create_,                                                             \
+                                         mrtb_destroy_,                                                            \
+                                         mrtb_choose_,                                                             \
+                                         mrtb_outbound_,                                                           \
+                                         mrtb_receive_,                                                            \
+                                         mrtb_recover_};                                                           \
+  }                                                                                                                \
+  }                                                                                                                \
+  extern "C" MRTB_PLUGIN_EXPORT const mrtb_allocator_plugin* mrtb_allocator_plugin_entry(void) {                   \
+    return &mrtb_plugin_impl::kPlugin;                                                                             \
   }

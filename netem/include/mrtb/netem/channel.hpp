@@ -16,8 +16,8 @@
 #include <variant>
 #include <vector>
 
-#include "mrtb/world/hash.hpp"
 #include "mrtb/world/cell.hpp"
+#include "mrtb/world/hash.hpp"
 #include "mrtb/world/pyrandom.hpp"
 
 namespace mrtb::netem {
@@ -28,9 +28,9 @@ struct LinkEvent {
   int receiver = 0;
   Cell sender_pos;
   Cell receiver_pos;
-  double time = 0.0;       // publish time
-  int category = 0;        // mrtb::Category as int
-  uint32_t msg_seq = 0;    // per-sender sequence number of the message
+  double time = 0.0;     // publish time
+  int category = 0;      // mrtb::Category as int
+  uint32_t msg_seq = 0;  // per-sender sequence number of the message
 };
 
 // ---- counter-based uniform draws (local decisions) ----
@@ -84,8 +84,8 @@ enum class GeForm { Reference, Netem };
 //  Draws: 2 per message.
 struct GilbertElliottLoss {
   GeForm form = GeForm::Reference;
-  double p_gg = 0.90, p_bb = 0.10, initial_good = 0.90;          // reference form
-  double p = 0.0, r = 1.0, one_minus_h = 1.0, one_minus_k = 0.0;   // netem form
+  double p_gg = 0.90, p_bb = 0.10, initial_good = 0.90;           // reference form
+  double p = 0.0, r = 1.0, one_minus_h = 1.0, one_minus_k = 0.0;  // netem form
   // Analytic stationary loss rate and mean bad-state sojourn (in messages).
   double stationary_loss() const;
   double mean_bad_burst() const;
@@ -118,12 +118,12 @@ struct ScheduleEvent {
   enum class Kind { SetLink, Partition, Blackout, Heal };
   Kind kind = Kind::Heal;
   double at = 0.0;
-  int from = 0, to = 0;        // SetLink: the directed link (both = also to -> from)
+  int from = 0, to = 0;  // SetLink: the directed link (both = also to -> from)
   bool both = false;
-  double p = 0.0;              // SetLink: drop probability replacing the base model on that link
-  std::vector<int> robots;     // Partition: this group is cut from the rest (both directions)
-  int robot = 0;               // Blackout: every link to and from this robot is cut ...
-  double until = 0.0;          // ... for at <= t < until
+  double p = 0.0;           // SetLink: drop probability replacing the base model on that link
+  std::vector<int> robots;  // Partition: this group is cut from the rest (both directions)
+  int robot = 0;            // Blackout: every link to and from this robot is cut ...
+  double until = 0.0;       // ... for at <= t < until
 };
 struct ScheduleLoss {
   std::shared_ptr<const BaseLossConfig> base = std::make_shared<BaseLossConfig>(IdealLoss{});
@@ -139,8 +139,8 @@ struct TraceRecord {
   int category = 0;
   bool is_protected = false;
   bool delivered = true;
-  double delay = 0.0;          // meaningful when delivered
-  uint32_t stream_draws = 0;   // 32-bit outputs taken from the trial stream by this decision + delay
+  double delay = 0.0;         // meaningful when delivered
+  uint32_t stream_draws = 0;  // 32-bit outputs taken from the trial stream by this decision + delay
 };
 struct ReplayTrace {
   std::string file;
@@ -156,14 +156,14 @@ struct ReplayLoss {
   ReplayMissing missing = ReplayMissing::Error;
 };
 
-using LossConfig = std::variant<IdealLoss, BernoulliLoss, GilbertElliottLoss, RayleighLoss, LinkMatrixLoss,
-                                ScheduleLoss, ReplayLoss>;
+using LossConfig =
+    std::variant<IdealLoss, BernoulliLoss, GilbertElliottLoss, RayleighLoss, LinkMatrixLoss, ScheduleLoss, ReplayLoss>;
 
 enum class DelayKind { Fixed, Uniform, Normal };
 struct DelayConfig {
   DelayKind kind = DelayKind::Uniform;  // reference: 0.04 s + U(-0.01, +0.01), floored at 0
   double mean_s = 0.04;
-  double jitter_s = 0.01;               // uniform half-width, or normal standard deviation
+  double jitter_s = 0.01;  // uniform half-width, or normal standard deviation
 };
 
 enum class DecisionSource { Sequenced, Local };
@@ -203,15 +203,15 @@ struct ChannelConfig {
   RateConfig rate{};   // bandwidth limit per sender (off by default)
 };
 
-std::string model_name(const LossConfig& c);    // "ideal", "bernoulli", "gilbert_elliott", ...
-std::string level_label(const LossConfig& c);   // reference's comm_level label: "1.0", "0.25", ...
+std::string model_name(const LossConfig& c);   // "ideal", "bernoulli", "gilbert_elliott", ...
+std::string level_label(const LossConfig& c);  // reference's comm_level label: "1.0", "0.25", ...
 std::string model_name(const BaseLossConfig& c);
 std::string level_label(const BaseLossConfig& c);
-BaseLossConfig to_base(const LossConfig& c);    // throws for schedule / replay
+BaseLossConfig to_base(const LossConfig& c);  // throws for schedule / replay
 LossConfig to_loss(const BaseLossConfig& c);
-const char* category_label(int category);       // "state", "collision_intent", ...
-int category_index(const std::string& name);    // -1 if unknown
-const char* decisions_name(DecisionSource d);   // "sequenced" | "local"
+const char* category_label(int category);      // "state", "collision_intent", ...
+int category_index(const std::string& name);   // -1 if unknown
+const char* decisions_name(DecisionSource d);  // "sequenced" | "local"
 
 // ---- models ----
 class LossModel {
@@ -279,21 +279,21 @@ class Channel {
   int n_ = 0;
   int trial_id_ = 0;
   DecisionSource decisions_ = DecisionSource::Sequenced;
-  bool plain_ = true;    // sequenced, no trace, no replay: the reference hot path
+  bool plain_ = true;  // sequenced, no trace, no replay: the reference hot path
   bool tracing_ = false;
   std::vector<bool> protected_;
   std::unique_ptr<LossModel> loss_;
   std::unique_ptr<DelayModel> delay_;
-  std::vector<uint64_t> keys_;              // local: link_key per [s * N + r]
-  std::optional<RateQueues> rate_;          // bandwidth model, when configured
+  std::vector<uint64_t> keys_;      // local: link_key per [s * N + r]
+  std::optional<RateQueues> rate_;  // bandwidth model, when configured
   // replay
   bool replay_ = false;
   ReplayMissing missing_ = ReplayMissing::Error;
   std::shared_ptr<const ReplayTrace> replay_trace_;
-  const TraceRecord* rb_ = nullptr;          // this trial's records [rb_, re_), sorted by (sender, receiver, seq)
+  const TraceRecord* rb_ = nullptr;  // this trial's records [rb_, re_), sorted by (sender, receiver, seq)
   const TraceRecord* re_ = nullptr;
-  const TraceRecord* pending_ = nullptr;     // record found by deliver() for the following delay()
-  bool await_delay_ = false;                 // deliver() said yes; delay() for the same event follows
+  const TraceRecord* pending_ = nullptr;  // record found by deliver() for the following delay()
+  bool await_delay_ = false;              // deliver() said yes; delay() for the same event follows
   int last_sender_ = -1, last_receiver_ = -1;
   uint32_t last_seq_ = 0;
   // trace

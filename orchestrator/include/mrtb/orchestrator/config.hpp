@@ -17,21 +17,21 @@
 namespace mrtb {
 
 // Upper bounds of sizes (documented in docs/configuration.md); larger values are refused by the loader.
-inline constexpr int kMaxRobots = 99;                 // two-digit robot ids
-inline constexpr int kMaxBundleLength = 1000;         // allocator.bundle_length, factors.bundle_lengths
-inline constexpr long kMaxCapEvents = 1000000000L;    // caps.max_events, caps.max_stagnant_events
+inline constexpr int kMaxRobots = 99;                          // two-digit robot ids
+inline constexpr int kMaxBundleLength = 1000;                  // allocator.bundle_length, factors.bundle_lengths
+inline constexpr long kMaxCapEvents = 1000000000L;             // caps.max_events, caps.max_stagnant_events
 inline constexpr int kMaxScenarioRows = kMaxScenarioFileRows;  // num_trials, a generated set's count
-inline constexpr double kMaxSeconds = 86400.0 * 7;    // testbed.wall_clock_limit_s, teardown_grace_s
+inline constexpr double kMaxSeconds = 86400.0 * 7;             // testbed.wall_clock_limit_s, teardown_grace_s
 // (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/world/cell.hpp)
 
 struct MissionConfig {
   int grid_size = 19;
   int robots = 4;
   std::string layout = "edge_even";
-  std::string scenario_file;           // as written in the config
-  std::string scenario_path;           // resolved against the config file's folder
-  int first_trial = 0;                 // index into the file's rows (0-based)
-  std::optional<int> num_trials;       // none = to the end of the file
+  std::string scenario_file;      // as written in the config
+  std::string scenario_path;      // resolved against the config file's folder
+  int first_trial = 0;            // index into the file's rows (0-based)
+  std::optional<int> num_trials;  // none = to the end of the file
 };
 
 enum class SeedMode { PerTrial, RunTrials };  // seed + trial_id (horizon study) | seed + 1009 trial_id
@@ -42,24 +42,24 @@ struct SeedConfig {
 };
 
 struct TestbedConfig {
-  std::string transport = "dds";       // dds | inproc
-  double wall_clock_limit_s = 120.0;   // per run, DDS transport
-  double teardown_grace_s = 2.0;       // SIGTERM -> SIGKILL
-  std::string clock = "virtual";       // virtual | realtime
-  double realtime_scale = 1.0;         // realtime: wall seconds per simulated second
-  int domain_base = 0;                 // DDS domain ids are taken from [domain_base, domain_base + 100)
-  bool reuse_processes = true;         // DDS: consecutive compatible trials share one set of processes
-  std::string cyclonedds_xml;          // DDS: extra Cyclone settings (children of <Domain>), merged into the generated config
+  std::string transport = "dds";      // dds | inproc
+  double wall_clock_limit_s = 120.0;  // per run, DDS transport
+  double teardown_grace_s = 2.0;      // SIGTERM -> SIGKILL
+  std::string clock = "virtual";      // virtual | realtime
+  double realtime_scale = 1.0;        // realtime: wall seconds per simulated second
+  int domain_base = 0;                // DDS domain ids are taken from [domain_base, domain_base + 100)
+  bool reuse_processes = true;        // DDS: consecutive compatible trials share one set of processes
+  std::string cyclonedds_xml;  // DDS: extra Cyclone settings (children of <Domain>), merged into the generated config
   // DDS: where the processes run (empty = every process local, over loopback). See docs/testbed.md.
   struct Host {
     std::string name;
-    std::string launcher = "local";    // local | ssh HOST | netns NAME
-    std::string interface;             // Cyclone's NetworkInterface on that host (name or address)
-    std::string address;               // that host's unicast address (a discovery peer of every process)
-    std::string bin_dir;               // ssh: folder of mrtb-world / mrtb-agent there ("" = the local one)
+    std::string launcher = "local";  // local | ssh HOST | netns NAME
+    std::string interface;           // Cyclone's NetworkInterface on that host (name or address)
+    std::string address;             // that host's unicast address (a discovery peer of every process)
+    std::string bin_dir;             // ssh: folder of mrtb-world / mrtb-agent there ("" = the local one)
   };
   std::vector<Host> hosts;
-  std::string world_host;              // a hosts[].name
+  std::string world_host;                // a hosts[].name
   std::vector<std::string> agent_hosts;  // agent r runs on agent_hosts[r % size]
 };
 

@@ -12,15 +12,15 @@ namespace mrtb {
 enum class HipcStallMode { Study, MarkPeers, ResetOnly };
 
 struct OracleOptions {
-  std::string reference_csv;       // reference_horizon_trials.csv
-  std::string scenario_csv;        // known_visit_10target_300.csv
+  std::string reference_csv;  // reference_horizon_trials.csv
+  std::string scenario_csv;   // known_visit_10target_300.csv
   std::vector<std::string> allocators{"acbba", "pi", "hipc"};
   std::vector<int> bundles{1, 2, 3, 5, 8, 12};
   std::vector<std::string> channels{"ideal", "bernoulli"};
   int first_trial = 0;
-  int last_trial = 299;            // inclusive
+  int last_trial = 299;  // inclusive
   HipcStallMode hipc_stall = HipcStallMode::Study;
-  int show_mismatches = 3;         // per condition
+  int show_mismatches = 3;  // per condition
 };
 
 struct OracleMismatch {

@@ -3,8 +3,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <optional>
-#include <sstream>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -62,15 +62,18 @@ class Ctx {
   }
   template <class T>
   static const char* type_name() {
-    if constexpr (std::is_same_v<T, bool>) return "boolean";
-    else if constexpr (std::is_integral_v<T>) return "integer";
-    else if constexpr (std::is_floating_point_v<T>) return "number";
-    else return "string";
+    if constexpr (std::is_same_v<T, bool>)
+      return "boolean";
+    else if constexpr (std::is_integral_v<T>)
+      return "integer";
+    else if constexpr (std::is_floating_point_v<T>)
+      return "number";
+    else
+      return "string";
   }
   // Numeric range checks.
   void check_range(double v, double lo, double hi, const std::string& key) const {
-    if (!(v >= lo && v <= hi))
-      fail(key, "must be in [" + num(lo) + ", " + num(hi) + "] (got " + num(v) + ")");
+    if (!(v >= lo && v <= hi)) fail(key, "must be in [" + num(lo) + ", " + num(hi) + "] (got " + num(v) + ")");
   }
   void check_min(double v, double lo, const std::string& key) const {
     if (!(v >= lo)) fail(key, "must be >= " + num(lo) + " (got " + num(v) + ")");

@@ -1,8 +1,8 @@
 #pragma once
 // Grid cells and headings (model.md §2). Plain value types shared by every layer.
 #include <array>
-#include <cstdint>
 #include <climits>
+#include <cstdint>
 #include <cstdlib>
 #include <functional>
 #include <string>

@@ -13,14 +13,14 @@ class PyRandom {
   void seed_int(uint64_t seed);
 
   uint32_t genrand_uint32();
-  double random();                                   // [0, 1), 53 bits
+  double random();  // [0, 1), 53 bits
   double uniform(double lo, double hi) { return lo + (hi - lo) * random(); }
-  double expovariate(double lambd);                  // -ln(1 - random()) / lambd
-  uint32_t getrandbits(int k);                       // 1 <= k <= 32
-  uint64_t randbelow(uint64_t n);                    // n >= 1
+  double expovariate(double lambd);  // -ln(1 - random()) / lambd
+  uint32_t getrandbits(int k);       // 1 <= k <= 32
+  uint64_t randbelow(uint64_t n);    // n >= 1
   // random.sample(range(n), k): indexes into a population of size n, in draw order.
   std::vector<int> sample_indices(int n, int k);
-  uint64_t draws() const { return draws_; }          // 32-bit outputs consumed so far
+  uint64_t draws() const { return draws_; }  // 32-bit outputs consumed so far
 
  private:
   void init_genrand(uint32_t s);

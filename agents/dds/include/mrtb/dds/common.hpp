@@ -32,11 +32,11 @@ dds_return_t check(dds_return_t rc, const char* what);
 
 int64_t mono_ns();  // CLOCK_MONOTONIC (comparable across processes of the host)
 
-std::string run_id_hex(uint64_t id);     // 16 hex digits
+std::string run_id_hex(uint64_t id);          // 16 hex digits
 uint64_t parse_run_id(const std::string& s);  // throws std::invalid_argument
 // Endpoint identity carried in USER_DATA: "<run id hex>:<name>", name = "world" or "agent/NN".
 std::string endpoint_tag(uint64_t run_id, const std::string& name);
-std::string agent_name(int rid);  // "agent/03"
+std::string agent_name(int rid);          // "agent/03"
 std::string agent_process_name(int rid);  // "agent_03": its log file and processes.yaml entry
 // Partition of robot r's command stream ("a03"): the world has one command writer per robot.
 std::string cmd_partition(int rid);
@@ -78,8 +78,8 @@ ShellCounters from_idl(const mrtb_dds_CountersT& c);
 std::string cyclone_xml(int domain_id, const std::string& discovery_tag, int max_participants);
 
 // Cyclone's retransmission statistics of a process's reliable writers (dds_create_statistics; 0.10
-// has `rexmit_bytes` and `time_rexmit` per writer), since the previous take. Each process writes them per trial to WORKDIR/<name>.transport.yaml; the orchestrator copies
-// them into processes.yaml.
+// has `rexmit_bytes` and `time_rexmit` per writer), since the previous take. Each process writes them per trial to
+// WORKDIR/<name>.transport.yaml; the orchestrator copies them into processes.yaml.
 class RexmitStats {
  public:
   void add_writer(dds_entity_t w) { writers_.push_back(w); }

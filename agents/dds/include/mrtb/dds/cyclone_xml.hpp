@@ -9,10 +9,10 @@ namespace mrtb::dds {
 
 struct CycloneXmlOptions {
   int domain_id = 0;
-  std::string tag;                                 // Discovery/Tag, unique per run / session
-  int max_participants = 8;                        // Discovery/MaxAutoParticipantIndex
-  std::string interface = "lo";                    // NetworkInterface: a name, or an IP address
-  std::vector<std::string> peers{"127.0.0.1"};     // Discovery/Peers, unicast addresses of every host
+  std::string tag;                              // Discovery/Tag, unique per run / session
+  int max_participants = 8;                     // Discovery/MaxAutoParticipantIndex
+  std::string interface = "lo";                 // NetworkInterface: a name, or an IP address
+  std::vector<std::string> peers{"127.0.0.1"};  // Discovery/Peers, unicast addresses of every host
   // Extra settings (testbed.cyclonedds_xml: children of <Domain>), emitted as a second
   // <Domain id="D"> element: Cyclone merges the two, the later value of a setting wins.
   std::string extra_xml;

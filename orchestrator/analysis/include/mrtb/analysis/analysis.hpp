@@ -69,13 +69,13 @@ struct InputStats {
 };
 
 struct Dataset {
-  std::string source;                   ///< file name used in messages
-  std::vector<std::string> allocators;  ///< report order (ACBBA, PI, HIPC first, then others)
-  std::vector<int> bs;                  ///< tested B values, ascending (includes 1)
-  std::string ideal_label, loss_label;  ///< channel_labels[0], channel_labels[1]
+  std::string source;                       ///< file name used in messages
+  std::vector<std::string> allocators;      ///< report order (ACBBA, PI, HIPC first, then others)
+  std::vector<int> bs;                      ///< tested B values, ascending (includes 1)
+  std::string ideal_label, loss_label;      ///< channel_labels[0], channel_labels[1]
   std::vector<std::string> channel_labels;  ///< analysed channels in increasing severity
   std::vector<double> severity;             ///< declared severity per channel (strictly increasing)
-  std::vector<SetData> sets;            ///< primary set first, then sensitivity sets
+  std::vector<SetData> sets;                ///< primary set first, then sensitivity sets
   std::vector<std::string> warnings;
   InputStats stats;
 
@@ -86,7 +86,8 @@ struct Dataset {
   bool sweep() const { return channel_labels.size() > 2; }
   /// Column of (allocator a, channel c, metric m, B index b) in SetData::y.
   std::size_t col(std::size_t a, int c, int m, std::size_t b) const {
-    return ((a * static_cast<std::size_t>(nch()) + static_cast<std::size_t>(c)) * kMetrics + static_cast<std::size_t>(m)) *
+    return ((a * static_cast<std::size_t>(nch()) + static_cast<std::size_t>(c)) * kMetrics +
+            static_cast<std::size_t>(m)) *
                bs.size() +
            b;
   }
@@ -124,11 +125,11 @@ struct ReferenceRow {
   int objective = kJSum, channel = kIdeal;
   int b_ref = 0;
   double mean_at_ref = kNaN;
-  std::vector<int> tied;      ///< other B with exactly the same mean (lost the tie)
-  double stability = kNaN;    ///< fraction of bootstrap resamples selecting the same B
-  bool primary = true;        ///< this is the primary set
-  int primary_b_ref = 0;      ///< reference of the primary set (sensitivity rows)
-  bool moved = false;         ///< b_ref != primary_b_ref (sensitivity rows)
+  std::vector<int> tied;    ///< other B with exactly the same mean (lost the tie)
+  double stability = kNaN;  ///< fraction of bootstrap resamples selecting the same B
+  bool primary = true;      ///< this is the primary set
+  int primary_b_ref = 0;    ///< reference of the primary set (sensitivity rows)
+  bool moved = false;       ///< b_ref != primary_b_ref (sensitivity rows)
 };
 
 struct ObjectiveTransferRow {
@@ -136,7 +137,7 @@ struct ObjectiveTransferRow {
   bool excl_b1 = false;
   int b_jsum = 0, b_jmax = 0;  ///< B_ref(a, J_sum, ideal), B_ref(a, J_max, ideal)
   double jmax_at_jsum_ref = kNaN, jmax_at_jmax_ref = kNaN;
-  Interval t;                  ///< T in percent
+  Interval t;  ///< T in percent
 };
 
 struct CommTransferRow {
@@ -159,7 +160,7 @@ struct CrossfitRow {
   /// (first, second) -> count over reps*folds selections; communication: (B_ideal, B_loss),
   /// objective: (B_ref J_sum, B_ref J_max).
   std::map<std::pair<int, int>, int> selections;
-  std::vector<double> rep_penalty;  ///< per repetition: mean of the held-out values, percent
+  std::vector<double> rep_penalty;           ///< per repetition: mean of the held-out values, percent
   double mean = kNaN, lo = kNaN, hi = kNaN;  ///< of rep_penalty (2.5 / 97.5 percentiles)
   double full_sample = kNaN;                 ///< the full-sample statistic, for comparison
 };
@@ -169,12 +170,12 @@ struct CrossfitRow {
 struct CrossoverRow {
   std::string set, allocator;
   int objective = kJSum;
-  std::string kind;             ///< "reference_moves" or "R_above_threshold"
-  double threshold_pct = kNaN;  ///< R_above_threshold: the threshold
-  int channel = -1;             ///< full sample: first channel where it happens; -1 = not reached
-  double level = kNaN;          ///< its severity (NaN = not reached)
-  double lo = kNaN, hi = kNaN;  ///< 2.5 / 97.5 % quantiles (type 1) of the resampled level; NaN = not reached
-  double reached_share = kNaN;  ///< share of resamples in which it happens at some tested level
+  std::string kind;                 ///< "reference_moves" or "R_above_threshold"
+  double threshold_pct = kNaN;      ///< R_above_threshold: the threshold
+  int channel = -1;                 ///< full sample: first channel where it happens; -1 = not reached
+  double level = kNaN;              ///< its severity (NaN = not reached)
+  double lo = kNaN, hi = kNaN;      ///< 2.5 / 97.5 % quantiles (type 1) of the resampled level; NaN = not reached
+  double reached_share = kNaN;      ///< share of resamples in which it happens at some tested level
   std::vector<double> level_share;  ///< per channel: share of resamples whose first level is that channel
 };
 
@@ -186,7 +187,7 @@ struct Results {
   std::vector<CommTransferRow> comm_transfer;
   std::vector<CrossfitRow> crossfit;
   std::vector<CrossoverRow> crossover;  ///< channel sweep only (primary set)
-  std::vector<std::string> warnings;  ///< dataset warnings plus analysis warnings
+  std::vector<std::string> warnings;    ///< dataset warnings plus analysis warnings
   double analysis_seconds = 0.0;
 };
 

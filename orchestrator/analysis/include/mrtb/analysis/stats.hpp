@@ -22,13 +22,13 @@ std::uint64_t derive_seed(std::uint64_t seed, std::string_view stream) noexcept;
 
 /// std::mt19937_64 with a library-independent unbiased integer mapping.
 class Rng {
-public:
+ public:
   explicit Rng(std::uint64_t seed) : eng_(seed) {}
   /// Uniform integer in [0, n), n >= 1: draw x = eng() until x >= (2^64 mod n), return x mod n.
   std::uint64_t below(std::uint64_t n);
   std::uint64_t next() { return eng_(); }
 
-private:
+ private:
   std::mt19937_64 eng_;
 };
 

@@ -9,35 +9,35 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/world/hash.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
+#include "mrtb/world/hash.hpp"
 
 namespace mrtb::campaign {
 
 struct ScenarioSet {
   std::string name;
-  std::string file;          // as written in the campaign file (empty for a generated set)
-  std::string path;          // resolved against the campaign file's folder
+  std::string file;  // as written in the campaign file (empty for a generated set)
+  std::string path;  // resolved against the campaign file's folder
   bool generated = false;
   int grid = 19, robots = 4, targets = 0, count = 0;  // generator spec (generated sets)
   uint64_t gen_seed = 0;
-  std::string source;        // the scenario_file column: the file as written or "generate(...)"
-  RunConfig cfg;             // base config resolved for this set (mission fields filled in)
+  std::string source;  // the scenario_file column: the file as written or "generate(...)"
+  RunConfig cfg;       // base config resolved for this set (mission fields filled in)
   std::vector<Scenario> scenarios;
 };
 
 struct ChannelLevel {
-  std::string name;          // used in run ids
-  std::string label;         // channel_label(): the `channel` column
+  std::string name;   // used in run ids
+  std::string label;  // channel_label(): the `channel` column
   netem::ChannelConfig cfg;
 };
 
 struct Run {
   size_t index = 0;
   uint32_t set = 0, seed = 0, alloc = 0, b = 0, channel = 0, scenario = 0;  // level indices
-  size_t condition = 0;      // index into Campaign::conditions
-  std::string id;            // e.g. t10/acbba/B3/bernoulli_0.25/s0/trial0042
+  size_t condition = 0;                                                     // index into Campaign::conditions
+  std::string id;  // e.g. t10/acbba/B3/bernoulli_0.25/s0/trial0042
 };
 
 struct Campaign {
@@ -50,10 +50,10 @@ struct Campaign {
   std::vector<uint64_t> seeds;
   int retries = 2;
   std::string transport = "dds";
-  int jobs = 0;              // 0 = number of cores
+  int jobs = 0;  // 0 = number of cores
   std::string output_dir;
-  std::string resolved;      // resolved campaign definition (YAML text, every default written out)
-  std::string fingerprint;   // 16 hex digits: hash of the resolved definition and the scenario contents
+  std::string resolved;     // resolved campaign definition (YAML text, every default written out)
+  std::string fingerprint;  // 16 hex digits: hash of the resolved definition and the scenario contents
 
   // One RunConfig per (set, seed, allocator, B, channel), in matrix order.
   std::vector<RunConfig> conditions;
@@ -77,7 +77,9 @@ bool in_shard(size_t index, int shard_i, int shard_n);
 // The fingerprint's FNV-1a basis: FNV's standard offset basis with its last digit dropped, as in the
 // first release; kept so that existing journals keep resuming (changing it changes every fingerprint).
 inline constexpr uint64_t kFingerprintBasis = 1469598103934665603ULL;
-inline uint64_t fnv1a64(const void* data, size_t n, uint64_t h = kFingerprintBasis) { return mrtb::fnv1a64(data, n, h); }
+inline uint64_t fnv1a64(const void* data, size_t n, uint64_t h = kFingerprintBasis) {
+  return mrtb::fnv1a64(data, n, h);
+}
 std::string hex16(uint64_t v);
 
 }  // namespace mrtb::campaign

@@ -16,17 +16,17 @@ namespace mrtb::campaign {
 enum class ProgressMode { Auto, Bar, Lines, None };
 
 struct Options {
-  std::string out_dir;              // empty = campaign's output.dir (+ /shard-I-of-N when sharded)
-  std::string transport;            // empty = campaign's transport
-  int jobs = 0;                     // 0 = campaign's jobs, else number of cores
-  int retries = -1;                 // -1 = campaign's retries
+  std::string out_dir;    // empty = campaign's output.dir (+ /shard-I-of-N when sharded)
+  std::string transport;  // empty = campaign's transport
+  int jobs = 0;           // 0 = campaign's jobs, else number of cores
+  int retries = -1;       // -1 = campaign's retries
   int shard_i = 1, shard_n = 1;
   ProgressMode progress = ProgressMode::Auto;
-  double progress_interval_s = 5.0; // plain lines: at most this often (and at every 10 %)
-  double commit_interval_s = 0.05;  // group commit: sync at least this often ...
-  size_t commit_max_records = 512;  // ... or when this many records are waiting
-  bool keep_work_dirs = false;      // keep per-run work folders of successful runs (DDS logs)
-  bool repair_journal = false;      // a damaged journal: keep its good records and go on (else refuse)
+  double progress_interval_s = 5.0;  // plain lines: at most this often (and at every 10 %)
+  double commit_interval_s = 0.05;   // group commit: sync at least this often ...
+  size_t commit_max_records = 512;   // ... or when this many records are waiting
+  bool keep_work_dirs = false;       // keep per-run work folders of successful runs (DDS logs)
+  bool repair_journal = false;       // a damaged journal: keep its good records and go on (else refuse)
   // Test hook / alternative runners: builds one runner per worker thread (default: make_runner(transport)).
   std::function<std::unique_ptr<TrialRunner>()> runner_factory;
 };
@@ -38,11 +38,11 @@ struct Failure {
 
 struct Result {
   std::string out_dir;
-  size_t total = 0;          // runs in this campaign (or shard)
-  size_t done_before = 0;    // finished runs found in the journal at start
-  size_t ran = 0;            // runs finished in this session
-  size_t attempts = 0;       // attempts made in this session
-  size_t ok = 0, failed = 0; // final status counts (when complete)
+  size_t total = 0;           // runs in this campaign (or shard)
+  size_t done_before = 0;     // finished runs found in the journal at start
+  size_t ran = 0;             // runs finished in this session
+  size_t attempts = 0;        // attempts made in this session
+  size_t ok = 0, failed = 0;  // final status counts (when complete)
   bool complete = false;
   bool interrupted = false;
   int signal = 0;
@@ -84,8 +84,8 @@ Status journal_status(const std::string& out_dir);
 // tables, a manifest and a journal (unsharded, every attempt of every covered run) into out_dir, so that
 // the merged folder can itself be merged again or resumed with `mrtb campaign ... --out out_dir`.
 // Throws InputError with a clear message.
-void merge_shards(const std::vector<std::string>& shard_dirs, const std::string& out_dir, std::string* summary = nullptr,
-                  bool allow_partial = false);
+void merge_shards(const std::vector<std::string>& shard_dirs, const std::string& out_dir,
+                  std::string* summary = nullptr, bool allow_partial = false);
 
 constexpr const char* kJournalFile = "journal.mrtbj";
 constexpr const char* kResolvedFile = "campaign_resolved.yaml";

@@ -42,15 +42,15 @@ struct JournalHeader {
 
 // A stretch of a journal that was skipped while reading (see "Damage" above).
 struct JournalDamage {
-  uint64_t offset = 0;   // byte offset of its first byte (where a frame should start)
-  uint64_t length = 0;   // bytes up to the next frame that verifies
-  std::string what;      // why the frame at `offset` was not accepted
+  uint64_t offset = 0;  // byte offset of its first byte (where a frame should start)
+  uint64_t length = 0;  // bytes up to the next frame that verifies
+  std::string what;     // why the frame at `offset` was not accepted
 };
 
 struct RunRecord {
   size_t index = 0;
   int attempt = 1;
-  std::string status;   // ok | event_cap | stagnation | error
+  std::string status;  // ok | event_cap | stagnation | error
   std::string error;
   std::string run_id;
   double seconds = 0;
@@ -62,13 +62,13 @@ struct JournalContents {
   JournalHeader header;
   bool has_header = false;
   std::map<std::pair<int, int>, std::string> schemas;  // (table, id) -> header line
-  std::vector<RunRecord> records;                       // in file order
-  uint64_t valid_end = 0;                               // bytes up to the last good record
+  std::vector<RunRecord> records;                      // in file order
+  uint64_t valid_end = 0;                              // bytes up to the last good record
   uint64_t file_size = 0;
-  size_t header_bytes = 0;                              // the header line, with its newline
-  std::vector<std::pair<uint64_t, uint64_t>> frames;    // (offset, length) of every accepted frame
-  std::vector<JournalDamage> damage;                    // bad stretches followed by good frames
-  size_t records_after_damage = 0;                      // accepted frames after the first damage
+  size_t header_bytes = 0;                            // the header line, with its newline
+  std::vector<std::pair<uint64_t, uint64_t>> frames;  // (offset, length) of every accepted frame
+  std::vector<JournalDamage> damage;                  // bad stretches followed by good frames
+  size_t records_after_damage = 0;                    // accepted frames after the first damage
 };
 
 // One line: where the damage is, what is wrong, what was kept and what to do (`--repair`).
@@ -89,8 +89,7 @@ class JournalWriter {
   // is a folder, or is damaged (see above) and `repair` is false. With `repair`, a damaged journal is
   // rewritten with only its good records (the original is kept as <path>.damaged) and `existing`
   // describes the repaired file.
-  JournalWriter(const std::string& path, const JournalHeader& header, JournalContents& existing,
-                bool repair = false);
+  JournalWriter(const std::string& path, const JournalHeader& header, JournalContents& existing, bool repair = false);
   ~JournalWriter();
   JournalWriter(const JournalWriter&) = delete;
   JournalWriter& operator=(const JournalWriter&) = delete;

@@ -17,7 +17,7 @@ namespace mrtb::dds {
 struct Launcher {
   enum class Kind { Local, Netns, Ssh };
   Kind kind = Kind::Local;
-  std::string target;  // netns: namespace name; ssh: [user@]host
+  std::string target;                              // netns: namespace name; ssh: [user@]host
   static Launcher parse(const std::string& spec);  // "local" | "netns NAME" | "ssh HOST"; std::invalid_argument
 };
 
@@ -43,10 +43,10 @@ std::string ssh_check_command(const std::string& bin_dir, const std::string& wor
 
 // What to exec for one process.
 struct LaunchCmd {
-  std::string exe;                 // absolute path (ip, ssh, or the testbed binary)
-  std::vector<std::string> args;   // argv[1..]
+  std::string exe;                // absolute path (ip, ssh, or the testbed binary)
+  std::vector<std::string> args;  // argv[1..]
   std::vector<std::string> env;
-  int cpu = -1;                    // pin (local and netns only)
+  int cpu = -1;                            // pin (local and netns only)
   std::string ssh_target, remote_pidfile;  // ssh: for teardown through the same channel
 };
 

@@ -14,8 +14,8 @@
 namespace mrtb::dds {
 
 struct DdsRunnerOptions {
-  std::string bin_dir;        // folder of mrtb-world / mrtb-agent; "" = $MRTB_BIN_DIR or this program's folder
-  std::string pin;            // "" = $MRTB_DDS_PIN or "auto"; auto | off | <cpu>: every process of a run on one CPU
+  std::string bin_dir;  // folder of mrtb-world / mrtb-agent; "" = $MRTB_BIN_DIR or this program's folder
+  std::string pin;      // "" = $MRTB_DDS_PIN or "auto"; auto | off | <cpu>: every process of a run on one CPU
   // Test hooks (hidden agent flags): agent `crash_agent` aborts / `hang_agent` hangs at that event.
   int crash_agent = -1;
   long crash_at_event = -1;
@@ -24,34 +24,35 @@ struct DdsRunnerOptions {
 };
 
 struct ProcessRecord {
-  std::string name;           // world, agent_00, ...
+  std::string name;  // world, agent_00, ...
   pid_t pid = -1;
-  bool exited = false;        // exited normally (exit_code valid)
+  bool exited = false;  // exited normally (exit_code valid)
   int exit_code = -1;
-  int signal = 0;             // terminating signal, if any
+  int signal = 0;  // terminating signal, if any
   bool terminated_by_us = false;
-  bool alive = false;         // still running (a session process after a trial it served); cpu / rss so far
-  long maxrss_kb = 0;         // wait4 rusage ru_maxrss (peak RSS)
-  double cpu_ms = 0;          // user + system CPU time
+  bool alive = false;  // still running (a session process after a trial it served); cpu / rss so far
+  long maxrss_kb = 0;  // wait4 rusage ru_maxrss (peak RSS)
+  double cpu_ms = 0;   // user + system CPU time
   double wall_ms = 0;
-  long rexmit_bytes = -1;     // Cyclone: bytes its writers retransmitted during the trial (-1: not reported)
-  double rexmit_ms = 0;       // Cyclone: time its writers spent retransmitting (time_rexmit) during the trial
+  long rexmit_bytes = -1;  // Cyclone: bytes its writers retransmitted during the trial (-1: not reported)
+  double rexmit_ms = 0;    // Cyclone: time its writers spent retransmitting (time_rexmit) during the trial
 };
 
 // Wall-clock figures of the last run (ms), from the processes' CLOCK_MONOTONIC stamps.
 struct DdsRunStats {
-  uint64_t run_id = 0;        // the trial's (fresh per trial)
-  uint64_t session_id = 0;    // the processes' (their --run-id; == run_id without reuse)
-  long session_trial = 0;     // 1 = the session's first trial (processes spawned for it)
-  bool reused = false;        // the trial ran on processes an earlier trial started
-  double pre_ms = 0;          // run() called -> the world's time 0 (START about to go out)
-  double post_ms = 0;         // mission ended -> run() returns (counters, outcome written and read, [teardown])
+  uint64_t run_id = 0;      // the trial's (fresh per trial)
+  uint64_t session_id = 0;  // the processes' (their --run-id; == run_id without reuse)
+  long session_trial = 0;   // 1 = the session's first trial (processes spawned for it)
+  bool reused = false;      // the trial ran on processes an earlier trial started
+  double pre_ms = 0;        // run() called -> the world's time 0 (START about to go out)
+  double post_ms = 0;       // mission ended -> run() returns (counters, outcome written and read, [teardown])
   int domain = -1;
   int cpu = -1;
-  double spawn_ms = 0;        // first fork -> last participant created
-  double discovery_ms = 0;    // last participant created -> every endpoint matched, every agent ready
-  double mission_ms = 0;      // ready -> mission ended (start broadcasts + every event)
-  double teardown_ms = 0;     // mission ended -> counters collected, outcome written, every process reaped (reuse: run() returns)
+  double spawn_ms = 0;      // first fork -> last participant created
+  double discovery_ms = 0;  // last participant created -> every endpoint matched, every agent ready
+  double mission_ms = 0;    // ready -> mission ended (start broadcasts + every event)
+  double teardown_ms =
+      0;  // mission ended -> counters collected, outcome written, every process reaped (reuse: run() returns)
   double total_ms = 0;
   long events = 0;
   double event_rtt_us_p50 = 0;  // wake written -> step report received, as the world measured it
@@ -73,8 +74,8 @@ class DdsRunner final : public TrialRunner {
   const DdsRunStats& last_stats() const { return stats_; }
   DdsRunnerOptions& options() { return opt_; }  // test hooks apply from the next run() (also in a session)
   bool has_session() const { return session_ != nullptr; }
-  uint64_t session_id() const;   // 0 without a live session
-  void end_session();            // orderly: the world quits the agents; SIGTERM / SIGKILL after the grace
+  uint64_t session_id() const;  // 0 without a live session
+  void end_session();           // orderly: the world quits the agents; SIGTERM / SIGKILL after the grace
 
   struct Session;
 

@@ -102,7 +102,8 @@ class World {
   std::vector<mrtb_dds_Ref> refs_a_, refs_b_;
   std::vector<int64_t> rtt_ns_;
   std::vector<int64_t> agent_t_participant_, agent_t_matched_;
-  int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0, t_stopped_ = 0;
+  int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0,
+          t_stopped_ = 0;
   long long foreign_ = 0, discarded_ = 0;
 };
 

@@ -31,11 +31,11 @@ class Table {
 };
 
 struct RunMeta {
-  std::string comm_model;       // "ideal", "bernoulli", ...
-  std::string comm_level;       // reference label: "1.0", "0.25", ...
+  std::string comm_model;  // "ideal", "bernoulli", ...
+  std::string comm_level;  // reference label: "1.0", "0.25", ...
   std::string condition_id;
   std::string scenario_file;
-  Row extra;                    // appended to every row of all four tables (e.g. campaign factors)
+  Row extra;  // appended to every row of all four tables (e.g. campaign factors)
 };
 
 struct TrialTables {

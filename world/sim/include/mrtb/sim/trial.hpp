@@ -30,17 +30,17 @@ struct SchedulerConfig {
 };
 
 struct CapsConfig {
-  long max_events = 20000;          // study value (reference default 50 000)
+  long max_events = 20000;  // study value (reference default 50 000)
   long max_stagnant_events = 2000;
 };
 
 struct TrialSpec {
   int grid_side = 19;
   int robots = 4;
-  std::vector<Cell> starts;         // per robot
-  Cell heading{1, 0};               // every robot starts facing East
+  std::vector<Cell> starts;  // per robot
+  Cell heading{1, 0};        // every robot starts facing East
   Scenario scenario;
-  uint64_t seed = 0;                // Random(seed) for this trial
+  uint64_t seed = 0;  // Random(seed) for this trial
   AllocatorConfig allocator;
   netem::ChannelConfig channel;
   ShellConfig shell;
@@ -59,7 +59,7 @@ struct BusCounters {
   long protected_delivered = 0, unprotected_delivered = 0;
   std::vector<long> sent_by_robot, core_sent_by_robot, allocation_sent_by_robot;
   std::vector<long> delivered_to, dropped_to;
-  std::vector<long> sent_by_category;          // index = Category
+  std::vector<long> sent_by_category;                         // index = Category
   std::vector<long> link_sent, link_delivered, link_dropped;  // [s * N + r]
   // Bandwidth model (netem RateConfig), [s * N + r]: bytes of the sender's messages offered on the link,
   // messages dropped by the sender's full queue (also in link_dropped), total added rate delay of the
@@ -85,7 +85,7 @@ struct TrialOutcome {
   std::optional<WorldTruth> truth;
   std::vector<ShellCounters> shell;  // per robot, from the robots
   BusCounters bus;
-  std::string algorithm;             // allocator's table name, e.g. "ACBBA"
+  std::string algorithm;  // allocator's table name, e.g. "ACBBA"
   uint64_t rng_draws = 0;
   std::vector<netem::TraceRecord> channel_trace;  // per (message, receiver) fates when channel.trace is on
 };
@@ -95,13 +95,13 @@ class TrialEngine {
   explicit TrialEngine(const TrialSpec& spec);
 
   // ---- calls made on behalf of robots (in publish order) ----
-  void on_publish(const Message& m);                       // in-process: payload travels with it
+  void on_publish(const Message& m);                                           // in-process: payload travels with it
   void on_publish_meta(int sender, uint32_t seq, Category c, uint32_t bytes);  // DDS world: meta + size
   void on_move(int rid, Cell pos, double now);
   double backoff_draw(double hi);
 
   // ---- the loop (model.md §4.2) ----
-  void schedule_initial_wakes();                 // after every robot's initial state publish
+  void schedule_initial_wakes();  // after every robot's initial state publish
   // Pops the next wake, sets the clock and pumps due deliveries into the receivers' inboxes.
   // False when the queue is empty.
   bool next_event(int& rid, double& clock);
@@ -132,9 +132,7 @@ class TrialEngine {
     int rid;
   };
   struct WakeLater {
-    bool operator()(const Wake& a, const Wake& b) const {
-      return a.time != b.time ? a.time > b.time : a.seq > b.seq;
-    }
+    bool operator()(const Wake& a, const Wake& b) const { return a.time != b.time ? a.time > b.time : a.seq > b.seq; }
   };
   struct Pending {
     double time;
