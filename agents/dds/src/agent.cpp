@@ -165,7 +165,7 @@ void Agent::run(long crash_at, long hang_at) {
       case mrtb_dds_CMD_STOP:
         report(mrtb_dds_REP_COUNTERS, c.event);
         if (!stats_dir_.empty())
-          write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml());
+          write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml(), kScratch);
         log_->info("stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials",
                    held_.size(), discarded_, foreign_, malformed_, stale_);
         log_->flush();

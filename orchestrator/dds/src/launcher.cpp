@@ -230,17 +230,17 @@ std::string Placement::xml_for_host(const std::string& host) const {
 
 void Placement::write_xml(const std::string& wd) const {
   if (tb_.hosts.empty()) {
-    write_file_atomic(wd + "/cyclonedds.xml", xml_for_host(""));
+    write_file_atomic(wd + "/cyclonedds.xml", xml_for_host(""), kScratch);
     return;
   }
   std::string all;  // cyclonedds.xml: which host got which file, for the record
   for (int k = 0; k <= robots_; ++k) {
     const std::string h = host_of(k);
     if (all.find("cyclonedds-" + h + ".xml") != std::string::npos) continue;
-    write_file_atomic(wd + "/cyclonedds-" + h + ".xml", xml_for_host(h));
+    write_file_atomic(wd + "/cyclonedds-" + h + ".xml", xml_for_host(h), kScratch);
     all += "<!-- host " + h + ": cyclonedds-" + h + ".xml -->\n";
   }
-  write_file_atomic(wd + "/cyclonedds.xml", "<!-- testbed.hosts: one Cyclone configuration per host -->\n" + all);
+  write_file_atomic(wd + "/cyclonedds.xml", "<!-- testbed.hosts: one Cyclone configuration per host -->\n" + all, kScratch);
 }
 
 void Placement::check(const std::string& wd) const {

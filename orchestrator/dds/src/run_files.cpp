@@ -44,12 +44,12 @@ void write_trial_files(const RunConfig& cfg0, const TrialSpec& spec, const std::
   {
     std::ostringstream csv;
     write_scenarios_csv(csv, {spec.scenario});
-    write_file_atomic(dir + "/scenario.csv", csv.str());
+    write_file_atomic(dir + "/scenario.csv", csv.str(), kScratch);
   }
   cfg.mission.scenario_file = cfg.mission.scenario_path = std::filesystem::absolute(dir + "/scenario.csv").string();
   cfg.mission.first_trial = 0;
   cfg.mission.num_trials = 1;
-  write_file_atomic(dir + "/config.yaml", dump_run_config(cfg));
+  write_file_atomic(dir + "/config.yaml", dump_run_config(cfg), kScratch);
   YAML::Emitter o;
   o << YAML::BeginMap;
   o << YAML::Key << "trial_id" << YAML::Value << spec.scenario.trial_id;
@@ -63,7 +63,7 @@ void write_trial_files(const RunConfig& cfg0, const TrialSpec& spec, const std::
   o << YAML::Key << "targets" << YAML::Value;
   emit_cells(o, spec.scenario.targets);
   o << YAML::EndMap;
-  write_file_atomic(dir + "/trial.yaml", std::string(o.c_str()) + "\n");
+  write_file_atomic(dir + "/trial.yaml", std::string(o.c_str()) + "\n", kScratch);
 }
 
 TrialSpec read_trial_spec(const std::string& config_path, const std::string& trial_path, RunConfig* cfg_out) {

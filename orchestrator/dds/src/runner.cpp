@@ -298,7 +298,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
     read_transport_stats(wd, c.rec);
     stats_.procs.push_back(c.rec);
   }
-  write_file_atomic(wd + "/processes.yaml", processes_yaml(cs, run_id, lease.domain, cpu));
+  write_file_atomic(wd + "/processes.yaml", processes_yaml(cs, run_id, lease.domain, cpu), kScratch);
 
   TrialOutcome out;
   if (failure.empty()) {

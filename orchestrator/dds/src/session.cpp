@@ -184,7 +184,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       read_transport_stats(wd, c.rec);
       stats_.procs.push_back(c.rec);
     }
-    write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials));
+    write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials), kScratch);
     if (end) session_.reset();
   }
   if (!failure.empty()) out = failed_outcome(spec, failure);

@@ -97,10 +97,10 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
     w.run();
     TrialOutcome out = w.finish(false);
     std::string text = outcome_to_yaml(out, w.truth_log());
-    write_file_atomic(wd + "/outcome.yaml", text);
+    write_file_atomic(wd + "/outcome.yaml", text, kScratch);
     const int64_t t_outcome = mono_ns();
-    write_file_atomic(wd + "/timing.yaml", w.timing_yaml(t_outcome));
-    write_file_atomic(wd + "/world.transport.yaml", w.take_rexmit_yaml());
+    write_file_atomic(wd + "/timing.yaml", w.timing_yaml(t_outcome), kScratch);
+    write_file_atomic(wd + "/world.transport.yaml", w.take_rexmit_yaml(), kScratch);
     log->info("outcome written: {}", status_name(out.status));
     log->flush();
     ctl.write_line("done " + rid);
@@ -151,12 +151,12 @@ int main(int argc, char** argv) {
     w.run();
     TrialOutcome out = w.finish();
     std::string text = outcome_to_yaml(out, w.truth_log());
-    write_file_atomic(outcome_path, text);
+    write_file_atomic(outcome_path, text, kScratch);
     const int64_t t_outcome = mono_ns();
     w.publish_outcome(out, text);
-    if (!timing_path.empty()) write_file_atomic(timing_path, w.timing_yaml(t_outcome));
+    if (!timing_path.empty()) write_file_atomic(timing_path, w.timing_yaml(t_outcome), kScratch);
     write_file_atomic(std::filesystem::path(outcome_path).parent_path().string() + "/world.transport.yaml",
-                      w.take_rexmit_yaml());
+                      w.take_rexmit_yaml(), kScratch);
     log->info("outcome written: {}", status_name(out.status));
     log->flush();
     // Everything is on disk and the agents have been told to quit: skip the participant's orderly

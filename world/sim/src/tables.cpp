@@ -310,7 +310,7 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
 
 // Written to a temporary sibling, fsync'ed, renamed over the target, then the folder fsync'ed: after
 // a crash the file is either the old one or the whole new one.
-void write_file_atomic(const std::string& path, const std::string& text) {
+void write_file_atomic(const std::string& path, const std::string& text, bool durable) {
   namespace fs = std::filesystem;
   fs::path p(path);
   if (p.has_parent_path()) fs::create_directories(p.parent_path());
@@ -329,9 +329,10 @@ void write_file_atomic(const std::string& path, const std::string& text) {
     }
     off += size_t(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0)
+  if ((durable && ::fsync(fd) != 0) || ::close(fd) != 0)
     throw std::runtime_error("write failed: " + tmp.string() + ": " + std::strerror(errno));
   fs::rename(tmp, p);
+  if (!durable) return;
   const std::string dir = p.has_parent_path() ? p.parent_path().string() : std::string(".");
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {

@@ -53,8 +53,12 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
 // renamed into place).
 void write_tables(const TrialTables& t, const std::string& dir);
 
-// Writes `text` to `path` through a temporary file in the same folder, renamed into place.
-void write_file_atomic(const std::string& path, const std::string& text);
+// Writes `text` to `path` through a temporary file in the same folder, renamed into place. `durable`
+// (results, run records): the file and its folder are fsynced, so the file survives a machine crash;
+// `kScratch` (false) is for a trial's scratch files between testbed processes (trial inputs, outcome,
+// timing, statistics), which a crash re-creates by re-running the trial: renamed atomically, not synced.
+inline constexpr bool kScratch = false;
+void write_file_atomic(const std::string& path, const std::string& text, bool durable = true);
 
 double steps_gini(const TrialOutcome& out);
 
