@@ -24,6 +24,11 @@ set(MRTB_SANITIZE "" CACHE STRING "Sanitizers to build with (address, undefined,
 if(MRTB_SANITIZE)
   list(JOIN MRTB_SANITIZE "," _mrtb_san)
   add_compile_options(-fsanitize=${_mrtb_san} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # GCC's instrumentation makes -Wmaybe-uninitialized misfire inside libstdc++ (std::regex, std::function);
+  # GCC's manual warns of exactly this for -fsanitize builds.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
   add_link_options(-fsanitize=${_mrtb_san})
 endif()
 
