@@ -490,7 +490,6 @@ TrialSpec make_trial_spec(const RunConfig& c, const Scenario& sc) {
   t.scenario = sc;
   t.seed = trial_seed(c.seed, sc.trial_id);
   t.allocator = c.allocator;
-  t.allocator.trial_seed = t.seed;
   t.channel = c.channel;
   t.shell = c.shell;
   t.scheduler = c.scheduler;

@@ -23,6 +23,8 @@
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 
+#include "../support/test_util.hpp"
+
 namespace fs = std::filesystem;
 using namespace mrtb;
 using namespace mrtb::campaign;
@@ -138,18 +140,7 @@ class FlakyRunner final : public TrialRunner {
 };
 
 pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
-  pid_t pid = ::fork();
-  if (pid == 0) {
-    int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
+  return test::spawn_logged(args, log, test::LogMode::Truncate);
 }
 int wait_exit(pid_t pid) {
   int st = 0;

@@ -24,6 +24,8 @@
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
 
+#include "../support/test_util.hpp"
+
 namespace fs = std::filesystem;
 using namespace mrtb;
 using namespace mrtb::campaign;
@@ -52,18 +54,7 @@ struct TempDir {
 };
 
 pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
-  pid_t pid = ::fork();
-  if (pid == 0) {
-    int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
+  return test::spawn_logged(args, log, test::LogMode::Append);
 }
 
 // Exit status (128 + signal if signalled); -1 if still running after `limit` (then it is killed).

@@ -20,17 +20,14 @@
 #include "mrtb/dds/world.hpp"
 #include "mrtb/orchestrator/config.hpp"
 
+#include "../support/test_util.hpp"
+
 using namespace mrtb;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string tmpdir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("mrtb-dds-classes-" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-dds-classes", name); }
 
 // One DDS domain for the whole test process (Cyclone reads CYCLONEDDS_URI when it creates a domain):
 // a free id of /tmp/mrtb-domains (flock, as the DDS runner does) and the testbed's loopback config.

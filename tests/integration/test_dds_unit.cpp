@@ -16,16 +16,13 @@
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
 
+#include "../support/test_util.hpp"
+
 using namespace mrtb;
 namespace fs = std::filesystem;
 
 namespace {
-std::string tmpdir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("mrtb-dds-unit-" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-dds-unit", name); }
 
 std::string write_config(const std::string& dir, const std::string& extra) {
   std::string path = dir + "/cfg.yaml";

@@ -19,17 +19,14 @@
 #include "mrtb/world/errors.hpp"
 #include "mrtb/world/scenario.hpp"
 
+#include "../support/test_util.hpp"
+
 using namespace mrtb;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string tmpdir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("mrtb-dds-it-" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-dds-it", name); }
 
 // The study's scenario file, without the rows that put a target on one of this layout's start cells.
 std::string scenarios_for(const std::string& dir, int robots) {

@@ -19,17 +19,14 @@
 #include "mrtb/world/errors.hpp"
 #include "mrtb/world/scenario.hpp"
 
+#include "../support/test_util.hpp"
+
 using namespace mrtb;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string tmpdir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("mrtb-plugin-test-" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-plugin-test", name); }
 
 std::string read_all(const std::string& p) {
   std::ifstream f(p);

@@ -69,7 +69,7 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   shell_.reset();
   shell_ =
       std::make_unique<RobotShell>(rid_, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(rid_)], spec.heading,
-                                   spec.scenario.targets, spec.shell, make_allocator(spec.allocator), this);
+                                   spec.scenario.targets, spec.shell, make_allocator(trial_allocator(spec)), this);
   held_.clear();
   to_drop_.clear();
   actions_.clear();

@@ -85,7 +85,6 @@ TrialSpec trial_spec_from(const RunConfig& cfg, const std::string& trial_path) {
   sc.targets = read_cells(t["targets"]);
   TrialSpec spec = make_trial_spec(cfg, sc);
   spec.seed = t["seed"].as<uint64_t>();
-  spec.allocator.trial_seed = spec.seed;
   spec.grid_side = t["grid_side"].as<int>();
   spec.robots = t["robots"].as<int>();
   spec.heading = Cell{t["heading"][0].as<int>(), t["heading"][1].as<int>()};

@@ -243,13 +243,18 @@ TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> sh
   return out;
 }
 
+AllocatorConfig trial_allocator(const TrialSpec& spec) {
+  AllocatorConfig a = spec.allocator;
+  a.trial_seed = spec.seed;
+  return a;
+}
+
 TrialOutcome run_trial_inproc(const TrialSpec& spec) {
   TrialEngine engine(spec);
   InprocHost host(engine);
   std::vector<std::unique_ptr<RobotShell>> robots;
   std::string algorithm;
-  AllocatorConfig alloc = spec.allocator;
-  alloc.trial_seed = spec.seed;
+  const AllocatorConfig alloc = trial_allocator(spec);
   try {
     for (int i = 0; i < spec.robots; ++i)
       robots.push_back(std::make_unique<RobotShell>(i, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(i)],

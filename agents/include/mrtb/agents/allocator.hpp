@@ -26,7 +26,8 @@ struct AllocatorConfig {
   // built-in name (its `plugin` level uses them); a built-in allocator never reads them.
   std::string plugin;
   std::map<std::string, std::string> params;
-  // The trial's seed (TrialSpec::seed), set per trial: seeds a plugin's own random stream.
+  // The trial's seed, filled in by the runners when they build a trial's allocators
+  // (trial_allocator(spec) in mrtb/sim/trial.hpp): seeds a plugin's own random stream.
   uint64_t trial_seed = 0;
 };
 

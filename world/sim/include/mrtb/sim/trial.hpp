@@ -182,6 +182,10 @@ void run_event_loop(TrialEngine& engine, const StepFn& step);
 // robots' own counters and allocator name.
 TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> shell, std::string algorithm);
 
+// The allocator settings every robot of this trial is built with: spec.allocator with the trial's seed
+// (which seeds a plugin's own stream). Both runners build their allocators from it.
+AllocatorConfig trial_allocator(const TrialSpec& spec);
+
 // The in-process runner: the engine plus N robot shells in this process.
 TrialOutcome run_trial_inproc(const TrialSpec& spec);
 
