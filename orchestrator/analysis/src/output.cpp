@@ -413,30 +413,54 @@ std::string channel_xtics(const Dataset& d) {
   return xt;
 }
 
+// The data of a severity figure: one block per (objective o, allocator a), gnuplot index o*na + a, a
+// row per channel in severity order: the severity, then what `row(ob, a, c)` gives.
+template <class Row>
+std::string severity_blocks(const Dataset& d, const std::string& title, const std::string& columns, Row row) {
+  const std::size_t na = d.allocators.size();
+  std::ostringstream dat;
+  dat << "# " << title << ", set " << d.sets.front().name
+      << "\n# one block per (objective o, allocator a); gnuplot index = o*" << na << " + a\n# columns: severity "
+      << columns << "\n";
+  for (int ob : {kJSum, kJMax})
+    for (std::size_t a = 0; a < na; ++a) {
+      dat << "# " << metric_name(ob) << ' ' << d.allocators[a] << '\n';
+      for (int c = 0; c < d.nch(); ++c)
+        dat << num(d.severity[static_cast<std::size_t>(c)]) << ' ' << row(ob, a, c) << '\n';
+      dat << "\n\n";
+    }
+  return dat.str();
+}
+
+// The plot clauses of one severity panel: a curve per allocator from its block of NAME.dat, x shifted by
+// the allocator's offset (`off` apart) so markers and intervals do not overlap.
+std::string allocator_curves(const Dataset& d, const std::string& name, int ob, double off, const std::string& cols,
+                             const std::string& style) {
+  const std::size_t na = d.allocators.size();
+  std::ostringstream gp;
+  for (std::size_t a = 0; a < na; ++a) {
+    const double sh = (static_cast<double>(a) - (static_cast<double>(na) - 1) / 2.0) * off;
+    gp << (a ? ", \\\n       " : "") << "\"" << name << ".dat\" index " << static_cast<std::size_t>(ob) * na + a
+       << " using ($1+(" << num(sh) << ")):" << cols << " with " << style << " lc rgb '" << alloc_color(a)
+       << "' title \"" << d.allocators[a] << "\"";
+  }
+  return gp.str();
+}
+
 // Figure: reference B against severity per allocator; marker size = bootstrap stability.
 Figure fig_sweep_refs(const Dataset& d, const Results& r) {
   Figure f;
   f.name = "fig_sweep_references";
   const std::string& set = d.sets.front().name;
-  const std::size_t na = d.allocators.size();
   double lo, hi;
   const std::string xr = sev_range(d, lo, hi);
   const double off = 0.012 * (hi - lo);
-  std::ostringstream dat;
-  dat << "# reference B (lowest mean) against channel severity, set " << set
-      << "\n# one block per (objective o, allocator a); gnuplot index = o*" << na
-      << " + a\n# columns: severity B_ref stability channel\n";
-  for (int ob : {kJSum, kJMax})
-    for (std::size_t a = 0; a < na; ++a) {
-      dat << "# " << metric_name(ob) << ' ' << d.allocators[a] << '\n';
-      for (int c = 0; c < d.nch(); ++c) {
-        const ReferenceRow* x = find_ref_row(r, set, d.allocators[a], ob, c);
-        dat << num(d.severity[static_cast<std::size_t>(c)]) << ' ' << x->b_ref << ' ' << num(x->stability) << " \""
-            << d.channel_labels[static_cast<std::size_t>(c)] << "\"\n";
-      }
-      dat << "\n\n";
-    }
-  f.data = dat.str();
+  f.data = severity_blocks(d, "reference B (lowest mean) against channel severity", "B_ref stability channel",
+                           [&](int ob, std::size_t a, int c) {
+                             const ReferenceRow* x = find_ref_row(r, set, d.allocators[a], ob, c);
+                             return std::to_string(x->b_ref) + ' ' + num(x->stability) + " \"" +
+                                    d.channel_labels[static_cast<std::size_t>(c)] + '"';
+                           });
   std::string yt;
   for (std::size_t i = 0; i < d.bs.size(); ++i) yt += (i ? "," : "") + std::to_string(d.bs[i]);
   std::ostringstream gp;
@@ -449,14 +473,8 @@ Figure fig_sweep_refs(const Dataset& d, const Results& r) {
      << "  set grid xtics ytics\n  set key top left\n  set xlabel \"channel severity\"\n"
      << "  set ylabel \"reference B\"\n";
   for (int ob : {kJSum, kJMax}) {
-    gp << "  set title \"" << metric_name(ob) << "\"\n  plot ";
-    for (std::size_t a = 0; a < na; ++a) {
-      const double sh = (static_cast<double>(a) - (static_cast<double>(na) - 1) / 2.0) * off;
-      gp << (a ? ", \\\n       " : "") << "\"" << f.name << ".dat\" index " << static_cast<std::size_t>(ob) * na + a
-         << " using ($1+(" << num(sh) << ")):2:(0.4+2.2*$3) with linespoints pt 7 ps variable lw 2 lc rgb '"
-         << alloc_color(a) << "' title \"" << d.allocators[a] << "\"";
-    }
-    gp << "\n";
+    gp << "  set title \"" << metric_name(ob) << "\"\n  plot "
+       << allocator_curves(d, f.name, ob, off, "2:(0.4+2.2*$3)", "linespoints pt 7 ps variable lw 2") << "\n";
   }
   gp << "  unset multiplot\n  set output\n}\n";
   f.script = gp.str();
@@ -468,27 +486,18 @@ Figure fig_sweep_cost(const Dataset& d, const Results& r) {
   Figure f;
   f.name = "fig_sweep_cost";
   const std::string& set = d.sets.front().name;
-  const std::size_t na = d.allocators.size();
   double lo, hi;
   const std::string xr = sev_range(d, lo, hi);
   const double off = 0.012 * (hi - lo);
-  std::ostringstream dat;
-  dat << "# cost of keeping the reference channel's B: R(a,o) and its J_max consequence, set " << set
-      << "\n# one block per (objective o, allocator a); gnuplot index = o*" << na
-      << " + a\n# columns: severity R_pct R_lo R_hi J_max_consequence_pct lo hi\n";
-  for (int ob : {kJSum, kJMax})
-    for (std::size_t a = 0; a < na; ++a) {
-      dat << "# " << metric_name(ob) << ' ' << d.allocators[a] << '\n';
-      for (int c = 0; c < d.nch(); ++c) {
-        const CommTransferRow* t = c == kIdeal ? nullptr : find_ct_row(r, set, d.allocators[a], ob, c);
-        const Interval& rr = t ? t->r : kZero;
-        const Interval& jc = t ? t->jmax_consequence : kZero;
-        dat << num(d.severity[static_cast<std::size_t>(c)]) << ' ' << num(rr.est) << ' ' << num(rr.lo) << ' '
-            << num(rr.hi) << ' ' << num(jc.est) << ' ' << num(jc.lo) << ' ' << num(jc.hi) << '\n';
-      }
-      dat << "\n\n";
-    }
-  f.data = dat.str();
+  f.data = severity_blocks(d, "cost of keeping the reference channel's B: R(a,o) and its J_max consequence",
+                           "R_pct R_lo R_hi J_max_consequence_pct lo hi", [&](int ob, std::size_t a, int c) {
+                             const CommTransferRow* t =
+                                 c == kIdeal ? nullptr : find_ct_row(r, set, d.allocators[a], ob, c);
+                             const Interval& rr = t ? t->r : kZero;
+                             const Interval& jc = t ? t->jmax_consequence : kZero;
+                             return num(rr.est) + ' ' + num(rr.lo) + ' ' + num(rr.hi) + ' ' + num(jc.est) + ' ' +
+                                    num(jc.lo) + ' ' + num(jc.hi);
+                           });
   std::ostringstream gp;
   gp << gp_header(f.name, "R(a,o) and its J_max consequence against channel severity, 95% intervals");
   gp << "set datafile missing \"NA\"\n" << sweep_terminal(f.name, 1400, 1000);
@@ -503,12 +512,9 @@ Figure fig_sweep_cost(const Dataset& d, const Results& r) {
          << (row == 0 ? std::string("R(a, ") + metric_name(ob) + ")"
                       : std::string("J_max consequence of the ") + metric_name(ob) + " references")
          << "\"\n  set ylabel \"percent vs the channel's own reference\"\n  plot ";
-      for (std::size_t a = 0; a < na; ++a) {
-        const double sh = (static_cast<double>(a) - (static_cast<double>(na) - 1) / 2.0) * off;
-        gp << (a ? ", \\\n       " : "") << "\"" << f.name << ".dat\" index " << static_cast<std::size_t>(ob) * na + a
-           << " using ($1+(" << num(sh) << ")):" << ucol << ":" << ucol + 1 << ":" << ucol + 2
-           << " with yerrorlines pt 7 lw 2 lc rgb '" << alloc_color(a) << "' title \"" << d.allocators[a] << "\"";
-      }
+      gp << allocator_curves(d, f.name, ob, off,
+                             std::to_string(ucol) + ":" + std::to_string(ucol + 1) + ":" + std::to_string(ucol + 2),
+                             "yerrorlines pt 7 lw 2");
       if (row == 0) gp << ", \\\n       5 with lines dt 2 lc rgb 'gray40' title \"5% threshold\"";
       gp << ", \\\n       0 with lines lc rgb 'gray' notitle\n";
     }
