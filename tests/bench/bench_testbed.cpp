@@ -6,13 +6,21 @@
 //   Transport loss: the same R-trial run (4 robots, the allocator, one session) with Cyclone's own
 //   packet loss (Internal/Test/XmitLossiness, via testbed.cyclonedds_xml) at 0, 10 % and 30 %: wall
 //   time, its ratio to no loss, retransmissions, and whether every outcome equals the in-process one.
+//   CPU per trial (--cpu-only 1, also part of the full run): T study trials (4 robots, sessions on, virtual
+//   clock) through one DDS session and in-process in the same run: CPU per trial and per event of every
+//   process (world, agents: /proc; the orchestrator: getrusage), context switches per event, the event
+//   round trip and a raw ping-pong.
+//   Scaling (--scaling 1): robots 2, 4, 8, 16 (10 targets) and targets 5, 10, 20, 40 (4 robots) on the
+//   19x19 grid, scenarios from the generator (seed 1), T trials each, in-process and DDS: per trial and
+//   per event; --data FILE writes the rows as a table for gnuplot (docs/performance.md).
 //   mrtb-bench-testbed [--runs R] [--allocator NAME] [--pin auto|off|CPU] [--loss-only 1] [--xml FRAGMENT]
-//                      [--loss-levels 0,100,300]
+//                      [--loss-levels 0,100,300] [--cpu-only 1] [--trials T] [--scaling 1] [--data FILE]
 #include <fcntl.h>
 #include <sched.h>
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -31,6 +39,7 @@
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
+#include "mrtb/world/scenario.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;
@@ -161,6 +170,130 @@ std::vector<double> ping_pong(int cpu, int iters) {
   return rtt;
 }
 
+double self_cpu_ms() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return (double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) * 1e3 + double(u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e3);
+}
+
+// Voluntary + involuntary context switches of a live process (every thread), from /proc.
+long ctx_switches(pid_t pid) {
+  long total = 0;
+  std::error_code ec;
+  for (auto& t : fs::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec)) {
+    std::ifstream f(t.path() / "status");
+    std::string line;
+    while (std::getline(f, line))
+      if (line.rfind("voluntary_ctxt_switches:", 0) == 0 || line.rfind("nonvoluntary_ctxt_switches:", 0) == 0)
+        total += std::atol(line.c_str() + line.find(':') + 1);
+  }
+  return total;
+}
+
+// One measured condition: T trials in-process, then the same T trials (plus a first, unmeasured one that
+// spawns the session) over DDS through one session. CPU per trial over DDS = the growth of every session
+// process's CPU time (/proc, 10 ms ticks, so T trials are summed) plus the orchestrator's own, over the
+// T measured trials, divided by T.
+struct CondFigures {
+  int robots = 0, targets = 0, trials = 0, equal = 0;
+  double events = 0, msgs = 0;  // per trial (means)
+  double inproc_cpu_ms = 0;     // per trial
+  double dds_cpu_ms = 0;        // per trial, every process (world + agents + orchestrator)
+  double dds_world_ms = 0, dds_agents_ms = 0, dds_orch_ms = 0;
+  double ctx_per_event = 0;
+  double rtt_us = 0;  // median of the trials' median event round trip
+  double first_ms = 0;
+  int cpu = -1;
+};
+
+CondFigures measure_condition(const fs::path& base, const dds::DdsRunnerOptions& o, const std::string& tag,
+                              const std::string& scenario_csv, int robots, int targets, int trials,
+                              const std::string& alloc, const std::string& extra_xml) {
+  const std::string cfgp = (base / ("cond-" + tag + ".yaml")).string();
+  std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << robots << ", scenario_file: " << scenario_csv
+                      << ", num_trials: " << trials + 1 << "}\n"
+                      << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
+                      << "channel: {model: bernoulli, p: 0.25}\n"
+                      << "caps: {max_events: 20000, max_stagnant_events: 2000}\n"
+                      << "testbed: {reuse_processes: true}\n";
+  RunConfig cfg = load_run_config(cfgp);
+  cfg.testbed.cyclonedds_xml = extra_xml;
+  auto scs = load_selected_scenarios(cfg);
+  CondFigures f;
+  f.robots = robots;
+  f.targets = targets;
+  std::vector<TrialSpec> specs;
+  for (auto& sc : scs) specs.push_back(make_trial_spec(cfg, sc));
+  std::vector<TrialOutcome> ref;
+  const double c0 = self_cpu_ms();
+  for (size_t i = 1; i < specs.size(); ++i) ref.push_back(run_trial_inproc(specs[i]));
+  f.inproc_cpu_ms = (self_cpu_ms() - c0) / double(std::max<size_t>(1, ref.size()));
+  dds::DdsRunner runner(o);
+  const auto t0 = std::chrono::steady_clock::now();
+  TrialOutcome first = runner.run(cfg, specs[0], (base / tag / "first").string());
+  f.first_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (first.status == TrialStatus::Error) {
+    std::printf("  %s: first trial failed: %s\n", tag.c_str(), first.error.c_str());
+    return f;
+  }
+  auto proc_cpu = [&](double& world, double& agents) {
+    world = agents = 0;
+    for (auto& p : runner.last_stats().procs) (p.name == "world" ? world : agents) += p.cpu_ms;
+  };
+  auto ctx = [&] {
+    long n = 0;
+    for (auto& p : runner.last_stats().procs) n += ctx_switches(p.pid);
+    return n;
+  };
+  f.cpu = runner.last_stats().cpu;
+  double w0, a0;
+  proc_cpu(w0, a0);
+  const long x0 = ctx();
+  const double o0 = self_cpu_ms();
+  std::vector<double> rtt;
+  double events = 0, msgs = 0;
+  for (size_t i = 1; i < specs.size(); ++i) {
+    TrialOutcome out = runner.run(cfg, specs[i], (base / tag / std::to_string(i)).string());
+    if (out.status == TrialStatus::Error) {
+      std::printf("  %s: trial %zu failed: %s\n", tag.c_str(), i, out.error.c_str());
+      return f;
+    }
+    ++f.trials;
+    f.equal += dds::outcomes_equal(ref[i - 1], out, nullptr) ? 1 : 0;
+    rtt.push_back(runner.last_stats().event_rtt_us_p50);
+    events += double(out.events);
+    msgs += double(out.bus.sent_total);
+  }
+  const double o1 = self_cpu_ms();
+  const long x1 = ctx();
+  double w1, a1;
+  proc_cpu(w1, a1);
+  runner.end_session();
+  const double T = std::max(1, f.trials);
+  f.events = events / T;
+  f.msgs = msgs / T;
+  f.dds_world_ms = (w1 - w0) / T;
+  f.dds_agents_ms = (a1 - a0) / T;
+  f.dds_orch_ms = (o1 - o0) / T;
+  f.dds_cpu_ms = f.dds_world_ms + f.dds_agents_ms + f.dds_orch_ms;
+  f.ctx_per_event = events > 0 ? double(x1 - x0) / events : 0;
+  f.rtt_us = median(rtt);
+  return f;
+}
+
+void print_cond_header() {
+  std::printf("%-6s %-7s %7s %9s %8s %11s %10s %10s %9s %9s %8s %8s %8s %7s %6s\n", "robots", "targets", "trials",
+              "events/tr", "msgs/ev", "inproc_ms", "inproc_us", "dds_ms/tr", "dds_us/ev", "us/msg", "world", "agents",
+              "orch", "ctx/ev", "equal");
+}
+void print_cond(const CondFigures& f) {
+  const double ev = std::max(1.0, f.events);
+  std::printf("%-6d %-7d %7d %9.0f %8.2f %11.2f %10.1f %10.1f %9.1f %9.1f %8.1f %8.1f %8.1f %7.1f %3d/%d\n", f.robots,
+              f.targets, f.trials, f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev, f.dds_cpu_ms,
+              1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.dds_world_ms,
+              f.dds_agents_ms, f.dds_orch_ms, f.ctx_per_event, f.equal, f.trials);
+}
+
 }  // namespace
 
 // R trials of one config through one runner (a session) with `permille` transport loss; prints a row.
@@ -203,7 +336,9 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
 
 int main(int argc, char** argv) {
   int runs = 10;
-  bool loss_only = false;
+  bool loss_only = false, cpu_only = false, scaling = false;
+  int trials = 20;
+  std::string data_file;
   std::string alloc = "acbba", pin = "", extra_xml;
   std::vector<int> levels{0, 100, 300};
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -216,6 +351,14 @@ int main(int argc, char** argv) {
       pin = argv[i + 1];
     else if (k == "--loss-only")
       loss_only = std::atoi(argv[i + 1]) != 0;
+    else if (k == "--cpu-only")
+      cpu_only = std::atoi(argv[i + 1]) != 0;
+    else if (k == "--scaling")
+      scaling = std::atoi(argv[i + 1]) != 0;
+    else if (k == "--trials")
+      trials = std::max(1, std::atoi(argv[i + 1]));
+    else if (k == "--data")
+      data_file = argv[i + 1];
     else if (k == "--xml")
       extra_xml = argv[i + 1];
     else if (k == "--loss-levels") {  // per mille, comma-separated; the first is the reference
@@ -234,6 +377,80 @@ int main(int argc, char** argv) {
   o.bin_dir = MRTB_BIN_DIR;
   o.pin = pin;
   int cpu = -1;
+  // CPU per study trial: the issue-14 figure (4 robots, sessions on), in-process beside it.
+  auto cpu_section = [&]() {
+    std::printf(
+        "CPU per study trial (4 robots, %s B=3, Bernoulli 0.25, study trials 1..%d, one DDS session, virtual "
+        "clock; DDS = world + agents + orchestrator; ctx/ev = context switches of the session's processes per "
+        "event):\n",
+        alloc.c_str(), trials);
+    print_cond_header();
+    CondFigures f = measure_condition(base, o, "cpu4", std::string(MRTB_SOURCE_DIR) +
+                                      "/configs/scenarios/known_visit_10target_300.csv", 4, 10, trials, alloc,
+                                      extra_xml);
+    print_cond(f);
+    std::printf("DDS / in-process CPU per trial: %.0fx; first trial of the session (spawn + discovery + trial): %.0f ms wall\n\n",
+                f.inproc_cpu_ms > 0 ? f.dds_cpu_ms / f.inproc_cpu_ms : 0.0, f.first_ms);
+    cpu = f.cpu;
+    return f.rtt_us;
+  };
+  auto ping_section = [&](double rtt4) {
+    auto pp = ping_pong(cpu, 2000);
+    const double ppm = median(pp);
+    std::printf("raw DDS ping-pong (2 processes, control-plane QoS, %s): median %.1f us over %zu round trips\n",
+                cpu >= 0 ? ("both on CPU " + std::to_string(cpu)).c_str() : "unpinned", ppm, pp.size());
+    std::printf("event round trip (4 robots, session) %.1f us / raw ping-pong = %.2f\n", rtt4, ppm > 0 ? rtt4 / ppm : 0.0);
+  };
+  auto load_line = [] {
+    double la[3] = {0, 0, 0};
+    if (getloadavg(la, 3) > 0) std::printf("load average during the benchmark: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
+  };
+  if (cpu_only || scaling) {
+    double la[3] = {0, 0, 0};
+    if (getloadavg(la, 3) > 0) std::printf("load average at the start: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
+    if (cpu_only) ping_section(cpu_section());
+    if (scaling) {
+      std::FILE* df = data_file.empty() ? nullptr : std::fopen(data_file.c_str(), "w");
+      if (df)
+        std::fprintf(df,
+                     "# sweep robots targets events_per_trial msgs_per_event inproc_ms_per_trial inproc_us_per_event "
+                     "dds_ms_per_trial dds_us_per_event dds_us_per_msg ctx_per_event equal trials\n");
+      std::printf("scaling (19x19 grid, generated scenarios seed 1, %s B=3, Bernoulli 0.25, %d trials per row, one "
+                  "DDS session per row):\n", alloc.c_str(), trials);
+      print_cond_header();
+      struct Row { const char* sweep; int r, t; };
+      const std::vector<Row> rows{{"robots", 2, 10}, {"robots", 4, 10}, {"robots", 8, 10}, {"robots", 16, 10},
+                                  {"targets", 4, 5}, {"targets", 4, 20}, {"targets", 4, 40}};
+      for (auto& row : rows) {
+        const std::string csv = (base / ("gen-" + std::to_string(row.r) + "-" + std::to_string(row.t) + ".csv")).string();
+        {
+          std::ofstream f(csv);
+          write_scenarios_csv(f, generate_scenarios(19, trials + 1, row.t, row.r, 1));
+        }
+        CondFigures f = measure_condition(base, o, "s" + std::to_string(row.r) + "-" + std::to_string(row.t), csv,
+                                          row.r, row.t, trials, alloc, extra_xml);
+        print_cond(f);
+        std::fflush(stdout);
+        const double ev = std::max(1.0, f.events);
+        if (df)
+          std::fprintf(df, "%s %d %d %.1f %.3f %.3f %.2f %.2f %.2f %.2f %.2f %d %d\n", row.sweep, f.robots, f.targets,
+                       f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev, f.dds_cpu_ms,
+                       1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.ctx_per_event,
+                       f.equal, f.trials);
+        if (df && row.r == 4 && row.t == 10)  // the 4-robot, 10-target row belongs to both sweeps
+          std::fprintf(df, "targets %d %d %.1f %.3f %.3f %.2f %.2f %.2f %.2f %.2f %d %d\n", f.robots, f.targets,
+                       f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev, f.dds_cpu_ms,
+                       1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.ctx_per_event,
+                       f.equal, f.trials);
+      }
+      if (df) std::fclose(df);
+      std::printf("(msgs/ev = messages published per event; us/msg = DDS CPU per published message; each is\n"
+                  " delivered to robots-1 peers)\n");
+    }
+    load_line();
+    fs::remove_all(base);
+    return 0;
+  }
   {
     std::printf(
         "transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
@@ -343,16 +560,13 @@ int main(int argc, char** argv) {
   std::printf(
       "(pre = run() called -> the world's time 0; post = mission ended -> run() returns; runs/s = reused trials\n"
       " back to back on one session, single thread)\n\n");
-  auto pp = ping_pong(cpu, 2000);
-  const double ppm = median(pp);
-  std::printf("raw DDS ping-pong (2 processes, control-plane QoS, %s): median %.1f us over %zu round trips\n",
-              cpu >= 0 ? ("both on CPU " + std::to_string(cpu)).c_str() : "unpinned", ppm, pp.size());
-  std::printf("event round trip (4 robots) / raw ping-pong = %.2f\n", ppm > 0 ? rtt4 / ppm : 0.0);
+  const double rtt_s = cpu_section();
+  ping_section(rtt_s);
+  std::printf("(fresh processes, 4 robots: event round trip %.1f us)\n", rtt4);
   std::printf(
       "(non-mission = spawn + discovery + teardown; rss_agent = the largest agent peak RSS over all runs;\n"
       " cpu_* = median user+system CPU time of a process over its whole life)\n");
-  double la[3] = {0, 0, 0};
-  if (getloadavg(la, 3) > 0) std::printf("load average during the benchmark: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
+  load_line();
   fs::remove_all(base);
   return 0;
 }
