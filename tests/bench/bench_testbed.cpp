@@ -116,6 +116,7 @@ std::vector<double> ping_pong(int cpu, int iters) {
         if (c->kind == mrtb_dds_CMD_STOP) quit = true;
         rep.event = c->event;
         dds_write(wr, &rep);
+        dds_write_flush(wr);  // the testbed's XML batches writes (Internal/WriteBatch): flushed as the testbed does
       }
       dds_return_loan(rd, buf, n);
       if (quit) break;
@@ -145,6 +146,7 @@ std::vector<double> ping_pong(int cpu, int iters) {
     c.event = i;
     const int64_t t0 = dds::mono_ns();
     dds_write(wr, &c);
+    dds_write_flush(wr);
     bool got = false;
     while (!got) {
       dds_waitset_wait(ws, nullptr, 0, DDS_SECS(2));
@@ -160,6 +162,7 @@ std::vector<double> ping_pong(int cpu, int iters) {
   }
   c.kind = mrtb_dds_CMD_STOP;
   dds_write(wr, &c);
+  dds_write_flush(wr);
   int st;
   ::waitpid(child, &st, 0);
   dds_delete(pp);

@@ -53,6 +53,9 @@ std::string cyclone_xml(const CycloneXmlOptions& o) {
   x += "      <HeartbeatInterval min=\"1ms\" minsched=\"5ms\" max=\"1s\">10ms</HeartbeatInterval>\n";
   x += "      <NackDelay>0ms</NackDelay>\n";
   x += "      <PreEmptiveAckDelay>3ms</PreEmptiveAckDelay>\n";
+  // Writes stay in the writer until dds_write_flush (every write site flushes: a step's data samples
+  // leave as one packet per peer, then the report): fewer UDP sends and receive-thread wake-ups.
+  x += "      <WriteBatch>true</WriteBatch>\n";
   x += "    </Internal>\n";
   x += "    <Tracing><Verbosity>none</Verbosity></Tracing>\n";
   x += "  </Domain>\n";

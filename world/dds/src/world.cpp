@@ -238,6 +238,7 @@ void World::publish_outcome(const TrialOutcome& o, const std::string& text) {
   s.status = int32_t(o.status);
   s.text = const_cast<char*>(text.c_str());  // dds_write copies; the sample does not outlive the call
   dds_write(w_out_, &s);
+  dds_write_flush(w_out_);
 }
 
 std::string World::timing_yaml(int64_t t_outcome) const {
@@ -290,6 +291,7 @@ void World::command(int r, uint8_t kind, long long event, double clock, double v
   c.drop._length = c.drop._maximum = uint32_t(refs_b_.size());
   c.text = const_cast<char*>(text);
   check(dds_write(w_cmd_[size_t(r)], &c), "write command");
+  dds_write_flush(w_cmd_[size_t(r)]);  // Internal/WriterBatching: out at once
 }
 
 void World::take_all() {
