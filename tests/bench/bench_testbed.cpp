@@ -13,8 +13,9 @@
 //   Scaling (--scaling 1): robots 2, 4, 8, 16 (10 targets) and targets 5, 10, 20, 40 (4 robots) on the
 //   19x19 grid, scenarios from the generator (seed 1), T trials each, in-process and DDS: per trial and
 //   per event; --data FILE writes the rows as a table for gnuplot (docs/performance.md).
+//   --baseline 1 adds a row with issue 14's levers off (Cyclone WriteBatch false, MRTB_DDS_SCHED_BATCH=0).
 //   mrtb-bench-testbed [--runs R] [--allocator NAME] [--pin auto|off|CPU] [--loss-only 1] [--xml FRAGMENT]
-//                      [--loss-levels 0,100,300] [--cpu-only 1] [--trials T] [--scaling 1] [--data FILE]
+//                      [--loss-levels 0,100,300] [--cpu-only 1] [--baseline 1] [--trials T] [--scaling 1] [--data FILE]
 #include <fcntl.h>
 #include <sched.h>
 #include <signal.h>
@@ -339,7 +340,7 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
 
 int main(int argc, char** argv) {
   int runs = 10;
-  bool loss_only = false, cpu_only = false, scaling = false;
+  bool loss_only = false, cpu_only = false, scaling = false, baseline = false;
   int trials = 20;
   std::string data_file;
   std::string alloc = "acbba", pin = "", extra_xml;
@@ -356,6 +357,8 @@ int main(int argc, char** argv) {
       loss_only = std::atoi(argv[i + 1]) != 0;
     else if (k == "--cpu-only")
       cpu_only = std::atoi(argv[i + 1]) != 0;
+    else if (k == "--baseline")
+      baseline = std::atoi(argv[i + 1]) != 0;
     else if (k == "--scaling")
       scaling = std::atoi(argv[i + 1]) != 0;
     else if (k == "--trials")
@@ -388,6 +391,15 @@ int main(int argc, char** argv) {
         "event):\n",
         alloc.c_str(), trials);
     print_cond_header();
+    if (baseline) {  // the two levers of issue 14 off: Cyclone writes unbatched, SCHED_OTHER
+      ::setenv("MRTB_DDS_SCHED_BATCH", "0", 1);
+      CondFigures b = measure_condition(base, o, "cpu4-base", std::string(MRTB_SOURCE_DIR) +
+                                        "/configs/scenarios/known_visit_10target_300.csv", 4, 10, trials, alloc,
+                                        extra_xml + "<Internal><WriteBatch>false</WriteBatch></Internal>");
+      ::unsetenv("MRTB_DDS_SCHED_BATCH");
+      std::printf("(levers off: WriteBatch false, SCHED_OTHER; event round trip %.1f us)\n", b.rtt_us);
+      print_cond(b);
+    }
     CondFigures f = measure_condition(base, o, "cpu4", std::string(MRTB_SOURCE_DIR) +
                                       "/configs/scenarios/known_visit_10target_300.csv", 4, 10, trials, alloc,
                                       extra_xml);

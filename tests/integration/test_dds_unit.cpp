@@ -6,6 +6,9 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <thread>
+
+#include <sched.h>
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/cyclone_xml.hpp"
@@ -223,6 +226,34 @@ TEST(Payload, ConversionRoundTrips) {
   EXPECT_FALSE(dds::from_idl(s, 4, 19, why));
 }
 
+// The testbed processes' scheduling (mrtb-world / mrtb-agent call it first): the calling thread and the
+// threads it creates afterwards (as Cyclone's are) run SCHED_BATCH. On a thread of its own, so the test
+// process keeps its policy.
+TEST(BatchScheduling, CallerAndLaterThreadsAreBatch) {
+  int caller = -1, later = -1, before_call = -1, off = -1;
+  bool ok = false, off_ok = true;
+  std::thread([&] {  // MRTB_DDS_SCHED_BATCH=0: left alone
+    ::setenv("MRTB_DDS_SCHED_BATCH", "0", 1);
+    off_ok = dds::use_batch_scheduling();
+    off = sched_getscheduler(0);
+    ::unsetenv("MRTB_DDS_SCHED_BATCH");
+  }).join();
+  EXPECT_FALSE(off_ok);
+  EXPECT_EQ(off, SCHED_OTHER);
+  std::thread t([&] {
+    before_call = sched_getscheduler(0);
+    ok = dds::use_batch_scheduling();
+    caller = sched_getscheduler(0);
+    std::thread([&] { later = sched_getscheduler(0); }).join();
+  });
+  t.join();
+  EXPECT_EQ(before_call, SCHED_OTHER);
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(caller, SCHED_BATCH);
+  EXPECT_EQ(later, SCHED_BATCH);
+  EXPECT_EQ(sched_getscheduler(0), SCHED_OTHER);  // this thread untouched
+}
+
 TEST(CycloneXml, LoopbackOnly) {
   std::string x = dds::cyclone_xml(17, "mrtb-abc", 7);
   EXPECT_NE(x.find("<Domain id=\"17\">"), std::string::npos);
@@ -230,6 +261,7 @@ TEST(CycloneXml, LoopbackOnly) {
   EXPECT_NE(x.find("<Peer address=\"127.0.0.1\" />"), std::string::npos);
   EXPECT_NE(x.find("<Tag>mrtb-abc</Tag>"), std::string::npos);
   EXPECT_NE(x.find("name=\"lo\""), std::string::npos);
+  EXPECT_NE(x.find("<WriteBatch>true</WriteBatch>"), std::string::npos);  // every write site flushes
 }
 
 TEST(CycloneXml, ExtraSettingsFollowAsASecondDomainElement) {

@@ -30,6 +30,7 @@ using namespace mrtb;
 using namespace mrtb::dds;
 
 int main(int argc, char** argv) {
+  use_batch_scheduling();  // before any thread exists: Cyclone's threads inherit it
   CLI::App app{"mrtb-agent: one robot of a DDS testbed run (started by mrtb run)"};
   app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s;

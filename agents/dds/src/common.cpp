@@ -2,11 +2,13 @@
 
 #include <dds/ddsc/dds_statistics.h>
 #include <fcntl.h>
+#include <sched.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 namespace mrtb::dds {
@@ -393,6 +395,14 @@ std::string RexmitStats::take_yaml() {
   bytes_ = bytes;
   time_ns_ = time_ns;
   return y;
+}
+
+bool use_batch_scheduling() {
+  const char* e = std::getenv("MRTB_DDS_SCHED_BATCH");
+  if (e && std::strcmp(e, "0") == 0) return false;  // off: for before / after measurements
+  sched_param p{};
+  p.sched_priority = 0;
+  return sched_setscheduler(0, SCHED_BATCH, &p) == 0;
 }
 
 void redirect_output(const std::string& path) {

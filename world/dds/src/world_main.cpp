@@ -115,6 +115,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
 }  // namespace
 
 int main(int argc, char** argv) {
+  use_batch_scheduling();  // before any thread exists: Cyclone's threads inherit it
   CLI::App app{"mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)"};
   app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s, outcome_path, timing_path;

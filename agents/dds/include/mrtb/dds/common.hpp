@@ -95,4 +95,12 @@ class RexmitStats {
 // the trial's log file (so a crash message also lands in the trial's folder).
 void redirect_output(const std::string& path);
 
+// SCHED_BATCH for the calling thread and every thread it creates later (Cyclone's receive and timer
+// threads): same CPU share as SCHED_OTHER, but a woken thread does not preempt the running one. In the
+// lock-step testbed a step's sends then no longer switch to each receiver's receive thread at once;
+// the receivers run when the stepping process waits (fewer context switches, same outcomes).
+// Called first thing by mrtb-world and mrtb-agent. False if the kernel refused or MRTB_DDS_SCHED_BATCH
+// is 0 (then nothing changed).
+bool use_batch_scheduling();
+
 }  // namespace mrtb::dds
