@@ -194,10 +194,23 @@ long ctx_switches(pid_t pid) {
   return total;
 }
 
+// CPU time of a live process in ms, ns resolution: the sum of its threads' /proc/PID/task/TID/schedstat
+// run times (the /proc/PID/stat figures of ProcessRecord count 10 ms ticks).
+double sched_cpu_ms(pid_t pid) {
+  double ns = 0;
+  std::error_code ec;
+  for (auto& t : fs::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec)) {
+    std::ifstream f(t.path() / "schedstat");
+    double run = 0;
+    if (f >> run) ns += run;
+  }
+  return ns / 1e6;
+}
+
 // One measured condition: T trials in-process, then the same T trials (plus a first, unmeasured one that
 // spawns the session) over DDS through one session. CPU per trial over DDS = the growth of every session
 // process's CPU time (/proc, 10 ms ticks, so T trials are summed) plus the orchestrator's own, over the
-// T measured trials, divided by T.
+// T measured trials, divided by T (the session's Cyclone threads live as long as the process).
 struct CondFigures {
   int robots = 0, targets = 0, trials = 0, equal = 0;
   double events = 0, msgs = 0;  // per trial (means)
@@ -242,7 +255,7 @@ CondFigures measure_condition(const fs::path& base, const dds::DdsRunnerOptions&
   }
   auto proc_cpu = [&](double& world, double& agents) {
     world = agents = 0;
-    for (auto& p : runner.last_stats().procs) (p.name == "world" ? world : agents) += p.cpu_ms;
+    for (auto& p : runner.last_stats().procs) (p.name == "world" ? world : agents) += sched_cpu_ms(p.pid);
   };
   auto ctx = [&] {
     long n = 0;
@@ -436,6 +449,7 @@ int main(int argc, char** argv) {
       struct Row { const char* sweep; int r, t; };
       const std::vector<Row> rows{{"robots", 2, 10}, {"robots", 4, 10}, {"robots", 8, 10}, {"robots", 16, 10},
                                   {"targets", 4, 5}, {"targets", 4, 20}, {"targets", 4, 40}};
+      std::vector<std::string> by_robots, by_targets;
       for (auto& row : rows) {
         const std::string csv = (base / ("gen-" + std::to_string(row.r) + "-" + std::to_string(row.t) + ".csv")).string();
         {
@@ -447,16 +461,21 @@ int main(int argc, char** argv) {
         print_cond(f);
         std::fflush(stdout);
         const double ev = std::max(1.0, f.events);
-        if (df)
-          std::fprintf(df, "%s %d %d %.1f %.3f %.3f %.2f %.2f %.2f %.2f %.2f %d %d\n", row.sweep, f.robots, f.targets,
-                       f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev, f.dds_cpu_ms,
-                       1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.ctx_per_event,
-                       f.equal, f.trials);
-        if (df && row.r == 4 && row.t == 10)  // the 4-robot, 10-target row belongs to both sweeps
-          std::fprintf(df, "targets %d %d %.1f %.3f %.3f %.2f %.2f %.2f %.2f %.2f %d %d\n", f.robots, f.targets,
-                       f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev, f.dds_cpu_ms,
-                       1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.ctx_per_event,
-                       f.equal, f.trials);
+        char line[256];
+        std::snprintf(line, sizeof line, "%d %d %.1f %.3f %.3f %.2f %.2f %.2f %.2f %.2f %d %d\n", f.robots, f.targets,
+                      f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev, f.dds_cpu_ms,
+                      1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.ctx_per_event,
+                      f.equal, f.trials);
+        if (row.t == 10) by_robots.push_back(std::string("robots ") + line);
+        if (row.r == 4) by_targets.push_back(std::string("targets ") + line);  // 4 robots, 10 targets: both
+      }
+      if (df) {  // two gnuplot data blocks: index 0 = the robots sweep, index 1 = the targets sweep
+        std::sort(by_targets.begin(), by_targets.end(), [](const std::string& a, const std::string& b) {
+          return std::atoi(a.c_str() + 10) < std::atoi(b.c_str() + 10);  // "targets 4 T ..."
+        });
+        for (auto& l : by_robots) std::fputs(l.c_str(), df);
+        std::fputs("\n\n", df);
+        for (auto& l : by_targets) std::fputs(l.c_str(), df);
       }
       if (df) std::fclose(df);
       std::printf("(msgs/ev = messages published per event; us/msg = DDS CPU per published message; each is\n"
