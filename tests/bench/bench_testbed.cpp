@@ -178,7 +178,7 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
         "<Internal><Test><XmitLossiness>" + std::to_string(permille) + "</XmitLossiness></Test></Internal>";
   auto scs = load_selected_scenarios(cfg);
   dds::DdsRunner runner(o);
-  long rexmit = 0;
+  long rexmit = 0, nudges = 0;
   int equal = 0, ok = 0;
   std::vector<double> mission;
   const auto t0 = std::chrono::steady_clock::now();
@@ -192,12 +192,13 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
     ++ok;
     mission.push_back(runner.last_stats().mission_ms);
     for (auto& p : runner.last_stats().procs) rexmit += std::max(0L, p.rexmit_bytes);
+    nudges += runner.last_stats().nudges;
     equal += dds::outcomes_equal(run_trial_inproc(spec), out, nullptr) ? 1 : 0;
   }
   runner.end_session();
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("%-9.1f %10.0f %8.2f %12.1f %10ld %8d/%d\n", permille / 10.0, ms, base_ms > 0 ? ms / base_ms : 1.0,
-              median(mission), rexmit, equal, ok);
+  std::printf("%-9.1f %10.0f %8.2f %12.1f %10ld %8ld %8d/%d\n", permille / 10.0, ms, base_ms > 0 ? ms / base_ms : 1.0,
+              median(mission), rexmit, nudges, equal, ok);
   return ms;
 }
 
@@ -239,7 +240,8 @@ int main(int argc, char** argv) {
         "transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
         "one session, each outcome checked against in-process):\n",
         runs, alloc.c_str());
-    std::printf("%-9s %10s %8s %12s %10s %10s\n", "loss_%", "wall_ms", "x_no_loss", "mission_ms", "rexmit_B", "equal");
+    std::printf("%-9s %10s %8s %12s %10s %8s %10s\n", "loss_%", "wall_ms", "x_no_loss", "mission_ms", "rexmit_B",
+                "nudges", "equal");
     double b0 = 0;
     for (size_t i = 0; i < levels.size(); ++i) {
       const double ms = loss_row(base, o, alloc, runs, levels[i], extra_xml, b0);

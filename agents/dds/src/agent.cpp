@@ -41,6 +41,10 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   dds_entity_t sub = check(dds_create_subscriber(pp_, sq, nullptr), "cmd subscriber");
   dds_delete_qos(sq);
   r_cmd_ = check(dds_create_reader(sub, t_cmd_, cq, nullptr), "cmd reader");
+  t_nudge_ = check(dds_create_topic(pp_, &mrtb_dds_Nudge_desc, kNudgeTopic, nullptr, nullptr), "nudge topic");
+  dds_qos_t* nq = nudge_qos(me);
+  r_nudge_ = check(dds_create_reader(sub, t_nudge_, nq, nullptr), "nudge reader");
+  dds_delete_qos(nq);
   dds_qos_t* rq = dds_create_qos();  // the report writer announces our liveliness to the world
   dds_copy_qos(rq, cq);
   dds_qset_liveliness(rq, DDS_LIVELINESS_AUTOMATIC, kLivelinessLeaseNs);
@@ -57,6 +61,11 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   rc_cmd_ = check(dds_create_readcondition(r_cmd_, DDS_ANY_STATE), "cmd readcondition");
   check(dds_waitset_attach(ws_data_, rc_data_, 1), "attach");
   check(dds_waitset_attach(ws_cmd_, rc_cmd_, 2), "attach");
+  // A nudge (World::nudge) is served whatever the agent waits for.
+  rc_nudge_cmd_ = check(dds_create_readcondition(r_nudge_, DDS_ANY_STATE), "nudge readcondition");
+  rc_nudge_data_ = check(dds_create_readcondition(r_nudge_, DDS_ANY_STATE), "nudge readcondition");
+  check(dds_waitset_attach(ws_cmd_, rc_nudge_cmd_, 3), "attach");
+  check(dds_waitset_attach(ws_data_, rc_nudge_data_, 3), "attach");
 }
 
 // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
@@ -75,7 +84,7 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   actions_.clear();
   event_ = 0;
   stopped_ = false;
-  foreign_ = discarded_ = malformed_ = stale_ = 0;
+  foreign_ = discarded_ = malformed_ = stale_ = nudged_ = 0;
   idle_timeout_ns_ = int64_t(idle_timeout_s_ * 1e9);
 }
 
@@ -101,7 +110,9 @@ void Agent::wait_matched(double timeout_s) {
   for (int j = 0; j < robots_; ++j)
     if (j != rid_) peers.insert(endpoint_tag(session_id_, agent_name(j)));
   if (!dds::wait_matched(
-          pp_, {{w_data_, true, peers}, {r_data_, false, peers}, {r_cmd_, false, world}, {w_rep_, true, world}},
+          pp_,
+          {{w_data_, true, peers}, {r_data_, false, peers}, {r_cmd_, false, world}, {w_rep_, true, world},
+           {r_nudge_, false, world}},
           timeout_s))
     throw AgentFatal("ready barrier: peers not matched within " + std::to_string(timeout_s) + " s");
   t_matched_ = mono_ns();
@@ -166,8 +177,9 @@ void Agent::run(long crash_at, long hang_at) {
         report(mrtb_dds_REP_COUNTERS, c.event);
         if (!stats_dir_.empty())
           write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml(), kScratch);
-        log_->info("stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials",
-                   held_.size(), discarded_, foreign_, malformed_, stale_);
+        log_->info(
+            "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges",
+            held_.size(), discarded_, foreign_, malformed_, stale_, nudged_);
         log_->flush();
         stopped_ = true;
         if (session_load_)
@@ -245,10 +257,25 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   actions_.clear();
 }
 
-// Takes everything the readers hold: data into the shim, commands into the queue.
+// Takes everything the readers hold: data into the shim, commands into the queue; serves nudges.
 void Agent::take_all() {
   void* buf[32];
   dds_sample_info_t info[32];
+  for (;;) {  // the world waits overdue for a report: heartbeat the named writers now (World::nudge)
+    buf[0] = nullptr;
+    dds_return_t n = dds_take(r_nudge_, buf, info, 32, 32);
+    if (n <= 0) break;
+    uint8_t w = 0;
+    for (dds_return_t i = 0; i < n; ++i) {
+      const auto& s = *static_cast<const mrtb_dds_Nudge*>(buf[i]);
+      if (info[i].valid_data && s.run_id == run_id_ && s.robot == rid_) w |= s.writers;
+    }
+    dds_return_loan(r_nudge_, buf, n);
+    if (w & mrtb_dds_NUDGE_REPORT) dds_assert_liveliness(w_rep_);
+    if (w & mrtb_dds_NUDGE_DATA) dds_assert_liveliness(w_data_);
+    if (w) ++nudged_;
+    if (n < 32) break;
+  }
   for (;;) {
     buf[0] = nullptr;
     dds_return_t n = dds_take(r_data_, buf, info, 32, 32);

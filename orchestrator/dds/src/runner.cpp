@@ -136,6 +136,7 @@ void read_timing(const std::string& wd, int64_t t_call, int64_t t_spawn, int64_t
     st.pre_ms = double(ready - t_call) / 1e6;
     st.events = t["events"].as<long>();
     st.event_rtt_us_p50 = t["event_rtt_us_p50"].as<double>();
+    if (t["nudges"]) st.nudges = t["nudges"].as<long>();
   } catch (const std::exception&) {
     // timing is informational; an unreadable file leaves the figures at zero
   }

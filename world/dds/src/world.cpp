@@ -24,14 +24,18 @@ World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog
   t_cmd_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdTopic, nullptr, nullptr), "cmd topic");
   t_rep_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportTopic, nullptr, nullptr), "report topic");
   t_out_ = check(dds_create_topic(pp_, &mrtb_dds_Outcome_desc, kOutcomeTopic, nullptr, nullptr), "outcome topic");
+  t_nudge_ = check(dds_create_topic(pp_, &mrtb_dds_Nudge_desc, kNudgeTopic, nullptr, nullptr), "nudge topic");
   dds_qos_t* cq = control_qos(me);
+  dds_qos_t* nq = nudge_qos(me);
   for (int r = 0; r < n_; ++r) {
     dds_qos_t* pq = dds_create_qos();
     dds_qset_partition1(pq, cmd_partition(r).c_str());
     dds_entity_t pub = check(dds_create_publisher(pp_, pq, nullptr), "cmd publisher");
     dds_delete_qos(pq);
     w_cmd_.push_back(check(dds_create_writer(pub, t_cmd_, cq, nullptr), "cmd writer"));
+    w_nudge_.push_back(check(dds_create_writer(pub, t_nudge_, nq, nullptr), "nudge writer"));
   }
+  dds_delete_qos(nq);
   r_rep_ = check(dds_create_reader(pp_, t_rep_, cq, nullptr), "report reader");
   w_out_ = check(dds_create_writer(pp_, t_out_, cq, nullptr), "outcome writer");
   dds_delete_qos(cq);
@@ -61,10 +65,12 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   log_truth_.starts = spec.starts;
   rtt_ns_.clear();
   rtt_ns_.reserve(1024);
-  median_event_ns_ = 0;
+  median_event_ns_ = fast_event_ns_ = 0;
   silent_ = -1;
   discarded_ = 0;
   foreign_ = 0;
+  nudges_ = 0;
+  nudge_peers_.clear();
   t_started_ = t_end_ = t_stopped_ = 0;
 }
 
@@ -93,7 +99,10 @@ void World::ready(double match_timeout_s) {
   std::set<std::string> all;
   for (int r = 0; r < n_; ++r) all.insert(endpoint_tag(session_id_, agent_name(r)));
   std::vector<MatchWant> wants{{r_rep_, false, all}};
-  for (int r = 0; r < n_; ++r) wants.push_back({w_cmd_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+  for (int r = 0; r < n_; ++r) {
+    wants.push_back({w_cmd_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+    wants.push_back({w_nudge_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+  }
   if (!dds::wait_matched(pp_, wants, match_timeout_s))
     throw WorldFailure("ready barrier: agents not matched within " + std::to_string(match_timeout_s) + " s");
   t_matched_ = mono_ns();
@@ -123,9 +132,13 @@ void World::run() {
     run_event_loop(*engine_, [&](int rid, double clock, std::vector<Envelope>& inbox) {
       const long long ev = engine_->events() + 1;
       const int64_t t0 = mono_ns();
+      nudge_peers_.clear();
+      for (auto& e : inbox)
+        if (e.sender != rid && std::find(nudge_peers_.begin(), nudge_peers_.end(), e.sender) == nudge_peers_.end())
+          nudge_peers_.push_back(e.sender);
       command(rid, mrtb_dds_CMD_WAKE, ev, clock, 0.0, &inbox, &engine_->dropped(rid));
       for (;;) {
-        Rep rep = wait_report(rid, progress_timeout_ns(), ev);
+        Rep rep = wait_report(rid, progress_timeout_ns(), ev, true);
         check_event(rep, ev);
         if (rep.kind == mrtb_dds_REP_DRAW) {
           apply(rep);
@@ -138,6 +151,7 @@ void World::run() {
           throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
         apply(rep);
         note_event_time(mono_ns() - t0);
+        nudge_peers_.clear();
         return rep.result;
       }
     });
@@ -153,6 +167,7 @@ void World::run() {
 // Stop every agent, collect its counters, assemble the outcome. A silent agent (the trial failed
 // waiting for it) is not waited for again: its counters stay zero.
 TrialOutcome World::finish(bool quit) {
+  nudge_peers_.clear();
   for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
   std::vector<ShellCounters> shell(static_cast<size_t>(n_));
   std::string algorithm;
@@ -160,7 +175,7 @@ TrialOutcome World::finish(bool quit) {
     if (r == silent_) continue;
     Rep rep;
     for (;;) {
-      rep = wait_report(r, int64_t(10e9), -1);
+      rep = wait_report(r, int64_t(10e9), -1, true);
       if (rep.kind == mrtb_dds_REP_COUNTERS) break;
       if (rep.kind == mrtb_dds_REP_ERROR)
         throw WorldFailure("agent " + robot_name(r) + " failed at stop: " + rep.error);
@@ -192,6 +207,8 @@ void World::note_event_time(int64_t ns) {
     std::vector<int64_t> v = rtt_ns_;
     std::nth_element(v.begin(), v.begin() + long(n / 2), v.end());
     median_event_ns_ = v[n / 2];
+    std::nth_element(v.begin(), v.begin() + long(n / 10), v.begin() + long(n / 2));
+    fast_event_ns_ = v[n / 10];
   }
 }
 
@@ -263,6 +280,7 @@ std::string World::timing_yaml(int64_t t_outcome) const {
   o << YAML::Key << "agent_t_participant_ns" << YAML::Value << YAML::Flow << agent_t_participant_;
   o << YAML::Key << "agent_t_matched_ns" << YAML::Value << YAML::Flow << agent_t_matched_;
   kv("events", (long long)rtt_ns_.size());
+  kv("nudges", nudges_);
   o << YAML::Key << "event_rtt_us_p50" << YAML::Value << q(0.5);
   o << YAML::Key << "event_rtt_us_p90" << YAML::Value << q(0.9);
   o << YAML::EndMap;
@@ -336,10 +354,44 @@ void World::take_all() {
   }
 }
 
+// Transport loss (docs/testbed.md, "Transport loss"): the testbed is lock-step, so after a lost
+// packet nothing more is written on that writer and reliable DDS would wait for a periodic heartbeat
+// to learn of it. When a report is overdue, the world makes every writer the wait can hang on send a
+// heartbeat now (dds_assert_liveliness on a writer sends one at once, with the writer's current
+// sequence range; a reader that misses a sample NACKs it, NackDelay 0, and the writer retransmits):
+// its own command writer to `r` (a lost WAKE / DRAW_REPLY / STOP), and, by a sample on the best-effort
+// nudge topic, the report writer of `r` (a lost report) and the data writers of the senders of the
+// samples `r` must deliver (a lost data sample). A nudge changes no sample and no order: outcomes stay
+// byte-identical, and the loss-free path pays only for the rare overdue wait. Nudges are best effort
+// because a reliable nudge lost in transit would itself hold back every later one.
+void World::nudge(int r) {
+  ++nudges_;
+  dds_assert_liveliness(w_cmd_[size_t(r)]);
+  nudge_write(r, mrtb_dds_NUDGE_REPORT);
+  for (int s : nudge_peers_) nudge_write(s, mrtb_dds_NUDGE_DATA);
+}
+
+void World::nudge_write(int r, uint8_t writers) {
+  mrtb_dds_Nudge n{};
+  n.run_id = run_id_;
+  n.robot = r;
+  n.writers = writers;
+  dds_write(w_nudge_[size_t(r)], &n);  // advisory: a failure only loses the hint
+}
+
+// The first nudge: 3 x the 10th percentile of the event times measured so far (a loss-free event:
+// under transport loss the median itself is a stalled one), within [kNudgeMinNs, kNudgeFirstMaxNs].
+int64_t World::nudge_after_ns() const {
+  return std::clamp<int64_t>(3 * fast_event_ns_, kNudgeMinNs, kNudgeFirstMaxNs);
+}
+
 // `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the
 // trial with a reason naming it (the timeout, or its writer's lost DDS liveliness).
-World::Rep World::wait_report(int r, int64_t timeout_ns, long long event) {
-  const int64_t deadline = mono_ns() + timeout_ns;
+World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool nudge_when_overdue) {
+  const int64_t t_wait = mono_ns();
+  const int64_t deadline = t_wait + timeout_ns;
+  int64_t step = nudge_after_ns();
+  int64_t next_nudge = nudge_when_overdue ? t_wait + step : INT64_MAX;
   auto& q = reps_by_robot_[size_t(r)];
   for (;;) {
     if (!q.empty()) {
@@ -363,12 +415,17 @@ World::Rep World::wait_report(int r, int64_t timeout_ns, long long event) {
                          ") is silent: no report for " +
                          (event > 0 ? "event " + std::to_string(event) : std::string("the trial's start")) + b);
     }
-    dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>(deadline - now, 100000000));
+    if (now >= next_nudge) {
+      nudge(r);
+      step = std::min<int64_t>(step + step / 4, kNudgeMaxIntervalNs);  // then every 1.25 x longer, at most 4 ms
+      next_nudge = now + step;
+    }
+    dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>({deadline - now, next_nudge - now, 100000000}));
   }
 }
 
 World::Rep World::expect(int r, uint8_t kind, long long ev, int64_t timeout_ns) {
-  Rep rep = wait_report(r, timeout_ns, ev);
+  Rep rep = wait_report(r, timeout_ns, ev, true);
   if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);
   if (rep.kind != kind)
     throw WorldFailure("agent " + robot_name(r) + ": unexpected report kind " + std::to_string(rep.kind));

@@ -99,6 +99,7 @@ class Agent final : public ShellHost {
   int64_t t_start_ = 0, t_participant_ = 0, t_matched_ = 0;
   dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0, w_rep_ = 0;
   dds_entity_t ws_cmd_ = 0, ws_data_ = 0, rc_data_ = 0, rc_cmd_ = 0;
+  dds_entity_t t_nudge_ = 0, r_nudge_ = 0, rc_nudge_cmd_ = 0, rc_nudge_data_ = 0;
   std::unique_ptr<RobotShell> shell_;
   std::unordered_map<uint64_t, Message> held_;
   std::unordered_set<uint64_t> to_drop_;
@@ -109,6 +110,7 @@ class Agent final : public ShellHost {
   long long event_ = 0;
   bool stopped_ = false;
   long long foreign_ = 0, discarded_ = 0, malformed_ = 0, stale_ = 0;
+  long long nudged_ = 0;  // NUDGE commands served in the trial
 };
 
 }  // namespace mrtb::dds

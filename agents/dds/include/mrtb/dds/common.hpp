@@ -23,6 +23,7 @@ inline constexpr const char* kDataTopic = "mrtb_data";
 inline constexpr const char* kCmdTopic = "mrtb_cmd";
 inline constexpr const char* kReportTopic = "mrtb_report";
 inline constexpr const char* kOutcomeTopic = "mrtb_outcome";
+inline constexpr const char* kNudgeTopic = "mrtb_nudge";
 
 struct DdsError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -45,6 +46,9 @@ std::string cmd_partition(int rid);
 // reliable keep-all volatile. `tag` goes into USER_DATA.
 dds_qos_t* data_qos(const std::string& tag);
 dds_qos_t* control_qos(const std::string& tag);
+// The nudge topic (World::nudge): best effort, keep last 1, volatile. Advisory only: a lost nudge
+// delays nothing but its own effect, and no sample waits behind it.
+dds_qos_t* nudge_qos(const std::string& tag);
 
 // Tags of the peers a writer / reader currently matches (USER_DATA of the remote endpoints).
 std::set<std::string> matched_tags_of_writer(dds_entity_t writer);

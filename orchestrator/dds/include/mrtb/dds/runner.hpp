@@ -56,6 +56,7 @@ struct DdsRunStats {
   double total_ms = 0;
   long events = 0;
   double event_rtt_us_p50 = 0;  // wake written -> step report received, as the world measured it
+  long nudges = 0;  // overdue report waits the world nudged (transport loss; World::nudge), rounds
   std::vector<ProcessRecord> procs;
 };
 

@@ -55,6 +55,9 @@ class World {
   const TruthLog& truth_log() const { return log_truth_; }
   int64_t progress_timeout_ns() const;
   static constexpr double kProgressFloorS = 2.0;
+  // Nudging an overdue report (World::nudge): the first nudge after 3 x the 10th percentile of the
+  // event times, within these bounds; then at intervals growing 1.25 x, at most kNudgeMaxIntervalNs.
+  static constexpr int64_t kNudgeMinNs = 500000, kNudgeFirstMaxNs = 2000000, kNudgeMaxIntervalNs = 4000000;
   std::string timing_yaml(int64_t t_outcome) const;
   // The writers' retransmission statistics since the last call (world.transport.yaml).
   std::string take_rexmit_yaml() { return rexmit_.take_yaml(); }
@@ -76,8 +79,13 @@ class World {
                const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
                const char* text = "");
   void take_all();
-  Rep wait_report(int r, int64_t timeout_ns, long long event);
-  Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);
+  // `nudge`: when the report is overdue, nudge (see nudge()) after nudge_after_ns(), then at growing
+  // intervals, until it arrives.
+  Rep wait_report(int r, int64_t timeout_ns, long long event, bool nudge = false);
+  int64_t nudge_after_ns() const;
+  void nudge(int r);
+  void nudge_write(int r, uint8_t writers);
+  Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // nudges when overdue
   void note_event_time(int64_t ns);
   void map_report_writers();
   void check_liveliness(int r);
@@ -91,6 +99,7 @@ class World {
   int64_t timeout_ns_;
   int64_t progress_floor_ns_;
   int64_t median_event_ns_ = 0;
+  int64_t fast_event_ns_ = 0;  // 10th percentile of the event times (nudge_after_ns)
   int silent_ = -1;  // the agent the trial failed waiting for
   std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;
   std::optional<TrialEngine> engine_;
@@ -98,13 +107,16 @@ class World {
   std::vector<uint32_t> next_seq_;
   TruthLog log_truth_;
   dds_entity_t pp_ = 0, t_cmd_ = 0, t_rep_ = 0, t_out_ = 0, r_rep_ = 0, w_out_ = 0, ws_ = 0, rc_rep_ = 0;
-  std::vector<dds_entity_t> w_cmd_;
+  std::vector<dds_entity_t> w_cmd_, w_nudge_;
+  dds_entity_t t_nudge_ = 0;
   std::vector<mrtb_dds_Ref> refs_a_, refs_b_;
   std::vector<int64_t> rtt_ns_;
   std::vector<int64_t> agent_t_participant_, agent_t_matched_;
   int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0,
           t_stopped_ = 0;
   long long foreign_ = 0, discarded_ = 0;
+  std::vector<int> nudge_peers_;  // the senders of the samples the awaited agent must deliver (WAKE)
+  long long nudges_ = 0;          // nudge rounds in the trial (timing.yaml)
 };
 
 }  // namespace mrtb::dds
