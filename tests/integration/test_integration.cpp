@@ -4,6 +4,7 @@
 
 #include <signal.h>
 #include <unistd.h>
+#include <cctype>
 #include <chrono>
 
 #include <filesystem>
@@ -431,5 +432,50 @@ TEST(DdsTransportLoss, LossyTransportGivesInprocOutcomes) {
     EXPECT_NE(read_all(wd + "/processes.yaml").find("rexmit_bytes:"), std::string::npos);
   }
   EXPECT_GT(rexmit, 0) << "10 % of the packets were lost: something must have been retransmitted";
+  runner.end_session();
+}
+
+// The count of served nudges in an agent's per-trial log ("stop: ..., N nudges"); -1 without one.
+long nudges_served(const std::string& log) {
+  const std::string text = read_all(log);
+  const size_t stop = text.rfind("stop: ");
+  if (stop == std::string::npos) return -1;
+  const size_t end = text.find(" nudges", stop);
+  if (end == std::string::npos) return -1;
+  size_t b = end;
+  while (b > stop && std::isdigit(static_cast<unsigned char>(text[b - 1]))) --b;
+  return b == end ? -1 : std::stol(text.substr(b, end - b));
+}
+
+// Transport loss is recovered by nudges (World::nudge), not by waiting for periodic heartbeats: at
+// 10 % loss every trial has overdue reports (a lost WAKE or report is recovered by nothing else
+// within the 0.5-2 ms before the first nudge), so the world nudges, the agents serve the nudges by
+// heartbeating their writers, and the outcomes are still the in-process ones, byte for byte.
+TEST(DdsTransportLoss, OverdueReportsAreNudgedAndOutcomesStayInproc) {
+  ASSERT_TRUE(has_allocator("hipc"));
+  std::string d = tmpdir("nudge");
+  RunConfig cfg = config(d, 4, "hipc", "{model: bernoulli, p: 0.25}");
+  cfg.testbed.cyclonedds_xml = "<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>";
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  for (int t : {0, 1}) {
+    TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
+    const std::string wd = d + "/trial_" + std::to_string(t);
+    TrialOutcome got = runner.run(cfg, spec, wd);
+    ASSERT_NE(got.status, TrialStatus::Error) << "trial " << t << ": " << got.error;
+    TrialOutcome ref = run_trial_inproc(spec);
+    std::string why;
+    EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << "trial " << t << ": first difference: " << why;
+    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << "trial " << t;
+    EXPECT_GT(runner.last_stats().nudges, 0) << "trial " << t << ": no overdue report was nudged";
+    EXPECT_NE(read_all(wd + "/timing.yaml").find("nudges: "), std::string::npos);
+    long served = 0;
+    for (int r = 0; r < 4; ++r) {
+      const long n = nudges_served(wd + "/" + dds::agent_process_name(r) + ".log");
+      EXPECT_GE(n, 0) << "trial " << t << ": agent " << r << " logged no nudge count";
+      served += std::max(0L, n);
+    }
+    EXPECT_GT(served, 0) << "trial " << t << ": no agent served a nudge";
+  }
   runner.end_session();
 }
