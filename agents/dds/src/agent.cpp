@@ -241,11 +241,10 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   std::string alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
   rep.algorithm = alg.empty() ? empty : alg.data();
   rep.error = error.empty() ? empty : const_cast<char*>(error.c_str());
-  // With Internal/WriterBatching on, samples wait in the writer until flushed: the step's data samples
-  // leave (one packet per peer) before the report, and the report at once.
+  // Writes are batched (Internal/WriteBatch, see write_flushed): the data samples published since the
+  // last report leave now (one packet per peer), then the report.
   dds_write_flush(w_data_);
-  check(dds_write(w_rep_, &rep), "write report");
-  dds_write_flush(w_rep_);
+  write_flushed(w_rep_, &rep, "write report");
   actions_.clear();
 }
 

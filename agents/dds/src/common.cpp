@@ -397,6 +397,11 @@ std::string RexmitStats::take_yaml() {
   return y;
 }
 
+void write_flushed(dds_entity_t writer, const void* sample, const char* what) {
+  check(dds_write(writer, sample), what);
+  dds_write_flush(writer);
+}
+
 bool use_batch_scheduling() {
   const char* e = std::getenv("MRTB_DDS_SCHED_BATCH");
   if (e && std::strcmp(e, "0") == 0) return false;  // off: for before / after measurements

@@ -237,7 +237,7 @@ void World::publish_outcome(const TrialOutcome& o, const std::string& text) {
   s.run_id = run_id_;
   s.status = int32_t(o.status);
   s.text = const_cast<char*>(text.c_str());  // dds_write copies; the sample does not outlive the call
-  dds_write(w_out_, &s);
+  dds_write(w_out_, &s);  // best effort, as before; flushed (Internal/WriteBatch, see write_flushed)
   dds_write_flush(w_out_);
 }
 
@@ -290,8 +290,7 @@ void World::command(int r, uint8_t kind, long long event, double clock, double v
   c.drop._buffer = refs_b_.data();
   c.drop._length = c.drop._maximum = uint32_t(refs_b_.size());
   c.text = const_cast<char*>(text);
-  check(dds_write(w_cmd_[size_t(r)], &c), "write command");
-  dds_write_flush(w_cmd_[size_t(r)]);  // Internal/WriterBatching: out at once
+  write_flushed(w_cmd_[size_t(r)], &c, "write command");
 }
 
 void World::take_all() {

@@ -95,6 +95,12 @@ class RexmitStats {
 // the trial's log file (so a crash message also lands in the trial's folder).
 void redirect_output(const std::string& path);
 
+// The generated Cyclone config batches writes (Internal/WriteBatch): a written sample stays in its
+// writer until dds_write_flush. Every control-plane write goes through this (write, then flush); the
+// agent's data samples are written unflushed and flushed together before its next report. A new
+// write site that neither flushes nor is followed by a flushed write stalls its reader.
+void write_flushed(dds_entity_t writer, const void* sample, const char* what);
+
 // SCHED_BATCH for the calling thread and every thread it creates later (Cyclone's receive and timer
 // threads): same CPU share as SCHED_OTHER, but a woken thread does not preempt the running one. In the
 // lock-step testbed a step's sends then no longer switch to each receiver's receive thread at once;
