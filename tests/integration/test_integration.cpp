@@ -449,7 +449,7 @@ long nudges_served(const std::string& log) {
 
 // Transport loss is recovered by nudges (World::nudge), not by waiting for periodic heartbeats: at
 // 10 % loss every trial has overdue reports (a lost WAKE or report is recovered by nothing else
-// within the 0.5-2 ms before the first nudge), so the world nudges, the agents serve the nudges by
+// within the 1-3 ms before the first nudge), so the world nudges, the agents serve the nudges by
 // heartbeating their writers, and the outcomes are still the in-process ones, byte for byte.
 TEST(DdsTransportLoss, OverdueReportsAreNudgedAndOutcomesStayInproc) {
   ASSERT_TRUE(has_allocator("hipc"));

@@ -379,10 +379,10 @@ void World::nudge_write(int r, uint8_t writers) {
   dds_write(w_nudge_[size_t(r)], &n);  // advisory: a failure only loses the hint
 }
 
-// The first nudge: 3 x the 10th percentile of the event times measured so far (a loss-free event:
+// The first nudge: 6 x the 10th percentile of the event times measured so far (a loss-free event:
 // under transport loss the median itself is a stalled one), within [kNudgeMinNs, kNudgeFirstMaxNs].
 int64_t World::nudge_after_ns() const {
-  return std::clamp<int64_t>(3 * fast_event_ns_, kNudgeMinNs, kNudgeFirstMaxNs);
+  return std::clamp<int64_t>(6 * fast_event_ns_, kNudgeMinNs, kNudgeFirstMaxNs);
 }
 
 // `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the

@@ -55,9 +55,9 @@ class World {
   const TruthLog& truth_log() const { return log_truth_; }
   int64_t progress_timeout_ns() const;
   static constexpr double kProgressFloorS = 2.0;
-  // Nudging an overdue report (World::nudge): the first nudge after 3 x the 10th percentile of the
+  // Nudging an overdue report (World::nudge): the first nudge after 6 x the 10th percentile of the
   // event times, within these bounds; then at intervals growing 1.25 x, at most kNudgeMaxIntervalNs.
-  static constexpr int64_t kNudgeMinNs = 500000, kNudgeFirstMaxNs = 2000000, kNudgeMaxIntervalNs = 4000000;
+  static constexpr int64_t kNudgeMinNs = 1000000, kNudgeFirstMaxNs = 3000000, kNudgeMaxIntervalNs = 4000000;
   std::string timing_yaml(int64_t t_outcome) const;
   // The writers' retransmission statistics since the last call (world.transport.yaml).
   std::string take_rexmit_yaml() { return rexmit_.take_yaml(); }
