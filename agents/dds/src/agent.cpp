@@ -274,8 +274,14 @@ void Agent::take_all() {
       if (info[i].valid_data && s.run_id == run_id_ && s.robot == rid_) w |= s.writers;
     }
     dds_return_loan(r_nudge_, buf, n);
-    if (w & mrtb_dds_NUDGE_REPORT) dds_assert_liveliness(w_rep_);
-    if (w & mrtb_dds_NUDGE_DATA) dds_assert_liveliness(w_data_);
+    if (w & mrtb_dds_NUDGE_REPORT) {
+      dds_assert_liveliness(w_rep_);
+      dds_write_flush(w_rep_);
+    }
+    if (w & mrtb_dds_NUDGE_DATA) {
+      dds_assert_liveliness(w_data_);
+      dds_write_flush(w_data_);
+    }
     if (w) ++nudged_;
     if (n < 32) break;
   }

@@ -368,6 +368,7 @@ void World::take_all() {
 void World::nudge(int r) {
   ++nudges_;
   dds_assert_liveliness(w_cmd_[size_t(r)]);
+  dds_write_flush(w_cmd_[size_t(r)]);
   nudge_write(r, mrtb_dds_NUDGE_REPORT);
   for (int s : nudge_peers_) nudge_write(s, mrtb_dds_NUDGE_DATA);
 }
@@ -377,7 +378,9 @@ void World::nudge_write(int r, uint8_t writers) {
   n.run_id = run_id_;
   n.robot = r;
   n.writers = writers;
-  dds_write(w_nudge_[size_t(r)], &n);  // advisory: a failure only loses the hint
+  // Advisory: a failure only loses the hint. Flushed at once (Internal/WriteBatch, see write_flushed).
+  dds_write(w_nudge_[size_t(r)], &n);
+  dds_write_flush(w_nudge_[size_t(r)]);
 }
 
 // The first nudge: 6 x the 10th percentile of the event times measured so far (a loss-free event:
