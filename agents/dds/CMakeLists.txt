@@ -1,7 +1,8 @@
 # DDS adapters shared by the testbed processes (topics, QoS, matching, payload <-> IDL, exact text forms,
 # the generated Cyclone configuration), the robot (dds::Agent), and the robot process mrtb-agent.
 add_library(mrtb_dds STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/common.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/cyclone_xml.cpp
-            ${CMAKE_CURRENT_SOURCE_DIR}/src/trial_files.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/agent.cpp)
+            ${CMAKE_CURRENT_SOURCE_DIR}/src/trial_files.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/agent.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/src/agent_realtime.cpp)
 target_include_directories(mrtb_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_dds PUBLIC mrtb_idl mrtb_sim CycloneDDS::ddsc yaml-cpp spdlog::spdlog)
 

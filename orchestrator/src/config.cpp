@@ -454,9 +454,42 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     ctx.only_keys(n, "output", {"dir"});
     c.output_dir = ctx.get<std::string>(n, "output", "dir", c.output_dir);
   }
+  // Real time: the agents decide every (message, receiver) fate on arrival, from the counter-based
+  // local source; an unspecified `decisions` means local, an explicit `sequenced` has no meaning.
+  if (c.testbed.clock == "realtime") {
+    if (auto ch = root["channel"]; ch && ch.IsMap() && ch["decisions"] && ch["decisions"].as<std::string>() == "sequenced")
+      ctx.fail("channel.decisions",
+               "sequenced decisions need the virtual clock's sequencer; with testbed.clock realtime every agent "
+               "decides on arrival (omit the key or write local)");
+    c.channel.decisions = netem::DecisionSource::Local;
+    if (auto [key, why] = realtime_problem(c); !key.empty()) ctx.fail(key, why);
+  }
   // The scenario file must load (fail before anything starts).
   (void)load_selected_scenarios(c);
   return c;
+}
+
+std::pair<std::string, std::string> realtime_problem(const RunConfig& c) {
+  if (c.testbed.clock != "realtime") return {};
+  if (c.testbed.transport != "dds")
+    return {"testbed.transport", "testbed.clock realtime needs the dds transport (robots are processes on their own clocks)"};
+  if (!c.testbed.hosts.empty())
+    return {"testbed.hosts", "testbed.clock realtime runs on one host (both ends stamp CLOCK_MONOTONIC)"};
+  if (c.channel.decisions != netem::DecisionSource::Local)
+    return {"channel.decisions", "testbed.clock realtime needs local decisions"};
+  if (c.channel.rate.enabled())
+    return {"channel.rate", "not supported with testbed.clock realtime (the sender's queue is the virtual clock's)"};
+  if (c.channel.trace) return {"channel.trace", "not supported with testbed.clock realtime"};
+  auto base_ok = [](const netem::BaseLossConfig& b) { return !std::holds_alternative<netem::RayleighLoss>(b); };
+  const auto& l = c.channel.loss;
+  if (std::holds_alternative<netem::ReplayLoss>(l))
+    return {"channel.model", "replay is not supported with testbed.clock realtime (traces are virtual-time fates)"};
+  if (std::holds_alternative<netem::RayleighLoss>(l) ||
+      (std::holds_alternative<netem::ScheduleLoss>(l) && !base_ok(*std::get<netem::ScheduleLoss>(l).base)))
+    return {"channel.model",
+            "rayleigh is not supported with testbed.clock realtime (the receiver would need the sender's position at "
+            "publish time)"};
+  return {};
 }
 
 std::vector<Cell> mission_starts(const MissionConfig& m) { return edge_even_starts(m.grid_size, m.robots); }

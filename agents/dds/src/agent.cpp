@@ -57,6 +57,9 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   rc_cmd_ = check(dds_create_readcondition(r_cmd_, DDS_ANY_STATE), "cmd readcondition");
   check(dds_waitset_attach(ws_data_, rc_data_, 1), "attach");
   check(dds_waitset_attach(ws_cmd_, rc_cmd_, 2), "attach");
+  ws_rt_ = check(dds_create_waitset(pp_), "waitset");  // real time: data and commands
+  check(dds_waitset_attach(ws_rt_, rc_data_, 1), "attach");
+  check(dds_waitset_attach(ws_rt_, rc_cmd_, 2), "attach");
 }
 
 // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
@@ -76,6 +79,12 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   event_ = 0;
   stopped_ = false;
   foreign_ = discarded_ = malformed_ = stale_ = 0;
+  rt_active_ = false;
+  rt_heap_.clear();
+  rt_lateness_.clear();
+  rt_latency_ms_.clear();
+  rt_late_ = 0;
+  rt_t_sim_ = rt_t_next_ = 0;
   idle_timeout_ns_ = int64_t(idle_timeout_s_ * 1e9);
 }
 
@@ -114,6 +123,10 @@ void Agent::run(long crash_at, long hang_at) {
     Cmd c = next_cmd();
     switch (c.kind) {
       case mrtb_dds_CMD_START:
+        if (rt_scale_ > 0) {  // real time: our own clock until the world's STOP (left in the queue)
+          run_realtime(c, crash_at, hang_at);
+          break;
+        }
         shell_->start();
         report(mrtb_dds_REP_STARTED, 0);
         break;
@@ -184,6 +197,7 @@ void Agent::run(long crash_at, long hang_at) {
 // ---- ShellHost ----
 void Agent::publish(const Message& m) {
   to_idl(m, run_id_, out_, scratch_);
+  out_.sent_ns = rt_active_ ? mono_ns() : 0;
   check(dds_write(w_data_, &out_), "write data");
   mrtb_dds_Action a{};
   a.kind = mrtb_dds_ACT_PUBLISH;
@@ -201,6 +215,7 @@ void Agent::moved(int, Cell pos, double now) {
   actions_.push_back(a);
 }
 double Agent::backoff_draw(double hi) {
+  if (rt_active_) return rt_rng_->uniform(0.0, hi);  // real time: the agent's own stream
   report(mrtb_dds_REP_DRAW, event_, nullptr, "", hi);
   Cmd c = next_cmd();
   if (c.kind != mrtb_dds_CMD_DRAW_REPLY || c.event != event_)
@@ -241,6 +256,18 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   std::string alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
   rep.algorithm = alg.empty() ? empty : alg.data();
   rep.error = error.empty() ? empty : const_cast<char*>(error.c_str());
+  if (rt_active_) {
+    rep.t_sim = rt_t_sim_;
+    rep.t_next = rt_t_next_;
+    if (kind == mrtb_dds_REP_COUNTERS) {
+      rep.lateness._buffer = rt_lateness_.data();
+      rep.lateness._length = rep.lateness._maximum = uint32_t(rt_lateness_.size());
+      rep.latency_ms._buffer = rt_latency_ms_.data();
+      rep.latency_ms._length = rep.latency_ms._maximum = uint32_t(rt_latency_ms_.size());
+      rep.late_samples = rt_late_;
+    }
+    rep.lateness._release = rep.latency_ms._release = false;
+  }
   check(dds_write(w_rep_, &rep), "write report");
   actions_.clear();
 }
@@ -309,6 +336,10 @@ void Agent::on_data(const mrtb_dds_DataMsg& s) {
     return;
   }
   if (m->sender == rid_) return;
+  if (rt_active_) {
+    rt_on_data(std::move(*m), s.sent_ns, mono_ns());
+    return;
+  }
   const uint64_t k = key_of(m->sender, m->seq);
   if (to_drop_.erase(k)) {
     ++discarded_;

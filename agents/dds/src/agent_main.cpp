@@ -68,15 +68,18 @@ int main(int argc, char** argv) {
                 session_cfg.mission.robots, session_cfg.allocator.name);
       agent =
           std::make_unique<Agent>(session_cfg.mission.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
+      if (session_cfg.testbed.clock == "realtime") agent->set_realtime(session_cfg.testbed.realtime_scale);
       agent->set_session([&session_cfg](const std::string& p) { return trial_spec_from(session_cfg, p); },
                          agent_process_name(robot));
     } else {
       if (trial.empty()) throw std::invalid_argument("--trial is required without --session");
-      TrialSpec spec = read_trial_spec(config, trial, nullptr);
+      RunConfig cfg;
+      TrialSpec spec = read_trial_spec(config, trial, &cfg);
       if (robot < 0 || robot >= spec.robots) throw std::invalid_argument("--robot out of range");
       log->info("pid {} run {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
                 spec.robots, spec.allocator.name);
       agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
+      if (cfg.testbed.clock == "realtime") agent->set_realtime(cfg.testbed.realtime_scale);
       agent->begin_trial(spec, run_id);
       agent->set_stats_dir(std::filesystem::path(log_path).parent_path().string(), agent_process_name(robot));
     }

@@ -178,9 +178,6 @@ DdsRunner::DdsRunner(DdsRunnerOptions o) : opt_(std::move(o)) {
 
 TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) {
   const int64_t t_call = now_ns();
-  if (cfg.testbed.clock != "virtual")
-    throw InputError(cfg.source_file + ": key 'testbed.clock': '" + cfg.testbed.clock +
-                     "' is not implemented yet for the DDS transport (only 'virtual')");
   const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   for (auto& e : {world_exe, agent_exe})
     if (::access(e.c_str(), X_OK) != 0)

@@ -74,6 +74,20 @@ std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {
     e << YAML::Flow << YAML::BeginSeq << r.trial_id << hexd(r.time) << r.sender << r.receiver << r.msg_seq << r.category
       << int(r.is_protected) << int(r.delivered) << hexd(r.delay) << r.stream_draws << YAML::EndSeq;
   e << YAML::EndSeq;
+  if (o.realtime) {  // real time only: the trial's clock figures (absent in virtual time)
+    const auto& f = *o.realtime;
+    e << YAML::Key << "realtime" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    e << YAML::Key << "scale" << YAML::Value << hexd(f.scale);
+    e << YAML::Key << "lateness_p50" << YAML::Value << hexd(f.lateness_p50);
+    e << YAML::Key << "lateness_p99" << YAML::Value << hexd(f.lateness_p99);
+    e << YAML::Key << "lateness_max" << YAML::Value << hexd(f.lateness_max);
+    e << YAML::Key << "latency_ms_p50" << YAML::Value << hexd(f.latency_ms_p50);
+    e << YAML::Key << "latency_ms_p99" << YAML::Value << hexd(f.latency_ms_p99);
+    e << YAML::Key << "late_samples" << YAML::Value << f.late_samples;
+    e << YAML::Key << "collisions" << YAML::Value << f.collisions;
+    e << YAML::Key << "min_interval_s" << YAML::Value << hexd(f.min_interval_s);
+    e << YAML::EndMap;
+  }
   e << YAML::Key << "truth" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "present" << YAML::Value << o.truth.has_value();
   e << YAML::Key << "grid_side" << YAML::Value << log.grid_side;
@@ -131,6 +145,19 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
       x.delay = parse_hexd(r[8].as<std::string>());
       x.stream_draws = r[9].as<uint32_t>();
       o.channel_trace.push_back(x);
+    }
+    if (auto r = n["realtime"]) {
+      RealtimeFigures f;
+      f.scale = parse_hexd(r["scale"].as<std::string>());
+      f.lateness_p50 = parse_hexd(r["lateness_p50"].as<std::string>());
+      f.lateness_p99 = parse_hexd(r["lateness_p99"].as<std::string>());
+      f.lateness_max = parse_hexd(r["lateness_max"].as<std::string>());
+      f.latency_ms_p50 = parse_hexd(r["latency_ms_p50"].as<std::string>());
+      f.latency_ms_p99 = parse_hexd(r["latency_ms_p99"].as<std::string>());
+      f.late_samples = r["late_samples"].as<long>();
+      f.collisions = r["collisions"].as<long>();
+      f.min_interval_s = parse_hexd(r["min_interval_s"].as<std::string>());
+      o.realtime = f;
     }
     auto t = n["truth"];
     if (t["present"].as<bool>()) {

@@ -156,6 +156,8 @@ TrialOutcome World::finish(bool quit) {
   for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
   std::vector<ShellCounters> shell(static_cast<size_t>(n_));
   std::string algorithm;
+  std::vector<double> lateness, latency;
+  long long late = 0;
   for (int r = 0; r < n_; ++r) {
     if (r == silent_) continue;
     Rep rep;
@@ -167,6 +169,9 @@ TrialOutcome World::finish(bool quit) {
     }
     shell[size_t(r)] = rep.counters;
     if (algorithm.empty()) algorithm = rep.algorithm;
+    lateness.insert(lateness.end(), rep.lateness.begin(), rep.lateness.end());
+    latency.insert(latency.end(), rep.latency_ms.begin(), rep.latency_ms.end());
+    late += rep.late_samples;
     if (rep.foreign || rep.malformed)
       log_->warn("agent {}: {} samples of another run, {} malformed samples ignored", robot_name(r), rep.foreign,
                  rep.malformed);
@@ -176,6 +181,7 @@ TrialOutcome World::finish(bool quit) {
   if (quit)
     for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_QUIT, engine_->events(), engine_->clock(), 0.0);
   TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
+  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness), std::move(latency), late);
   log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,
              out.bus.dropped_total);
   return out;
@@ -328,6 +334,11 @@ void World::take_all() {
       r.t_matched = s.t_matched_ns;
       r.algorithm = s.algorithm ? s.algorithm : "";
       r.error = s.error ? s.error : "";
+      r.t_sim = s.t_sim;
+      r.t_next = s.t_next;
+      r.lateness.assign(s.lateness._buffer, s.lateness._buffer + s.lateness._length);
+      r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
+      r.late_samples = s.late_samples;
       if (r.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(r.robot), r.error);
       reps_by_robot_[size_t(s.robot)].push_back(std::move(r));
     }

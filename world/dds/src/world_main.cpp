@@ -72,6 +72,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
   log->info("pid {} session {} domain {}: {} robots, allocator {}", ::getpid(), run_id_hex(session_id), domain,
             cfg.mission.robots, cfg.allocator.name);
   World w(cfg.mission.robots, session_id, domain, log, timeout);
+  if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale, nullptr);
   w.ready(match_timeout);
   ctl.write_line("ready");
   std::string line;
@@ -94,7 +95,10 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
               spec.scenario.trial_id, spec.seed);
     w.begin_trial(spec, run_id);
     w.begin_agents(wd, crash_agent, crash_at, hang_agent, hang_at);
-    w.run();
+    if (cfg.testbed.clock == "realtime")
+      w.run_realtime();
+    else
+      w.run();
     TrialOutcome out = w.finish(false);
     std::string text = outcome_to_yaml(out, w.truth_log());
     write_file_atomic(wd + "/outcome.yaml", text, kScratch);
@@ -142,13 +146,18 @@ int main(int argc, char** argv) {
     uint64_t run_id = parse_run_id(run_id_s);
     if (ctl_fd >= 0) return run_session(config, run_id, domain, ctl_fd, timeout, match_timeout, log);
     if (trial.empty()) throw std::invalid_argument("--trial is required without --session-ctl-fd");
-    TrialSpec spec = read_trial_spec(config, trial, nullptr);
+    RunConfig cfg;
+    TrialSpec spec = read_trial_spec(config, trial, &cfg);
     log->info("pid {} run {} domain {}: trial {} seed {}, {} robots, allocator {}", ::getpid(), run_id_s, domain,
               spec.scenario.trial_id, spec.seed, spec.robots, spec.allocator.name);
     World w(spec.robots, run_id, domain, log, timeout);
     w.begin_trial(spec, run_id);
+    if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale, nullptr);
     w.ready(match_timeout);
-    w.run();
+    if (cfg.testbed.clock == "realtime")
+      w.run_realtime();
+    else
+      w.run();
     TrialOutcome out = w.finish();
     std::string text = outcome_to_yaml(out, w.truth_log());
     write_file_atomic(outcome_path, text, kScratch);

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "mrtb/world/hash.hpp"
+
 namespace mrtb {
 
 const char* status_name(TrialStatus s) {
@@ -57,23 +59,9 @@ void TrialEngine::on_publish_meta(int sender, uint32_t seq, Category c, uint32_t
 // then the delay draw if delivered.
 void TrialEngine::publish(Envelope env) {
   const int s = env.sender, n = spec_.robots;
-  const int cat = int(env.category);
   const int ccat = channel_category(env.category);  // the channel sees a plugin message as its chosen category
   const bool prot = channel_.is_protected(ccat);
-  bus_.sent_total += 1;
-  bus_.sent_by_robot[size_t(s)] += 1;
-  bus_.sent_by_category[size_t(cat)] += 1;
-  if (prot)
-    bus_.protected_sent += 1;
-  else
-    bus_.unprotected_sent += 1;
-  if (is_allocation(env.category)) {
-    bus_.allocation_sent += 1;
-    bus_.allocation_sent_by_robot[size_t(s)] += 1;
-  } else {
-    bus_.core_sent += 1;
-    bus_.core_sent_by_robot[size_t(s)] += 1;
-  }
+  count_publish(bus_, s, env.category, prot, env.bytes);
   // Bandwidth (only when configured): the sender's queue admits the message once, for every receiver,
   // before any loss decision; a tail drop takes no draw.
   double rate_delay = 0.0;
@@ -87,24 +75,17 @@ void TrialEngine::publish(Envelope env) {
   }
   for (int r = 0; r < n; ++r) {
     if (r == s) continue;
-    bus_.link_bytes[size_t(s * n + r)] += long(env.bytes);
     if (queue_dropped) {
-      bus_.link_sent[size_t(s * n + r)] += 1;
-      bus_.dropped_total += 1;
-      bus_.dropped_to[size_t(r)] += 1;
-      bus_.link_dropped[size_t(s * n + r)] += 1;
+      count_dropped(bus_, s, r);
       bus_.link_queue_dropped[size_t(s * n + r)] += 1;
       if (record_drops_) dropped_[size_t(r)].push_back(env);
       continue;
     }
     if (rate_delay > 0.0) bus_.link_rate_delay_us[size_t(s * n + r)] += std::lround(rate_delay * 1e6);
     netem::LinkEvent ev{s, r, truth_.position(s), truth_.position(r), clock_, ccat, env.seq};
-    bus_.link_sent[size_t(s * n + r)] += 1;
     const bool delivered = prot || channel_.deliver(ev, rng_);
     if (!delivered) {
-      bus_.dropped_total += 1;
-      bus_.dropped_to[size_t(r)] += 1;
-      bus_.link_dropped[size_t(s * n + r)] += 1;
+      count_dropped(bus_, s, r);
       if (record_drops_) dropped_[size_t(r)].push_back(env);
       continue;
     }
@@ -113,17 +94,51 @@ void TrialEngine::publish(Envelope env) {
   }
 }
 
+void count_publish(BusCounters& bus, int s, Category c, bool prot, uint32_t bytes) {
+  const int n = bus.robots;
+  bus.sent_total += 1;
+  bus.sent_by_robot[size_t(s)] += 1;
+  bus.sent_by_category[size_t(int(c))] += 1;
+  if (prot)
+    bus.protected_sent += 1;
+  else
+    bus.unprotected_sent += 1;
+  if (is_allocation(c)) {
+    bus.allocation_sent += 1;
+    bus.allocation_sent_by_robot[size_t(s)] += 1;
+  } else {
+    bus.core_sent += 1;
+    bus.core_sent_by_robot[size_t(s)] += 1;
+  }
+  for (int r = 0; r < n; ++r) {
+    if (r == s) continue;
+    bus.link_bytes[size_t(s * n + r)] += long(bytes);
+    bus.link_sent[size_t(s * n + r)] += 1;
+  }
+}
+
+void count_delivered(BusCounters& bus, int s, int r, bool prot) {
+  bus.delivered_total += 1;
+  bus.delivered_to[size_t(r)] += 1;
+  bus.link_delivered[size_t(s * bus.robots + r)] += 1;
+  if (prot)
+    bus.protected_delivered += 1;
+  else
+    bus.unprotected_delivered += 1;
+}
+
+void count_dropped(BusCounters& bus, int s, int r) {
+  bus.dropped_total += 1;
+  bus.dropped_to[size_t(r)] += 1;
+  bus.link_dropped[size_t(s * bus.robots + r)] += 1;
+}
+
 void TrialEngine::on_move(int rid, Cell pos, double now) { truth_.apply_move(rid, pos, now); }
 
 double TrialEngine::backoff_draw(double hi) { return rng_.uniform(0.0, hi); }
 
 void TrialEngine::schedule_initial_wakes() {
-  const auto& sc = spec_.scheduler;
-  const double span = sc.async_step_mean_s * std::max(0.0, sc.async_initial_spread_s);
-  for (int i = 0; i < spec_.robots; ++i) {
-    double t = span != 0.0 ? rng_.uniform(0.0, span) : 0.0;
-    wakes_.push(Wake{t, long(i), i});
-  }
+  for (int i = 0; i < spec_.robots; ++i) wakes_.push(Wake{initial_wake(spec_.scheduler, rng_), long(i), i});
   wake_seq_ = spec_.robots;
 }
 
@@ -135,13 +150,7 @@ bool TrialEngine::next_event(int& rid, double& clock) {
   while (!deliveries_.empty() && deliveries_.top().time <= clock_ + 1e-12) {
     const Pending& p = deliveries_.top();
     const int r = p.receiver;
-    bus_.delivered_total += 1;
-    bus_.delivered_to[size_t(r)] += 1;
-    bus_.link_delivered[size_t(p.env.sender * spec_.robots + r)] += 1;
-    if (channel_.is_protected(channel_category(p.env.category)))
-      bus_.protected_delivered += 1;
-    else
-      bus_.unprotected_delivered += 1;
+    count_delivered(bus_, p.env.sender, r, channel_.is_protected(channel_category(p.env.category)));
     inboxes_[size_t(r)].push_back(p.env);
     deliveries_.pop();
   }
@@ -150,9 +159,9 @@ bool TrialEngine::next_event(int& rid, double& clock) {
   return true;
 }
 
-double TrialEngine::interval_for(const StepResult& r) {
-  const auto& sh = spec_.shell;
-  const auto& sc = spec_.scheduler;
+double TrialEngine::interval_for(const StepResult& r) { return step_interval(spec_.shell, spec_.scheduler, r, rng_); }
+
+double step_interval(const ShellConfig& sh, const SchedulerConfig& sc, const StepResult& r, PyRandom& rng) {
   switch (r.reason) {
     case StepReason::Turn: return std::max(sh.turn_quarter_s, 1e-3);
     case StepReason::IntentSync: return std::max(sh.collision_intent_settle_s, 1e-3);
@@ -162,11 +171,20 @@ double TrialEngine::interval_for(const StepResult& r) {
     default: break;
   }
   if (r.moved) {
-    double jitter = rng_.uniform(-sc.async_step_jitter_s, sc.async_step_jitter_s);
+    double jitter = rng.uniform(-sc.async_step_jitter_s, sc.async_step_jitter_s);
     return std::max(1e-3,
                     std::min(sc.async_max_delay_s, std::max(sc.async_min_delay_s, sc.async_step_mean_s + jitter)));
   }
   return std::max(r.time_cost_s, 1e-3);
+}
+
+double initial_wake(const SchedulerConfig& sc, PyRandom& rng) {
+  const double span = sc.async_step_mean_s * std::max(0.0, sc.async_initial_spread_s);
+  return span != 0.0 ? rng.uniform(0.0, span) : 0.0;
+}
+
+uint64_t realtime_agent_seed(uint64_t trial_seed, int rid) {
+  return splitmix64(splitmix64(trial_seed) ^ (0x7274616765ull + uint64_t(uint32_t(rid))));  // "rtage" + id
 }
 
 void TrialEngine::fail(TrialStatus s, const std::string& why) {

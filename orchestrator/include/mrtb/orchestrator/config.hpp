@@ -78,6 +78,10 @@ struct RunConfig {
 
 // Parses a config; throws InputError naming file/key/reason.
 RunConfig load_run_config(const std::string& path);
+// testbed.clock realtime (docs/configuration.md): what the real-time clock cannot honour in `c`, as
+// {key, reason}; empty key = fine. The DDS transport on one host; loss models that need no positions;
+// no rate limit, trace or replay.
+std::pair<std::string, std::string> realtime_problem(const RunConfig& c);
 RunConfig parse_run_config(const YAML::Node& root, const std::string& source_name, const std::string& base_dir);
 // The fully resolved config as YAML (every default written out).
 std::string dump_run_config(const RunConfig& c);

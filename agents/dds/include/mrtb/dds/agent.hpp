@@ -50,6 +50,12 @@ class Agent final : public ShellHost {
   // then READY to the world.
   void wait_matched(double timeout_s);
 
+  // Real time (testbed.clock realtime, docs/testbed.md "Real time"): after START the agent runs its own
+  // clock (wall seconds since the START's time 0 divided by `scale`), steps when its timer fires, and
+  // its shim decides every arriving sample with the channel model (local decisions) and holds it until
+  // its due time. 0 = virtual time (the world's WAKE commands).
+  void set_realtime(double scale) { rt_scale_ = scale; }
+
   // Serves the world's commands until QUIT. `crash_at` / `hang_at`: the teardown tests' faults.
   void run(long crash_at, long hang_at);
 
@@ -81,6 +87,31 @@ class Agent final : public ShellHost {
   void wait(dds_entity_t ws, int64_t deadline);
   Cmd next_cmd();
   Message take_sample(int s, uint32_t q);
+  // ---- real time (agent_realtime.cpp) ----
+  void run_realtime(const Cmd& start, long crash_at, long hang_at);
+  void rt_on_data(Message&& m, int64_t sent_ns, int64_t arrival_ns);
+  void rt_release(double now);
+  double rt_now() const;
+  struct RtHeld {
+    double due;
+    int sender;
+    uint32_t seq;
+    Category cat;
+    bool late;
+    bool operator>(const RtHeld& o) const {
+      return due != o.due ? due > o.due : sender != o.sender ? sender > o.sender : seq > o.seq;
+    }
+  };
+  double rt_scale_ = 0;
+  bool rt_active_ = false;
+  int64_t rt_t0_ = 0;
+  std::unique_ptr<PyRandom> rt_rng_;
+  std::unique_ptr<netem::Channel> rt_channel_;
+  std::vector<RtHeld> rt_heap_;  // min-heap by (due, sender, seq); payloads in held_
+  std::vector<double> rt_lateness_, rt_latency_ms_;
+  long long rt_late_ = 0;
+  double rt_t_sim_ = 0, rt_t_next_ = 0;
+  dds_entity_t ws_rt_ = 0;
 
   static constexpr int64_t kForever = int64_t(1e18);
   TrialSpec spec_;

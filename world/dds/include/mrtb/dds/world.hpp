@@ -16,6 +16,7 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/sim/events.hpp"
 #include "mrtb/sim/trial.hpp"
 
 namespace mrtb::dds {
@@ -48,6 +49,15 @@ class World {
   void ready(double match_timeout_s);
   // The trial (model.md §4.1, 2.3), in the in-process runner's order.
   void run();
+  // Real time (testbed.clock realtime, docs/testbed.md "Real time"): the agents step on their own
+  // clocks; the world merges their step reports in simulated-time order (each report promises the
+  // agent's next step time), checks and applies every move to world truth, detects collisions, counts
+  // publishes and per-receiver fates, enforces the caps and stops the trial. `sink` may be null.
+  void set_realtime(double scale, EventSink* sink) {
+    rt_scale_ = scale;
+    sink_ = sink;
+  }
+  void run_realtime();
   // Stop every agent, collect its counters, assemble the outcome.
   TrialOutcome finish(bool quit = true);
   void publish_outcome(const TrialOutcome& o, const std::string& text);
@@ -71,7 +81,13 @@ class World {
     ShellCounters counters;
     long long foreign = 0, discarded = 0, malformed = 0, t_participant = 0, t_matched = 0;
     std::string algorithm, error;
+    double t_sim = 0, t_next = 0;
+    std::vector<double> lateness, latency_ms;
+    long long late_samples = 0;
   };
+  void rt_apply(const Rep& rep);
+  void realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> latency, long long late);
+  void rt_end(TrialStatus s, const std::string& why);
   void command(int r, uint8_t kind, long long event, double clock, double value,
                const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
                const char* text = "");
@@ -105,6 +121,18 @@ class World {
   int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0,
           t_stopped_ = 0;
   long long foreign_ = 0, discarded_ = 0;
+  // real time
+  double rt_scale_ = 0;
+  EventSink* sink_ = nullptr;
+  int64_t rt_t0_ = 0;
+  bool rt_ended_ = false;
+  long rt_events_ = 0, rt_collisions_ = 0;
+  double rt_clock_ = 0, rt_progress_t_ = 0;
+  int rt_progress_completed_ = 0;
+  std::vector<Cell> rt_progress_pos_;
+  BusCounters rt_bus_;
+  std::vector<double> rt_horizon_, rt_last_move_t_;
+  std::vector<Cell> rt_prev_cell_;
 };
 
 }  // namespace mrtb::dds

@@ -68,6 +68,32 @@ struct BusCounters {
   explicit BusCounters(int n = 0);
 };
 
+// The counters of one published message and of one (message, receiver) fate, written once: the trial
+// engine (virtual time) and the real-time world (from the agents' reports) both count with them.
+void count_publish(BusCounters& bus, int sender, Category c, bool is_protected, uint32_t bytes);  // incl. link_sent / link_bytes to every other robot
+void count_delivered(BusCounters& bus, int sender, int receiver, bool is_protected);
+void count_dropped(BusCounters& bus, int sender, int receiver);
+
+// The scheduler's timing rules, written once (model.md §4.2): the interval a step result asks for
+// (one jitter draw from `rng` after a move) and a robot's initial wake (one draw when the spread is
+// not 0). Virtual time draws from the trial stream, real time from each agent's own stream.
+double step_interval(const ShellConfig& sh, const SchedulerConfig& sc, const StepResult& r, PyRandom& rng);
+double initial_wake(const SchedulerConfig& sc, PyRandom& rng);
+// The seed of robot `rid`'s own stream in real time (jitter, backoff, initial spread).
+uint64_t realtime_agent_seed(uint64_t trial_seed, int rid);
+
+// Real-time figures of one trial (absent in virtual time). Lateness: how late a robot's timer fired,
+// as a fraction of the interval it slept (robot's CLOCK_MONOTONIC); latency: DDS publish -> arrival at
+// the receiver, in wall milliseconds (both stamps CLOCK_MONOTONIC of the one host).
+struct RealtimeFigures {
+  double scale = 1.0;
+  double lateness_p50 = 0, lateness_p99 = 0, lateness_max = 0;
+  double latency_ms_p50 = 0, latency_ms_p99 = 0;
+  long late_samples = 0;  // delivered samples that arrived after their due time
+  long collisions = 0;
+  double min_interval_s = 0;  // the shortest step interval of the config (simulated s)
+};
+
 // A message in flight or delivered: meta always, payload when the runner has it (in-process).
 struct Envelope {
   int sender = -1;
@@ -88,6 +114,7 @@ struct TrialOutcome {
   std::string algorithm;  // allocator's table name, e.g. "ACBBA"
   uint64_t rng_draws = 0;
   std::vector<netem::TraceRecord> channel_trace;  // per (message, receiver) fates when channel.trace is on
+  std::optional<RealtimeFigures> realtime;        // testbed.clock realtime only
 };
 
 class TrialEngine {
