@@ -49,6 +49,7 @@ void add_run_command(CLI::App& app) {
     if (!o->transport.empty()) {
       if (const std::string e = transport_error(o->transport); !e.empty()) throw InputError("--transport: " + e);
       cfg.testbed.transport = o->transport;
+      if (auto [key, why] = realtime_problem(cfg); !key.empty()) throw InputError("--transport: " + why);
     }
     if (!o->out.empty()) cfg.output_dir = o->out;
     if (o->first_trial >= 0) cfg.mission.first_trial = o->first_trial;
@@ -74,6 +75,7 @@ void add_run_command(CLI::App& app) {
     double sum_jsum = 0, sum_jmax = 0, sum_sent = 0, sum_drop = 0;
     int ok = 0;
     size_t done = 0;
+    std::optional<RealtimeFigures> worst_rt;  // real time: the trial that kept up worst
     for (auto& sc : scenarios) {
       if (stop_requested()) break;
       TrialSpec spec = make_trial_spec(cfg, sc);
@@ -82,6 +84,8 @@ void add_run_command(CLI::App& app) {
       if (stop_requested() && out.status != TrialStatus::Completed) break;  // interrupted, not a result
       ++done;
       append_trial(tables, spec, out, meta);
+      if (out.realtime && (!worst_rt || out.realtime->lateness_ms_p99 > worst_rt->lateness_ms_p99))
+        worst_rt = out.realtime;
       long jsum = 0, jmax = 0;
       for (auto& c : out.truth->credit()) {
         jsum += c.steps_total;
@@ -121,6 +125,21 @@ void add_run_command(CLI::App& app) {
     std::cout << scenarios.size() << " trials (" << ok << " ok, " << failed << " failed) with " << cfg.allocator.name
               << " B=" << cfg.allocator.bundle_length << " over " << channel_label(cfg.channel) << " ["
               << runner->transport() << "] -> " << folder.path() << "\n";
+    if (worst_rt) {
+      const RealtimeFigures& w = *worst_rt;
+      std::snprintf(line, sizeof line,
+                    "realtime: scale %g, timer lateness p99 %.3g ms (%.3g of the interval), DDS latency p50 %.3g ms "
+                    "p99 %.3g ms\n",
+                    w.scale, w.lateness_ms_p99, w.lateness_p99, w.latency_ms_p50, w.latency_ms_p99);
+      if (!o->quiet) std::cout << line;
+      if (!w.keeps_up()) {
+        std::snprintf(line, sizeof line,
+                      "warning: realtime: not keeping up at scale %g: timer lateness p99 %.3g ms exceeds 10%% of the "
+                      "shortest step interval (%.3g ms wall); this machine could sustain about scale %.3g\n",
+                      w.scale, w.lateness_ms_p99, w.min_interval_s * w.scale * 1e3, w.sustainable_scale());
+        std::cerr << line;
+      }
+    }
     if (failed) exit_status() = 3;
   });
 }

@@ -82,6 +82,7 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   rt_active_ = false;
   rt_heap_.clear();
   rt_lateness_.clear();
+  rt_lateness_ms_.clear();
   rt_latency_ms_.clear();
   rt_late_ = 0;
   rt_t_sim_ = rt_t_next_ = 0;
@@ -262,11 +263,13 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
     if (kind == mrtb_dds_REP_COUNTERS) {
       rep.lateness._buffer = rt_lateness_.data();
       rep.lateness._length = rep.lateness._maximum = uint32_t(rt_lateness_.size());
+      rep.lateness_ms._buffer = rt_lateness_ms_.data();
+      rep.lateness_ms._length = rep.lateness_ms._maximum = uint32_t(rt_lateness_ms_.size());
       rep.latency_ms._buffer = rt_latency_ms_.data();
       rep.latency_ms._length = rep.latency_ms._maximum = uint32_t(rt_latency_ms_.size());
       rep.late_samples = rt_late_;
     }
-    rep.lateness._release = rep.latency_ms._release = false;
+    rep.lateness._release = rep.lateness_ms._release = rep.latency_ms._release = false;
   }
   check(dds_write(w_rep_, &rep), "write report");
   actions_.clear();

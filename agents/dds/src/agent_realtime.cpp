@@ -75,6 +75,7 @@ void Agent::run_realtime(const Cmd& start, long crash_at, long hang_at) {
     if (!sleep_until(due)) return;
     const double now = std::max(rt_now(), due);
     if (slept > 0) rt_lateness_.push_back((now - due) / slept);
+    rt_lateness_ms_.push_back((now - due) * rt_scale_ * 1e3);
     event_ = ++step_no;
     if (step_no == crash_at) {
       log_->error("--crash-at-event {}: aborting", crash_at);

@@ -67,6 +67,7 @@ std::string read_text(const std::string& p);
 void read_timing(const std::string& wd, int64_t t_call, int64_t t_spawn, int64_t t_ret, DdsRunStats& st);
 std::string fmt_s(double v);
 int choose_cpu(const std::string& pin, int domain);
+std::string realtime_pin(const RunConfig& cfg, const std::string& pin);  // testbed.clock realtime: auto = off
 
 // ---------------- sessions: one set of processes for consecutive compatible trials ----------------
 struct DdsRunner::Session {

@@ -176,8 +176,16 @@ DdsRunner::DdsRunner(DdsRunnerOptions o) : opt_(std::move(o)) {
   }
 }
 
+// Real time: the processes run concurrently on their own clocks; `auto` pinning (all on one CPU) would
+// make them queue for it, so it means no pinning there (an explicit CPU is honoured).
+std::string realtime_pin(const RunConfig& cfg, const std::string& pin) {
+  return cfg.testbed.clock == "realtime" && (pin == "auto" || pin.empty()) ? std::string("off") : pin;
+}
+
 TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) {
   const int64_t t_call = now_ns();
+  if (auto [key, why] = realtime_problem(cfg); !key.empty())
+    throw InputError(cfg.source_file + ": key '" + key + "': " + why);
   const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   for (auto& e : {world_exe, agent_exe})
     if (::access(e.c_str(), X_OK) != 0)
@@ -198,7 +206,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
   lease.acquire(cfg.testbed.domain_base, 30.0);
   const uint64_t run_id = fresh_run_id();
   const std::string rid = run_id_hex(run_id);
-  const int cpu = choose_cpu(opt_.pin, lease.domain);
+  const int cpu = choose_cpu(realtime_pin(cfg, opt_.pin), lease.domain);
   stats_.run_id = stats_.session_id = run_id;
   stats_.session_trial = 1;
   stats_.domain = lease.domain;

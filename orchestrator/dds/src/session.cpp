@@ -70,7 +70,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       s->key = key;
       s->robots = spec.robots;
       s->grace_s = cfg.testbed.teardown_grace_s;
-      s->cpu = choose_cpu(opt_.pin, s->lease.domain);
+      s->cpu = choose_cpu(realtime_pin(cfg, opt_.pin), s->lease.domain);
       const std::string sid = run_id_hex(s->id);
       s->place = Placement(cfg.testbed, spec.robots, s->lease.domain, "mrtb-" + sid, opt_.bin_dir);
       const std::string xml_path = wd + "/cyclonedds.xml";  // read once, at participant creation

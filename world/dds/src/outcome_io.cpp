@@ -81,6 +81,7 @@ std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {
     e << YAML::Key << "lateness_p50" << YAML::Value << hexd(f.lateness_p50);
     e << YAML::Key << "lateness_p99" << YAML::Value << hexd(f.lateness_p99);
     e << YAML::Key << "lateness_max" << YAML::Value << hexd(f.lateness_max);
+    e << YAML::Key << "lateness_ms_p99" << YAML::Value << hexd(f.lateness_ms_p99);
     e << YAML::Key << "latency_ms_p50" << YAML::Value << hexd(f.latency_ms_p50);
     e << YAML::Key << "latency_ms_p99" << YAML::Value << hexd(f.latency_ms_p99);
     e << YAML::Key << "late_samples" << YAML::Value << f.late_samples;
@@ -152,6 +153,7 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
       f.lateness_p50 = parse_hexd(r["lateness_p50"].as<std::string>());
       f.lateness_p99 = parse_hexd(r["lateness_p99"].as<std::string>());
       f.lateness_max = parse_hexd(r["lateness_max"].as<std::string>());
+      f.lateness_ms_p99 = parse_hexd(r["lateness_ms_p99"].as<std::string>());
       f.latency_ms_p50 = parse_hexd(r["latency_ms_p50"].as<std::string>());
       f.latency_ms_p99 = parse_hexd(r["latency_ms_p99"].as<std::string>());
       f.late_samples = r["late_samples"].as<long>();

@@ -156,7 +156,7 @@ TrialOutcome World::finish(bool quit) {
   for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
   std::vector<ShellCounters> shell(static_cast<size_t>(n_));
   std::string algorithm;
-  std::vector<double> lateness, latency;
+  std::vector<double> lateness, lateness_ms, latency;
   long long late = 0;
   for (int r = 0; r < n_; ++r) {
     if (r == silent_) continue;
@@ -170,6 +170,7 @@ TrialOutcome World::finish(bool quit) {
     shell[size_t(r)] = rep.counters;
     if (algorithm.empty()) algorithm = rep.algorithm;
     lateness.insert(lateness.end(), rep.lateness.begin(), rep.lateness.end());
+    lateness_ms.insert(lateness_ms.end(), rep.lateness_ms.begin(), rep.lateness_ms.end());
     latency.insert(latency.end(), rep.latency_ms.begin(), rep.latency_ms.end());
     late += rep.late_samples;
     if (rep.foreign || rep.malformed)
@@ -181,7 +182,7 @@ TrialOutcome World::finish(bool quit) {
   if (quit)
     for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_QUIT, engine_->events(), engine_->clock(), 0.0);
   TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
-  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness), std::move(latency), late);
+  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness), std::move(lateness_ms), std::move(latency), late);
   log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,
              out.bus.dropped_total);
   return out;
@@ -337,6 +338,7 @@ void World::take_all() {
       r.t_sim = s.t_sim;
       r.t_next = s.t_next;
       r.lateness.assign(s.lateness._buffer, s.lateness._buffer + s.lateness._length);
+      r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
       r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
       r.late_samples = s.late_samples;
       if (r.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(r.robot), r.error);

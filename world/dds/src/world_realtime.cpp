@@ -159,8 +159,12 @@ void World::rt_apply(const Rep& rep) {
         throw WorldFailure(who + ": malformed fate action");
       const bool delivered = (a.y & 1) != 0;
       const Category c = Category(a.category);
+      const bool prot = engine_->channel().is_protected(channel_category(c));
+      if (!delivered && prot)  // control of the shim: a protected category is never subject to loss
+        throw WorldFailure(who + ": reports a dropped sample of protected category " +
+                           netem::category_label(channel_category(c)));
       if (delivered)
-        count_delivered(rt_bus_, s, rid, engine_->channel().is_protected(channel_category(c)));
+        count_delivered(rt_bus_, s, rid, prot);
       else
         count_dropped(rt_bus_, s, rid);
       if (sink_) sink_->fate(FateEvent{s, a.seq, rid, delivered, a.t, DropCause::Model});
@@ -202,8 +206,8 @@ void World::rt_apply(const Rep& rep) {
   }
 }
 
-void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> latency,
-                             long long late) {
+void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,
+                             std::vector<double> latency, long long late) {
   out.events = rt_events_;
   out.clock = rt_clock_;
   out.bus = rt_bus_;
@@ -213,6 +217,7 @@ void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness, st
   f.lateness_p50 = quantile(lateness, 0.5);
   f.lateness_p99 = quantile(lateness, 0.99);
   f.lateness_max = lateness.empty() ? 0.0 : lateness.back();
+  f.lateness_ms_p99 = quantile(lateness_ms, 0.99);
   f.latency_ms_p50 = quantile(latency, 0.5);
   f.latency_ms_p99 = quantile(latency, 0.99);
   f.late_samples = long(late);

@@ -123,6 +123,22 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
            {"seed", std::to_string(spec.seed)},
            {"status", status_name(out.status)},
            {"error", out.error}};
+  // Real time only (virtual-time rows keep the schema): the clock, its scale and figures
+  // (docs/testbed.md "Real time"); in a table mixing both clocks virtual rows leave them empty.
+  if (out.realtime) {
+    const RealtimeFigures& rt = *out.realtime;
+    Row r{{"clock", "realtime"},
+          {"realtime_scale", f(rt.scale)},
+          {"timer_lateness_p50", f(rt.lateness_p50)},
+          {"timer_lateness_p99", f(rt.lateness_p99)},
+          {"timer_lateness_max", f(rt.lateness_max)},
+          {"timer_lateness_ms_p99", f(rt.lateness_ms_p99)},
+          {"dds_latency_ms_p50", f(rt.latency_ms_p50)},
+          {"dds_latency_ms_p99", f(rt.latency_ms_p99)},
+          {"late_samples", i(rt.late_samples)},
+          {"collisions", i(rt.collisions)}};
+    tail.insert(tail.end(), r.begin(), r.end());
+  }
   for (auto& kv : meta.extra) tail.push_back(kv);
 
   std::optional<double> final_time;

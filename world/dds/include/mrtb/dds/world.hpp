@@ -82,11 +82,12 @@ class World {
     long long foreign = 0, discarded = 0, malformed = 0, t_participant = 0, t_matched = 0;
     std::string algorithm, error;
     double t_sim = 0, t_next = 0;
-    std::vector<double> lateness, latency_ms;
+    std::vector<double> lateness, lateness_ms, latency_ms;
     long long late_samples = 0;
   };
   void rt_apply(const Rep& rep);
-  void realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> latency, long long late);
+  void realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,
+                        std::vector<double> latency, long long late);
   void rt_end(TrialStatus s, const std::string& why);
   void command(int r, uint8_t kind, long long event, double clock, double value,
                const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,

@@ -88,10 +88,16 @@ uint64_t realtime_agent_seed(uint64_t trial_seed, int rid);
 struct RealtimeFigures {
   double scale = 1.0;
   double lateness_p50 = 0, lateness_p99 = 0, lateness_max = 0;
+  double lateness_ms_p99 = 0;  // the same timers' lateness in wall ms (what keeping up is judged by)
   double latency_ms_p50 = 0, latency_ms_p99 = 0;
   long late_samples = 0;  // delivered samples that arrived after their due time
   long collisions = 0;
   double min_interval_s = 0;  // the shortest step interval of the config (simulated s)
+  // Keeping up: timer lateness p99 within 10 % of the shortest step interval (both in wall time).
+  static constexpr double kKeepUpFraction = 0.10;
+  bool keeps_up() const { return lateness_ms_p99 <= kKeepUpFraction * min_interval_s * scale * 1e3; }
+  // The smallest scale at which this lateness (wall ms, taken as independent of the scale) keeps up.
+  double sustainable_scale() const { return lateness_ms_p99 / (kKeepUpFraction * min_interval_s * 1e3); }
 };
 
 // A message in flight or delivered: meta always, payload when the runner has it (in-process).

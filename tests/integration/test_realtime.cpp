@@ -1,0 +1,216 @@
+// The real-time clock (testbed.clock realtime; docs/testbed.md "Real time"): robots on their own
+// clocks over DDS, the world advancing the grid in wall time. Label realtime (the two-robot run also
+// smoke). Scales are chosen so the tests hold on a loaded 2-core machine; every wait is generous.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <sstream>
+#include <thread>
+
+#include "mrtb/dds/common.hpp"
+#include "mrtb/dds/runner.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/world/errors.hpp"
+
+#include "../support/test_util.hpp"
+
+using namespace mrtb;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-rt", name); }
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+int sh(const std::string& cmd) {
+  int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+const std::string kStudy = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
+
+// A run config of the study mission (19x19, `robots` robots, the study's scenario file).
+std::string write_config(const std::string& dir, int robots, const std::string& alloc, int b, const std::string& channel,
+                         const std::string& testbed, int first = 0, int num = 1) {
+  const std::string path = dir + "/cfg.yaml";
+  std::ofstream(path) << "mission: {grid_size: 19, robots: " << robots << ", scenario_file: " << kStudy
+                      << ", first_trial: " << first << ", num_trials: " << num << "}\n"
+                      << "allocator: {name: " << alloc << ", bundle_length: " << b << "}\n"
+                      << "channel: " << channel << "\n"
+                      << "testbed: " << testbed << "\n"
+                      << "output: {dir: " << dir << "/out}\n";
+  return path;
+}
+
+dds::DdsRunnerOptions opts() {
+  dds::DdsRunnerOptions o;
+  o.bin_dir = MRTB_BIN_DIR;
+  return o;
+}
+
+long jsum(const TrialOutcome& o) {
+  long s = 0;
+  for (auto& c : o.truth->credit()) s += c.steps_total;
+  return s;
+}
+
+// The pid of the first live testbed process of the session whose command line contains `what`.
+pid_t find_process(const std::string& sid, const std::string& what) {
+  for (auto& p : dds::find_testbed_processes(sid))
+    if (p.find(what) != std::string::npos) return pid_t(std::stol(p));
+  return 0;
+}
+
+}  // namespace
+
+// `mrtb run` with two robots in real time: every target visited in every trial, the realtime columns in
+// the tables, and no process left behind.
+TEST(RealtimeSmoke, TwoRobotsFinishEveryTargetWithoutOrphans) {
+  const std::string d = tmpdir("smoke");
+  const std::string cfg =
+      write_config(d, 2, "acbba", 3, "{model: bernoulli, p: 0.25}",
+                   "{clock: realtime, realtime_scale: 0.05, wall_clock_limit_s: 120, teardown_grace_s: 1}", 0, 2);
+  const std::string out = d + "/out";
+  ASSERT_EQ(sh(std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " > " + d + "/run.txt 2>&1"), 0) << slurp(d + "/run.txt");
+  EXPECT_NE(slurp(d + "/run.txt").find("2 ok, 0 failed"), std::string::npos) << slurp(d + "/run.txt");
+  Table ts = Table::read_csv(out + "/trial_summary.csv");
+  ASSERT_EQ(ts.size(), 2u);
+  for (size_t i = 0; i < ts.size(); ++i) {
+    EXPECT_EQ(ts.get(i, "status"), "ok");
+    EXPECT_EQ(ts.get(i, "all_targets_visited"), "True");
+    EXPECT_EQ(ts.get(i, "clock"), "realtime");
+    EXPECT_EQ(ts.get(i, "realtime_scale"), "0.05");
+    EXPECT_FALSE(ts.get(i, "timer_lateness_p99").empty());
+    EXPECT_FALSE(ts.get(i, "dds_latency_ms_p50").empty());
+  }
+  EXPECT_NE(slurp(out + "/config_used.yaml").find("clock: realtime"), std::string::npos);
+  EXPECT_NE(slurp(out + "/config_used.yaml").find("decisions: local"), std::string::npos);
+  for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
+}
+
+// Bad real-time configs: one line naming the file, the key and the reason; exit 2; nothing runs.
+TEST(RealtimeConfig, BadConfigsAreOneLineErrorsExit2) {
+  const std::string d = tmpdir("bad");
+  struct Case {
+    std::string channel, testbed, flags, key;
+  };
+  const std::vector<Case> cases{
+      {"{model: ideal}", "{clock: realtime, realtime_scale: 0}", "", "testbed.realtime_scale"},
+      {"{model: ideal}", "{clock: realtime, realtime_scale: -0.5}", "", "testbed.realtime_scale"},
+      {"{model: ideal, decisions: sequenced}", "{clock: realtime, realtime_scale: 0.05}", "", "channel.decisions"},
+      {"{model: rayleigh}", "{clock: realtime, realtime_scale: 0.05}", "", "channel.model"},
+      {"{model: ideal, rate: {bytes_per_s: 100}}", "{clock: realtime, realtime_scale: 0.05}", "", "channel.rate"},
+      {"{model: ideal}", "{clock: realtime, realtime_scale: 0.05, transport: inproc}", "", "testbed.transport"},
+      {"{model: ideal}", "{clock: realtime, realtime_scale: 0.05}", " --transport inproc", "--transport"},
+      {"{model: ideal}", "{clock: wallclock}", "", "testbed.clock"},
+  };
+  for (auto& c : cases) {
+    const std::string cfg = write_config(d, 2, "acbba", 3, c.channel, c.testbed);
+    const int rc = sh(std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + c.flags + " > " + d + "/o.txt 2>&1");
+    const std::string o = slurp(d + "/o.txt");
+    EXPECT_EQ(rc, 2) << c.key << ": " << o;
+    EXPECT_EQ(std::count(o.begin(), o.end(), '\n'), 1) << c.key << ": " << o;
+    EXPECT_NE(o.find(c.key), std::string::npos) << o;
+    if (c.key != "--transport") EXPECT_NE(o.find(cfg), std::string::npos) << o;
+    EXPECT_FALSE(fs::exists(d + "/out")) << c.key;
+  }
+}
+
+// The channel in real time: each agent's shim decides every (sender, receiver, message) on arrival
+// (local decisions). With nothing protected, the dropped fraction of every link is p within a binomial
+// bound (4.5 standard deviations: a false alarm about once in 10^5 links); with collision intents and
+// states protected, none of them is dropped (the world fails a trial on a protected drop) while the
+// rest still lose p.
+TEST(RealtimeLoss, DropFractionPerLinkMatchesPAndProtectedNeverDropped) {
+  const double p = 0.25;
+  for (bool with_protection : {false, true}) {
+    const std::string d = tmpdir(with_protection ? "loss-prot" : "loss");
+    const std::string prot = with_protection ? "[collision_intent, state]" : "[]";
+    RunConfig cfg = load_run_config(write_config(d, 4, "hipc", 3, "{model: bernoulli, p: 0.25, protected: " + prot + "}",
+                                                 "{clock: realtime, realtime_scale: 0.05, wall_clock_limit_s: 120}", 0, 3));
+    auto scs = load_selected_scenarios(cfg);
+    dds::DdsRunner runner(opts());
+    std::vector<long> del(16), drop(16);
+    long prot_sent = 0, prot_del = 0, unprot_del = 0, dropped = 0;
+    for (auto& sc : scs) {
+      TrialOutcome o = runner.run(cfg, make_trial_spec(cfg, sc), d + "/t" + std::to_string(sc.trial_id));
+      ASSERT_EQ(o.status, TrialStatus::Completed) << o.error;
+      for (size_t l = 0; l < 16; ++l) {
+        del[l] += o.bus.link_delivered[l];
+        drop[l] += o.bus.link_dropped[l];
+      }
+      prot_sent += o.bus.protected_sent;
+      prot_del += o.bus.protected_delivered;
+      unprot_del += o.bus.unprotected_delivered;
+      dropped += o.bus.dropped_total;
+    }
+    if (!with_protection) {
+      for (int s = 0; s < 4; ++s)
+        for (int r = 0; r < 4; ++r) {
+          if (s == r) continue;
+          const size_t l = size_t(s * 4 + r);
+          const double n = double(del[l] + drop[l]);
+          ASSERT_GT(n, 100) << "link " << s << "->" << r;
+          const double frac = double(drop[l]) / n, bound = 4.5 * std::sqrt(p * (1 - p) / n);
+          EXPECT_LE(std::fabs(frac - p), bound) << "link " << s << "->" << r << ": " << drop[l] << " of " << n;
+        }
+    } else {
+      ASSERT_GT(prot_sent, 0);
+      // Every protected sample offered to the 3 receivers is delivered, but for those still held at the
+      // STOP (at most a few per link: the trial ends within one step of the last publish).
+      EXPECT_LE(prot_del, 3 * prot_sent);
+      EXPECT_GE(prot_del, 3 * prot_sent - 12 * 4);
+      const double n = double(unprot_del + dropped), frac = double(dropped) / n;
+      EXPECT_LE(std::fabs(frac - p), 4.5 * std::sqrt(p * (1 - p) / n)) << dropped << " of " << n;
+    }
+    runner.end_session();
+  }
+}
+
+// kill -9 of an agent, then of the world, in the middle of a real-time trial: that trial fails with a
+// reason naming the process, and no process of the session is left.
+TEST(RealtimeFaults, KillMinus9OfAnAgentOrTheWorldFailsTheTrialWithoutOrphans) {
+  for (std::string victim : {"mrtb-agent", "mrtb-world"}) {
+    const std::string d = tmpdir("kill-" + victim);
+    RunConfig cfg = load_run_config(write_config(d, 3, "hipc", 3, "{model: ideal}",
+                                                 "{clock: realtime, realtime_scale: 0.5, wall_clock_limit_s: 120, "
+                                                 "teardown_grace_s: 1}"));
+    auto scs = load_selected_scenarios(cfg);
+    dds::DdsRunner runner(opts());
+    std::atomic<pid_t> killed{0};
+    auto fut = std::async(std::launch::async, [&] {
+      return runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w");
+    });
+    // Wait for the trial to be under way (its world log says the trial began), then kill -9.
+    const auto t0 = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+      if (slurp(d + "/w/world.log").find("trial #1") != std::string::npos) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    std::this_thread::sleep_for(std::chrono::seconds(3));  // a few simulated seconds into the mission
+    for (auto& p : dds::find_testbed_processes())
+      if (p.find(d) != std::string::npos && p.find(" " + victim + " ") != std::string::npos &&
+          (victim == "mrtb-world" || p.find("--robot 1 ") != std::string::npos))
+        killed = pid_t(std::stol(p));
+    ASSERT_GT(killed.load(), 0) << victim << " not found";
+    ASSERT_EQ(::kill(killed, SIGKILL), 0);
+    TrialOutcome o = fut.get();
+    EXPECT_EQ(o.status, TrialStatus::Error);
+    const std::string want = victim == "mrtb-world" ? "world exited with signal 9" : "agent 01 exited with signal 9";
+    EXPECT_NE(o.error.find(want), std::string::npos) << o.error;
+    runner.end_session();
+    for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
+  }
+}
