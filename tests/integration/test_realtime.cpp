@@ -139,7 +139,7 @@ TEST(RealtimeLoss, DropFractionPerLinkMatchesPAndProtectedNeverDropped) {
     const std::string d = tmpdir(with_protection ? "loss-prot" : "loss");
     const std::string prot = with_protection ? "[collision_intent, state]" : "[]";
     RunConfig cfg = load_run_config(write_config(d, 4, "hipc", 3, "{model: bernoulli, p: 0.25, protected: " + prot + "}",
-                                                 "{clock: realtime, realtime_scale: 0.05, wall_clock_limit_s: 120}", 0, 3));
+                                                 "{clock: realtime, realtime_scale: 0.05, wall_clock_limit_s: 120}", 0, 6));
     auto scs = load_selected_scenarios(cfg);
     dds::DdsRunner runner(opts());
     std::vector<long> del(16), drop(16);
@@ -162,7 +162,7 @@ TEST(RealtimeLoss, DropFractionPerLinkMatchesPAndProtectedNeverDropped) {
           if (s == r) continue;
           const size_t l = size_t(s * 4 + r);
           const double n = double(del[l] + drop[l]);
-          ASSERT_GT(n, 100) << "link " << s << "->" << r;
+          ASSERT_GT(n, 150) << "link " << s << "->" << r;
           const double frac = double(drop[l]) / n, bound = 4.5 * std::sqrt(p * (1 - p) / n);
           EXPECT_LE(std::fabs(frac - p), bound) << "link " << s << "->" << r << ": " << drop[l] << " of " << n;
         }
@@ -184,7 +184,7 @@ TEST(RealtimeLoss, DropFractionPerLinkMatchesPAndProtectedNeverDropped) {
 TEST(RealtimeFaults, KillMinus9OfAnAgentOrTheWorldFailsTheTrialWithoutOrphans) {
   for (std::string victim : {"mrtb-agent", "mrtb-world"}) {
     const std::string d = tmpdir("kill-" + victim);
-    RunConfig cfg = load_run_config(write_config(d, 3, "hipc", 3, "{model: ideal}",
+    RunConfig cfg = load_run_config(write_config(d, 4, "hipc", 3, "{model: ideal}",
                                                  "{clock: realtime, realtime_scale: 0.5, wall_clock_limit_s: 120, "
                                                  "teardown_grace_s: 1}"));
     auto scs = load_selected_scenarios(cfg);
