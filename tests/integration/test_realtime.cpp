@@ -214,3 +214,69 @@ TEST(RealtimeFaults, KillMinus9OfAnAgentOrTheWorldFailsTheTrialWithoutOrphans) {
     for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
   }
 }
+
+// Statistical agreement of the two clocks on the first 50 study scenarios: real time at scale 0.05
+// against virtual time (the in-process runner, equal to virtual DDS by construction), paired by
+// scenario. Every real-time trial completes, and the paired mean difference of J_sum lies within
+// t(0.999, 49) x s_d / sqrt(50) = 3.50 x the standard error of the paired differences: if real time
+// only replaces the random streams (its own jitter and loss draws) and adds timing noise, the mean
+// difference is 0 and this fails in about 1 run in 1000; a systematic change of the behaviour larger
+// than ~3.5 standard errors fails it. The three conditions run at once (one session each).
+namespace {
+struct Agreement {
+  int failed = 0;
+  double mean = 0, sd = 0, tol = 0, mean_virtual = 0;
+  std::string first_error;
+};
+Agreement agreement(const std::string& name, const std::string& alloc, int b, const std::string& channel) {
+  const std::string d = tmpdir("agree-" + name);
+  RunConfig rt = load_run_config(write_config(d, 4, alloc, b, channel,
+                                              "{clock: realtime, realtime_scale: 0.05, wall_clock_limit_s: 120}", 0, 50));
+  RunConfig vt = rt;
+  vt.testbed.clock = "virtual";
+  vt.channel.decisions = netem::DecisionSource::Sequenced;  // the study's (reference) decisions
+  auto scs = load_selected_scenarios(rt);
+  dds::DdsRunner runner(opts());
+  std::vector<double> diff;
+  Agreement a;
+  for (auto& sc : scs) {
+    TrialOutcome v = run_trial_inproc(make_trial_spec(vt, sc));
+    TrialOutcome r = runner.run(rt, make_trial_spec(rt, sc), d + "/t" + std::to_string(sc.trial_id));
+    if (r.status != TrialStatus::Completed) {
+      if (a.failed++ == 0) a.first_error = "trial " + std::to_string(sc.trial_id) + ": " + r.error;
+      continue;
+    }
+    diff.push_back(double(jsum(r) - jsum(v)));
+    a.mean_virtual += double(jsum(v));
+  }
+  runner.end_session();
+  fs::remove_all(d);
+  const double n = double(diff.size());
+  for (double x : diff) a.mean += x / n;
+  for (double x : diff) a.sd += (x - a.mean) * (x - a.mean) / (n - 1);
+  a.sd = std::sqrt(a.sd);
+  a.tol = 3.50 * a.sd / std::sqrt(n);
+  a.mean_virtual /= n;
+  return a;
+}
+}  // namespace
+
+TEST(RealtimeAgreement, StudyScenariosAgreeWithVirtualTime) {
+  struct Cond {
+    std::string name, alloc;
+    int b;
+    std::string channel;
+  };
+  const std::vector<Cond> conds{{"hipc3-ideal", "hipc", 3, "{model: ideal}"},
+                                {"hipc3-bern", "hipc", 3, "{model: bernoulli, p: 0.25}"},
+                                {"acbba12-ideal", "acbba", 12, "{model: ideal}"}};
+  std::vector<std::future<Agreement>> fs_;
+  for (auto& c : conds) fs_.push_back(std::async(std::launch::async, agreement, c.name, c.alloc, c.b, c.channel));
+  for (size_t i = 0; i < conds.size(); ++i) {
+    Agreement a = fs_[i].get();
+    std::cout << conds[i].name << ": mean J_sum virtual " << a.mean_virtual << ", paired mean difference (real - virtual) "
+              << a.mean << ", s_d " << a.sd << ", tolerance " << a.tol << ", failed " << a.failed << "\n";
+    EXPECT_EQ(a.failed, 0) << conds[i].name << ": " << a.first_error;
+    EXPECT_LE(std::fabs(a.mean), a.tol) << conds[i].name;
+  }
+}

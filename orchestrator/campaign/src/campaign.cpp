@@ -153,12 +153,13 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   YAML::Node factors = root["factors"];
   if (!factors || factors.IsNull()) ctx.fail("factors", "is required");
   if (!factors.IsMap()) ctx.fail("factors", "must be a mapping");
-  static const std::set<std::string> known_factors{"allocators", "bundle_lengths", "channels", "scenario_sets",
-                                                   "seeds"};
+  static const std::set<std::string> known_factors{"allocators", "bundle_lengths", "channels", "clocks",
+                                                   "scenario_sets", "seeds"};
   for (auto it = factors.begin(); it != factors.end(); ++it) {
     std::string k = it->first.as<std::string>();
     if (!known_factors.count(k))
-      ctx.fail("factors." + k, "unknown factor (known: allocators, bundle_lengths, channels, scenario_sets, seeds)");
+      ctx.fail("factors." + k,
+               "unknown factor (known: allocators, bundle_lengths, channels, clocks, scenario_sets, seeds)");
   }
 
   // allocators
@@ -232,6 +233,36 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
       emit_channel(em, lv.cfg);
       if (!dumped.insert(em.c_str()).second) ctx.fail(p, "duplicate level: the same channel as an earlier entry");
       c.channels.push_back(lv);
+    }
+  }
+  // clocks: `virtual`, `realtime` (at base.testbed.realtime_scale) or {clock: realtime, scale: S}
+  if (auto n = factor_list(ctx, factors, "clocks", false)) {
+    double base_scale = 1.0;
+    if (base && base.IsMap() && base["testbed"] && base["testbed"].IsMap() && base["testbed"]["realtime_scale"])
+      base_scale = ctx.as<double>(base["testbed"]["realtime_scale"], "base.testbed.realtime_scale");
+    c.clock_factor = true;
+    for (auto e : n) {
+      ClockLevel lv;
+      const std::string p = "factors.clocks";
+      if (e.IsScalar()) {
+        lv.clock = ctx.as<std::string>(e, p);
+        lv.scale = base_scale;
+      } else if (e.IsMap()) {
+        ctx.only_keys(e, p, {"clock", "scale"});
+        lv.clock = ctx.get<std::string>(e, p, "clock", "realtime");
+        lv.scale = ctx.get<double>(e, p, "scale", base_scale);
+      } else {
+        ctx.fail(p, "each level is virtual, realtime or {clock: realtime, scale: S}");
+      }
+      if (lv.clock != "virtual" && lv.clock != "realtime")
+        ctx.fail(p, "must be virtual or realtime (got '" + lv.clock + "')");
+      if (lv.clock == "realtime" && !(lv.scale > 0)) ctx.fail(p + ".scale", "must be > 0");
+      char nm[64];
+      std::snprintf(nm, sizeof nm, "realtime_x%g", lv.scale);
+      lv.name = lv.clock == "virtual" ? "virtual" : nm;
+      for (auto& o : c.clocks)
+        if (o.name == lv.name) ctx.fail(p, "duplicate level '" + lv.name + "'");
+      c.clocks.push_back(lv);
     }
   }
   // seeds
@@ -318,6 +349,10 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
     }
   }
   if (c.seeds.empty()) c.seeds.push_back(c.sets.front().cfg.seed.base);
+  if (c.clocks.empty()) {
+    const auto& tb = c.sets.front().cfg.testbed;
+    c.clocks.push_back(ClockLevel{tb.clock, tb.clock, tb.realtime_scale});
+  }
 
   // Resolved definition and fingerprint (transport, jobs, retries, output folder and the testbed's
   // operational settings do not change results
@@ -379,8 +414,17 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
       o << YAML::EndMap;
     }
     o << YAML::EndSeq;
+    if (c.clock_factor) {  // only with the factor: earlier campaigns keep their fingerprints
+      o << YAML::Key << "clocks" << YAML::Value << YAML::BeginSeq;
+      for (auto& k : c.clocks)
+        o << YAML::Flow << YAML::BeginMap << YAML::Key << "clock" << YAML::Value << k.clock << YAML::Key << "scale"
+          << YAML::Value << k.scale << YAML::EndMap;
+      o << YAML::EndSeq;
+    }
     o << YAML::EndMap;
-    o << YAML::Key << "matrix_order" << YAML::Value << "scenario_set, seed, allocator, bundle_length, channel, trial";
+    o << YAML::Key << "matrix_order" << YAML::Value
+      << (c.clock_factor ? "scenario_set, seed, allocator, bundle_length, channel, clock, trial"
+                         : "scenario_set, seed, allocator, bundle_length, channel, trial");
     o << YAML::EndMap;
     std::string def = std::string(o.c_str()) + "\n";
     uint64_t h = fnv1a64(def.data(), def.size());
@@ -395,7 +439,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
     for (uint32_t ei = 0; ei < c.seeds.size(); ++ei)
       for (uint32_t ai = 0; ai < c.allocators.size(); ++ai)
         for (uint32_t bi = 0; bi < c.bundle_lengths.size(); ++bi)
-          for (uint32_t ci = 0; ci < c.channels.size(); ++ci) {
+          for (uint32_t ci = 0; ci < c.channels.size(); ++ci)
+            for (uint32_t ki = 0; ki < c.clocks.size(); ++ki) {
             RunConfig rc = s.cfg;
             rc.seed.base = c.seeds[ei];
             rc.allocator.name = c.allocators[ai];
@@ -403,14 +448,23 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
             rc.channel = c.channels[ci].cfg;
             rc.testbed.transport = c.transport;
             rc.output_dir = c.output_dir;
+            rc.testbed.clock = c.clocks[ki].clock;
+            rc.testbed.realtime_scale = c.clocks[ki].scale;
+            if (rc.testbed.clock == "realtime") {  // the agents decide on arrival (as in a run config)
+              rc.channel.decisions = netem::DecisionSource::Local;
+              if (auto [key, why] = realtime_problem(rc); !key.empty() && key != "testbed.transport")
+                ctx.fail("factors.clocks", "channel '" + c.channels[ci].name + "': " + key + ": " + why);
+            }
             const size_t cond = c.conditions.size();
             c.conditions.push_back(std::move(rc));
             const std::string prefix = s.name + "/" + c.allocators[ai] + "/B" + std::to_string(c.bundle_lengths[bi]) +
-                                       "/" + c.channels[ci].name + "/s" + std::to_string(c.seeds[ei]) + "/trial";
+                                       "/" + c.channels[ci].name + (c.clock_factor ? "/" + c.clocks[ki].name : "") +
+                                       "/s" + std::to_string(c.seeds[ei]) + "/trial";
             for (uint32_t ti = 0; ti < s.scenarios.size(); ++ti) {
               Run r;
               r.index = c.runs.size();
               r.set = si, r.seed = ei, r.alloc = ai, r.b = bi, r.channel = ci, r.scenario = ti;
+              r.clock = ki;
               r.condition = cond;
               char num[16];
               std::snprintf(num, sizeof num, "%04d", s.scenarios[ti].trial_id);
@@ -435,6 +489,12 @@ RunMeta run_meta_for(const Campaign& c, const Run& r) {
              {"seed_base", std::to_string(c.seeds[r.seed])},
              {"run_id", r.id},
              {"campaign", c.name}};
+  // With a clocks factor every row says its clock: realtime rows carry clock and figures from the
+  // run itself (append_trial), virtual rows get clock = virtual here. A real-time level is its own
+  // channel condition for `mrtb analyze` (which keys rows by set, allocator, B, channel, trial):
+  // its `channel` column is "NAME@realtime_xS", so both clocks sit side by side in one analysis.
+  if (c.clock_factor && c.clocks[r.clock].clock == "virtual") m.extra.push_back({"clock", "virtual"});
+  if (c.clock_factor && c.clocks[r.clock].clock == "realtime") m.extra[1].second += "@" + c.clocks[r.clock].name;
   return m;
 }
 

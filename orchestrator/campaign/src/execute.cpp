@@ -249,6 +249,11 @@ Result run_campaign(const Campaign& c, const Options& o) {
                      std::to_string(o.shard_n) + ")");
   const std::string transport = o.transport.empty() ? c.transport : o.transport;
   if (const std::string e = transport_error(transport); !e.empty()) throw InputError("--transport: " + e);
+  if (transport != "dds")
+    for (auto& k : c.clocks)
+      if (k.clock == "realtime")
+        throw InputError(c.source_file + ": key 'factors.clocks': level '" + k.name +
+                         "' needs the dds transport (robots are processes on their own clocks), not " + transport);
   int jobs = o.jobs > 0 ? o.jobs : (c.jobs > 0 ? c.jobs : int(std::max(1u, std::thread::hardware_concurrency())));
   const int retries = o.retries >= 0 ? o.retries : c.retries;
   const std::string out = fs::absolute(output_dir_for(c, o)).lexically_normal().string();

@@ -33,9 +33,17 @@ struct ChannelLevel {
   netem::ChannelConfig cfg;
 };
 
+// A level of the optional `clocks` factor: virtual, or realtime at a scale (docs/campaigns.md).
+struct ClockLevel {
+  std::string name;  // used in run ids: "virtual", "realtime_x0.05"
+  std::string clock = "virtual";
+  double scale = 1.0;
+};
+
 struct Run {
   size_t index = 0;
   uint32_t set = 0, seed = 0, alloc = 0, b = 0, channel = 0, scenario = 0;  // level indices
+  uint32_t clock = 0;                                                       // index into Campaign::clocks
   size_t condition = 0;                                                     // index into Campaign::conditions
   std::string id;  // e.g. t10/acbba/B3/bernoulli_0.25/s0/trial0042
 };
@@ -48,6 +56,10 @@ struct Campaign {
   std::vector<int> bundle_lengths;
   std::vector<ChannelLevel> channels;
   std::vector<uint64_t> seeds;
+  // The `clocks` factor; without it one implicit level (the base's testbed.clock), no column, and run
+  // ids and fingerprints as before.
+  std::vector<ClockLevel> clocks;
+  bool clock_factor = false;
   int retries = 2;
   std::string transport = "dds";
   int jobs = 0;  // 0 = number of cores
