@@ -1,0 +1,128 @@
+// mrtb-bench-realtime: figures of the real-time clock on this machine (printed, never asserted).
+//   For 2, 4 and 8 robots and a ladder of scales: R trials of the study mission (HIPC B=3, ideal
+//   channel; scenarios without a target on a start cell of the layout), one fresh set of processes per
+//   trial. Per (robots, scale): the worst trial's timer lateness p99 (wall ms, and as a fraction of the
+//   interval slept), DDS publish -> arrival latency p50 / p99 (ms), late samples, collisions, CPU per
+//   trial (user + system of every process, wait4) and wall per trial. A scale is sustained when every
+//   trial's lateness p99 is within 10 % of the shortest step interval (RealtimeFigures::keeps_up); the
+//   sustainable scale of N robots is the smallest sustained scale of the ladder.
+//   mrtb-bench-realtime [--runs R] [--robots 2,4,8] [--scales 0.5,0.2,0.1,0.05,0.02]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "mrtb/dds/runner.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/world/scenario.hpp"
+
+using namespace mrtb;
+namespace fs = std::filesystem;
+
+namespace {
+std::vector<double> parse_list(const char* s) {
+  std::vector<double> v;
+  std::stringstream ss(s);
+  std::string f;
+  while (std::getline(ss, f, ',')) v.push_back(std::atof(f.c_str()));
+  return v;
+}
+// The study's scenario file without the rows that put a target on one of the layout's start cells.
+std::string scenarios_for(const fs::path& dir, int robots) {
+  auto starts = edge_even_starts(19, robots);
+  std::ifstream in(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv");
+  const std::string out_path = (dir / ("scenarios" + std::to_string(robots) + ".csv")).string();
+  std::ofstream out(out_path);
+  std::string line;
+  std::getline(in, line);
+  out << line << "\n";
+  while (std::getline(in, line)) {
+    std::vector<int> v;
+    std::stringstream ss(line);
+    std::string f;
+    while (std::getline(ss, f, ',')) v.push_back(std::stoi(f));
+    bool ok = true;
+    for (size_t i = 1; i + 1 < v.size(); i += 2)
+      for (auto c : starts) ok = ok && !(c.x == v[i] && c.y == v[i + 1]);
+    if (ok) out << line << "\n";
+  }
+  return out_path;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  int runs = 3;
+  std::vector<double> robots{2, 4, 8}, scales{0.5, 0.2, 0.1, 0.05, 0.02};
+  for (int i = 1; i + 1 < argc; i += 2) {
+    std::string k = argv[i];
+    if (k == "--runs") runs = std::atoi(argv[i + 1]);
+    if (k == "--robots") robots = parse_list(argv[i + 1]);
+    if (k == "--scales") scales = parse_list(argv[i + 1]);
+  }
+  const fs::path base = fs::temp_directory_path() / ("mrtb-bench-realtime-" + std::to_string(::getpid()));
+  fs::create_directories(base);
+  dds::DdsRunnerOptions o;
+  o.bin_dir = MRTB_BIN_DIR;
+  std::printf("real time: %d trials per line, HIPC B=3, ideal channel, one process set per trial\n", runs);
+  std::printf("%6s %6s %5s %12s %10s %10s %10s %6s %5s %9s %9s %s\n", "robots", "scale", "ok", "late_ms_p99",
+              "late_p99", "lat_p50ms", "lat_p99ms", "late", "coll", "cpu_ms", "wall_ms", "keeps up");
+  for (double rd : robots) {
+    const int n = int(rd);
+    double sustained = -1, estimate = 0;
+    for (double scale : scales) {
+      const fs::path d = base / ("n" + std::to_string(n) + "-s" + std::to_string(scale));
+      fs::create_directories(d);
+      const std::string cfgp = (d / "cfg.yaml").string();
+      std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << scenarios_for(d, n)
+                          << ", first_trial: 0, num_trials: " << runs << "}\n"
+                          << "allocator: {name: hipc, bundle_length: 3}\nchannel: {model: ideal}\n"
+                          << "testbed: {clock: realtime, realtime_scale: " << scale
+                          << ", wall_clock_limit_s: 600, reuse_processes: false}\n";
+      RunConfig cfg = load_run_config(cfgp);
+      auto scs = load_selected_scenarios(cfg);
+      dds::DdsRunner runner(o);
+      int ok = 0;
+      double worst_ms = 0, worst_frac = 0, lat50 = 0, lat99 = 0, cpu = 0, wall = 0;
+      long late = 0, coll = 0;
+      bool keeps = true;
+      for (auto& sc : scs) {
+        const auto t0 = std::chrono::steady_clock::now();
+        TrialOutcome out = runner.run(cfg, make_trial_spec(cfg, sc), (d / ("t" + std::to_string(sc.trial_id))).string());
+        wall += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        for (auto& p : runner.last_stats().procs) cpu += p.cpu_ms;
+        if (out.status != TrialStatus::Completed || !out.realtime) {
+          std::printf("  trial %d: %s %s\n", sc.trial_id, status_name(out.status), out.error.c_str());
+          keeps = false;
+          continue;
+        }
+        ++ok;
+        const auto& f = *out.realtime;
+        worst_ms = std::max(worst_ms, f.lateness_ms_p99);
+        worst_frac = std::max(worst_frac, f.lateness_p99);
+        lat50 = std::max(lat50, f.latency_ms_p50);
+        lat99 = std::max(lat99, f.latency_ms_p99);
+        late += f.late_samples;
+        coll += f.collisions;
+        keeps = keeps && f.keeps_up();
+        estimate = std::max(estimate, f.sustainable_scale());
+      }
+      const double k = double(scs.size());
+      std::printf("%6d %6g %2d/%-2d %12.3f %10.3f %10.3f %10.3f %6ld %5ld %9.0f %9.0f %s\n", n, scale, ok,
+                  int(scs.size()), worst_ms, worst_frac, lat50, lat99, late, coll, cpu / k, wall / k,
+                  keeps ? "yes" : "no");
+      std::fflush(stdout);
+      if (keeps) sustained = scale;
+    }
+    if (sustained > 0)
+      std::printf("  %d robots: sustainable scale %g (smallest sustained of the ladder)\n", n, sustained);
+    else
+      std::printf("  %d robots: no scale of the ladder sustained (estimate from the lateness: %.3g)\n", n, estimate);
+  }
+  fs::remove_all(base);
+  return 0;
+}
