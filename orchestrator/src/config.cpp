@@ -487,7 +487,7 @@ std::pair<std::string, std::string> realtime_problem(const RunConfig& c) {
   if (std::holds_alternative<netem::RayleighLoss>(l) ||
       (std::holds_alternative<netem::ScheduleLoss>(l) && !base_ok(*std::get<netem::ScheduleLoss>(l).base)))
     return {"channel.model",
-            "rayleigh is not supported with testbed.clock realtime (the receiver would need the sender's position at "
+            "rayleigh_style is not supported with testbed.clock realtime (the receiver would need the sender's position at "
             "publish time)"};
   return {};
 }

@@ -214,6 +214,50 @@ TEST(CampaignMatrix, ExpansionOrderAndStableIds) {
   EXPECT_NE(parse_text(y3).fingerprint, c.fingerprint);
 }
 
+// The clocks factor (docs/campaigns.md): innermost before the trial, a clock part in run ids, real-time
+// levels with local decisions and their own channel label; without it nothing changes.
+TEST(CampaignMatrix, ClocksFactorExpandsAndLabelsRows) {
+  const std::string y = campaign_yaml(2, "  clocks: [virtual, {clock: realtime, scale: 0.05}]\n");
+  Campaign c = parse_text(y);
+  const size_t na = c.allocators.size();
+  EXPECT_EQ(c.size(), 2u * na * 2 * 2 * 2);
+  const std::string a0 = c.allocators[0];
+  EXPECT_EQ(c.runs[0].id, "t10/" + a0 + "/B1/ideal/virtual/s0/trial0000");
+  EXPECT_EQ(c.runs[2].id, "t10/" + a0 + "/B1/ideal/realtime_x0.05/s0/trial0000");
+  EXPECT_EQ(c.runs[4].id, "t10/" + a0 + "/B1/bernoulli_0.25/virtual/s0/trial0000");
+  const RunConfig& v = run_config(c, c.runs[0]);
+  const RunConfig& r = run_config(c, c.runs[2]);
+  EXPECT_EQ(v.testbed.clock, "virtual");
+  EXPECT_EQ(v.channel.decisions, netem::DecisionSource::Sequenced);
+  EXPECT_EQ(r.testbed.clock, "realtime");
+  EXPECT_EQ(r.testbed.realtime_scale, 0.05);
+  EXPECT_EQ(r.channel.decisions, netem::DecisionSource::Local);
+  std::map<std::string, std::string> ev, er;
+  for (auto& kv : run_meta_for(c, c.runs[0]).extra) ev[kv.first] = kv.second;
+  for (auto& kv : run_meta_for(c, c.runs[2]).extra) er[kv.first] = kv.second;
+  EXPECT_EQ(ev["clock"], "virtual");
+  EXPECT_EQ(ev["channel"], "ideal");
+  EXPECT_EQ(er.count("clock"), 0u) << "a real-time row's clock comes from the run (append_trial)";
+  EXPECT_EQ(er["channel"], "ideal@realtime_x0.05");
+  // Without the factor: the ids and the fingerprint of before.
+  Campaign plain = parse_text(campaign_yaml(2));
+  EXPECT_EQ(plain.runs[2].id, "t10/" + a0 + "/B1/bernoulli_0.25/s0/trial0000");
+  EXPECT_NE(plain.fingerprint, c.fingerprint);
+  // What real time cannot honour is an error before anything runs.
+  std::string bad = y;
+  const std::string lossy = "{name: bernoulli_0.25, model: bernoulli, p: 0.25}";
+  bad.replace(bad.find(lossy), lossy.size(), "{name: ray, model: rayleigh_style}");
+  try {
+    parse_text(bad);
+    ADD_FAILURE() << "no error for a rayleigh channel in real time";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("factors.clocks"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("rayleigh_style"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_text(campaign_yaml(2, "  clocks: [{clock: realtime, scale: 0}]\n")), InputError);
+  EXPECT_THROW(parse_text(campaign_yaml(2, "  clocks: [virtual, virtual]\n")), InputError);
+}
+
 TEST(CampaignMatrix, ShippedCampaignFilesLoad) {
   const std::string dir = std::string(MRTB_SOURCE_DIR) + "/configs/campaigns/";
   ASSERT_EQ(allocator_names().size(), 4u) << "ACBBA, PI, HIPC and the baseline are all built";
@@ -230,6 +274,8 @@ TEST(CampaignMatrix, ShippedCampaignFilesLoad) {
   EXPECT_LE(ci.size(), 100u);
   Campaign q = load_campaign(dir + "quick-slice.yaml");
   EXPECT_EQ(q.size(), 10u * 3 * 3 * 2);
+  Campaign vr = load_campaign(dir + "virtual-vs-realtime.yaml");
+  EXPECT_EQ(vr.size(), 50u * 3 * 3 * 2 * 2);
 }
 
 TEST(CampaignBadInput, ClearErrorsBeforeAnyRun) {

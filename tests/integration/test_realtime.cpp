@@ -110,7 +110,7 @@ TEST(RealtimeConfig, BadConfigsAreOneLineErrorsExit2) {
       {"{model: ideal}", "{clock: realtime, realtime_scale: 0}", "", "testbed.realtime_scale"},
       {"{model: ideal}", "{clock: realtime, realtime_scale: -0.5}", "", "testbed.realtime_scale"},
       {"{model: ideal, decisions: sequenced}", "{clock: realtime, realtime_scale: 0.05}", "", "channel.decisions"},
-      {"{model: rayleigh}", "{clock: realtime, realtime_scale: 0.05}", "", "channel.model"},
+      {"{model: rayleigh_style}", "{clock: realtime, realtime_scale: 0.05}", "", "channel.model"},
       {"{model: ideal, rate: {bytes_per_s: 100}}", "{clock: realtime, realtime_scale: 0.05}", "", "channel.rate"},
       {"{model: ideal}", "{clock: realtime, realtime_scale: 0.05, transport: inproc}", "", "testbed.transport"},
       {"{model: ideal}", "{clock: realtime, realtime_scale: 0.05}", " --transport inproc", "--transport"},
@@ -123,6 +123,8 @@ TEST(RealtimeConfig, BadConfigsAreOneLineErrorsExit2) {
     EXPECT_EQ(rc, 2) << c.key << ": " << o;
     EXPECT_EQ(std::count(o.begin(), o.end(), '\n'), 1) << c.key << ": " << o;
     EXPECT_NE(o.find(c.key), std::string::npos) << o;
+    if (c.key != "testbed.clock" && c.key != "testbed.realtime_scale")  // the reason names real time
+      EXPECT_NE(o.find("realtime"), std::string::npos) << o;
     if (c.key != "--transport") EXPECT_NE(o.find(cfg), std::string::npos) << o;
     EXPECT_FALSE(fs::exists(d + "/out")) << c.key;
   }

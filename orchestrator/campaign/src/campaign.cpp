@@ -236,7 +236,7 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
     }
   }
   // clocks: `virtual`, `realtime` (at base.testbed.realtime_scale) or {clock: realtime, scale: S}
-  if (auto n = factor_list(ctx, factors, "clocks", false)) {
+  if (auto n = factor_list(ctx, factors, "clocks", false); n.IsSequence()) {
     double base_scale = 1.0;
     if (base && base.IsMap() && base["testbed"] && base["testbed"].IsMap() && base["testbed"]["realtime_scale"])
       base_scale = ctx.as<double>(base["testbed"]["realtime_scale"], "base.testbed.realtime_scale");
@@ -452,7 +452,9 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
             rc.testbed.realtime_scale = c.clocks[ki].scale;
             if (rc.testbed.clock == "realtime") {  // the agents decide on arrival (as in a run config)
               rc.channel.decisions = netem::DecisionSource::Local;
-              if (auto [key, why] = realtime_problem(rc); !key.empty() && key != "testbed.transport")
+              RunConfig chk = rc;  // the transport is checked when the campaign runs (--transport may change it)
+              chk.testbed.transport = "dds";
+              if (auto [key, why] = realtime_problem(chk); !key.empty())
                 ctx.fail("factors.clocks", "channel '" + c.channels[ci].name + "': " + key + ": " + why);
             }
             const size_t cond = c.conditions.size();
