@@ -282,3 +282,38 @@ TEST(RealtimeAgreement, StudyScenariosAgreeWithVirtualTime) {
     EXPECT_LE(std::fabs(a.mean), a.tol) << conds[i].name;
   }
 }
+
+// A robot that stops reporting (SIGSTOP: no reports, no DDS liveliness) fails its real-time trial
+// within seconds with a reason naming it, not at the wall-clock limit; no process is left.
+TEST(RealtimeFaults, StoppedAgentFailsTheTrialNamingIt) {
+  const std::string d = tmpdir("sigstop");
+  RunConfig cfg = load_run_config(write_config(d, 4, "hipc", 3, "{model: ideal}",
+                                               "{clock: realtime, realtime_scale: 0.5, wall_clock_limit_s: 300, "
+                                               "teardown_grace_s: 1}"));
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  auto fut = std::async(std::launch::async, [&] { return runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w"); });
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+    if (slurp(d + "/w/world.log").find("trial #1") != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  pid_t victim = 0;
+  for (auto& p : dds::find_testbed_processes())
+    if (p.find(d) != std::string::npos && p.find(" mrtb-agent ") != std::string::npos &&
+        p.find("--robot 2 ") != std::string::npos)
+      victim = pid_t(std::stol(p));
+  ASSERT_GT(victim, 0);
+  ASSERT_EQ(::kill(victim, SIGSTOP), 0);
+  const auto t1 = std::chrono::steady_clock::now();
+  TrialOutcome o = fut.get();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  ::kill(victim, SIGCONT);
+  EXPECT_EQ(o.status, TrialStatus::Error);
+  EXPECT_NE(o.error.find("agent 02 (process agent_02) is silent"), std::string::npos) << o.error;
+  EXPECT_LT(secs, 120.0) << o.error;  // generous: about 2 s; the wall-clock limit is 300 s
+  std::cout << "stopped agent noticed after " << secs << " s: " << o.error << "\n";
+  runner.end_session();
+  for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
+}
