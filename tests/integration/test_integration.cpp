@@ -215,13 +215,20 @@ TEST(DdsFailure, StoppedAgentFailsTheTrialWithinSecondsNamingIt) {
   EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
 }
 
-TEST(DdsFailure, RealtimeClockIsRejectedBeforeAnyProcessStarts) {
+// A config real time cannot honour that did not come through the loader (here: sequenced decisions)
+// is refused by the runner too, before any process starts.
+TEST(DdsFailure, RealtimeClockWithSequencedDecisionsIsRejectedBeforeAnyProcessStarts) {
   std::string d = tmpdir("rt");
   RunConfig cfg = config(d, 2, "nearest", "{model: ideal}");
   cfg.testbed.clock = "realtime";
   auto scs = load_selected_scenarios(cfg);
   dds::DdsRunner runner(opts());
-  EXPECT_THROW(runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w"), InputError);
+  try {
+    runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("channel.decisions"), std::string::npos) << e.what();
+  }
   EXPECT_FALSE(fs::exists(d + "/w/world.log"));
 }
 
