@@ -30,7 +30,6 @@ using namespace mrtb;
 using namespace mrtb::dds;
 
 int main(int argc, char** argv) {
-  use_batch_scheduling();  // before any thread exists: Cyclone's threads inherit it
   CLI::App app{"mrtb-agent: one robot of a DDS testbed run (started by mrtb run)"};
   app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s;
@@ -67,17 +66,22 @@ int main(int argc, char** argv) {
       if (robot < 0 || robot >= session_cfg.mission.robots) throw std::invalid_argument("--robot out of range");
       log->info("pid {} session {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
                 session_cfg.mission.robots, session_cfg.allocator.name);
+      batch_scheduling_for(session_cfg);
       agent =
           std::make_unique<Agent>(session_cfg.mission.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
+      if (session_cfg.testbed.clock == "realtime") agent->set_realtime(session_cfg.testbed.realtime_scale);
       agent->set_session([&session_cfg](const std::string& p) { return trial_spec_from(session_cfg, p); },
                          agent_process_name(robot));
     } else {
       if (trial.empty()) throw std::invalid_argument("--trial is required without --session");
-      TrialSpec spec = read_trial_spec(config, trial, nullptr);
+      RunConfig cfg;
+      TrialSpec spec = read_trial_spec(config, trial, &cfg);
       if (robot < 0 || robot >= spec.robots) throw std::invalid_argument("--robot out of range");
       log->info("pid {} run {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
                 spec.robots, spec.allocator.name);
+      batch_scheduling_for(cfg);
       agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
+      if (cfg.testbed.clock == "realtime") agent->set_realtime(cfg.testbed.realtime_scale);
       agent->begin_trial(spec, run_id);
       agent->set_stats_dir(std::filesystem::path(log_path).parent_path().string(), agent_process_name(robot));
     }

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "mrtb/dds/common.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
@@ -94,5 +95,9 @@ TrialSpec trial_spec_from(const RunConfig& cfg, const std::string& trial_path) {
 }
 
 std::string testbed_version_line() { return "mrtb " + mrtb_version() + " (" + mrtb_git_commit() + ")"; }
+
+void batch_scheduling_for(const RunConfig& cfg) {
+  if (cfg.testbed.clock != "realtime") use_batch_scheduling();
+}
 
 }  // namespace mrtb::dds

@@ -109,7 +109,8 @@ void write_flushed(dds_entity_t writer, const void* sample, const char* what);
 // threads): same CPU share as SCHED_OTHER, but a woken thread does not preempt the running one. In the
 // lock-step testbed a step's sends then no longer switch to each receiver's receive thread at once;
 // the receivers run when the stepping process waits (fewer context switches, same outcomes).
-// Called first thing by mrtb-world and mrtb-agent. False if the kernel refused or MRTB_DDS_SCHED_BATCH
+// Called by mrtb-world and mrtb-agent before their participant exists (virtual clock only:
+// batch_scheduling_for). False if the kernel refused or MRTB_DDS_SCHED_BATCH
 // is 0 (then nothing changed).
 bool use_batch_scheduling();
 

@@ -22,6 +22,11 @@ TrialSpec trial_spec_from(const RunConfig& cfg, const std::string& trial_path);
 // written back, minus the scenario file / trial selection (the per-trial part lives in trial.yaml).
 std::string session_key(const RunConfig& cfg, const TrialSpec& spec);
 
+// SCHED_BATCH (use_batch_scheduling) for a virtual-clock process, called before its participant (and so
+// any Cyclone thread) exists. A real-time process keeps the normal policy: its timers must wake it on
+// time, which is what SCHED_BATCH's wake-up penalty trades away.
+void batch_scheduling_for(const RunConfig& cfg);
+
 // What `mrtb-world --version` / `mrtb-agent --version` print (the ssh launcher compares it).
 std::string testbed_version_line();
 
