@@ -13,9 +13,11 @@
 //   Scaling (--scaling 1): robots 2, 4, 8, 16 (10 targets) and targets 5, 10, 20, 40 (4 robots) on the
 //   19x19 grid, scenarios from the generator (seed 1), T trials each, in-process and DDS: per trial and
 //   per event; --data FILE writes the rows as a table for gnuplot (docs/performance.md).
+//   --fresh-only 1: only the fresh-process table (testbed.reuse_processes false: spawn, discovery, ...),
+//   each outcome checked against in-process.
 //   --baseline 1 adds a row with issue 14's levers off (Cyclone WriteBatch false, MRTB_DDS_SCHED_BATCH=0).
 //   mrtb-bench-testbed [--runs R] [--allocator NAME] [--pin auto|off|CPU] [--loss-only 1] [--xml FRAGMENT]
-//                      [--loss-levels 0,100,300] [--cpu-only 1] [--baseline 1] [--trials T] [--scaling 1] [--data FILE]
+//                      [--loss-levels 0,100,300] [--cpu-only 1] [--fresh-only 1] [--baseline 1] [--trials T] [--scaling 1] [--data FILE]
 #include <fcntl.h>
 #include <sched.h>
 #include <signal.h>
@@ -354,7 +356,7 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
 
 int main(int argc, char** argv) {
   int runs = 10;
-  bool loss_only = false, cpu_only = false, scaling = false, baseline = false;
+  bool loss_only = false, cpu_only = false, scaling = false, baseline = false, fresh_only = false;
   int trials = 20;
   std::string data_file;
   std::string alloc = "acbba", pin = "", extra_xml;
@@ -369,6 +371,8 @@ int main(int argc, char** argv) {
       pin = argv[i + 1];
     else if (k == "--loss-only")
       loss_only = std::atoi(argv[i + 1]) != 0;
+    else if (k == "--fresh-only")
+      fresh_only = std::atoi(argv[i + 1]) != 0;
     else if (k == "--cpu-only")
       cpu_only = std::atoi(argv[i + 1]) != 0;
     else if (k == "--baseline")
@@ -486,7 +490,7 @@ int main(int argc, char** argv) {
     fs::remove_all(base);
     return 0;
   }
-  {
+  if (!fresh_only) {
     std::printf(
         "transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
         "one session, each outcome checked against in-process):\n",
@@ -510,6 +514,7 @@ int main(int argc, char** argv) {
               "mission", "teardown", "non-mission", "events", "event_rtt_us", "rss_world", "rss_agent", "cpu_world",
               "cpu_agent");
   double rtt4 = 0;
+  int fresh_ok = 0, fresh_equal = 0;
   for (int n : {2, 4}) {
     const std::string cfgp = (base / ("cfg" + std::to_string(n) + ".yaml")).string();
     std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << MRTB_SOURCE_DIR
@@ -531,6 +536,8 @@ int main(int argc, char** argv) {
         continue;
       }
       cpu = s.cpu;
+      ++fresh_ok;
+      fresh_equal += dds::outcomes_equal(run_trial_inproc(spec), out, nullptr) ? 1 : 0;
       sp.push_back(s.spawn_ms);
       di.push_back(s.discovery_ms);
       mi.push_back(s.mission_ms);
@@ -548,6 +555,14 @@ int main(int argc, char** argv) {
                 median(di), median(mi), median(te), median(nm), median(ev), median(rt), median(rss_w), rss_agent_max,
                 median(cpu_w), median(cpu_a));
     if (n == 4) rtt4 = median(rt);
+  }
+  if (fresh_only) {
+    std::printf("(spawn = first fork -> the last participant created; discovery = -> every endpoint matched and\n"
+                " the ready barrier passed; outcomes checked against in-process: %d/%d equal)\n",
+                fresh_equal, fresh_ok);
+    load_line();
+    fs::remove_all(base);
+    return 0;
   }
   // Sessions (testbed.reuse_processes: true): consecutive trials on one set of processes.
   std::printf(
