@@ -366,6 +366,7 @@ StepResult RobotShell::plan_next() {
     const Cell next = path[1];
     if (!collision_blocked_by(next, view_cp_, view_ci_)) {
       temp_blocked_next_.clear();
+      last_path_ = std::move(path);
       queue_actions(next);
       set_intent(next);
       return execute_pending();
@@ -377,6 +378,13 @@ StepResult RobotShell::plan_next() {
   st_.current_goal.reset();
   set_intent(std::nullopt);
   return {StepReason::PathFailed, false, cfg_.replan_delay_s};
+}
+
+std::vector<Cell> RobotShell::planned_path() const {
+  if (!st_.current_goal || last_path_.empty() || last_path_.back() != *st_.current_goal) return {};
+  auto it = std::find(last_path_.begin(), last_path_.end(), st_.pos);
+  if (it == last_path_.end()) return {};
+  return std::vector<Cell>(it, last_path_.end());
 }
 
 }  // namespace mrtb

@@ -193,10 +193,10 @@ class Schedule final : public LossModel {
       size_t off = cut_.size();
       cut_.insert(cut_.end(), part.begin(), part.end());
       pov_.insert(pov_.end(), pov.begin(), pov.end());
-      for (auto& a : blackouts)
+      for (auto& a : blackouts)  // a blackout overrides a partition as the named cause
         for (int o = 0; o < n; ++o) {
-          cut_[off + size_t(a.robot * n + o)] = 1;
-          cut_[off + size_t(o * n + a.robot)] = 1;
+          cut_[off + size_t(a.robot * n + o)] = 2;
+          cut_[off + size_t(o * n + a.robot)] = 2;
         }
     }
   }
@@ -209,12 +209,19 @@ class Schedule final : public LossModel {
     if (pov_[li] >= 0.0) return d.random() >= pov_[li];
     return base_->deliver(ev, d);
   }
+  DropWhy drop_why(const LinkEvent& ev) const override {
+    const auto it = std::upper_bound(starts_.begin(), starts_.end(), ev.time);
+    if (it == starts_.begin()) return DropWhy::Model;
+    const size_t k = size_t(it - starts_.begin() - 1);
+    const uint8_t c = cut_[k * size_t(n_ * n_) + size_t(ev.sender * n_ + ev.receiver)];
+    return c == 2 ? DropWhy::Blackout : c == 1 ? DropWhy::Partition : DropWhy::Model;
+  }
 
  private:
   int n_;
   std::unique_ptr<LossModel> base_;
   std::vector<double> starts_;
-  std::vector<uint8_t> cut_;
+  std::vector<uint8_t> cut_;  // per segment and link: 0 open, 1 partitioned, 2 blacked out
   std::vector<double> pov_;
 };
 

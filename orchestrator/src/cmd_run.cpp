@@ -53,6 +53,7 @@ void add_run_command(CLI::App& app) {
     if (!o->out.empty()) cfg.output_dir = o->out;
     if (o->first_trial >= 0) cfg.mission.first_trial = o->first_trial;
     if (o->num_trials > 0) cfg.mission.num_trials = o->num_trials;
+    cfg.event_log = resolve_event_log(cfg.event_log, EventLogMode::On);  // `mrtb run` keeps a log by default
     auto scenarios = load_selected_scenarios(cfg);
     try {
       check_run_folder_target(cfg.output_dir, o->force);
@@ -80,6 +81,7 @@ void add_run_command(CLI::App& app) {
       std::string work = folder.trial_work_dir(sc.trial_id);
       TrialOutcome out = runner->run(cfg, spec, work);
       if (stop_requested() && out.status != TrialStatus::Completed) break;  // interrupted, not a result
+      finish_trial_observation(cfg, work, out.status == TrialStatus::Completed);
       ++done;
       append_trial(tables, spec, out, meta);
       long jsum = 0, jmax = 0;

@@ -211,6 +211,25 @@ void parse_hosts(const Ctx& ctx, const YAML::Node& n, TestbedConfig& t) {
 
 }  // namespace
 
+const char* event_log_mode_name(EventLogMode m) {
+  switch (m) {
+    case EventLogMode::Default: return "default";
+    case EventLogMode::Off: return "false";
+    case EventLogMode::On: return "true";
+    case EventLogMode::Failed: return "failed";
+  }
+  return "?";
+}
+
+EventLogMode parse_event_log_value(const YAML::Node& v, const std::string& file, const std::string& key) {
+  const std::string s = v.IsScalar() ? v.Scalar() : std::string();
+  if (s == "true") return EventLogMode::On;
+  if (s == "false") return EventLogMode::Off;
+  if (s == "failed") return EventLogMode::Failed;
+  throw InputError(file + ": key '" + key + "': must be true, false or failed" +
+                   (v.IsScalar() ? " (got '" + s + "')" : std::string(" (got a ") + (v.IsMap() ? "mapping)" : "sequence)")));
+}
+
 RunConfig parse_run_config(const YAML::Node& root, const std::string& file, const std::string& base_dir) {
   Ctx ctx(file);
   RunConfig c;
@@ -451,8 +470,9 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
   }
   // output
   if (auto n = root["output"]) {
-    ctx.only_keys(n, "output", {"dir"});
+    ctx.only_keys(n, "output", {"dir", "event_log"});
     c.output_dir = ctx.get<std::string>(n, "output", "dir", c.output_dir);
+    if (n["event_log"]) c.event_log = parse_event_log_value(n["event_log"], file, "output.event_log");
   }
   // The scenario file must load (fail before anything starts).
   (void)load_selected_scenarios(c);
@@ -586,6 +606,7 @@ std::string dump_run_config(const RunConfig& c) {
   o << YAML::EndMap;
   o << YAML::Key << "output" << YAML::Value << YAML::BeginMap;
   o << YAML::Key << "dir" << YAML::Value << c.output_dir;
+  if (c.event_log != EventLogMode::Default) o << YAML::Key << "event_log" << YAML::Value << event_log_mode_name(c.event_log);
   o << YAML::EndMap;
   o << YAML::EndMap;
   return std::string(o.c_str()) + "\n";

@@ -1,10 +1,12 @@
 #include "mrtb/orchestrator/runner.hpp"
 
+#include <filesystem>
 #include <map>
 #include <stdexcept>
 
 #include "mrtb/agents/allocator.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/sim/event_log.hpp"
 
 #include "mrtb_git.h"  // MRTB_GIT_COMMIT, written at build time
 #ifndef MRTB_VERSION
@@ -19,6 +21,24 @@ std::map<std::string, RunnerFactory>& registry() {
   return r;
 }
 }  // namespace
+
+TrialOutcome InprocRunner::run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) {
+  if (!cfg.records_events() || work_dir.empty()) return run_trial_inproc(spec);
+  std::filesystem::create_directories(work_dir);
+  EventLogWriter log(work_dir + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock),
+                     view_writer_options(work_dir));
+  return run_trial_inproc(spec, &log);
+}
+
+void finish_trial_observation(const RunConfig& cfg, const std::string& work_dir, bool trial_ok) {
+  if (work_dir.empty()) return;
+  const std::string log = work_dir + "/" + kEventLogFile;
+  std::error_code ec;
+  if (!std::filesystem::exists(log, ec)) return;
+  if (cfg.event_log == EventLogMode::Off || cfg.event_log == EventLogMode::Default ||
+      (cfg.event_log == EventLogMode::Failed && trial_ok))
+    std::filesystem::remove(log, ec);
+}
 
 void register_runner(const std::string& transport, RunnerFactory f) { registry()[transport] = std::move(f); }
 

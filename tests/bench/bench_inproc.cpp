@@ -1,5 +1,8 @@
 // Prints in-process trial throughput: per allocator at B = 1, 3, 12 over the 300 study scenarios
-// (one thread), and the whole 10,800-trial primary design on every core.
+// (one thread), the cost of the event log (docs/observing.md), and the whole 10,800-trial primary design
+// on every core.
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -7,6 +10,9 @@
 #include <thread>
 #include <vector>
 
+#include <filesystem>
+
+#include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/trial.hpp"
 #include "mrtb/world/scenario.hpp"
 
@@ -46,6 +52,38 @@ int main(int argc, char** argv) {
       double s = std::chrono::duration<double>(Clock::now() - t0).count();
       std::printf("%-8s %4d %12.0f %12.3f %10.0f\n", alg.c_str(), B, n / s, 1000 * s / n, events / s);
     }
+  }
+  // The event log's cost: the same trials with and without recording (written to a scratch file).
+  {
+    const std::string path =
+        (std::filesystem::temp_directory_path() / ("mrtb-bench-events-" + std::to_string(::getpid()) + ".csv")).string();
+    std::printf("\nevent log cost (acbba B=3, %zu scenarios x {ideal, bernoulli 0.25}, one thread)\n", scenarios.size());
+    double secs[2] = {0, 0};
+    long bytes = 0, n = 0, events = 0;
+    for (int rep = 0; rep < 2; ++rep)
+      for (int logged = 0; logged < 2; ++logged) {
+        auto t0 = Clock::now();
+        for (bool lossy : {false, true})
+          for (auto& sc : scenarios) {
+            TrialSpec spec = spec_of(sc, "acbba", 3, lossy);
+            if (logged) {
+              EventLogWriter w(path, event_log_header(spec));
+              auto out = run_trial_inproc(spec, &w);
+              if (rep) {
+                bytes += w.bytes();
+                events += out.events;
+                ++n;
+              }
+            } else {
+              run_trial_inproc(spec);
+            }
+          }
+        if (rep) secs[logged] = std::chrono::duration<double>(Clock::now() - t0).count();  // rep 0 warms up
+      }
+    std::filesystem::remove(path);
+    std::printf("  without log %.3f ms/trial, with log %.3f ms/trial (+%.0f %%); %.0f bytes/trial, %.1f bytes/event\n",
+                1000 * secs[0] / double(n), 1000 * secs[1] / double(n), 100 * (secs[1] / secs[0] - 1),
+                double(bytes) / double(n), double(bytes) / double(events));
   }
   // The whole primary design: 3 allocators x 6 B x 2 channels x 300 scenarios.
   struct Job {

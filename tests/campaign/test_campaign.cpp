@@ -20,6 +20,7 @@
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 
@@ -961,4 +962,28 @@ TEST(CampaignDefinition, ChannelColumnIsTheLevelName) {
     seen.insert(extra["channel"]);
   }
   EXPECT_EQ(seen, (std::set<std::string>{"ideal", "slow", "bernoulli_0.25"}));
+}
+
+// output.event_log in a campaign (docs/observing.md): off by default, `true` keeps every run's log as
+// event_logs/<run id>.csv, and the tables do not change.
+TEST(CampaignRun, EventLogsAreKeptOnlyWhenTheCampaignSaysSo) {
+  TempDir d;
+  Campaign plain = parse_text(campaign_yaml(2));
+  EXPECT_EQ(plain.event_log, EventLogMode::Off);
+  Result r0 = run_campaign(plain, quiet(d / "plain"));
+  ASSERT_TRUE(r0.complete);
+  EXPECT_FALSE(fs::exists(fs::path(d / "plain") / "event_logs"));
+  Campaign logged = parse_text(campaign_yaml(2) + "output: {event_log: true}\n");
+  EXPECT_EQ(logged.event_log, EventLogMode::On);
+  Result r1 = run_campaign(logged, quiet(d / "logged"));
+  ASSERT_TRUE(r1.complete);
+  EXPECT_EQ(tables_of(d / "plain"), tables_of(d / "logged"));
+  for (auto& run : logged.runs) {
+    const fs::path p = fs::path(d / "logged") / "event_logs" / (run.id + ".csv");
+    ASSERT_TRUE(fs::exists(p)) << p;
+    EventLog log = read_event_log(p.string());
+    EXPECT_EQ(log.header.trial_id, run_spec(logged, run).scenario.trial_id);
+  }
+  EXPECT_FALSE(fs::exists(fs::path(d / "logged") / "work"));
+  EXPECT_THROW(parse_text(campaign_yaml(2) + "output: {event_log: maybe}\n"), InputError);
 }

@@ -433,3 +433,44 @@ TEST(DdsTransportLoss, LossyTransportGivesInprocOutcomes) {
   EXPECT_GT(rexmit, 0) << "10 % of the packets were lost: something must have been retransmitted";
   runner.end_session();
 }
+
+// The event log (docs/observing.md): the DDS world in virtual time writes the same log, byte for byte,
+// as the in-process runner for the same trial (every shipped loss model, and a blackout), and
+// recording it changes no outcome.
+TEST(DdsEventLog, EqualsTheInprocLogByteForByte) {
+  const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "configs/loss";
+  std::vector<std::pair<std::string, RunConfig>> cfgs;
+  for (auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".yaml") cfgs.emplace_back(e.path().stem().string(), load_run_config(e.path().string()));
+  {
+    std::string d = tmpdir("evlog-blackout");
+    cfgs.emplace_back("blackout", config(d, 4, "acbba",
+                                         "{model: schedule, base: {model: bernoulli, p: 0.1}, events: [{at: 5.0, "
+                                         "action: blackout, robot: 1, until: 30.0}]}"));
+  }
+  dds::DdsRunner runner(opts());
+  InprocRunner inproc;
+  auto read = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+  };
+  for (auto& [name, cfg] : cfgs) {
+    cfg.event_log = EventLogMode::On;
+    auto scs = load_selected_scenarios(cfg);
+    TrialSpec spec = make_trial_spec(cfg, scs[0]);
+    std::string d = tmpdir("evlog-" + name);
+    TrialOutcome ref = inproc.run(cfg, spec, d + "/inproc");
+    TrialOutcome got = runner.run(cfg, spec, d + "/dds");
+    ASSERT_EQ(got.status, ref.status) << name << ": " << got.error;
+    EXPECT_EQ(tables_text(spec, run_trial_inproc(spec)), tables_text(spec, got)) << name;
+    const std::string a = read(d + "/inproc/events.csv"), b = read(d + "/dds/events.csv");
+    EXPECT_GT(a.size(), 1000u) << name;
+    EXPECT_TRUE(a == b) << name << ": the DDS event log differs from the in-process one (" << a.size() << " vs "
+                        << b.size() << " bytes)";
+  }
+  const uint64_t sid = runner.last_stats().session_id;
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+}

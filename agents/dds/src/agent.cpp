@@ -114,6 +114,7 @@ void Agent::run(long crash_at, long hang_at) {
     Cmd c = next_cmd();
     switch (c.kind) {
       case mrtb_dds_CMD_START:
+        details_ = c.value == 1.0;  // the world records an event log: report step details
         shell_->start();
         report(mrtb_dds_REP_STARTED, 0);
         break;
@@ -241,8 +242,32 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   std::string alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
   rep.algorithm = alg.empty() ? empty : alg.data();
   rep.error = error.empty() ? empty : const_cast<char*>(error.c_str());
+  mrtb_dds_StepDetailT detail{};
+  std::vector<mrtb_dds_CellT> bundle, path;
+  if (details_ && r && kind == mrtb_dds_REP_STEP && shell_) fill_detail(detail, bundle, path, rep);
   check(dds_write(w_rep_, &rep), "write report");
   actions_.clear();
+}
+
+// The step's details for the world's event log (only when START asked for them).
+void Agent::fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path,
+                        mrtb_dds_Report& rep) const {
+  const RobotState& st = shell_->state();
+  d.pos = mrtb_dds_CellT{st.pos.x, st.pos.y};
+  d.heading = mrtb_dds_CellT{st.heading.x, st.heading.y};
+  d.has_goal = st.current_goal.has_value();
+  if (st.current_goal) d.goal = mrtb_dds_CellT{st.current_goal->x, st.current_goal->y};
+  for (Cell c : shell_->allocator().bundle()) bundle.push_back(mrtb_dds_CellT{c.x, c.y});
+  for (Cell c : shell_->planned_path()) path.push_back(mrtb_dds_CellT{c.x, c.y});
+  d.bundle._buffer = bundle.data();
+  d.bundle._length = d.bundle._maximum = uint32_t(bundle.size());
+  d.bundle._release = false;
+  d.path._buffer = path.data();
+  d.path._length = d.path._maximum = uint32_t(path.size());
+  d.path._release = false;
+  rep.detail._buffer = &d;
+  rep.detail._length = rep.detail._maximum = 1;
+  rep.detail._release = false;
 }
 
 // Takes everything the readers hold: data into the shim, commands into the queue.

@@ -23,6 +23,7 @@
 
 #include "mrtb/agents/allocator.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"
+#include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 
@@ -369,7 +370,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
         const RunMeta meta = run_meta_for(c, run);
         for (int attempt = attempts[idx] + 1;; ++attempt) {
           std::string work;
-          if (transport != "inproc") {
+          if (transport != "inproc" || cfg.records_events()) {
             work = (fs::path(out) / "work" / (std::to_string(idx) + "-a" + std::to_string(attempt))).string();
             fs::create_directories(work);
           }
@@ -430,7 +431,17 @@ Result run_campaign(const Campaign& c, const Options& o) {
             wake = queue.size() >= o.commit_max_records;
           }
           if (wake) qcv.notify_one();
-          if (!work.empty() && ok && !o.keep_work_dirs) {
+          // output.event_log: keep the run's log (all runs, or a failed run's final attempt).
+          if (!work.empty() && (cfg.event_log == EventLogMode::On || (cfg.event_log == EventLogMode::Failed && !ok && final))) {
+            const fs::path src = fs::path(work) / kEventLogFile, dst = fs::path(out) / "event_logs" / (run.id + ".csv");
+            std::error_code ec;
+            if (fs::exists(src, ec)) {
+              fs::create_directories(dst.parent_path(), ec);
+              fs::rename(src, dst, ec);
+              if (ec) fs::copy_file(src, dst, fs::copy_options::overwrite_existing, ec);
+            }
+          }
+          if (!work.empty() && (ok || transport == "inproc") && !o.keep_work_dirs) {
             std::error_code ec;
             fs::remove_all(work, ec);
           }
@@ -503,7 +514,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
   size_t total_attempts = 0;
   for (size_t i = 0; i < c.size(); ++i) total_attempts += size_t(natt[i]);
   write_manifest(c, o, res, ManifestRun{transport, jobs, retries, started_at, total_attempts, table_names}, out);
-  if (transport != "inproc" && res.failed == 0 && !o.keep_work_dirs) {
+  if (res.failed == 0 && !o.keep_work_dirs) {
     std::error_code ec;
     fs::remove(fs::path(out) / "work", ec);  // only when empty
   }

@@ -53,6 +53,7 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   run_id_ = run_id;
   engine_.emplace(spec_);
   engine_->set_record_drops(true);
+  engine_->set_event_sink(sink_);
   for (auto& q : reps_by_robot_) q.clear();
   next_seq_.assign(size_t(n_), 1);
   log_truth_ = TruthLog{};
@@ -114,7 +115,7 @@ void World::ready(double match_timeout_s) {
 void World::run() {
   if (engine_->done()) return;  // failed before its start (begin_agents)
   try {
-    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, 0, 0.0, 0.0);
+    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, 0, 0.0, sink_ ? 1.0 : 0.0);  // 1: step details
     std::vector<Rep> started;
     for (int r = 0; r < n_; ++r) started.push_back(expect(r, mrtb_dds_REP_STARTED, 0, progress_timeout_ns()));
     for (int r = 0; r < n_; ++r) apply(started[size_t(r)]);  // robot ID order
@@ -137,6 +138,11 @@ void World::run() {
         if (rep.kind != mrtb_dds_REP_STEP)
           throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
         apply(rep);
+        if (sink_) {
+          if (!rep.detail) throw WorldFailure("agent " + robot_name(rid) + ": step report without the step details");
+          rep.detail->t = clock;
+          sink_->step(*rep.detail);
+        }
         note_event_time(mono_ns() - t0);
         return rep.result;
       }
@@ -328,6 +334,19 @@ void World::take_all() {
       r.t_matched = s.t_matched_ns;
       r.algorithm = s.algorithm ? s.algorithm : "";
       r.error = s.error ? s.error : "";
+      if (s.detail._length == 1) {
+        const auto& d = s.detail._buffer[0];
+        StepEvent e;
+        e.robot = s.robot;
+        e.pos = Cell{d.pos.x, d.pos.y};
+        e.heading = Cell{d.heading.x, d.heading.y};
+        e.reason = r.result.reason;
+        e.moved = r.result.moved;
+        if (d.has_goal) e.goal = Cell{d.goal.x, d.goal.y};
+        for (uint32_t k = 0; k < d.bundle._length; ++k) e.bundle.push_back(Cell{d.bundle._buffer[k].x, d.bundle._buffer[k].y});
+        for (uint32_t k = 0; k < d.path._length; ++k) e.path.push_back(Cell{d.path._buffer[k].x, d.path._buffer[k].y});
+        r.detail = std::move(e);
+      }
       if (r.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(r.robot), r.error);
       reps_by_robot_[size_t(s.robot)].push_back(std::move(r));
     }

@@ -25,6 +25,7 @@
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/dds/world.hpp"
+#include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/sim/trial.hpp"
 
@@ -92,6 +93,10 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
     TrialSpec spec = trial_spec_from(cfg, wd + "/trial.yaml");
     log->info("session {} trial #{}: run {} trial {} seed {}", run_id_hex(session_id), ++trials, rid,
               spec.scenario.trial_id, spec.seed);
+    std::optional<EventLogWriter> events;  // output.event_log: the trial's events.csv
+    if (cfg.records_events())
+      events.emplace(wd + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock), view_writer_options(wd));
+    w.set_event_sink(events ? &*events : nullptr);
     w.begin_trial(spec, run_id);
     w.begin_agents(wd, crash_agent, crash_at, hang_agent, hang_at);
     w.run();
@@ -142,10 +147,16 @@ int main(int argc, char** argv) {
     uint64_t run_id = parse_run_id(run_id_s);
     if (ctl_fd >= 0) return run_session(config, run_id, domain, ctl_fd, timeout, match_timeout, log);
     if (trial.empty()) throw std::invalid_argument("--trial is required without --session-ctl-fd");
-    TrialSpec spec = read_trial_spec(config, trial, nullptr);
+    RunConfig cfg;
+    TrialSpec spec = read_trial_spec(config, trial, &cfg);
     log->info("pid {} run {} domain {}: trial {} seed {}, {} robots, allocator {}", ::getpid(), run_id_s, domain,
               spec.scenario.trial_id, spec.seed, spec.robots, spec.allocator.name);
     World w(spec.robots, run_id, domain, log, timeout);
+    const std::string wd = std::filesystem::path(trial).parent_path().string();
+    std::optional<EventLogWriter> events;  // output.event_log: the trial's events.csv
+    if (cfg.records_events())
+      events.emplace(wd + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock), view_writer_options(wd));
+    w.set_event_sink(events ? &*events : nullptr);
     w.begin_trial(spec, run_id);
     w.ready(match_timeout);
     w.run();

@@ -85,10 +85,12 @@ void TrialEngine::publish(Envelope env) {
     else
       queue_dropped = true;
   }
+  if (sink_) sink_->publish(PublishEvent{s, env.seq, env.category, env.bytes, clock_});
   for (int r = 0; r < n; ++r) {
     if (r == s) continue;
     bus_.link_bytes[size_t(s * n + r)] += long(env.bytes);
     if (queue_dropped) {
+      if (sink_) sink_->fate(FateEvent{s, env.seq, r, false, clock_, DropCause::Queue});
       bus_.link_sent[size_t(s * n + r)] += 1;
       bus_.dropped_total += 1;
       bus_.dropped_to[size_t(r)] += 1;
@@ -102,6 +104,13 @@ void TrialEngine::publish(Envelope env) {
     bus_.link_sent[size_t(s * n + r)] += 1;
     const bool delivered = prot || channel_.deliver(ev, rng_);
     if (!delivered) {
+      if (sink_) {
+        const netem::DropWhy why = channel_.drop_why(ev);
+        sink_->fate(FateEvent{s, env.seq, r, false, clock_,
+                              why == netem::DropWhy::Partition  ? DropCause::Partition
+                              : why == netem::DropWhy::Blackout ? DropCause::Blackout
+                                                                : DropCause::Model});
+      }
       bus_.dropped_total += 1;
       bus_.dropped_to[size_t(r)] += 1;
       bus_.link_dropped[size_t(s * n + r)] += 1;
@@ -109,11 +118,24 @@ void TrialEngine::publish(Envelope env) {
       continue;
     }
     double delay = rate_delay + channel_.delay(ev, rng_);
+    if (sink_) sink_->fate(FateEvent{s, env.seq, r, true, clock_ + delay, DropCause::Model});
     deliveries_.push(Pending{clock_ + delay, ++delivery_seq_, r, env});
   }
 }
 
-void TrialEngine::on_move(int rid, Cell pos, double now) { truth_.apply_move(rid, pos, now); }
+void TrialEngine::on_move(int rid, Cell pos, double now) {
+  if (!sink_) {
+    truth_.apply_move(rid, pos, now);
+    return;
+  }
+  MoveEvent e{rid, now, truth_.position(rid), pos, -1, false};
+  const int before = truth_.completed_count();
+  if (truth_.apply_move(rid, pos, now))
+    for (auto& t : truth_.targets())
+      if (t.cell == pos) e.target = t.index;
+  e.first_visit = truth_.completed_count() > before;
+  sink_->move(e);
+}
 
 double TrialEngine::backoff_draw(double hi) { return rng_.uniform(0.0, hi); }
 
@@ -240,6 +262,7 @@ TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> sh
   out.channel_trace = engine.channel().take_trace();
   out.shell = std::move(shell);
   out.algorithm = std::move(algorithm);
+  if (EventSink* s = engine.event_sink()) s->end(EndEvent{out.clock, out.events, status_name(out.status), out.error});
   return out;
 }
 
@@ -249,8 +272,24 @@ AllocatorConfig trial_allocator(const TrialSpec& spec) {
   return a;
 }
 
-TrialOutcome run_trial_inproc(const TrialSpec& spec) {
+StepEvent step_event(const RobotShell& shell, double t, const StepResult& r) {
+  const RobotState& st = shell.state();
+  StepEvent e;
+  e.robot = st.rid;
+  e.t = t;
+  e.pos = st.pos;
+  e.heading = st.heading;
+  e.reason = r.reason;
+  e.moved = r.moved;
+  e.goal = st.current_goal;
+  e.bundle = shell.allocator().bundle();
+  e.path = shell.planned_path();
+  return e;
+}
+
+TrialOutcome run_trial_inproc(const TrialSpec& spec, EventSink* sink) {
   TrialEngine engine(spec);
+  engine.set_event_sink(sink);
   InprocHost host(engine);
   std::vector<std::unique_ptr<RobotShell>> robots;
   std::string algorithm;
@@ -266,7 +305,9 @@ TrialOutcome run_trial_inproc(const TrialSpec& spec) {
     run_event_loop(engine, [&](int rid, double clock, std::vector<Envelope>& inbox) {
       auto& robot = *robots[size_t(rid)];
       for (auto& env : inbox) robot.deliver(*env.msg);
-      return robot.step(clock);
+      const StepResult res = robot.step(clock);
+      if (sink) sink->step(step_event(robot, clock, res));
+      return res;
     });
   } catch (const std::exception& ex) {
     engine.fail(TrialStatus::Error, ex.what());

@@ -32,6 +32,7 @@ class AcbbaAllocator final : public Allocator {
   // --- Inspection (tests, debugging) ---
   int bundle_length() const { return B_; }
   const std::vector<Cell>& path() const { return path_; }
+  std::vector<Cell> bundle() const override { return path_; }
   Entry entry(Cell c) const;  // a missing entry reads as (none, NO_BID, NO_TIME)
   int bid_counter() const { return bid_counter_; }
   bool pending_snapshot() const { return pending_snapshot_; }

@@ -48,6 +48,10 @@ class Allocator {
   virtual void receive(RobotState& robot, int sender, const Payload& payload) = 0;
   // model.md §5.10. Returns true if the allocator reset itself (the shell then calls choose_goal again).
   virtual bool recover_stalled(RobotState& robot) = 0;
+  // What the robot has claimed, in its allocator's order (ACBBA / HIPC: the bundle, PI: the path), for
+  // the event log (docs/observing.md). Read only when the log is on; never part of a decision. Default:
+  // none (a plugin or an allocator without a bundle).
+  virtual std::vector<Cell> bundle() const { return {}; }
 };
 
 // Builds the allocator named in the config (the one factory both runners call); throws

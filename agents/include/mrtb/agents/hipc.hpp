@@ -36,6 +36,7 @@ class HipcAllocator final : public Allocator {
   };
   int bundle_length() const { return B_; }
   const std::vector<Cell>& path() const { return path_; }
+  std::vector<Cell> bundle() const override { return path_; }
   Entry entry(Cell c) const;
   int bad_count(int peer) const;
   std::optional<Cell> predicted_first(int peer) const;

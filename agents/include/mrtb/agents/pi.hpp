@@ -40,6 +40,7 @@ class PiAllocator final : public Allocator {
 
   // ---- Read-only views of the state (for tests and debugging) ----
   const std::vector<Cell>& path() const { return path_; }
+  std::vector<Cell> bundle() const override { return path_; }
   std::optional<int> owner(const RobotState& robot, Cell c) const;
   double sig(const RobotState& robot, Cell c) const;
   double time(const RobotState& robot, Cell c) const;

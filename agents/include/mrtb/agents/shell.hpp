@@ -73,7 +73,11 @@ class RobotShell {
   const RobotState& state() const { return st_; }
   const ShellCounters& counters() const { return ctr_; }
   Allocator& allocator() { return *alloc_; }
+  const Allocator& allocator() const { return *alloc_; }
   uint32_t published() const { return seq_; }
+  // The planned path from the current cell to the current goal (the last A* plan the shell acted on,
+  // from where the robot now is); empty without a goal or plan. For the event log; draws nothing.
+  std::vector<Cell> planned_path() const;
 
  private:
   struct Action {
@@ -128,6 +132,7 @@ class RobotShell {
   std::optional<Cell> last_published_state_pos_;
   std::optional<double> no_goal_since_;
   std::vector<Payload> outbox_;
+  std::vector<Cell> last_path_;  // the last plan acted on (planned_path())
   CellSet blocked_scratch_;
   CellSet prior_tbn_;
 };

@@ -214,11 +214,18 @@ int category_index(const std::string& name);   // -1 if unknown
 const char* decisions_name(DecisionSource d);  // "sequenced" | "local"
 
 // ---- models ----
+// Why a (message, receiver) pair was dropped (the event log's cause; the rate queue's tail drop is the
+// bus's own, TrialEngine::publish).
+enum class DropWhy : uint8_t { Model, Partition, Blackout };
+
 class LossModel {
  public:
   virtual ~LossModel() = default;
   // True = deliver. May consume draws, in the reference's pattern for the model when sequenced.
   virtual bool deliver(const LinkEvent& ev, Draws& d) = 0;
+  // Why `ev` was dropped, asked after deliver() said no (a pure query: no draw, no state change):
+  // a schedule's partition or blackout cut, else the model's own decision.
+  virtual DropWhy drop_why(const LinkEvent&) const { return DropWhy::Model; }
 };
 
 class DelayModel {
@@ -261,6 +268,8 @@ class Channel {
     return rate_->admit(sender, time, bytes, is_protected);
   }
   bool tracing() const { return tracing_; }
+  // Why deliver() just said no for `ev` (a pure query after the decision: no draw; replay: Model).
+  DropWhy drop_why(const LinkEvent& ev) const { return replay_ ? DropWhy::Model : loss_->drop_why(ev); }
   const std::vector<TraceRecord>& trace() const { return trace_; }
   std::vector<TraceRecord> take_trace() { return std::move(trace_); }
 

@@ -63,6 +63,15 @@ struct TestbedConfig {
   std::vector<std::string> agent_hosts;  // agent r runs on agent_hosts[r % size]
 };
 
+// output.event_log (docs/observing.md): the per-trial event log. Default: on for `mrtb run`, off in
+// campaigns (resolved by the command before anything runs, so config_used.yaml names what ran).
+enum class EventLogMode { Default, Off, On, Failed };
+const char* event_log_mode_name(EventLogMode m);  // default | false | true | failed
+// The value of an `event_log` key: true, false or failed (InputError "FILE: key 'KEY': ..." otherwise).
+EventLogMode parse_event_log_value(const YAML::Node& v, const std::string& file, const std::string& key);
+// The mode a trial records with: Default resolved to `dflt`.
+inline EventLogMode resolve_event_log(EventLogMode m, EventLogMode dflt) { return m == EventLogMode::Default ? dflt : m; }
+
 struct RunConfig {
   std::string source_file;
   MissionConfig mission;
@@ -74,6 +83,10 @@ struct RunConfig {
   SeedConfig seed;
   TestbedConfig testbed;
   std::string output_dir = "runs/default";
+  EventLogMode event_log = EventLogMode::Default;  // output.event_log: true | false | failed
+  bool plots = false;                              // output.plots: a trajectory picture per trial
+  // Whether the trial's processes write the event log (On or Failed; plots need it too).
+  bool records_events() const { return event_log == EventLogMode::On || event_log == EventLogMode::Failed || plots; }
 };
 
 // Parses a config; throws InputError naming file/key/reason.

@@ -20,13 +20,18 @@ class TrialRunner {
   virtual TrialOutcome run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) = 0;
 };
 
+// The in-process runner; with the event log on (cfg.records_events()) and a work dir it writes
+// WORK_DIR/events.csv.
 class InprocRunner final : public TrialRunner {
  public:
   std::string transport() const override { return "inproc"; }
-  TrialOutcome run(const RunConfig&, const TrialSpec& spec, const std::string&) override {
-    return run_trial_inproc(spec);
-  }
+  TrialOutcome run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) override;
 };
+
+// After a trial: removes the event log when output.event_log says it is not kept (false, or failed and
+// the trial succeeded) and draws the trial's picture when output.plots asks (docs/observing.md). A
+// picture that cannot be drawn is a warning on stderr, never a failed trial.
+void finish_trial_observation(const RunConfig& cfg, const std::string& work_dir, bool trial_ok);
 
 // Factory for a transport name ("inproc", "dds"); the DDS one exists when the project was built with it.
 using RunnerFactory = std::function<std::unique_ptr<TrialRunner>()>;

@@ -76,6 +76,8 @@ class Agent final : public ShellHost {
   };
   void report(uint8_t kind, long long event, const StepResult* r = nullptr, const std::string& error = "",
               double draw_hi = 0);
+  void fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path,
+                   mrtb_dds_Report& rep) const;
   void take_all();
   void on_data(const mrtb_dds_DataMsg& s);
   void wait(dds_entity_t ws, int64_t deadline);
@@ -107,6 +109,7 @@ class Agent final : public ShellHost {
   mrtb_dds_DataMsg out_{};
   std::vector<mrtb_dds_CellT> scratch_;
   long long event_ = 0;
+  bool details_ = false;  // START asked for step details (the world writes an event log)
   bool stopped_ = false;
   long long foreign_ = 0, discarded_ = 0, malformed_ = 0, stale_ = 0;
 };

@@ -52,6 +52,9 @@ struct Campaign {
   std::string transport = "dds";
   int jobs = 0;  // 0 = number of cores
   std::string output_dir;
+  // output.event_log: keep the runs' event logs in <output dir>/event_logs/<run id>.csv (false by
+  // default; failed: only runs whose final attempt failed). docs/observing.md.
+  EventLogMode event_log = EventLogMode::Off;
   std::string resolved;     // resolved campaign definition (YAML text, every default written out)
   std::string fingerprint;  // 16 hex digits: hash of the resolved definition and the scenario contents
 

@@ -52,6 +52,9 @@ class World {
   TrialOutcome finish(bool quit = true);
   void publish_outcome(const TrialOutcome& o, const std::string& text);
 
+  // The event log of the next trials (null: none). Set before begin_trial; the agents then report step
+  // details (asked for in START), and the sink gets the trial's events as the in-process runner's does.
+  void set_event_sink(EventSink* sink) { sink_ = sink; }
   const TruthLog& truth_log() const { return log_truth_; }
   int64_t progress_timeout_ns() const;
   static constexpr double kProgressFloorS = 2.0;
@@ -71,6 +74,7 @@ class World {
     ShellCounters counters;
     long long foreign = 0, discarded = 0, malformed = 0, t_participant = 0, t_matched = 0;
     std::string algorithm, error;
+    std::optional<StepEvent> detail;  // REP_STEP with step details (event log on)
   };
   void command(int r, uint8_t kind, long long event, double clock, double value,
                const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
@@ -94,6 +98,7 @@ class World {
   int silent_ = -1;  // the agent the trial failed waiting for
   std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;
   std::optional<TrialEngine> engine_;
+  EventSink* sink_ = nullptr;
   std::vector<std::deque<Rep>> reps_by_robot_;
   std::vector<uint32_t> next_seq_;
   TruthLog log_truth_;

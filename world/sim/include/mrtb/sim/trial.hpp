@@ -15,6 +15,7 @@
 #include "mrtb/agents/message.hpp"
 #include "mrtb/agents/shell.hpp"
 #include "mrtb/netem/channel.hpp"
+#include "mrtb/sim/events.hpp"
 #include "mrtb/world/pyrandom.hpp"
 #include "mrtb/world/scenario.hpp"
 #include "mrtb/world/truth.hpp"
@@ -123,6 +124,11 @@ class TrialEngine {
   // DDS world: record, per receiver, the messages the channel dropped (off by default; the receiver's
   // netem shim discards them). The list is the caller's to clear.
   void set_record_drops(bool on) { record_drops_ = on; }
+  // The event log (docs/observing.md): publishes, per-receiver fates and moves go to `sink` as the
+  // engine decides them, and assemble_outcome reports the end. Off (null) by default; the sink only
+  // observes (no draw, no decision depends on it).
+  void set_event_sink(EventSink* sink) { sink_ = sink; }
+  EventSink* event_sink() const { return sink_; }
   std::vector<Envelope>& dropped(int rid) { return dropped_[size_t(rid)]; }
 
  private:
@@ -157,6 +163,7 @@ class TrialEngine {
   std::priority_queue<Pending, std::vector<Pending>, PendingLater> deliveries_;
   std::vector<std::vector<Envelope>> inboxes_;
   bool record_drops_ = false;
+  EventSink* sink_ = nullptr;
   std::vector<std::vector<Envelope>> dropped_;
   long wake_seq_ = 0;
   long delivery_seq_ = 0;
@@ -179,14 +186,18 @@ using StepFn = std::function<StepResult(int rid, double clock, std::vector<Envel
 void run_event_loop(TrialEngine& engine, const StepFn& step);
 
 // The outcome of an ended trial: the engine's status, truth, bus, draws and channel trace, and the
-// robots' own counters and allocator name.
+// robots' own counters and allocator name. Reports the end to the engine's event sink, if any.
 TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> shell, std::string algorithm);
 
 // The allocator settings every robot of this trial is built with: spec.allocator with the trial's seed
 // (which seeds a plugin's own stream). Both runners build their allocators from it.
 AllocatorConfig trial_allocator(const TrialSpec& spec);
 
-// The in-process runner: the engine plus N robot shells in this process.
-TrialOutcome run_trial_inproc(const TrialSpec& spec);
+// The step record of robot `shell` after its step at `t` returned `r` (both runners build it here).
+StepEvent step_event(const RobotShell& shell, double t, const StepResult& r);
+
+// The in-process runner: the engine plus N robot shells in this process; `sink` (optional) receives the
+// trial's events.
+TrialOutcome run_trial_inproc(const TrialSpec& spec, EventSink* sink = nullptr);
 
 }  // namespace mrtb

@@ -1,0 +1,293 @@
+// The event log (docs/observing.md): recording changes no outcome, the log says what the trial did
+// (every count of the tables can be recomputed from it), drop causes, and the strict reader.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/sim/event_log.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/world/errors.hpp"
+
+#include "../support/test_util.hpp"
+
+using namespace mrtb;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-observe", name); }
+
+RunConfig config(const std::string& dir, const std::string& alloc, const std::string& channel, int robots = 4) {
+  const std::string path = dir + "/cfg.yaml";
+  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: " << robots << "\n  scenario_file: " << MRTB_SOURCE_DIR
+                      << "/configs/scenarios/known_visit_10target_300.csv\n"
+                      << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
+                      << "channel: " << channel << "\n";
+  return load_run_config(path);
+}
+
+std::string tables_text(const TrialSpec& spec, const TrialOutcome& out) {
+  TrialTables t;
+  append_trial(t, spec, out, RunMeta{"m", "l", "c", "s", {}});
+  std::ostringstream s;
+  t.trial_summary.write_csv(s);
+  t.system_performance.write_csv(s);
+  t.robot_performance.write_csv(s);
+  t.target_performance.write_csv(s);
+  t.link_performance.write_csv(s);
+  t.drop_trace.write_csv(s);
+  return s.str();
+}
+
+std::string read_text(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+const char* kSchedule =
+    "{model: schedule, base: {model: bernoulli, p: 0.1}, events: [{at: 10.0, action: blackout, robot: 2, until: 40.0},"
+    " {at: 50.0, action: partition, robots: [0, 1]}, {at: 90.0, action: heal}]}";
+const char* kRate = "{model: bernoulli, p: 0.1, rate: {bytes_per_s: 120, queue_limit: 20}}";
+
+// Every count the tables hold about messages, moves and targets, recomputed from the log alone.
+void expect_log_matches_outcome(const EventLog& log, const TrialOutcome& out, const std::string& what) {
+  const int n = log.header.robots;
+  std::vector<long> sent(size_t(n * n)), dropped(size_t(n * n)), delivered(size_t(n * n));
+  std::vector<int> steps(static_cast<size_t>(n)), found(static_cast<size_t>(n));
+  std::vector<Cell> pos = log.header.starts;
+  long published = 0, stepsrec = 0;
+  ASSERT_TRUE(log.ended) << what;
+  const auto& end = std::get<EndEvent>(log.events.back());
+  for (auto& ev : log.events) {
+    if (std::holds_alternative<PublishEvent>(ev)) ++published;
+    if (auto* f = std::get_if<FateEvent>(&ev)) {
+      sent[size_t(f->sender * n + f->receiver)] += 1;
+      if (!f->delivered) dropped[size_t(f->sender * n + f->receiver)] += 1;
+      if (f->delivered && f->t <= end.t + 1e-12) delivered[size_t(f->sender * n + f->receiver)] += 1;
+    }
+    if (auto* m = std::get_if<MoveEvent>(&ev)) {
+      EXPECT_EQ(m->from, pos[size_t(m->robot)]) << what;
+      pos[size_t(m->robot)] = m->to;
+      steps[size_t(m->robot)] += 1;
+      if (m->first_visit) found[size_t(m->robot)] += 1;
+    }
+    if (auto* s = std::get_if<StepEvent>(&ev)) {
+      ++stepsrec;
+      EXPECT_EQ(s->pos, pos[size_t(s->robot)]) << what;
+    }
+  }
+  EXPECT_EQ(published, out.bus.sent_total) << what;
+  EXPECT_EQ(sent, out.bus.link_sent) << what;
+  EXPECT_EQ(dropped, out.bus.link_dropped) << what;
+  EXPECT_EQ(delivered, out.bus.link_delivered) << what;
+  EXPECT_EQ(stepsrec, out.events) << what;
+  EXPECT_EQ(end.events, out.events) << what;
+  EXPECT_EQ(end.t, out.clock) << what;
+  EXPECT_EQ(end.status, status_name(out.status)) << what;
+  EXPECT_EQ(pos, out.truth->positions()) << what;
+  for (int r = 0; r < n; ++r) {
+    EXPECT_EQ(steps[size_t(r)], out.truth->credit()[size_t(r)].steps_total) << what << " robot " << r;
+    EXPECT_EQ(found[size_t(r)], out.truth->credit()[size_t(r)].targets_found) << what << " robot " << r;
+  }
+}
+
+}  // namespace
+
+TEST(EventLog, RecordingChangesNoOutcomeAndTheLogHoldsEveryCount) {
+  std::map<std::string, long> causes;
+  for (auto alloc : {"acbba", "pi", "hipc"})
+    for (auto ch : {"{model: ideal}", "{model: bernoulli, p: 0.25}", kSchedule, kRate}) {
+      const std::string d = tmpdir(std::string(alloc) + "-" + std::to_string(causes.size()));
+      RunConfig cfg = config(d, alloc, ch);
+      auto scs = load_selected_scenarios(cfg);
+      for (int t : {0, 7}) {
+        TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
+        const std::string what = std::string(alloc) + " " + ch + " trial " + std::to_string(t);
+        TrialOutcome plain = run_trial_inproc(spec);
+        const std::string path = d + "/events_" + std::to_string(t) + ".csv";
+        TrialOutcome logged;
+        {
+          EventLogWriter w(path, event_log_header(spec));
+          logged = run_trial_inproc(spec, &w);
+        }
+        EXPECT_EQ(tables_text(spec, plain), tables_text(spec, logged)) << what;
+        EXPECT_EQ(plain.rng_draws, logged.rng_draws) << what;
+        EventLog log = read_event_log(path);
+        expect_log_matches_outcome(log, logged, what);
+        for (auto& ev : log.events)
+          if (auto* f = std::get_if<FateEvent>(&ev); f && !f->delivered) causes[drop_cause_name(f->cause)] += 1;
+        // Every record reads back to the line it was written as.
+        std::istringstream lines(read_text(path));
+        std::string line;
+        std::vector<std::string> all;
+        while (std::getline(lines, line)) all.push_back(line);
+        for (size_t i = 0; i < log.events.size(); ++i)
+          ASSERT_EQ(event_line(log.events[i]), all[size_t(log.lines[i] - 1)]) << what;
+      }
+    }
+  // The schedule's cuts and the rate queue's tail drops are named as such.
+  EXPECT_GT(causes["model"], 0);
+  EXPECT_GT(causes["partition"], 0);
+  EXPECT_GT(causes["blackout"], 0);
+  EXPECT_GT(causes["queue"], 0);
+}
+
+TEST(EventLog, StepRecordsCarryGoalBundleAndPlannedPath) {
+  const std::string d = tmpdir("steps");
+  RunConfig cfg = config(d, "acbba", "{model: ideal}");
+  TrialSpec spec = make_trial_spec(cfg, load_selected_scenarios(cfg)[0]);
+  {
+    EventLogWriter w(d + "/e.csv", event_log_header(spec));
+    run_trial_inproc(spec, &w);
+  }
+  EventLog log = read_event_log(d + "/e.csv");
+  long with_path = 0, with_bundle = 0;
+  for (auto& ev : log.events)
+    if (auto* s = std::get_if<StepEvent>(&ev)) {
+      if (!s->path.empty()) {
+        ++with_path;
+        EXPECT_EQ(s->path.front(), s->pos);  // from where the robot is ...
+        ASSERT_TRUE(s->goal);
+        EXPECT_EQ(s->path.back(), *s->goal);  // ... to its goal
+      }
+      if (!s->bundle.empty()) ++with_bundle;
+    }
+  EXPECT_GT(with_path, 10);
+  EXPECT_GT(with_bundle, 10);
+}
+
+namespace {
+std::string one_log(const std::string& d) {
+  RunConfig cfg = config(d, "hipc", "{model: bernoulli, p: 0.25}", 2);
+  TrialSpec spec = make_trial_spec(cfg, load_selected_scenarios(cfg)[0]);
+  EventLogWriter w(d + "/good.csv", event_log_header(spec));
+  run_trial_inproc(spec, &w);
+  return read_text(d + "/good.csv");
+}
+std::string error_of(const std::string& path) {
+  try {
+    read_event_log(path);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(EventLog, CorruptOrTruncatedLogIsAOneLineErrorNamingFileAndLine) {
+  const std::string d = tmpdir("strict");
+  const std::string good = one_log(d);
+  EXPECT_EQ(error_of(d + "/good.csv"), "");
+  std::vector<std::string> lines;
+  {
+    std::istringstream in(good);
+    std::string l;
+    while (std::getline(in, l)) lines.push_back(l);
+  }
+  auto write_lines = [&](const std::string& name, const std::vector<std::string>& v, bool last_nl = true) {
+    std::string p = d + "/" + name;
+    std::ofstream o(p, std::ios::binary);
+    for (size_t i = 0; i < v.size(); ++i) o << v[i] << (i + 1 < v.size() || last_nl ? "\n" : "");
+    return p;
+  };
+  auto expect_error = [&](const std::string& p, int line, const std::string& part) {
+    const std::string e = error_of(p);
+    EXPECT_EQ(e.rfind(p + ":" + std::to_string(line) + ": ", 0), 0u) << e;
+    EXPECT_NE(e.find(part), std::string::npos) << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  };
+  // a corrupted number in the middle
+  size_t mid = lines.size() / 2;
+  while (lines[mid][0] != 'S') ++mid;
+  auto bad = lines;
+  bad[mid].replace(2, 1, "z");
+  expect_error(write_lines("num.csv", bad), int(mid + 1), "time");
+  // a robot out of range
+  bad = lines;
+  bad[mid] = "S,1.0,7,0,0,1,0,moved,1,-,-,-";
+  expect_error(write_lines("robot.csv", bad), int(mid + 1), "robot");
+  // an unknown record
+  bad = lines;
+  bad[mid] = "Q,1.0";
+  expect_error(write_lines("kind.csv", bad), int(mid + 1), "unknown record type");
+  // truncated: the end record is missing
+  bad.assign(lines.begin(), lines.end() - 1);
+  expect_error(write_lines("noend.csv", bad), int(bad.size()), "truncated");
+  // truncated mid-line
+  bad.assign(lines.begin(), lines.begin() + long(mid) + 1);
+  bad.back() = bad.back().substr(0, bad.back().size() / 2);
+  expect_error(write_lines("cut.csv", bad, false), int(mid + 1), "truncated line");
+  // not a log at all / another schema
+  expect_error(write_lines("other.csv", {"a,b,c"}), 1, "not an mrtb event log");
+  bad = lines;
+  bad[0] = "V,mrtb-events,99";
+  expect_error(write_lines("schema.csv", bad), 1, "schema 99");
+  // a record after the end
+  bad = lines;
+  bad.push_back(lines[mid]);
+  expect_error(write_lines("after.csv", bad), int(bad.size()), "after the end record");
+}
+
+TEST(EventLog, ParserFedInPiecesReadsWhatAWholeReadReads) {
+  const std::string d = tmpdir("pieces");
+  const std::string good = one_log(d);
+  EventLogParser p("x");
+  for (size_t i = 0; i < good.size(); i += 97) p.feed(good.substr(i, 97));
+  p.finish();
+  EventLog whole = read_event_log(d + "/good.csv");
+  ASSERT_EQ(p.log().events.size(), whole.events.size());
+  for (size_t i = 0; i < whole.events.size(); ++i) EXPECT_EQ(event_line(p.log().events[i]), event_line(whole.events[i]));
+}
+
+TEST(EventLog, ConfigKeyIsStrictAndDumped) {
+  const std::string d = tmpdir("cfg");
+  auto load = [&](const std::string& v) {
+    std::ofstream(d + "/c.yaml") << "mission:\n  scenario_file: " << MRTB_SOURCE_DIR
+                                 << "/configs/scenarios/known_visit_10target_300.csv\noutput:\n  event_log: " << v << "\n";
+    return load_run_config(d + "/c.yaml");
+  };
+  EXPECT_EQ(load("true").event_log, EventLogMode::On);
+  EXPECT_EQ(load("false").event_log, EventLogMode::Off);
+  EXPECT_EQ(load("failed").event_log, EventLogMode::Failed);
+  try {
+    load("sometimes");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'output.event_log': must be true, false or failed (got 'sometimes')"),
+              std::string::npos)
+        << e.what();
+  }
+  RunConfig c = load("failed");
+  EXPECT_NE(dump_run_config(c).find("event_log: failed"), std::string::npos);
+  EXPECT_EQ(load_run_config((std::ofstream(d + "/again.yaml") << dump_run_config(c), d + "/again.yaml")).event_log,
+            EventLogMode::Failed);
+}
+
+TEST(EventLog, InprocRunnerWritesTheLogIntoTheTrialFolderOnlyWhenAsked) {
+  const std::string d = tmpdir("runner");
+  RunConfig cfg = config(d, "acbba", "{model: ideal}", 2);
+  TrialSpec spec = make_trial_spec(cfg, load_selected_scenarios(cfg)[0]);
+  InprocRunner r;
+  r.run(cfg, spec, d + "/default");
+  EXPECT_FALSE(fs::exists(d + "/default/events.csv"));  // Default (a campaign's) records nothing
+  cfg.event_log = EventLogMode::On;
+  TrialOutcome o = r.run(cfg, spec, d + "/on");
+  ASSERT_TRUE(fs::exists(d + "/on/events.csv"));
+  finish_trial_observation(cfg, d + "/on", o.status == TrialStatus::Completed);
+  EXPECT_TRUE(fs::exists(d + "/on/events.csv"));
+  cfg.event_log = EventLogMode::Failed;
+  o = r.run(cfg, spec, d + "/failed");
+  ASSERT_TRUE(fs::exists(d + "/failed/events.csv"));
+  finish_trial_observation(cfg, d + "/failed", true);  // an ok trial's log is not kept
+  EXPECT_FALSE(fs::exists(d + "/failed/events.csv"));
+  o = r.run(cfg, spec, d + "/failed2");
+  finish_trial_observation(cfg, d + "/failed2", false);  // a failed one's is
+  EXPECT_TRUE(fs::exists(d + "/failed2/events.csv"));
+}
