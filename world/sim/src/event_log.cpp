@@ -3,7 +3,10 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <fcntl.h>
+
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -17,16 +20,23 @@
 namespace mrtb {
 
 namespace {
+constexpr size_t kFlushBytes = 32768;  // below malloc's mmap threshold: the buffer is allocated once
+
 int64_t mono_ns() {
   timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return int64_t(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
+void integer(std::string& s, long v) {
+  char b[24];
+  auto r = std::to_chars(b, b + sizeof b, v);
+  s.append(b, r.ptr);
+}
 void cell(std::string& s, Cell c) {
-  s += std::to_string(c.x);
+  integer(s, c.x);
   s += ':';
-  s += std::to_string(c.y);
+  integer(s, c.y);
 }
 void cells(std::string& s, const std::vector<Cell>& v) {
   if (v.empty()) {
@@ -38,10 +48,41 @@ void cells(std::string& s, const std::vector<Cell>& v) {
     cell(s, v[i]);
   }
 }
-void num(std::string& s, double t) { s += py_repr(t); }
-template <class... A>
-void fields(std::string& s, A&&... a) {
-  ((s += ',', s += a), ...);
+// A path of grid neighbours as its first cell's moves: N (y+1), E (x+1), S (y-1), W (x-1); any other
+// path as a cell list.
+char dir_letter(Cell d) {
+  if (d == Cell{0, 1}) return 'N';
+  if (d == Cell{1, 0}) return 'E';
+  if (d == Cell{0, -1}) return 'S';
+  if (d == Cell{-1, 0}) return 'W';
+  return 0;
+}
+void path_field(std::string& s, const std::vector<Cell>& v, Cell pos) {
+  if (v.empty()) {
+    s += '-';
+    return;
+  }
+  const size_t mark = s.size();
+  bool ok = v.front() == pos;
+  if (ok && v.size() == 1) s += '.';  // the robot's own cell only
+  for (size_t i = 1; ok && i < v.size(); ++i) {
+    const char c = dir_letter(Cell{v[i].x - v[i - 1].x, v[i].y - v[i - 1].y});
+    if (!c) ok = false;
+    s += c;
+  }
+  if (!ok) {
+    s.resize(mark);
+    cells(s, v);
+  }
+}
+void num(std::string& s, double t) {
+  char b[32];
+  auto r = std::to_chars(b, b + sizeof b, t);  // shortest text that reads back to the same double
+  s.append(b, r.ptr);
+}
+void sep_int(std::string& s, long v) {
+  s += ',';
+  integer(s, v);
 }
 std::string one_line(std::string t) {
   for (auto& c : t)
@@ -66,18 +107,21 @@ EventLogHeader event_log_header(const TrialSpec& spec, const std::string& clock)
   return h;
 }
 
-std::string event_line(const LogEvent& ev) {
-  std::string s;
+void append_line(std::string& s, const LogEvent& ev) {
   std::visit(
       [&](const auto& e) {
         using T = std::decay_t<decltype(e)>;
         if constexpr (std::is_same_v<T, StepEvent>) {
-          s = "S,";
+          s += "S,";
           num(s, e.t);
-          fields(s, std::to_string(e.robot), std::to_string(e.pos.x), std::to_string(e.pos.y),
-                 std::to_string(e.heading.x), std::to_string(e.heading.y), std::string(reason_name(e.reason)),
-                 std::string(e.moved ? "1" : "0"));
+          sep_int(s, e.robot);
+          sep_int(s, e.pos.x);
+          sep_int(s, e.pos.y);
+          sep_int(s, e.heading.x);
+          sep_int(s, e.heading.y);
           s += ',';
+          s += reason_name(e.reason);
+          s += e.moved ? ",1," : ",0,";
           if (e.goal)
             cell(s, *e.goal);
           else
@@ -85,38 +129,64 @@ std::string event_line(const LogEvent& ev) {
           s += ',';
           cells(s, e.bundle);
           s += ',';
-          cells(s, e.path);
+          path_field(s, e.path, e.pos);
         } else if constexpr (std::is_same_v<T, PublishEvent>) {
-          s = "P,";
+          s += "P,";
           num(s, e.t);
-          fields(s, std::to_string(e.sender), std::to_string(e.seq), std::to_string(int(e.category)),
-                 std::to_string(e.bytes));
+          sep_int(s, e.sender);
+          sep_int(s, long(e.seq));
+          sep_int(s, int(e.category));
+          sep_int(s, long(e.bytes));
         } else if constexpr (std::is_same_v<T, FateEvent>) {
-          s = "F,";
+          s += "F,";
           num(s, e.t);
-          fields(s, std::to_string(e.sender), std::to_string(e.seq), std::to_string(e.receiver));
-          if (e.delivered)
+          sep_int(s, e.sender);
+          sep_int(s, long(e.seq));
+          sep_int(s, e.receiver);
+          if (e.delivered) {
             s += ",d";
-          else
-            fields(s, std::string("x"), std::string(drop_cause_name(e.cause)));
+          } else {
+            s += ",x,";
+            s += drop_cause_name(e.cause);
+          }
+        } else if constexpr (std::is_same_v<T, WakeEvent>) {
+          s += "W,";
+          num(s, e.t);
+          sep_int(s, e.robot);
         } else if constexpr (std::is_same_v<T, MoveEvent>) {
-          s = "M,";
+          s += "M,";
           num(s, e.t);
-          fields(s, std::to_string(e.robot), std::to_string(e.from.x), std::to_string(e.from.y),
-                 std::to_string(e.to.x), std::to_string(e.to.y), std::to_string(e.target < 0 ? 0 : e.target),
-                 std::string(e.first_visit ? "1" : "0"));
+          sep_int(s, e.robot);
+          sep_int(s, e.from.x);
+          sep_int(s, e.from.y);
+          sep_int(s, e.to.x);
+          sep_int(s, e.to.y);
+          sep_int(s, e.target < 0 ? 0 : e.target);
+          s += e.first_visit ? ",1" : ",0";
         } else if constexpr (std::is_same_v<T, CollisionEvent>) {
-          s = "C,";
+          s += "C,";
           num(s, e.t);
-          fields(s, std::to_string(e.a), std::to_string(e.b), std::to_string(e.cell.x), std::to_string(e.cell.y),
-                 std::string(e.swap ? "1" : "0"));
+          sep_int(s, e.a);
+          sep_int(s, e.b);
+          sep_int(s, e.cell.x);
+          sep_int(s, e.cell.y);
+          s += e.swap ? ",1" : ",0";
         } else {
-          s = "E,";
+          s += "E,";
           num(s, e.t);
-          fields(s, std::to_string(e.events), e.status, one_line(e.reason));
+          sep_int(s, e.events);
+          s += ',';
+          s += e.status;
+          s += ',';
+          s += one_line(e.reason);
         }
       },
       ev);
+}
+
+std::string event_line(const LogEvent& ev) {
+  std::string s;
+  append_line(s, ev);
   return s;
 }
 
@@ -124,46 +194,67 @@ std::string event_line(const LogEvent& ev) {
 
 EventLogWriter::EventLogWriter(const std::string& path, const EventLogHeader& h, Options o)
     : path_(path), opt_(std::move(o)) {
-  f_ = std::fopen(path.c_str(), "w");
-  if (!f_) throw std::runtime_error("event log " + path + ": cannot write (" + std::strerror(errno) + ")");
-  std::string s = "V,mrtb-events," + std::to_string(kEventLogSchema) + "\n";
-  s += "T," + std::to_string(h.trial_id) + "," + std::to_string(h.seed) + "," + std::to_string(h.grid_side) + "," +
-       std::to_string(h.robots) + "," + h.clock + "," + h.allocator + "," + std::to_string(h.bundle_length) + "," +
-       h.channel + "\n";
-  for (size_t i = 0; i < h.targets.size(); ++i)
-    s += "G," + std::to_string(i + 1) + "," + std::to_string(h.targets[i].x) + "," + std::to_string(h.targets[i].y) +
-         "\n";
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error("event log " + path + ": cannot write (" + std::strerror(errno) + ")");
+  buf_.reserve(kFlushBytes + 4096);
+  std::string& s = buf_;
+  s += "V,mrtb-events,";
+  integer(s, kEventLogSchema);
+  s += "\nT,";
+  integer(s, h.trial_id);
+  s += ',' + std::to_string(h.seed);
+  sep_int(s, h.grid_side);
+  sep_int(s, h.robots);
+  s += ',' + h.clock + ',' + h.allocator;
+  sep_int(s, h.bundle_length);
+  s += ',' + h.channel + '\n';
+  for (size_t i = 0; i < h.targets.size(); ++i) {
+    s += 'G';
+    sep_int(s, long(i + 1));
+    sep_int(s, h.targets[i].x);
+    sep_int(s, h.targets[i].y);
+    s += '\n';
+  }
   for (size_t r = 0; r < h.starts.size(); ++r) {
     const Cell hd = r < h.headings.size() ? h.headings[r] : Cell{1, 0};
-    s += "R," + std::to_string(r) + "," + std::to_string(h.starts[r].x) + "," + std::to_string(h.starts[r].y) + "," +
-         std::to_string(hd.x) + "," + std::to_string(hd.y) + "\n";
+    s += 'R';
+    sep_int(s, long(r));
+    sep_int(s, h.starts[r].x);
+    sep_int(s, h.starts[r].y);
+    sep_int(s, hd.x);
+    sep_int(s, hd.y);
+    s += '\n';
   }
-  buf_ = std::move(s);
   flush();
 }
 
 EventLogWriter::~EventLogWriter() {
-  if (f_) {
-    flush();
-    std::fclose(f_);
+  if (fd_ >= 0) {
+    try {
+      flush();
+    } catch (...) {}
+    ::close(fd_);
   }
 }
 
-void EventLogWriter::put(const std::string& line) {
-  buf_ += line;
+template <class E>
+void EventLogWriter::put(const E& e) {
+  append_line(buf_, LogEvent(e));
   buf_ += '\n';
-  if (buf_.size() > (1u << 16)) flush();
+  if (buf_.size() >= kFlushBytes) flush();
 }
 
 void EventLogWriter::flush() {
-  if (!f_) return;
-  if (!buf_.empty()) {
-    bytes_ += long(buf_.size());
-    if (std::fwrite(buf_.data(), 1, buf_.size(), f_) != buf_.size())
-      throw std::runtime_error("event log " + path_ + ": write failed (" + std::strerror(errno) + ")");
-    buf_.clear();
+  if (fd_ < 0) return;
+  size_t off = 0;
+  while (off < buf_.size()) {
+    const ssize_t n = ::write(fd_, buf_.data() + off, buf_.size() - off);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw std::runtime_error("event log " + path_ + ": write failed (" + std::strerror(errno) + ")");
+    off += size_t(n);
   }
-  std::fflush(f_);
+  bytes_ += long(buf_.size());
+  buf_.clear();
   last_flush_ns_ = mono_ns();
 }
 
@@ -200,19 +291,20 @@ void EventLogWriter::hold(double t) {
 }
 
 void EventLogWriter::step(const StepEvent& e) {
-  put(event_line(e));
+  put(e);
   if (opt_.pace > 0.0 || !opt_.control_file.empty()) hold(e.t);
   if (mono_ns() - last_flush_ns_ >= int64_t(opt_.flush_ms) * 1000000LL) flush();
 }
-void EventLogWriter::publish(const PublishEvent& e) { put(event_line(e)); }
-void EventLogWriter::fate(const FateEvent& e) { put(event_line(e)); }
-void EventLogWriter::move(const MoveEvent& e) { put(event_line(e)); }
-void EventLogWriter::collision(const CollisionEvent& e) { put(event_line(e)); }
+void EventLogWriter::wake(const WakeEvent& e) { put(e); }
+void EventLogWriter::publish(const PublishEvent& e) { put(e); }
+void EventLogWriter::fate(const FateEvent& e) { put(e); }
+void EventLogWriter::move(const MoveEvent& e) { put(e); }
+void EventLogWriter::collision(const CollisionEvent& e) { put(e); }
 void EventLogWriter::end(const EndEvent& e) {
-  put(event_line(e));
+  put(e);
   flush();
-  std::fclose(f_);
-  f_ = nullptr;
+  ::close(fd_);
+  fd_ = -1;
 }
 
 EventLogWriter::Options view_writer_options(const std::string& trial_dir) {
@@ -279,6 +371,21 @@ struct Fields {
     Fields sub{{s.substr(0, c), s.substr(c + 1)}, file, line};
     Cell r{int(sub.integer(0, 0, side - 1, what)), int(sub.integer(1, 0, side - 1, what))};
     return r;
+  }
+  // A path as moves from `from` (N/E/S/W letters; "." = the cell itself), or as a cell list.
+  std::vector<Cell> path(size_t i, Cell from, int side) const {
+    const std::string& s = f[i];
+    if (s == "-" || s.find(':') != std::string::npos) return cell_list(i, side, "path");
+    std::vector<Cell> out{from};
+    if (s == ".") return out;
+    for (char c : s) {
+      Cell d = c == 'N' ? Cell{0, 1} : c == 'E' ? Cell{1, 0} : c == 'S' ? Cell{0, -1} : c == 'W' ? Cell{-1, 0} : Cell{9, 9};
+      if (d.x == 9) fail(std::string("path: unknown move '") + c + "'");
+      from = Cell{from.x + d.x, from.y + d.y};
+      if (!Grid{side}.in_bounds(from)) fail("path: leaves the grid");
+      out.push_back(from);
+    }
+    return out;
   }
   std::vector<Cell> cell_list(size_t i, int side, const char* what) const {
     std::vector<Cell> out;
@@ -419,7 +526,15 @@ void EventLogParser::line(const std::string& s) {
       e.moved = F.flag(8, "moved");
       if (F.f[9] != "-") e.goal = F.parse_cell(F.f[9], side, "goal");
       e.bundle = F.cell_list(10, side, "bundle");
-      e.path = F.cell_list(11, side, "path");
+      e.path = F.path(11, e.pos, side);
+      log_.events.push_back(e);
+      break;
+    }
+    case 'W': {
+      F.want(3, "W");
+      WakeEvent e;
+      e.t = F.time(1);
+      e.robot = robot(2, "robot");
       log_.events.push_back(e);
       break;
     }

@@ -154,6 +154,7 @@ bool TrialEngine::next_event(int& rid, double& clock) {
   Wake w = wakes_.top();
   wakes_.pop();
   clock_ = w.time;
+  if (sink_) sink_->wake(WakeEvent{w.rid, clock_});
   while (!deliveries_.empty() && deliveries_.top().time <= clock_ + 1e-12) {
     const Pending& p = deliveries_.top();
     const int r = p.receiver;

@@ -6,6 +6,7 @@ namespace mrtb::cli {
 void add_run_command(CLI::App& app);
 void add_scenarios_command(CLI::App& app);
 void add_oracle_command(CLI::App& app);
+void add_replay_command(CLI::App& app);  // mrtb replay (docs/observing.md)
 }  // namespace mrtb::cli
 
 namespace mrtb::cli {

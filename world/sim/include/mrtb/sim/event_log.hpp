@@ -7,7 +7,8 @@
 //   T,trial_id,seed,grid_side,robots,clock,allocator,bundle_length,channel_model
 //   G,index,x,y                                       a target (1-based scenario index)
 //   R,robot,x,y,hx,hy                                 a robot's start cell and heading
-//   S,t,robot,x,y,hx,hy,reason,moved,goal,bundle,path one wake (after the step)
+//   W,t,robot                                         a wake begins (due deliveries are handed over)
+//   S,t,robot,x,y,hx,hy,reason,moved,goal,bundle,path the wake's step (path: moves N/E/S/W from x:y)
 //   P,t,sender,seq,category,bytes                     a published message
 //   F,t,sender,seq,receiver,d                         delivered at t (its due time)
 //   F,t,sender,seq,receiver,x,cause                   dropped at t (model|partition|blackout|queue|late)
@@ -17,7 +18,6 @@
 // Cells are `x:y`, lists `x:y;x:y;...`, none / empty `-`. Times are simulated seconds written as the
 // shortest text that reads back to the same double. Records appear in the order the world decided them.
 #include <cstdint>
-#include <cstdio>
 #include <memory>
 #include <string>
 #include <variant>
@@ -71,17 +71,19 @@ class EventLogWriter final : public EventSink {
   void move(const MoveEvent& e) override;
   void collision(const CollisionEvent& e) override;
   void end(const EndEvent& e) override;  // writes the end record, flushes and closes the file
+  void wake(const WakeEvent& e) override;
 
   const std::string& path() const { return path_; }
   long bytes() const { return bytes_; }
 
  private:
-  void put(const std::string& line);
+  template <class E>
+  void put(const E& e);
   void flush();
   void hold(double t);
   std::string path_;
   Options opt_;
-  std::FILE* f_ = nullptr;
+  int fd_ = -1;
   std::string buf_;
   long bytes_ = 0;
   int64_t last_flush_ns_ = 0, pace_start_ns_ = -1, last_ctl_ns_ = 0;
@@ -93,7 +95,7 @@ class EventLogWriter final : public EventSink {
 EventLogWriter::Options view_writer_options(const std::string& trial_dir);
 
 // One record of a read log.
-using LogEvent = std::variant<StepEvent, PublishEvent, FateEvent, MoveEvent, CollisionEvent, EndEvent>;
+using LogEvent = std::variant<StepEvent, PublishEvent, FateEvent, MoveEvent, CollisionEvent, EndEvent, WakeEvent>;
 
 struct EventLog {
   std::string file;

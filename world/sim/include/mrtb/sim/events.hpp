@@ -46,6 +46,13 @@ struct StepEvent {
   std::vector<Cell> path;    // the planned path from pos to the goal (may be empty)
 };
 
+// A robot's wake begins (virtual time: the engine pops it and hands the robot every delivery due by
+// then, counting them as delivered; its step's records and its StepEvent follow).
+struct WakeEvent {
+  int robot = 0;
+  double t = 0.0;
+};
+
 // One published message (before any per-receiver decision).
 struct PublishEvent {
   int sender = 0;
@@ -99,6 +106,8 @@ class EventSink {
   virtual void move(const MoveEvent& e) = 0;
   virtual void collision(const CollisionEvent& e) = 0;
   virtual void end(const EndEvent& e) = 0;
+  // Optional (the real-time clock has no wake order to report): default ignores it.
+  virtual void wake(const WakeEvent&) {}
 };
 
 }  // namespace mrtb

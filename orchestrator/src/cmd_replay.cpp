@@ -1,0 +1,69 @@
+// `mrtb replay TRIAL_DIR`: a recorded trial from its event log (docs/observing.md): plain-text frames
+// (--frames N, --at T), the trajectory picture (--plot), or, in a terminal, the interactive view.
+#include <unistd.h>
+
+#include <cmath>
+#include <iostream>
+
+#include "mrtb/orchestrator/commands.hpp"
+#include "mrtb/orchestrator/observe.hpp"
+#include "mrtb/world/errors.hpp"
+
+namespace mrtb::cli {
+
+namespace {
+// Frame i of n: the state at simulated time end * i / (n - 1) (n = 1: the end).
+double frame_time(const EventLog& log, int i, int n) {
+  const double end = std::get<EndEvent>(log.events.back()).t;
+  return n <= 1 ? end : end * double(i) / double(n - 1);
+}
+}  // namespace
+
+void add_replay_command(CLI::App& app) {
+  struct Opts {
+    std::string dir, plot, gnuplot = "/usr/bin/gnuplot";
+    int frames = 0;
+    double at = -1;
+    bool no_paths = false;
+    int width = 0;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* sub = app.add_subcommand("replay", "Replay a trial from its event log (frames, picture, or the terminal view)");
+  sub->add_option("trial", o->dir, "Trial folder (holding events.csv) or an event log file")->required();
+  sub->add_option("--frames", o->frames,
+                  "Print N plain-text frames evenly spaced in simulated time from 0 to the end (1 = the end)")
+      ->check(CLI::Range(1, 100000));
+  sub->add_option("--at", o->at, "Print the frame at simulated time T (every wake with clock <= T)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--plot", o->plot, "Draw the trajectory picture into OUT.png or OUT.svg (data: OUT.dat, script: OUT.gp)");
+  sub->add_option("--gnuplot", o->gnuplot, "gnuplot program");
+  sub->add_flag("--no-paths", o->no_paths, "Do not draw the planned paths");
+  sub->add_option("--width", o->width, "Cut frame lines to this many columns (0 = no limit)");
+  sub->callback([o] {
+    const EventLog log = read_event_log(event_log_path(o->dir));
+    FrameOptions fo;
+    fo.paths = !o->no_paths;
+    fo.width = o->width;
+    bool did = false;
+    if (!o->plot.empty()) {
+      plot_trial(log, o->plot, o->gnuplot);
+      std::cout << "picture: " << o->plot << "\n";
+      did = true;
+    }
+    if (o->at >= 0) {
+      std::cout << render_frame(state_after(log, records_until(log, o->at)), fo);
+      did = true;
+    }
+    if (o->frames > 0) {
+      for (int i = 0; i < o->frames; ++i) {
+        const double t = frame_time(log, i, o->frames);
+        std::cout << "=== frame " << i + 1 << "/" << o->frames << " at t=" << t << " s ===\n"
+                  << render_frame(state_after(log, records_until(log, t)), fo);
+      }
+      did = true;
+    }
+    if (!did) std::cout << render_frame(state_after(log, log.events.size()), fo);  // the final frame
+  });
+}
+
+}  // namespace mrtb::cli

@@ -1,0 +1,189 @@
+// mrtb replay (docs/observing.md): the replayed final state equals what the run's tables say (both
+// runners), frames, --at, the picture, and the command's errors.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "mrtb/orchestrator/observe.hpp"
+#include "mrtb/world/csv.hpp"
+#include "mrtb/world/format.hpp"
+
+#include "../support/test_util.hpp"
+
+using namespace mrtb;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-replay", name); }
+
+std::string read_text(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Rows of a table as header -> value maps.
+std::vector<std::map<std::string, std::string>> table(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> head, f;
+  size_t line = 0;
+  std::vector<std::map<std::string, std::string>> rows;
+  read_csv_record(in, head, line);
+  while (read_csv_record(in, f, line)) {
+    std::map<std::string, std::string> m;
+    for (size_t i = 0; i < head.size() && i < f.size(); ++i) m[head[i]] = f[i];
+    rows.push_back(m);
+  }
+  return rows;
+}
+
+int run_mrtb(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<std::string> a{std::string(MRTB_BIN_DIR) + "/mrtb"};
+  a.insert(a.end(), args.begin(), args.end());
+  pid_t pid = test::spawn_logged(a, log);
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+std::string cfg_file(const std::string& d, const std::string& channel) {
+  std::ofstream(d + "/cfg.yaml") << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SOURCE_DIR
+                                 << "/configs/scenarios/known_visit_10target_300.csv\n  num_trials: 3\n"
+                                 << "allocator: {name: acbba, bundle_length: 3}\nchannel: " << channel << "\n";
+  return d + "/cfg.yaml";
+}
+
+std::string cells_text(const std::vector<Cell>& v) {
+  std::string s;
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? ";" : "") + ("(" + std::to_string(v[i].x) + "," + std::to_string(v[i].y) + ")");
+  return s;
+}
+
+// The replayed end state of every trial of a run folder against its tables.
+void expect_replay_equals_tables(const std::string& run) {
+  auto summary = table(run + "/trial_summary.csv");
+  auto robots = table(run + "/robot_performance.csv");
+  auto targets = table(run + "/target_performance.csv");
+  ASSERT_EQ(summary.size(), 3u);
+  for (auto& row : summary) {
+    const std::string id = row["trial_id"];
+    const EventLog log = read_event_log(run + "/trials/trial_" + id + "/events.csv");
+    const ReplayState s = state_after(log, log.events.size());
+    EXPECT_TRUE(s.ended);
+    EXPECT_EQ(s.status, row["status"]);
+    EXPECT_EQ(cells_text(s.pos), row["robot_end_locations"]) << run << " trial " << id;
+    EXPECT_EQ(std::to_string(s.events), row["events_processed"]);
+    int done = 0;
+    for (int f : s.finder) done += f >= 0;
+    EXPECT_EQ(std::to_string(done), row["completed_target_count"]);
+    for (auto& rr : robots) {
+      if (rr["trial_id"] != id) continue;
+      const int r = std::stoi(rr["robot_id"]), n = s.h.robots;
+      EXPECT_EQ(std::to_string(s.steps[size_t(r)]), rr["steps_total"]) << "trial " << id << " robot " << r;
+      EXPECT_EQ(std::to_string(s.found[size_t(r)]), rr["targets_found"]);
+      long sent = 0, to = 0, dropped_to = 0;
+      for (int o = 0; o < n; ++o) {
+        if (o == r) continue;
+        to += s.link_delivered[size_t(o * n + r)];
+        dropped_to += s.link_dropped[size_t(o * n + r)];
+      }
+      for (auto& ev : log.events)
+        if (auto* p = std::get_if<PublishEvent>(&ev); p && p->sender == r) ++sent;
+      EXPECT_EQ(std::to_string(sent), rr["messages_sent"]);
+      EXPECT_EQ(std::to_string(to), rr["messages_delivered_to_robot"]) << "trial " << id << " robot " << r;
+      EXPECT_EQ(std::to_string(dropped_to), rr["messages_dropped_to_robot"]);
+    }
+    for (auto& tr : targets) {
+      if (tr["trial_id"] != id) continue;
+      const size_t t = size_t(std::stoi(tr["target_index"]) - 1);
+      EXPECT_EQ(std::to_string(s.visits[t]), tr["total_visits"]);
+      if (s.finder[t] >= 0) {
+        EXPECT_EQ(std::stoi(tr["first_finder_robot_id"]), s.finder[t]);
+        EXPECT_EQ(py_repr(s.found_at[t]), tr["first_completion_sim_time_s"]) << "trial " << id << " target " << t + 1;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+TEST(Replay, FinalStateEqualsTheTablesForBothRunners) {
+  const std::string d = tmpdir("both");
+  const std::string cfg = cfg_file(d, "{model: bernoulli, p: 0.25}");
+  for (const char* tr : {"inproc", "dds"}) {
+    const std::string out = d + "/" + tr;
+    ASSERT_EQ(run_mrtb({"run", cfg, "--transport", tr, "--out", out, "--quiet"}, d + "/" + tr + ".log"), 0)
+        << read_text(d + "/" + tr + ".log");
+    expect_replay_equals_tables(out);
+    EXPECT_NE(read_text(out + "/config_used.yaml").find("event_log: true"), std::string::npos);
+  }
+  for (int t = 0; t < 3; ++t) {
+    const std::string f = "/trials/trial_" + std::to_string(t) + "/events.csv";
+    EXPECT_TRUE(read_text(d + "/inproc" + f) == read_text(d + "/dds" + f)) << f;
+  }
+}
+
+TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
+  const std::string d = tmpdir("frames");
+  ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: ideal}"), "--transport", "inproc", "--out", d + "/r", "--quiet"},
+                     d + "/run.log"),
+            0);
+  const std::string trial = d + "/r/trials/trial_0";
+  const EventLog log = read_event_log(trial + "/events.csv");
+  const double end = std::get<EndEvent>(log.events.back()).t;
+  ASSERT_EQ(run_mrtb({"replay", trial, "--frames", "5"}, d + "/frames.txt"), 0);
+  const std::string text = read_text(d + "/frames.txt");
+  // Five frames, the i-th being the log's state at end * i / 4, drawn from the log's own positions.
+  size_t at = 0;
+  for (int i = 0; i < 5; ++i) {
+    const double t = end * i / 4.0;
+    const ReplayState s = state_after(log, records_until(log, t));
+    const std::string frame = render_frame(s);
+    const size_t k = text.find(frame, at);
+    ASSERT_NE(k, std::string::npos) << "frame " << i;
+    at = k + frame.size();
+    // Each robot is drawn at its cell: its id at column 4 + 2x of row (G - 1 - y).
+    std::vector<std::string> lines;
+    std::istringstream in(frame);
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+    for (int r = 0; r < s.h.robots; ++r) {
+      const Cell c = s.pos[size_t(r)];
+      EXPECT_EQ(lines[size_t(2 + (s.h.grid_side - 1 - c.y))][size_t(4 + 2 * c.x)], char('0' + r)) << "frame " << i;
+    }
+    // Before any move the robots are at their starts; the last frame is the end.
+    if (i == 0) EXPECT_EQ(s.pos, log.header.starts);
+    if (i == 4) EXPECT_TRUE(s.ended);
+  }
+  EXPECT_EQ(text.find("=== frame 6/"), std::string::npos);
+  // --at T: every wake with clock <= T, nothing later.
+  const double T = end / 3;
+  ASSERT_EQ(run_mrtb({"replay", trial, "--at", std::to_string(T)}, d + "/at.txt"), 0);
+  const ReplayState s = state_after(log, records_until(log, std::stod(std::to_string(T))));
+  EXPECT_EQ(read_text(d + "/at.txt"), render_frame(s));
+  EXPECT_LE(s.clock, T);
+  EXPECT_FALSE(s.ended);
+  EXPECT_GT(s.events, 0);
+}
+
+TEST(Replay, CorruptLogIsExitTwoWithFileAndLine) {
+  const std::string d = tmpdir("corrupt");
+  ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: ideal}"), "--transport", "inproc", "--out", d + "/r", "--quiet"},
+                     d + "/run.log"),
+            0);
+  std::string text = read_text(d + "/r/trials/trial_0/events.csv");
+  text.resize(text.size() / 2);  // cut mid-file
+  text.resize(text.rfind('\n') + 1);
+  std::ofstream(d + "/cut.csv") << text;
+  EXPECT_EQ(run_mrtb({"replay", d + "/cut.csv", "--frames", "2"}, d + "/err.txt"), 2);
+  const std::string err = read_text(d + "/err.txt");
+  EXPECT_EQ(err.rfind("mrtb: error: " + d + "/cut.csv:", 0), 0u) << err;
+  EXPECT_NE(err.find("truncated"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_EQ(run_mrtb({"replay", d + "/nothing-here"}, d + "/err2.txt"), 2);
+}
