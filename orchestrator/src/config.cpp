@@ -470,9 +470,10 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
   }
   // output
   if (auto n = root["output"]) {
-    ctx.only_keys(n, "output", {"dir", "event_log"});
+    ctx.only_keys(n, "output", {"dir", "event_log", "plots"});
     c.output_dir = ctx.get<std::string>(n, "output", "dir", c.output_dir);
     if (n["event_log"]) c.event_log = parse_event_log_value(n["event_log"], file, "output.event_log");
+    c.plots = ctx.get<bool>(n, "output", "plots", c.plots);
   }
   // The scenario file must load (fail before anything starts).
   (void)load_selected_scenarios(c);
@@ -607,6 +608,7 @@ std::string dump_run_config(const RunConfig& c) {
   o << YAML::Key << "output" << YAML::Value << YAML::BeginMap;
   o << YAML::Key << "dir" << YAML::Value << c.output_dir;
   if (c.event_log != EventLogMode::Default) o << YAML::Key << "event_log" << YAML::Value << event_log_mode_name(c.event_log);
+  if (c.plots) o << YAML::Key << "plots" << YAML::Value << true;
   o << YAML::EndMap;
   o << YAML::EndMap;
   return std::string(o.c_str()) + "\n";

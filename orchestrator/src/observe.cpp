@@ -300,7 +300,8 @@ void plot_trial(const EventLog& log, const std::string& out, const std::string& 
     for (int r = 0; r < n; ++r)
       p << "'" << dat.filename().string() << "' index " << r << " using ($1+" << fixed(0.08 * (r - (n - 1) / 2.0), 2)
         << "):($2+" << fixed(0.08 * (r - (n - 1) / 2.0), 2) << ") with linespoints lw 2 pt 7 ps 0.4 lc " << r + 1
-        << " title 'robot " << id2(r) << "', \\\n     ";
+        << " title 'robot " << id2(r) << "', \\\n     '" << dat.filename().string() << "' index " << r
+        << " every ::0::0 using 1:2 with points pt 6 ps 2.2 lw 2 lc " << r + 1 << " notitle, \\\n     ";
     p << "'" << dat.filename().string() << "' index " << n
       << " using 1:2 with points pt 5 ps 1.6 lc rgb 'black' title 'target', \\\n     '" << dat.filename().string()
       << "' index " << n << " using 1:2:6 with labels offset 0,1.1 font ',8' noenhanced notitle\n";

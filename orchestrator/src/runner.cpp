@@ -1,11 +1,13 @@
 #include "mrtb/orchestrator/runner.hpp"
 
 #include <filesystem>
+#include <iostream>
 #include <map>
 #include <stdexcept>
 
 #include "mrtb/agents/allocator.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/orchestrator/observe.hpp"
 #include "mrtb/sim/event_log.hpp"
 
 #include "mrtb_git.h"  // MRTB_GIT_COMMIT, written at build time
@@ -35,6 +37,13 @@ void finish_trial_observation(const RunConfig& cfg, const std::string& work_dir,
   const std::string log = work_dir + "/" + kEventLogFile;
   std::error_code ec;
   if (!std::filesystem::exists(log, ec)) return;
+  if (cfg.plots) {  // the trial's picture, drawn from its log (docs/observing.md)
+    try {
+      plot_trial(read_event_log(log), work_dir + "/trajectories.png");
+    } catch (const std::exception& e) {
+      std::cerr << "mrtb: warning: no trajectory picture for " << work_dir << ": " << e.what() << "\n";
+    }
+  }
   if (cfg.event_log == EventLogMode::Off || cfg.event_log == EventLogMode::Default ||
       (cfg.event_log == EventLogMode::Failed && trial_ok))
     std::filesystem::remove(log, ec);

@@ -187,3 +187,59 @@ TEST(Replay, CorruptLogIsExitTwoWithFileAndLine) {
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   EXPECT_EQ(run_mrtb({"replay", d + "/nothing-here"}, d + "/err2.txt"), 2);
 }
+
+TEST(Replay, PlotIsAValidPictureAndItsDataHoldEveryRobotsPath) {
+  const std::string d = tmpdir("plot");
+  ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: bernoulli, p: 0.25}"), "--transport", "inproc", "--out", d + "/r",
+                      "--quiet"},
+                     d + "/run.log"),
+            0);
+  const std::string trial = d + "/r/trials/trial_1";
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.png"}, d + "/p1.log"), 0) << read_text(d + "/p1.log");
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.svg"}, d + "/p2.log"), 0) << read_text(d + "/p2.log");
+  const std::string png = read_text(d + "/pics/t.png"), svg = read_text(d + "/pics/t.svg");
+  ASSERT_GT(png.size(), 1000u);
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
+  EXPECT_NE(svg.find("<svg"), std::string::npos);
+  EXPECT_NE(svg.find("</svg>"), std::string::npos);
+  // The data file: one block per robot with every cell of its path, in order.
+  const EventLog log = read_event_log(trial + "/events.csv");
+  const ReplayState s = state_after(log, log.events.size());
+  std::istringstream dat(read_text(d + "/pics/t.dat"));
+  std::vector<std::vector<Cell>> blocks(1);
+  int blank = 0;
+  for (std::string l; std::getline(dat, l);) {
+    if (l.empty()) {
+      if (++blank == 2 && !blocks.back().empty()) blocks.emplace_back();
+      continue;
+    }
+    blank = 0;
+    if (l[0] == '#') continue;
+    std::istringstream f(l);
+    Cell c;
+    f >> c.x >> c.y;
+    blocks.back().push_back(c);
+  }
+  ASSERT_GE(blocks.size(), size_t(s.h.robots));
+  for (int r = 0; r < s.h.robots; ++r) {
+    EXPECT_EQ(blocks[size_t(r)], s.trail[size_t(r)]) << "robot " << r;
+    EXPECT_EQ(int(s.trail[size_t(r)].size()), s.steps[size_t(r)] + 1);
+  }
+  EXPECT_NE(run_mrtb({"replay", trial, "--plot", d + "/pics/t.jpg"}, d + "/p3.log"), 0);
+}
+
+TEST(Replay, OutputPlotsDrawsEveryTrialsPicture) {
+  const std::string d = tmpdir("plots");
+  std::string cfg = read_text(cfg_file(d, "{model: ideal}")) + "output: {plots: true, event_log: false}\n";
+  std::ofstream(d + "/p.yaml") << cfg;
+  ASSERT_EQ(run_mrtb({"run", d + "/p.yaml", "--transport", "inproc", "--out", d + "/r", "--quiet"}, d + "/run.log"), 0)
+      << read_text(d + "/run.log");
+  for (int t = 0; t < 3; ++t) {
+    const std::string dir = d + "/r/trials/trial_" + std::to_string(t);
+    EXPECT_EQ(read_text(dir + "/trajectories.png").substr(0, 4), "\x89PNG") << dir;
+    EXPECT_TRUE(fs::exists(dir + "/trajectories.dat"));
+    EXPECT_FALSE(fs::exists(dir + "/events.csv"));  // event_log: false: drawn, then not kept
+  }
+  EXPECT_NE(read_text(d + "/r/config_used.yaml").find("plots: true"), std::string::npos);
+}
