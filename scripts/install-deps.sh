@@ -2,7 +2,8 @@
 # Installs the Debian packages the build needs. Idempotent; silent when everything is present.
 set -euo pipefail
 PKGS=(cmake g++ ninja-build pkg-config cyclonedds-dev cyclonedds-tools libyaml-cpp-dev libspdlog-dev
-      libeigen3-dev libgtest-dev libgmock-dev libcli11-dev gnuplot-nox procps iproute2)
+      libeigen3-dev libgtest-dev libgmock-dev libcli11-dev gnuplot-nox procps iproute2
+      libncurses-dev tmux)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

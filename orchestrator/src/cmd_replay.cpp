@@ -3,10 +3,13 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <iostream>
 
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/observe.hpp"
+#include "mrtb/orchestrator/view.hpp"
 #include "mrtb/world/errors.hpp"
 
 namespace mrtb::cli {
@@ -62,7 +65,49 @@ void add_replay_command(CLI::App& app) {
       }
       did = true;
     }
-    if (!did) std::cout << render_frame(state_after(log, log.events.size()), fo);  // the final frame
+    if (!did) {
+      if (::isatty(0) && ::isatty(1)) {
+        exit_status() = run_terminal_replay(log, fo);
+        return;
+      }
+      std::cout << render_frame(state_after(log, log.events.size()), fo);  // not a terminal: the final frame
+    }
+  });
+}
+
+}  // namespace mrtb::cli
+
+namespace mrtb::cli {
+
+void add_view_command(CLI::App& app) {
+  auto path = std::make_shared<std::string>();
+  auto* sub = app.add_subcommand("view", "Live view of a running trial (tails its event log as it is written)");
+  sub->add_option("path", *path,
+                  "An event log, a trial folder, or the run folder a running `mrtb run` is writing (its newest trial)")
+      ->required();
+  sub->callback([path] {
+    LiveOptions lo;
+    lo.terminal = ::isatty(0) && ::isatty(1);
+    const char* ctl = std::getenv("MRTB_VIEW_CONTROL");
+    lo.can_pause = ctl && *ctl;  // the run must have been started with the same MRTB_VIEW_CONTROL
+    if (lo.can_pause) lo.control_file = ctl;
+    lo.quit_note = "the run goes on";
+    const std::string p = *path;
+    auto current = [p] { return find_live_log(p); };
+    // A log or trial folder: finished when its end record is there; a run folder: until q.
+    std::error_code ec;
+    const bool single = std::filesystem::is_regular_file(p, ec) || std::filesystem::exists(p + "/events.csv", ec);
+    lo.exit_when_finished = single;
+    auto finished = [p, single] {
+      if (!single) return false;
+      try {
+        read_event_log(find_live_log(p));
+        return true;
+      } catch (const InputError&) {
+        return false;
+      }
+    };
+    exit_status() = run_live_view(current, finished, lo);
   });
 }
 

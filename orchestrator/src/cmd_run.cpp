@@ -1,7 +1,10 @@
 // `mrtb run CONFIG.yaml`: every selected trial of a config, with the configured transport.
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
+#include <mutex>
+#include <thread>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -15,6 +18,8 @@
 #include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/orchestrator/signals.hpp"
+#include "mrtb/orchestrator/view.hpp"
+#include "mrtb/sim/event_log.hpp"
 
 namespace mrtb::cli {
 
@@ -32,6 +37,8 @@ void add_run_command(CLI::App& app) {
     int num_trials = -1;
     bool quiet = false;
     bool force = false;
+    bool view = false;
+    double view_speed = 10.0;
   };
   auto o = std::make_shared<Opts>();
   auto* sub = app.add_subcommand("run", "Run every selected trial of a config and write its run folder");
@@ -44,6 +51,10 @@ void add_run_command(CLI::App& app) {
   sub->add_flag("--quiet", o->quiet, "Print only the summary line");
   sub->add_flag("--force", o->force,
                 "Replace an earlier run folder even if it holds files mrtb did not write (never anything else)");
+  sub->add_flag("--view", o->view,
+                "Show the running trial live (terminal view; plain text when not a terminal); paces the run");
+  sub->add_option("--view-speed", o->view_speed, "With --view: simulated seconds per wall second (default 10)")
+      ->check(CLI::PositiveNumber);
   sub->callback([o] {
     RunConfig cfg = load_run_config(o->config);
     if (!o->transport.empty()) {
@@ -62,6 +73,20 @@ void add_run_command(CLI::App& app) {
     }
     auto runner = make_runner(cfg.testbed.transport);
     RunFolder folder(cfg.output_dir, o->force);
+    // --view (docs/observing.md): the run goes on a worker thread, this one tails the running trial's
+    // event log; the writers (this process in-process, mrtb-world over DDS) pace the world and hold it
+    // while the control file says "pause".
+    const bool view = o->view;
+    const bool view_tty = view && ::isatty(0) && ::isatty(1);
+    std::string view_ctl;
+    if (view) {
+      if (cfg.event_log == EventLogMode::Off) cfg.event_log = EventLogMode::On;  // the view reads the log
+      view_ctl = folder.staging() + "/view.ctl";
+      ::setenv("MRTB_VIEW_PACE", std::to_string(1.0 / o->view_speed).c_str(), 1);
+      ::setenv("MRTB_VIEW_CONTROL", view_ctl.c_str(), 1);
+    }
+    std::ostringstream held;  // the per-trial lines, printed after the view
+    std::ostream& lines = view_tty ? static_cast<std::ostream&>(held) : std::cout;
     TrialTables tables;
     RunMeta meta = run_meta(cfg);
     RunRecord rec;
@@ -70,15 +95,25 @@ void add_run_command(CLI::App& app) {
     char line[256];
     std::snprintf(line, sizeof line, "%-6s %-10s %6s %6s %8s %8s %8s\n", "trial", "status", "J_sum", "J_max", "events",
                   "sent", "dropped");
-    if (!o->quiet) std::cout << line << std::flush;
+    if (!o->quiet) lines << line << std::flush;
     int failed = 0;
     double sum_jsum = 0, sum_jmax = 0, sum_sent = 0, sum_drop = 0;
     int ok = 0;
     size_t done = 0;
+    std::mutex view_mu;
+    std::string view_log;  // the running trial's event log
+    std::atomic<bool> all_done{false};
+    std::exception_ptr run_error;
+    auto run_all = [&] {
+    try {
     for (auto& sc : scenarios) {
       if (stop_requested()) break;
       TrialSpec spec = make_trial_spec(cfg, sc);
       std::string work = folder.trial_work_dir(sc.trial_id);
+      if (view) {
+        std::lock_guard<std::mutex> lk(view_mu);
+        view_log = work + "/" + kEventLogFile;
+      }
       TrialOutcome out = runner->run(cfg, spec, work);
       if (stop_requested() && out.status != TrialStatus::Completed) break;  // interrupted, not a result
       finish_trial_observation(cfg, work, out.status == TrialStatus::Completed);
@@ -91,7 +126,7 @@ void add_run_command(CLI::App& app) {
       }
       std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id, status_name(out.status),
                     jsum, jmax, out.events, out.bus.sent_total, out.bus.dropped_total);
-      if (!o->quiet) std::cout << line << std::flush;
+      if (!o->quiet) lines << line << std::flush;
       rec.trials.push_back({sc.trial_id, spec.seed, status_name(out.status), out.error});
       if (out.status != TrialStatus::Completed)
         ++failed;
@@ -103,6 +138,33 @@ void add_run_command(CLI::App& app) {
         sum_drop += double(out.bus.dropped_total);
       }
     }
+    } catch (...) {
+      run_error = std::current_exception();
+    }
+    all_done = true;
+    };
+    if (view) {
+      std::thread worker(run_all);
+      LiveOptions lo;
+      lo.terminal = view_tty;
+      lo.control_file = view_ctl;
+      lo.quit_note = "the run goes on unpaced";
+      run_live_view(
+          [&] {
+            std::lock_guard<std::mutex> lk(view_mu);
+            return view_log;
+          },
+          [&] { return all_done.load(); }, lo);
+      worker.join();
+      ::unsetenv("MRTB_VIEW_PACE");
+      ::unsetenv("MRTB_VIEW_CONTROL");
+      std::error_code ec;
+      std::filesystem::remove(view_ctl, ec);
+      std::cout << held.str() << std::flush;
+    } else {
+      run_all();
+    }
+    if (run_error) std::rethrow_exception(run_error);
     if (stop_requested()) {
       // Ctrl-C: the runner has torn its processes down; no run folder is written (the staging folder
       // goes with `folder`), exit 128 + signal.

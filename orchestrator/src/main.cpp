@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   mrtb::cli::add_scenarios_command(app);
   mrtb::cli::add_oracle_command(app);
   mrtb::cli::add_replay_command(app);
+  mrtb::cli::add_view_command(app);
   mrtb::analysis::add_analyze_command(app);
   mrtb::dds::add_dds_commands(app);
   mrtb::campaign::add_campaign_commands(app);

@@ -279,7 +279,9 @@ void EventLogWriter::hold(double t) {
     for (;;) {
       std::ifstream c(opt_.control_file);
       std::string w;
-      if (!(c >> w) || w != "pause") break;
+      if (!(c >> w)) break;
+      if (w == "nopace") opt_.pace = 0.0;  // the view has gone: run at full speed
+      if (w != "pause") break;
       if (!paused_once) flush();
       paused_once = true;
       timespec ts{0, 50000000L};
@@ -314,8 +316,8 @@ EventLogWriter::Options view_writer_options(const std::string& trial_dir) {
     const double v = std::strtod(p, &end);
     if (end != p && std::isfinite(v) && v > 0) o.pace = v;
   }
-  if (const char* c = std::getenv("MRTB_VIEW_CONTROL"); c && std::string(c) == "1")
-    o.control_file = trial_dir + "/view.ctl";
+  (void)trial_dir;
+  if (const char* c = std::getenv("MRTB_VIEW_CONTROL"); c && *c) o.control_file = c;
   if (o.pace > 0 || !o.control_file.empty()) o.flush_ms = 0;  // a live view: every step is visible at once
   return o;
 }

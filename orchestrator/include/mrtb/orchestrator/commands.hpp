@@ -7,6 +7,7 @@ void add_run_command(CLI::App& app);
 void add_scenarios_command(CLI::App& app);
 void add_oracle_command(CLI::App& app);
 void add_replay_command(CLI::App& app);  // mrtb replay (docs/observing.md)
+void add_view_command(CLI::App& app);    // mrtb view
 }  // namespace mrtb::cli
 
 namespace mrtb::cli {

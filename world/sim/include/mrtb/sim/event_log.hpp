@@ -91,7 +91,8 @@ class EventLogWriter final : public EventSink {
 
 // The options a live view asks of the writers through the environment (so both runners and both
 // processes see them without a config change): MRTB_VIEW_PACE (wall seconds per simulated second) and
-// MRTB_VIEW_CONTROL=1 (pause control through `view.ctl` in the trial folder).
+// MRTB_VIEW_CONTROL=FILE (FILE holding "pause" holds the world at its next step; "nopace" ends the
+// pacing; anything else runs).
 EventLogWriter::Options view_writer_options(const std::string& trial_dir);
 
 // One record of a read log.

@@ -1,0 +1,192 @@
+// The terminal view in a real terminal (tmux: send-keys, capture-pane): the interactive replay shows
+// the robots and targets where the event log says at a given frame, the live view of `mrtb run --view`
+// pauses the world and quits, and the terminal is usable afterwards (also after Ctrl-C).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "mrtb/orchestrator/observe.hpp"
+
+#include "../support/test_util.hpp"
+
+using namespace mrtb;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string sh(const std::string& cmd) {
+  std::string out;
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return out;
+  char b[4096];
+  size_t n;
+  while ((n = std::fread(b, 1, sizeof b, p)) > 0) out.append(b, n);
+  ::pclose(p);
+  return out;
+}
+bool have_tmux() { return std::system("command -v tmux >/dev/null 2>&1") == 0; }
+void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
+
+// One tmux session with a plain shell, 100 x 40, killed at the end.
+struct Tmux {
+  std::string name = "mrtb-view-test-" + std::to_string(::getpid());
+  Tmux() {
+    sh("tmux kill-session -t " + name + " 2>/dev/null");
+    sh("tmux new-session -d -s " + name + " -x 100 -y 40 'env -i PATH=/usr/bin:/bin TERM=xterm-256color HOME=/tmp "
+       "bash --norc --noprofile'");
+    sleep_ms(300);
+  }
+  ~Tmux() { sh("tmux kill-session -t " + name + " 2>/dev/null"); }
+  void keys(const std::string& k) { sh("tmux send-keys -t " + name + " " + k); }
+  void type(const std::string& line) { sh("tmux send-keys -t " + name + " -l '" + line + "'"), keys("Enter"); }
+  std::string capture() { return sh("tmux capture-pane -p -t " + name); }
+  // Waits (generously) until the screen holds `what`.
+  std::string wait_for(const std::string& what, int seconds = 30) {
+    std::string s;
+    for (int i = 0; i < seconds * 20; ++i) {
+      s = capture();
+      if (s.find(what) != std::string::npos) return s;
+      sleep_ms(50);
+    }
+    return s;
+  }
+};
+
+std::vector<std::string> lines_of(const std::string& s) {
+  std::vector<std::string> v;
+  std::istringstream in(s);
+  for (std::string l; std::getline(in, l);) v.push_back(l);
+  return v;
+}
+
+// The screen's grid (rows 2 .. 2 + G - 1, columns 4 .. 4 + 2G) equals the log's grid at that state.
+void expect_grid(const std::string& screen, const ReplayState& s, const std::string& what) {
+  auto lines = lines_of(screen);
+  const auto want = grid_rows(s, true);
+  ASSERT_GE(lines.size(), size_t(2 + s.h.grid_side)) << screen;
+  for (int y = 0; y < s.h.grid_side; ++y) {
+    const std::string& l = lines[size_t(2 + y)];
+    ASSERT_GE(l.size(), size_t(4 + 2 * s.h.grid_side)) << what << "\n" << screen;
+    EXPECT_EQ(l.substr(4, size_t(2 * s.h.grid_side)), want[size_t(y)]) << what << " row " << y << "\n" << screen;
+  }
+}
+
+std::string cfg(const std::string& d) {
+  std::ofstream(d + "/cfg.yaml") << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SOURCE_DIR
+                                 << "/configs/scenarios/known_visit_10target_300.csv\n  num_trials: 1\n"
+                                 << "allocator: {name: acbba, bundle_length: 3}\nchannel: {model: bernoulli, p: 0.25}\n";
+  return d + "/cfg.yaml";
+}
+
+const std::string kMrtb = std::string(MRTB_BIN_DIR) + "/mrtb";
+
+}  // namespace
+
+TEST(TerminalView, ReplayShowsTheLogsCellsStepsAndQuitsCleanly) {
+  if (!have_tmux()) GTEST_SKIP() << "tmux not installed (scripts/install-deps.sh installs it)";
+  const std::string d = test::scratch_dir("mrtb-view", "replay");
+  ASSERT_EQ(std::system((kMrtb + " run " + cfg(d) + " --transport inproc --out " + d + "/r --quiet >/dev/null").c_str()), 0);
+  const std::string trial = d + "/r/trials/trial_0";
+  const EventLog log = read_event_log(trial + "/events.csv");
+  std::vector<size_t> marks{0};
+  for (size_t i = 0; i < log.events.size(); ++i)
+    if (std::holds_alternative<StepEvent>(log.events[i]) || std::holds_alternative<EndEvent>(log.events[i]))
+      marks.push_back(i + 1);
+  Tmux t;
+  t.type(kMrtb + " replay " + trial);
+  std::string s = t.wait_for("PAUSED   frame 0/");
+  ASSERT_NE(s.find("PAUSED   frame 0/"), std::string::npos) << s;
+  expect_grid(s, state_after(log, 0), "frame 0");
+  t.keys("n n n n n");  // five wakes forward
+  s = t.wait_for("frame 5/");
+  expect_grid(s, state_after(log, marks[5]), "frame 5");
+  t.keys("p");  // one back
+  s = t.wait_for("frame 4/");
+  expect_grid(s, state_after(log, marks[4]), "frame 4");
+  t.keys("G");  // the end
+  s = t.wait_for("frame " + std::to_string(marks.size() - 1) + "/");
+  expect_grid(s, state_after(log, log.events.size()), "the end");
+  EXPECT_NE(s.find("  ok\n"), std::string::npos) << s;
+  t.keys("space");  // play from the start, fast: the frame number moves
+  t.keys("g");
+  t.keys("+ + + +");
+  t.keys("space");
+  sleep_ms(1500);
+  s = t.capture();
+  EXPECT_EQ(s.find("PAUSED   frame 0/"), std::string::npos) << s;
+  t.keys("q");
+  t.type("echo usable-$((40+2))");
+  s = t.wait_for("usable-42");
+  EXPECT_NE(s.find("usable-42"), std::string::npos) << s;
+  EXPECT_EQ(s.find("PAUSED"), std::string::npos) << "the view is still on the screen:\n" << s;
+}
+
+namespace {
+long shown_event(const std::string& screen) {
+  const size_t k = screen.find("  event ");
+  return k == std::string::npos ? -1 : std::atol(screen.c_str() + k + 8);
+}
+}  // namespace
+
+TEST(TerminalView, LiveViewPausesTheRunAndQuitsLeavingTheRunToFinish) {
+  if (!have_tmux()) GTEST_SKIP() << "tmux not installed";
+  const std::string d = test::scratch_dir("mrtb-view", "live");
+  Tmux t;
+  t.type(kMrtb + " run " + cfg(d) + " --transport inproc --out " + d + "/r --view --view-speed 8");
+  std::string s = t.wait_for("LIVE");
+  ASSERT_NE(s.find("LIVE"), std::string::npos) << s;
+  for (int i = 0; i < 100 && shown_event(t.capture()) < 5; ++i) sleep_ms(50);
+  t.keys("space");
+  s = t.wait_for("PAUSED");
+  ASSERT_NE(s.find("PAUSED"), std::string::npos) << s;
+  sleep_ms(500);
+  const long a = shown_event(t.capture());
+  sleep_ms(1500);
+  const long b = shown_event(t.capture());
+  EXPECT_GT(a, 0);
+  EXPECT_EQ(a, b) << "the world went on while paused";
+  t.keys("space");
+  s = t.wait_for("LIVE");
+  sleep_ms(1500);
+  EXPECT_GT(shown_event(t.capture()), b) << "the world did not resume";
+  t.keys("q");  // the view goes, the run finishes unpaced and prints its lines
+  s = t.wait_for("1 trials (1 ok, 0 failed)");
+  EXPECT_NE(s.find("1 trials (1 ok, 0 failed)"), std::string::npos) << s;
+  t.type("echo usable-$((40+2))");
+  EXPECT_NE(t.wait_for("usable-42").find("usable-42"), std::string::npos);
+  EXPECT_TRUE(fs::exists(d + "/r/trials/trial_0/events.csv"));
+  read_event_log(d + "/r/trials/trial_0/events.csv");
+}
+
+TEST(TerminalView, CtrlCEndsTheLiveRunAndGivesTheTerminalBack) {
+  if (!have_tmux()) GTEST_SKIP() << "tmux not installed";
+  const std::string d = test::scratch_dir("mrtb-view", "ctrlc");
+  Tmux t;
+  t.type(kMrtb + " run " + cfg(d) + " --transport inproc --out " + d + "/r --view --view-speed 2; echo rc=$?");
+  ASSERT_NE(t.wait_for("LIVE").find("LIVE"), std::string::npos);
+  sleep_ms(500);
+  t.keys("C-c");
+  std::string s = t.wait_for("rc=130");
+  EXPECT_NE(s.find("rc=130"), std::string::npos) << s;
+  t.type("echo usable-$((40+2))");
+  EXPECT_NE(t.wait_for("usable-42").find("usable-42"), std::string::npos);
+  EXPECT_FALSE(fs::exists(d + "/r"));  // interrupted: no run folder
+}
+
+TEST(TerminalView, PlainTextWhenNotATerminal) {
+  const std::string d = test::scratch_dir("mrtb-view", "plain");
+  const std::string out =
+      sh(kMrtb + " run " + cfg(d) + " --transport inproc --out " + d + "/r --view --view-speed 1000 </dev/null 2>&1");
+  EXPECT_NE(out.find("=== "), std::string::npos) << out;
+  EXPECT_NE(out.find("targets 10/10  ok"), std::string::npos) << out;
+  EXPECT_NE(out.find("1 trials (1 ok, 0 failed)"), std::string::npos) << out;
+  const std::string replay = sh(kMrtb + " replay " + d + "/r/trials/trial_0 </dev/null");
+  EXPECT_NE(replay.find("targets 10/10  ok"), std::string::npos) << replay;
+}
