@@ -229,7 +229,16 @@ int run_live_view(const std::function<std::string()>& current_log, const std::fu
     std::string printed;
     for (;;) {
       const bool fin = finished();
-      switch_to(current_log());
+      const std::string next = current_log();
+      if (tail && next != path && printed != path) {  // the trial we followed has ended meanwhile
+        try {
+          tail->poll();
+        } catch (const InputError&) {
+        }
+        if (tail->state()) std::cout << "=== " << path << " ===\n" << render_frame(*tail->state(), fo) << std::flush;
+        printed = path;
+      }
+      switch_to(next);
       if (tail) {
         try {
           tail->poll();
