@@ -125,7 +125,7 @@ int run_terminal_replay(const EventLog& log, FrameOptions fo) {
       if (g_interrupted) break;
       int ch = getch();
       bool quit = false;
-      while (ch != ERR) {
+      while (ch != ERR && !quit) {  // after q, leave the rest of the input to the shell
         switch (ch) {
           case 'q':
           case 'Q':
@@ -156,7 +156,7 @@ int run_terminal_replay(const EventLog& log, FrameOptions fo) {
           case KEY_RESIZE: clear(); break;
           default: break;
         }
-        ch = getch();
+        if (!quit) ch = getch();
       }
       if (quit) break;
       const auto now = Clock::now();
@@ -267,7 +267,10 @@ int run_live_view(const std::function<std::string()>& current_log, const std::fu
     }
     bool quit = false;
     for (int ch = getch(); ch != ERR; ch = getch()) {
-      if (ch == 'q' || ch == 'Q' || ch == 3) quit = true;
+      if (ch == 'q' || ch == 'Q' || ch == 3) {
+        quit = true;
+        break;  // the rest of the input is the shell's
+      }
       if (ch == 't') fo.paths = !fo.paths;
       if (ch == KEY_RESIZE) clear();
       if ((ch == ' ' || ch == 'p') && lo.can_pause) {
