@@ -107,10 +107,10 @@ EventLogHeader event_log_header(const TrialSpec& spec, const std::string& clock)
   return h;
 }
 
-void append_line(std::string& s, const LogEvent& ev) {
-  std::visit(
-      [&](const auto& e) {
-        using T = std::decay_t<decltype(e)>;
+template <class T>
+void append_rec(std::string& s, const T& e) {
+  {
+    {
         if constexpr (std::is_same_v<T, StepEvent>) {
           s += "S,";
           num(s, e.t);
@@ -180,8 +180,12 @@ void append_line(std::string& s, const LogEvent& ev) {
           s += ',';
           s += one_line(e.reason);
         }
-      },
-      ev);
+    }
+  }
+}
+
+void append_line(std::string& s, const LogEvent& ev) {
+  std::visit([&](const auto& e) { append_rec(s, e); }, ev);
 }
 
 std::string event_line(const LogEvent& ev) {
@@ -239,7 +243,7 @@ EventLogWriter::~EventLogWriter() {
 
 template <class E>
 void EventLogWriter::put(const E& e) {
-  append_line(buf_, LogEvent(e));
+  append_rec(buf_, e);  // no copy of the record
   buf_ += '\n';
   if (buf_.size() >= kFlushBytes) flush();
 }
