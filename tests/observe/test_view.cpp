@@ -135,11 +135,12 @@ long shown_event(const std::string& screen) {
 }
 }  // namespace
 
-TEST(TerminalView, LiveViewPausesTheRunAndQuitsLeavingTheRunToFinish) {
+namespace {
+void live_view_pauses_and_quits(const std::string& transport) {
   if (!have_tmux()) GTEST_SKIP() << "tmux not installed";
-  const std::string d = test::scratch_dir("mrtb-view", "live");
+  const std::string d = test::scratch_dir("mrtb-view", "live-" + transport);
   Tmux t;
-  t.type(kMrtb + " run " + cfg(d) + " --transport inproc --out " + d + "/r --view --view-speed 8");
+  t.type(kMrtb + " run " + cfg(d) + " --transport " + transport + " --out " + d + "/r --view --view-speed 8");
   std::string s = t.wait_for("LIVE");
   ASSERT_NE(s.find("LIVE"), std::string::npos) << s;
   for (int i = 0; i < 100 && shown_event(t.capture()) < 5; ++i) sleep_ms(50);
@@ -164,6 +165,11 @@ TEST(TerminalView, LiveViewPausesTheRunAndQuitsLeavingTheRunToFinish) {
   EXPECT_TRUE(fs::exists(d + "/r/trials/trial_0/events.csv"));
   read_event_log(d + "/r/trials/trial_0/events.csv");
 }
+}  // namespace
+
+TEST(TerminalView, LiveViewPausesTheRunAndQuitsLeavingTheRunToFinish) { live_view_pauses_and_quits("inproc"); }
+// Over DDS the pause holds mrtb-world (its writer waits at the step); the agents idle meanwhile.
+TEST(TerminalView, LiveViewOverDdsPausesTheWorld) { live_view_pauses_and_quits("dds"); }
 
 TEST(TerminalView, CtrlCEndsTheLiveRunAndGivesTheTerminalBack) {
   if (!have_tmux()) GTEST_SKIP() << "tmux not installed";
@@ -189,4 +195,7 @@ TEST(TerminalView, PlainTextWhenNotATerminal) {
   EXPECT_NE(out.find("1 trials (1 ok, 0 failed)"), std::string::npos) << out;
   const std::string replay = sh(kMrtb + " replay " + d + "/r/trials/trial_0 </dev/null");
   EXPECT_NE(replay.find("targets 10/10  ok"), std::string::npos) << replay;
+  // mrtb view on a finished trial's log, not in a terminal: its final frame.
+  const std::string view = sh(kMrtb + " view " + d + "/r/trials/trial_0 </dev/null");
+  EXPECT_NE(view.find("targets 10/10  ok"), std::string::npos) << view;
 }

@@ -140,6 +140,11 @@ void World::run() {
         apply(rep);
         if (sink_) {
           if (!rep.detail) throw WorldFailure("agent " + robot_name(rid) + ": step report without the step details");
+        const Grid grid{spec_.grid_side};
+        bool on_grid = grid.in_bounds(rep.detail->pos) && (!rep.detail->goal || grid.in_bounds(*rep.detail->goal));
+        for (auto& c : rep.detail->bundle) on_grid = on_grid && grid.in_bounds(c);
+        for (auto& c : rep.detail->path) on_grid = on_grid && grid.in_bounds(c);
+        if (!on_grid) throw WorldFailure("agent " + robot_name(rid) + ": malformed step details (cell off the grid)");
           rep.detail->t = clock;
           sink_->step(*rep.detail);
         }
