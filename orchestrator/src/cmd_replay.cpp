@@ -98,8 +98,13 @@ void add_view_command(CLI::App& app) {
     std::error_code ec;
     const bool single = std::filesystem::is_regular_file(p, ec) || std::filesystem::exists(p + "/events.csv", ec);
     lo.exit_when_finished = single;
-    auto finished = [p, single] {
-      if (!single) return false;
+    auto seen = std::make_shared<bool>(false);
+    auto finished = [p, single, seen] {
+      if (!single) {  // a run folder: finished once its staging folder (with the trials) is gone
+        const bool now = !find_live_log(p).empty();
+        if (now) *seen = true;
+        return *seen && !now;
+      }
       try {
         read_event_log(find_live_log(p));
         return true;
