@@ -10,6 +10,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
+#include <cstring>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -37,6 +39,12 @@ void on_sigint(int) { g_interrupted = 1; }
 struct Screen {
   Screen() {
     initscr();
+    if (has_colors()) {  // one colour per robot (ids mod 6), on the terminal's own background
+      start_color();
+      use_default_colors();
+      const short c[6] = {COLOR_MAGENTA, COLOR_GREEN, COLOR_CYAN, COLOR_YELLOW, COLOR_BLUE, COLOR_RED};
+      for (short i = 0; i < 6; ++i) init_pair(short(i + 1), c[i], -1);
+    }
     cbreak();  // Ctrl-C stays a signal (the run's own handler tears the run down)
     noecho();
     keypad(stdscr, TRUE);
@@ -55,7 +63,23 @@ void draw(const std::string& frame, const std::string& status, const std::string
   std::istringstream in(frame);
   std::string line;
   int y = 0;
-  while (y < rows - 2 && std::getline(in, line)) mvaddnstr(y++, 0, line.c_str(), cols);
+  int grid_rows = -1;  // the grid: the lines between the two "   +---" borders
+  while (y < rows - 2 && std::getline(in, line)) {
+    mvaddnstr(y, 0, line.c_str(), cols);
+    if (line.rfind("   +", 0) == 0) grid_rows = grid_rows < 0 ? 0 : -2;
+    else if (grid_rows >= 0 && has_colors()) {  // colour the robots (id + heading) and their paths
+      for (size_t x = 4; x + 1 < line.size() && int(x) < cols; x += 2) {
+        const char a = line[x], b = line[x + 1];
+        int r = -1;
+        if (std::isdigit((unsigned char)a) && std::strchr("^>v<?", b)) r = a - '0';
+        else if (a >= 'A' && a <= 'Z' && std::strchr("^>v<?", b)) r = 10 + a - 'A';
+        else if (a >= 'a' && a <= 'z' && b == ' ') r = a - 'a';
+        if (r < 0) continue;
+        mvchgat(y, int(x), b == ' ' ? 1 : 2, b == ' ' ? A_NORMAL : A_BOLD, short(r % 6 + 1), nullptr);
+      }
+    }
+    ++y;
+  }
   attron(A_REVERSE);
   mvaddnstr(rows - 2, 0, (status + std::string(size_t(std::max(0, cols - int(status.size()))), ' ')).c_str(), cols);
   attroff(A_REVERSE);
