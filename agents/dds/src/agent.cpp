@@ -119,11 +119,13 @@ void Agent::wait_matched(double timeout_s) {
   std::set<std::string> peers, world{endpoint_tag(session_id_, "world")};
   for (int j = 0; j < robots_; ++j)
     if (j != rid_) peers.insert(endpoint_tag(session_id_, agent_name(j)));
-  if (!dds::wait_matched(
-          pp_,
-          {{w_data_, true, peers}, {r_data_, false, peers}, {r_cmd_, false, world}, {w_rep_, true, world},
-           {r_nudge_, false, world}},
-          timeout_s))
+  if (!dds::wait_matched(pp_,
+                         {{w_data_, true, peers},
+                          {r_data_, false, peers},
+                          {r_cmd_, false, world},
+                          {w_rep_, true, world},
+                          {r_nudge_, false, world}},
+                         timeout_s))
     throw AgentFatal("ready barrier: peers not matched within " + std::to_string(timeout_s) + " s");
   t_matched_ = mono_ns();
   log_->info("matched every peer in {:.1f} ms after start", (t_matched_ - t_start_) / 1e6);
@@ -135,7 +137,8 @@ void Agent::run(long crash_at, long hang_at) {
     Cmd c = next_cmd();
     switch (c.kind) {
       case mrtb_dds_CMD_START:
-        if (rt_scale_ > 0) {  // real time: our own clock until the world's STOP (left in the queue)
+        details_ = c.event == 1;  // the world records an event log: report step details
+        if (rt_scale_ > 0) {      // real time: our own clock until the world's STOP (left in the queue)
           run_realtime(c, crash_at, hang_at);
           break;
         }
@@ -283,11 +286,35 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
     }
     rep.lateness._release = rep.lateness_ms._release = rep.latency_ms._release = false;
   }
+  mrtb_dds_StepDetailT detail{};
+  std::vector<mrtb_dds_CellT> bundle, path;
+  if (details_ && r && kind == mrtb_dds_REP_STEP && shell_) fill_detail(detail, bundle, path, rep);
   // Writes are batched (Internal/WriteBatch, see write_flushed): the data samples published since the
   // last report leave now (one packet per peer), then the report.
   dds_write_flush(w_data_);
   write_flushed(w_rep_, &rep, "write report");
   actions_.clear();
+}
+
+// The step's details for the world's event log (only when START asked for them).
+void Agent::fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path,
+                        mrtb_dds_Report& rep) const {
+  const RobotState& st = shell_->state();
+  d.pos = mrtb_dds_CellT{st.pos.x, st.pos.y};
+  d.heading = mrtb_dds_CellT{st.heading.x, st.heading.y};
+  d.has_goal = st.current_goal.has_value();
+  if (st.current_goal) d.goal = mrtb_dds_CellT{st.current_goal->x, st.current_goal->y};
+  for (Cell c : shell_->allocator().bundle()) bundle.push_back(mrtb_dds_CellT{c.x, c.y});
+  for (Cell c : shell_->planned_path()) path.push_back(mrtb_dds_CellT{c.x, c.y});
+  d.bundle._buffer = bundle.data();
+  d.bundle._length = d.bundle._maximum = uint32_t(bundle.size());
+  d.bundle._release = false;
+  d.path._buffer = path.data();
+  d.path._length = d.path._maximum = uint32_t(path.size());
+  d.path._release = false;
+  rep.detail._buffer = &d;
+  rep.detail._length = rep.detail._maximum = 1;
+  rep.detail._release = false;
 }
 
 // Takes everything the readers hold: data into the shim, commands into the queue; serves nudges.

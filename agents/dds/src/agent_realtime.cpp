@@ -130,7 +130,7 @@ void Agent::rt_on_data(Message&& m, int64_t sent_ns, int64_t arrival_ns) {
   a.category = uint8_t(cat);
   if (!prot && !rt_channel_->deliver(ev, unused_stream())) {
     ++discarded_;
-    a.y = 0;
+    a.y = int32_t(rt_channel_->drop_why(ev)) << 2;  // why, for the event log (no draw)
     a.t = arrival;
     actions_.push_back(a);
     return;

@@ -57,6 +57,7 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   run_id_ = run_id;
   engine_.emplace(spec_);
   engine_->set_record_drops(true);
+  engine_->set_event_sink(rt_scale_ > 0 ? nullptr : sink_);  // real time reports its events itself
   for (auto& q : reps_by_robot_) q.clear();
   next_seq_.assign(size_t(n_), 1);
   log_truth_ = TruthLog{};
@@ -119,11 +120,20 @@ void World::ready(double match_timeout_s) {
   log_->info("all {} agents ready {:.1f} ms after start", n_, (t_ready_ - t_start_) / 1e6);
 }
 
+// A step report's details are the agent's word: every cell they name must be on the grid.
+void World::check_detail(int rid, const StepEvent& d) const {
+  const Grid grid{spec_.grid_side};
+  bool on_grid = grid.in_bounds(d.pos) && (!d.goal || grid.in_bounds(*d.goal));
+  for (auto& c : d.bundle) on_grid = on_grid && grid.in_bounds(c);
+  for (auto& c : d.path) on_grid = on_grid && grid.in_bounds(c);
+  if (!on_grid) throw WorldFailure("agent " + robot_name(rid) + ": malformed step details (cell off the grid)");
+}
+
 // The trial (model.md §4.1, 2.3): the shared trial loop, each step a WAKE command and the agent's reports.
 void World::run() {
   if (engine_->done()) return;  // failed before its start (begin_agents)
   try {
-    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, 0, 0.0, 0.0);
+    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, sink_ ? 1 : 0, 0.0, 0.0);  // 1: step details
     std::vector<Rep> started;
     for (int r = 0; r < n_; ++r) started.push_back(expect(r, mrtb_dds_REP_STARTED, 0, progress_timeout_ns()));
     for (int r = 0; r < n_; ++r) apply(started[size_t(r)]);  // robot ID order
@@ -150,6 +160,12 @@ void World::run() {
         if (rep.kind != mrtb_dds_REP_STEP)
           throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
         apply(rep);
+        if (sink_) {
+          if (!rep.detail) throw WorldFailure("agent " + robot_name(rid) + ": step report without the step details");
+          check_detail(rid, *rep.detail);
+          rep.detail->t = clock;
+          sink_->step(*rep.detail);
+        }
         note_event_time(mono_ns() - t0);
         nudge_peers_.clear();
         return rep.result;
@@ -261,7 +277,7 @@ void World::publish_outcome(const TrialOutcome& o, const std::string& text) {
   s.run_id = run_id_;
   s.status = int32_t(o.status);
   s.text = const_cast<char*>(text.c_str());  // dds_write copies; the sample does not outlive the call
-  dds_write(w_out_, &s);  // best effort, as before; flushed (Internal/WriteBatch, see write_flushed)
+  dds_write(w_out_, &s);                     // best effort, as before; flushed (Internal/WriteBatch, see write_flushed)
   dds_write_flush(w_out_);
 }
 
@@ -360,6 +376,20 @@ void World::take_all() {
       r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
       r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
       r.late_samples = s.late_samples;
+      if (s.detail._length == 1) {
+        const auto& d = s.detail._buffer[0];
+        StepEvent e;
+        e.robot = s.robot;
+        e.pos = Cell{d.pos.x, d.pos.y};
+        e.heading = Cell{d.heading.x, d.heading.y};
+        e.reason = r.result.reason;
+        e.moved = r.result.moved;
+        if (d.has_goal) e.goal = Cell{d.goal.x, d.goal.y};
+        for (uint32_t k = 0; k < d.bundle._length; ++k)
+          e.bundle.push_back(Cell{d.bundle._buffer[k].x, d.bundle._buffer[k].y});
+        for (uint32_t k = 0; k < d.path._length; ++k) e.path.push_back(Cell{d.path._buffer[k].x, d.path._buffer[k].y});
+        r.detail = std::move(e);
+      }
       if (r.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(r.robot), r.error);
       reps_by_robot_[size_t(s.robot)].push_back(std::move(r));
     }
@@ -398,9 +428,7 @@ void World::nudge_write(int r, uint8_t writers) {
 
 // The first nudge: 6 x the 10th percentile of the event times measured so far (a loss-free event:
 // under transport loss the median itself is a stalled one), within [kNudgeMinNs, kNudgeFirstMaxNs].
-int64_t World::nudge_after_ns() const {
-  return std::clamp<int64_t>(6 * fast_event_ns_, kNudgeMinNs, kNudgeFirstMaxNs);
-}
+int64_t World::nudge_after_ns() const { return std::clamp<int64_t>(6 * fast_event_ns_, kNudgeMinNs, kNudgeFirstMaxNs); }
 
 // `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the
 // trial with a reason naming it (the timeout, or its writer's lost DDS liveliness).

@@ -25,6 +25,7 @@
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/dds/world.hpp"
+#include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/sim/trial.hpp"
 
@@ -73,7 +74,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
             cfg.mission.robots, cfg.allocator.name);
   batch_scheduling_for(cfg);
   World w(cfg.mission.robots, session_id, domain, log, timeout);
-  if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale, nullptr);
+  if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale);
   w.ready(match_timeout);
   ctl.write_line("ready");
   std::string line;
@@ -94,6 +95,10 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
     TrialSpec spec = trial_spec_from(cfg, wd + "/trial.yaml");
     log->info("session {} trial #{}: run {} trial {} seed {}", run_id_hex(session_id), ++trials, rid,
               spec.scenario.trial_id, spec.seed);
+    std::optional<EventLogWriter> events;  // output.event_log: the trial's events.csv
+    if (cfg.records_events())
+      events.emplace(wd + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock), view_writer_options(wd));
+    w.set_event_sink(events ? &*events : nullptr);
     w.begin_trial(spec, run_id);
     w.begin_agents(wd, crash_agent, crash_at, hang_agent, hang_at);
     if (cfg.testbed.clock == "realtime")
@@ -153,8 +158,13 @@ int main(int argc, char** argv) {
               spec.scenario.trial_id, spec.seed, spec.robots, spec.allocator.name);
     batch_scheduling_for(cfg);
     World w(spec.robots, run_id, domain, log, timeout);
+    const std::string wd = std::filesystem::path(trial).parent_path().string();
+    std::optional<EventLogWriter> events;  // output.event_log: the trial's events.csv
+    if (cfg.records_events())
+      events.emplace(wd + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock), view_writer_options(wd));
+    w.set_event_sink(events ? &*events : nullptr);
+    if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale);
     w.begin_trial(spec, run_id);
-    if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale, nullptr);
     w.ready(match_timeout);
     if (cfg.testbed.clock == "realtime")
       w.run_realtime();

@@ -42,7 +42,7 @@ void World::run_realtime() {
   try {
     // Time 0 a little in the future, so every agent has its START before it.
     rt_t0_ = mono_ns() + 100000000 + int64_t(n_) * 10000000;
-    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, 0, 0.0, double(rt_t0_));
+    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, sink_ ? 1 : 0, 0.0, double(rt_t0_));  // 1: details
     std::vector<Rep> started;
     for (int r = 0; r < n_; ++r)
       started.push_back(expect(r, mrtb_dds_REP_STARTED, 0, progress_timeout_ns() + (rt_t0_ - mono_ns())));
@@ -87,14 +87,11 @@ void World::run_realtime() {
       rt_apply(rep);
       rt_events_ += 1;
       rt_clock_ = rep.t_sim;
-      if (sink_) {
-        StepEvent e;
-        e.robot = cand;
-        e.t = rep.t_sim;
-        e.pos = engine_->truth().position(cand);
-        e.reason = rep.result.reason;
-        e.moved = rep.result.moved;
-        sink_->step(e);
+      if (sink_) {  // the agent's step details (asked for in START), at the step's time
+        if (!rep.detail) throw WorldFailure("agent " + robot_name(cand) + ": step report without the step details");
+        check_detail(cand, *rep.detail);
+        rep.detail->t = rep.t_sim;
+        sink_->step(*rep.detail);
       }
       const WorldTruth& tr = engine_->truth();
       if (tr.all_completed()) {
@@ -167,7 +164,9 @@ void World::rt_apply(const Rep& rep) {
         count_delivered(rt_bus_, s, rid, prot);
       else
         count_dropped(rt_bus_, s, rid);
-      if (sink_) sink_->fate(FateEvent{s, a.seq, rid, delivered, a.t, DropCause::Model});
+      if (sink_)
+        sink_->fate(FateEvent{s, a.seq, rid, delivered, a.t,
+                              delivered ? DropCause::Model : drop_cause(netem::DropWhy((a.y >> 2) & 3))});
     } else if (a.kind == mrtb_dds_ACT_MOVE) {
       const Cell to{a.x, a.y};
       const Cell from = engine_->truth().position(rid);
@@ -183,10 +182,11 @@ void World::rt_apply(const Rep& rep) {
       // Collisions: another robot in the cell now; a swap when it has just come from ours.
       for (int o = 0; o < n_; ++o) {
         if (o == rid || engine_->truth().position(o) != to) continue;
-        const bool swap = rt_prev_cell_[size_t(o)] == from && t - rt_last_move_t_[size_t(o)] < spec_.scheduler.async_max_delay_s;
+        const bool swap =
+            rt_prev_cell_[size_t(o)] == from && t - rt_last_move_t_[size_t(o)] < spec_.scheduler.async_max_delay_s;
         ++rt_collisions_;
-        log_->warn("collision at t = {}: robots {} and {} in ({}, {}){}", t, robot_name(rid), robot_name(o), to.x,
-                   to.y, swap ? " (swapping cells)" : "");
+        log_->warn("collision at t = {}: robots {} and {} in ({}, {}){}", t, robot_name(rid), robot_name(o), to.x, to.y,
+                   swap ? " (swapping cells)" : "");
         if (sink_) sink_->collision(CollisionEvent{t, rid, o, to, swap});
       }
       const int before = engine_->truth().completed_count();

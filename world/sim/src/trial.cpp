@@ -73,9 +73,11 @@ void TrialEngine::publish(Envelope env) {
     else
       queue_dropped = true;
   }
+  if (sink_) sink_->publish(PublishEvent{s, env.seq, env.category, env.bytes, clock_});
   for (int r = 0; r < n; ++r) {
     if (r == s) continue;
     if (queue_dropped) {
+      if (sink_) sink_->fate(FateEvent{s, env.seq, r, false, clock_, DropCause::Queue});
       count_dropped(bus_, s, r);
       bus_.link_queue_dropped[size_t(s * n + r)] += 1;
       if (record_drops_) dropped_[size_t(r)].push_back(env);
@@ -85,11 +87,15 @@ void TrialEngine::publish(Envelope env) {
     netem::LinkEvent ev{s, r, truth_.position(s), truth_.position(r), clock_, ccat, env.seq};
     const bool delivered = prot || channel_.deliver(ev, rng_);
     if (!delivered) {
+      if (sink_) {
+        sink_->fate(FateEvent{s, env.seq, r, false, clock_, drop_cause(channel_.drop_why(ev))});
+      }
       count_dropped(bus_, s, r);
       if (record_drops_) dropped_[size_t(r)].push_back(env);
       continue;
     }
     double delay = rate_delay + channel_.delay(ev, rng_);
+    if (sink_) sink_->fate(FateEvent{s, env.seq, r, true, clock_ + delay, DropCause::Model});
     deliveries_.push(Pending{clock_ + delay, ++delivery_seq_, r, env});
   }
 }
@@ -133,7 +139,19 @@ void count_dropped(BusCounters& bus, int s, int r) {
   bus.link_dropped[size_t(s * bus.robots + r)] += 1;
 }
 
-void TrialEngine::on_move(int rid, Cell pos, double now) { truth_.apply_move(rid, pos, now); }
+void TrialEngine::on_move(int rid, Cell pos, double now) {
+  if (!sink_) {
+    truth_.apply_move(rid, pos, now);
+    return;
+  }
+  MoveEvent e{rid, now, truth_.position(rid), pos, -1, false};
+  const int before = truth_.completed_count();
+  if (truth_.apply_move(rid, pos, now))
+    for (auto& t : truth_.targets())
+      if (t.cell == pos) e.target = t.index;
+  e.first_visit = truth_.completed_count() > before;
+  sink_->move(e);
+}
 
 double TrialEngine::backoff_draw(double hi) { return rng_.uniform(0.0, hi); }
 
@@ -147,6 +165,7 @@ bool TrialEngine::next_event(int& rid, double& clock) {
   Wake w = wakes_.top();
   wakes_.pop();
   clock_ = w.time;
+  if (sink_) sink_->wake(WakeEvent{w.rid, clock_});
   while (!deliveries_.empty() && deliveries_.top().time <= clock_ + 1e-12) {
     const Pending& p = deliveries_.top();
     const int r = p.receiver;
@@ -258,7 +277,17 @@ TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> sh
   out.channel_trace = engine.channel().take_trace();
   out.shell = std::move(shell);
   out.algorithm = std::move(algorithm);
+  if (EventSink* s = engine.event_sink()) s->end(EndEvent{out.clock, out.events, status_name(out.status), out.error});
   return out;
+}
+
+DropCause drop_cause(netem::DropWhy why) {
+  switch (why) {
+    case netem::DropWhy::Partition: return DropCause::Partition;
+    case netem::DropWhy::Blackout: return DropCause::Blackout;
+    case netem::DropWhy::Model: break;
+  }
+  return DropCause::Model;
 }
 
 AllocatorConfig trial_allocator(const TrialSpec& spec) {
@@ -267,8 +296,24 @@ AllocatorConfig trial_allocator(const TrialSpec& spec) {
   return a;
 }
 
-TrialOutcome run_trial_inproc(const TrialSpec& spec) {
+StepEvent step_event(const RobotShell& shell, double t, const StepResult& r) {
+  const RobotState& st = shell.state();
+  StepEvent e;
+  e.robot = st.rid;
+  e.t = t;
+  e.pos = st.pos;
+  e.heading = st.heading;
+  e.reason = r.reason;
+  e.moved = r.moved;
+  e.goal = st.current_goal;
+  e.bundle = shell.allocator().bundle();
+  e.path = shell.planned_path();
+  return e;
+}
+
+TrialOutcome run_trial_inproc(const TrialSpec& spec, EventSink* sink) {
   TrialEngine engine(spec);
+  engine.set_event_sink(sink);
   InprocHost host(engine);
   std::vector<std::unique_ptr<RobotShell>> robots;
   std::string algorithm;
@@ -284,7 +329,9 @@ TrialOutcome run_trial_inproc(const TrialSpec& spec) {
     run_event_loop(engine, [&](int rid, double clock, std::vector<Envelope>& inbox) {
       auto& robot = *robots[size_t(rid)];
       for (auto& env : inbox) robot.deliver(*env.msg);
-      return robot.step(clock);
+      const StepResult res = robot.step(clock);
+      if (sink) sink->step(step_event(robot, clock, res));
+      return res;
     });
   } catch (const std::exception& ex) {
     engine.fail(TrialStatus::Error, ex.what());

@@ -53,15 +53,17 @@ class World {
   // clocks; the world merges their step reports in simulated-time order (each report promises the
   // agent's next step time), checks and applies every move to world truth, detects collisions, counts
   // publishes and per-receiver fates, enforces the caps and stops the trial. `sink` may be null.
-  void set_realtime(double scale, EventSink* sink) {
-    rt_scale_ = scale;
-    sink_ = sink;
-  }
+  // Set before begin_trial. The event sink (set_event_sink) gets the real-time trial's events from
+  // the world itself, not from the engine.
+  void set_realtime(double scale) { rt_scale_ = scale; }
   void run_realtime();
   // Stop every agent, collect its counters, assemble the outcome.
   TrialOutcome finish(bool quit = true);
   void publish_outcome(const TrialOutcome& o, const std::string& text);
 
+  // The event log of the next trials (null: none). Set before begin_trial; the agents then report step
+  // details (asked for in START), and the sink gets the trial's events as the in-process runner's does.
+  void set_event_sink(EventSink* sink) { sink_ = sink; }
   const TruthLog& truth_log() const { return log_truth_; }
   int64_t progress_timeout_ns() const;
   static constexpr double kProgressFloorS = 2.0;
@@ -87,7 +89,9 @@ class World {
     double t_sim = 0, t_next = 0;
     std::vector<double> lateness, lateness_ms, latency_ms;
     long long late_samples = 0;
+    std::optional<StepEvent> detail;  // REP_STEP with step details (event log on)
   };
+  void check_detail(int rid, const StepEvent& d) const;
   void rt_apply(const Rep& rep);
   void realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,
                         std::vector<double> latency, long long late);
@@ -120,6 +124,7 @@ class World {
   int silent_ = -1;  // the agent the trial failed waiting for
   std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;
   std::optional<TrialEngine> engine_;
+  EventSink* sink_ = nullptr;
   std::vector<std::deque<Rep>> reps_by_robot_;
   std::vector<uint32_t> next_seq_;
   TruthLog log_truth_;
@@ -136,7 +141,6 @@ class World {
   long long nudges_ = 0;          // nudge rounds in the trial (timing.yaml)
   // real time
   double rt_scale_ = 0;
-  EventSink* sink_ = nullptr;
   int64_t rt_t0_ = 0;
   bool rt_ended_ = false;
   long rt_events_ = 0, rt_collisions_ = 0;
