@@ -52,8 +52,8 @@ int run_mrtb(const std::vector<std::string>& args, const std::string& log) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
-std::string cfg_file(const std::string& d, const std::string& channel) {
-  std::ofstream(d + "/cfg.yaml") << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SOURCE_DIR
+std::string cfg_file(const std::string& d, const std::string& channel, const std::string& testbed = "") {
+  std::ofstream(d + "/cfg.yaml") << (testbed.empty() ? "" : "testbed: " + testbed + "\n") << "mission:\n  grid_size: 19\n  robots: 4\n  scenario_file: " << MRTB_SOURCE_DIR
                                  << "/configs/scenarios/known_visit_10target_300.csv\n  num_trials: 3\n"
                                  << "allocator: {name: acbba, bundle_length: 3}\nchannel: " << channel << "\n";
   return d + "/cfg.yaml";
@@ -127,6 +127,19 @@ TEST(Replay, FinalStateEqualsTheTablesForBothRunners) {
     const std::string f = "/trials/trial_" + std::to_string(t) + "/events.csv";
     EXPECT_TRUE(read_text(d + "/inproc" + f) == read_text(d + "/dds" + f)) << f;
   }
+}
+
+// The real-time world writes the same log from the agents' reports and its own grid truth: replaying it
+// gives what the real-time run's tables say.
+TEST(Replay, RealtimeFinalStateEqualsTheTables) {
+  const std::string d = tmpdir("realtime");
+  const std::string cfg = cfg_file(d, "{model: bernoulli, p: 0.25}", "{clock: realtime, realtime_scale: 0.05}");
+  const std::string out = d + "/out";
+  ASSERT_EQ(run_mrtb({"run", cfg, "--out", out, "--quiet"}, d + "/run.log"), 0) << read_text(d + "/run.log");
+  expect_replay_equals_tables(out);
+  const std::string log = read_text(out + "/trials/trial_0/events.csv");
+  EXPECT_NE(log.find(",realtime,"), std::string::npos) << "the header names the clock";
+  EXPECT_NE(log.find("\nS,"), std::string::npos) << "step records with the agents' details";
 }
 
 TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
