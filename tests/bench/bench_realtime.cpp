@@ -21,7 +21,10 @@
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/world/scenario.hpp"
 
+#include "../support/trial_util.hpp"
+
 using namespace mrtb;
+using test::scenarios_for;
 namespace fs = std::filesystem;
 
 namespace {
@@ -33,26 +36,6 @@ std::vector<double> parse_list(const char* s) {
   return v;
 }
 // The study's scenario file without the rows that put a target on one of the layout's start cells.
-std::string scenarios_for(const fs::path& dir, int robots) {
-  auto starts = edge_even_starts(19, robots);
-  std::ifstream in(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv");
-  const std::string out_path = (dir / ("scenarios" + std::to_string(robots) + ".csv")).string();
-  std::ofstream out(out_path);
-  std::string line;
-  std::getline(in, line);
-  out << line << "\n";
-  while (std::getline(in, line)) {
-    std::vector<int> v;
-    std::stringstream ss(line);
-    std::string f;
-    while (std::getline(ss, f, ',')) v.push_back(std::stoi(f));
-    bool ok = true;
-    for (size_t i = 1; i + 1 < v.size(); i += 2)
-      for (auto c : starts) ok = ok && !(c.x == v[i] && c.y == v[i + 1]);
-    if (ok) out << line << "\n";
-  }
-  return out_path;
-}
 }  // namespace
 
 int main(int argc, char** argv) {

@@ -21,34 +21,17 @@
 #include "mrtb/world/scenario.hpp"
 
 #include "../support/test_util.hpp"
+#include "../support/trial_util.hpp"
 
 using namespace mrtb;
+using test::scenarios_for;
+using test::tables_text;
 namespace fs = std::filesystem;
 
 namespace {
 
 std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-dds-it", name); }
 
-// The study's scenario file, without the rows that put a target on one of this layout's start cells.
-std::string scenarios_for(const std::string& dir, int robots) {
-  auto starts = edge_even_starts(19, robots);
-  std::ifstream in(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv");
-  std::string out_path = dir + "/scenarios.csv", line;
-  std::ofstream out(out_path);
-  std::getline(in, line);
-  out << line << "\n";
-  while (std::getline(in, line)) {
-    std::vector<int> v;
-    std::stringstream ss(line);
-    std::string f;
-    while (std::getline(ss, f, ',')) v.push_back(std::stoi(f));
-    bool ok = true;
-    for (size_t i = 1; i + 1 < v.size(); i += 2)
-      for (auto c : starts) ok = ok && !(c.x == v[i] && c.y == v[i + 1]);
-    if (ok) out << line << "\n";
-  }
-  return out_path;
-}
 
 RunConfig config(const std::string& dir, int robots, const std::string& alloc, const std::string& channel,
                  const std::string& extra = "") {
@@ -62,18 +45,6 @@ RunConfig config(const std::string& dir, int robots, const std::string& alloc, c
   return load_run_config(path);
 }
 
-std::string tables_text(const TrialSpec& spec, const TrialOutcome& out) {
-  TrialTables t;
-  append_trial(t, spec, out, RunMeta{"m", "l", "c", "s", {}});
-  std::ostringstream s;
-  t.trial_summary.write_csv(s);
-  t.system_performance.write_csv(s);
-  t.robot_performance.write_csv(s);
-  t.target_performance.write_csv(s);
-  t.link_performance.write_csv(s);
-  t.drop_trace.write_csv(s);
-  return s.str();
-}
 
 bool has_allocator(const std::string& a) {
   auto v = allocator_names();

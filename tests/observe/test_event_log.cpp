@@ -14,8 +14,10 @@
 #include "mrtb/world/errors.hpp"
 
 #include "../support/test_util.hpp"
+#include "../support/trial_util.hpp"
 
 using namespace mrtb;
+using test::tables_text;
 namespace fs = std::filesystem;
 
 namespace {
@@ -31,18 +33,6 @@ RunConfig config(const std::string& dir, const std::string& alloc, const std::st
   return load_run_config(path);
 }
 
-std::string tables_text(const TrialSpec& spec, const TrialOutcome& out) {
-  TrialTables t;
-  append_trial(t, spec, out, RunMeta{"m", "l", "c", "s", {}});
-  std::ostringstream s;
-  t.trial_summary.write_csv(s);
-  t.system_performance.write_csv(s);
-  t.robot_performance.write_csv(s);
-  t.target_performance.write_csv(s);
-  t.link_performance.write_csv(s);
-  t.drop_trace.write_csv(s);
-  return s.str();
-}
 
 std::string read_text(const std::string& p) {
   std::ifstream in(p, std::ios::binary);

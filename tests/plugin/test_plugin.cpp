@@ -20,8 +20,10 @@
 #include "mrtb/world/scenario.hpp"
 
 #include "../support/test_util.hpp"
+#include "../support/trial_util.hpp"
 
 using namespace mrtb;
+using test::tables_text;
 namespace fs = std::filesystem;
 
 namespace {
@@ -69,17 +71,6 @@ void expect_one_line_error(const std::string& path, const std::string& key, cons
   EXPECT_EQ(e.find('\n'), std::string::npos) << e;
 }
 
-std::string tables_text(const TrialSpec& spec, const TrialOutcome& out) {
-  TrialTables t;
-  append_trial(t, spec, out, RunMeta{"m", "l", "c", "s", {}});
-  std::ostringstream s;
-  t.trial_summary.write_csv(s);
-  t.system_performance.write_csv(s);
-  t.robot_performance.write_csv(s);
-  t.target_performance.write_csv(s);
-  t.link_performance.write_csv(s);
-  return s.str();
-}
 
 dds::DdsRunnerOptions opts() {
   dds::DdsRunnerOptions o;

@@ -427,22 +427,20 @@ std::vector<std::string> split(const std::string& s, size_t max_fields) {
   return f;
 }
 
+// The enumerator of E (0 .. last) whose name is `s`.
+template <class E>
+bool parse_named(const std::string& s, E last, const char* (*name)(E), E& out) {
+  for (int i = 0; i <= int(last); ++i)
+    if (s == name(E(i))) {
+      out = E(i);
+      return true;
+    }
+  return false;
+}
 bool parse_reason(const std::string& s, StepReason& r) {
-  for (int i = 0; i <= int(StepReason::BlockedGoalBackoff); ++i)
-    if (s == reason_name(StepReason(i))) {
-      r = StepReason(i);
-      return true;
-    }
-  return false;
+  return parse_named(s, StepReason::BlockedGoalBackoff, reason_name, r);
 }
-bool parse_cause(const std::string& s, DropCause& c) {
-  for (int i = 0; i <= int(DropCause::Late); ++i)
-    if (s == drop_cause_name(DropCause(i))) {
-      c = DropCause(i);
-      return true;
-    }
-  return false;
-}
+bool parse_cause(const std::string& s, DropCause& c) { return parse_named(s, DropCause::Late, drop_cause_name, c); }
 }  // namespace
 
 void EventLogParser::feed(const std::string& chunk) {
