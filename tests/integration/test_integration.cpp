@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "mrtb/dds/common.hpp"
@@ -32,7 +33,6 @@ namespace {
 
 std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-dds-it", name); }
 
-
 RunConfig config(const std::string& dir, int robots, const std::string& alloc, const std::string& channel,
                  const std::string& extra = "") {
   std::string path = dir + "/cfg.yaml";
@@ -44,7 +44,6 @@ RunConfig config(const std::string& dir, int robots, const std::string& alloc, c
                       << extra;
   return load_run_config(path);
 }
-
 
 bool has_allocator(const std::string& a) {
   auto v = allocator_names();
@@ -383,16 +382,16 @@ TEST(DdsLossModels, EveryShippedLossConfigRunsOverDdsLikeInproc) {
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
 }
 
-// Cyclone's own transport loss (Internal/Test/XmitLossiness through testbed.cyclonedds_xml): reliable
-// DDS retransmits what the transport lost, so the outcomes are the in-process ones; the processes'
-// retransmissions show in processes.yaml.
-TEST(DdsTransportLoss, LossyTransportGivesInprocOutcomes) {
-  std::string d = tmpdir("xmitloss");
-  RunConfig cfg = config(d, 4, "acbba", "{model: bernoulli, p: 0.25}");
+// Trials 0 and 1 of `alloc` over DDS with Cyclone dropping 10 % of its own packets
+// (Internal/Test/XmitLossiness through testbed.cyclonedds_xml): each outcome must equal the in-process
+// one, table for table; `check(trial, work dir, runner)` then asserts what the test is about.
+void lossy_transport_trials(const std::string& name, const std::string& alloc,
+                            const std::function<void(int, const std::string&, dds::DdsRunner&)>& check) {
+  std::string d = tmpdir(name);
+  RunConfig cfg = config(d, 4, alloc, "{model: bernoulli, p: 0.25}");
   cfg.testbed.cyclonedds_xml = "<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>";
   auto scs = load_selected_scenarios(cfg);
   dds::DdsRunner runner(opts());
-  long rexmit = 0;
   for (int t : {0, 1}) {
     TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
     const std::string wd = d + "/trial_" + std::to_string(t);
@@ -402,15 +401,24 @@ TEST(DdsTransportLoss, LossyTransportGivesInprocOutcomes) {
     std::string why;
     EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << "trial " << t << ": first difference: " << why;
     EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << "trial " << t;
+    check(t, wd, runner);
+  }
+  runner.end_session();
+}
+
+// Reliable DDS retransmits what the transport lost, so the outcomes are the in-process ones; the
+// processes' retransmissions show in processes.yaml.
+TEST(DdsTransportLoss, LossyTransportGivesInprocOutcomes) {
+  long rexmit = 0;
+  lossy_transport_trials("xmitloss", "acbba", [&](int, const std::string& wd, dds::DdsRunner& runner) {
     EXPECT_NE(read_all(wd + "/cyclonedds.xml").find("<XmitLossiness>100</XmitLossiness>"), std::string::npos);
     for (auto& p : runner.last_stats().procs) {
       EXPECT_GE(p.rexmit_bytes, 0) << p.name << " reported no transport statistics";
       rexmit += std::max(0L, p.rexmit_bytes);
     }
     EXPECT_NE(read_all(wd + "/processes.yaml").find("rexmit_bytes:"), std::string::npos);
-  }
+  });
   EXPECT_GT(rexmit, 0) << "10 % of the packets were lost: something must have been retransmitted";
-  runner.end_session();
 }
 
 // The count of served nudges in an agent's per-trial log ("stop: ..., N nudges"); -1 without one.
@@ -431,20 +439,7 @@ long nudges_served(const std::string& log) {
 // heartbeating their writers, and the outcomes are still the in-process ones, byte for byte.
 TEST(DdsTransportLoss, OverdueReportsAreNudgedAndOutcomesStayInproc) {
   ASSERT_TRUE(has_allocator("hipc"));
-  std::string d = tmpdir("nudge");
-  RunConfig cfg = config(d, 4, "hipc", "{model: bernoulli, p: 0.25}");
-  cfg.testbed.cyclonedds_xml = "<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>";
-  auto scs = load_selected_scenarios(cfg);
-  dds::DdsRunner runner(opts());
-  for (int t : {0, 1}) {
-    TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
-    const std::string wd = d + "/trial_" + std::to_string(t);
-    TrialOutcome got = runner.run(cfg, spec, wd);
-    ASSERT_NE(got.status, TrialStatus::Error) << "trial " << t << ": " << got.error;
-    TrialOutcome ref = run_trial_inproc(spec);
-    std::string why;
-    EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << "trial " << t << ": first difference: " << why;
-    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << "trial " << t;
+  lossy_transport_trials("nudge", "hipc", [](int t, const std::string& wd, dds::DdsRunner& runner) {
     EXPECT_GT(runner.last_stats().nudges, 0) << "trial " << t << ": no overdue report was nudged";
     EXPECT_NE(read_all(wd + "/timing.yaml").find("nudges: "), std::string::npos);
     long served = 0;
@@ -454,8 +449,7 @@ TEST(DdsTransportLoss, OverdueReportsAreNudgedAndOutcomesStayInproc) {
       served += std::max(0L, n);
     }
     EXPECT_GT(served, 0) << "trial " << t << ": no agent served a nudge";
-  }
-  runner.end_session();
+  });
 }
 
 // The event log (docs/observing.md): the DDS world in virtual time writes the same log, byte for byte,
@@ -465,7 +459,8 @@ TEST(DdsEventLog, EqualsTheInprocLogByteForByte) {
   const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "configs/loss";
   std::vector<std::pair<std::string, RunConfig>> cfgs;
   for (auto& e : fs::directory_iterator(dir))
-    if (e.path().extension() == ".yaml") cfgs.emplace_back(e.path().stem().string(), load_run_config(e.path().string()));
+    if (e.path().extension() == ".yaml")
+      cfgs.emplace_back(e.path().stem().string(), load_run_config(e.path().string()));
   {
     std::string d = tmpdir("evlog-blackout");
     cfgs.emplace_back("blackout", config(d, 4, "acbba",

@@ -106,6 +106,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
     else
       w.run();
     TrialOutcome out = w.finish(false);
+    w.set_event_sink(nullptr);  // the trial's log writer ends with this iteration
     std::string text = outcome_to_yaml(out, w.truth_log());
     write_file_atomic(wd + "/outcome.yaml", text, kScratch);
     const int64_t t_outcome = mono_ns();

@@ -189,17 +189,11 @@ void World::rt_apply(const Rep& rep) {
                    swap ? " (swapping cells)" : "");
         if (sink_) sink_->collision(CollisionEvent{t, rid, o, to, swap});
       }
-      const int before = engine_->truth().completed_count();
-      engine_->on_move(rid, to, t);
+      const MoveEvent moved = engine_->apply_move_event(rid, to, t);  // the engine has no sink in real time
       log_truth_.moves.push_back(MoveRecord{rid, to, t});
       rt_prev_cell_[size_t(rid)] = from;
       rt_last_move_t_[size_t(rid)] = t;
-      if (sink_) {
-        MoveEvent e{rid, t, from, to, -1, engine_->truth().completed_count() > before};
-        for (auto& tg : engine_->truth().targets())
-          if (tg.cell == to) e.target = tg.index;
-        sink_->move(e);
-      }
+      if (sink_) sink_->move(moved);
     } else {
       throw WorldFailure(who + ": unknown action kind " + std::to_string(a.kind));
     }

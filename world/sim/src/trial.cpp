@@ -140,17 +140,20 @@ void count_dropped(BusCounters& bus, int s, int r) {
 }
 
 void TrialEngine::on_move(int rid, Cell pos, double now) {
-  if (!sink_) {
+  if (sink_)
+    sink_->move(apply_move_event(rid, pos, now));
+  else
     truth_.apply_move(rid, pos, now);
-    return;
-  }
+}
+
+MoveEvent TrialEngine::apply_move_event(int rid, Cell pos, double now) {
   MoveEvent e{rid, now, truth_.position(rid), pos, -1, false};
   const int before = truth_.completed_count();
   if (truth_.apply_move(rid, pos, now))
     for (auto& t : truth_.targets())
       if (t.cell == pos) e.target = t.index;
   e.first_visit = truth_.completed_count() > before;
-  sink_->move(e);
+  return e;
 }
 
 double TrialEngine::backoff_draw(double hi) { return rng_.uniform(0.0, hi); }

@@ -132,6 +132,9 @@ class TrialEngine {
   void on_publish(const Message& m);                                           // in-process: payload travels with it
   void on_publish_meta(int sender, uint32_t seq, Category c, uint32_t bytes);  // DDS world: meta + size
   void on_move(int rid, Cell pos, double now);
+  // The move applied to world truth, as the event log records it (the target visited, if any, and
+  // whether this move completed it). on_move uses it when a sink is set; the real-time world always.
+  MoveEvent apply_move_event(int rid, Cell pos, double now);
   double backoff_draw(double hi);
 
   // ---- the loop (model.md §4.2) ----
