@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include "mrtb/dds/world.hpp"
+#include "mrtb/sim/realtime_referee.hpp"
 
 namespace mrtb::dds {
 
@@ -25,20 +26,60 @@ void World::rt_end(TrialStatus s, const std::string& why) {
   if (s != TrialStatus::Completed) engine_->fail(s, why);
 }
 
+// A report in the referee's terms (the IDL action kinds of idl/mrtb_types.idl).
+RtStep World::rt_step(const Rep& rep) const {
+  RtStep s;
+  s.robot = rep.robot;
+  s.t_sim = rep.t_sim;
+  s.t_next = rep.t_next;
+  s.actions.reserve(rep.actions.size());
+  for (const auto& a : rep.actions) {
+    RtAction x;
+    x.seq = a.seq;
+    x.category = Category(a.category);
+    x.t = a.t;
+    if (a.kind == mrtb_dds_ACT_PUBLISH) {
+      if (a.x <= 0) throw WorldFailure("agent " + robot_name(rep.robot) + ": malformed publish action (size)");
+      x.kind = RtAction::Kind::Publish;
+      x.bytes = uint32_t(a.x);
+    } else if (a.kind == mrtb_dds_ACT_FATE) {
+      x.kind = RtAction::Kind::Fate;
+      x.sender = a.x;
+      x.delivered = (a.y & 1) != 0;  // bit 0 delivered, bit 1 late, bits 2-3 the drop's netem::DropWhy
+      x.why = drop_cause(netem::DropWhy((a.y >> 2) & 3));
+    } else if (a.kind == mrtb_dds_ACT_MOVE) {
+      x.kind = RtAction::Kind::Move;
+      x.to = Cell{a.x, a.y};
+    } else {
+      throw WorldFailure("agent " + robot_name(rep.robot) + ": unknown action kind " + std::to_string(a.kind));
+    }
+    s.actions.push_back(x);
+  }
+  return s;
+}
+
+// Checks and applies one report (RealtimeReferee), logging the collisions it found.
+void World::rt_apply(RealtimeReferee& ref, const Rep& rep, bool is_step) {
+  const size_t seen = ref.collisions().size();
+  try {
+    ref.apply(rt_step(rep), double(mono_ns() - rt_t0_) / (rt_scale_ * 1e9), is_step);
+  } catch (const RealtimeViolation& e) {
+    throw WorldFailure(e.what());
+  }
+  for (size_t i = seen; i < ref.collisions().size(); ++i) {
+    const CollisionEvent& c = ref.collisions()[i];
+    log_->warn("collision at t = {}: robots {} and {} in ({}, {}){}", c.t, robot_name(c.a), robot_name(c.b), c.cell.x,
+               c.cell.y, c.swap ? " (swapping cells)" : "");
+  }
+  for (const auto& a : rep.actions)
+    if (a.kind == mrtb_dds_ACT_MOVE) log_truth_.moves.push_back(MoveRecord{rep.robot, Cell{a.x, a.y}, a.t});
+}
+
 void World::run_realtime() {
   if (engine_->done()) return;  // failed before its start (begin_agents)
   rt_ended_ = false;
-  rt_events_ = rt_collisions_ = 0;
-  rt_clock_ = rt_progress_t_ = 0;
-  rt_bus_ = BusCounters(n_);
-  rt_horizon_.assign(size_t(n_), 0.0);
-  rt_last_move_t_.assign(size_t(n_), -1e300);
-  rt_prev_cell_ = spec_.starts;
-  rt_progress_completed_ = engine_->truth().completed_count();
-  rt_progress_pos_ = engine_->truth().positions();
-  const auto& sc = spec_.scheduler;
-  // Stagnation in simulated time: the simulated span of max_stagnant_events events at the mean step.
-  const double stagnation_s = double(spec_.caps.max_stagnant_events) * sc.async_step_mean_s / double(n_);
+  RealtimeReferee ref(*engine_, sink_);
+  ref.scale = rt_scale_;
   try {
     // Time 0 a little in the future, so every agent has its START before it.
     rt_t0_ = mono_ns() + 100000000 + int64_t(n_) * 10000000;
@@ -47,19 +88,19 @@ void World::run_realtime() {
     for (int r = 0; r < n_; ++r)
       started.push_back(expect(r, mrtb_dds_REP_STARTED, 0, progress_timeout_ns() + (rt_t0_ - mono_ns())));
     t_started_ = mono_ns();
-    for (int r = 0; r < n_; ++r) rt_apply(started[size_t(r)]);  // robot ID order, time 0
+    for (int r = 0; r < n_; ++r) rt_apply(ref, started[size_t(r)], false);  // robot ID order, time 0
+    std::vector<std::optional<double>> queued(static_cast<size_t>(n_));
     while (!rt_ended_) {
       // The robot whose next report is the earliest possible one (queued or promised).
-      int cand = -1;
-      double best = 0;
       for (int r = 0; r < n_; ++r) {
         auto& q = reps_by_robot_[size_t(r)];
-        const double t = q.empty() ? rt_horizon_[size_t(r)] : q.front().t_sim;
-        if (cand < 0 || t < best) cand = r, best = t;
+        queued[size_t(r)] = q.empty() ? std::nullopt : std::optional<double>(q.front().t_sim);
       }
+      const int cand = ref.next_robot(queued);
       auto& q = reps_by_robot_[size_t(cand)];
       if (q.empty()) {
-        // Wait for it: its step is due at `best`; it is silent after the progress floor beyond that.
+        // Wait for it: its step is due at its promised time; it is silent after the progress floor beyond that.
+        const double best = ref.promised(cand);
         const int64_t due_wall = rt_t0_ + int64_t(best * rt_scale_ * 1e9);
         const int64_t deadline = std::max(due_wall, mono_ns()) + progress_floor_ns_;
         for (;;) {
@@ -84,120 +125,27 @@ void World::run_realtime() {
       if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);  // the shell's own exception text
       if (rep.kind != mrtb_dds_REP_STEP)
         throw WorldFailure("agent " + robot_name(cand) + ": unexpected report kind " + std::to_string(rep.kind));
-      rt_apply(rep);
-      rt_events_ += 1;
-      rt_clock_ = rep.t_sim;
+      rt_apply(ref, rep, true);
       if (sink_) {  // the agent's step details (asked for in START), at the step's time
         if (!rep.detail) throw WorldFailure("agent " + robot_name(cand) + ": step report without the step details");
         check_detail(cand, *rep.detail);
         rep.detail->t = rep.t_sim;
         sink_->step(*rep.detail);
       }
-      const WorldTruth& tr = engine_->truth();
-      if (tr.all_completed()) {
-        rt_end(TrialStatus::Completed, "");
-        break;
-      }
-      if (tr.completed_count() != rt_progress_completed_ || tr.positions() != rt_progress_pos_) {
-        rt_progress_completed_ = tr.completed_count();
-        rt_progress_pos_ = tr.positions();
-        rt_progress_t_ = rep.t_sim;
-      } else if (rep.t_sim - rt_progress_t_ >= stagnation_s) {
-        char b[120];
-        std::snprintf(b, sizeof b, "no progress for %.6g simulated s", rep.t_sim - rt_progress_t_);
-        rt_end(TrialStatus::Stagnation, b);
-        break;
-      }
-      if (rt_events_ >= spec_.caps.max_events) {
-        rt_end(TrialStatus::EventCap, "event cap " + std::to_string(spec_.caps.max_events) + " reached");
-        break;
-      }
+      if (ref.ended()) rt_end(ref.ended()->first, ref.ended()->second);
     }
   } catch (const WorldFailure& e) {
     log_->error("trial failed: {}", e.what());
     rt_end(TrialStatus::Error, e.what());
   }
+  rt_events_ = ref.events();
+  rt_clock_ = ref.clock();
+  rt_collisions_ = long(ref.collisions().size());
+  rt_bus_ = ref.bus();
   t_end_ = mono_ns();
   if (sink_) sink_->end(EndEvent{rt_clock_, rt_events_, status_name(engine_->status()), engine_->error()});
   log_->info("mission ended (real time, scale {}): {} after {} events, clock {}, {} collisions, {:.1f} ms", rt_scale_,
              status_name(engine_->status()), rt_events_, rt_clock_, rt_collisions_, (t_end_ - t_started_) / 1e6);
-}
-
-// One report's actions in the order the agent made them, checked against world truth.
-void World::rt_apply(const Rep& rep) {
-  const int rid = rep.robot;
-  const std::string who = "agent " + robot_name(rid);
-  const double t = rep.t_sim;
-  if (t + 1e-9 < rt_horizon_[size_t(rid)])
-    throw WorldFailure(who + ": step at t = " + std::to_string(t) + " before its announced next step " +
-                       std::to_string(rt_horizon_[size_t(rid)]));
-  if (!(rep.t_next > t)) throw WorldFailure(who + ": next step time not after the step's time");
-  // Timing consistent with the scale: a step is not reported before its wall time (tolerance 1 ms).
-  const double now_sim = double(mono_ns() - rt_t0_) / (rt_scale_ * 1e9);
-  if (t > now_sim + 1e-3 / rt_scale_)
-    throw WorldFailure(who + ": step at t = " + std::to_string(t) + " reported at t = " + std::to_string(now_sim) +
-                       " (from the future: clocks not consistent with the scale)");
-  rt_horizon_[size_t(rid)] = rep.t_next;
-  const Grid grid{spec_.grid_side};
-  for (auto& a : rep.actions) {
-    if (a.kind == mrtb_dds_ACT_PUBLISH) {
-      if (a.category >= kCategoryCount) throw WorldFailure(who + ": malformed publish action (category)");
-      if (a.seq != next_seq_[size_t(rid)])
-        throw WorldFailure(who + ": publish seq " + std::to_string(a.seq) + ", expected " +
-                           std::to_string(next_seq_[size_t(rid)]));
-      ++next_seq_[size_t(rid)];
-      if (a.x <= 0) throw WorldFailure(who + ": malformed publish action (size)");
-      const Category c = Category(a.category);
-      count_publish(rt_bus_, rid, c, engine_->channel().is_protected(channel_category(c)), uint32_t(a.x));
-      if (sink_) sink_->publish(PublishEvent{rid, a.seq, c, uint32_t(a.x), t});
-    } else if (a.kind == mrtb_dds_ACT_FATE) {
-      const int s = a.x;
-      if (s < 0 || s >= n_ || s == rid || a.category >= kCategoryCount)
-        throw WorldFailure(who + ": malformed fate action");
-      const bool delivered = (a.y & 1) != 0;
-      const Category c = Category(a.category);
-      const bool prot = engine_->channel().is_protected(channel_category(c));
-      if (!delivered && prot)  // control of the shim: a protected category is never subject to loss
-        throw WorldFailure(who + ": reports a dropped sample of protected category " +
-                           netem::category_label(channel_category(c)));
-      if (delivered)
-        count_delivered(rt_bus_, s, rid, prot);
-      else
-        count_dropped(rt_bus_, s, rid);
-      if (sink_)
-        sink_->fate(FateEvent{s, a.seq, rid, delivered, a.t,
-                              delivered ? DropCause::Model : drop_cause(netem::DropWhy((a.y >> 2) & 3))});
-    } else if (a.kind == mrtb_dds_ACT_MOVE) {
-      const Cell to{a.x, a.y};
-      const Cell from = engine_->truth().position(rid);
-      if (!grid.in_bounds(to)) throw WorldFailure(who + ": move off the grid");
-      if (manhattan(from, to) != 1)
-        throw WorldFailure(who + ": move from (" + std::to_string(from.x) + ", " + std::to_string(from.y) + ") to (" +
-                           std::to_string(to.x) + ", " + std::to_string(to.y) + ") is not to an adjacent cell");
-      if (std::fabs(a.t - t) > 1e-9) throw WorldFailure(who + ": move time differs from its step's time");
-      if (t - rt_last_move_t_[size_t(rid)] < spec_.scheduler.async_min_delay_s - 1e-6)
-        throw WorldFailure(who + ": two moves " + std::to_string(t - rt_last_move_t_[size_t(rid)]) +
-                           " simulated s apart (the scheduler's minimum is " +
-                           std::to_string(spec_.scheduler.async_min_delay_s) + " s)");
-      // Collisions: another robot in the cell now; a swap when it has just come from ours.
-      for (int o = 0; o < n_; ++o) {
-        if (o == rid || engine_->truth().position(o) != to) continue;
-        const bool swap =
-            rt_prev_cell_[size_t(o)] == from && t - rt_last_move_t_[size_t(o)] < spec_.scheduler.async_max_delay_s;
-        ++rt_collisions_;
-        log_->warn("collision at t = {}: robots {} and {} in ({}, {}){}", t, robot_name(rid), robot_name(o), to.x, to.y,
-                   swap ? " (swapping cells)" : "");
-        if (sink_) sink_->collision(CollisionEvent{t, rid, o, to, swap});
-      }
-      const MoveEvent moved = engine_->apply_move_event(rid, to, t);  // the engine has no sink in real time
-      log_truth_.moves.push_back(MoveRecord{rid, to, t});
-      rt_prev_cell_[size_t(rid)] = from;
-      rt_last_move_t_[size_t(rid)] = t;
-      if (sink_) sink_->move(moved);
-    } else {
-      throw WorldFailure(who + ": unknown action kind " + std::to_string(a.kind));
-    }
-  }
 }
 
 void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,

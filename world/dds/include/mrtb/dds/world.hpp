@@ -17,6 +17,7 @@
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/sim/events.hpp"
+#include "mrtb/sim/realtime_referee.hpp"
 #include "mrtb/sim/trial.hpp"
 
 namespace mrtb::dds {
@@ -92,7 +93,8 @@ class World {
     std::optional<StepEvent> detail;  // REP_STEP with step details (event log on)
   };
   void check_detail(int rid, const StepEvent& d) const;
-  void rt_apply(const Rep& rep);
+  RtStep rt_step(const Rep& rep) const;
+  void rt_apply(RealtimeReferee& ref, const Rep& rep, bool is_step);
   void realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,
                         std::vector<double> latency, long long late);
   void rt_end(TrialStatus s, const std::string& why);
@@ -144,12 +146,8 @@ class World {
   int64_t rt_t0_ = 0;
   bool rt_ended_ = false;
   long rt_events_ = 0, rt_collisions_ = 0;
-  double rt_clock_ = 0, rt_progress_t_ = 0;
-  int rt_progress_completed_ = 0;
-  std::vector<Cell> rt_progress_pos_;
-  BusCounters rt_bus_;
-  std::vector<double> rt_horizon_, rt_last_move_t_;
-  std::vector<Cell> rt_prev_cell_;
+  double rt_clock_ = 0;
+  BusCounters rt_bus_;  // the referee's counts, for the outcome
 };
 
 }  // namespace mrtb::dds
