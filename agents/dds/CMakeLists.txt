@@ -6,5 +6,8 @@ add_library(mrtb_dds STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/common.cpp ${CMAKE_C
 target_include_directories(mrtb_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_dds PUBLIC mrtb_idl mrtb_sim CycloneDDS::ddsc yaml-cpp spdlog::spdlog)
 
-add_executable(mrtb-agent ${CMAKE_CURRENT_SOURCE_DIR}/src/agent_main.cpp)
-target_link_libraries(mrtb-agent PRIVATE mrtb_dds mrtb_dds_run_files spdlog::spdlog CLI11::CLI11)
+# The robot process's main (agent_main), for mrtb-agent and for mrtb-zygote's children.
+add_library(mrtb_dds_agent_main STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/agent_main.cpp)
+target_link_libraries(mrtb_dds_agent_main PUBLIC mrtb_dds mrtb_dds_run_files spdlog::spdlog CLI11::CLI11)
+add_executable(mrtb-agent ${CMAKE_CURRENT_SOURCE_DIR}/src/agent_exe.cpp)
+target_link_libraries(mrtb-agent PRIVATE mrtb_dds_agent_main)

@@ -4,6 +4,8 @@
 //   mrtb-agent --config C --trial T --robot R --run-id HEX --domain D --log FILE
 //              [--sample-timeout S] [--idle-timeout S] [--crash-at-event N] [--hang-at-event N]
 // (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
+// agent_main is the whole process: mrtb-agent's main (agent_exe.cpp) and a zygote-forked child
+// (mrtb-zygote, orchestrator/dds/src/zygote_main.cpp) call it.
 #include <fcntl.h>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_sinks.h>
@@ -22,6 +24,7 @@
 #include "mrtb/agents/shell.hpp"
 #include "mrtb/dds/agent.hpp"
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/process_mains.hpp"
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/sim/tables.hpp"
@@ -29,7 +32,7 @@
 using namespace mrtb;
 using namespace mrtb::dds;
 
-int main(int argc, char** argv) {
+int mrtb::dds::agent_main(int argc, char** argv) {
   CLI::App app{"mrtb-agent: one robot of a DDS testbed run (started by mrtb run)"};
   app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s;

@@ -94,6 +94,7 @@ std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int do
       o << YAML::Key << "signal" << YAML::Value << r.signal;
       o << YAML::Key << "signal_name" << YAML::Value << strsignal(r.signal);
     }
+    if (!r.launch.empty()) o << YAML::Key << "launch" << YAML::Value << r.launch;
     o << YAML::Key << "terminated_by_orchestrator" << YAML::Value << r.terminated_by_us;
     o << YAML::Key << "peak_rss_kb" << YAML::Value << r.maxrss_kb;
     o << YAML::Key << "wall_ms" << YAML::Value << fixed3(r.wall_ms);
@@ -341,7 +342,8 @@ std::vector<std::string> find_testbed_processes(const std::string& run_id_hex) {
       std::string a;
       while (std::getline(f, a, '\0')) args += (args.empty() ? "" : " ") + a;
     }
-    if (name.empty()) {  // not ours to read, or a zombie: fall back to argv[0]
+    while (!args.empty() && args.back() == ' ') args.pop_back();  // a zygote child's padded argv area
+    if (name.empty() || name == "mrtb-zygote") {  // not ours to read, a zombie, or forked by the zygote: argv[0]
       name = fs::path(args.substr(0, args.find(' '))).filename().string();
     }
     if (name != "mrtb-world" && name != "mrtb-agent") continue;

@@ -29,6 +29,7 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/dds/zygote.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
@@ -53,7 +54,12 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
   Child c;
   c.rec.name = name;
   c.t_spawn = now_ns();
-  pid_t pid = ::fork();
+  // The zygote's fork of the same program (mrtb/dds/zygote.hpp), else fork + exec.
+  std::vector<std::string> av{exe};
+  av.insert(av.end(), args.begin(), args.end());
+  pid_t pid = zygote_spawn(av, env, logfd, ctl_fd, cpu);
+  c.rec.launch = pid > 0 ? "zygote" : "exec";
+  if (pid <= 0) pid = ::fork();
   if (pid < 0) {
     ::close(logfd);
     throw std::runtime_error("fork failed: " + std::string(std::strerror(errno)));

@@ -3,6 +3,7 @@
 // the outcome (outcome.yaml, atomically) and timing.yaml; it also publishes the outcome.
 //
 //   mrtb-world --config C --trial T --run-id HEX --domain D --log FILE --outcome FILE [--timing FILE]
+// world_main is the whole process: mrtb-world's main (world_exe.cpp) and a zygote-forked child call it.
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -22,6 +23,7 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/dds/process_mains.hpp"
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/dds/world.hpp"
@@ -125,7 +127,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int mrtb::dds::world_main(int argc, char** argv) {
   CLI::App app{"mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)"};
   app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s, outcome_path, timing_path;

@@ -36,6 +36,7 @@ struct ProcessRecord {
   double wall_ms = 0;
   long rexmit_bytes = -1;  // Cyclone: bytes its writers retransmitted during the trial (-1: not reported)
   double rexmit_ms = 0;    // Cyclone: time its writers spent retransmitting (time_rexmit) during the trial
+  std::string launch;      // "zygote" (forked by mrtb-zygote) or "exec" (fork + exec)
 };
 
 // Wall-clock figures of the last run (ms), from the processes' CLOCK_MONOTONIC stamps.
