@@ -34,6 +34,7 @@
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
+#include "mrtb/dds/zygote.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
@@ -188,6 +189,7 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
   const int64_t t_call = now_ns();
   if (auto [key, why] = realtime_problem(cfg); !key.empty())
     throw InputError(cfg.source_file + ": key '" + key + "': " + why);
+  (void)zygote_enabled();  // MRTB_ZYGOTE is checked before anything runs
   const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   for (auto& e : {world_exe, agent_exe})
     if (::access(e.c_str(), X_OK) != 0)
