@@ -2,7 +2,8 @@
 // SIGKILL at random points: world processes, agent processes, and the `mrtb campaign` orchestrator itself
 // (then resumed). Checks 0 runs lost (the tables equal the in-process campaign's byte for byte), 0 runs
 // repeated (each run has exactly one "ok" record in the journal), 0 orphans (no testbed process of the
-// test outlives its orchestrator). Bounded: one small campaign, a few kills, deadlines everywhere.
+// test outlives its orchestrator, nor does its process zygote). Bounded: one small campaign, a few
+// kills, deadlines everywhere.
 // The random points come from MRTB_FAULT_SEED (printed; default: the time).
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -103,6 +104,29 @@ std::multimap<std::string, pid_t> orphans_after(const std::string& tag) {
   return left;
 }
 
+// Waits (up to 20 s) until the process zygote of orchestrator `orch` (mrtb-zygote --parent ORCH) is
+// gone; returns the pids still there.
+std::vector<pid_t> zygotes_after(pid_t orch) {
+  std::vector<pid_t> z;
+  for (int i = 0; i < 1000; ++i) {
+    z.clear();
+    std::error_code ec;
+    for (auto& e : fs::directory_iterator("/proc", ec)) {
+      const std::string n = e.path().filename().string();
+      if (n.find_first_not_of("0123456789") != std::string::npos) continue;
+      std::string cmd = read((e.path() / "cmdline").string());
+      for (auto& c : cmd)
+        if (c == '\0') c = ' ';
+      if (cmd.find("mrtb-zygote --parent " + std::to_string(orch) + " ") != std::string::npos)
+        z.push_back(pid_t(std::stol(n)));
+    }
+    if (z.empty()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  for (pid_t p : z) ::kill(p, SIGKILL);
+  return z;
+}
+
 std::string campaign_yaml(const std::string& scen, int trials) {
   std::ostringstream y;
   y << "campaign: faults\n"
@@ -200,6 +224,7 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
     auto left = orphans_after(tag);
     EXPECT_TRUE(left.empty()) << left.size() << " orphan(s) after session " << session << ", e.g. "
                               << (left.empty() ? "" : left.begin()->first);
+    EXPECT_TRUE(zygotes_after(pid).empty()) << "the process zygote outlived orchestrator " << pid;
   }
   std::cout << "killed: " << killed_world << " world, " << killed_agent << " agent, " << killed_orchestrator
             << " orchestrator process(es); " << records() << " records before the final session\n";
@@ -212,6 +237,7 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
   ASSERT_EQ(wait_exit(pid, std::chrono::seconds(240)), 0) << read(log);
   auto left = orphans_after(tag);
   EXPECT_TRUE(left.empty()) << left.size() << " orphan(s) at the end";
+  EXPECT_TRUE(zygotes_after(pid).empty()) << "the process zygote outlived the final orchestrator";
 
   // 0 lost: every table equals the in-process campaign's.
   for (auto* f : kTableFiles) EXPECT_EQ(read(d / ("out/" + std::string(f))), read(d / ("ref/" + std::string(f)))) << f;
