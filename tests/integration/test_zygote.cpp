@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -122,6 +123,12 @@ TEST(Zygote, FreshProcessesAreForkedByTheZygoteAndEqualInProcess) {
   EXPECT_TRUE(alive(z));
   EXPECT_EQ(ppid_pgrp(z).first, ::getpid());
   EXPECT_EQ(status_field(z, "Threads"), "1");
+  // It holds stdio and its socket only: no descriptor of a run (a domain lease it kept would block that
+  // DDS domain id for the orchestrator's lifetime).
+  std::vector<std::string> zfds;
+  for (auto& e : fs::directory_iterator("/proc/" + std::to_string(z) + "/fd")) zfds.push_back(e.path().filename());
+  std::sort(zfds.begin(), zfds.end());
+  EXPECT_EQ(zfds, (std::vector<std::string>{"0", "1", "2", "3"}));
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().session_id)).empty());
 }
 

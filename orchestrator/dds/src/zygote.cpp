@@ -85,6 +85,7 @@ void keeper_loop(State* s) {
           ::fcntl(3, F_SETFD, 0);
         else
           ::dup2(sv[1], 3);
+        ::close_range(4, ~0U, 0);  // nothing of the orchestrator's (e.g. a run's domain lease) stays with it
         sigset_t none;
         sigemptyset(&none);
         ::sigprocmask(SIG_SETMASK, &none, nullptr);
