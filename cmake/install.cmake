@@ -1,4 +1,4 @@
-# `cmake --install build --prefix P`: the binaries (mrtb, mrtb-world, mrtb-agent) in P/bin, the public
+# `cmake --install build --prefix P`: the binaries (mrtb, mrtb-world, mrtb-agent, mrtb-zygote) in P/bin, the public
 # headers in P/include, the policy libraries (no DDS) in P/lib, and the CMake package in
 # P/lib/cmake/mrtb, so an out-of-tree project does find_package(mrtb) (examples/allocator-plugin):
 #   mrtb::allocator_plugin  the plugin interface (header-only; all a plugin needs)
@@ -9,11 +9,11 @@ include(CMakePackageConfigHelpers)
 
 set(MRTB_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/mrtb)
 
-foreach(t mrtb mrtb-world mrtb-agent)
+foreach(t mrtb mrtb-world mrtb-agent mrtb-zygote)
   # The installed programs find their shared libraries (Cyclone DDS, yaml-cpp) where the build did.
   set_target_properties(${t} PROPERTIES INSTALL_RPATH_USE_LINK_PATH TRUE)
 endforeach()
-install(TARGETS mrtb mrtb-world mrtb-agent RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS mrtb mrtb-world mrtb-agent mrtb-zygote RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 set_target_properties(mrtb_world PROPERTIES EXPORT_NAME world)
 set_target_properties(mrtb_netem PROPERTIES EXPORT_NAME netem)
