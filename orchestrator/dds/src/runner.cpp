@@ -34,6 +34,7 @@
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
+#include "mrtb/dds/zygote.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
@@ -94,6 +95,7 @@ std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int do
       o << YAML::Key << "signal" << YAML::Value << r.signal;
       o << YAML::Key << "signal_name" << YAML::Value << strsignal(r.signal);
     }
+    if (!r.launch.empty()) o << YAML::Key << "launch" << YAML::Value << r.launch;
     o << YAML::Key << "terminated_by_orchestrator" << YAML::Value << r.terminated_by_us;
     o << YAML::Key << "peak_rss_kb" << YAML::Value << r.maxrss_kb;
     o << YAML::Key << "wall_ms" << YAML::Value << fixed3(r.wall_ms);
@@ -187,6 +189,7 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
   const int64_t t_call = now_ns();
   if (auto [key, why] = realtime_problem(cfg); !key.empty())
     throw InputError(cfg.source_file + ": key '" + key + "': " + why);
+  (void)zygote_enabled();  // MRTB_ZYGOTE is checked before anything runs
   const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   for (auto& e : {world_exe, agent_exe})
     if (::access(e.c_str(), X_OK) != 0)
@@ -341,7 +344,8 @@ std::vector<std::string> find_testbed_processes(const std::string& run_id_hex) {
       std::string a;
       while (std::getline(f, a, '\0')) args += (args.empty() ? "" : " ") + a;
     }
-    if (name.empty()) {  // not ours to read, or a zombie: fall back to argv[0]
+    while (!args.empty() && args.back() == ' ') args.pop_back();  // a zygote child's padded argv area
+    if (name.empty() || name == "mrtb-zygote") {  // not ours to read, a zombie, or forked by the zygote: argv[0]
       name = fs::path(args.substr(0, args.find(' '))).filename().string();
     }
     if (name != "mrtb-world" && name != "mrtb-agent") continue;
