@@ -152,8 +152,9 @@ TEST(Zygote, SessionProcessesAreOurChildrenInTheirOwnGroupsPinnedAndListed) {
     auto [pp, pg] = ppid_pgrp(p.pid);
     EXPECT_EQ(pp, ::getpid()) << p.name;
     EXPECT_EQ(pg, p.pid) << p.name;
-    if (runner.last_stats().cpu >= 0)
+    if (runner.last_stats().cpu >= 0) {
       EXPECT_EQ(status_field(p.pid, "Cpus_allowed_list"), std::to_string(runner.last_stats().cpu)) << p.name;
+    }
     EXPECT_NE(read("/proc/" + std::to_string(p.pid) + "/cmdline").find(sid), std::string::npos) << p.name;
     EXPECT_EQ(read("/proc/" + std::to_string(p.pid) + "/comm"), p.name == "world" ? "mrtb-world\n" : "mrtb-agent\n");
   }
