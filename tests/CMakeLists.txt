@@ -35,6 +35,9 @@ foreach(src ${bench_srcs})
   target_link_libraries(mrtb-${name} PRIVATE mrtb_all)
   target_compile_definitions(mrtb-${name} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 endforeach()
+# mrtb-bench-shm's own fixed-size types (shared memory needs them): bench_shm.idl -> bench_shm.{c,h}.
+idlc_generate(TARGET mrtb_bench_shm_idl FILES ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_shm.idl DEFAULT_EXTENSIBILITY final)
+target_link_libraries(mrtb-bench_shm PRIVATE mrtb_bench_shm_idl mrtb_idl)
 
 # The whole stored study (10,800 trials, ~15 s): `ctest -L oracle_full`.
 add_test(NAME oracle_full_10800 COMMAND mrtb oracle --show 5)
