@@ -14,6 +14,9 @@
 //   round trip (WAKE written -> report taken, median and p90), whether every data sample arrived
 //   (lossless) and whether Cyclone reports shared memory on the writers (dds_is_shared_memory_available).
 //   Then the same with one agent and no data (a 2-process ping-pong: command -> report).
+//   First, with RouDi running, a probe: is shared memory available for the testbed's own types
+//   (idl/mrtb_types.idl, not fixed size), and does a DataMsg travel between two processes whose
+//   partitions do not match (possible only through iceoryx, which ignores partitions in 0.10.2)?
 //   Medians over the runs per configuration are printed last. RouDi is started and stopped here (by
 //   pid); without iox-roudi on PATH only the UDP configurations run.
 //   mrtb-bench-shm [--runs R] [--events N] [--warmup W] [--msgs M] [--agents A] [--depth D]
@@ -439,6 +442,66 @@ int run_probe(const RoleArgs& a) {
   return 0;
 }
 
+// End to end for the testbed's DataMsg (sequences, not fixed size): the writer publishes on partition
+// "w", the reader listens on partition "r". Over UDP nothing can arrive (the partitions do not match);
+// a sample that arrives came through iceoryx (whose path in Cyclone 0.10.2 ignores partitions, finding
+// 2 in docs/performance.md), so it shows that a non-fixed-size type really travels through shared
+// memory, and whether its content (a 3-cell sequence) is intact.
+int run_probe_e2e(bool writer) {
+  dds_entity_t pp = ck(dds_create_participant(DDS_DOMAIN_DEFAULT, nullptr, nullptr), "participant");
+  RoleArgs q;
+  q.shm_qos = true;
+  dds_qos_t* qos = make_qos(q, false);
+  dds_qos_t* part = dds_create_qos();
+  const char* ps[] = {writer ? "w" : "r"};
+  dds_qset_partition(part, 1, ps);
+  dds_entity_t tp = ck(dds_create_topic(pp, &mrtb_dds_DataMsg_desc, "bshm_probe_e2e", nullptr, nullptr), "topic");
+  int rc = 0;
+  if (writer) {
+    dds_entity_t pub = ck(dds_create_publisher(pp, part, nullptr), "publisher");
+    dds_entity_t w = ck(dds_create_writer(pub, tp, qos, nullptr), "writer");
+    mrtb_dds_CellT cells[3] = {{1, 2}, {3, 4}, {5, 6}};
+    mrtb_dds_DataMsg m{};
+    m.sender = 7;
+    m.payload._d = 2;  // acbba
+    m.payload._u.acbba.has_bundle = true;
+    m.payload._u.acbba.bundle_cells._buffer = cells;
+    m.payload._u.acbba.bundle_cells._length = m.payload._u.acbba.bundle_cells._maximum = 3;
+    for (uint32_t i = 1; i <= 60; ++i) {  // 3 s: past RouDi's connection of the two ports
+      m.seq = i;
+      ck(dds_write(w, &m), "write");
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  } else {
+    dds_entity_t sub = ck(dds_create_subscriber(pp, part, nullptr), "subscriber");
+    dds_entity_t r = ck(dds_create_reader(sub, tp, qos, nullptr), "reader");
+    int got = 0, intact = 0;
+    const int64_t deadline = now_ns() + 6'000'000'000LL;
+    while (now_ns() < deadline) {
+      void* buf[8] = {};
+      dds_sample_info_t info[8];
+      const int n = ck(dds_take(r, buf, info, 8, 8), "take");
+      for (int i = 0; i < n; ++i) {
+        if (!info[i].valid_data) continue;
+        auto* d = static_cast<mrtb_dds_DataMsg*>(buf[i]);
+        ++got;
+        const auto& b = d->payload._u.acbba.bundle_cells;
+        if (d->sender == 7 && d->payload._d == 2 && b._length == 3 && b._buffer[2].x == 5 && b._buffer[2].y == 6) ++intact;
+      }
+      if (n > 0) dds_return_loan(r, buf, n);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    std::printf("PROBE mrtb_dds::DataMsg across partitions w -> r: %d samples received (%d intact)%s\n", got, intact,
+                got ? ": delivered through shared memory" : ": nothing came through shared memory");
+    std::fflush(stdout);
+    rc = got ? 0 : 3;
+  }
+  dds_delete_qos(part);
+  dds_delete_qos(qos);
+  dds_delete(pp);
+  return rc;
+}
+
 // ---------------------------------------------------------------- launcher
 
 struct Opts {
@@ -706,6 +769,20 @@ void probe(const std::string& dir) {
   }
   int st = 0;
   waitpid(p, &st, 0);
+  std::vector<pid_t> ps;
+  for (const char* role : {"probe-r", "probe-w"}) {
+    const pid_t c = fork();
+    if (c < 0) die("fork");
+    if (c == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      setenv("CYCLONEDDS_URI", ("file://" + xml).c_str(), 1);
+      const std::string self = self_exe();
+      execl(self.c_str(), self.c_str(), "--role", role, (char*)nullptr);
+      _exit(127);
+    }
+    ps.push_back(c);
+  }
+  for (pid_t c : ps) waitpid(c, &st, 0);
 }
 
 int launcher(const Opts& o) {
@@ -852,6 +929,7 @@ int main(int argc, char** argv) {
   if (ra.role == "agent") return run_agent(ra);
   if (ra.role == "coord") return run_coord(ra);
   if (ra.role == "probe") return run_probe(ra);
+  if (ra.role == "probe-w" || ra.role == "probe-r") return run_probe_e2e(ra.role == "probe-w");
   if (!ra.role.empty()) die("unknown role " + ra.role);
   return launcher(o);
 }
