@@ -330,7 +330,7 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
         "<Internal><Test><XmitLossiness>" + std::to_string(permille) + "</XmitLossiness></Test></Internal>";
   auto scs = load_selected_scenarios(cfg);
   dds::DdsRunner runner(o);
-  long rexmit = 0, nudges = 0;
+  long rexmit = 0, retries = 0, served = 0, dups = 0;
   int equal = 0, ok = 0;
   std::vector<double> mission;
   const auto t0 = std::chrono::steady_clock::now();
@@ -344,13 +344,15 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
     ++ok;
     mission.push_back(runner.last_stats().mission_ms);
     for (auto& p : runner.last_stats().procs) rexmit += std::max(0L, p.rexmit_bytes);
-    nudges += runner.last_stats().nudges;
+    retries += runner.last_stats().retries;
+    served += runner.last_stats().agent_retries_served;
+    dups += runner.last_stats().duplicate_reports + runner.last_stats().agent_duplicates;
     equal += dds::outcomes_equal(run_trial_inproc(spec), out, nullptr) ? 1 : 0;
   }
   runner.end_session();
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("%-9.1f %10.0f %8.2f %12.1f %10ld %8ld %8d/%d\n", permille / 10.0, ms, base_ms > 0 ? ms / base_ms : 1.0,
-              median(mission), rexmit, nudges, equal, ok);
+  std::printf("%-9.1f %10.0f %8.2f %12.1f %10ld %8ld %8ld %8ld %8d/%d\n", permille / 10.0, ms,
+              base_ms > 0 ? ms / base_ms : 1.0, median(mission), rexmit, retries, served, dups, equal, ok);
   return ms;
 }
 
@@ -495,8 +497,8 @@ int main(int argc, char** argv) {
         "transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
         "one session, each outcome checked against in-process):\n",
         runs, alloc.c_str());
-    std::printf("%-9s %10s %8s %12s %10s %8s %10s\n", "loss_%", "wall_ms", "x_no_loss", "mission_ms", "rexmit_B",
-                "nudges", "equal");
+    std::printf("%-9s %10s %8s %12s %10s %8s %8s %8s %10s\n", "loss_%", "wall_ms", "x_no_loss", "mission_ms",
+                "rexmit_B", "retries", "served", "dups", "equal");
     double b0 = 0;
     for (size_t i = 0; i < levels.size(); ++i) {
       const double ms = loss_row(base, o, alloc, runs, levels[i], extra_xml, b0);
@@ -504,7 +506,7 @@ int main(int argc, char** argv) {
     }
     std::printf("\n");
     if (loss_only) {
-      fs::remove_all(base);
+      if (!std::getenv("MRTB_BENCH_KEEP")) fs::remove_all(base);  // MRTB_BENCH_KEEP=1: keep the trial folders
       return 0;
     }
   }

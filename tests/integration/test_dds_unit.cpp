@@ -12,6 +12,7 @@
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/cyclone_xml.hpp"
+#include "mrtb/dds/dedup.hpp"
 #include "mrtb/dds/launcher.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/run_files.hpp"
@@ -387,4 +388,46 @@ TEST(Launcher, MissingNamespaceIsReportedBeforeAnySpawn) {
   }
   dds::Placement local(TestbedConfig{}, 2, 3, "t", "/local/bin");
   EXPECT_NO_THROW(local.check("/tmp"));
+}
+
+// The retry paths' dedup (dedup.hpp): a stream item that arrives twice (reliable original and
+// best-effort copy, either first) is released once, and items are released in sequence order even
+// when a copy overtakes a gap.
+TEST(Dedup, InOrderMergeReleasesEachOnceInOrder) {
+  dds::InOrderMerge<std::string> m;
+  std::vector<std::string> out;
+  auto sink = [&](std::string&& v) { out.push_back(std::move(v)); };
+  m.push(1, "wake1", sink);
+  m.push(1, "wake1 (copy)", sink);  // the copy after the original
+  m.push(3, "reply3 (copy)", sink);  // overtakes the lost 2: held
+  EXPECT_EQ(out, (std::vector<std::string>{"wake1"}));
+  EXPECT_EQ(m.held(), 1u);
+  m.push(3, "reply3", sink);  // held already: a duplicate
+  m.push(2, "draw2", sink);   // fills the gap: 2 then 3
+  m.push(2, "draw2 (copy)", sink);
+  EXPECT_EQ(out, (std::vector<std::string>{"wake1", "draw2", "reply3 (copy)"}));
+  EXPECT_EQ(m.next(), 4u);
+  EXPECT_EQ(m.held(), 0u);
+  EXPECT_EQ(m.duplicates(), 3);
+}
+
+TEST(Dedup, SeenSamplesAcceptsEachSenderSeqOnce) {
+  dds::SeenSamples s;
+  EXPECT_TRUE(s.first(1, 1));
+  EXPECT_FALSE(s.first(1, 1));  // the second copy
+  EXPECT_TRUE(s.first(1, 3));   // a copy ahead of the reliable stream
+  EXPECT_TRUE(s.first(2, 1));   // another sender's seq 1
+  EXPECT_TRUE(s.first(1, 2));   // the gap fills
+  EXPECT_FALSE(s.first(1, 2));
+  EXPECT_FALSE(s.first(1, 3));  // below the watermark now
+  EXPECT_TRUE(s.first(1, 4));
+  std::mt19937 rng(7);  // every seq offered twice in a random order: each accepted exactly once
+  std::vector<uint32_t> v;
+  for (uint32_t q = 1; q <= 500; ++q) v.insert(v.end(), {q, q});
+  std::shuffle(v.begin(), v.end(), rng);
+  int accepted = 0;
+  for (uint32_t q : v) accepted += s.first(3, q) ? 1 : 0;
+  EXPECT_EQ(accepted, 500);
+  s.clear();  // a new trial: seqs start again
+  EXPECT_TRUE(s.first(1, 1));
 }

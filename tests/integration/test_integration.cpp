@@ -382,14 +382,16 @@ TEST(DdsLossModels, EveryShippedLossConfigRunsOverDdsLikeInproc) {
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
 }
 
-// Trials 0 and 1 of `alloc` over DDS with Cyclone dropping 10 % of its own packets
-// (Internal/Test/XmitLossiness through testbed.cyclonedds_xml): each outcome must equal the in-process
-// one, table for table; `check(trial, work dir, runner)` then asserts what the test is about.
+// Trials 0 and 1 of `alloc` over DDS with Cyclone dropping `permille` of its own packets (10 % unless
+// told; Internal/Test/XmitLossiness through testbed.cyclonedds_xml): each outcome must equal the
+// in-process one, table for table; `check(trial, work dir, runner)` then asserts what the test is about.
 void lossy_transport_trials(const std::string& name, const std::string& alloc,
-                            const std::function<void(int, const std::string&, dds::DdsRunner&)>& check) {
+                            const std::function<void(int, const std::string&, dds::DdsRunner&)>& check,
+                            int permille = 100) {
   std::string d = tmpdir(name);
   RunConfig cfg = config(d, 4, alloc, "{model: bernoulli, p: 0.25}");
-  cfg.testbed.cyclonedds_xml = "<Internal><Test><XmitLossiness>100</XmitLossiness></Test></Internal>";
+  cfg.testbed.cyclonedds_xml =
+      "<Internal><Test><XmitLossiness>" + std::to_string(permille) + "</XmitLossiness></Test></Internal>";
   auto scs = load_selected_scenarios(cfg);
   dds::DdsRunner runner(opts());
   for (int t : {0, 1}) {
@@ -433,15 +435,15 @@ long nudges_served(const std::string& log) {
   return b == end ? -1 : std::stol(text.substr(b, end - b));
 }
 
-// Transport loss is recovered by nudges (World::nudge), not by waiting for periodic heartbeats: at
-// 10 % loss every trial has overdue reports (a lost WAKE or report is recovered by nothing else
-// within the 1-3 ms before the first nudge), so the world nudges, the agents serve the nudges by
-// heartbeating their writers, and the outcomes are still the in-process ones, byte for byte.
+// Transport loss is recovered by retry rounds (World::retry), not by waiting for periodic heartbeats:
+// at 10 % loss every trial has overdue reports (a lost WAKE or report is recovered by nothing else
+// within the 0.3-3 ms before the first round), so the world retries, the agents serve its nudges, and
+// the outcomes are still the in-process ones, byte for byte.
 TEST(DdsTransportLoss, OverdueReportsAreNudgedAndOutcomesStayInproc) {
   ASSERT_TRUE(has_allocator("hipc"));
   lossy_transport_trials("nudge", "hipc", [](int t, const std::string& wd, dds::DdsRunner& runner) {
-    EXPECT_GT(runner.last_stats().nudges, 0) << "trial " << t << ": no overdue report was nudged";
-    EXPECT_NE(read_all(wd + "/timing.yaml").find("nudges: "), std::string::npos);
+    EXPECT_GT(runner.last_stats().retries, 0) << "trial " << t << ": no overdue report was retried";
+    EXPECT_NE(read_all(wd + "/timing.yaml").find("retries: "), std::string::npos);
     long served = 0;
     for (int r = 0; r < 4; ++r) {
       const long n = nudges_served(wd + "/" + dds::agent_process_name(r) + ".log");
@@ -450,6 +452,27 @@ TEST(DdsTransportLoss, OverdueReportsAreNudgedAndOutcomesStayInproc) {
     }
     EXPECT_GT(served, 0) << "trial " << t << ": no agent served a nudge";
   });
+}
+
+// At 30 % loss the retry paths carry the recovery: the world re-sends overdue commands, the agents
+// serve its nudges by re-sending reports and data samples as best-effort copies, and every receiver
+// drops the second copy of each (the reliable original or the copy, whichever came later), so
+// duplicates show up and the outcomes are still the in-process ones, table for table.
+TEST(DdsTransportLoss, RetryCopiesAreDeduplicatedAndOutcomesStayInproc) {
+  ASSERT_TRUE(has_allocator("hipc"));
+  lossy_transport_trials(
+      "retry30", "hipc",
+      [](int t, const std::string& wd, dds::DdsRunner& runner) {
+        const auto& st = runner.last_stats();
+        EXPECT_GT(st.retries, 0) << "trial " << t << ": no retry round at 30 % loss";
+        EXPECT_GT(st.agent_retries_served, 0) << "trial " << t << ": no agent served a retry request";
+        EXPECT_GT(st.duplicate_reports + st.agent_duplicates, 0)
+            << "trial " << t << ": no second copy was dropped (the retry copies never arrived?)";
+        const std::string timing = read_all(wd + "/timing.yaml");
+        for (const char* k : {"retries: ", "duplicate_reports: ", "agent_retries_served: ", "agent_duplicates: "})
+          EXPECT_NE(timing.find(k), std::string::npos) << k;
+      },
+      300);
 }
 
 // The event log (docs/observing.md): the DDS world in virtual time writes the same log, byte for byte,

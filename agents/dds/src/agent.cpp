@@ -45,6 +45,25 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   dds_qos_t* nq = nudge_qos(me);
   r_nudge_ = check(dds_create_reader(sub, t_nudge_, nq, nullptr), "nudge reader");
   dds_delete_qos(nq);
+  // The retry paths: copies of the world's commands and of the peers' samples for us (our partition),
+  // our reports' copies to the world, and our samples' copies to each peer (the peer's partition).
+  t_cmd_retry_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdRetryTopic, nullptr, nullptr), "topic");
+  t_rep_retry_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportRetryTopic, nullptr, nullptr), "topic");
+  t_data_retry_ = check(dds_create_topic(pp_, &mrtb_dds_DataMsg_desc, kDataRetryTopic, nullptr, nullptr), "topic");
+  dds_qos_t* xq = retry_qos(me);
+  r_cmd_retry_ = check(dds_create_reader(sub, t_cmd_retry_, xq, nullptr), "cmd retry reader");
+  r_data_retry_ = check(dds_create_reader(sub, t_data_retry_, xq, nullptr), "data retry reader");
+  w_rep_retry_ = check(dds_create_writer(pp_, t_rep_retry_, xq, nullptr), "report retry writer");
+  w_data_retry_.assign(size_t(robots_), 0);
+  for (int j = 0; j < robots_; ++j) {
+    if (j == rid_) continue;
+    dds_qos_t* pq = dds_create_qos();
+    dds_qset_partition1(pq, cmd_partition(j).c_str());
+    dds_entity_t pub = check(dds_create_publisher(pp_, pq, nullptr), "data retry publisher");
+    dds_delete_qos(pq);
+    w_data_retry_[size_t(j)] = check(dds_create_writer(pub, t_data_retry_, xq, nullptr), "data retry writer");
+  }
+  dds_delete_qos(xq);
   dds_qos_t* rq = dds_create_qos();  // the report writer announces our liveliness to the world
   dds_copy_qos(rq, cq);
   dds_qset_liveliness(rq, DDS_LIVELINESS_AUTOMATIC, kLivelinessLeaseNs);
@@ -66,6 +85,10 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   rc_nudge_data_ = check(dds_create_readcondition(r_nudge_, DDS_ANY_STATE), "nudge readcondition");
   check(dds_waitset_attach(ws_cmd_, rc_nudge_cmd_, 3), "attach");
   check(dds_waitset_attach(ws_data_, rc_nudge_data_, 3), "attach");
+  rc_cmd_retry_ = check(dds_create_readcondition(r_cmd_retry_, DDS_ANY_STATE), "cmd retry readcondition");
+  rc_data_retry_ = check(dds_create_readcondition(r_data_retry_, DDS_ANY_STATE), "data retry readcondition");
+  check(dds_waitset_attach(ws_cmd_, rc_cmd_retry_, 4), "attach");
+  check(dds_waitset_attach(ws_data_, rc_data_retry_, 4), "attach");
   ws_rt_ = check(dds_create_waitset(pp_), "waitset");  // real time: data and commands
   check(dds_waitset_attach(ws_rt_, rc_data_, 1), "attach");
   check(dds_waitset_attach(ws_rt_, rc_cmd_, 2), "attach");
@@ -88,6 +111,10 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   event_ = 0;
   stopped_ = false;
   foreign_ = discarded_ = malformed_ = stale_ = nudged_ = 0;
+  resent_reports_ = resent_samples_ = dup_samples_ = 0;
+  cmd_dups_at_begin_ = cmd_merge_.duplicates();
+  seen_.clear();
+  sent_.clear();
   rt_active_ = false;
   rt_heap_.clear();
   rt_lateness_.clear();
@@ -119,13 +146,12 @@ void Agent::wait_matched(double timeout_s) {
   std::set<std::string> peers, world{endpoint_tag(session_id_, "world")};
   for (int j = 0; j < robots_; ++j)
     if (j != rid_) peers.insert(endpoint_tag(session_id_, agent_name(j)));
-  if (!dds::wait_matched(pp_,
-                         {{w_data_, true, peers},
-                          {r_data_, false, peers},
-                          {r_cmd_, false, world},
-                          {w_rep_, true, world},
-                          {r_nudge_, false, world}},
-                         timeout_s))
+  std::vector<MatchWant> wants{{w_data_, true, peers},       {r_data_, false, peers},      {r_cmd_, false, world},
+                               {w_rep_, true, world},        {r_nudge_, false, world},     {r_cmd_retry_, false, world},
+                               {w_rep_retry_, true, world},  {r_data_retry_, false, peers}};
+  for (int j = 0; j < robots_; ++j)
+    if (j != rid_) wants.push_back({w_data_retry_[size_t(j)], true, {endpoint_tag(session_id_, agent_name(j))}});
+  if (!dds::wait_matched(pp_, wants, timeout_s))
     throw AgentFatal("ready barrier: peers not matched within " + std::to_string(timeout_s) + " s");
   t_matched_ = mono_ns();
   log_->info("matched every peer in {:.1f} ms after start", (t_matched_ - t_start_) / 1e6);
@@ -195,8 +221,11 @@ void Agent::run(long crash_at, long hang_at) {
         if (!stats_dir_.empty())
           write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml(), kScratch);
         log_->info(
-            "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges",
-            held_.size(), discarded_, foreign_, malformed_, stale_, nudged_);
+            "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges "
+            "({} reports and {} samples re-sent), {} duplicates ({} commands, {} samples)",
+            held_.size(), discarded_, foreign_, malformed_, stale_, nudged_, resent_reports_, resent_samples_,
+            cmd_merge_.duplicates() - cmd_dups_at_begin_ + dup_samples_, cmd_merge_.duplicates() - cmd_dups_at_begin_,
+            dup_samples_);
         log_->flush();
         stopped_ = true;
         if (session_load_)
@@ -215,6 +244,7 @@ void Agent::publish(const Message& m) {
   to_idl(m, run_id_, out_, scratch_);
   out_.sent_ns = rt_active_ ? mono_ns() : 0;
   check(dds_write(w_data_, &out_), "write data");
+  if (!rt_active_) sent_.push_back(m);  // for re-sends on the retry path (serve_nudge)
   mrtb_dds_Action a{};
   a.kind = mrtb_dds_ACT_PUBLISH;
   a.seq = m.seq;
@@ -248,13 +278,19 @@ void Agent::report_fatal(const std::string& why) {
 }
 
 void Agent::report(uint8_t kind, long long event, const StepResult* r, const std::string& error, double draw_hi) {
-  mrtb_dds_Report rep{};
+  // Built into last_ (the sample and the storage it points into), so that a retry request re-sends
+  // exactly this report, with the same rseq (serve_nudge).
+  SentReport& l = last_;
+  l.rep = mrtb_dds_Report{};
+  mrtb_dds_Report& rep = l.rep;
   rep.run_id = run_id_;
   rep.robot = rid_;
   rep.kind = kind;
   rep.event = event;
-  rep.actions._buffer = actions_.data();
-  rep.actions._length = rep.actions._maximum = uint32_t(actions_.size());
+  rep.rseq = ++rseq_;
+  l.actions.swap(actions_);
+  rep.actions._buffer = l.actions.data();
+  rep.actions._length = rep.actions._maximum = uint32_t(l.actions.size());
   rep.actions._release = false;
   if (r) {
     rep.reason = uint8_t(r->reason);
@@ -268,27 +304,32 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   rep.malformed_samples = malformed_;
   rep.t_participant_ns = t_participant_;
   rep.t_matched_ns = t_matched_;
-  static char empty[1] = "";
-  std::string alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
-  rep.algorithm = alg.empty() ? empty : alg.data();
-  rep.error = error.empty() ? empty : const_cast<char*>(error.c_str());
+  rep.retries_served = nudged_;
+  rep.duplicates = cmd_merge_.duplicates() - cmd_dups_at_begin_ + dup_samples_;
+  l.alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
+  l.error = error;
+  rep.algorithm = l.alg.data();
+  rep.error = l.error.data();
   if (rt_active_) {
     rep.t_sim = rt_t_sim_;
     rep.t_next = rt_t_next_;
     if (kind == mrtb_dds_REP_COUNTERS) {
-      rep.lateness._buffer = rt_lateness_.data();
-      rep.lateness._length = rep.lateness._maximum = uint32_t(rt_lateness_.size());
-      rep.lateness_ms._buffer = rt_lateness_ms_.data();
-      rep.lateness_ms._length = rep.lateness_ms._maximum = uint32_t(rt_lateness_ms_.size());
-      rep.latency_ms._buffer = rt_latency_ms_.data();
-      rep.latency_ms._length = rep.latency_ms._maximum = uint32_t(rt_latency_ms_.size());
+      l.lateness = rt_lateness_;
+      l.lateness_ms = rt_lateness_ms_;
+      l.latency_ms = rt_latency_ms_;
+      rep.lateness._buffer = l.lateness.data();
+      rep.lateness._length = rep.lateness._maximum = uint32_t(l.lateness.size());
+      rep.lateness_ms._buffer = l.lateness_ms.data();
+      rep.lateness_ms._length = rep.lateness_ms._maximum = uint32_t(l.lateness_ms.size());
+      rep.latency_ms._buffer = l.latency_ms.data();
+      rep.latency_ms._length = rep.latency_ms._maximum = uint32_t(l.latency_ms.size());
       rep.late_samples = rt_late_;
     }
     rep.lateness._release = rep.lateness_ms._release = rep.latency_ms._release = false;
   }
-  mrtb_dds_StepDetailT detail{};
-  std::vector<mrtb_dds_CellT> bundle, path;
-  if (details_ && r && kind == mrtb_dds_REP_STEP && shell_) fill_detail(detail, bundle, path, rep);
+  l.bundle.clear();
+  l.path.clear();
+  if (details_ && r && kind == mrtb_dds_REP_STEP && shell_) fill_detail(l.detail, l.bundle, l.path, rep);
   // Writes are batched (Internal/WriteBatch, see write_flushed): the data samples published since the
   // last report leave now (one packet per peer), then the report.
   dds_write_flush(w_data_);
@@ -317,54 +358,76 @@ void Agent::fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bu
   rep.detail._release = false;
 }
 
-// Takes everything the readers hold: data into the shim, commands into the queue; serves nudges.
+// Takes everything the readers hold: data (both paths) into the shim, commands (both paths) through
+// the merge into the queue; serves nudges.
 void Agent::take_all() {
   void* buf[32];
   dds_sample_info_t info[32];
-  for (;;) {  // the world waits overdue for a report: heartbeat the named writers now (World::nudge)
+  for (;;) {  // the world waits overdue for a report: re-send and heartbeat (World::retry)
     buf[0] = nullptr;
     dds_return_t n = dds_take(r_nudge_, buf, info, 32, 32);
     if (n <= 0) break;
-    uint8_t w = 0;
     for (dds_return_t i = 0; i < n; ++i) {
       const auto& s = *static_cast<const mrtb_dds_Nudge*>(buf[i]);
-      if (info[i].valid_data && s.run_id == run_id_ && s.robot == rid_) w |= s.writers;
+      if (info[i].valid_data && s.run_id == run_id_ && s.robot == rid_) serve_nudge(s);
     }
     dds_return_loan(r_nudge_, buf, n);
-    if (w & mrtb_dds_NUDGE_REPORT) {
-      dds_assert_liveliness(w_rep_);
-      dds_write_flush(w_rep_);
-    }
-    if (w & mrtb_dds_NUDGE_DATA) {
-      dds_assert_liveliness(w_data_);
-      dds_write_flush(w_data_);
-    }
-    if (w) ++nudged_;
     if (n < 32) break;
   }
-  for (;;) {
-    buf[0] = nullptr;
-    dds_return_t n = dds_take(r_data_, buf, info, 32, 32);
-    if (n <= 0) break;
-    for (dds_return_t i = 0; i < n; ++i)
-      if (info[i].valid_data) on_data(*static_cast<const mrtb_dds_DataMsg*>(buf[i]));
-    dds_return_loan(r_data_, buf, n);
-    if (n < 32) break;
+  for (dds_entity_t rd : {r_data_, r_data_retry_})
+    for (;;) {
+      buf[0] = nullptr;
+      dds_return_t n = dds_take(rd, buf, info, 32, 32);
+      if (n <= 0) break;
+      for (dds_return_t i = 0; i < n; ++i)
+        if (info[i].valid_data) on_data(*static_cast<const mrtb_dds_DataMsg*>(buf[i]));
+      dds_return_loan(rd, buf, n);
+      if (n < 32) break;
+    }
+  take_cmds(r_cmd_);
+  take_cmds(r_cmd_retry_);
+}
+
+// A retry request (World::retry): re-send our last report if the world still lacks it, or the named
+// samples to the awaiting peer, as best-effort copies; and heartbeat the reliable writer, so that it
+// retransmits what it lost as well (the next sample on it would wait behind the gap).
+void Agent::serve_nudge(const mrtb_dds_Nudge& n) {
+  ++nudged_;
+  if (n.writers & mrtb_dds_NUDGE_REPORT) {
+    if (rseq_ > 0 && last_.rep.rseq >= n.rseq) {
+      write_flushed(w_rep_retry_, &last_.rep, "write report copy");
+      ++resent_reports_;
+    }
+    dds_assert_liveliness(w_rep_);
+    dds_write_flush(w_rep_);
   }
+  if ((n.writers & mrtb_dds_NUDGE_DATA) && n.target >= 0 && n.target < robots_ && n.target != rid_) {
+    const dds_entity_t w = w_data_retry_[size_t(n.target)];
+    mrtb_dds_DataMsg out{};
+    std::vector<mrtb_dds_CellT> scratch;
+    for (uint32_t k = 0; k < n.seqs._length; ++k) {
+      const uint32_t q = n.seqs._buffer[k];
+      if (q == 0 || q > sent_.size() || sent_[q - 1].seq != q) continue;
+      to_idl(sent_[q - 1], run_id_, out, scratch);
+      check(dds_write(w, &out), "write data copy");
+      ++resent_samples_;
+    }
+    dds_write_flush(w);
+    dds_assert_liveliness(w_data_);
+    dds_write_flush(w_data_);
+  }
+}
+
+void Agent::take_cmds(dds_entity_t reader) {
+  void* buf[32];
+  dds_sample_info_t info[32];
   for (;;) {
     buf[0] = nullptr;
-    dds_return_t n = dds_take(r_cmd_, buf, info, 32, 32);
+    dds_return_t n = dds_take(reader, buf, info, 32, 32);
     if (n <= 0) break;
     for (dds_return_t i = 0; i < n; ++i) {
       if (!info[i].valid_data) continue;
       const auto& s = *static_cast<const mrtb_dds_Command*>(buf[i]);
-      if (s.kind == mrtb_dds_CMD_BEGIN && session_load_)
-        pending_run_ = s.run_id;
-      else if (s.run_id != run_id_ && s.run_id != pending_run_) {
-        if (past_runs_.count(s.run_id)) continue;
-        if (foreign_++ < 10) log_->warn("command of another run ({}) ignored", run_id_hex(s.run_id));
-        continue;
-      }
       if (s.robot != rid_ && s.robot != -1) continue;
       Cmd c;
       c.run_id = s.run_id;
@@ -378,11 +441,24 @@ void Agent::take_all() {
         c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
       c.drop.reserve(s.drop._length);
       for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
-      cmds_.push_back(std::move(c));
+      // Each command once, in the world's order, whichever path brought it first.
+      cmd_merge_.push(s.cseq, std::pair<Cmd, bool>(std::move(c), s.kind == mrtb_dds_CMD_BEGIN),
+                      [&](std::pair<Cmd, bool>&& p) { on_cmd(std::move(p.first), p.second); });
     }
-    dds_return_loan(r_cmd_, buf, n);
+    dds_return_loan(reader, buf, n);
     if (n < 32) break;
   }
+}
+
+void Agent::on_cmd(Cmd&& c, bool begin) {
+  if (begin && session_load_)
+    pending_run_ = c.run_id;
+  else if (c.run_id != run_id_ && c.run_id != pending_run_) {
+    if (past_runs_.count(c.run_id)) return;
+    if (foreign_++ < 10) log_->warn("command of another run ({}) ignored", run_id_hex(c.run_id));
+    return;
+  }
+  cmds_.push_back(std::move(c));
 }
 
 void Agent::on_data(const mrtb_dds_DataMsg& s) {
@@ -404,6 +480,10 @@ void Agent::on_data(const mrtb_dds_DataMsg& s) {
   if (m->sender == rid_) return;
   if (rt_active_) {
     rt_on_data(std::move(*m), s.sent_ns, mono_ns());
+    return;
+  }
+  if (!seen_.first(m->sender, m->seq)) {  // the second copy (reliable original or retry copy)
+    ++dup_samples_;
     return;
   }
   const uint64_t k = key_of(m->sender, m->seq);

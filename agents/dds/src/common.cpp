@@ -79,6 +79,15 @@ dds_qos_t* nudge_qos(const std::string& tag) {
   return q;
 }
 
+dds_qos_t* retry_qos(const std::string& tag) {
+  dds_qos_t* q = dds_create_qos();
+  dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0);
+  dds_qset_history(q, DDS_HISTORY_KEEP_ALL, 0);
+  dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
+  dds_qset_userdata(q, tag.data(), tag.size());
+  return q;
+}
+
 namespace {
 std::string tag_of(const dds_builtintopic_endpoint_t* ep) {
   std::string t;

@@ -27,6 +27,9 @@ World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog
   t_nudge_ = check(dds_create_topic(pp_, &mrtb_dds_Nudge_desc, kNudgeTopic, nullptr, nullptr), "nudge topic");
   dds_qos_t* cq = control_qos(me);
   dds_qos_t* nq = nudge_qos(me);
+  t_cmd_retry_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdRetryTopic, nullptr, nullptr), "topic");
+  t_rep_retry_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportRetryTopic, nullptr, nullptr), "topic");
+  dds_qos_t* xq = retry_qos(me);
   for (int r = 0; r < n_; ++r) {
     dds_qos_t* pq = dds_create_qos();
     dds_qset_partition1(pq, cmd_partition(r).c_str());
@@ -34,8 +37,14 @@ World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog
     dds_delete_qos(pq);
     w_cmd_.push_back(check(dds_create_writer(pub, t_cmd_, cq, nullptr), "cmd writer"));
     w_nudge_.push_back(check(dds_create_writer(pub, t_nudge_, nq, nullptr), "nudge writer"));
+    w_cmd_retry_.push_back(check(dds_create_writer(pub, t_cmd_retry_, xq, nullptr), "cmd retry writer"));
   }
   dds_delete_qos(nq);
+  r_rep_retry_ = check(dds_create_reader(pp_, t_rep_retry_, xq, nullptr), "report retry reader");
+  dds_delete_qos(xq);
+  last_cmd_.resize(size_t(n_));
+  cseq_.assign(size_t(n_), 0);
+  rep_merge_.resize(size_t(n_));
   r_rep_ = check(dds_create_reader(pp_, t_rep_, cq, nullptr), "report reader");
   w_out_ = check(dds_create_writer(pp_, t_out_, cq, nullptr), "outcome writer");
   dds_delete_qos(cq);
@@ -44,6 +53,8 @@ World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog
   ws_ = check(dds_create_waitset(pp_), "waitset");
   rc_rep_ = check(dds_create_readcondition(r_rep_, DDS_ANY_STATE), "readcondition");
   check(dds_waitset_attach(ws_, rc_rep_, 1), "attach");
+  rc_rep_retry_ = check(dds_create_readcondition(r_rep_retry_, DDS_ANY_STATE), "readcondition");
+  check(dds_waitset_attach(ws_, rc_rep_retry_, 2), "attach");
 }
 World::~World() {
   if (pp_ > 0) dds_delete(pp_);
@@ -66,12 +77,15 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   log_truth_.starts = spec.starts;
   rtt_ns_.clear();
   rtt_ns_.reserve(1024);
-  median_event_ns_ = fast_event_ns_ = 0;
+  median_event_ns_ = 0;  // fast_event_ns_ stays: the session's loss-free event time (retry_after_ns)
   silent_ = -1;
   discarded_ = 0;
   foreign_ = 0;
-  nudges_ = 0;
-  nudge_peers_.clear();
+  retries_ = 0;
+  rep_dups_at_begin_ = 0;
+  for (auto& m : rep_merge_) rep_dups_at_begin_ += m.duplicates();
+  agent_retries_served_ = agent_duplicates_ = 0;
+  retry_refs_.clear();
   t_started_ = t_end_ = t_stopped_ = 0;
 }
 
@@ -99,10 +113,11 @@ void World::quit_agents() {
 void World::ready(double match_timeout_s) {
   std::set<std::string> all;
   for (int r = 0; r < n_; ++r) all.insert(endpoint_tag(session_id_, agent_name(r)));
-  std::vector<MatchWant> wants{{r_rep_, false, all}};
+  std::vector<MatchWant> wants{{r_rep_, false, all}, {r_rep_retry_, false, all}};
   for (int r = 0; r < n_; ++r) {
     wants.push_back({w_cmd_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
     wants.push_back({w_nudge_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+    wants.push_back({w_cmd_retry_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
   }
   if (!dds::wait_matched(pp_, wants, match_timeout_s))
     throw WorldFailure("ready barrier: agents not matched within " + std::to_string(match_timeout_s) + " s");
@@ -142,15 +157,19 @@ void World::run() {
     run_event_loop(*engine_, [&](int rid, double clock, std::vector<Envelope>& inbox) {
       const long long ev = engine_->events() + 1;
       const int64_t t0 = mono_ns();
-      nudge_peers_.clear();
-      for (auto& e : inbox)
-        if (e.sender != rid && std::find(nudge_peers_.begin(), nudge_peers_.end(), e.sender) == nudge_peers_.end())
-          nudge_peers_.push_back(e.sender);
+      retry_refs_.clear();
+      for (auto& e : inbox) {
+        if (e.sender == rid) continue;
+        auto it = std::find_if(retry_refs_.begin(), retry_refs_.end(), [&](auto& p) { return p.first == e.sender; });
+        if (it == retry_refs_.end()) it = retry_refs_.insert(retry_refs_.end(), {e.sender, {}});
+        it->second.push_back(e.seq);
+      }
       command(rid, mrtb_dds_CMD_WAKE, ev, clock, 0.0, &inbox, &engine_->dropped(rid));
       for (;;) {
         Rep rep = wait_report(rid, progress_timeout_ns(), ev, true);
         check_event(rep, ev);
         if (rep.kind == mrtb_dds_REP_DRAW) {
+          retry_refs_.clear();  // the agent delivered its samples before it stepped
           apply(rep);
           double v = engine_->backoff_draw(rep.draw_hi);
           command(rid, mrtb_dds_CMD_DRAW_REPLY, ev, clock, v);
@@ -167,7 +186,7 @@ void World::run() {
           sink_->step(*rep.detail);
         }
         note_event_time(mono_ns() - t0);
-        nudge_peers_.clear();
+        retry_refs_.clear();
         return rep.result;
       }
     });
@@ -183,7 +202,7 @@ void World::run() {
 // Stop every agent, collect its counters, assemble the outcome. A silent agent (the trial failed
 // waiting for it) is not waited for again: its counters stay zero.
 TrialOutcome World::finish(bool quit) {
-  nudge_peers_.clear();
+  retry_refs_.clear();
   for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
   std::vector<ShellCounters> shell(static_cast<size_t>(n_));
   std::string algorithm;
@@ -204,6 +223,8 @@ TrialOutcome World::finish(bool quit) {
     lateness_ms.insert(lateness_ms.end(), rep.lateness_ms.begin(), rep.lateness_ms.end());
     latency.insert(latency.end(), rep.latency_ms.begin(), rep.latency_ms.end());
     late += rep.late_samples;
+    agent_retries_served_ += rep.retries_served;
+    agent_duplicates_ += rep.duplicates;
     if (rep.foreign || rep.malformed)
       log_->warn("agent {}: {} samples of another run, {} malformed samples ignored", robot_name(r), rep.foreign,
                  rep.malformed);
@@ -231,7 +252,7 @@ void World::note_event_time(int64_t ns) {
     std::nth_element(v.begin(), v.begin() + long(n / 2), v.end());
     median_event_ns_ = v[n / 2];
     std::nth_element(v.begin(), v.begin() + long(n / 10), v.begin() + long(n / 2));
-    fast_event_ns_ = v[n / 10];
+    if (fast_event_ns_ == 0 || n >= 8) fast_event_ns_ = v[n / 10];  // else the session's earlier trials' value
   }
 }
 
@@ -304,7 +325,10 @@ std::string World::timing_yaml(int64_t t_outcome) const {
   o << YAML::Key << "agent_t_participant_ns" << YAML::Value << YAML::Flow << agent_t_participant_;
   o << YAML::Key << "agent_t_matched_ns" << YAML::Value << YAML::Flow << agent_t_matched_;
   kv("events", (long long)rtt_ns_.size());
-  kv("nudges", nudges_);
+  kv("retries", retries_);
+  kv("duplicate_reports", duplicate_reports());
+  kv("agent_retries_served", agent_retries_served_);
+  kv("agent_duplicates", agent_duplicates_);
   o << YAML::Key << "event_rtt_us_p50" << YAML::Value << q(0.5);
   o << YAML::Key << "event_rtt_us_p90" << YAML::Value << q(0.9);
   o << YAML::EndMap;
@@ -330,113 +354,152 @@ void World::command(int r, uint8_t kind, long long event, double clock, double v
   c.deliver._length = c.deliver._maximum = uint32_t(refs_a_.size());
   c.drop._buffer = refs_b_.data();
   c.drop._length = c.drop._maximum = uint32_t(refs_b_.size());
-  c.text = const_cast<char*>(text);
-  write_flushed(w_cmd_[size_t(r)], &c, "write command");
+  c.cseq = ++cseq_[size_t(r)];
+  // Kept, with the storage it points into, for a re-send on the retry path (retry()).
+  SentCmd& l = last_cmd_[size_t(r)];
+  l.deliver.swap(refs_a_);
+  l.drop.swap(refs_b_);
+  l.text = text ? text : "";
+  c.deliver._buffer = l.deliver.data();
+  c.drop._buffer = l.drop.data();
+  c.text = l.text.data();
+  l.c = c;
+  write_flushed(w_cmd_[size_t(r)], &l.c, "write command");
+}
+
+long long World::duplicate_reports() const {
+  long long d = 0;
+  for (auto& m : rep_merge_) d += m.duplicates();
+  return d - rep_dups_at_begin_;
 }
 
 void World::take_all() {
   void* buf[16];
   dds_sample_info_t info[16];
-  for (;;) {
-    buf[0] = nullptr;
-    dds_return_t n = dds_take(r_rep_, buf, info, 16, 16);
-    if (n <= 0) break;
-    for (dds_return_t i = 0; i < n; ++i) {
-      if (!info[i].valid_data) continue;
-      const auto& s = *static_cast<const mrtb_dds_Report*>(buf[i]);
-      if (s.run_id != run_id_) {
-        if (foreign_++ < 10) log_->warn("report of another run ({}) ignored", run_id_hex(s.run_id));
-        continue;
-      }
-      if (s.robot < 0 || s.robot >= n_) {
-        log_->warn("report with robot id {} out of range ignored", s.robot);
-        continue;
-      }
-      Rep r;
-      r.robot = s.robot;
-      r.actions.reserve(s.actions._length);
-      r.kind = s.kind;
-      r.event = s.event;
-      r.actions.assign(s.actions._buffer, s.actions._buffer + s.actions._length);
-      r.result.reason = StepReason(s.reason);
-      r.result.moved = s.moved;
-      r.result.time_cost_s = s.time_cost_s;
-      r.draw_hi = s.draw_hi;
-      r.counters = from_idl(s.counters);
-      r.foreign = s.foreign_samples;
-      r.discarded = s.discarded_samples;
-      r.malformed = s.malformed_samples;
-      r.t_participant = s.t_participant_ns;
-      r.t_matched = s.t_matched_ns;
-      r.algorithm = s.algorithm ? s.algorithm : "";
-      r.error = s.error ? s.error : "";
-      r.t_sim = s.t_sim;
-      r.t_next = s.t_next;
-      r.lateness.assign(s.lateness._buffer, s.lateness._buffer + s.lateness._length);
-      r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
-      r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
-      r.late_samples = s.late_samples;
-      if (s.detail._length == 1) {
-        const auto& d = s.detail._buffer[0];
-        StepEvent e;
-        e.robot = s.robot;
-        e.pos = Cell{d.pos.x, d.pos.y};
-        e.heading = Cell{d.heading.x, d.heading.y};
-        e.reason = r.result.reason;
-        e.moved = r.result.moved;
-        if (d.has_goal) e.goal = Cell{d.goal.x, d.goal.y};
-        for (uint32_t k = 0; k < d.bundle._length; ++k)
-          e.bundle.push_back(Cell{d.bundle._buffer[k].x, d.bundle._buffer[k].y});
-        for (uint32_t k = 0; k < d.path._length; ++k) e.path.push_back(Cell{d.path._buffer[k].x, d.path._buffer[k].y});
-        r.detail = std::move(e);
-      }
-      if (r.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(r.robot), r.error);
-      reps_by_robot_[size_t(s.robot)].push_back(std::move(r));
+  for (dds_entity_t rd : {r_rep_, r_rep_retry_})
+    for (;;) {
+      buf[0] = nullptr;
+      dds_return_t n = dds_take(rd, buf, info, 16, 16);
+      if (n <= 0) break;
+      for (dds_return_t i = 0; i < n; ++i)
+        if (info[i].valid_data) on_report(*static_cast<const mrtb_dds_Report*>(buf[i]));
+      dds_return_loan(rd, buf, n);
+      if (n < 16) break;
     }
-    dds_return_loan(r_rep_, buf, n);
-    if (n < 16) break;
+}
+
+// A report from either path: each rseq once and in the agent's order (the merge), then as before.
+void World::on_report(const mrtb_dds_Report& s) {
+  if (s.robot < 0 || s.robot >= n_) {
+    log_->warn("report with robot id {} out of range ignored", s.robot);
+    return;
   }
+  Rep r;
+  r.robot = s.robot;
+  r.run_id = s.run_id;
+  r.retries_served = s.retries_served;
+  r.duplicates = s.duplicates;
+  r.actions.reserve(s.actions._length);
+  r.kind = s.kind;
+  r.event = s.event;
+  r.actions.assign(s.actions._buffer, s.actions._buffer + s.actions._length);
+  r.result.reason = StepReason(s.reason);
+  r.result.moved = s.moved;
+  r.result.time_cost_s = s.time_cost_s;
+  r.draw_hi = s.draw_hi;
+  r.counters = from_idl(s.counters);
+  r.foreign = s.foreign_samples;
+  r.discarded = s.discarded_samples;
+  r.malformed = s.malformed_samples;
+  r.t_participant = s.t_participant_ns;
+  r.t_matched = s.t_matched_ns;
+  r.algorithm = s.algorithm ? s.algorithm : "";
+  r.error = s.error ? s.error : "";
+  r.t_sim = s.t_sim;
+  r.t_next = s.t_next;
+  r.lateness.assign(s.lateness._buffer, s.lateness._buffer + s.lateness._length);
+  r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
+  r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
+  r.late_samples = s.late_samples;
+  if (s.detail._length == 1) {
+    const auto& d = s.detail._buffer[0];
+    StepEvent e;
+    e.robot = s.robot;
+    e.pos = Cell{d.pos.x, d.pos.y};
+    e.heading = Cell{d.heading.x, d.heading.y};
+    e.reason = r.result.reason;
+    e.moved = r.result.moved;
+    if (d.has_goal) e.goal = Cell{d.goal.x, d.goal.y};
+    for (uint32_t k = 0; k < d.bundle._length; ++k)
+      e.bundle.push_back(Cell{d.bundle._buffer[k].x, d.bundle._buffer[k].y});
+    for (uint32_t k = 0; k < d.path._length; ++k) e.path.push_back(Cell{d.path._buffer[k].x, d.path._buffer[k].y});
+    r.detail = std::move(e);
+  }
+  rep_merge_[size_t(s.robot)].push(s.rseq, std::move(r), [&](Rep&& x) {
+    if (x.run_id != run_id_) {
+      if (foreign_++ < 10) log_->warn("report of another run ({}) ignored", run_id_hex(x.run_id));
+      return;
+    }
+    if (x.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(x.robot), x.error);
+    reps_by_robot_[size_t(x.robot)].push_back(std::move(x));
+  });
 }
 
 // Transport loss (docs/testbed.md, "Transport loss"): the testbed is lock-step, so after a lost
 // packet nothing more is written on that writer and reliable DDS would wait for a periodic heartbeat
-// to learn of it. When a report is overdue, the world makes every writer the wait can hang on send a
-// heartbeat now (dds_assert_liveliness on a writer sends one at once, with the writer's current
-// sequence range; a reader that misses a sample NACKs it, NackDelay 0, and the writer retransmits):
-// its own command writer to `r` (a lost WAKE / DRAW_REPLY / STOP), and, by a sample on the best-effort
-// nudge topic, the report writer of `r` (a lost report) and the data writers of the senders of the
-// samples `r` must deliver (a lost data sample). A nudge changes no sample and no order: outcomes stay
-// byte-identical, and the loss-free path pays only for the rare overdue wait. Nudges are best effort
-// because a reliable nudge lost in transit would itself hold back every later one.
-void World::nudge(int r) {
-  ++nudges_;
-  dds_assert_liveliness(w_cmd_[size_t(r)]);
-  dds_write_flush(w_cmd_[size_t(r)]);
+// to learn of it. When a report is overdue, a retry round re-sends, as best-effort copies, whatever the
+// wait can hang on, so that one round trip recovers it: our last command to `r` (a lost WAKE /
+// DRAW_REPLY / STOP / START / BEGIN) on the command retry topic; by a nudge to `r`, its last report
+// if we lack it (a lost report); by a nudge to each sender of the samples `r` must deliver in this
+// WAKE, those samples, to `r` (a lost data sample). Every copy keeps its original's identity (cseq,
+// rseq, (sender, seq)) and every receiver takes each once, in order (dedup.hpp): outcomes stay
+// byte-identical, and the reliable original arriving later is dropped as a duplicate. The round also
+// heartbeats the reliable writers (dds_assert_liveliness sends one at once; a reader missing a sample
+// NACKs, NackDelay 0, and the writer retransmits), so the reliable streams close their gaps too: the
+// next sample on such a writer would wait behind the gap. Everything here is best effort: a lost copy
+// or nudge costs nothing but the next round; the reliable path remains the guarantee.
+void World::retry(int r) {
+  ++retries_;
+  if (cseq_[size_t(r)] > 0) {  // advisory: a failed write only loses the copy
+    dds_write(w_cmd_retry_[size_t(r)], &last_cmd_[size_t(r)].c);
+    dds_write_flush(w_cmd_retry_[size_t(r)]);
+    dds_assert_liveliness(w_cmd_[size_t(r)]);
+    dds_write_flush(w_cmd_[size_t(r)]);
+  }
   nudge_write(r, mrtb_dds_NUDGE_REPORT);
-  for (int s : nudge_peers_) nudge_write(s, mrtb_dds_NUDGE_DATA);
+  for (auto& [s, seqs] : retry_refs_) nudge_write(s, mrtb_dds_NUDGE_DATA, r, &seqs);
 }
 
-void World::nudge_write(int r, uint8_t writers) {
+void World::nudge_write(int r, uint8_t writers, int target, const std::vector<uint32_t>* seqs) {
   mrtb_dds_Nudge n{};
   n.run_id = run_id_;
   n.robot = r;
   n.writers = writers;
+  n.rseq = rep_merge_[size_t(r)].next();  // NUDGE_REPORT: the first report we lack
+  n.target = target;
+  if (seqs) {
+    n.seqs._buffer = const_cast<uint32_t*>(seqs->data());
+    n.seqs._length = n.seqs._maximum = uint32_t(seqs->size());
+  }
   // Advisory: a failure only loses the hint. Flushed at once (Internal/WriteBatch, see write_flushed).
   dds_write(w_nudge_[size_t(r)], &n);
   dds_write_flush(w_nudge_[size_t(r)]);
 }
 
-// The first nudge: 6 x the 10th percentile of the event times measured so far (a loss-free event:
-// under transport loss the median itself is a stalled one), within [kNudgeMinNs, kNudgeFirstMaxNs].
-int64_t World::nudge_after_ns() const { return std::clamp<int64_t>(6 * fast_event_ns_, kNudgeMinNs, kNudgeFirstMaxNs); }
+// The first retry round: kRetryFactor x the 10th percentile of the event times measured so far in the
+// session (a loss-free event: under transport loss the median itself is a stalled one), within
+// [kRetryMinNs, kRetryFirstMaxNs].
+int64_t World::retry_after_ns() const {
+  return std::clamp<int64_t>(kRetryFactor * fast_event_ns_, kRetryMinNs, kRetryFirstMaxNs);
+}
 
 // `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the
 // trial with a reason naming it (the timeout, or its writer's lost DDS liveliness).
-World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool nudge_when_overdue) {
+World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool retry_when_overdue) {
   const int64_t t_wait = mono_ns();
   const int64_t deadline = t_wait + timeout_ns;
-  int64_t step = nudge_after_ns();
-  int64_t next_nudge = nudge_when_overdue ? t_wait + step : INT64_MAX;
+  int64_t step = retry_after_ns();
+  int64_t next_nudge = retry_when_overdue ? t_wait + step : INT64_MAX;
   auto& q = reps_by_robot_[size_t(r)];
   for (;;) {
     if (!q.empty()) {
@@ -461,8 +524,8 @@ World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool n
                          (event > 0 ? "event " + std::to_string(event) : std::string("the trial's start")) + b);
     }
     if (now >= next_nudge) {
-      nudge(r);
-      step = std::min<int64_t>(step + step / 4, kNudgeMaxIntervalNs);  // then every 1.25 x longer, at most 4 ms
+      retry(r);
+      step = std::min<int64_t>(step + step / 4, kRetryMaxIntervalNs);  // then every 1.25 x longer, at most 4 ms
       next_nudge = now + step;
     }
     dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>({deadline - now, next_nudge - now, 100000000}));

@@ -17,6 +17,7 @@
 
 #include "mrtb/agents/shell.hpp"
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/dedup.hpp"
 #include "mrtb/sim/trial.hpp"
 
 namespace mrtb::dds {
@@ -85,6 +86,9 @@ class Agent final : public ShellHost {
   void fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path,
                    mrtb_dds_Report& rep) const;
   void take_all();
+  void take_cmds(dds_entity_t reader);
+  void on_cmd(Cmd&& c, bool begin);
+  void serve_nudge(const mrtb_dds_Nudge& n);
   void on_data(const mrtb_dds_DataMsg& s);
   void wait(dds_entity_t ws, int64_t deadline);
   Cmd next_cmd();
@@ -133,6 +137,25 @@ class Agent final : public ShellHost {
   dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0, w_rep_ = 0;
   dds_entity_t ws_cmd_ = 0, ws_data_ = 0, rc_data_ = 0, rc_cmd_ = 0;
   dds_entity_t t_nudge_ = 0, r_nudge_ = 0, rc_nudge_cmd_ = 0, rc_nudge_data_ = 0;
+  // Retry paths (docs/testbed.md "Transport loss"): best-effort copies of commands (in), reports (out)
+  // and data samples (in; out: one writer per peer, in the peer's partition).
+  dds_entity_t t_cmd_retry_ = 0, t_rep_retry_ = 0, t_data_retry_ = 0, r_cmd_retry_ = 0, w_rep_retry_ = 0,
+               r_data_retry_ = 0, rc_cmd_retry_ = 0, rc_data_retry_ = 0;
+  std::vector<dds_entity_t> w_data_retry_;  // by peer robot id (0 for ourselves)
+  InOrderMerge<std::pair<Cmd, bool>> cmd_merge_;  // commands by cseq, whichever path brought them
+  SeenSamples seen_;                              // data samples by (sender, seq), this trial
+  std::vector<Message> sent_;                     // this trial's published samples by seq - 1 (re-sends)
+  // The last report as written (re-sent as is, same rseq): the sample and the storage it points into.
+  struct SentReport {
+    mrtb_dds_Report rep{};
+    std::vector<mrtb_dds_Action> actions;
+    std::string alg, error;
+    mrtb_dds_StepDetailT detail{};
+    std::vector<mrtb_dds_CellT> bundle, path;
+    std::vector<double> lateness, lateness_ms, latency_ms;
+  };
+  SentReport last_;
+  uint64_t rseq_ = 0;  // reports written (the stream's sequence number)
   std::unique_ptr<RobotShell> shell_;
   std::unordered_map<uint64_t, Message> held_;
   std::unordered_set<uint64_t> to_drop_;
@@ -144,7 +167,10 @@ class Agent final : public ShellHost {
   bool details_ = false;  // START asked for step details (the world writes an event log)
   bool stopped_ = false;
   long long foreign_ = 0, discarded_ = 0, malformed_ = 0, stale_ = 0;
-  long long nudged_ = 0;  // NUDGE commands served in the trial
+  long long nudged_ = 0;                       // retry requests (nudges) served in the trial
+  long long resent_reports_ = 0, resent_samples_ = 0;  // copies re-sent on the retry paths
+  long long dup_samples_ = 0;                  // data samples dropped as second copies
+  long long cmd_dups_at_begin_ = 0;            // cmd_merge_.duplicates() when the trial began
 };
 
 }  // namespace mrtb::dds

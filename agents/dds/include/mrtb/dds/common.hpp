@@ -24,6 +24,10 @@ inline constexpr const char* kCmdTopic = "mrtb_cmd";
 inline constexpr const char* kReportTopic = "mrtb_report";
 inline constexpr const char* kOutcomeTopic = "mrtb_outcome";
 inline constexpr const char* kNudgeTopic = "mrtb_nudge";
+// Best-effort copies of commands, reports and data samples (the retry paths; World::retry).
+inline constexpr const char* kCmdRetryTopic = "mrtb_cmd_retry";
+inline constexpr const char* kReportRetryTopic = "mrtb_report_retry";
+inline constexpr const char* kDataRetryTopic = "mrtb_data_retry";
 
 struct DdsError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -49,6 +53,9 @@ dds_qos_t* control_qos(const std::string& tag);
 // The nudge topic (World::nudge): best effort, keep last 1, volatile. Advisory only: a lost nudge
 // delays nothing but its own effect, and no sample waits behind it.
 dds_qos_t* nudge_qos(const std::string& tag);
+// The retry topics (copies of commands, reports, data samples): best effort, keep all, volatile. A
+// lost copy costs nothing but a later one; the reliable original remains the guarantee.
+dds_qos_t* retry_qos(const std::string& tag);
 
 // Tags of the peers a writer / reader currently matches (USER_DATA of the remote endpoints).
 std::set<std::string> matched_tags_of_writer(dds_entity_t writer);

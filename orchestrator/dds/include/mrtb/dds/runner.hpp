@@ -56,7 +56,10 @@ struct DdsRunStats {
   double total_ms = 0;
   long events = 0;
   double event_rtt_us_p50 = 0;  // wake written -> step report received, as the world measured it
-  long nudges = 0;  // overdue report waits the world nudged (transport loss; World::nudge), rounds
+  // Transport loss (docs/testbed.md "Transport loss"; timing.yaml): retry rounds the world made for
+  // overdue reports (World::retry: best-effort copies + heartbeats), report copies it dropped as
+  // duplicates, nudges the agents served, commands and data samples they dropped as duplicates.
+  long retries = 0, duplicate_reports = 0, agent_retries_served = 0, agent_duplicates = 0;
   std::vector<ProcessRecord> procs;
 };
 

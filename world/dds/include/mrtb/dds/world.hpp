@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/dedup.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/sim/events.hpp"
 #include "mrtb/sim/trial.hpp"
@@ -67,9 +68,11 @@ class World {
   const TruthLog& truth_log() const { return log_truth_; }
   int64_t progress_timeout_ns() const;
   static constexpr double kProgressFloorS = 2.0;
-  // Nudging an overdue report (World::nudge): the first nudge after 6 x the 10th percentile of the
-  // event times, within these bounds; then at intervals growing 1.25 x, at most kNudgeMaxIntervalNs.
-  static constexpr int64_t kNudgeMinNs = 1000000, kNudgeFirstMaxNs = 3000000, kNudgeMaxIntervalNs = 4000000;
+  // Retrying an overdue report (World::retry): the first round after kRetryFactor x the 10th
+  // percentile of the loss-free event times, within these bounds; then at intervals growing 1.25 x, at
+  // most kRetryMaxIntervalNs.
+  static constexpr int64_t kRetryFactor = 3;
+  static constexpr int64_t kRetryMinNs = 300000, kRetryFirstMaxNs = 3000000, kRetryMaxIntervalNs = 4000000;
   std::string timing_yaml(int64_t t_outcome) const;
   // The writers' retransmission statistics since the last call (world.transport.yaml).
   std::string take_rexmit_yaml() { return rexmit_.take_yaml(); }
@@ -78,6 +81,7 @@ class World {
   RexmitStats rexmit_;
   struct Rep {
     int robot = -1;
+    uint64_t run_id = 0;
     uint8_t kind = 0;
     long long event = 0;
     std::vector<mrtb_dds_Action> actions;
@@ -89,6 +93,7 @@ class World {
     double t_sim = 0, t_next = 0;
     std::vector<double> lateness, lateness_ms, latency_ms;
     long long late_samples = 0;
+    long long retries_served = 0, duplicates = 0;  // COUNTERS
     std::optional<StepEvent> detail;  // REP_STEP with step details (event log on)
   };
   void check_detail(int rid, const StepEvent& d) const;
@@ -100,13 +105,14 @@ class World {
                const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
                const char* text = "");
   void take_all();
-  // `nudge`: when the report is overdue, nudge (see nudge()) after nudge_after_ns(), then at growing
-  // intervals, until it arrives.
-  Rep wait_report(int r, int64_t timeout_ns, long long event, bool nudge = false);
-  int64_t nudge_after_ns() const;
-  void nudge(int r);
-  void nudge_write(int r, uint8_t writers);
-  Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // nudges when overdue
+  void on_report(const mrtb_dds_Report& s);
+  // `retry`: when the report is overdue, a retry round (see retry()) after retry_after_ns(), then at
+  // growing intervals, until it arrives.
+  Rep wait_report(int r, int64_t timeout_ns, long long event, bool retry = false);
+  int64_t retry_after_ns() const;
+  void retry(int r);
+  void nudge_write(int r, uint8_t writers, int target = -1, const std::vector<uint32_t>* seqs = nullptr);
+  Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // retries when overdue
   void note_event_time(int64_t ns);
   void map_report_writers();
   void check_liveliness(int r);
@@ -120,7 +126,7 @@ class World {
   int64_t timeout_ns_;
   int64_t progress_floor_ns_;
   int64_t median_event_ns_ = 0;
-  int64_t fast_event_ns_ = 0;  // 10th percentile of the event times (nudge_after_ns)
+  int64_t fast_event_ns_ = 0;  // 10th percentile of the event times (retry_after_ns); kept across trials
   int silent_ = -1;  // the agent the trial failed waiting for
   std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;
   std::optional<TrialEngine> engine_;
@@ -129,16 +135,30 @@ class World {
   std::vector<uint32_t> next_seq_;
   TruthLog log_truth_;
   dds_entity_t pp_ = 0, t_cmd_ = 0, t_rep_ = 0, t_out_ = 0, r_rep_ = 0, w_out_ = 0, ws_ = 0, rc_rep_ = 0;
-  std::vector<dds_entity_t> w_cmd_, w_nudge_;
-  dds_entity_t t_nudge_ = 0;
+  std::vector<dds_entity_t> w_cmd_, w_nudge_, w_cmd_retry_;
+  dds_entity_t t_nudge_ = 0, t_cmd_retry_ = 0, t_rep_retry_ = 0, r_rep_retry_ = 0, rc_rep_retry_ = 0;
+  // The last command written to each robot (re-sent as is, same cseq, on the retry path), and the storage
+  // it points into.
+  struct SentCmd {
+    mrtb_dds_Command c{};
+    std::vector<mrtb_dds_Ref> deliver, drop;
+    std::string text;
+  };
+  std::vector<SentCmd> last_cmd_;
+  std::vector<uint64_t> cseq_;                 // commands written per robot (session)
+  std::vector<InOrderMerge<Rep>> rep_merge_;   // reports per robot by rseq, whichever path brought them
   std::vector<mrtb_dds_Ref> refs_a_, refs_b_;
   std::vector<int64_t> rtt_ns_;
   std::vector<int64_t> agent_t_participant_, agent_t_matched_;
   int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0,
           t_stopped_ = 0;
   long long foreign_ = 0, discarded_ = 0;
-  std::vector<int> nudge_peers_;  // the senders of the samples the awaited agent must deliver (WAKE)
-  long long nudges_ = 0;          // nudge rounds in the trial (timing.yaml)
+  // The samples the awaited agent must deliver in its WAKE, by sender (re-sent by their senders on a retry).
+  std::vector<std::pair<int, std::vector<uint32_t>>> retry_refs_;
+  long long retries_ = 0;          // retry rounds in the trial (timing.yaml)
+  long long rep_dups_at_begin_ = 0;  // the merges' duplicates when the trial began
+  long long agent_retries_served_ = 0, agent_duplicates_ = 0;  // summed from the agents' COUNTERS
+  long long duplicate_reports() const;
   // real time
   double rt_scale_ = 0;
   int64_t rt_t0_ = 0;
