@@ -81,7 +81,7 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   silent_ = -1;
   discarded_ = 0;
   foreign_ = 0;
-  retries_ = 0;
+  retries_ = retried_waits_ = retry_recover_ns_ = 0;
   rep_dups_at_begin_ = 0;
   for (auto& m : rep_merge_) rep_dups_at_begin_ += m.duplicates();
   agent_retries_served_ = agent_duplicates_ = 0;
@@ -326,6 +326,9 @@ std::string World::timing_yaml(int64_t t_outcome) const {
   o << YAML::Key << "agent_t_matched_ns" << YAML::Value << YAML::Flow << agent_t_matched_;
   kv("events", (long long)rtt_ns_.size());
   kv("retries", retries_);
+  kv("retried_waits", retried_waits_);
+  kv("retry_after_us", (long long)(retry_after_ns() / 1000));
+  kv("retry_recover_us_mean", retried_waits_ ? (long long)(retry_recover_ns_ / retried_waits_ / 1000) : 0LL);
   kv("duplicate_reports", duplicate_reports());
   kv("agent_retries_served", agent_retries_served_);
   kv("agent_duplicates", agent_duplicates_);
@@ -499,12 +502,15 @@ World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool r
   const int64_t t_wait = mono_ns();
   const int64_t deadline = t_wait + timeout_ns;
   int64_t step = retry_after_ns();
+  bool retried = false;
+  int64_t t_first_retry = 0;
   int64_t next_nudge = retry_when_overdue ? t_wait + step : INT64_MAX;
   auto& q = reps_by_robot_[size_t(r)];
   for (;;) {
     if (!q.empty()) {
       Rep x = std::move(q.front());
       q.pop_front();
+      if (retried) retry_recover_ns_ += mono_ns() - t_first_retry;
       return x;
     }
     take_all();
@@ -524,6 +530,11 @@ World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool r
                          (event > 0 ? "event " + std::to_string(event) : std::string("the trial's start")) + b);
     }
     if (now >= next_nudge) {
+      if (!retried) {
+        ++retried_waits_;
+        t_first_retry = now;
+      }
+      retried = true;
       retry(r);
       step = std::min<int64_t>(step + step / 4, kRetryMaxIntervalNs);  // then every 1.25 x longer, at most 4 ms
       next_nudge = now + step;

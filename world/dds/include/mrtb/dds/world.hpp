@@ -156,6 +156,8 @@ class World {
   // The samples the awaited agent must deliver in its WAKE, by sender (re-sent by their senders on a retry).
   std::vector<std::pair<int, std::vector<uint32_t>>> retry_refs_;
   long long retries_ = 0;          // retry rounds in the trial (timing.yaml)
+  long long retried_waits_ = 0;    // report waits with at least one retry round
+  int64_t retry_recover_ns_ = 0;   // summed over those waits: first round -> report taken
   long long rep_dups_at_begin_ = 0;  // the merges' duplicates when the trial began
   long long agent_retries_served_ = 0, agent_duplicates_ = 0;  // summed from the agents' COUNTERS
   long long duplicate_reports() const;
