@@ -437,7 +437,7 @@ long nudges_served(const std::string& log) {
 
 // Transport loss is recovered by retry rounds (World::retry), not by waiting for periodic heartbeats:
 // at 10 % loss every trial has overdue reports (a lost WAKE or report is recovered by nothing else
-// within the 0.3-3 ms before the first round), so the world retries, the agents serve its nudges, and
+// within the 0.5-3 ms before the first round), so the world retries, the agents serve its nudges, and
 // the outcomes are still the in-process ones, byte for byte.
 TEST(DdsTransportLoss, OverdueReportsAreNudgedAndOutcomesStayInproc) {
   ASSERT_TRUE(has_allocator("hipc"));

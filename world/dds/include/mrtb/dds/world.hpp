@@ -72,7 +72,7 @@ class World {
   // percentile of the loss-free event times, within these bounds; then at intervals growing 1.25 x, at
   // most kRetryMaxIntervalNs.
   static constexpr int64_t kRetryFactor = 2;
-  static constexpr int64_t kRetryMinNs = 300000, kRetryFirstMaxNs = 3000000, kRetryMaxIntervalNs = 4000000;
+  static constexpr int64_t kRetryMinNs = 500000, kRetryFirstMaxNs = 3000000, kRetryMaxIntervalNs = 4000000;
   std::string timing_yaml(int64_t t_outcome) const;
   // The writers' retransmission statistics since the last call (world.transport.yaml).
   std::string take_rexmit_yaml() { return rexmit_.take_yaml(); }
