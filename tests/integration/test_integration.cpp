@@ -252,6 +252,8 @@ TEST(DdsSession, ConsecutiveTrialsAndConfigSwitchesEqualInproc) {
         const auto& st = runner.last_stats();
         EXPECT_EQ(st.session_trial, t + 1);
         EXPECT_EQ(st.reused, t > 0);
+        // No transport loss on loopback: copies never begin (a spurious retry's copy arrives after its original).
+        EXPECT_EQ(st.copies_from_event, -1) << alloc << " " << channel << " trial " << t;
         if (t == 0) {
           sid = st.session_id;
           EXPECT_NE(sid, prev_session);
@@ -471,6 +473,27 @@ TEST(DdsTransportLoss, RetryCopiesAreDeduplicatedAndOutcomesStayInproc) {
         const std::string timing = read_all(wd + "/timing.yaml");
         for (const char* k : {"retries: ", "duplicate_reports: ", "agent_retries_served: ", "agent_duplicates: "})
           EXPECT_NE(timing.find(k), std::string::npos) << k;
+      },
+      300);
+}
+
+// Once reports come only through their retry copies (their reliable originals lost), the world turns
+// on copies for the session: every command, report and data sample also goes out at once on the
+// retry paths. At 30 % loss that happens within the first trial, and the next trial of the session
+// has copies from its start; outcomes stay the in-process ones.
+TEST(DdsTransportLoss, CopiesBeginWhenLossIsSeenAndStayForTheSession) {
+  ASSERT_TRUE(has_allocator("acbba"));
+  lossy_transport_trials(
+      "copies30", "acbba",
+      [](int t, const std::string& wd, dds::DdsRunner& runner) {
+        const auto& st = runner.last_stats();
+        if (t == 0) {
+          EXPECT_GE(st.copies_from_event, 0) << "copies never began at 30 % loss";
+        } else {
+          EXPECT_EQ(st.copies_from_event, 0) << "copies did not stay on for the session's next trial";
+        }
+        EXPECT_GT(st.agent_duplicates, 0) << "trial " << t << ": no copy was dropped as a second copy";
+        EXPECT_NE(read_all(wd + "/timing.yaml").find("copies_from_event: "), std::string::npos);
       },
       300);
 }

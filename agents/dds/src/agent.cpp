@@ -245,6 +245,9 @@ void Agent::publish(const Message& m) {
   out_.sent_ns = rt_active_ ? mono_ns() : 0;
   check(dds_write(w_data_, &out_), "write data");
   if (!rt_active_) sent_.push_back(m);  // for re-sends on the retry path (serve_nudge)
+  if (copies_ && !rt_active_)  // advisory copies to every peer (flushed with the report)
+    for (int j = 0; j < robots_; ++j)
+      if (j != rid_) dds_write(w_data_retry_[size_t(j)], &out_);
   mrtb_dds_Action a{};
   a.kind = mrtb_dds_ACT_PUBLISH;
   a.seq = m.seq;
@@ -333,7 +336,14 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   // Writes are batched (Internal/WriteBatch, see write_flushed): the data samples published since the
   // last report leave now (one packet per peer), then the report.
   dds_write_flush(w_data_);
+  if (copies_ && !rt_active_)
+    for (int j = 0; j < robots_; ++j)
+      if (j != rid_) dds_write_flush(w_data_retry_[size_t(j)]);
   write_flushed(w_rep_, &rep, "write report");
+  if (copies_ && !rt_active_) {  // advisory: a failed write only loses the copy
+    dds_write(w_rep_retry_, &rep);
+    dds_write_flush(w_rep_retry_);
+  }
   actions_.clear();
 }
 
@@ -429,6 +439,7 @@ void Agent::take_cmds(dds_entity_t reader) {
       if (!info[i].valid_data) continue;
       const auto& s = *static_cast<const mrtb_dds_Command*>(buf[i]);
       if (s.robot != rid_ && s.robot != -1) continue;
+      if (s.copies && s.run_id == run_id_) copies_ = true;  // sticky for the session, like the world's
       Cmd c;
       c.run_id = s.run_id;
       if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;

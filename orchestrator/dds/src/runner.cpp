@@ -139,6 +139,7 @@ void read_timing(const std::string& wd, int64_t t_call, int64_t t_spawn, int64_t
     st.events = t["events"].as<long>();
     st.event_rtt_us_p50 = t["event_rtt_us_p50"].as<double>();
     if (t["retries"]) st.retries = t["retries"].as<long>();
+    if (t["copies_from_event"]) st.copies_from_event = t["copies_from_event"].as<long>();
     if (t["duplicate_reports"]) st.duplicate_reports = t["duplicate_reports"].as<long>();
     if (t["agent_retries_served"]) st.agent_retries_served = t["agent_retries_served"].as<long>();
     if (t["agent_duplicates"]) st.agent_duplicates = t["agent_duplicates"].as<long>();

@@ -82,6 +82,7 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   discarded_ = 0;
   foreign_ = 0;
   retries_ = retried_waits_ = retry_recover_ns_ = 0;
+  copies_from_event_ = copies_ ? 0 : -1;  // copies stay on for the session once transport loss was seen
   rep_dups_at_begin_ = 0;
   for (auto& m : rep_merge_) rep_dups_at_begin_ += m.duplicates();
   agent_retries_served_ = agent_duplicates_ = 0;
@@ -328,6 +329,7 @@ std::string World::timing_yaml(int64_t t_outcome) const {
   kv("retries", retries_);
   kv("retried_waits", retried_waits_);
   kv("retry_after_us", (long long)(retry_after_ns() / 1000));
+  kv("copies_from_event", copies_from_event_);
   kv("retry_recover_us_mean", retried_waits_ ? (long long)(retry_recover_ns_ / retried_waits_ / 1000) : 0LL);
   kv("duplicate_reports", duplicate_reports());
   kv("agent_retries_served", agent_retries_served_);
@@ -358,6 +360,7 @@ void World::command(int r, uint8_t kind, long long event, double clock, double v
   c.drop._buffer = refs_b_.data();
   c.drop._length = c.drop._maximum = uint32_t(refs_b_.size());
   c.cseq = ++cseq_[size_t(r)];
+  c.copies = copies_;
   // Kept, with the storage it points into, for a re-send on the retry path (retry()).
   SentCmd& l = last_cmd_[size_t(r)];
   l.deliver.swap(refs_a_);
@@ -368,6 +371,10 @@ void World::command(int r, uint8_t kind, long long event, double clock, double v
   c.text = l.text.data();
   l.c = c;
   write_flushed(w_cmd_[size_t(r)], &l.c, "write command");
+  if (copies_) {  // advisory: a failed write only loses the copy
+    dds_write(w_cmd_retry_[size_t(r)], &l.c);
+    dds_write_flush(w_cmd_retry_[size_t(r)]);
+  }
 }
 
 long long World::duplicate_reports() const {
@@ -384,8 +391,20 @@ void World::take_all() {
       buf[0] = nullptr;
       dds_return_t n = dds_take(rd, buf, info, 16, 16);
       if (n <= 0) break;
-      for (dds_return_t i = 0; i < n; ++i)
-        if (info[i].valid_data) on_report(*static_cast<const mrtb_dds_Report*>(buf[i]));
+      for (dds_return_t i = 0; i < n; ++i) {
+        if (!info[i].valid_data) continue;
+        const auto& s = *static_cast<const mrtb_dds_Report*>(buf[i]);
+        const bool copy = rd == r_rep_retry_ && s.robot >= 0 && s.robot < n_;
+        const auto before = copy ? rep_merge_[size_t(s.robot)].next() : 0;
+        on_report(s);
+        // A copy that released its report: the reliable original was lost in transport.
+        if (copy && rep_merge_[size_t(s.robot)].next() != before && ++copy_first_ >= kCopiesAfter && !copies_) {
+          copies_ = true;
+          copies_from_event_ = engine_ ? engine_->events() : 0;
+          log_->info("transport loss: {} reports recovered only by their copy; copies of everything from now on",
+                     copy_first_);
+        }
+      }
       dds_return_loan(rd, buf, n);
       if (n < 16) break;
     }

@@ -168,6 +168,7 @@ class Agent final : public ShellHost {
   bool stopped_ = false;
   long long foreign_ = 0, discarded_ = 0, malformed_ = 0, stale_ = 0;
   long long nudged_ = 0;                       // retry requests (nudges) served in the trial
+  bool copies_ = false;  // the world asked for copies (Command.copies): reports and data also on the retry paths
   long long resent_reports_ = 0, resent_samples_ = 0;  // copies re-sent on the retry paths
   long long dup_samples_ = 0;                  // data samples dropped as second copies
   long long cmd_dups_at_begin_ = 0;            // cmd_merge_.duplicates() when the trial began

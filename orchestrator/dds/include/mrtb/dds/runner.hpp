@@ -61,6 +61,7 @@ struct DdsRunStats {
   // overdue reports (World::retry: best-effort copies + heartbeats), report copies it dropped as
   // duplicates, nudges the agents served, commands and data samples they dropped as duplicates.
   long retries = 0, duplicate_reports = 0, agent_retries_served = 0, agent_duplicates = 0;
+  long copies_from_event = -1;  // transport loss seen: copies of everything from this event (-1: never)
   std::vector<ProcessRecord> procs;
 };
 

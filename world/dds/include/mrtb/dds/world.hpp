@@ -158,6 +158,13 @@ class World {
   // The samples the awaited agent must deliver in its WAKE, by sender (re-sent by their senders on a retry).
   std::vector<std::pair<int, std::vector<uint32_t>>> retry_refs_;
   long long retries_ = 0;          // retry rounds in the trial (timing.yaml)
+  // Copies (docs/testbed.md "Transport loss"): after kCopiesAfter reports that only their retry copy
+  // brought (their reliable original lost), every later command, report and data sample of the session
+  // also goes out at once as a best-effort copy on the retry paths.
+  static constexpr long long kCopiesAfter = 3;
+  bool copies_ = false;
+  long long copy_first_ = 0;          // reports released by their copy (session)
+  long long copies_from_event_ = -1;  // the trial's event at which copies began (0: from its start; -1: never)
   long long retried_waits_ = 0;    // report waits with at least one retry round
   int64_t retry_recover_ns_ = 0;   // summed over those waits: first round -> report taken
   long long rep_dups_at_begin_ = 0;  // the merges' duplicates when the trial began
