@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
   const fs::path base = fs::temp_directory_path() / ("mrtb-bench-realtime-" + std::to_string(::getpid()));
   fs::create_directories(base);
   dds::DdsRunnerOptions o;
-  o.bin_dir = MRTB_BIN_DIR;
+  // o.bin_dir left empty: MRTB_BIN_DIR from the environment, else this program's own folder (a copied build measures its own binaries)
   std::printf("real time: %d trials per line, HIPC B=3, ideal channel, one process set per trial\n", runs);
   std::printf("%6s %6s %5s %12s %10s %10s %10s %6s %5s %9s %9s %s\n", "robots", "scale", "ok", "late_ms_p99",
               "late_p99", "lat_p50ms", "lat_p99ms", "late", "coll", "cpu_ms", "wall_ms", "keeps up");

@@ -400,7 +400,7 @@ int main(int argc, char** argv) {
   const fs::path base = fs::temp_directory_path() / ("mrtb-bench-testbed-" + std::to_string(::getpid()));
   fs::create_directories(base);
   dds::DdsRunnerOptions o;
-  o.bin_dir = MRTB_BIN_DIR;
+  // o.bin_dir left empty: MRTB_BIN_DIR from the environment, else this program's own folder (a copied build measures its own binaries)
   o.pin = pin;
   int cpu = -1;
   // CPU per study trial: the issue-14 figure (4 robots, sessions on), in-process beside it.
