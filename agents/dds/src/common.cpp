@@ -70,23 +70,20 @@ dds_qos_t* data_qos(const std::string& tag) {
 
 dds_qos_t* control_qos(const std::string& tag) { return base_qos(tag); }
 
-dds_qos_t* nudge_qos(const std::string& tag) {
+namespace {
+dds_qos_t* best_effort_qos(const std::string& tag, dds_history_kind_t history, int32_t depth) {
   dds_qos_t* q = dds_create_qos();
   dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0);
-  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
+  dds_qset_history(q, history, depth);
   dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
   dds_qset_userdata(q, tag.data(), tag.size());
   return q;
 }
+}  // namespace
 
-dds_qos_t* retry_qos(const std::string& tag) {
-  dds_qos_t* q = dds_create_qos();
-  dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0);
-  dds_qset_history(q, DDS_HISTORY_KEEP_ALL, 0);
-  dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
-  dds_qset_userdata(q, tag.data(), tag.size());
-  return q;
-}
+dds_qos_t* nudge_qos(const std::string& tag) { return best_effort_qos(tag, DDS_HISTORY_KEEP_LAST, 1); }
+
+dds_qos_t* retry_qos(const std::string& tag) { return best_effort_qos(tag, DDS_HISTORY_KEEP_ALL, 0); }
 
 namespace {
 std::string tag_of(const dds_builtintopic_endpoint_t* ep) {
