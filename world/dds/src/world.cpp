@@ -77,6 +77,8 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   log_truth_.starts = spec.starts;
   rtt_ns_.clear();
   rtt_ns_.reserve(1024);
+  rtt_by_robot_.assign(size_t(n_), {});
+  fast_by_robot_.resize(size_t(n_), 0);
   median_event_ns_ = 0;  // fast_event_ns_ stays: the session's loss-free event time (retry_after_ns)
   silent_ = -1;
   discarded_ = 0;
@@ -186,7 +188,7 @@ void World::run() {
           rep.detail->t = clock;
           sink_->step(*rep.detail);
         }
-        note_event_time(mono_ns() - t0);
+        note_event_time(rid, mono_ns() - t0);
         retry_refs_.clear();
         return rep.result;
       }
@@ -245,7 +247,22 @@ int64_t World::progress_timeout_ns() const {
   return std::min(timeout_ns_, std::max(progress_floor_ns_, 100 * median_event_ns_));
 }
 
-void World::note_event_time(int64_t ns) {
+namespace {
+// The 10th percentile of `v` at 1, 2, 4, ... then every 1024 samples (else `p10` unchanged); the
+// session's earlier value is kept until the trial has 8 samples.
+void update_p10(const std::vector<int64_t>& v, int64_t& p10) {
+  const size_t n = v.size();
+  if (!((n & (n - 1)) == 0 || n % 1024 == 0)) return;
+  if (p10 != 0 && n < 8) return;
+  std::vector<int64_t> w = v;
+  std::nth_element(w.begin(), w.begin() + long(n / 10), w.end());
+  p10 = w[n / 10];
+}
+}  // namespace
+
+void World::note_event_time(int rid, int64_t ns) {
+  rtt_by_robot_[size_t(rid)].push_back(ns);
+  update_p10(rtt_by_robot_[size_t(rid)], fast_by_robot_[size_t(rid)]);
   rtt_ns_.push_back(ns);
   const size_t n = rtt_ns_.size();
   if ((n & (n - 1)) == 0 || n % 1024 == 0) {  // 1, 2, 4, ... then every 1024 events
@@ -328,7 +345,7 @@ std::string World::timing_yaml(int64_t t_outcome) const {
   kv("events", (long long)rtt_ns_.size());
   kv("retries", retries_);
   kv("retried_waits", retried_waits_);
-  kv("retry_after_us", (long long)(retry_after_ns() / 1000));
+  kv("retry_after_us", (long long)(retry_after_ns(-1) / 1000));
   kv("copies_from_event", copies_from_event_);
   kv("retry_recover_us_mean", retried_waits_ ? (long long)(retry_recover_ns_ / retried_waits_ / 1000) : 0LL);
   kv("duplicate_reports", duplicate_reports());
@@ -511,8 +528,15 @@ void World::nudge_write(int r, uint8_t writers, int target, const std::vector<ui
 // The first retry round: kRetryFactor x the 10th percentile of the event times measured so far in the
 // session (a loss-free event: under transport loss the median itself is a stalled one), within
 // [kRetryMinNs, kRetryFirstMaxNs].
-int64_t World::retry_after_ns() const {
-  return std::clamp<int64_t>(kRetryFactor * fast_event_ns_, kRetryMinNs, kRetryFirstMaxNs);
+int64_t World::fast_event_of(int r) const {
+  const int64_t own = r >= 0 && size_t(r) < fast_by_robot_.size() ? fast_by_robot_[size_t(r)] : 0;
+  return own > 0 ? own : fast_event_ns_;
+}
+int64_t World::retry_after_ns(int r) const {
+  return std::clamp<int64_t>(kRetryFactor * fast_event_of(r), kRetryMinNs, kRetryFirstMaxNs);
+}
+int64_t World::retry_interval_max_ns(int r) const {
+  return std::clamp<int64_t>(kRetryIntervalFactor * fast_event_of(r), kRetryMaxIntervalNs, kRetryMaxIntervalCapNs);
 }
 
 // `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the
@@ -520,7 +544,7 @@ int64_t World::retry_after_ns() const {
 World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool retry_when_overdue) {
   const int64_t t_wait = mono_ns();
   const int64_t deadline = t_wait + timeout_ns;
-  int64_t step = retry_after_ns();
+  int64_t step = retry_after_ns(r);
   bool retried = false;
   int64_t t_first_retry = 0;
   int64_t next_nudge = retry_when_overdue ? t_wait + step : INT64_MAX;
@@ -555,7 +579,7 @@ World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool r
       }
       retried = true;
       retry(r);
-      step = std::min<int64_t>(step + step / 4, kRetryMaxIntervalNs);  // then every 1.25 x longer, at most 4 ms
+      step = std::min<int64_t>(step + step / 4, retry_interval_max_ns(r));  // then every 1.25 x longer
       next_nudge = now + step;
     }
     dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>({deadline - now, next_nudge - now, 100000000}));

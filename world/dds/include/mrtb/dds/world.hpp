@@ -70,10 +70,15 @@ class World {
   int64_t progress_timeout_ns() const;
   static constexpr double kProgressFloorS = 2.0;
   // Retrying an overdue report (World::retry): the first round after kRetryFactor x the 10th
-  // percentile of the loss-free event times, within these bounds; then at intervals growing 1.25 x, at
-  // most kRetryMaxIntervalNs.
-  static constexpr int64_t kRetryFactor = 2;
-  static constexpr int64_t kRetryMinNs = 500000, kRetryFirstMaxNs = 3000000, kRetryMaxIntervalNs = 4000000;
+  // percentile of the loss-free event times, within [kRetryMinNs, kRetryFirstMaxNs]; then at intervals
+  // growing 1.25 x, at most kRetryIntervalFactor x that percentile within [kRetryMaxIntervalNs,
+  // kRetryMaxIntervalCapNs]. Both scale with the events, so a slow link (a rate-limited host, events of
+  // tens of ms) is not flooded with retry copies that its own queue then drops.
+  static constexpr int64_t kRetryFactor = 2, kRetryIntervalFactor = 4;
+  static constexpr int64_t kRetryMinNs = 500000, kRetryFirstMaxNs = 200000000, kRetryMaxIntervalNs = 4000000,
+                           kRetryMaxIntervalCapNs = 1000000000;
+  int64_t retry_interval_max_ns(int r) const;
+  int64_t fast_event_of(int r) const;  // robot r's own 10th percentile once it has 8 events, else the session's
   std::string timing_yaml(int64_t t_outcome) const;
   // The writers' retransmission statistics since the last call (world.transport.yaml).
   std::string take_rexmit_yaml() { return rexmit_.take_yaml(); }
@@ -111,11 +116,11 @@ class World {
   // `retry`: when the report is overdue, a retry round (see retry()) after retry_after_ns(), then at
   // growing intervals, until it arrives.
   Rep wait_report(int r, int64_t timeout_ns, long long event, bool retry = false);
-  int64_t retry_after_ns() const;
+  int64_t retry_after_ns(int r) const;
   void retry(int r);
   void nudge_write(int r, uint8_t writers, int target = -1, const std::vector<uint32_t>* seqs = nullptr);
   Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // retries when overdue
-  void note_event_time(int64_t ns);
+  void note_event_time(int rid, int64_t ns);
   void map_report_writers();
   void check_liveliness(int r);
   void check_event(const Rep& rep, long long ev);
@@ -151,6 +156,10 @@ class World {
   std::vector<InOrderMerge<Rep>> rep_merge_;   // reports per robot by rseq, whichever path brought them
   std::vector<mrtb_dds_Ref> refs_a_, refs_b_;
   std::vector<int64_t> rtt_ns_;
+  // Per robot (a robot behind a slow link has slow events; its retry rounds wait for its own pace):
+  // the trial's event times of the robot's wakes and their 10th percentile (kept across the session).
+  std::vector<std::vector<int64_t>> rtt_by_robot_;
+  std::vector<int64_t> fast_by_robot_;
   std::vector<int64_t> agent_t_participant_, agent_t_matched_;
   int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0,
           t_stopped_ = 0;
