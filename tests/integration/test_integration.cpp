@@ -22,6 +22,7 @@
 #include "mrtb/world/scenario.hpp"
 
 #include "../support/test_util.hpp"
+#include "../support/dds_config.hpp"
 #include "../support/trial_util.hpp"
 
 using namespace mrtb;
@@ -35,14 +36,7 @@ std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-dds
 
 RunConfig config(const std::string& dir, int robots, const std::string& alloc, const std::string& channel,
                  const std::string& extra = "") {
-  std::string path = dir + "/cfg.yaml";
-  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: " << robots
-                      << "\n  scenario_file: " << scenarios_for(dir, robots) << "\n"
-                      << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
-                      << "channel: " << channel << "\n"
-                      << "testbed: {wall_clock_limit_s: 60, teardown_grace_s: 1}\n"
-                      << extra;
-  return load_run_config(path);
+  return test::dds_test_config(dir, robots, alloc, channel, "", extra);
 }
 
 bool has_allocator(const std::string& a) {

@@ -28,6 +28,7 @@
 #include "mrtb/world/errors.hpp"
 
 #include "../support/test_util.hpp"
+#include "../support/dds_config.hpp"
 #include "../support/trial_util.hpp"
 
 using namespace mrtb;
@@ -40,14 +41,7 @@ namespace {
 std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-zygote-it", name); }
 
 RunConfig config(const std::string& dir, int robots, bool reuse, const std::string& channel = "{model: bernoulli, p: 0.25}") {
-  std::string path = dir + "/cfg.yaml";
-  std::ofstream(path) << "mission:\n  grid_size: 19\n  robots: " << robots << "\n  scenario_file: "
-                      << scenarios_for(dir, robots) << "\n"
-                      << "allocator: {name: acbba, bundle_length: 3}\n"
-                      << "channel: " << channel << "\n"
-                      << "testbed: {wall_clock_limit_s: 60, teardown_grace_s: 1, reuse_processes: "
-                      << (reuse ? "true" : "false") << "}\n";
-  return load_run_config(path);
+  return test::dds_test_config(dir, robots, "acbba", channel, reuse ? ", reuse_processes: true" : ", reuse_processes: false");
 }
 
 dds::DdsRunnerOptions opts() {
