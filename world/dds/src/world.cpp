@@ -264,13 +264,12 @@ void World::note_event_time(int rid, int64_t ns) {
   rtt_by_robot_[size_t(rid)].push_back(ns);
   update_p10(rtt_by_robot_[size_t(rid)], fast_by_robot_[size_t(rid)]);
   rtt_ns_.push_back(ns);
+  update_p10(rtt_ns_, fast_event_ns_);
   const size_t n = rtt_ns_.size();
-  if ((n & (n - 1)) == 0 || n % 1024 == 0) {  // 1, 2, 4, ... then every 1024 events
+  if ((n & (n - 1)) == 0 || n % 1024 == 0) {  // the median on update_p10's schedule
     std::vector<int64_t> v = rtt_ns_;
     std::nth_element(v.begin(), v.begin() + long(n / 2), v.end());
     median_event_ns_ = v[n / 2];
-    std::nth_element(v.begin(), v.begin() + long(n / 10), v.begin() + long(n / 2));
-    if (fast_event_ns_ == 0 || n >= 8) fast_event_ns_ = v[n / 10];  // else the session's earlier trials' value
   }
 }
 

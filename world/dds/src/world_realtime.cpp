@@ -39,9 +39,8 @@ RtStep World::rt_step(const Rep& rep) const {
     x.category = Category(a.category);
     x.t = a.t;
     if (a.kind == mrtb_dds_ACT_PUBLISH) {
-      if (a.x <= 0) throw WorldFailure("agent " + robot_name(rep.robot) + ": malformed publish action (size)");
       x.kind = RtAction::Kind::Publish;
-      x.bytes = uint32_t(a.x);
+      x.bytes = a.x > 0 ? uint32_t(a.x) : 0;  // 0: the referee rejects it (malformed size)
     } else if (a.kind == mrtb_dds_ACT_FATE) {
       x.kind = RtAction::Kind::Fate;
       x.sender = a.x;
