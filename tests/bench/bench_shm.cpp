@@ -758,19 +758,8 @@ void probe(const std::string& dir) {
   xo.extra_xml = "    <SharedMemory><Enable>true</Enable><LogLevel>warn</LogLevel></SharedMemory>\n";
   const std::string xml = dir + "/cyclonedds-probe.xml";
   std::ofstream(xml) << mrtb::dds::cyclone_xml(xo);
-  const pid_t p = fork();
-  if (p < 0) die("fork");
-  if (p == 0) {
-    prctl(PR_SET_PDEATHSIG, SIGKILL);
-    setenv("CYCLONEDDS_URI", ("file://" + xml).c_str(), 1);
-    const std::string self = self_exe();
-    execl(self.c_str(), self.c_str(), "--role", "probe", (char*)nullptr);
-    _exit(127);
-  }
-  int st = 0;
-  waitpid(p, &st, 0);
-  std::vector<pid_t> ps;
-  for (const char* role : {"probe-r", "probe-w"}) {
+  // This program again in `role`, with the probe's Cyclone config; it dies with us.
+  auto start = [&](const char* role) {
     const pid_t c = fork();
     if (c < 0) die("fork");
     if (c == 0) {
@@ -780,8 +769,12 @@ void probe(const std::string& dir) {
       execl(self.c_str(), self.c_str(), "--role", role, (char*)nullptr);
       _exit(127);
     }
-    ps.push_back(c);
-  }
+    return c;
+  };
+  int st = 0;
+  waitpid(start("probe"), &st, 0);
+  std::vector<pid_t> ps;
+  for (const char* role : {"probe-r", "probe-w"}) ps.push_back(start(role));
   for (pid_t c : ps) waitpid(c, &st, 0);
 }
 
