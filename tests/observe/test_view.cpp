@@ -114,13 +114,19 @@ TEST(TerminalView, ReplayShowsTheLogsCellsStepsAndQuitsCleanly) {
   s = t.wait_for("frame " + std::to_string(marks.size() - 1) + "/");
   expect_grid(s, state_after(log, log.events.size()), "the end");
   EXPECT_NE(s.find("  ok\n"), std::string::npos) << s;
-  t.keys("space");  // play from the start, fast: the frame number moves
-  t.keys("g");
+  t.keys("g");  // back to the start, still paused
+  s = t.wait_for("PAUSED   frame 0/");
+  ASSERT_NE(s.find("PAUSED   frame 0/"), std::string::npos) << s;
   t.keys("+ + + +");
-  t.keys("space");
-  sleep_ms(1500);
-  s = t.capture();
-  EXPECT_EQ(s.find("PAUSED   frame 0/"), std::string::npos) << s;
+  t.keys("space");  // play, fast: the frame number moves
+  long frame = 0;
+  for (int i = 0; i < 600 && frame <= 0; ++i) {  // up to 30 s: the machine may be loaded
+    s = t.capture();
+    const size_t k = s.find("  frame ");  // PLAYING, or PAUSED again at the end
+    if (k != std::string::npos) frame = std::atol(s.c_str() + k + 8);
+    if (frame <= 0) sleep_ms(50);
+  }
+  EXPECT_GT(frame, 0) << "playing did not move the frame:\n" << s;
   t.keys("q");
   t.type("echo usable-$((40+2))");
   s = t.wait_for("usable-42");
