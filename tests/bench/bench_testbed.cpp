@@ -5,7 +5,8 @@
 //   RSS per process (wait4 ru_maxrss).
 //   Transport loss: the same R-trial run (4 robots, the allocator, one session) with Cyclone's own
 //   packet loss (Internal/Test/XmitLossiness, via testbed.cyclonedds_xml) at 0, 10 % and 30 %: wall
-//   time, its ratio to no loss, retransmissions, and whether every outcome equals the in-process one.
+//   time, its ratio to no loss, retransmissions, retry rounds, writes that blocked (> 1 ms, the longest),
+//   and whether every outcome equals the in-process one.
 //   CPU per trial (--cpu-only 1, also part of the full run): T study trials (4 robots, sessions on, virtual
 //   clock) through one DDS session and in-process in the same run: CPU per trial and per event of every
 //   process (world, agents: /proc; the orchestrator: getrusage), context switches per event, the event
@@ -330,7 +331,8 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
         "<Internal><Test><XmitLossiness>" + std::to_string(permille) + "</XmitLossiness></Test></Internal>";
   auto scs = load_selected_scenarios(cfg);
   dds::DdsRunner runner(o);
-  long rexmit = 0, retries = 0, served = 0, dups = 0;
+  long rexmit = 0, retries = 0, served = 0, dups = 0, blocked = 0;
+  double blocked_max = 0;
   int equal = 0, ok = 0;
   std::vector<double> mission;
   const auto t0 = std::chrono::steady_clock::now();
@@ -343,7 +345,11 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
     }
     ++ok;
     mission.push_back(runner.last_stats().mission_ms);
-    for (auto& p : runner.last_stats().procs) rexmit += std::max(0L, p.rexmit_bytes);
+    for (auto& p : runner.last_stats().procs) {
+      rexmit += std::max(0L, p.rexmit_bytes);
+      blocked += p.blocked_writes;
+      blocked_max = std::max(blocked_max, p.blocked_write_max_ms);
+    }
     retries += runner.last_stats().retries;
     served += runner.last_stats().agent_retries_served;
     dups += runner.last_stats().duplicate_reports + runner.last_stats().agent_duplicates;
@@ -351,8 +357,9 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
   }
   runner.end_session();
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("%-9.1f %10.0f %8.2f %12.1f %10ld %8ld %8ld %8ld %8d/%d\n", permille / 10.0, ms,
-              base_ms > 0 ? ms / base_ms : 1.0, median(mission), rexmit, retries, served, dups, equal, ok);
+  std::printf("%-9.1f %10.0f %8.2f %12.1f %10ld %8ld %8ld %8ld %8ld %10.1f %8d/%d\n", permille / 10.0, ms,
+              base_ms > 0 ? ms / base_ms : 1.0, median(mission), rexmit, retries, served, dups, blocked, blocked_max,
+              equal, ok);
   return ms;
 }
 
@@ -497,8 +504,8 @@ int main(int argc, char** argv) {
         "transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
         "one session, each outcome checked against in-process):\n",
         runs, alloc.c_str());
-    std::printf("%-9s %10s %8s %12s %10s %8s %8s %8s %10s\n", "loss_%", "wall_ms", "x_no_loss", "mission_ms",
-                "rexmit_B", "retries", "served", "dups", "equal");
+    std::printf("%-9s %10s %8s %12s %10s %8s %8s %8s %8s %10s %10s\n", "loss_%", "wall_ms", "x_no_loss",
+                "mission_ms", "rexmit_B", "retries", "served", "dups", "blocked", "blk_max_ms", "equal");
     double b0 = 0;
     for (size_t i = 0; i < levels.size(); ++i) {
       const double ms = loss_row(base, o, alloc, runs, levels[i], extra_xml, b0);

@@ -263,6 +263,10 @@ TEST(CycloneXml, LoopbackOnly) {
   EXPECT_NE(x.find("<Tag>mrtb-abc</Tag>"), std::string::npos);
   EXPECT_NE(x.find("name=\"lo\""), std::string::npos);
   EXPECT_NE(x.find("<WriteBatch>true</WriteBatch>"), std::string::npos);  // every write site flushes
+  EXPECT_NE(x.find("<SPDPInterval>100ms</SPDPInterval>"), std::string::npos);  // one host: announce often
+  // writers block only far above the acknowledgement threshold (transport loss)
+  EXPECT_NE(x.find("<WhcHigh>50kB</WhcHigh><WhcHighInit>50kB</WhcHighInit><WhcAdaptive>false</WhcAdaptive>"),
+            std::string::npos);
 }
 
 TEST(CycloneXml, ExtraSettingsFollowAsASecondDomainElement) {
@@ -348,6 +352,7 @@ TEST(Launcher, PlacementPerHost) {
     EXPECT_NE(x.find("<AllowMulticast>false</AllowMulticast>"), std::string::npos);
     EXPECT_NE(x.find("<Tag>mrtb-x</Tag>"), std::string::npos);
     EXPECT_NE(x.find("<NackDelay>1ms</NackDelay>"), std::string::npos);
+    EXPECT_EQ(x.find("SPDPInterval"), std::string::npos) << "announcements across hosts at Cyclone's pace";
   }
   const std::vector<std::string> env{"PATH=/usr/bin", "CYCLONEDDS_URI=file:///r/cyclonedds.xml", "MRTB_RUN_ID=ab"};
   auto w = pl.command(0, "mrtb-world", {"--x"}, env, "/r", 1);
@@ -370,6 +375,7 @@ TEST(Launcher, PlacementPerHost) {
   EXPECT_EQ(l.args, (std::vector<std::string>{"--robot", "0"}));
   EXPECT_EQ(l.env, env);
   EXPECT_EQ(one.xml_for_host(""), dds::cyclone_xml(3, "t", 5));
+  EXPECT_NE(one.xml_for_host("").find("<SPDPInterval>100ms</SPDPInterval>"), std::string::npos);
 }
 
 // Pre-flight: a netns host whose namespace does not exist is a one-line error before any spawn.

@@ -414,7 +414,9 @@ TEST(DdsTransportLoss, LossyTransportGivesInprocOutcomes) {
       EXPECT_GE(p.rexmit_bytes, 0) << p.name << " reported no transport statistics";
       rexmit += std::max(0L, p.rexmit_bytes);
     }
-    EXPECT_NE(read_all(wd + "/processes.yaml").find("rexmit_bytes:"), std::string::npos);
+    const std::string procs = read_all(wd + "/processes.yaml");
+    for (const char* k : {"rexmit_bytes:", "blocked_writes:", "blocked_write_max_ms:"})
+      EXPECT_NE(procs.find(k), std::string::npos) << k;
   });
   EXPECT_GT(rexmit, 0) << "10 % of the packets were lost: something must have been retransmitted";
 }
@@ -490,6 +492,38 @@ TEST(DdsTransportLoss, CopiesBeginWhenLossIsSeenAndStayForTheSession) {
         EXPECT_NE(read_all(wd + "/timing.yaml").find("copies_from_event: "), std::string::npos);
       },
       300);
+}
+
+// The session's end is a handshake (World::quit_agents: QUIT, every BYE with retry rounds, FIN): a lost
+// QUIT no longer leaves its agent to the orchestrator's grace period and SIGTERM. Four sessions at 30 %
+// transport loss (a QUIT and its copy both lost for some agent in ~30 % of the sessions before) and one
+// loss-free: every agent exits on its own ("quit: exit 0" in its last trial's log); loss-free, at FIN.
+TEST(DdsTransportLoss, SessionEndIsAHandshakeThatSurvivesLoss) {
+  for (int permille : {300, 300, 300, 300, 0}) {
+    std::string d = tmpdir("bye" + std::to_string(permille));
+    RunConfig cfg = config(d, 4, "acbba", "{model: bernoulli, p: 0.25}");
+    if (permille > 0)
+      cfg.testbed.cyclonedds_xml =
+          "<Internal><Test><XmitLossiness>" + std::to_string(permille) + "</XmitLossiness></Test></Internal>";
+    auto scs = load_selected_scenarios(cfg);
+    dds::DdsRunner runner(opts());
+    TrialSpec spec = make_trial_spec(cfg, scs[0]);
+    const std::string wd = d + "/trial_0";
+    TrialOutcome got = runner.run(cfg, spec, wd);
+    ASSERT_NE(got.status, TrialStatus::Error) << got.error;
+    runner.end_session();
+    EXPECT_NE(read_all(wd + "/world.log").find("session ends"), std::string::npos);
+    EXPECT_EQ(read_all(wd + "/world.log").find("no BYE"), std::string::npos) << read_all(wd + "/world.log");
+    for (int r = 0; r < 4; ++r) {
+      const std::string log = read_all(wd + "/" + dds::agent_process_name(r) + ".log");
+      EXPECT_NE(log.find("quit: exit 0"), std::string::npos)
+          << "loss " << permille << " per mille, agent " << r << " did not exit on its own:\n"
+          << log;
+      if (permille == 0) {
+        EXPECT_EQ(log.find("no FIN"), std::string::npos) << log;
+      }
+    }
+  }
 }
 
 // The event log (docs/observing.md): the DDS world in virtual time writes the same log, byte for byte,

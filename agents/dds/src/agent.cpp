@@ -233,7 +233,10 @@ void Agent::run(long crash_at, long hang_at) {
         else
           idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
         break;
-      case mrtb_dds_CMD_QUIT: return;
+      case mrtb_dds_CMD_QUIT:
+        report(mrtb_dds_REP_BYE, c.event);
+        await_fin();
+        return;
       default: log_->warn("unexpected command kind {} (event {}) ignored", int(c.kind), c.event);
     }
   }
@@ -243,7 +246,7 @@ void Agent::run(long crash_at, long hang_at) {
 void Agent::publish(const Message& m) {
   to_idl(m, run_id_, out_, scratch_);
   out_.sent_ns = rt_active_ ? mono_ns() : 0;
-  check(dds_write(w_data_, &out_), "write data");
+  reliable_write(w_data_, &out_, "write data");
   if (!rt_active_) sent_.push_back(m);  // for re-sends on the retry path (serve_nudge)
   if (copies_ && !rt_active_)  // advisory copies to every peer (flushed with the report)
     for (int j = 0; j < robots_; ++j)
@@ -524,6 +527,27 @@ Agent::Cmd Agent::next_cmd() {
     }
     if (idle_timeout_ns_ < kForever && mono_ns() >= deadline)
       throw AgentFatal("no command from the world for " + std::to_string(idle_timeout_ns_ / 1000000000) + " s");
+    wait(ws_cmd_, deadline);
+  }
+}
+
+// After our BYE (World::quit_agents): serve the world's retry requests (a nudge re-sends the BYE it
+// lacks) until its FIN, or until kFinWaitNs pass without a word from it (a lost FIN: the world has our
+// BYE, or has given up on us).
+void Agent::await_fin() {
+  int64_t deadline = mono_ns() + kFinWaitNs;
+  for (;;) {
+    const long long heard = nudged_ + cmd_merge_.duplicates();
+    take_all();
+    for (const Cmd& c : cmds_)
+      if (c.kind == mrtb_dds_CMD_FIN) return;
+    cmds_.clear();
+    const int64_t now = mono_ns();
+    if (nudged_ + cmd_merge_.duplicates() != heard) deadline = now + kFinWaitNs;
+    if (now >= deadline) {
+      log_->info("no FIN from the world within {} ms of its last word", kFinWaitNs / 1000000);
+      return;
+    }
     wait(ws_cmd_, deadline);
   }
 }

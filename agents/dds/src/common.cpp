@@ -389,6 +389,13 @@ ShellCounters from_idl(const mrtb_dds_CountersT& o) {
   return c;
 }
 
+namespace {
+struct BlockedWrites {
+  long long count = 0;
+  int64_t max_ns = 0;
+} g_blocked;  // this process's, since the last RexmitStats::take_yaml
+}  // namespace
+
 std::string RexmitStats::take_yaml() {
   uint64_t bytes = 0, time_ns = 0;
   for (dds_entity_t w : writers_) {
@@ -407,13 +414,26 @@ std::string RexmitStats::take_yaml() {
   char ms[32];
   std::snprintf(ms, sizeof ms, "%.3f", double(time_ns - time_ns_) / 1e6);
   std::string y = "rexmit_bytes: " + std::to_string(bytes - bytes_) + "\nrexmit_ms: " + ms + "\n";
+  std::snprintf(ms, sizeof ms, "%.3f", double(g_blocked.max_ns) / 1e6);
+  y += "blocked_writes: " + std::to_string(g_blocked.count) + "\nblocked_write_max_ms: " + ms + "\n";
+  g_blocked = BlockedWrites{};
   bytes_ = bytes;
   time_ns_ = time_ns;
   return y;
 }
 
-void write_flushed(dds_entity_t writer, const void* sample, const char* what) {
+void reliable_write(dds_entity_t writer, const void* sample, const char* what) {
+  const int64_t t0 = mono_ns();
   check(dds_write(writer, sample), what);
+  const int64_t ns = mono_ns() - t0;
+  if (ns > kBlockedWriteNs) {
+    ++g_blocked.count;
+    g_blocked.max_ns = std::max(g_blocked.max_ns, ns);
+  }
+}
+
+void write_flushed(dds_entity_t writer, const void* sample, const char* what) {
+  reliable_write(writer, sample, what);
   dds_write_flush(writer);
 }
 

@@ -224,6 +224,7 @@ std::string Placement::xml_for_host(const std::string& host) const {
     }
     if (!me) throw std::logic_error("placement: no host " + host);
     o.interface = me->interface;
+    o.spdp_interval.clear();  // Cyclone's own: announcements cross the hosts' links (cyclone_xml.hpp)
   }
   return cyclone_xml(o);
 }
@@ -327,6 +328,8 @@ LaunchCmd Placement::command(int k, const std::string& exe_name, const std::vect
 void read_transport_stats(const std::string& wd, ProcessRecord& r) {
   r.rexmit_bytes = -1;
   r.rexmit_ms = 0;
+  r.blocked_writes = 0;
+  r.blocked_write_max_ms = 0;
   std::ifstream f(wd + "/" + r.name + ".transport.yaml");
   std::string k;
   double v = 0;
@@ -335,6 +338,10 @@ void read_transport_stats(const std::string& wd, ProcessRecord& r) {
       r.rexmit_bytes = long(v);
     else if (k == "rexmit_ms:")
       r.rexmit_ms = v;
+    else if (k == "blocked_writes:")
+      r.blocked_writes = long(v);
+    else if (k == "blocked_write_max_ms:")
+      r.blocked_write_max_ms = v;
   }
 }
 

@@ -103,6 +103,8 @@ std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int do
     if (r.rexmit_bytes >= 0) {  // Cyclone: what its writers retransmitted in this trial
       o << YAML::Key << "rexmit_bytes" << YAML::Value << r.rexmit_bytes;
       o << YAML::Key << "rexmit_ms" << YAML::Value << fixed3(r.rexmit_ms);
+      o << YAML::Key << "blocked_writes" << YAML::Value << r.blocked_writes;
+      o << YAML::Key << "blocked_write_max_ms" << YAML::Value << fixed3(r.blocked_write_max_ms);
     }
     o << YAML::EndMap;
   }

@@ -1,5 +1,7 @@
 #include "mrtb/dds/world.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <set>
@@ -107,8 +109,34 @@ void World::begin_agents(const std::string& work_dir, int crash_agent, long cras
   t_ready_ = mono_ns();
 }
 
-void World::quit_agents() {
-  for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_QUIT, 0, 0.0, 0.0);
+// The orderly end: QUIT to every agent, then each one's BYE, awaited with retry rounds (a lost QUIT
+// or BYE costs one round instead of the orchestrator's grace period), then FIN, at which the agents
+// exit. FIN is not answered: an agent that misses it exits kFinWaitNs after its BYE (agent.hpp). A
+// silent agent is not waited for; one that does not answer within kByeWaitNs is left to the
+// orchestrator's teardown.
+void World::quit_agents(long long event, double clock) {
+  for (int r = 0; r < n_; ++r)
+    if (r != silent_) command(r, mrtb_dds_CMD_QUIT, event, clock, 0.0);
+  const int64_t deadline = mono_ns() + kByeWaitNs;
+  for (int r = 0; r < n_; ++r) {
+    if (r == silent_) continue;
+    try {
+      Rep rep = wait_report(r, std::max<int64_t>(0, deadline - mono_ns()), -1, true);
+      if (rep.kind != mrtb_dds_REP_BYE)
+        log_->warn("agent {}: report kind {} instead of BYE after QUIT", robot_name(r), int(rep.kind));
+    } catch (const WorldFailure&) {
+      log_->warn("agent {}: no BYE within {} ms of QUIT; the orchestrator's teardown ends it", robot_name(r),
+                 kByeWaitNs / 1000000);
+    }
+  }
+  for (int r = 0; r < n_; ++r)
+    if (r != silent_) command(r, mrtb_dds_CMD_FIN, event, clock, 0.0);
+  // Under transport loss (copies on) FIN goes out twice more, 1 ms apart: nothing answers it.
+  for (int k = 0; copies_ && k < 2; ++k) {
+    ::usleep(1000);
+    for (int r = 0; r < n_; ++r)
+      if (r != silent_) resend_command(r);
+  }
 }
 
 // Ready barrier: our endpoints matched every agent's, and every agent reported READY (i.e. its own
@@ -234,8 +262,7 @@ TrialOutcome World::finish(bool quit) {
     discarded_ += rep.discarded;
   }
   t_stopped_ = mono_ns();
-  if (quit)
-    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_QUIT, engine_->events(), engine_->clock(), 0.0);
+  if (quit) quit_agents(engine_->events(), engine_->clock());
   TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
   if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness), std::move(lateness_ms), std::move(latency), late);
   log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,
@@ -387,10 +414,7 @@ void World::command(int r, uint8_t kind, long long event, double clock, double v
   c.text = l.text.data();
   l.c = c;
   write_flushed(w_cmd_[size_t(r)], &l.c, "write command");
-  if (copies_) {  // advisory: a failed write only loses the copy
-    dds_write(w_cmd_retry_[size_t(r)], &l.c);
-    dds_write_flush(w_cmd_retry_[size_t(r)]);
-  }
+  if (copies_) resend_command(r);
 }
 
 long long World::duplicate_reports() const {
@@ -498,14 +522,19 @@ void World::on_report(const mrtb_dds_Report& s) {
 // or nudge costs nothing but the next round; the reliable path remains the guarantee.
 void World::retry(int r) {
   ++retries_;
-  if (cseq_[size_t(r)] > 0) {  // advisory: a failed write only loses the copy
-    dds_write(w_cmd_retry_[size_t(r)], &last_cmd_[size_t(r)].c);
-    dds_write_flush(w_cmd_retry_[size_t(r)]);
+  if (cseq_[size_t(r)] > 0) {
+    resend_command(r);
     dds_assert_liveliness(w_cmd_[size_t(r)]);
     dds_write_flush(w_cmd_[size_t(r)]);
   }
   nudge_write(r, mrtb_dds_NUDGE_REPORT);
   for (auto& [s, seqs] : retry_refs_) nudge_write(s, mrtb_dds_NUDGE_DATA, r, &seqs);
+}
+
+// Our last command to `r` once more, as a best-effort copy (advisory: a failed write only loses it).
+void World::resend_command(int r) {
+  dds_write(w_cmd_retry_[size_t(r)], &last_cmd_[size_t(r)].c);
+  dds_write_flush(w_cmd_retry_[size_t(r)]);
 }
 
 void World::nudge_write(int r, uint8_t writers, int target, const std::vector<uint32_t>* seqs) {

@@ -57,7 +57,8 @@ class Agent final : public ShellHost {
   // its due time. 0 = virtual time (the world's WAKE commands).
   void set_realtime(double scale) { rt_scale_ = scale; }
 
-  // Serves the world's commands until QUIT. `crash_at` / `hang_at`: the teardown tests' faults.
+  // Serves the world's commands until QUIT (answered BYE, then await_fin). `crash_at` / `hang_at`: the
+  // teardown tests' faults.
   void run(long crash_at, long hang_at);
 
   // ---- ShellHost ----
@@ -71,6 +72,8 @@ class Agent final : public ShellHost {
   // The report writer's DDS liveliness lease: a stopped or stuck agent process loses liveliness
   // within it, and the world names it.
   static constexpr int64_t kLivelinessLeaseNs = 2000000000;
+  // After BYE: at most this long since the world was last heard from, without its FIN.
+  static constexpr int64_t kFinWaitNs = 100000000;
 
  private:
   struct Cmd {
@@ -92,6 +95,7 @@ class Agent final : public ShellHost {
   void on_data(const mrtb_dds_DataMsg& s);
   void wait(dds_entity_t ws, int64_t deadline);
   Cmd next_cmd();
+  void await_fin();
   Message take_sample(int s, uint32_t q);
   // ---- real time (agent_realtime.cpp) ----
   void run_realtime(const Cmd& start, long crash_at, long hang_at);

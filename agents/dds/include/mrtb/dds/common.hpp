@@ -89,12 +89,14 @@ ShellCounters from_idl(const mrtb_dds_CountersT& c);
 std::string cyclone_xml(int domain_id, const std::string& discovery_tag, int max_participants);
 
 // Cyclone's retransmission statistics of a process's reliable writers (dds_create_statistics; 0.10
-// has `rexmit_bytes` and `time_rexmit` per writer), since the previous take. Each process writes them per trial to
+// has `rexmit_bytes` and `time_rexmit` per writer), since the previous take, and the process's
+// blocked writes (reliable_write below) over the same time. Each process writes them per trial to
 // WORKDIR/<name>.transport.yaml; the orchestrator copies them into processes.yaml.
 class RexmitStats {
  public:
   void add_writer(dds_entity_t w) { writers_.push_back(w); }
-  // "rexmit_bytes: N\nrexmit_ms: X\n" for the time since the last call (or process start).
+  // "rexmit_bytes: N\nrexmit_ms: X\nblocked_writes: B\nblocked_write_max_ms: Y\n" for the time since
+  // the last call (or process start).
   std::string take_yaml();
 
  private:
@@ -111,6 +113,13 @@ void redirect_output(const std::string& path);
 // agent's data samples are written unflushed and flushed together before its next report. A new
 // write site that neither flushes nor is followed by a flushed write stalls its reader.
 void write_flushed(dds_entity_t writer, const void* sample, const char* what);
+
+// A write on a reliable writer (KEEP_ALL): dds_write blocks while the writer's unacknowledged data
+// is above its high watermark (Internal/Watermarks in the generated config, docs/testbed.md
+// "Transport loss"). Every reliable write site goes through this (write_flushed does), which counts
+// the writes that took longer than kBlockedWriteNs for the process's transport statistics.
+void reliable_write(dds_entity_t writer, const void* sample, const char* what);
+inline constexpr int64_t kBlockedWriteNs = 1000000;
 
 // SCHED_BATCH for the calling thread and every thread it creates later (Cyclone's receive and timer
 // threads): same CPU share as SCHED_OTHER, but a woken thread does not preempt the running one. In the

@@ -13,6 +13,11 @@ struct CycloneXmlOptions {
   int max_participants = 8;                     // Discovery/MaxAutoParticipantIndex
   std::string interface = "lo";                 // NetworkInterface: a name, or an IP address
   std::vector<std::string> peers{"127.0.0.1"};  // Discovery/Peers, unicast addresses of every host
+  // Discovery/SPDPInterval: how often a participant re-announces itself to every peer address and
+  // participant index; empty = Cyclone's own. A lost announcement otherwise delays discovery by
+  // ~1-4 s under transport loss. Short only on one host: across hosts each announcement goes to
+  // every port of every peer, which a rate-limited link pays for (Placement decides).
+  std::string spdp_interval = "100ms";
   // Extra settings (testbed.cyclonedds_xml: children of <Domain>), emitted as a second
   // <Domain id="D"> element: Cyclone merges the two, the later value of a setting wins.
   std::string extra_xml;

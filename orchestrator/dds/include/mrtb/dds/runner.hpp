@@ -36,6 +36,8 @@ struct ProcessRecord {
   double wall_ms = 0;
   long rexmit_bytes = -1;  // Cyclone: bytes its writers retransmitted during the trial (-1: not reported)
   double rexmit_ms = 0;    // Cyclone: time its writers spent retransmitting (time_rexmit) during the trial
+  long blocked_writes = 0;          // reliable writes that blocked > 1 ms during the trial (reliable_write)
+  double blocked_write_max_ms = 0;  // the longest of them
   std::string launch;      // "zygote" (forked by mrtb-zygote) or "exec" (fork + exec)
 };
 

@@ -45,7 +45,7 @@ class World {
   void begin_trial(const TrialSpec& spec, uint64_t run_id);
   // Session: every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
   void begin_agents(const std::string& work_dir, int crash_agent, long crash_at, int hang_agent, long hang_at);
-  void quit_agents();
+  void quit_agents(long long event = 0, double clock = 0.0);
   // Ready barrier: our endpoints matched every agent's, and every agent reported READY (i.e. its own
   // endpoints matched ours and every peer's).
   void ready(double match_timeout_s);
@@ -118,6 +118,7 @@ class World {
   Rep wait_report(int r, int64_t timeout_ns, long long event, bool retry = false);
   int64_t retry_after_ns(int r) const;
   void retry(int r);
+  void resend_command(int r);
   void nudge_write(int r, uint8_t writers, int target = -1, const std::vector<uint32_t>* seqs = nullptr);
   Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // retries when overdue
   void note_event_time(int rid, int64_t ns);
@@ -171,6 +172,8 @@ class World {
   // brought (their reliable original lost), every later command, report and data sample of the session
   // also goes out at once as a best-effort copy on the retry paths.
   static constexpr long long kCopiesAfter = 3;
+  // quit_agents: how long the BYEs are awaited (below the orchestrator's 1 s wait for a session's exit).
+  static constexpr int64_t kByeWaitNs = 500000000;
   bool copies_ = false;
   long long copy_first_ = 0;          // reports released by their copy (session)
   long long copies_from_event_ = -1;  // the trial's event at which copies began (0: from its start; -1: never)
