@@ -332,7 +332,7 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
   auto scs = load_selected_scenarios(cfg);
   dds::DdsRunner runner(o);
   long rexmit = 0, retries = 0, served = 0, dups = 0, blocked = 0;
-  double blocked_max = 0;
+  double blocked_max = 0, start_ms = 0;
   int equal = 0, ok = 0;
   std::vector<double> mission;
   const auto t0 = std::chrono::steady_clock::now();
@@ -344,6 +344,7 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
       continue;
     }
     ++ok;
+    if (r == 0) start_ms = runner.last_stats().spawn_ms + runner.last_stats().discovery_ms;
     mission.push_back(runner.last_stats().mission_ms);
     for (auto& p : runner.last_stats().procs) {
       rexmit += std::max(0L, p.rexmit_bytes);
@@ -355,11 +356,14 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
     dups += runner.last_stats().duplicate_reports + runner.last_stats().agent_duplicates;
     equal += dds::outcomes_equal(run_trial_inproc(spec), out, nullptr) ? 1 : 0;
   }
+  const auto t_end = std::chrono::steady_clock::now();
   runner.end_session();
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("%-9.1f %10.0f %8.2f %12.1f %10ld %8ld %8ld %8ld %8ld %10.1f %8d/%d\n", permille / 10.0, ms,
-              base_ms > 0 ? ms / base_ms : 1.0, median(mission), rexmit, retries, served, dups, blocked, blocked_max,
-              equal, ok);
+  const auto t1 = std::chrono::steady_clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+  const double end_ms = std::chrono::duration<double, std::milli>(t1 - t_end).count();
+  std::printf("%-9.1f %10.0f %8.2f %9.1f %7.1f %12.1f %10ld %8ld %8ld %8ld %8ld %10.1f %8d/%d\n", permille / 10.0, ms,
+              base_ms > 0 ? ms / base_ms : 1.0, start_ms, end_ms, median(mission), rexmit, retries, served, dups,
+              blocked, blocked_max, equal, ok);
   return ms;
 }
 
@@ -504,14 +508,17 @@ int main(int argc, char** argv) {
         "transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
         "one session, each outcome checked against in-process):\n",
         runs, alloc.c_str());
-    std::printf("%-9s %10s %8s %12s %10s %8s %8s %8s %8s %10s %10s\n", "loss_%", "wall_ms", "x_no_loss",
-                "mission_ms", "rexmit_B", "retries", "served", "dups", "blocked", "blk_max_ms", "equal");
+    std::printf("%-9s %10s %8s %9s %7s %12s %10s %8s %8s %8s %8s %10s %10s\n", "loss_%", "wall_ms", "x_no_loss",
+                "start_ms", "end_ms", "mission_ms", "rexmit_B", "retries", "served", "dups", "blocked", "blk_max_ms",
+                "equal");
     double b0 = 0;
     for (size_t i = 0; i < levels.size(); ++i) {
       const double ms = loss_row(base, o, alloc, runs, levels[i], extra_xml, b0);
       if (i == 0) b0 = ms;
     }
-    std::printf("\n");
+    std::printf("(start_ms = spawn + discovery of the first trial; end_ms = the session's end: QUIT, BYE, FIN,\n"
+                " every process reaped; mission_ms = median; blocked = reliable writes over 1 ms, all processes and\n"
+                " trials; blk_max_ms = the longest)\n\n");
     if (loss_only) {
       if (!std::getenv("MRTB_BENCH_KEEP")) fs::remove_all(base);  // MRTB_BENCH_KEEP=1: keep the trial folders
       return 0;
