@@ -45,8 +45,9 @@ set_tests_properties(oracle_full_10800 PROPERTIES LABELS "oracle_full" TIMEOUT 9
                      PASS_REGULAR_EXPRESSION "total: 10800/10800 trials match")
 
 # Testbed processes on three emulated hosts (network namespaces, veth, bridge; tc netem in the second
-# case): `ctest -L netns`. Needs root and iproute2 (skipped otherwise); removes everything it made.
-foreach(case plain netem)
+# case; in the third a real sshd on one host and its agents started by the ssh launcher): `ctest -L netns`.
+# Needs root and iproute2 (skipped otherwise); removes everything it made.
+foreach(case plain netem ssh)
   add_test(NAME netns_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns/netns_test.sh $<TARGET_FILE:mrtb>
                                       ${CMAKE_SOURCE_DIR} ${case})
   set_tests_properties(netns_${case} PROPERTIES LABELS netns TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

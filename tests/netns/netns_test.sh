@@ -5,9 +5,13 @@
 # namespace and the agents spread over the other two, over their veth interfaces with unicast peers,
 # and compares the tables with the in-process runner's. Case `netem` adds delay and loss on one agent
 # host's veth (Linux tc netem): reliable DDS still delivers, the outcome is unchanged, and the
-# retransmissions show in processes.yaml. Every namespace (and with it every interface), process and
-# file it made is removed on exit, also on failure or Ctrl-C; names are unique per test run.
-#   netns_test.sh MRTB_EXE SOURCE_DIR [plain|netem] [CONFIG]
+# retransmissions show in processes.yaml. Case `ssh` starts a real OpenSSH server inside agent host a
+# (its own config, host key and authorized key, listening on host a's address only) and launches host
+# a's agents through the `ssh` launcher; the orchestrator then runs inside the world host's namespace,
+# so the ssh traffic too stays on the test's veths. Every namespace (and with it every interface),
+# process (the sshd by its pid) and file it made is removed on exit, also on failure or Ctrl-C; names
+# are unique per test run.
+#   netns_test.sh MRTB_EXE SOURCE_DIR [plain|netem|ssh] [CONFIG]
 set -euo pipefail
 MRTB=${1:?mrtb executable}
 SRC=${2:?source dir}
@@ -16,18 +20,28 @@ CONFIG=${4:-$SRC/configs/default.yaml}
 
 if [ "$(id -u)" -ne 0 ]; then echo "SKIP: needs root (network namespaces)"; exit 77; fi
 if ! command -v ip >/dev/null || ! command -v tc >/dev/null; then echo "SKIP: needs iproute2 (ip, tc)"; exit 77; fi
+if [ "$CASE" = ssh ]; then  # the packages, without the distribution's sshd service (never started)
+  bash "$SRC/scripts/install-service-packages.sh" openssh-server openssh-client || true
+  if [ ! -x /usr/sbin/sshd ] || ! command -v ssh >/dev/null || ! command -v ssh-keygen >/dev/null; then
+    echo "SKIP: needs openssh-server and openssh-client (/usr/sbin/sshd, ssh, ssh-keygen)"; exit 77
+  fi
+fi
 
 T=$(printf '%x%02x' $$ $((RANDOM % 256)))   # unique per run; keeps interface names <= 15 characters
 NS_SW=mrtb-$T-sw
 HOSTS=(w a b)
 WORK=$(mktemp -d /tmp/mrtb-netns-XXXXXX)
 made_ns=()
+sshd_pid=""
+made_run_sshd=0
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
 cleanup() {
   local rc=$?
   trap - EXIT INT TERM
+  if [ -n "$sshd_pid" ]; then kill "$sshd_pid" 2>/dev/null || true; wait "$sshd_pid" 2>/dev/null || true; fi
+  if [ "$made_run_sshd" = 1 ]; then rmdir /run/sshd 2>/dev/null || true; fi
   for ns in "${made_ns[@]}"; do
     # every process still inside one of our namespaces (a straggler of a failed run) goes first
     local pids
@@ -85,6 +99,36 @@ if [ "$CASE" = netem ]; then
   fi
 fi
 
+SSH_TARGET=root@10.213.0.2
+if [ "$CASE" = ssh ]; then
+  # a real sshd on host a: key login only, for this run's key; nothing of the system's ssh set-up used
+  ssh-keygen -q -t ed25519 -N '' -f "$WORK/host_key"
+  ssh-keygen -q -t ed25519 -N '' -f "$WORK/user_key"
+  cp "$WORK/user_key.pub" "$WORK/authorized_keys"
+  printf '%s\n' "ListenAddress 10.213.0.2" "Port 22" "HostKey $WORK/host_key" \
+    "AuthorizedKeysFile $WORK/authorized_keys" "PermitRootLogin prohibit-password" "PasswordAuthentication no" \
+    "KbdInteractiveAuthentication no" "UsePAM no" "StrictModes no" "PidFile $WORK/sshd.pid" > "$WORK/sshd_config"
+  [ -d /run/sshd ] || { mkdir -p /run/sshd; made_run_sshd=1; }  # sshd's privilege-separation directory
+  ip netns exec "mrtb-$T-a" /usr/sbin/sshd -D -e -f "$WORK/sshd_config" 2>"$WORK/sshd.log" &
+  sshd_pid=$!
+  # the orchestrator's ssh: this run's key and known-hosts file (the launcher finds `ssh` on PATH)
+  mkdir -p "$WORK/bin"
+  printf '%s\n' '#!/bin/sh' "exec /usr/bin/ssh -F /dev/null -i '$WORK/user_key' -o IdentitiesOnly=yes \
+-o UserKnownHostsFile='$WORK/known_hosts' -o StrictHostKeyChecking=accept-new -o LogLevel=ERROR \"\$@\"" \
+    > "$WORK/bin/ssh"
+  chmod +x "$WORK/bin/ssh"
+  up=0
+  for _ in $(seq 100); do
+    if ip netns exec "mrtb-$T-w" "$WORK/bin/ssh" -o BatchMode=yes -o ConnectTimeout=2 "$SSH_TARGET" true 2>/dev/null; then
+      up=1
+      break
+    fi
+    kill -0 "$sshd_pid" 2>/dev/null || { cat "$WORK/sshd.log" >&2; fail "sshd exited"; }
+    sleep 0.1
+  done
+  [ "$up" = 1 ] || { cat "$WORK/sshd.log" >&2; fail "no ssh login to $SSH_TARGET from host w"; }
+fi
+
 # ---- the config: the given one, placed on the three hosts ----
 cfg=$WORK/net.yaml
 scen=$(sed -n 's/^  scenario_file: *\([^ #]*\).*/\1/p' "$CONFIG")
@@ -96,12 +140,20 @@ hosts_block="  wall_clock_limit_s: 300\n  hosts:\n"
 i=0
 for h in "${HOSTS[@]}"; do
   i=$((i + 1))
-  hosts_block+="    - {name: $h, launcher: netns mrtb-$T-$h, interface: v$T$h, address: 10.213.0.$i}\n"
+  launcher="netns mrtb-$T-$h"; extra=""
+  if [ "$CASE" = ssh ]; then  # the orchestrator runs on host w; host a's agents come through sshd
+    [ "$h" = w ] && launcher=local
+    [ "$h" = a ] && { launcher="ssh $SSH_TARGET"; extra=", bin_dir: $(dirname "$(realpath "$MRTB")")"; }
+  fi
+  hosts_block+="    - {name: $h, launcher: $launcher, interface: v$T$h, address: 10.213.0.$i$extra}\n"
 done
 hosts_block+="  world_host: w\n  agent_hosts: [a, b]"
+
 sed -i "/^testbed:/a\\$hosts_block" "$cfg"
 
-"$MRTB" run "$cfg" --out "$WORK/dds" --quiet > "$WORK/dds.txt" 2>&1 || { cat "$WORK/dds.txt" >&2; fail "DDS run over namespaces failed"; }
+run_on_w=()
+[ "$CASE" = ssh ] && run_on_w=(ip netns exec "mrtb-$T-w" env "PATH=$WORK/bin:$PATH")
+"${run_on_w[@]}" "$MRTB" run "$cfg" --out "$WORK/dds" --quiet > "$WORK/dds.txt" 2>&1 || { cat "$WORK/dds.txt" >&2; fail "DDS run over namespaces failed"; }
 "$MRTB" run "$cfg" --transport inproc --out "$WORK/inproc" --quiet > "$WORK/inproc.txt" 2>&1 || { cat "$WORK/inproc.txt" >&2; fail "in-process run failed"; }
 
 # ---- the same tables ----
@@ -127,10 +179,19 @@ for h in "${HOSTS[@]}"; do
   echo "host $h: UDP datagrams in $1, out $2"
 done
 
-# ---- no process left in any of our namespaces ----
+# ---- no process left in any of our namespaces (but the test's own sshd) ----
 for ns in "${made_ns[@]}"; do
-  [ -z "$(ip netns pids "$ns")" ] || fail "processes left in $ns: $(ip netns pids "$ns")"
+  left=$(ip netns pids "$ns" | grep -v -x "${sshd_pid:-none}" || true)
+  [ -z "$left" ] || fail "processes left in $ns: $left"
 done
+
+# ---- ssh: host a's agents were started through sshd, each recorded its remote process group ----
+if [ "$CASE" = ssh ]; then
+  n=$(find "$t0" -maxdepth 1 -name '.a-*.pgid' | wc -l)
+  echo "ssh on host a: $n agent(s) started through sshd (remote process-group files in the trial's work dir)"
+  [ "$n" -ge 1 ] || fail "no agent was launched through ssh"
+  grep -q "Accepted publickey for root" "$WORK/sshd.log" || fail "sshd logged no key login"
+fi
 
 # ---- netem: the kernel dropped packets, Cyclone retransmitted them, the outcome did not change ----
 if [ "$CASE" = netem ]; then

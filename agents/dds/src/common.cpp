@@ -449,6 +449,9 @@ void redirect_output(const std::string& path) {
   std::fflush(nullptr);
   int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) return;
+  static const int launch_stdout = ::fcntl(1, F_DUPFD_CLOEXEC, 3), launch_stderr = ::fcntl(2, F_DUPFD_CLOEXEC, 3);
+  (void)launch_stdout;
+  (void)launch_stderr;
   ::dup2(fd, 1);
   ::dup2(fd, 2);
   ::close(fd);

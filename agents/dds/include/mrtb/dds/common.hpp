@@ -105,7 +105,10 @@ class RexmitStats {
 };
 
 // Per-trial logs in session mode: the logger writes to stderr, and stdout / stderr are re-pointed at
-// the trial's log file (so a crash message also lands in the trial's folder).
+// the trial's log file (so a crash message also lands in the trial's folder). The process keeps a
+// copy of the stdout / stderr it was started with: an agent launched through ssh would otherwise close
+// its ssh session's output, and the ssh client, the orchestrator's child, exits with it (status 0)
+// while the agent runs on (the netns `ssh` test found this).
 void redirect_output(const std::string& path);
 
 // The generated Cyclone config batches writes (Internal/WriteBatch): a written sample stays in its

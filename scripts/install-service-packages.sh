@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Installs Debian packages that ship a system service, for a test that starts its own daemon with its
+# own configuration (the `cluster` test's slurm-wlm and munge, the netns `ssh` test's openssh-server):
+#   install-service-packages.sh PACKAGE...
+# Idempotent; silent when everything is present. No service is enabled or started: while the
+# packages install, a policy-rc.d that refuses every start is in place (unless one already is), so a
+# developer machine's own daemons are never touched and no distribution daemon starts.
+set -euo pipefail
+[ $# -gt 0 ] || { echo "usage: install-service-packages.sh PACKAGE..." >&2; exit 2; }
+missing=()
+for p in "$@"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+echo "install-service-packages: installing ${missing[*]}" >&2
+SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+POLICY=/usr/sbin/policy-rc.d
+ADDED_POLICY=0
+if [ ! -e "$POLICY" ]; then
+  printf '#!/bin/sh\nexit 101\n' | $SUDO tee "$POLICY" >/dev/null
+  $SUDO chmod 755 "$POLICY"
+  ADDED_POLICY=1
+fi
+trap '[ "$ADDED_POLICY" = 1 ] && $SUDO rm -f "$POLICY"' EXIT
+$SUDO apt-get update -qq >/dev/null || true
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
