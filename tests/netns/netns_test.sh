@@ -148,7 +148,6 @@ for h in "${HOSTS[@]}"; do
   hosts_block+="    - {name: $h, launcher: $launcher, interface: v$T$h, address: 10.213.0.$i$extra}\n"
 done
 hosts_block+="  world_host: w\n  agent_hosts: [a, b]"
-
 sed -i "/^testbed:/a\\$hosts_block" "$cfg"
 
 run_on_w=()
