@@ -37,16 +37,18 @@ void finish_trial_observation(const RunConfig& cfg, const std::string& work_dir,
   const std::string log = work_dir + "/" + kEventLogFile;
   std::error_code ec;
   if (!std::filesystem::exists(log, ec)) return;
-  if (cfg.plots) {  // the trial's picture, drawn from its log (docs/observing.md)
-    try {
-      plot_trial(read_event_log(log), work_dir + "/trajectories.png");
-    } catch (const std::exception& e) {
-      std::cerr << "mrtb: warning: no trajectory picture for " << work_dir << ": " << e.what() << "\n";
-    }
-  }
+  if (cfg.plots) draw_trial_picture(log, work_dir + "/trajectories.png");
   if (cfg.event_log == EventLogMode::Off || cfg.event_log == EventLogMode::Default ||
       (cfg.event_log == EventLogMode::Failed && trial_ok))
     std::filesystem::remove(log, ec);
+}
+
+void draw_trial_picture(const std::string& log, const std::string& png) {
+  try {
+    plot_trial(read_event_log(log), png);
+  } catch (const std::exception& e) {
+    std::cerr << "mrtb: warning: no trajectory picture " << png << ": " << e.what() << "\n";
+  }
 }
 
 void register_runner(const std::string& transport, RunnerFactory f) { registry()[transport] = std::move(f); }

@@ -1033,3 +1033,33 @@ TEST(CampaignRun, EventLogsAreKeptOnlyWhenTheCampaignSaysSo) {
   EXPECT_FALSE(fs::exists(fs::path(d / "logged") / "work"));
   EXPECT_THROW(parse_text(campaign_yaml(2) + "output: {event_log: maybe}\n"), InputError);
 }
+
+// output.plots in a campaign: each run's trajectory picture as plots/<run id>.png (a PNG drawn from
+// the run's event log, which is recorded for it and then not kept), the tables unchanged, and the key
+// outside the campaign's identity (a resumption may switch it on).
+TEST(CampaignRun, PlotsDrawEveryRunsPictureWhenTheCampaignSaysSo) {
+  if (::access("/usr/bin/gnuplot", X_OK) != 0) GTEST_SKIP() << "gnuplot not installed";
+  TempDir d;
+  Campaign plain = parse_text(campaign_yaml(2));
+  EXPECT_FALSE(plain.plots);
+  Result r0 = run_campaign(plain, quiet(d / "plain"));
+  ASSERT_TRUE(r0.complete);
+  EXPECT_FALSE(fs::exists(fs::path(d / "plain") / "plots"));
+  Campaign drawn = parse_text(campaign_yaml(2) + "output: {plots: true}\n");
+  EXPECT_TRUE(drawn.plots);
+  EXPECT_EQ(drawn.fingerprint, plain.fingerprint);
+  Result r1 = run_campaign(drawn, quiet(d / "drawn"));
+  ASSERT_TRUE(r1.complete);
+  EXPECT_EQ(tables_of(d / "plain"), tables_of(d / "drawn"));
+  for (auto& run : drawn.runs) {
+    const fs::path p = fs::path(d / "drawn") / "plots" / (run.id + ".png");
+    ASSERT_TRUE(fs::exists(p)) << p;
+    std::ifstream f(p, std::ios::binary);
+    char sig[8] = {};
+    f.read(sig, 8);
+    EXPECT_EQ(std::string(sig, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << p;
+    EXPECT_GT(fs::file_size(p), 1000u) << p;
+  }
+  EXPECT_FALSE(fs::exists(fs::path(d / "drawn") / "event_logs"));
+  EXPECT_THROW(parse_text(campaign_yaml(2) + "output: {plots: maybe}\n"), InputError);
+}

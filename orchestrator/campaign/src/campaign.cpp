@@ -121,9 +121,10 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   if (c.jobs < 0) ctx.fail("jobs", "must be >= 0 (0 = number of cores)");
   c.output_dir = "runs/" + c.name;
   if (auto o = root["output"]) {
-    ctx.only_keys(o, "output", {"dir", "event_log"});
+    ctx.only_keys(o, "output", {"dir", "event_log", "plots"});
     c.output_dir = ctx.get<std::string>(o, "output", "dir", c.output_dir);
     if (o["event_log"]) c.event_log = parse_event_log_value(o["event_log"], file, "output.event_log");
+    c.plots = ctx.get<bool>(o, "output", "plots", false);
   }
 
   // base: the run-config schema, minus what the factors and the campaign's top level own.
@@ -459,6 +460,7 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
                 ctx.fail("factors.clocks", "channel '" + c.channels[ci].name + "': " + key + ": " + why);
             }
             rc.event_log = c.event_log;
+            rc.plots = c.plots;  // the processes record the event log the picture is drawn from
             const size_t cond = c.conditions.size();
             c.conditions.push_back(std::move(rc));
             const std::string prefix = s.name + "/" + c.allocators[ai] + "/B" + std::to_string(c.bundle_lengths[bi]) +

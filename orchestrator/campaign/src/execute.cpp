@@ -23,6 +23,7 @@
 
 #include "mrtb/agents/allocator.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"
+#include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
@@ -436,6 +437,13 @@ Result run_campaign(const Campaign& c, const Options& o) {
             wake = queue.size() >= o.commit_max_records;
           }
           if (wake) qcv.notify_one();
+          // output.plots: the run's picture, from its final attempt's log.
+          if (cfg.plots && final && !work.empty() && fs::exists(fs::path(work) / kEventLogFile)) {
+            std::error_code ec;
+            const fs::path png = fs::path(out) / "plots" / (run.id + ".png");
+            fs::create_directories(png.parent_path(), ec);
+            draw_trial_picture((fs::path(work) / kEventLogFile).string(), png.string());
+          }
           // output.event_log: keep the run's log (all runs, or a failed run's final attempt).
           if (!work.empty() && (cfg.event_log == EventLogMode::On || (cfg.event_log == EventLogMode::Failed && !ok && final))) {
             const fs::path src = fs::path(work) / kEventLogFile, dst = fs::path(out) / "event_logs" / (run.id + ".csv");

@@ -32,6 +32,9 @@ class InprocRunner final : public TrialRunner {
 // the trial succeeded) and draws the trial's picture when output.plots asks (docs/observing.md). A
 // picture that cannot be drawn is a warning on stderr, never a failed trial.
 void finish_trial_observation(const RunConfig& cfg, const std::string& work_dir, bool trial_ok);
+// The trial picture of output.plots from the event log at `log` into `png` (docs/observing.md); a
+// picture that cannot be drawn is a warning on stderr, never a failed trial.
+void draw_trial_picture(const std::string& log, const std::string& png);
 
 // Factory for a transport name ("inproc", "dds"); the DDS one exists when the project was built with it.
 using RunnerFactory = std::function<std::unique_ptr<TrialRunner>()>;

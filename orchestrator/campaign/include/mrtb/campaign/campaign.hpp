@@ -67,6 +67,9 @@ struct Campaign {
   // output.event_log: keep the runs' event logs in <output dir>/event_logs/<run id>.csv (false by
   // default; failed: only runs whose final attempt failed). docs/observing.md.
   EventLogMode event_log = EventLogMode::Off;
+  // output.plots: each run's trajectory picture as <output dir>/plots/<run id>.png (its final attempt;
+  // false by default). Like event_log, not part of the campaign's identity.
+  bool plots = false;
   std::string resolved;     // resolved campaign definition (YAML text, every default written out)
   std::string fingerprint;  // 16 hex digits: hash of the resolved definition and the scenario contents
 
