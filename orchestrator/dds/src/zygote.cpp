@@ -240,50 +240,59 @@ pid_t zygote_spawn(const std::vector<std::string>& argv, const std::vector<std::
   if (s.pid > 0 && s.bin_dir != dir) return -1;  // another build's binaries: exec them
   if (s.pid <= 0 && !start(s, dir)) return -1;
 
-  std::vector<int> fds, targets;
-  for (int f : inheritable_fds()) {
-    fds.push_back(f);
-    targets.push_back(f);
-  }
-  fds.insert(fds.end(), {log_fd, log_fd});
-  targets.insert(targets.end(), {1, 2});
-  if (ctl_fd >= 0) {
-    fds.push_back(ctl_fd);
-    targets.push_back(3);
-  }
-  if (fds.size() > size_t(zp::kMaxFds)) return -1;
-  rq.cpu = cpu;
-  rq.nfds = uint32_t(fds.size());
-  for (size_t i = 0; i < targets.size(); ++i) rq.targets[i] = targets[i];
-  ::pthread_sigmask(SIG_SETMASK, nullptr, &rq.sigmask);
-  rq.argc = uint32_t(argv.size());
-  rq.envc = uint32_t(env.size());
-  std::string msg(reinterpret_cast<const char*>(&rq), sizeof rq);
-  char cwd[4096];
-  if (!::getcwd(cwd, sizeof cwd)) return -1;
-  msg.append(cwd, std::strlen(cwd) + 1);
-  for (auto& a : argv) msg.append(a.c_str(), a.size() + 1);
-  for (auto& e : env) msg.append(e.c_str(), e.size() + 1);
-  if (msg.size() > zp::kMaxMessage) return -1;
+  // The descriptors go with the request. Another thread of the orchestrator may close one of the
+  // listed inheritable ones (a file it had open for a moment) before sendmsg: EBADF, then the
+  // request is built again from a fresh list (it is this request's problem, not the zygote's).
+  ssize_t sent = -1;
+  size_t msg_size = 0;
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    std::vector<int> fds, targets;
+    for (int f : inheritable_fds()) {
+      fds.push_back(f);
+      targets.push_back(f);
+    }
+    fds.insert(fds.end(), {log_fd, log_fd});
+    targets.insert(targets.end(), {1, 2});
+    if (ctl_fd >= 0) {
+      fds.push_back(ctl_fd);
+      targets.push_back(3);
+    }
+    if (fds.size() > size_t(zp::kMaxFds)) return -1;
+    rq.cpu = cpu;
+    rq.nfds = uint32_t(fds.size());
+    for (size_t i = 0; i < targets.size(); ++i) rq.targets[i] = targets[i];
+    ::pthread_sigmask(SIG_SETMASK, nullptr, &rq.sigmask);
+    rq.argc = uint32_t(argv.size());
+    rq.envc = uint32_t(env.size());
+    std::string msg(reinterpret_cast<const char*>(&rq), sizeof rq);
+    char cwd[4096];
+    if (!::getcwd(cwd, sizeof cwd)) return -1;
+    msg.append(cwd, std::strlen(cwd) + 1);
+    for (auto& a : argv) msg.append(a.c_str(), a.size() + 1);
+    for (auto& e : env) msg.append(e.c_str(), e.size() + 1);
+    if (msg.size() > zp::kMaxMessage) return -1;
+    msg_size = msg.size();
 
-  std::vector<char> cbuf(CMSG_SPACE(sizeof(int) * fds.size()));
-  iovec iov{msg.data(), msg.size()};
-  msghdr m{};
-  m.msg_iov = &iov;
-  m.msg_iovlen = 1;
-  m.msg_control = cbuf.data();
-  m.msg_controllen = cbuf.size();
-  cmsghdr* c = CMSG_FIRSTHDR(&m);
-  c->cmsg_level = SOL_SOCKET;
-  c->cmsg_type = SCM_RIGHTS;
-  c->cmsg_len = CMSG_LEN(sizeof(int) * fds.size());
-  std::memcpy(CMSG_DATA(c), fds.data(), sizeof(int) * fds.size());
-  ssize_t sent;
-  do {
-    sent = ::sendmsg(s.sock, &m, MSG_NOSIGNAL);
-  } while (sent < 0 && errno == EINTR);
+    std::vector<char> cbuf(CMSG_SPACE(sizeof(int) * fds.size()));
+    iovec iov{msg.data(), msg.size()};
+    msghdr m{};
+    m.msg_iov = &iov;
+    m.msg_iovlen = 1;
+    m.msg_control = cbuf.data();
+    m.msg_controllen = cbuf.size();
+    cmsghdr* c = CMSG_FIRSTHDR(&m);
+    c->cmsg_level = SOL_SOCKET;
+    c->cmsg_type = SCM_RIGHTS;
+    c->cmsg_len = CMSG_LEN(sizeof(int) * fds.size());
+    std::memcpy(CMSG_DATA(c), fds.data(), sizeof(int) * fds.size());
+    do {
+      sent = ::sendmsg(s.sock, &m, MSG_NOSIGNAL);
+    } while (sent < 0 && errno == EINTR);
+    if (!(sent < 0 && errno == EBADF && fds.size() > 2 + (ctl_fd >= 0 ? 1u : 0u))) break;
+  }
   if (sent < 0 && errno == EMSGSIZE) return -1;  // this request only
-  if (sent != ssize_t(msg.size())) {
+  if (sent < 0 && errno == EBADF) return -1;     // a descriptor kept vanishing: this request only
+  if (sent != ssize_t(msg_size)) {
     give_up(s, std::string("request failed (") + std::strerror(errno) + ")");
     return -1;
   }
