@@ -21,7 +21,7 @@ CONFIG=${4:-$SRC/configs/default.yaml}
 if [ "$(id -u)" -ne 0 ]; then echo "SKIP: needs root (network namespaces)"; exit 77; fi
 if ! command -v ip >/dev/null || ! command -v tc >/dev/null; then echo "SKIP: needs iproute2 (ip, tc)"; exit 77; fi
 if [ "$CASE" = ssh ]; then  # the packages, without the distribution's sshd service (never started)
-  bash "$SRC/scripts/install-service-packages.sh" openssh-server openssh-client || true
+  bash "$SRC/scripts/install-packages.sh" openssh-server openssh-client || true
   if [ ! -x /usr/sbin/sshd ] || ! command -v ssh >/dev/null || ! command -v ssh-keygen >/dev/null; then
     echo "SKIP: needs openssh-server and openssh-client (/usr/sbin/sshd, ssh, ssh-keygen)"; exit 77
   fi

@@ -1,18 +1,19 @@
 #!/usr/bin/env bash
-# Installs Debian packages that ship a system service, for a test that starts its own daemon with its
-# own configuration (the `cluster` test's slurm-wlm and munge, the netns `ssh` test's openssh-server):
-#   install-service-packages.sh PACKAGE...
+# Installs the Debian packages named (those missing): the build's (install-deps.sh), and those of
+# tests that start their own daemons with their own configuration (the `cluster` test's slurm-wlm and
+# munge, install-slurm.sh; the netns `ssh` test's openssh-server):
+#   install-packages.sh PACKAGE...
 # Idempotent; silent when everything is present. No service is enabled or started: while the
 # packages install, a policy-rc.d that refuses every start is in place (unless one already is), so a
 # developer machine's own daemons are never touched and no distribution daemon starts.
 set -euo pipefail
-[ $# -gt 0 ] || { echo "usage: install-service-packages.sh PACKAGE..." >&2; exit 2; }
+[ $# -gt 0 ] || { echo "usage: install-packages.sh PACKAGE..." >&2; exit 2; }
 missing=()
 for p in "$@"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 [ ${#missing[@]} -eq 0 ] && exit 0
-echo "install-service-packages: installing ${missing[*]}" >&2
+echo "install-packages: installing ${missing[*]}" >&2
 SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
 export DEBIAN_FRONTEND=noninteractive
 POLICY=/usr/sbin/policy-rc.d
