@@ -437,16 +437,17 @@ Result run_campaign(const Campaign& c, const Options& o) {
             wake = queue.size() >= o.commit_max_records;
           }
           if (wake) qcv.notify_one();
+          const fs::path src = work.empty() ? fs::path() : fs::path(work) / kEventLogFile;  // the run's event log
           // output.plots: the run's picture, from its final attempt's log.
-          if (cfg.plots && final && !work.empty() && fs::exists(fs::path(work) / kEventLogFile)) {
+          if (cfg.plots && final && !work.empty() && fs::exists(src)) {
             std::error_code ec;
             const fs::path png = fs::path(out) / "plots" / (run.id + ".png");
             fs::create_directories(png.parent_path(), ec);
-            draw_trial_picture((fs::path(work) / kEventLogFile).string(), png.string());
+            draw_trial_picture(src.string(), png.string());
           }
           // output.event_log: keep the run's log (all runs, or a failed run's final attempt).
           if (!work.empty() && (cfg.event_log == EventLogMode::On || (cfg.event_log == EventLogMode::Failed && !ok && final))) {
-            const fs::path src = fs::path(work) / kEventLogFile, dst = fs::path(out) / "event_logs" / (run.id + ".csv");
+            const fs::path dst = fs::path(out) / "event_logs" / (run.id + ".csv");
             std::error_code ec;
             if (fs::exists(src, ec)) {
               fs::create_directories(dst.parent_path(), ec);
