@@ -157,10 +157,13 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
   const std::string scen = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
   {
     std::ofstream f(d / "c.yaml");
-    f << campaign_yaml(scen, 20);
+    // 200 runs: long enough (~10 s here) that the world / agent kills of session 0 (up to ~3 s) end
+    // before the campaign does, so the orchestrator is still there to be killed. With 40 runs a fast
+    // machine finished the whole campaign within them (CI: 0 orchestrator kills).
+    f << campaign_yaml(scen, 100);
   }
   Campaign c = load_campaign(d / "c.yaml");
-  ASSERT_EQ(c.size(), 40u);
+  ASSERT_EQ(c.size(), 200u);
   Options ref;
   ref.out_dir = d / "ref";
   ref.transport = "inproc";
