@@ -353,6 +353,10 @@ TEST(Launcher, PlacementPerHost) {
     EXPECT_NE(x.find("<Tag>mrtb-x</Tag>"), std::string::npos);
     EXPECT_NE(x.find("<NackDelay>1ms</NackDelay>"), std::string::npos);
     EXPECT_EQ(x.find("SPDPInterval"), std::string::npos) << "announcements across hosts at Cyclone's pace";
+    EXPECT_EQ(x.find("Watermarks"), std::string::npos) << "across hosts Cyclone's adaptive watermarks";
+    EXPECT_NE(x.find("<HeartbeatInterval min=\"5ms\" minsched=\"20ms\" max=\"8s\">100ms</HeartbeatInterval>"),
+              std::string::npos)
+        << "across hosts heartbeats that do not feed a congested link";
   }
   const std::vector<std::string> env{"PATH=/usr/bin", "CYCLONEDDS_URI=file:///r/cyclonedds.xml", "MRTB_RUN_ID=ab"};
   auto w = pl.command(0, "mrtb-world", {"--x"}, env, "/r", 1);
@@ -376,6 +380,8 @@ TEST(Launcher, PlacementPerHost) {
   EXPECT_EQ(l.env, env);
   EXPECT_EQ(one.xml_for_host(""), dds::cyclone_xml(3, "t", 5));
   EXPECT_NE(one.xml_for_host("").find("<SPDPInterval>100ms</SPDPInterval>"), std::string::npos);
+  EXPECT_NE(one.xml_for_host("").find("<WhcAdaptive>false</WhcAdaptive>"), std::string::npos);
+  EXPECT_NE(one.xml_for_host("").find(">10ms</HeartbeatInterval>"), std::string::npos);
 }
 
 // Pre-flight: a netns host whose namespace does not exist is a one-line error before any spawn.

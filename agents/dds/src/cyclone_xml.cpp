@@ -48,21 +48,24 @@ std::string cyclone_xml(const CycloneXmlOptions& o) {
   x += "</Peers>\n";
   x += "      <Tag>" + attr_escape(o.tag) + "</Tag>\n";
   x += "      <LeaseDuration>2s</LeaseDuration>\n";
-  if (!o.spdp_interval.empty()) x += "      <SPDPInterval>" + attr_escape(o.spdp_interval) + "</SPDPInterval>\n";
+  if (!o.across_hosts) x += "      <SPDPInterval>100ms</SPDPInterval>\n";
   x += "    </Discovery>\n";
   x += "    <Internal>\n";
-  x += "      <HeartbeatInterval min=\"1ms\" minsched=\"5ms\" max=\"1s\">10ms</HeartbeatInterval>\n";
+  x += o.across_hosts ? "      <HeartbeatInterval min=\"5ms\" minsched=\"20ms\" max=\"8s\">100ms</HeartbeatInterval>\n"
+                      : "      <HeartbeatInterval min=\"1ms\" minsched=\"5ms\" max=\"1s\">10ms</HeartbeatInterval>\n";
   x += "      <NackDelay>0ms</NackDelay>\n";
   x += "      <PreEmptiveAckDelay>3ms</PreEmptiveAckDelay>\n";
   // Writes stay in the writer until dds_write_flush (every write site flushes: a step's data samples
   // leave as one packet per peer, then the report): fewer UDP sends and receive-thread wake-ups.
   x += "      <WriteBatch>true</WriteBatch>\n";
-  // The writers' history caches hold unacknowledged data up to a fixed 50 kB (Cyclone: 30 kB at
-  // first, adaptive): above it dds_write blocks until acknowledgements arrive. Under transport loss
-  // a lost heartbeat, acknowledgement or retransmission keeps data unacknowledged for the next
-  // heartbeat (5-10 ms), and at 30 kB writes blocked that long (docs/testbed.md "Transport loss").
-  x += "      <Watermarks><WhcHigh>50kB</WhcHigh><WhcHighInit>50kB</WhcHighInit><WhcAdaptive>false</WhcAdaptive>"
-       "</Watermarks>\n";
+  // On one host the writers' history caches hold unacknowledged data up to a fixed 50 kB (Cyclone:
+  // 30 kB at first, adaptive): above it dds_write blocks until acknowledgements arrive. Under
+  // transport loss a lost heartbeat, acknowledgement or retransmission keeps data unacknowledged for
+  // the next heartbeat (5-10 ms), and at 30 kB writes blocked that long (docs/testbed.md "Transport
+  // loss"). Across hosts the adaptive watermark is the writers' answer to a congested link.
+  if (!o.across_hosts)
+    x += "      <Watermarks><WhcHigh>50kB</WhcHigh><WhcHighInit>50kB</WhcHighInit><WhcAdaptive>false</WhcAdaptive>"
+         "</Watermarks>\n";
   x += "    </Internal>\n";
   x += "    <Tracing><Verbosity>none</Verbosity></Tracing>\n";
   x += "  </Domain>\n";

@@ -224,7 +224,7 @@ std::string Placement::xml_for_host(const std::string& host) const {
     }
     if (!me) throw std::logic_error("placement: no host " + host);
     o.interface = me->interface;
-    o.spdp_interval.clear();  // Cyclone's own: announcements cross the hosts' links (cyclone_xml.hpp)
+    o.across_hosts = true;  // timing that does not feed a congested link (cyclone_xml.hpp)
   }
   return cyclone_xml(o);
 }
