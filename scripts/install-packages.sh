@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian packages named (those missing): the build's (install-deps.sh), and those of
 # tests that start their own daemons with their own configuration (the `cluster` test's slurm-wlm and
-# munge, install-slurm.sh; the netns `ssh` test's openssh-server):
+# munge, install-slurm.sh; the netns `ssh` test's openssh-server) and of tests that need a tool (the
+# netns `netem` test's nftables, on a kernel without sch_netem):
 #   install-packages.sh PACKAGE...
 # Idempotent; silent when everything is present. No service is enabled or started: while the
 # packages install, a policy-rc.d that refuses every start is in place (unless one already is), so a

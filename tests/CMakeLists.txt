@@ -44,10 +44,11 @@ add_test(NAME oracle_full_10800 COMMAND mrtb oracle --show 5)
 set_tests_properties(oracle_full_10800 PROPERTIES LABELS "oracle_full" TIMEOUT 900
                      PASS_REGULAR_EXPRESSION "total: 10800/10800 trials match")
 
-# Testbed processes on three emulated hosts (network namespaces, veth, bridge; tc netem in the second
-# case; in the third a real sshd on one host and its agents started by the ssh launcher): `ctest -L netns`.
+# Testbed processes on three emulated hosts (network namespaces, veth, bridge; 10 % loss on one host in
+# the second case, that host behind a 1 Mbit/s link in the third; in the fourth a real sshd on one host
+# and its agents started by the ssh launcher): `ctest -L netns`.
 # Needs root and iproute2 (skipped otherwise); removes everything it made.
-foreach(case plain netem ssh)
+foreach(case plain netem slowlink ssh)
   add_test(NAME netns_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns/netns_test.sh $<TARGET_FILE:mrtb>
                                       ${CMAKE_SOURCE_DIR} ${case})
   set_tests_properties(netns_${case} PROPERTIES LABELS netns TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

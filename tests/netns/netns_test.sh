@@ -4,14 +4,17 @@
 # 10.213.0.0/24 only inside them. Runs a config (default: configs/default.yaml) with the world in one
 # namespace and the agents spread over the other two, over their veth interfaces with unicast peers,
 # and compares the tables with the in-process runner's. Case `netem` adds delay and loss on one agent
-# host's veth (Linux tc netem): reliable DDS still delivers, the outcome is unchanged, and the
-# retransmissions show in processes.yaml. Case `ssh` starts a real OpenSSH server inside agent host a
+# host's veth (Linux tc netem; on a kernel without it, the same loss by an nftables rule): reliable
+# DDS still delivers, the outcome is unchanged, and the retransmissions show in processes.yaml. Case
+# `slowlink` puts that host behind a 1 Mbit/s token bucket with a short queue instead: the loss is
+# the link's own congestion. Case `ssh` starts a real OpenSSH server inside agent host a
 # (its own config, host key and authorized key, listening on host a's address only) and launches host
 # a's agents through the `ssh` launcher; the orchestrator then runs inside the world host's namespace,
 # so the ssh traffic too stays on the test's veths. Every namespace (and with it every interface),
 # process (the sshd by its pid) and file it made is removed on exit, also on failure or Ctrl-C; names
 # are unique per test run.
-#   netns_test.sh MRTB_EXE SOURCE_DIR [plain|netem|ssh] [CONFIG]
+#   netns_test.sh MRTB_EXE SOURCE_DIR [plain|netem|slowlink|ssh] [CONFIG]
+# MRTB_NETNS_KEEP=1 keeps the temporary folder (the runs' output) for a look afterwards.
 set -euo pipefail
 MRTB=${1:?mrtb executable}
 SRC=${2:?source dir}
@@ -59,7 +62,7 @@ cleanup() {
     echo "--- logs of the failed run (from $WORK) ---" >&2
     find "$WORK" -name '*.log' -path '*trial_0*' | head -6 | while read -r f; do echo "== $f" >&2; tail -5 "$f" >&2; done
   fi
-  rm -rf "$WORK"
+  [ -n "${MRTB_NETNS_KEEP:-}" ] && echo "kept $WORK" >&2 || rm -rf "$WORK"
   exit "$rc"
 }
 trap cleanup EXIT
@@ -88,15 +91,30 @@ if command -v ping >/dev/null; then
   done
 fi
 
+LOSS_BY=""
 if [ "$CASE" = netem ]; then
   # agent host a: every packet it sends waits 2 ms, and 10 % of them are lost (the kernel's netem) ...
-  if ! ip netns exec "mrtb-$T-a" tc qdisc add dev "v${T}a" root netem delay 2ms loss 10% 2>"$WORK/tc.err"; then
-    # ... or, on a kernel built without sch_netem ("Specified qdisc kind is unknown"), a token bucket
-    # that delays host a's packets behind a slow link and drops what overflows its short queue
-    echo "netem unavailable ($(head -1 "$WORK/tc.err")): tbf rate 1mbit, 16 kB burst, 4 kB queue instead"
-    ip netns exec "mrtb-$T-a" tc qdisc add dev "v${T}a" root tbf rate 1mbit burst 16kb limit 4kb ||
-      fail "neither netem nor tbf can be set on v${T}a"
+  if ip netns exec "mrtb-$T-a" tc qdisc add dev "v${T}a" root netem delay 2ms loss 10% 2>"$WORK/tc.err"; then
+    LOSS_BY=netem
+  else
+    # ... or, on a kernel built without sch_netem ("Specified qdisc kind is unknown"), the same 10 %
+    # loss without the delay: an nftables rule on host a's veth egress drops a random tenth of its frames
+    echo "netem unavailable ($(head -1 "$WORK/tc.err")): 10 % loss by an nftables rule on host a's veth instead (no delay)"
+    command -v nft >/dev/null || bash "$SRC/scripts/install-packages.sh" nftables || true
+    command -v nft >/dev/null || { echo "SKIP: neither tc netem nor nft (nftables) to make loss with"; exit 77; }
+    printf '%s\n' 'table netdev mrtb_loss {' '  chain egress {' \
+      "    type filter hook egress device \"v${T}a\" priority 0; policy accept;" \
+      '    numgen random mod 100 < 10 counter drop' '  }' '}' | ip netns exec "mrtb-$T-a" nft -f - ||
+      fail "neither netem nor an nftables egress rule can be set on v${T}a"
+    LOSS_BY=nft
   fi
+fi
+if [ "$CASE" = slowlink ]; then
+  # agent host a behind a slow link: a token bucket of 1 Mbit/s (16 kB burst) with a 4 kB queue; what
+  # overflows the queue is dropped, so the link's own congestion makes the loss
+  ip netns exec "mrtb-$T-a" tc qdisc add dev "v${T}a" root tbf rate 1mbit burst 16kb limit 4kb 2>"$WORK/tc.err" ||
+    { echo "SKIP: no tc tbf ($(head -1 "$WORK/tc.err"))"; exit 77; }
+  LOSS_BY=tbf
 fi
 
 SSH_TARGET=root@10.213.0.2
@@ -192,11 +210,15 @@ if [ "$CASE" = ssh ]; then
   grep -q "Accepted publickey for root" "$WORK/sshd.log" || fail "sshd logged no key login"
 fi
 
-# ---- netem: the kernel dropped packets, Cyclone retransmitted them, the outcome did not change ----
-if [ "$CASE" = netem ]; then
-  drops=$(ip netns exec "mrtb-$T-a" tc -s qdisc show dev "v${T}a" | sed -n 's/.*dropped \([0-9]*\).*/\1/p' | head -1)
-  echo "netem on host a: ${drops:-0} packets dropped by the kernel"
-  [ "${drops:-0}" -gt 0 ] || fail "netem dropped nothing"
+# ---- netem / slowlink: the kernel dropped packets, Cyclone retransmitted them, the outcome did not change ----
+if [ -n "$LOSS_BY" ]; then
+  if [ "$LOSS_BY" = nft ]; then
+    drops=$(ip netns exec "mrtb-$T-a" nft list table netdev mrtb_loss | sed -n 's/.*counter packets \([0-9]*\).*/\1/p' | head -1)
+  else
+    drops=$(ip netns exec "mrtb-$T-a" tc -s qdisc show dev "v${T}a" | sed -n 's/.*dropped \([0-9]*\).*/\1/p' | head -1)
+  fi
+  echo "$LOSS_BY on host a: ${drops:-0} packets dropped by the kernel"
+  [ "${drops:-0}" -gt 0 ] || fail "$LOSS_BY dropped nothing"
   # processes.yaml per trial: rexmit_bytes per process; the agents on host a (agent_00, agent_02) resend
   rex=$(cat "$WORK"/dds/trials/trial_*/processes.yaml | awk '/name: agent_0[02]/ { a = 1 } /name: (world|agent_0[13])/ { a = 0 } a && /rexmit_bytes:/ { s += $2 } END { print s + 0 }')
   echo "bytes retransmitted by the processes on host a (Cyclone's statistics, processes.yaml): $rex"
