@@ -14,14 +14,14 @@ struct CycloneXmlOptions {
   int max_participants = 8;                     // Discovery/MaxAutoParticipantIndex
   std::string interface = "lo";                 // NetworkInterface: a name, or an IP address
   std::vector<std::string> peers{"127.0.0.1"};  // Discovery/Peers, unicast addresses of every host
-  // The processes run on several hosts (Placement with testbed.hosts), not all on one. On one host
+  // True when the processes run on several hosts (Placement with testbed.hosts). On one host
   // nothing congests and loss is emulated, so the file tunes for fast recovery: participants
   // re-announce every 100 ms (Discovery/SPDPInterval; a lost announcement otherwise delays discovery
   // by ~1-4 s under transport loss), writers heartbeat every 10 ms (Internal/HeartbeatInterval, min
   // 1 ms) and hold up to a fixed 50 kB unacknowledged (Internal/Watermarks). Across hosts a link can
   // congest, and that tuning feeds the congestion: Cyclone's own announcement interval and adaptive
   // watermarks, and heartbeats every 100 ms (min 5 ms, minsched 20 ms, max 8 s). Behind a 1 Mbit/s
-  // link the fast heartbeats took discovery 6-100 s (docs/testbed.md "Across hosts").
+  // link the fast heartbeats took discovery 6-102 s (docs/testbed.md "Across hosts").
   bool across_hosts = false;
   // Extra settings (testbed.cyclonedds_xml: children of <Domain>), emitted as a second
   // <Domain id="D"> element: Cyclone merges the two, the later value of a setting wins.
