@@ -62,7 +62,7 @@ cleanup() {
     echo "--- logs of the failed run (from $WORK) ---" >&2
     find "$WORK" -name '*.log' -path '*trial_0*' | head -6 | while read -r f; do echo "== $f" >&2; tail -5 "$f" >&2; done
   fi
-  [ -n "${MRTB_NETNS_KEEP:-}" ] && echo "kept $WORK" >&2 || rm -rf "$WORK"
+  if [ -n "${MRTB_NETNS_KEEP:-}" ]; then echo "kept $WORK" >&2; else rm -rf "$WORK"; fi
   exit "$rc"
 }
 trap cleanup EXIT
