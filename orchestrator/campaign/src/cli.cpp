@@ -47,7 +47,9 @@ void add_campaign_commands(CLI::App& app) {
   sub->add_flag("--repair", o->repair,
                 "Go on with a damaged journal: keep every record that verifies, drop the damaged bytes (their "
                 "runs are run again; the original is kept as journal.mrtbj.damaged)");
-  sub->callback([o] {
+  sub->callback([o, sub] {
+    if (sub->count("--out") && o->out.empty())
+      throw InputError("--out: campaign output folder '': the path is empty (give a folder)");
     Campaign c = load_campaign(o->file);
     Options opt;
     if (!o->shard.empty()) parse_shard(o->shard, opt.shard_i, opt.shard_n);
@@ -125,6 +127,7 @@ void add_campaign_commands(CLI::App& app) {
                   "Allow runs to be missing: merge some shards now, merge the result with the rest later "
                   "(or resume it with `mrtb campaign ... --out`)");
   merge->callback([mo] {
+    if (mo->out.empty()) throw InputError("merge: --out: merge output folder '': the path is empty (give a folder)");
     std::string summary;
     merge_shards(mo->dirs, mo->out, &summary, mo->partial);
     std::cout << summary << "\n";

@@ -54,6 +54,33 @@ std::string output_dir_for(const Campaign& c, const Options& o) {
   return c.output_dir;
 }
 
+namespace {
+
+// An earlier campaign or merge folder: it has a journal (not a link). Whether that is a campaign
+// journal, and this campaign's, the journal's reader decides before anything is written, naming what
+// is wrong with it.
+std::string why_not_campaign_folder(const fs::path& dir) {
+  std::error_code ec;
+  const auto st = fs::symlink_status(dir / kJournalFile, ec);
+  if (fs::exists(st) && !fs::is_symlink(st)) return "";
+  return std::string("it is a folder that is not empty and not a campaign output folder (") +
+         (fs::exists(st) ? std::string("its ") + kJournalFile + " is a symbolic link" : "no " + std::string(kJournalFile)) +
+         "); refusing to write into it (choose another folder, or empty it)";
+}
+
+}  // namespace
+
+OutputTarget campaign_folder_target(const std::string& option, const std::string& what, const std::string& dir,
+                                    std::vector<std::string> inputs) {
+  OutputTarget t;
+  t.option = option;
+  t.what = what;
+  t.path = dir;
+  t.inputs = std::move(inputs);
+  t.earlier = [](const fs::path& f, bool) { return why_not_campaign_folder(f); };
+  return t;
+}
+
 TableTexts build_tables(const std::vector<FinalRecord>& recs) {
   TableTexts out;
   for (int t = 0; t < kTables; ++t) {
@@ -271,7 +298,14 @@ Result run_campaign(const Campaign& c, const Options& o) {
     }
   }
 
-  check_output_folder(out, "campaign output folder", {kJournalFile});
+  {
+    std::vector<std::string> inputs{c.source_file};
+    for (auto& set : c.sets)
+      if (!set.generated) inputs.push_back(set.path);
+    check_writable(campaign_folder_target(
+        o.out_dir.empty() ? c.source_file + ": key 'output.dir'" : std::string("--out"), "campaign output folder",
+        out, inputs));
+  }
   fs::create_directories(out);
   JournalHeader hdr{c.fingerprint, c.size(), o.shard_i, o.shard_n, c.name};
   JournalContents existing;
@@ -377,8 +411,9 @@ Result run_campaign(const Campaign& c, const Options& o) {
         for (int attempt = attempts[idx] + 1;; ++attempt) {
           std::string work;
           if (transport != "inproc" || cfg.records_events()) {
-            work = (fs::path(out) / "work" / (std::to_string(idx) + "-a" + std::to_string(attempt))).string();
-            fs::create_directories(work);
+            const std::string name = std::to_string(idx) + "-a" + std::to_string(attempt);
+            make_real_folders(out, fs::path("work") / name);
+            work = (fs::path(out) / "work" / name).string();
           }
           const auto t0 = Clock::now();
           TrialOutcome outc;
@@ -440,9 +475,8 @@ Result run_campaign(const Campaign& c, const Options& o) {
           const fs::path src = work.empty() ? fs::path() : fs::path(work) / kEventLogFile;  // the run's event log
           // output.plots: the run's picture, from its final attempt's log.
           if (cfg.plots && final && !work.empty() && fs::exists(src)) {
-            std::error_code ec;
             const fs::path png = fs::path(out) / "plots" / (run.id + ".png");
-            fs::create_directories(png.parent_path(), ec);
+            make_real_folders(out, fs::path("plots") / fs::path(run.id).parent_path());
             draw_trial_picture(src.string(), png.string());
           }
           // output.event_log: keep the run's log (all runs, or a failed run's final attempt).
@@ -450,7 +484,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
             const fs::path dst = fs::path(out) / "event_logs" / (run.id + ".csv");
             std::error_code ec;
             if (fs::exists(src, ec)) {
-              fs::create_directories(dst.parent_path(), ec);
+              make_real_folders(out, fs::path("event_logs") / fs::path(run.id).parent_path());
               fs::rename(src, dst, ec);
               if (ec) fs::copy_file(src, dst, fs::copy_options::overwrite_existing, ec);
             }
@@ -562,6 +596,13 @@ Status journal_status(const std::string& out_dir) {
 void merge_shards(const std::vector<std::string>& dirs, const std::string& out_dir, std::string* summary,
                   bool allow_partial) {
   if (dirs.empty()) throw InputError("merge: no shard folders given");
+  // Never into a foreign folder (absent, empty, or an earlier merge or campaign folder, whose journal the
+  // checks below protect), nor into or above one of the folders being merged.
+  const std::string out_abs = fs::absolute(out_dir).lexically_normal().string();
+  for (auto& d : dirs)
+    if (fs::absolute(d).lexically_normal() == out_abs)
+      throw InputError("merge: --out " + out_dir + " is one of the folders being merged; merge into another folder");
+  check_writable(campaign_folder_target("merge: --out", "merge output folder", out_dir, dirs));
   struct Shard {
     std::string dir;
     JournalContents jc;
@@ -685,12 +726,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
       if (r.index == i) every.push_back({&r, &owner[i]->jc.schemas});
   }
   const std::string journal_text = journal_text_of(mh, every);
-  // Never into a foreign folder (absent, empty, or an earlier merge or campaign folder, whose journal the
-  // checks below protect), nor into one of the folders being merged (a shard would lose its shard journal).
-  const std::string out_abs = fs::absolute(out_dir).lexically_normal().string();
-  if (seen_dirs.count(out_abs))
-    throw InputError("merge: --out " + out_dir + " is one of the folders being merged; merge into another folder");
-  check_output_folder(out_dir, "merge output folder", {kManifestFile, kJournalFile});
+  check_writable(campaign_folder_target("merge: --out", "merge output folder", out_dir, dirs));  // again, just before
   fs::create_directories(out_dir);
   const fs::path out_journal = fs::path(out_dir) / kJournalFile;
   struct Fd {

@@ -10,6 +10,7 @@
 #include "mrtb/campaign/journal.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/orchestrator/signals.hpp"
+#include "mrtb/world/output_target.hpp"
 
 namespace mrtb::campaign {
 
@@ -50,6 +51,12 @@ struct Result {
   std::vector<Failure> failures;
   int exit_code() const { return interrupted ? 128 + (signal ? signal : 2) : (failed ? 3 : 0); }
 };
+
+// The output folder rule of campaigns and merges (docs/campaigns.md): absent, an empty folder, or an
+// earlier campaign or merge folder (its journal.mrtbj is a campaign journal); never one of `inputs` (the
+// campaign and scenario files, the folders merged) nor a folder holding one.
+OutputTarget campaign_folder_target(const std::string& option, const std::string& what, const std::string& dir,
+                                    std::vector<std::string> inputs);
 
 // Resolves the output folder for the options.
 std::string output_dir_for(const Campaign& c, const Options& o);
