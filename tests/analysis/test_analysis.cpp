@@ -818,6 +818,7 @@ TEST(AnalysisSweep, TwoChannelOutputsAreByteIdenticalToThePreSweepBuild) {
     std::set<std::string> want, got;
     for (const auto& e : fs::directory_iterator(dir / "expected")) want.insert(e.path().filename().string());
     for (const auto& e : fs::directory_iterator(opt.out_dir)) got.insert(e.path().filename().string());
+    EXPECT_EQ(got.erase(mrtb::kFolderMarkerFile), 1u);  // the analysis folder's own marker
     EXPECT_EQ(want, got);
     for (const auto& f : want) {
       std::string a = slurp(dir / "expected" / f), b = slurp(opt.out_dir / f);

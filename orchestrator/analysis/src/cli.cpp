@@ -17,7 +17,11 @@ void add_analyze_command(CLI::App& app) {
       "intervals, lowest-mean references, objective and communication transfer, cross-fitting, workload Gini, "
       "sensitivity sets; writes CSVs, report.md and figures");
   sub->add_option("RESULTS_DIR", *results_dir, "folder holding system_performance.csv")->required();
-  sub->add_option("--out", *out_dir, "output folder (default RESULTS_DIR/analysis); replaced atomically");
+  sub->add_option("--out", *out_dir,
+                  "output folder (default RESULTS_DIR/analysis): absent, empty or an earlier analysis folder, "
+                  "replaced atomically");
+  sub->add_flag("--force", opt->force,
+                "replace an earlier analysis folder even if it holds files mrtb did not write (never anything else)");
   sub->add_option("--seed", opt->seed, "analysis seed of every resampling stream")->capture_default_str();
   sub->add_option("--resamples", opt->resamples, "bootstrap resamples of scenario ids")
       ->capture_default_str()
@@ -44,7 +48,9 @@ void add_analyze_command(CLI::App& app) {
   sub->add_flag("--no-figures", *no_figures, "do not write or draw the figures");
   sub->add_option("--gnuplot", opt->gnuplot, "gnuplot executable")->capture_default_str();
   sub->add_flag("--quiet", opt->quiet, "no progress messages");
-  sub->callback([opt, results_dir, out_dir, no_figures]() {
+  sub->callback([opt, results_dir, out_dir, no_figures, sub]() {
+    if (sub->count("--out") && out_dir->empty())
+      throw mrtb::InputError("--out: analysis folder '': the path is empty (give a folder)");
     Options o = *opt;
     o.results_dir = *results_dir;
     o.out_dir = *out_dir;

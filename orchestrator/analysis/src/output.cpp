@@ -998,80 +998,72 @@ std::string report_sweep(const Dataset& d, const Results& r, const Options& opt,
 
 }  // namespace
 
+mrtb::OutputTarget analysis_target(const Options& opt) {
+  mrtb::OutputTarget t;
+  t.option = opt.out_dir.empty() ? "" : "--out";
+  t.what = "analysis folder";
+  t.path = (opt.out_dir.empty() ? opt.results_dir / "analysis" : opt.out_dir).string();
+  t.force = opt.force;
+  t.inputs = {opt.results_dir.string()};
+  t.earlier = [](const fs::path& f, bool force) {
+    return mrtb::earlier_marked_folder(f, force, "analysis", "analysis folder", nullptr);
+  };
+  return t;
+}
+
 fs::path write_outputs(const Dataset& d, Results& r, const Options& opt) {
-  fs::path out = opt.out_dir.empty() ? opt.results_dir / "analysis" : opt.out_dir;
-  out = out.lexically_normal();
-  if (out.filename().empty()) out = out.parent_path();
-  fs::path parent = out.parent_path();
-  if (parent.empty()) parent = ".";
-  fs::create_directories(parent);
-  const std::string tag = std::to_string(static_cast<long>(getpid()));
-  const fs::path tmp = parent / ("." + out.filename().string() + ".tmp-" + tag);
-  fs::remove_all(tmp);
-  fs::create_directory(tmp);
-  try {
-    std::vector<std::string> figures;
-    if (opt.figures) {
-      const std::vector<Figure> figs =
-          d.sweep() ? std::vector<Figure>{fig_sweep_refs(d, r), fig_sweep_cost(d, r), fig_sweep_q(d, r)}
-                    : std::vector<Figure>{fig_q(d, r), fig_refs(d, r)};
+  mrtb::StagedFolder folder(analysis_target(opt), "analysis");
+  const fs::path tmp = folder.staging();
+  std::vector<std::string> figures;
+  if (opt.figures) {
+    const std::vector<Figure> figs =
+        d.sweep() ? std::vector<Figure>{fig_sweep_refs(d, r), fig_sweep_cost(d, r), fig_sweep_q(d, r)}
+                  : std::vector<Figure>{fig_q(d, r), fig_refs(d, r)};
+    for (const auto& f : figs) {
+      write_file(tmp / (f.name + ".dat"), f.data);
+      write_file(tmp / (f.name + ".gp"), f.script);
+    }
+    if (access(opt.gnuplot.c_str(), X_OK) != 0) {
+      r.warnings.push_back("gnuplot not found at " + opt.gnuplot +
+                           ": figures not drawn (their .gp scripts and .dat files are written; run `gnuplot " +
+                           figs.front().name + ".gp` in the output folder)");
+    } else {
       for (const auto& f : figs) {
-        write_file(tmp / (f.name + ".dat"), f.data);
-        write_file(tmp / (f.name + ".gp"), f.script);
+        const std::string err = run_gnuplot(opt.gnuplot, tmp, f.name + ".gp");
+        if (err.empty() && fs::exists(tmp / (f.name + ".png")) && fs::exists(tmp / (f.name + ".svg")))
+          figures.push_back(f.name);
+        else
+          r.warnings.push_back("figure " + f.name + " not drawn: " + (err.empty() ? "no output produced" : err));
       }
-      if (access(opt.gnuplot.c_str(), X_OK) != 0) {
-        r.warnings.push_back("gnuplot not found at " + opt.gnuplot +
-                             ": figures not drawn (their .gp scripts and .dat files are written; run `gnuplot " +
-                             figs.front().name + ".gp` in the output folder)");
-      } else {
-        for (const auto& f : figs) {
-          const std::string err = run_gnuplot(opt.gnuplot, tmp, f.name + ".gp");
-          if (err.empty() && fs::exists(tmp / (f.name + ".png")) && fs::exists(tmp / (f.name + ".svg")))
-            figures.push_back(f.name);
-          else
-            r.warnings.push_back("figure " + f.name + " not drawn: " + (err.empty() ? "no output produced" : err));
-        }
-        std::error_code ec;
-        if (fs::exists(tmp / "gnuplot.log", ec) && fs::file_size(tmp / "gnuplot.log", ec) == 0)
-          fs::remove(tmp / "gnuplot.log", ec);
-      }
+      std::error_code ec;
+      if (fs::exists(tmp / "gnuplot.log", ec) && fs::file_size(tmp / "gnuplot.log", ec) == 0)
+        fs::remove(tmp / "gnuplot.log", ec);
     }
-    for (const auto& w : r.warnings)
-      if (!opt.quiet) spdlog::warn("mrtb analyze: {}", w);
-    write_file(tmp / "q_values.csv", csv_q(d, r, opt));
-    write_file(tmp / "references.csv", csv_refs(d, r));
-    write_file(tmp / "objective_transfer.csv", csv_ot(r));
-    write_file(tmp / "communication_transfer.csv", csv_ct(d, r));
-    write_file(tmp / "crossfit_summary.csv", csv_cf_summary(d, r));
-    write_file(tmp / "crossfit_selections.csv", csv_cf_sel(d, r));
-    write_file(tmp / "crossfit_penalties.csv", csv_cf_pen(d, r));
-    write_file(tmp / "workload_gini.csv", csv_gini(d, r));
-    write_file(tmp / "run_info.csv", csv_info(d, r, opt));
-    if (d.sweep()) {
-      write_file(tmp / "channel_sweep.csv", csv_sweep(d, r));
-      write_file(tmp / "crossover.csv", csv_crossover(d, r));
-      write_file(tmp / "report.md", report_sweep(d, r, opt, figures));
-    } else {
-      write_file(tmp / "report.md", report(d, r, opt, figures));
-    }
-    if (fs::exists(out)) {
-      const fs::path old = parent / ("." + out.filename().string() + ".old-" + tag);
-      fs::remove_all(old);
-      fs::rename(out, old);
-      fs::rename(tmp, out);
-      fs::remove_all(old);
-    } else {
-      fs::rename(tmp, out);
-    }
-  } catch (...) {
-    std::error_code ec;
-    fs::remove_all(tmp, ec);
-    throw;
   }
-  return out;
+  for (const auto& w : r.warnings)
+    if (!opt.quiet) spdlog::warn("mrtb analyze: {}", w);
+  write_file(tmp / "q_values.csv", csv_q(d, r, opt));
+  write_file(tmp / "references.csv", csv_refs(d, r));
+  write_file(tmp / "objective_transfer.csv", csv_ot(r));
+  write_file(tmp / "communication_transfer.csv", csv_ct(d, r));
+  write_file(tmp / "crossfit_summary.csv", csv_cf_summary(d, r));
+  write_file(tmp / "crossfit_selections.csv", csv_cf_sel(d, r));
+  write_file(tmp / "crossfit_penalties.csv", csv_cf_pen(d, r));
+  write_file(tmp / "workload_gini.csv", csv_gini(d, r));
+  write_file(tmp / "run_info.csv", csv_info(d, r, opt));
+  if (d.sweep()) {
+    write_file(tmp / "channel_sweep.csv", csv_sweep(d, r));
+    write_file(tmp / "crossover.csv", csv_crossover(d, r));
+    write_file(tmp / "report.md", report_sweep(d, r, opt, figures));
+  } else {
+    write_file(tmp / "report.md", report(d, r, opt, figures));
+  }
+  folder.commit();
+  return folder.path();
 }
 
 Results run_analysis(const Options& opt) {
+  mrtb::check_writable(analysis_target(opt));  // before the analysis runs
   const Dataset d = load_dataset(opt);
   Results r = analyze(d, opt);
   const fs::path out = write_outputs(d, r, opt);

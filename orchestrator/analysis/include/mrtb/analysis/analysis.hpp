@@ -3,6 +3,7 @@
 #pragma once
 
 #include "mrtb/analysis/error.hpp"
+#include "mrtb/world/output_target.hpp"
 
 #include <Eigen/Dense>
 
@@ -21,6 +22,8 @@ namespace mrtb::analysis {
 struct Options {
   std::filesystem::path results_dir;  ///< folder holding system_performance.csv
   std::filesystem::path out_dir;      ///< empty: results_dir / "analysis"
+  /// Replace an earlier analysis folder even when it holds files mrtb did not write (never anything else).
+  bool force = false;
   std::uint64_t seed = 20261213;
   int resamples = 20000;
   int reps = 50;
@@ -195,8 +198,13 @@ struct Results {
 /// statistic of that set (and hence of each (a, o, c)).
 Results analyze(const Dataset& data, const Options& opt);
 
-/// Writes CSVs, report.md and figures into a temporary folder beside the target, then renames it
-/// into place. Returns the output folder. Adds warnings (e.g. gnuplot missing) to `res`.
+/// The output folder (docs/analysis.md "Output"): opt.out_dir, else results_dir/analysis; absent, an
+/// empty folder or an earlier analysis folder (its .mrtb-folder marker says kind=analysis), one holding
+/// files mrtb did not write only with opt.force; never the results folder nor a folder holding it.
+mrtb::OutputTarget analysis_target(const Options& opt);
+
+/// Writes CSVs, report.md and figures into a staging folder beside the target (analysis_target), then
+/// renames it into place. Returns the output folder. Adds warnings (e.g. gnuplot missing) to `res`.
 std::filesystem::path write_outputs(const Dataset& data, Results& res, const Options& opt);
 
 /// load_dataset + analyze + write_outputs.
