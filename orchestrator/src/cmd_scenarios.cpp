@@ -7,6 +7,7 @@
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
+#include "mrtb/world/output_target.hpp"
 #include "mrtb/world/scenario.hpp"
 
 namespace mrtb::cli {
@@ -18,7 +19,7 @@ void add_scenarios_command(CLI::App& app) {
     int grid = 19, robots = 4, targets = 10, count = 300;
     uint64_t seed = 0;
     std::string out;
-    bool comment = false;
+    bool comment = false, force = false;
   };
   auto g = std::make_shared<Gen>();
   auto* gen = sub->add_subcommand("generate", "Generate paired scenarios (reference generator, Python-compatible RNG)");
@@ -28,14 +29,24 @@ void add_scenarios_command(CLI::App& app) {
   gen->add_option("--count", g->count, "Number of scenarios")->capture_default_str();
   gen->add_option("--seed", g->seed, "Generator seed")->capture_default_str();
   gen->add_option("--out", g->out, "Output CSV (default: standard output)");
+  gen->add_flag("--force", g->force, "Replace an existing --out file (a regular file only)");
   gen->add_flag("--comment", g->comment, "Write the '# grid_size=...' metadata line");
-  gen->callback([g] {
+  gen->callback([g, gen] {
+    OutputTarget out;
+    out.option = "--out";
+    out.what = "scenario file";
+    out.path = g->out;
+    out.folder = false;
+    out.force = g->force;
+    const bool to_file = gen->count("--out") > 0;
+    if (to_file) check_writable(out);
     if (g->grid < 2 || g->grid > kMaxGridSide)
       throw InputError("--grid: must be in [2, " + std::to_string(kMaxGridSide) + "] (got " + std::to_string(g->grid) +
                        ")");
     if (g->robots < 1 || g->robots > g->grid || g->robots > kMaxRobots)
       throw InputError("--robots: must be in [1, min(grid side, " + std::to_string(kMaxRobots) + ")]");
-    if (g->targets < 1) throw InputError("--targets: must be >= 1");
+    if (g->targets < 1 || g->targets > kMaxScenarioTargets)
+      throw InputError("--targets: must be in [1, " + std::to_string(kMaxScenarioTargets) + "]");
     if (g->targets > g->grid * g->grid - g->robots) throw InputError("--targets: more targets than free cells");
     if (g->count < 1 || g->count > kMaxScenarioRows)
       throw InputError("--count: must be in [1, " + std::to_string(kMaxScenarioRows) + "]");
@@ -46,10 +57,10 @@ void add_scenarios_command(CLI::App& app) {
       comment = "grid_size=" + std::to_string(g->grid) + ", num_targets=" + std::to_string(g->targets) +
                 ", num_robots=" + std::to_string(g->robots) + ", layout=edge_even, seed=" + std::to_string(g->seed);
     write_scenarios_csv(ss, sc, comment);
-    if (g->out.empty())
+    if (!to_file)
       std::cout << ss.str();
     else {
-      write_file_atomic(g->out, ss.str());
+      write_output_file(out, ss.str());
       std::cerr << "wrote " << sc.size() << " scenarios to " << g->out << "\n";
     }
   });

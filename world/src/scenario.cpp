@@ -80,6 +80,10 @@ std::vector<Scenario> parse_scenarios(const std::string& text, const std::string
     if (t.empty() || t[0] == '#') continue;
     auto fields = split_csv_line(raw);
     if (header.empty()) {
+      if (fields.size() > size_t(kMaxScenarioColumns))
+        throw fail(lineno, "header has " + std::to_string(fields.size()) + " columns, more than " +
+                               std::to_string(kMaxScenarioColumns) + " (at most " +
+                               std::to_string(kMaxScenarioTargets) + " targets, two columns each)");
       header = fields;
       for (auto& h : header) h = trim(h);
       header_line = lineno;

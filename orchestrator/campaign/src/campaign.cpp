@@ -327,7 +327,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
                    "must be <= " + std::to_string(kMaxGridSide) + " (got " + std::to_string(s.grid) + ")");
         if (s.robots < 1 || s.robots > s.grid) ctx.fail(gp + ".robots", "must be in [1, grid]");
         if (s.robots > kMaxRobots) ctx.fail(gp + ".robots", "must be <= " + std::to_string(kMaxRobots));
-        if (s.targets < 1) ctx.fail(gp + ".targets", "must be >= 1");
+        if (s.targets < 1 || s.targets > kMaxScenarioTargets)
+          ctx.fail(gp + ".targets", "must be in [1, " + std::to_string(kMaxScenarioTargets) + "]");
         if (s.targets > s.grid * s.grid - s.robots) ctx.fail(gp + ".targets", "more targets than free cells");
         if (s.count < 1) ctx.fail(gp + ".count", "must be >= 1");
         if (s.count > kMaxScenarioRows) ctx.fail(gp + ".count", "must be <= " + std::to_string(kMaxScenarioRows));

@@ -10,8 +10,11 @@
 
 namespace mrtb {
 
-// Most rows a scenario file may hold.
+// Most rows a scenario file may hold, targets a scenario may have, and columns its header may have (an
+// id, two per target, and some to spare for columns the reader ignores).
 inline constexpr int kMaxScenarioFileRows = 1000000;
+inline constexpr int kMaxScenarioTargets = 10000;
+inline constexpr int kMaxScenarioColumns = 2 * kMaxScenarioTargets + 100;
 
 struct Scenario {
   int trial_id = 0;
