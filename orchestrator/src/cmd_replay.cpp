@@ -27,7 +27,7 @@ void add_replay_command(CLI::App& app) {
     std::string dir, plot, gnuplot = "/usr/bin/gnuplot";
     int frames = 0;
     double at = -1;
-    bool no_paths = false;
+    bool no_paths = false, force = false;
     int width = 0;
   };
   auto o = std::make_shared<Opts>();
@@ -39,17 +39,29 @@ void add_replay_command(CLI::App& app) {
   sub->add_option("--at", o->at, "Print the frame at simulated time T (every wake with clock <= T)")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--plot", o->plot, "Draw the trajectory picture into OUT.png or OUT.svg (data: OUT.dat, script: OUT.gp)");
+  sub->add_flag("--force", o->force,
+                "With --plot: replace an earlier picture and its .dat/.gp/.gnuplot.log (regular files only)");
   sub->add_option("--gnuplot", o->gnuplot, "gnuplot program");
   sub->add_flag("--no-paths", o->no_paths, "Do not draw the planned paths");
   sub->add_option("--width", o->width, "Cut frame lines to this many columns (0 = no limit)");
-  sub->callback([o] {
-    const EventLog log = read_event_log(event_log_path(o->dir));
+  sub->callback([o, sub] {
+    const std::string log_file = event_log_path(o->dir);
+    OutputTarget picture;
+    picture.option = "--plot";
+    picture.what = "picture";
+    picture.path = o->plot;
+    picture.folder = false;
+    picture.force = o->force;
+    picture.inputs = {log_file};
+    const bool plot = sub->count("--plot") > 0;
+    if (plot) check_writable(picture);  // before the log is read (an empty --plot too)
+    const EventLog log = read_event_log(log_file);
     FrameOptions fo;
     fo.paths = !o->no_paths;
     fo.width = o->width;
     bool did = false;
-    if (!o->plot.empty()) {
-      plot_trial(log, o->plot, o->gnuplot);
+    if (plot) {
+      plot_trial(log, picture, o->gnuplot);
       std::cout << "picture: " << o->plot << "\n";
       did = true;
     }

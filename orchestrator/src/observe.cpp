@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <utility>
 #include <sstream>
 
 #include "mrtb/world/errors.hpp"
@@ -125,7 +126,7 @@ ReplayState state_after(const EventLog& log, size_t records) {
 
 namespace {
 std::string id2(int r) {
-  char b[8];
+  char b[16];
   std::snprintf(b, sizeof b, "%02d", r);
   return b;
 }
@@ -247,15 +248,44 @@ std::string event_log_path(const std::string& p) {
 
 // ---------------- the picture ----------------
 
-void plot_trial(const EventLog& log, const std::string& out, const std::string& gnuplot) {
-  const fs::path o = fs::absolute(out);
+namespace {
+
+// A staging folder removed when it goes out of scope.
+struct Staging {
+  fs::path dir;
+  ~Staging() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+}  // namespace
+
+void plot_trial(const EventLog& log, const OutputTarget& picture, const std::string& gnuplot) {
+  OutputTarget pic = picture;
+  pic.folder = false;
+  const fs::path o = target_path(pic.path);
   const std::string ext = o.extension().string();
-  if (ext != ".png" && ext != ".svg") throw InputError("--plot " + out + ": the picture must be a .png or .svg file");
+  if (ext != ".png" && ext != ".svg")
+    throw InputError((pic.option.empty() ? "" : pic.option + ": ") + pic.what + " " + o.string() +
+                     ": the picture must be a .png or .svg file");
+  // The picture and its siblings, each by the file rule, all checked before anything is written; they
+  // are made in a staging folder beside them and moved into place at the end.
+  const std::string stem = o.stem().string();
+  auto sibling = [&](const std::string& suffix, const std::string& what) {
+    OutputTarget t = pic;
+    t.path = (o.parent_path() / (stem + suffix)).string();
+    t.what = what;
+    return t;
+  };
+  const OutputTarget dat_t = sibling(".dat", "picture data"), gp_t = sibling(".gp", "picture script"),
+                     log_t = sibling(".gnuplot.log", "gnuplot log");
+  for (const OutputTarget* t : {&std::as_const(pic), &dat_t, &gp_t, &log_t}) check_writable(*t);
   ReplayState s = state_after(log, log.events.size());
   const int n = s.h.robots, g = s.h.grid_side;
-  const fs::path dir = o.parent_path();
-  fs::create_directories(dir);
-  const std::string stem = o.stem().string();
+  fs::create_directories(o.parent_path());
+  const Staging staging{make_staging_folder(o, 0700)};
+  const fs::path dir = staging.dir;
   const fs::path dat = dir / (stem + ".dat"), gp = dir / (stem + ".gp");
   {
     std::ofstream d(dat);
@@ -331,11 +361,20 @@ void plot_trial(const EventLog& log, const std::string& out, const std::string& 
     std::ifstream l(logf);
     std::getline(l, msg);
   }
-  if (!WIFEXITED(st) || WEXITSTATUS(st) != 0)
-    throw std::runtime_error(gnuplot + " failed" + (WIFEXITED(st) && WEXITSTATUS(st) == 127 ? " (not found)" : "") +
-                             (msg.empty() ? "" : ": " + msg) + " (see " + logf + ")");
+  const bool drawn = WIFEXITED(st) && WEXITSTATUS(st) == 0 && fs::exists(dir / o.filename());
+  // The data and the script go in place either way (to draw it again by hand), then the log when
+  // gnuplot said something (an empty one goes, and so does an earlier one that --force replaces).
+  place_output_file(dat_t, dat);
+  place_output_file(gp_t, gp);
   std::error_code ec;
-  if (fs::file_size(logf, ec) == 0) fs::remove(logf, ec);
+  if (fs::file_size(logf, ec) > 0)
+    place_output_file(log_t, logf);
+  else if (log_t.force && fs::is_regular_file(fs::symlink_status(target_path(log_t.path), ec)))
+    fs::remove(target_path(log_t.path), ec);
+  if (!drawn)
+    throw std::runtime_error(gnuplot + " failed" + (WIFEXITED(st) && WEXITSTATUS(st) == 127 ? " (not found)" : "") +
+                             (msg.empty() ? "" : ": " + msg) + " (see " + target_path(log_t.path).string() + ")");
+  place_output_file(pic, dir / o.filename());
 }
 
 }  // namespace mrtb

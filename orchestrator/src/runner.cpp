@@ -45,7 +45,12 @@ void finish_trial_observation(const RunConfig& cfg, const std::string& work_dir,
 
 void draw_trial_picture(const std::string& log, const std::string& png) {
   try {
-    plot_trial(read_event_log(log), png);
+    OutputTarget t;  // inside a folder of ours (a trial folder, a campaign's plots/): replaced
+    t.what = "trajectory picture";
+    t.path = png;
+    t.folder = false;
+    t.force = true;
+    plot_trial(read_event_log(log), t);
   } catch (const std::exception& e) {
     std::cerr << "mrtb: warning: no trajectory picture " << png << ": " << e.what() << "\n";
   }

@@ -213,7 +213,10 @@ TEST(Replay, PlotIsAValidPictureAndItsDataHoldEveryRobotsPath) {
             0);
   const std::string trial = d + "/r/trials/trial_1";
   ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.png"}, d + "/p1.log"), 0) << read_text(d + "/p1.log");
-  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.svg"}, d + "/p2.log"), 0) << read_text(d + "/p2.log");
+  // t.svg shares t.dat and t.gp with t.png: replacing them takes --force.
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.svg"}, d + "/p2.log"), 2) << read_text(d + "/p2.log");
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.svg", "--force"}, d + "/p2.log"), 0)
+      << read_text(d + "/p2.log");
   const std::string png = read_text(d + "/pics/t.png"), svg = read_text(d + "/pics/t.svg");
   ASSERT_GT(png.size(), 1000u);
   EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "mrtb/sim/event_log.hpp"
+#include "mrtb/world/output_target.hpp"
 
 namespace mrtb {
 
@@ -58,9 +59,12 @@ std::string render_frame(const ReplayState& s, const FrameOptions& o = {});
 std::vector<std::string> grid_rows(const ReplayState& s, bool paths);
 
 // `mrtb replay --plot OUT.png|OUT.svg`: writes OUT's data file (OUT without extension + ".dat": every
-// robot's path, the targets, the drops per link) and gnuplot script (".gp"), and runs gnuplot.
-// Throws InputError for a bad extension, std::runtime_error when gnuplot fails.
-void plot_trial(const EventLog& log, const std::string& out, const std::string& gnuplot = "/usr/bin/gnuplot");
+// robot's path, the targets, the drops per link) and gnuplot script (".gp"), and runs gnuplot. The
+// picture and its siblings (.dat, .gp, .gnuplot.log) follow the file rule of `picture`
+// (mrtb/world/output_target.hpp): all are checked before anything is written, made in a staging folder
+// and moved into place. Throws InputError for a bad extension or a refused target, std::runtime_error
+// when gnuplot fails (the data, the script and gnuplot's log are in place then).
+void plot_trial(const EventLog& log, const OutputTarget& picture, const std::string& gnuplot = "/usr/bin/gnuplot");
 
 // The trial folder's event log path (DIR/events.csv, or DIR itself when it is a file).
 std::string event_log_path(const std::string& trial_dir_or_file);
