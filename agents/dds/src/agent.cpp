@@ -217,9 +217,16 @@ void Agent::run(long crash_at, long hang_at) {
         break;
       }
       case mrtb_dds_CMD_STOP:
+        // The statistics file first: once the counters are reported the trial may end and its folder
+        // go (a finished campaign run's work folder), and a folder that is gone stays gone.
+        if (!stats_dir_.empty()) {
+          try {
+            write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml(), kScratch);
+          } catch (const std::exception& e) {
+            log_->warn("no transport statistics: {}", e.what());
+          }
+        }
         report(mrtb_dds_REP_COUNTERS, c.event);
-        if (!stats_dir_.empty())
-          write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml(), kScratch);
         log_->info(
             "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges "
             "({} reports and {} samples re-sent), {} duplicates ({} commands, {} samples)",
