@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -33,15 +34,14 @@ void add_run_command(CLI::App& app) {
     std::string config;
     std::string transport;
     std::string out;
-    int first_trial = -1;
-    int num_trials = -1;
+    std::optional<int> first_trial, num_trials;
     bool quiet = false;
     bool force = false;
     bool view = false;
     double view_speed = 10.0;
   };
   auto o = std::make_shared<Opts>();
-  auto* sub = app.add_subcommand("run", "Run every selected trial of a config and write its run folder");
+  CLI::App* sub = app.add_subcommand("run", "Run every selected trial of a config and write its run folder");
   sub->add_option("config", o->config, "Config YAML file")->required();
   sub->add_option("--transport", o->transport, "dds (default from the config) or inproc");
   sub->add_option("--out", o->out, "Output folder (overrides output.dir)");
@@ -55,25 +55,32 @@ void add_run_command(CLI::App& app) {
                 "Show the running trial live (terminal view; plain text when not a terminal); paces the run");
   sub->add_option("--view-speed", o->view_speed, "With --view: simulated seconds per wall second (default 10)")
       ->check(CLI::PositiveNumber);
-  sub->callback([o] {
+  sub->callback([o, sub] {
     RunConfig cfg = load_run_config(o->config);
     if (!o->transport.empty()) {
       if (const std::string e = transport_error(o->transport); !e.empty()) throw InputError("--transport: " + e);
       cfg.testbed.transport = o->transport;
       if (auto [key, why] = realtime_problem(cfg); !key.empty()) throw InputError("--transport: " + why);
     }
-    if (!o->out.empty()) cfg.output_dir = o->out;
-    if (o->first_trial >= 0) cfg.mission.first_trial = o->first_trial;
-    if (o->num_trials > 0) cfg.mission.num_trials = o->num_trials;
-    cfg.event_log = resolve_event_log(cfg.event_log, EventLogMode::On);  // `mrtb run` keeps a log by default
-    auto scenarios = load_selected_scenarios(cfg);
-    try {
-      check_run_folder_target(cfg.output_dir, o->force);
-    } catch (const InputError& e) {
-      throw InputError((o->out.empty() ? cfg.source_file + ": key 'output.dir': " : std::string("--out: ")) + e.what());
+    const bool out_given = sub->count("--out") > 0;  // an empty --out is an error, not output.dir
+    if (out_given) cfg.output_dir = o->out;
+    if (o->first_trial) {
+      if (*o->first_trial < 0) throw InputError("--first-trial: must be >= 0 (got " + std::to_string(*o->first_trial) + ")");
+      cfg.mission.first_trial = *o->first_trial;
     }
+    if (o->num_trials) {
+      if (*o->num_trials < 1 || *o->num_trials > kMaxScenarioRows)
+        throw InputError("--num-trials: must be in [1, " + std::to_string(kMaxScenarioRows) + "] (got " +
+                         std::to_string(*o->num_trials) + ")");
+      cfg.mission.num_trials = *o->num_trials;
+    }
+    cfg.event_log = resolve_event_log(cfg.event_log, EventLogMode::On);  // `mrtb run` keeps a log by default
+    auto scenarios = load_selected_scenarios(cfg, o->first_trial ? "--first-trial" : "", o->num_trials ? "--num-trials" : "");
+    const OutputTarget target = run_folder_target(
+        out_given ? std::string("--out") : cfg.source_file + ": key 'output.dir'", cfg.output_dir, o->force, cfg);
+    check_writable(target);
     auto runner = make_runner(cfg.testbed.transport);
-    RunFolder folder(cfg.output_dir, o->force);
+    RunFolder folder(target);
     // --view (docs/observing.md): the run goes on a worker thread, this one tails the running trial's
     // event log; the writers (this process in-process, mrtb-world over DDS) pace the world and hold it
     // while the control file says "pause".
@@ -88,7 +95,6 @@ void add_run_command(CLI::App& app) {
     }
     std::ostringstream held;  // the per-trial lines, printed after the view
     std::ostream& lines = view_tty ? static_cast<std::ostream&>(held) : std::cout;
-    TrialTables tables;
     RunMeta meta = run_meta(cfg);
     RunRecord rec;
     rec.started = now_iso8601();
@@ -120,7 +126,11 @@ void add_run_command(CLI::App& app) {
           if (stop_requested() && out.status != TrialStatus::Completed) break;  // interrupted, not a result
           finish_trial_observation(cfg, work, out.status == TrialStatus::Completed);
           ++done;
-          append_trial(tables, spec, out, meta);
+          {
+            TrialTables rows;
+            append_trial(rows, spec, out, meta);
+            folder.add_trial(rows, {sc.trial_id, spec.seed, status_name(out.status), out.error});
+          }
           if (out.realtime && (!worst_rt || out.realtime->lateness_ms_p99 > worst_rt->lateness_ms_p99))
             worst_rt = out.realtime;
           long jsum = 0, jmax = 0;
@@ -131,7 +141,6 @@ void add_run_command(CLI::App& app) {
           std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id,
                         status_name(out.status), jsum, jmax, out.events, out.bus.sent_total, out.bus.dropped_total);
           if (!o->quiet) lines << line << std::flush;
-          rec.trials.push_back({sc.trial_id, spec.seed, status_name(out.status), out.error});
           if (out.status != TrialStatus::Completed)
             ++failed;
           else {
@@ -180,7 +189,7 @@ void add_run_command(CLI::App& app) {
     }
     rec.finished = now_iso8601();
     rec.transport = runner->transport();
-    folder.commit(cfg, tables, rec);
+    folder.commit(cfg, rec);
     if (ok > 0) {
       std::snprintf(line, sizeof line, "%-6s %-10s %6.2f %6.2f %8s %8.1f %8.1f\n", "mean", "", sum_jsum / ok,
                     sum_jmax / ok, "", sum_sent / ok, sum_drop / ok);

@@ -515,7 +515,11 @@ std::pair<std::string, std::string> realtime_problem(const RunConfig& c) {
 
 std::vector<Cell> mission_starts(const MissionConfig& m) { return edge_even_starts(m.grid_size, m.robots); }
 
-std::vector<Scenario> load_selected_scenarios(const RunConfig& c) {
+std::vector<Scenario> load_selected_scenarios(const RunConfig& c, const std::string& first_name,
+                                              const std::string& num_name) {
+  auto named = [&](const std::string& given, const char* key) {
+    return given.empty() ? c.source_file + ": key '" + key + "'" : given;
+  };
   const auto& m = c.mission;
   std::vector<Scenario> all;
   try {
@@ -525,10 +529,15 @@ std::vector<Scenario> load_selected_scenarios(const RunConfig& c) {
     throw InputError(c.source_file + ": key 'mission.scenario_file' ('" + m.scenario_file + "'): " + e.what());
   }
   if (m.first_trial >= int(all.size()))
-    throw InputError(c.source_file + ": key 'mission.first_trial': " + std::to_string(m.first_trial) +
+    throw InputError(named(first_name, "mission.first_trial") + ": " + std::to_string(m.first_trial) +
                      " is past the last row of " + m.scenario_path + " (" + std::to_string(all.size()) + " rows)");
-  int end = int(all.size());
-  if (m.num_trials) end = std::min(end, m.first_trial + *m.num_trials);
+  const int rows = int(all.size());
+  if (m.num_trials && *m.num_trials > rows - m.first_trial)
+    throw InputError(named(num_name, "mission.num_trials") + ": " + std::to_string(*m.num_trials) +
+                     " trials from row " + std::to_string(m.first_trial) + " go past the last row of " +
+                     m.scenario_path + " (" + std::to_string(rows) + " rows: " + std::to_string(rows - m.first_trial) +
+                     " from row " + std::to_string(m.first_trial) + ")");
+  const int end = m.num_trials ? m.first_trial + *m.num_trials : rows;
   return std::vector<Scenario>(all.begin() + m.first_trial, all.begin() + end);
 }
 

@@ -1,16 +1,12 @@
 #include "mrtb/orchestrator/run_folder.hpp"
 
-#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
-
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
-#include <functional>
-#include <set>
-#include <sstream>
 
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/world/errors.hpp"
@@ -33,10 +29,14 @@ std::string host_name() {
   return buf;
 }
 
-std::string run_yaml(const RunConfig& cfg, const RunRecord& rec) {
+namespace {
+
+// run.yaml's keys before the trial list (no final newline).
+std::string run_yaml_head(const RunConfig& cfg, const RunRecord& rec) {
   YAML::Emitter r;
   r << YAML::BeginMap;
   r << YAML::Key << "mrtb_version" << YAML::Value << mrtb_version();
+  r << YAML::Key << "folder_id" << YAML::Value << rec.folder_id;
   r << YAML::Key << "git_commit" << YAML::Value << mrtb_git_commit();
   r << YAML::Key << "cyclonedds_version" << YAML::Value << cyclonedds_version();
   r << YAML::Key << "host" << YAML::Value << host_name();
@@ -44,164 +44,128 @@ std::string run_yaml(const RunConfig& cfg, const RunRecord& rec) {
   r << YAML::Key << "transport" << YAML::Value << rec.transport;
   r << YAML::Key << "started" << YAML::Value << rec.started;
   r << YAML::Key << "finished" << YAML::Value << rec.finished;
-  r << YAML::Key << "trials" << YAML::Value << YAML::BeginSeq;
+  r << YAML::EndMap;
+  return r.c_str();
+}
+
+// One item of run.yaml's trial list, with its newline.
+std::string run_yaml_trial(const RunRecord::Trial& t) {
+  YAML::Emitter r;
+  r << YAML::Flow << YAML::BeginMap << YAML::Key << "trial_id" << YAML::Value << t.trial_id << YAML::Key << "seed"
+    << YAML::Value << t.seed << YAML::Key << "status" << YAML::Value << t.status;
+  if (!t.error.empty()) r << YAML::Key << "error" << YAML::Value << YAML::DoubleQuoted << t.error;
+  r << YAML::EndMap;
+  return std::string("  - ") + r.c_str() + "\n";
+}
+
+std::string run_yaml_tail(int failed) { return "exit_status: " + std::to_string(failed ? 3 : 0) + "\n"; }
+
+}  // namespace
+
+std::string run_yaml(const RunConfig& cfg, const RunRecord& rec) {
+  std::string s = run_yaml_head(cfg, rec) + "\ntrials:" + (rec.trials.empty() ? " []\n" : "\n");
   int failed = 0;
   for (auto& t : rec.trials) {
-    r << YAML::Flow << YAML::BeginMap << YAML::Key << "trial_id" << YAML::Value << t.trial_id << YAML::Key << "seed"
-      << YAML::Value << t.seed << YAML::Key << "status" << YAML::Value << t.status;
-    if (!t.error.empty()) r << YAML::Key << "error" << YAML::Value << YAML::DoubleQuoted << t.error;
-    r << YAML::EndMap;
-    if (t.status != "ok") ++failed;
+    s += run_yaml_trial(t);
+    failed += t.status != "ok";
   }
-  r << YAML::EndSeq;
-  r << YAML::Key << "exit_status" << YAML::Value << (failed ? 3 : 0);
-  r << YAML::EndMap;
-  return std::string(r.c_str()) + "\n";
+  return s + run_yaml_tail(failed);
 }
 
 namespace {
 
-fs::path normal_target(const std::string& dir) {
-  fs::path p = fs::absolute(dir).lexically_normal();
-  if (p.filename().empty() && p.has_parent_path() && p != p.root_path()) p = p.parent_path();
-  return p;
+// The first lines of DIR/run.yaml (a regular file, not a link) record `folder_id: ID`.
+bool run_yaml_records(const fs::path& dir, const std::string& id) {
+  std::error_code ec;
+  if (!fs::is_regular_file(fs::symlink_status(dir / "run.yaml", ec))) return false;
+  std::ifstream f(dir / "run.yaml");
+  std::string line;
+  for (int i = 0; i < 10 && std::getline(f, line); ++i)
+    if (line == "folder_id: " + id) return true;
+  return false;
 }
 
-// A folder whose run.yaml is a regular file that mrtb wrote (it starts with "mrtb_version: ").
-bool is_run_folder(const fs::path& p) {
+// A run folder of an mrtb before folder markers: a run.yaml whose first line is "mrtb_version: ...".
+bool old_run_folder(const fs::path& dir) {
   std::error_code ec;
-  if (!fs::is_regular_file(fs::symlink_status(p / "run.yaml", ec))) return false;
-  std::ifstream f(p / "run.yaml");
+  if (!fs::is_regular_file(fs::symlink_status(dir / "run.yaml", ec))) return false;
+  std::ifstream f(dir / "run.yaml");
   std::string first;
   std::getline(f, first);
   return first.rfind("mrtb_version: ", 0) == 0;
 }
 
-// Classifies what stands at `p`; "" when it may be used, else why not.
-std::string why_not_usable(const fs::path& p, const std::function<std::string(const fs::path&)>& folder_check) {
-  std::error_code ec;
-  auto st = fs::symlink_status(p, ec);
-  if (ec && ec != std::errc::no_such_file_or_directory && ec != std::errc::not_a_directory)
-    return "cannot inspect it: " + ec.message();
-  if (!fs::exists(st)) {
-    // Each existing ancestor must be a folder (creating the folder must not fail half-way).
-    for (fs::path a = p.parent_path(); !a.empty(); a = a.parent_path()) {
-      auto as = fs::status(a, ec);
-      if (fs::exists(as)) {
-        if (!fs::is_directory(as)) return std::string("'").append(a.string()).append("' is not a folder");
-        break;
-      }
-      if (a == a.root_path()) break;
-    }
-    return "";
-  }
-  if (fs::is_symlink(st)) return "it is a symbolic link; give the real folder";
-  if (!fs::is_directory(st)) return "it is a file, not a folder; refusing to replace it";
-  if (fs::is_empty(p, ec)) return "";
-  return folder_check(p);
-}
-
 }  // namespace
 
-void check_run_folder_target(const std::string& dir, bool force) {
-  const fs::path p = normal_target(dir);
-  std::string why = why_not_usable(p, [&](const fs::path& f) -> std::string {
-    if (!is_run_folder(f))
-      return "it is a folder that is not empty and not an mrtb run folder (no run.yaml written by mrtb); "
-             "refusing to replace it (choose another folder, or empty it)";
-    if (force) return "";
-    static const std::set<std::string> ours = {"config_used.yaml",
-                                               "run.yaml",
-                                               "trial_summary.csv",
-                                               "system_performance.csv",
-                                               "robot_performance.csv",
-                                               "target_performance.csv",
-                                               "link_performance.csv",
-                                               "drop_trace.csv",
-                                               "trials"};
-    std::error_code ec;
-    for (auto& e : fs::directory_iterator(f, ec)) {
-      const std::string n = e.path().filename().string();
-      if (!ours.count(n))
-        return "it is an earlier run folder that also holds '" + n +
-               "', which mrtb did not write; refusing to replace it (move that away, or use --force to "
-               "replace the run folder anyway)";
-    }
-    return "";
-  });
-  if (!why.empty()) throw InputError("output folder " + p.string() + ": " + why);
+OutputTarget run_folder_target(const std::string& option, const std::string& dir, bool force, const RunConfig& cfg) {
+  OutputTarget t;
+  t.option = option;
+  t.what = "output folder";
+  t.path = dir;
+  t.force = force;
+  t.inputs = {cfg.source_file, cfg.mission.scenario_path};
+  t.earlier = [](const fs::path& f, bool force) -> std::string {
+    if (!read_folder_marker(f) && old_run_folder(f))
+      return std::string("it looks like a run folder of an older mrtb (a run.yaml but no ") + kFolderMarkerFile +
+             " marker), which cannot be told from a user's folder; refusing to replace it (remove it yourself, or "
+             "choose another folder)";
+    return earlier_marked_folder(f, force, "run", "run folder", run_yaml_records);
+  };
+  return t;
 }
 
-void check_output_folder(const std::string& dir, const std::string& what, const std::vector<std::string>& markers) {
-  const fs::path p = normal_target(dir);
-  std::string why = why_not_usable(p, [&](const fs::path& f) -> std::string {
-    std::error_code ec;
-    for (auto& m : markers)
-      if (fs::exists(fs::symlink_status(f / m, ec))) return "";
-    std::string names;
-    for (auto& m : markers) names += (names.empty() ? "" : " or ") + m;
-    return "it is a folder that is not empty and not a " + what + " (no " + names +
-           "); refusing to write into it (choose another folder, or empty it)";
-  });
-  if (!why.empty()) throw InputError(what + " " + p.string() + ": " + why);
-}
-
-RunFolder::RunFolder(std::string final_dir, bool force) : final_(std::move(final_dir)), force_(force) {
-  fs::path p = normal_target(final_);
-  final_ = p.string();
-  check_run_folder_target(final_, force_);
-  fs::create_directories(p.parent_path());
-  const std::string prefix = std::string(".").append(p.filename().string()).append(".tmp-");
-  // Staging folders left by an earlier run of this folder that was killed (its pid is gone) are removed.
-  std::error_code ec;
-  for (auto& e : fs::directory_iterator(p.parent_path(), ec)) {
-    const std::string n = e.path().filename().string();
-    if (n.rfind(prefix, 0) != 0) continue;
-    const std::string pid = n.substr(prefix.size());
-    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) continue;
-    if (::kill(pid_t(std::stol(pid)), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), ec);
-  }
-  tmp_ = (p.parent_path() / (prefix + std::to_string(::getpid()))).string();
-  fs::remove_all(tmp_);
-  fs::create_directories(tmp_);
+RunFolder::RunFolder(OutputTarget target)
+    : folder_(std::move(target), "run"), tables_(folder_.staging()) {
+  const std::string p = staging() + "/.run.yaml.trials";
+  trials_ = std::fopen(p.c_str(), "w+bx");
+  if (!trials_) throw std::runtime_error("cannot write " + p + ": " + std::strerror(errno));
 }
 
 RunFolder::~RunFolder() {
-  if (!committed_) {
-    std::error_code ec;
-    fs::remove_all(tmp_, ec);
-  }
+  if (trials_) std::fclose(trials_);
 }
 
 std::string RunFolder::trial_work_dir(int trial_id) {
-  fs::path d = fs::path(tmp_) / "trials" / ("trial_" + std::to_string(trial_id));
+  fs::path d = fs::path(staging()) / "trials" / ("trial_" + std::to_string(trial_id));
   return d.string();
 }
 
-void RunFolder::commit(const RunConfig& cfg, const TrialTables& tables, const RunRecord& rec) {
-  write_file_atomic((fs::path(tmp_) / "config_used.yaml").string(), dump_run_config(cfg));
-  write_tables(tables, tmp_);
-  write_file_atomic((fs::path(tmp_) / "run.yaml").string(), run_yaml(cfg, rec));
-  std::error_code ec;
-  // The target may have changed during the run: check it again; if it may no longer be replaced, the
-  // results stay in a sibling folder and the user is told where.
-  try {
-    check_run_folder_target(final_, force_);
-  } catch (const InputError& e) {
-    const std::string kept = final_ + ".new-" + std::to_string(::getpid());
-    fs::rename(tmp_, kept);
-    committed_ = true;
-    throw InputError(std::string(e.what()) + " (it changed during the run; the results are in " + kept + ")");
-  }
-  if (fs::exists(fs::symlink_status(final_, ec))) {
-    std::string old = final_ + ".old-" + std::to_string(::getpid());
-    fs::rename(final_, old);
-    fs::rename(tmp_, final_);
-    fs::remove_all(old, ec);
-  } else {
-    fs::rename(tmp_, final_);
-  }
-  committed_ = true;
+void RunFolder::add_trial(const TrialTables& rows, const RunRecord::Trial& trial) {
+  tables_.append(rows);
+  const std::string line = run_yaml_trial(trial);
+  if (std::fwrite(line.data(), 1, line.size(), trials_) != line.size())
+    throw std::runtime_error("write failed: " + staging() + "/.run.yaml.trials: " + std::strerror(errno));
+  failed_ += trial.status != "ok";
+}
+
+void RunFolder::commit(const RunConfig& cfg, RunRecord rec) {
+  write_file_atomic((fs::path(staging()) / "config_used.yaml").string(), dump_run_config(cfg));
+  tables_.finish();
+  // run.yaml: the head, the trial lines as they were appended, the exit status.
+  rec.folder_id = folder_.id();
+  rec.trials.clear();
+  const std::string path = staging() + "/run.yaml";
+  std::FILE* out = std::fopen(path.c_str(), "wbx");
+  if (!out) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+  bool ok = true;
+  auto put = [&](const char* p, size_t n) { ok = ok && std::fwrite(p, 1, n, out) == n; };
+  const std::string head = run_yaml_head(cfg, rec) + "\ntrials:";
+  put(head.data(), head.size());
+  const long n = std::ftell(trials_);
+  if (n == 0) put(" []", 3);
+  put("\n", 1);
+  std::rewind(trials_);
+  char buf[1 << 16];
+  for (size_t got; (got = std::fread(buf, 1, sizeof buf, trials_)) > 0;) put(buf, got);
+  const std::string tail = run_yaml_tail(failed_);
+  put(tail.data(), tail.size());
+  ok = ok && std::fflush(out) == 0 && ::fsync(::fileno(out)) == 0;
+  std::fclose(out);
+  if (!ok) throw std::runtime_error("write failed: " + path + ": " + std::strerror(errno));
+  std::fclose(trials_);
+  trials_ = nullptr;
+  fs::remove(fs::path(staging()) / ".run.yaml.trials");
+  folder_.commit();
 }
 
 }  // namespace mrtb

@@ -285,10 +285,10 @@ TEST(RunCommand, OutputFolderSafetyTable) {
     Want plain, forced;
     const char* message;  // part of the refusal message
   };
+  // An earlier run folder is one mrtb wrote: made by a run into it.
   auto earlier_run = [](const fs::path& p) {
-    fs::create_directories(p / "trials");
-    std::ofstream(p / "run.yaml") << "mrtb_version: 0.1.0\nexit_status: 0\n";
-    std::ofstream(p / "trial_summary.csv") << "old\n";
+    TempDir src;
+    ASSERT_EQ(run_mrtb(src, src.write("ok.yaml", kBase) + " --out " + p.string()).rc, 0);
   };
   const std::vector<Case> cases = {
       {"absent", [](const fs::path&) {}, Want::Written, Want::Written, ""},
@@ -312,6 +312,26 @@ TEST(RunCommand, OutputFolderSafetyTable) {
          std::ofstream(p / "run.yaml") << "jobs: [build]\n";
        },
        Want::Refused, Want::Refused, "not an mrtb run folder"},
+      {"a user's data beside a one-line run.yaml like mrtb's",
+       [](const fs::path& p) {
+         fs::create_directories(p);
+         std::ofstream(p / "run.yaml") << "mrtb_version: 0.1.0\n";
+         std::ofstream(p / "data.txt") << "keep\n";
+       },
+       Want::Refused, Want::Refused, "cannot be told from a user's folder"},
+      {"a marker that run.yaml does not confirm",
+       [&](const fs::path& p) {
+         earlier_run(p);
+         std::ofstream(p / "run.yaml") << "mrtb_version: 0.1.0\nfolder_id: 0123456789abcdef0123456789abcdef\n";
+       },
+       Want::Refused, Want::Refused, "marker does not match what the folder holds"},
+      {"an analysis folder",
+       [](const fs::path& p) {
+         fs::create_directories(p);
+         std::ofstream(p / ".mrtb-folder") << "mrtb-folder 1 kind=analysis id=0123456789abcdef0123456789abcdef\n";
+         std::ofstream(p / "report.md") << "keep\n";
+       },
+       Want::Refused, Want::Refused, "it is an mrtb analysis folder, not a run folder"},
       {"regular file", [](const fs::path& p) { std::ofstream(p) << "keep\n"; }, Want::Refused, Want::Refused,
        "it is a file, not a folder"},
       {"symbolic link to a folder",

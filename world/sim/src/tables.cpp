@@ -16,6 +16,7 @@
 #include "mrtb/world/csv.hpp"
 #include "mrtb/world/errors.hpp"
 #include "mrtb/world/format.hpp"
+#include "mrtb/world/output_target.hpp"
 
 namespace mrtb {
 
@@ -325,50 +326,131 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
 }
 
 // Written to a temporary sibling, fsync'ed, renamed over the target, then the folder fsync'ed: after
-// a crash the file is either the old one or the whole new one.
+// a crash the file is either the old one or the whole new one. The folder is never created: a folder
+// that is gone (a trial's work folder removed after the trial) stays gone.
 void write_file_atomic(const std::string& path, const std::string& text, bool durable) {
   namespace fs = std::filesystem;
-  fs::path p(path);
-  if (p.has_parent_path()) fs::create_directories(p.parent_path());
+  const fs::path p(path);
   fs::path tmp = p;
   tmp += ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
-  size_t off = 0;
-  while (off < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + off, text.size() - off);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const int e = errno;
-      ::close(fd);
-      throw std::runtime_error("write failed: " + tmp.string() + ": " + std::strerror(e));
+  ::unlink(tmp.c_str());  // one left by a killed process that had this pid
+  write_new_file(tmp, text, durable);
+  if (::rename(tmp.c_str(), p.c_str()) != 0) {
+    const int e = errno;
+    ::unlink(tmp.c_str());
+    throw std::runtime_error("cannot write " + path + ": " + std::strerror(e));
+  }
+  if (durable) sync_folder(p.has_parent_path() ? p.parent_path() : fs::path("."));
+}
+
+// ---------------- tables written as the trials finish ----------------
+
+TableFile::TableFile(std::string path) : path_(std::move(path)) {}
+
+TableFile::~TableFile() {
+  if (f_) std::fclose(f_);
+}
+
+void TableFile::put_row(const std::vector<std::string>& vals) {
+  for (size_t c = 0; c < vals.size(); ++c) {
+    if (c) line_ += ',';
+    line_ += csv_quote(vals[c]);
+  }
+  line_ += '\n';
+}
+
+void TableFile::append(const Table& t) {
+  if (t.size() == 0) return;
+  // Columns new to the file come last, in the order the trial's table has them (Table's first-seen order).
+  std::vector<size_t> to(t.columns().size());
+  for (size_t c = 0; c < t.columns().size(); ++c) {
+    auto it = std::find(columns_.begin(), columns_.end(), t.columns()[c]);
+    if (it == columns_.end()) {
+      columns_.push_back(t.columns()[c]);
+      it = columns_.end() - 1;
+      grew_ = rows_ > 0;
     }
-    off += size_t(n);
+    to[c] = size_t(it - columns_.begin());
   }
-  if ((durable && ::fsync(fd) != 0) || ::close(fd) != 0)
-    throw std::runtime_error("write failed: " + tmp.string() + ": " + std::strerror(errno));
-  fs::rename(tmp, p);
-  if (!durable) return;
-  const std::string dir = p.has_parent_path() ? p.parent_path().string() : std::string(".");
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
+  line_.clear();
+  if (!f_) {
+    f_ = std::fopen(path_.c_str(), "wbx");  // a new file (x: O_EXCL)
+    if (!f_) throw std::runtime_error("cannot write " + path_ + ": " + std::strerror(errno));
+    put_row(columns_);
   }
+  std::vector<std::string> vals;
+  for (auto& r : t.rows()) {
+    vals.assign(columns_.size(), std::string());
+    for (size_t c = 0; c < r.size(); ++c) vals[to[c]] = r[c];
+    put_row(vals);
+    ++rows_;
+  }
+  if (std::fwrite(line_.data(), 1, line_.size(), f_) != line_.size())
+    throw std::runtime_error("write failed: " + path_ + ": " + std::strerror(errno));
+}
+
+void TableFile::finish(bool keep_empty) {
+  if (!f_) {
+    if (keep_empty) write_new_file(path_, "\n", true);  // a table without rows: its empty header line
+    return;
+  }
+  if (std::fflush(f_) != 0 || ::fsync(::fileno(f_)) != 0)
+    throw std::runtime_error("write failed: " + path_ + ": " + std::strerror(errno));
+  std::fclose(f_);
+  f_ = nullptr;
+  if (!grew_) return;
+  // A column appeared after rows were written: the header is rewritten and the earlier rows padded
+  // with empty fields (as one Table of every row would have them), one record at a time.
+  const std::string tmp = path_ + ".pad";
+  {
+    std::ifstream in(path_, std::ios::binary);
+    std::FILE* out = std::fopen(tmp.c_str(), "wbx");
+    if (!out) throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
+    std::vector<std::string> rec;
+    size_t line = 0;
+    read_csv_record(in, rec, line);  // the old header
+    line_.clear();
+    put_row(columns_);
+    while (read_csv_record(in, rec, line)) {
+      rec.resize(columns_.size());
+      put_row(rec);
+      if (line_.size() > (1 << 20)) {
+        std::fwrite(line_.data(), 1, line_.size(), out);
+        line_.clear();
+      }
+    }
+    const bool ok = std::fwrite(line_.data(), 1, line_.size(), out) == line_.size() && std::fflush(out) == 0 &&
+                    ::fsync(::fileno(out)) == 0;
+    std::fclose(out);
+    if (!ok) throw std::runtime_error("write failed: " + tmp + ": " + std::strerror(errno));
+  }
+  if (::rename(tmp.c_str(), path_.c_str()) != 0)
+    throw std::runtime_error("cannot write " + path_ + ": " + std::strerror(errno));
+}
+
+TableFiles::TableFiles(const std::string& dir)
+    : files_{TableFile(dir + "/trial_summary.csv"),      TableFile(dir + "/system_performance.csv"),
+             TableFile(dir + "/robot_performance.csv"),  TableFile(dir + "/target_performance.csv"),
+             TableFile(dir + "/link_performance.csv"),   TableFile(dir + "/drop_trace.csv")} {}
+
+void TableFiles::append(const TrialTables& t) {
+  files_[0].append(t.trial_summary);
+  files_[1].append(t.system_performance);
+  files_[2].append(t.robot_performance);
+  files_[3].append(t.target_performance);
+  files_[4].append(t.link_performance);
+  files_[5].append(t.drop_trace);
+}
+
+void TableFiles::finish() {
+  for (size_t i = 0; i < files_.size(); ++i) files_[i].finish(i + 1 < files_.size());  // drop_trace only with rows
 }
 
 void write_tables(const TrialTables& t, const std::string& dir) {
-  auto one = [&](const Table& tab, const char* name) {
-    std::ostringstream ss;
-    tab.write_csv(ss);
-    write_file_atomic((std::filesystem::path(dir) / name).string(), ss.str());
-  };
-  one(t.trial_summary, "trial_summary.csv");
-  one(t.system_performance, "system_performance.csv");
-  one(t.robot_performance, "robot_performance.csv");
-  one(t.target_performance, "target_performance.csv");
-  one(t.link_performance, "link_performance.csv");
-  if (t.drop_trace.size() > 0) one(t.drop_trace, "drop_trace.csv");
+  std::filesystem::create_directories(dir);
+  TableFiles f(dir);
+  f.append(t);
+  f.finish();
 }
 
 }  // namespace mrtb

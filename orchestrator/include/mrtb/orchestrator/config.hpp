@@ -100,8 +100,11 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& source_nam
 std::string dump_run_config(const RunConfig& c);
 
 std::vector<Cell> mission_starts(const MissionConfig& m);
-// The scenarios the config selects (validated; throws InputError).
-std::vector<Scenario> load_selected_scenarios(const RunConfig& c);
+// The scenarios the config selects (validated; throws InputError). `first_name` / `num_name` name
+// mission.first_trial / mission.num_trials in messages when they came from elsewhere (a command-line
+// option); by default the messages name the config file's keys.
+std::vector<Scenario> load_selected_scenarios(const RunConfig& c, const std::string& first_name = "",
+                                              const std::string& num_name = "");
 uint64_t trial_seed(const SeedConfig& s, int trial_id);
 TrialSpec make_trial_spec(const RunConfig& c, const Scenario& sc);
 

@@ -1,11 +1,15 @@
 #pragma once
-// A run folder written whole: everything goes to a temporary sibling folder that is renamed into place
-// at the end, so a crash or Ctrl-C never leaves a half-written run folder.
+// A run folder written whole (StagedFolder): the trials' rows go to the staging folder's tables as each
+// trial finishes (memory flat in the trial count), and the folder is renamed into place at the end, so a
+// crash or Ctrl-C never leaves a half-written run folder.
+#include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
+#include "mrtb/world/output_target.hpp"
 
 namespace mrtb {
 
@@ -17,6 +21,7 @@ struct RunRecord {
     std::string error;
   };
   std::string started, finished, transport;
+  std::string folder_id;  // the id the run folder's marker holds too
   std::vector<Trial> trials;
 };
 
@@ -25,32 +30,35 @@ std::string host_name();
 // run.yaml of a run folder (yaml-cpp's emitter: any path or error text reads back as written).
 std::string run_yaml(const RunConfig& cfg, const RunRecord& rec);
 
-// Output-folder safety: mrtb never deletes or writes into a regular file or a folder it did not make.
-// Throws InputError (exit 2) unless `dir` is absent, an empty folder, or an earlier run folder (a
-// folder whose run.yaml mrtb wrote). An earlier run folder that holds anything mrtb does not write
-// there (a user's notes, say) is refused too unless `force`; nothing else is ever replaced.
-void check_run_folder_target(const std::string& dir, bool force);
-// The same rule for other output folders (campaigns, merges): absent, an empty folder, or a folder
-// holding one of `markers` (e.g. a campaign's journal). `what` names the folder kind in the message.
-void check_output_folder(const std::string& dir, const std::string& what, const std::vector<std::string>& markers);
+// The output folder of `mrtb run` (docs/configuration.md "Output folders"): absent, an empty folder,
+// or an earlier run folder (its .mrtb-folder marker says kind=run and its run.yaml records the same
+// folder_id); an earlier run folder that holds anything mrtb did not write there (a user's notes, say)
+// only with `force`. Never the config or scenario file the run reads, nor a folder holding them.
+// `option` names the path in messages ("--out", "c.yaml: key 'output.dir'").
+OutputTarget run_folder_target(const std::string& option, const std::string& dir, bool force,
+                               const RunConfig& cfg);
 
 class RunFolder {
  public:
-  // Checks `final_dir` with check_run_folder_target before touching anything.
-  explicit RunFolder(std::string final_dir, bool force = false);
-  ~RunFolder();  // removes the temporary folder if commit() was not reached
-  const std::string& path() const { return final_; }
-  const std::string& staging() const { return tmp_; }
+  // Checks the target before touching anything and creates the staging folder.
+  explicit RunFolder(OutputTarget target);
+  ~RunFolder();  // the staging folder goes unless commit() was reached
+  const std::string& path() const { return folder_.path(); }
+  const std::string& staging() const { return folder_.staging(); }
   // Per-trial folder for process logs and exit statuses (inside the staging folder).
   std::string trial_work_dir(int trial_id);
-  // Writes config_used.yaml, the four tables and run.yaml, then renames the folder into place
-  // (an earlier run folder of the same name is replaced; the target is checked again first).
-  void commit(const RunConfig& cfg, const TrialTables& tables, const RunRecord& rec);
+  // Appends one trial's rows to the tables and its line to run.yaml's trial list (both on disk).
+  void add_trial(const TrialTables& rows, const RunRecord::Trial& trial);
+  // Writes config_used.yaml, finishes the tables, writes run.yaml (rec's trials are the ones added),
+  // then renames the folder into place (an earlier run folder there is replaced; the target is checked
+  // again first).
+  void commit(const RunConfig& cfg, RunRecord rec);
 
  private:
-  std::string final_, tmp_;
-  bool force_ = false;
-  bool committed_ = false;
+  StagedFolder folder_;
+  TableFiles tables_;
+  std::FILE* trials_ = nullptr;  // run.yaml's trial lines so far
+  int failed_ = 0;
 };
 
 }  // namespace mrtb

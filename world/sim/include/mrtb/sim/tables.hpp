@@ -1,6 +1,8 @@
 #pragma once
 // The four output tables (model.md §12) with the reference's column names and definitions, plus the Gini
 // of steps per robot and the run's status and seed.
+#include <array>
+#include <cstdio>
 #include <iosfwd>
 #include <string>
 #include <utility>
@@ -48,9 +50,40 @@ struct TrialTables {
 // Appends one trial's rows to the four tables.
 void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta);
 
-// Writes trial_summary.csv, system_performance.csv, robot_performance.csv, target_performance.csv,
-// link_performance.csv and (when it has rows) drop_trace.csv into `dir` (each through a temporary file
-// renamed into place).
+// One table written to a CSV file as its rows come (memory flat in the row count): the file holds what
+// Table::write_csv of every row appended would. finish() syncs it (and pads the earlier rows if a
+// column appeared after them); `keep_empty`: a table without rows still gets its (empty) header line.
+class TableFile {
+ public:
+  explicit TableFile(std::string path);
+  ~TableFile();
+  TableFile(const TableFile&) = delete;
+  TableFile& operator=(const TableFile&) = delete;
+  void append(const Table& rows);
+  void finish(bool keep_empty);
+
+ private:
+  void put_row(const std::vector<std::string>& vals);
+  std::string path_, line_;
+  std::vector<std::string> columns_;
+  std::FILE* f_ = nullptr;
+  size_t rows_ = 0;
+  bool grew_ = false;
+};
+
+// A run's tables in DIR (new files), appended one trial at a time: trial_summary.csv, system_performance.csv,
+// robot_performance.csv, target_performance.csv, link_performance.csv and (when it has rows)
+// drop_trace.csv.
+class TableFiles {
+ public:
+  explicit TableFiles(const std::string& dir);
+  void append(const TrialTables& one_trial);
+  void finish();
+
+ private:
+  std::array<TableFile, 6> files_;
+};
+// The same tables of `t` at once (into DIR, made if absent).
 void write_tables(const TrialTables& t, const std::string& dir);
 
 // Writes `text` to `path` through a temporary file in the same folder, renamed into place. `durable`
