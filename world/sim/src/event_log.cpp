@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -617,6 +618,10 @@ void EventLogParser::line(const std::string& s) {
 }
 
 EventLog read_event_log(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(path + ": is a folder, not an event log (an event log is a file, e.g. a trial folder's " +
+                     kEventLogFile + ")");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot read the event log (" + std::strerror(errno) + ")");
   std::ostringstream ss;

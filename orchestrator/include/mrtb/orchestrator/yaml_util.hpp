@@ -53,23 +53,24 @@ class Ctx {
   }
   template <class T>
   T as(const YAML::Node& v, const std::string& key) const {
-    if (!v.IsScalar()) fail(key, std::string("must be a ") + type_name<T>());
+    if (!v.IsScalar()) fail(key, std::string("must be ") + type_name<T>());
     try {
       return v.as<T>();
     } catch (const YAML::Exception&) {
-      fail(key, std::string("must be a ") + type_name<T>() + " (got '" + v.Scalar() + "')");
+      fail(key, std::string("must be ") + type_name<T>() + " (got '" + v.Scalar() + "')");
     }
   }
+  // The type with its article ("an integer").
   template <class T>
   static const char* type_name() {
     if constexpr (std::is_same_v<T, bool>)
-      return "boolean";
+      return "a boolean";
     else if constexpr (std::is_integral_v<T>)
-      return "integer";
+      return "an integer";
     else if constexpr (std::is_floating_point_v<T>)
-      return "number";
+      return "a number";
     else
-      return "string";
+      return "a string";
   }
   // Numeric range checks.
   void check_range(double v, double lo, double hi, const std::string& key) const {
