@@ -938,7 +938,7 @@ TEST(CampaignOutput, ForeignFolderOrFileIsRefusedUntouched) {
     merge_shards({d / "empty"}, d / "empty");
     FAIL() << "merged into a shard folder";
   } catch (const InputError& x) {
-    EXPECT_NE(std::string(x.what()).find("is one of the folders being merged"), std::string::npos) << x.what();
+    EXPECT_NE(std::string(x.what()).find("it is an input of this command"), std::string::npos) << x.what();
   }
   merge_shards({d / "empty"}, d / "merged");
   merge_shards({d / "empty"}, d / "merged");  // again into its own merge folder

@@ -87,6 +87,7 @@ void add_campaign_commands(CLI::App& app) {
       if (!s.damage.empty()) std::cout << "WARNING: " << s.damage << "\n";
       return;
     }
+    check_writable(campaign_output_target(c, opt));  // a refusal is the only line printed
     std::cerr << "campaign " << c.name << ": " << c.size() << " runs in the matrix (" << c.sets.size()
               << " scenario sets x " << c.seeds.size() << " seeds x " << c.allocators.size() << " allocators x "
               << c.bundle_lengths.size() << " B x " << c.channels.size() << " channels)"

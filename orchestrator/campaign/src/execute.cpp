@@ -81,6 +81,14 @@ OutputTarget campaign_folder_target(const std::string& option, const std::string
   return t;
 }
 
+OutputTarget campaign_output_target(const Campaign& c, const Options& o) {
+  std::vector<std::string> inputs{c.source_file};
+  for (auto& set : c.sets)
+    if (!set.generated) inputs.push_back(set.path);
+  return campaign_folder_target(o.out_dir.empty() ? c.source_file + ": key 'output.dir'" : std::string("--out"),
+                                "campaign output folder", output_dir_for(c, o), inputs);
+}
+
 TableTexts build_tables(const std::vector<FinalRecord>& recs) {
   TableTexts out;
   for (int t = 0; t < kTables; ++t) {
@@ -298,14 +306,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
     }
   }
 
-  {
-    std::vector<std::string> inputs{c.source_file};
-    for (auto& set : c.sets)
-      if (!set.generated) inputs.push_back(set.path);
-    check_writable(campaign_folder_target(
-        o.out_dir.empty() ? c.source_file + ": key 'output.dir'" : std::string("--out"), "campaign output folder",
-        out, inputs));
-  }
+  check_writable(campaign_output_target(c, o));
   fs::create_directories(out);
   JournalHeader hdr{c.fingerprint, c.size(), o.shard_i, o.shard_n, c.name};
   JournalContents existing;
@@ -599,9 +600,6 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   // Never into a foreign folder (absent, empty, or an earlier merge or campaign folder, whose journal the
   // checks below protect), nor into or above one of the folders being merged.
   const std::string out_abs = fs::absolute(out_dir).lexically_normal().string();
-  for (auto& d : dirs)
-    if (fs::absolute(d).lexically_normal() == out_abs)
-      throw InputError("merge: --out " + out_dir + " is one of the folders being merged; merge into another folder");
   check_writable(campaign_folder_target("merge: --out", "merge output folder", out_dir, dirs));
   struct Shard {
     std::string dir;

@@ -60,6 +60,8 @@ OutputTarget campaign_folder_target(const std::string& option, const std::string
 
 // Resolves the output folder for the options.
 std::string output_dir_for(const Campaign& c, const Options& o);
+// That folder as a target of campaign_folder_target (checked by run_campaign before anything is written).
+OutputTarget campaign_output_target(const Campaign& c, const Options& o);
 
 // Runs (or resumes) the campaign. Throws InputError for bad options or a journal of another campaign.
 Result run_campaign(const Campaign& c, const Options& o);
