@@ -17,7 +17,7 @@ endfunction()
 add_library(mrtb_all INTERFACE)
 target_link_libraries(mrtb_all INTERFACE mrtb_orchestrator mrtb_analysis mrtb_dds_orchestrator mrtb_campaign)
 
-foreach(folder world agents acbba pi hipc netem orchestrator analysis campaign faults observe)
+foreach(folder world agents acbba pi hipc netem orchestrator analysis campaign faults observe safety)
   mrtb_test_folder(${folder})
 endforeach()
 

@@ -225,6 +225,25 @@ TEST(EventLog, CorruptOrTruncatedLogIsAOneLineErrorNamingFileAndLine) {
   expect_error(write_lines("after.csv", bad), int(bad.size()), "after the end record");
 }
 
+// An events.csv that is a folder is said to be one (it was reported as an "empty event log"), by the
+// reader and by `mrtb replay` of the trial folder.
+TEST(EventLog, AnEventLogThatIsAFolderIsSaidToBeOne) {
+  const std::string d = tmpdir("folder-log");
+  fs::create_directories(d + "/trial/events.csv");
+  try {
+    read_event_log(d + "/trial/events.csv");
+    FAIL() << "read a folder as an event log";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("events.csv: is a folder, not an event log"), std::string::npos) << e.what();
+  }
+  const std::string err = d + "/err.txt";
+  EXPECT_EQ(test::run_command({test::mrtb_tool(), "replay", d + "/trial"}, d + "/out.txt", err), 2);
+  std::ifstream f(err);
+  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("is a folder, not an event log"), std::string::npos) << text;
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
+}
+
 TEST(EventLog, ParserFedInPiecesReadsWhatAWholeReadReads) {
   const std::string d = tmpdir("pieces");
   const std::string good = one_log(d);

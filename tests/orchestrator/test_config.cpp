@@ -14,6 +14,8 @@
 #include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/world/errors.hpp"
 
+#include "../support/test_util.hpp"
+
 using namespace mrtb;
 namespace fs = std::filesystem;
 
@@ -212,6 +214,9 @@ TEST(Config, BadInputsTable) {
        "key 'testbed.wall_clock_limit_s': must be in [0, 604800]"},
       {"robots too many", "  grid_size: 19\n  robots: 4\n", "  grid_size: 200\n  robots: 150\n",
        "key 'mission.robots': at most 99 robots"},
+      {"not an integer", "grid_size: 19", "grid_size: abc", "key 'mission.grid_size': must be an integer (got 'abc')"},
+      {"trials past the last row", "num_trials: 2", "first_trial: 298\n  num_trials: 5",
+       "key 'mission.num_trials': 5 trials from row 298 go past the last row of"},
   };
   for (auto& c : cases) {
     TempDir d;
@@ -243,7 +248,7 @@ struct RunResult {
   std::string err;
 };
 RunResult run_mrtb(TempDir& d, const std::string& args) {
-  std::string cmd = std::string(MRTB_BIN_DIR) + "/mrtb run " + args + " --transport inproc --quiet >/dev/null 2>" +
+  std::string cmd = test::mrtb_tool() + " run " + args + " --transport inproc --quiet >/dev/null 2>" +
                     (d.p / "err.txt").string();
   int rc = std::system(cmd.c_str());
   std::ifstream ef(d.p / "err.txt");
@@ -417,6 +422,51 @@ TEST(ScenariosCommand, SizeBoundsAreInputErrors) {
     EXPECT_EQ(WEXITSTATUS(rc), 2) << c.args << ": " << err;
     EXPECT_NE(err.find(c.error), std::string::npos) << c.args << ": " << err;
   }
+}
+
+// The trial selection on the command line: a count that is not >= 1, a negative first row, or rows past
+// the end of the scenario file are one-line errors naming the option (they were ignored, or fewer
+// trials ran silently).
+TEST(RunCommand, TrialSelectionOutOfRangeIsAnErrorNamingTheOption) {
+  TempDir d;
+  std::string cfg = d.write("ok.yaml", kBase);
+  struct Case {
+    std::string args, error;
+  };
+  const std::string out = " --out " + (d.p / "out").string();
+  const std::vector<Case> cases = {
+      {"--num-trials 0" + out, "--num-trials: must be in [1, 1000000] (got 0)"},
+      {"--num-trials -1" + out, "--num-trials: must be in [1, 1000000] (got -1)"},
+      {"--first-trial -1" + out, "--first-trial: must be >= 0 (got -1)"},
+      {"--first-trial 298 --num-trials 5" + out, "--num-trials: 5 trials from row 298 go past the last row of"},
+      {"--first-trial 400" + out, "--first-trial: 400 is past the last row of"},
+      {"--out ''", "--out: output folder '': the path is empty"},  // not output.dir
+  };
+  for (auto& c : cases) {
+    RunResult r = run_mrtb(d, cfg + " " + c.args);
+    EXPECT_EQ(r.rc, 2) << c.args << ": " << r.err;
+    EXPECT_NE(r.err.find(c.error), std::string::npos) << c.args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << c.args << ": " << r.err;
+    EXPECT_FALSE(fs::exists(d.p / "out")) << c.args;
+  }
+  EXPECT_EQ(run_mrtb(d, cfg + " --first-trial 298 --num-trials 2" + out).rc, 0);
+}
+
+// A scenario header is bounded: 200,000 columns are refused in one line before any row is parsed.
+TEST(ScenariosCommand, AHeaderWithTooManyColumnsIsRefused) {
+  TempDir d;
+  std::string header = "trial_id";
+  for (int k = 1; k <= 100000; ++k) header += ",target" + std::to_string(k) + "_x,target" + std::to_string(k) + "_y";
+  const std::string file = d.write("wide.csv", header + "\n0,3,3\n");
+  std::string cmd = test::mrtb_tool() + " scenarios check " + file + " >/dev/null 2>" +
+                    (d.p / "err.txt").string();
+  const int rc = std::system(cmd.c_str());
+  std::ifstream ef(d.p / "err.txt");
+  std::string err((std::istreambuf_iterator<char>(ef)), {});
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 2) << err;
+  EXPECT_NE(err.find("wide.csv:1: header has 200001 columns, more than 20100"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
 
 // run.yaml comes from yaml-cpp's emitter: a config path with a colon and an error text with quotes,
