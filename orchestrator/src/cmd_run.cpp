@@ -75,7 +75,10 @@ void add_run_command(CLI::App& app) {
       cfg.mission.num_trials = *o->num_trials;
     }
     cfg.event_log = resolve_event_log(cfg.event_log, EventLogMode::On);  // `mrtb run` keeps a log by default
-    auto scenarios = load_selected_scenarios(cfg, o->first_trial ? "--first-trial" : "", o->num_trials ? "--num-trials" : "");
+    // The selection is checked here (every row of the file); the trials read the rows again one at a
+    // time, so that memory does not grow with the trial count.
+    const size_t total =
+        scan_selected_scenarios(cfg, nullptr, o->first_trial ? "--first-trial" : "", o->num_trials ? "--num-trials" : "");
     const OutputTarget target = run_folder_target(
         out_given ? std::string("--out") : cfg.source_file + ": key 'output.dir'", cfg.output_dir, o->force, cfg);
     check_writable(target);
@@ -114,8 +117,8 @@ void add_run_command(CLI::App& app) {
     std::exception_ptr run_error;
     auto run_all = [&] {
       try {
-        for (auto& sc : scenarios) {
-          if (stop_requested()) break;
+        scan_selected_scenarios(cfg, [&](const Scenario& sc) {
+          if (stop_requested()) return false;
           TrialSpec spec = make_trial_spec(cfg, sc);
           std::string work = folder.trial_work_dir(sc.trial_id);
           if (view) {
@@ -123,7 +126,7 @@ void add_run_command(CLI::App& app) {
             view_log = work + "/" + kEventLogFile;
           }
           TrialOutcome out = runner->run(cfg, spec, work);
-          if (stop_requested() && out.status != TrialStatus::Completed) break;  // interrupted, not a result
+          if (stop_requested() && out.status != TrialStatus::Completed) return false;  // interrupted, not a result
           finish_trial_observation(cfg, work, out.status == TrialStatus::Completed);
           ++done;
           {
@@ -150,7 +153,8 @@ void add_run_command(CLI::App& app) {
             sum_sent += double(out.bus.sent_total);
             sum_drop += double(out.bus.dropped_total);
           }
-        }
+          return true;
+        });
       } catch (...) {
         run_error = std::current_exception();
       }
@@ -182,7 +186,7 @@ void add_run_command(CLI::App& app) {
       // Ctrl-C: the runner has torn its processes down; no run folder is written (the staging folder
       // goes with `folder`), exit 128 + signal.
       runner.reset();
-      std::cerr << "mrtb run: interrupted after " << done << " of " << scenarios.size()
+      std::cerr << "mrtb run: interrupted after " << done << " of " << total
                 << " trials; no run folder written\n";
       exit_status() = 128 + stop_signal();
       return;
@@ -195,7 +199,7 @@ void add_run_command(CLI::App& app) {
                     sum_jmax / ok, "", sum_sent / ok, sum_drop / ok);
       if (!o->quiet) std::cout << line;
     }
-    std::cout << scenarios.size() << " trials (" << ok << " ok, " << failed << " failed) with " << cfg.allocator.name
+    std::cout << total << " trials (" << ok << " ok, " << failed << " failed) with " << cfg.allocator.name
               << " B=" << cfg.allocator.bundle_length << " over " << channel_label(cfg.channel) << " ["
               << runner->transport() << "] -> " << folder.path() << "\n";
     if (worst_rt) {

@@ -5,6 +5,8 @@
 
 #include <cctype>
 #include <filesystem>
+#include <fstream>
+#include <functional>
 
 #include "mrtb/agents/plugin_allocator.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
@@ -486,7 +488,7 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     if (auto [key, why] = realtime_problem(c); !key.empty()) ctx.fail(key, why);
   }
   // The scenario file must load (fail before anything starts).
-  (void)load_selected_scenarios(c);
+  (void)scan_selected_scenarios(c, nullptr);
   return c;
 }
 
@@ -515,30 +517,48 @@ std::pair<std::string, std::string> realtime_problem(const RunConfig& c) {
 
 std::vector<Cell> mission_starts(const MissionConfig& m) { return edge_even_starts(m.grid_size, m.robots); }
 
-std::vector<Scenario> load_selected_scenarios(const RunConfig& c, const std::string& first_name,
-                                              const std::string& num_name) {
+size_t scan_selected_scenarios(const RunConfig& c, const std::function<bool(const Scenario&)>& each,
+                               const std::string& first_name, const std::string& num_name) {
+  const auto& m = c.mission;
   auto named = [&](const std::string& given, const char* key) {
     return given.empty() ? c.source_file + ": key '" + key + "'" : given;
   };
-  const auto& m = c.mission;
-  std::vector<Scenario> all;
+  int rows = 0;
+  size_t selected = 0;
   try {
-    all = load_scenarios(m.scenario_path, m.grid_size, mission_starts(m));
+    std::ifstream f = open_scenario_file(m.scenario_path);
+    ScenarioReader r(f, m.scenario_path, m.grid_size, mission_starts(m));
+    for (Scenario sc; r.next(sc); ++rows) {
+      if (rows < m.first_trial || (m.num_trials && rows >= m.first_trial + *m.num_trials)) continue;
+      ++selected;
+      if (each && !each(sc)) return selected;
+    }
   } catch (const InputError& e) {
     // Name the config file and the key, then what is wrong with the file.
     throw InputError(c.source_file + ": key 'mission.scenario_file' ('" + m.scenario_file + "'): " + e.what());
   }
-  if (m.first_trial >= int(all.size()))
+  if (m.first_trial >= rows)
     throw InputError(named(first_name, "mission.first_trial") + ": " + std::to_string(m.first_trial) +
-                     " is past the last row of " + m.scenario_path + " (" + std::to_string(all.size()) + " rows)");
-  const int rows = int(all.size());
+                     " is past the last row of " + m.scenario_path + " (" + std::to_string(rows) + " rows)");
   if (m.num_trials && *m.num_trials > rows - m.first_trial)
     throw InputError(named(num_name, "mission.num_trials") + ": " + std::to_string(*m.num_trials) +
                      " trials from row " + std::to_string(m.first_trial) + " go past the last row of " +
                      m.scenario_path + " (" + std::to_string(rows) + " rows: " + std::to_string(rows - m.first_trial) +
                      " from row " + std::to_string(m.first_trial) + ")");
-  const int end = m.num_trials ? m.first_trial + *m.num_trials : rows;
-  return std::vector<Scenario>(all.begin() + m.first_trial, all.begin() + end);
+  return selected;
+}
+
+std::vector<Scenario> load_selected_scenarios(const RunConfig& c, const std::string& first_name,
+                                              const std::string& num_name) {
+  std::vector<Scenario> out;
+  scan_selected_scenarios(
+      c,
+      [&](const Scenario& sc) {
+        out.push_back(sc);
+        return true;
+      },
+      first_name, num_name);
+  return out;
 }
 
 uint64_t trial_seed(const SeedConfig& s, int trial_id) {

@@ -60,97 +60,123 @@ bool parse_int(const std::string& raw, int& out) {
 }
 }  // namespace
 
-std::vector<Scenario> parse_scenarios(const std::string& text, const std::string& name, int G,
-                                      const std::vector<Cell>& starts, std::optional<int> max_trials) {
-  auto fail = [&](int line, const std::string& why) -> InputError {
-    return InputError(name + ":" + std::to_string(line) + ": " + why);
-  };
-  std::istringstream in(text);
+ScenarioReader::ScenarioReader(std::istream& in, std::string name, int grid_side, const std::vector<Cell>& starts)
+    : in_(in), name_(std::move(name)), G_(grid_side), starts_(starts.begin(), starts.end()) {}
+
+InputError ScenarioReader::fail(int line, const std::string& why) const {
+  return InputError(name_ + ":" + std::to_string(line) + ": " + why);
+}
+
+// The line of the row that first had `id` (0: none yet), and now `line` has it. Ids below a bound that
+// grows with the rows read are kept in a vector (four bytes an id), others in a map.
+int ScenarioReader::seen(int id, int line) {
+  if (size_t(id) < first_line_.size() || size_t(id) < 2 * size_t(rows_) + 1024) {
+    if (size_t(id) >= first_line_.size()) first_line_.resize(std::max(size_t(id) + 1, 2 * first_line_.size()), 0);
+    int& f = first_line_[size_t(id)];
+    if (f) return f;
+    f = line;
+    return 0;
+  }
+  auto [it, fresh] = sparse_.emplace(id, line);
+  return fresh ? 0 : it->second;
+}
+
+bool ScenarioReader::next(Scenario& sc) {
   std::string raw;
-  int lineno = 0;
-  std::vector<std::string> header;
-  int header_line = 0;
-  std::vector<Scenario> out;
-  std::map<int, int> id_line;  // trial_id -> line of its row
-  int row_index = 0;
-  std::set<Cell> start_set(starts.begin(), starts.end());
-  while (std::getline(in, raw)) {
-    ++lineno;
+  while (std::getline(in_, raw)) {
+    ++lineno_;
     std::string t = trim(raw);
     if (t.empty() || t[0] == '#') continue;
     auto fields = split_csv_line(raw);
-    if (header.empty()) {
+    if (header_.empty()) {
       if (fields.size() > size_t(kMaxScenarioColumns))
-        throw fail(lineno, "header has " + std::to_string(fields.size()) + " columns, more than " +
-                               std::to_string(kMaxScenarioColumns) + " (at most " +
-                               std::to_string(kMaxScenarioTargets) + " targets, two columns each)");
-      header = fields;
-      for (auto& h : header) h = trim(h);
-      header_line = lineno;
-      if (std::find(header.begin(), header.end(), "target1_x") == header.end())
-        throw fail(lineno, "header has no target1_x column");
+        throw fail(lineno_, "header has " + std::to_string(fields.size()) + " columns, more than " +
+                                std::to_string(kMaxScenarioColumns) + " (at most " +
+                                std::to_string(kMaxScenarioTargets) + " targets, two columns each)");
+      header_ = fields;
+      for (auto& h : header_) h = trim(h);
+      if (std::find(header_.begin(), header_.end(), "target1_x") == header_.end())
+        throw fail(lineno_, "header has no target1_x column");
       continue;
     }
-    if (max_trials && int(out.size()) >= *max_trials) break;
     std::map<std::string, std::string> row;
-    for (size_t i = 0; i < header.size(); ++i) row[header[i]] = i < fields.size() ? fields[i] : "";
-    if (fields.size() != header.size())
-      throw fail(lineno,
-                 "row has " + std::to_string(fields.size()) + " fields, header has " + std::to_string(header.size()) +
-                     (fields.size() < header.size() ? " (a short row: pad missing targets with empty fields)" : ""));
-    if (int(out.size()) >= kMaxScenarioFileRows)
-      throw fail(lineno, "more than " + std::to_string(kMaxScenarioFileRows) + " scenario rows");
-    Scenario sc;
+    for (size_t i = 0; i < header_.size(); ++i) row[header_[i]] = i < fields.size() ? fields[i] : "";
+    if (fields.size() != header_.size())
+      throw fail(lineno_,
+                 "row has " + std::to_string(fields.size()) + " fields, header has " + std::to_string(header_.size()) +
+                     (fields.size() < header_.size() ? " (a short row: pad missing targets with empty fields)" : ""));
+    if (rows_ >= kMaxScenarioFileRows)
+      throw fail(lineno_, "more than " + std::to_string(kMaxScenarioFileRows) + " scenario rows");
+    sc = Scenario{};
     std::string id_col = row.count("trial_id") ? "trial_id" : (row.count("episode") ? "episode" : "");
     if (!id_col.empty()) {
-      if (!parse_int(row[id_col], sc.trial_id)) throw fail(lineno, id_col + " '" + row[id_col] + "' is not an integer");
-      if (sc.trial_id < 0) throw fail(lineno, id_col + " " + std::to_string(sc.trial_id) + " is negative");
+      if (!parse_int(row[id_col], sc.trial_id)) throw fail(lineno_, id_col + " '" + row[id_col] + "' is not an integer");
+      if (sc.trial_id < 0) throw fail(lineno_, id_col + " " + std::to_string(sc.trial_id) + " is negative");
     } else {
-      sc.trial_id = row_index;
+      sc.trial_id = rows_;
     }
     for (int k = 1;; ++k) {
       std::string cx = "target" + std::to_string(k) + "_x", cy = "target" + std::to_string(k) + "_y";
       auto itx = row.find(cx);
       if (itx == row.end() || trim(itx->second).empty()) break;
       Cell c;
-      if (!parse_int(itx->second, c.x)) throw fail(lineno, cx + " '" + itx->second + "' is not an integer");
+      if (!parse_int(itx->second, c.x)) throw fail(lineno_, cx + " '" + itx->second + "' is not an integer");
       auto ity = row.find(cy);
-      if (ity == row.end()) throw fail(lineno, "column " + cy + " is missing");
-      if (!parse_int(ity->second, c.y)) throw fail(lineno, cy + " '" + ity->second + "' is not an integer");
-      if (c.x < 0 || c.y < 0 || c.x >= G || c.y >= G)
-        throw fail(lineno, "target " + std::to_string(k) + " " + to_string(c) + " is out of bounds for grid " +
-                               std::to_string(G));
+      if (ity == row.end()) throw fail(lineno_, "column " + cy + " is missing");
+      if (!parse_int(ity->second, c.y)) throw fail(lineno_, cy + " '" + ity->second + "' is not an integer");
+      if (c.x < 0 || c.y < 0 || c.x >= G_ || c.y >= G_)
+        throw fail(lineno_, "target " + std::to_string(k) + " " + to_string(c) + " is out of bounds for grid " +
+                                std::to_string(G_));
       if (std::find(sc.targets.begin(), sc.targets.end(), c) != sc.targets.end())
-        throw fail(lineno, "target " + std::to_string(k) + " " + to_string(c) + " is a duplicate");
-      if (start_set.count(c))
-        throw fail(lineno, "target " + std::to_string(k) + " " + to_string(c) + " is on a robot start cell");
+        throw fail(lineno_, "target " + std::to_string(k) + " " + to_string(c) + " is a duplicate");
+      if (starts_.count(c))
+        throw fail(lineno_, "target " + std::to_string(k) + " " + to_string(c) + " is on a robot start cell");
       sc.targets.push_back(c);
     }
-    if (sc.targets.empty()) throw fail(lineno, "trial " + std::to_string(sc.trial_id) + " has no target");
-    auto [it, fresh] = id_line.emplace(sc.trial_id, lineno);
-    if (!fresh)
-      throw fail(lineno, (id_col.empty() ? std::string("trial_id") : id_col) + " " + std::to_string(sc.trial_id) +
-                             " is a duplicate (first on line " + std::to_string(it->second) +
-                             "); every row needs its own id");
-    out.push_back(std::move(sc));
-    ++row_index;
+    if (sc.targets.empty()) throw fail(lineno_, "trial " + std::to_string(sc.trial_id) + " has no target");
+    if (const int first = seen(sc.trial_id, lineno_))
+      throw fail(lineno_, (id_col.empty() ? std::string("trial_id") : id_col) + " " + std::to_string(sc.trial_id) +
+                              " is a duplicate (first on line " + std::to_string(first) +
+                              "); every row needs its own id");
+    ++rows_;
+    return true;
   }
-  if (header.empty()) throw fail(lineno, "no header row");
-  (void)header_line;
-  if (out.empty()) throw fail(lineno, "no scenario rows");
+  if (header_.empty()) throw fail(lineno_, "no header row");
+  if (rows_ == 0) throw fail(lineno_, "no scenario rows");
+  return false;
+}
+
+namespace {
+
+std::vector<Scenario> read_all(ScenarioReader& r, std::optional<int> max_trials) {
+  std::vector<Scenario> out;
+  for (Scenario sc; (!max_trials || int(out.size()) < *max_trials) && r.next(sc);) out.push_back(std::move(sc));
   return out;
 }
 
-std::vector<Scenario> load_scenarios(const std::string& path, int G, const std::vector<Cell>& starts,
-                                     std::optional<int> max_trials) {
+}  // namespace
+
+std::vector<Scenario> parse_scenarios(const std::string& text, const std::string& name, int G,
+                                      const std::vector<Cell>& starts, std::optional<int> max_trials) {
+  std::istringstream in(text);
+  ScenarioReader r(in, name, G, starts);
+  return read_all(r, max_trials);
+}
+
+std::ifstream open_scenario_file(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError("cannot open " + path + ": it is a folder, not a scenario file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError("cannot open " + path + ": " + std::strerror(errno));
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return parse_scenarios(ss.str(), path, G, starts, max_trials);
+  return f;
+}
+
+std::vector<Scenario> load_scenarios(const std::string& path, int G, const std::vector<Cell>& starts,
+                                     std::optional<int> max_trials) {
+  std::ifstream f = open_scenario_file(path);
+  ScenarioReader r(f, path, G, starts);
+  return read_all(r, max_trials);
 }
 
 std::vector<Scenario> generate_scenarios(int G, int count, int K, int N, uint64_t seed) {

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -100,9 +101,14 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& source_nam
 std::string dump_run_config(const RunConfig& c);
 
 std::vector<Cell> mission_starts(const MissionConfig& m);
-// The scenarios the config selects (validated; throws InputError). `first_name` / `num_name` name
-// mission.first_trial / mission.num_trials in messages when they came from elsewhere (a command-line
-// option); by default the messages name the config file's keys.
+// Reads the config's scenario file row by row (every row validated; throws InputError) and hands each
+// row the config selects to `each` (may be empty) until it returns false; returns how many it handed.
+// `first_name` / `num_name` name mission.first_trial / mission.num_trials in messages when they came
+// from elsewhere (a command-line option); by default the messages name the config file's keys. A
+// selection past the file's last row is found at the end of the file.
+size_t scan_selected_scenarios(const RunConfig& c, const std::function<bool(const Scenario&)>& each,
+                               const std::string& first_name = "", const std::string& num_name = "");
+// The scenarios the config selects, all in memory (the same checks).
 std::vector<Scenario> load_selected_scenarios(const RunConfig& c, const std::string& first_name = "",
                                               const std::string& num_name = "");
 uint64_t trial_seed(const SeedConfig& s, int trial_id);

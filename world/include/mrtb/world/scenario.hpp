@@ -1,12 +1,16 @@
 #pragma once
 // Scenario files (model.md §3) and the generator (model.md §3).
 #include <cstdint>
+#include <fstream>
 #include <iosfwd>
+#include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "mrtb/world/cell.hpp"
+#include "mrtb/world/errors.hpp"
 
 namespace mrtb {
 
@@ -23,6 +27,31 @@ struct Scenario {
 
 // Starts of the `edge_even` layout (model.md §3): robot i at (0, round_half_even(i (G-1)/(N-1))).
 std::vector<Cell> edge_even_starts(int grid_side, int robots);
+
+// Reads a scenario CSV one row at a time, each row validated as it comes (see load_scenarios): what it
+// holds does not grow with the rows read but for four bytes a trial id (to find duplicates).
+class ScenarioReader {
+ public:
+  // `in` must outlive the reader; `name` is the file's name in messages.
+  ScenarioReader(std::istream& in, std::string name, int grid_side, const std::vector<Cell>& starts);
+  // The next row into `out`; false at the end. Throws InputError "NAME:LINE: reason" (also at the end
+  // of a file without a header or without rows).
+  bool next(Scenario& out);
+
+ private:
+  InputError fail(int line, const std::string& why) const;
+  int seen(int id, int line);
+  std::istream& in_;
+  std::string name_;
+  int G_;
+  std::set<Cell> starts_;
+  std::vector<std::string> header_;
+  int lineno_ = 0, rows_ = 0;
+  std::vector<int> first_line_;  // by trial id: the line of its row (0: none)
+  std::map<int, int> sparse_;    // the same for ids far above the row count
+};
+// The scenario file at `path` opened for a ScenarioReader (throws InputError naming it: missing, a folder).
+std::ifstream open_scenario_file(const std::string& path);
 
 // Loads and validates a scenario CSV. Throws InputError "FILE:LINE: reason" on any problem: missing
 // file, bad header, a row with more or fewer fields than the header, non-integer field, negative or
