@@ -46,13 +46,7 @@ void add_replay_command(CLI::App& app) {
   sub->add_option("--width", o->width, "Cut frame lines to this many columns (0 = no limit)");
   sub->callback([o, sub] {
     const std::string log_file = event_log_path(o->dir);
-    OutputTarget picture;
-    picture.option = "--plot";
-    picture.what = "picture";
-    picture.path = o->plot;
-    picture.folder = false;
-    picture.force = o->force;
-    picture.inputs = {log_file};
+    const OutputTarget picture = file_target("--plot", "picture", o->plot, o->force, {log_file});
     const bool plot = sub->count("--plot") > 0;
     if (plot) check_writable(picture);  // before the log is read (an empty --plot too)
     const EventLog log = read_event_log(log_file);

@@ -32,12 +32,7 @@ void add_scenarios_command(CLI::App& app) {
   gen->add_flag("--force", g->force, "Replace an existing --out file (a regular file only)");
   gen->add_flag("--comment", g->comment, "Write the '# grid_size=...' metadata line");
   gen->callback([g, gen] {
-    OutputTarget out;
-    out.option = "--out";
-    out.what = "scenario file";
-    out.path = g->out;
-    out.folder = false;
-    out.force = g->force;
+    const OutputTarget out = file_target("--out", "scenario file", g->out, g->force);
     const bool to_file = gen->count("--out") > 0;
     if (to_file) check_writable(out);
     if (g->grid < 2 || g->grid > kMaxGridSide)

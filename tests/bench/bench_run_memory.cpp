@@ -21,6 +21,8 @@
 #include <string>
 #include <vector>
 
+#include "../support/test_util.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -34,17 +36,7 @@ struct Child {
 // Runs args (stdout and stderr to `log`) and waits for it; its peak resident set from wait4.
 Child run(const std::vector<std::string>& args, const std::string& log) {
   const auto t0 = std::chrono::steady_clock::now();
-  std::fflush(stdout);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    std::FILE* f = std::freopen(log.c_str(), "w", stdout);
-    if (!f || ::dup2(::fileno(stdout), 2) < 0) ::_exit(126);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
+  const pid_t pid = mrtb::test::spawn_logged(args, log);
   Child c;
   struct rusage ru {};
   int st = 0;

@@ -25,19 +25,33 @@ inline std::string scratch_dir(const std::string& prefix, const std::string& nam
 
 enum class LogMode { Truncate, Append };
 
+// In a forked child: standard input, output and error from these descriptors (-1: kept), then execv
+// of args[0]; exit status 126 if a descriptor could not be opened, 127 if the program does not start.
+[[noreturn]] inline void exec_in_child(const std::vector<std::string>& args, int in, int out, int err) {
+  for (int fd : {in, out, err})
+    if (fd == -2) ::_exit(126);
+  if (in >= 0) ::dup2(in, 0);
+  if (out >= 0) ::dup2(out, 1);
+  if (err >= 0) ::dup2(err, 2);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  ::execv(argv[0], argv.data());
+  ::_exit(127);
+}
+// A file opened for a child's output (-2 if it cannot be).
+inline int open_output(const std::string& path, bool append = false) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | (append ? O_APPEND : O_TRUNC), 0644);
+  return fd < 0 ? -2 : fd;
+}
+
 // fork + execv of args[0] with stdout and stderr in `log`; returns the child's pid.
 inline pid_t spawn_logged(const std::vector<std::string>& args, const std::string& log,
                           LogMode mode = LogMode::Truncate) {
   pid_t pid = ::fork();
   if (pid == 0) {
-    int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | (mode == LogMode::Append ? O_APPEND : O_TRUNC), 0644);
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
+    const int fd = open_output(log, mode == LogMode::Append);
+    exec_in_child(args, -1, fd, fd);
   }
   return pid;
 }
@@ -57,17 +71,7 @@ inline int run_command(const std::vector<std::string>& args, const std::string& 
   pid_t pid = ::fork();
   if (pid == 0) {
     const int in = ::open("/dev/null", O_RDONLY);
-    const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (in < 0 || o < 0 || e < 0) ::_exit(126);
-    ::dup2(in, 0);
-    ::dup2(o, 1);
-    ::dup2(e, 2);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
+    exec_in_child(args, in < 0 ? -2 : in, open_output(out), open_output(err));
   }
   if (pid < 0) return -1;
   int st = 0;

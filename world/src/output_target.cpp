@@ -21,6 +21,18 @@
 namespace mrtb {
 namespace fs = std::filesystem;
 
+OutputTarget file_target(std::string option, std::string what, std::string path, bool force,
+                         std::vector<std::string> inputs) {
+  OutputTarget t;
+  t.option = std::move(option);
+  t.what = std::move(what);
+  t.path = std::move(path);
+  t.folder = false;
+  t.force = force;
+  t.inputs = std::move(inputs);
+  return t;
+}
+
 fs::path target_path(const std::string& path) {
   fs::path p = fs::absolute(path).lexically_normal();
   if (p.filename().empty() && p.has_parent_path() && p != p.root_path()) p = p.parent_path();

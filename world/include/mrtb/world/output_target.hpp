@@ -29,6 +29,10 @@ struct OutputTarget {
   std::function<std::string(const std::filesystem::path& folder, bool force)> earlier;
 };
 
+// A file target: `option` and `what` name it in messages.
+OutputTarget file_target(std::string option, std::string what, std::string path, bool force,
+                         std::vector<std::string> inputs = {});
+
 // The target as an absolute, lexically normal path without a trailing '/'.
 std::filesystem::path target_path(const std::string& path);
 // "" when the command may write at t.path, else why not.
