@@ -8,8 +8,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <utility>
 #include <sstream>
+#include <utility>
 
 #include "mrtb/world/errors.hpp"
 

@@ -14,7 +14,6 @@
 #include <random>
 #include <regex>
 #include <set>
-#include <sstream>
 
 #include "mrtb/world/errors.hpp"
 
