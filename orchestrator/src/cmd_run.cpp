@@ -65,7 +65,8 @@ void add_run_command(CLI::App& app) {
     const bool out_given = sub->count("--out") > 0;  // an empty --out is an error, not output.dir
     if (out_given) cfg.output_dir = o->out;
     if (o->first_trial) {
-      if (*o->first_trial < 0) throw InputError("--first-trial: must be >= 0 (got " + std::to_string(*o->first_trial) + ")");
+      if (*o->first_trial < 0)
+        throw InputError("--first-trial: must be >= 0 (got " + std::to_string(*o->first_trial) + ")");
       cfg.mission.first_trial = *o->first_trial;
     }
     if (o->num_trials) {
@@ -77,8 +78,8 @@ void add_run_command(CLI::App& app) {
     cfg.event_log = resolve_event_log(cfg.event_log, EventLogMode::On);  // `mrtb run` keeps a log by default
     // The selection is checked here (every row of the file); the trials read the rows again one at a
     // time, so that memory does not grow with the trial count.
-    const size_t total =
-        scan_selected_scenarios(cfg, nullptr, o->first_trial ? "--first-trial" : "", o->num_trials ? "--num-trials" : "");
+    const size_t total = scan_selected_scenarios(cfg, nullptr, o->first_trial ? "--first-trial" : "",
+                                                 o->num_trials ? "--num-trials" : "");
     const OutputTarget target = run_folder_target(
         out_given ? std::string("--out") : cfg.source_file + ": key 'output.dir'", cfg.output_dir, o->force, cfg);
     check_writable(target);
@@ -186,8 +187,7 @@ void add_run_command(CLI::App& app) {
       // Ctrl-C: the runner has torn its processes down; no run folder is written (the staging folder
       // goes with `folder`), exit 128 + signal.
       runner.reset();
-      std::cerr << "mrtb run: interrupted after " << done << " of " << total
-                << " trials; no run folder written\n";
+      std::cerr << "mrtb run: interrupted after " << done << " of " << total << " trials; no run folder written\n";
       exit_status() = 128 + stop_signal();
       return;
     }

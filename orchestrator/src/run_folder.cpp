@@ -114,8 +114,7 @@ OutputTarget run_folder_target(const std::string& option, const std::string& dir
   return t;
 }
 
-RunFolder::RunFolder(OutputTarget target)
-    : folder_(std::move(target), "run"), tables_(folder_.staging()) {
+RunFolder::RunFolder(OutputTarget target) : folder_(std::move(target), "run"), tables_(folder_.staging()) {
   const std::string p = staging() + "/.run.yaml.trials";
   trials_ = std::fopen(p.c_str(), "w+bx");
   if (!trials_) throw std::runtime_error("cannot write " + p + ": " + std::strerror(errno));

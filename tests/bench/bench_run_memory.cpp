@@ -104,9 +104,9 @@ int main(int argc, char** argv) {
                                      "channel: {model: bernoulli, p: 0.25}\n"
                                      "output: {event_log: false}\n";
     auto one = [&](const std::string& bin, const std::string& out) {
-      return run({bin, "run", (dir / "c.yaml").string(), "--transport", "inproc", "--quiet", "--out",
-                  (dir / out).string()},
-                 log);
+      return run(
+          {bin, "run", (dir / "c.yaml").string(), "--transport", "inproc", "--quiet", "--out", (dir / out).string()},
+          log);
     };
     const Child c = one(mrtb, "out");
     if (c.status != 0) {
@@ -119,7 +119,9 @@ int main(int argc, char** argv) {
     if (!reference.empty()) {
       const Child r = one(reference, "ref");
       std::printf(" %14.1f %10.2f %s", double(r.max_rss_kb) / 1024.0, r.seconds,
-                  r.status != 0 ? "reference failed" : same_tables(dir / "out", dir / "ref") ? "identical" : "DIFFER");
+                  r.status != 0                           ? "reference failed"
+                  : same_tables(dir / "out", dir / "ref") ? "identical"
+                                                          : "DIFFER");
       if (r.status == 0 && !same_tables(dir / "out", dir / "ref")) rc = 1;
       fs::remove_all(dir / "ref");
     }

@@ -248,8 +248,8 @@ struct RunResult {
   std::string err;
 };
 RunResult run_mrtb(TempDir& d, const std::string& args) {
-  std::string cmd = test::mrtb_tool() + " run " + args + " --transport inproc --quiet >/dev/null 2>" +
-                    (d.p / "err.txt").string();
+  std::string cmd =
+      test::mrtb_tool() + " run " + args + " --transport inproc --quiet >/dev/null 2>" + (d.p / "err.txt").string();
   int rc = std::system(cmd.c_str());
   std::ifstream ef(d.p / "err.txt");
   RunResult r;
@@ -458,8 +458,7 @@ TEST(ScenariosCommand, AHeaderWithTooManyColumnsIsRefused) {
   std::string header = "trial_id";
   for (int k = 1; k <= 100000; ++k) header += ",target" + std::to_string(k) + "_x,target" + std::to_string(k) + "_y";
   const std::string file = d.write("wide.csv", header + "\n0,3,3\n");
-  std::string cmd = test::mrtb_tool() + " scenarios check " + file + " >/dev/null 2>" +
-                    (d.p / "err.txt").string();
+  std::string cmd = test::mrtb_tool() + " scenarios check " + file + " >/dev/null 2>" + (d.p / "err.txt").string();
   const int rc = std::system(cmd.c_str());
   std::ifstream ef(d.p / "err.txt");
   std::string err((std::istreambuf_iterator<char>(ef)), {});

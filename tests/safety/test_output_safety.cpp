@@ -85,9 +85,9 @@ struct Fixtures {
     const std::string log = (dir / "log.txt").string();
     if (mrtb::test::run_command({m, "run", (dir / "c.yaml").string(), "--out", (dir / "run").string(), "--quiet"}, log,
                                 log) != 0 ||
-        mrtb::test::run_command({m, "campaign", (dir / "campaign.yaml").string(), "--out", (dir / "shard").string(),
-                                 "--progress", "none"},
-                                log, log) != 0)
+        mrtb::test::run_command(
+            {m, "campaign", (dir / "campaign.yaml").string(), "--out", (dir / "shard").string(), "--progress", "none"},
+            log, log) != 0)
       throw std::runtime_error("fixtures: " + read(log));
   }
   ~Fixtures() {
@@ -131,18 +131,19 @@ std::vector<Writer> writers() {
   auto analyze = [m](const fs::path& in, const std::vector<std::string>& out) {
     std::vector<std::string> a{m, "analyze", (in / "results").string()};
     a.insert(a.end(), out.begin(), out.end());
-    for (const char* f : {"--resamples", "20", "--reps", "1", "--folds", "2", "--no-figures", "--quiet"}) a.push_back(f);
+    for (const char* f : {"--resamples", "20", "--reps", "1", "--folds", "2", "--no-figures", "--quiet"})
+      a.push_back(f);
     return a;
   };
   std::vector<Writer> w;
   w.push_back({"run --out", "out", false, true, "", "c.yaml", run_inputs, [=](const fs::path& in, const fs::path& t) {
                  return std::vector<std::string>{m, "run", (in / "c.yaml").string(), "--out", t.string(), "--quiet"};
                }});
-  w.push_back({"run (output.dir)", "out", false, true, "", "c.yaml", run_inputs,
-               [=](const fs::path& in, const fs::path& t) {
-                 write(in / "c.yaml", run_config("output: {dir: '" + t.string() + "'}\n"));
-                 return std::vector<std::string>{m, "run", (in / "c.yaml").string(), "--quiet"};
-               }});
+  w.push_back(
+      {"run (output.dir)", "out", false, true, "", "c.yaml", run_inputs, [=](const fs::path& in, const fs::path& t) {
+         write(in / "c.yaml", run_config("output: {dir: '" + t.string() + "'}\n"));
+         return std::vector<std::string>{m, "run", (in / "c.yaml").string(), "--quiet"};
+       }});
   w.push_back({"campaign --out", "out", false, false, "", "campaign.yaml",
                [](const fs::path& in) {
                  fs::copy_file(kScenarios, in / "s.csv");
@@ -157,8 +158,9 @@ std::vector<Writer> writers() {
                [=](const fs::path& in, const fs::path& t) {
                  return std::vector<std::string>{m, "merge", (in / "shard").string(), "--out", t.string()};
                }});
-  w.push_back({"analyze --out", "out", false, true, "", "results", results,
-               [=](const fs::path& in, const fs::path& t) { return analyze(in, {"--out", t.string()}); }});
+  w.push_back({"analyze --out", "out", false, true, "", "results", results, [=](const fs::path& in, const fs::path& t) {
+                 return analyze(in, {"--out", t.string()});
+               }});
   w.push_back({"analyze (default RESULTS/analysis)", "", false, true, "results/analysis", "", results,
                [=](const fs::path& in, const fs::path&) { return analyze(in, {}); }});
   w.push_back({"replay --plot", "pic.png", true, true, "", "log.png",
@@ -257,7 +259,8 @@ TEST_P(OutputSafety, EveryDecoyIsRefusedUntouched) {
       std::vector<std::string> args = w.args(in, target);
       if (force) args.push_back("--force");
       const auto before = snapshot(S);
-      const std::string out = (S.parent_path() / "stdout.txt").string(), err = (S.parent_path() / "stderr.txt").string();
+      const std::string out = (S.parent_path() / "stdout.txt").string(),
+                        err = (S.parent_path() / "stderr.txt").string();
       const int rc = mrtb::test::run_command(args, out, err);
       const std::string msg = read(err);
       ++cases;

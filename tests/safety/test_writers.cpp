@@ -142,8 +142,8 @@ TEST(AnalysisFolder, AnEarlierOneIsReplacedAUsersFileOnlyWithForce) {
   fs::create_directories(d / "results");
   fs::copy_file(std::string(MRTB_SOURCE_DIR) + "/tests/analysis/data/two_channel/system_performance.csv",
                 d / "results/system_performance.csv");
-  const std::vector<std::string> a{"analyze", (d / "results").string(), "--resamples", "20", "--reps", "1",
-                                   "--folds",  "2",  "--no-figures", "--quiet"};
+  const std::vector<std::string> a{"analyze", (d / "results").string(), "--resamples", "20", "--reps", "1", "--folds",
+                                   "2",       "--no-figures",           "--quiet"};
   ASSERT_EQ(run_mrtb(d, a).rc, 0);
   EXPECT_EQ(read(d / "results/analysis" / kFolderMarkerFile).rfind("mrtb-folder 1 kind=analysis ", 0), 0u);
   ASSERT_EQ(run_mrtb(d, a).rc, 0) << "the earlier analysis folder is replaced";
@@ -206,10 +206,11 @@ TEST(CampaignOverDds, AFinishedCampaignLeavesNoWorkFolder) {
         "  scenario_sets:\n    - {name: t10, file: s.csv, num_trials: 4}\n"
         "  allocators: [nearest]\n  bundle_lengths: [1, 3]\n  channels:\n    - {name: ideal, model: ideal}\n"
         "transport: dds\n");
-  const Ran r = run_mrtb(d, {"campaign", (d / "c.yaml").string(), "--out", (d / "out").string(), "--jobs", "2",
-                         "--progress", "none"});
+  const Ran r = run_mrtb(
+      d, {"campaign", (d / "c.yaml").string(), "--out", (d / "out").string(), "--jobs", "2", "--progress", "none"});
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_TRUE(fs::exists(d / "out/manifest.yaml"));
-  EXPECT_FALSE(fs::exists(d / "out/work")) << "left: " << (fs::exists(d / "out/work") ? others(d / "out/work", {}).front() : "");
+  EXPECT_FALSE(fs::exists(d / "out/work"))
+      << "left: " << (fs::exists(d / "out/work") ? others(d / "out/work", {}).front() : "");
   fs::remove_all(d);
 }

@@ -106,7 +106,8 @@ std::string why_not_writable(const OutputTarget& t) {
     std::error_code ec;
     if (fs::is_empty(p, ec)) return "";
     if (ec) return "cannot read it: " + ec.message();
-    if (!t.earlier) return "it is a folder that is not empty; refusing to write into it (choose another folder, or empty it)";
+    if (!t.earlier)
+      return "it is a folder that is not empty; refusing to write into it (choose another folder, or empty it)";
     return t.earlier(p, t.force);
   }
   if (S_ISDIR(st.st_mode)) return "it is a folder, not a file; refusing to replace it";
@@ -151,7 +152,8 @@ int open_new(const fs::path& path) {
 void fill_new_file(int fd, const fs::path& path, const std::string& text, bool durable) {
   try {
     write_all(fd, text, path);
-    if (durable && ::fsync(fd) != 0) throw std::runtime_error("write failed: " + path.string() + ": " + errno_text(errno));
+    if (durable && ::fsync(fd) != 0)
+      throw std::runtime_error("write failed: " + path.string() + ": " + errno_text(errno));
   } catch (...) {
     ::close(fd);
     ::unlink(path.c_str());
@@ -188,7 +190,8 @@ void write_output_file(const OutputTarget& t, const std::string& text) {
   fs::path tmp;
   int fd = -1;
   for (int k = 0; fd < 0; ++k) {
-    tmp = p.parent_path() / ("." + p.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(k));
+    tmp = p.parent_path() /
+          ("." + p.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(k));
     fd = open_new(tmp);
     if (fd < 0 && (errno != EEXIST || k >= 100))
       throw std::runtime_error("cannot write " + tmp.string() + ": " + errno_text(errno));
@@ -306,9 +309,9 @@ void make_real_folders(const fs::path& base, const fs::path& rel) {
     if (::mkdir(dir.c_str(), 0755) == 0) continue;
     const int e = errno;
     if (e == EEXIST && own_real_folder(dir)) continue;
-    throw std::runtime_error("cannot make the folder " + dir.string() + ": " +
-                             (e == EEXIST ? std::string("something that is not a folder of this user is there")
-                                          : errno_text(e)));
+    throw std::runtime_error(
+        "cannot make the folder " + dir.string() + ": " +
+        (e == EEXIST ? std::string("something that is not a folder of this user is there") : errno_text(e)));
   }
 }
 

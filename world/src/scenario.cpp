@@ -110,7 +110,8 @@ bool ScenarioReader::next(Scenario& sc) {
     sc = Scenario{};
     std::string id_col = row.count("trial_id") ? "trial_id" : (row.count("episode") ? "episode" : "");
     if (!id_col.empty()) {
-      if (!parse_int(row[id_col], sc.trial_id)) throw fail(lineno_, id_col + " '" + row[id_col] + "' is not an integer");
+      if (!parse_int(row[id_col], sc.trial_id))
+        throw fail(lineno_, id_col + " '" + row[id_col] + "' is not an integer");
       if (sc.trial_id < 0) throw fail(lineno_, id_col + " " + std::to_string(sc.trial_id) + " is negative");
     } else {
       sc.trial_id = rows_;

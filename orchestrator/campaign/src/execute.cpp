@@ -64,7 +64,8 @@ std::string why_not_campaign_folder(const fs::path& dir) {
   const auto st = fs::symlink_status(dir / kJournalFile, ec);
   if (fs::exists(st) && !fs::is_symlink(st)) return "";
   return std::string("it is a folder that is not empty and not a campaign output folder (") +
-         (fs::exists(st) ? std::string("its ") + kJournalFile + " is a symbolic link" : "no " + std::string(kJournalFile)) +
+         (fs::exists(st) ? std::string("its ") + kJournalFile + " is a symbolic link"
+                         : "no " + std::string(kJournalFile)) +
          "); refusing to write into it (choose another folder, or empty it)";
 }
 

@@ -429,9 +429,9 @@ void TableFile::finish(bool keep_empty) {
 }
 
 TableFiles::TableFiles(const std::string& dir)
-    : files_{TableFile(dir + "/trial_summary.csv"),      TableFile(dir + "/system_performance.csv"),
-             TableFile(dir + "/robot_performance.csv"),  TableFile(dir + "/target_performance.csv"),
-             TableFile(dir + "/link_performance.csv"),   TableFile(dir + "/drop_trace.csv")} {}
+    : files_{TableFile(dir + "/trial_summary.csv"),     TableFile(dir + "/system_performance.csv"),
+             TableFile(dir + "/robot_performance.csv"), TableFile(dir + "/target_performance.csv"),
+             TableFile(dir + "/link_performance.csv"),  TableFile(dir + "/drop_trace.csv")} {}
 
 void TableFiles::append(const TrialTables& t) {
   files_[0].append(t.trial_summary);

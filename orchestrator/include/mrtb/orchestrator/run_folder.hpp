@@ -35,8 +35,7 @@ std::string run_yaml(const RunConfig& cfg, const RunRecord& rec);
 // folder_id); an earlier run folder that holds anything mrtb did not write there (a user's notes, say)
 // only with `force`. Never the config or scenario file the run reads, nor a folder holding them.
 // `option` names the path in messages ("--out", "c.yaml: key 'output.dir'").
-OutputTarget run_folder_target(const std::string& option, const std::string& dir, bool force,
-                               const RunConfig& cfg);
+OutputTarget run_folder_target(const std::string& option, const std::string& dir, bool force, const RunConfig& cfg);
 
 class RunFolder {
  public:
