@@ -142,7 +142,6 @@ void RunFolder::commit(const RunConfig& cfg, RunRecord rec) {
   tables_.finish();
   // run.yaml: the head, the trial lines as they were appended, the exit status.
   rec.folder_id = folder_.id();
-  rec.trials.clear();
   const std::string path = staging() + "/run.yaml";
   std::FILE* out = std::fopen(path.c_str(), "wbx");
   if (!out) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
@@ -150,8 +149,7 @@ void RunFolder::commit(const RunConfig& cfg, RunRecord rec) {
   auto put = [&](const char* p, size_t n) { ok = ok && std::fwrite(p, 1, n, out) == n; };
   const std::string head = run_yaml_head(cfg, rec) + "\ntrials:";
   put(head.data(), head.size());
-  const long n = std::ftell(trials_);
-  if (n == 0) put(" []", 3);
+  if (std::ftell(trials_) == 0) put(" []", 3);
   put("\n", 1);
   std::rewind(trials_);
   char buf[1 << 16];

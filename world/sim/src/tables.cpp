@@ -368,7 +368,7 @@ void TableFile::append(const Table& t) {
     if (it == columns_.end()) {
       columns_.push_back(t.columns()[c]);
       it = columns_.end() - 1;
-      grew_ = rows_ > 0;
+      if (rows_ > 0) grew_ = true;  // rows written without it: padded at finish()
     }
     to[c] = size_t(it - columns_.begin());
   }

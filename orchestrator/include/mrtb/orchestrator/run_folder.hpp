@@ -3,7 +3,6 @@
 // trial finishes (memory flat in the trial count), and the folder is renamed into place at the end, so a
 // crash or Ctrl-C never leaves a half-written run folder.
 #include <cstdio>
-#include <memory>
 #include <string>
 #include <vector>
 
@@ -48,9 +47,9 @@ class RunFolder {
   std::string trial_work_dir(int trial_id);
   // Appends one trial's rows to the tables and its line to run.yaml's trial list (both on disk).
   void add_trial(const TrialTables& rows, const RunRecord::Trial& trial);
-  // Writes config_used.yaml, finishes the tables, writes run.yaml (rec's trials are the ones added),
-  // then renames the folder into place (an earlier run folder there is replaced; the target is checked
-  // again first).
+  // Writes config_used.yaml, finishes the tables, writes run.yaml (rec's times and transport, the
+  // trials added; rec.trials is not read), then renames the folder into place (an earlier run folder
+  // there is replaced; the target is checked again first).
   void commit(const RunConfig& cfg, RunRecord rec);
 
  private:
