@@ -22,6 +22,7 @@
 #include <thread>
 
 #include "mrtb/orchestrator/signals.hpp"
+#include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 
 namespace mrtb {
@@ -227,11 +228,13 @@ bool LiveTail::poll() {
 }
 
 namespace {
+// Atomically, never through a link at the file or its temporary; a run that is gone is no error.
 void write_control(const std::string& file, const char* word) {
   if (file.empty()) return;
-  const std::string tmp = file + ".tmp";
-  std::ofstream(tmp) << word << "\n";
-  std::rename(tmp.c_str(), file.c_str());
+  try {
+    write_file_atomic(file, std::string(word) + "\n", kScratch);
+  } catch (const std::exception&) {
+  }
 }
 }  // namespace
 

@@ -236,6 +236,8 @@ std::vector<Decoy> decoys() {
   };
 }
 
+void PrintTo(const Writer& w, std::ostream* os) { *os << w.name; }
+
 class OutputSafety : public ::testing::TestWithParam<Writer> {};
 
 TEST_P(OutputSafety, EveryDecoyIsRefusedUntouched) {
@@ -273,6 +275,7 @@ TEST_P(OutputSafety, EveryDecoyIsRefusedUntouched) {
     }
   }
   EXPECT_GE(cases, 5);
+  fs::remove_all(fs::temp_directory_path() / ("mrtb-safety-" + std::to_string(::getpid())));
 }
 
 INSTANTIATE_TEST_SUITE_P(Writers, OutputSafety, ::testing::ValuesIn(writers()),

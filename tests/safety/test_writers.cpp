@@ -66,7 +66,7 @@ TEST(AtomicWriter, NeverCreatesAMissingFolderAndLeavesNoTemporaryFile) {
   fs::create_directories(d / "dir.yaml/inside");
   EXPECT_THROW(write_file_atomic((d / "dir.yaml").string(), "x\n"), std::runtime_error);
   EXPECT_EQ(others(d, {"a.yaml", "dir.yaml"}), std::vector<std::string>{});
-  fs::remove_all(d);
+  fs::remove_all(d.parent_path());
 }
 
 // The run tables written a trial at a time hold what one Table of every row would (a column that first
@@ -101,7 +101,7 @@ TEST(TableFile, RowsStreamedATrialAtATimeEqualOneTable) {
   }
   EXPECT_FALSE(fs::exists(d / "skipped.csv"));
   EXPECT_EQ(others(d, {"t.csv", "none.csv"}), std::vector<std::string>{});
-  fs::remove_all(d);
+  fs::remove_all(d.parent_path());
 }
 
 // An earlier run folder is replaced; one mrtb did not write whole is not, --force or not (a one-line
@@ -133,7 +133,7 @@ TEST(RunFolderMarker, OnlyAFolderMrtbWroteIsReplaced) {
     EXPECT_NE(r.err.find("marker does not match"), std::string::npos) << r.err;
     EXPECT_EQ(read(d / "mine/data.txt"), "precious\n");
   }
-  fs::remove_all(d);
+  fs::remove_all(d.parent_path());
 }
 
 // The analysis folder: replaced when it is an earlier one; one holding a user's file only with --force.
@@ -157,7 +157,7 @@ TEST(AnalysisFolder, AnEarlierOneIsReplacedAUsersFileOnlyWithForce) {
   EXPECT_EQ(run_mrtb(d, forced).rc, 0);
   EXPECT_FALSE(fs::exists(d / "results/analysis/my_notes.md"));
   EXPECT_EQ(others(d / "results", {"system_performance.csv", "analysis"}), std::vector<std::string>{});
-  fs::remove_all(d);
+  fs::remove_all(d.parent_path());
 }
 
 // File outputs: written when absent, refused when present, replaced with --force; nothing else left.
@@ -192,7 +192,7 @@ TEST(FileOutputs, WrittenWhenAbsentReplacedOnlyWithForce) {
   ASSERT_EQ(run_mrtb(d, {"replay", trial, "--plot", png, "--force"}).rc, 0);
   EXPECT_EQ(read(d / "pics/p.dat"), dat);
   EXPECT_EQ(others(d / "pics", {"p.png", "p.dat", "p.gp"}), std::vector<std::string>{});
-  fs::remove_all(d);
+  fs::remove_all(d.parent_path());
 }
 
 // A finished campaign over DDS leaves no work folder behind: an agent's statistics file written after
@@ -212,5 +212,5 @@ TEST(CampaignOverDds, AFinishedCampaignLeavesNoWorkFolder) {
   EXPECT_TRUE(fs::exists(d / "out/manifest.yaml"));
   EXPECT_FALSE(fs::exists(d / "out/work"))
       << "left: " << (fs::exists(d / "out/work") ? others(d / "out/work", {}).front() : "");
-  fs::remove_all(d);
+  fs::remove_all(d.parent_path());
 }
