@@ -105,10 +105,7 @@ OutputTarget run_folder_target(const std::string& option, const std::string& dir
   t.force = force;
   t.inputs = {cfg.source_file, cfg.mission.scenario_path};
   t.earlier = [](const fs::path& f, bool force) -> std::string {
-    if (!read_folder_marker(f) && old_run_folder(f))
-      return std::string("it looks like a run folder of an older mrtb (a run.yaml but no ") + kFolderMarkerFile +
-             " marker), which cannot be told from a user's folder; refusing to replace it (remove it yourself, or "
-             "choose another folder)";
+    if (!read_folder_marker(f) && old_run_folder(f)) return older_mrtb_folder("a run folder", "a run.yaml");
     return earlier_marked_folder(f, force, "run", "run folder", run_yaml_records);
   };
   return t;

@@ -157,6 +157,15 @@ TEST(AnalysisFolder, AnEarlierOneIsReplacedAUsersFileOnlyWithForce) {
   EXPECT_EQ(run_mrtb(d, forced).rc, 0);
   EXPECT_FALSE(fs::exists(d / "results/analysis/my_notes.md"));
   EXPECT_EQ(others(d / "results", {"system_performance.csv", "analysis"}), std::vector<std::string>{});
+  // An analysis folder of an mrtb before markers cannot be told from a user's: refused, --force or not.
+  fs::remove(d / "results/analysis" / kFolderMarkerFile);
+  const std::string report = read(d / "results/analysis/report.md");
+  for (const std::vector<std::string>& args : {a, forced}) {
+    const Ran old = run_mrtb(d, args);
+    EXPECT_EQ(old.rc, 2) << old.err;
+    EXPECT_NE(old.err.find("it looks like an analysis folder of an older mrtb"), std::string::npos) << old.err;
+    EXPECT_EQ(read(d / "results/analysis/report.md"), report);
+  }
   fs::remove_all(d.parent_path());
 }
 

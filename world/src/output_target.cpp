@@ -290,6 +290,12 @@ std::string earlier_marked_folder(const fs::path& folder, bool force, const std:
   return "";
 }
 
+std::string older_mrtb_folder(const std::string& name, const std::string& evidence) {
+  return "it looks like " + name + " of an older mrtb (" + evidence + " but no " + kFolderMarkerFile +
+         " marker), which cannot be told from a user's folder; refusing to replace it (remove it yourself, or "
+         "choose another folder)";
+}
+
 // ---------------- a folder written whole ----------------
 
 namespace {

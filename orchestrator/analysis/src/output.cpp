@@ -1006,6 +1006,10 @@ mrtb::OutputTarget analysis_target(const Options& opt) {
   t.force = opt.force;
   t.inputs = {opt.results_dir.string()};
   t.earlier = [](const fs::path& f, bool force) {
+    std::error_code ec;
+    if (!mrtb::read_folder_marker(f) && fs::is_regular_file(fs::symlink_status(f / "report.md", ec)) &&
+        fs::is_regular_file(fs::symlink_status(f / "run_info.csv", ec)))
+      return mrtb::older_mrtb_folder("an analysis folder", "a report.md and a run_info.csv");
     return mrtb::earlier_marked_folder(f, force, "analysis", "analysis folder", nullptr);
   };
   return t;

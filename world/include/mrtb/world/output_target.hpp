@@ -83,6 +83,11 @@ void make_real_folders(const std::filesystem::path& base, const std::filesystem:
 // same target (their pid is gone) are removed first.
 std::filesystem::path make_staging_folder(const std::filesystem::path& target, unsigned mode);
 
+// The refusal of a folder without a marker that looks like one an older mrtb wrote (`name` with its
+// article, "a run folder"; `evidence` says what it holds, "a run.yaml"): it cannot be told from a
+// user's folder, so the user removes it.
+std::string older_mrtb_folder(const std::string& name, const std::string& evidence);
+
 // A folder written whole: everything goes to a staging folder beside the target (.NAME.tmp-PID), which
 // commit() renames into place, so a crash or Ctrl-C never leaves a half-written folder and a refused
 // target is never touched.
