@@ -14,6 +14,8 @@
 #include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/world/errors.hpp"
 
+#include "../support/test_util.hpp"
+
 using namespace mrtb;
 namespace fs = std::filesystem;
 
@@ -212,6 +214,9 @@ TEST(Config, BadInputsTable) {
        "key 'testbed.wall_clock_limit_s': must be in [0, 604800]"},
       {"robots too many", "  grid_size: 19\n  robots: 4\n", "  grid_size: 200\n  robots: 150\n",
        "key 'mission.robots': at most 99 robots"},
+      {"not an integer", "grid_size: 19", "grid_size: abc", "key 'mission.grid_size': must be an integer (got 'abc')"},
+      {"trials past the last row", "num_trials: 2", "first_trial: 298\n  num_trials: 5",
+       "key 'mission.num_trials': 5 trials from row 298 go past the last row of"},
   };
   for (auto& c : cases) {
     TempDir d;
@@ -243,8 +248,8 @@ struct RunResult {
   std::string err;
 };
 RunResult run_mrtb(TempDir& d, const std::string& args) {
-  std::string cmd = std::string(MRTB_BIN_DIR) + "/mrtb run " + args + " --transport inproc --quiet >/dev/null 2>" +
-                    (d.p / "err.txt").string();
+  std::string cmd =
+      test::mrtb_tool() + " run " + args + " --transport inproc --quiet >/dev/null 2>" + (d.p / "err.txt").string();
   int rc = std::system(cmd.c_str());
   std::ifstream ef(d.p / "err.txt");
   RunResult r;
@@ -285,10 +290,10 @@ TEST(RunCommand, OutputFolderSafetyTable) {
     Want plain, forced;
     const char* message;  // part of the refusal message
   };
+  // An earlier run folder is one mrtb wrote: made by a run into it.
   auto earlier_run = [](const fs::path& p) {
-    fs::create_directories(p / "trials");
-    std::ofstream(p / "run.yaml") << "mrtb_version: 0.1.0\nexit_status: 0\n";
-    std::ofstream(p / "trial_summary.csv") << "old\n";
+    TempDir src;
+    ASSERT_EQ(run_mrtb(src, src.write("ok.yaml", kBase) + " --out " + p.string()).rc, 0);
   };
   const std::vector<Case> cases = {
       {"absent", [](const fs::path&) {}, Want::Written, Want::Written, ""},
@@ -312,6 +317,26 @@ TEST(RunCommand, OutputFolderSafetyTable) {
          std::ofstream(p / "run.yaml") << "jobs: [build]\n";
        },
        Want::Refused, Want::Refused, "not an mrtb run folder"},
+      {"a user's data beside a one-line run.yaml like mrtb's",
+       [](const fs::path& p) {
+         fs::create_directories(p);
+         std::ofstream(p / "run.yaml") << "mrtb_version: 0.1.0\n";
+         std::ofstream(p / "data.txt") << "keep\n";
+       },
+       Want::Refused, Want::Refused, "cannot be told from a user's folder"},
+      {"a marker that run.yaml does not confirm",
+       [&](const fs::path& p) {
+         earlier_run(p);
+         std::ofstream(p / "run.yaml") << "mrtb_version: 0.1.0\nfolder_id: 0123456789abcdef0123456789abcdef\n";
+       },
+       Want::Refused, Want::Refused, "marker does not match what the folder holds"},
+      {"an analysis folder",
+       [](const fs::path& p) {
+         fs::create_directories(p);
+         std::ofstream(p / ".mrtb-folder") << "mrtb-folder 1 kind=analysis id=0123456789abcdef0123456789abcdef\n";
+         std::ofstream(p / "report.md") << "keep\n";
+       },
+       Want::Refused, Want::Refused, "it is an mrtb analysis folder, not a run folder"},
       {"regular file", [](const fs::path& p) { std::ofstream(p) << "keep\n"; }, Want::Refused, Want::Refused,
        "it is a file, not a folder"},
       {"symbolic link to a folder",
@@ -397,6 +422,50 @@ TEST(ScenariosCommand, SizeBoundsAreInputErrors) {
     EXPECT_EQ(WEXITSTATUS(rc), 2) << c.args << ": " << err;
     EXPECT_NE(err.find(c.error), std::string::npos) << c.args << ": " << err;
   }
+}
+
+// The trial selection on the command line: a count that is not >= 1, a negative first row, or rows past
+// the end of the scenario file are one-line errors naming the option (they were ignored, or fewer
+// trials ran silently).
+TEST(RunCommand, TrialSelectionOutOfRangeIsAnErrorNamingTheOption) {
+  TempDir d;
+  std::string cfg = d.write("ok.yaml", kBase);
+  struct Case {
+    std::string args, error;
+  };
+  const std::string out = " --out " + (d.p / "out").string();
+  const std::vector<Case> cases = {
+      {"--num-trials 0" + out, "--num-trials: must be in [1, 1000000] (got 0)"},
+      {"--num-trials -1" + out, "--num-trials: must be in [1, 1000000] (got -1)"},
+      {"--first-trial -1" + out, "--first-trial: must be >= 0 (got -1)"},
+      {"--first-trial 298 --num-trials 5" + out, "--num-trials: 5 trials from row 298 go past the last row of"},
+      {"--first-trial 400" + out, "--first-trial: 400 is past the last row of"},
+      {"--out ''", "--out: output folder '': the path is empty"},  // not output.dir
+  };
+  for (auto& c : cases) {
+    RunResult r = run_mrtb(d, cfg + " " + c.args);
+    EXPECT_EQ(r.rc, 2) << c.args << ": " << r.err;
+    EXPECT_NE(r.err.find(c.error), std::string::npos) << c.args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << c.args << ": " << r.err;
+    EXPECT_FALSE(fs::exists(d.p / "out")) << c.args;
+  }
+  EXPECT_EQ(run_mrtb(d, cfg + " --first-trial 298 --num-trials 2" + out).rc, 0);
+}
+
+// A scenario header is bounded: 200,000 columns are refused in one line before any row is parsed.
+TEST(ScenariosCommand, AHeaderWithTooManyColumnsIsRefused) {
+  TempDir d;
+  std::string header = "trial_id";
+  for (int k = 1; k <= 100000; ++k) header += ",target" + std::to_string(k) + "_x,target" + std::to_string(k) + "_y";
+  const std::string file = d.write("wide.csv", header + "\n0,3,3\n");
+  std::string cmd = test::mrtb_tool() + " scenarios check " + file + " >/dev/null 2>" + (d.p / "err.txt").string();
+  const int rc = std::system(cmd.c_str());
+  std::ifstream ef(d.p / "err.txt");
+  std::string err((std::istreambuf_iterator<char>(ef)), {});
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 2) << err;
+  EXPECT_NE(err.find("wide.csv:1: header has 200001 columns, more than 20100"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
 
 // run.yaml comes from yaml-cpp's emitter: a config path with a colon and an error text with quotes,
