@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(mrtb VERSION 0.1.0 LANGUAGES C CXX)
+project(mrtb VERSION 0.2.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -50,11 +50,17 @@ add_custom_target(mrtb_git_version ALL
   COMMENT "Recording the git commit")
 
 enable_testing()
+include(cmake/layers.cmake)
+include(cmake/testing.cmake)
 
-add_subdirectory(world)
+add_subdirectory(core)
 add_subdirectory(netem)
-add_subdirectory(agents)
+add_subdirectory(robot)
+add_subdirectory(sim)
 add_subdirectory(idl)
+add_subdirectory(agents/dds)
+add_subdirectory(world/dds)
 add_subdirectory(orchestrator)
 add_subdirectory(tests)
 include(cmake/install.cmake)
+mrtb_check_layers()

@@ -2,7 +2,7 @@
 # headers in P/include, the policy libraries (no DDS) in P/lib, and the CMake package in
 # P/lib/cmake/mrtb, so an out-of-tree project does find_package(mrtb) (examples/allocator-plugin):
 #   mrtb::allocator_plugin  the plugin interface (header-only; all a plugin needs)
-#   mrtb::world, mrtb::netem, mrtb::agents, mrtb::sim  the simulation libraries (to test a plugin in-process)
+#   mrtb::core, mrtb::netem, mrtb::robot, mrtb::sim  the simulation libraries (to test a plugin in-process)
 #   mrtb_EXECUTABLE, mrtb_BIN_DIR, mrtb_PLUGIN_DIR  the installed mrtb and the default plugin folder
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -15,18 +15,18 @@ foreach(t mrtb mrtb-world mrtb-agent mrtb-zygote)
 endforeach()
 install(TARGETS mrtb mrtb-world mrtb-agent mrtb-zygote RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-set_target_properties(mrtb_world PROPERTIES EXPORT_NAME world)
+set_target_properties(mrtb_core PROPERTIES EXPORT_NAME core)
 set_target_properties(mrtb_netem PROPERTIES EXPORT_NAME netem)
-set_target_properties(mrtb_agents PROPERTIES EXPORT_NAME agents)
+set_target_properties(mrtb_robot PROPERTIES EXPORT_NAME robot)
 set_target_properties(mrtb_sim PROPERTIES EXPORT_NAME sim)
 set_target_properties(mrtb_allocator_plugin PROPERTIES EXPORT_NAME allocator_plugin)
-foreach(t mrtb_world mrtb_netem mrtb_agents mrtb_sim)
+foreach(t mrtb_core mrtb_netem mrtb_robot mrtb_sim)
   target_compile_features(${t} INTERFACE cxx_std_20)
 endforeach()
-install(TARGETS mrtb_world mrtb_netem mrtb_agents mrtb_sim mrtb_allocator_plugin EXPORT mrtbTargets
+install(TARGETS mrtb_core mrtb_netem mrtb_robot mrtb_sim mrtb_allocator_plugin EXPORT mrtbTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-foreach(d world/include netem/include agents/include world/sim/include)
+foreach(d core/include netem/include robot/include sim/include)
   install(DIRECTORY ${CMAKE_SOURCE_DIR}/${d}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h" PATTERN "*.hpp")
 endforeach()
 install(EXPORT mrtbTargets NAMESPACE mrtb:: DESTINATION ${MRTB_INSTALL_CMAKEDIR})

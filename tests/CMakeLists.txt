@@ -1,5 +1,3 @@
-include(GoogleTest)
-
 # One GoogleTest executable per folder; every *.cpp in the folder belongs to it.
 # Tests find the fixtures (data/reference, configs/scenarios) through MRTB_SOURCE_DIR.
 function(mrtb_test_folder folder)
@@ -7,7 +5,7 @@ function(mrtb_test_folder folder)
   if(NOT srcs)
     return()
   endif()
-  set(exe test_${folder})
+  set(exe test_${folder}_old)
   add_executable(${exe} ${srcs})
   target_link_libraries(${exe} PRIVATE mrtb_all GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${exe} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
@@ -17,7 +15,7 @@ endfunction()
 add_library(mrtb_all INTERFACE)
 target_link_libraries(mrtb_all INTERFACE mrtb_orchestrator mrtb_analysis mrtb_dds_orchestrator mrtb_campaign)
 
-foreach(folder world agents acbba pi hipc netem orchestrator analysis campaign faults observe safety)
+foreach(folder netem orchestrator analysis campaign faults observe safety)
   mrtb_test_folder(${folder})
 endforeach()
 

@@ -10,7 +10,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-find_package(mrtb 0.1 REQUIRED)
+find_package(mrtb 0.2 REQUIRED)
 
 # The plugin: a shared module exporting mrtb_allocator_plugin_entry. It needs only the header-only
 # plugin interface (mrtb::allocator_plugin), no mrtb library.

@@ -1,6 +1,6 @@
 #include "mrtb/netem/channel.hpp"
 
-#include "mrtb/world/format.hpp"
+#include "mrtb/core/format.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 #include <set>
 
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/format.hpp"
+#include "mrtb/core/format.hpp"
 
 namespace mrtb {
 

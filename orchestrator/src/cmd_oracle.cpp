@@ -5,7 +5,7 @@
 
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/oracle.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 namespace mrtb::cli {
 namespace {

@@ -10,7 +10,7 @@
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/observe.hpp"
 #include "mrtb/orchestrator/view.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 namespace mrtb::cli {
 

@@ -6,9 +6,9 @@
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
-#include "mrtb/world/output_target.hpp"
-#include "mrtb/world/scenario.hpp"
+#include "mrtb/core/errors.hpp"
+#include "mrtb/core/output_target.hpp"
+#include "mrtb/core/scenario.hpp"
 
 namespace mrtb::cli {
 

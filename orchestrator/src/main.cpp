@@ -8,7 +8,7 @@
 #include "mrtb/dds/cli.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/runner.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"mrtb: a DDS multi-robot task-allocation testbed (version " + mrtb::mrtb_version() + ", " +

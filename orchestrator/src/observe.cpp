@@ -11,7 +11,7 @@
 #include <sstream>
 #include <utility>
 
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 namespace mrtb {
 

@@ -5,8 +5,8 @@
 
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/sim/trial.hpp"
-#include "mrtb/world/errors.hpp"
-#include "mrtb/world/format.hpp"
+#include "mrtb/core/errors.hpp"
+#include "mrtb/core/format.hpp"
 
 namespace mrtb {
 

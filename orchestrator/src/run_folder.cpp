@@ -9,7 +9,7 @@
 #include <fstream>
 
 #include "mrtb/orchestrator/runner.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 #include <yaml-cpp/yaml.h>
 

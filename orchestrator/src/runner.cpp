@@ -5,7 +5,7 @@
 #include <map>
 #include <stdexcept>
 
-#include "mrtb/agents/allocator.hpp"
+#include "mrtb/robot/allocator.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/observe.hpp"
 #include "mrtb/sim/event_log.hpp"

@@ -17,7 +17,7 @@
 #include <string>
 #include <thread>
 
-#include "mrtb/agents/allocator.hpp"
+#include "mrtb/robot/allocator.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/dds/runner.hpp"

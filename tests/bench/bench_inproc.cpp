@@ -14,7 +14,7 @@
 
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/trial.hpp"
-#include "mrtb/world/scenario.hpp"
+#include "mrtb/core/scenario.hpp"
 
 using namespace mrtb;
 using Clock = std::chrono::steady_clock;

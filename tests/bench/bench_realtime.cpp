@@ -19,7 +19,7 @@
 
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
-#include "mrtb/world/scenario.hpp"
+#include "mrtb/core/scenario.hpp"
 
 #include "../support/trial_util.hpp"
 

@@ -43,7 +43,7 @@
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
-#include "mrtb/world/scenario.hpp"
+#include "mrtb/core/scenario.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;

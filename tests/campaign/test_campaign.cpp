@@ -13,7 +13,7 @@
 #include <sstream>
 #include <thread>
 
-#include "mrtb/agents/allocator.hpp"
+#include "mrtb/robot/allocator.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
@@ -22,7 +22,7 @@
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 #include "../support/test_util.hpp"
 

@@ -19,7 +19,7 @@
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 #include "../support/test_util.hpp"
 

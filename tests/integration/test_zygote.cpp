@@ -25,7 +25,7 @@
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 #include "../support/test_util.hpp"
 #include "../support/dds_config.hpp"

@@ -10,7 +10,7 @@
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;

@@ -9,8 +9,8 @@
 #include <sstream>
 
 #include "mrtb/orchestrator/observe.hpp"
-#include "mrtb/world/csv.hpp"
-#include "mrtb/world/format.hpp"
+#include "mrtb/core/csv.hpp"
+#include "mrtb/core/format.hpp"
 
 #include "../support/test_util.hpp"
 

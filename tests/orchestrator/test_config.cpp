@@ -12,7 +12,7 @@
 
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 #include "../support/test_util.hpp"
 

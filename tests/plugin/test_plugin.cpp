@@ -11,13 +11,13 @@
 #include <fstream>
 #include <sstream>
 
-#include "mrtb/agents/plugin_allocator.hpp"
+#include "mrtb/robot/plugin_allocator.hpp"
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
-#include "mrtb/world/scenario.hpp"
+#include "mrtb/core/errors.hpp"
+#include "mrtb/core/scenario.hpp"
 
 #include "../support/test_util.hpp"
 #include "../support/trial_util.hpp"

@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
-#include "mrtb/world/output_target.hpp"
+#include "mrtb/core/errors.hpp"
+#include "mrtb/core/output_target.hpp"
 
 #include "../support/test_util.hpp"
 

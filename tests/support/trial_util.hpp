@@ -9,7 +9,7 @@
 
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/sim/trial.hpp"
-#include "mrtb/world/scenario.hpp"
+#include "mrtb/core/scenario.hpp"
 
 namespace mrtb::test {
 

@@ -4,7 +4,7 @@
 
 #include <cstdlib>
 
-#include "mrtb/agents/allocator.hpp"
+#include "mrtb/robot/allocator.hpp"
 #include "mrtb/sim/tables.hpp"
 
 namespace mrtb::dds {

@@ -20,8 +20,8 @@
 #include <unordered_map>
 #include <unordered_set>
 
-#include "mrtb/agents/allocator.hpp"
-#include "mrtb/agents/shell.hpp"
+#include "mrtb/robot/allocator.hpp"
+#include "mrtb/robot/shell.hpp"
 #include "mrtb/dds/agent.hpp"
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/process_mains.hpp"

@@ -13,7 +13,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "mrtb/world/csv.hpp"
+#include "mrtb/core/csv.hpp"
 
 namespace mrtb::analysis {
 

@@ -12,7 +12,7 @@
 #include <tuple>
 #include <unordered_map>
 
-#include "mrtb/world/csv.hpp"
+#include "mrtb/core/csv.hpp"
 
 namespace mrtb::analysis {
 

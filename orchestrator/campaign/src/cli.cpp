@@ -9,7 +9,7 @@
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/signals.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 namespace mrtb::campaign {
 

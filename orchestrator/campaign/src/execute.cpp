@@ -2,7 +2,7 @@
 
 #include "progress.hpp"
 
-#include "mrtb/world/csv.hpp"
+#include "mrtb/core/csv.hpp"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -21,12 +21,12 @@
 #include <thread>
 #include <unordered_map>
 
-#include "mrtb/agents/allocator.hpp"
+#include "mrtb/robot/allocator.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 namespace mrtb::campaign {
 

@@ -13,7 +13,7 @@
 
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 namespace mrtb::campaign {
 

@@ -31,7 +31,7 @@
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 extern char** environ;
 

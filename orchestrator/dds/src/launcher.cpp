@@ -20,7 +20,7 @@
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 extern char** environ;
 

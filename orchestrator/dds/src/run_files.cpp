@@ -9,8 +9,8 @@
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
-#include "mrtb/world/scenario.hpp"
+#include "mrtb/core/errors.hpp"
+#include "mrtb/core/scenario.hpp"
 
 namespace mrtb::dds {
 

@@ -33,7 +33,7 @@
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 extern char** environ;
 

@@ -32,7 +32,7 @@
 #include "mrtb/dds/zygote.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 extern char** environ;
 

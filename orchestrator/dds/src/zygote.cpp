@@ -19,7 +19,7 @@
 #include <thread>
 
 #include "internal.hpp"
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 #include "zygote_proto.hpp"
 
 extern char** environ;

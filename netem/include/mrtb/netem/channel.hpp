@@ -16,9 +16,9 @@
 #include <variant>
 #include <vector>
 
-#include "mrtb/world/cell.hpp"
-#include "mrtb/world/hash.hpp"
-#include "mrtb/world/pyrandom.hpp"
+#include "mrtb/core/cell.hpp"
+#include "mrtb/core/hash.hpp"
+#include "mrtb/core/pyrandom.hpp"
 
 namespace mrtb::netem {
 
@@ -34,7 +34,7 @@ struct LinkEvent {
 };
 
 // ---- counter-based uniform draws (local decisions) ----
-using mrtb::mix64;  // the splitmix64 finaliser (mrtb/world/hash.hpp)
+using mrtb::mix64;  // the splitmix64 finaliser (mrtb/core/hash.hpp)
 // Key of a directed link under a trial seed (well mixed; computed once per link).
 inline uint64_t link_key(uint64_t seed, int sender, int receiver) {
   uint64_t k = splitmix64(seed);

@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/agents/allocator.hpp"
-#include "mrtb/agents/shell.hpp"
+#include "mrtb/robot/allocator.hpp"
+#include "mrtb/robot/shell.hpp"
 #include "mrtb/netem/channel.hpp"
 #include "mrtb/sim/trial.hpp"
-#include "mrtb/world/scenario.hpp"
+#include "mrtb/core/scenario.hpp"
 
 namespace mrtb {
 
@@ -23,7 +23,7 @@ inline constexpr int kMaxBundleLength = 1000;                  // allocator.bund
 inline constexpr long kMaxCapEvents = 1000000000L;             // caps.max_events, caps.max_stagnant_events
 inline constexpr int kMaxScenarioRows = kMaxScenarioFileRows;  // num_trials, a generated set's count
 inline constexpr double kMaxSeconds = 86400.0 * 7;             // testbed.wall_clock_limit_s, teardown_grace_s
-// (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/world/cell.hpp)
+// (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/core/cell.hpp)
 
 struct MissionConfig {
   int grid_size = 19;

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "mrtb/sim/event_log.hpp"
-#include "mrtb/world/output_target.hpp"
+#include "mrtb/core/output_target.hpp"
 
 namespace mrtb {
 
@@ -61,7 +61,7 @@ std::vector<std::string> grid_rows(const ReplayState& s, bool paths);
 // `mrtb replay --plot OUT.png|OUT.svg`: writes OUT's data file (OUT without extension + ".dat": every
 // robot's path, the targets, the drops per link) and gnuplot script (".gp"), and runs gnuplot. The
 // picture and its siblings (.dat, .gp, .gnuplot.log) follow the file rule of `picture`
-// (mrtb/world/output_target.hpp): all are checked before anything is written, made in a staging folder
+// (mrtb/core/output_target.hpp): all are checked before anything is written, made in a staging folder
 // and moved into place. Throws InputError for a bad extension or a refused target, std::runtime_error
 // when gnuplot fails (the data, the script and gnuplot's log are in place then).
 void plot_trial(const EventLog& log, const OutputTarget& picture, const std::string& gnuplot = "/usr/bin/gnuplot");

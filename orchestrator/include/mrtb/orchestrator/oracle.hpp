@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/agents/allocator.hpp"
+#include "mrtb/robot/allocator.hpp"
 
 namespace mrtb {
 

@@ -8,7 +8,7 @@
 
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/output_target.hpp"
+#include "mrtb/core/output_target.hpp"
 
 namespace mrtb {
 

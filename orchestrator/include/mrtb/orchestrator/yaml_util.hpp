@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 namespace mrtb::yamlx {
 

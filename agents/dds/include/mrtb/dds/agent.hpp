@@ -15,7 +15,7 @@
 #include <unordered_set>
 #include <vector>
 
-#include "mrtb/agents/shell.hpp"
+#include "mrtb/robot/shell.hpp"
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/dedup.hpp"
 #include "mrtb/sim/trial.hpp"

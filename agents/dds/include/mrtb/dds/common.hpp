@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/agents/message.hpp"
-#include "mrtb/agents/shell.hpp"
+#include "mrtb/robot/message.hpp"
+#include "mrtb/robot/shell.hpp"
 #include "mrtb_types.h"
 
 namespace mrtb::dds {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/world/cell.hpp"
+#include "mrtb/core/cell.hpp"
 
 namespace mrtb::dds {
 

@@ -3,7 +3,7 @@
 #pragma once
 
 #include "mrtb/analysis/error.hpp"
-#include "mrtb/world/output_target.hpp"
+#include "mrtb/core/output_target.hpp"
 
 #include <Eigen/Dense>
 

@@ -1,7 +1,7 @@
 // Error type of `mrtb analyze`.
 #pragma once
 
-#include "mrtb/world/errors.hpp"
+#include "mrtb/core/errors.hpp"
 
 namespace mrtb::analysis {
 

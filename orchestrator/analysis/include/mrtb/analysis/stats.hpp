@@ -10,11 +10,11 @@
 #include <utility>
 #include <vector>
 
-#include "mrtb/world/hash.hpp"
+#include "mrtb/core/hash.hpp"
 
 namespace mrtb::analysis {
 
-/// Stream names are hashed with FNV-1a and mixed with splitmix64 (mrtb/world/hash.hpp).
+/// Stream names are hashed with FNV-1a and mixed with splitmix64 (mrtb/core/hash.hpp).
 using mrtb::fnv1a64;
 using mrtb::splitmix64;
 /// Seed of the named stream: splitmix64(seed ^ splitmix64(fnv1a64(stream))).

@@ -11,7 +11,7 @@
 
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/world/hash.hpp"
+#include "mrtb/core/hash.hpp"
 
 namespace mrtb::campaign {
 

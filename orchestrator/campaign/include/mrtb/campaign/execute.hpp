@@ -10,7 +10,7 @@
 #include "mrtb/campaign/journal.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/orchestrator/signals.hpp"
-#include "mrtb/world/output_target.hpp"
+#include "mrtb/core/output_target.hpp"
 
 namespace mrtb::campaign {
 

@@ -1,0 +1,242 @@
+#pragma once
+// One trial: its full specification, the engine that is the clock and sequencer (model.md §4), and its
+// outcome. The engine owns world truth, the trial RNG, the bus and the wake queue; robots reach it only
+// through the publish / moved / backoff-draw calls, so the in-process runner and the DDS world process
+// drive the same code.
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <queue>
+#include <string>
+#include <vector>
+
+#include "mrtb/robot/allocator.hpp"
+#include "mrtb/robot/message.hpp"
+#include "mrtb/robot/shell.hpp"
+#include "mrtb/netem/channel.hpp"
+#include "mrtb/sim/events.hpp"
+#include "mrtb/core/pyrandom.hpp"
+#include "mrtb/core/scenario.hpp"
+#include "mrtb/core/truth.hpp"
+
+namespace mrtb {
+
+struct SchedulerConfig {
+  double async_step_mean_s = 1.60;
+  double async_step_jitter_s = 0.10;
+  double async_min_delay_s = 1.50;
+  double async_max_delay_s = 1.70;
+  double async_initial_spread_s = 0.10;  // x mean
+};
+
+struct CapsConfig {
+  long max_events = 20000;  // study value (reference default 50 000)
+  long max_stagnant_events = 2000;
+};
+
+struct TrialSpec {
+  int grid_side = 19;
+  int robots = 4;
+  std::vector<Cell> starts;  // per robot
+  Cell heading{1, 0};        // every robot starts facing East
+  Scenario scenario;
+  uint64_t seed = 0;  // Random(seed) for this trial
+  AllocatorConfig allocator;
+  netem::ChannelConfig channel;
+  ShellConfig shell;
+  SchedulerConfig scheduler;
+  CapsConfig caps;
+};
+
+enum class TrialStatus { Completed, EventCap, Stagnation, Error };
+const char* status_name(TrialStatus s);  // ok | event_cap | stagnation | error
+
+// Bus-wide message counters of one trial (model.md §7.4), plus per-link counts.
+struct BusCounters {
+  int robots = 0;
+  long sent_total = 0, delivered_total = 0, dropped_total = 0;
+  long protected_sent = 0, unprotected_sent = 0, core_sent = 0, allocation_sent = 0;
+  long protected_delivered = 0, unprotected_delivered = 0;
+  std::vector<long> sent_by_robot, core_sent_by_robot, allocation_sent_by_robot;
+  std::vector<long> delivered_to, dropped_to;
+  std::vector<long> sent_by_category;                         // index = Category
+  std::vector<long> link_sent, link_delivered, link_dropped;  // [s * N + r]
+  // Bandwidth model (netem RateConfig), [s * N + r]: bytes of the sender's messages offered on the link,
+  // messages dropped by the sender's full queue (also in link_dropped), total added rate delay of the
+  // messages that passed the queue, in microseconds (rounded per message).
+  std::vector<long> link_bytes, link_queue_dropped, link_rate_delay_us;
+  explicit BusCounters(int n = 0);
+};
+
+// The counters of one published message and of one (message, receiver) fate, written once: the trial
+// engine (virtual time) and the real-time world (from the agents' reports) both count with them.
+void count_publish(BusCounters& bus, int sender, Category c, bool is_protected, uint32_t bytes);  // incl. link_sent / link_bytes to every other robot
+void count_delivered(BusCounters& bus, int sender, int receiver, bool is_protected);
+void count_dropped(BusCounters& bus, int sender, int receiver);
+
+// The scheduler's timing rules, written once (model.md §4.2): the interval a step result asks for
+// (one jitter draw from `rng` after a move) and a robot's initial wake (one draw when the spread is
+// not 0). Virtual time draws from the trial stream, real time from each agent's own stream.
+double step_interval(const ShellConfig& sh, const SchedulerConfig& sc, const StepResult& r, PyRandom& rng);
+double initial_wake(const SchedulerConfig& sc, PyRandom& rng);
+// The seed of robot `rid`'s own stream in real time (jitter, backoff, initial spread).
+uint64_t realtime_agent_seed(uint64_t trial_seed, int rid);
+
+// Real-time figures of one trial (absent in virtual time). Lateness: how late a robot's timer fired,
+// as a fraction of the interval it slept (robot's CLOCK_MONOTONIC); latency: DDS publish -> arrival at
+// the receiver, in wall milliseconds (both stamps CLOCK_MONOTONIC of the one host).
+struct RealtimeFigures {
+  double scale = 1.0;
+  double lateness_p50 = 0, lateness_p99 = 0, lateness_max = 0;
+  double lateness_ms_p99 = 0;  // the same timers' lateness in wall ms (what keeping up is judged by)
+  double latency_ms_p50 = 0, latency_ms_p99 = 0;
+  long late_samples = 0;  // delivered samples that arrived after their due time
+  long collisions = 0;
+  double min_interval_s = 0;  // the shortest step interval of the config (simulated s)
+  // Keeping up: timer lateness p99 within 10 % of the shortest step interval (both in wall time).
+  static constexpr double kKeepUpFraction = 0.10;
+  bool keeps_up() const { return lateness_ms_p99 <= kKeepUpFraction * min_interval_s * scale * 1e3; }
+  // The smallest scale at which this lateness (wall ms, taken as independent of the scale) keeps up.
+  double sustainable_scale() const { return lateness_ms_p99 / (kKeepUpFraction * min_interval_s * 1e3); }
+};
+
+// A message in flight or delivered: meta always, payload when the runner has it (in-process).
+struct Envelope {
+  int sender = -1;
+  uint32_t seq = 0;
+  Category category = Category::State;
+  std::shared_ptr<const Message> msg;
+  uint32_t bytes = 0;  // payload_bytes of the message
+};
+
+struct TrialOutcome {
+  TrialStatus status = TrialStatus::Completed;
+  std::string error;
+  long events = 0;
+  double clock = 0.0;
+  std::optional<WorldTruth> truth;
+  std::vector<ShellCounters> shell;  // per robot, from the robots
+  BusCounters bus;
+  std::string algorithm;  // allocator's table name, e.g. "ACBBA"
+  uint64_t rng_draws = 0;
+  std::vector<netem::TraceRecord> channel_trace;  // per (message, receiver) fates when channel.trace is on
+  std::optional<RealtimeFigures> realtime;        // testbed.clock realtime only
+};
+
+class TrialEngine {
+ public:
+  explicit TrialEngine(const TrialSpec& spec);
+
+  // ---- calls made on behalf of robots (in publish order) ----
+  void on_publish(const Message& m);                                           // in-process: payload travels with it
+  void on_publish_meta(int sender, uint32_t seq, Category c, uint32_t bytes);  // DDS world: meta + size
+  void on_move(int rid, Cell pos, double now);
+  // The move applied to world truth, as the event log records it (the target visited, if any, and
+  // whether this move completed it). on_move uses it when a sink is set; the real-time world always.
+  MoveEvent apply_move_event(int rid, Cell pos, double now);
+  double backoff_draw(double hi);
+
+  // ---- the loop (model.md §4.2) ----
+  void schedule_initial_wakes();  // after every robot's initial state publish
+  // Pops the next wake, sets the clock and pumps due deliveries into the receivers' inboxes.
+  // False when the queue is empty.
+  bool next_event(int& rid, double& clock);
+  std::vector<Envelope>& inbox(int rid) { return inboxes_[size_t(rid)]; }
+  // Accounts the step just run; false when the trial has ended (done, or a cap hit).
+  bool finish_step(int rid, const StepResult& r);
+
+  bool done() const { return ended_; }
+  TrialStatus status() const { return status_; }
+  const std::string& error() const { return error_; }
+  long events() const { return events_; }
+  double clock() const { return clock_; }
+  const WorldTruth& truth() const { return truth_; }
+  const BusCounters& bus() const { return bus_; }
+  uint64_t rng_draws() const { return rng_.draws(); }
+  const TrialSpec& spec() const { return spec_; }
+  netem::Channel& channel() { return channel_; }
+  void fail(TrialStatus s, const std::string& why);
+  // DDS world: record, per receiver, the messages the channel dropped (off by default; the receiver's
+  // netem shim discards them). The list is the caller's to clear.
+  void set_record_drops(bool on) { record_drops_ = on; }
+  // The event log (docs/observing.md): publishes, per-receiver fates and moves go to `sink` as the
+  // engine decides them, and assemble_outcome reports the end. Off (null) by default; the sink only
+  // observes (no draw, no decision depends on it).
+  void set_event_sink(EventSink* sink) { sink_ = sink; }
+  EventSink* event_sink() const { return sink_; }
+  std::vector<Envelope>& dropped(int rid) { return dropped_[size_t(rid)]; }
+
+ private:
+  struct Wake {
+    double time;
+    long seq;
+    int rid;
+  };
+  struct WakeLater {
+    bool operator()(const Wake& a, const Wake& b) const { return a.time != b.time ? a.time > b.time : a.seq > b.seq; }
+  };
+  struct Pending {
+    double time;
+    long seq;
+    int receiver;
+    Envelope env;
+  };
+  struct PendingLater {
+    bool operator()(const Pending& a, const Pending& b) const {
+      return a.time != b.time ? a.time > b.time : a.seq > b.seq;
+    }
+  };
+  void publish(Envelope env);
+  double interval_for(const StepResult& r);
+
+  TrialSpec spec_;
+  PyRandom rng_;
+  netem::Channel channel_;
+  WorldTruth truth_;
+  BusCounters bus_;
+  std::priority_queue<Wake, std::vector<Wake>, WakeLater> wakes_;
+  std::priority_queue<Pending, std::vector<Pending>, PendingLater> deliveries_;
+  std::vector<std::vector<Envelope>> inboxes_;
+  bool record_drops_ = false;
+  EventSink* sink_ = nullptr;
+  std::vector<std::vector<Envelope>> dropped_;
+  long wake_seq_ = 0;
+  long delivery_seq_ = 0;
+  double clock_ = 0.0;
+  long events_ = 0;
+  long stagnant_ = 0;
+  int last_completed_ = -1;
+  std::vector<Cell> last_positions_;
+  bool ended_ = false;
+  TrialStatus status_ = TrialStatus::Completed;
+  std::string error_;
+};
+
+// The trial loop both runners drive (model.md §4.2), written once: pops the wakes in order (due deliveries
+// go into the receivers' inboxes), has `step` run the woken robot's step at that clock with its inbox
+// (the robot's actions reach the engine through the driver while it runs), empties the inbox (and the
+// DDS world's dropped list) and accounts the step, until the trial ends; a queue that runs empty
+// before the mission ends fails the trial. Exceptions from `step` propagate to the caller.
+using StepFn = std::function<StepResult(int rid, double clock, std::vector<Envelope>& inbox)>;
+void run_event_loop(TrialEngine& engine, const StepFn& step);
+
+// The outcome of an ended trial: the engine's status, truth, bus, draws and channel trace, and the
+// robots' own counters and allocator name. Reports the end to the engine's event sink, if any.
+TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> shell, std::string algorithm);
+
+// The allocator settings every robot of this trial is built with: spec.allocator with the trial's seed
+// (which seeds a plugin's own stream). Both runners build their allocators from it.
+AllocatorConfig trial_allocator(const TrialSpec& spec);
+
+// The step record of robot `shell` after its step at `t` returned `r` (both runners build it here).
+StepEvent step_event(const RobotShell& shell, double t, const StepResult& r);
+
+// The event log's cause of a channel drop (netem::Channel::drop_why).
+DropCause drop_cause(netem::DropWhy why);
+
+// The in-process runner: the engine plus N robot shells in this process; `sink` (optional) receives the
+// trial's events.
+TrialOutcome run_trial_inproc(const TrialSpec& spec, EventSink* sink = nullptr);
+
+}  // namespace mrtb
