@@ -11,8 +11,8 @@ target_compile_definitions(mrtb_orchestrator PRIVATE MRTB_VERSION="${PROJECT_VER
                            MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_subdirectory(analysis)
-add_subdirectory(dds)
+add_subdirectory(testbed)
 add_subdirectory(campaign)
 
 add_executable(mrtb ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
-target_link_libraries(mrtb PRIVATE mrtb_orchestrator mrtb_analysis mrtb_dds_orchestrator mrtb_campaign)
+target_link_libraries(mrtb PRIVATE mrtb_orchestrator mrtb_analysis mrtb_testbed mrtb_campaign)

@@ -5,7 +5,7 @@
 
 #include "mrtb/analysis/cli.hpp"
 #include "mrtb/campaign/cli.hpp"
-#include "mrtb/dds/cli.hpp"
+#include "mrtb/testbed/cli.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/core/errors.hpp"

@@ -20,7 +20,7 @@
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
-#include "mrtb/dds/runner.hpp"
+#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 
 namespace fs = std::filesystem;

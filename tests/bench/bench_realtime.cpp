@@ -17,11 +17,11 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/dds/runner.hpp"
+#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/core/scenario.hpp"
 
-#include "../support/trial_util.hpp"
+#include "support/trial_util.hpp"
 
 using namespace mrtb;
 using test::scenarios_for;

@@ -50,8 +50,8 @@
 
 #include "bench_shm.h"
 #include "mrtb_types.h"
-#include "mrtb/dds/common.hpp"
-#include "mrtb/dds/cyclone_xml.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/link/cyclone_xml.hpp"
 
 namespace {
 

@@ -39,9 +39,9 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/dds/common.hpp"
-#include "mrtb/dds/outcome_io.hpp"
-#include "mrtb/dds/runner.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/world/outcome_io.hpp"
+#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/core/scenario.hpp"
 

@@ -17,14 +17,14 @@
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
-#include "mrtb/dds/runner.hpp"
+#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
 
-#include "../support/test_util.hpp"
+#include "support/test_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace mrtb;

@@ -25,7 +25,7 @@
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
 
-#include "../support/test_util.hpp"
+#include "support/test_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace mrtb;

@@ -1,25 +1,18 @@
-# DDS testbed tests. test_dds_unit: serialisation / conversion round trips (label unit).
+# DDS testbed system tests, against the in-process runner.
 # test_dds_classes: dds::World and dds::Agent in one process over loopback DDS (label unit).
 # test_integration: DDS runs against the in-process runner, crash / hang teardown (label integration).
 # test_zygote: processes forked by mrtb-zygote, their supervision and the fork+exec fallback.
 # test_smoke: `mrtb run configs/smoke-2robots.yaml` with two robot processes (labels smoke, integration).
-foreach(t dds_unit dds_classes integration smoke realtime zygote)
-  add_executable(test_${t} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.cpp)
-  target_link_libraries(test_${t} PRIVATE mrtb_dds_orchestrator GTest::gtest GTest::gtest_main)
-  target_compile_definitions(test_${t} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-endforeach()
-add_dependencies(test_smoke mrtb)
-add_dependencies(test_realtime mrtb mrtb-world mrtb-agent)
-gtest_discover_tests(test_dds_unit DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
-gtest_discover_tests(test_dds_classes DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit TIMEOUT 120)
-gtest_discover_tests(test_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)
-# test_zygote: processes forked by mrtb-zygote (supervision, kill -9 cases, fallback; label integration).
-gtest_discover_tests(test_zygote DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 180)
-add_dependencies(test_zygote mrtb)
+mrtb_gtest(test_dds_classes unit LINK mrtb_agent mrtb_world mrtb_orchestrator SOURCES test_dds_classes.cpp TIMEOUT 120)
+mrtb_gtest(test_integration integration LINK mrtb_testbed SOURCES test_integration.cpp
+           DEPENDS mrtb-world mrtb-agent mrtb-zygote TIMEOUT 120)
+mrtb_gtest(test_zygote integration LINK mrtb_testbed SOURCES test_zygote.cpp DEPENDS mrtb mrtb-zygote TIMEOUT 180)
 # one ctest test (several labels; gtest_discover_tests flattens a label list)
+mrtb_test_executable(test_smoke LINK mrtb_testbed SOURCES test_smoke.cpp DEPENDS mrtb)
 add_test(NAME dds_smoke COMMAND test_smoke)
 set_tests_properties(dds_smoke PROPERTIES LABELS "smoke;integration" TIMEOUT 120)
 # Real time (docs/testbed.md "Real time"): label realtime; the two-robot run also smoke.
+mrtb_test_executable(test_realtime LINK mrtb_testbed SOURCES test_realtime.cpp DEPENDS mrtb mrtb-world mrtb-agent)
 gtest_discover_tests(test_realtime DISCOVERY_TIMEOUT 60 TEST_FILTER "-RealtimeSmoke.*" PROPERTIES LABELS realtime TIMEOUT 600)
 add_test(NAME realtime_smoke COMMAND test_realtime --gtest_filter=RealtimeSmoke.*)
 set_tests_properties(realtime_smoke PROPERTIES LABELS "realtime;smoke" TIMEOUT 300)

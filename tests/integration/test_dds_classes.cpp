@@ -14,13 +14,13 @@
 #include <fstream>
 #include <thread>
 
-#include "mrtb/dds/agent.hpp"
-#include "mrtb/dds/common.hpp"
-#include "mrtb/dds/outcome_io.hpp"
-#include "mrtb/dds/world.hpp"
+#include "mrtb/agent/agent.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/world/outcome_io.hpp"
+#include "mrtb/world/world.hpp"
 #include "mrtb/orchestrator/config.hpp"
 
-#include "../support/test_util.hpp"
+#include "support/test_util.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;

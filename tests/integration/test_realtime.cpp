@@ -15,13 +15,13 @@
 #include <sstream>
 #include <thread>
 
-#include "mrtb/dds/common.hpp"
-#include "mrtb/dds/runner.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
 
-#include "../support/test_util.hpp"
+#include "support/test_util.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;

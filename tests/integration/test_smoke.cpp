@@ -9,7 +9,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "mrtb/dds/runner.hpp"
+#include "mrtb/testbed/runner.hpp"
 
 namespace fs = std::filesystem;
 

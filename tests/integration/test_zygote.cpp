@@ -1,4 +1,4 @@
-// The process zygote (mrtb-zygote, mrtb/dds/zygote.hpp): local testbed processes forked from it keep
+// The process zygote (mrtb-zygote, mrtb/testbed/zygote.hpp): local testbed processes forked from it keep
 // every supervision guarantee of fork+exec (the orchestrator's own children: exit status and rusage,
 // own process group, CPU pinning; no orphans, including after kill -9 of an agent, of the zygote and
 // of the orchestrator), outcomes equal in-process, and the fork+exec fallback works. Each test runs in
@@ -18,18 +18,18 @@
 #include <sstream>
 #include <thread>
 
-#include "mrtb/dds/common.hpp"
-#include "mrtb/dds/outcome_io.hpp"
-#include "mrtb/dds/runner.hpp"
-#include "mrtb/dds/zygote.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/world/outcome_io.hpp"
+#include "mrtb/testbed/runner.hpp"
+#include "mrtb/testbed/zygote.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
 
-#include "../support/test_util.hpp"
-#include "../support/dds_config.hpp"
-#include "../support/trial_util.hpp"
+#include "support/test_util.hpp"
+#include "support/dds_config.hpp"
+#include "support/trial_util.hpp"
 
 using namespace mrtb;
 using test::scenarios_for;

@@ -13,8 +13,8 @@
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
 
-#include "../support/test_util.hpp"
-#include "../support/trial_util.hpp"
+#include "support/test_util.hpp"
+#include "support/trial_util.hpp"
 
 using namespace mrtb;
 using test::tables_text;

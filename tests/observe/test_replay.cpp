@@ -12,7 +12,7 @@
 #include "mrtb/core/csv.hpp"
 #include "mrtb/core/format.hpp"
 
-#include "../support/test_util.hpp"
+#include "support/test_util.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;

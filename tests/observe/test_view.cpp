@@ -14,7 +14,7 @@
 
 #include "mrtb/orchestrator/observe.hpp"
 
-#include "../support/test_util.hpp"
+#include "support/test_util.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;

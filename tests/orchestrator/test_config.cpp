@@ -14,7 +14,7 @@
 #include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/core/errors.hpp"
 
-#include "../support/test_util.hpp"
+#include "support/test_util.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;

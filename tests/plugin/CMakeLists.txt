@@ -11,7 +11,7 @@ foreach(p bad_abi no_symbol throwing)
 endforeach()
 
 add_executable(test_plugin ${CMAKE_CURRENT_SOURCE_DIR}/test_plugin.cpp)
-target_link_libraries(test_plugin PRIVATE mrtb_dds_orchestrator GTest::gtest GTest::gtest_main)
+target_link_libraries(test_plugin PRIVATE mrtb_testbed mrtb_test_support GTest::gtest GTest::gtest_main)
 add_dependencies(test_plugin mrtb mrtb-world mrtb-agent mrtb_test_greedy mrtb_test_bad_abi mrtb_test_no_symbol
                  mrtb_test_throwing)
 target_compile_definitions(test_plugin PRIVATE

@@ -12,15 +12,15 @@
 #include <sstream>
 
 #include "mrtb/robot/plugin_allocator.hpp"
-#include "mrtb/dds/common.hpp"
-#include "mrtb/dds/runner.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/scenario.hpp"
 
-#include "../support/test_util.hpp"
-#include "../support/trial_util.hpp"
+#include "support/test_util.hpp"
+#include "support/trial_util.hpp"
 
 using namespace mrtb;
 using test::tables_text;

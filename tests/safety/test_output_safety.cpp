@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "../support/test_util.hpp"
+#include "support/test_util.hpp"
 
 namespace fs = std::filesystem;
 

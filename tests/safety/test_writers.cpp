@@ -13,7 +13,7 @@
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/output_target.hpp"
 
-#include "../support/test_util.hpp"
+#include "support/test_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace mrtb;

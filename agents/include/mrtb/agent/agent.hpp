@@ -1,0 +1,181 @@
+#pragma once
+// One robot of the DDS testbed (the body of mrtb-agent): the robot shell and its allocator (unchanged
+// simulation code) behind a ShellHost that publishes the real payloads on the data plane and records
+// the step's actions for the world; a netem shim between the DDS data reader and RobotShell::deliver
+// that holds received samples and releases / discards each as the world's channel decided, in
+// delivery order. It reads no config file: a session's trials come through the loader it is given.
+#include <spdlog/spdlog.h>
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "mrtb/robot/shell.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/link/dedup.hpp"
+#include "mrtb/sim/trial.hpp"
+
+namespace mrtb::dds {
+
+// An error that ends the agent process (the world learns of it by an ERROR report or the exit).
+struct AgentFatal : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+class Agent final : public ShellHost {
+ public:
+  // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
+  Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log,
+        double sample_timeout_s, double idle_timeout_s);
+  ~Agent() override;
+  Agent(const Agent&) = delete;
+  Agent& operator=(const Agent&) = delete;
+
+  // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
+  void begin_trial(const TrialSpec& spec, uint64_t run_id);
+
+  // Session mode: trials arrive as BEGIN commands naming a trial folder; `load` turns the folder's
+  // trial.yaml into the trial's spec. Between trials the agent idles without a deadline (the
+  // orchestrator watches the session; the agent dies with it: PDEATHSIG).
+  using TrialLoader = std::function<TrialSpec(const std::string& trial_yaml)>;
+  void set_session(TrialLoader load, std::string log_name);
+  // Without a session: where the trial's transport statistics (LOG_NAME.transport.yaml) go.
+  void set_stats_dir(std::string dir, std::string log_name);
+
+  // Ready barrier: every endpoint matched with exactly the expected peers (checked by USER_DATA tag),
+  // then READY to the world.
+  void wait_matched(double timeout_s);
+
+  // Real time (testbed.clock realtime, docs/testbed.md "Real time"): after START the agent runs its own
+  // clock (wall seconds since the START's time 0 divided by `scale`), steps when its timer fires, and
+  // its shim decides every arriving sample with the channel model (local decisions) and holds it until
+  // its due time. 0 = virtual time (the world's WAKE commands).
+  void set_realtime(double scale) { rt_scale_ = scale; }
+
+  // Serves the world's commands until QUIT (answered BYE, then await_fin). `crash_at` / `hang_at`: the
+  // teardown tests' faults.
+  void run(long crash_at, long hang_at);
+
+  // ---- ShellHost ----
+  void publish(const Message& m) override;
+  void moved(int, Cell pos, double now) override;
+  double backoff_draw(double hi) override;
+
+  bool stopped() const { return stopped_; }
+  void report_fatal(const std::string& why);
+
+  // The report writer's DDS liveliness lease: a stopped or stuck agent process loses liveliness
+  // within it, and the world names it.
+  static constexpr int64_t kLivelinessLeaseNs = 2000000000;
+  // After BYE: at most this long since the world was last heard from, without its FIN.
+  static constexpr int64_t kFinWaitNs = 100000000;
+
+ private:
+  struct Cmd {
+    uint64_t run_id = 0;
+    std::string text;
+    uint8_t kind = 0;
+    long long event = 0;
+    double clock = 0, value = 0;
+    std::vector<std::pair<int, uint32_t>> deliver, drop;
+  };
+  void report(uint8_t kind, long long event, const StepResult* r = nullptr, const std::string& error = "",
+              double draw_hi = 0);
+  void fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path,
+                   mrtb_dds_Report& rep) const;
+  void take_all();
+  void take_cmds(dds_entity_t reader);
+  void on_cmd(Cmd&& c, bool begin);
+  void serve_nudge(const mrtb_dds_Nudge& n);
+  void on_data(const mrtb_dds_DataMsg& s);
+  void wait(dds_entity_t ws, int64_t deadline);
+  Cmd next_cmd();
+  void await_fin();
+  Message take_sample(int s, uint32_t q);
+  // ---- real time (agent_realtime.cpp) ----
+  void run_realtime(const Cmd& start, long crash_at, long hang_at);
+  void rt_on_data(Message&& m, int64_t sent_ns, int64_t arrival_ns);
+  void rt_release(double now);
+  double rt_now() const;
+  struct RtHeld {
+    double due;
+    int sender;
+    uint32_t seq;
+    Category cat;
+    bool late;
+    bool operator>(const RtHeld& o) const {
+      return due != o.due ? due > o.due : sender != o.sender ? sender > o.sender : seq > o.seq;
+    }
+  };
+  double rt_scale_ = 0;
+  bool rt_active_ = false;
+  int64_t rt_t0_ = 0;
+  std::unique_ptr<PyRandom> rt_rng_;
+  std::unique_ptr<netem::Channel> rt_channel_;
+  std::vector<RtHeld> rt_heap_;  // min-heap by (due, sender, seq); payloads in held_
+  std::vector<double> rt_lateness_, rt_lateness_ms_, rt_latency_ms_;
+  long long rt_late_ = 0;
+  double rt_t_sim_ = 0, rt_t_next_ = 0;
+  dds_entity_t ws_rt_ = 0;
+
+  static constexpr int64_t kForever = int64_t(1e18);
+  TrialSpec spec_;
+  int robots_;
+  int rid_;
+  uint64_t session_id_, run_id_, pending_run_ = 0;
+  std::unordered_set<uint64_t> past_runs_;
+  std::shared_ptr<spdlog::logger> log_;
+  int64_t sample_timeout_ns_;
+  double idle_timeout_s_;
+  int64_t idle_timeout_ns_;
+  TrialLoader session_load_;
+  std::string log_name_;
+  std::string stats_dir_;
+  RexmitStats rexmit_;
+  int64_t t_start_ = 0, t_participant_ = 0, t_matched_ = 0;
+  dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0, w_rep_ = 0;
+  dds_entity_t ws_cmd_ = 0, ws_data_ = 0, rc_data_ = 0, rc_cmd_ = 0;
+  dds_entity_t t_nudge_ = 0, r_nudge_ = 0, rc_nudge_cmd_ = 0, rc_nudge_data_ = 0;
+  // Retry paths (docs/testbed.md "Transport loss"): best-effort copies of commands (in), reports (out)
+  // and data samples (in; out: one writer per peer, in the peer's partition).
+  dds_entity_t t_cmd_retry_ = 0, t_rep_retry_ = 0, t_data_retry_ = 0, r_cmd_retry_ = 0, w_rep_retry_ = 0,
+               r_data_retry_ = 0, rc_cmd_retry_ = 0, rc_data_retry_ = 0;
+  std::vector<dds_entity_t> w_data_retry_;  // by peer robot id (0 for ourselves)
+  InOrderMerge<std::pair<Cmd, bool>> cmd_merge_;  // commands by cseq, whichever path brought them
+  SeenSamples seen_;                              // data samples by (sender, seq), this trial
+  std::vector<Message> sent_;                     // this trial's published samples by seq - 1 (re-sends)
+  // The last report as written (re-sent as is, same rseq): the sample and the storage it points into.
+  struct SentReport {
+    mrtb_dds_Report rep{};
+    std::vector<mrtb_dds_Action> actions;
+    std::string alg, error;
+    mrtb_dds_StepDetailT detail{};
+    std::vector<mrtb_dds_CellT> bundle, path;
+    std::vector<double> lateness, lateness_ms, latency_ms;
+  };
+  SentReport last_;
+  uint64_t rseq_ = 0;  // reports written (the stream's sequence number)
+  std::unique_ptr<RobotShell> shell_;
+  std::unordered_map<uint64_t, Message> held_;
+  std::unordered_set<uint64_t> to_drop_;
+  std::deque<Cmd> cmds_;
+  std::vector<mrtb_dds_Action> actions_;
+  mrtb_dds_DataMsg out_{};
+  std::vector<mrtb_dds_CellT> scratch_;
+  long long event_ = 0;
+  bool details_ = false;  // START asked for step details (the world writes an event log)
+  bool stopped_ = false;
+  long long foreign_ = 0, discarded_ = 0, malformed_ = 0, stale_ = 0;
+  long long nudged_ = 0;                       // retry requests (nudges) served in the trial
+  bool copies_ = false;  // the world asked for copies (Command.copies): reports and data also on the retry paths
+  long long resent_reports_ = 0, resent_samples_ = 0;  // copies re-sent on the retry paths
+  long long dup_samples_ = 0;                  // data samples dropped as second copies
+  long long cmd_dups_at_begin_ = 0;            // cmd_merge_.duplicates() when the trial began
+};
+
+}  // namespace mrtb::dds

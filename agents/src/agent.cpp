@@ -1,0 +1,585 @@
+#include "mrtb/agent/agent.hpp"
+
+#include <unistd.h>
+
+#include <cstdlib>
+
+#include "mrtb/robot/allocator.hpp"
+#include "mrtb/sim/tables.hpp"
+
+namespace mrtb::dds {
+
+namespace {
+uint64_t key_of(int s, uint32_t q) { return (uint64_t(uint32_t(s)) << 32) | q; }
+}  // namespace
+
+// `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
+Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log,
+             double sample_timeout_s, double idle_timeout_s)
+    : robots_(robots),
+      rid_(rid),
+      session_id_(session_id),
+      run_id_(session_id),
+      log_(std::move(log)),
+      sample_timeout_ns_(int64_t(sample_timeout_s * 1e9)),
+      idle_timeout_s_(idle_timeout_s),
+      idle_timeout_ns_(int64_t(idle_timeout_s * 1e9)) {
+  t_start_ = mono_ns();
+  pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
+  t_participant_ = mono_ns();
+  const std::string me = endpoint_tag(session_id_, agent_name(rid_));
+  t_data_ = check(dds_create_topic(pp_, &mrtb_dds_DataMsg_desc, kDataTopic, nullptr, nullptr), "data topic");
+  t_cmd_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdTopic, nullptr, nullptr), "cmd topic");
+  t_rep_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportTopic, nullptr, nullptr), "report topic");
+  dds_qos_t* dq = data_qos(me);
+  w_data_ = check(dds_create_writer(pp_, t_data_, dq, nullptr), "data writer");
+  r_data_ = check(dds_create_reader(pp_, t_data_, dq, nullptr), "data reader");
+  dds_delete_qos(dq);
+  dds_qos_t* cq = control_qos(me);
+  dds_qos_t* sq = dds_create_qos();
+  dds_qset_partition1(sq, cmd_partition(rid_).c_str());
+  dds_entity_t sub = check(dds_create_subscriber(pp_, sq, nullptr), "cmd subscriber");
+  dds_delete_qos(sq);
+  r_cmd_ = check(dds_create_reader(sub, t_cmd_, cq, nullptr), "cmd reader");
+  t_nudge_ = check(dds_create_topic(pp_, &mrtb_dds_Nudge_desc, kNudgeTopic, nullptr, nullptr), "nudge topic");
+  dds_qos_t* nq = nudge_qos(me);
+  r_nudge_ = check(dds_create_reader(sub, t_nudge_, nq, nullptr), "nudge reader");
+  dds_delete_qos(nq);
+  // The retry paths: copies of the world's commands and of the peers' samples for us (our partition),
+  // our reports' copies to the world, and our samples' copies to each peer (the peer's partition).
+  t_cmd_retry_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdRetryTopic, nullptr, nullptr), "topic");
+  t_rep_retry_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportRetryTopic, nullptr, nullptr), "topic");
+  t_data_retry_ = check(dds_create_topic(pp_, &mrtb_dds_DataMsg_desc, kDataRetryTopic, nullptr, nullptr), "topic");
+  dds_qos_t* xq = retry_qos(me);
+  r_cmd_retry_ = check(dds_create_reader(sub, t_cmd_retry_, xq, nullptr), "cmd retry reader");
+  r_data_retry_ = check(dds_create_reader(sub, t_data_retry_, xq, nullptr), "data retry reader");
+  w_rep_retry_ = check(dds_create_writer(pp_, t_rep_retry_, xq, nullptr), "report retry writer");
+  w_data_retry_.assign(size_t(robots_), 0);
+  for (int j = 0; j < robots_; ++j) {
+    if (j == rid_) continue;
+    dds_qos_t* pq = dds_create_qos();
+    dds_qset_partition1(pq, cmd_partition(j).c_str());
+    dds_entity_t pub = check(dds_create_publisher(pp_, pq, nullptr), "data retry publisher");
+    dds_delete_qos(pq);
+    w_data_retry_[size_t(j)] = check(dds_create_writer(pub, t_data_retry_, xq, nullptr), "data retry writer");
+  }
+  dds_delete_qos(xq);
+  dds_qos_t* rq = dds_create_qos();  // the report writer announces our liveliness to the world
+  dds_copy_qos(rq, cq);
+  dds_qset_liveliness(rq, DDS_LIVELINESS_AUTOMATIC, kLivelinessLeaseNs);
+  w_rep_ = check(dds_create_writer(pp_, t_rep_, rq, nullptr), "report writer");
+  dds_delete_qos(rq);
+  dds_delete_qos(cq);
+  rexmit_.add_writer(w_data_);
+  rexmit_.add_writer(w_rep_);
+  // Idle, the agent waits on commands only (data samples pile up in the keep-all reader and are taken
+  // at the next wake); waiting for an announced sample, it waits on the data reader.
+  ws_cmd_ = check(dds_create_waitset(pp_), "waitset");
+  ws_data_ = check(dds_create_waitset(pp_), "waitset");
+  rc_data_ = check(dds_create_readcondition(r_data_, DDS_ANY_STATE), "data readcondition");
+  rc_cmd_ = check(dds_create_readcondition(r_cmd_, DDS_ANY_STATE), "cmd readcondition");
+  check(dds_waitset_attach(ws_data_, rc_data_, 1), "attach");
+  check(dds_waitset_attach(ws_cmd_, rc_cmd_, 2), "attach");
+  // A nudge (World::nudge) is served whatever the agent waits for.
+  rc_nudge_cmd_ = check(dds_create_readcondition(r_nudge_, DDS_ANY_STATE), "nudge readcondition");
+  rc_nudge_data_ = check(dds_create_readcondition(r_nudge_, DDS_ANY_STATE), "nudge readcondition");
+  check(dds_waitset_attach(ws_cmd_, rc_nudge_cmd_, 3), "attach");
+  check(dds_waitset_attach(ws_data_, rc_nudge_data_, 3), "attach");
+  rc_cmd_retry_ = check(dds_create_readcondition(r_cmd_retry_, DDS_ANY_STATE), "cmd retry readcondition");
+  rc_data_retry_ = check(dds_create_readcondition(r_data_retry_, DDS_ANY_STATE), "data retry readcondition");
+  check(dds_waitset_attach(ws_cmd_, rc_cmd_retry_, 4), "attach");
+  check(dds_waitset_attach(ws_data_, rc_data_retry_, 4), "attach");
+  ws_rt_ = check(dds_create_waitset(pp_), "waitset");  // real time: data and commands
+  check(dds_waitset_attach(ws_rt_, rc_data_, 1), "attach");
+  check(dds_waitset_attach(ws_rt_, rc_cmd_, 2), "attach");
+}
+
+// A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
+void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
+  if (spec.robots != robots_)
+    throw AgentFatal("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(robots_));
+  if (run_id_ != session_id_) past_runs_.insert(run_id_);
+  spec_ = spec;
+  run_id_ = run_id;
+  shell_.reset();
+  shell_ =
+      std::make_unique<RobotShell>(rid_, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(rid_)], spec.heading,
+                                   spec.scenario.targets, spec.shell, make_allocator(trial_allocator(spec)), this);
+  held_.clear();
+  to_drop_.clear();
+  actions_.clear();
+  event_ = 0;
+  stopped_ = false;
+  foreign_ = discarded_ = malformed_ = stale_ = nudged_ = 0;
+  resent_reports_ = resent_samples_ = dup_samples_ = 0;
+  cmd_dups_at_begin_ = cmd_merge_.duplicates();
+  seen_.clear();
+  sent_.clear();
+  rt_active_ = false;
+  rt_heap_.clear();
+  rt_lateness_.clear();
+  rt_lateness_ms_.clear();
+  rt_latency_ms_.clear();
+  rt_late_ = 0;
+  rt_t_sim_ = rt_t_next_ = 0;
+  idle_timeout_ns_ = int64_t(idle_timeout_s_ * 1e9);
+}
+
+// Session mode: trials arrive as BEGIN commands; between trials the agent idles without a deadline
+// (the orchestrator watches the session; the agent dies with it: PDEATHSIG).
+void Agent::set_session(TrialLoader load, std::string log_name) {
+  session_load_ = std::move(load);
+  log_name_ = std::move(log_name);
+  idle_timeout_ns_ = kForever;
+}
+
+void Agent::set_stats_dir(std::string dir, std::string log_name) {
+  stats_dir_ = std::move(dir);
+  log_name_ = std::move(log_name);
+}
+Agent::~Agent() {
+  if (pp_ > 0) dds_delete(pp_);
+}
+
+// Ready barrier: every endpoint matched with exactly the expected peers (checked by USER_DATA tag).
+void Agent::wait_matched(double timeout_s) {
+  std::set<std::string> peers, world{endpoint_tag(session_id_, "world")};
+  for (int j = 0; j < robots_; ++j)
+    if (j != rid_) peers.insert(endpoint_tag(session_id_, agent_name(j)));
+  std::vector<MatchWant> wants{{w_data_, true, peers},       {r_data_, false, peers},      {r_cmd_, false, world},
+                               {w_rep_, true, world},        {r_nudge_, false, world},     {r_cmd_retry_, false, world},
+                               {w_rep_retry_, true, world},  {r_data_retry_, false, peers}};
+  for (int j = 0; j < robots_; ++j)
+    if (j != rid_) wants.push_back({w_data_retry_[size_t(j)], true, {endpoint_tag(session_id_, agent_name(j))}});
+  if (!dds::wait_matched(pp_, wants, timeout_s))
+    throw AgentFatal("ready barrier: peers not matched within " + std::to_string(timeout_s) + " s");
+  t_matched_ = mono_ns();
+  log_->info("matched every peer in {:.1f} ms after start", (t_matched_ - t_start_) / 1e6);
+  report(mrtb_dds_REP_READY, 0);
+}
+
+void Agent::run(long crash_at, long hang_at) {
+  for (;;) {
+    Cmd c = next_cmd();
+    switch (c.kind) {
+      case mrtb_dds_CMD_START:
+        details_ = c.event == 1;  // the world records an event log: report step details
+        if (rt_scale_ > 0) {      // real time: our own clock until the world's STOP (left in the queue)
+          run_realtime(c, crash_at, hang_at);
+          break;
+        }
+        shell_->start();
+        report(mrtb_dds_REP_STARTED, 0);
+        break;
+      case mrtb_dds_CMD_WAKE: {
+        if (c.event == crash_at) {
+          log_->error("--crash-at-event {}: aborting", crash_at);
+          log_->flush();
+          std::abort();
+        }
+        if (c.event == hang_at) {
+          log_->error("--hang-at-event {}: hanging", hang_at);
+          log_->flush();
+          for (;;) pause();
+        }
+        event_ = c.event;
+        try {
+          for (auto [s, q] : c.deliver) shell_->deliver(take_sample(s, q));
+          for (auto [s, q] : c.drop) {
+            if (held_.erase(key_of(s, q)))
+              ++discarded_;
+            else
+              to_drop_.insert(key_of(s, q));
+          }
+          StepResult r = shell_->step(c.clock);
+          report(mrtb_dds_REP_STEP, c.event, &r);
+        } catch (const AgentFatal&) {
+          throw;
+        } catch (const std::exception& e) {  // a simulation error: the world fails the trial with it
+          log_->error("event {}: {}", c.event, e.what());
+          actions_.clear();
+          report(mrtb_dds_REP_ERROR, c.event, nullptr, e.what());
+        }
+        break;
+      }
+      case mrtb_dds_CMD_BEGIN: {
+        if (!session_load_) {
+          log_->warn("BEGIN outside a session ignored");
+          break;
+        }
+        redirect_output(c.text + "/" + log_name_ + ".log");
+        stats_dir_ = c.text;
+        begin_trial(session_load_(c.text + "/trial.yaml"), c.run_id);
+        crash_at = long(c.event);
+        hang_at = long(c.value);
+        log_->info("trial of run {}: trial {} seed {}", run_id_hex(run_id_), spec_.scenario.trial_id, spec_.seed);
+        report(mrtb_dds_REP_BEGUN, 0);
+        break;
+      }
+      case mrtb_dds_CMD_STOP:
+        // The statistics file first: once the counters are reported the trial may end and its folder
+        // go (a finished campaign run's work folder), and a folder that is gone stays gone.
+        if (!stats_dir_.empty()) {
+          try {
+            write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml(), kScratch);
+          } catch (const std::exception& e) {
+            log_->warn("no transport statistics: {}", e.what());
+          }
+        }
+        report(mrtb_dds_REP_COUNTERS, c.event);
+        log_->info(
+            "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges "
+            "({} reports and {} samples re-sent), {} duplicates ({} commands, {} samples)",
+            held_.size(), discarded_, foreign_, malformed_, stale_, nudged_, resent_reports_, resent_samples_,
+            cmd_merge_.duplicates() - cmd_dups_at_begin_ + dup_samples_, cmd_merge_.duplicates() - cmd_dups_at_begin_,
+            dup_samples_);
+        log_->flush();
+        stopped_ = true;
+        if (session_load_)
+          idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
+        else
+          idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
+        break;
+      case mrtb_dds_CMD_QUIT:
+        report(mrtb_dds_REP_BYE, c.event);
+        await_fin();
+        return;
+      default: log_->warn("unexpected command kind {} (event {}) ignored", int(c.kind), c.event);
+    }
+  }
+}
+
+// ---- ShellHost ----
+void Agent::publish(const Message& m) {
+  to_idl(m, run_id_, out_, scratch_);
+  out_.sent_ns = rt_active_ ? mono_ns() : 0;
+  reliable_write(w_data_, &out_, "write data");
+  if (!rt_active_) sent_.push_back(m);  // for re-sends on the retry path (serve_nudge)
+  if (copies_ && !rt_active_)  // advisory copies to every peer (flushed with the report)
+    for (int j = 0; j < robots_; ++j)
+      if (j != rid_) dds_write(w_data_retry_[size_t(j)], &out_);
+  mrtb_dds_Action a{};
+  a.kind = mrtb_dds_ACT_PUBLISH;
+  a.seq = m.seq;
+  a.category = uint8_t(m.category());
+  a.x = int32_t(payload_bytes(m));  // the message's size for the channel's rate model
+  actions_.push_back(a);
+}
+void Agent::moved(int, Cell pos, double now) {
+  mrtb_dds_Action a{};
+  a.kind = mrtb_dds_ACT_MOVE;
+  a.x = pos.x;
+  a.y = pos.y;
+  a.t = now;
+  actions_.push_back(a);
+}
+double Agent::backoff_draw(double hi) {
+  if (rt_active_) return rt_rng_->uniform(0.0, hi);  // real time: the agent's own stream
+  report(mrtb_dds_REP_DRAW, event_, nullptr, "", hi);
+  Cmd c = next_cmd();
+  if (c.kind != mrtb_dds_CMD_DRAW_REPLY || c.event != event_)
+    throw AgentFatal("expected a draw reply for event " + std::to_string(event_) + ", got command kind " +
+                     std::to_string(int(c.kind)));
+  return c.value;
+}
+
+void Agent::report_fatal(const std::string& why) {
+  actions_.clear();
+  try {
+    report(mrtb_dds_REP_ERROR, event_, nullptr, why);
+  } catch (...) {}
+}
+
+void Agent::report(uint8_t kind, long long event, const StepResult* r, const std::string& error, double draw_hi) {
+  // Built into last_ (the sample and the storage it points into), so that a retry request re-sends
+  // exactly this report, with the same rseq (serve_nudge).
+  SentReport& l = last_;
+  l.rep = mrtb_dds_Report{};
+  mrtb_dds_Report& rep = l.rep;
+  rep.run_id = run_id_;
+  rep.robot = rid_;
+  rep.kind = kind;
+  rep.event = event;
+  rep.rseq = ++rseq_;
+  l.actions.swap(actions_);
+  rep.actions._buffer = l.actions.data();
+  rep.actions._length = rep.actions._maximum = uint32_t(l.actions.size());
+  rep.actions._release = false;
+  if (r) {
+    rep.reason = uint8_t(r->reason);
+    rep.moved = r->moved;
+    rep.time_cost_s = r->time_cost_s;
+  }
+  rep.draw_hi = draw_hi;
+  if (shell_) to_idl(shell_->counters(), rep.counters);
+  rep.foreign_samples = foreign_;
+  rep.discarded_samples = discarded_;
+  rep.malformed_samples = malformed_;
+  rep.t_participant_ns = t_participant_;
+  rep.t_matched_ns = t_matched_;
+  rep.retries_served = nudged_;
+  rep.duplicates = cmd_merge_.duplicates() - cmd_dups_at_begin_ + dup_samples_;
+  l.alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
+  l.error = error;
+  rep.algorithm = l.alg.data();
+  rep.error = l.error.data();
+  if (rt_active_) {
+    rep.t_sim = rt_t_sim_;
+    rep.t_next = rt_t_next_;
+    if (kind == mrtb_dds_REP_COUNTERS) {
+      l.lateness = rt_lateness_;
+      l.lateness_ms = rt_lateness_ms_;
+      l.latency_ms = rt_latency_ms_;
+      rep.lateness._buffer = l.lateness.data();
+      rep.lateness._length = rep.lateness._maximum = uint32_t(l.lateness.size());
+      rep.lateness_ms._buffer = l.lateness_ms.data();
+      rep.lateness_ms._length = rep.lateness_ms._maximum = uint32_t(l.lateness_ms.size());
+      rep.latency_ms._buffer = l.latency_ms.data();
+      rep.latency_ms._length = rep.latency_ms._maximum = uint32_t(l.latency_ms.size());
+      rep.late_samples = rt_late_;
+    }
+    rep.lateness._release = rep.lateness_ms._release = rep.latency_ms._release = false;
+  }
+  l.bundle.clear();
+  l.path.clear();
+  if (details_ && r && kind == mrtb_dds_REP_STEP && shell_) fill_detail(l.detail, l.bundle, l.path, rep);
+  // Writes are batched (Internal/WriteBatch, see write_flushed): the data samples published since the
+  // last report leave now (one packet per peer), then the report.
+  dds_write_flush(w_data_);
+  if (copies_ && !rt_active_)
+    for (int j = 0; j < robots_; ++j)
+      if (j != rid_) dds_write_flush(w_data_retry_[size_t(j)]);
+  write_flushed(w_rep_, &rep, "write report");
+  if (copies_ && !rt_active_) {  // advisory: a failed write only loses the copy
+    dds_write(w_rep_retry_, &rep);
+    dds_write_flush(w_rep_retry_);
+  }
+  actions_.clear();
+}
+
+// The step's details for the world's event log (only when START asked for them).
+void Agent::fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path,
+                        mrtb_dds_Report& rep) const {
+  const RobotState& st = shell_->state();
+  d.pos = mrtb_dds_CellT{st.pos.x, st.pos.y};
+  d.heading = mrtb_dds_CellT{st.heading.x, st.heading.y};
+  d.has_goal = st.current_goal.has_value();
+  if (st.current_goal) d.goal = mrtb_dds_CellT{st.current_goal->x, st.current_goal->y};
+  for (Cell c : shell_->allocator().bundle()) bundle.push_back(mrtb_dds_CellT{c.x, c.y});
+  for (Cell c : shell_->planned_path()) path.push_back(mrtb_dds_CellT{c.x, c.y});
+  d.bundle._buffer = bundle.data();
+  d.bundle._length = d.bundle._maximum = uint32_t(bundle.size());
+  d.bundle._release = false;
+  d.path._buffer = path.data();
+  d.path._length = d.path._maximum = uint32_t(path.size());
+  d.path._release = false;
+  rep.detail._buffer = &d;
+  rep.detail._length = rep.detail._maximum = 1;
+  rep.detail._release = false;
+}
+
+// Takes everything the readers hold: data (both paths) into the shim, commands (both paths) through
+// the merge into the queue; serves nudges.
+void Agent::take_all() {
+  void* buf[32];
+  dds_sample_info_t info[32];
+  for (;;) {  // the world waits overdue for a report: re-send and heartbeat (World::retry)
+    buf[0] = nullptr;
+    dds_return_t n = dds_take(r_nudge_, buf, info, 32, 32);
+    if (n <= 0) break;
+    for (dds_return_t i = 0; i < n; ++i) {
+      const auto& s = *static_cast<const mrtb_dds_Nudge*>(buf[i]);
+      if (info[i].valid_data && s.run_id == run_id_ && s.robot == rid_) serve_nudge(s);
+    }
+    dds_return_loan(r_nudge_, buf, n);
+    if (n < 32) break;
+  }
+  for (dds_entity_t rd : {r_data_, r_data_retry_})
+    for (;;) {
+      buf[0] = nullptr;
+      dds_return_t n = dds_take(rd, buf, info, 32, 32);
+      if (n <= 0) break;
+      for (dds_return_t i = 0; i < n; ++i)
+        if (info[i].valid_data) on_data(*static_cast<const mrtb_dds_DataMsg*>(buf[i]));
+      dds_return_loan(rd, buf, n);
+      if (n < 32) break;
+    }
+  take_cmds(r_cmd_);
+  take_cmds(r_cmd_retry_);
+}
+
+// A retry request (World::retry): re-send our last report if the world still lacks it, or the named
+// samples to the awaiting peer, as best-effort copies; and heartbeat the reliable writer, so that it
+// retransmits what it lost as well (the next sample on it would wait behind the gap).
+void Agent::serve_nudge(const mrtb_dds_Nudge& n) {
+  ++nudged_;
+  if (n.writers & mrtb_dds_NUDGE_REPORT) {
+    if (rseq_ > 0 && last_.rep.rseq >= n.rseq) {
+      write_flushed(w_rep_retry_, &last_.rep, "write report copy");
+      ++resent_reports_;
+    }
+    dds_assert_liveliness(w_rep_);
+    dds_write_flush(w_rep_);
+  }
+  if ((n.writers & mrtb_dds_NUDGE_DATA) && n.target >= 0 && n.target < robots_ && n.target != rid_) {
+    const dds_entity_t w = w_data_retry_[size_t(n.target)];
+    mrtb_dds_DataMsg out{};
+    std::vector<mrtb_dds_CellT> scratch;
+    for (uint32_t k = 0; k < n.seqs._length; ++k) {
+      const uint32_t q = n.seqs._buffer[k];
+      if (q == 0 || q > sent_.size() || sent_[q - 1].seq != q) continue;
+      to_idl(sent_[q - 1], run_id_, out, scratch);
+      check(dds_write(w, &out), "write data copy");
+      ++resent_samples_;
+    }
+    dds_write_flush(w);
+    dds_assert_liveliness(w_data_);
+    dds_write_flush(w_data_);
+  }
+}
+
+void Agent::take_cmds(dds_entity_t reader) {
+  void* buf[32];
+  dds_sample_info_t info[32];
+  for (;;) {
+    buf[0] = nullptr;
+    dds_return_t n = dds_take(reader, buf, info, 32, 32);
+    if (n <= 0) break;
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;
+      const auto& s = *static_cast<const mrtb_dds_Command*>(buf[i]);
+      if (s.robot != rid_ && s.robot != -1) continue;
+      if (s.copies && s.run_id == run_id_) copies_ = true;  // sticky for the session, like the world's
+      Cmd c;
+      c.run_id = s.run_id;
+      if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;
+      c.kind = s.kind;
+      c.event = s.event;
+      c.clock = s.clock;
+      c.value = s.value;
+      c.deliver.reserve(s.deliver._length);
+      for (uint32_t k = 0; k < s.deliver._length; ++k)
+        c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
+      c.drop.reserve(s.drop._length);
+      for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
+      // Each command once, in the world's order, whichever path brought it first.
+      cmd_merge_.push(s.cseq, std::pair<Cmd, bool>(std::move(c), s.kind == mrtb_dds_CMD_BEGIN),
+                      [&](std::pair<Cmd, bool>&& p) { on_cmd(std::move(p.first), p.second); });
+    }
+    dds_return_loan(reader, buf, n);
+    if (n < 32) break;
+  }
+}
+
+void Agent::on_cmd(Cmd&& c, bool begin) {
+  if (begin && session_load_)
+    pending_run_ = c.run_id;
+  else if (c.run_id != run_id_ && c.run_id != pending_run_) {
+    if (past_runs_.count(c.run_id)) return;
+    if (foreign_++ < 10) log_->warn("command of another run ({}) ignored", run_id_hex(c.run_id));
+    return;
+  }
+  cmds_.push_back(std::move(c));
+}
+
+void Agent::on_data(const mrtb_dds_DataMsg& s) {
+  if (s.run_id != run_id_) {
+    if (past_runs_.count(s.run_id)) {  // an earlier trial of this session: expected, not an anomaly
+      ++stale_;
+      return;
+    }
+    if (foreign_++ < 10) log_->warn("data sample of another run ({}) ignored", run_id_hex(s.run_id));
+    return;
+  }
+  if (!shell_) return;
+  std::string why;
+  auto m = from_idl(s, spec_.robots, spec_.grid_side, why);
+  if (!m) {
+    if (malformed_++ < 10) log_->warn("malformed data sample dropped: {}", why);
+    return;
+  }
+  if (m->sender == rid_) return;
+  if (rt_active_) {
+    rt_on_data(std::move(*m), s.sent_ns, mono_ns());
+    return;
+  }
+  if (!seen_.first(m->sender, m->seq)) {  // the second copy (reliable original or retry copy)
+    ++dup_samples_;
+    return;
+  }
+  const uint64_t k = key_of(m->sender, m->seq);
+  if (to_drop_.erase(k)) {
+    ++discarded_;
+    return;
+  }
+  if (!held_.emplace(k, std::move(*m)).second) {
+    if (malformed_++ < 10) log_->warn("duplicate sample ({}, {}) dropped", s.sender, s.seq);
+  }
+}
+
+void Agent::wait(dds_entity_t ws, int64_t deadline) {
+  const int64_t now = mono_ns();
+  if (deadline <= now) return;
+  dds_waitset_wait(ws, nullptr, 0, deadline - now);
+}
+
+Agent::Cmd Agent::next_cmd() {
+  const int64_t deadline = mono_ns() + idle_timeout_ns_;
+  for (;;) {
+    take_all();
+    if (!cmds_.empty()) {
+      Cmd c = std::move(cmds_.front());
+      cmds_.pop_front();
+      return c;
+    }
+    if (idle_timeout_ns_ < kForever && mono_ns() >= deadline)
+      throw AgentFatal("no command from the world for " + std::to_string(idle_timeout_ns_ / 1000000000) + " s");
+    wait(ws_cmd_, deadline);
+  }
+}
+
+// After our BYE (World::quit_agents): serve the world's retry requests (a nudge re-sends the BYE it
+// lacks) until its FIN, or until kFinWaitNs pass without a word from it (a lost FIN: the world has our
+// BYE, or has given up on us).
+void Agent::await_fin() {
+  int64_t deadline = mono_ns() + kFinWaitNs;
+  for (;;) {
+    const long long heard = nudged_ + cmd_merge_.duplicates();
+    take_all();
+    for (const Cmd& c : cmds_)
+      if (c.kind == mrtb_dds_CMD_FIN) return;
+    cmds_.clear();
+    const int64_t now = mono_ns();
+    if (nudged_ + cmd_merge_.duplicates() != heard) deadline = now + kFinWaitNs;
+    if (now >= deadline) {
+      log_->info("no FIN from the world within {} ms of its last word", kFinWaitNs / 1000000);
+      return;
+    }
+    wait(ws_cmd_, deadline);
+  }
+}
+
+// The sample (s, q) the world says is delivered now; waits for DDS to hand it over.
+Message Agent::take_sample(int s, uint32_t q) {
+  const uint64_t k = key_of(s, q);
+  int64_t deadline = 0;
+  for (;;) {
+    auto it = held_.find(k);
+    if (it != held_.end()) {
+      Message m = std::move(it->second);
+      held_.erase(it);
+      return m;
+    }
+    take_all();
+    if (held_.count(k)) continue;
+    if (!deadline)
+      deadline = mono_ns() + sample_timeout_ns_;
+    else if (mono_ns() >= deadline)
+      throw AgentFatal("sample (" + std::to_string(s) + ", " + std::to_string(q) +
+                       ") announced by the world did not arrive within " +
+                       std::to_string(sample_timeout_ns_ / 1000000000) + " s");
+    wait(ws_data_, deadline);
+  }
+}
+
+}  // namespace mrtb::dds

@@ -1,0 +1,1 @@
+mrtb_gtest(test_link unit MODULE mrtb_link SOURCES test_link.cpp)

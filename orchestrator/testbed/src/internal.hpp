@@ -1,0 +1,145 @@
+#pragma once
+// The DDS runner's parts, shared by its source files (not installed): process supervision
+// (supervision.cpp: spawn, reap, wait, teardown), domain leases (domain_lease.cpp), sessions
+// (session.cpp) and the runner itself (runner.cpp).
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mrtb/testbed/launcher.hpp"
+#include "mrtb/testbed/runner.hpp"
+
+namespace mrtb::dds {
+
+int64_t now_ns();
+// The failure text of a trial aborted by a stop request (first SIGINT / SIGTERM).
+std::string interrupted_text();
+
+// ---------------- domain ids ----------------
+// One lock file per domain id, flock'ed for the run (children inherit the descriptor, so a straggler
+// keeps its domain reserved). Ids avoid Linux's ephemeral port range (102-214, machine note pitfall 8).
+struct DomainLease {
+  int fd = -1;
+  int domain = -1;
+  DomainLease() = default;
+  DomainLease(const DomainLease&) = delete;
+  ~DomainLease();
+  void acquire(int base, double timeout_s);
+};
+
+uint64_t fresh_run_id();
+std::string self_dir();
+
+// ---------------- process supervision ----------------
+struct Child {
+  ProcessRecord rec;
+  int pidfd = -1;
+  bool done = false;
+  int64_t t_spawn = 0, t_exit = 0;
+};
+// fork/execve in its own process group, PDEATHSIG, stdout/stderr to `log_path`, pinned to `cpu` (-1:
+// not pinned); `ctl_fd` becomes the child's fd 3.
+Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
+            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1);
+// Process k of a Placement (0 = world, r + 1 = agent r) on its host (testbed.hosts; local by default).
+Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
+                   const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
+                   int cpu, int ctl_fd = -1);
+bool reap(Child& c, bool block);
+std::string how(const ProcessRecord& r);
+// Waits (poll on pidfds, at most 100 ms) until a child changes state or `deadline_ns`.
+void wait_any(std::vector<Child>& cs, int64_t deadline_ns, int extra_fd = -1);
+// SIGTERM to every live child's group, SIGKILL after `grace_s`, reap.
+void teardown(std::vector<Child>& cs, double grace_s);
+// CPU time (ms) and peak RSS (kB) of a live process so far, from /proc.
+void snapshot(Child& c);
+// Why a child's exit fails the trial: "world exited with ..." / "agent 01 killed by signal 6 ...".
+std::string child_failure(size_t i, const Child& c);
+
+// ---------------- the runner's files ----------------
+std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu, uint64_t session_id = 0,
+                           long session_trial = 0);
+std::string read_text(const std::string& p);
+void read_timing(const std::string& wd, int64_t t_call, int64_t t_spawn, int64_t t_ret, DdsRunStats& st);
+std::string fmt_s(double v);
+int choose_cpu(const std::string& pin, int domain);
+std::string realtime_pin(const RunConfig& cfg, const std::string& pin);  // testbed.clock realtime: auto = off
+
+// ---------------- sessions: one set of processes for consecutive compatible trials ----------------
+struct DdsRunner::Session {
+  DomainLease lease;
+  uint64_t id = 0;
+  std::string key;
+  int robots = 0;
+  int cpu = -1;
+  double grace_s = 1.0;
+  Placement place;
+  std::vector<Child> cs;
+  int ctl = -1;  // our end of the world's control socket
+  std::string rbuf;
+  long trials = 0;
+  bool broken = false;
+
+  ~Session() { kill_all(); }
+
+  bool send_line(const std::string& l) {
+    std::string t = l + "\n";
+    size_t off = 0;
+    while (off < t.size()) {
+      ssize_t n = ::send(ctl, t.data() + off, t.size() - off, MSG_NOSIGNAL);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return false;
+      off += size_t(n);
+    }
+    return true;
+  }
+  // Reads what the socket has (non-blocking); false on EOF / error.
+  bool pump() {
+    for (;;) {
+      char b[1024];
+      ssize_t n = ::recv(ctl, b, sizeof b, MSG_DONTWAIT);
+      if (n > 0) {
+        rbuf.append(b, size_t(n));
+        continue;
+      }
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) return true;
+      return false;
+    }
+  }
+  bool take_line(std::string& l) {
+    auto nl = rbuf.find('\n');
+    if (nl == std::string::npos) return false;
+    l = rbuf.substr(0, nl);
+    rbuf.erase(0, nl + 1);
+    return true;
+  }
+  void close_ctl() {
+    if (ctl >= 0) ::close(ctl);
+    ctl = -1;
+  }
+  // Orderly end: the world sends QUIT to the agents and exits; SIGTERM / SIGKILL whatever is left.
+  void quit() {
+    if (ctl >= 0 && !broken) {
+      send_line("quit");
+      const int64_t deadline = now_ns() + int64_t(std::min(grace_s, 1.0) * 1e9);
+      for (;;) {
+        bool all = true;
+        for (auto& c : cs) all = reap(c, false) && all;
+        if (all || now_ns() >= deadline) break;
+        wait_any(cs, deadline);
+      }
+    }
+    kill_all();
+  }
+  void kill_all() {
+    close_ctl();
+    if (!cs.empty()) teardown(cs, grace_s);
+  }
+};
+
+}  // namespace mrtb::dds

@@ -1,0 +1,196 @@
+#include "internal.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <sched.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/prctl.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <atomic>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "mrtb/link/common.hpp"
+#include "mrtb/world/outcome_io.hpp"
+#include "mrtb/testbed/run_files.hpp"
+#include "mrtb/link/trial_files.hpp"
+#include "mrtb/orchestrator/signals.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/core/errors.hpp"
+
+extern char** environ;
+
+extern char** environ;
+
+namespace mrtb::dds {
+
+namespace fs = std::filesystem;
+
+DdsRunner::~DdsRunner() { end_session(); }
+
+uint64_t DdsRunner::session_id() const { return session_ ? session_->id : 0; }
+
+void DdsRunner::end_session() {
+  if (!session_) return;
+  session_->quit();
+  session_.reset();
+}
+
+TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd,
+                                       int64_t t_call) {
+  const std::string key = session_key(cfg, spec);
+  if (session_ && (session_->key != key || session_->robots != spec.robots)) end_session();
+  const double limit = cfg.testbed.wall_clock_limit_s;
+  const int64_t deadline = t_call + int64_t(limit * 1e9);
+  std::string failure;
+  const bool fresh = !session_;
+  int64_t t0 = now_ns();
+  try {
+    if (fresh) {
+      auto s = std::make_unique<Session>();
+      s->lease.acquire(cfg.testbed.domain_base, 30.0);
+      s->id = fresh_run_id();
+      s->key = key;
+      s->robots = spec.robots;
+      s->grace_s = cfg.testbed.teardown_grace_s;
+      s->cpu = choose_cpu(realtime_pin(cfg, opt_.pin), s->lease.domain);
+      const std::string sid = run_id_hex(s->id);
+      s->place = Placement(cfg.testbed, spec.robots, s->lease.domain, "mrtb-" + sid, opt_.bin_dir);
+      const std::string xml_path = wd + "/cyclonedds.xml";  // read once, at participant creation
+      s->place.write_xml(wd);
+      s->place.check(wd);
+      std::vector<std::string> env;
+      for (char** e = environ; e && *e; ++e)
+        if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0)
+          env.push_back(*e);
+      env.push_back("CYCLONEDDS_URI=file://" + xml_path);
+      env.push_back("MRTB_RUN_ID=" + sid);
+      int sp[2];
+      if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sp) != 0)
+        throw std::runtime_error(std::string("socketpair: ") + std::strerror(errno));
+      s->ctl = sp[0];
+      const std::string timeout = fmt_s(limit + 10);
+      const std::vector<std::string> common{"--config", wd + "/config.yaml", "--run-id",
+                                            sid,        "--domain",          std::to_string(s->lease.domain)};
+      std::vector<std::string> wa = common;
+      wa.insert(wa.end(), {"--log", wd + "/world.log", "--session-ctl-fd", "3", "--report-timeout", timeout,
+                           "--match-timeout", timeout});
+      session_ = std::move(s);  // from here on, ~Session tears down whatever was started
+      try {
+        session_->cs.push_back(
+            spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu, sp[1]));
+      } catch (...) {
+        ::close(sp[1]);
+        throw;
+      }
+      ::close(sp[1]);
+      for (int r = 0; r < spec.robots; ++r) {
+        const std::string name = agent_process_name(r);
+        std::vector<std::string> aa = common;
+        aa.insert(aa.end(), {"--session", "--robot", std::to_string(r), "--log", wd + "/" + name + ".log",
+                             "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
+        session_->cs.push_back(spawn_placed(session_->place, r + 1, name, "mrtb-agent", aa, env, wd, session_->cpu));
+      }
+    } else {
+      session_->place.write_xml(wd);  // the session's, for the record
+    }
+  } catch (const std::exception& e) {
+    failure = std::string("launch failed: ") + e.what();
+  }
+  Session* S = session_.get();
+  const uint64_t run_id = fresh_run_id();
+  const std::string rid = run_id_hex(run_id);
+  stats_.run_id = run_id;
+  if (S) {
+    stats_.session_id = S->id;
+    stats_.domain = S->lease.domain;
+    stats_.cpu = S->cpu;
+    stats_.session_trial = ++S->trials;
+    stats_.reused = !fresh;
+  }
+  if (failure.empty()) {
+    char line[128];
+    std::snprintf(line, sizeof line, "trial %s %d %ld %d %ld ", rid.c_str(), opt_.crash_agent, opt_.crash_at_event,
+                  opt_.hang_agent, opt_.hang_at_event);
+    if (!S->send_line(line + wd)) failure = "world's control socket closed";
+  }
+  // Watch: "done RID" from the world ends the trial; any process exiting, the socket closing or the
+  // wall-clock limit fails it (and ends the session).
+  bool ctl_closed = false;
+  while (failure.empty()) {
+    if (!S->pump()) {
+      ctl_closed = true;
+      failure = "world closed its control socket";
+    }
+    std::string l;
+    bool done = false;
+    while (S->take_line(l))
+      if (l == "done " + rid) done = true;
+    if (done) break;
+    for (size_t i = 0; i < S->cs.size() && failure.empty(); ++i) {
+      Child& c = S->cs[i];
+      if (reap(c, false)) failure = child_failure(i, c);
+    }
+    if (!failure.empty()) break;
+    if (now_ns() >= deadline) {
+      failure = "wall-clock limit " + fmt_s(limit) + " s reached";
+      break;
+    }
+    if (stop_requested()) {
+      failure = interrupted_text();
+      break;
+    }
+    wait_any(S->cs, deadline, S->ctl);
+  }
+  // A world process that died shows as a closed socket first: name the process that exited instead.
+  if (S && ctl_closed) {
+    const int64_t until = now_ns() + 200000000;
+    while (!reap(S->cs[0], false) && now_ns() < until) wait_any(S->cs, until);
+    if (S->cs[0].done) failure = child_failure(0, S->cs[0]);
+  }
+  TrialOutcome out;
+  if (failure.empty()) {
+    try {
+      out = outcome_from_yaml(read_text(wd + "/outcome.yaml"));
+    } catch (const std::exception& e) {
+      failure = std::string("world reported the trial done but its outcome is unreadable: ") + e.what();
+    }
+  }
+  const bool end = !failure.empty() || out.status == TrialStatus::Error;
+  if (S) {
+    if (end) {
+      S->broken = !failure.empty();
+      S->quit();  // a failed trial: teardown (SIGTERM / SIGKILL); an Error outcome: orderly
+    }
+    for (auto& c : S->cs) {
+      snapshot(c);
+      read_transport_stats(wd, c.rec);
+      stats_.procs.push_back(c.rec);
+    }
+    write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials), kScratch);
+    if (end) session_.reset();
+  }
+  if (!failure.empty()) out = failed_outcome(spec, failure);
+  const int64_t t_ret = now_ns();
+  read_timing(wd, t_call, fresh ? t0 : 0, t_ret, stats_);
+  return out;
+}
+
+}  // namespace mrtb::dds

@@ -1,0 +1,1 @@
+mrtb_gtest(test_testbed unit MODULE mrtb_testbed SOURCES test_testbed.cpp)

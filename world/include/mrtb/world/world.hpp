@@ -1,0 +1,194 @@
+#pragma once
+// The world of the DDS testbed (the body of mrtb-world): world truth, the virtual clock and the channel
+// decisions of one trial (a TrialEngine, the same code the in-process runner drives). In virtual time
+// it is the sequencer: it wakes one robot at a time in the scheduler's order, applies the step report's
+// actions (publish metadata, moves, backoff draws) to the engine in the order the shell made them, and
+// tells each receiver which samples to deliver / discard at its next wake. At the end it stops the
+// agents, collects their counters and assembles the outcome.
+#include <spdlog/spdlog.h>
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mrtb/link/common.hpp"
+#include "mrtb/link/dedup.hpp"
+#include "mrtb/world/outcome_io.hpp"
+#include "mrtb/sim/events.hpp"
+#include "mrtb/sim/realtime_referee.hpp"
+#include "mrtb/sim/trial.hpp"
+
+namespace mrtb::dds {
+
+// An error that fails the trial (or, outside a trial, ends the world process).
+struct WorldFailure : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+class World {
+ public:
+  // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
+  // `timeout_s` bounds every wait for an agent's report. Within a trial (BEGIN, START, every event)
+  // the progress timeout applies instead: max(progress_floor_s, 100 x the median event time measured
+  // so far), capped by timeout_s; with the agents' DDS liveliness it fails the trial within seconds
+  // when an agent falls silent, naming it.
+  World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log, double timeout_s,
+        double progress_floor_s = kProgressFloorS);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  // A fresh trial: fresh engine and per-trial state, nothing carried over from an earlier trial.
+  void begin_trial(const TrialSpec& spec, uint64_t run_id);
+  // Session: every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
+  void begin_agents(const std::string& work_dir, int crash_agent, long crash_at, int hang_agent, long hang_at);
+  void quit_agents(long long event = 0, double clock = 0.0);
+  // Ready barrier: our endpoints matched every agent's, and every agent reported READY (i.e. its own
+  // endpoints matched ours and every peer's).
+  void ready(double match_timeout_s);
+  // The trial (model.md §4.1, 2.3), in the in-process runner's order.
+  void run();
+  // Real time (testbed.clock realtime, docs/testbed.md "Real time"): the agents step on their own
+  // clocks; the world merges their step reports in simulated-time order (each report promises the
+  // agent's next step time), checks and applies every move to world truth, detects collisions, counts
+  // publishes and per-receiver fates, enforces the caps and stops the trial. `sink` may be null.
+  // Set before begin_trial. The event sink (set_event_sink) gets the real-time trial's events from
+  // the world itself, not from the engine.
+  void set_realtime(double scale) { rt_scale_ = scale; }
+  void run_realtime();
+  // Stop every agent, collect its counters, assemble the outcome.
+  TrialOutcome finish(bool quit = true);
+  void publish_outcome(const TrialOutcome& o, const std::string& text);
+
+  // The event log of the next trials (null: none). Set before begin_trial; the agents then report step
+  // details (asked for in START), and the sink gets the trial's events as the in-process runner's does.
+  void set_event_sink(EventSink* sink) { sink_ = sink; }
+  const TruthLog& truth_log() const { return log_truth_; }
+  int64_t progress_timeout_ns() const;
+  static constexpr double kProgressFloorS = 2.0;
+  // Retrying an overdue report (World::retry): the first round after kRetryFactor x the 10th
+  // percentile of the loss-free event times, within [kRetryMinNs, kRetryFirstMaxNs]; then at intervals
+  // growing 1.25 x, at most kRetryIntervalFactor x that percentile within [kRetryMaxIntervalNs,
+  // kRetryMaxIntervalCapNs]. Both scale with the events, so a slow link (a rate-limited host, events of
+  // tens of ms) is not flooded with retry copies that its own queue then drops.
+  static constexpr int64_t kRetryFactor = 2, kRetryIntervalFactor = 4;
+  static constexpr int64_t kRetryMinNs = 500000, kRetryFirstMaxNs = 200000000, kRetryMaxIntervalNs = 4000000,
+                           kRetryMaxIntervalCapNs = 1000000000;
+  int64_t retry_interval_max_ns(int r) const;
+  int64_t fast_event_of(int r) const;  // robot r's own 10th percentile once it has 8 events, else the session's
+  std::string timing_yaml(int64_t t_outcome) const;
+  // The writers' retransmission statistics since the last call (world.transport.yaml).
+  std::string take_rexmit_yaml() { return rexmit_.take_yaml(); }
+
+ private:
+  RexmitStats rexmit_;
+  struct Rep {
+    int robot = -1;
+    uint64_t run_id = 0;
+    uint8_t kind = 0;
+    long long event = 0;
+    std::vector<mrtb_dds_Action> actions;
+    StepResult result;
+    double draw_hi = 0;
+    ShellCounters counters;
+    long long foreign = 0, discarded = 0, malformed = 0, t_participant = 0, t_matched = 0;
+    std::string algorithm, error;
+    double t_sim = 0, t_next = 0;
+    std::vector<double> lateness, lateness_ms, latency_ms;
+    long long late_samples = 0;
+    long long retries_served = 0, duplicates = 0;  // COUNTERS
+    std::optional<StepEvent> detail;  // REP_STEP with step details (event log on)
+  };
+  void check_detail(int rid, const StepEvent& d) const;
+  RtStep rt_step(const Rep& rep) const;
+  void rt_apply(RealtimeReferee& ref, const Rep& rep, bool is_step);
+  void realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,
+                        std::vector<double> latency, long long late);
+  void rt_end(TrialStatus s, const std::string& why);
+  void command(int r, uint8_t kind, long long event, double clock, double value,
+               const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
+               const char* text = "");
+  void take_all();
+  void on_report(const mrtb_dds_Report& s);
+  // `retry`: when the report is overdue, a retry round (see retry()) after retry_after_ns(), then at
+  // growing intervals, until it arrives.
+  Rep wait_report(int r, int64_t timeout_ns, long long event, bool retry = false);
+  int64_t retry_after_ns(int r) const;
+  void retry(int r);
+  void resend_command(int r);
+  void nudge_write(int r, uint8_t writers, int target = -1, const std::vector<uint32_t>* seqs = nullptr);
+  Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // retries when overdue
+  void note_event_time(int rid, int64_t ns);
+  void map_report_writers();
+  void check_liveliness(int r);
+  void check_event(const Rep& rep, long long ev);
+  void apply(const Rep& rep);
+
+  TrialSpec spec_;
+  int n_;
+  uint64_t session_id_, run_id_;
+  std::shared_ptr<spdlog::logger> log_;
+  int64_t timeout_ns_;
+  int64_t progress_floor_ns_;
+  int64_t median_event_ns_ = 0;
+  int64_t fast_event_ns_ = 0;  // 10th percentile of the event times (retry_after_ns); kept across trials
+  int silent_ = -1;  // the agent the trial failed waiting for
+  std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;
+  std::optional<TrialEngine> engine_;
+  EventSink* sink_ = nullptr;
+  std::vector<std::deque<Rep>> reps_by_robot_;
+  std::vector<uint32_t> next_seq_;
+  TruthLog log_truth_;
+  dds_entity_t pp_ = 0, t_cmd_ = 0, t_rep_ = 0, t_out_ = 0, r_rep_ = 0, w_out_ = 0, ws_ = 0, rc_rep_ = 0;
+  std::vector<dds_entity_t> w_cmd_, w_nudge_, w_cmd_retry_;
+  dds_entity_t t_nudge_ = 0, t_cmd_retry_ = 0, t_rep_retry_ = 0, r_rep_retry_ = 0, rc_rep_retry_ = 0;
+  // The last command written to each robot (re-sent as is, same cseq, on the retry path), and the storage
+  // it points into.
+  struct SentCmd {
+    mrtb_dds_Command c{};
+    std::vector<mrtb_dds_Ref> deliver, drop;
+    std::string text;
+  };
+  std::vector<SentCmd> last_cmd_;
+  std::vector<uint64_t> cseq_;                 // commands written per robot (session)
+  std::vector<InOrderMerge<Rep>> rep_merge_;   // reports per robot by rseq, whichever path brought them
+  std::vector<mrtb_dds_Ref> refs_a_, refs_b_;
+  std::vector<int64_t> rtt_ns_;
+  // Per robot (a robot behind a slow link has slow events; its retry rounds wait for its own pace):
+  // the trial's event times of the robot's wakes and their 10th percentile (kept across the session).
+  std::vector<std::vector<int64_t>> rtt_by_robot_;
+  std::vector<int64_t> fast_by_robot_;
+  std::vector<int64_t> agent_t_participant_, agent_t_matched_;
+  int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0,
+          t_stopped_ = 0;
+  long long foreign_ = 0, discarded_ = 0;
+  // The samples the awaited agent must deliver in its WAKE, by sender (re-sent by their senders on a retry).
+  std::vector<std::pair<int, std::vector<uint32_t>>> retry_refs_;
+  long long retries_ = 0;          // retry rounds in the trial (timing.yaml)
+  // Copies (docs/testbed.md "Transport loss"): after kCopiesAfter reports that only their retry copy
+  // brought (their reliable original lost), every later command, report and data sample of the session
+  // also goes out at once as a best-effort copy on the retry paths.
+  static constexpr long long kCopiesAfter = 3;
+  // quit_agents: how long the BYEs are awaited (below the orchestrator's 1 s wait for a session's exit).
+  static constexpr int64_t kByeWaitNs = 500000000;
+  bool copies_ = false;
+  long long copy_first_ = 0;          // reports released by their copy (session)
+  long long copies_from_event_ = -1;  // the trial's event at which copies began (0: from its start; -1: never)
+  long long retried_waits_ = 0;    // report waits with at least one retry round
+  int64_t retry_recover_ns_ = 0;   // summed over those waits: first round -> report taken
+  long long rep_dups_at_begin_ = 0;  // the merges' duplicates when the trial began
+  long long agent_retries_served_ = 0, agent_duplicates_ = 0;  // summed from the agents' COUNTERS
+  long long duplicate_reports() const;
+  // real time
+  double rt_scale_ = 0;
+  int64_t rt_t0_ = 0;
+  bool rt_ended_ = false;
+  long rt_events_ = 0, rt_collisions_ = 0;
+  double rt_clock_ = 0;
+  BusCounters rt_bus_;  // the referee's counts, for the outcome
+};
+
+}  // namespace mrtb::dds

@@ -1,0 +1,656 @@
+#include "mrtb/world/world.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <set>
+
+#include <yaml-cpp/yaml.h>
+
+namespace mrtb::dds {
+
+World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log, double timeout_s,
+             double progress_floor_s)
+    : n_(robots),
+      session_id_(session_id),
+      run_id_(session_id),
+      log_(std::move(log)),
+      timeout_ns_(int64_t(timeout_s * 1e9)),
+      progress_floor_ns_(int64_t(progress_floor_s * 1e9)),
+      reps_by_robot_(size_t(robots)) {
+  t_start_ = mono_ns();
+  pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
+  t_participant_ = mono_ns();
+  const std::string me = endpoint_tag(session_id_, "world");
+  t_cmd_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdTopic, nullptr, nullptr), "cmd topic");
+  t_rep_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportTopic, nullptr, nullptr), "report topic");
+  t_out_ = check(dds_create_topic(pp_, &mrtb_dds_Outcome_desc, kOutcomeTopic, nullptr, nullptr), "outcome topic");
+  t_nudge_ = check(dds_create_topic(pp_, &mrtb_dds_Nudge_desc, kNudgeTopic, nullptr, nullptr), "nudge topic");
+  dds_qos_t* cq = control_qos(me);
+  dds_qos_t* nq = nudge_qos(me);
+  t_cmd_retry_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdRetryTopic, nullptr, nullptr), "topic");
+  t_rep_retry_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportRetryTopic, nullptr, nullptr), "topic");
+  dds_qos_t* xq = retry_qos(me);
+  for (int r = 0; r < n_; ++r) {
+    dds_qos_t* pq = dds_create_qos();
+    dds_qset_partition1(pq, cmd_partition(r).c_str());
+    dds_entity_t pub = check(dds_create_publisher(pp_, pq, nullptr), "cmd publisher");
+    dds_delete_qos(pq);
+    w_cmd_.push_back(check(dds_create_writer(pub, t_cmd_, cq, nullptr), "cmd writer"));
+    w_nudge_.push_back(check(dds_create_writer(pub, t_nudge_, nq, nullptr), "nudge writer"));
+    w_cmd_retry_.push_back(check(dds_create_writer(pub, t_cmd_retry_, xq, nullptr), "cmd retry writer"));
+  }
+  dds_delete_qos(nq);
+  r_rep_retry_ = check(dds_create_reader(pp_, t_rep_retry_, xq, nullptr), "report retry reader");
+  dds_delete_qos(xq);
+  last_cmd_.resize(size_t(n_));
+  cseq_.assign(size_t(n_), 0);
+  rep_merge_.resize(size_t(n_));
+  r_rep_ = check(dds_create_reader(pp_, t_rep_, cq, nullptr), "report reader");
+  w_out_ = check(dds_create_writer(pp_, t_out_, cq, nullptr), "outcome writer");
+  dds_delete_qos(cq);
+  for (auto w : w_cmd_) rexmit_.add_writer(w);
+  rexmit_.add_writer(w_out_);
+  ws_ = check(dds_create_waitset(pp_), "waitset");
+  rc_rep_ = check(dds_create_readcondition(r_rep_, DDS_ANY_STATE), "readcondition");
+  check(dds_waitset_attach(ws_, rc_rep_, 1), "attach");
+  rc_rep_retry_ = check(dds_create_readcondition(r_rep_retry_, DDS_ANY_STATE), "readcondition");
+  check(dds_waitset_attach(ws_, rc_rep_retry_, 2), "attach");
+}
+World::~World() {
+  if (pp_ > 0) dds_delete(pp_);
+}
+
+// A fresh trial: fresh engine and per-trial state, nothing carried over from an earlier trial.
+void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
+  if (spec.robots != n_)
+    throw WorldFailure("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(n_));
+  spec_ = spec;
+  run_id_ = run_id;
+  engine_.emplace(spec_);
+  engine_->set_record_drops(true);
+  engine_->set_event_sink(rt_scale_ > 0 ? nullptr : sink_);  // real time reports its events itself
+  for (auto& q : reps_by_robot_) q.clear();
+  next_seq_.assign(size_t(n_), 1);
+  log_truth_ = TruthLog{};
+  log_truth_.grid_side = spec.grid_side;
+  log_truth_.targets = spec.scenario.targets;
+  log_truth_.starts = spec.starts;
+  rtt_ns_.clear();
+  rtt_ns_.reserve(1024);
+  rtt_by_robot_.assign(size_t(n_), {});
+  fast_by_robot_.resize(size_t(n_), 0);
+  median_event_ns_ = 0;  // fast_event_ns_ stays: the session's loss-free event time (retry_after_ns)
+  silent_ = -1;
+  discarded_ = 0;
+  foreign_ = 0;
+  retries_ = retried_waits_ = retry_recover_ns_ = 0;
+  copies_from_event_ = copies_ ? 0 : -1;  // copies stay on for the session once transport loss was seen
+  rep_dups_at_begin_ = 0;
+  for (auto& m : rep_merge_) rep_dups_at_begin_ += m.duplicates();
+  agent_retries_served_ = agent_duplicates_ = 0;
+  retry_refs_.clear();
+  t_started_ = t_end_ = t_stopped_ = 0;
+}
+
+// Session: every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
+void World::begin_agents(const std::string& work_dir, int crash_agent, long crash_at, int hang_agent, long hang_at) {
+  t_begin_ = mono_ns();
+  for (int r = 0; r < n_; ++r)
+    command(r, mrtb_dds_CMD_BEGIN, r == crash_agent ? crash_at : -1, 0.0, r == hang_agent ? double(hang_at) : -1.0,
+            nullptr, nullptr, work_dir.c_str());
+  try {
+    for (int r = 0; r < n_; ++r) expect(r, mrtb_dds_REP_BEGUN, 0, progress_timeout_ns());
+  } catch (const WorldFailure& e) {  // e.g. a silent agent: the trial fails, run() does nothing
+    log_->error("trial failed: {}", e.what());
+    engine_->fail(TrialStatus::Error, e.what());
+  }
+  t_ready_ = mono_ns();
+}
+
+// The orderly end: QUIT to every agent, then each one's BYE, awaited with retry rounds (a lost QUIT
+// or BYE costs one round instead of the orchestrator's grace period), then FIN, at which the agents
+// exit. FIN is not answered: an agent that misses it exits kFinWaitNs after its BYE (agent.hpp). A
+// silent agent is not waited for; one that does not answer within kByeWaitNs is left to the
+// orchestrator's teardown.
+void World::quit_agents(long long event, double clock) {
+  for (int r = 0; r < n_; ++r)
+    if (r != silent_) command(r, mrtb_dds_CMD_QUIT, event, clock, 0.0);
+  const int64_t deadline = mono_ns() + kByeWaitNs;
+  for (int r = 0; r < n_; ++r) {
+    if (r == silent_) continue;
+    try {
+      Rep rep = wait_report(r, std::max<int64_t>(0, deadline - mono_ns()), -1, true);
+      if (rep.kind != mrtb_dds_REP_BYE)
+        log_->warn("agent {}: report kind {} instead of BYE after QUIT", robot_name(r), int(rep.kind));
+    } catch (const WorldFailure&) {
+      log_->warn("agent {}: no BYE within {} ms of QUIT; the orchestrator's teardown ends it", robot_name(r),
+                 kByeWaitNs / 1000000);
+    }
+  }
+  for (int r = 0; r < n_; ++r)
+    if (r != silent_) command(r, mrtb_dds_CMD_FIN, event, clock, 0.0);
+  // Under transport loss (copies on) FIN goes out twice more, 1 ms apart: nothing answers it.
+  for (int k = 0; copies_ && k < 2; ++k) {
+    ::usleep(1000);
+    for (int r = 0; r < n_; ++r)
+      if (r != silent_) resend_command(r);
+  }
+}
+
+// Ready barrier: our endpoints matched every agent's, and every agent reported READY (i.e. its own
+// endpoints matched ours and every peer's).
+void World::ready(double match_timeout_s) {
+  std::set<std::string> all;
+  for (int r = 0; r < n_; ++r) all.insert(endpoint_tag(session_id_, agent_name(r)));
+  std::vector<MatchWant> wants{{r_rep_, false, all}, {r_rep_retry_, false, all}};
+  for (int r = 0; r < n_; ++r) {
+    wants.push_back({w_cmd_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+    wants.push_back({w_nudge_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+    wants.push_back({w_cmd_retry_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+  }
+  if (!dds::wait_matched(pp_, wants, match_timeout_s))
+    throw WorldFailure("ready barrier: agents not matched within " + std::to_string(match_timeout_s) + " s");
+  t_matched_ = mono_ns();
+  agent_t_participant_.assign(size_t(n_), 0);
+  agent_t_matched_.assign(size_t(n_), 0);
+  for (int r = 0; r < n_; ++r) {
+    Rep rep = wait_report(r, int64_t(match_timeout_s * 1e9), -1);
+    if (rep.kind != mrtb_dds_REP_READY) throw WorldFailure("agent " + robot_name(r) + ": expected READY");
+    agent_t_participant_[size_t(r)] = rep.t_participant;
+    agent_t_matched_[size_t(r)] = rep.t_matched;
+  }
+  map_report_writers();
+  t_ready_ = t_begin_ = mono_ns();
+  log_->info("all {} agents ready {:.1f} ms after start", n_, (t_ready_ - t_start_) / 1e6);
+}
+
+// A step report's details are the agent's word: every cell they name must be on the grid.
+void World::check_detail(int rid, const StepEvent& d) const {
+  const Grid grid{spec_.grid_side};
+  bool on_grid = grid.in_bounds(d.pos) && (!d.goal || grid.in_bounds(*d.goal));
+  for (auto& c : d.bundle) on_grid = on_grid && grid.in_bounds(c);
+  for (auto& c : d.path) on_grid = on_grid && grid.in_bounds(c);
+  if (!on_grid) throw WorldFailure("agent " + robot_name(rid) + ": malformed step details (cell off the grid)");
+}
+
+// The trial (model.md §4.1, 2.3): the shared trial loop, each step a WAKE command and the agent's reports.
+void World::run() {
+  if (engine_->done()) return;  // failed before its start (begin_agents)
+  try {
+    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, sink_ ? 1 : 0, 0.0, 0.0);  // 1: step details
+    std::vector<Rep> started;
+    for (int r = 0; r < n_; ++r) started.push_back(expect(r, mrtb_dds_REP_STARTED, 0, progress_timeout_ns()));
+    for (int r = 0; r < n_; ++r) apply(started[size_t(r)]);  // robot ID order
+    engine_->schedule_initial_wakes();
+    t_started_ = mono_ns();
+    run_event_loop(*engine_, [&](int rid, double clock, std::vector<Envelope>& inbox) {
+      const long long ev = engine_->events() + 1;
+      const int64_t t0 = mono_ns();
+      retry_refs_.clear();
+      for (auto& e : inbox) {
+        if (e.sender == rid) continue;
+        auto it = std::find_if(retry_refs_.begin(), retry_refs_.end(), [&](auto& p) { return p.first == e.sender; });
+        if (it == retry_refs_.end()) it = retry_refs_.insert(retry_refs_.end(), {e.sender, {}});
+        it->second.push_back(e.seq);
+      }
+      command(rid, mrtb_dds_CMD_WAKE, ev, clock, 0.0, &inbox, &engine_->dropped(rid));
+      for (;;) {
+        Rep rep = wait_report(rid, progress_timeout_ns(), ev, true);
+        check_event(rep, ev);
+        if (rep.kind == mrtb_dds_REP_DRAW) {
+          retry_refs_.clear();  // the agent delivered its samples before it stepped
+          apply(rep);
+          double v = engine_->backoff_draw(rep.draw_hi);
+          command(rid, mrtb_dds_CMD_DRAW_REPLY, ev, clock, v);
+          continue;
+        }
+        if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);  // the shell's own exception text
+        if (rep.kind != mrtb_dds_REP_STEP)
+          throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
+        apply(rep);
+        if (sink_) {
+          if (!rep.detail) throw WorldFailure("agent " + robot_name(rid) + ": step report without the step details");
+          check_detail(rid, *rep.detail);
+          rep.detail->t = clock;
+          sink_->step(*rep.detail);
+        }
+        note_event_time(rid, mono_ns() - t0);
+        retry_refs_.clear();
+        return rep.result;
+      }
+    });
+  } catch (const WorldFailure& e) {
+    log_->error("trial failed: {}", e.what());
+    engine_->fail(TrialStatus::Error, e.what());
+  }
+  t_end_ = mono_ns();
+  log_->info("mission ended: {} after {} events, clock {}, {:.1f} ms", status_name(engine_->status()),
+             engine_->events(), engine_->clock(), (t_end_ - t_started_) / 1e6);
+}
+
+// Stop every agent, collect its counters, assemble the outcome. A silent agent (the trial failed
+// waiting for it) is not waited for again: its counters stay zero.
+TrialOutcome World::finish(bool quit) {
+  retry_refs_.clear();
+  for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
+  std::vector<ShellCounters> shell(static_cast<size_t>(n_));
+  std::string algorithm;
+  std::vector<double> lateness, lateness_ms, latency;
+  long long late = 0;
+  for (int r = 0; r < n_; ++r) {
+    if (r == silent_) continue;
+    Rep rep;
+    for (;;) {
+      rep = wait_report(r, int64_t(10e9), -1, true);
+      if (rep.kind == mrtb_dds_REP_COUNTERS) break;
+      if (rep.kind == mrtb_dds_REP_ERROR)
+        throw WorldFailure("agent " + robot_name(r) + " failed at stop: " + rep.error);
+    }
+    shell[size_t(r)] = rep.counters;
+    if (algorithm.empty()) algorithm = rep.algorithm;
+    lateness.insert(lateness.end(), rep.lateness.begin(), rep.lateness.end());
+    lateness_ms.insert(lateness_ms.end(), rep.lateness_ms.begin(), rep.lateness_ms.end());
+    latency.insert(latency.end(), rep.latency_ms.begin(), rep.latency_ms.end());
+    late += rep.late_samples;
+    agent_retries_served_ += rep.retries_served;
+    agent_duplicates_ += rep.duplicates;
+    if (rep.foreign || rep.malformed)
+      log_->warn("agent {}: {} samples of another run, {} malformed samples ignored", robot_name(r), rep.foreign,
+                 rep.malformed);
+    discarded_ += rep.discarded;
+  }
+  t_stopped_ = mono_ns();
+  if (quit) quit_agents(engine_->events(), engine_->clock());
+  TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
+  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness), std::move(lateness_ms), std::move(latency), late);
+  log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,
+             out.bus.dropped_total);
+  return out;
+}
+
+int64_t World::progress_timeout_ns() const {
+  return std::min(timeout_ns_, std::max(progress_floor_ns_, 100 * median_event_ns_));
+}
+
+namespace {
+// The 10th percentile of `v` at 1, 2, 4, ... then every 1024 samples (else `p10` unchanged); the
+// session's earlier value is kept until the trial has 8 samples.
+void update_p10(const std::vector<int64_t>& v, int64_t& p10) {
+  const size_t n = v.size();
+  if (!((n & (n - 1)) == 0 || n % 1024 == 0)) return;
+  if (p10 != 0 && n < 8) return;
+  std::vector<int64_t> w = v;
+  std::nth_element(w.begin(), w.begin() + long(n / 10), w.end());
+  p10 = w[n / 10];
+}
+}  // namespace
+
+void World::note_event_time(int rid, int64_t ns) {
+  rtt_by_robot_[size_t(rid)].push_back(ns);
+  update_p10(rtt_by_robot_[size_t(rid)], fast_by_robot_[size_t(rid)]);
+  rtt_ns_.push_back(ns);
+  update_p10(rtt_ns_, fast_event_ns_);
+  const size_t n = rtt_ns_.size();
+  if ((n & (n - 1)) == 0 || n % 1024 == 0) {  // the median on update_p10's schedule
+    std::vector<int64_t> v = rtt_ns_;
+    std::nth_element(v.begin(), v.begin() + long(n / 2), v.end());
+    median_event_ns_ = v[n / 2];
+  }
+}
+
+// Robot of each matched report writer (USER_DATA "<session>:agent/NN"), for naming a silent agent.
+void World::map_report_writers() {
+  writer_robot_.clear();
+  std::vector<dds_instance_handle_t> hs(size_t(4 * n_ + 16));
+  const dds_return_t k = dds_get_matched_publications(r_rep_, hs.data(), hs.size());
+  for (dds_return_t i = 0; i < k && size_t(i) < hs.size(); ++i) {
+    dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(r_rep_, hs[size_t(i)]);
+    if (!ep) continue;
+    void* ud = nullptr;
+    size_t sz = 0;
+    if (ep->qos && dds_qget_userdata(ep->qos, &ud, &sz) && ud) {
+      const std::string tag(static_cast<const char*>(ud), sz);
+      dds_free(ud);
+      for (int r = 0; r < n_; ++r)
+        if (tag == endpoint_tag(session_id_, agent_name(r))) writer_robot_.emplace_back(hs[size_t(i)], r);
+    }
+    dds_builtintopic_free_endpoint(ep);
+  }
+  dds_liveliness_changed_status_t st;
+  dds_get_liveliness_changed_status(r_rep_, &st);  // resets the change counts
+}
+
+// DDS liveliness of the agents' report writers: a stopped, stuck or vanished agent process loses it
+// within its lease (Agent::kLivelinessLeaseNs, the participant lease of the Cyclone config). `r` is
+// the agent the world waits for, named when the lost writer is not known.
+void World::check_liveliness(int r) {
+  dds_liveliness_changed_status_t st;
+  if (dds_get_liveliness_changed_status(r_rep_, &st) != DDS_RETCODE_OK) return;
+  if (st.alive_count_change >= 0 && st.not_alive_count_change <= 0) return;
+  int who = r;
+  for (auto& [h, robot] : writer_robot_)
+    if (h == st.last_publication_handle) who = robot;
+  silent_ = who;
+  throw WorldFailure("agent " + robot_name(who) + " (process " + agent_process_name(who) +
+                     ") is silent: its DDS report writer lost liveliness (process stopped, hung or gone)");
+}
+
+void World::publish_outcome(const TrialOutcome& o, const std::string& text) {
+  mrtb_dds_Outcome s{};
+  s.run_id = run_id_;
+  s.status = int32_t(o.status);
+  s.text = const_cast<char*>(text.c_str());  // dds_write copies; the sample does not outlive the call
+  dds_write(w_out_, &s);                     // best effort, as before; flushed (Internal/WriteBatch, see write_flushed)
+  dds_write_flush(w_out_);
+}
+
+std::string World::timing_yaml(int64_t t_outcome) const {
+  std::vector<int64_t> r = rtt_ns_;
+  std::sort(r.begin(), r.end());
+  auto q = [&](double p) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.2f", r.empty() ? 0.0 : double(r[size_t(p * double(r.size() - 1))]) / 1e3);
+    return std::string(b);
+  };
+  YAML::Emitter o;
+  o << YAML::BeginMap;
+  auto kv = [&](const char* k, long long v) { o << YAML::Key << k << YAML::Value << v; };
+  kv("t_start_ns", t_start_);
+  kv("t_begin_ns", t_begin_);
+  kv("t_participant_ns", t_participant_);
+  kv("t_matched_ns", t_matched_);
+  kv("t_ready_ns", t_ready_);
+  kv("t_started_ns", t_started_);
+  kv("t_end_ns", t_end_);
+  kv("t_stopped_ns", t_stopped_);
+  kv("t_outcome_ns", t_outcome);
+  o << YAML::Key << "agent_t_participant_ns" << YAML::Value << YAML::Flow << agent_t_participant_;
+  o << YAML::Key << "agent_t_matched_ns" << YAML::Value << YAML::Flow << agent_t_matched_;
+  kv("events", (long long)rtt_ns_.size());
+  kv("retries", retries_);
+  kv("retried_waits", retried_waits_);
+  kv("retry_after_us", (long long)(retry_after_ns(-1) / 1000));
+  kv("copies_from_event", copies_from_event_);
+  kv("retry_recover_us_mean", retried_waits_ ? (long long)(retry_recover_ns_ / retried_waits_ / 1000) : 0LL);
+  kv("duplicate_reports", duplicate_reports());
+  kv("agent_retries_served", agent_retries_served_);
+  kv("agent_duplicates", agent_duplicates_);
+  o << YAML::Key << "event_rtt_us_p50" << YAML::Value << q(0.5);
+  o << YAML::Key << "event_rtt_us_p90" << YAML::Value << q(0.9);
+  o << YAML::EndMap;
+  return std::string(o.c_str()) + "\n";
+}
+
+void World::command(int r, uint8_t kind, long long event, double clock, double value,
+                    const std::vector<Envelope>* deliver, const std::vector<Envelope>* drop, const char* text) {
+  mrtb_dds_Command c{};
+  c.run_id = run_id_;
+  c.robot = r;
+  c.kind = kind;
+  c.event = event;
+  c.clock = clock;
+  c.value = value;
+  refs_a_.clear();
+  refs_b_.clear();
+  if (deliver)
+    for (auto& e : *deliver) refs_a_.push_back(mrtb_dds_Ref{e.sender, e.seq});
+  if (drop)
+    for (auto& e : *drop) refs_b_.push_back(mrtb_dds_Ref{e.sender, e.seq});
+  c.deliver._buffer = refs_a_.data();
+  c.deliver._length = c.deliver._maximum = uint32_t(refs_a_.size());
+  c.drop._buffer = refs_b_.data();
+  c.drop._length = c.drop._maximum = uint32_t(refs_b_.size());
+  c.cseq = ++cseq_[size_t(r)];
+  c.copies = copies_;
+  // Kept, with the storage it points into, for a re-send on the retry path (retry()).
+  SentCmd& l = last_cmd_[size_t(r)];
+  l.deliver.swap(refs_a_);
+  l.drop.swap(refs_b_);
+  l.text = text ? text : "";
+  c.deliver._buffer = l.deliver.data();
+  c.drop._buffer = l.drop.data();
+  c.text = l.text.data();
+  l.c = c;
+  write_flushed(w_cmd_[size_t(r)], &l.c, "write command");
+  if (copies_) resend_command(r);
+}
+
+long long World::duplicate_reports() const {
+  long long d = 0;
+  for (auto& m : rep_merge_) d += m.duplicates();
+  return d - rep_dups_at_begin_;
+}
+
+void World::take_all() {
+  void* buf[16];
+  dds_sample_info_t info[16];
+  for (dds_entity_t rd : {r_rep_, r_rep_retry_})
+    for (;;) {
+      buf[0] = nullptr;
+      dds_return_t n = dds_take(rd, buf, info, 16, 16);
+      if (n <= 0) break;
+      for (dds_return_t i = 0; i < n; ++i) {
+        if (!info[i].valid_data) continue;
+        const auto& s = *static_cast<const mrtb_dds_Report*>(buf[i]);
+        const bool copy = rd == r_rep_retry_ && s.robot >= 0 && s.robot < n_;
+        const auto before = copy ? rep_merge_[size_t(s.robot)].next() : 0;
+        on_report(s);
+        // A copy that released its report: the reliable original was lost in transport.
+        if (copy && rep_merge_[size_t(s.robot)].next() != before && ++copy_first_ >= kCopiesAfter && !copies_) {
+          copies_ = true;
+          copies_from_event_ = engine_ ? engine_->events() : 0;
+          log_->info("transport loss: {} reports recovered only by their copy; copies of everything from now on",
+                     copy_first_);
+        }
+      }
+      dds_return_loan(rd, buf, n);
+      if (n < 16) break;
+    }
+}
+
+// A report from either path: each rseq once and in the agent's order (the merge), then as before.
+void World::on_report(const mrtb_dds_Report& s) {
+  if (s.robot < 0 || s.robot >= n_) {
+    log_->warn("report with robot id {} out of range ignored", s.robot);
+    return;
+  }
+  Rep r;
+  r.robot = s.robot;
+  r.run_id = s.run_id;
+  r.retries_served = s.retries_served;
+  r.duplicates = s.duplicates;
+  r.actions.reserve(s.actions._length);
+  r.kind = s.kind;
+  r.event = s.event;
+  r.actions.assign(s.actions._buffer, s.actions._buffer + s.actions._length);
+  r.result.reason = StepReason(s.reason);
+  r.result.moved = s.moved;
+  r.result.time_cost_s = s.time_cost_s;
+  r.draw_hi = s.draw_hi;
+  r.counters = from_idl(s.counters);
+  r.foreign = s.foreign_samples;
+  r.discarded = s.discarded_samples;
+  r.malformed = s.malformed_samples;
+  r.t_participant = s.t_participant_ns;
+  r.t_matched = s.t_matched_ns;
+  r.algorithm = s.algorithm ? s.algorithm : "";
+  r.error = s.error ? s.error : "";
+  r.t_sim = s.t_sim;
+  r.t_next = s.t_next;
+  r.lateness.assign(s.lateness._buffer, s.lateness._buffer + s.lateness._length);
+  r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
+  r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
+  r.late_samples = s.late_samples;
+  if (s.detail._length == 1) {
+    const auto& d = s.detail._buffer[0];
+    StepEvent e;
+    e.robot = s.robot;
+    e.pos = Cell{d.pos.x, d.pos.y};
+    e.heading = Cell{d.heading.x, d.heading.y};
+    e.reason = r.result.reason;
+    e.moved = r.result.moved;
+    if (d.has_goal) e.goal = Cell{d.goal.x, d.goal.y};
+    for (uint32_t k = 0; k < d.bundle._length; ++k)
+      e.bundle.push_back(Cell{d.bundle._buffer[k].x, d.bundle._buffer[k].y});
+    for (uint32_t k = 0; k < d.path._length; ++k) e.path.push_back(Cell{d.path._buffer[k].x, d.path._buffer[k].y});
+    r.detail = std::move(e);
+  }
+  rep_merge_[size_t(s.robot)].push(s.rseq, std::move(r), [&](Rep&& x) {
+    if (x.run_id != run_id_) {
+      if (foreign_++ < 10) log_->warn("report of another run ({}) ignored", run_id_hex(x.run_id));
+      return;
+    }
+    if (x.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(x.robot), x.error);
+    reps_by_robot_[size_t(x.robot)].push_back(std::move(x));
+  });
+}
+
+// Transport loss (docs/testbed.md, "Transport loss"): the testbed is lock-step, so after a lost
+// packet nothing more is written on that writer and reliable DDS would wait for a periodic heartbeat
+// to learn of it. When a report is overdue, a retry round re-sends, as best-effort copies, whatever the
+// wait can hang on, so that one round trip recovers it: our last command to `r` (a lost WAKE /
+// DRAW_REPLY / STOP / START / BEGIN) on the command retry topic; by a nudge to `r`, its last report
+// if we lack it (a lost report); by a nudge to each sender of the samples `r` must deliver in this
+// WAKE, those samples, to `r` (a lost data sample). Every copy keeps its original's identity (cseq,
+// rseq, (sender, seq)) and every receiver takes each once, in order (dedup.hpp): outcomes stay
+// byte-identical, and the reliable original arriving later is dropped as a duplicate. The round also
+// heartbeats the reliable writers (dds_assert_liveliness sends one at once; a reader missing a sample
+// NACKs, NackDelay 0, and the writer retransmits), so the reliable streams close their gaps too: the
+// next sample on such a writer would wait behind the gap. Everything here is best effort: a lost copy
+// or nudge costs nothing but the next round; the reliable path remains the guarantee.
+void World::retry(int r) {
+  ++retries_;
+  if (cseq_[size_t(r)] > 0) {
+    resend_command(r);
+    dds_assert_liveliness(w_cmd_[size_t(r)]);
+    dds_write_flush(w_cmd_[size_t(r)]);
+  }
+  nudge_write(r, mrtb_dds_NUDGE_REPORT);
+  for (auto& [s, seqs] : retry_refs_) nudge_write(s, mrtb_dds_NUDGE_DATA, r, &seqs);
+}
+
+// Our last command to `r` once more, as a best-effort copy (advisory: a failed write only loses it).
+void World::resend_command(int r) {
+  dds_write(w_cmd_retry_[size_t(r)], &last_cmd_[size_t(r)].c);
+  dds_write_flush(w_cmd_retry_[size_t(r)]);
+}
+
+void World::nudge_write(int r, uint8_t writers, int target, const std::vector<uint32_t>* seqs) {
+  mrtb_dds_Nudge n{};
+  n.run_id = run_id_;
+  n.robot = r;
+  n.writers = writers;
+  n.rseq = rep_merge_[size_t(r)].next();  // NUDGE_REPORT: the first report we lack
+  n.target = target;
+  if (seqs) {
+    n.seqs._buffer = const_cast<uint32_t*>(seqs->data());
+    n.seqs._length = n.seqs._maximum = uint32_t(seqs->size());
+  }
+  // Advisory: a failure only loses the hint. Flushed at once (Internal/WriteBatch, see write_flushed).
+  dds_write(w_nudge_[size_t(r)], &n);
+  dds_write_flush(w_nudge_[size_t(r)]);
+}
+
+// The first retry round: kRetryFactor x the 10th percentile of the event times measured so far in the
+// session (a loss-free event: under transport loss the median itself is a stalled one), within
+// [kRetryMinNs, kRetryFirstMaxNs].
+int64_t World::fast_event_of(int r) const {
+  const int64_t own = r >= 0 && size_t(r) < fast_by_robot_.size() ? fast_by_robot_[size_t(r)] : 0;
+  return own > 0 ? own : fast_event_ns_;
+}
+int64_t World::retry_after_ns(int r) const {
+  return std::clamp<int64_t>(kRetryFactor * fast_event_of(r), kRetryMinNs, kRetryFirstMaxNs);
+}
+int64_t World::retry_interval_max_ns(int r) const {
+  return std::clamp<int64_t>(kRetryIntervalFactor * fast_event_of(r), kRetryMaxIntervalNs, kRetryMaxIntervalCapNs);
+}
+
+// `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the
+// trial with a reason naming it (the timeout, or its writer's lost DDS liveliness).
+World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool retry_when_overdue) {
+  const int64_t t_wait = mono_ns();
+  const int64_t deadline = t_wait + timeout_ns;
+  int64_t step = retry_after_ns(r);
+  bool retried = false;
+  int64_t t_first_retry = 0;
+  int64_t next_nudge = retry_when_overdue ? t_wait + step : INT64_MAX;
+  auto& q = reps_by_robot_[size_t(r)];
+  for (;;) {
+    if (!q.empty()) {
+      Rep x = std::move(q.front());
+      q.pop_front();
+      if (retried) retry_recover_ns_ += mono_ns() - t_first_retry;
+      return x;
+    }
+    take_all();
+    if (!q.empty()) continue;
+    if (event >= 0) check_liveliness(r);
+    const int64_t now = mono_ns();
+    if (now >= deadline) {
+      if (event < 0)
+        throw WorldFailure("no report from agent " + robot_name(r) + " within " +
+                           std::to_string(timeout_ns / 1000000000) + " s");
+      silent_ = r;
+      char b[160];
+      std::snprintf(b, sizeof b, " within %.3g s (progress timeout: max(%.3g s, 100 x the median event time %.3g ms))",
+                    double(timeout_ns) / 1e9, double(progress_floor_ns_) / 1e9, double(median_event_ns_) / 1e6);
+      throw WorldFailure("agent " + robot_name(r) + " (process " + agent_process_name(r) +
+                         ") is silent: no report for " +
+                         (event > 0 ? "event " + std::to_string(event) : std::string("the trial's start")) + b);
+    }
+    if (now >= next_nudge) {
+      if (!retried) {
+        ++retried_waits_;
+        t_first_retry = now;
+      }
+      retried = true;
+      retry(r);
+      step = std::min<int64_t>(step + step / 4, retry_interval_max_ns(r));  // then every 1.25 x longer
+      next_nudge = now + step;
+    }
+    dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>({deadline - now, next_nudge - now, 100000000}));
+  }
+}
+
+World::Rep World::expect(int r, uint8_t kind, long long ev, int64_t timeout_ns) {
+  Rep rep = wait_report(r, timeout_ns, ev, true);
+  if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);
+  if (rep.kind != kind)
+    throw WorldFailure("agent " + robot_name(r) + ": unexpected report kind " + std::to_string(rep.kind));
+  check_event(rep, ev);
+  return rep;
+}
+
+void World::check_event(const Rep& rep, long long ev) {
+  if (rep.event != ev)
+    throw WorldFailure("agent " + robot_name(rep.robot) + ": report for event " + std::to_string(rep.event) +
+                       ", expected " + std::to_string(ev));
+}
+
+// The step's actions, in the order the shell made them.
+void World::apply(const Rep& rep) {
+  const int rid = rep.robot;
+  for (auto& a : rep.actions) {
+    if (a.kind == mrtb_dds_ACT_PUBLISH) {
+      if (a.category >= kCategoryCount)
+        throw WorldFailure("agent " + robot_name(rid) + ": malformed publish action (category)");
+      if (a.seq != next_seq_[size_t(rid)])
+        throw WorldFailure("agent " + robot_name(rid) + ": publish seq " + std::to_string(a.seq) + ", expected " +
+                           std::to_string(next_seq_[size_t(rid)]));
+      ++next_seq_[size_t(rid)];
+      if (a.x <= 0) throw WorldFailure("agent " + robot_name(rid) + ": malformed publish action (size)");
+      engine_->on_publish_meta(rid, a.seq, Category(a.category), uint32_t(a.x));
+    } else if (a.kind == mrtb_dds_ACT_MOVE) {
+      Cell c{a.x, a.y};
+      if (!Grid{spec_.grid_side}.in_bounds(c)) throw WorldFailure("agent " + robot_name(rid) + ": move off the grid");
+      engine_->on_move(rid, c, a.t);
+      log_truth_.moves.push_back(MoveRecord{rid, c, a.t});
+    } else {
+      throw WorldFailure("agent " + robot_name(rid) + ": unknown action kind " + std::to_string(a.kind));
+    }
+  }
+}
+
+}  // namespace mrtb::dds

@@ -1,0 +1,195 @@
+// mrtb-world: the process around one dds::World (mrtb/world/world.hpp): world truth, the virtual clock and
+// the channel decisions of one trial, or of a session's consecutive trials (control socket). It writes
+// the outcome (outcome.yaml, atomically) and timing.yaml; it also publishes the outcome.
+//
+//   mrtb-world --config C --trial T --run-id HEX --domain D --log FILE --outcome FILE [--timing FILE]
+// world_main is the whole process: mrtb-world's main (world_exe.cpp) and a zygote-forked child call it.
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+#include <filesystem>
+
+#include <fcntl.h>
+#include <spdlog/sinks/stdout_sinks.h>
+#include <sys/socket.h>
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cerrno>
+#include <deque>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "mrtb/link/common.hpp"
+#include "mrtb/world/outcome_io.hpp"
+#include "mrtb/world/world_main.hpp"
+#include "mrtb/testbed/run_files.hpp"
+#include "mrtb/link/trial_files.hpp"
+#include "mrtb/world/world.hpp"
+#include "mrtb/sim/event_log.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/sim/trial.hpp"
+
+using namespace mrtb;
+using namespace mrtb::dds;
+
+namespace {
+
+// The session's control socket (orchestrator <-> world): one line per request / reply.
+struct CtlLine {
+  int fd;
+  std::string buf;
+  // false on EOF / error
+  bool read_line(std::string& line) {
+    for (;;) {
+      auto nl = buf.find('\n');
+      if (nl != std::string::npos) {
+        line = buf.substr(0, nl);
+        buf.erase(0, nl + 1);
+        return true;
+      }
+      char b[4096];
+      ssize_t n = ::recv(fd, b, sizeof b, 0);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return false;
+      buf.append(b, size_t(n));
+    }
+  }
+  void write_line(const std::string& s) {
+    std::string t = s + "\n";
+    size_t off = 0;
+    while (off < t.size()) {
+      ssize_t n = ::send(fd, t.data() + off, t.size() - off, MSG_NOSIGNAL);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) throw std::runtime_error("control socket closed");
+      off += size_t(n);
+    }
+  }
+};
+
+int run_session(const std::string& config, uint64_t session_id, int domain, int ctl_fd, double timeout,
+                double match_timeout, std::shared_ptr<spdlog::logger> log) {
+  CtlLine ctl{ctl_fd, {}};
+  RunConfig cfg = load_run_config(config);
+  log->info("pid {} session {} domain {}: {} robots, allocator {}", ::getpid(), run_id_hex(session_id), domain,
+            cfg.mission.robots, cfg.allocator.name);
+  batch_scheduling_for(cfg);
+  World w(cfg.mission.robots, session_id, domain, log, timeout);
+  if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale);
+  w.ready(match_timeout);
+  ctl.write_line("ready");
+  std::string line;
+  long trials = 0;
+  while (ctl.read_line(line)) {
+    if (line == "quit") break;
+    // trial RUNID CRASH_AGENT CRASH_AT HANG_AGENT HANG_AT WORK_DIR
+    std::istringstream in(line);
+    std::string kw, rid;
+    int crash_agent = -1, hang_agent = -1;
+    long crash_at = -1, hang_at = -1;
+    in >> kw >> rid >> crash_agent >> crash_at >> hang_agent >> hang_at;
+    std::string wd;
+    std::getline(in >> std::ws, wd);
+    if (kw != "trial" || wd.empty()) throw std::runtime_error("bad control line '" + line + "'");
+    redirect_output(wd + "/world.log");
+    const uint64_t run_id = parse_run_id(rid);
+    TrialSpec spec = trial_spec_from(cfg, wd + "/trial.yaml");
+    log->info("session {} trial #{}: run {} trial {} seed {}", run_id_hex(session_id), ++trials, rid,
+              spec.scenario.trial_id, spec.seed);
+    std::optional<EventLogWriter> events;  // output.event_log: the trial's events.csv
+    if (cfg.records_events())
+      events.emplace(wd + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock), view_writer_options(wd));
+    w.set_event_sink(events ? &*events : nullptr);
+    w.begin_trial(spec, run_id);
+    w.begin_agents(wd, crash_agent, crash_at, hang_agent, hang_at);
+    if (cfg.testbed.clock == "realtime")
+      w.run_realtime();
+    else
+      w.run();
+    TrialOutcome out = w.finish(false);
+    w.set_event_sink(nullptr);  // the trial's log writer ends with this iteration
+    std::string text = outcome_to_yaml(out, w.truth_log());
+    write_file_atomic(wd + "/outcome.yaml", text, kScratch);
+    const int64_t t_outcome = mono_ns();
+    write_file_atomic(wd + "/timing.yaml", w.timing_yaml(t_outcome), kScratch);
+    write_file_atomic(wd + "/world.transport.yaml", w.take_rexmit_yaml(), kScratch);
+    log->info("outcome written: {}", status_name(out.status));
+    log->flush();
+    ctl.write_line("done " + rid);
+  }
+  w.quit_agents();
+  log->info("session ends after {} trials", trials);
+  log->flush();
+  std::fflush(nullptr);
+  ::_exit(0);
+}
+
+}  // namespace
+
+int mrtb::dds::world_main(int argc, char** argv) {
+  CLI::App app{"mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)"};
+  app.set_version_flag("--version", mrtb::dds::testbed_version_line());
+  std::string config, trial, log_path, run_id_s, outcome_path, timing_path;
+  int domain = 0;
+  double timeout = 300, match_timeout = 20;
+  int ctl_fd = -1;
+  app.add_option("--config", config)->required();
+  app.add_option("--trial", trial);
+  app.add_option("--session-ctl-fd", ctl_fd, "session mode: trials come as lines on this socket");
+  app.add_option("--run-id", run_id_s)->required();
+  app.add_option("--domain", domain)->required();
+  app.add_option("--log", log_path)->required();
+  app.add_option("--outcome", outcome_path);
+  app.add_option("--timing", timing_path);
+  app.add_option("--report-timeout", timeout);
+  app.add_option("--match-timeout", match_timeout);
+  CLI11_PARSE(app, argc, argv);
+
+  auto log = ctl_fd >= 0 ? spdlog::stderr_logger_mt("world") : spdlog::basic_logger_mt("world", log_path, false);
+  log->set_pattern("%H:%M:%S.%f %l world: %v");
+  log->flush_on(spdlog::level::warn);
+  if (const char* lv = std::getenv("MRTB_DDS_LOG_LEVEL")) log->set_level(spdlog::level::from_str(lv));
+  int rc = 0;
+  try {
+    uint64_t run_id = parse_run_id(run_id_s);
+    if (ctl_fd >= 0) return run_session(config, run_id, domain, ctl_fd, timeout, match_timeout, log);
+    if (trial.empty()) throw std::invalid_argument("--trial is required without --session-ctl-fd");
+    RunConfig cfg;
+    TrialSpec spec = read_trial_spec(config, trial, &cfg);
+    log->info("pid {} run {} domain {}: trial {} seed {}, {} robots, allocator {}", ::getpid(), run_id_s, domain,
+              spec.scenario.trial_id, spec.seed, spec.robots, spec.allocator.name);
+    batch_scheduling_for(cfg);
+    World w(spec.robots, run_id, domain, log, timeout);
+    const std::string wd = std::filesystem::path(trial).parent_path().string();
+    std::optional<EventLogWriter> events;  // output.event_log: the trial's events.csv
+    if (cfg.records_events())
+      events.emplace(wd + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock), view_writer_options(wd));
+    w.set_event_sink(events ? &*events : nullptr);
+    if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale);
+    w.begin_trial(spec, run_id);
+    w.ready(match_timeout);
+    if (cfg.testbed.clock == "realtime")
+      w.run_realtime();
+    else
+      w.run();
+    TrialOutcome out = w.finish();
+    std::string text = outcome_to_yaml(out, w.truth_log());
+    write_file_atomic(outcome_path, text, kScratch);
+    const int64_t t_outcome = mono_ns();
+    w.publish_outcome(out, text);
+    if (!timing_path.empty()) write_file_atomic(timing_path, w.timing_yaml(t_outcome), kScratch);
+    write_file_atomic(std::filesystem::path(outcome_path).parent_path().string() + "/world.transport.yaml",
+                      w.take_rexmit_yaml(), kScratch);
+    log->info("outcome written: {}", status_name(out.status));
+    log->flush();
+    // Everything is on disk and the agents have been told to quit: skip the participant's orderly
+    // deletion (it lingers for acks), the orchestrator only needs our exit status now.
+    ::_exit(0);
+  } catch (const std::exception& e) {
+    log->error("fatal: {}", e.what());
+    rc = 3;
+  }
+  log->flush();
+  return rc;
+}

@@ -1,0 +1,1 @@
+mrtb_gtest(test_world unit MODULE mrtb_world SOURCES test_outcome_io.cpp)
