@@ -1,41 +1,17 @@
-# One GoogleTest executable per folder; every *.cpp in the folder belongs to it.
-# Tests find the fixtures (data/reference, configs/scenarios) through MRTB_SOURCE_DIR.
-function(mrtb_test_folder folder)
-  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
-  if(NOT srcs)
-    return()
-  endif()
-  set(exe test_${folder}_old)
-  add_executable(${exe} ${srcs})
-  target_link_libraries(${exe} PRIVATE mrtb_all mrtb_test_support GTest::gtest GTest::gmock GTest::gtest_main)
-  target_compile_definitions(${exe} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
-endfunction()
-
-add_library(mrtb_all INTERFACE)
-target_link_libraries(mrtb_all INTERFACE mrtb_orchestrator mrtb_analysis mrtb_testbed mrtb_campaign)
-
-foreach(folder netem orchestrator analysis campaign faults observe safety)
-  mrtb_test_folder(${folder})
-endforeach()
+# System tests: several processes, or the `mrtb` tool end to end, across modules. Each module's own
+# tests sit beside it (<folder>/test).
+# test_faults: world, agent and orchestrator killed at random points (label faults).
+mrtb_gtest(test_faults faults LINK mrtb_campaign SOURCES faults/test_faults.cpp DEPENDS mrtb)
+# test_safety: every writer refuses what it did not make and never loses a user's file (label safety).
+mrtb_gtest(test_safety safety LINK mrtb_sim SOURCES safety/test_output_safety.cpp safety/test_writers.cpp
+           DEPENDS mrtb)
+# test_campaign_dds: campaigns and runs over DDS, interrupted and crashed (label campaign).
+mrtb_gtest(test_campaign_dds campaign LINK mrtb_campaign mrtb_testbed SOURCES campaign/test_campaign_dds.cpp
+           DEPENDS mrtb)
 
 add_subdirectory(integration)
 add_subdirectory(cluster)
 add_subdirectory(plugin)
-
-# Benchmarks: programs that print figures (never run as tests).
-file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)
-foreach(src ${bench_srcs})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(mrtb-${name} ${src})
-  string(REPLACE "_" "-" pretty mrtb-${name})
-  set_target_properties(mrtb-${name} PROPERTIES OUTPUT_NAME ${pretty})
-  target_link_libraries(mrtb-${name} PRIVATE mrtb_all mrtb_test_support)
-  target_compile_definitions(mrtb-${name} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-endforeach()
-# mrtb-bench-shm's own fixed-size types (shared memory needs them): bench_shm.idl -> bench_shm.{c,h}.
-idlc_generate(TARGET mrtb_bench_shm_idl FILES ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_shm.idl DEFAULT_EXTENSIBILITY final)
-target_link_libraries(mrtb-bench_shm PRIVATE mrtb_bench_shm_idl mrtb_idl)
 
 # The whole stored study (10,800 trials, ~15 s): `ctest -L oracle_full`.
 add_test(NAME oracle_full_10800 COMMAND mrtb oracle --show 5)

@@ -1,6 +1,8 @@
-# Statistical analysis of a horizon-study result set: `mrtb analyze RESULTS_DIR` (issue 7).
-file(GLOB MRTB_ANALYSIS_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(mrtb_analysis STATIC ${MRTB_ANALYSIS_SRC})
+# Layer 5: statistical analysis of a horizon-study result set, `mrtb analyze RESULTS_DIR`.
+add_library(mrtb_analysis STATIC src/analyze.cpp src/cli.cpp src/output.cpp src/stats.cpp src/table.cpp)
 target_include_directories(mrtb_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_analysis PUBLIC mrtb_core Eigen3::Eigen CLI11::CLI11 spdlog::spdlog)
 target_compile_features(mrtb_analysis PUBLIC cxx_std_20)
+mrtb_layer(mrtb_analysis 5)
+
+add_subdirectory(test)

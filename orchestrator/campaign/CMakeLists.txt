@@ -1,7 +1,9 @@
-# Batch campaigns (issue 6): factor expansion, a durable journal, K runs at a time, shards and merge.
-file(GLOB MRTB_CAMPAIGN_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(mrtb_campaign STATIC ${MRTB_CAMPAIGN_SRC})
-target_include_directories(mrtb_campaign PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(mrtb_campaign PUBLIC mrtb_orchestrator)
+# Layer 5: batch campaigns: factor expansion, a durable journal, K runs at a time, shards and merge
+# (`mrtb campaign`, `mrtb merge`).
 find_package(Threads REQUIRED)
-target_link_libraries(mrtb_campaign PUBLIC Threads::Threads)
+add_library(mrtb_campaign STATIC src/campaign.cpp src/cli.cpp src/execute.cpp src/journal.cpp src/progress.cpp)
+target_include_directories(mrtb_campaign PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(mrtb_campaign PUBLIC mrtb_orchestrator Threads::Threads)
+mrtb_layer(mrtb_campaign 5 PEERS mrtb_orchestrator)
+
+add_subdirectory(test)

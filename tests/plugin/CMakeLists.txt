@@ -10,12 +10,10 @@ foreach(p bad_abi no_symbol throwing)
   set_target_properties(mrtb_test_${p} PROPERTIES CXX_VISIBILITY_PRESET hidden)
 endforeach()
 
-add_executable(test_plugin ${CMAKE_CURRENT_SOURCE_DIR}/test_plugin.cpp)
-target_link_libraries(test_plugin PRIVATE mrtb_testbed mrtb_test_support GTest::gtest GTest::gtest_main)
-add_dependencies(test_plugin mrtb mrtb-world mrtb-agent mrtb_test_greedy mrtb_test_bad_abi mrtb_test_no_symbol
-                 mrtb_test_throwing)
+mrtb_test_executable(test_plugin LINK mrtb_testbed SOURCES test_plugin.cpp
+                     DEPENDS mrtb mrtb-world mrtb-agent mrtb_test_greedy mrtb_test_bad_abi mrtb_test_no_symbol
+                             mrtb_test_throwing)
 target_compile_definitions(test_plugin PRIVATE
-  MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin" MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   GREEDY_PLUGIN="$<TARGET_FILE:mrtb_test_greedy>" BAD_ABI_PLUGIN="$<TARGET_FILE:mrtb_test_bad_abi>"
   NO_SYMBOL_PLUGIN="$<TARGET_FILE:mrtb_test_no_symbol>" THROWING_PLUGIN="$<TARGET_FILE:mrtb_test_throwing>")
 gtest_discover_tests(test_plugin DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "plugin" TIMEOUT 600)

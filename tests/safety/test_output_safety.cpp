@@ -125,7 +125,7 @@ std::vector<Writer> writers() {
   };
   auto results = [](const fs::path& in) {
     fs::create_directories(in / "results");
-    fs::copy_file(std::string(MRTB_SOURCE_DIR) + "/tests/analysis/data/two_channel/system_performance.csv",
+    fs::copy_file(std::string(MRTB_SOURCE_DIR) + "/orchestrator/analysis/test/data/two_channel/system_performance.csv",
                   in / "results/system_performance.csv");
   };
   auto analyze = [m](const fs::path& in, const std::vector<std::string>& out) {

@@ -140,7 +140,7 @@ TEST(RunFolderMarker, OnlyAFolderMrtbWroteIsReplaced) {
 TEST(AnalysisFolder, AnEarlierOneIsReplacedAUsersFileOnlyWithForce) {
   const fs::path d = test::scratch_dir("mrtb-writers", "analysis");
   fs::create_directories(d / "results");
-  fs::copy_file(std::string(MRTB_SOURCE_DIR) + "/tests/analysis/data/two_channel/system_performance.csv",
+  fs::copy_file(std::string(MRTB_SOURCE_DIR) + "/orchestrator/analysis/test/data/two_channel/system_performance.csv",
                 d / "results/system_performance.csv");
   const std::vector<std::string> a{"analyze", (d / "results").string(), "--resamples", "20", "--reps", "1", "--folds",
                                    "2",       "--no-figures",           "--quiet"};

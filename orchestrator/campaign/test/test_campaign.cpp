@@ -17,90 +17,21 @@
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
-#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
 
+#include "support/campaign_util.hpp"
 #include "support/test_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace mrtb;
 using namespace mrtb::campaign;
+using namespace mrtb::test;
 
 namespace {
-
-std::string scen_file() { return std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv"; }
-std::string mrtb_bin() { return std::string(MRTB_BIN_DIR) + "/mrtb"; }
-
-struct TempDir {
-  fs::path p;
-  TempDir() {
-    char tmpl[] = "/tmp/mrtb-campaign-test-XXXXXX";
-    p = ::mkdtemp(tmpl);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(p, ec);
-  }
-  std::string operator/(const std::string& s) const { return (p / s).string(); }
-};
-
-std::string read(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-void write(const std::string& path, const std::string& text) {
-  std::ofstream f(path, std::ios::binary);
-  f << text;
-}
-
-// Up to three of the project's allocators (the study's ACBBA, PI, HIPC once they exist).
-std::string alloc_list(int n = 3) {
-  std::vector<std::string> names;
-  for (auto& a : allocator_names())
-    if (a != "nearest") names.push_back(a);
-  if (names.empty()) names.push_back("nearest");
-  std::string s = "[";
-  for (int i = 0; i < n && i < int(names.size()); ++i) s += (i ? ", " : "") + names[size_t(i)];
-  return s + "]";
-}
-
-std::string campaign_yaml(int trials, const std::string& extra_factors = "", const std::string& bls = "[1, 3]",
-                          const std::string& name = "test-small") {
-  std::ostringstream y;
-  y << "campaign: " << name << "\n"
-    << "base:\n  mission: {grid_size: 19, robots: 4}\n  shell: {blocked_goal_rule: legacy}\n"
-    << "  caps: {max_events: 20000, max_stagnant_events: 2000}\n  seed: {base: 0, mode: per_trial}\n"
-    << "factors:\n"
-    << "  scenario_sets:\n    - {name: t10, file: " << scen_file() << ", num_trials: " << trials << "}\n"
-    << "  allocators: " << alloc_list() << "\n"
-    << "  bundle_lengths: " << bls << "\n"
-    << "  channels:\n    - {name: ideal, model: ideal}\n    - {name: bernoulli_0.25, model: bernoulli, p: 0.25}\n"
-    << extra_factors << "retries: 2\ntransport: inproc\n";
-  return y.str();
-}
-
-Campaign parse_text(const std::string& text, const std::string& name = "c.yaml") {
-  return parse_campaign(YAML::Load(text), name, ".");
-}
-
-Options quiet(const std::string& out, int jobs = 2) {
-  Options o;
-  o.out_dir = out;
-  o.jobs = jobs;
-  o.progress = ProgressMode::None;
-  o.transport = "inproc";
-  return o;
-}
-
-std::map<std::string, std::string> tables_of(const std::string& dir) {
-  std::map<std::string, std::string> m;
-  for (auto* f : kTableFiles) m[f] = read((fs::path(dir) / f).string());
-  return m;
-}
 
 // Fails (status error, no truth) the first `times` attempts of the runs whose id matches.
 class FlakyRunner final : public TrialRunner {
@@ -139,31 +70,6 @@ class FlakyRunner final : public TrialRunner {
   std::map<std::string, int> seen_;  // per runner (one per worker thread): no shared mutable state
   InprocRunner inner_;
 };
-
-pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
-  return test::spawn_logged(args, log, test::LogMode::Truncate);
-}
-int wait_exit(pid_t pid) {
-  int st = 0;
-  ::waitpid(pid, &st, 0);
-  if (WIFEXITED(st)) return WEXITSTATUS(st);
-  if (WIFSIGNALED(st)) return 128 + WTERMSIG(st);
-  return -1;
-}
-
-// Waits (polling every 20 ms, for at most `timeout_s`) until the journal is larger than `min_size`
-// bytes; false if `pid` exited first (then it is reaped).
-bool wait_for_journal(pid_t pid, const std::string& journal, size_t min_size, double timeout_s = 300) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    std::error_code ec;
-    if (fs::exists(journal, ec) && fs::file_size(journal, ec) > min_size) return true;
-    int st;
-    if (::waitpid(pid, &st, WNOHANG) == pid) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return true;  // not there yet, but the campaign is still running: go on with it
-}
 
 }  // namespace
 
@@ -595,144 +501,6 @@ TEST(CampaignKill, SigintStopsCleanlyAndResumes) {
   ASSERT_TRUE(r.complete);
   EXPECT_EQ(r.done_before, mid.records.size());
   EXPECT_EQ(r.done_before + r.ran, c.size());
-}
-
-// Testbed processes (mrtb-world / mrtb-agent) whose arguments name a path under `dir`.
-std::vector<std::string> testbed_processes_under(const std::string& dir) {
-  return mrtb::dds::find_testbed_processes(fs::absolute(dir).lexically_normal().string());
-}
-
-// SIGINT over DDS (one signal design for every transport): the runs in flight are aborted and their
-// processes torn down, the journal is synced, exit 130; a second session completes the campaign with
-// every run recorded once and the in-process tables.
-TEST(CampaignKill, SigintOverDdsStopsCleanlyWithoutOrphansAndResumes) {
-  ASSERT_TRUE(fs::exists(mrtb_bin())) << "build the mrtb tool first";
-  ASSERT_TRUE(fs::exists(std::string(MRTB_BIN_DIR) + "/mrtb-agent")) << "build mrtb-world / mrtb-agent first";
-  TempDir d;
-  std::string y = campaign_yaml(20, "", "[3]");
-  write(d / "c.yaml", y);
-  Campaign c = load_campaign(d / "c.yaml");
-  run_campaign(c, quiet(d / "ref"));
-  const std::string journal = d / "out/journal.mrtbj";
-  pid_t pid = spawn({mrtb_bin(), "campaign", d / "c.yaml", "--out", d / "out", "--transport", "dds", "--jobs", "2",
-                     "--progress", "lines"},
-                    d / "log.txt");
-  // A few runs recorded (one record is some hundred bytes), runs in flight: interrupt.
-  ASSERT_TRUE(wait_for_journal(pid, journal, 3000))
-      << "the campaign finished before the signal: " << read(d / "log.txt");
-  ::kill(pid, SIGINT);
-  EXPECT_EQ(wait_exit(pid), 130) << read(d / "log.txt");
-  EXPECT_NE(read(d / "log.txt").find("resume"), std::string::npos) << read(d / "log.txt");
-  EXPECT_TRUE(testbed_processes_under(d.p.string()).empty()) << testbed_processes_under(d.p.string()).front();
-  JournalContents mid = read_journal(journal);
-  EXPECT_EQ(mid.valid_end, mid.file_size);  // synced, nothing torn
-  EXPECT_GT(mid.records.size(), 0u);
-  EXPECT_LT(mid.records.size(), c.size());
-  for (auto& r : mid.records)
-    EXPECT_EQ(r.status, "ok") << r.run_id << ": " << r.error;  // aborted runs are not failures
-  Options o = quiet(d / "out");
-  Result r = run_campaign(c, o);
-  ASSERT_TRUE(r.complete);
-  EXPECT_EQ(r.done_before, mid.records.size());
-  JournalContents jc = read_journal(journal);
-  std::map<size_t, int> n;
-  for (auto& rec : jc.records) ++n[rec.index];
-  EXPECT_EQ(n.size(), c.size());
-  for (auto& [i, k] : n) EXPECT_EQ(k, 1) << "run " << i << " recorded " << k << " times";
-  EXPECT_EQ(tables_of(d / "out"), tables_of(d / "ref"));
-}
-
-// SIGINT to `mrtb run` over DDS: the trial in flight is aborted, its processes end, no run folder (and
-// no staging folder) is left, exit 130.
-TEST(RunKill, SigintOverDdsExits130WithoutOrphansOrFolders) {
-  ASSERT_TRUE(fs::exists(mrtb_bin())) << "build the mrtb tool first";
-  TempDir d;
-  pid_t pid = spawn({mrtb_bin(), "run", std::string(MRTB_SOURCE_DIR) + "/configs/default.yaml", "--transport", "dds",
-                     "--num-trials", "300", "--out", d / "run"},
-                    d / "log.txt");
-  // Two trials printed: the testbed is running trials.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
-  bool exited = false;
-  while (std::chrono::steady_clock::now() < deadline) {
-    const std::string log = read(d / "log.txt");
-    size_t lines = size_t(std::count(log.begin(), log.end(), '\n'));
-    if (lines >= 3) break;  // the header and two trials
-    int st;
-    if (::waitpid(pid, &st, WNOHANG) == pid) {
-      exited = true;
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ASSERT_FALSE(exited) << read(d / "log.txt");
-  ::kill(pid, SIGINT);
-  EXPECT_EQ(wait_exit(pid), 130) << read(d / "log.txt");
-  EXPECT_NE(read(d / "log.txt").find("interrupted"), std::string::npos) << read(d / "log.txt");
-  EXPECT_TRUE(testbed_processes_under(d.p.string()).empty()) << testbed_processes_under(d.p.string()).front();
-  EXPECT_FALSE(fs::exists(d / "run"));
-  for (auto& e : fs::directory_iterator(d.p))
-    EXPECT_EQ(e.path().filename().string().find(".run.tmp-"), std::string::npos) << e.path();
-}
-
-// Over DDS: an agent process really crashes (the DDS runner's hidden crash flag) on the first attempt
-// of one run; the campaign records it, retries, and ends with the in-process results.
-TEST(CampaignDds, AgentCrashIsRecordedAndRetried) {
-  ASSERT_TRUE(fs::exists(std::string(MRTB_BIN_DIR) + "/mrtb-agent")) << "build mrtb-world / mrtb-agent first";
-  TempDir d;
-  std::string y = campaign_yaml(2, "", "[3]");
-  y.replace(y.find("  allocators: " + alloc_list()), ("  allocators: " + alloc_list()).size(),
-            "  allocators: " + alloc_list(1));
-  Campaign c = parse_text(y);
-  ASSERT_EQ(c.size(), 4u);
-  run_campaign(c, quiet(d / "ref"));
-  const std::string victim = c.runs[1].id;
-  auto attempts = std::make_shared<std::atomic<int>>(0);
-  Options o = quiet(d / "out", 2);
-  o.transport = "dds";
-  o.runner_factory = [&]() -> std::unique_ptr<TrialRunner> {
-    struct Crashy final : TrialRunner {
-      std::shared_ptr<std::atomic<int>> n;
-      mrtb::dds::DdsRunner normal;
-      explicit Crashy(std::shared_ptr<std::atomic<int>> n_) : n(std::move(n_)) {}
-      std::string transport() const override { return "dds"; }
-      TrialOutcome run(const RunConfig& cfg, const TrialSpec& s, const std::string& w) override {
-        const bool is_victim = s.scenario.trial_id == 1 && netem::model_name(cfg.channel.loss) == "ideal";
-        if (is_victim && n->fetch_add(1) == 0) {
-          // agent_01 aborts at its first wake among the first events (the event number it gets first
-          // depends on the scenario, so try the first few).
-          for (long e = 0; e < 12; ++e) {
-            mrtb::dds::DdsRunnerOptions x;
-            x.crash_agent = 1;
-            x.crash_at_event = e;
-            mrtb::dds::DdsRunner crash(x);
-            TrialOutcome o = crash.run(cfg, s, w);
-            if (o.status != TrialStatus::Completed) return o;
-          }
-          ADD_FAILURE() << "could not make agent_01 crash";
-        }
-        return normal.run(cfg, s, w);
-      }
-    };
-    return std::make_unique<Crashy>(attempts);
-  };
-  Result r = run_campaign(c, o);
-  ASSERT_TRUE(r.complete);
-  EXPECT_EQ(r.failed, 0u);
-  EXPECT_EQ(r.ok, 4u);
-  JournalContents jc = read_journal(d / "out/journal.mrtbj");
-  std::vector<std::string> st;
-  std::string err;
-  for (auto& rec : jc.records)
-    if (rec.run_id == victim) {
-      st.push_back(rec.status);
-      if (rec.status != "ok") err = rec.error;
-    }
-  EXPECT_EQ(st, (std::vector<std::string>{"error", "ok"}));
-  EXPECT_FALSE(err.empty());
-  std::cout << "recorded crash reason: " << err << "\n";
-  EXPECT_EQ(tables_of(d / "out"), tables_of(d / "ref"));
-  EXPECT_TRUE(fs::exists(d / ("out/work/1-a1")));   // the failed attempt's process logs are kept
-  EXPECT_FALSE(fs::exists(d / ("out/work/1-a2")));  // a successful attempt's are removed
 }
 
 // Operational testbed settings may change between a campaign and its resumption; what changes results

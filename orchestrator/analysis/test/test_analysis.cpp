@@ -795,10 +795,10 @@ TEST(AnalysisSweep, WritesSweepFilesAndFigures) {
 }
 
 // The two-channel outputs equal, byte for byte, those of the build before channel sweeps existed
-// (tests/analysis/data/two_channel/expected, written by that build's `mrtb analyze . --out expected
+// (orchestrator/analysis/test/data/two_channel/expected, written by that build's `mrtb analyze . --out expected
 // --resamples 300 --reps 3 --folds 4 --gnuplot /nonexistent/gnuplot`; analysis_seconds masked).
 TEST(AnalysisSweep, TwoChannelOutputsAreByteIdenticalToThePreSweepBuild) {
-  const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "tests/analysis/data/two_channel";
+  const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "orchestrator/analysis/test/data/two_channel";
   TempDir tmp;
   Options opt = fast_options();
   opt.resamples = 300;

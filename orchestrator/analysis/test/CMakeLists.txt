@@ -1,0 +1,1 @@
+mrtb_gtest(test_analysis analysis MODULE mrtb_analysis SOURCES test_analysis.cpp)
