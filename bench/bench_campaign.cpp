@@ -17,11 +17,11 @@
 #include <string>
 #include <thread>
 
-#include "mrtb/robot/allocator.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
-#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/robot/allocator.hpp"
+#include "mrtb/testbed/runner.hpp"
 
 namespace fs = std::filesystem;
 using namespace mrtb;

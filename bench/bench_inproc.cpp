@@ -12,9 +12,9 @@
 
 #include <filesystem>
 
+#include "mrtb/core/scenario.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/trial.hpp"
-#include "mrtb/core/scenario.hpp"
 
 using namespace mrtb;
 using Clock = std::chrono::steady_clock;

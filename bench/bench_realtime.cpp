@@ -17,9 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/testbed/runner.hpp"
-#include "mrtb/orchestrator/config.hpp"
 #include "mrtb/core/scenario.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/testbed/runner.hpp"
 
 #include "support/trial_util.hpp"
 

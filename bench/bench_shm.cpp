@@ -3,10 +3,10 @@
 //   (default 4); each event the coordinator writes a WAKE to one agent (round robin, a partition per
 //   agent), the agent waits until it has every data sample published before the event (the testbed's
 //   `deliver` list), writes M data samples (fixed size, 152 bytes) that the other agents receive, flushes
-//   and writes a report back. Types: tests/bench/bench_shm.idl (fixed size, as iceoryx needs).
+//   and writes a report back. Types: bench/bench_shm.idl (fixed size, as iceoryx needs).
 //   Configurations, alternated run by run so that they see the same machine load:
 //     udp    the testbed's XML (mrtb::dds::cyclone_xml: WriteBatch + flush) and QoS (reliable keep-all,
-//            volatile, data ignorelocal participant: agents/dds/src/common.cpp)
+//            volatile, data ignorelocal participant: link/src/common.cpp)
 //     udpq   the same XML with the QoS shared memory needs (keep-last depth D, ignorelocal none)
 //     shm    udpq + <SharedMemory><Enable>true</Enable></SharedMemory> with iox-roudi running
 //   Per run: CPU per event of all processes (CLOCK_PROCESS_CPUTIME_ID of every process over the
@@ -49,9 +49,9 @@
 #include <vector>
 
 #include "bench_shm.h"
-#include "mrtb_types.h"
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/cyclone_xml.hpp"
+#include "mrtb_types.h"
 
 namespace {
 
@@ -96,7 +96,7 @@ struct RoleArgs {
 
 std::string partition_of(int id) { return mrtb::dds::cmd_partition(id); }
 
-// Testbed QoS (agents/dds/src/common.cpp) or the shared-memory variant of it.
+// Testbed QoS (link/src/common.cpp) or the shared-memory variant of it.
 dds_qos_t* make_qos(const RoleArgs& a, bool data) {
   dds_qos_t* q = dds_create_qos();
   dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_SECS(10));

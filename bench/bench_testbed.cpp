@@ -39,11 +39,11 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/link/common.hpp"
-#include "mrtb/world/outcome_io.hpp"
-#include "mrtb/testbed/runner.hpp"
-#include "mrtb/orchestrator/config.hpp"
 #include "mrtb/core/scenario.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/testbed/runner.hpp"
+#include "mrtb/world/outcome_io.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;

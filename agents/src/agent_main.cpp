@@ -5,7 +5,7 @@
 //              [--sample-timeout S] [--idle-timeout S] [--crash-at-event N] [--hang-at-event N]
 // (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
 // agent_main is the whole process: mrtb-agent's main (agent_exe.cpp) and a zygote-forked child
-// (mrtb-zygote, orchestrator/dds/src/zygote_main.cpp) call it.
+// (mrtb-zygote, zygote/src/zygote_main.cpp) call it.
 #include <fcntl.h>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_sinks.h>
@@ -20,14 +20,14 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "mrtb/agent/agent.hpp"
+#include "mrtb/agent/agent_main.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/link/trial_files.hpp"
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/robot/shell.hpp"
-#include "mrtb/agent/agent.hpp"
-#include "mrtb/link/common.hpp"
-#include "mrtb/agent/agent_main.hpp"
-#include "mrtb/testbed/run_files.hpp"
-#include "mrtb/link/trial_files.hpp"
 #include "mrtb/sim/tables.hpp"
+#include "mrtb/testbed/run_files.hpp"
 
 using namespace mrtb;
 using namespace mrtb::dds;

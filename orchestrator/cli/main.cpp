@@ -5,10 +5,10 @@
 
 #include "mrtb/analysis/cli.hpp"
 #include "mrtb/campaign/cli.hpp"
-#include "mrtb/testbed/cli.hpp"
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/runner.hpp"
-#include "mrtb/core/errors.hpp"
+#include "mrtb/testbed/cli.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"mrtb: a DDS multi-robot task-allocation testbed (version " + mrtb::mrtb_version() + ", " +

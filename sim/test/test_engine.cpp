@@ -1,9 +1,9 @@
 #include <gtest/gtest.h>
 
-#include "mrtb/sim/tables.hpp"
-#include "mrtb/sim/trial.hpp"
 #include "mrtb/core/format.hpp"
 #include "mrtb/core/pyrandom.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/sim/trial.hpp"
 
 using namespace mrtb;
 

@@ -16,9 +16,9 @@
 
 #include "mrtb/agent/agent.hpp"
 #include "mrtb/link/common.hpp"
+#include "mrtb/orchestrator/config.hpp"
 #include "mrtb/world/outcome_io.hpp"
 #include "mrtb/world/world.hpp"
-#include "mrtb/orchestrator/config.hpp"
 
 #include "support/test_util.hpp"
 

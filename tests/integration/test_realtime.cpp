@@ -15,11 +15,11 @@
 #include <sstream>
 #include <thread>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/link/common.hpp"
-#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
+#include "mrtb/testbed/runner.hpp"
 
 #include "support/test_util.hpp"
 

@@ -18,17 +18,17 @@
 #include <sstream>
 #include <thread>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/link/common.hpp"
-#include "mrtb/world/outcome_io.hpp"
-#include "mrtb/testbed/runner.hpp"
-#include "mrtb/testbed/zygote.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
+#include "mrtb/testbed/runner.hpp"
+#include "mrtb/testbed/zygote.hpp"
+#include "mrtb/world/outcome_io.hpp"
 
-#include "support/test_util.hpp"
 #include "support/dds_config.hpp"
+#include "support/test_util.hpp"
 #include "support/trial_util.hpp"
 
 using namespace mrtb;

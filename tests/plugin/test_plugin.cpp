@@ -11,13 +11,13 @@
 #include <fstream>
 #include <sstream>
 
-#include "mrtb/robot/plugin_allocator.hpp"
-#include "mrtb/link/common.hpp"
-#include "mrtb/testbed/runner.hpp"
-#include "mrtb/orchestrator/config.hpp"
-#include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/scenario.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/robot/plugin_allocator.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/testbed/runner.hpp"
 
 #include "support/test_util.hpp"
 #include "support/trial_util.hpp"

@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/output_target.hpp"
+#include "mrtb/sim/tables.hpp"
 
 #include "support/test_util.hpp"
 

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/core/scenario.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/sim/trial.hpp"
-#include "mrtb/core/scenario.hpp"
 
 namespace mrtb::test {
 

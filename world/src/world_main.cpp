@@ -22,14 +22,14 @@
 #include <thread>
 
 #include "mrtb/link/common.hpp"
-#include "mrtb/world/outcome_io.hpp"
-#include "mrtb/world/world_main.hpp"
-#include "mrtb/testbed/run_files.hpp"
 #include "mrtb/link/trial_files.hpp"
-#include "mrtb/world/world.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/sim/trial.hpp"
+#include "mrtb/testbed/run_files.hpp"
+#include "mrtb/world/outcome_io.hpp"
+#include "mrtb/world/world.hpp"
+#include "mrtb/world/world_main.hpp"
 
 using namespace mrtb;
 using namespace mrtb::dds;

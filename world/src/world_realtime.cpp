@@ -8,8 +8,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "mrtb/world/world.hpp"
 #include "mrtb/sim/realtime_referee.hpp"
+#include "mrtb/world/world.hpp"
 
 namespace mrtb::dds {
 

@@ -1,9 +1,9 @@
 // The GREEDY plugin under the real robot shell and trial engine of the installed mrtb (mrtb::sim):
 // its params are validated, it completes missions, it is deterministic, and its claims travel in the
 // channel category it chose.
+#include <mrtb/core/scenario.hpp>
 #include <mrtb/robot/plugin_allocator.hpp>
 #include <mrtb/sim/trial.hpp>
-#include <mrtb/core/scenario.hpp>
 
 #include <cstdio>
 #include <string>

@@ -7,9 +7,9 @@
 
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/signals.hpp"
-#include "mrtb/core/errors.hpp"
 
 namespace mrtb::campaign {
 

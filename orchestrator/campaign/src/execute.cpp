@@ -21,12 +21,12 @@
 #include <thread>
 #include <unordered_map>
 
-#include "mrtb/robot/allocator.hpp"
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/robot/allocator.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
 
 namespace mrtb::campaign {
 

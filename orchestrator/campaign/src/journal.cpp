@@ -12,8 +12,8 @@
 #include <sstream>
 
 #include "mrtb/campaign/campaign.hpp"
-#include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
+#include "mrtb/sim/tables.hpp"
 
 namespace mrtb::campaign {
 

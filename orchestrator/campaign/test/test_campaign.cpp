@@ -13,15 +13,15 @@
 #include <sstream>
 #include <thread>
 
-#include "mrtb/robot/allocator.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/robot/allocator.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
 
 #include "support/campaign_util.hpp"
 #include "support/test_util.hpp"

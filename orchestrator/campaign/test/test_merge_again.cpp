@@ -9,13 +9,13 @@
 #include <map>
 #include <sstream>
 
-#include "mrtb/robot/allocator.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
+#include "mrtb/core/errors.hpp"
 #include "mrtb/netem/channel.hpp"
 #include "mrtb/orchestrator/runner.hpp"
-#include "mrtb/core/errors.hpp"
+#include "mrtb/robot/allocator.hpp"
 
 namespace fs = std::filesystem;
 using namespace mrtb;

@@ -4,8 +4,8 @@
 #include <filesystem>
 #include <set>
 
-#include "mrtb/sim/tables.hpp"
 #include "mrtb/core/format.hpp"
+#include "mrtb/sim/tables.hpp"
 
 namespace mrtb {
 

@@ -3,9 +3,9 @@
 #include <filesystem>
 #include <iostream>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/oracle.hpp"
-#include "mrtb/core/errors.hpp"
 
 namespace mrtb::cli {
 namespace {

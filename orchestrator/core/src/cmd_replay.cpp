@@ -7,10 +7,10 @@
 #include <filesystem>
 #include <iostream>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/observe.hpp"
 #include "mrtb/orchestrator/view.hpp"
-#include "mrtb/core/errors.hpp"
 
 namespace mrtb::cli {
 

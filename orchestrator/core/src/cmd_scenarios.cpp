@@ -3,12 +3,12 @@
 #include <iostream>
 #include <sstream>
 
-#include "mrtb/orchestrator/commands.hpp"
-#include "mrtb/orchestrator/config.hpp"
-#include "mrtb/sim/tables.hpp"
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/output_target.hpp"
 #include "mrtb/core/scenario.hpp"
+#include "mrtb/orchestrator/commands.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/sim/tables.hpp"
 
 namespace mrtb::cli {
 

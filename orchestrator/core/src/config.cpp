@@ -8,10 +8,10 @@
 #include <fstream>
 #include <functional>
 
-#include "mrtb/robot/plugin_allocator.hpp"
+#include "mrtb/core/format.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/yaml_util.hpp"
-#include "mrtb/core/format.hpp"
+#include "mrtb/robot/plugin_allocator.hpp"
 
 namespace mrtb {
 

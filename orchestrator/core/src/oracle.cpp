@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <map>
 
-#include "mrtb/sim/tables.hpp"
-#include "mrtb/sim/trial.hpp"
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/format.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/sim/trial.hpp"
 
 namespace mrtb {
 

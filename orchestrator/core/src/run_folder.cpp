@@ -8,8 +8,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/core/errors.hpp"
+#include "mrtb/orchestrator/runner.hpp"
 
 #include <yaml-cpp/yaml.h>
 

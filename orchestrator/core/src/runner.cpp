@@ -5,9 +5,9 @@
 #include <map>
 #include <stdexcept>
 
-#include "mrtb/robot/allocator.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/observe.hpp"
+#include "mrtb/robot/allocator.hpp"
 #include "mrtb/sim/event_log.hpp"
 
 #include "mrtb_git.h"  // MRTB_GIT_COMMIT, written at build time

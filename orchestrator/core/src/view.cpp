@@ -21,9 +21,9 @@
 #include <sstream>
 #include <thread>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
 
 namespace mrtb {
 

@@ -10,9 +10,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"
-#include "mrtb/core/errors.hpp"
 
 #include "support/test_util.hpp"
 

@@ -7,11 +7,11 @@
 #include <map>
 #include <sstream>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
 
 #include "support/test_util.hpp"
 #include "support/trial_util.hpp"

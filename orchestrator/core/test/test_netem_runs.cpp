@@ -6,11 +6,11 @@
 #include <fstream>
 #include <sstream>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;

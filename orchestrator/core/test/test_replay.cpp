@@ -8,9 +8,9 @@
 #include <map>
 #include <sstream>
 
-#include "mrtb/orchestrator/observe.hpp"
 #include "mrtb/core/csv.hpp"
 #include "mrtb/core/format.hpp"
+#include "mrtb/orchestrator/observe.hpp"
 
 #include "support/test_util.hpp"
 

@@ -27,11 +27,11 @@
 #include <sstream>
 #include <thread>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/link/common.hpp"
-#include "mrtb/world/outcome_io.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
+#include "mrtb/world/outcome_io.hpp"
 
 extern char** environ;
 

@@ -15,12 +15,12 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/cyclone_xml.hpp"
-#include "mrtb/testbed/run_files.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
+#include "mrtb/testbed/run_files.hpp"
 
 extern char** environ;
 

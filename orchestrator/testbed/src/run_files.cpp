@@ -5,12 +5,12 @@
 #include <filesystem>
 #include <sstream>
 
+#include "mrtb/core/errors.hpp"
+#include "mrtb/core/scenario.hpp"
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/trial_files.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
-#include "mrtb/core/scenario.hpp"
 
 namespace mrtb::dds {
 

@@ -29,15 +29,15 @@
 #include <sstream>
 #include <thread>
 
+#include "mrtb/core/errors.hpp"
 #include "mrtb/link/common.hpp"
-#include "mrtb/testbed/launcher.hpp"
-#include "mrtb/world/outcome_io.hpp"
-#include "mrtb/testbed/run_files.hpp"
 #include "mrtb/link/trial_files.hpp"
-#include "mrtb/testbed/zygote.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/errors.hpp"
+#include "mrtb/testbed/launcher.hpp"
+#include "mrtb/testbed/run_files.hpp"
+#include "mrtb/testbed/zygote.hpp"
+#include "mrtb/world/outcome_io.hpp"
 
 extern char** environ;
 

@@ -15,9 +15,9 @@
 #include <unordered_set>
 #include <vector>
 
-#include "mrtb/robot/shell.hpp"
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/dedup.hpp"
+#include "mrtb/robot/shell.hpp"
 #include "mrtb/sim/trial.hpp"
 
 namespace mrtb::dds {

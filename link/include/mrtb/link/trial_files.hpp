@@ -1,7 +1,7 @@
 #pragma once
 // Exact text forms shared by the testbed's files (trial.yaml, outcome.yaml): doubles as hex floats,
 // cell lists as YAML flow sequences. The config-aware trial files (config.yaml + trial.yaml) are the
-// orchestrator's: mrtb/testbed/run_files.hpp (orchestrator/dds).
+// orchestrator's: mrtb/testbed/run_files.hpp (orchestrator/testbed).
 #include <yaml-cpp/yaml.h>
 
 #include <string>

@@ -2,8 +2,8 @@
 // The reference A* (model.md §6), with its exact expansion order, stale-entry handling and FIFO ties.
 #include <vector>
 
-#include "mrtb/robot/robot_state.hpp"
 #include "mrtb/core/cell.hpp"
+#include "mrtb/robot/robot_state.hpp"
 
 namespace mrtb {
 

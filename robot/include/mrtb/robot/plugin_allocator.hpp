@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/robot/allocator.hpp"
 #include "mrtb/plugin/allocator_plugin.h"
+#include "mrtb/robot/allocator.hpp"
 
 namespace mrtb {
 

@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/core/cell.hpp"
 #include "mrtb/robot/message.hpp"
 #include "mrtb/robot/shell.hpp"
-#include "mrtb/core/cell.hpp"
 
 namespace mrtb {
 

@@ -6,7 +6,7 @@
 // order (next_robot), checks every action against world truth and the scheduler's rules, applies the
 // moves to the trial engine's truth (visits, credit), counts publishes and per-receiver fates, detects
 // collisions (two robots in one cell, or two robots swapping cells), and ends the trial when every
-// target is done, on stagnation in simulated time, or at the event cap. The DDS world (world/dds,
+// target is done, on stagnation in simulated time, or at the event cap. The DDS world (world/,
 // world_realtime.cpp) only converts reports and waits for them.
 #include <optional>
 #include <stdexcept>

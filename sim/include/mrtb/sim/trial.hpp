@@ -11,14 +11,14 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/robot/allocator.hpp"
-#include "mrtb/robot/message.hpp"
-#include "mrtb/robot/shell.hpp"
-#include "mrtb/netem/channel.hpp"
-#include "mrtb/sim/events.hpp"
 #include "mrtb/core/pyrandom.hpp"
 #include "mrtb/core/scenario.hpp"
 #include "mrtb/core/truth.hpp"
+#include "mrtb/netem/channel.hpp"
+#include "mrtb/robot/allocator.hpp"
+#include "mrtb/robot/message.hpp"
+#include "mrtb/robot/shell.hpp"
+#include "mrtb/sim/events.hpp"
 
 namespace mrtb {
 

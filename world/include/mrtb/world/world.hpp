@@ -16,10 +16,10 @@
 
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/dedup.hpp"
-#include "mrtb/world/outcome_io.hpp"
 #include "mrtb/sim/events.hpp"
 #include "mrtb/sim/realtime_referee.hpp"
 #include "mrtb/sim/trial.hpp"
+#include "mrtb/world/outcome_io.hpp"
 
 namespace mrtb::dds {
 

@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/core/hash.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/hash.hpp"
 
 namespace mrtb::campaign {
 

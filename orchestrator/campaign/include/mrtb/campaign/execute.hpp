@@ -8,9 +8,9 @@
 
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/journal.hpp"
+#include "mrtb/core/output_target.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/orchestrator/signals.hpp"
-#include "mrtb/core/output_target.hpp"
 
 namespace mrtb::campaign {
 

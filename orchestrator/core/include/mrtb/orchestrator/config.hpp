@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/core/scenario.hpp"
+#include "mrtb/netem/channel.hpp"
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/robot/shell.hpp"
-#include "mrtb/netem/channel.hpp"
 #include "mrtb/sim/trial.hpp"
-#include "mrtb/core/scenario.hpp"
 
 namespace mrtb {
 

@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/sim/event_log.hpp"
 #include "mrtb/core/output_target.hpp"
+#include "mrtb/sim/event_log.hpp"
 
 namespace mrtb {
 

@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/core/output_target.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/core/output_target.hpp"
 
 namespace mrtb {
 

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "mrtb/testbed/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
+#include "mrtb/testbed/runner.hpp"
 
 namespace mrtb::dds {
 

@@ -1,5 +1,5 @@
 #pragma once
-// The orchestrator's side of mrtb-zygote (orchestrator/dds/src/zygote_main.cpp; docs/testbed.md,
+// The orchestrator's side of mrtb-zygote (zygote/src/zygote_main.cpp; docs/testbed.md,
 // "Process launch"): local mrtb-agent / mrtb-world processes are forked from one pre-loaded zygote
 // instead of fork+exec, keeping every supervision guarantee of supervision.cpp's spawn (the child is
 // the orchestrator's own child, own process group, PDEATHSIG, descriptors, environment, argv, CPU).
