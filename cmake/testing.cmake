@@ -15,7 +15,8 @@ function(mrtb_test_executable exe)
   add_executable(${exe} ${T_SOURCES})
   target_link_libraries(${exe} PRIVATE ${T_MODULE} ${T_LINK} mrtb_test_support GTest::gtest GTest::gmock
                                        GTest::gtest_main)
-  target_compile_definitions(${exe} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  target_compile_definitions(${exe} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                            MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   if(T_MODULE)
     get_target_property(layer ${T_MODULE} MRTB_LAYER)
     mrtb_layer(${exe} ${layer} PEERS ${T_MODULE})

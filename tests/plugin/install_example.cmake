@@ -19,8 +19,9 @@ endfunction()
 
 run_ok(${CMAKE_COMMAND} --install ${BUILD} --prefix ${prefix})
 foreach(f bin/mrtb bin/mrtb-world bin/mrtb-agent bin/mrtb-zygote include/mrtb/plugin/allocator_plugin.h
-          include/mrtb/plugin/allocator_plugin.hpp include/mrtb/robot/allocator.hpp include/mrtb/sim/trial.hpp
-          lib/libmrtb_robot.a lib/libmrtb_core.a lib/libmrtb_sim.a lib/cmake/mrtb/mrtbConfig.cmake lib/cmake/mrtb/mrtbConfigVersion.cmake
+          include/mrtb/plugin/allocator_plugin.hpp include/mrtb/core/scenario.hpp include/mrtb/netem/channel.hpp
+          include/mrtb/robot/allocator.hpp include/mrtb/sim/trial.hpp lib/libmrtb_core.a lib/libmrtb_netem.a
+          lib/libmrtb_robot.a lib/libmrtb_sim.a lib/cmake/mrtb/mrtbConfig.cmake lib/cmake/mrtb/mrtbConfigVersion.cmake
           lib/cmake/mrtb/mrtbTargets.cmake lib/mrtb/plugins)
   if(NOT EXISTS ${prefix}/${f})
     message(FATAL_ERROR "not installed: ${prefix}/${f}")
