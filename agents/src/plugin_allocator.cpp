@@ -1,13 +1,20 @@
 #include "mrtb/agents/plugin_allocator.hpp"
 
 #include <dlfcn.h>
+#include <fcntl.h>
+#include <pthread.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <mutex>
 
+#include "mrtb/world/fatal_signal.hpp"
 #include "mrtb/world/pyrandom.hpp"
+#include "mrtb/world/sha256.hpp"
 
 namespace mrtb {
 
@@ -63,18 +70,55 @@ std::string find_allocator_plugin(const std::string& spec, const std::string& ba
   throw PluginError(spec + ": not found (searched: " + (searched.empty() ? "nothing" : searched) + ")");
 }
 
-const LoadedPlugin& load_allocator_plugin(const std::string& path) {
+namespace {
+
+// The cache's lock, held across fork() so that a child forked while another thread loads a plugin
+// (a campaign's worker processes) finds it free.
+std::mutex& plugin_cache_mutex() {
   static std::mutex mu;
+  static const int registered = ::pthread_atfork([] { plugin_cache_mutex().lock(); },
+                                                 [] { plugin_cache_mutex().unlock(); },
+                                                 [] { plugin_cache_mutex().unlock(); });
+  (void)registered;
+  return mu;
+}
+
+bool same_file(const struct stat& a, const struct stat& b) {
+  return a.st_dev == b.st_dev && a.st_ino == b.st_ino && a.st_size == b.st_size &&
+         a.st_mtim.tv_sec == b.st_mtim.tv_sec && a.st_mtim.tv_nsec == b.st_mtim.tv_nsec;
+}
+
+}  // namespace
+
+const LoadedPlugin& load_allocator_plugin(const std::string& path) {
   static std::map<std::string, std::unique_ptr<LoadedPlugin>> cache;
+  std::mutex& mu = plugin_cache_mutex();
   std::lock_guard<std::mutex> lock(mu);
   if (auto it = cache.find(path); it != cache.end()) return *it->second;
   if (!is_file(path)) throw PluginError(path + ": no such file");
+  // The content hash of what is loaded: the file is read through a descriptor, then dlopen()ed by its
+  // path; the path must still name the file that was hashed (device, inode, size, modification time),
+  // else it was replaced in between (a rebuild) and is refused rather than recorded wrongly.
+  std::string sha;
+  struct stat hashed {};
+  {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw PluginError(path + ": cannot be read: " + std::strerror(errno));
+    const bool ok = ::fstat(fd, &hashed) == 0 && sha256_fd(fd, sha);
+    const int e = errno;
+    ::close(fd);
+    if (!ok) throw PluginError(path + ": cannot be read: " + std::strerror(e));
+  }
   // RTLD_LOCAL: two plugins never see each other's symbols. Never dlclose'd: instances may outlive
   // the caller's interest, and unloading buys nothing in a run.
   void* h = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!h) {
     const char* e = ::dlerror();
     throw PluginError(path + ": cannot be loaded: " + (e ? e : "dlopen failed"));
+  }
+  if (struct stat now {}; ::stat(path.c_str(), &now) != 0 || !same_file(now, hashed)) {
+    ::dlclose(h);
+    throw PluginError(path + ": the file changed while it was being loaded (rebuilt?); try again");
   }
   ::dlerror();
   void* sym = ::dlsym(h, MRTB_ALLOCATOR_ENTRY_SYMBOL);
@@ -83,7 +127,11 @@ const LoadedPlugin& load_allocator_plugin(const std::string& path) {
     throw PluginError(path + ": no symbol " MRTB_ALLOCATOR_ENTRY_SYMBOL " (not an mrtb allocator plugin)");
   }
   auto entry = reinterpret_cast<mrtb_allocator_plugin_entry_fn>(sym);
-  const mrtb_allocator_plugin* api = entry();
+  const mrtb_allocator_plugin* api;
+  {
+    AllocatorCallScope mark(MRTB_ALLOCATOR_ENTRY_SYMBOL, nullptr);
+    api = entry();
+  }
   auto fail = [&](const std::string& why) -> const LoadedPlugin& {
     ::dlclose(h);
     throw PluginError(path + ": " + why);
@@ -104,6 +152,7 @@ const LoadedPlugin& load_allocator_plugin(const std::string& path) {
   lp->api = api;
   lp->name = api->name;
   lp->version = api->version ? api->version : "";
+  lp->sha256 = sha;
   return *cache.emplace(path, std::move(lp)).first->second;
 }
 
@@ -133,7 +182,12 @@ std::map<std::string, std::string> resolve_plugin_params(const LoadedPlugin& p,
   auto sink = [](void* ctx, const char* k, const char* v) {
     if (k) (*static_cast<std::map<std::string, std::string>*>(ctx))[k] = v ? v : "";
   };
-  if (p.api->resolve_params(in.data(), in.size(), sink, &out, err, sizeof err) != 0)
+  int rc;
+  {
+    AllocatorCallScope mark("resolve_params", p.name.c_str());
+    rc = p.api->resolve_params(in.data(), in.size(), sink, &out, err, sizeof err);
+  }
+  if (rc != 0)
     throw PluginError(p.name + " (" + p.path + ") rejected its params: " + one_line(err));
   return out;
 }
@@ -158,7 +212,9 @@ class PluginAllocator final : public Allocator {
     host_.clear_current_goal = [](void* c) { static_cast<PluginAllocator*>(c)->on_clear_goal(); };
   }
   ~PluginAllocator() override {
-    if (self_) p_.api->destroy(self_);
+    if (!self_) return;
+    AllocatorCallScope mark("destroy", p_.name.c_str());
+    p_.api->destroy(self_);
   }
   PluginAllocator(const PluginAllocator&) = delete;
   PluginAllocator& operator=(const PluginAllocator&) = delete;
@@ -168,7 +224,11 @@ class PluginAllocator final : public Allocator {
   std::optional<Cell> choose_goal(RobotState& robot) override {
     Call c(*this, robot, Phase::Choose);
     mrtb_cell g{0, 0};
-    int rc = p_.api->choose_goal(self_, &view_, &host_, &g, err_, sizeof err_);
+    int rc;
+    {
+      AllocatorCallScope mark("choose_goal", p_.name.c_str());
+      rc = p_.api->choose_goal(self_, &view_, &host_, &g, err_, sizeof err_);
+    }
     if (rc < 0) fail("choose_goal");
     if (rc == 0) return std::nullopt;
     Cell goal{g.x, g.y};
@@ -180,7 +240,11 @@ class PluginAllocator final : public Allocator {
   void outbound(RobotState& robot, std::vector<Payload>& out) override {
     Call c(*this, robot, Phase::Outbound);
     out_ = &out;
-    int rc = p_.api->outbound(self_, &view_, &host_, err_, sizeof err_);
+    int rc;
+    {
+      AllocatorCallScope mark("outbound", p_.name.c_str());
+      rc = p_.api->outbound(self_, &view_, &host_, err_, sizeof err_);
+    }
     out_ = nullptr;
     if (rc < 0) fail("outbound");
   }
@@ -189,14 +253,22 @@ class PluginAllocator final : public Allocator {
     auto* m = std::get_if<PluginMsg>(&payload);
     if (!m) return;  // a built-in allocator's message: not ours
     Call c(*this, robot, Phase::Receive);
-    int rc = p_.api->receive(self_, &view_, &host_, sender, m->channel_category, m->data.data(),
-                             uint32_t(m->data.size()), err_, sizeof err_);
+    int rc;
+    {
+      AllocatorCallScope mark("receive", p_.name.c_str());
+      rc = p_.api->receive(self_, &view_, &host_, sender, m->channel_category, m->data.data(),
+                           uint32_t(m->data.size()), err_, sizeof err_);
+    }
     if (rc < 0) fail("receive");
   }
 
   bool recover_stalled(RobotState& robot) override {
     Call c(*this, robot, Phase::Recover);
-    int rc = p_.api->recover_stalled(self_, &view_, &host_, err_, sizeof err_);
+    int rc;
+    {
+      AllocatorCallScope mark("recover_stalled", p_.name.c_str());
+      rc = p_.api->recover_stalled(self_, &view_, &host_, err_, sizeof err_);
+    }
     if (rc < 0) fail("recover_stalled");
     return rc == 1;
   }
@@ -218,7 +290,10 @@ class PluginAllocator final : public Allocator {
     if (!self_) {
       ParamArray a(params_);
       char err[MRTB_PLUGIN_ERR_CAP] = "";
-      self_ = p_.api->create(a.data(), a.size(), bundle_length_, err, sizeof err);
+      {
+        AllocatorCallScope mark("create", p_.name.c_str());
+        self_ = p_.api->create(a.data(), a.size(), bundle_length_, err, sizeof err);
+      }
       if (!self_) throw std::runtime_error("allocator plugin " + p_.name + ": create failed: " + one_line(err));
     }
     phase_ = ph;

@@ -20,6 +20,7 @@
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/orchestrator/view.hpp"
+#include "mrtb/orchestrator/worker_process.hpp"
 #include "mrtb/sim/event_log.hpp"
 
 namespace mrtb::cli {
@@ -116,6 +117,20 @@ void add_run_command(CLI::App& app) {
     std::string view_log;  // the running trial's event log
     std::atomic<bool> all_done{false};
     std::exception_ptr run_error;
+    // In process, the trials run in a worker process (mrtb/orchestrator/worker_process.hpp): a plugin
+    // that crashes fails its trial, with the signal and the allocator call, not `mrtb run`. Its fork
+    // server starts here, before the view's thread.
+    std::optional<WorkerProcess> proc;
+    if (runner->transport() == "inproc") {
+      proc.emplace([&](const std::string& req) {  // the scenario to run (encode_scenario)
+        const Scenario sc = decode_scenario(req);
+        const TrialSpec spec = make_trial_spec(cfg, sc);
+        TrialTables t;
+        append_trial(t, spec, runner->run(cfg, spec, folder.trial_work_dir(sc.trial_id)), meta);
+        return encode_trial_tables(t);
+      });
+      proc->start();
+    }
     auto run_all = [&] {
       try {
         scan_selected_scenarios(cfg, [&](const Scenario& sc) {
@@ -126,39 +141,49 @@ void add_run_command(CLI::App& app) {
             std::lock_guard<std::mutex> lk(view_mu);
             view_log = work + "/" + kEventLogFile;
           }
-          TrialOutcome out = runner->run(cfg, spec, work);
-          if (stop_requested() && out.status != TrialStatus::Completed) return false;  // interrupted, not a result
-          finish_trial_observation(cfg, work, out.status == TrialStatus::Completed);
+          TrialTables part;  // this trial's rows
+          if (proc) {
+            const WorkerProcess::Reply rep = proc->call(encode_scenario(sc));
+            if (rep.ok) {
+              part = decode_trial_tables(rep.data);
+            } else {
+              const std::string rel = "trials/trial_" + std::to_string(sc.trial_id);
+              append_trial(part, spec, failed_outcome(spec, worker_failure(rep, work, rel)), meta);
+            }
+          } else {
+            TrialOutcome out = runner->run(cfg, spec, work);
+            if (out.realtime && (!worst_rt || out.realtime->lateness_ms_p99 > worst_rt->lateness_ms_p99))
+              worst_rt = out.realtime;
+            append_trial(part, spec, out, meta);
+          }
+          const Table& sp = part.system_performance;
+          const std::string status = sp.get(0, "status");
+          const bool trial_ok = status == status_name(TrialStatus::Completed);
+          if (stop_requested() && !trial_ok) return false;  // interrupted, not a result
+          finish_trial_observation(cfg, work, trial_ok);
           ++done;
-          {
-            TrialTables rows;
-            append_trial(rows, spec, out, meta);
-            folder.add_trial(rows, {sc.trial_id, spec.seed, status_name(out.status), out.error});
-          }
-          if (out.realtime && (!worst_rt || out.realtime->lateness_ms_p99 > worst_rt->lateness_ms_p99))
-            worst_rt = out.realtime;
-          long jsum = 0, jmax = 0;
-          for (auto& c : out.truth->credit()) {
-            jsum += c.steps_total;
-            jmax = std::max<long>(jmax, c.steps_total);
-          }
-          std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id,
-                        status_name(out.status), jsum, jmax, out.events, out.bus.sent_total, out.bus.dropped_total);
+          folder.add_trial(part, {sc.trial_id, spec.seed, status, sp.get(0, "error")});
+          auto num = [&](const char* col) { return std::atol(sp.get(0, col).c_str()); };
+          const long jsum = num("total_team_steps"), jmax = num("max_robot_steps"), sent = num("messages_sent_total"),
+                     dropped = num("messages_dropped_total");
+          std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id, status.c_str(), jsum,
+                        jmax, num("events_processed"), sent, dropped);
           if (!o->quiet) lines << line << std::flush;
-          if (out.status != TrialStatus::Completed)
+          if (!trial_ok)
             ++failed;
           else {
             ++ok;
             sum_jsum += double(jsum);
             sum_jmax += double(jmax);
-            sum_sent += double(out.bus.sent_total);
-            sum_drop += double(out.bus.dropped_total);
+            sum_sent += double(sent);
+            sum_drop += double(dropped);
           }
           return true;
         });
       } catch (...) {
         run_error = std::current_exception();
       }
+      proc.reset();  // the worker and its fork server end
       all_done = true;
     };
     if (view) {

@@ -278,7 +278,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     const std::string p = "allocator";
     ctx.only_keys(
         n, p,
-        {"name", "bundle_length", "max_candidate_cells", "hipc_stall_recovery", "plugin", "plugin_path", "params"});
+        {"name", "bundle_length", "max_candidate_cells", "hipc_stall_recovery", "plugin", "plugin_path", "params",
+         "plugin_sha256"});
     auto& a = c.allocator;
     a.name = ctx.get<std::string>(n, p, "name", "acbba");
     auto names = allocator_names();
@@ -310,15 +311,25 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
       }
     }
     std::string plugin_spec = ctx.get<std::string>(n, p, "plugin", "");
+    const std::string pinned = ctx.get<std::string>(n, p, "plugin_sha256", "");
+    if (!pinned.empty() && (pinned.size() != 64 || pinned.find_first_not_of("0123456789abcdef") != std::string::npos))
+      ctx.fail("allocator.plugin_sha256", "must be 64 lowercase hex digits (a SHA-256), got '" + pinned + "'");
     if (a.name == kPluginAllocatorName && plugin_spec.empty())
       ctx.fail("allocator.plugin", "is required with allocator.name: plugin (the plugin library's file)");
     if (plugin_spec.empty()) {
       if (!given.empty()) ctx.fail("allocator.params", "only with allocator.plugin");
       if (!search.empty()) ctx.fail("allocator.plugin_path", "only with allocator.plugin");
+      if (!pinned.empty()) ctx.fail("allocator.plugin_sha256", "only with allocator.plugin");
     } else {
       try {
         a.plugin = find_allocator_plugin(plugin_spec, base_dir, search);
         const LoadedPlugin& lp = load_allocator_plugin(a.plugin);
+        // A pinned build (config_used.yaml of an earlier run, a campaign's trial description): the
+        // library must be the one that ran then.
+        if (!pinned.empty() && pinned != lp.sha256)
+          ctx.fail("allocator.plugin_sha256", a.plugin + " has sha256 " + lp.sha256 + ", not " + pinned +
+                                                  " (the plugin was rebuilt or replaced since)");
+        a.plugin_sha256 = lp.sha256;
         try {
           a.params = resolve_plugin_params(lp, given);
         } catch (const PluginError& e) {
@@ -601,6 +612,8 @@ std::string dump_run_config(const RunConfig& c) {
     << (c.allocator.hipc_stall_recovery == HipcStallRecovery::MarkPeers ? "mark_peers" : "reset_only");
   if (!c.allocator.plugin.empty()) {
     o << YAML::Key << "plugin" << YAML::Value << c.allocator.plugin;
+    if (!c.allocator.plugin_sha256.empty())
+      o << YAML::Key << "plugin_sha256" << YAML::Value << c.allocator.plugin_sha256;
     o << YAML::Key << "params" << YAML::Value << YAML::BeginMap;
     for (auto& [k, v] : c.allocator.params) o << YAML::Key << k << YAML::Value << v;
     o << YAML::EndMap;

@@ -9,8 +9,10 @@
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/world/errors.hpp"
+#include "mrtb/world/fatal_signal.hpp"
 
 int main(int argc, char** argv) {
+  mrtb::install_fatal_signal_report("mrtb");
   CLI::App app{"mrtb: a DDS multi-robot task-allocation testbed (version " + mrtb::mrtb_version() + ", " +
                mrtb::mrtb_git_commit() + ")"};
   app.require_subcommand(1);

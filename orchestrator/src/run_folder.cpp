@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "mrtb/agents/plugin_allocator.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/world/errors.hpp"
 
@@ -29,6 +30,16 @@ std::string host_name() {
   return buf;
 }
 
+void emit_allocator_plugin(YAML::Emitter& e, const std::string& path) {
+  const LoadedPlugin& p = load_allocator_plugin(path);
+  e << YAML::Key << "allocator_plugin" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "file" << YAML::Value << p.path;
+  e << YAML::Key << "name" << YAML::Value << p.name;
+  e << YAML::Key << "version" << YAML::Value << YAML::DoubleQuoted << p.version;
+  e << YAML::Key << "sha256" << YAML::Value << p.sha256;
+  e << YAML::EndMap;
+}
+
 namespace {
 
 // run.yaml's keys before the trial list (no final newline).
@@ -42,6 +53,7 @@ std::string run_yaml_head(const RunConfig& cfg, const RunRecord& rec) {
   r << YAML::Key << "host" << YAML::Value << host_name();
   r << YAML::Key << "config_file" << YAML::Value << fs::absolute(cfg.source_file).lexically_normal().string();
   r << YAML::Key << "transport" << YAML::Value << rec.transport;
+  if (!cfg.allocator.plugin.empty()) emit_allocator_plugin(r, cfg.allocator.plugin);
   r << YAML::Key << "started" << YAML::Value << rec.started;
   r << YAML::Key << "finished" << YAML::Value << rec.finished;
   r << YAML::EndMap;

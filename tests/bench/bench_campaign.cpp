@@ -43,10 +43,16 @@ static std::string yaml_for(int scenarios, const std::string& bls, const char* r
   return y.str();
 }
 
+// CPU seconds of this process and of its children that have ended (an in-process campaign's runs
+// execute in its worker processes, reaped when the campaign ends).
 static double cpu_s() {
-  struct rusage ru;
-  ::getrusage(RUSAGE_SELF, &ru);
-  return double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+  double s = 0;
+  for (int who : {RUSAGE_SELF, RUSAGE_CHILDREN}) {
+    struct rusage ru;
+    ::getrusage(who, &ru);
+    s += double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+  }
+  return s;
 }
 
 static double measure(const Campaign& c, const std::string& transport, int jobs, Result& r) {

@@ -489,6 +489,74 @@ TEST(CampaignRun, TornJournalTailIsIgnored) {
   EXPECT_EQ(jc.valid_end, jc.file_size);
 }
 
+// A torn tail is cut, and the cut is said (byte count and offset), not silent.
+TEST(CampaignRun, TornJournalTailIsCutWithAWarning) {
+  TempDir d;
+  Campaign c = parse_text(campaign_yaml(2));
+  run_campaign(c, quiet(d / "out"));
+  const std::string whole = read(d / "out/journal.mrtbj");
+  const std::string garbage = "#4711 0123456789abcdef\npartial record";
+  write(d / "out/journal.mrtbj", whole + garbage);
+  testing::internal::CaptureStderr();
+  Result r = run_campaign(c, quiet(d / "out"));
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_TRUE(r.complete);
+  EXPECT_EQ(r.ran, 0u);
+  EXPECT_EQ(r.journal_cut_bytes, garbage.size());
+  EXPECT_NE(err.find("warning: " + (d / "out/journal.mrtbj") + ": cut " + std::to_string(garbage.size()) +
+                     " byte(s) of a torn last record at byte offset " + std::to_string(whole.size())),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(read(d / "out/journal.mrtbj"), whole);
+  // A sound journal: no warning.
+  testing::internal::CaptureStderr();
+  r = run_campaign(c, quiet(d / "out"));
+  EXPECT_EQ(testing::internal::GetCapturedStderr().find("warning"), std::string::npos);
+  EXPECT_EQ(r.journal_cut_bytes, 0u);
+}
+
+// jobs and retries have bounds, in the file and on the command line: one line naming the file and
+// key (or the option), exit 2, nothing run.
+TEST(CampaignBadInput, JobsAndRetriesAreBounded) {
+  const std::string good = campaign_yaml(1);
+  auto with = [&](const std::string& top) {
+    std::string t = good;
+    t.replace(t.find("retries: 2\n"), 11, top);
+    return t;
+  };
+  auto expect_err = [&](const std::string& text, const std::string& needle) {
+    try {
+      parse_text(text);
+      ADD_FAILURE() << "no error for: " << needle;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_err(with("retries: 101\n"), "c.yaml: key 'retries': must be in [0, 100] (got 101)");
+  expect_err(with("retries: -1\n"), "c.yaml: key 'retries': must be in [0, 100] (got -1)");
+  expect_err(with("jobs: 129\n"), "c.yaml: key 'jobs': must be in [0, 128] (0 = number of cores; got 129)");
+  expect_err(with("jobs: -2\n"), "c.yaml: key 'jobs': must be in [0, 128]");
+  EXPECT_EQ(parse_text(with("jobs: 128\nretries: 100\n")).jobs, 128);
+  ASSERT_TRUE(fs::exists(mrtb_bin())) << "build the mrtb tool first";
+  TempDir d;
+  write(d / "c.yaml", good);
+  for (auto [opt, needle] : {std::pair<std::string, std::string>{"--jobs 500", "--jobs: must be in [0, 128]"},
+                             {"--jobs -1", "--jobs: must be in [0, 128]"},
+                             {"--retries 101", "--retries: must be in [0, 100] (got 101)"},
+                             {"--retries -3", "--retries: must be in [0, 100] (got -3)"}}) {
+    const std::string cmd = mrtb_bin() + " campaign " + (d / "c.yaml") + " --out " + (d / "out") +
+                            " --transport inproc --progress none " + opt + " >/dev/null 2>" + (d / "err.txt");
+    const int rc = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(rc));
+    EXPECT_EQ(WEXITSTATUS(rc), 2) << opt << ": " << read(d / "err.txt");
+    std::string err = read(d / "err.txt");
+    EXPECT_NE(err.find(needle), std::string::npos) << opt << ": " << err;
+    while (!err.empty() && err.back() == '\n') err.pop_back();
+    EXPECT_EQ(err.find('\n'), std::string::npos) << opt << ": " << err;
+    EXPECT_FALSE(fs::exists(d / "out")) << opt;
+  }
+}
+
 TEST(CampaignShards, ThreeShardsMergeToTheUnshardedTables) {
   TempDir d;
   Campaign c = parse_text(campaign_yaml(4));

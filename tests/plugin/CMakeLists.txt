@@ -4,20 +4,27 @@
 add_library(mrtb_test_greedy MODULE ${CMAKE_SOURCE_DIR}/examples/allocator-plugin/src/greedy_claim.cpp)
 target_link_libraries(mrtb_test_greedy PRIVATE mrtb_allocator_plugin)
 set_target_properties(mrtb_test_greedy PROPERTIES CXX_VISIBILITY_PRESET hidden)
-foreach(p bad_abi no_symbol throwing)
+foreach(p bad_abi no_symbol throwing crashing variant)
   add_library(mrtb_test_${p} MODULE ${CMAKE_CURRENT_SOURCE_DIR}/plugins/${p}.cpp)
   target_link_libraries(mrtb_test_${p} PRIVATE mrtb_allocator_plugin)
   set_target_properties(mrtb_test_${p} PROPERTIES CXX_VISIBILITY_PRESET hidden)
 endforeach()
+# The second build of variant.cpp: one comparison differs (<= for <).
+add_library(mrtb_test_variant_le MODULE ${CMAKE_CURRENT_SOURCE_DIR}/plugins/variant.cpp)
+target_link_libraries(mrtb_test_variant_le PRIVATE mrtb_allocator_plugin)
+target_compile_definitions(mrtb_test_variant_le PRIVATE MRTB_TEST_VARIANT_LE)
+set_target_properties(mrtb_test_variant_le PROPERTIES CXX_VISIBILITY_PRESET hidden)
 
 add_executable(test_plugin ${CMAKE_CURRENT_SOURCE_DIR}/test_plugin.cpp)
-target_link_libraries(test_plugin PRIVATE mrtb_dds_orchestrator GTest::gtest GTest::gtest_main)
+target_link_libraries(test_plugin PRIVATE mrtb_dds_orchestrator mrtb_campaign GTest::gtest GTest::gtest_main)
 add_dependencies(test_plugin mrtb mrtb-world mrtb-agent mrtb_test_greedy mrtb_test_bad_abi mrtb_test_no_symbol
-                 mrtb_test_throwing)
+                 mrtb_test_throwing mrtb_test_crashing mrtb_test_variant mrtb_test_variant_le)
 target_compile_definitions(test_plugin PRIVATE
   MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin" MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   GREEDY_PLUGIN="$<TARGET_FILE:mrtb_test_greedy>" BAD_ABI_PLUGIN="$<TARGET_FILE:mrtb_test_bad_abi>"
-  NO_SYMBOL_PLUGIN="$<TARGET_FILE:mrtb_test_no_symbol>" THROWING_PLUGIN="$<TARGET_FILE:mrtb_test_throwing>")
+  NO_SYMBOL_PLUGIN="$<TARGET_FILE:mrtb_test_no_symbol>" THROWING_PLUGIN="$<TARGET_FILE:mrtb_test_throwing>"
+  CRASHING_PLUGIN="$<TARGET_FILE:mrtb_test_crashing>" VARIANT_LT_PLUGIN="$<TARGET_FILE:mrtb_test_variant>"
+  VARIANT_LE_PLUGIN="$<TARGET_FILE:mrtb_test_variant_le>")
 gtest_discover_tests(test_plugin DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "plugin" TIMEOUT 600)
 
 add_test(NAME plugin_install_example

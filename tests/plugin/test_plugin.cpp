@@ -9,15 +9,19 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
+#include <set>
 #include <sstream>
 
 #include "mrtb/agents/plugin_allocator.hpp"
+#include "mrtb/campaign/journal.hpp"
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
 #include "mrtb/world/scenario.hpp"
+#include "mrtb/world/sha256.hpp"
 
 #include "../support/test_util.hpp"
 #include "../support/trial_util.hpp"
@@ -93,6 +97,22 @@ int run_cmd(const std::string& cmd, std::string* output) {
 
 std::string greedy(const std::string& params = "{}") {
   return std::string("{name: plugin, plugin: ") + GREEDY_PLUGIN + ", params: " + params + "}";
+}
+
+std::string file_sha256(const std::string& path) { return sha256_hex(read_all(path)); }
+
+// Puts a build of a plugin at `dst` as a linker does (a new file renamed into place).
+void install_build(const std::string& build, const std::string& dst) {
+  fs::create_directories(fs::path(dst).parent_path());
+  fs::copy_file(build, dst + ".new", fs::copy_options::overwrite_existing);
+  fs::rename(dst + ".new", dst);
+}
+
+std::string mrtb_cmd() { return std::string(MRTB_BIN_DIR) + "/mrtb"; }
+
+std::string trimmed(std::string s) {
+  while (!s.empty() && s.back() == '\n') s.pop_back();
+  return s;
 }
 
 }  // namespace
@@ -330,4 +350,265 @@ TEST(PluginMessage, TravelsAsItsChosenChannelCategory) {
   EXPECT_EQ(e.bus().allocation_sent, 2);
   EXPECT_EQ(e.bus().sent_by_category[size_t(category_of(lossy))], 1);
   EXPECT_EQ(e.bus().sent_by_category[size_t(category_of(prot))], 1);
+}
+
+// ---------------- which build ran: the plugin's content hash and version ----------------
+
+// run.yaml names the plugin's build (SHA-256 of the library, the version it declares); config_used.yaml
+// pins the hash, so running it again against a rebuilt plugin is refused, naming both hashes.
+TEST(PluginBuild, HashAndVersionAreRecordedAndPinned) {
+  const std::string d = tmpdir("build-recorded");
+  const std::string lib = d + "/plugins/libvariant.so";
+  install_build(VARIANT_LT_PLUGIN, lib);
+  const std::string lt = file_sha256(VARIANT_LT_PLUGIN), le = file_sha256(VARIANT_LE_PLUGIN);
+  ASSERT_NE(lt, le);
+  const std::string cfg = write_config(d, "{name: plugin, plugin: plugins/libvariant.so}");
+  std::string out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " run " + cfg + " --transport inproc --quiet --out " + d + "/run", &out), 0) << out;
+  YAML::Node run = YAML::LoadFile(d + "/run/run.yaml");
+  ASSERT_TRUE(run["allocator_plugin"]) << read_all(d + "/run/run.yaml");
+  EXPECT_EQ(run["allocator_plugin"]["file"].as<std::string>(), lib);
+  EXPECT_EQ(run["allocator_plugin"]["name"].as<std::string>(), "VARIANT");
+  EXPECT_EQ(run["allocator_plugin"]["version"].as<std::string>(), "1.0");
+  EXPECT_EQ(run["allocator_plugin"]["sha256"].as<std::string>(), lt);
+  YAML::Node used = YAML::LoadFile(d + "/run/config_used.yaml");
+  EXPECT_EQ(used["allocator"]["plugin_sha256"].as<std::string>(), lt);
+  // The same build runs config_used.yaml again; a rebuild (one comparison changed) is refused.
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " run " + d + "/run/config_used.yaml --transport inproc --quiet --out " + d + "/again",
+                    &out),
+            0)
+      << out;
+  install_build(VARIANT_LE_PLUGIN, lib);
+  EXPECT_EQ(run_cmd(mrtb_cmd() + " run " + d + "/run/config_used.yaml --transport inproc --out " + d + "/rebuilt", &out),
+            2)
+      << out;
+  out = trimmed(out);
+  EXPECT_EQ(out.find('\n'), std::string::npos) << out;
+  EXPECT_NE(out.find("'allocator.plugin_sha256'"), std::string::npos) << out;
+  EXPECT_NE(out.find(lib + " has sha256 " + le + ", not " + lt), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(d + "/rebuilt"));
+}
+
+// A plugin rebuilt between two shards (one `<` changed to `<=`): the merge and a resume refuse to mix
+// the builds, naming both hashes (exit 2, nothing written); with the same build both work.
+TEST(PluginBuild, ResumeAndMergeRefuseAnotherBuild) {
+  const std::string d = tmpdir("build-mixed");
+  const std::string lib = d + "/plugins/libvariant.so";
+  const std::string lt = file_sha256(VARIANT_LT_PLUGIN), le = file_sha256(VARIANT_LE_PLUGIN);
+  std::ofstream(d + "/c.yaml") << "campaign: builds\n"
+                               << "base:\n  mission: {grid_size: 19, robots: 4}\n"
+                               << "  allocator: {plugin: plugins/libvariant.so}\n"
+                               << "factors:\n"
+                               << "  scenario_sets:\n    - {name: t10, generate: {targets: 10, count: 8, seed: 3}}\n"
+                               << "  allocators: [plugin]\n  bundle_lengths: [1]\n  channels: [ideal]\n"
+                               << "retries: 0\njobs: 1\ntransport: inproc\n";
+  const std::string camp = mrtb_cmd() + " campaign " + d + "/c.yaml --progress none";
+  std::string out;
+  install_build(VARIANT_LT_PLUGIN, lib);
+  ASSERT_EQ(run_cmd(camp + " --shard 1/2 --out " + d + "/s1", &out), 0) << out;
+  ASSERT_EQ(run_cmd(camp + " --shard 2/2 --out " + d + "/s2", &out), 0) << out;
+  EXPECT_EQ(YAML::LoadFile(d + "/s1/manifest.yaml")["allocator_plugin"]["sha256"].as<std::string>(), lt);
+  install_build(VARIANT_LE_PLUGIN, lib);
+  ASSERT_EQ(run_cmd(camp + " --shard 2/2 --out " + d + "/s2-rebuilt", &out), 0) << out;
+  // The builds differ in results: mixing them would give tables that match neither.
+  EXPECT_NE(read_all(d + "/s2/system_performance.csv"), read_all(d + "/s2-rebuilt/system_performance.csv"));
+  EXPECT_NE(YAML::LoadFile(d + "/s2/manifest.yaml")["fingerprint"].as<std::string>(),
+            YAML::LoadFile(d + "/s2-rebuilt/manifest.yaml")["fingerprint"].as<std::string>());
+  // Exit 2 and one error line naming both hashes (after the campaign's banner line, if any).
+  auto refused = [&](const std::string& cmd, const std::string& what) {
+    std::string o;
+    EXPECT_EQ(run_cmd(cmd, &o), 2) << what << ": " << o;
+    o = trimmed(o);
+    const size_t at = o.find("mrtb: error: ");
+    ASSERT_NE(at, std::string::npos) << what << ": " << o;
+    const std::string line = o.substr(at);
+    EXPECT_EQ(line.find('\n'), std::string::npos) << what << ": " << o;
+    EXPECT_NE(line.find(lt), std::string::npos) << what << ": " << o;
+    EXPECT_NE(line.find(le), std::string::npos) << what << ": " << o;
+  };
+  refused(mrtb_cmd() + " merge " + d + "/s1 " + d + "/s2-rebuilt --out " + d + "/mixed", "merge");
+  EXPECT_FALSE(fs::exists(d + "/mixed"));
+  const std::string journal = read_all(d + "/s1/journal.mrtbj");
+  refused(camp + " --shard 1/2 --out " + d + "/s1", "resume with the other build");
+  EXPECT_EQ(read_all(d + "/s1/journal.mrtbj"), journal);
+  // The same build: merge and resume go on.
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " merge " + d + "/s1 " + d + "/s2 --out " + d + "/merged", &out), 0) << out;
+  EXPECT_EQ(YAML::LoadFile(d + "/merged/manifest.yaml")["allocator_plugin"]["sha256"].as<std::string>(), lt);
+  install_build(VARIANT_LT_PLUGIN, lib);
+  ASSERT_EQ(run_cmd(camp + " --shard 1/2 --out " + d + "/s1", &out), 0) << out;
+  EXPECT_NE(out.find("4 from earlier sessions, 0 run now"), std::string::npos) << out;
+}
+
+// ---------------- a plugin that crashes ----------------
+
+namespace {
+
+// A campaign of the crashing plugin next to ACBBA; it crashes (params) in the scenarios whose first
+// target has x == crash_x. Returns the file.
+std::string crash_campaign(const std::string& d, const std::string& name, const std::string& params) {
+  const std::string path = d + "/" + name + ".yaml";
+  std::ofstream(path) << "campaign: crashes\n"
+                      << "base:\n  mission: {grid_size: 19, robots: 4}\n"
+                      << "  allocator: {plugin: " << CRASHING_PLUGIN << ", params: " << params << "}\n"
+                      << "factors:\n"
+                      << "  scenario_sets:\n    - {name: t10, generate: {targets: 10, count: 6, seed: 7}}\n"
+                      << "  allocators: [acbba, plugin]\n  bundle_lengths: [1, 3]\n  channels: [ideal]\n"
+                      << "retries: 0\njobs: 2\ntransport: inproc\n";
+  return path;
+}
+
+}  // namespace
+
+// In process: the run whose plugin segfaults fails with the signal and the allocator call, its
+// backtrace is kept, every other run's rows are those of a campaign without the crash, the campaign
+// exits 3, and a resume repeats no finished run.
+TEST(PluginCrash, InProcessCampaignRecordsTheCrashedRunsAndGoesOn) {
+  const std::string d = tmpdir("crash-campaign");
+  const auto scs = generate_scenarios(19, 6, 10, 4, 7);
+  const int crash_x = scs[1].targets.front().x;
+  std::set<int> crashing;  // scenario indices
+  for (size_t i = 0; i < scs.size(); ++i)
+    if (scs[i].targets.front().x == crash_x) crashing.insert(int(i));
+  ASSERT_LT(crashing.size(), scs.size()) << "pick another generator seed: every scenario would crash";
+  const std::string params = "{crash_in: choose_goal, crash_at: 2, crash_target_x: " + std::to_string(crash_x) + "}";
+  std::string out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " campaign " + crash_campaign(d, "ref", "{crash_in: none}") +
+                        " --progress none --out " + d + "/ref",
+                    &out),
+            0)
+      << out;
+  const std::string file = crash_campaign(d, "crash", params);
+  const std::string camp = mrtb_cmd() + " campaign " + file + " --progress none --out " + d + "/out";
+  ASSERT_EQ(run_cmd(camp, &out), 3) << out;
+  // The failed runs: exactly the plugin's runs of the crashing scenarios, each with its reason.
+  YAML::Node m = YAML::LoadFile(d + "/out/manifest.yaml");
+  std::set<std::string> failed;
+  const std::regex reason(
+      "worker process exited with signal 11 \\(Segmentation fault\\) in allocator call choose_goal of plugin "
+      "CRASHING \\(see (work/[0-9]+-a1/crash\\.log)\\)");
+  for (const auto& f : m["failures"]) {
+    failed.insert(f["run_id"].as<std::string>());
+    const std::string err = f["error"].as<std::string>();
+    std::smatch sm;
+    ASSERT_TRUE(std::regex_match(err, sm, reason)) << err;
+    const std::string crash_log = read_all(d + "/out/" + sm[1].str());
+    EXPECT_NE(crash_log.find("mrtb worker: fatal signal 11 (Segmentation fault) in allocator call choose_goal"),
+              std::string::npos)
+        << crash_log;
+    EXPECT_NE(crash_log.find("libmrtb_test_crashing.so"), std::string::npos) << "a frame in the plugin\n" << crash_log;
+    EXPECT_NE(crash_log.find("mrtb: end of backtrace"), std::string::npos) << crash_log;
+  }
+  std::set<std::string> expected;
+  for (int b : {1, 3})
+    for (int i : crashing) {
+      char id[64];
+      std::snprintf(id, sizeof id, "t10/plugin/B%d/ideal/s0/trial%04d", b, scs[size_t(i)].trial_id);
+      expected.insert(id);
+    }
+  EXPECT_EQ(failed, expected);
+  EXPECT_EQ(m["counts"]["runs"].as<size_t>(), 24u);
+  EXPECT_EQ(m["counts"]["failed"].as<size_t>(), expected.size());
+  // Every other run's data are complete: its rows equal the campaign without the crash.
+  Table got = Table::read_csv(d + "/out/system_performance.csv"), ref = Table::read_csv(d + "/ref/system_performance.csv");
+  ASSERT_EQ(got.size(), ref.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    if (failed.count(got.get(i, "run_id"))) {
+      EXPECT_EQ(got.get(i, "status"), "error") << i;
+      continue;
+    }
+    EXPECT_EQ(got.rows()[i], ref.rows()[i]) << "row " << i << " (" << got.get(i, "run_id") << ")";
+  }
+  // A resume runs nothing; with one more retry only the crashed runs run (and crash) again.
+  const std::string journal = read_all(d + "/out/journal.mrtbj");
+  ASSERT_EQ(run_cmd(camp, &out), 3) << out;
+  EXPECT_NE(out.find("24 from earlier sessions, 0 run now"), std::string::npos) << out;
+  EXPECT_EQ(read_all(d + "/out/journal.mrtbj"), journal);
+  ASSERT_EQ(run_cmd(camp + " --retries 1", &out), 3) << out;
+  EXPECT_NE(out.find("run now"), std::string::npos) << out;
+  std::map<std::string, int> attempts;
+  for (auto& r : campaign::read_journal(d + "/out/journal.mrtbj").records) ++attempts[r.run_id];
+  for (auto& [id, n] : attempts) EXPECT_EQ(n, failed.count(id) ? 2 : 1) << id;
+  EXPECT_EQ(attempts.size(), 24u);
+}
+
+// Over DDS: the agent whose plugin segfaults leaves the signal, the allocator call and a backtrace in
+// its log, and the trial's reason names the signal and the call; an abort likewise.
+TEST(PluginCrash, OverDdsTheAgentLogAndTheReasonNameTheSignalAndTheCall) {
+  struct Case {
+    std::string how, call, signal;
+  };
+  for (const Case& k : {Case{"segv", "choose_goal", "signal 11 (Segmentation fault)"},
+                        Case{"abort", "outbound", "signal 6 (Aborted)"}}) {
+    const std::string d = tmpdir("crash-dds-" + k.how);
+    RunConfig c = load_run_config(write_config(
+        d, std::string("{name: plugin, plugin: ") + CRASHING_PLUGIN + ", params: {crash_in: " + k.call +
+               ", crash_at: 2, crash_how: " + k.how + "}}"));
+    auto scs = load_selected_scenarios(c);
+    dds::DdsRunner runner(opts());
+    TrialOutcome o = runner.run(c, make_trial_spec(c, scs[0]), d + "/w");
+    EXPECT_EQ(o.status, TrialStatus::Error);
+    const std::string where = k.signal + " in allocator call " + k.call + " of plugin CRASHING";
+    std::smatch sm;
+    ASSERT_TRUE(std::regex_search(o.error, sm, std::regex("agent (0[0-3]) exited with ([^\\n]*) \\(see (agent_0[0-3]\\.log)\\)")))
+        << o.error;
+    EXPECT_EQ(sm[2].str(), where) << o.error;
+    EXPECT_EQ("agent_" + sm[1].str() + ".log", sm[3].str());
+    const std::string log = read_all(d + "/w/" + sm[3].str());
+    EXPECT_NE(log.find("mrtb-agent agent_" + sm[1].str() + ": fatal " + where), std::string::npos) << log;
+    EXPECT_NE(log.find("mrtb: backtrace (most recent call first):"), std::string::npos) << log;
+    EXPECT_NE(log.find("libmrtb_test_crashing.so"), std::string::npos) << log;
+    EXPECT_NE(log.find("mrtb: end of backtrace"), std::string::npos) << log;
+    const uint64_t sid = runner.last_stats().session_id;
+    runner.end_session();
+    EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+  }
+}
+
+// `mrtb run --transport inproc`: the trial whose plugin segfaults fails with the signal and the call
+// (its backtrace kept beside its event log); the other trials' rows are those of a run without the
+// crash; exit 3 with the run folder written.
+TEST(PluginCrash, MrtbRunInProcessFailsTheTrialNotTheProcess) {
+  const std::string d = tmpdir("crash-run");
+  const auto scs = generate_scenarios(19, 3, 10, 4, 11);  // write_config's scenarios
+  const int x = scs[0].targets.front().x;
+  ASSERT_TRUE(scs[1].targets.front().x != x || scs[2].targets.front().x != x);
+  auto cfg = [&](const std::string& params) {
+    return write_config(d, std::string("{name: plugin, plugin: ") + CRASHING_PLUGIN + ", params: " + params + "}",
+                        "{model: ideal}", 3);
+  };
+  std::string out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " run " + cfg("{crash_in: none}") + " --transport inproc --out " + d + "/ref", &out), 0)
+      << out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " run " +
+                        cfg("{crash_in: choose_goal, crash_at: 2, crash_target_x: " + std::to_string(x) + "}") +
+                        " --transport inproc --out " + d + "/out",
+                    &out),
+            3)
+      << out;
+  YAML::Node run = YAML::LoadFile(d + "/out/run.yaml");
+  EXPECT_EQ(run["exit_status"].as<int>(), 3);
+  Table got = Table::read_csv(d + "/out/system_performance.csv"), ref = Table::read_csv(d + "/ref/system_performance.csv");
+  ASSERT_EQ(got.size(), 3u);
+  ASSERT_EQ(ref.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) {
+    const std::string id = std::to_string(scs[i].trial_id);
+    const YAML::Node t = run["trials"][i];
+    if (scs[i].targets.front().x == x) {
+      EXPECT_EQ(t["status"].as<std::string>(), "error");
+      EXPECT_EQ(t["error"].as<std::string>(),
+                "worker process exited with signal 11 (Segmentation fault) in allocator call choose_goal of plugin "
+                "CRASHING (see trials/trial_" + id + "/crash.log)");
+      EXPECT_EQ(got.get(i, "status"), "error");
+      const std::string crash = read_all(d + "/out/trials/trial_" + id + "/crash.log");
+      EXPECT_NE(crash.find("libmrtb_test_crashing.so"), std::string::npos) << crash;
+    } else {
+      EXPECT_EQ(t["status"].as<std::string>(), "ok") << t;
+      EXPECT_EQ(got.rows()[i], ref.rows()[i]) << "trial " << id;
+    }
+  }
+  EXPECT_NE(out.find("3 trials (" + std::to_string(3 - std::count_if(scs.begin(), scs.end(), [&](const Scenario& s) {
+                                      return s.targets.front().x == x;
+                                    })) + " ok"),
+            std::string::npos)
+      << out;
 }

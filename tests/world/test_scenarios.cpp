@@ -150,3 +150,15 @@ TEST(ScenarioLoader, FolderIsNotAScenarioFile) {
     EXPECT_NE(std::string(e.what()).find("cannot open /tmp: it is a folder"), std::string::npos) << e.what();
   }
 }
+
+TEST(ScenarioText, EncodeDecodeRoundTripsAndRefusesGarbage) {
+  // The in-process runner hands each scenario to its worker process as this one line.
+  const Scenario s{41, {Cell{3, 7}, Cell{18, 0}, Cell{9, 9}}};
+  const Scenario back = decode_scenario(encode_scenario(s));
+  EXPECT_EQ(back.trial_id, 41);
+  EXPECT_EQ(back.targets, s.targets);
+  EXPECT_TRUE(decode_scenario("5").targets.empty());
+  EXPECT_THROW(decode_scenario(""), std::invalid_argument);
+  EXPECT_THROW(decode_scenario("5 3"), std::invalid_argument);
+  EXPECT_THROW(decode_scenario("5 3 x"), std::invalid_argument);
+}

@@ -6,6 +6,24 @@
 
 namespace mrtb {
 
+void put_field(std::string& out, const std::string& field) {
+  out += std::to_string(field.size());
+  out += ':';
+  out += field;
+}
+
+bool get_field(const char*& p, const char* end, std::string& field) {
+  size_t n = 0;
+  const char* q = p;
+  while (q < end && *q >= '0' && *q <= '9') n = n * 10 + size_t(*q++ - '0');
+  if (q == p || q >= end || *q != ':') return false;
+  ++q;
+  if (size_t(end - q) < n) return false;
+  field.assign(q, n);
+  p = q + n;
+  return true;
+}
+
 std::string py_repr(double v) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";

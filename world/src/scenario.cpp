@@ -10,6 +10,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 #include "mrtb/world/csv.hpp"
 #include "mrtb/world/errors.hpp"
@@ -216,6 +217,25 @@ void write_scenarios_csv(std::ostream& out, const std::vector<Scenario>& scenari
     }
     out << "\n";
   }
+}
+
+std::string encode_scenario(const Scenario& s) {
+  std::string out = std::to_string(s.trial_id);
+  for (const Cell& c : s.targets) out += " " + std::to_string(c.x) + " " + std::to_string(c.y);
+  return out;
+}
+
+Scenario decode_scenario(const std::string& text) {
+  std::istringstream in(text);
+  Scenario s;
+  if (!(in >> s.trial_id)) throw std::invalid_argument("decode_scenario: no trial id in '" + text + "'");
+  int x = 0, y = 0;
+  while (in >> x) {
+    if (!(in >> y)) throw std::invalid_argument("decode_scenario: a target without its y in '" + text + "'");
+    s.targets.push_back(Cell{x, y});
+  }
+  if (!in.eof()) throw std::invalid_argument("decode_scenario: not a number in '" + text + "'");
+  return s;
 }
 
 }  // namespace mrtb

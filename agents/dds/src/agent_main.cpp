@@ -28,11 +28,13 @@
 #include "mrtb/dds/run_files.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/sim/tables.hpp"
+#include "mrtb/world/fatal_signal.hpp"
 
 using namespace mrtb;
 using namespace mrtb::dds;
 
 int mrtb::dds::agent_main(int argc, char** argv) {
+  install_fatal_signal_report("mrtb-agent");
   CLI::App app{"mrtb-agent: one robot of a DDS testbed run (started by mrtb run)"};
   app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s;
@@ -53,6 +55,7 @@ int mrtb::dds::agent_main(int argc, char** argv) {
   app.add_option("--crash-at-event", crash_at)->group("");
   app.add_option("--hang-at-event", hang_at)->group("");
   CLI11_PARSE(app, argc, argv);
+  install_fatal_signal_report(("mrtb-agent " + agent_process_name(robot)).c_str());
 
   auto log = session ? spdlog::stderr_logger_mt("agent") : spdlog::basic_logger_mt("agent", log_path, false);
   log->set_pattern("%H:%M:%S.%f %l " + agent_process_name(robot) + ": %v");

@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 
+#include "mrtb/agents/plugin_allocator.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/orchestrator/yaml_util.hpp"
@@ -114,11 +115,14 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
     if (!valid_level_name(c.name)) ctx.fail("campaign", "must be a name of letters, digits, '_', '-', '.'");
   }
   c.retries = ctx.get<int>(root, "", "retries", 2);
-  if (c.retries < 0) ctx.fail("retries", "must be >= 0 (got " + std::to_string(c.retries) + ")");
+  if (c.retries < 0 || c.retries > kMaxRetries)
+    ctx.fail("retries", "must be in [0, " + std::to_string(kMaxRetries) + "] (got " + std::to_string(c.retries) + ")");
   c.transport = ctx.get<std::string>(root, "", "transport", "dds");
   if (const std::string e = transport_error(c.transport); !e.empty()) ctx.fail("transport", e);
   c.jobs = ctx.get<int>(root, "", "jobs", 0);
-  if (c.jobs < 0) ctx.fail("jobs", "must be >= 0 (0 = number of cores)");
+  if (c.jobs < 0 || c.jobs > kMaxJobs)
+    ctx.fail("jobs", "must be in [0, " + std::to_string(kMaxJobs) + "] (0 = number of cores; got " +
+                         std::to_string(c.jobs) + ")");
   c.output_dir = "runs/" + c.name;
   if (auto o = root["output"]) {
     ctx.only_keys(o, "output", {"dir", "event_log", "plots"});
@@ -352,6 +356,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
     }
   }
   if (c.seeds.empty()) c.seeds.push_back(c.sets.front().cfg.seed.base);
+  c.plugin_path = c.sets.front().cfg.allocator.plugin;
+  c.plugin_sha256 = c.sets.front().cfg.allocator.plugin_sha256;
   if (c.clocks.empty()) {
     const auto& tb = c.sets.front().cfg.testbed;
     c.clocks.push_back(ClockLevel{tb.clock, tb.clock, tb.realtime_scale});
@@ -405,7 +411,11 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
       YAML::Node a = YAML::Load(dump_run_config(c.sets.front().cfg))["allocator"];
       a.remove("name");
       a.remove("bundle_length");
-      if (a["plugin"]) a["plugin"] = fs::path(a["plugin"].as<std::string>()).filename().string();  // no absolute path
+      if (a["plugin"]) {
+        a["plugin"] = fs::path(a["plugin"].as<std::string>()).filename().string();  // no absolute path
+        // The version the plugin declares (its build is named by plugin_sha256, from the config).
+        a["plugin_version"] = load_allocator_plugin(c.plugin_path).version;
+      }
       o << a;
     }
     o << YAML::Key << "bundle_lengths" << YAML::Value << YAML::Flow << c.bundle_lengths;

@@ -35,11 +35,12 @@ void add_campaign_commands(CLI::App& app) {
   auto o = std::make_shared<Opts>();
   auto* sub = app.add_subcommand("campaign", "Run (or resume) a campaign: every run of its factor matrix, K at a time");
   sub->add_option("campaign", o->file, "Campaign YAML file")->required();
-  sub->add_option("--jobs,-j", o->jobs, "Runs at a time (default: the file's jobs:, else the number of cores)");
+  sub->add_option("--jobs,-j", o->jobs,
+                  "Runs at a time, at most 128 (default: the file's jobs:, else the number of cores)");
   sub->add_option("--transport", o->transport, "dds or inproc (default: the file's transport:, else dds)");
   sub->add_option("--shard", o->shard, "Run only shard I of N (runs whose index mod N == I-1), e.g. 2/8");
   sub->add_option("--out", o->out, "Output folder (default: output.dir, plus shard-I-of-N when sharded)");
-  sub->add_option("--retries", o->retries, "Retries of a failed run (default: the file's retries:, else 2)");
+  sub->add_option("--retries", o->retries, "Retries of a failed run, 0-100 (default: the file's retries:, else 2)");
   sub->add_option("--progress", o->progress, "auto | bar | lines | none (auto: a bar on a terminal, lines otherwise)");
   sub->add_flag("--status", o->status, "Print the progress recorded in the output folder's journal and exit");
   sub->add_flag("--list", o->list, "Print the run matrix (index and run id) and exit");
@@ -55,7 +56,12 @@ void add_campaign_commands(CLI::App& app) {
     if (!o->shard.empty()) parse_shard(o->shard, opt.shard_i, opt.shard_n);
     opt.out_dir = o->out;
     opt.transport = o->transport;
-    if (o->jobs < 0) throw InputError("--jobs: must be >= 1");
+    if (o->jobs < 0 || o->jobs > kMaxJobs)
+      throw InputError("--jobs: must be in [0, " + std::to_string(kMaxJobs) + "] (0 = number of cores; got " +
+                       std::to_string(o->jobs) + ")");
+    if (sub->count("--retries") && (o->retries < 0 || o->retries > kMaxRetries))
+      throw InputError("--retries: must be in [0, " + std::to_string(kMaxRetries) + "] (got " +
+                       std::to_string(o->retries) + ")");
     opt.jobs = o->jobs;
     opt.retries = o->retries;
     opt.keep_work_dirs = o->keep_work;

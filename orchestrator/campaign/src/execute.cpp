@@ -12,10 +12,12 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -24,9 +26,11 @@
 #include "mrtb/agents/allocator.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/orchestrator/runner.hpp"
+#include "mrtb/orchestrator/worker_process.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
+#include "mrtb/world/format.hpp"
 
 namespace mrtb::campaign {
 
@@ -158,6 +162,72 @@ TableTexts build_tables(const std::vector<FinalRecord>& recs) {
 
 namespace {
 
+// One attempt of a run as the journal records it: what a worker (a thread, or a worker process)
+// computes, filed by the campaign process.
+struct Attempt {
+  std::string status, error;
+  double seconds = 0;
+  std::array<std::string, kTables> headers, rows;  // headers[t] empty: table t has no rows
+};
+
+// The attempt's rows from its outcome (completed for the tables, with the run's factor columns).
+Attempt attempt_of(TrialOutcome& outc, const TrialSpec& spec, const RunMeta& meta, double seconds) {
+  complete_outcome(outc, spec);
+  TrialTables tabs;
+  append_trial(tabs, spec, outc, meta);
+  Attempt a;
+  a.status = status_name(outc.status);
+  a.error = outc.error;
+  a.seconds = seconds;
+  const auto tl = tabs.all();
+  static_assert(kTables == tl.size(), "one journal table per table of TrialTables");
+  std::ostringstream ss;
+  for (int t = 0; t < kTables; ++t) {
+    if (tl[t]->size() == 0) continue;
+    ss.str("");
+    ss.clear();
+    tl[t]->write_csv(ss);
+    std::string text = ss.str();
+    const auto nl = text.find('\n');
+    a.headers[size_t(t)] = text.substr(0, nl);
+    a.rows[size_t(t)] = text.substr(nl + 1);
+  }
+  return a;
+}
+
+// An Attempt as bytes (a worker process's reply), in the journal's field encoding.
+std::string encode_attempt(const Attempt& a) {
+  std::string out;
+  char sec[32];
+  std::snprintf(sec, sizeof sec, "%.6f", a.seconds);
+  put_field(out, a.status);
+  put_field(out, a.error);
+  put_field(out, sec);
+  for (int t = 0; t < kTables; ++t) {
+    put_field(out, a.headers[size_t(t)]);
+    put_field(out, a.rows[size_t(t)]);
+  }
+  return out;
+}
+
+// The Attempts of a reply (encode_attempt's, concatenated).
+std::vector<Attempt> decode_attempts(const std::string& s) {
+  std::vector<Attempt> out;
+  const char* p = s.data();
+  const char* end = p + s.size();
+  while (p != end) {
+    Attempt a;
+    std::string sec;
+    bool ok = get_field(p, end, a.status) && get_field(p, end, a.error) && get_field(p, end, sec);
+    for (int t = 0; ok && t < kTables; ++t)
+      ok = get_field(p, end, a.headers[size_t(t)]) && get_field(p, end, a.rows[size_t(t)]);
+    if (!ok) throw std::runtime_error("a worker process's reply is malformed");
+    a.seconds = std::atof(sec.c_str());
+    out.push_back(std::move(a));
+  }
+  return out;
+}
+
 // Final record per run index: the last record of that index.
 std::vector<const RunRecord*> last_records(const JournalContents& jc, size_t total) {
   std::vector<const RunRecord*> last(total, nullptr);
@@ -247,6 +317,7 @@ void write_manifest(const Campaign& c, const Options& o, const Result& res, cons
   m << YAML::Key << "fingerprint" << YAML::Value << c.fingerprint;
   m << YAML::Key << "complete" << YAML::Value << true;
   emit_provenance(m);
+  if (!c.plugin_path.empty()) emit_allocator_plugin(m, c.plugin_path);
   m << YAML::Key << "transport" << YAML::Value << transport;
   m << YAML::Key << "jobs" << YAML::Value << jobs;
   m << YAML::Key << "retries" << YAML::Value << retries;
@@ -292,7 +363,14 @@ Result run_campaign(const Campaign& c, const Options& o) {
       if (k.clock == "realtime")
         throw InputError(c.source_file + ": key 'factors.clocks': level '" + k.name +
                          "' needs the dds transport (robots are processes on their own clocks), not " + transport);
-  int jobs = o.jobs > 0 ? o.jobs : (c.jobs > 0 ? c.jobs : int(std::max(1u, std::thread::hardware_concurrency())));
+  if (o.jobs < 0 || o.jobs > kMaxJobs)
+    throw InputError("--jobs: must be in [0, " + std::to_string(kMaxJobs) + "] (0 = number of cores; got " +
+                     std::to_string(o.jobs) + ")");
+  if (o.retries > kMaxRetries)
+    throw InputError("--retries: must be in [0, " + std::to_string(kMaxRetries) + "] (got " +
+                     std::to_string(o.retries) + ")");
+  const int cores = int(std::clamp(std::thread::hardware_concurrency(), 1u, unsigned(kMaxJobs)));
+  int jobs = o.jobs > 0 ? o.jobs : (c.jobs > 0 ? c.jobs : cores);
   const int retries = o.retries >= 0 ? o.retries : c.retries;
   const std::string out = fs::absolute(output_dir_for(c, o)).lexically_normal().string();
   res.out_dir = out;
@@ -309,9 +387,14 @@ Result run_campaign(const Campaign& c, const Options& o) {
 
   check_writable(campaign_output_target(c, o));
   fs::create_directories(out);
-  JournalHeader hdr{c.fingerprint, c.size(), o.shard_i, o.shard_n, c.name};
+  JournalHeader hdr{c.fingerprint, c.size(), o.shard_i, o.shard_n, c.name, c.plugin_sha256};
   JournalContents existing;
   JournalWriter journal((fs::path(out) / kJournalFile).string(), hdr, existing, o.repair_journal);
+  res.journal_cut_bytes = journal.cut_bytes();
+  if (journal.cut_bytes() > 0)
+    std::cerr << "mrtb campaign: warning: " << journal.path() << ": cut " << journal.cut_bytes()
+              << " byte(s) of a torn last record at byte offset " << journal.cut_offset()
+              << " (written when an earlier session ended; the run it held, if any, is run again)\n";
   write_file_atomic((fs::path(out) / kResolvedFile).string(), c.resolved);
 
   // What the journal already holds.
@@ -353,6 +436,42 @@ Result run_campaign(const Campaign& c, const Options& o) {
   std::atomic<bool> writer_quit{false};
   std::exception_ptr writer_error, worker_error;
   std::mutex err_mu;
+
+  // One attempt of run `idx`: the trial and its tables (in a worker thread, or in a worker process).
+  auto execute = [&](TrialRunner& runner, size_t idx, const std::string& work) {
+    const Run& run = c.runs[idx];
+    const TrialSpec spec = run_spec(c, run);
+    const auto t0 = Clock::now();
+    TrialOutcome outc;
+    try {
+      outc = runner.run(run_config(c, run), spec, work);
+    } catch (const std::exception& e) {
+      outc = failed_outcome(spec, std::string("runner threw: ") + e.what());
+    }
+    return attempt_of(outc, spec, run_meta_for(c, run), since(t0));
+  };
+  // In-process runs execute in worker processes (one per job, reused): a crash of one run (a plugin's
+  // segfault) is that run's failure, not the campaign's end. A worker process answers a batch of
+  // attempts ("<run index> <work folder>" lines) with their encoded Attempts: one message each way per
+  // batch, and the next batch is queued before the job's thread files a reply, so the worker never
+  // waits for it. Their fork servers are started here, before this process has other threads.
+  const int nworkers = int(std::min<size_t>(size_t(jobs), std::max<size_t>(pending.size(), 1)));
+  std::vector<std::unique_ptr<WorkerProcess>> procs;
+  if (o.isolate_runs.value_or(transport == "inproc" && !o.runner_factory) && !pending.empty())
+    for (int w = 0; w < nworkers; ++w) {
+      TrialRunner& runner = *runners[size_t(w)];
+      procs.push_back(std::make_unique<WorkerProcess>([&execute, &runner](const std::string& req) {
+        std::string rep;
+        std::istringstream lines(req);
+        std::string line;
+        while (std::getline(lines, line)) {
+          const size_t sp = line.find(' ');
+          rep += encode_attempt(execute(runner, std::stoull(line.substr(0, sp)), line.substr(sp + 1)));
+        }
+        return rep;
+      }));
+      procs.back()->start();
+    }
 
   std::thread writer([&] {
     std::vector<QueueItem> batch;
@@ -399,116 +518,164 @@ Result run_campaign(const Campaign& c, const Options& o) {
 
   auto worker = [&](int w) {
     TrialRunner& runner = *runners[size_t(w)];
-    std::ostringstream ss;
+    WorkerProcess* proc = procs.empty() ? nullptr : procs[size_t(w)].get();
+    struct Job {
+      size_t idx;
+      int attempt;
+      std::string work;
+    };
+    struct Batch {
+      std::vector<Job> jobs;
+      Clock::time_point t0;
+    };
+    std::deque<Batch> started;  // in order; with a worker process: submitted to it
+    auto job_for = [&](size_t idx, int attempt) {
+      Job j{idx, attempt, ""};
+      if (transport != "inproc" || run_config(c, c.runs[idx]).records_events()) {
+        const std::string name = std::to_string(idx) + "-a" + std::to_string(attempt);
+        make_real_folders(out, fs::path("work") / name);
+        j.work = (fs::path(out) / "work" / name).string();
+      }
+      return j;
+    };
+    auto start_batch = [&](std::vector<Job> jobs) {
+      if (proc) {
+        std::string req;
+        for (auto& j : jobs) req += std::to_string(j.idx) + " " + j.work + "\n";
+        proc->submit(std::move(req));
+      }
+      started.push_back(Batch{std::move(jobs), Clock::now()});
+    };
+    // Runs per batch (in a worker process: up to 8, fewer as the runs left get few, so that every job
+    // keeps some) and batches started ahead.
+    const size_t depth = proc ? 2 : 1;
+    auto batch_size = [&]() -> size_t {
+      if (!proc) return 1;
+      const size_t taken = next.load(), left = pending.size() > taken ? pending.size() - taken : 0;
+      return std::clamp<size_t>(left / (size_t(jobs) * 4), 1, 8);
+    };
+    // Files one attempt: the journal record, the event log and picture, the work folder; a failed
+    // attempt with retries left is run again (returned).
+    auto file = [&](const Job& job, Attempt a, bool keep_work) -> std::optional<Job> {
+      const Run& run = c.runs[job.idx];
+      const RunConfig& cfg = run_config(c, run);
+      const bool ok = a.status == status_name(TrialStatus::Completed);
+      if (!ok && stop_requested()) return std::nullopt;  // interrupted: not a failure; re-run on resume
+      RunRecord rec;
+      rec.index = job.idx;
+      rec.attempt = job.attempt;
+      rec.status = a.status;
+      rec.error = a.error;
+      rec.run_id = run.id;
+      rec.seconds = a.seconds;
+      rec.rows = std::move(a.rows);
+      const bool final = ok || job.attempt >= retries + 1;
+      {
+        std::lock_guard<std::mutex> lk(qmu);
+        for (int t = 0; t < kTables; ++t) {
+          if (a.headers[size_t(t)].empty()) continue;
+          auto& ids = schema_ids[size_t(t)];
+          auto it = ids.find(a.headers[size_t(t)]);
+          if (it == ids.end()) {
+            int id = next_schema[size_t(t)]++;
+            it = ids.emplace(a.headers[size_t(t)], id).first;
+            queue.push_back({encode_schema(t, id, a.headers[size_t(t)]), false, 0, false, false});
+          }
+          rec.schema[size_t(t)] = it->second;
+        }
+      }
+      QueueItem qi{encode_run(rec), true, job.idx, final, ok};
+      bool wake;
+      {
+        std::lock_guard<std::mutex> lk(qmu);
+        queue.push_back(std::move(qi));
+        wake = queue.size() >= o.commit_max_records;
+      }
+      if (wake) qcv.notify_one();
+      const std::string& work = job.work;
+      const fs::path src = work.empty() ? fs::path() : fs::path(work) / kEventLogFile;  // the run's event log
+      // output.plots: the run's picture, from its final attempt's log.
+      if (cfg.plots && final && !work.empty() && fs::exists(src)) {
+        const fs::path png = fs::path(out) / "plots" / (run.id + ".png");
+        make_real_folders(out, fs::path("plots") / fs::path(run.id).parent_path());
+        draw_trial_picture(src.string(), png.string());
+      }
+      // output.event_log: keep the run's log (all runs, or a failed run's final attempt).
+      if (!work.empty() && (cfg.event_log == EventLogMode::On || (cfg.event_log == EventLogMode::Failed && !ok && final))) {
+        const fs::path dst = fs::path(out) / "event_logs" / (run.id + ".csv");
+        std::error_code ec;
+        if (fs::exists(src, ec)) {
+          make_real_folders(out, fs::path("event_logs") / fs::path(run.id).parent_path());
+          fs::rename(src, dst, ec);
+          if (ec) fs::copy_file(src, dst, fs::copy_options::overwrite_existing, ec);
+        }
+      }
+      if (!work.empty() && (ok || transport == "inproc") && !keep_work && !o.keep_work_dirs) {
+        std::error_code ec;
+        fs::remove_all(work, ec);
+      }
+      if (final || stop_requested()) return std::nullopt;
+      return job_for(job.idx, job.attempt + 1);
+    };
+    // The attempt of a run whose worker process died on it (or threw): a failure with how it died and,
+    // when it wrote one, its fatal-signal report kept as work/<run>-a<attempt>/crash.log.
+    auto died_on = [&](Job& job, const WorkerProcess::Reply& rep, Clock::time_point t0, bool& keep_work) {
+      const std::string name = std::to_string(job.idx) + "-a" + std::to_string(job.attempt);
+      if (job.work.empty()) job.work = (fs::path(out) / "work" / name).string();
+      const std::string why = worker_failure(rep, job.work, "work/" + name);
+      keep_work = !rep.report.empty();
+      const TrialSpec spec = run_spec(c, c.runs[job.idx]);
+      TrialOutcome failed = failed_outcome(spec, why);
+      return attempt_of(failed, spec, run_meta_for(c, c.runs[job.idx]), since(t0));
+    };
     try {
       for (;;) {
-        if (stop_requested()) break;
-        const size_t k = next.fetch_add(1);
-        if (k >= pending.size()) break;
-        const size_t idx = pending[k];
-        const Run& run = c.runs[idx];
-        const RunConfig& cfg = run_config(c, run);
-        const TrialSpec spec = run_spec(c, run);
-        const RunMeta meta = run_meta_for(c, run);
-        for (int attempt = attempts[idx] + 1;; ++attempt) {
-          std::string work;
-          if (transport != "inproc" || cfg.records_events()) {
-            const std::string name = std::to_string(idx) + "-a" + std::to_string(attempt);
-            make_real_folders(out, fs::path("work") / name);
-            work = (fs::path(out) / "work" / name).string();
-          }
-          const auto t0 = Clock::now();
-          TrialOutcome outc;
-          try {
-            outc = runner.run(cfg, spec, work);
-          } catch (const std::exception& e) {
-            outc = failed_outcome(spec, std::string("runner threw: ") + e.what());
-          }
-          const double secs = since(t0);
-          const bool ok = outc.status == TrialStatus::Completed;
-          if (!ok && stop_requested()) break;  // interrupted: not a failure; re-run on resume
-          complete_outcome(outc, spec);
-          TrialTables tabs;
-          append_trial(tabs, spec, outc, meta);
-          RunRecord rec;
-          rec.index = idx;
-          rec.attempt = attempt;
-          rec.status = status_name(outc.status);
-          rec.error = outc.error;
-          rec.run_id = run.id;
-          rec.seconds = secs;
-          std::array<std::string, kTables> headers;
-          const Table* tl[kTables] = {&tabs.trial_summary,      &tabs.system_performance, &tabs.robot_performance,
-                                      &tabs.target_performance, &tabs.link_performance,   &tabs.drop_trace};
-          static_assert(kTables == 6, "one entry per table of TrialTables");
-          for (int t = 0; t < kTables; ++t) {
-            if (tl[t]->size() == 0) continue;
-            ss.str("");
-            ss.clear();
-            tl[t]->write_csv(ss);
-            std::string text = ss.str();
-            auto nl = text.find('\n');
-            headers[size_t(t)] = text.substr(0, nl);
-            rec.rows[size_t(t)] = text.substr(nl + 1);
-          }
-          const bool final = ok || attempt >= retries + 1;
-          {
-            std::lock_guard<std::mutex> lk(qmu);
-            for (int t = 0; t < kTables; ++t) {
-              if (tl[t]->size() == 0) continue;
-              auto& ids = schema_ids[size_t(t)];
-              auto it = ids.find(headers[size_t(t)]);
-              if (it == ids.end()) {
-                int id = next_schema[size_t(t)]++;
-                it = ids.emplace(headers[size_t(t)], id).first;
-                queue.push_back({encode_schema(t, id, headers[size_t(t)]), false, 0, false, false});
-              }
-              rec.schema[size_t(t)] = it->second;
-            }
-          }
-          QueueItem qi{encode_run(rec), true, idx, final, ok};
-          bool wake;
-          {
-            std::lock_guard<std::mutex> lk(qmu);
-            queue.push_back(std::move(qi));
-            wake = queue.size() >= o.commit_max_records;
-          }
-          if (wake) qcv.notify_one();
-          const fs::path src = work.empty() ? fs::path() : fs::path(work) / kEventLogFile;  // the run's event log
-          // output.plots: the run's picture, from its final attempt's log.
-          if (cfg.plots && final && !work.empty() && fs::exists(src)) {
-            const fs::path png = fs::path(out) / "plots" / (run.id + ".png");
-            make_real_folders(out, fs::path("plots") / fs::path(run.id).parent_path());
-            draw_trial_picture(src.string(), png.string());
-          }
-          // output.event_log: keep the run's log (all runs, or a failed run's final attempt).
-          if (!work.empty() && (cfg.event_log == EventLogMode::On || (cfg.event_log == EventLogMode::Failed && !ok && final))) {
-            const fs::path dst = fs::path(out) / "event_logs" / (run.id + ".csv");
-            std::error_code ec;
-            if (fs::exists(src, ec)) {
-              make_real_folders(out, fs::path("event_logs") / fs::path(run.id).parent_path());
-              fs::rename(src, dst, ec);
-              if (ec) fs::copy_file(src, dst, fs::copy_options::overwrite_existing, ec);
-            }
-          }
-          if (!work.empty() && (ok || transport == "inproc") && !o.keep_work_dirs) {
-            std::error_code ec;
-            fs::remove_all(work, ec);
-          }
-          if (final) break;
+        while (started.size() < depth && !stop_requested()) {
+          const size_t batch = batch_size();
+          const size_t k = next.fetch_add(batch);
+          if (k >= pending.size()) break;
+          std::vector<Job> jobs;
+          for (size_t i = k; i < std::min(pending.size(), k + batch); ++i)
+            jobs.push_back(job_for(pending[i], attempts[pending[i]] + 1));
+          start_batch(std::move(jobs));
         }
+        if (started.empty()) break;
+        Batch b = std::move(started.front());
+        started.pop_front();
+        std::vector<Attempt> as;
+        bool keep_work = false;
+        if (!proc) {
+          as.push_back(execute(runner, b.jobs[0].idx, b.jobs[0].work));
+        } else {
+          const WorkerProcess::Reply rep = proc->collect();
+          if (rep.ok) {
+            as = decode_attempts(rep.data);
+            if (as.size() != b.jobs.size()) throw std::runtime_error("a worker process's reply is malformed");
+          } else if (b.jobs.size() > 1) {
+            // Which run it died on is not known: run the batch's runs again one by one (they are
+            // deterministic; the one that crashes is that run's failure).
+            for (auto& j : b.jobs) start_batch({j});
+            continue;
+          } else {
+            as.push_back(died_on(b.jobs[0], rep, b.t0, keep_work));
+          }
+        }
+        std::vector<Job> retry;
+        for (size_t i = 0; i < b.jobs.size(); ++i)
+          if (auto r = file(b.jobs[i], std::move(as[i]), keep_work)) retry.push_back(std::move(*r));
+        for (auto& r : retry) start_batch({std::move(r)});  // retries, after the batches queued
       }
     } catch (...) {
       std::lock_guard<std::mutex> g(err_mu);
       if (!worker_error) worker_error = std::current_exception();
       request_stop(0);
     }
+    if (proc) procs[size_t(w)].reset();  // its worker process and fork server end
     in_flight_workers.fetch_sub(1);
   };
 
   ProgressDisplay progress(o.progress, c.name, res.total, res.done_before, o.progress_interval_s);
 
-  const int nworkers = int(std::min<size_t>(size_t(jobs), std::max<size_t>(pending.size(), 1)));
   in_flight_workers.store(size_t(nworkers));
   std::vector<std::thread> workers;
   for (int w = 0; w < nworkers; ++w) workers.emplace_back(worker, w);
@@ -659,6 +826,12 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   const auto& h0 = shards[0].jc.header;
   for (auto& s : shards) {
     const auto& h = s.jc.header;
+    if (h.plugin_sha256 != h0.plugin_sha256)
+      throw InputError("merge: " + s.dir + " was run with the allocator plugin of sha256 " +
+                       (h.plugin_sha256.empty() ? std::string("(none recorded)") : h.plugin_sha256) + ", " +
+                       shards[0].dir + " with sha256 " +
+                       (h0.plugin_sha256.empty() ? std::string("(none recorded)") : h0.plugin_sha256) +
+                       "; refusing to mix two builds of the plugin");
     if (h.fingerprint != h0.fingerprint || h.total != h0.total)
       throw InputError("merge: " + s.dir + " belongs to a different campaign ('" + h.campaign + "', fingerprint " +
                        h.fingerprint + ") than " + shards[0].dir + " ('" + h0.campaign + "', fingerprint " +
@@ -716,7 +889,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   // The merged folder's own journal: an unsharded (1/1) journal of the same campaign holding every
   // attempt of every covered run, so that the folder can be merged again, resumed by `mrtb campaign`
   // (a partial merge then runs the missing runs) and watched with --status.
-  JournalHeader mh{h0.fingerprint, total, 1, 1, h0.campaign};
+  JournalHeader mh{h0.fingerprint, total, 1, 1, h0.campaign, h0.plugin_sha256};
   std::vector<FinalRecord> every;
   every.reserve(attempts_of(natt));
   for (size_t i = 0; i < total; ++i) {
@@ -783,6 +956,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   }
   m << YAML::Key << "merged_at" << YAML::Value << now_iso8601();
   emit_provenance(m);
+  if (s0["allocator_plugin"]) m << YAML::Key << "allocator_plugin" << YAML::Value << s0["allocator_plugin"];
   // Provenance: the shards behind each input (a merged input contributes its own shard list).
   m << YAML::Key << "shards" << YAML::Value << YAML::BeginSeq;
   auto emit_shard = [&](const YAML::Node& man, const std::string& dir) {

@@ -14,6 +14,7 @@
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
+#include "mrtb/world/format.hpp"
 
 namespace mrtb::campaign {
 
@@ -26,7 +27,8 @@ static const char* kMagic = "MRTB-CAMPAIGN-JOURNAL 1";
 
 std::string JournalHeader::line() const {
   return std::string(kMagic) + " fingerprint=" + fingerprint + " total=" + std::to_string(total) +
-         " shard=" + std::to_string(shard_i) + "/" + std::to_string(shard_n) + " campaign=" + campaign + "\n";
+         " shard=" + std::to_string(shard_i) + "/" + std::to_string(shard_n) +
+         (plugin_sha256.empty() ? "" : " plugin_sha256=" + plugin_sha256) + " campaign=" + campaign + "\n";
 }
 
 bool JournalHeader::parse(const std::string& line, JournalHeader& h, std::string* why) {
@@ -63,6 +65,10 @@ bool JournalHeader::parse(const std::string& line, JournalHeader& h, std::string
       if (h.shard_n < 1 || h.shard_i < 1 || h.shard_i > h.shard_n)
         return bad("header field shard='" + v + "' needs 1 <= I <= N");
       sh = true;
+    } else if (k == "plugin_sha256") {
+      if (v.size() != 64 || v.find_first_not_of("0123456789abcdef") != std::string::npos)
+        return bad("header field plugin_sha256='" + v + "' is not 64 hex digits");
+      h.plugin_sha256 = v;
     } else if (k == "campaign") {
       h.campaign = v;
     } else {
@@ -95,24 +101,6 @@ uint64_t checksum64(const char* p, size_t n) {
   return h;
 }
 
-void put(std::string& out, const std::string& field) {
-  out += std::to_string(field.size());
-  out += ':';
-  out += field;
-}
-
-// Reads one length-prefixed field from [p, end); false if malformed.
-bool get(const char*& p, const char* end, std::string& field) {
-  size_t n = 0;
-  const char* q = p;
-  while (q < end && *q >= '0' && *q <= '9') n = n * 10 + size_t(*q++ - '0');
-  if (q == p || q >= end || *q != ':') return false;
-  ++q;
-  if (size_t(end - q) < n) return false;
-  field.assign(q, n);
-  p = q + n;
-  return true;
-}
 
 bool to_long(const std::string& s, long long& v) {
   if (s.empty()) return false;
@@ -126,10 +114,10 @@ bool to_long(const std::string& s, long long& v) {
 
 std::string encode_schema(int table, int id, const std::string& header_line) {
   std::string p;
-  put(p, "S");
-  put(p, std::to_string(table));
-  put(p, std::to_string(id));
-  put(p, header_line);
+  put_field(p, "S");
+  put_field(p, std::to_string(table));
+  put_field(p, std::to_string(id));
+  put_field(p, header_line);
   return frame(p);
 }
 
@@ -138,18 +126,18 @@ std::string encode_run(const RunRecord& r) {
   size_t est = 128 + r.error.size() + r.run_id.size();
   for (auto& s : r.rows) est += s.size() + 16;
   p.reserve(est);
-  put(p, "R");
-  put(p, std::to_string(r.index));
-  put(p, std::to_string(r.attempt));
-  put(p, r.status);
-  put(p, r.error);
-  put(p, r.run_id);
+  put_field(p, "R");
+  put_field(p, std::to_string(r.index));
+  put_field(p, std::to_string(r.attempt));
+  put_field(p, r.status);
+  put_field(p, r.error);
+  put_field(p, r.run_id);
   char sec[32];
   std::snprintf(sec, sizeof sec, "%.6f", r.seconds);
-  put(p, sec);
+  put_field(p, sec);
   for (int t = 0; t < kTables; ++t) {
-    put(p, std::to_string(r.schema[size_t(t)]));
-    put(p, r.rows[size_t(t)]);
+    put_field(p, std::to_string(r.schema[size_t(t)]));
+    put_field(p, r.rows[size_t(t)]);
   }
   return frame(p);
 }
@@ -191,11 +179,11 @@ const char* table_name(long long t) { return t >= 0 && t < kTables ? kTableFiles
 // Decodes a verified payload into `jc`; false (with why) if it does not make sense.
 bool apply_payload(const char* p, const char* end, JournalContents& jc, std::string& why) {
   std::string kind;
-  if (!get(p, end, kind)) return why = "record has no kind field", false;
+  if (!get_field(p, end, kind)) return why = "record has no kind field", false;
   if (kind == "S") {
     std::string t, id, line;
     long long tv = 0, iv = 0;
-    if (!(get(p, end, t) && get(p, end, id) && get(p, end, line) && to_long(t, tv) && to_long(id, iv)))
+    if (!(get_field(p, end, t) && get_field(p, end, id) && get_field(p, end, line) && to_long(t, tv) && to_long(id, iv)))
       return why = "malformed schema record", false;
     if (tv < 0 || tv >= kTables) return why = "schema record for unknown table " + t, false;
     if (iv < 0 || iv > 1000000) return why = "schema record with bad schema id " + id, false;
@@ -206,13 +194,13 @@ bool apply_payload(const char* p, const char* end, JournalContents& jc, std::str
     RunRecord r;
     std::string idx, att, sec;
     long long iv = 0, av = 0;
-    if (!(get(p, end, idx) && get(p, end, att) && get(p, end, r.status) && get(p, end, r.error) &&
-          get(p, end, r.run_id) && get(p, end, sec) && to_long(idx, iv) && to_long(att, av) && iv >= 0))
+    if (!(get_field(p, end, idx) && get_field(p, end, att) && get_field(p, end, r.status) && get_field(p, end, r.error) &&
+          get_field(p, end, r.run_id) && get_field(p, end, sec) && to_long(idx, iv) && to_long(att, av) && iv >= 0))
       return why = "malformed run record", false;
     for (int t = 0; t < kTables; ++t) {
       std::string sid;
       long long sv = 0;
-      if (!(get(p, end, sid) && to_long(sid, sv) && get(p, end, r.rows[size_t(t)])))
+      if (!(get_field(p, end, sid) && to_long(sid, sv) && get_field(p, end, r.rows[size_t(t)])))
         return why = "malformed run record (run index " + idx + ")", false;
       if (sv < -1 || sv > 1000000 || (sv >= 0 && !jc.schemas.count({t, int(sv)})))
         return why = "run record (run index " + idx + ", " + r.run_id + ") refers to schema id " + sid + " of " +
@@ -335,6 +323,12 @@ JournalWriter::JournalWriter(const std::string& path, const JournalHeader& heade
   open_locked();
   existing = read_journal(path);
   const auto& h = existing.header;
+  if (h.plugin_sha256 != header.plugin_sha256 && !h.plugin_sha256.empty() && !header.plugin_sha256.empty()) {
+    refuse(path + ": this journal's runs were made with the allocator plugin of sha256 " + h.plugin_sha256 +
+           "; this campaign loads one of sha256 " + header.plugin_sha256 +
+           " (the plugin was rebuilt or replaced). Refusing to mix two builds: restore the build that ran, or use "
+           "another output folder (--out)");
+  }
   if (h.fingerprint != header.fingerprint) {
     refuse(path + ": this journal was written by a different campaign (campaign '" + h.campaign + "', fingerprint " +
            h.fingerprint + "; this campaign '" + header.campaign + "' has fingerprint " + header.fingerprint +
@@ -375,6 +369,8 @@ JournalWriter::JournalWriter(const std::string& path, const JournalHeader& heade
     if (::ftruncate(fd_, off_t(existing.valid_end)) != 0)
       throw std::runtime_error(path + ": cannot truncate torn journal tail: " + std::strerror(errno));
     ::fdatasync(fd_);
+    cut_offset_ = existing.valid_end;
+    cut_bytes_ = existing.file_size - existing.valid_end;
   }
   if (::lseek(fd_, 0, SEEK_END) < 0) throw std::runtime_error(path + ": seek failed");
 }

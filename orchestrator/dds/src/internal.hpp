@@ -57,8 +57,10 @@ void wait_any(std::vector<Child>& cs, int64_t deadline_ns, int extra_fd = -1);
 void teardown(std::vector<Child>& cs, double grace_s);
 // CPU time (ms) and peak RSS (kB) of a live process so far, from /proc.
 void snapshot(Child& c);
-// Why a child's exit fails the trial: "world exited with ..." / "agent 01 killed by signal 6 ...".
-std::string child_failure(size_t i, const Child& c);
+// Why a child's exit fails the trial: "world exited with status 3 (see world.log)" / "agent 01 exited
+// with signal 11 (Segmentation fault) in allocator call choose_goal of plugin X (see agent_01.log)":
+// the allocator call from the fatal-signal report in its log, in the trial's work folder `wd`.
+std::string child_failure(size_t i, const Child& c, const std::string& wd);
 
 // ---------------- the runner's files ----------------
 std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu, uint64_t session_id = 0,

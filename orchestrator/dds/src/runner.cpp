@@ -264,7 +264,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
         if (w.rec.exited && w.rec.exit_code == 0)
           world_ok_at = now_ns();
         else {
-          failure = child_failure(0, w);
+          failure = child_failure(0, w, wd);
           break;
         }
       }
@@ -277,7 +277,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
         }
         if (world_ok_at) continue;
         if (!(a.rec.exited && a.rec.exit_code == 0)) {
-          failure = child_failure(i, a);
+          failure = child_failure(i, a, wd);
           break;
         }
         if (!agent_gone_at) agent_gone_at = now_ns();

@@ -146,7 +146,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
     if (done) break;
     for (size_t i = 0; i < S->cs.size() && failure.empty(); ++i) {
       Child& c = S->cs[i];
-      if (reap(c, false)) failure = child_failure(i, c);
+      if (reap(c, false)) failure = child_failure(i, c, wd);
     }
     if (!failure.empty()) break;
     if (now_ns() >= deadline) {
@@ -163,7 +163,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
   if (S && ctl_closed) {
     const int64_t until = now_ns() + 200000000;
     while (!reap(S->cs[0], false) && now_ns() < until) wait_any(S->cs, until);
-    if (S->cs[0].done) failure = child_failure(0, S->cs[0]);
+    if (S->cs[0].done) failure = child_failure(0, S->cs[0], wd);
   }
   TrialOutcome out;
   if (failure.empty()) {

@@ -33,6 +33,7 @@
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/errors.hpp"
+#include "mrtb/world/fatal_signal.hpp"
 
 extern char** environ;
 
@@ -136,7 +137,7 @@ Child spawn_placed(const Placement& pl, int k, const std::string& name, const st
 
 std::string how(const ProcessRecord& r) {
   if (r.exited) return "exited with status " + std::to_string(r.exit_code);
-  return "exited with signal " + std::to_string(r.signal);
+  return "exited with " + describe_signal(r.signal);
 }
 
 // Waits (poll on pidfds) until a child changes state or `deadline_ns`.
@@ -213,10 +214,15 @@ void snapshot(Child& c) {
     if (line.rfind("VmHWM:", 0) == 0) c.rec.maxrss_kb = std::atol(line.c_str() + 6);
 }
 
-// Why a child's exit fails the trial: "world exited with ..." / "agent 01 killed by signal 6 ...".
-std::string child_failure(size_t i, const Child& c) {
-  if (i == 0) return "world " + how(c.rec) + " (see world.log)";
-  return "agent " + robot_name(int(i - 1)) + " " + how(c.rec) + " (see " + c.rec.name + ".log)";
+std::string child_failure(size_t i, const Child& c, const std::string& wd) {
+  std::string what = how(c.rec);
+  if (!c.rec.exited && c.rec.signal > 0) {
+    // Its fatal-signal report in its log names the allocator call it died in (and has the backtrace).
+    const std::string s = fatal_signal_summary_of_file(wd + "/" + c.rec.name + ".log");
+    if (s.rfind(describe_signal(c.rec.signal), 0) == 0) what = "exited with " + s;
+  }
+  if (i == 0) return "world " + what + " (see world.log)";
+  return "agent " + robot_name(int(i - 1)) + " " + what + " (see " + c.rec.name + ".log)";
 }
 
 }  // namespace mrtb::dds

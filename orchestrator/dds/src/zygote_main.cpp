@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "mrtb/dds/process_mains.hpp"
+#include "mrtb/world/fatal_signal.hpp"
 #include "zygote_proto.hpp"
 
 extern char** environ;
@@ -211,6 +212,7 @@ void serve_one(const char* buf, size_t n, const std::vector<int>& fds) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  mrtb::install_fatal_signal_report("mrtb-zygote");  // its children inherit the handlers (and re-label)
   for (int i = 1; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], "--parent") == 0) g_parent = pid_t(std::atol(argv[i + 1]));
   if (g_parent <= 0 || ::fcntl(kSock, F_GETFD) < 0) {

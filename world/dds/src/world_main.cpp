@@ -30,6 +30,7 @@
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/sim/trial.hpp"
+#include "mrtb/world/fatal_signal.hpp"
 
 using namespace mrtb;
 using namespace mrtb::dds;
@@ -128,6 +129,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
 }  // namespace
 
 int mrtb::dds::world_main(int argc, char** argv) {
+  install_fatal_signal_report("mrtb-world");
   CLI::App app{"mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)"};
   app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s, outcome_path, timing_path;

@@ -64,14 +64,18 @@ void Table::write_csv(std::ostream& out) const {
 Table Table::read_csv(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path + ": cannot open table");
+  return from_csv(f, path);
+}
+
+Table Table::from_csv(std::istream& in, const std::string& name) {
   Table t;
   std::size_t line = 0;
-  if (!read_csv_record(f, t.columns_, line)) throw InputError(path + ": empty table (no header)");
+  if (!read_csv_record(in, t.columns_, line)) throw InputError(name + ": empty table (no header)");
   std::vector<std::string> v;
-  while (read_csv_record(f, v, line)) {
+  while (read_csv_record(in, v, line)) {
     if (v.size() == 1 && v[0].empty()) continue;  // blank line
     if (v.size() > t.columns_.size())
-      throw InputError(path + ":" + std::to_string(line) + ": more fields than header columns");
+      throw InputError(name + ":" + std::to_string(line) + ": more fields than header columns");
     v.resize(t.columns_.size());
     t.rows_.push_back(v);
   }
@@ -444,6 +448,32 @@ void TableFiles::append(const TrialTables& t) {
 
 void TableFiles::finish() {
   for (size_t i = 0; i < files_.size(); ++i) files_[i].finish(i + 1 < files_.size());  // drop_trace only with rows
+}
+
+std::string encode_trial_tables(TrialTables& t) {
+  std::string out;
+  std::ostringstream ss;
+  for (Table* tab : t.all()) {
+    ss.str("");
+    if (tab->size() > 0) tab->write_csv(ss);
+    put_field(out, ss.str());
+  }
+  return out;
+}
+
+TrialTables decode_trial_tables(const std::string& bytes) {
+  TrialTables t;
+  const char* p = bytes.data();
+  const char* end = p + bytes.size();
+  std::string text;
+  for (Table* tab : t.all()) {
+    if (!get_field(p, end, text)) throw std::runtime_error("malformed trial tables");
+    if (text.empty()) continue;
+    std::istringstream in(text);
+    *tab = Table::from_csv(in, "a worker process's table");
+  }
+  if (p != end) throw std::runtime_error("malformed trial tables");
+  return t;
 }
 
 void write_tables(const TrialTables& t, const std::string& dir) {

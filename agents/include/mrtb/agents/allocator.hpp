@@ -26,6 +26,9 @@ struct AllocatorConfig {
   // built-in name (its `plugin` level uses them); a built-in allocator never reads them.
   std::string plugin;
   std::map<std::string, std::string> params;
+  // The plugin's content hash (SHA-256 of the library as loaded). Given in a config
+  // (allocator.plugin_sha256, as config_used.yaml records it), a library with another hash is refused.
+  std::string plugin_sha256;
   // The trial's seed, filled in by the runners when they build a trial's allocators
   // (trial_allocator(spec) in mrtb/sim/trial.hpp): seeds a plugin's own random stream.
   uint64_t trial_seed = 0;

@@ -23,7 +23,8 @@ struct LoadedPlugin {
   std::string path;  // absolute
   const mrtb_allocator_plugin* api = nullptr;
   std::string name;     // the `algorithm` column
-  std::string version;  // the plugin's own version string
+  std::string version;  // the plugin's own version string ("" when it declares none)
+  std::string sha256;   // the content hash of the file as loaded (64 hex digits)
 };
 
 // Where `spec` (allocator.plugin as written) is: an absolute path as is; a relative path with a '/'
@@ -33,8 +34,10 @@ struct LoadedPlugin {
 std::string find_allocator_plugin(const std::string& spec, const std::string& base_dir,
                                   const std::vector<std::string>& search_dirs);
 
-// dlopen()s the library once per process (cached, thread-safe; never unloaded), looks up
-// MRTB_ALLOCATOR_ENTRY_SYMBOL and checks the ABI version and the descriptor. Throws PluginError.
+// dlopen()s the library once per process (cached, thread-safe, also across fork; never unloaded),
+// hashes the file it maps (SHA-256, read through a descriptor; a file replaced while it is being loaded
+// is refused), looks up MRTB_ALLOCATOR_ENTRY_SYMBOL and checks the ABI version and the descriptor.
+// Throws PluginError.
 const LoadedPlugin& load_allocator_plugin(const std::string& path);
 
 // The plugin's validation of allocator.params: the effective set (defaults filled in). Throws

@@ -110,7 +110,7 @@ typedef struct mrtb_allocator_plugin {
   uint32_t abi_version; /* MRTB_ALLOCATOR_ABI_VERSION of the header the plugin was built with */
   uint32_t struct_size; /* sizeof(mrtb_allocator_plugin) */
   const char* name;     /* the tables' `algorithm` column, e.g. "GREEDY" */
-  const char* version;  /* the plugin's own version, informational (written to the logs) */
+  const char* version;  /* the plugin's own version, recorded with the library's SHA-256 in run.yaml and manifests */
   /* Validates allocator.params (n pairs) and emits the effective set through `sink`; returns 0, or -1
    * with a one-line reason in err (err_cap bytes). Called when a config is loaded, in every process. */
   int (*resolve_params)(const mrtb_param* params, uint32_t n, mrtb_param_sink sink, void* sink_ctx, char* err,

@@ -10,6 +10,10 @@
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/output_target.hpp"
 
+namespace YAML {
+class Emitter;
+}
+
 namespace mrtb {
 
 struct RunRecord {
@@ -28,6 +32,9 @@ std::string now_iso8601();
 std::string host_name();
 // run.yaml of a run folder (yaml-cpp's emitter: any path or error text reads back as written).
 std::string run_yaml(const RunConfig& cfg, const RunRecord& rec);
+// The `allocator_plugin` entry of run.yaml and of a campaign's manifest.yaml: the library's path, the
+// name and version it declares and the SHA-256 of the file as loaded (the plugin is loaded already).
+void emit_allocator_plugin(YAML::Emitter& e, const std::string& path);
 
 // The output folder of `mrtb run` (docs/configuration.md "Output folders"): absent, an empty folder,
 // or an earlier run folder (its .mrtb-folder marker says kind=run and its run.yaml records the same

@@ -67,5 +67,10 @@ std::vector<Scenario> parse_scenarios(const std::string& text, const std::string
 std::vector<Scenario> generate_scenarios(int grid_side, int count, int targets, int robots, uint64_t seed);
 // Writes the CSV; `comment` (without '#') is written as a first line when non-empty.
 void write_scenarios_csv(std::ostream& out, const std::vector<Scenario>& scenarios, const std::string& comment = "");
+// One scenario as one line of text ("TRIAL_ID X Y X Y ..."), for handing it to another process of
+// this run (the in-process runner's worker); decode_scenario throws std::invalid_argument on anything
+// else.
+std::string encode_scenario(const Scenario& s);
+Scenario decode_scenario(const std::string& text);
 
 }  // namespace mrtb

@@ -15,6 +15,10 @@
 
 namespace mrtb::campaign {
 
+// Bounds of a campaign's `jobs` (runs at a time; 0 = the number of cores, at most this) and `retries`.
+inline constexpr int kMaxJobs = 128;
+inline constexpr int kMaxRetries = 100;
+
 struct ScenarioSet {
   std::string name;
   std::string file;  // as written in the campaign file (empty for a generated set)
@@ -70,6 +74,10 @@ struct Campaign {
   // output.plots: each run's trajectory picture as <output dir>/plots/<run id>.png (its final attempt;
   // false by default). Like event_log, not part of the campaign's identity.
   bool plots = false;
+  // base.allocator.plugin (the `plugin` level's library): its absolute path and the SHA-256 of the file
+  // as loaded, both empty without a plugin. The hash is part of the fingerprint and of the journal's
+  // header, so that a resume or a merge can name both builds when they differ.
+  std::string plugin_path, plugin_sha256;
   std::string resolved;     // resolved campaign definition (YAML text, every default written out)
   std::string fingerprint;  // 16 hex digits: hash of the resolved definition and the scenario contents
 

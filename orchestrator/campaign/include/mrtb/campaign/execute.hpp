@@ -3,6 +3,7 @@
 #include <atomic>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,10 @@ struct Options {
   bool repair_journal = false;       // a damaged journal: keep its good records and go on (else refuse)
   // Test hook / alternative runners: builds one runner per worker thread (default: make_runner(transport)).
   std::function<std::unique_ptr<TrialRunner>()> runner_factory;
+  // Whether each worker runs its runs in a worker process (mrtb/orchestrator/worker_process.hpp), so that
+  // a crash costs one run. Default: yes for the inproc transport without a runner_factory (a DDS run's
+  // processes are isolated already).
+  std::optional<bool> isolate_runs;
 };
 
 struct Failure {
@@ -45,6 +50,7 @@ struct Result {
   size_t attempts = 0;        // attempts made in this session
   size_t ok = 0, failed = 0;  // final status counts (when complete)
   bool complete = false;
+  uint64_t journal_cut_bytes = 0;  // a torn journal tail cut off at the start (warned on stderr)
   bool interrupted = false;
   int signal = 0;
   double seconds = 0;

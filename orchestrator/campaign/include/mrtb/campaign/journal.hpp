@@ -1,10 +1,13 @@
 #pragma once
 // The campaign journal: one append-only file per output folder.
 //
-//   line 1: MRTB-CAMPAIGN-JOURNAL 1 fingerprint=<hex16> total=<runs in matrix> shard=<I>/<N> campaign=<name>
+//   line 1: MRTB-CAMPAIGN-JOURNAL 1 fingerprint=<hex16> total=<runs in matrix> shard=<I>/<N>
+//           [plugin_sha256=<hex64>] campaign=<name>
+//   (plugin_sha256: the allocator plugin's content hash, in campaigns that name a plugin)
 //   then framed records:  '#' <payload bytes> ' ' <checksum64 of payload, 16 hex>  '\n' <payload> '\n'
 //
-// A payload is a list of length-prefixed fields ("<len>:<bytes>"). Kinds:
+// A payload is a list of length-prefixed fields ("<len>:<bytes>", put_field in mrtb/world/format.hpp).
+// Kinds:
 //   S  schema:  S, table index (0..kTables-1), schema id, header line of that table (CSV)
 //   R  run:     R, run index, attempt, status, error, run id, seconds, then for each table
 //               schema id (-1 = no rows) and the rows as CSV text (already quoted, newline-terminated)
@@ -13,7 +16,8 @@
 // Damage. A bad stretch (a frame that is incomplete, fails its checksum, or verifies but does not make
 // sense: unknown kind, a run referring to a schema id no earlier record defines) is skipped up to the
 // next frame that verifies (resync), so every later good record is still read. A bad stretch with no
-// good frame after it is a torn tail (a kill mid-write): the writer truncates it away silently. Any
+// good frame after it is a torn tail (a kill mid-write): the writer truncates it away (and says how many
+// bytes it cut: JournalWriter::cut_bytes, a warning of `mrtb campaign`). Any
 // other bad stretch is damage: it is listed with its byte offset, and the writer refuses to append
 // unless asked to repair (rewrite the journal with only the good records; the original is kept as
 // <journal>.damaged).
@@ -35,6 +39,7 @@ struct JournalHeader {
   size_t total = 0;
   int shard_i = 1, shard_n = 1;
   std::string campaign;
+  std::string plugin_sha256;  // empty without a plugin
   std::string line() const;
   // False if the line is not a journal header; `why` (if given) then says what is wrong with it.
   static bool parse(const std::string& line, JournalHeader& h, std::string* why = nullptr);
@@ -96,10 +101,14 @@ class JournalWriter {
   // Writes the bytes and makes them durable (write + fdatasync).
   void append_sync(const std::string& bytes);
   const std::string& path() const { return path_; }
+  // The torn tail cut off when the journal was opened: its byte offset and length (0: none).
+  uint64_t cut_offset() const { return cut_offset_; }
+  uint64_t cut_bytes() const { return cut_bytes_; }
 
  private:
   std::string path_;
   int fd_ = -1;
+  uint64_t cut_offset_ = 0, cut_bytes_ = 0;
 };
 
 }  // namespace mrtb::campaign

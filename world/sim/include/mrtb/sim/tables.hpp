@@ -26,6 +26,8 @@ class Table {
   // Value of column `col` in row i ("" if absent).
   std::string get(size_t i, const std::string& col) const;
   static Table read_csv(const std::string& path);  // throws InputError
+  // The same from CSV text (`name` in messages).
+  static Table from_csv(std::istream& in, const std::string& name);
 
  private:
   std::vector<std::string> columns_;
@@ -45,7 +47,17 @@ struct TrialTables {
   Table link_performance;  // one row per (trial, sender, receiver), sender != receiver
   Table drop_trace;        // one row per (message, receiver) fate; empty unless channel.trace is on
   void append(const TrialTables& o);
+  // The tables in write_tables' order.
+  std::array<Table*, 6> all() {
+    return {&trial_summary, &system_performance, &robot_performance, &target_performance, &link_performance,
+            &drop_trace};
+  }
 };
+
+// TrialTables as bytes (each table's CSV text, a length-prefixed field) and back: how a worker process
+// returns the rows of a trial it ran. Decoding throws std::runtime_error on malformed bytes.
+std::string encode_trial_tables(TrialTables& t);
+TrialTables decode_trial_tables(const std::string& bytes);
 
 // Appends one trial's rows to the four tables.
 void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta);
