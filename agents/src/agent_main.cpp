@@ -22,6 +22,7 @@
 
 #include "mrtb/agent/agent.hpp"
 #include "mrtb/agent/agent_main.hpp"
+#include "mrtb/core/fatal_signal.hpp"
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/trial_files.hpp"
 #include "mrtb/robot/allocator.hpp"
@@ -33,6 +34,7 @@ using namespace mrtb;
 using namespace mrtb::dds;
 
 int mrtb::dds::agent_main(int argc, char** argv) {
+  install_fatal_signal_report("mrtb-agent");
   CLI::App app{"mrtb-agent: one robot of a DDS testbed run (started by mrtb run)"};
   app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s;
@@ -53,6 +55,7 @@ int mrtb::dds::agent_main(int argc, char** argv) {
   app.add_option("--crash-at-event", crash_at)->group("");
   app.add_option("--hang-at-event", hang_at)->group("");
   CLI11_PARSE(app, argc, argv);
+  install_fatal_signal_report(("mrtb-agent " + agent_process_name(robot)).c_str());
 
   auto log = session ? spdlog::stderr_logger_mt("agent") : spdlog::basic_logger_mt("agent", log_path, false);
   log->set_pattern("%H:%M:%S.%f %l " + agent_process_name(robot) + ": %v");

@@ -6,11 +6,13 @@
 #include "mrtb/analysis/cli.hpp"
 #include "mrtb/campaign/cli.hpp"
 #include "mrtb/core/errors.hpp"
+#include "mrtb/core/fatal_signal.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/testbed/cli.hpp"
 
 int main(int argc, char** argv) {
+  mrtb::install_fatal_signal_report("mrtb");
   CLI::App app{"mrtb: a DDS multi-robot task-allocation testbed (version " + mrtb::mrtb_version() + ", " +
                mrtb::mrtb_git_commit() + ")"};
   app.require_subcommand(1);

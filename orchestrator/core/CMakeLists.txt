@@ -2,7 +2,8 @@
 # oracle / replay / view.
 add_library(mrtb_orchestrator STATIC src/channel_yaml.cpp src/cmd_oracle.cpp src/cmd_replay.cpp src/cmd_run.cpp
                                      src/cmd_scenarios.cpp src/config.cpp src/observe.cpp src/oracle.cpp
-                                     src/run_folder.cpp src/runner.cpp src/signals.cpp src/view.cpp src/yaml_util.cpp)
+                                     src/run_folder.cpp src/runner.cpp src/signals.cpp src/view.cpp src/worker_process.cpp
+                                     src/yaml_util.cpp)
 target_include_directories(mrtb_orchestrator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_orchestrator PUBLIC mrtb_sim yaml-cpp spdlog::spdlog CLI11::CLI11 PRIVATE ${CURSES_LIBRARIES})
 target_include_directories(mrtb_orchestrator PRIVATE ${CURSES_INCLUDE_DIRS})

@@ -21,6 +21,7 @@
 #include <sstream>
 #include <thread>
 
+#include "mrtb/core/fatal_signal.hpp"
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/trial_files.hpp"
 #include "mrtb/sim/event_log.hpp"
@@ -128,6 +129,7 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
 }  // namespace
 
 int mrtb::dds::world_main(int argc, char** argv) {
+  install_fatal_signal_report("mrtb-world");
   CLI::App app{"mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)"};
   app.set_version_flag("--version", mrtb::dds::testbed_version_line());
   std::string config, trial, log_path, run_id_s, outcome_path, timing_path;
