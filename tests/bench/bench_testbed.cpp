@@ -40,6 +40,7 @@
 #include <vector>
 
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/domain_lease.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
@@ -57,21 +58,6 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-int lock_domain(int& fd) {
-  ::mkdir("/tmp/mrtb-domains", 01777);
-  for (int d = 101; d >= 0; --d) {
-    std::string p = "/tmp/mrtb-domains/" + std::to_string(d) + ".lock";
-    int f = ::open(p.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-    if (f < 0) continue;
-    if (::flock(f, LOCK_EX | LOCK_NB) == 0) {
-      fd = f;
-      return d;
-    }
-    ::close(f);
-  }
-  return -1;
-}
-
 void pin_self(int cpu) {
   if (cpu < 0) return;
   cpu_set_t s;
@@ -82,8 +68,9 @@ void pin_self(int cpu) {
 
 // Raw ping-pong: Command (ping) -> Report (pong), control-plane QoS, waitsets, two processes.
 std::vector<double> ping_pong(int cpu, int iters) {
-  int lfd = -1;
-  const int domain = lock_domain(lfd);
+  dds::DomainLease lease;  // the runner's leases: a free id of this user's lease directory
+  lease.acquire(0, 30.0);
+  const int domain = lease.domain;
   const std::string dir = (fs::temp_directory_path() / ("mrtb-bench-pp-" + std::to_string(::getpid()))).string();
   fs::create_directories(dir);
   const std::string xml = dir + "/cyclonedds.xml";
@@ -172,7 +159,6 @@ std::vector<double> ping_pong(int cpu, int iters) {
   dds_delete(pp);
   sched_setaffinity(0, sizeof old, &old);
   ::unsetenv("CYCLONEDDS_URI");
-  ::close(lfd);
   fs::remove_all(dir);
   return rtt;
 }

@@ -23,3 +23,7 @@ set_tests_properties(dds_smoke PROPERTIES LABELS "smoke;integration" TIMEOUT 120
 gtest_discover_tests(test_realtime DISCOVERY_TIMEOUT 60 TEST_FILTER "-RealtimeSmoke.*" PROPERTIES LABELS realtime TIMEOUT 600)
 add_test(NAME realtime_smoke COMMAND test_realtime --gtest_filter=RealtimeSmoke.*)
 set_tests_properties(realtime_smoke PROPERTIES LABELS "realtime;smoke" TIMEOUT 300)
+# The DDS domain lease directory as `mrtb run` meets it: planted links, foreign or open directories
+# refused (exit 2, the path named, nothing touched); as root also in /tmp, in a private mount namespace.
+add_test(NAME lease_dir COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lease_dir_test.sh $<TARGET_FILE:mrtb> ${CMAKE_SOURCE_DIR})
+set_tests_properties(lease_dir PROPERTIES LABELS integration TIMEOUT 300)

@@ -1,12 +1,9 @@
 // dds::World and dds::Agent as library classes, in one process: N agents on threads and the world on
 // the test's thread, over Cyclone DDS on loopback (a domain id of the testbed's lock files), give the
 // in-process runner's outcome; either alone times out at the ready barrier with its own error.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/spdlog.h>
-#include <sys/file.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -16,6 +13,7 @@
 
 #include "mrtb/dds/agent.hpp"
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/domain_lease.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/world.hpp"
 #include "mrtb/orchestrator/config.hpp"
@@ -30,31 +28,16 @@ namespace {
 std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-dds-classes", name); }
 
 // One DDS domain for the whole test process (Cyclone reads CYCLONEDDS_URI when it creates a domain):
-// a free id of /tmp/mrtb-domains (flock, as the DDS runner does) and the testbed's loopback config.
+// a free id of the runner's domain leases (ids 215-231) and the testbed's loopback config.
 struct TestDomain {
-  int fd = -1, id = -1;
+  dds::DomainLease lease;
+  int id = -1;
   TestDomain() {
-    ::mkdir("/tmp/mrtb-domains", 01777);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    while (id < 0 && std::chrono::steady_clock::now() < deadline) {
-      for (int d = 215; d <= 232 && id < 0; ++d) {
-        int f =
-            ::open(("/tmp/mrtb-domains/" + std::to_string(d) + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-        if (f >= 0 && ::flock(f, LOCK_EX | LOCK_NB) == 0) {
-          fd = f;
-          id = d;
-        } else if (f >= 0) {
-          ::close(f);
-        }
-      }
-      if (id < 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
+    lease.acquire(132, 60.0);
+    id = lease.domain;
     const std::string dir = tmpdir("domain");
     std::ofstream(dir + "/cyclonedds.xml") << dds::cyclone_xml(id, "mrtb-classes-" + std::to_string(::getpid()), 16);
     ::setenv("CYCLONEDDS_URI", ("file://" + dir + "/cyclonedds.xml").c_str(), 1);
-  }
-  ~TestDomain() {
-    if (fd >= 0) ::close(fd);
   }
 };
 TestDomain& domain() {

@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "mrtb/dds/common.hpp"
+#include "mrtb/dds/domain_lease.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/dds/zygote.hpp"
@@ -154,6 +155,57 @@ TEST(Zygote, SessionProcessesAreOurChildrenInTheirOwnGroupsPinnedAndListed) {
   }
   runner.end_session();
   EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
+}
+
+// The lock files (paths ending ".lock") process `pid` holds open.
+std::vector<std::string> lock_files_of(pid_t pid) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (auto& e : fs::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec)) {
+    std::error_code e2;
+    const std::string target = fs::read_symlink(e.path(), e2).string();
+    if (!e2 && target.size() > 5 && target.compare(target.size() - 5, 5, ".lock") == 0) out.push_back(target);
+  }
+  return out;
+}
+
+// The run's domain lease goes to the run's own processes (a straggler of the run keeps the domain
+// reserved), by either launch, and to nothing else: not the zygote, not an unrelated child started while
+// the lease is held.
+TEST(Zygote, TheDomainLeaseGoesToTheRunsProcessesOnly) {
+  for (const char* z : {"on", "off"}) {
+    ::setenv("MRTB_ZYGOTE", z, 1);
+    std::string d = tmpdir(std::string("lease-") + z);
+    RunConfig cfg = config(d, 2, true);
+    dds::DdsRunner runner(opts());
+    auto procs = run_equal(runner, cfg, d, {0});
+    const std::vector<std::string> lease{dds::domain_lease_dir() + "/" + std::to_string(runner.last_stats().domain) +
+                                         ".lock"};
+    ASSERT_EQ(procs.size(), 3u);
+    for (auto& p : procs) {
+      EXPECT_EQ(p.launch, std::string(z) == "on" ? "zygote" : "exec") << p.name;
+      EXPECT_EQ(lock_files_of(p.pid), lease) << "MRTB_ZYGOTE=" << z << ": " << p.name;
+    }
+    EXPECT_EQ(lock_files_of(::getpid()), lease);
+    if (std::string(z) == "on") {
+      ASSERT_GT(dds::zygote_pid(), 0);
+      EXPECT_TRUE(lock_files_of(dds::zygote_pid()).empty());
+    }
+    const pid_t other = test::spawn_logged({"/bin/sleep", "30"}, d + "/sleep.log");
+    ASSERT_GT(other, 0);
+    std::vector<std::string> held;
+    for (int i = 0; i < 500; ++i) {  // until it runs sleep (the fork's copy of our descriptors is gone)
+      if (read("/proc/" + std::to_string(other) + "/comm") == "sleep\n") break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    EXPECT_EQ(read("/proc/" + std::to_string(other) + "/comm"), "sleep\n");
+    held = lock_files_of(other);
+    ::kill(other, SIGKILL);
+    ::waitpid(other, nullptr, 0);
+    EXPECT_TRUE(held.empty()) << "an unrelated child holds " << held.front();
+    runner.end_session();
+  }
+  ::unsetenv("MRTB_ZYGOTE");
 }
 
 // kill -9 of a zygote-forked agent mid-trial: the trial fails naming it, its signal is recorded.

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/dds/domain_lease.hpp"
 #include "mrtb/dds/launcher.hpp"
 #include "mrtb/dds/runner.hpp"
 
@@ -18,18 +19,6 @@ namespace mrtb::dds {
 int64_t now_ns();
 // The failure text of a trial aborted by a stop request (first SIGINT / SIGTERM).
 std::string interrupted_text();
-
-// ---------------- domain ids ----------------
-// One lock file per domain id, flock'ed for the run (children inherit the descriptor, so a straggler
-// keeps its domain reserved). Ids avoid Linux's ephemeral port range (102-214, machine note pitfall 8).
-struct DomainLease {
-  int fd = -1;
-  int domain = -1;
-  DomainLease() = default;
-  DomainLease(const DomainLease&) = delete;
-  ~DomainLease();
-  void acquire(int base, double timeout_s);
-};
 
 uint64_t fresh_run_id();
 std::string self_dir();
@@ -42,13 +31,15 @@ struct Child {
   int64_t t_spawn = 0, t_exit = 0;
 };
 // fork/execve in its own process group, PDEATHSIG, stdout/stderr to `log_path`, pinned to `cpu` (-1:
-// not pinned); `ctl_fd` becomes the child's fd 3.
+// not pinned); `ctl_fd` becomes the child's fd 3; `lease_fd` (the run's DomainLease, > 3) is inherited
+// under its own number, so the domain stays reserved while the child lives.
 Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
-            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1);
+            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1,
+            int lease_fd = -1);
 // Process k of a Placement (0 = world, r + 1 = agent r) on its host (testbed.hosts; local by default).
 Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
                    const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
-                   int cpu, int ctl_fd = -1);
+                   int cpu, int lease_fd, int ctl_fd = -1);
 bool reap(Child& c, bool block);
 std::string how(const ProcessRecord& r);
 // Waits (poll on pidfds, at most 100 ms) until a child changes state or `deadline_ns`.
@@ -83,7 +74,6 @@ struct DdsRunner::Session {
   std::string rbuf;
   long trials = 0;
   bool broken = false;
-
   ~Session() { kill_all(); }
 
   bool send_line(const std::string& l) {

@@ -183,6 +183,7 @@ DdsRunner::DdsRunner(DdsRunnerOptions o) : opt_(std::move(o)) {
     const char* p = std::getenv("MRTB_DDS_PIN");
     opt_.pin = p && *p ? p : "auto";
   }
+  ::close(open_domain_lease_dir());  // a lease directory that is not safe to use stops the run before it starts
 }
 
 // Real time: the processes run concurrently on their own clocks; `auto` pinning (all on one CPU) would
@@ -245,7 +246,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
     std::vector<std::string> wa = common;
     wa.insert(wa.end(), {"--log", wd + "/world.log", "--outcome", wd + "/outcome.yaml", "--timing", wd + "/timing.yaml",
                          "--report-timeout", timeout, "--match-timeout", timeout});
-    cs.push_back(spawn_placed(place, 0, "world", "mrtb-world", wa, env, wd, cpu));
+    cs.push_back(spawn_placed(place, 0, "world", "mrtb-world", wa, env, wd, cpu, lease.fd));
     for (int r = 0; r < spec.robots; ++r) {
       const std::string name = agent_process_name(r);
       std::vector<std::string> aa = common;
@@ -253,7 +254,7 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
                            "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
       if (r == opt_.crash_agent) aa.insert(aa.end(), {"--crash-at-event", std::to_string(opt_.crash_at_event)});
       if (r == opt_.hang_agent) aa.insert(aa.end(), {"--hang-at-event", std::to_string(opt_.hang_at_event)});
-      cs.push_back(spawn_placed(place, r + 1, name, "mrtb-agent", aa, env, wd, cpu));
+      cs.push_back(spawn_placed(place, r + 1, name, "mrtb-agent", aa, env, wd, cpu, lease.fd));
     }
     // Watch: the world exiting 0 (outcome written) ends the run; anything else failing fails it.
     int64_t world_ok_at = 0, agent_gone_at = 0;

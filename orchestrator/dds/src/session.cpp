@@ -94,8 +94,8 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
                            "--match-timeout", timeout});
       session_ = std::move(s);  // from here on, ~Session tears down whatever was started
       try {
-        session_->cs.push_back(
-            spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu, sp[1]));
+        session_->cs.push_back(spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu,
+                                            session_->lease.fd, sp[1]));
       } catch (...) {
         ::close(sp[1]);
         throw;
@@ -106,7 +106,8 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
         std::vector<std::string> aa = common;
         aa.insert(aa.end(), {"--session", "--robot", std::to_string(r), "--log", wd + "/" + name + ".log",
                              "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
-        session_->cs.push_back(spawn_placed(session_->place, r + 1, name, "mrtb-agent", aa, env, wd, session_->cpu));
+        session_->cs.push_back(
+            spawn_placed(session_->place, r + 1, name, "mrtb-agent", aa, env, wd, session_->cpu, session_->lease.fd));
       }
     } else {
       session_->place.write_xml(wd);  // the session's, for the record

@@ -41,7 +41,7 @@ namespace mrtb::dds {
 namespace fs = std::filesystem;
 
 Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
-            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd) {
+            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd, int lease_fd) {
   std::vector<char*> argv, envp;
   argv.push_back(const_cast<char*>(exe.c_str()));
   for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -57,7 +57,7 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
   // The zygote's fork of the same program (mrtb/dds/zygote.hpp), else fork + exec.
   std::vector<std::string> av{exe};
   av.insert(av.end(), args.begin(), args.end());
-  pid_t pid = zygote_spawn(av, env, logfd, ctl_fd, cpu);
+  pid_t pid = zygote_spawn(av, env, logfd, ctl_fd, cpu, lease_fd);
   c.rec.launch = pid > 0 ? "zygote" : "exec";
   if (pid <= 0) pid = ::fork();
   if (pid < 0) {
@@ -86,6 +86,7 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
       else
         ::dup2(ctl_fd, 3);
     }
+    if (lease_fd > 3) ::fcntl(lease_fd, F_SETFD, 0);
     ::execve(exe.c_str(), argv.data(), envp.data());
     const char msg[] = "exec failed\n";
     (void)!::write(2, msg, sizeof msg - 1);
@@ -127,9 +128,9 @@ bool reap(Child& c, bool block) {
 
 Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
                    const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
-                   int cpu, int ctl_fd) {
+                   int cpu, int lease_fd, int ctl_fd) {
   const LaunchCmd lc = pl.command(k, exe_name, args, env, wd, cpu);
-  Child c = spawn(name, lc.exe, lc.args, lc.env, wd + "/" + name + ".log", lc.cpu, ctl_fd);
+  Child c = spawn(name, lc.exe, lc.args, lc.env, wd + "/" + name + ".log", lc.cpu, ctl_fd, lease_fd);
   note_remote(c.rec.pid, lc);
   return c;
 }

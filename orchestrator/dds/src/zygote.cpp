@@ -220,8 +220,8 @@ bool zygote_failed() {
   return s.failed;
 }
 
-pid_t zygote_spawn(const std::vector<std::string>& argv, const std::vector<std::string>& env, int log_fd,
-                   int ctl_fd, int cpu) {
+pid_t zygote_spawn(const std::vector<std::string>& argv, const std::vector<std::string>& env, int log_fd, int ctl_fd,
+                   int cpu, int keep_fd) {
   if (argv.empty() || !zygote_enabled()) return -1;
   const std::string& exe = argv[0];
   const auto slash = exe.rfind('/');
@@ -257,6 +257,10 @@ pid_t zygote_spawn(const std::vector<std::string>& argv, const std::vector<std::
       fds.push_back(ctl_fd);
       targets.push_back(3);
     }
+    if (keep_fd > 3) {
+      fds.push_back(keep_fd);
+      targets.push_back(keep_fd);
+    }
     if (fds.size() > size_t(zp::kMaxFds)) return -1;
     rq.cpu = cpu;
     rq.nfds = uint32_t(fds.size());
@@ -288,7 +292,7 @@ pid_t zygote_spawn(const std::vector<std::string>& argv, const std::vector<std::
     do {
       sent = ::sendmsg(s.sock, &m, MSG_NOSIGNAL);
     } while (sent < 0 && errno == EINTR);
-    if (!(sent < 0 && errno == EBADF && fds.size() > 2 + (ctl_fd >= 0 ? 1u : 0u))) break;
+    if (!(sent < 0 && errno == EBADF && fds.size() > 2 + (ctl_fd >= 0 ? 1u : 0u) + (keep_fd > 3 ? 1u : 0u))) break;
   }
   if (sent < 0 && errno == EMSGSIZE) return -1;  // this request only
   if (sent < 0 && errno == EBADF) return -1;     // a descriptor kept vanishing: this request only

@@ -73,6 +73,7 @@ struct DdsRunStats {
 // processes are torn down; the next run starts a fresh session) and when end_session() is called.
 class DdsRunner final : public TrialRunner {
  public:
+  // Throws InputError when the domain lease directory (mrtb/dds/domain_lease.hpp) is not safe to use.
   explicit DdsRunner(DdsRunnerOptions o = {});
   ~DdsRunner() override;
   DdsRunner(const DdsRunner&) = delete;

@@ -15,10 +15,11 @@ namespace mrtb::dds {
 // MRTB_ZYGOTE: unset / on / 1 -> true; off / 0 -> false; anything else: InputError.
 bool zygote_enabled();
 // Forks `argv` (argv[0] = .../mrtb-agent or .../mrtb-world) from the zygote next to it, with `env`,
-// fd 1 and 2 = `log_fd`, fd 3 = `ctl_fd` (if >= 0), pinned to `cpu` (-1: not). Returns the child's pid
-// (the caller's child), or -1: not done (not a testbed binary, zygote off or unavailable): fork+exec.
-pid_t zygote_spawn(const std::vector<std::string>& argv, const std::vector<std::string>& env, int log_fd,
-                   int ctl_fd, int cpu);
+// fd 1 and 2 = `log_fd`, fd 3 = `ctl_fd` (if >= 0), `keep_fd` (if > 3) under its own number, pinned to
+// `cpu` (-1: not). Returns the child's pid (the caller's child), or -1: not done (not a testbed binary,
+// zygote off or unavailable): fork+exec.
+pid_t zygote_spawn(const std::vector<std::string>& argv, const std::vector<std::string>& env, int log_fd, int ctl_fd,
+                   int cpu, int keep_fd = -1);
 // The running zygote's pid (-1: none), and whether it has failed (spawns fall back); for tests.
 pid_t zygote_pid();
 bool zygote_failed();
