@@ -84,7 +84,7 @@ std::multimap<std::string, pid_t> processes_of(const std::string& tag) {
     if (n.find_first_not_of("0123456789") != std::string::npos) continue;
     const pid_t pid = pid_t(std::stol(n));
     if (pid == ::getpid()) continue;
-    std::string cmd = read((e.path() / "cmdline").string());
+    std::string cmd = test::read_file_or_empty((e.path() / "cmdline").string());
     if (cmd.empty() || cmd.find(tag) == std::string::npos) continue;
     std::string argv0 = cmd.substr(0, cmd.find('\0'));
     out.emplace(fs::path(argv0).filename().string(), pid);
@@ -114,7 +114,7 @@ std::vector<pid_t> zygotes_after(pid_t orch) {
     for (auto& e : fs::directory_iterator("/proc", ec)) {
       const std::string n = e.path().filename().string();
       if (n.find_first_not_of("0123456789") != std::string::npos) continue;
-      std::string cmd = read((e.path() / "cmdline").string());
+      std::string cmd = test::read_file_or_empty((e.path() / "cmdline").string());
       for (auto& c : cmd)
         if (c == '\0') c = ' ';
       if (cmd.find("mrtb-zygote --parent " + std::to_string(orch) + " ") != std::string::npos)

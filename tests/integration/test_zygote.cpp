@@ -51,10 +51,8 @@ dds::DdsRunnerOptions opts() {
   return o;
 }
 
-std::string read(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
+// Also for /proc/PID/... of processes that may exit while they are read.
+std::string read(const std::string& p) { return test::read_file_or_empty(p); }
 
 // A /proc/PID/status field ("Threads", "Cpus_allowed_list"); "" if gone.
 std::string status_field(pid_t pid, const std::string& key) {
@@ -288,7 +286,8 @@ TEST(Zygote, KilledOrchestratorLeavesNoProcessAndNoZygote) {
   ASSERT_GT(orch, 0);
   auto zygotes = [&] {
     std::vector<pid_t> z;
-    for (auto& e : fs::directory_iterator("/proc")) {
+    std::error_code ec;
+    for (auto& e : fs::directory_iterator("/proc", ec)) {
       const std::string n = e.path().filename().string();
       if (n.find_first_not_of("0123456789") != std::string::npos) continue;
       std::string cmd = read(e.path().string() + "/cmdline");

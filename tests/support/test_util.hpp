@@ -1,5 +1,5 @@
-// Helpers shared by the test programs: a per-process scratch folder, and a command started with its
-// output in a log file.
+// Helpers shared by the test programs: a per-process scratch folder, a command started with its
+// output in a log file, and a file read that a vanishing /proc entry cannot break.
 #pragma once
 
 #include <fcntl.h>
@@ -78,6 +78,24 @@ inline int run_command(const std::vector<std::string>& args, const std::string& 
   while (::waitpid(pid, &st, 0) < 0)
     if (errno != EINTR) return -1;
   return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+// What `path` holds; "" when it cannot be opened, and what was read so far when a read fails. For
+// /proc/PID/... of processes that may exit meanwhile (any process on the machine): reading such a file
+// through std::istreambuf_iterator throws (the read fails with ESRCH).
+inline std::string read_file_or_empty(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return {};
+  std::string out;
+  char buf[4096];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    out.append(buf, size_t(n));
+  }
+  ::close(fd);
+  return out;
 }
 
 }  // namespace mrtb::test

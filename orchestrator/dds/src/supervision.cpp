@@ -196,7 +196,9 @@ void snapshot(Child& c) {
   if (c.done) return;
   c.rec.wall_ms = double(now_ns() - c.t_spawn) / 1e6;
   std::ifstream st("/proc/" + std::to_string(c.rec.pid) + "/stat");
-  std::string all((std::istreambuf_iterator<char>(st)), std::istreambuf_iterator<char>());
+  std::ostringstream text;
+  text << st.rdbuf();  // a read error (the process exited meanwhile: ESRCH) ends the text; it never throws
+  const std::string all = text.str();
   auto rp = all.rfind(')');
   if (rp != std::string::npos) {
     std::istringstream in(all.substr(rp + 2));
