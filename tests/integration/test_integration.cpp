@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <cctype>
 #include <chrono>
@@ -178,6 +179,83 @@ TEST(DdsFailure, StoppedAgentFailsTheTrialWithinSecondsNamingIt) {
   EXPECT_LT(secs, 60.0) << out.error;  // generous: detection takes about 2 s, the wall-clock limit is 120 s
   std::cout << "stopped agent noticed after " << secs << " s: " << out.error << "\n";
   EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
+}
+
+namespace {
+// A participant that is not the testbed's, on a running session's domain with the session's Cyclone
+// file (so with its discovery tag): it creates a reliable writer on mrtb_report, waits until the world's
+// report reader has matched it, and leaves, in an orderly way (`vanish` false: writer and participant
+// deleted) or by exiting at once (`vanish`: the world's Cyclone sees its lease expire). Exit status 0
+// once the world's reader matched it.
+pid_t foreign_report_writer(const std::string& xml, int domain, uint64_t session, bool vanish) {
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  ::setenv("CYCLONEDDS_URI", ("file://" + xml).c_str(), 1);
+  const dds_entity_t pp = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
+  if (pp < 0) ::_exit(2);
+  const dds_entity_t tp = dds_create_topic(pp, &mrtb_dds_Report_desc, dds::kReportTopic, nullptr, nullptr);
+  dds_qos_t* q = dds::control_qos("not-an-agent");
+  const dds_entity_t w = dds_create_writer(pp, tp, q, nullptr);
+  dds_delete_qos(q);
+  const std::string world = dds::endpoint_tag(session, "world");
+  bool matched = false;
+  for (int i = 0; i < 3000 && !matched; ++i) {
+    matched = w > 0 && dds::matched_tags_of_writer(w).count(world) > 0;
+    if (!matched) ::usleep(10000);
+  }
+  if (!vanish) dds_delete(pp);
+  ::_exit(matched ? 0 : 1);
+}
+}  // namespace
+
+// Liveliness counts for the agents' own report writers only (matched by their USER_DATA identity): a
+// foreign participant with the session's discovery tag that creates a reliable writer on mrtb_report
+// and leaves, orderly or by vanishing, fails no trial and blames no agent. Trials run while it joins,
+// while it leaves and for 3 s after (its lease is 2 s); each ends ok with the in-process tables, and the
+// session goes on.
+TEST(DdsFailure, AForeignReportWriterThatComesAndGoesFailsNoTrial) {
+  for (bool vanish : {false, true}) {
+    std::string d = tmpdir(vanish ? "foreign-vanish" : "foreign-leave");
+    RunConfig cfg = config(d, 4, "acbba", "{model: bernoulli, p: 0.25}");
+    ASSERT_TRUE(cfg.testbed.reuse_processes);
+    auto scs = load_selected_scenarios(cfg);
+    dds::DdsRunner runner(opts());
+    size_t t = 0;
+    auto run_one = [&] {
+      TrialSpec spec = make_trial_spec(cfg, scs[t % scs.size()]);
+      TrialOutcome got = runner.run(cfg, spec, d + "/t" + std::to_string(t));
+      ++t;
+      EXPECT_EQ(got.status, TrialStatus::Completed)
+          << (vanish ? "vanish" : "leave") << ", trial " << t - 1 << ": " << got.error;
+      if (got.status != TrialStatus::Completed) return false;
+      EXPECT_EQ(tables_text(spec, run_trial_inproc(spec)), tables_text(spec, got)) << "trial " << t - 1;
+      return true;
+    };
+    ASSERT_TRUE(run_one());
+    const uint64_t sid = runner.session_id();
+    const pid_t intruder = foreign_report_writer(d + "/t0/cyclonedds.xml", runner.last_stats().domain, sid, vanish);
+    ASSERT_GT(intruder, 0);
+    int st = 0;
+    bool left = false;
+    auto left_at = std::chrono::steady_clock::now();
+    while (t < 2000) {
+      if (!run_one()) break;
+      if (!left && ::waitpid(intruder, &st, WNOHANG) == intruder) {
+        left = true;
+        left_at = std::chrono::steady_clock::now();
+      }
+      if (left && std::chrono::steady_clock::now() - left_at > std::chrono::seconds(3)) break;
+    }
+    if (!left) {
+      ::kill(intruder, SIGKILL);
+      ::waitpid(intruder, &st, 0);
+    }
+    EXPECT_TRUE(left && WIFEXITED(st) && WEXITSTATUS(st) == 0)
+        << "the foreign writer did not join and leave (the world's report reader never matched it?)";
+    EXPECT_EQ(runner.session_id(), sid) << "the session ended: a trial failed";
+    runner.end_session();
+    EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+  }
 }
 
 // A config real time cannot honour that did not come through the loader (here: sequenced decisions)

@@ -162,6 +162,8 @@ void World::ready(double match_timeout_s) {
     agent_t_matched_[size_t(r)] = rep.t_matched;
   }
   map_report_writers();
+  dds_liveliness_changed_status_t st;
+  dds_get_liveliness_changed_status(r_rep_, &st);  // resets the change counts: only later changes count
   t_ready_ = t_begin_ = mono_ns();
   log_->info("all {} agents ready {:.1f} ms after start", n_, (t_ready_ - t_start_) / 1e6);
 }
@@ -300,11 +302,14 @@ void World::note_event_time(int rid, int64_t ns) {
   }
 }
 
-// Robot of each matched report writer (USER_DATA "<session>:agent/NN"), for naming a silent agent.
-void World::map_report_writers() {
+// Robot of each matched report writer whose USER_DATA names an agent of the session
+// ("<session>:agent/NN"); a writer of any other participant (one that joined the domain with the
+// session's discovery tag) is not listed.
+bool World::map_report_writers() {
   writer_robot_.clear();
   std::vector<dds_instance_handle_t> hs(size_t(4 * n_ + 16));
   const dds_return_t k = dds_get_matched_publications(r_rep_, hs.data(), hs.size());
+  if (k < 0) return false;
   for (dds_return_t i = 0; i < k && size_t(i) < hs.size(); ++i) {
     dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(r_rep_, hs[size_t(i)]);
     if (!ep) continue;
@@ -318,20 +323,34 @@ void World::map_report_writers() {
     }
     dds_builtintopic_free_endpoint(ep);
   }
-  dds_liveliness_changed_status_t st;
-  dds_get_liveliness_changed_status(r_rep_, &st);  // resets the change counts
+  return true;
 }
 
-// DDS liveliness of the agents' report writers: a stopped, stuck or vanished agent process loses it
-// within its lease (Agent::kLivelinessLeaseNs, the participant lease of the Cyclone config). `r` is
-// the agent the world waits for, named when the lost writer is not known.
-void World::check_liveliness(int r) {
+// DDS liveliness of the agents' report writers: a stopped or vanished agent process loses it within
+// its lease (Agent::kLivelinessLeaseNs, the participant lease of the Cyclone config), and the trial
+// fails naming it. Only the agents' own writers count, by identity (map_report_writers): a writer
+// that is the last one the status names, or an agent that has no matched report writer any more
+// (changes between two looks add up, and the status names only the last writer).
+void World::check_liveliness() {
   dds_liveliness_changed_status_t st;
   if (dds_get_liveliness_changed_status(r_rep_, &st) != DDS_RETCODE_OK) return;
-  if (st.alive_count_change >= 0 && st.not_alive_count_change <= 0) return;
-  int who = r;
-  for (auto& [h, robot] : writer_robot_)
+  if (st.alive_count_change >= 0 && st.not_alive_count_change <= 0) return;  // no writer lost liveliness
+  if (!map_report_writers()) return;  // an agent's writer found again after a loss has a new handle
+  std::vector<char> matched(size_t(n_), 0);
+  int who = -1;
+  for (auto& [h, robot] : writer_robot_) {
+    matched[size_t(robot)] = 1;
     if (h == st.last_publication_handle) who = robot;
+  }
+  for (int a = 0; a < n_ && who < 0; ++a)
+    if (!matched[size_t(a)]) who = a;
+  if (who < 0) {
+    if (foreign_writers_++ < 10)
+      log_->warn(
+          "a report writer that is not an agent's (another participant on the domain, with the session's "
+          "discovery tag) lost liveliness or left: ignored");
+    return;
+  }
   silent_ = who;
   throw WorldFailure("agent " + robot_name(who) + " (process " + agent_process_name(who) +
                      ") is silent: its DDS report writer lost liveliness (process stopped, hung or gone)");
@@ -586,7 +605,7 @@ World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool r
     }
     take_all();
     if (!q.empty()) continue;
-    if (event >= 0) check_liveliness(r);
+    if (event >= 0) check_liveliness();
     const int64_t now = mono_ns();
     if (now >= deadline) {
       if (event < 0)

@@ -105,7 +105,7 @@ void World::run_realtime() {
         for (;;) {
           take_all();
           if (!q.empty()) break;
-          check_liveliness(cand);
+          check_liveliness();
           const int64_t now = mono_ns();
           if (now >= deadline) {
             silent_ = cand;

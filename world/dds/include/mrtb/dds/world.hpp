@@ -122,8 +122,8 @@ class World {
   void nudge_write(int r, uint8_t writers, int target = -1, const std::vector<uint32_t>* seqs = nullptr);
   Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // retries when overdue
   void note_event_time(int rid, int64_t ns);
-  void map_report_writers();
-  void check_liveliness(int r);
+  bool map_report_writers();  // false: the matched writers could not be listed
+  void check_liveliness();
   void check_event(const Rep& rep, long long ev);
   void apply(const Rep& rep);
 
@@ -136,7 +136,8 @@ class World {
   int64_t median_event_ns_ = 0;
   int64_t fast_event_ns_ = 0;  // 10th percentile of the event times (retry_after_ns); kept across trials
   int silent_ = -1;  // the agent the trial failed waiting for
-  std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;
+  std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;  // the agents' report writers
+  long long foreign_writers_ = 0;  // liveliness changes of report writers that are not an agent's (logged)
   std::optional<TrialEngine> engine_;
   EventSink* sink_ = nullptr;
   std::vector<std::deque<Rep>> reps_by_robot_;
