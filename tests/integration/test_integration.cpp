@@ -11,7 +11,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <sstream>
+#include <thread>
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/outcome_io.hpp"
@@ -34,6 +36,13 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-dds-it", name); }
+
+std::string read_all(const std::string& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
 
 RunConfig config(const std::string& dir, int robots, const std::string& alloc, const std::string& channel,
                  const std::string& extra = "") {
@@ -258,6 +267,48 @@ TEST(DdsFailure, AForeignReportWriterThatComesAndGoesFailsNoTrial) {
   }
 }
 
+// A run whose processes all stand still for seconds (SIGSTOP of the world and every agent, SIGCONT 3 s
+// later), as a paused or overloaded machine stops them: Cyclone's leases expire on every side, but no
+// agent is to blame, so no trial fails. Stopped between two trials and during one (while the world
+// waits for a step), the session's trials end ok with the in-process tables.
+TEST(DdsFailure, ARunThatStandsStillForSecondsFailsNoTrial) {
+  std::string d = tmpdir("standstill");
+  RunConfig cfg = config(d, 4, "acbba", "{model: bernoulli, p: 0.25}");
+  ASSERT_TRUE(cfg.testbed.reuse_processes);
+  auto scs = load_selected_scenarios(cfg);
+  auto o = opts();
+  dds::DdsRunner runner(o);
+  auto check = [&](size_t t, const TrialOutcome& got) {
+    TrialSpec spec = make_trial_spec(cfg, scs[t]);
+    EXPECT_EQ(got.status, TrialStatus::Completed) << "trial " << t << ": " << got.error;
+    if (got.status == TrialStatus::Completed) {
+      EXPECT_EQ(tables_text(spec, run_trial_inproc(spec)), tables_text(spec, got)) << "trial " << t;
+    }
+  };
+  check(0, runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w0"));
+  const std::string sid = dds::run_id_hex(runner.session_id());
+  std::vector<pid_t> run;
+  for (auto& p : dds::find_testbed_processes(sid)) run.push_back(pid_t(std::stol(p)));
+  ASSERT_EQ(run.size(), 5u);
+  auto stand_still = [&] {
+    for (pid_t p : run) ::kill(p, SIGSTOP);
+    std::this_thread::sleep_for(std::chrono::seconds(3));
+    for (pid_t p : run) ::kill(p, SIGCONT);
+  };
+  stand_still();  // between trials 0 and 1
+  check(1, runner.run(cfg, make_trial_spec(cfg, scs[1]), d + "/w1"));
+  // During trial 2: once its world has begun it.
+  auto fut = std::async(std::launch::async, [&] { return runner.run(cfg, make_trial_spec(cfg, scs[2]), d + "/w2"); });
+  for (int i = 0; i < 2000 && read_all(d + "/w2/world.log").find("trial #3") == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  stand_still();
+  check(2, fut.get());
+  check(3, runner.run(cfg, make_trial_spec(cfg, scs[3]), d + "/w3"));
+  EXPECT_EQ(dds::run_id_hex(runner.session_id()), sid) << "the session ended: a trial failed";
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
+}
+
 // A config real time cannot honour that did not come through the loader (here: sequenced decisions)
 // is refused by the runner too, before any process starts.
 TEST(DdsFailure, RealtimeClockWithSequencedDecisionsIsRejectedBeforeAnyProcessStarts) {
@@ -289,14 +340,6 @@ TEST(DdsRunner, RegisteredAsTransport) {
 }
 
 // ---------------- sessions (testbed.reuse_processes) ----------------
-namespace {
-std::string read_all(const std::string& p) {
-  std::ifstream f(p);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-}  // namespace
 
 // Consecutive trials through one session give the in-process tables; a config switch (allocator or
 // channel) starts a new session and leaves no process of the old one behind.

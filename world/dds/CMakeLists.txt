@@ -1,6 +1,6 @@
 # The DDS world (dds::World), its process mrtb-world, and the exact outcome (de)serialisation shared with the orchestrator.
 add_library(mrtb_dds_world STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/outcome_io.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/world.cpp
-            ${CMAKE_CURRENT_SOURCE_DIR}/src/world_realtime.cpp)
+            ${CMAKE_CURRENT_SOURCE_DIR}/src/world_realtime.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/stall_watch.cpp)
 target_include_directories(mrtb_dds_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_dds_world PUBLIC mrtb_dds mrtb_sim yaml-cpp spdlog::spdlog)
 

@@ -330,7 +330,11 @@ bool World::map_report_writers() {
 // its lease (Agent::kLivelinessLeaseNs, the participant lease of the Cyclone config), and the trial
 // fails naming it. Only the agents' own writers count, by identity (map_report_writers): a writer
 // that is the last one the status names, or an agent that has no matched report writer any more
-// (changes between two looks add up, and the status names only the last writer).
+// (changes between two looks add up, and the status names only the last writer). A loss seen within
+// kStallWindowNs of a stall of this process is not counted: when every process of a run stood still
+// (a paused or overloaded machine), Cyclone's leases expire on every side, and the participants find
+// each other again at their next announcement; the progress timeout still names an agent that stays
+// silent.
 void World::check_liveliness() {
   dds_liveliness_changed_status_t st;
   if (dds_get_liveliness_changed_status(r_rep_, &st) != DDS_RETCODE_OK) return;
@@ -349,6 +353,14 @@ void World::check_liveliness() {
       log_->warn(
           "a report writer that is not an agent's (another participant on the domain, with the session's "
           "discovery tag) lost liveliness or left: ignored");
+    return;
+  }
+  const int64_t now = mono_ns(), stall = stalls_.last_stall_end(now);
+  if (stall > 0 && now - stall < kStallWindowNs) {
+    log_->warn(
+        "agent {}'s report writer lost liveliness {:.0f} ms after this process was stalled: not counted "
+        "(the progress timeout still applies)",
+        robot_name(who), double(now - stall) / 1e6);
     return;
   }
   silent_ = who;
@@ -590,7 +602,8 @@ int64_t World::retry_interval_max_ns(int r) const {
 // trial with a reason naming it (the timeout, or its writer's lost DDS liveliness).
 World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool retry_when_overdue) {
   const int64_t t_wait = mono_ns();
-  const int64_t deadline = t_wait + timeout_ns;
+  const int64_t stalled_before = stalls_.stalled_ns(t_wait);
+  int64_t deadline = t_wait + timeout_ns;
   int64_t step = retry_after_ns(r);
   bool retried = false;
   int64_t t_first_retry = 0;
@@ -607,6 +620,7 @@ World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool r
     if (!q.empty()) continue;
     if (event >= 0) check_liveliness();
     const int64_t now = mono_ns();
+    deadline = t_wait + timeout_ns + (stalls_.stalled_ns(now) - stalled_before);  // our own stalls do not count
     if (now >= deadline) {
       if (event < 0)
         throw WorldFailure("no report from agent " + robot_name(r) + " within " +

@@ -101,12 +101,14 @@ void World::run_realtime() {
         // Wait for it: its step is due at its promised time; it is silent after the progress floor beyond that.
         const double best = ref.promised(cand);
         const int64_t due_wall = rt_t0_ + int64_t(best * rt_scale_ * 1e9);
-        const int64_t deadline = std::max(due_wall, mono_ns()) + progress_floor_ns_;
+        const int64_t t_wait = mono_ns(), stalled_before = stalls_.stalled_ns(t_wait);
+        const int64_t due = std::max(due_wall, t_wait) + progress_floor_ns_;
         for (;;) {
           take_all();
           if (!q.empty()) break;
           check_liveliness();
           const int64_t now = mono_ns();
+          const int64_t deadline = due + (stalls_.stalled_ns(now) - stalled_before);  // our own stalls do not count
           if (now >= deadline) {
             silent_ = cand;
             char b[160];

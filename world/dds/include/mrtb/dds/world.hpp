@@ -17,6 +17,7 @@
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/dedup.hpp"
 #include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/dds/stall_watch.hpp"
 #include "mrtb/sim/events.hpp"
 #include "mrtb/sim/realtime_referee.hpp"
 #include "mrtb/sim/trial.hpp"
@@ -138,6 +139,10 @@ class World {
   int silent_ = -1;  // the agent the trial failed waiting for
   std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;  // the agents' report writers
   long long foreign_writers_ = 0;  // liveliness changes of report writers that are not an agent's (logged)
+  // This process's stalls (stall_watch.hpp): not counted in waits; a liveliness loss within
+  // kStallWindowNs after one (a lease plus a second) is not taken as the agent's.
+  StallWatch stalls_;
+  static constexpr int64_t kStallWindowNs = 3000000000;
   std::optional<TrialEngine> engine_;
   EventSink* sink_ = nullptr;
   std::vector<std::deque<Rep>> reps_by_robot_;
