@@ -341,6 +341,38 @@ TEST(DdsRunner, RegisteredAsTransport) {
 
 // ---------------- sessions (testbed.reuse_processes) ----------------
 
+// A session's process moves to a trial's folder when that trial begins, so what it writes between two
+// trials goes to the previous trial's log; a campaign removes that folder once the trial succeeded. A
+// process that dies between trials fails the next trial with a reason naming its log: the failed
+// trial's folder has that log, with the lines it wrote since the previous trial.
+TEST(DdsSession, AFailedTrialKeepsTheLogsItsReasonNames) {
+  std::string d = tmpdir("keeplogs");
+  RunConfig cfg = config(d, 2, "acbba", "{model: ideal}");
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  TrialOutcome first = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w0");
+  ASSERT_EQ(first.status, TrialStatus::Completed) << first.error;
+  const std::string sid = dds::run_id_hex(runner.session_id());
+  pid_t victim = 0;
+  for (auto& p : dds::find_testbed_processes(sid))
+    if (p.find(" mrtb-agent ") != std::string::npos && p.find("--robot 1 ") != std::string::npos)
+      victim = pid_t(std::stol(p));
+  ASSERT_GT(victim, 0);
+  // Its last words between the trials (appended to the file it writes, as it would), then its folder
+  // removed as a campaign removes a succeeded attempt's, then the process dies.
+  std::ofstream(d + "/w0/agent_01.log", std::ios::app) << "the last words of agent_01\n";
+  fs::remove_all(d + "/w0");
+  ASSERT_EQ(::kill(victim, SIGKILL), 0);
+  TrialOutcome out = runner.run(cfg, make_trial_spec(cfg, scs[1]), d + "/w1");
+  EXPECT_EQ(out.status, TrialStatus::Error);
+  const size_t see = out.error.find("(see agent_01.log)");
+  ASSERT_NE(see, std::string::npos) << out.error;
+  const std::string log = read_all(d + "/w1/agent_01.log");
+  EXPECT_NE(log.find("the last words of agent_01"), std::string::npos) << "w1/agent_01.log:\n" << log;
+  EXPECT_TRUE(fs::exists(d + "/w1/world.log"));
+  EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
+}
+
 // Consecutive trials through one session give the in-process tables; a config switch (allocator or
 // channel) starts a new session and leaves no process of the old one behind.
 TEST(DdsSession, ConsecutiveTrialsAndConfigSwitchesEqualInproc) {

@@ -74,7 +74,27 @@ struct DdsRunner::Session {
   std::string rbuf;
   long trials = 0;
   bool broken = false;
-  ~Session() { kill_all(); }
+
+  // Per process (as cs): the log file it writes now, open for reading, and its size when the last
+  // trial ended. A process moves to a trial's folder only when that trial begins, so what it writes
+  // between trials (a crash, say) lands in the previous trial's log, whose folder a campaign removes
+  // once that trial succeeded; a failed trial's folder gets those lines (keep_logs).
+  struct LogTail {
+    int fd = -1;
+    long long mark = 0;
+  };
+  std::vector<LogTail> logs;
+
+  ~Session() {
+    kill_all();
+    for (auto& l : logs)
+      if (l.fd >= 0) ::close(l.fd);
+  }
+  // After a trial in `wd` that succeeded: from now on the processes' lines go on in wd's logs.
+  void follow_logs(const std::string& wd);
+  // After a trial in `wd` that failed: every process without a log in wd gets one holding what it wrote
+  // since the previous trial ended (its reason may name that log).
+  void keep_logs(const std::string& wd);
 
   bool send_line(const std::string& l) {
     std::string t = l + "\n";

@@ -53,6 +53,46 @@ void DdsRunner::end_session() {
   session_.reset();
 }
 
+void DdsRunner::Session::follow_logs(const std::string& wd) {
+  logs.resize(cs.size());
+  for (size_t i = 0; i < cs.size(); ++i) {
+    LogTail& l = logs[i];
+    const int fd = ::open((wd + "/" + cs[i].rec.name + ".log").c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+    if (fd < 0) continue;  // not moved yet: keep following the old one
+    if (l.fd >= 0) ::close(l.fd);
+    struct stat st {};
+    l.fd = fd;
+    l.mark = ::fstat(fd, &st) == 0 ? (long long)st.st_size : 0;
+  }
+}
+
+void DdsRunner::Session::keep_logs(const std::string& wd) {
+  for (size_t i = 0; i < cs.size() && i < logs.size(); ++i) {
+    const LogTail& l = logs[i];
+    if (l.fd < 0) continue;
+    const std::string path = wd + "/" + cs[i].rec.name + ".log";
+    const int out = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (out < 0) continue;  // it has its own log in wd (or wd is gone)
+    std::string text =
+        "# mrtb: " + cs[i].rec.name + " wrote this after its previous trial, before this one began for it\n";
+    char buf[65536];
+    for (off_t at = off_t(l.mark);;) {
+      const ssize_t n = ::pread(l.fd, buf, sizeof buf, at);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      text.append(buf, size_t(n));
+      at += n;
+    }
+    for (size_t off = 0; off < text.size();) {
+      const ssize_t n = ::write(out, text.data() + off, text.size() - off);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      off += size_t(n);
+    }
+    ::close(out);
+  }
+}
+
 TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd,
                                        int64_t t_call) {
   const std::string key = session_key(cfg, spec);
@@ -179,6 +219,9 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
     if (end) {
       S->broken = !failure.empty();
       S->quit();  // a failed trial: teardown (SIGTERM / SIGKILL); an Error outcome: orderly
+      S->keep_logs(wd);
+    } else {
+      S->follow_logs(wd);
     }
     for (auto& c : S->cs) {
       snapshot(c);
