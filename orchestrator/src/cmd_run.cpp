@@ -84,6 +84,7 @@ void add_run_command(CLI::App& app) {
         out_given ? std::string("--out") : cfg.source_file + ": key 'output.dir'", cfg.output_dir, o->force, cfg);
     check_writable(target);
     auto runner = make_runner(cfg.testbed.transport);
+    runner->preflight(cfg);
     RunFolder folder(target);
     // --view (docs/observing.md): the run goes on a worker thread, this one tails the running trial's
     // event log; the writers (this process in-process, mrtb-world over DDS) pace the world and hold it

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -22,6 +23,7 @@
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
+#include "mrtb/world/errors.hpp"
 
 #include "../support/test_util.hpp"
 
@@ -403,6 +405,96 @@ TEST(Launcher, MissingNamespaceIsReportedBeforeAnySpawn) {
   }
   dds::Placement local(TestbedConfig{}, 2, 3, "t", "/local/bin");
   EXPECT_NO_THROW(local.check("/tmp"));
+}
+
+namespace {
+// The InputError text of check_hosts(tb) ("" if it passes).
+std::string host_problem(const TestbedConfig& tb) {
+  try {
+    dds::check_hosts(tb, "c.yaml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+TestbedConfig one_host(const std::string& launcher, const std::string& interface, const std::string& address) {
+  TestbedConfig tb;
+  tb.hosts = {{"w", launcher, interface, address, ""}};
+  tb.world_host = "w";
+  tb.agent_hosts = {"w"};
+  return tb;
+}
+bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+}  // namespace
+
+// testbed.hosts against this machine (check_hosts), before anything runs: a missing network namespace,
+// an interface that does not exist there and an address that is not there are each one line naming the
+// key. As root, also inside a network namespace the test makes (a veth pair, 10.213.9.1 on one end).
+TEST(Launcher, HostsAreCheckedAgainstTheMachineNamingTheKey) {
+  std::string absent = "10.213.250.1";  // an address this machine does not have
+  for (int k = 2; k < 250; ++k) {
+    bool mine = false;
+    for (auto& i : dds::network_interfaces())
+      for (auto& a : i.addresses) mine = mine || a == absent;
+    if (!mine) break;
+    absent = "10.213.250." + std::to_string(k);
+  }
+  EXPECT_EQ(host_problem(one_host("local", "lo", "127.0.0.1")), "");
+  EXPECT_EQ(host_problem(one_host("local", "127.0.0.1", "127.0.0.1")), "");  // an interface named by its address
+  std::string e = host_problem(one_host("local", "mrtb-no-if0", "127.0.0.1"));
+  EXPECT_TRUE(has(e, "c.yaml: key 'testbed.hosts[0].interface': no interface 'mrtb-no-if0' in this host")) << e;
+  e = host_problem(one_host("local", "lo", absent));
+  EXPECT_TRUE(has(e, "c.yaml: key 'testbed.hosts[0].address': " + absent + " is not an address of this host")) << e;
+  const std::string missing = "mrtb-no-such-namespace-" + std::to_string(::getpid());
+  e = host_problem(one_host("netns " + missing, "veth-w", "10.213.0.1"));
+  EXPECT_TRUE(has(e, "c.yaml: key 'testbed.hosts[0].launcher': network namespace '" + missing + "' does not exist"))
+      << e;
+  // A host no process is placed on is not checked.
+  TestbedConfig spare = one_host("local", "lo", "127.0.0.1");
+  spare.hosts.push_back({"spare", "netns " + missing, "x", "10.213.0.9", ""});
+  EXPECT_EQ(host_problem(spare), "");
+
+  if (::geteuid() != 0 || std::system("ip -V >/dev/null 2>&1") != 0) {
+    std::cout << "not root or no iproute2: the network namespace case is not run\n";
+    return;
+  }
+  const std::string ns = "mrtb-pf-" + std::to_string(::getpid());
+  ASSERT_EQ(std::system(("ip netns add " + ns + " && ip -n " + ns + " link add va type veth peer name vb && ip -n " +
+                         ns + " addr add 10.213.9.1/24 dev va")
+                            .c_str()),
+            0);
+  struct Gone {
+    std::string ns;
+    ~Gone() { (void)std::system(("ip netns del " + ns + " 2>/dev/null").c_str()); }
+  } gone{ns};
+  EXPECT_EQ(host_problem(one_host("netns " + ns, "va", "10.213.9.1")), "");
+  e = host_problem(one_host("netns " + ns, "eth0", "10.213.9.1"));
+  EXPECT_TRUE(has(e, "key 'testbed.hosts[0].interface': no interface 'eth0' in network namespace '" + ns + "'")) << e;
+  EXPECT_TRUE(has(e, "va")) << "the interfaces there are listed: " << e;
+  e = host_problem(one_host("netns " + ns, "va", "10.213.9.2"));
+  EXPECT_TRUE(has(e, "key 'testbed.hosts[0].address': 10.213.9.2 is not an address of network namespace '" + ns +
+                         "' (there: 10.213.9.1)"))
+      << e;
+}
+
+// As a user meets it: `mrtb run` of a config whose host names a missing network namespace exits 2 with
+// one line naming the key, before any process starts or any folder is written.
+TEST(Launcher, MrtbRunWithAMissingNamespaceExits2NamingTheKey) {
+  const std::string d = tmpdir("hosts-run");
+  const std::string missing = "mrtb-no-such-namespace-" + std::to_string(::getpid());
+  const std::string cfg =
+      write_config(d, "testbed:\n  hosts:\n    - {name: w, launcher: netns " + missing +
+                          ", interface: veth-w, address: 10.213.0.1}\n  world_host: w\n  agent_hosts: [w]\n");
+  const std::string cmd =
+      std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --out " + d + "/out >" + d + "/out.txt 2>" + d + "/err.txt";
+  const int st = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 2);
+  std::ifstream ef(d + "/err.txt");
+  std::string err((std::istreambuf_iterator<char>(ef)), {});
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_TRUE(has(err, "key 'testbed.hosts[0].launcher': network namespace '" + missing + "' does not exist")) << err;
+  EXPECT_FALSE(fs::exists(d + "/out"));
 }
 
 // The retry paths' dedup (dedup.hpp): a stream item that arrives twice (reliable original and

@@ -306,6 +306,8 @@ Result run_campaign(const Campaign& c, const Options& o) {
       throw InputError(std::string(e.what()) + (transport == "dds" ? " (use --transport inproc)" : ""));
     }
   }
+  // What the machine must provide (testbed.hosts): every condition shares the base's testbed.
+  if (!c.runs.empty()) runners.front()->preflight(run_config(c, c.runs.front()));
 
   check_writable(campaign_output_target(c, o));
   fs::create_directories(out);

@@ -1,11 +1,15 @@
 #include "mrtb/dds/launcher.hpp"
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <ifaddrs.h>
 #include <poll.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -183,7 +187,143 @@ int run_capture(const std::vector<std::string>& argv, double timeout_s, std::str
 std::mutex g_remote_mu;
 std::map<pid_t, LaunchCmd> g_remote;
 
+// "NAME ADDRESS" lines (ADDRESS empty for an interface's link entry) of this process's namespace.
+std::string interface_lines() {
+  ifaddrs* all = nullptr;
+  if (::getifaddrs(&all) != 0) return "!getifaddrs: " + std::string(std::strerror(errno));
+  std::string out;
+  for (ifaddrs* i = all; i; i = i->ifa_next) {
+    if (!i->ifa_name) continue;
+    char b[INET6_ADDRSTRLEN] = "";
+    if (i->ifa_addr && i->ifa_addr->sa_family == AF_INET)
+      ::inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr, b, sizeof b);
+    else if (i->ifa_addr && i->ifa_addr->sa_family == AF_INET6)
+      ::inet_ntop(AF_INET6, &reinterpret_cast<const sockaddr_in6*>(i->ifa_addr)->sin6_addr, b, sizeof b);
+    out += std::string(i->ifa_name) + " " + b + "\n";
+  }
+  ::freeifaddrs(all);
+  return out;
+}
+
+// The lines of interface_lines() in network namespace `ns`, from a child process that enters it.
+std::string interface_lines_in(const std::string& ns) {
+  int p[2];
+  if (::pipe2(p, O_CLOEXEC) != 0) return "!pipe: " + std::string(std::strerror(errno));
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(p[0]);
+    ::close(p[1]);
+    return "!fork: " + std::string(std::strerror(errno));
+  }
+  if (pid == 0) {
+    ::close(p[0]);
+    std::string text;
+    int fd = ::open(("/run/netns/" + ns).c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) fd = ::open(("/var/run/netns/" + ns).c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+      text = "!cannot open it: " + std::string(std::strerror(errno));
+    else if (::setns(fd, CLONE_NEWNET) != 0)
+      text = "!cannot enter it: " + std::string(std::strerror(errno));
+    else
+      text = interface_lines();
+    for (size_t off = 0; off < text.size();) {
+      const ssize_t n = ::write(p[1], text.data() + off, text.size() - off);
+      if (n <= 0) break;
+      off += size_t(n);
+    }
+    ::_exit(0);
+  }
+  ::close(p[1]);
+  std::string text;
+  char b[4096];
+  for (;;) {
+    const ssize_t n = ::read(p[0], b, sizeof b);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    text.append(b, size_t(n));
+  }
+  ::close(p[0]);
+  while (::waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {}
+  return text;
+}
+
+// An address in inet_ntop's form ("10.0.0.01" stays as given when it is not an address).
+std::string canonical_address(const std::string& a) {
+  unsigned char raw[16];
+  char b[INET6_ADDRSTRLEN];
+  if (::inet_pton(AF_INET, a.c_str(), raw) == 1 && ::inet_ntop(AF_INET, raw, b, sizeof b)) return b;
+  if (::inet_pton(AF_INET6, a.c_str(), raw) == 1 && ::inet_ntop(AF_INET6, raw, b, sizeof b)) return b;
+  return a;
+}
+
 }  // namespace
+
+std::vector<NetInterface> network_interfaces(const std::string& netns) {
+  const std::string text = netns.empty() ? interface_lines() : interface_lines_in(netns);
+  if (!text.empty() && text[0] == '!') throw std::runtime_error(text.substr(1));
+  std::vector<NetInterface> out;
+  size_t a = 0;
+  while (a < text.size()) {
+    size_t e = text.find('\n', a);
+    if (e == std::string::npos) e = text.size();
+    const std::string line = text.substr(a, e - a);
+    a = e + 1;
+    const size_t sp = line.find(' ');
+    if (sp == std::string::npos || sp == 0) continue;
+    const std::string name = line.substr(0, sp), addr = line.substr(sp + 1);
+    auto it = std::find_if(out.begin(), out.end(), [&](const NetInterface& i) { return i.name == name; });
+    if (it == out.end()) it = out.insert(out.end(), NetInterface{name, {}});
+    if (!addr.empty()) it->addresses.push_back(addr);
+  }
+  return out;
+}
+
+void check_hosts(const TestbedConfig& tb, const std::string& source) {
+  std::vector<std::string> used{tb.world_host};
+  used.insert(used.end(), tb.agent_hosts.begin(), tb.agent_hosts.end());
+  for (size_t i = 0; i < tb.hosts.size(); ++i) {
+    const TestbedConfig::Host& h = tb.hosts[i];
+    if (std::find(used.begin(), used.end(), h.name) == used.end()) continue;
+    auto fail = [&](const std::string& key, const std::string& why) {
+      throw InputError(source + ": key 'testbed.hosts[" + std::to_string(i) + "]." + key + "': " + why);
+    };
+    const Launcher l = Launcher::parse(h.launcher);
+    if (l.kind == Launcher::Kind::Ssh) continue;
+    const bool netns = l.kind == Launcher::Kind::Netns;
+    const std::string where = netns ? "network namespace '" + l.target + "'" : "this host";
+    if (netns) {
+      if (!fs::exists("/run/netns/" + l.target) && !fs::exists("/var/run/netns/" + l.target))
+        fail("launcher", "network namespace '" + l.target + "' does not exist (`ip netns list` lists them)");
+      try {
+        (void)find_exe("ip", {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"});
+      } catch (const std::runtime_error& e) {
+        fail("launcher", e.what());
+      }
+    }
+    std::vector<NetInterface> ifs;
+    try {
+      ifs = network_interfaces(netns ? l.target : "");
+    } catch (const std::runtime_error& e) {
+      fail("launcher", where + ": " + e.what());
+    }
+    const std::string want_if = canonical_address(h.interface), want_addr = canonical_address(h.address);
+    bool has_if = false, has_addr = false;
+    std::string names, addrs;
+    for (auto& f : ifs) {
+      has_if = has_if || f.name == h.interface;
+      names += (names.empty() ? "" : ", ") + f.name;
+      for (auto& ad : f.addresses) {
+        has_if = has_if || ad == want_if;
+        has_addr = has_addr || ad == want_addr;
+        addrs += (addrs.empty() ? "" : ", ") + ad;
+      }
+    }
+    if (!has_if) fail("interface", "no interface '" + h.interface + "' in " + where + " (there: " + names + ")");
+    if (!has_addr)
+      fail("address",
+           h.address + " is not an address of " + where + " (there: " + (addrs.empty() ? "none" : addrs) + ")");
+  }
+}
 
 Placement::Placement(const TestbedConfig& tb, int robots, int domain, const std::string& discovery_tag,
                      const std::string& local_bin_dir)

@@ -192,10 +192,22 @@ std::string realtime_pin(const RunConfig& cfg, const std::string& pin) {
   return cfg.testbed.clock == "realtime" && (pin == "auto" || pin.empty()) ? std::string("off") : pin;
 }
 
+void DdsRunner::preflight(const RunConfig& cfg) {
+  std::string hosts;
+  for (auto& h : cfg.testbed.hosts) hosts += h.name + "|" + h.launcher + "|" + h.interface + "|" + h.address + "\n";
+  if (hosts.empty()) return;
+  hosts += cfg.testbed.world_host;
+  for (auto& a : cfg.testbed.agent_hosts) hosts += "|" + a;
+  if (hosts == checked_hosts_) return;
+  check_hosts(cfg.testbed, cfg.source_file);
+  checked_hosts_ = hosts;
+}
+
 TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) {
   const int64_t t_call = now_ns();
   if (auto [key, why] = realtime_problem(cfg); !key.empty())
     throw InputError(cfg.source_file + ": key '" + key + "': " + why);
+  preflight(cfg);
   (void)zygote_enabled();  // MRTB_ZYGOTE is checked before anything runs
   const std::string world_exe = opt_.bin_dir + "/mrtb-world", agent_exe = opt_.bin_dir + "/mrtb-agent";
   for (auto& e : {world_exe, agent_exe})

@@ -18,6 +18,10 @@ class TrialRunner {
   virtual ~TrialRunner() = default;
   virtual std::string transport() const = 0;
   virtual TrialOutcome run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) = 0;
+  // What of `cfg` this machine must provide, checked before anything runs or is written (the DDS
+  // runner: testbed.hosts' network namespaces, interfaces and addresses). Throws InputError ("FILE:
+  // key 'K': reason"); the in-process runner needs nothing.
+  virtual void preflight(const RunConfig& cfg) { (void)cfg; }
 };
 
 // The in-process runner; with the event log on (cfg.records_events()) and a work dir it writes

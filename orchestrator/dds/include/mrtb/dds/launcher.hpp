@@ -77,6 +77,20 @@ class Placement {
   std::string tag_, bin_dir_;
 };
 
+// A network interface and its addresses (numeric text, as inet_ntop writes them).
+struct NetInterface {
+  std::string name;
+  std::vector<std::string> addresses;
+};
+// The interfaces of this process's network namespace (`netns` empty) or of the named one (entered in a
+// child process; needs the rights `ip netns exec` needs). Throws std::runtime_error with the reason.
+std::vector<NetInterface> network_interfaces(const std::string& netns = "");
+// testbed.hosts against this machine, before anything runs: every host a process is placed on has its
+// network namespace (netns), an interface `interface` (by name, or one holding that address) and the
+// address `address`, there (local and netns hosts; an ssh host is checked through ssh before its
+// run's first spawn, Placement::check). Throws InputError "SOURCE: key 'testbed.hosts[i].KEY': reason".
+void check_hosts(const TestbedConfig& tb, const std::string& source);
+
 // The process's per-trial retransmission figures (WD/<name>.transport.yaml, written by the process)
 // into `r` (-1 when the process wrote none, e.g. a failed trial).
 void read_transport_stats(const std::string& wd, ProcessRecord& r);

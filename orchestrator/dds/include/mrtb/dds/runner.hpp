@@ -80,6 +80,8 @@ class DdsRunner final : public TrialRunner {
   DdsRunner& operator=(const DdsRunner&) = delete;
   std::string transport() const override { return "dds"; }
   TrialOutcome run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) override;
+  // testbed.hosts (check_hosts, mrtb/dds/launcher.hpp); run() does it too, once per hosts list.
+  void preflight(const RunConfig& cfg) override;
   const DdsRunStats& last_stats() const { return stats_; }
   DdsRunnerOptions& options() { return opt_; }  // test hooks apply from the next run() (also in a session)
   bool has_session() const { return session_ != nullptr; }
@@ -94,6 +96,7 @@ class DdsRunner final : public TrialRunner {
   DdsRunnerOptions opt_;
   DdsRunStats stats_;
   std::unique_ptr<Session> session_;
+  std::string checked_hosts_;  // the testbed.hosts that preflight() last passed (dump_run_config form)
 };
 
 void register_dds_runner();
