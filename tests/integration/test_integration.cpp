@@ -373,6 +373,40 @@ TEST(DdsSession, AFailedTrialKeepsTheLogsItsReasonNames) {
   EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
 }
 
+// The session's end on a loaded machine: an agent slow to answer QUIT (stopped for 0.2 s, as a busy
+// CPU can hold it) delays the world's FIN; the agents whose BYE went out at once still wait for that
+// FIN (no "no FIN"), and every agent exits on its own.
+TEST(DdsSession, TheEndHandshakeWaitsForAnAgentSlowToSayBye) {
+  std::string d = tmpdir("slowbye");
+  RunConfig cfg = config(d, 4, "acbba", "{model: ideal}");
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  TrialOutcome first = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w0");
+  ASSERT_EQ(first.status, TrialStatus::Completed) << first.error;
+  const std::string sid = dds::run_id_hex(runner.session_id());
+  pid_t slow = 0;
+  for (auto& p : dds::find_testbed_processes(sid))
+    if (p.find(" mrtb-agent ") != std::string::npos && p.find("--robot 3 ") != std::string::npos)
+      slow = pid_t(std::stol(p));
+  ASSERT_GT(slow, 0);
+  ASSERT_EQ(::kill(slow, SIGSTOP), 0);
+  std::thread resume([slow] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    ::kill(slow, SIGCONT);
+  });
+  runner.end_session();
+  resume.join();
+  const std::string world = read_all(d + "/w0/world.log");
+  EXPECT_NE(world.find("session ends"), std::string::npos) << world;
+  EXPECT_EQ(world.find("no BYE"), std::string::npos) << world;
+  for (int r = 0; r < 4; ++r) {
+    const std::string log = read_all(d + "/w0/" + dds::agent_process_name(r) + ".log");
+    EXPECT_NE(log.find("quit: exit 0"), std::string::npos) << "agent " << r << " did not exit on its own:\n" << log;
+    EXPECT_EQ(log.find("no FIN"), std::string::npos) << "agent " << r << ":\n" << log;
+  }
+  EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
+}
+
 // Consecutive trials through one session give the in-process tables; a config switch (allocator or
 // channel) starts a new session and leaves no process of the old one behind.
 TEST(DdsSession, ConsecutiveTrialsAndConfigSwitchesEqualInproc) {

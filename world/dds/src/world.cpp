@@ -111,8 +111,8 @@ void World::begin_agents(const std::string& work_dir, int crash_agent, long cras
 
 // The orderly end: QUIT to every agent, then each one's BYE, awaited with retry rounds (a lost QUIT
 // or BYE costs one round instead of the orchestrator's grace period), then FIN, at which the agents
-// exit. FIN is not answered: an agent that misses it exits kFinWaitNs after its BYE (agent.hpp). A
-// silent agent is not waited for; one that does not answer within kByeWaitNs is left to the
+// exit. FIN is not answered: an agent that misses it exits kFinWaitNs after our last word (common.hpp).
+// A silent agent is not waited for; one that does not answer within kByeWaitNs is left to the
 // orchestrator's teardown.
 void World::quit_agents(long long event, double clock) {
   for (int r = 0; r < n_; ++r)

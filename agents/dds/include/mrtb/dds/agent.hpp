@@ -72,8 +72,6 @@ class Agent final : public ShellHost {
   // The report writer's DDS liveliness lease: a stopped or stuck agent process loses liveliness
   // within it, and the world names it.
   static constexpr int64_t kLivelinessLeaseNs = 2000000000;
-  // After BYE: at most this long since the world was last heard from, without its FIN.
-  static constexpr int64_t kFinWaitNs = 100000000;
 
  private:
   struct Cmd {

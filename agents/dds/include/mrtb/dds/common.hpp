@@ -29,6 +29,14 @@ inline constexpr const char* kCmdRetryTopic = "mrtb_cmd_retry";
 inline constexpr const char* kReportRetryTopic = "mrtb_report_retry";
 inline constexpr const char* kDataRetryTopic = "mrtb_data_retry";
 
+// A session's orderly end (World::quit_agents, Agent::await_fin): the world awaits every agent's BYE
+// for at most kByeWaitNs after its QUIT, then sends FIN. An agent that sent its BYE waits for the FIN
+// at most kFinWaitNs after the world's last word: longer than the world may spend awaiting the other
+// agents' BYEs (on a loaded machine they can be spread over much of that), so only a lost FIN is
+// waited out; both stay below the orchestrator's 1 s wait for the session's processes to exit.
+inline constexpr int64_t kByeWaitNs = 500000000;
+inline constexpr int64_t kFinWaitNs = kByeWaitNs + 100000000;
+
 struct DdsError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };

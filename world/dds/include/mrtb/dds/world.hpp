@@ -178,8 +178,6 @@ class World {
   // brought (their reliable original lost), every later command, report and data sample of the session
   // also goes out at once as a best-effort copy on the retry paths.
   static constexpr long long kCopiesAfter = 3;
-  // quit_agents: how long the BYEs are awaited (below the orchestrator's 1 s wait for a session's exit).
-  static constexpr int64_t kByeWaitNs = 500000000;
   bool copies_ = false;
   long long copy_first_ = 0;          // reports released by their copy (session)
   long long copies_from_event_ = -1;  // the trial's event at which copies began (0: from its start; -1: never)
