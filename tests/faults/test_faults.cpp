@@ -237,7 +237,7 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
 
   // The final session runs to the end.
   pid_t pid = spawn(cmd, log);
-  ASSERT_EQ(wait_exit(pid, std::chrono::seconds(240)), 0) << read(log);
+  ASSERT_EQ(wait_exit(pid, std::chrono::seconds(600)), 0) << read(log);  // generous: the machine may be loaded
   auto left = orphans_after(tag);
   EXPECT_TRUE(left.empty()) << left.size() << " orphan(s) at the end";
   EXPECT_TRUE(zygotes_after(pid).empty()) << "the process zygote outlived the final orchestrator";

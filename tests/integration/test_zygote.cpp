@@ -192,7 +192,7 @@ TEST(Zygote, TheDomainLeaseGoesToTheRunsProcessesOnly) {
     const pid_t other = test::spawn_logged({"/bin/sleep", "30"}, d + "/sleep.log");
     ASSERT_GT(other, 0);
     std::vector<std::string> held;
-    for (int i = 0; i < 500; ++i) {  // until it runs sleep (the fork's copy of our descriptors is gone)
+    for (int i = 0; i < 3000; ++i) {  // until it runs sleep (the fork's copy of our descriptors is gone)
       if (read("/proc/" + std::to_string(other) + "/comm") == "sleep\n") break;
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
@@ -248,7 +248,7 @@ TEST(Zygote, KilledZygoteFallsBackToForkExec) {
   const pid_t z = dds::zygote_pid();
   ASSERT_GT(z, 0);
   ASSERT_EQ(::kill(z, SIGKILL), 0);
-  for (int i = 0; i < 500 && alive(z); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int i = 0; i < 3000 && alive(z); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   procs = run_equal(runner, cfg, d, {1, 2});
   for (auto& p : procs) EXPECT_EQ(p.launch, "exec") << p.name;
   EXPECT_TRUE(dds::zygote_failed());

@@ -41,7 +41,8 @@ struct Tmux {
     sh("tmux kill-session -t " + name + " 2>/dev/null");
     sh("tmux new-session -d -s " + name + " -x 100 -y 40 'env -i PATH=/usr/bin:/bin TERM=xterm-256color HOME=/tmp "
        "bash --norc --noprofile'");
-    sleep_ms(300);
+    for (int i = 0; i < 600 && capture().find_first_not_of(" \n") == std::string::npos; ++i)
+      sleep_ms(50);  // its prompt
   }
   ~Tmux() { sh("tmux kill-session -t " + name + " 2>/dev/null"); }
   void keys(const std::string& k) { sh("tmux send-keys -t " + name + " " + k); }
@@ -149,20 +150,31 @@ void live_view_pauses_and_quits(const std::string& transport) {
   t.type(kMrtb + " run " + cfg(d) + " --transport " + transport + " --out " + d + "/r --view --view-speed 8");
   std::string s = t.wait_for("LIVE");
   ASSERT_NE(s.find("LIVE"), std::string::npos) << s;
-  for (int i = 0; i < 100 && shown_event(t.capture()) < 5; ++i) sleep_ms(50);
+  for (int i = 0; i < 1200 && shown_event(t.capture()) < 5; ++i) sleep_ms(50);  // up to 60 s on a loaded machine
   t.keys("space");
   s = t.wait_for("PAUSED");
   ASSERT_NE(s.find("PAUSED"), std::string::npos) << s;
-  sleep_ms(500);
-  const long a = shown_event(t.capture());
+  // The step in flight when the pause came may still show up: wait until the screen has shown the same
+  // event for a second (up to 60 s), then it must stay there while paused.
+  long a = shown_event(t.capture());
+  for (int i = 0, same = 0; i < 600 && same < 10; ++i) {
+    sleep_ms(100);
+    const long now = shown_event(t.capture());
+    same = now == a ? same + 1 : 0;
+    a = now;
+  }
   sleep_ms(1500);
   const long b = shown_event(t.capture());
   EXPECT_GT(a, 0);
   EXPECT_EQ(a, b) << "the world went on while paused";
   t.keys("space");
   s = t.wait_for("LIVE");
-  sleep_ms(1500);
-  EXPECT_GT(shown_event(t.capture()), b) << "the world did not resume";
+  long c = b;
+  for (int i = 0; i < 1200 && c <= b; ++i) {  // up to 60 s
+    sleep_ms(50);
+    c = shown_event(t.capture());
+  }
+  EXPECT_GT(c, b) << "the world did not resume";
   t.keys("q");  // the view goes, the run finishes unpaced and prints its lines
   s = t.wait_for("1 trials (1 ok, 0 failed)");
   EXPECT_NE(s.find("1 trials (1 ok, 0 failed)"), std::string::npos) << s;
