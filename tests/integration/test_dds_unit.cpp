@@ -485,11 +485,7 @@ TEST(Launcher, MrtbRunWithAMissingNamespaceExits2NamingTheKey) {
   const std::string cfg =
       write_config(d, "testbed:\n  hosts:\n    - {name: w, launcher: netns " + missing +
                           ", interface: veth-w, address: 10.213.0.1}\n  world_host: w\n  agent_hosts: [w]\n");
-  const std::string cmd =
-      std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " --out " + d + "/out >" + d + "/out.txt 2>" + d + "/err.txt";
-  const int st = std::system(cmd.c_str());
-  ASSERT_TRUE(WIFEXITED(st));
-  EXPECT_EQ(WEXITSTATUS(st), 2);
+  EXPECT_EQ(test::run_command({test::mrtb_tool(), "run", cfg, "--out", d + "/out"}, d + "/out.txt", d + "/err.txt"), 2);
   std::ifstream ef(d + "/err.txt");
   std::string err((std::istreambuf_iterator<char>(ef)), {});
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
