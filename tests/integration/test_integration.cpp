@@ -44,6 +44,15 @@ std::string read_all(const std::string& p) {
   return ss.str();
 }
 
+// The pid of agent `robot` among the testbed processes whose arguments carry `tag` (a session id); 0 if none.
+pid_t agent_pid(const std::string& tag, int robot) {
+  for (auto& p : dds::find_testbed_processes(tag))
+    if (p.find(" mrtb-agent ") != std::string::npos &&
+        p.find("--robot " + std::to_string(robot) + " ") != std::string::npos)
+      return pid_t(std::stol(p));
+  return 0;
+}
+
 RunConfig config(const std::string& dir, int robots, const std::string& alloc, const std::string& channel,
                  const std::string& extra = "") {
   return test::dds_test_config(dir, robots, alloc, channel, "", extra);
@@ -59,6 +68,24 @@ dds::DdsRunnerOptions opts() {
   o.bin_dir = MRTB_BIN_DIR;
   return o;
 }
+
+// A DDS session (testbed.reuse_processes) whose processes ran trial 0 in DIR/w0; `sid` is their run id.
+struct SessionAfterTrial0 {
+  std::string d;
+  RunConfig cfg;
+  std::vector<Scenario> scs;
+  dds::DdsRunner runner;
+  std::string sid;
+  SessionAfterTrial0(const std::string& name, int robots, const std::string& alloc, const std::string& channel)
+      : d(tmpdir(name)), cfg(config(d, robots, alloc, channel)), scs(load_selected_scenarios(cfg)), runner(opts()) {
+    TrialOutcome first = run(0, d + "/w0");
+    EXPECT_EQ(first.status, TrialStatus::Completed) << first.error;
+    sid = dds::run_id_hex(runner.session_id());
+  }
+  TrialOutcome run(size_t trial, const std::string& wd) {
+    return runner.run(cfg, make_trial_spec(cfg, scs[trial]), wd);
+  }
+};
 
 void expect_equivalent(int robots, const std::string& alloc, const std::string& channel, std::vector<int> trials) {
   ASSERT_TRUE(has_allocator(alloc)) << alloc << " not in this build";
@@ -173,10 +200,7 @@ TEST(DdsFailure, StoppedAgentFailsTheTrialWithinSecondsNamingIt) {
   TrialOutcome first = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w0");
   ASSERT_EQ(first.status, TrialStatus::Completed) << first.error;
   const std::string sid = dds::run_id_hex(runner.session_id());
-  pid_t victim = 0;
-  for (auto& p : dds::find_testbed_processes(sid))
-    if (p.find(" mrtb-agent ") != std::string::npos && p.find("--robot 1 ") != std::string::npos)
-      victim = pid_t(std::stol(p));
+  const pid_t victim = agent_pid(sid, 1);
   ASSERT_GT(victim, 0) << "agent_01 of session " << sid << " not found";
   ASSERT_EQ(::kill(victim, SIGSTOP), 0);
   const auto t0 = std::chrono::steady_clock::now();
@@ -346,55 +370,39 @@ TEST(DdsRunner, RegisteredAsTransport) {
 // process that dies between trials fails the next trial with a reason naming its log: the failed
 // trial's folder has that log, with the lines it wrote since the previous trial.
 TEST(DdsSession, AFailedTrialKeepsTheLogsItsReasonNames) {
-  std::string d = tmpdir("keeplogs");
-  RunConfig cfg = config(d, 2, "acbba", "{model: ideal}");
-  auto scs = load_selected_scenarios(cfg);
-  dds::DdsRunner runner(opts());
-  TrialOutcome first = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w0");
-  ASSERT_EQ(first.status, TrialStatus::Completed) << first.error;
-  const std::string sid = dds::run_id_hex(runner.session_id());
-  pid_t victim = 0;
-  for (auto& p : dds::find_testbed_processes(sid))
-    if (p.find(" mrtb-agent ") != std::string::npos && p.find("--robot 1 ") != std::string::npos)
-      victim = pid_t(std::stol(p));
+  SessionAfterTrial0 s("keeplogs", 2, "acbba", "{model: ideal}");
+  const std::string& d = s.d;
+  const pid_t victim = agent_pid(s.sid, 1);
   ASSERT_GT(victim, 0);
   // Its last words between the trials (appended to the file it writes, as it would), then its folder
   // removed as a campaign removes a succeeded attempt's, then the process dies.
   std::ofstream(d + "/w0/agent_01.log", std::ios::app) << "the last words of agent_01\n";
   fs::remove_all(d + "/w0");
   ASSERT_EQ(::kill(victim, SIGKILL), 0);
-  TrialOutcome out = runner.run(cfg, make_trial_spec(cfg, scs[1]), d + "/w1");
+  TrialOutcome out = s.run(1, d + "/w1");
   EXPECT_EQ(out.status, TrialStatus::Error);
   const size_t see = out.error.find("(see agent_01.log)");
   ASSERT_NE(see, std::string::npos) << out.error;
   const std::string log = read_all(d + "/w1/agent_01.log");
   EXPECT_NE(log.find("the last words of agent_01"), std::string::npos) << "w1/agent_01.log:\n" << log;
   EXPECT_TRUE(fs::exists(d + "/w1/world.log"));
-  EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
+  EXPECT_TRUE(dds::find_testbed_processes(s.sid).empty());
 }
 
 // The session's end on a loaded machine: an agent slow to answer QUIT (stopped for 0.2 s, as a busy
 // CPU can hold it) delays the world's FIN; the agents whose BYE went out at once still wait for that
 // FIN (no "no FIN"), and every agent exits on its own.
 TEST(DdsSession, TheEndHandshakeWaitsForAnAgentSlowToSayBye) {
-  std::string d = tmpdir("slowbye");
-  RunConfig cfg = config(d, 4, "acbba", "{model: ideal}");
-  auto scs = load_selected_scenarios(cfg);
-  dds::DdsRunner runner(opts());
-  TrialOutcome first = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w0");
-  ASSERT_EQ(first.status, TrialStatus::Completed) << first.error;
-  const std::string sid = dds::run_id_hex(runner.session_id());
-  pid_t slow = 0;
-  for (auto& p : dds::find_testbed_processes(sid))
-    if (p.find(" mrtb-agent ") != std::string::npos && p.find("--robot 3 ") != std::string::npos)
-      slow = pid_t(std::stol(p));
+  SessionAfterTrial0 s("slowbye", 4, "acbba", "{model: ideal}");
+  const std::string& d = s.d;
+  const pid_t slow = agent_pid(s.sid, 3);
   ASSERT_GT(slow, 0);
   ASSERT_EQ(::kill(slow, SIGSTOP), 0);
   std::thread resume([slow] {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     ::kill(slow, SIGCONT);
   });
-  runner.end_session();
+  s.runner.end_session();
   resume.join();
   const std::string world = read_all(d + "/w0/world.log");
   EXPECT_NE(world.find("session ends"), std::string::npos) << world;
@@ -404,7 +412,7 @@ TEST(DdsSession, TheEndHandshakeWaitsForAnAgentSlowToSayBye) {
     EXPECT_NE(log.find("quit: exit 0"), std::string::npos) << "agent " << r << " did not exit on its own:\n" << log;
     EXPECT_EQ(log.find("no FIN"), std::string::npos) << "agent " << r << ":\n" << log;
   }
-  EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
+  EXPECT_TRUE(dds::find_testbed_processes(s.sid).empty());
 }
 
 // Consecutive trials through one session give the in-process tables; a config switch (allocator or
