@@ -247,7 +247,7 @@ std::string interface_lines_in(const std::string& ns) {
   return text;
 }
 
-// An address in inet_ntop's form ("10.0.0.01" stays as given when it is not an address).
+// An address in inet_ntop's form (anything that is not an address: as given).
 std::string canonical_address(const std::string& a) {
   unsigned char raw[16];
   char b[INET6_ADDRSTRLEN];

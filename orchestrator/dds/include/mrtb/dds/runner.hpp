@@ -96,7 +96,7 @@ class DdsRunner final : public TrialRunner {
   DdsRunnerOptions opt_;
   DdsRunStats stats_;
   std::unique_ptr<Session> session_;
-  std::string checked_hosts_;  // the testbed.hosts that preflight() last passed (dump_run_config form)
+  std::string checked_hosts_;  // the testbed.hosts (names, launchers, interfaces, addresses) preflight() last passed
 };
 
 void register_dds_runner();
