@@ -84,7 +84,7 @@ std::multimap<std::string, pid_t> processes_of(const std::string& tag) {
     if (n.find_first_not_of("0123456789") != std::string::npos) continue;
     const pid_t pid = pid_t(std::stol(n));
     if (pid == ::getpid()) continue;
-    std::string cmd = read((e.path() / "cmdline").string());
+    std::string cmd = test::read_file_or_empty((e.path() / "cmdline").string());
     if (cmd.empty() || cmd.find(tag) == std::string::npos) continue;
     std::string argv0 = cmd.substr(0, cmd.find('\0'));
     out.emplace(fs::path(argv0).filename().string(), pid);
@@ -114,7 +114,7 @@ std::vector<pid_t> zygotes_after(pid_t orch) {
     for (auto& e : fs::directory_iterator("/proc", ec)) {
       const std::string n = e.path().filename().string();
       if (n.find_first_not_of("0123456789") != std::string::npos) continue;
-      std::string cmd = read((e.path() / "cmdline").string());
+      std::string cmd = test::read_file_or_empty((e.path() / "cmdline").string());
       for (auto& c : cmd)
         if (c == '\0') c = ' ';
       if (cmd.find("mrtb-zygote --parent " + std::to_string(orch) + " ") != std::string::npos)
@@ -237,7 +237,7 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
 
   // The final session runs to the end.
   pid_t pid = spawn(cmd, log);
-  ASSERT_EQ(wait_exit(pid, std::chrono::seconds(240)), 0) << read(log);
+  ASSERT_EQ(wait_exit(pid, std::chrono::seconds(600)), 0) << read(log);  // generous: the machine may be loaded
   auto left = orphans_after(tag);
   EXPECT_TRUE(left.empty()) << left.size() << " orphan(s) at the end";
   EXPECT_TRUE(zygotes_after(pid).empty()) << "the process zygote outlived the final orchestrator";

@@ -3,12 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <thread>
 
 #include <sched.h>
+#include <signal.h>
+#include <sys/wait.h>
 
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/cyclone_xml.hpp"
@@ -16,9 +19,11 @@
 #include "mrtb/dds/launcher.hpp"
 #include "mrtb/dds/outcome_io.hpp"
 #include "mrtb/dds/run_files.hpp"
+#include "mrtb/dds/stall_watch.hpp"
 #include "mrtb/dds/trial_files.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
+#include "mrtb/world/errors.hpp"
 
 #include "../support/test_util.hpp"
 
@@ -402,6 +407,92 @@ TEST(Launcher, MissingNamespaceIsReportedBeforeAnySpawn) {
   EXPECT_NO_THROW(local.check("/tmp"));
 }
 
+namespace {
+// The InputError text of check_hosts(tb) ("" if it passes).
+std::string host_problem(const TestbedConfig& tb) {
+  try {
+    dds::check_hosts(tb, "c.yaml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+TestbedConfig one_host(const std::string& launcher, const std::string& interface, const std::string& address) {
+  TestbedConfig tb;
+  tb.hosts = {{"w", launcher, interface, address, ""}};
+  tb.world_host = "w";
+  tb.agent_hosts = {"w"};
+  return tb;
+}
+bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+}  // namespace
+
+// testbed.hosts against this machine (check_hosts), before anything runs: a missing network namespace,
+// an interface that does not exist there and an address that is not there are each one line naming the
+// key. As root, also inside a network namespace the test makes (a veth pair, 10.213.9.1 on one end).
+TEST(Launcher, HostsAreCheckedAgainstTheMachineNamingTheKey) {
+  std::string absent = "10.213.250.1";  // an address this machine does not have
+  for (int k = 2; k < 250; ++k) {
+    bool mine = false;
+    for (auto& i : dds::network_interfaces())
+      for (auto& a : i.addresses) mine = mine || a == absent;
+    if (!mine) break;
+    absent = "10.213.250." + std::to_string(k);
+  }
+  EXPECT_EQ(host_problem(one_host("local", "lo", "127.0.0.1")), "");
+  EXPECT_EQ(host_problem(one_host("local", "127.0.0.1", "127.0.0.1")), "");  // an interface named by its address
+  std::string e = host_problem(one_host("local", "mrtb-no-if0", "127.0.0.1"));
+  EXPECT_TRUE(has(e, "c.yaml: key 'testbed.hosts[0].interface': no interface 'mrtb-no-if0' in this host")) << e;
+  e = host_problem(one_host("local", "lo", absent));
+  EXPECT_TRUE(has(e, "c.yaml: key 'testbed.hosts[0].address': " + absent + " is not an address of this host")) << e;
+  const std::string missing = "mrtb-no-such-namespace-" + std::to_string(::getpid());
+  e = host_problem(one_host("netns " + missing, "veth-w", "10.213.0.1"));
+  EXPECT_TRUE(has(e, "c.yaml: key 'testbed.hosts[0].launcher': network namespace '" + missing + "' does not exist"))
+      << e;
+  // A host no process is placed on is not checked.
+  TestbedConfig spare = one_host("local", "lo", "127.0.0.1");
+  spare.hosts.push_back({"spare", "netns " + missing, "x", "10.213.0.9", ""});
+  EXPECT_EQ(host_problem(spare), "");
+
+  if (::geteuid() != 0 || std::system("ip -V >/dev/null 2>&1") != 0) {
+    std::cout << "not root or no iproute2: the network namespace case is not run\n";
+    return;
+  }
+  const std::string ns = "mrtb-pf-" + std::to_string(::getpid());
+  ASSERT_EQ(std::system(("ip netns add " + ns + " && ip -n " + ns + " link add va type veth peer name vb && ip -n " +
+                         ns + " addr add 10.213.9.1/24 dev va")
+                            .c_str()),
+            0);
+  struct Gone {
+    std::string ns;
+    ~Gone() { (void)std::system(("ip netns del " + ns + " 2>/dev/null").c_str()); }
+  } gone{ns};
+  EXPECT_EQ(host_problem(one_host("netns " + ns, "va", "10.213.9.1")), "");
+  e = host_problem(one_host("netns " + ns, "eth0", "10.213.9.1"));
+  EXPECT_TRUE(has(e, "key 'testbed.hosts[0].interface': no interface 'eth0' in network namespace '" + ns + "'")) << e;
+  EXPECT_TRUE(has(e, "va")) << "the interfaces there are listed: " << e;
+  e = host_problem(one_host("netns " + ns, "va", "10.213.9.2"));
+  EXPECT_TRUE(has(e, "key 'testbed.hosts[0].address': 10.213.9.2 is not an address of network namespace '" + ns +
+                         "' (there: 10.213.9.1)"))
+      << e;
+}
+
+// As a user meets it: `mrtb run` of a config whose host names a missing network namespace exits 2 with
+// one line naming the key, before any process starts or any folder is written.
+TEST(Launcher, MrtbRunWithAMissingNamespaceExits2NamingTheKey) {
+  const std::string d = tmpdir("hosts-run");
+  const std::string missing = "mrtb-no-such-namespace-" + std::to_string(::getpid());
+  const std::string cfg =
+      write_config(d, "testbed:\n  hosts:\n    - {name: w, launcher: netns " + missing +
+                          ", interface: veth-w, address: 10.213.0.1}\n  world_host: w\n  agent_hosts: [w]\n");
+  EXPECT_EQ(test::run_command({test::mrtb_tool(), "run", cfg, "--out", d + "/out"}, d + "/out.txt", d + "/err.txt"), 2);
+  std::ifstream ef(d + "/err.txt");
+  std::string err((std::istreambuf_iterator<char>(ef)), {});
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_TRUE(has(err, "key 'testbed.hosts[0].launcher': network namespace '" + missing + "' does not exist")) << err;
+  EXPECT_FALSE(fs::exists(d + "/out"));
+}
+
 // The retry paths' dedup (dedup.hpp): a stream item that arrives twice (reliable original and
 // best-effort copy, either first) is released once, and items are released in sequence order even
 // when a copy overtakes a gap.
@@ -442,4 +533,51 @@ TEST(Dedup, SeenSamplesAcceptsEachSenderSeqOnce) {
   EXPECT_EQ(accepted, 500);
   s.clear();  // a new trial: seqs start again
   EXPECT_TRUE(s.first(1, 1));
+}
+
+// The stall watch, driven by hand (no heartbeat thread): gaps between ticks longer than kMinNs are
+// stalls, less the tick period; a gap still open counts up to now.
+TEST(StallWatch, GapsAboveTheThresholdAreStallsAndAnOpenGapCounts) {
+  using dds::StallWatch;
+  StallWatch w(false);
+  const int64_t t0 = dds::mono_ns(), ms = 1000000;
+  w.tick(t0);
+  for (int i = 1; i <= 10; ++i) w.tick(t0 + i * 20 * ms);
+  w.tick(t0 + 200 * ms + StallWatch::kMinNs);  // exactly the threshold: not a stall
+  const int64_t t1 = t0 + 200 * ms + StallWatch::kMinNs;
+  EXPECT_EQ(w.stalled_ns(t1), 0);
+  EXPECT_EQ(w.last_stall_end(t1), 0);
+  w.tick(t1 + 3000 * ms);  // stood still 3 s
+  const int64_t t2 = t1 + 3000 * ms;
+  EXPECT_EQ(w.stalled_ns(t2), 3000 * ms - StallWatch::kTickNs);
+  EXPECT_EQ(w.last_stall_end(t2), t2);
+  w.tick(t2 + 20 * ms);
+  EXPECT_EQ(w.stalled_ns(t2 + 20 * ms), 3000 * ms - StallWatch::kTickNs);
+  EXPECT_EQ(w.last_stall_end(t2 + 20 * ms), t2);
+  // No tick for a second now: that gap is open and counts already.
+  const int64_t t3 = t2 + 20 * ms + 1000 * ms;
+  EXPECT_EQ(w.stalled_ns(t3), 3000 * ms - StallWatch::kTickNs + 1000 * ms - StallWatch::kTickNs);
+  EXPECT_EQ(w.last_stall_end(t3), t3);
+  EXPECT_EQ(w.stalled_ns(t2 + 20 * ms + 100 * ms), 3000 * ms - StallWatch::kTickNs);  // below the threshold
+}
+
+// With its heartbeat: a process stopped for a second sees that stall.
+TEST(StallWatch, AStoppedProcessSeesItsStall) {
+  const pid_t child = ::fork();
+  if (child == 0) {
+    dds::StallWatch w;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    ::raise(SIGSTOP);  // the parent continues us after a second
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    const int64_t s = w.stalled_ns(dds::mono_ns());
+    ::_exit(s >= 800000000 ? 0 : 1);
+  }
+  ASSERT_GT(child, 0);
+  int st = 0;
+  ASSERT_EQ(::waitpid(child, &st, WUNTRACED), child);
+  ASSERT_TRUE(WIFSTOPPED(st));
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  ::kill(child, SIGCONT);
+  ASSERT_EQ(::waitpid(child, &st, 0), child);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << "the stall of a stopped process was not seen";
 }

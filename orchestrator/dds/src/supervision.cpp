@@ -42,7 +42,7 @@ namespace mrtb::dds {
 namespace fs = std::filesystem;
 
 Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
-            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd) {
+            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd, int lease_fd) {
   std::vector<char*> argv, envp;
   argv.push_back(const_cast<char*>(exe.c_str()));
   for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -58,7 +58,7 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
   // The zygote's fork of the same program (mrtb/dds/zygote.hpp), else fork + exec.
   std::vector<std::string> av{exe};
   av.insert(av.end(), args.begin(), args.end());
-  pid_t pid = zygote_spawn(av, env, logfd, ctl_fd, cpu);
+  pid_t pid = zygote_spawn(av, env, logfd, ctl_fd, cpu, lease_fd);
   c.rec.launch = pid > 0 ? "zygote" : "exec";
   if (pid <= 0) pid = ::fork();
   if (pid < 0) {
@@ -87,6 +87,7 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
       else
         ::dup2(ctl_fd, 3);
     }
+    if (lease_fd > 3) ::fcntl(lease_fd, F_SETFD, 0);
     ::execve(exe.c_str(), argv.data(), envp.data());
     const char msg[] = "exec failed\n";
     (void)!::write(2, msg, sizeof msg - 1);
@@ -128,9 +129,9 @@ bool reap(Child& c, bool block) {
 
 Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
                    const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
-                   int cpu, int ctl_fd) {
+                   int cpu, int lease_fd, int ctl_fd) {
   const LaunchCmd lc = pl.command(k, exe_name, args, env, wd, cpu);
-  Child c = spawn(name, lc.exe, lc.args, lc.env, wd + "/" + name + ".log", lc.cpu, ctl_fd);
+  Child c = spawn(name, lc.exe, lc.args, lc.env, wd + "/" + name + ".log", lc.cpu, ctl_fd, lease_fd);
   note_remote(c.rec.pid, lc);
   return c;
 }
@@ -196,7 +197,9 @@ void snapshot(Child& c) {
   if (c.done) return;
   c.rec.wall_ms = double(now_ns() - c.t_spawn) / 1e6;
   std::ifstream st("/proc/" + std::to_string(c.rec.pid) + "/stat");
-  std::string all((std::istreambuf_iterator<char>(st)), std::istreambuf_iterator<char>());
+  std::ostringstream text;
+  text << st.rdbuf();  // a read error (the process exited meanwhile: ESRCH) ends the text; it never throws
+  const std::string all = text.str();
   auto rp = all.rfind(')');
   if (rp != std::string::npos) {
     std::istringstream in(all.substr(rp + 2));

@@ -73,12 +73,15 @@ struct DdsRunStats {
 // processes are torn down; the next run starts a fresh session) and when end_session() is called.
 class DdsRunner final : public TrialRunner {
  public:
+  // Throws InputError when the domain lease directory (mrtb/dds/domain_lease.hpp) is not safe to use.
   explicit DdsRunner(DdsRunnerOptions o = {});
   ~DdsRunner() override;
   DdsRunner(const DdsRunner&) = delete;
   DdsRunner& operator=(const DdsRunner&) = delete;
   std::string transport() const override { return "dds"; }
   TrialOutcome run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) override;
+  // testbed.hosts (check_hosts, mrtb/dds/launcher.hpp); run() does it too, once per hosts list.
+  void preflight(const RunConfig& cfg) override;
   const DdsRunStats& last_stats() const { return stats_; }
   DdsRunnerOptions& options() { return opt_; }  // test hooks apply from the next run() (also in a session)
   bool has_session() const { return session_ != nullptr; }
@@ -93,6 +96,7 @@ class DdsRunner final : public TrialRunner {
   DdsRunnerOptions opt_;
   DdsRunStats stats_;
   std::unique_ptr<Session> session_;
+  std::string checked_hosts_;  // the testbed.hosts (names, launchers, interfaces, addresses) preflight() last passed
 };
 
 void register_dds_runner();

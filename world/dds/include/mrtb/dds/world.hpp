@@ -17,6 +17,7 @@
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/dedup.hpp"
 #include "mrtb/dds/outcome_io.hpp"
+#include "mrtb/dds/stall_watch.hpp"
 #include "mrtb/sim/events.hpp"
 #include "mrtb/sim/realtime_referee.hpp"
 #include "mrtb/sim/trial.hpp"
@@ -122,8 +123,8 @@ class World {
   void nudge_write(int r, uint8_t writers, int target = -1, const std::vector<uint32_t>* seqs = nullptr);
   Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // retries when overdue
   void note_event_time(int rid, int64_t ns);
-  void map_report_writers();
-  void check_liveliness(int r);
+  bool map_report_writers();  // false: the matched writers could not be listed
+  void check_liveliness();
   void check_event(const Rep& rep, long long ev);
   void apply(const Rep& rep);
 
@@ -136,7 +137,12 @@ class World {
   int64_t median_event_ns_ = 0;
   int64_t fast_event_ns_ = 0;  // 10th percentile of the event times (retry_after_ns); kept across trials
   int silent_ = -1;  // the agent the trial failed waiting for
-  std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;
+  std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;  // the agents' report writers
+  long long foreign_writers_ = 0;  // liveliness changes of report writers that are not an agent's (logged)
+  // This process's stalls (stall_watch.hpp): not counted in waits; a liveliness loss within
+  // kStallWindowNs after one (a lease plus a second) is not taken as the agent's.
+  StallWatch stalls_;
+  static constexpr int64_t kStallWindowNs = 3000000000;
   std::optional<TrialEngine> engine_;
   EventSink* sink_ = nullptr;
   std::vector<std::deque<Rep>> reps_by_robot_;
@@ -172,8 +178,6 @@ class World {
   // brought (their reliable original lost), every later command, report and data sample of the session
   // also goes out at once as a best-effort copy on the retry paths.
   static constexpr long long kCopiesAfter = 3;
-  // quit_agents: how long the BYEs are awaited (below the orchestrator's 1 s wait for a session's exit).
-  static constexpr int64_t kByeWaitNs = 500000000;
   bool copies_ = false;
   long long copy_first_ = 0;          // reports released by their copy (session)
   long long copies_from_event_ = -1;  // the trial's event at which copies began (0: from its start; -1: never)
