@@ -64,7 +64,9 @@ TEST(FatalSignal, SegfaultIsReportedWithTheCallAndABacktraceThenKillsBySignal) {
                           "\nmrtb: backtrace (most recent call first):\n"),
             std::string::npos)
       << d.report;
-  EXPECT_NE(d.report.find("test_world"), std::string::npos) << "frames name the program:\n" << d.report;
+  // A frame line: "<path of this program as started>(+0x...)[0x...]" (or "(symbol+0x...)").
+  EXPECT_NE(d.report.find(std::filesystem::read_symlink("/proc/self/exe").filename().string() + "("), std::string::npos)
+      << "frames name the program:\n" << d.report;
   EXPECT_NE(d.report.find("mrtb: end of backtrace\n"), std::string::npos) << d.report;
   EXPECT_EQ(fatal_signal_summary(d.report),
             "signal 11 (Segmentation fault) in allocator call choose_goal of plugin CRASHY");

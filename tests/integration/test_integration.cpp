@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <cctype>
 #include <chrono>
@@ -10,7 +11,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <sstream>
+#include <thread>
 
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/scenario.hpp"
@@ -34,6 +37,22 @@ namespace {
 
 std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-dds-it", name); }
 
+std::string read_all(const std::string& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// The pid of agent `robot` among the testbed processes whose arguments carry `tag` (a session id); 0 if none.
+pid_t agent_pid(const std::string& tag, int robot) {
+  for (auto& p : dds::find_testbed_processes(tag))
+    if (p.find(" mrtb-agent ") != std::string::npos &&
+        p.find("--robot " + std::to_string(robot) + " ") != std::string::npos)
+      return pid_t(std::stol(p));
+  return 0;
+}
+
 RunConfig config(const std::string& dir, int robots, const std::string& alloc, const std::string& channel,
                  const std::string& extra = "") {
   return test::dds_test_config(dir, robots, alloc, channel, "", extra);
@@ -49,6 +68,24 @@ dds::DdsRunnerOptions opts() {
   o.bin_dir = MRTB_BIN_DIR;
   return o;
 }
+
+// A DDS session (testbed.reuse_processes) whose processes ran trial 0 in DIR/w0; `sid` is their run id.
+struct SessionAfterTrial0 {
+  std::string d;
+  RunConfig cfg;
+  std::vector<Scenario> scs;
+  dds::DdsRunner runner;
+  std::string sid;
+  SessionAfterTrial0(const std::string& name, int robots, const std::string& alloc, const std::string& channel)
+      : d(tmpdir(name)), cfg(config(d, robots, alloc, channel)), scs(load_selected_scenarios(cfg)), runner(opts()) {
+    TrialOutcome first = run(0, d + "/w0");
+    EXPECT_EQ(first.status, TrialStatus::Completed) << first.error;
+    sid = dds::run_id_hex(runner.session_id());
+  }
+  TrialOutcome run(size_t trial, const std::string& wd) {
+    return runner.run(cfg, make_trial_spec(cfg, scs[trial]), wd);
+  }
+};
 
 void expect_equivalent(int robots, const std::string& alloc, const std::string& channel, std::vector<int> trials) {
   ASSERT_TRUE(has_allocator(alloc)) << alloc << " not in this build";
@@ -163,10 +200,7 @@ TEST(DdsFailure, StoppedAgentFailsTheTrialWithinSecondsNamingIt) {
   TrialOutcome first = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w0");
   ASSERT_EQ(first.status, TrialStatus::Completed) << first.error;
   const std::string sid = dds::run_id_hex(runner.session_id());
-  pid_t victim = 0;
-  for (auto& p : dds::find_testbed_processes(sid))
-    if (p.find(" mrtb-agent ") != std::string::npos && p.find("--robot 1 ") != std::string::npos)
-      victim = pid_t(std::stol(p));
+  const pid_t victim = agent_pid(sid, 1);
   ASSERT_GT(victim, 0) << "agent_01 of session " << sid << " not found";
   ASSERT_EQ(::kill(victim, SIGSTOP), 0);
   const auto t0 = std::chrono::steady_clock::now();
@@ -177,6 +211,125 @@ TEST(DdsFailure, StoppedAgentFailsTheTrialWithinSecondsNamingIt) {
   EXPECT_NE(out.error.find("agent 01 (process agent_01) is silent"), std::string::npos) << out.error;
   EXPECT_LT(secs, 60.0) << out.error;  // generous: detection takes about 2 s, the wall-clock limit is 120 s
   std::cout << "stopped agent noticed after " << secs << " s: " << out.error << "\n";
+  EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
+}
+
+namespace {
+// A participant that is not the testbed's, on a running session's domain with the session's Cyclone
+// file (so with its discovery tag): it creates a reliable writer on mrtb_report, waits until the world's
+// report reader has matched it, and leaves, in an orderly way (`vanish` false: writer and participant
+// deleted) or by exiting at once (`vanish`: the world's Cyclone sees its lease expire). Exit status 0
+// once the world's reader matched it.
+pid_t foreign_report_writer(const std::string& xml, int domain, uint64_t session, bool vanish) {
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  ::setenv("CYCLONEDDS_URI", ("file://" + xml).c_str(), 1);
+  const dds_entity_t pp = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
+  if (pp < 0) ::_exit(2);
+  const dds_entity_t tp = dds_create_topic(pp, &mrtb_dds_Report_desc, dds::kReportTopic, nullptr, nullptr);
+  dds_qos_t* q = dds::control_qos("not-an-agent");
+  const dds_entity_t w = dds_create_writer(pp, tp, q, nullptr);
+  dds_delete_qos(q);
+  const std::string world = dds::endpoint_tag(session, "world");
+  bool matched = false;
+  for (int i = 0; i < 3000 && !matched; ++i) {
+    matched = w > 0 && dds::matched_tags_of_writer(w).count(world) > 0;
+    if (!matched) ::usleep(10000);
+  }
+  if (!vanish) dds_delete(pp);
+  ::_exit(matched ? 0 : 1);
+}
+}  // namespace
+
+// Liveliness counts for the agents' own report writers only (matched by their USER_DATA identity): a
+// foreign participant with the session's discovery tag that creates a reliable writer on mrtb_report
+// and leaves, orderly or by vanishing, fails no trial and blames no agent. Trials run while it joins,
+// while it leaves and for 3 s after (its lease is 2 s); each ends ok with the in-process tables, and the
+// session goes on.
+TEST(DdsFailure, AForeignReportWriterThatComesAndGoesFailsNoTrial) {
+  for (bool vanish : {false, true}) {
+    std::string d = tmpdir(vanish ? "foreign-vanish" : "foreign-leave");
+    RunConfig cfg = config(d, 4, "acbba", "{model: bernoulli, p: 0.25}");
+    ASSERT_TRUE(cfg.testbed.reuse_processes);
+    auto scs = load_selected_scenarios(cfg);
+    dds::DdsRunner runner(opts());
+    size_t t = 0;
+    auto run_one = [&] {
+      TrialSpec spec = make_trial_spec(cfg, scs[t % scs.size()]);
+      TrialOutcome got = runner.run(cfg, spec, d + "/t" + std::to_string(t));
+      ++t;
+      EXPECT_EQ(got.status, TrialStatus::Completed)
+          << (vanish ? "vanish" : "leave") << ", trial " << t - 1 << ": " << got.error;
+      if (got.status != TrialStatus::Completed) return false;
+      EXPECT_EQ(tables_text(spec, run_trial_inproc(spec)), tables_text(spec, got)) << "trial " << t - 1;
+      return true;
+    };
+    ASSERT_TRUE(run_one());
+    const uint64_t sid = runner.session_id();
+    const pid_t intruder = foreign_report_writer(d + "/t0/cyclonedds.xml", runner.last_stats().domain, sid, vanish);
+    ASSERT_GT(intruder, 0);
+    int st = 0;
+    bool left = false;
+    auto left_at = std::chrono::steady_clock::now();
+    while (t < 2000) {
+      if (!run_one()) break;
+      if (!left && ::waitpid(intruder, &st, WNOHANG) == intruder) {
+        left = true;
+        left_at = std::chrono::steady_clock::now();
+      }
+      if (left && std::chrono::steady_clock::now() - left_at > std::chrono::seconds(3)) break;
+    }
+    if (!left) {
+      ::kill(intruder, SIGKILL);
+      ::waitpid(intruder, &st, 0);
+    }
+    EXPECT_TRUE(left && WIFEXITED(st) && WEXITSTATUS(st) == 0)
+        << "the foreign writer did not join and leave (the world's report reader never matched it?)";
+    EXPECT_EQ(runner.session_id(), sid) << "the session ended: a trial failed";
+    runner.end_session();
+    EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+  }
+}
+
+// A run whose processes all stand still for seconds (SIGSTOP of the world and every agent, SIGCONT 3 s
+// later), as a paused or overloaded machine stops them: Cyclone's leases expire on every side, but no
+// agent is to blame, so no trial fails. Stopped between two trials and during one (while the world
+// waits for a step), the session's trials end ok with the in-process tables.
+TEST(DdsFailure, ARunThatStandsStillForSecondsFailsNoTrial) {
+  std::string d = tmpdir("standstill");
+  RunConfig cfg = config(d, 4, "acbba", "{model: bernoulli, p: 0.25}");
+  ASSERT_TRUE(cfg.testbed.reuse_processes);
+  auto scs = load_selected_scenarios(cfg);
+  auto o = opts();
+  dds::DdsRunner runner(o);
+  auto check = [&](size_t t, const TrialOutcome& got) {
+    TrialSpec spec = make_trial_spec(cfg, scs[t]);
+    EXPECT_EQ(got.status, TrialStatus::Completed) << "trial " << t << ": " << got.error;
+    if (got.status == TrialStatus::Completed) {
+      EXPECT_EQ(tables_text(spec, run_trial_inproc(spec)), tables_text(spec, got)) << "trial " << t;
+    }
+  };
+  check(0, runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/w0"));
+  const std::string sid = dds::run_id_hex(runner.session_id());
+  std::vector<pid_t> run;
+  for (auto& p : dds::find_testbed_processes(sid)) run.push_back(pid_t(std::stol(p)));
+  ASSERT_EQ(run.size(), 5u);
+  auto stand_still = [&] {
+    for (pid_t p : run) ::kill(p, SIGSTOP);
+    std::this_thread::sleep_for(std::chrono::seconds(3));
+    for (pid_t p : run) ::kill(p, SIGCONT);
+  };
+  stand_still();  // between trials 0 and 1
+  check(1, runner.run(cfg, make_trial_spec(cfg, scs[1]), d + "/w1"));
+  // During trial 2: once its world has begun it.
+  auto fut = std::async(std::launch::async, [&] { return runner.run(cfg, make_trial_spec(cfg, scs[2]), d + "/w2"); });
+  for (int i = 0; i < 2000 && read_all(d + "/w2/world.log").find("trial #3") == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  stand_still();
+  check(2, fut.get());
+  check(3, runner.run(cfg, make_trial_spec(cfg, scs[3]), d + "/w3"));
+  EXPECT_EQ(dds::run_id_hex(runner.session_id()), sid) << "the session ended: a trial failed";
+  runner.end_session();
   EXPECT_TRUE(dds::find_testbed_processes(sid).empty());
 }
 
@@ -211,14 +364,56 @@ TEST(DdsRunner, RegisteredAsTransport) {
 }
 
 // ---------------- sessions (testbed.reuse_processes) ----------------
-namespace {
-std::string read_all(const std::string& p) {
-  std::ifstream f(p);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
+
+// A session's process moves to a trial's folder when that trial begins, so what it writes between two
+// trials goes to the previous trial's log; a campaign removes that folder once the trial succeeded. A
+// process that dies between trials fails the next trial with a reason naming its log: the failed
+// trial's folder has that log, with the lines it wrote since the previous trial.
+TEST(DdsSession, AFailedTrialKeepsTheLogsItsReasonNames) {
+  SessionAfterTrial0 s("keeplogs", 2, "acbba", "{model: ideal}");
+  const std::string& d = s.d;
+  const pid_t victim = agent_pid(s.sid, 1);
+  ASSERT_GT(victim, 0);
+  // Its last words between the trials (appended to the file it writes, as it would), then its folder
+  // removed as a campaign removes a succeeded attempt's, then the process dies.
+  std::ofstream(d + "/w0/agent_01.log", std::ios::app) << "the last words of agent_01\n";
+  fs::remove_all(d + "/w0");
+  ASSERT_EQ(::kill(victim, SIGKILL), 0);
+  TrialOutcome out = s.run(1, d + "/w1");
+  EXPECT_EQ(out.status, TrialStatus::Error);
+  const size_t see = out.error.find("(see agent_01.log)");
+  ASSERT_NE(see, std::string::npos) << out.error;
+  const std::string log = read_all(d + "/w1/agent_01.log");
+  EXPECT_NE(log.find("the last words of agent_01"), std::string::npos) << "w1/agent_01.log:\n" << log;
+  EXPECT_TRUE(fs::exists(d + "/w1/world.log"));
+  EXPECT_TRUE(dds::find_testbed_processes(s.sid).empty());
 }
-}  // namespace
+
+// The session's end on a loaded machine: an agent slow to answer QUIT (stopped for 0.2 s, as a busy
+// CPU can hold it) delays the world's FIN; the agents whose BYE went out at once still wait for that
+// FIN (no "no FIN"), and every agent exits on its own.
+TEST(DdsSession, TheEndHandshakeWaitsForAnAgentSlowToSayBye) {
+  SessionAfterTrial0 s("slowbye", 4, "acbba", "{model: ideal}");
+  const std::string& d = s.d;
+  const pid_t slow = agent_pid(s.sid, 3);
+  ASSERT_GT(slow, 0);
+  ASSERT_EQ(::kill(slow, SIGSTOP), 0);
+  std::thread resume([slow] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    ::kill(slow, SIGCONT);
+  });
+  s.runner.end_session();
+  resume.join();
+  const std::string world = read_all(d + "/w0/world.log");
+  EXPECT_NE(world.find("session ends"), std::string::npos) << world;
+  EXPECT_EQ(world.find("no BYE"), std::string::npos) << world;
+  for (int r = 0; r < 4; ++r) {
+    const std::string log = read_all(d + "/w0/" + dds::agent_process_name(r) + ".log");
+    EXPECT_NE(log.find("quit: exit 0"), std::string::npos) << "agent " << r << " did not exit on its own:\n" << log;
+    EXPECT_EQ(log.find("no FIN"), std::string::npos) << "agent " << r << ":\n" << log;
+  }
+  EXPECT_TRUE(dds::find_testbed_processes(s.sid).empty());
+}
 
 // Consecutive trials through one session give the in-process tables; a config switch (allocator or
 // channel) starts a new session and leaves no process of the old one behind.

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/testbed/domain_lease.hpp"
 #include "mrtb/testbed/launcher.hpp"
 #include "mrtb/testbed/runner.hpp"
 
@@ -18,18 +19,6 @@ namespace mrtb::dds {
 int64_t now_ns();
 // The failure text of a trial aborted by a stop request (first SIGINT / SIGTERM).
 std::string interrupted_text();
-
-// ---------------- domain ids ----------------
-// One lock file per domain id, flock'ed for the run (children inherit the descriptor, so a straggler
-// keeps its domain reserved). Ids avoid Linux's ephemeral port range (102-214, machine note pitfall 8).
-struct DomainLease {
-  int fd = -1;
-  int domain = -1;
-  DomainLease() = default;
-  DomainLease(const DomainLease&) = delete;
-  ~DomainLease();
-  void acquire(int base, double timeout_s);
-};
 
 uint64_t fresh_run_id();
 std::string self_dir();
@@ -42,13 +31,15 @@ struct Child {
   int64_t t_spawn = 0, t_exit = 0;
 };
 // fork/execve in its own process group, PDEATHSIG, stdout/stderr to `log_path`, pinned to `cpu` (-1:
-// not pinned); `ctl_fd` becomes the child's fd 3.
+// not pinned); `ctl_fd` becomes the child's fd 3; `lease_fd` (the run's DomainLease, > 3) is inherited
+// under its own number, so the domain stays reserved while the child lives.
 Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
-            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1);
+            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1,
+            int lease_fd = -1);
 // Process k of a Placement (0 = world, r + 1 = agent r) on its host (testbed.hosts; local by default).
 Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
                    const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
-                   int cpu, int ctl_fd = -1);
+                   int cpu, int lease_fd, int ctl_fd = -1);
 bool reap(Child& c, bool block);
 std::string how(const ProcessRecord& r);
 // Waits (poll on pidfds, at most 100 ms) until a child changes state or `deadline_ns`.
@@ -86,7 +77,26 @@ struct DdsRunner::Session {
   long trials = 0;
   bool broken = false;
 
-  ~Session() { kill_all(); }
+  // Per process (as cs): the log file it writes now, open for reading, and its size when the last
+  // trial ended. A process moves to a trial's folder only when that trial begins, so what it writes
+  // between trials (a crash, say) lands in the previous trial's log, whose folder a campaign removes
+  // once that trial succeeded; a failed trial's folder gets those lines (keep_logs).
+  struct LogTail {
+    int fd = -1;
+    long long mark = 0;
+  };
+  std::vector<LogTail> logs;
+
+  ~Session() {
+    kill_all();
+    for (auto& l : logs)
+      if (l.fd >= 0) ::close(l.fd);
+  }
+  // After a trial in `wd` that succeeded: from now on the processes' lines go on in wd's logs.
+  void follow_logs(const std::string& wd);
+  // After a trial in `wd` that failed: every process without a log in wd gets one holding what it wrote
+  // since the previous trial ended (its reason may name that log).
+  void keep_logs(const std::string& wd);
 
   bool send_line(const std::string& l) {
     std::string t = l + "\n";
