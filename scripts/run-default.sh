@@ -7,7 +7,9 @@
 #   3. `mrtb analyze runs/quick-slice`: its report, CSVs and figures.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/build.sh
+# Only the four programs the main job runs (tests and benchmarks build in scripts/test.sh).
+echo "run-default: building the mrtb programs (mrtb, mrtb-world, mrtb-agent, mrtb-zygote); from a fresh clone on 2 cores this takes a few minutes" >&2
+bash scripts/build.sh mrtb mrtb-world mrtb-agent mrtb-zygote
 BIN=${MRTB_BUILD_DIR:-build}/bin
 "$BIN/mrtb" run configs/default.yaml
 "$BIN/mrtb" campaign configs/campaigns/quick-slice.yaml
