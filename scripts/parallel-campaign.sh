@@ -6,16 +6,17 @@
 #
 # OUT_DIR defaults to runs/<campaign file stem>; shard I writes OUT_DIR/shard-I-of-N, the merged tables
 # go to OUT_DIR/merged. Running the same command again resumes unfinished shards (each shard's journal
-# keeps its finished runs). Environment: MRTB (the mrtb tool, default: mrtb on PATH), SHARD_JOBS (runs at
+# keeps its finished runs). Environment: MRTB (the mrtb tool, default: mrtb on PATH, else this checkout's build/bin/mrtb), SHARD_JOBS (runs at
 # a time inside one shard, default 1), PARALLEL_OPTS (more GNU parallel options, e.g.
 # "--sshloginfile hosts.txt" or "--jobs 4").
 set -euo pipefail
-MRTB=${MRTB:-mrtb}
+# The mrtb tool: $MRTB, else mrtb on PATH, else this checkout's build/bin/mrtb.
+MRTB=${MRTB:-$(command -v mrtb || echo "$(cd "$(dirname "$0")/.." && pwd)/build/bin/mrtb")}
 if [[ $# -lt 2 ]]; then
   sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 fi
-command -v parallel > /dev/null || { echo "GNU parallel is not installed (apt-get install parallel)" >&2; exit 2; }
+command -v parallel > /dev/null || bash "$(dirname "$0")/install-packages.sh" parallel
 CAMPAIGN=$(realpath "$1"); N=$2; shift 2
 OUT=runs/$(basename "$CAMPAIGN" .yaml)
 if [[ $# -gt 0 && "$1" != "--" ]]; then OUT=$1; shift; fi

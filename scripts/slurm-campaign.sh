@@ -10,12 +10,13 @@
 # (`scontrol requeue JOBID_I`, or resubmit with --array=I): finished runs are never repeated.
 # Resubmit only some tasks with TASKS (an sbatch --array list, e.g. TASKS=3,7): they resume, and a new
 # merge job (after them) merges all N shard folders.
-# Environment: MRTB (path to the mrtb tool, default: mrtb on PATH), SBATCH_EXTRA (more sbatch options,
+# Environment: MRTB (path to the mrtb tool, default: mrtb on PATH, else this checkout's build/bin/mrtb), SBATCH_EXTRA (more sbatch options,
 # e.g. "--partition=short --account=xyz"), CPUS (cores per shard, default 4), TIME (per shard, default
 # 04:00:00), MEM (memory per shard, default: the cluster's default), TASKS (default 1-N).
 set -euo pipefail
 
-MRTB=${MRTB:-mrtb}
+# The mrtb tool: $MRTB, else mrtb on PATH, else this checkout's build/bin/mrtb.
+MRTB=${MRTB:-$(command -v mrtb || echo "$(cd "$(dirname "$0")/.." && pwd)/build/bin/mrtb")}
 
 if [[ -n "${SLURM_ARRAY_TASK_ID:-}" ]]; then
   # ---- shard worker ----
