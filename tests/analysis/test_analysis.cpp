@@ -18,6 +18,7 @@
 namespace fs = std::filesystem;
 using namespace mrtb::analysis;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 namespace {
 
@@ -413,6 +414,7 @@ TEST(AnalysisInput, MissingBaseline) {
 TEST(AnalysisInput, MissingPrimarySetAndChannel) {
   Options opt = fast_options();
   opt.primary_set = "t99";
+  opt.primary_set_named = true;
   EXPECT_THAT(error_of(make_csv({{"t10", 5}}, designed), opt), HasSubstr("primary scenario set 't99' is absent"));
   opt = fast_options();
   opt.loss_channel = "ge_075";
@@ -434,13 +436,16 @@ TEST(AnalysisInput, StatusOtherChannelsAndAbsentSensitivitySetAreWarnings) {
   std::string csv = make_csv({{"t10", 12}, {"t5", 10}}, designed);
   // rows of another channel are ignored with a warning
   csv += "t10,PI,1,ge_075,0.75,0,1,1,x,0,0,ok\n";
-  const Options opt = fast_options();
+  Options opt = fast_options();
+  opt.sensitivity_sets_named = true;  // as `--sensitivity-sets t5,t20`
   const Dataset d = parse(csv, opt);
   std::string all;
   for (const auto& w : d.warnings) all += w + "\n";
   EXPECT_THAT(all, HasSubstr("channel 'ge_075'"));
   EXPECT_THAT(all, HasSubstr("sensitivity scenario set 't20' is absent"));
   EXPECT_EQ(d.sets.size(), 2u);
+  // the study's default names are not requirements: no warning about a set the user did not ask for
+  for (const auto& w : parse(csv, fast_options()).warnings) EXPECT_THAT(w, Not(HasSubstr("is absent"))) << w;
   // a failed run: excluded by status, then its scenario is unpaired -> error that says why
   std::string failed = make_csv({{"t10", 6}}, designed);
   const auto p = failed.find(",ok\n");
@@ -448,6 +453,15 @@ TEST(AnalysisInput, StatusOtherChannelsAndAbsentSensitivitySetAreWarnings) {
   const std::string e = error_of(failed);
   EXPECT_THAT(e, HasSubstr("scenario id 0"));
   EXPECT_THAT(e, HasSubstr("excluded by status"));
+}
+
+TEST(AnalysisInput, AnySetNameAnalysesWithTheFirstSetAsPrimary) {
+  // A campaign whose scenario sets are not the study's t10/t5/t20: the first set is the primary one.
+  const Dataset d = parse(make_csv({{"g", 6}, {"h", 5}}, designed), fast_options());
+  ASSERT_EQ(d.sets.size(), 2u);
+  EXPECT_EQ(d.sets[0].name, "g");
+  EXPECT_EQ(d.sets[1].name, "h");
+  EXPECT_TRUE(d.warnings.empty());
 }
 
 TEST(AnalysisInput, QuotedFieldsAndCrlf) {
@@ -485,7 +499,8 @@ TEST(AnalysisEndToEnd, WritesOutputsAtomicallyAndDeterministically) {
   EXPECT_FALSE(fs::exists(out / "fig_q_curves.png"));
   const std::string rep = slurp(out / "report.md");
   EXPECT_THAT(rep, HasSubstr("gnuplot not found"));
-  EXPECT_THAT(rep, HasSubstr("sensitivity scenario set 't20' is absent"));
+  EXPECT_THAT(rep, Not(HasSubstr("is absent")));
+  EXPECT_THAT(rep, HasSubstr("| sensitivity sets analysed | t5"));
   EXPECT_THAT(rep, HasSubstr("## 4. Communication transfer"));
   const std::string q1 = slurp(out / "q_values.csv"), c1 = slurp(out / "crossfit_penalties.csv"),
                     g1 = slurp(out / "workload_gini.csv");
@@ -808,6 +823,8 @@ TEST(AnalysisSweep, TwoChannelOutputsAreByteIdenticalToThePreSweepBuild) {
   opt.gnuplot = "/nonexistent/gnuplot";
   opt.results_dir = ".";
   opt.out_dir = tmp.path / "out";
+  // That build warned about absent study sets unasked; today that takes `--sensitivity-sets t5,t20`.
+  opt.sensitivity_sets_named = true;
   for (const bool explicit_channels : {false, true}) {
     SCOPED_TRACE(explicit_channels ? "--channels ideal,bernoulli_0.25" : "default channels");
     if (explicit_channels) opt.channels = {"ideal", "bernoulli_0.25"};

@@ -28,9 +28,9 @@ void add_analyze_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   sub->add_option("--reps", opt->reps, "cross-fitting repetitions")->capture_default_str()->check(CLI::PositiveNumber);
   sub->add_option("--folds", opt->folds, "cross-fitting folds")->capture_default_str()->check(CLI::Range(2, 1000000));
-  sub->add_option("--primary-set", opt->primary_set, "primary scenario set")->capture_default_str();
+  sub->add_option("--primary-set", opt->primary_set, "primary scenario set (default: t10 if present, else the first set of the table)")->capture_default_str();
   sub->add_option("--sensitivity-sets", opt->sensitivity_sets,
-                  "expected sensitivity scenario sets (absent ones are skipped with a warning)")
+                  "order of the sensitivity scenario sets (naming them warns about absent ones)")
       ->delimiter(',')
       ->capture_default_str();
   sub->add_option("--ideal-channel", opt->ideal_channel, "channel label of the ideal channel")->capture_default_str();
@@ -52,6 +52,8 @@ void add_analyze_command(CLI::App& app) {
     if (sub->count("--out") && out_dir->empty())
       throw mrtb::InputError("--out: analysis folder '': the path is empty (give a folder)");
     Options o = *opt;
+    o.primary_set_named = sub->count("--primary-set") > 0;
+    o.sensitivity_sets_named = sub->count("--sensitivity-sets") > 0;
     o.results_dir = *results_dir;
     o.out_dir = *out_dir;
     o.figures = !*no_figures;

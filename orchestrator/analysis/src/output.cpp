@@ -779,7 +779,7 @@ std::string report(const Dataset& d, const Results& r, const Options& opt, const
   }
   o << "## 7. Sensitivity sets: reference per (allocator, objective, channel)\n\n";
   if (d.sets.size() == 1)
-    o << "No sensitivity set present (see warnings).\n\n";
+    o << "No sensitivity set: this campaign has the one scenario set " << P << ".\n\n";
   else {
     o << "| set | n | allocator | objective | channel | B_ref | mean | stability | B_ref in " << P << " | moved |\n"
       << "|---|---:|---|---|---|---:|---:|---:|---:|---|\n";

@@ -238,15 +238,20 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
     if (std::find(d.allocators.begin(), d.allocators.end(), a) == d.allocators.end()) d.allocators.push_back(a);
 
   // Set order: primary, listed sensitivity sets, other sets.
-  if (std::find(set_order.begin(), set_order.end(), opt.primary_set) == set_order.end())
-    throw AnalysisInputError(source + ": the primary scenario set '" + opt.primary_set +
-                             "' is absent (sets present: " + join(set_order) + ")");
-  std::vector<std::string> sets = {opt.primary_set};
+  std::string primary = opt.primary_set;
+  if (std::find(set_order.begin(), set_order.end(), primary) == set_order.end()) {
+    if (opt.primary_set_named || set_order.empty())
+      throw AnalysisInputError(source + ": the primary scenario set '" + primary +
+                               "' is absent (sets present: " + join(set_order) + ")");
+    primary = set_order.front();
+  }
+  std::vector<std::string> sets = {primary};
   for (const auto& s : opt.sensitivity_sets) {
-    if (s == opt.primary_set || std::find(sets.begin(), sets.end(), s) != sets.end()) continue;
-    if (std::find(set_order.begin(), set_order.end(), s) == set_order.end())
-      d.warnings.push_back("sensitivity scenario set '" + s + "' is absent from " + source + "; skipped");
-    else
+    if (s == primary || std::find(sets.begin(), sets.end(), s) != sets.end()) continue;
+    if (std::find(set_order.begin(), set_order.end(), s) == set_order.end()) {
+      if (opt.sensitivity_sets_named)
+        d.warnings.push_back("sensitivity scenario set '" + s + "' is absent from " + source + "; skipped");
+    } else
       sets.push_back(s);
   }
   for (const auto& s : set_order)

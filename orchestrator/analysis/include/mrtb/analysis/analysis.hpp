@@ -28,10 +28,15 @@ struct Options {
   int resamples = 20000;
   int reps = 50;
   int folds = 10;
+  /// The primary scenario set. When the user did not name it (`primary_set_named` false) and the
+  /// table has no set of this name, the first set of the table is the primary one.
   std::string primary_set = "t10";
-  /// Sensitivity sets expected in the study; an absent one is skipped with a warning. Sets present
-  /// in the table but not listed here are analysed as sensitivity sets too.
+  bool primary_set_named = false;
+  /// The order of the sensitivity sets after the primary one (sets present but not listed follow in
+  /// table order). An absent listed set is skipped; with a warning only when the user named the list
+  /// (`sensitivity_sets_named`): the study's names are defaults, not requirements.
   std::vector<std::string> sensitivity_sets = {"t5", "t20"};
+  bool sensitivity_sets_named = false;
   std::string ideal_channel = "ideal";
   std::string loss_channel = "bernoulli_0.25";
   /// Channel sweep (docs/analysis.md, section 8): channel labels in increasing severity, each
