@@ -2,7 +2,7 @@
 # ACBBA, PI, HIPC x B in {1, 3, 12} x {ideal, Bernoulli 0.25} = 180 runs (seconds in-process,
 # well under two minutes over DDS on a 2-core machine).
 #   mrtb campaign configs/campaigns/quick-slice.yaml
-#   mrtb analyze runs/quick-slice/system_performance.csv ...
+#   mrtb analyze runs/quick-slice
 campaign: quick-slice
 base:
   mission: {grid_size: 19, robots: 4, layout: edge_even}
