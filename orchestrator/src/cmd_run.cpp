@@ -114,6 +114,7 @@ void add_run_command(CLI::App& app) {
     int ok = 0;
     size_t done = 0;
     std::optional<RealtimeFigures> worst_rt;  // real time: the trial that kept up worst
+    std::vector<std::pair<int, std::string>> failures;  // (trial id, reason), printed under the table
     std::mutex view_mu;
     std::string view_log;  // the running trial's event log
     std::atomic<bool> all_done{false};
@@ -170,9 +171,10 @@ void add_run_command(CLI::App& app) {
           std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id, status.c_str(), jsum,
                         jmax, num("events_processed"), sent, dropped);
           if (!o->quiet) lines << line << std::flush;
-          if (!trial_ok)
+          if (!trial_ok) {
             ++failed;
-          else {
+            failures.emplace_back(sc.trial_id, status + ": " + sp.get(0, "error"));
+          } else {
             ++ok;
             sum_jsum += double(jsum);
             sum_jmax += double(jmax);
@@ -243,7 +245,16 @@ void add_run_command(CLI::App& app) {
         std::cerr << line;
       }
     }
-    if (failed) exit_status() = 3;
+    if (failed) {
+      // The reasons are in run.yaml too; the first few here, so a failed run says why where it is read.
+      constexpr std::size_t kShown = 10;
+      std::cerr << "failed trials:\n";
+      for (std::size_t i = 0; i < failures.size() && i < kShown; ++i)
+        std::cerr << "  trial " << failures[i].first << ": " << failures[i].second << "\n";
+      if (failures.size() > kShown)
+        std::cerr << "  ... and " << failures.size() - kShown << " more (run.yaml lists every reason)\n";
+      exit_status() = 3;
+    }
   });
 }
 

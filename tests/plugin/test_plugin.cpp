@@ -599,6 +599,9 @@ TEST(PluginCrash, MrtbRunInProcessFailsTheTrialNotTheProcess) {
                 "worker process exited with signal 11 (Segmentation fault) in allocator call choose_goal of plugin "
                 "CRASHING (see trials/trial_" + id + "/crash.log)");
       EXPECT_EQ(got.get(i, "status"), "error");
+      // the reason is printed under the table, not only kept in run.yaml
+      EXPECT_NE(out.find("failed trials:\n"), std::string::npos) << out;
+      EXPECT_NE(out.find("  trial " + id + ": error: worker process exited with signal 11"), std::string::npos) << out;
       const std::string crash = read_all(d + "/out/trials/trial_" + id + "/crash.log");
       EXPECT_NE(crash.find("libmrtb_test_crashing.so"), std::string::npos) << crash;
     } else {
