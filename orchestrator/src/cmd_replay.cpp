@@ -5,7 +5,10 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <chrono>
 #include <iostream>
+#include <sstream>
+#include <thread>
 
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/observe.hpp"
@@ -87,23 +90,52 @@ namespace mrtb::cli {
 
 void add_view_command(CLI::App& app) {
   auto path = std::make_shared<std::string>();
+  auto wait_s = std::make_shared<double>(10.0);
   auto* sub = app.add_subcommand("view", "Live view of a running trial (tails its event log as it is written)");
   sub->add_option("path", *path,
                   "An event log, a trial folder, or the run folder a running `mrtb run` is writing (its newest trial)")
       ->required();
-  sub->callback([path] {
+  sub->add_option("--wait", *wait_s, "Seconds to wait for PATH to appear (a run that is starting) before giving up")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
+  sub->callback([path, wait_s] {
+    const std::string p = *path;
+    // A path that is not there yet may be a run that is starting: wait a stated while, then say so.
+    auto present = [&p] {
+      std::error_code ec;
+      return std::filesystem::exists(p, ec) || !find_live_log(p).empty();
+    };
+    if (!present()) {
+      std::cerr << "mrtb view: waiting up to " << *wait_s << " s for " << p << " to appear\n";
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(*wait_s);
+      while (!present() && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      if (!present()) {
+        std::ostringstream m;
+        m << p << ": no such event log, trial folder or run folder (waited " << *wait_s
+          << " s for a run to start writing it)";
+        throw InputError(m.str());
+      }
+    }
     LiveOptions lo;
     lo.terminal = ::isatty(0) && ::isatty(1);
     const char* ctl = std::getenv("MRTB_VIEW_CONTROL");
     lo.can_pause = ctl && *ctl;  // the run must have been started with the same MRTB_VIEW_CONTROL
     if (lo.can_pause) lo.control_file = ctl;
     lo.quit_note = "the run goes on";
-    const std::string p = *path;
     auto current = [p] { return find_live_log(p); };
     // A log or trial folder: finished when its end record is there; a run folder: until q.
     std::error_code ec;
     const bool single = std::filesystem::is_regular_file(p, ec) || std::filesystem::exists(p + "/events.csv", ec);
     lo.exit_when_finished = single;
+    if (single && lo.terminal) {  // a finished trial opens as a replay instead of closing at once
+      try {
+        const EventLog log = read_event_log(find_live_log(p));
+        exit_status() = run_terminal_replay(log, FrameOptions{});
+        return;
+      } catch (const InputError&) {  // still being written: the live view
+      }
+    }
     auto seen = std::make_shared<bool>(false);
     auto finished = [p, single, seen] {
       if (!single) {  // a run folder: finished once its staging folder (with the trials) is gone

@@ -217,3 +217,30 @@ TEST(TerminalView, PlainTextWhenNotATerminal) {
   const std::string view = sh(kMrtb + " view " + d + "/r/trials/trial_0 </dev/null");
   EXPECT_NE(view.find("targets 10/10  ok"), std::string::npos) << view;
 }
+
+TEST(TerminalView, AMissingPathIsAnErrorAfterTheStatedWait) {
+  const std::string d = test::scratch_dir("mrtb-view", "missing");
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string out = sh(kMrtb + " view " + d + "/nothing-here --wait 1 </dev/null 2>&1; echo rc=$?");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_NE(out.find("waiting up to 1 s for " + d + "/nothing-here"), std::string::npos) << out;
+  EXPECT_NE(out.find("mrtb: error: " + d + "/nothing-here: no such event log, trial folder or run folder (waited 1 s"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("rc=2"), std::string::npos) << out;
+  EXPECT_GE(s, 1.0);
+}
+
+TEST(TerminalView, AFinishedTrialOpensAsAReplayInATerminal) {
+  if (!have_tmux()) GTEST_SKIP() << "tmux not installed";
+  const std::string d = test::scratch_dir("mrtb-view", "finished");
+  ASSERT_EQ(std::system((kMrtb + " run " + cfg(d) + " --transport inproc --out " + d + "/r --quiet >/dev/null").c_str()), 0);
+  Tmux t;
+  t.type(kMrtb + " view " + d + "/r/trials/trial_0; echo view-ended-$((40+2))");
+  std::string s = t.wait_for("PAUSED   frame 0/");  // the replay's paused first frame, not an instant exit
+  ASSERT_NE(s.find("PAUSED   frame 0/"), std::string::npos) << s;
+  EXPECT_EQ(s.find("view-ended-42"), std::string::npos) << s;
+  t.keys("q");
+  s = t.wait_for("view-ended-42");
+  EXPECT_NE(s.find("view-ended-42"), std::string::npos) << s;
+}
