@@ -49,6 +49,11 @@ void add_replay_command(CLI::App& app) {
   sub->add_option("--width", o->width, "Cut frame lines to this many columns (0 = no limit)");
   sub->callback([o, sub] {
     const std::string log_file = event_log_path(o->dir);
+    std::error_code ec;
+    if (std::filesystem::is_directory(o->dir, ec) && !std::filesystem::exists(log_file, ec))
+      throw InputError(o->dir + ": holds no event log (" + kEventLogFile +
+                       "): its run did not keep one; output.event_log: true keeps them (mrtb run's default; a "
+                       "campaign's default is false and it keeps them under event_logs/)");
     const OutputTarget picture = file_target("--plot", "picture", o->plot, o->force, {log_file});
     const bool plot = sub->count("--plot") > 0;
     if (plot) check_writable(picture);  // before the log is read (an empty --plot too)

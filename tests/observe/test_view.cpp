@@ -244,3 +244,12 @@ TEST(TerminalView, AFinishedTrialOpensAsAReplayInATerminal) {
   s = t.wait_for("view-ended-42");
   EXPECT_NE(s.find("view-ended-42"), std::string::npos) << s;
 }
+
+TEST(TerminalView, ReplayOfAFolderWithoutALogSaysHowToKeepOne) {
+  const std::string d = test::scratch_dir("mrtb-view", "nolog");
+  const std::string out = sh(kMrtb + " replay " + d + " </dev/null 2>&1; echo rc=$?");
+  EXPECT_NE(out.find(d + ": holds no event log (events.csv): its run did not keep one; output.event_log: true"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("rc=2"), std::string::npos) << out;
+}
