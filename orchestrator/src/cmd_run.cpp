@@ -106,11 +106,13 @@ void add_run_command(CLI::App& app) {
     rec.started = now_iso8601();
     StopSignals stop_guard("mrtb run");
     char line[256];
-    std::snprintf(line, sizeof line, "%-6s %-10s %6s %6s %8s %8s %8s\n", "trial", "status", "J_sum", "J_max", "events",
-                  "sent", "dropped");
+    // One vocabulary with `mrtb replay` and docs/observing.md: a robot publishes a message; the link to
+    // each receiver carries a copy of it; a copy is delivered or dropped.
+    std::snprintf(line, sizeof line, "%-6s %-10s %6s %6s %8s %9s %8s %8s\n", "trial", "status", "J_sum", "J_max",
+                  "events", "published", "copies", "dropped");
     if (!o->quiet) lines << line << std::flush;
     int failed = 0;
-    double sum_jsum = 0, sum_jmax = 0, sum_sent = 0, sum_drop = 0;
+    double sum_jsum = 0, sum_jmax = 0, sum_sent = 0, sum_copies = 0, sum_drop = 0;
     int ok = 0;
     size_t done = 0;
     std::optional<RealtimeFigures> worst_rt;  // real time: the trial that kept up worst
@@ -167,9 +169,9 @@ void add_run_command(CLI::App& app) {
           folder.add_trial(part, {sc.trial_id, spec.seed, status, sp.get(0, "error")});
           auto num = [&](const char* col) { return std::atol(sp.get(0, col).c_str()); };
           const long jsum = num("total_team_steps"), jmax = num("max_robot_steps"), sent = num("messages_sent_total"),
-                     dropped = num("messages_dropped_total");
-          std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id, status.c_str(), jsum,
-                        jmax, num("events_processed"), sent, dropped);
+                     dropped = num("messages_dropped_total"), copies = num("messages_delivered_total") + dropped;
+          std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %9ld %8ld %8ld\n", sc.trial_id, status.c_str(), jsum,
+                        jmax, num("events_processed"), sent, copies, dropped);
           if (!o->quiet) lines << line << std::flush;
           if (!trial_ok) {
             ++failed;
@@ -179,6 +181,7 @@ void add_run_command(CLI::App& app) {
             sum_jsum += double(jsum);
             sum_jmax += double(jmax);
             sum_sent += double(sent);
+            sum_copies += double(copies);
             sum_drop += double(dropped);
           }
           return true;
@@ -223,8 +226,8 @@ void add_run_command(CLI::App& app) {
     rec.transport = runner->transport();
     folder.commit(cfg, rec);
     if (ok > 0) {
-      std::snprintf(line, sizeof line, "%-6s %-10s %6.2f %6.2f %8s %8.1f %8.1f\n", "mean", "", sum_jsum / ok,
-                    sum_jmax / ok, "", sum_sent / ok, sum_drop / ok);
+      std::snprintf(line, sizeof line, "%-6s %-10s %6.2f %6.2f %8s %9.1f %8.1f %8.1f\n", "mean", "", sum_jsum / ok,
+                    sum_jmax / ok, "", sum_sent / ok, sum_copies / ok, sum_drop / ok);
       if (!o->quiet) std::cout << line;
     }
     std::cout << total << " trials (" << ok << " ok, " << failed << " failed) with " << cfg.allocator.name

@@ -201,9 +201,9 @@ std::string render_frame(const ReplayState& s, const FrameOptions& o) {
     for (auto& c : s.bundle[size_t(r)]) bl += cell_text(c);
     out << b << (bl.empty() ? "-" : bl) << "\n";
   }
-  out << "messages: " << s.published << " published, " << sent << " sent on links, " << delivered << " delivered, "
+  out << "messages: " << s.published << " published, " << sent << " copies on links, " << delivered << " delivered, "
       << dropped << " dropped\n";
-  out << "links sent/dropped";
+  out << "copies/dropped    ";  // per link: copies carried / dropped
   for (int r = 0; r < n; ++r) out << "  to " << id2(r) << "    ";
   out << "\n";
   for (int a = 0; a < n; ++a) {
@@ -230,12 +230,13 @@ std::string render_frame(const ReplayState& s, const FrameOptions& o) {
   }
   out << "\n";
   if (s.ended && !s.reason.empty()) out << "end: " << s.reason << "\n";
-  std::string text = out.str();
-  if (o.width > 0) {
-    std::istringstream in(text);
-    std::string line, cut;
-    while (std::getline(in, line)) cut += line.substr(0, size_t(o.width)) + "\n";
-    text = cut;
+  // Lines cut to the width asked for, without the padding's trailing spaces.
+  std::istringstream in(out.str());
+  std::string line, text;
+  while (std::getline(in, line)) {
+    if (o.width > 0 && line.size() > size_t(o.width)) line.resize(size_t(o.width));
+    line.erase(line.find_last_not_of(' ') + 1);
+    text += line + "\n";
   }
   return text;
 }
@@ -303,7 +304,7 @@ void plot_trial(const EventLog& log, const OutputTarget& picture, const std::str
       d << s.h.targets[t].x << " " << s.h.targets[t].y << " " << t + 1 << " " << s.finder[t] << " "
         << (s.finder[t] < 0 ? std::string("NaN") : fixed(s.found_at[t], 3)) << " \"" << label << "\"\n";
     }
-    d << "\n\n# index " << n + 1 << ": links (position sender receiver sent dropped label)\n";
+    d << "\n\n# index " << n + 1 << ": links (position sender receiver copies dropped label)\n";
     int k = 0;
     for (int a = 0; a < n; ++a)
       for (int b = 0; b < n; ++b)
@@ -336,10 +337,10 @@ void plot_trial(const EventLog& log, const OutputTarget& picture, const std::str
       << " using 1:2 with points pt 5 ps 1.6 lc rgb 'black' title 'target', \\\n     '" << dat.filename().string()
       << "' index " << n << " using 1:2:6 with labels offset 0,1.1 font ',8' noenhanced notitle\n";
     p << "set size noratio\nunset xrange\nunset yrange\nset autoscale\nset xtics rotate by -45 autojustify\n"
-      << "set title 'messages per link (sender>receiver)'\nset style data histograms\nset style histogram clustered\n"
+      << "set title 'message copies per link (sender>receiver)'\nset style data histograms\nset style histogram clustered\n"
       << "set style fill solid 0.8\nset ytics auto\nset grid ytics\nset yrange [0:*]\n"
       << "plot '" << dat.filename().string() << "' index " << n + 1
-      << " using 4:xtic(6) title 'sent' lc rgb '#4c72b0', '' index " << n + 1
+      << " using 4:xtic(6) title 'copies' lc rgb '#4c72b0', '' index " << n + 1
       << " using 5 title 'dropped' lc rgb '#dd5555'\nunset multiplot\n";
   }
   const std::string logf = (dir / (stem + ".gnuplot.log")).string();

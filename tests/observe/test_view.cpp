@@ -216,6 +216,8 @@ TEST(TerminalView, PlainTextWhenNotATerminal) {
   // mrtb view on a finished trial's log, not in a terminal: its final frame.
   const std::string view = sh(kMrtb + " view " + d + "/r/trials/trial_0 </dev/null");
   EXPECT_NE(view.find("targets 10/10  ok"), std::string::npos) << view;
+  EXPECT_EQ(view.find(" \n"), std::string::npos) << "a frame line ends in spaces:\n" << view;
+  EXPECT_NE(view.find(" copies on links, "), std::string::npos) << view;
 }
 
 TEST(TerminalView, AMissingPathIsAnErrorAfterTheStatedWait) {

@@ -504,7 +504,17 @@ TEST(RunCommand, PrintsTheSummaryTableHeader) {
   std::getline(f, first);
   EXPECT_EQ(first.rfind("trial  status", 0), 0u) << first;
   EXPECT_NE(first.find("J_sum"), std::string::npos) << first;
-  EXPECT_NE(first.find("dropped"), std::string::npos) << first;
+  // the vocabulary of mrtb replay: published messages, their copies on links, the copies dropped
+  EXPECT_NE(first.find("published   copies  dropped"), std::string::npos) << first;
+  std::string row;
+  std::getline(f, row);
+  std::istringstream cols(row);
+  std::vector<long> v;
+  std::string id, status;
+  cols >> id >> status;
+  for (long x; cols >> x;) v.push_back(x);
+  ASSERT_EQ(v.size(), 6u) << row;  // J_sum J_max events published copies dropped
+  EXPECT_GE(v[4], v[5]) << "dropped copies are among the copies: " << row;
 }
 
 // testbed.cyclonedds_xml: a fragment of <Domain> children, checked for well-formedness at load time.
