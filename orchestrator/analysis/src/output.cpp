@@ -1,7 +1,6 @@
 // Output of `mrtb analyze`: tidy CSVs, report.md, gnuplot figures; written atomically.
 #include "mrtb/analysis/analysis.hpp"
 
-#include <spdlog/spdlog.h>
 
 #include <fcntl.h>
 #include <sys/wait.h>
@@ -11,6 +10,8 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iomanip>
+#include <iostream>
 #include <sstream>
 
 #include "mrtb/world/csv.hpp"
@@ -1045,7 +1046,7 @@ fs::path write_outputs(const Dataset& d, Results& r, const Options& opt) {
     }
   }
   for (const auto& w : r.warnings)
-    if (!opt.quiet) spdlog::warn("mrtb analyze: {}", w);
+    if (!opt.quiet) std::cerr << "warning: mrtb analyze: " << w << "\n";
   write_file(tmp / "q_values.csv", csv_q(d, r, opt));
   write_file(tmp / "references.csv", csv_refs(d, r));
   write_file(tmp / "objective_transfer.csv", csv_ot(r));
@@ -1071,9 +1072,9 @@ Results run_analysis(const Options& opt) {
   const Dataset d = load_dataset(opt);
   Results r = analyze(d, opt);
   const fs::path out = write_outputs(d, r, opt);
-  if (!opt.quiet)
-    spdlog::info("mrtb analyze: {} rows, {} scenario set(s), analysis {:.2f} s; wrote {}", d.stats.rows_used,
-                 d.sets.size(), r.analysis_seconds, out.string());
+  if (!opt.quiet)  // plain lines like every other command's (no logger timestamps)
+    std::cerr << "mrtb analyze: " << d.stats.rows_used << " rows, " << d.sets.size() << " scenario set(s), analysis "
+              << std::fixed << std::setprecision(2) << r.analysis_seconds << " s; wrote " << out.string() << "\n";
   return r;
 }
 
