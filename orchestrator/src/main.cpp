@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
   CLI::App app{"mrtb: a DDS multi-robot task-allocation testbed (version " + mrtb::mrtb_version() + ", " +
                mrtb::mrtb_git_commit() + ")"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", mrtb::mrtb_version() + " (" + mrtb::mrtb_git_commit() + ")");
+  app.set_version_flag("--version", "mrtb " + mrtb::mrtb_version() + " (" + mrtb::mrtb_git_commit() + ")");  // as mrtb-world / mrtb-agent
   mrtb::cli::add_run_command(app);
   mrtb::cli::add_scenarios_command(app);
   mrtb::cli::add_oracle_command(app);

@@ -600,3 +600,19 @@ TEST(Config, HostsPlaceTheProcessesAndAreCheckedStrictly) {
   EXPECT_NE(error_of(d, kBase + "testbed:\n  world_host: w\n").find("key 'testbed.world_host': needs testbed.hosts"),
             std::string::npos);
 }
+
+TEST(RunCommand, EveryProgramPrintsTheSameVersionLine) {
+  auto version_of = [](const std::string& prog) {
+    std::string out;
+    FILE* p = ::popen((std::string(MRTB_BIN_DIR) + "/" + prog + " --version 2>&1").c_str(), "r");
+    if (!p) return out;
+    char b[256];
+    for (size_t n; (n = std::fread(b, 1, sizeof b, p)) > 0;) out.append(b, n);
+    ::pclose(p);
+    return out;
+  };
+  const std::string mrtb = version_of("mrtb");
+  EXPECT_EQ(mrtb.rfind("mrtb ", 0), 0u) << mrtb;
+  EXPECT_EQ(version_of("mrtb-world"), mrtb);
+  EXPECT_EQ(version_of("mrtb-agent"), mrtb);
+}
