@@ -1,12 +1,14 @@
 // `mrtb run CONFIG.yaml`: every selected trial of a config, with the configured transport.
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <mutex>
 #include <optional>
@@ -79,8 +81,32 @@ void add_run_command(CLI::App& app) {
     cfg.event_log = resolve_event_log(cfg.event_log, EventLogMode::On);  // `mrtb run` keeps a log by default
     // The selection is checked here (every row of the file); the trials read the rows again one at a
     // time, so that memory does not grow with the trial count.
-    const size_t total = scan_selected_scenarios(cfg, nullptr, o->first_trial ? "--first-trial" : "",
+    // A replay trace (channel.model: replay, missing: error) must cover every selected trial: found
+    // here, before anything runs, not as a failed trial per uncovered one.
+    std::vector<int> uncovered;
+    const auto* replay = std::get_if<netem::ReplayLoss>(&cfg.channel.loss);
+    const bool check_trace =
+        replay && replay->trace && replay->missing == netem::ReplayMissing::Error && cfg.mission.robots >= 2;
+    std::function<bool(const Scenario&)> each;
+    if (check_trace)
+      each = [&](const Scenario& sc) {
+        const auto& recs = replay->trace->records;  // sorted by trial id first
+        auto it = std::lower_bound(recs.begin(), recs.end(), sc.trial_id,
+                                   [](const netem::TraceRecord& r, int id) { return r.trial_id < id; });
+        if (it == recs.end() || it->trial_id != sc.trial_id) uncovered.push_back(sc.trial_id);
+        return true;
+      };
+    const size_t total = scan_selected_scenarios(cfg, each, o->first_trial ? "--first-trial" : "",
                                                  o->num_trials ? "--num-trials" : "");
+    if (!uncovered.empty()) {
+      std::string ids;
+      for (size_t i = 0; i < uncovered.size() && i < 5; ++i) ids += (i ? ", " : "") + std::to_string(uncovered[i]);
+      if (uncovered.size() > 5) ids += ", ...";
+      throw InputError(cfg.source_file + ": key 'channel.trace_file': the trace " + replay->trace->file +
+                       " has no record of " + std::to_string(uncovered.size()) + " of the " + std::to_string(total) +
+                       " selected trials (trial " + ids +
+                       "); select trials it covers, or set channel.missing: deliver or drop");
+    }
     const OutputTarget target = run_folder_target(
         out_given ? std::string("--out") : cfg.source_file + ": key 'output.dir'", cfg.output_dir, o->force, cfg);
     check_writable(target);

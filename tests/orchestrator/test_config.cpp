@@ -616,3 +616,33 @@ TEST(RunCommand, EveryProgramPrintsTheSameVersionLine) {
   EXPECT_EQ(version_of("mrtb-world"), mrtb);
   EXPECT_EQ(version_of("mrtb-agent"), mrtb);
 }
+
+TEST(RunCommand, AReplayTraceThatMissesSelectedTrialsIsExit2BeforeAnyTrialRuns) {
+  TempDir d;
+  const std::string bin = std::string(MRTB_BIN_DIR) + "/mrtb";
+  const std::string rec = d.write("rec.yaml", kBase + "  trace: true\n");  // trials 0 and 1 recorded
+  ASSERT_EQ(std::system((bin + " run " + rec + " --transport inproc --quiet --out " + (d.p / "rec").string() +
+                         " >/dev/null 2>&1")
+                            .c_str()),
+            0);
+  const std::string rep = d.write("rep.yaml", R"(mission: {grid_size: 19, robots: 4, scenario_file: s.csv, num_trials: 4}
+allocator: {name: nearest, bundle_length: 3}
+channel: {model: replay, trace_file: rec/drop_trace.csv}
+)");
+  const std::string txt = (d.p / "out.txt").string();
+  const int rc = std::system((bin + " run " + rep + " --transport inproc --out " + (d.p / "out").string() + " > " +
+                              txt + " 2>&1")
+                                 .c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 2);
+  std::ifstream f(txt);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  EXPECT_NE(ss.str().find("rep.yaml: key 'channel.trace_file': the trace "), std::string::npos) << ss.str();
+  EXPECT_NE(ss.str().find("has no record of 2 of the 4 selected trials (trial 2, 3)"), std::string::npos) << ss.str();
+  EXPECT_FALSE(fs::exists(d.p / "out"));  // nothing ran
+  // the trials it covers run
+  EXPECT_EQ(std::system((bin + " run " + rep + " --num-trials 2 --transport inproc --quiet --out " +
+                         (d.p / "out").string() + " >/dev/null 2>&1")
+                            .c_str()),
+            0);
+}
