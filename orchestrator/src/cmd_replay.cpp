@@ -74,7 +74,7 @@ void add_replay_command(CLI::App& app) {
     if (o->frames > 0) {
       for (int i = 0; i < o->frames; ++i) {
         const double t = frame_time(log, i, o->frames);
-        std::cout << "=== frame " << i + 1 << "/" << o->frames << " at t=" << t << " s ===\n"
+        std::cout << "=== frame " << i << "/" << o->frames << " at t=" << t << " s ===\n"
                   << render_frame(state_after(log, records_until(log, t)), fo);
       }
       did = true;

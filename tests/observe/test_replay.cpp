@@ -158,6 +158,9 @@ TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
     const double t = end * i / 4.0;
     const ReplayState s = state_after(log, records_until(log, t));
     const std::string frame = render_frame(s);
+    // numbered from 0 (the start), as docs/observing.md and the interactive replay number them
+    const std::string head = "=== frame " + std::to_string(i) + "/5 at t=";
+    ASSERT_NE(text.find(head, at), std::string::npos) << head << "\n" << text;
     const size_t k = text.find(frame, at);
     ASSERT_NE(k, std::string::npos) << "frame " << i;
     at = k + frame.size();
@@ -177,7 +180,7 @@ TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
       EXPECT_TRUE(s.ended);
     }
   }
-  EXPECT_EQ(text.find("=== frame 6/"), std::string::npos);
+  EXPECT_EQ(text.find("=== frame 5/"), std::string::npos);
   // --at T: every wake with clock <= T, nothing later.
   const double T = end / 3;
   ASSERT_EQ(run_mrtb({"replay", trial, "--at", std::to_string(T)}, d + "/at.txt"), 0);
