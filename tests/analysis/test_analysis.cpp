@@ -315,6 +315,28 @@ TEST(AnalysisKnown, BootstrapIntervalCoversTheTrueRatioAbout95Percent) {
   EXPECT_LT(coverage, 0.985) << coverage;
 }
 
+TEST(AnalysisKnown, LeaveOneOutCrossfitIsComputedOnceAndSaidSo) {
+  // 10 scenarios in 10 folds: every repetition would be the same leave-one-out split.
+  Options opt = fast_options();
+  opt.reps = 50;
+  const Dataset d = parse(make_csv({{"t10", 10}}, designed), opt);
+  const Results r = analyze(d, opt);
+  ASSERT_FALSE(r.crossfit.empty());
+  for (const auto& x : r.crossfit) {
+    EXPECT_EQ(x.reps, 1);
+    EXPECT_EQ(x.rep_penalty.size(), 1u);
+  }
+  std::string all;
+  for (const auto& w : r.warnings) all += w + "\n";
+  EXPECT_THAT(all, HasSubstr("10 scenarios in as many folds is leave-one-out"));
+  EXPECT_THAT(all, HasSubstr("computed once (1 repetition, not 50)"));
+  // 11 scenarios: repetitions differ, all 50 run, no such warning
+  const Results r11 = analyze(parse(make_csv({{"t10", 11}}, designed), opt), opt);
+  EXPECT_EQ(r11.crossfit.front().reps, 50);
+  EXPECT_EQ(r11.crossfit.front().rep_penalty.size(), 50u);
+  for (const auto& w : r11.warnings) EXPECT_THAT(w, Not(HasSubstr("leave-one-out")));
+}
+
 TEST(AnalysisKnown, CrossfitUsesWholeScenariosPerFold) {
   // Recompute repetition 1 of the communication cross-fitting by hand from make_folds and compare.
   auto f = [](const std::string&, const std::string& a, int b, bool loss, int id) -> Value {

@@ -278,6 +278,16 @@ Results analyze(const Dataset& d, const Options& opt) {
                              " scenarios < " + std::to_string(opt.folds) + " folds");
       continue;
     }
+    // As many folds as scenarios is leave-one-out: every repetition has the same split (the folds only
+    // come in another order) and the same penalty, so it is computed once and said so.
+    const bool leave_one_out = n == static_cast<std::size_t>(opt.folds);
+    const int reps = leave_one_out ? 1 : opt.reps;
+    if (leave_one_out && opt.reps > 1)
+      res.warnings.push_back("cross-fitting of scenario set '" + s.name + "': " + std::to_string(n) +
+                             " scenarios in as many folds is leave-one-out, the same split in every repetition: "
+                             "computed once (1 repetition, not " +
+                             std::to_string(opt.reps) + "), so its interval is that one value; fewer --folds "
+                             "give repetitions that differ");
     const std::size_t first_cf = res.crossfit.size();
     auto cf_row = [&](std::size_t a, const std::string& analysis, int o, double full) {
       CrossfitRow r;
@@ -285,7 +295,7 @@ Results analyze(const Dataset& d, const Options& opt) {
       r.allocator = d.allocators[a];
       r.analysis = analysis;
       r.objective = o;
-      r.reps = opt.reps;
+      r.reps = reps;
       r.folds = opt.folds;
       r.full_sample = full;
       return r;
@@ -312,7 +322,7 @@ Results analyze(const Dataset& d, const Options& opt) {
     const auto K = static_cast<std::size_t>(opt.folds);
     Eigen::MatrixXd fold_sum(static_cast<Eigen::Index>(K), s.y.cols());
     std::vector<std::vector<double>> held(res.crossfit.size() - first_cf);
-    for (int rep = 1; rep <= opt.reps; ++rep) {
+    for (int rep = 1; rep <= reps; ++rep) {
       const auto folds =
           make_folds(n, opt.folds, derive_seed(opt.seed, "crossfit/" + s.name + "/" + std::to_string(rep)));
       for (std::size_t k = 0; k < K; ++k) {

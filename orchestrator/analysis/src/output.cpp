@@ -735,7 +735,8 @@ std::string report(const Dataset& d, const Results& r, const Options& opt, const
   if (r.crossfit.empty())
     o << "Not run (see warnings).\n\n";
   else {
-    o << opt.reps << " repetitions of " << opt.folds
+    const int reps = r.crossfit.front().reps;  // 1 when leave-one-out (see warnings)
+    o << reps << (reps == 1 ? " repetition of " : " repetitions of ") << opt.folds
       << "-fold cross-fitting over scenario ids (all B and both channels of a scenario in the same fold). In each "
          "fold the other folds select the references (same tie rule) and the held-out fold evaluates the "
          "statistic; the out-of-fold penalty of a repetition is the mean of its "
@@ -745,7 +746,7 @@ std::string report(const Dataset& d, const Results& r, const Options& opt, const
     for (const auto& x : r.crossfit)
       o << "| " << x.allocator << " | " << x.analysis << " | " << cf_obj(x) << " | " << pct(x.full_sample) << " | "
         << pct(x.mean) << " | " << pct(x.lo) << " | " << pct(x.hi) << " |\n";
-    o << "\nSelection frequencies over the " << opt.reps * opt.folds
+    o << "\nSelection frequencies over the " << reps * opt.folds
       << " fold selections: communication (B_ideal, B_loss); objective (B_ref(J_sum), B_ref(J_max)).\n\n"
       << "| allocator | analysis | objective | selected pairs: count (share) |\n|---|---|---|---|\n";
     for (const auto& x : r.crossfit) {
@@ -938,7 +939,8 @@ std::string report_sweep(const Dataset& d, const Results& r, const Options& opt,
   if (r.crossfit.empty())
     o << "Not run (see warnings).\n\n";
   else {
-    o << opt.reps << " repetitions of " << opt.folds
+    const int reps = r.crossfit.front().reps;  // 1 when leave-one-out (see warnings)
+    o << reps << (reps == 1 ? " repetition of " : " repetitions of ") << opt.folds
       << "-fold cross-fitting over scenario ids: the training folds select B_ref(" << lab(0)
       << ") and B_ref(channel), the held-out fold evaluates R. Selection frequencies are in "
          "`crossfit_selections.csv`.\n\n"
