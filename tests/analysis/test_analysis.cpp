@@ -501,6 +501,21 @@ TEST(AnalysisInput, QuotedFieldsAndCrlf) {
 
 // --- end to end -----------------------------------------------------------------------------------------
 
+TEST(AnalysisEndToEnd, TheReportIsTitledFromTheCampaign) {
+  TempDir tmp;
+  std::ofstream(tmp.path / "system_performance.csv") << make_csv({{"t10", 12}}, designed);
+  Options opt = fast_options();
+  opt.results_dir = tmp.path;
+  run_analysis(opt);
+  EXPECT_EQ(slurp(tmp.path / "analysis" / "report.md").rfind("# Horizon-study analysis\n", 0), 0u)
+      << "a bare table (no manifest) keeps the generic title";
+  std::ofstream(tmp.path / "manifest.yaml") << "campaign: my-study\ncomplete: true\n";
+  run_analysis(opt);
+  EXPECT_EQ(slurp(tmp.path / "analysis" / "report.md").rfind("# Bundle-length analysis of campaign `my-study`\n", 0),
+            0u)
+      << slurp(tmp.path / "analysis" / "report.md").substr(0, 200);
+}
+
 TEST(AnalysisEndToEnd, WritesOutputsAtomicallyAndDeterministically) {
   TempDir tmp;
   {
