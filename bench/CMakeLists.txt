@@ -14,7 +14,7 @@ function(mrtb_bench name)
   endif()
 endfunction()
 
-mrtb_bench(analysis LINK mrtb_analysis)
+mrtb_bench(analysis LINK mrtb_analysis spdlog::spdlog)
 mrtb_bench(campaign LINK mrtb_campaign mrtb_testbed)
 mrtb_bench(inproc LINK mrtb_sim)
 mrtb_bench(netem LINK mrtb_netem)

@@ -600,3 +600,49 @@ TEST(Config, HostsPlaceTheProcessesAndAreCheckedStrictly) {
   EXPECT_NE(error_of(d, kBase + "testbed:\n  world_host: w\n").find("key 'testbed.world_host': needs testbed.hosts"),
             std::string::npos);
 }
+
+TEST(RunCommand, EveryProgramPrintsTheSameVersionLine) {
+  auto version_of = [](const std::string& prog) {
+    std::string out;
+    FILE* p = ::popen((std::string(MRTB_BIN_DIR) + "/" + prog + " --version 2>&1").c_str(), "r");
+    if (!p) return out;
+    char b[256];
+    for (size_t n; (n = std::fread(b, 1, sizeof b, p)) > 0;) out.append(b, n);
+    ::pclose(p);
+    return out;
+  };
+  const std::string mrtb = version_of("mrtb");
+  EXPECT_EQ(mrtb.rfind("mrtb ", 0), 0u) << mrtb;
+  EXPECT_EQ(version_of("mrtb-world"), mrtb);
+  EXPECT_EQ(version_of("mrtb-agent"), mrtb);
+}
+
+TEST(RunCommand, AReplayTraceThatMissesSelectedTrialsIsExit2BeforeAnyTrialRuns) {
+  TempDir d;
+  const std::string bin = std::string(MRTB_BIN_DIR) + "/mrtb";
+  const std::string rec = d.write("rec.yaml", kBase + "  trace: true\n");  // trials 0 and 1 recorded
+  ASSERT_EQ(std::system((bin + " run " + rec + " --transport inproc --quiet --out " + (d.p / "rec").string() +
+                         " >/dev/null 2>&1")
+                            .c_str()),
+            0);
+  const std::string rep = d.write("rep.yaml", R"(mission: {grid_size: 19, robots: 4, scenario_file: s.csv, num_trials: 4}
+allocator: {name: nearest, bundle_length: 3}
+channel: {model: replay, trace_file: rec/drop_trace.csv}
+)");
+  const std::string txt = (d.p / "out.txt").string();
+  const int rc = std::system((bin + " run " + rep + " --transport inproc --out " + (d.p / "out").string() + " > " +
+                              txt + " 2>&1")
+                                 .c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 2);
+  std::ifstream f(txt);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  EXPECT_NE(ss.str().find("rep.yaml: key 'channel.trace_file': the trace "), std::string::npos) << ss.str();
+  EXPECT_NE(ss.str().find("has no record of 2 of the 4 selected trials (trial 2, 3)"), std::string::npos) << ss.str();
+  EXPECT_FALSE(fs::exists(d.p / "out"));  // nothing ran
+  // the trials it covers run
+  EXPECT_EQ(std::system((bin + " run " + rep + " --num-trials 2 --transport inproc --quiet --out " +
+                         (d.p / "out").string() + " >/dev/null 2>&1")
+                            .c_str()),
+            0);
+}
