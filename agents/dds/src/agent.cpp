@@ -120,7 +120,7 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   rt_lateness_.clear();
   rt_lateness_ms_.clear();
   rt_latency_ms_.clear();
-  rt_late_ = 0;
+  rt_late_ = rt_delivered_ = 0;
   rt_t_sim_ = rt_t_next_ = 0;
   idle_timeout_ns_ = int64_t(idle_timeout_s_ * 1e9);
 }
@@ -337,6 +337,7 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
       rep.latency_ms._buffer = l.latency_ms.data();
       rep.latency_ms._length = rep.latency_ms._maximum = uint32_t(l.latency_ms.size());
       rep.late_samples = rt_late_;
+      rep.delivered_samples = rt_delivered_;
     }
     rep.lateness._release = rep.lateness_ms._release = rep.latency_ms._release = false;
   }

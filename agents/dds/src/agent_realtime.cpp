@@ -137,6 +137,7 @@ void Agent::rt_on_data(Message&& m, int64_t sent_ns, int64_t arrival_ns) {
   }
   const double due = m.sent_at + rt_channel_->delay(ev, unused_stream());
   const bool late = arrival > due;
+  ++rt_delivered_;
   if (late) ++rt_late_;
   held_.emplace(k, std::move(m));
   rt_heap_.push_back(RtHeld{due, s, q, cat, late});

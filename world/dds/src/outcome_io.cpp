@@ -85,8 +85,10 @@ std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {
     e << YAML::Key << "latency_ms_p50" << YAML::Value << hexd(f.latency_ms_p50);
     e << YAML::Key << "latency_ms_p99" << YAML::Value << hexd(f.latency_ms_p99);
     e << YAML::Key << "late_samples" << YAML::Value << f.late_samples;
+    e << YAML::Key << "delivered_samples" << YAML::Value << f.delivered_samples;
     e << YAML::Key << "collisions" << YAML::Value << f.collisions;
     e << YAML::Key << "min_interval_s" << YAML::Value << hexd(f.min_interval_s);
+    e << YAML::Key << "min_delay_s" << YAML::Value << hexd(f.min_delay_s);
     e << YAML::EndMap;
   }
   e << YAML::Key << "truth" << YAML::Value << YAML::BeginMap;
@@ -157,8 +159,10 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
       f.latency_ms_p50 = parse_hexd(r["latency_ms_p50"].as<std::string>());
       f.latency_ms_p99 = parse_hexd(r["latency_ms_p99"].as<std::string>());
       f.late_samples = r["late_samples"].as<long>();
+      f.delivered_samples = r["delivered_samples"].as<long>();
       f.collisions = r["collisions"].as<long>();
       f.min_interval_s = parse_hexd(r["min_interval_s"].as<std::string>());
+      f.min_delay_s = parse_hexd(r["min_delay_s"].as<std::string>());
       o.realtime = f;
     }
     auto t = n["truth"];

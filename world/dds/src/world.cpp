@@ -240,7 +240,7 @@ TrialOutcome World::finish(bool quit) {
   std::vector<ShellCounters> shell(static_cast<size_t>(n_));
   std::string algorithm;
   std::vector<double> lateness, lateness_ms, latency;
-  long long late = 0;
+  long long late = 0, delivered = 0;
   for (int r = 0; r < n_; ++r) {
     if (r == silent_) continue;
     Rep rep;
@@ -256,6 +256,7 @@ TrialOutcome World::finish(bool quit) {
     lateness_ms.insert(lateness_ms.end(), rep.lateness_ms.begin(), rep.lateness_ms.end());
     latency.insert(latency.end(), rep.latency_ms.begin(), rep.latency_ms.end());
     late += rep.late_samples;
+    delivered += rep.delivered_samples;
     agent_retries_served_ += rep.retries_served;
     agent_duplicates_ += rep.duplicates;
     if (rep.foreign || rep.malformed)
@@ -266,7 +267,7 @@ TrialOutcome World::finish(bool quit) {
   t_stopped_ = mono_ns();
   if (quit) quit_agents(engine_->events(), engine_->clock());
   TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
-  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness), std::move(lateness_ms), std::move(latency), late);
+  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness), std::move(lateness_ms), std::move(latency), late, delivered);
   log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,
              out.bus.dropped_total);
   return out;
@@ -514,6 +515,7 @@ void World::on_report(const mrtb_dds_Report& s) {
   r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
   r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
   r.late_samples = s.late_samples;
+  r.delivered_samples = s.delivered_samples;
   if (s.detail._length == 1) {
     const auto& d = s.detail._buffer[0];
     StepEvent e;

@@ -150,7 +150,8 @@ void World::run_realtime() {
 }
 
 void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,
-                             std::vector<double> latency, long long late) {
+                             std::vector<double> latency, long long late,
+                             long long delivered) {
   out.events = rt_events_;
   out.clock = rt_clock_;
   out.bus = rt_bus_;
@@ -164,10 +165,12 @@ void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness, st
   f.latency_ms_p50 = quantile(latency, 0.5);
   f.latency_ms_p99 = quantile(latency, 0.99);
   f.late_samples = long(late);
+  f.delivered_samples = long(delivered);
   f.collisions = rt_collisions_;
   const auto& sh = spec_.shell;
   f.min_interval_s = std::max(1e-3, std::min({spec_.scheduler.async_min_delay_s, sh.turn_quarter_s,
                                               sh.collision_intent_settle_s, sh.replan_delay_s, sh.no_goal_delay_s}));
+  f.min_delay_s = smallest_emulated_delay(spec_.channel.delay);
   out.realtime = f;
 }
 

@@ -132,6 +132,7 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
   // (docs/testbed.md "Real time"); in a table mixing both clocks virtual rows leave them empty.
   if (out.realtime) {
     const RealtimeFigures& rt = *out.realtime;
+    const RealtimeVerdict v = realtime_verdict(rt);
     Row r{{"clock", "realtime"},
           {"realtime_scale", f(rt.scale)},
           {"timer_lateness_p50", f(rt.lateness_p50)},
@@ -141,7 +142,9 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
           {"dds_latency_ms_p50", f(rt.latency_ms_p50)},
           {"dds_latency_ms_p99", f(rt.latency_ms_p99)},
           {"late_samples", i(rt.late_samples)},
-          {"collisions", i(rt.collisions)}};
+          {"collisions", i(rt.collisions)},
+          {"realtime", v.name()},
+          {"realtime_reason", v.reason()}};
     tail.insert(tail.end(), r.begin(), r.end());
   }
   for (auto& kv : meta.extra) tail.push_back(kv);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "mrtb/world/hash.hpp"
@@ -207,6 +208,93 @@ double initial_wake(const SchedulerConfig& sc, PyRandom& rng) {
 
 uint64_t realtime_agent_seed(uint64_t trial_seed, int rid) {
   return splitmix64(splitmix64(trial_seed) ^ (0x7274616765ull + uint64_t(uint32_t(rid))));  // "rtage" + id
+}
+
+double smallest_emulated_delay(const netem::DelayConfig& c) {
+  switch (c.kind) {
+    case netem::DelayKind::Fixed: return std::max(0.0, c.mean_s);
+    case netem::DelayKind::Uniform: return std::max(0.0, c.mean_s - c.jitter_s);
+    case netem::DelayKind::Normal: return c.jitter_s > 0 ? 0.0 : std::max(0.0, c.mean_s);
+  }
+  return 0.0;
+}
+
+std::string RealtimeCheck::text() const {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%s %.3g %s %s bound %.3g %s", name, value, unit, value <= bound ? "<=" : ">", bound,
+                unit);
+  return buf;
+}
+
+std::string RealtimeVerdict::reason() const {
+  std::string r;
+  for (auto& c : checks)
+    if (!c.held()) r += (r.empty() ? "" : "; ") + c.text();
+  return r;
+}
+
+const RealtimeCheck& RealtimeVerdict::worst() const {
+  size_t w = 0;
+  for (size_t i = 1; i < checks.size(); ++i)
+    if (checks[i].ratio() > checks[w].ratio()) w = i;
+  return checks[w];
+}
+
+RealtimeVerdict realtime_verdict(const RealtimeFigures& f) {
+  RealtimeVerdict v;
+  const bool delays = f.min_delay_s > 0;
+  RealtimeCheck timer;
+  timer.name = "timer lateness p99";
+  timer.key = "timer";
+  timer.unit = "ms";
+  timer.value = f.lateness_ms_p99;
+  timer.bound = RealtimeFigures::kKeepUpFraction * f.min_interval_s * f.scale * 1e3;
+  RealtimeCheck late;
+  late.name = "late samples";
+  late.key = "late";
+  late.unit = "%";
+  late.applies = delays;
+  // No sample delivered: none late (0 %); late samples without a delivered one are all late (100 %).
+  late.value = f.delivered_samples > 0 ? 100.0 * double(f.late_samples) / double(f.delivered_samples)
+                                       : (f.late_samples > 0 ? 100.0 : 0.0);
+  late.bound = 100.0 * RealtimeVerdict::kLateFraction;
+  RealtimeCheck lat;
+  lat.name = "DDS latency p99";
+  lat.key = "latency";
+  lat.unit = "ms";
+  lat.applies = delays;
+  lat.value = f.latency_ms_p99;
+  lat.bound = RealtimeVerdict::kLatencyFraction * f.min_delay_s * f.scale * 1e3;
+  v.checks = {timer, late, lat};
+  for (auto& c : v.checks) v.held = v.held && c.held();
+  return v;
+}
+
+const char* realtime_policy_name(RealtimePolicy p) {
+  switch (p) {
+    case RealtimePolicy::Record: return "record";
+    case RealtimePolicy::Fail: return "fail";
+    case RealtimePolicy::Retry: return "retry";
+  }
+  return "?";
+}
+
+std::string parse_realtime_policy(const std::string& s, RealtimePolicy& p) {
+  for (RealtimePolicy q : {RealtimePolicy::Record, RealtimePolicy::Fail, RealtimePolicy::Retry})
+    if (s == realtime_policy_name(q)) {
+      p = q;
+      return "";
+    }
+  return "must be record, fail or retry (got '" + s + "')";
+}
+
+bool fail_missed_realtime(TrialOutcome& out) {
+  if (!out.realtime || out.status != TrialStatus::Completed) return false;
+  const RealtimeVerdict v = realtime_verdict(*out.realtime);
+  if (v.held) return false;
+  out.status = TrialStatus::Error;
+  out.error = "realtime missed (testbed.realtime_policy: fail): " + v.reason();
+  return true;
 }
 
 void TrialEngine::fail(TrialStatus s, const std::string& why) {

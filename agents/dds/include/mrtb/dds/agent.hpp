@@ -117,7 +117,7 @@ class Agent final : public ShellHost {
   std::unique_ptr<netem::Channel> rt_channel_;
   std::vector<RtHeld> rt_heap_;  // min-heap by (due, sender, seq); payloads in held_
   std::vector<double> rt_lateness_, rt_lateness_ms_, rt_latency_ms_;
-  long long rt_late_ = 0;
+  long long rt_late_ = 0, rt_delivered_ = 0;
   double rt_t_sim_ = 0, rt_t_next_ = 0;
   dds_entity_t ws_rt_ = 0;
 

@@ -99,7 +99,7 @@ class World {
     std::string algorithm, error;
     double t_sim = 0, t_next = 0;
     std::vector<double> lateness, lateness_ms, latency_ms;
-    long long late_samples = 0;
+    long long late_samples = 0, delivered_samples = 0;
     long long retries_served = 0, duplicates = 0;  // COUNTERS
     std::optional<StepEvent> detail;  // REP_STEP with step details (event log on)
   };
@@ -107,7 +107,7 @@ class World {
   RtStep rt_step(const Rep& rep) const;
   void rt_apply(RealtimeReferee& ref, const Rep& rep, bool is_step);
   void realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,
-                        std::vector<double> latency, long long late);
+                        std::vector<double> latency, long long late, long long delivered);
   void rt_end(TrialStatus s, const std::string& why);
   void command(int r, uint8_t kind, long long event, double clock, double value,
                const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,

@@ -22,6 +22,8 @@
 
 namespace mrtb {
 
+struct TrialOutcome;
+
 struct SchedulerConfig {
   double async_step_mean_s = 1.60;
   double async_step_jitter_s = 0.10;
@@ -91,15 +93,63 @@ struct RealtimeFigures {
   double lateness_p50 = 0, lateness_p99 = 0, lateness_max = 0;
   double lateness_ms_p99 = 0;  // the same timers' lateness in wall ms (what keeping up is judged by)
   double latency_ms_p50 = 0, latency_ms_p99 = 0;
-  long late_samples = 0;  // delivered samples that arrived after their due time
+  long late_samples = 0;       // delivered samples that arrived after their due time
+  long delivered_samples = 0;  // samples the channel delivered (the late samples' denominator)
   long collisions = 0;
   double min_interval_s = 0;  // the shortest step interval of the config (simulated s)
+  double min_delay_s = 0;     // the smallest delay the channel emulates (simulated s; 0 = none, or can be 0)
   // Keeping up: timer lateness p99 within 10 % of the shortest step interval (both in wall time).
   static constexpr double kKeepUpFraction = 0.10;
   bool keeps_up() const { return lateness_ms_p99 <= kKeepUpFraction * min_interval_s * scale * 1e3; }
   // The smallest scale at which this lateness (wall ms, taken as independent of the scale) keeps up.
   double sustainable_scale() const { return lateness_ms_p99 / (kKeepUpFraction * min_interval_s * 1e3); }
 };
+
+// The smallest delay `c` can give a delivered message (simulated s): fixed = its mean, uniform = mean -
+// half-width (floored at 0), normal = 0 (floored at 0, so any small delay can be drawn).
+double smallest_emulated_delay(const netem::DelayConfig& c);
+
+// ---- the real-time verdict (docs/testbed.md "Real time: the verdict") ----
+// A real-time trial held real time when every applicable criterion holds:
+//  timer     timer lateness p99 (wall ms) <= 10 % of the shortest step interval at the scale (wall ms);
+//  late      late samples <= 1 % of the delivered samples;                     } only where the channel
+//  latency   DDS latency p99 (wall ms) <= 50 % of the smallest emulated delay  } emulates a delay > 0
+//            at the scale (wall ms).
+// With a smallest delay of 0 a sample given delay 0 is late by construction (DDS takes some time), so
+// late samples and latency say nothing about keeping up there; the timer criterion judges alone.
+struct RealtimeCheck {
+  const char* name = "";   // "timer lateness p99" | "late samples" | "DDS latency p99"
+  const char* key = "";    // "timer" | "late" | "latency"
+  bool applies = true;
+  double value = 0, bound = 0;  // in `unit`
+  const char* unit = "";        // "ms" | "%"
+  bool held() const { return !applies || value <= bound; }
+  double ratio() const { return !applies ? 0.0 : bound > 0 ? value / bound : (value > 0 ? 1e300 : 0.0); }
+  std::string text() const;  // "timer lateness p99 4.12 ms > bound 1 ms"
+};
+struct RealtimeVerdict {
+  static constexpr double kLateFraction = 0.01;     // late samples / delivered samples
+  static constexpr double kLatencyFraction = 0.50;  // DDS latency p99 / smallest emulated delay (wall)
+  bool held = true;
+  std::vector<RealtimeCheck> checks;  // timer, late, latency (always three, in that order)
+  // The failed criteria with their numbers, "; "-joined ("" when held).
+  std::string reason() const;
+  // The criterion furthest over (or nearest to) its bound: the largest value / bound of those that apply.
+  const RealtimeCheck& worst() const;
+  const char* name() const { return held ? "held" : "missed"; }
+};
+RealtimeVerdict realtime_verdict(const RealtimeFigures& f);
+
+// testbed.realtime_policy: what a trial that missed real time becomes.
+enum class RealtimePolicy { Record, Fail, Retry };
+const char* realtime_policy_name(RealtimePolicy p);  // record | fail | retry
+// "" and sets `p` when `s` names a policy, else the reason for a one-line error.
+std::string parse_realtime_policy(const std::string& s, RealtimePolicy& p);
+// `mrtb run` under retry: a trial that missed is run again up to this many times (the last attempt kept).
+inline constexpr int kRealtimeRunReruns = 2;
+// Policy fail: an ok trial that missed real time becomes an Error whose text names the failed criteria.
+// True when it changed `out`.
+bool fail_missed_realtime(TrialOutcome& out);
 
 // A message in flight or delivered: meta always, payload when the runner has it (in-process).
 struct Envelope {
