@@ -459,7 +459,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     auto n = root["testbed"];
     const std::string p = "testbed";
     ctx.only_keys(n, p,
-                  {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "domain_base",
+                  {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "realtime_policy",
+                   "domain_base",
                    "reuse_processes", "cyclonedds_xml", "hosts", "world_host", "agent_hosts"});
     auto& t = c.testbed;
     t.transport = ctx.get<std::string>(n, p, "transport", t.transport);
@@ -474,6 +475,11 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
       ctx.fail("testbed.clock", "must be virtual or realtime (got '" + t.clock + "')");
     t.realtime_scale = ctx.get<double>(n, p, "realtime_scale", t.realtime_scale);
     if (t.realtime_scale <= 0) ctx.fail("testbed.realtime_scale", "must be > 0");
+    if (n && n["realtime_policy"]) {
+      const std::string pol = ctx.as<std::string>(n["realtime_policy"], "testbed.realtime_policy");
+      if (const std::string why = parse_realtime_policy(pol, t.realtime_policy); !why.empty())
+        ctx.fail("testbed.realtime_policy", why);
+    }
     t.domain_base = ctx.get<int>(n, p, "domain_base", t.domain_base);
     ctx.check_range(t.domain_base, 0, 132, "testbed.domain_base");
     t.reuse_processes = ctx.get<bool>(n, p, "reuse_processes", t.reuse_processes);
@@ -663,6 +669,7 @@ std::string dump_run_config(const RunConfig& c) {
   o << YAML::Key << "teardown_grace_s" << YAML::Value << num(c.testbed.teardown_grace_s);
   o << YAML::Key << "clock" << YAML::Value << c.testbed.clock;
   o << YAML::Key << "realtime_scale" << YAML::Value << num(c.testbed.realtime_scale);
+  o << YAML::Key << "realtime_policy" << YAML::Value << realtime_policy_name(c.testbed.realtime_policy);
   o << YAML::Key << "domain_base" << YAML::Value << c.testbed.domain_base;
   o << YAML::Key << "reuse_processes" << YAML::Value << c.testbed.reuse_processes;
   o << YAML::Key << "cyclonedds_xml" << YAML::Value << YAML::DoubleQuoted << c.testbed.cyclonedds_xml;

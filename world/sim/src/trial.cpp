@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "mrtb/world/hash.hpp"
@@ -270,6 +271,69 @@ RealtimeVerdict realtime_verdict(const RealtimeFigures& f) {
   return v;
 }
 
+std::vector<MissedCriterion> parse_realtime_reason(const std::string& reason) {
+  std::vector<MissedCriterion> out;
+  size_t a = 0;
+  while (a < reason.size()) {
+    size_t b = reason.find("; ", a);
+    if (b == std::string::npos) b = reason.size();
+    const std::string seg = reason.substr(a, b - a);
+    a = b + 2;
+    // "<name> <value> <unit> > bound <bound> <unit>"
+    const size_t gt = seg.find(" > bound ");
+    if (gt == std::string::npos) continue;
+    const std::string left = seg.substr(0, gt);
+    const size_t u = left.rfind(' ');
+    if (u == std::string::npos) continue;
+    const size_t v = left.rfind(' ', u - 1);
+    if (v == std::string::npos || u == 0) continue;
+    char* end = nullptr;
+    const std::string vs = left.substr(v + 1, u - v - 1), bs = seg.substr(gt + 9);
+    MissedCriterion m;
+    m.value = std::strtod(vs.c_str(), &end);
+    if (end == vs.c_str()) continue;
+    m.bound = std::strtod(bs.c_str(), &end);
+    if (end == bs.c_str()) continue;
+    m.name = left.substr(0, v);
+    m.text = seg;
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+void RealtimeSummary::add(const std::string& trial, const std::string& verdict, const std::string& reason) {
+  if (verdict.empty()) return;
+  ++trials;
+  if (verdict == "held") {
+    ++held;
+    return;
+  }
+  for (auto& m : parse_realtime_reason(reason)) {
+    auto it = std::find_if(missed_on.begin(), missed_on.end(), [&](auto& p) { return p.first == m.name; });
+    if (it == missed_on.end())
+      missed_on.emplace_back(m.name, 1);
+    else
+      ++it->second;
+    const double r = m.bound > 0 ? m.value / m.bound : 1e300;
+    if (r > worst_ratio) {
+      worst_ratio = r;
+      worst = trial + ": " + m.text;
+    }
+  }
+}
+
+std::string RealtimeSummary::line(const char* policy) const {
+  std::string s = "realtime: " + std::to_string(held) + " of " + std::to_string(trials) + " trials held (policy " +
+                  policy + ")";
+  if (!missed_on.empty()) {
+    s += "; missed on:";
+    for (size_t i = 0; i < missed_on.size(); ++i)
+      s += (i ? ", " : " ") + missed_on[i].first + " " + std::to_string(missed_on[i].second);
+  }
+  if (!worst.empty()) s += "; worst: " + worst;
+  return s;
+}
+
 const char* realtime_policy_name(RealtimePolicy p) {
   switch (p) {
     case RealtimePolicy::Record: return "record";
@@ -288,12 +352,12 @@ std::string parse_realtime_policy(const std::string& s, RealtimePolicy& p) {
   return "must be record, fail or retry (got '" + s + "')";
 }
 
-bool fail_missed_realtime(TrialOutcome& out) {
+bool fail_missed_realtime(TrialOutcome& out, const std::string& why) {
   if (!out.realtime || out.status != TrialStatus::Completed) return false;
   const RealtimeVerdict v = realtime_verdict(*out.realtime);
   if (v.held) return false;
   out.status = TrialStatus::Error;
-  out.error = "realtime missed (testbed.realtime_policy: fail): " + v.reason();
+  out.error = "realtime missed (" + why + "): " + v.reason();
   return true;
 }
 

@@ -48,6 +48,8 @@ struct TestbedConfig {
   double teardown_grace_s = 2.0;      // SIGTERM -> SIGKILL
   std::string clock = "virtual";      // virtual | realtime
   double realtime_scale = 1.0;        // realtime: wall seconds per simulated second
+  // realtime: what a trial that missed real time becomes (docs/testbed.md "Real time: the verdict")
+  RealtimePolicy realtime_policy = RealtimePolicy::Record;
   int domain_base = 0;                // DDS domain ids are taken from [domain_base, domain_base + 100)
   bool reuse_processes = true;        // DDS: consecutive compatible trials share one set of processes
   std::string cyclonedds_xml;  // DDS: extra Cyclone settings (children of <Domain>), merged into the generated config

@@ -139,6 +139,26 @@ struct RealtimeVerdict {
   const char* name() const { return held ? "held" : "missed"; }
 };
 RealtimeVerdict realtime_verdict(const RealtimeFigures& f);
+// The failed criteria of a reason() text (as the tables record it), with value / bound: how a campaign
+// summarises its trials from their rows. Unreadable segments are skipped.
+struct MissedCriterion {
+  std::string name;
+  double value = 0, bound = 0;
+  std::string text;  // the segment as written
+};
+std::vector<MissedCriterion> parse_realtime_reason(const std::string& reason);
+// The verdicts of a run's or a campaign's real-time trials together: how many held, which criteria
+// the others missed (trials per criterion), the worst miss (largest value / bound, its trial named).
+struct RealtimeSummary {
+  long trials = 0, held = 0;
+  std::vector<std::pair<std::string, long>> missed_on;  // criterion -> trials, in first-seen order
+  std::string worst;                                    // "<trial>: <criterion text>" ("" when none missed)
+  double worst_ratio = -1;
+  // One trial: `verdict` held | missed ("" = not a real-time trial: ignored), `reason` its reason().
+  void add(const std::string& trial, const std::string& verdict, const std::string& reason);
+  // "realtime: H of N trials held (policy P); missed on: C n, ...; worst: T: ..."
+  std::string line(const char* policy) const;
+};
 
 // testbed.realtime_policy: what a trial that missed real time becomes.
 enum class RealtimePolicy { Record, Fail, Retry };
@@ -147,9 +167,10 @@ const char* realtime_policy_name(RealtimePolicy p);  // record | fail | retry
 std::string parse_realtime_policy(const std::string& s, RealtimePolicy& p);
 // `mrtb run` under retry: a trial that missed is run again up to this many times (the last attempt kept).
 inline constexpr int kRealtimeRunReruns = 2;
-// Policy fail: an ok trial that missed real time becomes an Error whose text names the failed criteria.
-// True when it changed `out`.
-bool fail_missed_realtime(TrialOutcome& out);
+// An ok trial that missed real time becomes an Error whose text names the failed criteria, after
+// "realtime missed (`why`): " (policy fail; policy retry's attempts that are run again). True when it
+// changed `out`.
+bool fail_missed_realtime(TrialOutcome& out, const std::string& why = "testbed.realtime_policy: fail");
 
 // A message in flight or delivered: meta always, payload when the runner has it (in-process).
 struct Envelope {
