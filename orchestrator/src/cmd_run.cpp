@@ -104,6 +104,7 @@ void add_run_command(CLI::App& app) {
     RunMeta meta = run_meta(cfg);
     RunRecord rec;
     rec.started = now_iso8601();
+    rec.load_start = machine_load();
     StopSignals stop_guard("mrtb run");
     char line[256];
     std::snprintf(line, sizeof line, "%-6s %-10s %6s %6s %8s %8s %8s\n", "trial", "status", "J_sum", "J_max", "events",
@@ -113,7 +114,11 @@ void add_run_command(CLI::App& app) {
     double sum_jsum = 0, sum_jmax = 0, sum_sent = 0, sum_drop = 0;
     int ok = 0;
     size_t done = 0;
-    std::optional<RealtimeFigures> worst_rt;  // real time: the trial that kept up worst
+    std::optional<RealtimeFigures> worst_rt;  // real time: the trial whose timers kept up worst
+    // Real time: the criterion furthest over its bound over every trial (the trial named), and how
+    // many trials held / missed on each criterion.
+    RealtimeSummary rt_summary;
+    const RealtimePolicy policy = cfg.testbed.realtime_policy;
     std::mutex view_mu;
     std::string view_log;  // the running trial's event log
     std::atomic<bool> all_done{false};
@@ -143,6 +148,7 @@ void add_run_command(CLI::App& app) {
             view_log = work + "/" + kEventLogFile;
           }
           TrialTables part;  // this trial's rows
+          int attempts = 1;
           if (proc) {
             const WorkerProcess::Reply rep = proc->call(encode_scenario(sc));
             if (rep.ok) {
@@ -153,6 +159,20 @@ void add_run_command(CLI::App& app) {
             }
           } else {
             TrialOutcome out = runner->run(cfg, spec, work);
+            // testbed.realtime_policy retry: a trial that missed runs again (same seed, same work folder,
+            // the last attempt kept), at most kRealtimeRunReruns times.
+            while (policy == RealtimePolicy::Retry && out.realtime && out.status == TrialStatus::Completed &&
+                   attempts <= kRealtimeRunReruns && !stop_requested()) {
+              const RealtimeVerdict v = realtime_verdict(*out.realtime);
+              if (v.held) break;
+              if (!o->quiet)
+                lines << "trial " << sc.trial_id << " missed real time (" << v.reason() << "); running it again (attempt "
+                      << attempts + 1 << " of " << kRealtimeRunReruns + 1 << ")\n"
+                      << std::flush;
+              out = runner->run(cfg, spec, work);
+              ++attempts;
+            }
+            if (policy == RealtimePolicy::Fail) fail_missed_realtime(out);
             if (out.realtime && (!worst_rt || out.realtime->lateness_ms_p99 > worst_rt->lateness_ms_p99))
               worst_rt = out.realtime;
             append_trial(part, spec, out, meta);
@@ -163,13 +183,20 @@ void add_run_command(CLI::App& app) {
           if (stop_requested() && !trial_ok) return false;  // interrupted, not a result
           finish_trial_observation(cfg, work, trial_ok);
           ++done;
-          folder.add_trial(part, {sc.trial_id, spec.seed, status, sp.get(0, "error")});
+          const std::string rt_verdict = sp.get(0, "realtime");
+          rt_summary.add("trial " + std::to_string(sc.trial_id), rt_verdict, sp.get(0, "realtime_reason"));
+          folder.add_trial(part, {sc.trial_id, spec.seed, status, sp.get(0, "error"), rt_verdict,
+                                  sp.get(0, "realtime_reason"), attempts});
           auto num = [&](const char* col) { return std::atol(sp.get(0, col).c_str()); };
           const long jsum = num("total_team_steps"), jmax = num("max_robot_steps"), sent = num("messages_sent_total"),
                      dropped = num("messages_dropped_total");
           std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %8ld %8ld\n", sc.trial_id, status.c_str(), jsum,
                         jmax, num("events_processed"), sent, dropped);
-          if (!o->quiet) lines << line << std::flush;
+          if (!o->quiet) {
+            std::string l = line;
+            if (!rt_verdict.empty()) l.insert(l.size() - 1, " realtime " + rt_verdict);
+            lines << l << std::flush;
+          }
           if (!trial_ok)
             ++failed;
           else {
@@ -218,6 +245,8 @@ void add_run_command(CLI::App& app) {
       return;
     }
     rec.finished = now_iso8601();
+    rec.load_end = machine_load();
+    rec.realtime_worst = rt_summary.worst;
     rec.transport = runner->transport();
     folder.commit(cfg, rec);
     if (ok > 0) {
@@ -235,12 +264,21 @@ void add_run_command(CLI::App& app) {
                     "p99 %.3g ms\n",
                     w.scale, w.lateness_ms_p99, w.lateness_p99, w.latency_ms_p50, w.latency_ms_p99);
       if (!o->quiet) std::cout << line;
-      if (!w.keeps_up()) {
+    }
+    const long rt_trials = rt_summary.trials, rt_held = rt_summary.held;
+    if (rt_trials > 0) {
+      // The verdict of the run, never one trial's alone: how many held, and the worst criterion.
+      std::cout << rt_summary.line(realtime_policy_name(policy)) << "\n";
+      if (rt_held < rt_trials && worst_rt && !worst_rt->keeps_up()) {
         std::snprintf(line, sizeof line,
                       "warning: realtime: not keeping up at scale %g: timer lateness p99 %.3g ms exceeds 10%% of the "
                       "shortest step interval (%.3g ms wall); this machine could sustain about scale %.3g\n",
-                      w.scale, w.lateness_ms_p99, w.min_interval_s * w.scale * 1e3, w.sustainable_scale());
+                      worst_rt->scale, worst_rt->lateness_ms_p99, worst_rt->min_interval_s * worst_rt->scale * 1e3,
+                      worst_rt->sustainable_scale());
         std::cerr << line;
+      } else if (rt_held < rt_trials) {
+        std::cerr << "warning: realtime: " << rt_trials - rt_held << " of " << rt_trials
+                  << " trials missed real time (see the realtime_reason column)\n";
       }
     }
     if (failed) exit_status() = 3;

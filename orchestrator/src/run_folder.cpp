@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -28,6 +30,28 @@ std::string host_name() {
   char buf[256] = {0};
   if (::gethostname(buf, sizeof buf - 1) != 0) return "unknown";
   return buf;
+}
+
+MachineLoad machine_load() {
+  MachineLoad m;
+  double l[1];
+  if (::getloadavg(l, 1) == 1) m.load_1min = l[0];
+  const long n = ::sysconf(_SC_NPROCESSORS_ONLN);
+  m.cpus = n > 0 ? int(n) : 0;
+  return m;
+}
+
+void emit_machine(YAML::Emitter& e, const MachineLoad& start, const MachineLoad& end) {
+  e << YAML::Key << "machine" << YAML::Value << YAML::Flow << YAML::BeginMap;
+  e << YAML::Key << "cpus" << YAML::Value << start.cpus;
+  auto load = [](double v) {  // as uptime prints it (a YAML number)
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.2f", v);
+    return std::string(buf);
+  };
+  e << YAML::Key << "load_1min_start" << YAML::Value << load(start.load_1min);
+  e << YAML::Key << "load_1min_end" << YAML::Value << load(end.load_1min);
+  e << YAML::EndMap;
 }
 
 void emit_allocator_plugin(YAML::Emitter& e, const std::string& path) {
@@ -56,6 +80,7 @@ std::string run_yaml_head(const RunConfig& cfg, const RunRecord& rec) {
   if (!cfg.allocator.plugin.empty()) emit_allocator_plugin(r, cfg.allocator.plugin);
   r << YAML::Key << "started" << YAML::Value << rec.started;
   r << YAML::Key << "finished" << YAML::Value << rec.finished;
+  emit_machine(r, rec.load_start, rec.load_end);
   r << YAML::EndMap;
   return r.c_str();
 }
@@ -66,22 +91,45 @@ std::string run_yaml_trial(const RunRecord::Trial& t) {
   r << YAML::Flow << YAML::BeginMap << YAML::Key << "trial_id" << YAML::Value << t.trial_id << YAML::Key << "seed"
     << YAML::Value << t.seed << YAML::Key << "status" << YAML::Value << t.status;
   if (!t.error.empty()) r << YAML::Key << "error" << YAML::Value << YAML::DoubleQuoted << t.error;
+  if (!t.realtime.empty()) {
+    r << YAML::Key << "realtime" << YAML::Value << t.realtime;
+    if (!t.realtime_reason.empty())
+      r << YAML::Key << "realtime_reason" << YAML::Value << YAML::DoubleQuoted << t.realtime_reason;
+    r << YAML::Key << "attempts" << YAML::Value << t.attempts;
+  }
   r << YAML::EndMap;
   return std::string("  - ") + r.c_str() + "\n";
 }
 
-std::string run_yaml_tail(int failed) { return "exit_status: " + std::to_string(failed ? 3 : 0) + "\n"; }
+// The run's real-time summary (only when it ran real-time trials) and its exit status.
+std::string run_yaml_tail(const RunConfig& cfg, const RunRecord& rec, int failed, int rt_trials, int rt_held) {
+  std::string s;
+  if (rt_trials > 0) {
+    YAML::Emitter r;
+    r << YAML::BeginMap << YAML::Key << "realtime" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    r << YAML::Key << "policy" << YAML::Value << realtime_policy_name(cfg.testbed.realtime_policy);
+    r << YAML::Key << "trials" << YAML::Value << rt_trials;
+    r << YAML::Key << "held" << YAML::Value << rt_held;
+    r << YAML::Key << "missed" << YAML::Value << rt_trials - rt_held;
+    r << YAML::Key << "worst" << YAML::Value << YAML::DoubleQuoted << rec.realtime_worst;
+    r << YAML::EndMap << YAML::EndMap;
+    s = std::string(r.c_str()) + "\n";
+  }
+  return s + "exit_status: " + std::to_string(failed ? 3 : 0) + "\n";
+}
 
 }  // namespace
 
 std::string run_yaml(const RunConfig& cfg, const RunRecord& rec) {
   std::string s = run_yaml_head(cfg, rec) + "\ntrials:" + (rec.trials.empty() ? " []\n" : "\n");
-  int failed = 0;
+  int failed = 0, rt = 0, held = 0;
   for (auto& t : rec.trials) {
     s += run_yaml_trial(t);
     failed += t.status != "ok";
+    rt += !t.realtime.empty();
+    held += t.realtime == "held";
   }
-  return s + run_yaml_tail(failed);
+  return s + run_yaml_tail(cfg, rec, failed, rt, held);
 }
 
 namespace {
@@ -144,6 +192,8 @@ void RunFolder::add_trial(const TrialTables& rows, const RunRecord::Trial& trial
   if (std::fwrite(line.data(), 1, line.size(), trials_) != line.size())
     throw std::runtime_error("write failed: " + staging() + "/.run.yaml.trials: " + std::strerror(errno));
   failed_ += trial.status != "ok";
+  rt_trials_ += !trial.realtime.empty();
+  rt_held_ += trial.realtime == "held";
 }
 
 void RunFolder::commit(const RunConfig& cfg, RunRecord rec) {
@@ -163,7 +213,7 @@ void RunFolder::commit(const RunConfig& cfg, RunRecord rec) {
   std::rewind(trials_);
   char buf[1 << 16];
   for (size_t got; (got = std::fread(buf, 1, sizeof buf, trials_)) > 0;) put(buf, got);
-  const std::string tail = run_yaml_tail(failed_);
+  const std::string tail = run_yaml_tail(cfg, rec, failed_, rt_trials_, rt_held_);
   put(tail.data(), tail.size());
   ok = ok && std::fflush(out) == 0 && ::fsync(::fileno(out)) == 0;
   std::fclose(out);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "mrtb/orchestrator/config.hpp"
+#include "mrtb/orchestrator/machine_load.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/world/output_target.hpp"
 
@@ -16,14 +17,22 @@ class Emitter;
 
 namespace mrtb {
 
+// `machine: {cpus, load_1min_start, load_1min_end}` of run.yaml and a campaign's manifest.
+void emit_machine(YAML::Emitter& e, const MachineLoad& start, const MachineLoad& end);
+
 struct RunRecord {
   struct Trial {
     int trial_id;
     uint64_t seed;
     std::string status;
     std::string error;
+    std::string realtime;         // real time: held | missed ("" in virtual time)
+    std::string realtime_reason;  // the failed criteria when missed
+    int attempts = 1;             // real time under testbed.realtime_policy retry: runs of this trial
   };
   std::string started, finished, transport;
+  MachineLoad load_start, load_end;  // the machine at the start and end of the run
+  std::string realtime_worst;        // real time: the worst criterion of the run (RealtimeCheck::text, trial named)
   std::string folder_id;  // the id the run folder's marker holds too
   std::vector<Trial> trials;
 };
@@ -64,6 +73,7 @@ class RunFolder {
   TableFiles tables_;
   std::FILE* trials_ = nullptr;  // run.yaml's trial lines so far
   int failed_ = 0;
+  int rt_trials_ = 0, rt_held_ = 0;  // real-time trials added, of them held
 };
 
 }  // namespace mrtb
