@@ -112,6 +112,7 @@ void add_campaign_commands(CLI::App& app) {
     std::cout << "campaign " << c.name << ": " << r.total << " runs (" << r.ok << " ok, " << r.failed << " failed; "
               << r.done_before << " from earlier sessions, " << r.ran << " run now in " << r.seconds << " s) -> "
               << r.out_dir << "\n";
+    if (r.realtime.trials > 0) std::cout << r.realtime.line(r.realtime_policy.c_str()) << "\n";
     if (!r.failures.empty()) {
       std::cout << "failed runs:\n";
       for (auto& f : r.failures)

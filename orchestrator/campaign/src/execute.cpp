@@ -340,6 +340,19 @@ void write_manifest(const Campaign& c, const Options& o, const Result& res, cons
   m << YAML::Key << "attempts_this_session" << YAML::Value << res.attempts;
   m << YAML::EndMap;
   m << YAML::Key << "session_seconds" << YAML::Value << res.seconds;
+  emit_machine(m, res.load_start, res.load_end);
+  if (res.realtime.trials > 0) {
+    m << YAML::Key << "realtime" << YAML::Value << YAML::BeginMap;
+    m << YAML::Key << "policy" << YAML::Value << res.realtime_policy;
+    m << YAML::Key << "trials" << YAML::Value << res.realtime.trials;
+    m << YAML::Key << "held" << YAML::Value << res.realtime.held;
+    m << YAML::Key << "missed" << YAML::Value << res.realtime.trials - res.realtime.held;
+    m << YAML::Key << "missed_on" << YAML::Value << YAML::BeginMap;
+    for (auto& [name, n] : res.realtime.missed_on) m << YAML::Key << name << YAML::Value << n;
+    m << YAML::EndMap;
+    m << YAML::Key << "worst" << YAML::Value << YAML::DoubleQuoted << res.realtime.worst;
+    m << YAML::EndMap;
+  }
   emit_failures(m, res.failures);
   m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
   m << YAML::Key << "resolved" << YAML::Value << YAML::Load(c.resolved);
@@ -353,6 +366,8 @@ Result run_campaign(const Campaign& c, const Options& o) {
   const auto t_start = Clock::now();
   const std::string started_at = now_iso8601();
   Result res;
+  res.load_start = machine_load();
+  res.realtime_policy = realtime_policy_name(c.sets.front().cfg.testbed.realtime_policy);
   if (o.shard_n < 1 || o.shard_i < 1 || o.shard_i > o.shard_n)
     throw InputError("--shard: must be I/N with 1 <= I <= N (got " + std::to_string(o.shard_i) + "/" +
                      std::to_string(o.shard_n) + ")");
@@ -440,21 +455,29 @@ Result run_campaign(const Campaign& c, const Options& o) {
   std::mutex err_mu;
 
   // One attempt of run `idx`: the trial and its tables (in a worker thread, or in a worker process).
-  auto execute = [&](TrialRunner& runner, size_t idx, const std::string& work) {
+  // testbed.realtime_policy: fail makes a missed trial a failed attempt (retried as any failed attempt);
+  // retry makes it a failed attempt while retries are left, and keeps the last attempt flagged.
+  auto execute = [&](TrialRunner& runner, size_t idx, int attempt, const std::string& work) {
     const Run& run = c.runs[idx];
+    const RunConfig& rc = run_config(c, run);
     const TrialSpec spec = run_spec(c, run);
     const auto t0 = Clock::now();
     TrialOutcome outc;
     try {
-      outc = runner.run(run_config(c, run), spec, work);
+      outc = runner.run(rc, spec, work);
     } catch (const std::exception& e) {
       outc = failed_outcome(spec, std::string("runner threw: ") + e.what());
     }
+    if (rc.testbed.realtime_policy == RealtimePolicy::Fail)
+      fail_missed_realtime(outc);
+    else if (rc.testbed.realtime_policy == RealtimePolicy::Retry && attempt < retries + 1)
+      fail_missed_realtime(outc, "testbed.realtime_policy: retry, attempt " + std::to_string(attempt) + " of " +
+                                     std::to_string(retries + 1) + ", run again");
     return attempt_of(outc, spec, run_meta_for(c, run), since(t0));
   };
   // In-process runs execute in worker processes (one per job, reused): a crash of one run (a plugin's
   // segfault) is that run's failure, not the campaign's end. A worker process answers a batch of
-  // attempts ("<run index> <work folder>" lines) with their encoded Attempts: one message each way per
+  // attempts ("<run index> <attempt> <work folder>" lines) with their encoded Attempts: one message each way per
   // batch, and the next batch is queued before the job's thread files a reply, so the worker never
   // waits for it. Their fork servers are started here, before this process has other threads.
   const int nworkers = int(std::min<size_t>(size_t(jobs), std::max<size_t>(pending.size(), 1)));
@@ -467,8 +490,9 @@ Result run_campaign(const Campaign& c, const Options& o) {
         std::istringstream lines(req);
         std::string line;
         while (std::getline(lines, line)) {
-          const size_t sp = line.find(' ');
-          rep += encode_attempt(execute(runner, std::stoull(line.substr(0, sp)), line.substr(sp + 1)));
+          const size_t sp = line.find(' '), sp2 = line.find(' ', sp + 1);
+          rep += encode_attempt(execute(runner, std::stoull(line.substr(0, sp)),
+                                        std::stoi(line.substr(sp + 1, sp2 - sp - 1)), line.substr(sp2 + 1)));
         }
         return rep;
       }));
@@ -543,7 +567,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
     auto start_batch = [&](std::vector<Job> jobs) {
       if (proc) {
         std::string req;
-        for (auto& j : jobs) req += std::to_string(j.idx) + " " + j.work + "\n";
+        for (auto& j : jobs) req += std::to_string(j.idx) + " " + std::to_string(j.attempt) + " " + j.work + "\n";
         proc->submit(std::move(req));
       }
       started.push_back(Batch{std::move(jobs), Clock::now()});
@@ -647,7 +671,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
         std::vector<Attempt> as;
         bool keep_work = false;
         if (!proc) {
-          as.push_back(execute(runner, b.jobs[0].idx, b.jobs[0].work));
+          as.push_back(execute(runner, b.jobs[0].idx, b.jobs[0].attempt, b.jobs[0].work));
         } else {
           const WorkerProcess::Reply rep = proc->collect();
           if (rep.ok) {
@@ -725,6 +749,23 @@ Result run_campaign(const Campaign& c, const Options& o) {
   }
   res.complete = complete;
   if (complete) res.interrupted = false;
+  for (auto& fr : order) {  // the real-time verdicts of the final records (trial_summary's columns)
+    const RunRecord& r = *fr.rec;
+    if (r.schema[0] < 0) continue;
+    auto hit = jc.schemas.find({0, r.schema[0]});
+    if (hit == jc.schemas.end()) continue;
+    std::istringstream hs(hit->second), rs(r.rows[0]);
+    std::vector<std::string> cols, vals;
+    std::size_t line = 0;
+    if (!read_csv_record(hs, cols, line) || !read_csv_record(rs, vals, line)) continue;
+    auto col = [&](const char* name) -> std::string {
+      auto it = std::find(cols.begin(), cols.end(), name);
+      const size_t k = size_t(it - cols.begin());
+      return it == cols.end() || k >= vals.size() ? std::string() : vals[k];
+    };
+    res.realtime.add(r.run_id, col("realtime"), col("realtime_reason"));
+  }
+  res.load_end = machine_load();
   res.seconds = since(t_start);
   if (!complete) return res;
 

@@ -9,6 +9,7 @@
 
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/journal.hpp"
+#include "mrtb/orchestrator/machine_load.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/world/output_target.hpp"
@@ -55,6 +56,10 @@ struct Result {
   int signal = 0;
   double seconds = 0;
   std::vector<Failure> failures;
+  // Real time: the final records' verdicts (when complete), the policy, the machine at start and end.
+  RealtimeSummary realtime;
+  std::string realtime_policy;
+  MachineLoad load_start, load_end;
   int exit_code() const { return interrupted ? 128 + (signal ? signal : 2) : (failed ? 3 : 0); }
 };
 
