@@ -15,6 +15,8 @@
 #include <sstream>
 #include <thread>
 
+#include <yaml-cpp/yaml.h>
+
 #include "mrtb/dds/common.hpp"
 #include "mrtb/dds/runner.hpp"
 #include "mrtb/orchestrator/config.hpp"
@@ -108,6 +110,8 @@ TEST(RealtimeConfig, BadConfigsAreOneLineErrorsExit2) {
       {"{model: ideal}", "{clock: realtime, realtime_scale: 0.05, transport: inproc}", "", "testbed.transport"},
       {"{model: ideal}", "{clock: realtime, realtime_scale: 0.05}", " --transport inproc", "--transport"},
       {"{model: ideal}", "{clock: wallclock}", "", "testbed.clock"},
+      {"{model: ideal}", "{clock: realtime, realtime_scale: 0.05, realtime_policy: sometimes}", "",
+       "testbed.realtime_policy"},
   };
   for (auto& c : cases) {
     const std::string cfg = write_config(d, 2, "acbba", 3, c.channel, c.testbed);
@@ -311,5 +315,134 @@ TEST(RealtimeFaults, StoppedAgentFailsTheTrialNamingIt) {
   EXPECT_LT(secs, 120.0) << o.error;  // generous: about 2 s; the wall-clock limit is 300 s
   std::cout << "stopped agent noticed after " << secs << " s: " << o.error << "\n";
   runner.end_session();
+  for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
+}
+
+// The verdict acted on (docs/testbed.md "Real time: the verdict"). At scale 0.0001 no machine can hold:
+// the shortest step interval is 10 us of wall time (timer bound 1 us: one context switch is more), the
+// fixed 0.04 s delay is 4 us (latency bound 2 us, and a loopback DDS sample takes longer than 4 us, so
+// every sample is late). Under fail every trial is an error trial and the run exits 3; under record
+// the trials stay ok, flagged; under retry each is run 3 times; the campaign counts them in its manifest.
+TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
+  const std::string d = tmpdir("verdict");
+  const std::string channel = "{model: ideal, delay: {kind: fixed, mean_s: 0.04, jitter_s: 0}}";
+  auto run = [&](const std::string& policy, int expect_rc) {
+    fs::remove_all(d + "/out");
+    const std::string cfg =
+        write_config(d, 2, "hipc", 3, channel,
+                     "{clock: realtime, realtime_scale: 0.0001, wall_clock_limit_s: 300, teardown_grace_s: 1, "
+                     "realtime_policy: " + policy + "}",
+                     0, 2);
+    const int rc = sh(std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " > " + d + "/run.txt 2>&1");
+    const std::string o = slurp(d + "/run.txt");
+    EXPECT_EQ(rc, expect_rc) << policy << ": " << o;
+    EXPECT_NE(o.find("realtime: 0 of 2 trials held (policy " + policy + "); missed on: timer lateness p99 2"),
+              std::string::npos)
+        << o;
+    EXPECT_NE(o.find("; worst: trial "), std::string::npos) << o;
+    Table ts = Table::read_csv(d + "/out/trial_summary.csv");
+    Table sp = Table::read_csv(d + "/out/system_performance.csv");
+    EXPECT_EQ(ts.size(), 2u);
+    for (const Table* t : {&ts, &sp})
+      for (size_t i = 0; i < t->size(); ++i) {
+        EXPECT_EQ(t->get(i, "realtime"), "missed") << policy;
+        EXPECT_NE(t->get(i, "realtime_reason").find("timer lateness p99 "), std::string::npos) << policy;
+        EXPECT_NE(t->get(i, "realtime_reason").find("late samples 100 % > bound 1 %"), std::string::npos)
+            << t->get(i, "realtime_reason");
+        EXPECT_NE(t->get(i, "realtime_reason").find("DDS latency p99 "), std::string::npos) << policy;
+      }
+    YAML::Node ry = YAML::LoadFile(d + "/out/run.yaml");
+    EXPECT_EQ(ry["machine"]["cpus"].as<int>(), int(std::thread::hardware_concurrency()));
+    EXPECT_GE(ry["machine"]["load_1min_start"].as<double>(), 0.0);
+    EXPECT_GE(ry["machine"]["load_1min_end"].as<double>(), 0.0);
+    EXPECT_EQ(ry["realtime"]["policy"].as<std::string>(), policy);
+    EXPECT_EQ(ry["realtime"]["trials"].as<int>(), 2);
+    EXPECT_EQ(ry["realtime"]["held"].as<int>(), 0);
+    EXPECT_EQ(ry["realtime"]["missed"].as<int>(), 2);
+    EXPECT_EQ(ry["trials"].size(), 2u);
+    for (auto t : ry["trials"]) {
+      EXPECT_EQ(t["realtime"].as<std::string>(), "missed");
+      EXPECT_EQ(t["attempts"].as<int>(), policy == "retry" ? 3 : 1);
+    }
+    EXPECT_EQ(ry["exit_status"].as<int>(), expect_rc);
+    return std::make_pair(ts, o);
+  };
+  {
+    auto [ts, o] = run("fail", 3);
+    for (size_t i = 0; i < ts.size(); ++i) {
+      EXPECT_EQ(ts.get(i, "status"), "error");
+      EXPECT_EQ(ts.get(i, "error").rfind("realtime missed (testbed.realtime_policy: fail): timer lateness p99 ", 0), 0u)
+          << ts.get(i, "error");
+    }
+    EXPECT_NE(o.find("(0 ok, 2 failed)"), std::string::npos) << o;
+  }
+  {
+    auto [ts, o] = run("record", 0);
+    for (size_t i = 0; i < ts.size(); ++i) EXPECT_EQ(ts.get(i, "status"), "ok");
+    EXPECT_NE(o.find("(2 ok, 0 failed)"), std::string::npos) << o;
+  }
+  {
+    auto [ts, o] = run("retry", 0);
+    for (size_t i = 0; i < ts.size(); ++i) EXPECT_EQ(ts.get(i, "status"), "ok");  // the last attempt kept, flagged
+    EXPECT_NE(o.find("trial 1 missed real time (timer lateness p99 "), std::string::npos) << o;
+    EXPECT_NE(o.find("running it again (attempt 3 of 3)"), std::string::npos) << o;
+  }
+  // A campaign under fail with one retry: each real-time run fails twice; the virtual runs are untouched.
+  const std::string camp = d + "/camp.yaml";
+  std::ofstream(camp) << "campaign: rtverdict\n"
+                      << "base:\n  mission: {grid_size: 19, robots: 2, layout: edge_even}\n"
+                      << "  testbed: {wall_clock_limit_s: 300, realtime_policy: fail}\n"
+                      << "factors:\n  scenario_sets:\n    - {name: t10, file: " << kStudy << ", num_trials: 2}\n"
+                      << "  allocators: [hipc]\n  bundle_lengths: [3]\n"
+                      << "  channels:\n    - {name: d40, model: ideal, delay: {kind: fixed, mean_s: 0.04, jitter_s: 0}}\n"
+                      << "  clocks: [virtual, {clock: realtime, scale: 0.0001}]\n"
+                      << "retries: 1\ntransport: dds\njobs: 1\noutput: {dir: " << d << "/camp}\n";
+  const int rc = sh(std::string(MRTB_BIN_DIR) + "/mrtb campaign " + camp + " --progress none > " + d +
+                    "/camp.txt 2>&1");
+  const std::string o = slurp(d + "/camp.txt");
+  EXPECT_EQ(rc, 3) << o;
+  EXPECT_NE(o.find("realtime: 0 of 2 trials held (policy fail); missed on: timer lateness p99 2"), std::string::npos)
+      << o;
+  YAML::Node m = YAML::LoadFile(d + "/camp/manifest.yaml");
+  EXPECT_EQ(m["counts"]["ok"].as<int>(), 2);      // the virtual runs
+  EXPECT_EQ(m["counts"]["failed"].as<int>(), 2);  // the real-time runs
+  EXPECT_EQ(m["counts"]["attempts"].as<int>(), 6);
+  EXPECT_EQ(m["realtime"]["policy"].as<std::string>(), "fail");
+  EXPECT_EQ(m["realtime"]["trials"].as<int>(), 2);
+  EXPECT_EQ(m["realtime"]["held"].as<int>(), 0);
+  EXPECT_EQ(m["realtime"]["missed"].as<int>(), 2);
+  EXPECT_EQ(m["realtime"]["missed_on"]["timer lateness p99"].as<int>(), 2);
+  EXPECT_EQ(m["machine"]["cpus"].as<int>(), int(std::thread::hardware_concurrency()));
+  for (auto f : m["failures"])
+    EXPECT_EQ(f["error"].as<std::string>().rfind("realtime missed (testbed.realtime_policy: fail): ", 0), 0u);
+  Table cts = Table::read_csv(d + "/camp/trial_summary.csv");
+  ASSERT_EQ(cts.size(), 4u);
+  size_t virt = 0;
+  for (size_t i = 0; i < cts.size(); ++i) {
+    if (cts.get(i, "clock") == "virtual") {  // virtual rows: no verdict
+      ++virt;
+      EXPECT_EQ(cts.get(i, "realtime"), "");
+      EXPECT_EQ(cts.get(i, "status"), "ok");
+    } else {
+      EXPECT_EQ(cts.get(i, "realtime"), "missed");
+    }
+  }
+  EXPECT_EQ(virt, 2u);
+  // The same under retry: each real-time run is attempted twice and its last attempt kept, flagged.
+  {
+    std::string text = slurp(camp);
+    text.replace(text.find("realtime_policy: fail"), 21, "realtime_policy: retry");
+    text.replace(text.find(d + "/camp}"), d.size() + 6, d + "/camp_retry}");
+    std::ofstream(camp) << text;
+  }
+  const int rc2 = sh(std::string(MRTB_BIN_DIR) + "/mrtb campaign " + camp + " --progress none > " + d +
+                     "/camp2.txt 2>&1");
+  const std::string o2 = slurp(d + "/camp2.txt");
+  EXPECT_EQ(rc2, 0) << o2;
+  EXPECT_NE(o2.find("realtime: 0 of 2 trials held (policy retry)"), std::string::npos) << o2;
+  YAML::Node m2 = YAML::LoadFile(d + "/camp_retry/manifest.yaml");
+  EXPECT_EQ(m2["counts"]["ok"].as<int>(), 4);
+  EXPECT_EQ(m2["counts"]["attempts"].as<int>(), 6);
+  EXPECT_EQ(m2["realtime"]["missed"].as<int>(), 2);
   for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
 }

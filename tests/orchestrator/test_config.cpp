@@ -590,3 +590,26 @@ TEST(Config, HostsPlaceTheProcessesAndAreCheckedStrictly) {
   EXPECT_NE(error_of(d, kBase + "testbed:\n  world_host: w\n").find("key 'testbed.world_host': needs testbed.hosts"),
             std::string::npos);
 }
+
+// testbed.realtime_policy: record by default, each of record / fail / retry loads and is dumped, anything
+// else is a one-line error naming the file, the key and the values allowed.
+TEST(Config, RealtimePolicyIsTypedWithRecordAsDefault) {
+  TempDir d;
+  EXPECT_EQ(load_run_config(d.write("c.yaml", kBase)).testbed.realtime_policy, RealtimePolicy::Record);
+  const std::map<std::string, RealtimePolicy> ok{
+      {"record", RealtimePolicy::Record}, {"fail", RealtimePolicy::Fail}, {"retry", RealtimePolicy::Retry}};
+  for (auto& [name, p] : ok) {
+    const RunConfig c = load_run_config(d.write("c.yaml", kBase + "testbed:\n  realtime_policy: " + name + "\n"));
+    EXPECT_EQ(c.testbed.realtime_policy, p) << name;
+    const std::string dumped = dump_run_config(c);
+    EXPECT_NE(dumped.find("realtime_policy: " + name), std::string::npos) << dumped;
+    EXPECT_EQ(load_run_config(d.write("again.yaml", dumped)).testbed.realtime_policy, p) << name;
+  }
+  for (const std::string bad : {"sometimes", "Fail", "\"\"", "3", "[fail]", "{x: 1}"}) {
+    const std::string e = error_of(d, kBase + "testbed:\n  realtime_policy: " + bad + "\n");
+    EXPECT_NE(e.find("c.yaml: key 'testbed.realtime_policy': "), std::string::npos) << bad << ": " << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  }
+  const std::string e = error_of(d, kBase + "testbed:\n  realtime_policy: sometimes\n");
+  EXPECT_NE(e.find("must be record, fail or retry (got 'sometimes')"), std::string::npos) << e;
+}
