@@ -444,5 +444,17 @@ TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
   EXPECT_EQ(m2["counts"]["ok"].as<int>(), 4);
   EXPECT_EQ(m2["counts"]["attempts"].as<int>(), 6);
   EXPECT_EQ(m2["realtime"]["missed"].as<int>(), 2);
+  // A merge counts the verdicts of the runs it merges and keeps each shard's machine entry.
+  const int rc3 = sh(std::string(MRTB_BIN_DIR) + "/mrtb merge " + d + "/camp_retry --out " + d + "/merged > " + d +
+                     "/merge.txt 2>&1");
+  const std::string o3 = slurp(d + "/merge.txt");
+  EXPECT_EQ(rc3, 0) << o3;
+  EXPECT_NE(o3.find("realtime: 0 of 2 trials held (policy retry)"), std::string::npos) << o3;
+  YAML::Node m3 = YAML::LoadFile(d + "/merged/manifest.yaml");
+  EXPECT_EQ(m3["realtime"]["trials"].as<int>(), 2);
+  EXPECT_EQ(m3["realtime"]["missed"].as<int>(), 2);
+  EXPECT_EQ(m3["realtime"]["policy"].as<std::string>(), "retry");
+  ASSERT_EQ(m3["shards"].size(), 1u);
+  EXPECT_EQ(m3["shards"][0]["machine"]["cpus"].as<int>(), int(std::thread::hardware_concurrency()));
   for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
 }

@@ -265,6 +265,43 @@ std::vector<std::string> write_tables_texts(const TableTexts& tt, const std::str
   return names;
 }
 
+// The real-time verdicts of final records, from their trial_summary row's realtime / realtime_reason.
+RealtimeSummary realtime_summary_of(const std::vector<FinalRecord>& order) {
+  RealtimeSummary s;
+  for (auto& fr : order) {
+    const RunRecord& r = *fr.rec;
+    if (r.schema[0] < 0) continue;
+    auto hit = fr.schemas->find({0, r.schema[0]});
+    if (hit == fr.schemas->end()) continue;
+    std::istringstream hs(hit->second), rs(r.rows[0]);
+    std::vector<std::string> cols, vals;
+    std::size_t line = 0;
+    if (!read_csv_record(hs, cols, line) || !read_csv_record(rs, vals, line)) continue;
+    auto col = [&](const char* name) -> std::string {
+      auto it = std::find(cols.begin(), cols.end(), name);
+      const size_t k = size_t(it - cols.begin());
+      return it == cols.end() || k >= vals.size() ? std::string() : vals[k];
+    };
+    s.add(r.run_id, col("realtime"), col("realtime_reason"));
+  }
+  return s;
+}
+
+// A manifest's `realtime:` entry (only when real-time runs are among its final records).
+void emit_realtime(YAML::Emitter& m, const std::string& policy, const RealtimeSummary& rt) {
+  if (rt.trials == 0) return;
+  m << YAML::Key << "realtime" << YAML::Value << YAML::BeginMap;
+  m << YAML::Key << "policy" << YAML::Value << policy;
+  m << YAML::Key << "trials" << YAML::Value << rt.trials;
+  m << YAML::Key << "held" << YAML::Value << rt.held;
+  m << YAML::Key << "missed" << YAML::Value << rt.trials - rt.held;
+  m << YAML::Key << "missed_on" << YAML::Value << YAML::BeginMap;
+  for (auto& [name, n] : rt.missed_on) m << YAML::Key << name << YAML::Value << n;
+  m << YAML::EndMap;
+  m << YAML::Key << "worst" << YAML::Value << YAML::DoubleQuoted << rt.worst;
+  m << YAML::EndMap;
+}
+
 size_t attempts_of(const std::vector<int>& natt) {
   size_t n = 0;
   for (int v : natt) n += size_t(v);
@@ -341,18 +378,7 @@ void write_manifest(const Campaign& c, const Options& o, const Result& res, cons
   m << YAML::EndMap;
   m << YAML::Key << "session_seconds" << YAML::Value << res.seconds;
   emit_machine(m, res.load_start, res.load_end);
-  if (res.realtime.trials > 0) {
-    m << YAML::Key << "realtime" << YAML::Value << YAML::BeginMap;
-    m << YAML::Key << "policy" << YAML::Value << res.realtime_policy;
-    m << YAML::Key << "trials" << YAML::Value << res.realtime.trials;
-    m << YAML::Key << "held" << YAML::Value << res.realtime.held;
-    m << YAML::Key << "missed" << YAML::Value << res.realtime.trials - res.realtime.held;
-    m << YAML::Key << "missed_on" << YAML::Value << YAML::BeginMap;
-    for (auto& [name, n] : res.realtime.missed_on) m << YAML::Key << name << YAML::Value << n;
-    m << YAML::EndMap;
-    m << YAML::Key << "worst" << YAML::Value << YAML::DoubleQuoted << res.realtime.worst;
-    m << YAML::EndMap;
-  }
+  emit_realtime(m, res.realtime_policy, res.realtime);
   emit_failures(m, res.failures);
   m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
   m << YAML::Key << "resolved" << YAML::Value << YAML::Load(c.resolved);
@@ -749,22 +775,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
   }
   res.complete = complete;
   if (complete) res.interrupted = false;
-  for (auto& fr : order) {  // the real-time verdicts of the final records (trial_summary's columns)
-    const RunRecord& r = *fr.rec;
-    if (r.schema[0] < 0) continue;
-    auto hit = jc.schemas.find({0, r.schema[0]});
-    if (hit == jc.schemas.end()) continue;
-    std::istringstream hs(hit->second), rs(r.rows[0]);
-    std::vector<std::string> cols, vals;
-    std::size_t line = 0;
-    if (!read_csv_record(hs, cols, line) || !read_csv_record(rs, vals, line)) continue;
-    auto col = [&](const char* name) -> std::string {
-      auto it = std::find(cols.begin(), cols.end(), name);
-      const size_t k = size_t(it - cols.begin());
-      return it == cols.end() || k >= vals.size() ? std::string() : vals[k];
-    };
-    res.realtime.add(r.run_id, col("realtime"), col("realtime_reason"));
-  }
+  res.realtime = realtime_summary_of(order);
   res.load_end = machine_load();
   res.seconds = since(t_start);
   if (!complete) return res;
@@ -1006,6 +1017,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     m << YAML::BeginMap << YAML::Key << "dir" << YAML::Value << dir;
     for (const char* k : {"shard", "host", "transport", "git_commit", "started", "finished"})
       if (man[k]) m << YAML::Key << k << YAML::Value << man[k].as<std::string>();
+    if (man["machine"]) m << YAML::Key << "machine" << YAML::Value << YAML::Flow << man["machine"];
     m << YAML::EndMap;
   };
   for (auto& s : shards) {
@@ -1032,6 +1044,11 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   m << YAML::Key << "runs" << YAML::Value << covered << YAML::Key << "ok" << YAML::Value << res.ok;
   m << YAML::Key << "failed" << YAML::Value << res.failed << YAML::Key << "attempts" << YAML::Value << attempts;
   m << YAML::EndMap;
+  // The verdicts of the merged final records; the policy as the first shard recorded it.
+  res.realtime = realtime_summary_of(order);
+  res.realtime_policy = s0["realtime"] && s0["realtime"]["policy"] ? s0["realtime"]["policy"].as<std::string>()
+                                                                    : realtime_policy_name(RealtimePolicy::Record);
+  emit_realtime(m, res.realtime_policy, res.realtime);
   emit_failures(m, res.failures);
   m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
   if (!resolved.empty()) m << YAML::Key << "resolved" << YAML::Value << YAML::Load(resolved);
@@ -1045,6 +1062,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     if (!complete) ss << " of " << total;
     ss << " runs (" << res.ok << " ok, " << res.failed << " failed)" << (complete ? "" : ", partial") << " -> "
        << out_abs;
+    if (res.realtime.trials > 0) ss << "\n" << res.realtime.line(res.realtime_policy.c_str());
     *summary = ss.str();
   }
 }
