@@ -456,5 +456,7 @@ TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
   EXPECT_EQ(m3["realtime"]["policy"].as<std::string>(), "retry");
   ASSERT_EQ(m3["shards"].size(), 1u);
   EXPECT_EQ(m3["shards"][0]["machine"]["cpus"].as<int>(), int(std::thread::hardware_concurrency()));
+  EXPECT_NE(slurp(d + "/merged/manifest.yaml").find("\ncounts:\n  runs: 4\n"), std::string::npos)  // block style kept
+      << slurp(d + "/merged/manifest.yaml");
   for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
 }

@@ -593,7 +593,7 @@ TEST(Config, HostsPlaceTheProcessesAndAreCheckedStrictly) {
 
 // testbed.realtime_policy: record by default, each of record / fail / retry loads and is dumped, anything
 // else is a one-line error naming the file, the key and the values allowed.
-TEST(Config, RealtimePolicyIsTypedWithRecordAsDefault) {
+TEST(Config, MissedTrialPolicyIsTypedWithRecordAsDefault) {
   TempDir d;
   EXPECT_EQ(load_run_config(d.write("c.yaml", kBase)).testbed.realtime_policy, RealtimePolicy::Record);
   const std::map<std::string, RealtimePolicy> ok{

@@ -1,5 +1,6 @@
 // The real-time verdict (docs/testbed.md "Real time: the verdict"): each criterion at its bound, just
-// over it, and where it does not apply.
+// over it, and where it does not apply. (Suite TrialVerdict: the sanitizer preset leaves out test names
+// matching "Realtime", which are the DDS real-time tests.)
 #include <gtest/gtest.h>
 
 #include "mrtb/sim/trial.hpp"
@@ -27,7 +28,7 @@ const RealtimeCheck& check(const RealtimeVerdict& v, const std::string& key) {
 }
 }  // namespace
 
-TEST(RealtimeVerdict, AQuietTrialHoldsWithTheBoundsStated) {
+TEST(TrialVerdict, AQuietTrialHoldsWithTheBoundsStated) {
   const RealtimeVerdict v = realtime_verdict(figures());
   EXPECT_TRUE(v.held);
   EXPECT_STREQ(v.name(), "held");
@@ -39,7 +40,7 @@ TEST(RealtimeVerdict, AQuietTrialHoldsWithTheBoundsStated) {
   EXPECT_STREQ(v.worst().key, "timer");                 // 0.5 / 2 is the largest ratio
 }
 
-TEST(RealtimeVerdict, TimerLatenessAtTheBoundHoldsAndJustOverMisses) {
+TEST(TrialVerdict, TimerLatenessAtTheBoundHoldsAndJustOverMisses) {
   RealtimeFigures f = figures();
   f.lateness_ms_p99 = 2.0;
   EXPECT_TRUE(realtime_verdict(f).held);
@@ -56,7 +57,7 @@ TEST(RealtimeVerdict, TimerLatenessAtTheBoundHoldsAndJustOverMisses) {
   EXPECT_TRUE(realtime_verdict(f).held);
 }
 
-TEST(RealtimeVerdict, LateSamplesAtOnePercentHoldAndOneMoreMisses) {
+TEST(TrialVerdict, LateSamplesAtOnePercentHoldAndOneMoreMisses) {
   RealtimeFigures f = figures();
   f.late_samples = 10;  // 10 of 1000 = 1 %
   EXPECT_TRUE(realtime_verdict(f).held);
@@ -73,7 +74,7 @@ TEST(RealtimeVerdict, LateSamplesAtOnePercentHoldAndOneMoreMisses) {
   EXPECT_TRUE(realtime_verdict(f).held);
 }
 
-TEST(RealtimeVerdict, DdsLatencyAgainstHalfTheSmallestDelay) {
+TEST(TrialVerdict, DdsLatencyAgainstHalfTheSmallestDelay) {
   RealtimeFigures f = figures();
   f.latency_ms_p99 = 1.5;
   EXPECT_TRUE(realtime_verdict(f).held);
@@ -83,7 +84,7 @@ TEST(RealtimeVerdict, DdsLatencyAgainstHalfTheSmallestDelay) {
   EXPECT_EQ(v.reason(), "DDS latency p99 1.51 ms > bound 1.5 ms");
 }
 
-TEST(RealtimeVerdict, WithoutAnEmulatedDelayOnlyTheTimerJudges) {
+TEST(TrialVerdict, WithoutAnEmulatedDelayOnlyTheTimerJudges) {
   RealtimeFigures f = figures();
   f.min_delay_s = 0;
   f.late_samples = 1000;  // every sample is late when the delay is 0 (DDS takes some time)
@@ -98,7 +99,7 @@ TEST(RealtimeVerdict, WithoutAnEmulatedDelayOnlyTheTimerJudges) {
   EXPECT_EQ(v.reason(), "timer lateness p99 2.5 ms > bound 2 ms");
 }
 
-TEST(RealtimeVerdict, EveryFailedCriterionIsNamedAndTheWorstIsTheLargestRatio) {
+TEST(TrialVerdict, EveryFailedCriterionIsNamedAndTheWorstIsTheLargestRatio) {
   RealtimeFigures f = figures();
   f.lateness_ms_p99 = 4;  // 2x
   f.late_samples = 50;    // 5x
@@ -122,7 +123,7 @@ TEST(RealtimeVerdict, EveryFailedCriterionIsNamedAndTheWorstIsTheLargestRatio) {
   EXPECT_TRUE(parse_realtime_reason("no numbers here").empty());
 }
 
-TEST(RealtimeVerdict, SmallestEmulatedDelayPerModel) {
+TEST(TrialVerdict, SmallestEmulatedDelayPerModel) {
   netem::DelayConfig d;
   d.kind = netem::DelayKind::Uniform;
   d.mean_s = 0.04;
@@ -138,7 +139,7 @@ TEST(RealtimeVerdict, SmallestEmulatedDelayPerModel) {
   EXPECT_EQ(smallest_emulated_delay(d), 0.04);
 }
 
-TEST(RealtimeVerdict, PolicyFailTurnsOnlyAMissedOkTrialIntoAnError) {
+TEST(TrialVerdict, PolicyFailTurnsOnlyAMissedOkTrialIntoAnError) {
   TrialOutcome o;
   EXPECT_FALSE(fail_missed_realtime(o));  // virtual time: no figures
   o.realtime = figures();
@@ -159,7 +160,7 @@ TEST(RealtimeVerdict, PolicyFailTurnsOnlyAMissedOkTrialIntoAnError) {
   EXPECT_NE(parse_realtime_policy("sometimes", p), "");
 }
 
-TEST(RealtimeVerdict, SummaryCountsTrialsAndNamesTheWorstMiss) {
+TEST(TrialVerdict, SummaryCountsTrialsAndNamesTheWorstMiss) {
   RealtimeSummary s;
   s.add("trial 0", "", "");  // virtual time: not counted
   s.add("trial 1", "held", "");

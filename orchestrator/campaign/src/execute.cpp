@@ -1017,7 +1017,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     m << YAML::BeginMap << YAML::Key << "dir" << YAML::Value << dir;
     for (const char* k : {"shard", "host", "transport", "git_commit", "started", "finished"})
       if (man[k]) m << YAML::Key << k << YAML::Value << man[k].as<std::string>();
-    if (man["machine"]) m << YAML::Key << "machine" << YAML::Value << YAML::Flow << man["machine"];
+    if (man["machine"]) m << YAML::Key << "machine" << YAML::Value << man["machine"];  // its flow style kept
     m << YAML::EndMap;
   };
   for (auto& s : shards) {

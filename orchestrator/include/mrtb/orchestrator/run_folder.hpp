@@ -26,9 +26,9 @@ struct RunRecord {
     uint64_t seed;
     std::string status;
     std::string error;
-    std::string realtime;         // real time: held | missed ("" in virtual time)
-    std::string realtime_reason;  // the failed criteria when missed
-    int attempts = 1;             // real time under testbed.realtime_policy retry: runs of this trial
+    std::string realtime{};         // real time: held | missed ("" in virtual time)
+    std::string realtime_reason{};  // the failed criteria when missed
+    int attempts = 1;               // real time under testbed.realtime_policy retry: runs of this trial
   };
   std::string started, finished, transport;
   MachineLoad load_start, load_end;  // the machine at the start and end of the run
