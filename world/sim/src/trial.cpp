@@ -222,7 +222,7 @@ double smallest_emulated_delay(const netem::DelayConfig& c) {
 
 std::string RealtimeCheck::text() const {
   char buf[160];
-  std::snprintf(buf, sizeof buf, "%s %.3g %s %s bound %.3g %s", name, value, unit, value <= bound ? "<=" : ">", bound,
+  std::snprintf(buf, sizeof buf, "%s %.4g %s %s bound %.4g %s", name, value, unit, value <= bound ? "<=" : ">", bound,
                 unit);
   return buf;
 }
