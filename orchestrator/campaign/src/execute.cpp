@@ -265,6 +265,43 @@ std::vector<std::string> write_tables_texts(const TableTexts& tt, const std::str
   return names;
 }
 
+// The real-time verdicts of final records, from their trial_summary row's realtime / realtime_reason.
+RealtimeSummary realtime_summary_of(const std::vector<FinalRecord>& order) {
+  RealtimeSummary s;
+  for (auto& fr : order) {
+    const RunRecord& r = *fr.rec;
+    if (r.schema[0] < 0) continue;
+    auto hit = fr.schemas->find({0, r.schema[0]});
+    if (hit == fr.schemas->end()) continue;
+    std::istringstream hs(hit->second), rs(r.rows[0]);
+    std::vector<std::string> cols, vals;
+    std::size_t line = 0;
+    if (!read_csv_record(hs, cols, line) || !read_csv_record(rs, vals, line)) continue;
+    auto col = [&](const char* name) -> std::string {
+      auto it = std::find(cols.begin(), cols.end(), name);
+      const size_t k = size_t(it - cols.begin());
+      return it == cols.end() || k >= vals.size() ? std::string() : vals[k];
+    };
+    s.add(r.run_id, col("realtime"), col("realtime_reason"));
+  }
+  return s;
+}
+
+// A manifest's `realtime:` entry (only when real-time runs are among its final records).
+void emit_realtime(YAML::Emitter& m, const std::string& policy, const RealtimeSummary& rt) {
+  if (rt.trials == 0) return;
+  m << YAML::Key << "realtime" << YAML::Value << YAML::BeginMap;
+  m << YAML::Key << "policy" << YAML::Value << policy;
+  m << YAML::Key << "trials" << YAML::Value << rt.trials;
+  m << YAML::Key << "held" << YAML::Value << rt.held;
+  m << YAML::Key << "missed" << YAML::Value << rt.trials - rt.held;
+  m << YAML::Key << "missed_on" << YAML::Value << YAML::BeginMap;
+  for (auto& [name, n] : rt.missed_on) m << YAML::Key << name << YAML::Value << n;
+  m << YAML::EndMap;
+  m << YAML::Key << "worst" << YAML::Value << YAML::DoubleQuoted << rt.worst;
+  m << YAML::EndMap;
+}
+
 size_t attempts_of(const std::vector<int>& natt) {
   size_t n = 0;
   for (int v : natt) n += size_t(v);
@@ -340,6 +377,8 @@ void write_manifest(const Campaign& c, const Options& o, const Result& res, cons
   m << YAML::Key << "attempts_this_session" << YAML::Value << res.attempts;
   m << YAML::EndMap;
   m << YAML::Key << "session_seconds" << YAML::Value << res.seconds;
+  emit_machine(m, res.load_start, res.load_end);
+  emit_realtime(m, res.realtime_policy, res.realtime);
   emit_failures(m, res.failures);
   m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
   m << YAML::Key << "resolved" << YAML::Value << YAML::Load(c.resolved);
@@ -353,6 +392,8 @@ Result run_campaign(const Campaign& c, const Options& o) {
   const auto t_start = Clock::now();
   const std::string started_at = now_iso8601();
   Result res;
+  res.load_start = machine_load();
+  res.realtime_policy = realtime_policy_name(c.sets.front().cfg.testbed.realtime_policy);
   if (o.shard_n < 1 || o.shard_i < 1 || o.shard_i > o.shard_n)
     throw InputError("--shard: must be I/N with 1 <= I <= N (got " + std::to_string(o.shard_i) + "/" +
                      std::to_string(o.shard_n) + ")");
@@ -440,21 +481,29 @@ Result run_campaign(const Campaign& c, const Options& o) {
   std::mutex err_mu;
 
   // One attempt of run `idx`: the trial and its tables (in a worker thread, or in a worker process).
-  auto execute = [&](TrialRunner& runner, size_t idx, const std::string& work) {
+  // testbed.realtime_policy: fail makes a missed trial a failed attempt (retried as any failed attempt);
+  // retry makes it a failed attempt while retries are left, and keeps the last attempt flagged.
+  auto execute = [&](TrialRunner& runner, size_t idx, int attempt, const std::string& work) {
     const Run& run = c.runs[idx];
+    const RunConfig& rc = run_config(c, run);
     const TrialSpec spec = run_spec(c, run);
     const auto t0 = Clock::now();
     TrialOutcome outc;
     try {
-      outc = runner.run(run_config(c, run), spec, work);
+      outc = runner.run(rc, spec, work);
     } catch (const std::exception& e) {
       outc = failed_outcome(spec, std::string("runner threw: ") + e.what());
     }
+    if (rc.testbed.realtime_policy == RealtimePolicy::Fail)
+      fail_missed_realtime(outc);
+    else if (rc.testbed.realtime_policy == RealtimePolicy::Retry && attempt < retries + 1)
+      fail_missed_realtime(outc, "testbed.realtime_policy: retry, attempt " + std::to_string(attempt) + " of " +
+                                     std::to_string(retries + 1) + ", run again");
     return attempt_of(outc, spec, run_meta_for(c, run), since(t0));
   };
   // In-process runs execute in worker processes (one per job, reused): a crash of one run (a plugin's
   // segfault) is that run's failure, not the campaign's end. A worker process answers a batch of
-  // attempts ("<run index> <work folder>" lines) with their encoded Attempts: one message each way per
+  // attempts ("<run index> <attempt> <work folder>" lines) with their encoded Attempts: one message each way per
   // batch, and the next batch is queued before the job's thread files a reply, so the worker never
   // waits for it. Their fork servers are started here, before this process has other threads.
   const int nworkers = int(std::min<size_t>(size_t(jobs), std::max<size_t>(pending.size(), 1)));
@@ -467,8 +516,9 @@ Result run_campaign(const Campaign& c, const Options& o) {
         std::istringstream lines(req);
         std::string line;
         while (std::getline(lines, line)) {
-          const size_t sp = line.find(' ');
-          rep += encode_attempt(execute(runner, std::stoull(line.substr(0, sp)), line.substr(sp + 1)));
+          const size_t sp = line.find(' '), sp2 = line.find(' ', sp + 1);
+          rep += encode_attempt(execute(runner, std::stoull(line.substr(0, sp)),
+                                        std::stoi(line.substr(sp + 1, sp2 - sp - 1)), line.substr(sp2 + 1)));
         }
         return rep;
       }));
@@ -543,7 +593,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
     auto start_batch = [&](std::vector<Job> jobs) {
       if (proc) {
         std::string req;
-        for (auto& j : jobs) req += std::to_string(j.idx) + " " + j.work + "\n";
+        for (auto& j : jobs) req += std::to_string(j.idx) + " " + std::to_string(j.attempt) + " " + j.work + "\n";
         proc->submit(std::move(req));
       }
       started.push_back(Batch{std::move(jobs), Clock::now()});
@@ -647,7 +697,7 @@ Result run_campaign(const Campaign& c, const Options& o) {
         std::vector<Attempt> as;
         bool keep_work = false;
         if (!proc) {
-          as.push_back(execute(runner, b.jobs[0].idx, b.jobs[0].work));
+          as.push_back(execute(runner, b.jobs[0].idx, b.jobs[0].attempt, b.jobs[0].work));
         } else {
           const WorkerProcess::Reply rep = proc->collect();
           if (rep.ok) {
@@ -725,6 +775,8 @@ Result run_campaign(const Campaign& c, const Options& o) {
   }
   res.complete = complete;
   if (complete) res.interrupted = false;
+  res.realtime = realtime_summary_of(order);
+  res.load_end = machine_load();
   res.seconds = since(t_start);
   if (!complete) return res;
 
@@ -965,6 +1017,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     m << YAML::BeginMap << YAML::Key << "dir" << YAML::Value << dir;
     for (const char* k : {"shard", "host", "transport", "git_commit", "started", "finished"})
       if (man[k]) m << YAML::Key << k << YAML::Value << man[k].as<std::string>();
+    if (man["machine"]) m << YAML::Key << "machine" << YAML::Value << man["machine"];  // its flow style kept
     m << YAML::EndMap;
   };
   for (auto& s : shards) {
@@ -991,6 +1044,11 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
   m << YAML::Key << "runs" << YAML::Value << covered << YAML::Key << "ok" << YAML::Value << res.ok;
   m << YAML::Key << "failed" << YAML::Value << res.failed << YAML::Key << "attempts" << YAML::Value << attempts;
   m << YAML::EndMap;
+  // The verdicts of the merged final records; the policy as the first shard recorded it.
+  res.realtime = realtime_summary_of(order);
+  res.realtime_policy = s0["realtime"] && s0["realtime"]["policy"] ? s0["realtime"]["policy"].as<std::string>()
+                                                                    : realtime_policy_name(RealtimePolicy::Record);
+  emit_realtime(m, res.realtime_policy, res.realtime);
   emit_failures(m, res.failures);
   m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
   if (!resolved.empty()) m << YAML::Key << "resolved" << YAML::Value << YAML::Load(resolved);
@@ -1004,6 +1062,7 @@ void merge_shards(const std::vector<std::string>& dirs, const std::string& out_d
     if (!complete) ss << " of " << total;
     ss << " runs (" << res.ok << " ok, " << res.failed << " failed)" << (complete ? "" : ", partial") << " -> "
        << out_abs;
+    if (res.realtime.trials > 0) ss << "\n" << res.realtime.line(res.realtime_policy.c_str());
     *summary = ss.str();
   }
 }
