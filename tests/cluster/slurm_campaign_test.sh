@@ -278,8 +278,11 @@ wait_for "$STEP_TIMEOUT" "the shards and the merge job to finish" all_done
 for I in $(seq 1 $N); do
   [[ -f "$OUT/shard-$I-of-$N/manifest.yaml" ]] || fail "shard $I not finished"
 done
-grep -q "resuming, $K/$S1_TOTAL runs already in the journal" "$OUT/logs/shard-1.out" \
-  || fail "the resubmitted shard 1 did not resume from $K runs"
+# --status counts every run with a record; resume counts the finished ones: a run the cancel caught in
+# flight has one failed attempt (F0 of them, retries left) and runs again.
+DONE0=$((K - F0))
+grep -q "resuming, $DONE0/$S1_TOTAL runs already in the journal" "$OUT/logs/shard-1.out" \
+  || fail "the resubmitted shard 1 did not resume from $DONE0 runs ($K recorded, $F0 failed attempts at the cancel)"
 # What was recorded before the cancel is still there, byte for byte (the journal only grew) ...
 SIZE_AT_CANCEL=$(stat -c %s "$T/shard1-journal-at-cancel")
 cmp -n "$SIZE_AT_CANCEL" "$T/shard1-journal-at-cancel" "$S1/journal.mrtbj" >/dev/null 2>&1 \
@@ -292,7 +295,7 @@ grep -q "): $S1_TOTAL/$S1_TOTAL runs recorded, $S1_TOTAL ok, $F0 failed attempts
 ATTEMPTS=$(sed -n 's/^  attempts: \([0-9]*\)$/\1/p' "$S1/manifest.yaml")
 [[ "$ATTEMPTS" == "$((S1_TOTAL + F0))" ]] \
   || fail "shard 1 made $ATTEMPTS attempts for $S1_TOTAL runs and $F0 failed attempts (repetition)"
-grep -q "^  from_earlier_sessions: $K$" "$S1/manifest.yaml" || fail "manifest: not $K runs from the cancelled session"
+grep -q "^  from_earlier_sessions: $DONE0$" "$S1/manifest.yaml" || fail "manifest: not $DONE0 runs from the cancelled session"
 grep -q "^  runs: 36$" "$OUT/merged/manifest.yaml" || fail "merged manifest does not count 36 runs"
 
 # ---- the merged tables are the single-machine campaign's, byte for byte ----
