@@ -51,7 +51,7 @@ struct Options {
   double crossover_threshold_pct = 5.0;
   bool figures = true;
   std::string gnuplot = "/usr/bin/gnuplot";
-  bool quiet = false;  ///< no spdlog info lines
+  bool quiet = false;  ///< no progress or warning lines on stderr (report.md keeps the warnings)
 };
 
 enum Metric : int { kJSum = 0, kJMax = 1, kGiniTargets = 2, kGiniSteps = 3 };
