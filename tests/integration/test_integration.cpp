@@ -2,6 +2,7 @@
 // its failure handling: a crashed or hung agent fails the run with a reason, leaving no process behind.
 #include <gtest/gtest.h>
 
+#include <pwd.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -755,4 +756,48 @@ TEST(DdsEventLog, EqualsTheInprocLogByteForByte) {
   const uint64_t sid = runner.last_stats().session_id;
   runner.end_session();
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+}
+
+// `mrtb dds-ps` names each live testbed process's parent and owner, and by default lists only this
+// user's: a session's world and agents, kept alive between trials, are this test's own children.
+TEST(DdsPs, ListsParentAndOwnerOfASessionsProcesses) {
+  const std::string d = tmpdir("dds-ps");
+  RunConfig cfg = config(d, 2, "hipc", "{model: ideal}");
+  ASSERT_TRUE(cfg.testbed.reuse_processes);
+  auto scs = load_selected_scenarios(cfg);
+  dds::DdsRunner runner(opts());
+  TrialOutcome got = runner.run(cfg, make_trial_spec(cfg, scs[0]), d + "/trial_0");
+  ASSERT_NE(got.status, TrialStatus::Error) << got.error;
+  const std::string rid = dds::run_id_hex(runner.last_stats().session_id);
+  auto ps = [&](const std::string& extra) {
+    std::string out;
+    FILE* p = ::popen((test::mrtb_tool() + " dds-ps --run-id " + rid + extra + " 2>&1").c_str(), "r");
+    char b[4096];
+    for (size_t n; p && (n = std::fread(b, 1, sizeof b, p)) > 0;) out.append(b, n);
+    if (p) ::pclose(p);
+    return out;
+  };
+  const std::string me = std::to_string(::getpid());
+  const passwd* pw = ::getpwuid(::getuid());
+  ASSERT_NE(pw, nullptr);
+  for (const std::string extra : {"", " --all-users"}) {
+    const std::string out = ps(extra);
+    EXPECT_EQ(out.rfind("PID PPID USER PROGRAM ARGS\n", 0), 0u) << out;
+    std::istringstream lines(out.substr(out.find('\n') + 1));
+    int world = 0, agents = 0;
+    for (std::string l; std::getline(lines, l);) {
+      std::istringstream f(l);
+      std::string pid, ppid, user, prog;
+      f >> pid >> ppid >> user >> prog;
+      EXPECT_EQ(ppid, me) << l;
+      EXPECT_EQ(user, pw->pw_name) << l;
+      world += prog == "mrtb-world";
+      agents += prog == "mrtb-agent";
+    }
+    EXPECT_EQ(world, 1) << out;
+    EXPECT_EQ(agents, 2) << out;
+  }
+  runner.end_session();
+  const std::string after = ps("");
+  EXPECT_EQ(after, "PID PPID USER PROGRAM ARGS\n") << "the session's processes are gone";
 }
