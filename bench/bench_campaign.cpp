@@ -22,6 +22,7 @@
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/testbed/runner.hpp"
+#include "scratch_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace mrtb;
@@ -56,8 +57,7 @@ static double cpu_s() {
 }
 
 static double measure(const Campaign& c, const std::string& transport, int jobs, Result& r) {
-  char tmpl[] = "/tmp/mrtb-bench-campaign-XXXXXX";
-  std::string dir = ::mkdtemp(tmpl);
+  std::string dir = mrtb::bench::make_scratch_dir("mrtb-bench-campaign");
   Options o;
   o.out_dir = dir + "/out";
   o.transport = transport;

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "support/test_util.hpp"
+#include "scratch_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -80,8 +81,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  char tmpl[] = "/tmp/mrtb-bench-run-memory-XXXXXX";
-  const fs::path dir = ::mkdtemp(tmpl);
+  const fs::path dir = mrtb::bench::make_scratch_dir("mrtb-bench-run-memory");
   const std::string log = (dir / "log.txt").string();
   std::printf("mrtb run --transport inproc (HIPC B=3, Bernoulli 0.25, 19x19, 4 robots, 10 targets, no event log)\n");
   std::printf("%8s %12s %10s", "trials", "peak RSS MB", "seconds");

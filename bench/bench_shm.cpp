@@ -52,6 +52,7 @@
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/cyclone_xml.hpp"
 #include "mrtb_types.h"
+#include "scratch_dir.hpp"
 
 namespace {
 
@@ -780,9 +781,12 @@ void probe(const std::string& dir) {
 
 int launcher(const Opts& o) {
   const auto shm_before = dev_shm();
-  char tmpl[] = "/tmp/mrtb-bench-shm-XXXXXX";
-  if (!mkdtemp(tmpl)) die("mkdtemp");
-  const std::string dir = tmpl;
+  std::string dir;
+  try {
+    dir = mrtb::bench::make_scratch_dir("mrtb-bench-shm");
+  } catch (const std::exception&) {
+    die("mkdtemp");
+  }
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
 
