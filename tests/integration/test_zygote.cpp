@@ -116,6 +116,11 @@ TEST(Zygote, FreshProcessesAreForkedByTheZygoteAndEqualInProcess) {
   EXPECT_TRUE(alive(z));
   EXPECT_EQ(ppid_pgrp(z).first, ::getpid());
   EXPECT_EQ(status_field(z, "Threads"), "1");
+  // Its command line (ps, mrtb dds-ps) is its own, not the padding kept for its children's lines.
+  std::string zcmd = read("/proc/" + std::to_string(z) + "/cmdline");
+  zcmd.erase(zcmd.find_last_not_of('\0') + 1);
+  std::replace(zcmd.begin(), zcmd.end(), '\0', ' ');
+  EXPECT_EQ(zcmd, std::string(MRTB_BIN_DIR) + "/mrtb-zygote --parent " + std::to_string(::getpid()));
   // It holds stdio and its socket only: no descriptor of a run (a domain lease it kept would block that
   // DDS domain id for the orchestrator's lifetime).
   std::vector<std::string> zfds;

@@ -224,6 +224,12 @@ int main(int argc, char** argv) {
   if (::getppid() != g_parent) return 0;
   g_args = argv[0];
   g_args_len = size_t(argv[argc - 1] + std::strlen(argv[argc - 1]) + 1 - argv[0]);
+  {
+    // Our own line without the padding the orchestrator added for the children's.
+    std::string exe = argv[0], parent = std::to_string(g_parent);
+    std::vector<char*> own{exe.data(), const_cast<char*>("--parent"), parent.data(), nullptr};
+    set_cmdline(own);
+  }
   std::string why;
   if (!find_tid_offset(why)) {
     send_text("unsupported: " + why);
