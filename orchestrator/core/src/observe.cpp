@@ -148,16 +148,17 @@ std::string fixed(double v, int prec) {
 
 std::vector<std::string> grid_rows(const ReplayState& s, bool paths) {
   const int g = s.h.grid_side;
-  std::vector<std::string> cells(size_t(g * g), ". ");
+  // Three characters a cell (two of content, a space), so neighbouring cells never run together.
+  std::vector<std::string> cells(size_t(g * g), ".  ");
   auto at = [&](Cell c) -> std::string& { return cells[size_t((g - 1 - c.y) * g + c.x)]; };
   if (paths)
     for (int r = 0; r < s.h.robots; ++r)
       for (size_t i = 1; i < s.path[size_t(r)].size(); ++i)
-        at(s.path[size_t(r)][i]) = std::string(1, r < 26 ? char('a' + r) : '*') + " ";
+        at(s.path[size_t(r)][i]) = std::string(1, r < 26 ? char('a' + r) : '*') + "  ";
   for (size_t t = 0; t < s.h.targets.size(); ++t)
-    at(s.h.targets[t]) = s.finder[t] < 0 ? std::string("[]") : std::string("#") + robot_char(s.finder[t]);
+    at(s.h.targets[t]) = s.finder[t] < 0 ? std::string("[] ") : std::string("#") + robot_char(s.finder[t]) + " ";
   for (int r = 0; r < s.h.robots; ++r)
-    at(s.pos[size_t(r)]) = std::string(1, robot_char(r)) + heading_char(s.heading[size_t(r)]);
+    at(s.pos[size_t(r)]) = std::string(1, robot_char(r)) + heading_char(s.heading[size_t(r)]) + " ";
   std::vector<std::string> rows;
   for (int y = 0; y < g; ++y) {
     std::string row;
@@ -181,14 +182,14 @@ std::string render_frame(const ReplayState& s, const FrameOptions& o) {
   out << "trial " << s.h.trial_id << "  seed " << s.h.seed << "  " << s.h.allocator << " B=" << s.h.bundle_length << "  "
       << s.h.channel << "  t=" << fixed(s.clock, 3) << " s  event " << s.events << "  targets " << done << "/"
       << s.h.targets.size() << "  " << (s.ended ? s.status : std::string("running")) << "\n";
-  out << "   +" << std::string(size_t(2 * g), '-') << "+\n";
+  out << "   +" << std::string(size_t(3 * g), '-') << "+\n";
   auto rows = grid_rows(s, o.paths);
   for (int y = 0; y < g; ++y) {
     char lab[16];
     std::snprintf(lab, sizeof lab, "%2d |", g - 1 - y);
     out << lab << rows[size_t(y)] << "|\n";
   }
-  out << "   +" << std::string(size_t(2 * g), '-') << "+\n";
+  out << "   +" << std::string(size_t(3 * g), '-') << "+\n";
   out << "   x 0.." << g - 1 << " left to right, y up; robot = id + heading (^ > v <), [] open target, #r visited by r"
       << (o.paths ? ", a b c.. planned path of robot 0 1 2.." : "") << "\n";
   out << "robot cell     hd goal     steps found bundle\n";

@@ -69,7 +69,7 @@ void draw(const std::string& frame, const std::string& status, const std::string
     mvaddnstr(y, 0, line.c_str(), cols);
     if (line.rfind("   +", 0) == 0) grid_rows = grid_rows < 0 ? 0 : -2;
     else if (grid_rows >= 0 && has_colors()) {  // colour the robots (id + heading) and their paths
-      for (size_t x = 4; x + 1 < line.size() && int(x) < cols; x += 2) {
+      for (size_t x = 4; x + 1 < line.size() && int(x) < cols; x += 3) {  // three characters a cell
         const char a = line[x], b = line[x + 1];
         int r = -1;
         if (std::isdigit((unsigned char)a) && std::strchr("^>v<?", b)) r = a - '0';
@@ -195,7 +195,7 @@ int run_terminal_replay(const EventLog& log, FrameOptions fo) {
         if (k + 1 == marks.size()) playing = false;
       }
       const std::string status = std::string(playing ? "PLAYING" : "PAUSED ") + "  frame " + std::to_string(k) + "/" +
-                                 std::to_string(marks.size() - 1) + "  sim t=" + fmt("%.2f", st.clock) +
+                                 std::to_string(marks.size() - 1) + "  sim t=" + fmt("%.3f", st.clock) +
                                  " s  speed x" + fmt("%g", speed) + "  " + log.file;
       draw(render_frame(st, fo), status,
            "space play/pause  n/p or arrows step  [ ] seek 10 s  g/G start/end  +/- speed  t paths  q quit");

@@ -164,14 +164,18 @@ TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
     const size_t k = text.find(frame, at);
     ASSERT_NE(k, std::string::npos) << "frame " << i;
     at = k + frame.size();
-    // Each robot is drawn at its cell: its id at column 4 + 2x of row (G - 1 - y).
+    // Each robot is drawn at its cell: its id at column 4 + 3x of row (G - 1 - y); every cell ends in a
+    // space, so neighbours (a visited target beside a robot: "#1 1>") never run together.
     std::vector<std::string> lines;
     std::istringstream in(frame);
     for (std::string l; std::getline(in, l);) lines.push_back(l);
     for (int r = 0; r < s.h.robots; ++r) {
       const Cell c = s.pos[size_t(r)];
-      EXPECT_EQ(lines[size_t(2 + (s.h.grid_side - 1 - c.y))][size_t(4 + 2 * c.x)], char('0' + r)) << "frame " << i;
+      EXPECT_EQ(lines[size_t(2 + (s.h.grid_side - 1 - c.y))][size_t(4 + 3 * c.x)], char('0' + r)) << "frame " << i;
     }
+    for (int y = 0; y < s.h.grid_side; ++y)
+      for (int x = 0; x < s.h.grid_side; ++x)
+        EXPECT_EQ(lines[size_t(2 + y)][size_t(4 + 3 * x + 2)], ' ') << "frame " << i << " row " << y << " cell " << x;
     // Before any move the robots are at their starts; the last frame is the end.
     if (i == 0) {
       EXPECT_EQ(s.pos, log.header.starts);

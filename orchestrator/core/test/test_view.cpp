@@ -67,15 +67,15 @@ std::vector<std::string> lines_of(const std::string& s) {
   return v;
 }
 
-// The screen's grid (rows 2 .. 2 + G - 1, columns 4 .. 4 + 2G) equals the log's grid at that state.
+// The screen's grid (rows 2 .. 2 + G - 1, columns 4 .. 4 + 3G) equals the log's grid at that state.
 void expect_grid(const std::string& screen, const ReplayState& s, const std::string& what) {
   auto lines = lines_of(screen);
   const auto want = grid_rows(s, true);
   ASSERT_GE(lines.size(), size_t(2 + s.h.grid_side)) << screen;
   for (int y = 0; y < s.h.grid_side; ++y) {
     const std::string& l = lines[size_t(2 + y)];
-    ASSERT_GE(l.size(), size_t(4 + 2 * s.h.grid_side)) << what << "\n" << screen;
-    EXPECT_EQ(l.substr(4, size_t(2 * s.h.grid_side)), want[size_t(y)]) << what << " row " << y << "\n" << screen;
+    ASSERT_GE(l.size(), size_t(4 + 3 * s.h.grid_side)) << what << "\n" << screen;
+    EXPECT_EQ(l.substr(4, size_t(3 * s.h.grid_side)), want[size_t(y)]) << what << " row " << y << "\n" << screen;
   }
 }
 
