@@ -460,3 +460,53 @@ TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
       << slurp(d + "/merged/manifest.yaml");
   for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
 }
+
+// `mrtb run --find-scale`: a walk along the ladder from the configured scale, a line per scale, and
+// the answer is the fastest scale at which every trial held (the next faster rung, when tried, missed).
+// Writes no run folder and leaves no scratch folder. A virtual-time config is exit 2.
+TEST(RealtimeFindScale, PrintsTheFastestScaleThatHeldAndWritesNothing) {
+  const std::string d = tmpdir("findscale");
+  fs::create_directories(d + "/tmp");
+  const std::string cfg = write_config(
+      d, 2, "hipc", 3, "{model: bernoulli, p: 0.25}",
+      "{clock: realtime, realtime_scale: 0.05, wall_clock_limit_s: 300, teardown_grace_s: 1}", 0, 1);
+  const int rc = sh("TMPDIR=" + d + "/tmp " + MRTB_BIN_DIR + "/mrtb run " + cfg + " --find-scale > " + d +
+                    "/out.txt 2>&1");
+  const std::string o = slurp(d + "/out.txt");
+  ASSERT_EQ(rc, 0) << o;
+  std::vector<std::pair<double, bool>> tried;
+  double fastest = -1;
+  std::istringstream in(o);
+  for (std::string l; std::getline(in, l);) {
+    double s = 0;
+    long held = 0, n = 0;
+    if (std::sscanf(l.c_str(), "scale %lf %ld of %ld trials held", &s, &held, &n) == 3) {
+      EXPECT_EQ(n, 1) << l;
+      tried.emplace_back(s, held == n);
+    } else if (l.rfind("fastest scale that held: ", 0) == 0) {
+      fastest = std::atof(l.c_str() + 25);
+      EXPECT_NE(l.find("set testbed.realtime_scale: "), std::string::npos) << l;
+    }
+  }
+  ASSERT_FALSE(tried.empty()) << o;
+  ASSERT_GT(fastest, 0) << o;
+  EXPECT_DOUBLE_EQ(tried.front().first, 0.05) << o;  // the configured scale's rung first
+  bool found = false;
+  for (size_t i = 0; i < tried.size(); ++i) {
+    if (tried[i].first == fastest) {
+      found = true;
+      EXPECT_TRUE(tried[i].second) << o;
+    }
+    if (tried[i].first < fastest) {
+      EXPECT_FALSE(tried[i].second) << "a faster scale held: " << o;
+    }
+  }
+  EXPECT_TRUE(found) << o;
+  EXPECT_FALSE(fs::exists(d + "/out")) << "no run folder";
+  EXPECT_TRUE(fs::is_empty(d + "/tmp")) << "the scratch folder is removed";
+  // Virtual time has no scale.
+  const std::string vcfg = write_config(d, 2, "hipc", 3, "{model: ideal}", "{clock: virtual}", 0, 1);
+  const int vrc = sh(std::string(MRTB_BIN_DIR) + "/mrtb run " + vcfg + " --find-scale > " + d + "/v.txt 2>&1");
+  EXPECT_EQ(vrc, 2);
+  EXPECT_NE(slurp(d + "/v.txt").find("key 'testbed.clock': --find-scale needs clock realtime"), std::string::npos);
+}

@@ -18,6 +18,7 @@
 #include "mrtb/orchestrator/channel_yaml.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/config.hpp"
+#include "mrtb/orchestrator/find_scale.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/orchestrator/signals.hpp"
@@ -32,6 +33,30 @@ int& exit_status() {
   return code;
 }
 
+namespace {
+
+// --find-scale: the calibration, then its answer in the user's terms.
+void find_scale(const RunConfig& cfg) {
+  const FindScaleResult r = find_realtime_scale(cfg, std::cout);
+  if (!r.finished) {
+    std::cerr << "mrtb run --find-scale: interrupted\n";
+    exit_status() = 128 + stop_signal();
+    return;
+  }
+  const double top = find_scale_ladder().back();
+  if (!r.fastest) {
+    std::cout << "no scale up to " << top << " held real time on this machine for " << cfg.source_file << "\n";
+    exit_status() = 3;
+    return;
+  }
+  std::cout << "fastest scale that held: " << *r.fastest << " (wall seconds per simulated second; "
+            << (*r.fastest < 1.0 ? std::to_string(int(1.0 / *r.fastest + 0.5)) + "x faster than real time"
+                                 : std::string("real time"))
+            << "); set testbed.realtime_scale: " << *r.fastest << "\n";
+}
+
+}  // namespace
+
 void add_run_command(CLI::App& app) {
   struct Opts {
     std::string config;
@@ -42,6 +67,7 @@ void add_run_command(CLI::App& app) {
     bool force = false;
     bool view = false;
     double view_speed = 10.0;
+    bool find_scale = false;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand("run", "Run every selected trial of a config and write its run folder");
@@ -58,6 +84,9 @@ void add_run_command(CLI::App& app) {
                 "Show the running trial live (terminal view; plain text when not a terminal); paces the run");
   sub->add_option("--view-speed", o->view_speed, "With --view: simulated seconds per wall second (default 10)")
       ->check(CLI::PositiveNumber);
+  sub->add_flag("--find-scale", o->find_scale,
+                "Real time: run the selected trials at faster and slower scales and print the fastest at which "
+                "every trial held real time (writes no run folder)");
   sub->callback([o, sub] {
     RunConfig cfg = load_run_config(o->config);
     if (!o->transport.empty()) {
@@ -106,6 +135,10 @@ void add_run_command(CLI::App& app) {
                        " has no record of " + std::to_string(uncovered.size()) + " of the " + std::to_string(total) +
                        " selected trials (trial " + ids +
                        "); select trials it covers, or set channel.missing: deliver or drop");
+    }
+    if (o->find_scale) {
+      find_scale(cfg);
+      return;
     }
     const OutputTarget target = run_folder_target(
         out_given ? std::string("--out") : cfg.source_file + ": key 'output.dir'", cfg.output_dir, o->force, cfg);
@@ -290,10 +323,15 @@ void add_run_command(CLI::App& app) {
               << runner->transport() << "] -> " << folder.path() << "\n";
     if (worst_rt) {
       const RealtimeFigures& w = *worst_rt;
+      // In the user's terms: the scale, the shortest step interval it makes in wall time, and the worst
+      // trial's timer lateness against that interval (the verdict's timer criterion).
+      const double interval_ms = w.min_interval_s * w.scale * 1e3;
       std::snprintf(line, sizeof line,
-                    "realtime: scale %g, timer lateness p99 %.3g ms (%.3g of the interval), DDS latency p50 %.3g ms "
-                    "p99 %.3g ms\n",
-                    w.scale, w.lateness_ms_p99, w.lateness_p99, w.latency_ms_p50, w.latency_ms_p99);
+                    "realtime: scale %g (the shortest step interval, %g s simulated, is %.3g ms wall); timer lateness "
+                    "p99 %.3g ms = %.0f%% of it (bound %.0f%%); DDS latency p50 %.3g ms, p99 %.3g ms\n",
+                    w.scale, w.min_interval_s, interval_ms, w.lateness_ms_p99,
+                    interval_ms > 0 ? 100.0 * w.lateness_ms_p99 / interval_ms : 0.0,
+                    100.0 * RealtimeFigures::kKeepUpFraction, w.latency_ms_p50, w.latency_ms_p99);
       if (!o->quiet) std::cout << line;
     }
     const long rt_trials = rt_summary.trials, rt_held = rt_summary.held;
@@ -302,10 +340,10 @@ void add_run_command(CLI::App& app) {
       std::cout << rt_summary.line(realtime_policy_name(policy)) << "\n";
       if (rt_held < rt_trials && worst_rt && !worst_rt->keeps_up()) {
         std::snprintf(line, sizeof line,
-                      "warning: realtime: not keeping up at scale %g: timer lateness p99 %.3g ms exceeds 10%% of the "
-                      "shortest step interval (%.3g ms wall); this machine could sustain about scale %.3g\n",
-                      worst_rt->scale, worst_rt->lateness_ms_p99, worst_rt->min_interval_s * worst_rt->scale * 1e3,
-                      worst_rt->sustainable_scale());
+                      "warning: realtime: not keeping up at scale %g: timer lateness p99 %.3g ms is over %.0f%% of the "
+                      "%.3g ms step interval; about scale %.2g or slower would hold (--find-scale measures it)\n",
+                      worst_rt->scale, worst_rt->lateness_ms_p99, 100.0 * RealtimeFigures::kKeepUpFraction,
+                      worst_rt->min_interval_s * worst_rt->scale * 1e3, worst_rt->sustainable_scale());
         std::cerr << line;
       } else if (rt_held < rt_trials) {
         std::cerr << "warning: realtime: " << rt_trials - rt_held << " of " << rt_trials
