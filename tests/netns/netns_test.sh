@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Multi-host test (ctest label `netns`, needs root): three network namespaces (world host, two agent
 # hosts), each joined by a veth pair to a bridge in a fourth (switch) namespace, addresses from
-# 10.213.0.0/24 only inside them. Runs a config (default: configs/default.yaml) with the world in one
+# 10.213.0.0/24 only inside them, made and removed by scripts/netns-hosts.sh (the recipe users run). Runs a config (default: configs/default.yaml) with the world in one
 # namespace and the agents spread over the other two, over their veth interfaces with unicast peers,
 # and compares the tables with the in-process runner's. Case `netem` adds delay and loss on one agent
 # host's veth (Linux tc netem; on a kernel without it, the same loss by an nftables rule): reliable
@@ -30,9 +30,11 @@ if [ "$CASE" = ssh ]; then  # the packages, without the distribution's sshd serv
   fi
 fi
 
-T=$(printf '%x%02x' $$ $((RANDOM % 256)))   # unique per run; keeps interface names <= 15 characters
-NS_SW=mrtb-$T-sw
-HOSTS=(w a b)
+T=$(printf '%x%02x' $$ $((RANDOM % 256)))   # unique per run
+NETNS=mrtb-$T                                # scripts/netns-hosts.sh's NAME: namespaces mrtb-$T-1..3, -sw
+HOSTS=(w a b)                                # hosts 1, 2, 3 of the script: 10.213.0.1, .2, .3
+ns_of() { case $1 in w) echo "$NETNS-1" ;; a) echo "$NETNS-2" ;; b) echo "$NETNS-3" ;; esac; }
+IF=veth0                                     # each host's interface (the script's)
 WORK=$(mktemp -d /tmp/mrtb-netns-XXXXXX)
 made_ns=()
 sshd_pid=""
@@ -45,19 +47,12 @@ cleanup() {
   trap - EXIT INT TERM
   if [ -n "$sshd_pid" ]; then kill "$sshd_pid" 2>/dev/null || true; wait "$sshd_pid" 2>/dev/null || true; fi
   if [ "$made_run_sshd" = 1 ]; then rmdir /run/sshd 2>/dev/null || true; fi
-  for ns in "${made_ns[@]}"; do
-    # every process still inside one of our namespaces (a straggler of a failed run) goes first
-    local pids
-    pids=$(ip netns pids "$ns" 2>/dev/null || true)
-    if [ -n "$pids" ]; then kill -9 $pids 2>/dev/null || true; fi
-  done
-  for ns in "${made_ns[@]}"; do
-    ip netns del "$ns" 2>/dev/null || true   # removes its veth ends, bridge and qdiscs with it
-  done
+  # every process still inside one of our namespaces (a straggler of a failed run), then the namespaces
+  # with their veth ends, bridge and qdiscs
+  if [ "${#made_ns[@]}" -gt 0 ]; then bash "$SRC/scripts/netns-hosts.sh" delete "$NETNS" >/dev/null || rc=1; fi
   local left
-  left=$(ip netns list 2>/dev/null | grep -c "mrtb-$T-" || true)
+  left=$(ip netns list 2>/dev/null | grep -c "^$NETNS-" || true)
   if [ "$left" != "0" ]; then echo "cleanup: $left namespaces of this run remain" >&2; rc=1; fi
-  if ip -o link show 2>/dev/null | grep -q "v$T"; then echo "cleanup: an interface of this run remains" >&2; rc=1; fi
   if [ "$rc" -ne 0 ] && [ -d "$WORK" ]; then
     echo "--- logs of the failed run (from $WORK) ---" >&2
     find "$WORK" -name '*.log' -path '*trial_0*' | head -6 | while read -r f; do echo "== $f" >&2; tail -5 "$f" >&2; done
@@ -69,32 +64,19 @@ trap cleanup EXIT
 trap 'exit 130' INT TERM
 
 # ---- the network: switch namespace with a bridge; one namespace per host, veth to the bridge ----
-ip netns add "$NS_SW"; made_ns+=("$NS_SW")
-ip -n "$NS_SW" link set lo up
-ip -n "$NS_SW" link add br0 type bridge
-ip -n "$NS_SW" link set br0 up
-i=0
-for h in "${HOSTS[@]}"; do
-  i=$((i + 1))
-  ns=mrtb-$T-$h
-  ip netns add "$ns"; made_ns+=("$ns")
-  ip -n "$ns" link set lo up   # the kernel delivers to a host's own address through lo; Cyclone does not use it
-  ip link add "v$T$h" netns "$ns" type veth peer name "s$T$h" netns "$NS_SW"
-  ip -n "$NS_SW" link set "s$T$h" master br0 up
-  ip -n "$ns" addr add "10.213.0.$i/24" dev "v$T$h"
-  ip -n "$ns" link set "v$T$h" up
-done
+made_ns=("$NETNS-sw" "$NETNS-1" "$NETNS-2" "$NETNS-3")
+bash "$SRC/scripts/netns-hosts.sh" create 3 "$NETNS" >/dev/null || fail "scripts/netns-hosts.sh create 3 $NETNS failed"
 # every host reaches the world host over the bridge (when ping is installed)
 if command -v ping >/dev/null; then
   for h in "${HOSTS[@]}"; do
-    ip netns exec "mrtb-$T-$h" ping -c1 -W2 10.213.0.1 >/dev/null || fail "host $h cannot reach 10.213.0.1"
+    ip netns exec "$(ns_of $h)" ping -c1 -W2 10.213.0.1 >/dev/null || fail "host $h cannot reach 10.213.0.1"
   done
 fi
 
 LOSS_BY=""
 if [ "$CASE" = netem ]; then
   # agent host a: every packet it sends waits 2 ms, and 10 % of them are lost (the kernel's netem) ...
-  if ip netns exec "mrtb-$T-a" tc qdisc add dev "v${T}a" root netem delay 2ms loss 10% 2>"$WORK/tc.err"; then
+  if ip netns exec "$(ns_of a)" tc qdisc add dev "$IF" root netem delay 2ms loss 10% 2>"$WORK/tc.err"; then
     LOSS_BY=netem
   else
     # ... or, on a kernel built without sch_netem ("Specified qdisc kind is unknown"), the same 10 %
@@ -103,16 +85,16 @@ if [ "$CASE" = netem ]; then
     command -v nft >/dev/null || bash "$SRC/scripts/install-packages.sh" nftables || true
     command -v nft >/dev/null || { echo "SKIP: neither tc netem nor nft (nftables) to make loss with"; exit 77; }
     printf '%s\n' 'table netdev mrtb_loss {' '  chain egress {' \
-      "    type filter hook egress device \"v${T}a\" priority 0; policy accept;" \
-      '    numgen random mod 100 < 10 counter drop' '  }' '}' | ip netns exec "mrtb-$T-a" nft -f - ||
-      fail "neither netem nor an nftables egress rule can be set on v${T}a"
+      "    type filter hook egress device \"$IF\" priority 0; policy accept;" \
+      '    numgen random mod 100 < 10 counter drop' '  }' '}' | ip netns exec "$(ns_of a)" nft -f - ||
+      fail "neither netem nor an nftables egress rule can be set on $IF"
     LOSS_BY=nft
   fi
 fi
 if [ "$CASE" = slowlink ]; then
   # agent host a behind a slow link: a token bucket of 1 Mbit/s (16 kB burst) with a 4 kB queue; what
   # overflows the queue is dropped, so the link's own congestion makes the loss
-  ip netns exec "mrtb-$T-a" tc qdisc add dev "v${T}a" root tbf rate 1mbit burst 16kb limit 4kb 2>"$WORK/tc.err" ||
+  ip netns exec "$(ns_of a)" tc qdisc add dev "$IF" root tbf rate 1mbit burst 16kb limit 4kb 2>"$WORK/tc.err" ||
     { echo "SKIP: no tc tbf ($(head -1 "$WORK/tc.err"))"; exit 77; }
   LOSS_BY=tbf
 fi
@@ -127,7 +109,7 @@ if [ "$CASE" = ssh ]; then
     "AuthorizedKeysFile $WORK/authorized_keys" "PermitRootLogin prohibit-password" "PasswordAuthentication no" \
     "KbdInteractiveAuthentication no" "UsePAM no" "StrictModes no" "PidFile $WORK/sshd.pid" > "$WORK/sshd_config"
   [ -d /run/sshd ] || { mkdir -p /run/sshd; made_run_sshd=1; }  # sshd's privilege-separation directory
-  ip netns exec "mrtb-$T-a" /usr/sbin/sshd -D -e -f "$WORK/sshd_config" 2>"$WORK/sshd.log" &
+  ip netns exec "$(ns_of a)" /usr/sbin/sshd -D -e -f "$WORK/sshd_config" 2>"$WORK/sshd.log" &
   sshd_pid=$!
   # the orchestrator's ssh: this run's key and known-hosts file (the launcher finds `ssh` on PATH)
   mkdir -p "$WORK/bin"
@@ -137,7 +119,7 @@ if [ "$CASE" = ssh ]; then
   chmod +x "$WORK/bin/ssh"
   up=0
   for _ in $(seq 100); do
-    if ip netns exec "mrtb-$T-w" "$WORK/bin/ssh" -o BatchMode=yes -o ConnectTimeout=2 "$SSH_TARGET" true 2>/dev/null; then
+    if ip netns exec "$(ns_of w)" "$WORK/bin/ssh" -o BatchMode=yes -o ConnectTimeout=2 "$SSH_TARGET" true 2>/dev/null; then
       up=1
       break
     fi
@@ -158,18 +140,18 @@ hosts_block="  wall_clock_limit_s: 300\n  hosts:\n"
 i=0
 for h in "${HOSTS[@]}"; do
   i=$((i + 1))
-  launcher="netns mrtb-$T-$h"; extra=""
+  launcher="netns $(ns_of $h)"; extra=""
   if [ "$CASE" = ssh ]; then  # the orchestrator runs on host w; host a's agents come through sshd
     [ "$h" = w ] && launcher=local
     [ "$h" = a ] && { launcher="ssh $SSH_TARGET"; extra=", bin_dir: $(dirname "$(realpath "$MRTB")")"; }
   fi
-  hosts_block+="    - {name: $h, launcher: $launcher, interface: v$T$h, address: 10.213.0.$i$extra}\n"
+  hosts_block+="    - {name: $h, launcher: $launcher, interface: $IF, address: 10.213.0.$i$extra}\n"
 done
 hosts_block+="  world_host: w\n  agent_hosts: [a, b]"
 sed -i "/^testbed:/a\\$hosts_block" "$cfg"
 
 run_on_w=()
-[ "$CASE" = ssh ] && run_on_w=(ip netns exec "mrtb-$T-w" env "PATH=$WORK/bin:$PATH")
+[ "$CASE" = ssh ] && run_on_w=(ip netns exec "$(ns_of w)" env "PATH=$WORK/bin:$PATH")
 "${run_on_w[@]}" "$MRTB" run "$cfg" --out "$WORK/dds" --quiet > "$WORK/dds.txt" 2>&1 || { cat "$WORK/dds.txt" >&2; fail "DDS run over namespaces failed"; }
 "$MRTB" run "$cfg" --transport inproc --out "$WORK/inproc" --quiet > "$WORK/inproc.txt" 2>&1 || { cat "$WORK/inproc.txt" >&2; fail "in-process run failed"; }
 
@@ -186,11 +168,11 @@ t0=$WORK/dds/trials/trial_0
 for h in "${HOSTS[@]}"; do
   x=$t0/cyclonedds-$h.xml
   [ -f "$x" ] || fail "no $x"
-  grep -q "<NetworkInterface name=\"v$T$h\" />" "$x" || fail "$x: not on v$T$h"
+  grep -q "<NetworkInterface name=\"$IF\" />" "$x" || fail "$x: not on $IF"
   grep -q '127.0.0.1' "$x" && fail "$x: loopback peer"
   grep -q '<AllowMulticast>false</AllowMulticast>' "$x" || fail "$x: multicast allowed"
   # the namespace's own UDP counters: it sent and received testbed traffic
-  out=$(ip netns exec "mrtb-$T-$h" awk '/^Udp:/ { n++; if (n == 2) print $2, $5 }' /proc/net/snmp)
+  out=$(ip netns exec "$(ns_of $h)" awk '/^Udp:/ { n++; if (n == 2) print $2, $5 }' /proc/net/snmp)
   set -- $out
   [ "${1:-0}" -gt 100 ] && [ "${2:-0}" -gt 100 ] || fail "host $h: too little UDP traffic (in ${1:-0}, out ${2:-0})"
   echo "host $h: UDP datagrams in $1, out $2"
@@ -213,9 +195,9 @@ fi
 # ---- netem / slowlink: the kernel dropped packets, Cyclone retransmitted them, the outcome did not change ----
 if [ -n "$LOSS_BY" ]; then
   if [ "$LOSS_BY" = nft ]; then
-    drops=$(ip netns exec "mrtb-$T-a" nft list table netdev mrtb_loss | sed -n 's/.*counter packets \([0-9]*\).*/\1/p' | head -1)
+    drops=$(ip netns exec "$(ns_of a)" nft list table netdev mrtb_loss | sed -n 's/.*counter packets \([0-9]*\).*/\1/p' | head -1)
   else
-    drops=$(ip netns exec "mrtb-$T-a" tc -s qdisc show dev "v${T}a" | sed -n 's/.*dropped \([0-9]*\).*/\1/p' | head -1)
+    drops=$(ip netns exec "$(ns_of a)" tc -s qdisc show dev "$IF" | sed -n 's/.*dropped \([0-9]*\).*/\1/p' | head -1)
   fi
   echo "$LOSS_BY on host a: ${drops:-0} packets dropped by the kernel"
   [ "${drops:-0}" -gt 0 ] || fail "$LOSS_BY dropped nothing"
