@@ -1,20 +1,21 @@
 #!/usr/bin/env bash
-# The `cluster` test (issue 15): scripts/slurm-campaign.sh against a real, private, single-node Slurm
+# The `cluster` test: scripts/slurm-campaign.sh against a real, private, single-node Slurm
 # cluster on this machine.
 #
 #   tests/cluster/slurm_campaign_test.sh MRTB_BIN SOURCE_DIR
 #
 # 1. installs slurm-wlm and munge (scripts/install-slurm.sh), needs root;
-# 2. starts munged (generated key; socket, pid, log and seed files in a temporary folder), slurmctld and
-#    slurmd (generated slurm.conf in that folder; 127.0.0.1 only, ports chosen free, state and spool in
-#    the folder); nothing of the system's own munge/slurm configuration is used or changed;
+# 2. starts munged, slurmctld and slurmd with scripts/local-slurm.sh up (the recipe of docs/campaigns.md:
+#    generated key and slurm.conf, 127.0.0.1 only, ports chosen free, state in a temporary folder);
+#    nothing of the system's own munge/slurm configuration is used or changed;
 # 3. submits configs/campaigns/ci-small.yaml as a job array of 4 shards with scripts/slurm-campaign.sh,
 #    cancels shard 1 mid-run (scancel) and the merge job that then waits for ever, resubmits shard 1
 #    (TASKS=1 scripts/slurm-campaign.sh ...), waits for the new merge job (bounded), checks that the
 #    resumed shard lost and repeated nothing (journal counts) and that the merged tables are
 #    byte-identical to `mrtb campaign` of the same file on this machine, then analyses the merged folder
 #    (same results as the reference's analysis);
-# 4. stops every daemon it started, by pid, on exit (also on failure or Ctrl-C), and removes the folder.
+# 4. stops the cluster with scripts/local-slurm.sh down (its daemons by pid) on exit (also on failure or
+#    Ctrl-C), checks nothing of it is left, and removes the folder.
 # Exit 0 pass, 1 fail, 77 skipped (not root, no sudo).
 set -euo pipefail
 MRTB=$(realpath "$1")
@@ -45,7 +46,6 @@ chmod 755 "$T"                       # jobs (run as root here) and daemons read 
 export MRTB_SLURM_TEST_DIR=$T
 MARK="MRTB_SLURM_TEST_DIR=$T"
 DEADLINE=$((SECONDS + ${SLURM_TEST_BUDGET:-480}))  # every wait ends before this (ctest's TIMEOUT is 600)
-DAEMON_PIDS=()
 WATCHDOG=
 our_pids() {  # pids carrying the mark, except this shell (and the watchdog); bash builtins only
   local d p e env
@@ -66,19 +66,14 @@ cleanup() {
   local rc=$?
   set +e
   if [[ -n "$WATCHDOG" ]]; then kill -KILL "$WATCHDOG" 2>/dev/null; wait "$WATCHDOG" 2>/dev/null; WATCHDOG=; fi
-  # Jobs first (their processes belong to slurmd), then the daemons in reverse start order.
-  if [[ -n "${SLURM_CONF:-}" && -f "$SLURM_CONF" ]] && ((${#DAEMON_PIDS[@]} >= 2)); then
-    scancel --quiet --full "--user=$(id -un)" >/dev/null 2>&1
-    for _ in $(seq 1 50); do [[ -z "$(squeue -h 2>/dev/null)" ]] && break; sleep 0.2; done
+  if [[ $rc -ne 0 && $rc -ne 77 ]]; then
+    echo "---- logs ($T) ----" >&2
+    for f in "$T"/cluster/*.log "$T"/out/logs/*.out "$T"/*.txt; do
+      [[ -f "$f" ]] && { echo "== $f" >&2; tail -n 40 "$f" >&2; }
+    done
   fi
-  local i pid
-  for ((i = ${#DAEMON_PIDS[@]} - 1; i >= 0; i--)); do
-    pid=${DAEMON_PIDS[$i]}
-    kill -TERM "$pid" 2>/dev/null || continue
-    for _ in $(seq 1 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$pid" 2>/dev/null && echo "[slurm-test] daemon $pid needed SIGKILL" >&2
-    wait "$pid" 2>/dev/null
-  done
+  # The cluster's jobs, then its daemons by pid, and the job processes slurmd left (the recipe's down).
+  if [[ -n "${CLUSTER_UP:-}" ]]; then bash "$SRC/scripts/local-slurm.sh" down "$T/cluster" >&2 || rc=1; fi
   # Nothing of ours may be left (a job process slurmd did not reap, a slurmstepd): kill it and fail.
   local left
   left=$(our_pids)
@@ -88,12 +83,6 @@ cleanup() {
     ps -o pid,ppid,args -p "$(echo $left | tr " " ",")" >&2
     kill -KILL $left 2>/dev/null
     [[ $rc -eq 0 ]] && rc=1
-  fi
-  if [[ $rc -ne 0 && $rc -ne 77 ]]; then
-    echo "---- logs ($T) ----" >&2
-    for f in "$T"/munged.log "$T"/slurmctld.log "$T"/slurmd.log "$T"/out/logs/*.out "$T"/*.txt; do
-      [[ -f "$f" ]] && { echo "== $f" >&2; tail -n 40 "$f" >&2; }
-    done
   fi
   if [[ -n "${KEEP_SLURM_TEST_DIR:-}" ]]; then echo "[slurm-test] kept $T" >&2; else rm -rf "$T"; fi
   exit $rc
@@ -118,26 +107,6 @@ set -m
 WATCHDOG=$!
 set +m
 
-# ---- free TCP ports (not listening on any address), from /proc/net/tcp{,6} ----
-listening_ports() {
-  local hex
-  for hex in $(cat /proc/net/tcp /proc/net/tcp6 2>/dev/null | awk '$4 == "0A" { n = split($2, a, ":"); print a[n] }'); do
-    echo $((16#$hex))
-  done
-}
-pick_port() {
-  local used p
-  used=" $(listening_ports | tr '\n' ' ') $* "
-  for _ in $(seq 1 200); do
-    p=$((20000 + RANDOM % 12000))
-    [[ "$used" != *" $p "* ]] && { echo "$p"; return; }
-  done
-  fail "no free port found"
-}
-CTLD_PORT=$(pick_port)
-SLURMD_PORT=$(pick_port "$CTLD_PORT")
-[[ "$SLURMD_PORT" != "$CTLD_PORT" ]] || SLURMD_PORT=$((CTLD_PORT + 1))
-
 wait_for() {  # wait_for SECONDS DESCRIPTION COMMAND...: polls every 0.2 s
   local limit=$1 what=$2; shift 2
   local t0=$SECONDS
@@ -148,71 +117,12 @@ wait_for() {  # wait_for SECONDS DESCRIPTION COMMAND...: polls every 0.2 s
   done
 }
 
-# ---- munge: own key, socket, pid, log and seed files ----
-mkdir -p "$T/munge"
-chmod 700 "$T/munge"
-dd if=/dev/urandom of="$T/munge/munge.key" bs=1024 count=1 status=none
-chmod 400 "$T/munge/munge.key"
-MUNGE_SOCKET=$T/munge/munge.socket
-munged --foreground --force --key-file="$T/munge/munge.key" --socket="$MUNGE_SOCKET" \
-  --pid-file="$T/munge/munged.pid" --log-file="$T/munged.log" --seed-file="$T/munge/munge.seed" \
-  --num-threads=2 > "$T/munged.stdout.txt" 2>&1 &
-DAEMON_PIDS+=($!)
-wait_for 30 "munged's socket" test -S "$MUNGE_SOCKET"
-echo hello | munge --socket="$MUNGE_SOCKET" | unmunge --socket="$MUNGE_SOCKET" >/dev/null \
-  || fail "munge round trip through $MUNGE_SOCKET failed"
-
-# ---- slurm.conf: one node (this machine) on 127.0.0.1, 4 CPUs so all 4 shards run at once ----
-mkdir -p "$T/state" "$T/spool" "$T/out"
-export SLURM_CONF=$T/slurm.conf
-cat > "$SLURM_CONF" <<EOF
-ClusterName=mrtbtest
-SlurmctldHost=localhost(127.0.0.1)
-SlurmctldPort=$CTLD_PORT
-SlurmdPort=$SLURMD_PORT
-SlurmUser=root
-SlurmdUser=root
-AuthType=auth/munge
-CredType=cred/munge
-AuthInfo=socket=$MUNGE_SOCKET
-StateSaveLocation=$T/state
-SlurmdSpoolDir=$T/spool
-SlurmctldPidFile=$T/slurmctld.pid
-SlurmdPidFile=$T/slurmd.pid
-SlurmctldLogFile=$T/slurmctld.log
-SlurmdLogFile=$T/slurmd.log
-SlurmctldDebug=info
-SlurmdDebug=info
-ProctrackType=proctrack/linuxproc
-TaskPlugin=task/none
-SelectType=select/cons_tres
-SelectTypeParameters=CR_CPU
-SchedulerType=sched/backfill
-SlurmdParameters=config_overrides
-JobAcctGatherType=jobacct_gather/none
-AccountingStorageType=accounting_storage/none
-JobCompType=jobcomp/none
-MpiDefault=none
-CommunicationParameters=NoCtldInAddrAny,NoInAddrAny
-ReturnToService=2
-SlurmctldTimeout=30
-SlurmdTimeout=60
-MessageTimeout=30
-InactiveLimit=0
-KillWait=5
-MinJobAge=600
-NodeName=mrtbnode NodeHostname=localhost NodeAddr=127.0.0.1 CPUs=4 RealMemory=1000 State=UNKNOWN
-PartitionName=mrtb Nodes=mrtbnode Default=YES MaxTime=INFINITE State=UP OverSubscribe=NO
-EOF
-
-slurmctld -D -i -f "$SLURM_CONF" > "$T/slurmctld.stdout.txt" 2>&1 &
-DAEMON_PIDS+=($!)
-wait_for 60 "slurmctld to answer" scontrol ping
-slurmd -D -N mrtbnode -f "$SLURM_CONF" > "$T/slurmd.stdout.txt" 2>&1 &
-DAEMON_PIDS+=($!)
-node_idle() { sinfo -h -n mrtbnode -o '%T' | grep -Eq '^(idle|mixed|allocated)'; }
-wait_for 90 "node mrtbnode to be idle" node_idle
-say "cluster up: munged, slurmctld (port $CTLD_PORT), slurmd (port $SLURMD_PORT), pids ${DAEMON_PIDS[*]}"
+# ---- the cluster: scripts/local-slurm.sh (the recipe users run), its state in $T/cluster; one node on
+# 127.0.0.1 with 4 CPUs so all 4 shards run at once ----
+CLUSTER_UP=1
+CPUS=4 bash "$SRC/scripts/local-slurm.sh" up "$T/cluster" > "$T/up.txt" 2>&1 || { cat "$T/up.txt" >&2; fail "scripts/local-slurm.sh up failed"; }
+export SLURM_CONF=$T/cluster/slurm.conf
+say "cluster $(head -1 "$T/up.txt")"
 
 # ---- the reference: the same campaign file on this machine, outside Slurm ----
 say "reference: mrtb campaign ci-small.yaml (single machine)"
