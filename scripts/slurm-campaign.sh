@@ -39,6 +39,12 @@ if [[ $# -gt 0 && "$1" != "--" ]]; then OUT=$1; shift; fi
 OUT=$(realpath -m "$OUT")
 mkdir -p "$OUT/logs"
 
+# The jobs run a copy of this script from Slurm's spool, where this checkout's build/bin is not beside
+# it: they get the tool's absolute path in their environment (sbatch exports ours).
+command -v "$MRTB" > /dev/null || { echo "slurm-campaign.sh: no mrtb tool at $MRTB (set MRTB)" >&2; exit 2; }
+MRTB=$(realpath "$(command -v "$MRTB")")
+export MRTB
+
 # Fail early (exit 2) on a bad campaign file, before anything is queued.
 "$MRTB" campaign "$CAMPAIGN" --list > /dev/null
 
