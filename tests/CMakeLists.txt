@@ -27,3 +27,9 @@ foreach(case plain netem slowlink ssh)
                                       ${CMAKE_SOURCE_DIR} ${case})
   set_tests_properties(netns_${case} PROPERTIES LABELS netns TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endforeach()
+
+# Every command of the docs' ```sh blocks, run as written in a fresh copy of the repository with this
+# build's programs (tests/docs/commands.txt says how each is run): `ctest -L docs`.
+add_test(NAME doc_commands COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/doc_commands_test.sh ${CMAKE_SOURCE_DIR}
+                                   $<TARGET_FILE_DIR:mrtb>)
+set_tests_properties(doc_commands PROPERTIES LABELS docs TIMEOUT 3600 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
