@@ -9,10 +9,6 @@
 
 namespace mrtb::dds {
 
-namespace {
-uint64_t key_of(int s, uint32_t q) { return (uint64_t(uint32_t(s)) << 32) | q; }
-}  // namespace
-
 // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
 Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log,
              double sample_timeout_s, double idle_timeout_s)
@@ -105,22 +101,17 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   shell_ =
       std::make_unique<RobotShell>(rid_, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(rid_)], spec.heading,
                                    spec.scenario.targets, spec.shell, make_allocator(trial_allocator(spec)), this);
-  held_.clear();
-  to_drop_.clear();
+  shim_.reset();
   actions_.clear();
   event_ = 0;
   stopped_ = false;
-  foreign_ = discarded_ = malformed_ = stale_ = nudged_ = 0;
-  resent_reports_ = resent_samples_ = dup_samples_ = 0;
+  foreign_ = malformed_ = stale_ = nudged_ = 0;
+  resent_reports_ = resent_samples_ = 0;
   cmd_dups_at_begin_ = cmd_merge_.duplicates();
-  seen_.clear();
   sent_.clear();
   rt_active_ = false;
-  rt_heap_.clear();
   rt_lateness_.clear();
   rt_lateness_ms_.clear();
-  rt_latency_ms_.clear();
-  rt_late_ = rt_delivered_ = 0;
   rt_t_sim_ = rt_t_next_ = 0;
   idle_timeout_ns_ = int64_t(idle_timeout_s_ * 1e9);
 }
@@ -184,13 +175,13 @@ void Agent::run(long crash_at, long hang_at) {
         }
         event_ = c.event;
         try {
-          for (auto [s, q] : c.deliver) shell_->deliver(take_sample(s, q));
-          for (auto [s, q] : c.drop) {
-            if (held_.erase(key_of(s, q)))
-              ++discarded_;
-            else
-              to_drop_.insert(key_of(s, q));
-          }
+          int64_t deadline = 0;  // for the sample awaited (await_sample)
+          shim_.wake(
+              c.deliver, c.drop, [&](int s, uint32_t q) { await_sample(s, q, deadline); },
+              [&](Message&& m) {
+                deadline = 0;
+                shell_->deliver(std::move(m));
+              });
           StepResult r = shell_->step(c.clock);
           report(mrtb_dds_REP_STEP, c.event, &r);
         } catch (const AgentFatal&) {
@@ -230,9 +221,9 @@ void Agent::run(long crash_at, long hang_at) {
         log_->info(
             "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges "
             "({} reports and {} samples re-sent), {} duplicates ({} commands, {} samples)",
-            held_.size(), discarded_, foreign_, malformed_, stale_, nudged_, resent_reports_, resent_samples_,
-            cmd_merge_.duplicates() - cmd_dups_at_begin_ + dup_samples_, cmd_merge_.duplicates() - cmd_dups_at_begin_,
-            dup_samples_);
+            shim_.held(), shim_.discarded(), foreign_, malformed_, stale_, nudged_, resent_reports_, resent_samples_,
+            cmd_merge_.duplicates() - cmd_dups_at_begin_ + shim_.duplicates(),
+            cmd_merge_.duplicates() - cmd_dups_at_begin_, shim_.duplicates());
         log_->flush();
         stopped_ = true;
         if (session_load_)
@@ -313,12 +304,12 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   rep.draw_hi = draw_hi;
   if (shell_) to_idl(shell_->counters(), rep.counters);
   rep.foreign_samples = foreign_;
-  rep.discarded_samples = discarded_;
+  rep.discarded_samples = shim_.discarded();
   rep.malformed_samples = malformed_;
   rep.t_participant_ns = t_participant_;
   rep.t_matched_ns = t_matched_;
   rep.retries_served = nudged_;
-  rep.duplicates = cmd_merge_.duplicates() - cmd_dups_at_begin_ + dup_samples_;
+  rep.duplicates = cmd_merge_.duplicates() - cmd_dups_at_begin_ + shim_.duplicates();
   l.alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
   l.error = error;
   rep.algorithm = l.alg.data();
@@ -329,15 +320,15 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
     if (kind == mrtb_dds_REP_COUNTERS) {
       l.lateness = rt_lateness_;
       l.lateness_ms = rt_lateness_ms_;
-      l.latency_ms = rt_latency_ms_;
+      l.latency_ms = shim_.latency_ms();
       rep.lateness._buffer = l.lateness.data();
       rep.lateness._length = rep.lateness._maximum = uint32_t(l.lateness.size());
       rep.lateness_ms._buffer = l.lateness_ms.data();
       rep.lateness_ms._length = rep.lateness_ms._maximum = uint32_t(l.lateness_ms.size());
       rep.latency_ms._buffer = l.latency_ms.data();
       rep.latency_ms._length = rep.latency_ms._maximum = uint32_t(l.latency_ms.size());
-      rep.late_samples = rt_late_;
-      rep.delivered_samples = rt_delivered_;
+      rep.late_samples = shim_.late();
+      rep.delivered_samples = shim_.delivered();
     }
     rep.lateness._release = rep.lateness_ms._release = rep.latency_ms._release = false;
   }
@@ -504,18 +495,14 @@ void Agent::on_data(const mrtb_dds_DataMsg& s) {
     rt_on_data(std::move(*m), s.sent_ns, mono_ns());
     return;
   }
-  if (!seen_.first(m->sender, m->seq)) {  // the second copy (reliable original or retry copy)
-    ++dup_samples_;
-    return;
-  }
-  const uint64_t k = key_of(m->sender, m->seq);
-  if (to_drop_.erase(k)) {
-    ++discarded_;
-    return;
-  }
-  if (!held_.emplace(k, std::move(*m)).second) {
-    if (malformed_++ < 10) log_->warn("duplicate sample ({}, {}) dropped", s.sender, s.seq);
-  }
+  const int sender = m->sender;
+  const uint32_t seq = m->seq;
+  on_arrival(shim_.arrive(sender, seq, std::move(*m)), sender, seq);
+}
+
+// Second copies and samples the world dropped are the shim's counts; a sample held twice is malformed.
+void Agent::on_arrival(netem::Arrival a, int sender, uint32_t seq) {
+  if (a == netem::Arrival::Clash && malformed_++ < 10) log_->warn("duplicate sample ({}, {}) dropped", sender, seq);
 }
 
 void Agent::wait(dds_entity_t ws, int64_t deadline) {
@@ -560,27 +547,18 @@ void Agent::await_fin() {
   }
 }
 
-// The sample (s, q) the world says is delivered now; waits for DDS to hand it over.
-Message Agent::take_sample(int s, uint32_t q) {
-  const uint64_t k = key_of(s, q);
-  int64_t deadline = 0;
-  for (;;) {
-    auto it = held_.find(k);
-    if (it != held_.end()) {
-      Message m = std::move(it->second);
-      held_.erase(it);
-      return m;
-    }
-    take_all();
-    if (held_.count(k)) continue;
-    if (!deadline)
-      deadline = mono_ns() + sample_timeout_ns_;
-    else if (mono_ns() >= deadline)
-      throw AgentFatal("sample (" + std::to_string(s) + ", " + std::to_string(q) +
-                       ") announced by the world did not arrive within " +
-                       std::to_string(sample_timeout_ns_ / 1000000000) + " s");
-    wait(ws_data_, deadline);
-  }
+// The sample (s, q) the world says is delivered now has not reached the shim: takes what the readers
+// hold, and waits for DDS to hand it over (`deadline`: 0 until the first wait for this sample).
+void Agent::await_sample(int s, uint32_t q, int64_t& deadline) {
+  take_all();
+  if (shim_.holds(s, q)) return;
+  if (!deadline)
+    deadline = mono_ns() + sample_timeout_ns_;
+  else if (mono_ns() >= deadline)
+    throw AgentFatal("sample (" + std::to_string(s) + ", " + std::to_string(q) +
+                     ") announced by the world did not arrive within " +
+                     std::to_string(sample_timeout_ns_ / 1000000000) + " s");
+  wait(ws_data_, deadline);
 }
 
 }  // namespace mrtb::dds

@@ -189,23 +189,3 @@ TEST(Dedup, InOrderMergeReleasesEachOnceInOrder) {
   EXPECT_EQ(m.duplicates(), 3);
 }
 
-TEST(Dedup, SeenSamplesAcceptsEachSenderSeqOnce) {
-  dds::SeenSamples s;
-  EXPECT_TRUE(s.first(1, 1));
-  EXPECT_FALSE(s.first(1, 1));  // the second copy
-  EXPECT_TRUE(s.first(1, 3));   // a copy ahead of the reliable stream
-  EXPECT_TRUE(s.first(2, 1));   // another sender's seq 1
-  EXPECT_TRUE(s.first(1, 2));   // the gap fills
-  EXPECT_FALSE(s.first(1, 2));
-  EXPECT_FALSE(s.first(1, 3));  // below the watermark now
-  EXPECT_TRUE(s.first(1, 4));
-  std::mt19937 rng(7);  // every seq offered twice in a random order: each accepted exactly once
-  std::vector<uint32_t> v;
-  for (uint32_t q = 1; q <= 500; ++q) v.insert(v.end(), {q, q});
-  std::shuffle(v.begin(), v.end(), rng);
-  int accepted = 0;
-  for (uint32_t q : v) accepted += s.first(3, q) ? 1 : 0;
-  EXPECT_EQ(accepted, 500);
-  s.clear();  // a new trial: seqs start again
-  EXPECT_TRUE(s.first(1, 1));
-}

@@ -17,6 +17,7 @@
 
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/dedup.hpp"
+#include "mrtb/netem/netem_shim.hpp"
 #include "mrtb/robot/shell.hpp"
 #include "mrtb/sim/trial.hpp"
 
@@ -94,30 +95,18 @@ class Agent final : public ShellHost {
   void wait(dds_entity_t ws, int64_t deadline);
   Cmd next_cmd();
   void await_fin();
-  Message take_sample(int s, uint32_t q);
+  void await_sample(int s, uint32_t q, int64_t& deadline);
   // ---- real time (agent_realtime.cpp) ----
   void run_realtime(const Cmd& start, long crash_at, long hang_at);
   void rt_on_data(Message&& m, int64_t sent_ns, int64_t arrival_ns);
+  void on_arrival(netem::Arrival a, int sender, uint32_t seq);
   void rt_release(double now);
   double rt_now() const;
-  struct RtHeld {
-    double due;
-    int sender;
-    uint32_t seq;
-    Category cat;
-    bool late;
-    bool operator>(const RtHeld& o) const {
-      return due != o.due ? due > o.due : sender != o.sender ? sender > o.sender : seq > o.seq;
-    }
-  };
   double rt_scale_ = 0;
   bool rt_active_ = false;
   int64_t rt_t0_ = 0;
-  std::unique_ptr<PyRandom> rt_rng_;
-  std::unique_ptr<netem::Channel> rt_channel_;
-  std::vector<RtHeld> rt_heap_;  // min-heap by (due, sender, seq); payloads in held_
-  std::vector<double> rt_lateness_, rt_lateness_ms_, rt_latency_ms_;
-  long long rt_late_ = 0, rt_delivered_ = 0;
+  std::unique_ptr<PyRandom> rt_rng_;  // the agent's own stream: wakes and backoff draws
+  std::vector<double> rt_lateness_, rt_lateness_ms_;  // the step timer's lateness (relative, ms)
   double rt_t_sim_ = 0, rt_t_next_ = 0;
   dds_entity_t ws_rt_ = 0;
 
@@ -145,7 +134,6 @@ class Agent final : public ShellHost {
                r_data_retry_ = 0, rc_cmd_retry_ = 0, rc_data_retry_ = 0;
   std::vector<dds_entity_t> w_data_retry_;  // by peer robot id (0 for ourselves)
   InOrderMerge<std::pair<Cmd, bool>> cmd_merge_;  // commands by cseq, whichever path brought them
-  SeenSamples seen_;                              // data samples by (sender, seq), this trial
   std::vector<Message> sent_;                     // this trial's published samples by seq - 1 (re-sends)
   // The last report as written (re-sent as is, same rseq): the sample and the storage it points into.
   struct SentReport {
@@ -159,8 +147,7 @@ class Agent final : public ShellHost {
   SentReport last_;
   uint64_t rseq_ = 0;  // reports written (the stream's sequence number)
   std::unique_ptr<RobotShell> shell_;
-  std::unordered_map<uint64_t, Message> held_;
-  std::unordered_set<uint64_t> to_drop_;
+  netem::NetemShim<Message> shim_;  // the trial's samples between the data readers and the shell
   std::deque<Cmd> cmds_;
   std::vector<mrtb_dds_Action> actions_;
   mrtb_dds_DataMsg out_{};
@@ -168,11 +155,10 @@ class Agent final : public ShellHost {
   long long event_ = 0;
   bool details_ = false;  // START asked for step details (the world writes an event log)
   bool stopped_ = false;
-  long long foreign_ = 0, discarded_ = 0, malformed_ = 0, stale_ = 0;
+  long long foreign_ = 0, malformed_ = 0, stale_ = 0;
   long long nudged_ = 0;                       // retry requests (nudges) served in the trial
   bool copies_ = false;  // the world asked for copies (Command.copies): reports and data also on the retry paths
   long long resent_reports_ = 0, resent_samples_ = 0;  // copies re-sent on the retry paths
-  long long dup_samples_ = 0;                  // data samples dropped as second copies
   long long cmd_dups_at_begin_ = 0;            // cmd_merge_.duplicates() when the trial began
 };
 

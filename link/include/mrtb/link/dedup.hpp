@@ -5,12 +5,10 @@
 // A reliable stream (commands world -> agent, reports agent -> world) may also arrive as best-effort
 // copies (the retry path): every copy carries the stream's sequence number (1, 2, ... per writer and
 // process lifetime). InOrderMerge releases each sequence number exactly once and in order, whichever
-// path brought it first; a later copy is a duplicate. Data samples are identified by (sender, seq);
-// SeenSamples says whether one is new.
+// path brought it first; a later copy is a duplicate. Data samples are identified by (sender, seq):
+// the receiver's netem shim takes each once (mrtb/netem/netem_shim.hpp).
 #include <cstdint>
 #include <map>
-#include <unordered_map>
-#include <unordered_set>
 #include <utility>
 
 namespace mrtb::dds {
@@ -45,27 +43,6 @@ class InOrderMerge {
   uint64_t next_ = 1;
   std::map<uint64_t, T> ahead_;
   long long duplicates_ = 0;
-};
-
-// Data samples seen in a trial, per sender: every sequence number up to a contiguous watermark plus the
-// ones above it (each sender's samples all reach every peer eventually, so the set stays small).
-class SeenSamples {
- public:
-  // True the first time (sender, seq) is offered, false for every later copy.
-  bool first(int sender, uint32_t seq) {
-    Per& p = per_[sender];
-    if (seq <= p.upto || !p.above.insert(seq).second) return false;
-    while (p.above.erase(p.upto + 1)) ++p.upto;
-    return true;
-  }
-  void clear() { per_.clear(); }
-
- private:
-  struct Per {
-    uint32_t upto = 0;
-    std::unordered_set<uint32_t> above;
-  };
-  std::unordered_map<int, Per> per_;
 };
 
 }  // namespace mrtb::dds
