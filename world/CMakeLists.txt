@@ -1,7 +1,7 @@
 # Layer 4: the world process. mrtb_world is dds::World, the DDS adapter around one TrialEngine, and
 # the exact outcome (de)serialisation the orchestrator reads back; mrtb_world_main is the process's
 # main (world_main), for mrtb-world and for mrtb-zygote's children.
-add_library(mrtb_world STATIC src/outcome_io.cpp src/stall_watch.cpp src/world.cpp src/world_realtime.cpp)
+add_library(mrtb_world STATIC src/outcome_io.cpp src/stall_watch.cpp src/world.cpp src/world_link.cpp src/world_realtime.cpp)
 target_include_directories(mrtb_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_world PUBLIC mrtb_link mrtb_sim yaml-cpp spdlog::spdlog)
 mrtb_layer(mrtb_world 4)

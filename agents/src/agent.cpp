@@ -49,7 +49,8 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   dds_qos_t* xq = retry_qos(me);
   r_cmd_retry_ = check(dds_create_reader(sub, t_cmd_retry_, xq, nullptr), "cmd retry reader");
   r_data_retry_ = check(dds_create_reader(sub, t_data_retry_, xq, nullptr), "data retry reader");
-  w_rep_retry_ = check(dds_create_writer(pp_, t_rep_retry_, xq, nullptr), "report retry writer");
+  rep_writers_.what = "write report";
+  rep_writers_.retry = check(dds_create_writer(pp_, t_rep_retry_, xq, nullptr), "report retry writer");
   w_data_retry_.assign(size_t(robots_), 0);
   for (int j = 0; j < robots_; ++j) {
     if (j == rid_) continue;
@@ -63,11 +64,11 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   dds_qos_t* rq = dds_create_qos();  // the report writer announces our liveliness to the world
   dds_copy_qos(rq, cq);
   dds_qset_liveliness(rq, DDS_LIVELINESS_AUTOMATIC, kLivelinessLeaseNs);
-  w_rep_ = check(dds_create_writer(pp_, t_rep_, rq, nullptr), "report writer");
+  rep_writers_.reliable = check(dds_create_writer(pp_, t_rep_, rq, nullptr), "report writer");
   dds_delete_qos(rq);
   dds_delete_qos(cq);
   rexmit_.add_writer(w_data_);
-  rexmit_.add_writer(w_rep_);
+  rexmit_.add_writer(rep_writers_.reliable);
   // Idle, the agent waits on commands only (data samples pile up in the keep-all reader and are taken
   // at the next wake); waiting for an announced sample, it waits on the data reader.
   ws_cmd_ = check(dds_create_waitset(pp_), "waitset");
@@ -107,7 +108,7 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   stopped_ = false;
   foreign_ = malformed_ = stale_ = nudged_ = 0;
   resent_reports_ = resent_samples_ = 0;
-  cmd_dups_at_begin_ = cmd_merge_.duplicates();
+  cmd_dups_at_begin_ = link_.in.duplicates();
   sent_.clear();
   rt_active_ = false;
   rt_lateness_.clear();
@@ -138,8 +139,9 @@ void Agent::wait_matched(double timeout_s) {
   for (int j = 0; j < robots_; ++j)
     if (j != rid_) peers.insert(endpoint_tag(session_id_, agent_name(j)));
   std::vector<MatchWant> wants{{w_data_, true, peers},       {r_data_, false, peers},      {r_cmd_, false, world},
-                               {w_rep_, true, world},        {r_nudge_, false, world},     {r_cmd_retry_, false, world},
-                               {w_rep_retry_, true, world},  {r_data_retry_, false, peers}};
+                               {rep_writers_.reliable, true, world}, {r_nudge_, false, world},
+                               {r_cmd_retry_, false, world}, {rep_writers_.retry, true, world},
+                               {r_data_retry_, false, peers}};
   for (int j = 0; j < robots_; ++j)
     if (j != rid_) wants.push_back({w_data_retry_[size_t(j)], true, {endpoint_tag(session_id_, agent_name(j))}});
   if (!dds::wait_matched(pp_, wants, timeout_s))
@@ -222,8 +224,8 @@ void Agent::run(long crash_at, long hang_at) {
             "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges "
             "({} reports and {} samples re-sent), {} duplicates ({} commands, {} samples)",
             shim_.held(), shim_.discarded(), foreign_, malformed_, stale_, nudged_, resent_reports_, resent_samples_,
-            cmd_merge_.duplicates() - cmd_dups_at_begin_ + shim_.duplicates(),
-            cmd_merge_.duplicates() - cmd_dups_at_begin_, shim_.duplicates());
+            link_.in.duplicates() - cmd_dups_at_begin_ + shim_.duplicates(), link_.in.duplicates() - cmd_dups_at_begin_,
+            shim_.duplicates());
         log_->flush();
         stopped_ = true;
         if (session_load_)
@@ -246,7 +248,7 @@ void Agent::publish(const Message& m) {
   out_.sent_ns = rt_active_ ? mono_ns() : 0;
   reliable_write(w_data_, &out_, "write data");
   if (!rt_active_) sent_.push_back(m);  // for re-sends on the retry path (serve_nudge)
-  if (copies_ && !rt_active_)  // advisory copies to every peer (flushed with the report)
+  if (copies_.on() && !rt_active_)  // advisory copies to every peer (flushed with the report)
     for (int j = 0; j < robots_; ++j)
       if (j != rid_) dds_write(w_data_retry_[size_t(j)], &out_);
   mrtb_dds_Action a{};
@@ -282,16 +284,17 @@ void Agent::report_fatal(const std::string& why) {
 }
 
 void Agent::report(uint8_t kind, long long event, const StepResult* r, const std::string& error, double draw_hi) {
-  // Built into last_ (the sample and the storage it points into), so that a retry request re-sends
-  // exactly this report, with the same rseq (serve_nudge).
-  SentReport& l = last_;
+  // Built in the link's kept report (the sample and the storage it points into), so that a retry
+  // request re-sends exactly this report, with the same rseq (serve_nudge).
+  const uint64_t rseq = link_.out.next_seq();
+  SentReport& l = link_.out.last();
   l.rep = mrtb_dds_Report{};
   mrtb_dds_Report& rep = l.rep;
   rep.run_id = run_id_;
   rep.robot = rid_;
   rep.kind = kind;
   rep.event = event;
-  rep.rseq = ++rseq_;
+  rep.rseq = rseq;
   l.actions.swap(actions_);
   rep.actions._buffer = l.actions.data();
   rep.actions._length = rep.actions._maximum = uint32_t(l.actions.size());
@@ -309,7 +312,7 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   rep.t_participant_ns = t_participant_;
   rep.t_matched_ns = t_matched_;
   rep.retries_served = nudged_;
-  rep.duplicates = cmd_merge_.duplicates() - cmd_dups_at_begin_ + shim_.duplicates();
+  rep.duplicates = link_.in.duplicates() - cmd_dups_at_begin_ + shim_.duplicates();
   l.alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
   l.error = error;
   rep.algorithm = l.alg.data();
@@ -337,15 +340,12 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   if (details_ && r && kind == mrtb_dds_REP_STEP && shell_) fill_detail(l.detail, l.bundle, l.path, rep);
   // Writes are batched (Internal/WriteBatch, see write_flushed): the data samples published since the
   // last report leave now (one packet per peer), then the report.
+  const bool copies = copies_.on() && !rt_active_;
   dds_write_flush(w_data_);
-  if (copies_ && !rt_active_)
+  if (copies)
     for (int j = 0; j < robots_; ++j)
       if (j != rid_) dds_write_flush(w_data_retry_[size_t(j)]);
-  write_flushed(w_rep_, &rep, "write report");
-  if (copies_ && !rt_active_) {  // advisory: a failed write only loses the copy
-    dds_write(w_rep_retry_, &rep);
-    dds_write_flush(w_rep_retry_);
-  }
+  link_.out.write(rep_writers_, copies);
   actions_.clear();
 }
 
@@ -373,29 +373,12 @@ void Agent::fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bu
 // Takes everything the readers hold: data (both paths) into the shim, commands (both paths) through
 // the merge into the queue; serves nudges.
 void Agent::take_all() {
-  void* buf[32];
-  dds_sample_info_t info[32];
-  for (;;) {  // the world waits overdue for a report: re-send and heartbeat (World::retry)
-    buf[0] = nullptr;
-    dds_return_t n = dds_take(r_nudge_, buf, info, 32, 32);
-    if (n <= 0) break;
-    for (dds_return_t i = 0; i < n; ++i) {
-      const auto& s = *static_cast<const mrtb_dds_Nudge*>(buf[i]);
-      if (info[i].valid_data && s.run_id == run_id_ && s.robot == rid_) serve_nudge(s);
-    }
-    dds_return_loan(r_nudge_, buf, n);
-    if (n < 32) break;
-  }
+  // The world waits overdue for a report: re-send and heartbeat (World::retry).
+  take_each<mrtb_dds_Nudge>(r_nudge_, [&](const mrtb_dds_Nudge& s) {
+    if (s.run_id == run_id_ && s.robot == rid_) serve_nudge(s);
+  });
   for (dds_entity_t rd : {r_data_, r_data_retry_})
-    for (;;) {
-      buf[0] = nullptr;
-      dds_return_t n = dds_take(rd, buf, info, 32, 32);
-      if (n <= 0) break;
-      for (dds_return_t i = 0; i < n; ++i)
-        if (info[i].valid_data) on_data(*static_cast<const mrtb_dds_DataMsg*>(buf[i]));
-      dds_return_loan(rd, buf, n);
-      if (n < 32) break;
-    }
+    take_each<mrtb_dds_DataMsg>(rd, [&](const mrtb_dds_DataMsg& s) { on_data(s); });
   take_cmds(r_cmd_);
   take_cmds(r_cmd_retry_);
 }
@@ -406,12 +389,8 @@ void Agent::take_all() {
 void Agent::serve_nudge(const mrtb_dds_Nudge& n) {
   ++nudged_;
   if (n.writers & mrtb_dds_NUDGE_REPORT) {
-    if (rseq_ > 0 && last_.rep.rseq >= n.rseq) {
-      write_flushed(w_rep_retry_, &last_.rep, "write report copy");
-      ++resent_reports_;
-    }
-    dds_assert_liveliness(w_rep_);
-    dds_write_flush(w_rep_);
+    if (link_.out.resend_if_lacking(n.rseq, rep_writers_)) ++resent_reports_;
+    rep_writers_.heartbeat();
   }
   if ((n.writers & mrtb_dds_NUDGE_DATA) && n.target >= 0 && n.target < robots_ && n.target != rid_) {
     const dds_entity_t w = w_data_retry_[size_t(n.target)];
@@ -431,36 +410,25 @@ void Agent::serve_nudge(const mrtb_dds_Nudge& n) {
 }
 
 void Agent::take_cmds(dds_entity_t reader) {
-  void* buf[32];
-  dds_sample_info_t info[32];
-  for (;;) {
-    buf[0] = nullptr;
-    dds_return_t n = dds_take(reader, buf, info, 32, 32);
-    if (n <= 0) break;
-    for (dds_return_t i = 0; i < n; ++i) {
-      if (!info[i].valid_data) continue;
-      const auto& s = *static_cast<const mrtb_dds_Command*>(buf[i]);
-      if (s.robot != rid_ && s.robot != -1) continue;
-      if (s.copies && s.run_id == run_id_) copies_ = true;  // sticky for the session, like the world's
-      Cmd c;
-      c.run_id = s.run_id;
-      if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;
-      c.kind = s.kind;
-      c.event = s.event;
-      c.clock = s.clock;
-      c.value = s.value;
-      c.deliver.reserve(s.deliver._length);
-      for (uint32_t k = 0; k < s.deliver._length; ++k)
-        c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
-      c.drop.reserve(s.drop._length);
-      for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
-      // Each command once, in the world's order, whichever path brought it first.
-      cmd_merge_.push(s.cseq, std::pair<Cmd, bool>(std::move(c), s.kind == mrtb_dds_CMD_BEGIN),
-                      [&](std::pair<Cmd, bool>&& p) { on_cmd(std::move(p.first), p.second); });
-    }
-    dds_return_loan(reader, buf, n);
-    if (n < 32) break;
-  }
+  take_each<mrtb_dds_Command>(reader, [&](const mrtb_dds_Command& s) {
+    if (s.robot != rid_ && s.robot != -1) return;
+    copies_.follow(s.copies && s.run_id == run_id_);  // sticky for the session, like the world's
+    Cmd c;
+    c.run_id = s.run_id;
+    if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;
+    c.kind = s.kind;
+    c.event = s.event;
+    c.clock = s.clock;
+    c.value = s.value;
+    c.deliver.reserve(s.deliver._length);
+    for (uint32_t k = 0; k < s.deliver._length; ++k)
+      c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
+    c.drop.reserve(s.drop._length);
+    for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
+    // Each command once, in the world's order, whichever path brought it first.
+    link_.in.push(s.cseq, std::pair<Cmd, bool>(std::move(c), s.kind == mrtb_dds_CMD_BEGIN), reader == r_cmd_retry_,
+                  [&](std::pair<Cmd, bool>&& p) { on_cmd(std::move(p.first), p.second); });
+  });
 }
 
 void Agent::on_cmd(Cmd&& c, bool begin) {
@@ -532,13 +500,13 @@ Agent::Cmd Agent::next_cmd() {
 void Agent::await_fin() {
   int64_t deadline = mono_ns() + kFinWaitNs;
   for (;;) {
-    const long long heard = nudged_ + cmd_merge_.duplicates();
+    const long long heard = nudged_ + link_.in.duplicates();
     take_all();
     for (const Cmd& c : cmds_)
       if (c.kind == mrtb_dds_CMD_FIN) return;
     cmds_.clear();
     const int64_t now = mono_ns();
-    if (nudged_ + cmd_merge_.duplicates() != heard) deadline = now + kFinWaitNs;
+    if (nudged_ + link_.in.duplicates() != heard) deadline = now + kFinWaitNs;
     if (now >= deadline) {
       log_->info("no FIN from the world within {} ms of its last word", kFinWaitNs / 1000000);
       return;

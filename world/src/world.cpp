@@ -37,20 +37,21 @@ World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog
     dds_qset_partition1(pq, cmd_partition(r).c_str());
     dds_entity_t pub = check(dds_create_publisher(pp_, pq, nullptr), "cmd publisher");
     dds_delete_qos(pq);
-    w_cmd_.push_back(check(dds_create_writer(pub, t_cmd_, cq, nullptr), "cmd writer"));
+    ControlWriters w;
+    w.what = "write command";
+    w.reliable = check(dds_create_writer(pub, t_cmd_, cq, nullptr), "cmd writer");
     w_nudge_.push_back(check(dds_create_writer(pub, t_nudge_, nq, nullptr), "nudge writer"));
-    w_cmd_retry_.push_back(check(dds_create_writer(pub, t_cmd_retry_, xq, nullptr), "cmd retry writer"));
+    w.retry = check(dds_create_writer(pub, t_cmd_retry_, xq, nullptr), "cmd retry writer");
+    cmd_writers_.push_back(w);
   }
   dds_delete_qos(nq);
   r_rep_retry_ = check(dds_create_reader(pp_, t_rep_retry_, xq, nullptr), "report retry reader");
   dds_delete_qos(xq);
-  last_cmd_.resize(size_t(n_));
-  cseq_.assign(size_t(n_), 0);
-  rep_merge_.resize(size_t(n_));
+  links_.resize(size_t(n_));
   r_rep_ = check(dds_create_reader(pp_, t_rep_, cq, nullptr), "report reader");
   w_out_ = check(dds_create_writer(pp_, t_out_, cq, nullptr), "outcome writer");
   dds_delete_qos(cq);
-  for (auto w : w_cmd_) rexmit_.add_writer(w);
+  for (auto& w : cmd_writers_) rexmit_.add_writer(w.reliable);
   rexmit_.add_writer(w_out_);
   ws_ = check(dds_create_waitset(pp_), "waitset");
   rc_rep_ = check(dds_create_readcondition(r_rep_, DDS_ANY_STATE), "readcondition");
@@ -77,18 +78,14 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   log_truth_.grid_side = spec.grid_side;
   log_truth_.targets = spec.scenario.targets;
   log_truth_.starts = spec.starts;
-  rtt_ns_.clear();
-  rtt_ns_.reserve(1024);
-  rtt_by_robot_.assign(size_t(n_), {});
-  fast_by_robot_.resize(size_t(n_), 0);
-  median_event_ns_ = 0;  // fast_event_ns_ stays: the session's loss-free event time (retry_after_ns)
+  times_.begin_trial(n_);  // the session's loss-free event times stay (the retry rounds' pace)
   silent_ = -1;
   discarded_ = 0;
   foreign_ = 0;
   retries_ = retried_waits_ = retry_recover_ns_ = 0;
-  copies_from_event_ = copies_ ? 0 : -1;  // copies stay on for the session once transport loss was seen
+  copies_from_event_ = copies_.on() ? 0 : -1;  // copies stay on for the session once transport loss was seen
   rep_dups_at_begin_ = 0;
-  for (auto& m : rep_merge_) rep_dups_at_begin_ += m.duplicates();
+  for (auto& l : links_) rep_dups_at_begin_ += l.in.duplicates();
   agent_retries_served_ = agent_duplicates_ = 0;
   retry_refs_.clear();
   t_started_ = t_end_ = t_stopped_ = 0;
@@ -132,10 +129,10 @@ void World::quit_agents(long long event, double clock) {
   for (int r = 0; r < n_; ++r)
     if (r != silent_) command(r, mrtb_dds_CMD_FIN, event, clock, 0.0);
   // Under transport loss (copies on) FIN goes out twice more, 1 ms apart: nothing answers it.
-  for (int k = 0; copies_ && k < 2; ++k) {
+  for (int k = 0; copies_.on() && k < 2; ++k) {
     ::usleep(1000);
     for (int r = 0; r < n_; ++r)
-      if (r != silent_) resend_command(r);
+      if (r != silent_) links_[size_t(r)].out.resend(cmd_writers_[size_t(r)]);
   }
 }
 
@@ -146,9 +143,9 @@ void World::ready(double match_timeout_s) {
   for (int r = 0; r < n_; ++r) all.insert(endpoint_tag(session_id_, agent_name(r)));
   std::vector<MatchWant> wants{{r_rep_, false, all}, {r_rep_retry_, false, all}};
   for (int r = 0; r < n_; ++r) {
-    wants.push_back({w_cmd_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+    wants.push_back({cmd_writers_[size_t(r)].reliable, true, {endpoint_tag(session_id_, agent_name(r))}});
     wants.push_back({w_nudge_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
-    wants.push_back({w_cmd_retry_[size_t(r)], true, {endpoint_tag(session_id_, agent_name(r))}});
+    wants.push_back({cmd_writers_[size_t(r)].retry, true, {endpoint_tag(session_id_, agent_name(r))}});
   }
   if (!dds::wait_matched(pp_, wants, match_timeout_s))
     throw WorldFailure("ready barrier: agents not matched within " + std::to_string(match_timeout_s) + " s");
@@ -218,7 +215,7 @@ void World::run() {
           rep.detail->t = clock;
           sink_->step(*rep.detail);
         }
-        note_event_time(rid, mono_ns() - t0);
+        times_.note(rid, mono_ns() - t0);
         retry_refs_.clear();
         return rep.result;
       }
@@ -274,33 +271,7 @@ TrialOutcome World::finish(bool quit) {
 }
 
 int64_t World::progress_timeout_ns() const {
-  return std::min(timeout_ns_, std::max(progress_floor_ns_, 100 * median_event_ns_));
-}
-
-namespace {
-// The 10th percentile of `v` at 1, 2, 4, ... then every 1024 samples (else `p10` unchanged); the
-// session's earlier value is kept until the trial has 8 samples.
-void update_p10(const std::vector<int64_t>& v, int64_t& p10) {
-  const size_t n = v.size();
-  if (!((n & (n - 1)) == 0 || n % 1024 == 0)) return;
-  if (p10 != 0 && n < 8) return;
-  std::vector<int64_t> w = v;
-  std::nth_element(w.begin(), w.begin() + long(n / 10), w.end());
-  p10 = w[n / 10];
-}
-}  // namespace
-
-void World::note_event_time(int rid, int64_t ns) {
-  rtt_by_robot_[size_t(rid)].push_back(ns);
-  update_p10(rtt_by_robot_[size_t(rid)], fast_by_robot_[size_t(rid)]);
-  rtt_ns_.push_back(ns);
-  update_p10(rtt_ns_, fast_event_ns_);
-  const size_t n = rtt_ns_.size();
-  if ((n & (n - 1)) == 0 || n % 1024 == 0) {  // the median on update_p10's schedule
-    std::vector<int64_t> v = rtt_ns_;
-    std::nth_element(v.begin(), v.begin() + long(n / 2), v.end());
-    median_event_ns_ = v[n / 2];
-  }
+  return std::min(timeout_ns_, std::max(progress_floor_ns_, 100 * times_.median()));
 }
 
 // Robot of each matched report writer whose USER_DATA names an agent of the session
@@ -379,7 +350,7 @@ void World::publish_outcome(const TrialOutcome& o, const std::string& text) {
 }
 
 std::string World::timing_yaml(int64_t t_outcome) const {
-  std::vector<int64_t> r = rtt_ns_;
+  std::vector<int64_t> r = times_.trial();
   std::sort(r.begin(), r.end());
   auto q = [&](double p) {
     char b[64];
@@ -400,10 +371,10 @@ std::string World::timing_yaml(int64_t t_outcome) const {
   kv("t_outcome_ns", t_outcome);
   o << YAML::Key << "agent_t_participant_ns" << YAML::Value << YAML::Flow << agent_t_participant_;
   o << YAML::Key << "agent_t_matched_ns" << YAML::Value << YAML::Flow << agent_t_matched_;
-  kv("events", (long long)rtt_ns_.size());
+  kv("events", (long long)times_.trial().size());
   kv("retries", retries_);
   kv("retried_waits", retried_waits_);
-  kv("retry_after_us", (long long)(retry_after_ns(-1) / 1000));
+  kv("retry_after_us", (long long)(times_.retry_after(-1) / 1000));
   kv("copies_from_event", copies_from_event_);
   kv("retry_recover_us_mean", retried_waits_ ? (long long)(retry_recover_ns_ / retried_waits_ / 1000) : 0LL);
   kv("duplicate_reports", duplicate_reports());
@@ -415,239 +386,14 @@ std::string World::timing_yaml(int64_t t_outcome) const {
   return std::string(o.c_str()) + "\n";
 }
 
-void World::command(int r, uint8_t kind, long long event, double clock, double value,
-                    const std::vector<Envelope>* deliver, const std::vector<Envelope>* drop, const char* text) {
-  mrtb_dds_Command c{};
-  c.run_id = run_id_;
-  c.robot = r;
-  c.kind = kind;
-  c.event = event;
-  c.clock = clock;
-  c.value = value;
-  refs_a_.clear();
-  refs_b_.clear();
-  if (deliver)
-    for (auto& e : *deliver) refs_a_.push_back(mrtb_dds_Ref{e.sender, e.seq});
-  if (drop)
-    for (auto& e : *drop) refs_b_.push_back(mrtb_dds_Ref{e.sender, e.seq});
-  c.deliver._buffer = refs_a_.data();
-  c.deliver._length = c.deliver._maximum = uint32_t(refs_a_.size());
-  c.drop._buffer = refs_b_.data();
-  c.drop._length = c.drop._maximum = uint32_t(refs_b_.size());
-  c.cseq = ++cseq_[size_t(r)];
-  c.copies = copies_;
-  // Kept, with the storage it points into, for a re-send on the retry path (retry()).
-  SentCmd& l = last_cmd_[size_t(r)];
-  l.deliver.swap(refs_a_);
-  l.drop.swap(refs_b_);
-  l.text = text ? text : "";
-  c.deliver._buffer = l.deliver.data();
-  c.drop._buffer = l.drop.data();
-  c.text = l.text.data();
-  l.c = c;
-  write_flushed(w_cmd_[size_t(r)], &l.c, "write command");
-  if (copies_) resend_command(r);
-}
 
-long long World::duplicate_reports() const {
-  long long d = 0;
-  for (auto& m : rep_merge_) d += m.duplicates();
-  return d - rep_dups_at_begin_;
-}
 
-void World::take_all() {
-  void* buf[16];
-  dds_sample_info_t info[16];
-  for (dds_entity_t rd : {r_rep_, r_rep_retry_})
-    for (;;) {
-      buf[0] = nullptr;
-      dds_return_t n = dds_take(rd, buf, info, 16, 16);
-      if (n <= 0) break;
-      for (dds_return_t i = 0; i < n; ++i) {
-        if (!info[i].valid_data) continue;
-        const auto& s = *static_cast<const mrtb_dds_Report*>(buf[i]);
-        const bool copy = rd == r_rep_retry_ && s.robot >= 0 && s.robot < n_;
-        const auto before = copy ? rep_merge_[size_t(s.robot)].next() : 0;
-        on_report(s);
-        // A copy that released its report: the reliable original was lost in transport.
-        if (copy && rep_merge_[size_t(s.robot)].next() != before && ++copy_first_ >= kCopiesAfter && !copies_) {
-          copies_ = true;
-          copies_from_event_ = engine_ ? engine_->events() : 0;
-          log_->info("transport loss: {} reports recovered only by their copy; copies of everything from now on",
-                     copy_first_);
-        }
-      }
-      dds_return_loan(rd, buf, n);
-      if (n < 16) break;
-    }
-}
 
-// A report from either path: each rseq once and in the agent's order (the merge), then as before.
-void World::on_report(const mrtb_dds_Report& s) {
-  if (s.robot < 0 || s.robot >= n_) {
-    log_->warn("report with robot id {} out of range ignored", s.robot);
-    return;
-  }
-  Rep r;
-  r.robot = s.robot;
-  r.run_id = s.run_id;
-  r.retries_served = s.retries_served;
-  r.duplicates = s.duplicates;
-  r.actions.reserve(s.actions._length);
-  r.kind = s.kind;
-  r.event = s.event;
-  r.actions.assign(s.actions._buffer, s.actions._buffer + s.actions._length);
-  r.result.reason = StepReason(s.reason);
-  r.result.moved = s.moved;
-  r.result.time_cost_s = s.time_cost_s;
-  r.draw_hi = s.draw_hi;
-  r.counters = from_idl(s.counters);
-  r.foreign = s.foreign_samples;
-  r.discarded = s.discarded_samples;
-  r.malformed = s.malformed_samples;
-  r.t_participant = s.t_participant_ns;
-  r.t_matched = s.t_matched_ns;
-  r.algorithm = s.algorithm ? s.algorithm : "";
-  r.error = s.error ? s.error : "";
-  r.t_sim = s.t_sim;
-  r.t_next = s.t_next;
-  r.lateness.assign(s.lateness._buffer, s.lateness._buffer + s.lateness._length);
-  r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
-  r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
-  r.late_samples = s.late_samples;
-  r.delivered_samples = s.delivered_samples;
-  if (s.detail._length == 1) {
-    const auto& d = s.detail._buffer[0];
-    StepEvent e;
-    e.robot = s.robot;
-    e.pos = Cell{d.pos.x, d.pos.y};
-    e.heading = Cell{d.heading.x, d.heading.y};
-    e.reason = r.result.reason;
-    e.moved = r.result.moved;
-    if (d.has_goal) e.goal = Cell{d.goal.x, d.goal.y};
-    for (uint32_t k = 0; k < d.bundle._length; ++k)
-      e.bundle.push_back(Cell{d.bundle._buffer[k].x, d.bundle._buffer[k].y});
-    for (uint32_t k = 0; k < d.path._length; ++k) e.path.push_back(Cell{d.path._buffer[k].x, d.path._buffer[k].y});
-    r.detail = std::move(e);
-  }
-  rep_merge_[size_t(s.robot)].push(s.rseq, std::move(r), [&](Rep&& x) {
-    if (x.run_id != run_id_) {
-      if (foreign_++ < 10) log_->warn("report of another run ({}) ignored", run_id_hex(x.run_id));
-      return;
-    }
-    if (x.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(x.robot), x.error);
-    reps_by_robot_[size_t(x.robot)].push_back(std::move(x));
-  });
-}
 
-// Transport loss (docs/testbed.md, "Transport loss"): the testbed is lock-step, so after a lost
-// packet nothing more is written on that writer and reliable DDS would wait for a periodic heartbeat
-// to learn of it. When a report is overdue, a retry round re-sends, as best-effort copies, whatever the
-// wait can hang on, so that one round trip recovers it: our last command to `r` (a lost WAKE /
-// DRAW_REPLY / STOP / START / BEGIN) on the command retry topic; by a nudge to `r`, its last report
-// if we lack it (a lost report); by a nudge to each sender of the samples `r` must deliver in this
-// WAKE, those samples, to `r` (a lost data sample). Every copy keeps its original's identity (cseq,
-// rseq, (sender, seq)) and every receiver takes each once, in order (dedup.hpp): outcomes stay
-// byte-identical, and the reliable original arriving later is dropped as a duplicate. The round also
-// heartbeats the reliable writers (dds_assert_liveliness sends one at once; a reader missing a sample
-// NACKs, NackDelay 0, and the writer retransmits), so the reliable streams close their gaps too: the
-// next sample on such a writer would wait behind the gap. Everything here is best effort: a lost copy
-// or nudge costs nothing but the next round; the reliable path remains the guarantee.
-void World::retry(int r) {
-  ++retries_;
-  if (cseq_[size_t(r)] > 0) {
-    resend_command(r);
-    dds_assert_liveliness(w_cmd_[size_t(r)]);
-    dds_write_flush(w_cmd_[size_t(r)]);
-  }
-  nudge_write(r, mrtb_dds_NUDGE_REPORT);
-  for (auto& [s, seqs] : retry_refs_) nudge_write(s, mrtb_dds_NUDGE_DATA, r, &seqs);
-}
 
-// Our last command to `r` once more, as a best-effort copy (advisory: a failed write only loses it).
-void World::resend_command(int r) {
-  dds_write(w_cmd_retry_[size_t(r)], &last_cmd_[size_t(r)].c);
-  dds_write_flush(w_cmd_retry_[size_t(r)]);
-}
 
-void World::nudge_write(int r, uint8_t writers, int target, const std::vector<uint32_t>* seqs) {
-  mrtb_dds_Nudge n{};
-  n.run_id = run_id_;
-  n.robot = r;
-  n.writers = writers;
-  n.rseq = rep_merge_[size_t(r)].next();  // NUDGE_REPORT: the first report we lack
-  n.target = target;
-  if (seqs) {
-    n.seqs._buffer = const_cast<uint32_t*>(seqs->data());
-    n.seqs._length = n.seqs._maximum = uint32_t(seqs->size());
-  }
-  // Advisory: a failure only loses the hint. Flushed at once (Internal/WriteBatch, see write_flushed).
-  dds_write(w_nudge_[size_t(r)], &n);
-  dds_write_flush(w_nudge_[size_t(r)]);
-}
 
-// The first retry round: kRetryFactor x the 10th percentile of the event times measured so far in the
-// session (a loss-free event: under transport loss the median itself is a stalled one), within
-// [kRetryMinNs, kRetryFirstMaxNs].
-int64_t World::fast_event_of(int r) const {
-  const int64_t own = r >= 0 && size_t(r) < fast_by_robot_.size() ? fast_by_robot_[size_t(r)] : 0;
-  return own > 0 ? own : fast_event_ns_;
-}
-int64_t World::retry_after_ns(int r) const {
-  return std::clamp<int64_t>(kRetryFactor * fast_event_of(r), kRetryMinNs, kRetryFirstMaxNs);
-}
-int64_t World::retry_interval_max_ns(int r) const {
-  return std::clamp<int64_t>(kRetryIntervalFactor * fast_event_of(r), kRetryMaxIntervalNs, kRetryMaxIntervalCapNs);
-}
 
-// `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the
-// trial with a reason naming it (the timeout, or its writer's lost DDS liveliness).
-World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool retry_when_overdue) {
-  const int64_t t_wait = mono_ns();
-  const int64_t stalled_before = stalls_.stalled_ns(t_wait);
-  int64_t deadline = t_wait + timeout_ns;
-  int64_t step = retry_after_ns(r);
-  bool retried = false;
-  int64_t t_first_retry = 0;
-  int64_t next_nudge = retry_when_overdue ? t_wait + step : INT64_MAX;
-  auto& q = reps_by_robot_[size_t(r)];
-  for (;;) {
-    if (!q.empty()) {
-      Rep x = std::move(q.front());
-      q.pop_front();
-      if (retried) retry_recover_ns_ += mono_ns() - t_first_retry;
-      return x;
-    }
-    take_all();
-    if (!q.empty()) continue;
-    if (event >= 0) check_liveliness();
-    const int64_t now = mono_ns();
-    deadline = t_wait + timeout_ns + (stalls_.stalled_ns(now) - stalled_before);  // our own stalls do not count
-    if (now >= deadline) {
-      if (event < 0)
-        throw WorldFailure("no report from agent " + robot_name(r) + " within " +
-                           std::to_string(timeout_ns / 1000000000) + " s");
-      silent_ = r;
-      char b[160];
-      std::snprintf(b, sizeof b, " within %.3g s (progress timeout: max(%.3g s, 100 x the median event time %.3g ms))",
-                    double(timeout_ns) / 1e9, double(progress_floor_ns_) / 1e9, double(median_event_ns_) / 1e6);
-      throw WorldFailure("agent " + robot_name(r) + " (process " + agent_process_name(r) +
-                         ") is silent: no report for " +
-                         (event > 0 ? "event " + std::to_string(event) : std::string("the trial's start")) + b);
-    }
-    if (now >= next_nudge) {
-      if (!retried) {
-        ++retried_waits_;
-        t_first_retry = now;
-      }
-      retried = true;
-      retry(r);
-      step = std::min<int64_t>(step + step / 4, retry_interval_max_ns(r));  // then every 1.25 x longer
-      next_nudge = now + step;
-    }
-    dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>({deadline - now, next_nudge - now, 100000000}));
-  }
-}
 
 World::Rep World::expect(int r, uint8_t kind, long long ev, int64_t timeout_ns) {
   Rep rep = wait_report(r, timeout_ns, ev, true);

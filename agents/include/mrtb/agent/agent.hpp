@@ -16,7 +16,8 @@
 #include <vector>
 
 #include "mrtb/link/common.hpp"
-#include "mrtb/link/dedup.hpp"
+#include "mrtb/link/control_dds.hpp"
+#include "mrtb/link/control_link.hpp"
 #include "mrtb/netem/netem_shim.hpp"
 #include "mrtb/robot/shell.hpp"
 #include "mrtb/sim/trial.hpp"
@@ -125,17 +126,17 @@ class Agent final : public ShellHost {
   std::string stats_dir_;
   RexmitStats rexmit_;
   int64_t t_start_ = 0, t_participant_ = 0, t_matched_ = 0;
-  dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0, w_rep_ = 0;
+  dds_entity_t pp_ = 0, t_data_ = 0, t_cmd_ = 0, t_rep_ = 0, w_data_ = 0, r_data_ = 0, r_cmd_ = 0;
   dds_entity_t ws_cmd_ = 0, ws_data_ = 0, rc_data_ = 0, rc_cmd_ = 0;
   dds_entity_t t_nudge_ = 0, r_nudge_ = 0, rc_nudge_cmd_ = 0, rc_nudge_data_ = 0;
   // Retry paths (docs/testbed.md "Transport loss"): best-effort copies of commands (in), reports (out)
   // and data samples (in; out: one writer per peer, in the peer's partition).
-  dds_entity_t t_cmd_retry_ = 0, t_rep_retry_ = 0, t_data_retry_ = 0, r_cmd_retry_ = 0, w_rep_retry_ = 0,
-               r_data_retry_ = 0, rc_cmd_retry_ = 0, rc_data_retry_ = 0;
+  dds_entity_t t_cmd_retry_ = 0, t_rep_retry_ = 0, t_data_retry_ = 0, r_cmd_retry_ = 0, r_data_retry_ = 0,
+               rc_cmd_retry_ = 0, rc_data_retry_ = 0;
   std::vector<dds_entity_t> w_data_retry_;  // by peer robot id (0 for ourselves)
-  InOrderMerge<std::pair<Cmd, bool>> cmd_merge_;  // commands by cseq, whichever path brought them
   std::vector<Message> sent_;                     // this trial's published samples by seq - 1 (re-sends)
-  // The last report as written (re-sent as is, same rseq): the sample and the storage it points into.
+  // A report as written (kept by the link and re-sent as is, same rseq): the sample and the storage
+  // it points into.
   struct SentReport {
     mrtb_dds_Report rep{};
     std::vector<mrtb_dds_Action> actions;
@@ -143,9 +144,12 @@ class Agent final : public ShellHost {
     mrtb_dds_StepDetailT detail{};
     std::vector<mrtb_dds_CellT> bundle, path;
     std::vector<double> lateness, lateness_ms, latency_ms;
+    const void* sample() const { return &rep; }
   };
-  SentReport last_;
-  uint64_t rseq_ = 0;  // reports written (the stream's sequence number)
+  // The control link (control_link.hpp): reports out by rseq, commands in by cseq whichever path
+  // brought them (the bool: a BEGIN); the report stream's writers (reliable, retry path).
+  ControlLink<SentReport, std::pair<Cmd, bool>> link_;
+  ControlWriters rep_writers_;
   std::unique_ptr<RobotShell> shell_;
   netem::NetemShim<Message> shim_;  // the trial's samples between the data readers and the shell
   std::deque<Cmd> cmds_;
@@ -157,9 +161,9 @@ class Agent final : public ShellHost {
   bool stopped_ = false;
   long long foreign_ = 0, malformed_ = 0, stale_ = 0;
   long long nudged_ = 0;                       // retry requests (nudges) served in the trial
-  bool copies_ = false;  // the world asked for copies (Command.copies): reports and data also on the retry paths
+  CopiesSwitch copies_;  // the world asked for copies (Command.copies): reports and data also on the retry paths
   long long resent_reports_ = 0, resent_samples_ = 0;  // copies re-sent on the retry paths
-  long long cmd_dups_at_begin_ = 0;            // cmd_merge_.duplicates() when the trial began
+  long long cmd_dups_at_begin_ = 0;            // link_.in.duplicates() when the trial began
 };
 
 }  // namespace mrtb::dds

@@ -52,8 +52,8 @@ class RealtimeDecider {
   RealtimeDecider(ChannelConfig cfg, int robots, int receiver, uint64_t seed, int trial_id);
   struct Fate {
     bool delivered = false;
-    double due = 0;                  // delivered: publish time + the drawn delay
-    DropWhy why = DropWhy::Model;    // dropped: the cut or the model
+    double due = 0;                // delivered: publish time + the drawn delay
+    DropWhy why = DropWhy::Model;  // dropped: the cut or the model
   };
   // `category` is the channel category; `sent_at` the publish time (simulated seconds).
   Fate decide(int sender, uint32_t seq, int category, double sent_at);
@@ -183,10 +183,10 @@ class NetemShim {
 
   // ---- counters of the trial ----
   size_t held() const { return held_.size(); }
-  long long discarded() const { return discarded_; }     // dropped by a decision (the world's or the channel's)
-  long long duplicates() const { return duplicates_; }   // second copies dropped (virtual time)
-  long long delivered() const { return delivered_; }     // real time: decided delivered
-  long long late() const { return late_; }               // real time: of those, arrived after their due time
+  long long discarded() const { return discarded_; }    // dropped by a decision (the world's or the channel's)
+  long long duplicates() const { return duplicates_; }  // second copies dropped (virtual time)
+  long long delivered() const { return delivered_; }    // real time: decided delivered
+  long long late() const { return late_; }              // real time: of those, arrived after their due time
   const std::vector<double>& latency_ms() const { return latency_ms_; }  // real time, in arrival order
 
  private:

@@ -15,7 +15,8 @@
 #include <vector>
 
 #include "mrtb/link/common.hpp"
-#include "mrtb/link/dedup.hpp"
+#include "mrtb/link/control_dds.hpp"
+#include "mrtb/link/control_link.hpp"
 #include "mrtb/sim/events.hpp"
 #include "mrtb/sim/realtime_referee.hpp"
 #include "mrtb/sim/trial.hpp"
@@ -70,16 +71,6 @@ class World {
   const TruthLog& truth_log() const { return log_truth_; }
   int64_t progress_timeout_ns() const;
   static constexpr double kProgressFloorS = 2.0;
-  // Retrying an overdue report (World::retry): the first round after kRetryFactor x the 10th
-  // percentile of the loss-free event times, within [kRetryMinNs, kRetryFirstMaxNs]; then at intervals
-  // growing 1.25 x, at most kRetryIntervalFactor x that percentile within [kRetryMaxIntervalNs,
-  // kRetryMaxIntervalCapNs]. Both scale with the events, so a slow link (a rate-limited host, events of
-  // tens of ms) is not flooded with retry copies that its own queue then drops.
-  static constexpr int64_t kRetryFactor = 2, kRetryIntervalFactor = 4;
-  static constexpr int64_t kRetryMinNs = 500000, kRetryFirstMaxNs = 200000000, kRetryMaxIntervalNs = 4000000,
-                           kRetryMaxIntervalCapNs = 1000000000;
-  int64_t retry_interval_max_ns(int r) const;
-  int64_t fast_event_of(int r) const;  // robot r's own 10th percentile once it has 8 events, else the session's
   std::string timing_yaml(int64_t t_outcome) const;
   // The writers' retransmission statistics since the last call (world.transport.yaml).
   std::string take_rexmit_yaml() { return rexmit_.take_yaml(); }
@@ -112,17 +103,16 @@ class World {
   void command(int r, uint8_t kind, long long event, double clock, double value,
                const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
                const char* text = "");
+  // ---- the control link (world_link.cpp) ----
   void take_all();
-  void on_report(const mrtb_dds_Report& s);
-  // `retry`: when the report is overdue, a retry round (see retry()) after retry_after_ns(), then at
-  // growing intervals, until it arrives.
+  static Rep to_rep(const mrtb_dds_Report& s);
+  void on_report(const mrtb_dds_Report& s, bool via_copy);
+  // `retry`: when the report is overdue, retry rounds (see retry()) paced by the event times
+  // (EventTimes), until it arrives.
   Rep wait_report(int r, int64_t timeout_ns, long long event, bool retry = false);
-  int64_t retry_after_ns(int r) const;
   void retry(int r);
-  void resend_command(int r);
   void nudge_write(int r, uint8_t writers, int target = -1, const std::vector<uint32_t>* seqs = nullptr);
   Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // retries when overdue
-  void note_event_time(int rid, int64_t ns);
   bool map_report_writers();  // false: the matched writers could not be listed
   void check_liveliness();
   void check_event(const Rep& rep, long long ev);
@@ -134,8 +124,7 @@ class World {
   std::shared_ptr<spdlog::logger> log_;
   int64_t timeout_ns_;
   int64_t progress_floor_ns_;
-  int64_t median_event_ns_ = 0;
-  int64_t fast_event_ns_ = 0;  // 10th percentile of the event times (retry_after_ns); kept across trials
+  EventTimes times_;  // the event times: the retry rounds' pace, the progress timeout, timing.yaml
   int silent_ = -1;  // the agent the trial failed waiting for
   std::vector<std::pair<dds_instance_handle_t, int>> writer_robot_;  // the agents' report writers
   long long foreign_writers_ = 0;  // liveliness changes of report writers that are not an agent's (logged)
@@ -149,24 +138,21 @@ class World {
   std::vector<uint32_t> next_seq_;
   TruthLog log_truth_;
   dds_entity_t pp_ = 0, t_cmd_ = 0, t_rep_ = 0, t_out_ = 0, r_rep_ = 0, w_out_ = 0, ws_ = 0, rc_rep_ = 0;
-  std::vector<dds_entity_t> w_cmd_, w_nudge_, w_cmd_retry_;
+  std::vector<dds_entity_t> w_nudge_;
   dds_entity_t t_nudge_ = 0, t_cmd_retry_ = 0, t_rep_retry_ = 0, r_rep_retry_ = 0, rc_rep_retry_ = 0;
-  // The last command written to each robot (re-sent as is, same cseq, on the retry path), and the storage
-  // it points into.
+  // A command as written (kept by the link and re-sent as is, same cseq, on the retry path), and the
+  // storage it points into.
   struct SentCmd {
     mrtb_dds_Command c{};
     std::vector<mrtb_dds_Ref> deliver, drop;
     std::string text;
+    const void* sample() const { return &c; }
   };
-  std::vector<SentCmd> last_cmd_;
-  std::vector<uint64_t> cseq_;                 // commands written per robot (session)
-  std::vector<InOrderMerge<Rep>> rep_merge_;   // reports per robot by rseq, whichever path brought them
+  // Per robot: the control link (commands out by cseq, reports in by rseq, whichever path brought
+  // them) and the command stream's writers.
+  std::vector<ControlLink<SentCmd, Rep>> links_;
+  std::vector<ControlWriters> cmd_writers_;
   std::vector<mrtb_dds_Ref> refs_a_, refs_b_;
-  std::vector<int64_t> rtt_ns_;
-  // Per robot (a robot behind a slow link has slow events; its retry rounds wait for its own pace):
-  // the trial's event times of the robot's wakes and their 10th percentile (kept across the session).
-  std::vector<std::vector<int64_t>> rtt_by_robot_;
-  std::vector<int64_t> fast_by_robot_;
   std::vector<int64_t> agent_t_participant_, agent_t_matched_;
   int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0,
           t_stopped_ = 0;
@@ -174,12 +160,10 @@ class World {
   // The samples the awaited agent must deliver in its WAKE, by sender (re-sent by their senders on a retry).
   std::vector<std::pair<int, std::vector<uint32_t>>> retry_refs_;
   long long retries_ = 0;          // retry rounds in the trial (timing.yaml)
-  // Copies (docs/testbed.md "Transport loss"): after kCopiesAfter reports that only their retry copy
-  // brought (their reliable original lost), every later command, report and data sample of the session
-  // also goes out at once as a best-effort copy on the retry paths.
-  static constexpr long long kCopiesAfter = 3;
-  bool copies_ = false;
-  long long copy_first_ = 0;          // reports released by their copy (session)
+  // Copies (docs/testbed.md "Transport loss"): after CopiesSwitch::kCopiesAfter reports that only their
+  // retry copy brought (their reliable original lost), every later command, report and data sample of
+  // the session also goes out at once as a best-effort copy on the retry paths.
+  CopiesSwitch copies_;
   long long copies_from_event_ = -1;  // the trial's event at which copies began (0: from its start; -1: never)
   long long retried_waits_ = 0;    // report waits with at least one retry round
   int64_t retry_recover_ns_ = 0;   // summed over those waits: first round -> report taken

@@ -1,0 +1,198 @@
+// The world's end of the control link to each agent (mrtb/link/control_link.hpp): commands out
+// (numbered by cseq, kept for re-sends, copied at once when copies are on), reports in (each rseq once
+// and in the agent's order, whichever path brought it; a copy that releases one counts towards the
+// copies switch), and the retry rounds of an overdue report (docs/testbed.md "Transport loss").
+#include <algorithm>
+#include <cstdio>
+
+#include "mrtb/world/world.hpp"
+
+namespace mrtb::dds {
+
+void World::command(int r, uint8_t kind, long long event, double clock, double value,
+                    const std::vector<Envelope>* deliver, const std::vector<Envelope>* drop, const char* text) {
+  mrtb_dds_Command c{};
+  c.run_id = run_id_;
+  c.robot = r;
+  c.kind = kind;
+  c.event = event;
+  c.clock = clock;
+  c.value = value;
+  refs_a_.clear();
+  refs_b_.clear();
+  if (deliver)
+    for (auto& e : *deliver) refs_a_.push_back(mrtb_dds_Ref{e.sender, e.seq});
+  if (drop)
+    for (auto& e : *drop) refs_b_.push_back(mrtb_dds_Ref{e.sender, e.seq});
+  c.deliver._length = c.deliver._maximum = uint32_t(refs_a_.size());
+  c.drop._length = c.drop._maximum = uint32_t(refs_b_.size());
+  auto& out = links_[size_t(r)].out;
+  c.cseq = out.next_seq();
+  c.copies = copies_.on();
+  // Built in the link's kept message, with the storage it points into, for re-sends (retry()).
+  SentCmd& l = out.last();
+  l.deliver.swap(refs_a_);
+  l.drop.swap(refs_b_);
+  l.text = text ? text : "";
+  c.deliver._buffer = l.deliver.data();
+  c.drop._buffer = l.drop.data();
+  c.text = l.text.data();
+  l.c = c;
+  out.write(cmd_writers_[size_t(r)], copies_.on());
+}
+
+long long World::duplicate_reports() const {
+  long long d = 0;
+  for (auto& l : links_) d += l.in.duplicates();
+  return d - rep_dups_at_begin_;
+}
+
+void World::take_all() {
+  for (dds_entity_t rd : {r_rep_, r_rep_retry_})
+    take_each<mrtb_dds_Report, 16>(rd, [&](const mrtb_dds_Report& s) { on_report(s, rd == r_rep_retry_); });
+}
+
+World::Rep World::to_rep(const mrtb_dds_Report& s) {
+  Rep r;
+  r.robot = s.robot;
+  r.run_id = s.run_id;
+  r.retries_served = s.retries_served;
+  r.duplicates = s.duplicates;
+  r.kind = s.kind;
+  r.event = s.event;
+  r.actions.assign(s.actions._buffer, s.actions._buffer + s.actions._length);
+  r.result.reason = StepReason(s.reason);
+  r.result.moved = s.moved;
+  r.result.time_cost_s = s.time_cost_s;
+  r.draw_hi = s.draw_hi;
+  r.counters = from_idl(s.counters);
+  r.foreign = s.foreign_samples;
+  r.discarded = s.discarded_samples;
+  r.malformed = s.malformed_samples;
+  r.t_participant = s.t_participant_ns;
+  r.t_matched = s.t_matched_ns;
+  r.algorithm = s.algorithm ? s.algorithm : "";
+  r.error = s.error ? s.error : "";
+  r.t_sim = s.t_sim;
+  r.t_next = s.t_next;
+  r.lateness.assign(s.lateness._buffer, s.lateness._buffer + s.lateness._length);
+  r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
+  r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
+  r.late_samples = s.late_samples;
+  r.delivered_samples = s.delivered_samples;
+  if (s.detail._length == 1) {
+    const auto& d = s.detail._buffer[0];
+    StepEvent e;
+    e.robot = s.robot;
+    e.pos = Cell{d.pos.x, d.pos.y};
+    e.heading = Cell{d.heading.x, d.heading.y};
+    e.reason = r.result.reason;
+    e.moved = r.result.moved;
+    if (d.has_goal) e.goal = Cell{d.goal.x, d.goal.y};
+    for (uint32_t k = 0; k < d.bundle._length; ++k)
+      e.bundle.push_back(Cell{d.bundle._buffer[k].x, d.bundle._buffer[k].y});
+    for (uint32_t k = 0; k < d.path._length; ++k) e.path.push_back(Cell{d.path._buffer[k].x, d.path._buffer[k].y});
+    r.detail = std::move(e);
+  }
+  return r;
+}
+
+// A report from either path: each rseq once and in the agent's order (the link's receiver). A copy
+// that released its report means the reliable original was lost in transport.
+void World::on_report(const mrtb_dds_Report& s, bool via_copy) {
+  if (s.robot < 0 || s.robot >= n_) {
+    log_->warn("report with robot id {} out of range ignored", s.robot);
+    return;
+  }
+  const bool copy_first = links_[size_t(s.robot)].in.push(s.rseq, to_rep(s), via_copy, [&](Rep&& x) {
+    if (x.run_id != run_id_) {
+      if (foreign_++ < 10) log_->warn("report of another run ({}) ignored", run_id_hex(x.run_id));
+      return;
+    }
+    if (x.kind == mrtb_dds_REP_ERROR) log_->error("agent {} reports: {}", robot_name(x.robot), x.error);
+    reps_by_robot_[size_t(x.robot)].push_back(std::move(x));
+  });
+  if (copy_first && copies_.copy_first()) {
+    copies_from_event_ = engine_ ? engine_->events() : 0;
+    log_->info("transport loss: {} reports recovered only by their copy; copies of everything from now on",
+               copies_.copy_first_count());
+  }
+}
+
+// Transport loss (docs/testbed.md, "Transport loss"): the testbed is lock-step, so after a lost
+// packet nothing more is written on that writer and reliable DDS would wait for a periodic heartbeat
+// to learn of it. When a report is overdue, a retry round re-sends, as best-effort copies, whatever the
+// wait can hang on, so that one round trip recovers it: our last command to `r` (a lost WAKE /
+// DRAW_REPLY / STOP / START / BEGIN) on the command retry topic; by a nudge to `r`, its last report
+// if we lack it (a lost report); by a nudge to each sender of the samples `r` must deliver in this
+// WAKE, those samples, to `r` (a lost data sample). Every copy keeps its original's identity (cseq,
+// rseq, (sender, seq)) and every receiver takes each once, in order (control_link.hpp, netem_shim.hpp):
+// outcomes stay byte-identical, and the reliable original arriving later is dropped as a duplicate.
+// The round also heartbeats the reliable writers (ControlWriters::heartbeat), so the reliable streams
+// close their gaps too: the next sample on such a writer would wait behind the gap. Everything here is
+// best effort: a lost copy or nudge costs nothing but the next round; the reliable path remains the
+// guarantee.
+void World::retry(int r) {
+  ++retries_;
+  if (links_[size_t(r)].out.resend(cmd_writers_[size_t(r)])) cmd_writers_[size_t(r)].heartbeat();
+  nudge_write(r, mrtb_dds_NUDGE_REPORT);
+  for (auto& [s, seqs] : retry_refs_) nudge_write(s, mrtb_dds_NUDGE_DATA, r, &seqs);
+}
+
+void World::nudge_write(int r, uint8_t writers, int target, const std::vector<uint32_t>* seqs) {
+  mrtb_dds_Nudge n{};
+  n.run_id = run_id_;
+  n.robot = r;
+  n.writers = writers;
+  n.rseq = links_[size_t(r)].in.first_lacking();  // NUDGE_REPORT: the first report we lack
+  n.target = target;
+  if (seqs) {
+    n.seqs._buffer = const_cast<uint32_t*>(seqs->data());
+    n.seqs._length = n.seqs._maximum = uint32_t(seqs->size());
+  }
+  // Advisory: a failure only loses the hint. Flushed at once (Internal/WriteBatch, see write_flushed).
+  dds_write(w_nudge_[size_t(r)], &n);
+  dds_write_flush(w_nudge_[size_t(r)]);
+}
+
+// `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the
+// trial with a reason naming it (the timeout, or its writer's lost DDS liveliness).
+World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool retry_when_overdue) {
+  const int64_t t_wait = mono_ns();
+  const int64_t stalled_before = stalls_.stalled_ns(t_wait);
+  int64_t deadline = t_wait + timeout_ns;
+  RetryRounds rounds(t_wait, times_.retry_after(r), times_.retry_interval_max(r), retry_when_overdue);
+  auto& q = reps_by_robot_[size_t(r)];
+  for (;;) {
+    if (!q.empty()) {
+      Rep x = std::move(q.front());
+      q.pop_front();
+      if (rounds.rounds() > 0) retry_recover_ns_ += mono_ns() - rounds.first_round();
+      return x;
+    }
+    take_all();
+    if (!q.empty()) continue;
+    if (event >= 0) check_liveliness();
+    const int64_t now = mono_ns();
+    deadline = t_wait + timeout_ns + (stalls_.stalled_ns(now) - stalled_before);  // our own stalls do not count
+    if (now >= deadline) {
+      if (event < 0)
+        throw WorldFailure("no report from agent " + robot_name(r) + " within " +
+                           std::to_string(timeout_ns / 1000000000) + " s");
+      silent_ = r;
+      char b[160];
+      std::snprintf(b, sizeof b, " within %.3g s (progress timeout: max(%.3g s, 100 x the median event time %.3g ms))",
+                    double(timeout_ns) / 1e9, double(progress_floor_ns_) / 1e9, double(times_.median()) / 1e6);
+      throw WorldFailure("agent " + robot_name(r) + " (process " + agent_process_name(r) +
+                         ") is silent: no report for " +
+                         (event > 0 ? "event " + std::to_string(event) : std::string("the trial's start")) + b);
+    }
+    if (rounds.due(now)) {
+      if (rounds.rounds() == 1) ++retried_waits_;
+      retry(r);
+    }
+    dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>({deadline - now, rounds.next() - now, 100000000}));
+  }
+}
+
+}  // namespace mrtb::dds
