@@ -379,8 +379,8 @@ void Agent::take_all() {
   });
   for (dds_entity_t rd : {r_data_, r_data_retry_})
     take_each<mrtb_dds_DataMsg>(rd, [&](const mrtb_dds_DataMsg& s) { on_data(s); });
-  take_cmds(r_cmd_);
-  take_cmds(r_cmd_retry_);
+  take_stream<mrtb_dds_Command>(r_cmd_, r_cmd_retry_,
+                                [&](const mrtb_dds_Command& s, bool via_copy) { on_command(s, via_copy); });
 }
 
 // A retry request (World::retry): re-send our last report if the world still lacks it, or the named
@@ -409,26 +409,24 @@ void Agent::serve_nudge(const mrtb_dds_Nudge& n) {
   }
 }
 
-void Agent::take_cmds(dds_entity_t reader) {
-  take_each<mrtb_dds_Command>(reader, [&](const mrtb_dds_Command& s) {
-    if (s.robot != rid_ && s.robot != -1) return;
-    copies_.follow(s.copies && s.run_id == run_id_);  // sticky for the session, like the world's
-    Cmd c;
-    c.run_id = s.run_id;
-    if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;
-    c.kind = s.kind;
-    c.event = s.event;
-    c.clock = s.clock;
-    c.value = s.value;
-    c.deliver.reserve(s.deliver._length);
-    for (uint32_t k = 0; k < s.deliver._length; ++k)
-      c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
-    c.drop.reserve(s.drop._length);
-    for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
-    // Each command once, in the world's order, whichever path brought it first.
-    link_.in.push(s.cseq, std::pair<Cmd, bool>(std::move(c), s.kind == mrtb_dds_CMD_BEGIN), reader == r_cmd_retry_,
-                  [&](std::pair<Cmd, bool>&& p) { on_cmd(std::move(p.first), p.second); });
-  });
+// A command from either path: each cseq once, in the world's order (the link's receiver).
+void Agent::on_command(const mrtb_dds_Command& s, bool via_copy) {
+  if (s.robot != rid_ && s.robot != -1) return;
+  copies_.follow(s.copies && s.run_id == run_id_);  // sticky for the session, like the world's
+  Cmd c;
+  c.run_id = s.run_id;
+  if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;
+  c.kind = s.kind;
+  c.event = s.event;
+  c.clock = s.clock;
+  c.value = s.value;
+  c.deliver.reserve(s.deliver._length);
+  for (uint32_t k = 0; k < s.deliver._length; ++k)
+    c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
+  c.drop.reserve(s.drop._length);
+  for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
+  link_.in.push(s.cseq, std::pair<Cmd, bool>(std::move(c), s.kind == mrtb_dds_CMD_BEGIN), via_copy,
+                [&](std::pair<Cmd, bool>&& p) { on_cmd(std::move(p.first), p.second); });
 }
 
 void Agent::on_cmd(Cmd&& c, bool begin) {

@@ -48,8 +48,8 @@ long long World::duplicate_reports() const {
 }
 
 void World::take_all() {
-  for (dds_entity_t rd : {r_rep_, r_rep_retry_})
-    take_each<mrtb_dds_Report, 16>(rd, [&](const mrtb_dds_Report& s) { on_report(s, rd == r_rep_retry_); });
+  take_stream<mrtb_dds_Report, 16>(r_rep_, r_rep_retry_,
+                                   [&](const mrtb_dds_Report& s, bool via_copy) { on_report(s, via_copy); });
 }
 
 World::Rep World::to_rep(const mrtb_dds_Report& s) {

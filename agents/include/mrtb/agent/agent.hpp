@@ -89,7 +89,7 @@ class Agent final : public ShellHost {
   void fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path,
                    mrtb_dds_Report& rep) const;
   void take_all();
-  void take_cmds(dds_entity_t reader);
+  void on_command(const mrtb_dds_Command& s, bool via_copy);
   void on_cmd(Cmd&& c, bool begin);
   void serve_nudge(const mrtb_dds_Nudge& n);
   void on_data(const mrtb_dds_DataMsg& s);

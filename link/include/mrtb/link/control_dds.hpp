@@ -1,6 +1,6 @@
 #pragma once
-// The DDS side of the control link (control_link.hpp): a stream's two writers, and taking what a
-// reader holds. The policy (numbers, dedup, copies, retry rounds) stays in control_link.hpp.
+// The DDS side of the control link (control_link.hpp): a stream's two writers, and taking what its
+// readers hold. The policy (numbers, dedup, copies, retry rounds) stays in control_link.hpp.
 #include <dds/dds.h>
 
 #include "mrtb/link/common.hpp"
@@ -45,6 +45,14 @@ void take_each(dds_entity_t reader, Fn&& fn) {
     dds_return_loan(reader, buf, n);
     if (n < kBatch) break;
   }
+}
+
+// A control stream's two readers, the reliable one first: every sample either holds, to
+// fn(const Sample&, bool via_copy), for the stream's StreamReceiver.
+template <class Sample, int kBatch = 32, class Fn>
+void take_stream(dds_entity_t reliable, dds_entity_t retry, Fn&& fn) {
+  take_each<Sample, kBatch>(reliable, [&](const Sample& s) { fn(s, false); });
+  take_each<Sample, kBatch>(retry, [&](const Sample& s) { fn(s, true); });
 }
 
 }  // namespace mrtb::dds
