@@ -1,11 +1,12 @@
 // mrtb-bench-realtime: figures of the real-time clock on this machine (printed, never asserted).
-//   For 2, 4 and 8 robots and a ladder of scales: R trials of the study mission (HIPC B=3, ideal
-//   channel; scenarios without a target on a start cell of the layout), one fresh set of processes per
-//   trial. Per (robots, scale): the worst trial's timer lateness p99 (wall ms, and as a fraction of the
-//   interval slept), DDS publish -> arrival latency p50 / p99 (ms), late samples, collisions, CPU per
-//   trial (user + system of every process, wait4) and wall per trial. A scale is sustained when every
-//   trial's lateness p99 is within 10 % of the shortest step interval (RealtimeFigures::keeps_up); the
-//   sustainable scale of N robots is the smallest sustained scale of the ladder.
+//   For 2, 4 and 8 robots (or those given: 16 and 32 too) and a ladder of scales: R trials of the study
+//   mission (HIPC B=3, ideal channel; scenarios without a target on a start cell of the layout), one
+//   fresh set of processes per trial. Per (robots, scale): how many trials held real time by the
+//   real-time verdict (realtime_verdict: the criteria of docs/testbed.md "Real time: the verdict"), the
+//   worst trial's timer lateness p99 (wall ms, and as a share of the shortest step interval at the
+//   scale), DDS publish -> arrival latency p50 / p99 (ms), late samples, collisions, CPU per trial (user
+//   + system of every process, wait4), wall per trial, and the worst miss. Per robot count: the fastest
+//   scale of the ladder at which every trial held.
 //   mrtb-bench-realtime [--runs R] [--robots 2,4,8] [--scales 0.5,0.2,0.1,0.05,0.02]
 #include <algorithm>
 #include <chrono>
@@ -52,11 +53,11 @@ int main(int argc, char** argv) {
   dds::DdsRunnerOptions o;
   // o.bin_dir left empty: MRTB_BIN_DIR from the environment, else this program's own folder (a copied build measures its own binaries)
   std::printf("real time: %d trials per line, HIPC B=3, ideal channel, one process set per trial\n", runs);
-  std::printf("%6s %6s %5s %12s %10s %10s %10s %6s %5s %9s %9s %s\n", "robots", "scale", "ok", "late_ms_p99",
-              "late_p99", "lat_p50ms", "lat_p99ms", "late", "coll", "cpu_ms", "wall_ms", "keeps up");
+  std::printf("%6s %6s %5s %5s %12s %9s %10s %10s %6s %5s %9s %9s %s\n", "robots", "scale", "ok", "held",
+              "late_ms_p99", "late_%int", "lat_p50ms", "lat_p99ms", "late", "coll", "cpu_ms", "wall_ms", "worst miss");
   for (double rd : robots) {
     const int n = int(rd);
-    double sustained = -1, estimate = 0;
+    double fastest = -1, estimate = 0;
     for (double scale : scales) {
       const fs::path d = base / ("n" + std::to_string(n) + "-s" + std::to_string(scale));
       fs::create_directories(d);
@@ -69,10 +70,10 @@ int main(int argc, char** argv) {
       RunConfig cfg = load_run_config(cfgp);
       auto scs = load_selected_scenarios(cfg);
       dds::DdsRunner runner(o);
-      int ok = 0;
-      double worst_ms = 0, worst_frac = 0, lat50 = 0, lat99 = 0, cpu = 0, wall = 0;
+      int ok = 0, held = 0;
+      double worst_ms = 0, worst_share = 0, lat50 = 0, lat99 = 0, cpu = 0, wall = 0, worst_ratio = -1;
       long late = 0, coll = 0;
-      bool keeps = true;
+      std::string worst_miss = "-";
       for (auto& sc : scs) {
         const auto t0 = std::chrono::steady_clock::now();
         TrialOutcome out = runner.run(cfg, make_trial_spec(cfg, sc), (d / ("t" + std::to_string(sc.trial_id))).string());
@@ -80,31 +81,36 @@ int main(int argc, char** argv) {
         for (auto& p : runner.last_stats().procs) cpu += p.cpu_ms;
         if (out.status != TrialStatus::Completed || !out.realtime) {
           std::printf("  trial %d: %s %s\n", sc.trial_id, status_name(out.status), out.error.c_str());
-          keeps = false;
           continue;
         }
         ++ok;
         const auto& f = *out.realtime;
         worst_ms = std::max(worst_ms, f.lateness_ms_p99);
-        worst_frac = std::max(worst_frac, f.lateness_p99);
+        const double interval_ms = f.min_interval_s * f.scale * 1e3;
+        if (interval_ms > 0) worst_share = std::max(worst_share, 100.0 * f.lateness_ms_p99 / interval_ms);
         lat50 = std::max(lat50, f.latency_ms_p50);
         lat99 = std::max(lat99, f.latency_ms_p99);
         late += f.late_samples;
         coll += f.collisions;
-        keeps = keeps && f.keeps_up();
+        const RealtimeVerdict v = realtime_verdict(f);
+        held += v.held;
+        if (!v.held && v.worst().ratio() > worst_ratio) {
+          worst_ratio = v.worst().ratio();
+          worst_miss = "trial " + std::to_string(sc.trial_id) + ": " + v.worst().text();
+        }
         estimate = std::max(estimate, f.sustainable_scale());
       }
       const double k = double(scs.size());
-      std::printf("%6d %6g %2d/%-2d %12.3f %10.3f %10.3f %10.3f %6ld %5ld %9.0f %9.0f %s\n", n, scale, ok,
-                  int(scs.size()), worst_ms, worst_frac, lat50, lat99, late, coll, cpu / k, wall / k,
-                  keeps ? "yes" : "no");
+      std::printf("%6d %6g %2d/%-2d %2d/%-2d %12.3f %9.0f %10.3f %10.3f %6ld %5ld %9.0f %9.0f %s\n", n, scale, ok,
+                  int(scs.size()), held, int(scs.size()), worst_ms, worst_share, lat50, lat99, late, coll, cpu / k,
+                  wall / k, worst_miss.c_str());
       std::fflush(stdout);
-      if (keeps) sustained = scale;
+      if (held == int(scs.size()) && (fastest < 0 || scale < fastest)) fastest = scale;
     }
-    if (sustained > 0)
-      std::printf("  %d robots: sustainable scale %g (smallest sustained of the ladder)\n", n, sustained);
+    if (fastest > 0)
+      std::printf("  %d robots: fastest scale that held (every trial): %g\n", n, fastest);
     else
-      std::printf("  %d robots: no scale of the ladder sustained (estimate from the lateness: %.3g)\n", n, estimate);
+      std::printf("  %d robots: no scale of the ladder held (estimate from the timer lateness: %.3g)\n", n, estimate);
   }
   fs::remove_all(base);
   return 0;

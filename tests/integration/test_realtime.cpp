@@ -462,7 +462,8 @@ TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
 }
 
 // `mrtb run --find-scale`: a walk along the ladder from the configured scale, a line per scale, and
-// the answer is the fastest scale at which every trial held (the next faster rung, when tried, missed).
+// the answer is the fastest scale at which every trial held (the next faster rung, when tried, missed);
+// on a machine too loaded for any rung up to --max-scale, every rung tried missed and the exit is 3.
 // Writes no run folder and leaves no scratch folder. A virtual-time config is exit 2.
 TEST(RealtimeFindScale, PrintsTheFastestScaleThatHeldAndWritesNothing) {
   const std::string d = tmpdir("findscale");
@@ -470,12 +471,12 @@ TEST(RealtimeFindScale, PrintsTheFastestScaleThatHeldAndWritesNothing) {
   const std::string cfg = write_config(
       d, 2, "hipc", 3, "{model: bernoulli, p: 0.25}",
       "{clock: realtime, realtime_scale: 0.05, wall_clock_limit_s: 300, teardown_grace_s: 1}", 0, 1);
-  const int rc = sh("TMPDIR=" + d + "/tmp " + MRTB_BIN_DIR + "/mrtb run " + cfg + " --find-scale > " + d +
-                    "/out.txt 2>&1");
+  const int rc = sh("TMPDIR=" + d + "/tmp " + MRTB_BIN_DIR + "/mrtb run " + cfg + " --find-scale --max-scale 0.2 > " +
+                    d + "/out.txt 2>&1");
   const std::string o = slurp(d + "/out.txt");
-  ASSERT_EQ(rc, 0) << o;
   std::vector<std::pair<double, bool>> tried;
   double fastest = -1;
+  bool none_held = false;
   std::istringstream in(o);
   for (std::string l; std::getline(in, l);) {
     double s = 0;
@@ -486,22 +487,32 @@ TEST(RealtimeFindScale, PrintsTheFastestScaleThatHeldAndWritesNothing) {
     } else if (l.rfind("fastest scale that held: ", 0) == 0) {
       fastest = std::atof(l.c_str() + 25);
       EXPECT_NE(l.find("set testbed.realtime_scale: "), std::string::npos) << l;
+    } else if (l.rfind("no scale up to 0.2 held real time", 0) == 0) {
+      none_held = true;
     }
   }
   ASSERT_FALSE(tried.empty()) << o;
-  ASSERT_GT(fastest, 0) << o;
   EXPECT_DOUBLE_EQ(tried.front().first, 0.05) << o;  // the configured scale's rung first
-  bool found = false;
-  for (size_t i = 0; i < tried.size(); ++i) {
-    if (tried[i].first == fastest) {
-      found = true;
-      EXPECT_TRUE(tried[i].second) << o;
+  for (auto& t : tried) EXPECT_LE(t.first, 0.2) << "beyond --max-scale: " << o;
+  if (none_held) {
+    EXPECT_EQ(rc, 3) << o;
+    EXPECT_DOUBLE_EQ(tried.back().first, 0.2) << o;
+    for (auto& t : tried) EXPECT_FALSE(t.second) << o;
+  } else {
+    ASSERT_EQ(rc, 0) << o;
+    ASSERT_GT(fastest, 0) << o;
+    bool found = false;
+    for (auto& t : tried) {
+      if (t.first == fastest) {
+        found = true;
+        EXPECT_TRUE(t.second) << o;
+      }
+      if (t.first < fastest) {
+        EXPECT_FALSE(t.second) << "a faster scale held: " << o;
+      }
     }
-    if (tried[i].first < fastest) {
-      EXPECT_FALSE(tried[i].second) << "a faster scale held: " << o;
-    }
+    EXPECT_TRUE(found) << o;
   }
-  EXPECT_TRUE(found) << o;
   EXPECT_FALSE(fs::exists(d + "/out")) << "no run folder";
   EXPECT_TRUE(fs::is_empty(d + "/tmp")) << "the scratch folder is removed";
   // Virtual time has no scale.

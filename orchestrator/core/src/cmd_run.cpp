@@ -36,16 +36,15 @@ int& exit_status() {
 namespace {
 
 // --find-scale: the calibration, then its answer in the user's terms.
-void find_scale(const RunConfig& cfg) {
-  const FindScaleResult r = find_realtime_scale(cfg, std::cout);
+void find_scale(const RunConfig& cfg, double max_scale) {
+  const FindScaleResult r = find_realtime_scale(cfg, std::cout, max_scale);
   if (!r.finished) {
     std::cerr << "mrtb run --find-scale: interrupted\n";
     exit_status() = 128 + stop_signal();
     return;
   }
-  const double top = find_scale_ladder().back();
   if (!r.fastest) {
-    std::cout << "no scale up to " << top << " held real time on this machine for " << cfg.source_file << "\n";
+    std::cout << "no scale up to " << r.tried.back().first << " held real time on this machine for " << cfg.source_file << "\n";
     exit_status() = 3;
     return;
   }
@@ -68,6 +67,7 @@ void add_run_command(CLI::App& app) {
     bool view = false;
     double view_speed = 10.0;
     bool find_scale = false;
+    double max_scale = 1.0;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand("run", "Run every selected trial of a config and write its run folder");
@@ -87,6 +87,8 @@ void add_run_command(CLI::App& app) {
   sub->add_flag("--find-scale", o->find_scale,
                 "Real time: run the selected trials at faster and slower scales and print the fastest at which "
                 "every trial held real time (writes no run folder)");
+  sub->add_option("--max-scale", o->max_scale, "With --find-scale: the slowest scale to try (default 1)")
+      ->check(CLI::PositiveNumber);
   sub->callback([o, sub] {
     RunConfig cfg = load_run_config(o->config);
     if (!o->transport.empty()) {
@@ -137,7 +139,7 @@ void add_run_command(CLI::App& app) {
                        "); select trials it covers, or set channel.missing: deliver or drop");
     }
     if (o->find_scale) {
-      find_scale(cfg);
+      find_scale(cfg, o->max_scale);
       return;
     }
     const OutputTarget target = run_folder_target(

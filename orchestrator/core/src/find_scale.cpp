@@ -43,11 +43,15 @@ struct Scratch {
 
 }  // namespace
 
-FindScaleResult find_realtime_scale(RunConfig cfg, std::ostream& out) {
+FindScaleResult find_realtime_scale(RunConfig cfg, std::ostream& out, double max_scale) {
   if (cfg.testbed.clock != "realtime")
     throw InputError(cfg.source_file +
                      ": key 'testbed.clock': --find-scale needs clock realtime (a virtual-time run has no scale)");
-  const auto& ladder = find_scale_ladder();
+  std::vector<double> ladder;
+  for (double r : find_scale_ladder())
+    if (r <= max_scale + 1e-12) ladder.push_back(r);
+  if (ladder.empty())
+    throw InputError("--max-scale: must be at least the ladder's first rung, " + std::to_string(find_scale_ladder()[0]));
   // Start at the configured scale's rung (the first at or above it), then walk: faster while every
   // trial holds, slower while one misses.
   size_t i = size_t(std::lower_bound(ladder.begin(), ladder.end(), cfg.testbed.realtime_scale - 1e-12) - ladder.begin());

@@ -19,10 +19,11 @@ struct FindScaleResult {
   bool finished = false;                       // false: interrupted (Ctrl-C)
 };
 
-// Runs the config's selected trials at rungs of the ladder: from the first rung at or above the
+// Runs the config's selected trials at rungs of the ladder (up to `max_scale`): from the first rung at or above the
 // configured scale, faster while every trial holds, slower while one misses (a scale holds when every
 // trial held real time by the verdict). Prints a line per scale to `out`. Writes no run folder; the
 // trials' files go to a private scratch folder that is removed. InputError when the clock is virtual.
-FindScaleResult find_realtime_scale(RunConfig cfg, std::ostream& out);
+// `max_scale`: the slowest rung tried (the ladder's last by default).
+FindScaleResult find_realtime_scale(RunConfig cfg, std::ostream& out, double max_scale = 1.0);
 
 }  // namespace mrtb
