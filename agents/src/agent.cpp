@@ -111,7 +111,6 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   cmd_dups_at_begin_ = link_.in.duplicates();
   sent_.clear();
   rt_active_ = false;
-  rt_lateness_.clear();
   rt_lateness_ms_.clear();
   rt_t_sim_ = rt_t_next_ = 0;
   idle_timeout_ns_ = int64_t(idle_timeout_s_ * 1e9);
@@ -321,11 +320,8 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
     rep.t_sim = rt_t_sim_;
     rep.t_next = rt_t_next_;
     if (kind == mrtb_dds_REP_COUNTERS) {
-      l.lateness = rt_lateness_;
       l.lateness_ms = rt_lateness_ms_;
       l.latency_ms = shim_.latency_ms();
-      rep.lateness._buffer = l.lateness.data();
-      rep.lateness._length = rep.lateness._maximum = uint32_t(l.lateness.size());
       rep.lateness_ms._buffer = l.lateness_ms.data();
       rep.lateness_ms._length = rep.lateness_ms._maximum = uint32_t(l.lateness_ms.size());
       rep.latency_ms._buffer = l.latency_ms.data();
@@ -333,7 +329,7 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
       rep.late_samples = shim_.late();
       rep.delivered_samples = shim_.delivered();
     }
-    rep.lateness._release = rep.lateness_ms._release = rep.latency_ms._release = false;
+    rep.lateness_ms._release = rep.latency_ms._release = false;
   }
   l.bundle.clear();
   l.path.clear();

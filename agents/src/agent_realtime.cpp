@@ -47,7 +47,7 @@ void Agent::run_realtime(const Cmd& start, long crash_at, long hang_at) {
   };
   if (!sleep_until(0.0)) return;
   rt_t_sim_ = 0.0;
-  double due = initial_wake(spec_.scheduler, *rt_rng_), slept = due;
+  double due = initial_wake(spec_.scheduler, *rt_rng_);
   rt_t_next_ = due;
   try {
     shell_->start();
@@ -63,7 +63,6 @@ void Agent::run_realtime(const Cmd& start, long crash_at, long hang_at) {
   for (;;) {
     if (!sleep_until(due)) return;
     const double now = std::max(rt_now(), due);
-    if (slept > 0) rt_lateness_.push_back((now - due) / slept);
     rt_lateness_ms_.push_back((now - due) * rt_scale_ * 1e3);
     event_ = ++step_no;
     if (step_no == crash_at) {
@@ -90,8 +89,7 @@ void Agent::run_realtime(const Cmd& start, long crash_at, long hang_at) {
       wait_for_stop();
       return;
     }
-    slept = step_interval(spec_.shell, spec_.scheduler, r, *rt_rng_);
-    due = now + slept;
+    due = now + step_interval(spec_.shell, spec_.scheduler, r, *rt_rng_);
     rt_t_next_ = due;
     report(mrtb_dds_REP_STEP, step_no, &r);
   }

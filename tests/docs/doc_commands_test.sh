@@ -68,7 +68,7 @@ extract() {
     !inb || !sh { next }
     {
       line = $0
-      if (cont != "") { cmd = cmd " " line; } else { cmd = line; at = NR }
+      if (cont != "") { sub(/^[ \t]+/, "", line); cmd = cmd " " line } else { cmd = line; at = NR }
       if (line ~ /\\$/) { sub(/\\$/, "", cmd); cont = "y"; next }
       cont = ""
       t = cmd; gsub(/^[ \t]+|[ \t]+$/, "", t)
@@ -96,7 +96,11 @@ ran=0 skipped=0 n=0
 while IFS=$'\t' read -r where cmd; do
   k=$(key_of "$cmd")
   used[$k]=1
-  [[ -n "$FILTER" && "$where" != *"$FILTER"* ]] && continue
+  if [[ -n "$FILTER" && "$where" != *"$FILTER"* ]]; then
+    # outside the filter: only a shell's own state (export, cd) still applies to what follows
+    [[ "$k" =~ ^(export|cd)[[:space:]] && "${mode[$k]:-}" == run ]] && eval "$k"
+    continue
+  fi
   n=$((n + 1))
   m=${mode[$k]:-}
   if [[ -z "$m" ]]; then

@@ -236,7 +236,7 @@ TrialOutcome World::finish(bool quit) {
   for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
   std::vector<ShellCounters> shell(static_cast<size_t>(n_));
   std::string algorithm;
-  std::vector<double> lateness, lateness_ms, latency;
+  std::vector<double> lateness_ms, latency;
   long long late = 0, delivered = 0;
   for (int r = 0; r < n_; ++r) {
     if (r == silent_) continue;
@@ -249,7 +249,6 @@ TrialOutcome World::finish(bool quit) {
     }
     shell[size_t(r)] = rep.counters;
     if (algorithm.empty()) algorithm = rep.algorithm;
-    lateness.insert(lateness.end(), rep.lateness.begin(), rep.lateness.end());
     lateness_ms.insert(lateness_ms.end(), rep.lateness_ms.begin(), rep.lateness_ms.end());
     latency.insert(latency.end(), rep.latency_ms.begin(), rep.latency_ms.end());
     late += rep.late_samples;
@@ -264,7 +263,7 @@ TrialOutcome World::finish(bool quit) {
   t_stopped_ = mono_ns();
   if (quit) quit_agents(engine_->events(), engine_->clock());
   TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
-  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness), std::move(lateness_ms), std::move(latency), late, delivered);
+  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness_ms), std::move(latency), late, delivered);
   log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,
              out.bus.dropped_total);
   return out;

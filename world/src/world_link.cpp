@@ -75,7 +75,6 @@ World::Rep World::to_rep(const mrtb_dds_Report& s) {
   r.error = s.error ? s.error : "";
   r.t_sim = s.t_sim;
   r.t_next = s.t_next;
-  r.lateness.assign(s.lateness._buffer, s.lateness._buffer + s.lateness._length);
   r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
   r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
   r.late_samples = s.late_samples;

@@ -149,7 +149,7 @@ void World::run_realtime() {
              status_name(engine_->status()), rt_events_, rt_clock_, rt_collisions_, (t_end_ - t_started_) / 1e6);
 }
 
-void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,
+void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness_ms,
                              std::vector<double> latency, long long late,
                              long long delivered) {
   out.events = rt_events_;
@@ -158,10 +158,6 @@ void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness, st
   out.rng_draws = 0;
   RealtimeFigures f;
   f.scale = rt_scale_;
-  f.lateness_p50 = quantile(lateness, 0.5);
-  f.lateness_p99 = quantile(lateness, 0.99);
-  f.lateness_max = lateness.empty() ? 0.0 : lateness.back();
-  f.lateness_ms_p99 = quantile(lateness_ms, 0.99);
   f.latency_ms_p50 = quantile(latency, 0.5);
   f.latency_ms_p99 = quantile(latency, 0.99);
   f.late_samples = long(late);
@@ -171,6 +167,13 @@ void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness, st
   f.min_interval_s = std::max(1e-3, std::min({spec_.scheduler.async_min_delay_s, sh.turn_quarter_s,
                                               sh.collision_intent_settle_s, sh.replan_delay_s, sh.no_goal_delay_s}));
   f.min_delay_s = smallest_emulated_delay(spec_.channel.delay);
+  // Lateness in wall ms, and as a share of the shortest step interval at the scale (the interval the
+  // verdict's timer criterion names): never against the interval a timer slept, which can be ~0.
+  f.lateness_ms_p99 = quantile(lateness_ms, 0.99);
+  const double interval_ms = f.min_interval_s * f.scale * 1e3;
+  f.lateness_p50 = quantile(lateness_ms, 0.5) / interval_ms;
+  f.lateness_p99 = f.lateness_ms_p99 / interval_ms;
+  f.lateness_max = (lateness_ms.empty() ? 0.0 : *std::max_element(lateness_ms.begin(), lateness_ms.end())) / interval_ms;
   out.realtime = f;
 }
 

@@ -107,7 +107,7 @@ class Agent final : public ShellHost {
   bool rt_active_ = false;
   int64_t rt_t0_ = 0;
   std::unique_ptr<PyRandom> rt_rng_;  // the agent's own stream: wakes and backoff draws
-  std::vector<double> rt_lateness_, rt_lateness_ms_;  // the step timer's lateness (relative, ms)
+  std::vector<double> rt_lateness_ms_;  // the step timer's lateness (wall ms)
   double rt_t_sim_ = 0, rt_t_next_ = 0;
   dds_entity_t ws_rt_ = 0;
 
@@ -143,7 +143,7 @@ class Agent final : public ShellHost {
     std::string alg, error;
     mrtb_dds_StepDetailT detail{};
     std::vector<mrtb_dds_CellT> bundle, path;
-    std::vector<double> lateness, lateness_ms, latency_ms;
+    std::vector<double> lateness_ms, latency_ms;
     const void* sample() const { return &rep; }
   };
   // The control link (control_link.hpp): reports out by rseq, commands in by cseq whichever path

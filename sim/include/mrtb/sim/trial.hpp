@@ -85,12 +85,13 @@ double initial_wake(const SchedulerConfig& sc, PyRandom& rng);
 // The seed of robot `rid`'s own stream in real time (jitter, backoff, initial spread).
 uint64_t realtime_agent_seed(uint64_t trial_seed, int rid);
 
-// Real-time figures of one trial (absent in virtual time). Lateness: how late a robot's timer fired,
-// as a fraction of the interval it slept (robot's CLOCK_MONOTONIC); latency: DDS publish -> arrival at
-// the receiver, in wall milliseconds (both stamps CLOCK_MONOTONIC of the one host).
+// Real-time figures of one trial (absent in virtual time). Lateness: how late a robot's step timer
+// fired (robot's CLOCK_MONOTONIC), in wall ms and as a share of the shortest step interval at the scale
+// (min_interval_s x scale: the interval the verdict's timer criterion names); latency: DDS publish ->
+// arrival at the receiver, in wall milliseconds (both stamps CLOCK_MONOTONIC of the one host).
 struct RealtimeFigures {
   double scale = 1.0;
-  double lateness_p50 = 0, lateness_p99 = 0, lateness_max = 0;
+  double lateness_p50 = 0, lateness_p99 = 0, lateness_max = 0;  // shares of the shortest step interval
   double lateness_ms_p99 = 0;  // the same timers' lateness in wall ms (what keeping up is judged by)
   double latency_ms_p50 = 0, latency_ms_p99 = 0;
   long late_samples = 0;       // delivered samples that arrived after their due time

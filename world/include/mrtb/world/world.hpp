@@ -89,7 +89,7 @@ class World {
     long long foreign = 0, discarded = 0, malformed = 0, t_participant = 0, t_matched = 0;
     std::string algorithm, error;
     double t_sim = 0, t_next = 0;
-    std::vector<double> lateness, lateness_ms, latency_ms;
+    std::vector<double> lateness_ms, latency_ms;
     long long late_samples = 0, delivered_samples = 0;
     long long retries_served = 0, duplicates = 0;  // COUNTERS
     std::optional<StepEvent> detail;  // REP_STEP with step details (event log on)
@@ -97,7 +97,7 @@ class World {
   void check_detail(int rid, const StepEvent& d) const;
   RtStep rt_step(const Rep& rep) const;
   void rt_apply(RealtimeReferee& ref, const Rep& rep, bool is_step);
-  void realtime_outcome(TrialOutcome& out, std::vector<double> lateness, std::vector<double> lateness_ms,
+  void realtime_outcome(TrialOutcome& out, std::vector<double> lateness_ms,
                         std::vector<double> latency, long long late, long long delivered);
   void rt_end(TrialStatus s, const std::string& why);
   void command(int r, uint8_t kind, long long event, double clock, double value,
