@@ -22,6 +22,11 @@ TABLE=$SRC/tests/docs/commands.txt
 fail_count=0
 fail() { echo "FAIL: $*" >&2; fail_count=$((fail_count + 1)); }
 
+# The docs name fixed places (/run/mrtb-slurm, the namespaces mrtb-hosts-*): one run of this test at a
+# time on a machine (a lock in a folder only root, or only this user, can write).
+if [[ $(id -u) -eq 0 ]]; then lock=/run/mrtb-doc-commands.lock; else lock=${XDG_RUNTIME_DIR:-$HOME}/mrtb-doc-commands.lock; fi
+exec 9>>"$lock" && flock 9
+
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/mrtb-doc-commands-XXXXXX")
 cleanup() {
   local rc=$?
@@ -69,7 +74,7 @@ extract() {
     {
       line = $0
       if (cont != "") { sub(/^[ \t]+/, "", line); cmd = cmd " " line } else { cmd = line; at = NR }
-      if (line ~ /\\$/) { sub(/\\$/, "", cmd); cont = "y"; next }
+      if (line ~ /\\$/) { sub(/[ \t]*\\$/, "", cmd); cont = "y"; next }
       cont = ""
       t = cmd; gsub(/^[ \t]+|[ \t]+$/, "", t)
       if (t == "" || t ~ /^#/) next
