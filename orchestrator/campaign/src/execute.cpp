@@ -2,6 +2,7 @@
 // retries and progress; a complete folder gets its tables and manifest.
 #include "mrtb/campaign/execute.hpp"
 
+#include "attempt.hpp"
 #include "folder.hpp"
 #include "progress.hpp"
 
@@ -42,127 +43,6 @@ struct QueueItem {
   bool final = false;
   bool ok = false;
 };
-
-// One attempt of a run as the journal records it: what a worker (a thread, or a worker process)
-// computes, filed by the campaign process.
-struct Attempt {
-  std::string status, error;
-  double seconds = 0;
-  std::array<std::string, kTables> headers, rows;  // headers[t] empty: table t has no rows
-};
-
-// The attempt's rows from its outcome (completed for the tables, with the run's factor columns).
-Attempt attempt_of(TrialOutcome& outc, const TrialSpec& spec, const RunMeta& meta, double seconds) {
-  complete_outcome(outc, spec);
-  TrialTables tabs;
-  append_trial(tabs, spec, outc, meta);
-  Attempt a;
-  a.status = status_name(outc.status);
-  a.error = outc.error;
-  a.seconds = seconds;
-  const auto tl = tabs.all();
-  static_assert(kTables == tl.size(), "one journal table per table of TrialTables");
-  std::ostringstream ss;
-  for (int t = 0; t < kTables; ++t) {
-    if (tl[t]->size() == 0) continue;
-    ss.str("");
-    ss.clear();
-    tl[t]->write_csv(ss);
-    std::string text = ss.str();
-    const auto nl = text.find('\n');
-    a.headers[size_t(t)] = text.substr(0, nl);
-    a.rows[size_t(t)] = text.substr(nl + 1);
-  }
-  return a;
-}
-
-// An Attempt as bytes (a worker process's reply), in the journal's field encoding.
-std::string encode_attempt(const Attempt& a) {
-  std::string out;
-  char sec[32];
-  std::snprintf(sec, sizeof sec, "%.6f", a.seconds);
-  put_field(out, a.status);
-  put_field(out, a.error);
-  put_field(out, sec);
-  for (int t = 0; t < kTables; ++t) {
-    put_field(out, a.headers[size_t(t)]);
-    put_field(out, a.rows[size_t(t)]);
-  }
-  return out;
-}
-
-// The Attempts of a reply (encode_attempt's, concatenated).
-std::vector<Attempt> decode_attempts(const std::string& s) {
-  std::vector<Attempt> out;
-  const char* p = s.data();
-  const char* end = p + s.size();
-  while (p != end) {
-    Attempt a;
-    std::string sec;
-    bool ok = get_field(p, end, a.status) && get_field(p, end, a.error) && get_field(p, end, sec);
-    for (int t = 0; ok && t < kTables; ++t)
-      ok = get_field(p, end, a.headers[size_t(t)]) && get_field(p, end, a.rows[size_t(t)]);
-    if (!ok) throw std::runtime_error("a worker process's reply is malformed");
-    a.seconds = std::atof(sec.c_str());
-    out.push_back(std::move(a));
-  }
-  return out;
-}
-
-// The manifest of a complete campaign (or shard) folder: provenance, counts, failures, tables.
-struct ManifestRun {
-  const std::string& transport;
-  int jobs, retries;
-  const std::string& started_at;
-  size_t total_attempts;
-  const std::vector<std::string>& table_names;
-};
-
-void write_manifest(const Campaign& c, const Options& o, const Result& res, const ManifestRun& run,
-                    const std::string& out) {
-  const std::string& transport = run.transport;
-  const int jobs = run.jobs, retries = run.retries;
-  const std::string& started_at = run.started_at;
-  const size_t total_attempts = run.total_attempts;
-  const std::vector<std::string>& table_names = run.table_names;
-  YAML::Emitter m;
-  m << YAML::BeginMap;
-  m << YAML::Key << "campaign" << YAML::Value << c.name;
-  m << YAML::Key << "campaign_file" << YAML::Value << fs::absolute(c.source_file).lexically_normal().string();
-  m << YAML::Key << "fingerprint" << YAML::Value << c.fingerprint;
-  m << YAML::Key << "complete" << YAML::Value << true;
-  emit_provenance(m);
-  if (!c.plugin_path.empty()) emit_allocator_plugin(m, c.plugin_path);
-  m << YAML::Key << "transport" << YAML::Value << transport;
-  m << YAML::Key << "jobs" << YAML::Value << jobs;
-  m << YAML::Key << "retries" << YAML::Value << retries;
-  m << YAML::Key << "shard" << YAML::Value << (std::to_string(o.shard_i) + "/" + std::to_string(o.shard_n));
-  m << YAML::Key << "started" << YAML::Value << started_at;
-  m << YAML::Key << "finished" << YAML::Value << now_iso8601();
-  m << YAML::Key << "seeds" << YAML::Value << YAML::BeginMap;
-  m << YAML::Key << "bases" << YAML::Value << YAML::Flow << c.seeds;
-  m << YAML::Key << "mode" << YAML::Value
-    << (c.sets.front().cfg.seed.mode == SeedMode::PerTrial ? "per_trial (seed = base + trial_id)"
-                                                           : "run_trials (seed = base + 1009 trial_id)");
-  m << YAML::EndMap;
-  m << YAML::Key << "counts" << YAML::Value << YAML::BeginMap;
-  m << YAML::Key << "runs" << YAML::Value << res.total;
-  m << YAML::Key << "ok" << YAML::Value << res.ok;
-  m << YAML::Key << "failed" << YAML::Value << res.failed;
-  m << YAML::Key << "attempts" << YAML::Value << total_attempts;
-  m << YAML::Key << "from_earlier_sessions" << YAML::Value << res.done_before;
-  m << YAML::Key << "ran_this_session" << YAML::Value << res.ran;
-  m << YAML::Key << "attempts_this_session" << YAML::Value << res.attempts;
-  m << YAML::EndMap;
-  m << YAML::Key << "session_seconds" << YAML::Value << res.seconds;
-  emit_machine(m, res.load_start, res.load_end);
-  emit_realtime(m, res.realtime_policy, res.realtime);
-  emit_failures(m, res.failures);
-  m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
-  m << YAML::Key << "resolved" << YAML::Value << YAML::Load(c.resolved);
-  m << YAML::EndMap;
-  write_file_atomic((fs::path(out) / kManifestFile).string(), std::string(m.c_str()) + "\n");
-}
 
 // One session of a campaign (or shard): the options checked, the journal opened and read, the
 // pending runs executed by `jobs` workers while a writer thread group-commits their records, then the
@@ -665,8 +545,8 @@ void Execution::finish() {
   const std::vector<std::string> table_names = write_tables_texts(tt, out_);
   size_t total_attempts = 0;
   for (size_t i = 0; i < c_.size(); ++i) total_attempts += size_t(natt[i]);
-  write_manifest(c_, o_, res_, ManifestRun{transport_, jobs_, retries_, started_at_, total_attempts, table_names},
-                 out_);
+  write_campaign_manifest(c_, o_, res_,
+                          ManifestRun{transport_, jobs_, retries_, started_at_, total_attempts, table_names}, out_);
   if (res_.failed == 0 && !o_.keep_work_dirs) {
     std::error_code ec;
     fs::remove(fs::path(out_) / "work", ec);  // only when empty

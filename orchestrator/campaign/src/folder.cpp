@@ -253,4 +253,50 @@ Status journal_status(const std::string& out_dir) {
   return s;
 }
 
+void write_campaign_manifest(const Campaign& c, const Options& o, const Result& res, const ManifestRun& run,
+                             const std::string& out) {
+  const std::string& transport = run.transport;
+  const int jobs = run.jobs, retries = run.retries;
+  const std::string& started_at = run.started_at;
+  const size_t total_attempts = run.total_attempts;
+  const std::vector<std::string>& table_names = run.table_names;
+  YAML::Emitter m;
+  m << YAML::BeginMap;
+  m << YAML::Key << "campaign" << YAML::Value << c.name;
+  m << YAML::Key << "campaign_file" << YAML::Value << fs::absolute(c.source_file).lexically_normal().string();
+  m << YAML::Key << "fingerprint" << YAML::Value << c.fingerprint;
+  m << YAML::Key << "complete" << YAML::Value << true;
+  emit_provenance(m);
+  if (!c.plugin_path.empty()) emit_allocator_plugin(m, c.plugin_path);
+  m << YAML::Key << "transport" << YAML::Value << transport;
+  m << YAML::Key << "jobs" << YAML::Value << jobs;
+  m << YAML::Key << "retries" << YAML::Value << retries;
+  m << YAML::Key << "shard" << YAML::Value << (std::to_string(o.shard_i) + "/" + std::to_string(o.shard_n));
+  m << YAML::Key << "started" << YAML::Value << started_at;
+  m << YAML::Key << "finished" << YAML::Value << now_iso8601();
+  m << YAML::Key << "seeds" << YAML::Value << YAML::BeginMap;
+  m << YAML::Key << "bases" << YAML::Value << YAML::Flow << c.seeds;
+  m << YAML::Key << "mode" << YAML::Value
+    << (c.sets.front().cfg.seed.mode == SeedMode::PerTrial ? "per_trial (seed = base + trial_id)"
+                                                           : "run_trials (seed = base + 1009 trial_id)");
+  m << YAML::EndMap;
+  m << YAML::Key << "counts" << YAML::Value << YAML::BeginMap;
+  m << YAML::Key << "runs" << YAML::Value << res.total;
+  m << YAML::Key << "ok" << YAML::Value << res.ok;
+  m << YAML::Key << "failed" << YAML::Value << res.failed;
+  m << YAML::Key << "attempts" << YAML::Value << total_attempts;
+  m << YAML::Key << "from_earlier_sessions" << YAML::Value << res.done_before;
+  m << YAML::Key << "ran_this_session" << YAML::Value << res.ran;
+  m << YAML::Key << "attempts_this_session" << YAML::Value << res.attempts;
+  m << YAML::EndMap;
+  m << YAML::Key << "session_seconds" << YAML::Value << res.seconds;
+  emit_machine(m, res.load_start, res.load_end);
+  emit_realtime(m, res.realtime_policy, res.realtime);
+  emit_failures(m, res.failures);
+  m << YAML::Key << "tables" << YAML::Value << YAML::Flow << table_names;
+  m << YAML::Key << "resolved" << YAML::Value << YAML::Load(c.resolved);
+  m << YAML::EndMap;
+  write_file_atomic((fs::path(out) / kManifestFile).string(), std::string(m.c_str()) + "\n");
+}
+
 }  // namespace mrtb::campaign

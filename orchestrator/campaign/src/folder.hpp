@@ -28,4 +28,15 @@ size_t attempts_of(const std::vector<int>& natt);
 // per table in order of first use, one record per distinct header line) and the record itself.
 std::string journal_text_of(const JournalHeader& h, const std::vector<FinalRecord>& recs);
 
+// The manifest of a complete campaign (or shard) folder: provenance, counts, failures, tables.
+struct ManifestRun {
+  const std::string& transport;
+  int jobs, retries;
+  const std::string& started_at;
+  size_t total_attempts;
+  const std::vector<std::string>& table_names;
+};
+void write_campaign_manifest(const Campaign& c, const Options& o, const Result& res, const ManifestRun& run,
+                             const std::string& out);
+
 }  // namespace mrtb::campaign
