@@ -107,23 +107,23 @@ void append_item(std::string& list, const char* sep, const std::string& item) {
   if (!list.empty()) list += sep;
   list += item;
 }
-}  // namespace
-
-void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta) {
-  const WorldTruth& w = *out.truth;
-  const int n = spec.robots;
-  const bool head = spec.shell.blocked_goal_rule == BlockedGoalRule::Schedule;
-  Row common{{"trial_id", i(spec.scenario.trial_id)},
+// The columns every per-trial table starts with.
+Row common_columns(const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta) {
+  return Row{{"trial_id", i(spec.scenario.trial_id)},
              {"trial_mode", "known_visit"},
              {"algorithm", out.algorithm},
              {"comm_model", meta.comm_model},
              {"comm_level", meta.comm_level},
              {"grid_size", i(spec.grid_side)},
              {"grid_cells", i(long(spec.grid_side) * spec.grid_side)},
-             {"robot_count", i(n)},
+             {"robot_count", i(spec.robots)},
              {"target_count", i(long(spec.scenario.targets.size()))},
              {"condition_id", meta.condition_id},
              {"scenario_file", meta.scenario_file}};
+}
+
+// The columns every per-trial table ends with.
+Row tail_columns(const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta) {
   Row tail{{"bundle_length", i(spec.allocator.bundle_length)},
            {"seed", std::to_string(spec.seed)},
            {"status", status_name(out.status)},
@@ -148,89 +148,112 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
     tail.insert(tail.end(), r.begin(), r.end());
   }
   for (auto& kv : meta.extra) tail.push_back(kv);
+  return tail;
+}
 
+// The team figures of a trial that the summary and the system-performance rows report.
+struct TeamFigures {
+  std::string ft;  // final target completion time, "" when some target is not completed
+  int completed = 0;
+  bool all = false;
+  long stall_total = 0, tcr = 0, pr = 0, cpe = 0, bq = 0, mql = 0;
+  double bqt = 0;
+  std::string locs, starts, ends, found, steps_by, targets_by;
+  long jsum = 0, jmax = 0, revisits_total = 0, dup = 0;
+  std::vector<double> tf, ucc;  // per robot: targets found, unique cells contributed
+};
+
+TeamFigures team_figures(const TrialSpec& spec, const TrialOutcome& out) {
+  const WorldTruth& w = *out.truth;
+  TeamFigures g;
   std::optional<double> final_time;
   for (auto& tr : w.targets())
     if (tr.completed())
       final_time = std::max(final_time.value_or(*tr.first_completion_time), *tr.first_completion_time);
-  const std::string ft = final_time ? f(*final_time) : "";
-  const int completed = w.completed_count();
-  const bool all = w.all_completed();
-  long stall_total = 0, tcr = 0, pr = 0, cpe = 0, bq = 0, mql = 0;
-  double bqt = 0;
+  g.ft = final_time ? f(*final_time) : "";
+  g.completed = w.completed_count();
+  g.all = w.all_completed();
   for (auto& c : out.shell) {
-    stall_total += c.stall_recovery_count;
-    tcr += c.task_cell_replans;
-    pr += c.path_replans;
-    cpe += c.collision_prevention_events;
-    bq += c.blocked_task_quarantines;
-    bqt += c.blocked_task_quarantine_time_s;
-    mql = std::max<long>(mql, c.maximum_quarantine_level);
+    g.stall_total += c.stall_recovery_count;
+    g.tcr += c.task_cell_replans;
+    g.pr += c.path_replans;
+    g.cpe += c.collision_prevention_events;
+    g.bq += c.blocked_task_quarantines;
+    g.bqt += c.blocked_task_quarantine_time_s;
+    g.mql = std::max<long>(g.mql, c.maximum_quarantine_level);
   }
-  std::string locs, starts, ends, found, steps_by, targets_by;
-  for (auto& tr : w.targets()) append_item(locs, ";", cell(tr.cell));
-  long jsum = 0, jmax = 0, revisits_total = 0, dup = 0;
-  std::vector<double> tf, ucc;
-  for (int r = 0; r < n; ++r) {
+  for (auto& tr : w.targets()) append_item(g.locs, ";", cell(tr.cell));
+  for (int r = 0; r < spec.robots; ++r) {
     const auto& cr = w.credit()[size_t(r)];
-    append_item(starts, ";", cell(w.starts()[size_t(r)]));
-    append_item(ends, ";", cell(w.position(r)));
-    append_item(found, ";", robot_name(r) + ":" + i(cr.targets_found));
-    append_item(steps_by, "/", i(cr.steps_total));
-    append_item(targets_by, "/", i(cr.targets_found));
-    jsum += cr.steps_total;
-    jmax = std::max<long>(jmax, cr.steps_total);
-    revisits_total += cr.task_cell_revisits;
-    tf.push_back(cr.targets_found);
-    ucc.push_back(cr.unique_cells_contributed);
+    append_item(g.starts, ";", cell(w.starts()[size_t(r)]));
+    append_item(g.ends, ";", cell(w.position(r)));
+    append_item(g.found, ";", robot_name(r) + ":" + i(cr.targets_found));
+    append_item(g.steps_by, "/", i(cr.steps_total));
+    append_item(g.targets_by, "/", i(cr.targets_found));
+    g.jsum += cr.steps_total;
+    g.jmax = std::max<long>(g.jmax, cr.steps_total);
+    g.revisits_total += cr.task_cell_revisits;
+    g.tf.push_back(cr.targets_found);
+    g.ucc.push_back(cr.unique_cells_contributed);
   }
-  for (auto& tr : w.targets()) dup += tr.duplicate_visits();
+  for (auto& tr : w.targets()) g.dup += tr.duplicate_visits();
+  return g;
+}
 
+Row summary_row(const Row& common, const Row& tail, const TeamFigures& g, const TrialOutcome& out) {
   Row ts = common;
-  ts.insert(ts.end(), {{"target_locations", locs},
-                       {"completed_target_count", i(completed)},
-                       {"all_targets_visited", b(all)},
-                       {"final_target_completion_time_s", ft},
-                       {"final_target_completion_sim_time_s", ft},
-                       {"targets_found_by_robot", found},
-                       {"robot_start_locations", starts},
-                       {"robot_end_locations", ends},
+  ts.insert(ts.end(), {{"target_locations", g.locs},
+                       {"completed_target_count", i(g.completed)},
+                       {"all_targets_visited", b(g.all)},
+                       {"final_target_completion_time_s", g.ft},
+                       {"final_target_completion_sim_time_s", g.ft},
+                       {"targets_found_by_robot", g.found},
+                       {"robot_start_locations", g.starts},
+                       {"robot_end_locations", g.ends},
                        {"events_processed", i(out.events)},
-                       {"stall_recoveries_total", i(stall_total)}});
+                       {"stall_recoveries_total", i(g.stall_total)}});
   ts.insert(ts.end(), tail.begin(), tail.end());
-  t.trial_summary.add_row(ts);
+  return ts;
+}
 
+// Messages sent per topic name ("topic:count;..."); every plugin category counts as "plugin".
+std::string sent_by_topic(const BusCounters& bus) {
+  std::string by_topic;
+  std::map<std::string, long> topics;
+  for (int c = 0; c < kCategoryCount && c < int(bus.sent_by_category.size()); ++c)
+    if (bus.sent_by_category[size_t(c)] > 0) topics[category_name(Category(c))] += bus.sent_by_category[size_t(c)];
+  for (auto& [k, v] : topics) append_item(by_topic, ";", k + ":" + i(v));
+  return by_topic;
+}
+
+// `head`: the blocked-goal rule schedules, so the quarantine columns are present.
+Row performance_row(const Row& common, const Row& tail, const TeamFigures& g, const TrialOutcome& out, bool head) {
+  const WorldTruth& w = *out.truth;
   const auto& bus = out.bus;
   const long denom = bus.unprotected_delivered + bus.dropped_total;
-  std::string by_topic;
-  {
-    std::map<std::string, long> topics;  // by name: every plugin category counts as "plugin"
-    for (int c = 0; c < kCategoryCount && c < int(bus.sent_by_category.size()); ++c)
-      if (bus.sent_by_category[size_t(c)] > 0) topics[category_name(Category(c))] += bus.sent_by_category[size_t(c)];
-    for (auto& [k, v] : topics) append_item(by_topic, ";", k + ":" + i(v));
-  }
+  const int completed = g.completed;
   Row sp = common;
   sp.insert(sp.end(), {{"completed_target_count", i(completed)},
-                       {"all_targets_visited", b(all)},
-                       {"final_target_completion_time_s", ft},
-                       {"final_target_completion_sim_time_s", ft},
-                       {"duplicate_target_visits", i(dup)},
-                       {"target_conflicts", i(dup)},
-                       {"task_cell_revisits_total", i(revisits_total)},
-                       {"total_team_steps", i(jsum)},
-                       {"max_robot_steps", i(jmax)},
+                       {"all_targets_visited", b(g.all)},
+                       {"final_target_completion_time_s", g.ft},
+                       {"final_target_completion_sim_time_s", g.ft},
+                       {"duplicate_target_visits", i(g.dup)},
+                       {"target_conflicts", i(g.dup)},
+                       {"task_cell_revisits_total", i(g.revisits_total)},
+                       {"total_team_steps", i(g.jsum)},
+                       {"max_robot_steps", i(g.jmax)},
                        {"unique_cells_visited", i(w.unique_cells_visited())},
                        {"system_revisits", i(w.system_revisits())},
-                       {"task_cell_replans_total", i(tcr)},
-                       {"path_replans_total", i(pr)},
-                       {"collision_prevention_events", i(cpe)}});
+                       {"task_cell_replans_total", i(g.tcr)},
+                       {"path_replans_total", i(g.pr)},
+                       {"collision_prevention_events", i(g.cpe)}});
   if (head)
-    sp.insert(sp.end(), {{"blocked_task_quarantines_total", i(bq)},
-                         {"blocked_task_quarantine_time_s_total", f(bqt)},
-                         {"maximum_quarantine_level", i(mql)}});
+    sp.insert(sp.end(), {{"blocked_task_quarantines_total", i(g.bq)},
+                         {"blocked_task_quarantine_time_s_total", f(g.bqt)},
+                         {"maximum_quarantine_level", i(g.mql)}});
   sp.insert(sp.end(),
             {{"events_processed", i(out.events)},
-             {"stall_recoveries_total", i(stall_total)},
+             {"stall_recoveries_total", i(g.stall_total)},
              {"messages_sent_total", i(bus.sent_total)},
              {"messages_delivered_total", i(bus.delivered_total)},
              {"messages_dropped_total", i(bus.dropped_total)},
@@ -241,16 +264,21 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
              {"message_drop_fraction", f(denom ? double(bus.dropped_total) / double(denom) : 0.0)},
              {"messages_per_completed_target", f(completed ? double(bus.sent_total) / completed : 0.0)},
              {"allocation_messages_per_completed_target", f(completed ? double(bus.allocation_sent) / completed : 0.0)},
-             {"messages_sent_by_topic", by_topic},
-             {"workload_gini_targets_found", f(gini(tf))},
-             {"workload_gini_unique_cells_contributed", f(gini(ucc))},
+             {"messages_sent_by_topic", sent_by_topic(bus)},
+             {"workload_gini_targets_found", f(gini(g.tf))},
+             {"workload_gini_unique_cells_contributed", f(gini(g.ucc))},
              {"workload_gini_steps", f(steps_gini(out))},
-             {"steps_by_robot", steps_by},
-             {"targets_by_robot", targets_by}});
+             {"steps_by_robot", g.steps_by},
+             {"targets_by_robot", g.targets_by}});
   sp.insert(sp.end(), tail.begin(), tail.end());
-  t.system_performance.add_row(sp);
+  return sp;
+}
 
-  for (int r = 0; r < n; ++r) {
+void add_robot_rows(Table& t, const Row& common, const Row& tail, const TrialSpec& spec, const TrialOutcome& out,
+                    bool head) {
+  const WorldTruth& w = *out.truth;
+  const auto& bus = out.bus;
+  for (int r = 0; r < spec.robots; ++r) {
     const auto& cr = w.credit()[size_t(r)];
     const ShellCounters sc = r < int(out.shell.size()) ? out.shell[size_t(r)] : ShellCounters{};
     Row rp = common;
@@ -274,10 +302,12 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
                          {"messages_delivered_to_robot", i(bus.delivered_to[size_t(r)])},
                          {"messages_dropped_to_robot", i(bus.dropped_to[size_t(r)])}});
     rp.insert(rp.end(), tail.begin(), tail.end());
-    t.robot_performance.add_row(rp);
+    t.add_row(rp);
   }
+}
 
-  for (auto& tr : w.targets()) {
+void add_target_rows(Table& t, const Row& common, const Row& tail, const TrialOutcome& out) {
+  for (auto& tr : out.truth->targets()) {
     Row tp = common;
     std::string when = tr.completed() ? f(*tr.first_completion_time) : "";
     std::string who = tr.first_finder >= 0 ? robot_name(tr.first_finder) : "";
@@ -292,11 +322,14 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
                          {"duplicate_visits", i(tr.duplicate_visits())},
                          {"completed", b(tr.completed())}});
     tp.insert(tp.end(), tail.begin(), tail.end());
-    t.target_performance.add_row(tp);
+    t.add_row(tp);
   }
+}
 
-  // Per directed link (netem): sent counts every publish of s (one per receiver r), delivered counts the
-  // deliveries pumped before the trial ended, dropped the channel's drops.
+// Per directed link (netem): sent counts every publish of s (one per receiver r), delivered counts the
+// deliveries pumped before the trial ended, dropped the channel's drops.
+void add_link_rows(Table& t, const Row& common, const Row& tail, const TrialSpec& spec, const BusCounters& bus) {
+  const int n = spec.robots;
   for (int s = 0; s < n; ++s)
     for (int r = 0; r < n; ++r) {
       if (s == r) continue;
@@ -313,23 +346,40 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
                  {"rate_delay_s_total",
                   f(li < bus.link_rate_delay_us.size() ? double(bus.link_rate_delay_us[li]) * 1e-6 : 0.0)}});
       lp.insert(lp.end(), tail.begin(), tail.end());
-      t.link_performance.add_row(lp);
+      t.add_row(lp);
     }
+}
 
+void add_drop_rows(Table& t, const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta) {
   for (auto& e : out.channel_trace)
-    t.drop_trace.add_row({{"trial_id", i(spec.scenario.trial_id)},
-                          {"algorithm", out.algorithm},
-                          {"condition_id", meta.condition_id},
-                          {"seed", std::to_string(spec.seed)},
-                          {"time_s", f(e.time)},
-                          {"sender_id", robot_name(e.sender)},
-                          {"receiver_id", robot_name(e.receiver)},
-                          {"msg_seq", i(long(e.msg_seq))},
-                          {"category", netem::category_label(e.category)},
-                          {"protected", b(e.is_protected)},
-                          {"fate", e.delivered ? "delivered" : "dropped"},
-                          {"delay_s", f(e.delivered ? e.delay : 0.0)},
-                          {"stream_draws", i(long(e.stream_draws))}});
+    t.add_row({{"trial_id", i(spec.scenario.trial_id)},
+               {"algorithm", out.algorithm},
+               {"condition_id", meta.condition_id},
+               {"seed", std::to_string(spec.seed)},
+               {"time_s", f(e.time)},
+               {"sender_id", robot_name(e.sender)},
+               {"receiver_id", robot_name(e.receiver)},
+               {"msg_seq", i(long(e.msg_seq))},
+               {"category", netem::category_label(e.category)},
+               {"protected", b(e.is_protected)},
+               {"fate", e.delivered ? "delivered" : "dropped"},
+               {"delay_s", f(e.delivered ? e.delay : 0.0)},
+               {"stream_draws", i(long(e.stream_draws))}});
+}
+
+}  // namespace
+
+void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out, const RunMeta& meta) {
+  const bool head = spec.shell.blocked_goal_rule == BlockedGoalRule::Schedule;
+  const Row common = common_columns(spec, out, meta);
+  const Row tail = tail_columns(spec, out, meta);
+  const TeamFigures g = team_figures(spec, out);
+  t.trial_summary.add_row(summary_row(common, tail, g, out));
+  t.system_performance.add_row(performance_row(common, tail, g, out, head));
+  add_robot_rows(t.robot_performance, common, tail, spec, out, head);
+  add_target_rows(t.target_performance, common, tail, out);
+  add_link_rows(t.link_performance, common, tail, spec, out.bus);
+  add_drop_rows(t.drop_trace, spec, out, meta);
 }
 
 // Written to a temporary sibling, fsync'ed, renamed over the target, then the folder fsync'ed: after
