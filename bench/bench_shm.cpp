@@ -1,4 +1,4 @@
-// mrtb-bench-shm: does Cyclone DDS shared memory (iceoryx) pay for the testbed's traffic? (issue 14)
+// mrtb-bench-shm: does Cyclone DDS shared memory (iceoryx) pay for the testbed's traffic?
 //   Separate processes on loopback reproduce the testbed's per-event pattern: a coordinator and A agents
 //   (default 4); each event the coordinator writes a WAKE to one agent (round robin, a partition per
 //   agent), the agent waits until it has every data sample published before the event (the testbed's

@@ -16,7 +16,7 @@
 //   per event; --data FILE writes the rows as a table for gnuplot (docs/performance.md).
 //   --fresh-only 1: only the fresh-process table (testbed.reuse_processes false: spawn, discovery, ...),
 //   each outcome checked against in-process.
-//   --baseline 1 adds a row with issue 14's levers off (Cyclone WriteBatch false, MRTB_DDS_SCHED_BATCH=0).
+//   --baseline 1 adds a row with the two CPU levers off (Cyclone WriteBatch false, MRTB_DDS_SCHED_BATCH=0).
 //   mrtb-bench-testbed [--runs R] [--allocator NAME] [--pin auto|off|CPU] [--loss-only 1] [--xml FRAGMENT]
 //                      [--loss-levels 0,100,300] [--cpu-only 1] [--fresh-only 1] [--baseline 1] [--trials T] [--scaling 1] [--data FILE]
 #include <fcntl.h>
@@ -400,7 +400,7 @@ int main(int argc, char** argv) {
   // o.bin_dir left empty: MRTB_BIN_DIR from the environment, else this program's own folder (a copied build measures its own binaries)
   o.pin = pin;
   int cpu = -1;
-  // CPU per study trial: the issue-14 figure (4 robots, sessions on), in-process beside it.
+  // CPU per study trial (4 robots, sessions on), in-process beside it.
   auto cpu_section = [&]() {
     std::printf(
         "CPU per study trial (4 robots, %s B=3, Bernoulli 0.25, study trials 1..%d, one DDS session, virtual "
@@ -408,7 +408,7 @@ int main(int argc, char** argv) {
         "event):\n",
         alloc.c_str(), trials);
     print_cond_header();
-    if (baseline) {  // the two levers of issue 14 off: Cyclone writes unbatched, SCHED_OTHER
+    if (baseline) {  // the two CPU levers off: Cyclone writes unbatched, SCHED_OTHER
       ::setenv("MRTB_DDS_SCHED_BATCH", "0", 1);
       CondFigures b = measure_condition(base, o, "cpu4-base", std::string(MRTB_SOURCE_DIR) +
                                         "/configs/scenarios/known_visit_10target_300.csv", 4, 10, trials, alloc,

@@ -4,7 +4,7 @@
 # PI, HIPC x B in {1, 3, 12} x {ideal, Bernoulli 0.25}; no retries, so every failed attempt is a failed
 # run) while LOAD busy loops run beside it, and prints how many trials failed, each failure's reason,
 # whether every log a reason names was kept, how many liveliness losses the world did not count
-# because it had itself just been stalled (docs/testbed.md: such a loss failed the trial before), and
+# because it had itself just been stalled (docs/testbed.md), and
 # the load average seen (sampled every 5 s).
 #
 #   scripts/bench-load-failures.sh [--trials N] [--load K] [--jobs J] [--out DIR]

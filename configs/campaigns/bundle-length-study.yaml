@@ -1,4 +1,4 @@
-# The bundle-length study (issue 6): ACBBA, PI and HIPC at B in {1, 2, 3, 5, 8, 12} over an ideal
+# The bundle-length study: ACBBA, PI and HIPC at B in {1, 2, 3, 5, 8, 12} over an ideal
 # channel and a Bernoulli(0.25) loss channel.
 #   t10: the 300 paired ten-target scenarios of the study   -> 300 x 3 x 6 x 2 = 10,800 runs
 #   t5, t20: 25 paired scenarios each from the project's generator with fixed seeds

@@ -1,4 +1,4 @@
-# Beyond the paper (issue 17): does the burst length of the loss move the reference bundle length?
+# Beyond the paper: does the burst length of the loss move the reference bundle length?
 # Gilbert-Elliott (tc-netem gemodel form: every message in the bad state is lost, none in the good
 # state) at a mean loss of 0.25 with mean burst lengths L = 1, 2, 4, 8 messages per link:
 # r = 1/L (bad -> good), p = r/3 (good -> bad), stationary loss p/(p+r) = 0.25; plus the ideal

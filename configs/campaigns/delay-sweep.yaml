@@ -1,4 +1,4 @@
-# Beyond the paper (issue 17): does latency move the reference bundle length?
+# Beyond the paper: does latency move the reference bundle length?
 # No loss; delivery delay uniform with mean 0.04 (the study's ideal channel), 0.25, 1 and 2 s, jitter
 # +-0.01 s (a robot steps every ~1.6 s, so 1 and 2 s delay a message by one or more steps).
 # 300 study scenarios x 3 allocators x 6 B x 4 channels = 21,600 runs.

@@ -1,4 +1,4 @@
-# Beyond the paper (issue 17): the reference bundle length as a function of the loss level.
+# Beyond the paper: the reference bundle length as a function of the loss level.
 # ACBBA, PI, HIPC x B in {1, 2, 3, 5, 8, 12} x Bernoulli p in {0, 0.05, 0.1, 0.15, 0.25, 0.35, 0.5}
 # on the 300 paired study scenarios: 300 x 3 x 6 x 7 = 37,800 runs. Study settings as in
 # bundle-length-study.yaml. p = 0 is the reference level (a Bernoulli channel that never drops; it

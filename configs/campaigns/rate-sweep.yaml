@@ -1,4 +1,4 @@
-# Beyond the paper (issue 17): does bandwidth move the reference bundle length?
+# Beyond the paper: does bandwidth move the reference bundle length?
 # No random loss; each robot's transmit queue drains at 400, 200, 100 or 50 bytes/s (message sizes:
 # payload_bytes, docs/netem.md "Rate"; the study's robots publish about 1-2 messages of 33-100+ bytes
 # per second each), a message finding 20 queued messages is dropped; plus the unlimited ideal channel.

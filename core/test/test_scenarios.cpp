@@ -110,7 +110,7 @@ TEST(ScenarioLoader, MissingHeaderColumnIsAnError) {
   EXPECT_NE(e.find("no target1_x"), std::string::npos) << e;
 }
 
-// Issue 11 (5): rows the loader used to accept. Each case is a scenario file and the error it must give.
+// Rows the loader refuses. Each case is a scenario file and the error it must give.
 TEST(ScenarioLoader, BadRowsAreErrorsTable) {
   struct Case {
     const char* name;

@@ -711,8 +711,8 @@ TEST(HipcStall, ResetOnlyResetsPlanStateButKeepsPendingReleases) {
   EXPECT_TRUE(a.path().empty());
 }
 
-// Issue 11 (5): team_size * B used to overflow int for a huge B (UB; in practice one greedy step, so a
-// different plan). The product is 64-bit now: a huge B plans exactly like any B longer than the targets.
+// team_size * B is 64-bit (in int a huge B overflows: undefined behaviour, in practice one greedy step
+// and so a different plan): a huge B plans exactly like any B longer than the targets.
 TEST(HipcBasics, HugeBundleLengthDoesNotOverflowTheTeamProduct) {
   auto s = make_state(0, 2, {0, 0}, {{0, 2}, {0, 4}, {18, 16}, {18, 14}});
   s.peer_positions[1] = Cell{18, 18};

@@ -1,4 +1,4 @@
-// Fault injection (issue 11; ctest label `faults`): a campaign over DDS whose processes are killed with
+// Fault injection (ctest label `faults`): a campaign over DDS whose processes are killed with
 // SIGKILL at random points: world processes, agent processes, and the `mrtb campaign` orchestrator itself
 // (then resumed). Checks 0 runs lost (the tables equal the in-process campaign's byte for byte), 0 runs
 // repeated (each run has exactly one "ok" record in the journal), 0 orphans (no testbed process of the

@@ -546,8 +546,7 @@ TEST(DdsSession, ReuseProcessesIsParsedStrictly) {
   EXPECT_THROW(load_run_config(p), InputError);
 }
 
-// Every shipped loss model runs end to end from its YAML over DDS, with the in-process runner's outcome
-// (issue 5: "a whole run under each model completes over DDS").
+// Every shipped loss model runs end to end from its YAML over DDS, with the in-process runner's outcome.
 TEST(DdsLossModels, EveryShippedLossConfigRunsOverDdsLikeInproc) {
   const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "configs/loss";
   int files = 0;
@@ -691,8 +690,8 @@ TEST(DdsTransportLoss, CopiesBeginWhenLossIsSeenAndStayForTheSession) {
 }
 
 // The session's end is a handshake (World::quit_agents: QUIT, every BYE with retry rounds, FIN): a lost
-// QUIT no longer leaves its agent to the orchestrator's grace period and SIGTERM. Four sessions at 30 %
-// transport loss (a QUIT and its copy both lost for some agent in ~30 % of the sessions before) and one
+// QUIT does not leave its agent to the orchestrator's grace period and SIGTERM. Four sessions at 30 %
+// transport loss (enough that a QUIT and its copy are both lost for some agent in some session) and one
 // loss-free: every agent exits on its own ("quit: exit 0" in its last trial's log); loss-free, at FIN.
 TEST(DdsTransportLoss, SessionEndIsAHandshakeThatSurvivesLoss) {
   for (int permille : {300, 300, 300, 300, 0}) {

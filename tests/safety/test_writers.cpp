@@ -51,7 +51,7 @@ std::vector<std::string> others(const fs::path& dir, const std::vector<std::stri
 
 }  // namespace
 
-// A trial's scratch files: a folder that is gone stays gone (the agent's late statistics file used to
+// A trial's scratch files: a folder that is gone stays gone (an agent's late statistics file must not
 // bring back a finished campaign run's work folder).
 TEST(AtomicWriter, NeverCreatesAMissingFolderAndLeavesNoTemporaryFile) {
   const fs::path d = test::scratch_dir("mrtb-writers", "atomic");
@@ -105,7 +105,7 @@ TEST(TableFile, RowsStreamedATrialAtATimeEqualOneTable) {
 }
 
 // An earlier run folder is replaced; one mrtb did not write whole is not, --force or not (a one-line
-// fake run.yaml used to be enough for --force to delete the user's data beside it).
+// fake run.yaml is not enough for --force to delete the user's data beside it).
 TEST(RunFolderMarker, OnlyAFolderMrtbWroteIsReplaced) {
   const fs::path d = test::scratch_dir("mrtb-writers", "marker");
   fs::copy_file(kScenarios, d / "s.csv");
@@ -204,8 +204,8 @@ TEST(FileOutputs, WrittenWhenAbsentReplacedOnlyWithForce) {
   fs::remove_all(d.parent_path());
 }
 
-// A finished campaign over DDS leaves no work folder behind: an agent's statistics file written after
-// its run was over used to bring the run's removed work folder back.
+// A finished campaign over DDS leaves no work folder behind, even when an agent's statistics file is
+// written after its run was over.
 TEST(CampaignOverDds, AFinishedCampaignLeavesNoWorkFolder) {
   ASSERT_TRUE(fs::exists(std::string(MRTB_BIN_DIR) + "/mrtb-agent")) << "build mrtb-world / mrtb-agent first";
   const fs::path d = test::scratch_dir("mrtb-writers", "dds-campaign");

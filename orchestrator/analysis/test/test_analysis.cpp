@@ -692,7 +692,7 @@ TEST(AnalysisOracle, StoredStudyRowsGiveTheStudyMeansAndReferences) {
   EXPECT_EQ(ref(r, "t10", "HIPC", kJSum, kLoss).b_ref, 12);
 }
 
-// --- channel sweeps (issue 17) ----------------------------------------------------------------------
+// --- channel sweeps ----------------------------------------------------------------------------------
 
 namespace {
 

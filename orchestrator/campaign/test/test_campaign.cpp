@@ -1,4 +1,4 @@
-// Campaigns (issue 6): matrix expansion, journal/resume, retries, shards and merge, bad input.
+// Campaigns: matrix expansion, journal/resume, retries, shards and merge, bad input.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -592,7 +592,7 @@ TEST(CampaignMatrix, FingerprintIgnoresOperationalSettingsOnly) {
   EXPECT_NE(parse_campaign(clock, "ci-small.yaml", dir).fingerprint, fp);
 }
 
-// ---- Issue 11 (6): journal damage is reported, never silent. ----
+// ---- Journal damage is reported, never silent. ----
 namespace {
 // Offsets of every frame start ('#' at the beginning of a line after the header).
 std::vector<size_t> frame_starts(const std::string& j) {
@@ -740,7 +740,7 @@ TEST(CampaignJournal, JournalPathThatIsAFolderExitsTwo) {
   }
 }
 
-// Issue 11 (1) for campaigns and merges: a foreign folder or a file is never written into.
+// Campaigns and merges: a foreign folder or a file is never written into.
 TEST(CampaignOutput, ForeignFolderOrFileIsRefusedUntouched) {
   TempDir d;
   Campaign c = parse_text(campaign_yaml(1));
@@ -781,7 +781,7 @@ TEST(CampaignOutput, ForeignFolderOrFileIsRefusedUntouched) {
   EXPECT_EQ(read(d / "merged/system_performance.csv"), read(d / "empty/system_performance.csv"));
 }
 
-// Issue 11 (5, 7) for campaign files: a repeated key and a missing scenario file name file and key.
+// Campaign files: a repeated key and a missing scenario file name file and key.
 TEST(CampaignBadInput, DuplicateKeyAndMissingScenarioFileNameTheKey) {
   TempDir d;
   std::string y = campaign_yaml(1);

@@ -1,4 +1,4 @@
-// Merged folders are first-class (issue 15): a merged folder has its own journal, so it can be merged
+// Merged folders are first-class: a merged folder has its own journal, so it can be merged
 // again (partial merges of some shards, then of the results) and resumed by `mrtb campaign --out`.
 #include <gtest/gtest.h>
 #include <unistd.h>

@@ -1,4 +1,4 @@
-// Analysis of a horizon-study result set (issue 7): data model, statistics and outputs.
+// Analysis of a horizon-study result set: data model, statistics and outputs.
 // Definitions and procedures: docs/analysis.md.
 #pragma once
 

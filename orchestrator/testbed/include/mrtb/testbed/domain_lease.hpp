@@ -1,7 +1,8 @@
 #pragma once
 // DDS domain ids for this user's runs (docs/testbed.md, "Domain ids"): one lock file per id in a
 // directory only this user can write, flock'ed for as long as the run's processes live. Ids avoid
-// Linux's ephemeral port range (102-214, machine note pitfall 8).
+// 102-214, whose ports (7400 + 250 id and up) fall in Linux's ephemeral port range, where another
+// program's socket may hold them.
 #include <string>
 #include <vector>
 
