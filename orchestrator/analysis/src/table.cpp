@@ -111,16 +111,18 @@ static void resolve_channels(const Options& opt, std::vector<std::string>& label
                                std::to_string(severity[i - 1]) + ")");
 }
 
-Dataset parse_dataset(std::istream& in, const std::string& source, const Options& opt) {
-  Dataset d;
-  resolve_channels(opt, d.channel_labels, d.severity);
-  d.source = source;
-  d.ideal_label = d.channel_labels[0];
-  d.loss_label = d.channel_labels[1];
-  const int nch = d.nch();
+namespace {
 
+// The columns the analysis reads, by position in the header.
+struct Columns {
+  std::size_t set, alg, b, ch, id, js, jm, gt, gs;
+  bool has_status = false;
+  std::size_t status = 0;
+  std::size_t count = 0;  // fields in the header
+};
+
+Columns read_header(std::istream& in, std::size_t& line, const std::string& source) {
   std::vector<std::string> fields;
-  std::size_t line = 0;
   if (!mrtb::read_csv_record(in, fields, line)) throw AnalysisInputError(source + ": empty file (no header row)");
   std::unordered_map<std::string, std::size_t> colpos;
   for (std::size_t i = 0; i < fields.size(); ++i) {
@@ -136,67 +138,76 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
   for (const auto& r : required)
     if (!colpos.count(r)) missing.push_back(r);
   if (!missing.empty()) throw AnalysisInputError(source + ": missing required column(s): " + join(missing));
-  const std::size_t c_set = colpos["scenario_set"], c_alg = colpos["algorithm"], c_b = colpos["bundle_length"],
-                    c_ch = colpos["channel"], c_id = colpos["trial_id"], c_js = colpos["total_team_steps"],
-                    c_jm = colpos["max_robot_steps"], c_gt = colpos["workload_gini_targets_found"],
-                    c_gs = colpos["workload_gini_steps"];
-  const bool has_status = colpos.count("status") > 0;
-  const std::size_t c_status = has_status ? colpos["status"] : 0;
-  const std::size_t ncol = fields.size();
+  Columns c{colpos["scenario_set"],       colpos["algorithm"],
+            colpos["bundle_length"],      colpos["channel"],
+            colpos["trial_id"],           colpos["total_team_steps"],
+            colpos["max_robot_steps"],    colpos["workload_gini_targets_found"],
+            colpos["workload_gini_steps"]};
+  c.has_status = colpos.count("status") > 0;
+  c.status = c.has_status ? colpos["status"] : 0;
+  c.count = fields.size();
+  return c;
+}
 
+// The usable rows by condition and scenario id, with what the checks and the orders need.
+struct Rows {
   std::map<Key, std::map<long long, Values>> cond;
   std::set<std::tuple<std::string, std::string, int, int, long long>> excluded_keys;
-  std::vector<std::string> alg_order, set_order;
+  std::vector<std::string> alg_order, set_order;  // in order of first appearance
   std::set<int> bset;
+};
 
-  while (true) {
-    const std::size_t start_line = line + 1;
-    if (!mrtb::read_csv_record(in, fields, line)) break;
-    if (fields.size() == 1 && trim(fields[0]).empty()) continue;  // blank line
-    ++d.stats.rows_total;
-    if (fields.size() != ncol)
-      throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": " + std::to_string(fields.size()) +
-                               " fields, header has " + std::to_string(ncol));
-    const std::string ch = trim(fields[c_ch]);
-    const auto chit = std::find(d.channel_labels.begin(), d.channel_labels.end(), ch);
-    if (chit == d.channel_labels.end()) {
-      ++d.stats.ignored_channel[ch];
-      continue;
-    }
-    const int channel = static_cast<int>(chit - d.channel_labels.begin());
-    Key k{trim(fields[c_set]), trim(fields[c_alg]), parse_number<int>(fields[c_b], source, start_line, "bundle_length"),
-          channel};
-    const auto id = parse_number<long long>(fields[c_id], source, start_line, "trial_id");
-    if (k.set.empty())
-      throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty scenario_set");
-    if (k.alg.empty()) throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty algorithm");
-    if (k.b < 1)
-      throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": bundle_length " +
-                               std::to_string(k.b) + " < 1");
-    if (has_status) {
-      const std::string st = trim(fields[c_status]);
-      if (st != "ok") {
-        ++d.stats.excluded_status[st];
-        excluded_keys.emplace(k.set, k.alg, k.b, k.channel, id);
-        continue;
-      }
-    }
-    Values v{};
-    v[kJSum] = static_cast<double>(parse_number<long long>(fields[c_js], source, start_line, "total_team_steps"));
-    v[kJMax] = static_cast<double>(parse_number<long long>(fields[c_jm], source, start_line, "max_robot_steps"));
-    v[kGiniTargets] = parse_number<double>(fields[c_gt], source, start_line, "workload_gini_targets_found");
-    v[kGiniSteps] = parse_number<double>(fields[c_gs], source, start_line, "workload_gini_steps");
-    auto& m = cond[k];
-    if (!m.emplace(id, v).second)
-      throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": duplicate row for scenario set " +
-                               k.set + ", allocator " + k.alg + ", B = " + std::to_string(k.b) + ", channel " + ch +
-                               ", trial_id " + std::to_string(id));
-    if (std::find(alg_order.begin(), alg_order.end(), k.alg) == alg_order.end()) alg_order.push_back(k.alg);
-    if (std::find(set_order.begin(), set_order.end(), k.set) == set_order.end()) set_order.push_back(k.set);
-    bset.insert(k.b);
-    ++d.stats.rows_used;
+// One data row into `rows` (or into the counts of rows ignored or excluded).
+void read_row(const std::vector<std::string>& fields, std::size_t start_line, const std::string& source,
+              const Columns& col, Dataset& d, Rows& rows) {
+  ++d.stats.rows_total;
+  if (fields.size() != col.count)
+    throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": " + std::to_string(fields.size()) +
+                             " fields, header has " + std::to_string(col.count));
+  const std::string ch = trim(fields[col.ch]);
+  const auto chit = std::find(d.channel_labels.begin(), d.channel_labels.end(), ch);
+  if (chit == d.channel_labels.end()) {
+    ++d.stats.ignored_channel[ch];
+    return;
   }
+  const int channel = static_cast<int>(chit - d.channel_labels.begin());
+  Key k{trim(fields[col.set]), trim(fields[col.alg]),
+        parse_number<int>(fields[col.b], source, start_line, "bundle_length"), channel};
+  const auto id = parse_number<long long>(fields[col.id], source, start_line, "trial_id");
+  if (k.set.empty()) throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty scenario_set");
+  if (k.alg.empty()) throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty algorithm");
+  if (k.b < 1)
+    throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": bundle_length " +
+                             std::to_string(k.b) + " < 1");
+  if (col.has_status) {
+    const std::string st = trim(fields[col.status]);
+    if (st != "ok") {
+      ++d.stats.excluded_status[st];
+      rows.excluded_keys.emplace(k.set, k.alg, k.b, k.channel, id);
+      return;
+    }
+  }
+  Values v{};
+  v[kJSum] = static_cast<double>(parse_number<long long>(fields[col.js], source, start_line, "total_team_steps"));
+  v[kJMax] = static_cast<double>(parse_number<long long>(fields[col.jm], source, start_line, "max_robot_steps"));
+  v[kGiniTargets] = parse_number<double>(fields[col.gt], source, start_line, "workload_gini_targets_found");
+  v[kGiniSteps] = parse_number<double>(fields[col.gs], source, start_line, "workload_gini_steps");
+  auto& m = rows.cond[k];
+  if (!m.emplace(id, v).second)
+    throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": duplicate row for scenario set " +
+                             k.set + ", allocator " + k.alg + ", B = " + std::to_string(k.b) + ", channel " + ch +
+                             ", trial_id " + std::to_string(id));
+  if (std::find(rows.alg_order.begin(), rows.alg_order.end(), k.alg) == rows.alg_order.end())
+    rows.alg_order.push_back(k.alg);
+  if (std::find(rows.set_order.begin(), rows.set_order.end(), k.set) == rows.set_order.end())
+    rows.set_order.push_back(k.set);
+  rows.bset.insert(k.b);
+  ++d.stats.rows_used;
+}
 
+// Warnings for the rows left out; errors when no row, a channel or the B = 1 baseline is missing.
+void check_rows(Dataset& d, const Rows& rows, const std::string& source) {
+  const int nch = d.nch();
   for (const auto& [label, count] : d.stats.ignored_channel)
     d.warnings.push_back("ignored " + std::to_string(count) + " row(s) with channel '" + label + "' " +
                          (nch == 2 ? "(neither the ideal channel '" + d.channel_labels[0] + "' nor the loss channel '" +
@@ -216,7 +227,7 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
   // Channels present at all?
   for (int c = 0; c < nch; ++c) {
     bool any = false;
-    for (const auto& [k, _] : cond) any = any || k.channel == c;
+    for (const auto& [k, _] : rows.cond) any = any || k.channel == c;
     if (!any) {
       std::vector<std::string> seen;
       for (const auto& [label, _] : d.stats.ignored_channel) seen.push_back("'" + label + "'");
@@ -225,127 +236,188 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
                                (seen.empty() ? std::string() : " (other channel labels present: " + join(seen) + ")"));
     }
   }
-  if (!bset.count(1)) {
+  if (!rows.bset.count(1)) {
     std::vector<std::string> bs;
-    for (int b : bset) bs.push_back(std::to_string(b));
+    for (int b : rows.bset) bs.push_back(std::to_string(b));
     throw AnalysisInputError(
         source + ": missing the B = 1 baseline: no rows with bundle_length 1 (B present: " + join(bs) + ")");
   }
-  d.bs.assign(bset.begin(), bset.end());
-  for (const char* known : {"ACBBA", "PI", "HIPC"})
-    if (std::find(alg_order.begin(), alg_order.end(), known) != alg_order.end()) d.allocators.push_back(known);
-  for (const auto& a : alg_order)
-    if (std::find(d.allocators.begin(), d.allocators.end(), a) == d.allocators.end()) d.allocators.push_back(a);
+}
 
-  // Set order: primary, listed sensitivity sets, other sets.
+// Set order: primary, listed sensitivity sets, other sets.
+std::vector<std::string> set_order(Dataset& d, const Rows& rows, const Options& opt, const std::string& source) {
+  const auto& present = rows.set_order;
   std::string primary = opt.primary_set;
-  if (std::find(set_order.begin(), set_order.end(), primary) == set_order.end()) {
-    if (opt.primary_set_named || set_order.empty())
+  if (std::find(present.begin(), present.end(), primary) == present.end()) {
+    if (opt.primary_set_named || present.empty())
       throw AnalysisInputError(source + ": the primary scenario set '" + primary +
-                               "' is absent (sets present: " + join(set_order) + ")");
-    primary = set_order.front();
+                               "' is absent (sets present: " + join(present) + ")");
+    primary = present.front();
   }
   std::vector<std::string> sets = {primary};
   for (const auto& s : opt.sensitivity_sets) {
     if (s == primary || std::find(sets.begin(), sets.end(), s) != sets.end()) continue;
-    if (std::find(set_order.begin(), set_order.end(), s) == set_order.end()) {
+    if (std::find(present.begin(), present.end(), s) == present.end()) {
       if (opt.sensitivity_sets_named)
         d.warnings.push_back("sensitivity scenario set '" + s + "' is absent from " + source + "; skipped");
     } else
       sets.push_back(s);
   }
-  for (const auto& s : set_order)
+  for (const auto& s : present)
     if (std::find(sets.begin(), sets.end(), s) == sets.end()) sets.push_back(s);
+  return sets;
+}
 
-  auto chan_label = [&](int c) { return d.channel_labels[static_cast<std::size_t>(c)]; };
-  for (const auto& s : sets) {
-    // Every (allocator, B, channel) must be present.
+// One scenario set: every condition present and paired (or, with --drop-unpaired, the scenarios
+// missing from some condition dropped), as a scenario x condition matrix.
+class SetBuilder {
+ public:
+  SetBuilder(Dataset& d, Rows& rows, const Options& opt, const std::string& source, const std::string& set)
+      : d_(d), rows_(rows), opt_(opt), source_(source), s_(set) {}
+
+  SetData build() {
+    collect_ids();
+    pair();
+    return matrix();
+  }
+
+ private:
+  template <class F>
+  void each_condition(F&& f) const {
+    for (const auto& a : d_.allocators)
+      for (int b : d_.bs)
+        for (int c = 0; c < d_.nch(); ++c) f(a, b, c);
+  }
+  std::string chan_label(int c) const { return d_.channel_labels[static_cast<std::size_t>(c)]; }
+
+  // Every (allocator, B, channel) must be present; the scenario ids of any of them.
+  void collect_ids() {
     std::vector<std::string> missing_conds;
-    std::set<long long> ids;
-    for (const auto& a : d.allocators)
-      for (int b : d.bs)
-        for (int c = 0; c < nch; ++c) {
-          auto it = cond.find(Key{s, a, b, c});
-          if (it == cond.end())
-            missing_conds.push_back("allocator " + a + ", B = " + std::to_string(b) + ", channel " + chan_label(c));
-          else
-            for (const auto& [id, _] : it->second) ids.insert(id);
-        }
-    if (!missing_conds.empty()) {
-      std::string msg = source + ": scenario set '" + s + "': " + std::to_string(missing_conds.size()) +
-                        " condition(s) missing (no usable rows): ";
-      for (std::size_t i = 0; i < missing_conds.size() && i < 12; ++i) {
-        if (i) msg += "; ";
-        msg += missing_conds[i];
-      }
-      if (missing_conds.size() > 12) msg += "; ...";
-      throw AnalysisInputError(msg);
+    each_condition([&](const std::string& a, int b, int c) {
+      auto it = rows_.cond.find(Key{s_, a, b, c});
+      if (it == rows_.cond.end())
+        missing_conds.push_back("allocator " + a + ", B = " + std::to_string(b) + ", channel " + chan_label(c));
+      else
+        for (const auto& [id, _] : it->second) ids_.insert(id);
+    });
+    if (missing_conds.empty()) return;
+    std::string msg = source_ + ": scenario set '" + s_ + "': " + std::to_string(missing_conds.size()) +
+                      " condition(s) missing (no usable rows): ";
+    for (std::size_t i = 0; i < missing_conds.size() && i < 12; ++i) {
+      if (i) msg += "; ";
+      msg += missing_conds[i];
     }
-    // Pairing: every condition has the same scenario ids.
+    if (missing_conds.size() > 12) msg += "; ...";
+    throw AnalysisInputError(msg);
+  }
+
+  // Pairing: every condition has the same scenario ids.
+  void pair() {
     std::vector<std::string> unpaired;
     std::size_t unpaired_count = 0;
-    for (const auto& a : d.allocators)
-      for (int b : d.bs)
-        for (int c = 0; c < nch; ++c) {
-          const auto& m = cond.at(Key{s, a, b, c});
-          if (m.size() == ids.size()) continue;
-          for (long long id : ids) {
-            if (m.count(id)) continue;
-            ++unpaired_count;
-            if (unpaired.size() < 8) {
-              std::string e = "scenario id " + std::to_string(id) + " absent from allocator " + a +
-                              ", B = " + std::to_string(b) + ", channel " + chan_label(c);
-              if (excluded_keys.count({s, a, b, c, id})) e += " (its row was excluded by status)";
-              unpaired.push_back(e);
-            }
-          }
+    each_condition([&](const std::string& a, int b, int c) {
+      const auto& m = rows_.cond.at(Key{s_, a, b, c});
+      if (m.size() == ids_.size()) return;
+      for (long long id : ids_) {
+        if (m.count(id)) continue;
+        ++unpaired_count;
+        if (unpaired.size() < 8) {
+          std::string e = "scenario id " + std::to_string(id) + " absent from allocator " + a +
+                          ", B = " + std::to_string(b) + ", channel " + chan_label(c);
+          if (rows_.excluded_keys.count({s_, a, b, c, id})) e += " (its row was excluded by status)";
+          unpaired.push_back(e);
         }
-    if (unpaired_count && opt.drop_unpaired) {
-      // Keep only the scenarios present in every condition of the set.
-      std::set<long long> keep = ids, dropped;
-      for (const auto& a : d.allocators)
-        for (int b : d.bs)
-          for (int c = 0; c < nch; ++c) {
-            const auto& m = cond.at(Key{s, a, b, c});
-            for (long long id : ids)
-              if (!m.count(id) && keep.erase(id)) dropped.insert(id);
-          }
-      std::string list;
-      for (long long id : dropped) list += (list.empty() ? "" : ", ") + std::to_string(id);
-      d.warnings.push_back("--drop-unpaired: scenario set '" + s + "': dropped " + std::to_string(dropped.size()) +
-                           " scenario(s) missing from some condition (" + std::to_string(unpaired_count) +
-                           " missing row(s), e.g. " + unpaired.front() + "): ids " + list);
-      for (const auto& a : d.allocators)
-        for (int b : d.bs)
-          for (int c = 0; c < nch; ++c) {
-            auto& m = cond.at(Key{s, a, b, c});
-            for (long long id : dropped) m.erase(id);
-          }
-      ids = std::move(keep);
+      }
+    });
+    if (unpaired_count && opt_.drop_unpaired) {
+      drop_unpaired(unpaired_count, unpaired.front());
       unpaired_count = 0;
     }
     if (unpaired_count) {
       std::string msg =
-          source + ": scenario set '" + s + "': unpaired scenarios (" + std::to_string(unpaired_count) +
+          source_ + ": scenario set '" + s_ + "': unpaired scenarios (" + std::to_string(unpaired_count) +
           " missing scenario row(s); every condition must have the same scenario ids): " + join(unpaired, "; ");
       if (unpaired_count > unpaired.size()) msg += "; ...";
       throw AnalysisInputError(msg);
     }
+  }
+
+  // Keeps only the scenarios present in every condition of the set.
+  void drop_unpaired(std::size_t unpaired_count, const std::string& example) {
+    std::set<long long> keep = ids_, dropped;
+    each_condition([&](const std::string& a, int b, int c) {
+      const auto& m = rows_.cond.at(Key{s_, a, b, c});
+      for (long long id : ids_)
+        if (!m.count(id) && keep.erase(id)) dropped.insert(id);
+    });
+    std::string list;
+    for (long long id : dropped) list += (list.empty() ? "" : ", ") + std::to_string(id);
+    d_.warnings.push_back("--drop-unpaired: scenario set '" + s_ + "': dropped " + std::to_string(dropped.size()) +
+                          " scenario(s) missing from some condition (" + std::to_string(unpaired_count) +
+                          " missing row(s), e.g. " + example + "): ids " + list);
+    each_condition([&](const std::string& a, int b, int c) {
+      auto& m = rows_.cond.at(Key{s_, a, b, c});
+      for (long long id : dropped) m.erase(id);
+    });
+    ids_ = std::move(keep);
+  }
+
+  SetData matrix() const {
     SetData sd;
-    sd.name = s;
-    sd.ids.assign(ids.begin(), ids.end());
-    sd.y.resize(static_cast<Eigen::Index>(sd.ids.size()), static_cast<Eigen::Index>(d.ncols()));
-    for (std::size_t a = 0; a < d.allocators.size(); ++a)
-      for (std::size_t bi = 0; bi < d.bs.size(); ++bi)
-        for (int c = 0; c < nch; ++c) {
-          const auto& m = cond.at(Key{s, d.allocators[a], d.bs[bi], c});
+    sd.name = s_;
+    sd.ids.assign(ids_.begin(), ids_.end());
+    sd.y.resize(static_cast<Eigen::Index>(sd.ids.size()), static_cast<Eigen::Index>(d_.ncols()));
+    for (std::size_t a = 0; a < d_.allocators.size(); ++a)
+      for (std::size_t bi = 0; bi < d_.bs.size(); ++bi)
+        for (int c = 0; c < d_.nch(); ++c) {
+          const auto& m = rows_.cond.at(Key{s_, d_.allocators[a], d_.bs[bi], c});
           Eigen::Index row = 0;
           for (const auto& [id, v] : m) {  // ascending id == sd.ids order
             for (int mm = 0; mm < kMetrics; ++mm)
-              sd.y(row, static_cast<Eigen::Index>(d.col(a, c, mm, bi))) = v[static_cast<std::size_t>(mm)];
+              sd.y(row, static_cast<Eigen::Index>(d_.col(a, c, mm, bi))) = v[static_cast<std::size_t>(mm)];
             ++row;
           }
         }
+    return sd;
+  }
+
+  Dataset& d_;
+  Rows& rows_;
+  const Options& opt_;
+  const std::string& source_;
+  const std::string& s_;
+  std::set<long long> ids_;
+};
+
+}  // namespace
+
+Dataset parse_dataset(std::istream& in, const std::string& source, const Options& opt) {
+  Dataset d;
+  resolve_channels(opt, d.channel_labels, d.severity);
+  d.source = source;
+  d.ideal_label = d.channel_labels[0];
+  d.loss_label = d.channel_labels[1];
+
+  std::size_t line = 0;
+  const Columns col = read_header(in, line, source);
+  Rows rows;
+  std::vector<std::string> fields;
+  while (true) {
+    const std::size_t start_line = line + 1;
+    if (!mrtb::read_csv_record(in, fields, line)) break;
+    if (fields.size() == 1 && trim(fields[0]).empty()) continue;  // blank line
+    read_row(fields, start_line, source, col, d, rows);
+  }
+  check_rows(d, rows, source);
+  d.bs.assign(rows.bset.begin(), rows.bset.end());
+  for (const char* known : {"ACBBA", "PI", "HIPC"})
+    if (std::find(rows.alg_order.begin(), rows.alg_order.end(), known) != rows.alg_order.end())
+      d.allocators.push_back(known);
+  for (const auto& a : rows.alg_order)
+    if (std::find(d.allocators.begin(), d.allocators.end(), a) == d.allocators.end()) d.allocators.push_back(a);
+
+  for (const auto& s : set_order(d, rows, opt, source)) {
+    SetData sd = SetBuilder(d, rows, opt, source, s).build();
     if (sd.n() < 2)
       d.warnings.push_back("scenario set '" + s + "' has only " + std::to_string(sd.n()) +
                            " scenario; its intervals are degenerate");
