@@ -39,6 +39,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_testbed.hpp"
 #include "mrtb/core/scenario.hpp"
 #include "mrtb/link/common.hpp"
 #include "mrtb/orchestrator/config.hpp"
@@ -47,6 +48,7 @@
 #include "mrtb/world/outcome_io.hpp"
 
 using namespace mrtb;
+using bench_testbed::ping_pong;
 namespace fs = std::filesystem;
 
 namespace {
@@ -56,111 +58,6 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-void pin_self(int cpu) {
-  if (cpu < 0) return;
-  cpu_set_t s;
-  CPU_ZERO(&s);
-  CPU_SET(cpu, &s);
-  sched_setaffinity(0, sizeof s, &s);
-}
-
-// Raw ping-pong: Command (ping) -> Report (pong), control-plane QoS, waitsets, two processes.
-std::vector<double> ping_pong(int cpu, int iters) {
-  dds::DomainLease lease;  // the runner's leases: a free id of this user's lease directory
-  lease.acquire(0, 30.0);
-  const int domain = lease.domain;
-  const std::string dir = (fs::temp_directory_path() / ("mrtb-bench-pp-" + std::to_string(::getpid()))).string();
-  fs::create_directories(dir);
-  const std::string xml = dir + "/cyclonedds.xml";
-  std::ofstream(xml) << dds::cyclone_xml(domain, "mrtb-bench-pp-" + std::to_string(::getpid()), 4);
-  ::setenv("CYCLONEDDS_URI", ("file://" + xml).c_str(), 1);
-  cpu_set_t old;
-  sched_getaffinity(0, sizeof old, &old);
-  const uint64_t rid = 0xbe4c4;
-  pid_t child = ::fork();
-  if (child == 0) {
-    prctl(PR_SET_PDEATHSIG, SIGKILL);
-    pin_self(cpu);
-    dds_entity_t pp = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
-    dds_entity_t tc = dds_create_topic(pp, &mrtb_dds_Command_desc, dds::kCmdTopic, nullptr, nullptr);
-    dds_entity_t tr = dds_create_topic(pp, &mrtb_dds_Report_desc, dds::kReportTopic, nullptr, nullptr);
-    dds_qos_t* q = dds::control_qos(dds::endpoint_tag(rid, "pong"));
-    dds_entity_t rd = dds_create_reader(pp, tc, q, nullptr), wr = dds_create_writer(pp, tr, q, nullptr);
-    dds_entity_t ws = dds_create_waitset(pp), rc = dds_create_readcondition(rd, DDS_ANY_STATE);
-    dds_waitset_attach(ws, rc, 0);
-    mrtb_dds_Report rep{};
-    rep.run_id = rid;
-    rep.algorithm = const_cast<char*>("");
-    rep.error = const_cast<char*>("");
-    for (;;) {
-      dds_waitset_wait(ws, nullptr, 0, DDS_SECS(10));
-      void* buf[8] = {nullptr};
-      dds_sample_info_t info[8];
-      int n = dds_take(rd, buf, info, 8, 8);
-      if (n <= 0) continue;
-      bool quit = false;
-      for (int i = 0; i < n; ++i) {
-        if (!info[i].valid_data) continue;
-        auto* c = static_cast<mrtb_dds_Command*>(buf[i]);
-        if (c->kind == mrtb_dds_CMD_STOP) quit = true;
-        rep.event = c->event;
-        dds_write(wr, &rep);
-        dds_write_flush(wr);  // the testbed's XML batches writes (Internal/WriteBatch): flushed as the testbed does
-      }
-      dds_return_loan(rd, buf, n);
-      if (quit) break;
-    }
-    dds_delete(pp);
-    ::_exit(0);
-  }
-  pin_self(cpu);
-  dds_entity_t pp = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
-  dds_entity_t tc = dds_create_topic(pp, &mrtb_dds_Command_desc, dds::kCmdTopic, nullptr, nullptr);
-  dds_entity_t tr = dds_create_topic(pp, &mrtb_dds_Report_desc, dds::kReportTopic, nullptr, nullptr);
-  dds_qos_t* q = dds::control_qos(dds::endpoint_tag(rid, "ping"));
-  dds_entity_t wr = dds_create_writer(pp, tc, q, nullptr), rd = dds_create_reader(pp, tr, q, nullptr);
-  dds_entity_t ws = dds_create_waitset(pp), rc = dds_create_readcondition(rd, DDS_ANY_STATE);
-  dds_waitset_attach(ws, rc, 0);
-  const std::set<std::string> peer{dds::endpoint_tag(rid, "pong")};
-  for (int k = 0; k < 20000; ++k) {  // both ways matched (the pong's reader also sees us: it replies)
-    if (dds::covers(dds::matched_tags_of_writer(wr), peer) && dds::covers(dds::matched_tags_of_reader(rd), peer)) break;
-    ::usleep(200);
-  }
-  ::usleep(50000);
-  std::vector<double> rtt;
-  mrtb_dds_Command c{};
-  c.run_id = rid;
-  c.kind = mrtb_dds_CMD_WAKE;
-  for (int i = 0; i < iters + 200; ++i) {
-    c.event = i;
-    const int64_t t0 = dds::mono_ns();
-    dds_write(wr, &c);
-    dds_write_flush(wr);
-    bool got = false;
-    while (!got) {
-      dds_waitset_wait(ws, nullptr, 0, DDS_SECS(2));
-      void* buf[8] = {nullptr};
-      dds_sample_info_t info[8];
-      int n = dds_take(rd, buf, info, 8, 8);
-      for (int k = 0; k < n; ++k)
-        if (info[k].valid_data && static_cast<mrtb_dds_Report*>(buf[k])->event == i) got = true;
-      if (n > 0) dds_return_loan(rd, buf, n);
-      if (n <= 0 && dds::mono_ns() - t0 > 2000000000LL) break;
-    }
-    if (i >= 200) rtt.push_back(double(dds::mono_ns() - t0) / 1e3);
-  }
-  c.kind = mrtb_dds_CMD_STOP;
-  dds_write(wr, &c);
-  dds_write_flush(wr);
-  int st;
-  ::waitpid(child, &st, 0);
-  dds_delete(pp);
-  sched_setaffinity(0, sizeof old, &old);
-  ::unsetenv("CYCLONEDDS_URI");
-  fs::remove_all(dir);
-  return rtt;
 }
 
 double self_cpu_ms() {
@@ -353,193 +250,244 @@ double loss_row(const fs::path& base, const dds::DdsRunnerOptions& o, const std:
   return ms;
 }
 
-int main(int argc, char** argv) {
+namespace {
+
+struct Args {
   int runs = 10;
   bool loss_only = false, cpu_only = false, scaling = false, baseline = false, fresh_only = false;
   int trials = 20;
   std::string data_file;
   std::string alloc = "acbba", pin = "", extra_xml;
   std::vector<int> levels{0, 100, 300};
+};
+
+Args parse_args(int argc, char** argv) {
+  Args a;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i];
     if (k == "--runs")
-      runs = std::atoi(argv[i + 1]);
+      a.runs = std::atoi(argv[i + 1]);
     else if (k == "--allocator")
-      alloc = argv[i + 1];
+      a.alloc = argv[i + 1];
     else if (k == "--pin")
-      pin = argv[i + 1];
+      a.pin = argv[i + 1];
     else if (k == "--loss-only")
-      loss_only = std::atoi(argv[i + 1]) != 0;
+      a.loss_only = std::atoi(argv[i + 1]) != 0;
     else if (k == "--fresh-only")
-      fresh_only = std::atoi(argv[i + 1]) != 0;
+      a.fresh_only = std::atoi(argv[i + 1]) != 0;
     else if (k == "--cpu-only")
-      cpu_only = std::atoi(argv[i + 1]) != 0;
+      a.cpu_only = std::atoi(argv[i + 1]) != 0;
     else if (k == "--baseline")
-      baseline = std::atoi(argv[i + 1]) != 0;
+      a.baseline = std::atoi(argv[i + 1]) != 0;
     else if (k == "--scaling")
-      scaling = std::atoi(argv[i + 1]) != 0;
+      a.scaling = std::atoi(argv[i + 1]) != 0;
     else if (k == "--trials")
-      trials = std::max(1, std::atoi(argv[i + 1]));
+      a.trials = std::max(1, std::atoi(argv[i + 1]));
     else if (k == "--data")
-      data_file = argv[i + 1];
+      a.data_file = argv[i + 1];
     else if (k == "--xml")
-      extra_xml = argv[i + 1];
+      a.extra_xml = argv[i + 1];
     else if (k == "--loss-levels") {  // per mille, comma-separated; the first is the reference
-      levels.clear();
+      a.levels.clear();
       for (const char* p = argv[i + 1]; *p;) {
         char* e = nullptr;
-        levels.push_back(int(std::strtol(p, &e, 10)));
+        a.levels.push_back(int(std::strtol(p, &e, 10)));
         p = *e == ',' ? e + 1 : e;
         if (e == p && *p) break;
       }
     }
   }
-  const fs::path base = fs::temp_directory_path() / ("mrtb-bench-testbed-" + std::to_string(::getpid()));
-  fs::create_directories(base);
-  dds::DdsRunnerOptions o;
-  // o.bin_dir left empty: MRTB_BIN_DIR from the environment, else this program's own folder (a copied build measures its own binaries)
-  o.pin = pin;
-  int cpu = -1;
-  // CPU per study trial (4 robots, sessions on), in-process beside it.
-  auto cpu_section = [&]() {
+  return a;
+}
+
+void load_line() {
+  double la[3] = {0, 0, 0};
+  if (getloadavg(la, 3) > 0) std::printf("load average during the benchmark: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
+}
+
+// The sections of the benchmark, each printing its table.
+class Bench {
+ public:
+  explicit Bench(const Args& a) : a_(a) {
+    fs::create_directories(base_);
+    // o_.bin_dir left empty: MRTB_BIN_DIR from the environment, else this program's own folder (a copied build
+    // measures its own binaries)
+    o_.pin = a.pin;
+  }
+  const fs::path& base() const { return base_; }
+
+  // CPU per study trial (4 robots, sessions on), in-process beside it; returns the event round trip.
+  double cpu_section() {
     std::printf(
         "CPU per study trial (4 robots, %s B=3, Bernoulli 0.25, study trials 1..%d, one DDS session, virtual "
         "clock; DDS = world + agents + orchestrator; ctx/ev = context switches of the session's processes per "
         "event):\n",
-        alloc.c_str(), trials);
+        a_.alloc.c_str(), a_.trials);
     print_cond_header();
-    if (baseline) {  // the two CPU levers off: Cyclone writes unbatched, SCHED_OTHER
+    if (a_.baseline) {  // the two CPU levers off: Cyclone writes unbatched, SCHED_OTHER
       ::setenv("MRTB_DDS_SCHED_BATCH", "0", 1);
-      CondFigures b = measure_condition(base, o, "cpu4-base", std::string(MRTB_SOURCE_DIR) +
-                                        "/configs/scenarios/known_visit_10target_300.csv", 4, 10, trials, alloc,
-                                        extra_xml + "<Internal><WriteBatch>false</WriteBatch></Internal>");
+      CondFigures b = measure_condition(base_, o_, "cpu4-base",
+                                        std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv",
+                                        4, 10, a_.trials, a_.alloc,
+                                        a_.extra_xml + "<Internal><WriteBatch>false</WriteBatch></Internal>");
       ::unsetenv("MRTB_DDS_SCHED_BATCH");
       std::printf("(levers off: WriteBatch false, SCHED_OTHER; event round trip %.1f us)\n", b.rtt_us);
       print_cond(b);
     }
-    CondFigures f = measure_condition(base, o, "cpu4", std::string(MRTB_SOURCE_DIR) +
-                                      "/configs/scenarios/known_visit_10target_300.csv", 4, 10, trials, alloc,
-                                      extra_xml);
+    CondFigures f = measure_condition(base_, o_, "cpu4",
+                                      std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", 4,
+                                      10, a_.trials, a_.alloc, a_.extra_xml);
     print_cond(f);
-    std::printf("DDS / in-process CPU per trial: %.0fx; first trial of the session (spawn + discovery + trial): %.0f ms wall\n\n",
-                f.inproc_cpu_ms > 0 ? f.dds_cpu_ms / f.inproc_cpu_ms : 0.0, f.first_ms);
-    cpu = f.cpu;
+    std::printf(
+        "DDS / in-process CPU per trial: %.0fx; first trial of the session (spawn + discovery + trial): %.0f ms wall\n\n",
+        f.inproc_cpu_ms > 0 ? f.dds_cpu_ms / f.inproc_cpu_ms : 0.0, f.first_ms);
+    cpu_ = f.cpu;
     return f.rtt_us;
-  };
-  auto ping_section = [&](double rtt4) {
-    auto pp = ping_pong(cpu, 2000);
+  }
+
+  void ping_section(double rtt4) {
+    auto pp = ping_pong(cpu_, 2000);
     const double ppm = median(pp);
     std::printf("raw DDS ping-pong (2 processes, control-plane QoS, %s): median %.1f us over %zu round trips\n",
-                cpu >= 0 ? ("both on CPU " + std::to_string(cpu)).c_str() : "unpinned", ppm, pp.size());
-    std::printf("event round trip (4 robots, session) %.1f us / raw ping-pong = %.2f\n", rtt4, ppm > 0 ? rtt4 / ppm : 0.0);
-  };
-  auto load_line = [] {
-    double la[3] = {0, 0, 0};
-    if (getloadavg(la, 3) > 0) std::printf("load average during the benchmark: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
-  };
-  if (cpu_only || scaling) {
-    double la[3] = {0, 0, 0};
-    if (getloadavg(la, 3) > 0) std::printf("load average at the start: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
-    if (cpu_only) ping_section(cpu_section());
-    if (scaling) {
-      std::FILE* df = data_file.empty() ? nullptr : std::fopen(data_file.c_str(), "w");
-      if (df)
-        std::fprintf(df,
-                     "# sweep robots targets events_per_trial msgs_per_event inproc_ms_per_trial inproc_us_per_event "
-                     "dds_ms_per_trial dds_us_per_event dds_us_per_msg ctx_per_event equal trials\n");
-      std::printf("scaling (19x19 grid, generated scenarios seed 1, %s B=3, Bernoulli 0.25, %d trials per row, one "
-                  "DDS session per row):\n", alloc.c_str(), trials);
-      print_cond_header();
-      struct Row { const char* sweep; int r, t; };
-      const std::vector<Row> rows{{"robots", 2, 10}, {"robots", 4, 10}, {"robots", 8, 10}, {"robots", 16, 10},
-                                  {"targets", 4, 5}, {"targets", 4, 20}, {"targets", 4, 40}};
-      std::vector<std::string> by_robots, by_targets;
-      for (auto& row : rows) {
-        const std::string csv = (base / ("gen-" + std::to_string(row.r) + "-" + std::to_string(row.t) + ".csv")).string();
-        {
-          std::ofstream f(csv);
-          write_scenarios_csv(f, generate_scenarios(19, trials + 1, row.t, row.r, 1));
-        }
-        CondFigures f = measure_condition(base, o, "s" + std::to_string(row.r) + "-" + std::to_string(row.t), csv,
-                                          row.r, row.t, trials, alloc, extra_xml);
-        print_cond(f);
-        std::fflush(stdout);
-        const double ev = std::max(1.0, f.events);
-        char line[256];
-        std::snprintf(line, sizeof line, "%d %d %.1f %.3f %.3f %.2f %.2f %.2f %.2f %.2f %d %d\n", f.robots, f.targets,
-                      f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev, f.dds_cpu_ms,
-                      1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.ctx_per_event,
-                      f.equal, f.trials);
-        if (row.t == 10) by_robots.push_back(std::string("robots ") + line);
-        if (row.r == 4) by_targets.push_back(std::string("targets ") + line);  // 4 robots, 10 targets: both
-      }
-      if (df) {  // two gnuplot data blocks: index 0 = the robots sweep, index 1 = the targets sweep
-        std::sort(by_targets.begin(), by_targets.end(), [](const std::string& a, const std::string& b) {
-          return std::atoi(a.c_str() + 10) < std::atoi(b.c_str() + 10);  // "targets 4 T ..."
-        });
-        for (auto& l : by_robots) std::fputs(l.c_str(), df);
-        std::fputs("\n\n", df);
-        for (auto& l : by_targets) std::fputs(l.c_str(), df);
-      }
-      if (df) std::fclose(df);
-      std::printf("(msgs/ev = messages published per event; us/msg = DDS CPU per published message; each is\n"
-                  " delivered to robots-1 peers)\n");
-    }
-    load_line();
-    fs::remove_all(base);
-    return 0;
+                cpu_ >= 0 ? ("both on CPU " + std::to_string(cpu_)).c_str() : "unpinned", ppm, pp.size());
+    std::printf("event round trip (4 robots, session) %.1f us / raw ping-pong = %.2f\n", rtt4,
+                ppm > 0 ? rtt4 / ppm : 0.0);
   }
-  if (!fresh_only) {
+
+  void scaling_section() {
+    std::FILE* df = a_.data_file.empty() ? nullptr : std::fopen(a_.data_file.c_str(), "w");
+    if (df)
+      std::fprintf(df,
+                   "# sweep robots targets events_per_trial msgs_per_event inproc_ms_per_trial inproc_us_per_event "
+                   "dds_ms_per_trial dds_us_per_event dds_us_per_msg ctx_per_event equal trials\n");
+    std::printf(
+        "scaling (19x19 grid, generated scenarios seed 1, %s B=3, Bernoulli 0.25, %d trials per row, one "
+        "DDS session per row):\n",
+        a_.alloc.c_str(), a_.trials);
+    print_cond_header();
+    struct Row {
+      const char* sweep;
+      int r, t;
+    };
+    const std::vector<Row> rows{{"robots", 2, 10}, {"robots", 4, 10},  {"robots", 8, 10}, {"robots", 16, 10},
+                                {"targets", 4, 5}, {"targets", 4, 20}, {"targets", 4, 40}};
+    std::vector<std::string> by_robots, by_targets;
+    for (auto& row : rows) {
+      const std::string line = scaling_row(row.r, row.t);
+      if (row.t == 10) by_robots.push_back(std::string("robots ") + line);
+      if (row.r == 4) by_targets.push_back(std::string("targets ") + line);  // 4 robots, 10 targets: both
+    }
+    if (df) {  // two gnuplot data blocks: index 0 = the robots sweep, index 1 = the targets sweep
+      std::sort(by_targets.begin(), by_targets.end(), [](const std::string& a, const std::string& b) {
+        return std::atoi(a.c_str() + 10) < std::atoi(b.c_str() + 10);  // "targets 4 T ..."
+      });
+      for (auto& l : by_robots) std::fputs(l.c_str(), df);
+      std::fputs("\n\n", df);
+      for (auto& l : by_targets) std::fputs(l.c_str(), df);
+    }
+    if (df) std::fclose(df);
+    std::printf(
+        "(msgs/ev = messages published per event; us/msg = DDS CPU per published message; each is\n"
+        " delivered to robots-1 peers)\n");
+  }
+
+  void loss_section() {
     std::printf(
         "transport loss (Cyclone Internal/Test/XmitLossiness on every process; %d trials, 4 robots, %s B=3, "
         "one session, each outcome checked against in-process):\n",
-        runs, alloc.c_str());
+        a_.runs, a_.alloc.c_str());
     std::printf("%-9s %10s %8s %9s %7s %12s %10s %8s %8s %8s %8s %10s %10s\n", "loss_%", "wall_ms", "x_no_loss",
                 "start_ms", "end_ms", "mission_ms", "rexmit_B", "retries", "served", "dups", "blocked", "blk_max_ms",
                 "equal");
     double b0 = 0;
-    for (size_t i = 0; i < levels.size(); ++i) {
-      const double ms = loss_row(base, o, alloc, runs, levels[i], extra_xml, b0);
+    for (size_t i = 0; i < a_.levels.size(); ++i) {
+      const double ms = loss_row(base_, o_, a_.alloc, a_.runs, a_.levels[i], a_.extra_xml, b0);
       if (i == 0) b0 = ms;
     }
-    std::printf("(start_ms = spawn + discovery of the first trial; end_ms = the session's end: QUIT, BYE, FIN,\n"
-                " every process reaped; mission_ms = median; blocked = reliable writes over 1 ms, all processes and\n"
-                " trials; blk_max_ms = the longest)\n\n");
-    if (loss_only) {
-      if (!std::getenv("MRTB_BENCH_KEEP")) fs::remove_all(base);  // MRTB_BENCH_KEEP=1: keep the trial folders
-      return 0;
-    }
+    std::printf(
+        "(start_ms = spawn + discovery of the first trial; end_ms = the session's end: QUIT, BYE, FIN,\n"
+        " every process reaped; mission_ms = median; blocked = reliable writes over 1 ms, all processes and\n"
+        " trials; blk_max_ms = the longest)\n\n");
   }
-  std::printf("mrtb-bench-testbed: %d runs per size, allocator %s, bernoulli 0.25, trial 0..%d of the study file\n",
-              runs, alloc.c_str(), runs - 1);
-  std::printf("%-7s %9s %10s %9s %10s %12s %8s %12s %10s %10s %10s %10s\n", "robots", "spawn_ms", "discov_ms",
-              "mission", "teardown", "non-mission", "events", "event_rtt_us", "rss_world", "rss_agent", "cpu_world",
-              "cpu_agent");
-  double rtt4 = 0;
-  int fresh_ok = 0, fresh_equal = 0;
-  for (int n : {2, 4}) {
-    const std::string cfgp = (base / ("cfg" + std::to_string(n) + ".yaml")).string();
+
+  // Fresh processes per trial (testbed.reuse_processes false): spawn .. teardown, 2 and 4 robots.
+  void fresh_section() {
+    std::printf("mrtb-bench-testbed: %d runs per size, allocator %s, bernoulli 0.25, trial 0..%d of the study file\n",
+                a_.runs, a_.alloc.c_str(), a_.runs - 1);
+    std::printf("%-7s %9s %10s %9s %10s %12s %8s %12s %10s %10s %10s %10s\n", "robots", "spawn_ms", "discov_ms",
+                "mission", "teardown", "non-mission", "events", "event_rtt_us", "rss_world", "rss_agent", "cpu_world",
+                "cpu_agent");
+    for (int n : {2, 4}) fresh_row(n);
+  }
+
+  // Sessions (testbed.reuse_processes: true): consecutive trials on one set of processes.
+  void session_section() {
+    std::printf(
+        "\nwith process reuse (one session, %d consecutive trials after the first; medians over the reused trials):\n",
+        a_.runs);
+    std::printf("%-7s %12s %12s %12s %9s %12s %10s %14s\n", "robots", "first_total", "pre_ms", "post_ms", "mission",
+                "event_rtt_us", "runs/s", "overhead/trial");
+    for (int n : {2, 4}) session_row(n);
+    std::printf(
+        "(pre = run() called -> the world's time 0; post = mission ended -> run() returns; runs/s = reused trials\n"
+        " back to back on one session, single thread)\n\n");
+  }
+
+  double rtt4() const { return rtt4_; }
+  int fresh_ok() const { return fresh_ok_; }
+  int fresh_equal() const { return fresh_equal_; }
+
+ private:
+  // One row of the scaling table (printed) and its line for the data file.
+  std::string scaling_row(int robots, int targets) {
+    const std::string csv =
+        (base_ / ("gen-" + std::to_string(robots) + "-" + std::to_string(targets) + ".csv")).string();
+    {
+      std::ofstream f(csv);
+      write_scenarios_csv(f, generate_scenarios(19, a_.trials + 1, targets, robots, 1));
+    }
+    CondFigures f = measure_condition(base_, o_, "s" + std::to_string(robots) + "-" + std::to_string(targets), csv,
+                                      robots, targets, a_.trials, a_.alloc, a_.extra_xml);
+    print_cond(f);
+    std::fflush(stdout);
+    const double ev = std::max(1.0, f.events);
+    char line[256];
+    std::snprintf(line, sizeof line, "%d %d %.1f %.3f %.3f %.2f %.2f %.2f %.2f %.2f %d %d\n", f.robots, f.targets,
+                  f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev, f.dds_cpu_ms,
+                  1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.ctx_per_event, f.equal,
+                  f.trials);
+    return line;
+  }
+
+  // The study config for n robots with `trials` trials (and process reuse when `reuse`).
+  RunConfig study_config(const std::string& name, int n, int trials, bool reuse) {
+    const std::string cfgp = (base_ / (name + std::to_string(n) + ".yaml")).string();
     std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << MRTB_SOURCE_DIR
-                        << "/configs/scenarios/known_visit_10target_300.csv, num_trials: " << runs << "}\n"
-                        << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
-                        << "channel: {model: bernoulli, p: 0.25}\n";
-    RunConfig cfg = load_run_config(cfgp);
+                        << "/configs/scenarios/known_visit_10target_300.csv, num_trials: " << trials << "}\n"
+                        << "allocator: {name: " << a_.alloc << ", bundle_length: 3}\n"
+                        << "channel: {model: bernoulli, p: 0.25}\n"
+                        << (reuse ? "testbed: {reuse_processes: true}\n" : "");
+    return load_run_config(cfgp);
+  }
+
+  void fresh_row(int n) {
+    RunConfig cfg = study_config("cfg", n, a_.runs, false);
     cfg.testbed.reuse_processes = false;  // this table: one process set per run (spawn .. teardown)
     auto scs = load_selected_scenarios(cfg);
-    dds::DdsRunner runner(o);
+    dds::DdsRunner runner(o_);
     std::vector<double> sp, di, mi, te, nm, rt, ev;
     std::vector<double> rss_w, rss_a, cpu_w, cpu_a;
-    for (int r = 0; r < runs && r < int(scs.size()); ++r) {
+    for (int r = 0; r < a_.runs && r < int(scs.size()); ++r) {
       TrialSpec spec = make_trial_spec(cfg, scs[size_t(r)]);
-      TrialOutcome out = runner.run(cfg, spec, (base / ("n" + std::to_string(n)) / std::to_string(r)).string());
+      TrialOutcome out = runner.run(cfg, spec, (base_ / ("n" + std::to_string(n)) / std::to_string(r)).string());
       const auto& s = runner.last_stats();
       if (out.status == TrialStatus::Error) {
         std::printf("  run %d failed: %s\n", r, out.error.c_str());
         continue;
       }
-      cpu = s.cpu;
-      ++fresh_ok;
-      fresh_equal += dds::outcomes_equal(run_trial_inproc(spec), out, nullptr) ? 1 : 0;
+      cpu_ = s.cpu;
+      ++fresh_ok_;
+      fresh_equal_ += dds::outcomes_equal(run_trial_inproc(spec), out, nullptr) ? 1 : 0;
       sp.push_back(s.spawn_ms);
       di.push_back(s.discovery_ms);
       mi.push_back(s.mission_ms);
@@ -556,39 +504,20 @@ int main(int argc, char** argv) {
     std::printf("%-7d %9.1f %10.1f %9.1f %10.1f %12.1f %8.0f %12.1f %8.1fMB %8.1fMB %8.1fms %8.1fms\n", n, median(sp),
                 median(di), median(mi), median(te), median(nm), median(ev), median(rt), median(rss_w), rss_agent_max,
                 median(cpu_w), median(cpu_a));
-    if (n == 4) rtt4 = median(rt);
+    if (n == 4) rtt4_ = median(rt);
   }
-  if (fresh_only) {
-    std::printf("(spawn = first fork -> the last participant created; discovery = -> every endpoint matched and\n"
-                " the ready barrier passed; outcomes checked against in-process: %d/%d equal)\n",
-                fresh_equal, fresh_ok);
-    load_line();
-    fs::remove_all(base);
-    return 0;
-  }
-  // Sessions (testbed.reuse_processes: true): consecutive trials on one set of processes.
-  std::printf(
-      "\nwith process reuse (one session, %d consecutive trials after the first; medians over the reused trials):\n",
-      runs);
-  std::printf("%-7s %12s %12s %12s %9s %12s %10s %14s\n", "robots", "first_total", "pre_ms", "post_ms", "mission",
-              "event_rtt_us", "runs/s", "overhead/trial");
-  for (int n : {2, 4}) {
-    const std::string cfgp = (base / ("cfgs" + std::to_string(n) + ".yaml")).string();
-    std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << MRTB_SOURCE_DIR
-                        << "/configs/scenarios/known_visit_10target_300.csv, num_trials: " << runs + 1 << "}\n"
-                        << "allocator: {name: " << alloc << ", bundle_length: 3}\n"
-                        << "channel: {model: bernoulli, p: 0.25}\n"
-                        << "testbed: {reuse_processes: true}\n";
-    RunConfig cfg = load_run_config(cfgp);
+
+  void session_row(int n) {
+    RunConfig cfg = study_config("cfgs", n, a_.runs + 1, true);
     auto scs = load_selected_scenarios(cfg);
-    dds::DdsRunner runner(o);
+    dds::DdsRunner runner(o_);
     std::vector<double> pre, post, mi, rt, ov;
     double first = 0, wall = 0;
     int ok = 0;
-    for (int r = 0; r <= runs && r < int(scs.size()); ++r) {
+    for (int r = 0; r <= a_.runs && r < int(scs.size()); ++r) {
       TrialSpec spec = make_trial_spec(cfg, scs[size_t(r)]);
       const auto t0 = std::chrono::steady_clock::now();
-      TrialOutcome out = runner.run(cfg, spec, (base / ("s" + std::to_string(n)) / std::to_string(r)).string());
+      TrialOutcome out = runner.run(cfg, spec, (base_ / ("s" + std::to_string(n)) / std::to_string(r)).string());
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       const auto& s = runner.last_stats();
       if (out.status == TrialStatus::Error) {
@@ -610,16 +539,54 @@ int main(int argc, char** argv) {
     std::printf("%-7d %10.1fms %12.2f %12.2f %9.1f %12.1f %10.1f %12.2fms\n", n, first, median(pre), median(post),
                 median(mi), median(rt), ok ? 1e3 * ok / wall : 0.0, median(ov));
   }
-  std::printf(
-      "(pre = run() called -> the world's time 0; post = mission ended -> run() returns; runs/s = reused trials\n"
-      " back to back on one session, single thread)\n\n");
-  const double rtt_s = cpu_section();
-  ping_section(rtt_s);
-  std::printf("(fresh processes, 4 robots: event round trip %.1f us)\n", rtt4);
+
+  const Args& a_;
+  const fs::path base_ = fs::temp_directory_path() / ("mrtb-bench-testbed-" + std::to_string(::getpid()));
+  dds::DdsRunnerOptions o_;
+  int cpu_ = -1;
+  double rtt4_ = 0;
+  int fresh_ok_ = 0, fresh_equal_ = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args a = parse_args(argc, argv);
+  Bench b(a);
+  if (a.cpu_only || a.scaling) {
+    double la[3] = {0, 0, 0};
+    if (getloadavg(la, 3) > 0) std::printf("load average at the start: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
+    if (a.cpu_only) b.ping_section(b.cpu_section());
+    if (a.scaling) b.scaling_section();
+    load_line();
+    fs::remove_all(b.base());
+    return 0;
+  }
+  if (!a.fresh_only) {
+    b.loss_section();
+    if (a.loss_only) {
+      if (!std::getenv("MRTB_BENCH_KEEP")) fs::remove_all(b.base());  // MRTB_BENCH_KEEP=1: keep the trial folders
+      return 0;
+    }
+  }
+  b.fresh_section();
+  if (a.fresh_only) {
+    std::printf(
+        "(spawn = first fork -> the last participant created; discovery = -> every endpoint matched and\n"
+        " the ready barrier passed; outcomes checked against in-process: %d/%d equal)\n",
+        b.fresh_equal(), b.fresh_ok());
+    load_line();
+    fs::remove_all(b.base());
+    return 0;
+  }
+  b.session_section();
+  const double rtt_s = b.cpu_section();
+  b.ping_section(rtt_s);
+  std::printf("(fresh processes, 4 robots: event round trip %.1f us)\n", b.rtt4());
   std::printf(
       "(non-mission = spawn + discovery + teardown; rss_agent = the largest agent peak RSS over all runs;\n"
       " cpu_* = median user+system CPU time of a process over its whole life)\n");
   load_line();
-  fs::remove_all(base);
+  fs::remove_all(b.base());
   return 0;
 }
