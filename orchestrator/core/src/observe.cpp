@@ -261,6 +261,86 @@ struct Staging {
   }
 };
 
+// The picture's data: a path per robot, the targets, the message copies per link (gnuplot indices).
+void write_plot_data(const fs::path& dat, const EventLog& log, const ReplayState& s) {
+  const int n = s.h.robots;
+  std::ofstream d(dat);
+  d << "# mrtb trajectory data of trial " << s.h.trial_id << " (" << log.file << ")\n";
+  for (int r = 0; r < n; ++r) {
+    d << "# index " << r << ": robot " << id2(r) << " path (x y step)\n";
+    const auto& tr = s.trail[size_t(r)];
+    for (size_t i = 0; i < tr.size(); ++i) d << tr[i].x << " " << tr[i].y << " " << i << "\n";
+    d << "\n\n";
+  }
+  d << "# index " << n << ": targets (x y index finder time_s label)\n";
+  for (size_t t = 0; t < s.h.targets.size(); ++t) {
+    const std::string label = "T" + std::to_string(t + 1) +
+                              (s.finder[t] < 0 ? std::string(" open") : " r" + id2(s.finder[t]) + " " + fixed(s.found_at[t], 1) + "s");
+    d << s.h.targets[t].x << " " << s.h.targets[t].y << " " << t + 1 << " " << s.finder[t] << " "
+      << (s.finder[t] < 0 ? std::string("NaN") : fixed(s.found_at[t], 3)) << " \"" << label << "\"\n";
+  }
+  d << "\n\n# index " << n + 1 << ": links (position sender receiver copies dropped label)\n";
+  int k = 0;
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b)
+      if (a != b)
+        d << k++ << " " << a << " " << b << " " << s.link_sent[size_t(a * n + b)] << " "
+          << s.link_dropped[size_t(a * n + b)] << " \"" << a << ">" << b << "\"\n";
+}
+
+// The picture's gnuplot script: trajectories and targets beside the copies per link.
+void write_plot_script(const fs::path& gp, const fs::path& dat, const fs::path& o, const ReplayState& s) {
+  const int n = s.h.robots, g = s.h.grid_side;
+  const std::string ext = o.extension().string();
+  std::ofstream p(gp);
+  p << "# gnuplot script of the trajectory picture (mrtb replay --plot); re-run: gnuplot " << gp.filename().string()
+    << "\n";
+  if (ext == ".png")
+    p << "if (strstrt(GPVAL_TERMINALS, 'pngcairo') > 0) { set terminal pngcairo size 1400,700 font ',10' } else "
+         "{ set terminal png size 1400,700 }\n";
+  else
+    p << "set terminal svg size 1400,700 font 'sans,10'\n";
+  p << "set output '" << o.filename().string() << "'\n"
+    << "set multiplot layout 1,2 title 'trial " << s.h.trial_id << "  " << s.h.allocator << " B=" << s.h.bundle_length
+    << "  " << s.h.channel << "  t = " << fixed(s.clock, 1) << " s  " << s.status << "' noenhanced\n"
+    << "set size ratio -1\nset xrange [-0.5:" << g - 0.5 << "]\nset yrange [-0.5:" << g - 0.5 << "]\n"
+    << "set xtics 0,2," << g - 1 << "\nset ytics 0,2," << g - 1 << "\nset grid front lc rgb '#dddddd'\n"
+    << "set key outside bottom center horizontal noenhanced\nset title 'trajectories and targets' noenhanced\n"
+    << "plot ";
+  for (int r = 0; r < n; ++r)
+    p << "'" << dat.filename().string() << "' index " << r << " using ($1+" << fixed(0.08 * (r - (n - 1) / 2.0), 2)
+      << "):($2+" << fixed(0.08 * (r - (n - 1) / 2.0), 2) << ") with linespoints lw 2 pt 7 ps 0.4 lc " << r + 1
+      << " title 'robot " << id2(r) << "', \\\n     '" << dat.filename().string() << "' index " << r
+      << " every ::0::0 using 1:2 with points pt 6 ps 2.2 lw 2 lc " << r + 1 << " notitle, \\\n     ";
+  p << "'" << dat.filename().string() << "' index " << n
+    << " using 1:2 with points pt 5 ps 1.6 lc rgb 'black' title 'target', \\\n     '" << dat.filename().string()
+    << "' index " << n << " using 1:2:6 with labels offset 0,1.1 font ',8' noenhanced notitle\n";
+  p << "set size noratio\nunset xrange\nunset yrange\nset autoscale\nset xtics rotate by -45 autojustify\n"
+    << "set title 'message copies per link (sender>receiver)'\nset style data histograms\nset style histogram clustered\n"
+    << "set style fill solid 0.8\nset ytics auto\nset grid ytics\nset yrange [0:*]\n"
+    << "plot '" << dat.filename().string() << "' index " << n + 1
+    << " using 4:xtic(6) title 'copies' lc rgb '#4c72b0', '' index " << n + 1
+    << " using 5 title 'dropped' lc rgb '#dd5555'\nunset multiplot\n";
+}
+
+// Runs gnuplot on the script in `dir`, its output in `logf`; returns its wait status.
+int run_gnuplot(const std::string& gnuplot, const fs::path& dir, const fs::path& gp, const std::string& logf) {
+  pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::chdir(dir.c_str()) != 0) ::_exit(126);
+    int fd = ::open(logf.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) {
+      ::dup2(fd, 1);
+      ::dup2(fd, 2);
+    }
+    ::execl(gnuplot.c_str(), gnuplot.c_str(), gp.filename().c_str(), (char*)nullptr);
+    ::_exit(127);
+  }
+  int st = 0;
+  if (pid < 0 || ::waitpid(pid, &st, 0) < 0) throw std::runtime_error("cannot run " + gnuplot);
+  return st;
+}
+
 }  // namespace
 
 void plot_trial(const EventLog& log, const OutputTarget& picture, const std::string& gnuplot) {
@@ -284,80 +364,14 @@ void plot_trial(const EventLog& log, const OutputTarget& picture, const std::str
                      log_t = sibling(".gnuplot.log", "gnuplot log");
   for (const OutputTarget* t : {&std::as_const(pic), &dat_t, &gp_t, &log_t}) check_writable(*t);
   ReplayState s = state_after(log, log.events.size());
-  const int n = s.h.robots, g = s.h.grid_side;
   fs::create_directories(o.parent_path());
   const Staging staging{make_staging_folder(o, 0700)};
   const fs::path dir = staging.dir;
   const fs::path dat = dir / (stem + ".dat"), gp = dir / (stem + ".gp");
-  {
-    std::ofstream d(dat);
-    d << "# mrtb trajectory data of trial " << s.h.trial_id << " (" << log.file << ")\n";
-    for (int r = 0; r < n; ++r) {
-      d << "# index " << r << ": robot " << id2(r) << " path (x y step)\n";
-      const auto& tr = s.trail[size_t(r)];
-      for (size_t i = 0; i < tr.size(); ++i) d << tr[i].x << " " << tr[i].y << " " << i << "\n";
-      d << "\n\n";
-    }
-    d << "# index " << n << ": targets (x y index finder time_s label)\n";
-    for (size_t t = 0; t < s.h.targets.size(); ++t) {
-      const std::string label = "T" + std::to_string(t + 1) +
-                                (s.finder[t] < 0 ? std::string(" open") : " r" + id2(s.finder[t]) + " " + fixed(s.found_at[t], 1) + "s");
-      d << s.h.targets[t].x << " " << s.h.targets[t].y << " " << t + 1 << " " << s.finder[t] << " "
-        << (s.finder[t] < 0 ? std::string("NaN") : fixed(s.found_at[t], 3)) << " \"" << label << "\"\n";
-    }
-    d << "\n\n# index " << n + 1 << ": links (position sender receiver copies dropped label)\n";
-    int k = 0;
-    for (int a = 0; a < n; ++a)
-      for (int b = 0; b < n; ++b)
-        if (a != b)
-          d << k++ << " " << a << " " << b << " " << s.link_sent[size_t(a * n + b)] << " "
-            << s.link_dropped[size_t(a * n + b)] << " \"" << a << ">" << b << "\"\n";
-  }
-  {
-    std::ofstream p(gp);
-    p << "# gnuplot script of the trajectory picture (mrtb replay --plot); re-run: gnuplot " << gp.filename().string()
-      << "\n";
-    if (ext == ".png")
-      p << "if (strstrt(GPVAL_TERMINALS, 'pngcairo') > 0) { set terminal pngcairo size 1400,700 font ',10' } else "
-           "{ set terminal png size 1400,700 }\n";
-    else
-      p << "set terminal svg size 1400,700 font 'sans,10'\n";
-    p << "set output '" << o.filename().string() << "'\n"
-      << "set multiplot layout 1,2 title 'trial " << s.h.trial_id << "  " << s.h.allocator << " B=" << s.h.bundle_length
-      << "  " << s.h.channel << "  t = " << fixed(s.clock, 1) << " s  " << s.status << "' noenhanced\n"
-      << "set size ratio -1\nset xrange [-0.5:" << g - 0.5 << "]\nset yrange [-0.5:" << g - 0.5 << "]\n"
-      << "set xtics 0,2," << g - 1 << "\nset ytics 0,2," << g - 1 << "\nset grid front lc rgb '#dddddd'\n"
-      << "set key outside bottom center horizontal noenhanced\nset title 'trajectories and targets' noenhanced\n"
-      << "plot ";
-    for (int r = 0; r < n; ++r)
-      p << "'" << dat.filename().string() << "' index " << r << " using ($1+" << fixed(0.08 * (r - (n - 1) / 2.0), 2)
-        << "):($2+" << fixed(0.08 * (r - (n - 1) / 2.0), 2) << ") with linespoints lw 2 pt 7 ps 0.4 lc " << r + 1
-        << " title 'robot " << id2(r) << "', \\\n     '" << dat.filename().string() << "' index " << r
-        << " every ::0::0 using 1:2 with points pt 6 ps 2.2 lw 2 lc " << r + 1 << " notitle, \\\n     ";
-    p << "'" << dat.filename().string() << "' index " << n
-      << " using 1:2 with points pt 5 ps 1.6 lc rgb 'black' title 'target', \\\n     '" << dat.filename().string()
-      << "' index " << n << " using 1:2:6 with labels offset 0,1.1 font ',8' noenhanced notitle\n";
-    p << "set size noratio\nunset xrange\nunset yrange\nset autoscale\nset xtics rotate by -45 autojustify\n"
-      << "set title 'message copies per link (sender>receiver)'\nset style data histograms\nset style histogram clustered\n"
-      << "set style fill solid 0.8\nset ytics auto\nset grid ytics\nset yrange [0:*]\n"
-      << "plot '" << dat.filename().string() << "' index " << n + 1
-      << " using 4:xtic(6) title 'copies' lc rgb '#4c72b0', '' index " << n + 1
-      << " using 5 title 'dropped' lc rgb '#dd5555'\nunset multiplot\n";
-  }
+  write_plot_data(dat, log, s);
+  write_plot_script(gp, dat, o, s);
   const std::string logf = (dir / (stem + ".gnuplot.log")).string();
-  pid_t pid = ::fork();
-  if (pid == 0) {
-    if (::chdir(dir.c_str()) != 0) ::_exit(126);
-    int fd = ::open(logf.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) {
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-    }
-    ::execl(gnuplot.c_str(), gnuplot.c_str(), gp.filename().c_str(), (char*)nullptr);
-    ::_exit(127);
-  }
-  int st = 0;
-  if (pid < 0 || ::waitpid(pid, &st, 0) < 0) throw std::runtime_error("cannot run " + gnuplot);
+  const int st = run_gnuplot(gnuplot, dir, gp, logf);
   std::string msg;
   {
     std::ifstream l(logf);
