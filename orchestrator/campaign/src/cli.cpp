@@ -24,15 +24,86 @@ void parse_shard(const std::string& s, int& i, int& n) {
   if (n < 1 || i < 1 || i > n) throw InputError("--shard: need 1 <= I <= N (got '" + s + "')");
 }
 
-}  // namespace
+struct CampaignOpts {
+  std::string file, transport, out, shard, progress = "auto";
+  int jobs = 0, retries = -1;
+  bool status = false, list = false, keep_work = false, repair = false;
+};
 
-void add_campaign_commands(CLI::App& app) {
-  struct Opts {
-    std::string file, transport, out, shard, progress = "auto";
-    int jobs = 0, retries = -1;
-    bool status = false, list = false, keep_work = false, repair = false;
-  };
-  auto o = std::make_shared<Opts>();
+// The executor's options from the command line (`retries_given`: --retries was given).
+Options options_of(const CampaignOpts& o, bool retries_given) {
+  Options opt;
+  if (!o.shard.empty()) parse_shard(o.shard, opt.shard_i, opt.shard_n);
+  opt.out_dir = o.out;
+  opt.transport = o.transport;
+  if (o.jobs < 0 || o.jobs > kMaxJobs)
+    throw InputError("--jobs: must be in [0, " + std::to_string(kMaxJobs) + "] (0 = number of cores; got " +
+                     std::to_string(o.jobs) + ")");
+  if (retries_given && (o.retries < 0 || o.retries > kMaxRetries))
+    throw InputError("--retries: must be in [0, " + std::to_string(kMaxRetries) + "] (got " +
+                     std::to_string(o.retries) + ")");
+  opt.jobs = o.jobs;
+  opt.retries = o.retries;
+  opt.keep_work_dirs = o.keep_work;
+  opt.repair_journal = o.repair;
+  if (o.progress == "auto")
+    opt.progress = ProgressMode::Auto;
+  else if (o.progress == "bar")
+    opt.progress = ProgressMode::Bar;
+  else if (o.progress == "lines")
+    opt.progress = ProgressMode::Lines;
+  else if (o.progress == "none")
+    opt.progress = ProgressMode::None;
+  else
+    throw InputError("--progress: must be auto, bar, lines or none (got '" + o.progress + "')");
+  return opt;
+}
+
+// --status: the progress recorded in the folder's journal.
+void print_status(const Campaign& c, const std::string& out) {
+  Status s = journal_status(out);
+  size_t total = 0;
+  for (size_t i = 0; i < s.header.total; ++i) total += in_shard(i, s.header.shard_i, s.header.shard_n);
+  std::cout << "campaign " << s.header.campaign << " (" << out << ", shard " << s.header.shard_i << "/"
+            << s.header.shard_n << "): " << s.finished << "/" << total << " runs recorded, " << s.ok << " ok, "
+            << s.failed_attempts << " failed attempts"
+            << (s.header.fingerprint != c.fingerprint ? " [WARNING: journal of a different campaign]" : "") << "\n";
+  if (!s.damage.empty()) std::cout << "WARNING: " << s.damage << "\n";
+}
+
+// Runs the campaign and prints its summary line, the real-time verdicts and the failed runs.
+void run_and_report(const Campaign& c, const Options& opt, const std::string& shard, const std::string& out) {
+  check_writable(campaign_output_target(c, opt));  // a refusal is the only line printed
+  std::cerr << "campaign " << c.name << ": " << c.size() << " runs in the matrix (" << c.sets.size()
+            << " scenario sets x " << c.seeds.size() << " seeds x " << c.allocators.size() << " allocators x "
+            << c.bundle_lengths.size() << " B x " << c.channels.size() << " channels)"
+            << (opt.shard_n > 1 ? ", shard " + shard : std::string()) << " -> " << out << "\n";
+  Result r;
+  {
+    StopSignals guard("mrtb campaign");
+    r = run_campaign(c, opt);
+  }
+  if (r.interrupted) {
+    std::cerr << "campaign " << c.name << ": interrupted after " << (r.done_before + r.ran) << "/" << r.total
+              << " runs (journal synced); run the same command again to resume\n";
+    cli::exit_status() = r.exit_code();
+    return;
+  }
+  std::cout << "campaign " << c.name << ": " << r.total << " runs (" << r.ok << " ok, " << r.failed << " failed; "
+            << r.done_before << " from earlier sessions, " << r.ran << " run now in " << r.seconds << " s) -> "
+            << r.out_dir << "\n";
+  if (r.realtime.trials > 0) std::cout << r.realtime.line(r.realtime_policy.c_str()) << "\n";
+  if (!r.failures.empty()) {
+    std::cout << "failed runs:\n";
+    for (auto& f : r.failures)
+      std::cout << "  " << f.run_id << ": " << f.status << " after " << f.attempts << " attempt(s)"
+                << (f.error.empty() ? "" : ": " + f.error) << "\n";
+  }
+  cli::exit_status() = r.exit_code();
+}
+
+void add_campaign_command(CLI::App& app) {
+  auto o = std::make_shared<CampaignOpts>();
   auto* sub = app.add_subcommand("campaign", "Run (or resume) a campaign: every run of its factor matrix, K at a time");
   sub->add_option("campaign", o->file, "Campaign YAML file")->required();
   sub->add_option("--jobs,-j", o->jobs,
@@ -52,30 +123,7 @@ void add_campaign_commands(CLI::App& app) {
     if (sub->count("--out") && o->out.empty())
       throw InputError("--out: campaign output folder '': the path is empty (give a folder)");
     Campaign c = load_campaign(o->file);
-    Options opt;
-    if (!o->shard.empty()) parse_shard(o->shard, opt.shard_i, opt.shard_n);
-    opt.out_dir = o->out;
-    opt.transport = o->transport;
-    if (o->jobs < 0 || o->jobs > kMaxJobs)
-      throw InputError("--jobs: must be in [0, " + std::to_string(kMaxJobs) + "] (0 = number of cores; got " +
-                       std::to_string(o->jobs) + ")");
-    if (sub->count("--retries") && (o->retries < 0 || o->retries > kMaxRetries))
-      throw InputError("--retries: must be in [0, " + std::to_string(kMaxRetries) + "] (got " +
-                       std::to_string(o->retries) + ")");
-    opt.jobs = o->jobs;
-    opt.retries = o->retries;
-    opt.keep_work_dirs = o->keep_work;
-    opt.repair_journal = o->repair;
-    if (o->progress == "auto")
-      opt.progress = ProgressMode::Auto;
-    else if (o->progress == "bar")
-      opt.progress = ProgressMode::Bar;
-    else if (o->progress == "lines")
-      opt.progress = ProgressMode::Lines;
-    else if (o->progress == "none")
-      opt.progress = ProgressMode::None;
-    else
-      throw InputError("--progress: must be auto, bar, lines or none (got '" + o->progress + "')");
+    const Options opt = options_of(*o, sub->count("--retries") > 0);
     if (o->list) {
       for (auto& r : c.runs)
         if (in_shard(r.index, opt.shard_i, opt.shard_n)) std::cout << r.index << " " << r.id << "\n";
@@ -83,45 +131,14 @@ void add_campaign_commands(CLI::App& app) {
     }
     const std::string out = output_dir_for(c, opt);
     if (o->status) {
-      Status s = journal_status(out);
-      size_t total = 0;
-      for (size_t i = 0; i < s.header.total; ++i) total += in_shard(i, s.header.shard_i, s.header.shard_n);
-      std::cout << "campaign " << s.header.campaign << " (" << out << ", shard " << s.header.shard_i << "/"
-                << s.header.shard_n << "): " << s.finished << "/" << total << " runs recorded, " << s.ok << " ok, "
-                << s.failed_attempts << " failed attempts"
-                << (s.header.fingerprint != c.fingerprint ? " [WARNING: journal of a different campaign]" : "") << "\n";
-      if (!s.damage.empty()) std::cout << "WARNING: " << s.damage << "\n";
+      print_status(c, out);
       return;
     }
-    check_writable(campaign_output_target(c, opt));  // a refusal is the only line printed
-    std::cerr << "campaign " << c.name << ": " << c.size() << " runs in the matrix (" << c.sets.size()
-              << " scenario sets x " << c.seeds.size() << " seeds x " << c.allocators.size() << " allocators x "
-              << c.bundle_lengths.size() << " B x " << c.channels.size() << " channels)"
-              << (opt.shard_n > 1 ? ", shard " + o->shard : std::string()) << " -> " << out << "\n";
-    Result r;
-    {
-      StopSignals guard("mrtb campaign");
-      r = run_campaign(c, opt);
-    }
-    if (r.interrupted) {
-      std::cerr << "campaign " << c.name << ": interrupted after " << (r.done_before + r.ran) << "/" << r.total
-                << " runs (journal synced); run the same command again to resume\n";
-      cli::exit_status() = r.exit_code();
-      return;
-    }
-    std::cout << "campaign " << c.name << ": " << r.total << " runs (" << r.ok << " ok, " << r.failed << " failed; "
-              << r.done_before << " from earlier sessions, " << r.ran << " run now in " << r.seconds << " s) -> "
-              << r.out_dir << "\n";
-    if (r.realtime.trials > 0) std::cout << r.realtime.line(r.realtime_policy.c_str()) << "\n";
-    if (!r.failures.empty()) {
-      std::cout << "failed runs:\n";
-      for (auto& f : r.failures)
-        std::cout << "  " << f.run_id << ": " << f.status << " after " << f.attempts << " attempt(s)"
-                  << (f.error.empty() ? "" : ": " + f.error) << "\n";
-    }
-    cli::exit_status() = r.exit_code();
+    run_and_report(c, opt, o->shard, out);
   });
+}
 
+void add_merge_command(CLI::App& app) {
   struct MergeOpts {
     std::vector<std::string> dirs;
     std::string out;
@@ -140,6 +157,13 @@ void add_campaign_commands(CLI::App& app) {
     merge_shards(mo->dirs, mo->out, &summary, mo->partial);
     std::cout << summary << "\n";
   });
+}
+
+}  // namespace
+
+void add_campaign_commands(CLI::App& app) {
+  add_campaign_command(app);
+  add_merge_command(app);
 }
 
 }  // namespace mrtb::campaign
