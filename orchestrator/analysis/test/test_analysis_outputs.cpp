@@ -1,0 +1,373 @@
+// mrtb analyze end to end: the output folder, figures, the command line, the stored study data and
+// channel sweeps.
+#include "mrtb/analysis/analysis.hpp"
+#include "mrtb/analysis/cli.hpp"
+#include "mrtb/analysis/stats.hpp"
+
+#include "analysis_test_support.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <set>
+#include <sstream>
+
+namespace fs = std::filesystem;
+using namespace mrtb::analysis;
+using namespace analysis_test;
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+
+// --- end to end -----------------------------------------------------------------------------------------
+
+TEST(AnalysisEndToEnd, TheReportIsTitledFromTheCampaign) {
+  TempDir tmp;
+  std::ofstream(tmp.path / "system_performance.csv") << make_csv({{"t10", 12}}, designed);
+  Options opt = fast_options();
+  opt.results_dir = tmp.path;
+  run_analysis(opt);
+  EXPECT_EQ(slurp(tmp.path / "analysis" / "report.md").rfind("# Horizon-study analysis\n", 0), 0u)
+      << "a bare table (no manifest) keeps the generic title";
+  std::ofstream(tmp.path / "manifest.yaml") << "campaign: my-study\ncomplete: true\n";
+  run_analysis(opt);
+  EXPECT_EQ(slurp(tmp.path / "analysis" / "report.md").rfind("# Bundle-length analysis of campaign `my-study`\n", 0),
+            0u)
+      << slurp(tmp.path / "analysis" / "report.md").substr(0, 200);
+}
+
+TEST(AnalysisEndToEnd, WritesOutputsAtomicallyAndDeterministically) {
+  TempDir tmp;
+  {
+    std::ofstream f(tmp.path / "system_performance.csv");
+    f << make_csv({{"t10", 30}, {"t5", 10}}, designed);
+  }
+  Options opt = fast_options();
+  opt.results_dir = tmp.path;
+  opt.gnuplot = "/nonexistent/gnuplot";
+  opt.figures = true;
+  run_analysis(opt);
+  const fs::path out = tmp.path / "analysis";
+  for (const char* f :
+       {"report.md", "q_values.csv", "references.csv", "objective_transfer.csv", "communication_transfer.csv",
+        "crossfit_summary.csv", "crossfit_selections.csv", "crossfit_penalties.csv", "workload_gini.csv",
+        "run_info.csv", "fig_q_curves.gp", "fig_q_curves.dat", "fig_references.gp", "fig_references.dat"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  EXPECT_FALSE(fs::exists(out / "fig_q_curves.png"));
+  const std::string rep = slurp(out / "report.md");
+  EXPECT_THAT(rep, HasSubstr("gnuplot not found"));
+  EXPECT_THAT(rep, Not(HasSubstr("is absent")));
+  EXPECT_THAT(rep, HasSubstr("| sensitivity sets analysed | t5"));
+  EXPECT_THAT(rep, HasSubstr("## 4. Communication transfer"));
+  const std::string q1 = slurp(out / "q_values.csv"), c1 = slurp(out / "crossfit_penalties.csv"),
+                    g1 = slurp(out / "workload_gini.csv");
+  // second run replaces the folder, same numbers; no temporary folders left behind
+  run_analysis(opt);
+  EXPECT_EQ(q1, slurp(out / "q_values.csv"));
+  EXPECT_EQ(c1, slurp(out / "crossfit_penalties.csv"));
+  EXPECT_TRUE(g1 == slurp(out / "workload_gini.csv"));
+  for (const auto& e : fs::directory_iterator(tmp.path))
+    EXPECT_TRUE(e.path().filename() == "analysis" || e.path().filename() == "system_performance.csv") << e.path();
+  // the designed data is degenerate (every resample gives the estimate): another seed keeps q_values
+  opt.seed = 1;
+  opt.out_dir = tmp.path / "other";
+  run_analysis(opt);
+  EXPECT_TRUE(q1 == slurp(tmp.path / "other" / "q_values.csv"));
+  EXPECT_FALSE(g1 == slurp(tmp.path / "other" / "workload_gini.csv"));
+}
+
+// Bootstrap intervals depend on the seed when the data vary between scenarios: another seed gives
+// other intervals, the same seed the same ones.
+TEST(AnalysisEndToEnd, AnotherSeedGivesOtherIntervals) {
+  TempDir tmp;
+  auto noisy = [](const std::string& set, const std::string& a, int b, bool loss, int id) {
+    Value v = designed(set, a, b, loss, id);
+    const long long wobble = (id * 7919 + b * 104729 + (loss ? 31 : 0)) % 23;  // deterministic, uneven
+    return Value{v.jsum + wobble * 3, v.jmax + wobble};
+  };
+  {
+    std::ofstream f(tmp.path / "system_performance.csv");
+    f << make_csv({{"t10", 30}}, noisy);
+  }
+  Options opt = fast_options();
+  opt.results_dir = tmp.path;
+  opt.gnuplot = "/nonexistent/gnuplot";
+  auto q_of = [&](uint64_t seed, const char* dir) {
+    opt.seed = seed;
+    opt.out_dir = tmp.path / dir;
+    run_analysis(opt);
+    return slurp(tmp.path / dir / "q_values.csv");
+  };
+  const std::string a = q_of(0, "a"), again = q_of(0, "again"), other = q_of(1, "other");
+  ASSERT_FALSE(a.empty());
+  EXPECT_EQ(a, again);
+  EXPECT_NE(a, other);
+}
+
+TEST(AnalysisEndToEnd, DrawsFiguresWithGnuplot) {
+  ASSERT_EQ(access("/usr/bin/gnuplot", X_OK), 0)
+      << "no /usr/bin/gnuplot (scripts/install-deps.sh installs gnuplot-nox)";
+  TempDir tmp;
+  {
+    std::ofstream f(tmp.path / "system_performance.csv");
+    f << make_csv({{"t10", 20}}, designed);
+  }
+  Options opt = fast_options();
+  opt.results_dir = tmp.path;
+  opt.out_dir = tmp.path / "out";
+  opt.figures = true;
+  const Results r = run_analysis(opt);
+  for (const char* f : {"fig_q_curves.png", "fig_q_curves.svg", "fig_references.png", "fig_references.svg"}) {
+    EXPECT_TRUE(fs::exists(opt.out_dir / f)) << f;
+    if (fs::exists(opt.out_dir / f)) {
+      EXPECT_GT(fs::file_size(opt.out_dir / f), 1000u) << f;
+    }
+  }
+  for (const auto& w : r.warnings) EXPECT_THAT(w, ::testing::Not(HasSubstr("figure"))) << w;
+}
+
+TEST(AnalysisCli, ParsesOptionsAndThrowsOnBadInput) {
+  TempDir tmp;
+  {
+    std::ofstream f(tmp.path / "system_performance.csv");
+    f << make_csv({{"t10", 12}}, designed);
+  }
+  {
+    CLI::App app("mrtb");
+    add_analyze_command(app);
+    const std::string out = (tmp.path / "cli_out").string();
+    app.parse("analyze " + tmp.path.string() + " --out " + out +
+                  " --resamples 100 --reps 2 --folds 4 --seed 7 --no-figures --quiet",
+              false);
+    EXPECT_TRUE(fs::exists(fs::path(out) / "report.md"));
+    EXPECT_FALSE(fs::exists(fs::path(out) / "fig_q_curves.gp"));
+    EXPECT_THAT(slurp(fs::path(out) / "run_info.csv"), HasSubstr("folds,4"));
+  }
+  {
+    CLI::App app("mrtb");
+    add_analyze_command(app);
+    EXPECT_THROW(app.parse("analyze " + (tmp.path / "nope").string() + " --quiet", false), AnalysisInputError);
+  }
+  {
+    CLI::App app("mrtb");
+    add_analyze_command(app);
+    EXPECT_THROW(app.parse("analyze " + tmp.path.string() + " --loss-channel ge_075 --quiet", false),
+                 AnalysisInputError);
+  }
+}
+
+// --- the shared study data (oracle): the stored per-trial rows reproduce the section 14.1 means -------
+
+TEST(AnalysisOracle, StoredStudyRowsGiveTheStudyMeansAndReferences) {
+  const fs::path src = fs::path(MRTB_SOURCE_DIR) / "data" / "reference" / "reference_horizon_trials.csv";
+  ASSERT_TRUE(fs::exists(src)) << "no " << src;
+  // Convert the reference runner's table (comm_model column, no scenario_set) to system_performance.
+  std::ifstream in(src);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  {
+    std::stringstream ss(line);
+    std::string f;
+    while (std::getline(ss, f, ',')) header.push_back(f);
+  }
+  auto idx = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  const std::size_t ia = idx("algorithm"), ib = idx("bundle_length"), im = idx("comm_model"), it = idx("trial_id"),
+                    is = idx("total_team_steps"), ix = idx("max_robot_steps");
+  std::ostringstream o;
+  o << "scenario_set,algorithm,bundle_length,channel,trial_id,total_team_steps,max_robot_steps,"
+       "workload_gini_targets_found,workload_gini_steps\n";
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string x;
+    while (std::getline(ss, x, ',')) f.push_back(x);
+    o << "t10," << f[ia] << ',' << f[ib] << ',' << (f[im] == "ideal" ? "ideal" : "bernoulli_0.25") << ',' << f[it]
+      << ',' << f[is] << ',' << f[ix] << ",0,0\n";
+  }
+  Options opt = fast_options();
+  opt.resamples = 200;
+  opt.reps = 2;
+  const Dataset d = parse(o.str(), opt);
+  ASSERT_EQ(d.sets[0].n(), 300u);
+  const Results r = analyze(d, opt);
+  struct Expect {
+    const char* alg;
+    int b, channel;
+    double jsum, jmax;
+  };
+  const Expect table[] = {{"ACBBA", 1, kIdeal, 81.06, 23.49}, {"ACBBA", 12, kLoss, 108.33, 33.07},
+                          {"PI", 5, kIdeal, 63.03, 33.35},    {"PI", 2, kLoss, 102.70, 29.51},
+                          {"HIPC", 12, kIdeal, 52.49, 38.12}, {"HIPC", 8, kLoss, 62.58, 35.07}};
+  for (const auto& e : table)
+    for (const auto& q : r.q)
+      if (q.allocator == e.alg && q.b == e.b && q.channel == e.channel) {
+        EXPECT_NEAR(q.mean, q.objective == kJSum ? e.jsum : e.jmax, 0.0051) << e.alg << " B=" << e.b;
+      }
+  EXPECT_EQ(ref(r, "t10", "ACBBA", kJSum, kIdeal).b_ref, 12);
+  EXPECT_EQ(ref(r, "t10", "ACBBA", kJSum, kLoss).b_ref, 2);
+  EXPECT_EQ(ref(r, "t10", "PI", kJSum, kLoss).b_ref, 2);
+  EXPECT_EQ(ref(r, "t10", "HIPC", kJSum, kLoss).b_ref, 12);
+}
+
+// --- channel sweeps ----------------------------------------------------------------------------------
+
+namespace {
+
+// Four channels of increasing severity; J_sum = J_max = base(c, B) x scenario effect (+ noise).
+// Lowest means: c0 B = 12, c1 B = 12 (R = 0), c2 B = 5 (R = 100 (81/79 - 1) = 2.5 %), c3 B = 2
+// (R = 100 (110/70 - 1) = 57 %): the reference moves at severity 0.2, R exceeds 5 % at 0.3.
+const double kSweepMean[4][6] = {
+    {100, 90, 85, 80, 75, 70}, {100, 90, 85, 80, 75, 72}, {100, 85, 80, 79, 80, 81}, {100, 70, 75, 85, 95, 110}};
+const char* kSweepLabel[4] = {"clean", "lossy_a", "lossy_b", "lossy_c"};
+
+std::string sweep_csv(int n, bool noise, int channels = 4) {
+  std::ostringstream o;
+  o << "scenario_set,algorithm,bundle_length,channel,trial_id,total_team_steps,max_robot_steps,"
+       "workload_gini_targets_found,workload_gini_steps\n";
+  std::mt19937 gen(5);
+  for (const auto& a : kAlgs)
+    for (std::size_t bi = 0; bi < kB.size(); ++bi)
+      for (int c = 0; c < channels; ++c)
+        for (int id = 0; id < n; ++id) {
+          const long long scen = 5 + id % 5 - 2;
+          long long v = static_cast<long long>(kSweepMean[c][bi]) * scen;
+          if (noise) v += static_cast<long long>(gen() % 5) - 2;
+          o << "t10," << a << ',' << kB[bi] << ',' << kSweepLabel[c] << ',' << id << ',' << v << ',' << v
+            << ",0.1,0.2\n";
+        }
+  return o.str();
+}
+
+Options sweep_options(int channels = 4) {
+  Options o = fast_options();
+  o.channels.clear();
+  const char* sev[] = {"0", "0.1", "0.2", "0.3"};
+  for (int c = 0; c < channels; ++c) o.channels.push_back(std::string(kSweepLabel[c]) + "=" + sev[c]);
+  return o;
+}
+
+const CrossoverRow& crossover(const Results& r, const std::string& a, int o, const std::string& kind) {
+  for (const auto& x : r.crossover)
+    if (x.allocator == a && x.objective == o && x.kind == kind) return x;
+  throw std::runtime_error("no crossover row");
+}
+
+}  // namespace
+
+TEST(AnalysisSweep, DesignedCrossoverIsRecovered) {
+  for (bool noise : {false, true}) {
+    SCOPED_TRACE(noise ? "with noise" : "exact");
+    const Options opt = sweep_options();
+    const Dataset d = parse(sweep_csv(100, noise), opt);
+    ASSERT_EQ(d.nch(), 4);
+    ASSERT_TRUE(d.sweep());
+    const Results r = analyze(d, opt);
+    for (const auto& a : kAlgs)
+      for (int o : {kJSum, kJMax}) {
+        EXPECT_EQ(ref(r, "t10", a, o, 0).b_ref, 12);
+        EXPECT_EQ(ref(r, "t10", a, o, 1).b_ref, 12);
+        EXPECT_EQ(ref(r, "t10", a, o, 2).b_ref, 5);
+        EXPECT_EQ(ref(r, "t10", a, o, 3).b_ref, 2);
+        const auto& mv = crossover(r, a, o, "reference_moves");
+        EXPECT_EQ(mv.channel, 2);
+        EXPECT_DOUBLE_EQ(mv.level, 0.2);
+        EXPECT_LE(mv.lo, 0.2);
+        EXPECT_GE(mv.hi, 0.2);
+        const auto& rt = crossover(r, a, o, "R_above_threshold");
+        EXPECT_EQ(rt.channel, 3);
+        EXPECT_DOUBLE_EQ(rt.level, 0.3);
+        EXPECT_DOUBLE_EQ(rt.threshold_pct, 5.0);
+        if (!noise) {  // multiplicative scenario effect: every resample selects the same references
+          EXPECT_DOUBLE_EQ(mv.lo, 0.2);
+          EXPECT_DOUBLE_EQ(mv.hi, 0.2);
+          EXPECT_DOUBLE_EQ(mv.reached_share, 1.0);
+          EXPECT_DOUBLE_EQ(mv.level_share[2], 1.0);
+          EXPECT_DOUBLE_EQ(rt.lo, 0.3);
+          EXPECT_DOUBLE_EQ(rt.hi, 0.3);
+        }
+      }
+    // R per lossy channel, with the reference channel's B = 12
+    for (const auto& t : r.comm_transfer) {
+      EXPECT_EQ(t.b_ideal, 12);
+      if (noise) continue;
+      const double expect = t.channel == 1   ? 0.0
+                            : t.channel == 2 ? 100.0 * (81.0 / 79.0 - 1.0)
+                                             : 100.0 * (110.0 / 70.0 - 1.0);
+      EXPECT_NEAR(t.r.est, expect, 1e-9) << t.channel;
+    }
+    EXPECT_EQ(r.comm_transfer.size(), kAlgs.size() * 2 * 3);
+    // cross-fitting: one communication row per (objective, lossy channel) and allocator
+    std::size_t comm = 0;
+    for (const auto& x : r.crossfit) comm += x.analysis == "communication";
+    EXPECT_EQ(comm, kAlgs.size() * 2 * 3);
+  }
+  // Without the most severe channel the 5 % threshold is never crossed.
+  const Options opt3 = sweep_options(3);
+  const Results r3 = analyze(parse(sweep_csv(40, false, 3), opt3), opt3);
+  const auto& rt = crossover(r3, "PI", kJSum, "R_above_threshold");
+  EXPECT_EQ(rt.channel, -1);
+  EXPECT_TRUE(std::isnan(rt.level));
+  EXPECT_TRUE(std::isnan(rt.lo));
+  EXPECT_DOUBLE_EQ(rt.reached_share, 0.0);
+  // A higher threshold moves the second crossover away; a lower one (2 %) brings it to 0.2.
+  Options low = sweep_options();
+  low.crossover_threshold_pct = 2.0;
+  const Results rl = analyze(parse(sweep_csv(40, false), low), low);
+  EXPECT_DOUBLE_EQ(crossover(rl, "HIPC", kJMax, "R_above_threshold").level, 0.2);
+}
+
+TEST(AnalysisSweep, ChannelListIsValidated) {
+  Options o = sweep_options();
+  o.channels = {"clean=0", "lossy_a"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("declare a severity for every channel"));
+  o.channels = {"clean=0", "lossy_a=0.2", "lossy_b=0.1"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("severities must increase"));
+  o.channels = {"clean=0", "lossy_a=x"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("is not a number"));
+  o.channels = {"clean", "clean"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("listed twice"));
+  o.channels = {"clean", "lossy_a", "nowhere"};
+  EXPECT_THAT(error_of(sweep_csv(10, false), o), HasSubstr("no usable rows with channel 'nowhere'"));
+  // severity defaults to the position
+  o.channels = {"clean", "lossy_a", "lossy_b"};
+  const Dataset d = parse(sweep_csv(10, false), o);
+  EXPECT_EQ(d.severity, (std::vector<double>{0, 1, 2}));
+  bool ignored = false;  // lossy_c rows are ignored with a warning
+  for (const auto& w : d.warnings) ignored = ignored || w.find("channel 'lossy_c'") != std::string::npos;
+  EXPECT_TRUE(ignored);
+}
+
+TEST(AnalysisSweep, WritesSweepFilesAndFigures) {
+  ASSERT_EQ(access("/usr/bin/gnuplot", X_OK), 0) << "no /usr/bin/gnuplot";
+  TempDir tmp;
+  {
+    std::ofstream f(tmp.path / "system_performance.csv");
+    f << sweep_csv(30, true);
+  }
+  Options opt = sweep_options();
+  opt.results_dir = tmp.path;
+  opt.out_dir = tmp.path / "out";
+  opt.figures = true;
+  const Results r = run_analysis(opt);
+  for (const char* f : {"channel_sweep.csv", "crossover.csv", "report.md", "q_values.csv", "references.csv",
+                        "fig_sweep_references.png", "fig_sweep_cost.png", "fig_sweep_q_curves.png",
+                        "fig_sweep_references.svg", "fig_sweep_cost.svg", "fig_sweep_q_curves.svg"})
+    EXPECT_TRUE(fs::exists(opt.out_dir / f)) << f;
+  for (const auto& w : r.warnings) EXPECT_THAT(w, ::testing::Not(HasSubstr("figure"))) << w;
+  const std::string rep = slurp(opt.out_dir / "report.md");
+  EXPECT_THAT(rep, HasSubstr("## 2. Crossover"));
+  EXPECT_THAT(rep, HasSubstr("| ACBBA | J_sum | reference_moves | 0.2 (`lossy_b`) |"));
+  const std::string sw = slurp(opt.out_dir / "channel_sweep.csv");
+  EXPECT_THAT(sw, HasSubstr("t10,PI,J_sum,lossy_c,0.3,2,"));
+  EXPECT_THAT(slurp(opt.out_dir / "crossover.csv"), HasSubstr("t10,HIPC,J_max,R_above_threshold,5,lossy_c,0.3,"));
+  EXPECT_THAT(slurp(opt.out_dir / "communication_transfer.csv"), HasSubstr("set,allocator,objective,channel,B_ideal"));
+}
