@@ -16,6 +16,11 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_G
   add_compile_options(-Wno-restrict)
 endif()
 option(MRTB_WERROR "Treat compiler warnings as errors (CI)" OFF)
+# What a build holds besides the programs and the unit/integration tests: the benchmark programs, and
+# the long system tests (fault soaks, real time, the Slurm cluster, network namespaces, the docs'
+# commands, the whole oracle). The sanitizer build (CMakePresets.json asan-ubsan) leaves both out.
+option(MRTB_BENCHMARKS "Build the benchmark programs (bench/)" ON)
+option(MRTB_SOAK_TESTS "Add the long system tests (labels faults, realtime, cluster, netns, docs, oracle_full)" ON)
 if(MRTB_WERROR)
   add_compile_options(-Werror)
 endif()
@@ -64,6 +69,8 @@ add_subdirectory(world)
 add_subdirectory(zygote)
 add_subdirectory(orchestrator)
 add_subdirectory(tests)
-add_subdirectory(bench)
+if(MRTB_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
 include(cmake/install.cmake)
 mrtb_check_layers()

@@ -1,7 +1,9 @@
 # System tests: several processes, or the `mrtb` tool end to end, across modules. Each module's own
 # tests sit beside it (<folder>/test).
 # test_faults: world, agent and orchestrator killed at random points (label faults).
-mrtb_gtest(test_faults faults LINK mrtb_campaign SOURCES faults/test_faults.cpp DEPENDS mrtb)
+if(MRTB_SOAK_TESTS)
+  mrtb_gtest(test_faults faults LINK mrtb_campaign SOURCES faults/test_faults.cpp DEPENDS mrtb)
+endif()
 # test_safety: every writer refuses what it did not make and never loses a user's file (label safety).
 mrtb_gtest(test_safety safety LINK mrtb_sim SOURCES safety/test_output_safety.cpp safety/test_writers.cpp
            DEPENDS mrtb)
@@ -10,26 +12,30 @@ mrtb_gtest(test_campaign_dds campaign LINK mrtb_campaign mrtb_testbed SOURCES ca
            DEPENDS mrtb)
 
 add_subdirectory(integration)
-add_subdirectory(cluster)
+if(MRTB_SOAK_TESTS)
+  add_subdirectory(cluster)
+endif()
 add_subdirectory(plugin)
 
-# The whole stored study (10,800 trials, ~15 s): `ctest -L oracle_full`.
-add_test(NAME oracle_full_10800 COMMAND mrtb oracle --show 5)
-set_tests_properties(oracle_full_10800 PROPERTIES LABELS "oracle_full" TIMEOUT 900
-                     PASS_REGULAR_EXPRESSION "total: 10800/10800 trials match")
+if(MRTB_SOAK_TESTS)
+  # The whole stored study (10,800 trials, ~15 s): `ctest -L oracle_full`.
+  add_test(NAME oracle_full_10800 COMMAND mrtb oracle --show 5)
+  set_tests_properties(oracle_full_10800 PROPERTIES LABELS "oracle_full" TIMEOUT 900
+                       PASS_REGULAR_EXPRESSION "total: 10800/10800 trials match")
 
-# Testbed processes on three emulated hosts (network namespaces, veth, bridge; 10 % loss on one host in
-# the second case, that host behind a 1 Mbit/s link in the third; in the fourth a real sshd on one host
-# and its agents started by the ssh launcher): `ctest -L netns`.
-# Needs root and iproute2 (skipped otherwise); removes everything it made.
-foreach(case plain netem slowlink ssh)
-  add_test(NAME netns_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns/netns_test.sh $<TARGET_FILE:mrtb>
-                                      ${CMAKE_SOURCE_DIR} ${case})
-  set_tests_properties(netns_${case} PROPERTIES LABELS netns TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
-endforeach()
+  # Testbed processes on three emulated hosts (network namespaces, veth, bridge; 10 % loss on one host in
+  # the second case, that host behind a 1 Mbit/s link in the third; in the fourth a real sshd on one host
+  # and its agents started by the ssh launcher): `ctest -L netns`.
+  # Needs root and iproute2 (skipped otherwise); removes everything it made.
+  foreach(case plain netem slowlink ssh)
+    add_test(NAME netns_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns/netns_test.sh $<TARGET_FILE:mrtb>
+                                        ${CMAKE_SOURCE_DIR} ${case})
+    set_tests_properties(netns_${case} PROPERTIES LABELS netns TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+  endforeach()
 
-# Every command of the docs' ```sh blocks, run as written in a fresh copy of the repository with this
-# build's programs (tests/docs/commands.txt says how each is run): `ctest -L docs`.
-add_test(NAME doc_commands COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/doc_commands_test.sh ${CMAKE_SOURCE_DIR}
-                                   $<TARGET_FILE_DIR:mrtb>)
-set_tests_properties(doc_commands PROPERTIES LABELS docs TIMEOUT 3600 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+  # Every command of the docs' ```sh blocks, run as written in a fresh copy of the repository with this
+  # build's programs (tests/docs/commands.txt says how each is run): `ctest -L docs`.
+  add_test(NAME doc_commands COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/doc_commands_test.sh ${CMAKE_SOURCE_DIR}
+                                     $<TARGET_FILE_DIR:mrtb>)
+  set_tests_properties(doc_commands PROPERTIES LABELS docs TIMEOUT 3600 SKIP_RETURN_CODE 77)
+endif()

@@ -13,10 +13,12 @@ mrtb_test_executable(test_smoke LINK mrtb_testbed SOURCES test_smoke.cpp DEPENDS
 add_test(NAME dds_smoke COMMAND test_smoke)
 set_tests_properties(dds_smoke PROPERTIES LABELS "smoke;integration" TIMEOUT 120)
 # Real time (docs/testbed.md "Real time"): label realtime; the two-robot run also smoke.
-mrtb_test_executable(test_realtime LINK mrtb_testbed SOURCES test_realtime.cpp DEPENDS mrtb mrtb-world mrtb-agent)
-gtest_discover_tests(test_realtime DISCOVERY_TIMEOUT 60 TEST_FILTER "-RealtimeSmoke.*" PROPERTIES LABELS realtime TIMEOUT 600)
-add_test(NAME realtime_smoke COMMAND test_realtime --gtest_filter=RealtimeSmoke.*)
-set_tests_properties(realtime_smoke PROPERTIES LABELS "realtime;smoke" TIMEOUT 300)
+if(MRTB_SOAK_TESTS)
+  mrtb_test_executable(test_realtime LINK mrtb_testbed SOURCES test_realtime.cpp DEPENDS mrtb mrtb-world mrtb-agent)
+  gtest_discover_tests(test_realtime DISCOVERY_TIMEOUT 60 TEST_FILTER "-RealtimeSmoke.*" PROPERTIES LABELS realtime TIMEOUT 600)
+  add_test(NAME realtime_smoke COMMAND test_realtime --gtest_filter=RealtimeSmoke.*)
+  set_tests_properties(realtime_smoke PROPERTIES LABELS "realtime;smoke" TIMEOUT 300)
+endif()
 # The DDS domain lease directory as `mrtb run` meets it: planted links, foreign or open directories
 # refused (exit 2, the path named, nothing touched); as root also in /tmp, in a private mount namespace.
 add_test(NAME lease_dir COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lease_dir_test.sh $<TARGET_FILE:mrtb> ${CMAKE_SOURCE_DIR})
