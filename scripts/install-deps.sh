@@ -3,5 +3,6 @@
 set -euo pipefail
 PKGS=(cmake g++ ninja-build pkg-config cyclonedds-dev cyclonedds-tools libyaml-cpp-dev libspdlog-dev
       libeigen3-dev libgtest-dev libgmock-dev libcli11-dev gnuplot-nox procps iproute2
-      libncurses-dev tmux)
+      libncurses-dev tmux
+      python3-dev pybind11-dev)
 exec bash "$(dirname "$0")/install-packages.sh" "${PKGS[@]}"

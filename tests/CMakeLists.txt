@@ -12,6 +12,7 @@ mrtb_gtest(test_campaign_dds campaign LINK mrtb_campaign mrtb_testbed SOURCES ca
 add_subdirectory(integration)
 add_subdirectory(cluster)
 add_subdirectory(plugin)
+add_subdirectory(python)
 
 # The whole stored study (10,800 trials, ~15 s): `ctest -L oracle_full`.
 add_test(NAME oracle_full_10800 COMMAND mrtb oracle --show 5)

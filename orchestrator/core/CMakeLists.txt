@@ -1,6 +1,6 @@
 # Layer 5: strict YAML config, run folders, the runner registry, the `mrtb` subcommands run / scenarios /
 # oracle / replay / view.
-add_library(mrtb_orchestrator STATIC src/channel_yaml.cpp src/cmd_oracle.cpp src/cmd_replay.cpp src/cmd_run.cpp
+add_library(mrtb_orchestrator STATIC src/channel_yaml.cpp src/python_allocator_config.cpp src/cmd_oracle.cpp src/cmd_replay.cpp src/cmd_run.cpp
                                      src/cmd_scenarios.cpp src/config.cpp src/find_scale.cpp src/observe.cpp src/oracle.cpp
                                      src/run_folder.cpp src/runner.cpp src/signals.cpp src/view.cpp src/worker_process.cpp
                                      src/yaml_util.cpp)

@@ -174,14 +174,16 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
     auto names = allocator_names();
     // The `plugin` level runs the plugin that base.allocator.plugin names (with base.allocator.params).
     const bool has_plugin =
-        base && base.IsMap() && base["allocator"] && base["allocator"].IsMap() && base["allocator"]["plugin"];
+        base && base.IsMap() && base["allocator"] && base["allocator"].IsMap() &&
+        (base["allocator"]["plugin"] || base["allocator"]["module"]);  // a library, or a Python class
     if (has_plugin) names.push_back(kPluginAllocatorName);
     std::string known;
     for (auto& s : names) known += (known.empty() ? "" : ", ") + s;
     for (auto e : n) {
       std::string a = ctx.as<std::string>(e, "factors.allocators");
       if (a == kPluginAllocatorName && !has_plugin)
-        ctx.fail("factors.allocators", "level 'plugin' needs base.allocator.plugin (the plugin library)");
+        ctx.fail("factors.allocators",
+                 "level 'plugin' needs base.allocator.plugin (the plugin library) or base.allocator.module");
       if (std::find(names.begin(), names.end(), a) == names.end())
         ctx.fail("factors.allocators", "unknown allocator '" + a + "' (known: " + known + ")");
       if (std::find(c.allocators.begin(), c.allocators.end(), a) != c.allocators.end())
@@ -415,6 +417,8 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
         a["plugin"] = fs::path(a["plugin"].as<std::string>()).filename().string();  // no absolute path
         // The version the plugin declares (its build is named by plugin_sha256, from the config).
         a["plugin_version"] = load_allocator_plugin(c.plugin_path).version;
+        // A Python class is named by its module, class and module_sha256, not by the folder it is in.
+        if (a["params"] && a["params"]["python.path"]) a["params"].remove("python.path");
       }
       o << a;
     }

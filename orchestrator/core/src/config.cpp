@@ -10,6 +10,7 @@
 
 #include "mrtb/core/format.hpp"
 #include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/orchestrator/python_allocator_config.hpp"
 #include "mrtb/orchestrator/yaml_util.hpp"
 #include "mrtb/robot/plugin_allocator.hpp"
 
@@ -279,11 +280,12 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     ctx.only_keys(
         n, p,
         {"name", "bundle_length", "max_candidate_cells", "hipc_stall_recovery", "plugin", "plugin_path", "params",
-         "plugin_sha256"});
+         "plugin_sha256", "module", "class", "path"});
     auto& a = c.allocator;
     a.name = ctx.get<std::string>(n, p, "name", "acbba");
     auto names = allocator_names();
     names.push_back(kPluginAllocatorName);
+    names.push_back(kPythonAllocatorName);
     if (std::find(names.begin(), names.end(), a.name) == names.end()) {
       std::string known;
       for (auto& s : names) known += (known.empty() ? "" : ", ") + s;
@@ -311,6 +313,10 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
       }
     }
     std::string plugin_spec = ctx.get<std::string>(n, p, "plugin", "");
+    const bool python = a.name == kPythonAllocatorName || (n && n["module"]);
+    if (python) python_allocator_params(ctx, n, base_dir, plugin_spec, given, a);
+    else if (n && (n["class"] || n["path"]))
+      ctx.fail(n["class"] ? "allocator.class" : "allocator.path", "only with allocator.module");
     const std::string pinned = ctx.get<std::string>(n, p, "plugin_sha256", "");
     if (!pinned.empty() && (pinned.size() != 64 || pinned.find_first_not_of("0123456789abcdef") != std::string::npos))
       ctx.fail("allocator.plugin_sha256", "must be 64 lowercase hex digits (a SHA-256), got '" + pinned + "'");
@@ -333,7 +339,7 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
         try {
           a.params = resolve_plugin_params(lp, given);
         } catch (const PluginError& e) {
-          ctx.fail("allocator.params", e.what());
+          ctx.fail(python ? python_param_key(e.what()) : "allocator.params", e.what());
         }
       } catch (const PluginError& e) {
         ctx.fail("allocator.plugin", e.what());

@@ -1,0 +1,5 @@
+"""Test module whose class lacks the allocator's methods."""
+
+
+class Empty:
+    pass

@@ -1,0 +1,258 @@
+// Python allocators (docs/python.md): a class named by allocator.module/class/path runs as every
+// robot's allocator through the PYTHON plugin. The port of `nearest` gives the built-in's tables on the
+// first 50 study trials; the Python GREEDY gives the C++ GREEDY plugin's tables (messages, the robot's
+// random stream); DDS equals in-process; config errors are one line naming the key, exit 2; a Python
+// exception fails the trial with its type, message and call; the module's hash is recorded and pinned.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "mrtb/core/errors.hpp"
+#include "mrtb/core/scenario.hpp"
+#include "mrtb/core/sha256.hpp"
+#include "mrtb/link/common.hpp"
+#include "mrtb/orchestrator/config.hpp"
+#include "mrtb/sim/tables.hpp"
+#include "mrtb/testbed/runner.hpp"
+
+#include "support/test_util.hpp"
+#include "support/trial_util.hpp"
+
+using namespace mrtb;
+using test::tables_text;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kExamples = std::string(MRTB_SOURCE_DIR) + "/examples/python-allocator";
+const std::string kModules = std::string(MRTB_SOURCE_DIR) + "/tests/python/modules";
+const std::string kStudy = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
+
+std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-python-test", name); }
+
+std::string read_all(const std::string& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// A config in `dir` on the study's scenarios with the given allocator section.
+std::string write_config(const std::string& dir, const std::string& allocator, int trials,
+                         const std::string& channel = "{model: bernoulli, p: 0.25, protected: [collision_intent]}") {
+  std::string path = dir + "/cfg.yaml";
+  std::ofstream(path) << "mission: {grid_size: 19, robots: 4, scenario_file: " << kStudy
+                      << ", num_trials: " << trials << "}\n"
+                      << "allocator: " << allocator << "\n"
+                      << "channel: " << channel << "\n"
+                      << "testbed: {wall_clock_limit_s: 120, teardown_grace_s: 1}\n";
+  return path;
+}
+
+std::string py(const std::string& module, const std::string& cls, const std::string& path,
+               const std::string& params = "{}") {
+  return "{name: python, module: " + module + ", class: " + cls + ", path: " + path + ", params: " + params + "}";
+}
+
+std::string load_error(const std::string& path) {
+  try {
+    (void)load_run_config(path);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void expect_one_line_error(const std::string& path, const std::string& key, const std::string& reason) {
+  std::string e = load_error(path);
+  ASSERT_FALSE(e.empty()) << "config loaded: " << path;
+  EXPECT_NE(e.find(path), std::string::npos) << e;
+  EXPECT_NE(e.find("'" + key + "'"), std::string::npos) << e;
+  EXPECT_NE(e.find(reason), std::string::npos) << e;
+  EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+}
+
+int run_cmd(const std::string& cmd, std::string* output) {
+  FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return -1;
+  std::string out;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  int st = ::pclose(p);
+  if (output) *output = out;
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+std::string mrtb_cmd() { return std::string(MRTB_BIN_DIR) + "/mrtb"; }
+
+dds::DdsRunnerOptions opts() {
+  dds::DdsRunnerOptions o;
+  o.bin_dir = MRTB_BIN_DIR;
+  return o;
+}
+
+// The outcome as the reference allocator's name would have written it (the tables name the algorithm).
+TrialOutcome named(TrialOutcome o, const std::string& algorithm) {
+  o.algorithm = algorithm;
+  return o;
+}
+
+}  // namespace
+
+// ---------------- the port of a built-in allocator: the same tables ----------------
+
+TEST(PythonPort, NearestEqualsTheBuiltinOnTheFirst50StudyTrials) {
+  const std::string d = tmpdir("nearest");
+  RunConfig cpp = load_run_config(write_config(d, "{name: nearest}", 50));
+  RunConfig pyc = load_run_config(write_config(d, py("nearest", "Nearest", kExamples), 50));
+  EXPECT_EQ(pyc.allocator.name, "plugin");
+  auto scs = load_selected_scenarios(cpp);
+  ASSERT_EQ(scs.size(), 50u);
+  for (size_t t = 0; t < scs.size(); ++t) {
+    TrialSpec s_cpp = make_trial_spec(cpp, scs[t]), s_py = make_trial_spec(pyc, scs[t]);
+    TrialOutcome ref = run_trial_inproc(s_cpp), got = run_trial_inproc(s_py);
+    ASSERT_EQ(got.status, ref.status) << got.error;
+    ASSERT_EQ(got.algorithm, "PYTHON");
+    ASSERT_EQ(tables_text(s_cpp, ref), tables_text(s_cpp, named(got, ref.algorithm))) << "trial " << t;
+  }
+}
+
+TEST(PythonPort, GreedyEqualsTheCppGreedyPluginWithMessagesAndRandomTies) {
+  const std::string d = tmpdir("greedy");
+  const std::string params = "{claim_timeout_s: 45, tie_break: random}";
+  RunConfig cpp = load_run_config(
+      write_config(d, std::string("{name: plugin, plugin: ") + GREEDY_PLUGIN + ", params: " + params + "}", 10));
+  RunConfig pyc = load_run_config(write_config(d, py("greedy_claim", "GreedyClaim", kExamples, params), 10));
+  auto scs = load_selected_scenarios(cpp);
+  for (size_t t = 0; t < scs.size(); ++t) {
+    TrialSpec s_cpp = make_trial_spec(cpp, scs[t]), s_py = make_trial_spec(pyc, scs[t]);
+    TrialOutcome ref = run_trial_inproc(s_cpp), got = run_trial_inproc(s_py);
+    ASSERT_EQ(ref.status, TrialStatus::Completed) << ref.error;
+    ASSERT_EQ(got.status, TrialStatus::Completed) << got.error;
+    const std::string text = tables_text(s_cpp, ref);
+    EXPECT_NE(text.find("plugin:"), std::string::npos) << "claims counted under the topic plugin";
+    ASSERT_EQ(text, tables_text(s_cpp, named(got, ref.algorithm))) << "trial " << t;
+  }
+}
+
+// ---------------- DDS == in-process, and repeated runs ----------------
+
+TEST(PythonEquivalence, GreedyTablesAreByteIdenticalInProcessOverDdsAndAcrossRuns) {
+  const std::string d = tmpdir("eq");
+  RunConfig c = load_run_config(
+      write_config(d, py("greedy_claim", "GreedyClaim", kExamples, "{tie_break: random, claim_timeout_s: 45}"), 3));
+  auto scs = load_selected_scenarios(c);
+  dds::DdsRunner runner(opts());
+  for (size_t t = 0; t < scs.size(); ++t) {
+    TrialSpec spec = make_trial_spec(c, scs[t]);
+    TrialOutcome ref = run_trial_inproc(spec);
+    ASSERT_EQ(ref.status, TrialStatus::Completed) << ref.error;
+    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, run_trial_inproc(spec))) << "repeated, trial " << t;
+    TrialOutcome got = runner.run(c, spec, d + "/trial_" + std::to_string(t));
+    ASSERT_NE(got.status, TrialStatus::Error) << got.error;
+    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << "dds, trial " << t;
+  }
+  const uint64_t sid = runner.last_stats().session_id;
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+}
+
+// ---------------- configuration errors: one line, the key, the allocator's own message ----------------
+
+TEST(PythonConfig, ImportErrorMissingClassAndBadParamsAreOneLineErrors) {
+  const std::string d = tmpdir("config");
+  expect_one_line_error(write_config(d, py("no_such_module", "X", kModules), 1), "allocator.module",
+                        "cannot import 'no_such_module' from " + kModules + ": ModuleNotFoundError");
+  expect_one_line_error(write_config(d, py("broken_import", "X", kModules), 1), "allocator.module",
+                        "ModuleNotFoundError: No module named 'mrtb_no_such_module'");
+  expect_one_line_error(write_config(d, py("nearest", "Farthest", kExamples), 1), "allocator.class",
+                        "has no class 'Farthest'");
+  expect_one_line_error(write_config(d, py("not_an_allocator", "Empty", kModules), 1), "allocator.class",
+                        "Empty has no method choose_goal");
+  expect_one_line_error(write_config(d, py("greedy_claim", "GreedyClaim", kExamples, "{claim_timeout_s: -1}"), 1),
+                        "allocator.params", "params.claim_timeout_s: must be > 0");
+  expect_one_line_error(write_config(d, py("nearest", "Nearest", kExamples, "{speed: 2}"), 1), "allocator.params",
+                        "params.speed: unknown (Nearest takes no params)");
+  expect_one_line_error(write_config(d, py("nearest", "Nearest", kExamples, "{python.module: x}"), 1),
+                        "allocator.params.python.module", "reserved");
+  expect_one_line_error(write_config(d, "{name: python, class: Nearest, path: " + kExamples + "}", 1),
+                        "allocator.module", "is required");
+  expect_one_line_error(write_config(d, py("nearest", "Nearest", d + "/nowhere"), 1), "allocator.path",
+                        "no such folder");
+}
+
+TEST(PythonCli, BadModuleExitsTwoBeforeAnyProcessStarts) {
+  const std::string d = tmpdir("cli");
+  const std::string cfg = write_config(d, py("no_such_module", "X", kModules), 1);
+  std::string out;
+  EXPECT_EQ(run_cmd(mrtb_cmd() + " run " + cfg + " --out " + d + "/run", &out), 2) << out;
+  while (!out.empty() && out.back() == '\n') out.pop_back();
+  EXPECT_EQ(out.find('\n'), std::string::npos) << out;
+  EXPECT_NE(out.find("'allocator.module'"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(d + "/run"));
+}
+
+// ---------------- a Python exception: the trial fails with type, message and call ----------------
+
+TEST(PythonFailure, AnExceptionFailsTheTrialInProcessAndOverDds) {
+  const std::string d = tmpdir("throw");
+  RunConfig c = load_run_config(write_config(d, py("thrower", "Thrower", kModules, "{throw_in: choose_goal}"), 1));
+  auto scs = load_selected_scenarios(c);
+  TrialOutcome o = run_trial_inproc(make_trial_spec(c, scs[0]));
+  EXPECT_EQ(o.status, TrialStatus::Error);
+  EXPECT_EQ(o.error, "allocator plugin PYTHON: choose_goal: ZeroDivisionError: integer division or modulo by zero");
+  c.allocator.params["throw_in"] = "init";
+  o = run_trial_inproc(make_trial_spec(c, scs[0]));
+  EXPECT_EQ(o.error, "allocator plugin PYTHON: create failed: RuntimeError: refusing to start (test)");
+  c.allocator.params["throw_in"] = "none";
+  o = run_trial_inproc(make_trial_spec(c, scs[0]));
+  EXPECT_EQ(o.status, TrialStatus::Completed) << o.error;
+  // over DDS: the agent's reason, and its log holds the traceback
+  c.allocator.params["throw_in"] = "outbound";
+  dds::DdsRunner runner(opts());
+  o = runner.run(c, make_trial_spec(c, scs[0]), d + "/w");
+  EXPECT_EQ(o.status, TrialStatus::Error);
+  EXPECT_NE(o.error.find("allocator plugin PYTHON: outbound: ZeroDivisionError: integer division or modulo by zero"),
+            std::string::npos)
+      << o.error;
+  const uint64_t sid = runner.last_stats().session_id;
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+  std::string logs;
+  for (auto& e : fs::recursive_directory_iterator(d + "/w"))
+    if (e.path().filename().string().rfind("agent_", 0) == 0) logs += read_all(e.path().string());
+  EXPECT_NE(logs.find("Traceback (most recent call last)"), std::string::npos) << logs;
+  EXPECT_NE(logs.find("in count"), std::string::npos) << logs;
+}
+
+// ---------------- the module's build: recorded and pinned ----------------
+
+TEST(PythonBuild, ModuleHashIsRecordedAndPinned) {
+  const std::string d = tmpdir("build");
+  fs::create_directories(d + "/mods");
+  fs::copy_file(kExamples + "/nearest.py", d + "/mods/nearest.py", fs::copy_options::overwrite_existing);
+  const std::string sha = sha256_hex(read_all(d + "/mods/nearest.py"));
+  const std::string cfg = write_config(d, "{name: python, module: nearest, class: Nearest, path: mods}", 1);
+  std::string out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " run " + cfg + " --transport inproc --quiet --out " + d + "/run", &out), 0) << out;
+  YAML::Node used = YAML::LoadFile(d + "/run/config_used.yaml");
+  EXPECT_EQ(used["allocator"]["params"]["python.module_sha256"].as<std::string>(), sha);
+  EXPECT_EQ(used["allocator"]["params"]["python.class"].as<std::string>(), "Nearest");
+  EXPECT_EQ(used["allocator"]["params"]["python.path"].as<std::string>(), d + "/mods");
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " run " + d + "/run/config_used.yaml --transport inproc --quiet --out " + d + "/again",
+                    &out),
+            0)
+      << out;
+  std::ofstream(d + "/mods/nearest.py", std::ios::app) << "# edited\n";
+  EXPECT_EQ(run_cmd(mrtb_cmd() + " run " + d + "/run/config_used.yaml --transport inproc --out " + d + "/edited", &out),
+            2)
+      << out;
+  EXPECT_NE(out.find("python.module_sha256: " + d + "/mods/nearest.py has sha256"), std::string::npos) << out;
+  EXPECT_NE(out.find("not " + sha + " (the module changed since)"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(d + "/edited"));
+}
