@@ -14,9 +14,9 @@
 #include <dlfcn.h>
 #include <pthread.h>
 
-#include <mrtb/plugin/allocator_plugin.hpp>
 #include <pybind11/embed.h>
 #include <pybind11/stl.h>
+#include <mrtb/plugin/allocator_plugin.hpp>
 
 #include <cstdio>
 #include <mutex>

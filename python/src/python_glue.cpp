@@ -213,9 +213,7 @@ py::module_ glue() { return py::module_::import("mrtb_allocator"); }
 
 Params resolve(const Params& given) { return glue().attr("_resolve")(given).cast<Params>(); }
 
-py::object create(const Params& resolved, int bundle_length) {
-  return glue().attr("_create")(resolved, bundle_length);
-}
+py::object create(const Params& resolved, int bundle_length) { return glue().attr("_create")(resolved, bundle_length); }
 
 std::string describe(py::error_already_set& e) {
   std::string line = py::str(glue().attr("_describe")(e.value(), e.trace() ? py::object(e.trace()) : py::none()));
@@ -232,13 +230,10 @@ std::optional<Cell> to_goal(const py::object& g) {
 }
 
 py::object message(const mrtb::plugin::Message& m) {
-  return glue().attr("Message")(m.sender, m.channel_category,
-                                py::bytes(reinterpret_cast<const char*>(m.data), m.size));
+  return glue().attr("Message")(m.sender, m.channel_category, py::bytes(reinterpret_cast<const char*>(m.data), m.size));
 }
 
-RobotHandle::RobotHandle(Robot& r) {
-  obj_ = py::cast(RobotView{&r});
-}
+RobotHandle::RobotHandle(Robot& r) { obj_ = py::cast(RobotView{&r}); }
 
 RobotHandle::~RobotHandle() { obj_.cast<RobotView&>().r = nullptr; }
 

@@ -2,8 +2,8 @@
 // The Python side of the PYTHON plugin: the embedded module mrtb_allocator (the robot view, messages,
 // channel categories, the Allocator base class) and the calls the plugin makes into it. Every function
 // here runs with the GIL held.
-#include <mrtb/plugin/allocator_plugin.hpp>
 #include <pybind11/pybind11.h>
+#include <mrtb/plugin/allocator_plugin.hpp>
 
 #include <optional>
 #include <string>

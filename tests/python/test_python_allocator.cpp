@@ -45,8 +45,8 @@ std::string read_all(const std::string& p) {
 std::string write_config(const std::string& dir, const std::string& allocator, int trials,
                          const std::string& channel = "{model: bernoulli, p: 0.25, protected: [collision_intent]}") {
   std::string path = dir + "/cfg.yaml";
-  std::ofstream(path) << "mission: {grid_size: 19, robots: 4, scenario_file: " << kStudy
-                      << ", num_trials: " << trials << "}\n"
+  std::ofstream(path) << "mission: {grid_size: 19, robots: 4, scenario_file: " << kStudy << ", num_trials: " << trials
+                      << "}\n"
                       << "allocator: " << allocator << "\n"
                       << "channel: " << channel << "\n"
                       << "testbed: {wall_clock_limit_s: 120, teardown_grace_s: 1}\n";
@@ -244,6 +244,11 @@ TEST(PythonBuild, ModuleHashIsRecordedAndPinned) {
   EXPECT_EQ(used["allocator"]["params"]["python.module_sha256"].as<std::string>(), sha);
   EXPECT_EQ(used["allocator"]["params"]["python.class"].as<std::string>(), "Nearest");
   EXPECT_EQ(used["allocator"]["params"]["python.path"].as<std::string>(), d + "/mods");
+  YAML::Node run = YAML::LoadFile(d + "/run/run.yaml");
+  EXPECT_EQ(run["allocator_plugin"]["name"].as<std::string>(), "PYTHON");
+  EXPECT_EQ(run["allocator_plugin"]["python"]["module"].as<std::string>(), "nearest");
+  EXPECT_EQ(run["allocator_plugin"]["python"]["class"].as<std::string>(), "Nearest");
+  EXPECT_EQ(run["allocator_plugin"]["python"]["module_sha256"].as<std::string>(), sha);
   ASSERT_EQ(run_cmd(mrtb_cmd() + " run " + d + "/run/config_used.yaml --transport inproc --quiet --out " + d + "/again",
                     &out),
             0)
@@ -255,4 +260,48 @@ TEST(PythonBuild, ModuleHashIsRecordedAndPinned) {
   EXPECT_NE(out.find("python.module_sha256: " + d + "/mods/nearest.py has sha256"), std::string::npos) << out;
   EXPECT_NE(out.find("not " + sha + " (the module changed since)"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(d + "/edited"));
+}
+
+// ---------------- a campaign: the Python class beside HIPC, in-process == DDS, recorded ----------------
+
+TEST(PythonCampaign, BesideHipcInProcessEqualsDdsAndTheManifestNamesTheModule) {
+  const std::string d = tmpdir("campaign");
+  std::ofstream(d + "/c.yaml") << "campaign: py-vs-hipc\n"
+                               << "base:\n  mission: {grid_size: 19, robots: 4}\n"
+                               << "  allocator: {module: greedy_claim, class: GreedyClaim, path: " << kExamples
+                               << ", params: {tie_break: random}}\n"
+                               << "factors:\n  scenario_sets: [{name: t10, file: " << kStudy << ", num_trials: 2}]\n"
+                               << "  allocators: [hipc, plugin]\n  bundle_lengths: [1, 3]\n"
+                               << "  channels: [{name: b, model: bernoulli, p: 0.25}]\n";
+  std::string out;
+  ASSERT_EQ(
+      run_cmd(mrtb_cmd() + " campaign " + d + "/c.yaml --transport inproc --progress none --out " + d + "/in", &out), 0)
+      << out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " campaign " + d + "/c.yaml --progress none --out " + d + "/dds", &out), 0) << out;
+  for (const char* t : {"trial_summary", "system_performance", "robot_performance", "link_performance"})
+    EXPECT_EQ(read_all(d + "/in/" + t + ".csv"), read_all(d + "/dds/" + t + ".csv")) << t;
+  const std::string ts = read_all(d + "/in/trial_summary.csv");
+  EXPECT_NE(ts.find(",PYTHON,"), std::string::npos) << ts;
+  EXPECT_NE(ts.find(",HIPC,"), std::string::npos) << ts;
+  YAML::Node m = YAML::LoadFile(d + "/in/manifest.yaml");
+  EXPECT_EQ(m["allocator_plugin"]["python"]["module_sha256"].as<std::string>(),
+            sha256_hex(read_all(kExamples + "/greedy_claim.py")));
+}
+
+TEST(PythonCampaign, AnExceptionFailsItsRunsAndTheCampaignGoesOn) {
+  const std::string d = tmpdir("campaign-throw");
+  std::ofstream(d + "/c.yaml") << "campaign: py-throw\n"
+                               << "base:\n  mission: {grid_size: 19, robots: 4}\n"
+                               << "  allocator: {module: thrower, class: Thrower, path: " << kModules
+                               << ", params: {throw_in: choose_goal, throw_at: 2}}\n"
+                               << "factors:\n  scenario_sets: [{name: t10, file: " << kStudy << ", num_trials: 2}]\n"
+                               << "  allocators: [hipc, plugin]\n  bundle_lengths: [3]\n"
+                               << "  channels: [{name: ideal, model: ideal}]\nretries: 0\n";
+  std::string out;
+  EXPECT_EQ(
+      run_cmd(mrtb_cmd() + " campaign " + d + "/c.yaml --transport inproc --progress none --out " + d + "/in", &out), 3)
+      << out;
+  const std::string ts = read_all(d + "/in/trial_summary.csv");
+  EXPECT_NE(ts.find("allocator plugin PYTHON: choose_goal: ZeroDivisionError"), std::string::npos) << ts;
+  EXPECT_NE(ts.find(",HIPC,"), std::string::npos) << "the other runs went on: " << ts;
 }

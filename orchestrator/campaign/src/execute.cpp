@@ -354,7 +354,7 @@ void write_manifest(const Campaign& c, const Options& o, const Result& res, cons
   m << YAML::Key << "fingerprint" << YAML::Value << c.fingerprint;
   m << YAML::Key << "complete" << YAML::Value << true;
   emit_provenance(m);
-  if (!c.plugin_path.empty()) emit_allocator_plugin(m, c.plugin_path);
+  if (!c.plugin_path.empty()) emit_allocator_plugin(m, c.plugin_path, c.sets.front().cfg.allocator.params);
   m << YAML::Key << "transport" << YAML::Value << transport;
   m << YAML::Key << "jobs" << YAML::Value << jobs;
   m << YAML::Key << "retries" << YAML::Value << retries;

@@ -9,7 +9,8 @@ namespace fs = std::filesystem;
 void python_allocator_params(const yamlx::Ctx& ctx, const YAML::Node& n, const std::string& base_dir,
                              std::string& plugin_spec, std::map<std::string, std::string>& given, AllocatorConfig& a) {
   const std::string p = "allocator";
-  if (!plugin_spec.empty()) ctx.fail("allocator.plugin", "not with allocator.module (a Python allocator runs the PYTHON plugin)");
+  if (!plugin_spec.empty())
+    ctx.fail("allocator.plugin", "not with allocator.module (a Python allocator runs the PYTHON plugin)");
   for (auto& [k, v] : given)
     if (k.rfind("python.", 0) == 0) ctx.fail("allocator.params." + k, "the python. prefix is reserved");
   given["python.module"] = ctx.require<std::string>(n, p, "module");

@@ -54,13 +54,20 @@ void emit_machine(YAML::Emitter& e, const MachineLoad& start, const MachineLoad&
   e << YAML::EndMap;
 }
 
-void emit_allocator_plugin(YAML::Emitter& e, const std::string& path) {
+void emit_allocator_plugin(YAML::Emitter& e, const std::string& path, const std::map<std::string, std::string>& params) {
   const LoadedPlugin& p = load_allocator_plugin(path);
   e << YAML::Key << "allocator_plugin" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "file" << YAML::Value << p.path;
   e << YAML::Key << "name" << YAML::Value << p.name;
   e << YAML::Key << "version" << YAML::Value << YAML::DoubleQuoted << p.version;
   e << YAML::Key << "sha256" << YAML::Value << p.sha256;
+  if (params.count("python.module")) {
+    e << YAML::Key << "python" << YAML::Value << YAML::BeginMap;
+    for (const char* k : {"module", "class", "path", "module_sha256"})
+      if (auto it = params.find(std::string("python.") + k); it != params.end())
+        e << YAML::Key << k << YAML::Value << it->second;
+    e << YAML::EndMap;
+  }
   e << YAML::EndMap;
 }
 
@@ -77,7 +84,7 @@ std::string run_yaml_head(const RunConfig& cfg, const RunRecord& rec) {
   r << YAML::Key << "host" << YAML::Value << host_name();
   r << YAML::Key << "config_file" << YAML::Value << fs::absolute(cfg.source_file).lexically_normal().string();
   r << YAML::Key << "transport" << YAML::Value << rec.transport;
-  if (!cfg.allocator.plugin.empty()) emit_allocator_plugin(r, cfg.allocator.plugin);
+  if (!cfg.allocator.plugin.empty()) emit_allocator_plugin(r, cfg.allocator.plugin, cfg.allocator.params);
   r << YAML::Key << "started" << YAML::Value << rec.started;
   r << YAML::Key << "finished" << YAML::Value << rec.finished;
   emit_machine(r, rec.load_start, rec.load_end);

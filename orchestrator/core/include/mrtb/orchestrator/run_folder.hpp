@@ -3,6 +3,7 @@
 // trial finishes (memory flat in the trial count), and the folder is renamed into place at the end, so a
 // crash or Ctrl-C never leaves a half-written run folder.
 #include <cstdio>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -43,7 +44,10 @@ std::string host_name();
 std::string run_yaml(const RunConfig& cfg, const RunRecord& rec);
 // The `allocator_plugin` entry of run.yaml and of a campaign's manifest.yaml: the library's path, the
 // name and version it declares and the SHA-256 of the file as loaded (the plugin is loaded already).
-void emit_allocator_plugin(YAML::Emitter& e, const std::string& path);
+// With the effective params of the PYTHON plugin (python.module ...), also `python: {module, class,
+// path, module_sha256}`: the Python class that ran.
+void emit_allocator_plugin(YAML::Emitter& e, const std::string& path,
+                           const std::map<std::string, std::string>& params = {});
 
 // The output folder of `mrtb run` (docs/configuration.md "Output folders"): absent, an empty folder,
 // or an earlier run folder (its .mrtb-folder marker says kind=run and its run.yaml records the same
