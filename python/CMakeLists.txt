@@ -26,3 +26,22 @@ set_target_properties(mrtb_python_allocator PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib/mrtb/plugins)
 mrtb_layer(mrtb_python_allocator 2)
 install(TARGETS mrtb_python_allocator LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/mrtb/plugins)
+
+# The Python package `mrtb` (docs/python.md): pure Python over the `mrtb` tool, for MRTB_PYTHON (pandas
+# from Debian's python3-pandas). The build tree's copy is build/python/mrtb (PYTHONPATH=build/python);
+# the installed one is P/lib/mrtb/python/mrtb. _build.py names the tool each copy drives.
+set(MRTB_PY_PACKAGE_DIR ${CMAKE_BINARY_DIR}/python/mrtb)
+file(GLOB _mrtb_py_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mrtb/*.py)
+set(_mrtb_py_outputs "")
+foreach(f ${_mrtb_py_sources})
+  get_filename_component(n ${f} NAME)
+  add_custom_command(OUTPUT ${MRTB_PY_PACKAGE_DIR}/${n} COMMAND ${CMAKE_COMMAND} -E copy ${f} ${MRTB_PY_PACKAGE_DIR}/${n}
+                     DEPENDS ${f} VERBATIM)
+  list(APPEND _mrtb_py_outputs ${MRTB_PY_PACKAGE_DIR}/${n})
+endforeach()
+file(GENERATE OUTPUT ${MRTB_PY_PACKAGE_DIR}/_build.py
+     CONTENT "MRTB_EXECUTABLE = \"$<TARGET_FILE:mrtb>\"\n")
+add_custom_target(mrtb_python_package ALL DEPENDS ${_mrtb_py_outputs})
+install(FILES ${_mrtb_py_sources} DESTINATION ${CMAKE_INSTALL_LIBDIR}/mrtb/python/mrtb)
+install(CODE "file(WRITE \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}/mrtb/python/mrtb/_build.py\"
+  \"MRTB_EXECUTABLE = \\\"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}/mrtb\\\"\\n\")")
