@@ -25,10 +25,27 @@
 
 #include "python_glue.hpp"
 
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/lsan_interface.h>
+#endif
+
 namespace py = pybind11;
 using namespace mrtb::plugin;
 
 namespace {
+
+// The interpreter is never finalized (instances and forked children may use it to the end of the
+// process), so what CPython allocates lives until exit by design; under AddressSanitizer every Python
+// call runs in a LeakSanitizer-disabled scope so that this is not reported as a leak of the process.
+#if defined(__SANITIZE_ADDRESS__)
+using PythonMemoryScope = __lsan::ScopedDisabler;
+void lsan_off() { __lsan_disable(); }
+void lsan_on() { __lsan_enable(); }
+#else
+struct PythonMemoryScope {};
+void lsan_off() {}
+void lsan_on() {}
+#endif
 
 // The interpreter, started once per process on first use with a fixed hash seed (str/bytes hashing,
 // hence set and dict-of-str iteration order, is the same in every process), no signal handlers (the
@@ -58,16 +75,19 @@ void start_interpreter() {
     PyEval_SaveThread();
     ::pthread_atfork(
         [] {
+          lsan_off();
           g_fork_gil = PyGILState_Ensure();
           PyOS_BeforeFork();
         },
         [] {
           PyOS_AfterFork_Parent();
           PyGILState_Release(g_fork_gil);
+          lsan_on();
         },
         [] {
           PyOS_AfterFork_Child();
           PyGILState_Release(g_fork_gil);
+          lsan_on();
         });
   });
 }
@@ -76,6 +96,7 @@ void start_interpreter() {
 // traceback is written to stderr.
 template <class F>
 auto with_python(F&& f) -> decltype(f()) {
+  [[maybe_unused]] PythonMemoryScope lsan;
   start_interpreter();
   py::gil_scoped_acquire gil;
   try {
@@ -102,6 +123,7 @@ class PythonAllocator final : public Allocator {
   }
   ~PythonAllocator() override {
     if (!obj_ || !Py_IsInitialized()) return;
+    [[maybe_unused]] PythonMemoryScope lsan;
     py::gil_scoped_acquire gil;
     delete obj_;
   }
