@@ -16,6 +16,7 @@ if(MRTB_SOAK_TESTS)
   add_subdirectory(cluster)
 endif()
 add_subdirectory(plugin)
+add_subdirectory(python)
 
 if(MRTB_SOAK_TESTS)
   # The whole stored study (10,800 trials, ~15 s): `ctest -L oracle_full`.
