@@ -4,7 +4,8 @@
 # the repository's files whose build/bin is this build's (what a user has after the README's two
 # commands). tests/docs/commands.txt says how each command is run:
 #
-#   run SECONDS | COMMAND                  runs to the end within SECONDS, exit status 0
+#   run SECONDS [CODES] | COMMAND          runs to the end within SECONDS, exit status 0 (or one of CODES,
+#                                          e.g. 0,3: an outcome the doc names, such as "nothing held")
 #   start SECONDS | COMMAND                a long job (a whole study): runs SECONDS, then Ctrl-C (SIGINT);
 #                                          it must not have failed before (exit 0, or stopped by the signal)
 #   skip | COMMAND | REASON                not run, for the reason given (printed)
@@ -82,18 +83,18 @@ extract() {
     }' "$1"
 }
 
-declare -A mode secs reason used
+declare -A mode secs reason used okcodes
 while IFS= read -r l; do
   [[ -z "${l// /}" || "$l" == \#* ]] && continue
   IFS='|' read -r head cmd why <<< "$l"
   head=$(key_of "$head"); cmd=$(key_of "$cmd"); why=$(key_of "${why:-}")
-  read -r m s <<< "$head"
+  read -r m s codes <<< "$head"
   case "$m" in run | start) [[ "$s" =~ ^[0-9]+$ ]] || { fail "commands.txt: '$l': $m needs SECONDS"; continue; } ;;
     skip) [[ -n "$why" ]] || { fail "commands.txt: '$l': skip needs a reason"; continue; } ;;
     *) fail "commands.txt: '$l': mode must be run, start or skip"; continue ;;
   esac
   [[ -z "${mode[$cmd]:-}" ]] || fail "commands.txt: '$cmd' is listed twice"
-  mode[$cmd]=$m; secs[$cmd]=${s:-0}; reason[$cmd]=$why
+  mode[$cmd]=$m; secs[$cmd]=${s:-0}; reason[$cmd]=$why; okcodes[$cmd]=${codes:-0}
 done < "$TABLE"
 
 cd "$COPY" || exit 1
@@ -133,7 +134,7 @@ while IFS=$'\t' read -r where cmd; do
   rc=$?
   dt=$((SECONDS - t0))
   ran=$((ran + 1))
-  if [[ "$m" == run && $rc -ne 0 ]]; then
+  if [[ "$m" == run && ",${okcodes[$k]}," != *",$rc,"* ]]; then
     fail "$where: exit $rc after ${dt}s (run, limit ${secs[$k]}s): $k"
     tail -n 15 "$log" | sed 's/^/    /' >&2
   elif [[ "$m" == start && $rc -ne 0 && $rc -ne 124 && $rc -ne 130 ]]; then
