@@ -1,6 +1,6 @@
 # Layer 3: what every testbed process shares over DDS: topics, QoS, endpoint identity, matching,
-# payload <-> IDL, the generated Cyclone configuration, exact text forms (hex floats), dedup.
-add_library(mrtb_link STATIC src/common.cpp src/cyclone_xml.cpp src/trial_files.cpp)
+# payload <-> IDL, the generated Cyclone configuration, dedup.
+add_library(mrtb_link STATIC src/common.cpp src/cyclone_xml.cpp)
 target_include_directories(mrtb_link PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_link PUBLIC mrtb_idl mrtb_sim CycloneDDS::ddsc yaml-cpp spdlog::spdlog)
 mrtb_layer(mrtb_link 3 PEERS mrtb_idl)

@@ -9,6 +9,13 @@ mrtb_gtest(test_safety safety LINK mrtb_sim SOURCES safety/test_output_safety.cp
 mrtb_gtest(test_campaign_dds campaign LINK mrtb_campaign mrtb_testbed SOURCES campaign/test_campaign_dds.cpp
            DEPENDS mrtb)
 
+# The testbed processes link nothing of the orchestrator (its libraries, CLI11, ncurses): their shared
+# libraries and symbols, against the tool's as the control (the link graph itself is checked at
+# configure time, mrtb_forbid_links in cmake/layers.cmake).
+add_test(NAME process_links COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/links/process_links_test.sh $<TARGET_FILE:mrtb>
+                                    $<TARGET_FILE:mrtb-world> $<TARGET_FILE:mrtb-agent> $<TARGET_FILE:mrtb-zygote>)
+set_tests_properties(process_links PROPERTIES LABELS unit TIMEOUT 60)
+
 add_subdirectory(integration)
 add_subdirectory(cluster)
 add_subdirectory(plugin)

@@ -1,9 +1,11 @@
 // mrtb-agent: one robot as its own process, the process around one dds::Agent (mrtb/agent/agent.hpp:
 // the robot shell behind a DDS ShellHost and the netem shim).
 //
-//   mrtb-agent --config C --trial T --robot R --run-id HEX --domain D --log FILE
-//              [--sample-timeout S] [--idle-timeout S] [--crash-at-event N] [--hang-at-event N]
-// (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
+//   mrtb-agent --trial T --robot R --run-id HEX --domain D --log FILE [--session]
+//              [--sample-timeout S] [--idle-timeout S] [--match-timeout S] [--crash-at-event N] [--hang-at-event N]
+// T is a trial description (mrtb/description/trial_description.hpp); with --session it is the first
+// trial's, whose robots and clock the session keeps, and the trials come as BEGIN commands naming their
+// folders. (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
 // agent_main is the whole process: mrtb-agent's main (agent_exe.cpp) and a zygote-forked child
 // (mrtb-zygote, zygote/src/zygote_main.cpp) call it.
 #include <fcntl.h>
@@ -13,7 +15,6 @@
 #include <unistd.h>
 #include <filesystem>
 
-#include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <deque>
 #include <thread>
@@ -23,38 +24,40 @@
 #include "mrtb/agent/agent.hpp"
 #include "mrtb/agent/agent_main.hpp"
 #include "mrtb/core/fatal_signal.hpp"
+#include "mrtb/description/args.hpp"
+#include "mrtb/description/trial_description.hpp"
+#include "mrtb/description/version.hpp"
 #include "mrtb/link/common.hpp"
-#include "mrtb/link/trial_files.hpp"
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/robot/shell.hpp"
 #include "mrtb/sim/tables.hpp"
-#include "mrtb/testbed/run_files.hpp"
 
 using namespace mrtb;
 using namespace mrtb::dds;
 
 int mrtb::dds::agent_main(int argc, char** argv) {
   install_fatal_signal_report("mrtb-agent");
-  CLI::App app{"mrtb-agent: one robot of a DDS testbed run (started by mrtb run)"};
-  app.set_version_flag("--version", mrtb::dds::testbed_version_line());
-  std::string config, trial, log_path, run_id_s;
+  std::string trial, log_path, run_id_s;
   int robot = -1, domain = 0;
   double sample_timeout = 10, idle_timeout = 300, match_timeout = 20;
   long crash_at = -1, hang_at = -1;
   bool session = false;
-  app.add_option("--config", config)->required();
-  app.add_option("--trial", trial);
-  app.add_flag("--session", session, "session mode: trials come as BEGIN commands from the world");
-  app.add_option("--robot", robot)->required();
-  app.add_option("--run-id", run_id_s)->required();
-  app.add_option("--domain", domain)->required();
-  app.add_option("--log", log_path)->required();
-  app.add_option("--sample-timeout", sample_timeout);
-  app.add_option("--idle-timeout", idle_timeout);
-  app.add_option("--match-timeout", match_timeout);
-  app.add_option("--crash-at-event", crash_at)->group("");
-  app.add_option("--hang-at-event", hang_at)->group("");
-  CLI11_PARSE(app, argc, argv);
+  ProcessArgs args("mrtb-agent",
+                   "mrtb-agent: one robot of a DDS testbed run (started by mrtb run)\n"
+                   "  mrtb-agent --trial DESCRIPTION --robot R --run-id HEX --domain D --log FILE [--session] ...",
+                   testbed_version_line());
+  args.option("--trial", trial, true)
+      .flag("--session", session)  // trials come as BEGIN commands from the world
+      .option("--robot", robot, true)
+      .option("--run-id", run_id_s, true)
+      .option("--domain", domain, true)
+      .option("--log", log_path, true)
+      .option("--sample-timeout", sample_timeout)
+      .option("--idle-timeout", idle_timeout)
+      .option("--match-timeout", match_timeout)
+      .option("--crash-at-event", crash_at)
+      .option("--hang-at-event", hang_at);
+  if (int rc = args.parse(argc, argv); rc >= 0) return rc;
   install_fatal_signal_report(("mrtb-agent " + agent_process_name(robot)).c_str());
 
   auto log = session ? spdlog::stderr_logger_mt("agent") : spdlog::basic_logger_mt("agent", log_path, false);
@@ -66,28 +69,20 @@ int mrtb::dds::agent_main(int argc, char** argv) {
   log->debug("started");
   try {
     uint64_t run_id = parse_run_id(run_id_s);
-    RunConfig session_cfg;
+    const TrialDescription desc = load_trial_description(trial);
+    const TrialSpec& spec = desc.spec;
+    if (robot < 0 || robot >= spec.robots) throw std::invalid_argument("--robot out of range");
+    log->info("pid {} {} {} domain {} robot {} of {}, allocator {}", ::getpid(), session ? "session" : "run", run_id_s,
+              domain, robot, spec.robots, spec.allocator.name);
+    // SCHED_BATCH for a virtual-clock process, before its participant (and so any Cyclone thread)
+    // exists; a real-time process keeps the normal policy, its timers must wake it on time.
+    if (desc.clock == Clock::Virtual) use_batch_scheduling();
+    agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
+    if (desc.clock == Clock::Realtime) agent->set_realtime(desc.realtime_scale);
     if (session) {
-      session_cfg = load_run_config(config);
-      if (robot < 0 || robot >= session_cfg.mission.robots) throw std::invalid_argument("--robot out of range");
-      log->info("pid {} session {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
-                session_cfg.mission.robots, session_cfg.allocator.name);
-      batch_scheduling_for(session_cfg);
-      agent =
-          std::make_unique<Agent>(session_cfg.mission.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
-      if (session_cfg.testbed.clock == "realtime") agent->set_realtime(session_cfg.testbed.realtime_scale);
-      agent->set_session([&session_cfg](const std::string& p) { return trial_spec_from(session_cfg, p); },
+      agent->set_session([](const std::string& p) { return load_trial_description(p).spec; },
                          agent_process_name(robot));
     } else {
-      if (trial.empty()) throw std::invalid_argument("--trial is required without --session");
-      RunConfig cfg;
-      TrialSpec spec = read_trial_spec(config, trial, &cfg);
-      if (robot < 0 || robot >= spec.robots) throw std::invalid_argument("--robot out of range");
-      log->info("pid {} run {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
-                spec.robots, spec.allocator.name);
-      batch_scheduling_for(cfg);
-      agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
-      if (cfg.testbed.clock == "realtime") agent->set_realtime(cfg.testbed.realtime_scale);
       agent->begin_trial(spec, run_id);
       agent->set_stats_dir(std::filesystem::path(log_path).parent_path().string(), agent_process_name(robot));
     }

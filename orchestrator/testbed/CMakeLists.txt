@@ -1,24 +1,17 @@
 # Layer 5: the DDS transport of `mrtb run`: launches / watches / tears down mrtb-world and mrtb-agent
 # processes.
-#
-# mrtb_dds_run_files: the trial files the testbed's processes start from (config.yaml + trial.yaml;
-# they know RunConfig), for the runner and for mrtb-world / mrtb-agent (the one upward edge of the
-# layering, docs/architecture.md).
-add_library(mrtb_dds_run_files STATIC src/run_files.cpp)
-target_include_directories(mrtb_dds_run_files PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(mrtb_dds_run_files PUBLIC mrtb_orchestrator mrtb_link)
-mrtb_layer(mrtb_dds_run_files 5 PEERS mrtb_orchestrator)
 
-# The DDS runner by role: runner.cpp (the runner, its files), supervision.cpp (spawn / reap / wait /
+# The DDS runner by role: runner.cpp (the runner), run_files.cpp (the trial description it writes for
+# the processes, the session key), supervision.cpp (spawn / reap / wait /
 # teardown), session.cpp (process sessions), domain_lease.cpp (DDS domain ids), launcher.cpp (where a
 # process runs: local, netns, ssh), zygote.cpp (the client of mrtb-zygote), cli.cpp (`mrtb dds-ps`);
 # internal.hpp joins them.
-add_library(mrtb_testbed STATIC src/runner.cpp src/supervision.cpp src/session.cpp src/domain_lease.cpp
+add_library(mrtb_testbed STATIC src/runner.cpp src/run_files.cpp src/supervision.cpp src/session.cpp src/domain_lease.cpp
                                 src/launcher.cpp src/cli.cpp src/zygote.cpp)
 target_include_directories(mrtb_testbed PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(mrtb_testbed PUBLIC mrtb_orchestrator mrtb_dds_run_files mrtb_world mrtb_link CLI11::CLI11
+target_link_libraries(mrtb_testbed PUBLIC mrtb_orchestrator mrtb_world mrtb_link CLI11::CLI11
                                    PRIVATE mrtb_zygote_proto)
-mrtb_layer(mrtb_testbed 5 PEERS mrtb_orchestrator mrtb_dds_run_files)
+mrtb_layer(mrtb_testbed 5 PEERS mrtb_orchestrator)
 # Building the tool (or anything linking the runner) builds the processes it starts.
 add_dependencies(mrtb_testbed mrtb-world mrtb-agent mrtb-zygote)
 

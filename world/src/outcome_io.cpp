@@ -5,7 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "mrtb/link/trial_files.hpp"
+#include "mrtb/description/text_forms.hpp"
 
 namespace mrtb::dds {
 

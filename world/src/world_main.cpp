@@ -2,7 +2,11 @@
 // the channel decisions of one trial, or of a session's consecutive trials (control socket). It writes
 // the outcome (outcome.yaml, atomically) and timing.yaml; it also publishes the outcome.
 //
-//   mrtb-world --config C --trial T --run-id HEX --domain D --log FILE --outcome FILE [--timing FILE]
+//   mrtb-world --trial T --run-id HEX --domain D --log FILE --outcome FILE [--timing FILE]
+//              [--report-timeout S] [--match-timeout S]
+//   mrtb-world --trial T --session-ctl-fd FD --run-id HEX --domain D --log FILE ...
+// T is a trial description (mrtb/description/trial_description.hpp); in a session it is the first
+// trial's, whose robots and clock the session keeps, and each `trial` line names the next trial's folder.
 // world_main is the whole process: mrtb-world's main (world_exe.cpp) and a zygote-forked child call it.
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
@@ -12,7 +16,6 @@
 #include <fcntl.h>
 #include <spdlog/sinks/stdout_sinks.h>
 #include <sys/socket.h>
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cerrno>
 #include <deque>
@@ -22,12 +25,13 @@
 #include <thread>
 
 #include "mrtb/core/fatal_signal.hpp"
+#include "mrtb/description/args.hpp"
+#include "mrtb/description/trial_description.hpp"
+#include "mrtb/description/version.hpp"
 #include "mrtb/link/common.hpp"
-#include "mrtb/link/trial_files.hpp"
 #include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/sim/trial.hpp"
-#include "mrtb/testbed/run_files.hpp"
 #include "mrtb/world/outcome_io.hpp"
 #include "mrtb/world/world.hpp"
 #include "mrtb/world/world_main.hpp"
@@ -69,15 +73,26 @@ struct CtlLine {
   }
 };
 
-int run_session(const std::string& config, uint64_t session_id, int domain, int ctl_fd, double timeout,
+// SCHED_BATCH for a virtual-clock process, before its participant (and so any Cyclone thread) exists;
+// a real-time process keeps the normal policy, its timers must wake it on time.
+void schedule_for(const TrialDescription& d) {
+  if (d.clock == Clock::Virtual) use_batch_scheduling();
+}
+
+// The trial's event log writer (events.csv in `wd`), when the description asks for it.
+void open_event_log(std::optional<EventLogWriter>& events, const TrialDescription& d, const std::string& wd) {
+  if (d.event_log)
+    events.emplace(wd + "/" + kEventLogFile, event_log_header(d.spec, clock_name(d.clock)), view_writer_options(wd));
+}
+
+int run_session(const TrialDescription& first, uint64_t session_id, int domain, int ctl_fd, double timeout,
                 double match_timeout, std::shared_ptr<spdlog::logger> log) {
   CtlLine ctl{ctl_fd, {}};
-  RunConfig cfg = load_run_config(config);
   log->info("pid {} session {} domain {}: {} robots, allocator {}", ::getpid(), run_id_hex(session_id), domain,
-            cfg.mission.robots, cfg.allocator.name);
-  batch_scheduling_for(cfg);
-  World w(cfg.mission.robots, session_id, domain, log, timeout);
-  if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale);
+            first.spec.robots, first.spec.allocator.name);
+  schedule_for(first);
+  World w(first.spec.robots, session_id, domain, log, timeout);
+  if (first.clock == Clock::Realtime) w.set_realtime(first.realtime_scale);
   w.ready(match_timeout);
   ctl.write_line("ready");
   std::string line;
@@ -95,16 +110,16 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
     if (kw != "trial" || wd.empty()) throw std::runtime_error("bad control line '" + line + "'");
     redirect_output(wd + "/world.log");
     const uint64_t run_id = parse_run_id(rid);
-    TrialSpec spec = trial_spec_from(cfg, wd + "/trial.yaml");
+    const TrialDescription d = load_trial_description(wd + "/" + kTrialDescriptionFile);
+    const TrialSpec& spec = d.spec;
     log->info("session {} trial #{}: run {} trial {} seed {}", run_id_hex(session_id), ++trials, rid,
               spec.scenario.trial_id, spec.seed);
-    std::optional<EventLogWriter> events;  // output.event_log: the trial's events.csv
-    if (cfg.records_events())
-      events.emplace(wd + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock), view_writer_options(wd));
+    std::optional<EventLogWriter> events;
+    open_event_log(events, d, wd);
     w.set_event_sink(events ? &*events : nullptr);
     w.begin_trial(spec, run_id);
     w.begin_agents(wd, crash_agent, crash_at, hang_agent, hang_at);
-    if (cfg.testbed.clock == "realtime")
+    if (d.clock == Clock::Realtime)
       w.run_realtime();
     else
       w.run();
@@ -130,23 +145,24 @@ int run_session(const std::string& config, uint64_t session_id, int domain, int 
 
 int mrtb::dds::world_main(int argc, char** argv) {
   install_fatal_signal_report("mrtb-world");
-  CLI::App app{"mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)"};
-  app.set_version_flag("--version", mrtb::dds::testbed_version_line());
-  std::string config, trial, log_path, run_id_s, outcome_path, timing_path;
+  std::string trial, log_path, run_id_s, outcome_path, timing_path;
   int domain = 0;
   double timeout = 300, match_timeout = 20;
   int ctl_fd = -1;
-  app.add_option("--config", config)->required();
-  app.add_option("--trial", trial);
-  app.add_option("--session-ctl-fd", ctl_fd, "session mode: trials come as lines on this socket");
-  app.add_option("--run-id", run_id_s)->required();
-  app.add_option("--domain", domain)->required();
-  app.add_option("--log", log_path)->required();
-  app.add_option("--outcome", outcome_path);
-  app.add_option("--timing", timing_path);
-  app.add_option("--report-timeout", timeout);
-  app.add_option("--match-timeout", match_timeout);
-  CLI11_PARSE(app, argc, argv);
+  ProcessArgs args("mrtb-world",
+                   "mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)\n"
+                   "  mrtb-world --trial DESCRIPTION --run-id HEX --domain D --log FILE --outcome FILE ...",
+                   testbed_version_line());
+  args.option("--trial", trial, true)
+      .option("--session-ctl-fd", ctl_fd)  // session mode: trials come as lines on this socket
+      .option("--run-id", run_id_s, true)
+      .option("--domain", domain, true)
+      .option("--log", log_path, true)
+      .option("--outcome", outcome_path)
+      .option("--timing", timing_path)
+      .option("--report-timeout", timeout)
+      .option("--match-timeout", match_timeout);
+  if (int rc = args.parse(argc, argv); rc >= 0) return rc;
 
   auto log = ctl_fd >= 0 ? spdlog::stderr_logger_mt("world") : spdlog::basic_logger_mt("world", log_path, false);
   log->set_pattern("%H:%M:%S.%f %l world: %v");
@@ -155,23 +171,22 @@ int mrtb::dds::world_main(int argc, char** argv) {
   int rc = 0;
   try {
     uint64_t run_id = parse_run_id(run_id_s);
-    if (ctl_fd >= 0) return run_session(config, run_id, domain, ctl_fd, timeout, match_timeout, log);
-    if (trial.empty()) throw std::invalid_argument("--trial is required without --session-ctl-fd");
-    RunConfig cfg;
-    TrialSpec spec = read_trial_spec(config, trial, &cfg);
+    const TrialDescription d = load_trial_description(trial);
+    if (ctl_fd >= 0) return run_session(d, run_id, domain, ctl_fd, timeout, match_timeout, log);
+    if (outcome_path.empty()) throw std::invalid_argument("--outcome is required without --session-ctl-fd");
+    const TrialSpec& spec = d.spec;
     log->info("pid {} run {} domain {}: trial {} seed {}, {} robots, allocator {}", ::getpid(), run_id_s, domain,
               spec.scenario.trial_id, spec.seed, spec.robots, spec.allocator.name);
-    batch_scheduling_for(cfg);
+    schedule_for(d);
     World w(spec.robots, run_id, domain, log, timeout);
     const std::string wd = std::filesystem::path(trial).parent_path().string();
-    std::optional<EventLogWriter> events;  // output.event_log: the trial's events.csv
-    if (cfg.records_events())
-      events.emplace(wd + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock), view_writer_options(wd));
+    std::optional<EventLogWriter> events;
+    open_event_log(events, d, wd);
     w.set_event_sink(events ? &*events : nullptr);
-    if (cfg.testbed.clock == "realtime") w.set_realtime(cfg.testbed.realtime_scale);
+    if (d.clock == Clock::Realtime) w.set_realtime(d.realtime_scale);
     w.begin_trial(spec, run_id);
     w.ready(match_timeout);
-    if (cfg.testbed.clock == "realtime")
+    if (d.clock == Clock::Realtime)
       w.run_realtime();
     else
       w.run();

@@ -12,9 +12,9 @@
 #include <set>
 #include <sstream>
 
-#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
-#include "mrtb/orchestrator/yaml_util.hpp"
+#include "mrtb/description/yaml_util.hpp"
 #include "mrtb/robot/plugin_allocator.hpp"
 #include "mrtb/sim/tables.hpp"
 

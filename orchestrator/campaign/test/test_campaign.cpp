@@ -17,7 +17,7 @@
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
 #include "mrtb/core/errors.hpp"
-#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/sim/event_log.hpp"

@@ -15,7 +15,7 @@
 #include <sstream>
 #include <thread>
 
-#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/orchestrator/commands.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/run_folder.hpp"

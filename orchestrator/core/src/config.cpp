@@ -9,9 +9,9 @@
 #include <functional>
 
 #include "mrtb/core/format.hpp"
-#include "mrtb/orchestrator/channel_yaml.hpp"
-#include "mrtb/orchestrator/yaml_util.hpp"
-#include "mrtb/robot/plugin_allocator.hpp"
+#include "mrtb/description/channel_yaml.hpp"
+#include "mrtb/description/sections.hpp"
+#include "mrtb/description/yaml_util.hpp"
 
 namespace mrtb {
 
@@ -228,8 +228,9 @@ EventLogMode parse_event_log_value(const YAML::Node& v, const std::string& file,
   if (s == "true") return EventLogMode::On;
   if (s == "false") return EventLogMode::Off;
   if (s == "failed") return EventLogMode::Failed;
-  throw InputError(file + ": key '" + key + "': must be true, false or failed" +
-                   (v.IsScalar() ? " (got '" + s + "')" : std::string(" (got a ") + (v.IsMap() ? "mapping)" : "sequence)")));
+  throw InputError(
+      file + ": key '" + key + "': must be true, false or failed" +
+      (v.IsScalar() ? " (got '" + s + "')" : std::string(" (got a ") + (v.IsMap() ? "mapping)" : "sequence)")));
 }
 
 RunConfig parse_run_config(const YAML::Node& root, const std::string& file, const std::string& base_dir) {
@@ -272,168 +273,12 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     if (m.num_trials && *m.num_trials > kMaxScenarioRows)
       ctx.fail("mission.num_trials", "must be <= " + std::to_string(kMaxScenarioRows));
   }
-  // allocator
-  {
-    auto n = root["allocator"];
-    const std::string p = "allocator";
-    ctx.only_keys(
-        n, p,
-        {"name", "bundle_length", "max_candidate_cells", "hipc_stall_recovery", "plugin", "plugin_path", "params",
-         "plugin_sha256"});
-    auto& a = c.allocator;
-    a.name = ctx.get<std::string>(n, p, "name", "acbba");
-    auto names = allocator_names();
-    names.push_back(kPluginAllocatorName);
-    if (std::find(names.begin(), names.end(), a.name) == names.end()) {
-      std::string known;
-      for (auto& s : names) known += (known.empty() ? "" : ", ") + s;
-      ctx.fail("allocator.name", "unknown allocator '" + a.name + "' (known: " + known + ")");
-    }
-    // plugin (docs/writing-an-allocator.md): found, loaded, version-checked and its params validated
-    // here, so a bad plugin is a config error before any process starts.
-    std::vector<std::string> search;
-    if (n && n["plugin_path"]) {
-      auto sp = n["plugin_path"];
-      if (!sp.IsSequence()) ctx.fail("allocator.plugin_path", "must be a list of folders");
-      for (auto e : sp) {
-        fs::path d(ctx.as<std::string>(e, "allocator.plugin_path"));
-        search.push_back((d.is_absolute() ? d : fs::path(base_dir) / d).lexically_normal().string());
-      }
-    }
-    std::map<std::string, std::string> given;
-    if (n && n["params"] && !n["params"].IsNull()) {
-      auto pm = n["params"];
-      if (!pm.IsMap()) ctx.fail("allocator.params", "must be a mapping of names to scalars");
-      for (auto it = pm.begin(); it != pm.end(); ++it) {
-        std::string k = ctx.as<std::string>(it->first, "allocator.params");
-        if (!it->second.IsScalar()) ctx.fail("allocator.params." + k, "must be a scalar (number, string or bool)");
-        given[k] = it->second.Scalar();
-      }
-    }
-    std::string plugin_spec = ctx.get<std::string>(n, p, "plugin", "");
-    const std::string pinned = ctx.get<std::string>(n, p, "plugin_sha256", "");
-    if (!pinned.empty() && (pinned.size() != 64 || pinned.find_first_not_of("0123456789abcdef") != std::string::npos))
-      ctx.fail("allocator.plugin_sha256", "must be 64 lowercase hex digits (a SHA-256), got '" + pinned + "'");
-    if (a.name == kPluginAllocatorName && plugin_spec.empty())
-      ctx.fail("allocator.plugin", "is required with allocator.name: plugin (the plugin library's file)");
-    if (plugin_spec.empty()) {
-      if (!given.empty()) ctx.fail("allocator.params", "only with allocator.plugin");
-      if (!search.empty()) ctx.fail("allocator.plugin_path", "only with allocator.plugin");
-      if (!pinned.empty()) ctx.fail("allocator.plugin_sha256", "only with allocator.plugin");
-    } else {
-      try {
-        a.plugin = find_allocator_plugin(plugin_spec, base_dir, search);
-        const LoadedPlugin& lp = load_allocator_plugin(a.plugin);
-        // A pinned build (config_used.yaml of an earlier run, a campaign's trial description): the
-        // library must be the one that ran then.
-        if (!pinned.empty() && pinned != lp.sha256)
-          ctx.fail("allocator.plugin_sha256", a.plugin + " has sha256 " + lp.sha256 + ", not " + pinned +
-                                                  " (the plugin was rebuilt or replaced since)");
-        a.plugin_sha256 = lp.sha256;
-        try {
-          a.params = resolve_plugin_params(lp, given);
-        } catch (const PluginError& e) {
-          ctx.fail("allocator.params", e.what());
-        }
-      } catch (const PluginError& e) {
-        ctx.fail("allocator.plugin", e.what());
-      }
-    }
-    a.bundle_length = ctx.get<int>(n, p, "bundle_length", 3);
-    if (a.bundle_length < 1)
-      ctx.fail("allocator.bundle_length", "must be >= 1 (got " + std::to_string(a.bundle_length) + ")");
-    if (a.bundle_length > kMaxBundleLength)
-      ctx.fail("allocator.bundle_length",
-               "must be <= " + std::to_string(kMaxBundleLength) + " (got " + std::to_string(a.bundle_length) + ")");
-    a.max_candidate_cells = ctx.get_opt<int>(n, p, "max_candidate_cells");
-    if (a.max_candidate_cells && *a.max_candidate_cells < 1) ctx.fail("allocator.max_candidate_cells", "must be >= 1");
-    std::string hs = ctx.get<std::string>(n, p, "hipc_stall_recovery", "mark_peers");
-    if (hs == "mark_peers")
-      a.hipc_stall_recovery = HipcStallRecovery::MarkPeers;
-    else if (hs == "reset_only")
-      a.hipc_stall_recovery = HipcStallRecovery::ResetOnly;
-    else
-      ctx.fail("allocator.hipc_stall_recovery", "must be mark_peers or reset_only (got '" + hs + "')");
-  }
+  c.allocator = parse_allocator(ctx, root["allocator"], base_dir);
   c.channel = parse_channel(ctx, root["channel"], "channel", c.mission.robots);
-  // timing
-  {
-    auto n = root["timing"];
-    const std::string p = "timing";
-    ctx.only_keys(
-        n, p,
-        {"turn_quarter_s", "replan_delay_s", "no_goal_delay_s", "collision_intent_settle_s",
-         "collision_goal_backoff_max_s", "quarantine_schedule_s", "stalled_allocation_recovery_s", "async_step_mean_s",
-         "async_step_jitter_s", "async_min_delay_s", "async_max_delay_s", "async_initial_spread_s"});
-    auto nonneg = [&](const char* key, double& v) {
-      v = ctx.get<double>(n, p, key, v);
-      ctx.check_min(v, 0.0, Ctx::join(p, key));
-    };
-    auto& s = c.shell;
-    auto& sc = c.scheduler;
-    nonneg("turn_quarter_s", s.turn_quarter_s);
-    nonneg("replan_delay_s", s.replan_delay_s);
-    nonneg("no_goal_delay_s", s.no_goal_delay_s);
-    nonneg("collision_intent_settle_s", s.collision_intent_settle_s);
-    nonneg("collision_goal_backoff_max_s", s.collision_goal_backoff_max_s);
-    nonneg("stalled_allocation_recovery_s", s.stalled_allocation_recovery_s);
-    nonneg("async_step_mean_s", sc.async_step_mean_s);
-    nonneg("async_step_jitter_s", sc.async_step_jitter_s);
-    nonneg("async_min_delay_s", sc.async_min_delay_s);
-    nonneg("async_max_delay_s", sc.async_max_delay_s);
-    nonneg("async_initial_spread_s", sc.async_initial_spread_s);
-    if (sc.async_min_delay_s > sc.async_max_delay_s)
-      ctx.fail("timing.async_min_delay_s", "must not exceed timing.async_max_delay_s");
-    if (n && n["quarantine_schedule_s"]) {
-      auto q = n["quarantine_schedule_s"];
-      if (!q.IsSequence() || q.size() == 0)
-        ctx.fail("timing.quarantine_schedule_s", "must be a non-empty list of seconds");
-      s.quarantine_schedule_s.clear();
-      for (auto e : q) {
-        double v = ctx.as<double>(e, "timing.quarantine_schedule_s");
-        ctx.check_min(v, 0.0, "timing.quarantine_schedule_s");
-        s.quarantine_schedule_s.push_back(v);
-      }
-    }
-  }
-  // planner
-  {
-    auto n = root["planner"];
-    const std::string p = "planner";
-    ctx.only_keys(n, p, {"move_cost", "turn_cost", "visited_step_penalty", "reward_factor", "min_step_cost"});
-    auto& pl = c.shell.planner;
-    pl.move_cost = ctx.get<double>(n, p, "move_cost", pl.move_cost);
-    pl.turn_cost = ctx.get<double>(n, p, "turn_cost", pl.turn_cost);
-    pl.visited_step_penalty = ctx.get<double>(n, p, "visited_step_penalty", pl.visited_step_penalty);
-    pl.reward_factor = ctx.get<double>(n, p, "reward_factor", pl.reward_factor);
-    pl.min_step_cost = ctx.get<double>(n, p, "min_step_cost", pl.min_step_cost);
-    if (pl.min_step_cost <= 0) ctx.fail("planner.min_step_cost", "must be > 0");
-  }
-  // shell
-  {
-    auto n = root["shell"];
-    ctx.only_keys(n, "shell", {"blocked_goal_rule"});
-    std::string r = ctx.get<std::string>(n, "shell", "blocked_goal_rule", "legacy");
-    if (r == "legacy")
-      c.shell.blocked_goal_rule = BlockedGoalRule::Legacy;
-    else if (r == "schedule")
-      c.shell.blocked_goal_rule = BlockedGoalRule::Schedule;
-    else
-      ctx.fail("shell.blocked_goal_rule", "must be legacy or schedule (got '" + r + "')");
-  }
-  // caps
-  {
-    auto n = root["caps"];
-    ctx.only_keys(n, "caps", {"max_events", "max_stagnant_events"});
-    c.caps.max_events = ctx.get<long>(n, "caps", "max_events", c.caps.max_events);
-    c.caps.max_stagnant_events = ctx.get<long>(n, "caps", "max_stagnant_events", c.caps.max_stagnant_events);
-    if (c.caps.max_events < 1) ctx.fail("caps.max_events", "must be >= 1");
-    if (c.caps.max_stagnant_events < 1) ctx.fail("caps.max_stagnant_events", "must be >= 1");
-    for (auto [key, v] : {std::pair<const char*, long>{"caps.max_events", c.caps.max_events},
-                          {"caps.max_stagnant_events", c.caps.max_stagnant_events}})
-      if (v > kMaxCapEvents)
-        ctx.fail(key, "must be <= " + std::to_string(kMaxCapEvents) + " (got " + std::to_string(v) + ")");
-  }
+  parse_timing(ctx, root["timing"], c.shell, c.scheduler);
+  parse_planner(ctx, root["planner"], c.shell.planner);
+  parse_shell(ctx, root["shell"], c.shell);
+  c.caps = parse_caps(ctx, root["caps"]);
   // seed
   if (auto n = root["seed"]) {
     if (n.IsScalar()) {
@@ -460,8 +305,7 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
     const std::string p = "testbed";
     ctx.only_keys(n, p,
                   {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "realtime_policy",
-                   "domain_base",
-                   "reuse_processes", "cyclonedds_xml", "hosts", "world_host", "agent_hosts"});
+                   "domain_base", "reuse_processes", "cyclonedds_xml", "hosts", "world_host", "agent_hosts"});
     auto& t = c.testbed;
     t.transport = ctx.get<std::string>(n, p, "transport", t.transport);
     if (const std::string e = transport_error(t.transport); !e.empty()) ctx.fail("testbed.transport", e);
@@ -497,7 +341,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
   // Real time: the agents decide every (message, receiver) fate on arrival, from the counter-based
   // local source; an unspecified `decisions` means local, an explicit `sequenced` has no meaning.
   if (c.testbed.clock == "realtime") {
-    if (auto ch = root["channel"]; ch && ch.IsMap() && ch["decisions"] && ch["decisions"].as<std::string>() == "sequenced")
+    if (auto ch = root["channel"];
+        ch && ch.IsMap() && ch["decisions"] && ch["decisions"].as<std::string>() == "sequenced")
       ctx.fail("channel.decisions",
                "sequenced decisions need the virtual clock's sequencer; with testbed.clock realtime every agent "
                "decides on arrival (omit the key or write local)");
@@ -512,7 +357,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
 std::pair<std::string, std::string> realtime_problem(const RunConfig& c) {
   if (c.testbed.clock != "realtime") return {};
   if (c.testbed.transport != "dds")
-    return {"testbed.transport", "testbed.clock realtime needs the dds transport (robots are processes on their own clocks)"};
+    return {"testbed.transport",
+            "testbed.clock realtime needs the dds transport (robots are processes on their own clocks)"};
   if (!c.testbed.hosts.empty())
     return {"testbed.hosts", "testbed.clock realtime runs on one host (both ends stamp CLOCK_MONOTONIC)"};
   if (c.channel.decisions != netem::DecisionSource::Local)
@@ -526,9 +372,10 @@ std::pair<std::string, std::string> realtime_problem(const RunConfig& c) {
     return {"channel.model", "replay is not supported with testbed.clock realtime (traces are virtual-time fates)"};
   if (std::holds_alternative<netem::RayleighLoss>(l) ||
       (std::holds_alternative<netem::ScheduleLoss>(l) && !base_ok(*std::get<netem::ScheduleLoss>(l).base)))
-    return {"channel.model",
-            "rayleigh_style is not supported with testbed.clock realtime (the receiver would need the sender's position at "
-            "publish time)"};
+    return {
+        "channel.model",
+        "rayleigh_style is not supported with testbed.clock realtime (the receiver would need the sender's position at "
+        "publish time)"};
   return {};
 }
 
@@ -609,56 +456,18 @@ std::string dump_run_config(const RunConfig& c) {
   o << YAML::Key << "first_trial" << YAML::Value << c.mission.first_trial;
   if (c.mission.num_trials) o << YAML::Key << "num_trials" << YAML::Value << *c.mission.num_trials;
   o << YAML::EndMap;
-  o << YAML::Key << "allocator" << YAML::Value << YAML::BeginMap;
-  o << YAML::Key << "name" << YAML::Value << c.allocator.name;
-  o << YAML::Key << "bundle_length" << YAML::Value << c.allocator.bundle_length;
-  if (c.allocator.max_candidate_cells)
-    o << YAML::Key << "max_candidate_cells" << YAML::Value << *c.allocator.max_candidate_cells;
-  o << YAML::Key << "hipc_stall_recovery" << YAML::Value
-    << (c.allocator.hipc_stall_recovery == HipcStallRecovery::MarkPeers ? "mark_peers" : "reset_only");
-  if (!c.allocator.plugin.empty()) {
-    o << YAML::Key << "plugin" << YAML::Value << c.allocator.plugin;
-    if (!c.allocator.plugin_sha256.empty())
-      o << YAML::Key << "plugin_sha256" << YAML::Value << c.allocator.plugin_sha256;
-    o << YAML::Key << "params" << YAML::Value << YAML::BeginMap;
-    for (auto& [k, v] : c.allocator.params) o << YAML::Key << k << YAML::Value << v;
-    o << YAML::EndMap;
-  }
-  o << YAML::EndMap;
+  o << YAML::Key << "allocator" << YAML::Value;
+  emit_allocator(o, c.allocator);
   o << YAML::Key << "channel" << YAML::Value;
   emit_channel(o, c.channel);
-  o << YAML::Key << "timing" << YAML::Value << YAML::BeginMap;
-  o << YAML::Key << "turn_quarter_s" << YAML::Value << num(c.shell.turn_quarter_s);
-  o << YAML::Key << "replan_delay_s" << YAML::Value << num(c.shell.replan_delay_s);
-  o << YAML::Key << "no_goal_delay_s" << YAML::Value << num(c.shell.no_goal_delay_s);
-  o << YAML::Key << "collision_intent_settle_s" << YAML::Value << num(c.shell.collision_intent_settle_s);
-  o << YAML::Key << "collision_goal_backoff_max_s" << YAML::Value << num(c.shell.collision_goal_backoff_max_s);
-  o << YAML::Key << "quarantine_schedule_s" << YAML::Value << YAML::Flow << YAML::BeginSeq;
-  for (double q : c.shell.quarantine_schedule_s) o << num(q);
-  o << YAML::EndSeq;
-  o << YAML::Key << "stalled_allocation_recovery_s" << YAML::Value << num(c.shell.stalled_allocation_recovery_s);
-  o << YAML::Key << "async_step_mean_s" << YAML::Value << num(c.scheduler.async_step_mean_s);
-  o << YAML::Key << "async_step_jitter_s" << YAML::Value << num(c.scheduler.async_step_jitter_s);
-  o << YAML::Key << "async_min_delay_s" << YAML::Value << num(c.scheduler.async_min_delay_s);
-  o << YAML::Key << "async_max_delay_s" << YAML::Value << num(c.scheduler.async_max_delay_s);
-  o << YAML::Key << "async_initial_spread_s" << YAML::Value << num(c.scheduler.async_initial_spread_s);
-  o << YAML::EndMap;
-  const auto& pl = c.shell.planner;
-  o << YAML::Key << "planner" << YAML::Value << YAML::BeginMap;
-  o << YAML::Key << "move_cost" << YAML::Value << num(pl.move_cost);
-  o << YAML::Key << "turn_cost" << YAML::Value << num(pl.turn_cost);
-  o << YAML::Key << "visited_step_penalty" << YAML::Value << num(pl.visited_step_penalty);
-  o << YAML::Key << "reward_factor" << YAML::Value << num(pl.reward_factor);
-  o << YAML::Key << "min_step_cost" << YAML::Value << num(pl.min_step_cost);
-  o << YAML::EndMap;
-  o << YAML::Key << "shell" << YAML::Value << YAML::BeginMap;
-  o << YAML::Key << "blocked_goal_rule" << YAML::Value
-    << (c.shell.blocked_goal_rule == BlockedGoalRule::Legacy ? "legacy" : "schedule");
-  o << YAML::EndMap;
-  o << YAML::Key << "caps" << YAML::Value << YAML::BeginMap;
-  o << YAML::Key << "max_events" << YAML::Value << c.caps.max_events;
-  o << YAML::Key << "max_stagnant_events" << YAML::Value << c.caps.max_stagnant_events;
-  o << YAML::EndMap;
+  o << YAML::Key << "timing" << YAML::Value;
+  emit_timing(o, c.shell, c.scheduler);
+  o << YAML::Key << "planner" << YAML::Value;
+  emit_planner(o, c.shell.planner);
+  o << YAML::Key << "shell" << YAML::Value;
+  emit_shell(o, c.shell);
+  o << YAML::Key << "caps" << YAML::Value;
+  emit_caps(o, c.caps);
   o << YAML::Key << "seed" << YAML::Value << YAML::BeginMap;
   o << YAML::Key << "base" << YAML::Value << c.seed.base;
   o << YAML::Key << "mode" << YAML::Value << (c.seed.mode == SeedMode::PerTrial ? "per_trial" : "run_trials");
@@ -689,7 +498,8 @@ std::string dump_run_config(const RunConfig& c) {
   o << YAML::EndMap;
   o << YAML::Key << "output" << YAML::Value << YAML::BeginMap;
   o << YAML::Key << "dir" << YAML::Value << c.output_dir;
-  if (c.event_log != EventLogMode::Default) o << YAML::Key << "event_log" << YAML::Value << event_log_mode_name(c.event_log);
+  if (c.event_log != EventLogMode::Default)
+    o << YAML::Key << "event_log" << YAML::Value << event_log_mode_name(c.event_log);
   if (c.plots) o << YAML::Key << "plots" << YAML::Value << true;
   o << YAML::EndMap;
   o << YAML::EndMap;

@@ -5,15 +5,10 @@
 #include <map>
 #include <stdexcept>
 
-#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/orchestrator/observe.hpp"
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/sim/event_log.hpp"
-
-#include "mrtb_git.h"  // MRTB_GIT_COMMIT, written at build time
-#ifndef MRTB_VERSION
-#define MRTB_VERSION "0.0.0"
-#endif
 
 namespace mrtb {
 
@@ -103,8 +98,6 @@ void complete_outcome(TrialOutcome& o, const TrialSpec& spec) {
   }
 }
 
-std::string mrtb_version() { return MRTB_VERSION; }
-std::string mrtb_git_commit() { return MRTB_GIT_COMMIT; }
 std::string cyclonedds_version() {
 #ifdef MRTB_CYCLONEDDS_VERSION
   return MRTB_CYCLONEDDS_VERSION;

@@ -8,7 +8,7 @@
 
 #include "mrtb/core/errors.hpp"
 #include "mrtb/netem/channel.hpp"
-#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"

@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "mrtb/core/errors.hpp"
-#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"

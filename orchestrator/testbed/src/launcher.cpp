@@ -100,7 +100,7 @@ std::string ssh_signal_command(const std::string& pidfile, int sig) {
 
 std::string ssh_check_command(const std::string& bin_dir, const std::string& work_dir) {
   return shell_quote(bin_dir + "/mrtb-world") + " --version && " + shell_quote(bin_dir + "/mrtb-agent") +
-         " --version && test -r " + shell_quote(work_dir + "/config.yaml") + " && echo work-dir-ok";
+         " --version && test -r " + shell_quote(work_dir + "/" + kTrialDescriptionFile) + " && echo work-dir-ok";
 }
 
 namespace {
@@ -381,7 +381,8 @@ void Placement::write_xml(const std::string& wd) const {
     write_file_atomic(wd + "/cyclonedds-" + h + ".xml", xml_for_host(h), kScratch);
     all += "<!-- host " + h + ": cyclonedds-" + h + ".xml -->\n";
   }
-  write_file_atomic(wd + "/cyclonedds.xml", "<!-- testbed.hosts: one Cyclone configuration per host -->\n" + all, kScratch);
+  write_file_atomic(wd + "/cyclonedds.xml", "<!-- testbed.hosts: one Cyclone configuration per host -->\n" + all,
+                    kScratch);
 }
 
 void Placement::check(const std::string& wd) const {
@@ -415,8 +416,8 @@ void Placement::check(const std::string& wd) const {
         throw std::runtime_error("host " + h->name + ": " + bin + "/mrtb-world or mrtb-agent is not '" + want +
                                  "' there (got '" + (w != want ? w : ag) + "')");
       if (out.find("work-dir-ok") == std::string::npos)
-        throw std::runtime_error("host " + h->name + ": cannot read " + wd +
-                                 "/config.yaml there (the run folder must be on a filesystem shared at the same path)");
+        throw std::runtime_error("host " + h->name + ": cannot read " + wd + "/" + kTrialDescriptionFile +
+                                 " there (the run folder must be on a filesystem shared at the same path)");
     }
   }
 }

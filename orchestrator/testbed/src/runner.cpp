@@ -30,8 +30,8 @@
 #include <thread>
 
 #include "mrtb/core/errors.hpp"
+#include "mrtb/description/text_forms.hpp"
 #include "mrtb/link/common.hpp"
-#include "mrtb/link/trial_files.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/testbed/launcher.hpp"
@@ -247,9 +247,8 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
 
   const double limit = cfg.testbed.wall_clock_limit_s;
   const std::string timeout = fmt_s(limit + 10);
-  const std::vector<std::string> common{
-      "--config", wd + "/config.yaml",         "--trial", wd + "/trial.yaml", "--run-id", rid,
-      "--domain", std::to_string(lease.domain)};
+  const std::vector<std::string> common{"--trial",  wd + "/" + kTrialDescriptionFile, "--run-id", rid,
+                                        "--domain", std::to_string(lease.domain)};
   std::vector<Child> cs;
   std::string failure;
   const int64_t t0 = now_ns();

@@ -28,8 +28,8 @@
 #include <thread>
 
 #include "mrtb/core/errors.hpp"
+#include "mrtb/description/text_forms.hpp"
 #include "mrtb/link/common.hpp"
-#include "mrtb/link/trial_files.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/testbed/run_files.hpp"
@@ -127,8 +127,9 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
         throw std::runtime_error(std::string("socketpair: ") + std::strerror(errno));
       s->ctl = sp[0];
       const std::string timeout = fmt_s(limit + 10);
-      const std::vector<std::string> common{"--config", wd + "/config.yaml", "--run-id",
-                                            sid,        "--domain",          std::to_string(s->lease.domain)};
+      // The session's processes take its settings (robots, clock) from its first trial's description.
+      const std::vector<std::string> common{"--trial",  wd + "/" + kTrialDescriptionFile, "--run-id", sid,
+                                            "--domain", std::to_string(s->lease.domain)};
       std::vector<std::string> wa = common;
       wa.insert(wa.end(), {"--log", wd + "/world.log", "--session-ctl-fd", "3", "--report-timeout", timeout,
                            "--match-timeout", timeout});
@@ -228,7 +229,8 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       read_transport_stats(wd, c.rec);
       stats_.procs.push_back(c.rec);
     }
-    write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials), kScratch);
+    write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials),
+                      kScratch);
     if (end) session_.reset();
   }
   if (!failure.empty()) out = failed_outcome(spec, failure);

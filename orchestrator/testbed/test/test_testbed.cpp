@@ -46,7 +46,7 @@ TEST(TrialFiles, ConfigAndSpecRoundTrip) {
     auto scs = load_selected_scenarios(cfg);
     TrialSpec spec = make_trial_spec(cfg, scs[1]);
     dds::write_trial_files(cfg, spec, d + "/work");
-    TrialSpec back = dds::read_trial_spec(d + "/work/config.yaml", d + "/work/trial.yaml", nullptr);
+    TrialSpec back = load_trial_description(d + "/work/trial.yaml").spec;
     EXPECT_EQ(back.seed, spec.seed);
     EXPECT_EQ(back.starts, spec.starts);
     EXPECT_EQ(back.heading, spec.heading);
@@ -95,7 +95,7 @@ TEST(Launcher, CommandLines) {
   EXPECT_EQ(dds::ssh_signal_command("/r/.h-1.pgid", 15),
             "test -r '/r/.h-1.pgid' && kill -15 -- -\"$(cat '/r/.h-1.pgid')\" 2>/dev/null; true");
   EXPECT_EQ(dds::ssh_check_command("/opt/b", "/r/t"),
-            "'/opt/b/mrtb-world' --version && '/opt/b/mrtb-agent' --version && test -r '/r/t/config.yaml' && echo "
+            "'/opt/b/mrtb-world' --version && '/opt/b/mrtb-agent' --version && test -r '/r/t/trial.yaml' && echo "
             "work-dir-ok");
 }
 

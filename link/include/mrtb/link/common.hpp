@@ -136,8 +136,7 @@ inline constexpr int64_t kBlockedWriteNs = 1000000;
 // threads): same CPU share as SCHED_OTHER, but a woken thread does not preempt the running one. In the
 // lock-step testbed a step's sends then no longer switch to each receiver's receive thread at once;
 // the receivers run when the stepping process waits (fewer context switches, same outcomes).
-// Called by mrtb-world and mrtb-agent before their participant exists (virtual clock only:
-// batch_scheduling_for). False if the kernel refused or MRTB_DDS_SCHED_BATCH
+// Called by mrtb-world and mrtb-agent before their participant exists (virtual clock only). False if the kernel refused or MRTB_DDS_SCHED_BATCH
 // is 0 (then nothing changed).
 bool use_batch_scheduling();
 

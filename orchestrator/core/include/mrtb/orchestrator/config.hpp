@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mrtb/core/scenario.hpp"
+#include "mrtb/description/sections.hpp"
 #include "mrtb/netem/channel.hpp"
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/robot/shell.hpp"
@@ -19,11 +20,10 @@ namespace mrtb {
 
 // Upper bounds of sizes (documented in docs/configuration.md); larger values are refused by the loader.
 inline constexpr int kMaxRobots = 99;                          // two-digit robot ids
-inline constexpr int kMaxBundleLength = 1000;                  // allocator.bundle_length, factors.bundle_lengths
-inline constexpr long kMaxCapEvents = 1000000000L;             // caps.max_events, caps.max_stagnant_events
 inline constexpr int kMaxScenarioRows = kMaxScenarioFileRows;  // num_trials, a generated set's count
 inline constexpr double kMaxSeconds = 86400.0 * 7;             // testbed.wall_clock_limit_s, teardown_grace_s
-// (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/core/cell.hpp)
+// (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/core/cell.hpp; kMaxBundleLength and
+// kMaxCapEvents with their sections in mrtb/description/sections.hpp)
 
 struct MissionConfig {
   int grid_size = 19;

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/description/version.hpp"
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/sim/trial.hpp"
@@ -58,9 +59,7 @@ TrialOutcome failed_outcome(const TrialSpec& spec, const std::string& why);
 // claimed success), bus counters of the trial's size, the allocator's name.
 void complete_outcome(TrialOutcome& o, const TrialSpec& spec);
 
-// Version strings recorded with every run.
-std::string mrtb_version();
-std::string mrtb_git_commit();
+// Version strings recorded with every run (mrtb_version and mrtb_git_commit: mrtb/description/version.hpp).
 std::string cyclonedds_version();
 
 }  // namespace mrtb

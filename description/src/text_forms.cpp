@@ -1,4 +1,4 @@
-#include "mrtb/link/trial_files.hpp"
+#include "mrtb/description/text_forms.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-namespace mrtb::dds {
+namespace mrtb {
 
 std::string hexd(double v) {
   char b[64];
@@ -36,4 +36,4 @@ std::vector<Cell> read_cells(const YAML::Node& n) {
   return v;
 }
 
-}  // namespace mrtb::dds
+}  // namespace mrtb

@@ -2,8 +2,8 @@
 // The `channel:` section of a config: a loss model chosen by `model:` plus delay and protection.
 #include <yaml-cpp/yaml.h>
 
+#include "mrtb/description/yaml_util.hpp"
 #include "mrtb/netem/channel.hpp"
-#include "mrtb/orchestrator/yaml_util.hpp"
 
 namespace mrtb {
 

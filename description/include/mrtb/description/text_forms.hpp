@@ -1,7 +1,6 @@
 #pragma once
-// Exact text forms shared by the testbed's files (trial.yaml, outcome.yaml): doubles as hex floats,
-// cell lists as YAML flow sequences. The config-aware trial files (config.yaml + trial.yaml) are the
-// orchestrator's: mrtb/testbed/run_files.hpp (orchestrator/testbed).
+// Exact text forms shared by the testbed's files (the trial description, outcome.yaml): doubles as hex
+// floats, cell lists as YAML flow sequences.
 #include <yaml-cpp/yaml.h>
 
 #include <string>
@@ -9,7 +8,7 @@
 
 #include "mrtb/core/cell.hpp"
 
-namespace mrtb::dds {
+namespace mrtb {
 
 // Exact text form of a double (hex float, "%a"), and its parse.
 std::string hexd(double v);
@@ -19,4 +18,4 @@ double parse_hexd(const std::string& s);
 void emit_cells(YAML::Emitter& o, const std::vector<Cell>& v);
 std::vector<Cell> read_cells(const YAML::Node& n);
 
-}  // namespace mrtb::dds
+}  // namespace mrtb

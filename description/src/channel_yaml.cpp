@@ -1,4 +1,4 @@
-#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/description/channel_yaml.hpp"
 
 #include <cmath>
 #include <filesystem>

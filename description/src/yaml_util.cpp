@@ -1,4 +1,4 @@
-#include "mrtb/orchestrator/yaml_util.hpp"
+#include "mrtb/description/yaml_util.hpp"
 
 #include <filesystem>
 #include <map>

@@ -1,0 +1,39 @@
+#pragma once
+// The process-facing trial description: everything mrtb-world and mrtb-agent are given of a trial, in
+// one YAML file (DIR/trial.yaml) that the orchestrator writes and the processes read. It holds the
+// TrialSpec (the trial's id, seed, grid, robots, starts, heading and targets, and its allocator,
+// channel, timing, planner, shell and caps sections, written with the run config's own section
+// writers) and what the processes take from the run: the clock, the real-time scale and whether the
+// world records the event log. The processes never see the run config.
+#include <yaml-cpp/yaml.h>
+
+#include <string>
+
+#include "mrtb/sim/trial.hpp"
+
+namespace mrtb {
+
+// testbed.clock: the engine's virtual clock, or each process on CLOCK_MONOTONIC (docs/testbed.md).
+enum class Clock { Virtual, Realtime };
+const char* clock_name(Clock c);  // virtual | realtime
+// "" and sets `c` when `s` names a clock, else the reason for a one-line error.
+std::string parse_clock(const std::string& s, Clock& c);
+
+struct TrialDescription {
+  TrialSpec spec;
+  Clock clock = Clock::Virtual;
+  double realtime_scale = 1.0;  // realtime: wall seconds per simulated second
+  bool event_log = false;       // the world writes the trial's event log (events.csv)
+};
+
+// The description's file in a trial's folder.
+inline constexpr const char* kTrialDescriptionFile = "trial.yaml";
+
+// The description as YAML (every field written; doubles in their shortest exact form).
+std::string dump_trial_description(const TrialDescription& d);
+// Strict reading (unknown keys, bad types and values are InputErrors naming `file`, the key and the
+// reason); a plugin allocator is loaded and checked against its pinned sha256 as the config loader does.
+TrialDescription parse_trial_description(const YAML::Node& root, const std::string& file);
+TrialDescription load_trial_description(const std::string& path);
+
+}  // namespace mrtb

@@ -1,0 +1,137 @@
+#include "mrtb/description/trial_description.hpp"
+
+#include <cmath>
+#include <filesystem>
+
+#include "mrtb/core/format.hpp"
+#include "mrtb/description/channel_yaml.hpp"
+#include "mrtb/description/sections.hpp"
+#include "mrtb/description/text_forms.hpp"
+#include "mrtb/description/yaml_util.hpp"
+
+namespace mrtb {
+
+using yamlx::Ctx;
+
+const char* clock_name(Clock c) { return c == Clock::Realtime ? "realtime" : "virtual"; }
+
+std::string parse_clock(const std::string& s, Clock& c) {
+  if (s == "virtual")
+    c = Clock::Virtual;
+  else if (s == "realtime")
+    c = Clock::Realtime;
+  else
+    return "must be virtual or realtime (got '" + s + "')";
+  return "";
+}
+
+namespace {
+
+// A list of [x, y] cells inside the grid.
+std::vector<Cell> parse_cells(const Ctx& ctx, const YAML::Node& n, const std::string& key, int side) {
+  if (!n) ctx.fail(key, "is required");
+  if (!n.IsSequence()) ctx.fail(key, "must be a list of [x, y] cells");
+  std::vector<Cell> v;
+  for (auto e : n) {
+    if (!e.IsSequence() || e.size() != 2) ctx.fail(key, "must be a list of [x, y] cells");
+    Cell c{ctx.as<int>(e[0], key), ctx.as<int>(e[1], key)};
+    if (c.x < 0 || c.y < 0 || c.x >= side || c.y >= side)
+      ctx.fail(key, "cell [" + std::to_string(c.x) + ", " + std::to_string(c.y) + "] is outside the " +
+                        std::to_string(side) + "x" + std::to_string(side) + " grid");
+    v.push_back(c);
+  }
+  return v;
+}
+
+void parse_trial(const Ctx& ctx, const YAML::Node& n, TrialSpec& s) {
+  const std::string p = "trial";
+  if (!n) ctx.fail(p, "is required");
+  ctx.only_keys(n, p, {"trial_id", "seed", "grid_side", "robots", "heading", "starts", "targets"});
+  s.scenario.trial_id = ctx.require<int>(n, p, "trial_id");
+  s.seed = ctx.require<uint64_t>(n, p, "seed");
+  s.grid_side = ctx.require<int>(n, p, "grid_side");
+  if (s.grid_side < 2 || s.grid_side > kMaxGridSide)
+    ctx.fail("trial.grid_side", "must be in [2, " + std::to_string(kMaxGridSide) + "]");
+  s.robots = ctx.require<int>(n, p, "robots");
+  if (s.robots < 1) ctx.fail("trial.robots", "must be >= 1");
+  auto hd = n["heading"];
+  if (!hd || !hd.IsSequence() || hd.size() != 2) ctx.fail("trial.heading", "must be [dx, dy]");
+  s.heading = Cell{ctx.as<int>(hd[0], "trial.heading"), ctx.as<int>(hd[1], "trial.heading")};
+  s.starts = parse_cells(ctx, n["starts"], "trial.starts", s.grid_side);
+  if (int(s.starts.size()) != s.robots) ctx.fail("trial.starts", "one start per robot needed");
+  s.scenario.targets = parse_cells(ctx, n["targets"], "trial.targets", s.grid_side);
+}
+
+void parse_run(const Ctx& ctx, const YAML::Node& n, TrialDescription& d) {
+  const std::string p = "run";
+  if (!n) ctx.fail(p, "is required");
+  ctx.only_keys(n, p, {"clock", "realtime_scale", "event_log"});
+  if (std::string why = parse_clock(ctx.require<std::string>(n, p, "clock"), d.clock); !why.empty())
+    ctx.fail("run.clock", why);
+  d.realtime_scale = ctx.require<double>(n, p, "realtime_scale");
+  if (!(d.realtime_scale > 0) || !std::isfinite(d.realtime_scale)) ctx.fail("run.realtime_scale", "must be > 0");
+  d.event_log = ctx.require<bool>(n, p, "event_log");
+}
+
+}  // namespace
+
+std::string dump_trial_description(const TrialDescription& d) {
+  const TrialSpec& s = d.spec;
+  YAML::Emitter o;
+  o << YAML::BeginMap;
+  o << YAML::Key << "trial" << YAML::Value << YAML::BeginMap;
+  o << YAML::Key << "trial_id" << YAML::Value << s.scenario.trial_id;
+  o << YAML::Key << "seed" << YAML::Value << s.seed;
+  o << YAML::Key << "grid_side" << YAML::Value << s.grid_side;
+  o << YAML::Key << "robots" << YAML::Value << s.robots;
+  o << YAML::Key << "heading" << YAML::Value << YAML::Flow << YAML::BeginSeq << s.heading.x << s.heading.y
+    << YAML::EndSeq;
+  o << YAML::Key << "starts" << YAML::Value;
+  emit_cells(o, s.starts);
+  o << YAML::Key << "targets" << YAML::Value;
+  emit_cells(o, s.scenario.targets);
+  o << YAML::EndMap;
+  o << YAML::Key << "allocator" << YAML::Value;
+  emit_allocator(o, s.allocator);
+  o << YAML::Key << "channel" << YAML::Value;
+  emit_channel(o, s.channel);
+  o << YAML::Key << "timing" << YAML::Value;
+  emit_timing(o, s.shell, s.scheduler);
+  o << YAML::Key << "planner" << YAML::Value;
+  emit_planner(o, s.shell.planner);
+  o << YAML::Key << "shell" << YAML::Value;
+  emit_shell(o, s.shell);
+  o << YAML::Key << "caps" << YAML::Value;
+  emit_caps(o, s.caps);
+  o << YAML::Key << "run" << YAML::Value << YAML::BeginMap;
+  o << YAML::Key << "clock" << YAML::Value << clock_name(d.clock);
+  o << YAML::Key << "realtime_scale" << YAML::Value << py_repr(d.realtime_scale);
+  o << YAML::Key << "event_log" << YAML::Value << d.event_log;
+  o << YAML::EndMap;
+  o << YAML::EndMap;
+  return std::string(o.c_str()) + "\n";
+}
+
+TrialDescription parse_trial_description(const YAML::Node& root, const std::string& file) {
+  Ctx ctx(file);
+  if (!root || root.IsNull()) throw InputError(file + ": empty trial description");
+  ctx.only_keys(root, "", {"trial", "allocator", "channel", "timing", "planner", "shell", "caps", "run"});
+  TrialDescription d;
+  TrialSpec& s = d.spec;
+  parse_trial(ctx, root["trial"], s);
+  const std::string base = std::filesystem::path(file).parent_path().string();
+  s.allocator = parse_allocator(ctx, root["allocator"], base.empty() ? "." : base);
+  s.channel = parse_channel(ctx, root["channel"], "channel", s.robots);
+  parse_timing(ctx, root["timing"], s.shell, s.scheduler);
+  parse_planner(ctx, root["planner"], s.shell.planner);
+  parse_shell(ctx, root["shell"], s.shell);
+  s.caps = parse_caps(ctx, root["caps"]);
+  parse_run(ctx, root["run"], d);
+  return d;
+}
+
+TrialDescription load_trial_description(const std::string& path) {
+  return parse_trial_description(yamlx::load_file(path), path);
+}
+
+}  // namespace mrtb
