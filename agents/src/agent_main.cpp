@@ -76,9 +76,9 @@ int mrtb::dds::agent_main(int argc, char** argv) {
               domain, robot, spec.robots, spec.allocator.name);
     // SCHED_BATCH for a virtual-clock process, before its participant (and so any Cyclone thread)
     // exists; a real-time process keeps the normal policy, its timers must wake it on time.
-    if (desc.clock == Clock::Virtual) use_batch_scheduling();
+    if (desc.clock == ClockMode::Virtual) use_batch_scheduling();
     agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
-    if (desc.clock == Clock::Realtime) agent->set_realtime(desc.realtime_scale);
+    if (desc.clock == ClockMode::Realtime) agent->set_realtime(desc.realtime_scale);
     if (session) {
       agent->set_session([](const std::string& p) { return load_trial_description(p).spec; },
                          agent_process_name(robot));

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "mrtb/core/format.hpp"
+#include "mrtb/description/archive.hpp"
 #include "mrtb/robot/plugin_allocator.hpp"
 
 namespace mrtb {
@@ -130,121 +131,50 @@ void emit_allocator(YAML::Emitter& o, const AllocatorConfig& a) {
 }
 
 void parse_timing(const Ctx& ctx, const YAML::Node& n, ShellConfig& s, SchedulerConfig& sc) {
-  const std::string p = "timing";
-  ctx.only_keys(
-      n, p,
-      {"turn_quarter_s", "replan_delay_s", "no_goal_delay_s", "collision_intent_settle_s",
-       "collision_goal_backoff_max_s", "quarantine_schedule_s", "stalled_allocation_recovery_s", "async_step_mean_s",
-       "async_step_jitter_s", "async_min_delay_s", "async_max_delay_s", "async_initial_spread_s"});
-  auto nonneg = [&](const char* key, double& v) {
-    v = ctx.get<double>(n, p, key, v);
-    ctx.check_min(v, 0.0, Ctx::join(p, key));
-  };
-  nonneg("turn_quarter_s", s.turn_quarter_s);
-  nonneg("replan_delay_s", s.replan_delay_s);
-  nonneg("no_goal_delay_s", s.no_goal_delay_s);
-  nonneg("collision_intent_settle_s", s.collision_intent_settle_s);
-  nonneg("collision_goal_backoff_max_s", s.collision_goal_backoff_max_s);
-  nonneg("stalled_allocation_recovery_s", s.stalled_allocation_recovery_s);
-  nonneg("async_step_mean_s", sc.async_step_mean_s);
-  nonneg("async_step_jitter_s", sc.async_step_jitter_s);
-  nonneg("async_min_delay_s", sc.async_min_delay_s);
-  nonneg("async_max_delay_s", sc.async_max_delay_s);
-  nonneg("async_initial_spread_s", sc.async_initial_spread_s);
+  archive::load_section(ctx, n, "timing", [&](auto* a) {
+    s.SerializeTiming(a);
+    sc.Serialize(a);
+  });
   if (sc.async_min_delay_s > sc.async_max_delay_s)
     ctx.fail("timing.async_min_delay_s", "must not exceed timing.async_max_delay_s");
-  if (n && n["quarantine_schedule_s"]) {
-    auto q = n["quarantine_schedule_s"];
-    if (!q.IsSequence() || q.size() == 0)
-      ctx.fail("timing.quarantine_schedule_s", "must be a non-empty list of seconds");
-    s.quarantine_schedule_s.clear();
-    for (auto e : q) {
-      double v = ctx.as<double>(e, "timing.quarantine_schedule_s");
-      ctx.check_min(v, 0.0, "timing.quarantine_schedule_s");
-      s.quarantine_schedule_s.push_back(v);
-    }
-  }
 }
 
-void emit_timing(YAML::Emitter& o, const ShellConfig& s, const SchedulerConfig& sc) {
-  auto num = [](double v) { return py_repr(v); };
-  o << YAML::BeginMap;
-  o << YAML::Key << "turn_quarter_s" << YAML::Value << num(s.turn_quarter_s);
-  o << YAML::Key << "replan_delay_s" << YAML::Value << num(s.replan_delay_s);
-  o << YAML::Key << "no_goal_delay_s" << YAML::Value << num(s.no_goal_delay_s);
-  o << YAML::Key << "collision_intent_settle_s" << YAML::Value << num(s.collision_intent_settle_s);
-  o << YAML::Key << "collision_goal_backoff_max_s" << YAML::Value << num(s.collision_goal_backoff_max_s);
-  o << YAML::Key << "quarantine_schedule_s" << YAML::Value << YAML::Flow << YAML::BeginSeq;
-  for (double q : s.quarantine_schedule_s) o << num(q);
-  o << YAML::EndSeq;
-  o << YAML::Key << "stalled_allocation_recovery_s" << YAML::Value << num(s.stalled_allocation_recovery_s);
-  o << YAML::Key << "async_step_mean_s" << YAML::Value << num(sc.async_step_mean_s);
-  o << YAML::Key << "async_step_jitter_s" << YAML::Value << num(sc.async_step_jitter_s);
-  o << YAML::Key << "async_min_delay_s" << YAML::Value << num(sc.async_min_delay_s);
-  o << YAML::Key << "async_max_delay_s" << YAML::Value << num(sc.async_max_delay_s);
-  o << YAML::Key << "async_initial_spread_s" << YAML::Value << num(sc.async_initial_spread_s);
-  o << YAML::EndMap;
+void emit_timing(YAML::Emitter& o, const ShellConfig& s0, const SchedulerConfig& sc0) {
+  ShellConfig s = s0;
+  SchedulerConfig sc = sc0;
+  archive::dump_section(o, [&](auto* a) {
+    s.SerializeTiming(a);
+    sc.Serialize(a);
+  });
 }
 
 void parse_planner(const Ctx& ctx, const YAML::Node& n, PlannerConfig& pl) {
-  const std::string p = "planner";
-  ctx.only_keys(n, p, {"move_cost", "turn_cost", "visited_step_penalty", "reward_factor", "min_step_cost"});
-  pl.move_cost = ctx.get<double>(n, p, "move_cost", pl.move_cost);
-  pl.turn_cost = ctx.get<double>(n, p, "turn_cost", pl.turn_cost);
-  pl.visited_step_penalty = ctx.get<double>(n, p, "visited_step_penalty", pl.visited_step_penalty);
-  pl.reward_factor = ctx.get<double>(n, p, "reward_factor", pl.reward_factor);
-  pl.min_step_cost = ctx.get<double>(n, p, "min_step_cost", pl.min_step_cost);
-  if (pl.min_step_cost <= 0) ctx.fail("planner.min_step_cost", "must be > 0");
+  archive::load_section(ctx, n, "planner", [&](auto* a) { pl.Serialize(a); });
 }
 
-void emit_planner(YAML::Emitter& o, const PlannerConfig& pl) {
-  auto num = [](double v) { return py_repr(v); };
-  o << YAML::BeginMap;
-  o << YAML::Key << "move_cost" << YAML::Value << num(pl.move_cost);
-  o << YAML::Key << "turn_cost" << YAML::Value << num(pl.turn_cost);
-  o << YAML::Key << "visited_step_penalty" << YAML::Value << num(pl.visited_step_penalty);
-  o << YAML::Key << "reward_factor" << YAML::Value << num(pl.reward_factor);
-  o << YAML::Key << "min_step_cost" << YAML::Value << num(pl.min_step_cost);
-  o << YAML::EndMap;
+void emit_planner(YAML::Emitter& o, const PlannerConfig& pl0) {
+  PlannerConfig pl = pl0;
+  archive::dump_section(o, [&](auto* a) { pl.Serialize(a); });
 }
 
 void parse_shell(const Ctx& ctx, const YAML::Node& n, ShellConfig& s) {
-  ctx.only_keys(n, "shell", {"blocked_goal_rule"});
-  std::string r = ctx.get<std::string>(n, "shell", "blocked_goal_rule", "legacy");
-  if (r == "legacy")
-    s.blocked_goal_rule = BlockedGoalRule::Legacy;
-  else if (r == "schedule")
-    s.blocked_goal_rule = BlockedGoalRule::Schedule;
-  else
-    ctx.fail("shell.blocked_goal_rule", "must be legacy or schedule (got '" + r + "')");
+  archive::load_section(ctx, n, "shell", [&](auto* a) { s.Serialize(a); });
 }
 
-void emit_shell(YAML::Emitter& o, const ShellConfig& s) {
-  o << YAML::BeginMap;
-  o << YAML::Key << "blocked_goal_rule" << YAML::Value
-    << (s.blocked_goal_rule == BlockedGoalRule::Legacy ? "legacy" : "schedule");
-  o << YAML::EndMap;
+void emit_shell(YAML::Emitter& o, const ShellConfig& s0) {
+  ShellConfig s = s0;
+  archive::dump_section(o, [&](auto* a) { s.Serialize(a); });
 }
 
 CapsConfig parse_caps(const Ctx& ctx, const YAML::Node& n) {
   CapsConfig c;
-  ctx.only_keys(n, "caps", {"max_events", "max_stagnant_events"});
-  c.max_events = ctx.get<long>(n, "caps", "max_events", c.max_events);
-  c.max_stagnant_events = ctx.get<long>(n, "caps", "max_stagnant_events", c.max_stagnant_events);
-  if (c.max_events < 1) ctx.fail("caps.max_events", "must be >= 1");
-  if (c.max_stagnant_events < 1) ctx.fail("caps.max_stagnant_events", "must be >= 1");
-  for (auto [key, v] : {std::pair<const char*, long>{"caps.max_events", c.max_events},
-                        {"caps.max_stagnant_events", c.max_stagnant_events}})
-    if (v > kMaxCapEvents)
-      ctx.fail(key, "must be <= " + std::to_string(kMaxCapEvents) + " (got " + std::to_string(v) + ")");
+  archive::load_section(ctx, n, "caps", [&](auto* a) { c.Serialize(a); });
   return c;
 }
 
-void emit_caps(YAML::Emitter& o, const CapsConfig& c) {
-  o << YAML::BeginMap;
-  o << YAML::Key << "max_events" << YAML::Value << c.max_events;
-  o << YAML::Key << "max_stagnant_events" << YAML::Value << c.max_stagnant_events;
-  o << YAML::EndMap;
+void emit_caps(YAML::Emitter& o, const CapsConfig& c0) {
+  CapsConfig c = c0;
+  archive::dump_section(o, [&](auto* a) { c.Serialize(a); });
 }
 
 }  // namespace mrtb

@@ -13,13 +13,13 @@ namespace mrtb {
 
 using yamlx::Ctx;
 
-const char* clock_name(Clock c) { return c == Clock::Realtime ? "realtime" : "virtual"; }
+const char* clock_name(ClockMode c) { return c == ClockMode::Realtime ? "realtime" : "virtual"; }
 
-std::string parse_clock(const std::string& s, Clock& c) {
+std::string parse_clock(const std::string& s, ClockMode& c) {
   if (s == "virtual")
-    c = Clock::Virtual;
+    c = ClockMode::Virtual;
   else if (s == "realtime")
-    c = Clock::Realtime;
+    c = ClockMode::Realtime;
   else
     return "must be virtual or realtime (got '" + s + "')";
   return "";

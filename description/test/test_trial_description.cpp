@@ -182,7 +182,7 @@ TrialDescription sample(const std::string& dir, const std::string& channel_yaml)
   s.shell.blocked_goal_rule = BlockedGoalRule::Schedule;
   s.scheduler = {1.7, 0.2, 1.4, 1.9, 0.3};
   s.caps = {1234, 567};
-  d.clock = Clock::Realtime;
+  d.clock = ClockMode::Realtime;
   d.realtime_scale = 0.1;
   d.event_log = true;
   return d;
@@ -226,7 +226,7 @@ TEST(TrialDescription, RoundTripsEveryChannelKindAndAPluginWithParams) {
     same(d, round_trip(d, dir));
   }
   TrialDescription v = sample(dir, "{model: ideal}");
-  v.clock = Clock::Virtual;
+  v.clock = ClockMode::Virtual;
   v.event_log = false;
   v.spec.allocator = AllocatorConfig{};  // a built-in allocator: no plugin keys written
   const TrialDescription back = round_trip(v, dir);
@@ -247,7 +247,18 @@ TEST(TrialDescription, RefusesWhatItDoesNotKnowInOneLine) {
       {"robots: 4", "robots: four", "key 'trial.robots': must be an integer (got 'four')"},
       {"p: 0.25", "p: 1.5", "key 'channel.p': must be in [0, 1]"},
       {"  trial_id: 41\n", "", "key 'trial.trial_id': is required"},
-      {"max_events: 1234", "max_events: 0", "key 'caps.max_events': must be >= 1"},
+      {"max_events: 1234", "max_events: 0", "key 'caps.max_events': must be >= 1 (got 0)"},
+      {"max_events: 1234", "max_events: 5000000000", "key 'caps.max_events': must be <= 1000000000 (got 5000000000)"},
+      {"blocked_goal_rule: schedule", "blocked_goal_rule: often",
+       "key 'shell.blocked_goal_rule': must be legacy or schedule (got 'often')"},
+      {"min_step_cost: 0.02", "min_step_cost: 0", "key 'planner.min_step_cost': must be > 0 (got 0)"},
+      {"quarantine_schedule_s: [1.0, 2.5]", "quarantine_schedule_s: [1, -2]",
+       "key 'timing.quarantine_schedule_s': must be >= 0 (got -2)"},
+      {"quarantine_schedule_s: [1.0, 2.5]", "quarantine_schedule_s: []",
+       "key 'timing.quarantine_schedule_s': must be a non-empty list of numbers"},
+      {"turn_quarter_s: 0.1", "turn_quarter_s: -0.5", "key 'timing.turn_quarter_s': must be >= 0 (got -0.5)"},
+      {"turn_quarter_s: 0.1", "turn_quarter_s: 0.1\n  turn_half_s: 1",
+       "key 'timing.turn_half_s': unknown key (allowed here: async_initial_spread_s,"},
   };
   for (auto& c : cases) {
     SCOPED_TRACE(c.to);

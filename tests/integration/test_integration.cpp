@@ -339,7 +339,7 @@ TEST(DdsFailure, ARunThatStandsStillForSecondsFailsNoTrial) {
 TEST(DdsFailure, RealtimeClockWithSequencedDecisionsIsRejectedBeforeAnyProcessStarts) {
   std::string d = tmpdir("rt");
   RunConfig cfg = config(d, 2, "nearest", "{model: ideal}");
-  cfg.testbed.clock = "realtime";
+  cfg.testbed.clock = ClockMode::Realtime;
   auto scs = load_selected_scenarios(cfg);
   dds::DdsRunner runner(opts());
   try {

@@ -235,7 +235,7 @@ Agreement agreement(const std::string& name, const std::string& alloc, int b, co
   RunConfig rt = load_run_config(write_config(d, 4, alloc, b, channel,
                                               "{clock: realtime, realtime_scale: 0.05, wall_clock_limit_s: 120}", 0, 50));
   RunConfig vt = rt;
-  vt.testbed.clock = "virtual";
+  vt.testbed.clock = ClockMode::Virtual;
   vt.channel.decisions = netem::DecisionSource::Sequenced;  // the study's (reference) decisions
   auto scs = load_selected_scenarios(rt);
   dds::DdsRunner runner(opts());

@@ -76,7 +76,7 @@ struct CtlLine {
 // SCHED_BATCH for a virtual-clock process, before its participant (and so any Cyclone thread) exists;
 // a real-time process keeps the normal policy, its timers must wake it on time.
 void schedule_for(const TrialDescription& d) {
-  if (d.clock == Clock::Virtual) use_batch_scheduling();
+  if (d.clock == ClockMode::Virtual) use_batch_scheduling();
 }
 
 // The trial's event log writer (events.csv in `wd`), when the description asks for it.
@@ -92,7 +92,7 @@ int run_session(const TrialDescription& first, uint64_t session_id, int domain, 
             first.spec.robots, first.spec.allocator.name);
   schedule_for(first);
   World w(first.spec.robots, session_id, domain, log, timeout);
-  if (first.clock == Clock::Realtime) w.set_realtime(first.realtime_scale);
+  if (first.clock == ClockMode::Realtime) w.set_realtime(first.realtime_scale);
   w.ready(match_timeout);
   ctl.write_line("ready");
   std::string line;
@@ -119,7 +119,7 @@ int run_session(const TrialDescription& first, uint64_t session_id, int domain, 
     w.set_event_sink(events ? &*events : nullptr);
     w.begin_trial(spec, run_id);
     w.begin_agents(wd, crash_agent, crash_at, hang_agent, hang_at);
-    if (d.clock == Clock::Realtime)
+    if (d.clock == ClockMode::Realtime)
       w.run_realtime();
     else
       w.run();
@@ -183,10 +183,10 @@ int mrtb::dds::world_main(int argc, char** argv) {
     std::optional<EventLogWriter> events;
     open_event_log(events, d, wd);
     w.set_event_sink(events ? &*events : nullptr);
-    if (d.clock == Clock::Realtime) w.set_realtime(d.realtime_scale);
+    if (d.clock == ClockMode::Realtime) w.set_realtime(d.realtime_scale);
     w.begin_trial(spec, run_id);
     w.ready(match_timeout);
-    if (d.clock == Clock::Realtime)
+    if (d.clock == ClockMode::Realtime)
       w.run_realtime();
     else
       w.run();

@@ -360,7 +360,7 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   c.plugin_sha256 = c.sets.front().cfg.allocator.plugin_sha256;
   if (c.clocks.empty()) {
     const auto& tb = c.sets.front().cfg.testbed;
-    c.clocks.push_back(ClockLevel{tb.clock, tb.clock, tb.realtime_scale});
+    c.clocks.push_back(ClockLevel{clock_name(tb.clock), clock_name(tb.clock), tb.realtime_scale});
   }
 
   // Resolved definition and fingerprint (transport, jobs, retries, output folder and the testbed's
@@ -459,14 +459,14 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
             rc.allocator.name = c.allocators[ai];
             rc.allocator.bundle_length = c.bundle_lengths[bi];
             rc.channel = c.channels[ci].cfg;
-            rc.testbed.transport = c.transport;
+            (void)parse_transport(c.transport, rc.testbed.transport);  // checked when parsed
             rc.output_dir = c.output_dir;
-            rc.testbed.clock = c.clocks[ki].clock;
+            (void)parse_clock(c.clocks[ki].clock, rc.testbed.clock);  // checked when parsed
             rc.testbed.realtime_scale = c.clocks[ki].scale;
-            if (rc.testbed.clock == "realtime") {  // the agents decide on arrival (as in a run config)
+            if (rc.testbed.clock == ClockMode::Realtime) {  // the agents decide on arrival (as in a run config)
               rc.channel.decisions = netem::DecisionSource::Local;
               RunConfig chk = rc;  // the transport is checked when the campaign runs (--transport may change it)
-              chk.testbed.transport = "dds";
+              chk.testbed.transport = Transport::Dds;
               if (auto [key, why] = realtime_problem(chk); !key.empty())
                 ctx.fail("factors.clocks", "channel '" + c.channels[ci].name + "': " + key + ": " + why);
             }

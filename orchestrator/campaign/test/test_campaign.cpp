@@ -134,9 +134,9 @@ TEST(CampaignMatrix, ClocksFactorExpandsAndLabelsRows) {
   EXPECT_EQ(c.runs[4].id, "t10/" + a0 + "/B1/bernoulli_0.25/virtual/s0/trial0000");
   const RunConfig& v = run_config(c, c.runs[0]);
   const RunConfig& r = run_config(c, c.runs[2]);
-  EXPECT_EQ(v.testbed.clock, "virtual");
+  EXPECT_EQ(v.testbed.clock, ClockMode::Virtual);
   EXPECT_EQ(v.channel.decisions, netem::DecisionSource::Sequenced);
-  EXPECT_EQ(r.testbed.clock, "realtime");
+  EXPECT_EQ(r.testbed.clock, ClockMode::Realtime);
   EXPECT_EQ(r.testbed.realtime_scale, 0.05);
   EXPECT_EQ(r.channel.decisions, netem::DecisionSource::Local);
   std::map<std::string, std::string> ev, er;

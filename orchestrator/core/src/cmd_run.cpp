@@ -61,8 +61,8 @@ void add_run_command(CLI::App& app) {
   sub->callback([o, sub] {
     RunConfig cfg = load_run_config(o->config);
     if (!o->transport.empty()) {
-      if (const std::string e = transport_error(o->transport); !e.empty()) throw InputError("--transport: " + e);
-      cfg.testbed.transport = o->transport;
+      if (const std::string e = parse_transport(o->transport, cfg.testbed.transport); !e.empty())
+        throw InputError("--transport: " + e);
       if (auto [key, why] = realtime_problem(cfg); !key.empty()) throw InputError("--transport: " + why);
     }
     const bool out_given = sub->count("--out") > 0;  // an empty --out is an error, not output.dir
@@ -96,8 +96,8 @@ void add_run_command(CLI::App& app) {
         if (it == recs.end() || it->trial_id != sc.trial_id) uncovered.push_back(sc.trial_id);
         return true;
       };
-    const size_t total = scan_selected_scenarios(cfg, each, o->first_trial ? "--first-trial" : "",
-                                                 o->num_trials ? "--num-trials" : "");
+    const size_t total =
+        scan_selected_scenarios(cfg, each, o->first_trial ? "--first-trial" : "", o->num_trials ? "--num-trials" : "");
     if (!uncovered.empty()) {
       std::string ids;
       for (size_t i = 0; i < uncovered.size() && i < 5; ++i) ids += (i ? ", " : "") + std::to_string(uncovered[i]);
@@ -110,7 +110,7 @@ void add_run_command(CLI::App& app) {
     const OutputTarget target = run_folder_target(
         out_given ? std::string("--out") : cfg.source_file + ": key 'output.dir'", cfg.output_dir, o->force, cfg);
     check_writable(target);
-    auto runner = make_runner(cfg.testbed.transport);
+    auto runner = make_runner(transport_name(cfg.testbed.transport));
     runner->preflight(cfg);
     RunFolder folder(target);
     // --view (docs/observing.md): the run goes on a worker thread, this one tails the running trial's
@@ -142,7 +142,7 @@ void add_run_command(CLI::App& app) {
     double sum_jsum = 0, sum_jmax = 0, sum_sent = 0, sum_copies = 0, sum_drop = 0;
     int ok = 0;
     size_t done = 0;
-    std::optional<RealtimeFigures> worst_rt;  // real time: the trial whose timers kept up worst
+    std::optional<RealtimeFigures> worst_rt;            // real time: the trial whose timers kept up worst
     std::vector<std::pair<int, std::string>> failures;  // (trial id, reason), printed under the table
     // Real time: the criterion furthest over its bound over every trial (the trial named), and how
     // many trials held / missed on each criterion.
@@ -195,8 +195,8 @@ void add_run_command(CLI::App& app) {
               const RealtimeVerdict v = realtime_verdict(*out.realtime);
               if (v.held) break;
               if (!o->quiet)
-                lines << "trial " << sc.trial_id << " missed real time (" << v.reason() << "); running it again (attempt "
-                      << attempts + 1 << " of " << kRealtimeRunReruns + 1 << ")\n"
+                lines << "trial " << sc.trial_id << " missed real time (" << v.reason()
+                      << "); running it again (attempt " << attempts + 1 << " of " << kRealtimeRunReruns + 1 << ")\n"
                       << std::flush;
               out = runner->run(cfg, spec, work);
               ++attempts;
@@ -219,8 +219,8 @@ void add_run_command(CLI::App& app) {
           auto num = [&](const char* col) { return std::atol(sp.get(0, col).c_str()); };
           const long jsum = num("total_team_steps"), jmax = num("max_robot_steps"), sent = num("messages_sent_total"),
                      dropped = num("messages_dropped_total"), copies = num("messages_delivered_total") + dropped;
-          std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %9ld %8ld %8ld\n", sc.trial_id, status.c_str(), jsum,
-                        jmax, num("events_processed"), sent, copies, dropped);
+          std::snprintf(line, sizeof line, "%-6d %-10s %6ld %6ld %8ld %9ld %8ld %8ld\n", sc.trial_id, status.c_str(),
+                        jsum, jmax, num("events_processed"), sent, copies, dropped);
           if (!o->quiet) {
             std::string l = line;
             if (!rt_verdict.empty()) l.insert(l.size() - 1, " realtime " + rt_verdict);

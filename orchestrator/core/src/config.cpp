@@ -307,16 +307,15 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
                   {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "realtime_policy",
                    "domain_base", "reuse_processes", "cyclonedds_xml", "hosts", "world_host", "agent_hosts"});
     auto& t = c.testbed;
-    t.transport = ctx.get<std::string>(n, p, "transport", t.transport);
-    if (const std::string e = transport_error(t.transport); !e.empty()) ctx.fail("testbed.transport", e);
+    if (const std::string e = parse_transport(ctx.get<std::string>(n, p, "transport", "dds"), t.transport); !e.empty())
+      ctx.fail("testbed.transport", e);
     t.wall_clock_limit_s = ctx.get<double>(n, p, "wall_clock_limit_s", t.wall_clock_limit_s);
     if (t.wall_clock_limit_s <= 0) ctx.fail("testbed.wall_clock_limit_s", "must be > 0");
     ctx.check_range(t.wall_clock_limit_s, 0, kMaxSeconds, "testbed.wall_clock_limit_s");
     t.teardown_grace_s = ctx.get<double>(n, p, "teardown_grace_s", t.teardown_grace_s);
     ctx.check_range(t.teardown_grace_s, 0.0, kMaxSeconds, "testbed.teardown_grace_s");
-    t.clock = ctx.get<std::string>(n, p, "clock", t.clock);
-    if (t.clock != "virtual" && t.clock != "realtime")
-      ctx.fail("testbed.clock", "must be virtual or realtime (got '" + t.clock + "')");
+    if (const std::string e = parse_clock(ctx.get<std::string>(n, p, "clock", "virtual"), t.clock); !e.empty())
+      ctx.fail("testbed.clock", e);
     t.realtime_scale = ctx.get<double>(n, p, "realtime_scale", t.realtime_scale);
     if (t.realtime_scale <= 0) ctx.fail("testbed.realtime_scale", "must be > 0");
     if (n && n["realtime_policy"]) {
@@ -340,7 +339,7 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
   }
   // Real time: the agents decide every (message, receiver) fate on arrival, from the counter-based
   // local source; an unspecified `decisions` means local, an explicit `sequenced` has no meaning.
-  if (c.testbed.clock == "realtime") {
+  if (c.testbed.clock == ClockMode::Realtime) {
     if (auto ch = root["channel"];
         ch && ch.IsMap() && ch["decisions"] && ch["decisions"].as<std::string>() == "sequenced")
       ctx.fail("channel.decisions",
@@ -355,8 +354,8 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& file, cons
 }
 
 std::pair<std::string, std::string> realtime_problem(const RunConfig& c) {
-  if (c.testbed.clock != "realtime") return {};
-  if (c.testbed.transport != "dds")
+  if (c.testbed.clock != ClockMode::Realtime) return {};
+  if (c.testbed.transport != Transport::Dds)
     return {"testbed.transport",
             "testbed.clock realtime needs the dds transport (robots are processes on their own clocks)"};
   if (!c.testbed.hosts.empty())
@@ -473,10 +472,10 @@ std::string dump_run_config(const RunConfig& c) {
   o << YAML::Key << "mode" << YAML::Value << (c.seed.mode == SeedMode::PerTrial ? "per_trial" : "run_trials");
   o << YAML::EndMap;
   o << YAML::Key << "testbed" << YAML::Value << YAML::BeginMap;
-  o << YAML::Key << "transport" << YAML::Value << c.testbed.transport;
+  o << YAML::Key << "transport" << YAML::Value << transport_name(c.testbed.transport);
   o << YAML::Key << "wall_clock_limit_s" << YAML::Value << num(c.testbed.wall_clock_limit_s);
   o << YAML::Key << "teardown_grace_s" << YAML::Value << num(c.testbed.teardown_grace_s);
-  o << YAML::Key << "clock" << YAML::Value << c.testbed.clock;
+  o << YAML::Key << "clock" << YAML::Value << clock_name(c.testbed.clock);
   o << YAML::Key << "realtime_scale" << YAML::Value << num(c.testbed.realtime_scale);
   o << YAML::Key << "realtime_policy" << YAML::Value << realtime_policy_name(c.testbed.realtime_policy);
   o << YAML::Key << "domain_base" << YAML::Value << c.testbed.domain_base;

@@ -22,7 +22,7 @@ std::map<std::string, RunnerFactory>& registry() {
 TrialOutcome InprocRunner::run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) {
   if (!cfg.records_events() || work_dir.empty()) return run_trial_inproc(spec);
   std::filesystem::create_directories(work_dir);
-  EventLogWriter log(work_dir + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock),
+  EventLogWriter log(work_dir + "/" + kEventLogFile, event_log_header(spec, clock_name(cfg.testbed.clock)),
                      view_writer_options(work_dir));
   return run_trial_inproc(spec, &log);
 }
@@ -66,8 +66,19 @@ RunMeta run_meta(const RunConfig& c) {
 }
 
 std::string transport_error(const std::string& t) {
-  if (t == "dds" || t == "inproc") return "";
-  return "must be dds or inproc (got '" + t + "')";
+  Transport parsed;
+  return parse_transport(t, parsed);
+}
+
+const char* transport_name(Transport t) { return t == Transport::Inproc ? "inproc" : "dds"; }
+
+std::string parse_transport(const std::string& s, Transport& t) {
+  for (auto& [v, name] : names_of(Transport{}))
+    if (s == name) {
+      t = v;
+      return "";
+    }
+  return "must be dds or inproc (got '" + s + "')";
 }
 
 TrialOutcome failed_outcome(const TrialSpec& spec, const std::string& why) {

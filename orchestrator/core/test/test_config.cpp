@@ -167,7 +167,7 @@ TEST(RunCommand, InprocRunWritesTheRunFolder) {
   // config_used.yaml is a loadable, fully resolved config
   auto c = load_run_config((fs::path(out) / "config_used.yaml").string());
   EXPECT_EQ(c.allocator.name, "nearest");
-  EXPECT_EQ(c.testbed.transport, "inproc");
+  EXPECT_EQ(c.testbed.transport, Transport::Inproc);
 }
 
 TEST(RunFolder, StagingFolderOfAKilledRunIsRemovedByTheNextRun) {

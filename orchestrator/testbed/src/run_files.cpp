@@ -34,8 +34,7 @@ std::string session_key(const RunConfig& cfg0, const TrialSpec& spec) {
 TrialDescription trial_description(const RunConfig& cfg, const TrialSpec& spec) {
   TrialDescription d;
   d.spec = spec;
-  if (std::string why = parse_clock(cfg.testbed.clock, d.clock); !why.empty())
-    throw InputError(cfg.source_file + ": key 'testbed.clock': " + why);
+  d.clock = cfg.testbed.clock;
   d.realtime_scale = cfg.testbed.realtime_scale;
   d.event_log = cfg.records_events();
   return d;

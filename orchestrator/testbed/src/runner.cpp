@@ -189,7 +189,7 @@ DdsRunner::DdsRunner(DdsRunnerOptions o) : opt_(std::move(o)) {
 // Real time: the processes run concurrently on their own clocks; `auto` pinning (all on one CPU) would
 // make them queue for it, so it means no pinning there (an explicit CPU is honoured).
 std::string realtime_pin(const RunConfig& cfg, const std::string& pin) {
-  return cfg.testbed.clock == "realtime" && (pin == "auto" || pin.empty()) ? std::string("off") : pin;
+  return cfg.testbed.clock == ClockMode::Realtime && (pin == "auto" || pin.empty()) ? std::string("off") : pin;
 }
 
 void DdsRunner::preflight(const RunConfig& cfg) {

@@ -15,8 +15,8 @@
 namespace mrtb {
 
 // Upper bounds of sizes (documented in docs/configuration.md); larger values are refused by the loader.
-inline constexpr int kMaxBundleLength = 1000;       // allocator.bundle_length, factors.bundle_lengths
-inline constexpr long kMaxCapEvents = 1000000000L;  // caps.max_events, caps.max_stagnant_events
+// (kMaxCapEvents, the caps' bound, lives with CapsConfig in mrtb/sim/trial.hpp.)
+inline constexpr int kMaxBundleLength = 1000;  // allocator.bundle_length, factors.bundle_lengths
 
 // `allocator:` (`n` may be absent: the defaults). A plugin is found (relative paths against
 // `base_dir`, then allocator.plugin_path), loaded, checked against a pinned plugin_sha256 and its

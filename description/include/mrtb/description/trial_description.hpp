@@ -9,19 +9,25 @@
 
 #include <string>
 
+#include "mrtb/core/name_value.hpp"
 #include "mrtb/sim/trial.hpp"
 
 namespace mrtb {
 
 // testbed.clock: the engine's virtual clock, or each process on CLOCK_MONOTONIC (docs/testbed.md).
-enum class Clock { Virtual, Realtime };
-const char* clock_name(Clock c);  // virtual | realtime
+enum class ClockMode { Virtual, Realtime };
+inline EnumNames<ClockMode> names_of(ClockMode) {
+  static constexpr std::pair<ClockMode, const char*> k[] = {{ClockMode::Virtual, "virtual"},
+                                                            {ClockMode::Realtime, "realtime"}};
+  return k;
+}
+const char* clock_name(ClockMode c);  // virtual | realtime
 // "" and sets `c` when `s` names a clock, else the reason for a one-line error.
-std::string parse_clock(const std::string& s, Clock& c);
+std::string parse_clock(const std::string& s, ClockMode& c);
 
 struct TrialDescription {
   TrialSpec spec;
-  Clock clock = Clock::Virtual;
+  ClockMode clock = ClockMode::Virtual;
   double realtime_scale = 1.0;  // realtime: wall seconds per simulated second
   bool event_log = false;       // the world writes the trial's event log (events.csv)
 };

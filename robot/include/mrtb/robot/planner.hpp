@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "mrtb/core/cell.hpp"
+#include "mrtb/core/name_value.hpp"
 #include "mrtb/robot/robot_state.hpp"
 
 namespace mrtb {
@@ -13,6 +14,15 @@ struct PlannerConfig {
   double visited_step_penalty = 4.0;
   double reward_factor = 5.0;
   double min_step_cost = 0.01;
+  // The `planner:` section (mrtb/core/name_value.hpp).
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(move_cost));
+    a->Visit(MRTB_NVP(turn_cost));
+    a->Visit(MRTB_NVP(visited_step_penalty));
+    a->Visit(MRTB_NVP(reward_factor));
+    a->Visit(MRTB_NVP(min_step_cost), Bound::above(0));
+  }
 };
 
 class AStarPlanner {

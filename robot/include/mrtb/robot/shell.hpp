@@ -16,6 +16,11 @@
 namespace mrtb {
 
 enum class BlockedGoalRule { Legacy, Schedule };  // study data: Legacy random backoff; HEAD: Schedule
+inline EnumNames<BlockedGoalRule> names_of(BlockedGoalRule) {
+  static constexpr std::pair<BlockedGoalRule, const char*> k[] = {{BlockedGoalRule::Legacy, "legacy"},
+                                                                  {BlockedGoalRule::Schedule, "schedule"}};
+  return k;
+}
 
 struct ShellConfig {
   PlannerConfig planner{};
@@ -27,6 +32,22 @@ struct ShellConfig {
   std::vector<double> quarantine_schedule_s{5, 15, 45, 120};
   double stalled_allocation_recovery_s = 120.0;
   BlockedGoalRule blocked_goal_rule = BlockedGoalRule::Legacy;
+  // The shell's part of the `timing:` section, and the `shell:` section (mrtb/core/name_value.hpp;
+  // the planner is its own section).
+  template <class A>
+  void SerializeTiming(A* a) {
+    a->Visit(MRTB_NVP(turn_quarter_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(replan_delay_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(no_goal_delay_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(collision_intent_settle_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(collision_goal_backoff_max_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(quarantine_schedule_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(stalled_allocation_recovery_s), Bound::at_least(0));
+  }
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(blocked_goal_rule));
+  }
 };
 
 enum class StepReason { Turn, IntentSync, PathFailed, NoGoal, Idle, Moved, TargetVisited, BlockedGoalBackoff };

@@ -30,11 +30,29 @@ struct SchedulerConfig {
   double async_min_delay_s = 1.50;
   double async_max_delay_s = 1.70;
   double async_initial_spread_s = 0.10;  // x mean
+  // The scheduler's part of the `timing:` section (mrtb/core/name_value.hpp).
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(async_step_mean_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(async_step_jitter_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(async_min_delay_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(async_max_delay_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(async_initial_spread_s), Bound::at_least(0));
+  }
 };
+
+// The largest cap a config may give (caps.max_events, caps.max_stagnant_events).
+inline constexpr long kMaxCapEvents = 1000000000L;
 
 struct CapsConfig {
   long max_events = 20000;  // study value (reference default 50 000)
   long max_stagnant_events = 2000;
+  // The `caps:` section (mrtb/core/name_value.hpp).
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(max_events), Bound::range(1, double(kMaxCapEvents)));
+    a->Visit(MRTB_NVP(max_stagnant_events), Bound::range(1, double(kMaxCapEvents)));
+  }
 };
 
 struct TrialSpec {

@@ -11,6 +11,7 @@
 
 #include "mrtb/core/scenario.hpp"
 #include "mrtb/description/sections.hpp"
+#include "mrtb/description/trial_description.hpp"
 #include "mrtb/netem/channel.hpp"
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/robot/shell.hpp"
@@ -22,8 +23,8 @@ namespace mrtb {
 inline constexpr int kMaxRobots = 99;                          // two-digit robot ids
 inline constexpr int kMaxScenarioRows = kMaxScenarioFileRows;  // num_trials, a generated set's count
 inline constexpr double kMaxSeconds = 86400.0 * 7;             // testbed.wall_clock_limit_s, teardown_grace_s
-// (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/core/cell.hpp; kMaxBundleLength and
-// kMaxCapEvents with their sections in mrtb/description/sections.hpp)
+// (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/core/cell.hpp; kMaxBundleLength in
+// mrtb/description/sections.hpp; kMaxCapEvents with CapsConfig in mrtb/sim/trial.hpp)
 
 struct MissionConfig {
   int grid_size = 19;
@@ -42,17 +43,27 @@ struct SeedConfig {
   SeedMode mode = SeedMode::PerTrial;
 };
 
+// testbed.transport: robots as DDS processes, or all in this process.
+enum class Transport { Dds, Inproc };
+inline EnumNames<Transport> names_of(Transport) {
+  static constexpr std::pair<Transport, const char*> k[] = {{Transport::Dds, "dds"}, {Transport::Inproc, "inproc"}};
+  return k;
+}
+const char* transport_name(Transport t);  // dds | inproc
+// "" and sets `t` when `s` names a transport, else the reason ("must be dds or inproc (got 'x')").
+std::string parse_transport(const std::string& s, Transport& t);
+
 struct TestbedConfig {
-  std::string transport = "dds";      // dds | inproc
+  Transport transport = Transport::Dds;
   double wall_clock_limit_s = 120.0;  // per run, DDS transport
   double teardown_grace_s = 2.0;      // SIGTERM -> SIGKILL
-  std::string clock = "virtual";      // virtual | realtime
-  double realtime_scale = 1.0;        // realtime: wall seconds per simulated second
+  ClockMode clock = ClockMode::Virtual;
+  double realtime_scale = 1.0;  // realtime: wall seconds per simulated second
   // realtime: what a trial that missed real time becomes (docs/testbed.md "Real time: the verdict")
   RealtimePolicy realtime_policy = RealtimePolicy::Record;
-  int domain_base = 0;                // DDS domain ids are taken from [domain_base, domain_base + 100)
-  bool reuse_processes = true;        // DDS: consecutive compatible trials share one set of processes
-  std::string cyclonedds_xml;  // DDS: extra Cyclone settings (children of <Domain>), merged into the generated config
+  int domain_base = 0;          // DDS domain ids are taken from [domain_base, domain_base + 100)
+  bool reuse_processes = true;  // DDS: consecutive compatible trials share one set of processes
+  std::string cyclonedds_xml;   // DDS: extra Cyclone settings (children of <Domain>), merged into the generated config
   // DDS: where the processes run (empty = every process local, over loopback). See docs/testbed.md.
   struct Host {
     std::string name;
@@ -73,7 +84,9 @@ const char* event_log_mode_name(EventLogMode m);  // default | false | true | fa
 // The value of an `event_log` key: true, false or failed (InputError "FILE: key 'KEY': ..." otherwise).
 EventLogMode parse_event_log_value(const YAML::Node& v, const std::string& file, const std::string& key);
 // The mode a trial records with: Default resolved to `dflt`.
-inline EventLogMode resolve_event_log(EventLogMode m, EventLogMode dflt) { return m == EventLogMode::Default ? dflt : m; }
+inline EventLogMode resolve_event_log(EventLogMode m, EventLogMode dflt) {
+  return m == EventLogMode::Default ? dflt : m;
+}
 
 struct RunConfig {
   std::string source_file;
