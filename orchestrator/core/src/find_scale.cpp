@@ -44,7 +44,7 @@ struct Scratch {
 }  // namespace
 
 FindScaleResult find_realtime_scale(RunConfig cfg, std::ostream& out, double max_scale) {
-  if (cfg.testbed.clock != "realtime")
+  if (cfg.testbed.clock != ClockMode::Realtime)
     throw InputError(cfg.source_file +
                      ": key 'testbed.clock': --find-scale needs clock realtime (a virtual-time run has no scale)");
   std::vector<double> ladder;
@@ -56,7 +56,7 @@ FindScaleResult find_realtime_scale(RunConfig cfg, std::ostream& out, double max
   // trial holds, slower while one misses.
   size_t i = size_t(std::lower_bound(ladder.begin(), ladder.end(), cfg.testbed.realtime_scale - 1e-12) - ladder.begin());
   if (i == ladder.size()) i = ladder.size() - 1;
-  auto runner = make_runner(cfg.testbed.transport);
+  auto runner = make_runner(transport_name(cfg.testbed.transport));
   runner->preflight(cfg);
   Scratch scratch;
   StopSignals stop_guard("mrtb run --find-scale");

@@ -5,15 +5,10 @@
 #include <map>
 #include <stdexcept>
 
-#include "mrtb/orchestrator/channel_yaml.hpp"
+#include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/orchestrator/observe.hpp"
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/sim/event_log.hpp"
-
-#include "mrtb_git.h"  // MRTB_GIT_COMMIT, written at build time
-#ifndef MRTB_VERSION
-#define MRTB_VERSION "0.0.0"
-#endif
 
 namespace mrtb {
 
@@ -27,7 +22,7 @@ std::map<std::string, RunnerFactory>& registry() {
 TrialOutcome InprocRunner::run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) {
   if (!cfg.records_events() || work_dir.empty()) return run_trial_inproc(spec);
   std::filesystem::create_directories(work_dir);
-  EventLogWriter log(work_dir + "/" + kEventLogFile, event_log_header(spec, cfg.testbed.clock),
+  EventLogWriter log(work_dir + "/" + kEventLogFile, event_log_header(spec, clock_name(cfg.testbed.clock)),
                      view_writer_options(work_dir));
   return run_trial_inproc(spec, &log);
 }
@@ -71,8 +66,19 @@ RunMeta run_meta(const RunConfig& c) {
 }
 
 std::string transport_error(const std::string& t) {
-  if (t == "dds" || t == "inproc") return "";
-  return "must be dds or inproc (got '" + t + "')";
+  Transport parsed;
+  return parse_transport(t, parsed);
+}
+
+const char* transport_name(Transport t) { return t == Transport::Inproc ? "inproc" : "dds"; }
+
+std::string parse_transport(const std::string& s, Transport& t) {
+  for (auto& [v, name] : names_of(Transport{}))
+    if (s == name) {
+      t = v;
+      return "";
+    }
+  return "must be dds or inproc (got '" + s + "')";
 }
 
 TrialOutcome failed_outcome(const TrialSpec& spec, const std::string& why) {
@@ -103,8 +109,6 @@ void complete_outcome(TrialOutcome& o, const TrialSpec& spec) {
   }
 }
 
-std::string mrtb_version() { return MRTB_VERSION; }
-std::string mrtb_git_commit() { return MRTB_GIT_COMMIT; }
 std::string cyclonedds_version() {
 #ifdef MRTB_CYCLONEDDS_VERSION
   return MRTB_CYCLONEDDS_VERSION;

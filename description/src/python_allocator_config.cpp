@@ -1,4 +1,4 @@
-#include "mrtb/orchestrator/python_allocator_config.hpp"
+#include "mrtb/description/python_allocator_config.hpp"
 
 #include <filesystem>
 

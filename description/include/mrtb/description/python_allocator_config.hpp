@@ -9,7 +9,7 @@
 #include <map>
 #include <string>
 
-#include "mrtb/orchestrator/yaml_util.hpp"
+#include "mrtb/description/yaml_util.hpp"
 #include "mrtb/robot/allocator.hpp"
 
 namespace mrtb {
