@@ -65,12 +65,15 @@ void parse_trial(const Ctx& ctx, const YAML::Node& n, TrialSpec& s) {
 void parse_run(const Ctx& ctx, const YAML::Node& n, TrialDescription& d) {
   const std::string p = "run";
   if (!n) ctx.fail(p, "is required");
-  ctx.only_keys(n, p, {"clock", "realtime_scale", "event_log"});
+  ctx.only_keys(n, p, {"clock", "realtime_scale", "event_log", "view_pace", "view_control"});
   if (std::string why = parse_clock(ctx.require<std::string>(n, p, "clock"), d.clock); !why.empty())
     ctx.fail("run.clock", why);
   d.realtime_scale = ctx.require<double>(n, p, "realtime_scale");
   if (!(d.realtime_scale > 0) || !std::isfinite(d.realtime_scale)) ctx.fail("run.realtime_scale", "must be > 0");
   d.event_log = ctx.require<bool>(n, p, "event_log");
+  d.view.pace = ctx.get<double>(n, p, "view_pace", 0.0);
+  if (!(d.view.pace >= 0) || !std::isfinite(d.view.pace)) ctx.fail("run.view_pace", "must be >= 0");
+  d.view.control_file = ctx.get<std::string>(n, p, "view_control", "");
 }
 
 }  // namespace
@@ -107,6 +110,8 @@ std::string dump_trial_description(const TrialDescription& d) {
   o << YAML::Key << "clock" << YAML::Value << clock_name(d.clock);
   o << YAML::Key << "realtime_scale" << YAML::Value << py_repr(d.realtime_scale);
   o << YAML::Key << "event_log" << YAML::Value << d.event_log;
+  if (d.view.pace > 0) o << YAML::Key << "view_pace" << YAML::Value << py_repr(d.view.pace);
+  if (!d.view.control_file.empty()) o << YAML::Key << "view_control" << YAML::Value << d.view.control_file;
   o << YAML::EndMap;
   o << YAML::EndMap;
   return std::string(o.c_str()) + "\n";

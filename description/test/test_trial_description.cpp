@@ -112,6 +112,8 @@ void same_channel(const netem::ChannelConfig& a, const netem::ChannelConfig& b) 
 void same(const TrialDescription& a, const TrialDescription& b) {
   EXPECT_EQ(a.clock, b.clock);
   EXPECT_EQ(a.realtime_scale, b.realtime_scale);
+  EXPECT_EQ(a.view.pace, b.view.pace);  // a live view's pacing reaches the world as an argument
+  EXPECT_EQ(a.view.control_file, b.view.control_file);
   EXPECT_EQ(a.event_log, b.event_log);
   const TrialSpec &s = a.spec, &t = b.spec;
   EXPECT_EQ(s.grid_side, t.grid_side);
@@ -185,6 +187,7 @@ TrialDescription sample(const std::string& dir, const std::string& channel_yaml)
   d.clock = ClockMode::Realtime;
   d.realtime_scale = 0.1;
   d.event_log = true;
+  d.view = ViewPacing{0.25, "/run-folder/.staging/view.ctl"};
   return d;
 }
 

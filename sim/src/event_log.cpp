@@ -316,15 +316,10 @@ void EventLogWriter::end(const EndEvent& e) {
   fd_ = -1;
 }
 
-EventLogWriter::Options view_writer_options(const std::string& trial_dir) {
+EventLogWriter::Options view_writer_options(const ViewPacing& v) {
   EventLogWriter::Options o;
-  if (const char* p = std::getenv("MRTB_VIEW_PACE")) {
-    char* end = nullptr;
-    const double v = std::strtod(p, &end);
-    if (end != p && std::isfinite(v) && v > 0) o.pace = v;
-  }
-  (void)trial_dir;
-  if (const char* c = std::getenv("MRTB_VIEW_CONTROL"); c && *c) o.control_file = c;
+  if (std::isfinite(v.pace) && v.pace > 0) o.pace = v.pace;
+  o.control_file = v.control_file;
   if (o.pace > 0 || !o.control_file.empty()) o.flush_ms = 0;  // a live view: every step is visible at once
   return o;
 }

@@ -96,6 +96,7 @@ namespace mrtb::cli {
 void add_view_command(CLI::App& app) {
   auto path = std::make_shared<std::string>();
   auto wait_s = std::make_shared<double>(10.0);
+  auto control = std::make_shared<std::string>();
   auto* sub = app.add_subcommand("view", "Live view of a running trial (tails its event log as it is written)");
   sub->add_option("path", *path,
                   "An event log, a trial folder, or the run folder a running `mrtb run` is writing (its newest trial)")
@@ -103,7 +104,9 @@ void add_view_command(CLI::App& app) {
   sub->add_option("--wait", *wait_s, "Seconds to wait for PATH to appear (a run that is starting) before giving up")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
-  sub->callback([path, wait_s] {
+  sub->add_option("--control", *control,
+                  "The control file the run follows (mrtb run --view-control FILE): space then pauses it");
+  sub->callback([path, wait_s, control] {
     const std::string p = *path;
     // A path that is not there yet may be a run that is starting: wait a stated while, then say so.
     auto present = [&p] {
@@ -124,9 +127,8 @@ void add_view_command(CLI::App& app) {
     }
     LiveOptions lo;
     lo.terminal = ::isatty(0) && ::isatty(1);
-    const char* ctl = std::getenv("MRTB_VIEW_CONTROL");
-    lo.can_pause = ctl && *ctl;  // the run must have been started with the same MRTB_VIEW_CONTROL
-    if (lo.can_pause) lo.control_file = ctl;
+    lo.can_pause = !control->empty();  // the run must follow the same file (mrtb run --view-control)
+    lo.control_file = *control;
     lo.quit_note = "the run goes on";
     auto current = [p] { return find_live_log(p); };
     // A log or trial folder: finished when its end record is there; a run folder: until q.

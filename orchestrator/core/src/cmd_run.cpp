@@ -67,6 +67,8 @@ void add_run_command(CLI::App& app) {
     bool view = false;
     double view_speed = 10.0;
     bool find_scale = false;
+    double view_pace = 0;      // --view-pace: wall s per simulated s, for a view in another shell
+    std::string view_control;  // --view-control: the control file that view writes
     double max_scale = 1.0;
   };
   auto o = std::make_shared<Opts>();
@@ -84,6 +86,11 @@ void add_run_command(CLI::App& app) {
                 "Show the running trial live (terminal view; plain text when not a terminal); paces the run");
   sub->add_option("--view-speed", o->view_speed, "With --view: simulated seconds per wall second (default 10)")
       ->check(CLI::PositiveNumber);
+  sub->add_option("--view-pace", o->view_pace,
+                  "Pace the world at S wall seconds per simulated second, for `mrtb view` in another shell")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--view-control", o->view_control,
+                  "Follow this control file (pause / run / nopace), the one `mrtb view --control` writes");
   sub->add_flag("--find-scale", o->find_scale,
                 "Real time: run the selected trials at faster and slower scales and print the fastest at which "
                 "every trial held real time (writes no run folder)");
@@ -157,8 +164,10 @@ void add_run_command(CLI::App& app) {
     if (view) {
       if (cfg.event_log == EventLogMode::Off) cfg.event_log = EventLogMode::On;  // the view reads the log
       view_ctl = folder.staging() + "/view.ctl";
-      ::setenv("MRTB_VIEW_PACE", std::to_string(1.0 / o->view_speed).c_str(), 1);
-      ::setenv("MRTB_VIEW_CONTROL", view_ctl.c_str(), 1);
+      cfg.view = ViewPacing{1.0 / o->view_speed, view_ctl};
+    } else if (o->view_pace > 0 || !o->view_control.empty()) {
+      if (cfg.event_log == EventLogMode::Off) cfg.event_log = EventLogMode::On;  // a view reads the log
+      cfg.view = ViewPacing{o->view_pace, o->view_control};
     }
     std::ostringstream held;  // the per-trial lines, printed after the view
     std::ostream& lines = view_tty ? static_cast<std::ostream&>(held) : std::cout;
@@ -293,8 +302,6 @@ void add_run_command(CLI::App& app) {
           },
           [&] { return all_done.load(); }, lo);
       worker.join();
-      ::unsetenv("MRTB_VIEW_PACE");
-      ::unsetenv("MRTB_VIEW_CONTROL");
       std::error_code ec;
       std::filesystem::remove(view_ctl, ec);
       std::cout << held.str() << std::flush;

@@ -23,7 +23,7 @@ TrialOutcome InprocRunner::run(const RunConfig& cfg, const TrialSpec& spec, cons
   if (!cfg.records_events() || work_dir.empty()) return run_trial_inproc(spec);
   std::filesystem::create_directories(work_dir);
   EventLogWriter log(work_dir + "/" + kEventLogFile, event_log_header(spec, clock_name(cfg.testbed.clock)),
-                     view_writer_options(work_dir));
+                     view_writer_options(cfg.view));
   return run_trial_inproc(spec, &log);
 }
 

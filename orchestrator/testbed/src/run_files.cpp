@@ -37,6 +37,7 @@ TrialDescription trial_description(const RunConfig& cfg, const TrialSpec& spec) 
   d.clock = cfg.testbed.clock;
   d.realtime_scale = cfg.testbed.realtime_scale;
   d.event_log = cfg.records_events();
+  d.view = cfg.view;
   return d;
 }
 

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "mrtb/core/name_value.hpp"
+#include "mrtb/sim/event_log.hpp"
 #include "mrtb/sim/trial.hpp"
 
 namespace mrtb {
@@ -30,6 +31,7 @@ struct TrialDescription {
   ClockMode clock = ClockMode::Virtual;
   double realtime_scale = 1.0;  // realtime: wall seconds per simulated second
   bool event_log = false;       // the world writes the trial's event log (events.csv)
+  ViewPacing view;              // a live view's pacing of the event log's writer (none by default)
 };
 
 // The description's file in a trial's folder.

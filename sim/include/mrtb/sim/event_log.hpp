@@ -89,11 +89,17 @@ class EventLogWriter final : public EventSink {
   int64_t last_flush_ns_ = 0, pace_start_ns_ = -1, last_ctl_ns_ = 0;
 };
 
-// The options a live view asks of the writers through the environment (so both runners and both
-// processes see them without a config change): MRTB_VIEW_PACE (wall seconds per simulated second) and
-// MRTB_VIEW_CONTROL=FILE (FILE holding "pause" holds the world at its next step; "nopace" ends the
-// pacing; anything else runs).
-EventLogWriter::Options view_writer_options(const std::string& trial_dir);
+// What a live view asks of the event log's writer (`mrtb run --view`, or --view-pace / --view-control;
+// docs/observing.md): pace the world at `pace` wall seconds per simulated second (0: unpaced), and
+// follow `control_file` (holding "pause" holds the world at its next step; "nopace" ends the pacing;
+// anything else runs; empty: none). Given to the runners as an argument: the in-process runner's
+// config, the world's trial description.
+struct ViewPacing {
+  double pace = 0;
+  std::string control_file;
+  bool any() const { return pace > 0 || !control_file.empty(); }
+};
+EventLogWriter::Options view_writer_options(const ViewPacing& v);
 
 // One record of a read log.
 using LogEvent = std::variant<StepEvent, PublishEvent, FateEvent, MoveEvent, CollisionEvent, EndEvent, WakeEvent>;

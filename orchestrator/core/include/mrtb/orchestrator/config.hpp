@@ -98,6 +98,9 @@ struct RunConfig {
   CapsConfig caps;
   SeedConfig seed;
   TestbedConfig testbed;
+  // Not a config key: a live view's pacing of the runs' event logs (mrtb run --view, --view-pace,
+  // --view-control), passed to the writers as an argument.
+  ViewPacing view;
   std::string output_dir = "runs/default";
   EventLogMode event_log = EventLogMode::Default;  // output.event_log: true | false | failed
   bool plots = false;                              // output.plots: a trajectory picture per trial

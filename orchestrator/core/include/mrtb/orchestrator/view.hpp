@@ -32,7 +32,7 @@ class LiveTail {
 
 struct LiveOptions {
   bool terminal = true;            // false: plain text (each trial's final frame as it ends)
-  bool can_pause = true;           // the writers honour the control file (MRTB_VIEW_CONTROL)
+  bool can_pause = true;           // the writers honour the control file (mrtb run --view-control)
   std::string control_file;        // where pause / run / nopace are written
   bool exit_when_finished = true;  // leave the view when the run has finished and the last log ended
   std::string quit_note;           // shown next to "q quit"
