@@ -8,7 +8,8 @@
 # 2. starts munged, slurmctld and slurmd with scripts/local-slurm.sh up (the recipe of docs/campaigns.md:
 #    generated key and slurm.conf, 127.0.0.1 only, ports chosen free, state in a temporary folder);
 #    nothing of the system's own munge/slurm configuration is used or changed;
-# 3. submits configs/campaigns/ci-small.yaml as a job array of 4 shards with scripts/slurm-campaign.sh,
+# 3. submits configs/campaigns/ci-small.yaml as a job array of 4 shards with scripts/slurm-campaign.sh
+#    (3 scenarios: shards 1-3 hold one each with its 12 runs, shard 4 is empty and says so),
 #    cancels shard 1 mid-run (scancel) and the merge job that then waits for ever, resubmits shard 1
 #    (TASKS=1 scripts/slurm-campaign.sh ...), waits for the new merge job (bounded), checks that the
 #    resumed shard lost and repeated nothing (journal counts) and that the merged tables are
@@ -188,6 +189,9 @@ wait_for "$STEP_TIMEOUT" "the shards and the merge job to finish" all_done
 for I in $(seq 1 $N); do
   [[ -f "$OUT/shard-$I-of-$N/manifest.yaml" ]] || fail "shard $I not finished"
 done
+# A shard holds whole scenarios: ci-small's 3 scenarios fill shards 1-3 and shard 4 says it is empty.
+grep -q "shard 4/$N holds no runs: a shard holds whole scenarios and the campaign has 3 scenario(s)" \
+  "$OUT/logs/shard-4.out" || fail "the empty shard 4 did not say so: $(cat "$OUT/logs/shard-4.out")"
 # --status counts every run with a record; resume counts the finished ones: a run the cancel caught in
 # flight has one failed attempt (F0 of them, retries left) and runs again.
 DONE0=$((K - F0))

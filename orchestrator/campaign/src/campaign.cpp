@@ -29,8 +29,44 @@ std::string hex16(uint64_t v) {
   return buf;
 }
 
-bool in_shard(size_t index, int shard_i, int shard_n) {
-  return shard_n <= 1 || index % size_t(shard_n) == size_t(shard_i - 1);
+std::vector<size_t> set_sizes(const Campaign& c) {
+  std::vector<size_t> n;
+  for (const auto& s : c.sets) n.push_back(s.scenarios.size());
+  return n;
+}
+
+size_t scenario_count(const Campaign& c) {
+  size_t n = 0;
+  for (const auto& s : c.sets) n += s.scenarios.size();
+  return n;
+}
+
+size_t scenario_ordinal(size_t index, size_t total, const std::vector<size_t>& sizes) {
+  size_t scenarios = 0;
+  for (size_t n : sizes) scenarios += n;
+  if (scenarios == 0) return 0;
+  const size_t per_scenario = total / scenarios;  // runs of each scenario (conditions)
+  size_t first_run = 0, first_scenario = 0;
+  for (size_t n : sizes) {
+    const size_t runs = n * per_scenario;
+    if (index < first_run + runs) return first_scenario + (index - first_run) % n;
+    first_run += runs;
+    first_scenario += n;
+  }
+  return scenarios - 1;  // an index past the matrix (not a run): the last scenario
+}
+
+int shard_of(size_t index, size_t total, const std::vector<size_t>& sizes, int shard_n) {
+  if (shard_n <= 1) return 1;
+  return int(scenario_ordinal(index, total, sizes) % size_t(shard_n)) + 1;
+}
+
+bool in_shard(const Campaign& c, size_t index, int shard_i, int shard_n) {
+  if (shard_n <= 1) return true;
+  const Run& r = c.runs[index];
+  size_t ordinal = r.scenario;
+  for (uint32_t s = 0; s < r.set; ++s) ordinal += c.sets[s].scenarios.size();
+  return ordinal % size_t(shard_n) == size_t(shard_i - 1);
 }
 
 namespace {

@@ -59,11 +59,26 @@ Options options_of(const CampaignOpts& o, bool retries_given) {
   return opt;
 }
 
+// A shard holds whole scenarios, so shards past the campaign's scenario count hold no run: said plainly
+// (the shard still finishes, with empty tables, so that a merge of all N shards works). "" otherwise.
+std::string empty_shard_note(const Campaign& c, const Options& opt) {
+  const size_t scenarios = scenario_count(c);
+  if (opt.shard_n <= 1 || size_t(opt.shard_i) <= scenarios) return "";
+  return "campaign " + c.name + ": shard " + std::to_string(opt.shard_i) + "/" + std::to_string(opt.shard_n) +
+         " holds no runs: a shard holds whole scenarios and the campaign has " + std::to_string(scenarios) +
+         " scenario(s), so " +
+         (scenarios + 1 == size_t(opt.shard_n)
+              ? "shard " + std::to_string(opt.shard_n) + " of " + std::to_string(opt.shard_n) + " is empty"
+              : "shards " + std::to_string(scenarios + 1) + "-" + std::to_string(opt.shard_n) + " of " +
+                    std::to_string(opt.shard_n) + " are empty") +
+         " (use at most " + std::to_string(scenarios) + " shards)";
+}
+
 // --status: the progress recorded in the folder's journal.
 void print_status(const Campaign& c, const std::string& out) {
   Status s = journal_status(out);
   size_t total = 0;
-  for (size_t i = 0; i < s.header.total; ++i) total += in_shard(i, s.header.shard_i, s.header.shard_n);
+  for (size_t i = 0; i < s.header.total; ++i) total += s.header.holds(i);
   std::cout << "campaign " << s.header.campaign << " (" << out << ", shard " << s.header.shard_i << "/"
             << s.header.shard_n << "): " << s.finished << "/" << total << " runs recorded, " << s.ok << " ok, "
             << s.failed_attempts << " failed attempts"
@@ -78,6 +93,7 @@ void run_and_report(const Campaign& c, const Options& opt, const std::string& sh
             << " scenario sets x " << c.seeds.size() << " seeds x " << c.allocators.size() << " allocators x "
             << c.bundle_lengths.size() << " B x " << c.channels.size() << " channels)"
             << (opt.shard_n > 1 ? ", shard " + shard : std::string()) << " -> " << out << "\n";
+  if (const std::string why = empty_shard_note(c, opt); !why.empty()) std::cerr << why << "\n";
   Result r;
   {
     StopSignals guard("mrtb campaign");
@@ -109,7 +125,7 @@ void add_campaign_command(CLI::App& app) {
   sub->add_option("--jobs,-j", o->jobs,
                   "Runs at a time, at most 128 (default: the file's jobs:, else the number of cores)");
   sub->add_option("--transport", o->transport, "dds or inproc (default: the file's transport:, else dds)");
-  sub->add_option("--shard", o->shard, "Run only shard I of N (runs whose index mod N == I-1), e.g. 2/8");
+  sub->add_option("--shard", o->shard, "Run only shard I of N (whole scenarios: those whose ordinal mod N == I-1), e.g. 2/8");
   sub->add_option("--out", o->out, "Output folder (default: output.dir, plus shard-I-of-N when sharded)");
   sub->add_option("--retries", o->retries, "Retries of a failed run, 0-100 (default: the file's retries:, else 2)");
   sub->add_option("--progress", o->progress, "auto | bar | lines | none (auto: a bar on a terminal, lines otherwise)");
@@ -126,7 +142,8 @@ void add_campaign_command(CLI::App& app) {
     const Options opt = options_of(*o, sub->count("--retries") > 0);
     if (o->list) {
       for (auto& r : c.runs)
-        if (in_shard(r.index, opt.shard_i, opt.shard_n)) std::cout << r.index << " " << r.id << "\n";
+        if (in_shard(c, r.index, opt.shard_i, opt.shard_n)) std::cout << r.index << " " << r.id << "\n";
+      if (const std::string why = empty_shard_note(c, opt); !why.empty()) std::cerr << why << "\n";
       return;
     }
     const std::string out = output_dir_for(c, opt);

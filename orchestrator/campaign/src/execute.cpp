@@ -133,7 +133,8 @@ void Execution::make_runners() {
 JournalContents Execution::open_journal() {
   check_writable(campaign_output_target(c_, o_));
   fs::create_directories(out_);
-  JournalHeader hdr{c_.fingerprint, c_.size(), o_.shard_i, o_.shard_n, c_.name, c_.plugin_sha256};
+  JournalHeader hdr{c_.fingerprint, c_.size(), o_.shard_i, o_.shard_n, c_.name, c_.plugin_sha256, {}};
+  if (o_.shard_n > 1) hdr.shard_sets = set_sizes(c_);
   JournalContents existing;
   journal_ =
       std::make_unique<JournalWriter>((fs::path(out_) / kJournalFile).string(), hdr, existing, o_.repair_journal);
@@ -160,7 +161,7 @@ void Execution::resume(JournalContents& existing) {
   }
   size_t in_shard_total = 0;
   for (size_t i = 0; i < c_.size(); ++i) {
-    if (!in_shard(i, o_.shard_i, o_.shard_n)) continue;
+    if (!in_shard(c_, i, o_.shard_i, o_.shard_n)) continue;
     ++in_shard_total;
     if (done[i])
       ++res_.done_before;
@@ -520,7 +521,7 @@ void Execution::finish() {
   std::vector<FinalRecord> order;
   bool complete = true;
   for (size_t i = 0; i < c_.size(); ++i) {
-    if (!in_shard(i, o_.shard_i, o_.shard_n)) continue;
+    if (!in_shard(c_, i, o_.shard_i, o_.shard_n)) continue;
     const RunRecord* r = last[i];
     if (!r || (r->status != "ok" && natt[i] < retries_ + 1)) {
       complete = false;

@@ -25,9 +25,18 @@ const char* const kTableFiles[kTables] = {"trial_summary.csv",      "system_perf
 
 static const char* kMagic = "MRTB-CAMPAIGN-JOURNAL 1";
 
+int JournalHeader::shard_holding(size_t index) const {
+  if (shard_n <= 1) return 1;
+  if (shard_sets.empty()) return int(index % size_t(shard_n)) + 1;  // striped by an older mrtb
+  return shard_of(index, total, shard_sets, shard_n);
+}
+
 std::string JournalHeader::line() const {
+  std::string sets;
+  for (size_t k = 0; k < shard_sets.size(); ++k) sets += (k ? "," : "") + std::to_string(shard_sets[k]);
   return std::string(kMagic) + " fingerprint=" + fingerprint + " total=" + std::to_string(total) +
          " shard=" + std::to_string(shard_i) + "/" + std::to_string(shard_n) +
+         (sets.empty() ? "" : " shard_sets=" + sets) +
          (plugin_sha256.empty() ? "" : " plugin_sha256=" + plugin_sha256) + " campaign=" + campaign + "\n";
 }
 
@@ -65,6 +74,16 @@ bool JournalHeader::parse(const std::string& line, JournalHeader& h, std::string
       if (h.shard_n < 1 || h.shard_i < 1 || h.shard_i > h.shard_n)
         return bad("header field shard='" + v + "' needs 1 <= I <= N");
       sh = true;
+    } else if (k == "shard_sets") {
+      h.shard_sets.clear();
+      std::stringstream parts(v);
+      std::string n;
+      while (std::getline(parts, n, ','))
+        if (digits(n))
+          h.shard_sets.push_back(std::stoull(n));
+        else
+          return bad("header field shard_sets='" + v + "' is not a list of scenario counts");
+      if (h.shard_sets.empty()) return bad("header field shard_sets='" + v + "' is not a list of scenario counts");
     } else if (k == "plugin_sha256") {
       if (v.size() != 64 || v.find_first_not_of("0123456789abcdef") != std::string::npos)
         return bad("header field plugin_sha256='" + v + "' is not 64 hex digits");
@@ -340,12 +359,20 @@ JournalWriter::JournalWriter(const std::string& path, const JournalHeader& heade
            ", not shard " + std::to_string(header.shard_i) + "/" + std::to_string(header.shard_n) +
            "; use the shard's own output folder");
   }
-  if (h.total != header.total || h.campaign != header.campaign) {
+  if (h.shard_n > 1 && h.shard_sets.empty() && !header.shard_sets.empty()) {
+    refuse(path + ": this journal's shard " + std::to_string(h.shard_i) + "/" + std::to_string(h.shard_n) +
+           " holds the runs whose index mod " + std::to_string(h.shard_n) + " == " + std::to_string(h.shard_i - 1) +
+           " (written by an mrtb before shards held whole scenarios); this mrtb's shard holds other runs. Finish it "
+           "with the mrtb that started it (`mrtb merge` takes either kind), or run the shard into a new folder (--out)");
+  }
+  if (h.total != header.total || h.campaign != header.campaign || h.shard_sets != header.shard_sets) {
     // Same fingerprint, so the same campaign: the header line was edited by hand.
     std::string what = h.total != header.total
                            ? "total=" + std::to_string(h.total) + " runs, but this campaign's matrix has " +
                                  std::to_string(header.total)
-                           : "campaign=" + h.campaign + ", but this campaign is '" + header.campaign + "'";
+                           : h.campaign != header.campaign
+                               ? "campaign=" + h.campaign + ", but this campaign is '" + header.campaign + "'"
+                               : std::string("other shard_sets than this campaign's scenario sets hold");
     refuse(path + ": the journal header says " + what + " (same fingerprint " + h.fingerprint +
            ": the header line was edited?); restore it to: " + header.line().substr(0, header.line().size() - 1));
   }

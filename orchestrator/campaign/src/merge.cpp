@@ -135,7 +135,7 @@ Coverage cover(const std::vector<Shard>& shards, bool allow_partial) {
         << "' are in none of the given shards (run index";
     for (size_t k = 0; k < cv.missing.size() && k < 5; ++k) {
       msg << (k ? ", " : " ") << cv.missing[k];
-      if (h0.shard_n > 1) msg << " [shard " << (cv.missing[k] % size_t(h0.shard_n) + 1) << "/" << h0.shard_n << "]";
+      if (h0.shard_n > 1) msg << " [shard " << h0.shard_holding(cv.missing[k]) << "/" << h0.shard_n << "]";
     }
     if (cv.missing.size() > 5) msg << ", ...";
     msg << "); pass every shard's output folder (or --partial for a merge of some of them)";
@@ -149,7 +149,7 @@ Coverage cover(const std::vector<Shard>& shards, bool allow_partial) {
 // (a partial merge then runs the missing runs) and watched with --status.
 std::string merged_journal(const JournalHeader& h0, const Coverage& cv) {
   const size_t total = h0.total;
-  JournalHeader mh{h0.fingerprint, total, 1, 1, h0.campaign, h0.plugin_sha256};
+  JournalHeader mh{h0.fingerprint, total, 1, 1, h0.campaign, h0.plugin_sha256, {}};
   std::vector<FinalRecord> every;
   every.reserve(attempts_of(cv.natt));
   for (size_t i = 0; i < total; ++i) {

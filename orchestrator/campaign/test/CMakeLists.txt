@@ -1,1 +1,1 @@
-mrtb_gtest(test_campaign campaign MODULE mrtb_campaign SOURCES test_campaign.cpp test_merge_again.cpp DEPENDS mrtb)
+mrtb_gtest(test_campaign campaign MODULE mrtb_campaign SOURCES test_campaign.cpp test_merge_again.cpp test_shards.cpp DEPENDS mrtb)

@@ -473,7 +473,8 @@ TEST(CampaignShards, ThreeShardsMergeToTheUnshardedTables) {
     o.shard_i = i, o.shard_n = 3;
     Result r = run_campaign(c, o);
     ASSERT_TRUE(r.complete);
-    EXPECT_EQ(r.total, (c.size() + 3 - size_t(i)) / 3);
+    // Whole scenarios: the four scenarios' ordinals 0 and 3 in shard 1, 1 in shard 2, 2 in shard 3.
+    EXPECT_EQ(r.total, (i == 1 ? 2 : 1) * c.size() / 4);
     dirs.push_back(o.out_dir);
   }
   merge_shards(dirs, d / "merged");

@@ -60,7 +60,7 @@ Campaign small_campaign() {
     << "base:\n  mission: {grid_size: 19, robots: 4}\n  shell: {blocked_goal_rule: legacy}\n"
     << "  caps: {max_events: 20000, max_stagnant_events: 2000}\n  seed: {base: 0, mode: per_trial}\n"
     << "factors:\n  scenario_sets:\n    - {name: t10, file: " << MRTB_SOURCE_DIR
-    << "/configs/scenarios/known_visit_10target_300.csv, num_trials: 2}\n"
+    << "/configs/scenarios/known_visit_10target_300.csv, num_trials: 4}\n"  // four scenarios: every shard of 4 holds one
     << "  allocators: " << allocs << "\n  bundle_lengths: [1, 3]\n"
     << "  channels:\n    - {name: ideal, model: ideal}\n    - {name: bernoulli_0.25, model: bernoulli, p: 0.25}\n"
     << "retries: 1\ntransport: inproc\n";

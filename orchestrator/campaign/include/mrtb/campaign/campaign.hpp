@@ -2,7 +2,7 @@
 // A campaign file: a `base:` run config plus `factors:` that expand into a run matrix with stable ids.
 //
 // Matrix order (the order of rows in the combined tables): scenario set, seed base, allocator, B,
-// channel, then scenario (trial) — the trial index varies fastest. Run index = position in that order.
+// channel, clock, then scenario (trial) — the trial index varies fastest. Run index = position in that order.
 #include <yaml-cpp/yaml.h>
 
 #include <cstdint>
@@ -97,8 +97,23 @@ TrialSpec run_spec(const Campaign& c, const Run& r);
 // Factor columns appended to every table row: campaign, run_id, scenario_set, channel, seed_base.
 RunMeta run_meta_for(const Campaign& c, const Run& r);
 
-// Shard I of N (1-based): runs whose index mod N == I - 1.
-bool in_shard(size_t index, int shard_i, int shard_n);
+// Shards hold whole scenarios: every run of one (scenario set, trial) -- all seeds, allocators, B,
+// channels and clocks of it -- is in the same shard, so a shard is analysable alone. The scenarios are
+// numbered in matrix order (the sets' scenarios one after another: the scenario ordinal) and shard I of
+// N (1-based) holds the scenarios whose ordinal mod N == I - 1.
+//
+// The scenario counts of the sets, in set order: with the run count, what the shards are cut by.
+std::vector<size_t> set_sizes(const Campaign& c);
+// The scenario ordinal of the run at `index` of a matrix of `total` runs whose sets hold `sizes`
+// scenarios (the matrix is set-major, the trial varies fastest, and every set has total / sum(sizes)
+// runs per scenario).
+size_t scenario_ordinal(size_t index, size_t total, const std::vector<size_t>& sizes);
+// The shard (1-based, of N) holding the run at `index`.
+int shard_of(size_t index, size_t total, const std::vector<size_t>& sizes, int shard_n);
+// Whether shard I of N holds run `index` of the campaign.
+bool in_shard(const Campaign& c, size_t index, int shard_i, int shard_n);
+// The number of scenarios of the campaign (what bounds the shards that hold a run).
+size_t scenario_count(const Campaign& c);
 
 // The fingerprint's FNV-1a basis: FNV's standard offset basis with its last digit dropped, as in the
 // first release; kept so that existing journals keep resuming (changing it changes every fingerprint).

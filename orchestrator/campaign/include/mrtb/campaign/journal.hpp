@@ -2,7 +2,8 @@
 // The campaign journal: one append-only file per output folder.
 //
 //   line 1: MRTB-CAMPAIGN-JOURNAL 1 fingerprint=<hex16> total=<runs in matrix> shard=<I>/<N>
-//           [plugin_sha256=<hex64>] campaign=<name>
+//           [shard_sets=<scenarios per set, comma-separated>] [plugin_sha256=<hex64>] campaign=<name>
+//   (shard_sets: in a sharded journal, what its shard of whole scenarios is cut by)
 //   (plugin_sha256: the allocator plugin's content hash, in campaigns that name a plugin)
 //   then framed records:  '#' <payload bytes> ' ' <checksum64 of payload, 16 hex>  '\n' <payload> '\n'
 //
@@ -40,6 +41,14 @@ struct JournalHeader {
   int shard_i = 1, shard_n = 1;
   std::string campaign;
   std::string plugin_sha256;  // empty without a plugin
+  // A sharded journal's scenario counts per set (shard_sets=300,25,25): its shard holds whole scenarios
+  // (in_shard in campaign.hpp). Empty in an unsharded journal, and in a sharded one of an mrtb before
+  // shards held whole scenarios (its shard held the runs whose index mod N == I - 1).
+  std::vector<size_t> shard_sets;
+  // The shard of N (1-based) that holds run `index` under this journal's way of cutting shards.
+  int shard_holding(size_t index) const;
+  // Whether this journal's shard holds run `index`.
+  bool holds(size_t index) const { return shard_n <= 1 || shard_holding(index) == shard_i; }
   std::string line() const;
   // False if the line is not a journal header; `why` (if given) then says what is wrong with it.
   static bool parse(const std::string& line, JournalHeader& h, std::string* why = nullptr);
