@@ -45,10 +45,15 @@ void add_analyze_command(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   sub->add_flag("--drop-unpaired", opt->drop_unpaired,
                 "drop scenarios missing from some condition (e.g. failed runs) from their whole set, with a warning");
+  sub->add_flag("--keep-missed", opt->keep_missed,
+                "use the real-time trials that missed real time (by default they are left out, and counted)");
+  auto no_clocks = std::make_shared<bool>(false);
+  sub->add_flag("--no-clocks", *no_clocks,
+                "do not compare a real-time clock's rows (LABEL@realtime_xS) with virtual time side by side");
   sub->add_flag("--no-figures", *no_figures, "do not write or draw the figures");
   sub->add_option("--gnuplot", opt->gnuplot, "gnuplot executable")->capture_default_str();
   sub->add_flag("--quiet", opt->quiet, "no progress messages");
-  sub->callback([opt, results_dir, out_dir, no_figures, sub]() {
+  sub->callback([opt, results_dir, out_dir, no_figures, no_clocks, sub]() {
     if (sub->count("--out") && out_dir->empty())
       throw mrtb::InputError("--out: analysis folder '': the path is empty (give a folder)");
     Options o = *opt;
@@ -57,6 +62,7 @@ void add_analyze_command(CLI::App& app) {
     o.results_dir = *results_dir;
     o.out_dir = *out_dir;
     o.figures = !*no_figures;
+    o.clocks = !*no_clocks;
     run_analysis(o);
   });
 }

@@ -83,6 +83,68 @@ Figure fig_q(const Dataset& d, const Results& r) {
   return f;
 }
 
+// Clocks side by side: Q(B) of both clocks in each panel; colour = channel, solid virtual, dashed real time.
+Figure fig_clock_q(const Dataset& d, const ClockComparison& cmp, const std::string& name) {
+  static const char* kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
+  Figure f;
+  f.name = name;
+  const std::string& set = d.sets.front().name;
+  const std::size_t na = d.allocators.size(), nk = cmp.channels.size();
+  std::ostringstream dat;
+  dat << "# Q(B) in percent per clock, scenario set " << set << ", virtual time and " << cmp.clock
+      << "\n# one block per (allocator a, objective o, channel c, clock k: 0 virtual, 1 real time); gnuplot index = "
+         "((a*2 + o)*"
+      << nk << " + c)*2 + k\n# columns: B Q_pct Q_lo Q_hi mean\n";
+  for (std::size_t a = 0; a < na; ++a)
+    for (int o : {kJSum, kJMax})
+      for (std::size_t c = 0; c < nk; ++c)
+        for (int k : {0, 1}) {
+          dat << "# " << d.allocators[a] << ' ' << metric_name(o) << ' ' << cmp.channels[c] << ' '
+              << (k ? cmp.clock : std::string("virtual")) << '\n';
+          for (const auto& x : cmp.rows)
+            if (x.set == set && x.allocator == d.allocators[a] && x.objective == o && x.channel == int(c)) {
+              const Interval& q = k ? x.q_realtime : x.q_virtual;
+              dat << x.b << ' ' << num(q.est) << ' ' << num(q.lo) << ' ' << num(q.hi) << ' '
+                  << num(k ? x.mean_realtime : x.mean_virtual) << '\n';
+            }
+          dat << "\n\n";
+        }
+  f.data = dat.str();
+  std::string xt;
+  for (std::size_t i = 0; i < d.bs.size(); ++i) xt += (i ? "," : "") + std::to_string(d.bs[i]);
+  const int height = 120 + 420 * static_cast<int>(na);
+  std::ostringstream gp;
+  gp << gp_header(f.name, "Q(B) of both clocks, rows allocators, columns objectives; solid virtual, dashed real time");
+  gp << "set datafile missing \"NA\"\n"
+     << "do for [fmt = 1:2] {\n  if (fmt == 1) {\n"
+     << "    eval(\"set terminal \".pngterm.\" noenhanced size 1200," << height << " background rgb 'white'\")\n"
+     << "    set output \"" << f.name << ".png\"\n  } else {\n"
+     << "    set terminal svg noenhanced size 1200," << height << " dynamic background rgb 'white'\n"
+     << "    set output \"" << f.name << ".svg\"\n  }\n"
+     << "  set multiplot layout " << na << ",2 title \"Q(B) per clock, scenario set " << set
+     << ", the same scenarios, 95% paired-bootstrap intervals; solid: virtual time, dashed: real time (" << cmp.clock
+     << ")\"\n"
+     << "  set logscale x\n  set xrange [" << 0.85 * d.bs.front() << ":" << 1.3 * d.bs.back() << "]\n"
+     << "  set xtics (" << xt << ")\n  set grid ytics\n  set key bottom left\n"
+     << "  set xlabel \"bundle length B\"\n  set ylabel \"Q(B) [%]\"\n";
+  for (std::size_t a = 0; a < na; ++a)
+    for (int o : {kJSum, kJMax}) {
+      gp << "  set title \"" << d.allocators[a] << ", " << metric_name(o) << "\"\n  plot ";
+      for (std::size_t c = 0; c < nk; ++c)
+        for (int k : {0, 1}) {
+          const std::size_t idx = ((a * 2 + static_cast<std::size_t>(o)) * nk + c) * 2 + static_cast<std::size_t>(k);
+          const double shift = 1.0 + 0.025 * static_cast<double>(2 * c + static_cast<std::size_t>(k));
+          gp << (c || k ? ", \\\n       " : "") << "\"" << f.name << ".dat\" index " << idx << " using ($1*" << shift
+             << "):2:3:4 with yerrorlines lw 2 dt " << (k ? 2 : 1) << " pt " << (k ? 5 : 7) << " lc rgb '"
+             << kColours[c % 6] << "' title \"" << cmp.channels[c] << (k ? ", real time" : ", virtual") << "\"";
+        }
+      gp << ", \\\n       0 with lines lc rgb 'gray' notitle\n";
+    }
+  gp << "  unset multiplot\n  set output\n}\n";
+  f.script = gp.str();
+  return f;
+}
+
 Figure fig_refs(const Dataset& d, const Results& r) {
   Figure f;
   f.name = "fig_references";
@@ -384,9 +446,11 @@ std::string run_gnuplot(const std::string& gnuplot, const fs::path& dir, const s
 
 std::vector<std::string> draw_figures(const fs::path& dir, const Dataset& d, Results& r, const Options& opt) {
   std::vector<std::string> figures;
-  const std::vector<Figure> figs =
+  std::vector<Figure> figs =
       d.sweep() ? std::vector<Figure>{fig_sweep_refs(d, r), fig_sweep_cost(d, r), fig_sweep_q(d, r)}
                 : std::vector<Figure>{fig_q(d, r), fig_refs(d, r)};
+  for (std::size_t k = 0; k < r.clocks.size(); ++k)
+    figs.push_back(fig_clock_q(d, r.clocks[k], k ? "fig_clocks_q_curves_" + r.clocks[k].clock : "fig_clocks_q_curves"));
   for (const auto& f : figs) {
     write_file(dir / (f.name + ".dat"), f.data);
     write_file(dir / (f.name + ".gp"), f.script);

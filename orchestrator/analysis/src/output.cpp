@@ -43,8 +43,10 @@ fs::path write_outputs(const Dataset& d, Results& r, const Options& opt) {
   for (const auto& w : r.warnings)
     if (!opt.quiet) std::cerr << "warning: mrtb analyze: " << w << "\n";
   output::write_tables(tmp, d, r, opt);
+  if (!r.clocks.empty()) output::write_clock_tables(tmp, r);
   output::write_file(tmp / "report.md",
-                     d.sweep() ? output::report_sweep(d, r, opt, figures) : output::report(d, r, opt, figures));
+                     (d.sweep() ? output::report_sweep(d, r, opt, figures) : output::report(d, r, opt, figures)) +
+                         output::clocks_section(d, r, opt));
   folder.commit();
   return folder.path();
 }
@@ -53,6 +55,7 @@ Results run_analysis(const Options& opt) {
   mrtb::check_writable(analysis_target(opt));  // before the analysis runs
   const Dataset d = load_dataset(opt);
   Results r = analyze(d, opt);
+  compare_clocks(d, opt, r);
   const fs::path out = write_outputs(d, r, opt);
   if (!opt.quiet)  // plain lines like every other command's (no logger timestamps)
     std::cerr << "mrtb analyze: " << d.stats.rows_used << " rows, " << d.sets.size() << " scenario set(s), analysis "

@@ -78,6 +78,11 @@ void write_tables(const std::filesystem::path& dir, const Dataset& d, const Resu
 std::vector<std::string> draw_figures(const std::filesystem::path& dir, const Dataset& d, Results& r,
                                       const Options& opt);
 
+/// Clocks side by side: clocks_conditions.csv and clocks_findings.csv, and the report.md section (empty
+/// without a real-time clock).
+void write_clock_tables(const std::filesystem::path& dir, const Results& r);
+std::string clocks_section(const Dataset& d, const Results& r, const Options& opt);
+
 /// report.md of the two-channel study, and of a channel sweep (three or more channels); `figures` are
 /// the names of the figures drawn.
 std::string report(const Dataset& d, const Results& r, const Options& opt, const std::vector<std::string>& figures);

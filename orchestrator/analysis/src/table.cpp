@@ -118,6 +118,8 @@ struct Columns {
   std::size_t set, alg, b, ch, id, js, jm, gt, gs;
   bool has_status = false;
   std::size_t status = 0;
+  bool has_realtime = false;  // the real-time verdict column (held | missed) of real-time rows
+  std::size_t realtime = 0;
   std::size_t count = 0;  // fields in the header
 };
 
@@ -145,6 +147,8 @@ Columns read_header(std::istream& in, std::size_t& line, const std::string& sour
             colpos["workload_gini_steps"]};
   c.has_status = colpos.count("status") > 0;
   c.status = c.has_status ? colpos["status"] : 0;
+  c.has_realtime = colpos.count("realtime") > 0;
+  c.realtime = c.has_realtime ? colpos["realtime"] : 0;
   c.count = fields.size();
   return c;
 }
@@ -153,13 +157,14 @@ Columns read_header(std::istream& in, std::size_t& line, const std::string& sour
 struct Rows {
   std::map<Key, std::map<long long, Values>> cond;
   std::set<std::tuple<std::string, std::string, int, int, long long>> excluded_keys;
+  std::set<std::tuple<std::string, std::string, int, int, long long>> missed_keys;  // missed real time
   std::vector<std::string> alg_order, set_order;  // in order of first appearance
   std::set<int> bset;
 };
 
 // One data row into `rows` (or into the counts of rows ignored or excluded).
 void read_row(const std::vector<std::string>& fields, std::size_t start_line, const std::string& source,
-              const Columns& col, Dataset& d, Rows& rows) {
+              const Columns& col, bool keep_missed, Dataset& d, Rows& rows) {
   ++d.stats.rows_total;
   if (fields.size() != col.count)
     throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": " + std::to_string(fields.size()) +
@@ -186,6 +191,11 @@ void read_row(const std::vector<std::string>& fields, std::size_t start_line, co
       rows.excluded_keys.emplace(k.set, k.alg, k.b, k.channel, id);
       return;
     }
+  }
+  if (col.has_realtime && !keep_missed && trim(fields[col.realtime]) == "missed") {
+    ++d.stats.excluded_missed;
+    rows.missed_keys.emplace(k.set, k.alg, k.b, k.channel, id);
+    return;
   }
   Values v{};
   v[kJSum] = static_cast<double>(parse_number<long long>(fields[col.js], source, start_line, "total_team_steps"));
@@ -215,11 +225,15 @@ void check_rows(Dataset& d, const Rows& rows, const std::string& source) {
                                    : std::string("(not among the channels of --channels)")));
   for (const auto& [st, count] : d.stats.excluded_status)
     d.warnings.push_back("excluded " + std::to_string(count) + " row(s) with status '" + st + "' (only 'ok' is used)");
+  if (d.stats.excluded_missed)
+    d.warnings.push_back("excluded " + std::to_string(d.stats.excluded_missed) +
+                         " real-time trial(s) that missed real time (realtime = missed; --keep-missed keeps them)");
 
   if (d.stats.rows_used == 0) {
     std::string why = source + ": no usable rows (" + std::to_string(d.stats.rows_total) + " data rows";
     std::size_t st = 0, chn = 0;
     for (auto& [_, c] : d.stats.excluded_status) st += c;
+    st += d.stats.excluded_missed;
     for (auto& [_, c] : d.stats.ignored_channel) chn += c;
     why += ", " + std::to_string(st) + " excluded by status, " + std::to_string(chn) + " with other channels)";
     throw AnalysisInputError(why);
@@ -325,6 +339,7 @@ class SetBuilder {
           std::string e = "scenario id " + std::to_string(id) + " absent from allocator " + a +
                           ", B = " + std::to_string(b) + ", channel " + chan_label(c);
           if (rows_.excluded_keys.count({s_, a, b, c, id})) e += " (its row was excluded by status)";
+          if (rows_.missed_keys.count({s_, a, b, c, id})) e += " (its trial missed real time)";
           unpaired.push_back(e);
         }
       }
@@ -406,7 +421,7 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
     const std::size_t start_line = line + 1;
     if (!mrtb::read_csv_record(in, fields, line)) break;
     if (fields.size() == 1 && trim(fields[0]).empty()) continue;  // blank line
-    read_row(fields, start_line, source, col, d, rows);
+    read_row(fields, start_line, source, col, opt.keep_missed, d, rows);
   }
   check_rows(d, rows, source);
   d.bs.assign(rows.bset.begin(), rows.bset.end());

@@ -47,6 +47,12 @@ struct Options {
   /// Drop the scenarios missing from some condition (e.g. a failed run) from the whole set, with a
   /// warning, instead of failing on unpaired scenarios.
   bool drop_unpaired = false;
+  /// Use the real-time trials that missed real time (`realtime` column = missed); by default they are
+  /// left out like failed runs, and counted.
+  bool keep_missed = false;
+  /// Compare the clocks side by side when the table holds a real-time clock's rows of the analysed
+  /// channels (`LABEL@realtime_xS`, a campaign's clocks factor; docs/analysis.md section 9).
+  bool clocks = true;
   /// Crossover threshold on R(a, o), percent.
   double crossover_threshold_pct = 5.0;
   bool figures = true;
@@ -74,6 +80,7 @@ struct InputStats {
   std::size_t rows_used = 0;
   std::map<std::string, std::size_t> excluded_status;  ///< status value -> rows dropped
   std::map<std::string, std::size_t> ignored_channel;  ///< channel label -> rows ignored
+  std::size_t excluded_missed = 0;  ///< real-time rows whose trial missed real time (`realtime` = missed)
 };
 
 struct Dataset {
@@ -187,6 +194,40 @@ struct CrossoverRow {
   std::vector<double> level_share;  ///< per channel: share of resamples whose first level is that channel
 };
 
+/// Clocks side by side (docs/analysis.md section 9): one (set, allocator, objective, channel, B) of
+/// a real-time clock against virtual time on the same scenarios.
+struct ClockRow {
+  std::string set, allocator;
+  int objective = kJSum, channel = kIdeal, b = 1;  ///< channel: index into the virtual channels
+  std::size_t n = 0;
+  double mean_virtual = kNaN, mean_realtime = kNaN;
+  Interval diff;                         ///< mean real time - mean virtual time, steps
+  Interval q_virtual, q_realtime, q_diff;  ///< Q(B) per clock and Q_realtime - Q_virtual, percent
+};
+
+/// One finding compared across the clocks, with its verdict line.
+struct ClockFinding {
+  std::string set, allocator;
+  std::string kind;     ///< "mean_difference", "reference", "reference_moves", "communication_transfer", "objective_transfer"
+  int objective = kJSum;
+  int channel = kIdeal;  ///< index into the virtual channels
+  double virtual_value = kNaN, realtime_value = kNaN;  ///< B_ref, or the transfer cost in percent
+  Interval diff;              ///< transfer costs: real time - virtual time with its interval
+  double agreement = kNaN;    ///< references: share of resamples in which both clocks select the same B
+  std::string verdict;
+};
+
+/// The comparison of one real-time clock (e.g. "realtime_x0.1") with virtual time.
+struct ClockComparison {
+  std::string clock;                         ///< the label suffix after '@'
+  std::vector<std::string> channels;         ///< the virtual channel labels (real time: LABEL@clock)
+  std::vector<std::pair<std::string, std::size_t>> scenarios;  ///< per set: scenarios compared
+  std::size_t missed_excluded = 0;           ///< real-time trials left out (missed real time)
+  std::vector<std::string> notes;            ///< scenarios dropped for pairing, skipped sets
+  std::vector<ClockRow> rows;
+  std::vector<ClockFinding> findings;
+};
+
 struct Results {
   std::vector<QRow> q;
   std::vector<GiniRow> gini;
@@ -195,6 +236,7 @@ struct Results {
   std::vector<CommTransferRow> comm_transfer;
   std::vector<CrossfitRow> crossfit;
   std::vector<CrossoverRow> crossover;  ///< channel sweep only (primary set)
+  std::vector<ClockComparison> clocks;  ///< clocks side by side (a table with real-time clocks)
   std::vector<std::string> warnings;    ///< dataset warnings plus analysis warnings
   double analysis_seconds = 0.0;
 };
@@ -202,6 +244,12 @@ struct Results {
 /// All statistics (no I/O). Resamples: one count matrix per scenario set, shared by every
 /// statistic of that set (and hence of each (a, o, c)).
 Results analyze(const Dataset& data, const Options& opt);
+
+/// Clocks side by side: for every real-time clock S whose rows hold every analysed channel (labels
+/// `LABEL@S` among the rows `data` ignored), the same scenarios under both clocks (missed real-time
+/// trials left out unless opt.keep_missed; scenarios missing from a condition of either clock dropped)
+/// compared per condition with paired-bootstrap intervals. Appends to res.clocks (and res.warnings).
+void compare_clocks(const Dataset& data, const Options& opt, Results& res);
 
 /// The output folder (docs/analysis.md "Output"): opt.out_dir, else results_dir/analysis; absent, an
 /// empty folder or an earlier analysis folder (its .mrtb-folder marker says kind=analysis), one holding

@@ -1,0 +1,75 @@
+// Output of the clocks side by side (docs/analysis.md section 9): clocks_conditions.csv,
+// clocks_findings.csv and the report.md section.
+#include "output_internal.hpp"
+
+#include <sstream>
+
+namespace mrtb::analysis::output {
+
+namespace {
+
+std::string ci_cols(const Interval& i) { return num(i.est) + "," + num(i.lo) + "," + num(i.hi); }
+
+}  // namespace
+
+void write_clock_tables(const std::filesystem::path& dir, const Results& r) {
+  std::ostringstream c;
+  c << "set,clock,allocator,objective,channel,B,n,mean_virtual,mean_realtime,diff,diff_lo,diff_hi,Q_virtual,"
+       "Q_virtual_lo,Q_virtual_hi,Q_realtime,Q_realtime_lo,Q_realtime_hi,Q_diff,Q_diff_lo,Q_diff_hi\n";
+  std::ostringstream f;
+  f << "set,clock,allocator,finding,objective,channel,virtual,realtime,diff,diff_lo,diff_hi,agreement,verdict\n";
+  for (const auto& cmp : r.clocks) {
+    for (const auto& x : cmp.rows)
+      c << x.set << "," << cmp.clock << "," << x.allocator << "," << metric_name(x.objective) << ","
+        << cmp.channels[static_cast<std::size_t>(x.channel)] << "," << x.b << "," << x.n << "," << num(x.mean_virtual)
+        << "," << num(x.mean_realtime) << "," << ci_cols(x.diff) << "," << ci_cols(x.q_virtual) << ","
+        << ci_cols(x.q_realtime) << "," << ci_cols(x.q_diff) << "\n";
+    for (const auto& x : cmp.findings)
+      f << x.set << "," << cmp.clock << "," << x.allocator << "," << x.kind << "," << metric_name(x.objective) << ","
+        << cmp.channels[static_cast<std::size_t>(x.channel)] << "," << num(x.virtual_value) << ","
+        << num(x.realtime_value) << "," << ci_cols(x.diff) << "," << num(x.agreement) << ",\"" << x.verdict
+        << "\"\n";
+  }
+  write_file(dir / "clocks_conditions.csv", c.str());
+  write_file(dir / "clocks_findings.csv", f.str());
+}
+
+std::string clocks_section(const Dataset& d, const Results& r, const Options& opt) {
+  std::ostringstream o;
+  const std::string& P = d.sets.front().name;
+  for (const auto& cmp : r.clocks) {
+    o << "\n## 9. Clocks side by side: virtual time and real time (`" << cmp.clock << "`), set " << P << "\n\n"
+      << "The same scenarios under both clocks (channel labels `LABEL` and `LABEL@" << cmp.clock
+      << "`), paired per scenario: one set of " << opt.resamples
+      << " bootstrap resamples of the scenario ids serves both clocks, so every difference is a paired one. "
+      << "Differences are real time minus virtual time; each clock's references are its own lowest means, held "
+         "fixed in the transfer costs.\n\n";
+    for (const auto& [set, n] : cmp.scenarios) o << "* scenario set " << set << ": " << n << " scenarios compared\n";
+    o << "* real-time trials that missed real time: " << cmp.missed_excluded
+      << (opt.keep_missed ? " (none left out: --keep-missed)" : " left out (--keep-missed keeps them)") << "\n";
+    for (const auto& n : cmp.notes) o << "* " << n << "\n";
+    o << "\n### Verdicts\n\n";
+    for (const auto& f : cmp.findings)
+      if (f.set == P && f.kind != "mean_difference") o << "* " << f.verdict << "\n";
+    for (const auto& f : cmp.findings)
+      if (f.set == P && f.kind == "mean_difference") o << "* " << f.verdict << "\n";
+    o << "\n### Means and Q(B) per clock\n\n"
+      << "| allocator | objective | channel | B | virtual | real time | real - virtual [95% CI] | Q virtual | Q real "
+         "time | Q real - virtual [95% CI] |\n|---|---|---|---:|---:|---:|---|---|---|---|\n";
+    for (const auto& x : cmp.rows) {
+      if (x.set != P) continue;
+      const bool base = x.b == d.bs.front();
+      o << "| " << x.allocator << " | " << metric_name(x.objective) << " | "
+        << cmp.channels[static_cast<std::size_t>(x.channel)] << " | " << x.b << " | " << fx(x.mean_virtual, 2) << " | "
+        << fx(x.mean_realtime, 2) << " | " << pct_ci(x.diff) << " | "
+        << (base ? std::string("(baseline)") : pct_ci(x.q_virtual)) << " | "
+        << (base ? std::string("(baseline)") : pct_ci(x.q_realtime)) << " | "
+        << (base ? std::string("(baseline)") : pct_ci(x.q_diff)) << " |\n";
+    }
+    o << "\nEvery set's rows: `clocks_conditions.csv`; the findings with their values and verdicts: "
+         "`clocks_findings.csv`.\n";
+  }
+  return o.str();
+}
+
+}  // namespace mrtb::analysis::output

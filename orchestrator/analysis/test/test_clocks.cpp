@@ -1,0 +1,211 @@
+// Clocks side by side: a designed table of a campaign with a clocks factor (virtual rows `LABEL`,
+// real-time rows `LABEL@realtime_x0.1` with their `realtime` verdict) compared per scenario.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <unistd.h>
+
+#include "analysis_test_support.hpp"
+
+using namespace analysis_test;
+
+namespace {
+
+const std::vector<int> kClockB = {1, 3, 12};
+const double kIdealCurve[] = {100, 90, 80};  // reference 12
+const double kLossCurve[] = {120, 100, 110};  // reference 3: moves from 12 to 3 under loss
+const double kPiRealLoss[] = {110, 105, 100};  // PI in real time: reference 12 under loss too
+
+// J_sum of a row; ACBBA in real time is virtual + 5 steps on every scenario, PI's loss curve changes.
+long long jsum(const std::string& alg, std::size_t bi, bool loss, bool realtime, int id) {
+  const double e = 1.0 + 0.1 * (id % 5);
+  const double* curve = loss ? (realtime && alg == "PI" ? kPiRealLoss : kLossCurve) : kIdealCurve;
+  return std::llround(curve[bi] * e) + (realtime && alg == "ACBBA" ? 5 : 0);
+}
+
+// The table: virtual rows (clock virtual, no verdict), then real-time rows (verdict held, one missed).
+std::string clock_csv(int n, bool with_realtime = true) {
+  std::ostringstream o;
+  o << "scenario_set,algorithm,bundle_length,channel,trial_id,total_team_steps,max_robot_steps,"
+       "workload_gini_targets_found,workload_gini_steps,status,clock,realtime\n";
+  for (bool rt : {false, true}) {
+    if (rt && !with_realtime) continue;
+    for (const std::string a : {"ACBBA", "PI"})
+      for (std::size_t bi = 0; bi < kClockB.size(); ++bi)
+        for (bool loss : {false, true})
+          for (int id = 0; id < n; ++id) {
+            const long long js = jsum(a, bi, loss, rt, id);
+            const bool missed = rt && a == "ACBBA" && bi == 1 && !loss && id == 7;
+            o << "t10," << a << ',' << kClockB[bi] << ',' << (loss ? "bernoulli_0.25" : "ideal")
+              << (rt ? "@realtime_x0.1" : "") << ',' << id << ',' << js << ',' << js / 4 << ",0.1,0.2,ok,"
+              << (rt ? "realtime," : "virtual,") << (rt ? (missed ? "missed" : "held") : "") << "\n";
+          }
+  }
+  return o.str();
+}
+
+struct Tmp {
+  fs::path p;
+  Tmp() {
+    char t[] = "/tmp/mrtb-clocks-test-XXXXXX";
+    p = ::mkdtemp(t);
+  }
+  ~Tmp() {
+    std::error_code ec;
+    fs::remove_all(p, ec);
+  }
+};
+
+Options clock_options(const fs::path& dir) {
+  Options o = fast_options();
+  o.results_dir = dir;
+  o.folds = 4;
+  return o;
+}
+
+Results analysed(const fs::path& dir, const std::string& csv, const Options& o) {
+  std::ofstream(dir / "system_performance.csv") << csv;
+  const Dataset d = load_dataset(o);
+  Results r = analyze(d, o);
+  compare_clocks(d, o, r);
+  return r;
+}
+
+const ClockFinding* find(const ClockComparison& c, const std::string& a, const std::string& kind, int o, int ch) {
+  for (const auto& f : c.findings)
+    if (f.allocator == a && f.kind == kind && f.objective == o && f.channel == ch) return &f;
+  return nullptr;
+}
+
+const ClockRow* row(const ClockComparison& c, const std::string& a, int o, int ch, int b) {
+  for (const auto& x : c.rows)
+    if (x.allocator == a && x.objective == o && x.channel == ch && x.b == b) return &x;
+  return nullptr;
+}
+
+}  // namespace
+
+TEST(AnalysisClocks, BothClocksSideBySideWithVerdicts) {
+  Tmp t;
+  const Results r = analysed(t.p, clock_csv(20), clock_options(t.p));
+  ASSERT_EQ(r.clocks.size(), 1u);
+  const ClockComparison& c = r.clocks[0];
+  EXPECT_EQ(c.clock, "realtime_x0.1");
+  // The missed trial is left out and counted; its scenario leaves the comparison (pairing).
+  EXPECT_EQ(c.missed_excluded, 1u);
+  ASSERT_EQ(c.scenarios.size(), 1u);
+  EXPECT_EQ(c.scenarios[0].second, 19u);
+  ASSERT_EQ(c.notes.size(), 1u);
+  EXPECT_NE(c.notes[0].find("ids 7"), std::string::npos) << c.notes[0];
+  // ACBBA: real time = virtual + 5 on every scenario, so the paired difference is 5 in every resample.
+  const ClockRow* x = row(c, "ACBBA", kJSum, kIdeal, 3);
+  ASSERT_NE(x, nullptr);
+  EXPECT_DOUBLE_EQ(x->diff.est, 5.0);
+  EXPECT_DOUBLE_EQ(x->diff.lo, 5.0);
+  EXPECT_DOUBLE_EQ(x->diff.hi, 5.0);
+  EXPECT_DOUBLE_EQ(x->mean_realtime - x->mean_virtual, 5.0);
+  // PI: the same virtual rows as ACBBA, real time identical under ideal: difference 0, Q equal.
+  const ClockRow* p = row(c, "PI", kJSum, kIdeal, 12);
+  ASSERT_NE(p, nullptr);
+  EXPECT_DOUBLE_EQ(p->diff.est, 0.0);
+  EXPECT_NEAR(p->q_virtual.est, -20.0, 1e-9);
+  EXPECT_NEAR(p->q_realtime.est, -20.0, 1e-9);
+  EXPECT_NEAR(p->q_diff.est, 0.0, 1e-9);
+  // Verdicts.
+  const ClockFinding* ma = find(c, "ACBBA", "reference_moves", kJSum, kLoss);
+  ASSERT_NE(ma, nullptr);
+  EXPECT_EQ(ma->verdict, "ACBBA J_sum: B_ref moves from 12 to 3 under bernoulli_0.25 in both clocks");
+  const ClockFinding* mp = find(c, "PI", "reference_moves", kJSum, kLoss);
+  ASSERT_NE(mp, nullptr);
+  EXPECT_EQ(mp->verdict, "PI J_sum: B_ref moves from 12 to 3 under bernoulli_0.25 only in virtual time (real time: 12 "
+                         "under both)");
+  const ClockFinding* rp = find(c, "PI", "reference", kJSum, kLoss);
+  ASSERT_NE(rp, nullptr);
+  EXPECT_EQ(rp->virtual_value, 3);
+  EXPECT_EQ(rp->realtime_value, 12);
+  const ClockFinding* md = find(c, "ACBBA", "mean_difference", kJSum, kIdeal);
+  ASSERT_NE(md, nullptr);
+  EXPECT_NE(md->verdict.find("excludes 0 at B = 1 (+5.00), 3 (+5.00), 12 (+5.00)"), std::string::npos) << md->verdict;
+  const ClockFinding* mdp = find(c, "PI", "mean_difference", kJSum, kIdeal);
+  ASSERT_NE(mdp, nullptr);
+  EXPECT_NE(mdp->verdict.find("includes 0 at every B"), std::string::npos) << mdp->verdict;
+  // Transfer cost under loss: PI keeps the ideal reference 12 in real time at no cost (R = 0), while
+  // virtual time pays 100 (110/100 - 1) = 10 %.
+  const ClockFinding* tp = find(c, "PI", "communication_transfer", kJSum, kLoss);
+  ASSERT_NE(tp, nullptr);
+  EXPECT_NEAR(tp->virtual_value, 10.0, 1e-9);
+  EXPECT_NEAR(tp->realtime_value, 0.0, 1e-9);
+  EXPECT_NEAR(tp->diff.est, -10.0, 1e-9);
+  EXPECT_NE(tp->verdict.find("the clocks differ"), std::string::npos) << tp->verdict;
+}
+
+TEST(AnalysisClocks, KeepMissedKeepsTheTrialAndTheMainAnalysisIsTheVirtualHalf) {
+  Tmp t;
+  Options o = clock_options(t.p);
+  o.keep_missed = true;
+  const Results keep = analysed(t.p, clock_csv(20), o);
+  ASSERT_EQ(keep.clocks.size(), 1u);
+  EXPECT_EQ(keep.clocks[0].missed_excluded, 0u);
+  EXPECT_EQ(keep.clocks[0].scenarios[0].second, 20u);
+  EXPECT_TRUE(keep.clocks[0].notes.empty());
+  // The main analysis of a table with both clocks is the analysis of its virtual rows alone.
+  const Results both = analysed(t.p, clock_csv(20), clock_options(t.p));
+  const Results virt = analysed(t.p, clock_csv(20, false), clock_options(t.p));
+  EXPECT_TRUE(virt.clocks.empty());
+  ASSERT_EQ(both.q.size(), virt.q.size());
+  for (std::size_t i = 0; i < both.q.size(); ++i) {
+    EXPECT_EQ(both.q[i].mean, virt.q[i].mean);
+    EXPECT_EQ(both.q[i].q.lo, virt.q[i].q.lo);
+  }
+  // --no-clocks: no comparison.
+  Options off = clock_options(t.p);
+  off.clocks = false;
+  EXPECT_TRUE(analysed(t.p, clock_csv(20), off).clocks.empty());
+}
+
+TEST(AnalysisClocks, AnalysingTheRealTimeHalfLeavesMissedTrialsOut) {
+  Tmp t;
+  std::ofstream(t.p / "system_performance.csv") << clock_csv(20);
+  Options o = clock_options(t.p);
+  o.ideal_channel = "ideal@realtime_x0.1";
+  o.loss_channel = "bernoulli_0.25@realtime_x0.1";
+  try {
+    load_dataset(o);
+    FAIL() << "a missed trial left a scenario unpaired";
+  } catch (const AnalysisInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("scenario id 7 absent from allocator ACBBA, B = 3, channel "
+                                         "ideal@realtime_x0.1 (its trial missed real time)"),
+              std::string::npos)
+        << e.what();
+  }
+  o.keep_missed = true;
+  EXPECT_EQ(load_dataset(o).sets[0].n(), 20u);
+}
+
+TEST(AnalysisClocks, OutputsHoldTheCrossClockTablesTheSectionAndTheFigure) {
+  Tmp t;
+  std::ofstream(t.p / "system_performance.csv") << clock_csv(20);
+  Options o = clock_options(t.p);
+  o.figures = access("/usr/bin/gnuplot", X_OK) == 0;
+  run_analysis(o);
+  const fs::path out = t.p / "analysis";
+  std::ifstream cc(out / "clocks_conditions.csv");
+  std::string head;
+  std::getline(cc, head);
+  EXPECT_EQ(head.rfind("set,clock,allocator,objective,channel,B,n,mean_virtual,mean_realtime,diff,", 0), 0u) << head;
+  std::size_t lines = 0;
+  for (std::string l; std::getline(cc, l);) ++lines;
+  EXPECT_EQ(lines, 2u * 2 * 2 * 3);  // allocators x objectives x channels x B
+  std::ifstream rep(out / "report.md");
+  const std::string report((std::istreambuf_iterator<char>(rep)), std::istreambuf_iterator<char>());
+  EXPECT_NE(report.find("## 9. Clocks side by side: virtual time and real time (`realtime_x0.1`)"), std::string::npos);
+  EXPECT_NE(report.find("* ACBBA J_sum: B_ref moves from 12 to 3 under bernoulli_0.25 in both clocks"),
+            std::string::npos);
+  EXPECT_NE(report.find("real-time trials that missed real time: 1 left out"), std::string::npos);
+  EXPECT_TRUE(fs::exists(out / "clocks_findings.csv"));
+  if (o.figures) {
+    EXPECT_TRUE(fs::exists(out / "fig_clocks_q_curves.png"));
+    EXPECT_TRUE(fs::exists(out / "fig_clocks_q_curves.svg"));
+  }
+}
