@@ -2,6 +2,7 @@
 // clocks_findings.csv and the report.md section.
 #include "output_internal.hpp"
 
+#include <algorithm>
 #include <sstream>
 
 namespace mrtb::analysis::output {
@@ -34,10 +35,13 @@ void write_clock_tables(const std::filesystem::path& dir, const Results& r) {
   write_file(dir / "clocks_findings.csv", f.str());
 }
 
-std::string clocks_section(const Dataset& d, const Results& r, const Options& opt) {
+std::string clocks_section(const Dataset& d, const Results& r, const Options& opt,
+                           const std::vector<std::string>& figures) {
   std::ostringstream o;
   const std::string& P = d.sets.front().name;
-  for (const auto& cmp : r.clocks) {
+  for (std::size_t k = 0; k < r.clocks.size(); ++k) {
+    const ClockComparison& cmp = r.clocks[k];
+    const std::string fig = k ? "fig_clocks_q_curves_" + cmp.clock : "fig_clocks_q_curves";
     o << "\n## 9. Clocks side by side: virtual time and real time (`" << cmp.clock << "`), set " << P << "\n\n"
       << "The same scenarios under both clocks (channel labels `LABEL` and `LABEL@" << cmp.clock
       << "`), paired per scenario: one set of " << opt.resamples
@@ -66,6 +70,9 @@ std::string clocks_section(const Dataset& d, const Results& r, const Options& op
         << (base ? std::string("(baseline)") : pct_ci(x.q_realtime)) << " | "
         << (base ? std::string("(baseline)") : pct_ci(x.q_diff)) << " |\n";
     }
+    if (std::find(figures.begin(), figures.end(), fig) != figures.end())
+      o << "\nQ(B) of both clocks (rows allocators, columns objectives; colour = channel, solid virtual, dashed "
+           "real time, 95% intervals):\n\n![Q(B) per clock](" << fig << ".png)\n";
     o << "\nEvery set's rows: `clocks_conditions.csv`; the findings with their values and verdicts: "
          "`clocks_findings.csv`.\n";
   }

@@ -38,15 +38,17 @@ mrtb::OutputTarget analysis_target(const Options& opt) {
 fs::path write_outputs(const Dataset& d, Results& r, const Options& opt) {
   mrtb::StagedFolder folder(analysis_target(opt), "analysis");
   const fs::path tmp = folder.staging();
-  const std::vector<std::string> figures =
+  const std::vector<std::string> drawn =
       opt.figures ? output::draw_figures(tmp, d, r, opt) : std::vector<std::string>{};
+  std::vector<std::string> figures, clock_figures;  // the clocks' figures go into their own section
+  for (const auto& f : drawn) (f.rfind("fig_clocks_", 0) == 0 ? clock_figures : figures).push_back(f);
   for (const auto& w : r.warnings)
     if (!opt.quiet) std::cerr << "warning: mrtb analyze: " << w << "\n";
   output::write_tables(tmp, d, r, opt);
   if (!r.clocks.empty()) output::write_clock_tables(tmp, r);
   output::write_file(tmp / "report.md",
                      (d.sweep() ? output::report_sweep(d, r, opt, figures) : output::report(d, r, opt, figures)) +
-                         output::clocks_section(d, r, opt));
+                         output::clocks_section(d, r, opt, clock_figures));
   folder.commit();
   return folder.path();
 }

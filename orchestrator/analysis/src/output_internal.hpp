@@ -81,7 +81,8 @@ std::vector<std::string> draw_figures(const std::filesystem::path& dir, const Da
 /// Clocks side by side: clocks_conditions.csv and clocks_findings.csv, and the report.md section (empty
 /// without a real-time clock).
 void write_clock_tables(const std::filesystem::path& dir, const Results& r);
-std::string clocks_section(const Dataset& d, const Results& r, const Options& opt);
+std::string clocks_section(const Dataset& d, const Results& r, const Options& opt,
+                           const std::vector<std::string>& figures);
 
 /// report.md of the two-channel study, and of a channel sweep (three or more channels); `figures` are
 /// the names of the figures drawn.

@@ -205,6 +205,9 @@ TEST(AnalysisClocks, OutputsHoldTheCrossClockTablesTheSectionAndTheFigure) {
   EXPECT_NE(report.find("real-time trials that missed real time: 1 left out"), std::string::npos);
   EXPECT_TRUE(fs::exists(out / "clocks_findings.csv"));
   if (o.figures) {
+    // The figure is shown in the clocks' section, not among the study figures.
+    EXPECT_NE(report.find("![Q(B) per clock](fig_clocks_q_curves.png)"), std::string::npos);
+    EXPECT_EQ(report.find("![references](fig_references.png)"), report.rfind("![references](fig_references.png)"));
     EXPECT_TRUE(fs::exists(out / "fig_clocks_q_curves.png"));
     EXPECT_TRUE(fs::exists(out / "fig_clocks_q_curves.svg"));
   }
