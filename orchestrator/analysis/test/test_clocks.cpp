@@ -48,8 +48,9 @@ std::string clock_csv(int n, bool with_realtime = true) {
 struct Tmp {
   fs::path p;
   Tmp() {
-    char t[] = "/tmp/mrtb-clocks-test-XXXXXX";
-    p = ::mkdtemp(t);
+    // A new private folder under TMPDIR (mkdtemp: never one another user planted).
+    std::string t = (fs::temp_directory_path() / "mrtb-clocks-test-XXXXXX").string();
+    p = ::mkdtemp(t.data());
   }
   ~Tmp() {
     std::error_code ec;

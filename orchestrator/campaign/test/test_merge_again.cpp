@@ -26,8 +26,9 @@ namespace {
 struct Tmp {
   fs::path p;
   Tmp() {
-    char tmpl[] = "/tmp/mrtb-merge-again-XXXXXX";
-    p = ::mkdtemp(tmpl);
+    // A new private folder under TMPDIR (mkdtemp: never one another user planted).
+    std::string t = (fs::temp_directory_path() / "mrtb-merge-again-XXXXXX").string();
+    p = ::mkdtemp(t.data());
   }
   ~Tmp() {
     std::error_code ec;
