@@ -23,6 +23,7 @@
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/testbed/runner.hpp"
 
+#include "support/config_errors.hpp"
 #include "support/test_util.hpp"
 #include "support/trial_util.hpp"
 
@@ -31,6 +32,8 @@ using test::tables_text;
 namespace fs = std::filesystem;
 
 namespace {
+using test::expect_one_line_error;
+using test::load_error;
 
 std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-plugin-test", name); }
 
@@ -54,25 +57,6 @@ std::string write_config(const std::string& dir, const std::string& allocator,
                       << "channel: " << channel << "\n"
                       << "testbed: {wall_clock_limit_s: 120, teardown_grace_s: 1}\n";
   return path;
-}
-
-// The InputError text of loading the config, "" if it loads.
-std::string load_error(const std::string& path) {
-  try {
-    (void)load_run_config(path);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-void expect_one_line_error(const std::string& path, const std::string& key, const std::string& reason) {
-  std::string e = load_error(path);
-  ASSERT_FALSE(e.empty()) << "config loaded: " << path;
-  EXPECT_NE(e.find(path), std::string::npos) << e;
-  EXPECT_NE(e.find("'" + key + "'"), std::string::npos) << e;
-  EXPECT_NE(e.find(reason), std::string::npos) << e;
-  EXPECT_EQ(e.find('\n'), std::string::npos) << e;
 }
 
 

@@ -19,6 +19,7 @@
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/testbed/runner.hpp"
 
+#include "support/config_errors.hpp"
 #include "support/test_util.hpp"
 #include "support/trial_util.hpp"
 
@@ -27,6 +28,8 @@ using test::tables_text;
 namespace fs = std::filesystem;
 
 namespace {
+using test::expect_one_line_error;
+using test::load_error;
 
 const std::string kExamples = std::string(MRTB_SOURCE_DIR) + "/examples/python-allocator";
 const std::string kModules = std::string(MRTB_SOURCE_DIR) + "/tests/python/modules";
@@ -56,24 +59,6 @@ std::string write_config(const std::string& dir, const std::string& allocator, i
 std::string py(const std::string& module, const std::string& cls, const std::string& path,
                const std::string& params = "{}") {
   return "{name: python, module: " + module + ", class: " + cls + ", path: " + path + ", params: " + params + "}";
-}
-
-std::string load_error(const std::string& path) {
-  try {
-    (void)load_run_config(path);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-void expect_one_line_error(const std::string& path, const std::string& key, const std::string& reason) {
-  std::string e = load_error(path);
-  ASSERT_FALSE(e.empty()) << "config loaded: " << path;
-  EXPECT_NE(e.find(path), std::string::npos) << e;
-  EXPECT_NE(e.find("'" + key + "'"), std::string::npos) << e;
-  EXPECT_NE(e.find(reason), std::string::npos) << e;
-  EXPECT_EQ(e.find('\n'), std::string::npos) << e;
 }
 
 int run_cmd(const std::string& cmd, std::string* output) {

@@ -472,7 +472,7 @@ TEST(ScenariosCommand, AHeaderWithTooManyColumnsIsRefused) {
 // a colon and a newline read back exactly as written.
 TEST(RunFolder, RunYamlRoundTripsAwkwardPathsAndErrors) {
   RunConfig cfg;
-  cfg.source_file = "/tmp/odd: dir/it's \"here\"/cfg.yaml";
+  cfg.source_file = "/nonexistent/odd: dir/it's \"here\"/cfg.yaml";
   RunRecord rec;
   rec.started = "2026-01-01T00:00:00Z";
   rec.finished = "2026-01-01T00:00:01Z";
