@@ -45,5 +45,6 @@ if(MRTB_SOAK_TESTS)
   # build's programs (tests/docs/commands.txt says how each is run): `ctest -L docs`.
   add_test(NAME doc_commands COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/doc_commands_test.sh ${CMAKE_SOURCE_DIR}
                                      $<TARGET_FILE_DIR:mrtb>)
-  set_tests_properties(doc_commands PROPERTIES LABELS docs TIMEOUT 3600 SKIP_RETURN_CODE 77)
+  # COST: the longest test starts first, so the others fill the second core beside it.
+  set_tests_properties(doc_commands PROPERTIES LABELS docs TIMEOUT 3600 SKIP_RETURN_CODE 77 COST 1000)
 endif()
