@@ -181,6 +181,7 @@ class SetAnalysis {
           t.loss_at_b_ideal = ctx_.mu(static_cast<Eigen::Index>(ctx_.col(a, l, o, ubi)));
           t.loss_at_b_loss = ctx_.mu(static_cast<Eigen::Index>(ctx_.col(a, l, o, ubl)));
           t.r = ctx_.ratio(ctx_.col(a, l, o, ubi), ctx_.col(a, l, o, ubl));
+          t.r_reselected = reselected_r(a, o, l, t.r.est);
           t.jmax_at_b_ideal = ctx_.mu(static_cast<Eigen::Index>(ctx_.col(a, l, kJMax, ubi)));
           t.jmax_at_b_loss = ctx_.mu(static_cast<Eigen::Index>(ctx_.col(a, l, kJMax, ubl)));
           t.jmax_consequence = ctx_.ratio(ctx_.col(a, l, kJMax, ubi), ctx_.col(a, l, kJMax, ubl));
@@ -243,6 +244,22 @@ class SetAnalysis {
  private:
   int ref_of(std::size_t a, int o, int c, const std::vector<char>& allowed) const {
     return argmin_first(ctx_.means(a, c, o), allowed);
+  }
+
+  // R(a, o, l) with both references chosen again from each resample's means: its interval carries the
+  // uncertainty of selecting B_ref (held fixed in `ctx_.ratio`), and R >= 0 in every resample.
+  Interval reselected_r(std::size_t a, int o, int l, double est) const {
+    const auto ci = static_cast<Eigen::Index>(ctx_.col(a, kIdeal, o, 0)),
+               cl = static_cast<Eigen::Index>(ctx_.col(a, l, o, 0)), nb = static_cast<Eigen::Index>(nb_);
+    std::vector<double> boot(static_cast<std::size_t>(ctx_.m.rows()));
+    Eigen::VectorXd vi(nb), vl(nb);
+    for (Eigen::Index r = 0; r < ctx_.m.rows(); ++r) {
+      vi = ctx_.m.row(r).segment(ci, nb).transpose();
+      vl = ctx_.m.row(r).segment(cl, nb).transpose();
+      const int bi = argmin_first(vi, all_b_), bl = argmin_first(vl, all_b_);
+      boot[static_cast<std::size_t>(r)] = pct_ratio(vl(bi), vl(bl));
+    }
+    return interval_of(est, boot);
   }
 
   // The reference of (a, o, c) with its ties and bootstrap stability.

@@ -48,13 +48,14 @@ std::string csv_ct(const Dataset& d, const Results& r) {
   o << "set,allocator,objective," << (d.sweep() ? "channel," : "")
     << "B_ideal,B_loss,mean_loss_at_B_ideal,mean_loss_at_B_loss,R_pct,R_lo,R_hi,"
        "mean_loss_J_max_at_B_ideal,mean_loss_J_max_at_B_loss,J_max_consequence_pct,J_max_consequence_lo,"
-       "J_max_consequence_hi\n";
+       "J_max_consequence_hi,R_reselected_lo,R_reselected_hi\n";
   for (const auto& x : r.comm_transfer)
     o << x.set << ',' << x.allocator << ',' << metric_name(x.objective) << ','
       << (d.sweep() ? chan_col(d, x.channel) + "," : std::string()) << x.b_ideal << ',' << x.b_loss << ','
       << num(x.loss_at_b_ideal) << ',' << num(x.loss_at_b_loss) << ',' << num(x.r.est) << ',' << num(x.r.lo) << ','
       << num(x.r.hi) << ',' << num(x.jmax_at_b_ideal) << ',' << num(x.jmax_at_b_loss) << ','
-      << num(x.jmax_consequence.est) << ',' << num(x.jmax_consequence.lo) << ',' << num(x.jmax_consequence.hi) << '\n';
+      << num(x.jmax_consequence.est) << ',' << num(x.jmax_consequence.lo) << ',' << num(x.jmax_consequence.hi) << ','
+      << num(x.r_reselected.lo) << ',' << num(x.r_reselected.hi) << '\n';
   return o.str();
 }
 // Sweep: the objective column followed by the channel column.

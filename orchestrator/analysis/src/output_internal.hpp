@@ -34,6 +34,9 @@ inline std::string pct(double x, int prec = 2) {
 inline std::string pct_ci(const Interval& i, int prec = 2) {
   return pct(i.est, prec) + " [" + pct(i.lo, prec) + ", " + pct(i.hi, prec) + "]";
 }
+inline std::string pct_range(const Interval& i, int prec = 2) {
+  return "[" + pct(i.lo, prec) + ", " + pct(i.hi, prec) + "]";
+}
 inline std::string val_ci(const Interval& i, int prec) {
   return fx(i.est, prec) + " [" + fx(i.lo, prec) + ", " + fx(i.hi, prec) + "]";
 }

@@ -57,7 +57,8 @@ void settings(std::ostream& o, const Dataset& d, const Options& opt) {
        "by all statistics of each (allocator, objective, channel): every condition's mean under a resample comes "
        "from one matrix product of the count vectors with the scenario x condition matrix, so each B keeps its "
        "pairing with the B = 1 baseline and with the other channel. Intervals are 2.5/97.5 percentiles (type 7). "
-       "In transfer statistics the references are held fixed at their full-sample values. Exact ties in a mean "
+       "In transfer statistics the references are held fixed at their full-sample values; R also has a second "
+       "interval with both references re-selected in every resample (the uncertainty of choosing B_ref). Exact ties in a mean "
        "go to the smaller B.\n\n";
 }
 
@@ -118,14 +119,14 @@ void transfer_sections(std::ostream& o, const Dataset& d, const Results& r) {
     << "R(a,o) = 100 (mean_loss o at B_ideal / mean_loss o at B_loss - 1) with B_ideal = B_ref(a,o,ideal), B_loss = "
        "B_ref(a,o,loss): the cost under loss of keeping the ideal reference. J_max consequence: the same ratio on "
        "J_max under loss with the same two B.\n\n"
-    << "| allocator | objective | B_ideal | B_loss | loss mean at B_ideal | loss mean at B_loss | R % [95% CI] | J_max "
-       "consequence % [95% CI] |\n"
-    << "|---|---|---:|---:|---:|---:|---|---|\n";
+    << "| allocator | objective | B_ideal | B_loss | loss mean at B_ideal | loss mean at B_loss | R % [95% CI] | R 95% "
+       "CI, B_ref re-selected | J_max consequence % [95% CI] |\n"
+    << "|---|---|---:|---:|---:|---:|---|---|---|\n";
   for (const auto& t : r.comm_transfer)
     if (t.set == P)
       o << "| " << t.allocator << " | " << metric_name(t.objective) << " | " << t.b_ideal << " | " << t.b_loss << " | "
         << fx(t.loss_at_b_ideal, 2) << " | " << fx(t.loss_at_b_loss, 2) << " | " << pct_ci(t.r) << " | "
-        << pct_ci(t.jmax_consequence) << " |\n";
+        << pct_range(t.r_reselected) << " | " << pct_ci(t.jmax_consequence) << " |\n";
 }
 
 // Section 5: cross-fitting penalties and selection frequencies.

@@ -182,6 +182,53 @@ TEST(AnalysisKnown, ExactTiesGoToTheSmallerB) {
     }
 }
 
+// R's second interval re-selects both references in every resample. With a clear design the choice never
+// changes, so it equals the fixed-reference interval; with two B close under loss the choice flips between
+// resamples: the fixed-reference interval crosses 0 while the re-selected one stays >= 0 and is wider above.
+TEST(AnalysisKnown, ReselectedRIntervalCarriesTheChoiceOfTheReference) {
+  const Options opt = fast_options();
+  const Results clear = analyze(parse(make_csv({{"t10", 50}}, designed), opt), opt);
+  for (const auto& t : clear.comm_transfer) {
+    if (t.objective != kJSum) continue;
+    EXPECT_EQ(t.r_reselected.est, t.r.est);
+    EXPECT_NEAR(t.r_reselected.lo, t.r.lo, 1e-9);
+    EXPECT_NEAR(t.r_reselected.hi, t.r.hi, 1e-9);
+  }
+  // Loss: B = 2 and B = 3 within noise of each other (means 100 and 100.5), ideal reference B = 12.
+  auto close = [](const std::string&, const std::string&, int b, bool loss, int id) -> Value {
+    const long long noise = (id * 7919) % 11 - 5;
+    const long long m = loss ? (b == 2 ? 200 : b == 3 ? 201 : 260) : (b == 12 ? 140 : 200);
+    return {m + noise, 50};
+  };
+  const Results r = analyze(parse(make_csv({{"t10", 40}}, close), opt), opt);
+  int seen = 0;
+  for (const auto& t : r.comm_transfer) {
+    if (t.objective != kJSum) continue;
+    ++seen;
+    EXPECT_EQ(t.r_reselected.est, t.r.est);
+    EXPECT_GE(t.r_reselected.lo, 0.0) << t.allocator;
+    EXPECT_GE(t.r_reselected.hi, t.r_reselected.lo) << t.allocator;
+  }
+  EXPECT_EQ(seen, 3);
+  // The same 40 scenarios with B_ideal = 2 against B_loss in {2, 3}: the fixed reference gives R = 0 with a
+  // [0, 0] interval when both choices coincide, the re-selected one a positive upper end.
+  auto tie = [](const std::string&, const std::string&, int b, bool loss, int id) -> Value {
+    const long long noise = (id * 7919) % 11 - 5;
+    const long long m = loss ? (b == 2 ? 200 : b == 3 ? 201 : 260) : (b == 2 ? 140 : 200);
+    return {m + (b == 3 ? -noise : noise), 50};
+  };
+  const Results rt = analyze(parse(make_csv({{"t10", 40}}, tie), opt), opt);
+  for (const auto& t : rt.comm_transfer) {
+    if (t.objective != kJSum) continue;
+    EXPECT_EQ(t.b_ideal, 2);
+    EXPECT_EQ(t.b_loss, 2);
+    EXPECT_EQ(t.r.lo, 0.0);
+    EXPECT_EQ(t.r.hi, 0.0);
+    EXPECT_EQ(t.r_reselected.lo, 0.0);
+    EXPECT_GT(t.r_reselected.hi, 0.0) << t.allocator;
+  }
+}
+
 TEST(AnalysisKnown, BootstrapIntervalCoversTheTrueRatioAbout95Percent) {
   // y1 ~ N(100, 15), y2 = 0.9 y1 + N(0, 6): true mean ratio 0.9, Q = -10 %.
   const std::size_t n = 80;
@@ -405,9 +452,12 @@ TEST(AnalysisInput, QuotedFieldsAndCrlf) {
   EXPECT_EQ(d.sets[0].n(), 5u);
 }
 
-// The two-channel outputs equal, byte for byte, those of the build before channel sweeps existed
-// (orchestrator/analysis/test/data/two_channel/expected, written by that build's `mrtb analyze . --out expected
-// --resamples 300 --reps 3 --folds 4 --gnuplot /nonexistent/gnuplot`; analysis_seconds masked).
+// The two-channel outputs equal, byte for byte, the stored ones (orchestrator/analysis/test/data/two_channel/
+// expected): written first by the build before channel sweeps existed, so the sweep code cannot change the
+// study's outputs; rewritten only when an output changes on purpose (the re-selected R interval, the
+// figures' legends and value labels), by `mrtb analyze . --out expected --resamples 300 --reps 3 --folds 4
+// --gnuplot /nonexistent/gnuplot --sensitivity-sets t5,t20` in that folder, with the diff read line by
+// line (analysis_seconds masked).
 TEST(AnalysisSweep, TwoChannelOutputsAreByteIdenticalToThePreSweepBuild) {
   const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "orchestrator/analysis/test/data/two_channel";
   TempDir tmp;

@@ -44,6 +44,11 @@ struct Options {
   /// two channels ideal_channel, loss_channel. With exactly two channels the analysis is the
   /// two-channel study analysis (same outputs); with three or more, the sweep outputs are added.
   std::vector<std::string> channels;
+  /// Channel sweep: the swept quantity and its unit (e.g. "loss probability p"), the figures' x axis
+  /// and their panel titles; empty: "channel severity".
+  std::string axis_label;
+  /// Channel sweep: draw the severity axis logarithmically (every severity must be > 0).
+  bool axis_log = false;
   /// Drop the scenarios missing from some condition (e.g. a failed run) from the whole set, with a
   /// warning, instead of failing on unpaired scenarios.
   bool drop_unpaired = false;
@@ -161,7 +166,8 @@ struct CommTransferRow {
   int channel = kLoss;  ///< the lossy channel (>= 1); B_ideal is the reference channel's
   int b_ideal = 0, b_loss = 0;
   double loss_at_b_ideal = kNaN, loss_at_b_loss = kNaN;  ///< mean under loss of the objective
-  Interval r;                                            ///< R(a, o) in percent
+  Interval r;                                            ///< R(a, o) in percent; references held at full-sample values
+  Interval r_reselected;  ///< the same estimate; interval with both references re-selected in every resample
   double jmax_at_b_ideal = kNaN, jmax_at_b_loss = kNaN;  ///< mean J_max under loss
   Interval jmax_consequence;                             ///< percent
 };
