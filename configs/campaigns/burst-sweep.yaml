@@ -2,10 +2,12 @@
 # Gilbert-Elliott (tc-netem gemodel form: every message in the bad state is lost, none in the good
 # state) at a mean loss of 0.25 with mean burst lengths L = 1, 2, 4, 8 messages per link:
 # r = 1/L (bad -> good), p = r/3 (good -> bad), stationary loss p/(p+r) = 0.25; plus the ideal
-# channel as the reference. Channel names are the labels (gilbert_elliott_netem_P_R_1-H_1-K). 300 study scenarios x 3 allocators x 6 B x 5 channels = 27,000 runs.
+# channel as the reference; channel burst_L has mean burst length L.
+# 300 study scenarios x 3 allocators x 6 B x 5 channels = 27,000 runs.
 #
 #   mrtb campaign configs/campaigns/burst-sweep.yaml --transport inproc
-#   mrtb analyze runs/burst-sweep --channels ideal=0,gilbert_elliott_netem_0.3333333333333333_1.0_1.0_0.0=1,gilbert_elliott_netem_0.16666666666666666_0.5_1.0_0.0=2,gilbert_elliott_netem_0.08333333333333333_0.25_1.0_0.0=4,gilbert_elliott_netem_0.041666666666666664_0.125_1.0_0.0=8
+#   mrtb analyze runs/burst-sweep --channels ideal=0,burst_1=1,burst_2=2,burst_4=4,burst_8=8 \
+#     --axis-label "mean burst length L (messages; 0 = ideal)"
 campaign: burst-sweep
 base:
   mission: {grid_size: 19, robots: 4, layout: edge_even}
@@ -20,10 +22,10 @@ factors:
   bundle_lengths: [1, 2, 3, 5, 8, 12]
   channels:
     - {name: ideal, model: ideal}
-    - {name: gilbert_elliott_netem_0.3333333333333333_1.0_1.0_0.0, model: gilbert_elliott, form: netem, p: 0.3333333333333333, r: 1.0, one_minus_h: 1.0, one_minus_k: 0.0}
-    - {name: gilbert_elliott_netem_0.16666666666666666_0.5_1.0_0.0, model: gilbert_elliott, form: netem, p: 0.16666666666666666, r: 0.5, one_minus_h: 1.0, one_minus_k: 0.0}
-    - {name: gilbert_elliott_netem_0.08333333333333333_0.25_1.0_0.0, model: gilbert_elliott, form: netem, p: 0.08333333333333333, r: 0.25, one_minus_h: 1.0, one_minus_k: 0.0}
-    - {name: gilbert_elliott_netem_0.041666666666666664_0.125_1.0_0.0, model: gilbert_elliott, form: netem, p: 0.041666666666666664, r: 0.125, one_minus_h: 1.0, one_minus_k: 0.0}
+    - {name: burst_1, model: gilbert_elliott, form: netem, p: 0.3333333333333333, r: 1.0, one_minus_h: 1.0, one_minus_k: 0.0}
+    - {name: burst_2, model: gilbert_elliott, form: netem, p: 0.16666666666666666, r: 0.5, one_minus_h: 1.0, one_minus_k: 0.0}
+    - {name: burst_4, model: gilbert_elliott, form: netem, p: 0.08333333333333333, r: 0.25, one_minus_h: 1.0, one_minus_k: 0.0}
+    - {name: burst_8, model: gilbert_elliott, form: netem, p: 0.041666666666666664, r: 0.125, one_minus_h: 1.0, one_minus_k: 0.0}
 retries: 2
 transport: dds
 output: {dir: runs/burst-sweep}

@@ -4,7 +4,8 @@
 # 300 study scenarios x 3 allocators x 6 B x 4 channels = 21,600 runs.
 #
 #   mrtb campaign configs/campaigns/delay-sweep.yaml --transport inproc
-#   mrtb analyze runs/delay-sweep --channels ideal=0.04,delay_0.25=0.25,delay_1=1,delay_2=2
+#   mrtb analyze runs/delay-sweep --channels delay_0.04=0.04,delay_0.25=0.25,delay_1=1,delay_2=2 \
+#     --axis-label "mean delivery delay (s)" --axis-log
 campaign: delay-sweep
 base:
   mission: {grid_size: 19, robots: 4, layout: edge_even}
@@ -18,7 +19,7 @@ factors:
   allocators: [acbba, pi, hipc]
   bundle_lengths: [1, 2, 3, 5, 8, 12]
   channels:
-    - {name: ideal, model: ideal}
+    - {name: delay_0.04, model: ideal}   # the ideal model's default delay: the study's ideal channel
     - {name: delay_0.25, model: ideal, delay: {kind: uniform, mean_s: 0.25, jitter_s: 0.01}}
     - {name: delay_1, model: ideal, delay: {kind: uniform, mean_s: 1.0, jitter_s: 0.01}}
     - {name: delay_2, model: ideal, delay: {kind: uniform, mean_s: 2.0, jitter_s: 0.01}}

@@ -6,7 +6,8 @@
 # 300 study scenarios x 3 allocators x 6 B x 5 channels = 27,000 runs.
 #
 #   mrtb campaign configs/campaigns/rate-sweep.yaml --transport inproc
-#   mrtb analyze runs/rate-sweep --channels ideal=0,ideal_rate_400.0=2.5,ideal_rate_200.0=5,ideal_rate_100.0=10,ideal_rate_50.0=20
+#   mrtb analyze runs/rate-sweep --channels ideal=0,rate_400=2.5,rate_200=5,rate_100=10,rate_50=20 \
+#     --axis-label "seconds per kilobyte (1000 / rate in B/s; 0 = unlimited)"
 campaign: rate-sweep
 base:
   mission: {grid_size: 19, robots: 4, layout: edge_even}
@@ -21,10 +22,10 @@ factors:
   bundle_lengths: [1, 2, 3, 5, 8, 12]
   channels:
     - {name: ideal, model: ideal}
-    - {name: ideal_rate_400.0, model: ideal, rate: {bytes_per_s: 400, queue_limit: 20}}
-    - {name: ideal_rate_200.0, model: ideal, rate: {bytes_per_s: 200, queue_limit: 20}}
-    - {name: ideal_rate_100.0, model: ideal, rate: {bytes_per_s: 100, queue_limit: 20}}
-    - {name: ideal_rate_50.0, model: ideal, rate: {bytes_per_s: 50, queue_limit: 20}}
+    - {name: rate_400, model: ideal, rate: {bytes_per_s: 400, queue_limit: 20}}
+    - {name: rate_200, model: ideal, rate: {bytes_per_s: 200, queue_limit: 20}}
+    - {name: rate_100, model: ideal, rate: {bytes_per_s: 100, queue_limit: 20}}
+    - {name: rate_50, model: ideal, rate: {bytes_per_s: 50, queue_limit: 20}}
 retries: 2
 transport: dds
 output: {dir: runs/rate-sweep}

@@ -39,6 +39,10 @@ void add_analyze_command(CLI::App& app) {
                   "channel sweep: LABEL[=SEVERITY],... in increasing severity, the reference channel first "
                   "(overrides --ideal-channel/--loss-channel; two channels = the two-channel study analysis)")
       ->delimiter(',');
+  sub->add_option("--axis-label", opt->axis_label,
+                  "channel sweep: the swept quantity and its unit, for the figures' x axis and panel titles "
+                  "(e.g. 'loss probability p'; default: channel severity)");
+  sub->add_flag("--axis-log", opt->axis_log, "channel sweep: a logarithmic severity axis (every severity > 0)");
   sub->add_option("--crossover-threshold", opt->crossover_threshold_pct,
                   "channel sweep: R threshold (percent) of the second crossover")
       ->capture_default_str()

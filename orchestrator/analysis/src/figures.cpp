@@ -26,6 +26,12 @@ std::string gp_header(const std::string& name, const std::string& what) {
          what + "\n" + kTermSelect;
 }
 
+// A channel in a legend: its role, and its label when that says more ("loss (bernoulli_0.25)", not
+// "ideal (ideal)").
+std::string role_label(const std::string& role, const std::string& label) {
+  return label == role ? label : role + " (" + label + ")";
+}
+
 Figure fig_q(const Dataset& d, const Results& r) {
   Figure f;
   f.name = "fig_q_curves";
@@ -63,20 +69,20 @@ Figure fig_q(const Dataset& d, const Results& r) {
      << "    set output \"" << f.name << ".svg\"\n"
      << "  }\n"
      << "  set multiplot layout " << na << ",2 title \"Q(B) = 100 (mean(B)/mean(B=1) - 1), scenario set " << set
-     << ", 95% paired-bootstrap intervals; solid blue: ideal (" << d.ideal_label << "), dashed red: loss ("
-     << d.loss_label << ")\"\n"
+     << ", 95% paired-bootstrap intervals; solid blue: " << role_label("ideal", d.ideal_label) << ", dashed red: "
+     << role_label("loss", d.loss_label) << "\"\n"
      << "  set logscale x\n  set xrange [" << 0.85 * d.bs.front() << ":" << 1.2 * d.bs.back() << "]\n"
      << "  set xtics (" << xt << ")\n  set grid ytics\n  unset key\n"
-     << "  set xlabel \"bundle length B\"\n  set ylabel \"Q(B) [%]\"\n";
+     << "  set xlabel \"bundle length B (log scale)\"\n  set ylabel \"Q(B) [%]\"\n";
   for (std::size_t a = 0; a < na; ++a)
     for (int o : {kJSum, kJMax}) {
       const std::size_t base = (a * 2 + static_cast<std::size_t>(o)) * 2;
       gp << "  set title \"" << d.allocators[a] << ", " << metric_name(o) << "\"\n"
          << "  plot \"" << f.name << ".dat\" index " << base
-         << " using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title \"ideal (" << d.ideal_label
-         << ")\", \\\n       \"\" index " << base + 1
-         << " using ($1*1.04):2:3:4 with yerrorlines lw 2 dt 2 pt 5 lc rgb '#d62728' title \"loss (" << d.loss_label
-         << ")\", \\\n       0 with lines lc rgb 'gray' notitle\n";
+         << " using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title \"" << role_label("ideal", d.ideal_label)
+         << "\", \\\n       \"\" index " << base + 1
+         << " using ($1*1.04):2:3:4 with yerrorlines lw 2 dt 2 pt 5 lc rgb '#d62728' title \"" << role_label("loss", d.loss_label)
+         << "\", \\\n       0 with lines lc rgb 'gray' notitle\n";
     }
   gp << "  unset multiplot\n  set output\n}\n";
   f.script = gp.str();
@@ -166,7 +172,9 @@ Figure fig_refs(const Dataset& d, const Results& r) {
     yt += std::to_string(d.bs[i]);
   }
   std::ostringstream gp;
-  gp << gp_header(f.name, "left: reference B per channel; right: cost under loss of keeping the ideal reference");
+  gp << gp_header(f.name,
+                  "left: reference B per channel; right: cost under loss of keeping the ideal reference, each bar "
+                  "labelled with its value (a zero bar shows 0.0; a missing one shows nothing)");
   gp << "set datafile missing \"NA\"\n";
   gp << "do for [fmt = 1:2] {\n"
      << "  if (fmt == 1) {\n"
@@ -181,11 +189,11 @@ Figure fig_refs(const Dataset& d, const Results& r) {
      << "  set key bmargin center horizontal\n"
      << "  set title \"lowest-mean reference B under each channel\"\n"
      << "  set logscale y\n  set yrange [" << 0.8 * d.bs.front() << ":" << 1.25 * d.bs.back() << "]\n"
-     << "  set ytics (" << yt << ")\n  set ylabel \"reference B\"\n  set xlabel \"\"\n"
+     << "  set ytics (" << yt << ")\n  set ylabel \"reference B (log scale)\"\n  set xlabel \"\"\n"
      << "  plot \"" << f.name
-     << ".dat\" using ($1-0.12):3:xtic(2) with points pt 7 ps 2 lc rgb '#1f77b4' title \"ideal (" << d.ideal_label
-     << ")\", \\\n       \"\" using ($1+0.12):4 with points pt 5 ps 2 lc rgb '#d62728' title \"loss (" << d.loss_label
-     << ")\"\n"
+     << ".dat\" using ($1-0.12):3:xtic(2) with points pt 7 ps 2 lc rgb '#1f77b4' title \"" << role_label("ideal", d.ideal_label)
+     << "\", \\\n       \"\" using ($1+0.12):4 with points pt 5 ps 2 lc rgb '#d62728' title \"" << role_label("loss", d.loss_label)
+     << "\"\n"
      << "  unset logscale y\n  set yrange [*:*]\n  set ytics autofreq\n"
      << "  set title \"cost under loss of keeping the ideal reference (95% bootstrap intervals)\"\n"
      << "  set ylabel \"percent vs the loss reference\"\n"
@@ -193,8 +201,10 @@ Figure fig_refs(const Dataset& d, const Results& r) {
      << "  plot \"" << f.name
      << ".dat\" using ($1-0.18):5:xtic(2) with boxes lc rgb '#9467bd' title \"R(a,o): objective o\", \\\n"
      << "       \"\" using ($1-0.18):5:6:7 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
+     << "       \"\" using ($1-0.18):5:(sprintf(\"%.1f\", $5)) with labels offset char -1.6,0.6 notitle, \\\n"
      << "       \"\" using ($1+0.18):8 with boxes lc rgb '#ff7f0e' title \"J_max consequence\", \\\n"
      << "       \"\" using ($1+0.18):8:9:10 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
+     << "       \"\" using ($1+0.18):8:(sprintf(\"%.1f\", $8)) with labels offset char 1.6,0.6 notitle, \\\n"
      << "       0 with lines lc rgb 'gray' notitle\n"
      << "  unset multiplot\n  set output\n}\n";
   f.script = gp.str();
@@ -205,16 +215,49 @@ Figure fig_refs(const Dataset& d, const Results& r) {
 const char* kAllocColors[] = {"#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
 std::string alloc_color(std::size_t a) { return kAllocColors[a % (sizeof kAllocColors / sizeof *kAllocColors)]; }
 
-std::string sev_range(const Dataset& d, double& lo, double& hi) {
-  lo = d.severity.front();
-  hi = d.severity.back();
-  const double pad = 0.06 * (hi - lo);
-  lo -= pad;
-  hi += pad;
-  return "[" + num(lo) + ":" + num(hi) + "]";
+// The swept quantity as the x axis names it.
+std::string axis_name(const Options& opt) { return opt.axis_label.empty() ? "channel severity" : opt.axis_label; }
+std::string axis_title(const Options& opt) { return axis_name(opt) + (opt.axis_log ? " (log scale)" : ""); }
+
+// A channel as a panel title: its label (the campaign's channel name), or "severity V" when the label
+// is too long to read (e.g. generated Gilbert-Elliott parameter strings).
+std::string level_title(const Dataset& d, std::size_t c) {
+  const std::string& lab = d.channel_labels[c];
+  return lab.size() <= 24 ? lab : "severity " + num(d.severity[c], "%g");
 }
 
-std::string sweep_terminal(const std::string& name, int w, int h) {
+std::string sev_axis(const Dataset& d, const Options& opt) {
+  double lo = d.severity.front(), hi = d.severity.back();
+  std::ostringstream gp;
+  if (opt.axis_log) {
+    lo /= 1.25;
+    hi *= 1.25;
+    gp << "  set logscale x\n";
+  } else {
+    const double pad = 0.06 * (hi - lo);
+    lo -= pad;
+    hi += pad;
+  }
+  std::string xt;
+  for (int c = 0; c < d.nch(); ++c) {
+    const double v = d.severity[static_cast<std::size_t>(c)];
+    xt.append(c ? ", " : "").append("\"").append(num(v, "%g")).append("\" ").append(num(v));
+  }
+  gp << "  set xrange [" << num(lo) << ":" << num(hi) << "]\n  set xtics (" << xt << ")\n"
+     << "  set xlabel \"" << axis_title(opt) << "\"\n";
+  return gp.str();
+}
+
+// Offsets between the allocators' markers at one level, in axis units (a factor on a log axis).
+std::string shifted_x(const Dataset& d, const Options& opt, std::size_t a) {
+  const double k = static_cast<double>(a) - (static_cast<double>(d.allocators.size()) - 1) / 2.0;
+  if (opt.axis_log) return "($1*" + num(std::pow(1.02, k)) + ")";
+  return "($1+(" + num(k * 0.012 * (d.severity.back() - d.severity.front())) + "))";
+}
+
+// Every multiplot of a sweep: panels inside fixed margins, one legend for all of them below the panels
+// (never on the data).
+std::string sweep_multiplot(const std::string& name, int w, int h, int rows, int cols, const std::string& title) {
   std::ostringstream gp;
   gp << "do for [fmt = 1:2] {\n"
      << "  if (fmt == 1) {\n"
@@ -223,18 +266,13 @@ std::string sweep_terminal(const std::string& name, int w, int h) {
      << "  } else {\n"
      << "    set terminal svg noenhanced size " << w << "," << h << " dynamic background rgb 'white'\n"
      << "    set output \"" << name << ".svg\"\n"
-     << "  }\n";
+     << "  }\n"
+     << "  set multiplot layout " << rows << "," << cols << " title \"" << title << "\" margins 0.07,0.98,"
+     << num(70.0 / h + 0.06) << "," << num(1.0 - 95.0 / h) << " spacing 0.07," << num(110.0 / h) << "\n";
   return gp.str();
 }
-
-std::string channel_xtics(const Dataset& d) {
-  std::string xt;
-  for (int c = 0; c < d.nch(); ++c) {
-    if (c) xt += ", ";
-    const double v = d.severity[static_cast<std::size_t>(c)];
-    xt.append("\"").append(num(v, "%g")).append("\" ").append(num(v));
-  }
-  return xt;
+std::string key_below(bool first) {
+  return first ? "  set key at screen 0.5, screen 0.01 center bottom horizontal\n" : "  unset key\n";
 }
 
 // The data of a severity figure: one block per (objective o, allocator a), gnuplot index o*na + a, a
@@ -256,30 +294,26 @@ std::string severity_blocks(const Dataset& d, const std::string& title, const st
   return dat.str();
 }
 
-// The plot clauses of one severity panel: a curve per allocator from its block of NAME.dat, x shifted by
-// the allocator's offset (`off` apart) so markers and intervals do not overlap.
-std::string allocator_curves(const Dataset& d, const std::string& name, int ob, double off, const std::string& cols,
-                             const std::string& style) {
+// The plot clauses of one severity panel: a curve per allocator from its block of NAME.dat, markers
+// shifted apart so that they and their intervals do not overlap.
+std::string allocator_curves(const Dataset& d, const Options& opt, const std::string& name, int ob,
+                             const std::string& cols, const std::string& style) {
   const std::size_t na = d.allocators.size();
   std::ostringstream gp;
-  for (std::size_t a = 0; a < na; ++a) {
-    const double sh = (static_cast<double>(a) - (static_cast<double>(na) - 1) / 2.0) * off;
+  for (std::size_t a = 0; a < na; ++a)
     gp << (a ? ", \\\n       " : "") << "\"" << name << ".dat\" index " << static_cast<std::size_t>(ob) * na + a
-       << " using ($1+(" << num(sh) << ")):" << cols << " with " << style << " lc rgb '" << alloc_color(a)
+       << " using " << shifted_x(d, opt, a) << ":" << cols << " with " << style << " lc rgb '" << alloc_color(a)
        << "' title \"" << d.allocators[a] << "\"";
-  }
   return gp.str();
 }
 
-// Figure: reference B against severity per allocator; marker size = bootstrap stability.
-Figure fig_sweep_refs(const Dataset& d, const Results& r) {
+// Figure: reference B against severity per allocator, as points (a discrete argmin); marker size =
+// bootstrap stability.
+Figure fig_sweep_refs(const Dataset& d, const Results& r, const Options& opt) {
   Figure f;
   f.name = "fig_sweep_references";
   const std::string& set = d.sets.front().name;
-  double lo, hi;
-  const std::string xr = sev_range(d, lo, hi);
-  const double off = 0.012 * (hi - lo);
-  f.data = severity_blocks(d, "reference B (lowest mean) against channel severity", "B_ref stability channel",
+  f.data = severity_blocks(d, "reference B (lowest mean) against " + axis_name(opt), "B_ref stability channel",
                            [&](int ob, std::size_t a, int c) {
                              const ReferenceRow* x = find_ref_row(r, set, d.allocators[a], ob, c);
                              return std::to_string(x->b_ref) + ' ' + num(x->stability) + " \"" +
@@ -288,31 +322,43 @@ Figure fig_sweep_refs(const Dataset& d, const Results& r) {
   std::string yt;
   for (std::size_t i = 0; i < d.bs.size(); ++i) yt += (i ? "," : "") + std::to_string(d.bs[i]);
   std::ostringstream gp;
-  gp << gp_header(f.name, "reference B against channel severity; marker area grows with bootstrap stability");
-  gp << "set datafile missing \"NA\"\n" << sweep_terminal(f.name, 1400, 620);
-  gp << "  set multiplot layout 1,2 title \"Scenario set " << set
-     << ": lowest-mean reference B against channel severity (marker size: bootstrap stability, largest = 1)\"\n"
+  gp << gp_header(f.name, "reference B against " + axis_name(opt) + "; marker area grows with bootstrap stability");
+  gp << "set datafile missing \"NA\"\n"
+     << sweep_multiplot(f.name, 1400, 640, 1, 2,
+                        "Scenario set " + set + ": lowest-mean reference B against " + axis_name(opt) +
+                            " (marker size: bootstrap stability, largest = 1)")
      << "  set logscale y\n  set yrange [" << 0.8 * d.bs.front() << ":" << 1.3 * d.bs.back() << "]\n"
-     << "  set ytics (" << yt << ")\n  set xrange " << xr << "\n  set xtics (" << channel_xtics(d) << ")\n"
-     << "  set grid xtics ytics\n  set key top left\n  set xlabel \"channel severity\"\n"
-     << "  set ylabel \"reference B\"\n";
+     << "  set ytics (" << yt << ")\n"
+     << sev_axis(d, opt) << "  set grid xtics ytics\n  set ylabel \"reference B (log scale)\"\n";
   for (int ob : {kJSum, kJMax}) {
-    gp << "  set title \"" << metric_name(ob) << "\"\n  plot "
-       << allocator_curves(d, f.name, ob, off, "2:(0.4+2.2*$3)", "linespoints pt 7 ps variable lw 2") << "\n";
+    gp << "  set title \"" << metric_name(ob) << "\"\n" << key_below(ob == kJSum) << "  plot "
+       << allocator_curves(d, opt, f.name, ob, "2:(0.4+2.2*$3)", "points pt 7 ps variable") << "\n";
   }
   gp << "  unset multiplot\n  set output\n}\n";
   f.script = gp.str();
   return f;
 }
 
-// Figure: R(a, o) and its J_max consequence against severity, with 95 % intervals.
-Figure fig_sweep_cost(const Dataset& d, const Results& r) {
+// True when every value of a panel (estimates and interval ends, every allocator and level) is 0.
+template <class Get>
+bool all_zero(const Dataset& d, const Results& r, int ob, Get get) {
+  for (const auto& a : d.allocators)
+    for (int c = 1; c < d.nch(); ++c) {
+      const CommTransferRow* t = find_ct_row(r, d.sets.front().name, a, ob, c);
+      if (!t) continue;
+      const Interval& i = get(*t);
+      for (double v : {i.est, i.lo, i.hi})
+        if (std::isfinite(v) && v != 0.0) return false;
+    }
+  return true;
+}
+
+// Figure: R(a, J_sum), R(a, J_max) and the J_max consequence of the J_sum references against severity,
+// with 95 % intervals. (The J_max consequence of the J_max references is R(a, J_max) by definition.)
+Figure fig_sweep_cost(const Dataset& d, const Results& r, const Options& opt) {
   Figure f;
   f.name = "fig_sweep_cost";
   const std::string& set = d.sets.front().name;
-  double lo, hi;
-  const std::string xr = sev_range(d, lo, hi);
-  const double off = 0.012 * (hi - lo);
   f.data = severity_blocks(d, "cost of keeping the reference channel's B: R(a,o) and its J_max consequence",
                            "R_pct R_lo R_hi J_max_consequence_pct lo hi", [&](int ob, std::size_t a, int c) {
                              const CommTransferRow* t =
@@ -322,33 +368,46 @@ Figure fig_sweep_cost(const Dataset& d, const Results& r) {
                              return num(rr.est) + ' ' + num(rr.lo) + ' ' + num(rr.hi) + ' ' + num(jc.est) + ' ' +
                                     num(jc.lo) + ' ' + num(jc.hi);
                            });
+  struct Panel {
+    int ob, col;
+    std::string title;
+    bool zero;
+  };
+  const auto r_of = [](const CommTransferRow& t) -> const Interval& { return t.r; };
+  const auto jc_of = [](const CommTransferRow& t) -> const Interval& { return t.jmax_consequence; };
+  const std::vector<Panel> panels{
+      {kJSum, 2, "R(a, J_sum)", all_zero(d, r, kJSum, r_of)},
+      {kJMax, 2, "R(a, J_max)", all_zero(d, r, kJMax, r_of)},
+      {kJSum, 5, "J_max consequence of the J_sum references", all_zero(d, r, kJSum, jc_of)}};
   std::ostringstream gp;
-  gp << gp_header(f.name, "R(a,o) and its J_max consequence against channel severity, 95% intervals");
-  gp << "set datafile missing \"NA\"\n" << sweep_terminal(f.name, 1400, 1000);
-  gp << "  set multiplot layout 2,2 title \"Scenario set " << set << ": cost of keeping the reference channel's B ("
-     << d.channel_labels.front() << "), 95% paired-bootstrap intervals\"\n"
-     << "  set xrange " << xr << "\n  set xtics (" << channel_xtics(d) << ")\n  set grid xtics ytics\n"
-     << "  set key top left\n  set xlabel \"channel severity\"\n";
-  for (int row = 0; row < 2; ++row)
-    for (int ob : {kJSum, kJMax}) {
-      const int ucol = row == 0 ? 2 : 5;
-      gp << "  set title \""
-         << (row == 0 ? std::string("R(a, ") + metric_name(ob) + ")"
-                      : std::string("J_max consequence of the ") + metric_name(ob) + " references")
-         << "\"\n  set ylabel \"percent vs the channel's own reference\"\n  plot ";
-      gp << allocator_curves(d, f.name, ob, off,
-                             std::to_string(ucol) + ":" + std::to_string(ucol + 1) + ":" + std::to_string(ucol + 2),
-                             "yerrorlines pt 7 lw 2");
-      if (row == 0) gp << ", \\\n       5 with lines dt 2 lc rgb 'gray40' title \"5% threshold\"";
-      gp << ", \\\n       0 with lines lc rgb 'gray' notitle\n";
-    }
+  gp << gp_header(f.name, "R(a,o) and the J_max consequence of the J_sum references against " + axis_name(opt) +
+                              ", 95% intervals");
+  gp << "set datafile missing \"NA\"\n"
+     << sweep_multiplot(f.name, 1800, 620, 1, 3,
+                        "Scenario set " + set + ": cost of keeping the reference channel's B (" +
+                            level_title(d, 0) + "), 95% paired-bootstrap intervals")
+     << sev_axis(d, opt) << "  set grid xtics ytics\n  set ylabel \"percent vs the channel's own reference\"\n";
+  for (std::size_t k = 0; k < panels.size(); ++k) {
+    const Panel& p = panels[k];
+    gp << "  set title \"" << p.title << "\"\n" << key_below(k == 0);
+    if (p.zero)
+      gp << "  set yrange [-1:1]\n  set label 1 \"no shift: 0 at every level for every allocator\" at graph 0.5, "
+            "graph 0.62 center\n";
+    gp << "  plot "
+       << allocator_curves(d, opt, f.name, p.ob,
+                           std::to_string(p.col) + ":" + std::to_string(p.col + 1) + ":" + std::to_string(p.col + 2),
+                           "yerrorlines pt 7 lw 2");
+    if (p.col == 2) gp << ", \\\n       5 with lines dt 2 lc rgb 'gray40' title \"5% threshold\"";
+    gp << ", \\\n       0 with lines lc rgb 'gray' notitle\n";
+    if (p.zero) gp << "  unset label 1\n  set yrange [*:*]\n";
+  }
   gp << "  unset multiplot\n  set output\n}\n";
   f.script = gp.str();
   return f;
 }
 
 // Figure: Q(B) curves per channel as small multiples (rows objectives, columns channels).
-Figure fig_sweep_q(const Dataset& d, const Results& r) {
+Figure fig_sweep_q(const Dataset& d, const Results& r, const Options& opt) {
   Figure f;
   f.name = "fig_sweep_q_curves";
   const std::string& set = d.sets.front().name;
@@ -370,14 +429,15 @@ Figure fig_sweep_q(const Dataset& d, const Results& r) {
   f.data = dat.str();
   std::string xt;
   for (std::size_t i = 0; i < d.bs.size(); ++i) xt += (i ? "," : "") + std::to_string(d.bs[i]);
-  const int w = 60 + 330 * static_cast<int>(nc);
+  const int w = 80 + 330 * static_cast<int>(nc);
   std::ostringstream gp;
   gp << gp_header(f.name, "Q(B) small multiples: rows objectives, columns channels; one curve per allocator");
-  gp << "set datafile missing \"NA\"\n" << sweep_terminal(f.name, w, 860);
-  gp << "  set multiplot layout 2," << nc << " title \"Scenario set " << set
-     << ": Q(B) = 100 (mean(B)/mean(B=1) - 1) per channel, 95% paired-bootstrap intervals\"\n"
+  gp << "set datafile missing \"NA\"\n"
+     << sweep_multiplot(f.name, w, 900, 2, static_cast<int>(nc),
+                        "Scenario set " + set + ": Q(B) = 100 (mean(B)/mean(B=1) - 1) per level of " +
+                            axis_name(opt) + ", 95% paired-bootstrap intervals")
      << "  set logscale x\n  set xrange [" << 0.85 * d.bs.front() << ":" << 1.2 * d.bs.back() << "]\n"
-     << "  set xtics (" << xt << ")\n  set grid ytics\n  set xlabel \"B\"\n";
+     << "  set xtics (" << xt << ")\n  set grid ytics\n  set xlabel \"B (log scale)\"\n";
   // a shared y range per objective row
   for (int ob : {kJSum, kJMax}) {
     double ymin = 0.0, ymax = 0.0;
@@ -389,12 +449,9 @@ Figure fig_sweep_q(const Dataset& d, const Results& r) {
     const double pad = 0.05 * (ymax - ymin + 1e-9);
     gp << "  set yrange [" << num(ymin - pad) << ":" << num(ymax + pad) << "]\n";
     for (std::size_t c = 0; c < nc; ++c) {
-      // long labels (e.g. Gilbert-Elliott parameter strings) would overlap: show the severity instead
-      const std::string& lab = d.channel_labels[c];
-      gp << "  set title \"" << metric_name(ob) << ", "
-         << (lab.size() <= 24 ? lab : "severity " + num(d.severity[c], "%g")) << "\"\n";
+      gp << "  set title \"" << metric_name(ob) << ", " << level_title(d, c) << "\"\n";
       gp << "  set ylabel \"" << (c == 0 ? "Q(B) [%]" : "") << "\"\n";
-      gp << "  " << (ob == kJSum && c == 0 ? "set key bottom left" : "unset key") << "\n  plot ";
+      gp << key_below(ob == kJSum && c == 0) << "  plot ";
       for (std::size_t a = 0; a < na; ++a) {
         const double shift = 1.0 + 0.03 * (static_cast<double>(a) - (static_cast<double>(na) - 1) / 2.0);
         gp << (a ? ", \\\n       " : "") << "\"" << f.name << ".dat\" index "
@@ -447,7 +504,7 @@ std::string run_gnuplot(const std::string& gnuplot, const fs::path& dir, const s
 std::vector<std::string> draw_figures(const fs::path& dir, const Dataset& d, Results& r, const Options& opt) {
   std::vector<std::string> figures;
   std::vector<Figure> figs =
-      d.sweep() ? std::vector<Figure>{fig_sweep_refs(d, r), fig_sweep_cost(d, r), fig_sweep_q(d, r)}
+      d.sweep() ? std::vector<Figure>{fig_sweep_refs(d, r, opt), fig_sweep_cost(d, r, opt), fig_sweep_q(d, r, opt)}
                 : std::vector<Figure>{fig_q(d, r), fig_refs(d, r)};
   for (std::size_t k = 0; k < r.clocks.size(); ++k)
     figs.push_back(fig_clock_q(d, r.clocks[k], k ? "fig_clocks_q_curves_" + r.clocks[k].clock : "fig_clocks_q_curves"));

@@ -21,7 +21,8 @@ void settings(std::ostream& o, const Dataset& d, const Options& opt) {
   o << "Resampling: one set of " << opt.resamples
     << " paired bootstrap resamples of scenario ids per scenario set, shared by every statistic and every channel "
        "(each channel's B keeps its pairing with its B = 1 baseline and with the other channels). Intervals are "
-       "2.5/97.5 percentiles (type 7); in R the references are held at their full-sample values. The crossover "
+       "2.5/97.5 percentiles (type 7); in R the references are held at their full-sample values (the second R interval re-selects both in "
+       "every resample). The crossover "
        "re-selects every reference inside each resample (it is a selection event) and reports type-1 quantiles "
        "(tested levels). Exact ties in a mean go to the smaller B.\n\n";
 }
@@ -37,9 +38,9 @@ void reference_section(std::ostream& o, const Dataset& d, const Results& r) {
        "the same two B on J_max. 95% paired-bootstrap intervals.\n\n";
   for (const auto& a : d.allocators) {
     o << "### " << a
-      << "\n\n| channel | severity | objective | B_ref | stability | mean at B_ref | R % [95% CI] | J_max consequence "
-         "% [95% CI] |\n"
-      << "|---|---:|---|---:|---:|---:|---|---|\n";
+      << "\n\n| channel | severity | objective | B_ref | stability | mean at B_ref | R % [95% CI] | R 95% CI, B_ref "
+         "re-selected | J_max consequence % [95% CI] |\n"
+      << "|---|---:|---|---:|---:|---:|---|---|---|\n";
     for (int ob : {kJSum, kJMax})
       for (int c = 0; c < d.nch(); ++c) {
         const ReferenceRow* x = find_ref_row(r, P, a, ob, c);
@@ -48,6 +49,7 @@ void reference_section(std::ostream& o, const Dataset& d, const Results& r) {
           << (x->tied.empty() ? std::string() : " (tie with B = " + tied_list(*x, ' ') + ")") << " | "
           << fx(x->stability, 3) << " | " << fx(x->mean_at_ref, 2) << " | "
           << (t ? pct_ci(t->r) : std::string("(reference)")) << " | "
+          << (t ? pct_range(t->r_reselected) : std::string("(reference)")) << " | "
           << (t ? pct_ci(t->jmax_consequence) : std::string("(reference)")) << " |\n";
       }
     o << "\n";
@@ -165,7 +167,8 @@ void figures_and_files(std::ostream& o, const std::vector<std::string>& figures)
       o << "Reference B against channel severity per allocator (marker size: bootstrap stability).\n\n"
         << "![references](fig_sweep_references.png)\n\n";
     else if (fname == "fig_sweep_cost")
-      o << "R(a,o) and its J_max consequence against channel severity, 95% intervals.\n\n"
+      o << "R(a, J_sum), R(a, J_max) and the J_max consequence of the J_sum references against channel "
+           "severity, 95% intervals.\n\n"
         << "![cost](fig_sweep_cost.png)\n\n";
     else
       o << "Q(B) per channel (small multiples), 95% intervals.\n\n![Q(B)](fig_sweep_q_curves.png)\n\n";

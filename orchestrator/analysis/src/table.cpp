@@ -111,6 +111,16 @@ static void resolve_channels(const Options& opt, std::vector<std::string>& label
                                std::to_string(severity[i - 1]) + ")");
 }
 
+// The sweep figures' axis options need a sweep, and a logarithmic axis positive severities.
+static void check_axis(const Options& opt, const std::vector<std::string>& labels, const std::vector<double>& severity) {
+  if ((!opt.axis_label.empty() || opt.axis_log) && labels.size() < 3)
+    throw AnalysisInputError(std::string(opt.axis_log ? "--axis-log" : "--axis-label") +
+                             ": applies to a channel sweep (three or more --channels)");
+  if (opt.axis_log && !(severity.front() > 0.0))
+    throw AnalysisInputError("--axis-log: channel '" + labels.front() + "' has severity " +
+                             std::to_string(severity.front()) + "; a logarithmic axis needs every severity > 0");
+}
+
 namespace {
 
 // The columns the analysis reads, by position in the header.
@@ -409,6 +419,7 @@ class SetBuilder {
 Dataset parse_dataset(std::istream& in, const std::string& source, const Options& opt) {
   Dataset d;
   resolve_channels(opt, d.channel_labels, d.severity);
+  check_axis(opt, d.channel_labels, d.severity);
   d.source = source;
   d.ideal_label = d.channel_labels[0];
   d.loss_label = d.channel_labels[1];

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <functional>
 #include <random>
 #include <set>
@@ -370,4 +371,127 @@ TEST(AnalysisSweep, WritesSweepFilesAndFigures) {
   EXPECT_THAT(sw, HasSubstr("t10,PI,J_sum,lossy_c,0.3,2,"));
   EXPECT_THAT(slurp(opt.out_dir / "crossover.csv"), HasSubstr("t10,HIPC,J_max,R_above_threshold,5,lossy_c,0.3,"));
   EXPECT_THAT(slurp(opt.out_dir / "communication_transfer.csv"), HasSubstr("set,allocator,objective,channel,B_ideal"));
+}
+
+namespace {
+
+// Three channels; J_sum as kSweepMean rows 0, 1, 3; J_max the same at every B (ties go to B = 1 in
+// every channel, so every R(a, J_max) is exactly 0).
+std::string flat_jmax_sweep_csv(int n) {
+  std::ostringstream o;
+  o << "scenario_set,algorithm,bundle_length,channel,trial_id,total_team_steps,max_robot_steps,"
+       "workload_gini_targets_found,workload_gini_steps\n";
+  const int rows[3] = {0, 1, 3};
+  for (const auto& a : kAlgs)
+    for (std::size_t bi = 0; bi < kB.size(); ++bi)
+      for (int c = 0; c < 3; ++c)
+        for (int id = 0; id < n; ++id) {
+          const long long scen = 5 + id % 5 - 2;
+          o << "t10," << a << ',' << kB[bi] << ',' << kSweepLabel[c] << ',' << id << ','
+            << static_cast<long long>(kSweepMean[rows[c]][bi]) * scen << ',' << 20 * scen << ",0.1,0.2\n";
+        }
+  return o.str();
+}
+
+// The figure scripts of a sweep analysis of `csv` (figures written, gnuplot not run).
+std::map<std::string, std::string> sweep_scripts(const std::string& csv, Options opt) {
+  TempDir tmp;
+  {
+    std::ofstream f(tmp.path / "system_performance.csv");
+    f << csv;
+  }
+  opt.results_dir = tmp.path;
+  opt.out_dir = tmp.path / "out";
+  opt.figures = true;
+  opt.gnuplot = "/nonexistent/gnuplot";
+  run_analysis(opt);
+  std::map<std::string, std::string> gp;
+  for (const char* f : {"fig_sweep_references", "fig_sweep_cost", "fig_sweep_q_curves"})
+    gp[f] = slurp(opt.out_dir / (std::string(f) + ".gp"));
+  return gp;
+}
+
+std::size_t count_of(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
+}  // namespace
+
+// The sweep figures name the swept quantity, draw the references as points, leave out the panel that
+// equals R(a, J_max) by definition, and say "no shift" on a panel that is 0 everywhere.
+TEST(AnalysisSweep, FiguresNameTheAxisAndLeaveNoRedundantOrEmptyPanel) {
+  Options opt = sweep_options(3);
+  opt.axis_label = "loss probability p";
+  auto gp = sweep_scripts(flat_jmax_sweep_csv(20), opt);
+  const std::string& cost = gp["fig_sweep_cost"];
+  EXPECT_THAT(cost, HasSubstr("set xlabel \"loss probability p\""));
+  EXPECT_EQ(count_of(cost, "  plot "), 3u) << cost;
+  EXPECT_THAT(cost, HasSubstr("set title \"J_max consequence of the J_sum references\""));
+  EXPECT_THAT(cost, Not(HasSubstr("J_max consequence of the J_max references")));
+  // R(a, J_max) and the J_max consequence are 0 everywhere (J_max is flat in B); R(a, J_sum) is not.
+  EXPECT_EQ(count_of(cost, "no shift"), 2u) << cost;
+  EXPECT_LT(cost.find("no shift"), cost.find("set title \"R(a, J_max)\"") + 200);
+  EXPECT_GT(cost.find("no shift"), cost.find("set title \"R(a, J_sum)\""));
+  EXPECT_THAT(cost, Not(HasSubstr("logscale x")));
+  EXPECT_THAT(gp["fig_sweep_references"], HasSubstr("with points pt 7 ps variable"));
+  EXPECT_THAT(gp["fig_sweep_references"], Not(HasSubstr("linespoints")));
+  EXPECT_THAT(gp["fig_sweep_references"], HasSubstr("set ylabel \"reference B (log scale)\""));
+  EXPECT_THAT(gp["fig_sweep_q_curves"], HasSubstr("set title \"J_sum, lossy_a\""));
+  EXPECT_THAT(gp["fig_sweep_q_curves"], HasSubstr("set xlabel \"B (log scale)\""));
+  // One legend per figure, at the bottom of the page, not on a panel's data.
+  for (auto& [name, text] : gp) {
+    EXPECT_EQ(count_of(text, "set key at screen 0.5, screen 0.01 center bottom"), 1u) << name;
+    EXPECT_THAT(text, Not(HasSubstr("set key top left"))) << name;
+  }
+
+  // Without a label the axis says what it is; with --axis-log it is logarithmic and says so.
+  Options plain = sweep_options(3);
+  EXPECT_THAT(sweep_scripts(flat_jmax_sweep_csv(20), plain)["fig_sweep_cost"], HasSubstr("set xlabel \"channel severity\""));
+  Options lg = sweep_options(3);
+  lg.channels = {"clean=0.05", "lossy_a=0.5", "lossy_b=2"};
+  lg.axis_label = "mean delivery delay (s)";
+  lg.axis_log = true;
+  const std::string csv = flat_jmax_sweep_csv(20);
+  std::string relabelled = csv;  // the third channel of the design is lossy_b here
+  for (auto p = relabelled.find(",lossy_c,"); p != std::string::npos; p = relabelled.find(",lossy_c,", p))
+    relabelled.replace(p, 9, ",lossy_b,");
+  const std::string cost_log = sweep_scripts(relabelled, lg)["fig_sweep_cost"];
+  EXPECT_THAT(cost_log, HasSubstr("set logscale x"));
+  EXPECT_THAT(cost_log, HasSubstr("set xlabel \"mean delivery delay (s) (log scale)\""));
+}
+
+TEST(AnalysisSweep, AxisOptionsAreRefusedWhereTheyCannotApply) {
+  Options o = sweep_options(3);
+  o.axis_log = true;  // the reference channel has severity 0
+  EXPECT_THAT(error_of(flat_jmax_sweep_csv(10), o), HasSubstr("--axis-log: channel 'clean' has severity 0"));
+  Options two = fast_options();
+  two.axis_label = "loss probability p";
+  EXPECT_THAT(error_of(make_csv({{"t10", 10}}, designed), two),
+              HasSubstr("--axis-label: applies to a channel sweep (three or more --channels)"));
+}
+
+// The study figures name a channel by its role, and its label only when that adds something; every bar
+// of the references figure carries its value, so a zero bar is not mistaken for a missing one.
+TEST(AnalysisEndToEnd, StudyFiguresLabelChannelsAndBars) {
+  TempDir tmp;
+  {
+    std::ofstream f(tmp.path / "system_performance.csv");
+    f << make_csv({{"t10", 20}}, designed);
+  }
+  Options opt = fast_options();
+  opt.results_dir = tmp.path;
+  opt.gnuplot = "/nonexistent/gnuplot";
+  opt.figures = true;
+  run_analysis(opt);
+  const std::string q = slurp(tmp.path / "analysis" / "fig_q_curves.gp");
+  EXPECT_THAT(q, HasSubstr("title \"ideal\""));
+  EXPECT_THAT(q, HasSubstr("title \"loss (bernoulli_0.25)\""));
+  EXPECT_THAT(q, Not(HasSubstr("ideal (ideal)")));
+  EXPECT_THAT(q, HasSubstr("bundle length B (log scale)"));
+  const std::string refs = slurp(tmp.path / "analysis" / "fig_references.gp");
+  EXPECT_EQ(count_of(refs, "with labels"), 2u) << refs;
+  EXPECT_THAT(refs, HasSubstr("sprintf(\"%.1f\", $5)"));
+  EXPECT_THAT(refs, HasSubstr("sprintf(\"%.1f\", $8)"));
 }

@@ -10,36 +10,36 @@ do for [fmt = 1:2] {
     set terminal svg noenhanced size 1200,1380 dynamic background rgb 'white'
     set output "fig_q_curves.svg"
   }
-  set multiplot layout 3,2 title "Q(B) = 100 (mean(B)/mean(B=1) - 1), scenario set t10, 95% paired-bootstrap intervals; solid blue: ideal (ideal), dashed red: loss (bernoulli_0.25)"
+  set multiplot layout 3,2 title "Q(B) = 100 (mean(B)/mean(B=1) - 1), scenario set t10, 95% paired-bootstrap intervals; solid blue: ideal, dashed red: loss (bernoulli_0.25)"
   set logscale x
   set xrange [0.85:9.6]
   set xtics (1,2,3,5,8)
   set grid ytics
   unset key
-  set xlabel "bundle length B"
+  set xlabel "bundle length B (log scale)"
   set ylabel "Q(B) [%]"
   set title "ACBBA, J_sum"
-  plot "fig_q_curves.dat" index 0 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal (ideal)", \
+  plot "fig_q_curves.dat" index 0 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal", \
        "" index 1 using ($1*1.04):2:3:4 with yerrorlines lw 2 dt 2 pt 5 lc rgb '#d62728' title "loss (bernoulli_0.25)", \
        0 with lines lc rgb 'gray' notitle
   set title "ACBBA, J_max"
-  plot "fig_q_curves.dat" index 2 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal (ideal)", \
+  plot "fig_q_curves.dat" index 2 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal", \
        "" index 3 using ($1*1.04):2:3:4 with yerrorlines lw 2 dt 2 pt 5 lc rgb '#d62728' title "loss (bernoulli_0.25)", \
        0 with lines lc rgb 'gray' notitle
   set title "PI, J_sum"
-  plot "fig_q_curves.dat" index 4 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal (ideal)", \
+  plot "fig_q_curves.dat" index 4 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal", \
        "" index 5 using ($1*1.04):2:3:4 with yerrorlines lw 2 dt 2 pt 5 lc rgb '#d62728' title "loss (bernoulli_0.25)", \
        0 with lines lc rgb 'gray' notitle
   set title "PI, J_max"
-  plot "fig_q_curves.dat" index 6 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal (ideal)", \
+  plot "fig_q_curves.dat" index 6 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal", \
        "" index 7 using ($1*1.04):2:3:4 with yerrorlines lw 2 dt 2 pt 5 lc rgb '#d62728' title "loss (bernoulli_0.25)", \
        0 with lines lc rgb 'gray' notitle
   set title "HIPC, J_sum"
-  plot "fig_q_curves.dat" index 8 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal (ideal)", \
+  plot "fig_q_curves.dat" index 8 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal", \
        "" index 9 using ($1*1.04):2:3:4 with yerrorlines lw 2 dt 2 pt 5 lc rgb '#d62728' title "loss (bernoulli_0.25)", \
        0 with lines lc rgb 'gray' notitle
   set title "HIPC, J_max"
-  plot "fig_q_curves.dat" index 10 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal (ideal)", \
+  plot "fig_q_curves.dat" index 10 using 1:2:3:4 with yerrorlines lw 2 dt 1 pt 7 lc rgb '#1f77b4' title "ideal", \
        "" index 11 using ($1*1.04):2:3:4 with yerrorlines lw 2 dt 2 pt 5 lc rgb '#d62728' title "loss (bernoulli_0.25)", \
        0 with lines lc rgb 'gray' notitle
   unset multiplot
