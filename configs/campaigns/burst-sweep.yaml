@@ -6,8 +6,8 @@
 # 300 study scenarios x 3 allocators x 6 B x 5 channels = 27,000 runs.
 #
 #   mrtb campaign configs/campaigns/burst-sweep.yaml --transport inproc
-#   mrtb analyze runs/burst-sweep --channels ideal=0,burst_1=1,burst_2=2,burst_4=4,burst_8=8 \
-#     --axis-label "mean burst length L (messages; 0 = ideal)"
+#   mrtb analyze runs/burst-sweep ...   # the channels and axis: scripts/beyond-the-paper.sh, which runs
+#                                    # and analyses all four sweeps into docs/figures/beyond-the-paper/
 campaign: burst-sweep
 base:
   mission: {grid_size: 19, robots: 4, layout: edge_even}

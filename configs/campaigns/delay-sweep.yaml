@@ -4,8 +4,8 @@
 # 300 study scenarios x 3 allocators x 6 B x 4 channels = 21,600 runs.
 #
 #   mrtb campaign configs/campaigns/delay-sweep.yaml --transport inproc
-#   mrtb analyze runs/delay-sweep --channels delay_0.04=0.04,delay_0.25=0.25,delay_1=1,delay_2=2 \
-#     --axis-label "mean delivery delay (s)" --axis-log
+#   mrtb analyze runs/delay-sweep ...   # the channels and axis: scripts/beyond-the-paper.sh, which runs
+#                                    # and analyses all four sweeps into docs/figures/beyond-the-paper/
 campaign: delay-sweep
 base:
   mission: {grid_size: 19, robots: 4, layout: edge_even}

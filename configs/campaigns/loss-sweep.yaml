@@ -5,8 +5,8 @@
 # takes the same draws as the others, so it is not the `ideal` model's trial stream).
 #
 #   mrtb campaign configs/campaigns/loss-sweep.yaml --transport inproc
-#   mrtb analyze runs/loss-sweep --drop-unpaired --channels bernoulli_0.0=0,bernoulli_0.05=0.05,bernoulli_0.1=0.1,bernoulli_0.15=0.15,bernoulli_0.25=0.25,bernoulli_0.35=0.35,bernoulli_0.5=0.5 \
-#     --axis-label "loss probability p"
+#   mrtb analyze runs/loss-sweep ...   # the channels and axis: scripts/beyond-the-paper.sh, which runs
+#                                    # and analyses all four sweeps into docs/figures/beyond-the-paper/
 campaign: loss-sweep
 base:
   mission: {grid_size: 19, robots: 4, layout: edge_even}

@@ -6,8 +6,8 @@
 # 300 study scenarios x 3 allocators x 6 B x 5 channels = 27,000 runs.
 #
 #   mrtb campaign configs/campaigns/rate-sweep.yaml --transport inproc
-#   mrtb analyze runs/rate-sweep --channels ideal=0,rate_400=2.5,rate_200=5,rate_100=10,rate_50=20 \
-#     --axis-label "seconds per kilobyte (1000 / rate in B/s; 0 = unlimited)"
+#   mrtb analyze runs/rate-sweep ...   # the channels and axis: scripts/beyond-the-paper.sh, which runs
+#                                    # and analyses all four sweeps into docs/figures/beyond-the-paper/
 campaign: rate-sweep
 base:
   mission: {grid_size: 19, robots: 4, layout: edge_even}

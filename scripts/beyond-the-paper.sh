@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Runs the four channel sweeps of docs/figures/beyond-the-paper.md in-process and analyses each, then
+# copies every report, figure and CSV that page shows into docs/figures/beyond-the-paper/SWEEP/, so
+# that what the page links to comes from a run, not from typing. Usage (from the repository):
+#   bash scripts/beyond-the-paper.sh [RUNS_DIR]      # default RUNS_DIR: runs
+# Existing campaign folders are resumed (a finished campaign is not run again). 113,400 runs: about
+# 7-15 minutes on 2 cores. MRTB= picks the mrtb binary (default build/bin/mrtb).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+MRTB=${MRTB:-$PWD/build/bin/mrtb}
+RUNS=${1:-runs}
+[ -x "$MRTB" ] || { echo "beyond-the-paper: $MRTB not found (build first: bash scripts/build.sh)" >&2; exit 2; }
+
+# The analysis of each sweep: its channels in increasing severity (the reference first) and axis.
+declare -A ARGS=(
+  [loss]='--drop-unpaired --channels bernoulli_0.0=0,bernoulli_0.05=0.05,bernoulli_0.1=0.1,bernoulli_0.15=0.15,bernoulli_0.25=0.25,bernoulli_0.35=0.35,bernoulli_0.5=0.5'
+  [burst]='--channels ideal=0,burst_1=1,burst_2=2,burst_4=4,burst_8=8'
+  [delay]='--channels delay_0.04=0.04,delay_0.25=0.25,delay_1=1,delay_2=2 --axis-log'
+  [rate]='--channels ideal=0,rate_400=2.5,rate_200=5,rate_100=10,rate_50=20'
+)
+declare -A AXIS=(
+  [loss]='loss probability p'
+  [burst]='mean burst length L (messages; 0 = ideal)'
+  [delay]='mean delivery delay (s)'
+  [rate]='seconds per kilobyte (1000 / rate in B/s; 0 = unlimited)'
+)
+for s in loss burst delay rate; do
+  out="$RUNS/$s-sweep"
+  echo "beyond-the-paper: $s sweep -> $out"
+  # Exit 3 = some runs failed (the loss sweep has one deterministic stagnation, left out of its
+  # analysis by --drop-unpaired); anything else stops the script.
+  rc=0
+  "$MRTB" campaign "configs/campaigns/$s-sweep.yaml" --transport inproc --out "$out" --progress none || rc=$?
+  [ "$rc" = 0 ] || [ "$rc" = 3 ] || exit "$rc"
+  # shellcheck disable=SC2086 # ARGS holds separate options
+  "$MRTB" analyze "$out" ${ARGS[$s]} --axis-label "${AXIS[$s]}" --out "$out/analysis" --quiet
+  dest="docs/figures/beyond-the-paper/$s"
+  mkdir -p "$dest"
+  for f in report.md channel_sweep.csv crossover.csv fig_sweep_references.png fig_sweep_cost.png \
+           fig_sweep_q_curves.png; do
+    cp "$out/analysis/$f" "$dest/$f"
+  done
+done
+echo "beyond-the-paper: docs/figures/beyond-the-paper/{loss,burst,delay,rate} rewritten"
