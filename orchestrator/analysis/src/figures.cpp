@@ -201,10 +201,10 @@ Figure fig_refs(const Dataset& d, const Results& r) {
      << "  plot \"" << f.name
      << ".dat\" using ($1-0.18):5:xtic(2) with boxes lc rgb '#9467bd' title \"R(a,o): objective o\", \\\n"
      << "       \"\" using ($1-0.18):5:6:7 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
-     << "       \"\" using ($1-0.18):5:(sprintf(\"%.1f\", $5)) with labels offset char -1.6,0.6 notitle, \\\n"
+     << "       \"\" using ($1-0.18):($7>$5?$7:$5):(sprintf(\"%.1f\", $5)) with labels offset 0,char 0.7 notitle, \\\n"
      << "       \"\" using ($1+0.18):8 with boxes lc rgb '#ff7f0e' title \"J_max consequence\", \\\n"
      << "       \"\" using ($1+0.18):8:9:10 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
-     << "       \"\" using ($1+0.18):8:(sprintf(\"%.1f\", $8)) with labels offset char 1.6,0.6 notitle, \\\n"
+     << "       \"\" using ($1+0.18):($10>$8?$10:$8):(sprintf(\"%.1f\", $8)) with labels offset 0,char 0.7 notitle, \\\n"
      << "       0 with lines lc rgb 'gray' notitle\n"
      << "  unset multiplot\n  set output\n}\n";
   f.script = gp.str();

@@ -32,10 +32,10 @@ do for [fmt = 1:2] {
   set boxwidth 0.34
   plot "fig_references.dat" using ($1-0.18):5:xtic(2) with boxes lc rgb '#9467bd' title "R(a,o): objective o", \
        "" using ($1-0.18):5:6:7 with yerrorbars lc rgb 'black' pt 0 notitle, \
-       "" using ($1-0.18):5:(sprintf("%.1f", $5)) with labels offset char -1.6,0.6 notitle, \
+       "" using ($1-0.18):($7>$5?$7:$5):(sprintf("%.1f", $5)) with labels offset 0,char 0.7 notitle, \
        "" using ($1+0.18):8 with boxes lc rgb '#ff7f0e' title "J_max consequence", \
        "" using ($1+0.18):8:9:10 with yerrorbars lc rgb 'black' pt 0 notitle, \
-       "" using ($1+0.18):8:(sprintf("%.1f", $8)) with labels offset char 1.6,0.6 notitle, \
+       "" using ($1+0.18):($10>$8?$10:$8):(sprintf("%.1f", $8)) with labels offset 0,char 0.7 notitle, \
        0 with lines lc rgb 'gray' notitle
   unset multiplot
   set output
