@@ -1,15 +1,32 @@
 #!/usr/bin/env bash
-# Runs the four channel sweeps of docs/figures/beyond-the-paper.md in-process and analyses each, then
-# copies every report, figure and CSV that page shows into docs/figures/beyond-the-paper/SWEEP/, so
-# that what the page links to comes from a run, not from typing. Usage (from the repository):
-#   bash scripts/beyond-the-paper.sh [RUNS_DIR]      # default RUNS_DIR: runs
-# Existing campaign folders are resumed (a finished campaign is not run again). 113,400 runs: about
-# 7-15 minutes on 2 cores. MRTB= picks the mrtb binary (default build/bin/mrtb).
+# Regenerates the study's report and figures (docs/figures/study-report.md, fig_q_curves.png,
+# fig_references.png: the bundle-length study) and the four channel sweeps of
+# docs/figures/beyond-the-paper.md (docs/figures/beyond-the-paper/SWEEP/), each from an in-process run
+# of its campaign and `mrtb analyze`, so that what the docs show comes from a run, not from typing.
+# Usage (from the repository):
+#   bash scripts/docs-figures.sh [RUNS_DIR]      # default RUNS_DIR: runs
+# Existing campaign folders are resumed (a finished campaign is not run again). 126,000 runs: a few
+# minutes on 2 cores. MRTB= picks the mrtb binary (default build/bin/mrtb).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MRTB=${MRTB:-$PWD/build/bin/mrtb}
 RUNS=${1:-runs}
-[ -x "$MRTB" ] || { echo "beyond-the-paper: $MRTB not found (build first: bash scripts/build.sh)" >&2; exit 2; }
+[ -x "$MRTB" ] || { echo "docs-figures: $MRTB not found (build first: bash scripts/build.sh)" >&2; exit 2; }
+
+# Runs campaign $1 in-process into $2. Exit 3 = some runs failed (the loss sweep has one deterministic
+# stagnation, left out of its analysis by --drop-unpaired); anything else stops the script.
+run_campaign() {
+  local rc=0
+  "$MRTB" campaign "$1" --transport inproc --out "$2" --progress none || rc=$?
+  [ "$rc" = 0 ] || [ "$rc" = 3 ] || exit "$rc"
+}
+
+out="$RUNS/study-inproc"
+echo "docs-figures: bundle-length study -> $out"
+run_campaign configs/campaigns/bundle-length-study.yaml "$out"
+"$MRTB" analyze "$out" --out "$out/analysis" --quiet
+cp "$out/analysis/report.md" docs/figures/study-report.md
+cp "$out/analysis/fig_q_curves.png" "$out/analysis/fig_references.png" docs/figures/
 
 # The analysis of each sweep: its channels in increasing severity (the reference first) and axis.
 declare -A ARGS=(
@@ -26,12 +43,8 @@ declare -A AXIS=(
 )
 for s in loss burst delay rate; do
   out="$RUNS/$s-sweep"
-  echo "beyond-the-paper: $s sweep -> $out"
-  # Exit 3 = some runs failed (the loss sweep has one deterministic stagnation, left out of its
-  # analysis by --drop-unpaired); anything else stops the script.
-  rc=0
-  "$MRTB" campaign "configs/campaigns/$s-sweep.yaml" --transport inproc --out "$out" --progress none || rc=$?
-  [ "$rc" = 0 ] || [ "$rc" = 3 ] || exit "$rc"
+  echo "docs-figures: $s sweep -> $out"
+  run_campaign "configs/campaigns/$s-sweep.yaml" "$out"
   # shellcheck disable=SC2086 # ARGS holds separate options
   "$MRTB" analyze "$out" ${ARGS[$s]} --axis-label "${AXIS[$s]}" --out "$out/analysis" --quiet
   dest="docs/figures/beyond-the-paper/$s"
@@ -41,4 +54,5 @@ for s in loss burst delay rate; do
     cp "$out/analysis/$f" "$dest/$f"
   done
 done
-echo "beyond-the-paper: docs/figures/beyond-the-paper/{loss,burst,delay,rate} rewritten"
+echo "docs-figures: docs/figures/study-report.md, fig_q_curves.png, fig_references.png and"
+echo "docs-figures: docs/figures/beyond-the-paper/{loss,burst,delay,rate} rewritten"

@@ -6,7 +6,7 @@
 # 300 study scenarios x 3 allocators x 6 B x 5 channels = 27,000 runs.
 #
 #   mrtb campaign configs/campaigns/burst-sweep.yaml --transport inproc
-#   mrtb analyze runs/burst-sweep ...   # the channels and axis: scripts/beyond-the-paper.sh, which runs
+#   mrtb analyze runs/burst-sweep ...   # the channels and axis: scripts/docs-figures.sh, which runs
 #                                    # and analyses all four sweeps into docs/figures/beyond-the-paper/
 campaign: burst-sweep
 base:

@@ -4,7 +4,7 @@
 # 300 study scenarios x 3 allocators x 6 B x 4 channels = 21,600 runs.
 #
 #   mrtb campaign configs/campaigns/delay-sweep.yaml --transport inproc
-#   mrtb analyze runs/delay-sweep ...   # the channels and axis: scripts/beyond-the-paper.sh, which runs
+#   mrtb analyze runs/delay-sweep ...   # the channels and axis: scripts/docs-figures.sh, which runs
 #                                    # and analyses all four sweeps into docs/figures/beyond-the-paper/
 campaign: delay-sweep
 base:

@@ -5,7 +5,7 @@
 # takes the same draws as the others, so it is not the `ideal` model's trial stream).
 #
 #   mrtb campaign configs/campaigns/loss-sweep.yaml --transport inproc
-#   mrtb analyze runs/loss-sweep ...   # the channels and axis: scripts/beyond-the-paper.sh, which runs
+#   mrtb analyze runs/loss-sweep ...   # the channels and axis: scripts/docs-figures.sh, which runs
 #                                    # and analyses all four sweeps into docs/figures/beyond-the-paper/
 campaign: loss-sweep
 base:
