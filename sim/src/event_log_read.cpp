@@ -2,8 +2,10 @@
 // wrong with it; the writer is event_log.cpp.
 #include "mrtb/sim/event_log.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -298,15 +300,29 @@ void EventLogParser::feed(const std::string& chunk) {
   partial_.erase(0, a);
 }
 
-void EventLogParser::finish() {
-  if (!partial_.empty())
+void EventLogParser::finish(bool allow_truncated) {
+  const bool cut = !partial_.empty();
+  if (cut && !allow_truncated)
     throw InputError(log_.file + ":" + std::to_string(lineno_ + 1) + ": truncated line (no end of line)");
+  // A header whose every robot start record is there is complete even if no event follows it (a trial
+  // that failed before its first event).
+  if (allow_truncated && stage_ == 2 && !header_done_ && int(log_.header.starts.size()) == log_.header.robots)
+    header_done_ = true;
   if (stage_ < 2 || !header_done_) {
-    if (lineno_ == 0) throw InputError(log_.file + ":1: empty event log");
-    throw InputError(log_.file + ":" + std::to_string(lineno_) + ": truncated: the header is incomplete");
+    if (lineno_ == 0 && !cut) throw InputError(log_.file + ":1: empty event log");
+    throw InputError(log_.file + ":" + std::to_string(std::max(lineno_, 1)) + ": truncated: the header is incomplete");
   }
-  if (!log_.ended)
+  if (log_.ended) return;
+  if (!allow_truncated)
     throw InputError(log_.file + ":" + std::to_string(lineno_) + ": truncated: no end record after the last line");
+  double t = 0;
+  for (const LogEvent& e : log_.events)  // a delivered fate's time is its due time, not a time reached
+    if (!std::holds_alternative<FateEvent>(e)) t = std::max(t, std::visit([](const auto& x) { return x.t; }, e));
+  char at[64];
+  std::snprintf(at, sizeof at, "%.3f", t);
+  log_.truncation = std::string("no end record after line ") + std::to_string(lineno_) + " (t = " + at + " s" +
+                    (cut ? "; a partial last line dropped" : "") + ")";
+  partial_.clear();
 }
 
 void EventLogParser::line(const std::string& s) {
@@ -333,7 +349,7 @@ void EventLogParser::line(const std::string& s) {
   log_.lines.push_back(lineno_);
 }
 
-EventLog read_event_log(const std::string& path) {
+EventLog read_event_log(const std::string& path, bool allow_truncated) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError(path + ": is a folder, not an event log (an event log is a file, e.g. a trial folder's " +
@@ -344,7 +360,7 @@ EventLog read_event_log(const std::string& path) {
   ss << in.rdbuf();
   EventLogParser p(path);
   p.feed(ss.str());
-  p.finish();
+  p.finish(allow_truncated);
   return std::move(p.log());
 }
 

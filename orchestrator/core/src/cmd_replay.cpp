@@ -18,9 +18,15 @@
 namespace mrtb::cli {
 
 namespace {
+// The simulated time a log reaches: its end record's, or (a truncated log) its last record's.
+double log_end_time(const EventLog& log) {
+  if (log.ended) return std::get<EndEvent>(log.events.back()).t;
+  return state_after(log, log.events.size()).clock;
+}
+
 // Frame i of n: the state at simulated time end * i / (n - 1) (n = 1: the end).
 double frame_time(const EventLog& log, int i, int n) {
-  const double end = std::get<EndEvent>(log.events.back()).t;
+  const double end = log_end_time(log);
   return n <= 1 ? end : end * double(i) / double(n - 1);
 }
 }  // namespace
@@ -57,7 +63,12 @@ void add_replay_command(CLI::App& app) {
     const OutputTarget picture = file_target("--plot", "picture", o->plot, o->force, {log_file});
     const bool plot = sub->count("--plot") > 0;
     if (plot) check_writable(picture);  // before the log is read (an empty --plot too)
-    const EventLog log = read_event_log(log_file);
+    // A trial whose process was killed leaves a log without its end record: replayed up to its last
+    // complete record and said so (corruption inside a log is still an error).
+    const EventLog log = read_event_log(log_file, true);
+    if (log.truncated())
+      std::cerr << "mrtb replay: " << log_file << ": truncated: " << log.truncation
+                << "; replaying up to its last complete record\n";
     FrameOptions fo;
     fo.paths = !o->no_paths;
     fo.width = o->width;

@@ -121,7 +121,13 @@ size_t records_until(const EventLog& log, double t) {
 ReplayState state_after(const EventLog& log, size_t records) {
   ReplayState s(log.header);
   for (size_t i = 0; i < records && i < log.events.size(); ++i) s.apply(log.events[i]);
+  if (records >= log.events.size()) s.truncation = log.truncation;
   return s;
+}
+
+std::string state_word(const ReplayState& s) {
+  if (s.ended) return s.status;
+  return s.truncation.empty() ? "running" : "truncated";
 }
 
 namespace {
@@ -181,7 +187,7 @@ std::string render_frame(const ReplayState& s, const FrameOptions& o) {
   }
   out << "trial " << s.h.trial_id << "  seed " << s.h.seed << "  " << s.h.allocator << " B=" << s.h.bundle_length << "  "
       << s.h.channel << "  t=" << fixed(s.clock, 3) << " s  event " << s.events << "  targets " << done << "/"
-      << s.h.targets.size() << "  " << (s.ended ? s.status : std::string("running")) << "\n";
+      << s.h.targets.size() << "  " << state_word(s) << "\n";
   out << "   +" << std::string(size_t(3 * g), '-') << "+\n";
   auto rows = grid_rows(s, o.paths);
   for (int y = 0; y < g; ++y) {
@@ -231,6 +237,9 @@ std::string render_frame(const ReplayState& s, const FrameOptions& o) {
   }
   out << "\n";
   if (s.ended && !s.reason.empty()) out << "end: " << s.reason << "\n";
+  if (!s.truncation.empty())
+    out << "log truncated: " << s.truncation << "; the trial's processes stopped before its end, shown up to "
+        << "the last complete record\n";
   // Lines cut to the width asked for, without the padding's trailing spaces.
   std::istringstream in(out.str());
   std::string line, text;
@@ -302,7 +311,8 @@ void write_plot_script(const fs::path& gp, const fs::path& dat, const fs::path& 
     p << "set terminal svg size 1400,700 font 'sans,10'\n";
   p << "set output '" << o.filename().string() << "'\n"
     << "set multiplot layout 1,2 title 'trial " << s.h.trial_id << "  " << s.h.allocator << " B=" << s.h.bundle_length
-    << "  " << s.h.channel << "  t = " << fixed(s.clock, 1) << " s  " << s.status << "' noenhanced\n"
+    << "  " << s.h.channel << "  t = " << fixed(s.clock, 1) << " s  "
+    << (s.truncation.empty() ? s.status : "log truncated at t = " + fixed(s.clock, 1) + " s") << "' noenhanced\n"
     << "set size ratio -1\nset xrange [-0.5:" << g - 0.5 << "]\nset yrange [-0.5:" << g - 0.5 << "]\n"
     << "set xtics 0,2," << g - 1 << "\nset ytics 0,2," << g - 1 << "\nset grid front lc rgb '#dddddd'\n"
     << "set key outside bottom center horizontal noenhanced\nset title 'trajectories and targets' noenhanced\n"

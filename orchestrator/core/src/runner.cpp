@@ -41,7 +41,8 @@ void finish_trial_observation(const RunConfig& cfg, const std::string& work_dir,
 void draw_trial_picture(const std::string& log, const std::string& png) {
   try {
     // Inside a folder of ours (a trial folder, a campaign's plots/): an earlier picture is replaced.
-    plot_trial(read_event_log(log), file_target("", "trajectory picture", png, true));
+    // A failed trial's log may stop early (a killed process): its picture shows it up to there.
+    plot_trial(read_event_log(log, true), file_target("", "trajectory picture", png, true));
   } catch (const std::exception& e) {
     std::cerr << "mrtb: warning: no trajectory picture " << png << ": " << e.what() << "\n";
   }

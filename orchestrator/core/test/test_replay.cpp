@@ -195,20 +195,74 @@ TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
   EXPECT_GT(s.events, 0);
 }
 
+// A log that stops early (its trial's process was killed) replays up to its last complete record and
+// says so; a partial last line is dropped. Corruption inside a log stays an error (exit 2, file and line).
+TEST(Replay, TruncatedLogReplaysUpToItsLastRecordAndSaysSo) {
+  const std::string d = tmpdir("cut");
+  ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: ideal}"), "--transport", "inproc", "--out", d + "/r", "--quiet"},
+                     d + "/run.log"),
+            0);
+  const std::string whole = read_text(d + "/r/trials/trial_0/events.csv");
+  std::string text = whole.substr(0, whole.size() / 2);
+  const std::string partial = text.substr(text.rfind('\n') + 1);  // half a line
+  text.resize(text.rfind('\n') + 1);
+  for (const bool with_partial : {false, true}) {
+    SCOPED_TRACE(with_partial ? "a partial last line" : "cut at a line end");
+    std::ofstream(d + "/cut.csv") << text << (with_partial ? partial : "");
+    const EventLog cut = read_event_log(d + "/cut.csv", true);
+    ASSERT_TRUE(cut.truncated());
+    EXPECT_FALSE(cut.ended);
+    EXPECT_NE(cut.truncation.find("no end record after line "), std::string::npos) << cut.truncation;
+    EXPECT_EQ(cut.truncation.find("partial last line") != std::string::npos, with_partial) << cut.truncation;
+    // Strictly read (the live view's "finished" test, the tables' checks) it is still refused.
+    EXPECT_THROW(read_event_log(d + "/cut.csv"), InputError);
+    ASSERT_EQ(run_mrtb({"replay", d + "/cut.csv", "--frames", "2"}, d + "/frames.txt"), 0) << read_text(d + "/frames.txt");
+    const std::string out = read_text(d + "/frames.txt");
+    EXPECT_NE(out.find("mrtb replay: " + d + "/cut.csv: truncated: no end record after line "), std::string::npos)
+        << out;
+    // The last frame is the state after every complete record, marked truncated, not "running" or an end.
+    const ReplayState last = state_after(cut, cut.events.size());
+    EXPECT_EQ(state_word(last), "truncated");
+    EXPECT_NE(out.find(render_frame(last)), std::string::npos) << out;
+    EXPECT_NE(out.find("log truncated: no end record"), std::string::npos) << out;
+    EXPECT_GT(last.events, 0);
+    // Earlier frames are not marked.
+    EXPECT_EQ(state_word(state_after(cut, cut.events.size() - 1)), "running");
+  }
+  // A trial that failed before its first event leaves the header alone: its start, at t = 0.
+  std::string header;
+  for (size_t a = 0, nl; (nl = whole.find('\n', a)) != std::string::npos; a = nl + 1) {
+    const char k = whole[a];
+    if (k != 'V' && k != 'T' && k != 'G' && k != 'R') break;
+    header += whole.substr(a, nl + 1 - a);
+  }
+  std::ofstream(d + "/header.csv") << header;
+  const EventLog h = read_event_log(d + "/header.csv", true);
+  EXPECT_TRUE(h.truncated());
+  EXPECT_TRUE(h.events.empty());
+  EXPECT_NE(h.truncation.find("t = 0.000 s"), std::string::npos) << h.truncation;
+  ASSERT_EQ(run_mrtb({"replay", d + "/header.csv", "--frames", "1"}, d + "/h.txt"), 0) << read_text(d + "/h.txt");
+  EXPECT_NE(read_text(d + "/h.txt").find("t=0.000 s  event 0  targets 0/10  truncated"), std::string::npos)
+      << read_text(d + "/h.txt");
+}
+
 TEST(Replay, CorruptLogIsExitTwoWithFileAndLine) {
   const std::string d = tmpdir("corrupt");
   ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: ideal}"), "--transport", "inproc", "--out", d + "/r", "--quiet"},
                      d + "/run.log"),
             0);
   std::string text = read_text(d + "/r/trials/trial_0/events.csv");
-  text.resize(text.size() / 2);  // cut mid-file
-  text.resize(text.rfind('\n') + 1);
-  std::ofstream(d + "/cut.csv") << text;
-  EXPECT_EQ(run_mrtb({"replay", d + "/cut.csv", "--frames", "2"}, d + "/err.txt"), 2);
+  const size_t mid = text.find("\nS,", text.size() / 2) + 1;  // a step record in the middle
+  text.replace(mid + 2, 1, "z");                                  // its time is no number
+  std::ofstream(d + "/bad.csv") << text;
+  EXPECT_EQ(run_mrtb({"replay", d + "/bad.csv", "--frames", "2"}, d + "/err.txt"), 2);
   const std::string err = read_text(d + "/err.txt");
-  EXPECT_EQ(err.rfind("mrtb: error: " + d + "/cut.csv:", 0), 0u) << err;
-  EXPECT_NE(err.find("truncated"), std::string::npos) << err;
+  EXPECT_EQ(err.rfind("mrtb: error: " + d + "/bad.csv:", 0), 0u) << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  // A truncated log whose header is incomplete has nothing to replay: still exit 2.
+  std::ofstream(d + "/head.csv") << text.substr(0, text.find('\n') + 1);
+  EXPECT_EQ(run_mrtb({"replay", d + "/head.csv"}, d + "/err1.txt"), 2);
+  EXPECT_NE(read_text(d + "/err1.txt").find("the header is incomplete"), std::string::npos) << read_text(d + "/err1.txt");
   EXPECT_EQ(run_mrtb({"replay", d + "/nothing-here"}, d + "/err2.txt"), 2);
 }
 

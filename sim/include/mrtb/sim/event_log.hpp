@@ -110,6 +110,10 @@ struct EventLog {
   std::vector<LogEvent> events;
   std::vector<int> lines;  // line number of each event
   bool ended = false;      // the end record was read
+  // Read with `allow_truncated`: the log stops before its end record (a process was killed); what it
+  // says, e.g. "no end record after line 812 (t = 31.4 s)". Empty for a complete log.
+  std::string truncation;
+  bool truncated() const { return !truncation.empty(); }
 };
 
 // Incremental strict parser (a live view feeds it what a growing file holds; replay the whole file).
@@ -119,8 +123,10 @@ class EventLogParser {
   explicit EventLogParser(std::string file) { log_.file = std::move(file); }
   // Parses every complete line of `chunk` (bytes appended to the file); keeps a partial last line.
   void feed(const std::string& chunk);
-  // End of input: a partial last line or a missing end record is an error (a truncated log).
-  void finish();
+  // End of input: a partial last line or a missing end record is an error (a truncated log), unless
+  // `allow_truncated`: then a partial last line is dropped and the log keeps every complete record, with
+  // `truncation` saying so. An incomplete header is an error either way.
+  void finish(bool allow_truncated = false);
   const EventLog& log() const { return log_; }
   EventLog& log() { return log_; }
   bool header_done() const { return header_done_; }
@@ -134,8 +140,10 @@ class EventLogParser {
   bool header_done_ = false;
 };
 
-// Reads a whole log strictly (InputError "FILE:LINE: reason" for any corruption or truncation).
-EventLog read_event_log(const std::string& path);
+// Reads a whole log strictly (InputError "FILE:LINE: reason" for any corruption or truncation); with
+// `allow_truncated`, a log that stops early (its trial's process killed) is read up to its last complete
+// record and marked (EventLog::truncation); corruption inside it is still an error.
+EventLog read_event_log(const std::string& path, bool allow_truncated = false);
 
 // Formats a record as its log line (without the newline); the reader's inverse.
 std::string event_line(const LogEvent& e);

@@ -28,6 +28,7 @@ struct ReplayState {
   long collisions = 0;
   bool ended = false;
   std::string status, reason;
+  std::string truncation;  // the whole of a truncated log applied: where it stops (EventLog::truncation)
   std::vector<std::vector<Cell>> trail;  // per robot: every cell entered, start first
 
   explicit ReplayState(const EventLogHeader& header);
@@ -52,6 +53,9 @@ struct FrameOptions {
   bool paths = true;
   int width = 0;  // 0 = no limit
 };
+// "ok", "stagnation", ...: the trial's end; "truncated" for the last state of a log that stops early;
+// "running" before either.
+std::string state_word(const ReplayState& s);
 // A plain-text frame: status line, grid (robots with heading, targets open / visited by whom, planned
 // paths), robots, links (sent / dropped), targets.
 std::string render_frame(const ReplayState& s, const FrameOptions& o = {});
