@@ -2,6 +2,7 @@
 #include "mrtb/campaign/cli.hpp"
 
 #include <atomic>
+#include <cstdio>
 #include <iostream>
 #include <regex>
 
@@ -14,6 +15,14 @@
 namespace mrtb::campaign {
 
 namespace {
+
+// Seconds to one decimal, as a person reads a duration.
+std::string seconds_1(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", s);
+  return b;
+}
+
 
 void parse_shard(const std::string& s, int& i, int& n) {
   std::smatch m;
@@ -106,7 +115,7 @@ void run_and_report(const Campaign& c, const Options& opt, const std::string& sh
     return;
   }
   std::cout << "campaign " << c.name << ": " << r.total << " runs (" << r.ok << " ok, " << r.failed << " failed; "
-            << r.done_before << " from earlier sessions, " << r.ran << " run now in " << r.seconds << " s) -> "
+            << r.done_before << " from earlier sessions, " << r.ran << " run now in " << seconds_1(r.seconds) << " s) -> "
             << r.out_dir << "\n";
   if (r.realtime.trials > 0) std::cout << r.realtime.line(r.realtime_policy.c_str()) << "\n";
   if (!r.failures.empty()) {
