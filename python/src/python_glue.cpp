@@ -172,6 +172,8 @@ PYBIND11_EMBEDDED_MODULE(mrtb_allocator, m) {
       .def_property_readonly("now", [](const RobotView& v) { return v.get().now(); })
       .def_property_readonly("current_goal",
                              [](const RobotView& v) { return mrtb_python::opt_cell(v.get().current_goal()); })
+      .def_property_readonly("collision_avoidance_active",
+                             [](const RobotView& v) { return v.get().collision_avoidance_active(); })
       .def_property_readonly("last_goal", [](const RobotView& v) { return mrtb_python::opt_cell(v.get().last_goal()); })
       .def("in_bounds", [](const RobotView& v, py::handle c) { return v.get().in_bounds(mrtb_python::to_cell(c)); })
       .def("is_active", [](const RobotView& v, py::handle c) { return v.get().is_active(mrtb_python::to_cell(c)); })

@@ -339,6 +339,7 @@ class PluginAllocator final : public Allocator {
     if (r.current_goal) view_.current_goal = mrtb_cell{r.current_goal->x, r.current_goal->y};
     view_.has_last_goal = r.last_goal.has_value();
     if (r.last_goal) view_.last_goal = mrtb_cell{r.last_goal->x, r.last_goal->y};
+    view_.collision_avoidance_active = r.collision_avoidance_active;
     if (!stream_) stream_ = std::make_unique<PyRandom>(plugin_stream_seed(trial_seed_, r.rid));
   }
 

@@ -1,6 +1,6 @@
 // Python allocators (docs/python.md): a class named by allocator.module/class/path runs as every
-// robot's allocator through the PYTHON plugin. The port of `nearest` gives the built-in's tables on the
-// first 50 study trials; the Python GREEDY gives the C++ GREEDY plugin's tables (messages, the robot's
+// robot's allocator through the PYTHON plugin. The ports of `nearest` and of HIPC give the built-in's
+// tables on the first 50 study trials (HIPC at B = 1, 3 and 8, with and without loss); the Python GREEDY gives the C++ GREEDY plugin's tables (messages, the robot's
 // random stream); DDS equals in-process; config errors are one line naming the key, exit 2; a Python
 // exception fails the trial with its type, message and call; the module's hash is recorded and pinned.
 #include <gtest/gtest.h>
@@ -107,6 +107,56 @@ TEST(PythonPort, NearestEqualsTheBuiltinOnTheFirst50StudyTrials) {
   }
 }
 
+namespace {
+
+// The outcome of a port of HIPC as the built-in's would read: its name, and its messages (plugin
+// messages of channel category hipc_entry, counted under the topic `plugin`) under the topic hipc_entry.
+// Every other count, the bytes on every link and every drop decision stay as the port produced them.
+TrialOutcome as_builtin_hipc(TrialOutcome o, const std::string& algorithm) {
+  auto& by = o.bus.sent_by_category;
+  const size_t own = size_t(Category::HipcEntry), plugin = size_t(int(Category::Plugin) + int(Category::HipcEntry));
+  EXPECT_EQ(by.at(own), 0) << "a plugin's messages are never counted as the built-in's";
+  by.at(own) += by.at(plugin);
+  by.at(plugin) = 0;
+  return named(std::move(o), algorithm);
+}
+
+// hipc.py against the built-in HIPC on the first 50 study trials at bundle length B over `channel`.
+void expect_hipc_port_equal(int B, const std::string& channel, const std::string& tag) {
+  const std::string d = tmpdir("hipc-" + tag);
+  const std::string b = ", bundle_length: " + std::to_string(B) + "}";
+  RunConfig cpp = load_run_config(write_config(d, "{name: hipc" + b, 50, channel));
+  std::string port = py("hipc", "Hipc", kExamples);
+  port.back() = ' ';
+  RunConfig pyc = load_run_config(write_config(d, port + b, 50, channel));
+  ASSERT_EQ(pyc.allocator.bundle_length, B);
+  auto scs = load_selected_scenarios(cpp);
+  ASSERT_EQ(scs.size(), 50u);
+  long hipc_messages = 0;
+  for (size_t t = 0; t < scs.size(); ++t) {
+    TrialSpec s_cpp = make_trial_spec(cpp, scs[t]), s_py = make_trial_spec(pyc, scs[t]);
+    TrialOutcome ref = run_trial_inproc(s_cpp), got = run_trial_inproc(s_py);
+    ASSERT_EQ(ref.status, TrialStatus::Completed) << ref.error;
+    ASSERT_EQ(got.status, TrialStatus::Completed) << got.error;
+    hipc_messages += ref.bus.sent_by_category.at(size_t(Category::HipcEntry));
+    ASSERT_EQ(tables_text(s_cpp, ref), tables_text(s_cpp, as_builtin_hipc(got, ref.algorithm)))
+        << "B " << B << ", " << channel << ", trial " << t;
+  }
+  EXPECT_GT(hipc_messages, 0) << "the trials exchanged hipc_entry messages";
+}
+
+constexpr const char* kIdeal = "{model: ideal}";
+constexpr const char* kLossy = "{model: bernoulli, p: 0.25, protected: [collision_intent]}";
+
+}  // namespace
+
+TEST(PythonPort, HipcEqualsTheBuiltinAtB1Ideal) { expect_hipc_port_equal(1, kIdeal, "b1-ideal"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB1Bernoulli) { expect_hipc_port_equal(1, kLossy, "b1-loss"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB3Ideal) { expect_hipc_port_equal(3, kIdeal, "b3-ideal"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB3Bernoulli) { expect_hipc_port_equal(3, kLossy, "b3-loss"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB8Ideal) { expect_hipc_port_equal(8, kIdeal, "b8-ideal"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB8Bernoulli) { expect_hipc_port_equal(8, kLossy, "b8-loss"); }
+
 TEST(PythonPort, GreedyEqualsTheCppGreedyPluginWithMessagesAndRandomTies) {
   const std::string d = tmpdir("greedy");
   const std::string params = "{claim_timeout_s: 45, tie_break: random}";
@@ -148,6 +198,26 @@ TEST(PythonEquivalence, GreedyTablesAreByteIdenticalInProcessOverDdsAndAcrossRun
 }
 
 // ---------------- configuration errors: one line, the key, the allocator's own message ----------------
+
+TEST(PythonEquivalence, HipcPortTablesAreByteIdenticalInProcessAndOverDds) {
+  const std::string d = tmpdir("eq-hipc");
+  std::string port = py("hipc", "Hipc", kExamples);
+  port.back() = ' ';
+  RunConfig c = load_run_config(write_config(d, port + ", bundle_length: 3}", 3));
+  auto scs = load_selected_scenarios(c);
+  dds::DdsRunner runner(opts());
+  for (size_t t = 0; t < scs.size(); ++t) {
+    TrialSpec spec = make_trial_spec(c, scs[t]);
+    TrialOutcome ref = run_trial_inproc(spec);
+    ASSERT_EQ(ref.status, TrialStatus::Completed) << ref.error;
+    TrialOutcome got = runner.run(c, spec, d + "/trial_" + std::to_string(t));
+    ASSERT_NE(got.status, TrialStatus::Error) << got.error;
+    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << "dds, trial " << t;
+  }
+  const uint64_t sid = runner.last_stats().session_id;
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+}
 
 TEST(PythonConfig, ImportErrorMissingClassAndBadParamsAreOneLineErrors) {
   const std::string d = tmpdir("config");

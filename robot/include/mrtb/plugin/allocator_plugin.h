@@ -39,7 +39,7 @@ extern "C" {
 #define MRTB_ALLOCATOR_ABI_VERSION 1u
 /* The API (documented behaviour) version of this header: major.minor. */
 #define MRTB_ALLOCATOR_API_VERSION_MAJOR 1
-#define MRTB_ALLOCATOR_API_VERSION_MINOR 0
+#define MRTB_ALLOCATOR_API_VERSION_MINOR 1
 #define MRTB_ALLOCATOR_ENTRY_SYMBOL "mrtb_allocator_plugin_entry"
 #define MRTB_PLUGIN_MSG_MAX_BYTES 1024u
 #define MRTB_PLUGIN_ERR_CAP 512u
@@ -64,7 +64,9 @@ typedef struct mrtb_cell {
 } mrtb_cell;
 
 /* What the allocator may see of its robot, valid for the duration of one call (read only). Bitmaps
- * have grid_side * grid_side entries indexed [y * grid_side + x]. */
+ * have grid_side * grid_side entries indexed [y * grid_side + x]. The host allocates it; fields are
+ * only ever added at the end (API minor versions), so a plugin built against an older header reads a
+ * prefix of it. */
 typedef struct mrtb_robot_view {
   int32_t rid; /* this robot, 0 .. robot_count-1 */
   int32_t robot_count;
@@ -83,6 +85,9 @@ typedef struct mrtb_robot_view {
   mrtb_cell current_goal;
   int32_t has_last_goal;
   mrtb_cell last_goal;
+  /* API 1.1: 1 = the shell prevented a collision since the last choose_goal (model.md §5.3: it clears
+   * the flag after every choose_goal); what the built-in allocators' collision trigger reads. */
+  int32_t collision_avoidance_active;
 } mrtb_robot_view;
 
 /* Services of the host, valid for the duration of one call. */

@@ -72,6 +72,8 @@ class Robot {
     if (!v_->has_last_goal) return std::nullopt;
     return Cell{v_->last_goal.x, v_->last_goal.y};
   }
+  // A collision was prevented since the last choose_goal (the built-in allocators' collision trigger).
+  bool collision_avoidance_active() const { return v_->collision_avoidance_active != 0; }
   // outbound only. Throws std::runtime_error when the host refuses (size, category, wrong call).
   void publish(uint32_t channel_category, const std::vector<uint8_t>& bytes) const {
     if (h_->publish(h_->ctx, channel_category, bytes.data(), uint32_t(bytes.size())) != 0)
