@@ -192,6 +192,12 @@ std::map<std::string, std::string> resolve_plugin_params(const LoadedPlugin& p,
   return out;
 }
 
+std::string plugin_algorithm_name(const LoadedPlugin& p, const std::map<std::string, std::string>& params) {
+  const auto m = params.find("python.module"), c = params.find("python.class");
+  if (p.name != "PYTHON" || m == params.end() || c == params.end()) return p.name;
+  return m->second + "." + c->second;
+}
+
 uint64_t plugin_stream_seed(uint64_t trial_seed, int rid) { return 1000ULL * trial_seed + 100ULL + uint64_t(rid); }
 
 namespace {
@@ -203,7 +209,11 @@ class PluginAllocator final : public Allocator {
   // The plugin's instance is created at the first call (inside a step), so that a refusal fails the
   // trial with the plugin's reason in both runners (an agent reports errors of a step to the world).
   PluginAllocator(const LoadedPlugin& p, const AllocatorConfig& cfg)
-      : p_(p), params_(cfg.params), bundle_length_(cfg.bundle_length), trial_seed_(cfg.trial_seed) {
+      : p_(p),
+        algorithm_(plugin_algorithm_name(p, cfg.params)),
+        params_(cfg.params),
+        bundle_length_(cfg.bundle_length),
+        trial_seed_(cfg.trial_seed) {
     host_.ctx = this;
     host_.publish = [](void* c, uint32_t cat, const uint8_t* d, uint32_t n) {
       return static_cast<PluginAllocator*>(c)->on_publish(cat, d, n);
@@ -219,7 +229,7 @@ class PluginAllocator final : public Allocator {
   PluginAllocator(const PluginAllocator&) = delete;
   PluginAllocator& operator=(const PluginAllocator&) = delete;
 
-  std::string name() const override { return p_.name; }
+  std::string name() const override { return algorithm_; }
 
   std::optional<Cell> choose_goal(RobotState& robot) override {
     Call c(*this, robot, Phase::Choose);
@@ -362,6 +372,7 @@ class PluginAllocator final : public Allocator {
   [[noreturn]] void fail(const char* call) { throw std::runtime_error(where(call) + one_line(err_)); }
 
   const LoadedPlugin& p_;
+  std::string algorithm_;
   std::map<std::string, std::string> params_;
   int bundle_length_;
   uint64_t trial_seed_;

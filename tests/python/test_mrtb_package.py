@@ -32,7 +32,7 @@ def test_run_from_a_dict_loads_the_tables(tmp_path):
     assert set(t) >= {"trial_summary", "system_performance", "robot_performance", "target_performance"}
     ts = t["trial_summary"]
     assert list(ts["trial_id"]) == [0, 1, 2]
-    assert set(ts["algorithm"]) == {"PYTHON"}
+    assert set(ts["algorithm"]) == {"greedy_claim.GreedyClaim"}
     assert set(ts["status"]) == {"ok"}
     assert len(t["robot_performance"]) == 3 * 4
 
@@ -92,10 +92,10 @@ def test_campaign_and_analyze(tmp_path):
     folder = mrtb.campaign(camp, transport="inproc", out=tmp_path / "camp")
     t = mrtb.load_campaign(folder)
     assert len(t["system_performance"]) == 4 * 2 * 2 * 2
-    assert set(t["trial_summary"].algorithm) == {"HIPC", "PYTHON"}
+    assert set(t["trial_summary"].algorithm) == {"HIPC", "greedy_claim.GreedyClaim"}
     a = mrtb.analyze(folder, args=["--resamples", "200", "--reps", "2", "--folds", "2", "--no-figures"])
     q = a["q_values"]
-    assert set(q.allocator) == {"HIPC", "PYTHON"}
+    assert set(q.allocator) == {"HIPC", "greedy_claim.GreedyClaim"}
     assert set(q.B) == {1, 3}
 
 

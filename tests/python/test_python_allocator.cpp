@@ -102,7 +102,7 @@ TEST(PythonPort, NearestEqualsTheBuiltinOnTheFirst50StudyTrials) {
     TrialSpec s_cpp = make_trial_spec(cpp, scs[t]), s_py = make_trial_spec(pyc, scs[t]);
     TrialOutcome ref = run_trial_inproc(s_cpp), got = run_trial_inproc(s_py);
     ASSERT_EQ(got.status, ref.status) << got.error;
-    ASSERT_EQ(got.algorithm, "PYTHON");
+    ASSERT_EQ(got.algorithm, "nearest.Nearest");
     ASSERT_EQ(tables_text(s_cpp, ref), tables_text(s_cpp, named(got, ref.algorithm))) << "trial " << t;
   }
 }
@@ -304,6 +304,8 @@ TEST(PythonBuild, ModuleHashIsRecordedAndPinned) {
   EXPECT_EQ(run["allocator_plugin"]["python"]["module"].as<std::string>(), "nearest");
   EXPECT_EQ(run["allocator_plugin"]["python"]["class"].as<std::string>(), "Nearest");
   EXPECT_EQ(run["allocator_plugin"]["python"]["module_sha256"].as<std::string>(), sha);
+  EXPECT_EQ(run["allocator_plugin"]["python"]["algorithm"].as<std::string>(), "nearest.Nearest");
+  EXPECT_NE(read_all(d + "/run/trial_summary.csv").find(",nearest.Nearest,"), std::string::npos);
   ASSERT_EQ(run_cmd(mrtb_cmd() + " run " + d + "/run/config_used.yaml --transport inproc --quiet --out " + d + "/again",
                     &out),
             0)
@@ -327,7 +329,7 @@ TEST(PythonCampaign, BesideHipcInProcessEqualsDdsAndTheManifestNamesTheModule) {
                                << ", params: {tie_break: random}}\n"
                                << "factors:\n  scenario_sets: [{name: t10, file: " << kStudy << ", num_trials: 2}]\n"
                                << "  allocators: [hipc, plugin]\n  bundle_lengths: [1, 3]\n"
-                               << "  channels: [{name: b, model: bernoulli, p: 0.25}]\n";
+                               << "  channels: [{name: bernoulli_0.25, model: bernoulli, p: 0.25}]\n";
   std::string out;
   ASSERT_EQ(
       run_cmd(mrtb_cmd() + " campaign " + d + "/c.yaml --transport inproc --progress none --out " + d + "/in", &out), 0)
@@ -336,11 +338,47 @@ TEST(PythonCampaign, BesideHipcInProcessEqualsDdsAndTheManifestNamesTheModule) {
   for (const char* t : {"trial_summary", "system_performance", "robot_performance", "link_performance"})
     EXPECT_EQ(read_all(d + "/in/" + t + ".csv"), read_all(d + "/dds/" + t + ".csv")) << t;
   const std::string ts = read_all(d + "/in/trial_summary.csv");
-  EXPECT_NE(ts.find(",PYTHON,"), std::string::npos) << ts;
+  EXPECT_NE(ts.find(",greedy_claim.GreedyClaim,"), std::string::npos) << ts;
   EXPECT_NE(ts.find(",HIPC,"), std::string::npos) << ts;
   YAML::Node m = YAML::LoadFile(d + "/in/manifest.yaml");
   EXPECT_EQ(m["allocator_plugin"]["python"]["module_sha256"].as<std::string>(),
             sha256_hex(read_all(kExamples + "/greedy_claim.py")));
+  EXPECT_EQ(m["allocator_plugin"]["python"]["algorithm"].as<std::string>(), "greedy_claim.GreedyClaim");
+}
+
+// The port beside its original: two allocators in the tables and in the analysis, with equal figures
+// (the port is exact), where both named PYTHON / HIPC would have merged or been told apart by nothing.
+TEST(PythonCampaign, HipcPortBesideHipcIsItsOwnAllocatorInTheTablesAndTheAnalysis) {
+  const std::string d = tmpdir("campaign-port");
+  std::ofstream(d + "/c.yaml") << "campaign: port-vs-hipc\n"
+                               << "base:\n  mission: {grid_size: 19, robots: 4}\n"
+                               << "  allocator: {module: hipc, class: Hipc, path: " << kExamples << "}\n"
+                               << "factors:\n  scenario_sets: [{name: t10, file: " << kStudy << ", num_trials: 6}]\n"
+                               << "  allocators: [hipc, plugin]\n  bundle_lengths: [1, 3, 8]\n"
+                               << "  channels: [{name: ideal, model: ideal}, {name: bernoulli_0.25, model: bernoulli, p: 0.25}]\n";
+  std::string out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " campaign " + d + "/c.yaml --transport inproc --progress none --out " + d + "/in",
+                    &out),
+            0)
+      << out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " analyze " + d + "/in --resamples 200 --reps 2 --folds 2 --no-figures --out " + d +
+                        "/an",
+                    &out),
+            0)
+      << out;
+  // q_values.csv: one row per (set, allocator, objective, channel, B); the port's rows are HIPC's.
+  Table q = Table::read_csv(d + "/an/q_values.csv");
+  std::map<std::string, std::vector<std::string>> by_alg;
+  ASSERT_GT(q.size(), 0u);
+  for (size_t i = 0; i < q.size(); ++i) {
+    const std::string a = q.get(i, "allocator");
+    ASSERT_TRUE(a == "HIPC" || a == "hipc.Hipc") << a;
+    by_alg[a].push_back(q.get(i, "set") + "," + q.get(i, "objective") + "," + q.get(i, "channel") + "," +
+                        q.get(i, "B") + "," + q.get(i, "mean"));
+  }
+  ASSERT_EQ(by_alg.size(), 2u);
+  EXPECT_EQ(by_alg["HIPC"].size(), 2u * 2u * 3u);
+  EXPECT_EQ(by_alg["HIPC"], by_alg["hipc.Hipc"]);
 }
 
 TEST(PythonCampaign, AnExceptionFailsItsRunsAndTheCampaignGoesOn) {

@@ -66,6 +66,7 @@ void emit_allocator_plugin(YAML::Emitter& e, const std::string& path, const std:
     for (const char* k : {"module", "class", "path", "module_sha256"})
       if (auto it = params.find(std::string("python.") + k); it != params.end())
         e << YAML::Key << k << YAML::Value << it->second;
+    e << YAML::Key << "algorithm" << YAML::Value << plugin_algorithm_name(p, params);  // the tables' name
     e << YAML::EndMap;
   }
   e << YAML::EndMap;

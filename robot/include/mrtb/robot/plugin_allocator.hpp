@@ -45,6 +45,12 @@ const LoadedPlugin& load_allocator_plugin(const std::string& path);
 std::map<std::string, std::string> resolve_plugin_params(const LoadedPlugin& p,
                                                          const std::map<std::string, std::string>& given);
 
+// The tables' `algorithm` column of plugin `p` run with the effective `params`: the descriptor's name,
+// except for the PYTHON plugin running a Python class (params python.module and python.class), which
+// is named `module.Class`: two Python allocators, or a Python port and its C++ original, stay apart
+// in one table and in the analysis (a built-in's and a plugin's names never contain a '.').
+std::string plugin_algorithm_name(const LoadedPlugin& p, const std::map<std::string, std::string>& params);
+
 // The adapter for one robot (make_allocator calls it for name == "plugin").
 std::unique_ptr<Allocator> make_plugin_allocator(const AllocatorConfig& cfg);
 
