@@ -1,6 +1,7 @@
 // Python allocators (docs/python.md): a class named by allocator.module/class/path runs as every
 // robot's allocator through the PYTHON plugin. The ports of `nearest` and of HIPC give the built-in's
-// tables on the first 50 study trials (HIPC at B = 1, 3 and 8, with and without loss); the Python GREEDY gives the C++ GREEDY plugin's tables (messages, the robot's
+// tables on the first 50 study trials (HIPC at B = 1, 3 and 8, with and without loss, with its options
+// and stall recoveries); the Python GREEDY gives the C++ GREEDY plugin's tables (messages, the robot's
 // random stream); DDS equals in-process; config errors are one line naming the key, exit 2; a Python
 // exception fails the trial with its type, message and call; the module's hash is recorded and pinned.
 #include <gtest/gtest.h>
@@ -45,14 +46,16 @@ std::string read_all(const std::string& p) {
 }
 
 // A config in `dir` on the study's scenarios with the given allocator section.
+// `extra`: further top-level sections, one YAML line each.
 std::string write_config(const std::string& dir, const std::string& allocator, int trials,
-                         const std::string& channel = "{model: bernoulli, p: 0.25, protected: [collision_intent]}") {
+                         const std::string& channel = "{model: bernoulli, p: 0.25, protected: [collision_intent]}",
+                         const std::string& extra = "") {
   std::string path = dir + "/cfg.yaml";
   std::ofstream(path) << "mission: {grid_size: 19, robots: 4, scenario_file: " << kStudy << ", num_trials: " << trials
                       << "}\n"
                       << "allocator: " << allocator << "\n"
                       << "channel: " << channel << "\n"
-                      << "testbed: {wall_clock_limit_s: 120, teardown_grace_s: 1}\n";
+                      << extra << "testbed: {wall_clock_limit_s: 120, teardown_grace_s: 1}\n";
   return path;
 }
 
@@ -122,27 +125,34 @@ TrialOutcome as_builtin_hipc(TrialOutcome o, const std::string& algorithm) {
 }
 
 // hipc.py against the built-in HIPC on the first 50 study trials at bundle length B over `channel`.
-void expect_hipc_port_equal(int B, const std::string& channel, const std::string& tag) {
+// `options`: the built-in's allocator keys (`k: v, ...`), given to the port as its params; `extra`:
+// further config sections. Returns the stall recoveries of the built-in's trials.
+long expect_hipc_port_equal(int B, const std::string& channel, const std::string& tag, const std::string& options = "",
+                            const std::string& extra = "") {
   const std::string d = tmpdir("hipc-" + tag);
   const std::string b = ", bundle_length: " + std::to_string(B) + "}";
-  RunConfig cpp = load_run_config(write_config(d, "{name: hipc" + b, 50, channel));
-  std::string port = py("hipc", "Hipc", kExamples);
+  RunConfig cpp =
+      load_run_config(write_config(d, "{name: hipc" + (options.empty() ? "" : ", " + options) + b, 50, channel, extra));
+  std::string port = py("hipc", "Hipc", kExamples, "{" + options + "}");
   port.back() = ' ';
-  RunConfig pyc = load_run_config(write_config(d, port + b, 50, channel));
-  ASSERT_EQ(pyc.allocator.bundle_length, B);
+  RunConfig pyc = load_run_config(write_config(d, port + b, 50, channel, extra));
+  EXPECT_EQ(pyc.allocator.bundle_length, B);
   auto scs = load_selected_scenarios(cpp);
-  ASSERT_EQ(scs.size(), 50u);
-  long hipc_messages = 0;
+  EXPECT_EQ(scs.size(), 50u);
+  long hipc_messages = 0, stalls = 0;
   for (size_t t = 0; t < scs.size(); ++t) {
     TrialSpec s_cpp = make_trial_spec(cpp, scs[t]), s_py = make_trial_spec(pyc, scs[t]);
     TrialOutcome ref = run_trial_inproc(s_cpp), got = run_trial_inproc(s_py);
-    ASSERT_EQ(ref.status, TrialStatus::Completed) << ref.error;
-    ASSERT_EQ(got.status, TrialStatus::Completed) << got.error;
+    EXPECT_EQ(ref.status, TrialStatus::Completed) << ref.error;
+    EXPECT_EQ(got.status, TrialStatus::Completed) << got.error;
     hipc_messages += ref.bus.sent_by_category.at(size_t(Category::HipcEntry));
-    ASSERT_EQ(tables_text(s_cpp, ref), tables_text(s_cpp, as_builtin_hipc(got, ref.algorithm)))
-        << "B " << B << ", " << channel << ", trial " << t;
+    for (auto& c : ref.shell) stalls += c.stall_recovery_count;
+    const bool same = tables_text(s_cpp, ref) == tables_text(s_cpp, as_builtin_hipc(got, ref.algorithm));
+    EXPECT_TRUE(same) << "B " << B << ", " << channel << " " << options << ", trial " << t;
+    if (!same) break;
   }
   EXPECT_GT(hipc_messages, 0) << "the trials exchanged hipc_entry messages";
+  return stalls;
 }
 
 constexpr const char* kIdeal = "{model: ideal}";
@@ -156,6 +166,17 @@ TEST(PythonPort, HipcEqualsTheBuiltinAtB3Ideal) { expect_hipc_port_equal(3, kIde
 TEST(PythonPort, HipcEqualsTheBuiltinAtB3Bernoulli) { expect_hipc_port_equal(3, kLossy, "b3-loss"); }
 TEST(PythonPort, HipcEqualsTheBuiltinAtB8Ideal) { expect_hipc_port_equal(8, kIdeal, "b8-ideal"); }
 TEST(PythonPort, HipcEqualsTheBuiltinAtB8Bernoulli) { expect_hipc_port_equal(8, kLossy, "b8-loss"); }
+
+// The options and the stall recovery, which the study's defaults never reach: a candidate cap, and a
+// robot without a goal for 3 s recovers, by either rule.
+TEST(PythonPort, HipcEqualsTheBuiltinWithACandidateCapAndBothStallRecoveries) {
+  const std::string quick = "timing: {stalled_allocation_recovery_s: 3}\n";
+  EXPECT_GT(expect_hipc_port_equal(3, kLossy, "mark", "max_candidate_cells: 4, hipc_stall_recovery: mark_peers", quick),
+            0)
+      << "stall recoveries ran";
+  EXPECT_GT(expect_hipc_port_equal(3, kLossy, "reset", "hipc_stall_recovery: reset_only", quick), 0)
+      << "stall recoveries ran";
+}
 
 TEST(PythonPort, GreedyEqualsTheCppGreedyPluginWithMessagesAndRandomTies) {
   const std::string d = tmpdir("greedy");
