@@ -1,6 +1,7 @@
 // Python allocators (docs/python.md): a class named by allocator.module/class/path runs as every
-// robot's allocator through the PYTHON plugin. The port of `nearest` gives the built-in's tables on the
-// first 50 study trials; the Python GREEDY gives the C++ GREEDY plugin's tables (messages, the robot's
+// robot's allocator through the PYTHON plugin. The ports of `nearest` and of HIPC give the built-in's
+// tables on the first 50 study trials (HIPC at B = 1, 3 and 8, with and without loss, with its options
+// and stall recoveries); the Python GREEDY gives the C++ GREEDY plugin's tables (messages, the robot's
 // random stream); DDS equals in-process; config errors are one line naming the key, exit 2; a Python
 // exception fails the trial with its type, message and call; the module's hash is recorded and pinned.
 #include <gtest/gtest.h>
@@ -45,14 +46,16 @@ std::string read_all(const std::string& p) {
 }
 
 // A config in `dir` on the study's scenarios with the given allocator section.
+// `extra`: further top-level sections, one YAML line each.
 std::string write_config(const std::string& dir, const std::string& allocator, int trials,
-                         const std::string& channel = "{model: bernoulli, p: 0.25, protected: [collision_intent]}") {
+                         const std::string& channel = "{model: bernoulli, p: 0.25, protected: [collision_intent]}",
+                         const std::string& extra = "") {
   std::string path = dir + "/cfg.yaml";
   std::ofstream(path) << "mission: {grid_size: 19, robots: 4, scenario_file: " << kStudy << ", num_trials: " << trials
                       << "}\n"
                       << "allocator: " << allocator << "\n"
                       << "channel: " << channel << "\n"
-                      << "testbed: {wall_clock_limit_s: 120, teardown_grace_s: 1}\n";
+                      << extra << "testbed: {wall_clock_limit_s: 120, teardown_grace_s: 1}\n";
   return path;
 }
 
@@ -102,9 +105,77 @@ TEST(PythonPort, NearestEqualsTheBuiltinOnTheFirst50StudyTrials) {
     TrialSpec s_cpp = make_trial_spec(cpp, scs[t]), s_py = make_trial_spec(pyc, scs[t]);
     TrialOutcome ref = run_trial_inproc(s_cpp), got = run_trial_inproc(s_py);
     ASSERT_EQ(got.status, ref.status) << got.error;
-    ASSERT_EQ(got.algorithm, "PYTHON");
+    ASSERT_EQ(got.algorithm, "nearest.Nearest");
     ASSERT_EQ(tables_text(s_cpp, ref), tables_text(s_cpp, named(got, ref.algorithm))) << "trial " << t;
   }
+}
+
+namespace {
+
+// The outcome of a port of HIPC as the built-in's would read: its name, and its messages (plugin
+// messages of channel category hipc_entry, counted under the topic `plugin`) under the topic hipc_entry.
+// Every other count, the bytes on every link and every drop decision stay as the port produced them.
+TrialOutcome as_builtin_hipc(TrialOutcome o, const std::string& algorithm) {
+  auto& by = o.bus.sent_by_category;
+  const size_t own = size_t(Category::HipcEntry), plugin = size_t(int(Category::Plugin) + int(Category::HipcEntry));
+  EXPECT_EQ(by.at(own), 0) << "a plugin's messages are never counted as the built-in's";
+  by.at(own) += by.at(plugin);
+  by.at(plugin) = 0;
+  return named(std::move(o), algorithm);
+}
+
+// hipc.py against the built-in HIPC on the first 50 study trials at bundle length B over `channel`.
+// `options`: the built-in's allocator keys (`k: v, ...`), given to the port as its params; `extra`:
+// further config sections. Returns the stall recoveries of the built-in's trials.
+long expect_hipc_port_equal(int B, const std::string& channel, const std::string& tag, const std::string& options = "",
+                            const std::string& extra = "") {
+  const std::string d = tmpdir("hipc-" + tag);
+  const std::string b = ", bundle_length: " + std::to_string(B) + "}";
+  RunConfig cpp =
+      load_run_config(write_config(d, "{name: hipc" + (options.empty() ? "" : ", " + options) + b, 50, channel, extra));
+  std::string port = py("hipc", "Hipc", kExamples, "{" + options + "}");
+  port.back() = ' ';
+  RunConfig pyc = load_run_config(write_config(d, port + b, 50, channel, extra));
+  EXPECT_EQ(pyc.allocator.bundle_length, B);
+  auto scs = load_selected_scenarios(cpp);
+  EXPECT_EQ(scs.size(), 50u);
+  long hipc_messages = 0, stalls = 0;
+  for (size_t t = 0; t < scs.size(); ++t) {
+    TrialSpec s_cpp = make_trial_spec(cpp, scs[t]), s_py = make_trial_spec(pyc, scs[t]);
+    TrialOutcome ref = run_trial_inproc(s_cpp), got = run_trial_inproc(s_py);
+    EXPECT_EQ(ref.status, TrialStatus::Completed) << ref.error;
+    EXPECT_EQ(got.status, TrialStatus::Completed) << got.error;
+    hipc_messages += ref.bus.sent_by_category.at(size_t(Category::HipcEntry));
+    for (auto& c : ref.shell) stalls += c.stall_recovery_count;
+    const bool same = tables_text(s_cpp, ref) == tables_text(s_cpp, as_builtin_hipc(got, ref.algorithm));
+    EXPECT_TRUE(same) << "B " << B << ", " << channel << " " << options << ", trial " << t;
+    if (!same) break;
+  }
+  EXPECT_GT(hipc_messages, 0) << "the trials exchanged hipc_entry messages";
+  return stalls;
+}
+
+constexpr const char* kIdeal = "{model: ideal}";
+constexpr const char* kLossy = "{model: bernoulli, p: 0.25, protected: [collision_intent]}";
+
+}  // namespace
+
+TEST(PythonPort, HipcEqualsTheBuiltinAtB1Ideal) { expect_hipc_port_equal(1, kIdeal, "b1-ideal"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB1Bernoulli) { expect_hipc_port_equal(1, kLossy, "b1-loss"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB3Ideal) { expect_hipc_port_equal(3, kIdeal, "b3-ideal"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB3Bernoulli) { expect_hipc_port_equal(3, kLossy, "b3-loss"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB8Ideal) { expect_hipc_port_equal(8, kIdeal, "b8-ideal"); }
+TEST(PythonPort, HipcEqualsTheBuiltinAtB8Bernoulli) { expect_hipc_port_equal(8, kLossy, "b8-loss"); }
+
+// The options and the stall recovery, which the study's defaults never reach: a candidate cap, and a
+// robot without a goal for 3 s recovers, by either rule.
+TEST(PythonPort, HipcEqualsTheBuiltinWithACandidateCapAndBothStallRecoveries) {
+  const std::string quick = "timing: {stalled_allocation_recovery_s: 3}\n";
+  EXPECT_GT(expect_hipc_port_equal(3, kLossy, "mark", "max_candidate_cells: 4, hipc_stall_recovery: mark_peers", quick),
+            0)
+      << "stall recoveries ran";
+  EXPECT_GT(expect_hipc_port_equal(3, kLossy, "reset", "hipc_stall_recovery: reset_only", quick), 0)
+      << "stall recoveries ran";
 }
 
 TEST(PythonPort, GreedyEqualsTheCppGreedyPluginWithMessagesAndRandomTies) {
@@ -148,6 +219,26 @@ TEST(PythonEquivalence, GreedyTablesAreByteIdenticalInProcessOverDdsAndAcrossRun
 }
 
 // ---------------- configuration errors: one line, the key, the allocator's own message ----------------
+
+TEST(PythonEquivalence, HipcPortTablesAreByteIdenticalInProcessAndOverDds) {
+  const std::string d = tmpdir("eq-hipc");
+  std::string port = py("hipc", "Hipc", kExamples);
+  port.back() = ' ';
+  RunConfig c = load_run_config(write_config(d, port + ", bundle_length: 3}", 3));
+  auto scs = load_selected_scenarios(c);
+  dds::DdsRunner runner(opts());
+  for (size_t t = 0; t < scs.size(); ++t) {
+    TrialSpec spec = make_trial_spec(c, scs[t]);
+    TrialOutcome ref = run_trial_inproc(spec);
+    ASSERT_EQ(ref.status, TrialStatus::Completed) << ref.error;
+    TrialOutcome got = runner.run(c, spec, d + "/trial_" + std::to_string(t));
+    ASSERT_NE(got.status, TrialStatus::Error) << got.error;
+    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << "dds, trial " << t;
+  }
+  const uint64_t sid = runner.last_stats().session_id;
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+}
 
 TEST(PythonConfig, ImportErrorMissingClassAndBadParamsAreOneLineErrors) {
   const std::string d = tmpdir("config");
@@ -234,6 +325,8 @@ TEST(PythonBuild, ModuleHashIsRecordedAndPinned) {
   EXPECT_EQ(run["allocator_plugin"]["python"]["module"].as<std::string>(), "nearest");
   EXPECT_EQ(run["allocator_plugin"]["python"]["class"].as<std::string>(), "Nearest");
   EXPECT_EQ(run["allocator_plugin"]["python"]["module_sha256"].as<std::string>(), sha);
+  EXPECT_EQ(run["allocator_plugin"]["python"]["algorithm"].as<std::string>(), "nearest.Nearest");
+  EXPECT_NE(read_all(d + "/run/trial_summary.csv").find(",nearest.Nearest,"), std::string::npos);
   ASSERT_EQ(run_cmd(mrtb_cmd() + " run " + d + "/run/config_used.yaml --transport inproc --quiet --out " + d + "/again",
                     &out),
             0)
@@ -257,7 +350,7 @@ TEST(PythonCampaign, BesideHipcInProcessEqualsDdsAndTheManifestNamesTheModule) {
                                << ", params: {tie_break: random}}\n"
                                << "factors:\n  scenario_sets: [{name: t10, file: " << kStudy << ", num_trials: 2}]\n"
                                << "  allocators: [hipc, plugin]\n  bundle_lengths: [1, 3]\n"
-                               << "  channels: [{name: b, model: bernoulli, p: 0.25}]\n";
+                               << "  channels: [{name: bernoulli_0.25, model: bernoulli, p: 0.25}]\n";
   std::string out;
   ASSERT_EQ(
       run_cmd(mrtb_cmd() + " campaign " + d + "/c.yaml --transport inproc --progress none --out " + d + "/in", &out), 0)
@@ -266,11 +359,47 @@ TEST(PythonCampaign, BesideHipcInProcessEqualsDdsAndTheManifestNamesTheModule) {
   for (const char* t : {"trial_summary", "system_performance", "robot_performance", "link_performance"})
     EXPECT_EQ(read_all(d + "/in/" + t + ".csv"), read_all(d + "/dds/" + t + ".csv")) << t;
   const std::string ts = read_all(d + "/in/trial_summary.csv");
-  EXPECT_NE(ts.find(",PYTHON,"), std::string::npos) << ts;
+  EXPECT_NE(ts.find(",greedy_claim.GreedyClaim,"), std::string::npos) << ts;
   EXPECT_NE(ts.find(",HIPC,"), std::string::npos) << ts;
   YAML::Node m = YAML::LoadFile(d + "/in/manifest.yaml");
   EXPECT_EQ(m["allocator_plugin"]["python"]["module_sha256"].as<std::string>(),
             sha256_hex(read_all(kExamples + "/greedy_claim.py")));
+  EXPECT_EQ(m["allocator_plugin"]["python"]["algorithm"].as<std::string>(), "greedy_claim.GreedyClaim");
+}
+
+// The port beside its original: two allocators in the tables and in the analysis, with equal figures
+// (the port is exact), where both named PYTHON / HIPC would have merged or been told apart by nothing.
+TEST(PythonCampaign, HipcPortBesideHipcIsItsOwnAllocatorInTheTablesAndTheAnalysis) {
+  const std::string d = tmpdir("campaign-port");
+  std::ofstream(d + "/c.yaml") << "campaign: port-vs-hipc\n"
+                               << "base:\n  mission: {grid_size: 19, robots: 4}\n"
+                               << "  allocator: {module: hipc, class: Hipc, path: " << kExamples << "}\n"
+                               << "factors:\n  scenario_sets: [{name: t10, file: " << kStudy << ", num_trials: 6}]\n"
+                               << "  allocators: [hipc, plugin]\n  bundle_lengths: [1, 3, 8]\n"
+                               << "  channels: [{name: ideal, model: ideal}, {name: bernoulli_0.25, model: bernoulli, p: 0.25}]\n";
+  std::string out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " campaign " + d + "/c.yaml --transport inproc --progress none --out " + d + "/in",
+                    &out),
+            0)
+      << out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " analyze " + d + "/in --resamples 200 --reps 2 --folds 2 --no-figures --out " + d +
+                        "/an",
+                    &out),
+            0)
+      << out;
+  // q_values.csv: one row per (set, allocator, objective, channel, B); the port's rows are HIPC's.
+  Table q = Table::read_csv(d + "/an/q_values.csv");
+  std::map<std::string, std::vector<std::string>> by_alg;
+  ASSERT_GT(q.size(), 0u);
+  for (size_t i = 0; i < q.size(); ++i) {
+    const std::string a = q.get(i, "allocator");
+    ASSERT_TRUE(a == "HIPC" || a == "hipc.Hipc") << a;
+    by_alg[a].push_back(q.get(i, "set") + "," + q.get(i, "objective") + "," + q.get(i, "channel") + "," +
+                        q.get(i, "B") + "," + q.get(i, "mean"));
+  }
+  ASSERT_EQ(by_alg.size(), 2u);
+  EXPECT_EQ(by_alg["HIPC"].size(), 2u * 2u * 3u);
+  EXPECT_EQ(by_alg["HIPC"], by_alg["hipc.Hipc"]);
 }
 
 TEST(PythonCampaign, AnExceptionFailsItsRunsAndTheCampaignGoesOn) {
