@@ -118,7 +118,7 @@ std::string dump_trial_description(const TrialDescription& d) {
 }
 
 TrialDescription parse_trial_description(const YAML::Node& root, const std::string& file) {
-  Ctx ctx(file);
+  Ctx ctx(file, root);
   if (!root || root.IsNull()) throw InputError(file + ": empty trial description");
   ctx.only_keys(root, "", {"trial", "allocator", "channel", "timing", "planner", "shell", "caps", "run"});
   TrialDescription d;

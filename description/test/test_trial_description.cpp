@@ -276,7 +276,8 @@ TEST(TrialDescription, RefusesWhatItDoesNotKnowInOneLine) {
       ADD_FAILURE() << "accepted";
     } catch (const InputError& e) {
       const std::string m = e.what();
-      EXPECT_EQ(m.rfind(path + ": ", 0), 0u) << m;
+      // "PATH:LINE: ..." where the value is in the file, "PATH: ..." otherwise.
+      EXPECT_EQ(m.rfind(path + ":", 0), 0u) << m;
       EXPECT_NE(m.find(c.message), std::string::npos) << m;
       EXPECT_EQ(m.find('\n'), std::string::npos) << m;
     }

@@ -140,7 +140,7 @@ Campaign load_campaign(const std::string& path) {
 }
 
 Campaign parse_campaign(const YAML::Node& root, const std::string& file, const std::string& base_dir) {
-  Ctx ctx(file);
+  Ctx ctx(file, root);
   Campaign c;
   c.source_file = file;
   if (!root || root.IsNull()) throw InputError(file + ": empty campaign file");

@@ -438,10 +438,10 @@ TEST(CampaignBadInput, JobsAndRetriesAreBounded) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
     }
   };
-  expect_err(with("retries: 101\n"), "c.yaml: key 'retries': must be in [0, 100] (got 101)");
-  expect_err(with("retries: -1\n"), "c.yaml: key 'retries': must be in [0, 100] (got -1)");
-  expect_err(with("jobs: 129\n"), "c.yaml: key 'jobs': must be in [0, 128] (0 = number of cores; got 129)");
-  expect_err(with("jobs: -2\n"), "c.yaml: key 'jobs': must be in [0, 128]");
+  expect_err(with("retries: 101\n"), "c.yaml:15: key 'retries': must be in [0, 100] (got 101)");
+  expect_err(with("retries: -1\n"), "c.yaml:15: key 'retries': must be in [0, 100] (got -1)");
+  expect_err(with("jobs: 129\n"), "c.yaml:15: key 'jobs': must be in [0, 128] (0 = number of cores; got 129)");
+  expect_err(with("jobs: -2\n"), "c.yaml:15: key 'jobs': must be in [0, 128]");
   EXPECT_EQ(parse_text(with("jobs: 128\nretries: 100\n")).jobs, 128);
   ASSERT_TRUE(fs::exists(mrtb_bin())) << "build the mrtb tool first";
   TempDir d;
@@ -802,7 +802,7 @@ TEST(CampaignBadInput, DuplicateKeyAndMissingScenarioFileNameTheKey) {
     load_campaign(d / "miss.yaml");
     FAIL() << "accepted a missing scenario file";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("miss.yaml: key 'factors.scenario_sets[0].file': cannot open "
+    EXPECT_NE(std::string(e.what()).find("miss.yaml:9: key 'factors.scenario_sets[0].file': cannot open "
                                          "'does_not_exist.csv'"),
               std::string::npos)
         << e.what();

@@ -234,7 +234,7 @@ EventLogMode parse_event_log_value(const YAML::Node& v, const std::string& file,
 }
 
 RunConfig parse_run_config(const YAML::Node& root, const std::string& file, const std::string& base_dir) {
-  Ctx ctx(file);
+  Ctx ctx(file, root);
   RunConfig c;
   c.source_file = file;
   if (!root || root.IsNull()) throw InputError(file + ": empty config");

@@ -81,10 +81,34 @@ TEST(Config, ResolvedDumpLoadsBackToTheSameConfig) {
   EXPECT_EQ(c2.seed.base, 7u);
 }
 
+// A value's error names the line it is on, whichever check refuses it: a type (robots), a bound of a
+// field list (bundle_length), a hand-written range (channel.p), an unknown key, a list element.
+TEST(Config, ValueErrorsNameTheLineOfTheValue) {
+  TempDir d;
+  auto with = [](const std::string& from, const std::string& to) {
+    std::string t = kBase;
+    t.replace(t.find(from), from.size(), to);
+    return t;
+  };
+  EXPECT_NE(error_of(d, with("robots: 4", "robots: x")).find("c.yaml:3: key 'mission.robots': must be an integer"),
+            std::string::npos);
+  EXPECT_NE(error_of(d, with("bundle_length: 3", "bundle_length: 0"))
+                .find("c.yaml:8: key 'allocator.bundle_length': must be >= 1 (got 0)"),
+            std::string::npos)
+      << error_of(d, with("bundle_length: 3", "bundle_length: 0"));
+  EXPECT_NE(error_of(d, with("p: 0.25", "p: 1.5")).find("c.yaml:11: key 'channel.p': must be in [0, 1] (got 1.5)"),
+            std::string::npos)
+      << error_of(d, with("p: 0.25", "p: 1.5"));
+  EXPECT_NE(error_of(d, kBase + "caps:\n  max_events: 10\n  max_event: 3\n").find("c.yaml:14: key 'caps.max_event'"),
+            std::string::npos);
+  const std::string q = error_of(d, kBase + "timing:\n  quarantine_schedule_s: [1.0,\n    -2]\n");
+  EXPECT_NE(q.find("c.yaml:14: key 'timing.quarantine_schedule_s': must be >= 0 (got -2)"), std::string::npos) << q;
+}
+
 TEST(Config, UnknownKeyNamesFileAndKey) {
   TempDir d;
   auto e = error_of(d, kBase + "allocator_typo: 1\n");
-  EXPECT_NE(e.find("c.yaml: key 'allocator_typo': unknown key"), std::string::npos) << e;
+  EXPECT_NE(e.find("c.yaml:12: key 'allocator_typo': unknown key"), std::string::npos) << e;
   auto e2 = error_of(d, kBase + "caps:\n  max_event: 3\n");
   EXPECT_NE(e2.find("key 'caps.max_event': unknown key"), std::string::npos) << e2;
 }
@@ -151,7 +175,7 @@ TEST(RunCommand, BadConfigExitsTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(out));
   std::ifstream ef(d.p / "err.txt");
   std::string err((std::istreambuf_iterator<char>(ef)), {});
-  EXPECT_NE(err.find("bad.yaml: key 'mission.robots'"), std::string::npos) << err;
+  EXPECT_NE(err.find("bad.yaml:3: key 'mission.robots'"), std::string::npos) << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;  // one line
 }
 
@@ -548,7 +572,7 @@ TEST(Config, CycloneXmlFragmentIsCheckedAndDumped) {
            {"<1bad/>", "bad element name '1bad'"},
        }) {
     const auto e = error_of(d, kBase + "testbed:\n  cyclonedds_xml: '" + b.xml + "'\n");
-    EXPECT_NE(e.find("c.yaml: key 'testbed.cyclonedds_xml': " + b.why), std::string::npos) << b.xml << " -> " << e;
+    EXPECT_NE(e.find("c.yaml:13: key 'testbed.cyclonedds_xml': " + b.why), std::string::npos) << b.xml << " -> " << e;
     EXPECT_EQ(e.find('\n'), std::string::npos) << "one line: " << e;
   }
 }
@@ -663,7 +687,7 @@ TEST(Config, MissedTrialPolicyIsTypedWithRecordAsDefault) {
   }
   for (const std::string bad : {"sometimes", "Fail", "\"\"", "3", "[fail]", "{x: 1}"}) {
     const std::string e = error_of(d, kBase + "testbed:\n  realtime_policy: " + bad + "\n");
-    EXPECT_NE(e.find("c.yaml: key 'testbed.realtime_policy': "), std::string::npos) << bad << ": " << e;
+    EXPECT_NE(e.find("c.yaml:13: key 'testbed.realtime_policy': "), std::string::npos) << bad << ": " << e;
     EXPECT_EQ(e.find('\n'), std::string::npos) << e;
   }
   const std::string e = error_of(d, kBase + "testbed:\n  realtime_policy: sometimes\n");

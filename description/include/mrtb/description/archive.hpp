@@ -55,13 +55,13 @@ class YamlLoader {
         }
         known += (known.empty() ? "" : " or ") + std::string(name);
       }
-      ctx_.fail(key, "must be " + known + " (got '" + s + "')");
+      ctx_.fail(v, key, "must be " + known + " (got '" + s + "')");
     } else if constexpr (std::is_same_v<T, std::vector<double>>) {
-      if (!v.IsSequence() || v.size() == 0) ctx_.fail(key, "must be a non-empty list of numbers");
+      if (!v.IsSequence() || v.size() == 0) ctx_.fail(v, key, "must be a non-empty list of numbers");
       nv.value->clear();
-      for (auto e : v) nv.value->push_back(checked(ctx_.as<double>(e, key), b, key));
+      for (auto e : v) nv.value->push_back(checked(ctx_.as<double>(e, key), b, key, e));
     } else if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
-      *nv.value = checked(ctx_.as<T>(v, key), b, key);
+      *nv.value = checked(ctx_.as<T>(v, key), b, key, v);
     } else {
       *nv.value = ctx_.as<T>(v, key);
     }
@@ -69,15 +69,15 @@ class YamlLoader {
 
  private:
   template <class T>
-  T checked(T v, const Bound& b, const std::string& key) const {
+  T checked(T v, const Bound& b, const std::string& key, const YAML::Node& at) const {
     auto text = [](double x) {
       if constexpr (std::is_integral_v<T>) return std::to_string((long long)x);
       return yamlx::Ctx::num(x);
     };
     const double d = double(v);
     if (b.lo_open ? !(d > b.lo) : !(d >= b.lo))
-      ctx_.fail(key, std::string("must be ") + (b.lo_open ? "> " : ">= ") + text(b.lo) + " (got " + text(d) + ")");
-    if (!(d <= b.hi)) ctx_.fail(key, "must be <= " + text(b.hi) + " (got " + text(d) + ")");
+      ctx_.fail(at, key, std::string("must be ") + (b.lo_open ? "> " : ">= ") + text(b.lo) + " (got " + text(d) + ")");
+    if (!(d <= b.hi)) ctx_.fail(at, key, "must be <= " + text(b.hi) + " (got " + text(d) + ")");
     return v;
   }
   const yamlx::Ctx& ctx_;
