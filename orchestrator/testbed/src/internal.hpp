@@ -1,7 +1,7 @@
 #pragma once
 // The DDS runner's parts, shared by its source files (not installed): process supervision
-// (supervision.cpp: spawn, reap, wait, teardown), domain leases (domain_lease.cpp), sessions
-// (session.cpp) and the runner itself (runner.cpp).
+// (supervision.cpp: spawn, reap, wait, teardown), domain leases (domain_lease.cpp), the sessions every
+// trial runs in (session.cpp) and the runner itself (runner.cpp).
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -54,15 +54,15 @@ void snapshot(Child& c);
 std::string child_failure(size_t i, const Child& c, const std::string& wd);
 
 // ---------------- the runner's files ----------------
-std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu, uint64_t session_id = 0,
-                           long session_trial = 0);
+std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu, uint64_t session_id,
+                           long session_trial);
 std::string read_text(const std::string& p);
 void read_timing(const std::string& wd, int64_t t_call, int64_t t_spawn, int64_t t_ret, DdsRunStats& st);
 std::string fmt_s(double v);
 int choose_cpu(const std::string& pin, int domain);
 std::string realtime_pin(const RunConfig& cfg, const std::string& pin);  // testbed.clock realtime: auto = off
 
-// ---------------- sessions: one set of processes for consecutive compatible trials ----------------
+// ---------------- sessions: the processes of one trial, or of consecutive compatible trials ----------------
 struct DdsRunner::Session {
   DomainLease lease;
   uint64_t id = 0;
@@ -134,11 +134,12 @@ struct DdsRunner::Session {
     if (ctl >= 0) ::close(ctl);
     ctl = -1;
   }
-  // Orderly end: the world sends QUIT to the agents and exits; SIGTERM / SIGKILL whatever is left.
+  // Orderly end: the world sends QUIT to the agents (BYE, FIN) and exits; what is left after the
+  // grace gets SIGTERM, then SIGKILL after the grace again.
   void quit() {
     if (ctl >= 0 && !broken) {
       send_line("quit");
-      const int64_t deadline = now_ns() + int64_t(std::min(grace_s, 1.0) * 1e9);
+      const int64_t deadline = now_ns() + int64_t(grace_s * 1e9);
       for (;;) {
         bool all = true;
         for (auto& c : cs) all = reap(c, false) && all;

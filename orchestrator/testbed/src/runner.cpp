@@ -72,12 +72,10 @@ std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int do
   YAML::Emitter o;
   o << YAML::BeginMap;
   o << YAML::Key << "run_id" << YAML::Value << YAML::DoubleQuoted << run_id_hex(run_id);
-  if (session_id) {
-    o << YAML::Key << "session_id" << YAML::Value << YAML::DoubleQuoted << run_id_hex(session_id)
-      << YAML::Comment("the processes' --run-id");
-    o << YAML::Key << "session_trial" << YAML::Value << session_trial
-      << YAML::Comment("1 = the processes were spawned for this trial");
-  }
+  o << YAML::Key << "session_id" << YAML::Value << YAML::DoubleQuoted << run_id_hex(session_id)
+    << YAML::Comment("the processes' --run-id");
+  o << YAML::Key << "session_trial" << YAML::Value << session_trial
+    << YAML::Comment("1 = the processes were spawned for this trial");
   o << YAML::Key << "domain_id" << YAML::Value << domain;
   o << YAML::Key << "cpu" << YAML::Value << cpu;
   o << YAML::Key << "processes" << YAML::Value << YAML::BeginSeq;
@@ -219,129 +217,8 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
   write_trial_files(cfg, spec, wd);
   fs::remove(wd + "/outcome.yaml");
   fs::remove(wd + "/timing.yaml");
-  if (cfg.testbed.reuse_processes) return run_in_session(cfg, spec, wd, t_call);
-  end_session();
-  return run_single(cfg, spec, wd, t_call);
+  return run_in_session(cfg, spec, wd, t_call);
 }
-
-TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call) {
-  DomainLease lease;
-  lease.acquire(cfg.testbed.domain_base, 30.0);
-  const uint64_t run_id = fresh_run_id();
-  const std::string rid = run_id_hex(run_id);
-  const int cpu = choose_cpu(realtime_pin(cfg, opt_.pin), lease.domain);
-  stats_.run_id = stats_.session_id = run_id;
-  stats_.session_trial = 1;
-  stats_.domain = lease.domain;
-  stats_.cpu = cpu;
-  const std::string xml_path = wd + "/cyclonedds.xml";
-  const Placement place(cfg.testbed, spec.robots, lease.domain, "mrtb-" + rid, opt_.bin_dir);
-  place.write_xml(wd);
-  place.check(wd);
-
-  std::vector<std::string> env;
-  for (char** e = environ; e && *e; ++e)
-    if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0) env.push_back(*e);
-  env.push_back("CYCLONEDDS_URI=file://" + xml_path);
-  env.push_back("MRTB_RUN_ID=" + rid);
-
-  const double limit = cfg.testbed.wall_clock_limit_s;
-  const std::string timeout = fmt_s(limit + 10);
-  const std::vector<std::string> common{"--trial",  wd + "/" + kTrialDescriptionFile, "--run-id", rid,
-                                        "--domain", std::to_string(lease.domain)};
-  std::vector<Child> cs;
-  std::string failure;
-  const int64_t t0 = now_ns();
-  const int64_t deadline = t0 + int64_t(limit * 1e9);
-  try {
-    std::vector<std::string> wa = common;
-    wa.insert(wa.end(), {"--log", wd + "/world.log", "--outcome", wd + "/outcome.yaml", "--timing", wd + "/timing.yaml",
-                         "--report-timeout", timeout, "--match-timeout", timeout});
-    cs.push_back(spawn_placed(place, 0, "world", "mrtb-world", wa, env, wd, cpu, lease.fd));
-    for (int r = 0; r < spec.robots; ++r) {
-      const std::string name = agent_process_name(r);
-      std::vector<std::string> aa = common;
-      aa.insert(aa.end(), {"--robot", std::to_string(r), "--log", wd + "/" + name + ".log", "--idle-timeout", timeout,
-                           "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
-      if (r == opt_.crash_agent) aa.insert(aa.end(), {"--crash-at-event", std::to_string(opt_.crash_at_event)});
-      if (r == opt_.hang_agent) aa.insert(aa.end(), {"--hang-at-event", std::to_string(opt_.hang_at_event)});
-      cs.push_back(spawn_placed(place, r + 1, name, "mrtb-agent", aa, env, wd, cpu, lease.fd));
-    }
-    // Watch: the world exiting 0 (outcome written) ends the run; anything else failing fails it.
-    int64_t world_ok_at = 0, agent_gone_at = 0;
-    for (;;) {
-      for (auto& c : cs) reap(c, false);
-      const Child& w = cs[0];
-      if (w.done && !world_ok_at) {
-        if (w.rec.exited && w.rec.exit_code == 0)
-          world_ok_at = now_ns();
-        else {
-          failure = child_failure(0, w, wd);
-          break;
-        }
-      }
-      bool agents_done = true;
-      for (size_t i = 1; i < cs.size(); ++i) {
-        const Child& a = cs[i];
-        if (!a.done) {
-          agents_done = false;
-          continue;
-        }
-        if (world_ok_at) continue;
-        if (!(a.rec.exited && a.rec.exit_code == 0)) {
-          failure = child_failure(i, a, wd);
-          break;
-        }
-        if (!agent_gone_at) agent_gone_at = now_ns();
-      }
-      if (!failure.empty()) break;
-      const int64_t t = now_ns();
-      if (world_ok_at && (agents_done || t - world_ok_at > int64_t(cfg.testbed.teardown_grace_s * 1e9))) break;
-      if (!world_ok_at && agent_gone_at &&
-          t - agent_gone_at > int64_t(std::max(1.0, cfg.testbed.teardown_grace_s) * 1e9)) {
-        failure = "an agent exited before the world finished";
-        break;
-      }
-      if (t >= deadline) {
-        failure = "wall-clock limit " + fmt_s(limit) + " s reached";
-        break;
-      }
-      if (stop_requested()) {
-        failure = interrupted_text();
-        break;
-      }
-      int64_t until = deadline;
-      if (world_ok_at) until = std::min(until, world_ok_at + int64_t(cfg.testbed.teardown_grace_s * 1e9));
-      if (agent_gone_at)
-        until = std::min(until, agent_gone_at + int64_t(std::max(1.0, cfg.testbed.teardown_grace_s) * 1e9));
-      wait_any(cs, until);
-    }
-  } catch (const std::exception& e) {
-    failure = std::string("launch failed: ") + e.what();
-  }
-  teardown(cs, cfg.testbed.teardown_grace_s);
-  const int64_t t_reaped = now_ns();
-  for (auto& c : cs) {
-    read_transport_stats(wd, c.rec);
-    stats_.procs.push_back(c.rec);
-  }
-  write_file_atomic(wd + "/processes.yaml", processes_yaml(cs, run_id, lease.domain, cpu), kScratch);
-
-  TrialOutcome out;
-  if (failure.empty()) {
-    try {
-      out = outcome_from_yaml(read_text(wd + "/outcome.yaml"));
-    } catch (const std::exception& e) {
-      failure = std::string("world exited 0 but its outcome is unreadable: ") + e.what();
-    }
-  }
-  if (!failure.empty()) out = failed_outcome(spec, failure);
-
-  read_timing(wd, t_call, t0, t_reaped, stats_);
-  return out;
-}
-
-// ---------------- sessions: one set of processes for consecutive compatible trials ----------------
 
 void register_dds_runner() {
   register_runner("dds", [] { return std::make_unique<DdsRunner>(); });

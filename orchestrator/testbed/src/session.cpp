@@ -37,8 +37,6 @@
 
 extern char** environ;
 
-extern char** environ;
-
 namespace mrtb::dds {
 
 namespace fs = std::filesystem;
@@ -146,7 +144,8 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
         const std::string name = agent_process_name(r);
         std::vector<std::string> aa = common;
         aa.insert(aa.end(), {"--session", "--robot", std::to_string(r), "--log", wd + "/" + name + ".log",
-                             "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
+                             "--idle-timeout", timeout, "--match-timeout", timeout, "--sample-timeout",
+                             fmt_s(std::min(10.0, limit))});
         session_->cs.push_back(
             spawn_placed(session_->place, r + 1, name, "mrtb-agent", aa, env, wd, session_->cpu, session_->lease.fd));
       }
@@ -215,12 +214,14 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       failure = std::string("world reported the trial done but its outcome is unreadable: ") + e.what();
     }
   }
-  const bool end = !failure.empty() || out.status == TrialStatus::Error;
+  // The session ends after a failed trial (its processes are torn down: SIGTERM / SIGKILL), after an
+  // Error outcome and, without testbed.reuse_processes, after every trial (orderly: QUIT / FIN).
+  const bool end = !failure.empty() || out.status == TrialStatus::Error || !cfg.testbed.reuse_processes;
   if (S) {
     if (end) {
       S->broken = !failure.empty();
-      S->quit();  // a failed trial: teardown (SIGTERM / SIGKILL); an Error outcome: orderly
-      S->keep_logs(wd);
+      S->quit();
+      S->keep_logs(wd);  // the failed trial's folder gets the logs its reason may name
     } else {
       S->follow_logs(wd);
     }

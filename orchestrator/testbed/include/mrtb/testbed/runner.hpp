@@ -16,7 +16,7 @@ namespace mrtb::dds {
 struct DdsRunnerOptions {
   std::string bin_dir;  // folder of mrtb-world / mrtb-agent; "" = $MRTB_BIN_DIR or this program's folder
   std::string pin;      // "" = $MRTB_DDS_PIN or "auto"; auto | off | <cpu>: every process of a run on one CPU
-  // Test hooks (hidden agent flags): agent `crash_agent` aborts / `hang_agent` hangs at that event.
+  // Test hooks (the trial's `trial` line, then BEGIN): agent `crash_agent` aborts / `hang_agent` hangs at that event.
   int crash_agent = -1;
   long crash_at_event = -1;
   int hang_agent = -1;
@@ -44,18 +44,17 @@ struct ProcessRecord {
 // Wall-clock figures of the last run (ms), from the processes' CLOCK_MONOTONIC stamps.
 struct DdsRunStats {
   uint64_t run_id = 0;      // the trial's (fresh per trial)
-  uint64_t session_id = 0;  // the processes' (their --run-id; == run_id without reuse)
-  long session_trial = 0;   // 1 = the session's first trial (processes spawned for it)
+  uint64_t session_id = 0;  // the processes' (their --run-id)
+  long session_trial = 0;   // 1 = the session's first trial (processes spawned for it; always, without reuse)
   bool reused = false;      // the trial ran on processes an earlier trial started
   double pre_ms = 0;        // run() called -> the world's time 0 (START about to go out)
-  double post_ms = 0;       // mission ended -> run() returns (counters, outcome written and read, [teardown])
+  double post_ms = 0;       // mission ended -> run() returns (counters, outcome written and read, [session end])
   int domain = -1;
   int cpu = -1;
   double spawn_ms = 0;      // first fork -> last participant created
   double discovery_ms = 0;  // last participant created -> every endpoint matched, every agent ready
   double mission_ms = 0;    // ready -> mission ended (start broadcasts + every event)
-  double teardown_ms =
-      0;  // mission ended -> counters collected, outcome written, every process reaped (reuse: run() returns)
+  double teardown_ms = 0;   // == post_ms: mission ended -> run() returns (the session ended: every process reaped)
   double total_ms = 0;
   long events = 0;
   double event_rtt_us_p50 = 0;  // wake written -> step report received, as the world measured it
@@ -67,10 +66,13 @@ struct DdsRunStats {
   std::vector<ProcessRecord> procs;
 };
 
-// With testbed.reuse_processes, the runner keeps its processes (a "session": one world and N agents on
-// one domain) between run() calls whose session_key() is equal and hands them the next trial; the
-// session ends when the runner is destroyed, at an incompatible config, after any failed trial (its
+// Every trial runs in a "session": one world and N agents on one domain, spawned for the session's
+// first trial, handed each trial over the world's control socket (a `trial` line; the world sends the
+// agents BEGIN), ended by a `quit` line (QUIT / BYE / FIN between the world and the agents). With
+// testbed.reuse_processes the runner keeps the session between run() calls whose session_key() is
+// equal; it ends when the runner is destroyed, at an incompatible config, after any failed trial (its
 // processes are torn down; the next run starts a fresh session) and when end_session() is called.
+// Without reuse the session ends after its one trial, within run().
 class DdsRunner final : public TrialRunner {
  public:
   // Throws InputError when the domain lease directory (mrtb/testbed/domain_lease.hpp) is not safe to use.
@@ -91,7 +93,6 @@ class DdsRunner final : public TrialRunner {
   struct Session;
 
  private:
-  TrialOutcome run_single(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call);
   TrialOutcome run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd, int64_t t_call);
   DdsRunnerOptions opt_;
   DdsRunStats stats_;
