@@ -11,7 +11,7 @@ namespace mrtb::dds {
 
 // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
 Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log,
-             double sample_timeout_s, double idle_timeout_s)
+             double sample_timeout_s, double idle_timeout_s, TrialLoader load, std::string log_name)
     : robots_(robots),
       rid_(rid),
       session_id_(session_id),
@@ -19,7 +19,9 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
       log_(std::move(log)),
       sample_timeout_ns_(int64_t(sample_timeout_s * 1e9)),
       idle_timeout_s_(idle_timeout_s),
-      idle_timeout_ns_(int64_t(idle_timeout_s * 1e9)) {
+      idle_timeout_ns_(kForever),
+      session_load_(std::move(load)),
+      log_name_(std::move(log_name)) {
   t_start_ = mono_ns();
   pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
   t_participant_ = mono_ns();
@@ -105,7 +107,6 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   shim_.reset();
   actions_.clear();
   event_ = 0;
-  stopped_ = false;
   foreign_ = malformed_ = stale_ = nudged_ = 0;
   resent_reports_ = resent_samples_ = 0;
   cmd_dups_at_begin_ = link_.in.duplicates();
@@ -116,18 +117,6 @@ void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   idle_timeout_ns_ = int64_t(idle_timeout_s_ * 1e9);
 }
 
-// Session mode: trials arrive as BEGIN commands; between trials the agent idles without a deadline
-// (the orchestrator watches the session; the agent dies with it: PDEATHSIG).
-void Agent::set_session(TrialLoader load, std::string log_name) {
-  session_load_ = std::move(load);
-  log_name_ = std::move(log_name);
-  idle_timeout_ns_ = kForever;
-}
-
-void Agent::set_stats_dir(std::string dir, std::string log_name) {
-  stats_dir_ = std::move(dir);
-  log_name_ = std::move(log_name);
-}
 Agent::~Agent() {
   if (pp_ > 0) dds_delete(pp_);
 }
@@ -195,13 +184,8 @@ void Agent::run(long crash_at, long hang_at) {
         break;
       }
       case mrtb_dds_CMD_BEGIN: {
-        if (!session_load_) {
-          log_->warn("BEGIN outside a session ignored");
-          break;
-        }
-        redirect_output(c.text + "/" + log_name_ + ".log");
         stats_dir_ = c.text;
-        begin_trial(session_load_(c.text + "/trial.yaml"), c.run_id);
+        begin_trial(session_load_(c.text), c.run_id);
         crash_at = long(c.event);
         hang_at = long(c.value);
         log_->info("trial of run {}: trial {} seed {}", run_id_hex(run_id_), spec_.scenario.trial_id, spec_.seed);
@@ -226,11 +210,7 @@ void Agent::run(long crash_at, long hang_at) {
             link_.in.duplicates() - cmd_dups_at_begin_ + shim_.duplicates(), link_.in.duplicates() - cmd_dups_at_begin_,
             shim_.duplicates());
         log_->flush();
-        stopped_ = true;
-        if (session_load_)
-          idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
-        else
-          idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
+        idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
         break;
       case mrtb_dds_CMD_QUIT:
         report(mrtb_dds_REP_BYE, c.event);
@@ -426,7 +406,7 @@ void Agent::on_command(const mrtb_dds_Command& s, bool via_copy) {
 }
 
 void Agent::on_cmd(Cmd&& c, bool begin) {
-  if (begin && session_load_)
+  if (begin)
     pending_run_ = c.run_id;
   else if (c.run_id != run_id_ && c.run_id != pending_run_) {
     if (past_runs_.count(c.run_id)) return;

@@ -1,15 +1,14 @@
 // mrtb-agent: one robot as its own process, the process around one dds::Agent (mrtb/agent/agent.hpp:
 // the robot shell behind a DDS ShellHost and the netem shim).
 //
-//   mrtb-agent --trial T --robot R --run-id HEX --domain D --log FILE [--session]
-//              [--sample-timeout S] [--idle-timeout S] [--match-timeout S] [--crash-at-event N] [--hang-at-event N]
-// T is a trial description (mrtb/description/trial_description.hpp); with --session it is the first
-// trial's, whose robots and clock the session keeps, and the trials come as BEGIN commands naming their
-// folders. (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
-// agent_main is the whole process: mrtb-agent's main (agent_exe.cpp) and a zygote-forked child
-// (mrtb-zygote, zygote/src/zygote_main.cpp) call it.
+//   mrtb-agent --trial T --robot R --run-id HEX --domain D [--sample-timeout S] [--idle-timeout S]
+//              [--match-timeout S]
+// T is a trial description (mrtb/description/trial_description.hpp): the session's first trial's, whose
+// robots and clock the session keeps; the trials come as BEGIN commands naming their folders, and the
+// process's output (stdout / stderr, the log) goes to each trial's agent_NN.log from its BEGIN on.
+// (CYCLONEDDS_URI names the run's XML.) agent_main is the whole process: mrtb-agent's main
+// (agent_exe.cpp) and a zygote-forked child (mrtb-zygote, zygote/src/zygote_main.cpp) call it.
 #include <fcntl.h>
-#include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -37,31 +36,26 @@ using namespace mrtb::dds;
 
 int mrtb::dds::agent_main(int argc, char** argv) {
   install_fatal_signal_report("mrtb-agent");
-  std::string trial, log_path, run_id_s;
+  std::string trial, run_id_s;
   int robot = -1, domain = 0;
   double sample_timeout = 10, idle_timeout = 300, match_timeout = 20;
-  long crash_at = -1, hang_at = -1;
-  bool session = false;
   ProcessArgs args("mrtb-agent",
-                   "mrtb-agent: one robot of a DDS testbed run (started by mrtb run)\n"
-                   "  mrtb-agent --trial DESCRIPTION --robot R --run-id HEX --domain D --log FILE [--session] ...",
+                   "mrtb-agent: one robot of a DDS testbed session (started by mrtb run)\n"
+                   "  mrtb-agent --trial DESCRIPTION --robot R --run-id HEX --domain D ...",
                    testbed_version_line());
   args.option("--trial", trial, true)
-      .flag("--session", session)  // trials come as BEGIN commands from the world
       .option("--robot", robot, true)
       .option("--run-id", run_id_s, true)
       .option("--domain", domain, true)
-      .option("--log", log_path, true)
       .option("--sample-timeout", sample_timeout)
       .option("--idle-timeout", idle_timeout)
-      .option("--match-timeout", match_timeout)
-      .option("--crash-at-event", crash_at)
-      .option("--hang-at-event", hang_at);
+      .option("--match-timeout", match_timeout);
   if (int rc = args.parse(argc, argv); rc >= 0) return rc;
-  install_fatal_signal_report(("mrtb-agent " + agent_process_name(robot)).c_str());
+  const std::string name = agent_process_name(robot);
+  install_fatal_signal_report(("mrtb-agent " + name).c_str());
 
-  auto log = session ? spdlog::stderr_logger_mt("agent") : spdlog::basic_logger_mt("agent", log_path, false);
-  log->set_pattern("%H:%M:%S.%f %l " + agent_process_name(robot) + ": %v");
+  auto log = spdlog::stderr_logger_mt("agent");
+  log->set_pattern("%H:%M:%S.%f %l " + name + ": %v");
   log->flush_on(spdlog::level::warn);
   if (const char* lv = std::getenv("MRTB_DDS_LOG_LEVEL")) log->set_level(spdlog::level::from_str(lv));
   int rc = 0;
@@ -72,23 +66,21 @@ int mrtb::dds::agent_main(int argc, char** argv) {
     const TrialDescription desc = load_trial_description(trial);
     const TrialSpec& spec = desc.spec;
     if (robot < 0 || robot >= spec.robots) throw std::invalid_argument("--robot out of range");
-    log->info("pid {} {} {} domain {} robot {} of {}, allocator {}", ::getpid(), session ? "session" : "run", run_id_s,
-              domain, robot, spec.robots, spec.allocator.name);
+    log->info("pid {} session {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
+              spec.robots, spec.allocator.name);
     // SCHED_BATCH for a virtual-clock process, before its participant (and so any Cyclone thread)
     // exists; a real-time process keeps the normal policy, its timers must wake it on time.
     if (desc.clock == ClockMode::Virtual) use_batch_scheduling();
-    agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
+    // A trial's BEGIN: from now on the output goes to the trial folder's log, the spec from its trial.yaml.
+    auto load = [name](const std::string& dir) {
+      redirect_output(dir + "/" + name + ".log");
+      return load_trial_description(dir + "/" + kTrialDescriptionFile).spec;
+    };
+    agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout, load, name);
     if (desc.clock == ClockMode::Realtime) agent->set_realtime(desc.realtime_scale);
-    if (session) {
-      agent->set_session([](const std::string& p) { return load_trial_description(p).spec; },
-                         agent_process_name(robot));
-    } else {
-      agent->begin_trial(spec, run_id);
-      agent->set_stats_dir(std::filesystem::path(log_path).parent_path().string(), agent_process_name(robot));
-    }
     log->debug("participant and endpoints created");
     agent->wait_matched(match_timeout);
-    agent->run(crash_at, hang_at);
+    agent->run(-1, -1);  // each trial's crash / hang test hooks come with its BEGIN
     // The world holds our counters and has told us to go: nothing of ours is needed any more, so skip
     // the participant's orderly deletion (tens of ms of lingering for acks on a loaded 2-core machine).
     log->info("quit: exit 0");
@@ -96,11 +88,6 @@ int mrtb::dds::agent_main(int argc, char** argv) {
     std::fflush(nullptr);
     ::_exit(0);
   } catch (const std::exception& e) {
-    if (agent && agent->stopped() && !session) {  // counters delivered; the world's QUIT did not come
-      log->warn("after stop: {}; exit 0", e.what());
-      log->flush();
-      ::_exit(0);
-    }
     log->error("fatal: {}", e.what());
     if (agent) agent->report_fatal(e.what());
     rc = 3;

@@ -65,11 +65,16 @@ TEST(DdsWorldAgent, OneProcessTrialEqualsTheInprocessRunner) {
   ASSERT_GE(dom, 0) << "no free DDS domain id";
   const std::string d = tmpdir("trial");
   const TrialSpec spec = spec_of(d, "hipc", "{model: bernoulli, p: 0.25}", 1);
-  const uint64_t run_id = 0x5eed0000u + uint64_t(::getpid());
+  const uint64_t session_id = 0x5eed0000u + uint64_t(::getpid()), run_id = session_id + 1;
+  // The trial's BEGIN names folder `d`; each agent's loader gives the spec (and checks the folder).
   std::vector<std::unique_ptr<dds::Agent>> agents;
   for (int r = 0; r < spec.robots; ++r) {
-    agents.push_back(std::make_unique<dds::Agent>(spec.robots, r, run_id, dom, quiet_log("agent"), 10.0, 60.0));
-    agents.back()->begin_trial(spec, run_id);
+    auto load = [&spec, d](const std::string& dir) {
+      if (dir != d) throw std::runtime_error("BEGIN names " + dir + ", not " + d);
+      return spec;
+    };
+    agents.push_back(std::make_unique<dds::Agent>(spec.robots, r, session_id, dom, quiet_log("agent"), 10.0, 60.0, load,
+                                                  dds::agent_process_name(r)));
   }
   std::vector<std::string> agent_errors(size_t(spec.robots));
   std::vector<std::thread> threads;
@@ -84,11 +89,13 @@ TEST(DdsWorldAgent, OneProcessTrialEqualsTheInprocessRunner) {
     });
   TrialOutcome got;
   {
-    dds::World w(spec.robots, run_id, dom, quiet_log("world"), 60.0);
-    w.begin_trial(spec, run_id);
+    dds::World w(spec.robots, session_id, dom, quiet_log("world"), 60.0);
     w.ready(30.0);
+    w.begin_trial(spec, run_id);
+    w.begin_agents(d, -1, -1, -1, -1);  // BEGIN -> BEGUN
     w.run();
-    got = w.finish();  // STOP, counters, QUIT
+    got = w.finish();  // STOP, counters
+    w.quit_agents();   // QUIT, BYE, FIN
   }
   for (auto& t : threads) t.join();
   for (int r = 0; r < spec.robots; ++r) EXPECT_EQ(agent_errors[size_t(r)], "") << "agent " << r;
@@ -114,7 +121,9 @@ TEST(DdsWorldAgent, AgentAloneFailsAtTheReadyBarrier) {
   ASSERT_GE(dom, 0);
   const std::string d = tmpdir("alone");
   const TrialSpec spec = spec_of(d, "nearest", "{model: ideal}", 0);
-  dds::Agent a(spec.robots, 1, 0xdef0000u + uint64_t(::getpid()), dom, quiet_log("agent"), 1.0, 1.0);
+  dds::Agent a(
+      spec.robots, 1, 0xdef0000u + uint64_t(::getpid()), dom, quiet_log("agent"), 1.0, 1.0,
+      [&spec](const std::string&) { return spec; }, "agent_01");
   a.begin_trial(spec, 0xdef0000u + uint64_t(::getpid()));
   try {
     a.wait_matched(0.3);

@@ -91,7 +91,7 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
   t_started_ = t_end_ = t_stopped_ = 0;
 }
 
-// Session: every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
+// Every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
 void World::begin_agents(const std::string& work_dir, int crash_agent, long crash_at, int hang_agent, long hang_at) {
   t_begin_ = mono_ns();
   for (int r = 0; r < n_; ++r)
@@ -231,7 +231,7 @@ void World::run() {
 
 // Stop every agent, collect its counters, assemble the outcome. A silent agent (the trial failed
 // waiting for it) is not waited for again: its counters stay zero.
-TrialOutcome World::finish(bool quit) {
+TrialOutcome World::finish() {
   retry_refs_.clear();
   for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
   std::vector<ShellCounters> shell(static_cast<size_t>(n_));
@@ -261,7 +261,6 @@ TrialOutcome World::finish(bool quit) {
     discarded_ += rep.discarded;
   }
   t_stopped_ = mono_ns();
-  if (quit) quit_agents(engine_->events(), engine_->clock());
   TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
   if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness_ms), std::move(latency), late, delivered);
   log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,

@@ -1,21 +1,21 @@
 // mrtb-world: the process around one dds::World (mrtb/world/world.hpp): world truth, the virtual clock and
-// the channel decisions of one trial, or of a session's consecutive trials (control socket). It writes
-// the outcome (outcome.yaml, atomically) and timing.yaml; it also publishes the outcome.
+// the channel decisions of a session's trials, which come as lines on its control channel. For each it
+// writes the outcome (outcome.yaml, atomically), timing.yaml and world.transport.yaml in the trial's
+// folder, publishes the outcome and replies `done RUNID`.
 //
-//   mrtb-world --trial T --run-id HEX --domain D --log FILE --outcome FILE [--timing FILE]
-//              [--report-timeout S] [--match-timeout S]
-//   mrtb-world --trial T --session-ctl-fd FD --run-id HEX --domain D --log FILE ...
-// T is a trial description (mrtb/description/trial_description.hpp); in a session it is the first
-// trial's, whose robots and clock the session keeps, and each `trial` line names the next trial's folder.
+//   mrtb-world --trial T --session-ctl-fd FD --run-id HEX --domain D [--report-timeout S]
+//              [--match-timeout S]
+// T is a trial description (mrtb/description/trial_description.hpp): the session's first trial's, whose
+// robots and clock the session keeps; each `trial` line names the next trial's folder. Its output
+// (stdout / stderr, the log) goes to each trial's world.log from the moment that trial begins.
 // world_main is the whole process: mrtb-world's main (world_exe.cpp) and a zygote-forked child call it.
-#include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
-#include <filesystem>
 
 #include <fcntl.h>
-#include <spdlog/sinks/stdout_sinks.h>
+#include <signal.h>
 #include <sys/socket.h>
+#include <spdlog/sinks/stdout_sinks.h>
 #include <algorithm>
 #include <cerrno>
 #include <deque>
@@ -123,11 +123,12 @@ int run_session(const TrialDescription& first, uint64_t session_id, int domain, 
       w.run_realtime();
     else
       w.run();
-    TrialOutcome out = w.finish(false);
+    TrialOutcome out = w.finish();
     w.set_event_sink(nullptr);  // the trial's log writer ends with this iteration
     std::string text = outcome_to_yaml(out, w.truth_log());
     write_file_atomic(wd + "/outcome.yaml", text, kScratch);
     const int64_t t_outcome = mono_ns();
+    w.publish_outcome(out, text);
     write_file_atomic(wd + "/timing.yaml", w.timing_yaml(t_outcome), kScratch);
     write_file_atomic(wd + "/world.transport.yaml", w.take_rexmit_yaml(), kScratch);
     log->info("outcome written: {}", status_name(out.status));
@@ -145,26 +146,23 @@ int run_session(const TrialDescription& first, uint64_t session_id, int domain, 
 
 int mrtb::dds::world_main(int argc, char** argv) {
   install_fatal_signal_report("mrtb-world");
-  std::string trial, log_path, run_id_s, outcome_path, timing_path;
+  std::string trial, run_id_s;
   int domain = 0;
   double timeout = 300, match_timeout = 20;
   int ctl_fd = -1;
   ProcessArgs args("mrtb-world",
-                   "mrtb-world: world truth, clock and channel of a DDS testbed run (started by mrtb run)\n"
-                   "  mrtb-world --trial DESCRIPTION --run-id HEX --domain D --log FILE --outcome FILE ...",
+                   "mrtb-world: world truth, clock and channel of a DDS testbed session (started by mrtb run)\n"
+                   "  mrtb-world --trial DESCRIPTION --session-ctl-fd FD --run-id HEX --domain D ...",
                    testbed_version_line());
   args.option("--trial", trial, true)
-      .option("--session-ctl-fd", ctl_fd)  // session mode: trials come as lines on this socket
+      .option("--session-ctl-fd", ctl_fd, true)  // the trials come as lines on it, the replies go back on it
       .option("--run-id", run_id_s, true)
       .option("--domain", domain, true)
-      .option("--log", log_path, true)
-      .option("--outcome", outcome_path)
-      .option("--timing", timing_path)
       .option("--report-timeout", timeout)
       .option("--match-timeout", match_timeout);
   if (int rc = args.parse(argc, argv); rc >= 0) return rc;
 
-  auto log = ctl_fd >= 0 ? spdlog::stderr_logger_mt("world") : spdlog::basic_logger_mt("world", log_path, false);
+  auto log = spdlog::stderr_logger_mt("world");
   log->set_pattern("%H:%M:%S.%f %l world: %v");
   log->flush_on(spdlog::level::warn);
   if (const char* lv = std::getenv("MRTB_DDS_LOG_LEVEL")) log->set_level(spdlog::level::from_str(lv));
@@ -172,37 +170,7 @@ int mrtb::dds::world_main(int argc, char** argv) {
   try {
     uint64_t run_id = parse_run_id(run_id_s);
     const TrialDescription d = load_trial_description(trial);
-    if (ctl_fd >= 0) return run_session(d, run_id, domain, ctl_fd, timeout, match_timeout, log);
-    if (outcome_path.empty()) throw std::invalid_argument("--outcome is required without --session-ctl-fd");
-    const TrialSpec& spec = d.spec;
-    log->info("pid {} run {} domain {}: trial {} seed {}, {} robots, allocator {}", ::getpid(), run_id_s, domain,
-              spec.scenario.trial_id, spec.seed, spec.robots, spec.allocator.name);
-    schedule_for(d);
-    World w(spec.robots, run_id, domain, log, timeout);
-    const std::string wd = std::filesystem::path(trial).parent_path().string();
-    std::optional<EventLogWriter> events;
-    open_event_log(events, d, wd);
-    w.set_event_sink(events ? &*events : nullptr);
-    if (d.clock == ClockMode::Realtime) w.set_realtime(d.realtime_scale);
-    w.begin_trial(spec, run_id);
-    w.ready(match_timeout);
-    if (d.clock == ClockMode::Realtime)
-      w.run_realtime();
-    else
-      w.run();
-    TrialOutcome out = w.finish();
-    std::string text = outcome_to_yaml(out, w.truth_log());
-    write_file_atomic(outcome_path, text, kScratch);
-    const int64_t t_outcome = mono_ns();
-    w.publish_outcome(out, text);
-    if (!timing_path.empty()) write_file_atomic(timing_path, w.timing_yaml(t_outcome), kScratch);
-    write_file_atomic(std::filesystem::path(outcome_path).parent_path().string() + "/world.transport.yaml",
-                      w.take_rexmit_yaml(), kScratch);
-    log->info("outcome written: {}", status_name(out.status));
-    log->flush();
-    // Everything is on disk and the agents have been told to quit: skip the participant's orderly
-    // deletion (it lingers for acks), the orchestrator only needs our exit status now.
-    ::_exit(0);
+    return run_session(d, run_id, domain, ctl_fd, timeout, match_timeout, log);
   } catch (const std::exception& e) {
     log->error("fatal: {}", e.what());
     rc = 3;

@@ -617,6 +617,32 @@ TEST(RunCommand, EveryProgramPrintsTheSameVersionLine) {
   EXPECT_EQ(version_of("mrtb-agent"), mrtb);
 }
 
+// mrtb-world and mrtb-agent have one mode, the session's: the options of a trial run by arguments and
+// files are unknown to them (one line, exit 2, before anything starts), and the world needs its
+// control channel.
+TEST(RunCommand, TheTestbedProcessesRefuseTheOptionsOfAnotherMode) {
+  auto run = [](const std::string& prog, const std::string& args) {
+    std::string out;
+    FILE* p = ::popen((std::string(MRTB_BIN_DIR) + "/" + prog + " " + args + " 2>&1").c_str(), "r");
+    if (!p) return std::make_pair(-1, out);
+    char b[256];
+    for (size_t n; (n = std::fread(b, 1, sizeof b, p)) > 0;) out.append(b, n);
+    const int st = ::pclose(p);
+    return std::make_pair(WIFEXITED(st) ? WEXITSTATUS(st) : -1, out);
+  };
+  const std::string common = "--trial /nonexistent/trial.yaml --run-id 1 --domain 0";
+  EXPECT_EQ(run("mrtb-world", common + " --session-ctl-fd 3 --outcome o.yaml"),
+            std::make_pair(2, std::string("mrtb-world: unknown option --outcome (see mrtb-world --help)\n")));
+  EXPECT_EQ(run("mrtb-world", common + " --session-ctl-fd 3 --timing t.yaml"),
+            std::make_pair(2, std::string("mrtb-world: unknown option --timing (see mrtb-world --help)\n")));
+  EXPECT_EQ(run("mrtb-world", common),
+            std::make_pair(2, std::string("mrtb-world: --session-ctl-fd is required (see mrtb-world --help)\n")));
+  EXPECT_EQ(run("mrtb-agent", common + " --robot 0 --session"),
+            std::make_pair(2, std::string("mrtb-agent: unknown option --session (see mrtb-agent --help)\n")));
+  EXPECT_EQ(run("mrtb-agent", common + " --robot 0 --crash-at-event 3"),
+            std::make_pair(2, std::string("mrtb-agent: unknown option --crash-at-event (see mrtb-agent --help)\n")));
+}
+
 TEST(RunCommand, AReplayTraceThatMissesSelectedTrialsIsExit2BeforeAnyTrialRuns) {
   TempDir d;
   const std::string bin = std::string(MRTB_BIN_DIR) + "/mrtb";

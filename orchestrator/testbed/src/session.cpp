@@ -129,8 +129,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       const std::vector<std::string> common{"--trial",  wd + "/" + kTrialDescriptionFile, "--run-id", sid,
                                             "--domain", std::to_string(s->lease.domain)};
       std::vector<std::string> wa = common;
-      wa.insert(wa.end(), {"--log", wd + "/world.log", "--session-ctl-fd", "3", "--report-timeout", timeout,
-                           "--match-timeout", timeout});
+      wa.insert(wa.end(), {"--session-ctl-fd", "3", "--report-timeout", timeout, "--match-timeout", timeout});
       session_ = std::move(s);  // from here on, ~Session tears down whatever was started
       try {
         session_->cs.push_back(spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu,
@@ -143,9 +142,8 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       for (int r = 0; r < spec.robots; ++r) {
         const std::string name = agent_process_name(r);
         std::vector<std::string> aa = common;
-        aa.insert(aa.end(), {"--session", "--robot", std::to_string(r), "--log", wd + "/" + name + ".log",
-                             "--idle-timeout", timeout, "--match-timeout", timeout, "--sample-timeout",
-                             fmt_s(std::min(10.0, limit))});
+        aa.insert(aa.end(), {"--robot", std::to_string(r), "--idle-timeout", timeout, "--match-timeout", timeout,
+                             "--sample-timeout", fmt_s(std::min(10.0, limit))});
         session_->cs.push_back(
             spawn_placed(session_->place, r + 1, name, "mrtb-agent", aa, env, wd, session_->cpu, session_->lease.fd));
       }

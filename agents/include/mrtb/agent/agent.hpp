@@ -31,23 +31,23 @@ struct AgentFatal : std::runtime_error {
 
 class Agent final : public ShellHost {
  public:
+  // The trials of the session arrive as BEGIN commands naming a trial folder; `load` turns the folder
+  // into the trial's spec (mrtb-agent: its trial.yaml; it also moves the process's output to the
+  // folder's log). The trial's transport statistics go to FOLDER/`log_name`.transport.yaml.
+  using TrialLoader = std::function<TrialSpec(const std::string& trial_dir)>;
   // `session_id` tags the endpoints (ready barrier) and is the run id until the first begin_trial.
+  // `idle_timeout_s` bounds the wait for the world's next command within a trial; between trials the
+  // agent idles without a deadline (the orchestrator watches the session; the agent dies with it:
+  // PDEATHSIG).
   Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_ptr<spdlog::logger> log,
-        double sample_timeout_s, double idle_timeout_s);
+        double sample_timeout_s, double idle_timeout_s, TrialLoader load, std::string log_name);
   ~Agent() override;
   Agent(const Agent&) = delete;
   Agent& operator=(const Agent&) = delete;
 
-  // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
+  // A fresh trial (what BEGIN does): fresh shell and allocator, empty shim, zero counters (nothing
+  // carried over).
   void begin_trial(const TrialSpec& spec, uint64_t run_id);
-
-  // Session mode: trials arrive as BEGIN commands naming a trial folder; `load` turns the folder's
-  // trial.yaml into the trial's spec. Between trials the agent idles without a deadline (the
-  // orchestrator watches the session; the agent dies with it: PDEATHSIG).
-  using TrialLoader = std::function<TrialSpec(const std::string& trial_yaml)>;
-  void set_session(TrialLoader load, std::string log_name);
-  // Without a session: where the trial's transport statistics (LOG_NAME.transport.yaml) go.
-  void set_stats_dir(std::string dir, std::string log_name);
 
   // Ready barrier: every endpoint matched with exactly the expected peers (checked by USER_DATA tag),
   // then READY to the world.
@@ -68,7 +68,6 @@ class Agent final : public ShellHost {
   void moved(int, Cell pos, double now) override;
   double backoff_draw(double hi) override;
 
-  bool stopped() const { return stopped_; }
   void report_fatal(const std::string& why);
 
   // The report writer's DDS liveliness lease: a stopped or stuck agent process loses liveliness
@@ -158,7 +157,6 @@ class Agent final : public ShellHost {
   std::vector<mrtb_dds_CellT> scratch_;
   long long event_ = 0;
   bool details_ = false;  // START asked for step details (the world writes an event log)
-  bool stopped_ = false;
   long long foreign_ = 0, malformed_ = 0, stale_ = 0;
   long long nudged_ = 0;                       // retry requests (nudges) served in the trial
   CopiesSwitch copies_;  // the world asked for copies (Command.copies): reports and data also on the retry paths

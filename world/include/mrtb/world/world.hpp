@@ -45,7 +45,8 @@ class World {
 
   // A fresh trial: fresh engine and per-trial state, nothing carried over from an earlier trial.
   void begin_trial(const TrialSpec& spec, uint64_t run_id);
-  // Session: every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
+  // Every agent builds its fresh shell for the trial in `work_dir` (BEGIN -> BEGUN); the per-trial "ready".
+  // quit_agents ends the session: QUIT, every BYE, FIN.
   void begin_agents(const std::string& work_dir, int crash_agent, long crash_at, int hang_agent, long hang_at);
   void quit_agents(long long event = 0, double clock = 0.0);
   // Ready barrier: our endpoints matched every agent's, and every agent reported READY (i.e. its own
@@ -61,8 +62,8 @@ class World {
   // the world itself, not from the engine.
   void set_realtime(double scale) { rt_scale_ = scale; }
   void run_realtime();
-  // Stop every agent, collect its counters, assemble the outcome.
-  TrialOutcome finish(bool quit = true);
+  // Stop every agent, collect its counters, assemble the outcome (the agents stay for the next trial).
+  TrialOutcome finish();
   void publish_outcome(const TrialOutcome& o, const std::string& text);
 
   // The event log of the next trials (null: none). Set before begin_trial; the agents then report step
