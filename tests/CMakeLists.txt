@@ -33,9 +33,9 @@ if(MRTB_SOAK_TESTS)
 
   # Testbed processes on three emulated hosts (network namespaces, veth, bridge; 10 % loss on one host in
   # the second case, that host behind a 1 Mbit/s link in the third; in the fourth a real sshd on one host
-  # and its agents started by the ssh launcher): `ctest -L netns`.
+  # and its agents started by the ssh launcher, in the fifth the world started by it): `ctest -L netns`.
   # Needs root and iproute2 (skipped otherwise); removes everything it made.
-  foreach(case plain netem slowlink ssh)
+  foreach(case plain netem slowlink ssh ssh_world)
     add_test(NAME netns_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns/netns_test.sh $<TARGET_FILE:mrtb>
                                         ${CMAKE_SOURCE_DIR} ${case})
     set_tests_properties(netns_${case} PROPERTIES LABELS netns TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

@@ -10,10 +10,12 @@
 # the link's own congestion. Case `ssh` starts a real OpenSSH server inside agent host a
 # (its own config, host key and authorized key, listening on host a's address only) and launches host
 # a's agents through the `ssh` launcher; the orchestrator then runs inside the world host's namespace,
-# so the ssh traffic too stays on the test's veths. Every namespace (and with it every interface),
+# so the ssh traffic too stays on the test's veths. Case `ssh_world` puts the world on host a through
+# sshd instead (its control channel is the ssh session's stdin / stdout) and the agents on hosts w
+# (local) and b. Every namespace (and with it every interface),
 # process (the sshd by its pid) and file it made is removed on exit, also on failure or Ctrl-C; names
 # are unique per test run.
-#   netns_test.sh MRTB_EXE SOURCE_DIR [plain|netem|slowlink|ssh] [CONFIG]
+#   netns_test.sh MRTB_EXE SOURCE_DIR [plain|netem|slowlink|ssh|ssh_world] [CONFIG]
 # MRTB_NETNS_KEEP=1 keeps the temporary folder (the runs' output) for a look afterwards.
 set -euo pipefail
 MRTB=${1:?mrtb executable}
@@ -21,9 +23,12 @@ SRC=${2:?source dir}
 CASE=${3:-plain}
 CONFIG=${4:-$SRC/configs/default.yaml}
 
+SSH=0                                        # a host behind the ssh launcher (host a)
+case "$CASE" in ssh|ssh_world) SSH=1 ;; esac
+
 if [ "$(id -u)" -ne 0 ]; then echo "SKIP: needs root (network namespaces)"; exit 77; fi
 if ! command -v ip >/dev/null || ! command -v tc >/dev/null; then echo "SKIP: needs iproute2 (ip, tc)"; exit 77; fi
-if [ "$CASE" = ssh ]; then  # the packages, without the distribution's sshd service (never started)
+if [ "$SSH" = 1 ]; then  # the packages, without the distribution's sshd service (never started)
   bash "$SRC/scripts/install-packages.sh" openssh-server openssh-client || true
   if [ ! -x /usr/sbin/sshd ] || ! command -v ssh >/dev/null || ! command -v ssh-keygen >/dev/null; then
     echo "SKIP: needs openssh-server and openssh-client (/usr/sbin/sshd, ssh, ssh-keygen)"; exit 77
@@ -100,7 +105,7 @@ if [ "$CASE" = slowlink ]; then
 fi
 
 SSH_TARGET=root@10.213.0.2
-if [ "$CASE" = ssh ]; then
+if [ "$SSH" = 1 ]; then
   # a real sshd on host a: key login only, for this run's key; nothing of the system's ssh set-up used
   ssh-keygen -q -t ed25519 -N '' -f "$WORK/host_key"
   ssh-keygen -q -t ed25519 -N '' -f "$WORK/user_key"
@@ -141,17 +146,21 @@ i=0
 for h in "${HOSTS[@]}"; do
   i=$((i + 1))
   launcher="netns $(ns_of $h)"; extra=""
-  if [ "$CASE" = ssh ]; then  # the orchestrator runs on host w; host a's agents come through sshd
+  if [ "$SSH" = 1 ]; then  # the orchestrator runs on host w; host a's processes come through sshd
     [ "$h" = w ] && launcher=local
     [ "$h" = a ] && { launcher="ssh $SSH_TARGET"; extra=", bin_dir: $(dirname "$(realpath "$MRTB")")"; }
   fi
   hosts_block+="    - {name: $h, launcher: $launcher, interface: $IF, address: 10.213.0.$i$extra}\n"
 done
-hosts_block+="  world_host: w\n  agent_hosts: [a, b]"
+if [ "$CASE" = ssh_world ]; then
+  hosts_block+="  world_host: a\n  agent_hosts: [w, b]"
+else
+  hosts_block+="  world_host: w\n  agent_hosts: [a, b]"
+fi
 sed -i "/^testbed:/a\\$hosts_block" "$cfg"
 
 run_on_w=()
-[ "$CASE" = ssh ] && run_on_w=(ip netns exec "$(ns_of w)" env "PATH=$WORK/bin:$PATH")
+[ "$SSH" = 1 ] && run_on_w=(ip netns exec "$(ns_of w)" env "PATH=$WORK/bin:$PATH")
 "${run_on_w[@]}" "$MRTB" run "$cfg" --out "$WORK/dds" --quiet > "$WORK/dds.txt" 2>&1 || { cat "$WORK/dds.txt" >&2; fail "DDS run over namespaces failed"; }
 "$MRTB" run "$cfg" --transport inproc --out "$WORK/inproc" --quiet > "$WORK/inproc.txt" 2>&1 || { cat "$WORK/inproc.txt" >&2; fail "in-process run failed"; }
 
@@ -184,11 +193,19 @@ for ns in "${made_ns[@]}"; do
   [ -z "$left" ] || fail "processes left in $ns: $left"
 done
 
-# ---- ssh: host a's agents were started through sshd, each recorded its remote process group ----
+# ---- ssh: host a's processes were started through sshd, each recorded its remote process group ----
 if [ "$CASE" = ssh ]; then
   n=$(find "$t0" -maxdepth 1 -name '.a-*.pgid' | wc -l)
   echo "ssh on host a: $n agent(s) started through sshd (remote process-group files in the trial's work dir)"
   [ "$n" -ge 1 ] || fail "no agent was launched through ssh"
+fi
+if [ "$CASE" = ssh_world ]; then
+  # process 0 is the world; it took every trial of its session over the ssh session's stdio
+  [ -f "$t0/.a-0.pgid" ] || fail "the world was not launched through ssh"
+  cat "$WORK"/dds/trials/trial_*/world.log | grep -q "session ends after" || fail "no world log has an orderly session end"
+  echo "ssh on host a: the world, started through sshd, served $(grep -c ',ok,' "$WORK/dds/trial_summary.csv") trials"
+fi
+if [ "$SSH" = 1 ]; then
   grep -q "Accepted publickey for root" "$WORK/sshd.log" || fail "sshd logged no key login"
 fi
 

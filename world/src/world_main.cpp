@@ -3,8 +3,8 @@
 // writes the outcome (outcome.yaml, atomically), timing.yaml and world.transport.yaml in the trial's
 // folder, publishes the outcome and replies `done RUNID`.
 //
-//   mrtb-world --trial T --session-ctl-fd FD --run-id HEX --domain D [--report-timeout S]
-//              [--match-timeout S]
+//   mrtb-world --trial T --session-ctl-fd FD [--session-ctl-out-fd FD] --run-id HEX --domain D
+//              [--report-timeout S] [--match-timeout S]
 // T is a trial description (mrtb/description/trial_description.hpp): the session's first trial's, whose
 // robots and clock the session keeps; each `trial` line names the next trial's folder. Its output
 // (stdout / stderr, the log) goes to each trial's world.log from the moment that trial begins.
@@ -14,7 +14,6 @@
 
 #include <fcntl.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <spdlog/sinks/stdout_sinks.h>
 #include <algorithm>
 #include <cerrno>
@@ -41,9 +40,10 @@ using namespace mrtb::dds;
 
 namespace {
 
-// The session's control socket (orchestrator <-> world): one line per request / reply.
+// The session's control channel (orchestrator <-> world): one line per request / reply. Locally one
+// socket (`in` == `out`); through an ssh launcher the ssh session's stdin and stdout, moved to two fds.
 struct CtlLine {
-  int fd;
+  int in, out;
   std::string buf;
   // false on EOF / error
   bool read_line(std::string& line) {
@@ -55,7 +55,7 @@ struct CtlLine {
         return true;
       }
       char b[4096];
-      ssize_t n = ::recv(fd, b, sizeof b, 0);
+      ssize_t n = ::read(in, b, sizeof b);
       if (n < 0 && errno == EINTR) continue;
       if (n <= 0) return false;
       buf.append(b, size_t(n));
@@ -65,9 +65,9 @@ struct CtlLine {
     std::string t = s + "\n";
     size_t off = 0;
     while (off < t.size()) {
-      ssize_t n = ::send(fd, t.data() + off, t.size() - off, MSG_NOSIGNAL);
+      ssize_t n = ::write(out, t.data() + off, t.size() - off);  // SIGPIPE is ignored (world_main)
       if (n < 0 && errno == EINTR) continue;
-      if (n <= 0) throw std::runtime_error("control socket closed");
+      if (n <= 0) throw std::runtime_error("control channel closed");
       off += size_t(n);
     }
   }
@@ -85,9 +85,9 @@ void open_event_log(std::optional<EventLogWriter>& events, const TrialDescriptio
     events.emplace(wd + "/" + kEventLogFile, event_log_header(d.spec, clock_name(d.clock)), view_writer_options(d.view));
 }
 
-int run_session(const TrialDescription& first, uint64_t session_id, int domain, int ctl_fd, double timeout,
+int run_session(const TrialDescription& first, uint64_t session_id, int domain, int ctl_in, int ctl_out, double timeout,
                 double match_timeout, std::shared_ptr<spdlog::logger> log) {
-  CtlLine ctl{ctl_fd, {}};
+  CtlLine ctl{ctl_in, ctl_out, {}};
   log->info("pid {} session {} domain {}: {} robots, allocator {}", ::getpid(), run_id_hex(session_id), domain,
             first.spec.robots, first.spec.allocator.name);
   schedule_for(first);
@@ -149,13 +149,14 @@ int mrtb::dds::world_main(int argc, char** argv) {
   std::string trial, run_id_s;
   int domain = 0;
   double timeout = 300, match_timeout = 20;
-  int ctl_fd = -1;
+  int ctl_fd = -1, ctl_out_fd = -1;
   ProcessArgs args("mrtb-world",
                    "mrtb-world: world truth, clock and channel of a DDS testbed session (started by mrtb run)\n"
                    "  mrtb-world --trial DESCRIPTION --session-ctl-fd FD --run-id HEX --domain D ...",
                    testbed_version_line());
   args.option("--trial", trial, true)
-      .option("--session-ctl-fd", ctl_fd, true)  // the trials come as lines on it, the replies go back on it
+      .option("--session-ctl-fd", ctl_fd, true)    // the trials come as lines on it, the replies go back on it
+      .option("--session-ctl-out-fd", ctl_out_fd)  // the replies' fd, when not --session-ctl-fd's
       .option("--run-id", run_id_s, true)
       .option("--domain", domain, true)
       .option("--report-timeout", timeout)
@@ -170,7 +171,8 @@ int mrtb::dds::world_main(int argc, char** argv) {
   try {
     uint64_t run_id = parse_run_id(run_id_s);
     const TrialDescription d = load_trial_description(trial);
-    return run_session(d, run_id, domain, ctl_fd, timeout, match_timeout, log);
+    ::signal(SIGPIPE, SIG_IGN);  // a closed control channel is an error return of write, not a signal
+    return run_session(d, run_id, domain, ctl_fd, ctl_out_fd >= 0 ? ctl_out_fd : ctl_fd, timeout, match_timeout, log);
   } catch (const std::exception& e) {
     log->error("fatal: {}", e.what());
     rc = 3;

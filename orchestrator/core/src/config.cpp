@@ -205,10 +205,6 @@ void parse_hosts(const Ctx& ctx, const YAML::Node& n, TestbedConfig& t) {
   if (t.agent_hosts.empty()) ctx.fail("testbed.agent_hosts", "is required with testbed.hosts");
   for (auto& a : t.agent_hosts)
     if (!known(a)) ctx.fail("testbed.agent_hosts", "unknown host '" + a + "'");
-  if (w->launcher.rfind("ssh ", 0) == 0 && t.reuse_processes)
-    ctx.fail("testbed.world_host",
-             "a world on an ssh host needs testbed.reuse_processes: false (the session's control "
-             "socket is local)");
 }
 
 }  // namespace

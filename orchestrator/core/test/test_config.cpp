@@ -592,9 +592,8 @@ TEST(Config, HostsPlaceTheProcessesAndAreCheckedStrictly) {
   EXPECT_NE(bad("world_host: w", "world_host: x").find("key 'testbed.world_host': unknown host 'x'"),
             std::string::npos);
   EXPECT_NE(bad("[a, l]", "[a, q]").find("key 'testbed.agent_hosts': unknown host 'q'"), std::string::npos);
-  EXPECT_NE(bad("world_host: w", "world_host: a")
-                .find("key 'testbed.world_host': a world on an ssh host needs testbed.reuse_processes: false"),
-            std::string::npos);
+  // A world on an ssh host takes its control channel through the ssh session, with or without reuse.
+  EXPECT_EQ(bad("world_host: w", "world_host: a"), "");
   EXPECT_EQ(bad("world_host: w", "reuse_processes: false\n  world_host: a"), "");
   EXPECT_NE(bad(", address: 10.213.0.3", "").find("key 'testbed.hosts[2].address': is required"), std::string::npos);
   EXPECT_NE(error_of(d, kBase + "testbed:\n  world_host: w\n").find("key 'testbed.world_host': needs testbed.hosts"),

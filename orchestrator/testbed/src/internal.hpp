@@ -31,12 +31,14 @@ struct Child {
   int64_t t_spawn = 0, t_exit = 0;
 };
 // fork/execve in its own process group, PDEATHSIG, stdout/stderr to `log_path`, pinned to `cpu` (-1:
-// not pinned); `ctl_fd` becomes the child's fd 3; `lease_fd` (the run's DomainLease, > 3) is inherited
-// under its own number, so the domain stays reserved while the child lives.
+// not pinned); `ctl_fd` becomes the child's fd 3 (`ctl_on_stdio`: its stdin and stdout instead, and
+// only stderr goes to the log); `lease_fd` (the run's DomainLease, > 3) is inherited under its own
+// number, so the domain stays reserved while the child lives.
 Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
             const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1,
-            int lease_fd = -1);
-// Process k of a Placement (0 = world, r + 1 = agent r) on its host (testbed.hosts; local by default).
+            int lease_fd = -1, bool ctl_on_stdio = false);
+// Process k of a Placement (0 = world, r + 1 = agent r) on its host (testbed.hosts; local by default);
+// `ctl_fd` (the world's control socket) reaches it as Placement::command arranges for its launcher.
 Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
                    const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
                    int cpu, int lease_fd, int ctl_fd = -1);

@@ -76,7 +76,7 @@ std::vector<std::string> ssh_argv(const std::string& target, const std::string& 
 }
 
 std::string ssh_run_command(const std::vector<std::string>& env, const std::string& exe,
-                            const std::vector<std::string>& args, const std::string& pidfile) {
+                            const std::vector<std::string>& args, const std::string& pidfile, bool ctl_on_stdio) {
   // setsid: a process group of its own on the host; the inner shell records it, then becomes the process.
   std::string inner = "echo $$ > ";
   inner += shell_quote(pidfile);
@@ -88,6 +88,8 @@ std::string ssh_run_command(const std::vector<std::string>& env, const std::stri
   for (auto& e : env) word(e);
   word(exe);
   for (auto& a : args) word(a);
+  if (ctl_on_stdio)
+    inner += " " + std::to_string(kSshCtlInFd) + "<&0 " + std::to_string(kSshCtlOutFd) + ">&1 1>&2 0</dev/null";
   std::string cmd = "exec setsid sh -c ";
   cmd += shell_quote(inner);
   return cmd;
@@ -337,6 +339,11 @@ const TestbedConfig::Host* Placement::host_ptr(int k) const {
   throw std::logic_error("placement: unknown host " + name);
 }
 
+bool Placement::over_ssh(int k) const {
+  const auto* h = host_ptr(k);
+  return h && Launcher::parse(h->launcher).kind == Launcher::Kind::Ssh;
+}
+
 std::string Placement::host_of(int k) const {
   const auto* h = host_ptr(k);
   return h ? h->name : std::string();
@@ -423,7 +430,7 @@ void Placement::check(const std::string& wd) const {
 }
 
 LaunchCmd Placement::command(int k, const std::string& exe_name, const std::vector<std::string>& args,
-                             const std::vector<std::string>& env, const std::string& wd, int cpu) const {
+                             const std::vector<std::string>& env, const std::string& wd, int cpu, bool ctl) const {
   LaunchCmd c;
   c.env = env;
   c.cpu = cpu;
@@ -455,10 +462,11 @@ LaunchCmd Placement::command(int k, const std::string& exe_name, const std::vect
         if (e.rfind("CYCLONEDDS_URI=", 0) == 0 || e.rfind("MRTB_", 0) == 0) pass.push_back(e);
       const std::string bin = h->bin_dir.empty() ? bin_dir_ : h->bin_dir;
       c.remote_pidfile = wd + "/." + host_of(k) + "-" + std::to_string(k) + ".pgid";
-      auto v = ssh_argv(l.target, ssh_run_command(pass, bin + "/" + exe_name, args, c.remote_pidfile));
+      auto v = ssh_argv(l.target, ssh_run_command(pass, bin + "/" + exe_name, args, c.remote_pidfile, ctl));
       c.exe = exe_path("ssh", {"/usr/bin/ssh"});
       c.args.assign(v.begin() + 1, v.end());
       c.ssh_target = l.target;
+      c.ctl_on_stdio = ctl;
       c.cpu = -1;  // the host schedules its own processes
       break;
     }

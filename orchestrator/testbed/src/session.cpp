@@ -129,7 +129,14 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
       const std::vector<std::string> common{"--trial",  wd + "/" + kTrialDescriptionFile, "--run-id", sid,
                                             "--domain", std::to_string(s->lease.domain)};
       std::vector<std::string> wa = common;
-      wa.insert(wa.end(), {"--session-ctl-fd", "3", "--report-timeout", timeout, "--match-timeout", timeout});
+      wa.insert(wa.end(), {"--report-timeout", timeout, "--match-timeout", timeout});
+      // The control socket: the world's fd 3 (spawn), or on an ssh host the ssh session's stdin / stdout,
+      // which the remote shell moves to two fds (Placement::command).
+      if (s->place.over_ssh(0))
+        wa.insert(wa.end(), {"--session-ctl-fd", std::to_string(kSshCtlInFd), "--session-ctl-out-fd",
+                             std::to_string(kSshCtlOutFd)});
+      else
+        wa.insert(wa.end(), {"--session-ctl-fd", "3"});
       session_ = std::move(s);  // from here on, ~Session tears down whatever was started
       try {
         session_->cs.push_back(spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu,

@@ -42,7 +42,8 @@ namespace mrtb::dds {
 namespace fs = std::filesystem;
 
 Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
-            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd, int lease_fd) {
+            const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd, int lease_fd,
+            bool ctl_on_stdio) {
   std::vector<char*> argv, envp;
   argv.push_back(const_cast<char*>(exe.c_str()));
   for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -58,7 +59,7 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
   // The zygote's fork of the same program (mrtb/testbed/zygote.hpp), else fork + exec.
   std::vector<std::string> av{exe};
   av.insert(av.end(), args.begin(), args.end());
-  pid_t pid = zygote_spawn(av, env, logfd, ctl_fd, cpu, lease_fd);
+  pid_t pid = ctl_on_stdio ? -1 : zygote_spawn(av, env, logfd, ctl_fd, cpu, lease_fd);
   c.rec.launch = pid > 0 ? "zygote" : "exec";
   if (pid <= 0) pid = ::fork();
   if (pid < 0) {
@@ -77,11 +78,17 @@ Child spawn(const std::string& name, const std::string& exe, const std::vector<s
       CPU_SET(cpu, &set);
       ::sched_setaffinity(0, sizeof set, &set);
     }
-    int nul = ::open("/dev/null", O_RDONLY);
-    if (nul >= 0) ::dup2(nul, 0);
-    ::dup2(logfd, 1);
+    const bool stdio_ctl = ctl_on_stdio && ctl_fd >= 0;
+    if (stdio_ctl) {  // the control socket on stdin and stdout (ssh forwards them), stderr to the log
+      ::dup2(ctl_fd, 0);
+      ::dup2(ctl_fd, 1);
+    } else {
+      int nul = ::open("/dev/null", O_RDONLY);
+      if (nul >= 0) ::dup2(nul, 0);
+      ::dup2(logfd, 1);
+    }
     ::dup2(logfd, 2);
-    if (ctl_fd >= 0) {  // the session's control socket becomes fd 3
+    if (ctl_fd >= 0 && !stdio_ctl) {  // the session's control socket becomes fd 3
       if (ctl_fd == 3)
         ::fcntl(3, F_SETFD, 0);
       else
@@ -130,8 +137,8 @@ bool reap(Child& c, bool block) {
 Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
                    const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
                    int cpu, int lease_fd, int ctl_fd) {
-  const LaunchCmd lc = pl.command(k, exe_name, args, env, wd, cpu);
-  Child c = spawn(name, lc.exe, lc.args, lc.env, wd + "/" + name + ".log", lc.cpu, ctl_fd, lease_fd);
+  const LaunchCmd lc = pl.command(k, exe_name, args, env, wd, cpu, ctl_fd >= 0);
+  Child c = spawn(name, lc.exe, lc.args, lc.env, wd + "/" + name + ".log", lc.cpu, ctl_fd, lease_fd, lc.ctl_on_stdio);
   note_remote(c.rec.pid, lc);
   return c;
 }

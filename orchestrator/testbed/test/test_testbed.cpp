@@ -147,6 +147,22 @@ TEST(Launcher, PlacementPerHost) {
   EXPECT_EQ(a.remote_pidfile, "/r/.a-2.pgid");
   EXPECT_EQ(a.args.back(), dds::ssh_run_command({"CYCLONEDDS_URI=file:///r/cyclonedds-a.xml", "MRTB_RUN_ID=ab"},
                                                 "/opt/b/mrtb-agent", {"--robot", "1"}, "/r/.a-2.pgid"));
+  EXPECT_FALSE(a.ctl_on_stdio);
+  // The world with its control socket: on a netns host as fd 3 (spawn), on an ssh host on the ssh
+  // session's stdin / stdout, which the remote shell moves to fds 3 and 4 before the exec.
+  EXPECT_FALSE(pl.over_ssh(0));
+  EXPECT_FALSE(pl.command(0, "mrtb-world", {"--x"}, env, "/r", 1, true).ctl_on_stdio);
+  TestbedConfig tb_ssh = tb;
+  tb_ssh.world_host = "a";
+  dds::Placement ps(tb_ssh, 3, 17, "mrtb-x", "/local/bin");
+  EXPECT_TRUE(ps.over_ssh(0));
+  auto ws = ps.command(0, "mrtb-world", {"--x"}, env, "/r", 1, true);
+  EXPECT_TRUE(ws.ctl_on_stdio);
+  EXPECT_EQ(ws.args.back(), dds::ssh_run_command({"CYCLONEDDS_URI=file:///r/cyclonedds-a.xml", "MRTB_RUN_ID=ab"},
+                                                 "/opt/b/mrtb-world", {"--x"}, "/r/.a-0.pgid", true));
+  EXPECT_NE(ws.args.back().find("'\\''--x'\\'' 3<&0 4>&1 1>&2 0</dev/null'"), std::string::npos) << ws.args.back();
+  EXPECT_EQ(dds::kSshCtlInFd, 3);
+  EXPECT_EQ(dds::kSshCtlOutFd, 4);
   // without hosts: local, loopback, the single cyclonedds.xml
   dds::Placement one(TestbedConfig{}, 2, 3, "t", "/local/bin");
   auto l = one.command(1, "mrtb-agent", {"--robot", "0"}, env, "/r", -1);

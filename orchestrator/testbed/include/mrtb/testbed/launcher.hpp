@@ -34,8 +34,14 @@ std::vector<std::string> ssh_options();
 std::vector<std::string> ssh_argv(const std::string& target, const std::string& remote_command);
 // The remote shell command that runs EXE ARGS with the variables `env` ("K=V") in a process group of
 // its own (setsid), after writing that group's id to `pidfile` (on the host), so teardown can signal it.
+// `ctl_on_stdio`: the process's stdin / stdout carry the session's control channel (the ssh client's
+// stdin / stdout are the orchestrator's control socket); they become its fds 3 (in) and 4 (out), and
+// its stdout goes to its stderr (the ssh client's stderr: the local log).
 std::string ssh_run_command(const std::vector<std::string>& env, const std::string& exe,
-                            const std::vector<std::string>& args, const std::string& pidfile);
+                            const std::vector<std::string>& args, const std::string& pidfile,
+                            bool ctl_on_stdio = false);
+// The fds a process launched with the control channel on stdio (ssh) reads and writes it on.
+inline constexpr int kSshCtlInFd = 3, kSshCtlOutFd = 4;
 // The remote command that sends `sig` to the process group recorded in `pidfile` (no-op when gone).
 std::string ssh_signal_command(const std::string& pidfile, int sig);
 // The remote command of the pre-flight check: both binaries' --version, and the work dir readable there.
@@ -48,6 +54,9 @@ struct LaunchCmd {
   std::vector<std::string> env;
   int cpu = -1;                            // pin (local and netns only)
   std::string ssh_target, remote_pidfile;  // ssh: for teardown through the same channel
+  // The control socket of the session goes to the launched program's stdin and stdout (ssh forwards
+  // them; the remote process reads fd kSshCtlInFd and writes kSshCtlOutFd), not to its fd 3.
+  bool ctl_on_stdio = false;
 };
 
 // One run's (or session's) processes on hosts: world = process 0, agent r = process r + 1.
@@ -65,9 +74,12 @@ class Placement {
   void check(const std::string& wd) const;
   std::string host_of(int k) const;  // "" without hosts
   // Process k's command: `exe_name` (mrtb-world / mrtb-agent) with `args`, `env` (the variables of
-  // this process to pass on, CYCLONEDDS_URI pointing at wd/cyclonedds.xml), pinned to `cpu`.
+  // this process to pass on, CYCLONEDDS_URI pointing at wd/cyclonedds.xml), pinned to `cpu`. `ctl`:
+  // the process takes the session's control socket (the world).
   LaunchCmd command(int k, const std::string& exe_name, const std::vector<std::string>& args,
-                    const std::vector<std::string>& env, const std::string& wd, int cpu) const;
+                    const std::vector<std::string>& env, const std::string& wd, int cpu, bool ctl = false) const;
+  // Process k's host is an ssh host: a control socket reaches it over the ssh client's stdio.
+  bool over_ssh(int k) const;
   std::string xml_for_host(const std::string& host) const;  // "" = the single-host (loopback) config
 
  private:
