@@ -78,6 +78,9 @@ std::vector<std::string> ssh_argv(const std::string& target, const std::string& 
 std::string ssh_run_command(const std::vector<std::string>& env, const std::string& exe,
                             const std::vector<std::string>& args, const std::string& pidfile, bool ctl_on_stdio) {
   // setsid: a process group of its own on the host; the inner shell records it, then becomes the process.
+  // -w: setsid forks (the ssh session's process leads its group) and waits, so the session's process
+  // lives as long as the testbed process: sshd keeps its stdin open (the world's control channel) and
+  // sends its exit status.
   std::string inner = "echo $$ > ";
   inner += shell_quote(pidfile);
   inner += " && exec env";
@@ -90,7 +93,7 @@ std::string ssh_run_command(const std::vector<std::string>& env, const std::stri
   for (auto& a : args) word(a);
   if (ctl_on_stdio)
     inner += " " + std::to_string(kSshCtlInFd) + "<&0 " + std::to_string(kSshCtlOutFd) + ">&1 1>&2 0</dev/null";
-  std::string cmd = "exec setsid sh -c ";
+  std::string cmd = "exec setsid -w sh -c ";
   cmd += shell_quote(inner);
   return cmd;
 }

@@ -83,7 +83,7 @@ TEST(Launcher, CommandLines) {
   const std::string run = dds::ssh_run_command({"CYCLONEDDS_URI=file:///r/x.xml", "MRTB_RUN_ID=ab"},
                                                "/opt/b/mrtb-agent", {"--log", "/r/agent 00.log"}, "/r/.h-1.pgid");
   EXPECT_EQ(run,
-            "exec setsid sh -c 'echo $$ > '\\''/r/.h-1.pgid'\\'' && exec env '\\''CYCLONEDDS_URI=file:///r/x.xml'\\'' "
+            "exec setsid -w sh -c 'echo $$ > '\\''/r/.h-1.pgid'\\'' && exec env '\\''CYCLONEDDS_URI=file:///r/x.xml'\\'' "
             "'\\''MRTB_RUN_ID=ab'\\'' '\\''/opt/b/mrtb-agent'\\'' '\\''--log'\\'' '\\''/r/agent 00.log'\\'''");
   auto argv = dds::ssh_argv("robot@h", run);
   ASSERT_GE(argv.size(), 4u);
