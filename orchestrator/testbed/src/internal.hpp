@@ -1,7 +1,7 @@
 #pragma once
 // The DDS runner's parts, shared by its source files (not installed): process supervision
-// (supervision.cpp: spawn, reap, wait, teardown), domain leases (domain_lease.cpp), sessions
-// (session.cpp) and the runner itself (runner.cpp).
+// (supervision.cpp: spawn, reap, wait, teardown), domain leases (domain_lease.cpp), the sessions every
+// trial runs in (session.cpp) and the runner itself (runner.cpp).
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -31,12 +31,14 @@ struct Child {
   int64_t t_spawn = 0, t_exit = 0;
 };
 // fork/execve in its own process group, PDEATHSIG, stdout/stderr to `log_path`, pinned to `cpu` (-1:
-// not pinned); `ctl_fd` becomes the child's fd 3; `lease_fd` (the run's DomainLease, > 3) is inherited
-// under its own number, so the domain stays reserved while the child lives.
+// not pinned); `ctl_fd` becomes the child's fd 3 (`ctl_on_stdio`: its stdin and stdout instead, and
+// only stderr goes to the log); `lease_fd` (the run's DomainLease, > 3) is inherited under its own
+// number, so the domain stays reserved while the child lives.
 Child spawn(const std::string& name, const std::string& exe, const std::vector<std::string>& args,
             const std::vector<std::string>& env, const std::string& log_path, int cpu, int ctl_fd = -1,
-            int lease_fd = -1);
-// Process k of a Placement (0 = world, r + 1 = agent r) on its host (testbed.hosts; local by default).
+            int lease_fd = -1, bool ctl_on_stdio = false);
+// Process k of a Placement (0 = world, r + 1 = agent r) on its host (testbed.hosts; local by default);
+// `ctl_fd` (the world's control socket) reaches it as Placement::command arranges for its launcher.
 Child spawn_placed(const Placement& pl, int k, const std::string& name, const std::string& exe_name,
                    const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& wd,
                    int cpu, int lease_fd, int ctl_fd = -1);
@@ -54,15 +56,15 @@ void snapshot(Child& c);
 std::string child_failure(size_t i, const Child& c, const std::string& wd);
 
 // ---------------- the runner's files ----------------
-std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu, uint64_t session_id = 0,
-                           long session_trial = 0);
+std::string processes_yaml(const std::vector<Child>& cs, uint64_t run_id, int domain, int cpu, uint64_t session_id,
+                           long session_trial);
 std::string read_text(const std::string& p);
 void read_timing(const std::string& wd, int64_t t_call, int64_t t_spawn, int64_t t_ret, DdsRunStats& st);
 std::string fmt_s(double v);
 int choose_cpu(const std::string& pin, int domain);
 std::string realtime_pin(const RunConfig& cfg, const std::string& pin);  // testbed.clock realtime: auto = off
 
-// ---------------- sessions: one set of processes for consecutive compatible trials ----------------
+// ---------------- sessions: the processes of one trial, or of consecutive compatible trials ----------------
 struct DdsRunner::Session {
   DomainLease lease;
   uint64_t id = 0;
@@ -134,11 +136,12 @@ struct DdsRunner::Session {
     if (ctl >= 0) ::close(ctl);
     ctl = -1;
   }
-  // Orderly end: the world sends QUIT to the agents and exits; SIGTERM / SIGKILL whatever is left.
+  // Orderly end: the world sends QUIT to the agents (BYE, FIN) and exits; what is left after the
+  // grace gets SIGTERM, then SIGKILL after the grace again.
   void quit() {
     if (ctl >= 0 && !broken) {
       send_line("quit");
-      const int64_t deadline = now_ns() + int64_t(std::min(grace_s, 1.0) * 1e9);
+      const int64_t deadline = now_ns() + int64_t(grace_s * 1e9);
       for (;;) {
         bool all = true;
         for (auto& c : cs) all = reap(c, false) && all;
