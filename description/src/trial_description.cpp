@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <utility>
 
 #include "mrtb/core/format.hpp"
 #include "mrtb/description/channel_yaml.hpp"
@@ -76,6 +77,25 @@ void parse_run(const Ctx& ctx, const YAML::Node& n, TrialDescription& d) {
   d.view.control_file = ctx.get<std::string>(n, p, "view_control", "");
 }
 
+// test_hooks: {crash: {robot: R, at_event: N}, hang: {...}}, each hook optional.
+void parse_hooks(const Ctx& ctx, const YAML::Node& n, int robots, TestHooks& h) {
+  const std::string p = "test_hooks";
+  if (!n) return;
+  ctx.only_keys(n, p, {"crash", "hang"});
+  const std::pair<const char*, FaultHook*> hooks[] = {{"crash", &h.crash}, {"hang", &h.hang}};
+  for (auto& [key, hook] : hooks) {
+    const YAML::Node x = n[key];
+    if (!x) continue;
+    const std::string q = p + "." + key;
+    ctx.only_keys(x, q, {"robot", "at_event"});
+    hook->robot = ctx.require<int>(x, q, "robot");
+    if (hook->robot < 0 || hook->robot >= robots)
+      ctx.fail(q + ".robot", "must be a robot of the trial, in [0, " + std::to_string(robots - 1) + "]");
+    hook->at_event = ctx.require<long>(x, q, "at_event");
+    if (hook->at_event < 1) ctx.fail(q + ".at_event", "must be >= 1 (got " + std::to_string(hook->at_event) + ")");
+  }
+}
+
 }  // namespace
 
 std::string dump_trial_description(const TrialDescription& d) {
@@ -113,6 +133,15 @@ std::string dump_trial_description(const TrialDescription& d) {
   if (d.view.pace > 0) o << YAML::Key << "view_pace" << YAML::Value << py_repr(d.view.pace);
   if (!d.view.control_file.empty()) o << YAML::Key << "view_control" << YAML::Value << d.view.control_file;
   o << YAML::EndMap;
+  if (d.hooks.any()) {
+    o << YAML::Key << "test_hooks" << YAML::Value << YAML::BeginMap;
+    const std::pair<const char*, const FaultHook*> hooks[] = {{"crash", &d.hooks.crash}, {"hang", &d.hooks.hang}};
+    for (auto& [key, hook] : hooks)
+      if (hook->set())
+        o << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "robot" << YAML::Value
+          << hook->robot << YAML::Key << "at_event" << YAML::Value << hook->at_event << YAML::EndMap;
+    o << YAML::EndMap;
+  }
   o << YAML::EndMap;
   return std::string(o.c_str()) + "\n";
 }
@@ -120,7 +149,7 @@ std::string dump_trial_description(const TrialDescription& d) {
 TrialDescription parse_trial_description(const YAML::Node& root, const std::string& file) {
   Ctx ctx(file);
   if (!root || root.IsNull()) throw InputError(file + ": empty trial description");
-  ctx.only_keys(root, "", {"trial", "allocator", "channel", "timing", "planner", "shell", "caps", "run"});
+  ctx.only_keys(root, "", {"trial", "allocator", "channel", "timing", "planner", "shell", "caps", "run", "test_hooks"});
   TrialDescription d;
   TrialSpec& s = d.spec;
   parse_trial(ctx, root["trial"], s);
@@ -132,6 +161,7 @@ TrialDescription parse_trial_description(const YAML::Node& root, const std::stri
   parse_shell(ctx, root["shell"], s.shell);
   s.caps = parse_caps(ctx, root["caps"]);
   parse_run(ctx, root["run"], d);
+  parse_hooks(ctx, root["test_hooks"], s.robots, d.hooks);
   return d;
 }
 

@@ -115,6 +115,10 @@ void same(const TrialDescription& a, const TrialDescription& b) {
   EXPECT_EQ(a.view.pace, b.view.pace);  // a live view's pacing reaches the world as an argument
   EXPECT_EQ(a.view.control_file, b.view.control_file);
   EXPECT_EQ(a.event_log, b.event_log);
+  EXPECT_EQ(a.hooks.crash.robot, b.hooks.crash.robot);
+  EXPECT_EQ(a.hooks.crash.at_event, b.hooks.crash.at_event);
+  EXPECT_EQ(a.hooks.hang.robot, b.hooks.hang.robot);
+  EXPECT_EQ(a.hooks.hang.at_event, b.hooks.hang.at_event);
   const TrialSpec &s = a.spec, &t = b.spec;
   EXPECT_EQ(s.grid_side, t.grid_side);
   EXPECT_EQ(s.robots, t.robots);
@@ -284,5 +288,61 @@ TEST(TrialDescription, RefusesWhatItDoesNotKnowInOneLine) {
   // A repeated key is refused with its line.
   std::ofstream(dir + "/twice.yaml") << good << "run: {clock: virtual, realtime_scale: 1, event_log: false}\n";
   EXPECT_THROW(load_trial_description(dir + "/twice.yaml"), InputError);
+  fs::remove_all(dir);
+}
+
+// The test hooks (the teardown tests' faults) travel in the description: written only when set, read
+// back equal, each robot finding its own; a malformed or unknown hook is refused in one line.
+TEST(TrialDescription, TestHooksRoundTripAndAreRefusedWhenUnknown) {
+  const std::string dir = scratch("hooks");
+  TrialDescription d = sample(dir, "{model: ideal}");
+  EXPECT_FALSE(d.hooks.any());
+  EXPECT_EQ(dump_trial_description(d).find("test_hooks"), std::string::npos) << "written only when set";
+  d.hooks.crash = {1, 5};
+  TrialDescription back = round_trip(d, dir);
+  same(d, back);
+  EXPECT_FALSE(back.hooks.hang.set());
+  EXPECT_EQ(back.hooks.crash.at(1), 5);
+  EXPECT_EQ(back.hooks.crash.at(0), -1) << "another robot's hook";
+  d.hooks.hang = {3, 2};
+  back = round_trip(d, dir);
+  same(d, back);
+  EXPECT_EQ(back.hooks.hang.at(3), 2);
+  const std::string text = dump_trial_description(d);
+  ASSERT_NE(text.find("test_hooks:\n  crash: {robot: 1, at_event: 5}\n  hang: {robot: 3, at_event: 2}"),
+            std::string::npos)
+      << text;
+  struct Case {
+    std::string from, to, message;
+  };
+  const std::vector<Case> cases = {
+      {"hang: {robot: 3, at_event: 2}", "stall: {robot: 3, at_event: 2}",
+       "key 'test_hooks.stall': unknown key (allowed here: crash, hang)"},
+      {"hang: {robot: 3, at_event: 2}", "hang: {robot: 3, at_event: 2, signal: 9}",
+       "key 'test_hooks.hang.signal': unknown key (allowed here: at_event, robot)"},
+      {"hang: {robot: 3, at_event: 2}", "hang: {robot: 4, at_event: 2}",
+       "key 'test_hooks.hang.robot': must be a robot of the trial, in [0, 3]"},
+      {"crash: {robot: 1, at_event: 5}", "crash: {robot: 1, at_event: 0}",
+       "key 'test_hooks.crash.at_event': must be >= 1 (got 0)"},
+      {"crash: {robot: 1, at_event: 5}", "crash: {robot: 1}", "key 'test_hooks.crash.at_event': is required"},
+  };
+  for (auto& c : cases) {
+    SCOPED_TRACE(c.to);
+    std::string bad = text;
+    const auto at = bad.find(c.from);
+    ASSERT_NE(at, std::string::npos);
+    bad.replace(at, c.from.size(), c.to);
+    const std::string path = dir + "/bad.yaml";
+    std::ofstream(path) << bad;
+    try {
+      load_trial_description(path);
+      ADD_FAILURE() << "accepted";
+    } catch (const InputError& e) {
+      const std::string m = e.what();
+      EXPECT_EQ(m.rfind(path + ": ", 0), 0u) << m;
+      EXPECT_NE(m.find(c.message), std::string::npos) << m;
+      EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+    }
+  }
   fs::remove_all(dir);
 }

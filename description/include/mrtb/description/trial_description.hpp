@@ -4,7 +4,8 @@
 // TrialSpec (the trial's id, seed, grid, robots, starts, heading and targets, and its allocator,
 // channel, timing, planner, shell and caps sections, written with the run config's own section
 // writers) and what the processes take from the run: the clock, the real-time scale and whether the
-// world records the event log. The processes never see the run config.
+// world records the event log; and, for the teardown tests only, the test hooks. The processes never
+// see the run config.
 #include <yaml-cpp/yaml.h>
 
 #include <string>
@@ -26,12 +27,28 @@ const char* clock_name(ClockMode c);  // virtual | realtime
 // "" and sets `c` when `s` names a clock, else the reason for a one-line error.
 std::string parse_clock(const std::string& s, ClockMode& c);
 
+// Test hooks: the faults the teardown tests inject (docs/testbed.md "Test hooks"). Agent `robot`
+// aborts (crash) or hangs (hang) when it is about to serve its event `at_event` (virtual time: the
+// WAKE of that event; real time: its at_event-th step). Unset: robot -1. Each agent reads them from
+// the trial's description; they are no part of the control protocol.
+struct FaultHook {
+  int robot = -1;
+  long at_event = -1;
+  bool set() const { return robot >= 0; }
+  long at(int rid) const { return robot >= 0 && robot == rid ? at_event : -1; }  // -1: not this robot
+};
+struct TestHooks {
+  FaultHook crash, hang;
+  bool any() const { return crash.set() || hang.set(); }
+};
+
 struct TrialDescription {
   TrialSpec spec;
   ClockMode clock = ClockMode::Virtual;
   double realtime_scale = 1.0;  // realtime: wall seconds per simulated second
   bool event_log = false;       // the world writes the trial's event log (events.csv)
   ViewPacing view;              // a live view's pacing of the event log's writer (none by default)
+  TestHooks hooks;              // the optional test_hooks section (written only when a hook is set)
 };
 
 // The description's file in a trial's folder.
