@@ -67,8 +67,7 @@ std::vector<double> ping_pong(int cpu, int iters) {
     dds_waitset_attach(ws, rc, 0);
     mrtb_dds_Report rep{};
     rep.run_id = rid;
-    rep.algorithm = const_cast<char*>("");
-    rep.error = const_cast<char*>("");
+    rep.body._d = mrtb_dds_REP_STEP;  // an empty step report
     for (;;) {
       dds_waitset_wait(ws, nullptr, 0, DDS_SECS(10));
       void* buf[8] = {nullptr};
@@ -79,8 +78,8 @@ std::vector<double> ping_pong(int cpu, int iters) {
       for (int i = 0; i < n; ++i) {
         if (!info[i].valid_data) continue;
         auto* c = static_cast<mrtb_dds_Command*>(buf[i]);
-        if (c->kind == mrtb_dds_CMD_STOP) quit = true;
-        rep.event = c->event;
+        if (c->body._d == mrtb_dds_CMD_STOP) quit = true;
+        rep.event = c->body._d == mrtb_dds_CMD_WAKE ? c->body._u.wake.event : -1;
         dds_write(wr, &rep);
         dds_write_flush(wr);  // the testbed's XML batches writes (Internal/WriteBatch): flushed as the testbed does
       }
@@ -107,9 +106,9 @@ std::vector<double> ping_pong(int cpu, int iters) {
   std::vector<double> rtt;
   mrtb_dds_Command c{};
   c.run_id = rid;
-  c.kind = mrtb_dds_CMD_WAKE;
+  c.body._d = mrtb_dds_CMD_WAKE;  // an empty wake
   for (int i = 0; i < iters + 200; ++i) {
-    c.event = i;
+    c.body._u.wake.event = i;
     const int64_t t0 = dds::mono_ns();
     dds_write(wr, &c);
     dds_write_flush(wr);
@@ -126,7 +125,7 @@ std::vector<double> ping_pong(int cpu, int iters) {
     }
     if (i >= 200) rtt.push_back(double(dds::mono_ns() - t0) / 1e3);
   }
-  c.kind = mrtb_dds_CMD_STOP;
+  c.body._d = mrtb_dds_CMD_STOP;
   dds_write(wr, &c);
   dds_write_flush(wr);
   int st;

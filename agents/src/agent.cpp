@@ -92,12 +92,15 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
 }
 
 // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
-void Agent::begin_trial(const TrialSpec& spec, uint64_t run_id) {
+void Agent::begin_trial(const TrialSetup& t, uint64_t run_id) {
+  const TrialSpec& spec = t.spec;
   if (spec.robots != robots_)
     throw AgentFatal("trial has " + std::to_string(spec.robots) + " robots, the session " + std::to_string(robots_));
   if (run_id_ != session_id_) past_runs_.insert(run_id_);
   spec_ = spec;
   run_id_ = run_id;
+  crash_at_ = t.crash_at;
+  hang_at_ = t.hang_at;
   shell_.reset();
   shell_ =
       std::make_unique<RobotShell>(rid_, spec.robots, Grid{spec.grid_side}, spec.starts[size_t(rid_)], spec.heading,
@@ -150,93 +153,90 @@ void Agent::wait_matched(double timeout_s) {
   report(mrtb_dds_REP_READY, 0);
 }
 
-void Agent::run(long crash_at, long hang_at) {
+// A test hook fires (the description's test_hooks): the teardown tests' crashed or hung agent.
+void Agent::fault_if_hooked(long long event) {
+  if (event == crash_at_) {
+    log_->error("test hook: crash at event {}: aborting", crash_at_);
+    log_->flush();
+    std::abort();
+  }
+  if (event == hang_at_) {
+    log_->error("test hook: hang at event {}: hanging", hang_at_);
+    log_->flush();
+    for (;;) pause();
+  }
+}
+
+void Agent::run() {
   for (;;) {
-    Cmd c = next_cmd();
-    switch (c.kind) {
-      case mrtb_dds_CMD_START:
-        details_ = c.event == 1;  // the world records an event log: report step details
-        if (rt_scale_ > 0) {      // real time: our own clock until the world's STOP (left in the queue)
-          run_realtime(c, crash_at, hang_at);
-          break;
-        }
-        shell_->start();
-        report(mrtb_dds_REP_STARTED, 0);
-        break;
-      case mrtb_dds_CMD_WAKE: {
-        if (c.event == crash_at) {
-          log_->error("--crash-at-event {}: aborting", crash_at);
-          log_->flush();
-          std::abort();
-        }
-        if (c.event == hang_at) {
-          log_->error("--hang-at-event {}: hanging", hang_at);
-          log_->flush();
-          for (;;) pause();
-        }
-        event_ = c.event;
+    Command c = next_cmd();
+    if (auto* start = std::get_if<cmd::Start>(&c.body)) {
+      details_ = start->details;
+      if (rt_scale_ > 0) {  // real time: our own clock until the world's STOP (left in the queue)
+        run_realtime(*start);
+        continue;
+      }
+      shell_->start();
+      report(mrtb_dds_REP_STARTED, 0);
+    } else if (auto* w = std::get_if<cmd::Wake>(&c.body)) {
+      fault_if_hooked(w->event);
+      event_ = w->event;
+      try {
+        int64_t deadline = 0;  // for the sample awaited (await_sample)
+        shim_.wake(
+            w->deliver, w->drop, [&](int s, uint32_t q) { await_sample(s, q, deadline); },
+            [&](Message&& m) {
+              deadline = 0;
+              shell_->deliver(std::move(m));
+            });
+        StepResult r = shell_->step(w->clock);
+        report(mrtb_dds_REP_STEP, w->event, &r);
+      } catch (const AgentFatal&) {
+        throw;
+      } catch (const std::exception& e) {  // a simulation error: the world fails the trial with it
+        log_->error("event {}: {}", w->event, e.what());
+        actions_.clear();
+        report(mrtb_dds_REP_ERROR, w->event, nullptr, e.what());
+      }
+    } else if (auto* b = std::get_if<cmd::Begin>(&c.body)) {
+      if (!session_load_) {
+        log_->warn("BEGIN outside a session ignored");
+        continue;
+      }
+      redirect_output(b->trial_dir + "/" + log_name_ + ".log");
+      stats_dir_ = b->trial_dir;
+      begin_trial(session_load_(b->trial_dir + "/trial.yaml"), c.run_id);
+      log_->info("trial of run {}: trial {} seed {}", run_id_hex(run_id_), spec_.scenario.trial_id, spec_.seed);
+      report(mrtb_dds_REP_BEGUN, 0);
+    } else if (std::holds_alternative<cmd::Stop>(c.body)) {
+      // The statistics file first: once the counters are reported the trial may end and its folder
+      // go (a finished campaign run's work folder), and a folder that is gone stays gone.
+      if (!stats_dir_.empty()) {
         try {
-          int64_t deadline = 0;  // for the sample awaited (await_sample)
-          shim_.wake(
-              c.deliver, c.drop, [&](int s, uint32_t q) { await_sample(s, q, deadline); },
-              [&](Message&& m) {
-                deadline = 0;
-                shell_->deliver(std::move(m));
-              });
-          StepResult r = shell_->step(c.clock);
-          report(mrtb_dds_REP_STEP, c.event, &r);
-        } catch (const AgentFatal&) {
-          throw;
-        } catch (const std::exception& e) {  // a simulation error: the world fails the trial with it
-          log_->error("event {}: {}", c.event, e.what());
-          actions_.clear();
-          report(mrtb_dds_REP_ERROR, c.event, nullptr, e.what());
+          write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml(), kScratch);
+        } catch (const std::exception& e) {
+          log_->warn("no transport statistics: {}", e.what());
         }
-        break;
       }
-      case mrtb_dds_CMD_BEGIN: {
-        if (!session_load_) {
-          log_->warn("BEGIN outside a session ignored");
-          break;
-        }
-        redirect_output(c.text + "/" + log_name_ + ".log");
-        stats_dir_ = c.text;
-        begin_trial(session_load_(c.text + "/trial.yaml"), c.run_id);
-        crash_at = long(c.event);
-        hang_at = long(c.value);
-        log_->info("trial of run {}: trial {} seed {}", run_id_hex(run_id_), spec_.scenario.trial_id, spec_.seed);
-        report(mrtb_dds_REP_BEGUN, 0);
-        break;
-      }
-      case mrtb_dds_CMD_STOP:
-        // The statistics file first: once the counters are reported the trial may end and its folder
-        // go (a finished campaign run's work folder), and a folder that is gone stays gone.
-        if (!stats_dir_.empty()) {
-          try {
-            write_file_atomic(stats_dir_ + "/" + log_name_ + ".transport.yaml", rexmit_.take_yaml(), kScratch);
-          } catch (const std::exception& e) {
-            log_->warn("no transport statistics: {}", e.what());
-          }
-        }
-        report(mrtb_dds_REP_COUNTERS, c.event);
-        log_->info(
-            "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges "
-            "({} reports and {} samples re-sent), {} duplicates ({} commands, {} samples)",
-            shim_.held(), shim_.discarded(), foreign_, malformed_, stale_, nudged_, resent_reports_, resent_samples_,
-            link_.in.duplicates() - cmd_dups_at_begin_ + shim_.duplicates(), link_.in.duplicates() - cmd_dups_at_begin_,
-            shim_.duplicates());
-        log_->flush();
-        stopped_ = true;
-        if (session_load_)
-          idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
-        else
-          idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
-        break;
-      case mrtb_dds_CMD_QUIT:
-        report(mrtb_dds_REP_BYE, c.event);
-        await_fin();
-        return;
-      default: log_->warn("unexpected command kind {} (event {}) ignored", int(c.kind), c.event);
+      report(mrtb_dds_REP_COUNTERS, event_);
+      log_->info(
+          "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges "
+          "({} reports and {} samples re-sent), {} duplicates ({} commands, {} samples)",
+          shim_.held(), shim_.discarded(), foreign_, malformed_, stale_, nudged_, resent_reports_, resent_samples_,
+          link_.in.duplicates() - cmd_dups_at_begin_ + shim_.duplicates(), link_.in.duplicates() - cmd_dups_at_begin_,
+          shim_.duplicates());
+      log_->flush();
+      stopped_ = true;
+      if (session_load_)
+        idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
+      else
+        idle_timeout_ns_ = std::min<int64_t>(idle_timeout_ns_, 1000000000LL);  // QUIT should follow at once
+    } else if (std::holds_alternative<cmd::Quit>(c.body)) {
+      report(mrtb_dds_REP_BYE, event_);
+      await_fin();
+      return;
+    } else {
+      log_->warn("unexpected command {} ignored", command_name(c.body));
     }
   }
 }
@@ -268,11 +268,12 @@ void Agent::moved(int, Cell pos, double now) {
 double Agent::backoff_draw(double hi) {
   if (rt_active_) return rt_rng_->uniform(0.0, hi);  // real time: the agent's own stream
   report(mrtb_dds_REP_DRAW, event_, nullptr, "", hi);
-  Cmd c = next_cmd();
-  if (c.kind != mrtb_dds_CMD_DRAW_REPLY || c.event != event_)
-    throw AgentFatal("expected a draw reply for event " + std::to_string(event_) + ", got command kind " +
-                     std::to_string(int(c.kind)));
-  return c.value;
+  Command c = next_cmd();
+  const auto* d = std::get_if<cmd::DrawReply>(&c.body);
+  if (!d || d->event != event_)
+    throw AgentFatal("expected a draw reply for event " + std::to_string(event_) + ", got " + command_name(c.body) +
+                     (d ? " for event " + std::to_string(d->event) : std::string()));
+  return d->value;
 }
 
 void Agent::report_fatal(const std::string& why) {
@@ -282,6 +283,18 @@ void Agent::report_fatal(const std::string& why) {
   } catch (...) {}
 }
 
+namespace {
+template <class Seq, class T>
+void point_at(Seq& seq, std::vector<T>& v) {  // an IDL sequence over `v`'s elements (not owned)
+  seq._buffer = v.data();
+  seq._length = seq._maximum = uint32_t(v.size());
+  seq._release = false;
+}
+}  // namespace
+
+// A report of `kind` (its body: the kind's own fields only; idl/mrtb_types.idl ReportU). `r`: the
+// step's result (STEP), `error` (ERROR), `draw_hi` (DRAW). The actions recorded since the last report
+// go with STARTED, DRAW and STEP.
 void Agent::report(uint8_t kind, long long event, const StepResult* r, const std::string& error, double draw_hi) {
   // Built in the link's kept report (the sample and the storage it points into), so that a retry
   // request re-sends exactly this report, with the same rseq (serve_nudge).
@@ -291,49 +304,74 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
   mrtb_dds_Report& rep = l.rep;
   rep.run_id = run_id_;
   rep.robot = rid_;
-  rep.kind = kind;
-  rep.event = event;
   rep.rseq = rseq;
+  rep.event = event;
+  auto& u = rep.body;
+  u._d = kind;
   l.actions.swap(actions_);
-  rep.actions._buffer = l.actions.data();
-  rep.actions._length = rep.actions._maximum = uint32_t(l.actions.size());
-  rep.actions._release = false;
-  if (r) {
-    rep.reason = uint8_t(r->reason);
-    rep.moved = r->moved;
-    rep.time_cost_s = r->time_cost_s;
-  }
-  rep.draw_hi = draw_hi;
-  if (shell_) to_idl(shell_->counters(), rep.counters);
-  rep.foreign_samples = foreign_;
-  rep.discarded_samples = shim_.discarded();
-  rep.malformed_samples = malformed_;
-  rep.t_participant_ns = t_participant_;
-  rep.t_matched_ns = t_matched_;
-  rep.retries_served = nudged_;
-  rep.duplicates = link_.in.duplicates() - cmd_dups_at_begin_ + shim_.duplicates();
-  l.alg = kind == mrtb_dds_REP_COUNTERS && shell_ ? shell_->allocator().name() : std::string();
-  l.error = error;
-  rep.algorithm = l.alg.data();
-  rep.error = l.error.data();
-  if (rt_active_) {
-    rep.t_sim = rt_t_sim_;
-    rep.t_next = rt_t_next_;
-    if (kind == mrtb_dds_REP_COUNTERS) {
-      l.lateness_ms = rt_lateness_ms_;
-      l.latency_ms = shim_.latency_ms();
-      rep.lateness_ms._buffer = l.lateness_ms.data();
-      rep.lateness_ms._length = rep.lateness_ms._maximum = uint32_t(l.lateness_ms.size());
-      rep.latency_ms._buffer = l.latency_ms.data();
-      rep.latency_ms._length = rep.latency_ms._maximum = uint32_t(l.latency_ms.size());
-      rep.late_samples = shim_.late();
-      rep.delivered_samples = shim_.delivered();
+  switch (kind) {
+    case mrtb_dds_REP_READY:
+      u._u.ready.t_participant_ns = t_participant_;
+      u._u.ready.t_matched_ns = t_matched_;
+      break;
+    case mrtb_dds_REP_STARTED:
+      point_at(u._u.started.actions, l.actions);
+      u._u.started.t_next = rt_active_ ? rt_t_next_ : 0.0;
+      break;
+    case mrtb_dds_REP_DRAW:
+      point_at(u._u.draw.actions, l.actions);
+      u._u.draw.draw_hi = draw_hi;
+      break;
+    case mrtb_dds_REP_STEP: {
+      auto& x = u._u.step;
+      point_at(x.actions, l.actions);
+      if (r) {
+        x.reason = uint8_t(r->reason);
+        x.moved = r->moved;
+        x.time_cost_s = r->time_cost_s;
+      }
+      if (rt_active_) {
+        x.t_sim = rt_t_sim_;
+        x.t_next = rt_t_next_;
+      }
+      l.bundle.clear();
+      l.path.clear();
+      if (details_ && r && shell_) {
+        fill_detail(l.detail, l.bundle, l.path);
+        x.detail._buffer = &l.detail;
+        x.detail._length = x.detail._maximum = 1;
+        x.detail._release = false;
+      }
+      break;
     }
-    rep.lateness_ms._release = rep.latency_ms._release = false;
+    case mrtb_dds_REP_COUNTERS: {
+      auto& x = u._u.counters;
+      if (shell_) to_idl(shell_->counters(), x.counters);
+      l.alg = shell_ ? shell_->allocator().name() : std::string();
+      x.algorithm = l.alg.data();
+      x.foreign_samples = foreign_;
+      x.discarded_samples = shim_.discarded();
+      x.malformed_samples = malformed_;
+      x.retries_served = nudged_;
+      x.duplicates = link_.in.duplicates() - cmd_dups_at_begin_ + shim_.duplicates();
+      l.lateness_ms.clear();
+      l.latency_ms.clear();
+      if (rt_active_) {
+        l.lateness_ms = rt_lateness_ms_;
+        l.latency_ms = shim_.latency_ms();
+        x.late_samples = shim_.late();
+        x.delivered_samples = shim_.delivered();
+      }
+      point_at(x.lateness_ms, l.lateness_ms);
+      point_at(x.latency_ms, l.latency_ms);
+      break;
+    }
+    case mrtb_dds_REP_ERROR:
+      l.error = error;
+      u._u.error.error = l.error.data();
+      break;
+    default: break;  // BEGUN, BYE: no body
   }
-  l.bundle.clear();
-  l.path.clear();
-  if (details_ && r && kind == mrtb_dds_REP_STEP && shell_) fill_detail(l.detail, l.bundle, l.path, rep);
   // Writes are batched (Internal/WriteBatch, see write_flushed): the data samples published since the
   // last report leave now (one packet per peer), then the report.
   const bool copies = copies_.on() && !rt_active_;
@@ -346,8 +384,8 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
 }
 
 // The step's details for the world's event log (only when START asked for them).
-void Agent::fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path,
-                        mrtb_dds_Report& rep) const {
+void Agent::fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle,
+                        std::vector<mrtb_dds_CellT>& path) const {
   const RobotState& st = shell_->state();
   d.pos = mrtb_dds_CellT{st.pos.x, st.pos.y};
   d.heading = mrtb_dds_CellT{st.heading.x, st.heading.y};
@@ -355,15 +393,8 @@ void Agent::fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bu
   if (st.current_goal) d.goal = mrtb_dds_CellT{st.current_goal->x, st.current_goal->y};
   for (Cell c : shell_->allocator().bundle()) bundle.push_back(mrtb_dds_CellT{c.x, c.y});
   for (Cell c : shell_->planned_path()) path.push_back(mrtb_dds_CellT{c.x, c.y});
-  d.bundle._buffer = bundle.data();
-  d.bundle._length = d.bundle._maximum = uint32_t(bundle.size());
-  d.bundle._release = false;
-  d.path._buffer = path.data();
-  d.path._length = d.path._maximum = uint32_t(path.size());
-  d.path._release = false;
-  rep.detail._buffer = &d;
-  rep.detail._length = rep.detail._maximum = 1;
-  rep.detail._release = false;
+  point_at(d.bundle, bundle);
+  point_at(d.path, path);
 }
 
 // Takes everything the readers hold: data (both paths) into the shim, commands (both paths) through
@@ -409,24 +440,16 @@ void Agent::serve_nudge(const mrtb_dds_Nudge& n) {
 void Agent::on_command(const mrtb_dds_Command& s, bool via_copy) {
   if (s.robot != rid_ && s.robot != -1) return;
   copies_.follow(s.copies && s.run_id == run_id_);  // sticky for the session, like the world's
-  Cmd c;
-  c.run_id = s.run_id;
-  if (s.kind == mrtb_dds_CMD_BEGIN && s.text) c.text = s.text;
-  c.kind = s.kind;
-  c.event = s.event;
-  c.clock = s.clock;
-  c.value = s.value;
-  c.deliver.reserve(s.deliver._length);
-  for (uint32_t k = 0; k < s.deliver._length; ++k)
-    c.deliver.push_back({s.deliver._buffer[k].sender, s.deliver._buffer[k].seq});
-  c.drop.reserve(s.drop._length);
-  for (uint32_t k = 0; k < s.drop._length; ++k) c.drop.push_back({s.drop._buffer[k].sender, s.drop._buffer[k].seq});
-  link_.in.push(s.cseq, std::pair<Cmd, bool>(std::move(c), s.kind == mrtb_dds_CMD_BEGIN), via_copy,
-                [&](std::pair<Cmd, bool>&& p) { on_cmd(std::move(p.first), p.second); });
+  std::string why;
+  std::optional<Command> c = from_idl(s, why);
+  if (!c) log_->warn("command {}: {}", s.cseq, why);  // its place in the stream is kept, it is ignored
+  link_.in.push(s.cseq, std::move(c), via_copy, [&](std::optional<Command>&& x) {
+    if (x) on_cmd(std::move(*x));
+  });
 }
 
-void Agent::on_cmd(Cmd&& c, bool begin) {
-  if (begin && session_load_)
+void Agent::on_cmd(Command&& c) {
+  if (session_load_ && std::holds_alternative<cmd::Begin>(c.body))
     pending_run_ = c.run_id;
   else if (c.run_id != run_id_ && c.run_id != pending_run_) {
     if (past_runs_.count(c.run_id)) return;
@@ -473,12 +496,12 @@ void Agent::wait(dds_entity_t ws, int64_t deadline) {
   dds_waitset_wait(ws, nullptr, 0, deadline - now);
 }
 
-Agent::Cmd Agent::next_cmd() {
+Command Agent::next_cmd() {
   const int64_t deadline = mono_ns() + idle_timeout_ns_;
   for (;;) {
     take_all();
     if (!cmds_.empty()) {
-      Cmd c = std::move(cmds_.front());
+      Command c = std::move(cmds_.front());
       cmds_.pop_front();
       return c;
     }
@@ -496,8 +519,8 @@ void Agent::await_fin() {
   for (;;) {
     const long long heard = nudged_ + link_.in.duplicates();
     take_all();
-    for (const Cmd& c : cmds_)
-      if (c.kind == mrtb_dds_CMD_FIN) return;
+    for (const Command& c : cmds_)
+      if (std::holds_alternative<cmd::Fin>(c.body)) return;
     cmds_.clear();
     const int64_t now = mono_ns();
     if (nudged_ + link_.in.duplicates() != heard) deadline = now + kFinWaitNs;

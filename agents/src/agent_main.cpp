@@ -2,10 +2,11 @@
 // the robot shell behind a DDS ShellHost and the netem shim).
 //
 //   mrtb-agent --trial T --robot R --run-id HEX --domain D --log FILE [--session]
-//              [--sample-timeout S] [--idle-timeout S] [--match-timeout S] [--crash-at-event N] [--hang-at-event N]
+//              [--sample-timeout S] [--idle-timeout S] [--match-timeout S]
 // T is a trial description (mrtb/description/trial_description.hpp); with --session it is the first
 // trial's, whose robots and clock the session keeps, and the trials come as BEGIN commands naming their
-// folders. (CYCLONEDDS_URI names the run's XML; --crash/--hang exist for the teardown tests only.)
+// folders; each trial's description may hold test hooks (the teardown tests' faults). (CYCLONEDDS_URI
+// names the run's XML.)
 // agent_main is the whole process: mrtb-agent's main (agent_exe.cpp) and a zygote-forked child
 // (mrtb-zygote, zygote/src/zygote_main.cpp) call it.
 #include <fcntl.h>
@@ -40,7 +41,6 @@ int mrtb::dds::agent_main(int argc, char** argv) {
   std::string trial, log_path, run_id_s;
   int robot = -1, domain = 0;
   double sample_timeout = 10, idle_timeout = 300, match_timeout = 20;
-  long crash_at = -1, hang_at = -1;
   bool session = false;
   ProcessArgs args("mrtb-agent",
                    "mrtb-agent: one robot of a DDS testbed run (started by mrtb run)\n"
@@ -54,9 +54,7 @@ int mrtb::dds::agent_main(int argc, char** argv) {
       .option("--log", log_path, true)
       .option("--sample-timeout", sample_timeout)
       .option("--idle-timeout", idle_timeout)
-      .option("--match-timeout", match_timeout)
-      .option("--crash-at-event", crash_at)
-      .option("--hang-at-event", hang_at);
+      .option("--match-timeout", match_timeout);
   if (int rc = args.parse(argc, argv); rc >= 0) return rc;
   install_fatal_signal_report(("mrtb-agent " + agent_process_name(robot)).c_str());
 
@@ -79,16 +77,20 @@ int mrtb::dds::agent_main(int argc, char** argv) {
     if (desc.clock == ClockMode::Virtual) use_batch_scheduling();
     agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout);
     if (desc.clock == ClockMode::Realtime) agent->set_realtime(desc.realtime_scale);
+    // The trial as this robot takes it: the spec and its own test hooks.
+    auto setup = [robot](const TrialDescription& d) {
+      return Agent::TrialSetup{d.spec, d.hooks.crash.at(robot), d.hooks.hang.at(robot)};
+    };
     if (session) {
-      agent->set_session([](const std::string& p) { return load_trial_description(p).spec; },
+      agent->set_session([setup](const std::string& p) { return setup(load_trial_description(p)); },
                          agent_process_name(robot));
     } else {
-      agent->begin_trial(spec, run_id);
+      agent->begin_trial(setup(desc), run_id);
       agent->set_stats_dir(std::filesystem::path(log_path).parent_path().string(), agent_process_name(robot));
     }
     log->debug("participant and endpoints created");
     agent->wait_matched(match_timeout);
-    agent->run(crash_at, hang_at);
+    agent->run();
     // The world holds our counters and has told us to go: nothing of ours is needed any more, so skip
     // the participant's orderly deletion (tens of ms of lingering for acks on a loaded 2-core machine).
     log->info("quit: exit 0");

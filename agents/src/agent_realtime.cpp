@@ -17,14 +17,14 @@ namespace mrtb::dds {
 
 double Agent::rt_now() const { return double(mono_ns() - rt_t0_) / (rt_scale_ * 1e9); }
 
-void Agent::run_realtime(const Cmd& start, long crash_at, long hang_at) {
+void Agent::run_realtime(const cmd::Start& start) {
   shim_.start_realtime(spec_.channel, robots_, rid_, spec_.seed, spec_.scenario.trial_id);
   rt_rng_ = std::make_unique<PyRandom>(realtime_agent_seed(spec_.seed, rid_));
-  rt_t0_ = int64_t(start.value);
+  rt_t0_ = start.t0_ns;
   rt_active_ = true;
   auto stop_pending = [&] {
     for (auto& c : cmds_)
-      if (c.kind == mrtb_dds_CMD_STOP || c.kind == mrtb_dds_CMD_QUIT) return true;
+      if (std::holds_alternative<cmd::Stop>(c.body) || std::holds_alternative<cmd::Quit>(c.body)) return true;
     return false;
   };
   // Sleeps until simulated time `t` (monotonic clock), taking samples and commands as they arrive
@@ -65,16 +65,7 @@ void Agent::run_realtime(const Cmd& start, long crash_at, long hang_at) {
     const double now = std::max(rt_now(), due);
     rt_lateness_ms_.push_back((now - due) * rt_scale_ * 1e3);
     event_ = ++step_no;
-    if (step_no == crash_at) {
-      log_->error("--crash-at-event {}: aborting", crash_at);
-      log_->flush();
-      std::abort();
-    }
-    if (step_no == hang_at) {
-      log_->error("--hang-at-event {}: hanging", hang_at);
-      log_->flush();
-      for (;;) pause();
-    }
+    fault_if_hooked(step_no);
     rt_t_sim_ = now;
     StepResult r;
     try {

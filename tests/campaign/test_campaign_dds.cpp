@@ -105,7 +105,7 @@ TEST(RunKill, SigintOverDdsExits130WithoutOrphansOrFolders) {
     EXPECT_EQ(e.path().filename().string().find(".run.tmp-"), std::string::npos) << e.path();
 }
 
-// Over DDS: an agent process really crashes (the DDS runner's hidden crash flag) on the first attempt
+// Over DDS: an agent process really crashes (the DDS runner's crash test hook) on the first attempt
 // of one run; the campaign records it, retries, and ends with the in-process results.
 TEST(CampaignDds, AgentCrashIsRecordedAndRetried) {
   ASSERT_TRUE(fs::exists(std::string(MRTB_BIN_DIR) + "/mrtb-agent")) << "build mrtb-world / mrtb-agent first";

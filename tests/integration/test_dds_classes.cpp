@@ -69,7 +69,7 @@ TEST(DdsWorldAgent, OneProcessTrialEqualsTheInprocessRunner) {
   std::vector<std::unique_ptr<dds::Agent>> agents;
   for (int r = 0; r < spec.robots; ++r) {
     agents.push_back(std::make_unique<dds::Agent>(spec.robots, r, run_id, dom, quiet_log("agent"), 10.0, 60.0));
-    agents.back()->begin_trial(spec, run_id);
+    agents.back()->begin_trial({spec, -1, -1}, run_id);
   }
   std::vector<std::string> agent_errors(size_t(spec.robots));
   std::vector<std::thread> threads;
@@ -77,7 +77,7 @@ TEST(DdsWorldAgent, OneProcessTrialEqualsTheInprocessRunner) {
     threads.emplace_back([&, r] {
       try {
         agents[size_t(r)]->wait_matched(30.0);
-        agents[size_t(r)]->run(-1, -1);
+        agents[size_t(r)]->run();
       } catch (const std::exception& e) {
         agent_errors[size_t(r)] = e.what();
       }
@@ -115,7 +115,7 @@ TEST(DdsWorldAgent, AgentAloneFailsAtTheReadyBarrier) {
   const std::string d = tmpdir("alone");
   const TrialSpec spec = spec_of(d, "nearest", "{model: ideal}", 0);
   dds::Agent a(spec.robots, 1, 0xdef0000u + uint64_t(::getpid()), dom, quiet_log("agent"), 1.0, 1.0);
-  a.begin_trial(spec, 0xdef0000u + uint64_t(::getpid()));
+  a.begin_trial({spec, -1, -1}, 0xdef0000u + uint64_t(::getpid()));
   try {
     a.wait_matched(0.3);
     FAIL() << "ready barrier passed without the world";

@@ -499,10 +499,14 @@ TEST(DdsSession, CrashMidSessionFailsOnlyThatTrial) {
   const std::string py = read_all(d + "/c/processes.yaml");
   EXPECT_NE(py.find("signal: 6"), std::string::npos) << py;
   EXPECT_NE(py.find("terminated_by_orchestrator: true"), std::string::npos) << py;
-  EXPECT_NE(read_all(d + "/c/agent_01.log").find("--crash-at-event 5"), std::string::npos);
+  EXPECT_NE(read_all(d + "/c/agent_01.log").find("test hook: crash at event 5: aborting"), std::string::npos);
+  // The hook reached the agent in its trial's description (not in the control protocol).
+  EXPECT_NE(read_all(d + "/c/trial.yaml").find("test_hooks:\n  crash: {robot: 1, at_event: 5}"), std::string::npos)
+      << read_all(d + "/c/trial.yaml");
   EXPECT_FALSE(tables_text(spec, out).empty());
   runner.options().crash_agent = -1;
   ok_trial(0, d + "/d");
+  EXPECT_EQ(read_all(d + "/d/trial.yaml").find("test_hooks"), std::string::npos) << "written only when set";
   EXPECT_EQ(runner.last_stats().session_trial, 1);
   EXPECT_NE(runner.session_id(), sid);
 }

@@ -92,11 +92,9 @@ void World::begin_trial(const TrialSpec& spec, uint64_t run_id) {
 }
 
 // Session: every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
-void World::begin_agents(const std::string& work_dir, int crash_agent, long crash_at, int hang_agent, long hang_at) {
+void World::begin_agents(const std::string& work_dir) {
   t_begin_ = mono_ns();
-  for (int r = 0; r < n_; ++r)
-    command(r, mrtb_dds_CMD_BEGIN, r == crash_agent ? crash_at : -1, 0.0, r == hang_agent ? double(hang_at) : -1.0,
-            nullptr, nullptr, work_dir.c_str());
+  for (int r = 0; r < n_; ++r) command(r, cmd::Begin{work_dir});
   try {
     for (int r = 0; r < n_; ++r) expect(r, mrtb_dds_REP_BEGUN, 0, progress_timeout_ns());
   } catch (const WorldFailure& e) {  // e.g. a silent agent: the trial fails, run() does nothing
@@ -111,9 +109,9 @@ void World::begin_agents(const std::string& work_dir, int crash_agent, long cras
 // exit. FIN is not answered: an agent that misses it exits kFinWaitNs after our last word (common.hpp).
 // A silent agent is not waited for; one that does not answer within kByeWaitNs is left to the
 // orchestrator's teardown.
-void World::quit_agents(long long event, double clock) {
+void World::quit_agents() {
   for (int r = 0; r < n_; ++r)
-    if (r != silent_) command(r, mrtb_dds_CMD_QUIT, event, clock, 0.0);
+    if (r != silent_) command(r, cmd::Quit{});
   const int64_t deadline = mono_ns() + kByeWaitNs;
   for (int r = 0; r < n_; ++r) {
     if (r == silent_) continue;
@@ -127,7 +125,7 @@ void World::quit_agents(long long event, double clock) {
     }
   }
   for (int r = 0; r < n_; ++r)
-    if (r != silent_) command(r, mrtb_dds_CMD_FIN, event, clock, 0.0);
+    if (r != silent_) command(r, cmd::Fin{});
   // Under transport loss (copies on) FIN goes out twice more, 1 ms apart: nothing answers it.
   for (int k = 0; copies_.on() && k < 2; ++k) {
     ::usleep(1000);
@@ -178,7 +176,7 @@ void World::check_detail(int rid, const StepEvent& d) const {
 void World::run() {
   if (engine_->done()) return;  // failed before its start (begin_agents)
   try {
-    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, sink_ ? 1 : 0, 0.0, 0.0);  // 1: step details
+    for (int r = 0; r < n_; ++r) command(r, cmd::Start{sink_ != nullptr, 0});
     std::vector<Rep> started;
     for (int r = 0; r < n_; ++r) started.push_back(expect(r, mrtb_dds_REP_STARTED, 0, progress_timeout_ns()));
     for (int r = 0; r < n_; ++r) apply(started[size_t(r)]);  // robot ID order
@@ -194,7 +192,7 @@ void World::run() {
         if (it == retry_refs_.end()) it = retry_refs_.insert(retry_refs_.end(), {e.sender, {}});
         it->second.push_back(e.seq);
       }
-      command(rid, mrtb_dds_CMD_WAKE, ev, clock, 0.0, &inbox, &engine_->dropped(rid));
+      wake(rid, ev, clock, inbox, engine_->dropped(rid));
       for (;;) {
         Rep rep = wait_report(rid, progress_timeout_ns(), ev, true);
         check_event(rep, ev);
@@ -202,7 +200,7 @@ void World::run() {
           retry_refs_.clear();  // the agent delivered its samples before it stepped
           apply(rep);
           double v = engine_->backoff_draw(rep.draw_hi);
-          command(rid, mrtb_dds_CMD_DRAW_REPLY, ev, clock, v);
+          command(rid, cmd::DrawReply{ev, v});
           continue;
         }
         if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);  // the shell's own exception text
@@ -233,7 +231,7 @@ void World::run() {
 // waiting for it) is not waited for again: its counters stay zero.
 TrialOutcome World::finish(bool quit) {
   retry_refs_.clear();
-  for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_STOP, engine_->events(), engine_->clock(), 0.0);
+  for (int r = 0; r < n_; ++r) command(r, cmd::Stop{});
   std::vector<ShellCounters> shell(static_cast<size_t>(n_));
   std::string algorithm;
   std::vector<double> lateness_ms, latency;
@@ -261,7 +259,7 @@ TrialOutcome World::finish(bool quit) {
     discarded_ += rep.discarded;
   }
   t_stopped_ = mono_ns();
-  if (quit) quit_agents(engine_->events(), engine_->clock());
+  if (quit) quit_agents();
   TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
   if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness_ms), std::move(latency), late, delivered);
   log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,

@@ -9,36 +9,26 @@
 
 namespace mrtb::dds {
 
-void World::command(int r, uint8_t kind, long long event, double clock, double value,
-                    const std::vector<Envelope>* deliver, const std::vector<Envelope>* drop, const char* text) {
-  mrtb_dds_Command c{};
+void World::command(int r, CommandBody body) {
+  auto& out = links_[size_t(r)].out;
+  Command c;
   c.run_id = run_id_;
   c.robot = r;
-  c.kind = kind;
-  c.event = event;
-  c.clock = clock;
-  c.value = value;
-  refs_a_.clear();
-  refs_b_.clear();
-  if (deliver)
-    for (auto& e : *deliver) refs_a_.push_back(mrtb_dds_Ref{e.sender, e.seq});
-  if (drop)
-    for (auto& e : *drop) refs_b_.push_back(mrtb_dds_Ref{e.sender, e.seq});
-  c.deliver._length = c.deliver._maximum = uint32_t(refs_a_.size());
-  c.drop._length = c.drop._maximum = uint32_t(refs_b_.size());
-  auto& out = links_[size_t(r)].out;
   c.cseq = out.next_seq();
   c.copies = copies_.on();
-  // Built in the link's kept message, with the storage it points into, for re-sends (retry()).
-  SentCmd& l = out.last();
-  l.deliver.swap(refs_a_);
-  l.drop.swap(refs_b_);
-  l.text = text ? text : "";
-  c.deliver._buffer = l.deliver.data();
-  c.drop._buffer = l.drop.data();
-  c.text = l.text.data();
-  l.c = c;
+  c.body = std::move(body);
+  to_idl(c, out.last());  // built in the link's kept message, for re-sends (retry())
   out.write(cmd_writers_[size_t(r)], copies_.on());
+}
+
+void World::wake(int r, long long event, double clock, const std::vector<Envelope>& deliver,
+                 const std::vector<Envelope>& drop) {
+  cmd::Wake w{event, clock, {}, {}};
+  w.deliver.reserve(deliver.size());
+  for (auto& e : deliver) w.deliver.emplace_back(e.sender, e.seq);
+  w.drop.reserve(drop.size());
+  for (auto& e : drop) w.drop.emplace_back(e.sender, e.seq);
+  command(r, std::move(w));
 }
 
 long long World::duplicate_reports() const {
@@ -52,46 +42,70 @@ void World::take_all() {
                                    [&](const mrtb_dds_Report& s, bool via_copy) { on_report(s, via_copy); });
 }
 
+// A report's header and its kind's own fields (idl/mrtb_types.idl ReportU); a kind without a body
+// (BEGUN, BYE) or of no known kind is the header alone.
 World::Rep World::to_rep(const mrtb_dds_Report& s) {
   Rep r;
   r.robot = s.robot;
   r.run_id = s.run_id;
-  r.retries_served = s.retries_served;
-  r.duplicates = s.duplicates;
-  r.kind = s.kind;
+  r.kind = s.body._d;
   r.event = s.event;
-  r.actions.assign(s.actions._buffer, s.actions._buffer + s.actions._length);
-  r.result.reason = StepReason(s.reason);
-  r.result.moved = s.moved;
-  r.result.time_cost_s = s.time_cost_s;
-  r.draw_hi = s.draw_hi;
-  r.counters = from_idl(s.counters);
-  r.foreign = s.foreign_samples;
-  r.discarded = s.discarded_samples;
-  r.malformed = s.malformed_samples;
-  r.t_participant = s.t_participant_ns;
-  r.t_matched = s.t_matched_ns;
-  r.algorithm = s.algorithm ? s.algorithm : "";
-  r.error = s.error ? s.error : "";
-  r.t_sim = s.t_sim;
-  r.t_next = s.t_next;
-  r.lateness_ms.assign(s.lateness_ms._buffer, s.lateness_ms._buffer + s.lateness_ms._length);
-  r.latency_ms.assign(s.latency_ms._buffer, s.latency_ms._buffer + s.latency_ms._length);
-  r.late_samples = s.late_samples;
-  r.delivered_samples = s.delivered_samples;
-  if (s.detail._length == 1) {
-    const auto& d = s.detail._buffer[0];
-    StepEvent e;
-    e.robot = s.robot;
-    e.pos = Cell{d.pos.x, d.pos.y};
-    e.heading = Cell{d.heading.x, d.heading.y};
-    e.reason = r.result.reason;
-    e.moved = r.result.moved;
-    if (d.has_goal) e.goal = Cell{d.goal.x, d.goal.y};
-    for (uint32_t k = 0; k < d.bundle._length; ++k)
-      e.bundle.push_back(Cell{d.bundle._buffer[k].x, d.bundle._buffer[k].y});
-    for (uint32_t k = 0; k < d.path._length; ++k) e.path.push_back(Cell{d.path._buffer[k].x, d.path._buffer[k].y});
-    r.detail = std::move(e);
+  const auto& u = s.body._u;
+  auto actions = [&](const dds_sequence_mrtb_dds_Action& a) { r.actions.assign(a._buffer, a._buffer + a._length); };
+  switch (s.body._d) {
+    case mrtb_dds_REP_READY:
+      r.t_participant = u.ready.t_participant_ns;
+      r.t_matched = u.ready.t_matched_ns;
+      break;
+    case mrtb_dds_REP_STARTED:
+      actions(u.started.actions);
+      r.t_next = u.started.t_next;
+      break;
+    case mrtb_dds_REP_DRAW:
+      actions(u.draw.actions);
+      r.draw_hi = u.draw.draw_hi;
+      break;
+    case mrtb_dds_REP_STEP: {
+      const auto& x = u.step;
+      actions(x.actions);
+      r.result.reason = StepReason(x.reason);
+      r.result.moved = x.moved;
+      r.result.time_cost_s = x.time_cost_s;
+      r.t_sim = x.t_sim;
+      r.t_next = x.t_next;
+      if (x.detail._length == 1) {
+        const auto& d = x.detail._buffer[0];
+        StepEvent e;
+        e.robot = s.robot;
+        e.pos = Cell{d.pos.x, d.pos.y};
+        e.heading = Cell{d.heading.x, d.heading.y};
+        e.reason = r.result.reason;
+        e.moved = r.result.moved;
+        if (d.has_goal) e.goal = Cell{d.goal.x, d.goal.y};
+        for (uint32_t k = 0; k < d.bundle._length; ++k)
+          e.bundle.push_back(Cell{d.bundle._buffer[k].x, d.bundle._buffer[k].y});
+        for (uint32_t k = 0; k < d.path._length; ++k) e.path.push_back(Cell{d.path._buffer[k].x, d.path._buffer[k].y});
+        r.detail = std::move(e);
+      }
+      break;
+    }
+    case mrtb_dds_REP_COUNTERS: {
+      const auto& x = u.counters;
+      r.counters = from_idl(x.counters);
+      r.algorithm = x.algorithm ? x.algorithm : "";
+      r.foreign = x.foreign_samples;
+      r.discarded = x.discarded_samples;
+      r.malformed = x.malformed_samples;
+      r.retries_served = x.retries_served;
+      r.duplicates = x.duplicates;
+      r.lateness_ms.assign(x.lateness_ms._buffer, x.lateness_ms._buffer + x.lateness_ms._length);
+      r.latency_ms.assign(x.latency_ms._buffer, x.latency_ms._buffer + x.latency_ms._length);
+      r.late_samples = x.late_samples;
+      r.delivered_samples = x.delivered_samples;
+      break;
+    }
+    case mrtb_dds_REP_ERROR: r.error = u.error.error ? u.error.error : ""; break;
+    default: break;
   }
   return r;
 }

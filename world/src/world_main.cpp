@@ -99,12 +99,10 @@ int run_session(const TrialDescription& first, uint64_t session_id, int domain, 
   long trials = 0;
   while (ctl.read_line(line)) {
     if (line == "quit") break;
-    // trial RUNID CRASH_AGENT CRASH_AT HANG_AGENT HANG_AT WORK_DIR
+    // trial RUNID WORK_DIR
     std::istringstream in(line);
     std::string kw, rid;
-    int crash_agent = -1, hang_agent = -1;
-    long crash_at = -1, hang_at = -1;
-    in >> kw >> rid >> crash_agent >> crash_at >> hang_agent >> hang_at;
+    in >> kw >> rid;
     std::string wd;
     std::getline(in >> std::ws, wd);
     if (kw != "trial" || wd.empty()) throw std::runtime_error("bad control line '" + line + "'");
@@ -118,7 +116,7 @@ int run_session(const TrialDescription& first, uint64_t session_id, int domain, 
     open_event_log(events, d, wd);
     w.set_event_sink(events ? &*events : nullptr);
     w.begin_trial(spec, run_id);
-    w.begin_agents(wd, crash_agent, crash_at, hang_agent, hang_at);
+    w.begin_agents(wd);
     if (d.clock == ClockMode::Realtime)
       w.run_realtime();
     else

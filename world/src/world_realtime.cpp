@@ -82,7 +82,7 @@ void World::run_realtime() {
   try {
     // Time 0 a little in the future, so every agent has its START before it.
     rt_t0_ = mono_ns() + 100000000 + int64_t(n_) * 10000000;
-    for (int r = 0; r < n_; ++r) command(r, mrtb_dds_CMD_START, sink_ ? 1 : 0, 0.0, double(rt_t0_));  // 1: details
+    for (int r = 0; r < n_; ++r) command(r, cmd::Start{sink_ != nullptr, rt_t0_});
     std::vector<Rep> started;
     for (int r = 0; r < n_; ++r)
       started.push_back(expect(r, mrtb_dds_REP_STARTED, 0, progress_timeout_ns() + (rt_t0_ - mono_ns())));

@@ -41,9 +41,11 @@ TrialDescription trial_description(const RunConfig& cfg, const TrialSpec& spec) 
   return d;
 }
 
-void write_trial_files(const RunConfig& cfg, const TrialSpec& spec, const std::string& dir) {
+void write_trial_files(const RunConfig& cfg, const TrialSpec& spec, const std::string& dir, const TestHooks& hooks) {
   std::filesystem::create_directories(dir);
-  write_file_atomic(dir + "/" + kTrialDescriptionFile, dump_trial_description(trial_description(cfg, spec)), kScratch);
+  TrialDescription d = trial_description(cfg, spec);
+  d.hooks = hooks;
+  write_file_atomic(dir + "/" + kTrialDescriptionFile, dump_trial_description(d), kScratch);
 }
 
 }  // namespace mrtb::dds

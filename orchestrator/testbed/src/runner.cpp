@@ -216,7 +216,7 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
   stats_ = DdsRunStats{};
   fs::create_directories(work_dir);
   const std::string wd = fs::absolute(work_dir).lexically_normal().string();
-  write_trial_files(cfg, spec, wd);
+  write_trial_files(cfg, spec, wd, opt_.test_hooks());
   fs::remove(wd + "/outcome.yaml");
   fs::remove(wd + "/timing.yaml");
   if (cfg.testbed.reuse_processes) return run_in_session(cfg, spec, wd, t_call);
@@ -263,8 +263,6 @@ TrialOutcome DdsRunner::run_single(const RunConfig& cfg, const TrialSpec& spec, 
       std::vector<std::string> aa = common;
       aa.insert(aa.end(), {"--robot", std::to_string(r), "--log", wd + "/" + name + ".log", "--idle-timeout", timeout,
                            "--match-timeout", timeout, "--sample-timeout", fmt_s(std::min(10.0, limit))});
-      if (r == opt_.crash_agent) aa.insert(aa.end(), {"--crash-at-event", std::to_string(opt_.crash_at_event)});
-      if (r == opt_.hang_agent) aa.insert(aa.end(), {"--hang-at-event", std::to_string(opt_.hang_at_event)});
       cs.push_back(spawn_placed(place, r + 1, name, "mrtb-agent", aa, env, wd, cpu, lease.fd));
     }
     // Watch: the world exiting 0 (outcome written) ends the run; anything else failing fails it.

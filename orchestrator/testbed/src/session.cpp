@@ -168,10 +168,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
     stats_.reused = !fresh;
   }
   if (failure.empty()) {
-    char line[128];
-    std::snprintf(line, sizeof line, "trial %s %d %ld %d %ld ", rid.c_str(), opt_.crash_agent, opt_.crash_at_event,
-                  opt_.hang_agent, opt_.hang_at_event);
-    if (!S->send_line(line + wd)) failure = "world's control socket closed";
+    if (!S->send_line("trial " + rid + " " + wd)) failure = "world's control socket closed";
   }
   // Watch: "done RID" from the world ends the trial; any process exiting, the socket closing or the
   // wall-clock limit fails it (and ends the session).

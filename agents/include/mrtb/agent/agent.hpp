@@ -10,11 +10,13 @@
 #include <deque>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <unordered_set>
 #include <vector>
 
+#include "mrtb/link/commands.hpp"
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/control_dds.hpp"
 #include "mrtb/link/control_link.hpp"
@@ -38,13 +40,19 @@ class Agent final : public ShellHost {
   Agent(const Agent&) = delete;
   Agent& operator=(const Agent&) = delete;
 
+  // A trial as the agent takes it from the trial's description: the spec, and the events at which
+  // this robot's test hooks make it abort or hang (-1: never; the teardown tests' faults).
+  struct TrialSetup {
+    TrialSpec spec;
+    long crash_at = -1, hang_at = -1;
+  };
   // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).
-  void begin_trial(const TrialSpec& spec, uint64_t run_id);
+  void begin_trial(const TrialSetup& t, uint64_t run_id);
 
   // Session mode: trials arrive as BEGIN commands naming a trial folder; `load` turns the folder's
-  // trial.yaml into the trial's spec. Between trials the agent idles without a deadline (the
+  // trial.yaml into the trial's setup. Between trials the agent idles without a deadline (the
   // orchestrator watches the session; the agent dies with it: PDEATHSIG).
-  using TrialLoader = std::function<TrialSpec(const std::string& trial_yaml)>;
+  using TrialLoader = std::function<TrialSetup(const std::string& trial_yaml)>;
   void set_session(TrialLoader load, std::string log_name);
   // Without a session: where the trial's transport statistics (LOG_NAME.transport.yaml) go.
   void set_stats_dir(std::string dir, std::string log_name);
@@ -59,9 +67,8 @@ class Agent final : public ShellHost {
   // its due time. 0 = virtual time (the world's WAKE commands).
   void set_realtime(double scale) { rt_scale_ = scale; }
 
-  // Serves the world's commands until QUIT (answered BYE, then await_fin). `crash_at` / `hang_at`: the
-  // teardown tests' faults.
-  void run(long crash_at, long hang_at);
+  // Serves the world's commands until QUIT (answered BYE, then await_fin).
+  void run();
 
   // ---- ShellHost ----
   void publish(const Message& m) override;
@@ -76,29 +83,21 @@ class Agent final : public ShellHost {
   static constexpr int64_t kLivelinessLeaseNs = 2000000000;
 
  private:
-  struct Cmd {
-    uint64_t run_id = 0;
-    std::string text;
-    uint8_t kind = 0;
-    long long event = 0;
-    double clock = 0, value = 0;
-    std::vector<std::pair<int, uint32_t>> deliver, drop;
-  };
   void report(uint8_t kind, long long event, const StepResult* r = nullptr, const std::string& error = "",
               double draw_hi = 0);
-  void fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path,
-                   mrtb_dds_Report& rep) const;
+  void fill_detail(mrtb_dds_StepDetailT& d, std::vector<mrtb_dds_CellT>& bundle, std::vector<mrtb_dds_CellT>& path) const;
   void take_all();
   void on_command(const mrtb_dds_Command& s, bool via_copy);
-  void on_cmd(Cmd&& c, bool begin);
+  void on_cmd(Command&& c);
+  void fault_if_hooked(long long event);
   void serve_nudge(const mrtb_dds_Nudge& n);
   void on_data(const mrtb_dds_DataMsg& s);
   void wait(dds_entity_t ws, int64_t deadline);
-  Cmd next_cmd();
+  Command next_cmd();
   void await_fin();
   void await_sample(int s, uint32_t q, int64_t& deadline);
   // ---- real time (agent_realtime.cpp) ----
-  void run_realtime(const Cmd& start, long crash_at, long hang_at);
+  void run_realtime(const cmd::Start& start);
   void rt_on_data(Message&& m, int64_t sent_ns, int64_t arrival_ns);
   void on_arrival(netem::Arrival a, int sender, uint32_t seq);
   void rt_release(double now);
@@ -147,16 +146,18 @@ class Agent final : public ShellHost {
     const void* sample() const { return &rep; }
   };
   // The control link (control_link.hpp): reports out by rseq, commands in by cseq whichever path
-  // brought them (the bool: a BEGIN); the report stream's writers (reliable, retry path).
-  ControlLink<SentReport, std::pair<Cmd, bool>> link_;
+  // brought them (nullopt: a command of a kind this agent does not know, ignored in its place); the
+  // report stream's writers (reliable, retry path).
+  ControlLink<SentReport, std::optional<Command>> link_;
   ControlWriters rep_writers_;
   std::unique_ptr<RobotShell> shell_;
   netem::NetemShim<Message> shim_;  // the trial's samples between the data readers and the shell
-  std::deque<Cmd> cmds_;
+  std::deque<Command> cmds_;
   std::vector<mrtb_dds_Action> actions_;
   mrtb_dds_DataMsg out_{};
   std::vector<mrtb_dds_CellT> scratch_;
   long long event_ = 0;
+  long crash_at_ = -1, hang_at_ = -1;  // the trial's test hooks for this robot (-1: none)
   bool details_ = false;  // START asked for step details (the world writes an event log)
   bool stopped_ = false;
   long long foreign_ = 0, malformed_ = 0, stale_ = 0;

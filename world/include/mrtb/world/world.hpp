@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/link/commands.hpp"
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/control_dds.hpp"
 #include "mrtb/link/control_link.hpp"
@@ -46,8 +47,8 @@ class World {
   // A fresh trial: fresh engine and per-trial state, nothing carried over from an earlier trial.
   void begin_trial(const TrialSpec& spec, uint64_t run_id);
   // Session: every agent builds its fresh shell for the trial (BEGIN -> BEGUN); the per-trial "ready".
-  void begin_agents(const std::string& work_dir, int crash_agent, long crash_at, int hang_agent, long hang_at);
-  void quit_agents(long long event = 0, double clock = 0.0);
+  void begin_agents(const std::string& work_dir);
+  void quit_agents();
   // Ready barrier: our endpoints matched every agent's, and every agent reported READY (i.e. its own
   // endpoints matched ours and every peer's).
   void ready(double match_timeout_s);
@@ -77,22 +78,26 @@ class World {
 
  private:
   RexmitStats rexmit_;
+  // A report as the world takes it (to_rep): the header, and the fields of its kind's body (the others
+  // stay zero), named as in idl/mrtb_types.idl's ReportU.
   struct Rep {
     int robot = -1;
     uint64_t run_id = 0;
     uint8_t kind = 0;
     long long event = 0;
-    std::vector<mrtb_dds_Action> actions;
-    StepResult result;
-    double draw_hi = 0;
-    ShellCounters counters;
-    long long foreign = 0, discarded = 0, malformed = 0, t_participant = 0, t_matched = 0;
-    std::string algorithm, error;
-    double t_sim = 0, t_next = 0;
-    std::vector<double> lateness_ms, latency_ms;
+    long long t_participant = 0, t_matched = 0;  // READY
+    std::vector<mrtb_dds_Action> actions;        // STARTED, DRAW, STEP
+    double draw_hi = 0;                          // DRAW
+    StepResult result;                           // STEP
+    double t_sim = 0, t_next = 0;                // STEP (t_next also STARTED); real time
+    std::optional<StepEvent> detail;             // STEP with step details (event log on)
+    ShellCounters counters;                      // COUNTERS ...
+    std::string algorithm;
+    long long foreign = 0, discarded = 0, malformed = 0;
+    long long retries_served = 0, duplicates = 0;
+    std::vector<double> lateness_ms, latency_ms;  // real time
     long long late_samples = 0, delivered_samples = 0;
-    long long retries_served = 0, duplicates = 0;  // COUNTERS
-    std::optional<StepEvent> detail;  // REP_STEP with step details (event log on)
+    std::string error;  // ERROR
   };
   void check_detail(int rid, const StepEvent& d) const;
   RtStep rt_step(const Rep& rep) const;
@@ -100,10 +105,11 @@ class World {
   void realtime_outcome(TrialOutcome& out, std::vector<double> lateness_ms,
                         std::vector<double> latency, long long late, long long delivered);
   void rt_end(TrialStatus s, const std::string& why);
-  void command(int r, uint8_t kind, long long event, double clock, double value,
-               const std::vector<Envelope>* deliver = nullptr, const std::vector<Envelope>* drop = nullptr,
-               const char* text = "");
   // ---- the control link (world_link.cpp) ----
+  // The next command on robot r's stream (numbered, kept for re-sends, written).
+  void command(int r, CommandBody body);
+  void wake(int r, long long event, double clock, const std::vector<Envelope>& deliver,
+            const std::vector<Envelope>& drop);
   void take_all();
   static Rep to_rep(const mrtb_dds_Report& s);
   void on_report(const mrtb_dds_Report& s, bool via_copy);
@@ -140,19 +146,10 @@ class World {
   dds_entity_t pp_ = 0, t_cmd_ = 0, t_rep_ = 0, t_out_ = 0, r_rep_ = 0, w_out_ = 0, ws_ = 0, rc_rep_ = 0;
   std::vector<dds_entity_t> w_nudge_;
   dds_entity_t t_nudge_ = 0, t_cmd_retry_ = 0, t_rep_retry_ = 0, r_rep_retry_ = 0, rc_rep_retry_ = 0;
-  // A command as written (kept by the link and re-sent as is, same cseq, on the retry path), and the
-  // storage it points into.
-  struct SentCmd {
-    mrtb_dds_Command c{};
-    std::vector<mrtb_dds_Ref> deliver, drop;
-    std::string text;
-    const void* sample() const { return &c; }
-  };
   // Per robot: the control link (commands out by cseq, reports in by rseq, whichever path brought
   // them) and the command stream's writers.
-  std::vector<ControlLink<SentCmd, Rep>> links_;
+  std::vector<ControlLink<CommandSample, Rep>> links_;
   std::vector<ControlWriters> cmd_writers_;
-  std::vector<mrtb_dds_Ref> refs_a_, refs_b_;
   std::vector<int64_t> agent_t_participant_, agent_t_matched_;
   int64_t t_start_ = 0, t_begin_ = 0, t_participant_ = 0, t_matched_ = 0, t_ready_ = 0, t_started_ = 0, t_end_ = 0,
           t_stopped_ = 0;

@@ -1,7 +1,8 @@
 #pragma once
 // What the orchestrator gives a trial's processes: the trial description (mrtb/description/
-// trial_description.hpp: the trial spec plus the run's clock, scale and event-log wish) in the trial's
-// folder, and the key that decides which consecutive trials may share one set of processes.
+// trial_description.hpp: the trial spec plus the run's clock, scale and event-log wish, and the test
+// hooks) in the trial's folder, and the key that decides which consecutive trials may share one set of
+// processes.
 #include <string>
 
 #include "mrtb/description/trial_description.hpp"
@@ -12,8 +13,9 @@ namespace mrtb::dds {
 
 // The description the processes of trial `spec` of run `cfg` read.
 TrialDescription trial_description(const RunConfig& cfg, const TrialSpec& spec);
-// Writes DIR/trial.yaml (kTrialDescriptionFile).
-void write_trial_files(const RunConfig& cfg, const TrialSpec& spec, const std::string& dir);
+// Writes DIR/trial.yaml (kTrialDescriptionFile), with `hooks` (the teardown tests' faults) when set.
+void write_trial_files(const RunConfig& cfg, const TrialSpec& spec, const std::string& dir,
+                       const TestHooks& hooks = {});
 // What must be equal for two trials to share a session: the resolved config with the spec's sections
 // written back, minus the scenario file / trial selection (the per-trial part of the description).
 std::string session_key(const RunConfig& cfg, const TrialSpec& spec);

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/description/trial_description.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 
 namespace mrtb::dds {
@@ -16,11 +17,18 @@ namespace mrtb::dds {
 struct DdsRunnerOptions {
   std::string bin_dir;  // folder of mrtb-world / mrtb-agent; "" = $MRTB_BIN_DIR or this program's folder
   std::string pin;      // "" = $MRTB_DDS_PIN or "auto"; auto | off | <cpu>: every process of a run on one CPU
-  // Test hooks (hidden agent flags): agent `crash_agent` aborts / `hang_agent` hangs at that event.
+  // Test hooks: agent `crash_agent` aborts / `hang_agent` hangs at that event (from 1). They reach the
+  // agents in the trial's description (its test_hooks section), not in the control protocol.
   int crash_agent = -1;
   long crash_at_event = -1;
   int hang_agent = -1;
   long hang_at_event = -1;
+  TestHooks test_hooks() const {  // the hooks that can fire (an event before the first never comes)
+    TestHooks h;
+    if (crash_agent >= 0 && crash_at_event >= 1) h.crash = {crash_agent, crash_at_event};
+    if (hang_agent >= 0 && hang_at_event >= 1) h.hang = {hang_agent, hang_at_event};
+    return h;
+  }
 };
 
 struct ProcessRecord {
