@@ -22,7 +22,7 @@ int run(Vars& v, std::vector<std::string> words, std::string* err = nullptr) {
   ProcessArgs a("mrtb-test", "mrtb-test: a test program", "mrtb 9.9 (abc)");
   a.option("--trial", v.trial, true)
       .option("--robot", v.robot, true)
-      .option("--crash-at-event", v.at)
+      .option("--at-event", v.at)
       .option("--sample-timeout", v.timeout)
       .flag("--session", v.session);
   words.insert(words.begin(), "mrtb-test");
@@ -38,7 +38,7 @@ int run(Vars& v, std::vector<std::string> words, std::string* err = nullptr) {
 
 TEST(ProcessArgs, ReadsEveryKindOfOption) {
   Vars v;
-  EXPECT_EQ(run(v, {"--trial", "/t/trial.yaml", "--robot=3", "--crash-at-event", "-1", "--sample-timeout", "2.5",
+  EXPECT_EQ(run(v, {"--trial", "/t/trial.yaml", "--robot=3", "--at-event", "-1", "--sample-timeout", "2.5",
                     "--session"}),
             -1);
   EXPECT_EQ(v.trial, "/t/trial.yaml");
