@@ -1,9 +1,10 @@
 // The typed commands (commands.hpp): every kind written as its IDL sample and read back equal, with
 // only its own fields; the kept sample's storage reused for the next command; a kind no command has
-// is refused with its number.
+// is refused with its number; the control link's sender re-sends a kept command as written.
 #include <gtest/gtest.h>
 
 #include "mrtb/link/commands.hpp"
+#include "mrtb/link/control_link.hpp"
 
 using namespace mrtb::dds;
 
@@ -76,4 +77,38 @@ TEST(Commands, AKindNoCommandHasIsRefusedWithItsNumber) {
   std::string why;
   EXPECT_FALSE(from_idl(s, why).has_value());
   EXPECT_EQ(why, "unknown command kind 99");
+}
+
+// The world's end of the link keeps its last command as a CommandSample; a retry re-sends it, and
+// what the agent reads from the copy is the command as written (its refs point into the kept storage).
+TEST(Commands, TheLinksKeptCommandIsResentAsWritten) {
+  struct Transport {
+    std::vector<Command> reliable, copies;
+    static Command read(const CommandSample& m) {
+      std::string why;
+      return from_idl(m.c, why).value();
+    }
+    void write(const CommandSample& m) { reliable.push_back(read(m)); }
+    void write_copy(const CommandSample& m) { copies.push_back(read(m)); }
+  } t;
+  StreamSender<CommandSample> out;
+  auto send = [&](CommandBody b) {
+    Command c;
+    c.run_id = 7;
+    c.robot = 1;
+    c.cseq = out.next_seq();
+    c.body = std::move(b);
+    to_idl(c, out.last());
+    out.write(t, false);
+  };
+  send(cmd::Begin{"/w/trial_0"});
+  send(cmd::Wake{1, 0.5, {{0, 1}, {2, 1}}, {{3, 1}}});
+  ASSERT_TRUE(out.resend(t));
+  ASSERT_EQ(t.copies.size(), 1u);
+  EXPECT_EQ(t.copies[0].cseq, 2u);
+  const auto* w = std::get_if<cmd::Wake>(&t.copies[0].body);
+  ASSERT_NE(w, nullptr);
+  EXPECT_EQ(w->deliver, (std::vector<cmd::Ref>{{0, 1}, {2, 1}}));
+  EXPECT_EQ(w->drop, (std::vector<cmd::Ref>{{3, 1}}));
+  EXPECT_EQ(std::get<cmd::Begin>(t.reliable[0].body).trial_dir, "/w/trial_0");
 }
