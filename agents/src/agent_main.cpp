@@ -5,7 +5,8 @@
 //              [--match-timeout S]
 // T is a trial description (mrtb/description/trial_description.hpp): the session's first trial's, whose
 // robots and clock the session keeps; the trials come as BEGIN commands naming their folders, and the
-// process's output (stdout / stderr, the log) goes to each trial's agent_NN.log from its BEGIN on.
+// process's output (stdout / stderr, the log) goes to each trial's agent_NN.log from its BEGIN on;
+// each trial's description may hold test hooks (the teardown tests' faults).
 // (CYCLONEDDS_URI names the run's XML.) agent_main is the whole process: mrtb-agent's main
 // (agent_exe.cpp) and a zygote-forked child (mrtb-zygote, zygote/src/zygote_main.cpp) call it.
 #include <fcntl.h>
@@ -71,16 +72,18 @@ int mrtb::dds::agent_main(int argc, char** argv) {
     // SCHED_BATCH for a virtual-clock process, before its participant (and so any Cyclone thread)
     // exists; a real-time process keeps the normal policy, its timers must wake it on time.
     if (desc.clock == ClockMode::Virtual) use_batch_scheduling();
-    // A trial's BEGIN: from now on the output goes to the trial folder's log, the spec from its trial.yaml.
-    auto load = [name](const std::string& dir) {
+    // A trial's BEGIN: from now on the output goes to the trial folder's log; the trial as this robot
+    // takes it from the folder's trial.yaml: the spec and its own test hooks.
+    auto load = [name, robot](const std::string& dir) {
       redirect_output(dir + "/" + name + ".log");
-      return load_trial_description(dir + "/" + kTrialDescriptionFile).spec;
+      const TrialDescription d = load_trial_description(dir + "/" + kTrialDescriptionFile);
+      return Agent::TrialSetup{d.spec, d.hooks.crash.at(robot), d.hooks.hang.at(robot)};
     };
     agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout, load, name);
     if (desc.clock == ClockMode::Realtime) agent->set_realtime(desc.realtime_scale);
     log->debug("participant and endpoints created");
     agent->wait_matched(match_timeout);
-    agent->run(-1, -1);  // each trial's crash / hang test hooks come with its BEGIN
+    agent->run();
     // The world holds our counters and has told us to go: nothing of ours is needed any more, so skip
     // the participant's orderly deletion (tens of ms of lingering for acks on a loaded 2-core machine).
     log->info("quit: exit 0");

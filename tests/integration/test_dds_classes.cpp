@@ -71,7 +71,7 @@ TEST(DdsWorldAgent, OneProcessTrialEqualsTheInprocessRunner) {
   for (int r = 0; r < spec.robots; ++r) {
     auto load = [&spec, d](const std::string& dir) {
       if (dir != d) throw std::runtime_error("BEGIN names " + dir + ", not " + d);
-      return spec;
+      return dds::Agent::TrialSetup{spec, -1, -1};
     };
     agents.push_back(std::make_unique<dds::Agent>(spec.robots, r, session_id, dom, quiet_log("agent"), 10.0, 60.0, load,
                                                   dds::agent_process_name(r)));
@@ -82,7 +82,7 @@ TEST(DdsWorldAgent, OneProcessTrialEqualsTheInprocessRunner) {
     threads.emplace_back([&, r] {
       try {
         agents[size_t(r)]->wait_matched(30.0);
-        agents[size_t(r)]->run(-1, -1);
+        agents[size_t(r)]->run();
       } catch (const std::exception& e) {
         agent_errors[size_t(r)] = e.what();
       }
@@ -92,7 +92,7 @@ TEST(DdsWorldAgent, OneProcessTrialEqualsTheInprocessRunner) {
     dds::World w(spec.robots, session_id, dom, quiet_log("world"), 60.0);
     w.ready(30.0);
     w.begin_trial(spec, run_id);
-    w.begin_agents(d, -1, -1, -1, -1);  // BEGIN -> BEGUN
+    w.begin_agents(d);  // BEGIN -> BEGUN
     w.run();
     got = w.finish();  // STOP, counters
     w.quit_agents();   // QUIT, BYE, FIN
@@ -123,8 +123,8 @@ TEST(DdsWorldAgent, AgentAloneFailsAtTheReadyBarrier) {
   const TrialSpec spec = spec_of(d, "nearest", "{model: ideal}", 0);
   dds::Agent a(
       spec.robots, 1, 0xdef0000u + uint64_t(::getpid()), dom, quiet_log("agent"), 1.0, 1.0,
-      [&spec](const std::string&) { return spec; }, "agent_01");
-  a.begin_trial(spec, 0xdef0000u + uint64_t(::getpid()));
+      [&spec](const std::string&) { return dds::Agent::TrialSetup{spec, -1, -1}; }, "agent_01");
+  a.begin_trial({spec, -1, -1}, 0xdef0000u + uint64_t(::getpid()));
   try {
     a.wait_matched(0.3);
     FAIL() << "ready barrier passed without the world";

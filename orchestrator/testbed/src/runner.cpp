@@ -214,7 +214,7 @@ TrialOutcome DdsRunner::run(const RunConfig& cfg, const TrialSpec& spec, const s
   stats_ = DdsRunStats{};
   fs::create_directories(work_dir);
   const std::string wd = fs::absolute(work_dir).lexically_normal().string();
-  write_trial_files(cfg, spec, wd);
+  write_trial_files(cfg, spec, wd, opt_.test_hooks());
   fs::remove(wd + "/outcome.yaml");
   fs::remove(wd + "/timing.yaml");
   return run_in_session(cfg, spec, wd, t_call);
