@@ -340,7 +340,7 @@ TEST(TrialDescription, TestHooksRoundTripAndAreRefusedWhenUnknown) {
       ADD_FAILURE() << "accepted";
     } catch (const InputError& e) {
       const std::string m = e.what();
-      EXPECT_EQ(m.rfind(path + ": ", 0), 0u) << m;
+      EXPECT_EQ(m.rfind(path + ":", 0), 0u) << m;  // PATH:LINE: where the value is in the file
       EXPECT_NE(m.find(c.message), std::string::npos) << m;
       EXPECT_EQ(m.find('\n'), std::string::npos) << m;
     }
