@@ -3,7 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
+#include <optional>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 
+#include "mrtb/core/scratch_dir.hpp"
 #include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/description/yaml_util.hpp"
@@ -97,38 +98,26 @@ std::string scenarios_text(const std::vector<Scenario>& sc) {
   return ss.str();
 }
 
-// parse_run_config needs a scenario file; a generated set is written to a private temporary file
-// for the duration of the parse.
+// parse_run_config needs a scenario file; a generated set is written into a private scratch folder
+// (mkdtemp) for the duration of the parse.
 RunConfig parse_set_config(const YAML::Node& base, const ScenarioSet& s, const std::string& file,
                            const std::string& base_dir) {
   YAML::Node root = YAML::Clone(base);
   if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root["mission"] || root["mission"].IsNull()) root["mission"] = YAML::Node(YAML::NodeType::Map);
   YAML::Node m = root["mission"];
-  std::string tmp;
+  std::optional<ScratchDir> tmp;  // a generated set's file, in a private folder removed after the parse
   if (s.generated) {
-    static std::atomic<int> counter{0};
-    tmp = (fs::temp_directory_path() /
-           ("mrtb-campaign-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".csv"))
-              .string();
-    write_file_atomic(tmp, scenarios_text(s.scenarios));
-    m["scenario_file"] = tmp;
+    tmp.emplace("mrtb-campaign", file);
+    const std::string path = tmp->path() + "/scenarios.csv";
+    write_file_atomic(path, scenarios_text(s.scenarios));
+    m["scenario_file"] = path;
     m["grid_size"] = s.grid;
     m["robots"] = s.robots;
   } else {
     m["scenario_file"] = s.file;
   }
-  try {
-    RunConfig c = parse_run_config(root, file, base_dir);
-    if (!tmp.empty()) fs::remove(tmp);
-    return c;
-  } catch (...) {
-    if (!tmp.empty()) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-    }
-    throw;
-  }
+  return parse_run_config(root, file, base_dir);
 }
 
 }  // namespace

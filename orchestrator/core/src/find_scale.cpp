@@ -10,6 +10,7 @@
 #include <system_error>
 
 #include "mrtb/core/errors.hpp"
+#include "mrtb/core/scratch_dir.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/trial.hpp"
@@ -22,26 +23,6 @@ const std::vector<double>& find_scale_ladder() {
   static const std::vector<double> ladder{0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0};
   return ladder;
 }
-
-namespace {
-
-// A private scratch folder (mkdtemp: a new 0700 directory, never one another user planted), removed
-// with everything the trials wrote in it.
-struct Scratch {
-  std::string dir;
-  Scratch() {
-    const char* t = std::getenv("TMPDIR");
-    std::string tmpl = std::string(t && *t ? t : "/tmp") + "/mrtb-find-scale-XXXXXX";
-    if (!::mkdtemp(tmpl.data())) throw InputError("--find-scale: cannot make a scratch folder in " + tmpl);
-    dir = tmpl;
-  }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
-
-}  // namespace
 
 FindScaleResult find_realtime_scale(RunConfig cfg, std::ostream& out, double max_scale) {
   if (cfg.testbed.clock != ClockMode::Realtime)
@@ -58,7 +39,7 @@ FindScaleResult find_realtime_scale(RunConfig cfg, std::ostream& out, double max
   if (i == ladder.size()) i = ladder.size() - 1;
   auto runner = make_runner(transport_name(cfg.testbed.transport));
   runner->preflight(cfg);
-  Scratch scratch;
+  const ScratchDir scratch("mrtb-find-scale", "--find-scale");
   StopSignals stop_guard("mrtb run --find-scale");
   FindScaleResult res;
   int attempt = 0;
@@ -70,7 +51,7 @@ FindScaleResult find_realtime_scale(RunConfig cfg, std::ostream& out, double max
     scan_selected_scenarios(cfg, [&](const Scenario& sc) {
       if (stop_requested()) return false;
       const TrialSpec spec = make_trial_spec(cfg, sc);
-      const std::string work = scratch.dir + "/" + std::to_string(attempt++);
+      const std::string work = scratch.path() + "/" + std::to_string(attempt++);
       fs::create_directories(work);
       const TrialOutcome o = runner->run(cfg, spec, work);
       ++trials;
