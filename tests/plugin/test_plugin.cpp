@@ -24,6 +24,7 @@
 #include "mrtb/testbed/runner.hpp"
 
 #include "support/config_errors.hpp"
+#include "support/dds_equality.hpp"
 #include "support/test_util.hpp"
 #include "support/trial_util.hpp"
 
@@ -250,20 +251,9 @@ TEST(PluginEquivalence, GreedyTablesAreByteIdenticalInProcessAndOverDds) {
   for (std::string params : {"{}", "{protect_claims: true, tie_break: random}"}) {
     std::string d = tmpdir(params.size() > 2 ? "eq-prot" : "eq");
     RunConfig c = load_run_config(write_config(d, greedy(params), "{model: bernoulli, p: 0.25}", 3));
-    auto scs = load_selected_scenarios(c);
-    dds::DdsRunner runner(opts());
-    for (size_t t = 0; t < scs.size(); ++t) {
-      TrialSpec spec = make_trial_spec(c, scs[t]);
-      TrialOutcome ref = run_trial_inproc(spec);
-      ASSERT_EQ(ref.status, TrialStatus::Completed) << ref.error;
-      TrialOutcome got = runner.run(c, spec, d + "/trial_" + std::to_string(t));
-      ASSERT_NE(got.status, TrialStatus::Error) << got.error;
-      EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << params << " trial " << t;
+    test::expect_dds_equals_inproc(c, d, params, [](const TrialSpec& spec, const TrialOutcome& ref) {
       EXPECT_NE(tables_text(spec, ref).find("plugin:"), std::string::npos) << "claims counted as topic plugin";
-    }
-    const uint64_t sid = runner.last_stats().session_id;
-    runner.end_session();
-    EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+    });
   }
 }
 

@@ -21,6 +21,7 @@
 #include "mrtb/testbed/runner.hpp"
 
 #include "support/config_errors.hpp"
+#include "support/dds_equality.hpp"
 #include "support/test_util.hpp"
 #include "support/trial_util.hpp"
 
@@ -202,43 +203,19 @@ TEST(PythonEquivalence, GreedyTablesAreByteIdenticalInProcessOverDdsAndAcrossRun
   const std::string d = tmpdir("eq");
   RunConfig c = load_run_config(
       write_config(d, py("greedy_claim", "GreedyClaim", kExamples, "{tie_break: random, claim_timeout_s: 45}"), 3));
-  auto scs = load_selected_scenarios(c);
-  dds::DdsRunner runner(opts());
-  for (size_t t = 0; t < scs.size(); ++t) {
-    TrialSpec spec = make_trial_spec(c, scs[t]);
-    TrialOutcome ref = run_trial_inproc(spec);
-    ASSERT_EQ(ref.status, TrialStatus::Completed) << ref.error;
-    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, run_trial_inproc(spec))) << "repeated, trial " << t;
-    TrialOutcome got = runner.run(c, spec, d + "/trial_" + std::to_string(t));
-    ASSERT_NE(got.status, TrialStatus::Error) << got.error;
-    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << "dds, trial " << t;
-  }
-  const uint64_t sid = runner.last_stats().session_id;
-  runner.end_session();
-  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+  test::expect_dds_equals_inproc(c, d, "greedy_claim", [](const TrialSpec& spec, const TrialOutcome& ref) {
+    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, run_trial_inproc(spec))) << "repeated in-process run";
+  });
 }
-
-// ---------------- configuration errors: one line, the key, the allocator's own message ----------------
 
 TEST(PythonEquivalence, HipcPortTablesAreByteIdenticalInProcessAndOverDds) {
   const std::string d = tmpdir("eq-hipc");
   std::string port = py("hipc", "Hipc", kExamples);
   port.back() = ' ';
-  RunConfig c = load_run_config(write_config(d, port + ", bundle_length: 3}", 3));
-  auto scs = load_selected_scenarios(c);
-  dds::DdsRunner runner(opts());
-  for (size_t t = 0; t < scs.size(); ++t) {
-    TrialSpec spec = make_trial_spec(c, scs[t]);
-    TrialOutcome ref = run_trial_inproc(spec);
-    ASSERT_EQ(ref.status, TrialStatus::Completed) << ref.error;
-    TrialOutcome got = runner.run(c, spec, d + "/trial_" + std::to_string(t));
-    ASSERT_NE(got.status, TrialStatus::Error) << got.error;
-    EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << "dds, trial " << t;
-  }
-  const uint64_t sid = runner.last_stats().session_id;
-  runner.end_session();
-  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+  test::expect_dds_equals_inproc(load_run_config(write_config(d, port + ", bundle_length: 3}", 3)), d, "hipc.py");
 }
+
+// ---------------- configuration errors: one line, the key, the allocator's own message ----------------
 
 TEST(PythonConfig, ImportErrorMissingClassAndBadParamsAreOneLineErrors) {
   const std::string d = tmpdir("config");
