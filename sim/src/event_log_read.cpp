@@ -320,6 +320,7 @@ void EventLogParser::finish(bool allow_truncated) {
     if (!std::holds_alternative<FateEvent>(e)) t = std::max(t, std::visit([](const auto& x) { return x.t; }, e));
   char at[64];
   std::snprintf(at, sizeof at, "%.3f", t);
+  log_.truncated_at = t;
   log_.truncation = std::string("no end record after line ") + std::to_string(lineno_) + " (t = " + at + " s" +
                     (cut ? "; a partial last line dropped" : "") + ")";
   partial_.clear();

@@ -20,15 +20,11 @@ namespace mrtb::cli {
 namespace {
 // The simulated time a log reaches: its end record's, or (a truncated log) its last record's.
 double log_end_time(const EventLog& log) {
-  if (log.ended) return std::get<EndEvent>(log.events.back()).t;
-  return state_after(log, log.events.size()).clock;
+  return log.ended ? std::get<EndEvent>(log.events.back()).t : log.truncated_at;
 }
 
 // Frame i of n: the state at simulated time end * i / (n - 1) (n = 1: the end).
-double frame_time(const EventLog& log, int i, int n) {
-  const double end = log_end_time(log);
-  return n <= 1 ? end : end * double(i) / double(n - 1);
-}
+double frame_time(double end, int i, int n) { return n <= 1 ? end : end * double(i) / double(n - 1); }
 }  // namespace
 
 void add_replay_command(CLI::App& app) {
@@ -83,8 +79,9 @@ void add_replay_command(CLI::App& app) {
       did = true;
     }
     if (o->frames > 0) {
+      const double end = log_end_time(log);
       for (int i = 0; i < o->frames; ++i) {
-        const double t = frame_time(log, i, o->frames);
+        const double t = frame_time(end, i, o->frames);
         std::cout << "=== frame " << i << "/" << o->frames << " at t=" << t << " s ===\n"
                   << render_frame(state_after(log, records_until(log, t)), fo);
       }

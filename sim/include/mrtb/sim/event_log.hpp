@@ -113,6 +113,7 @@ struct EventLog {
   // Read with `allow_truncated`: the log stops before its end record (a process was killed); what it
   // says, e.g. "no end record after line 812 (t = 31.4 s)". Empty for a complete log.
   std::string truncation;
+  double truncated_at = 0;  // with `truncation`: the latest time its records reach
   bool truncated() const { return !truncation.empty(); }
 };
 
