@@ -5,9 +5,11 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <set>
 
 #include "mrtb/core/format.hpp"
 #include "mrtb/description/archive.hpp"
+#include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/robot/plugin_allocator.hpp"
 
 namespace mrtb {
@@ -16,6 +18,9 @@ namespace fs = std::filesystem;
 using yamlx::Ctx;
 
 namespace {
+
+// The allocator section's keys that parse_plugin reads (docs/writing-an-allocator.md, docs/python.md).
+const std::set<std::string> kPluginKeys = {"plugin", "plugin_path", "plugin_sha256", "params", "module", "class", "path"};
 
 // allocator.plugin_path: the folders searched for a plugin given by name, resolved against `base_dir`.
 std::vector<std::string> plugin_search_path(const Ctx& ctx, const YAML::Node& n, const std::string& base_dir) {
@@ -89,12 +94,8 @@ void parse_plugin(const Ctx& ctx, const YAML::Node& n, const std::string& base_d
 }  // namespace
 
 AllocatorConfig parse_allocator(const Ctx& ctx, const YAML::Node& n, const std::string& base_dir) {
-  const std::string p = "allocator";
-  ctx.only_keys(n, p,
-                {"name", "bundle_length", "max_candidate_cells", "hipc_stall_recovery", "plugin", "plugin_path",
-                 "params", "plugin_sha256", "module", "class", "path"});
   AllocatorConfig a;
-  a.name = ctx.get<std::string>(n, p, "name", "acbba");
+  archive::load_section(ctx, n, "allocator", [&](auto* ar) { a.Serialize(ar); }, kPluginKeys);
   auto names = allocator_names();
   names.push_back(kPluginAllocatorName);
   names.push_back(kPythonAllocatorName);
@@ -104,31 +105,14 @@ AllocatorConfig parse_allocator(const Ctx& ctx, const YAML::Node& n, const std::
     ctx.fail("allocator.name", "unknown allocator '" + a.name + "' (known: " + known + ")");
   }
   parse_plugin(ctx, n, base_dir, a);
-  a.bundle_length = ctx.get<int>(n, p, "bundle_length", 3);
-  if (a.bundle_length < 1)
-    ctx.fail("allocator.bundle_length", "must be >= 1 (got " + std::to_string(a.bundle_length) + ")");
-  if (a.bundle_length > kMaxBundleLength)
-    ctx.fail("allocator.bundle_length",
-             "must be <= " + std::to_string(kMaxBundleLength) + " (got " + std::to_string(a.bundle_length) + ")");
-  a.max_candidate_cells = ctx.get_opt<int>(n, p, "max_candidate_cells");
-  if (a.max_candidate_cells && *a.max_candidate_cells < 1) ctx.fail("allocator.max_candidate_cells", "must be >= 1");
-  std::string hs = ctx.get<std::string>(n, p, "hipc_stall_recovery", "mark_peers");
-  if (hs == "mark_peers")
-    a.hipc_stall_recovery = HipcStallRecovery::MarkPeers;
-  else if (hs == "reset_only")
-    a.hipc_stall_recovery = HipcStallRecovery::ResetOnly;
-  else
-    ctx.fail("allocator.hipc_stall_recovery", "must be mark_peers or reset_only (got '" + hs + "')");
   return a;
 }
 
-void emit_allocator(YAML::Emitter& o, const AllocatorConfig& a) {
+void emit_allocator(YAML::Emitter& o, const AllocatorConfig& a0) {
+  AllocatorConfig a = a0;
   o << YAML::BeginMap;
-  o << YAML::Key << "name" << YAML::Value << a.name;
-  o << YAML::Key << "bundle_length" << YAML::Value << a.bundle_length;
-  if (a.max_candidate_cells) o << YAML::Key << "max_candidate_cells" << YAML::Value << *a.max_candidate_cells;
-  o << YAML::Key << "hipc_stall_recovery" << YAML::Value
-    << (a.hipc_stall_recovery == HipcStallRecovery::MarkPeers ? "mark_peers" : "reset_only");
+  archive::YamlDumper d(o);
+  a.Serialize(&d);
   if (!a.plugin.empty()) {
     o << YAML::Key << "plugin" << YAML::Value << a.plugin;
     if (!a.plugin_sha256.empty()) o << YAML::Key << "plugin_sha256" << YAML::Value << a.plugin_sha256;
@@ -184,6 +168,46 @@ CapsConfig parse_caps(const Ctx& ctx, const YAML::Node& n) {
 void emit_caps(YAML::Emitter& o, const CapsConfig& c0) {
   CapsConfig c = c0;
   archive::dump_section(o, [&](auto* a) { c.Serialize(a); });
+}
+
+std::map<std::string, std::set<std::string>> settings_section_keys() {
+  AllocatorConfig a;
+  ShellConfig s;
+  SchedulerConfig sc;
+  CapsConfig c;
+  return {{"allocator", archive::section_keys([&](auto* ar) { a.Serialize(ar); }, kPluginKeys)},
+          {"timing", archive::section_keys([&](auto* ar) {
+             s.SerializeTiming(ar);
+             sc.Serialize(ar);
+           })},
+          {"planner", archive::section_keys([&](auto* ar) { s.planner.Serialize(ar); })},
+          {"shell", archive::section_keys([&](auto* ar) { s.Serialize(ar); })},
+          {"caps", archive::section_keys([&](auto* ar) { c.Serialize(ar); })}};
+}
+
+void parse_settings(const Ctx& ctx, const YAML::Node& root, int robots, const std::string& base_dir,
+                    TrialSettings& s) {
+  s.allocator = parse_allocator(ctx, root["allocator"], base_dir);
+  s.channel = parse_channel(ctx, root["channel"], "channel", robots);
+  parse_timing(ctx, root["timing"], s.shell, s.scheduler);
+  parse_planner(ctx, root["planner"], s.shell.planner);
+  parse_shell(ctx, root["shell"], s.shell);
+  s.caps = parse_caps(ctx, root["caps"]);
+}
+
+void emit_settings(YAML::Emitter& o, const TrialSettings& s) {
+  o << YAML::Key << "allocator" << YAML::Value;
+  emit_allocator(o, s.allocator);
+  o << YAML::Key << "channel" << YAML::Value;
+  emit_channel(o, s.channel);
+  o << YAML::Key << "timing" << YAML::Value;
+  emit_timing(o, s.shell, s.scheduler);
+  o << YAML::Key << "planner" << YAML::Value;
+  emit_planner(o, s.shell.planner);
+  o << YAML::Key << "shell" << YAML::Value;
+  emit_shell(o, s.shell);
+  o << YAML::Key << "caps" << YAML::Value;
+  emit_caps(o, s.caps);
 }
 
 }  // namespace mrtb

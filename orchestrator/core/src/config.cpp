@@ -7,8 +7,10 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <set>
 
 #include "mrtb/core/format.hpp"
+#include "mrtb/description/archive.hpp"
 #include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/description/sections.hpp"
 #include "mrtb/description/yaml_util.hpp"
@@ -139,15 +141,15 @@ void parse_hosts(const Ctx& ctx, const YAML::Node& n, TestbedConfig& t) {
     if (!hs.IsSequence()) ctx.fail("testbed.hosts", "must be a list of {name, launcher, interface, address}");
     for (size_t i = 0; i < hs.size(); ++i) {
       const std::string p = "testbed.hosts[" + std::to_string(i) + "]";
-      auto h = hs[i];
-      ctx.only_keys(h, p, {"name", "launcher", "interface", "address", "bin_dir"});
+      const YAML::Node h = hs[i];
       TestbedConfig::Host host;
-      host.name = ctx.require<std::string>(h, p, "name");
+      archive::load_section(ctx, h, p, [&](auto* a) { host.Serialize(a); });
+      for (const char* k : {"name", "interface", "address"})
+        if (!h[k]) ctx.fail(h, p + "." + k, "is required");
       if (!host_word_ok(host.name) || host.name.find_first_of("@:") != std::string::npos)
         ctx.fail(p + ".name", "must be letters, digits, '_', '-', '.' (got '" + host.name + "')");
       for (auto& o : t.hosts)
         if (o.name == host.name) ctx.fail(p + ".name", "duplicate host name '" + host.name + "'");
-      host.launcher = ctx.get<std::string>(h, p, "launcher", host.launcher);
       {
         const auto sp = host.launcher.find(' ');
         const std::string kind = host.launcher.substr(0, sp);
@@ -162,9 +164,7 @@ void parse_hosts(const Ctx& ctx, const YAML::Node& n, TestbedConfig& t) {
           ctx.fail(p + ".launcher", "must be 'local', 'ssh HOST' or 'netns NAME' (got '" + host.launcher + "')");
         }
       }
-      host.interface = ctx.require<std::string>(h, p, "interface");
       if (!host_word_ok(host.interface)) ctx.fail(p + ".interface", "bad interface '" + host.interface + "'");
-      host.address = ctx.require<std::string>(h, p, "address");
       {
         unsigned char b[16];
         if (inet_pton(AF_INET, host.address.c_str(), b) == 1) {
@@ -178,7 +178,6 @@ void parse_hosts(const Ctx& ctx, const YAML::Node& n, TestbedConfig& t) {
           ctx.fail(p + ".address", "must be an IPv4 or IPv6 address (got '" + host.address + "')");
         }
       }
-      host.bin_dir = ctx.get<std::string>(h, p, "bin_dir", "");
       if (!host.bin_dir.empty() && (host.bin_dir[0] != '/' || host.bin_dir.find_first_of("'\n") != std::string::npos))
         ctx.fail(p + ".bin_dir", "must be an absolute path without quotes (got '" + host.bin_dir + "')");
       t.hosts.push_back(host);
@@ -229,121 +228,76 @@ EventLogMode parse_event_log_value(const YAML::Node& v, const std::string& file,
       (v.IsScalar() ? " (got '" + s + "')" : std::string(" (got a ") + (v.IsMap() ? "mapping)" : "sequence)")));
 }
 
+namespace {
+
+// The keys of testbed: and output: that their loaders read themselves.
+const std::set<std::string> kTestbedOwnKeys = {"hosts", "world_host", "agent_hosts"};
+const std::set<std::string> kOutputOwnKeys = {"event_log"};
+
+void parse_mission(const Ctx& ctx, const YAML::Node& n, const std::string& base_dir, MissionConfig& m) {
+  const std::string p = "mission";
+  if (!n) ctx.fail(p, "is required");
+  archive::load_section(ctx, n, p, [&](auto* a) { m.Serialize(a); });
+  if (m.robots > m.grid_size)
+    ctx.fail("mission.robots", "more robots (" + std::to_string(m.robots) + ") than the grid side (" +
+                                   std::to_string(m.grid_size) + ")");
+  if (m.robots > kMaxRobots)
+    ctx.fail("mission.robots", "at most " + std::to_string(kMaxRobots) + " robots (two-digit ids; got " +
+                                   std::to_string(m.robots) + ")");
+  if (!n["scenario_file"]) ctx.fail(n, "mission.scenario_file", "is required");
+  fs::path sp(m.scenario_file);
+  m.scenario_path = sp.is_absolute() ? sp.string() : (fs::path(base_dir) / sp).lexically_normal().string();
+}
+
+void parse_seed(const Ctx& ctx, const YAML::Node& n, SeedConfig& s) {
+  if (n && n.IsScalar()) {  // `seed: N`, the base
+    const long long v = ctx.as<long long>(n, "seed");
+    if (v < 0) ctx.fail(n, "seed", "must be >= 0 (got " + std::to_string(v) + ")");
+    s.base = uint64_t(v);
+    return;
+  }
+  archive::load_section(ctx, n, "seed", [&](auto* a) { s.Serialize(a); });
+}
+
+void parse_testbed(const Ctx& ctx, const YAML::Node& n, TestbedConfig& t) {
+  archive::load_section(ctx, n, "testbed", [&](auto* a) { t.Serialize(a); }, kTestbedOwnKeys);
+  if (std::string why = xml_fragment_problem(t.cyclonedds_xml); !why.empty()) ctx.fail("testbed.cyclonedds_xml", why);
+  parse_hosts(ctx, n, t);
+}
+
+void parse_output(const Ctx& ctx, const YAML::Node& n, RunConfig& c) {
+  archive::load_section(ctx, n, "output", [&](auto* a) { c.SerializeOutput(a); }, kOutputOwnKeys);
+  if (n && n["event_log"]) c.event_log = parse_event_log_value(n["event_log"], ctx.file(), "output.event_log");
+}
+
+// Real time: the agents decide every (message, receiver) fate on arrival, from the counter-based
+// local source; an unspecified `decisions` means local, an explicit `sequenced` has no meaning.
+void resolve_realtime(const Ctx& ctx, const YAML::Node& root, RunConfig& c) {
+  if (c.testbed.clock != ClockMode::Realtime) return;
+  if (auto ch = root["channel"]; ch && ch.IsMap() && ch["decisions"] && ch["decisions"].as<std::string>() == "sequenced")
+    ctx.fail("channel.decisions",
+             "sequenced decisions need the virtual clock's sequencer; with testbed.clock realtime every agent "
+             "decides on arrival (omit the key or write local)");
+  c.channel.decisions = netem::DecisionSource::Local;
+  if (auto [key, why] = realtime_problem(c); !key.empty()) ctx.fail(key, why);
+}
+
+}  // namespace
+
 RunConfig parse_run_config(const YAML::Node& root, const std::string& file, const std::string& base_dir) {
   Ctx ctx(file, root);
   RunConfig c;
   c.source_file = file;
   if (!root || root.IsNull()) throw InputError(file + ": empty config");
-  ctx.only_keys(root, "",
-                {"mission", "allocator", "channel", "timing", "planner", "shell", "caps", "seed", "testbed", "output"});
-
-  // mission
-  {
-    auto n = root["mission"];
-    const std::string p = "mission";
-    if (!n) ctx.fail(p, "is required");
-    ctx.only_keys(n, p, {"grid_size", "robots", "layout", "scenario_file", "first_trial", "num_trials"});
-    auto& m = c.mission;
-    m.grid_size = ctx.get<int>(n, p, "grid_size", m.grid_size);
-    if (m.grid_size < 2) ctx.fail("mission.grid_size", "must be >= 2 (got " + std::to_string(m.grid_size) + ")");
-    if (m.grid_size > kMaxGridSide)
-      ctx.fail("mission.grid_size",
-               "must be <= " + std::to_string(kMaxGridSide) + " (got " + std::to_string(m.grid_size) + ")");
-    m.robots = ctx.get<int>(n, p, "robots", m.robots);
-    if (m.robots < 1) ctx.fail("mission.robots", "must be >= 1 (got " + std::to_string(m.robots) + ")");
-    if (m.robots > m.grid_size)
-      ctx.fail("mission.robots", "more robots (" + std::to_string(m.robots) + ") than the grid side (" +
-                                     std::to_string(m.grid_size) + ")");
-    if (m.robots > kMaxRobots)
-      ctx.fail("mission.robots", "at most " + std::to_string(kMaxRobots) + " robots (two-digit ids; got " +
-                                     std::to_string(m.robots) + ")");
-    m.layout = ctx.get<std::string>(n, p, "layout", m.layout);
-    if (m.layout != "edge_even") ctx.fail("mission.layout", "only 'edge_even' is supported (got '" + m.layout + "')");
-    m.scenario_file = ctx.require<std::string>(n, p, "scenario_file");
-    fs::path sp(m.scenario_file);
-    m.scenario_path = sp.is_absolute() ? sp.string() : (fs::path(base_dir) / sp).lexically_normal().string();
-    m.first_trial = ctx.get<int>(n, p, "first_trial", 0);
-    if (m.first_trial < 0) ctx.fail("mission.first_trial", "must be >= 0");
-    m.num_trials = ctx.get_opt<int>(n, p, "num_trials");
-    if (m.num_trials && *m.num_trials < 1) ctx.fail("mission.num_trials", "must be >= 1");
-    if (m.num_trials && *m.num_trials > kMaxScenarioRows)
-      ctx.fail("mission.num_trials", "must be <= " + std::to_string(kMaxScenarioRows));
-  }
-  c.allocator = parse_allocator(ctx, root["allocator"], base_dir);
-  c.channel = parse_channel(ctx, root["channel"], "channel", c.mission.robots);
-  parse_timing(ctx, root["timing"], c.shell, c.scheduler);
-  parse_planner(ctx, root["planner"], c.shell.planner);
-  parse_shell(ctx, root["shell"], c.shell);
-  c.caps = parse_caps(ctx, root["caps"]);
-  // seed
-  if (auto n = root["seed"]) {
-    if (n.IsScalar()) {
-      long v = ctx.as<long>(n, "seed");
-      if (v < 0) ctx.fail("seed", "must be >= 0");
-      c.seed.base = uint64_t(v);
-    } else {
-      ctx.only_keys(n, "seed", {"base", "mode"});
-      long v = ctx.get<long>(n, "seed", "base", 0);
-      if (v < 0) ctx.fail("seed.base", "must be >= 0");
-      c.seed.base = uint64_t(v);
-      std::string m = ctx.get<std::string>(n, "seed", "mode", "per_trial");
-      if (m == "per_trial")
-        c.seed.mode = SeedMode::PerTrial;
-      else if (m == "run_trials")
-        c.seed.mode = SeedMode::RunTrials;
-      else
-        ctx.fail("seed.mode", "must be per_trial or run_trials (got '" + m + "')");
-    }
-  }
-  // testbed
-  {
-    auto n = root["testbed"];
-    const std::string p = "testbed";
-    ctx.only_keys(n, p,
-                  {"transport", "wall_clock_limit_s", "teardown_grace_s", "clock", "realtime_scale", "realtime_policy",
-                   "domain_base", "reuse_processes", "cyclonedds_xml", "hosts", "world_host", "agent_hosts"});
-    auto& t = c.testbed;
-    if (const std::string e = parse_transport(ctx.get<std::string>(n, p, "transport", "dds"), t.transport); !e.empty())
-      ctx.fail("testbed.transport", e);
-    t.wall_clock_limit_s = ctx.get<double>(n, p, "wall_clock_limit_s", t.wall_clock_limit_s);
-    if (t.wall_clock_limit_s <= 0) ctx.fail("testbed.wall_clock_limit_s", "must be > 0");
-    ctx.check_range(t.wall_clock_limit_s, 0, kMaxSeconds, "testbed.wall_clock_limit_s");
-    t.teardown_grace_s = ctx.get<double>(n, p, "teardown_grace_s", t.teardown_grace_s);
-    ctx.check_range(t.teardown_grace_s, 0.0, kMaxSeconds, "testbed.teardown_grace_s");
-    if (const std::string e = parse_clock(ctx.get<std::string>(n, p, "clock", "virtual"), t.clock); !e.empty())
-      ctx.fail("testbed.clock", e);
-    t.realtime_scale = ctx.get<double>(n, p, "realtime_scale", t.realtime_scale);
-    if (t.realtime_scale <= 0) ctx.fail("testbed.realtime_scale", "must be > 0");
-    if (n && n["realtime_policy"]) {
-      const std::string pol = ctx.as<std::string>(n["realtime_policy"], "testbed.realtime_policy");
-      if (const std::string why = parse_realtime_policy(pol, t.realtime_policy); !why.empty())
-        ctx.fail("testbed.realtime_policy", why);
-    }
-    t.domain_base = ctx.get<int>(n, p, "domain_base", t.domain_base);
-    ctx.check_range(t.domain_base, 0, 132, "testbed.domain_base");
-    t.reuse_processes = ctx.get<bool>(n, p, "reuse_processes", t.reuse_processes);
-    t.cyclonedds_xml = ctx.get<std::string>(n, p, "cyclonedds_xml", t.cyclonedds_xml);
-    if (std::string why = xml_fragment_problem(t.cyclonedds_xml); !why.empty()) ctx.fail("testbed.cyclonedds_xml", why);
-    parse_hosts(ctx, n, t);
-  }
-  // output
-  if (auto n = root["output"]) {
-    ctx.only_keys(n, "output", {"dir", "event_log", "plots"});
-    c.output_dir = ctx.get<std::string>(n, "output", "dir", c.output_dir);
-    if (n["event_log"]) c.event_log = parse_event_log_value(n["event_log"], file, "output.event_log");
-    c.plots = ctx.get<bool>(n, "output", "plots", c.plots);
-  }
-  // Real time: the agents decide every (message, receiver) fate on arrival, from the counter-based
-  // local source; an unspecified `decisions` means local, an explicit `sequenced` has no meaning.
-  if (c.testbed.clock == ClockMode::Realtime) {
-    if (auto ch = root["channel"];
-        ch && ch.IsMap() && ch["decisions"] && ch["decisions"].as<std::string>() == "sequenced")
-      ctx.fail("channel.decisions",
-               "sequenced decisions need the virtual clock's sequencer; with testbed.clock realtime every agent "
-               "decides on arrival (omit the key or write local)");
-    c.channel.decisions = netem::DecisionSource::Local;
-    if (auto [key, why] = realtime_problem(c); !key.empty()) ctx.fail(key, why);
-  }
+  std::set<std::string> keys = kSettingsSections;
+  keys.insert({"mission", "seed", "testbed", "output"});
+  ctx.only_keys(root, "", keys);
+  parse_mission(ctx, root["mission"], base_dir, c.mission);
+  parse_settings(ctx, root, c.mission.robots, base_dir, c);
+  parse_seed(ctx, root["seed"], c.seed);
+  parse_testbed(ctx, root["testbed"], c.testbed);
+  parse_output(ctx, root["output"], c);
+  resolve_realtime(ctx, root, c);
   // The scenario file must load (fail before anything starts).
   (void)scan_selected_scenarios(c, nullptr);
   return c;
@@ -431,52 +385,34 @@ TrialSpec make_trial_spec(const RunConfig& c, const Scenario& sc) {
   t.starts = mission_starts(c.mission);
   t.scenario = sc;
   t.seed = trial_seed(c.seed, sc.trial_id);
-  t.allocator = c.allocator;
-  t.channel = c.channel;
-  t.shell = c.shell;
-  t.scheduler = c.scheduler;
-  t.caps = c.caps;
+  static_cast<TrialSettings&>(t) = c;
   return t;
 }
 
-std::string dump_run_config(const RunConfig& c) {
+std::map<std::string, std::set<std::string>> run_config_section_keys() {
+  RunConfig c;
+  auto keys = settings_section_keys();
+  keys["mission"] = archive::section_keys([&](auto* a) { c.mission.Serialize(a); });
+  keys["seed"] = archive::section_keys([&](auto* a) { c.seed.Serialize(a); });
+  keys["testbed"] = archive::section_keys([&](auto* a) { c.testbed.Serialize(a); }, kTestbedOwnKeys);
+  keys["output"] = archive::section_keys([&](auto* a) { c.SerializeOutput(a); }, kOutputOwnKeys);
+  return keys;
+}
+
+std::string dump_run_config(const RunConfig& c0) {
+  RunConfig c = c0;
   YAML::Emitter o;
-  auto num = [](double v) { return py_repr(v); };
   o << YAML::BeginMap;
-  o << YAML::Key << "mission" << YAML::Value << YAML::BeginMap;
-  o << YAML::Key << "grid_size" << YAML::Value << c.mission.grid_size;
-  o << YAML::Key << "robots" << YAML::Value << c.mission.robots;
-  o << YAML::Key << "layout" << YAML::Value << c.mission.layout;
-  o << YAML::Key << "scenario_file" << YAML::Value << fs::absolute(c.mission.scenario_path).lexically_normal().string();
-  o << YAML::Key << "first_trial" << YAML::Value << c.mission.first_trial;
-  if (c.mission.num_trials) o << YAML::Key << "num_trials" << YAML::Value << *c.mission.num_trials;
-  o << YAML::EndMap;
-  o << YAML::Key << "allocator" << YAML::Value;
-  emit_allocator(o, c.allocator);
-  o << YAML::Key << "channel" << YAML::Value;
-  emit_channel(o, c.channel);
-  o << YAML::Key << "timing" << YAML::Value;
-  emit_timing(o, c.shell, c.scheduler);
-  o << YAML::Key << "planner" << YAML::Value;
-  emit_planner(o, c.shell.planner);
-  o << YAML::Key << "shell" << YAML::Value;
-  emit_shell(o, c.shell);
-  o << YAML::Key << "caps" << YAML::Value;
-  emit_caps(o, c.caps);
-  o << YAML::Key << "seed" << YAML::Value << YAML::BeginMap;
-  o << YAML::Key << "base" << YAML::Value << c.seed.base;
-  o << YAML::Key << "mode" << YAML::Value << (c.seed.mode == SeedMode::PerTrial ? "per_trial" : "run_trials");
-  o << YAML::EndMap;
+  MissionConfig m = c.mission;
+  m.scenario_file = fs::absolute(m.scenario_path).lexically_normal().string();
+  o << YAML::Key << "mission" << YAML::Value;
+  archive::dump_section(o, [&](auto* a) { m.Serialize(a); });
+  emit_settings(o, c);
+  o << YAML::Key << "seed" << YAML::Value;
+  archive::dump_section(o, [&](auto* a) { c.seed.Serialize(a); });
   o << YAML::Key << "testbed" << YAML::Value << YAML::BeginMap;
-  o << YAML::Key << "transport" << YAML::Value << transport_name(c.testbed.transport);
-  o << YAML::Key << "wall_clock_limit_s" << YAML::Value << num(c.testbed.wall_clock_limit_s);
-  o << YAML::Key << "teardown_grace_s" << YAML::Value << num(c.testbed.teardown_grace_s);
-  o << YAML::Key << "clock" << YAML::Value << clock_name(c.testbed.clock);
-  o << YAML::Key << "realtime_scale" << YAML::Value << num(c.testbed.realtime_scale);
-  o << YAML::Key << "realtime_policy" << YAML::Value << realtime_policy_name(c.testbed.realtime_policy);
-  o << YAML::Key << "domain_base" << YAML::Value << c.testbed.domain_base;
-  o << YAML::Key << "reuse_processes" << YAML::Value << c.testbed.reuse_processes;
-  o << YAML::Key << "cyclonedds_xml" << YAML::Value << YAML::DoubleQuoted << c.testbed.cyclonedds_xml;
+  archive::YamlDumper d(o);
+  c.testbed.Serialize(&d);
   if (!c.testbed.hosts.empty()) {
     o << YAML::Key << "hosts" << YAML::Value << YAML::BeginSeq;
     for (auto& h : c.testbed.hosts) {

@@ -13,11 +13,7 @@ RunConfig trial_run_config(const RunConfig& cfg0, const TrialSpec& spec) {
   RunConfig cfg = cfg0;
   cfg.mission.grid_size = spec.grid_side;
   cfg.mission.robots = spec.robots;
-  cfg.allocator = spec.allocator;
-  cfg.channel = spec.channel;
-  cfg.shell = spec.shell;
-  cfg.scheduler = spec.scheduler;
-  cfg.caps = spec.caps;
+  static_cast<TrialSettings&>(cfg) = spec;
   return cfg;
 }
 }  // namespace

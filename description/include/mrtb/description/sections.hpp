@@ -5,6 +5,8 @@
 // config (mrtb/orchestrator/config.hpp) and the trial description (trial_description.hpp).
 #include <yaml-cpp/yaml.h>
 
+#include <map>
+#include <set>
 #include <string>
 
 #include "mrtb/description/yaml_util.hpp"
@@ -13,10 +15,6 @@
 #include "mrtb/sim/trial.hpp"
 
 namespace mrtb {
-
-// Upper bounds of sizes (documented in docs/configuration.md); larger values are refused by the loader.
-// (kMaxCapEvents, the caps' bound, lives with CapsConfig in mrtb/sim/trial.hpp.)
-inline constexpr int kMaxBundleLength = 1000;  // allocator.bundle_length, factors.bundle_lengths
 
 // `allocator:` (`n` may be absent: the defaults). A plugin is found (relative paths against
 // `base_dir`, then allocator.plugin_path), loaded, checked against a pinned plugin_sha256 and its
@@ -37,5 +35,18 @@ void emit_shell(YAML::Emitter& o, const ShellConfig& shell);
 // `caps:`.
 CapsConfig parse_caps(const yamlx::Ctx& ctx, const YAML::Node& n);
 void emit_caps(YAML::Emitter& o, const CapsConfig& caps);
+
+// The keys each settings section accepts, from its field list (allocator also the plugin's keys; the
+// channel's keys depend on its model: docs/netem.md).
+std::map<std::string, std::set<std::string>> settings_section_keys();
+
+// The six settings sections of mapping `root` (allocator, channel, timing, planner, shell, caps; each
+// may be absent: its defaults), for a run config and a trial description alike; `robots` bounds the
+// channel's per-robot keys.
+inline const std::set<std::string> kSettingsSections = {"allocator", "channel", "timing", "planner", "shell", "caps"};
+void parse_settings(const yamlx::Ctx& ctx, const YAML::Node& root, int robots, const std::string& base_dir,
+                    TrialSettings& s);
+// The six keys and their mappings, into the open mapping of `o`.
+void emit_settings(YAML::Emitter& o, const TrialSettings& s);
 
 }  // namespace mrtb

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "mrtb/core/name_value.hpp"
 #include "mrtb/robot/message.hpp"
 #include "mrtb/robot/robot_state.hpp"
 
@@ -15,6 +16,14 @@ namespace mrtb {
 // Which HIPC stall recovery (model.md §11): mark peers unpredictable (HEAD, 1c47f4a) or only reset the
 // plan state (87b9005).
 enum class HipcStallRecovery { MarkPeers, ResetOnly };
+inline EnumNames<HipcStallRecovery> names_of(HipcStallRecovery) {
+  static constexpr std::pair<HipcStallRecovery, const char*> k[] = {{HipcStallRecovery::MarkPeers, "mark_peers"},
+                                                                    {HipcStallRecovery::ResetOnly, "reset_only"}};
+  return k;
+}
+
+// The largest bundle bound a config may give (allocator.bundle_length, a campaign's bundle_lengths).
+inline constexpr int kMaxBundleLength = 1000;
 
 struct AllocatorConfig {
   std::string name = "acbba";              // acbba | pi | hipc | nearest | plugin
@@ -32,6 +41,16 @@ struct AllocatorConfig {
   // The trial's seed, filled in by the runners when they build a trial's allocators
   // (trial_allocator(spec) in mrtb/sim/trial.hpp): seeds a plugin's own random stream.
   uint64_t trial_seed = 0;
+  // The `allocator:` section's own fields (mrtb/core/name_value.hpp); the loader checks `name` against
+  // the allocators it knows and reads the plugin's keys (plugin, plugin_path, plugin_sha256, params,
+  // module, class, path) itself (mrtb/description/sections.hpp).
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(name));
+    a->Visit(MRTB_NVP(bundle_length), Bound::range(1, kMaxBundleLength));
+    a->Visit(MRTB_NVP(max_candidate_cells), Bound::at_least(1));
+    a->Visit(MRTB_NVP(hipc_stall_recovery));
+  }
 };
 
 // The allocator name that loads `AllocatorConfig::plugin`.

@@ -55,18 +55,24 @@ struct CapsConfig {
   }
 };
 
-struct TrialSpec {
+// The sections a trial is run with, as the run config gives them and the trial description carries
+// them (mrtb/description/sections.hpp reads and writes all six: allocator, channel, timing, planner,
+// shell, caps). RunConfig and TrialSpec both hold one, so a trial's settings are one assignment.
+struct TrialSettings {
+  AllocatorConfig allocator;
+  netem::ChannelConfig channel;
+  ShellConfig shell;  // timing:, planner: and shell: (the planner is shell.planner)
+  SchedulerConfig scheduler;
+  CapsConfig caps;
+};
+
+struct TrialSpec : TrialSettings {
   int grid_side = 19;
   int robots = 4;
   std::vector<Cell> starts;  // per robot
   Cell heading{1, 0};        // every robot starts facing East
   Scenario scenario;
   uint64_t seed = 0;  // Random(seed) for this trial
-  AllocatorConfig allocator;
-  netem::ChannelConfig channel;
-  ShellConfig shell;
-  SchedulerConfig scheduler;
-  CapsConfig caps;
 };
 
 enum class TrialStatus { Completed, EventCap, Stagnation, Error };
@@ -181,6 +187,11 @@ struct RealtimeSummary {
 
 // testbed.realtime_policy: what a trial that missed real time becomes.
 enum class RealtimePolicy { Record, Fail, Retry };
+inline EnumNames<RealtimePolicy> names_of(RealtimePolicy) {
+  static constexpr std::pair<RealtimePolicy, const char*> k[] = {
+      {RealtimePolicy::Record, "record"}, {RealtimePolicy::Fail, "fail"}, {RealtimePolicy::Retry, "retry"}};
+  return k;
+}
 const char* realtime_policy_name(RealtimePolicy p);  // record | fail | retry
 // "" and sets `p` when `s` names a policy, else the reason for a one-line error.
 std::string parse_realtime_policy(const std::string& s, RealtimePolicy& p);

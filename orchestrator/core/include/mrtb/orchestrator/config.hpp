@@ -5,7 +5,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -23,24 +25,53 @@ namespace mrtb {
 inline constexpr int kMaxRobots = 99;                          // two-digit robot ids
 inline constexpr int kMaxScenarioRows = kMaxScenarioFileRows;  // num_trials, a generated set's count
 inline constexpr double kMaxSeconds = 86400.0 * 7;             // testbed.wall_clock_limit_s, teardown_grace_s
-// (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/core/cell.hpp; kMaxBundleLength in
-// mrtb/description/sections.hpp; kMaxCapEvents with CapsConfig in mrtb/sim/trial.hpp)
+// (the grid side's bound, kMaxGridSide, lives with the grid in mrtb/core/cell.hpp; kMaxBundleLength with
+// AllocatorConfig in mrtb/robot/allocator.hpp; kMaxCapEvents with CapsConfig in mrtb/sim/trial.hpp)
+
+// mission.layout: where the robots start (edge_even: evenly along the west edge, facing east).
+enum class MissionLayout { EdgeEven };
+inline EnumNames<MissionLayout> names_of(MissionLayout) {
+  static constexpr std::pair<MissionLayout, const char*> k[] = {{MissionLayout::EdgeEven, "edge_even"}};
+  return k;
+}
 
 struct MissionConfig {
   int grid_size = 19;
   int robots = 4;
-  std::string layout = "edge_even";
-  std::string scenario_file;      // as written in the config
-  std::string scenario_path;      // resolved against the config file's folder
+  MissionLayout layout = MissionLayout::EdgeEven;
+  std::string scenario_file;      // as written in the config (required)
+  std::string scenario_path;      // resolved against the config file's folder (not a key)
   int first_trial = 0;            // index into the file's rows (0-based)
   std::optional<int> num_trials;  // none = to the end of the file
+  // The `mission:` section (mrtb/core/name_value.hpp); robots is also checked against the grid side
+  // and kMaxRobots by the loader.
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(grid_size), Bound::range(2, kMaxGridSide));
+    a->Visit(MRTB_NVP(robots), Bound::at_least(1));
+    a->Visit(MRTB_NVP(layout));
+    a->Visit(MRTB_NVP(scenario_file));
+    a->Visit(MRTB_NVP(first_trial), Bound::at_least(0));
+    a->Visit(MRTB_NVP(num_trials), Bound::range(1, kMaxScenarioRows));
+  }
 };
 
 enum class SeedMode { PerTrial, RunTrials };  // seed + trial_id (horizon study) | seed + 1009 trial_id
+inline EnumNames<SeedMode> names_of(SeedMode) {
+  static constexpr std::pair<SeedMode, const char*> k[] = {{SeedMode::PerTrial, "per_trial"},
+                                                           {SeedMode::RunTrials, "run_trials"}};
+  return k;
+}
 
+// `seed:` (a mapping, or a number: the base).
 struct SeedConfig {
   uint64_t base = 0;
   SeedMode mode = SeedMode::PerTrial;
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(base), Bound::at_least(0));
+    a->Visit(MRTB_NVP(mode));
+  }
 };
 
 // testbed.transport: robots as DDS processes, or all in this process.
@@ -71,10 +102,34 @@ struct TestbedConfig {
     std::string interface;           // Cyclone's NetworkInterface on that host (name or address)
     std::string address;             // that host's unicast address (a discovery peer of every process)
     std::string bin_dir;             // ssh: folder of mrtb-world / mrtb-agent there ("" = the local one)
+    // One `testbed.hosts[i]` entry; name, interface and address are required, and every value is
+    // checked by the loader (docs/testbed.md "Hosts").
+    template <class A>
+    void Serialize(A* a) {
+      a->Visit(MRTB_NVP(name));
+      a->Visit(MRTB_NVP(launcher));
+      a->Visit(MRTB_NVP(interface));
+      a->Visit(MRTB_NVP(address));
+      a->Visit(MRTB_NVP(bin_dir));
+    }
   };
   std::vector<Host> hosts;
   std::string world_host;                // a hosts[].name
   std::vector<std::string> agent_hosts;  // agent r runs on agent_hosts[r % size]
+  // The `testbed:` section's scalar fields (mrtb/core/name_value.hpp); hosts, world_host and
+  // agent_hosts are read together by the loader, and cyclonedds_xml is checked as XML.
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(transport));
+    a->Visit(MRTB_NVP(wall_clock_limit_s), Bound{0, kMaxSeconds, true});
+    a->Visit(MRTB_NVP(teardown_grace_s), Bound::range(0, kMaxSeconds));
+    a->Visit(MRTB_NVP(clock));
+    a->Visit(MRTB_NVP(realtime_scale), Bound::above(0));
+    a->Visit(MRTB_NVP(realtime_policy));
+    a->Visit(MRTB_NVP(domain_base), Bound::range(0, 132));
+    a->Visit(MRTB_NVP(reuse_processes));
+    a->Visit(MRTB_NVP(cyclonedds_xml));
+  }
 };
 
 // output.event_log (docs/observing.md): the per-trial event log. Default: on for `mrtb run`, off in
@@ -88,14 +143,11 @@ inline EventLogMode resolve_event_log(EventLogMode m, EventLogMode dflt) {
   return m == EventLogMode::Default ? dflt : m;
 }
 
-struct RunConfig {
+// A run's config: the trial settings every trial of the run gets (allocator, channel, timing, planner,
+// shell, caps: TrialSettings, mrtb/sim/trial.hpp) and the run's own sections.
+struct RunConfig : TrialSettings {
   std::string source_file;
   MissionConfig mission;
-  AllocatorConfig allocator;
-  netem::ChannelConfig channel;
-  ShellConfig shell;
-  SchedulerConfig scheduler;
-  CapsConfig caps;
   SeedConfig seed;
   TestbedConfig testbed;
   // Not a config key: a live view's pacing of the runs' event logs (mrtb run --view, --view-pace,
@@ -104,6 +156,12 @@ struct RunConfig {
   std::string output_dir = "runs/default";
   EventLogMode event_log = EventLogMode::Default;  // output.event_log: true | false | failed
   bool plots = false;                              // output.plots: a trajectory picture per trial
+  // The `output:` section's plain fields (event_log is read by parse_event_log_value).
+  template <class A>
+  void SerializeOutput(A* a) {
+    a->Visit(NameValue<std::string>{"dir", &output_dir});
+    a->Visit(NameValue<bool>{"plots", &plots});
+  }
   // Whether the trial's processes write the event log (On or Failed; plots need it too).
   bool records_events() const { return event_log == EventLogMode::On || event_log == EventLogMode::Failed || plots; }
 };
@@ -117,6 +175,10 @@ std::pair<std::string, std::string> realtime_problem(const RunConfig& c);
 RunConfig parse_run_config(const YAML::Node& root, const std::string& source_name, const std::string& base_dir);
 // The fully resolved config as YAML (every default written out).
 std::string dump_run_config(const RunConfig& c);
+// The keys every section of a run config accepts, from the field lists the loader reads them with
+// (the channel's, which depend on its model, excepted): docs/configuration.md's key table is checked
+// against them.
+std::map<std::string, std::set<std::string>> run_config_section_keys();
 
 std::vector<Cell> mission_starts(const MissionConfig& m);
 // Reads the config's scenario file row by row (every row validated; throws InputError) and hands each
