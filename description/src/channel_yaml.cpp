@@ -5,6 +5,7 @@
 #include <set>
 
 #include "mrtb/core/format.hpp"
+#include "mrtb/description/archive.hpp"
 #include "mrtb/sim/tables.hpp"
 
 namespace mrtb {
@@ -35,56 +36,52 @@ int robot_key(const Ctx& ctx, const YAML::Node& n, const std::string& path, cons
   return robot_id(ctx, n[key], Ctx::join(path, key), robots);
 }
 
+// Reads the fields of `x`'s field list from mapping `n` (the channel's, whose keys are checked by the
+// caller against `keys`, to which the list's keys are added).
+template <class T>
+void read_fields(const Ctx& ctx, const YAML::Node& n, const std::string& path, T& x, std::set<std::string>& keys) {
+  const auto k = archive::section_keys([&](auto* a) { x.Serialize(a); });
+  keys.insert(k.begin(), k.end());
+  archive::YamlLoader loader(ctx, n, path);
+  x.Serialize(&loader);
+}
+
+void require(const Ctx& ctx, const YAML::Node& n, const std::string& path, const char* key) {
+  if (!n[key]) ctx.fail(n, Ctx::join(path, key), "is required");
+}
+
 // The model-specific keys of a base model (no schedule / replay). Adds the keys it reads to `keys`.
 netem::BaseLossConfig parse_base(const Ctx& ctx, const YAML::Node& n, const std::string& path, const std::string& model,
                                  int robots, std::set<std::string>& keys) {
   if (model == "ideal") return netem::IdealLoss{};
   if (model == "bernoulli") {
-    keys.insert("p");
-    return netem::BernoulliLoss{prob(ctx, n, path, "p", 0.0, true)};
+    require(ctx, n, path, "p");
+    netem::BernoulliLoss b;
+    read_fields(ctx, n, path, b, keys);
+    return b;
   }
   if (model == "gilbert_elliott" || model == "gilbert_elliot") {
     netem::GilbertElliottLoss g;
+    archive::YamlLoader form(ctx, n, path);  // the form decides the rest of the list
+    form.Visit(NameValue<netem::GeForm>{"form", &g.form});
     keys.insert("form");
-    const std::string form = ctx.get<std::string>(n, path, "form", "reference");
-    if (form == "reference") {
-      keys.insert({"p_gg", "p_bb", "initial_good"});
-      g.form = netem::GeForm::Reference;
-      g.p_gg = prob(ctx, n, path, "p_gg", 0.90);
-      g.p_bb = prob(ctx, n, path, "p_bb", 1.0 - g.p_gg);
-      g.initial_good = prob(ctx, n, path, "initial_good", 0.90);
-    } else if (form == "netem") {
-      keys.insert({"p", "r", "one_minus_h", "one_minus_k"});
-      g.form = netem::GeForm::Netem;
-      g.p = prob(ctx, n, path, "p", 0.0, true);
-      g.r = prob(ctx, n, path, "r", 1.0 - g.p);
-      g.one_minus_h = prob(ctx, n, path, "one_minus_h", 1.0);
-      g.one_minus_k = prob(ctx, n, path, "one_minus_k", 0.0);
-    } else {
-      ctx.fail(Ctx::join(path, "form"), "must be reference or netem (got '" + form + "')");
-    }
+    if (g.form == netem::GeForm::Netem) require(ctx, n, path, "p");
+    read_fields(ctx, n, path, g, keys);
+    if (!n["p_bb"]) g.p_bb = 1.0 - g.p_gg;
+    if (!n["r"]) g.r = 1.0 - g.p;
     return g;
   }
   if (model == "rayleigh_style") {
-    keys.insert({"sensitivity_dbm", "tx_dbm", "pl_ref_db", "exponent", "d_ref_m", "cell_m"});
     netem::RayleighLoss r;
-    r.sensitivity_dbm = ctx.get<double>(n, path, "sensitivity_dbm", r.sensitivity_dbm);
-    r.tx_dbm = ctx.get<double>(n, path, "tx_dbm", r.tx_dbm);
-    r.pl_ref_db = ctx.get<double>(n, path, "pl_ref_db", r.pl_ref_db);
-    r.exponent = ctx.get<double>(n, path, "exponent", r.exponent);
-    r.d_ref_m = ctx.get<double>(n, path, "d_ref_m", r.d_ref_m);
-    r.cell_m = ctx.get<double>(n, path, "cell_m", r.cell_m);
-    ctx.check_min(r.exponent, 0.0, Ctx::join(path, "exponent"));
-    if (!(r.d_ref_m > 0)) ctx.fail(Ctx::join(path, "d_ref_m"), "must be > 0");
-    if (!(r.cell_m > 0)) ctx.fail(Ctx::join(path, "cell_m"), "must be > 0");
+    read_fields(ctx, n, path, r, keys);
     for (double v : {r.sensitivity_dbm, r.tx_dbm, r.pl_ref_db})
       if (!std::isfinite(v)) ctx.fail(path, "rayleigh_style parameters must be finite");
     return r;
   }
   if (model == "link_matrix") {
-    keys.insert({"default_p", "links"});
+    keys.insert("links");
     netem::LinkMatrixLoss m;
-    m.default_p = prob(ctx, n, path, "default_p", 0.0);
+    read_fields(ctx, n, path, m, keys);
     if (auto l = n["links"]) {
       const std::string lp = Ctx::join(path, "links");
       if (!l.IsSequence()) ctx.fail(lp, "must be a list of {from, to, p[, both]}");
@@ -242,34 +239,21 @@ std::shared_ptr<const netem::ReplayTrace> load_trace(const Ctx& ctx, const std::
   return t;
 }
 
-const char* form_name(netem::GeForm f) { return f == netem::GeForm::Reference ? "reference" : "netem"; }
+// Writes the fields of `x`'s field list into the open mapping of `out`.
+template <class T>
+void write_fields(YAML::Emitter& out, const T& x0) {
+  T x = x0;
+  archive::YamlDumper d(out);
+  x.Serialize(&d);
+}
 
 void emit_base(YAML::Emitter& out, const netem::BaseLossConfig& b) {
   out << YAML::Key << "model" << YAML::Value << netem::model_name(b);
-  if (auto* m = std::get_if<netem::BernoulliLoss>(&b)) out << YAML::Key << "p" << YAML::Value << py_repr(m->p);
-  if (auto* g = std::get_if<netem::GilbertElliottLoss>(&b)) {
-    out << YAML::Key << "form" << YAML::Value << form_name(g->form);
-    if (g->form == netem::GeForm::Reference) {
-      out << YAML::Key << "p_gg" << YAML::Value << py_repr(g->p_gg);
-      out << YAML::Key << "p_bb" << YAML::Value << py_repr(g->p_bb);
-      out << YAML::Key << "initial_good" << YAML::Value << py_repr(g->initial_good);
-    } else {
-      out << YAML::Key << "p" << YAML::Value << py_repr(g->p);
-      out << YAML::Key << "r" << YAML::Value << py_repr(g->r);
-      out << YAML::Key << "one_minus_h" << YAML::Value << py_repr(g->one_minus_h);
-      out << YAML::Key << "one_minus_k" << YAML::Value << py_repr(g->one_minus_k);
-    }
-  }
-  if (auto* r = std::get_if<netem::RayleighLoss>(&b)) {
-    out << YAML::Key << "sensitivity_dbm" << YAML::Value << py_repr(r->sensitivity_dbm);
-    out << YAML::Key << "tx_dbm" << YAML::Value << py_repr(r->tx_dbm);
-    out << YAML::Key << "pl_ref_db" << YAML::Value << py_repr(r->pl_ref_db);
-    out << YAML::Key << "exponent" << YAML::Value << py_repr(r->exponent);
-    out << YAML::Key << "d_ref_m" << YAML::Value << py_repr(r->d_ref_m);
-    out << YAML::Key << "cell_m" << YAML::Value << py_repr(r->cell_m);
-  }
+  if (auto* m = std::get_if<netem::BernoulliLoss>(&b)) write_fields(out, *m);
+  if (auto* g = std::get_if<netem::GilbertElliottLoss>(&b)) write_fields(out, *g);
+  if (auto* r = std::get_if<netem::RayleighLoss>(&b)) write_fields(out, *r);
   if (auto* m = std::get_if<netem::LinkMatrixLoss>(&b)) {
-    out << YAML::Key << "default_p" << YAML::Value << py_repr(m->default_p);
+    write_fields(out, *m);
     out << YAML::Key << "links" << YAML::Value << YAML::BeginSeq;
     for (auto& e : m->links)
       out << YAML::Flow << YAML::BeginMap << YAML::Key << "from" << YAML::Value << e.from << YAML::Key << "to"
@@ -285,12 +269,12 @@ netem::ChannelConfig parse_channel(const yamlx::Ctx& ctx, const YAML::Node& n, c
   if (!n) return c;
   if (!n.IsMap()) ctx.fail(path, "must be a mapping {model: NAME, ...}");
   const std::string model = ctx.get<std::string>(n, path, "model", "ideal");
-  std::set<std::string> keys{"model", "delay", "protected", "decisions", "trace", "rate"};
+  std::set<std::string> keys{"model", "delay", "protected", "rate"};
   if (model == "schedule") {
     keys.insert({"base", "events"});
     c.loss = parse_schedule(ctx, n, path, robot_count);
   } else if (model == "replay") {
-    keys.insert({"trace_file", "missing"});
+    keys.insert("trace_file");
     const std::string tf = ctx.require<std::string>(n, path, "trace_file");
     fs::path tp(tf);
     if (!tp.is_absolute()) {
@@ -299,58 +283,24 @@ netem::ChannelConfig parse_channel(const yamlx::Ctx& ctx, const YAML::Node& n, c
     }
     tp = tp.lexically_normal();
     netem::ReplayLoss r;
-    const std::string miss = ctx.get<std::string>(n, path, "missing", "error");
-    if (miss == "error")
-      r.missing = netem::ReplayMissing::Error;
-    else if (miss == "deliver")
-      r.missing = netem::ReplayMissing::Deliver;
-    else if (miss == "drop")
-      r.missing = netem::ReplayMissing::Drop;
-    else
-      ctx.fail(Ctx::join(path, "missing"), "must be error, deliver or drop (got '" + miss + "')");
+    read_fields(ctx, n, path, r, keys);
     if (!fs::exists(tp)) ctx.fail(Ctx::join(path, "trace_file"), "file not found: " + tp.string());
     r.trace = load_trace(ctx, Ctx::join(path, "trace_file"), tp.string(), robot_count);
     c.loss = r;
   } else {
     c.loss = netem::to_loss(parse_base(ctx, n, path, model, robot_count, keys));
   }
+  read_fields(ctx, n, path, c, keys);
   ctx.only_keys(n, path, keys);
-  {
-    const std::string d = ctx.get<std::string>(n, path, "decisions", "sequenced");
-    if (d == "sequenced")
-      c.decisions = netem::DecisionSource::Sequenced;
-    else if (d == "local")
-      c.decisions = netem::DecisionSource::Local;
-    else
-      ctx.fail(Ctx::join(path, "decisions"), "must be sequenced or local (got '" + d + "')");
-  }
-  c.trace = ctx.get<bool>(n, path, "trace", false);
-  if (auto d = n["delay"]) {
-    const std::string dp = yamlx::Ctx::join(path, "delay");
-    ctx.only_keys(d, dp, {"kind", "mean_s", "jitter_s"});
-    std::string kind = ctx.get<std::string>(d, dp, "kind", "uniform");
-    if (kind == "fixed")
-      c.delay.kind = netem::DelayKind::Fixed;
-    else if (kind == "uniform")
-      c.delay.kind = netem::DelayKind::Uniform;
-    else if (kind == "normal")
-      c.delay.kind = netem::DelayKind::Normal;
-    else
-      ctx.fail(yamlx::Ctx::join(dp, "kind"), "must be fixed, uniform or normal (got '" + kind + "')");
-    c.delay.mean_s = ctx.get<double>(d, dp, "mean_s", c.delay.mean_s);
-    c.delay.jitter_s = ctx.get<double>(d, dp, "jitter_s", c.delay.jitter_s);
-    ctx.check_min(c.delay.mean_s, 0.0, yamlx::Ctx::join(dp, "mean_s"));
-    ctx.check_min(c.delay.jitter_s, 0.0, yamlx::Ctx::join(dp, "jitter_s"));
-  }
+  if (auto d = n["delay"])
+    archive::load_section(ctx, d, Ctx::join(path, "delay"), [&](auto* a) { c.delay.Serialize(a); });
   if (auto r = n["rate"]) {
     const std::string rp = yamlx::Ctx::join(path, "rate");
     if (!r.IsMap()) ctx.fail(rp, "must be a mapping {bytes_per_s: RATE, queue_limit: MESSAGES}");
-    ctx.only_keys(r, rp, {"bytes_per_s", "queue_limit"});
-    c.rate.bytes_per_s = ctx.require<double>(r, rp, "bytes_per_s");
-    if (!(c.rate.bytes_per_s > 0.0) || !std::isfinite(c.rate.bytes_per_s))
+    require(ctx, r, rp, "bytes_per_s");
+    archive::load_section(ctx, r, rp, [&](auto* a) { c.rate.Serialize(a); });
+    if (!std::isfinite(c.rate.bytes_per_s))
       ctx.fail(yamlx::Ctx::join(rp, "bytes_per_s"), "must be a positive number of bytes per second");
-    c.rate.queue_limit = ctx.get<int>(r, rp, "queue_limit", c.rate.queue_limit);
-    if (c.rate.queue_limit < 1) ctx.fail(yamlx::Ctx::join(rp, "queue_limit"), "must be >= 1 (messages)");
   }
   if (auto p = n["protected"]) {
     const std::string pp = yamlx::Ctx::join(path, "protected");
@@ -400,22 +350,13 @@ void emit_channel(YAML::Emitter& out, const netem::ChannelConfig& c) {
     out << YAML::Key << "model" << YAML::Value << "replay";
     out << YAML::Key << "trace_file" << YAML::Value
         << (r->trace ? fs::absolute(r->trace->file).lexically_normal().string() : std::string());
-    out << YAML::Key << "missing" << YAML::Value
-        << (r->missing == netem::ReplayMissing::Error     ? "error"
-            : r->missing == netem::ReplayMissing::Deliver ? "deliver"
-                                                          : "drop");
+    write_fields(out, *r);
   } else {
     emit_base(out, netem::to_base(c.loss));
   }
-  out << YAML::Key << "decisions" << YAML::Value << netem::decisions_name(c.decisions);
-  out << YAML::Key << "trace" << YAML::Value << c.trace;
+  write_fields(out, c);
   out << YAML::Key << "delay" << YAML::Value << YAML::BeginMap;
-  const char* kind = c.delay.kind == netem::DelayKind::Fixed     ? "fixed"
-                     : c.delay.kind == netem::DelayKind::Uniform ? "uniform"
-                                                                 : "normal";
-  out << YAML::Key << "kind" << YAML::Value << kind;
-  out << YAML::Key << "mean_s" << YAML::Value << py_repr(c.delay.mean_s);
-  out << YAML::Key << "jitter_s" << YAML::Value << py_repr(c.delay.jitter_s);
+  write_fields(out, c.delay);
   out << YAML::EndMap;
   out << YAML::Key << "protected" << YAML::Value << YAML::Flow << c.protected_categories;
   if (c.rate.enabled())  // written only when configured: configs without it dump as before

@@ -29,10 +29,13 @@ struct NameValue {
 struct Bound {
   double lo = -std::numeric_limits<double>::infinity();
   double hi = std::numeric_limits<double>::infinity();
-  bool lo_open = false;  // lo itself excluded
+  bool lo_open = false;   // lo itself excluded
+  bool interval = false;  // a value outside is refused as "must be in [lo, hi]" (else the bound it broke)
   static Bound at_least(double lo) { return {lo, std::numeric_limits<double>::infinity(), false}; }
   static Bound above(double lo) { return {lo, std::numeric_limits<double>::infinity(), true}; }
   static Bound range(double lo, double hi) { return {lo, hi, false}; }
+  static Bound interval_of(double lo, double hi) { return {lo, hi, false, true}; }  // e.g. a probability
+  static Bound probability() { return interval_of(0, 1); }
 };
 
 // The value <-> name table of an enum, as `names_of` returns it (a static array).

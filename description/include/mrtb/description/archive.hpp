@@ -100,6 +100,8 @@ class YamlLoader {
       return yamlx::Ctx::num(x);
     };
     const double d = double(v);
+    if (b.interval && !(d >= b.lo && d <= b.hi))
+      ctx_.fail(at, key, "must be in [" + text(b.lo) + ", " + text(b.hi) + "] (got " + text(d) + ")");
     if (b.lo_open ? !(d > b.lo) : !(d >= b.lo))
       ctx_.fail(at, key, std::string("must be ") + (b.lo_open ? "> " : ">= ") + text(b.lo) + " (got " + text(d) + ")");
     if (!(d <= b.hi)) ctx_.fail(at, key, "must be <= " + text(b.hi) + " (got " + text(d) + ")");

@@ -18,6 +18,7 @@
 
 #include "mrtb/core/cell.hpp"
 #include "mrtb/core/hash.hpp"
+#include "mrtb/core/name_value.hpp"
 #include "mrtb/core/pyrandom.hpp"
 
 namespace mrtb::netem {
@@ -71,10 +72,21 @@ class Draws {
 
 // ---- typed configs (chosen by `model:` in YAML) ----
 struct IdealLoss {};
+// Each model's keys are its field list (`Serialize`, mrtb/core/name_value.hpp), read from the channel's
+// mapping by mrtb/description/channel_yaml.hpp, which also checks what a list cannot say (required
+// keys, defaults that follow another key).
 struct BernoulliLoss {
-  double p = 0.0;  // drop probability
+  double p = 0.0;  // drop probability (required)
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(p), Bound::probability());
+  }
 };
 enum class GeForm { Reference, Netem };
+inline EnumNames<GeForm> names_of(GeForm) {
+  static constexpr std::pair<GeForm, const char*> k[] = {{GeForm::Reference, "reference"}, {GeForm::Netem, "netem"}};
+  return k;
+}
 // Gilbert-Elliott: one two-state chain per directed link.
 //  Reference form (model.md §7.3): initial state GOOD iff random() < initial_good (first use of the link);
 //  per message: deliver iff GOOD (no loss draw), then transition: GOOD stays GOOD iff random() < p_gg,
@@ -86,6 +98,21 @@ struct GilbertElliottLoss {
   GeForm form = GeForm::Reference;
   double p_gg = 0.90, p_bb = 0.10, initial_good = 0.90;           // reference form
   double p = 0.0, r = 1.0, one_minus_h = 1.0, one_minus_k = 0.0;  // netem form
+  // The form's keys (p_bb defaults to 1 - p_gg, r to 1 - p; the netem form's p is required).
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(form));
+    if (form == GeForm::Reference) {
+      a->Visit(MRTB_NVP(p_gg), Bound::probability());
+      a->Visit(MRTB_NVP(p_bb), Bound::probability());
+      a->Visit(MRTB_NVP(initial_good), Bound::probability());
+    } else {
+      a->Visit(MRTB_NVP(p), Bound::probability());
+      a->Visit(MRTB_NVP(r), Bound::probability());
+      a->Visit(MRTB_NVP(one_minus_h), Bound::probability());
+      a->Visit(MRTB_NVP(one_minus_k), Bound::probability());
+    }
+  }
   // Analytic stationary loss rate and mean bad-state sojourn (in messages).
   double stationary_loss() const;
   double mean_bad_burst() const;
@@ -100,6 +127,16 @@ struct RayleighLoss {
   double cell_m = 1.0;
   // Analytic delivery probability at a distance in cells.
   double delivery_probability(double d_cells) const;
+  // (The three levels in dB must also be finite.)
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(sensitivity_dbm));
+    a->Visit(MRTB_NVP(tx_dbm));
+    a->Visit(MRTB_NVP(pl_ref_db));
+    a->Visit(MRTB_NVP(exponent), Bound::at_least(0));
+    a->Visit(MRTB_NVP(d_ref_m), Bound::above(0));
+    a->Visit(MRTB_NVP(cell_m), Bound::above(0));
+  }
 };
 // A drop probability per ordered pair of robots, with a default (one random() per decision).
 struct LinkMatrixLoss {
@@ -108,7 +145,11 @@ struct LinkMatrixLoss {
     int from = 0, to = 0;
     double p = 0.0;
   };
-  std::vector<Entry> links;  // later entries override earlier ones
+  std::vector<Entry> links;  // later entries override earlier ones (read by the loader itself)
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(default_p), Bound::probability());
+  }
 };
 // Base model without schedule / replay (the schedule's underlying channel).
 using BaseLossConfig = std::variant<IdealLoss, BernoulliLoss, GilbertElliottLoss, RayleighLoss, LinkMatrixLoss>;
@@ -150,23 +191,48 @@ struct ReplayTrace {
   void check_unique() const;
 };
 enum class ReplayMissing { Error, Deliver, Drop };
+inline EnumNames<ReplayMissing> names_of(ReplayMissing) {
+  static constexpr std::pair<ReplayMissing, const char*> k[] = {
+      {ReplayMissing::Error, "error"}, {ReplayMissing::Deliver, "deliver"}, {ReplayMissing::Drop, "drop"}};
+  return k;
+}
 // Fates (and delays) come from a trace instead of a model (docs/netem.md, "Replay").
 struct ReplayLoss {
   std::shared_ptr<const ReplayTrace> trace;
   ReplayMissing missing = ReplayMissing::Error;
+  template <class A>
+  void Serialize(A* a) {  // (trace_file, required, is read by the loader itself)
+    a->Visit(MRTB_NVP(missing));
+  }
 };
 
 using LossConfig =
     std::variant<IdealLoss, BernoulliLoss, GilbertElliottLoss, RayleighLoss, LinkMatrixLoss, ScheduleLoss, ReplayLoss>;
 
 enum class DelayKind { Fixed, Uniform, Normal };
+inline EnumNames<DelayKind> names_of(DelayKind) {
+  static constexpr std::pair<DelayKind, const char*> k[] = {
+      {DelayKind::Fixed, "fixed"}, {DelayKind::Uniform, "uniform"}, {DelayKind::Normal, "normal"}};
+  return k;
+}
 struct DelayConfig {
   DelayKind kind = DelayKind::Uniform;  // reference: 0.04 s + U(-0.01, +0.01), floored at 0
   double mean_s = 0.04;
   double jitter_s = 0.01;  // uniform half-width, or normal standard deviation
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(kind));
+    a->Visit(MRTB_NVP(mean_s), Bound::at_least(0));
+    a->Visit(MRTB_NVP(jitter_s), Bound::at_least(0));
+  }
 };
 
 enum class DecisionSource { Sequenced, Local };
+inline EnumNames<DecisionSource> names_of(DecisionSource) {
+  static constexpr std::pair<DecisionSource, const char*> k[] = {{DecisionSource::Sequenced, "sequenced"},
+                                                                 {DecisionSource::Local, "local"}};
+  return k;
+}
 
 // Bandwidth (tc-netem `rate` with a `limit`): one FIFO transmit queue per sender, drained at
 // bytes_per_s. A message of S bytes published at time t starts transmitting when the sender's
@@ -179,6 +245,11 @@ struct RateConfig {
   double bytes_per_s = 0.0;  // 0 = no rate limit
   int queue_limit = 1000;    // messages, as netem's default `limit`
   bool enabled() const { return bytes_per_s > 0.0; }
+  template <class A>
+  void Serialize(A* a) {  // (bytes_per_s is required, and finite)
+    a->Visit(MRTB_NVP(bytes_per_s), Bound::above(0));
+    a->Visit(MRTB_NVP(queue_limit), Bound::at_least(1));
+  }
 };
 
 // The per-sender queues of one trial (a pure function of the publish sequence; no draws).
@@ -201,6 +272,13 @@ struct ChannelConfig {
   DecisionSource decisions = DecisionSource::Sequenced;
   bool trace = false;  // record every (message, receiver) fate (drop_trace.csv)
   RateConfig rate{};   // bandwidth limit per sender (off by default)
+  // The channel's own plain keys (model, delay, protected, rate and the model's keys are read by the
+  // loader: mrtb/description/channel_yaml.hpp).
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(decisions));
+    a->Visit(MRTB_NVP(trace));
+  }
 };
 
 std::string model_name(const LossConfig& c);   // "ideal", "bernoulli", "gilbert_elliott", ...

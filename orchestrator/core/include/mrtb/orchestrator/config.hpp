@@ -122,11 +122,11 @@ struct TestbedConfig {
   void Serialize(A* a) {
     a->Visit(MRTB_NVP(transport));
     a->Visit(MRTB_NVP(wall_clock_limit_s), Bound{0, kMaxSeconds, true});
-    a->Visit(MRTB_NVP(teardown_grace_s), Bound::range(0, kMaxSeconds));
+    a->Visit(MRTB_NVP(teardown_grace_s), Bound::interval_of(0, kMaxSeconds));
     a->Visit(MRTB_NVP(clock));
     a->Visit(MRTB_NVP(realtime_scale), Bound::above(0));
     a->Visit(MRTB_NVP(realtime_policy));
-    a->Visit(MRTB_NVP(domain_base), Bound::range(0, 132));
+    a->Visit(MRTB_NVP(domain_base), Bound::interval_of(0, 132));
     a->Visit(MRTB_NVP(reuse_processes));
     a->Visit(MRTB_NVP(cyclonedds_xml));
   }
