@@ -140,20 +140,114 @@ std::string campaign_yaml(const std::string& scen, int trials) {
   return y.str();
 }
 
+// The seed of the random points: MRTB_FAULT_SEED, or the time; printed so a failure can be replayed.
+unsigned fault_seed() {
+  unsigned seed = unsigned(std::chrono::system_clock::now().time_since_epoch().count());
+  if (const char* s = std::getenv("MRTB_FAULT_SEED")) seed = unsigned(std::stoul(s));
+  std::cout << "MRTB_FAULT_SEED=" << seed << "\n";
+  return seed;
+}
+
+std::chrono::milliseconds uniform_ms(std::mt19937& rng, int lo, int hi) {
+  return std::chrono::milliseconds(std::uniform_int_distribution<int>(lo, hi)(rng));
+}
+
+// The records in the campaign's journal so far (0 while it is missing or being written).
+size_t journal_records(const std::string& journal) {
+  try {
+    return fs::exists(journal) ? read_journal(journal).records.size() : 0;
+  } catch (...) {
+    return 0;
+  }
+}
+
+// The campaign under test and what the kills did to it.
+struct FaultRun {
+  const std::string tag;         // the test's folder: every process of the test names it
+  std::vector<std::string> cmd;  // `mrtb campaign` over DDS, resuming what the journal holds
+  std::string journal;
+  std::string log;
+  std::mt19937 rng;
+  int killed_world = 0, killed_agent = 0, killed_orchestrator = 0;
+  size_t records() const { return journal_records(journal); }
+};
+
+// Kills a random live process of program `kind` (waiting up to 10 s for one to exist) while
+// `alive()` holds.
+template <class Alive>
+void kill_one(FaultRun& r, const std::string& kind, const Alive& alive) {
+  for (int i = 0; i < 500 && alive(); ++i) {
+    auto ps = processes_of(r.tag);
+    auto [a, b] = ps.equal_range(kind);
+    std::vector<pid_t> v;
+    for (auto it = a; it != b; ++it) v.push_back(it->second);
+    if (!v.empty()) {
+      ::kill(v[std::uniform_int_distribution<size_t>(0, v.size() - 1)(r.rng)], SIGKILL);
+      ++(kind == "mrtb-world" ? r.killed_world : r.killed_agent);
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+// One interrupted session of the campaign: with `kill_workers`, worlds and agents are killed at random
+// points first; then the orchestrator, once it has recorded something new, after a random extra delay.
+// Then no process of the test and no process zygote may be left.
+void interrupted_session(FaultRun& r, int session, bool kill_workers) {
+  const size_t before = r.records();
+  pid_t pid = spawn(r.cmd, r.log);
+  bool exited = false;
+  auto alive = [&] {
+    int st;
+    if (!exited && ::waitpid(pid, &st, WNOHANG) == pid) exited = true;
+    return !exited;
+  };
+  if (kill_workers) {
+    for (int k = 0; k < 4 && alive(); ++k) {
+      std::this_thread::sleep_for(uniform_ms(r.rng, 100, 600));
+      kill_one(r, (k % 2 == 0) ? "mrtb-world" : "mrtb-agent", alive);
+    }
+  }
+  for (int i = 0; i < 3000 && alive() && r.records() <= before; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(uniform_ms(r.rng, 0, 400));
+  if (alive()) {
+    ::kill(pid, SIGKILL);
+    EXPECT_EQ(wait_exit(pid, std::chrono::seconds(30)), 128 + SIGKILL);
+    ++r.killed_orchestrator;
+  }
+  auto left = orphans_after(r.tag);
+  EXPECT_TRUE(left.empty()) << left.size() << " orphan(s) after session " << session << ", e.g. "
+                            << (left.empty() ? "" : left.begin()->first);
+  EXPECT_TRUE(zygotes_after(pid).empty()) << "the process zygote outlived orchestrator " << pid;
+}
+
+// 0 repeated: each of the campaign's `runs` runs has exactly one "ok" record in the journal; failed
+// attempts (the killed ones) name a reason.
+void expect_each_run_ok_once(const std::string& journal, size_t runs) {
+  JournalContents jc = read_journal(journal);
+  EXPECT_TRUE(jc.damage.empty());
+  std::map<size_t, int> ok;
+  size_t failed_attempts = 0;
+  for (auto& r : jc.records) {
+    if (r.status == "ok")
+      ++ok[r.index];
+    else {
+      ++failed_attempts;
+      EXPECT_FALSE(r.error.empty()) << r.run_id;
+    }
+  }
+  EXPECT_EQ(ok.size(), runs);
+  for (auto& [i, n] : ok) EXPECT_EQ(n, 1) << "run " << i << " recorded ok " << n << " times";
+  std::cout << failed_attempts << " failed attempt(s) recorded and retried\n";
+}
+
 }  // namespace
 
 TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNothing) {
   for (auto* b : {"mrtb", "mrtb-world", "mrtb-agent"}) ASSERT_TRUE(fs::exists(bin(b))) << "build " << b << " first";
-  unsigned seed = unsigned(std::chrono::system_clock::now().time_since_epoch().count());
-  if (const char* s = std::getenv("MRTB_FAULT_SEED")) seed = unsigned(std::stoul(s));
-  std::cout << "MRTB_FAULT_SEED=" << seed << "\n";
-  std::mt19937 rng(seed);
-  auto uniform_ms = [&](int lo, int hi) {
-    return std::chrono::milliseconds(std::uniform_int_distribution<int>(lo, hi)(rng));
-  };
-
+  const unsigned seed = fault_seed();
   TempDir d;
-  const std::string tag = d.p.string();
   const std::string scen = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
   {
     std::ofstream f(d / "c.yaml");
@@ -171,93 +265,29 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
   ref.progress = ProgressMode::None;
   run_campaign(c, ref);
 
-  const std::vector<std::string> cmd = {bin("mrtb"), "campaign", d / "c.yaml", "--out",      d / "out", "--transport",
-                                        "dds",       "--jobs",   "2",          "--progress", "lines"};
-  const std::string journal = d / "out/journal.mrtbj";
-  const std::string log = d / "log.txt";
-  auto records = [&]() -> size_t {
-    try {
-      return fs::exists(journal) ? read_journal(journal).records.size() : 0;
-    } catch (...) {
-      return 0;
-    }
-  };
-  int killed_world = 0, killed_agent = 0, killed_orchestrator = 0;
-
-  // Sessions 1-2: kill worlds and agents at random points, then the orchestrator itself.
-  // Sessions 3-4: kill the orchestrator at a random point after it recorded something new.
-  for (int session = 0; session < 4; ++session) {
-    const size_t before = records();
-    if (before >= c.size()) break;
-    pid_t pid = spawn(cmd, log);
-    bool exited = false;
-    auto alive = [&] {
-      int st;
-      if (!exited && ::waitpid(pid, &st, WNOHANG) == pid) exited = true;
-      return !exited;
-    };
-    if (session < 2) {
-      for (int k = 0; k < 4 && alive(); ++k) {
-        const std::string kind = (k % 2 == 0) ? "mrtb-world" : "mrtb-agent";
-        std::this_thread::sleep_for(uniform_ms(100, 600));
-        // The victim: a random live process of that kind (wait up to 10 s for one to exist).
-        for (int i = 0; i < 500 && alive(); ++i) {
-          auto ps = processes_of(tag);
-          auto [a, b] = ps.equal_range(kind);
-          std::vector<pid_t> v;
-          for (auto it = a; it != b; ++it) v.push_back(it->second);
-          if (!v.empty()) {
-            ::kill(v[std::uniform_int_distribution<size_t>(0, v.size() - 1)(rng)], SIGKILL);
-            ++(kind == "mrtb-world" ? killed_world : killed_agent);
-            break;
-          }
-          std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        }
-      }
-    }
-    // The orchestrator: once it has recorded something new, after a random extra delay.
-    for (int i = 0; i < 3000 && alive() && records() <= before; ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    std::this_thread::sleep_for(uniform_ms(0, 400));
-    if (alive()) {
-      ::kill(pid, SIGKILL);
-      EXPECT_EQ(wait_exit(pid, std::chrono::seconds(30)), 128 + SIGKILL);
-      ++killed_orchestrator;
-    }
-    auto left = orphans_after(tag);
-    EXPECT_TRUE(left.empty()) << left.size() << " orphan(s) after session " << session << ", e.g. "
-                              << (left.empty() ? "" : left.begin()->first);
-    EXPECT_TRUE(zygotes_after(pid).empty()) << "the process zygote outlived orchestrator " << pid;
-  }
-  std::cout << "killed: " << killed_world << " world, " << killed_agent << " agent, " << killed_orchestrator
-            << " orchestrator process(es); " << records() << " records before the final session\n";
-  EXPECT_GE(killed_world, 1);
-  EXPECT_GE(killed_agent, 1);
-  EXPECT_GE(killed_orchestrator, 1);
+  FaultRun r{d.p.string(),
+             {bin("mrtb"), "campaign", d / "c.yaml", "--out", d / "out", "--transport", "dds", "--jobs", "2",
+              "--progress", "lines"},
+             d / "out/journal.mrtbj",
+             d / "log.txt",
+             std::mt19937(seed)};
+  // Sessions 0-1: kill worlds and agents at random points, then the orchestrator itself.
+  // Sessions 2-3: kill the orchestrator at a random point after it recorded something new.
+  for (int session = 0; session < 4 && r.records() < c.size(); ++session) interrupted_session(r, session, session < 2);
+  std::cout << "killed: " << r.killed_world << " world, " << r.killed_agent << " agent, " << r.killed_orchestrator
+            << " orchestrator process(es); " << r.records() << " records before the final session\n";
+  EXPECT_GE(r.killed_world, 1);
+  EXPECT_GE(r.killed_agent, 1);
+  EXPECT_GE(r.killed_orchestrator, 1);
 
   // The final session runs to the end.
-  pid_t pid = spawn(cmd, log);
-  ASSERT_EQ(wait_exit(pid, std::chrono::seconds(600)), 0) << read(log);  // generous: the machine may be loaded
-  auto left = orphans_after(tag);
+  pid_t pid = spawn(r.cmd, r.log);
+  ASSERT_EQ(wait_exit(pid, std::chrono::seconds(600)), 0) << read(r.log);  // generous: the machine may be loaded
+  auto left = orphans_after(r.tag);
   EXPECT_TRUE(left.empty()) << left.size() << " orphan(s) at the end";
   EXPECT_TRUE(zygotes_after(pid).empty()) << "the process zygote outlived the final orchestrator";
 
   // 0 lost: every table equals the in-process campaign's.
   for (auto* f : kTableFiles) EXPECT_EQ(read(d / ("out/" + std::string(f))), read(d / ("ref/" + std::string(f)))) << f;
-  // 0 repeated: each run has exactly one "ok" record; failed attempts (the killed ones) name a reason.
-  JournalContents jc = read_journal(journal);
-  EXPECT_TRUE(jc.damage.empty());
-  std::map<size_t, int> ok;
-  size_t failed_attempts = 0;
-  for (auto& r : jc.records) {
-    if (r.status == "ok")
-      ++ok[r.index];
-    else {
-      ++failed_attempts;
-      EXPECT_FALSE(r.error.empty()) << r.run_id;
-    }
-  }
-  EXPECT_EQ(ok.size(), c.size());
-  for (auto& [i, n] : ok) EXPECT_EQ(n, 1) << "run " << i << " recorded ok " << n << " times";
-  std::cout << failed_attempts << " failed attempt(s) recorded and retried\n";
+  expect_each_run_ok_once(r.journal, c.size());
 }
