@@ -318,76 +318,56 @@ TEST(RealtimeFaults, StoppedAgentFailsTheTrialNamingIt) {
   for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
 }
 
-// The verdict acted on (docs/testbed.md "Real time: the verdict"). At scale 0.0001 no machine can hold:
-// the shortest step interval is 10 us of wall time (timer bound 1 us: one context switch is more), the
-// fixed 0.04 s delay is 4 us (latency bound 2 us, and a loopback DDS sample takes longer than 4 us, so
-// every sample is late). Under fail every trial is an error trial and the run exits 3; under record
-// the trials stay ok, flagged; under retry each is run 3 times; the campaign counts them in its manifest.
-TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
-  const std::string d = tmpdir("verdict");
+namespace {
+// The verdict test's run: two hipc trials at scale 0.0001 with a fixed 0.04 s delay, under
+// `policy`. The run exits `expect_rc`, names the missed bound, and flags every row of its tables and
+// every trial of its run.yaml missed (retry: 3 attempts each). Returns the trial summary and the output.
+std::pair<Table, std::string> verdict_run(const std::string& d, const std::string& policy, int expect_rc) {
   const std::string channel = "{model: ideal, delay: {kind: fixed, mean_s: 0.04, jitter_s: 0}}";
-  auto run = [&](const std::string& policy, int expect_rc) {
-    fs::remove_all(d + "/out");
-    const std::string cfg =
-        write_config(d, 2, "hipc", 3, channel,
-                     "{clock: realtime, realtime_scale: 0.0001, wall_clock_limit_s: 300, teardown_grace_s: 1, "
-                     "realtime_policy: " + policy + "}",
-                     0, 2);
-    const int rc = sh(std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " > " + d + "/run.txt 2>&1");
-    const std::string o = slurp(d + "/run.txt");
-    EXPECT_EQ(rc, expect_rc) << policy << ": " << o;
-    EXPECT_NE(o.find("realtime: 0 of 2 trials held (policy " + policy + "); missed on: timer lateness p99 2"),
-              std::string::npos)
-        << o;
-    EXPECT_NE(o.find("; worst: trial "), std::string::npos) << o;
-    Table ts = Table::read_csv(d + "/out/trial_summary.csv");
-    Table sp = Table::read_csv(d + "/out/system_performance.csv");
-    EXPECT_EQ(ts.size(), 2u);
-    for (const Table* t : {&ts, &sp})
-      for (size_t i = 0; i < t->size(); ++i) {
-        EXPECT_EQ(t->get(i, "realtime"), "missed") << policy;
-        EXPECT_NE(t->get(i, "realtime_reason").find("timer lateness p99 "), std::string::npos) << policy;
-        EXPECT_NE(t->get(i, "realtime_reason").find("late samples 100 % > bound 1 %"), std::string::npos)
-            << t->get(i, "realtime_reason");
-        EXPECT_NE(t->get(i, "realtime_reason").find("DDS latency p99 "), std::string::npos) << policy;
-      }
-    YAML::Node ry = YAML::LoadFile(d + "/out/run.yaml");
-    EXPECT_EQ(ry["machine"]["cpus"].as<int>(), int(std::thread::hardware_concurrency()));
-    EXPECT_GE(ry["machine"]["load_1min_start"].as<double>(), 0.0);
-    EXPECT_GE(ry["machine"]["load_1min_end"].as<double>(), 0.0);
-    EXPECT_EQ(ry["realtime"]["policy"].as<std::string>(), policy);
-    EXPECT_EQ(ry["realtime"]["trials"].as<int>(), 2);
-    EXPECT_EQ(ry["realtime"]["held"].as<int>(), 0);
-    EXPECT_EQ(ry["realtime"]["missed"].as<int>(), 2);
-    EXPECT_EQ(ry["trials"].size(), 2u);
-    for (auto t : ry["trials"]) {
-      EXPECT_EQ(t["realtime"].as<std::string>(), "missed");
-      EXPECT_EQ(t["attempts"].as<int>(), policy == "retry" ? 3 : 1);
+  fs::remove_all(d + "/out");
+  const std::string cfg =
+      write_config(d, 2, "hipc", 3, channel,
+                   "{clock: realtime, realtime_scale: 0.0001, wall_clock_limit_s: 300, teardown_grace_s: 1, "
+                   "realtime_policy: " + policy + "}",
+                   0, 2);
+  const int rc = sh(std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " > " + d + "/run.txt 2>&1");
+  const std::string o = slurp(d + "/run.txt");
+  EXPECT_EQ(rc, expect_rc) << policy << ": " << o;
+  EXPECT_NE(o.find("realtime: 0 of 2 trials held (policy " + policy + "); missed on: timer lateness p99 2"),
+            std::string::npos)
+      << o;
+  EXPECT_NE(o.find("; worst: trial "), std::string::npos) << o;
+  Table ts = Table::read_csv(d + "/out/trial_summary.csv");
+  Table sp = Table::read_csv(d + "/out/system_performance.csv");
+  EXPECT_EQ(ts.size(), 2u);
+  for (const Table* t : {&ts, &sp})
+    for (size_t i = 0; i < t->size(); ++i) {
+      EXPECT_EQ(t->get(i, "realtime"), "missed") << policy;
+      EXPECT_NE(t->get(i, "realtime_reason").find("timer lateness p99 "), std::string::npos) << policy;
+      EXPECT_NE(t->get(i, "realtime_reason").find("late samples 100 % > bound 1 %"), std::string::npos)
+          << t->get(i, "realtime_reason");
+      EXPECT_NE(t->get(i, "realtime_reason").find("DDS latency p99 "), std::string::npos) << policy;
     }
-    EXPECT_EQ(ry["exit_status"].as<int>(), expect_rc);
-    return std::make_pair(ts, o);
-  };
-  {
-    auto [ts, o] = run("fail", 3);
-    for (size_t i = 0; i < ts.size(); ++i) {
-      EXPECT_EQ(ts.get(i, "status"), "error");
-      EXPECT_EQ(ts.get(i, "error").rfind("realtime missed (testbed.realtime_policy: fail): timer lateness p99 ", 0), 0u)
-          << ts.get(i, "error");
-    }
-    EXPECT_NE(o.find("(0 ok, 2 failed)"), std::string::npos) << o;
+  YAML::Node ry = YAML::LoadFile(d + "/out/run.yaml");
+  EXPECT_EQ(ry["machine"]["cpus"].as<int>(), int(std::thread::hardware_concurrency()));
+  EXPECT_GE(ry["machine"]["load_1min_start"].as<double>(), 0.0);
+  EXPECT_GE(ry["machine"]["load_1min_end"].as<double>(), 0.0);
+  EXPECT_EQ(ry["realtime"]["policy"].as<std::string>(), policy);
+  EXPECT_EQ(ry["realtime"]["trials"].as<int>(), 2);
+  EXPECT_EQ(ry["realtime"]["held"].as<int>(), 0);
+  EXPECT_EQ(ry["realtime"]["missed"].as<int>(), 2);
+  EXPECT_EQ(ry["trials"].size(), 2u);
+  for (auto t : ry["trials"]) {
+    EXPECT_EQ(t["realtime"].as<std::string>(), "missed");
+    EXPECT_EQ(t["attempts"].as<int>(), policy == "retry" ? 3 : 1);
   }
-  {
-    auto [ts, o] = run("record", 0);
-    for (size_t i = 0; i < ts.size(); ++i) EXPECT_EQ(ts.get(i, "status"), "ok");
-    EXPECT_NE(o.find("(2 ok, 0 failed)"), std::string::npos) << o;
-  }
-  {
-    auto [ts, o] = run("retry", 0);
-    for (size_t i = 0; i < ts.size(); ++i) EXPECT_EQ(ts.get(i, "status"), "ok");  // the last attempt kept, flagged
-    EXPECT_NE(o.find("trial 1 missed real time (timer lateness p99 "), std::string::npos) << o;
-    EXPECT_NE(o.find("running it again (attempt 3 of 3)"), std::string::npos) << o;
-  }
-  // A campaign under fail with one retry: each real-time run fails twice; the virtual runs are untouched.
+  EXPECT_EQ(ry["exit_status"].as<int>(), expect_rc);
+  return std::make_pair(ts, o);
+}
+
+// The verdict test's campaign (DIR/camp.yaml): the same two trials in virtual time and at scale 0.0001,
+// under fail with one retry, written to DIR/camp.
+std::string write_verdict_campaign(const std::string& d) {
   const std::string camp = d + "/camp.yaml";
   std::ofstream(camp) << "campaign: rtverdict\n"
                       << "base:\n  mission: {grid_size: 19, robots: 2, layout: edge_even}\n"
@@ -397,6 +377,12 @@ TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
                       << "  channels:\n    - {name: d40, model: ideal, delay: {kind: fixed, mean_s: 0.04, jitter_s: 0}}\n"
                       << "  clocks: [virtual, {clock: realtime, scale: 0.0001}]\n"
                       << "retries: 1\ntransport: dds\njobs: 1\noutput: {dir: " << d << "/camp}\n";
+  return camp;
+}
+
+// `mrtb campaign` of `camp` under fail: each real-time run fails twice, the virtual runs are untouched;
+// the manifest counts the verdicts and the trial summary flags only the real-time rows.
+void expect_campaign_under_fail(const std::string& d, const std::string& camp) {
   const int rc = sh(std::string(MRTB_BIN_DIR) + "/mrtb campaign " + camp + " --progress none > " + d +
                     "/camp.txt 2>&1");
   const std::string o = slurp(d + "/camp.txt");
@@ -428,7 +414,11 @@ TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
     }
   }
   EXPECT_EQ(virt, 2u);
-  // The same under retry: each real-time run is attempted twice and its last attempt kept, flagged.
+}
+
+// `camp` switched to retry, written to DIR/camp_retry: each real-time run is attempted twice and its
+// last attempt kept, flagged.
+void expect_campaign_under_retry(const std::string& d, const std::string& camp) {
   {
     std::string text = slurp(camp);
     text.replace(text.find("realtime_policy: fail"), 21, "realtime_policy: retry");
@@ -444,7 +434,11 @@ TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
   EXPECT_EQ(m2["counts"]["ok"].as<int>(), 4);
   EXPECT_EQ(m2["counts"]["attempts"].as<int>(), 6);
   EXPECT_EQ(m2["realtime"]["missed"].as<int>(), 2);
-  // A merge counts the verdicts of the runs it merges and keeps each shard's machine entry.
+}
+
+// `mrtb merge` of DIR/camp_retry into DIR/merged counts the verdicts of the runs it merges and keeps
+// each shard's machine entry.
+void expect_merge_keeps_verdicts(const std::string& d) {
   const int rc3 = sh(std::string(MRTB_BIN_DIR) + "/mrtb merge " + d + "/camp_retry --out " + d + "/merged > " + d +
                      "/merge.txt 2>&1");
   const std::string o3 = slurp(d + "/merge.txt");
@@ -458,6 +452,40 @@ TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
   EXPECT_EQ(m3["shards"][0]["machine"]["cpus"].as<int>(), int(std::thread::hardware_concurrency()));
   EXPECT_NE(slurp(d + "/merged/manifest.yaml").find("\ncounts:\n  runs: 4\n"), std::string::npos)  // block style kept
       << slurp(d + "/merged/manifest.yaml");
+}
+}  // namespace
+
+// The verdict acted on (docs/testbed.md "Real time: the verdict"). At scale 0.0001 no machine can hold:
+// the shortest step interval is 10 us of wall time (timer bound 1 us: one context switch is more), the
+// fixed 0.04 s delay is 4 us (latency bound 2 us, and a loopback DDS sample takes longer than 4 us, so
+// every sample is late). Under fail every trial is an error trial and the run exits 3; under record
+// the trials stay ok, flagged; under retry each is run 3 times; the campaign counts them in its manifest.
+TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
+  const std::string d = tmpdir("verdict");
+  {
+    auto [ts, o] = verdict_run(d, "fail", 3);
+    for (size_t i = 0; i < ts.size(); ++i) {
+      EXPECT_EQ(ts.get(i, "status"), "error");
+      EXPECT_EQ(ts.get(i, "error").rfind("realtime missed (testbed.realtime_policy: fail): timer lateness p99 ", 0), 0u)
+          << ts.get(i, "error");
+    }
+    EXPECT_NE(o.find("(0 ok, 2 failed)"), std::string::npos) << o;
+  }
+  {
+    auto [ts, o] = verdict_run(d, "record", 0);
+    for (size_t i = 0; i < ts.size(); ++i) EXPECT_EQ(ts.get(i, "status"), "ok");
+    EXPECT_NE(o.find("(2 ok, 0 failed)"), std::string::npos) << o;
+  }
+  {
+    auto [ts, o] = verdict_run(d, "retry", 0);
+    for (size_t i = 0; i < ts.size(); ++i) EXPECT_EQ(ts.get(i, "status"), "ok");  // the last attempt kept, flagged
+    EXPECT_NE(o.find("trial 1 missed real time (timer lateness p99 "), std::string::npos) << o;
+    EXPECT_NE(o.find("running it again (attempt 3 of 3)"), std::string::npos) << o;
+  }
+  const std::string camp = write_verdict_campaign(d);
+  ASSERT_NO_FATAL_FAILURE(expect_campaign_under_fail(d, camp));
+  expect_campaign_under_retry(d, camp);
+  ASSERT_NO_FATAL_FAILURE(expect_merge_keeps_verdicts(d));
   for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
 }
 
