@@ -1,5 +1,5 @@
 mrtb_gtest(test_robot agents MODULE mrtb_robot SOURCES test_planner.cpp test_shell.cpp)
 mrtb_gtest(test_acbba acbba MODULE mrtb_robot SOURCES test_acbba_receive.cpp test_acbba_build.cpp)
 mrtb_gtest(test_pi pi MODULE mrtb_robot SOURCES test_pi_build.cpp test_pi_messages.cpp)
-mrtb_gtest(test_hipc hipc MODULE mrtb_robot SOURCES test_hipc.cpp)
+mrtb_gtest(test_hipc hipc MODULE mrtb_robot SOURCES test_hipc_plan.cpp test_hipc_receive.cpp)
 mrtb_gtest(test_payload netem MODULE mrtb_robot SOURCES test_payload.cpp)
