@@ -1,11 +1,13 @@
 # DDS testbed system tests, against the in-process runner.
 # test_dds_classes: dds::World and dds::Agent in one process over loopback DDS, on a domain of the
 # runner's leases (label unit).
-# test_integration: DDS runs against the in-process runner, crash / hang teardown (label integration).
+# test_integration: DDS runs against the in-process runner, crash / hang teardown (failure), sessions,
+# loss and the event log (session) (label integration).
 # test_zygote: processes forked by mrtb-zygote, their supervision and the fork+exec fallback.
 # test_smoke: `mrtb run configs/smoke-2robots.yaml` with two robot processes (labels smoke, integration).
 mrtb_gtest(test_dds_classes unit LINK mrtb_agent mrtb_world mrtb_testbed SOURCES test_dds_classes.cpp TIMEOUT 120)
-mrtb_gtest(test_integration integration LINK mrtb_testbed SOURCES test_integration.cpp
+mrtb_gtest(test_integration integration LINK mrtb_testbed
+           SOURCES test_integration_failure.cpp test_integration_session.cpp
            DEPENDS mrtb-world mrtb-agent mrtb-zygote TIMEOUT 120)
 mrtb_gtest(test_zygote integration LINK mrtb_testbed SOURCES test_zygote.cpp DEPENDS mrtb mrtb-zygote TIMEOUT 180)
 # one ctest test (several labels; gtest_discover_tests flattens a label list)
