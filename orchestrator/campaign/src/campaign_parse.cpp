@@ -11,7 +11,9 @@
 #include <set>
 #include <sstream>
 
+#include "mrtb/core/name_value.hpp"
 #include "mrtb/core/scratch_dir.hpp"
+#include "mrtb/description/archive.hpp"
 #include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/robot/plugin_allocator.hpp"
@@ -42,6 +44,20 @@ YAML::Node factor_list(const Ctx& ctx, const YAML::Node& factors, const std::str
   if (n.size() == 0) ctx.fail(p, "must not be empty");
   return n;
 }
+
+// A scenario set's `generate:` mapping. grid and robots default to the base's mission.
+struct GenerateSpec {
+  int grid = 19, robots = 4, targets = 0, count = 0;
+  long seed = 0;
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MRTB_NVP(grid), Bound::range(2, kMaxGridSide));
+    a->Visit(MRTB_NVP(robots), Bound::range(1, kMaxRobots));
+    a->Visit(MRTB_NVP(targets), Bound::range(1, kMaxScenarioTargets));
+    a->Visit(MRTB_NVP(count), Bound::range(1, kMaxScenarioRows));
+    a->Visit(MRTB_NVP(seed), Bound::at_least(0));
+  }
+};
 
 // parse_run_config needs a scenario file; a generated set is written into a private scratch folder
 // (mkdtemp) for the duration of the parse.
@@ -85,31 +101,31 @@ void set_file(const Ctx& ctx, const YAML::Node& e, const std::string& p, const s
   if (e["num_trials"]) set_base["mission"]["num_trials"] = e["num_trials"];
 }
 
-// A set's `generate:` and the scenarios it generates (grid and robots default to the base's mission).
+// A set's `generate:` (its field list, GenerateSpec) and the scenarios it generates.
 void set_generator(const Ctx& ctx, const YAML::Node& e, const std::string& p, const Base& base, ScenarioSet& s) {
   if (e["first_trial"] || e["num_trials"])
     ctx.fail(p, "first_trial/num_trials apply to a file; a generated set has 'count'");
-  YAML::Node g = e["generate"];
+  const YAML::Node g = e["generate"];
   const std::string gp = p + ".generate";
-  ctx.only_keys(g, gp, {"grid", "robots", "targets", "count", "seed"});
+  GenerateSpec spec{base.grid, base.robots};
+  archive::load_section(ctx, g, gp, [&](auto* a) { spec.Serialize(a); });
+  for (const char* k : {"targets", "count", "seed"})
+    if (!g[k]) ctx.fail(g, Ctx::join(gp, k), "is required");
+  {  // the base's grid and robots, when not written here, are checked by the same bounds
+    YAML::Node inherited(YAML::NodeType::Map);
+    if (!g["grid"]) inherited["grid"] = base.grid;
+    if (!g["robots"]) inherited["robots"] = base.robots;
+    archive::YamlLoader from_base(ctx, inherited, gp);
+    spec.Serialize(&from_base);
+  }
+  if (spec.robots > spec.grid) ctx.fail(gp + ".robots", "must be in [1, grid]");
+  if (spec.targets > spec.grid * spec.grid - spec.robots) ctx.fail(gp + ".targets", "more targets than free cells");
   s.generated = true;
-  s.grid = ctx.get<int>(g, gp, "grid", base.grid);
-  s.robots = ctx.get<int>(g, gp, "robots", base.robots);
-  s.targets = ctx.require<int>(g, gp, "targets");
-  s.count = ctx.require<int>(g, gp, "count");
-  long sd = ctx.require<long>(g, gp, "seed");
-  if (s.grid < 2) ctx.fail(gp + ".grid", "must be >= 2");
-  if (s.grid > kMaxGridSide)
-    ctx.fail(gp + ".grid", "must be <= " + std::to_string(kMaxGridSide) + " (got " + std::to_string(s.grid) + ")");
-  if (s.robots < 1 || s.robots > s.grid) ctx.fail(gp + ".robots", "must be in [1, grid]");
-  if (s.robots > kMaxRobots) ctx.fail(gp + ".robots", "must be <= " + std::to_string(kMaxRobots));
-  if (s.targets < 1 || s.targets > kMaxScenarioTargets)
-    ctx.fail(gp + ".targets", "must be in [1, " + std::to_string(kMaxScenarioTargets) + "]");
-  if (s.targets > s.grid * s.grid - s.robots) ctx.fail(gp + ".targets", "more targets than free cells");
-  if (s.count < 1) ctx.fail(gp + ".count", "must be >= 1");
-  if (s.count > kMaxScenarioRows) ctx.fail(gp + ".count", "must be <= " + std::to_string(kMaxScenarioRows));
-  if (sd < 0) ctx.fail(gp + ".seed", "must be >= 0");
-  s.gen_seed = uint64_t(sd);
+  s.grid = spec.grid;
+  s.robots = spec.robots;
+  s.targets = spec.targets;
+  s.count = spec.count;
+  s.gen_seed = uint64_t(spec.seed);
   s.scenarios = generate_scenarios(s.grid, s.count, s.targets, s.robots, s.gen_seed);
   s.source = "generate(grid=" + std::to_string(s.grid) + " robots=" + std::to_string(s.robots) +
              " targets=" + std::to_string(s.targets) + " count=" + std::to_string(s.count) +

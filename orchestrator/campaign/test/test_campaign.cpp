@@ -295,6 +295,54 @@ TEST(CampaignBadInput, SizeBoundsAreEnforced) {
   }
 }
 
+// A generated set's `generate:` is read through its field list: each bound names the key and the value
+// written; grid and robots left to the base's mission are checked by the same bounds (no line: the
+// value is not written in the set).
+TEST(CampaignBadInput, GeneratedSetBoundsNameKeyAndValue) {
+  auto gen = [](const std::string& spec, const std::string& mission = "{grid_size: 19, robots: 4}") {
+    std::string y = campaign_yaml(1);
+    const std::string from = "    - {name: t10, file: " + scen_file() + ", num_trials: 1}\n";
+    y.replace(y.find(from), from.size(), "    - {name: g, generate: " + spec + "}\n");
+    const std::string m = "  mission: {grid_size: 19, robots: 4}\n";
+    y.replace(y.find(m), m.size(), "  mission: " + mission + "\n");
+    return y;
+  };
+  auto expect_err = [&](const std::string& text, const std::string& needle) {
+    try {
+      parse_text(text);
+      ADD_FAILURE() << "no error for: " << needle;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  const std::string k = "c.yaml:9: key 'factors.scenario_sets[0].generate.";
+  expect_err(gen("{grid: 1, targets: 5, count: 1, seed: 1}"), k + "grid': must be >= 2 (got 1)");
+  expect_err(gen("{grid: x, targets: 5, count: 1, seed: 1}"), k + "grid': must be an integer (got 'x')");
+  expect_err(gen("{robots: 0, targets: 5, count: 1, seed: 1}"), k + "robots': must be >= 1 (got 0)");
+  expect_err(gen("{robots: 30, targets: 5, count: 1, seed: 1}"), k + "robots': must be in [1, grid]");
+  expect_err(gen("{grid: 200, robots: 120, targets: 5, count: 1, seed: 1}"), k + "robots': must be <= 99 (got 120)");
+  expect_err(gen("{targets: 0, count: 1, seed: 1}"), k + "targets': must be >= 1 (got 0)");
+  expect_err(gen("{targets: 20000, count: 1, seed: 1}"), k + "targets': must be <= 10000 (got 20000)");
+  expect_err(gen("{targets: 400, count: 1, seed: 1}"), k + "targets': more targets than free cells");
+  expect_err(gen("{targets: 5, count: 0, seed: 1}"), k + "count': must be >= 1 (got 0)");
+  expect_err(gen("{targets: 5, count: 2000000, seed: 1}"), k + "count': must be <= 1000000 (got 2000000)");
+  expect_err(gen("{targets: 5, count: 1, seed: -1}"), k + "seed': must be >= 0 (got -1)");
+  expect_err(gen("{targets: 5, count: 1}"), k + "seed': is required");
+  expect_err(gen("{targets: 5, count: 1, seed: 1, sed: 2}"),
+             k + "sed': unknown key (allowed here: count, grid, robots, seed, targets)");
+  expect_err(gen("{targets: 5, count: 1, seed: 1}", "{grid_size: 1, robots: 4}"),
+             "c.yaml: key 'factors.scenario_sets[0].generate.grid': must be >= 2 (got 1)");
+  expect_err(gen("{targets: 5, count: 1, seed: 1}", "{grid_size: 19, robots: 200}"),
+             "c.yaml: key 'factors.scenario_sets[0].generate.robots': must be <= 99 (got 200)");
+  const Campaign c = parse_text(gen("{targets: 5, count: 2, seed: 3}", "{grid_size: 12, robots: 3}"));
+  EXPECT_EQ(c.sets[0].source, "generate(grid=12 robots=3 targets=5 count=2 seed=3)");
+  EXPECT_EQ(c.sets[0].scenarios.size(), 2u);
+  // Without a base at all the generator's own defaults apply.
+  std::string bare = gen("{targets: 5, count: 1, seed: 1}");
+  bare.erase(bare.find("base:\n"), bare.find("factors:\n") - bare.find("base:\n"));
+  EXPECT_EQ(parse_text(bare).sets[0].source, "generate(grid=19 robots=4 targets=5 count=1 seed=1)");
+}
+
 // Channels that share a label (e.g. two delays of the ideal model) are told apart by their names: the
 // tables' channel column is the level's name (which defaults to the label).
 TEST(CampaignDefinition, ChannelColumnIsTheLevelName) {
