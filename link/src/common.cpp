@@ -252,9 +252,116 @@ void to_idl(const Message& m, uint64_t run_id, mrtb_dds_DataMsg& out, std::vecto
       m.payload);
 }
 
+namespace {
+// One decoder per payload kind: each reads its member of the sample's union. A decoder that can
+// refuse a sample names the defect in `why` and returns false; the others cannot fail.
+bool decode_state(const mrtb_dds_StateP& a, const Grid& g, Payload& out, std::string& why) {
+  if (!g.in_bounds(i2c(a.loc))) {
+    why = "state cell off the grid";
+    return false;
+  }
+  out = StateMsg{i2c(a.loc)};
+  return true;
+}
+
+bool decode_intent(const mrtb_dds_IntentP& a, const Grid& g, Payload& out, std::string& why) {
+  if (!g.in_bounds(i2c(a.loc))) {
+    why = "intent cell off the grid";
+    return false;
+  }
+  IntentMsg p{i2c(a.loc), std::nullopt};
+  if (a.has_intent) p.intent = i2c(a.intent);
+  out = p;
+  return true;
+}
+
+AcbbaEntry decode_acbba(const mrtb_dds_AcbbaP& a) {
+  AcbbaEntry p;
+  p.sender = a.sender;
+  p.cell = i2c(a.cell);
+  if (a.has_winner) p.winner = a.winner;
+  p.bid = a.bid;
+  p.timestamp = a.timestamp;
+  p.has_bundle = a.has_bundle;
+  p.order = a.order;
+  p.bundle_cells = get_seq(a.bundle_cells);
+  return p;
+}
+
+PiEntry decode_pi_entry(const mrtb_dds_PiEntryP& a) {
+  PiEntry p;
+  p.sender = a.sender;
+  p.cell = i2c(a.cell);
+  if (a.has_owner) p.owner = a.owner;
+  p.significance = a.significance;
+  p.timestamp = a.timestamp;
+  p.order = a.order;
+  p.has_path = a.has_path;
+  p.path_cells = get_seq(a.path_cells);
+  return p;
+}
+
+PiClearPath decode_pi_clear_path(const mrtb_dds_PiClearPathP& a) {
+  PiClearPath p;
+  p.sender = a.sender;
+  p.timestamp = a.timestamp;
+  return p;
+}
+
+HipcEntry decode_hipc(const mrtb_dds_HipcP& a) {
+  HipcEntry p;
+  p.sender = a.sender;
+  p.cell = i2c(a.cell);
+  if (a.has_winner) p.winner = a.winner;
+  p.bid = a.bid;
+  p.timestamp = a.timestamp;
+  p.order = a.order;
+  p.has_bundle = a.has_bundle;
+  p.bundle_cells = get_seq(a.bundle_cells);
+  p.removed = a.removed;
+  return p;
+}
+
+// `discriminator`: 6 + the channel category the plugin message travels as.
+bool decode_plugin(const mrtb_dds_PluginP& a, uint8_t discriminator, Payload& out, std::string& why) {
+  const auto& d = a.data;
+  if (d._length > kPluginMsgMaxBytes) {
+    why = "plugin message of " + std::to_string(d._length) + " bytes (at most " + std::to_string(kPluginMsgMaxBytes) +
+          ")";
+    return false;
+  }
+  if (d._length && !d._buffer) {
+    why = "plugin message without bytes";
+    return false;
+  }
+  PluginMsg p;
+  p.channel_category = uint8_t(discriminator - uint8_t(Category::Plugin));
+  if (d._length) p.data.assign(d._buffer, d._buffer + d._length);
+  out = std::move(p);
+  return true;
+}
+
+bool decode_payload(const mrtb_dds_PayloadU& pu, const Grid& g, Payload& out, std::string& why) {
+  const auto& u = pu._u;
+  switch (pu._d) {
+    case 0: return decode_state(u.state, g, out, why);
+    case 1: return decode_intent(u.intent, g, out, why);
+    case 2: out = decode_acbba(u.acbba); return true;
+    case 3: out = decode_pi_entry(u.pi_entry); return true;
+    case 4: out = decode_pi_clear_path(u.pi_clear_path); return true;
+    case 5: out = decode_hipc(u.hipc); return true;
+    case 6:
+    case 7:
+    case 8:
+    case 9:
+    case 10:
+    case 11: return decode_plugin(u.plugin, pu._d, out, why);
+    default: why = "unknown payload discriminator " + std::to_string(int(pu._d)); return false;
+  }
+}
+}  // namespace
+
 std::optional<Message> from_idl(const mrtb_dds_DataMsg& s, int robots, int grid_side, std::string& why) {
-  Grid g{grid_side};
-  auto bad_cell = [&](const mrtb_dds_CellT& c) { return !g.in_bounds(i2c(c)); };
   if (s.sender < 0 || s.sender >= robots) {
     why = "sender " + std::to_string(s.sender) + " out of range";
     return std::nullopt;
@@ -267,99 +374,7 @@ std::optional<Message> from_idl(const mrtb_dds_DataMsg& s, int robots, int grid_
   m.sender = s.sender;
   m.seq = s.seq;
   m.sent_at = s.sent_at;
-  const auto& u = s.payload._u;
-  switch (s.payload._d) {
-    case 0:
-      if (bad_cell(u.state.loc)) {
-        why = "state cell off the grid";
-        return std::nullopt;
-      }
-      m.payload = StateMsg{i2c(u.state.loc)};
-      break;
-    case 1: {
-      if (bad_cell(u.intent.loc)) {
-        why = "intent cell off the grid";
-        return std::nullopt;
-      }
-      IntentMsg p{i2c(u.intent.loc), std::nullopt};
-      if (u.intent.has_intent) p.intent = i2c(u.intent.intent);
-      m.payload = p;
-      break;
-    }
-    case 2: {
-      const auto& a = u.acbba;
-      AcbbaEntry p;
-      p.sender = a.sender;
-      p.cell = i2c(a.cell);
-      if (a.has_winner) p.winner = a.winner;
-      p.bid = a.bid;
-      p.timestamp = a.timestamp;
-      p.has_bundle = a.has_bundle;
-      p.order = a.order;
-      p.bundle_cells = get_seq(a.bundle_cells);
-      m.payload = std::move(p);
-      break;
-    }
-    case 3: {
-      const auto& a = u.pi_entry;
-      PiEntry p;
-      p.sender = a.sender;
-      p.cell = i2c(a.cell);
-      if (a.has_owner) p.owner = a.owner;
-      p.significance = a.significance;
-      p.timestamp = a.timestamp;
-      p.order = a.order;
-      p.has_path = a.has_path;
-      p.path_cells = get_seq(a.path_cells);
-      m.payload = std::move(p);
-      break;
-    }
-    case 4: {
-      PiClearPath p;
-      p.sender = u.pi_clear_path.sender;
-      p.timestamp = u.pi_clear_path.timestamp;
-      m.payload = p;
-      break;
-    }
-    case 5: {
-      const auto& a = u.hipc;
-      HipcEntry p;
-      p.sender = a.sender;
-      p.cell = i2c(a.cell);
-      if (a.has_winner) p.winner = a.winner;
-      p.bid = a.bid;
-      p.timestamp = a.timestamp;
-      p.order = a.order;
-      p.has_bundle = a.has_bundle;
-      p.bundle_cells = get_seq(a.bundle_cells);
-      p.removed = a.removed;
-      m.payload = std::move(p);
-      break;
-    }
-    case 6:
-    case 7:
-    case 8:
-    case 9:
-    case 10:
-    case 11: {
-      const auto& d = u.plugin.data;
-      if (d._length > kPluginMsgMaxBytes) {
-        why = "plugin message of " + std::to_string(d._length) + " bytes (at most " +
-              std::to_string(kPluginMsgMaxBytes) + ")";
-        return std::nullopt;
-      }
-      if (d._length && !d._buffer) {
-        why = "plugin message without bytes";
-        return std::nullopt;
-      }
-      PluginMsg p;
-      p.channel_category = uint8_t(s.payload._d - uint8_t(Category::Plugin));
-      if (d._length) p.data.assign(d._buffer, d._buffer + d._length);
-      m.payload = std::move(p);
-      break;
-    }
-    default: why = "unknown payload discriminator " + std::to_string(int(s.payload._d)); return std::nullopt;
-  }
+  if (!decode_payload(s.payload, Grid{grid_side}, m.payload, why)) return std::nullopt;
   return m;
 }
 
