@@ -91,6 +91,138 @@ void DdsRunner::Session::keep_logs(const std::string& wd) {
   }
 }
 
+namespace {
+
+// The environment of a session's processes: ours, with the session's Cyclone configuration and run id
+// in place of any we have.
+std::vector<std::string> session_env(const std::string& xml_path, const std::string& sid) {
+  std::vector<std::string> env;
+  for (char** e = environ; e && *e; ++e)
+    if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0) env.push_back(*e);
+  env.push_back("CYCLONEDDS_URI=file://" + xml_path);
+  env.push_back("MRTB_RUN_ID=" + sid);
+  return env;
+}
+
+// A fresh session for its first trial in `wd`: the domain lease, the placement and its files, then the
+// world and the agents. `slot` holds the session from the first spawn on, so that a failed spawn
+// leaves ~Session to tear down whatever was started; it throws on any failure.
+void start_session(std::unique_ptr<DdsRunner::Session>& slot, const DdsRunnerOptions& opt, const RunConfig& cfg,
+                   const TrialSpec& spec, const std::string& wd, const std::string& key) {
+  const double limit = cfg.testbed.wall_clock_limit_s;
+  auto s = std::make_unique<DdsRunner::Session>();
+  s->lease.acquire(cfg.testbed.domain_base, 30.0);
+  s->id = fresh_run_id();
+  s->key = key;
+  s->robots = spec.robots;
+  s->grace_s = cfg.testbed.teardown_grace_s;
+  s->cpu = choose_cpu(realtime_pin(cfg, opt.pin), s->lease.domain);
+  const std::string sid = run_id_hex(s->id);
+  s->place = Placement(cfg.testbed, spec.robots, s->lease.domain, "mrtb-" + sid, opt.bin_dir);
+  const std::string xml_path = wd + "/cyclonedds.xml";  // read once, at participant creation
+  s->place.write_xml(wd);
+  s->place.check(wd);
+  const std::vector<std::string> env = session_env(xml_path, sid);
+  int sp[2];
+  if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sp) != 0)
+    throw std::runtime_error(std::string("socketpair: ") + std::strerror(errno));
+  s->ctl = sp[0];
+  const std::string timeout = fmt_s(limit + 10);
+  // The session's processes take its settings (robots, clock) from its first trial's description.
+  const std::vector<std::string> common{"--trial",  wd + "/" + kTrialDescriptionFile, "--run-id", sid,
+                                        "--domain", std::to_string(s->lease.domain)};
+  std::vector<std::string> wa = common;
+  wa.insert(wa.end(), {"--report-timeout", timeout, "--match-timeout", timeout});
+  // The control socket: the world's fd 3 (spawn), or on an ssh host the ssh session's stdin / stdout,
+  // which the remote shell moves to two fds (Placement::command).
+  if (s->place.over_ssh(0))
+    wa.insert(wa.end(),
+              {"--session-ctl-fd", std::to_string(kSshCtlInFd), "--session-ctl-out-fd", std::to_string(kSshCtlOutFd)});
+  else
+    wa.insert(wa.end(), {"--session-ctl-fd", "3"});
+  slot = std::move(s);  // from here on, ~Session tears down whatever was started
+  DdsRunner::Session& S = *slot;
+  try {
+    S.cs.push_back(spawn_placed(S.place, 0, "world", "mrtb-world", wa, env, wd, S.cpu, S.lease.fd, sp[1]));
+  } catch (...) {
+    ::close(sp[1]);
+    throw;
+  }
+  ::close(sp[1]);
+  for (int r = 0; r < spec.robots; ++r) {
+    const std::string name = agent_process_name(r);
+    std::vector<std::string> aa = common;
+    aa.insert(aa.end(), {"--robot", std::to_string(r), "--idle-timeout", timeout, "--match-timeout", timeout,
+                         "--sample-timeout", fmt_s(std::min(10.0, limit))});
+    S.cs.push_back(spawn_placed(S.place, r + 1, name, "mrtb-agent", aa, env, wd, S.cpu, S.lease.fd));
+  }
+}
+
+// Watches the trial `rid` handed to the session: "done RID" from the world ends it (""); any process
+// exiting, the socket closing or the wall-clock limit fails it (the failure text).
+std::string watch_trial(DdsRunner::Session& S, const std::string& rid, const std::string& wd, int64_t deadline,
+                        double limit) {
+  std::string failure;
+  bool ctl_closed = false;
+  while (failure.empty()) {
+    if (!S.pump()) {
+      ctl_closed = true;
+      failure = "world closed its control socket";
+    }
+    std::string l;
+    bool done = false;
+    while (S.take_line(l))
+      if (l == "done " + rid) done = true;
+    if (done) break;
+    for (size_t i = 0; i < S.cs.size() && failure.empty(); ++i) {
+      Child& c = S.cs[i];
+      if (reap(c, false)) failure = child_failure(i, c, wd);
+    }
+    if (!failure.empty()) break;
+    if (now_ns() >= deadline) {
+      failure = "wall-clock limit " + fmt_s(limit) + " s reached";
+      break;
+    }
+    if (stop_requested()) {
+      failure = interrupted_text();
+      break;
+    }
+    wait_any(S.cs, deadline, S.ctl);
+  }
+  // A world process that died shows as a closed socket first: name the process that exited instead.
+  if (ctl_closed) {
+    const int64_t until = now_ns() + 200000000;
+    while (!reap(S.cs[0], false) && now_ns() < until) wait_any(S.cs, until);
+    if (S.cs[0].done) failure = child_failure(0, S.cs[0], wd);
+  }
+  return failure;
+}
+
+// After a trial in `wd`: the session ends (`end`; `failed`: torn down, and wd gets the logs its reason
+// may name) or its processes' logs go on in wd; every process's record goes to `stats` and
+// processes.yaml.
+void settle_session(std::unique_ptr<DdsRunner::Session>& slot, bool end, bool failed, const std::string& wd,
+                    uint64_t run_id, DdsRunStats& stats) {
+  DdsRunner::Session* S = slot.get();
+  if (end) {
+    S->broken = failed;
+    S->quit();
+    S->keep_logs(wd);  // the failed trial's folder gets the logs its reason may name
+  } else {
+    S->follow_logs(wd);
+  }
+  for (auto& c : S->cs) {
+    snapshot(c);
+    read_transport_stats(wd, c.rec);
+    stats.procs.push_back(c.rec);
+  }
+  write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials),
+                    kScratch);
+  if (end) slot.reset();
+}
+
+}  // namespace
+
 TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& spec, const std::string& wd,
                                        int64_t t_call) {
   const std::string key = session_key(cfg, spec);
@@ -101,62 +233,10 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
   const bool fresh = !session_;
   int64_t t0 = now_ns();
   try {
-    if (fresh) {
-      auto s = std::make_unique<Session>();
-      s->lease.acquire(cfg.testbed.domain_base, 30.0);
-      s->id = fresh_run_id();
-      s->key = key;
-      s->robots = spec.robots;
-      s->grace_s = cfg.testbed.teardown_grace_s;
-      s->cpu = choose_cpu(realtime_pin(cfg, opt_.pin), s->lease.domain);
-      const std::string sid = run_id_hex(s->id);
-      s->place = Placement(cfg.testbed, spec.robots, s->lease.domain, "mrtb-" + sid, opt_.bin_dir);
-      const std::string xml_path = wd + "/cyclonedds.xml";  // read once, at participant creation
-      s->place.write_xml(wd);
-      s->place.check(wd);
-      std::vector<std::string> env;
-      for (char** e = environ; e && *e; ++e)
-        if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0 && std::strncmp(*e, "MRTB_RUN_ID=", 12) != 0)
-          env.push_back(*e);
-      env.push_back("CYCLONEDDS_URI=file://" + xml_path);
-      env.push_back("MRTB_RUN_ID=" + sid);
-      int sp[2];
-      if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sp) != 0)
-        throw std::runtime_error(std::string("socketpair: ") + std::strerror(errno));
-      s->ctl = sp[0];
-      const std::string timeout = fmt_s(limit + 10);
-      // The session's processes take its settings (robots, clock) from its first trial's description.
-      const std::vector<std::string> common{"--trial",  wd + "/" + kTrialDescriptionFile, "--run-id", sid,
-                                            "--domain", std::to_string(s->lease.domain)};
-      std::vector<std::string> wa = common;
-      wa.insert(wa.end(), {"--report-timeout", timeout, "--match-timeout", timeout});
-      // The control socket: the world's fd 3 (spawn), or on an ssh host the ssh session's stdin / stdout,
-      // which the remote shell moves to two fds (Placement::command).
-      if (s->place.over_ssh(0))
-        wa.insert(wa.end(), {"--session-ctl-fd", std::to_string(kSshCtlInFd), "--session-ctl-out-fd",
-                             std::to_string(kSshCtlOutFd)});
-      else
-        wa.insert(wa.end(), {"--session-ctl-fd", "3"});
-      session_ = std::move(s);  // from here on, ~Session tears down whatever was started
-      try {
-        session_->cs.push_back(spawn_placed(session_->place, 0, "world", "mrtb-world", wa, env, wd, session_->cpu,
-                                            session_->lease.fd, sp[1]));
-      } catch (...) {
-        ::close(sp[1]);
-        throw;
-      }
-      ::close(sp[1]);
-      for (int r = 0; r < spec.robots; ++r) {
-        const std::string name = agent_process_name(r);
-        std::vector<std::string> aa = common;
-        aa.insert(aa.end(), {"--robot", std::to_string(r), "--idle-timeout", timeout, "--match-timeout", timeout,
-                             "--sample-timeout", fmt_s(std::min(10.0, limit))});
-        session_->cs.push_back(
-            spawn_placed(session_->place, r + 1, name, "mrtb-agent", aa, env, wd, session_->cpu, session_->lease.fd));
-      }
-    } else {
+    if (fresh)
+      start_session(session_, opt_, cfg, spec, wd, key);
+    else
       session_->place.write_xml(wd);  // the session's, for the record
-    }
   } catch (const std::exception& e) {
     failure = std::string("launch failed: ") + e.what();
   }
@@ -171,43 +251,8 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
     stats_.session_trial = ++S->trials;
     stats_.reused = !fresh;
   }
-  if (failure.empty()) {
-    if (!S->send_line("trial " + rid + " " + wd)) failure = "world's control socket closed";
-  }
-  // Watch: "done RID" from the world ends the trial; any process exiting, the socket closing or the
-  // wall-clock limit fails it (and ends the session).
-  bool ctl_closed = false;
-  while (failure.empty()) {
-    if (!S->pump()) {
-      ctl_closed = true;
-      failure = "world closed its control socket";
-    }
-    std::string l;
-    bool done = false;
-    while (S->take_line(l))
-      if (l == "done " + rid) done = true;
-    if (done) break;
-    for (size_t i = 0; i < S->cs.size() && failure.empty(); ++i) {
-      Child& c = S->cs[i];
-      if (reap(c, false)) failure = child_failure(i, c, wd);
-    }
-    if (!failure.empty()) break;
-    if (now_ns() >= deadline) {
-      failure = "wall-clock limit " + fmt_s(limit) + " s reached";
-      break;
-    }
-    if (stop_requested()) {
-      failure = interrupted_text();
-      break;
-    }
-    wait_any(S->cs, deadline, S->ctl);
-  }
-  // A world process that died shows as a closed socket first: name the process that exited instead.
-  if (S && ctl_closed) {
-    const int64_t until = now_ns() + 200000000;
-    while (!reap(S->cs[0], false) && now_ns() < until) wait_any(S->cs, until);
-    if (S->cs[0].done) failure = child_failure(0, S->cs[0], wd);
-  }
+  if (failure.empty() && !S->send_line("trial " + rid + " " + wd)) failure = "world's control socket closed";
+  if (failure.empty()) failure = watch_trial(*S, rid, wd, deadline, limit);
   TrialOutcome out;
   if (failure.empty()) {
     try {
@@ -219,23 +264,7 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
   // The session ends after a failed trial (its processes are torn down: SIGTERM / SIGKILL), after an
   // Error outcome and, without testbed.reuse_processes, after every trial (orderly: QUIT / FIN).
   const bool end = !failure.empty() || out.status == TrialStatus::Error || !cfg.testbed.reuse_processes;
-  if (S) {
-    if (end) {
-      S->broken = !failure.empty();
-      S->quit();
-      S->keep_logs(wd);  // the failed trial's folder gets the logs its reason may name
-    } else {
-      S->follow_logs(wd);
-    }
-    for (auto& c : S->cs) {
-      snapshot(c);
-      read_transport_stats(wd, c.rec);
-      stats_.procs.push_back(c.rec);
-    }
-    write_file_atomic(wd + "/processes.yaml", processes_yaml(S->cs, run_id, S->lease.domain, S->cpu, S->id, S->trials),
-                      kScratch);
-    if (end) session_.reset();
-  }
+  if (S) settle_session(session_, end, !failure.empty(), wd, run_id, stats_);
   if (!failure.empty()) out = failed_outcome(spec, failure);
   const int64_t t_ret = now_ns();
   read_timing(wd, t_call, fresh ? t0 : 0, t_ret, stats_);
