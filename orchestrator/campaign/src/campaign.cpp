@@ -138,7 +138,7 @@ void resolve_definition(Campaign& c) {
   if (c.clock_factor) {  // only with the factor: earlier campaigns keep their fingerprints
     o << YAML::Key << "clocks" << YAML::Value << YAML::BeginSeq;
     for (auto& k : c.clocks)
-      o << YAML::Flow << YAML::BeginMap << YAML::Key << "clock" << YAML::Value << k.clock << YAML::Key << "scale"
+      o << YAML::Flow << YAML::BeginMap << YAML::Key << "clock" << YAML::Value << clock_name(k.clock) << YAML::Key << "scale"
         << YAML::Value << k.scale << YAML::EndMap;
     o << YAML::EndSeq;
   }
@@ -162,9 +162,9 @@ RunConfig condition(const Ctx& ctx, const Campaign& c, uint32_t si, uint32_t ei,
   rc.allocator.name = c.allocators[ai];
   rc.allocator.bundle_length = c.bundle_lengths[bi];
   rc.channel = c.channels[ci].cfg;
-  (void)parse_transport(c.transport, rc.testbed.transport);  // checked when parsed
+  rc.testbed.transport = c.transport;
   rc.output_dir = c.output_dir;
-  (void)parse_clock(c.clocks[ki].clock, rc.testbed.clock);  // checked when parsed
+  rc.testbed.clock = c.clocks[ki].clock;
   rc.testbed.realtime_scale = c.clocks[ki].scale;
   if (rc.testbed.clock == ClockMode::Realtime) {  // the agents decide on arrival (as in a run config)
     rc.channel.decisions = netem::DecisionSource::Local;
@@ -237,7 +237,7 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   c.plugin_sha256 = c.sets.front().cfg.allocator.plugin_sha256;
   if (c.clocks.empty()) {
     const auto& tb = c.sets.front().cfg.testbed;
-    c.clocks.push_back(ClockLevel{clock_name(tb.clock), clock_name(tb.clock), tb.realtime_scale});
+    c.clocks.push_back(ClockLevel{clock_name(tb.clock), tb.clock, tb.realtime_scale});
   }
   resolve_definition(c);
   expand_matrix(ctx, c);
@@ -261,8 +261,8 @@ RunMeta run_meta_for(const Campaign& c, const Run& r) {
   // run itself (append_trial), virtual rows get clock = virtual here. A real-time level is its own
   // channel condition for `mrtb analyze` (which keys rows by set, allocator, B, channel, trial):
   // its `channel` column is "NAME@realtime_xS", so both clocks sit side by side in one analysis.
-  if (c.clock_factor && c.clocks[r.clock].clock == "virtual") m.extra.push_back({"clock", "virtual"});
-  if (c.clock_factor && c.clocks[r.clock].clock == "realtime") m.extra[1].second += "@" + c.clocks[r.clock].name;
+  if (c.clock_factor && c.clocks[r.clock].clock == ClockMode::Virtual) m.extra.push_back({"clock", "virtual"});
+  if (c.clock_factor && c.clocks[r.clock].clock == ClockMode::Realtime) m.extra[1].second += "@" + c.clocks[r.clock].name;
   return m;
 }
 

@@ -194,22 +194,22 @@ ChannelLevel channel_level(const Ctx& ctx, const YAML::Node& e, const std::strin
 ClockLevel clock_level(const Ctx& ctx, const YAML::Node& e, double base_scale) {
   ClockLevel lv;
   const std::string p = "factors.clocks";
+  std::string clock;
   if (e.IsScalar()) {
-    lv.clock = ctx.as<std::string>(e, p);
+    clock = ctx.as<std::string>(e, p);
     lv.scale = base_scale;
   } else if (e.IsMap()) {
     ctx.only_keys(e, p, {"clock", "scale"});
-    lv.clock = ctx.get<std::string>(e, p, "clock", "realtime");
+    clock = ctx.get<std::string>(e, p, "clock", "realtime");
     lv.scale = ctx.get<double>(e, p, "scale", base_scale);
   } else {
     ctx.fail(p, "each level is virtual, realtime or {clock: realtime, scale: S}");
   }
-  if (lv.clock != "virtual" && lv.clock != "realtime")
-    ctx.fail(p, "must be virtual or realtime (got '" + lv.clock + "')");
-  if (lv.clock == "realtime" && !(lv.scale > 0)) ctx.fail(p + ".scale", "must be > 0");
+  if (const std::string why = parse_clock(clock, lv.clock); !why.empty()) ctx.fail(p, why);
+  if (lv.clock == ClockMode::Realtime && !(lv.scale > 0)) ctx.fail(p + ".scale", "must be > 0");
   char nm[64];
   std::snprintf(nm, sizeof nm, "realtime_x%g", lv.scale);
-  lv.name = lv.clock == "virtual" ? "virtual" : nm;
+  lv.name = lv.clock == ClockMode::Virtual ? "virtual" : nm;
   return lv;
 }
 
@@ -230,8 +230,8 @@ void top_level(const Ctx& ctx, const YAML::Node& root, Campaign& c) {
   c.retries = ctx.get<int>(root, "", "retries", 2);
   if (c.retries < 0 || c.retries > kMaxRetries)
     ctx.fail("retries", "must be in [0, " + std::to_string(kMaxRetries) + "] (got " + std::to_string(c.retries) + ")");
-  c.transport = ctx.get<std::string>(root, "", "transport", "dds");
-  if (const std::string e = transport_error(c.transport); !e.empty()) ctx.fail("transport", e);
+  if (const std::string e = parse_transport(ctx.get<std::string>(root, "", "transport", "dds"), c.transport); !e.empty())
+    ctx.fail("transport", e);
   c.jobs = ctx.get<int>(root, "", "jobs", 0);
   if (c.jobs < 0 || c.jobs > kMaxJobs)
     ctx.fail("jobs", "must be in [0, " + std::to_string(kMaxJobs) + "] (0 = number of cores; got " +

@@ -70,7 +70,7 @@ class Execution {
   const Clock::time_point t_start_ = Clock::now();
   const std::string started_at_ = now_iso8601();
   Result res_;
-  std::string transport_;
+  Transport transport_ = Transport::Dds;
   int jobs_ = 0, retries_ = 0;
   std::string out_;
   std::vector<std::unique_ptr<TrialRunner>> runners_;  // one per worker
@@ -97,13 +97,15 @@ void Execution::check_options() {
   if (o_.shard_n < 1 || o_.shard_i < 1 || o_.shard_i > o_.shard_n)
     throw InputError("--shard: must be I/N with 1 <= I <= N (got " + std::to_string(o_.shard_i) + "/" +
                      std::to_string(o_.shard_n) + ")");
-  transport_ = o_.transport.empty() ? c_.transport : o_.transport;
-  if (const std::string e = transport_error(transport_); !e.empty()) throw InputError("--transport: " + e);
-  if (transport_ != "dds")
+  transport_ = c_.transport;
+  if (!o_.transport.empty())
+    if (const std::string e = parse_transport(o_.transport, transport_); !e.empty()) throw InputError("--transport: " + e);
+  if (transport_ != Transport::Dds)
     for (auto& k : c_.clocks)
-      if (k.clock == "realtime")
+      if (k.clock == ClockMode::Realtime)
         throw InputError(c_.source_file + ": key 'factors.clocks': level '" + k.name +
-                         "' needs the dds transport (robots are processes on their own clocks), not " + transport_);
+                         "' needs the dds transport (robots are processes on their own clocks), not " +
+                         transport_name(transport_));
   if (o_.jobs < 0 || o_.jobs > kMaxJobs)
     throw InputError("--jobs: must be in [0, " + std::to_string(kMaxJobs) + "] (0 = number of cores; got " +
                      std::to_string(o_.jobs) + ")");
@@ -121,9 +123,9 @@ void Execution::check_options() {
 void Execution::make_runners() {
   for (int w = 0; w < jobs_; ++w) {
     try {
-      runners_.push_back(o_.runner_factory ? o_.runner_factory() : make_runner(transport_));
+      runners_.push_back(o_.runner_factory ? o_.runner_factory() : make_runner(transport_name(transport_)));
     } catch (const std::invalid_argument& e) {
-      throw InputError(std::string(e.what()) + (transport_ == "dds" ? " (use --transport inproc)" : ""));
+      throw InputError(std::string(e.what()) + (transport_ == Transport::Dds ? " (use --transport inproc)" : ""));
     }
   }
   // What the machine must provide (testbed.hosts): every condition shares the base's testbed.
@@ -205,7 +207,7 @@ Attempt Execution::execute(TrialRunner& runner, size_t idx, int attempt, const s
 // waits for it. Their fork servers are started here, before this process has other threads.
 void Execution::start_worker_processes() {
   nworkers_ = int(std::min<size_t>(size_t(jobs_), std::max<size_t>(pending_.size(), 1)));
-  if (!o_.isolate_runs.value_or(transport_ == "inproc" && !o_.runner_factory) || pending_.empty()) return;
+  if (!o_.isolate_runs.value_or(transport_ == Transport::Inproc && !o_.runner_factory) || pending_.empty()) return;
   for (int w = 0; w < nworkers_; ++w) {
     TrialRunner& runner = *runners_[size_t(w)];
     procs_.push_back(std::make_unique<WorkerProcess>([this, &runner](const std::string& req) {
@@ -305,7 +307,7 @@ class Execution::Worker {
 
 Execution::Worker::Job Execution::Worker::job_for(size_t idx, int attempt) {
   Job j{idx, attempt, ""};
-  if (e_.transport_ != "inproc" || run_config(e_.c_, e_.c_.runs[idx]).records_events()) {
+  if (e_.transport_ != Transport::Inproc || run_config(e_.c_, e_.c_.runs[idx]).records_events()) {
     const std::string name = std::to_string(idx) + "-a" + std::to_string(attempt);
     make_real_folders(e_.out_, fs::path("work") / name);
     j.work = (fs::path(e_.out_) / "work" / name).string();
@@ -458,7 +460,7 @@ void Execution::Worker::keep_outputs(const Job& job, bool ok, bool final, bool k
       if (ec) fs::copy_file(src, dst, fs::copy_options::overwrite_existing, ec);
     }
   }
-  if (!work.empty() && (ok || e_.transport_ == "inproc") && !keep_work && !e_.o_.keep_work_dirs) {
+  if (!work.empty() && (ok || e_.transport_ == Transport::Inproc) && !keep_work && !e_.o_.keep_work_dirs) {
     std::error_code ec;
     fs::remove_all(work, ec);
   }
@@ -547,7 +549,7 @@ void Execution::finish() {
   size_t total_attempts = 0;
   for (size_t i = 0; i < c_.size(); ++i) total_attempts += size_t(natt[i]);
   write_campaign_manifest(c_, o_, res_,
-                          ManifestRun{transport_, jobs_, retries_, started_at_, total_attempts, table_names}, out_);
+                          ManifestRun{transport_name(transport_), jobs_, retries_, started_at_, total_attempts, table_names}, out_);
   if (res_.failed == 0 && !o_.keep_work_dirs) {
     std::error_code ec;
     fs::remove(fs::path(out_) / "work", ec);  // only when empty

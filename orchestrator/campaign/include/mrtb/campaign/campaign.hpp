@@ -40,7 +40,7 @@ struct ChannelLevel {
 // A level of the optional `clocks` factor: virtual, or realtime at a scale (docs/campaigns.md).
 struct ClockLevel {
   std::string name;  // used in run ids: "virtual", "realtime_x0.05"
-  std::string clock = "virtual";
+  ClockMode clock = ClockMode::Virtual;
   double scale = 1.0;
 };
 
@@ -65,7 +65,7 @@ struct Campaign {
   std::vector<ClockLevel> clocks;
   bool clock_factor = false;
   int retries = 2;
-  std::string transport = "dds";
+  Transport transport = Transport::Dds;
   int jobs = 0;  // 0 = number of cores
   std::string output_dir;
   // output.event_log: keep the runs' event logs in <output dir>/event_logs/<run id>.csv (false by
