@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "campaign_parse.hpp"
+#include "mrtb/description/archive.hpp"
 #include "mrtb/description/channel_yaml.hpp"
 #include "mrtb/description/yaml_util.hpp"
 #include "mrtb/orchestrator/runner.hpp"
@@ -221,7 +222,10 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   Campaign c;
   c.source_file = file;
   if (!root || root.IsNull()) throw InputError(file + ": empty campaign file");
-  ctx.only_keys(root, "", {"campaign", "description", "base", "factors", "retries", "transport", "jobs", "output"});
+  {
+    Campaign keys;
+    ctx.only_keys(root, "", archive::section_keys([&](auto* a) { keys.SerializeTop(a); }, {"description", "base", "factors", "output"}));
+  }
   parse::top_level(ctx, root, c);
   const parse::Base base = parse::base(ctx, root);
   const YAML::Node factors = parse::factors(ctx, root);

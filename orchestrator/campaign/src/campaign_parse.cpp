@@ -222,27 +222,18 @@ std::string scenarios_text(const std::vector<Scenario>& sc) {
 }
 
 void top_level(const Ctx& ctx, const YAML::Node& root, Campaign& c) {
-  {
-    std::string stem = fs::path(ctx.file()).stem().string();
-    c.name = ctx.get<std::string>(root, "", "campaign", stem.empty() ? "campaign" : stem);
-    if (!valid_level_name(c.name)) ctx.fail("campaign", "must be a name of letters, digits, '_', '-', '.'");
-  }
-  c.retries = ctx.get<int>(root, "", "retries", 2);
-  if (c.retries < 0 || c.retries > kMaxRetries)
-    ctx.fail("retries", "must be in [0, " + std::to_string(kMaxRetries) + "] (got " + std::to_string(c.retries) + ")");
-  if (const std::string e = parse_transport(ctx.get<std::string>(root, "", "transport", "dds"), c.transport); !e.empty())
-    ctx.fail("transport", e);
-  c.jobs = ctx.get<int>(root, "", "jobs", 0);
+  const std::string stem = fs::path(ctx.file()).stem().string();
+  c.name = stem.empty() ? "campaign" : stem;
+  archive::YamlLoader top(ctx, root, "");  // the top level's keys are checked by parse_campaign
+  c.SerializeTop(&top);
+  if (!valid_level_name(c.name)) ctx.fail("campaign", "must be a name of letters, digits, '_', '-', '.'");
   if (c.jobs < 0 || c.jobs > kMaxJobs)
     ctx.fail("jobs", "must be in [0, " + std::to_string(kMaxJobs) + "] (0 = number of cores; got " +
                          std::to_string(c.jobs) + ")");
   c.output_dir = "runs/" + c.name;
-  if (auto o = root["output"]) {
-    ctx.only_keys(o, "output", {"dir", "event_log", "plots"});
-    c.output_dir = ctx.get<std::string>(o, "output", "dir", c.output_dir);
-    if (o["event_log"]) c.event_log = parse_event_log_value(o["event_log"], ctx.file(), "output.event_log");
-    c.plots = ctx.get<bool>(o, "output", "plots", false);
-  }
+  const YAML::Node o = root["output"];
+  archive::load_section(ctx, o, "output", [&](auto* a) { c.SerializeOutput(a); }, {"event_log"});
+  if (o && o["event_log"]) c.event_log = parse_event_log_value(o["event_log"], ctx.file(), "output.event_log");
 }
 
 Base base(const Ctx& ctx, const YAML::Node& root) {

@@ -74,6 +74,20 @@ struct Campaign {
   // output.plots: each run's trajectory picture as <output dir>/plots/<run id>.png (its final attempt;
   // false by default). Like event_log, not part of the campaign's identity.
   bool plots = false;
+  // The campaign file's top-level plain keys and its output section (mrtb/core/name_value.hpp); the
+  // loader also checks the name's characters and the jobs bound, and reads output.event_log itself.
+  template <class A>
+  void SerializeTop(A* a) {
+    a->Visit(NameValue<std::string>{"campaign", &name});
+    a->Visit(MRTB_NVP(retries), Bound::interval_of(0, kMaxRetries));
+    a->Visit(MRTB_NVP(transport));
+    a->Visit(MRTB_NVP(jobs));
+  }
+  template <class A>
+  void SerializeOutput(A* a) {
+    a->Visit(NameValue<std::string>{"dir", &output_dir});
+    a->Visit(MRTB_NVP(plots));
+  }
   // base.allocator.plugin (the `plugin` level's library): its absolute path and the SHA-256 of the file
   // as loaded, both empty without a plugin. The hash is part of the fingerprint and of the journal's
   // header, so that a resume or a merge can name both builds when they differ.
