@@ -47,7 +47,7 @@ std::string cyclone_xml(const CycloneXmlOptions& o) {
   for (auto& p : o.peers) x += "<Peer address=\"" + attr_escape(p) + "\" />";
   x += "</Peers>\n";
   x += "      <Tag>" + attr_escape(o.tag) + "</Tag>\n";
-  x += "      <LeaseDuration>2s</LeaseDuration>\n";
+  x += "      <LeaseDuration>" + std::to_string(kLeaseDurationNs / 1000000000) + "s</LeaseDuration>\n";
   if (!o.across_hosts) x += "      <SPDPInterval>100ms</SPDPInterval>\n";
   x += "    </Discovery>\n";
   x += "    <Internal>\n";

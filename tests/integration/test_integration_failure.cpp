@@ -94,6 +94,11 @@ TEST(DdsFailure, CrashedAgentFailsTheRunWithoutOrphans) {
   EXPECT_EQ(out.status, TrialStatus::Error);
   EXPECT_NE(out.error.find("agent 01 exited with signal 6"), std::string::npos) << out.error;
   ASSERT_TRUE(out.truth.has_value());
+  // What happened up to the crash is the world's record, as after a fault the world notices itself (a
+  // stopped or hung agent): the events it served before agent 01 died, not an empty trial.
+  EXPECT_NE(out.error.find("(the world: agent 01 (process agent_01) is silent"), std::string::npos) << out.error;
+  EXPECT_GE(out.events, 4) << out.error;  // agent 01 aborts as event 5 comes
+  EXPECT_GT(out.clock, 0.0) << out.error;
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(runner.last_stats().session_id)).empty());
   std::ifstream f(d + "/w/processes.yaml");
   std::stringstream ss;

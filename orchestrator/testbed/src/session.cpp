@@ -30,6 +30,7 @@
 #include "mrtb/core/errors.hpp"
 #include "mrtb/description/text_forms.hpp"
 #include "mrtb/link/common.hpp"
+#include "mrtb/link/cyclone_xml.hpp"
 #include "mrtb/orchestrator/signals.hpp"
 #include "mrtb/sim/tables.hpp"
 #include "mrtb/testbed/run_files.hpp"
@@ -158,12 +159,31 @@ void start_session(std::unique_ptr<DdsRunner::Session>& slot, const DdsRunnerOpt
   }
 }
 
+// How long the world is given, after an agent exited mid-trial, to notice it (the agent's DDS lease,
+// with a margin) and write its record of the trial up to then.
+constexpr int64_t kWorldRecordGraceNs = 2 * kLeaseDurationNs + 1000000000;
+
+// After an agent exited mid-trial: whether the world still ends the trial `rid` ("done RID"), with its
+// record up to the failure in outcome.yaml, before `until`.
+bool await_world_record(DdsRunner::Session& S, const std::string& rid, int64_t until) {
+  while (now_ns() < until && !S.cs[0].done) {
+    if (!S.pump()) return false;
+    for (std::string l; S.take_line(l);)
+      if (l == "done " + rid) return true;
+    if (reap(S.cs[0], false)) return false;
+    wait_any(S.cs, until, S.ctl);
+  }
+  return false;
+}
+
 // Watches the trial `rid` handed to the session: "done RID" from the world ends it (""); any process
-// exiting, the socket closing or the wall-clock limit fails it (the failure text).
+// exiting, the socket closing or the wall-clock limit fails it (the failure text). When an agent exited
+// and the world then ended the trial, `world_record` is set: outcome.yaml holds what happened up to
+// the failure, as after any fault the world notices itself.
 std::string watch_trial(DdsRunner::Session& S, const std::string& rid, const std::string& wd, int64_t deadline,
-                        double limit) {
+                        double limit, bool& world_record) {
   std::string failure;
-  bool ctl_closed = false;
+  bool ctl_closed = false, agent_exited = false;
   while (failure.empty()) {
     if (!S.pump()) {
       ctl_closed = true;
@@ -176,7 +196,10 @@ std::string watch_trial(DdsRunner::Session& S, const std::string& rid, const std
     if (done) break;
     for (size_t i = 0; i < S.cs.size() && failure.empty(); ++i) {
       Child& c = S.cs[i];
-      if (reap(c, false)) failure = child_failure(i, c, wd);
+      if (reap(c, false)) {
+        failure = child_failure(i, c, wd);
+        agent_exited = i > 0;
+      }
     }
     if (!failure.empty()) break;
     if (now_ns() >= deadline) {
@@ -195,6 +218,7 @@ std::string watch_trial(DdsRunner::Session& S, const std::string& rid, const std
     while (!reap(S.cs[0], false) && now_ns() < until) wait_any(S.cs, until);
     if (S.cs[0].done) failure = child_failure(0, S.cs[0], wd);
   }
+  if (agent_exited) world_record = await_world_record(S, rid, std::min(deadline, now_ns() + kWorldRecordGraceNs));
   return failure;
 }
 
@@ -252,9 +276,10 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
     stats_.reused = !fresh;
   }
   if (failure.empty() && !S->send_line("trial " + rid + " " + wd)) failure = "world's control socket closed";
-  if (failure.empty()) failure = watch_trial(*S, rid, wd, deadline, limit);
+  bool world_record = false;
+  if (failure.empty()) failure = watch_trial(*S, rid, wd, deadline, limit, world_record);
   TrialOutcome out;
-  if (failure.empty()) {
+  if (failure.empty() || world_record) {
     try {
       out = outcome_from_yaml(read_text(wd + "/outcome.yaml"));
     } catch (const std::exception& e) {
@@ -265,7 +290,16 @@ TrialOutcome DdsRunner::run_in_session(const RunConfig& cfg, const TrialSpec& sp
   // Error outcome and, without testbed.reuse_processes, after every trial (orderly: QUIT / FIN).
   const bool end = !failure.empty() || out.status == TrialStatus::Error || !cfg.testbed.reuse_processes;
   if (S) settle_session(session_, end, !failure.empty(), wd, run_id, stats_);
-  if (!failure.empty()) out = failed_outcome(spec, failure);
+  if (!failure.empty() && world_record && !out.truth) world_record = false;  // its record was unreadable
+  if (!failure.empty() && world_record) {
+    // The world's record up to the failure, with the orchestrator's reason (the process that exited)
+    // first and the world's after it.
+    const std::string seen = out.error.empty() ? "" : " (the world: " + out.error + ")";
+    out.status = TrialStatus::Error;
+    out.error = failure + seen;
+  } else if (!failure.empty()) {
+    out = failed_outcome(spec, failure);
+  }
   const int64_t t_ret = now_ns();
   read_timing(wd, t_call, fresh ? t0 : 0, t_ret, stats_);
   return out;

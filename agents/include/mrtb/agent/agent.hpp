@@ -20,6 +20,7 @@
 #include "mrtb/link/common.hpp"
 #include "mrtb/link/control_dds.hpp"
 #include "mrtb/link/control_link.hpp"
+#include "mrtb/link/cyclone_xml.hpp"
 #include "mrtb/netem/netem_shim.hpp"
 #include "mrtb/robot/shell.hpp"
 #include "mrtb/sim/trial.hpp"
@@ -79,7 +80,7 @@ class Agent final : public ShellHost {
 
   // The report writer's DDS liveliness lease: a stopped or stuck agent process loses liveliness
   // within it, and the world names it.
-  static constexpr int64_t kLivelinessLeaseNs = 2000000000;
+  static constexpr int64_t kLivelinessLeaseNs = kLeaseDurationNs;
 
  private:
   void report(uint8_t kind, long long event, const StepResult* r = nullptr, const std::string& error = "",

@@ -3,10 +3,15 @@
 // domain id and Discovery/Tag per run (or session), unicast discovery to fixed peers, no multicast,
 // one network interface, and the recovery timing of docs/testbed.md (fast on one host, congestion-safe
 // across hosts). Generated per run, per host.
+#include <cstdint>
 #include <string>
 #include <vector>
 
 namespace mrtb::dds {
+
+// The participants' DDS lease (Discovery/LeaseDuration) and the agents' report-writer liveliness
+// lease: a process that stopped or vanished is noticed within it.
+inline constexpr int64_t kLeaseDurationNs = 2000000000;  // whole seconds (written as "Ns")
 
 struct CycloneXmlOptions {
   int domain_id = 0;
