@@ -21,6 +21,7 @@
 #include <sstream>
 #include <thread>
 
+#include "mrtb/core/scratch_dir.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
@@ -41,16 +42,10 @@ std::string read(const std::string& path) {
   return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
 }
 
+// A private folder (mkdtemp under $TMPDIR, else /tmp), removed with what it holds.
 struct TempDir {
-  fs::path p;
-  TempDir() {
-    char tmpl[] = "/tmp/mrtb-faults-XXXXXX";
-    p = ::mkdtemp(tmpl);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(p, ec);
-  }
+  ScratchDir dir{"mrtb-faults", "test folder"};
+  fs::path p{dir.path()};
   std::string operator/(const std::string& s) const { return (p / s).string(); }
 };
 
@@ -251,9 +246,9 @@ TEST(Faults, KillWorldAgentAndOrchestratorAtRandomPointsLosesRepeatsAndOrphansNo
   const std::string scen = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
   {
     std::ofstream f(d / "c.yaml");
-    // 200 runs: long enough (~10 s here) that the world / agent kills of session 0 (up to ~3 s) end
-    // before the campaign does, so the orchestrator is still there to be killed. With 40 runs a fast
-    // machine finished the whole campaign within them (CI: 0 orchestrator kills).
+    // 200 runs: long enough that the world / agent kills of session 0 (up to ~3 s) end before the
+    // campaign does, so the orchestrator is still there to be killed (with 40 runs a fast machine
+    // finishes the whole campaign within them).
     f << campaign_yaml(scen, 100);
   }
   Campaign c = load_campaign(d / "c.yaml");

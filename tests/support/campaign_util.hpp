@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "mrtb/core/scratch_dir.hpp"
 #include "mrtb/campaign/campaign.hpp"
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/campaign/journal.hpp"
@@ -29,16 +30,10 @@ inline std::string scen_file() {
 }
 inline std::string mrtb_bin() { return std::string(MRTB_BIN_DIR) + "/mrtb"; }
 
+// A private folder (mkdtemp under $TMPDIR, else /tmp), removed with what it holds.
 struct TempDir {
-  std::filesystem::path p;
-  TempDir() {
-    char tmpl[] = "/tmp/mrtb-campaign-test-XXXXXX";
-    p = ::mkdtemp(tmpl);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(p, ec);
-  }
+  ScratchDir dir{"mrtb-campaign-test", "test folder"};
+  std::filesystem::path p{dir.path()};
   std::string operator/(const std::string& s) const { return (p / s).string(); }
 };
 
