@@ -23,27 +23,28 @@ namespace {
 const std::set<std::string> kPluginKeys = {"plugin", "plugin_path", "plugin_sha256", "params", "module", "class", "path"};
 
 // allocator.plugin_path: the folders searched for a plugin given by name, resolved against `base_dir`.
-std::vector<std::string> plugin_search_path(const Ctx& ctx, const YAML::Node& n, const std::string& base_dir) {
+std::vector<std::string> plugin_search_path(const Ctx& ctx, const YAML::Node& n, const std::string& base_dir,
+                                            const std::string& p) {
   std::vector<std::string> search;
   if (n && n["plugin_path"]) {
     auto sp = n["plugin_path"];
-    if (!sp.IsSequence()) ctx.fail("allocator.plugin_path", "must be a list of folders");
+    if (!sp.IsSequence()) ctx.fail(p + ".plugin_path", "must be a list of folders");
     for (auto e : sp) {
-      fs::path d(ctx.as<std::string>(e, "allocator.plugin_path"));
+      fs::path d(ctx.as<std::string>(e, p + ".plugin_path"));
       search.push_back((d.is_absolute() ? d : fs::path(base_dir) / d).lexically_normal().string());
     }
   }
   return search;
 }
 
-std::map<std::string, std::string> given_params(const Ctx& ctx, const YAML::Node& n) {
+std::map<std::string, std::string> given_params(const Ctx& ctx, const YAML::Node& n, const std::string& p) {
   std::map<std::string, std::string> given;
   if (n && n["params"] && !n["params"].IsNull()) {
     auto pm = n["params"];
-    if (!pm.IsMap()) ctx.fail("allocator.params", "must be a mapping of names to scalars");
+    if (!pm.IsMap()) ctx.fail(p + ".params", "must be a mapping of names to scalars");
     for (auto it = pm.begin(); it != pm.end(); ++it) {
-      std::string k = ctx.as<std::string>(it->first, "allocator.params");
-      if (!it->second.IsScalar()) ctx.fail("allocator.params." + k, "must be a scalar (number, string or bool)");
+      std::string k = ctx.as<std::string>(it->first, p + ".params");
+      if (!it->second.IsScalar()) ctx.fail(p + ".params." + k, "must be a scalar (number, string or bool)");
       given[k] = it->second.Scalar();
     }
   }
@@ -51,25 +52,26 @@ std::map<std::string, std::string> given_params(const Ctx& ctx, const YAML::Node
 }
 
 // The plugin of `a` (a.name may be any allocator: a campaign's base may carry one for its plugin level).
-void parse_plugin(const Ctx& ctx, const YAML::Node& n, const std::string& base_dir, AllocatorConfig& a) {
-  const std::vector<std::string> search = plugin_search_path(ctx, n, base_dir);
-  std::map<std::string, std::string> given = given_params(ctx, n);
-  std::string plugin_spec = ctx.get<std::string>(n, "allocator", "plugin", "");
+void parse_plugin(const Ctx& ctx, const YAML::Node& n, const std::string& base_dir, const std::string& p,
+                  AllocatorConfig& a) {
+  const std::vector<std::string> search = plugin_search_path(ctx, n, base_dir, p);
+  std::map<std::string, std::string> given = given_params(ctx, n, p);
+  std::string plugin_spec = ctx.get<std::string>(n, p, "plugin", "");
   // name: python (docs/python.md): the PYTHON plugin with the module, class and path as its reserved params.
   const bool python = a.name == kPythonAllocatorName || (n && n["module"]);
   if (python)
-    python_allocator_params(ctx, n, base_dir, plugin_spec, given, a);
+    python_allocator_params(ctx, n, base_dir, p, plugin_spec, given, a);
   else if (n && (n["class"] || n["path"]))
-    ctx.fail(n["class"] ? "allocator.class" : "allocator.path", "only with allocator.module");
-  const std::string pinned = ctx.get<std::string>(n, "allocator", "plugin_sha256", "");
+    ctx.fail(n["class"] ? p + ".class" : p + ".path", "only with " + p + ".module");
+  const std::string pinned = ctx.get<std::string>(n, p, "plugin_sha256", "");
   if (!pinned.empty() && (pinned.size() != 64 || pinned.find_first_not_of("0123456789abcdef") != std::string::npos))
-    ctx.fail("allocator.plugin_sha256", "must be 64 lowercase hex digits (a SHA-256), got '" + pinned + "'");
+    ctx.fail(p + ".plugin_sha256", "must be 64 lowercase hex digits (a SHA-256), got '" + pinned + "'");
   if (a.name == kPluginAllocatorName && plugin_spec.empty())
-    ctx.fail("allocator.plugin", "is required with allocator.name: plugin (the plugin library's file)");
+    ctx.fail(n, p + ".plugin", "is required with " + p + ".name: plugin (the plugin library's file)");
   if (plugin_spec.empty()) {
-    if (!given.empty()) ctx.fail("allocator.params", "only with allocator.plugin");
-    if (!search.empty()) ctx.fail("allocator.plugin_path", "only with allocator.plugin");
-    if (!pinned.empty()) ctx.fail("allocator.plugin_sha256", "only with allocator.plugin");
+    if (!given.empty()) ctx.fail(p + ".params", "only with " + p + ".plugin");
+    if (!search.empty()) ctx.fail(p + ".plugin_path", "only with " + p + ".plugin");
+    if (!pinned.empty()) ctx.fail(p + ".plugin_sha256", "only with " + p + ".plugin");
     return;
   }
   try {
@@ -78,33 +80,36 @@ void parse_plugin(const Ctx& ctx, const YAML::Node& n, const std::string& base_d
     // A pinned build (config_used.yaml of an earlier run, a trial description): the library must be
     // the one that ran then.
     if (!pinned.empty() && pinned != lp.sha256)
-      ctx.fail("allocator.plugin_sha256", a.plugin + " has sha256 " + lp.sha256 + ", not " + pinned +
-                                              " (the plugin was rebuilt or replaced since)");
+      ctx.fail(p + ".plugin_sha256", a.plugin + " has sha256 " + lp.sha256 + ", not " + pinned +
+                                         " (the plugin was rebuilt or replaced since)");
     a.plugin_sha256 = lp.sha256;
     try {
       a.params = resolve_plugin_params(lp, given);
     } catch (const PluginError& e) {
-      ctx.fail(python ? python_param_key(e.what()) : "allocator.params", e.what());
+      ctx.fail(python ? python_param_key(e.what(), p) : p + ".params", e.what());
     }
   } catch (const PluginError& e) {
-    ctx.fail("allocator.plugin", e.what());
+    ctx.fail(p + ".plugin", e.what());
   }
 }
 
 }  // namespace
 
-AllocatorConfig parse_allocator(const Ctx& ctx, const YAML::Node& n, const std::string& base_dir) {
+AllocatorConfig parse_allocator(const Ctx& ctx, const YAML::Node& n, const std::string& base_dir, const std::string& p,
+                                const std::set<std::string>& more_keys) {
   AllocatorConfig a;
-  archive::load_section(ctx, n, "allocator", [&](auto* ar) { a.Serialize(ar); }, kPluginKeys);
+  std::set<std::string> own = kPluginKeys;
+  own.insert(more_keys.begin(), more_keys.end());
+  archive::load_section(ctx, n, p, [&](auto* ar) { a.Serialize(ar); }, own);
   auto names = allocator_names();
   names.push_back(kPluginAllocatorName);
   names.push_back(kPythonAllocatorName);
   if (std::find(names.begin(), names.end(), a.name) == names.end()) {
     std::string known;
     for (auto& s : names) known += (known.empty() ? "" : ", ") + s;
-    ctx.fail("allocator.name", "unknown allocator '" + a.name + "' (known: " + known + ")");
+    ctx.fail(p + ".name", "unknown allocator '" + a.name + "' (known: " + known + ")");
   }
-  parse_plugin(ctx, n, base_dir, a);
+  parse_plugin(ctx, n, base_dir, p, a);
   return a;
 }
 

@@ -18,8 +18,11 @@ namespace mrtb {
 
 // `allocator:` (`n` may be absent: the defaults). A plugin is found (relative paths against
 // `base_dir`, then allocator.plugin_path), loaded, checked against a pinned plugin_sha256 and its
-// params resolved here, so a bad plugin is a config error before any process starts.
-AllocatorConfig parse_allocator(const yamlx::Ctx& ctx, const YAML::Node& n, const std::string& base_dir);
+// params resolved here, so a bad plugin is a config error before any process starts. Errors name the
+// keys under `path` (a campaign's allocator level: "factors.allocators[2]"); `more_keys` are keys the
+// caller reads itself (accepted here, otherwise ignored).
+AllocatorConfig parse_allocator(const yamlx::Ctx& ctx, const YAML::Node& n, const std::string& base_dir,
+                                const std::string& path = "allocator", const std::set<std::string>& more_keys = {});
 void emit_allocator(YAML::Emitter& o, const AllocatorConfig& a);  // the section's mapping
 
 // `timing:`: the shell's delays and the scheduler's step timing.
