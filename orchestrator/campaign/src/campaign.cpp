@@ -111,6 +111,43 @@ void emit_allocator_options(YAML::Emitter& o, const Campaign& c) {
   o << a;
 }
 
+// A spec level's allocator section as the definition records it: resolved params, the plugin by its
+// file name, sha256 and declared version, a Python class by module, class and module sha256 (not its
+// folder); the bundle length is the factor's.
+void emit_spec_section(YAML::Emitter& o, const AllocatorConfig& cfg) {
+  YAML::Emitter e;
+  emit_allocator(e, cfg);
+  YAML::Node a = YAML::Load(e.c_str());
+  a.remove("bundle_length");
+  if (a["plugin"]) {
+    a["plugin"] = fs::path(cfg.plugin).filename().string();
+    a["plugin_version"] = load_allocator_plugin(cfg.plugin).version;
+    if (a["params"] && a["params"]["python.path"]) a["params"].remove("python.path");
+  }
+  o << a;
+}
+
+// The allocators factor of the definition: with specs every level's label, bundle binding and (a
+// spec's) section; without, the list of names as before specs existed.
+void emit_allocator_levels(YAML::Emitter& o, const Campaign& c) {
+  o << YAML::Key << "allocators" << YAML::Value;
+  if (!c.allocator_specs) {
+    o << YAML::Flow << c.allocators;
+    return;
+  }
+  o << YAML::BeginSeq;
+  for (const auto& lv : c.allocator_levels) {
+    o << YAML::BeginMap << YAML::Key << "label" << YAML::Value << lv.label;
+    o << YAML::Key << "bundle" << YAML::Value << (lv.bound_free ? "none" : "factor");
+    if (lv.spec) {
+      o << YAML::Key << "allocator" << YAML::Value;
+      emit_spec_section(o, lv.cfg);
+    }
+    o << YAML::EndMap;
+  }
+  o << YAML::EndSeq;
+}
+
 // Resolved definition and fingerprint (transport, jobs, retries, output folder and the testbed's
 // operational settings do not change results
 // and are left out of the fingerprint; absolute paths are left out so shards on other machines match).
@@ -124,7 +161,7 @@ void resolve_definition(Campaign& c) {
   for (auto& s : c.sets) emit_set(o, s, content);
   o << YAML::EndSeq;
   o << YAML::Key << "seeds" << YAML::Value << YAML::Flow << c.seeds;
-  o << YAML::Key << "allocators" << YAML::Value << YAML::Flow << c.allocators;
+  emit_allocator_levels(o, c);
   o << YAML::Key << "allocator_options" << YAML::Value;
   emit_allocator_options(o, c);
   o << YAML::Key << "bundle_lengths" << YAML::Value << YAML::Flow << c.bundle_lengths;
@@ -160,8 +197,12 @@ RunConfig condition(const Ctx& ctx, const Campaign& c, uint32_t si, uint32_t ei,
                     uint32_t ci, uint32_t ki) {
   RunConfig rc = c.sets[si].cfg;
   rc.seed.base = c.seeds[ei];
-  rc.allocator.name = c.allocators[ai];
-  rc.allocator.bundle_length = c.bundle_lengths[bi];
+  const AllocatorLevel& lv = c.allocator_levels[ai];
+  if (lv.spec)
+    rc.allocator = lv.cfg;  // its own section: base.allocator's options are the bare levels'
+  else
+    rc.allocator.name = lv.label;
+  rc.allocator.bundle_length = lv.bound_free ? kBoundFreeB : c.bundle_lengths[bi];
   rc.channel = c.channels[ci].cfg;
   rc.testbed.transport = c.transport;
   rc.output_dir = c.output_dir;
@@ -185,12 +226,14 @@ void expand_matrix(const Ctx& ctx, Campaign& c) {
     const auto& s = c.sets[si];
     for (uint32_t ei = 0; ei < c.seeds.size(); ++ei)
       for (uint32_t ai = 0; ai < c.allocators.size(); ++ai)
-        for (uint32_t bi = 0; bi < c.bundle_lengths.size(); ++bi)
+        // A bound-free level runs at one B (kBoundFreeB), not at every level of the B factor.
+        for (uint32_t bi = 0; bi < (c.allocator_levels[ai].bound_free ? 1 : c.bundle_lengths.size()); ++bi)
           for (uint32_t ci = 0; ci < c.channels.size(); ++ci)
             for (uint32_t ki = 0; ki < c.clocks.size(); ++ki) {
               const size_t cond = c.conditions.size();
               c.conditions.push_back(condition(ctx, c, si, ei, ai, bi, ci, ki));
-              const std::string prefix = s.name + "/" + c.allocators[ai] + "/B" + std::to_string(c.bundle_lengths[bi]) +
+              const int b = c.conditions.back().allocator.bundle_length;
+              const std::string prefix = s.name + "/" + c.allocators[ai] + "/B" + std::to_string(b) +
                                          "/" + c.channels[ci].name + (c.clock_factor ? "/" + c.clocks[ki].name : "") +
                                          "/s" + std::to_string(c.seeds[ei]) + "/trial";
               for (uint32_t ti = 0; ti < s.scenarios.size(); ++ti) {
@@ -229,7 +272,7 @@ Campaign parse_campaign(const YAML::Node& root, const std::string& file, const s
   parse::top_level(ctx, root, c);
   const parse::Base base = parse::base(ctx, root);
   const YAML::Node factors = parse::factors(ctx, root);
-  parse::allocators(ctx, factors, base, c);
+  parse::allocators(ctx, factors, base, base_dir, c);
   parse::bundle_lengths(ctx, factors, c);
   parse::channels(ctx, factors, base, c);
   parse::clocks(ctx, factors, base, c);
@@ -267,6 +310,15 @@ RunMeta run_meta_for(const Campaign& c, const Run& r) {
   // its `channel` column is "NAME@realtime_xS", so both clocks sit side by side in one analysis.
   if (c.clock_factor && c.clocks[r.clock].clock == ClockMode::Virtual) m.extra.push_back({"clock", "virtual"});
   if (c.clock_factor && c.clocks[r.clock].clock == ClockMode::Realtime) m.extra[1].second += "@" + c.clocks[r.clock].name;
+  // With allocator specs every row names its level (two specs may run the same algorithm) and whether
+  // it ran bound-free (bundle = none; `mrtb analyze` reports those as baselines, not as Q(B) curves).
+  if (c.allocator_specs) {
+    const AllocatorLevel& lv = c.allocator_levels[r.alloc];
+    const RunConfig& rc = c.conditions[r.condition];
+    m.condition_id = lv.label + "_h" + std::to_string(rc.allocator.bundle_length) + "_" + channel_label(rc.channel);
+    m.extra.push_back({"allocator_label", lv.label});
+    m.extra.push_back({"bundle", lv.bound_free ? "none" : "bound"});
+  }
   return m;
 }
 

@@ -280,22 +280,62 @@ YAML::Node factors(const Ctx& ctx, const YAML::Node& root) {
   return factors;
 }
 
-void allocators(const Ctx& ctx, const YAML::Node& factors, const Base& base, Campaign& c) {
+namespace {
+
+// A spec level factors.allocators[i] (`p`): its label, `bundle`, and the rest read as an allocator section.
+AllocatorLevel allocator_spec(const Ctx& ctx, const YAML::Node& e, const std::string& p, const std::string& base_dir) {
+  AllocatorLevel lv;
+  lv.spec = true;
+  if (!e["label"]) ctx.fail(e, p + ".label", "is required in an allocator mapping (the level's name in run ids and tables)");
+  lv.label = ctx.as<std::string>(e["label"], p + ".label");
+  if (!valid_level_name(lv.label))
+    ctx.fail(p + ".label", "must be letters, digits, '_', '-', '.' (got '" + lv.label + "')");
+  if (e["bundle_length"])
+    ctx.fail(p + ".bundle_length", "is a campaign factor: use factors.bundle_lengths (or bundle: none)");
+  if (e["bundle"]) {
+    const std::string b = ctx.as<std::string>(e["bundle"], p + ".bundle");
+    if (b != "none")
+      ctx.fail(p + ".bundle", "must be none (an allocator without a bundle bound; leave it out to run every B)");
+    lv.bound_free = true;
+  }
+  lv.cfg = parse_allocator(ctx, e, base_dir, p, {"label", "bundle"});
+  if (!lv.cfg.plugin.empty()) {  // a library or a Python class runs as the plugin allocator
+    if (e["name"] && lv.cfg.name != kPluginAllocatorName)
+      ctx.fail(p + ".name", "must be plugin (or python) with a plugin library or module (got '" + lv.cfg.name + "')");
+    lv.cfg.name = kPluginAllocatorName;
+  }
+  return lv;
+}
+
+}  // namespace
+
+void allocators(const Ctx& ctx, const YAML::Node& factors, const Base& base, const std::string& base_dir, Campaign& c) {
   auto n = factor_list(ctx, factors, "allocators", true);
   auto names = allocator_names();
   if (base.has_plugin) names.push_back(kPluginAllocatorName);
   std::string known;
   for (auto& s : names) known += (known.empty() ? "" : ", ") + s;
-  for (auto e : n) {
-    std::string a = ctx.as<std::string>(e, "factors.allocators");
-    if (a == kPluginAllocatorName && !base.has_plugin)
-      ctx.fail("factors.allocators",
-               "level 'plugin' needs base.allocator.plugin (the plugin library) or base.allocator.module");
-    if (std::find(names.begin(), names.end(), a) == names.end())
-      ctx.fail("factors.allocators", "unknown allocator '" + a + "' (known: " + known + ")");
-    if (std::find(c.allocators.begin(), c.allocators.end(), a) != c.allocators.end())
-      ctx.fail("factors.allocators", "duplicate level '" + a + "'");
-    c.allocators.push_back(a);
+  for (size_t i = 0; i < n.size(); ++i) {
+    const YAML::Node e = n[i];
+    const std::string p = "factors.allocators[" + std::to_string(i) + "]";
+    AllocatorLevel lv;
+    if (e.IsMap()) {
+      lv = allocator_spec(ctx, e, p, base_dir);
+      c.allocator_specs = true;
+    } else {
+      std::string a = ctx.as<std::string>(e, "factors.allocators");
+      if (a == kPluginAllocatorName && !base.has_plugin)
+        ctx.fail("factors.allocators",
+                 "level 'plugin' needs base.allocator.plugin (the plugin library) or base.allocator.module");
+      if (std::find(names.begin(), names.end(), a) == names.end())
+        ctx.fail("factors.allocators", "unknown allocator '" + a + "' (known: " + known +
+                                           "; or a mapping {label: L, name: N, ...}, docs/campaigns.md)");
+      lv.label = a;
+    }
+    if (std::find(c.allocators.begin(), c.allocators.end(), lv.label) != c.allocators.end())
+      ctx.fail(lv.spec ? p + ".label" : std::string("factors.allocators"), "duplicate level '" + lv.label + "'");
+    c.allocators.push_back(lv.label);
+    c.allocator_levels.push_back(std::move(lv));
   }
 }
 

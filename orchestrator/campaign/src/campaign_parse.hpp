@@ -26,7 +26,9 @@ Base base(const yamlx::Ctx& ctx, const YAML::Node& root);
 // factors: a mapping of known factors only.
 YAML::Node factors(const yamlx::Ctx& ctx, const YAML::Node& root);
 // The factors' levels, each into its list of `c` (clocks and seeds are optional: left empty without).
-void allocators(const yamlx::Ctx& ctx, const YAML::Node& factors, const Base& base, Campaign& c);
+// A spec level's plugin or Python folder is found relative to `base_dir` (the campaign file's folder).
+void allocators(const yamlx::Ctx& ctx, const YAML::Node& factors, const Base& base, const std::string& base_dir,
+                Campaign& c);
 void bundle_lengths(const yamlx::Ctx& ctx, const YAML::Node& factors, Campaign& c);
 void channels(const yamlx::Ctx& ctx, const YAML::Node& factors, const Base& base, Campaign& c);
 void clocks(const yamlx::Ctx& ctx, const YAML::Node& factors, const Base& base, Campaign& c);

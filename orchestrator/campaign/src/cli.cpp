@@ -98,9 +98,13 @@ void print_status(const Campaign& c, const std::string& out) {
 // Runs the campaign and prints its summary line, the real-time verdicts and the failed runs.
 void run_and_report(const Campaign& c, const Options& opt, const std::string& shard, const std::string& out) {
   check_writable(campaign_output_target(c, opt));  // a refusal is the only line printed
+  size_t bound_free = 0;  // levels that run once, not at every B
+  for (const auto& lv : c.allocator_levels) bound_free += lv.bound_free;
   std::cerr << "campaign " << c.name << ": " << c.size() << " runs in the matrix (" << c.sets.size()
             << " scenario sets x " << c.seeds.size() << " seeds x " << c.allocators.size() << " allocators x "
-            << c.bundle_lengths.size() << " B x " << c.channels.size() << " channels)"
+            << c.bundle_lengths.size() << " B x " << c.channels.size() << " channels"
+            << (bound_free ? ", " + std::to_string(bound_free) + " bound-free at B = " + std::to_string(kBoundFreeB) : "")
+            << ")"
             << (opt.shard_n > 1 ? ", shard " + shard : std::string()) << " -> " << out << "\n";
   if (const std::string why = empty_shard_note(c, opt); !why.empty()) std::cerr << why << "\n";
   Result r;

@@ -44,6 +44,18 @@ struct ClockLevel {
   double scale = 1.0;
 };
 
+// A level of the allocators factor (docs/campaigns.md, "Allocator levels"): a bare name (its label is
+// the name; a built-in, or `plugin` for base.allocator's plugin) or a spec, a mapping read like a run
+// config's allocator section plus its label and optionally `bundle: none`.
+struct AllocatorLevel {
+  std::string label;        // run ids; with specs also the allocator_label column
+  bool spec = false;        // written as a mapping: `cfg` is its resolved allocator section
+  bool bound_free = false;  // bundle: none: one run per scenario, channel, seed and clock, at kBoundFreeB
+  AllocatorConfig cfg;      // a spec's section (its bundle_length set per run)
+};
+// The bundle_length of a bound-free level's runs (and the B of their run ids).
+inline constexpr int kBoundFreeB = 1;
+
 struct Run {
   size_t index = 0;
   uint32_t set = 0, seed = 0, alloc = 0, b = 0, channel = 0, scenario = 0;  // level indices
@@ -56,7 +68,11 @@ struct Campaign {
   std::string name;
   std::string source_file;
   std::vector<ScenarioSet> sets;
-  std::vector<std::string> allocators;
+  std::vector<std::string> allocators;  // the levels' labels, in factor order
+  std::vector<AllocatorLevel> allocator_levels;
+  // Some level is a spec mapping: the tables carry allocator_label and bundle columns and the resolved
+  // definition lists every level's section. Without one, both are as they were before specs.
+  bool allocator_specs = false;
   std::vector<int> bundle_lengths;
   std::vector<ChannelLevel> channels;
   std::vector<uint64_t> seeds;
