@@ -87,6 +87,11 @@ void write_clock_tables(const std::filesystem::path& dir, const Results& r);
 std::string clocks_section(const Dataset& d, const Results& r, const Options& opt,
                            const std::vector<std::string>& figures);
 
+/// Bound-free allocators (Dataset::baselines): baselines.csv and the report.md section; nothing
+/// (no file, an empty section) without them.
+void write_baseline_table(const std::filesystem::path& dir, const Dataset& d);
+std::string baselines_section(const Dataset& d);
+
 /// report.md of the two-channel study, and of a channel sweep (three or more channels); `figures` are
 /// the names of the figures drawn.
 std::string report(const Dataset& d, const Results& r, const Options& opt, const std::vector<std::string>& figures);

@@ -130,6 +130,10 @@ struct Columns {
   std::size_t status = 0;
   bool has_realtime = false;  // the real-time verdict column (held | missed) of real-time rows
   std::size_t realtime = 0;
+  // A campaign with allocator specs: the level's label (what the rows are keyed by instead of the
+  // algorithm, which two specs may share) and its bundle binding (none: a bound-free baseline).
+  bool has_label = false, has_bundle = false;
+  std::size_t label = 0, bundle = 0;
   std::size_t count = 0;  // fields in the header
 };
 
@@ -159,6 +163,10 @@ Columns read_header(std::istream& in, std::size_t& line, const std::string& sour
   c.status = c.has_status ? colpos["status"] : 0;
   c.has_realtime = colpos.count("realtime") > 0;
   c.realtime = c.has_realtime ? colpos["realtime"] : 0;
+  c.has_label = colpos.count("allocator_label") > 0;
+  c.label = c.has_label ? colpos["allocator_label"] : 0;
+  c.has_bundle = colpos.count("bundle") > 0;
+  c.bundle = c.has_bundle ? colpos["bundle"] : 0;
   c.count = fields.size();
   return c;
 }
@@ -170,6 +178,10 @@ struct Rows {
   std::set<std::tuple<std::string, std::string, int, int, long long>> missed_keys;  // missed real time
   std::vector<std::string> alg_order, set_order;  // in order of first appearance
   std::set<int> bset;
+  // Bound-free rows (bundle = none), by (set, allocator, channel) and scenario id; their allocators in
+  // order of first appearance. They are baselines, not conditions of the B matrix.
+  std::map<std::tuple<std::string, std::string, int>, std::map<long long, Values>> baseline;
+  std::vector<std::string> baseline_order;
 };
 
 // One data row into `rows` (or into the counts of rows ignored or excluded).
@@ -186,7 +198,7 @@ void read_row(const std::vector<std::string>& fields, std::size_t start_line, co
     return;
   }
   const int channel = static_cast<int>(chit - d.channel_labels.begin());
-  Key k{trim(fields[col.set]), trim(fields[col.alg]),
+  Key k{trim(fields[col.set]), trim(fields[col.has_label ? col.label : col.alg]),
         parse_number<int>(fields[col.b], source, start_line, "bundle_length"), channel};
   const auto id = parse_number<long long>(fields[col.id], source, start_line, "trial_id");
   if (k.set.empty()) throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": empty scenario_set");
@@ -212,17 +224,19 @@ void read_row(const std::vector<std::string>& fields, std::size_t start_line, co
   v[kJMax] = static_cast<double>(parse_number<long long>(fields[col.jm], source, start_line, "max_robot_steps"));
   v[kGiniTargets] = parse_number<double>(fields[col.gt], source, start_line, "workload_gini_targets_found");
   v[kGiniSteps] = parse_number<double>(fields[col.gs], source, start_line, "workload_gini_steps");
-  auto& m = rows.cond[k];
+  const bool bound_free = col.has_bundle && trim(fields[col.bundle]) == "none";
+  auto& m = bound_free ? rows.baseline[{k.set, k.alg, k.channel}] : rows.cond[k];
   if (!m.emplace(id, v).second)
     throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": duplicate row for scenario set " +
                              k.set + ", allocator " + k.alg + ", B = " + std::to_string(k.b) + ", channel " + ch +
                              ", trial_id " + std::to_string(id));
-  if (std::find(rows.alg_order.begin(), rows.alg_order.end(), k.alg) == rows.alg_order.end())
-    rows.alg_order.push_back(k.alg);
+  auto& order = bound_free ? rows.baseline_order : rows.alg_order;
+  if (std::find(order.begin(), order.end(), k.alg) == order.end()) order.push_back(k.alg);
+  ++d.stats.rows_used;
+  if (bound_free) return;  // a baseline: its set, B and allocator are not conditions of the matrix
   if (std::find(rows.set_order.begin(), rows.set_order.end(), k.set) == rows.set_order.end())
     rows.set_order.push_back(k.set);
   rows.bset.insert(k.b);
-  ++d.stats.rows_used;
 }
 
 // Warnings for the rows left out; errors when no row, a channel or the B = 1 baseline is missing.
@@ -248,6 +262,8 @@ void check_rows(Dataset& d, const Rows& rows, const std::string& source) {
     why += ", " + std::to_string(st) + " excluded by status, " + std::to_string(chn) + " with other channels)";
     throw AnalysisInputError(why);
   }
+  if (rows.cond.empty())
+    throw AnalysisInputError(source + ": only bound-free rows (bundle = none): Q(B) needs an allocator run at the B levels");
   // Channels present at all?
   for (int c = 0; c < nch; ++c) {
     bool any = false;
@@ -414,6 +430,36 @@ class SetBuilder {
   std::set<long long> ids_;
 };
 
+// The bound-free allocators' means per analysed set and channel, on the set's scenarios (the ids of
+// its matrix); a baseline missing some of them is warned about and averaged over those it has.
+void baselines(Dataset& d, const Rows& rows) {
+  for (const auto& sd : d.sets)
+    for (const auto& a : rows.baseline_order)
+      for (int c = 0; c < d.nch(); ++c) {
+        auto it = rows.baseline.find({sd.name, a, c});
+        if (it == rows.baseline.end()) continue;
+        BaselineRow b;
+        b.set = sd.name;
+        b.allocator = a;
+        b.channel = c;
+        Values sum{};
+        for (long long id : sd.ids) {
+          auto v = it->second.find(id);
+          if (v == it->second.end()) continue;
+          ++b.n;
+          for (int m = 0; m < kMetrics; ++m) sum[static_cast<std::size_t>(m)] += v->second[static_cast<std::size_t>(m)];
+        }
+        if (b.n < sd.n())
+          d.warnings.push_back("baseline " + a + " (bound-free), scenario set '" + sd.name + "', channel " +
+                               d.channel_labels[static_cast<std::size_t>(c)] + ": " + std::to_string(b.n) + " of " +
+                               std::to_string(sd.n()) + " scenarios");
+        if (b.n == 0) continue;
+        for (int m = 0; m < kMetrics; ++m)
+          b.mean[static_cast<std::size_t>(m)] = sum[static_cast<std::size_t>(m)] / static_cast<double>(b.n);
+        d.baselines.push_back(b);
+      }
+}
+
 }  // namespace
 
 Dataset parse_dataset(std::istream& in, const std::string& source, const Options& opt) {
@@ -449,6 +495,7 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
                            " scenario; its intervals are degenerate");
     d.sets.push_back(std::move(sd));
   }
+  baselines(d, rows);
   return d;
 }
 

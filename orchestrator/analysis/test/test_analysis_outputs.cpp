@@ -495,3 +495,65 @@ TEST(AnalysisEndToEnd, StudyFiguresLabelChannelsAndBars) {
   EXPECT_THAT(refs, HasSubstr("sprintf(\"%.1f\", $5)"));
   EXPECT_THAT(refs, HasSubstr("sprintf(\"%.1f\", $8)"));
 }
+
+// --- allocator specs: labels and bound-free baselines -----------------------------------------------------
+
+// A campaign table with allocator specs: rows keyed by allocator_label (two labels of one algorithm),
+// and a bound-free level (bundle = none, at a B the others were not run at) reported as a baseline only.
+TEST(AnalysisBaselines, LabelsKeyTheRowsAndBoundFreeRowsAreBaselines) {
+  std::ostringstream o;
+  o << "scenario_set,algorithm,bundle_length,channel,trial_id,total_team_steps,max_robot_steps,"
+       "workload_gini_targets_found,workload_gini_steps,status,allocator_label,bundle\n";
+  for (const char* label : {"g30", "g90"})
+    for (int b : {1, 2, 3})
+      for (const char* ch : {"ideal", "bernoulli_0.25"})
+        for (int id = 0; id < 6; ++id)
+          o << "t10,GREEDY," << b << ',' << ch << ',' << id << ',' << 100 + 10 * b + id + (label[1] == '9') << ','
+            << 30 + id << ",0.1,0.2,ok," << label << ",bound\n";
+  for (const char* ch : {"ideal", "bernoulli_0.25"})
+    for (int id = 0; id < 6; ++id)  // J_sum 200 + id (mean 202.5), J_max 50 under ideal, 60 under loss
+      o << "t10,NEAREST,7," << ch << ',' << id << ',' << 200 + id << ',' << (ch[0] == 'i' ? 50 : 60) << ",0.25,"
+        << 0.5 << ",ok,near,none\n";
+  TempDir tmp;
+  std::ofstream(tmp.path / "system_performance.csv") << o.str();
+  Options opt = fast_options();
+  opt.results_dir = tmp.path;
+  opt.gnuplot = "/nonexistent/gnuplot";
+  opt.figures = true;
+  const Dataset d = load_dataset(opt);
+  EXPECT_EQ(d.allocators, (std::vector<std::string>{"g30", "g90"}));
+  EXPECT_EQ(d.bs, (std::vector<int>{1, 2, 3})) << "a bound-free level's B is not a tested B";
+  EXPECT_EQ(d.stats.rows_used, 2u * 3 * 2 * 6 + 2 * 6);
+  ASSERT_EQ(d.baselines.size(), 2u);
+  EXPECT_EQ(d.baselines[0].allocator, "near");
+  EXPECT_EQ(d.baselines[0].channel, kIdeal);
+  EXPECT_EQ(d.baselines[0].n, 6u);
+  EXPECT_DOUBLE_EQ(d.baselines[0].mean[kJSum], 202.5);
+  EXPECT_DOUBLE_EQ(d.baselines[0].mean[kJMax], 50.0);
+  EXPECT_DOUBLE_EQ(d.baselines[1].mean[kJMax], 60.0);
+  EXPECT_DOUBLE_EQ(d.baselines[1].mean[kGiniSteps], 0.5);
+  run_analysis(opt);
+  const fs::path out = tmp.path / "analysis";
+  EXPECT_EQ(slurp(out / "baselines.csv"),
+            "set,allocator,channel,channel_label,n,J_sum,J_max,gini_targets,gini_steps\n"
+            "t10,near,ideal,ideal,6,202.5,50,0.25,0.5\n"
+            "t10,near,loss,bernoulli_0.25,6,202.5,60,0.25,0.5\n");
+  const std::string report = slurp(out / "report.md");
+  EXPECT_THAT(report, HasSubstr("## Baselines: bound-free allocators"));
+  EXPECT_THAT(report, HasSubstr("| t10 | near | ideal | 6 | 202.50 | 50.00 | 0.2500 | 0.5000 |"));
+  EXPECT_THAT(slurp(out / "q_values.csv"), Not(HasSubstr("near")));
+  EXPECT_THAT(slurp(out / "references.csv"), Not(HasSubstr("near")));
+  EXPECT_THAT(slurp(out / "fig_q_curves.dat"), Not(HasSubstr("near")));
+  EXPECT_THAT(slurp(out / "q_values.csv"), HasSubstr("t10,g90,J_sum,ideal,ideal,3,"));
+}
+
+// A table without bound-free rows writes no baselines file and no section (the study's outputs).
+TEST(AnalysisBaselines, NoneWithoutBoundFreeRows) {
+  TempDir tmp;
+  std::ofstream(tmp.path / "system_performance.csv") << make_csv({{"t10", 12}}, designed);
+  Options opt = fast_options();
+  opt.results_dir = tmp.path;
+  run_analysis(opt);
+  EXPECT_FALSE(fs::exists(tmp.path / "analysis" / "baselines.csv"));
+  EXPECT_THAT(slurp(tmp.path / "analysis" / "report.md"), Not(HasSubstr("Baselines")));
+}

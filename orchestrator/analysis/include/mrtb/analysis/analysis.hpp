@@ -7,6 +7,7 @@
 
 #include <Eigen/Dense>
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -88,6 +89,17 @@ struct InputStats {
   std::size_t excluded_missed = 0;  ///< real-time rows whose trial missed real time (`realtime` = missed)
 };
 
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// A bound-free allocator (a campaign level with `bundle: none`; its rows have bundle = none): its mean
+/// objectives on one set's scenarios under one channel. A baseline, outside Q(B) and the references.
+struct BaselineRow {
+  std::string set, allocator;
+  int channel = kIdeal;
+  std::size_t n = 0;  ///< scenarios averaged (those of the set's matrix the baseline has)
+  std::array<double, kMetrics> mean{kNaN, kNaN, kNaN, kNaN};  ///< by Metric
+};
+
 struct Dataset {
   std::string source;                       ///< file name used in messages
   std::vector<std::string> allocators;      ///< report order (ACBBA, PI, HIPC first, then others)
@@ -96,6 +108,7 @@ struct Dataset {
   std::vector<std::string> channel_labels;  ///< analysed channels in increasing severity
   std::vector<double> severity;             ///< declared severity per channel (strictly increasing)
   std::vector<SetData> sets;                ///< primary set first, then sensitivity sets
+  std::vector<BaselineRow> baselines;       ///< bound-free allocators, by set, allocator and channel
   std::vector<std::string> warnings;
   InputStats stats;
 
@@ -118,8 +131,6 @@ struct Dataset {
 Dataset parse_dataset(std::istream& in, const std::string& source, const Options& opt);
 /// Reads opt.results_dir / "system_performance.csv".
 Dataset load_dataset(const Options& opt);
-
-inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 struct Interval {
   double est = kNaN, lo = kNaN, hi = kNaN;
