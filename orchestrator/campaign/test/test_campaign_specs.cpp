@@ -238,6 +238,15 @@ TEST(CampaignSpecs, BadSpecsAreOneLineErrorsNamingTheKey) {
   EXPECT_FALSE(fs::exists(d / "out"));
 }
 
+// The shipped example of specs: three levels at every B and a bound-free baseline.
+TEST(CampaignSpecs, ShippedExampleLoads) {
+  Campaign c = load_campaign(std::string(MRTB_SOURCE_DIR) + "/configs/campaigns/allocator-specs.yaml");
+  EXPECT_EQ(c.allocators, (std::vector<std::string>{"acbba", "acbba-c3", "hipc", "nearest"}));
+  EXPECT_EQ(c.size(), 10u * 3 * 2 * 2 + 10 * 2);
+  EXPECT_EQ(run_config(c, c.runs[40]).allocator.max_candidate_cells, 3) << c.runs[40].id;
+  EXPECT_EQ(c.runs.back().id, "t10/nearest/B1/bernoulli_0.25/s0/trial0009");
+}
+
 // The short form (a `plugin` level from base.allocator) still works beside specs.
 TEST(CampaignSpecs, BasePluginLevelBesideSpecs) {
   const std::string y = spec_yaml(std::string("[plugin, {label: greedy-90, name: plugin, plugin: ") + GREEDY_PLUGIN +
