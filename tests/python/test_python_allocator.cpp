@@ -10,6 +10,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 #include <sstream>
 
 #include "mrtb/core/errors.hpp"
@@ -377,6 +379,60 @@ TEST(PythonCampaign, HipcPortBesideHipcIsItsOwnAllocatorInTheTablesAndTheAnalysi
   ASSERT_EQ(by_alg.size(), 2u);
   EXPECT_EQ(by_alg["HIPC"].size(), 2u * 2u * 3u);
   EXPECT_EQ(by_alg["HIPC"], by_alg["hipc.Hipc"]);
+}
+
+// Two parameter sets of one Python class as labelled specs, and a second class bound-free: each its own
+// level in the tables (allocator_label) and in the analysis (the bound-free one as a baseline).
+TEST(PythonCampaign, TwoSpecsOfOneClassAndABoundFreeClass) {
+  const std::string d = tmpdir("campaign-specs");
+  auto greedy = [](const std::string& label, const std::string& params) {
+    return "{label: " + label + ", module: greedy_claim, class: GreedyClaim, path: " + kExamples +
+           ", params: " + params + "}";
+  };
+  auto write = [&](const std::string& allocators) {
+    std::ofstream(d + "/c.yaml") << "campaign: py-specs\n"
+                                 << "base:\n  mission: {grid_size: 19, robots: 4}\n"
+                                 << "factors:\n  scenario_sets: [{name: t10, file: " << kStudy << ", num_trials: 4}]\n"
+                                 << "  allocators: " << allocators << "\n  bundle_lengths: [1, 3]\n"
+                                 << "  channels: [{name: ideal, model: ideal}, {name: bernoulli_0.25, model: bernoulli, "
+                                    "p: 0.25}]\nretries: 0\n";
+    return d + "/c.yaml";
+  };
+  const std::string file = write("[" + greedy("g30", "{claim_timeout_s: 30}") + ", " +
+                                 greedy("g90", "{claim_timeout_s: 90, tie_break: random}") +
+                                 ", {label: near, module: nearest, class: Nearest, path: " + kExamples +
+                                 ", bundle: none}]");
+  std::string out;
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " campaign " + file + " --transport inproc --progress none --out " + d + "/in", &out),
+            0)
+      << out;
+  Table sys = Table::read_csv(d + "/in/system_performance.csv");
+  std::map<std::string, int> runs;
+  for (size_t i = 0; i < sys.size(); ++i) {
+    ++runs[sys.get(i, "allocator_label")];
+    EXPECT_EQ(sys.get(i, "bundle"), sys.get(i, "allocator_label") == "near" ? "none" : "bound");
+  }
+  EXPECT_EQ(runs, (std::map<std::string, int>{{"g30", 16}, {"g90", 16}, {"near", 8}}));
+  const std::string resolved = read_all(d + "/in/campaign_resolved.yaml");
+  EXPECT_NE(resolved.find("python.module_sha256: " + sha256_hex(read_all(kExamples + "/greedy_claim.py"))), std::string::npos)
+      << resolved;
+  EXPECT_EQ(resolved.find(kExamples), std::string::npos) << "the class's folder is not part of the identity";
+  ASSERT_EQ(run_cmd(mrtb_cmd() + " analyze " + d + "/in --resamples 200 --reps 2 --folds 2 --no-figures --out " + d +
+                        "/an",
+                    &out),
+            0)
+      << out;
+  Table q = Table::read_csv(d + "/an/q_values.csv");
+  std::set<std::string> in_q;
+  for (size_t i = 0; i < q.size(); ++i) in_q.insert(q.get(i, "allocator"));
+  EXPECT_EQ(in_q, (std::set<std::string>{"g30", "g90"}));
+  EXPECT_NE(read_all(d + "/an/baselines.csv").find("t10,near,ideal,ideal,4,"), std::string::npos)
+      << read_all(d + "/an/baselines.csv");
+  // the class's own refusal names the level's params key
+  const std::string bad = write("[" + greedy("g", "{claim_timeout_s: -1}") + "]");
+  EXPECT_EQ(run_cmd(mrtb_cmd() + " campaign " + bad + " --transport inproc --progress none --out " + d + "/bad", &out), 2)
+      << out;
+  EXPECT_NE(out.find("c.yaml:6: key 'factors.allocators[0].params'"), std::string::npos) << out;
 }
 
 TEST(PythonCampaign, AnExceptionFailsItsRunsAndTheCampaignGoesOn) {
