@@ -283,6 +283,9 @@ struct ChannelConfig {
 
 std::string model_name(const LossConfig& c);   // "ideal", "bernoulli", "gilbert_elliott", ...
 std::string level_label(const LossConfig& c);  // reference's comm_level label: "1.0", "0.25", ...
+// The model with its parameters, one line: "bernoulli p=0.25", "schedule over bernoulli p=0.25:
+// partition {0 1} at 30 s; heal at 90 s", "gilbert_elliott form=reference p_gg=0.9 p_bb=0.1 ...".
+std::string model_text(const LossConfig& c);
 std::string model_name(const BaseLossConfig& c);
 std::string level_label(const BaseLossConfig& c);
 BaseLossConfig to_base(const LossConfig& c);  // throws for schedule / replay
