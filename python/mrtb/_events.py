@@ -1,10 +1,12 @@
 """A trial's event log (events.csv, docs/observing.md) as one DataFrame, a row per record."""
 import os
 
-# The fields of each record kind after the kind letter; the last field of E is the rest of the line.
+# The fields of each record kind after the kind letter; the last field of N and of E is the rest of the
+# line. N (the channel and clock) is absent from a schema-1 log.
 FIELDS = {
     "V": ("format", "version"),
     "T": ("trial_id", "seed", "grid_side", "robots", "clock", "allocator", "bundle_length", "channel_model"),
+    "N": ("delay_kind", "delay_mean_s", "delay_jitter_s", "rate_bytes_per_s", "queue_limit", "scale", "loss"),
     "G": ("index", "x", "y"),
     "R": ("robot", "x", "y", "hx", "hy"),
     "W": ("t", "robot"),
@@ -18,7 +20,8 @@ FATE_DELIVERED = ("t", "sender", "seq", "receiver", "d")
 FATE_DROPPED = ("t", "sender", "seq", "receiver", "x", "cause")
 NUMERIC = {"t", "robot", "x", "y", "hx", "hy", "moved", "sender", "seq", "category", "bytes", "receiver", "fx",
            "fy", "tx", "ty", "target", "first", "a", "b", "swap", "events", "index", "trial_id", "seed",
-           "grid_side", "robots", "bundle_length"}
+           "grid_side", "robots", "bundle_length", "delay_mean_s", "delay_jitter_s", "rate_bytes_per_s",
+           "queue_limit", "scale"}
 
 
 def events(trial_folder):

@@ -94,7 +94,7 @@ std::string one_line(std::string t) {
 }
 }  // namespace
 
-EventLogHeader event_log_header(const TrialSpec& spec, const std::string& clock) {
+EventLogHeader event_log_header(const TrialSpec& spec, const std::string& clock, double scale) {
   EventLogHeader h;
   h.trial_id = spec.scenario.trial_id;
   h.seed = spec.seed;
@@ -104,6 +104,15 @@ EventLogHeader event_log_header(const TrialSpec& spec, const std::string& clock)
   h.allocator = spec.allocator.name;
   h.bundle_length = spec.allocator.bundle_length;
   h.channel = netem::model_name(spec.channel.loss);
+  h.details = true;
+  h.loss = one_line(netem::model_text(spec.channel.loss));
+  for (auto& [k, name] : names_of(netem::DelayKind{}))
+    if (k == spec.channel.delay.kind) h.delay_kind = name;
+  h.delay_mean_s = spec.channel.delay.mean_s;
+  h.delay_jitter_s = spec.channel.delay.jitter_s;
+  h.rate_bytes_per_s = spec.channel.rate.bytes_per_s;
+  h.queue_limit = spec.channel.rate.queue_limit;
+  h.scale = clock == "realtime" ? scale : 0;
   h.targets = spec.scenario.targets;
   h.starts = spec.starts;
   h.headings.assign(spec.starts.size(), spec.heading);
@@ -206,7 +215,7 @@ EventLogWriter::EventLogWriter(const std::string& path, const EventLogHeader& h,
   buf_.reserve(kFlushBytes + 4096);
   std::string& s = buf_;
   s += "V,mrtb-events,";
-  integer(s, kEventLogSchema);
+  integer(s, h.details ? kEventLogSchema : kEventLogOldestSchema);  // a header without details is schema 1
   s += "\nT,";
   integer(s, h.trial_id);
   s += ',' + std::to_string(h.seed);
@@ -215,6 +224,21 @@ EventLogWriter::EventLogWriter(const std::string& path, const EventLogHeader& h,
   s += ',' + h.clock + ',' + h.allocator;
   sep_int(s, h.bundle_length);
   s += ',' + h.channel + '\n';
+  if (h.details) {
+    s += "N," + h.delay_kind + ',';
+    num(s, h.delay_mean_s);
+    s += ',';
+    num(s, h.delay_jitter_s);
+    s += ',';
+    num(s, h.rate_bytes_per_s);
+    sep_int(s, h.queue_limit);
+    s += ',';
+    if (h.clock == "realtime")
+      num(s, h.scale);
+    else
+      s += '-';
+    s += ',' + one_line(h.loss) + '\n';
+  }
   for (size_t i = 0; i < h.targets.size(); ++i) {
     s += 'G';
     sep_int(s, long(i + 1));

@@ -134,16 +134,37 @@ bool parse_reason(const std::string& s, StepReason& r) {
 }
 bool parse_cause(const std::string& s, DropCause& c) { return parse_named(s, DropCause::Late, drop_cause_name, c); }
 
-// The version record V and the trial record T; returns the next stage.
+// The version record V, the trial record T and (schema 2) the channel and clock record N; returns the
+// next stage (3: the targets, the starts and the events).
 int preamble_record(const Fields& F, char k, int stage, EventLogHeader& h) {
   if (stage == 0) {
     if (k != 'V' || F.f.size() != 3 || F.f[1] != "mrtb-events")
       F.fail("not an mrtb event log (no V,mrtb-events header)");
     h.schema = int(F.integer(2, 0, 1000000, "schema"));
-    if (h.schema != kEventLogSchema)
-      F.fail("schema " + std::to_string(h.schema) + " (this mrtb reads schema " + std::to_string(kEventLogSchema) +
-             ")");
+    if (h.schema < kEventLogOldestSchema || h.schema > kEventLogSchema)
+      F.fail("schema " + std::to_string(h.schema) + " (this mrtb reads schemas " + std::to_string(kEventLogOldestSchema) +
+             " to " + std::to_string(kEventLogSchema) + ")");
     return 1;
+  }
+  if (stage == 2) {
+    if (k != 'N') F.fail("expected the channel record N after the trial record");
+    F.want(8, "N");
+    h.details = true;
+    h.delay_kind = F.f[1];
+    if (h.delay_kind != "fixed" && h.delay_kind != "uniform" && h.delay_kind != "normal")
+      F.fail("delay_kind: must be fixed, uniform or normal");
+    h.delay_mean_s = F.time(2);
+    h.delay_jitter_s = F.time(3);
+    h.rate_bytes_per_s = F.time(4);
+    h.queue_limit = int(F.integer(5, 0, 1000000000L, "queue_limit"));
+    if (h.clock == "realtime") {
+      h.scale = F.time(6);
+      if (!(h.scale > 0)) F.fail("scale: must be above 0 in real time");
+    } else if (F.f[6] != "-") {
+      F.fail("scale: must be - in virtual time");
+    }
+    h.loss = F.f[7];
+    return 3;
   }
   if (k != 'T') F.fail("expected the trial record T after the header");
   F.want(9, "T");
@@ -156,7 +177,7 @@ int preamble_record(const Fields& F, char k, int stage, EventLogHeader& h) {
   h.allocator = F.f[6];
   h.bundle_length = int(F.integer(7, 0, 1000000, "bundle_length"));
   h.channel = F.f[8];
-  return 2;
+  return h.schema >= 2 ? 2 : 3;
 }
 
 // A target record G or a robot start record R; false for any other record.
@@ -281,6 +302,7 @@ LogEvent event_record(const Fields& F, char k, const EventLogHeader& h) {
     case 'C': return collision_record(F, h);
     case 'E': return end_record(F);
     case 'G':
+    case 'N':
     case 'R': F.fail("a header record after the first event");
     default: F.fail(std::string("unknown record type '") + k + "'");
   }
@@ -306,9 +328,9 @@ void EventLogParser::finish(bool allow_truncated) {
     throw InputError(log_.file + ":" + std::to_string(lineno_ + 1) + ": truncated line (no end of line)");
   // A header whose every robot start record is there is complete even if no event follows it (a trial
   // that failed before its first event).
-  if (allow_truncated && stage_ == 2 && !header_done_ && int(log_.header.starts.size()) == log_.header.robots)
+  if (allow_truncated && stage_ == 3 && !header_done_ && int(log_.header.starts.size()) == log_.header.robots)
     header_done_ = true;
-  if (stage_ < 2 || !header_done_) {
+  if (stage_ < 3 || !header_done_) {
     if (lineno_ == 0 && !cut) throw InputError(log_.file + ":1: empty event log");
     throw InputError(log_.file + ":" + std::to_string(std::max(lineno_, 1)) + ": truncated: the header is incomplete");
   }
@@ -333,9 +355,9 @@ void EventLogParser::line(const std::string& s) {
   if (s.empty()) F.fail("empty line");
   const char k = s[0];
   if (s.size() < 2 || s[1] != ',') F.fail("not a record (expected a type letter and a comma)");
-  F.f = split(s, k == 'E' ? 5 : 64);
+  F.f = split(s, k == 'E' ? 5 : k == 'N' ? 8 : 64);
   auto& h = log_.header;
-  if (stage_ < 2) {
+  if (stage_ < 3) {
     stage_ = preamble_record(F, k, stage_, h);
     return;
   }

@@ -55,6 +55,8 @@ def test_events_agree_with_the_tables(tmp_path):
     assert [int(moves.get(r, 0)) for r in robots.robot_id] == list(robots.steps_total)
     assert int(end.events) == int((ev.kind == "S").sum())
     assert set(ev[ev.kind == "F"].fate) <= {"delivered", "dropped"}
+    channel = ev[ev.kind == "N"].iloc[0]  # the channel and clock record: the loss model with its parameters
+    assert channel.delay_kind in {"fixed", "uniform", "normal"} and isinstance(channel.loss, str) and channel.loss
 
 
 def test_a_bad_module_is_a_config_error_with_the_tools_line(tmp_path):

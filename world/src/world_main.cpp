@@ -82,7 +82,8 @@ void schedule_for(const TrialDescription& d) {
 // The trial's event log writer (events.csv in `wd`), when the description asks for it.
 void open_event_log(std::optional<EventLogWriter>& events, const TrialDescription& d, const std::string& wd) {
   if (d.event_log)
-    events.emplace(wd + "/" + kEventLogFile, event_log_header(d.spec, clock_name(d.clock)), view_writer_options(d.view));
+    events.emplace(wd + "/" + kEventLogFile, event_log_header(d.spec, clock_name(d.clock), d.realtime_scale),
+                   view_writer_options(d.view));
 }
 
 int run_session(const TrialDescription& first, uint64_t session_id, int domain, int ctl_in, int ctl_out, double timeout,

@@ -22,7 +22,8 @@ std::map<std::string, RunnerFactory>& registry() {
 TrialOutcome InprocRunner::run(const RunConfig& cfg, const TrialSpec& spec, const std::string& work_dir) {
   if (!cfg.records_events() || work_dir.empty()) return run_trial_inproc(spec);
   std::filesystem::create_directories(work_dir);
-  EventLogWriter log(work_dir + "/" + kEventLogFile, event_log_header(spec, clock_name(cfg.testbed.clock)),
+  EventLogWriter log(work_dir + "/" + kEventLogFile,
+                     event_log_header(spec, clock_name(cfg.testbed.clock), cfg.testbed.realtime_scale),
                      view_writer_options(cfg.view));
   return run_trial_inproc(spec, &log);
 }

@@ -171,6 +171,76 @@ std::string error_of(const std::string& path) {
 }
 }  // namespace
 
+// The N record carries what the picture's title names: the loss model with its parameters, the delay
+// model, the rate limit and the real-time scale; a schema-1 log (without it) still reads.
+TEST(EventLog, HeaderRecordsTheChannelAndTheClockAndSchemaOneStillReads) {
+  const std::string d = tmpdir("header");
+  RunConfig cfg = config(d, "hipc", kRate, 2);
+  TrialSpec spec = make_trial_spec(cfg, load_selected_scenarios(cfg)[0]);
+  spec.channel.delay = netem::DelayConfig{netem::DelayKind::Normal, 0.5, 0.125};
+  {
+    EventLogWriter w(d + "/rt.csv", event_log_header(spec, "realtime", 0.25));
+    run_trial_inproc(spec, &w);
+  }
+  const EventLog rt = read_event_log(d + "/rt.csv");
+  EXPECT_EQ(rt.header.schema, 2);
+  EXPECT_TRUE(rt.header.details);
+  EXPECT_EQ(rt.header.clock, "realtime");
+  EXPECT_EQ(rt.header.scale, 0.25);
+  EXPECT_EQ(rt.header.delay_kind, "normal");
+  EXPECT_EQ(rt.header.delay_mean_s, 0.5);
+  EXPECT_EQ(rt.header.delay_jitter_s, 0.125);
+  EXPECT_EQ(rt.header.rate_bytes_per_s, 120);
+  EXPECT_EQ(rt.header.queue_limit, 20);
+  EXPECT_EQ(rt.header.loss, "bernoulli p=0.1");
+  const std::string text = read_text(d + "/rt.csv");
+  EXPECT_NE(text.find("\nN,normal,0.5,0.125,120,20,0.25,bernoulli p=0.1\n"), std::string::npos) << text.substr(0, 200);
+
+  cfg = config(d, "hipc", kSchedule, 4);
+  spec = make_trial_spec(cfg, load_selected_scenarios(cfg)[0]);
+  {
+    EventLogWriter w(d + "/v.csv", event_log_header(spec));
+    run_trial_inproc(spec, &w);
+  }
+  const EventLog v = read_event_log(d + "/v.csv");
+  EXPECT_EQ(v.header.scale, 0);
+  EXPECT_EQ(v.header.delay_kind, "uniform");
+  EXPECT_EQ(v.header.loss,
+            "schedule over bernoulli p=0.1: blackout 2 10-40 s; partition {0 1} at 50 s; heal at 90 s");
+  std::vector<std::string> lines;
+  {
+    std::istringstream in(read_text(d + "/v.csv"));
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  ASSERT_EQ(lines[0], "V,mrtb-events,2");
+  ASSERT_EQ(lines[2].rfind("N,uniform,0.04,0.01,0,1000,-,", 0), 0u) << lines[2];
+  auto write_lines = [&](const std::string& name, const std::vector<std::string>& ls) {
+    std::ofstream o(d + "/" + name, std::ios::binary);
+    for (auto& l : ls) o << l << "\n";
+    return d + "/" + name;
+  };
+  // Schema 1: no N record; the same events, the details unknown.
+  auto old = lines;
+  old[0] = "V,mrtb-events,1";
+  old.erase(old.begin() + 2);
+  const EventLog o = read_event_log(write_lines("old.csv", old));
+  EXPECT_FALSE(o.header.details);
+  EXPECT_EQ(o.header.channel, "schedule");
+  ASSERT_EQ(o.events.size(), v.events.size());
+  for (size_t i = 0; i < v.events.size(); ++i) EXPECT_EQ(event_line(o.events[i]), event_line(v.events[i]));
+  // Schema 2 without its N record, a scale in virtual time, an N record among the events: errors.
+  auto bad = old;
+  bad[0] = "V,mrtb-events,2";
+  EXPECT_NE(error_of(write_lines("non.csv", bad)).find(":3: expected the channel record N"), std::string::npos)
+      << error_of(d + "/non.csv");
+  bad = lines;
+  bad[2] = "N,uniform,0.04,0.01,0,1000,1,ideal";
+  EXPECT_NE(error_of(write_lines("scale.csv", bad)).find(":3: scale: must be - in virtual time"), std::string::npos);
+  bad = lines;
+  bad.insert(bad.end() - 1, lines[2]);
+  EXPECT_NE(error_of(write_lines("late.csv", bad)).find("a header record after the first event"), std::string::npos);
+}
+
 TEST(EventLog, CorruptOrTruncatedLogIsAOneLineErrorNamingFileAndLine) {
   const std::string d = tmpdir("strict");
   const std::string good = one_log(d);

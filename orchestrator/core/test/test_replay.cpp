@@ -233,7 +233,7 @@ TEST(Replay, TruncatedLogReplaysUpToItsLastRecordAndSaysSo) {
   std::string header;
   for (size_t a = 0, nl; (nl = whole.find('\n', a)) != std::string::npos; a = nl + 1) {
     const char k = whole[a];
-    if (k != 'V' && k != 'T' && k != 'G' && k != 'R') break;
+    if (k != 'V' && k != 'T' && k != 'N' && k != 'G' && k != 'R') break;
     header += whole.substr(a, nl + 1 - a);
   }
   std::ofstream(d + "/header.csv") << header;

@@ -2,9 +2,13 @@
 // The event log (docs/observing.md): one text file per trial, `events.csv` in the trial's folder,
 // written as the trial runs (EventLogWriter, an EventSink) and read back strictly (read_event_log).
 //
-// Format (schema 1): one record per line, comma-separated, the record type first:
-//   V,mrtb-events,1                                   the header: format name and schema version
+// Format (schema 2): one record per line, comma-separated, the record type first:
+//   V,mrtb-events,2                                   the header: format name and schema version
 //   T,trial_id,seed,grid_side,robots,clock,allocator,bundle_length,channel_model
+//   N,delay_kind,delay_mean_s,delay_jitter_s,rate_bytes_per_s,queue_limit,scale,loss
+//                                                     the channel and clock: delay model, rate limit
+//                                                     (0 = none), real-time scale (- in virtual time),
+//                                                     the loss model with its parameters (rest of line)
 //   G,index,x,y                                       a target (1-based scenario index)
 //   R,robot,x,y,hx,hy                                 a robot's start cell and heading
 //   W,t,robot                                         a wake begins (due deliveries are handed over)
@@ -17,6 +21,7 @@
 //   E,t,events,status,reason                          the trial's end (reason: the rest of the line)
 // Cells are `x:y`, lists `x:y;x:y;...`, none / empty `-`. Times are simulated seconds written as the
 // shortest text that reads back to the same double. Records appear in the order the world decided them.
+// A schema-1 log (no N record) is read too; its header's `details` is false.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -28,7 +33,8 @@
 
 namespace mrtb {
 
-inline constexpr int kEventLogSchema = 1;
+inline constexpr int kEventLogSchema = 2;
+inline constexpr int kEventLogOldestSchema = 1;  // the oldest schema the reader reads
 inline constexpr const char* kEventLogFile = "events.csv";
 
 // What the header of a log says about its trial.
@@ -42,10 +48,19 @@ struct EventLogHeader {
   std::string allocator;
   int bundle_length = 0;
   std::string channel;  // netem::model_name of the trial's loss model
+  // The N record (schema 2; absent from a schema-1 log: `details` false, the rest unset).
+  bool details = false;
+  std::string loss;        // netem::model_text: the loss model with its parameters
+  std::string delay_kind;  // fixed | uniform | normal
+  double delay_mean_s = 0, delay_jitter_s = 0;
+  double rate_bytes_per_s = 0;  // 0 = no rate limit
+  int queue_limit = 0;
+  double scale = 0;  // realtime: wall seconds per simulated second; 0 in virtual time
   std::vector<Cell> targets;
   std::vector<Cell> starts, headings;
 };
-EventLogHeader event_log_header(const TrialSpec& spec, const std::string& clock = "virtual");
+// `scale`: the real-time scale (wall seconds per simulated second), recorded when `clock` is realtime.
+EventLogHeader event_log_header(const TrialSpec& spec, const std::string& clock = "virtual", double scale = 0);
 
 // Writes the log. Buffered; flushed at least every `flush_ms` of wall time (checked at each step) and
 // at the end, so a live view can tail it. Optional pacing for a live view (docs/observing.md): with
@@ -137,7 +152,7 @@ class EventLogParser {
   EventLog log_;
   std::string partial_;
   int lineno_ = 0;
-  int stage_ = 0;  // 0: expect V, 1: expect T, 2: G/R/events
+  int stage_ = 0;  // 0: expect V, 1: expect T, 2: expect N (schema 2), 3: G/R/events
   bool header_done_ = false;
 };
 
