@@ -111,6 +111,40 @@ void expect_replay_equals_tables(const std::string& run) {
   }
 }
 
+// The data lines of the picture data's index whose header line names `what` ("# index K: what ...").
+std::vector<std::string> dat_index(const std::string& dat, const std::string& what) {
+  std::istringstream in(dat);
+  std::vector<std::string> out;
+  bool inside = false;
+  for (std::string l; std::getline(in, l);) {
+    if (l.rfind("# index ", 0) == 0) {
+      inside = l.find(": " + what) != std::string::npos;
+      continue;
+    }
+    if (inside && !l.empty() && l[0] != '#') out.push_back(l);
+  }
+  return out;
+}
+
+// Per kind word (delivered, model, partition, ...): the fates the log holds, and the timeline marks the
+// picture data holds.
+std::map<std::string, long> log_fates(const EventLog& log) {
+  std::map<std::string, long> m;
+  for (auto& ev : log.events)
+    if (auto* f = std::get_if<FateEvent>(&ev)) ++m[f->delivered ? "delivered" : drop_cause_name(f->cause)];
+  return m;
+}
+std::map<std::string, long> dat_fates(const std::string& dat) {
+  std::map<std::string, long> m;
+  for (auto& l : dat_index(dat, "fates")) {
+    std::istringstream f(l);
+    std::string t, row, a, b, kind, word;
+    f >> t >> row >> a >> b >> kind >> word;
+    ++m[word];
+  }
+  return m;
+}
+
 }  // namespace
 
 TEST(Replay, FinalStateEqualsTheTablesForBothRunners) {
@@ -140,6 +174,12 @@ TEST(Replay, RealtimeFinalStateEqualsTheTables) {
   const std::string log = read_text(out + "/trials/trial_0/events.csv");
   EXPECT_NE(log.find(",realtime,"), std::string::npos) << "the header names the clock";
   EXPECT_NE(log.find("\nS,"), std::string::npos) << "step records with the agents' details";
+  EXPECT_EQ(read_event_log(out + "/trials/trial_0/events.csv").header.scale, 0.05);
+  // Its picture names the clock and the scale.
+  ASSERT_EQ(run_mrtb({"replay", out + "/trials/trial_0", "--plot", d + "/rt.png"}, d + "/plot.log"), 0)
+      << read_text(d + "/plot.log");
+  EXPECT_EQ(read_text(d + "/rt.png").substr(0, 4), "\x89PNG");
+  EXPECT_NE(read_text(d + "/rt.gp").find("clock realtime at scale 0.05 (wall s per simulated s)"), std::string::npos);
 }
 
 TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
@@ -307,7 +347,146 @@ TEST(Replay, PlotIsAValidPictureAndItsDataHoldEveryRobotsPath) {
     EXPECT_EQ(blocks[size_t(r)], s.trail[size_t(r)]) << "robot " << r;
     EXPECT_EQ(int(s.trail[size_t(r)].size()), s.steps[size_t(r)] + 1);
   }
+  // The title names the allocator and B, the loss model with its parameters, the delay and the clock.
+  const std::string gp = read_text(d + "/pics/t.gp"), dat_text = read_text(d + "/pics/t.dat");
+  for (const char* part : {"allocator acbba B=3", "\\nloss bernoulli p=0.25\\n",
+                           "delay uniform mean 0.04 s jitter +-0.01 s", "rate unlimited", "clock virtual"})
+    EXPECT_NE(gp.find(part), std::string::npos) << part << "\n" << gp;
+  // The timeline: one mark per message copy, of its kind, as many of each as the log holds.
+  const auto fates = log_fates(log);
+  EXPECT_EQ(dat_fates(dat_text), fates);
+  ASSERT_GT(fates.count("model"), 0u);
+  EXPECT_NE(gp.find("title 'dropped: model (" + std::to_string(fates.at("model")) + ")'"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("title 'delivered (" + std::to_string(fates.at("delivered")) + ")'"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("ytics ('0>1' 0, '0>2' 1"), std::string::npos) << "a row per directed link";
+  EXPECT_TRUE(dat_index(dat_text, "collisions").empty());
+  EXPECT_EQ(gp.find("title 'collision"), std::string::npos);
   EXPECT_NE(run_mrtb({"replay", trial, "--plot", d + "/pics/t.jpg"}, d + "/p3.log"), 0);
+}
+
+// The timeline shows a partition, a blackout and the rate queue's drops by cause; a collision record is
+// marked on the map and on the timeline; a schema-1 log is drawn with what it records.
+TEST(Replay, PictureTimelineShowsEachDropCauseAndTheMapACollision) {
+  const std::string d = tmpdir("timeline");
+  // configs/loss/schedule_partition.yaml as it is: robots 0, 1 cut from 2, 3 between 30 and 90 s.
+  ASSERT_EQ(run_mrtb({"run", std::string(MRTB_SOURCE_DIR) + "/configs/loss/schedule_partition.yaml", "--transport",
+                      "inproc", "--num-trials", "1", "--out", d + "/part", "--quiet"},
+                     d + "/part.log"),
+            0)
+      << read_text(d + "/part.log");
+  const std::string trial = d + "/part/trials/trial_0";
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/part.png"}, d + "/p.log"), 0) << read_text(d + "/p.log");
+  EXPECT_EQ(read_text(d + "/part.png").substr(0, 4), "\x89PNG");
+  const EventLog log = read_event_log(trial + "/events.csv");
+  const std::string gp = read_text(d + "/part.gp"), dat = read_text(d + "/part.dat");
+  EXPECT_NE(gp.find("loss schedule over bernoulli p=0.25: partition {0 1} at 30 s; heal at 90 s"), std::string::npos)
+      << gp;
+  EXPECT_NE(gp.find("allocator hipc B=3"), std::string::npos);
+  const auto fates = log_fates(log);
+  EXPECT_EQ(dat_fates(dat), fates);
+  ASSERT_GT(fates.count("partition"), 0u) << "trial 0 runs past t = 30 s";
+  EXPECT_NE(gp.find("title 'dropped: partition (" + std::to_string(fates.at("partition")) + ")'"), std::string::npos);
+  long cross = 0;
+  for (auto& l : dat_index(dat, "fates")) {
+    std::istringstream f(l);
+    double t;
+    int row, a, b, kind;
+    std::string word;
+    f >> t >> row >> a >> b >> kind >> word;
+    EXPECT_EQ(row, a * 3 + (b < a ? b : b - 1)) << l;
+    if (word != "partition") continue;
+    ++cross;
+    EXPECT_NE(a < 2, b < 2) << "a partition drop on a cross link: " << l;
+    EXPECT_TRUE(t >= 30 && t < 90) << l;
+  }
+  EXPECT_EQ(cross, fates.at("partition"));
+
+  // A blackout and the rate queue (drop causes the schedule above does not make).
+  const std::string sched =
+      "{model: schedule, base: {model: bernoulli, p: 0.1}, events: [{at: 5.0, action: blackout, robot: 2, until: 40.0}],"
+      " rate: {bytes_per_s: 120, queue_limit: 20}}";
+  ASSERT_EQ(run_mrtb({"run", cfg_file(d, sched), "--transport", "inproc", "--num-trials", "1", "--out", d + "/bq",
+                      "--quiet"},
+                     d + "/bq.log"),
+            0)
+      << read_text(d + "/bq.log");
+  ASSERT_EQ(run_mrtb({"replay", d + "/bq/trials/trial_0", "--plot", d + "/bq.png"}, d + "/bq-p.log"), 0)
+      << read_text(d + "/bq-p.log");
+  const auto bq = log_fates(read_event_log(d + "/bq/trials/trial_0/events.csv"));
+  EXPECT_EQ(dat_fates(read_text(d + "/bq.dat")), bq);
+  EXPECT_GT(bq.count("blackout"), 0u);
+  EXPECT_GT(bq.count("queue"), 0u);
+  const std::string bq_gp = read_text(d + "/bq.gp");
+  EXPECT_NE(bq_gp.find("rate 120 B/s queue 20"), std::string::npos) << bq_gp;
+  for (const char* k : {"blackout", "queue"})
+    EXPECT_NE(bq_gp.find("title 'dropped: " + std::string(k) + " (" + std::to_string(bq.at(k)) + ")'"),
+              std::string::npos)
+        << k;
+
+  // A collision record (the real-time world's) before the end: marked on the map and the timeline.
+  std::string text = read_text(trial + "/events.csv");
+  const size_t end = text.rfind("\nE,") + 1;
+  text.insert(end, "C,31.5,0,1,7,8,1\n");
+  std::ofstream(d + "/coll.csv") << text;
+  ASSERT_EQ(run_mrtb({"replay", d + "/coll.csv", "--plot", d + "/coll.png"}, d + "/c.log"), 0) << read_text(d + "/c.log");
+  EXPECT_EQ(read_text(d + "/coll.png").substr(0, 4), "\x89PNG");
+  const auto coll = dat_index(read_text(d + "/coll.dat"), "collisions");
+  ASSERT_EQ(coll.size(), 1u);
+  EXPECT_EQ(coll[0], "7 8 31.5 0 1 1 \"collision 00<>01 31.5s\"");
+  const std::string cgp = read_text(d + "/coll.gp");
+  EXPECT_NE(cgp.find("with points pt 3 ps 3.5 lw 3 lc rgb '#e00000' title 'collision'"), std::string::npos) << cgp;
+  EXPECT_NE(cgp.find("with vectors nohead lw 2 dt 2 lc rgb '#e00000' title 'collision (1)'"), std::string::npos);
+  EXPECT_NE(cgp.find("  1 collision\\n"), std::string::npos) << "the title counts it";
+
+  // A schema-1 log (no N record): drawn, its title saying what it does not record.
+  std::string old = read_text(trial + "/events.csv");
+  ASSERT_EQ(old.rfind("V,mrtb-events,2\n", 0), 0u);
+  old.replace(0, 16, "V,mrtb-events,1\n");
+  const size_t n_at = old.find("\nN,") + 1;
+  old.erase(n_at, old.find('\n', n_at) + 1 - n_at);
+  std::ofstream(d + "/old.csv") << old;
+  ASSERT_EQ(run_mrtb({"replay", d + "/old.csv", "--plot", d + "/old.png"}, d + "/o.log"), 0) << read_text(d + "/o.log");
+  EXPECT_NE(read_text(d + "/old.gp").find("loss schedule (a schema-1 log: parameters, delay and rate not recorded)"),
+            std::string::npos);
+  EXPECT_EQ(dat_fates(read_text(d + "/old.dat")), fates);
+
+  // A log that stops early (a killed process) is drawn up to its last record, titled truncated.
+  const std::string whole = read_text(trial + "/events.csv");
+  std::ofstream(d + "/cut.csv") << whole.substr(0, whole.size() * 2 / 3);
+  ASSERT_EQ(run_mrtb({"replay", d + "/cut.csv", "--plot", d + "/cut.png"}, d + "/cut.log"), 0)
+      << read_text(d + "/cut.log");
+  EXPECT_EQ(read_text(d + "/cut.png").substr(0, 4), "\x89PNG");
+  EXPECT_NE(read_text(d + "/cut.gp").find("allocator hipc B=3  log truncated at t = "), std::string::npos);
+  EXPECT_EQ(dat_fates(read_text(d + "/cut.dat")), log_fates(read_event_log(d + "/cut.csv", true)));
+}
+
+// Beyond 6 robots the timeline and the bar chart have a row per receiver, not per link.
+TEST(Replay, PictureOfManyRobotsHasARowPerReceiver) {
+  const std::string d = tmpdir("many");
+  // A scenario of its own: the study's has targets on the start cells of 16 robots (x = 0).
+  std::ofstream(d + "/sc.csv") << "trial_id,target1_x,target1_y,target2_x,target2_y,target3_x,target3_y\n"
+                               << "0,16,15,9,14,7,16\n";
+  std::ofstream(d + "/cfg.yaml") << "mission:\n  grid_size: 19\n  robots: 16\n  scenario_file: " << d
+                                 << "/sc.csv\n  num_trials: 1\n"
+                                 << "allocator: {name: acbba, bundle_length: 3}\nchannel: {model: bernoulli, p: 0.25}\n";
+  ASSERT_EQ(run_mrtb({"run", d + "/cfg.yaml", "--transport", "inproc", "--out", d + "/r", "--quiet"}, d + "/run.log"), 0)
+      << read_text(d + "/run.log");
+  const std::string trial = d + "/r/trials/trial_0";
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/m.png"}, d + "/m.log"), 0) << read_text(d + "/m.log");
+  EXPECT_EQ(read_text(d + "/m.png").substr(0, 4), "\x89PNG");
+  const std::string gp = read_text(d + "/m.gp"), dat = read_text(d + "/m.dat");
+  EXPECT_NE(gp.find("one row per receiver"), std::string::npos);
+  EXPECT_NE(gp.find("ytics ('to 00' 0, 'to 01' 1"), std::string::npos) << gp;
+  EXPECT_EQ(dat_index(dat, "receivers").size(), 16u);
+  const EventLog log = read_event_log(trial + "/events.csv");
+  EXPECT_EQ(dat_fates(dat), log_fates(log));
+  for (auto& l : dat_index(dat, "fates")) {
+    std::istringstream f(l);
+    double t;
+    int row, a, b;
+    f >> t >> row >> a >> b;
+    ASSERT_EQ(row, b) << l;
+  }
 }
 
 TEST(Replay, OutputPlotsDrawsEveryTrialsPicture) {
