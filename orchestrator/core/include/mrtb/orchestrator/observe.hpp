@@ -63,7 +63,9 @@ std::string render_frame(const ReplayState& s, const FrameOptions& o = {});
 std::vector<std::string> grid_rows(const ReplayState& s, bool paths);
 
 // `mrtb replay --plot OUT.png|OUT.svg`: writes OUT's data file (OUT without extension + ".dat": every
-// robot's path, the targets, the drops per link) and gnuplot script (".gp"), and runs gnuplot. The
+// robot's path, the targets, the copies and drops per link or receiver, every fate for the timeline,
+// the cut bands, the collisions) and gnuplot script (".gp"; its title from the log's header), and runs
+// gnuplot (docs/observing.md "The picture"). The
 // picture and its siblings (.dat, .gp, .gnuplot.log) follow the file rule of `picture`
 // (mrtb/core/output_target.hpp): all are checked before anything is written, made in a staging folder
 // and moved into place. Throws InputError for a bad extension or a refused target, std::runtime_error
