@@ -443,9 +443,11 @@ std::string plot_title(const ReplayState& s) {
           : "clock virtual";
   if (h.details) {
     l2 = "loss " + h.loss;
-    l3 = "delay " + h.delay_kind + " mean " + short_num(h.delay_mean_s) + " s " +
-         (h.delay_kind == "fixed" ? std::string()
-                                  : (h.delay_kind == "normal" ? "sd " : "jitter +-") + short_num(h.delay_jitter_s) + " s") +
+    l3 = "delay " + h.delay_kind + " " +
+         (h.delay_kind == "fixed" ? short_num(h.delay_mean_s) + " s"
+                                  : "mean " + short_num(h.delay_mean_s) + " s " +
+                                        (h.delay_kind == "normal" ? "sd " : "jitter +-") + short_num(h.delay_jitter_s) +
+                                        " s") +
          "   rate " +
          (h.rate_bytes_per_s > 0 ? short_num(h.rate_bytes_per_s) + " B/s queue " + std::to_string(h.queue_limit)
                                  : std::string("unlimited")) +

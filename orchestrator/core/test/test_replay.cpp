@@ -180,6 +180,7 @@ TEST(Replay, RealtimeFinalStateEqualsTheTables) {
       << read_text(d + "/plot.log");
   EXPECT_EQ(read_text(d + "/rt.png").substr(0, 4), "\x89PNG");
   EXPECT_NE(read_text(d + "/rt.gp").find("clock realtime at scale 0.05 (wall s per simulated s)"), std::string::npos);
+  EXPECT_NE(read_text(d + "/rt.gp").find("delay uniform mean 0.04 s jitter +-0.01 s"), std::string::npos);
 }
 
 TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
