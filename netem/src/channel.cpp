@@ -31,7 +31,8 @@ class Bernoulli final : public LossModel {
   double p_;
 };
 
-// Per-directed-link two-state chain; state: -1 = link not used yet, 0 = GOOD, 1 = BAD.
+// Per-directed-link two-state chain; state: -1 = link not used yet, 0 = GOOD, 1 = BAD (local source:
+// last_seq_ is the seq of the link's latest decision).
 class GilbertElliott final : public LossModel {
  public:
   GilbertElliott(const GilbertElliottLoss& c, int n)
@@ -41,7 +42,7 @@ class GilbertElliott final : public LossModel {
   }
   bool deliver(const LinkEvent& ev, Draws& d) override {
     const size_t li = size_t(ev.sender * n_ + ev.receiver);
-    if (d.local()) return deliver_local(li, ev.msg_seq, d);
+    if (d.local()) return deliver_local(li, ev, d);
     int8_t& s = state_[li];
     if (c_.form == GeForm::Reference) {
       if (s < 0) s = d.random() < c_.initial_good ? 0 : 1;
@@ -64,24 +65,34 @@ class GilbertElliott final : public LossModel {
   }
 
  private:
-  // Local source: the chain steps once per sender sequence number, S_0 from draw (0, init),
-  // S_{n+1} = T(S_n, draw (n, transition)); the decision at seq n uses S_n (and, netem form, draw
-  // (n, loss)). A pure function of (seed, link, seq), whatever the order of the calls.
-  int step(int s, uint32_t seq, const Draws& d) const {
-    const double u = d.at(seq, kDrawGeTransition);
-    if (c_.form == GeForm::Reference) return s == 0 ? (u < c_.p_gg ? 0 : 1) : (u < c_.p_bb ? 1 : 0);
-    return s == 0 ? (u < c_.p ? 1 : 0) : (u < c_.r ? 0 : 1);
-  }
-  bool deliver_local(size_t li, uint32_t seq, Draws& d) {
+  // Local source: the same chain and draw pattern as the sequenced one, stepping once per decided
+  // (unprotected) message of the link, with the draws keyed by that message's seq instead of taken
+  // from the trial stream: S starts from draw (0, init) (reference form; netem starts GOOD; seqs
+  // start at 1); each decision at seq n uses S (and, netem form, draw (n, loss)), then
+  // S = T(S, draw (n, transition)). A protected message is never decided, so it does not step the
+  // chain and the unprotected messages see the configured transitions. A fate is a function of
+  // (seed, link, seq) and the link's earlier decided seqs; each link's decisions must come in
+  // increasing seq order (publish order in process, per-writer order over DDS), links in any order.
+  bool deliver_local(size_t li, const LinkEvent& ev, Draws& d) {
+    const uint32_t seq = ev.msg_seq;
     int8_t& s = state_[li];
     uint32_t& last = last_seq_[li];
-    if (s < 0 || seq < last) {  // first use, or an earlier message than the cached one: from seq 0
+    if (s < 0) {
       s = c_.form == GeForm::Reference ? (d.at(0, kDrawGeInit) < c_.initial_good ? 0 : 1) : 0;
-      last = 0;
+    } else if (seq <= last) {
+      throw std::logic_error("gilbert_elliott (local decisions): link " + std::to_string(ev.sender) + " -> " +
+                             std::to_string(ev.receiver) + " decides msg_seq " + std::to_string(seq) +
+                             " after msg_seq " + std::to_string(last) + " (a link's decisions come in seq order)");
     }
-    while (last < seq) s = int8_t(step(s, last++, d));
-    if (c_.form == GeForm::Reference) return s == 0;
-    return !(d.at(seq, kDrawLoss) < loss_in_[s]);
+    last = seq;
+    const int entry = s;
+    const double u = d.at(seq, kDrawGeTransition);
+    if (c_.form == GeForm::Reference) {
+      s = int8_t(entry == 0 ? (u < c_.p_gg ? 0 : 1) : (u < c_.p_bb ? 1 : 0));
+      return entry == 0;
+    }
+    s = int8_t(entry == 0 ? (u < c_.p ? 1 : 0) : (u < c_.r ? 0 : 1));
+    return !(d.at(seq, kDrawLoss) < loss_in_[entry]);
   }
 
   GilbertElliottLoss c_;

@@ -6,6 +6,9 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <stdexcept>
+#include <string>
+#include <variant>
 
 #include "mrtb/netem/channel.hpp"
 
@@ -176,6 +179,59 @@ TEST(NetemModels, GilbertElliottNetemStationaryLossAndBursts) {
   }
 }
 
+TEST(NetemModels, GilbertElliottLocalIsTheChainOnCounterDrawsSteppingPerDecision) {
+  // The local source's pattern, replicated by hand: per link, S from draw (0, 1) (netem form: GOOD);
+  // per decided message n: fate from S (netem form: and draw (n, 0)), then S steps on draw (n, 2).
+  // Seqs not decided on the link (protected messages) take no step.
+  for (GeForm form : {GeForm::Reference, GeForm::Netem}) {
+    GilbertElliottLoss g;
+    g.form = form;
+    g.p_gg = 0.8;
+    g.p_bb = 0.6;
+    g.initial_good = 0.5;
+    g.p = 0.2;
+    g.r = 0.4;
+    g.one_minus_h = 0.8;
+    g.one_minus_k = 0.1;
+    auto m = make_loss_model(LossConfig{g}, 4);
+    std::map<int, int> state;
+    std::mt19937 skip(5);
+    for (uint32_t seq = 1; seq <= 3000; ++seq) {
+      if (skip() % 3 == 0) continue;  // a message this link does not decide
+      for (int s = 0; s < 4; ++s)
+        for (int r = 0; r < 4; ++r) {
+          if (r == s) continue;
+          const uint64_t key = link_key(99, s, r);
+          Draws d(key, seq, kDrawLoss);
+          const bool ok = m->deliver(ev(s, r, seq), d);
+          const int li = s * 4 + r;
+          if (!state.count(li))
+            state[li] = form == GeForm::Reference ? (counter_u01(key, 0, kDrawGeInit) < 0.5 ? 0 : 1) : 0;
+          const int entry = state[li];
+          const double u = counter_u01(key, seq, kDrawGeTransition);
+          bool want;
+          if (form == GeForm::Reference) {
+            want = entry == 0;
+            state[li] = entry == 0 ? (u < 0.8 ? 0 : 1) : (u < 0.6 ? 1 : 0);
+          } else {
+            want = !(counter_u01(key, seq, kDrawLoss) < (entry == 0 ? 0.1 : 0.8));
+            state[li] = entry == 0 ? (u < 0.2 ? 1 : 0) : (u < 0.4 ? 0 : 1);
+          }
+          ASSERT_EQ(ok, want) << "link " << s << "->" << r << " seq " << seq;
+        }
+    }
+    // A link's decisions come in seq order: an earlier (or the same) seq is refused, naming the link.
+    Draws d(link_key(99, 1, 2), 7, kDrawLoss);
+    try {
+      m->deliver(ev(1, 2, 7), d);
+      ADD_FAILURE() << "an out-of-order decision was accepted";
+    } catch (const std::logic_error& e) {
+      EXPECT_NE(std::string(e.what()).find("link 1 -> 2 decides msg_seq 7 after msg_seq"), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 TEST(NetemModels, GilbertElliottNetemDrawPattern) {
   GilbertElliottLoss g;
   g.form = GeForm::Netem;
@@ -258,6 +314,17 @@ TEST(NetemModels, LinkMatrixPerLinkRates) {
   EXPECT_EQ(lost[std::make_pair(2, 1)], n);
 }
 
+namespace {
+// Keeps the order's interleaving of links but puts each link's events in increasing seq order.
+void in_seq_order_per_link(std::vector<LinkEvent>& order) {
+  std::map<std::pair<int, int>, std::vector<uint32_t>> seqs;
+  for (auto& e : order) seqs[{e.sender, e.receiver}].push_back(e.msg_seq);
+  for (auto& [k, v] : seqs) std::sort(v.begin(), v.end());
+  std::map<std::pair<int, int>, size_t> next;
+  for (auto& e : order) e.msg_seq = seqs[{e.sender, e.receiver}][next[{e.sender, e.receiver}]++];
+}
+}  // namespace
+
 TEST(NetemModels, LocalSourceIsOrderIndependentAndSeeded) {
   GilbertElliottLoss ge;
   ge.p_gg = 0.9;
@@ -291,9 +358,15 @@ TEST(NetemModels, LocalSourceIsOrderIndependentAndSeeded) {
     auto shuffled = evs;
     std::mt19937 g(1);
     std::shuffle(shuffled.begin(), shuffled.end(), g);
-    EXPECT_EQ(base, fates(shuffled, 123)) << model_name(mc) << ": any arrival order";
     auto reversed = evs;
     std::reverse(reversed.begin(), reversed.end());
+    if (std::holds_alternative<GilbertElliottLoss>(mc)) {
+      // The chain steps once per decided message of a link: each link's decisions in seq order, the
+      // links interleaved in any order (every receiver decides on its own).
+      in_seq_order_per_link(shuffled);
+      in_seq_order_per_link(reversed);
+    }
+    EXPECT_EQ(base, fates(shuffled, 123)) << model_name(mc) << ": any arrival order";
     EXPECT_EQ(base, fates(reversed, 123)) << model_name(mc) << ": reverse order";
     // A different seed changes the pattern (the stream is keyed by the seed).
     auto other = fates(evs, 124);

@@ -6,8 +6,9 @@
 //  * sequenced: every draw comes from the trial stream (PyRandom), in publish order, in the reference's
 //    exact draw pattern (model.md §4.5, 5.3). The default; reproduces the Python reference bit for bit.
 //  * local: every draw is a counter-based hash of (seed, sender, receiver, msg_seq, draw index), so a
-//    decision does not depend on the order in which (message, receiver) pairs are decided, and the trial
-//    stream is never touched by the channel.
+//    decision does not depend on the order in which (message, receiver) pairs are decided (Gilbert-
+//    Elliott: on the order of the links; each link's chain steps per decided message, in seq order),
+//    and the trial stream is never touched by the channel.
 #include <cmath>
 #include <cstdint>
 #include <memory>

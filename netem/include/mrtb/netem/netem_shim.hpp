@@ -12,10 +12,11 @@
 // a retry copy) is a duplicate, dropped and counted.
 //
 // Real time: the shim decides each arriving sample itself with the channel model's local decisions
-// (counter-based: a fate does not depend on arrival order), holds a delivered one until its due time
-// (publish time + drawn delay, simulated seconds) and releases the due samples in (due, sender, seq)
-// order; it counts the deliveries, the late ones (arrived after their due time) and the transport
-// latencies the agent measured.
+// (counter-based: a fate does not depend on the order in which the senders' samples interleave;
+// reliable DDS hands each sender's samples over in seq order, as Gilbert-Elliott's chain needs),
+// holds a delivered one until its due time (publish time + drawn delay, simulated seconds) and
+// releases the due samples in (due, sender, seq) order; it counts the deliveries, the late ones
+// (arrived after their due time) and the transport latencies the agent measured.
 #include <algorithm>
 #include <cstdint>
 #include <functional>
