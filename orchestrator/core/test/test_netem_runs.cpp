@@ -225,8 +225,8 @@ TEST(NetemTables, TracingDoesNotChangeTheRun) {
 // Replay guarantee: a run replayed from its own drop trace (same config apart from the channel model,
 // same seeds and trials) reproduces every table, whatever the decision source.
 TEST(NetemReplay, ReplayingARunsOwnTraceReproducesItsTables) {
-  for (const char* file :
-       {"bernoulli.yaml", "bernoulli_local.yaml", "gilbert_elliott.yaml", "rayleigh_style.yaml", "schedule.yaml"}) {
+  for (const char* file : {"bernoulli.yaml", "bernoulli_local.yaml", "gilbert_elliott.yaml",
+                           "gilbert_elliott_local.yaml", "rayleigh_style.yaml", "schedule.yaml"}) {
     SCOPED_TRACE(file);
     RunConfig cfg = load_run_config(kLossDir + "/" + file);
     cfg.mission.num_trials = 3;
