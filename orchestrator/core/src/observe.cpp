@@ -1,18 +1,9 @@
 #include "mrtb/orchestrator/observe.hpp"
 
-#include <fcntl.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <charconv>
-#include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <map>
-#include <set>
 #include <sstream>
-#include <utility>
+#include <string>
 
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/format.hpp"

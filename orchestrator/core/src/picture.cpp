@@ -1,9 +1,11 @@
 // The trajectory picture of a trial (plot_trial, mrtb/orchestrator/observe.hpp): the map, the copies
 // per link and the timeline of every message copy, drawn by gnuplot from the event log.
 #include "mrtb/orchestrator/observe.hpp"
+
 #include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cstdio>
@@ -13,6 +15,7 @@
 #include <set>
 #include <sstream>
 #include <utility>
+
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/format.hpp"
 
