@@ -9,23 +9,14 @@
 
 #include "mrtb/robot/acbba.hpp"
 
+#include "robot_test_util.hpp"
+
 namespace mrtb::test {
 
 constexpr int kR = 1;  // the receiver in most tests: robot 0 has a lower id, robots 2 and 3 higher
 
 inline RobotState make_state(int rid, Cell pos, const std::vector<Cell>& targets, int robots = 4, int side = 19) {
-  RobotState st;
-  st.rid = rid;
-  st.robot_count = robots;
-  st.grid = Grid{side};
-  st.pos = pos;
-  st.searched = CellSet(st.grid);
-  st.searched.insert(pos);
-  st.active = CellSet(st.grid);
-  for (Cell t : targets) st.active.insert(t);
-  st.targets = targets;
-  st.peer_positions.assign(size_t(robots), std::nullopt);
-  return st;
+  return robot_state(rid, pos, targets, robots, side);
 }
 
 inline AllocatorConfig cfg_b(int b) {
@@ -54,13 +45,7 @@ inline AcbbaEntry bundle_msg(int sender, Cell c, double bid, double t, const std
   return e;
 }
 
-inline std::vector<AcbbaEntry> flush(AcbbaAllocator& a, RobotState& st) {
-  std::vector<Payload> out;
-  a.outbound(st, out);
-  std::vector<AcbbaEntry> r;
-  for (auto& p : out) r.push_back(std::get<AcbbaEntry>(p));
-  return r;
-}
+inline std::vector<AcbbaEntry> flush(AcbbaAllocator& a, RobotState& st) { return outbound_entries<AcbbaEntry>(a, st); }
 
 inline void recv(AcbbaAllocator& a, RobotState& st, const AcbbaEntry& e) { a.receive(st, e.sender, Payload{e}); }
 

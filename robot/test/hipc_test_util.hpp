@@ -9,21 +9,12 @@
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/robot/hipc.hpp"
 
+#include "robot_test_util.hpp"
+
 namespace mrtb::test {
 
 inline RobotState make_state(int rid, int n, Cell pos, const std::vector<Cell>& targets) {
-  RobotState s;
-  s.rid = rid;
-  s.robot_count = n;
-  s.grid = Grid{19};
-  s.pos = pos;
-  s.searched = CellSet(s.grid);
-  s.searched.insert(pos);
-  s.active = CellSet(s.grid);
-  for (Cell c : targets) s.active.insert(c);
-  s.targets = targets;
-  s.peer_positions.assign(size_t(n), std::nullopt);
-  return s;
+  return robot_state(rid, pos, targets, n, 19);
 }
 
 inline AllocatorConfig cfg_b(int b, HipcStallRecovery st = HipcStallRecovery::MarkPeers) {
@@ -60,13 +51,7 @@ inline HipcEntry release(int sender, Cell c, double t) {
   return m;
 }
 
-inline std::vector<HipcEntry> flush(HipcAllocator& a, RobotState& s) {
-  std::vector<Payload> out;
-  a.outbound(s, out);
-  std::vector<HipcEntry> msgs;
-  for (auto& p : out) msgs.push_back(std::get<HipcEntry>(p));
-  return msgs;
-}
+inline std::vector<HipcEntry> flush(HipcAllocator& a, RobotState& s) { return outbound_entries<HipcEntry>(a, s); }
 
 using Cells = std::vector<Cell>;
 

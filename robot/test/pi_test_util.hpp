@@ -9,23 +9,12 @@
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/robot/pi.hpp"
 
+#include "robot_test_util.hpp"
+
 namespace mrtb::test {
 
 inline RobotState make_state(int rid, Cell pos, std::initializer_list<Cell> tasks, int robots = 4, int side = 19) {
-  RobotState s;
-  s.rid = rid;
-  s.robot_count = robots;
-  s.grid = Grid{side};
-  s.pos = pos;
-  s.searched = CellSet(s.grid);
-  s.searched.insert(pos);
-  s.active = CellSet(s.grid);
-  for (Cell c : tasks) {
-    s.active.insert(c);
-    s.targets.push_back(c);
-  }
-  s.peer_positions.assign(size_t(robots), std::nullopt);
-  return s;
+  return robot_state(rid, pos, std::vector<Cell>(tasks), robots, side);
 }
 
 inline AllocatorConfig cfg_b(int b) {
