@@ -2,7 +2,10 @@
 # Regenerates the study's report and figures (docs/figures/study-report.md, fig_q_curves.png,
 # fig_references.png: the bundle-length study) and the four channel sweeps of
 # docs/figures/beyond-the-paper.md (docs/figures/beyond-the-paper/SWEEP/), each from an in-process run
-# of its campaign and `mrtb analyze`, so that what the docs show comes from a run, not from typing.
+# of its campaign and `mrtb analyze`, so that what the docs show comes from a run, not from typing; the
+# text of beyond-the-paper.md is then written from the stored tables by scripts/beyond-the-paper.py
+# (a step of its own: `python3 scripts/beyond-the-paper.py write` rewrites the page from the tables
+# alone, and ctest beyond_the_paper_page checks that the page is what it writes).
 # Usage (from the repository):
 #   bash scripts/docs-figures.sh [RUNS_DIR]      # default RUNS_DIR: runs
 # Existing campaign folders are resumed (a finished campaign is not run again). 126,000 runs: a few
@@ -53,6 +56,9 @@ for s in loss burst delay rate; do
            fig_sweep_q_curves.png; do
     cp "$out/analysis/$f" "$dest/$f"
   done
+  # The rate sweep's page section also reads the senders' queues: message size, drops, waits.
+  if [ "$s" = rate ]; then python3 scripts/beyond-the-paper.py links "$out/link_performance.csv" "$dest/link_summary.csv"; fi
 done
+python3 scripts/beyond-the-paper.py write docs/figures
 echo "docs-figures: docs/figures/study-report.md, fig_q_curves.png, fig_references.png and"
-echo "docs-figures: docs/figures/beyond-the-paper/{loss,burst,delay,rate} rewritten"
+echo "docs-figures: docs/figures/beyond-the-paper/{loss,burst,delay,rate} and beyond-the-paper.md rewritten"

@@ -18,6 +18,12 @@ add_test(NAME process_links COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/links/proce
                                     $<TARGET_FILE:mrtb-world> $<TARGET_FILE:mrtb-agent> $<TARGET_FILE:mrtb-zygote>)
 set_tests_properties(process_links PROPERTIES LABELS unit TIMEOUT 60)
 
+# docs/figures/beyond-the-paper.md is what scripts/beyond-the-paper.py writes from the sweep tables beside
+# it (a number typed into the page fails; a table changed changes the sentences built from it).
+add_test(NAME beyond_the_paper_page COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/beyond_the_paper_test.sh
+                                            ${CMAKE_SOURCE_DIR} ${MRTB_PYTHON})
+set_tests_properties(beyond_the_paper_page PROPERTIES LABELS "unit;docs" TIMEOUT 120)
+
 add_subdirectory(integration)
 if(MRTB_SOAK_TESTS)
   add_subdirectory(cluster)
