@@ -135,8 +135,11 @@ void Execution::make_runners() {
 JournalContents Execution::open_journal() {
   check_writable(campaign_output_target(c_, o_));
   fs::create_directories(out_);
-  JournalHeader hdr{c_.fingerprint, c_.size(), o_.shard_i, o_.shard_n, c_.name, c_.plugin_sha256, {}};
+  JournalHeader hdr{c_.fingerprint, c_.size(), o_.shard_i, o_.shard_n, c_.name, c_.plugin_sha256, {}, {}};
   if (o_.shard_n > 1) hdr.shard_sets = set_sizes(c_);
+  for (const auto& lv : c_.allocator_levels)
+    if (lv.spec && !lv.cfg.plugin_sha256.empty())
+      hdr.spec_plugins.push_back({lv.label, lv.cfg.plugin_sha256, lv.cfg.plugin});
   JournalContents existing;
   journal_ =
       std::make_unique<JournalWriter>((fs::path(out_) / kJournalFile).string(), hdr, existing, o_.repair_journal);

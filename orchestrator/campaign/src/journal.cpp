@@ -34,10 +34,13 @@ int JournalHeader::shard_holding(size_t index) const {
 std::string JournalHeader::line() const {
   std::string sets;
   for (size_t k = 0; k < shard_sets.size(); ++k) sets += (k ? "," : "") + std::to_string(shard_sets[k]);
+  std::string specs;
+  for (size_t k = 0; k < spec_plugins.size(); ++k)
+    specs += (k ? "," : " spec_plugins=") + spec_plugins[k].label + ":" + spec_plugins[k].sha256;
   return std::string(kMagic) + " fingerprint=" + fingerprint + " total=" + std::to_string(total) +
          " shard=" + std::to_string(shard_i) + "/" + std::to_string(shard_n) +
          (sets.empty() ? "" : " shard_sets=" + sets) +
-         (plugin_sha256.empty() ? "" : " plugin_sha256=" + plugin_sha256) + " campaign=" + campaign + "\n";
+         (plugin_sha256.empty() ? "" : " plugin_sha256=" + plugin_sha256) + specs + " campaign=" + campaign + "\n";
 }
 
 bool JournalHeader::parse(const std::string& line, JournalHeader& h, std::string* why) {
@@ -88,6 +91,18 @@ bool JournalHeader::parse(const std::string& line, JournalHeader& h, std::string
       if (v.size() != 64 || v.find_first_not_of("0123456789abcdef") != std::string::npos)
         return bad("header field plugin_sha256='" + v + "' is not 64 hex digits");
       h.plugin_sha256 = v;
+    } else if (k == "spec_plugins") {
+      h.spec_plugins.clear();
+      std::stringstream parts(v);
+      std::string item;
+      while (std::getline(parts, item, ',')) {
+        const auto colon = item.rfind(':');
+        const std::string hash = colon == std::string::npos ? "" : item.substr(colon + 1);
+        if (colon == 0 || hash.size() != 64 || hash.find_first_not_of("0123456789abcdef") != std::string::npos)
+          return bad("header field spec_plugins='" + v + "' is not a list of label:<64 hex digits>");
+        h.spec_plugins.push_back({item.substr(0, colon), hash, ""});
+      }
+      if (h.spec_plugins.empty()) return bad("header field spec_plugins='" + v + "' is empty");
     } else if (k == "campaign") {
       h.campaign = v;
     } else {
@@ -98,6 +113,17 @@ bool JournalHeader::parse(const std::string& line, JournalHeader& h, std::string
   if (!tot) return bad("the header has no total= field");
   if (!sh) return bad("the header has no shard= field");
   return true;
+}
+
+std::string changed_spec_plugins(const JournalHeader& was, const JournalHeader& now, const std::string& was_where,
+                                 const std::string& now_where) {
+  std::string out;
+  for (const auto& w : was.spec_plugins)
+    for (const auto& n : now.spec_plugins)
+      if (w.label == n.label && w.sha256 != n.sha256)
+        out += (out.empty() ? "'" : "; '") + n.label + "'" + (n.path.empty() ? "" : " (" + n.path + ")") +
+               ": sha256 " + w.sha256 + " " + was_where + ", " + n.sha256 + " " + now_where;
+  return out;
 }
 
 namespace {
@@ -347,6 +373,12 @@ JournalWriter::JournalWriter(const std::string& path, const JournalHeader& heade
            "; this campaign loads one of sha256 " + header.plugin_sha256 +
            " (the plugin was rebuilt or replaced). Refusing to mix two builds: restore the build that ran, or use "
            "another output folder (--out)");
+  }
+  if (const std::string specs = changed_spec_plugins(h, header, "in the journal", "loaded now");
+      !specs.empty()) {
+    refuse(path + ": this journal's runs were made with other builds of allocator spec plugins: " + specs +
+           " (rebuilt or replaced). Refusing to mix two builds: restore the build that ran, or use another output "
+           "folder (--out)");
   }
   if (h.fingerprint != header.fingerprint) {
     refuse(path + ": this journal was written by a different campaign (campaign '" + h.campaign + "', fingerprint " +

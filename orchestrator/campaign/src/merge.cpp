@@ -89,6 +89,9 @@ std::vector<Shard> read_shards(const std::vector<std::string>& dirs) {
                        shards[0].dir + " with sha256 " +
                        (h0.plugin_sha256.empty() ? std::string("(none recorded)") : h0.plugin_sha256) +
                        "; refusing to mix two builds of the plugin");
+    if (const std::string specs = changed_spec_plugins(h0, h, "in " + shards[0].dir, "in " + s.dir); !specs.empty())
+      throw InputError("merge: the shards were run with other builds of allocator spec plugins: " + specs +
+                       "; refusing to mix two builds of a plugin");
     if (h.fingerprint != h0.fingerprint || h.total != h0.total)
       throw InputError("merge: " + s.dir + " belongs to a different campaign ('" + h.campaign + "', fingerprint " +
                        h.fingerprint + ") than " + shards[0].dir + " ('" + h0.campaign + "', fingerprint " +
@@ -149,7 +152,7 @@ Coverage cover(const std::vector<Shard>& shards, bool allow_partial) {
 // (a partial merge then runs the missing runs) and watched with --status.
 std::string merged_journal(const JournalHeader& h0, const Coverage& cv) {
   const size_t total = h0.total;
-  JournalHeader mh{h0.fingerprint, total, 1, 1, h0.campaign, h0.plugin_sha256, {}};
+  JournalHeader mh{h0.fingerprint, total, 1, 1, h0.campaign, h0.plugin_sha256, {}, h0.spec_plugins};
   std::vector<FinalRecord> every;
   every.reserve(attempts_of(cv.natt));
   for (size_t i = 0; i < total; ++i) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
 #include <string>
@@ -12,6 +13,7 @@
 #include "mrtb/campaign/execute.hpp"
 #include "mrtb/core/csv.hpp"
 #include "mrtb/core/errors.hpp"
+#include "mrtb/core/sha256.hpp"
 
 #include "support/campaign_util.hpp"
 #include "support/test_util.hpp"
@@ -148,6 +150,51 @@ TEST(CampaignSpecs, TwoParameterSetsOfOnePluginRunInOneCampaign) {
     EXPECT_EQ(conds[i].rfind(labels[i] + "_h", 0), 0u) << conds[i];
   }
   for (const auto& b : column(sys, "bundle")) EXPECT_EQ(b, "bound");
+}
+
+// A spec's plugin rebuilt between two sessions (its file's bytes changed: trailing bytes, so that it
+// still loads): the resume is refused naming the level, its file and both hashes, and not the other
+// spec whose plugin is unchanged; a merge of shards run with the two builds names them likewise. The
+// sessions after the rebuild are `mrtb` processes (a process loads a plugin file once).
+TEST(CampaignSpecs, ARebuiltSpecPluginIsNamedByResumeAndMerge) {
+  TempDir d;
+  const std::string lib = d / "libgreedy-a.so", kept = d / "libgreedy-b.so";
+  fs::copy_file(GREEDY_PLUGIN, lib);
+  fs::copy_file(GREEDY_PLUGIN, kept);
+  const std::string allocs = "[{label: greedy-30, name: plugin, plugin: " + lib +
+                             ", params: {claim_timeout_s: 30}}, {label: greedy-90, name: plugin, plugin: " + kept +
+                             ", params: {claim_timeout_s: 90}}]";
+  write(d / "c.yaml", spec_yaml(allocs));
+  const Campaign before = parse_text(spec_yaml(allocs));
+  const std::string was = before.allocator_levels[0].cfg.plugin_sha256;
+  ASSERT_EQ(was, sha256_hex(read(lib)));
+  Options s1 = quiet(d / "s1");
+  s1.shard_n = 2;
+  ASSERT_TRUE(run_campaign(before, s1).complete);
+  EXPECT_NE(read(d / "s1/journal.mrtbj").find("spec_plugins=greedy-30:" + was + ",greedy-90:"), std::string::npos);
+  std::ofstream(lib, std::ios::binary | std::ios::app) << "rebuilt";
+  const std::string now = sha256_hex(read(lib));
+  ASSERT_NE(now, was);
+  auto camp = [&](const std::string& shard, const std::string& out) {
+    return run_command({mrtb_bin(), "campaign", d / "c.yaml", "--shard", shard, "--out", d / out, "--progress", "none"},
+                       d / "campaign.out", d / "campaign.err");
+  };
+  ASSERT_EQ(camp("1/2", "s1"), 2) << read(d / "campaign.err");
+  const std::string msg = read(d / "campaign.err");
+  EXPECT_NE(msg.find("'greedy-30' (" + lib + "): sha256 " + was + " in the journal, " + now + " loaded now"),
+            std::string::npos)
+      << msg;
+  EXPECT_EQ(msg.find("greedy-90"), std::string::npos) << msg;
+  // the other shard runs with the new build; merging the two is refused, naming the level and both builds
+  ASSERT_EQ(camp("2/2", "s2"), 0) << read(d / "campaign.err");
+  ASSERT_EQ(run_command({mrtb_bin(), "merge", d / "s1", d / "s2", "--out", d / "merged"}, d / "merge.out",
+                        d / "merge.err"),
+            2)
+      << read(d / "merge.err");
+  EXPECT_NE(read(d / "merge.err").find("'greedy-30': sha256 " + was + " in " + d / "s1" + ", " + now + " in " + d / "s2"),
+            std::string::npos)
+      << read(d / "merge.err");
+  EXPECT_FALSE(fs::exists(d / "merged"));
 }
 
 // bundle: none runs once per scenario, channel and seed; `mrtb analyze` reports it as a baseline.

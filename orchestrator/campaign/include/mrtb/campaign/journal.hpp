@@ -2,9 +2,11 @@
 // The campaign journal: one append-only file per output folder.
 //
 //   line 1: MRTB-CAMPAIGN-JOURNAL 1 fingerprint=<hex16> total=<runs in matrix> shard=<I>/<N>
-//           [shard_sets=<scenarios per set, comma-separated>] [plugin_sha256=<hex64>] campaign=<name>
+//           [shard_sets=<scenarios per set, comma-separated>] [plugin_sha256=<hex64>]
+//           [spec_plugins=<label>:<hex64>,...] campaign=<name>
 //   (shard_sets: in a sharded journal, what its shard of whole scenarios is cut by)
-//   (plugin_sha256: the allocator plugin's content hash, in campaigns that name a plugin)
+//   (plugin_sha256: base.allocator's plugin's content hash, in campaigns that name a plugin there)
+//   (spec_plugins: each allocator spec level that loads a plugin, by label, with its plugin's hash)
 //   then framed records:  '#' <payload bytes> ' ' <checksum64 of payload, 16 hex>  '\n' <payload> '\n'
 //
 // A payload is a list of length-prefixed fields ("<len>:<bytes>", put_field in mrtb/core/format.hpp).
@@ -45,6 +47,13 @@ struct JournalHeader {
   // (in_shard in campaign.hpp). Empty in an unsharded journal, and in a sharded one of an mrtb before
   // shards held whole scenarios (its shard held the runs whose index mod N == I - 1).
   std::vector<size_t> shard_sets;
+  // The allocator spec levels that load a plugin, in factor order: label and the plugin's SHA-256 (both
+  // written); `path` is the file this process loads (not written: absolute paths differ between machines),
+  // named when a resume finds another build.
+  struct SpecPlugin {
+    std::string label, sha256, path;
+  };
+  std::vector<SpecPlugin> spec_plugins;
   // The shard of N (1-based) that holds run `index` under this journal's way of cutting shards.
   int shard_holding(size_t index) const;
   // Whether this journal's shard holds run `index`.
@@ -53,6 +62,12 @@ struct JournalHeader {
   // False if the line is not a journal header; `why` (if given) then says what is wrong with it.
   static bool parse(const std::string& line, JournalHeader& h, std::string* why = nullptr);
 };
+
+// The spec plugins whose build differs between the headers `was` and `now`, one "'label' (path):
+// sha256 A <was_where>, B <now_where>" per level (the path `now`'s, if it has one), joined by "; "; ""
+// when none differs.
+std::string changed_spec_plugins(const JournalHeader& was, const JournalHeader& now, const std::string& was_where,
+                                 const std::string& now_where);
 
 // A stretch of a journal that was skipped while reading (see "Damage" above).
 struct JournalDamage {
