@@ -77,11 +77,73 @@ class SetAnalysis {
     const auto R = static_cast<std::size_t>(opt_.resamples);
     ctx_.m.resize(static_cast<Eigen::Index>(R), s_.y.cols());
     Rng rng(derive_seed(opt_.seed, "bootstrap/" + s_.name));
+    // The set's baselines side by side: the same count vectors give their resampled sums and counts.
+    for (std::size_t k = 0; k < d_.baselines.size(); ++k)
+      if (d_.baselines[k].set == s_.name && d_.baselines[k].y.rows() == static_cast<Eigen::Index>(n_))
+        base_.push_back(k);
+    Eigen::MatrixXd yb(static_cast<Eigen::Index>(n_), static_cast<Eigen::Index>(base_.size() * (kMetrics + 1)));
+    for (std::size_t j = 0; j < base_.size(); ++j)
+      yb.middleCols(static_cast<Eigen::Index>(j * (kMetrics + 1)), kMetrics + 1) = d_.baselines[base_[j]].y;
+    base_m_.resize(static_cast<Eigen::Index>(R), yb.cols());
     for (std::size_t r0 = 0; r0 < R; r0 += kChunk) {
       const std::size_t len = std::min(kChunk, R - r0);
       const Eigen::MatrixXd w = bootstrap_counts(rng, n_, len);
       ctx_.m.middleRows(static_cast<Eigen::Index>(r0), static_cast<Eigen::Index>(len)).noalias() =
           (w * s_.y) / static_cast<double>(n_);
+      if (!base_.empty())
+        base_m_.middleRows(static_cast<Eigen::Index>(r0), static_cast<Eigen::Index>(len)).noalias() = w * yb;
+    }
+  }
+
+  // Bound-free baselines: their means' intervals, and each against every allocator at its reference B
+  // (held fixed) under the same channel and objective; after references().
+  void baselines() {
+    const auto R = static_cast<std::size_t>(ctx_.m.rows());
+    for (std::size_t j = 0; j < base_.size(); ++j) {
+      const BaselineRow& b = d_.baselines[base_[j]];
+      const auto c0 = static_cast<Eigen::Index>(j * (kMetrics + 1));
+      const auto have = c0 + kMetrics;
+      BaselineStatRow st;
+      st.set = b.set;
+      st.allocator = b.allocator;
+      st.channel = b.channel;
+      st.n = b.n;
+      // resample r's mean of metric m: the drawn scenarios it has (a resample drawing none: NaN, dropped)
+      auto boot_mean = [&](Eigen::Index r, int m) {
+        const double cnt = base_m_(r, have);
+        return cnt > 0.0 ? base_m_(r, c0 + m) / cnt : kNaN;
+      };
+      for (int m = 0; m < kMetrics; ++m) {
+        std::vector<double> boot(R);
+        for (std::size_t r = 0; r < R; ++r) boot[r] = boot_mean(static_cast<Eigen::Index>(r), m);
+        st.mean[static_cast<std::size_t>(m)] = interval_of(b.mean[static_cast<std::size_t>(m)], boot);
+      }
+      res_.baselines.push_back(st);
+      if (b.n != n_) continue;  // unpaired: some scenario of the set is missing
+      for (std::size_t a = 0; a < na_; ++a)
+        for (int o : {kJSum, kJMax}) {
+          const ReferenceRow* rr = nullptr;
+          for (const auto& x : res_.references)
+            if (x.set == s_.name && x.allocator == d_.allocators[a] && x.objective == o && x.channel == b.channel)
+              rr = &x;
+          if (!rr) continue;
+          const auto bi = static_cast<std::size_t>(std::find(d_.bs.begin(), d_.bs.end(), rr->b_ref) - d_.bs.begin());
+          const auto col = static_cast<Eigen::Index>(ctx_.col(a, b.channel, o, bi));
+          BaselineComparisonRow cr;
+          cr.set = s_.name;
+          cr.baseline = b.allocator;
+          cr.allocator = d_.allocators[a];
+          cr.objective = o;
+          cr.channel = b.channel;
+          cr.b_ref = rr->b_ref;
+          cr.mean_baseline = b.mean[static_cast<std::size_t>(o)];
+          cr.mean_at_ref = ctx_.mu(col);
+          std::vector<double> boot(R);
+          for (std::size_t r = 0; r < R; ++r)
+            boot[r] = pct_ratio(boot_mean(static_cast<Eigen::Index>(r), o), ctx_.m(static_cast<Eigen::Index>(r), col));
+          cr.d = interval_of(pct_ratio(cr.mean_baseline, cr.mean_at_ref), boot);
+          res_.baseline_vs.push_back(cr);
+        }
     }
   }
 
@@ -439,6 +501,8 @@ class SetAnalysis {
   const std::vector<char> all_b_;
   std::vector<char> no_b1_;
   std::size_t first_cf_ = 0, n_comm_ = 0, per_alloc_ = 0;  // cross-fitting row layout
+  std::vector<std::size_t> base_;  // this set's baselines (indices into Dataset::baselines)
+  Eigen::MatrixXd base_m_;         // resamples x (baselines * (kMetrics + 1)): sums and counts drawn
 };
 
 }  // namespace
@@ -460,6 +524,7 @@ Results analyze(const Dataset& d, const Options& opt) {
     set.q_values();
     set.gini();
     set.references(primary_ref);
+    set.baselines();
     set.objective_transfer();
     set.comm_transfer();
     if (is_primary && d.sweep()) set.crossover();

@@ -46,10 +46,10 @@ fs::path write_outputs(const Dataset& d, Results& r, const Options& opt) {
     if (!opt.quiet) std::cerr << "warning: mrtb analyze: " << w << "\n";
   output::write_tables(tmp, d, r, opt);
   if (!r.clocks.empty()) output::write_clock_tables(tmp, r);
-  output::write_baseline_table(tmp, d);
+  output::write_baseline_table(tmp, d, r);
   output::write_file(tmp / "report.md",
                      (d.sweep() ? output::report_sweep(d, r, opt, figures) : output::report(d, r, opt, figures)) +
-                         output::baselines_section(d) + output::clocks_section(d, r, opt, clock_figures));
+                         output::baselines_section(d, r) + output::clocks_section(d, r, opt, clock_figures));
   folder.commit();
   return folder.path();
 }

@@ -443,11 +443,17 @@ void baselines(Dataset& d, const Rows& rows) {
         b.allocator = a;
         b.channel = c;
         Values sum{};
-        for (long long id : sd.ids) {
-          auto v = it->second.find(id);
+        b.y = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(sd.n()), kMetrics + 1);
+        for (std::size_t i = 0; i < sd.n(); ++i) {
+          auto v = it->second.find(sd.ids[i]);
           if (v == it->second.end()) continue;
           ++b.n;
-          for (int m = 0; m < kMetrics; ++m) sum[static_cast<std::size_t>(m)] += v->second[static_cast<std::size_t>(m)];
+          const auto row = static_cast<Eigen::Index>(i);
+          for (int m = 0; m < kMetrics; ++m) {
+            sum[static_cast<std::size_t>(m)] += v->second[static_cast<std::size_t>(m)];
+            b.y(row, m) = v->second[static_cast<std::size_t>(m)];
+          }
+          b.y(row, kMetrics) = 1.0;
         }
         if (b.n < sd.n())
           d.warnings.push_back("baseline " + a + " (bound-free), scenario set '" + sd.name + "', channel " +

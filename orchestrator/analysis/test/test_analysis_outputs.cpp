@@ -24,6 +24,7 @@ using namespace mrtb::analysis;
 using namespace analysis_test;
 using ::testing::HasSubstr;
 using ::testing::Not;
+using ::testing::StartsWith;
 
 
 // --- end to end -----------------------------------------------------------------------------------------
@@ -534,13 +535,43 @@ TEST(AnalysisBaselines, LabelsKeyTheRowsAndBoundFreeRowsAreBaselines) {
   EXPECT_DOUBLE_EQ(d.baselines[1].mean[kGiniSteps], 0.5);
   run_analysis(opt);
   const fs::path out = tmp.path / "analysis";
-  EXPECT_EQ(slurp(out / "baselines.csv"),
-            "set,allocator,channel,channel_label,n,J_sum,J_max,gini_targets,gini_steps\n"
-            "t10,near,ideal,ideal,6,202.5,50,0.25,0.5\n"
-            "t10,near,loss,bernoulli_0.25,6,202.5,60,0.25,0.5\n");
+  const std::string base = slurp(out / "baselines.csv");
+  EXPECT_THAT(base, StartsWith("set,allocator,channel,channel_label,n,J_sum,J_max,gini_targets,gini_steps,J_sum_lo,"
+                               "J_sum_hi,J_max_lo,J_max_hi,gini_targets_lo,gini_targets_hi,gini_steps_lo,"
+                               "gini_steps_hi\n"
+                               "t10,near,ideal,ideal,6,202.5,50,0.25,0.5,"));
+  // a constant metric's interval is the constant; J_sum's lies within the scenarios' range around the mean
+  EXPECT_THAT(base, HasSubstr(",50,50,0.25,0.25,0.5,0.5\n"));
+  EXPECT_THAT(base, HasSubstr(",60,60,0.25,0.25,0.5,0.5\n"));
+  const Results res = analyze(d, opt);
+  ASSERT_EQ(res.baselines.size(), 2u);
+  const Interval& js = res.baselines[0].mean[kJSum];
+  EXPECT_DOUBLE_EQ(js.est, 202.5);
+  EXPECT_GE(js.lo, 200.0);
+  EXPECT_LT(js.lo, 202.5);
+  EXPECT_GT(js.hi, 202.5);
+  EXPECT_LE(js.hi, 205.0);
+  // Against g30 at its reference (B = 1: J_sum 110 + id, J_max 30 + id): paired, the J_sum ratio
+  // (200 + m) / (110 + m) of one resample's mean id offset m in [0, 5] stays within [90/115, 90/110];
+  // unpaired it would range over [200/115, 205/110].
+  const BaselineComparisonRow* vs = nullptr;
+  for (const auto& x : res.baseline_vs)
+    if (x.baseline == "near" && x.allocator == "g30" && x.objective == kJSum && x.channel == kIdeal) vs = &x;
+  ASSERT_NE(vs, nullptr);
+  EXPECT_EQ(vs->b_ref, 1);
+  EXPECT_DOUBLE_EQ(vs->mean_at_ref, 112.5);
+  EXPECT_DOUBLE_EQ(vs->d.est, 80.0);
+  EXPECT_GE(vs->d.lo, 100.0 * 90 / 115 - 1e-9);
+  EXPECT_LE(vs->d.hi, 100.0 * 90 / 110 + 1e-9);
+  EXPECT_LT(vs->d.lo, vs->d.hi);
+  EXPECT_EQ(res.baseline_vs.size(), 2u * 2 * 2);  // baseline rows (one per channel) x allocators x objectives
+  EXPECT_THAT(slurp(out / "baseline_comparison.csv"),
+              HasSubstr("t10,near,g30,J_sum,ideal,ideal,1,202.5,112.5,80,"));
   const std::string report = slurp(out / "report.md");
   EXPECT_THAT(report, HasSubstr("## Baselines: bound-free allocators"));
-  EXPECT_THAT(report, HasSubstr("| t10 | near | ideal | 6 | 202.50 | 50.00 | 0.2500 | 0.5000 |"));
+  EXPECT_THAT(report, HasSubstr("| t10 | near | ideal | 6 | 202.50 ["));
+  EXPECT_THAT(report, HasSubstr(" | 50.00 [50.00, 50.00] | 0.2500 [0.2500, 0.2500] | 0.5000 [0.5000, 0.5000] |"));
+  EXPECT_THAT(report, HasSubstr("| t10 | near | g30 | J_sum | ideal | 1 | 202.50 | 112.50 | +80.00 ["));
   EXPECT_THAT(slurp(out / "q_values.csv"), Not(HasSubstr("near")));
   EXPECT_THAT(slurp(out / "references.csv"), Not(HasSubstr("near")));
   EXPECT_THAT(slurp(out / "fig_q_curves.dat"), Not(HasSubstr("near")));

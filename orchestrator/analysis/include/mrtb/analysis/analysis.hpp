@@ -98,6 +98,10 @@ struct BaselineRow {
   int channel = kIdeal;
   std::size_t n = 0;  ///< scenarios averaged (those of the set's matrix the baseline has)
   std::array<double, kMetrics> mean{kNaN, kNaN, kNaN, kNaN};  ///< by Metric
+  /// Per scenario of the set (rows in SetData::ids order): the kMetrics values (0 where the baseline
+  /// lacks the scenario) and, last, 1 where it has it, else 0. The bootstrap resamples these rows with
+  /// the set's own count vectors, so a baseline's intervals are paired with every other statistic.
+  Eigen::MatrixXd y;
 };
 
 struct Dataset {
@@ -149,6 +153,26 @@ struct GiniRow {
   int measure = kGiniTargets, channel = kIdeal, b = 1;
   std::size_t n = 0;
   Interval mean;  ///< mean with its 95 % bootstrap interval
+};
+
+/// A baseline's means (by Metric) with their 95 % bootstrap intervals, from the set's shared resamples
+/// (a resample's mean is over the scenarios the baseline has among those drawn).
+struct BaselineStatRow {
+  std::string set, allocator;
+  int channel = kIdeal;
+  std::size_t n = 0;
+  std::array<Interval, kMetrics> mean;
+};
+
+/// A baseline against one allocator of the B matrix under the same channel and objective:
+/// D = 100 (mean of the baseline / mean of the allocator at its reference B - 1), percent, with the
+/// reference B held at its full-sample value (as for T and R). Only for a baseline with every scenario.
+struct BaselineComparisonRow {
+  std::string set, baseline, allocator;
+  int objective = kJSum, channel = kIdeal;
+  int b_ref = 0;
+  double mean_baseline = kNaN, mean_at_ref = kNaN;
+  Interval d;
 };
 
 struct ReferenceRow {
@@ -253,6 +277,8 @@ struct Results {
   std::vector<CommTransferRow> comm_transfer;
   std::vector<CrossfitRow> crossfit;
   std::vector<CrossoverRow> crossover;  ///< channel sweep only (primary set)
+  std::vector<BaselineStatRow> baselines;              ///< bound-free allocators (Dataset::baselines order)
+  std::vector<BaselineComparisonRow> baseline_vs;      ///< each baseline against each allocator
   std::vector<ClockComparison> clocks;  ///< clocks side by side (a table with real-time clocks)
   std::vector<std::string> warnings;    ///< dataset warnings plus analysis warnings
   double analysis_seconds = 0.0;
