@@ -1,6 +1,7 @@
 // The bound-free allocators of `mrtb analyze` (docs/analysis.md "Baselines"): baselines.csv,
 // baseline_comparison.csv and the report.md section, only when the table holds bound-free rows
 // (bundle = none).
+#include <algorithm>
 #include <sstream>
 
 #include "output_internal.hpp"
@@ -30,7 +31,7 @@ void write_baseline_table(const std::filesystem::path& dir, const Dataset& d, co
   write_file(dir / "baseline_comparison.csv", c.str());
 }
 
-std::string baselines_section(const Dataset& d, const Results& r) {
+std::string baselines_section(const Dataset& d, const Results& r, const std::vector<std::string>& figures) {
   if (r.baselines.empty()) return "";
   std::ostringstream o;
   o << "\n## Baselines: bound-free allocators\n\n"
@@ -55,6 +56,9 @@ std::string baselines_section(const Dataset& d, const Results& r) {
       o << "| " << x.set << " | " << x.baseline << " | " << x.allocator << " | " << metric_name(x.objective) << " | "
         << d.channel_labels[static_cast<std::size_t>(x.channel)] << " | " << x.b_ref << " | " << fx(x.mean_baseline, 2)
         << " | " << fx(x.mean_at_ref, 2) << " | " << pct_ci(x.d) << " |\n";
+    if (std::find(figures.begin(), figures.end(), "fig_baselines") != figures.end())
+      o << "\nD of the primary set with its intervals (one panel per objective, one colour per channel):\n\n"
+        << "![baselines](fig_baselines.png)\n";
   }
   o << "\nThe same values: `baselines.csv`, `baseline_comparison.csv`.\n";
   return o.str();

@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <sstream>
@@ -468,6 +469,75 @@ Figure fig_sweep_q(const Dataset& d, const Results& r, const Options& opt) {
 }
 
 // Runs `gnuplot script` with the working directory `dir`; returns "" on success, else a message.
+// Bound-free baselines against each allocator at its reference B (docs/analysis.md "Baselines"): D with
+// its interval per (baseline, allocator), one panel per objective, one colour per channel.
+Figure fig_baselines(const Dataset& d, const Results& r) {
+  Figure f;
+  f.name = "fig_baselines";
+  const std::string& set = d.sets.front().name;
+  std::vector<std::string> cats;  // "baseline vs allocator", in table order
+  for (const auto& x : r.baseline_vs) {
+    const std::string cat = x.baseline + " vs " + x.allocator;
+    if (x.set == set && std::find(cats.begin(), cats.end(), cat) == cats.end()) cats.push_back(cat);
+  }
+  const int nch = d.nch();
+  std::ostringstream dat;
+  dat << "# baselines against each allocator at its reference B, set " << set
+      << ": one block per objective (J_sum, J_max) and channel\n# columns: x D_pct D_lo D_hi label\n";
+  for (int ob : {kJSum, kJMax})
+    for (int c = 0; c < nch; ++c) {
+      dat << "# " << metric_name(ob) << ", " << d.channel_labels[static_cast<std::size_t>(c)] << "\n";
+      for (std::size_t k = 0; k < cats.size(); ++k) {
+        const BaselineComparisonRow* row = nullptr;
+        for (const auto& x : r.baseline_vs)
+          if (x.set == set && x.objective == ob && x.channel == c && x.baseline + " vs " + x.allocator == cats[k])
+            row = &x;
+        dat << k << ' ' << (row ? num(row->d.est) : "NA") << ' ' << (row ? num(row->d.lo) : "NA") << ' '
+            << (row ? num(row->d.hi) : "NA") << " \"" << cats[k] << "\"\n";
+      }
+      dat << "\n\n";
+    }
+  f.data = dat.str();
+  const double width = 0.4;  // of one category, shared by its channels
+  std::string tics;            // each category's label at its integer x (the points sit around it)
+  for (std::size_t k = 0; k < cats.size(); ++k) tics += (k ? ", \"" : "\"") + cats[k] + "\" " + std::to_string(k);
+  const int w = std::max(1000, 160 * static_cast<int>(cats.size()) * 2);
+  std::ostringstream gp;
+  gp << gp_header(f.name, "bound-free baselines: D = 100 (mean of the baseline / mean of the allocator at its "
+                          "reference B - 1), 95% paired-bootstrap intervals; one colour per channel");
+  gp << "set datafile missing \"NA\"\n";
+  gp << "do for [fmt = 1:2] {\n"
+     << "  if (fmt == 1) {\n"
+     << "    eval(\"set terminal \".pngterm.\" noenhanced size " << w << ",600 background rgb 'white'\")\n"
+     << "    set output \"" << f.name << ".png\"\n"
+     << "  } else {\n"
+     << "    set terminal svg noenhanced size " << w << ",600 dynamic background rgb 'white'\n"
+     << "    set output \"" << f.name << ".svg\"\n"
+     << "  }\n"
+     << "  set multiplot layout 1,2 title \"Scenario set " << set
+     << ": bound-free baselines against each allocator at its reference B\"\n"
+     << "  set xrange [-0.6:" << static_cast<double>(cats.size()) - 0.4 << "]\n"
+     << "  set xtics (" << tics << ") rotate by -30 nomirror\n"
+     // the same bottom margin in both panels: the legend (channels) is drawn once, below the left one
+     << "  set grid ytics\n  set key bmargin center horizontal\n  set bmargin 9\n  set xlabel \"\"\n"
+     << "  set ylabel \"D, percent (> 0: baseline worse)\"\n";
+  for (int ob : {kJSum, kJMax}) {
+    gp << "  set title \"" << metric_name(ob) << " (95% paired-bootstrap intervals)\"\n  plot ";
+    for (int c = 0; c < nch; ++c) {
+      const double off = nch > 1 ? width * (static_cast<double>(c) / (nch - 1) - 0.5) : 0.0;
+      const int block = (ob == kJSum ? 0 : nch) + c;
+      gp << (c ? ", \\\n       " : "") << "\"" << f.name << ".dat\" index " << block << " using ($1" << (off < 0 ? "" : "+")
+         << off << "):2:3:4 with yerrorbars pt 7 ps 1.3 lc rgb '"
+         << alloc_color(static_cast<std::size_t>(c)) << "' "
+         << (ob == kJSum ? "title \"" + d.channel_labels[static_cast<std::size_t>(c)] + "\"" : std::string("notitle"));
+    }
+    gp << ", \\\n       0 with lines lc rgb 'gray' notitle\n";
+  }
+  gp << "  unset multiplot\n  set output\n}\n";
+  f.script = gp.str();
+  return f;
+}
+
 std::string run_gnuplot(const std::string& gnuplot, const fs::path& dir, const std::string& script) {
   const std::string log = (dir / "gnuplot.log").string();
   const std::string dirs = dir.string();
@@ -506,6 +576,7 @@ std::vector<std::string> draw_figures(const fs::path& dir, const Dataset& d, Res
   std::vector<Figure> figs =
       d.sweep() ? std::vector<Figure>{fig_sweep_refs(d, r, opt), fig_sweep_cost(d, r, opt), fig_sweep_q(d, r, opt)}
                 : std::vector<Figure>{fig_q(d, r), fig_refs(d, r)};
+  if (!r.baseline_vs.empty()) figs.push_back(fig_baselines(d, r));
   for (std::size_t k = 0; k < r.clocks.size(); ++k)
     figs.push_back(fig_clock_q(d, r.clocks[k], k ? "fig_clocks_q_curves_" + r.clocks[k].clock : "fig_clocks_q_curves"));
   for (const auto& f : figs) {

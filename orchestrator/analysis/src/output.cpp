@@ -40,8 +40,10 @@ fs::path write_outputs(const Dataset& d, Results& r, const Options& opt) {
   const fs::path tmp = folder.staging();
   const std::vector<std::string> drawn =
       opt.figures ? output::draw_figures(tmp, d, r, opt) : std::vector<std::string>{};
-  std::vector<std::string> figures, clock_figures;  // the clocks' figures go into their own section
-  for (const auto& f : drawn) (f.rfind("fig_clocks_", 0) == 0 ? clock_figures : figures).push_back(f);
+  // the clocks' and the baselines' figures go into their own sections
+  std::vector<std::string> figures, clock_figures, baseline_figures;
+  for (const auto& f : drawn)
+    (f.rfind("fig_clocks_", 0) == 0 ? clock_figures : f == "fig_baselines" ? baseline_figures : figures).push_back(f);
   for (const auto& w : r.warnings)
     if (!opt.quiet) std::cerr << "warning: mrtb analyze: " << w << "\n";
   output::write_tables(tmp, d, r, opt);
@@ -49,7 +51,7 @@ fs::path write_outputs(const Dataset& d, Results& r, const Options& opt) {
   output::write_baseline_table(tmp, d, r);
   output::write_file(tmp / "report.md",
                      (d.sweep() ? output::report_sweep(d, r, opt, figures) : output::report(d, r, opt, figures)) +
-                         output::baselines_section(d, r) + output::clocks_section(d, r, opt, clock_figures));
+                         output::baselines_section(d, r, baseline_figures) + output::clocks_section(d, r, opt, clock_figures));
   folder.commit();
   return folder.path();
 }

@@ -90,7 +90,7 @@ std::string clocks_section(const Dataset& d, const Results& r, const Options& op
 /// Bound-free allocators (Dataset::baselines): baselines.csv and the report.md section; nothing
 /// (no file, an empty section) without them.
 void write_baseline_table(const std::filesystem::path& dir, const Dataset& d, const Results& r);
-std::string baselines_section(const Dataset& d, const Results& r);
+std::string baselines_section(const Dataset& d, const Results& r, const std::vector<std::string>& figures);
 
 /// report.md of the two-channel study, and of a channel sweep (three or more channels); `figures` are
 /// the names of the figures drawn.

@@ -572,6 +572,12 @@ TEST(AnalysisBaselines, LabelsKeyTheRowsAndBoundFreeRowsAreBaselines) {
   EXPECT_THAT(report, HasSubstr("| t10 | near | ideal | 6 | 202.50 ["));
   EXPECT_THAT(report, HasSubstr(" | 50.00 [50.00, 50.00] | 0.2500 [0.2500, 0.2500] | 0.5000 [0.5000, 0.5000] |"));
   EXPECT_THAT(report, HasSubstr("| t10 | near | g30 | J_sum | ideal | 1 | 202.50 | 112.50 | +80.00 ["));
+  // its figure's data (gnuplot is absent here: the script and data are written, nothing drawn): one block
+  // per objective and channel, a row per baseline and allocator, labelled at integer x
+  const std::string dat = slurp(out / "fig_baselines.dat");
+  EXPECT_THAT(dat, HasSubstr("# J_sum, ideal\n0 80 "));
+  EXPECT_THAT(dat, HasSubstr(" \"near vs g90\"\n"));
+  EXPECT_THAT(slurp(out / "fig_baselines.gp"), HasSubstr("set xtics (\"near vs g30\" 0, \"near vs g90\" 1)"));
   EXPECT_THAT(slurp(out / "q_values.csv"), Not(HasSubstr("near")));
   EXPECT_THAT(slurp(out / "references.csv"), Not(HasSubstr("near")));
   EXPECT_THAT(slurp(out / "fig_q_curves.dat"), Not(HasSubstr("near")));
@@ -586,5 +592,6 @@ TEST(AnalysisBaselines, NoneWithoutBoundFreeRows) {
   opt.results_dir = tmp.path;
   run_analysis(opt);
   EXPECT_FALSE(fs::exists(tmp.path / "analysis" / "baselines.csv"));
+  EXPECT_FALSE(fs::exists(tmp.path / "analysis" / "fig_baselines.gp"));
   EXPECT_THAT(slurp(tmp.path / "analysis" / "report.md"), Not(HasSubstr("Baselines")));
 }
