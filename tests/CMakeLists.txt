@@ -22,7 +22,7 @@ set_tests_properties(process_links PROPERTIES LABELS unit TIMEOUT 60)
 # it (a number typed into the page fails; a table changed changes the sentences built from it).
 add_test(NAME beyond_the_paper_page COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/beyond_the_paper_test.sh
                                             ${CMAKE_SOURCE_DIR} ${MRTB_PYTHON})
-set_tests_properties(beyond_the_paper_page PROPERTIES LABELS "unit;docs" TIMEOUT 120)
+set_tests_properties(beyond_the_paper_page PROPERTIES LABELS unit TIMEOUT 120)
 
 add_subdirectory(integration)
 if(MRTB_SOAK_TESTS)
