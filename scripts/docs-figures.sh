@@ -57,8 +57,8 @@ for s in loss burst delay rate; do
     cp "$out/analysis/$f" "$dest/$f"
   done
   # The rate sweep's page section also reads the senders' queues: message size, drops, waits.
-  if [ "$s" = rate ]; then python3 scripts/beyond-the-paper.py links "$out/link_performance.csv" "$dest/link_summary.csv"; fi
+  if [ "$s" = rate ]; then /usr/bin/python3 scripts/beyond-the-paper.py links "$out/link_performance.csv" "$dest/link_summary.csv"; fi
 done
-python3 scripts/beyond-the-paper.py write docs/figures
+/usr/bin/python3 scripts/beyond-the-paper.py write docs/figures
 echo "docs-figures: docs/figures/study-report.md, fig_q_curves.png, fig_references.png and"
 echo "docs-figures: docs/figures/beyond-the-paper/{loss,burst,delay,rate} and beyond-the-paper.md rewritten"
