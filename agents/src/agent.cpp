@@ -336,14 +336,24 @@ void Agent::report(uint8_t kind, long long event, const StepResult* r, const std
       x.duplicates = link_.in.duplicates() - cmd_dups_at_begin_ + shim_.duplicates();
       l.lateness_ms.clear();
       l.latency_ms.clear();
+      l.delivery_sender.clear();
+      l.delivery_delay_s.clear();
+      l.delivery_lateness_s.clear();
       if (rt_active_) {
         l.lateness_ms = rt_lateness_ms_;
         l.latency_ms = shim_.latency_ms();
-        x.late_samples = shim_.late();
         x.delivered_samples = shim_.delivered();
+        for (const auto& d : shim_.deliveries()) {
+          l.delivery_sender.push_back(d.sender);
+          l.delivery_delay_s.push_back(d.delay);
+          l.delivery_lateness_s.push_back(d.lateness);
+        }
       }
       point_at(x.lateness_ms, l.lateness_ms);
       point_at(x.latency_ms, l.latency_ms);
+      point_at(x.delivery_sender, l.delivery_sender);
+      point_at(x.delivery_delay_s, l.delivery_delay_s);
+      point_at(x.delivery_lateness_s, l.delivery_lateness_s);
       break;
     }
     case mrtb_dds_REP_ERROR:

@@ -119,7 +119,7 @@ void Agent::rt_release(double now) {
     a.x = h.sender;
     a.seq = h.seq;
     a.category = uint8_t(cat);
-    a.y = 1 | (h.late ? 2 : 0);
+    a.y = 1;
     a.t = h.due;
     actions_.push_back(a);
   });

@@ -139,13 +139,12 @@ ChannelConfig fixed_delay(LossConfig loss = IdealLoss{}) {
 struct Out {
   std::string payload;
   double due;
-  bool late;
 };
 std::vector<Out> release(Shim& shim, double now) {
   std::vector<Out> out;
   shim.release_due(now, [&](std::string&& p, const Shim::Released& r) {
     EXPECT_EQ(p, name(r.sender, r.seq));
-    out.push_back({std::move(p), r.due, r.late});
+    out.push_back({std::move(p), r.due});
   });
   return out;
 }
@@ -179,9 +178,18 @@ TEST(NetemShim, RealtimeReleasesByDueThenSenderThenSeq) {
   auto last = release(shim, 1.0);
   ASSERT_EQ(last.size(), 1u);
   EXPECT_EQ(last[0].payload, "1:2");
-  EXPECT_TRUE(last[0].late);
   EXPECT_EQ(shim.delivered(), 5);
-  EXPECT_EQ(shim.late(), 1);
+  // Every delivery recorded in arrival order with its sender, emulated delay (due - publish) and
+  // lateness (arrival - due): early ones negative (held until due), the late one 0.06 s after its due.
+  const auto& d = shim.deliveries();
+  ASSERT_EQ(d.size(), 5u);
+  const std::vector<int> senders{3, 2, 1, 2, 1};
+  const std::vector<double> lateness{-0.03, -0.03, -0.02, -0.01, 0.06};
+  for (size_t k = 0; k < d.size(); ++k) {
+    EXPECT_EQ(d[k].sender, senders[k]) << k;
+    EXPECT_NEAR(d[k].delay, 0.04, 1e-12) << k;
+    EXPECT_NEAR(d[k].lateness, lateness[k], 1e-12) << k;
+  }
   EXPECT_EQ(shim.held(), 0u);
   // A second copy while the first is held is a clash; after its release it is decided again.
   EXPECT_EQ(arrive(2, 3, 1.0, 1.01), Arrival::Held);
@@ -209,7 +217,7 @@ TEST(NetemShim, RealtimeCountsDropsAndLatencies) {
   EXPECT_LT(dropped, 150);
   EXPECT_EQ(shim.discarded(), dropped);
   EXPECT_EQ(shim.delivered(), 400 - dropped);
-  EXPECT_EQ(shim.late(), 0);
+  EXPECT_EQ(shim.deliveries().size(), size_t(400 - dropped));
   ASSERT_EQ(shim.latency_ms().size(), 200u) << "only the measured latencies, in arrival order";
   EXPECT_EQ(shim.latency_ms().front(), 1.0);
   EXPECT_EQ(shim.latency_ms().back(), 200.0);
@@ -217,6 +225,7 @@ TEST(NetemShim, RealtimeCountsDropsAndLatencies) {
   shim.reset();  // a fresh virtual-time trial
   EXPECT_FALSE(shim.realtime());
   EXPECT_EQ(shim.delivered(), 0);
+  EXPECT_TRUE(shim.deliveries().empty());
   EXPECT_TRUE(shim.latency_ms().empty());
 }
 

@@ -142,6 +142,8 @@ Row tail_columns(const TrialSpec& spec, const TrialOutcome& out, const RunMeta& 
           {"dds_latency_ms_p50", f(rt.latency_ms_p50)},
           {"dds_latency_ms_p99", f(rt.latency_ms_p99)},
           {"late_samples", i(rt.late_samples)},
+          {"late_tolerance_ms", f(rt.late_tolerance_ms())},
+          {"delivery_lateness_ms_p99", f(rt.delivery_lateness_ms_p99)},
           {"collisions", i(rt.collisions)},
           {"realtime", v.name()},
           {"realtime_reason", v.reason()}};
@@ -327,8 +329,11 @@ void add_target_rows(Table& t, const Row& common, const Row& tail, const TrialOu
 }
 
 // Per directed link (netem): sent counts every publish of s (one per receiver r), delivered counts the
-// deliveries pumped before the trial ended, dropped the channel's drops.
-void add_link_rows(Table& t, const Row& common, const Row& tail, const TrialSpec& spec, const BusCounters& bus) {
+// deliveries pumped before the trial ended, dropped the channel's drops. Real time adds the link's
+// delivery figures (RealtimeFigures::links; absent from virtual-time rows), named link_* apart from
+// the trial's own figures that every real-time row ends with.
+void add_link_rows(Table& t, const Row& common, const Row& tail, const TrialSpec& spec, const TrialOutcome& out) {
+  const BusCounters& bus = out.bus;
   const int n = spec.robots;
   for (int s = 0; s < n; ++s)
     for (int r = 0; r < n; ++r) {
@@ -345,6 +350,21 @@ void add_link_rows(Table& t, const Row& common, const Row& tail, const TrialSpec
                  {"messages_queue_dropped", i(li < bus.link_queue_dropped.size() ? bus.link_queue_dropped[li] : 0)},
                  {"rate_delay_s_total",
                   f(li < bus.link_rate_delay_us.size() ? double(bus.link_rate_delay_us[li]) * 1e-6 : 0.0)}});
+      if (out.realtime) {
+        LinkDelivery d;  // a link the figures do not list delivered nothing
+        d.sender = s;
+        d.receiver = r;
+        for (const LinkDelivery& x : out.realtime->links)
+          if (x.sender == s && x.receiver == r) d = x;
+        lp.insert(lp.end(), {{"link_delivery_samples", i(d.samples)},
+                             {"link_late_samples", i(d.late)},
+                             {"link_lateness_ms_p50", f(d.lateness_ms_p50)},
+                             {"link_lateness_ms_p99", f(d.lateness_ms_p99)},
+                             {"link_lateness_ms_max", f(d.lateness_ms_max)},
+                             {"link_emulated_delay_s_mean", f(d.emulated_delay_s_mean)},
+                             {"link_achieved_delay_s_mean", f(d.achieved_delay_s_mean)},
+                             {"link_achieved_delay_s_max", f(d.achieved_delay_s_max)}});
+      }
       lp.insert(lp.end(), tail.begin(), tail.end());
       t.add_row(lp);
     }
@@ -378,7 +398,7 @@ void append_trial(TrialTables& t, const TrialSpec& spec, const TrialOutcome& out
   t.system_performance.add_row(performance_row(common, tail, g, out, head));
   add_robot_rows(t.robot_performance, common, tail, spec, out, head);
   add_target_rows(t.target_performance, common, tail, out);
-  add_link_rows(t.link_performance, common, tail, spec, out.bus);
+  add_link_rows(t.link_performance, common, tail, spec, out);
   add_drop_rows(t.drop_trace, spec, out, meta);
 }
 

@@ -220,6 +220,60 @@ double smallest_emulated_delay(const netem::DelayConfig& c) {
   return 0.0;
 }
 
+double realtime_quantile(std::vector<double>& v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[size_t(std::llround(p * double(v.size() - 1)))];
+}
+
+std::vector<LinkDelivery> link_deliveries(const std::vector<DeliverySample>& samples, int robots, double scale,
+                                          double tolerance_ms) {
+  const size_t n = size_t(std::max(0, robots));
+  std::vector<std::vector<double>> lateness(n * n);
+  std::vector<LinkDelivery> per(n * n);
+  std::vector<double> emulated(n * n, 0.0), achieved(n * n, 0.0);
+  for (const DeliverySample& x : samples) {
+    if (x.sender < 0 || x.receiver < 0 || size_t(x.sender) >= n || size_t(x.receiver) >= n || x.sender == x.receiver)
+      continue;
+    const size_t li = size_t(x.sender) * n + size_t(x.receiver);
+    LinkDelivery& l = per[li];
+    const double ms = x.lateness_s * scale * 1e3;
+    const double got = x.delay_s + std::max(0.0, x.lateness_s);  // held until due, or handed over at arrival
+    ++l.samples;
+    if (ms > tolerance_ms) ++l.late;
+    lateness[li].push_back(ms);
+    emulated[li] += x.delay_s;
+    achieved[li] += got;
+    l.achieved_delay_s_max = l.samples == 1 ? got : std::max(l.achieved_delay_s_max, got);
+  }
+  std::vector<LinkDelivery> out;
+  for (size_t s = 0; s < n; ++s)
+    for (size_t r = 0; r < n; ++r) {
+      if (s == r) continue;
+      const size_t li = s * n + r;
+      LinkDelivery l = per[li];
+      l.sender = int(s);
+      l.receiver = int(r);
+      if (l.samples > 0) {
+        std::vector<double>& v = lateness[li];
+        l.lateness_ms_p50 = realtime_quantile(v, 0.5);
+        l.lateness_ms_p99 = realtime_quantile(v, 0.99);
+        l.lateness_ms_max = v.back();  // sorted by the quantiles
+        l.emulated_delay_s_mean = emulated[li] / double(l.samples);
+        l.achieved_delay_s_mean = achieved[li] / double(l.samples);
+      }
+      out.push_back(l);
+    }
+  return out;
+}
+
+const LinkDelivery* RealtimeFigures::worst_link() const {
+  const LinkDelivery* w = nullptr;
+  for (const LinkDelivery& l : links)
+    if (l.samples > 0 && (!w || l.lateness_ms_p99 > w->lateness_ms_p99)) w = &l;
+  return w;
+}
+
 std::string RealtimeCheck::text() const {
   char buf[160];
   std::snprintf(buf, sizeof buf, "%s %.4g %s %s bound %.4g %s", name, value, unit, value <= bound ? "<=" : ">", bound,
@@ -254,7 +308,6 @@ RealtimeVerdict realtime_verdict(const RealtimeFigures& f) {
   late.name = "late samples";
   late.key = "late";
   late.unit = "%";
-  late.applies = delays;
   // No sample delivered: none late (0 %); late samples without a delivered one are all late (100 %).
   late.value = f.delivered_samples > 0 ? 100.0 * double(f.late_samples) / double(f.delivered_samples)
                                        : (f.late_samples > 0 ? 100.0 : 0.0);

@@ -3,6 +3,8 @@
 // matching "Realtime", which are the DDS real-time tests.)
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "mrtb/sim/trial.hpp"
 
 using namespace mrtb;
@@ -84,19 +86,89 @@ TEST(TrialVerdict, DdsLatencyAgainstHalfTheSmallestDelay) {
   EXPECT_EQ(v.reason(), "DDS latency p99 1.51 ms > bound 1.5 ms");
 }
 
-TEST(TrialVerdict, WithoutAnEmulatedDelayOnlyTheTimerJudges) {
+TEST(TrialVerdict, WithoutAnEmulatedDelayTheLatencyBoundIsOffAndLateSamplesStillJudge) {
   RealtimeFigures f = figures();
   f.min_delay_s = 0;
-  f.late_samples = 1000;  // every sample is late when the delay is 0 (DDS takes some time)
-  f.latency_ms_p99 = 50;
+  f.latency_ms_p99 = 50;  // no share of a zero delay to judge it against
+  f.late_samples = 10;    // late past the tolerance: 1 %, at the bound
   RealtimeVerdict v = realtime_verdict(f);
   EXPECT_TRUE(v.held);
-  EXPECT_FALSE(check(v, "late").applies);
+  EXPECT_TRUE(check(v, "late").applies);
   EXPECT_FALSE(check(v, "latency").applies);
+  f.late_samples = 11;
+  v = realtime_verdict(f);
+  EXPECT_FALSE(v.held);
+  EXPECT_EQ(v.reason(), "late samples 1.1 % > bound 1 %");
+  f.late_samples = 0;
   f.lateness_ms_p99 = 2.5;
   v = realtime_verdict(f);
   EXPECT_FALSE(v.held);
   EXPECT_EQ(v.reason(), "timer lateness p99 2.5 ms > bound 2 ms");
+}
+
+// The late tolerance: the timer criterion's share of the shortest step interval, in wall ms at the scale.
+TEST(TrialVerdict, LateToleranceIsTheTimerShareOfTheShortestInterval) {
+  RealtimeFigures f = figures();  // 0.2 s shortest interval at scale 0.1: 20 ms wall
+  EXPECT_NEAR(f.late_tolerance_ms(), 2.0, 1e-12);
+  f.scale = 1.0;
+  EXPECT_NEAR(f.late_tolerance_ms(), 20.0, 1e-12);
+  EXPECT_EQ(RealtimeFigures::kLateToleranceFraction, RealtimeFigures::kKeepUpFraction);
+}
+
+// Delivery per link: every directed link listed in (s, r) order, late counted only past the tolerance
+// (a sample exactly at it is on time), lateness quantiles in wall ms, achieved delay = emulated +
+// the lateness when positive (a sample that came early is held until due).
+TEST(TrialVerdict, LinkDeliveriesPerLinkWithTheTolerance) {
+  const double scale = 0.5, tol_ms = 0.01 * scale * 1e3;  // 5 ms wall = 0.01 simulated s
+  std::vector<DeliverySample> v;
+  // Link 0 -> 1: 100 samples, delay 0.04, lateness -0.0205 .. +0.0785 simulated s in steps of 0.001.
+  auto lat = [](int k) { return -0.0205 + 0.001 * k; };
+  for (int k = 0; k < 100; ++k) v.push_back({0, 1, 0.04, lat(k)});
+  // Link 2 -> 0: two samples, one exactly at the tolerance (on time), one just past it (late).
+  v.push_back({2, 0, 0.0, 0.01});
+  v.push_back({2, 0, 0.0, 0.0101});
+  v.push_back({1, 1, 0.04, 5.0});  // not a link (sender = receiver): ignored
+  v.push_back({3, 0, 0.04, 5.0});  // sender out of range: ignored
+  const auto links = link_deliveries(v, 3, scale, tol_ms);
+  ASSERT_EQ(links.size(), 6u);
+  const std::vector<std::pair<int, int>> order{{0, 1}, {0, 2}, {1, 0}, {1, 2}, {2, 0}, {2, 1}};
+  for (size_t k = 0; k < links.size(); ++k) {
+    EXPECT_EQ(links[k].sender, order[k].first) << k;
+    EXPECT_EQ(links[k].receiver, order[k].second) << k;
+  }
+  const LinkDelivery& a = links[0];
+  EXPECT_EQ(a.samples, 100);
+  // Late past 0.01 s: lateness > 0.01 for k >= 31: 69 samples.
+  EXPECT_EQ(a.late, 69);
+  EXPECT_NEAR(a.lateness_ms_p50, lat(50) * scale * 1e3, 1e-9);  // nearest rank of 99 * 0.5
+  EXPECT_NEAR(a.lateness_ms_p99, lat(98) * scale * 1e3, 1e-9);
+  EXPECT_NEAR(a.lateness_ms_max, lat(99) * scale * 1e3, 1e-9);
+  EXPECT_NEAR(a.emulated_delay_s_mean, 0.04, 1e-12);
+  // Achieved: 0.04 for the 21 samples with lateness < 0 (k = 0..20), 0.04 + lateness for the rest.
+  double sum = 0;
+  for (int k = 0; k < 100; ++k) sum += 0.04 + std::max(0.0, lat(k));
+  EXPECT_NEAR(a.achieved_delay_s_mean, sum / 100, 1e-12);
+  EXPECT_GT(a.achieved_delay_s_mean, 0.04);
+  EXPECT_NEAR(a.achieved_delay_s_max, 0.04 + lat(99), 1e-12);
+  const LinkDelivery& c = links[4];
+  EXPECT_EQ(c.samples, 2);
+  EXPECT_EQ(c.late, 1);
+  EXPECT_NEAR(c.achieved_delay_s_max, 0.0101, 1e-12);
+  for (size_t k : {1u, 2u, 3u, 5u}) {
+    EXPECT_EQ(links[k].samples, 0) << k;
+    EXPECT_EQ(links[k].late, 0) << k;
+    EXPECT_EQ(links[k].lateness_ms_max, 0.0) << k;
+  }
+  // The worst link is the one with the largest lateness p99 among those that delivered.
+  RealtimeFigures f;
+  EXPECT_EQ(f.worst_link(), nullptr);
+  f.links = links;
+  ASSERT_NE(f.worst_link(), nullptr);
+  EXPECT_EQ(f.worst_link()->sender, 0);
+  EXPECT_EQ(f.worst_link()->receiver, 1);
+  // No robots, no links; no samples, every link listed empty.
+  EXPECT_TRUE(link_deliveries(v, 0, scale, tol_ms).empty());
+  EXPECT_EQ(link_deliveries({}, 4, scale, tol_ms).size(), 12u);
 }
 
 TEST(TrialVerdict, EveryFailedCriterionIsNamedAndTheWorstIsTheLargestRatio) {

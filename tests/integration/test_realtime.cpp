@@ -181,6 +181,72 @@ TEST(RealtimeLoss, DropFractionPerLinkMatchesPAndProtectedNeverDropped) {
   }
 }
 
+// Delivery per link (docs/testbed.md "Real time: delivery per link"): every directed link of a
+// real-time run has its delivery figures in link_performance.csv, consistent with each other and with
+// the trial's late_samples, and the run names its worst link. Structure and sanity only (no timing
+// bound: a loaded machine makes samples late, which the figures must then say, not hide). The same
+// config in virtual time has none of these columns.
+TEST(RealtimeDelivery, EveryLinkReportsItsAchievedDelayAgainstTheEmulatedOne) {
+  const std::string d = tmpdir("delivery");
+  const std::string cfg = write_config(d, 4, "hipc", 3, "{model: ideal, delay: {kind: uniform, mean_s: 0.04, jitter_s: 0.01}}",
+                                       "{clock: realtime, realtime_scale: 0.1, wall_clock_limit_s: 120}");
+  const std::string out = d + "/out";
+  ASSERT_EQ(sh(std::string(MRTB_BIN_DIR) + "/mrtb run " + cfg + " > " + d + "/run.txt 2>&1"), 0) << slurp(d + "/run.txt");
+  const std::string o = slurp(d + "/run.txt");
+  EXPECT_NE(o.find("realtime: delivery: "), std::string::npos) << o;
+  EXPECT_NE(o.find(" samples late (past due + tolerance); worst link "), std::string::npos) << o;
+  Table ts = Table::read_csv(out + "/trial_summary.csv");
+  ASSERT_EQ(ts.size(), 1u);
+  ASSERT_EQ(ts.get(0, "status"), "ok") << ts.get(0, "error");
+  const double scale = 0.1, tol_ms = std::stod(ts.get(0, "late_tolerance_ms"));
+  EXPECT_NEAR(tol_ms, 0.10 * 0.1 * scale * 1e3, 1e-12) << "10 % of the 0.1 s shortest interval at the scale";
+  EXPECT_FALSE(ts.get(0, "delivery_lateness_ms_p99").empty());
+  Table lp = Table::read_csv(out + "/link_performance.csv");
+  ASSERT_EQ(lp.size(), 12u) << "every directed link of 4 robots";
+  long late = 0;
+  for (size_t i = 0; i < lp.size(); ++i) {
+    const std::string link = lp.get(i, "sender_id") + " -> " + lp.get(i, "receiver_id");
+    auto num = [&](const char* c) {
+      const std::string v = lp.get(i, c);
+      EXPECT_FALSE(v.empty()) << link << ": " << c;
+      return v.empty() ? 0.0 : std::stod(v);
+    };
+    const double n = num("link_delivery_samples"), n_late = num("link_late_samples");
+    const double handed = num("messages_delivered"), sent = num("messages_sent");
+    const double p50 = num("link_lateness_ms_p50"), p99 = num("link_lateness_ms_p99"), mx = num("link_lateness_ms_max");
+    const double emu = num("link_emulated_delay_s_mean"), got = num("link_achieved_delay_s_mean"),
+                 got_max = num("link_achieved_delay_s_max");
+    // Every sample handed to the shell was delivered by the channel; none was delivered unsent.
+    EXPECT_GT(n, 0) << link;
+    EXPECT_GE(n, handed) << link;
+    EXPECT_LE(n, sent) << link;
+    EXPECT_LE(n_late, n) << link;
+    EXPECT_LE(p50, p99) << link;
+    EXPECT_LE(p99, mx) << link;
+    if (mx <= tol_ms) {
+      EXPECT_EQ(n_late, 0) << link;  // late only past the tolerance
+    }
+    // The emulated delay is the configured one; the achieved delay is never shorter (a sample that
+    // came early is held until due) and exceeds it by no more than the latest arrival past due.
+    EXPECT_GE(emu, 0.03 - 1e-9) << link;
+    EXPECT_LE(emu, 0.05 + 1e-9) << link;
+    EXPECT_GE(got, emu - tol_ms / (scale * 1e3)) << link;
+    EXPECT_GE(got, emu - 1e-12) << link;
+    EXPECT_LE(got - emu, std::max(0.0, mx) / (scale * 1e3) + 1e-9) << link;
+    EXPECT_GE(got_max, got - 1e-12) << link;
+    late += long(n_late);
+  }
+  EXPECT_EQ(std::to_string(late), ts.get(0, "late_samples")) << "the trial's late samples are its links'";
+  // Virtual time: the link table has none of the real-time columns.
+  const std::string vcfg = write_config(d, 4, "hipc", 3, "{model: ideal}", "{transport: inproc}");
+  ASSERT_EQ(sh(std::string(MRTB_BIN_DIR) + "/mrtb run " + vcfg + " --force > " + d + "/v.txt 2>&1"), 0) << slurp(d + "/v.txt");
+  Table vl = Table::read_csv(out + "/link_performance.csv");
+  ASSERT_EQ(vl.size(), 12u);
+  for (auto& c : vl.columns()) EXPECT_NE(c.rfind("link_", 0), 0u) << c;
+  EXPECT_EQ(slurp(d + "/v.txt").find("realtime: delivery"), std::string::npos);
+  for (auto& p : dds::find_testbed_processes()) EXPECT_EQ(p.find(d), std::string::npos) << "left behind: " << p;
+}
+
 // kill -9 of an agent, then of the world, in the middle of a real-time trial: that trial fails with a
 // reason naming the process, and no process of the session is left.
 TEST(RealtimeFaults, KillMinus9OfAnAgentOrTheWorldFailsTheTrialWithoutOrphans) {
@@ -457,8 +523,8 @@ void expect_merge_keeps_verdicts(const std::string& d) {
 
 // The verdict acted on (docs/testbed.md "Real time: the verdict"). At scale 0.0001 no machine can hold:
 // the shortest step interval is 10 us of wall time (timer bound 1 us: one context switch is more), the
-// fixed 0.04 s delay is 4 us (latency bound 2 us, and a loopback DDS sample takes longer than 4 us, so
-// every sample is late). Under fail every trial is an error trial and the run exits 3; under record
+// fixed 0.04 s delay is 4 us (latency bound 2 us, and a loopback DDS sample takes longer than 4 us plus
+// the 1 us late tolerance, so every sample is late). Under fail every trial is an error trial and the run exits 3; under record
 // the trials stay ok, flagged; under retry each is run 3 times; the campaign counts them in its manifest.
 TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
   const std::string d = tmpdir("verdict");

@@ -89,6 +89,15 @@ std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {
     e << YAML::Key << "collisions" << YAML::Value << f.collisions;
     e << YAML::Key << "min_interval_s" << YAML::Value << hexd(f.min_interval_s);
     e << YAML::Key << "min_delay_s" << YAML::Value << hexd(f.min_delay_s);
+    e << YAML::Key << "delivery_lateness_ms_p99" << YAML::Value << hexd(f.delivery_lateness_ms_p99);
+    // per directed link: [sender, receiver, samples, late, lateness_ms p50, p99, max, emulated delay
+    // mean, achieved delay mean, max]
+    e << YAML::Key << "links" << YAML::Value << YAML::BeginSeq;
+    for (const LinkDelivery& l : f.links)
+      e << YAML::BeginSeq << l.sender << l.receiver << l.samples << l.late << hexd(l.lateness_ms_p50)
+        << hexd(l.lateness_ms_p99) << hexd(l.lateness_ms_max) << hexd(l.emulated_delay_s_mean)
+        << hexd(l.achieved_delay_s_mean) << hexd(l.achieved_delay_s_max) << YAML::EndSeq;
+    e << YAML::EndSeq;
     e << YAML::EndMap;
   }
   e << YAML::Key << "truth" << YAML::Value << YAML::BeginMap;
@@ -163,6 +172,21 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
       f.collisions = r["collisions"].as<long>();
       f.min_interval_s = parse_hexd(r["min_interval_s"].as<std::string>());
       f.min_delay_s = parse_hexd(r["min_delay_s"].as<std::string>());
+      f.delivery_lateness_ms_p99 = parse_hexd(r["delivery_lateness_ms_p99"].as<std::string>());
+      for (auto x : r["links"]) {
+        LinkDelivery l;
+        l.sender = x[0].as<int>();
+        l.receiver = x[1].as<int>();
+        l.samples = x[2].as<long>();
+        l.late = x[3].as<long>();
+        l.lateness_ms_p50 = parse_hexd(x[4].as<std::string>());
+        l.lateness_ms_p99 = parse_hexd(x[5].as<std::string>());
+        l.lateness_ms_max = parse_hexd(x[6].as<std::string>());
+        l.emulated_delay_s_mean = parse_hexd(x[7].as<std::string>());
+        l.achieved_delay_s_mean = parse_hexd(x[8].as<std::string>());
+        l.achieved_delay_s_max = parse_hexd(x[9].as<std::string>());
+        f.links.push_back(l);
+      }
       o.realtime = f;
     }
     auto t = n["truth"];

@@ -235,7 +235,8 @@ TrialOutcome World::finish() {
   std::vector<ShellCounters> shell(static_cast<size_t>(n_));
   std::string algorithm;
   std::vector<double> lateness_ms, latency;
-  long long late = 0, delivered = 0;
+  std::vector<DeliverySample> deliveries;
+  long long delivered = 0;
   for (int r = 0; r < n_; ++r) {
     if (r == silent_) continue;
     Rep rep;
@@ -249,7 +250,7 @@ TrialOutcome World::finish() {
     if (algorithm.empty()) algorithm = rep.algorithm;
     lateness_ms.insert(lateness_ms.end(), rep.lateness_ms.begin(), rep.lateness_ms.end());
     latency.insert(latency.end(), rep.latency_ms.begin(), rep.latency_ms.end());
-    late += rep.late_samples;
+    deliveries.insert(deliveries.end(), rep.deliveries.begin(), rep.deliveries.end());
     delivered += rep.delivered_samples;
     agent_retries_served_ += rep.retries_served;
     agent_duplicates_ += rep.duplicates;
@@ -260,7 +261,7 @@ TrialOutcome World::finish() {
   }
   t_stopped_ = mono_ns();
   TrialOutcome out = assemble_outcome(*engine_, std::move(shell), std::move(algorithm));
-  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness_ms), std::move(latency), late, delivered);
+  if (rt_scale_ > 0) realtime_outcome(out, std::move(lateness_ms), std::move(latency), deliveries, delivered);
   log_->info("agents stopped; {} samples discarded as dropped by the channel (bus: {} dropped)", discarded_,
              out.bus.dropped_total);
   return out;

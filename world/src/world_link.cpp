@@ -100,7 +100,12 @@ World::Rep World::to_rep(const mrtb_dds_Report& s) {
       r.duplicates = x.duplicates;
       r.lateness_ms.assign(x.lateness_ms._buffer, x.lateness_ms._buffer + x.lateness_ms._length);
       r.latency_ms.assign(x.latency_ms._buffer, x.latency_ms._buffer + x.latency_ms._length);
-      r.late_samples = x.late_samples;
+      // The three sequences run in step (the agent writes them together).
+      const uint32_t nd =
+          std::min({x.delivery_sender._length, x.delivery_delay_s._length, x.delivery_lateness_s._length});
+      for (uint32_t k = 0; k < nd; ++k)
+        r.deliveries.push_back(DeliverySample{x.delivery_sender._buffer[k], s.robot, x.delivery_delay_s._buffer[k],
+                                              x.delivery_lateness_s._buffer[k]});
       r.delivered_samples = x.delivered_samples;
       break;
     }

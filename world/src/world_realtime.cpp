@@ -13,14 +13,6 @@
 
 namespace mrtb::dds {
 
-namespace {
-double quantile(std::vector<double>& v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[size_t(std::llround(p * double(v.size() - 1)))];
-}
-}  // namespace
-
 void World::rt_end(TrialStatus s, const std::string& why) {
   rt_ended_ = true;
   if (s != TrialStatus::Completed) engine_->fail(s, why);
@@ -44,7 +36,7 @@ RtStep World::rt_step(const Rep& rep) const {
     } else if (a.kind == mrtb_dds_ACT_FATE) {
       x.kind = RtAction::Kind::Fate;
       x.sender = a.x;
-      x.delivered = (a.y & 1) != 0;  // bit 0 delivered, bit 1 late, bits 2-3 the drop's netem::DropWhy
+      x.delivered = (a.y & 1) != 0;  // bit 0 delivered, bits 2-3 the drop's netem::DropWhy
       x.why = drop_cause(netem::DropWhy((a.y >> 2) & 3));
     } else if (a.kind == mrtb_dds_ACT_MOVE) {
       x.kind = RtAction::Kind::Move;
@@ -149,29 +141,35 @@ void World::run_realtime() {
              status_name(engine_->status()), rt_events_, rt_clock_, rt_collisions_, (t_end_ - t_started_) / 1e6);
 }
 
-void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness_ms,
-                             std::vector<double> latency, long long late,
-                             long long delivered) {
+void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness_ms, std::vector<double> latency,
+                             const std::vector<DeliverySample>& deliveries, long long delivered) {
   out.events = rt_events_;
   out.clock = rt_clock_;
   out.bus = rt_bus_;
   out.rng_draws = 0;
   RealtimeFigures f;
   f.scale = rt_scale_;
-  f.latency_ms_p50 = quantile(latency, 0.5);
-  f.latency_ms_p99 = quantile(latency, 0.99);
-  f.late_samples = long(late);
+  f.latency_ms_p50 = realtime_quantile(latency, 0.5);
+  f.latency_ms_p99 = realtime_quantile(latency, 0.99);
   f.delivered_samples = long(delivered);
   f.collisions = rt_collisions_;
   const auto& sh = spec_.shell;
   f.min_interval_s = std::max(1e-3, std::min({spec_.scheduler.async_min_delay_s, sh.turn_quarter_s,
                                               sh.collision_intent_settle_s, sh.replan_delay_s, sh.no_goal_delay_s}));
   f.min_delay_s = smallest_emulated_delay(spec_.channel.delay);
+  // Delivery per link: late past the tolerance, the pooled lateness over every link.
+  f.links = link_deliveries(deliveries, n_, f.scale, f.late_tolerance_ms());
+  f.late_samples = 0;
+  for (const LinkDelivery& l : f.links) f.late_samples += l.late;
+  std::vector<double> due_ms;
+  due_ms.reserve(deliveries.size());
+  for (const DeliverySample& d : deliveries) due_ms.push_back(d.lateness_s * f.scale * 1e3);
+  f.delivery_lateness_ms_p99 = realtime_quantile(due_ms, 0.99);
   // Lateness in wall ms, and as a share of the shortest step interval at the scale (the interval the
   // verdict's timer criterion names): never against the interval a timer slept, which can be ~0.
-  f.lateness_ms_p99 = quantile(lateness_ms, 0.99);
+  f.lateness_ms_p99 = realtime_quantile(lateness_ms, 0.99);
   const double interval_ms = f.min_interval_s * f.scale * 1e3;
-  f.lateness_p50 = quantile(lateness_ms, 0.5) / interval_ms;
+  f.lateness_p50 = realtime_quantile(lateness_ms, 0.5) / interval_ms;
   f.lateness_p99 = f.lateness_ms_p99 / interval_ms;
   f.lateness_max = (lateness_ms.empty() ? 0.0 : *std::max_element(lateness_ms.begin(), lateness_ms.end())) / interval_ms;
   out.realtime = f;

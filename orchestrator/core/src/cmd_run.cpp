@@ -185,6 +185,12 @@ struct RunTally {
   size_t done = 0;
   double sum_jsum = 0, sum_jmax = 0, sum_sent = 0, sum_copies = 0, sum_drop = 0;  // over the ok trials
   std::optional<RealtimeFigures> worst_rt;            // real time: the trial whose timers kept up worst
+  // Real time, delivery: the samples of every trial, those late past the tolerance, and the link whose
+  // samples came latest (largest lateness p99) with its trial and that trial's tolerance.
+  long rt_samples = 0, rt_late = 0;
+  std::optional<LinkDelivery> worst_link;
+  int worst_link_trial = 0;
+  double worst_link_tolerance_ms = 0;
   std::vector<std::pair<int, std::string>> failures;  // (trial id, reason), printed under the table
   // Real time: the criterion furthest over its bound over every trial (the trial named), and how
   // many trials held / missed on each criterion.
@@ -299,6 +305,16 @@ class TrialLoop {
     if (policy == RealtimePolicy::Fail) fail_missed_realtime(out);
     if (out.realtime && (!tally_.worst_rt || out.realtime->lateness_ms_p99 > tally_.worst_rt->lateness_ms_p99))
       tally_.worst_rt = out.realtime;
+    if (out.realtime) {
+      tally_.rt_samples += out.realtime->delivered_samples;
+      tally_.rt_late += out.realtime->late_samples;
+      const LinkDelivery* w = out.realtime->worst_link();
+      if (w && (!tally_.worst_link || w->lateness_ms_p99 > tally_.worst_link->lateness_ms_p99)) {
+        tally_.worst_link = *w;
+        tally_.worst_link_trial = sc.trial_id;
+        tally_.worst_link_tolerance_ms = out.realtime->late_tolerance_ms();
+      }
+    }
     TrialTables part;
     append_trial(part, spec, out, meta_);
     return part;
@@ -390,7 +406,7 @@ void report_realtime(const RunTally& t, RealtimePolicy policy) {
 // verdict, and the failed trials' reasons (exit status 3 when any failed).
 void report_run(const RunOptions& o, const RunConfig& cfg, const RunTally& t, size_t total,
                 const std::string& transport, const std::string& folder) {
-  char line[256];
+  char line[512];
   if (t.ok > 0) {
     std::snprintf(line, sizeof line, "%-6s %-10s %6.2f %6.2f %8s %9.1f %8.1f %8.1f\n", "mean", "", t.sum_jsum / t.ok,
                   t.sum_jmax / t.ok, "", t.sum_sent / t.ok, t.sum_copies / t.ok, t.sum_drop / t.ok);
@@ -410,6 +426,19 @@ void report_run(const RunOptions& o, const RunConfig& cfg, const RunTally& t, si
                   w.scale, w.min_interval_s, interval_ms, w.lateness_ms_p99,
                   interval_ms > 0 ? 100.0 * w.lateness_ms_p99 / interval_ms : 0.0,
                   100.0 * RealtimeFigures::kKeepUpFraction, w.latency_ms_p50, w.latency_ms_p99);
+    if (!o.quiet) std::cout << line;
+  }
+  if (t.worst_link) {
+    // Delivery against the due time (publish + emulated delay): how many samples came late past the
+    // tolerance, and the link whose samples came latest (link_performance.csv has every link).
+    const LinkDelivery& l = *t.worst_link;
+    std::snprintf(line, sizeof line,
+                  "realtime: delivery: %ld of %ld samples late (past due + tolerance); worst link %s -> %s (trial "
+                  "%d): arrival - due p99 %.3g ms, max %.3g ms (tolerance %.3g ms), %ld of %ld late; achieved delay "
+                  "mean %.4g s (emulated %.4g s)\n",
+                  t.rt_late, t.rt_samples, robot_name(l.sender).c_str(), robot_name(l.receiver).c_str(),
+                  t.worst_link_trial, l.lateness_ms_p99, l.lateness_ms_max, t.worst_link_tolerance_ms, l.late,
+                  l.samples, l.achieved_delay_s_mean, l.emulated_delay_s_mean);
     if (!o.quiet) std::cout << line;
   }
   report_realtime(t, cfg.testbed.realtime_policy);

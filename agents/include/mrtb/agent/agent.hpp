@@ -142,7 +142,8 @@ class Agent final : public ShellHost {
     std::string alg, error;
     mrtb_dds_StepDetailT detail{};
     std::vector<mrtb_dds_CellT> bundle, path;
-    std::vector<double> lateness_ms, latency_ms;
+    std::vector<double> lateness_ms, latency_ms, delivery_delay_s, delivery_lateness_s;
+    std::vector<int32_t> delivery_sender;
     const void* sample() const { return &rep; }
   };
   // The control link (control_link.hpp): reports out by rseq, commands in by cseq whichever path

@@ -15,8 +15,9 @@
 // (counter-based: a fate does not depend on the order in which the senders' samples interleave;
 // reliable DDS hands each sender's samples over in seq order, as Gilbert-Elliott's chain needs),
 // holds a delivered one until its due time (publish time + drawn delay, simulated seconds) and
-// releases the due samples in (due, sender, seq) order; it counts the deliveries, the late ones
-// (arrived after their due time) and the transport latencies the agent measured.
+// releases the due samples in (due, sender, seq) order; it records every delivery (sender, emulated
+// delay, arrival - due: the testbed judges lateness against its tolerance) and the transport latencies
+// the agent measured.
 #include <algorithm>
 #include <cstdint>
 #include <functional>
@@ -85,8 +86,9 @@ class NetemShim {
     seen_.clear();
     heap_.clear();
     decider_.reset();
-    discarded_ = duplicates_ = delivered_ = late_ = 0;
+    discarded_ = duplicates_ = 0;
     latency_ms_.clear();
+    deliveries_.clear();
   }
   // The trial runs in real time from now on: every arrival is decided by the channel of `cfg`.
   void start_realtime(const ChannelConfig& cfg, int robots, int receiver, uint64_t seed, int trial_id) {
@@ -155,11 +157,9 @@ class NetemShim {
       ++discarded_;
       return {Arrival::Discarded, f.why};
     }
-    const bool late = arrival > f.due;
-    ++delivered_;
-    if (late) ++late_;
+    deliveries_.push_back(Delivery{sender, f.due - sent_at, arrival - f.due});
     held_.emplace(k, std::move(p));
-    heap_.push_back(Due{f.due, sender, seq, late});
+    heap_.push_back(Due{f.due, sender, seq});
     std::push_heap(heap_.begin(), heap_.end(), std::greater<Due>());
     return {Arrival::Held, DropWhy::Model};
   }
@@ -167,7 +167,13 @@ class NetemShim {
     int sender;
     uint32_t seq;
     double due;
-    bool late;
+  };
+  // A sample the channel delivered (real time), in simulated seconds: its emulated delay (due -
+  // publish) and its lateness (arrival - due; negative when it came early and was held).
+  struct Delivery {
+    int sender;
+    double delay;
+    double lateness;
   };
   // Every held sample due by `now` to out(Payload&&, const Released&), in (due, sender, seq) order.
   template <class Out>
@@ -178,7 +184,7 @@ class NetemShim {
       heap_.pop_back();
       std::optional<Payload> p = take(h.sender, h.seq);
       if (!p) continue;
-      out(std::move(*p), Released{h.sender, h.seq, h.due, h.late});
+      out(std::move(*p), Released{h.sender, h.seq, h.due});
     }
   }
 
@@ -186,8 +192,8 @@ class NetemShim {
   size_t held() const { return held_.size(); }
   long long discarded() const { return discarded_; }    // dropped by a decision (the world's or the channel's)
   long long duplicates() const { return duplicates_; }  // second copies dropped (virtual time)
-  long long delivered() const { return delivered_; }    // real time: decided delivered
-  long long late() const { return late_; }              // real time: of those, arrived after their due time
+  long long delivered() const { return (long long)deliveries_.size(); }  // real time: decided delivered
+  const std::vector<Delivery>& deliveries() const { return deliveries_; }  // real time, in arrival order
   const std::vector<double>& latency_ms() const { return latency_ms_; }  // real time, in arrival order
 
  private:
@@ -196,7 +202,6 @@ class NetemShim {
     double due;
     int sender;
     uint32_t seq;
-    bool late;
     bool operator>(const Due& o) const {
       return due != o.due ? due > o.due : sender != o.sender ? sender > o.sender : seq > o.seq;
     }
@@ -206,8 +211,9 @@ class NetemShim {
   SeenSamples seen_;
   std::vector<Due> heap_;  // real time: min-heap by (due, sender, seq); payloads in held_
   std::optional<RealtimeDecider> decider_;
-  long long discarded_ = 0, duplicates_ = 0, delivered_ = 0, late_ = 0;
+  long long discarded_ = 0, duplicates_ = 0;
   std::vector<double> latency_ms_;
+  std::vector<Delivery> deliveries_;
 };
 
 }  // namespace mrtb::netem

@@ -109,6 +109,32 @@ double initial_wake(const SchedulerConfig& sc, PyRandom& rng);
 // The seed of robot `rid`'s own stream in real time (jitter, backoff, initial spread).
 uint64_t realtime_agent_seed(uint64_t trial_seed, int rid);
 
+// The delivered samples of one directed link in real time (docs/testbed.md "Real time: delivery per
+// link"). A sample's lateness is its arrival at the receiver's shim minus its due time (publish time +
+// the emulated delay), in wall ms: negative when it came early and was held until due. Its achieved
+// delay is when it became available to the robot (its due time, or its arrival when that was later)
+// minus its publish time, in simulated seconds, next to the emulated delay it was given.
+struct LinkDelivery {
+  int sender = 0, receiver = 0;
+  long samples = 0;  // samples the receiver's channel delivered on this link (held ones included)
+  long late = 0;     // of those, arrived more than the late tolerance after their due time
+  double lateness_ms_p50 = 0, lateness_ms_p99 = 0, lateness_ms_max = 0;
+  double emulated_delay_s_mean = 0;
+  double achieved_delay_s_mean = 0, achieved_delay_s_max = 0;
+};
+// One delivered sample as the receiver's shim saw it: its emulated delay (due - publish) and its
+// lateness (arrival - due), both in simulated seconds.
+struct DeliverySample {
+  int sender = 0, receiver = 0;
+  double delay_s = 0, lateness_s = 0;
+};
+// The p-quantile of `v` (sorted in place; the nearest rank): 0 for none.
+double realtime_quantile(std::vector<double>& v, double p);
+// Per directed link s -> r with s != r, in (s, r) order, every link listed (samples 0 when none came):
+// the samples' figures at `scale` (wall s per simulated s), late counted past `tolerance_ms` (wall).
+std::vector<LinkDelivery> link_deliveries(const std::vector<DeliverySample>& samples, int robots, double scale,
+                                          double tolerance_ms);
+
 // Real-time figures of one trial (absent in virtual time). Lateness: how late a robot's step timer
 // fired (robot's CLOCK_MONOTONIC), in wall ms and as a share of the shortest step interval at the scale
 // (min_interval_s x scale: the interval the verdict's timer criterion names); latency: DDS publish ->
@@ -118,16 +144,26 @@ struct RealtimeFigures {
   double lateness_p50 = 0, lateness_p99 = 0, lateness_max = 0;  // shares of the shortest step interval
   double lateness_ms_p99 = 0;  // the same timers' lateness in wall ms (what keeping up is judged by)
   double latency_ms_p50 = 0, latency_ms_p99 = 0;
-  long late_samples = 0;       // delivered samples that arrived after their due time
+  long late_samples = 0;       // delivered samples that arrived more than late_tolerance_ms() after their due time
   long delivered_samples = 0;  // samples the channel delivered (the late samples' denominator)
   long collisions = 0;
   double min_interval_s = 0;  // the shortest step interval of the config (simulated s)
   double min_delay_s = 0;     // the smallest delay the channel emulates (simulated s; 0 = none, or can be 0)
+  double delivery_lateness_ms_p99 = 0;  // every delivered sample's arrival - due (wall ms), all links together
+  std::vector<LinkDelivery> links;      // per directed link (link_deliveries)
   // Keeping up: timer lateness p99 within 10 % of the shortest step interval (both in wall time).
   static constexpr double kKeepUpFraction = 0.10;
   bool keeps_up() const { return lateness_ms_p99 <= kKeepUpFraction * min_interval_s * scale * 1e3; }
   // The smallest scale at which this lateness (wall ms, taken as independent of the scale) keeps up.
   double sustainable_scale() const { return lateness_ms_p99 / (kKeepUpFraction * min_interval_s * 1e3); }
+  // A delivered sample is late when it arrives more than this share of the shortest step interval
+  // after its due time (wall ms at the scale): the shift of order between two robots' events that the
+  // timer criterion accepts, so a sample within it is no less faithful than a timer that held.
+  static constexpr double kLateToleranceFraction = kKeepUpFraction;
+  double late_tolerance_ms() const { return kLateToleranceFraction * min_interval_s * scale * 1e3; }
+  // The link whose samples came latest (largest lateness p99; the first such in (s, r) order), or
+  // nothing when no link delivered a sample.
+  const LinkDelivery* worst_link() const;
 };
 
 // The smallest delay `c` can give a delivered message (simulated s): fixed = its mean, uniform = mean -
@@ -137,11 +173,12 @@ double smallest_emulated_delay(const netem::DelayConfig& c);
 // ---- the real-time verdict (docs/testbed.md "Real time: the verdict") ----
 // A real-time trial held real time when every applicable criterion holds:
 //  timer     timer lateness p99 (wall ms) <= 10 % of the shortest step interval at the scale (wall ms);
-//  late      late samples <= 1 % of the delivered samples;                     } only where the channel
-//  latency   DDS latency p99 (wall ms) <= 50 % of the smallest emulated delay  } emulates a delay > 0
-//            at the scale (wall ms).
-// With a smallest delay of 0 a sample given delay 0 is late by construction (DDS takes some time), so
-// late samples and latency say nothing about keeping up there; the timer criterion judges alone.
+//  late      late samples (arrived past due + the late tolerance) <= 1 % of the delivered samples;
+//  latency   DDS latency p99 (wall ms) <= 50 % of the smallest emulated delay at the scale (wall ms),
+//            only where the channel emulates a delay > 0.
+// The late criterion applies with any delay: a sample given delay 0 is due at its publish time and
+// late only when the transport took longer than the tolerance. The latency bound is a share of the
+// smallest delay, which says nothing when that is 0.
 struct RealtimeCheck {
   const char* name = "";   // "timer lateness p99" | "late samples" | "DDS latency p99"
   const char* key = "";    // "timer" | "late" | "latency"

@@ -97,14 +97,15 @@ class World {
     long long foreign = 0, discarded = 0, malformed = 0;
     long long retries_served = 0, duplicates = 0;
     std::vector<double> lateness_ms, latency_ms;  // real time
-    long long late_samples = 0, delivered_samples = 0;
+    std::vector<DeliverySample> deliveries;       // real time: this receiver's delivered samples
+    long long delivered_samples = 0;
     std::string error;  // ERROR
   };
   void check_detail(int rid, const StepEvent& d) const;
   RtStep rt_step(const Rep& rep) const;
   void rt_apply(RealtimeReferee& ref, const Rep& rep, bool is_step);
-  void realtime_outcome(TrialOutcome& out, std::vector<double> lateness_ms,
-                        std::vector<double> latency, long long late, long long delivered);
+  void realtime_outcome(TrialOutcome& out, std::vector<double> lateness_ms, std::vector<double> latency,
+                        const std::vector<DeliverySample>& deliveries, long long delivered);
   void rt_end(TrialStatus s, const std::string& why);
   // ---- the control link (world_link.cpp) ----
   // The next command on robot r's stream (numbered, kept for re-sends, written).
