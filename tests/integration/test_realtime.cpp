@@ -181,7 +181,7 @@ TEST(RealtimeLoss, DropFractionPerLinkMatchesPAndProtectedNeverDropped) {
   }
 }
 
-// Delivery per link (docs/testbed.md "Real time: delivery per link"): every directed link of a
+// Delivery per link (docs/testbed.md "Real time", "Delivery per link"): every directed link of a
 // real-time run has its delivery figures in link_performance.csv, consistent with each other and with
 // the trial's late_samples, and the run names its worst link. Structure and sanity only (no timing
 // bound: a loaded machine makes samples late, which the figures must then say, not hide). The same
@@ -524,8 +524,9 @@ void expect_merge_keeps_verdicts(const std::string& d) {
 // The verdict acted on (docs/testbed.md "Real time: the verdict"). At scale 0.0001 no machine can hold:
 // the shortest step interval is 10 us of wall time (timer bound 1 us: one context switch is more), the
 // fixed 0.04 s delay is 4 us (latency bound 2 us, and a loopback DDS sample takes longer than 4 us plus
-// the 1 us late tolerance, so every sample is late). Under fail every trial is an error trial and the run exits 3; under record
-// the trials stay ok, flagged; under retry each is run 3 times; the campaign counts them in its manifest.
+// the 1 us late tolerance, so every sample is late). Under fail every trial is an error trial and the
+// run exits 3; under record the trials stay ok, flagged; under retry each is run 3 times; the campaign
+// counts them in its manifest.
 TEST(RealtimeVerdict, AScaleNoMachineHoldsIsMissedRecordedAndActedOn) {
   const std::string d = tmpdir("verdict");
   {
