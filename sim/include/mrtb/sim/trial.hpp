@@ -109,7 +109,7 @@ double initial_wake(const SchedulerConfig& sc, PyRandom& rng);
 // The seed of robot `rid`'s own stream in real time (jitter, backoff, initial spread).
 uint64_t realtime_agent_seed(uint64_t trial_seed, int rid);
 
-// The delivered samples of one directed link in real time (docs/testbed.md "Real time: delivery per
+// The delivered samples of one directed link in real time (docs/testbed.md "Real time", "Delivery per
 // link"). A sample's lateness is its arrival at the receiver's shim minus its due time (publish time +
 // the emulated delay), in wall ms: negative when it came early and was held until due. Its achieved
 // delay is when it became available to the robot (its due time, or its arrival when that was later)
