@@ -99,6 +99,26 @@ TEST(Shell, CollisionBlockedNextCellReplansAroundIt) {
   EXPECT_EQ(f.shell->state().current_goal, (Cell{3, 0}));
 }
 
+// The protocol as the reference has it (model.md 5.6): a peer's intent replaces its collision cell by
+// the cell it means to enter, so the cell it still holds until it moves is free for the others. This
+// is how two robots come to stand on one cell in either clock (docs/testbed.md, "What differs from
+// virtual time, and why").
+TEST(Shell, APeerThatAnnouncesLeavingItsCellNoLongerBlocksIt) {
+  for (bool leaving : {false, true}) {
+    SCOPED_TRACE(leaving ? "peer announces leaving (1,0)" : "peer announces no intent at (1,0)");
+    ShellFixture f;
+    f.make({{3, 0}});
+    ASSERT_EQ(f.shell->step(0.1).reason, StepReason::IntentSync);  // plans into (1,0): nothing known of peer 1
+    ASSERT_EQ(f.host.last_intent()->intent, (Cell{1, 0}));
+    // peer 1 stands in (1,0); it announces either that it stays or that it leaves for (1,1)
+    f.shell->deliver(msg_from(1, IntentMsg{{1, 0}, leaving ? std::optional<Cell>(Cell{1, 1}) : std::nullopt}));
+    const auto r = f.shell->step(0.2);
+    EXPECT_EQ(r.moved, leaving);
+    EXPECT_EQ(f.shell->state().pos, leaving ? (Cell{1, 0}) : (Cell{0, 0}));
+    EXPECT_EQ(f.shell->counters().collision_prevention_events, leaving ? 0 : 1);
+  }
+}
+
 TEST(Shell, SecondBlockForTheSameGoalTriggersTheLegacyBackoff) {
   ShellFixture f;
   f.make({{3, 0}});
