@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
         lat50 = std::max(lat50, f.latency_ms_p50);
         lat99 = std::max(lat99, f.latency_ms_p99);
         late += f.late_samples;
-        coll += f.collisions;
+        coll += out.collisions;
         const RealtimeVerdict v = realtime_verdict(f);
         held += v.held;
         if (!v.held && v.worst().ratio() > worst_ratio) {

@@ -19,7 +19,6 @@ RealtimeReferee::RealtimeReferee(TrialEngine& engine, EventSink* sink)
       bus_(engine.spec().robots),
       horizon_(size_t(n_), 0.0),
       last_move_t_(size_t(n_), -1e300),
-      prev_cell_(engine.spec().starts),
       next_seq_(size_t(n_), 1),
       // Stagnation in simulated time: the simulated span of max_stagnant_events events at the mean step.
       stagnation_s_(double(engine.spec().caps.max_stagnant_events) * engine.spec().scheduler.async_step_mean_s /
@@ -94,22 +93,10 @@ void RealtimeReferee::apply(const RtStep& s, double now_sim, bool is_step) {
           throw RealtimeViolation(who + ": two moves " + std::to_string(t - last_move_t_[size_t(rid)]) +
                                   " simulated s apart (the scheduler's minimum is " +
                                   std::to_string(spec_.scheduler.async_min_delay_s) + " s)");
-        // Collisions: the mover enters a cell another robot holds (swap false), or crosses a robot that
-        // has just come the other way: it holds the mover's cell, having come from the mover's target
-        // cell within the scheduler's longest interval (swap true; a head-on swap is two events: the
-        // first robot's entry into the held cell, then this crossing).
-        for (int o = 0; o < n_; ++o) {
-          if (o == rid) continue;
-          const Cell at = e_.truth().position(o);
-          const bool same = at == to;
-          const bool swap = at == from && prev_cell_[size_t(o)] == to &&
-                            t - last_move_t_[size_t(o)] < spec_.scheduler.async_max_delay_s;
-          if (!same && !swap) continue;
-          collisions_.push_back(CollisionEvent{t, rid, o, to, swap});
-          if (sink_) sink_->collision(collisions_.back());
-        }
+        // Collisions: the engine's rule for every move (CollisionWatch), reported before the move.
+        const size_t seen = e_.collisions().size();
         const MoveEvent moved = e_.apply_move_event(rid, to, t);  // the engine has no sink in real time
-        prev_cell_[size_t(rid)] = from;
+        for (size_t i = seen; sink_ && i < e_.collisions().size(); ++i) sink_->collision(e_.collisions()[i]);
         last_move_t_[size_t(rid)] = t;
         if (sink_) sink_->move(moved);
         break;

@@ -127,9 +127,10 @@ Row tail_columns(const TrialSpec& spec, const TrialOutcome& out, const RunMeta& 
   Row tail{{"bundle_length", i(spec.allocator.bundle_length)},
            {"seed", std::to_string(spec.seed)},
            {"status", status_name(out.status)},
-           {"error", out.error}};
-  // Real time only (virtual-time rows keep the schema): the clock, its scale and figures
-  // (docs/testbed.md "Real time"); in a table mixing both clocks virtual rows leave them empty.
+           {"error", out.error},
+           {"collisions", i(out.collisions)}};  // both clocks: the world's one occupancy rule
+  // Real time only: the clock, its scale and figures (docs/testbed.md "Real time"); in a table mixing
+  // both clocks virtual rows leave them empty.
   if (out.realtime) {
     const RealtimeFigures& rt = *out.realtime;
     const RealtimeVerdict v = realtime_verdict(rt);
@@ -144,7 +145,6 @@ Row tail_columns(const TrialSpec& spec, const TrialOutcome& out, const RunMeta& 
           {"late_samples", i(rt.late_samples)},
           {"late_tolerance_ms", f(rt.late_tolerance_ms())},
           {"delivery_lateness_ms_p99", f(rt.delivery_lateness_ms_p99)},
-          {"collisions", i(rt.collisions)},
           {"realtime", v.name()},
           {"realtime_reason", v.reason()}};
     tail.insert(tail.end(), r.begin(), r.end());

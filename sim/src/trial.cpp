@@ -40,6 +40,7 @@ TrialEngine::TrialEngine(const TrialSpec& spec)
       rng_(spec.seed),
       channel_(spec.channel, spec.robots, spec.seed, spec.scenario.trial_id),
       truth_(Grid{spec.grid_side}, spec.scenario.targets, spec.starts),
+      watch_(spec.starts, spec.scheduler.async_max_delay_s),
       bus_(spec.robots),
       inboxes_(size_t(spec.robots)),
       dropped_(size_t(spec.robots)),
@@ -142,14 +143,16 @@ void count_dropped(BusCounters& bus, int s, int r) {
 }
 
 void TrialEngine::on_move(int rid, Cell pos, double now) {
-  if (sink_)
-    sink_->move(apply_move_event(rid, pos, now));
-  else
-    truth_.apply_move(rid, pos, now);
+  const size_t seen = collisions_.size();
+  const MoveEvent e = apply_move_event(rid, pos, now);
+  if (!sink_) return;
+  for (size_t i = seen; i < collisions_.size(); ++i) sink_->collision(collisions_[i]);
+  sink_->move(e);
 }
 
 MoveEvent TrialEngine::apply_move_event(int rid, Cell pos, double now) {
   MoveEvent e{rid, now, truth_.position(rid), pos, -1, false};
+  watch_.move(rid, e.from, pos, now, truth_.positions(), collisions_);
   const int before = truth_.completed_count();
   if (truth_.apply_move(rid, pos, now))
     for (auto& t : truth_.targets())
@@ -482,6 +485,7 @@ TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> sh
   out.truth = engine.truth();
   out.bus = engine.bus();
   out.rng_draws = engine.rng_draws();
+  out.collisions = long(engine.collisions().size());
   out.channel_trace = engine.channel().take_trace();
   out.shell = std::move(shell);
   out.algorithm = std::move(algorithm);

@@ -48,6 +48,7 @@ std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {
   e << YAML::Key << "clock" << YAML::Value << hexd(o.clock);
   e << YAML::Key << "algorithm" << YAML::Value << YAML::DoubleQuoted << o.algorithm;
   e << YAML::Key << "rng_draws" << YAML::Value << o.rng_draws;
+  e << YAML::Key << "collisions" << YAML::Value << o.collisions;
   e << YAML::Key << "bus" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "robots" << YAML::Value << o.bus.robots;
 #define X(f) e << YAML::Key << #f << YAML::Value << o.bus.f;
@@ -86,7 +87,6 @@ std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {
     e << YAML::Key << "latency_ms_p99" << YAML::Value << hexd(f.latency_ms_p99);
     e << YAML::Key << "late_samples" << YAML::Value << f.late_samples;
     e << YAML::Key << "delivered_samples" << YAML::Value << f.delivered_samples;
-    e << YAML::Key << "collisions" << YAML::Value << f.collisions;
     e << YAML::Key << "min_interval_s" << YAML::Value << hexd(f.min_interval_s);
     e << YAML::Key << "min_delay_s" << YAML::Value << hexd(f.min_delay_s);
     e << YAML::Key << "delivery_lateness_ms_p99" << YAML::Value << hexd(f.delivery_lateness_ms_p99);
@@ -128,6 +128,7 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
     o.clock = parse_hexd(n["clock"].as<std::string>());
     o.algorithm = n["algorithm"].as<std::string>();
     o.rng_draws = n["rng_draws"].as<uint64_t>();
+    o.collisions = n["collisions"].as<long>();
     auto b = n["bus"];
     o.bus = BusCounters(b["robots"].as<int>());
 #define X(f) o.bus.f = b[#f].as<long>();
@@ -169,7 +170,6 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
       f.latency_ms_p99 = parse_hexd(r["latency_ms_p99"].as<std::string>());
       f.late_samples = r["late_samples"].as<long>();
       f.delivered_samples = r["delivered_samples"].as<long>();
-      f.collisions = r["collisions"].as<long>();
       f.min_interval_s = parse_hexd(r["min_interval_s"].as<std::string>());
       f.min_delay_s = parse_hexd(r["min_delay_s"].as<std::string>());
       f.delivery_lateness_ms_p99 = parse_hexd(r["delivery_lateness_ms_p99"].as<std::string>());

@@ -133,12 +133,11 @@ void World::run_realtime() {
   }
   rt_events_ = ref.events();
   rt_clock_ = ref.clock();
-  rt_collisions_ = long(ref.collisions().size());
   rt_bus_ = ref.bus();
   t_end_ = mono_ns();
   if (sink_) sink_->end(EndEvent{rt_clock_, rt_events_, status_name(engine_->status()), engine_->error()});
   log_->info("mission ended (real time, scale {}): {} after {} events, clock {}, {} collisions, {:.1f} ms", rt_scale_,
-             status_name(engine_->status()), rt_events_, rt_clock_, rt_collisions_, (t_end_ - t_started_) / 1e6);
+             status_name(engine_->status()), rt_events_, rt_clock_, engine_->collisions().size(), (t_end_ - t_started_) / 1e6);
 }
 
 void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness_ms, std::vector<double> latency,
@@ -152,7 +151,6 @@ void World::realtime_outcome(TrialOutcome& out, std::vector<double> lateness_ms,
   f.latency_ms_p50 = realtime_quantile(latency, 0.5);
   f.latency_ms_p99 = realtime_quantile(latency, 0.99);
   f.delivered_samples = long(delivered);
-  f.collisions = rt_collisions_;
   const auto& sh = spec_.shell;
   f.min_interval_s = std::max(1e-3, std::min({spec_.scheduler.async_min_delay_s, sh.turn_quarter_s,
                                               sh.collision_intent_settle_s, sh.replan_delay_s, sh.no_goal_delay_s}));

@@ -17,7 +17,7 @@
 //   F,t,sender,seq,receiver,d                         delivered at t (its due time)
 //   F,t,sender,seq,receiver,x,cause                   dropped at t (model|partition|blackout|queue|late)
 //   M,t,robot,fx,fy,tx,ty,target,first               a move (target: 1-based index or 0; first: 0/1)
-//   C,t,a,b,x,y,swap                                  a collision (real time only)
+//   C,t,a,b,x,y,swap                                  a collision (either clock), before its move
 //   E,t,events,status,reason                          the trial's end (reason: the rest of the line)
 // Cells are `x:y`, lists `x:y;x:y;...`, none / empty `-`. Times are simulated seconds written as the
 // shortest text that reads back to the same double. Records appear in the order the world decided them.

@@ -82,7 +82,9 @@ struct MoveEvent {
 };
 
 // Two robots in one cell at once (`swap` false) or crossing each other's cells in one move (`swap`
-// true). Only the real-time clock can produce one; virtual time's shell rules exclude it.
+// true): robot `a` moved into `cell`, which `b` held (or, a swap, `b` had just left it for `a`'s old
+// cell). Both clocks find them with one rule (CollisionWatch, mrtb/sim/collisions.hpp); the shell's
+// intent protocol does not exclude them (docs/testbed.md, "What differs from virtual time", item 4).
 struct CollisionEvent {
   double t = 0.0;
   int a = 0, b = 0;

@@ -4,10 +4,11 @@
 // their own clocks and report each step with its simulated time and the time of their next step (a
 // promise that nothing of that agent comes earlier). The referee takes the reports in simulated-time
 // order (next_robot), checks every action against world truth and the scheduler's rules, applies the
-// moves to the trial engine's truth (visits, credit), counts publishes and per-receiver fates, detects
-// collisions (two robots in one cell, or two robots swapping cells), and ends the trial when every
-// target is done, on stagnation in simulated time, or at the event cap. The DDS world (world/,
-// world_realtime.cpp) only converts reports and waits for them.
+// moves to the trial engine's truth (visits, credit, and collisions: two robots in one cell, or two
+// robots swapping cells, found by the engine's rule of both clocks, CollisionWatch), counts publishes
+// and per-receiver fates, and ends the trial when every target is done, on stagnation in simulated
+// time, or at the event cap. The DDS world (world/, world_realtime.cpp) only converts reports and
+// waits for them.
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -67,7 +68,7 @@ class RealtimeReferee {
   long events() const { return events_; }
   double clock() const { return clock_; }
   const BusCounters& bus() const { return bus_; }
-  const std::vector<CollisionEvent>& collisions() const { return collisions_; }
+  const std::vector<CollisionEvent>& collisions() const { return e_.collisions(); }
 
   // A report's time may exceed the world's clock by this much (wall seconds) before it is "from the future".
   static constexpr double kFutureToleranceWallS = 1e-3;
@@ -83,9 +84,7 @@ class RealtimeReferee {
   double clock_ = 0;
   BusCounters bus_;
   std::vector<double> horizon_, last_move_t_;
-  std::vector<Cell> prev_cell_;
   std::vector<uint32_t> next_seq_;
-  std::vector<CollisionEvent> collisions_;
   double stagnation_s_;
   double progress_t_ = 0;
   int progress_completed_ = 0;

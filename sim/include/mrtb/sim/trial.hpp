@@ -18,6 +18,7 @@
 #include "mrtb/robot/allocator.hpp"
 #include "mrtb/robot/message.hpp"
 #include "mrtb/robot/shell.hpp"
+#include "mrtb/sim/collisions.hpp"
 #include "mrtb/sim/events.hpp"
 
 namespace mrtb {
@@ -146,7 +147,6 @@ struct RealtimeFigures {
   double latency_ms_p50 = 0, latency_ms_p99 = 0;
   long late_samples = 0;       // delivered samples that arrived more than late_tolerance_ms() after their due time
   long delivered_samples = 0;  // samples the channel delivered (the late samples' denominator)
-  long collisions = 0;
   double min_interval_s = 0;  // the shortest step interval of the config (simulated s)
   double min_delay_s = 0;     // the smallest delay the channel emulates (simulated s; 0 = none, or can be 0)
   double delivery_lateness_ms_p99 = 0;  // every delivered sample's arrival - due (wall ms), all links together
@@ -260,6 +260,7 @@ struct TrialOutcome {
   uint64_t rng_draws = 0;
   std::vector<netem::TraceRecord> channel_trace;  // per (message, receiver) fates when channel.trace is on
   std::optional<RealtimeFigures> realtime;        // testbed.clock realtime only
+  long collisions = 0;  // the collisions the world found (CollisionWatch), either clock
 };
 
 class TrialEngine {
@@ -269,9 +270,12 @@ class TrialEngine {
   // ---- calls made on behalf of robots (in publish order) ----
   void on_publish(const Message& m);                                           // in-process: payload travels with it
   void on_publish_meta(int sender, uint32_t seq, Category c, uint32_t bytes);  // DDS world: meta + size
+  // A move: checked for collisions, applied to truth, and reported to the sink (its collisions, then
+  // the move).
   void on_move(int rid, Cell pos, double now);
-  // The move applied to world truth, as the event log records it (the target visited, if any, and
-  // whether this move completed it). on_move uses it when a sink is set; the real-time world always.
+  // The move checked for collisions (CollisionWatch; those found are added to collisions()) and applied
+  // to world truth, as the event log records it (the target visited, if any, and whether this move
+  // completed it). on_move uses it; the real-time referee calls it and reports to its own sink.
   MoveEvent apply_move_event(int rid, Cell pos, double now);
   double backoff_draw(double hi);
 
@@ -291,6 +295,8 @@ class TrialEngine {
   double clock() const { return clock_; }
   const WorldTruth& truth() const { return truth_; }
   const BusCounters& bus() const { return bus_; }
+  // Every collision found so far, in the order of the moves that made them.
+  const std::vector<CollisionEvent>& collisions() const { return collisions_; }
   uint64_t rng_draws() const { return rng_.draws(); }
   const TrialSpec& spec() const { return spec_; }
   netem::Channel& channel() { return channel_; }
@@ -332,6 +338,8 @@ class TrialEngine {
   PyRandom rng_;
   netem::Channel channel_;
   WorldTruth truth_;
+  CollisionWatch watch_;
+  std::vector<CollisionEvent> collisions_;
   BusCounters bus_;
   std::priority_queue<Wake, std::vector<Wake>, WakeLater> wakes_;
   std::priority_queue<Pending, std::vector<Pending>, PendingLater> deliveries_;

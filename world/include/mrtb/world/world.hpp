@@ -173,7 +173,7 @@ class World {
   double rt_scale_ = 0;
   int64_t rt_t0_ = 0;
   bool rt_ended_ = false;
-  long rt_events_ = 0, rt_collisions_ = 0;
+  long rt_events_ = 0;
   double rt_clock_ = 0;
   BusCounters rt_bus_;  // the referee's counts, for the outcome
 };
