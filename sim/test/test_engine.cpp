@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <sstream>
+#include <variant>
+
 #include "mrtb/core/format.hpp"
 #include "mrtb/core/pyrandom.hpp"
 #include "mrtb/sim/tables.hpp"
@@ -215,4 +218,104 @@ TEST(Tables, CommonColumnsAndStepsGini) {
   EXPECT_EQ(t.system_performance.get(0, "workload_gini_steps"), py_repr(gini(steps)));
   EXPECT_EQ(t.robot_performance.size(), 4u);
   EXPECT_EQ(t.target_performance.size(), 2u);
+}
+
+// ---------------- collisions in virtual time (CollisionWatch through the engine) ----------------
+
+namespace {
+struct EventRecorder : EventSink {
+  std::vector<std::variant<MoveEvent, CollisionEvent>> seen;  // moves and collisions, in order
+  void step(const StepEvent&) override {}
+  void publish(const PublishEvent&) override {}
+  void fate(const FateEvent&) override {}
+  void move(const MoveEvent& e) override { seen.emplace_back(e); }
+  void collision(const CollisionEvent& e) override { seen.emplace_back(e); }
+  void end(const EndEvent&) override {}
+};
+std::string tables_csv(const TrialSpec& s, const TrialOutcome& out) {
+  TrialTables t;
+  append_trial(t, s, out, RunMeta{});
+  std::ostringstream o;
+  for (const Table* x : {&t.trial_summary, &t.system_performance, &t.robot_performance, &t.target_performance,
+                         &t.link_performance})
+    x->write_csv(o);
+  return o.str();
+}
+}  // namespace
+
+// The engine applies the occupancy rule to every move: entering a held cell is a collision, reported
+// to the sink before its move, and the move is applied all the same.
+TEST(Collisions, TheEngineReportsAMoveIntoAHeldCellBeforeTheMove) {
+  auto spec = spec_for({{9, 9}});
+  spec.starts = {{5, 5}, {6, 5}, {0, 12}, {0, 18}};
+  TrialEngine e(spec);
+  EventRecorder rec;
+  e.set_event_sink(&rec);
+  e.on_move(1, {7, 5}, 2.0);  // robot 1 moves on east: nobody there
+  e.on_move(0, {6, 5}, 2.1);  // robot 0 follows into the cell it left: no collision
+  EXPECT_TRUE(e.collisions().empty());
+  e.on_move(2, {0, 11}, 2.2);
+  e.on_move(0, {7, 5}, 3.7);  // robot 0 enters robot 1's cell
+  ASSERT_EQ(e.collisions().size(), 1u);
+  const CollisionEvent& c = e.collisions()[0];
+  EXPECT_EQ(c.a, 0);
+  EXPECT_EQ(c.b, 1);
+  EXPECT_EQ(c.cell, (Cell{7, 5}));
+  EXPECT_FALSE(c.swap);
+  EXPECT_DOUBLE_EQ(c.t, 3.7);
+  ASSERT_EQ(rec.seen.size(), 5u);
+  ASSERT_TRUE(std::holds_alternative<CollisionEvent>(rec.seen[3]));
+  ASSERT_TRUE(std::holds_alternative<MoveEvent>(rec.seen[4]));
+  EXPECT_EQ(std::get<MoveEvent>(rec.seen[4]).robot, 0);
+  EXPECT_EQ(e.truth().position(0), (Cell{7, 5}));
+}
+
+// A study trial that collides in virtual time (HIPC B=3, ideal channel, the study's delay, scenario
+// and seed 84, as configs/loss/ideal.yaml runs it): robot 01 enters (12, 5) at 29.550 s while robot
+// 00 is there. The engine counts it, the sink gets it right before that move, the tables say 1, and
+// detecting it changes nothing: the trial without a sink has the same outcome and tables.
+TEST(Collisions, AStudyTrialCollidesInVirtualTimeAndDetectionChangesNothing) {
+  auto scenarios = load_scenarios(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", 19,
+                                  edge_even_starts(19, 4));
+  ASSERT_GT(scenarios.size(), 84u);
+  TrialSpec s = spec_for(scenarios[84].targets, 84);
+  s.scenario = scenarios[84];
+  ASSERT_EQ(s.scenario.trial_id, 84);
+  s.allocator.name = "hipc";
+  s.allocator.bundle_length = 3;
+  EventRecorder rec;
+  const TrialOutcome out = run_trial_inproc(s, &rec);
+  ASSERT_EQ(out.status, TrialStatus::Completed) << out.error;
+  EXPECT_EQ(out.collisions, 1);
+  size_t at = rec.seen.size();
+  for (size_t i = 0; i < rec.seen.size(); ++i)
+    if (std::holds_alternative<CollisionEvent>(rec.seen[i])) at = i;
+  ASSERT_LT(at + 1, rec.seen.size()) << "no collision reported, or none before a move";
+  const CollisionEvent& c = std::get<CollisionEvent>(rec.seen[at]);
+  EXPECT_EQ(c.a, 1);
+  EXPECT_EQ(c.b, 0);
+  EXPECT_EQ(c.cell, (Cell{12, 5}));
+  EXPECT_FALSE(c.swap);
+  EXPECT_NEAR(c.t, 29.550, 5e-4);
+  const MoveEvent& m = std::get<MoveEvent>(rec.seen[at + 1]);
+  EXPECT_EQ(m.robot, 1);
+  EXPECT_EQ(m.to, (Cell{12, 5}));
+  EXPECT_EQ(m.t, c.t);
+  // Robot 00's last move before it went into (12, 5), and it had not left.
+  std::optional<Cell> zero_at;
+  for (size_t i = 0; i < at; ++i)
+    if (auto* mv = std::get_if<MoveEvent>(&rec.seen[i]); mv && mv->robot == 0) zero_at = mv->to;
+  EXPECT_EQ(zero_at, (Cell{12, 5}));
+
+  const TrialOutcome bare = run_trial_inproc(s);
+  EXPECT_EQ(bare.collisions, 1);
+  EXPECT_EQ(bare.events, out.events);
+  EXPECT_EQ(bare.clock, out.clock);
+  EXPECT_EQ(bare.rng_draws, out.rng_draws);
+  const std::string t = tables_csv(s, out);
+  EXPECT_EQ(tables_csv(s, bare), t);
+  TrialTables tabs;
+  append_trial(tabs, s, out, RunMeta{});
+  EXPECT_EQ(tabs.system_performance.get(0, "collisions"), "1");
+  EXPECT_EQ(tabs.robot_performance.get(3, "collisions"), "1");  // a trial figure, on every row
 }

@@ -15,6 +15,7 @@
 #include <functional>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "mrtb/core/errors.hpp"
 #include "mrtb/core/scenario.hpp"
@@ -455,6 +456,45 @@ TEST(DdsEventLog, EqualsTheInprocLogByteForByte) {
     EXPECT_TRUE(a == b) << name << ": the DDS event log differs from the in-process one (" << a.size() << " vs "
                         << b.size() << " bytes)";
   }
+  const uint64_t sid = runner.last_stats().session_id;
+  runner.end_session();
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+}
+
+// Collisions in virtual time over DDS: the DDS world runs the engine's occupancy rule (CollisionWatch)
+// on the moves the agents report, as the in-process runner does on its shells' moves. Trials 83-85 of
+// configs/loss/ideal.yaml (84: robot 01 enters (12, 5) while robot 00 is there) and 19-21 of
+// bernoulli.yaml (20 collides): the count, the tables and the event log with its C record are the
+// in-process runner's, byte for byte.
+TEST(DdsEventLog, VirtualTimeCollisionsEqualTheInprocOnesWithTheirRecord) {
+  const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "configs/loss";
+  dds::DdsRunner runner(opts());
+  InprocRunner inproc;
+  long seen = 0;
+  for (auto [name, first, colliding] : {std::tuple{"ideal", 83, 84}, std::tuple{"bernoulli", 19, 20}}) {
+    RunConfig cfg = load_run_config((dir / (std::string(name) + ".yaml")).string());
+    cfg.event_log = EventLogMode::On;
+    cfg.mission.first_trial = first;
+    cfg.mission.num_trials = 3;
+    for (const Scenario& sc : load_selected_scenarios(cfg)) {
+      const std::string what = std::string(name) + " trial " + std::to_string(sc.trial_id);
+      TrialSpec spec = make_trial_spec(cfg, sc);
+      std::string d = tmpdir("coll-" + std::string(name) + "-" + std::to_string(sc.trial_id));
+      TrialOutcome ref = inproc.run(cfg, spec, d + "/inproc");
+      TrialOutcome got = runner.run(cfg, spec, d + "/dds");
+      ASSERT_EQ(got.status, ref.status) << what << ": " << got.error;
+      EXPECT_EQ(got.collisions, ref.collisions) << what;
+      EXPECT_EQ(ref.collisions, sc.trial_id == colliding ? 1 : 0) << what;
+      EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << what;
+      const std::string a = read_all(d + "/inproc/events.csv"), b = read_all(d + "/dds/events.csv");
+      EXPECT_TRUE(a == b) << what << ": the DDS event log differs from the in-process one";
+      long records = 0;
+      for (size_t at = a.find("\nC,"); at != std::string::npos; at = a.find("\nC,", at + 1)) ++records;
+      EXPECT_EQ(records, ref.collisions) << what;
+      seen += got.collisions;
+    }
+  }
+  EXPECT_EQ(seen, 2);
   const uint64_t sid = runner.last_stats().session_id;
   runner.end_session();
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());

@@ -79,6 +79,7 @@ void expect_replay_equals_tables(const std::string& run) {
     EXPECT_EQ(s.status, row["status"]);
     EXPECT_EQ(cells_text(s.pos), row["robot_end_locations"]) << run << " trial " << id;
     EXPECT_EQ(std::to_string(s.events), row["events_processed"]);
+    EXPECT_EQ(std::to_string(s.collisions), row["collisions"]) << run << " trial " << id;
     int done = 0;
     for (int f : s.finder) done += f >= 0;
     EXPECT_EQ(std::to_string(done), row["completed_target_count"]);
@@ -161,6 +162,43 @@ TEST(Replay, FinalStateEqualsTheTablesForBothRunners) {
     const std::string f = "/trials/trial_" + std::to_string(t) + "/events.csv";
     EXPECT_TRUE(read_text(d + "/inproc" + f) == read_text(d + "/dds" + f)) << f;
   }
+}
+
+// Virtual time finds collisions with the real-time rule (CollisionWatch): the study's HIPC B=3 ideal
+// trial 84 (configs/loss/ideal.yaml) has one, robot 01 entering (12, 5) while robot 00 is there. Its
+// log holds the C record just before that move, the tables count it, and the replay and the picture
+// show it.
+TEST(Replay, AVirtualTimeCollisionIsLoggedCountedAndPictured) {
+  const std::string d = tmpdir("vcoll");
+  const std::string out = d + "/r";
+  ASSERT_EQ(run_mrtb({"run", std::string(MRTB_SOURCE_DIR) + "/configs/loss/ideal.yaml", "--transport", "inproc",
+                      "--first-trial", "84", "--num-trials", "1", "--out", out, "--quiet"},
+                     d + "/run.log"),
+            0)
+      << read_text(d + "/run.log");
+  const std::string trial = out + "/trials/trial_84";
+  const std::string text = read_text(trial + "/events.csv");
+  const size_t c = text.find("\nC,");
+  ASSERT_NE(c, std::string::npos) << "no C record";
+  EXPECT_EQ(text.find("\nC,", c + 1), std::string::npos) << "one C record";
+  const std::string rec = text.substr(c + 1, text.find('\n', c + 1) - c - 1);
+  EXPECT_EQ(rec.rfind("C,29.5", 0), 0u) << rec;
+  EXPECT_EQ(rec.substr(rec.size() - 11), ",1,0,12,5,0") << rec;
+  const std::string t = rec.substr(2, rec.find(',', 2) - 2);
+  EXPECT_EQ(text.find("\nM," + t + ",1,11,5,12,5,", c), text.find('\n', c + 1)) << "its move comes next";
+  const auto rows = table(out + "/system_performance.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].at("collisions"), "1");
+  const EventLog log = read_event_log(trial + "/events.csv");
+  EXPECT_EQ(state_after(log, log.events.size()).collisions, 1);
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/v.png"}, d + "/plot.log"), 0) << read_text(d + "/plot.log");
+  const auto coll = dat_index(read_text(d + "/v.dat"), "collisions");
+  ASSERT_EQ(coll.size(), 1u);
+  EXPECT_EQ(coll[0].rfind("12 5 29.5", 0), 0u) << coll[0];
+  EXPECT_NE(coll[0].find(" 1 0 0 \"collision 01/00 29.5s\""), std::string::npos) << coll[0];
+  const std::string gp = read_text(d + "/v.gp");
+  EXPECT_NE(gp.find("  1 collision\\n"), std::string::npos) << "the title counts it";
+  EXPECT_NE(gp.find("title 'collision (1)'"), std::string::npos);
 }
 
 // The real-time world writes the same log from the agents' reports and its own grid truth: replaying it
@@ -424,7 +462,8 @@ TEST(Replay, PictureTimelineShowsEachDropCauseAndTheMapACollision) {
               std::string::npos)
         << k;
 
-  // A collision record (the real-time world's) before the end: marked on the map and the timeline.
+  // A collision record (as either clock's world writes one) before the end: marked on the map and the
+  // timeline.
   std::string text = read_text(trial + "/events.csv");
   const size_t end = text.rfind("\nE,") + 1;
   text.insert(end, "C,31.5,0,1,7,8,1\n");
