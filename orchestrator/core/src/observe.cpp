@@ -176,7 +176,9 @@ std::string render_frame(const ReplayState& s, const FrameOptions& o) {
   }
   out << "trial " << s.h.trial_id << "  seed " << s.h.seed << "  " << s.h.allocator << " B=" << s.h.bundle_length << "  "
       << s.h.channel << "  t=" << fixed(s.clock, 3) << " s  event " << s.events << "  targets " << done << "/"
-      << s.h.targets.size() << "  " << state_word(s) << "\n";
+      << s.h.targets.size();
+  if (s.collisions > 0) out << "  " << s.collisions << (s.collisions == 1 ? " collision" : " collisions");
+  out << "  " << state_word(s) << "\n";
   out << "   +" << std::string(size_t(3 * g), '-') << "+\n";
   auto rows = grid_rows(s, o.paths);
   for (int y = 0; y < g; ++y) {

@@ -191,6 +191,12 @@ TEST(Replay, AVirtualTimeCollisionIsLoggedCountedAndPictured) {
   EXPECT_EQ(rows[0].at("collisions"), "1");
   const EventLog log = read_event_log(trial + "/events.csv");
   EXPECT_EQ(state_after(log, log.events.size()).collisions, 1);
+  // The replay's frames say so from the collision on: not at 29 s, at 30 s.
+  ASSERT_EQ(run_mrtb({"replay", trial, "--at", "29"}, d + "/at29.txt"), 0);
+  EXPECT_EQ(read_text(d + "/at29.txt").find("collision"), std::string::npos) << read_text(d + "/at29.txt");
+  ASSERT_EQ(run_mrtb({"replay", trial, "--at", "30"}, d + "/at30.txt"), 0);
+  const std::string at30 = read_text(d + "/at30.txt");
+  EXPECT_NE(at30.substr(0, at30.find('\n')).find("targets 6/10  1 collision  running"), std::string::npos) << at30;
   ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/v.png"}, d + "/plot.log"), 0) << read_text(d + "/plot.log");
   const auto coll = dat_index(read_text(d + "/v.dat"), "collisions");
   ASSERT_EQ(coll.size(), 1u);
