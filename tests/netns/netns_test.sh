@@ -170,7 +170,8 @@ for t in trial_summary system_performance robot_performance target_performance l
   cmp -s "$WORK/dds/$t.csv" "$WORK/inproc/$t.csv" || { diff "$WORK/dds/$t.csv" "$WORK/inproc/$t.csv" | head -5 >&2; fail "$t.csv differs from in-process"; }
 done
 grep -q ',ok,' "$WORK/dds/trial_summary.csv" || fail "no trial ok"
-grep -q ',error,' "$WORK/dds/trial_summary.csv" && fail "a trial failed"
+# a row (not the header, which names the error column) whose status is error
+tail -n +2 "$WORK/dds/trial_summary.csv" | grep -q ',error,' && fail "a trial failed"
 
 # ---- it really ran on the three hosts, over their veth interfaces ----
 t0=$WORK/dds/trials/trial_0
