@@ -6,6 +6,26 @@ include(GoogleTest)
 add_library(mrtb_test_support INTERFACE)
 target_include_directories(mrtb_test_support INTERFACE ${CMAKE_SOURCE_DIR}/tests)
 
+# Test programs compile once what nearly all of them include: GoogleTest and the standard headers the
+# tests use most, as one precompiled header that every test program reuses (parsing them is about half
+# of a test file's compile time). MRTB_TEST_PCH=OFF compiles each test file on its own.
+option(MRTB_TEST_PCH "Precompile the headers the test programs share" ON)
+# The tests' own code needs no more than -Og: what they test is the modules' libraries, compiled with
+# the build type's flags; at -O3 code generation is ~60 % of a test file's compile time for no gain.
+set(MRTB_TEST_OPT "$<$<CONFIG:Release,RelWithDebInfo>:-Og>")
+if(MRTB_TEST_PCH)
+  file(WRITE ${CMAKE_BINARY_DIR}/generated/mrtb_test_pch.cpp "// the test programs' precompiled header\n")
+  add_library(mrtb_test_pch STATIC ${CMAKE_BINARY_DIR}/generated/mrtb_test_pch.cpp)
+  target_link_libraries(mrtb_test_pch PRIVATE GTest::gtest GTest::gmock)
+  target_compile_options(mrtb_test_pch PRIVATE ${MRTB_TEST_OPT})
+  target_compile_definitions(mrtb_test_pch PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                                   MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  target_precompile_headers(mrtb_test_pch PRIVATE
+    <gtest/gtest.h> <gmock/gmock.h>
+    <algorithm> <atomic> <chrono> <cmath> <cstdio> <cstdlib> <filesystem> <fstream> <functional> <map>
+    <memory> <optional> <random> <set> <sstream> <string> <thread> <vector>)
+endif()
+
 # mrtb_test_executable(<exe> (MODULE <target> | LINK <target>...) SOURCES <file>... [DEPENDS <target>...])
 #   A GoogleTest program. MODULE: a module's own test, linking that module alone; it takes the module's
 #   layer, so the layering check stops it from linking anything above. LINK: a system test (tests/),
@@ -17,6 +37,10 @@ function(mrtb_test_executable exe)
                                        GTest::gtest_main)
   target_compile_definitions(${exe} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                             MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  target_compile_options(${exe} PRIVATE ${MRTB_TEST_OPT})
+  if(MRTB_TEST_PCH)
+    target_precompile_headers(${exe} REUSE_FROM mrtb_test_pch)
+  endif()
   if(T_MODULE)
     get_target_property(layer ${T_MODULE} MRTB_LAYER)
     mrtb_layer(${exe} ${layer} PEERS ${T_MODULE})
