@@ -6,24 +6,28 @@ include(GoogleTest)
 add_library(mrtb_test_support INTERFACE)
 target_include_directories(mrtb_test_support INTERFACE ${CMAKE_SOURCE_DIR}/tests)
 
-# Test programs compile once what nearly all of them include: GoogleTest and the standard headers the
-# tests use most, as one precompiled header that every test program reuses (parsing them is about half
-# of a test file's compile time). MRTB_TEST_PCH=OFF compiles each test file on its own.
+# Test programs compile once what nearly all of them include: GoogleTest, yaml-cpp (through the
+# description headers) and the standard headers the tests use most, as one precompiled header that
+# every test program reuses (parsing them was about half of a test file's compile time). The tests' own
+# code needs no more than -Og: what they test is the modules' libraries, compiled with the build type's
+# flags, and at -O3 code generation was the other half. (-O1 is not used: GCC 12 gives false
+# -Warray-bounds errors for std::string there; for the same kind of reason the libraries get no
+# precompiled header: at -O3 GCC 12 reports -Wstringop-overflow inside std::string when it comes from one.)
+# With ccache, set its sloppiness to pch_defines,time_macros (or configure with -DMRTB_TEST_PCH=OFF),
+# else ccache does not cache the test files' compiles.
 option(MRTB_TEST_PCH "Precompile the headers the test programs share" ON)
-# The tests' own code needs no more than -Og: what they test is the modules' libraries, compiled with
-# the build type's flags; at -O3 code generation is ~60 % of a test file's compile time for no gain.
 set(MRTB_TEST_OPT "$<$<CONFIG:Release,RelWithDebInfo>:-Og>")
 if(MRTB_TEST_PCH)
   file(WRITE ${CMAKE_BINARY_DIR}/generated/mrtb_test_pch.cpp "// the test programs' precompiled header\n")
   add_library(mrtb_test_pch STATIC ${CMAKE_BINARY_DIR}/generated/mrtb_test_pch.cpp)
-  target_link_libraries(mrtb_test_pch PRIVATE GTest::gtest GTest::gmock)
+  target_link_libraries(mrtb_test_pch PRIVATE GTest::gtest GTest::gmock yaml-cpp)
   target_compile_options(mrtb_test_pch PRIVATE ${MRTB_TEST_OPT})
   target_compile_definitions(mrtb_test_pch PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                                    MRTB_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   target_precompile_headers(mrtb_test_pch PRIVATE
-    <gtest/gtest.h> <gmock/gmock.h>
-    <algorithm> <atomic> <chrono> <cmath> <cstdio> <cstdlib> <filesystem> <fstream> <functional> <map>
-    <memory> <optional> <random> <set> <sstream> <string> <thread> <vector>)
+    <gtest/gtest.h> <gmock/gmock.h> <yaml-cpp/yaml.h>
+    <algorithm> <atomic> <chrono> <cmath> <cstdint> <cstdio> <cstdlib> <filesystem> <fstream> <functional>
+    <map> <memory> <optional> <random> <set> <sstream> <string> <thread> <vector>)
 endif()
 
 # mrtb_test_executable(<exe> (MODULE <target> | LINK <target>...) SOURCES <file>... [DEPENDS <target>...])
