@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the study's report and figures (docs/figures/study-report.md, fig_q_curves.png,
-# fig_references.png: the bundle-length study) and the four channel sweeps of
+# fig_references.png: the bundle-length study; fig_baselines.png: configs/campaigns/allocator-specs.yaml) and the four channel sweeps of
 # docs/figures/beyond-the-paper.md (docs/figures/beyond-the-paper/SWEEP/), each from an in-process run
 # of its campaign and `mrtb analyze`, so that what the docs show comes from a run, not from typing; the
 # text of beyond-the-paper.md is then written from the stored tables by scripts/beyond-the-paper.py
@@ -31,6 +31,13 @@ run_campaign configs/campaigns/bundle-length-study.yaml "$out"
 cp "$out/analysis/report.md" docs/figures/study-report.md
 cp "$out/analysis/fig_q_curves.png" "$out/analysis/fig_references.png" docs/figures/
 
+# Allocator specs beside a bound-free baseline (140 runs): the example of fig_baselines.
+out="$RUNS/allocator-specs"
+echo "docs-figures: allocator specs -> $out"
+run_campaign configs/campaigns/allocator-specs.yaml "$out"
+"$MRTB" analyze "$out" --out "$out/analysis" --quiet
+cp "$out/analysis/fig_baselines.png" docs/figures/
+
 # The analysis of each sweep: its channels in increasing severity (the reference first) and axis.
 declare -A ARGS=(
   [loss]='--drop-unpaired --channels bernoulli_0.0=0,bernoulli_0.05=0.05,bernoulli_0.1=0.1,bernoulli_0.15=0.15,bernoulli_0.25=0.25,bernoulli_0.35=0.35,bernoulli_0.5=0.5'
@@ -60,5 +67,5 @@ for s in loss burst delay rate; do
   if [ "$s" = rate ]; then /usr/bin/python3 scripts/beyond-the-paper.py links "$out/link_performance.csv" "$dest/link_summary.csv"; fi
 done
 /usr/bin/python3 scripts/beyond-the-paper.py write docs/figures
-echo "docs-figures: docs/figures/study-report.md, fig_q_curves.png, fig_references.png and"
+echo "docs-figures: docs/figures/study-report.md, fig_q_curves.png, fig_references.png, fig_baselines.png and"
 echo "docs-figures: docs/figures/beyond-the-paper/{loss,burst,delay,rate} and beyond-the-paper.md rewritten"
