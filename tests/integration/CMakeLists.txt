@@ -16,7 +16,7 @@ add_test(NAME dds_smoke COMMAND test_smoke)
 set_tests_properties(dds_smoke PROPERTIES LABELS "smoke;integration" TIMEOUT 120)
 # Real time (docs/testbed.md "Real time"): label realtime; the two-robot run also smoke.
 if(MRTB_SOAK_TESTS)
-  mrtb_test_executable(test_realtime LINK mrtb_testbed SOURCES test_realtime.cpp DEPENDS mrtb mrtb-world mrtb-agent)
+  mrtb_test_executable(test_realtime LINK mrtb_testbed SOURCES test_realtime.cpp test_realtime_verdict.cpp DEPENDS mrtb mrtb-world mrtb-agent)
   gtest_discover_tests(test_realtime DISCOVERY_TIMEOUT 60 TEST_FILTER "-RealtimeSmoke.*" PROPERTIES LABELS realtime TIMEOUT 600)
   add_test(NAME realtime_smoke COMMAND test_realtime --gtest_filter=RealtimeSmoke.*)
   set_tests_properties(realtime_smoke PROPERTIES LABELS "realtime;smoke" TIMEOUT 300)

@@ -1,12 +1,8 @@
 // The figures of `mrtb analyze`: gnuplot data and scripts, drawn by running gnuplot.
 #include "output_internal.hpp"
 
-#include <fcntl.h>
-#include <sys/wait.h>
 #include <unistd.h>
 #include <algorithm>
-#include <cerrno>
-#include <cstring>
 #include <sstream>
 
 namespace mrtb::analysis::output {
@@ -468,7 +464,6 @@ Figure fig_sweep_q(const Dataset& d, const Results& r, const Options& opt) {
   return f;
 }
 
-// Runs `gnuplot script` with the working directory `dir`; returns "" on success, else a message.
 // Bound-free baselines against each allocator at its reference B (docs/analysis.md "Baselines"): D with
 // its interval per (baseline, allocator), one panel per objective, one colour per channel.
 Figure fig_baselines(const Dataset& d, const Results& r) {
@@ -536,37 +531,6 @@ Figure fig_baselines(const Dataset& d, const Results& r) {
   gp << "  unset multiplot\n  set output\n}\n";
   f.script = gp.str();
   return f;
-}
-
-std::string run_gnuplot(const std::string& gnuplot, const fs::path& dir, const std::string& script) {
-  const std::string log = (dir / "gnuplot.log").string();
-  const std::string dirs = dir.string();
-  const pid_t pid = fork();
-  if (pid < 0) return std::string("fork failed: ") + std::strerror(errno);
-  if (pid == 0) {
-    if (chdir(dirs.c_str()) != 0) _exit(126);
-    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    if (fd >= 0) {
-      dup2(fd, 1);
-      dup2(fd, 2);
-      close(fd);
-    }
-    const int devnull = open("/dev/null", O_RDONLY);
-    if (devnull >= 0) {
-      dup2(devnull, 0);
-      close(devnull);
-    }
-    execl(gnuplot.c_str(), gnuplot.c_str(), script.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return std::string("waitpid failed: ") + std::strerror(errno);
-  }
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return {};
-  if (WIFEXITED(status))
-    return "gnuplot exited with status " + std::to_string(WEXITSTATUS(status)) + " on " + script + " (see gnuplot.log)";
-  return "gnuplot was killed by signal " + std::to_string(WTERMSIG(status)) + " on " + script;
 }
 
 }  // namespace

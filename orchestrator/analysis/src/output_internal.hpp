@@ -76,6 +76,10 @@ void write_file(const std::filesystem::path& p, const std::string& content);
 /// Writes the tidy CSV tables (docs/analysis.md "Output") into `dir`.
 void write_tables(const std::filesystem::path& dir, const Dataset& d, const Results& r, const Options& opt);
 
+/// Runs `gnuplot script` (the path `gnuplot`) with the working directory `dir`, its output appended to
+/// dir/gnuplot.log; returns "" on success, else a message (gnuplot.cpp).
+std::string run_gnuplot(const std::string& gnuplot, const std::filesystem::path& dir, const std::string& script);
+
 /// Writes each figure's .dat and .gp into `dir` and draws it with opt.gnuplot when that is executable.
 /// Returns the names of the figures drawn (png and svg present); adds a warning to `r` for each one not drawn.
 std::vector<std::string> draw_figures(const std::filesystem::path& dir, const Dataset& d, Results& r,
