@@ -101,13 +101,21 @@ if ! unshare -m --propagation private true 2>/dev/null; then
   exit 0
 fi
 
-# /tmp itself, in a private mount namespace on a tmpfs of its own (which hides $WORK if it is in /tmp:
-# the namespace's files are made after the mount, from the source folder).
+# /tmp itself, in a private mount namespace on a tmpfs of its own. The tmpfs hides whatever lives in
+# /tmp ($WORK, and the source and build folders when the repository was cloned there), so the
+# programs, the config and its scenarios are copied in after the mount, through directory descriptors
+# opened before it.
 unshare -m --propagation private env -u XDG_RUNTIME_DIR MRTB="$MRTB" SRC="$SRC" bash -euo pipefail -c '
   fail() { echo "FAIL: $*" >&2; exit 1; }
+  exec 7<"$SRC" 8<"$(dirname "$MRTB")"
   mount -t tmpfs -o mode=1777 mrtb-lease-test /tmp
   cd /tmp
-  sed -e "s#scenarios/#$SRC/configs/scenarios/#" -e "s/num_trials: 2/num_trials: 1/" "$SRC/configs/smoke-2robots.yaml" >c.yaml
+  mkdir -m 700 /tmp/bin /tmp/scenarios
+  for p in mrtb mrtb-world mrtb-agent mrtb-zygote; do cp /proc/self/fd/8/$p /tmp/bin/; done
+  MRTB=/tmp/bin/mrtb
+  cp /proc/self/fd/7/configs/scenarios/* /tmp/scenarios/
+  sed -e "s#scenarios/#/tmp/scenarios/#" -e "s/num_trials: 2/num_trials: 1/" /proc/self/fd/7/configs/smoke-2robots.yaml >c.yaml
+  exec 7<&- 8<&-
   mkdir -m 700 /tmp/decoy && echo keep >/tmp/decoy/file
   ln -s /tmp/decoy /tmp/mrtb-domains && ln -s /tmp/decoy /tmp/mrtb-domains-0
   rc=0
