@@ -93,12 +93,9 @@ void RealtimeReferee::apply(const RtStep& s, double now_sim, bool is_step) {
           throw RealtimeViolation(who + ": two moves " + std::to_string(t - last_move_t_[size_t(rid)]) +
                                   " simulated s apart (the scheduler's minimum is " +
                                   std::to_string(spec_.scheduler.async_min_delay_s) + " s)");
-        // Collisions: the engine's rule for every move (CollisionWatch), reported before the move.
-        const size_t seen = e_.collisions().size();
-        const MoveEvent moved = e_.apply_move_event(rid, to, t);  // the engine has no sink in real time
-        for (size_t i = seen; sink_ && i < e_.collisions().size(); ++i) sink_->collision(e_.collisions()[i]);
+        // Collisions are the engine's rule for every move (CollisionWatch), reported before the move.
+        e_.apply_move(rid, to, t, sink_);
         last_move_t_[size_t(rid)] = t;
-        if (sink_) sink_->move(moved);
         break;
       }
     }

@@ -142,23 +142,18 @@ void count_dropped(BusCounters& bus, int s, int r) {
   bus.link_dropped[size_t(s * bus.robots + r)] += 1;
 }
 
-void TrialEngine::on_move(int rid, Cell pos, double now) {
-  const size_t seen = collisions_.size();
-  const MoveEvent e = apply_move_event(rid, pos, now);
-  if (!sink_) return;
-  for (size_t i = seen; i < collisions_.size(); ++i) sink_->collision(collisions_[i]);
-  sink_->move(e);
-}
-
-MoveEvent TrialEngine::apply_move_event(int rid, Cell pos, double now) {
+void TrialEngine::apply_move(int rid, Cell pos, double now, EventSink* sink) {
   MoveEvent e{rid, now, truth_.position(rid), pos, -1, false};
+  const size_t seen = collisions_.size();
   watch_.move(rid, e.from, pos, now, truth_.positions(), collisions_);
   const int before = truth_.completed_count();
   if (truth_.apply_move(rid, pos, now))
     for (auto& t : truth_.targets())
       if (t.cell == pos) e.target = t.index;
   e.first_visit = truth_.completed_count() > before;
-  return e;
+  if (!sink) return;
+  for (size_t i = seen; i < collisions_.size(); ++i) sink->collision(collisions_[i]);
+  sink->move(e);
 }
 
 double TrialEngine::backoff_draw(double hi) { return rng_.uniform(0.0, hi); }

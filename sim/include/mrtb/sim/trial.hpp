@@ -270,13 +270,13 @@ class TrialEngine {
   // ---- calls made on behalf of robots (in publish order) ----
   void on_publish(const Message& m);                                           // in-process: payload travels with it
   void on_publish_meta(int sender, uint32_t seq, Category c, uint32_t bytes);  // DDS world: meta + size
-  // A move: checked for collisions, applied to truth, and reported to the sink (its collisions, then
-  // the move).
-  void on_move(int rid, Cell pos, double now);
+  // A move, reported to the engine's sink: apply_move(rid, pos, now, event_sink()).
+  void on_move(int rid, Cell pos, double now) { apply_move(rid, pos, now, sink_); }
   // The move checked for collisions (CollisionWatch; those found are added to collisions()) and applied
-  // to world truth, as the event log records it (the target visited, if any, and whether this move
-  // completed it). on_move uses it; the real-time referee calls it and reports to its own sink.
-  MoveEvent apply_move_event(int rid, Cell pos, double now);
+  // to world truth; reported to `sink` when there is one, as the event log records it: its collisions,
+  // then the move (the target visited, if any, and whether this move completed it). The real-time
+  // referee calls it with its own sink (the engine has none in real time).
+  void apply_move(int rid, Cell pos, double now, EventSink* sink);
   double backoff_draw(double hi);
 
   // ---- the loop (model.md §4.2) ----
