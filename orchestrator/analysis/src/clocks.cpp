@@ -4,6 +4,7 @@
 #include "mrtb/analysis/stats.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -48,7 +49,8 @@ std::vector<std::string> realtime_clocks(const Dataset& d) {
 class SetComparison {
  public:
   SetComparison(const Dataset& d, const SetData& s, const Options& opt, ClockComparison& out)
-      : d_(d), s_(s), out_(out), k_(d.nch() / 2), nb_(d.nb()), all_b_(nb_, 1) {
+      : d_(d), s_(s), opt_(opt), out_(out), k_(d.nch() / 2), nb_(d.nb()), all_b_(nb_, 1), no_b1_(nb_, 1) {
+    no_b1_[0] = 0;
     mu_ = (s.y.colwise().sum().transpose() / static_cast<double>(s.n())).eval();
     const auto R = static_cast<std::size_t>(opt.resamples);
     m_.resize(static_cast<Eigen::Index>(R), s.y.cols());
@@ -61,7 +63,7 @@ class SetComparison {
     }
   }
 
-  void run() {
+  void run(bool primary) {
     for (std::size_t a = 0; a < d_.allocators.size(); ++a)
       for (int o : {kJSum, kJMax}) {
         for (int c = 0; c < k_; ++c) {
@@ -74,6 +76,7 @@ class SetComparison {
         }
       }
     for (std::size_t a = 0; a < d_.allocators.size(); ++a) objective_transfer(a);
+    if (primary) crossfit();  // primary set only, as section 4
   }
 
  private:
@@ -214,6 +217,19 @@ class SetComparison {
                 fmt(f.realtime_value, "%+.2f") + " % real time; difference " + ci(f.diff, "%+.2f") +
                 (excludes_zero(f.diff) ? ": the clocks differ" : ": no evidence the clocks differ");
     out_.findings.push_back(f);
+    if (o != kJSum) return;  // for J_max's own references the consequence is R itself
+    // The J_max consequence of each clock's J_sum references: J_max under c at the same two B.
+    auto jv = [&](auto at) { return pct_ratio(at(col(a, c, kJMax, bi_v)), at(col(a, c, kJMax, bl_v))); };
+    auto jr = [&](auto at) { return pct_ratio(at(col(a, c + k_, kJMax, bi_r)), at(col(a, c + k_, kJMax, bl_r))); };
+    ClockFinding g = finding(a, kJSum, c, "jmax_consequence");
+    g.virtual_value = jv([&](std::size_t cc) { return mu(cc); });
+    g.realtime_value = jr([&](std::size_t cc) { return mu(cc); });
+    g.diff = boot([&](auto at) { return jr(at) - jv(at); });
+    g.verdict = d_.allocators[a] + ": J_max consequence of the J_sum references under " + label(c) + " = " +
+                fmt(g.virtual_value, "%+.2f") + " % virtual, " + fmt(g.realtime_value, "%+.2f") +
+                " % real time; difference " + ci(g.diff, "%+.2f") +
+                (excludes_zero(g.diff) ? ": the clocks differ" : ": no evidence the clocks differ");
+    out_.findings.push_back(g);
   }
 
   // T(a) under the reference channel per clock and the difference.
@@ -233,12 +249,120 @@ class SetComparison {
     out_.findings.push_back(f);
   }
 
+  // Cross-fitting per clock: section 4's rows (communication per (a, o, lossy c), objective transfer
+  // over all B and over B != 1), each computed in both clocks on the same folds. The folds come from
+  // section 4's stream (`crossfit/<set>/<r>`), so on the same scenarios the virtual penalties are
+  // section 4's.
+  void crossfit() {
+    const std::size_t n = s_.n();
+    if (n < static_cast<std::size_t>(opt_.folds)) {
+      out_.notes.push_back("cross-fitting per clock skipped for scenario set '" + s_.name + "': " +
+                           std::to_string(n) + " scenarios < " + std::to_string(opt_.folds) + " folds");
+      return;
+    }
+    const int reps = n == static_cast<std::size_t>(opt_.folds) ? 1 : opt_.reps;  // leave-one-out: once
+    const std::size_t first = out_.crossfit.size();
+    for (std::size_t a = 0; a < d_.allocators.size(); ++a) {
+      for (int o : {kJSum, kJMax})
+        for (int c = 1; c < k_; ++c) out_.crossfit.push_back(cf_row(a, "communication", o, c, reps));
+      out_.crossfit.push_back(cf_row(a, "objective", kJMax, kIdeal, reps));
+      if (nb_ >= 2) out_.crossfit.push_back(cf_row(a, "objective_excl_B1", kJMax, kIdeal, reps));
+    }
+    const std::size_t rows = out_.crossfit.size() - first;
+    std::vector<std::array<std::vector<double>, 2>> pen(rows);  // per row and clock: penalty per repetition
+    const auto K = static_cast<std::size_t>(opt_.folds);
+    Eigen::MatrixXd fold_sum(static_cast<Eigen::Index>(K), s_.y.cols());
+    for (int rep = 1; rep <= reps; ++rep) {
+      const auto folds =
+          make_folds(n, opt_.folds, derive_seed(opt_.seed, "crossfit/" + s_.name + "/" + std::to_string(rep)));
+      for (std::size_t k = 0; k < K; ++k) {
+        fold_sum.row(static_cast<Eigen::Index>(k)).setZero();
+        for (std::size_t i : folds[k])
+          fold_sum.row(static_cast<Eigen::Index>(k)) += s_.y.row(static_cast<Eigen::Index>(i));
+      }
+      const Eigen::RowVectorXd total = fold_sum.colwise().sum();
+      std::vector<std::array<double, 2>> sum(rows, {0.0, 0.0});
+      for (std::size_t k = 0; k < K; ++k) {
+        const Eigen::RowVectorXd train = total - fold_sum.row(static_cast<Eigen::Index>(k));
+        const Eigen::RowVectorXd hk = fold_sum.row(static_cast<Eigen::Index>(k));
+        for (std::size_t i = 0; i < rows; ++i)
+          for (int q : {0, 1}) sum[i][static_cast<std::size_t>(q)] += held_out(out_.crossfit[first + i], q * k_, train, hk);
+      }
+      for (std::size_t i = 0; i < rows; ++i)
+        for (std::size_t q : {0u, 1u}) pen[i][q].push_back(sum[i][q] / static_cast<double>(K));
+    }
+    for (std::size_t i = 0; i < rows; ++i) {
+      ClockCrossfitRow& r = out_.crossfit[first + i];
+      std::vector<double> diff(pen[i][0].size());
+      for (std::size_t j = 0; j < diff.size(); ++j) diff[j] = pen[i][1][j] - pen[i][0][j];
+      r.virtual_penalty = over_reps(pen[i][0]);
+      r.realtime_penalty = over_reps(pen[i][1]);
+      r.diff = over_reps(diff);
+      const std::size_t a = static_cast<std::size_t>(
+          std::find(d_.allocators.begin(), d_.allocators.end(), r.allocator) - d_.allocators.begin());
+      ClockFinding f = finding(a, r.objective, r.channel, "crossfit");
+      f.virtual_value = r.virtual_penalty.est;
+      f.realtime_value = r.realtime_penalty.est;
+      f.diff = r.diff;
+      const std::string what = r.analysis == "communication"
+                                   ? who(a, r.objective) + ": out-of-fold R under " + label(r.channel)
+                                   : r.allocator + ": out-of-fold T under " + label(kIdeal) +
+                                         (r.analysis == "objective_excl_B1" ? " (B != 1)" : "");
+      f.verdict = what + " = " + fmt(f.virtual_value, "%+.2f") + " % virtual, " + fmt(f.realtime_value, "%+.2f") +
+                  " % real time; difference " + ci(r.diff, "%+.2f") + " over " + std::to_string(r.reps) + " x " +
+                  std::to_string(r.folds) + "-fold splits";
+      out_.findings.push_back(f);
+    }
+  }
+
+  ClockCrossfitRow cf_row(std::size_t a, const char* analysis, int o, int c, int reps) const {
+    ClockCrossfitRow r;
+    r.set = s_.name;
+    r.allocator = d_.allocators[a];
+    r.analysis = analysis;
+    r.objective = o;
+    r.channel = c;
+    r.reps = reps;
+    r.folds = opt_.folds;
+    return r;
+  }
+
+  // Section 4's held-out value of row r in the clock whose channels start at `off` (0 virtual, K real
+  // time): references selected on the training sums, the ratio evaluated on the held-out sums.
+  double held_out(const ClockCrossfitRow& r, int off, const Eigen::RowVectorXd& train,
+                  const Eigen::RowVectorXd& hk) const {
+    const auto a = static_cast<std::size_t>(
+        std::find(d_.allocators.begin(), d_.allocators.end(), r.allocator) - d_.allocators.begin());
+    auto best = [&](int ch, int o, const std::vector<char>& allowed) {
+      const Eigen::VectorXd v =
+          train.segment(static_cast<Eigen::Index>(col(a, ch, o, 0)), static_cast<Eigen::Index>(nb_)).transpose();
+      return static_cast<std::size_t>(argmin_first(v, allowed));
+    };
+    auto h = [&](int ch, int o, std::size_t b) { return hk(static_cast<Eigen::Index>(col(a, ch, o, b))); };
+    if (r.analysis == "communication") {
+      const std::size_t bi = best(off, r.objective, all_b_), bl = best(off + r.channel, r.objective, all_b_);
+      return pct_ratio(h(off + r.channel, r.objective, bi), h(off + r.channel, r.objective, bl));
+    }
+    const auto& allowed = r.analysis == "objective" ? all_b_ : no_b1_;
+    const std::size_t bs = best(off, kJSum, allowed), bm = best(off, kJMax, allowed);
+    return pct_ratio(h(off, kJMax, bs), h(off, kJMax, bm));
+  }
+
+  static Interval over_reps(const std::vector<double>& v) {
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    const auto [lo, hi] = percentiles(v, 0.025, 0.975);
+    return Interval{sum / static_cast<double>(v.size()), lo, hi};
+  }
+
   const Dataset& d_;
   const SetData& s_;
+  const Options& opt_;
   ClockComparison& out_;
   const int k_;  // channels per clock
   const std::size_t nb_;
   const std::vector<char> all_b_;
+  std::vector<char> no_b1_;
   Eigen::VectorXd mu_;
   Eigen::MatrixXd m_;
 };
@@ -275,7 +399,7 @@ void compare_clocks(const Dataset& d, const Options& opt, Results& res) {
         cmp.notes.push_back("scenario set '" + s.name + "': no scenario under both clocks; not compared");
         continue;
       }
-      SetComparison(two, s, opt, cmp).run();
+      SetComparison(two, s, opt, cmp).run(&s == &two.sets.front());
     }
     res.clocks.push_back(std::move(cmp));
   }

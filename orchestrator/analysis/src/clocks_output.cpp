@@ -1,5 +1,5 @@
 // Output of the clocks side by side (docs/analysis.md section 9): clocks_conditions.csv,
-// clocks_findings.csv and the report.md section.
+// clocks_findings.csv, clocks_crossfit.csv and the report.md section.
 #include "output_internal.hpp"
 
 #include <algorithm>
@@ -31,8 +31,17 @@ void write_clock_tables(const std::filesystem::path& dir, const Results& r) {
         << num(x.realtime_value) << "," << ci_cols(x.diff) << "," << num(x.agreement) << ",\"" << x.verdict
         << "\"\n";
   }
+  std::ostringstream x;
+  x << "set,clock,allocator,analysis,objective,channel,reps,folds,penalty_virtual,penalty_virtual_lo,"
+       "penalty_virtual_hi,penalty_realtime,penalty_realtime_lo,penalty_realtime_hi,diff,diff_lo,diff_hi\n";
+  for (const auto& cmp : r.clocks)
+    for (const auto& y : cmp.crossfit)
+      x << y.set << "," << cmp.clock << "," << y.allocator << "," << y.analysis << "," << metric_name(y.objective)
+        << "," << cmp.channels[static_cast<std::size_t>(y.channel)] << "," << y.reps << "," << y.folds << ","
+        << ci_cols(y.virtual_penalty) << "," << ci_cols(y.realtime_penalty) << "," << ci_cols(y.diff) << "\n";
   write_file(dir / "clocks_conditions.csv", c.str());
   write_file(dir / "clocks_findings.csv", f.str());
+  write_file(dir / "clocks_crossfit.csv", x.str());
 }
 
 std::string clocks_section(const Dataset& d, const Results& r, const Options& opt,
@@ -54,9 +63,23 @@ std::string clocks_section(const Dataset& d, const Results& r, const Options& op
     for (const auto& n : cmp.notes) o << "* " << n << "\n";
     o << "\n### Verdicts\n\n";
     for (const auto& f : cmp.findings)
-      if (f.set == P && f.kind != "mean_difference") o << "* " << f.verdict << "\n";
+      if (f.set == P && f.kind != "mean_difference" && f.kind != "crossfit") o << "* " << f.verdict << "\n";
     for (const auto& f : cmp.findings)
       if (f.set == P && f.kind == "mean_difference") o << "* " << f.verdict << "\n";
+    if (!cmp.crossfit.empty()) {
+      const ClockCrossfitRow& c0 = cmp.crossfit.front();
+      o << "\n### Cross-fitting per clock\n\n"
+        << "Section 4's out-of-fold penalties in each clock on the same " << c0.reps << " x " << c0.folds
+        << "-fold splits of the scenarios compared (references chosen on the training folds of that clock); "
+           "intervals are the 2.5 / 97.5 percentiles over the repetitions, i.e. the spread over fold splits, not "
+           "a sampling interval.\n\n"
+        << "| allocator | analysis | objective | channel | virtual | real time | real - virtual |\n"
+           "|---|---|---|---|---|---|---|\n";
+      for (const auto& y : cmp.crossfit)
+        o << "| " << y.allocator << " | " << y.analysis << " | " << metric_name(y.objective) << " | "
+          << cmp.channels[static_cast<std::size_t>(y.channel)] << " | " << pct_ci(y.virtual_penalty) << " | "
+          << pct_ci(y.realtime_penalty) << " | " << pct_ci(y.diff) << " |\n";
+    }
     o << "\n### Means and Q(B) per clock\n\n"
       << "| allocator | objective | channel | B | virtual | real time | real - virtual [95% CI] | Q virtual | Q real "
          "time | Q real - virtual [95% CI] |\n|---|---|---|---:|---:|---:|---|---|---|---|\n";
@@ -74,7 +97,7 @@ std::string clocks_section(const Dataset& d, const Results& r, const Options& op
       o << "\nQ(B) of both clocks (rows allocators, columns objectives; colour = channel, solid virtual, dashed "
            "real time, 95% intervals):\n\n![Q(B) per clock](" << fig << ".png)\n";
     o << "\nEvery set's rows: `clocks_conditions.csv`; the findings with their values and verdicts: "
-         "`clocks_findings.csv`.\n";
+         "`clocks_findings.csv`; the cross-fitting per clock with every interval: `clocks_crossfit.csv`.\n";
   }
   return o.str();
 }

@@ -205,6 +205,16 @@ TEST(AnalysisClocks, OutputsHoldTheCrossClockTablesTheSectionAndTheFigure) {
             std::string::npos);
   EXPECT_NE(report.find("real-time trials that missed real time: 1 left out"), std::string::npos);
   EXPECT_TRUE(fs::exists(out / "clocks_findings.csv"));
+  std::ifstream cx(out / "clocks_crossfit.csv");
+  std::getline(cx, head);
+  EXPECT_EQ(head, "set,clock,allocator,analysis,objective,channel,reps,folds,penalty_virtual,penalty_virtual_lo,"
+                  "penalty_virtual_hi,penalty_realtime,penalty_realtime_lo,penalty_realtime_hi,diff,diff_lo,diff_hi");
+  lines = 0;
+  for (std::string l; std::getline(cx, l);) ++lines;
+  EXPECT_EQ(lines, 2u * 4);  // allocators x (J_sum, J_max under loss, T, T excluding B = 1)
+  EXPECT_NE(report.find("### Cross-fitting per clock"), std::string::npos);
+  EXPECT_NE(report.find("* ACBBA: J_max consequence of the J_sum references under bernoulli_0.25 = "),
+            std::string::npos);
   if (o.figures) {
     // The figure is shown in the clocks' section, not among the study figures.
     EXPECT_NE(report.find("![Q(B) per clock](fig_clocks_q_curves.png)"), std::string::npos);
@@ -212,4 +222,84 @@ TEST(AnalysisClocks, OutputsHoldTheCrossClockTablesTheSectionAndTheFigure) {
     EXPECT_TRUE(fs::exists(out / "fig_clocks_q_curves.png"));
     EXPECT_TRUE(fs::exists(out / "fig_clocks_q_curves.svg"));
   }
+}
+
+// The J_max consequence and the cross-fitting of each clock are those of the main analysis of that
+// clock's rows alone: the same means, and the same folds (section 4's stream) on the same scenarios.
+TEST(AnalysisClocks, JmaxConsequenceAndCrossFittingPerClockAreEachClocksOwnAnalysis) {
+  Tmp t;
+  Options o = clock_options(t.p);
+  o.keep_missed = true;  // every scenario under both clocks: the halves and the comparison hold the same 20
+  const Results both = analysed(t.p, clock_csv(20), o);
+  ASSERT_EQ(both.clocks.size(), 1u);
+  const ClockComparison& c = both.clocks[0];
+  Options rt = o;
+  rt.ideal_channel = "ideal@realtime_x0.1";
+  rt.loss_channel = "bernoulli_0.25@realtime_x0.1";
+  const Results real = analyze(load_dataset(rt), rt);
+  auto comm = [](const Results& r, const std::string& a, int obj) -> const CommTransferRow* {
+    for (const auto& x : r.comm_transfer)
+      if (x.allocator == a && x.objective == obj && x.channel == kLoss) return &x;
+    return nullptr;
+  };
+  auto cf = [](const Results& r, const std::string& a, const std::string& an, int obj) -> const CrossfitRow* {
+    for (const auto& x : r.crossfit)
+      if (x.allocator == a && x.analysis == an && (an != "communication" || x.objective == obj)) return &x;
+    return nullptr;
+  };
+  for (const std::string a : {"ACBBA", "PI"}) {
+    const ClockFinding* j = find(c, a, "jmax_consequence", kJSum, kLoss);
+    ASSERT_NE(j, nullptr) << a;
+    ASSERT_NE(comm(both, a, kJSum), nullptr);
+    ASSERT_NE(comm(real, a, kJSum), nullptr);
+    EXPECT_DOUBLE_EQ(j->virtual_value, comm(both, a, kJSum)->jmax_consequence.est) << a;
+    EXPECT_DOUBLE_EQ(j->realtime_value, comm(real, a, kJSum)->jmax_consequence.est) << a;
+    EXPECT_NE(j->verdict.find(a + ": J_max consequence of the J_sum references under bernoulli_0.25 = "),
+              std::string::npos)
+        << j->verdict;
+    EXPECT_EQ(find(c, a, "jmax_consequence", kJMax, kLoss), nullptr);  // J_max's own: R itself
+  }
+  // PI keeps B = 12 in real time under loss (R = 0, J_max consequence 0); virtual time moves to 3.
+  EXPECT_DOUBLE_EQ(find(c, "PI", "jmax_consequence", kJSum, kLoss)->realtime_value, 0.0);
+  EXPECT_GT(find(c, "PI", "jmax_consequence", kJSum, kLoss)->virtual_value, 0.0);
+
+  // Cross-fitting: per allocator J_sum and J_max under the lossy channel, T and T excluding B = 1.
+  ASSERT_EQ(c.crossfit.size(), 2u * 4);
+  for (const auto& y : c.crossfit) {
+    const int obj = y.analysis == "communication" ? y.objective : -1;
+    const CrossfitRow* v = cf(both, y.allocator, y.analysis, obj);
+    const CrossfitRow* r = cf(real, y.allocator, y.analysis, obj);
+    ASSERT_NE(v, nullptr);
+    ASSERT_NE(r, nullptr);
+    EXPECT_EQ(y.reps, 5);
+    EXPECT_EQ(y.folds, 4);
+    EXPECT_DOUBLE_EQ(y.virtual_penalty.est, v->mean) << y.allocator << " " << y.analysis;
+    EXPECT_DOUBLE_EQ(y.virtual_penalty.lo, v->lo);
+    EXPECT_DOUBLE_EQ(y.virtual_penalty.hi, v->hi);
+    EXPECT_DOUBLE_EQ(y.realtime_penalty.est, r->mean) << y.allocator << " " << y.analysis;
+    EXPECT_DOUBLE_EQ(y.realtime_penalty.lo, r->lo);
+    EXPECT_DOUBLE_EQ(y.realtime_penalty.hi, r->hi);
+    EXPECT_NEAR(y.diff.est, r->mean - v->mean, 1e-9);
+    EXPECT_LE(y.diff.lo, y.diff.est);
+    EXPECT_GE(y.diff.hi, y.diff.est);
+  }
+  // PI's real-time loss curve is lowest at B = 12 in every scenario, as its ideal curve: the held-out R is 0.
+  bool seen = false;
+  for (const auto& y : c.crossfit)
+    if (y.allocator == "PI" && y.analysis == "communication" && y.objective == kJSum) {
+      seen = true;
+      EXPECT_DOUBLE_EQ(y.realtime_penalty.est, 0.0);
+      EXPECT_GT(y.virtual_penalty.est, 0.0);
+    }
+  EXPECT_TRUE(seen);
+  // Too few scenarios for the folds: said, and the rest of the comparison stands.
+  Options few = clock_options(t.p);
+  few.folds = 30;
+  const Results r30 = analysed(t.p, clock_csv(20), few);
+  ASSERT_EQ(r30.clocks.size(), 1u);
+  EXPECT_TRUE(r30.clocks[0].crossfit.empty());
+  bool said = false;
+  for (const auto& n : r30.clocks[0].notes) said = said || n.find("cross-fitting per clock skipped") != std::string::npos;
+  EXPECT_TRUE(said);
+  EXPECT_NE(find(r30.clocks[0], "ACBBA", "jmax_consequence", kJSum, kLoss), nullptr);
 }

@@ -249,13 +249,26 @@ struct ClockRow {
 /// One finding compared across the clocks, with its verdict line.
 struct ClockFinding {
   std::string set, allocator;
-  std::string kind;     ///< "mean_difference", "reference", "reference_moves", "communication_transfer", "objective_transfer"
+  std::string kind;     ///< "mean_difference", "reference", "reference_moves", "communication_transfer",
+                        ///< "jmax_consequence", "objective_transfer", "crossfit"
   int objective = kJSum;
   int channel = kIdeal;  ///< index into the virtual channels
   double virtual_value = kNaN, realtime_value = kNaN;  ///< B_ref, or the transfer cost in percent
   Interval diff;              ///< transfer costs: real time - virtual time with its interval
   double agreement = kNaN;    ///< references: share of resamples in which both clocks select the same B
   std::string verdict;
+};
+
+/// Cross-fitting per clock (docs/analysis.md section 9): section 4's out-of-fold penalty of one row
+/// computed in each clock on the same folds; intervals are the 2.5 / 97.5 percentiles over the
+/// repetitions (the spread over fold splits, not a sampling interval).
+struct ClockCrossfitRow {
+  std::string set, allocator;
+  std::string analysis;  ///< "communication", "objective" or "objective_excl_B1" (section 4's rows)
+  int objective = kJSum;  ///< communication: the objective; objective transfer: J_max
+  int channel = kIdeal;   ///< communication: the lossy channel (index into the virtual channels)
+  int reps = 0, folds = 0;
+  Interval virtual_penalty, realtime_penalty, diff;  ///< percent; diff = real time - virtual per repetition
 };
 
 /// The comparison of one real-time clock (e.g. "realtime_x0.1") with virtual time.
@@ -267,6 +280,7 @@ struct ClockComparison {
   std::vector<std::string> notes;            ///< scenarios dropped for pairing, skipped sets
   std::vector<ClockRow> rows;
   std::vector<ClockFinding> findings;
+  std::vector<ClockCrossfitRow> crossfit;    ///< primary set only
 };
 
 struct Results {
