@@ -6,7 +6,8 @@
 //   worst trial's timer lateness p99 (wall ms, and as a share of the shortest step interval at the
 //   scale), DDS publish -> arrival latency p50 / p99 (ms), late samples, collisions, CPU per trial (user
 //   + system of every process, wait4), wall per trial, and the worst miss. Per robot count: the fastest
-//   scale of the ladder at which every trial held.
+//   scale of the ladder at which every trial held. A team larger than the 19-cell west edge gets a grid
+//   of its own size (32 robots: 32x32), with the same targets.
 //   mrtb-bench-realtime [--runs R] [--robots 2,4,8] [--scales 0.5,0.2,0.1,0.05,0.02]
 #include <algorithm>
 #include <chrono>
@@ -52,7 +53,9 @@ int main(int argc, char** argv) {
   fs::create_directories(base);
   dds::DdsRunnerOptions o;
   // o.bin_dir left empty: MRTB_BIN_DIR from the environment, else this program's own folder (a copied build measures its own binaries)
-  std::printf("real time: %d trials per line, HIPC B=3, ideal channel, one process set per trial\n", runs);
+  std::printf("real time: %d trials per line, HIPC B=3, ideal channel, one process set per trial; "
+              "19x19 grid (larger teams: a grid of the team's size)\n",
+              runs);
   std::printf("%6s %6s %5s %5s %12s %9s %10s %10s %6s %5s %9s %9s %s\n", "robots", "scale", "ok", "held",
               "late_ms_p99", "late_%int", "lat_p50ms", "lat_p99ms", "late", "coll", "cpu_ms", "wall_ms", "worst miss");
   for (double rd : robots) {
@@ -62,7 +65,9 @@ int main(int argc, char** argv) {
       const fs::path d = base / ("n" + std::to_string(n) + "-s" + std::to_string(scale));
       fs::create_directories(d);
       const std::string cfgp = (d / "cfg.yaml").string();
-      std::ofstream(cfgp) << "mission: {grid_size: 19, robots: " << n << ", scenario_file: " << scenarios_for(d, n)
+      const int grid = std::max(19, n);
+      std::ofstream(cfgp) << "mission: {grid_size: " << grid << ", robots: " << n
+                          << ", scenario_file: " << scenarios_for(d, n, grid)
                           << ", first_trial: 0, num_trials: " << runs << "}\n"
                           << "allocator: {name: hipc, bundle_length: 3}\nchannel: {model: ideal}\n"
                           << "testbed: {clock: realtime, realtime_scale: " << scale

@@ -29,8 +29,8 @@ inline std::string tables_text(const TrialSpec& spec, const TrialOutcome& out) {
 
 // DIR/scenarios<robots>.csv: the study's scenario file (19x19) without the rows that put a target on
 // one of the start cells of `robots` robots on the west edge.
-inline std::string scenarios_for(const std::string& dir, int robots) {
-  const auto starts = edge_even_starts(19, robots);
+inline std::string scenarios_for(const std::string& dir, int robots, int grid_size = 19) {
+  const auto starts = edge_even_starts(grid_size, robots);
   std::ifstream in(std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv");
   const std::string out_path = dir + "/scenarios" + std::to_string(robots) + ".csv";
   std::ofstream out(out_path);
