@@ -198,7 +198,22 @@ TEST(DdsSession, CrashMidSessionFailsOnlyThatTrial) {
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
   const std::string py = read_all(d + "/c/processes.yaml");
   EXPECT_NE(py.find("signal: 6"), std::string::npos) << py;
-  EXPECT_NE(py.find("terminated_by_orchestrator: true"), std::string::npos) << py;
+  // Every other process ended: on its own, once the world had ended the trial over the dead agent, or
+  // stopped by the orchestrator's teardown; which one depends on timing (a loaded machine gives the
+  // former), so either is accepted, and each is recorded.
+  std::size_t ended = 0;
+  for (std::size_t at = py.find("  - name: "); at != std::string::npos;) {
+    const std::size_t next = py.find("  - name: ", at + 1);
+    const std::string entry = py.substr(at, next == std::string::npos ? std::string::npos : next - at);
+    if (entry.find("name: agent_01") == std::string::npos) {
+      EXPECT_TRUE(entry.find("exit_status: 0") != std::string::npos ||
+                  entry.find("terminated_by_orchestrator: true") != std::string::npos)
+          << entry;
+      ++ended;
+    }
+    at = next;
+  }
+  EXPECT_EQ(ended, 3u) << py;  // the world and agents 00 and 02
   EXPECT_NE(read_all(d + "/c/agent_01.log").find("test hook: crash at event 5: aborting"), std::string::npos);
   // The hook reached the agent in its trial's description (not in the control protocol).
   EXPECT_NE(read_all(d + "/c/trial.yaml").find("test_hooks:\n  crash: {robot: 1, at_event: 5}"), std::string::npos)
