@@ -437,15 +437,9 @@ class SetAnalysis {
   // penalty per row.
   void crossfit_repetition(int rep) {
     const auto K = static_cast<std::size_t>(opt_.folds);
-    Eigen::MatrixXd fold_sum(static_cast<Eigen::Index>(K), s_.y.cols());
     std::vector<std::vector<double>> held(res_.crossfit.size() - first_cf_);
-    const auto folds =
-        make_folds(n_, opt_.folds, derive_seed(opt_.seed, "crossfit/" + s_.name + "/" + std::to_string(rep)));
-    for (std::size_t k = 0; k < K; ++k) {
-      fold_sum.row(static_cast<Eigen::Index>(k)).setZero();
-      for (std::size_t i : folds[k])
-        fold_sum.row(static_cast<Eigen::Index>(k)) += s_.y.row(static_cast<Eigen::Index>(i));
-    }
+    const Eigen::MatrixXd fold_sum = fold_sums(
+        s_.y, make_folds(n_, opt_.folds, derive_seed(opt_.seed, "crossfit/" + s_.name + "/" + std::to_string(rep))));
     const Eigen::RowVectorXd total = fold_sum.colwise().sum();
     for (std::size_t k = 0; k < K; ++k) {
       const Eigen::RowVectorXd train = total - fold_sum.row(static_cast<Eigen::Index>(k));

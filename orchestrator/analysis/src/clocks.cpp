@@ -256,7 +256,7 @@ class SetComparison {
   void crossfit() {
     const std::size_t n = s_.n();
     if (n < static_cast<std::size_t>(opt_.folds)) {
-      out_.notes.push_back("cross-fitting per clock skipped for scenario set '" + s_.name + "': " +
+      out_.notes.push_back(d_.allocators.front() + ": cross-fitting per clock skipped for scenario set '" + s_.name + "': " +
                            std::to_string(n) + " scenarios < " + std::to_string(opt_.folds) + " folds");
       return;
     }
@@ -271,15 +271,9 @@ class SetComparison {
     const std::size_t rows = out_.crossfit.size() - first;
     std::vector<std::array<std::vector<double>, 2>> pen(rows);  // per row and clock: penalty per repetition
     const auto K = static_cast<std::size_t>(opt_.folds);
-    Eigen::MatrixXd fold_sum(static_cast<Eigen::Index>(K), s_.y.cols());
     for (int rep = 1; rep <= reps; ++rep) {
-      const auto folds =
-          make_folds(n, opt_.folds, derive_seed(opt_.seed, "crossfit/" + s_.name + "/" + std::to_string(rep)));
-      for (std::size_t k = 0; k < K; ++k) {
-        fold_sum.row(static_cast<Eigen::Index>(k)).setZero();
-        for (std::size_t i : folds[k])
-          fold_sum.row(static_cast<Eigen::Index>(k)) += s_.y.row(static_cast<Eigen::Index>(i));
-      }
+      const Eigen::MatrixXd fold_sum = fold_sums(
+          s_.y, make_folds(n, opt_.folds, derive_seed(opt_.seed, "crossfit/" + s_.name + "/" + std::to_string(rep))));
       const Eigen::RowVectorXd total = fold_sum.colwise().sum();
       std::vector<std::array<double, 2>> sum(rows, {0.0, 0.0});
       for (std::size_t k = 0; k < K; ++k) {
@@ -372,34 +366,42 @@ class SetComparison {
 void compare_clocks(const Dataset& d, const Options& opt, Results& res) {
   if (!opt.clocks) return;
   for (const auto& clock : realtime_clocks(d)) {
-    Options o = opt;
-    o.channels = d.channel_labels;
-    for (const auto& l : d.channel_labels) o.channels.push_back(l + "@" + clock);
-    o.drop_unpaired = true;  // a trial left out of one clock leaves its scenario out of the comparison
-    o.primary_set = d.sets.front().name;
-    o.primary_set_named = true;
     ClockComparison cmp;
     cmp.clock = clock;
     cmp.channels = d.channel_labels;
-    Dataset two;
-    try {
-      std::ifstream in(d.source, std::ios::binary);
-      if (!in) throw AnalysisInputError("cannot open " + d.source);
-      two = parse_dataset(in, d.source, o);
-    } catch (const AnalysisInputError& e) {
-      res.warnings.push_back("clocks side by side: virtual time and " + clock + " not compared: " + e.what());
-      continue;
-    }
-    cmp.missed_excluded = two.stats.excluded_missed;
-    for (const auto& w : two.warnings)
-      if (w.rfind("--drop-unpaired", 0) == 0) cmp.notes.push_back(w.substr(std::string("--drop-unpaired: ").size()));
-    for (const auto& s : two.sets) {
-      cmp.scenarios.emplace_back(s.name, s.n());
-      if (s.n() == 0) {
-        cmp.notes.push_back("scenario set '" + s.name + "': no scenario under both clocks; not compared");
+    // Each allocator on its own scenarios: the comparison never pairs two allocators, so a trial left
+    // out of one allocator's conditions (missed or failed) leaves its scenario out of that allocator's
+    // comparison only.
+    for (const auto& alloc : d.allocators) {
+      Options o = opt;
+      o.channels = d.channel_labels;
+      for (const auto& l : d.channel_labels) o.channels.push_back(l + "@" + clock);
+      o.drop_unpaired = true;  // a trial left out of one clock leaves its scenario out of the comparison
+      o.primary_set = d.sets.front().name;
+      o.primary_set_named = true;
+      o.only_allocators = {alloc};
+      Dataset two;
+      try {
+        std::ifstream in(d.source, std::ios::binary);
+        if (!in) throw AnalysisInputError("cannot open " + d.source);
+        two = parse_dataset(in, d.source, o);
+      } catch (const AnalysisInputError& e) {
+        res.warnings.push_back("clocks side by side: " + alloc + " in virtual time and " + clock +
+                               " not compared: " + e.what());
         continue;
       }
-      SetComparison(two, s, opt, cmp).run(&s == &two.sets.front());
+      cmp.missed_excluded += two.stats.excluded_missed;
+      for (const auto& w : two.warnings)
+        if (w.rfind("--drop-unpaired", 0) == 0)
+          cmp.notes.push_back(alloc + ": " + w.substr(std::string("--drop-unpaired: ").size()));
+      for (const auto& s : two.sets) {
+        cmp.scenarios.push_back({s.name, alloc, s.n()});
+        if (s.n() == 0) {
+          cmp.notes.push_back(alloc + ": scenario set '" + s.name + "': no scenario under both clocks; not compared");
+          continue;
+        }
+        SetComparison(two, s, opt, cmp).run(&s == &two.sets.front());
+      }
     }
     res.clocks.push_back(std::move(cmp));
   }

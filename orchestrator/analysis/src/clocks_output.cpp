@@ -53,11 +53,14 @@ std::string clocks_section(const Dataset& d, const Results& r, const Options& op
     const std::string fig = k ? "fig_clocks_q_curves_" + cmp.clock : "fig_clocks_q_curves";
     o << "\n## 9. Clocks side by side: virtual time and real time (`" << cmp.clock << "`), set " << P << "\n\n"
       << "The same scenarios under both clocks (channel labels `LABEL` and `LABEL@" << cmp.clock
-      << "`), paired per scenario: one set of " << opt.resamples
-      << " bootstrap resamples of the scenario ids serves both clocks, so every difference is a paired one. "
+      << "`), paired per scenario: each allocator on the scenarios it has under every condition of both clocks, "
+         "with one set of "
+      << opt.resamples
+      << " bootstrap resamples of those scenario ids serving both clocks, so every difference is a paired one. "
       << "Differences are real time minus virtual time; each clock's references are its own lowest means, held "
          "fixed in the transfer costs.\n\n";
-    for (const auto& [set, n] : cmp.scenarios) o << "* scenario set " << set << ": " << n << " scenarios compared\n";
+    for (const auto& x : cmp.scenarios)
+      o << "* scenario set " << x.set << ", " << x.allocator << ": " << x.n << " scenarios compared\n";
     o << "* real-time trials that missed real time: " << cmp.missed_excluded
       << (opt.keep_missed ? " (none left out: --keep-missed)" : " left out (--keep-missed keeps them)") << "\n";
     for (const auto& n : cmp.notes) o << "* " << n << "\n";

@@ -73,4 +73,11 @@ std::vector<std::vector<std::size_t>> make_folds(std::size_t n, int folds, std::
   return out;
 }
 
+Eigen::MatrixXd fold_sums(const Eigen::MatrixXd& y, const std::vector<std::vector<std::size_t>>& folds) {
+  Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(folds.size()), y.cols());
+  for (std::size_t k = 0; k < folds.size(); ++k)
+    for (std::size_t i : folds[k]) sum.row(static_cast<Eigen::Index>(k)) += y.row(static_cast<Eigen::Index>(i));
+  return sum;
+}
+
 }  // namespace mrtb::analysis

@@ -186,11 +186,17 @@ struct Rows {
 
 // One data row into `rows` (or into the counts of rows ignored or excluded).
 void read_row(const std::vector<std::string>& fields, std::size_t start_line, const std::string& source,
-              const Columns& col, bool keep_missed, Dataset& d, Rows& rows) {
+              const Columns& col, const Options& opt, Dataset& d, Rows& rows) {
   ++d.stats.rows_total;
   if (fields.size() != col.count)
     throw AnalysisInputError(source + ": line " + std::to_string(start_line) + ": " + std::to_string(fields.size()) +
                              " fields, header has " + std::to_string(col.count));
+  if (!opt.only_allocators.empty() &&
+      std::find(opt.only_allocators.begin(), opt.only_allocators.end(),
+                trim(fields[col.has_label ? col.label : col.alg])) == opt.only_allocators.end()) {
+    --d.stats.rows_total;  // not this reading's allocator: as if the row were not there
+    return;
+  }
   const std::string ch = trim(fields[col.ch]);
   const auto chit = std::find(d.channel_labels.begin(), d.channel_labels.end(), ch);
   if (chit == d.channel_labels.end()) {
@@ -214,7 +220,7 @@ void read_row(const std::vector<std::string>& fields, std::size_t start_line, co
       return;
     }
   }
-  if (col.has_realtime && !keep_missed && trim(fields[col.realtime]) == "missed") {
+  if (col.has_realtime && !opt.keep_missed && trim(fields[col.realtime]) == "missed") {
     ++d.stats.excluded_missed;
     rows.missed_keys.emplace(k.set, k.alg, k.b, k.channel, id);
     return;
@@ -484,7 +490,7 @@ Dataset parse_dataset(std::istream& in, const std::string& source, const Options
     const std::size_t start_line = line + 1;
     if (!mrtb::read_csv_record(in, fields, line)) break;
     if (fields.size() == 1 && trim(fields[0]).empty()) continue;  // blank line
-    read_row(fields, start_line, source, col, opt.keep_missed, d, rows);
+    read_row(fields, start_line, source, col, opt, d, rows);
   }
   check_rows(d, rows, source);
   d.bs.assign(rows.bset.begin(), rows.bset.end());

@@ -25,7 +25,7 @@ long long jsum(const std::string& alg, std::size_t bi, bool loss, bool realtime,
 }
 
 // The table: virtual rows (clock virtual, no verdict), then real-time rows (verdict held, one missed).
-std::string clock_csv(int n, bool with_realtime = true) {
+std::string clock_csv(int n, bool with_realtime = true, bool one_missed = true) {
   std::ostringstream o;
   o << "scenario_set,algorithm,bundle_length,channel,trial_id,total_team_steps,max_robot_steps,"
        "workload_gini_targets_found,workload_gini_steps,status,clock,realtime\n";
@@ -36,7 +36,7 @@ std::string clock_csv(int n, bool with_realtime = true) {
         for (bool loss : {false, true})
           for (int id = 0; id < n; ++id) {
             const long long js = jsum(a, bi, loss, rt, id);
-            const bool missed = rt && a == "ACBBA" && bi == 1 && !loss && id == 7;
+            const bool missed = one_missed && rt && a == "ACBBA" && bi == 1 && !loss && id == 7;
             o << "t10," << a << ',' << kClockB[bi] << ',' << (loss ? "bernoulli_0.25" : "ideal")
               << (rt ? "@realtime_x0.1" : "") << ',' << id << ',' << js << ',' << js / 4 << ",0.1,0.2,ok,"
               << (rt ? "realtime," : "virtual,") << (rt ? (missed ? "missed" : "held") : "") << "\n";
@@ -79,6 +79,8 @@ const ClockFinding* find(const ClockComparison& c, const std::string& a, const s
   return nullptr;
 }
 
+bool same_value(double a, double b) { return (std::isnan(a) && std::isnan(b)) || a == b; }
+
 const ClockRow* row(const ClockComparison& c, const std::string& a, int o, int ch, int b) {
   for (const auto& x : c.rows)
     if (x.allocator == a && x.objective == o && x.channel == ch && x.b == b) return &x;
@@ -93,12 +95,34 @@ TEST(AnalysisClocks, BothClocksSideBySideWithVerdicts) {
   ASSERT_EQ(r.clocks.size(), 1u);
   const ClockComparison& c = r.clocks[0];
   EXPECT_EQ(c.clock, "realtime_x0.1");
-  // The missed trial is left out and counted; its scenario leaves the comparison (pairing).
+  // The missed trial (ACBBA's) is left out and counted; its scenario leaves ACBBA's comparison
+  // (pairing), not PI's: each allocator is compared on its own scenarios.
   EXPECT_EQ(c.missed_excluded, 1u);
-  ASSERT_EQ(c.scenarios.size(), 1u);
-  EXPECT_EQ(c.scenarios[0].second, 19u);
+  ASSERT_EQ(c.scenarios.size(), 2u);
+  EXPECT_EQ(c.scenarios[0].allocator, "ACBBA");
+  EXPECT_EQ(c.scenarios[0].n, 19u);
+  EXPECT_EQ(c.scenarios[1].allocator, "PI");
+  EXPECT_EQ(c.scenarios[1].n, 20u);
   ASSERT_EQ(c.notes.size(), 1u);
+  EXPECT_EQ(c.notes[0].rfind("ACBBA: ", 0), 0u) << c.notes[0];
   EXPECT_NE(c.notes[0].find("ids 7"), std::string::npos) << c.notes[0];
+  // PI's figures are those of the table without the missed ACBBA row (the same 20 scenarios).
+  const Results all = analysed(t.p, clock_csv(20, true, false), clock_options(t.p));
+  auto pi_findings = [](const ClockComparison& cc) {
+    std::vector<const ClockFinding*> v;
+    for (const auto& f : cc.findings)
+      if (f.allocator == "PI") v.push_back(&f);
+    return v;
+  };
+  const auto p1 = pi_findings(c), p2 = pi_findings(all.clocks[0]);
+  ASSERT_EQ(p1.size(), p2.size());
+  ASSERT_FALSE(p1.empty());
+  for (std::size_t i = 0; i < p1.size(); ++i) {
+    EXPECT_EQ(p1[i]->verdict, p2[i]->verdict);
+    EXPECT_TRUE(same_value(p1[i]->diff.lo, p2[i]->diff.lo) && same_value(p1[i]->diff.hi, p2[i]->diff.hi) &&
+                same_value(p1[i]->agreement, p2[i]->agreement))
+        << p1[i]->verdict;
+  }
   // ACBBA: real time = virtual + 5 on every scenario, so the paired difference is 5 in every resample.
   const ClockRow* x = row(c, "ACBBA", kJSum, kIdeal, 3);
   ASSERT_NE(x, nullptr);
@@ -148,7 +172,7 @@ TEST(AnalysisClocks, KeepMissedKeepsTheTrialAndTheMainAnalysisIsTheVirtualHalf) 
   const Results keep = analysed(t.p, clock_csv(20), o);
   ASSERT_EQ(keep.clocks.size(), 1u);
   EXPECT_EQ(keep.clocks[0].missed_excluded, 0u);
-  EXPECT_EQ(keep.clocks[0].scenarios[0].second, 20u);
+  EXPECT_EQ(keep.clocks[0].scenarios[0].n, 20u);
   EXPECT_TRUE(keep.clocks[0].notes.empty());
   // The main analysis of a table with both clocks is the analysis of its virtual rows alone.
   const Results both = analysed(t.p, clock_csv(20), clock_options(t.p));

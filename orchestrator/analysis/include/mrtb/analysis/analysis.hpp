@@ -56,6 +56,9 @@ struct Options {
   /// Use the real-time trials that missed real time (`realtime` column = missed); by default they are
   /// left out like failed runs, and counted.
   bool keep_missed = false;
+  /// Read only the rows of these allocators (labels); the others are skipped without a count or a
+  /// warning. Empty: every allocator. The clocks' comparison reads each allocator on its own this way.
+  std::vector<std::string> only_allocators;
   /// Compare the clocks side by side when the table holds a real-time clock's rows of the analysed
   /// channels (`LABEL@realtime_xS`, a campaign's clocks factor; docs/analysis.md section 9).
   bool clocks = true;
@@ -275,7 +278,11 @@ struct ClockCrossfitRow {
 struct ClockComparison {
   std::string clock;                         ///< the label suffix after '@'
   std::vector<std::string> channels;         ///< the virtual channel labels (real time: LABEL@clock)
-  std::vector<std::pair<std::string, std::size_t>> scenarios;  ///< per set: scenarios compared
+  struct Scenarios {
+    std::string set, allocator;
+    std::size_t n = 0;
+  };
+  std::vector<Scenarios> scenarios;          ///< per allocator and set: scenarios compared (each allocator pairs its own)
   std::size_t missed_excluded = 0;           ///< real-time trials left out (missed real time)
   std::vector<std::string> notes;            ///< scenarios dropped for pairing, skipped sets
   std::vector<ClockRow> rows;

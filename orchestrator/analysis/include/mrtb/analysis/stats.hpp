@@ -53,4 +53,7 @@ int argmin_first(const Eigen::Ref<const Eigen::VectorXd>& means, const std::vect
 /// split into `folds` contiguous near-equal parts: fold k holds p[floor(k n / K) .. floor((k+1) n / K)).
 std::vector<std::vector<std::size_t>> make_folds(std::size_t n, int folds, std::uint64_t seed);
 
+/// Per fold k, the sum of the rows of y that fold k holds, added in the fold's order (folds x columns).
+Eigen::MatrixXd fold_sums(const Eigen::MatrixXd& y, const std::vector<std::vector<std::size_t>>& folds);
+
 }  // namespace mrtb::analysis
