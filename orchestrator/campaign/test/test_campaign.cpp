@@ -131,6 +131,8 @@ TEST(CampaignMatrix, ShippedCampaignFilesLoad) {
   EXPECT_EQ(q.size(), 10u * 3 * 3 * 2);
   Campaign vr = load_campaign(dir + "virtual-vs-realtime.yaml");
   EXPECT_EQ(vr.size(), 50u * 3 * 3 * 2 * 2);
+  Campaign vr20 = load_campaign(dir + "virtual-vs-realtime-20.yaml");
+  EXPECT_EQ(vr20.size(), 20u * 3 * 3 * 2 * 2);
 }
 
 TEST(CampaignBadInput, ClearErrorsBeforeAnyRun) {
