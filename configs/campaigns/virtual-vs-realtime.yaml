@@ -1,8 +1,11 @@
 # Do the study's conclusions survive real asynchrony, DDS latency and CPU contention? The first 50
 # ten-target scenarios x ACBBA, PI, HIPC x B in {1, 3, 12} x {ideal, Bernoulli 0.25} x both clocks
 # (virtual: the exact lock-step sequencer; realtime: every robot on its own clock at 0.1 wall s per
-# simulated s, a scale a quiet 2-core machine holds with margin, docs/testbed.md "The verdict")
-# = 1,800 runs in one set of tables (docs/testbed.md "Real time", docs/campaigns.md).
+# simulated s; on a quiet 2-core machine about 94 % of the trials hold it, the rest missing on
+# single spikes of a few ms, which scale 0.2 did not remove where it was tried: docs/testbed.md
+# "A measured campaign", docs/performance.md "Which real-time scales hold") = 1,800 runs in one set of tables (docs/testbed.md "Real time",
+# docs/campaigns.md). Missed trials are kept and flagged (policy record); `mrtb analyze` leaves them
+# out by default, each allocator losing the scenarios its missed trials were in (--keep-missed keeps them).
 # Each real-time run takes about 50 simulated s x 0.1 = 5 wall s plus its start; real-time runs
 # share the CPU with whatever else runs (jobs: 1 keeps the timers honest on a 2-core machine).
 #   mrtb campaign configs/campaigns/virtual-vs-realtime.yaml
