@@ -115,7 +115,7 @@ Figure fig_clock_q(const Dataset& d, const ClockComparison& cmp, const std::stri
   f.data = dat.str();
   std::string xt;
   for (std::size_t i = 0; i < d.bs.size(); ++i) xt += (i ? "," : "") + std::to_string(d.bs[i]);
-  const int height = 120 + 420 * static_cast<int>(na);
+  const int height = 140 + 440 * static_cast<int>(na);
   std::ostringstream gp;
   gp << gp_header(f.name, "Q(B) of both clocks, rows allocators, columns objectives; solid virtual, dashed real time");
   gp << "set datafile missing \"NA\"\n"
@@ -125,10 +125,12 @@ Figure fig_clock_q(const Dataset& d, const ClockComparison& cmp, const std::stri
      << "    set terminal svg noenhanced size 1200," << height << " dynamic background rgb 'white'\n"
      << "    set output \"" << f.name << ".svg\"\n  }\n"
      << "  set multiplot layout " << na << ",2 title \"Q(B) per clock, scenario set " << set
-     << ", the same scenarios, 95% paired-bootstrap intervals; solid: virtual time, dashed: real time (" << cmp.clock
+     << " (each allocator on its scenarios under both clocks), 95% paired-bootstrap intervals\\nsolid: virtual "
+        "time, dashed: real time ("
+     << cmp.clock
      << ")\"\n"
      << "  set logscale x\n  set xrange [" << 0.85 * d.bs.front() << ":" << 1.3 * d.bs.back() << "]\n"
-     << "  set xtics (" << xt << ")\n  set grid ytics\n  set key bottom left\n"
+     << "  set xtics (" << xt << ")\n  set grid ytics\n  set key below horizontal maxcols 2\n"
      << "  set xlabel \"bundle length B\"\n  set ylabel \"Q(B) [%]\"\n";
   for (std::size_t a = 0; a < na; ++a)
     for (int o : {kJSum, kJMax}) {
