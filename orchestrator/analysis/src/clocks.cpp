@@ -202,34 +202,37 @@ class SetComparison {
     out_.findings.push_back(f);
   }
 
-  // R(a, o, c) per clock (each clock's own references, fixed) and the difference.
+  // A cost in percent per clock (v and r give it from the means `at` of virtual and real time) and
+  // real time minus virtual time with its interval: a finding whose verdict starts with `what`.
+  template <class V, class R>
+  void cost_finding(ClockFinding f, const std::string& what, V&& v, R&& r) {
+    f.virtual_value = v([&](std::size_t cc) { return mu(cc); });
+    f.realtime_value = r([&](std::size_t cc) { return mu(cc); });
+    f.diff = boot([&](auto at) { return r(at) - v(at); });
+    f.verdict = what + " = " + fmt(f.virtual_value, "%+.2f") + " % virtual, " + fmt(f.realtime_value, "%+.2f") +
+                " % real time; difference " + ci(f.diff, "%+.2f") +
+                (excludes_zero(f.diff) ? ": the clocks differ" : ": no evidence the clocks differ");
+    out_.findings.push_back(std::move(f));
+  }
+
+  // R(a, o, c) per clock (each clock's own references, fixed) and the difference; for J_sum also the
+  // J_max consequence of those references (for J_max's own references it is R itself).
   void transfer(std::size_t a, int o, int c) {
     const auto bi_v = static_cast<std::size_t>(ref_full(a, o, 0)), bl_v = static_cast<std::size_t>(ref_full(a, o, c));
     const auto bi_r = static_cast<std::size_t>(ref_full(a, o, k_)),
                bl_r = static_cast<std::size_t>(ref_full(a, o, c + k_));
-    auto rv = [&](auto at) { return pct_ratio(at(col(a, c, o, bi_v)), at(col(a, c, o, bl_v))); };
-    auto rr = [&](auto at) { return pct_ratio(at(col(a, c + k_, o, bi_r)), at(col(a, c + k_, o, bl_r))); };
-    ClockFinding f = finding(a, o, c, "communication_transfer");
-    f.virtual_value = rv([&](std::size_t cc) { return mu(cc); });
-    f.realtime_value = rr([&](std::size_t cc) { return mu(cc); });
-    f.diff = boot([&](auto at) { return rr(at) - rv(at); });
-    f.verdict = who(a, o) + ": R under " + label(c) + " = " + fmt(f.virtual_value, "%+.2f") + " % virtual, " +
-                fmt(f.realtime_value, "%+.2f") + " % real time; difference " + ci(f.diff, "%+.2f") +
-                (excludes_zero(f.diff) ? ": the clocks differ" : ": no evidence the clocks differ");
-    out_.findings.push_back(f);
-    if (o != kJSum) return;  // for J_max's own references the consequence is R itself
-    // The J_max consequence of each clock's J_sum references: J_max under c at the same two B.
-    auto jv = [&](auto at) { return pct_ratio(at(col(a, c, kJMax, bi_v)), at(col(a, c, kJMax, bl_v))); };
-    auto jr = [&](auto at) { return pct_ratio(at(col(a, c + k_, kJMax, bi_r)), at(col(a, c + k_, kJMax, bl_r))); };
-    ClockFinding g = finding(a, kJSum, c, "jmax_consequence");
-    g.virtual_value = jv([&](std::size_t cc) { return mu(cc); });
-    g.realtime_value = jr([&](std::size_t cc) { return mu(cc); });
-    g.diff = boot([&](auto at) { return jr(at) - jv(at); });
-    g.verdict = d_.allocators[a] + ": J_max consequence of the J_sum references under " + label(c) + " = " +
-                fmt(g.virtual_value, "%+.2f") + " % virtual, " + fmt(g.realtime_value, "%+.2f") +
-                " % real time; difference " + ci(g.diff, "%+.2f") +
-                (excludes_zero(g.diff) ? ": the clocks differ" : ": no evidence the clocks differ");
-    out_.findings.push_back(g);
+    // the ratio of objective m under c at the two references of each clock
+    auto at_refs = [&](int m, int off, std::size_t bi, std::size_t bl) {
+      return [this, a, c, m, off, bi, bl](auto at) {
+        return pct_ratio(at(col(a, c + off, m, bi)), at(col(a, c + off, m, bl)));
+      };
+    };
+    cost_finding(finding(a, o, c, "communication_transfer"), who(a, o) + ": R under " + label(c),
+                 at_refs(o, 0, bi_v, bl_v), at_refs(o, k_, bi_r, bl_r));
+    if (o == kJSum)
+      cost_finding(finding(a, kJSum, c, "jmax_consequence"),
+                   d_.allocators[a] + ": J_max consequence of the J_sum references under " + label(c),
+                   at_refs(kJMax, 0, bi_v, bl_v), at_refs(kJMax, k_, bi_r, bl_r));
   }
 
   // T(a) under the reference channel per clock and the difference.
@@ -238,15 +241,7 @@ class SetComparison {
       const auto bs = static_cast<std::size_t>(ref_full(a, kJSum, ch)), bm = static_cast<std::size_t>(ref_full(a, kJMax, ch));
       return [this, a, ch, bs, bm](auto at) { return pct_ratio(at(col(a, ch, kJMax, bs)), at(col(a, ch, kJMax, bm))); };
     };
-    const auto tv = t(0), tr = t(k_);
-    ClockFinding f = finding(a, kJMax, 0, "objective_transfer");
-    f.virtual_value = tv([&](std::size_t cc) { return mu(cc); });
-    f.realtime_value = tr([&](std::size_t cc) { return mu(cc); });
-    f.diff = boot([&](auto at) { return tr(at) - tv(at); });
-    f.verdict = d_.allocators[a] + ": T under " + label(0) + " = " + fmt(f.virtual_value, "%+.2f") + " % virtual, " +
-                fmt(f.realtime_value, "%+.2f") + " % real time; difference " + ci(f.diff, "%+.2f") +
-                (excludes_zero(f.diff) ? ": the clocks differ" : ": no evidence the clocks differ");
-    out_.findings.push_back(f);
+    cost_finding(finding(a, kJMax, 0, "objective_transfer"), d_.allocators[a] + ": T under " + label(0), t(0), t(k_));
   }
 
   // Cross-fitting per clock: section 4's rows (communication per (a, o, lossy c), objective transfer
