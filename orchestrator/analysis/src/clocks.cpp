@@ -257,11 +257,13 @@ class SetComparison {
     }
     const int reps = n == static_cast<std::size_t>(opt_.folds) ? 1 : opt_.reps;  // leave-one-out: once
     const std::size_t first = out_.crossfit.size();
+    std::vector<std::size_t> alloc;  // per row: its allocator's index
     for (std::size_t a = 0; a < d_.allocators.size(); ++a) {
       for (int o : {kJSum, kJMax})
         for (int c = 1; c < k_; ++c) out_.crossfit.push_back(cf_row(a, "communication", o, c, reps));
       out_.crossfit.push_back(cf_row(a, "objective", kJMax, kIdeal, reps));
       if (nb_ >= 2) out_.crossfit.push_back(cf_row(a, "objective_excl_B1", kJMax, kIdeal, reps));
+      alloc.resize(out_.crossfit.size() - first, a);
     }
     const std::size_t rows = out_.crossfit.size() - first;
     std::vector<std::array<std::vector<double>, 2>> pen(rows);  // per row and clock: penalty per repetition
@@ -275,7 +277,7 @@ class SetComparison {
         const Eigen::RowVectorXd train = total - fold_sum.row(static_cast<Eigen::Index>(k));
         const Eigen::RowVectorXd hk = fold_sum.row(static_cast<Eigen::Index>(k));
         for (std::size_t i = 0; i < rows; ++i)
-          for (int q : {0, 1}) sum[i][static_cast<std::size_t>(q)] += held_out(out_.crossfit[first + i], q * k_, train, hk);
+          for (int q : {0, 1}) sum[i][static_cast<std::size_t>(q)] += held_out(out_.crossfit[first + i], alloc[i], q * k_, train, hk);
       }
       for (std::size_t i = 0; i < rows; ++i)
         for (std::size_t q : {0u, 1u}) pen[i][q].push_back(sum[i][q] / static_cast<double>(K));
@@ -287,8 +289,7 @@ class SetComparison {
       r.virtual_penalty = over_reps(pen[i][0]);
       r.realtime_penalty = over_reps(pen[i][1]);
       r.diff = over_reps(diff);
-      const std::size_t a = static_cast<std::size_t>(
-          std::find(d_.allocators.begin(), d_.allocators.end(), r.allocator) - d_.allocators.begin());
+      const std::size_t a = alloc[i];
       ClockFinding f = finding(a, r.objective, r.channel, "crossfit");
       f.virtual_value = r.virtual_penalty.est;
       f.realtime_value = r.realtime_penalty.est;
@@ -316,12 +317,10 @@ class SetComparison {
     return r;
   }
 
-  // Section 4's held-out value of row r in the clock whose channels start at `off` (0 virtual, K real
+  // Section 4's held-out value of row r (allocator a) in the clock whose channels start at `off` (0 virtual, K real
   // time): references selected on the training sums, the ratio evaluated on the held-out sums.
-  double held_out(const ClockCrossfitRow& r, int off, const Eigen::RowVectorXd& train,
+  double held_out(const ClockCrossfitRow& r, std::size_t a, int off, const Eigen::RowVectorXd& train,
                   const Eigen::RowVectorXd& hk) const {
-    const auto a = static_cast<std::size_t>(
-        std::find(d_.allocators.begin(), d_.allocators.end(), r.allocator) - d_.allocators.begin());
     auto best = [&](int ch, int o, const std::vector<char>& allowed) {
       const Eigen::VectorXd v =
           train.segment(static_cast<Eigen::Index>(col(a, ch, o, 0)), static_cast<Eigen::Index>(nb_)).transpose();
