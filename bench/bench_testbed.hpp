@@ -10,4 +10,18 @@ void pin_self(int cpu);
 // waitsets), both on `cpu` when cpu >= 0.
 std::vector<double> ping_pong(int cpu, int iters);
 
+// Where a process answers the samples it reads: its application thread's waitset loop (the testbed's
+// processes today) or the reader's data-available listener, run on Cyclone's receive thread.
+enum class Dispatch { waitset, listener };
+const char* dispatch_name(Dispatch d);
+
+struct PingPong {
+  std::vector<double> rtt;  // us, one per measured round trip
+  double ping_cpu_us = 0, pong_cpu_us = 0;  // CPU per measured round trip of each process (every thread)
+  bool complete = false;  // every round trip answered
+};
+// The same ping-pong, each side dispatching as given, both processes SCHED_BATCH when sched_batch (as
+// the testbed's virtual-time processes run) or SCHED_OTHER.
+PingPong ping_pong(int cpu, int iters, Dispatch ping, Dispatch pong, bool sched_batch);
+
 }  // namespace bench_testbed

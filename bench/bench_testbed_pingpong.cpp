@@ -12,6 +12,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+#include <ctime>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -41,8 +47,101 @@ void pin_self(int cpu) {
   sched_setaffinity(0, sizeof s, &s);
 }
 
-// Raw ping-pong: Command (ping) -> Report (pong), control-plane QoS, waitsets, two processes.
-std::vector<double> ping_pong(int cpu, int iters) {
+namespace {
+
+int64_t cpu_ns() {  // this process, every thread
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return int64_t(t.tv_sec) * 1000000000LL + t.tv_nsec;
+}
+
+constexpr int kWarmup = 200;
+
+// The pong: answers each Command with a Report, from its waitset loop or from the reader's
+// data-available listener (Cyclone's receive thread). Writes its CPU over the measured round trips to `fd`.
+struct Pong {
+  dds_entity_t rd = 0, wr = 0;
+  mrtb_dds_Report rep{};
+  int64_t cpu0 = 0, cpu1 = 0;
+  std::atomic<bool> quit{false};
+
+  void serve() {  // takes what the reader holds and answers it; true at STOP
+    void* buf[8] = {nullptr};
+    dds_sample_info_t info[8];
+    int n = dds_take(rd, buf, info, 8, 8);
+    if (n <= 0) return;
+    for (int i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;
+      auto* c = static_cast<mrtb_dds_Command*>(buf[i]);
+      if (c->body._d == mrtb_dds_CMD_STOP) {
+        cpu1 = cpu_ns();
+        quit = true;
+        continue;
+      }
+      rep.event = c->body._d == mrtb_dds_CMD_WAKE ? c->body._u.wake.event : -1;
+      if (rep.event == kWarmup) cpu0 = cpu_ns();
+      dds_write(wr, &rep);
+      dds_write_flush(wr);  // the testbed's XML batches writes (Internal/WriteBatch): flushed as the testbed does
+    }
+    dds_return_loan(rd, buf, n);
+  }
+  static void on_data(dds_entity_t, void* arg) { static_cast<Pong*>(arg)->serve(); }
+};
+
+// The ping: one Command per round trip, the next when the Report of the last has come; from the main
+// thread's waitset loop or from the reader's listener (the main thread only waits for the end).
+struct Ping {
+  dds_entity_t rd = 0, wr = 0;
+  mrtb_dds_Command c{};
+  int total = 0;
+  int i = 0;  // the round trip in flight
+  int64_t t0 = 0, cpu0 = 0;
+  std::vector<double> rtt;
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+
+  void send() {
+    c.body._u.wake.event = i;
+    if (i == kWarmup) cpu0 = cpu_ns();
+    t0 = dds::mono_ns();
+    dds_write(wr, &c);
+    dds_write_flush(wr);
+  }
+  bool take_reply() {  // true when the reply to round trip i is among the samples taken
+    void* buf[8] = {nullptr};
+    dds_sample_info_t info[8];
+    int n = dds_take(rd, buf, info, 8, 8);
+    bool got = false;
+    for (int k = 0; k < n; ++k)
+      if (info[k].valid_data && static_cast<mrtb_dds_Report*>(buf[k])->event == i) got = true;
+    if (n > 0) dds_return_loan(rd, buf, n);
+    return got;
+  }
+  void replied() {  // round trip i ended: record it, start the next or end
+    if (i >= kWarmup) rtt.push_back(double(dds::mono_ns() - t0) / 1e3);
+    if (++i < total) return send();
+    std::lock_guard<std::mutex> g(m);
+    done = true;
+    cv.notify_all();
+  }
+  static void on_data(dds_entity_t, void* arg) {
+    auto* p = static_cast<Ping*>(arg);
+    if (p->i < p->total && p->take_reply()) p->replied();
+  }
+};
+
+void set_sched(bool batch) {
+  sched_param p{};
+  p.sched_priority = 0;
+  sched_setscheduler(0, batch ? SCHED_BATCH : SCHED_OTHER, &p);
+}
+
+}  // namespace
+
+const char* dispatch_name(Dispatch d) { return d == Dispatch::waitset ? "waitset" : "listener"; }
+
+PingPong ping_pong(int cpu, int iters, Dispatch ping_mode, Dispatch pong_mode, bool sched_batch) {
   dds::DomainLease lease;  // the runner's leases: a free id of this user's lease directory
   lease.acquire(0, 30.0);
   const int domain = lease.domain;
@@ -53,88 +152,123 @@ std::vector<double> ping_pong(int cpu, int iters) {
   ::setenv("CYCLONEDDS_URI", ("file://" + xml).c_str(), 1);
   cpu_set_t old;
   sched_getaffinity(0, sizeof old, &old);
+  int old_policy = sched_getscheduler(0);
   const uint64_t rid = 0xbe4c4;
+  int fds[2];
+  if (::pipe(fds) != 0) throw std::runtime_error("pipe");
   pid_t child = ::fork();
   if (child == 0) {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
+    ::close(fds[0]);
     pin_self(cpu);
+    set_sched(sched_batch);  // before the participant: Cyclone's threads inherit it, as in the testbed
     dds_entity_t pp = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
     dds_entity_t tc = dds_create_topic(pp, &mrtb_dds_Command_desc, dds::kCmdTopic, nullptr, nullptr);
     dds_entity_t tr = dds_create_topic(pp, &mrtb_dds_Report_desc, dds::kReportTopic, nullptr, nullptr);
     dds_qos_t* q = dds::control_qos(dds::endpoint_tag(rid, "pong"));
-    dds_entity_t rd = dds_create_reader(pp, tc, q, nullptr), wr = dds_create_writer(pp, tr, q, nullptr);
-    dds_entity_t ws = dds_create_waitset(pp), rc = dds_create_readcondition(rd, DDS_ANY_STATE);
-    dds_waitset_attach(ws, rc, 0);
-    mrtb_dds_Report rep{};
-    rep.run_id = rid;
-    rep.body._d = mrtb_dds_REP_STEP;  // an empty step report
-    for (;;) {
-      dds_waitset_wait(ws, nullptr, 0, DDS_SECS(10));
-      void* buf[8] = {nullptr};
-      dds_sample_info_t info[8];
-      int n = dds_take(rd, buf, info, 8, 8);
-      if (n <= 0) continue;
-      bool quit = false;
-      for (int i = 0; i < n; ++i) {
-        if (!info[i].valid_data) continue;
-        auto* c = static_cast<mrtb_dds_Command*>(buf[i]);
-        if (c->body._d == mrtb_dds_CMD_STOP) quit = true;
-        rep.event = c->body._d == mrtb_dds_CMD_WAKE ? c->body._u.wake.event : -1;
-        dds_write(wr, &rep);
-        dds_write_flush(wr);  // the testbed's XML batches writes (Internal/WriteBatch): flushed as the testbed does
-      }
-      dds_return_loan(rd, buf, n);
-      if (quit) break;
+    Pong pong;
+    pong.rep.run_id = rid;
+    pong.rep.body._d = mrtb_dds_REP_STEP;  // an empty step report
+    pong.wr = dds_create_writer(pp, tr, q, nullptr);
+    dds_listener_t* l = nullptr;
+    if (pong_mode == Dispatch::listener) {
+      l = dds_create_listener(&pong);
+      dds_lset_data_available(l, &Pong::on_data);
     }
+    pong.rd = dds_create_reader(pp, tc, q, l);
+    dds_entity_t ws = dds_create_waitset(pp), rc = dds_create_readcondition(pong.rd, DDS_ANY_STATE);
+    if (pong_mode == Dispatch::waitset) dds_waitset_attach(ws, rc, 0);
+    while (!pong.quit) {
+      if (pong_mode == Dispatch::waitset) {
+        dds_waitset_wait(ws, nullptr, 0, DDS_SECS(10));
+        pong.serve();
+      } else {
+        ::usleep(20000);  // the listener answers; this thread only watches for the end
+      }
+    }
+    const int64_t used = pong.cpu1 - pong.cpu0;
+    [[maybe_unused]] auto w = ::write(fds[1], &used, sizeof used);
     dds_delete(pp);
+    if (l) dds_delete_listener(l);
     ::_exit(0);
   }
+  ::close(fds[1]);
   pin_self(cpu);
+  set_sched(sched_batch);
   dds_entity_t pp = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
   dds_entity_t tc = dds_create_topic(pp, &mrtb_dds_Command_desc, dds::kCmdTopic, nullptr, nullptr);
   dds_entity_t tr = dds_create_topic(pp, &mrtb_dds_Report_desc, dds::kReportTopic, nullptr, nullptr);
   dds_qos_t* q = dds::control_qos(dds::endpoint_tag(rid, "ping"));
-  dds_entity_t wr = dds_create_writer(pp, tc, q, nullptr), rd = dds_create_reader(pp, tr, q, nullptr);
-  dds_entity_t ws = dds_create_waitset(pp), rc = dds_create_readcondition(rd, DDS_ANY_STATE);
+  Ping ping;
+  ping.total = iters + kWarmup;
+  ping.c.run_id = rid;
+  ping.c.body._d = mrtb_dds_CMD_WAKE;  // an empty wake
+  ping.wr = dds_create_writer(pp, tc, q, nullptr);
+  dds_listener_t* l = nullptr;
+  if (ping_mode == Dispatch::listener) {
+    l = dds_create_listener(&ping);
+    dds_lset_data_available(l, &Ping::on_data);
+  }
+  ping.rd = dds_create_reader(pp, tr, q, l);
+  dds_entity_t ws = dds_create_waitset(pp), rc = dds_create_readcondition(ping.rd, DDS_ANY_STATE);
   dds_waitset_attach(ws, rc, 0);
   const std::set<std::string> peer{dds::endpoint_tag(rid, "pong")};
   for (int k = 0; k < 20000; ++k) {  // both ways matched (the pong's reader also sees us: it replies)
-    if (dds::covers(dds::matched_tags_of_writer(wr), peer) && dds::covers(dds::matched_tags_of_reader(rd), peer)) break;
+    if (dds::covers(dds::matched_tags_of_writer(ping.wr), peer) && dds::covers(dds::matched_tags_of_reader(ping.rd), peer))
+      break;
     ::usleep(200);
   }
   ::usleep(50000);
-  std::vector<double> rtt;
-  mrtb_dds_Command c{};
-  c.run_id = rid;
-  c.body._d = mrtb_dds_CMD_WAKE;  // an empty wake
-  for (int i = 0; i < iters + 200; ++i) {
-    c.body._u.wake.event = i;
-    const int64_t t0 = dds::mono_ns();
-    dds_write(wr, &c);
-    dds_write_flush(wr);
-    bool got = false;
-    while (!got) {
-      dds_waitset_wait(ws, nullptr, 0, DDS_SECS(2));
-      void* buf[8] = {nullptr};
-      dds_sample_info_t info[8];
-      int n = dds_take(rd, buf, info, 8, 8);
-      for (int k = 0; k < n; ++k)
-        if (info[k].valid_data && static_cast<mrtb_dds_Report*>(buf[k])->event == i) got = true;
-      if (n > 0) dds_return_loan(rd, buf, n);
-      if (n <= 0 && dds::mono_ns() - t0 > 2000000000LL) break;
+  bool complete = true;
+  if (ping_mode == Dispatch::waitset) {
+    while (ping.i < ping.total) {
+      ping.send();
+      bool got = false;
+      while (!got) {
+        dds_waitset_wait(ws, nullptr, 0, DDS_SECS(2));
+        got = ping.take_reply();
+        if (!got && dds::mono_ns() - ping.t0 > 2000000000LL) break;
+      }
+      if (!got) {
+        complete = false;
+        break;
+      }
+      ping.replied();
     }
-    if (i >= 200) rtt.push_back(double(dds::mono_ns() - t0) / 1e3);
+  } else {
+    ping.send();
+    std::unique_lock<std::mutex> g(ping.m);
+    complete = ping.cv.wait_for(g, std::chrono::seconds(60), [&] { return ping.done; });
   }
-  c.body._d = mrtb_dds_CMD_STOP;
-  dds_write(wr, &c);
-  dds_write_flush(wr);
+  PingPong r;
+  r.ping_cpu_us = double(cpu_ns() - ping.cpu0) / 1e3;
+  if (l) dds_set_listener(ping.rd, nullptr);  // no callback into `ping` once it goes
+  ping.c.body._d = mrtb_dds_CMD_STOP;
+  dds_write(ping.wr, &ping.c);
+  dds_write_flush(ping.wr);
+  int64_t pong_ns = 0;
+  if (::read(fds[0], &pong_ns, sizeof pong_ns) != sizeof pong_ns) complete = false;
+  ::close(fds[0]);
   int st;
   ::waitpid(child, &st, 0);
   dds_delete(pp);
+  if (l) dds_delete_listener(l);
+  sched_param sp{};
+  sp.sched_priority = 0;
+  sched_setscheduler(0, old_policy, &sp);
   sched_setaffinity(0, sizeof old, &old);
   ::unsetenv("CYCLONEDDS_URI");
   fs::remove_all(dir);
-  return rtt;
+  r.rtt = std::move(ping.rtt);
+  r.complete = complete && int(r.rtt.size()) == iters;
+  const double n = r.rtt.empty() ? 1.0 : double(r.rtt.size());
+  r.ping_cpu_us /= n;
+  r.pong_cpu_us = double(pong_ns) / 1e3 / n;
+  return r;
+}
+
+std::vector<double> ping_pong(int cpu, int iters) {
+  return ping_pong(cpu, iters, Dispatch::waitset, Dispatch::waitset, false).rtt;
 }
 
 }  // namespace bench_testbed
