@@ -8,7 +8,8 @@
 //   + system of every process, wait4), wall per trial, and the worst miss. Per robot count: the fastest
 //   scale of the ladder at which every trial held. A team larger than the 19-cell west edge gets a grid
 //   of its own size (32 robots: 32x32), with the same targets.
-//   mrtb-bench-realtime [--runs R] [--robots 2,4,8] [--scales 0.5,0.2,0.1,0.05,0.02]
+//   --xml FRAGMENT: testbed.cyclonedds_xml of every run (children of <Domain>: a later value wins).
+//   mrtb-bench-realtime [--runs R] [--robots 2,4,8] [--scales 0.5,0.2,0.1,0.05,0.02] [--xml FRAGMENT]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -43,11 +44,13 @@ std::vector<double> parse_list(const char* s) {
 int main(int argc, char** argv) {
   int runs = 3;
   std::vector<double> robots{2, 4, 8}, scales{0.5, 0.2, 0.1, 0.05, 0.02};
+  std::string extra_xml;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i];
     if (k == "--runs") runs = std::atoi(argv[i + 1]);
     if (k == "--robots") robots = parse_list(argv[i + 1]);
     if (k == "--scales") scales = parse_list(argv[i + 1]);
+    if (k == "--xml") extra_xml = argv[i + 1];
   }
   const fs::path base = fs::temp_directory_path() / ("mrtb-bench-realtime-" + std::to_string(::getpid()));
   fs::create_directories(base);
@@ -73,6 +76,7 @@ int main(int argc, char** argv) {
                           << "testbed: {clock: realtime, realtime_scale: " << scale
                           << ", wall_clock_limit_s: 600, reuse_processes: false}\n";
       RunConfig cfg = load_run_config(cfgp);
+      cfg.testbed.cyclonedds_xml = extra_xml;
       auto scs = load_selected_scenarios(cfg);
       dds::DdsRunner runner(o);
       int ok = 0, held = 0;

@@ -16,9 +16,9 @@ enum class Dispatch { waitset, listener };
 const char* dispatch_name(Dispatch d);
 
 struct PingPong {
-  std::vector<double> rtt;  // us, one per measured round trip
+  std::vector<double> rtt;                  // us, one per measured round trip
   double ping_cpu_us = 0, pong_cpu_us = 0;  // CPU per measured round trip of each process (every thread)
-  bool complete = false;  // every round trip answered
+  bool complete = false;                    // every round trip answered
 };
 // The same ping-pong, each side dispatching as given, both processes SCHED_BATCH when sched_batch (as
 // the testbed's virtual-time processes run) or SCHED_OTHER.

@@ -13,17 +13,17 @@
 
 #include <algorithm>
 #include <atomic>
-#include <condition_variable>
-#include <mutex>
-#include <set>
-#include <stdexcept>
-#include <ctime>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
+#include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -58,14 +58,15 @@ int64_t cpu_ns() {  // this process, every thread
 constexpr int kWarmup = 200;
 
 // The pong: answers each Command with a Report, from its waitset loop or from the reader's
-// data-available listener (Cyclone's receive thread). Writes its CPU over the measured round trips to `fd`.
+// data-available listener (Cyclone's receive thread); notes its process's CPU time at the first measured
+// round trip and at STOP.
 struct Pong {
   dds_entity_t rd = 0, wr = 0;
   mrtb_dds_Report rep{};
   int64_t cpu0 = 0, cpu1 = 0;
   std::atomic<bool> quit{false};
 
-  void serve() {  // takes what the reader holds and answers it; true at STOP
+  void serve() {  // takes what the reader holds and answers it; sets `quit` at STOP
     void* buf[8] = {nullptr};
     dds_sample_info_t info[8];
     int n = dds_take(rd, buf, info, 8, 8);
@@ -214,7 +215,8 @@ PingPong ping_pong(int cpu, int iters, Dispatch ping_mode, Dispatch pong_mode, b
   dds_waitset_attach(ws, rc, 0);
   const std::set<std::string> peer{dds::endpoint_tag(rid, "pong")};
   for (int k = 0; k < 20000; ++k) {  // both ways matched (the pong's reader also sees us: it replies)
-    if (dds::covers(dds::matched_tags_of_writer(ping.wr), peer) && dds::covers(dds::matched_tags_of_reader(ping.rd), peer))
+    if (dds::covers(dds::matched_tags_of_writer(ping.wr), peer) &&
+        dds::covers(dds::matched_tags_of_reader(ping.rd), peer))
       break;
     ::usleep(200);
   }

@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 
+#include <algorithm>
 #include <string>
 
 #include "mrtb/link/common.hpp"
@@ -48,11 +49,12 @@ std::string cyclone_xml(const CycloneXmlOptions& o) {
   x += "</Peers>\n";
   x += "      <Tag>" + attr_escape(o.tag) + "</Tag>\n";
   x += "      <LeaseDuration>" + std::to_string(kLeaseDurationNs / 1000000000) + "s</LeaseDuration>\n";
-  if (!o.across_hosts) x += "      <SPDPInterval>100ms</SPDPInterval>\n";
+  if (!o.across_hosts) x += "      <SPDPInterval>" + std::to_string(one_host_spdp_ms(o.robots)) + "ms</SPDPInterval>\n";
   x += "    </Discovery>\n";
   x += "    <Internal>\n";
   x += o.across_hosts ? "      <HeartbeatInterval min=\"5ms\" minsched=\"20ms\" max=\"8s\">100ms</HeartbeatInterval>\n"
-                      : "      <HeartbeatInterval min=\"1ms\" minsched=\"5ms\" max=\"1s\">10ms</HeartbeatInterval>\n";
+                      : "      <HeartbeatInterval min=\"1ms\" minsched=\"5ms\" max=\"1s\">" +
+                            std::to_string(one_host_heartbeat_ms(o.robots)) + "ms</HeartbeatInterval>\n";
   x += "      <NackDelay>0ms</NackDelay>\n";
   x += "      <PreEmptiveAckDelay>3ms</PreEmptiveAckDelay>\n";
   // Writes stay in the writer until dds_write_flush (every write site flushes: a step's data samples
@@ -77,6 +79,20 @@ std::string cyclone_xml(const CycloneXmlOptions& o) {
   }
   x += "</CycloneDDS>\n";
   return x;
+}
+
+int one_host_heartbeat_ms(int robots) {
+  constexpr long kPairsAt10ms = 8 * 7;
+  const long pairs = long(robots) * (robots - 1);
+  if (pairs <= kPairsAt10ms) return 10;
+  return int(std::min<long>(100, (10 * pairs + kPairsAt10ms - 1) / kPairsAt10ms));  // rounded up
+}
+
+int one_host_spdp_ms(int robots) {
+  constexpr long kAnnouncementsAt100ms = (8 + 1) * (8 + 3);
+  const long per_round = long(robots + 1) * (robots + 3);
+  if (per_round <= kAnnouncementsAt100ms) return 100;
+  return int(std::min<long>(500, (100 * per_round + kAnnouncementsAt100ms - 1) / kAnnouncementsAt100ms));
 }
 
 std::string cyclone_xml(int domain_id, const std::string& tag, int max_participants) {

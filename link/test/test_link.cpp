@@ -150,6 +150,46 @@ TEST(CycloneXml, LoopbackOnly) {
             std::string::npos);
 }
 
+// The one-host heartbeat interval grows with the team's robot-to-robot pairs beyond 8 robots (their
+// periodic heartbeats and acknowledgements took more than half of a 16-robot run's CPU at 10 ms), up to
+// the across-hosts 100 ms; across hosts it stays 100 ms whatever the team.
+TEST(CycloneXml, HeartbeatIntervalGrowsWithTheTeamBeyondEightRobots) {
+  EXPECT_EQ(dds::one_host_heartbeat_ms(0), 10);
+  EXPECT_EQ(dds::one_host_heartbeat_ms(2), 10);
+  EXPECT_EQ(dds::one_host_heartbeat_ms(4), 10);
+  EXPECT_EQ(dds::one_host_heartbeat_ms(8), 10);
+  EXPECT_EQ(dds::one_host_heartbeat_ms(9), 13);   // 72 pairs
+  EXPECT_EQ(dds::one_host_heartbeat_ms(16), 43);  // 240 pairs
+  EXPECT_EQ(dds::one_host_heartbeat_ms(32), 100);
+  dds::CycloneXmlOptions o;
+  o.robots = 16;
+  EXPECT_NE(dds::cyclone_xml(o).find(">43ms</HeartbeatInterval>"), std::string::npos) << dds::cyclone_xml(o);
+  o.robots = 4;
+  EXPECT_NE(dds::cyclone_xml(o).find(">10ms</HeartbeatInterval>"), std::string::npos);
+  o.robots = 16;
+  o.across_hosts = true;
+  EXPECT_NE(dds::cyclone_xml(o).find(">100ms</HeartbeatInterval>"), std::string::npos);
+}
+
+// So does the announcement interval, by the announcements per round ((robots + 1) participants x
+// (robots + 3) ports), up to a quarter of the 2 s lease; across hosts Cyclone's own interval stays.
+TEST(CycloneXml, AnnouncementIntervalGrowsWithTheTeamBeyondEightRobots) {
+  EXPECT_EQ(dds::one_host_spdp_ms(0), 100);
+  EXPECT_EQ(dds::one_host_spdp_ms(4), 100);
+  EXPECT_EQ(dds::one_host_spdp_ms(8), 100);
+  EXPECT_EQ(dds::one_host_spdp_ms(9), 122);   // 120 per round
+  EXPECT_EQ(dds::one_host_spdp_ms(16), 327);  // 323
+  EXPECT_EQ(dds::one_host_spdp_ms(32), 500);
+  EXPECT_LE(int64_t(dds::one_host_spdp_ms(1000)) * 1000000 * 4, dds::kLeaseDurationNs);
+  dds::CycloneXmlOptions o;
+  o.robots = 16;
+  EXPECT_NE(dds::cyclone_xml(o).find("<SPDPInterval>327ms</SPDPInterval>"), std::string::npos);
+  o.robots = 4;
+  EXPECT_NE(dds::cyclone_xml(o).find("<SPDPInterval>100ms</SPDPInterval>"), std::string::npos);
+  o.across_hosts = true;
+  EXPECT_EQ(dds::cyclone_xml(o).find("SPDPInterval"), std::string::npos);
+}
+
 TEST(CycloneXml, ExtraSettingsFollowAsASecondDomainElement) {
   dds::CycloneXmlOptions o;
   o.domain_id = 5;

@@ -357,6 +357,7 @@ std::string Placement::xml_for_host(const std::string& host) const {
   o.domain_id = domain_;
   o.tag = tag_;
   o.max_participants = robots_ + 3;
+  o.robots = robots_;
   o.extra_xml = tb_.cyclonedds_xml;
   if (!tb_.hosts.empty()) {
     const TestbedConfig::Host* me = nullptr;
