@@ -81,18 +81,21 @@ std::string cyclone_xml(const CycloneXmlOptions& o) {
   return x;
 }
 
-int one_host_heartbeat_ms(int robots) {
-  constexpr long kPairsAt10ms = 8 * 7;
-  const long pairs = long(robots) * (robots - 1);
-  if (pairs <= kPairsAt10ms) return 10;
-  return int(std::min<long>(100, (10 * pairs + kPairsAt10ms - 1) / kPairsAt10ms));  // rounded up
+namespace {
+// `base_ms` while a periodic traffic's count per round is at most what 8 robots have, then in
+// proportion to it (rounded up), at most `cap_ms`: the traffic's rate stays at 8 robots'.
+int grown_with_the_team(long per_round, long per_round_at_8, int base_ms, int cap_ms) {
+  if (per_round <= per_round_at_8) return base_ms;
+  return int(std::min<long>(cap_ms, (base_ms * per_round + per_round_at_8 - 1) / per_round_at_8));
+}
+}  // namespace
+
+int one_host_heartbeat_ms(int robots) {  // robot-to-robot writer-reader pairs
+  return grown_with_the_team(long(robots) * (robots - 1), 8 * 7, 10, 100);
 }
 
-int one_host_spdp_ms(int robots) {
-  constexpr long kAnnouncementsAt100ms = (8 + 1) * (8 + 3);
-  const long per_round = long(robots + 1) * (robots + 3);
-  if (per_round <= kAnnouncementsAt100ms) return 100;
-  return int(std::min<long>(500, (100 * per_round + kAnnouncementsAt100ms - 1) / kAnnouncementsAt100ms));
+int one_host_spdp_ms(int robots) {  // announcements: participants x participant-index ports
+  return grown_with_the_team(long(robots + 1) * (robots + 3), (8 + 1) * (8 + 3), 100, 500);
 }
 
 std::string cyclone_xml(int domain_id, const std::string& tag, int max_participants) {
