@@ -1,7 +1,8 @@
 # docs/figures/performance-scaling.png from the table `mrtb-bench-testbed --scaling 1 --data FILE` writes
 # (index 0: robots sweep at 10 targets, index 1: targets sweep at 4 robots):
 #   gnuplot -e "data='FILE'" docs/performance.gp
-#   gnuplot -e "data='FILE'; before='FILE0'" docs/performance.gp   # with a "before" DDS curve (dashed)
+#   gnuplot -e "data='FILE'; before='FILE0'" docs/performance.gp   # with a "before" DDS curve (dotted)
+#   (before_title / after_title name the two DDS curves in the keys)
 # Columns: sweep robots targets events/trial msgs/event inproc_ms/trial inproc_us/event dds_ms/trial
 #          dds_us/event dds_us/msg ctx/event equal trials
 if (!exists("data")) data = 'scaling.dat'
