@@ -16,7 +16,7 @@
 //   per event; --data FILE writes the rows as a table for gnuplot (docs/performance.md).
 //   --fresh-only 1: only the fresh-process table (testbed.reuse_processes false: spawn, discovery, ...),
 //   each outcome checked against in-process.
-//   --dispatch 1: only the raw ping-pong with each side answering in its waitset loop or in a data-available
+//   --dispatch 1 (alone, or with --cpu-only / --scaling): the raw ping-pong with each side answering in its waitset loop or in a data-available
 //   listener (Cyclone's receive thread), SCHED_BATCH and SCHED_OTHER, R rounds alternating: round trip and
 //   CPU per round trip of both processes (what answering on the receive thread would save per hand-off).
 //   --baseline 1 adds a row with the two CPU levers off (Cyclone WriteBatch false, MRTB_DDS_SCHED_BATCH=0).
@@ -53,17 +53,10 @@
 #include "mrtb/world/outcome_io.hpp"
 
 using namespace mrtb;
-using bench_testbed::ping_pong;
+using bench_testbed::median;
 namespace fs = std::filesystem;
 
 namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 double self_cpu_ms() {
   rusage u{};
@@ -352,62 +345,15 @@ class Bench {
     return f.rtt_us;
   }
 
-  void ping_section(double rtt4) {
-    auto pp = ping_pong(cpu_, 2000);
-    const double ppm = median(pp);
-    std::printf("raw DDS ping-pong (2 processes, control-plane QoS, %s): median %.1f us over %zu round trips\n",
-                cpu_ >= 0 ? ("both on CPU " + std::to_string(cpu_)).c_str() : "unpinned", ppm, pp.size());
-    std::printf("event round trip (4 robots, session) %.1f us / raw ping-pong = %.2f\n", rtt4,
-                ppm > 0 ? rtt4 / ppm : 0.0);
-  }
+  void ping_section(double rtt4) { bench_testbed::print_ping_reference(cpu_, rtt4); }
 
-  // Where the command / report hand-offs go if a process answers on Cyclone's receive thread: the raw
-  // ping-pong with each side in its waitset loop or in a data-available listener, both scheduling
-  // policies, rounds alternating the configurations (A B C ... A B C), R rounds of `iters` round trips.
+  // The raw ping-pong with waitset or receive-thread dispatch on each side (bench_testbed_pingpong.cpp).
   void dispatch_section(int iters) {
-    using bench_testbed::Dispatch;
     // Both processes on one CPU, as the runner places a run's processes (--pin CPU, else CPU 0; --pin off: unpinned).
-    cpu_ = a_.pin == "off" ? -1 : (!a_.pin.empty() && std::isdigit(static_cast<unsigned char>(a_.pin[0])) ? std::atoi(a_.pin.c_str()) : 0);
-    struct Conf {
-      Dispatch ping, pong;
-      bool batch;
-      std::vector<double> rtt, cpu, ping_cpu, pong_cpu;
-      int incomplete = 0;
-    };
-    std::vector<Conf> confs;
-    for (bool batch : {true, false})
-      for (auto [pi, po] : {std::pair{Dispatch::waitset, Dispatch::waitset}, std::pair{Dispatch::waitset, Dispatch::listener},
-                            std::pair{Dispatch::listener, Dispatch::waitset}, std::pair{Dispatch::listener, Dispatch::listener}})
-        confs.push_back({pi, po, batch, {}, {}, {}, {}, 0});
-    std::printf(
-        "Dispatch of the command / report path (raw DDS ping-pong, 2 processes, control-plane QoS, %s, %d rounds "
-        "of %d round trips, configurations alternating within each round):\n",
-        cpu_ >= 0 ? ("both on CPU " + std::to_string(cpu_)).c_str() : "unpinned", a_.runs, iters);
-    for (int r = 0; r < a_.runs; ++r) {
-      std::printf("round %d:", r + 1);
-      for (auto& c : confs) {
-        auto f = bench_testbed::ping_pong(cpu_, iters, c.ping, c.pong, c.batch);
-        if (!f.complete) {
-          ++c.incomplete;
-          std::printf(" (incomplete)");
-          continue;
-        }
-        c.rtt.push_back(median(f.rtt));
-        c.cpu.push_back(f.ping_cpu_us + f.pong_cpu_us);
-        c.ping_cpu.push_back(f.ping_cpu_us);
-        c.pong_cpu.push_back(f.pong_cpu_us);
-        std::printf(" %.1f/%.1f", c.rtt.back(), c.cpu.back());
-      }
-      std::printf("   (round trip / CPU per round trip, us, in the order below)\n");
-      std::fflush(stdout);
-    }
-    std::printf("| scheduling | ping | pong | round trip (median of rounds) | CPU per round trip, both | ping | pong | rounds |\n");
-    std::printf("|---|---|---|---|---|---|---|---|\n");
-    for (auto& c : confs)
-      std::printf("| %s | %s | %s | %.1f us | %.1f us | %.1f us | %.1f us | %zu%s |\n", c.batch ? "SCHED_BATCH" : "SCHED_OTHER",
-                  bench_testbed::dispatch_name(c.ping), bench_testbed::dispatch_name(c.pong), median(c.rtt), median(c.cpu),
-                  median(c.ping_cpu), median(c.pong_cpu), c.rtt.size(),
-                  c.incomplete ? (" (" + std::to_string(c.incomplete) + " incomplete)").c_str() : "");
+    const int cpu = a_.pin == "off" ? -1
+                    : (!a_.pin.empty() && std::isdigit(static_cast<unsigned char>(a_.pin[0])) ? std::atoi(a_.pin.c_str())
+                                                                                               : 0);
+    bench_testbed::print_dispatch(cpu, a_.runs, iters);
   }
 
   void scaling_section() {
@@ -609,17 +555,10 @@ class Bench {
 int main(int argc, char** argv) {
   const Args a = parse_args(argc, argv);
   Bench b(a);
-  if (a.dispatch) {
+  if (a.dispatch || a.cpu_only || a.scaling) {
     double la[3] = {0, 0, 0};
     if (getloadavg(la, 3) > 0) std::printf("load average at the start: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
-    b.dispatch_section(2000);
-    load_line();
-    fs::remove_all(b.base());
-    return 0;
-  }
-  if (a.cpu_only || a.scaling) {
-    double la[3] = {0, 0, 0};
-    if (getloadavg(la, 3) > 0) std::printf("load average at the start: %.2f %.2f %.2f\n", la[0], la[1], la[2]);
+    if (a.dispatch) b.dispatch_section(2000);
     if (a.cpu_only) b.ping_section(b.cpu_section());
     if (a.scaling) b.scaling_section();
     load_line();

@@ -1,5 +1,5 @@
 #pragma once
-// Internal to mrtb-bench-testbed: the raw DDS ping-pong (bench_testbed_pingpong.cpp).
+// Internal to mrtb-bench-testbed: the raw DDS ping-pong and its dispatch table (bench_testbed_pingpong.cpp).
 #include <vector>
 
 namespace bench_testbed {
@@ -23,5 +23,14 @@ struct PingPong {
 // The same ping-pong, each side dispatching as given, both processes SCHED_BATCH when sched_batch (as
 // the testbed's virtual-time processes run) or SCHED_OTHER.
 PingPong ping_pong(int cpu, int iters, Dispatch ping, Dispatch pong, bool sched_batch);
+// Prints the raw ping-pong's median round trip and the ratio of the event round trip `rtt4` to it.
+void print_ping_reference(int cpu, double rtt4);
+// Prints the dispatch table (mrtb-bench-testbed --dispatch 1): every pairing of waitset and listener on
+// the two sides under SCHED_BATCH and SCHED_OTHER, `rounds` rounds alternating the configurations
+// (A B C ... A B C), `iters` round trips each; round trip and CPU per round trip of both processes.
+void print_dispatch(int cpu, int rounds, int iters);
+
+// The median (0 for none).
+double median(std::vector<double> v);
 
 }  // namespace bench_testbed

@@ -132,6 +132,34 @@ struct Ping {
   }
 };
 
+// One side's participant, writer and reader (control-plane QoS, tagged `tag`): the ping writes
+// Commands and reads Reports, the pong the other way round; the reader calls role->on_data from
+// Cyclone's receive thread when `mode` is listener.
+struct Side {
+  dds_entity_t pp = 0, wr = 0, rd = 0;
+  dds_listener_t* listener = nullptr;
+};
+template <class Role>
+Side open_side(int domain, const std::string& tag, bool writes_commands, Dispatch mode, Role* role) {
+  Side s;
+  s.pp = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
+  dds_entity_t tc = dds_create_topic(s.pp, &mrtb_dds_Command_desc, dds::kCmdTopic, nullptr, nullptr);
+  dds_entity_t tr = dds_create_topic(s.pp, &mrtb_dds_Report_desc, dds::kReportTopic, nullptr, nullptr);
+  dds_qos_t* q = dds::control_qos(tag);
+  s.wr = dds_create_writer(s.pp, writes_commands ? tc : tr, q, nullptr);
+  if (mode == Dispatch::listener) {
+    s.listener = dds_create_listener(role);
+    dds_lset_data_available(s.listener, &Role::on_data);
+  }
+  s.rd = dds_create_reader(s.pp, writes_commands ? tr : tc, q, s.listener);
+  dds_delete_qos(q);
+  return s;
+}
+void close_side(Side& s) {
+  dds_delete(s.pp);
+  if (s.listener) dds_delete_listener(s.listener);
+}
+
 void set_sched(bool batch) {
   sched_param p{};
   p.sched_priority = 0;
@@ -163,21 +191,13 @@ PingPong ping_pong(int cpu, int iters, Dispatch ping_mode, Dispatch pong_mode, b
     ::close(fds[0]);
     pin_self(cpu);
     set_sched(sched_batch);  // before the participant: Cyclone's threads inherit it, as in the testbed
-    dds_entity_t pp = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
-    dds_entity_t tc = dds_create_topic(pp, &mrtb_dds_Command_desc, dds::kCmdTopic, nullptr, nullptr);
-    dds_entity_t tr = dds_create_topic(pp, &mrtb_dds_Report_desc, dds::kReportTopic, nullptr, nullptr);
-    dds_qos_t* q = dds::control_qos(dds::endpoint_tag(rid, "pong"));
     Pong pong;
     pong.rep.run_id = rid;
     pong.rep.body._d = mrtb_dds_REP_STEP;  // an empty step report
-    pong.wr = dds_create_writer(pp, tr, q, nullptr);
-    dds_listener_t* l = nullptr;
-    if (pong_mode == Dispatch::listener) {
-      l = dds_create_listener(&pong);
-      dds_lset_data_available(l, &Pong::on_data);
-    }
-    pong.rd = dds_create_reader(pp, tc, q, l);
-    dds_entity_t ws = dds_create_waitset(pp), rc = dds_create_readcondition(pong.rd, DDS_ANY_STATE);
+    Side side = open_side(domain, dds::endpoint_tag(rid, "pong"), false, pong_mode, &pong);
+    pong.wr = side.wr;
+    pong.rd = side.rd;
+    dds_entity_t ws = dds_create_waitset(side.pp), rc = dds_create_readcondition(pong.rd, DDS_ANY_STATE);
     if (pong_mode == Dispatch::waitset) dds_waitset_attach(ws, rc, 0);
     while (!pong.quit) {
       if (pong_mode == Dispatch::waitset) {
@@ -189,29 +209,20 @@ PingPong ping_pong(int cpu, int iters, Dispatch ping_mode, Dispatch pong_mode, b
     }
     const int64_t used = pong.cpu1 - pong.cpu0;
     [[maybe_unused]] auto w = ::write(fds[1], &used, sizeof used);
-    dds_delete(pp);
-    if (l) dds_delete_listener(l);
+    close_side(side);
     ::_exit(0);
   }
   ::close(fds[1]);
   pin_self(cpu);
   set_sched(sched_batch);
-  dds_entity_t pp = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
-  dds_entity_t tc = dds_create_topic(pp, &mrtb_dds_Command_desc, dds::kCmdTopic, nullptr, nullptr);
-  dds_entity_t tr = dds_create_topic(pp, &mrtb_dds_Report_desc, dds::kReportTopic, nullptr, nullptr);
-  dds_qos_t* q = dds::control_qos(dds::endpoint_tag(rid, "ping"));
   Ping ping;
   ping.total = iters + kWarmup;
   ping.c.run_id = rid;
   ping.c.body._d = mrtb_dds_CMD_WAKE;  // an empty wake
-  ping.wr = dds_create_writer(pp, tc, q, nullptr);
-  dds_listener_t* l = nullptr;
-  if (ping_mode == Dispatch::listener) {
-    l = dds_create_listener(&ping);
-    dds_lset_data_available(l, &Ping::on_data);
-  }
-  ping.rd = dds_create_reader(pp, tr, q, l);
-  dds_entity_t ws = dds_create_waitset(pp), rc = dds_create_readcondition(ping.rd, DDS_ANY_STATE);
+  Side side = open_side(domain, dds::endpoint_tag(rid, "ping"), true, ping_mode, &ping);
+  ping.wr = side.wr;
+  ping.rd = side.rd;
+  dds_entity_t ws = dds_create_waitset(side.pp), rc = dds_create_readcondition(ping.rd, DDS_ANY_STATE);
   dds_waitset_attach(ws, rc, 0);
   const std::set<std::string> peer{dds::endpoint_tag(rid, "pong")};
   for (int k = 0; k < 20000; ++k) {  // both ways matched (the pong's reader also sees us: it replies)
@@ -244,7 +255,7 @@ PingPong ping_pong(int cpu, int iters, Dispatch ping_mode, Dispatch pong_mode, b
   }
   PingPong r;
   r.ping_cpu_us = double(cpu_ns() - ping.cpu0) / 1e3;
-  if (l) dds_set_listener(ping.rd, nullptr);  // no callback into `ping` once it goes
+  if (side.listener) dds_set_listener(ping.rd, nullptr);  // no callback into `ping` once it goes
   ping.c.body._d = mrtb_dds_CMD_STOP;
   dds_write(ping.wr, &ping.c);
   dds_write_flush(ping.wr);
@@ -253,8 +264,7 @@ PingPong ping_pong(int cpu, int iters, Dispatch ping_mode, Dispatch pong_mode, b
   ::close(fds[0]);
   int st;
   ::waitpid(child, &st, 0);
-  dds_delete(pp);
-  if (l) dds_delete_listener(l);
+  close_side(side);
   sched_param sp{};
   sp.sched_priority = 0;
   sched_setscheduler(0, old_policy, &sp);
@@ -271,6 +281,68 @@ PingPong ping_pong(int cpu, int iters, Dispatch ping_mode, Dispatch pong_mode, b
 
 std::vector<double> ping_pong(int cpu, int iters) {
   return ping_pong(cpu, iters, Dispatch::waitset, Dispatch::waitset, false).rtt;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+void print_ping_reference(int cpu, double rtt4) {
+  auto pp = ping_pong(cpu, 2000);
+  const double ppm = median(pp);
+  std::printf("raw DDS ping-pong (2 processes, control-plane QoS, %s): median %.1f us over %zu round trips\n",
+              cpu >= 0 ? ("both on CPU " + std::to_string(cpu)).c_str() : "unpinned", ppm, pp.size());
+  std::printf("event round trip (4 robots, session) %.1f us / raw ping-pong = %.2f\n", rtt4,
+              ppm > 0 ? rtt4 / ppm : 0.0);
+}
+
+void print_dispatch(int cpu, int rounds, int iters) {
+  struct Conf {
+    Dispatch ping, pong;
+    bool batch;
+    std::vector<double> rtt, cpu, ping_cpu, pong_cpu;
+    int incomplete = 0;
+  };
+  std::vector<Conf> confs;
+  for (bool batch : {true, false})
+    for (auto [pi, po] :
+         {std::pair{Dispatch::waitset, Dispatch::waitset}, std::pair{Dispatch::waitset, Dispatch::listener},
+          std::pair{Dispatch::listener, Dispatch::waitset}, std::pair{Dispatch::listener, Dispatch::listener}})
+      confs.push_back({pi, po, batch, {}, {}, {}, {}, 0});
+  std::printf(
+      "Dispatch of the command / report path (raw DDS ping-pong, 2 processes, control-plane QoS, %s, %d rounds "
+      "of %d round trips, configurations alternating within each round):\n",
+      cpu >= 0 ? ("both on CPU " + std::to_string(cpu)).c_str() : "unpinned", rounds, iters);
+  for (int r = 0; r < rounds; ++r) {
+    std::printf("round %d:", r + 1);
+    for (auto& c : confs) {
+      auto f = ping_pong(cpu, iters, c.ping, c.pong, c.batch);
+      if (!f.complete) {
+        ++c.incomplete;
+        std::printf(" (incomplete)");
+        continue;
+      }
+      c.rtt.push_back(median(f.rtt));
+      c.cpu.push_back(f.ping_cpu_us + f.pong_cpu_us);
+      c.ping_cpu.push_back(f.ping_cpu_us);
+      c.pong_cpu.push_back(f.pong_cpu_us);
+      std::printf(" %.1f/%.1f", c.rtt.back(), c.cpu.back());
+    }
+    std::printf("   (round trip / CPU per round trip, us, in the order below)\n");
+    std::fflush(stdout);
+  }
+  std::printf(
+      "| scheduling | ping | pong | round trip (median of rounds) | CPU per round trip, both | ping | pong | rounds "
+      "|\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  for (auto& c : confs)
+    std::printf("| %s | %s | %s | %.1f us | %.1f us | %.1f us | %.1f us | %zu%s |\n",
+                c.batch ? "SCHED_BATCH" : "SCHED_OTHER", dispatch_name(c.ping), dispatch_name(c.pong), median(c.rtt),
+                median(c.cpu), median(c.ping_cpu), median(c.pong_cpu), c.rtt.size(),
+                c.incomplete ? (" (" + std::to_string(c.incomplete) + " incomplete)").c_str() : "");
 }
 
 }  // namespace bench_testbed
