@@ -30,13 +30,18 @@ if(MRTB_TEST_PCH)
     <map> <memory> <optional> <random> <set> <sstream> <string> <thread> <vector>)
 endif()
 
+# Every test program removes the scratch folders it made when all its tests passed (compiled once).
+add_library(mrtb_test_scratch_cleanup OBJECT ${CMAKE_SOURCE_DIR}/tests/support/scratch_cleanup.cpp)
+target_link_libraries(mrtb_test_scratch_cleanup PRIVATE mrtb_test_support GTest::gtest)
+target_compile_options(mrtb_test_scratch_cleanup PRIVATE ${MRTB_TEST_OPT})
+
 # mrtb_test_executable(<exe> (MODULE <target> | LINK <target>...) SOURCES <file>... [DEPENDS <target>...])
 #   A GoogleTest program. MODULE: a module's own test, linking that module alone; it takes the module's
 #   layer, so the layering check stops it from linking anything above. LINK: a system test (tests/),
 #   linking what it drives. DEPENDS: the programs it runs, built before it.
 function(mrtb_test_executable exe)
   cmake_parse_arguments(T "" "MODULE" "LINK;SOURCES;DEPENDS" ${ARGN})
-  add_executable(${exe} ${T_SOURCES})
+  add_executable(${exe} ${T_SOURCES} $<TARGET_OBJECTS:mrtb_test_scratch_cleanup>)
   target_link_libraries(${exe} PRIVATE ${T_MODULE} ${T_LINK} mrtb_test_support GTest::gtest GTest::gmock
                                        GTest::gtest_main)
   target_compile_definitions(${exe} PRIVATE MRTB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

@@ -24,6 +24,11 @@ add_test(NAME beyond_the_paper_page COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/doc
                                             ${CMAKE_SOURCE_DIR} ${MRTB_PYTHON})
 set_tests_properties(beyond_the_paper_page PROPERTIES LABELS unit TIMEOUT 120)
 
+# Test programs remove the scratch folders they made when every test passed (support/scratch_cleanup.cpp).
+add_test(NAME scratch_folders_removed COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/support/scratch_cleanup_test.sh
+                                              ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(scratch_folders_removed PROPERTIES LABELS unit TIMEOUT 120)
+
 add_subdirectory(integration)
 if(MRTB_SOAK_TESTS)
   add_subdirectory(cluster)

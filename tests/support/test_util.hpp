@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <filesystem>
@@ -14,10 +15,27 @@
 
 namespace mrtb::test {
 
+// The per-process scratch roots (TMP/<prefix>-<pid>) this process made, and the process that made
+// them. A test program removes them when it ends with every test passed and keeps them after a
+// failure, for a look (tests/support/scratch_cleanup.cpp, linked into every test program).
+struct ScratchRoots {
+  pid_t owner = 0;
+  std::vector<std::string> roots;
+};
+inline ScratchRoots& scratch_roots() {
+  static ScratchRoots r;
+  return r;
+}
+
 // TMP/<prefix>-<pid>/<name>, emptied and created.
 inline std::string scratch_dir(const std::string& prefix, const std::string& name) {
   namespace fs = std::filesystem;
-  fs::path p = fs::temp_directory_path() / (prefix + "-" + std::to_string(::getpid())) / name;
+  const fs::path root = fs::temp_directory_path() / (prefix + "-" + std::to_string(::getpid()));
+  auto& made = scratch_roots();
+  if (made.owner != ::getpid()) made = ScratchRoots{::getpid(), {}};  // a forked child's own list
+  if (std::find(made.roots.begin(), made.roots.end(), root.string()) == made.roots.end())
+    made.roots.push_back(root.string());
+  fs::path p = root / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();
