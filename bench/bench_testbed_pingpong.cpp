@@ -33,6 +33,7 @@
 #include "mrtb/testbed/domain_lease.hpp"
 #include "mrtb/testbed/runner.hpp"
 #include "mrtb/world/outcome_io.hpp"
+#include "scratch_dir.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;
@@ -174,8 +175,7 @@ PingPong ping_pong(int cpu, int iters, Dispatch ping_mode, Dispatch pong_mode, b
   dds::DomainLease lease;  // the runner's leases: a free id of this user's lease directory
   lease.acquire(0, 30.0);
   const int domain = lease.domain;
-  const std::string dir = (fs::temp_directory_path() / ("mrtb-bench-pp-" + std::to_string(::getpid()))).string();
-  fs::create_directories(dir);
+  const std::string dir = bench::make_scratch_dir("mrtb-bench-pp");  // private (mkdtemp), never a planted path
   const std::string xml = dir + "/cyclonedds.xml";
   std::ofstream(xml) << dds::cyclone_xml(domain, "mrtb-bench-pp-" + std::to_string(::getpid()), 4);
   ::setenv("CYCLONEDDS_URI", ("file://" + xml).c_str(), 1);
