@@ -2,7 +2,7 @@
 # the exact outcome (de)serialisation the orchestrator reads back; mrtb_world_main is the process's
 # main (world_main), for mrtb-world and for mrtb-zygote's children. The process is given a trial
 # description (description/) and nothing of the orchestrator.
-add_library(mrtb_world STATIC src/outcome_io.cpp src/stall_watch.cpp src/world.cpp src/world_link.cpp src/world_realtime.cpp)
+add_library(mrtb_world STATIC src/outcome_io.cpp src/stall_watch.cpp src/world.cpp src/world_dispatch.cpp src/world_link.cpp src/world_realtime.cpp)
 target_include_directories(mrtb_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_world PUBLIC mrtb_link mrtb_description mrtb_sim yaml-cpp spdlog::spdlog)
 mrtb_layer(mrtb_world 4)

@@ -459,16 +459,26 @@ class InprocHost final : public ShellHost {
 };
 }  // namespace
 
+bool EventCursor::next(int& rid, double& clock) {
+  if (!e_.done() && e_.next_event(rid, clock)) return true;
+  if (!e_.done()) e_.fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
+  return false;
+}
+
+bool EventCursor::finish(int rid, const StepResult& r) {
+  e_.inbox(rid).clear();
+  e_.dropped(rid).clear();
+  if (e_.finish_step(rid, r)) return true;
+  if (!e_.done()) e_.fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
+  return false;
+}
+
 void run_event_loop(TrialEngine& engine, const StepFn& step) {
+  EventCursor cursor(engine);
   int rid;
   double clock;
-  while (engine.next_event(rid, clock)) {
-    StepResult res = step(rid, clock, engine.inbox(rid));
-    engine.inbox(rid).clear();
-    engine.dropped(rid).clear();
-    if (!engine.finish_step(rid, res)) break;
-  }
-  if (!engine.done()) engine.fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
+  while (cursor.next(rid, clock))
+    if (!cursor.finish(rid, step(rid, clock, engine.inbox(rid)))) break;
 }
 
 TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> shell, std::string algorithm) {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <set>
 
 #include <yaml-cpp/yaml.h>
@@ -20,6 +21,8 @@ World::World(int robots, uint64_t session_id, int domain, std::shared_ptr<spdlog
       progress_floor_ns_(int64_t(progress_floor_s * 1e9)),
       reps_by_robot_(size_t(robots)) {
   t_start_ = mono_ns();
+  // MRTB_DDS_DISPATCH=waitset: the event loop on the main thread (for before / after measurements)
+  if (const char* d = std::getenv("MRTB_DDS_DISPATCH")) dispatch_receive_ = std::string(d) != "waitset";
   pp_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "create participant");
   t_participant_ = mono_ns();
   const std::string me = endpoint_tag(session_id_, "world");
@@ -182,49 +185,67 @@ void World::run() {
     for (int r = 0; r < n_; ++r) apply(started[size_t(r)]);  // robot ID order
     engine_->schedule_initial_wakes();
     t_started_ = mono_ns();
-    run_event_loop(*engine_, [&](int rid, double clock, std::vector<Envelope>& inbox) {
-      const long long ev = engine_->events() + 1;
-      const int64_t t0 = mono_ns();
-      retry_refs_.clear();
-      for (auto& e : inbox) {
-        if (e.sender == rid) continue;
-        auto it = std::find_if(retry_refs_.begin(), retry_refs_.end(), [&](auto& p) { return p.first == e.sender; });
-        if (it == retry_refs_.end()) it = retry_refs_.insert(retry_refs_.end(), {e.sender, {}});
-        it->second.push_back(e.seq);
-      }
-      wake(rid, ev, clock, inbox, engine_->dropped(rid));
-      for (;;) {
-        Rep rep = wait_report(rid, progress_timeout_ns(), ev, true);
-        check_event(rep, ev);
-        if (rep.kind == mrtb_dds_REP_DRAW) {
-          retry_refs_.clear();  // the agent delivered its samples before it stepped
-          apply(rep);
-          double v = engine_->backoff_draw(rep.draw_hi);
-          command(rid, cmd::DrawReply{ev, v});
-          continue;
+    if (dispatch_on_receive()) {
+      run_dispatched();
+    } else {
+      run_event_loop(*engine_, [&](int rid, double clock, std::vector<Envelope>& inbox) {
+        begin_event(rid, clock, inbox);
+        for (;;) {
+          Rep rep = wait_report(rid, progress_timeout_ns(), ev_, true);
+          if (auto res = event_report(rep)) return *res;
         }
-        if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);  // the shell's own exception text
-        if (rep.kind != mrtb_dds_REP_STEP)
-          throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
-        apply(rep);
-        if (sink_) {
-          if (!rep.detail) throw WorldFailure("agent " + robot_name(rid) + ": step report without the step details");
-          check_detail(rid, *rep.detail);
-          rep.detail->t = clock;
-          sink_->step(*rep.detail);
-        }
-        times_.note(rid, mono_ns() - t0);
-        retry_refs_.clear();
-        return rep.result;
-      }
-    });
+      });
+    }
   } catch (const WorldFailure& e) {
     log_->error("trial failed: {}", e.what());
     engine_->fail(TrialStatus::Error, e.what());
   }
   t_end_ = mono_ns();
-  log_->info("mission ended: {} after {} events, clock {}, {:.1f} ms", status_name(engine_->status()),
-             engine_->events(), engine_->clock(), (t_end_ - t_started_) / 1e6);
+  log_->info("mission ended: {} after {} events, clock {}, {:.1f} ms (event loop on the {} thread)",
+             status_name(engine_->status()), engine_->events(), engine_->clock(), (t_end_ - t_started_) / 1e6,
+             dispatch_receive_ ? "receive" : "main");
+}
+
+// The event's WAKE: the samples rid delivers (retry_refs_ names them by sender, for a retry round) and
+// those it discards.
+void World::begin_event(int rid, double clock, const std::vector<Envelope>& inbox) {
+  ev_rid_ = rid;
+  ev_ = engine_->events() + 1;
+  ev_clock_ = clock;
+  ev_t0_ = mono_ns();
+  retry_refs_.clear();
+  for (auto& e : inbox) {
+    if (e.sender == rid) continue;
+    auto it = std::find_if(retry_refs_.begin(), retry_refs_.end(), [&](auto& p) { return p.first == e.sender; });
+    if (it == retry_refs_.end()) it = retry_refs_.insert(retry_refs_.end(), {e.sender, {}});
+    it->second.push_back(e.seq);
+  }
+  wake(rid, ev_, clock, inbox, engine_->dropped(rid));
+}
+
+std::optional<StepResult> World::event_report(Rep& rep) {
+  const int rid = ev_rid_;
+  check_event(rep, ev_);
+  if (rep.kind == mrtb_dds_REP_DRAW) {
+    retry_refs_.clear();  // the agent delivered its samples before it stepped
+    apply(rep);
+    double v = engine_->backoff_draw(rep.draw_hi);
+    command(rid, cmd::DrawReply{ev_, v});
+    return std::nullopt;
+  }
+  if (rep.kind == mrtb_dds_REP_ERROR) throw WorldFailure(rep.error);  // the shell's own exception text
+  if (rep.kind != mrtb_dds_REP_STEP)
+    throw WorldFailure("agent " + robot_name(rid) + ": unexpected report kind " + std::to_string(rep.kind));
+  apply(rep);
+  if (sink_) {
+    if (!rep.detail) throw WorldFailure("agent " + robot_name(rid) + ": step report without the step details");
+    check_detail(rid, *rep.detail);
+    rep.detail->t = ev_clock_;
+    sink_->step(*rep.detail);
+  }
+  times_.note(rid, mono_ns() - ev_t0_);
+  retry_refs_.clear();
+  return rep.result;
 }
 
 // Stop every agent, collect its counters, assemble the outcome. A silent agent (the trial failed

@@ -176,41 +176,53 @@ void World::nudge_write(int r, uint8_t writers, int target, const std::vector<ui
 // `event` > 0: waiting for that event's report under the progress timeout; a silent agent fails the
 // trial with a reason naming it (the timeout, or its writer's lost DDS liveliness).
 World::Rep World::wait_report(int r, int64_t timeout_ns, long long event, bool retry_when_overdue) {
-  const int64_t t_wait = mono_ns();
-  const int64_t stalled_before = stalls_.stalled_ns(t_wait);
-  int64_t deadline = t_wait + timeout_ns;
-  RetryRounds rounds(t_wait, times_.retry_after(r), times_.retry_interval_max(r), retry_when_overdue);
+  ReportWait w = start_wait(r, timeout_ns, event, retry_when_overdue);
   auto& q = reps_by_robot_[size_t(r)];
   for (;;) {
     if (!q.empty()) {
       Rep x = std::move(q.front());
       q.pop_front();
-      if (rounds.rounds() > 0) retry_recover_ns_ += mono_ns() - rounds.first_round();
+      report_taken(w);
       return x;
     }
     take_all();
     if (!q.empty()) continue;
-    if (event >= 0) check_liveliness();
-    const int64_t now = mono_ns();
-    deadline = t_wait + timeout_ns + (stalls_.stalled_ns(now) - stalled_before);  // our own stalls do not count
-    if (now >= deadline) {
-      if (event < 0)
-        throw WorldFailure("no report from agent " + robot_name(r) + " within " +
-                           std::to_string(timeout_ns / 1000000000) + " s");
-      silent_ = r;
-      char b[160];
-      std::snprintf(b, sizeof b, " within %.3g s (progress timeout: max(%.3g s, 100 x the median event time %.3g ms))",
-                    double(timeout_ns) / 1e9, double(progress_floor_ns_) / 1e9, double(times_.median()) / 1e6);
-      throw WorldFailure("agent " + robot_name(r) + " (process " + agent_process_name(r) +
-                         ") is silent: no report for " +
-                         (event > 0 ? "event " + std::to_string(event) : std::string("the trial's start")) + b);
-    }
-    if (rounds.due(now)) {
-      if (rounds.rounds() == 1) ++retried_waits_;
-      retry(r);
-    }
-    dds_waitset_wait(ws_, nullptr, 0, std::min<int64_t>({deadline - now, rounds.next() - now, 100000000}));
+    dds_waitset_wait(ws_, nullptr, 0, overdue(w));
   }
+}
+
+World::ReportWait World::start_wait(int r, int64_t timeout_ns, long long event, bool retry) {
+  const int64_t t = mono_ns();
+  return ReportWait{r, event, t, timeout_ns, stalls_.stalled_ns(t),
+                    RetryRounds(t, times_.retry_after(r), times_.retry_interval_max(r), retry)};
+}
+
+void World::report_taken(const ReportWait& w) {
+  if (w.rounds.rounds() > 0) retry_recover_ns_ += mono_ns() - w.rounds.first_round();
+}
+
+int64_t World::overdue(ReportWait& w) {
+  if (w.event >= 0) check_liveliness();
+  const int64_t now = mono_ns();
+  // our own stalls do not count
+  const int64_t deadline = w.start + w.timeout + (stalls_.stalled_ns(now) - w.stalled_before);
+  if (now >= deadline) {
+    if (w.event < 0)
+      throw WorldFailure("no report from agent " + robot_name(w.r) + " within " +
+                         std::to_string(w.timeout / 1000000000) + " s");
+    silent_ = w.r;
+    char b[160];
+    std::snprintf(b, sizeof b, " within %.3g s (progress timeout: max(%.3g s, 100 x the median event time %.3g ms))",
+                  double(w.timeout) / 1e9, double(progress_floor_ns_) / 1e9, double(times_.median()) / 1e6);
+    throw WorldFailure("agent " + robot_name(w.r) + " (process " + agent_process_name(w.r) +
+                       ") is silent: no report for " +
+                       (w.event > 0 ? "event " + std::to_string(w.event) : std::string("the trial's start")) + b);
+  }
+  if (w.rounds.due(now)) {
+    if (w.rounds.rounds() == 1) ++retried_waits_;
+    retry(w.r);
+  }
+  return std::min<int64_t>({deadline - now, w.rounds.next() - now, 100000000});
 }
 
 }  // namespace mrtb::dds

@@ -367,6 +367,20 @@ class TrialEngine {
 using StepFn = std::function<StepResult(int rid, double clock, std::vector<Envelope>& inbox)>;
 void run_event_loop(TrialEngine& engine, const StepFn& step);
 
+// The same loop for a driver that cannot block in `step` (the DDS world answering reports as they
+// arrive): next() pops the next wake (false: the trial ended, failed if the queue ran empty before the
+// mission ended), the driver runs that step with engine.inbox(rid) in its own time, and finish() accounts
+// it (false: the trial ended). run_event_loop is this cursor with a blocking step.
+class EventCursor {
+ public:
+  explicit EventCursor(TrialEngine& engine) : e_(engine) {}
+  bool next(int& rid, double& clock);
+  bool finish(int rid, const StepResult& r);
+
+ private:
+  TrialEngine& e_;
+};
+
 // The outcome of an ended trial: the engine's status, truth, bus, draws and channel trace, and the
 // robots' own counters and allocator name. Reports the end to the engine's event sink, if any.
 TrialOutcome assemble_outcome(TrialEngine& engine, std::vector<ShellCounters> shell, std::string algorithm);

@@ -7,9 +7,11 @@
 // agents, collects their counters and assembles the outcome.
 #include <spdlog/spdlog.h>
 
+#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -118,6 +120,44 @@ class World {
   // `retry`: when the report is overdue, retry rounds (see retry()) paced by the event times
   // (EventTimes), until it arrives.
   Rep wait_report(int r, int64_t timeout_ns, long long event, bool retry = false);
+  // One wait for robot r's next report, whoever waits (wait_report, or the dispatch of the event loop on
+  // the receive thread): its progress deadline (this process's own stalls do not count) and its retry
+  // rounds.
+  struct ReportWait {
+    int r;
+    long long event;  // > 0: that event's report; 0: the trial's start; < 0: outside a trial
+    int64_t start, timeout, stalled_before;
+    RetryRounds rounds;
+  };
+  ReportWait start_wait(int r, int64_t timeout_ns, long long event, bool retry);
+  // The report is not there: the agents' liveliness, the deadline (a silent agent fails the trial,
+  // WorldFailure) and a retry round if one is due. Returns how long to wait before the next look (ns).
+  int64_t overdue(ReportWait& w);
+  void report_taken(const ReportWait& w);
+  // ---- the virtual-clock event loop (world.cpp; world_dispatch.cpp on the receive thread) ----
+  // begin_event: the event's WAKE to rid with the samples it delivers and drops. event_report: a report
+  // of that event: a DRAW is answered (nothing returned), a STEP is applied and its result returned;
+  // any other report fails the trial (WorldFailure).
+  void begin_event(int rid, double clock, const std::vector<Envelope>& inbox);
+  std::optional<StepResult> event_report(Rep& rep);
+  int ev_rid_ = -1;
+  long long ev_ = 0;
+  double ev_clock_ = 0;
+  int64_t ev_t0_ = 0;
+  // The event loop run by the report readers' data-available listener (Cyclone's receive thread): a
+  // report is answered where it arrives, without waking this process's main thread; the main thread
+  // keeps the deadline, the liveliness checks and the retry rounds (world_dispatch.cpp).
+  bool dispatch_on_receive() const { return dispatch_receive_; }
+  bool dispatch_receive_ = true;
+  void run_dispatched();
+  void dispatch_reports();  // the listener's body
+  void dispatch_drain();    // disp_mu_ held: answer the current event's queued reports
+  static void on_reports_available(dds_entity_t reader, void* arg);
+  std::mutex disp_mu_;
+  std::condition_variable disp_cv_;
+  bool disp_active_ = false, disp_done_ = false;
+  std::optional<EventCursor> disp_cursor_;
+  std::optional<ReportWait> disp_wait_;
   void retry(int r);
   void nudge_write(int r, uint8_t writers, int target = -1, const std::vector<uint32_t>* seqs = nullptr);
   Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // retries when overdue

@@ -1,0 +1,93 @@
+// The virtual-clock event loop answered on Cyclone's receive thread (docs/testbed.md "Dispatch"): the
+// report readers' data-available listener takes each report where it arrives and, for the current
+// event, answers it at once: a DRAW with its DRAW_REPLY, a STEP by accounting it and writing the next
+// event's WAKE. No thread of this process is woken per report (the waitset loop wakes the main thread
+// for each, a second hand-off per report on the run's one CPU). The main thread only keeps time: the
+// progress deadline, the agents' liveliness and the retry rounds of an overdue report, the same
+// ReportWait a waitset wait keeps; and it is woken when the trial ends. The events and every decision
+// are the same code in the same order as the waitset loop's (begin_event, event_report, EventCursor).
+#include <chrono>
+
+#include "mrtb/world/world.hpp"
+
+namespace mrtb::dds {
+
+void World::on_reports_available(dds_entity_t, void* arg) { static_cast<World*>(arg)->dispatch_reports(); }
+
+void World::dispatch_reports() {
+  std::lock_guard<std::mutex> lk(disp_mu_);
+  if (!disp_active_ || disp_done_) return;
+  take_all();
+  dispatch_drain();
+}
+
+void World::dispatch_drain() {
+  try {
+    while (!disp_done_) {
+      auto& q = reps_by_robot_[size_t(ev_rid_)];
+      if (q.empty()) return;
+      Rep rep = std::move(q.front());
+      q.pop_front();
+      report_taken(*disp_wait_);
+      if (auto res = event_report(rep)) {
+        int rid;
+        double clock;
+        if (!disp_cursor_->finish(ev_rid_, *res) || !disp_cursor_->next(rid, clock)) {
+          disp_done_ = true;
+          break;
+        }
+        begin_event(rid, clock, engine_->inbox(rid));
+      }
+      disp_wait_.emplace(start_wait(ev_rid_, progress_timeout_ns(), ev_, true));  // the next report's wait
+    }
+  } catch (const WorldFailure& e) {
+    log_->error("trial failed: {}", e.what());
+    engine_->fail(TrialStatus::Error, e.what());
+    disp_done_ = true;
+  }
+  if (disp_done_) disp_cv_.notify_one();  // the main thread is woken only at the trial's end
+}
+
+void World::run_dispatched() {
+  {
+    std::unique_lock<std::mutex> lk(disp_mu_);
+    disp_done_ = false;
+    disp_cursor_.emplace(*engine_);
+    int rid;
+    double clock;
+    if (!disp_cursor_->next(rid, clock)) return;
+    begin_event(rid, clock, engine_->inbox(rid));
+    disp_wait_.emplace(start_wait(rid, progress_timeout_ns(), ev_, true));
+    disp_active_ = true;
+  }
+  dds_listener_t* l = dds_create_listener(this);
+  dds_lset_data_available(l, &World::on_reports_available);
+  check(dds_set_listener(r_rep_, l), "report listener");
+  check(dds_set_listener(r_rep_retry_, l), "report retry listener");
+  dds_delete_listener(l);
+  {
+    std::unique_lock<std::mutex> lk(disp_mu_);
+    take_all();  // what arrived before the listeners were set
+    dispatch_drain();
+    while (!disp_done_) {
+      int64_t wait_ns;
+      try {
+        wait_ns = overdue(*disp_wait_);
+      } catch (const WorldFailure& e) {
+        log_->error("trial failed: {}", e.what());
+        engine_->fail(TrialStatus::Error, e.what());
+        disp_done_ = true;
+        break;
+      }
+      disp_cv_.wait_for(lk, std::chrono::nanoseconds(std::max<int64_t>(wait_ns, 0)));
+    }
+    disp_active_ = false;
+  }
+  // Unset outside the lock: Cyclone waits for a listener call in progress, which may wait for the lock.
+  dds_set_listener(r_rep_, nullptr);
+  dds_set_listener(r_rep_retry_, nullptr);
+  disp_cursor_.reset();
+  disp_wait_.reset();
+}
+
+}  // namespace mrtb::dds
