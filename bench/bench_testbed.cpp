@@ -19,7 +19,8 @@
 //   --dispatch 1 (alone, or with --cpu-only / --scaling): the raw ping-pong with each side answering in its waitset loop or in a data-available
 //   listener (Cyclone's receive thread), SCHED_BATCH and SCHED_OTHER, R rounds alternating: round trip and
 //   CPU per round trip of both processes (what answering on the receive thread would save per hand-off).
-//   --baseline 1 adds a row with the two CPU levers off (Cyclone WriteBatch false, MRTB_DDS_SCHED_BATCH=0).
+//   --baseline 1 adds a row with the CPU levers off (Cyclone WriteBatch false, MRTB_DDS_SCHED_BATCH=0,
+//   MRTB_DDS_DISPATCH=waitset) and one with only the world's event loop on its main thread (waitset).
 //   mrtb-bench-testbed [--runs R] [--allocator NAME] [--pin auto|off|CPU] [--loss-only 1] [--xml FRAGMENT]
 //                      [--loss-levels 0,100,300] [--cpu-only 1] [--fresh-only 1] [--baseline 1] [--trials T] [--scaling 1] [--data FILE]
 //                      [--dispatch 1]
@@ -324,15 +325,28 @@ class Bench {
         "event):\n",
         a_.alloc.c_str(), a_.trials);
     print_cond_header();
-    if (a_.baseline) {  // the two CPU levers off: Cyclone writes unbatched, SCHED_OTHER
+    if (a_.baseline) {  // the CPU levers off: Cyclone writes unbatched, SCHED_OTHER, the waitset event loop
       ::setenv("MRTB_DDS_SCHED_BATCH", "0", 1);
+      ::setenv("MRTB_DDS_DISPATCH", "waitset", 1);
       CondFigures b = measure_condition(base_, o_, "cpu4-base",
                                         std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv",
                                         4, 10, a_.trials, a_.alloc,
                                         a_.extra_xml + "<Internal><WriteBatch>false</WriteBatch></Internal>");
       ::unsetenv("MRTB_DDS_SCHED_BATCH");
-      std::printf("(levers off: WriteBatch false, SCHED_OTHER; event round trip %.1f us)\n", b.rtt_us);
+      ::unsetenv("MRTB_DDS_DISPATCH");
+      std::printf("(levers off: WriteBatch false, SCHED_OTHER, the waitset event loop; event round trip %.1f us)\n",
+                  b.rtt_us);
       print_cond(b);
+    }
+    if (a_.baseline) {  // the world's event loop on its main thread, as before the dispatch on the receive thread
+      ::setenv("MRTB_DDS_DISPATCH", "waitset", 1);
+      CondFigures w = measure_condition(base_, o_, "cpu4-waitset",
+                                        std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv",
+                                        4, 10, a_.trials, a_.alloc, a_.extra_xml);
+      ::unsetenv("MRTB_DDS_DISPATCH");
+      std::printf("(world's event loop on its main thread, MRTB_DDS_DISPATCH=waitset; event round trip %.1f us)\n",
+                  w.rtt_us);
+      print_cond(w);
     }
     CondFigures f = measure_condition(base_, o_, "cpu4",
                                       std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", 4,

@@ -515,6 +515,46 @@ TEST(DdsEventLog, VirtualTimeCollisionsEqualTheInprocOnesWithTheirRecord) {
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
 }
 
+// The world's two event loops (docs/testbed.md "Dispatch"): answered on Cyclone's receive thread (the
+// default) and on the world's main thread (MRTB_DDS_DISPATCH=waitset) give the in-process runner's tables
+// and event log, byte for byte, on trials with a collision (a backoff DRAW answered mid-event) and
+// Bernoulli loss; the world's log says which loop ran.
+TEST(DdsDispatch, BothEventLoopsEqualTheInprocRunner) {
+  const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "configs/loss";
+  for (const char* mode : {"receive", "waitset"}) {
+    ::setenv("MRTB_DDS_DISPATCH", mode, 1);  // read by the world process the session spawns
+    RunConfig cfg = load_run_config((dir / "bernoulli.yaml").string());
+    cfg.event_log = EventLogMode::On;
+    cfg.mission.first_trial = 19;
+    cfg.mission.num_trials = 3;
+    dds::DdsRunner runner(opts());
+    InprocRunner inproc;
+    long collisions = 0, draws = 0;
+    for (const Scenario& sc : load_selected_scenarios(cfg)) {
+      const std::string what = std::string(mode) + " trial " + std::to_string(sc.trial_id);
+      TrialSpec spec = make_trial_spec(cfg, sc);
+      std::string d = tmpdir("dispatch-" + std::string(mode) + "-" + std::to_string(sc.trial_id));
+      TrialOutcome ref = inproc.run(cfg, spec, d + "/inproc");
+      TrialOutcome got = runner.run(cfg, spec, d + "/dds");
+      ASSERT_EQ(got.status, ref.status) << what << ": " << got.error;
+      EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << what;
+      EXPECT_TRUE(read_all(d + "/inproc/events.csv") == read_all(d + "/dds/events.csv"))
+          << what << ": the DDS event log differs from the in-process one";
+      const std::string log = read_all(d + "/dds/world.log");
+      const std::string says = std::string("event loop on the ") + (mode == std::string("receive") ? "receive" : "main");
+      EXPECT_NE(log.find(says), std::string::npos) << what << ":\n" << log;
+      collisions += got.collisions;
+      draws += ref.rng_draws;
+    }
+    EXPECT_EQ(collisions, 1) << mode;
+    EXPECT_GT(draws, 0) << mode << ": no backoff DRAW in these trials";
+    const uint64_t sid = runner.last_stats().session_id;
+    runner.end_session();
+    EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
+  }
+  ::unsetenv("MRTB_DDS_DISPATCH");
+}
+
 // `mrtb dds-ps` names each live testbed process's parent and owner, and by default lists only this
 // user's: a session's world and agents, kept alive between trials, are this test's own children.
 TEST(DdsPs, ListsParentAndOwnerOfASessionsProcesses) {
