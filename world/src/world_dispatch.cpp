@@ -6,6 +6,8 @@
 // progress deadline, the agents' liveliness and the retry rounds of an overdue report, the same
 // ReportWait a waitset wait keeps; and it is woken when the trial ends. The events and every decision
 // are the same code in the same order as the waitset loop's (begin_event, event_report, EventCursor).
+#include <sched.h>
+
 #include <chrono>
 
 #include "mrtb/world/world.hpp"
@@ -67,9 +69,24 @@ void World::run_dispatched() {
   dds_delete_listener(l);
   {
     std::unique_lock<std::mutex> lk(disp_mu_);
-    take_all();  // what arrived before the listeners were set
-    dispatch_drain();
+    int64_t gave_way_for = -1;  // the retry round this thread gave way before
     while (!disp_done_) {
+      take_all();  // what arrived before the listeners were set, or whose listener call has not run yet
+      dispatch_drain();
+      if (disp_done_) break;
+      // Before a retry round, give way once. The run's processes share one CPU, so a report may be late
+      // only because that CPU is busy with them (at 16 robots, the peers taking the last step's samples
+      // before the woken agent runs): every runnable thread runs first, and the event may be over when
+      // this thread looks again. Without it a 16-robot trial ran ~150 retry rounds, each a nudge to up
+      // to 15 senders, none for a lost packet (docs/performance.md).
+      const int64_t round = disp_wait_->rounds.next();
+      if (round <= mono_ns() && round != gave_way_for) {
+        gave_way_for = round;
+        lk.unlock();
+        ::sched_yield();
+        lk.lock();
+        continue;
+      }
       int64_t wait_ns;
       try {
         wait_ns = overdue(*disp_wait_);
