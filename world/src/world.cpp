@@ -101,8 +101,7 @@ void World::begin_agents(const std::string& work_dir) {
   try {
     for (int r = 0; r < n_; ++r) expect(r, mrtb_dds_REP_BEGUN, 0, progress_timeout_ns());
   } catch (const WorldFailure& e) {  // e.g. a silent agent: the trial fails, run() does nothing
-    log_->error("trial failed: {}", e.what());
-    engine_->fail(TrialStatus::Error, e.what());
+    fail_trial(e);
   }
   t_ready_ = mono_ns();
 }
@@ -197,13 +196,17 @@ void World::run() {
       });
     }
   } catch (const WorldFailure& e) {
-    log_->error("trial failed: {}", e.what());
-    engine_->fail(TrialStatus::Error, e.what());
+    fail_trial(e);
   }
   t_end_ = mono_ns();
   log_->info("mission ended: {} after {} events, clock {}, {:.1f} ms (event loop on the {} thread)",
              status_name(engine_->status()), engine_->events(), engine_->clock(), (t_end_ - t_started_) / 1e6,
              dispatch_receive_ ? "receive" : "main");
+}
+
+void World::fail_trial(const WorldFailure& e) {
+  log_->error("trial failed: {}", e.what());
+  engine_->fail(TrialStatus::Error, e.what());
 }
 
 // The event's WAKE: the samples rid delivers (retry_refs_ names them by sender, for a retry round) and

@@ -43,8 +43,7 @@ void World::dispatch_drain() {
       disp_wait_.emplace(start_wait(ev_rid_, progress_timeout_ns(), ev_, true));  // the next report's wait
     }
   } catch (const WorldFailure& e) {
-    log_->error("trial failed: {}", e.what());
-    engine_->fail(TrialStatus::Error, e.what());
+    fail_trial(e);
     disp_done_ = true;
   }
   if (disp_done_) disp_cv_.notify_one();  // the main thread is woken only at the trial's end
@@ -91,8 +90,7 @@ void World::run_dispatched() {
       try {
         wait_ns = overdue(*disp_wait_);
       } catch (const WorldFailure& e) {
-        log_->error("trial failed: {}", e.what());
-        engine_->fail(TrialStatus::Error, e.what());
+        fail_trial(e);
         disp_done_ = true;
         break;
       }

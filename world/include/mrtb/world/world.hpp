@@ -139,6 +139,7 @@ class World {
   // of that event: a DRAW is answered (nothing returned), a STEP is applied and its result returned;
   // any other report fails the trial (WorldFailure).
   void begin_event(int rid, double clock, const std::vector<Envelope>& inbox);
+  void fail_trial(const WorldFailure& e);  // logged; the engine's trial ends with status Error
   std::optional<StepResult> event_report(Rep& rep);
   int ev_rid_ = -1;
   long long ev_ = 0;
