@@ -8,7 +8,12 @@
 // are the same code in the same order as the waitset loop's (begin_event, event_report, EventCursor).
 #include <sched.h>
 
+#include <algorithm>
 #include <chrono>
+#include <exception>
+#include <stdexcept>
+#include <string>
+#include <utility>
 
 #include "mrtb/world/world.hpp"
 
@@ -19,12 +24,12 @@ void World::on_reports_available(dds_entity_t, void* arg) { static_cast<World*>(
 void World::dispatch_reports() {
   std::lock_guard<std::mutex> lk(disp_mu_);
   if (!disp_active_ || disp_done_) return;
-  take_all();
   dispatch_drain();
 }
 
 void World::dispatch_drain() {
   try {
+    take_all();
     while (!disp_done_) {
       auto& q = reps_by_robot_[size_t(ev_rid_)];
       if (q.empty()) return;
@@ -45,6 +50,9 @@ void World::dispatch_drain() {
   } catch (const WorldFailure& e) {
     fail_trial(e);
     disp_done_ = true;
+  } catch (...) {  // e.g. a failed write: not into Cyclone's thread; run_dispatched rethrows it
+    disp_error_ = std::current_exception();
+    disp_done_ = true;
   }
   if (disp_done_) disp_cv_.notify_one();  // the main thread is woken only at the trial's end
 }
@@ -53,6 +61,7 @@ void World::run_dispatched() {
   {
     std::unique_lock<std::mutex> lk(disp_mu_);
     disp_done_ = false;
+    disp_error_ = nullptr;
     disp_cursor_.emplace(*engine_);
     int rid;
     double clock;
@@ -63,15 +72,18 @@ void World::run_dispatched() {
   }
   dds_listener_t* l = dds_create_listener(this);
   dds_lset_data_available(l, &World::on_reports_available);
-  check(dds_set_listener(r_rep_, l), "report listener");
-  check(dds_set_listener(r_rep_retry_, l), "report retry listener");
+  const dds_return_t set = std::min(dds_set_listener(r_rep_, l), dds_set_listener(r_rep_retry_, l));
   dds_delete_listener(l);
   {
     std::unique_lock<std::mutex> lk(disp_mu_);
+    if (set < 0) {
+      disp_error_ = std::make_exception_ptr(std::runtime_error(std::string("set the report listeners: ") +
+                                                               dds_strretcode(set)));
+      disp_done_ = true;
+    }
     int64_t gave_way_for = -1;  // the retry round this thread gave way before
     while (!disp_done_) {
-      take_all();  // what arrived before the listeners were set, or whose listener call has not run yet
-      dispatch_drain();
+      dispatch_drain();  // what arrived before the listeners were set, or whose listener call has not run yet
       if (disp_done_) break;
       // Before a retry round, give way once. The run's processes share one CPU, so a report may be late
       // only because that CPU is busy with them (at 16 robots, the peers taking the last step's samples
@@ -93,16 +105,23 @@ void World::run_dispatched() {
         fail_trial(e);
         disp_done_ = true;
         break;
+      } catch (...) {
+        disp_error_ = std::current_exception();
+        disp_done_ = true;
+        break;
       }
       disp_cv_.wait_for(lk, std::chrono::nanoseconds(std::max<int64_t>(wait_ns, 0)));
     }
     disp_active_ = false;
   }
-  // Unset outside the lock: Cyclone waits for a listener call in progress, which may wait for the lock.
+  // Unset outside the lock (a listener call in progress may be waiting for it); a call that still runs
+  // after disp_active_ went false takes nothing and answers nothing.
   dds_set_listener(r_rep_, nullptr);
   dds_set_listener(r_rep_retry_, nullptr);
   disp_cursor_.reset();
   disp_wait_.reset();
+  // What the waitset loop would have let through (anything but a WorldFailure), from this thread.
+  if (std::exception_ptr e = std::exchange(disp_error_, nullptr)) std::rethrow_exception(e);
 }
 
 }  // namespace mrtb::dds

@@ -10,6 +10,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -152,13 +153,14 @@ class World {
   bool dispatch_receive_ = true;
   void run_dispatched();
   void dispatch_reports();  // the listener's body
-  void dispatch_drain();    // disp_mu_ held: answer the current event's queued reports
+  void dispatch_drain();    // disp_mu_ held: take the reports, answer the current event's
   static void on_reports_available(dds_entity_t reader, void* arg);
   std::mutex disp_mu_;
   std::condition_variable disp_cv_;
   bool disp_active_ = false, disp_done_ = false;
   std::optional<EventCursor> disp_cursor_;
   std::optional<ReportWait> disp_wait_;
+  std::exception_ptr disp_error_;  // an exception other than WorldFailure, rethrown by run_dispatched
   void retry(int r);
   void nudge_write(int r, uint8_t writers, int target = -1, const std::vector<uint32_t>* seqs = nullptr);
   Rep expect(int r, uint8_t kind, long long ev, int64_t timeout_ns);  // retries when overdue
