@@ -103,6 +103,7 @@ struct CondFigures {
   double dds_cpu_ms = 0;        // per trial, every process (world + agents + orchestrator)
   double dds_world_ms = 0, dds_agents_ms = 0, dds_orch_ms = 0;
   double ctx_per_event = 0;
+  double retries = 0;  // the world's retry rounds per trial (DdsRunStats::retries; none without transport loss is spurious)
   double rtt_us = 0;  // median of the trials' median event round trip
   double first_ms = 0;
   int cpu = -1;
@@ -153,7 +154,7 @@ CondFigures measure_condition(const fs::path& base, const dds::DdsRunnerOptions&
   const long x0 = ctx();
   const double o0 = self_cpu_ms();
   std::vector<double> rtt;
-  double events = 0, msgs = 0;
+  double events = 0, msgs = 0, retries = 0;
   for (size_t i = 1; i < specs.size(); ++i) {
     TrialOutcome out = runner.run(cfg, specs[i], (base / tag / std::to_string(i)).string());
     if (out.status == TrialStatus::Error) {
@@ -163,6 +164,7 @@ CondFigures measure_condition(const fs::path& base, const dds::DdsRunnerOptions&
     ++f.trials;
     f.equal += dds::outcomes_equal(ref[i - 1], out, nullptr) ? 1 : 0;
     rtt.push_back(runner.last_stats().event_rtt_us_p50);
+    retries += double(runner.last_stats().retries);
     events += double(out.events);
     msgs += double(out.bus.sent_total);
   }
@@ -173,6 +175,7 @@ CondFigures measure_condition(const fs::path& base, const dds::DdsRunnerOptions&
   runner.end_session();
   const double T = std::max(1, f.trials);
   f.events = events / T;
+  f.retries = retries / T;
   f.msgs = msgs / T;
   f.dds_world_ms = (w1 - w0) / T;
   f.dds_agents_ms = (a1 - a0) / T;
@@ -184,16 +187,16 @@ CondFigures measure_condition(const fs::path& base, const dds::DdsRunnerOptions&
 }
 
 void print_cond_header() {
-  std::printf("%-6s %-7s %7s %9s %8s %11s %10s %10s %9s %9s %8s %8s %8s %7s %6s\n", "robots", "targets", "trials",
-              "events/tr", "msgs/ev", "inproc_ms", "inproc_us", "dds_ms/tr", "dds_us/ev", "us/msg", "world", "agents",
-              "orch", "ctx/ev", "equal");
+  std::printf("%-6s %-7s %7s %9s %8s %11s %10s %10s %9s %9s %8s %8s %8s %7s %7s %6s\n", "robots", "targets",
+              "trials", "events/tr", "msgs/ev", "inproc_ms", "inproc_us", "dds_ms/tr", "dds_us/ev", "us/msg", "world",
+              "agents", "orch", "ctx/ev", "rnd/tr", "equal");
 }
 void print_cond(const CondFigures& f) {
   const double ev = std::max(1.0, f.events);
-  std::printf("%-6d %-7d %7d %9.0f %8.2f %11.2f %10.1f %10.1f %9.1f %9.1f %8.1f %8.1f %8.1f %7.1f %3d/%d\n", f.robots,
-              f.targets, f.trials, f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev, f.dds_cpu_ms,
-              1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.dds_world_ms,
-              f.dds_agents_ms, f.dds_orch_ms, f.ctx_per_event, f.equal, f.trials);
+  std::printf("%-6d %-7d %7d %9.0f %8.2f %11.2f %10.1f %10.1f %9.1f %9.1f %8.1f %8.1f %8.1f %7.1f %7.1f %3d/%d\n",
+              f.robots, f.targets, f.trials, f.events, f.msgs / ev, f.inproc_cpu_ms, 1e3 * f.inproc_cpu_ms / ev,
+              f.dds_cpu_ms, 1e3 * f.dds_cpu_ms / ev, f.msgs > 0 ? 1e3 * f.dds_cpu_ms / f.msgs : 0.0, f.dds_world_ms,
+              f.dds_agents_ms, f.dds_orch_ms, f.ctx_per_event, f.retries, f.equal, f.trials);
 }
 
 }  // namespace
@@ -322,7 +325,7 @@ class Bench {
     std::printf(
         "CPU per study trial (4 robots, %s B=3, Bernoulli 0.25, study trials 1..%d, one DDS session, virtual "
         "clock; DDS = world + agents + orchestrator; ctx/ev = context switches of the session's processes per "
-        "event):\n",
+        "event; rnd/tr = the world's retry rounds per trial, without transport loss each one spurious):\n",
         a_.alloc.c_str(), a_.trials);
     print_cond_header();
     if (a_.baseline) {  // the CPU levers off: Cyclone writes unbatched, SCHED_OTHER, the waitset event loop
@@ -404,7 +407,7 @@ class Bench {
     if (df) std::fclose(df);
     std::printf(
         "(msgs/ev = messages published per event; us/msg = DDS CPU per published message; each is\n"
-        " delivered to robots-1 peers)\n");
+        " delivered to robots-1 peers; rnd/tr = the world's retry rounds per trial)\n");
   }
 
   void loss_section() {
