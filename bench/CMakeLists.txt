@@ -22,7 +22,8 @@ mrtb_bench(realtime LINK mrtb_testbed)
 mrtb_bench(run_memory DEPENDS mrtb)
 mrtb_bench(shm LINK mrtb_link)
 mrtb_bench(testbed LINK mrtb_testbed)
-target_sources(mrtb-bench_testbed PRIVATE bench_testbed_pingpong.cpp)  # the raw DDS reference
+target_sources(mrtb-bench_testbed PRIVATE bench_testbed_pingpong.cpp  # the raw DDS reference
+                                          bench_testbed_condition.cpp)  # one measured condition, its row
 # mrtb-bench-shm's own fixed-size types (shared memory needs them): bench_shm.idl -> bench_shm.{c,h}.
 idlc_generate(TARGET mrtb_bench_shm_idl FILES ${CMAKE_CURRENT_SOURCE_DIR}/bench_shm.idl DEFAULT_EXTENSIBILITY final)
 target_sources(mrtb-bench_shm PRIVATE bench_shm_roles.cpp)  # the child processes

@@ -1,6 +1,13 @@
 #pragma once
-// Internal to mrtb-bench-testbed: the raw DDS ping-pong and its dispatch table (bench_testbed_pingpong.cpp).
+// Internal to mrtb-bench-testbed: the raw DDS ping-pong and its dispatch table (bench_testbed_pingpong.cpp),
+// one measured condition and its row (bench_testbed_condition.cpp).
+#include <sys/types.h>
+
+#include <filesystem>
+#include <string>
 #include <vector>
+
+#include "mrtb/testbed/runner.hpp"
 
 namespace bench_testbed {
 
@@ -32,5 +39,32 @@ void print_dispatch(int cpu, int rounds, int iters);
 
 // The median (0 for none).
 double median(std::vector<double> v);
+
+double self_cpu_ms();          // this process's CPU time (getrusage), ms
+long ctx_switches(pid_t pid);  // voluntary + involuntary context switches of a live process (every thread)
+double sched_cpu_ms(pid_t pid);  // CPU time of a live process, ns resolution (its threads' schedstat), ms
+
+// One measured condition: T trials in-process, then the same T trials (plus a first, unmeasured one that
+// spawns the session) over DDS through one session. CPU per trial over DDS = the growth of every session
+// process's CPU time (/proc, 10 ms ticks, so T trials are summed) plus the orchestrator's own, over the
+// T measured trials, divided by T (the session's Cyclone threads live as long as the process).
+struct CondFigures {
+  int robots = 0, targets = 0, trials = 0, equal = 0;
+  double events = 0, msgs = 0;  // per trial (means)
+  double inproc_cpu_ms = 0;     // per trial
+  double dds_cpu_ms = 0;        // per trial, every process (world + agents + orchestrator)
+  double dds_world_ms = 0, dds_agents_ms = 0, dds_orch_ms = 0;
+  double ctx_per_event = 0;
+  double retries = 0;  // the world's retry rounds per trial (DdsRunStats::retries; none without transport loss is spurious)
+  double rtt_us = 0;  // median of the trials' median event round trip
+  double first_ms = 0;
+  int cpu = -1;
+};
+
+CondFigures measure_condition(const std::filesystem::path& base, const mrtb::dds::DdsRunnerOptions& o,
+                              const std::string& tag, const std::string& scenario_csv, int robots, int targets,
+                              int trials, const std::string& alloc, const std::string& extra_xml);
+void print_cond_header();
+void print_cond(const CondFigures& f);
 
 }  // namespace bench_testbed
