@@ -461,14 +461,16 @@ class InprocHost final : public ShellHost {
 
 bool EventCursor::next(int& rid, double& clock) {
   if (!e_.done() && e_.next_event(rid, clock)) return true;
-  if (!e_.done()) e_.fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
-  return false;
+  return ended();
 }
 
 bool EventCursor::finish(int rid, const StepResult& r) {
   e_.inbox(rid).clear();
   e_.dropped(rid).clear();
-  if (e_.finish_step(rid, r)) return true;
+  return e_.finish_step(rid, r) || ended();
+}
+
+bool EventCursor::ended() {
   if (!e_.done()) e_.fail(TrialStatus::Error, "wake queue ran empty before the mission ended");
   return false;
 }

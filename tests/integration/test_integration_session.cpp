@@ -440,6 +440,26 @@ TEST(DdsTransportLoss, SessionEndIsAHandshakeThatSurvivesLoss) {
   }
 }
 
+// One trial in-process (DIR/inproc) and over DDS (DIR/dds), the event log on: they must end alike, with
+// byte-identical tables and event logs. `runs` gets both outcomes and the in-process log.
+namespace {
+struct BothRuns {
+  TrialOutcome ref, got;
+  std::string events;
+};
+void run_both(InprocRunner& inproc, dds::DdsRunner& runner, const RunConfig& cfg, const TrialSpec& spec,
+              const std::string& d, const std::string& what, BothRuns& runs) {
+  runs.ref = inproc.run(cfg, spec, d + "/inproc");
+  runs.got = runner.run(cfg, spec, d + "/dds");
+  ASSERT_EQ(runs.got.status, runs.ref.status) << what << ": " << runs.got.error;
+  EXPECT_EQ(tables_text(spec, runs.ref), tables_text(spec, runs.got)) << what;
+  runs.events = read_all(d + "/inproc/events.csv");
+  const std::string b = read_all(d + "/dds/events.csv");
+  EXPECT_TRUE(runs.events == b) << what << ": the DDS event log differs from the in-process one ("
+                                << runs.events.size() << " vs " << b.size() << " bytes)";
+}
+}  // namespace
+
 // The event log (docs/observing.md): the DDS world in virtual time writes the same log, byte for byte,
 // as the in-process runner for the same trial (every shipped loss model, and a blackout), and
 // recording it changes no outcome.
@@ -461,15 +481,10 @@ TEST(DdsEventLog, EqualsTheInprocLogByteForByte) {
     cfg.event_log = EventLogMode::On;
     auto scs = load_selected_scenarios(cfg);
     TrialSpec spec = make_trial_spec(cfg, scs[0]);
-    std::string d = tmpdir("evlog-" + name);
-    TrialOutcome ref = inproc.run(cfg, spec, d + "/inproc");
-    TrialOutcome got = runner.run(cfg, spec, d + "/dds");
-    ASSERT_EQ(got.status, ref.status) << name << ": " << got.error;
-    EXPECT_EQ(tables_text(spec, run_trial_inproc(spec)), tables_text(spec, got)) << name;
-    const std::string a = read_all(d + "/inproc/events.csv"), b = read_all(d + "/dds/events.csv");
-    EXPECT_GT(a.size(), 1000u) << name;
-    EXPECT_TRUE(a == b) << name << ": the DDS event log differs from the in-process one (" << a.size() << " vs "
-                        << b.size() << " bytes)";
+    BothRuns runs;
+    ASSERT_NO_FATAL_FAILURE(run_both(inproc, runner, cfg, spec, tmpdir("evlog-" + name), name, runs));
+    EXPECT_EQ(tables_text(spec, run_trial_inproc(spec)), tables_text(spec, runs.got)) << name;
+    EXPECT_GT(runs.events.size(), 1000u) << name;
   }
   const uint64_t sid = runner.last_stats().session_id;
   runner.end_session();
@@ -494,19 +509,17 @@ TEST(DdsEventLog, VirtualTimeCollisionsEqualTheInprocOnesWithTheirRecord) {
     for (const Scenario& sc : load_selected_scenarios(cfg)) {
       const std::string what = std::string(name) + " trial " + std::to_string(sc.trial_id);
       TrialSpec spec = make_trial_spec(cfg, sc);
-      std::string d = tmpdir("coll-" + std::string(name) + "-" + std::to_string(sc.trial_id));
-      TrialOutcome ref = inproc.run(cfg, spec, d + "/inproc");
-      TrialOutcome got = runner.run(cfg, spec, d + "/dds");
-      ASSERT_EQ(got.status, ref.status) << what << ": " << got.error;
-      EXPECT_EQ(got.collisions, ref.collisions) << what;
-      EXPECT_EQ(ref.collisions, sc.trial_id == colliding ? 1 : 0) << what;
-      EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << what;
-      const std::string a = read_all(d + "/inproc/events.csv"), b = read_all(d + "/dds/events.csv");
-      EXPECT_TRUE(a == b) << what << ": the DDS event log differs from the in-process one";
+      BothRuns runs;
+      ASSERT_NO_FATAL_FAILURE(run_both(inproc, runner, cfg, spec,
+                                       tmpdir("coll-" + std::string(name) + "-" + std::to_string(sc.trial_id)), what,
+                                       runs));
+      EXPECT_EQ(runs.got.collisions, runs.ref.collisions) << what;
+      EXPECT_EQ(runs.ref.collisions, sc.trial_id == colliding ? 1 : 0) << what;
+      const std::string& a = runs.events;
       long records = 0;
       for (size_t at = a.find("\nC,"); at != std::string::npos; at = a.find("\nC,", at + 1)) ++records;
-      EXPECT_EQ(records, ref.collisions) << what;
-      seen += got.collisions;
+      EXPECT_EQ(records, runs.ref.collisions) << what;
+      seen += runs.got.collisions;
     }
   }
   EXPECT_EQ(seen, 2);
@@ -533,18 +546,14 @@ TEST(DdsDispatch, BothEventLoopsEqualTheInprocRunner) {
     for (const Scenario& sc : load_selected_scenarios(cfg)) {
       const std::string what = std::string(mode) + " trial " + std::to_string(sc.trial_id);
       TrialSpec spec = make_trial_spec(cfg, sc);
-      std::string d = tmpdir("dispatch-" + std::string(mode) + "-" + std::to_string(sc.trial_id));
-      TrialOutcome ref = inproc.run(cfg, spec, d + "/inproc");
-      TrialOutcome got = runner.run(cfg, spec, d + "/dds");
-      ASSERT_EQ(got.status, ref.status) << what << ": " << got.error;
-      EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << what;
-      EXPECT_TRUE(read_all(d + "/inproc/events.csv") == read_all(d + "/dds/events.csv"))
-          << what << ": the DDS event log differs from the in-process one";
+      const std::string d = tmpdir("dispatch-" + std::string(mode) + "-" + std::to_string(sc.trial_id));
+      BothRuns runs;
+      ASSERT_NO_FATAL_FAILURE(run_both(inproc, runner, cfg, spec, d, what, runs));
       const std::string log = read_all(d + "/dds/world.log");
       const std::string says = std::string("event loop on the ") + (mode == std::string("receive") ? "receive" : "main");
       EXPECT_NE(log.find(says), std::string::npos) << what << ":\n" << log;
-      collisions += got.collisions;
-      draws += ref.rng_draws;
+      collisions += runs.got.collisions;
+      draws += runs.ref.rng_draws;
     }
     EXPECT_EQ(collisions, 1) << mode;
     EXPECT_GT(draws, 0) << mode << ": no backoff DRAW in these trials";

@@ -184,7 +184,7 @@ void World::run() {
     for (int r = 0; r < n_; ++r) apply(started[size_t(r)]);  // robot ID order
     engine_->schedule_initial_wakes();
     t_started_ = mono_ns();
-    if (dispatch_on_receive()) {
+    if (dispatch_receive_) {
       run_dispatched();
     } else {
       run_event_loop(*engine_, [&](int rid, double clock, std::vector<Envelope>& inbox) {

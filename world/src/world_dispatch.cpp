@@ -37,24 +37,35 @@ void World::dispatch_drain() {
       q.pop_front();
       report_taken(*disp_wait_);
       if (auto res = event_report(rep)) {
-        int rid;
-        double clock;
-        if (!disp_cursor_->finish(ev_rid_, *res) || !disp_cursor_->next(rid, clock)) {
-          disp_done_ = true;
-          break;
-        }
-        begin_event(rid, clock, engine_->inbox(rid));
+        if (!disp_cursor_->finish(ev_rid_, *res) || !start_next_event()) disp_done_ = true;
+      } else {
+        disp_wait_.emplace(start_wait(ev_rid_, progress_timeout_ns(), ev_, true));  // the STEP after a DRAW
       }
-      disp_wait_.emplace(start_wait(ev_rid_, progress_timeout_ns(), ev_, true));  // the next report's wait
     }
-  } catch (const WorldFailure& e) {
-    fail_trial(e);
-    disp_done_ = true;
-  } catch (...) {  // e.g. a failed write: not into Cyclone's thread; run_dispatched rethrows it
-    disp_error_ = std::current_exception();
-    disp_done_ = true;
+  } catch (...) {  // never into Cyclone's thread
+    dispatch_failed(std::current_exception());
   }
   if (disp_done_) disp_cv_.notify_one();  // the main thread is woken only at the trial's end
+}
+
+bool World::start_next_event() {
+  int rid;
+  double clock;
+  if (!disp_cursor_->next(rid, clock)) return false;
+  begin_event(rid, clock, engine_->inbox(rid));
+  disp_wait_.emplace(start_wait(rid, progress_timeout_ns(), ev_, true));
+  return true;
+}
+
+void World::dispatch_failed(std::exception_ptr e) {
+  try {
+    std::rethrow_exception(e);
+  } catch (const WorldFailure& f) {
+    fail_trial(f);
+  } catch (...) {  // e.g. a failed write: run_dispatched rethrows it on the main thread
+    disp_error_ = e;
+  }
+  disp_done_ = true;
 }
 
 void World::run_dispatched() {
@@ -63,11 +74,7 @@ void World::run_dispatched() {
     disp_done_ = false;
     disp_error_ = nullptr;
     disp_cursor_.emplace(*engine_);
-    int rid;
-    double clock;
-    if (!disp_cursor_->next(rid, clock)) return;
-    begin_event(rid, clock, engine_->inbox(rid));
-    disp_wait_.emplace(start_wait(rid, progress_timeout_ns(), ev_, true));
+    if (!start_next_event()) return;
     disp_active_ = true;
   }
   dds_listener_t* l = dds_create_listener(this);
@@ -101,13 +108,8 @@ void World::run_dispatched() {
       int64_t wait_ns;
       try {
         wait_ns = overdue(*disp_wait_);
-      } catch (const WorldFailure& e) {
-        fail_trial(e);
-        disp_done_ = true;
-        break;
       } catch (...) {
-        disp_error_ = std::current_exception();
-        disp_done_ = true;
+        dispatch_failed(std::current_exception());
         break;
       }
       disp_cv_.wait_for(lk, std::chrono::nanoseconds(std::max<int64_t>(wait_ns, 0)));

@@ -379,6 +379,7 @@ class EventCursor {
 
  private:
   TrialEngine& e_;
+  bool ended();  // false, the trial failed if it ended without the engine ending it
 };
 
 // The outcome of an ended trial: the engine's status, truth, bus, draws and channel trace, and the

@@ -149,11 +149,13 @@ class World {
   // The event loop run by the report readers' data-available listener (Cyclone's receive thread): a
   // report is answered where it arrives, without waking this process's main thread; the main thread
   // keeps the deadline, the liveliness checks and the retry rounds (world_dispatch.cpp).
-  bool dispatch_on_receive() const { return dispatch_receive_; }
-  bool dispatch_receive_ = true;
+  bool dispatch_receive_ = true;  // false: MRTB_DDS_DISPATCH=waitset
   void run_dispatched();
   void dispatch_reports();  // the listener's body
   void dispatch_drain();    // disp_mu_ held: take the reports, answer the current event's
+  bool start_next_event();  // disp_mu_ held: the next event's WAKE and wait (false: the trial ended)
+  // disp_mu_ held: a WorldFailure fails the trial, anything else is kept for run_dispatched to rethrow.
+  void dispatch_failed(std::exception_ptr e);
   static void on_reports_available(dds_entity_t reader, void* arg);
   std::mutex disp_mu_;
   std::condition_variable disp_cv_;
