@@ -2,7 +2,11 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
+#include <array>
+#include <charconv>
 #include <sstream>
+#include <string_view>
 #include <stdexcept>
 
 #include "mrtb/description/text_forms.hpp"
@@ -15,14 +19,70 @@ TrialStatus status_from(const std::string& s) {
     if (s == status_name(st)) return st;
   throw std::runtime_error("outcome: unknown status '" + s + "'");
 }
+// Numbers as text: the move log, the channel trace and the counter vectors are written as lines of
+// space-separated numbers (hundreds of records: YAML lists of them cost ~5x as much to write and read).
+
+// A decimal integer, or a double in the exact form hexd() writes; anything else throws.
+long field_long(std::string_view s) {
+  long v = 0;
+  auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (s.empty() || ec != std::errc() || end != s.data() + s.size())
+    throw std::runtime_error("bad integer '" + std::string(s) + "'");
+  return v;
+}
+double field_hexd(std::string_view s) { return parse_hexd(std::string(s)); }
+// Calls `each(field)` for every space-separated field of `line` (none if it is empty); their count.
+template <typename F>
+size_t each_field(std::string_view line, F&& each) {
+  size_t n = 0;
+  for (size_t a = 0; !line.empty() && a <= line.size(); ++n) {
+    const size_t b = std::min(line.find(' ', a), line.size());
+    each(n, line.substr(a, b - a));
+    a = b + 1;
+  }
+  return n;
+}
+
 void longs(YAML::Emitter& o, const char* k, const std::vector<long>& v) {
-  o << YAML::Key << k << YAML::Value << YAML::Flow << YAML::BeginSeq;
-  for (long x : v) o << x;
-  o << YAML::EndSeq;
+  std::string line;
+  for (long x : v) line += (line.empty() ? "" : " ") + std::to_string(x);
+  o << YAML::Key << k << YAML::Value << YAML::DoubleQuoted << line;
 }
 std::vector<long> read_longs(const YAML::Node& n, const char* k) {
-  if (!n[k]) throw std::runtime_error(std::string("outcome: missing bus.") + k);
-  return n[k].as<std::vector<long>>();
+  if (!n[k]) throw std::runtime_error(std::string("missing bus.") + k);
+  std::vector<long> v;
+  each_field(n[k].as<std::string>(), [&](size_t, std::string_view f) { v.push_back(field_long(f)); });
+  return v;
+}
+
+// Records as a literal block, a line each.
+void record_lines(YAML::Emitter& e, const char* k, const std::string& lines) {
+  e << YAML::Key << k << YAML::Value;
+  if (lines.empty())
+    e << YAML::DoubleQuoted << "";
+  else
+    e << YAML::Literal << lines;
+}
+// Calls `each(fields)` for every line of the record block `k` of `parent` with its `N` fields; throws
+// naming `k` and the line when one has another count.
+template <size_t N, typename F>
+void read_record_lines(const YAML::Node& parent, const char* k, F&& each) {
+  const YAML::Node node = parent[k];
+  if (!node) throw std::runtime_error(std::string("missing ") + k);
+  const std::string text = node.as<std::string>();
+  std::array<std::string_view, N> f;
+  size_t line = 0;
+  for (size_t pos = 0; pos < text.size(); ++line) {
+    const size_t end = std::min(text.find('\n', pos), text.size());
+    const size_t n = each_field(std::string_view(text).substr(pos, end - pos), [&](size_t i, std::string_view x) {
+      if (i < N) f[i] = x;
+    });
+    if (n != N)
+      throw std::runtime_error(std::string(k) + ": line " + std::to_string(line + 1) + " has " + std::to_string(n) +
+                               " fields, not " + std::to_string(N));
+    each(f);
+    pos = end + 1;
+  }
 }
 
 #define MRTB_BUS_SCALARS(X)                                                                                 \
@@ -70,11 +130,15 @@ std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {
   e << YAML::EndSeq;
   // channel trace (channel.trace: true): [trial, time, sender, receiver, seq, category, protected,
   // delivered, delay, stream_draws]
-  e << YAML::Key << "channel_trace" << YAML::Value << YAML::BeginSeq;
-  for (auto& r : o.channel_trace)
-    e << YAML::Flow << YAML::BeginSeq << r.trial_id << hexd(r.time) << r.sender << r.receiver << r.msg_seq << r.category
-      << int(r.is_protected) << int(r.delivered) << hexd(r.delay) << r.stream_draws << YAML::EndSeq;
-  e << YAML::EndSeq;
+  {
+    std::string lines;
+    for (auto& r : o.channel_trace)
+      lines += std::to_string(r.trial_id) + ' ' + hexd(r.time) + ' ' + std::to_string(r.sender) + ' ' +
+               std::to_string(r.receiver) + ' ' + std::to_string(r.msg_seq) + ' ' + std::to_string(r.category) + ' ' +
+               std::to_string(int(r.is_protected)) + ' ' + std::to_string(int(r.delivered)) + ' ' + hexd(r.delay) +
+               ' ' + std::to_string(r.stream_draws) + '\n';
+    record_lines(e, "channel_trace", lines);
+  }
   if (o.realtime) {  // real time only: the trial's clock figures (absent in virtual time)
     const auto& f = *o.realtime;
     e << YAML::Key << "realtime" << YAML::Value << YAML::Flow << YAML::BeginMap;
@@ -107,10 +171,13 @@ std::string outcome_to_yaml(const TrialOutcome& o, const TruthLog& log) {
   emit_cells(e, log.starts);
   e << YAML::Key << "targets" << YAML::Value;
   emit_cells(e, log.targets);
-  e << YAML::Key << "moves" << YAML::Value << YAML::BeginSeq;
-  for (auto& m : log.moves)
-    e << YAML::Flow << YAML::BeginSeq << m.rid << m.cell.x << m.cell.y << hexd(m.t) << YAML::EndSeq;
-  e << YAML::EndSeq;
+  {
+    std::string lines;
+    for (auto& m : log.moves)
+      lines += std::to_string(m.rid) + ' ' + std::to_string(m.cell.x) + ' ' + std::to_string(m.cell.y) + ' ' +
+               hexd(m.t) + '\n';
+    record_lines(e, "moves", lines);
+  }
   e << YAML::EndMap;
   e << YAML::EndMap;
   if (!e.good()) throw std::runtime_error(std::string("outcome: emit failed: ") + e.GetLastError());
@@ -145,20 +212,20 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
       c.blocked_task_quarantine_time_s = parse_hexd(s["blocked_task_quarantine_time_s"].as<std::string>());
       o.shell.push_back(c);
     }
-    for (auto r : n["channel_trace"]) {
+    read_record_lines<10>(n, "channel_trace", [&](const auto& r) {
       netem::TraceRecord x;
-      x.trial_id = r[0].as<int>();
-      x.time = parse_hexd(r[1].as<std::string>());
-      x.sender = r[2].as<int>();
-      x.receiver = r[3].as<int>();
-      x.msg_seq = r[4].as<uint32_t>();
-      x.category = r[5].as<int>();
-      x.is_protected = r[6].as<int>() != 0;
-      x.delivered = r[7].as<int>() != 0;
-      x.delay = parse_hexd(r[8].as<std::string>());
-      x.stream_draws = r[9].as<uint32_t>();
+      x.trial_id = int(field_long(r[0]));
+      x.time = field_hexd(r[1]);
+      x.sender = int(field_long(r[2]));
+      x.receiver = int(field_long(r[3]));
+      x.msg_seq = uint32_t(field_long(r[4]));
+      x.category = int(field_long(r[5]));
+      x.is_protected = field_long(r[6]) != 0;
+      x.delivered = field_long(r[7]) != 0;
+      x.delay = field_hexd(r[8]);
+      x.stream_draws = uint32_t(field_long(r[9]));
       o.channel_trace.push_back(x);
-    }
+    });
     if (auto r = n["realtime"]) {
       RealtimeFigures f;
       f.scale = parse_hexd(r["scale"].as<std::string>());
@@ -192,8 +259,9 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
     auto t = n["truth"];
     if (t["present"].as<bool>()) {
       WorldTruth w(Grid{t["grid_side"].as<int>()}, read_cells(t["targets"]), read_cells(t["starts"]));
-      for (auto m : t["moves"])
-        w.apply_move(m[0].as<int>(), Cell{m[1].as<int>(), m[2].as<int>()}, parse_hexd(m[3].as<std::string>()));
+      read_record_lines<4>(t, "moves", [&](const auto& m) {
+        w.apply_move(int(field_long(m[0])), Cell{int(field_long(m[1])), int(field_long(m[2]))}, field_hexd(m[3]));
+      });
       o.truth = std::move(w);
     }
   } catch (const std::exception& e) {

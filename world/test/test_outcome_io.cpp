@@ -74,4 +74,30 @@ TEST(OutcomeIo, RoundTripsExactly) {
 TEST(OutcomeIo, RejectsGarbage) {
   EXPECT_THROW(dds::outcome_from_yaml("status: [\n"), std::runtime_error);
   EXPECT_THROW(dds::outcome_from_yaml("status: weird\n"), std::runtime_error);
+  // the move log and the counters are lines of numbers: a short line or a stray character is refused
+  std::vector<Cell> targets{{3, 4}}, starts{{0, 0}, {0, 6}};
+  dds::TruthLog log{19, targets, starts, {{0, Cell{1, 0}, 0.5}, {1, Cell{1, 6}, 0.75}}};
+  TrialOutcome o;
+  o.truth = WorldTruth(Grid{19}, targets, starts);
+  o.bus = BusCounters(2);
+  o.bus.link_sent = {0, 3, 4, 0};
+  const std::string text = dds::outcome_to_yaml(o, log);
+  ASSERT_NE(text.find("1 1 6 0x1.8p-1\n"), std::string::npos) << text;
+  ASSERT_NE(text.find("link_sent: \"0 3 4 0\""), std::string::npos) << text;
+  EXPECT_NO_THROW(dds::outcome_from_yaml(text));
+  auto refused = [&](const std::string& from, const std::string& to) {
+    std::string bad = text;
+    bad.replace(bad.find(from), from.size(), to);
+    try {
+      dds::outcome_from_yaml(bad);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refused("1 1 6 0x1.8p-1", "1 1 0x1.8p-1"), "outcome: moves: line 2 has 3 fields, not 4");
+  EXPECT_EQ(refused("1 1 6 0x1.8p-1", "1 1x 6 0x1.8p-1"), "outcome: bad integer '1x'");
+  EXPECT_EQ(refused("1 1 6 0x1.8p-1", "1 1 6 0x1.8q-1"), "outcome: bad number '0x1.8q-1'");
+  EXPECT_EQ(refused("\"0 3 4 0\"", "\"0 3 4 z\""), "outcome: bad integer 'z'");
+  EXPECT_EQ(refused("link_sent:", "link_sen:"), "outcome: missing bus.link_sent");
 }
