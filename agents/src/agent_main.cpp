@@ -74,9 +74,9 @@ int mrtb::dds::agent_main(int argc, char** argv) {
     if (desc.clock == ClockMode::Virtual) use_batch_scheduling();
     // A trial's BEGIN: from now on the output goes to the trial folder's log; the trial as this robot
     // takes it from the folder's trial.yaml: the spec and its own test hooks.
-    auto load = [name, robot](const std::string& dir) {
+    auto load = [name, robot, reader = std::make_shared<TrialDescriptionReader>()](const std::string& dir) {
       redirect_output(dir + "/" + name + ".log");
-      const TrialDescription d = load_trial_description(dir + "/" + kTrialDescriptionFile);
+      const TrialDescription d = reader->load(dir + "/" + kTrialDescriptionFile);
       return Agent::TrialSetup{d.spec, d.hooks.crash.at(robot), d.hooks.hang.at(robot)};
     };
     agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout, load, name);

@@ -1,7 +1,9 @@
 #include "mrtb/description/trial_description.hpp"
 
+#include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <string_view>
 #include <utility>
 
 #include "mrtb/core/format.hpp"
@@ -153,6 +155,43 @@ TrialDescription parse_trial_description(const YAML::Node& root, const std::stri
 
 TrialDescription load_trial_description(const std::string& path) {
   return parse_trial_description(yamlx::load_file(path), path);
+}
+
+namespace {
+// The `trial:` block a description written by dump_trial_description starts with (up to the next
+// top-level key), or "" when the text does not start so.
+std::string_view trial_block(std::string_view text) {
+  static constexpr std::string_view head = "trial:\n";
+  if (text.substr(0, head.size()) != head) return {};
+  for (size_t nl = text.find('\n'); nl != std::string_view::npos && nl + 1 < text.size(); nl = text.find('\n', nl + 1))
+    if (text[nl + 1] != ' ' && text[nl + 1] != '\n')  // the next top-level line: a key, or no block
+      return std::islower(static_cast<unsigned char>(text[nl + 1])) ? text.substr(0, nl + 1) : std::string_view();
+  return {};
+}
+}  // namespace
+
+TrialDescription TrialDescriptionReader::load(const std::string& path) {
+  const std::string text = yamlx::read_file(path);
+  const std::string_view block = trial_block(text);
+  const std::string_view rest = std::string_view(text).substr(block.size());
+  if (cached_ && !block.empty() && block.find_first_of("&*") == std::string_view::npos && rest == rest_) {
+    const YAML::Node root = yamlx::load_text(std::string(block), path);
+    Ctx ctx(path, root);
+    ctx.only_keys(root, "", {"trial"});
+    TrialDescription d = last_;
+    parse_trial(ctx, root["trial"], d.spec);
+    if (d.spec.robots == last_.spec.robots) return d;  // else the settings' checks depend on it: read all
+  }
+  TrialDescription d = parse_trial_description(yamlx::load_text(text, path), path);
+  // Settings that name a plugin are read against the file's folder and load the library (and check
+  // its pinned hash): those are read every time.
+  cached_ = !block.empty() && d.spec.allocator.plugin.empty();
+  if (cached_) {
+    rest_.assign(rest);
+    last_ = d;
+  }
+  ++full_reads_;
+  return d;
 }
 
 }  // namespace mrtb

@@ -1,7 +1,9 @@
 #include "mrtb/description/yaml_util.hpp"
 
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <sstream>
 
 namespace mrtb::yamlx {
 
@@ -29,20 +31,30 @@ void check_duplicate_keys(const YAML::Node& n, const std::string& file, const st
 
 }  // namespace
 
-YAML::Node load_file(const std::string& path) {
+YAML::Node load_text(const std::string& text, const std::string& file) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(file + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
+  } catch (const YAML::Exception& e) {
+    throw InputError(file + ": cannot read YAML: " + e.what());
+  }
+  check_duplicate_keys(root, file, "");
+  return root;
+}
+
+std::string read_file(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) throw InputError(path + ": file not found");
   if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a folder, not a YAML file");
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::ParserException& e) {
-    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
-  } catch (const YAML::Exception& e) {
-    throw InputError(path + ": cannot read YAML: " + e.what());
-  }
-  check_duplicate_keys(root, path, "");
-  return root;
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (!in) throw InputError(path + ": cannot read YAML: cannot read the file");
+  return text.str();
 }
+
+YAML::Node load_file(const std::string& path) { return load_text(read_file(path), path); }
 
 }  // namespace mrtb::yamlx

@@ -347,3 +347,65 @@ TEST(TrialDescription, TestHooksRoundTripAndAreRefusedWhenUnknown) {
   }
   fs::remove_all(dir);
 }
+
+// A session's reader reads the settings once while they stay the same and every trial's own block each
+// time; what it returns equals load_trial_description's, refusals included.
+TEST(TrialDescriptionReader, ReadsTheSettingsOnceWhileTheyStayTheSame) {
+  const std::string dir = scratch("reader");
+  TrialDescriptionReader reader;
+  int n = 0;
+  auto read = [&](const TrialDescription& d) {
+    const std::string path = dir + "/" + std::to_string(++n) + ".yaml";
+    std::ofstream(path) << dump_trial_description(d);
+    const TrialDescription back = reader.load(path);
+    same(load_trial_description(path), back);
+    same(d, back);
+    EXPECT_EQ(dump_trial_description(back), dump_trial_description(d));
+    return path;
+  };
+  TrialDescription d = sample(dir, "{model: ideal}");
+  d.spec.allocator = AllocatorConfig{};
+  read(d);
+  EXPECT_EQ(reader.full_reads(), 1);
+  d.spec.scenario.trial_id = 42;  // another trial of the session: only its block is read
+  d.spec.seed = 7;
+  d.spec.starts = {{1, 0}, {2, 4}, {3, 7}, {4, 11}};
+  d.spec.heading = {1, 0};
+  d.spec.scenario.targets = {{6, 6}};
+  read(d);
+  EXPECT_EQ(reader.full_reads(), 1);
+  d.spec.channel = parse_channel(yamlx::Ctx("x"), YAML::Load("{model: bernoulli, p: 0.25}"), "channel", 4);
+  read(d);  // other settings: read in full, and remembered
+  EXPECT_EQ(reader.full_reads(), 2);
+  d.spec.grid_side = 15;
+  read(d);
+  EXPECT_EQ(reader.full_reads(), 2);
+  d.spec.robots = 3;  // the settings' checks depend on the team: read in full
+  d.spec.starts.pop_back();
+  read(d);
+  EXPECT_EQ(reader.full_reads(), 3);
+  // a bad block of a trial whose settings are remembered is refused as load_trial_description refuses it
+  std::string text = dump_trial_description(d);
+  text.replace(text.find("robots: 3"), 9, "robots: three");
+  const std::string bad = dir + "/bad.yaml";
+  std::ofstream(bad) << text;
+  std::string want;
+  try {
+    load_trial_description(bad);
+  } catch (const InputError& e) {
+    want = e.what();
+  }
+  ASSERT_NE(want.find("key 'trial.robots': must be an integer (got 'three')"), std::string::npos) << want;
+  try {
+    reader.load(bad);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), want);
+  }
+  // a plugin's settings are read in full every time (its library loaded and its hash checked)
+  const TrialDescription p = sample(dir, "{model: ideal}");
+  read(p);
+  read(p);
+  EXPECT_EQ(reader.full_reads(), 5);
+  fs::remove_all(dir);
+}

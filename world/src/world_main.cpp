@@ -98,6 +98,7 @@ int run_session(const TrialDescription& first, uint64_t session_id, int domain, 
   ctl.write_line("ready");
   std::string line;
   long trials = 0;
+  TrialDescriptionReader reader;
   while (ctl.read_line(line)) {
     if (line == "quit") break;
     // trial RUNID WORK_DIR
@@ -109,7 +110,7 @@ int run_session(const TrialDescription& first, uint64_t session_id, int domain, 
     if (kw != "trial" || wd.empty()) throw std::runtime_error("bad control line '" + line + "'");
     redirect_output(wd + "/world.log");
     const uint64_t run_id = parse_run_id(rid);
-    const TrialDescription d = load_trial_description(wd + "/" + kTrialDescriptionFile);
+    const TrialDescription d = reader.load(wd + "/" + kTrialDescriptionFile);
     const TrialSpec& spec = d.spec;
     log->info("session {} trial #{}: run {} trial {} seed {}", run_id_hex(session_id), ++trials, rid,
               spec.scenario.trial_id, spec.seed);

@@ -61,4 +61,23 @@ std::string dump_trial_description(const TrialDescription& d);
 TrialDescription parse_trial_description(const YAML::Node& root, const std::string& file);
 TrialDescription load_trial_description(const std::string& path);
 
+// Reads the descriptions of a session's trials, one after another, as load_trial_description does.
+// Within a session everything but the `trial:` block is the same from trial to trial (it is the
+// session key), and reading it is most of the cost (yaml-cpp scans character by character): when a
+// file's text after its `trial:` block equals the last one read in full, only the block is read and
+// the settings are those read then (the same text, so the same result, errors included). Settings
+// that name a plugin (resolved against the file's folder, the library loaded and its hash checked)
+// are read in full every time.
+class TrialDescriptionReader {
+ public:
+  TrialDescription load(const std::string& path);
+  long full_reads() const { return full_reads_; }  // files read in full so far
+
+ private:
+  bool cached_ = false;
+  std::string rest_;       // the text after the `trial:` block of the last file read in full
+  TrialDescription last_;  // what it held
+  long full_reads_ = 0;
+};
+
 }  // namespace mrtb

@@ -144,5 +144,9 @@ class Ctx {
 
 // Loads a YAML file; a syntax error or a missing file becomes an InputError naming the file.
 YAML::Node load_file(const std::string& path);
+// The file's text (a missing or unreadable file is an InputError naming it), and YAML text read as
+// load_file reads a file's, errors naming `file`.
+std::string read_file(const std::string& path);
+YAML::Node load_text(const std::string& text, const std::string& file);
 
 }  // namespace mrtb::yamlx
