@@ -20,9 +20,11 @@ TrialStatus status_from(const std::string& s) {
   throw std::runtime_error("outcome: unknown status '" + s + "'");
 }
 // Numbers as text: the move log, the channel trace and the counter vectors are written as lines of
-// space-separated numbers (hundreds of records: YAML lists of them cost ~5x as much to write and read).
+// space-separated numbers, far cheaper to write and read than YAML lists of them (hundreds of records
+// per trial; docs/performance.md).
 
-// A decimal integer, or a double in the exact form hexd() writes; anything else throws.
+// A field: field_long a decimal integer, field_hexd a double in the exact form hexd() writes; anything
+// else throws.
 long field_long(std::string_view s) {
   long v = 0;
   auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
