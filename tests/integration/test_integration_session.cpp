@@ -116,56 +116,60 @@ TEST(DdsSession, TheEndHandshakeWaitsForAnAgentSlowToSayBye) {
   EXPECT_TRUE(dds::find_testbed_processes(s.sid).empty());
 }
 
-// Consecutive trials through one session give the in-process tables; a config switch (allocator or
-// channel) starts a new session and leaves no process of the old one behind.
+// Consecutive trials through one session give the in-process tables, across switches of allocator
+// and channel too (a trial's settings travel in its description, read at every trial); a switch of
+// what the processes are spawned with (the testbed section) starts a new session and leaves no
+// process of the old one behind.
 TEST(DdsSession, ConsecutiveTrialsAndConfigSwitchesEqualInproc) {
   dds::DdsRunner runner(opts());
-  uint64_t prev_session = 0;
-  int k = 0;
+  uint64_t sid = 0;
+  int k = 0, in_session = 0;
+  auto trials = [&](const RunConfig& cfg, const std::string& d, const std::string& what) {
+    auto scs = load_selected_scenarios(cfg);
+    for (int t : {0, 1, 2}) {
+      SCOPED_TRACE(what + " trial " + std::to_string(t));
+      TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
+      TrialOutcome ref = run_trial_inproc(spec);
+      const std::string w = d + "/trial_" + std::to_string(t);
+      TrialOutcome got = runner.run(cfg, spec, w);
+      ASSERT_NE(got.status, TrialStatus::Error) << got.error;
+      std::string why;
+      EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << why;
+      EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got));
+      const auto& st = runner.last_stats();
+      EXPECT_EQ(st.session_trial, ++in_session);
+      EXPECT_EQ(st.reused, in_session > 1);
+      // No transport loss on loopback: copies never begin (a spurious retry's copy arrives after its original).
+      EXPECT_EQ(st.copies_from_event, -1);
+      if (in_session == 1) sid = st.session_id;
+      EXPECT_EQ(st.session_id, sid);
+      EXPECT_NE(st.run_id, sid);  // a fresh run id per trial
+      EXPECT_EQ(dds::find_testbed_processes(dds::run_id_hex(sid)).size(), 5u);
+      for (auto f : {"world.log", "agent_00.log", "agent_03.log", "processes.yaml", "outcome.yaml", "cyclonedds.xml"})
+        EXPECT_TRUE(fs::exists(w + "/" + f)) << f;
+      EXPECT_NE(read_all(w + "/world.log").find(dds::run_id_hex(st.run_id)), std::string::npos);
+      EXPECT_NE(read_all(w + "/agent_03.log").find(dds::run_id_hex(st.run_id)), std::string::npos);
+      EXPECT_NE(read_all(w + "/processes.yaml").find("state: alive"), std::string::npos);
+    }
+  };
   for (std::string alloc : {"acbba", "pi", "hipc"}) {
     if (!has_allocator(alloc)) continue;
     for (std::string channel : {"{model: ideal}", "{model: bernoulli, p: 0.25}"}) {
       std::string d = tmpdir("sess-" + alloc + std::to_string(k++));
       RunConfig cfg = config(d, 4, alloc, channel);
       ASSERT_TRUE(cfg.testbed.reuse_processes);  // the default
-      auto scs = load_selected_scenarios(cfg);
-      uint64_t sid = 0;
-      for (int t : {0, 1, 2}) {
-        TrialSpec spec = make_trial_spec(cfg, scs[size_t(t)]);
-        TrialOutcome ref = run_trial_inproc(spec);
-        const std::string w = d + "/trial_" + std::to_string(t);
-        TrialOutcome got = runner.run(cfg, spec, w);
-        ASSERT_NE(got.status, TrialStatus::Error) << alloc << " " << channel << " trial " << t << ": " << got.error;
-        std::string why;
-        EXPECT_TRUE(dds::outcomes_equal(ref, got, &why)) << alloc << " " << channel << " trial " << t << ": " << why;
-        EXPECT_EQ(tables_text(spec, ref), tables_text(spec, got)) << alloc << " " << channel << " trial " << t;
-        const auto& st = runner.last_stats();
-        EXPECT_EQ(st.session_trial, t + 1);
-        EXPECT_EQ(st.reused, t > 0);
-        // No transport loss on loopback: copies never begin (a spurious retry's copy arrives after its original).
-        EXPECT_EQ(st.copies_from_event, -1) << alloc << " " << channel << " trial " << t;
-        if (t == 0) {
-          sid = st.session_id;
-          EXPECT_NE(sid, prev_session);
-          if (prev_session) {
-            EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(prev_session)).empty());
-          }
-        } else {
-          EXPECT_EQ(st.session_id, sid);
-        }
-        EXPECT_NE(st.run_id, sid);  // a fresh run id per trial
-        EXPECT_EQ(dds::find_testbed_processes(dds::run_id_hex(sid)).size(), 5u);
-        for (auto f : {"world.log", "agent_00.log", "agent_03.log", "processes.yaml", "outcome.yaml", "cyclonedds.xml"})
-          EXPECT_TRUE(fs::exists(w + "/" + f)) << f;
-        EXPECT_NE(read_all(w + "/world.log").find(dds::run_id_hex(st.run_id)), std::string::npos);
-        EXPECT_NE(read_all(w + "/agent_03.log").find(dds::run_id_hex(st.run_id)), std::string::npos);
-        EXPECT_NE(read_all(w + "/processes.yaml").find("state: alive"), std::string::npos);
-      }
-      prev_session = sid;
+      trials(cfg, d, alloc + " " + channel);
     }
   }
+  ASSERT_GT(in_session, 3) << "one session across the allocator and channel switches";
+  const uint64_t first = sid;
+  in_session = 0;
+  const std::string d = tmpdir("sess-testbed");
+  trials(test::dds_test_config(d, 4, "acbba", "{model: ideal}", ", realtime_scale: 2.0"), d, "another testbed section");
+  EXPECT_NE(sid, first);
+  EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(first)).empty());
   const uint64_t last = runner.session_id();
-  EXPECT_EQ(last, prev_session);
+  EXPECT_EQ(last, sid);
   runner.end_session();
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(last)).empty());
 }

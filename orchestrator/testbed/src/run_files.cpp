@@ -8,18 +8,15 @@
 
 namespace mrtb::dds {
 
-namespace {
-RunConfig trial_run_config(const RunConfig& cfg0, const TrialSpec& spec) {
+std::string session_key(const RunConfig& cfg0, const TrialSpec& spec) {
   RunConfig cfg = cfg0;
   cfg.mission.grid_size = spec.grid_side;
   cfg.mission.robots = spec.robots;
-  static_cast<TrialSettings&>(cfg) = spec;
-  return cfg;
-}
-}  // namespace
-
-std::string session_key(const RunConfig& cfg0, const TrialSpec& spec) {
-  RunConfig cfg = trial_run_config(cfg0, spec);
+  // What each trial's description carries is no part of a session: its trial block (the scenario)
+  // and its settings (allocator and B, channel, timing, planner, shell, caps), which the processes
+  // read at every trial. The rest (team, grid, clock, the testbed section: Cyclone's config,
+  // placement, timeouts) is what they are spawned with.
+  static_cast<TrialSettings&>(cfg) = TrialSettings{};
   cfg.mission.scenario_file = cfg.mission.scenario_path = "/session-scenario.csv";
   cfg.mission.first_trial = 0;
   cfg.mission.num_trials = 1;

@@ -16,8 +16,9 @@ TrialDescription trial_description(const RunConfig& cfg, const TrialSpec& spec);
 // Writes DIR/trial.yaml (kTrialDescriptionFile), with `hooks` (the teardown tests' faults) when set.
 void write_trial_files(const RunConfig& cfg, const TrialSpec& spec, const std::string& dir,
                        const TestHooks& hooks = {});
-// What must be equal for two trials to share a session: the resolved config with the spec's sections
-// written back, minus the scenario file / trial selection (the per-trial part of the description).
+// What must be equal for two trials to share a session: the resolved config minus what each trial's
+// description carries (the scenario and trial selection, the allocator, channel, timing, planner,
+// shell and caps sections), with the spec's grid and team.
 std::string session_key(const RunConfig& cfg, const TrialSpec& spec);
 
 }  // namespace mrtb::dds
