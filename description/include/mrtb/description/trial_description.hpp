@@ -62,8 +62,9 @@ TrialDescription parse_trial_description(const YAML::Node& root, const std::stri
 TrialDescription load_trial_description(const std::string& path);
 
 // Reads the descriptions of a session's trials, one after another, as load_trial_description does.
-// Within a session everything but the `trial:` block is the same from trial to trial (it is the
-// session key), and reading it is most of the cost (yaml-cpp scans character by character): when a
+// Within a session everything after the `trial:` block (the settings) changes only with the
+// condition, which a campaign's runs keep for many trials in a row, and reading it is most of the
+// cost (yaml-cpp scans character by character): when a
 // file's text after its `trial:` block equals the last one read in full, only the block is read and
 // the settings are those read then (the same text, so the same result, errors included). Settings
 // that name a plugin (resolved against the file's folder, the library loaded and its hash checked)
