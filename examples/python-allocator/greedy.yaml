@@ -21,4 +21,4 @@ channel:
 testbed:
   clock: virtual
 output:
-  dir: ../../runs/python-greedy
+  dir: runs/python-greedy
