@@ -64,7 +64,9 @@ int mrtb::dds::agent_main(int argc, char** argv) {
   log->debug("started");
   try {
     uint64_t run_id = parse_run_id(run_id_s);
-    const TrialDescription desc = load_trial_description(trial);
+    // The session's first trial; its BEGIN reads the same file again, through the same reader.
+    auto reader = std::make_shared<TrialDescriptionReader>();
+    const TrialDescription desc = reader->load(trial);
     const TrialSpec& spec = desc.spec;
     if (robot < 0 || robot >= spec.robots) throw std::invalid_argument("--robot out of range");
     log->info("pid {} session {} domain {} robot {} of {}, allocator {}", ::getpid(), run_id_s, domain, robot,
@@ -74,7 +76,7 @@ int mrtb::dds::agent_main(int argc, char** argv) {
     if (desc.clock == ClockMode::Virtual) use_batch_scheduling();
     // A trial's BEGIN: from now on the output goes to the trial folder's log; the trial as this robot
     // takes it from the folder's trial.yaml: the spec and its own test hooks.
-    auto load = [name, robot, reader = std::make_shared<TrialDescriptionReader>()](const std::string& dir) {
+    auto load = [name, robot, reader](const std::string& dir) {
       redirect_output(dir + "/" + name + ".log");
       const TrialDescription d = reader->load(dir + "/" + kTrialDescriptionFile);
       return Agent::TrialSetup{d.spec, d.hooks.crash.at(robot), d.hooks.hang.at(robot)};

@@ -23,10 +23,11 @@ TrialStatus status_from(const std::string& s) {
 // space-separated numbers, far cheaper to write and read than YAML lists of them (hundreds of records
 // per trial; docs/performance.md).
 
-// A field: field_long a decimal integer, field_hexd a double in the exact form hexd() writes; anything
-// else throws.
-long field_long(std::string_view s) {
-  long v = 0;
+// A field: field<T> a decimal integer in T's range, field_hexd a double in the exact form hexd()
+// writes; anything else throws.
+template <typename T>
+T field(std::string_view s) {
+  T v{};
   auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
   if (s.empty() || ec != std::errc() || end != s.data() + s.size())
     throw std::runtime_error("bad integer '" + std::string(s) + "'");
@@ -53,7 +54,7 @@ void longs(YAML::Emitter& o, const char* k, const std::vector<long>& v) {
 std::vector<long> read_longs(const YAML::Node& n, const char* k) {
   if (!n[k]) throw std::runtime_error(std::string("missing bus.") + k);
   std::vector<long> v;
-  each_field(n[k].as<std::string>(), [&](size_t, std::string_view f) { v.push_back(field_long(f)); });
+  each_field(n[k].as<std::string>(), [&](size_t, std::string_view f) { v.push_back(field<long>(f)); });
   return v;
 }
 
@@ -216,16 +217,16 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
     }
     read_record_lines<10>(n, "channel_trace", [&](const auto& r) {
       netem::TraceRecord x;
-      x.trial_id = int(field_long(r[0]));
+      x.trial_id = field<int>(r[0]);
       x.time = field_hexd(r[1]);
-      x.sender = int(field_long(r[2]));
-      x.receiver = int(field_long(r[3]));
-      x.msg_seq = uint32_t(field_long(r[4]));
-      x.category = int(field_long(r[5]));
-      x.is_protected = field_long(r[6]) != 0;
-      x.delivered = field_long(r[7]) != 0;
+      x.sender = field<int>(r[2]);
+      x.receiver = field<int>(r[3]);
+      x.msg_seq = field<uint32_t>(r[4]);
+      x.category = field<int>(r[5]);
+      x.is_protected = field<int>(r[6]) != 0;
+      x.delivered = field<int>(r[7]) != 0;
       x.delay = field_hexd(r[8]);
-      x.stream_draws = uint32_t(field_long(r[9]));
+      x.stream_draws = field<uint32_t>(r[9]);
       o.channel_trace.push_back(x);
     });
     if (auto r = n["realtime"]) {
@@ -262,7 +263,7 @@ TrialOutcome outcome_from_yaml(const std::string& text) {
     if (t["present"].as<bool>()) {
       WorldTruth w(Grid{t["grid_side"].as<int>()}, read_cells(t["targets"]), read_cells(t["starts"]));
       read_record_lines<4>(t, "moves", [&](const auto& m) {
-        w.apply_move(int(field_long(m[0])), Cell{int(field_long(m[1])), int(field_long(m[2]))}, field_hexd(m[3]));
+        w.apply_move(field<int>(m[0]), Cell{field<int>(m[1]), field<int>(m[2])}, field_hexd(m[3]));
       });
       o.truth = std::move(w);
     }

@@ -86,8 +86,9 @@ void open_event_log(std::optional<EventLogWriter>& events, const TrialDescriptio
                    view_writer_options(d.view));
 }
 
-int run_session(const TrialDescription& first, uint64_t session_id, int domain, int ctl_in, int ctl_out, double timeout,
-                double match_timeout, std::shared_ptr<spdlog::logger> log) {
+// `reader` read `first` (the session's first trial), and reads every trial's description.
+int run_session(TrialDescriptionReader& reader, const TrialDescription& first, uint64_t session_id, int domain,
+                int ctl_in, int ctl_out, double timeout, double match_timeout, std::shared_ptr<spdlog::logger> log) {
   CtlLine ctl{ctl_in, ctl_out, {}};
   log->info("pid {} session {} domain {}: {} robots, allocator {}", ::getpid(), run_id_hex(session_id), domain,
             first.spec.robots, first.spec.allocator.name);
@@ -98,7 +99,6 @@ int run_session(const TrialDescription& first, uint64_t session_id, int domain, 
   ctl.write_line("ready");
   std::string line;
   long trials = 0;
-  TrialDescriptionReader reader;
   while (ctl.read_line(line)) {
     if (line == "quit") break;
     // trial RUNID WORK_DIR
@@ -170,9 +170,10 @@ int mrtb::dds::world_main(int argc, char** argv) {
   int rc = 0;
   try {
     uint64_t run_id = parse_run_id(run_id_s);
-    const TrialDescription d = load_trial_description(trial);
+    TrialDescriptionReader reader;
+    const TrialDescription d = reader.load(trial);
     ::signal(SIGPIPE, SIG_IGN);  // a closed control channel is an error return of write, not a signal
-    return run_session(d, run_id, domain, ctl_fd, ctl_out_fd >= 0 ? ctl_out_fd : ctl_fd, timeout, match_timeout, log);
+    return run_session(reader, d, run_id, domain, ctl_fd, ctl_out_fd >= 0 ? ctl_out_fd : ctl_fd, timeout, match_timeout, log);
   } catch (const std::exception& e) {
     log->error("fatal: {}", e.what());
     rc = 3;

@@ -97,6 +97,7 @@ TEST(OutcomeIo, RejectsGarbage) {
   };
   EXPECT_EQ(refused("1 1 6 0x1.8p-1", "1 1 0x1.8p-1"), "outcome: moves: line 2 has 3 fields, not 4");
   EXPECT_EQ(refused("1 1 6 0x1.8p-1", "1 1x 6 0x1.8p-1"), "outcome: bad integer '1x'");
+  EXPECT_EQ(refused("1 1 6 0x1.8p-1", "1 1 4294967296 0x1.8p-1"), "outcome: bad integer '4294967296'");  // not an int
   EXPECT_EQ(refused("1 1 6 0x1.8p-1", "1 1 6 0x1.8q-1"), "outcome: bad number '0x1.8q-1'");
   EXPECT_EQ(refused("\"0 3 4 0\"", "\"0 3 4 z\""), "outcome: bad integer 'z'");
   EXPECT_EQ(refused("link_sent:", "link_sen:"), "outcome: missing bus.link_sent");
