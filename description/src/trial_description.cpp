@@ -174,7 +174,7 @@ TrialDescription TrialDescriptionReader::load(const std::string& path) {
   const std::string text = yamlx::read_file(path);
   const std::string_view block = trial_block(text);
   const std::string_view rest = std::string_view(text).substr(block.size());
-  if (cached_ && !block.empty() && block.find_first_of("&*") == std::string_view::npos && rest == rest_) {
+  if (!rest_.empty() && !block.empty() && block.find_first_of("&*") == std::string_view::npos && rest == rest_) {
     const YAML::Node root = yamlx::load_text(std::string(block), path);
     Ctx ctx(path, root);
     ctx.only_keys(root, "", {"trial"});
@@ -185,8 +185,8 @@ TrialDescription TrialDescriptionReader::load(const std::string& path) {
   TrialDescription d = parse_trial_description(yamlx::load_text(text, path), path);
   // Settings that name a plugin are read against the file's folder and load the library (and check
   // its pinned hash): those are read every time.
-  cached_ = !block.empty() && d.spec.allocator.plugin.empty();
-  if (cached_) {
+  rest_.clear();
+  if (!block.empty() && d.spec.allocator.plugin.empty()) {
     rest_.assign(rest);
     last_ = d;
   }

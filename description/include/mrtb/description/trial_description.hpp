@@ -75,8 +75,7 @@ class TrialDescriptionReader {
   long full_reads() const { return full_reads_; }  // files read in full so far
 
  private:
-  bool cached_ = false;
-  std::string rest_;       // the text after the `trial:` block of the last file read in full
+  std::string rest_;       // the text after the `trial:` block of the last file read in full ("": none to reuse)
   TrialDescription last_;  // what it held
   long full_reads_ = 0;
 };
