@@ -192,6 +192,17 @@ void install_fatal_signal_report(const char* label) {
   for (int s : kSignals) ::sigaction(s, &sa, nullptr);
 }
 
+void fatal_signal_report_on_this_thread() {
+  thread_local bool ready = false;
+  if (ready || !g_installed.load()) return;
+  ready = true;
+  alt_stack_for_this_thread();
+  sigset_t set;
+  sigemptyset(&set);
+  for (int s : kSignals) sigaddset(&set, s);
+  ::pthread_sigmask(SIG_UNBLOCK, &set, nullptr);
+}
+
 void set_fatal_signal_report_fd(int fd) { g_report_fd.store(fd); }
 
 std::string describe_signal(int signo) {

@@ -36,6 +36,11 @@ class AllocatorCallScope {
 // "mrtb-agent agent_01", and is copied) and gives the calling thread an alternate signal stack (every
 // call: a forked child's thread, or another thread that runs plugin code, calls it again).
 void install_fatal_signal_report(const char* label);
+// Readies the calling thread for the report, if the process installed it: an alternate signal stack,
+// and the fatal signals unblocked (Cyclone creates its threads with every signal blocked, and a fault
+// on a thread that blocks its signal kills the process without a handler). For a thread that runs
+// plugin code it did not start, e.g. Cyclone's receive thread running an agent's command loop.
+void fatal_signal_report_on_this_thread();
 // Where the report goes (default 2, the process's stderr: a testbed process's log).
 void set_fatal_signal_report_fd(int fd);
 
