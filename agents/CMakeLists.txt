@@ -2,7 +2,7 @@
 # the netem shim; mrtb_agent_main is the process's main (agent_main), for mrtb-agent and for
 # mrtb-zygote's children. The process is given a trial description (description/) and nothing of the
 # orchestrator.
-add_library(mrtb_agent STATIC src/agent.cpp src/agent_realtime.cpp)
+add_library(mrtb_agent STATIC src/agent.cpp src/agent_dispatch.cpp src/agent_realtime.cpp)
 target_include_directories(mrtb_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mrtb_agent PUBLIC mrtb_link)
 mrtb_layer(mrtb_agent 4)

@@ -20,7 +20,8 @@
 //   listener (Cyclone's receive thread), SCHED_BATCH and SCHED_OTHER, R rounds alternating: round trip and
 //   CPU per round trip of both processes (what answering on the receive thread would save per hand-off).
 //   --baseline 1 adds a row with the CPU levers off (Cyclone WriteBatch false, MRTB_DDS_SCHED_BATCH=0,
-//   MRTB_DDS_DISPATCH=waitset) and one with only the world's event loop on its main thread (waitset).
+//   MRTB_DDS_DISPATCH=waitset), one with the world's and the agents' loops on their main threads
+//   (waitset) and one with only the world's on the receive thread (MRTB_DDS_DISPATCH=world).
 //   mrtb-bench-testbed [--runs R] [--allocator NAME] [--pin auto|off|CPU] [--loss-only 1] [--xml FRAGMENT]
 //                      [--loss-levels 0,100,300] [--cpu-only 1] [--fresh-only 1] [--baseline 1] [--trials T] [--scaling 1] [--data FILE]
 //                      [--dispatch 1]
@@ -205,15 +206,24 @@ class Bench {
                   b.rtt_us);
       print_cond(b);
     }
-    if (a_.baseline) {  // the world's event loop on its main thread, as before the dispatch on the receive thread
+    if (a_.baseline) {  // the loops on their main threads, as before the dispatch on the receive thread
       ::setenv("MRTB_DDS_DISPATCH", "waitset", 1);
       CondFigures w = measure_condition(base_, o_, "cpu4-waitset",
                                         std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv",
                                         4, 10, a_.trials, a_.alloc, a_.extra_xml);
+      ::setenv("MRTB_DDS_DISPATCH", "world", 1);
+      CondFigures wo = measure_condition(base_, o_, "cpu4-world",
+                                         std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv",
+                                         4, 10, a_.trials, a_.alloc, a_.extra_xml);
       ::unsetenv("MRTB_DDS_DISPATCH");
-      std::printf("(world's event loop on its main thread, MRTB_DDS_DISPATCH=waitset; event round trip %.1f us)\n",
+      std::printf("(the world's and the agents' loops on their main threads, MRTB_DDS_DISPATCH=waitset; event round "
+                  "trip %.1f us)\n",
                   w.rtt_us);
       print_cond(w);
+      std::printf("(only the world's event loop on the receive thread, MRTB_DDS_DISPATCH=world; event round trip "
+                  "%.1f us)\n",
+                  wo.rtt_us);
+      print_cond(wo);
     }
     CondFigures f = measure_condition(base_, o_, "cpu4",
                                       std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv", 4,

@@ -29,8 +29,14 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   t_data_ = check(dds_create_topic(pp_, &mrtb_dds_DataMsg_desc, kDataTopic, nullptr, nullptr), "data topic");
   t_cmd_ = check(dds_create_topic(pp_, &mrtb_dds_Command_desc, kCmdTopic, nullptr, nullptr), "cmd topic");
   t_rep_ = check(dds_create_topic(pp_, &mrtb_dds_Report_desc, kReportTopic, nullptr, nullptr), "report topic");
+  // The reliable writers fail a write at once while their history is full (max_blocking_time 0;
+  // reliable_write tries again, from the main thread when the loop runs on the receive thread).
   dds_qos_t* dq = data_qos(me);
-  w_data_ = check(dds_create_writer(pp_, t_data_, dq, nullptr), "data writer");
+  dds_qos_t* dwq = dds_create_qos();
+  dds_copy_qos(dwq, dq);
+  dds_qset_reliability(dwq, DDS_RELIABILITY_RELIABLE, 0);
+  w_data_ = check(dds_create_writer(pp_, t_data_, dwq, nullptr), "data writer");
+  dds_delete_qos(dwq);
   r_data_ = check(dds_create_reader(pp_, t_data_, dq, nullptr), "data reader");
   dds_delete_qos(dq);
   dds_qos_t* cq = control_qos(me);
@@ -66,6 +72,7 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   dds_qos_t* rq = dds_create_qos();  // the report writer announces our liveliness to the world
   dds_copy_qos(rq, cq);
   dds_qset_liveliness(rq, DDS_LIVELINESS_AUTOMATIC, kLivelinessLeaseNs);
+  dds_qset_reliability(rq, DDS_RELIABILITY_RELIABLE, 0);
   rep_writers_.reliable = check(dds_create_writer(pp_, t_rep_, rq, nullptr), "report writer");
   dds_delete_qos(rq);
   dds_delete_qos(cq);
@@ -156,7 +163,7 @@ void Agent::fault_if_hooked(long long event) {
   }
 }
 
-void Agent::run() {
+void Agent::serve() {
   for (;;) {
     Command c = next_cmd();
     if (auto* start = std::get_if<cmd::Start>(&c.body)) {
@@ -205,10 +212,10 @@ void Agent::run() {
       report(mrtb_dds_REP_COUNTERS, event_);
       log_->info(
           "stop: {} samples held at the end, {} discarded, {} foreign, {} malformed, {} of earlier trials, {} nudges "
-          "({} reports and {} samples re-sent), {} duplicates ({} commands, {} samples)",
+          "({} reports and {} samples re-sent), {} duplicates ({} commands, {} samples); command loop {}",
           shim_.held(), shim_.discarded(), foreign_, malformed_, stale_, nudged_, resent_reports_, resent_samples_,
           link_.in.duplicates() - cmd_dups_at_begin_ + shim_.duplicates(), link_.in.duplicates() - cmd_dups_at_begin_,
-          shim_.duplicates());
+          shim_.duplicates(), fiber_ ? "in a fiber on the receive thread" : "on the main thread");
       log_->flush();
       idle_timeout_ns_ = kForever;  // the next BEGIN or QUIT comes when the orchestrator says
     } else if (std::holds_alternative<cmd::Quit>(c.body)) {
@@ -480,9 +487,15 @@ void Agent::on_arrival(netem::Arrival a, int sender, uint32_t seq) {
   if (a == netem::Arrival::Clash && malformed_++ < 10) log_->warn("duplicate sample ({}, {}) dropped", sender, seq);
 }
 
+// Waits until what `ws` waits for may have arrived, or `deadline`. In the fiber (agent_dispatch.cpp)
+// the loop suspends instead, to be resumed by the thread that has its input.
 void Agent::wait(dds_entity_t ws, int64_t deadline) {
   const int64_t now = mono_ns();
   if (deadline <= now) return;
+  if (fiber_ && fiber_->running_inside()) {
+    suspend_until(ws, deadline);
+    return;
+  }
   dds_waitset_wait(ws, nullptr, 0, deadline - now);
 }
 

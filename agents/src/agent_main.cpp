@@ -83,6 +83,7 @@ int mrtb::dds::agent_main(int argc, char** argv) {
     };
     agent = std::make_unique<Agent>(spec.robots, robot, run_id, domain, log, sample_timeout, idle_timeout, load, name);
     if (desc.clock == ClockMode::Realtime) agent->set_realtime(desc.realtime_scale);
+    agent->set_receive_dispatch(true);  // the world and the peers are processes of their own
     log->debug("participant and endpoints created");
     agent->wait_matched(match_timeout);
     agent->run();

@@ -437,9 +437,36 @@ std::string RexmitStats::take_yaml() {
   return y;
 }
 
+namespace {
+thread_local void (*t_write_wait)(void*) = nullptr;
+thread_local void* t_write_wait_arg = nullptr;
+
+// Out of line: the wait may go on on another thread (the agent's fiber), so the thread-local hook is
+// read afresh each time, never from an address computed before the last wait.
+[[gnu::noinline]] void wait_for_acks() {
+  if (t_write_wait) {
+    t_write_wait(t_write_wait_arg);
+    return;
+  }
+  timespec ms{0, 1000000};
+  ::nanosleep(&ms, nullptr);
+}
+}  // namespace
+
+WriteWaitScope::WriteWaitScope(void (*wait)(void*), void* arg) : prev_wait_(t_write_wait), prev_arg_(t_write_wait_arg) {
+  t_write_wait = wait;
+  t_write_wait_arg = arg;
+}
+WriteWaitScope::~WriteWaitScope() {
+  t_write_wait = prev_wait_;
+  t_write_wait_arg = prev_arg_;
+}
+
 void reliable_write(dds_entity_t writer, const void* sample, const char* what) {
   const int64_t t0 = mono_ns();
-  check(dds_write(writer, sample), what);
+  dds_return_t rc;
+  while ((rc = dds_write(writer, sample)) == DDS_RETCODE_TIMEOUT && mono_ns() - t0 < kWriteGiveUpNs) wait_for_acks();
+  check(rc, what);
   const int64_t ns = mono_ns() - t0;
   if (ns > kBlockedWriteNs) {
     ++g_blocked.count;

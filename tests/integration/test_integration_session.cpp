@@ -532,35 +532,45 @@ TEST(DdsEventLog, VirtualTimeCollisionsEqualTheInprocOnesWithTheirRecord) {
   EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());
 }
 
-// The world's two event loops (docs/testbed.md "Dispatch"): answered on Cyclone's receive thread (the
-// default) and on the world's main thread (MRTB_DDS_DISPATCH=waitset) give the in-process runner's tables
-// and event log, byte for byte, on trials with a collision (a backoff DRAW answered mid-event) and
-// Bernoulli loss; the world's log says which loop ran.
-TEST(DdsDispatch, BothEventLoopsEqualTheInprocRunner) {
+// The loops on either thread (docs/testbed.md "Dispatch"): the world's event loop and the agents'
+// command loops on Cyclone's receive thread (the default), only the world's (MRTB_DDS_DISPATCH=world),
+// or both on their main threads (=waitset) give the in-process runner's tables and event log, byte for
+// byte, on trials with a collision and a backoff (a DRAW mid-step: the agent's step suspended in its
+// fiber until the reply) and Bernoulli loss; the world's and the agents' logs say which loop ran.
+TEST(DdsDispatch, EveryPlaceOfTheLoopsEqualsTheInprocRunner) {
   const fs::path dir = fs::path(MRTB_SOURCE_DIR) / "configs/loss";
-  for (const char* mode : {"receive", "waitset"}) {
-    ::setenv("MRTB_DDS_DISPATCH", mode, 1);  // read by the world process the session spawns
+  for (const std::string mode : {"receive", "world", "waitset"}) {
+    ::setenv("MRTB_DDS_DISPATCH", mode.c_str(), 1);  // read by the processes the session spawns
     RunConfig cfg = load_run_config((dir / "bernoulli.yaml").string());
     cfg.event_log = EventLogMode::On;
     cfg.mission.first_trial = 19;
     cfg.mission.num_trials = 3;
     dds::DdsRunner runner(opts());
     InprocRunner inproc;
-    long collisions = 0, draws = 0;
+    long collisions = 0, backoffs = 0;
     for (const Scenario& sc : load_selected_scenarios(cfg)) {
-      const std::string what = std::string(mode) + " trial " + std::to_string(sc.trial_id);
+      const std::string what = mode + " trial " + std::to_string(sc.trial_id);
       TrialSpec spec = make_trial_spec(cfg, sc);
-      const std::string d = tmpdir("dispatch-" + std::string(mode) + "-" + std::to_string(sc.trial_id));
+      const std::string d = tmpdir("dispatch-" + mode + "-" + std::to_string(sc.trial_id));
       BothRuns runs;
       ASSERT_NO_FATAL_FAILURE(run_both(inproc, runner, cfg, spec, d, what, runs));
       const std::string log = read_all(d + "/dds/world.log");
-      const std::string says = std::string("event loop on the ") + (mode == std::string("receive") ? "receive" : "main");
+      const std::string says = std::string("event loop on the ") + (mode == "waitset" ? "main" : "receive");
       EXPECT_NE(log.find(says), std::string::npos) << what << ":\n" << log;
+      for (int r = 0; r < spec.robots; ++r) {
+        const std::string a = read_all(d + "/dds/agent_0" + std::to_string(r) + ".log");
+        const std::string loop =
+            mode == "receive" ? "command loop in a fiber on the receive thread" : "command loop on the main thread";
+        EXPECT_NE(a.find(loop), std::string::npos) << what << " agent " << r << ":\n" << a;
+      }
       collisions += runs.got.collisions;
-      draws += runs.ref.rng_draws;
+      const std::string events = read_all(d + "/dds/events.csv");
+      for (size_t at = events.find("blocked_goal_backoff"); at != std::string::npos;
+           at = events.find("blocked_goal_backoff", at + 1))
+        ++backoffs;
     }
     EXPECT_EQ(collisions, 1) << mode;
-    EXPECT_GT(draws, 0) << mode << ": no backoff DRAW in these trials";
+    EXPECT_GT(backoffs, 0) << mode << ": no backoff (a DRAW mid-step) in these trials";
     const uint64_t sid = runner.last_stats().session_id;
     runner.end_session();
     EXPECT_TRUE(dds::find_testbed_processes(dds::run_id_hex(sid)).empty());

@@ -6,10 +6,12 @@
 // delivery order. It reads no config file: a session's trials come through the loader it is given.
 #include <spdlog/spdlog.h>
 
+#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -21,6 +23,7 @@
 #include "mrtb/link/control_dds.hpp"
 #include "mrtb/link/control_link.hpp"
 #include "mrtb/link/cyclone_xml.hpp"
+#include "mrtb/link/fiber.hpp"
 #include "mrtb/netem/netem_shim.hpp"
 #include "mrtb/robot/shell.hpp"
 #include "mrtb/sim/trial.hpp"
@@ -68,8 +71,17 @@ class Agent final : public ShellHost {
   // its due time. 0 = virtual time (the world's WAKE commands).
   void set_realtime(double scale) { rt_scale_ = scale; }
 
-  // Serves the world's commands until QUIT (answered BYE, then await_fin).
+  // Serves the world's commands until QUIT (answered BYE, then await_fin). With receive dispatch on,
+  // in virtual time, the loop runs in a fiber resumed by whichever thread has its input
+  // (agent_dispatch.cpp: Cyclone's receive thread for a command, the main thread at a deadline);
+  // MRTB_DDS_DISPATCH=waitset or =world keeps it on the main thread, waiting in waitsets (for before /
+  // after measurements).
   void run();
+  // For an agent whose readers only other processes write (mrtb-agent: every peer and the world are
+  // processes of their own). Off, the default for the class: Cyclone delivers a write to a reader of
+  // the same process in the writing thread, listener and all, so with the world or other agents in
+  // this process their loops would run nested in each other's writes.
+  void set_receive_dispatch(bool on) { receive_dispatch_ = on; }
 
   // ---- ShellHost ----
   void publish(const Message& m) override;
@@ -92,7 +104,24 @@ class Agent final : public ShellHost {
   void fault_if_hooked(long long event);
   void serve_nudge(const mrtb_dds_Nudge& n);
   void on_data(const mrtb_dds_DataMsg& s);
+  void serve();  // the command loop
   void wait(dds_entity_t ws, int64_t deadline);
+  // ---- the loop in a fiber (agent_dispatch.cpp) ----
+  void run_dispatched();
+  void suspend_until(dds_entity_t ws, int64_t deadline);
+  static void on_available(dds_entity_t rd, void* arg);
+  static void wait_for_acks(void* arg);
+  void dispatch(dds_entity_t rd);
+  void resume_locked();
+  bool set_listeners(bool on);
+  bool receive_dispatch_ = false;
+  std::unique_ptr<Fiber> fiber_;
+  std::mutex fib_mu_;  // held by whichever thread runs the fiber
+  std::condition_variable fib_cv_;
+  dds_entity_t fib_ws_ = 0;            // what the suspended loop waits for (ws_cmd_ / ws_data_); 0: nothing yet
+  int64_t fib_deadline_ = 0;           // and until when
+  int64_t main_wakes_at_ = 0;          // when the waiting main thread looks next (0: it is not waiting)
+  std::exception_ptr fib_error_;       // what ended the loop, for the main thread to rethrow
   Command next_cmd();
   void await_fin();
   void await_sample(int s, uint32_t q, int64_t& deadline);

@@ -129,8 +129,28 @@ void write_flushed(dds_entity_t writer, const void* sample, const char* what);
 // is above its high watermark (Internal/Watermarks in the generated config, docs/testbed.md
 // "Transport loss"). Every reliable write site goes through this (write_flushed does), which counts
 // the writes that took longer than kBlockedWriteNs for the process's transport statistics.
+//
+// A writer created with max_blocking_time 0 (an agent's, whose writes run on Cyclone's receive thread:
+// the acknowledgements that free its history arrive on that very thread, so a write blocked there
+// would wait for itself) fails a write at once while its history is full, with nothing written; the
+// write is then tried again until kWriteGiveUpNs have passed, waiting between tries as the calling
+// thread's WriteWaitScope says (without one: 1 ms asleep).
 void reliable_write(dds_entity_t writer, const void* sample, const char* what);
 inline constexpr int64_t kBlockedWriteNs = 1000000;
+inline constexpr int64_t kWriteGiveUpNs = 10000000000;  // the writers' max_blocking_time otherwise
+// How reliable_write waits on the calling thread while it lives (the agent's loop in its fiber: it
+// lets its main thread go on, and the receive thread take the acknowledgements).
+class WriteWaitScope {
+ public:
+  WriteWaitScope(void (*wait)(void*), void* arg);
+  ~WriteWaitScope();
+  WriteWaitScope(const WriteWaitScope&) = delete;
+  WriteWaitScope& operator=(const WriteWaitScope&) = delete;
+
+ private:
+  void (*prev_wait_)(void*);
+  void* prev_arg_;
+};
 
 // SCHED_BATCH for the calling thread and every thread it creates later (Cyclone's receive and timer
 // threads): same CPU share as SCHED_OTHER, but a woken thread does not preempt the running one. In the
