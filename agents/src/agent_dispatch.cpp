@@ -38,8 +38,8 @@ constexpr int64_t kAckPollNs = 1000000;                   // a full writer histo
 }  // namespace
 
 void Agent::run() {
-  if (!receive_dispatch_ || rt_scale_ > 0 || !Fiber::supported() || !dispatch_on_receive()) {
-    serve();  // real time keeps its own timers and waits in waitsets
+  if (!receive_dispatch_ || !Fiber::supported() || !dispatch_on_receive()) {
+    serve();
     return;
   }
   run_dispatched();
@@ -110,7 +110,8 @@ void Agent::dispatch(dds_entity_t rd) {
   std::lock_guard<std::mutex> lk(fib_mu_);
   if (!fiber_ || fiber_->done() || fib_ws_ == 0) return;
   const bool waited = rd == r_nudge_ || (fib_ws_ == ws_cmd_ && (rd == r_cmd_ || rd == r_cmd_retry_)) ||
-                      (fib_ws_ == ws_data_ && (rd == r_data_ || rd == r_data_retry_));
+                      (fib_ws_ == ws_data_ && (rd == r_data_ || rd == r_data_retry_)) ||
+                      (fib_ws_ == ws_rt_ && (rd == r_data_ || rd == r_cmd_));
   if (waited) resume_locked();
 }
 

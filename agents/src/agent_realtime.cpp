@@ -36,13 +36,13 @@ void Agent::run_realtime(const cmd::Start& start) {
       if (stop_pending()) return false;
       const int64_t now = mono_ns();
       if (now >= at) return true;
-      dds_waitset_wait(ws_rt_, nullptr, 0, at - now);
+      wait(ws_rt_, at);
     }
   };
   auto wait_for_stop = [&] {
     while (!stop_pending()) {
       take_all();
-      if (!stop_pending()) dds_waitset_wait(ws_rt_, nullptr, 0, 100000000);
+      if (!stop_pending()) wait(ws_rt_, mono_ns() + 100000000);
     }
   };
   if (!sleep_until(0.0)) return;
