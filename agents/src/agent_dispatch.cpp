@@ -1,11 +1,12 @@
-// The agent's command loop run by the thread that has its input (docs/testbed.md "Dispatch"). In
-// virtual time the loop (Agent::serve, unchanged blocking code) runs in a fiber; where it would wait
-// in a waitset it suspends, naming what it waits for and until when. A data-available listener on
+// The agent's command loop run by the thread that has its input (docs/testbed.md "Dispatch"). The
+// loop (Agent::serve, unchanged blocking code, and its real-time clock) runs in a fiber; where it
+// would wait in a waitset it suspends, naming what it waits for and until when. A data-available listener on
 // the readers resumes it on Cyclone's receive thread when what it waits for arrives: a WAKE is taken,
 // stepped and reported where its packet is received, and no thread of this process is woken for it
 // (the waitset loop wakes the main thread for every command, a second hand-off on the run's one CPU).
-// The main thread only keeps the deadline (the idle timeout, a sample's timeout, the wait for FIN)
-// and resumes the loop when it passes; and it is woken when the loop ends. One mutex orders the two.
+// The main thread only keeps the deadline (the idle timeout, a sample's timeout, the wait for FIN; in
+// real time the next step's due time, so real-time steps run on it) and resumes the loop when it
+// passes; and it is woken when the loop ends. One mutex orders the two.
 //
 // A step that has to wait midway (a collision backoff's draw, a sample announced but not yet
 // delivered) suspends where it is and goes on when the draw reply or the sample arrives: the fiber

@@ -72,8 +72,8 @@ class Agent final : public ShellHost {
   void set_realtime(double scale) { rt_scale_ = scale; }
 
   // Serves the world's commands until QUIT (answered BYE, then await_fin). With receive dispatch on,
-  // in virtual time, the loop runs in a fiber resumed by whichever thread has its input
-  // (agent_dispatch.cpp: Cyclone's receive thread for a command, the main thread at a deadline);
+  // the loop runs in a fiber resumed by whichever thread has its input (agent_dispatch.cpp: Cyclone's
+  // receive thread for a command or sample, the main thread at a deadline or a real-time step);
   // MRTB_DDS_DISPATCH=waitset or =world keeps it on the main thread, waiting in waitsets (for before /
   // after measurements).
   void run();
