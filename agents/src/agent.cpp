@@ -84,20 +84,27 @@ Agent::Agent(int robots, int rid, uint64_t session_id, int domain, std::shared_p
   ws_data_ = check(dds_create_waitset(pp_), "waitset");
   rc_data_ = check(dds_create_readcondition(r_data_, DDS_ANY_STATE), "data readcondition");
   rc_cmd_ = check(dds_create_readcondition(r_cmd_, DDS_ANY_STATE), "cmd readcondition");
-  check(dds_waitset_attach(ws_data_, rc_data_, 1), "attach");
-  check(dds_waitset_attach(ws_cmd_, rc_cmd_, 2), "attach");
+  attach(ws_data_, rc_data_, 1);
+  attach(ws_cmd_, rc_cmd_, 2);
   // A nudge (World::nudge) is served whatever the agent waits for.
   rc_nudge_cmd_ = check(dds_create_readcondition(r_nudge_, DDS_ANY_STATE), "nudge readcondition");
   rc_nudge_data_ = check(dds_create_readcondition(r_nudge_, DDS_ANY_STATE), "nudge readcondition");
-  check(dds_waitset_attach(ws_cmd_, rc_nudge_cmd_, 3), "attach");
-  check(dds_waitset_attach(ws_data_, rc_nudge_data_, 3), "attach");
+  attach(ws_cmd_, rc_nudge_cmd_, 3);
+  attach(ws_data_, rc_nudge_data_, 3);
   rc_cmd_retry_ = check(dds_create_readcondition(r_cmd_retry_, DDS_ANY_STATE), "cmd retry readcondition");
   rc_data_retry_ = check(dds_create_readcondition(r_data_retry_, DDS_ANY_STATE), "data retry readcondition");
-  check(dds_waitset_attach(ws_cmd_, rc_cmd_retry_, 4), "attach");
-  check(dds_waitset_attach(ws_data_, rc_data_retry_, 4), "attach");
+  attach(ws_cmd_, rc_cmd_retry_, 4);
+  attach(ws_data_, rc_data_retry_, 4);
   ws_rt_ = check(dds_create_waitset(pp_), "waitset");  // real time: data and commands
-  check(dds_waitset_attach(ws_rt_, rc_data_, 1), "attach");
-  check(dds_waitset_attach(ws_rt_, rc_cmd_, 2), "attach");
+  attach(ws_rt_, rc_data_, 1);
+  attach(ws_rt_, rc_cmd_, 2);
+}
+
+// Attaches a read condition to a waitset and notes which reader the waitset then waits for (what the
+// loop in its fiber is resumed for: Agent::dispatch).
+void Agent::attach(dds_entity_t ws, dds_entity_t rc, dds_attach_t tag) {
+  check(dds_waitset_attach(ws, rc, tag), "attach");
+  waits_.push_back({ws, check(dds_get_parent(rc), "read condition's reader")});
 }
 
 // A fresh trial: fresh shell and allocator, empty shim, zero counters (nothing carried over).

@@ -19,6 +19,7 @@
 #include <exception>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "mrtb/agent/agent.hpp"
 #include "mrtb/core/fatal_signal.hpp"
@@ -80,9 +81,11 @@ bool Agent::set_listeners(bool on) {
     l = dds_create_listener(this);
     dds_lset_data_available(l, &Agent::on_available);
   }
+  std::vector<dds_entity_t> readers;  // every reader a waitset waits for
+  for (const auto& w : waits_)
+    if (std::find(readers.begin(), readers.end(), w.second) == readers.end()) readers.push_back(w.second);
   dds_return_t rc = DDS_RETCODE_OK;
-  for (dds_entity_t rd : {r_cmd_, r_cmd_retry_, r_nudge_, r_data_, r_data_retry_})
-    rc = std::min(rc, dds_set_listener(rd, l));
+  for (dds_entity_t rd : readers) rc = std::min(rc, dds_set_listener(rd, l));
   if (l) dds_delete_listener(l);
   return rc >= 0;
 }
@@ -104,16 +107,14 @@ void Agent::wait_for_acks(void* arg) {
 
 void Agent::on_available(dds_entity_t rd, void* arg) { static_cast<Agent*>(arg)->dispatch(rd); }
 
-// On Cyclone's receive thread: resumes the loop if it waits for what `rd` holds. A nudge is served
-// whatever the loop waits for; data samples wait in their reader while it waits for a command (as in
-// the waitset loop, where only the command waitset is waited on then).
+// On Cyclone's receive thread: resumes the loop if the waitset it would wait in waits for `rd` (the
+// readers attached to it: Agent::attach), so it wakes for what the waitset loop would wake for; e.g.
+// data samples wait in their reader while it waits for a command.
 void Agent::dispatch(dds_entity_t rd) {
   std::lock_guard<std::mutex> lk(fib_mu_);
   if (!fiber_ || fiber_->done() || fib_ws_ == 0) return;
-  const bool waited = rd == r_nudge_ || (fib_ws_ == ws_cmd_ && (rd == r_cmd_ || rd == r_cmd_retry_)) ||
-                      (fib_ws_ == ws_data_ && (rd == r_data_ || rd == r_data_retry_)) ||
-                      (fib_ws_ == ws_rt_ && (rd == r_data_ || rd == r_cmd_));
-  if (waited) resume_locked();
+  const std::pair<dds_entity_t, dds_entity_t> w{fib_ws_, rd};
+  if (std::find(waits_.begin(), waits_.end(), w) != waits_.end()) resume_locked();
 }
 
 // Runs the loop until it waits again or ends (never lets an exception into Cyclone's thread). The

@@ -558,7 +558,7 @@ TEST(DdsDispatch, EveryPlaceOfTheLoopsEqualsTheInprocRunner) {
       const std::string says = std::string("event loop on the ") + (mode == "waitset" ? "main" : "receive");
       EXPECT_NE(log.find(says), std::string::npos) << what << ":\n" << log;
       for (int r = 0; r < spec.robots; ++r) {
-        const std::string a = read_all(d + "/dds/agent_0" + std::to_string(r) + ".log");
+        const std::string a = read_all(d + "/dds/" + dds::agent_process_name(r) + ".log");
         const std::string loop =
             mode == "receive" ? "command loop in a fiber on the receive thread" : "command loop on the main thread";
         EXPECT_NE(a.find(loop), std::string::npos) << what << " agent " << r << ":\n" << a;

@@ -16,6 +16,7 @@
 #include <string>
 #include <unordered_map>
 #include <unordered_set>
+#include <utility>
 #include <vector>
 
 #include "mrtb/link/commands.hpp"
@@ -105,6 +106,7 @@ class Agent final : public ShellHost {
   void serve_nudge(const mrtb_dds_Nudge& n);
   void on_data(const mrtb_dds_DataMsg& s);
   void serve();  // the command loop
+  void attach(dds_entity_t ws, dds_entity_t rc, dds_attach_t tag);
   void wait(dds_entity_t ws, int64_t deadline);
   // ---- the loop in a fiber (agent_dispatch.cpp) ----
   void run_dispatched();
@@ -114,6 +116,7 @@ class Agent final : public ShellHost {
   void dispatch(dds_entity_t rd);
   void resume_locked();
   bool set_listeners(bool on);
+  std::vector<std::pair<dds_entity_t, dds_entity_t>> waits_;  // (waitset, a reader it waits for)
   bool receive_dispatch_ = false;
   std::unique_ptr<Fiber> fiber_;
   std::mutex fib_mu_;  // held by whichever thread runs the fiber
