@@ -40,7 +40,7 @@ class Fiber {
   // Whether the calling code runs in this fiber.
   bool running_inside() const;
 
-  struct Impl;  // the switch (fiber.cpp)
+  struct Impl;  // the switch (fiber.cpp; a nested class: it reaches the members below)
 
  private:
   std::function<void()> body_;
@@ -55,7 +55,6 @@ class Fiber {
   void* fake_stack_ = nullptr;       // AddressSanitizer's fake stack of the fiber while suspended
   bool done_ = false;
   std::exception_ptr error_;
-  friend struct Impl;
 };
 
 }  // namespace mrtb
