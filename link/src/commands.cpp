@@ -1,14 +1,10 @@
 #include "mrtb/link/commands.hpp"
 
+#include "mrtb/core/overloaded.hpp"
+
 namespace mrtb::dds {
 
 namespace {
-template <class... F>
-struct Overload : F... {
-  using F::operator()...;
-};
-template <class... F>
-Overload(F...) -> Overload<F...>;
 
 void refs_to_idl(const std::vector<cmd::Ref>& in, std::vector<mrtb_dds_Ref>& out, dds_sequence_mrtb_dds_Ref& seq) {
   out.clear();
@@ -40,7 +36,7 @@ void to_idl(const Command& c, CommandSample& out) {
   s.cseq = c.cseq;
   s.copies = c.copies;
   auto& u = s.body;
-  std::visit(Overload{[&](const cmd::Start& x) {
+  std::visit(Overloaded{[&](const cmd::Start& x) {
                         u._d = mrtb_dds_CMD_START;
                         u._u.start.details = x.details;
                         u._u.start.t0_ns = x.t0_ns;

@@ -1,6 +1,7 @@
 #include "mrtb/netem/channel.hpp"
 
 #include "mrtb/core/format.hpp"
+#include "mrtb/core/overloaded.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -274,15 +275,9 @@ class NormalDelay final : public DelayModel {
   double mean_, sd_;
 };
 
-template <class... F>
-struct overloaded : F... {
-  using F::operator()...;
-};
-template <class... F>
-overloaded(F...) -> overloaded<F...>;
 
 std::string base_name(const BaseLossConfig& c) {
-  return std::visit(overloaded{[](const IdealLoss&) -> std::string { return "ideal"; },
+  return std::visit(Overloaded{[](const IdealLoss&) -> std::string { return "ideal"; },
                                [](const BernoulliLoss&) -> std::string { return "bernoulli"; },
                                [](const GilbertElliottLoss&) -> std::string { return "gilbert_elliott"; },
                                [](const RayleighLoss&) -> std::string { return "rayleigh_style"; },
@@ -290,7 +285,7 @@ std::string base_name(const BaseLossConfig& c) {
                     c);
 }
 std::string base_level(const BaseLossConfig& c) {
-  return std::visit(overloaded{[](const IdealLoss&) -> std::string { return "1.0"; },
+  return std::visit(Overloaded{[](const IdealLoss&) -> std::string { return "1.0"; },
                                [](const BernoulliLoss& m) { return py_repr(m.p); },
                                [](const GilbertElliottLoss& m) {
                                  if (m.form == GeForm::Reference) return py_repr(m.p_gg);
@@ -363,7 +358,7 @@ std::string model_name(const BaseLossConfig& c) { return base_name(c); }
 std::string level_label(const BaseLossConfig& c) { return base_level(c); }
 
 BaseLossConfig to_base(const LossConfig& c) {
-  return std::visit(overloaded{[](const ScheduleLoss&) -> BaseLossConfig {
+  return std::visit(Overloaded{[](const ScheduleLoss&) -> BaseLossConfig {
                                  throw std::invalid_argument("a schedule cannot be a base model");
                                },
                                [](const ReplayLoss&) -> BaseLossConfig {
@@ -377,14 +372,14 @@ LossConfig to_loss(const BaseLossConfig& c) {
 }
 
 std::string model_name(const LossConfig& c) {
-  return std::visit(overloaded{[](const ScheduleLoss&) -> std::string { return "schedule"; },
+  return std::visit(Overloaded{[](const ScheduleLoss&) -> std::string { return "schedule"; },
                                [](const ReplayLoss&) -> std::string { return "replay"; },
                                [](const auto& m) { return base_name(BaseLossConfig(m)); }},
                     c);
 }
 
 std::string level_label(const LossConfig& c) {
-  return std::visit(overloaded{[](const ScheduleLoss& m) {
+  return std::visit(Overloaded{[](const ScheduleLoss& m) {
                                  std::string out = base_name(*m.base);
                                  return out.append("_").append(base_level(*m.base));
                                },
@@ -395,7 +390,7 @@ std::string level_label(const LossConfig& c) {
 
 std::unique_ptr<LossModel> make_loss_model(const BaseLossConfig& cfg, int n) {
   return std::visit(
-      overloaded{
+      Overloaded{
           [](const IdealLoss&) -> std::unique_ptr<LossModel> { return std::make_unique<Ideal>(); },
           [](const BernoulliLoss& m) -> std::unique_ptr<LossModel> { return std::make_unique<Bernoulli>(m.p); },
           [n](const GilbertElliottLoss& m) -> std::unique_ptr<LossModel> {
@@ -408,7 +403,7 @@ std::unique_ptr<LossModel> make_loss_model(const BaseLossConfig& cfg, int n) {
 
 std::unique_ptr<LossModel> make_loss_model(const LossConfig& cfg, int n) {
   return std::visit(
-      overloaded{[n](const ScheduleLoss& m) -> std::unique_ptr<LossModel> { return std::make_unique<Schedule>(m, n); },
+      Overloaded{[n](const ScheduleLoss& m) -> std::unique_ptr<LossModel> { return std::make_unique<Schedule>(m, n); },
                  [](const ReplayLoss&) -> std::unique_ptr<LossModel> {
                    // The Channel answers from the trace; the model only serves `missing: deliver`.
                    return std::make_unique<Ideal>();

@@ -4,18 +4,13 @@
 #include <string>
 #include <variant>
 
+#include "mrtb/core/overloaded.hpp"
 #include "mrtb/netem/channel.hpp"
 
 namespace mrtb::netem {
 
 namespace {
 
-template <class... F>
-struct overloaded : F... {
-  using F::operator()...;
-};
-template <class... F>
-overloaded(F...) -> overloaded<F...>;
 
 // The shortest text that reads back to the same double ("10", "0.25").
 std::string short_num(double v) {
@@ -45,7 +40,7 @@ std::string params_of(M m) {
   return t.out;
 }
 std::string base_text(const BaseLossConfig& c) {
-  return std::visit(overloaded{[](const IdealLoss&) -> std::string { return "ideal"; },
+  return std::visit(Overloaded{[](const IdealLoss&) -> std::string { return "ideal"; },
                                [](const LinkMatrixLoss& m) {
                                  std::string out = "link_matrix " + params_of(m);
                                  for (auto& e : m.links)
@@ -81,7 +76,7 @@ std::string schedule_event_text(const ScheduleEvent& e) {
 }  // namespace
 
 std::string model_text(const LossConfig& c) {
-  return std::visit(overloaded{[](const ScheduleLoss& m) {
+  return std::visit(Overloaded{[](const ScheduleLoss& m) {
                                  std::string out = "schedule over " + base_text(*m.base) + ":";
                                  for (size_t i = 0; i < m.events.size(); ++i)
                                    out.append(i ? "; " : " ").append(schedule_event_text(m.events[i]));

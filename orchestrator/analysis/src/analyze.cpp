@@ -12,16 +12,9 @@ namespace mrtb::analysis {
 
 namespace {
 
-constexpr std::size_t kChunk = 1000;  // resamples per count-matrix chunk
-
 Interval interval_of(double est, const std::vector<double>& boot) {
   const auto [lo, hi] = percentiles(boot, 0.025, 0.975);
   return Interval{est, lo, hi};
-}
-
-double pct_ratio(double num, double den) {
-  if (den == 0.0) return kNaN;
-  return 100.0 * (num / den - 1.0);
 }
 
 struct SetContext {
@@ -85,8 +78,8 @@ class SetAnalysis {
     for (std::size_t j = 0; j < base_.size(); ++j)
       yb.middleCols(static_cast<Eigen::Index>(j * (kMetrics + 1)), kMetrics + 1) = d_.baselines[base_[j]].y;
     base_m_.resize(static_cast<Eigen::Index>(R), yb.cols());
-    for (std::size_t r0 = 0; r0 < R; r0 += kChunk) {
-      const std::size_t len = std::min(kChunk, R - r0);
+    for (std::size_t r0 = 0; r0 < R; r0 += kBootstrapChunk) {
+      const std::size_t len = std::min(kBootstrapChunk, R - r0);
       const Eigen::MatrixXd w = bootstrap_counts(rng, n_, len);
       ctx_.m.middleRows(static_cast<Eigen::Index>(r0), static_cast<Eigen::Index>(len)).noalias() =
           (w * s_.y) / static_cast<double>(n_);

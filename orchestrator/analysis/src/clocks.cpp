@@ -14,10 +14,6 @@ namespace mrtb::analysis {
 
 namespace {
 
-constexpr std::size_t kChunk = 1000;  // resamples per count-matrix chunk
-
-double pct_ratio(double num, double den) { return den == 0.0 ? kNaN : 100.0 * (num / den - 1.0); }
-
 std::string fmt(double x, const char* f) {
   if (!std::isfinite(x)) return "NA";
   char buf[64];
@@ -55,8 +51,8 @@ class SetComparison {
     const auto R = static_cast<std::size_t>(opt.resamples);
     m_.resize(static_cast<Eigen::Index>(R), s.y.cols());
     Rng rng(derive_seed(opt.seed, "clocks/" + out.clock + "/" + s.name));
-    for (std::size_t r0 = 0; r0 < R; r0 += kChunk) {
-      const std::size_t len = std::min(kChunk, R - r0);
+    for (std::size_t r0 = 0; r0 < R; r0 += kBootstrapChunk) {
+      const std::size_t len = std::min(kBootstrapChunk, R - r0);
       const Eigen::MatrixXd w = bootstrap_counts(rng, s.n(), len);
       m_.middleRows(static_cast<Eigen::Index>(r0), static_cast<Eigen::Index>(len)).noalias() =
           (w * s.y) / static_cast<double>(s.n());

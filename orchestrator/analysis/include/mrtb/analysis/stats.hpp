@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <random>
 #include <string_view>
 #include <utility>
@@ -13,6 +14,14 @@
 #include "mrtb/core/hash.hpp"
 
 namespace mrtb::analysis {
+
+/// Resamples per count-matrix chunk of the paired bootstrap (analyze.cpp, clocks.cpp).
+inline constexpr std::size_t kBootstrapChunk = 1000;
+
+/// 100 (num / den - 1): by how many percent num exceeds den; NaN when den is 0.
+inline double pct_ratio(double num, double den) {
+  return den == 0.0 ? std::numeric_limits<double>::quiet_NaN() : 100.0 * (num / den - 1.0);
+}
 
 /// Stream names are hashed with FNV-1a and mixed with splitmix64 (mrtb/core/hash.hpp).
 using mrtb::fnv1a64;
