@@ -18,21 +18,16 @@
 #include <string>
 #include <vector>
 
+#include "safety/safety_util.hpp"
 #include "support/test_util.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kScenarios = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
+using namespace mrtb::test::safety;
 
 std::string mrtb_under_test() { return mrtb::test::mrtb_tool(); }
-
-std::string read(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-void write(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
 
 // Everything under `root` as lstat sees it: kind, mode, a link's target, a file's bytes.
 std::map<std::string, std::string> snapshot(const fs::path& root) {

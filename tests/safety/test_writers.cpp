@@ -13,6 +13,7 @@
 #include "mrtb/core/output_target.hpp"
 #include "mrtb/sim/tables.hpp"
 
+#include "safety/safety_util.hpp"
 #include "support/test_util.hpp"
 
 namespace fs = std::filesystem;
@@ -20,13 +21,7 @@ using namespace mrtb;
 
 namespace {
 
-const std::string kScenarios = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
-
-std::string read(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-void write(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+using namespace mrtb::test::safety;
 
 struct Ran {
   int rc;

@@ -33,13 +33,7 @@ RunConfig config(const std::string& dir, const std::string& alloc, const std::st
   return load_run_config(path);
 }
 
-
-std::string read_text(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::read_text;
 
 const char* kSchedule =
     "{model: schedule, base: {model: bernoulli, p: 0.1}, events: [{at: 10.0, action: blackout, robot: 2, until: 40.0},"

@@ -12,29 +12,10 @@
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
+#include "netem_config.hpp"
 
 using namespace mrtb;
-
-namespace {
-
-const std::string kLossDir = std::string(MRTB_SOURCE_DIR) + "/configs/loss";
-
-RunConfig parse(const std::string& channel_yaml, int trials = 2) {
-  YAML::Node root = YAML::Load("mission:\n  scenario_file: ../scenarios/known_visit_10target_300.csv\n  num_trials: " +
-                               std::to_string(trials) + "\n" + channel_yaml);
-  return parse_run_config(root, kLossDir + "/inline_test.yaml", kLossDir);
-}
-
-std::string error_of(const std::string& channel_yaml) {
-  try {
-    parse(channel_yaml);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-}  // namespace
+using namespace mrtb::test::netem_config;
 
 TEST(NetemRate, YamlKeysAreCheckedAndDumpedOnlyWhenSet) {
   RunConfig c = parse("channel: {model: bernoulli, p: 0.1, rate: {bytes_per_s: 200, queue_limit: 7}}\n");

@@ -11,13 +11,14 @@
 #include "mrtb/orchestrator/config.hpp"
 #include "mrtb/orchestrator/runner.hpp"
 #include "mrtb/sim/tables.hpp"
+#include "netem_config.hpp"
 
 using namespace mrtb;
 namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kLossDir = std::string(MRTB_SOURCE_DIR) + "/configs/loss";
+using namespace mrtb::test::netem_config;
 
 std::vector<std::string> loss_configs() {
   std::vector<std::string> v;
@@ -25,26 +26,6 @@ std::vector<std::string> loss_configs() {
     if (e.path().extension() == ".yaml") v.push_back(e.path().string());
   std::sort(v.begin(), v.end());
   return v;
-}
-
-const char* kMission = R"(
-mission:
-  scenario_file: ../scenarios/known_visit_10target_300.csv
-  num_trials: 2
-)";
-
-RunConfig parse(const std::string& channel_yaml, const std::string& file = kLossDir + "/inline_test.yaml") {
-  YAML::Node root = YAML::Load(std::string(kMission) + channel_yaml);
-  return parse_run_config(root, file, kLossDir);
-}
-
-std::string error_of(const std::string& channel_yaml) {
-  try {
-    parse(channel_yaml);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 TrialTables run_all(const RunConfig& cfg, const RunMeta& meta, std::vector<TrialOutcome>* outs = nullptr) {

@@ -19,14 +19,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string tmpdir(const std::string& name) { return test::scratch_dir("mrtb-replay", name); }
+std::string replay_dir(const std::string& name) { return test::scratch_dir("mrtb-replay", name); }
 
-std::string read_text(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::read_text;
 
 // Rows of a table as header -> value maps.
 std::vector<std::map<std::string, std::string>> table(const std::string& path) {
@@ -149,7 +144,7 @@ std::map<std::string, long> dat_fates(const std::string& dat) {
 }  // namespace
 
 TEST(Replay, FinalStateEqualsTheTablesForBothRunners) {
-  const std::string d = tmpdir("both");
+  const std::string d = replay_dir("both");
   const std::string cfg = cfg_file(d, "{model: bernoulli, p: 0.25}");
   for (const char* tr : {"inproc", "dds"}) {
     const std::string out = d + "/" + tr;
@@ -169,7 +164,7 @@ TEST(Replay, FinalStateEqualsTheTablesForBothRunners) {
 // log holds the C record just before that move, the tables count it, and the replay and the picture
 // show it.
 TEST(Replay, AVirtualTimeCollisionIsLoggedCountedAndPictured) {
-  const std::string d = tmpdir("vcoll");
+  const std::string d = replay_dir("vcoll");
   const std::string out = d + "/r";
   ASSERT_EQ(run_mrtb({"run", std::string(MRTB_SOURCE_DIR) + "/configs/loss/ideal.yaml", "--transport", "inproc",
                       "--first-trial", "84", "--num-trials", "1", "--out", out, "--quiet"},
@@ -210,7 +205,7 @@ TEST(Replay, AVirtualTimeCollisionIsLoggedCountedAndPictured) {
 // The real-time world writes the same log from the agents' reports and its own grid truth: replaying it
 // gives what the real-time run's tables say.
 TEST(Replay, RealtimeFinalStateEqualsTheTables) {
-  const std::string d = tmpdir("realtime");
+  const std::string d = replay_dir("realtime");
   const std::string cfg = cfg_file(d, "{model: bernoulli, p: 0.25}", "{clock: realtime, realtime_scale: 0.05}");
   const std::string out = d + "/out";
   ASSERT_EQ(run_mrtb({"run", cfg, "--out", out, "--quiet"}, d + "/run.log"), 0) << read_text(d + "/run.log");
@@ -228,7 +223,7 @@ TEST(Replay, RealtimeFinalStateEqualsTheTables) {
 }
 
 TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
-  const std::string d = tmpdir("frames");
+  const std::string d = replay_dir("frames");
   ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: ideal}"), "--transport", "inproc", "--out", d + "/r", "--quiet"},
                      d + "/run.log"),
             0);
@@ -283,7 +278,7 @@ TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
 // A log that stops early (its trial's process was killed) replays up to its last complete record and
 // says so; a partial last line is dropped. Corruption inside a log stays an error (exit 2, file and line).
 TEST(Replay, TruncatedLogReplaysUpToItsLastRecordAndSaysSo) {
-  const std::string d = tmpdir("cut");
+  const std::string d = replay_dir("cut");
   ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: ideal}"), "--transport", "inproc", "--out", d + "/r", "--quiet"},
                      d + "/run.log"),
             0);
@@ -332,7 +327,7 @@ TEST(Replay, TruncatedLogReplaysUpToItsLastRecordAndSaysSo) {
 }
 
 TEST(Replay, CorruptLogIsExitTwoWithFileAndLine) {
-  const std::string d = tmpdir("corrupt");
+  const std::string d = replay_dir("corrupt");
   ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: ideal}"), "--transport", "inproc", "--out", d + "/r", "--quiet"},
                      d + "/run.log"),
             0);
@@ -352,7 +347,7 @@ TEST(Replay, CorruptLogIsExitTwoWithFileAndLine) {
 }
 
 TEST(Replay, PlotIsAValidPictureAndItsDataHoldEveryRobotsPath) {
-  const std::string d = tmpdir("plot");
+  const std::string d = replay_dir("plot");
   ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: bernoulli, p: 0.25}"), "--transport", "inproc", "--out", d + "/r",
                       "--quiet"},
                      d + "/run.log"),
@@ -412,7 +407,7 @@ TEST(Replay, PlotIsAValidPictureAndItsDataHoldEveryRobotsPath) {
 // The timeline shows a partition, a blackout and the rate queue's drops by cause; a collision record is
 // marked on the map and on the timeline; a schema-1 log is drawn with what it records.
 TEST(Replay, PictureTimelineShowsEachDropCauseAndTheMapACollision) {
-  const std::string d = tmpdir("timeline");
+  const std::string d = replay_dir("timeline");
   // configs/loss/schedule_partition.yaml as it is: robots 0, 1 cut from 2, 3 between 30 and 90 s.
   ASSERT_EQ(run_mrtb({"run", std::string(MRTB_SOURCE_DIR) + "/configs/loss/schedule_partition.yaml", "--transport",
                       "inproc", "--num-trials", "1", "--out", d + "/part", "--quiet"},
@@ -508,7 +503,7 @@ TEST(Replay, PictureTimelineShowsEachDropCauseAndTheMapACollision) {
 
 // Beyond 6 robots the timeline and the bar chart have a row per receiver, not per link.
 TEST(Replay, PictureOfManyRobotsHasARowPerReceiver) {
-  const std::string d = tmpdir("many");
+  const std::string d = replay_dir("many");
   // A scenario of its own: the study's has targets on the start cells of 16 robots (x = 0).
   std::ofstream(d + "/sc.csv") << "trial_id,target1_x,target1_y,target2_x,target2_y,target3_x,target3_y\n"
                                << "0,16,15,9,14,7,16\n";
@@ -536,7 +531,7 @@ TEST(Replay, PictureOfManyRobotsHasARowPerReceiver) {
 }
 
 TEST(Replay, OutputPlotsDrawsEveryTrialsPicture) {
-  const std::string d = tmpdir("plots");
+  const std::string d = replay_dir("plots");
   std::string cfg = read_text(cfg_file(d, "{model: ideal}")) + "output: {plots: true, event_log: false}\n";
   std::ofstream(d + "/p.yaml") << cfg;
   ASSERT_EQ(run_mrtb({"run", d + "/p.yaml", "--transport", "inproc", "--out", d + "/r", "--quiet"}, d + "/run.log"), 0)
