@@ -275,7 +275,6 @@ class NormalDelay final : public DelayModel {
   double mean_, sd_;
 };
 
-
 std::string base_name(const BaseLossConfig& c) {
   return std::visit(Overloaded{[](const IdealLoss&) -> std::string { return "ideal"; },
                                [](const BernoulliLoss&) -> std::string { return "bernoulli"; },

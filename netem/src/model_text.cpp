@@ -11,7 +11,6 @@ namespace mrtb::netem {
 
 namespace {
 
-
 // The shortest text that reads back to the same double ("10", "0.25").
 std::string short_num(double v) {
   char b[32];

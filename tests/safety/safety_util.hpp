@@ -9,8 +9,7 @@
 
 namespace mrtb::test::safety {
 
-inline const std::string kScenarios =
-    std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
+inline const std::string kScenarios = std::string(MRTB_SOURCE_DIR) + "/configs/scenarios/known_visit_10target_300.csv";
 
 inline std::string read(const std::filesystem::path& p) {
   std::ifstream f(p, std::ios::binary);

@@ -5,7 +5,8 @@
 
 namespace mrtb::analysis::output {
 
-// The sweep's own sections, named as the two-channel report's (report.cpp) are: apart in `sweep`.
+// The sweep's own sections. The two-channel report (report.cpp) has sections of the same names, so
+// these are in `sweep`.
 namespace {
 namespace sweep {
 
