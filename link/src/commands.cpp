@@ -37,30 +37,30 @@ void to_idl(const Command& c, CommandSample& out) {
   s.copies = c.copies;
   auto& u = s.body;
   std::visit(Overloaded{[&](const cmd::Start& x) {
-                        u._d = mrtb_dds_CMD_START;
-                        u._u.start.details = x.details;
-                        u._u.start.t0_ns = x.t0_ns;
-                      },
-                      [&](const cmd::Wake& x) {
-                        u._d = mrtb_dds_CMD_WAKE;
-                        u._u.wake.event = x.event;
-                        u._u.wake.clock = x.clock;
-                        refs_to_idl(x.deliver, out.deliver, u._u.wake.deliver);
-                        refs_to_idl(x.drop, out.drop, u._u.wake.drop);
-                      },
-                      [&](const cmd::DrawReply& x) {
-                        u._d = mrtb_dds_CMD_DRAW_REPLY;
-                        u._u.draw_reply.event = x.event;
-                        u._u.draw_reply.value = x.value;
-                      },
-                      [&](const cmd::Stop&) { u._d = mrtb_dds_CMD_STOP; },
-                      [&](const cmd::Quit&) { u._d = mrtb_dds_CMD_QUIT; },
-                      [&](const cmd::Begin& x) {
-                        u._d = mrtb_dds_CMD_BEGIN;
-                        out.text = x.trial_dir;
-                        u._u.begin.trial_dir = out.text.data();
-                      },
-                      [&](const cmd::Fin&) { u._d = mrtb_dds_CMD_FIN; }},
+                          u._d = mrtb_dds_CMD_START;
+                          u._u.start.details = x.details;
+                          u._u.start.t0_ns = x.t0_ns;
+                        },
+                        [&](const cmd::Wake& x) {
+                          u._d = mrtb_dds_CMD_WAKE;
+                          u._u.wake.event = x.event;
+                          u._u.wake.clock = x.clock;
+                          refs_to_idl(x.deliver, out.deliver, u._u.wake.deliver);
+                          refs_to_idl(x.drop, out.drop, u._u.wake.drop);
+                        },
+                        [&](const cmd::DrawReply& x) {
+                          u._d = mrtb_dds_CMD_DRAW_REPLY;
+                          u._u.draw_reply.event = x.event;
+                          u._u.draw_reply.value = x.value;
+                        },
+                        [&](const cmd::Stop&) { u._d = mrtb_dds_CMD_STOP; },
+                        [&](const cmd::Quit&) { u._d = mrtb_dds_CMD_QUIT; },
+                        [&](const cmd::Begin& x) {
+                          u._d = mrtb_dds_CMD_BEGIN;
+                          out.text = x.trial_dir;
+                          u._u.begin.trial_dir = out.text.data();
+                        },
+                        [&](const cmd::Fin&) { u._d = mrtb_dds_CMD_FIN; }},
              c.body);
 }
 

@@ -1,5 +1,5 @@
 // What the output-safety tests (test_output_safety.cpp, test_writers.cpp) share: the study's scenario
-// file and a whole-file write (the read is test_util.hpp's read_text).
+// file and a whole-file write (the read is test_util.hpp's read_file_or_empty).
 #pragma once
 
 #include <filesystem>

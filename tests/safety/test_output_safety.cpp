@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 namespace {
 
 using namespace mrtb::test::safety;
-using mrtb::test::read_text;
+using mrtb::test::read_file_or_empty;
 
 std::string mrtb_under_test() { return mrtb::test::mrtb_tool(); }
 
@@ -45,7 +45,7 @@ std::map<std::string, std::string> snapshot(const fs::path& root) {
         m[rel] = "folder" + mode;
         walk(e.path());
       } else
-        m[rel] = "file" + mode + ": " + read_text(e.path());
+        m[rel] = "file" + mode + ": " + read_file_or_empty(e.path());
     }
   };
   walk(root);
@@ -84,7 +84,7 @@ struct Fixtures {
         mrtb::test::run_command(
             {m, "campaign", (dir / "campaign.yaml").string(), "--out", (dir / "shard").string(), "--progress", "none"},
             log, log) != 0)
-      throw std::runtime_error("fixtures: " + read_text(log));
+      throw std::runtime_error("fixtures: " + read_file_or_empty(log));
   }
   ~Fixtures() {
     std::error_code ec;
@@ -260,7 +260,7 @@ TEST_P(OutputSafety, EveryDecoyIsRefusedUntouched) {
       const std::string out = (S.parent_path() / "stdout.txt").string(),
                         err = (S.parent_path() / "stderr.txt").string();
       const int rc = mrtb::test::run_command(args, out, err);
-      const std::string msg = read_text(err);
+      const std::string msg = read_file_or_empty(err);
       ++cases;
       EXPECT_EQ(rc, 2) << msg;
       EXPECT_EQ(std::count(msg.begin(), msg.end(), '\n'), 1) << "one line: " << msg;

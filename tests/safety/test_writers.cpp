@@ -22,7 +22,7 @@ using namespace mrtb;
 namespace {
 
 using namespace mrtb::test::safety;
-using mrtb::test::read_text;
+using mrtb::test::read_file_or_empty;
 
 struct Ran {
   int rc;
@@ -32,7 +32,7 @@ Ran run_mrtb(const fs::path& dir, std::vector<std::string> args) {
   args.insert(args.begin(), test::mrtb_tool());
   const std::string out = (dir / "stdout.txt").string(), err = (dir / "stderr.txt").string();
   const int rc = test::run_command(args, out, err);
-  return {rc, read_text(err)};
+  return {rc, read_file_or_empty(err)};
 }
 
 // Names in `dir` other than the given ones (what a writer left behind).
@@ -52,9 +52,9 @@ std::vector<std::string> others(const fs::path& dir, const std::vector<std::stri
 TEST(AtomicWriter, NeverCreatesAMissingFolderAndLeavesNoTemporaryFile) {
   const fs::path d = test::scratch_dir("mrtb-writers", "atomic");
   write_file_atomic((d / "a.yaml").string(), "one\n", kScratch);
-  EXPECT_EQ(read_text(d / "a.yaml"), "one\n");
+  EXPECT_EQ(read_file_or_empty(d / "a.yaml"), "one\n");
   write_file_atomic((d / "a.yaml").string(), "two\n");
-  EXPECT_EQ(read_text(d / "a.yaml"), "two\n");
+  EXPECT_EQ(read_file_or_empty(d / "a.yaml"), "two\n");
   fs::remove_all(d / "gone");
   EXPECT_THROW(write_file_atomic((d / "gone/agent_01.transport.yaml").string(), "x\n", kScratch), std::runtime_error);
   EXPECT_FALSE(fs::exists(d / "gone"));
@@ -83,14 +83,14 @@ TEST(TableFile, RowsStreamedATrialAtATimeEqualOneTable) {
     for (auto& t : trials) f.append(t);
     f.finish(true);
   }
-  EXPECT_EQ(read_text(d / "t.csv"), want.str());
+  EXPECT_EQ(read_file_or_empty(d / "t.csv"), want.str());
   {
     TableFile f((d / "none.csv").string());
     f.finish(true);
   }
   std::ostringstream empty;
   Table().write_csv(empty);
-  EXPECT_EQ(read_text(d / "none.csv"), empty.str());
+  EXPECT_EQ(read_file_or_empty(d / "none.csv"), empty.str());
   {
     TableFile f((d / "skipped.csv").string());
     f.finish(false);
@@ -110,12 +110,12 @@ TEST(RunFolderMarker, OnlyAFolderMrtbWroteIsReplaced) {
         "allocator: {name: nearest, bundle_length: 3}\nchannel: {model: ideal}\ntestbed: {transport: inproc}\n");
   const std::string c = (d / "c.yaml").string(), out = (d / "out").string();
   ASSERT_EQ(run_mrtb(d, {"run", c, "--out", out, "--quiet"}).rc, 0);
-  const std::string marker = read_text(d / "out" / kFolderMarkerFile);
+  const std::string marker = read_file_or_empty(d / "out" / kFolderMarkerFile);
   EXPECT_EQ(marker.rfind("mrtb-folder 1 kind=run id=", 0), 0u) << marker;
   const std::string id = marker.substr(marker.find("id=") + 3, 32);
-  EXPECT_NE(read_text(d / "out/run.yaml").find("folder_id: " + id + "\n"), std::string::npos);
+  EXPECT_NE(read_file_or_empty(d / "out/run.yaml").find("folder_id: " + id + "\n"), std::string::npos);
   ASSERT_EQ(run_mrtb(d, {"run", c, "--out", out, "--quiet"}).rc, 0) << "an earlier run folder is replaced";
-  EXPECT_NE(read_text(d / "out" / kFolderMarkerFile), marker) << "a new folder, a new id";
+  EXPECT_NE(read_file_or_empty(d / "out" / kFolderMarkerFile), marker) << "a new folder, a new id";
   // The marker copied into a folder of the user's: its run.yaml does not record that id.
   fs::create_directories(d / "mine");
   fs::copy_file(d / "out" / kFolderMarkerFile, d / "mine" / kFolderMarkerFile);
@@ -127,7 +127,7 @@ TEST(RunFolderMarker, OnlyAFolderMrtbWroteIsReplaced) {
     const Ran r = run_mrtb(d, a);
     EXPECT_EQ(r.rc, 2) << r.err;
     EXPECT_NE(r.err.find("marker does not match"), std::string::npos) << r.err;
-    EXPECT_EQ(read_text(d / "mine/data.txt"), "precious\n");
+    EXPECT_EQ(read_file_or_empty(d / "mine/data.txt"), "precious\n");
   }
   fs::remove_all(d.parent_path());
 }
@@ -141,13 +141,14 @@ TEST(AnalysisFolder, AnEarlierOneIsReplacedAUsersFileOnlyWithForce) {
   const std::vector<std::string> a{"analyze", (d / "results").string(), "--resamples", "20", "--reps", "1", "--folds",
                                    "2",       "--no-figures",           "--quiet"};
   ASSERT_EQ(run_mrtb(d, a).rc, 0);
-  EXPECT_EQ(read_text(d / "results/analysis" / kFolderMarkerFile).rfind("mrtb-folder 1 kind=analysis ", 0), 0u);
+  EXPECT_EQ(read_file_or_empty(d / "results/analysis" / kFolderMarkerFile).rfind("mrtb-folder 1 kind=analysis ", 0),
+            0u);
   ASSERT_EQ(run_mrtb(d, a).rc, 0) << "the earlier analysis folder is replaced";
   write(d / "results/analysis/my_notes.md", "mine\n");
   const Ran r = run_mrtb(d, a);
   EXPECT_EQ(r.rc, 2) << r.err;
   EXPECT_NE(r.err.find("also holds 'my_notes.md', which mrtb did not write"), std::string::npos) << r.err;
-  EXPECT_EQ(read_text(d / "results/analysis/my_notes.md"), "mine\n");
+  EXPECT_EQ(read_file_or_empty(d / "results/analysis/my_notes.md"), "mine\n");
   std::vector<std::string> forced = a;
   forced.push_back("--force");
   EXPECT_EQ(run_mrtb(d, forced).rc, 0);
@@ -155,12 +156,12 @@ TEST(AnalysisFolder, AnEarlierOneIsReplacedAUsersFileOnlyWithForce) {
   EXPECT_EQ(others(d / "results", {"system_performance.csv", "analysis"}), std::vector<std::string>{});
   // An analysis folder of an mrtb before markers cannot be told from a user's: refused, --force or not.
   fs::remove(d / "results/analysis" / kFolderMarkerFile);
-  const std::string report = read_text(d / "results/analysis/report.md");
+  const std::string report = read_file_or_empty(d / "results/analysis/report.md");
   for (const std::vector<std::string>& args : {a, forced}) {
     const Ran old = run_mrtb(d, args);
     EXPECT_EQ(old.rc, 2) << old.err;
     EXPECT_NE(old.err.find("it looks like an analysis folder of an older mrtb"), std::string::npos) << old.err;
-    EXPECT_EQ(read_text(d / "results/analysis/report.md"), report);
+    EXPECT_EQ(read_file_or_empty(d / "results/analysis/report.md"), report);
   }
   fs::remove_all(d.parent_path());
 }
@@ -170,13 +171,13 @@ TEST(FileOutputs, WrittenWhenAbsentReplacedOnlyWithForce) {
   const fs::path d = test::scratch_dir("mrtb-writers", "files");
   const std::string csv = (d / "s.csv").string();
   ASSERT_EQ(run_mrtb(d, {"scenarios", "generate", "--count", "2", "--out", csv}).rc, 0);
-  const std::string first = read_text(csv);
+  const std::string first = read_file_or_empty(csv);
   Ran r = run_mrtb(d, {"scenarios", "generate", "--count", "3", "--out", csv});
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("scenario file " + csv + ": the file exists"), std::string::npos) << r.err;
-  EXPECT_EQ(read_text(csv), first);
+  EXPECT_EQ(read_file_or_empty(csv), first);
   ASSERT_EQ(run_mrtb(d, {"scenarios", "generate", "--count", "3", "--out", csv, "--force"}).rc, 0);
-  EXPECT_NE(read_text(csv), first);
+  EXPECT_NE(read_file_or_empty(csv), first);
   // The picture, its data and its script; no log when gnuplot said nothing, no staging folder.
   write(d / "c.yaml",
         "mission: {grid_size: 19, robots: 4, scenario_file: s.csv, num_trials: 1}\n"
@@ -189,13 +190,13 @@ TEST(FileOutputs, WrittenWhenAbsentReplacedOnlyWithForce) {
   r = run_mrtb(d, {"replay", trial, "--plot", png});
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(others(d / "pics", {"p.png", "p.dat", "p.gp"}), std::vector<std::string>{});
-  const std::string dat = read_text(d / "pics/p.dat");
+  const std::string dat = read_file_or_empty(d / "pics/p.dat");
   r = run_mrtb(d, {"replay", trial, "--plot", png});
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("picture " + png + ": the file exists"), std::string::npos) << r.err;
   write(d / "pics/p.dat", "changed\n");
   ASSERT_EQ(run_mrtb(d, {"replay", trial, "--plot", png, "--force"}).rc, 0);
-  EXPECT_EQ(read_text(d / "pics/p.dat"), dat);
+  EXPECT_EQ(read_file_or_empty(d / "pics/p.dat"), dat);
   EXPECT_EQ(others(d / "pics", {"p.png", "p.dat", "p.gp"}), std::vector<std::string>{});
   fs::remove_all(d.parent_path());
 }

@@ -33,7 +33,7 @@ RunConfig config(const std::string& dir, const std::string& alloc, const std::st
   return load_run_config(path);
 }
 
-using test::read_text;
+using test::read_file_or_empty;
 
 const char* kSchedule =
     "{model: schedule, base: {model: bernoulli, p: 0.1}, events: [{at: 10.0, action: blackout, robot: 2, until: 40.0},"
@@ -108,7 +108,7 @@ TEST(EventLog, RecordingChangesNoOutcomeAndTheLogHoldsEveryCount) {
         for (auto& ev : log.events)
           if (auto* f = std::get_if<FateEvent>(&ev); f && !f->delivered) causes[drop_cause_name(f->cause)] += 1;
         // Every record reads back to the line it was written as.
-        std::istringstream lines(read_text(path));
+        std::istringstream lines(read_file_or_empty(path));
         std::string line;
         std::vector<std::string> all;
         while (std::getline(lines, line)) all.push_back(line);
@@ -153,7 +153,7 @@ std::string one_log(const std::string& d) {
   TrialSpec spec = make_trial_spec(cfg, load_selected_scenarios(cfg)[0]);
   EventLogWriter w(d + "/good.csv", event_log_header(spec));
   run_trial_inproc(spec, &w);
-  return read_text(d + "/good.csv");
+  return read_file_or_empty(d + "/good.csv");
 }
 std::string error_of(const std::string& path) {
   try {
@@ -187,7 +187,7 @@ TEST(EventLog, HeaderRecordsTheChannelAndTheClockAndSchemaOneStillReads) {
   EXPECT_EQ(rt.header.rate_bytes_per_s, 120);
   EXPECT_EQ(rt.header.queue_limit, 20);
   EXPECT_EQ(rt.header.loss, "bernoulli p=0.1");
-  const std::string text = read_text(d + "/rt.csv");
+  const std::string text = read_file_or_empty(d + "/rt.csv");
   EXPECT_NE(text.find("\nN,normal,0.5,0.125,120,20,0.25,bernoulli p=0.1\n"), std::string::npos) << text.substr(0, 200);
 
   cfg = config(d, "hipc", kSchedule, 4);
@@ -203,7 +203,7 @@ TEST(EventLog, HeaderRecordsTheChannelAndTheClockAndSchemaOneStillReads) {
             "schedule over bernoulli p=0.1: blackout 2 10-40 s; partition {0 1} at 50 s; heal at 90 s");
   std::vector<std::string> lines;
   {
-    std::istringstream in(read_text(d + "/v.csv"));
+    std::istringstream in(read_file_or_empty(d + "/v.csv"));
     for (std::string l; std::getline(in, l);) lines.push_back(l);
   }
   ASSERT_EQ(lines[0], "V,mrtb-events,2");

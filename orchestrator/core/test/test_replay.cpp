@@ -21,7 +21,7 @@ namespace {
 
 std::string replay_dir(const std::string& name) { return test::scratch_dir("mrtb-replay", name); }
 
-using test::read_text;
+using test::read_file_or_empty;
 
 // Rows of a table as header -> value maps.
 std::vector<std::map<std::string, std::string>> table(const std::string& path) {
@@ -149,13 +149,13 @@ TEST(Replay, FinalStateEqualsTheTablesForBothRunners) {
   for (const char* tr : {"inproc", "dds"}) {
     const std::string out = d + "/" + tr;
     ASSERT_EQ(run_mrtb({"run", cfg, "--transport", tr, "--out", out, "--quiet"}, d + "/" + tr + ".log"), 0)
-        << read_text(d + "/" + tr + ".log");
+        << read_file_or_empty(d + "/" + tr + ".log");
     expect_replay_equals_tables(out);
-    EXPECT_NE(read_text(out + "/config_used.yaml").find("event_log: true"), std::string::npos);
+    EXPECT_NE(read_file_or_empty(out + "/config_used.yaml").find("event_log: true"), std::string::npos);
   }
   for (int t = 0; t < 3; ++t) {
     const std::string f = "/trials/trial_" + std::to_string(t) + "/events.csv";
-    EXPECT_TRUE(read_text(d + "/inproc" + f) == read_text(d + "/dds" + f)) << f;
+    EXPECT_TRUE(read_file_or_empty(d + "/inproc" + f) == read_file_or_empty(d + "/dds" + f)) << f;
   }
 }
 
@@ -170,9 +170,9 @@ TEST(Replay, AVirtualTimeCollisionIsLoggedCountedAndPictured) {
                       "--first-trial", "84", "--num-trials", "1", "--out", out, "--quiet"},
                      d + "/run.log"),
             0)
-      << read_text(d + "/run.log");
+      << read_file_or_empty(d + "/run.log");
   const std::string trial = out + "/trials/trial_84";
-  const std::string text = read_text(trial + "/events.csv");
+  const std::string text = read_file_or_empty(trial + "/events.csv");
   const size_t c = text.find("\nC,");
   ASSERT_NE(c, std::string::npos) << "no C record";
   EXPECT_EQ(text.find("\nC,", c + 1), std::string::npos) << "one C record";
@@ -188,16 +188,18 @@ TEST(Replay, AVirtualTimeCollisionIsLoggedCountedAndPictured) {
   EXPECT_EQ(state_after(log, log.events.size()).collisions, 1);
   // The replay's frames say so from the collision on: not at 29 s, at 30 s.
   ASSERT_EQ(run_mrtb({"replay", trial, "--at", "29"}, d + "/at29.txt"), 0);
-  EXPECT_EQ(read_text(d + "/at29.txt").find("collision"), std::string::npos) << read_text(d + "/at29.txt");
+  EXPECT_EQ(read_file_or_empty(d + "/at29.txt").find("collision"), std::string::npos)
+      << read_file_or_empty(d + "/at29.txt");
   ASSERT_EQ(run_mrtb({"replay", trial, "--at", "30"}, d + "/at30.txt"), 0);
-  const std::string at30 = read_text(d + "/at30.txt");
+  const std::string at30 = read_file_or_empty(d + "/at30.txt");
   EXPECT_NE(at30.substr(0, at30.find('\n')).find("targets 6/10  1 collision  running"), std::string::npos) << at30;
-  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/v.png"}, d + "/plot.log"), 0) << read_text(d + "/plot.log");
-  const auto coll = dat_index(read_text(d + "/v.dat"), "collisions");
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/v.png"}, d + "/plot.log"), 0)
+      << read_file_or_empty(d + "/plot.log");
+  const auto coll = dat_index(read_file_or_empty(d + "/v.dat"), "collisions");
   ASSERT_EQ(coll.size(), 1u);
   EXPECT_EQ(coll[0].rfind("12 5 29.5", 0), 0u) << coll[0];
   EXPECT_NE(coll[0].find(" 1 0 0 \"collision 01/00 29.5s\""), std::string::npos) << coll[0];
-  const std::string gp = read_text(d + "/v.gp");
+  const std::string gp = read_file_or_empty(d + "/v.gp");
   EXPECT_NE(gp.find("  1 collision\\n"), std::string::npos) << "the title counts it";
   EXPECT_NE(gp.find("title 'collision (1)'"), std::string::npos);
 }
@@ -208,18 +210,19 @@ TEST(Replay, RealtimeFinalStateEqualsTheTables) {
   const std::string d = replay_dir("realtime");
   const std::string cfg = cfg_file(d, "{model: bernoulli, p: 0.25}", "{clock: realtime, realtime_scale: 0.05}");
   const std::string out = d + "/out";
-  ASSERT_EQ(run_mrtb({"run", cfg, "--out", out, "--quiet"}, d + "/run.log"), 0) << read_text(d + "/run.log");
+  ASSERT_EQ(run_mrtb({"run", cfg, "--out", out, "--quiet"}, d + "/run.log"), 0) << read_file_or_empty(d + "/run.log");
   expect_replay_equals_tables(out);
-  const std::string log = read_text(out + "/trials/trial_0/events.csv");
+  const std::string log = read_file_or_empty(out + "/trials/trial_0/events.csv");
   EXPECT_NE(log.find(",realtime,"), std::string::npos) << "the header names the clock";
   EXPECT_NE(log.find("\nS,"), std::string::npos) << "step records with the agents' details";
   EXPECT_EQ(read_event_log(out + "/trials/trial_0/events.csv").header.scale, 0.05);
   // Its picture names the clock and the scale.
   ASSERT_EQ(run_mrtb({"replay", out + "/trials/trial_0", "--plot", d + "/rt.png"}, d + "/plot.log"), 0)
-      << read_text(d + "/plot.log");
-  EXPECT_EQ(read_text(d + "/rt.png").substr(0, 4), "\x89PNG");
-  EXPECT_NE(read_text(d + "/rt.gp").find("clock realtime at scale 0.05 (wall s per simulated s)"), std::string::npos);
-  EXPECT_NE(read_text(d + "/rt.gp").find("delay uniform mean 0.04 s jitter +-0.01 s"), std::string::npos);
+      << read_file_or_empty(d + "/plot.log");
+  EXPECT_EQ(read_file_or_empty(d + "/rt.png").substr(0, 4), "\x89PNG");
+  EXPECT_NE(read_file_or_empty(d + "/rt.gp").find("clock realtime at scale 0.05 (wall s per simulated s)"),
+            std::string::npos);
+  EXPECT_NE(read_file_or_empty(d + "/rt.gp").find("delay uniform mean 0.04 s jitter +-0.01 s"), std::string::npos);
 }
 
 TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
@@ -231,7 +234,7 @@ TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
   const EventLog log = read_event_log(trial + "/events.csv");
   const double end = std::get<EndEvent>(log.events.back()).t;
   ASSERT_EQ(run_mrtb({"replay", trial, "--frames", "5"}, d + "/frames.txt"), 0);
-  const std::string text = read_text(d + "/frames.txt");
+  const std::string text = read_file_or_empty(d + "/frames.txt");
   // Five frames, the i-th being the log's state at end * i / 4, drawn from the log's own positions.
   size_t at = 0;
   for (int i = 0; i < 5; ++i) {
@@ -269,7 +272,7 @@ TEST(Replay, FramesAndAtAreTheLogsStateAtThoseTimes) {
   const double T = end / 3;
   ASSERT_EQ(run_mrtb({"replay", trial, "--at", std::to_string(T)}, d + "/at.txt"), 0);
   const ReplayState s = state_after(log, records_until(log, std::stod(std::to_string(T))));
-  EXPECT_EQ(read_text(d + "/at.txt"), render_frame(s));
+  EXPECT_EQ(read_file_or_empty(d + "/at.txt"), render_frame(s));
   EXPECT_LE(s.clock, T);
   EXPECT_FALSE(s.ended);
   EXPECT_GT(s.events, 0);
@@ -282,7 +285,7 @@ TEST(Replay, TruncatedLogReplaysUpToItsLastRecordAndSaysSo) {
   ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: ideal}"), "--transport", "inproc", "--out", d + "/r", "--quiet"},
                      d + "/run.log"),
             0);
-  const std::string whole = read_text(d + "/r/trials/trial_0/events.csv");
+  const std::string whole = read_file_or_empty(d + "/r/trials/trial_0/events.csv");
   std::string text = whole.substr(0, whole.size() / 2);
   const std::string partial = text.substr(text.rfind('\n') + 1);  // half a line
   text.resize(text.rfind('\n') + 1);
@@ -296,8 +299,9 @@ TEST(Replay, TruncatedLogReplaysUpToItsLastRecordAndSaysSo) {
     EXPECT_EQ(cut.truncation.find("partial last line") != std::string::npos, with_partial) << cut.truncation;
     // Strictly read (the live view's "finished" test, the tables' checks) it is still refused.
     EXPECT_THROW(read_event_log(d + "/cut.csv"), InputError);
-    ASSERT_EQ(run_mrtb({"replay", d + "/cut.csv", "--frames", "2"}, d + "/frames.txt"), 0) << read_text(d + "/frames.txt");
-    const std::string out = read_text(d + "/frames.txt");
+    ASSERT_EQ(run_mrtb({"replay", d + "/cut.csv", "--frames", "2"}, d + "/frames.txt"), 0)
+        << read_file_or_empty(d + "/frames.txt");
+    const std::string out = read_file_or_empty(d + "/frames.txt");
     EXPECT_NE(out.find("mrtb replay: " + d + "/cut.csv: truncated: no end record after line "), std::string::npos)
         << out;
     // The last frame is the state after every complete record, marked truncated, not "running" or an end.
@@ -321,9 +325,10 @@ TEST(Replay, TruncatedLogReplaysUpToItsLastRecordAndSaysSo) {
   EXPECT_TRUE(h.truncated());
   EXPECT_TRUE(h.events.empty());
   EXPECT_NE(h.truncation.find("t = 0.000 s"), std::string::npos) << h.truncation;
-  ASSERT_EQ(run_mrtb({"replay", d + "/header.csv", "--frames", "1"}, d + "/h.txt"), 0) << read_text(d + "/h.txt");
-  EXPECT_NE(read_text(d + "/h.txt").find("t=0.000 s  event 0  targets 0/10  truncated"), std::string::npos)
-      << read_text(d + "/h.txt");
+  ASSERT_EQ(run_mrtb({"replay", d + "/header.csv", "--frames", "1"}, d + "/h.txt"), 0)
+      << read_file_or_empty(d + "/h.txt");
+  EXPECT_NE(read_file_or_empty(d + "/h.txt").find("t=0.000 s  event 0  targets 0/10  truncated"), std::string::npos)
+      << read_file_or_empty(d + "/h.txt");
 }
 
 TEST(Replay, CorruptLogIsExitTwoWithFileAndLine) {
@@ -331,18 +336,19 @@ TEST(Replay, CorruptLogIsExitTwoWithFileAndLine) {
   ASSERT_EQ(run_mrtb({"run", cfg_file(d, "{model: ideal}"), "--transport", "inproc", "--out", d + "/r", "--quiet"},
                      d + "/run.log"),
             0);
-  std::string text = read_text(d + "/r/trials/trial_0/events.csv");
+  std::string text = read_file_or_empty(d + "/r/trials/trial_0/events.csv");
   const size_t mid = text.find("\nS,", text.size() / 2) + 1;  // a step record in the middle
   text.replace(mid + 2, 1, "z");                                  // its time is no number
   std::ofstream(d + "/bad.csv") << text;
   EXPECT_EQ(run_mrtb({"replay", d + "/bad.csv", "--frames", "2"}, d + "/err.txt"), 2);
-  const std::string err = read_text(d + "/err.txt");
+  const std::string err = read_file_or_empty(d + "/err.txt");
   EXPECT_EQ(err.rfind("mrtb: error: " + d + "/bad.csv:", 0), 0u) << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   // A truncated log whose header is incomplete has nothing to replay: still exit 2.
   std::ofstream(d + "/head.csv") << text.substr(0, text.find('\n') + 1);
   EXPECT_EQ(run_mrtb({"replay", d + "/head.csv"}, d + "/err1.txt"), 2);
-  EXPECT_NE(read_text(d + "/err1.txt").find("the header is incomplete"), std::string::npos) << read_text(d + "/err1.txt");
+  EXPECT_NE(read_file_or_empty(d + "/err1.txt").find("the header is incomplete"), std::string::npos)
+      << read_file_or_empty(d + "/err1.txt");
   EXPECT_EQ(run_mrtb({"replay", d + "/nothing-here"}, d + "/err2.txt"), 2);
 }
 
@@ -353,12 +359,14 @@ TEST(Replay, PlotIsAValidPictureAndItsDataHoldEveryRobotsPath) {
                      d + "/run.log"),
             0);
   const std::string trial = d + "/r/trials/trial_1";
-  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.png"}, d + "/p1.log"), 0) << read_text(d + "/p1.log");
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.png"}, d + "/p1.log"), 0)
+      << read_file_or_empty(d + "/p1.log");
   // t.svg shares t.dat and t.gp with t.png: replacing them takes --force.
-  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.svg"}, d + "/p2.log"), 2) << read_text(d + "/p2.log");
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.svg"}, d + "/p2.log"), 2)
+      << read_file_or_empty(d + "/p2.log");
   ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/pics/t.svg", "--force"}, d + "/p2.log"), 0)
-      << read_text(d + "/p2.log");
-  const std::string png = read_text(d + "/pics/t.png"), svg = read_text(d + "/pics/t.svg");
+      << read_file_or_empty(d + "/p2.log");
+  const std::string png = read_file_or_empty(d + "/pics/t.png"), svg = read_file_or_empty(d + "/pics/t.svg");
   ASSERT_GT(png.size(), 1000u);
   EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
   EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
@@ -367,7 +375,7 @@ TEST(Replay, PlotIsAValidPictureAndItsDataHoldEveryRobotsPath) {
   // The data file: one block per robot with every cell of its path, in order.
   const EventLog log = read_event_log(trial + "/events.csv");
   const ReplayState s = state_after(log, log.events.size());
-  std::istringstream dat(read_text(d + "/pics/t.dat"));
+  std::istringstream dat(read_file_or_empty(d + "/pics/t.dat"));
   std::vector<std::vector<Cell>> blocks(1);
   int blank = 0;
   for (std::string l; std::getline(dat, l);) {
@@ -388,7 +396,7 @@ TEST(Replay, PlotIsAValidPictureAndItsDataHoldEveryRobotsPath) {
     EXPECT_EQ(int(s.trail[size_t(r)].size()), s.steps[size_t(r)] + 1);
   }
   // The title names the allocator and B, the loss model with its parameters, the delay and the clock.
-  const std::string gp = read_text(d + "/pics/t.gp"), dat_text = read_text(d + "/pics/t.dat");
+  const std::string gp = read_file_or_empty(d + "/pics/t.gp"), dat_text = read_file_or_empty(d + "/pics/t.dat");
   for (const char* part : {"allocator acbba B=3", "\\nloss bernoulli p=0.25\\n",
                            "delay uniform mean 0.04 s jitter +-0.01 s", "rate unlimited", "clock virtual"})
     EXPECT_NE(gp.find(part), std::string::npos) << part << "\n" << gp;
@@ -413,12 +421,13 @@ TEST(Replay, PictureTimelineShowsEachDropCauseAndTheMapACollision) {
                       "inproc", "--num-trials", "1", "--out", d + "/part", "--quiet"},
                      d + "/part.log"),
             0)
-      << read_text(d + "/part.log");
+      << read_file_or_empty(d + "/part.log");
   const std::string trial = d + "/part/trials/trial_0";
-  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/part.png"}, d + "/p.log"), 0) << read_text(d + "/p.log");
-  EXPECT_EQ(read_text(d + "/part.png").substr(0, 4), "\x89PNG");
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/part.png"}, d + "/p.log"), 0)
+      << read_file_or_empty(d + "/p.log");
+  EXPECT_EQ(read_file_or_empty(d + "/part.png").substr(0, 4), "\x89PNG");
   const EventLog log = read_event_log(trial + "/events.csv");
-  const std::string gp = read_text(d + "/part.gp"), dat = read_text(d + "/part.dat");
+  const std::string gp = read_file_or_empty(d + "/part.gp"), dat = read_file_or_empty(d + "/part.dat");
   EXPECT_NE(gp.find("loss schedule over bernoulli p=0.25: partition {0 1} at 30 s; heal at 90 s"), std::string::npos)
       << gp;
   EXPECT_NE(gp.find("allocator hipc B=3"), std::string::npos);
@@ -445,18 +454,18 @@ TEST(Replay, PictureTimelineShowsEachDropCauseAndTheMapACollision) {
   const std::string sched =
       "{model: schedule, base: {model: bernoulli, p: 0.1}, events: [{at: 5.0, action: blackout, robot: 2, until: 40.0}],"
       " rate: {bytes_per_s: 120, queue_limit: 20}}";
-  ASSERT_EQ(run_mrtb({"run", cfg_file(d, sched), "--transport", "inproc", "--num-trials", "1", "--out", d + "/bq",
-                      "--quiet"},
-                     d + "/bq.log"),
-            0)
-      << read_text(d + "/bq.log");
+  ASSERT_EQ(
+      run_mrtb({"run", cfg_file(d, sched), "--transport", "inproc", "--num-trials", "1", "--out", d + "/bq", "--quiet"},
+               d + "/bq.log"),
+      0)
+      << read_file_or_empty(d + "/bq.log");
   ASSERT_EQ(run_mrtb({"replay", d + "/bq/trials/trial_0", "--plot", d + "/bq.png"}, d + "/bq-p.log"), 0)
-      << read_text(d + "/bq-p.log");
+      << read_file_or_empty(d + "/bq-p.log");
   const auto bq = log_fates(read_event_log(d + "/bq/trials/trial_0/events.csv"));
-  EXPECT_EQ(dat_fates(read_text(d + "/bq.dat")), bq);
+  EXPECT_EQ(dat_fates(read_file_or_empty(d + "/bq.dat")), bq);
   EXPECT_GT(bq.count("blackout"), 0u);
   EXPECT_GT(bq.count("queue"), 0u);
-  const std::string bq_gp = read_text(d + "/bq.gp");
+  const std::string bq_gp = read_file_or_empty(d + "/bq.gp");
   EXPECT_NE(bq_gp.find("rate 120 B/s queue 20"), std::string::npos) << bq_gp;
   for (const char* k : {"blackout", "queue"})
     EXPECT_NE(bq_gp.find("title 'dropped: " + std::string(k) + " (" + std::to_string(bq.at(k)) + ")'"),
@@ -465,40 +474,43 @@ TEST(Replay, PictureTimelineShowsEachDropCauseAndTheMapACollision) {
 
   // A collision record (as either clock's world writes one) before the end: marked on the map and the
   // timeline.
-  std::string text = read_text(trial + "/events.csv");
+  std::string text = read_file_or_empty(trial + "/events.csv");
   const size_t end = text.rfind("\nE,") + 1;
   text.insert(end, "C,31.5,0,1,7,8,1\n");
   std::ofstream(d + "/coll.csv") << text;
-  ASSERT_EQ(run_mrtb({"replay", d + "/coll.csv", "--plot", d + "/coll.png"}, d + "/c.log"), 0) << read_text(d + "/c.log");
-  EXPECT_EQ(read_text(d + "/coll.png").substr(0, 4), "\x89PNG");
-  const auto coll = dat_index(read_text(d + "/coll.dat"), "collisions");
+  ASSERT_EQ(run_mrtb({"replay", d + "/coll.csv", "--plot", d + "/coll.png"}, d + "/c.log"), 0)
+      << read_file_or_empty(d + "/c.log");
+  EXPECT_EQ(read_file_or_empty(d + "/coll.png").substr(0, 4), "\x89PNG");
+  const auto coll = dat_index(read_file_or_empty(d + "/coll.dat"), "collisions");
   ASSERT_EQ(coll.size(), 1u);
   EXPECT_EQ(coll[0], "7 8 31.5 0 1 1 \"collision 00<>01 31.5s\"");
-  const std::string cgp = read_text(d + "/coll.gp");
+  const std::string cgp = read_file_or_empty(d + "/coll.gp");
   EXPECT_NE(cgp.find("with points pt 3 ps 3.5 lw 3 lc rgb '#e00000' title 'collision'"), std::string::npos) << cgp;
   EXPECT_NE(cgp.find("with vectors nohead lw 2 dt 2 lc rgb '#e00000' title 'collision (1)'"), std::string::npos);
   EXPECT_NE(cgp.find("  1 collision\\n"), std::string::npos) << "the title counts it";
 
   // A schema-1 log (no N record): drawn, its title saying what it does not record.
-  std::string old = read_text(trial + "/events.csv");
+  std::string old = read_file_or_empty(trial + "/events.csv");
   ASSERT_EQ(old.rfind("V,mrtb-events,2\n", 0), 0u);
   old.replace(0, 16, "V,mrtb-events,1\n");
   const size_t n_at = old.find("\nN,") + 1;
   old.erase(n_at, old.find('\n', n_at) + 1 - n_at);
   std::ofstream(d + "/old.csv") << old;
-  ASSERT_EQ(run_mrtb({"replay", d + "/old.csv", "--plot", d + "/old.png"}, d + "/o.log"), 0) << read_text(d + "/o.log");
-  EXPECT_NE(read_text(d + "/old.gp").find("loss schedule (a schema-1 log: parameters, delay and rate not recorded)"),
-            std::string::npos);
-  EXPECT_EQ(dat_fates(read_text(d + "/old.dat")), fates);
+  ASSERT_EQ(run_mrtb({"replay", d + "/old.csv", "--plot", d + "/old.png"}, d + "/o.log"), 0)
+      << read_file_or_empty(d + "/o.log");
+  EXPECT_NE(
+      read_file_or_empty(d + "/old.gp").find("loss schedule (a schema-1 log: parameters, delay and rate not recorded)"),
+      std::string::npos);
+  EXPECT_EQ(dat_fates(read_file_or_empty(d + "/old.dat")), fates);
 
   // A log that stops early (a killed process) is drawn up to its last record, titled truncated.
-  const std::string whole = read_text(trial + "/events.csv");
+  const std::string whole = read_file_or_empty(trial + "/events.csv");
   std::ofstream(d + "/cut.csv") << whole.substr(0, whole.size() * 2 / 3);
   ASSERT_EQ(run_mrtb({"replay", d + "/cut.csv", "--plot", d + "/cut.png"}, d + "/cut.log"), 0)
-      << read_text(d + "/cut.log");
-  EXPECT_EQ(read_text(d + "/cut.png").substr(0, 4), "\x89PNG");
-  EXPECT_NE(read_text(d + "/cut.gp").find("allocator hipc B=3  log truncated at t = "), std::string::npos);
-  EXPECT_EQ(dat_fates(read_text(d + "/cut.dat")), log_fates(read_event_log(d + "/cut.csv", true)));
+      << read_file_or_empty(d + "/cut.log");
+  EXPECT_EQ(read_file_or_empty(d + "/cut.png").substr(0, 4), "\x89PNG");
+  EXPECT_NE(read_file_or_empty(d + "/cut.gp").find("allocator hipc B=3  log truncated at t = "), std::string::npos);
+  EXPECT_EQ(dat_fates(read_file_or_empty(d + "/cut.dat")), log_fates(read_event_log(d + "/cut.csv", true)));
 }
 
 // Beyond 6 robots the timeline and the bar chart have a row per receiver, not per link.
@@ -510,12 +522,13 @@ TEST(Replay, PictureOfManyRobotsHasARowPerReceiver) {
   std::ofstream(d + "/cfg.yaml") << "mission:\n  grid_size: 19\n  robots: 16\n  scenario_file: " << d
                                  << "/sc.csv\n  num_trials: 1\n"
                                  << "allocator: {name: acbba, bundle_length: 3}\nchannel: {model: bernoulli, p: 0.25}\n";
-  ASSERT_EQ(run_mrtb({"run", d + "/cfg.yaml", "--transport", "inproc", "--out", d + "/r", "--quiet"}, d + "/run.log"), 0)
-      << read_text(d + "/run.log");
+  ASSERT_EQ(run_mrtb({"run", d + "/cfg.yaml", "--transport", "inproc", "--out", d + "/r", "--quiet"}, d + "/run.log"),
+            0)
+      << read_file_or_empty(d + "/run.log");
   const std::string trial = d + "/r/trials/trial_0";
-  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/m.png"}, d + "/m.log"), 0) << read_text(d + "/m.log");
-  EXPECT_EQ(read_text(d + "/m.png").substr(0, 4), "\x89PNG");
-  const std::string gp = read_text(d + "/m.gp"), dat = read_text(d + "/m.dat");
+  ASSERT_EQ(run_mrtb({"replay", trial, "--plot", d + "/m.png"}, d + "/m.log"), 0) << read_file_or_empty(d + "/m.log");
+  EXPECT_EQ(read_file_or_empty(d + "/m.png").substr(0, 4), "\x89PNG");
+  const std::string gp = read_file_or_empty(d + "/m.gp"), dat = read_file_or_empty(d + "/m.dat");
   EXPECT_NE(gp.find("one row per receiver"), std::string::npos);
   EXPECT_NE(gp.find("ytics ('to 00' 0, 'to 01' 1"), std::string::npos) << gp;
   EXPECT_EQ(dat_index(dat, "receivers").size(), 16u);
@@ -532,15 +545,15 @@ TEST(Replay, PictureOfManyRobotsHasARowPerReceiver) {
 
 TEST(Replay, OutputPlotsDrawsEveryTrialsPicture) {
   const std::string d = replay_dir("plots");
-  std::string cfg = read_text(cfg_file(d, "{model: ideal}")) + "output: {plots: true, event_log: false}\n";
+  std::string cfg = read_file_or_empty(cfg_file(d, "{model: ideal}")) + "output: {plots: true, event_log: false}\n";
   std::ofstream(d + "/p.yaml") << cfg;
   ASSERT_EQ(run_mrtb({"run", d + "/p.yaml", "--transport", "inproc", "--out", d + "/r", "--quiet"}, d + "/run.log"), 0)
-      << read_text(d + "/run.log");
+      << read_file_or_empty(d + "/run.log");
   for (int t = 0; t < 3; ++t) {
     const std::string dir = d + "/r/trials/trial_" + std::to_string(t);
-    EXPECT_EQ(read_text(dir + "/trajectories.png").substr(0, 4), "\x89PNG") << dir;
+    EXPECT_EQ(read_file_or_empty(dir + "/trajectories.png").substr(0, 4), "\x89PNG") << dir;
     EXPECT_TRUE(fs::exists(dir + "/trajectories.dat"));
     EXPECT_FALSE(fs::exists(dir + "/events.csv"));  // event_log: false: drawn, then not kept
   }
-  EXPECT_NE(read_text(d + "/r/config_used.yaml").find("plots: true"), std::string::npos);
+  EXPECT_NE(read_file_or_empty(d + "/r/config_used.yaml").find("plots: true"), std::string::npos);
 }
